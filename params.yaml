@@ -1,0 +1,70 @@
+# Every default of the pipeline. Units: SI (kg, m, s, rad, V, ohm, N m) unless a
+# key's name says otherwise (_deg, _hz, _ms). Values are the paper's rig
+# (../shared/docs/model.md sections 1-4) unless noted.
+
+plant:               # geometry and masses (model.md section 1)
+  m1: 0.21           # wheel 1 mass [kg] (the heavier end: upright = wheel 1 up)
+  r1: 0.11           # wheel 1 radius [m]
+  m2: 0.13           # wheel 2 mass [kg]
+  r2: 0.10           # wheel 2 radius [m]
+  mp: 0.16           # rod mass [kg]
+  l: 0.5             # rod length [m], pivot at its centre
+  g: 9.81            # gravity [m/s^2]
+
+friction:            # paper eq. 8, Karnopp stick zone (model.md section 3)
+  Cv: 0.0031         # viscous [N m s/rad]
+  Cc: 0.011          # Coulomb [N m]
+
+motor:               # both motors are the same part (Akiyama AK555/390ML)
+  Ra: 1.06           # armature resistance [ohm]
+  Kt: 0.0063         # torque constant [N m/A]
+  Kv: 0.0063         # back-EMF constant [V s/rad]
+  b: 0.0             # wheel bearing drag [N m s/rad] (0 = none)
+  v_max: 12.0        # supply and firmware clamp [V]
+  pwm_max: 255       # PWM full scale; V = v_max * pwm / pwm_max
+  pwm_quantise: true # round the command to whole PWM counts
+  no_load_rpm: 18200 # rated no-load speed at v_rated (gives Kv)
+  v_rated: 12.0      # [V]
+  K: 54.62           # step-response gain of ref. [13] [rad/(V s)]
+  tau: 5.88          # step-response time constant of ref. [13] [s]
+
+sensor:              # Vishay Spectrol 533 multi-turn pot on the Uno's ADC (model.md section 7)
+  adc_bits: 10
+  pot_turns: 3       # 3, 5 or 10
+  upright_counts: 512.0  # ADC value at upright; .0 = a code's centre, .5 = an edge
+  noise_counts: 0.0  # Gaussian noise before quantisation [counts, 1 sigma]
+
+control:
+  rate_hz: 500               # controller rate (zero-order hold between samples)
+  thdd: model                # thdd_hat source: model | estimate | zero (model.md section 5)
+  estimator: fd              # rate source with ADC sensing: fd (finite differences) | kalman
+  fd_cutoff_hz: 0.0          # first-order low-pass on fd rates [Hz]; 0 = raw
+  allocation: equal_torque   # equal_torque | equal_accel | weighted | wheel1 | wheel2
+  weight: 0.5                # wheel 1's share for `weighted`
+  voltage_law: firmware      # firmware: V = T Ra/Kt (eqs. 36-37); full: + Kv w (eqs. 6-7)
+  pd:                        # nonlinear PD, paper eq. 15
+    kp: 15.0
+    kd: 15.0
+  smc:                       # sliding mode, paper eqs. 21-35
+    eta: 10.0
+    gamma: 2.0
+    delta: 0.1               # boundary layer [rad/s]; not given by the paper
+  pid:                       # baseline of ref. [13]; gains not published (model.md section 5)
+    kp: 30.0
+    ki: 1.0
+    kd: 2.0
+    feedforward: false       # add gravity/friction compensation
+    integ_max: 1.0           # anti-windup clamp on int(e) [rad s]
+
+sim:
+  model: lagrange        # lagrange (physical) | paper (eq. 1 as printed; erratum)
+  sensing: ideal         # ideal | adc
+  dt: 0.001              # RK4 step [s] (the paper's)
+  duration: 10.0         # [s] (Tables 1-2 use 10 s)
+  theta0_deg: 5.0        # initial angle [deg]
+  settle_band_deg: 1.0   # settling band [deg]
+  fall_limit_deg: 90.0   # a run beyond this has fallen over [deg]
+  seed: 1                # sensor-noise generator
+
+report:
+  controllers: [smc, pd, pid]

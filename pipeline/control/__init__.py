@@ -1,0 +1,1 @@
+"""Control laws (nonlinear PD, sliding mode, PID), allocation and the firmware's voltage law."""

@@ -1,0 +1,198 @@
+"""One control period of the firmware: rate estimate, law, allocation, volts, PWM.
+
+The controller's numbers (gains, its design model, the estimator, the drive)
+travel as one float array (layout below) so that the compiled closed loop runs
+a single trajectory or a batch with per-trajectory gains. The design model is
+separate from the plant the simulator integrates: a Monte Carlo varies the
+plant while the controller keeps its model, as on the rig.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pipeline.control.allocation import CODES as ALLOC_CODES
+from pipeline.control.allocation import allocate
+from pipeline.control.laws import friction_hat, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
+from pipeline.control.voltage import torque_to_volts, volts_to_pwm
+from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Params
+from pipeline.errors import UserError
+
+# Controller vector layout.
+LAW, GAIN0, GAIN1, GAIN2, GAIN3, INTEG_MAX = 0, 1, 2, 3, 4, 5
+G_HAT, IEQ_HAT, CV_HAT, CC_HAT, J1_HAT, J2_HAT, C1, C2 = 6, 7, 8, 9, 10, 11, 12, 13
+RAKT1, RAKT2, KV1_HAT, KV2_HAT, VLAW, VMAX, PWM_MAX, PWM_Q = 14, 15, 16, 17, 18, 19, 20, 21
+ALLOC, WEIGHT, THDD_SRC, SENSING, RATE_SRC, LP_A, N_SUB, TS = 22, 23, 24, 25, 26, 27, 28, 29
+Q_CAL, C0_CAL = 30, 31
+KF_F, KF_B, KF_K = 32, 41, 44  # 3x3 row-major, 3, 3
+NC = 47
+
+LAW_OFF = -1
+LAW_CODES = {name: i for i, name in enumerate(CONTROLLERS)}
+THDD_CODES = {name: i for i, name in enumerate(THDD_SOURCES)}
+RATE_FD, RATE_KALMAN = 0, 1
+
+# Controller state layout (persistent between periods).
+S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W = range(8)
+NCS = 8
+
+
+def gains_of(params: Params, law: str) -> tuple[float, float, float, float]:
+    """The four gain slots of ``law`` (same order as the protocol's TRIAL command)."""
+    c = params.control
+    if law == "pd":
+        return c.pd.kp, c.pd.kd, 0.0, 0.0
+    if law == "smc":
+        return c.smc.eta, c.smc.gamma, c.smc.delta, 0.0
+    if law == "pid":
+        return c.pid.kp, c.pid.ki, c.pid.kd, float(c.pid.feedforward)
+    raise UserError(f"unknown controller {law!r}: choose one of {', '.join(CONTROLLERS)}")
+
+
+def effective_kd(params: Params, law: str) -> float:
+    """Rate gain of the linearised law [N m s/rad]: what limits the sampling period."""
+    c, i_eq = params.control, params.plant.I_eq
+    if law == "pd":
+        return c.pd.kd
+    if law == "smc":
+        return i_eq * (c.smc.gamma + c.smc.eta / c.smc.delta)
+    return c.pid.kd
+
+
+def rate_limit_message(params: Params, law: str) -> str | None:
+    """A message if the controller period makes the sampled law unstable, else None.
+
+    The fast pole of ``I_eq s^2 + kd s + kp`` is ``kd / I_eq``; its zero-order
+    hold discretisation is stable only for ``Ts < 2 I_eq / kd`` (model.md
+    section 5: 3.5 ms, 285 Hz, for the paper's PD).
+    """
+    kd = effective_kd(params, law)
+    if kd <= 0:
+        return None
+    ts_max = 2 * params.plant.I_eq / kd
+    ts = 1.0 / params.control.rate_hz
+    if ts >= ts_max:
+        return (f"control.rate_hz = {params.control.rate_hz:g}: the sampled {law.upper()} is unstable "
+                f"(period {ts * 1e3:.3g} ms >= 2 I_eq / kd = {ts_max * 1e3:.3g} ms); "
+                f"raise the rate above {1 / ts_max:.0f} Hz or lower the rate gain")
+    return None
+
+
+def control_vector(params: Params, law: str | None, *, kalman: dict | None = None) -> np.ndarray:
+    """Pack the controller's parameters; ``law=None`` leaves the motors off (drop test).
+
+    ``kalman`` (``F`` 3x3, ``B`` 3, ``K`` 3) supplies a fixed-gain estimator
+    for ``control.estimator = kalman``.
+    """
+    pl, fr, mo, se, co, sim = (params.plant, params.friction, params.motor, params.sensor,
+                               params.control, params.sim)
+    c = np.zeros(NC)
+    c[LAW] = LAW_OFF if law is None else LAW_CODES[law]
+    if law is not None:
+        c[GAIN0:GAIN3 + 1] = gains_of(params, law)
+    c[INTEG_MAX] = co.pid.integ_max
+    c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT] = pl.G, pl.I_eq, fr.Cv, fr.Cc
+    c[J1_HAT], c[J2_HAT] = pl.J1, pl.J2
+    c[C1], c[C2] = (pl.J1, pl.J2) if sim.model == "lagrange" else (pl.Io1, pl.Io2)
+    c[RAKT1] = c[RAKT2] = mo.Ra / mo.Kt
+    c[KV1_HAT] = c[KV2_HAT] = mo.Kv
+    c[VLAW] = 1.0 if co.voltage_law == "full" else 0.0
+    c[VMAX], c[PWM_MAX], c[PWM_Q] = mo.v_max, mo.pwm_max, float(mo.pwm_quantise)
+    c[ALLOC], c[WEIGHT] = ALLOC_CODES[co.allocation], co.weight
+    c[THDD_SRC] = THDD_CODES[co.thdd]
+    c[SENSING] = 1.0 if sim.sensing == "adc" else 0.0
+    c[RATE_SRC] = RATE_KALMAN if co.estimator == "kalman" else RATE_FD
+    ts = 1.0 / co.rate_hz
+    n_sub = ts / sim.dt
+    if abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
+        raise UserError(f"control.rate_hz = {co.rate_hz:g}: the control period {ts * 1e3:.6g} ms "
+                        f"must be a whole number of sim.dt = {sim.dt * 1e3:g} ms steps")
+    c[N_SUB], c[TS] = round(n_sub), ts
+    c[LP_A] = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz * ts)
+    c[Q_CAL], c[C0_CAL] = se.rad_per_count, se.upright_counts
+    if kalman is not None:
+        c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
+        c[KF_B:KF_B + 3] = np.asarray(kalman.get("B", np.zeros(3)), float).ravel()
+        c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
+    elif co.estimator == "kalman":
+        raise UserError("control.estimator = kalman needs the estimator's gains")
+    return c
+
+
+@njit(cache=True)
+def controller_reset(cs, theta_meas):
+    """Start-of-trial state: rod held still at ``theta_meas``."""
+    cs[:] = 0.0
+    cs[S_THM_PREV] = theta_meas
+    cs[S_X0] = theta_meas
+
+
+@njit(cache=True)
+def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
+    """One control period.
+
+    Parameters
+    ----------
+    cs : controller state (updated in place)
+    c : controller vector
+    theta_meas : measured angle [rad] (true angle with ideal sensing)
+    thd_true, thdd_true : the plant's rate and acceleration, used with ideal sensing
+    ad, bd : wheel speeds [rad/s], used only by the ``full`` voltage law
+
+    Returns
+    -------
+    (v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u)
+    """
+    ts = c[TS]
+    # --- rate and acceleration estimates
+    if c[SENSING] == 0.0:
+        thd_hat = thd_true
+        thdd_est = thdd_true
+    elif c[RATE_SRC] == RATE_FD:
+        fd = (theta_meas - cs[S_THM_PREV]) / ts
+        cs[S_THD_LP] += c[LP_A] * (fd - cs[S_THD_LP])
+        thd_hat = cs[S_THD_LP]
+        thdd_est = (thd_hat - cs[S_THD_PREV]) / ts
+    else:
+        x0, x1, x2, w = cs[S_X0], cs[S_X1], cs[S_X2], cs[S_W]
+        p0 = c[KF_F] * x0 + c[KF_F + 1] * x1 + c[KF_F + 2] * x2 + c[KF_B] * w
+        p1 = c[KF_F + 3] * x0 + c[KF_F + 4] * x1 + c[KF_F + 5] * x2 + c[KF_B + 1] * w
+        p2 = c[KF_F + 6] * x0 + c[KF_F + 7] * x1 + c[KF_F + 8] * x2 + c[KF_B + 2] * w
+        r = theta_meas - p0
+        cs[S_X0] = p0 + c[KF_K] * r
+        cs[S_X1] = p1 + c[KF_K + 1] * r
+        cs[S_X2] = p2 + c[KF_K + 2] * r
+        thd_hat = cs[S_X1]
+        thdd_est = cs[S_X2]
+    cs[S_THM_PREV] = theta_meas
+    cs[S_THD_PREV] = thd_hat
+    # --- law
+    law = c[LAW]
+    g_hat, i_eq, cv, cc = c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT]
+    sigma = 0.0
+    if law == 0.0:
+        u = pd_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], g_hat, cv, cc)
+    elif law == 1.0:
+        sigma = smc_sigma(theta_meas, thd_hat, c[GAIN1])
+        u = smc_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], c[GAIN2], g_hat, i_eq, cv, cc)
+    else:
+        cs[S_INTEG] = pid_integrate(cs[S_INTEG], theta_meas, ts, c[INTEG_MAX])
+        u = pid_law(theta_meas, thd_hat, cs[S_INTEG], c[GAIN0], c[GAIN1], c[GAIN2], c[GAIN3], g_hat, cv, cc)
+    thdd_model = (g_hat * math.sin(theta_meas) - friction_hat(thd_hat, cv, cc) - u) / i_eq
+    cs[S_W] = thdd_model
+    src = c[THDD_SRC]
+    thdd_hat = thdd_model if src == 0.0 else (thdd_est if src == 1.0 else 0.0)
+    # --- allocation, torques (paper eqs. 2-3), volts (eqs. 36-37), PWM
+    add_d, bdd_d, d1, d2 = allocate(u, c[C1], c[C2], int(c[ALLOC]), c[WEIGHT])
+    t1 = d1 * c[J1_HAT] * (thdd_hat + add_d)
+    t2 = d2 * c[J2_HAT] * (thdd_hat + bdd_d)
+    full = c[VLAW] != 0.0
+    quant = c[PWM_Q] != 0.0
+    pwm1, v1 = volts_to_pwm(d1 * torque_to_volts(t1, c[RAKT1], c[KV1_HAT], ad, full),
+                            c[VMAX], c[PWM_MAX], quant)
+    pwm2, v2 = volts_to_pwm(d2 * torque_to_volts(t2, c[RAKT2], c[KV2_HAT], bd, full),
+                            c[VMAX], c[PWM_MAX], quant)
+    return v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u

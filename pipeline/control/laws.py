@@ -1,0 +1,69 @@
+"""The three control laws as pure scalar functions (model.md section 5).
+
+Each returns the total wheel demand ``u = c1 add_d + c2 bdd_d`` [N m] such
+that, on the design model, ``I_eq thdd = G sin(theta) - T_fr - u``. Regulation
+to upright: ``theta_d = thd_d = thdd_d = 0``, so ``e = theta``, ``ed = thd``.
+The firmware implements the same formulas (parity-tested).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+
+@njit(cache=True)
+def friction_hat(thd, cv, cc):
+    """Friction estimate ``sgn(thd) (Cv |thd| + Cc)`` (paper eq. 8), zero at rest."""
+    if thd > 0.0:
+        return cv * thd + cc
+    if thd < 0.0:
+        return cv * thd - cc
+    return 0.0
+
+
+@njit(cache=True)
+def sat(x):
+    """Saturation to [-1, 1] (paper eq. 31 with ``k = 1``)."""
+    return 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
+
+
+@njit(cache=True)
+def pd_law(theta, thd, kp, kd, g_hat, cv, cc):
+    """Nonlinear PD (paper eq. 15): ``u = G sin - T_fr_hat + kp e + kd ed``."""
+    return g_hat * math.sin(theta) - friction_hat(thd, cv, cc) + kp * theta + kd * thd
+
+
+@njit(cache=True)
+def smc_sigma(theta, thd, gamma):
+    """Sliding function ``sigma = ed + gamma e`` (paper eq. 21) [rad/s]."""
+    return thd + gamma * theta
+
+
+@njit(cache=True)
+def smc_law(theta, thd, eta, gamma, delta, g_hat, i_eq, cv, cc):
+    """Sliding mode with boundary layer (paper eqs. 32-35, signs corrected).
+
+    ``u = G sin - T_fr_hat + I_eq (gamma ed + eta sat(sigma / delta))`` gives
+    ``sigma' = -eta sat(sigma / delta)`` on the model.
+    """
+    s = smc_sigma(theta, thd, gamma)
+    return (g_hat * math.sin(theta) - friction_hat(thd, cv, cc)
+            + i_eq * (gamma * thd + eta * sat(s / delta)))
+
+
+@njit(cache=True)
+def pid_integrate(integ, theta, ts, integ_max):
+    """Forward-Euler integral of ``e`` over one period, clamped to ``+-integ_max`` [rad s]."""
+    integ += theta * ts
+    return integ_max if integ > integ_max else (-integ_max if integ < -integ_max else integ)
+
+
+@njit(cache=True)
+def pid_law(theta, thd, integ, kp, ki, kd, ff, g_hat, cv, cc):
+    """PID ``u = kp e + ki int(e) + kd ed`` plus ``ff (G sin - T_fr_hat)`` (ref. [13])."""
+    u = kp * theta + ki * integ + kd * thd
+    if ff != 0.0:
+        u += g_hat * math.sin(theta) - friction_hat(thd, cv, cc)
+    return u

@@ -1,0 +1,1 @@
+"""Plant model: parameters, rigid-body dynamics, Karnopp friction, DC motors, angle sensor."""

@@ -1,0 +1,14 @@
+"""``rwp report``: tables and figures from the pipeline's outputs."""
+
+from __future__ import annotations
+
+import argparse
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from pipeline.report.build import add_arguments, run
+
+    p = sub.add_parser("report", help="regenerate the paper's tables and figures",
+                       description="Build reports/ from the simulation (and later trial) outputs.")
+    add_arguments(p)
+    p.set_defaults(func=run)

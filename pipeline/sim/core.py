@@ -1,0 +1,184 @@
+"""The compiled closed loop: RK4 plant at ``dt``, controller every ``N_SUB`` steps.
+
+One function, :func:`run`, integrates one trajectory and accumulates its
+metrics; :func:`run_batch` calls it for many trajectories in parallel. The
+single-trajectory API records every step, the batch records nothing, and both
+go through the same code: one path for the physics.
+
+Metrics (model.md section 8) use the true angle, in degrees and seconds:
+IAE and ITAE by the trapezoid rule on the ``dt`` grid, RMS of the applied
+(piecewise-constant) voltages, settling time (the first instant after which
+``|e|`` stays inside the band; NaN if it never does), overshoot beyond zero
+opposite the initial angle, final error, peak wheel speed, whether and when
+the rod fell over, and the fraction of control periods with a motor at the
+voltage limit.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from pipeline.control.controller import (C0_CAL, LAW, N_SUB, NCS, Q_CAL, SENSING, VMAX, controller_reset,
+                                         controller_update)
+from pipeline.model.plant import step, theta_ddot
+from pipeline.model.sensor import adc_code
+
+# Run-settings vector layout.
+DT, N_STEPS, THETA0, THD0, BAND, FALL, SEED = range(7)
+NS = 7
+
+# Metrics vector layout.
+IAE, ITAE, RMS_V1, RMS_V2, SETTLE, OVERSHOOT, FINAL_ERR, PEAK_WHEEL, FELL, T_FALL, SAT_FRAC, MAX_ABS = range(12)
+NM = 12
+METRIC_NAMES = ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time", "overshoot_deg",
+                "final_error_deg", "peak_wheel_speed", "fell", "t_fall", "sat_frac", "max_abs_theta_deg")
+
+# Recorded channels per step.
+R_THETA, R_THD, R_AD, R_BD, R_V1, R_V2, R_PWM1, R_PWM2, R_SIGMA, R_THM, R_THDH, R_THDDH, R_U = range(13)
+NR = 13
+RECORD_NAMES = ("theta", "theta_dot", "alpha_dot", "beta_dot", "v_alpha", "v_beta", "pwm_alpha",
+                "pwm_beta", "sigma", "theta_meas", "theta_dot_hat", "theta_ddot_hat", "u")
+
+RAD2DEG = 180.0 / math.pi
+
+
+@njit(cache=True)
+def _measure(theta, p, c, state, sensing):
+    if sensing == 0.0:
+        return theta
+    return (adc_code(theta, p, state) - c[C0_CAL]) * c[Q_CAL]
+
+
+@njit(cache=True)
+def run(p, c, s, rec, record):
+    """Integrate one closed-loop trajectory.
+
+    Parameters
+    ----------
+    p, c, s : plant, controller and run-settings vectors
+    rec : float array (n_steps + 1, NR), filled when ``record`` is true
+    record : bool
+
+    Returns
+    -------
+    metrics : float array (NM,)
+    n_valid : number of recorded rows (fewer than ``n_steps + 1`` if the rod fell)
+    """
+    dt = s[DT]
+    n = int(s[N_STEPS])
+    n_sub = int(c[N_SUB])
+    sensing = c[SENSING]
+    band, fall = s[BAND], s[FALL]
+    state = np.zeros(1, dtype=np.uint64)
+    state[0] = np.uint64(int(s[SEED]))
+    x = np.zeros(4)
+    x[0], x[1] = s[THETA0], s[THD0]
+    cs = np.zeros(NCS)
+    m = np.zeros(NM)
+    law_on = c[LAW] >= 0.0
+    v1 = v2 = pwm1 = pwm2 = 0.0
+    d1 = d2 = 0.0
+    sigma = thd_hat = thdd_hat = u = 0.0
+    sign0 = 1.0 if x[0] > 0.0 else (-1.0 if x[0] < 0.0 else 0.0)
+    thm = _measure(x[0], p, c, state, sensing)
+    controller_reset(cs, thm)
+    last_out = -1
+    e_prev = abs(x[0]) * RAD2DEG
+    n_ctrl = 0
+    n_sat = 0
+    overshoot = 0.0
+    peak_w = 0.0
+    max_abs = e_prev
+    n_valid = n + 1
+    for k in range(n + 1):
+        th = x[0]
+        e = abs(th) * RAD2DEG
+        if e > band * RAD2DEG:
+            last_out = k
+        ov = -sign0 * th * RAD2DEG if sign0 != 0.0 else e
+        if ov > overshoot:
+            overshoot = ov
+        if e > max_abs:
+            max_abs = e
+        w = max(abs(x[2]), abs(x[3]))
+        if w > peak_w:
+            peak_w = w
+        if k > 0:
+            t = k * dt
+            m[IAE] += 0.5 * (e_prev + e) * dt
+            m[ITAE] += 0.5 * ((t - dt) * e_prev + t * e) * dt
+        e_prev = e
+        if abs(th) > fall:
+            m[FELL] = 1.0
+            m[T_FALL] = k * dt
+            n_valid = k + 1
+            if record:
+                _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
+            break
+        if law_on and k % n_sub == 0 and k < n:
+            thm = _measure(th, p, c, state, sensing) if k > 0 else thm
+            thdd_true = theta_ddot(x, v1, v2, d1, d2, p)
+            v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u = controller_update(
+                cs, c, thm, x[1], thdd_true, x[2], x[3])
+            n_ctrl += 1
+            if abs(v1) >= c[VMAX] or abs(v2) >= c[VMAX]:
+                n_sat += 1
+        elif not law_on and sensing != 0.0:
+            thm = _measure(th, p, c, state, sensing)
+        elif not law_on:
+            thm = th
+        if record:
+            _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
+        if k == n:
+            break
+        m[RMS_V1] += v1 * v1 * dt
+        m[RMS_V2] += v2 * v2 * dt
+        step(x, v1, v2, d1, d2, p, dt)
+    t_end = (n_valid - 1) * dt
+    if t_end > 0:
+        m[RMS_V1] = math.sqrt(m[RMS_V1] / t_end)
+        m[RMS_V2] = math.sqrt(m[RMS_V2] / t_end)
+    if m[FELL] != 0.0 or last_out == n:
+        m[SETTLE] = math.nan
+    else:
+        m[SETTLE] = (last_out + 1) * dt
+    m[OVERSHOOT] = overshoot
+    m[FINAL_ERR] = x[0] * RAD2DEG
+    m[PEAK_WHEEL] = peak_w
+    m[SAT_FRAC] = n_sat / n_ctrl if n_ctrl > 0 else 0.0
+    m[MAX_ABS] = max_abs
+    if m[FELL] == 0.0:
+        m[T_FALL] = math.nan
+    return m, n_valid
+
+
+@njit(cache=True)
+def _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u):
+    rec[k, 0] = x[0]
+    rec[k, 1] = x[1]
+    rec[k, 2] = x[2]
+    rec[k, 3] = x[3]
+    rec[k, 4] = v1
+    rec[k, 5] = v2
+    rec[k, 6] = pwm1
+    rec[k, 7] = pwm2
+    rec[k, 8] = sigma
+    rec[k, 9] = thm
+    rec[k, 10] = thd_hat
+    rec[k, 11] = thdd_hat
+    rec[k, 12] = u
+
+
+@njit(cache=True, parallel=True)
+def run_batch(P, C, S):
+    """Metrics of many trajectories: row ``i`` of ``P``, ``C``, ``S`` is one run."""
+    n = P.shape[0]
+    out = np.empty((n, NM))
+    dummy = np.empty((1, NR))
+    for i in prange(n):
+        m, _ = run(P[i], C[i], S[i], dummy, False)
+        out[i] = m
+    return out
