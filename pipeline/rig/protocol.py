@@ -1,0 +1,275 @@
+"""The serial protocol, version 1 (``firmware/PROTOCOL.md``): frames, messages, receiver.
+
+A frame is ``A5 5A LEN TYPE SEQ PAYLOAD CRC``; the CRC is CRC-16/CCITT-FALSE
+(poly 0x1021, init 0xFFFF) over ``LEN TYPE SEQ PAYLOAD``, stored little-endian.
+:class:`Decoder` is the receiver of PROTOCOL.md: it hunts for the sync pair,
+rejects a length above ``MAX_PAYLOAD``, a CRC failure or a known type with the
+wrong length, and resumes hunting from the byte after the failed frame's
+``SYNC0``. :class:`SeqTracker` turns sequence numbers into *lost* (gaps) and
+*rejected* (duplicates) counts. Nothing here touches a port.
+"""
+
+from __future__ import annotations
+
+import binascii
+import math
+import struct
+from dataclasses import astuple, dataclass
+from typing import Iterator
+
+SYNC0, SYNC1 = 0xA5, 0x5A
+MAX_PAYLOAD = 48
+OVERHEAD = 7
+PROTOCOL_VERSION = 1
+
+# Host to rig.
+HELLO, HEARTBEAT, STOP, DROP, STEP, TRIAL = 0x01, 0x02, 0x03, 0x10, 0x11, 0x12
+# Virtual rig only (PROTOCOL.md appendix A; the firmware answers BAD_FRAME).
+SIM_OPERATOR = 0x70
+# Rig to host.
+ACK, HELLO_REPLY, TELEMETRY, EVENT = 0x80, 0x81, 0x82, 0x83
+
+ACK_OK, ACK_BAD_FRAME, ACK_BAD_VALUE, ACK_LIMIT, ACK_BUSY = range(5)
+ACK_NAMES = {0: "OK", 1: "BAD_FRAME", 2: "BAD_VALUE", 3: "LIMIT", 4: "BUSY"}
+
+EV_RELEASED, EV_TRIAL_STARTED, EV_END, EV_ANGLE_LIMIT, EV_WATCHDOG, EV_RESET = range(1, 7)
+EVENT_NAMES = {1: "RELEASED", 2: "TRIAL_STARTED", 3: "END", 4: "ANGLE_LIMIT", 5: "WATCHDOG", 6: "RESET"}
+
+MODE_IDLE, MODE_DROP, MODE_STEP, MODE_ARMED, MODE_TRIAL = range(5)
+MODE_NAMES = ("idle", "drop", "step", "armed", "trial")
+
+FLAG_MOTORS, FLAG_RELEASED, FLAG_PULSE = 0x01, 0x02, 0x04
+
+LAWS = ("pd", "smc", "pid")                      # TRIAL law codes 0, 1, 2
+ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")  # codes 0..4
+
+# Payload layouts (little-endian).
+_FMT = {
+    HELLO: "<", HEARTBEAT: "<", STOP: "<",
+    DROP: "<I",
+    STEP: "<BfHI",
+    TRIAL: "<BB5fIf",        # law, allocation, weight, g0..g3, duration_ms, window_deg
+    SIM_OPERATOR: "<ffH",    # theta_deg, jitter_deg, release_ms
+    ACK: "<BBB",
+    HELLO_REPLY: "<4B8sHB4fH",
+    TELEMETRY: "<HHhhhBB",
+    EVENT: "<BH",
+}
+LENGTHS = {t: struct.calcsize(f) for t, f in _FMT.items()}
+RIG_TO_HOST = {t: LENGTHS[t] for t in (ACK, HELLO_REPLY, TELEMETRY, EVENT)}
+TELEMETRY_FRAME_BYTES = LENGTHS[TELEMETRY] + OVERHEAD
+
+
+def crc16(data: bytes) -> int:
+    """CRC-16/CCITT-FALSE of ``data`` (``crc16(b"123456789") == 0x29B1``)."""
+    return binascii.crc_hqx(data, 0xFFFF)
+
+
+def encode(msg_type: int, seq: int, payload: bytes = b"") -> bytes:
+    """One frame: sync, header, payload and little-endian CRC."""
+    if len(payload) > MAX_PAYLOAD:
+        raise ValueError(f"payload of {len(payload)} bytes exceeds MAX_PAYLOAD = {MAX_PAYLOAD}")
+    body = bytes((len(payload), msg_type & 0xFF, seq & 0xFF)) + payload
+    return bytes((SYNC0, SYNC1)) + body + struct.pack("<H", crc16(body))
+
+
+# --------------------------------------------------------------------------- messages
+
+@dataclass(frozen=True)
+class HelloReply:
+    """The handshake: firmware and protocol versions, rig id, calibration and limits."""
+
+    fw_major: int
+    fw_minor: int
+    fw_patch: int
+    protocol: int
+    rig_id: str
+    rate_hz: int
+    adc_bits: int
+    rad_per_count: float
+    upright_counts: float
+    v_max: float
+    window_max_deg: float
+    watchdog_ms: int
+
+    @property
+    def firmware(self) -> str:
+        return f"{self.fw_major}.{self.fw_minor}.{self.fw_patch}"
+
+    def pack(self) -> bytes:
+        rid = self.rig_id.encode("ascii")[:8].ljust(8, b"\0")
+        return struct.pack(_FMT[HELLO_REPLY], self.fw_major, self.fw_minor, self.fw_patch, self.protocol,
+                           rid, self.rate_hz, self.adc_bits, self.rad_per_count, self.upright_counts,
+                           self.v_max, self.window_max_deg, self.watchdog_ms)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> "HelloReply":
+        v = list(struct.unpack(_FMT[HELLO_REPLY], payload))
+        v[4] = v[4].rstrip(b"\0").decode("ascii", errors="replace")
+        return cls(*v)
+
+
+@dataclass(frozen=True)
+class Telemetry:
+    """One control period: tick, raw ADC count, PWM written, aux channel, mode, flags."""
+
+    tick: int
+    adc: int
+    pwm1: int
+    pwm2: int
+    aux: int
+    mode: int
+    flags: int
+
+    def pack(self) -> bytes:
+        return struct.pack(_FMT[TELEMETRY], *astuple(self))
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> "Telemetry":
+        return cls(*struct.unpack(_FMT[TELEMETRY], payload))
+
+
+@dataclass(frozen=True)
+class Ack:
+    of_type: int
+    of_seq: int
+    status: int
+
+    def pack(self) -> bytes:
+        return struct.pack(_FMT[ACK], self.of_type, self.of_seq, self.status)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> "Ack":
+        return cls(*struct.unpack(_FMT[ACK], payload))
+
+
+@dataclass(frozen=True)
+class Event:
+    code: int
+    tick: int
+
+    def pack(self) -> bytes:
+        return struct.pack(_FMT[EVENT], self.code, self.tick)
+
+    @classmethod
+    def unpack(cls, payload: bytes) -> "Event":
+        return cls(*struct.unpack(_FMT[EVENT], payload))
+
+
+def pack_drop(duration_ms: int) -> bytes:
+    return struct.pack(_FMT[DROP], duration_ms)
+
+
+def pack_step(motor: int, volts: float, pre_ms: int, duration_ms: int) -> bytes:
+    return struct.pack(_FMT[STEP], motor, volts, pre_ms, duration_ms)
+
+
+def pack_trial(law: str, allocation: str, weight: float, gains: tuple[float, ...],
+               duration_ms: int, window_deg: float) -> bytes:
+    """TRIAL payload; ``gains`` are the four slots of PROTOCOL.md (unused ones 0)."""
+    g = tuple(gains) + (0.0,) * (4 - len(gains))
+    return struct.pack(_FMT[TRIAL], LAWS.index(law), ALLOCATIONS.index(allocation), weight, *g[:4],
+                       duration_ms, window_deg)
+
+
+def pack_sim_operator(theta_deg: float, jitter_deg: float, release_ms: int) -> bytes:
+    return struct.pack(_FMT[SIM_OPERATOR], theta_deg, jitter_deg, release_ms)
+
+
+def unpack(msg_type: int, payload: bytes) -> tuple:
+    """Fields of a command payload in the order of PROTOCOL.md (length already checked)."""
+    return struct.unpack(_FMT[msg_type], payload)
+
+
+def finite(*values: float) -> bool:
+    return all(math.isfinite(v) for v in values)
+
+
+# --------------------------------------------------------------------------- receiver
+
+@dataclass(frozen=True)
+class Frame:
+    msg_type: int
+    seq: int
+    payload: bytes
+
+
+class Decoder:
+    """Byte-stream receiver of PROTOCOL.md with resynchronisation.
+
+    ``feed(data)`` yields every good frame in order; ``rejected`` counts
+    frames with a length above ``MAX_PAYLOAD`` or a bad CRC and, when
+    ``known`` (type -> payload length) is given, frames of another type or
+    of the wrong length. The host passes the rig-to-host types; the rig
+    passes None and answers such frames itself with ACK ``BAD_FRAME``.
+    """
+
+    def __init__(self, known: dict[int, int] | None = None) -> None:
+        self.buf = bytearray()
+        self.rejected = 0
+        self.good = 0
+        self.known = known
+
+    def feed(self, data: bytes) -> Iterator[Frame]:
+        buf = self.buf
+        buf += data
+        while True:
+            i = buf.find(SYNC0)
+            if i < 0:
+                buf.clear()
+                return
+            if i:
+                del buf[:i]
+            if len(buf) < 2:
+                return
+            if buf[1] != SYNC1:
+                del buf[0]
+                continue
+            if len(buf) < 3:
+                return
+            n = buf[2]
+            if n > MAX_PAYLOAD:
+                self.rejected += 1
+                del buf[0]
+                continue
+            total = n + OVERHEAD
+            if len(buf) < total:
+                return
+            body = bytes(buf[2:5 + n])
+            if crc16(body) != buf[5 + n] | (buf[6 + n] << 8):
+                self.rejected += 1
+                del buf[0]
+                continue
+            msg_type = body[1]
+            del buf[:total]
+            if self.known is not None and self.known.get(msg_type) != n:
+                self.rejected += 1
+                continue
+            self.good += 1
+            yield Frame(msg_type, body[2], body[3:])
+
+
+class SeqTracker:
+    """Loss and duplicate counting from one direction's sequence numbers (mod 256)."""
+
+    def __init__(self) -> None:
+        self.last: int | None = None
+        self.lost = 0
+        self.duplicates = 0
+
+    def reset(self) -> None:
+        """After a handshake: the next frame sets the reference."""
+        self.last = None
+
+    def accept(self, seq: int) -> bool:
+        """Count ``seq``; False for a duplicate (to be dropped)."""
+        if self.last is None:
+            self.last = seq
+            return True
+        gap = (seq - self.last) & 0xFF
+        if gap == 0:
+            self.duplicates += 1
+            return False
+        self.lost += gap - 1
+        self.last = seq
+        return True

@@ -1,0 +1,299 @@
+"""The virtual rig's firmware: commands, modes and safety of ``firmware/PROTOCOL.md``.
+
+A Python mirror of the firmware's logic (``firmware/rwp/src/rig.cpp``): it
+takes the host's bytes and one ADC sample per control period with the rig's
+own clock, and emits frames through a sink; it never touches a port or the
+physics. Trial mode runs the simulator's controller
+(:func:`~pipeline.control.controller.controller_update`) with the law, gains
+and allocation the host sent over the rig's compiled-in design model, so a
+virtual trial and ``rwp simulate`` share one control code path.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+
+from pipeline.control.controller import NCS, control_vector, controller_reset, controller_update
+from pipeline.control.voltage import volts_to_pwm
+from pipeline.errors import UserError
+from pipeline.model.params import PDGains, PIDGains, Params, SMCGains
+from pipeline.rig import protocol as P
+
+
+@dataclass(frozen=True)
+class RigConfig:
+    """What a rig has compiled in: identity, calibration, rate and maxima."""
+
+    rig_id: str = "VRIG-01"
+    fw: tuple[int, int, int] = (0, 1, 0)
+    rate_hz: int = 500
+    adc_bits: int = 10
+    rad_per_count: float = 2 * math.pi * 3 / 1024
+    upright_counts: float = 512.0
+    v_max: float = 12.0
+    pwm_max: int = 255
+    window_max_deg: float = 30.0
+    duration_max_ms: int = 60000
+    watchdog_ms: int = 500
+    has_pulse: bool = True
+    still_ms: int = 500
+    still_counts: int = 1
+    release_counts: int = 2
+
+    def hello(self) -> P.HelloReply:
+        return P.HelloReply(*self.fw, P.PROTOCOL_VERSION, self.rig_id, self.rate_hz, self.adc_bits,
+                            self.rad_per_count, self.upright_counts, self.v_max, self.window_max_deg,
+                            self.watchdog_ms)
+
+
+def ms_to_ticks(ms: int, rate_hz: int) -> int:
+    """Milliseconds to control periods, rounded up (as the firmware does)."""
+    return (ms * rate_hz + 999) // 1000
+
+
+Sink = Callable[[bytes, bool], None]  # (frame bytes, droppable)
+
+
+class VirtualFirmware:
+    """Mode state machine and safety rules; time is passed in as ``now_us``.
+
+    Parameters
+    ----------
+    cfg : RigConfig
+    design : Params
+        The rig's design model and controller settings (params.yaml's nominal values).
+    sink : callable
+        ``sink(frame_bytes, droppable)``; TELEMETRY is droppable.
+    """
+
+    def __init__(self, cfg: RigConfig, design: Params, sink: Sink, now_us: int = 0) -> None:
+        self.cfg = cfg
+        self.design = dataclasses.replace(
+            design, sim=dataclasses.replace(design.sim, sensing="adc"))
+        self.sink = sink
+        self.rx = P.Decoder()
+        self.seq = P.SeqTracker()
+        self.tx_seq = 0
+        self.now_us = now_us
+        self.last_rx_us = now_us
+        self.bad_frames = 0
+        self.on_operator: Callable[[float, float, int], None] | None = None
+        self.on_mode: Callable[[int], None] | None = None
+        self._go_idle()
+        self._event(P.EV_RESET)
+
+    # ------------------------------------------------------------------ output
+    def _send(self, msg_type: int, payload: bytes, droppable: bool = False) -> None:
+        frame = P.encode(msg_type, self.tx_seq, payload)
+        self.tx_seq = (self.tx_seq + 1) & 0xFF
+        self.sink(frame, droppable)
+
+    def _event(self, code: int) -> None:
+        self._send(P.EVENT, P.Event(code, self.tick & 0xFFFF).pack())
+
+    def _enter(self, mode: int) -> None:
+        self.mode = mode
+        self.tick = 0
+        self.pwm1 = self.pwm2 = 0
+        self.driven = (0.0, 0.0)
+        self.motors = False
+        if self.on_mode is not None:
+            self.on_mode(mode)
+
+    def _go_idle(self) -> None:
+        self._enter(P.MODE_IDLE)
+        self.duration_ticks = 0
+
+    def _stop(self, code: int) -> None:
+        self._event(code)
+        self._go_idle()
+
+    # ------------------------------------------------------------------ input
+    def on_bytes(self, data: bytes, now_us: int) -> None:
+        """Bytes from the host (any chunking)."""
+        self.now_us = now_us
+        for frame in self.rx.feed(data):
+            self._on_frame(frame)
+
+    def _on_frame(self, f: P.Frame) -> None:
+        if f.msg_type == P.HELLO and not f.payload:
+            self.seq.reset()
+        if not self.seq.accept(f.seq):
+            return  # duplicate: rejected and dropped, not answered
+        self.last_rx_us = self.now_us
+        if f.msg_type == P.HELLO and not f.payload:
+            self._send(P.HELLO_REPLY, self.cfg.hello().pack())
+            return
+        want = P.LENGTHS.get(f.msg_type)
+        busy = self.mode != P.MODE_IDLE
+        if want is None or want != len(f.payload) or f.msg_type in (P.ACK, P.HELLO_REPLY, P.TELEMETRY,
+                                                                     P.EVENT, P.HELLO):
+            status = P.ACK_BAD_FRAME
+        elif f.msg_type == P.HEARTBEAT:
+            status = P.ACK_OK
+        elif f.msg_type == P.STOP:
+            self._go_idle()
+            status = P.ACK_OK
+        elif f.msg_type == P.SIM_OPERATOR:
+            status = self._cmd_operator(*P.unpack(f.msg_type, f.payload))
+        elif busy:
+            status = P.ACK_BUSY
+        elif f.msg_type == P.DROP:
+            status = self._cmd_drop(*P.unpack(f.msg_type, f.payload))
+        elif f.msg_type == P.STEP:
+            status = self._cmd_step(*P.unpack(f.msg_type, f.payload))
+        else:
+            status = self._cmd_trial(*P.unpack(f.msg_type, f.payload))
+        if status != P.ACK_OK:
+            self._go_idle()  # safety: a rejected command leaves the motors off
+            if status == P.ACK_BAD_FRAME:
+                self.bad_frames += 1
+        self._send(P.ACK, P.Ack(f.msg_type, f.seq, status).pack())
+
+    def _check_duration(self, ms: int) -> int:
+        if ms == 0:
+            return P.ACK_BAD_VALUE
+        return P.ACK_LIMIT if ms > self.cfg.duration_max_ms else P.ACK_OK
+
+    def _cmd_operator(self, theta_deg: float, jitter_deg: float, release_ms: int) -> int:
+        if not P.finite(theta_deg, jitter_deg) or jitter_deg < 0:
+            return P.ACK_BAD_VALUE
+        if self.on_operator is not None:
+            self.on_operator(theta_deg, jitter_deg, release_ms)
+        return P.ACK_OK
+
+    def _cmd_drop(self, duration_ms: int) -> int:
+        st = self._check_duration(duration_ms)
+        if st != P.ACK_OK:
+            return st
+        self._enter(P.MODE_DROP)
+        self.duration_ticks = ms_to_ticks(duration_ms, self.cfg.rate_hz)
+        self.ref_adc = None
+        self.released = False
+        return P.ACK_OK
+
+    def _cmd_step(self, motor: int, volts: float, pre_ms: int, duration_ms: int) -> int:
+        if motor not in (1, 2) or not P.finite(volts) or pre_ms > duration_ms:
+            return P.ACK_BAD_VALUE
+        st = self._check_duration(duration_ms)
+        if st != P.ACK_OK:
+            return st
+        if abs(volts) > self.cfg.v_max:
+            return P.ACK_LIMIT
+        self._enter(P.MODE_STEP)
+        self.duration_ticks = ms_to_ticks(duration_ms, self.cfg.rate_hz)
+        self.pre_ticks = ms_to_ticks(pre_ms, self.cfg.rate_hz)
+        self.step_motor = motor
+        pwm, _ = volts_to_pwm(volts, self.cfg.v_max, self.cfg.pwm_max, True)
+        self.step_pwm = int(pwm)
+        return P.ACK_OK
+
+    def _cmd_trial(self, law: int, alloc: int, weight: float, g0: float, g1: float, g2: float, g3: float,
+                   duration_ms: int, window_deg: float) -> int:
+        if law > 2 or alloc > 4 or not P.finite(weight, g0, g1, g2, g3, window_deg):
+            return P.ACK_BAD_VALUE
+        if not window_deg > 0:
+            return P.ACK_BAD_VALUE
+        st = self._check_duration(duration_ms)
+        if st != P.ACK_OK:
+            return st
+        if window_deg > self.cfg.window_max_deg:
+            return P.ACK_LIMIT
+        try:
+            self.ctrl = self._control_vector(P.LAWS[law], P.ALLOCATIONS[alloc], weight, (g0, g1, g2, g3))
+        except UserError:
+            return P.ACK_BAD_VALUE  # a gain the law's dataclass refuses (e.g. kp <= 0, delta <= 0)
+        self._enter(P.MODE_ARMED)
+        self.duration_ticks = ms_to_ticks(duration_ms, self.cfg.rate_hz)
+        self.window_rad = math.radians(window_deg)
+        self.ref_adc = None
+        self.still_ticks = 0
+        self.cs = np.zeros(NCS)
+        return P.ACK_OK
+
+    def _control_vector(self, law: str, alloc: str, weight: float, g: tuple[float, ...]) -> np.ndarray:
+        """The simulator's controller vector with the host's law, gains and allocation."""
+        co = self.design.control
+        gains = {"pd": {"pd": PDGains(kp=g[0], kd=g[1])},
+                 "smc": {"smc": SMCGains(eta=g[0], gamma=g[1], delta=g[2])},
+                 "pid": {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2],
+                                                    feedforward=bool(g[3]))}}[law]
+        control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), **gains)
+        return control_vector(self.design.replace(control=control), law)
+
+    # ------------------------------------------------------------------ control period
+    def theta_of(self, adc: int) -> float:
+        return (adc - self.cfg.upright_counts) * self.cfg.rad_per_count
+
+    def on_tick(self, adc: int, pulse_aux: int, now_us: int) -> None:
+        """One control period: watchdog, mode logic, law, TELEMETRY (PROTOCOL.md)."""
+        self.now_us = now_us
+        if self.mode != P.MODE_IDLE and now_us - self.last_rx_us > self.cfg.watchdog_ms * 1000:
+            self._stop(P.EV_WATCHDOG)
+        if self.mode not in (P.MODE_IDLE, P.MODE_ARMED) and self.tick >= self.duration_ticks:
+            self._stop(P.EV_END)
+        theta = self.theta_of(adc)
+        aux = 0
+        self.motors = False
+        if self.mode == P.MODE_DROP:
+            self.pwm1 = self.pwm2 = 0
+            if self.ref_adc is None:
+                self.ref_adc = adc
+            if not self.released and abs(adc - self.ref_adc) > self.cfg.release_counts:
+                self.released = True
+                self._event(P.EV_RELEASED)
+        elif self.mode == P.MODE_STEP:
+            pwm = 0
+            if self.tick >= self.pre_ticks:
+                pwm, self.motors = self.step_pwm, True
+            self.pwm1 = pwm if self.step_motor == 1 else 0
+            self.pwm2 = pwm if self.step_motor == 2 else 0
+            on = 1.0 if self.motors else 0.0
+            self.driven = (on, 0.0) if self.step_motor == 1 else (0.0, on)
+            aux = -pulse_aux if self.step_pwm < 0 else pulse_aux
+        elif self.mode == P.MODE_ARMED:
+            self.pwm1 = self.pwm2 = 0
+            self._tick_armed(adc, theta)
+            if self.mode == P.MODE_TRIAL:
+                aux = self._tick_trial(theta)
+        elif self.mode == P.MODE_TRIAL:
+            aux = self._tick_trial(theta)
+        else:
+            self.pwm1 = self.pwm2 = 0
+        if not self.motors:
+            self.driven = (0.0, 0.0)
+        flags = ((P.FLAG_MOTORS if self.motors else 0)
+                 | (P.FLAG_RELEASED if self.mode == P.MODE_DROP and self.released else 0)
+                 | (P.FLAG_PULSE if self.cfg.has_pulse else 0))
+        t = P.Telemetry(self.tick & 0xFFFF, adc, self.pwm1, self.pwm2, aux, self.mode, flags)
+        self._send(P.TELEMETRY, t.pack(), droppable=True)
+        self.tick += 1
+
+    def _tick_armed(self, adc: int, theta: float) -> None:
+        need = ms_to_ticks(self.cfg.still_ms, self.cfg.rate_hz)
+        inside = abs(theta) <= self.window_rad
+        if self.ref_adc is not None and inside and abs(adc - self.ref_adc) <= self.cfg.still_counts:
+            self.still_ticks += 1
+        else:
+            self.ref_adc, self.still_ticks = adc, 0
+        if inside and self.still_ticks >= need:
+            self._enter(P.MODE_TRIAL)
+            self._event(P.EV_TRIAL_STARTED)
+            controller_reset(self.cs, theta)
+
+    def _tick_trial(self, theta: float) -> int:
+        if abs(theta) > math.radians(self.cfg.window_max_deg):
+            self._stop(P.EV_ANGLE_LIMIT)
+            return 0
+        # The rig has no encoders: the controller sees only the angle (wheel speeds 0).
+        v1, v2, pwm1, pwm2, d1, d2, _, thd_hat, _, _ = controller_update(
+            self.cs, self.ctrl, theta, 0.0, 0.0, 0.0, 0.0)
+        self.pwm1, self.pwm2 = int(pwm1), int(pwm2)
+        self.driven = (d1, d2)
+        self.motors = True
+        return int(max(-32767, min(32767, round(thd_hat * 1000.0))))

@@ -1,0 +1,337 @@
+"""The virtual rig: simulated physics behind the rig's serial protocol on a pseudo-terminal.
+
+The plant is the simulator's (:func:`pipeline.model.plant.step`, RK4 with
+Karnopp friction at ``dt``) with a hidden *true* parameter set (params.yaml's
+``virtual_rig:`` section over the nominal values); the ADC is
+:func:`pipeline.model.sensor.adc_code` with seeded noise; PWM is whole counts;
+the firmware logic (:mod:`pipeline.rig.vfirmware`) runs once per control
+period on the rig's own clock. A simulated operator raises and holds the rod
+for a drop test or a trial and lets go (PROTOCOL.md appendix A), and clamps
+it for a motor step test, where a pulse input on the wheel measures speed
+from the time between pulses.
+
+``speed`` paces the rig by the wall clock at ``speed`` times real time; 0 runs
+as fast as the host drains the link (the rig never gets more than
+``MAX_AHEAD_BYTES`` ahead of the reader, so its watchdog still sees the
+host's heartbeats on time).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import fcntl
+import math
+import os
+import select
+import struct
+import termios
+import threading
+import time
+import tty
+from dataclasses import dataclass
+from typing import Any, Mapping
+
+import numpy as np
+
+from pipeline.errors import UserError
+from pipeline.model.motor import first_order_constants
+from pipeline.model.params import Params, params_from_dict
+from pipeline.model.plant import J1, J2, plant_vector, step
+from pipeline.model.sensor import adc_code
+from pipeline.rig import protocol as P
+from pipeline.rig.vfirmware import RigConfig, VirtualFirmware, ms_to_ticks
+
+MAX_AHEAD_BYTES = 1024      # speed 0: at most this much unread telemetry in the pty (54 frames)
+PACED_DROP_BYTES = 3072     # paced: telemetry is dropped (a SEQ gap) when this much is unread
+PULSE_TIMEOUT_S = 0.5       # no pulse this long: the pulse input reads 0 (as the firmware)
+
+
+@dataclass(frozen=True)
+class Operator:
+    """The simulated operator's defaults (params.yaml ``virtual_rig.operator``)."""
+
+    drop_hold_deg: float = 90.0    # where the rod is held before a drop [deg from upright]
+    trial_hold_deg: float = 5.0    # where it is held before a trial [deg]
+    jitter_deg: float = 0.5        # 1-sigma scatter of the hold angle [deg]
+    release_ms: int = 1000         # drop: let go this long after the mode starts [ms]
+
+
+@dataclass(frozen=True)
+class VirtualRigSpec:
+    """Everything that defines a virtual rig: truth, design model, firmware, operator."""
+
+    truth: Params
+    design: Params
+    cfg: RigConfig
+    operator: Operator
+    pulses_per_rev: int = 1
+    seed: int = 1
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in base.items()}
+    for k, v in over.items():
+        out[k] = _merge(out.get(k, {}), v) if isinstance(v, Mapping) else v
+    return out
+
+
+def spec_from_dict(data: Mapping[str, Any], seed: int | None = None) -> VirtualRigSpec:
+    """Build the virtual rig from a params mapping (its ``virtual_rig:`` and ``rig:`` sections).
+
+    ``virtual_rig.truth`` holds sections (``plant``, ``friction``, ``motor``,
+    ``sensor``) that override the nominal values to give the hidden true rig.
+    """
+    vr = dict(data.get("virtual_rig") or {})
+    known = {"truth", "operator", "rig_id", "pulses_per_rev", "seed"}
+    for key in vr:
+        if key not in known:
+            raise UserError(f"virtual_rig.{key}: unknown parameter (known: {', '.join(sorted(known))})")
+    design = params_from_dict(data)
+    truth_over = vr.get("truth") or {}
+    for key in truth_over:
+        if key not in ("plant", "friction", "motor", "sensor"):
+            raise UserError(f"virtual_rig.truth.{key}: only plant, friction, motor, sensor may differ")
+    truth = params_from_dict(_merge({k: data.get(k, {}) for k in ("plant", "friction", "motor", "sensor")},
+                                    truth_over))
+    op_data = vr.get("operator") or {}
+    fields = {f.name for f in dataclasses.fields(Operator)}
+    for key in op_data:
+        if key not in fields:
+            raise UserError(f"virtual_rig.operator.{key}: unknown parameter")
+    operator = Operator(**op_data)
+    rate = design.control.rate_hz
+    if rate != int(rate):
+        raise UserError(f"control.rate_hz = {rate}: the rig's rate is a whole number of Hz")
+    se = design.sensor
+    cfg = RigConfig(rig_id=str(vr.get("rig_id", "VRIG-01"))[:8], rate_hz=int(rate), adc_bits=se.adc_bits,
+                    rad_per_count=float(np.float32(se.rad_per_count)),
+                    upright_counts=float(np.float32(se.upright_counts)),
+                    v_max=design.motor.v_max, pwm_max=design.motor.pwm_max)
+    ppr = int(vr.get("pulses_per_rev", 1))
+    if ppr < 1:
+        raise UserError(f"virtual_rig.pulses_per_rev = {ppr}: must be at least 1")
+    return VirtualRigSpec(truth=truth, design=design, cfg=cfg, operator=operator, pulses_per_rev=ppr,
+                          seed=int(vr.get("seed", 1) if seed is None else seed))
+
+
+class VirtualRig:
+    """Plant, sensor, operator and firmware, advanced one control period at a time.
+
+    ``period()`` is the whole rig: sample, firmware tick, PWM to volts, plant
+    steps. Frames the firmware sends are collected in ``outbox``; ``sent``
+    (when ``keep_sent``) keeps every TELEMETRY frame for tests.
+    """
+
+    def __init__(self, spec: VirtualRigSpec, keep_sent: bool = False) -> None:
+        self.spec = spec
+        self.cfg = spec.cfg
+        self.p = plant_vector(spec.truth, model="lagrange", wheels="free")
+        self.dt = spec.design.sim.dt
+        self.n_sub = round(1.0 / (self.cfg.rate_hz * self.dt))
+        if abs(self.n_sub * self.cfg.rate_hz * self.dt - 1.0) > 1e-9:
+            raise UserError(f"control.rate_hz = {self.cfg.rate_hz}: the period must be a whole number "
+                            f"of sim.dt = {self.dt} s steps")
+        self.period_us = 1_000_000 // self.cfg.rate_hz
+        self.adc_state = np.array([np.uint64(spec.seed)], dtype=np.uint64)
+        self.rng = np.random.default_rng(spec.seed)
+        self.x = np.array([math.pi, 0.0, 0.0, 0.0])   # hanging at rest
+        self.k = 0                                     # control periods since power-up
+        self.held: float | None = None                 # angle the operator holds the rod at [rad]
+        self.release_left: int | None = None           # drop: periods until the operator lets go
+        self.pending_op: tuple[float, float, int] | None = None
+        self.phase = [0.0, 0.0]                        # wheel angle since the last pulse [rad]
+        self.t_pulse = [math.nan, math.nan]
+        self.w_pulse = [0.0, 0.0]
+        w1 = first_order_constants(spec.truth.plant.J1, *self._motor())
+        w2 = first_order_constants(spec.truth.plant.J2, *self._motor())
+        self.k_tau = (w1, w2)
+        self.outbox: list[tuple[bytes, bool]] = []
+        self.keep_sent = keep_sent
+        self.sent: list[bytes] = []
+        self.fw = VirtualFirmware(self.cfg, spec.design, self._sink, now_us=0)
+        self.fw.on_operator = self._operator_cmd
+        self.fw.on_mode = self._mode_changed
+
+    def _motor(self) -> tuple[float, float, float, float]:
+        mo = self.spec.truth.motor
+        return mo.Kt, mo.Kv, mo.Ra, mo.b
+
+    def _sink(self, frame: bytes, droppable: bool) -> None:
+        self.outbox.append((frame, droppable))
+
+    @property
+    def now_us(self) -> int:
+        return self.k * self.period_us
+
+    # ------------------------------------------------------------------ operator
+    def _operator_cmd(self, theta_deg: float, jitter_deg: float, release_ms: int) -> None:
+        """SIM_OPERATOR: raise the rod to ``theta_deg`` (+ seeded jitter) and hold it still now."""
+        self._hold(theta_deg, jitter_deg)
+        self.pending_op = (theta_deg, jitter_deg, release_ms)
+
+    def _hold(self, theta_deg: float, jitter_deg: float) -> None:
+        self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
+        self.x[0], self.x[1] = self.held, 0.0
+
+    def _mode_changed(self, mode: int) -> None:
+        op = self.spec.operator
+        if mode == P.MODE_DROP:
+            if self.held is None:
+                self._hold(op.drop_hold_deg, op.jitter_deg)
+            release_ms = self.pending_op[2] if self.pending_op else op.release_ms
+            self.release_left = ms_to_ticks(release_ms, self.cfg.rate_hz)
+        elif mode == P.MODE_ARMED:
+            if self.held is None:
+                self._hold(op.trial_hold_deg, op.jitter_deg)
+        elif mode == P.MODE_STEP:
+            self.held, self.x[1] = float(self.x[0]), 0.0    # the rod clamped where it is
+        elif mode in (P.MODE_TRIAL, P.MODE_IDLE):
+            self.held = None                                 # let go
+            self.release_left = None
+            self.pending_op = None if mode == P.MODE_IDLE else self.pending_op
+
+    # ------------------------------------------------------------------ physics
+    def _pulse_aux(self, motor: int) -> int:
+        """The pulse input's speed of wheel ``motor`` [0.1 rad/s], unsigned (as a tachometer)."""
+        i = motor - 1
+        t = self.k / self.cfg.rate_hz
+        if not (t - self.t_pulse[i] <= PULSE_TIMEOUT_S):
+            self.w_pulse[i] = 0.0
+        return int(round(10.0 * self.w_pulse[i]))
+
+    def _advance_pulses(self, t: float) -> None:
+        step_rad = 2 * math.pi / self.spec.pulses_per_rev
+        for i in (0, 1):
+            self.phase[i] += abs(self.x[2 + i]) * self.dt
+            if self.phase[i] >= step_rad:
+                self.phase[i] -= step_rad
+                if self.t_pulse[i] == self.t_pulse[i]:
+                    self.w_pulse[i] = step_rad / (t - self.t_pulse[i])
+                self.t_pulse[i] = t
+
+    def period(self, host_bytes: bytes = b"") -> None:
+        """One control period: host bytes, ADC sample, firmware tick, ``n_sub`` plant steps."""
+        fw = self.fw
+        if host_bytes:
+            fw.on_bytes(host_bytes, self.now_us)
+        adc = int(adc_code(self.x[0], self.p, self.adc_state))
+        motor = fw.step_motor if fw.mode == P.MODE_STEP else 2
+        fw.on_tick(adc, self._pulse_aux(motor), self.now_us)
+        if self.release_left is not None and fw.mode == P.MODE_DROP:
+            self.release_left -= 1
+            if self.release_left <= 0:
+                self.held, self.release_left = None, None
+        scale = self.cfg.v_max / self.cfg.pwm_max
+        v1, v2 = fw.pwm1 * scale, fw.pwm2 * scale
+        d1, d2 = fw.driven
+        x, p, dt = self.x, self.p, self.dt
+        for j in range(self.n_sub):
+            if self.held is None:
+                step(x, v1, v2, d1, d2, p, dt)
+            else:
+                self._clamped_step(v1, v2, d1, d2)
+            self._advance_pulses((self.k * self.n_sub + j + 1) * dt)
+        self.k += 1
+
+    def _clamped_step(self, v1: float, v2: float, d1: float, d2: float) -> None:
+        """Rod held: each wheel is the first-order motor of pipeline.model.motor, solved exactly."""
+        self.x[0], self.x[1] = self.held, 0.0
+        mo = self.spec.truth.motor
+        for i, (v, d, J) in enumerate(((v1, d1, self.p[J1]), (v2, d2, self.p[J2]))):
+            w = self.x[2 + i]
+            if d:
+                K, tau = self.k_tau[i]
+                w_inf = K * v
+            else:                       # open circuit: bearing drag only
+                w_inf, tau = 0.0, (J / mo.b if mo.b > 0 else math.inf)
+            self.x[2 + i] = w_inf + (w - w_inf) * math.exp(-self.dt / tau)
+
+
+class PtyServer:
+    """Serve a :class:`VirtualRig` on a pseudo-terminal from a background thread.
+
+    ``path`` is the slave device to open with pyserial. ``close()`` stops the
+    thread and closes the terminal (the host then sees a disconnect).
+    """
+
+    def __init__(self, rig: VirtualRig, speed: float = 1.0) -> None:
+        if not (speed >= 0 and math.isfinite(speed)):
+            raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
+        self.rig = rig
+        self.speed = speed
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self.slave)
+        self.dropped = 0
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name="virtual-rig", daemon=True)
+        self.error: BaseException | None = None
+
+    def start(self) -> "PtyServer":
+        self._thread.start()
+        return self
+
+    def _unread(self) -> int:
+        return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
+
+    def _read_host(self) -> bytes:
+        try:
+            return os.read(self.master, 4096)
+        except (BlockingIOError, OSError):
+            return b""
+
+    def _write_all(self, data: bytes) -> bool:
+        view = memoryview(data)
+        while view:
+            if self._stop.is_set():
+                return False
+            try:
+                n = os.write(self.master, view)
+                view = view[n:]
+            except BlockingIOError:
+                select.select([], [self.master], [], 0.05)
+        return True
+
+    def _serve(self) -> None:
+        rig, period_s = self.rig, 1.0 / self.rig.cfg.rate_hz
+        t0 = time.perf_counter()
+        k0 = rig.k
+        try:
+            while not self._stop.is_set():
+                if self.speed == 0:
+                    while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
+                        time.sleep(0.0005)
+                else:
+                    wait = t0 + (rig.k - k0) * period_s / self.speed - time.perf_counter()
+                    if wait > 0:
+                        time.sleep(wait)
+                rig.period(self._read_host())
+                lagging = self.speed != 0 and self._unread() > PACED_DROP_BYTES
+                for frame, droppable in rig.outbox:
+                    if droppable and lagging:
+                        self.dropped += 1
+                        continue
+                    if rig.keep_sent and droppable:
+                        rig.sent.append(frame)
+                    if not self._write_all(frame):
+                        break
+                rig.outbox.clear()
+        except BaseException as exc:  # reported by close()
+            self.error = exc
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def __enter__(self) -> "PtyServer":
+        return self.start()
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
