@@ -68,3 +68,42 @@ sim:
 
 report:
   controllers: [smc, pd, pid]
+
+rig:                 # capture from the rig (pipeline/rig, firmware/PROTOCOL.md)
+  port: sim          # sim = the virtual rig; a serial port (e.g. /dev/ttyACM0) captures from hardware
+  speed: 0           # virtual rig pace for the pipeline: N x real time, 0 = as fast as the link drains
+  seed: 1            # virtual rig's sensor noise and operator (seeded: repeatable recordings)
+  drop:
+    duration_s: 20.0 # [s] (firmware maximum 60 s)
+    hold_deg: 90.0   # where the rod is held before release [deg from upright]
+    file: ""         # hardware: an earlier raw recording to use instead of capturing again
+  step:
+    motor: 2         # the paper's step test was on a wheel of wheel 2's inertia (model.md section 4)
+    volts: 6.0       # [V]
+    pre_s: 1.0       # 0 V lead-in [s]
+    duration_s: 40.0 # [s]; about 6 time constants
+    file: ""
+  trial:
+    controller: smc
+    duration_s: 10.0
+    window_deg: 10.0 # start window [deg]
+    hold_deg: 5.0    # virtual operator's hold angle [deg]
+
+virtual_rig:         # the virtual rig (rwp rig sim); its design model is the nominal values above
+  rig_id: VRIG-01    # at most 8 ASCII characters; VRIG* tells the host it is virtual
+  pulses_per_rev: 1  # simulated tachometer pulses per wheel revolution (as the firmware's default)
+  operator:          # the simulated operator
+    drop_hold_deg: 90.0
+    trial_hold_deg: 5.0
+    jitter_deg: 0.5  # 1-sigma scatter of the hold angle [deg]
+    release_ms: 1000 # drop: let go this long after the mode starts [ms]
+  truth:             # the hidden true rig that identification should recover (not the paper's values)
+    plant:
+      mp: 0.17       # rod mass [kg] (paper 0.16)
+    friction:
+      Cv: 0.0042     # [N m s/rad] (paper 0.0031)
+      Cc: 0.0085     # [N m] (paper 0.011)
+    motor:
+      b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; model.md section 4)
+    sensor:
+      noise_counts: 0.2  # ADC noise [counts, 1 sigma]

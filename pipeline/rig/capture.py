@@ -141,7 +141,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     say(before)
     if prompt is not None:
         prompt("Press Enter when ready (Ctrl-C to cancel) ")
-    if is_virtual(hello):
+    if is_virtual(hello) and req.kind != "step":  # a step clamps the rod where it rests
         st = link.command(P.SIM_OPERATOR, P.pack_sim_operator(req.hold_deg, req.jitter_deg, req.release_ms))
         if st != P.ACK_OK:
             raise UserError(f"virtual rig refused the operator command: {P.ACK_NAMES.get(st, st)}")

@@ -139,6 +139,7 @@ class VirtualRig:
         self.held: float | None = None                 # angle the operator holds the rod at [rad]
         self.release_left: int | None = None           # drop: periods until the operator lets go
         self.pending_op: tuple[float, float, int] | None = None
+        self.n_modes = 0
         self.phase = [0.0, 0.0]                        # wheel angle since the last pulse [rad]
         self.t_pulse = [math.nan, math.nan]
         self.w_pulse = [0.0, 0.0]
@@ -175,6 +176,11 @@ class VirtualRig:
 
     def _mode_changed(self, mode: int) -> None:
         op = self.spec.operator
+        if mode != P.MODE_IDLE:
+            # A fresh noise stream per mode, so a capture does not depend on how long the rig
+            # idled before the command came (repeatable recordings for the pipeline).
+            self.n_modes += 1
+            self.adc_state[0] = np.uint64((self.spec.seed * 1_000_003 + self.n_modes) % 2**63)
         if mode == P.MODE_DROP:
             if self.held is None:
                 self._hold(op.drop_hold_deg, op.jitter_deg)

@@ -1,0 +1,229 @@
+"""``rwp ports``, ``rwp rig sim``, ``rwp capture drop|step|trial|recover``, ``rwp ingest``."""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import signal
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from pipeline import cliutil
+from pipeline.control.controller import gains_of
+from pipeline.errors import UserError
+from pipeline.io import write_json
+from pipeline.model.params import ALLOCATIONS, CONTROLLERS, params_from_dict
+from pipeline.rig.rawfile import meta_path, recover
+
+PIPELINE_KEYS = {"drop": ("duration_s", "hold_deg", "file"),
+                 "step": ("motor", "volts", "pre_s", "duration_s", "file"),
+                 "trial": ("controller", "duration_s", "window_deg", "hold_deg")}
+
+
+def _speed(text: str) -> float:
+    if text in ("max", "0"):
+        return 0.0
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r}: a number, or max") from None
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: must be positive (or max)")
+    return value
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("ports", help="list serial ports", description="List serial ports (a rig on USB "
+                       "shows up as /dev/ttyACM* or /dev/ttyUSB*); --port sim is the virtual rig.")
+    p.set_defaults(func=run_ports)
+
+    rig = sub.add_parser("rig", help="the virtual rig").add_subparsers(dest="rig_command", required=True)
+    p = rig.add_parser("sim", help="serve the virtual rig on a pseudo-terminal",
+                       description="Serve a virtual rig (same protocol, modes and safety as the firmware; "
+                                   "simulated physics) and print its port.")
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="N|max",
+                   help="N times real time (default 1); max = as fast as the host reads")
+    p.add_argument("--seed", type=int, help="noise and operator seed (default virtual_rig.seed)")
+    p.add_argument("--print-port", action="store_true", help="print only the port path (for scripts)")
+    p.add_argument("--for", dest="for_s", type=float, metavar="S", help="stop after S seconds of wall time")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_sim)
+
+    cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig")
+    kinds = cap.add_subparsers(dest="kind", required=True)
+    for kind, text in (("drop", "drop test: motors off, the rod released from horizontal"),
+                       ("step", "motor step: rod clamped, a voltage step on one motor"),
+                       ("trial", "closed-loop trial of a controller")):
+        p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
+        p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
+        p.add_argument("--duration", type=float, metavar="S", help="length of the mode [s]")
+        p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
+                       "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")
+        p.add_argument("--out-root", type=Path, default=Path("data/raw"), metavar="DIR")
+        p.add_argument("--speed", type=_speed, metavar="N|max", help="virtual rig pace (default 1 = real time)")
+        p.add_argument("--seed", type=int, help="virtual rig seed (default virtual_rig.seed)")
+        p.add_argument("--yes", action="store_true", help="do not wait for Enter before starting")
+        p.add_argument("--no-progress", action="store_true")
+        p.add_argument("--from-params", action="store_true",
+                       help="port, speed, seed and test settings from params.yaml's rig section (dvc stages)")
+        if kind == "drop":
+            p.add_argument("--hold-deg", type=float, help="virtual operator's hold angle [deg] (default 90)")
+        if kind == "step":
+            p.add_argument("--motor", type=int, choices=(1, 2), help="motor to step (default 2)")
+            p.add_argument("--volts", type=float, help="step voltage [V] (default 6)")
+            p.add_argument("--pre", type=float, metavar="S", help="0 V lead-in [s] (default 1)")
+        if kind == "trial":
+            p.add_argument("--controller", choices=CONTROLLERS, help="law (default smc); gains from params")
+            p.add_argument("--allocation", choices=ALLOCATIONS, help="default control.allocation")
+            p.add_argument("--window-deg", type=float, help="start window [deg] (default 10)")
+            p.add_argument("--hold-deg", type=float, help="virtual operator's hold angle [deg] (default 5)")
+        cliutil.add_params_args(p)
+        p.set_defaults(func=run_capture)
+    p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)")
+    p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"))
+    p.set_defaults(func=run_recover)
+
+    p = sub.add_parser("ingest", help="raw recordings to data/processed/",
+                       description="Convert raw captures (with their sidecars) into t, theta, voltages "
+                                   "and wheel speed in SI units.")
+    p.add_argument("raw", type=Path, nargs="+", metavar="RAW.csv")
+    p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (one input only)")
+    p.add_argument("--processed-root", type=Path, default=Path("data/processed"), metavar="DIR")
+    p.set_defaults(func=run_ingest)
+
+
+# --------------------------------------------------------------------------- handlers
+
+def run_ports(args: argparse.Namespace) -> int:
+    from serial.tools import list_ports
+
+    ports = sorted(list_ports.comports(), key=lambda p: p.device)
+    for port in ports:
+        print(f"{port.device}\t{port.description or ''}\t{port.hwid or ''}")
+    if not ports:
+        print("no serial ports found", file=sys.stderr)
+    print("(--port sim runs the virtual rig)", file=sys.stderr)
+    return 0
+
+
+def run_sim(args: argparse.Namespace) -> int:
+    from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
+
+    spec = spec_from_dict(cliutil.load_raw(args), seed=args.seed)
+    server = PtyServer(VirtualRig(spec), speed=args.speed).start()
+    if args.print_port:
+        print(server.path, flush=True)
+    else:
+        pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
+        print(f"virtual rig {spec.cfg.rig_id} on {server.path} ({spec.cfg.rate_hz} Hz, {pace}, "
+              f"seed {spec.seed}); Ctrl-C stops it", flush=True)
+    signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
+    t_end = time.monotonic() + args.for_s if args.for_s else None
+    try:
+        while t_end is None or time.monotonic() < t_end:
+            time.sleep(0.1)
+            if server.error is not None:
+                raise server.error
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    return 0
+
+
+def _request(args: argparse.Namespace, data: dict[str, Any]):
+    from pipeline.rig.capture import Request
+
+    kind = args.kind
+    section = (data.get("rig") or {}).get(kind) or {} if args.from_params else {}
+    for key in section:
+        if key not in PIPELINE_KEYS[kind]:
+            raise UserError(f"rig.{kind}.{key}: unknown parameter (known: {', '.join(PIPELINE_KEYS[kind])})")
+
+    def pick(flag: str | None, key: str, default: Any) -> Any:
+        value = getattr(args, flag, None) if flag else None
+        return value if value is not None else section.get(key, default)
+
+    duration = pick("duration", "duration_s", {"drop": 20.0, "step": 30.0, "trial": 10.0}[kind])
+    if kind == "drop":
+        return Request("drop", duration, hold_deg=pick("hold_deg", "hold_deg", 90.0))
+    if kind == "step":
+        return Request("step", duration, motor=pick("motor", "motor", 2), volts=pick("volts", "volts", 6.0),
+                       pre_s=pick("pre", "pre_s", 1.0))
+    params = params_from_dict(data)
+    law = pick("controller", "controller", "smc")
+    allocation = pick("allocation", "allocation", params.control.allocation)
+    return Request("trial", duration, law=law, allocation=allocation, weight=params.control.weight,
+                   gains=gains_of(params, law), window_deg=pick("window_deg", "window_deg", 10.0),
+                   hold_deg=pick("hold_deg", "hold_deg", params.sim.theta0_deg))
+
+
+def run_capture(args: argparse.Namespace) -> int:
+    from pipeline.rig.capture import capture, default_path, open_rig, wait_enter
+    from pipeline.rig.link import RigLink
+
+    data = cliutil.load_raw(args)
+    rig = data.get("rig") or {}
+    port = str(args.port or rig.get("port") or "sim")
+    speed = args.speed if args.speed is not None else (float(rig.get("speed", 0)) if args.from_params else 1.0)
+    seed = args.seed if args.seed is not None else (rig.get("seed") if args.from_params else None)
+    req = _request(args, data)
+    # A pipeline stage on hardware records a new archive file and hands the stage a copy,
+    # or, with rig.<kind>.file set, only copies that earlier recording (no re-capture).
+    hardware_stage = args.from_params and port != "sim"
+    if hardware_stage and ((rig.get(args.kind) or {}).get("file") or "").strip():
+        return _copy_recording(Path(rig[args.kind]["file"].strip()), args.out)
+    for stale in recover(args.out_root):
+        print(f"rwp: recovered an interrupted capture as incomplete: {stale}", file=sys.stderr)
+    interactive = port != "sim" and not args.yes and sys.stdin.isatty()
+    with open_rig(port, data, speed=speed, seed=seed) as (ser, source, _server):
+        link = RigLink(ser)
+        hello = link.handshake()
+        if args.out is not None and not hardware_stage:
+            path = args.out
+        else:
+            path = default_path(args.out_root, req.kind, hello.rig_id)
+        print(f"{hello.rig_id} firmware {hello.firmware}, {hello.rate_hz} Hz, "
+              f"{hello.rad_per_count:.6g} rad/count, upright {hello.upright_counts:g}", file=sys.stderr)
+        out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
+                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
+    if hardware_stage and args.out is not None:
+        _copy_recording(out.path, args.out)
+    state = "complete" if out.complete else f"INCOMPLETE ({out.end_reason})"
+    print(f"{out.path}: {out.received} frames, {out.lost} lost, {out.rejected} rejected, {state}")
+    return 0 if out.complete else 1
+
+
+def _copy_recording(src: Path, dst: Path | None) -> int:
+    """The pipeline's copy of a hardware recording (the archive itself stays untouched)."""
+    if dst is None:
+        raise UserError("--from-params with rig.<kind>.file needs --out")
+    if not src.exists() or not meta_path(src).exists():
+        raise UserError(f"{src}: no such raw recording (with its .meta.json)")
+    dst.parent.mkdir(parents=True, exist_ok=True)
+    shutil.copyfile(src, dst)
+    shutil.copyfile(meta_path(src), meta_path(dst))
+    print(f"{dst}: copy of {src}")
+    return 0
+
+
+def run_recover(args: argparse.Namespace) -> int:
+    done = recover(args.folder)
+    for path in done:
+        print(f"{path}: recovered (incomplete)")
+    if not done:
+        print(f"{args.folder}: nothing to recover", file=sys.stderr)
+    return 0
+
+
+def run_ingest(args: argparse.Namespace) -> int:
+    from pipeline.rig.ingest import ingest
+
+    if args.out is not None and len(args.raw) > 1:
+        raise UserError("--out takes one input; use --processed-root for several")
+    for raw in args.raw:
+        out = ingest(raw, args.out, args.processed_root)
+        print(f"{out}")
+    return 0

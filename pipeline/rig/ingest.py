@@ -1,0 +1,140 @@
+"""Raw recordings to the processed series the identification stage reads.
+
+A raw file keeps the telemetry as it arrived (ticks, ADC counts, PWM counts,
+aux, mode, flags); ingest converts it with the calibration in its sidecar:
+
+- ``t`` [s]: control periods since the mode started (tick, unwrapped mod 65 536) over the rate;
+  lost frames leave gaps, never filled in;
+- ``theta`` [rad]: ``(adc - upright_counts) * rad_per_count``, 0 = upright, pi = hanging (a drop
+  test too);
+- ``v_alpha``, ``v_beta`` [V]: ``v_max * pwm / 255`` (model.md section 4);
+- ``omega`` [rad/s]: step mode, the pulse input's wheel speed (``aux`` / 10); NaN otherwise;
+- ``theta_dot_hat`` [rad/s]: trial mode, the firmware's rate estimate (``aux`` / 1000);
+- ``released``: drop mode, the firmware's release flag.
+
+A trial keeps only its trial-mode rows (the armed wait is dropped; its tick restarts at
+TRIAL_STARTED). The processed sidecar names the raw file with its sha256 and
+carries the raw sidecar's provenance.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.errors import UserError
+from pipeline.io import sha256, write_csv, write_json
+from pipeline.rig import protocol as P
+from pipeline.rig.rawfile import RAW_COLUMNS, meta_path
+
+PWM_FULL_SCALE = 255
+PROCESSED_UNITS = {"t": "s", "theta": "rad (0 = upright, pi = hanging)", "v_alpha": "V", "v_beta": "V",
+                   "omega": "rad/s (wheel speed from the pulse input, step mode)",
+                   "theta_dot_hat": "rad/s (firmware estimate, trial mode)",
+                   "released": "drop: release detected (firmware flag)"}
+MODE_OF_KIND = {"drop": P.MODE_DROP, "step": P.MODE_STEP, "trial": P.MODE_TRIAL}
+
+
+def read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A raw CSV and its sidecar; a malformed file is a :class:`UserError` naming it."""
+    path = Path(path)
+    mpath = meta_path(path)
+    try:
+        meta = json.loads(mpath.read_text())
+    except OSError:
+        raise UserError(f"{mpath}: missing (a raw recording needs its sidecar; "
+                        f"`rwp capture recover` finalises an interrupted one)") from None
+    except ValueError as exc:
+        raise UserError(f"{mpath}: not valid JSON ({exc})") from None
+    try:
+        frame = pd.read_csv(path)
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
+        raise UserError(f"{path}: cannot read as CSV ({exc})") from None
+    missing = [c for c in RAW_COLUMNS if c not in frame.columns]
+    if missing:
+        raise UserError(f"{path}: missing column {missing[0]!r} (a raw file has {', '.join(RAW_COLUMNS)})")
+    for key in ("kind", "rate_hz", "calibration", "limits"):
+        if key not in meta:
+            raise UserError(f"{mpath}: missing field {key!r}")
+    return frame, meta
+
+
+def unwrap_ticks(tick: np.ndarray) -> np.ndarray:
+    """Ticks mod 65 536 to a monotone count (a gap of more than 65 535 frames is not recoverable)."""
+    tick = np.asarray(tick, dtype=np.int64)
+    if tick.size == 0:
+        return tick
+    step = np.diff(tick) % 65536
+    return tick[0] + np.concatenate([[0], np.cumsum(step)])
+
+
+def process(frame: pd.DataFrame, meta: dict[str, Any]) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The processed series and what ingest adds to the sidecar."""
+    kind = meta["kind"]
+    if kind not in MODE_OF_KIND:
+        raise UserError(f"sidecar kind {kind!r}: expected one of {', '.join(MODE_OF_KIND)}")
+    rows = frame[frame["mode"] == MODE_OF_KIND[kind]]
+    cal, lim, rate = meta["calibration"], meta["limits"], float(meta["rate_hz"])
+    ticks = unwrap_ticks(rows["tick"].to_numpy())
+    out = pd.DataFrame({
+        "t": ticks / rate,
+        "theta": (rows["adc"].to_numpy(float) - cal["upright_counts"]) * cal["rad_per_count"],
+        "v_alpha": lim["v_max"] * rows["pwm1"].to_numpy(float) / PWM_FULL_SCALE,
+        "v_beta": lim["v_max"] * rows["pwm2"].to_numpy(float) / PWM_FULL_SCALE,
+        "omega": np.nan,
+    })
+    pulse = (rows["flags"].to_numpy() & P.FLAG_PULSE) != 0
+    if kind == "step":
+        out["omega"] = np.where(pulse, rows["aux"].to_numpy(float) / 10.0, np.nan)
+    if kind == "trial":
+        out["theta_dot_hat"] = rows["aux"].to_numpy(float) / 1000.0
+    extra: dict[str, Any] = {"rows": len(out), "gaps": int(np.count_nonzero(np.diff(ticks) > 1))}
+    if kind == "drop":
+        released = (rows["flags"].to_numpy() & P.FLAG_RELEASED) != 0
+        out["released"] = released.astype(int)
+        extra.update(_release(out, released))
+    return out, extra
+
+
+def _release(out: pd.DataFrame, released: np.ndarray) -> dict[str, Any]:
+    """When the rod was let go: the last sample still at the held code before the RELEASED flag."""
+    if not released.any():
+        return {"released": False, "t_release": None}
+    first = int(np.argmax(released))
+    held = out["theta"].to_numpy()[0]
+    still = np.flatnonzero(out["theta"].to_numpy()[:first] == held)
+    t_rel = float(out["t"].iloc[still[-1]]) if still.size else float(out["t"].iloc[0])
+    return {"released": True, "t_release": t_rel, "theta_hold": float(held),
+            "t_release_flag": float(out["t"].iloc[first]),
+            "note_release": "t_release = last sample at the held ADC code; the rod starts from rest there"}
+
+
+def processed_path(raw: Path, processed_root: Path, kind: str) -> Path:
+    return Path(processed_root) / kind / raw.name
+
+
+def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data/processed")) -> Path:
+    """Convert ``raw`` into ``out`` (default ``processed_root/<kind>/<name>``) and its sidecar."""
+    raw = Path(raw)
+    frame, meta = read_raw(raw)
+    series, extra = process(frame, meta)
+    if series.empty:
+        raise UserError(f"{raw}: no {meta['kind']}-mode rows to ingest")
+    out = Path(out) if out is not None else processed_path(raw, processed_root, meta["kind"])
+    provenance = {
+        "source_file": str(raw), "source_sha256": sha256(raw),
+        "source_meta": str(meta_path(raw)), "source_meta_sha256": sha256(meta_path(raw)),
+        "produced_by": "rwp ingest",
+        "columns": {c: PROCESSED_UNITS[c] for c in series.columns},
+    }
+    keep = {k: meta.get(k) for k in ("kind", "source", "rig_id", "firmware", "protocol", "rate_hz",
+                                     "calibration", "limits", "request", "started_utc", "complete",
+                                     "end_reason", "frames_received", "frames_lost", "frames_rejected",
+                                     "events")}
+    write_csv(out, series, float_format="%.9g")
+    write_json(meta_path(out), {**keep, **extra, **provenance})
+    return out
