@@ -1,0 +1,206 @@
+"""Fault injection on the link: a byte proxy between the rig's terminal and a new one.
+
+:class:`FaultProxy` opens the rig's pseudo-terminal, serves a second one to
+the host, and forwards bytes both ways. Rig-to-host traffic is cut into
+frames (the rig's stream is clean, so this is exact) and, on a seeded
+schedule over the mode's TELEMETRY frames, one fault is applied per chosen
+frame:
+
+======================  ================================================  =================
+fault                   what                                              host counts
+======================  ================================================  =================
+``drop``                the frame is not forwarded                        lost 1
+``dup``                 the frame is forwarded twice                      rejected 1
+``flip``                one bit flipped after the sync pair               lost 1, rejected 1
+``truncate``            the frame's last 1..len-3 bytes are cut           lost 1, rejected 1
+``drop_byte``           one byte after the sync pair removed              lost 1, rejected 1
+``garbage``             a burst of 1..40 random bytes before the frame    none
+``fake_header``         garbage holding a fake ``A5 5A LEN`` header       rejected 1
+``disconnect``          the host's terminal is closed                     capture incomplete
+======================  ================================================  =================
+
+The counts hold exactly when the bytes the receiver re-hunts through after
+a failure hold no other ``SYNC0`` (0xA5): garbage never contains one, and a
+corrupted frame that would contain one defers the fault to the next frame.
+Every applied fault is logged in ``applied`` (kind, frame seq and tick), so
+a test derives the expected counts from what was done. Host-to-rig bytes,
+ACK and EVENT frames pass untouched.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import threading
+import tty
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.rig import protocol as P
+
+FAULTS = ("drop", "dup", "flip", "truncate", "drop_byte", "garbage", "fake_header", "disconnect")
+EFFECT = {"drop": (1, 0), "dup": (0, 1), "flip": (1, 1), "truncate": (1, 1), "drop_byte": (1, 1),
+          "garbage": (0, 0), "fake_header": (0, 1), "disconnect": (0, 0)}  # (lost, rejected)
+
+
+@dataclass
+class Schedule:
+    """Which mode-TELEMETRY frame (0-based index) gets which fault."""
+
+    at: dict[int, str]
+    seed: int = 0
+
+    @classmethod
+    def random(cls, seed: int, n_frames: int, counts: dict[str, int], gap: int = 4,
+               margin: int = 20) -> "Schedule":
+        """``counts[kind]`` faults spread over frames ``margin .. n_frames - margin``, ``gap`` apart."""
+        rng = np.random.default_rng(seed)
+        kinds = [k for k, n in counts.items() for _ in range(n)]
+        slots = np.arange(margin, n_frames - margin, gap)
+        if len(kinds) > len(slots):
+            raise ValueError(f"{len(kinds)} faults do not fit in {n_frames} frames {gap} apart")
+        chosen = np.sort(rng.choice(slots, size=len(kinds), replace=False))
+        rng.shuffle(kinds)
+        return cls(dict(zip(chosen.tolist(), kinds)), seed)
+
+
+@dataclass
+class Applied:
+    kind: str
+    index: int
+    seq: int
+    tick: int
+
+
+@dataclass
+class FaultProxy:
+    """Forward ``upstream`` (the rig's terminal) to a new terminal ``path``, with faults."""
+
+    upstream: str
+    schedule: Schedule
+    applied: list[Applied] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        self.rng = np.random.default_rng(self.schedule.seed + 1)
+        self.up = os.open(self.upstream, os.O_RDWR | os.O_NOCTTY)
+        tty.setraw(self.up)
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        self.path = os.ttyname(self.slave)
+        self.framer = P.Decoder()
+        self.index = 0            # mode TELEMETRY frames seen
+        self.deferred: str | None = None
+        self.closed = False
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="fault-proxy", daemon=True)
+
+    def start(self) -> "FaultProxy":
+        self._thread.start()
+        return self
+
+    # ------------------------------------------------------------------ faults
+    def _garbage(self, n: int) -> bytes:
+        g = self.rng.integers(0, 256, size=n, dtype=np.uint8)
+        g[g == P.SYNC0] = 0x00
+        return g.tobytes()
+
+    def _corrupt(self, kind: str, frame: bytes) -> bytes:
+        n = len(frame)
+        if kind == "flip":
+            i = int(self.rng.integers(2, n))
+            b = bytearray(frame)
+            b[i] ^= 1 << int(self.rng.integers(0, 8))
+            return bytes(b)
+        if kind == "truncate":
+            return frame[:n - int(self.rng.integers(1, n - 2))]
+        i = int(self.rng.integers(2, n))
+        return frame[:i] + frame[i + 1:]
+
+    def _process(self, frame: bytes, f: P.Frame) -> bytes:
+        """The bytes to forward for one frame of the rig's stream."""
+        if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
+            return frame
+        kind = self.deferred or self.schedule.at.get(self.index)
+        self.deferred = None
+        tick = P.Telemetry.unpack(f.payload).tick
+        out = frame
+        if kind is not None:
+            if kind in ("flip", "truncate", "drop_byte"):
+                out = self._corrupt(kind, frame)
+                if P.SYNC0 in out[1:]:          # ambiguous re-hunt: defer to the next frame
+                    self.deferred, out, kind = kind, frame, None
+            elif kind == "drop":
+                out = b""
+            elif kind == "dup":
+                out = frame + frame
+            elif kind == "garbage":
+                out = self._garbage(int(self.rng.integers(1, 41))) + frame
+            elif kind == "fake_header":
+                fake = bytes((P.SYNC0, P.SYNC1, int(self.rng.integers(0, P.MAX_PAYLOAD + 1))))
+                out = self._garbage(3) + fake + self._garbage(int(self.rng.integers(0, 8))) + frame
+            elif kind == "disconnect":
+                self.applied.append(Applied(kind, self.index, f.seq, tick))
+                self._disconnect()
+                return b""
+            if kind is not None:
+                self.applied.append(Applied(kind, self.index, f.seq, tick))
+        self.index += 1
+        return out
+
+    def expected(self) -> tuple[int, int]:
+        """(lost, rejected) the host must count for the faults applied so far."""
+        lost = sum(EFFECT[a.kind][0] for a in self.applied)
+        return lost, sum(EFFECT[a.kind][1] for a in self.applied)
+
+    # ------------------------------------------------------------------ forwarding
+    def _write(self, fd: int, data: bytes) -> None:
+        view = memoryview(data)
+        while view and not self.closed:
+            try:
+                view = view[os.write(fd, view):]
+            except BlockingIOError:
+                select.select([], [fd], [], 0.05)
+            except OSError:
+                return
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            fds = [self.up] + ([] if self.closed else [self.master])
+            ready, _, _ = select.select(fds, [], [], 0.05)
+            if self.up in ready:
+                try:
+                    data = os.read(self.up, 4096)
+                except OSError:
+                    return
+                for f in self.framer.feed(data):
+                    frame = P.encode(f.msg_type, f.seq, f.payload)
+                    out = self._process(frame, f)
+                    if out and not self.closed:
+                        self._write(self.master, out)
+            if not self.closed and self.master in ready:
+                try:
+                    data = os.read(self.master, 4096)
+                except OSError:
+                    data = b""
+                if data:
+                    self._write(self.up, data)
+
+    def _disconnect(self) -> None:
+        self.closed = True
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
+            self._thread.join(timeout=5)
+        if not self.closed:
+            self._disconnect()
+        try:
+            os.close(self.up)
+        except OSError:
+            pass

@@ -1,0 +1,102 @@
+"""The golden frames the firmware is tested against, decoded and re-encoded by the host codec.
+
+The file is generated on the firmware side (``firmware/tests/gen_golden.py``);
+the repository copy is used when present, else the firmware engineer's
+worktree; without either the test is skipped.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from pipeline.rig import protocol as P
+
+REPO = Path(__file__).resolve().parents[1]
+CANDIDATES = (REPO / "firmware/tests/golden_frames.json",
+              Path("/work/wt-firmware/firmware/tests/golden_frames.json"))
+
+
+def golden() -> dict:
+    for path in CANDIDATES:
+        if path.exists():
+            return json.loads(path.read_text())
+    pytest.skip("firmware/tests/golden_frames.json not generated yet")
+
+
+def _encode_fields(name: str, f: dict) -> bytes:
+    if name in ("HELLO", "HEARTBEAT", "STOP"):
+        return b""
+    if name == "DROP":
+        return P.pack_drop(f["duration_ms"])
+    if name == "STEP":
+        return P.pack_step(f["motor"], f["volts"], f["pre_ms"], f["duration_ms"])
+    if name == "TRIAL":
+        return P.pack_trial(P.LAWS[f["law"]], P.ALLOCATIONS[f["allocation"]], f["weight"],
+                            (f["g0"], f["g1"], f["g2"], f["g3"]), f["duration_ms"], f["window_deg"])
+    cls = {"ACK": P.Ack, "HELLO_REPLY": P.HelloReply, "TELEMETRY": P.Telemetry, "EVENT": P.Event}[name]
+    return cls(**f).pack()
+
+
+def test_crc_check_value_matches():
+    g = golden()
+    assert P.crc16(g["crc_check"]["ascii"].encode()) == g["crc_check"]["crc"]
+    assert g["protocol"] == P.PROTOCOL_VERSION
+
+
+def test_every_golden_frame_decodes_and_reencodes_byte_identically():
+    g = golden()
+    assert g["frames"], "no frames in the golden file"
+    for item in g["frames"]:
+        raw = bytes.fromhex(item["hex"])
+        dec = P.Decoder()
+        frames = list(dec.feed(raw))
+        assert len(frames) == 1 and dec.rejected == 0, item["name"]
+        f = frames[0]
+        assert (f.msg_type, f.seq, len(f.payload)) == (item["type"], item["seq"], item["len"]), item["name"]
+        assert P.LENGTHS[f.msg_type] == item["len"], item["name"]
+        payload = _encode_fields(item["name"], item["fields"])
+        assert P.encode(item["type"], item["seq"], payload) == raw, item["name"]
+
+
+def test_golden_streams_give_the_same_accepts_and_counts():
+    """The receiver and sequence rules of PROTOCOL.md (a HELLO resets the reference, as on the rig)."""
+    g = golden()
+    for s in g["streams"]:
+        dec, seq = P.Decoder(), P.SeqTracker()
+        accepted = []
+        for f in dec.feed(bytes.fromhex(s["hex"])):
+            if f.msg_type == P.HELLO:
+                seq.reset()
+            if seq.accept(f.seq):
+                accepted.append({"type": f.msg_type, "seq": f.seq})
+        assert accepted == s["accepted"], s["name"]
+        assert dec.rejected == s["crc_rejected"], s["name"]
+        assert (seq.lost, seq.duplicates) == (s["lost"], s["duplicates"]), s["name"]
+
+
+def test_virtual_firmware_answers_the_golden_commands():
+    """Each golden host-to-rig command is accepted by the virtual rig's receiver (ACK, not BAD_FRAME)."""
+    from pipeline.model.params import Params
+    from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
+
+    g = golden()
+    out = []
+    fw = VirtualFirmware(RigConfig(), Params(), lambda b, d: out.append(b))
+    for item in g["frames"]:
+        if item["direction"] != "host_to_rig":
+            continue
+        out.clear()
+        fw.on_bytes(P.encode(P.STOP, (item["seq"] - 1) & 0xFF), 0)  # idle first, so no BUSY
+        out.clear()
+        fw.on_bytes(bytes.fromhex(item["hex"]), 0)
+        replies = [f for b in out for f in P.Decoder().feed(b)]
+        assert replies, item["name"]
+        if item["name"] == "HELLO":
+            assert replies[0].msg_type == P.HELLO_REPLY
+        else:
+            ack = P.Ack.unpack(replies[-1].payload)
+            assert (ack.of_type, ack.of_seq) == (item["type"], item["seq"]), item["name"]
+            assert ack.status != P.ACK_BAD_FRAME, item["name"]
