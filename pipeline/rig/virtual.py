@@ -43,6 +43,7 @@ from pipeline.rig.vfirmware import RigConfig, VirtualFirmware, ms_to_ticks
 
 MAX_AHEAD_BYTES = 1024      # speed 0: at most this much unread telemetry in the pty (54 frames)
 PACED_DROP_BYTES = 3072     # paced: telemetry is dropped (a SEQ gap) when this much is unread
+MICROS_S = 4e-6            # resolution of the Uno's micros() [s]
 PULSE_TIMEOUT_S = 0.5       # no pulse this long: the pulse input reads 0 (as the firmware)
 
 
@@ -208,12 +209,15 @@ class VirtualRig:
     def _advance_pulses(self, t: float) -> None:
         step_rad = 2 * math.pi / self.spec.pulses_per_rev
         for i in (0, 1):
-            self.phase[i] += abs(self.x[2 + i]) * self.dt
+            w = abs(self.x[2 + i])
+            self.phase[i] += w * self.dt
             if self.phase[i] >= step_rad:
                 self.phase[i] -= step_rad
+                # the edge fell inside the step; the Uno timestamps it with micros() (4 us)
+                t_edge = math.floor((t - self.phase[i] / w) / MICROS_S) * MICROS_S
                 if self.t_pulse[i] == self.t_pulse[i]:
-                    self.w_pulse[i] = step_rad / (t - self.t_pulse[i])
-                self.t_pulse[i] = t
+                    self.w_pulse[i] = step_rad / (t_edge - self.t_pulse[i])
+                self.t_pulse[i] = t_edge
 
     def period(self, host_bytes: bytes = b"") -> None:
         """One control period: host bytes, ADC sample, firmware tick, ``n_sub`` plant steps."""

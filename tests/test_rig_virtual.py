@@ -1,0 +1,240 @@
+"""The virtual rig: firmware logic (modes, safety) and physics against the simulator."""
+
+from __future__ import annotations
+
+import copy
+import math
+
+import numpy as np
+import pytest
+import yaml
+
+from pipeline.errors import UserError
+from pipeline.model.motor import first_order_constants, step_response
+from pipeline.model.params import Params, params_from_dict
+from pipeline.model.sensor import quantise
+from pipeline.rig import protocol as P
+from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
+from pipeline.rig.virtual import VirtualRig, spec_from_dict
+from pipeline.sim.runner import drop, simulate
+
+PARAMS = yaml.safe_load(open(__file__.rsplit("/tests/", 1)[0] + "/params.yaml"))
+
+
+class Host:
+    """Drives a VirtualFirmware: commands in, decoded frames out, one ADC value per tick."""
+
+    def __init__(self, cfg: RigConfig | None = None) -> None:
+        self.out: list[P.Frame] = []
+        self.fw = VirtualFirmware(cfg or RigConfig(), Params(), self._sink)
+        self.seq = 0
+        self.t_us = 0
+
+    def _sink(self, data: bytes, droppable: bool) -> None:
+        self.out.extend(P.Decoder().feed(data))
+
+    def send(self, msg_type: int, payload: bytes = b"") -> int:
+        """Send a command; return the status of its ACK."""
+        self.fw.on_bytes(P.encode(msg_type, self.seq, payload), self.t_us)
+        self.seq = (self.seq + 1) & 0xFF
+        acks = [P.Ack.unpack(f.payload) for f in self.out if f.msg_type == P.ACK]
+        return acks[-1].status
+
+    def ticks(self, n: int, adc: int = 683, heartbeat_every: int | None = 50, pulse: int = 0) -> None:
+        for k in range(n):
+            if heartbeat_every and k % heartbeat_every == 0:
+                self.send(P.HEARTBEAT)
+            self.fw.on_tick(adc, pulse, self.t_us)
+            self.t_us += 2000
+
+    def telemetry(self) -> list[P.Telemetry]:
+        return [P.Telemetry.unpack(f.payload) for f in self.out if f.msg_type == P.TELEMETRY]
+
+    def events(self) -> list[int]:
+        return [P.Event.unpack(f.payload).code for f in self.out if f.msg_type == P.EVENT]
+
+
+def test_reset_event_and_idle_motors_off():
+    h = Host()
+    assert h.events() == [P.EV_RESET]
+    h.ticks(10)
+    assert all(t.mode == P.MODE_IDLE and t.pwm1 == t.pwm2 == 0 and not t.flags & P.FLAG_MOTORS
+               for t in h.telemetry())
+
+
+@pytest.mark.parametrize("msg_type, payload, status", [
+    (P.DROP, P.pack_drop(0), P.ACK_BAD_VALUE),
+    (P.DROP, P.pack_drop(60001), P.ACK_LIMIT),
+    (P.DROP, P.pack_drop(1000)[:3], P.ACK_BAD_FRAME),
+    (P.STEP, P.pack_step(3, 6.0, 0, 1000), P.ACK_BAD_VALUE),
+    (P.STEP, P.pack_step(1, 12.5, 0, 1000), P.ACK_LIMIT),
+    (P.STEP, P.pack_step(1, math.nan, 0, 1000), P.ACK_BAD_VALUE),
+    (P.STEP, P.pack_step(1, 6.0, 2000, 1000), P.ACK_BAD_VALUE),
+    (P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, (10, 2, 0.1), 1000, 31.0), P.ACK_LIMIT),
+    (P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, (10, 2, 0.0), 1000, 10.0), P.ACK_BAD_VALUE),
+    (0x7F, b"", P.ACK_BAD_FRAME),
+    (P.SIM_OPERATOR, P.pack_sim_operator(90.0, 0.0, 1000), P.ACK_OK),
+])
+def test_command_status(msg_type, payload, status):
+    assert Host().send(msg_type, payload) == status
+
+
+def test_rejected_command_stops_a_running_mode():
+    h = Host()
+    assert h.send(P.STEP, P.pack_step(2, 6.0, 0, 5000)) == P.ACK_OK
+    h.ticks(5)
+    assert h.fw.pwm2 != 0
+    assert h.send(P.DROP, P.pack_drop(1000)) == P.ACK_BUSY       # busy: refused, and motors off
+    assert h.fw.mode == P.MODE_IDLE and h.fw.pwm2 == 0
+    assert h.send(P.STEP, P.pack_step(2, 6.0, 0, 5000)) == P.ACK_OK
+    assert h.send(0x7F) == P.ACK_BAD_FRAME
+    assert h.fw.mode == P.MODE_IDLE and h.fw.pwm2 == 0
+
+
+def test_step_pwm_and_lead_in():
+    h = Host()
+    assert h.send(P.STEP, P.pack_step(2, 6.0, 100, 1000)) == P.ACK_OK
+    h.ticks(60, pulse=1234)
+    tel = h.telemetry()[-60:]
+    pre = 50  # 100 ms at 500 Hz
+    assert all(t.pwm2 == 0 and t.aux == 1234 for t in tel[:pre])
+    # 6 V of 12 V full scale is 127.5 counts, rounded half away from zero (pipeline.control.voltage)
+    assert all(t.pwm2 == 128 and t.pwm1 == 0 and t.flags & P.FLAG_MOTORS for t in tel[pre:])
+
+
+def test_step_at_the_limit_never_exceeds_full_scale():
+    h = Host()
+    assert h.send(P.STEP, P.pack_step(1, -12.0, 0, 1000)) == P.ACK_OK
+    h.ticks(5)
+    assert h.fw.pwm1 == -255
+
+
+def test_mode_ends_after_its_duration():
+    h = Host()
+    assert h.send(P.DROP, P.pack_drop(1000)) == P.ACK_OK
+    h.ticks(520)
+    drop_rows = [t for t in h.telemetry() if t.mode == P.MODE_DROP]
+    assert len(drop_rows) == 500 and [t.tick for t in drop_rows] == list(range(500))
+    assert h.events()[-1] == P.EV_END and h.fw.mode == P.MODE_IDLE
+
+
+def test_watchdog_stops_the_motors():
+    h = Host()
+    assert h.send(P.STEP, P.pack_step(1, 6.0, 0, 10000)) == P.ACK_OK
+    h.ticks(250, heartbeat_every=None)          # 500 ms of silence: not yet beyond watchdog_ms
+    assert h.fw.mode == P.MODE_STEP
+    h.ticks(2, heartbeat_every=None)
+    assert h.events()[-1] == P.EV_WATCHDOG and h.fw.mode == P.MODE_IDLE and h.fw.pwm1 == 0
+
+
+def test_drop_release_detected_beyond_two_counts():
+    h = Host()
+    assert h.send(P.DROP, P.pack_drop(2000)) == P.ACK_OK
+    h.ticks(10, adc=597)
+    h.ticks(1, adc=599)                          # 2 counts: still held
+    assert P.EV_RELEASED not in h.events()
+    h.ticks(1, adc=600)                          # 3 counts: released
+    assert h.events()[-1] == P.EV_RELEASED and h.telemetry()[-1].flags & P.FLAG_RELEASED
+
+
+def test_trial_starts_when_still_and_aborts_beyond_the_window():
+    cfg = RigConfig()
+    h = Host(cfg)
+    gains = (10.0, 2.0, 0.1)
+    assert h.send(P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, gains, 5000, 10.0)) == P.ACK_OK
+    up = int(cfg.upright_counts)
+    h.ticks(100, adc=up + 20)                    # 21 deg: outside the 10 deg start window
+    assert h.fw.mode == P.MODE_ARMED
+    h.ticks(251, adc=up + 4)                     # inside and still for 500 ms
+    assert h.fw.mode == P.MODE_TRIAL and P.EV_TRIAL_STARTED in h.events()
+    assert h.telemetry()[-1].flags & P.FLAG_MOTORS
+    limit_counts = math.ceil(math.radians(cfg.window_max_deg) / cfg.rad_per_count) + 1
+    h.ticks(1, adc=up + limit_counts)
+    assert h.events()[-1] == P.EV_ANGLE_LIMIT and h.fw.pwm1 == h.fw.pwm2 == 0
+
+
+def _exact_rig(**operator) -> tuple[VirtualRig, dict]:
+    """A virtual rig whose truth is the design model, without noise or jitter."""
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["truth"] = {}
+    data["virtual_rig"]["operator"].update(jitter_deg=0.0, **operator)
+    return VirtualRig(spec_from_dict(data)), data
+
+
+def _run(rig: VirtualRig, msg_type: int, payload: bytes, n: int, seq: int = 0) -> list[P.Telemetry]:
+    tel = []
+    for k in range(n):
+        host = P.encode(msg_type, seq, payload) if k == 0 else (
+            P.encode(P.HEARTBEAT, (seq + k) & 0xFF) if k % 50 == 0 else b"")
+        rig.period(host)
+        tel += [P.Telemetry.unpack(f.payload) for b, _ in rig.outbox for f in P.Decoder().feed(b)
+                if f.msg_type == P.TELEMETRY]
+        rig.outbox.clear()
+    return tel
+
+
+def test_virtual_trial_runs_the_simulators_controller():
+    """Two implementations, one answer: a virtual trial against rwp simulate with ADC sensing."""
+    rig, data = _exact_rig(trial_hold_deg=5.0)
+    design = params_from_dict(data)
+    gains = (design.control.smc.eta, design.control.smc.gamma, design.control.smc.delta)
+    tel = _run(rig, P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, gains, 3000, 10.0), 2000)
+    trial = [t for t in tel if t.mode == P.MODE_TRIAL]
+    assert len(trial) == 1500
+    sim_params = design.replace(sim=design.sim.__class__(**{**design.sim.__dict__, "sensing": "adc"}))
+    r = simulate(sim_params, "smc", theta0_deg=5.0)
+    n_sub = 2
+    pwm_sim = np.column_stack([r.pwm_alpha[::n_sub], r.pwm_beta[::n_sub]])[:len(trial)]
+    pwm_rig = np.array([(t.pwm1, t.pwm2) for t in trial])
+    # The rig converts counts with the f32 calibration it reports; that may move a PWM by one count.
+    assert np.abs(pwm_rig - pwm_sim).max() <= 1
+    assert np.mean(np.all(pwm_rig == pwm_sim, axis=1)) > 0.99
+
+
+def test_virtual_drop_follows_the_true_plant():
+    rig, data = _exact_rig(drop_hold_deg=90.0, release_ms=1000)
+    tel = _run(rig, P.DROP, P.pack_drop(6000), 3100)
+    rows = [t for t in tel if t.mode == P.MODE_DROP]
+    truth = spec_from_dict(data).truth
+    r = drop(truth.replace(sim=truth.sim), 90.0, duration=5.0)
+    release = 499                                  # the operator lets go in the 500th period
+    adc_rig = np.array([t.adc for t in rows[release:release + 2500]])
+    theta_sim = r.theta[::2][:2500]
+    adc_sim = quantise(theta_sim, truth.sensor.rad_per_count, truth.sensor.upright_counts)
+    assert np.array_equal(adc_rig, adc_sim)      # same plant, same steps, no noise: same codes
+    assert all(t.adc == rows[0].adc for t in rows[:release])
+
+
+def test_virtual_step_follows_the_motor_model():
+    data = copy.deepcopy(PARAMS)
+    spec = spec_from_dict(data)
+    rig = VirtualRig(spec)
+    tel = _run(rig, P.STEP, P.pack_step(2, 6.0, 1000, 20000), 10050)
+    rows = [t for t in tel if t.mode == P.MODE_STEP]
+    tr = spec.truth
+    K, tau = first_order_constants(tr.plant.J2, tr.motor.Kt, tr.motor.Kv, tr.motor.Ra, tr.motor.b)
+    v = rows[-1].pwm2 * 12.0 / 255
+    t = np.arange(len(rows)) / 500.0
+    w_true = step_response(t, v, K, tau, t_step=1.0)
+    w_meas = np.array([r.aux for r in rows]) / 10.0
+    late = t > 2.0
+    # A one-pulse-per-revolution input reports the mean speed over the last whole revolution and
+    # holds it until the next pulse: a reading covers an interval that began at most two
+    # revolutions (2 * 2 pi / w) ago; plus 0.05 rad/s of rounding to 0.1 rad/s units and one
+    # control period of sampling.
+    accel = (K * v - w_true) / tau
+    tol = accel * (2 * 2 * np.pi / np.maximum(w_true, 1e-9) + 1 / 500) + 0.05
+    assert np.all(np.abs(w_meas[late] - w_true[late]) <= tol[late])
+    # the rod is clamped: the ADC moves only by its noise (0.2 counts, 1 sigma)
+    assert max(abs(r.adc - rows[0].adc) for r in rows) <= 1
+
+
+def test_spec_rejects_unknown_keys():
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["truth"]["control"] = {}
+    with pytest.raises(UserError, match="virtual_rig.truth.control"):
+        spec_from_dict(data)
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["operator"]["hold"] = 1
+    with pytest.raises(UserError, match="virtual_rig.operator.hold"):
+        spec_from_dict(data)
