@@ -72,6 +72,9 @@ def test_reset_event_and_idle_motors_off():
     (P.STEP, P.pack_step(1, 6.0, 2000, 1000), P.ACK_BAD_VALUE),
     (P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, (10, 2, 0.1), 1000, 31.0), P.ACK_LIMIT),
     (P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, (10, 2, 0.0), 1000, 10.0), P.ACK_BAD_VALUE),
+    (P.TRIAL, P.pack_trial("pd", "wheel1", 0.0, (15, 15), 1000, 10.0), P.ACK_OK),
+    (P.TRIAL, P.pack_trial("pid", "weighted", 0.3, (30, 1, 2, 1), 1000, 10.0), P.ACK_OK),
+    (P.TRIAL, P.pack_trial("pd", "equal_torque", 0.5, (-1, 15), 1000, 10.0), P.ACK_BAD_VALUE),
     (0x7F, b"", P.ACK_BAD_FRAME),
     (P.SIM_OPERATOR, P.pack_sim_operator(90.0, 0.0, 1000), P.ACK_OK),
 ])

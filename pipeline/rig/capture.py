@@ -183,9 +183,9 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                     name = P.EVENT_NAMES.get(ev.code, str(ev.code))
                     events.append({"event": name, "tick": ev.tick, "t_host_s": round(r.t_host - t0, 6)})
                     if ev.code == P.EV_RELEASED:
-                        bar.write("released")
+                        say("Released: recording the swing.")
                     elif ev.code == P.EV_TRIAL_STARTED:
-                        bar.write("trial started")
+                        say("Trial started: let go.")
                     elif ev.code == P.EV_END:
                         end_reason = "END"
                     elif ev.code in ABORTS:

@@ -219,10 +219,12 @@ class VirtualFirmware:
     def _control_vector(self, law: str, alloc: str, weight: float, g: tuple[float, ...]) -> np.ndarray:
         """The simulator's controller vector with the host's law, gains and allocation."""
         co = self.design.control
-        gains = {"pd": {"pd": PDGains(kp=g[0], kd=g[1])},
-                 "smc": {"smc": SMCGains(eta=g[0], gamma=g[1], delta=g[2])},
-                 "pid": {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2],
-                                                    feedforward=bool(g[3]))}}[law]
+        if law == "pd":
+            gains = {"pd": PDGains(kp=g[0], kd=g[1])}
+        elif law == "smc":
+            gains = {"smc": SMCGains(eta=g[0], gamma=g[1], delta=g[2])}
+        else:
+            gains = {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2], feedforward=bool(g[3]))}
         control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), **gains)
         return control_vector(self.design.replace(control=control), law)
 

@@ -33,6 +33,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from pipeline.control.controller import NCS, control_vector, controller_update
 from pipeline.errors import UserError
 from pipeline.model.motor import first_order_constants
 from pipeline.model.params import Params, params_from_dict
@@ -42,6 +43,7 @@ from pipeline.rig import protocol as P
 from pipeline.rig.vfirmware import RigConfig, VirtualFirmware, ms_to_ticks
 
 MAX_AHEAD_BYTES = 1024      # speed 0: at most this much unread telemetry in the pty (54 frames)
+SLIP_S = 0.02               # paced: a rig this far behind its schedule slips instead of catching up
 PACED_DROP_BYTES = 3072     # paced: telemetry is dropped (a SEQ gap) when this much is unread
 MICROS_S = 4e-6            # resolution of the Uno's micros() [s]
 PULSE_TIMEOUT_S = 0.5       # no pulse this long: the pulse input reads 0 (as the firmware)
@@ -153,6 +155,14 @@ class VirtualRig:
         self.fw = VirtualFirmware(self.cfg, spec.design, self._sink, now_us=0)
         self.fw.on_operator = self._operator_cmd
         self.fw.on_mode = self._mode_changed
+        self._warm_up()
+
+    def _warm_up(self) -> None:
+        """Load the compiled plant and controller now, not in the middle of a mode."""
+        step(self.x.copy(), 0.0, 0.0, 0.0, 0.0, self.p, self.dt)
+        adc_code(self.x[0], self.p, self.adc_state.copy())
+        c = control_vector(self.fw.design, "smc")
+        controller_update(np.zeros(NCS), c, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def _motor(self) -> tuple[float, float, float, float]:
         mo = self.spec.truth.motor
@@ -316,6 +326,8 @@ class PtyServer:
                     wait = t0 + (rig.k - k0) * period_s / self.speed - time.perf_counter()
                     if wait > 0:
                         time.sleep(wait)
+                    elif wait < -SLIP_S:
+                        t0 -= wait          # fell behind (a stalled process): slip, never burst
                 rig.period(self._read_host())
                 lagging = self.speed != 0 and self._unread() > PACED_DROP_BYTES
                 for frame, droppable in rig.outbox:

@@ -1,0 +1,194 @@
+"""Captures from the virtual rig over a real pseudo-terminal: files, sidecars, crashes, ingest."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import yaml
+
+from pipeline.errors import UserError
+from pipeline.rig import protocol as P
+from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.ingest import ingest
+from pipeline.rig.link import RigLink
+from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
+from pipeline.rig.virtual import spec_from_dict
+
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+
+
+def _capture(tmp_path: Path, req: Request, name: str = "rec.csv", data: dict | None = None):
+    with open_rig("sim", data or PARAMS, speed=0) as (ser, source, server):
+        link = RigLink(ser)
+        hello = link.handshake()
+        out = capture(link, hello, req, tmp_path / name, source, progress=False, say=lambda m: None)
+    return out, server
+
+
+def test_drop_capture_files_and_counts(tmp_path):
+    out, server = _capture(tmp_path, Request("drop", 8.0))
+    assert server.error is None
+    assert out.complete and out.end_reason == "END"
+    raw = pd.read_csv(out.path)
+    meta = json.loads(meta_path(out.path).read_text())
+    assert list(raw.columns) == list(RAW_COLUMNS)
+    assert (raw["tick"].to_numpy() == np.arange(4000)).all()      # 8 s at 500 Hz, none lost
+    assert (raw["mode"] == P.MODE_DROP).all() and (raw["pwm1"] == 0).all() and (raw["pwm2"] == 0).all()
+    assert meta["frames_received"] == meta["rows"] == 4000
+    assert meta["frames_lost"] == 0 and meta["frames_rejected"] == 0 and meta["complete"] is True
+    assert meta["rig_id"] == "VRIG-01" and meta["firmware"] == "0.1.0" and meta["rate_hz"] == 500
+    assert meta["source"]["kind"] == "virtual_rig"
+    assert '"friction"' not in meta_path(out.path).read_text()    # the hidden truth stays hidden
+    assert [e["event"] for e in meta["events"]] == ["RELEASED", "END"]
+    assert not list(tmp_path.glob(".*partial*"))
+
+
+def test_ingest_drop_rests_in_the_friction_dead_band(tmp_path):
+    out, _ = _capture(tmp_path, Request("drop", 20.0))
+    processed = ingest(out.path, tmp_path / "proc" / "drop.csv")
+    series = pd.read_csv(processed)
+    meta = json.loads(meta_path(processed).read_text())
+    truth = spec_from_dict(PARAMS).truth
+    q = meta["calibration"]["rad_per_count"]
+    assert list(series.columns[:5]) == ["t", "theta", "v_alpha", "v_beta", "omega"]
+    assert np.allclose(np.diff(series["t"]), 1 / 500)
+    # held at 90 deg (+- the operator's 0.5 deg jitter, 4 sigma) before release
+    assert abs(series["theta"].iloc[0] - math.pi / 2) < math.radians(2.0) + q
+    # at rest inside |sin(theta - pi)| <= Cc / G of the true rig (model.md section 3), one ADC step wide
+    end = series["theta"].to_numpy()[-500:]
+    assert np.all(np.abs(np.sin(end - math.pi)) <= truth.friction.Cc / truth.plant.G + q)
+    assert meta["released"] is True and 0.9 < meta["t_release"] < 1.1   # operator lets go at 1 s
+    assert meta["source_sha256"] and meta["source"]["kind"] == "virtual_rig"
+
+
+def test_ingest_step_and_trial(tmp_path):
+    out, _ = _capture(tmp_path, Request("step", 10.0, motor=1, volts=-4.0, pre_s=0.5), "step.csv")
+    series = pd.read_csv(ingest(out.path, tmp_path / "p" / "step.csv"))
+    assert np.all(series["v_beta"] == 0)
+    # -4 V is -85 PWM counts: 12 * -85 / 255 V
+    assert np.allclose(series["v_alpha"][series["t"] >= 0.5], 12 * -85 / 255)
+    assert series["omega"].iloc[-1] < -50          # the wheel spins backwards, sign from the command
+    out, _ = _capture(tmp_path, Request("trial", 4.0, law="pd", gains=(15.0, 15.0), hold_deg=4.0), "tr.csv")
+    assert out.complete
+    series = pd.read_csv(ingest(out.path, tmp_path / "p" / "trial.csv"))
+    assert series["t"].iloc[0] == 0 and len(series) == 2000
+    assert abs(series["theta"].iloc[-1]) < abs(series["theta"].iloc[0])
+
+
+def test_refused_command_writes_nothing(tmp_path):
+    with pytest.raises(UserError, match="LIMIT"):
+        _capture(tmp_path, Request("step", 5.0, volts=13.0))
+    assert not list(tmp_path.iterdir())
+
+
+def test_raw_files_are_never_overwritten(tmp_path):
+    out, _ = _capture(tmp_path, Request("drop", 1.0))
+    before = out.path.read_bytes()
+    with pytest.raises(UserError, match="never overwritten"):
+        _capture(tmp_path, Request("drop", 1.0))
+    assert out.path.read_bytes() == before
+
+
+def test_disconnect_keeps_every_good_frame_and_marks_incomplete(tmp_path):
+    with open_rig("sim", PARAMS, speed=4) as (ser, source, server):
+        link = RigLink(ser)
+        hello = link.handshake()
+        threading.Timer(1.0, server.close).start()      # the rig goes away mid-capture
+        out = capture(link, hello, Request("drop", 20.0), tmp_path / "cut.csv", source, progress=False,
+                      say=lambda m: None)
+    meta = json.loads(meta_path(out.path).read_text())
+    raw = pd.read_csv(out.path)
+    assert not out.complete and out.end_reason == "disconnected" and meta["complete"] is False
+    assert len(raw) == meta["rows"] > 100
+    assert (raw["tick"].to_numpy() == np.arange(len(raw))).all()
+
+
+def test_watchdog_when_the_host_falls_silent(tmp_path):
+    with open_rig("sim", PARAMS, speed=1) as (ser, source, server):
+        link = RigLink(ser)
+        link.handshake()
+        link.reset_counts()
+        assert link.command(P.STEP, P.pack_step(2, 3.0, 0, 5000)) == P.ACK_OK
+        time.sleep(0.8)                                  # silence longer than watchdog_ms = 500
+        events = []
+        t_end = time.monotonic() + 1.0
+        while time.monotonic() < t_end:
+            buf = ser.read(4096)
+            events += [P.Event.unpack(f.payload).code for f in link.decoder.feed(buf) if f.msg_type == P.EVENT]
+    assert P.EV_WATCHDOG in events
+
+
+def test_crash_leaves_a_recoverable_partial_file(tmp_path):
+    """kill -9 of a real capture process, then `rwp capture recover`."""
+    out = tmp_path / "raw" / "crash.csv"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "2",
+           "--duration", "20", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    partial = out.with_name(f".{out.name}.partial")
+    t_end = time.monotonic() + 60
+    while time.monotonic() < t_end and (not partial.exists() or partial.stat().st_size < 20000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    assert partial.exists() and not out.exists()
+    with open(partial, "a") as fh:
+        fh.write("17,12")                               # a half-written row, as a crash can leave
+    done = recover(tmp_path / "raw")
+    assert done == [out]
+    raw = pd.read_csv(out)
+    meta = json.loads(meta_path(out).read_text())
+    assert meta["complete"] is False and meta["recovered"] is True and meta["rows"] == len(raw) > 500
+    assert (raw["tick"].to_numpy() == np.arange(len(raw))).all() and raw.notna().all().all()
+    assert meta["rig_id"] == "VRIG-01"                  # provenance survived from the partial sidecar
+
+
+def test_writer_finish_incomplete_counts(tmp_path):
+    w = RawWriter(tmp_path / "x.csv", {"kind": "drop"})
+    w.write_rows([(0, 0, 600, 0, 0, 0, 1, 4, 0.0)], {})
+    path = w.finish(False, {"end_reason": "interrupted"})
+    meta = json.loads(meta_path(path).read_text())
+    assert meta["rows"] == 1 and meta["complete"] is False and meta["end_reason"] == "interrupted"
+
+
+def test_ingest_errors_name_the_file(tmp_path):
+    (tmp_path / "a.csv").write_text("seq,tick\n1,2\n")
+    with pytest.raises(UserError, match="a.meta.json: missing"):
+        ingest(tmp_path / "a.csv")
+    (tmp_path / "a.meta.json").write_text("{}")
+    with pytest.raises(UserError, match="a.csv: missing column 'adc'"):
+        ingest(tmp_path / "a.csv")
+
+
+def test_cli_capture_and_ingest_from_params(tmp_path):
+    """The dvc stages' commands: seeded virtual captures are repeatable."""
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    base = [sys.executable, "-m", "pipeline"]
+    outs = []
+    for i in range(2):
+        raw = tmp_path / f"r{i}" / "drop.csv"
+        subprocess.run(base + ["capture", "drop", "--from-params", "--duration", "3", "--out", str(raw),
+                               "--no-progress", "--out-root", str(tmp_path / f"r{i}"),
+                               "--params", str(REPO / "params.yaml")],
+                       env=env, check=True, capture_output=True, cwd=tmp_path)
+        proc = tmp_path / f"p{i}" / "drop.csv"
+        subprocess.run(base + ["ingest", str(raw), "--out", str(proc)], env=env, check=True,
+                       capture_output=True, cwd=tmp_path)
+        outs.append(proc.read_bytes())
+    assert outs[0] == outs[1]
+    bad = subprocess.run(base + ["ingest", str(tmp_path / "nope.csv")], env=env, capture_output=True,
+                         text=True, cwd=tmp_path)
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "nope.meta.json" in bad.stderr
