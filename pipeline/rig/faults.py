@@ -14,6 +14,7 @@ fault                   what                                              host c
 ``flip``                one bit flipped after the sync pair               lost 1, rejected 1
 ``truncate``            the frame's last 1..len-3 bytes are cut           lost 1, rejected 1
 ``drop_byte``           one byte after the sync pair removed              lost 1, rejected 1
+``dup_byte``            one byte after the sync pair sent twice           lost 1, rejected 1
 ``garbage``             a burst of 1..40 random bytes before the frame    none
 ``fake_header``         garbage holding a fake ``A5 5A LEN`` header       rejected 1
 ``disconnect``          the host's terminal is closed                     capture incomplete
@@ -29,8 +30,11 @@ ACK and EVENT frames pass untouched.
 
 from __future__ import annotations
 
+import fcntl
 import os
 import select
+import struct
+import termios
 import threading
 import tty
 from dataclasses import dataclass, field
@@ -38,9 +42,11 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.rig import protocol as P
+from pipeline.rig.virtual import MAX_AHEAD_BYTES
 
-FAULTS = ("drop", "dup", "flip", "truncate", "drop_byte", "garbage", "fake_header", "disconnect")
+FAULTS = ("drop", "dup", "flip", "truncate", "drop_byte", "dup_byte", "garbage", "fake_header", "disconnect")
 EFFECT = {"drop": (1, 0), "dup": (0, 1), "flip": (1, 1), "truncate": (1, 1), "drop_byte": (1, 1),
+          "dup_byte": (1, 1),
           "garbage": (0, 0), "fake_header": (0, 1), "disconnect": (0, 0)}  # (lost, rejected)
 
 
@@ -114,11 +120,16 @@ class FaultProxy:
             return bytes(b)
         if kind == "truncate":
             return frame[:n - int(self.rng.integers(1, n - 2))]
+        if kind == "dup_byte":  # not the last byte: the frame's own LEN + 7 bytes would stay intact
+            i = int(self.rng.integers(2, n - 1))
+            return frame[:i + 1] + frame[i:]
         i = int(self.rng.integers(2, n))
         return frame[:i] + frame[i + 1:]
 
     def _process(self, frame: bytes, f: P.Frame) -> bytes:
         """The bytes to forward for one frame of the rig's stream."""
+        if self.closed:
+            return b""
         if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
             return frame
         kind = self.deferred or self.schedule.at.get(self.index)
@@ -126,7 +137,7 @@ class FaultProxy:
         tick = P.Telemetry.unpack(f.payload).tick
         out = frame
         if kind is not None:
-            if kind in ("flip", "truncate", "drop_byte"):
+            if kind in ("flip", "truncate", "drop_byte", "dup_byte"):
                 out = self._corrupt(kind, frame)
                 if P.SYNC0 in out[1:]:          # ambiguous re-hunt: defer to the next frame
                     self.deferred, out, kind = kind, frame, None
@@ -164,13 +175,21 @@ class FaultProxy:
             except OSError:
                 return
 
+    def _host_unread(self) -> int:
+        return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
+
     def _run(self) -> None:
         while not self._stop.is_set():
-            fds = [self.up] + ([] if self.closed else [self.master])
-            ready, _, _ = select.select(fds, [], [], 0.05)
+            # Forward only as fast as the host reads (as the rig's own terminal does), so the
+            # rig never runs further ahead of the host than its watchdog allows.
+            full = not self.closed and self._host_unread() > MAX_AHEAD_BYTES
+            fds = ([] if full else [self.up]) + ([] if self.closed else [self.master])
+            if not fds:
+                return
+            ready, _, _ = select.select(fds, [], [], 0.0005 if full else 0.05)
             if self.up in ready:
                 try:
-                    data = os.read(self.up, 4096)
+                    data = os.read(self.up, MAX_AHEAD_BYTES)
                 except OSError:
                     return
                 for f in self.framer.feed(data):
@@ -187,6 +206,8 @@ class FaultProxy:
                     self._write(self.up, data)
 
     def _disconnect(self) -> None:
+        if self.closed:
+            return  # never close a descriptor twice: its number may belong to a new file by now
         self.closed = True
         for fd in (self.master, self.slave):
             try:

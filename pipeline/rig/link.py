@@ -93,8 +93,10 @@ class RigLink:
             if f.msg_type == P.TELEMETRY:
                 self.received += 1
                 self._since_hb += 1
+                if self._since_hb >= self.heartbeat_every:  # in step with the rig's clock
+                    self.send(P.HEARTBEAT)
             yield Received(f, t)
-        if self._since_hb >= self.heartbeat_every or t - self._t_hb >= self.heartbeat_s:
+        if time.monotonic() - self._t_hb >= self.heartbeat_s:
             self.send(P.HEARTBEAT)
 
     def handshake(self, attempts: int = 3, timeout_s: float = 1.0) -> P.HelloReply:

@@ -42,7 +42,8 @@ from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
 from pipeline.rig.vfirmware import RigConfig, VirtualFirmware, ms_to_ticks
 
-MAX_AHEAD_BYTES = 1024      # speed 0: at most this much unread telemetry in the pty (54 frames)
+MAX_AHEAD_BYTES = 256       # speed 0: at most this much unread telemetry in the pty (13 frames)
+LOCKSTEP_WAIT_S = 0.5       # speed 0: how long the rig waits for a silent host before its watchdog runs on
 SLIP_S = 0.02               # paced: a rig this far behind its schedule slips instead of catching up
 PACED_DROP_BYTES = 3072     # paced: telemetry is dropped (a SEQ gap) when this much is unread
 MICROS_S = 4e-6            # resolution of the Uno's micros() [s]
@@ -284,6 +285,8 @@ class PtyServer:
         os.set_blocking(self.master, False)
         self.path = os.ttyname(self.slave)
         self.dropped = 0
+        self._waited: int | None = None
+        self.lockstep_waits = 0
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._serve, name="virtual-rig", daemon=True)
         self.error: BaseException | None = None
@@ -300,6 +303,23 @@ class PtyServer:
             return os.read(self.master, 4096)
         except (BlockingIOError, OSError):
             return b""
+
+    def _lockstep(self) -> bytes:
+        """Speed 0: the rig's clock runs only as fast as the host answers.
+
+        Once the host has been silent for half the watchdog period of rig time in a
+        mode, wait (once per silence) up to ``LOCKSTEP_WAIT_S`` of wall time for its
+        next bytes, so a host that is merely slower than the rig is not taken for a
+        dead one; a host that stays silent still trips the watchdog.
+        """
+        fw = self.rig.fw
+        silent_us = self.rig.now_us - fw.last_rx_us
+        if fw.mode == P.MODE_IDLE or silent_us <= fw.cfg.watchdog_ms * 500 or self._waited == fw.last_rx_us:
+            return b""
+        self._waited = fw.last_rx_us   # one wait per silence: until the host is heard again
+        self.lockstep_waits += 1
+        ready, _, _ = select.select([self.master], [], [], LOCKSTEP_WAIT_S)
+        return self._read_host() if ready else b""
 
     def _write_all(self, data: bytes) -> bool:
         view = memoryview(data)
@@ -319,16 +339,18 @@ class PtyServer:
         k0 = rig.k
         try:
             while not self._stop.is_set():
+                host = b""
                 if self.speed == 0:
                     while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
-                        time.sleep(0.0005)
+                        time.sleep(0.0002)
+                    host = self._lockstep()
                 else:
                     wait = t0 + (rig.k - k0) * period_s / self.speed - time.perf_counter()
                     if wait > 0:
                         time.sleep(wait)
                     elif wait < -SLIP_S:
                         t0 -= wait          # fell behind (a stalled process): slip, never burst
-                rig.period(self._read_host())
+                rig.period(host + self._read_host())
                 lagging = self.speed != 0 and self._unread() > PACED_DROP_BYTES
                 for frame, droppable in rig.outbox:
                     if droppable and lagging:

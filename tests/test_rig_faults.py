@@ -1,0 +1,104 @@
+"""Fault injection between the virtual rig and the host, over real pseudo-terminals.
+
+The proxy (pipeline.rig.faults) applies a seeded schedule of faults to the
+mode's TELEMETRY frames and logs each one; the host's lost and rejected
+counts must equal what the faults imply, exactly, and every row must be a
+frame the rig sent, unaltered.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import serial
+import yaml
+
+from pipeline.rig import protocol as P
+from pipeline.rig.capture import Request, capture
+from pipeline.rig.faults import FaultProxy, Schedule
+from pipeline.rig.link import RigLink
+from pipeline.rig.rawfile import meta_path
+from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
+
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+SOURCE = {"kind": "virtual_rig", "note": "fault-injection test"}
+
+
+def _run(tmp_path: Path, schedule: Schedule | None, duration_s: float, speed: float = 0.0):
+    """Capture a drop through the proxy (or directly); returns (outcome, rows, rig, proxy)."""
+    rig = VirtualRig(spec_from_dict(copy.deepcopy(PARAMS)), keep_sent=True)
+    server = PtyServer(rig, speed=speed).start()
+    proxy = FaultProxy(server.path, schedule).start() if schedule is not None else None
+    try:
+        with serial.Serial(proxy.path if proxy else server.path, 115200, timeout=0.05) as ser:
+            link = RigLink(ser)
+            hello = link.handshake()
+            out = capture(link, hello, Request("drop", duration_s), tmp_path / "rec.csv", SOURCE,
+                          progress=False, say=lambda m: None)
+    finally:
+        if proxy is not None:
+            proxy.close()
+        server.close()
+    assert server.error is None and server.dropped == 0
+    rows = pd.read_csv(out.path)
+    return out, rows, rig, proxy
+
+
+def _sent_mode_frames(rig: VirtualRig) -> pd.DataFrame:
+    frames = [f for b in rig.sent for f in P.Decoder().feed(b)]
+    tel = [(f.seq, *dataclass_tuple(P.Telemetry.unpack(f.payload))) for f in frames]
+    df = pd.DataFrame(tel, columns=["seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags"])
+    return df[df["mode"] == P.MODE_DROP].reset_index(drop=True)
+
+
+def dataclass_tuple(t: P.Telemetry) -> tuple:
+    return (t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags)
+
+
+COLS = ["seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags"]
+
+
+@pytest.mark.parametrize("seed", [11, 12])
+def test_fault_counts_are_exact_and_no_bad_frame_becomes_a_row(tmp_path, seed):
+    n = 10000                                                    # 20 s at 500 Hz
+    kinds = {"drop": 12, "dup": 12, "flip": 25, "truncate": 12, "drop_byte": 12, "dup_byte": 12,
+             "garbage": 15, "fake_header": 10}
+    schedule = Schedule.random(seed, n, kinds)
+    out, rows, rig, proxy = _run(tmp_path, schedule, 20.0)
+    applied = [a.kind for a in proxy.applied]
+    assert sorted(applied) == sorted(k for k, c in kinds.items() for _ in range(c))  # all applied
+    lost, rejected = proxy.expected()
+    assert (out.lost, out.rejected) == (lost, rejected)
+    meta = json.loads(meta_path(out.path).read_text())
+    assert (meta["frames_lost"], meta["frames_rejected"]) == (lost, rejected)
+    assert out.complete and meta["frames_received"] == len(rows) == n - lost
+    sent = _sent_mode_frames(rig)
+    assert len(sent) == n
+    gone = {a.tick for a in proxy.applied if a.kind in ("drop", "flip", "truncate", "drop_byte", "dup_byte")}
+    expect = sent[~sent["tick"].isin(gone)].reset_index(drop=True)
+    # every row is a frame the rig sent, unaltered, once, in order
+    assert rows[COLS].equals(expect[COLS])
+
+
+def test_disconnect_mid_capture(tmp_path):
+    out, rows, rig, proxy = _run(tmp_path, Schedule({3000: "disconnect"}), 20.0)
+    meta = json.loads(meta_path(out.path).read_text())
+    assert not out.complete and out.end_reason == "disconnected" and meta["complete"] is False
+    sent = _sent_mode_frames(rig)
+    assert 0 < len(rows) <= 3000
+    assert rows[COLS].equals(sent[COLS].iloc[:len(rows)])    # a clean prefix: nothing invented
+    assert out.lost == 0 and out.rejected == 0
+
+
+def test_sixty_seconds_at_500_hz_without_loss(tmp_path):
+    """The firmware's longest mode on a clean link, paced at 5x real time (the rig drops telemetry,
+    as the firmware does, when the host does not keep up)."""
+    out, rows, rig, _ = _run(tmp_path, None, 60.0, speed=5.0)
+    assert out.complete and out.lost == 0 and out.rejected == 0
+    assert len(rows) == 30000 and (rows["tick"].to_numpy() == np.arange(30000)).all()
