@@ -65,6 +65,3 @@ sim:
   settle_band_deg: 1.0   # settling band [deg]
   fall_limit_deg: 90.0   # a run beyond this has fallen over [deg]
   seed: 1                # sensor-noise generator
-
-report:
-  controllers: [smc, pd, pid]

@@ -17,7 +17,7 @@ from pipeline.errors import UserError
 
 COMMAND_MODULES = (
     "pipeline.sim.commands",
-    # "pipeline.report.commands",  (lands with the report stage)
+    "pipeline.report.commands",
 )
 
 

@@ -1,0 +1,102 @@
+"""The paper's Figures 5-8 regenerated from recorded runs (simulated or trials).
+
+Each function takes recordings as DataFrames with the simulator's column names
+(``t_s``, ``theta_rad``, ``v_alpha_V``, ...) and a label saying where they come
+from, and writes ``stem.png`` and ``stem.pdf``.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+
+from pipeline.report.style import (COLUMN_WIDTH_IN, HEIGHT_IN, LABEL, LINE_STYLE, NUMERICAL,
+                                   SLIDING_LINE, label_source, paper_style, pid_style, save)
+
+ORDER = ("pd", "smc", "pid")
+
+
+def _style(law: str, n: int) -> dict:
+    return pid_style(n) if law == "pid" else LINE_STYLE[law]
+
+
+def _plot_laws(runs: Mapping[str, pd.DataFrame], column: str, scale: float, ylabel: str,
+               source: str, stem: Path) -> list[Path]:
+    import matplotlib.pyplot as plt
+
+    with paper_style():
+        fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
+        for law in ORDER:
+            if law in runs:
+                df = runs[law]
+                ax.plot(df["t_s"], df[column] * scale, label=LABEL[law], **_style(law, len(df)))
+        ax.set_xlabel("Time [s]")
+        ax.set_ylabel(ylabel)
+        ax.set_xlim(0, max(float(df["t_s"].iloc[-1]) for df in runs.values()))
+        ax.legend(loc="best")
+        label_source(ax, source)
+        return save(fig, stem)
+
+
+def fig5_angle(runs: Mapping[str, pd.DataFrame], source: str, stem: Path) -> list[Path]:
+    """Fig. 5: pendulum angle against time for the three laws."""
+    return _plot_laws(runs, "theta_rad", 180 / np.pi, r"$\theta$ [deg]", source, stem)
+
+
+def fig6_voltage(runs: Mapping[str, pd.DataFrame], wheel: str, source: str, stem: Path) -> list[Path]:
+    """Fig. 6a (``wheel="alpha"``) or 6b (``"beta"``): applied motor voltage against time."""
+    sym = r"V_\alpha" if wheel == "alpha" else r"V_\beta"
+    return _plot_laws(runs, f"v_{wheel}_V", 1.0, rf"${sym}(t)$ [V]", source, stem)
+
+
+def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Path,
+               smc_experimental: pd.DataFrame | None = None) -> list[Path]:
+    """Fig. 7: error configuration space (e, e') of the SMC with the sliding line ``e' = -gamma e``."""
+    import matplotlib.pyplot as plt
+
+    from pipeline.report.style import EXPERIMENTAL
+
+    with paper_style():
+        fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
+        e = np.degrees(smc_numerical["theta_rad"].to_numpy())
+        ed = np.degrees(smc_numerical["theta_dot_rad_s"].to_numpy())
+        ax.plot(e, ed, label="numerical", **NUMERICAL)
+        if smc_experimental is not None:
+            ax.plot(np.degrees(smc_experimental["theta_rad"]), np.degrees(smc_experimental["theta_dot_rad_s"]),
+                    label="experimental", **EXPERIMENTAL)
+        lim = max(abs(e).max(), 1e-3) * 1.1
+        line = np.linspace(-lim, lim, 3)
+        ax.plot(line, -gamma * line, label=rf"$\sigma = 0$ ($\gamma$ = {gamma:g})", **SLIDING_LINE)
+        ax.set_xlim(min(e.min(), 0) - 0.05 * lim, max(e.max(), 0) + 0.05 * lim)
+        lo, hi = min(ed.min(), (-gamma * e).min()), max(ed.max(), (-gamma * e).max())
+        pad = 0.1 * (hi - lo + 1e-9)
+        ax.set_ylim(lo - pad, hi + pad)
+        ax.set_xlabel(r"$e$ [deg]")
+        ax.set_ylabel(r"$\dot e$ [deg/s]")
+        ax.legend(loc="best")
+        label_source(ax, source)
+        return save(fig, stem)
+
+
+def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
+               smc_experimental: pd.DataFrame | None = None) -> list[Path]:
+    """Fig. 8: the sliding function against time."""
+    import matplotlib.pyplot as plt
+
+    from pipeline.report.style import EXPERIMENTAL
+
+    with paper_style():
+        fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
+        ax.plot(smc_numerical["t_s"], smc_numerical["sigma_rad_s"], label="numerical", **NUMERICAL)
+        if smc_experimental is not None:
+            ax.plot(smc_experimental["t_s"], smc_experimental["sigma_rad_s"], label="experimental",
+                    **EXPERIMENTAL)
+        ax.set_xlabel("Time [s]")
+        ax.set_ylabel(r"$\sigma$ [rad/s]")
+        ax.set_xlim(0, float(smc_numerical["t_s"].iloc[-1]))
+        ax.legend(loc="best")
+        label_source(ax, source)
+        return save(fig, stem)
