@@ -1,0 +1,125 @@
+/**
+ * @file rwp.ino
+ * @brief Thin Arduino I/O layer of the two-reaction-wheel pendulum rig.
+ *
+ * Everything that decides anything lives in src/ (plain C++, host-tested);
+ * this file only moves bytes and samples: Serial at 115200, analogRead(A0),
+ * analogWrite PWM + direction relays, the optional pulse input on pin 2, and
+ * the fixed-rate schedule (micros(), RIG_RATE_HZ, default 500 Hz).
+ */
+#include "rig_config.h"
+#include "src/config.h"
+#include "src/pulse.h"
+#include "src/rig.h"
+
+static const uint32_t PERIOD_US = 1000000UL / RIG_RATE_HZ;
+
+static RigConfig g_cfg;
+static Rig g_rig;
+static uint32_t g_next_us;
+static int16_t g_written1, g_written2;  // PWM currently on the pins
+static uint16_t g_tx_dropped;           // telemetry frames skipped (link full)
+static uint16_t g_overruns;             // periods started late by > 1 period
+
+#if RIG_HAS_PULSE_INPUT
+static volatile uint32_t g_pulse_last_us;
+static volatile uint32_t g_pulse_period_us;
+
+static void on_pulse()
+{
+    const uint32_t now = micros();
+    g_pulse_period_us = now - g_pulse_last_us;
+    g_pulse_last_us = now;
+}
+#endif
+
+/** Frame sink: telemetry may be skipped when the TX buffer is full. */
+static void serial_sink(void *ctx, const uint8_t *bytes, uint8_t len, uint8_t droppable)
+{
+    (void)ctx;
+    if (droppable && Serial.availableForWrite() < (int)len) {
+        g_tx_dropped++;
+        return;
+    }
+    Serial.write(bytes, len);
+}
+
+/** Write one motor: magnitude to PWM, sign to the relay (PWM off while switching). */
+static void write_motor(uint8_t pwm_pin, uint8_t dir_pin, int16_t pwm, int16_t *written)
+{
+    if (pwm == *written) {
+        return;
+    }
+    const bool was_neg = *written < 0, neg = pwm < 0;
+    if (pwm != 0 && neg != was_neg) {
+        analogWrite(pwm_pin, 0);
+        digitalWrite(dir_pin, neg ? HIGH : LOW);
+    }
+    analogWrite(pwm_pin, (int)(neg ? -pwm : pwm));
+    *written = pwm;
+}
+
+static void apply_outputs()
+{
+    int16_t p1, p2;
+    rig_outputs(&g_rig, &p1, &p2);
+    write_motor(PIN_PWM1, PIN_DIR1, p1, &g_written1);
+    write_motor(PIN_PWM2, PIN_DIR2, p2, &g_written2);
+}
+
+static int16_t read_pulse_aux(uint32_t now)
+{
+#if RIG_HAS_PULSE_INPUT
+    noInterrupts();
+    const uint32_t last = g_pulse_last_us, period = g_pulse_period_us;
+    interrupts();
+    return pulse_speed_aux(period, now - last, RIG_PULSES_PER_REV, RIG_PULSE_TIMEOUT_US, 1);
+#else
+    (void)now;
+    return 0;
+#endif
+}
+
+void setup()
+{
+    // Motors off before anything else (safety: off at reset).
+    digitalWrite(PIN_PWM1, LOW);
+    digitalWrite(PIN_PWM2, LOW);
+    pinMode(PIN_PWM1, OUTPUT);
+    pinMode(PIN_PWM2, OUTPUT);
+    digitalWrite(PIN_DIR1, LOW);
+    digitalWrite(PIN_DIR2, LOW);
+    pinMode(PIN_DIR1, OUTPUT);
+    pinMode(PIN_DIR2, OUTPUT);
+    g_written1 = 0;
+    g_written2 = 0;
+#if RIG_HAS_PULSE_INPUT
+    pinMode(PIN_PULSE, INPUT_PULLUP);
+    attachInterrupt(digitalPinToInterrupt(PIN_PULSE), on_pulse, RISING);
+#endif
+    Serial.begin(115200);
+    rig_default_config(&g_cfg);
+    rig_init(&g_rig, &g_cfg, serial_sink, 0, micros());
+    g_next_us = micros() + PERIOD_US;
+}
+
+void loop()
+{
+    while (Serial.available() > 0) {
+        rig_on_byte(&g_rig, (uint8_t)Serial.read(), micros());
+    }
+    apply_outputs();  // a STOP or rejected command takes effect at once
+
+    const uint32_t now = micros();
+    if ((int32_t)(now - g_next_us) < 0) {
+        return;
+    }
+    g_next_us += PERIOD_US;
+    if ((int32_t)(now - g_next_us) >= (int32_t)PERIOD_US) {
+        g_next_us = now + PERIOD_US;  // fell behind: skip, never burst
+        g_overruns++;
+    }
+    const uint16_t adc = (uint16_t)analogRead(PIN_ANGLE);
+    rig_tick(&g_rig, adc, read_pulse_aux(now), now);
+    apply_outputs();
+}

@@ -1,0 +1,53 @@
+/** @file config.cpp  @brief RigConfig from the build-time headers. */
+#include "config.h"
+#include "../rig_config.h"
+
+#include <string.h>
+
+static_assert(RIG_RATE_HZ > 0 && RIG_RATE_HZ <= 2000, "control rate out of range");
+static_assert(sizeof(RIG_ID) <= 9, "RIG_ID is at most 8 characters");
+
+void rig_default_config(RigConfig *c)
+{
+    memset(c, 0, sizeof(*c));
+    CtrlParams *p = &c->ctrl;
+    p->G = GEN_G;
+    p->I_eq = GEN_I_EQ;
+    p->J1 = GEN_J1;
+    p->J2 = GEN_J2;
+    p->Cv = GEN_CV;
+    p->Cc = GEN_CC;
+    p->Ra = GEN_RA;
+    p->Kt = GEN_KT;
+    p->Ts = GEN_TS;
+    // params.yaml may ask for a lower limit than the supply; never a higher one
+    p->v_limit = (GEN_V_MAX < RIG_V_MAX) ? GEN_V_MAX : RIG_V_MAX;
+    p->v_full_scale = RIG_V_MAX;
+    p->integ_max = RIG_INTEG_MAX;
+
+    c->est.Ts = GEN_TS;
+    c->est.Kg[0] = GEN_KG0;
+    c->est.Kg[1] = GEN_KG1;
+    c->est.Kg[2] = GEN_KG2;
+    c->est.B[0] = GEN_EST_B0;
+    c->est.B[1] = GEN_EST_B1;
+    c->est.B[2] = GEN_EST_B2;
+
+    c->lim.v_max = RIG_V_MAX;
+    c->lim.window_max_deg = RIG_WINDOW_MAX_DEG;
+    c->lim.duration_max_ms = RIG_DURATION_MAX_MS;
+    c->lim.watchdog_ms = RIG_WATCHDOG_MS;
+
+    c->rad_per_count = RIG_RAD_PER_COUNT;
+    c->upright_counts = RIG_UPRIGHT_COUNTS;
+    c->rate_hz = RIG_RATE_HZ;
+    c->adc_bits = RIG_ADC_BITS;
+    memcpy(c->rig_id, RIG_ID, sizeof(RIG_ID) - 1u);  // rest stays NUL
+    c->fw[0] = RWP_FW_MAJOR;
+    c->fw[1] = RWP_FW_MINOR;
+    c->fw[2] = RWP_FW_PATCH;
+    c->has_pulse = RIG_HAS_PULSE_INPUT;
+    c->still_ms = RIG_STILL_MS;
+    c->still_counts = RIG_STILL_COUNTS;
+    c->release_counts = RIG_RELEASE_COUNTS;
+}

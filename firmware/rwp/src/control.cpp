@@ -1,0 +1,131 @@
+/** @file control.cpp  @brief Control laws, allocation, volts and PWM. */
+#include "control.h"
+#include "messages.h"
+
+#include <math.h>
+
+float adc_to_theta(uint16_t adc, float upright_counts, float rad_per_count)
+{
+    return ((float)adc - upright_counts) * rad_per_count;
+}
+
+static float sgnf(float x)
+{
+    return (x > 0.0f) ? 1.0f : ((x < 0.0f) ? -1.0f : 0.0f);
+}
+
+float friction_hat(const CtrlParams *p, float thd)
+{
+    return sgnf(thd) * (p->Cv * fabsf(thd) + p->Cc);
+}
+
+float sat_unit(float x)
+{
+    return (x > 1.0f) ? 1.0f : ((x < -1.0f) ? -1.0f : x);
+}
+
+float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
+                 float thd_hat, CtrlState *s)
+{
+    const float e = theta;    // theta_d = 0
+    const float ed = thd_hat; // thd_d = 0
+    const float comp = p->G * sinf(theta) - friction_hat(p, thd_hat);
+    switch (c->law) {
+    case LAW_PD: {  // eq. 15: u = G sin - fr + kp e + kd ed
+        return comp + c->g[0] * e + c->g[1] * ed;
+    }
+    case LAW_SMC: { // eqs. 21-35: sigma = ed + gamma e
+        const float eta = c->g[0], gamma = c->g[1], delta = c->g[2];
+        const float sigma = ed + gamma * e;
+        return comp + p->I_eq * (gamma * ed + eta * sat_unit(sigma / delta));
+    }
+    case LAW_PID: { // u = kp e + ki int(e) + kd ed + ff (G sin - fr)
+        float integ = s->integ + e * p->Ts;
+        if (integ > p->integ_max) integ = p->integ_max;
+        if (integ < -p->integ_max) integ = -p->integ_max;
+        s->integ = integ;
+        return c->g[0] * e + c->g[1] * integ + c->g[2] * ed + c->g[3] * comp;
+    }
+    default:
+        return 0.0f;  // unreachable: TRIAL validation rejects other laws
+    }
+}
+
+float thdd_model(const CtrlParams *p, float theta, float thd_hat, float u)
+{
+    return (p->G * sinf(theta) - friction_hat(p, thd_hat) - u) / p->I_eq;
+}
+
+void allocate(const CtrlParams *p, const LawConfig *c, float u, float *add_d,
+              float *bdd_d, uint8_t *unpowered)
+{
+    const float c1 = p->J1, c2 = p->J2;
+    *unpowered = 0;
+    switch (c->alloc) {
+    case ALLOC_EQUAL_TORQUE:
+        *add_d = u / (2.0f * c1);
+        *bdd_d = u / (2.0f * c2);
+        break;
+    case ALLOC_EQUAL_ACCEL:
+        *add_d = u / (c1 + c2);
+        *bdd_d = *add_d;
+        break;
+    case ALLOC_WEIGHTED:
+        *add_d = c->weight * u / c1;
+        *bdd_d = (1.0f - c->weight) * u / c2;
+        break;
+    case ALLOC_WHEEL1:
+        *add_d = u / c1;
+        *bdd_d = 0.0f;
+        *unpowered = 2;
+        break;
+    case ALLOC_WHEEL2:
+        *add_d = 0.0f;
+        *bdd_d = u / c2;
+        *unpowered = 1;
+        break;
+    default:  // unreachable: TRIAL validation rejects other allocations
+        *add_d = 0.0f;
+        *bdd_d = 0.0f;
+        *unpowered = 3;
+        break;
+    }
+}
+
+float clamp_volts(const CtrlParams *p, float V)
+{
+    if (V > p->v_limit) return p->v_limit;
+    if (V < -p->v_limit) return -p->v_limit;
+    if (V != V) return 0.0f;  // NaN: motors off
+    return V;
+}
+
+float torque_to_volts(const CtrlParams *p, float T)
+{
+    return clamp_volts(p, T * p->Ra / p->Kt);  // eqs. 36-37 without Kv w
+}
+
+int16_t volts_to_pwm(const CtrlParams *p, float V)
+{
+    float x = V * 255.0f / p->v_full_scale;
+    if (x != x) return 0;
+    if (x > 255.0f) x = 255.0f;
+    if (x < -255.0f) x = -255.0f;
+    return (x >= 0.0f) ? (int16_t)(x + 0.5f) : (int16_t)-(int16_t)(-x + 0.5f);
+}
+
+void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
+               float thd_hat, CtrlState *s, CtrlOut *out)
+{
+    out->u = law_demand(p, c, theta, thd_hat, s);
+    out->thdd_hat = thdd_model(p, theta, thd_hat, out->u);
+    uint8_t unpowered = 0;
+    allocate(p, c, out->u, &out->add_d, &out->bdd_d, &unpowered);
+    // eqs. 2-3: T = J (thdd + wheel acceleration); an unpowered motor has T = 0
+    out->T1 = (unpowered & 1u) ? 0.0f : p->J1 * (out->thdd_hat + out->add_d);
+    out->T2 = (unpowered & 2u) ? 0.0f : p->J2 * (out->thdd_hat + out->bdd_d);
+    out->V1 = torque_to_volts(p, out->T1);
+    out->V2 = torque_to_volts(p, out->T2);
+    out->pwm1 = volts_to_pwm(p, out->V1);
+    out->pwm2 = volts_to_pwm(p, out->V2);
+}

@@ -1,0 +1,91 @@
+/**
+ * @file control.h
+ * @brief Control laws (model.md section 5), allocation (section 6) and the
+ *        torque -> voltage -> PWM conversion (paper eqs. 2-3, 36-37).
+ *
+ * Pure functions of (inputs, params, state): the same formulas as the
+ * Python implementation, in float (the AVR's double is float too), so the
+ * parity test can compare them within float32 rounding. theta_d = 0, so
+ * e = theta and ed = thd_hat.
+ */
+#ifndef RWP_CONTROL_H
+#define RWP_CONTROL_H
+
+#include <stdint.h>
+
+/** Plant and actuator constants the laws use (SI units). */
+struct CtrlParams {
+    float G;            /**< gravity torque amplitude (m1-m2) g l / 2, N m */
+    float I_eq;         /**< equivalent rod inertia about O, kg m^2 */
+    float J1, J2;       /**< wheel spin inertias, kg m^2; also (c1, c2) */
+    float Cv;           /**< viscous friction, N m s/rad */
+    float Cc;           /**< Coulomb friction, N m */
+    float Ra;           /**< armature resistance, ohm */
+    float Kt;           /**< torque constant, N m/A */
+    float Ts;           /**< control period, s */
+    float v_limit;      /**< |V| clamp, V (<= v_full_scale) */
+    float v_full_scale; /**< voltage at PWM 255 (supply), V */
+    float integ_max;    /**< PID integrator clamp |int e dt|, rad s */
+};
+
+/** What a TRIAL selects: law, gains, allocation. */
+struct LawConfig {
+    uint8_t law;    /**< LawId */
+    uint8_t alloc;  /**< AllocId */
+    float weight;   /**< wheel-1 share for ALLOC_WEIGHTED */
+    float g[4];     /**< PD: kp, kd; SMC: eta, gamma, delta; PID: kp, ki, kd, ff */
+};
+
+/** Law state carried between periods. */
+struct CtrlState {
+    float integ;    /**< PID integral of e, rad s */
+};
+
+/** Everything one control period computes (for telemetry and tests). */
+struct CtrlOut {
+    float u;         /**< total wheel demand c1 add_d + c2 bdd_d, N m */
+    float thdd_hat;  /**< design-model rod acceleration, rad/s^2 */
+    float add_d;     /**< wheel-1 acceleration demand, rad/s^2 */
+    float bdd_d;     /**< wheel-2 acceleration demand, rad/s^2 */
+    float T1, T2;    /**< motor torques, N m (eqs. 2-3) */
+    float V1, V2;    /**< clamped voltages, V (eqs. 36-37) */
+    int16_t pwm1, pwm2; /**< signed PWM, -255..255 */
+};
+
+/** theta = (adc - upright_counts) * rad_per_count, rad. */
+float adc_to_theta(uint16_t adc, float upright_counts, float rad_per_count);
+
+/** Friction estimate sgn(thd)(Cv |thd| + Cc), sgn(0) = 0 (paper eq. 8), N m. */
+float friction_hat(const CtrlParams *p, float thd);
+
+/** sat(x) clipped to [-1, 1]. */
+float sat_unit(float x);
+
+/**
+ * Demand u of the selected law, N m. PD eq. 15; SMC eqs. 21-35; PID with
+ * integrator update integ += e Ts, |integ| <= integ_max (updates `s`).
+ */
+float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
+                 float thd_hat, CtrlState *s);
+
+/** thdd_hat = (G sin(theta) - fr(thd) - u) / I_eq, rad/s^2. */
+float thdd_model(const CtrlParams *p, float theta, float thd_hat, float u);
+
+/** Split u into (add_d, bdd_d); sets *unpowered to 1 or 2 for wheelN, else 0. */
+void allocate(const CtrlParams *p, const LawConfig *c, float u, float *add_d,
+              float *bdd_d, uint8_t *unpowered);
+
+/** V clamped to +-v_limit (NaN -> 0), V. */
+float clamp_volts(const CtrlParams *p, float V);
+
+/** V = T Ra / Kt (no back-EMF term), clamped to +-v_limit, V. */
+float torque_to_volts(const CtrlParams *p, float T);
+
+/** pwm = round(V 255 / v_full_scale), half away from zero, within +-255. */
+int16_t volts_to_pwm(const CtrlParams *p, float V);
+
+/** One full period: law, thdd_hat, allocation, torques, volts, PWM. */
+void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
+               float thd_hat, CtrlState *s, CtrlOut *out);
+
+#endif

@@ -1,0 +1,379 @@
+/** @file rig.cpp  @brief Command handling, modes and safety. */
+#include "rig.h"
+
+#include <math.h>
+#include <string.h>
+
+#define DEG_TO_RAD_F 0.017453292519943295f
+
+uint32_t rig_ms_to_ticks(uint32_t ms, uint16_t rate_hz)
+{
+    // 60 000 ms * 65 535 Hz overflows, so split: ms = 1000 q + rem
+    const uint32_t q = ms / 1000u, rem = ms % 1000u;
+    return q * rate_hz + (rem * rate_hz + 999u) / 1000u;
+}
+
+static uint8_t finitef_(float x)
+{
+    return (x == x) && (x - x == 0.0f);  // false for NaN and +-inf
+}
+
+/* ---- output ---------------------------------------------------------- */
+
+static void send(Rig *r, uint8_t type, const uint8_t *payload, uint8_t len,
+                 uint8_t droppable)
+{
+    uint8_t buf[FRAME_MAX_BYTES];
+    const uint8_t n = frame_encode(buf, type, r->tx_seq, payload, len);
+    r->tx_seq = (uint8_t)(r->tx_seq + 1u);
+    if (r->sink) {
+        r->sink(r->sink_ctx, buf, n, droppable);
+    }
+}
+
+static void send_ack(Rig *r, uint8_t of_type, uint8_t of_seq, uint8_t status)
+{
+    uint8_t p[LEN_ACK];
+    MsgAck a = {of_type, of_seq, status};
+    send(r, MSG_ACK, p, pack_ack(p, &a), 0);
+}
+
+static void send_event(Rig *r, uint8_t code)
+{
+    uint8_t p[LEN_EVENT];
+    MsgEvent e = {code, (uint16_t)r->tick};
+    send(r, MSG_EVENT, p, pack_event(p, &e), 0);
+}
+
+static void send_hello_reply(Rig *r)
+{
+    const RigConfig *c = r->cfg;
+    MsgHelloReply h;
+    h.fw_major = c->fw[0];
+    h.fw_minor = c->fw[1];
+    h.fw_patch = c->fw[2];
+    h.protocol = PROTOCOL_VERSION;
+    memcpy(h.rig_id, c->rig_id, 8);
+    h.rate_hz = c->rate_hz;
+    h.adc_bits = c->adc_bits;
+    h.rad_per_count = c->rad_per_count;
+    h.upright_counts = c->upright_counts;
+    h.v_max = c->lim.v_max;
+    h.window_max_deg = c->lim.window_max_deg;
+    h.watchdog_ms = c->lim.watchdog_ms;
+    uint8_t p[LEN_HELLO_REPLY];
+    send(r, MSG_HELLO_REPLY, p, pack_hello_reply(p, &h), 0);
+}
+
+/* ---- modes ----------------------------------------------------------- */
+
+static void enter_mode(Rig *r, uint8_t mode)
+{
+    r->mode = mode;
+    r->tick = 0;
+    r->pwm1 = 0;
+    r->pwm2 = 0;
+    r->motors_enabled = 0;
+}
+
+/** Motors off, idle: the safe state every rule falls back to. */
+static void go_idle(Rig *r)
+{
+    enter_mode(r, MODE_IDLE);
+    r->duration_ticks = 0;
+}
+
+/** Event that ends a mode: motors off, idle, then report with the old tick. */
+static void stop_with_event(Rig *r, uint8_t code)
+{
+    send_event(r, code);
+    go_idle(r);
+}
+
+void rig_init(Rig *r, const RigConfig *cfg, RigSink sink, void *ctx, uint32_t now_us)
+{
+    memset(r, 0, sizeof(*r));
+    r->cfg = cfg;
+    r->sink = sink;
+    r->sink_ctx = ctx;
+    frame_rx_init(&r->rx);
+    r->now_us = now_us;
+    r->last_rx_us = now_us;
+    go_idle(r);
+    send_event(r, EV_RESET);
+}
+
+void rig_outputs(const Rig *r, int16_t *pwm1, int16_t *pwm2)
+{
+    *pwm1 = r->pwm1;
+    *pwm2 = r->pwm2;
+}
+
+/* ---- commands -------------------------------------------------------- */
+
+static uint8_t check_duration(const Rig *r, uint32_t ms)
+{
+    if (ms == 0) return ACK_BAD_VALUE;
+    if (ms > r->cfg->lim.duration_max_ms) return ACK_LIMIT;
+    return ACK_OK;
+}
+
+static uint8_t cmd_drop(Rig *r, const MsgDrop *m)
+{
+    const uint8_t st = check_duration(r, m->duration_ms);
+    if (st != ACK_OK) return st;
+    enter_mode(r, MODE_DROP);
+    r->duration_ticks = rig_ms_to_ticks(m->duration_ms, r->cfg->rate_hz);
+    r->have_ref = 0;
+    r->released = 0;
+    return ACK_OK;
+}
+
+static uint8_t cmd_step(Rig *r, const MsgStep *m)
+{
+    if (m->motor != 1 && m->motor != 2) return ACK_BAD_VALUE;
+    if (!finitef_(m->volts)) return ACK_BAD_VALUE;
+    if (m->pre_ms > m->duration_ms) return ACK_BAD_VALUE;
+    const uint8_t st = check_duration(r, m->duration_ms);
+    if (st != ACK_OK) return st;
+    if (fabsf(m->volts) > r->cfg->lim.v_max) return ACK_LIMIT;
+    enter_mode(r, MODE_STEP);
+    r->duration_ticks = rig_ms_to_ticks(m->duration_ms, r->cfg->rate_hz);
+    r->pre_ticks = rig_ms_to_ticks(m->pre_ms, r->cfg->rate_hz);
+    r->step_motor = m->motor;
+    // clamp again through the controller's own limit (never above v_max)
+    r->step_pwm = volts_to_pwm(&r->cfg->ctrl, clamp_volts(&r->cfg->ctrl, m->volts));
+    return ACK_OK;
+}
+
+static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
+{
+    if (m->law > LAW_PID || m->allocation > ALLOC_WHEEL2) return ACK_BAD_VALUE;
+    if (!finitef_(m->weight) || !finitef_(m->window_deg)) return ACK_BAD_VALUE;
+    for (uint8_t i = 0; i < 4; i++) {
+        if (!finitef_(m->g[i])) return ACK_BAD_VALUE;
+    }
+    if (m->allocation == ALLOC_WEIGHTED && (m->weight < 0.0f || m->weight > 1.0f)) {
+        return ACK_BAD_VALUE;
+    }
+    if (m->law == LAW_SMC && !(m->g[2] > 0.0f)) return ACK_BAD_VALUE;  // delta
+    if (!(m->window_deg > 0.0f)) return ACK_BAD_VALUE;
+    const uint8_t st = check_duration(r, m->duration_ms);
+    if (st != ACK_OK) return st;
+    if (m->window_deg > r->cfg->lim.window_max_deg) return ACK_LIMIT;
+    enter_mode(r, MODE_ARMED);
+    r->duration_ticks = rig_ms_to_ticks(m->duration_ms, r->cfg->rate_hz);
+    r->law.law = m->law;
+    r->law.alloc = m->allocation;
+    r->law.weight = m->weight;
+    for (uint8_t i = 0; i < 4; i++) r->law.g[i] = m->g[i];
+    r->window_rad = m->window_deg * DEG_TO_RAD_F;
+    r->have_ref = 0;
+    r->still_ticks = 0;
+    return ACK_OK;
+}
+
+/** Handle one CRC-good frame from the host. */
+static void on_frame(void *ctx, const Frame *f)
+{
+    Rig *r = (Rig *)ctx;
+    if (f->type == MSG_HELLO && f->len == LEN_HELLO) {
+        // A handshake resets the SEQ reference; HELLO itself sets it, so a
+        // restarted host is never taken for a duplicate.
+        seq_reset(&r->seq);
+    }
+    if (seq_accept(&r->seq, f->seq) == SEQ_DUP) {
+        return;  // duplicate: rejected and dropped, not answered
+    }
+    r->last_rx_us = r->now_us;  // any accepted frame feeds the watchdog
+
+    uint8_t status = ACK_OK;
+    const uint8_t busy = (r->mode != MODE_IDLE);
+    switch (f->type) {
+    case MSG_HELLO:
+        if (f->len != LEN_HELLO) { status = ACK_BAD_FRAME; break; }
+        send_hello_reply(r);
+        return;
+    case MSG_HEARTBEAT:
+        if (f->len != LEN_HEARTBEAT) status = ACK_BAD_FRAME;
+        break;
+    case MSG_STOP:
+        if (f->len != LEN_STOP) { status = ACK_BAD_FRAME; break; }
+        go_idle(r);
+        break;
+    case MSG_DROP: {
+        MsgDrop m;
+        if (!unpack_drop(f->payload, f->len, &m)) status = ACK_BAD_FRAME;
+        else if (busy) status = ACK_BUSY;
+        else status = cmd_drop(r, &m);
+        break;
+    }
+    case MSG_STEP: {
+        MsgStep m;
+        if (!unpack_step(f->payload, f->len, &m)) status = ACK_BAD_FRAME;
+        else if (busy) status = ACK_BUSY;
+        else status = cmd_step(r, &m);
+        break;
+    }
+    case MSG_TRIAL: {
+        MsgTrial m;
+        if (!unpack_trial(f->payload, f->len, &m)) status = ACK_BAD_FRAME;
+        else if (busy) status = ACK_BUSY;
+        else status = cmd_trial(r, &m);
+        break;
+    }
+    default:
+        status = ACK_BAD_FRAME;
+        break;
+    }
+    if (status != ACK_OK) {
+        // Safety: a rejected command leaves the motors off and the rig idle,
+        // whatever was running (BUSY included).
+        go_idle(r);
+        r->stats.rejected_cmds++;
+        if (status == ACK_BAD_FRAME) r->stats.bad_frames++;
+    }
+    send_ack(r, f->type, f->seq, status);
+}
+
+void rig_on_byte(Rig *r, uint8_t byte, uint32_t now_us)
+{
+    r->now_us = now_us;
+    frame_rx_push(&r->rx, byte, on_frame, r);
+}
+
+/* ---- control period -------------------------------------------------- */
+
+static uint16_t adc_diff(uint16_t a, uint16_t b)
+{
+    return (a > b) ? (uint16_t)(a - b) : (uint16_t)(b - a);
+}
+
+static int16_t clip_i16(float x)
+{
+    if (!(x == x)) return 0;
+    if (x > 32767.0f) return 32767;
+    if (x < -32767.0f) return -32767;
+    return (x >= 0.0f) ? (int16_t)(x + 0.5f) : (int16_t)-(int16_t)(-x + 0.5f);
+}
+
+/** Drop: motors off; RELEASED once the angle leaves where it was held. */
+static void tick_drop(Rig *r, uint16_t adc)
+{
+    if (!r->have_ref) {
+        r->ref_adc = adc;
+        r->have_ref = 1;
+    }
+    if (!r->released && adc_diff(adc, r->ref_adc) > r->cfg->release_counts) {
+        r->released = 1;
+        send_event(r, EV_RELEASED);
+    }
+}
+
+/** Step: 0 V for pre_ticks, then the step voltage on one motor. */
+static int16_t tick_step(Rig *r, int16_t pulse_aux)
+{
+    int16_t pwm = 0;
+    if (r->tick >= r->pre_ticks) {
+        pwm = r->step_pwm;
+        r->motors_enabled = 1;
+    }
+    r->pwm1 = (r->step_motor == 1) ? pwm : 0;
+    r->pwm2 = (r->step_motor == 2) ? pwm : 0;
+    return (r->step_pwm < 0) ? (int16_t)-pulse_aux : pulse_aux;
+}
+
+/** Armed: start once held still inside the window for still_ms. */
+static void tick_armed(Rig *r, uint16_t adc, float theta)
+{
+    const uint32_t need = rig_ms_to_ticks(r->cfg->still_ms, r->cfg->rate_hz);
+    const uint8_t inside = fabsf(theta) <= r->window_rad;
+    if (r->have_ref && inside && adc_diff(adc, r->ref_adc) <= r->cfg->still_counts) {
+        r->still_ticks++;
+    } else {
+        r->ref_adc = adc;  // moved (or outside): restart the still timer here
+        r->have_ref = 1;
+        r->still_ticks = 0;
+    }
+    if (inside && r->still_ticks >= need) {
+        enter_mode(r, MODE_TRIAL);
+        send_event(r, EV_TRIAL_STARTED);
+        est_init(&r->est, theta);
+        r->cs.integ = 0.0f;
+        r->u_prev = 0.0f;
+    }
+}
+
+/** Trial: estimator, law, allocation, PWM; abort beyond the angle limit. */
+static int16_t tick_trial(Rig *r, float theta)
+{
+    const RigConfig *c = r->cfg;
+    if (fabsf(theta) > c->lim.window_max_deg * DEG_TO_RAD_F) {
+        stop_with_event(r, EV_ANGLE_LIMIT);
+        return 0;
+    }
+    est_step(&r->est, &c->est, theta, r->u_prev);
+    const float thd_hat = r->est.x[1];
+    ctrl_step(&c->ctrl, &r->law, theta, thd_hat, &r->cs, &r->last);
+    r->u_prev = r->last.u;
+    r->pwm1 = r->last.pwm1;
+    r->pwm2 = r->last.pwm2;
+    r->motors_enabled = 1;
+    return clip_i16(thd_hat * 1000.0f);  // mrad/s
+}
+
+void rig_tick(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
+{
+    const RigConfig *c = r->cfg;
+    r->now_us = now_us;
+    const uint32_t silent_us = now_us - r->last_rx_us;  // wraps safely
+    if (r->mode != MODE_IDLE && silent_us > (uint32_t)c->lim.watchdog_ms * 1000u) {
+        stop_with_event(r, EV_WATCHDOG);
+    }
+    if (r->mode != MODE_IDLE && r->mode != MODE_ARMED && r->tick >= r->duration_ticks) {
+        stop_with_event(r, EV_END);
+    }
+
+    const float theta = adc_to_theta(adc, c->upright_counts, c->rad_per_count);
+    int16_t aux = 0;
+    r->motors_enabled = 0;
+    switch (r->mode) {
+    case MODE_DROP:
+        r->pwm1 = 0;
+        r->pwm2 = 0;
+        tick_drop(r, adc);
+        break;
+    case MODE_STEP:
+        aux = tick_step(r, pulse_aux);
+        break;
+    case MODE_ARMED:
+        r->pwm1 = 0;
+        r->pwm2 = 0;
+        tick_armed(r, adc, theta);
+        if (r->mode == MODE_TRIAL) {
+            aux = tick_trial(r, theta);
+        }
+        break;
+    case MODE_TRIAL:
+        aux = tick_trial(r, theta);
+        break;
+    default:
+        r->pwm1 = 0;
+        r->pwm2 = 0;
+        break;
+    }
+
+    MsgTelemetry t;
+    t.tick = (uint16_t)r->tick;
+    t.adc = adc;
+    t.pwm1 = r->pwm1;
+    t.pwm2 = r->pwm2;
+    t.aux = aux;
+    t.mode = r->mode;
+    t.flags = (uint8_t)((r->motors_enabled ? FLAG_MOTORS_ENABLED : 0u) |
+                        ((r->mode == MODE_DROP && r->released) ? FLAG_RELEASED : 0u) |
+                        (c->has_pulse ? FLAG_PULSE_INPUT : 0u));
+    uint8_t p[LEN_TELEMETRY];
+    send(r, MSG_TELEMETRY, p, pack_telemetry(p, &t), 1);
+    r->tick++;
+}
