@@ -50,4 +50,5 @@ void rig_default_config(RigConfig *c)
     c->still_ms = RIG_STILL_MS;
     c->still_counts = RIG_STILL_COUNTS;
     c->release_counts = RIG_RELEASE_COUNTS;
+    c->rx_gap_ms = RIG_RX_GAP_MS;
 }

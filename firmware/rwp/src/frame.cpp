@@ -92,6 +92,21 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
     }
 }
 
+void frame_rx_abandon(FrameRx *rx, FrameHandler handler, void *ctx)
+{
+    if (rx->n == 0) {
+        return;
+    }
+    uint8_t rest[FRAME_MAX_BYTES];
+    const uint8_t m = (uint8_t)(rx->n - 1u);
+    memcpy(rest, &rx->buf[1], m);
+    rx->n = 0;
+    rx->rejected++;
+    for (uint8_t i = 0; i < m; i++) {
+        frame_rx_push(rx, rest[i], handler, ctx);
+    }
+}
+
 void seq_reset(SeqTracker *t)
 {
     t->have_ref = 0;

@@ -53,6 +53,13 @@ void frame_rx_init(FrameRx *rx);
 /** Feed one received byte; calls `handler` for each complete good frame. */
 void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx);
 
+/**
+ * Give up on the candidate frame held (e.g. after an inter-byte gap: a
+ * truncated frame would otherwise hold later frames back until LEN bytes
+ * arrived): count it rejected and rescan the bytes after its SYNC0.
+ */
+void frame_rx_abandon(FrameRx *rx, FrameHandler handler, void *ctx);
+
 /** Result of offering a sequence number to a SeqTracker. */
 enum SeqResult { SEQ_FIRST = 0, SEQ_NEXT = 1, SEQ_GAP = 2, SEQ_DUP = 3 };
 

@@ -239,6 +239,7 @@ static void on_frame(void *ctx, const Frame *f)
 void rig_on_byte(Rig *r, uint8_t byte, uint32_t now_us)
 {
     r->now_us = now_us;
+    r->last_byte_us = now_us;
     frame_rx_push(&r->rx, byte, on_frame, r);
 }
 
@@ -326,6 +327,10 @@ void rig_tick(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
 {
     const RigConfig *c = r->cfg;
     r->now_us = now_us;
+    if (r->rx.n > 0 && now_us - r->last_byte_us > (uint32_t)c->rx_gap_ms * 1000u) {
+        // a frame stopped half way: do not let it hold the next one back
+        frame_rx_abandon(&r->rx, on_frame, r);
+    }
     const uint32_t silent_us = now_us - r->last_rx_us;  // wraps safely
     if (r->mode != MODE_IDLE && silent_us > (uint32_t)c->lim.watchdog_ms * 1000u) {
         stop_with_event(r, EV_WATCHDOG);

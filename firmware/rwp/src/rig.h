@@ -39,6 +39,7 @@ struct RigConfig {
     uint16_t still_ms;         /**< hold-still time before a trial, ms */
     uint8_t still_counts;      /**< max |adc change| that counts as still */
     uint8_t release_counts;    /**< drop: |adc change| > this = released */
+    uint16_t rx_gap_ms;        /**< inter-byte silence that abandons a partial frame, ms */
 };
 
 /**
@@ -64,6 +65,7 @@ struct Rig {
     uint8_t tx_seq;
     uint32_t now_us;        /**< time of the latest call */
     uint32_t last_rx_us;    /**< last accepted host frame (watchdog) */
+    uint32_t last_byte_us;  /**< last byte received (partial-frame gap) */
 
     uint8_t mode;           /**< RigMode */
     uint32_t tick;          /**< control periods since the mode started */

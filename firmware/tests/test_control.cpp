@@ -1,0 +1,224 @@
+/** @file test_control.cpp  @brief Laws, allocation, volts/PWM, estimator, pulse. */
+#include "testlib.h"
+
+#include "../rwp/src/config.h"
+#include "../rwp/src/control.h"
+#include "../rwp/src/estimator.h"
+#include "../rwp/src/messages.h"
+#include "../rwp/src/pulse.h"
+#include "../rwp/src/rig.h"
+
+#include <cstdlib>
+#include <limits>
+
+namespace {
+RigConfig cfg()
+{
+    RigConfig c;
+    rig_default_config(&c);
+    return c;
+}
+LawConfig law(uint8_t l, uint8_t a, float g0, float g1, float g2 = 0, float g3 = 0, float w = 0.5f)
+{
+    LawConfig c;
+    c.law = l;
+    c.alloc = a;
+    c.weight = w;
+    c.g[0] = g0;
+    c.g[1] = g1;
+    c.g[2] = g2;
+    c.g[3] = g3;
+    return c;
+}
+}  // namespace
+
+TEST(friction_sign_zero_is_zero_and_odd)
+{
+    const RigConfig c = cfg();
+    CHECK(friction_hat(&c.ctrl, 0.0f) == 0.0f);
+    CHECK_NEAR(friction_hat(&c.ctrl, 2.0f), 2.0 * c.ctrl.Cv + c.ctrl.Cc, 1e-7);
+    CHECK(friction_hat(&c.ctrl, -2.0f) == -friction_hat(&c.ctrl, 2.0f));
+}
+
+TEST(pd_at_rest_upright_commands_nothing)
+{
+    const RigConfig c = cfg();
+    LawConfig l = law(LAW_PD, ALLOC_EQUAL_TORQUE, 15, 15);
+    CtrlState s = {0};
+    CtrlOut o;
+    ctrl_step(&c.ctrl, &l, 0.0f, 0.0f, &s, &o);
+    CHECK(o.u == 0.0f);
+    CHECK_EQ(o.pwm1, 0);
+    CHECK_EQ(o.pwm2, 0);
+}
+
+TEST(pd_matches_eq15_by_hand)
+{
+    const RigConfig c = cfg();
+    LawConfig l = law(LAW_PD, ALLOC_EQUAL_TORQUE, 15, 15);
+    CtrlState s = {0};
+    const double th = 0.05, thd = -0.2;
+    const double fr = -(c.ctrl.Cv * 0.2 + c.ctrl.Cc);
+    const double u = c.ctrl.G * std::sin(th) - fr + 15 * th + 15 * thd;
+    CHECK_NEAR(law_demand(&c.ctrl, &l, 0.05f, -0.2f, &s), u, 1e-5 * std::fabs(u) + 1e-7);
+}
+
+TEST(smc_saturates_outside_boundary_layer)
+{
+    const RigConfig c = cfg();
+    LawConfig l = law(LAW_SMC, ALLOC_EQUAL_TORQUE, 10, 2, 0.1f);
+    CtrlState s = {0};
+    // sigma = 0 + 2*0.3 = 0.6 >> delta: sat = 1
+    const double u = c.ctrl.G * std::sin(0.3) + c.ctrl.I_eq * (0 + 10 * 1.0);
+    CHECK_NEAR(law_demand(&c.ctrl, &l, 0.3f, 0.0f, &s), u, 1e-6);
+    CHECK(sat_unit(5.0f) == 1.0f);
+    CHECK(sat_unit(-5.0f) == -1.0f);
+    CHECK(sat_unit(0.25f) == 0.25f);
+}
+
+TEST(pid_integrator_accumulates_and_clamps)
+{
+    const RigConfig c = cfg();
+    LawConfig l = law(LAW_PID, ALLOC_EQUAL_TORQUE, 0, 1, 0, 0);
+    CtrlState s = {0};
+    law_demand(&c.ctrl, &l, 0.5f, 0.0f, &s);
+    CHECK_NEAR(s.integ, 0.5 * c.ctrl.Ts, 1e-9);
+    for (int k = 0; k < 100000; k++) law_demand(&c.ctrl, &l, 0.5f, 0.0f, &s);
+    CHECK(s.integ == c.ctrl.integ_max);
+    for (int k = 0; k < 100000; k++) law_demand(&c.ctrl, &l, -0.5f, 0.0f, &s);
+    CHECK(s.integ == -c.ctrl.integ_max);
+}
+
+TEST(allocation_delivers_the_demand)
+{
+    const RigConfig c = cfg();
+    const float u = 0.037f;
+    for (uint8_t a = ALLOC_EQUAL_TORQUE; a <= ALLOC_WHEEL2; a++) {
+        LawConfig l = law(LAW_PD, a, 0, 0, 0, 0, 0.3f);
+        float add = 0, bdd = 0;
+        uint8_t unpowered = 9;
+        allocate(&c.ctrl, &l, u, &add, &bdd, &unpowered);
+        CHECK_NEAR(c.ctrl.J1 * add + c.ctrl.J2 * bdd, u, 1e-7);
+        CHECK_EQ(unpowered, a == ALLOC_WHEEL1 ? 2 : (a == ALLOC_WHEEL2 ? 1 : 0));
+    }
+    LawConfig eq = law(LAW_PD, ALLOC_EQUAL_ACCEL, 0, 0);
+    float add = 0, bdd = 0;
+    uint8_t un = 0;
+    allocate(&c.ctrl, &eq, u, &add, &bdd, &un);
+    CHECK(add == bdd);
+}
+
+TEST(single_wheel_allocation_leaves_other_motor_unpowered)
+{
+    const RigConfig c = cfg();
+    for (uint8_t a = ALLOC_WHEEL1; a <= ALLOC_WHEEL2; a++) {
+        LawConfig l = law(LAW_PD, a, 15, 15);
+        CtrlState s = {0};
+        CtrlOut o;
+        ctrl_step(&c.ctrl, &l, 0.1f, 0.3f, &s, &o);
+        if (a == ALLOC_WHEEL1) {
+            CHECK(o.T2 == 0.0f);
+            CHECK_EQ(o.pwm2, 0);
+            CHECK(o.pwm1 != 0);
+        } else {
+            CHECK(o.T1 == 0.0f);
+            CHECK_EQ(o.pwm1, 0);
+            CHECK(o.pwm2 != 0);
+        }
+    }
+}
+
+TEST(pwm_rounds_half_away_from_zero_and_clamps)
+{
+    const RigConfig c = cfg();
+    const float v_per = c.ctrl.v_full_scale / 255.0f;
+    CHECK_EQ(volts_to_pwm(&c.ctrl, 0.0f), 0);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, 6.0f), 128);   // 127.5 -> 128
+    CHECK_EQ(volts_to_pwm(&c.ctrl, -6.0f), -128);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, 0.4f * v_per), 0);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, -0.4f * v_per), 0);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, 0.6f * v_per), 1);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, 12.0f), 255);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, 1e9f), 255);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, -1e9f), -255);
+    CHECK_EQ(volts_to_pwm(&c.ctrl, std::numeric_limits<float>::quiet_NaN()), 0);
+}
+
+TEST(voltage_never_above_12V_whatever_the_inputs)
+{
+    const RigConfig c = cfg();
+    CHECK(c.ctrl.v_limit <= 12.0f);
+    CHECK(c.ctrl.v_limit <= c.lim.v_max);
+    std::srand(12345);  // seeded
+    const float big[] = {0.0f, 1e-3f, 1.0f, 1e3f, 1e30f, -1e30f,
+                         std::numeric_limits<float>::infinity(),
+                         std::numeric_limits<float>::quiet_NaN()};
+    for (int k = 0; k < 20000; k++) {
+        LawConfig l = law((uint8_t)(k % 3), (uint8_t)((k / 3) % 5),
+                          big[std::rand() % 8], big[std::rand() % 8],
+                          0.01f + (float)(std::rand() % 100), big[std::rand() % 8],
+                          (float)(std::rand() % 101) / 100.0f);
+        CtrlState s = {0};
+        CtrlOut o;
+        const float th = ((float)(std::rand() % 2001) - 1000.0f) * 1e-3f;
+        const float thd = big[std::rand() % 8] * ((std::rand() & 1) ? 1.0f : -1.0f);
+        ctrl_step(&c.ctrl, &l, th, thd, &s, &o);
+        CHECK(std::fabs(o.V1) <= 12.0f);
+        CHECK(std::fabs(o.V2) <= 12.0f);
+        CHECK(o.pwm1 >= -255 && o.pwm1 <= 255);
+        CHECK(o.pwm2 >= -255 && o.pwm2 <= 255);
+    }
+}
+
+TEST(estimator_tracks_a_ramp_and_holds_still)
+{
+    const RigConfig c = cfg();
+    Estimator e;
+    est_init(&e, 0.1f);
+    for (int k = 0; k < 500; k++) est_step(&e, &c.est, 0.1f, 0.0f);
+    CHECK_NEAR(e.x[0], 0.1, 1e-6);
+    CHECK_NEAR(e.x[1], 0.0, 1e-4);
+    // theta = 0.5 rad/s * t: the CA model follows a ramp without bias
+    est_init(&e, 0.0f);
+    for (int k = 1; k <= 1500; k++) est_step(&e, &c.est, 0.5f * c.est.Ts * (float)k, 0.0f);
+    CHECK_NEAR(e.x[1], 0.5, 1e-3);
+}
+
+TEST(estimator_input_term_is_zero_by_default)
+{
+    const RigConfig c = cfg();
+    Estimator a, b;
+    est_init(&a, 0.2f);
+    est_init(&b, 0.2f);
+    est_step(&a, &c.est, 0.21f, 0.0f);
+    est_step(&b, &c.est, 0.21f, 5.0f);
+    CHECK(a.x[0] == b.x[0] && a.x[1] == b.x[1] && a.x[2] == b.x[2]);
+}
+
+TEST(adc_to_theta_uses_calibration)
+{
+    CHECK(adc_to_theta(512, 512.0f, 0.01f) == 0.0f);
+    CHECK_NEAR(adc_to_theta(522, 512.0f, 0.01f), 0.1, 1e-7);
+    CHECK_NEAR(adc_to_theta(0, 511.5f, 0.01f), -5.115, 1e-6);
+}
+
+TEST(pulse_speed_from_period)
+{
+    // one pulse per rev every 10 ms = 628.3 rad/s -> 6283 (0.1 rad/s)
+    CHECK_EQ(pulse_speed_aux(10000, 1000, 1, 500000, 1), 6283);
+    CHECK_EQ(pulse_speed_aux(10000, 1000, 1, 500000, -1), -6283);
+    CHECK_EQ(pulse_speed_aux(0, 1000, 1, 500000, 1), 0);        // no pulse yet
+    CHECK_EQ(pulse_speed_aux(10000, 600000, 1, 500000, 1), 0);  // timed out
+    CHECK_EQ(pulse_speed_aux(10000, 20000, 1, 500000, 1), 3142); // slowing: bounded
+    CHECK_EQ(pulse_speed_aux(10, 1, 1, 500000, 1), 32767);      // saturates
+}
+
+TEST(ms_to_ticks_rounds_up_without_16bit_overflow)
+{
+    CHECK_EQ(rig_ms_to_ticks(60000u, 500), 30000u);
+    CHECK_EQ(rig_ms_to_ticks(60000u, 2000), 120000u);
+    CHECK_EQ(rig_ms_to_ticks(1u, 500), 1u);
+    CHECK_EQ(rig_ms_to_ticks(3u, 500), 2u);
+    CHECK_EQ(rig_ms_to_ticks(0u, 500), 0u);
+    CHECK_EQ(rig_ms_to_ticks(4294967u, 1000), 4294967u);
+}
