@@ -24,12 +24,18 @@ float sat_unit(float x)
     return (x > 1.0f) ? 1.0f : ((x < -1.0f) ? -1.0f : x);
 }
 
-float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
-                 float thd_hat, CtrlState *s)
+/** G sin(theta) - fr(thd): gravity and friction compensation, N m. */
+static float compensation(const CtrlParams *p, float theta, float thd_hat)
+{
+    return p->G * sinf(theta) - friction_hat(p, thd_hat);
+}
+
+/** The laws, given the compensation term (computed once per period). */
+static float demand(const CtrlParams *p, const LawConfig *c, float theta,
+                    float thd_hat, float comp, CtrlState *s)
 {
     const float e = theta;    // theta_d = 0
     const float ed = thd_hat; // thd_d = 0
-    const float comp = p->G * sinf(theta) - friction_hat(p, thd_hat);
     switch (c->law) {
     case LAW_PD: {  // eq. 15: u = G sin - fr + kp e + kd ed
         return comp + c->g[0] * e + c->g[1] * ed;
@@ -51,9 +57,15 @@ float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
     }
 }
 
+float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
+                 float thd_hat, CtrlState *s)
+{
+    return demand(p, c, theta, thd_hat, compensation(p, theta, thd_hat), s);
+}
+
 float thdd_model(const CtrlParams *p, float theta, float thd_hat, float u)
 {
-    return (p->G * sinf(theta) - friction_hat(p, thd_hat) - u) / p->I_eq;
+    return (compensation(p, theta, thd_hat) - u) / p->I_eq;
 }
 
 void allocate(const CtrlParams *p, const LawConfig *c, float u, float *add_d,
@@ -117,8 +129,9 @@ int16_t volts_to_pwm(const CtrlParams *p, float V)
 void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
                float thd_hat, CtrlState *s, CtrlOut *out)
 {
-    out->u = law_demand(p, c, theta, thd_hat, s);
-    out->thdd_hat = thdd_model(p, theta, thd_hat, out->u);
+    const float comp = compensation(p, theta, thd_hat);  // one sinf per period
+    out->u = demand(p, c, theta, thd_hat, comp, s);
+    out->thdd_hat = (comp - out->u) / p->I_eq;  // = thdd_model()
     uint8_t unpowered = 0;
     allocate(p, c, out->u, &out->add_d, &out->bdd_d, &unpowered);
     // eqs. 2-3: T = J (thdd + wheel acceleration); an unpowered motor has T = 0
