@@ -1,10 +1,11 @@
 #!/usr/bin/env python3
 """Generate control-law parity vectors for the firmware test (test_vectors.cpp).
 
-The reference math is the project's control law (model.md sections 5-6,
-paper eqs. 15, 21-35, 36-37) evaluated in float64 by :func:`control_step`.
-When ``pipeline.control`` lands, make ``control_step`` call it: that is the
-one place the formula lives. Standard library only.
+The reference is the pipeline's own control code (``pipeline.control``:
+model.md sections 5-6, paper eqs. 15, 21-35, 36-37) evaluated in float64 by
+:func:`control_step`, so the C laws are checked against exactly what the
+simulator and the virtual rig run. Run it with the project's Python (the
+virtual environment of the README); the repository root is put on the path.
 
 Constants are read from the headers the firmware is built with
 (generated_params.h, rig_config.h), so the comparison is against exactly the
@@ -22,6 +23,9 @@ import random
 import re
 import struct
 import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
 LAWS = {"PD": 0, "SMC": 1, "PID": 2}
 ALLOCS = {"equal_torque": 0, "equal_accel": 1, "weighted": 2, "wheel1": 3, "wheel2": 4}
@@ -65,15 +69,20 @@ def round_half_away(x: float) -> int:
 
 
 def control_step(inp: dict, p: dict) -> dict:
-    """One control period (theta_d = 0, e = theta, ed = thd_hat).
+    """One control period (theta_d = 0, e = theta, ed = thd_hat), by the pipeline's own code.
 
-    Returns u (N m), integ (rad s), thdd_hat (rad/s^2), add_d, bdd_d
-    (rad/s^2), T1, T2 (N m), V1, V2 (V), pwm1, pwm2, and tolerance scales.
+    The law, allocation, voltage law and PWM come from ``pipeline.control``
+    (what the simulator and the virtual rig run); only the tolerance scales
+    (sums of the magnitudes that float32 rounding acts on) are computed here.
+    Returns u (N m), integ (rad s), thdd_hat (rad/s^2), add_d, bdd_d (rad/s^2),
+    T1, T2 (N m), V1, V2 (V), pwm1, pwm2, and the scales.
     """
+    from pipeline.control import allocation, laws, voltage
+
     theta = (inp["adc"] - inp["upright_counts"]) * inp["rad_per_count"]
     thd = inp["thd_hat"]
     e, ed = theta, thd
-    fr = sgn(thd) * (p["Cv"] * abs(thd) + p["Cc"])           # eq. 8
+    fr = laws.friction_hat(thd, p["Cv"], p["Cc"])            # eq. 8
     gs = p["G"] * math.sin(theta)
     comp = gs - fr
     g0, g1, g2, g3 = inp["g0"], inp["g1"], inp["g2"], inp["g3"]
@@ -81,39 +90,27 @@ def control_step(inp: dict, p: dict) -> dict:
     law = inp["law"]
     if law == LAWS["PD"]:                                     # eq. 15
         terms = [gs, fr, g0 * e, g1 * ed]
-        u = comp + g0 * e + g1 * ed
+        u = laws.pd_law(theta, thd, g0, g1, p["G"], p["Cv"], p["Cc"])
     elif law == LAWS["SMC"]:                                  # eqs. 21-35
-        sigma = ed + g1 * e
-        sat = max(-1.0, min(1.0, sigma / g2))
-        terms = [gs, fr, p["I_eq"] * g1 * ed, p["I_eq"] * g0 * sat]
-        u = comp + p["I_eq"] * (g1 * ed + g0 * sat)
+        terms = [gs, fr, p["I_eq"] * g1 * ed, p["I_eq"] * g0]
+        u = laws.smc_law(theta, thd, g0, g1, g2, p["G"], p["I_eq"], p["Cv"], p["Cc"])
     else:                                                     # PID
-        integ = max(-p["integ_max"], min(p["integ_max"], integ + e * p["Ts"]))
+        integ = laws.pid_integrate(integ, theta, p["Ts"], p["integ_max"])
         terms = [g0 * e, g1 * integ, g2 * ed, g3 * gs, g3 * fr]
-        u = g0 * e + g1 * integ + g2 * ed + g3 * comp
+        u = laws.pid_law(theta, thd, integ, g0, g1, g2, g3, p["G"], p["Cv"], p["Cc"])
     thdd = (comp - u) / p["I_eq"]
-    c1, c2 = p["J1"], p["J2"]
     a = inp["alloc"]
-    w = inp["weight"]
-    if a == ALLOCS["equal_torque"]:
-        add, bdd = u / (2 * c1), u / (2 * c2)
-    elif a == ALLOCS["equal_accel"]:
-        add = bdd = u / (c1 + c2)
-    elif a == ALLOCS["weighted"]:
-        add, bdd = w * u / c1, (1 - w) * u / c2
-    elif a == ALLOCS["wheel1"]:
-        add, bdd = u / c1, 0.0
-    else:
-        add, bdd = 0.0, u / c2
-    T1 = 0.0 if a == ALLOCS["wheel2"] else p["J1"] * (thdd + add)   # eq. 2
-    T2 = 0.0 if a == ALLOCS["wheel1"] else p["J2"] * (thdd + bdd)   # eq. 3
+    add, bdd, d1, d2 = allocation.allocate(u, p["J1"], p["J2"], a, inp["weight"])
+    T1 = d1 * p["J1"] * (thdd + add)                          # eq. 2
+    T2 = d2 * p["J2"] * (thdd + bdd)                          # eq. 3
     vl = p["v_limit"]
 
-    def volts(T):                                             # eqs. 36-37
-        return max(-vl, min(vl, T * p["Ra"] / p["Kt"]))
+    def volts(T):                                             # eqs. 36-37, clamp
+        v = voltage.torque_to_volts(T, p["Ra"] / p["Kt"], 0.0, 0.0, False)
+        return max(-vl, min(vl, v))
 
     def pwm(V):
-        return max(-255, min(255, round_half_away(V * 255.0 / p["v_full_scale"])))
+        return int(voltage.volts_to_pwm(V, p["v_full_scale"], 255, True)[0])
 
     V1, V2 = volts(T1), volts(T2)
     u_scale = max(abs(u), sum(abs(t) for t in terms))

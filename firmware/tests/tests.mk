@@ -24,8 +24,9 @@ $(T)/%.o: tests/%.cpp $(wildcard tests/*.h) $(LOGIC_HDR)
 $(T)/run_tests: $(HOST_LOGIC_OBJ) $(HOST_TEST_OBJ)
 	$(HOSTCXX) $(HOST_SAN) -o $@ $^
 
-# Parity vectors are produced by the Python reference at test time.
-$(VECTORS): tests/gen_vectors.py rwp/generated_params.h rwp/rig_config.h
+# Parity vectors are produced by the pipeline's Python control code at test time.
+PIPELINE_CONTROL := $(wildcard ../pipeline/control/*.py ../pipeline/estimate/*.py)
+$(VECTORS): tests/gen_vectors.py rwp/generated_params.h rwp/rig_config.h $(PIPELINE_CONTROL)
 	@mkdir -p $(@D)
 	$(PYTHON) tests/gen_vectors.py --header rwp/generated_params.h --config rwp/rig_config.h -o $@
 
