@@ -10,6 +10,7 @@ plant:               # geometry and masses (model.md section 1)
   mp: 0.16           # rod mass [kg]
   l: 0.5             # rod length [m], pivot at its centre
   g: 9.81            # gravity [m/s^2]
+  I_arm_fit: 0.0     # identified rod inertia, wheels' spin excluded [kg m^2]; 0 = from the masses
 
 friction:            # paper eq. 8, Karnopp stick zone (model.md section 3)
   Cv: 0.0031         # viscous [N m s/rad]
@@ -65,3 +66,23 @@ sim:
   settle_band_deg: 1.0   # settling band [deg]
   fall_limit_deg: 90.0   # a run beyond this has fallen over [deg]
   seed: 1                # sensor-noise generator
+
+tune:                # robust retuning (rwp tune)
+  draws: 64          # Monte Carlo draws per candidate
+  seed: 1
+  budget: 15         # generations of differential evolution
+  popsize: 6         # population = popsize x number of tuned parameters
+  theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
+  weights:           # J = itae_mean mean + itae_worst max + rms_v RMS + fall + chatter terms
+    itae_mean: 1.0
+    itae_worst: 1.0
+    rms_v: 0.5
+    fall: 1000.0
+    fall_itae: 500.0 # ITAE charged to a draw that falls over [deg s^2]
+    chatter: 1000.0
+    sat_tol: 0.02    # fraction of periods at the voltage limit tolerated (the first push)
+  prior:             # 1-sigma uncertainty when no identification is given (relative)
+    Cv_rel: 0.10
+    Cc_rel: 0.10
+    inertia_rel: 0.02
+    torque_rel: 0.05

@@ -17,6 +17,7 @@ from pipeline.errors import UserError
 
 COMMAND_MODULES = (
     "pipeline.sim.commands",
+    "pipeline.tune.commands",
     "pipeline.report.commands",
 )
 

@@ -53,10 +53,13 @@ class Plant:
     mp: float = 0.16
     l: float = 0.5  # noqa: E741 (the paper's symbol)
     g: float = 9.81
+    I_arm_fit: float = 0.0  # identified I_arm [kg m^2] (drop-test fit); 0 = from the masses
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            _positive(f"plant.{f.name}", getattr(self, f.name))
+            if f.name != "I_arm_fit":
+                _positive(f"plant.{f.name}", getattr(self, f.name))
+        _non_negative("plant.I_arm_fit", self.I_arm_fit)
 
     @property
     def J1(self) -> float:
@@ -70,7 +73,12 @@ class Plant:
 
     @property
     def I_eq(self) -> float:
-        """Rod and both wheels about the pivot [kg m^2] (paper ``I^O_zeq``, eq. 1)."""
+        """Rod and both wheels about the pivot [kg m^2] (paper ``I^O_zeq``, eq. 1).
+
+        From the masses, or ``I_arm_fit + J1 + J2`` when the drop-test fit supplied ``I_arm``.
+        """
+        if self.I_arm_fit > 0:
+            return self.I_arm_fit + self.J1 + self.J2
         return (self.mp * self.l**2 / 12 + (self.m1 * self.r1**2 + self.m2 * self.r2**2) / 2
                 + (self.m1 + self.m2) * self.l**2 / 4)
 
