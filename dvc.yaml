@@ -25,6 +25,7 @@ stages:
     outs:
       - reports/tables
       - reports/report.md
+      - reports/report.html
     metrics:
       - reports/metrics.json:
           cache: false

@@ -74,8 +74,12 @@ def run(args: argparse.Namespace) -> int:
         law: {k: m[k] for k in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time",
                                 "overshoot_deg", "final_error_deg")}
         for law, m in metrics.items()}})
-    write_text(out / "report.md", _markdown(metas, source, md1, md2, figs, out))
-    print(f"report: {out / 'report.md'}, {len(figs) // 2} figures, 2 tables")
+    md = _markdown(metas, source, md1, md2, figs, out)
+    write_text(out / "report.md", md)
+    from pipeline.report.html import render
+
+    write_text(out / "report.html", render(md, out, "2-RWP report"))
+    print(f"report: {out / 'report.html'} and report.md, {len(figs) // 2} figures, 2 tables")
     return 0
 
 
