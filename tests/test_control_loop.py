@@ -117,3 +117,14 @@ def test_adc_sensing_quantises_what_the_controller_sees():
     n_sub = round(1 / (prm.control.rate_hz * prm.sim.dt))
     sampled = slice(0, None, n_sub)
     assert np.abs(res.theta_meas[sampled] - res.theta[sampled]).max() <= q / 2 + 1e-12
+
+
+def test_paper_reading_needs_thdd_from_the_model():
+    """model.md section 5: feeding back a measured thdd in the paper reading is an algebraic
+    loop with per-sample gain -(c1 + c2) / (m_p l^2 / 12) = -6.95: it diverges to the voltage
+    limit; the model-based thdd_hat keeps the loop (and its tiny RMS voltage) intact."""
+    measured = simulate(with_overrides("sim.model=paper", "control.thdd=estimate",
+                                       "control.rate_hz=1000"), "smc").metrics
+    modelled = simulate(with_overrides("sim.model=paper", "control.rate_hz=1000"), "smc").metrics
+    assert measured.fell or measured.sat_frac > 0.5
+    assert not modelled.fell and modelled.rms_v_alpha < 0.5   # model.md: 0.05-0.16 V
