@@ -17,8 +17,9 @@ from pipeline.errors import UserError
 
 COMMAND_MODULES = (
     "pipeline.sim.commands",
+    "pipeline.tune.commands",
+    "pipeline.report.commands",
     "pipeline.rig.commands",
-    # "pipeline.report.commands",  (lands with the report stage)
 )
 
 
