@@ -32,3 +32,62 @@ stages:
     plots:
       - reports/figures:
           cache: false
+
+  # ---- rig capture (pipeline/rig): rig.port sim = the seeded virtual rig (repeatable);
+  # a serial port records a new hardware file under data/raw/<kind>/ (never overwritten)
+  # and hands the stage a copy, or copies rig.<kind>.file without capturing again.
+  capture_drop:
+    cmd: rwp capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv
+    deps:
+      - pipeline/rig
+      - pipeline/model
+    params:
+      - rig.port
+      - rig.speed
+      - rig.seed
+      - rig.drop
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - sim.dt
+    outs:
+      - data/raw/pipeline/drop.csv
+      - data/raw/pipeline/drop.meta.json
+
+  capture_step:
+    cmd: rwp capture step --from-params --no-progress --out data/raw/pipeline/step.csv
+    deps:
+      - pipeline/rig
+      - pipeline/model
+    params:
+      - rig.port
+      - rig.speed
+      - rig.seed
+      - rig.step
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - sim.dt
+    outs:
+      - data/raw/pipeline/step.csv
+      - data/raw/pipeline/step.meta.json
+
+  ingest:
+    cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
+    deps:
+      - data/raw/pipeline/drop.csv
+      - data/raw/pipeline/drop.meta.json
+      - data/raw/pipeline/step.csv
+      - data/raw/pipeline/step.meta.json
+      - pipeline/rig/ingest.py
+    outs:
+      - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
