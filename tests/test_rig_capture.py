@@ -76,8 +76,10 @@ def test_ingest_drop_rests_in_the_friction_dead_band(tmp_path):
 
 def test_ingest_step_and_trial(tmp_path):
     out, _ = _capture(tmp_path, Request("step", 10.0, motor=1, volts=-4.0, pre_s=0.5), "step.csv")
-    series = pd.read_csv(ingest(out.path, tmp_path / "p" / "step.csv"))
-    assert np.all(series["v_beta"] == 0)
+    processed = ingest(out.path, tmp_path / "p" / "step.csv")
+    series = pd.read_csv(processed)
+    assert json.loads(meta_path(processed).read_text())["wheel"] == 1
+    assert np.all(series["v_beta"] == 0) and np.array_equal(series["voltage"], series["v_alpha"])
     # -4 V is -85 PWM counts: 12 * -85 / 255 V
     assert np.allclose(series["v_alpha"][series["t"] >= 0.5], 12 * -85 / 255)
     assert series["omega"].iloc[-1] < -50          # the wheel spins backwards, sign from the command
@@ -192,3 +194,48 @@ def test_cli_capture_and_ingest_from_params(tmp_path):
     bad = subprocess.run(base + ["ingest", str(tmp_path / "nope.csv")], env=env, capture_output=True,
                          text=True, cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "nope.meta.json" in bad.stderr
+
+
+def _partial_grows(partial: Path, min_bytes: int, timeout_s: float = 60) -> None:
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end and (not partial.exists() or partial.stat().st_size < min_bytes):
+        time.sleep(0.05)
+
+
+def test_ctrl_c_finalises_as_incomplete(tmp_path):
+    out = tmp_path / "int.csv"
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "2",
+           "--duration", "20", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    _partial_grows(out.with_name(f".{out.name}.partial"), 20000)
+    proc.send_signal(signal.SIGINT)
+    stdout, _ = proc.communicate(timeout=30)
+    meta = json.loads(meta_path(out).read_text())
+    assert proc.returncode == 1 and "INCOMPLETE (interrupted)" in stdout
+    assert meta["complete"] is False and meta["end_reason"] == "interrupted"
+    assert len(pd.read_csv(out)) == meta["rows"] == meta["frames_received"] > 500
+    assert not list(tmp_path.glob(".*partial*"))
+
+
+def test_rig_sim_command_serves_a_port(tmp_path):
+    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    cmd = [sys.executable, "-m", "pipeline", "rig", "sim", "--print-port", "--speed", "max", "--seed", "3",
+           "--for", "60", "--params", str(REPO / "params.yaml")]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        port = proc.stdout.readline().strip()
+        assert port.startswith("/dev/pts/")
+        import serial
+
+        with serial.Serial(port, 115200, timeout=0.05) as ser:
+            link = RigLink(ser)
+            hello = link.handshake()
+            assert hello.rig_id == "VRIG-01" and hello.protocol == 1
+            out = capture(link, hello, Request("step", 2.0, pre_s=0.2), tmp_path / "s.csv",
+                          {"kind": "virtual_rig", "port": port}, progress=False, say=lambda m: None)
+        assert out.complete and out.received == 1000 and out.lost == 0
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=20)
+    assert proc.returncode == 0

@@ -9,6 +9,7 @@ aux, mode, flags); ingest converts it with the calibration in its sidecar:
   test too);
 - ``v_alpha``, ``v_beta`` [V]: ``v_max * pwm / 255`` (model.md section 4);
 - ``omega`` [rad/s]: step mode, the pulse input's wheel speed (``aux`` / 10); NaN otherwise;
+- ``voltage`` [V]: step mode, the stepped motor's voltage (what the motor fit reads);
 - ``theta_dot_hat`` [rad/s]: trial mode, the firmware's rate estimate (``aux`` / 1000);
 - ``released``: drop mode, the firmware's release flag.
 
@@ -35,7 +36,8 @@ PWM_FULL_SCALE = 255
 PROCESSED_UNITS = {"t": "s", "theta": "rad (0 = upright, pi = hanging)", "v_alpha": "V", "v_beta": "V",
                    "omega": "rad/s (wheel speed from the pulse input, step mode)",
                    "theta_dot_hat": "rad/s (firmware estimate, trial mode)",
-                   "released": "drop: release detected (firmware flag)"}
+                   "released": "drop: release detected (firmware flag)",
+                   "voltage": "V (step: the stepped motor's, v_alpha or v_beta)"}
 MODE_OF_KIND = {"drop": P.MODE_DROP, "step": P.MODE_STEP, "trial": P.MODE_TRIAL}
 
 
@@ -90,9 +92,16 @@ def process(frame: pd.DataFrame, meta: dict[str, Any]) -> tuple[pd.DataFrame, di
     pulse = (rows["flags"].to_numpy() & P.FLAG_PULSE) != 0
     if kind == "step":
         out["omega"] = np.where(pulse, rows["aux"].to_numpy(float) / 10.0, np.nan)
+        wheel = int((meta.get("request") or {}).get("motor", 2))
+        out["voltage"] = out["v_alpha" if wheel == 1 else "v_beta"]   # the stepped motor's
     if kind == "trial":
         out["theta_dot_hat"] = rows["aux"].to_numpy(float) / 1000.0
-    extra: dict[str, Any] = {"rows": len(out), "gaps": int(np.count_nonzero(np.diff(ticks) > 1))}
+    # flat calibration keys, as the identification stage reads them
+    extra: dict[str, Any] = {"rows": len(out), "gaps": int(np.count_nonzero(np.diff(ticks) > 1)),
+                             "rad_per_count": cal["rad_per_count"], "adc_bits": cal["adc_bits"],
+                             "sample_rate_hz": rate}
+    if kind == "step":
+        extra["wheel"] = int((meta.get("request") or {}).get("motor", 2))
     if kind == "drop":
         released = (rows["flags"].to_numpy() & P.FLAG_RELEASED) != 0
         out["released"] = released.astype(int)
