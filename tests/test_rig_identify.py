@@ -1,0 +1,45 @@
+"""End to end: a drop captured from the virtual rig, ingested and fitted, gives the rig's true friction.
+
+Runs once the identification stage (``pipeline.identify``) is merged; skipped before.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+
+import pytest
+import yaml
+
+from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.ingest import ingest
+from pipeline.rig.link import RigLink
+from pipeline.rig.virtual import spec_from_dict
+
+friction = pytest.importorskip("pipeline.identify.friction")
+config = pytest.importorskip("pipeline.identify.config")
+recording = pytest.importorskip("pipeline.identify.recording")
+
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+
+
+def test_fit_friction_recovers_the_virtual_rigs_truth(tmp_path):
+    from pipeline.model.params import params_from_dict
+
+    data = copy.deepcopy(PARAMS)
+    with open_rig("sim", data, speed=0) as (ser, source, _):
+        link = RigLink(ser)
+        out = capture(link, link.handshake(), Request("drop", 20.0), tmp_path / "drop.csv", source,
+                      progress=False, say=lambda m: None)
+    processed = ingest(out.path, tmp_path / "processed" / "drop.csv")
+    fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
+                                config.load_identify(data).friction)
+    truth = spec_from_dict(data).truth
+    # One drop, a 1.05 deg ADC step and 0.2 counts of noise: the swing's decay pins Cc to a
+    # fraction of a percent and Cv (a smaller share of the loss) to a few percent; the
+    # period pins the rod's inertia (free wheels: I_arm of the true masses) far better.
+    assert fit["Cv"] == pytest.approx(truth.friction.Cv, rel=0.05)
+    assert fit["Cc"] == pytest.approx(truth.friction.Cc, rel=0.02)
+    assert fit["I"] == pytest.approx(truth.plant.I_arm, rel=0.005)
+    assert fit["wheels"] == "free"
