@@ -1,0 +1,81 @@
+"""Rig link and virtual rig speed: frame budget, decoder, virtual rig, end-to-end capture.
+
+Run: ``python benchmarks/bench_rig.py`` (prints JSON with the figures and the targets).
+Targets on a 2-core machine: the host decodes TELEMETRY at least 10x faster than the rig
+sends it at 500 Hz (5 000 frames/s); the virtual rig (firmware logic, plant, sensor) runs at
+least 10x real time without I/O; a capture from the virtual rig at ``--speed max`` over a real
+pseudo-terminal sustains at least 5x real time (2 500 frames/s) with zero loss.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.rig import protocol as P  # noqa: E402
+from pipeline.rig.capture import Request, capture, open_rig  # noqa: E402
+from pipeline.rig.link import RigLink  # noqa: E402
+from pipeline.rig.virtual import VirtualRig, spec_from_dict  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+BAUD_BYTES_S = 115200 / 10  # 8N1: 10 bits per byte
+
+
+def main() -> None:
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    rate = int(data["control"]["rate_hz"])
+    frame = P.TELEMETRY_FRAME_BYTES
+
+    rng = np.random.default_rng(0)
+    stream = b"".join(P.encode(P.TELEMETRY, i, rng.bytes(P.LENGTHS[P.TELEMETRY])) for i in range(30000))
+    t0 = time.perf_counter()
+    dec = P.Decoder(P.RIG_TO_HOST)
+    n = sum(1 for i in range(0, len(stream), 4096) for _ in dec.feed(stream[i:i + 4096]))
+    decode_fps = n / (time.perf_counter() - t0)
+
+    rig = VirtualRig(spec_from_dict(data))
+    rig.period(P.encode(P.DROP, 0, P.pack_drop(60000)))
+    t0 = time.perf_counter()
+    for k in range(1, 20000):
+        rig.period(P.encode(P.HEARTBEAT, k & 0xFF) if k % 25 == 0 else b"")
+        rig.outbox.clear()
+    rig_pps = 19999 / (time.perf_counter() - t0)
+
+    with tempfile.TemporaryDirectory() as tmp, open_rig("sim", data, speed=0) as (ser, source, _):
+        link = RigLink(ser)
+        hello = link.handshake()
+        t0 = time.perf_counter()
+        out = capture(link, hello, Request("drop", 60.0), Path(tmp) / "b.csv", source, progress=False,
+                      say=lambda m: None)
+        capture_fps = out.received / (time.perf_counter() - t0)
+
+    res = {
+        "telemetry_frame_bytes": frame,
+        "rate_hz": rate,
+        "link_bytes_per_s": rate * frame,
+        "link_fraction_115200_8N1": round(rate * frame / BAUD_BYTES_S, 4),
+        "decode_frames_per_s": round(decode_fps),
+        "decode_target_frames_per_s": 10 * rate,
+        "virtual_rig_periods_per_s": round(rig_pps),
+        "virtual_rig_target_periods_per_s": 10 * rate,
+        "capture_60s_frames_per_s": round(capture_fps),
+        "capture_target_frames_per_s": 5 * rate,
+        "capture_60s_lost": out.lost,
+        "capture_60s_rejected": out.rejected,
+        "capture_60s_received": out.received,
+    }
+    res["pass"] = (decode_fps >= 10 * rate and rig_pps >= 10 * rate and capture_fps >= 5 * rate
+                   and out.lost == 0 and out.rejected == 0 and out.received == 60 * rate)
+    print(json.dumps(res, indent=2))
+
+
+if __name__ == "__main__":
+    main()
