@@ -162,7 +162,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     events: list[dict[str, Any]] = []
     end_reason, last_tick, last_mode = None, None, None
     wall_limit = (req.duration_s + timeout_margin_s + (req.arm_timeout_s if req.kind == "trial" else 0.0))
-    bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False)
+    bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False,
+               mininterval=0.5)
     rows: list[tuple] = []
     try:
         while end_reason is None:
@@ -215,6 +216,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                  "ended_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
                  "last_mode": P.MODE_NAMES[last_mode] if last_mode is not None else None}
         writer.finish(complete, extra)
+    if req.kind == "drop" and not any(e["event"] == "RELEASED" for e in events):
+        say("warning: no release detected (the rod never moved more than 2 ADC counts from where it was held)")
     return Outcome(path, complete, end_reason, writer.rows, link.lost, link.rejected, events)
 
 
