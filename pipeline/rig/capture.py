@@ -191,8 +191,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                         end_reason = "END"
                     elif ev.code in ABORTS:
                         end_reason = ABORTS[ev.code]
-            writer.write_rows(rows, _counts(link, writer.rows + len(rows)))
-            rows.clear()
+            batch, rows = rows, []     # handed over first: an interrupt never writes a row twice
+            writer.write_rows(batch, _counts(link, writer.rows + len(batch)))
             if end_reason is None and time.monotonic() - t0 > wall_limit:
                 end_reason = "timeout"
     except LinkClosed:

@@ -84,7 +84,10 @@ class RawWriter:
         self._fh.flush()
         os.fsync(self._fh.fileno())
         self._fh.close()
+        # count what is on disk (an interrupt between a write and its bookkeeping cannot skew it)
+        self.rows = self.partial.read_bytes().count(b"\n") - 1
         os.replace(self.partial, self.path)
+        extra = {**extra, **({"frames_received": self.rows} if "frames_received" in extra else {})}
         write_json(meta_path(self.path), {**self.meta, **extra, "rows": self.rows, "complete": complete})
         self.partial_meta.unlink(missing_ok=True)
         return self.path
