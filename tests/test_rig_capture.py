@@ -239,3 +239,42 @@ def test_rig_sim_command_serves_a_port(tmp_path):
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=20)
     assert proc.returncode == 0
+
+
+def test_trial_that_falls_ends_with_angle_limit(tmp_path):
+    # One wheel gives at most 0.071 N m at 12 V; gravity at 28.5 deg is G sin(28.5 deg) = 0.094 N m
+    # (model.md section 4): the rod must fall past the 30 deg limit and the rig must stop it.
+    # Held at 28.5 deg the ADC reads 28.5 or 29.5 deg (1.05 deg steps): inside the 30 deg window.
+    req = Request("trial", 10.0, law="smc", allocation="wheel1", gains=(10.0, 2.0, 0.1),
+                  window_deg=30.0, hold_deg=28.5, jitter_deg=0.0)
+    out, _ = _capture(tmp_path, req, "fall.csv")
+    raw = pd.read_csv(out.path)
+    assert not out.complete and out.end_reason == "ANGLE_LIMIT"
+    assert [e["event"] for e in out.events] == ["TRIAL_STARTED", "ANGLE_LIMIT"]
+    trial = raw[raw["mode"] == P.MODE_TRIAL]
+    assert len(trial) > 0 and (trial["pwm2"] == 0).all() and (trial["pwm1"] != 0).any()
+
+
+def test_trial_never_held_still_gives_up_in_rig_time(tmp_path):
+    # Held at 29 deg the noisy ADC flickers between 28.5 and 29.5 deg: outside a 29.2 deg window
+    # half the time, so the still timer keeps restarting and the trial never starts.
+    req = Request("trial", 5.0, law="smc", gains=(10.0, 2.0, 0.1), window_deg=29.2, hold_deg=29.0,
+                  jitter_deg=0.0, arm_timeout_s=2.0)
+    out, _ = _capture(tmp_path, req, "never.csv")
+    assert not out.complete and out.end_reason == "not_started"
+    assert out.received == pytest.approx(2.0 * 500, abs=2)
+
+
+def test_pipeline_stage_on_hardware_reuses_a_recording(tmp_path):
+    from pipeline.cli import main
+
+    src = tmp_path / "raw" / "drop" / "20260101T000000Z_RWP-01.csv"
+    src.parent.mkdir(parents=True)
+    src.write_text(",".join(RAW_COLUMNS) + "\n0,0,600,0,0,0,1,4,0.0\n")
+    meta_path(src).write_text(json.dumps({"kind": "drop"}))
+    out = tmp_path / "stage" / "drop.csv"
+    rc = main(["capture", "drop", "--from-params", "--params", str(REPO / "params.yaml"),
+               "--set", "rig.port=/dev/ttyRWP-nonexistent", "--set", f"rig.drop.file={src}",
+               "--out", str(out)])
+    assert rc == 0 and out.read_bytes() == src.read_bytes()
+    assert meta_path(out).read_bytes() == meta_path(src).read_bytes()

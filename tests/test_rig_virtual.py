@@ -241,3 +241,14 @@ def test_spec_rejects_unknown_keys():
     data["virtual_rig"]["operator"]["hold"] = 1
     with pytest.raises(UserError, match="virtual_rig.operator.hold"):
         spec_from_dict(data)
+
+
+def test_corrupted_command_is_ignored_and_the_next_one_works():
+    h = Host()
+    frame = bytearray(P.encode(P.STEP, 0, P.pack_step(1, 6.0, 0, 1000)))
+    frame[7] ^= 0x04
+    h.fw.on_bytes(b"\x00\x13garbage" + bytes(frame), 0)       # no ACK, nothing runs
+    assert not [f for f in h.out if f.msg_type == P.ACK] and h.fw.mode == P.MODE_IDLE
+    h.seq = 1
+    assert h.send(P.STEP, P.pack_step(1, 6.0, 0, 1000)) == P.ACK_OK and h.fw.mode == P.MODE_STEP
+    assert h.fw.rx.rejected == 1

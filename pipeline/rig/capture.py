@@ -54,7 +54,7 @@ class Request:
     hold_deg: float = 90.0         # virtual operator: where to hold the rod [deg]
     jitter_deg: float = 0.5        # virtual operator: scatter of the hold angle [deg]
     release_ms: int = 1000         # virtual operator, drop: hold time before letting go [ms]
-    arm_timeout_s: float = 60.0    # trial: give up if the rod is not held still by then
+    arm_timeout_s: float = 60.0    # trial: give up if the rod is not held still by then (rig time)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -161,6 +161,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     rate = hello.rate_hz
     events: list[dict[str, Any]] = []
     end_reason, last_tick, last_mode = None, None, None
+    armed = 0
     wall_limit = (req.duration_s + timeout_margin_s + (req.arm_timeout_s if req.kind == "trial" else 0.0))
     bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False,
                mininterval=0.5)
@@ -178,6 +179,11 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                                  round(r.t_host - t0, 6)))
                     if t.mode != P.MODE_ARMED:
                         bar.update(1)
+                    else:
+                        armed += 1
+                        if armed >= req.arm_timeout_s * rate:  # in the rig's time, at any --speed
+                            end_reason = "not_started"
+                            break
                     last_tick, last_mode = t.tick, t.mode
                 elif f.msg_type == P.EVENT:
                     ev = P.Event.unpack(f.payload)
