@@ -137,8 +137,8 @@ def test_crash_leaves_a_recoverable_partial_file(tmp_path):
     """kill -9 of a real capture process, then `rwp capture recover`."""
     out = tmp_path / "raw" / "crash.csv"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "2",
-           "--duration", "20", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
+    cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "max",
+           "--duration", "60", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     partial = out.with_name(f".{out.name}.partial")
     t_end = time.monotonic() + 60
@@ -205,8 +205,8 @@ def _partial_grows(partial: Path, min_bytes: int, timeout_s: float = 60) -> None
 def test_ctrl_c_finalises_as_incomplete(tmp_path):
     out = tmp_path / "int.csv"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "2",
-           "--duration", "20", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
+    cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "max",
+           "--duration", "60", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
     _partial_grows(out.with_name(f".{out.name}.partial"), 20000)
     proc.send_signal(signal.SIGINT)

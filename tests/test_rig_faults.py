@@ -97,8 +97,17 @@ def test_disconnect_mid_capture(tmp_path):
 
 
 def test_sixty_seconds_at_500_hz_without_loss(tmp_path):
-    """The firmware's longest mode on a clean link, paced at 5x real time (the rig drops telemetry,
-    as the firmware does, when the host does not keep up)."""
-    out, rows, rig, _ = _run(tmp_path, None, 60.0, speed=5.0)
+    """The firmware's longest mode on a clean link, as fast as the host reads: 30 000 frames,
+    every tick once (through the tick counter's first 30 000 of 65 536 and 117 SEQ wraps)."""
+    out, rows, rig, _ = _run(tmp_path, None, 60.0, speed=0.0)
+    assert out.complete and out.lost == 0 and out.rejected == 0
+    assert len(rows) == 30000 and (rows["tick"].to_numpy() == np.arange(30000)).all()
+
+
+@pytest.mark.slow
+def test_sixty_seconds_in_real_time_without_loss(tmp_path):
+    """Paced by the wall clock the rig drops telemetry when the host falls behind (as the
+    firmware does on a full link); in real time none may be dropped or lost."""
+    out, rows, rig, _ = _run(tmp_path, None, 60.0, speed=1.0)
     assert out.complete and out.lost == 0 and out.rejected == 0
     assert len(rows) == 30000 and (rows["tick"].to_numpy() == np.arange(30000)).all()
