@@ -226,7 +226,15 @@ class VirtualFirmware:
         else:
             gains = {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2], feedforward=bool(g[3]))}
         control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), **gains)
-        return control_vector(self.design.replace(control=control), law)
+        params = self.design.replace(control=control)
+        kalman = None
+        if co.estimator == "kalman":  # the estimation stage's fixed gains, as the simulator uses
+            try:
+                from pipeline.estimate.loop import fixed_gains
+            except ImportError:
+                raise UserError("control.estimator = kalman needs pipeline.estimate") from None
+            kalman = fixed_gains(params)
+        return control_vector(params, law, kalman=kalman)
 
     # ------------------------------------------------------------------ control period
     def theta_of(self, adc: int) -> float:
