@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "simulated physics) and print its port.")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="N|max",
                    help="N times real time (default 1); max = as fast as the host reads")
-    p.add_argument("--seed", type=int, help="noise and operator seed (default virtual_rig.seed)")
+    p.add_argument("--seed", type=int, help="noise and operator seed (default rig.seed)")
     p.add_argument("--print-port", action="store_true", help="print only the port path (for scripts)")
     p.add_argument("--for", dest="for_s", type=float, metavar="S", help="stop after S seconds of wall time")
     cliutil.add_params_args(p)
@@ -58,16 +58,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                        ("trial", "closed-loop trial of a controller")):
         p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
         p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
-        p.add_argument("--duration", type=float, metavar="S", help="length of the mode [s]")
+        p.add_argument("--duration", type=float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
         p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
                        "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")
         p.add_argument("--out-root", type=Path, default=Path("data/raw"), metavar="DIR")
         p.add_argument("--speed", type=_speed, metavar="N|max", help="virtual rig pace (default 1 = real time)")
-        p.add_argument("--seed", type=int, help="virtual rig seed (default virtual_rig.seed)")
+        p.add_argument("--seed", type=int, help="virtual rig seed (default rig.seed)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter before starting")
         p.add_argument("--no-progress", action="store_true")
         p.add_argument("--from-params", action="store_true",
-                       help="port, speed, seed and test settings from params.yaml's rig section (dvc stages)")
+                       help="the pipeline's capture (dvc stages): speed from rig.speed; on hardware a new "
+                            "archive file under --out-root copied to --out, or rig.<kind>.file reused")
         if kind == "drop":
             p.add_argument("--hold-deg", type=float, help="virtual operator's hold angle [deg] (default 90)")
         if kind == "step":
@@ -137,7 +138,7 @@ def _request(args: argparse.Namespace, data: dict[str, Any]):
     from pipeline.rig.capture import Request
 
     kind = args.kind
-    section = (data.get("rig") or {}).get(kind) or {} if args.from_params else {}
+    section = (data.get("rig") or {}).get(kind) or {}   # flags > params rig.<kind> > built-ins
     for key in section:
         if key not in PIPELINE_KEYS[kind]:
             raise UserError(f"rig.{kind}.{key}: unknown parameter (known: {', '.join(PIPELINE_KEYS[kind])})")
@@ -168,7 +169,7 @@ def run_capture(args: argparse.Namespace) -> int:
     rig = data.get("rig") or {}
     port = str(args.port or rig.get("port") or "sim")
     speed = args.speed if args.speed is not None else (float(rig.get("speed", 0)) if args.from_params else 1.0)
-    seed = args.seed if args.seed is not None else (rig.get("seed") if args.from_params else None)
+    seed = args.seed
     req = _request(args, data)
     # A pipeline stage on hardware records a new archive file and hands the stage a copy,
     # or, with rig.<kind>.file set, only copies that earlier recording (no re-capture).

@@ -82,6 +82,8 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 def spec_from_dict(data: Mapping[str, Any], seed: int | None = None) -> VirtualRigSpec:
     """Build the virtual rig from a params mapping (its ``virtual_rig:`` and ``rig:`` sections).
 
+    The seed is ``seed``, else ``virtual_rig.seed``, else ``rig.seed``.
+
     ``virtual_rig.truth`` holds sections (``plant``, ``friction``, ``motor``,
     ``sensor``) that override the nominal values to give the hidden true rig.
     """
@@ -115,7 +117,7 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None) -> VirtualR
     if ppr < 1:
         raise UserError(f"virtual_rig.pulses_per_rev = {ppr}: must be at least 1")
     return VirtualRigSpec(truth=truth, design=design, cfg=cfg, operator=operator, pulses_per_rev=ppr,
-                          seed=int(vr.get("seed", 1) if seed is None else seed))
+                          seed=int(seed if seed is not None else vr.get("seed", (data.get("rig") or {}).get("seed", 1))))
 
 
 class VirtualRig:
