@@ -28,12 +28,14 @@ RAKT1, RAKT2, KV1_HAT, KV2_HAT, VLAW, VMAX, PWM_MAX, PWM_Q = 14, 15, 16, 17, 18,
 ALLOC, WEIGHT, THDD_SRC, SENSING, RATE_SRC, LP_A, N_SUB, TS = 22, 23, 24, 25, 26, 27, 28, 29
 Q_CAL, C0_CAL = 30, 31
 KF_F, KF_B, KF_K = 32, 41, 44  # 3x3 row-major, 3, 3
-NC = 47
+KF_THETA = 47  # 1: the law uses the estimator's angle x0 instead of the quantised one
+NC = 48
 
 LAW_OFF = -1
 LAW_CODES = {name: i for i, name in enumerate(CONTROLLERS)}
 THDD_CODES = {name: i for i, name in enumerate(THDD_SOURCES)}
-RATE_FD, RATE_KALMAN = 0, 1
+RATE_FD, RATE_KALMAN, RATE_KALMAN_MODEL = 0, 1, 2
+RATE_CODES = {"fd": RATE_FD, "kalman": RATE_KALMAN, "kalman_model": RATE_KALMAN_MODEL}
 
 # Controller state layout (persistent between periods).
 S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W = range(8)
@@ -85,7 +87,8 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     """Pack the controller's parameters; ``law=None`` leaves the motors off (drop test).
 
     ``kalman`` (``F`` 3x3, ``B`` 3, ``K`` 3) supplies a fixed-gain estimator
-    for ``control.estimator = kalman``.
+    for ``control.estimator = kalman`` or ``kalman_model``
+    (:func:`pipeline.estimate.loop.fixed_gains`).
     """
     pl, fr, mo, se, co, sim = (params.plant, params.friction, params.motor, params.sensor,
                                params.control, params.sim)
@@ -104,7 +107,7 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[ALLOC], c[WEIGHT] = ALLOC_CODES[co.allocation], co.weight
     c[THDD_SRC] = THDD_CODES[co.thdd]
     c[SENSING] = 1.0 if sim.sensing == "adc" else 0.0
-    c[RATE_SRC] = RATE_KALMAN if co.estimator == "kalman" else RATE_FD
+    c[RATE_SRC] = RATE_CODES[co.estimator]
     ts = 1.0 / co.rate_hz
     n_sub = ts / sim.dt
     if abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
@@ -117,8 +120,9 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
         c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
         c[KF_B:KF_B + 3] = np.asarray(kalman.get("B", np.zeros(3)), float).ravel()
         c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
-    elif co.estimator == "kalman":
-        raise UserError("control.estimator = kalman needs the estimator's gains")
+        c[KF_THETA] = float(kalman.get("use_theta", 0.0))
+    elif co.estimator != "fd" and sim.sensing == "adc":
+        raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c
 
 
@@ -168,6 +172,8 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
         thd_hat = cs[S_X1]
         thdd_est = cs[S_X2]
     cs[S_THM_PREV] = theta_meas
+    if c[SENSING] != 0.0 and c[RATE_SRC] != RATE_FD and c[KF_THETA] != 0.0:
+        theta_meas = cs[S_X0]
     cs[S_THD_PREV] = thd_hat
     # --- law
     law = c[LAW]
@@ -182,11 +188,15 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
         cs[S_INTEG] = pid_integrate(cs[S_INTEG], theta_meas, ts, c[INTEG_MAX])
         u = pid_law(theta_meas, thd_hat, cs[S_INTEG], c[GAIN0], c[GAIN1], c[GAIN2], c[GAIN3], g_hat, cv, cc)
     thdd_model = (g_hat * math.sin(theta_meas) - friction_hat(thd_hat, cv, cc) - u) / i_eq
-    cs[S_W] = thdd_model
+    c1, c2 = c[C1], c[C2]
+    if c[RATE_SRC] == RATE_KALMAN_MODEL:
+        # model-aided: x2 is the disturbance acceleration on the rod (inertia I_eq - c1 - c2);
+        # solving I_rod thdd = G sin - u - (c1 + c2) thdd + I_rod x2 for thdd (no algebraic loop)
+        thdd_est = (g_hat * math.sin(theta_meas) - u + (i_eq - c1 - c2) * cs[S_X2]) / i_eq
     src = c[THDD_SRC]
     thdd_hat = thdd_model if src == 0.0 else (thdd_est if src == 1.0 else 0.0)
     # --- allocation, torques (paper eqs. 2-3), volts (eqs. 36-37), PWM
-    add_d, bdd_d, d1, d2 = allocate(u, c[C1], c[C2], int(c[ALLOC]), c[WEIGHT])
+    add_d, bdd_d, d1, d2 = allocate(u, c1, c2, int(c[ALLOC]), c[WEIGHT])
     t1 = d1 * c[J1_HAT] * (thdd_hat + add_d)
     t2 = d2 * c[J2_HAT] * (thdd_hat + bdd_d)
     full = c[VLAW] != 0.0
@@ -195,4 +205,10 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
                             c[VMAX], c[PWM_MAX], quant)
     pwm2, v2 = volts_to_pwm(d2 * torque_to_volts(t2, c[RAKT2], c[KV2_HAT], bd, full),
                             c[VMAX], c[PWM_MAX], quant)
+    # known input of the model-aided estimator for the next period: the rod's acceleration from
+    # gravity and the torques the applied (clamped, quantised) volts command, eqs. 36-37 inverted
+    # (pipeline/estimate/models.py known_acceleration); friction is left to the disturbance state
+    ta1 = (v1 - (c[KV1_HAT] * ad if full else 0.0)) / c[RAKT1]
+    ta2 = (v2 - (c[KV2_HAT] * bd if full else 0.0)) / c[RAKT2]
+    cs[S_W] = (g_hat * math.sin(theta_meas) - c1 / c[J1_HAT] * ta1 - c2 / c[J2_HAT] * ta2) / (i_eq - c1 - c2)
     return v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u

@@ -23,7 +23,7 @@ ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")
 MODELS = ("lagrange", "paper")
 SENSINGS = ("ideal", "adc")
 THDD_SOURCES = ("model", "estimate", "zero")
-ESTIMATORS = ("fd", "kalman")
+ESTIMATORS = ("fd", "kalman", "kalman_model")
 VOLTAGE_LAWS = ("firmware", "full")
 
 
@@ -256,6 +256,24 @@ class Sim:
 
 
 @dataclass(frozen=True)
+class Estimate:
+    """Process-noise intensities of the angle estimators (pipeline/estimate/models.py).
+
+    Tuned by maximum likelihood on the innovations of a recording
+    (``rwp estimate tune``); the measurement noise comes from the sensor section.
+    """
+
+    jerk_psd: float = 1.0e4     # kinematic filter: white jerk [rad^2/s^5]
+    bias_psd: float = 1.0e2     # model-aided: random-walk disturbance acceleration [rad^2/s^5]
+    accel_psd: float = 1.0e-2   # model-aided: white acceleration on thd [rad^2/s^3]
+
+    def __post_init__(self) -> None:
+        _positive("estimate.jerk_psd", self.jerk_psd)
+        _positive("estimate.bias_psd", self.bias_psd)
+        _non_negative("estimate.accel_psd", self.accel_psd)
+
+
+@dataclass(frozen=True)
 class Params:
     """Everything the model, controllers and simulator read."""
 
@@ -265,6 +283,7 @@ class Params:
     sensor: Sensor = field(default_factory=Sensor)
     control: Control = field(default_factory=Control)
     sim: Sim = field(default_factory=Sim)
+    estimate: Estimate = field(default_factory=Estimate)
 
     def replace(self, **sections: Any) -> "Params":
         """A copy with whole sections replaced (dataclasses.replace on this object)."""

@@ -101,7 +101,7 @@ def run_vector(params: Params, theta0_rad: float, *, thd0: float = 0.0, seed: in
 
 
 def _kalman_for(params: Params, kalman: dict | None) -> dict | None:
-    if kalman is not None or params.control.estimator != "kalman" or params.sim.sensing != "adc":
+    if kalman is not None or params.control.estimator == "fd" or params.sim.sensing != "adc":
         return kalman
     from pipeline.estimate.loop import fixed_gains  # supplied by the estimation stage
 

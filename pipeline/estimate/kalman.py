@@ -1,0 +1,147 @@
+"""Kalman filter and Rauch-Tung-Striebel smoother for the 3-state angle models.
+
+The recursions are filterpy's (``KalmanFilter.predict``/``update`` and
+``rts_smoother``), compiled with numba because filterpy's Python loop costs
+about 70 us a step; ``tests/test_estimate_kalman.py`` checks them against
+filterpy on the same data. Missing samples (frames lost on the link) are
+predicted through, never filled in: their innovation is not formed and they
+add nothing to the likelihood.
+
+Conventions: sample ``k`` is predicted from ``k - 1`` with the input
+``w[k - 1]`` (the acceleration applied over ``[t_{k-1}, t_k]``, zero-order
+hold), then updated with ``z[k]``; sample 0 is updated from the prior.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from pipeline.estimate.models import StateSpace
+
+
+@dataclass(frozen=True)
+class Estimates:
+    """State estimates on the sample grid; ``x[:, i]`` is ``(theta, thd, a)[i]``."""
+
+    x: np.ndarray          # (n, 3) filtered (causal) or smoothed means
+    P: np.ndarray          # (n, 3, 3) their covariances
+    log_likelihood: float  # sum over measured samples of log N(innovation; 0, S)
+    n_measured: int
+
+    @property
+    def std(self) -> np.ndarray:
+        """``(n, 3)`` standard deviations."""
+        return np.sqrt(np.maximum(np.diagonal(self.P, axis1=1, axis2=2), 0.0))
+
+
+@njit(cache=True)
+def _filter(F, B, Q, R, z, measured, w, x0, P0, xf, Pf, xp, Pp):
+    n = z.shape[0]
+    x = x0.copy()
+    P = P0.copy()
+    ll = 0.0
+    FP = np.empty((3, 3))
+    for k in range(n):
+        if k > 0:
+            # predict: x = F x + B w[k-1]; P = F P F' + Q
+            xn = F @ x + B * w[k - 1]
+            FP[:, :] = F @ P
+            P = FP @ F.T + Q
+            x = xn
+        xp[k] = x
+        Pp[k] = P
+        if measured[k]:
+            S = P[0, 0] + R
+            y = z[k] - x[0]
+            K = P[:, 0] / S
+            x = x + K * y
+            # Joseph form, as filterpy's update: (I - K H) P (I - K H)' + K R K'
+            IKH = np.eye(3)
+            IKH[:, 0] -= K
+            P = IKH @ P @ IKH.T + R * np.outer(K, K)
+            ll += -0.5 * (math.log(2.0 * math.pi * S) + y * y / S)
+        xf[k] = x
+        Pf[k] = P
+    return ll
+
+
+@njit(cache=True)
+def _smooth(F, xf, Pf, xp, Pp, xs, Ps):
+    n = xf.shape[0]
+    xs[n - 1] = xf[n - 1]
+    Ps[n - 1] = Pf[n - 1]
+    for k in range(n - 2, -1, -1):
+        C = Pf[k] @ F.T @ np.linalg.inv(Pp[k + 1])
+        xs[k] = xf[k] + C @ (xs[k + 1] - xp[k + 1])
+        Ps[k] = Pf[k] + C @ (Ps[k + 1] - Pp[k + 1]) @ C.T
+
+
+def _inputs(model: StateSpace, z: np.ndarray, measured: np.ndarray | None, w: np.ndarray | None,
+            x0: np.ndarray | None, P0: np.ndarray | None):
+    z = np.ascontiguousarray(z, dtype=float)
+    n = z.shape[0]
+    measured = np.isfinite(z) if measured is None else np.asarray(measured, bool) & np.isfinite(z)
+    w = np.zeros(n) if w is None else np.ascontiguousarray(w, dtype=float)
+    if w.shape != (n,) or measured.shape != (n,):
+        raise ValueError("z, measured and w must have the same length")
+    if x0 is None:
+        first = np.flatnonzero(measured)
+        x0 = np.array([z[first[0]] if first.size else 0.0, 0.0, 0.0])
+    if P0 is None:
+        P0 = default_prior(model)
+    return (z, np.ascontiguousarray(measured), w, np.asarray(x0, float).copy(),
+            np.ascontiguousarray(P0, dtype=float))
+
+
+def default_prior(model: StateSpace) -> np.ndarray:
+    """A vague prior: the ADC's noise on the angle; 10 rad/s and 1000 rad/s^2 (1 sigma)."""
+    return np.diag([model.R, 10.0**2, 1000.0**2])
+
+
+def _run(model, z, measured, w, x0, P0):
+    z, measured, w, x0, P0 = _inputs(model, z, measured, w, x0, P0)
+    n = z.shape[0]
+    xf, xp = np.empty((n, 3)), np.empty((n, 3))
+    Pf, Pp = np.empty((n, 3, 3)), np.empty((n, 3, 3))
+    ll = _filter(model.F, model.B, model.Q, model.R, z, measured, w, x0, P0, xf, Pf, xp, Pp)
+    return xf, Pf, xp, Pp, ll, int(measured.sum())
+
+
+def kalman_filter(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | None = None,
+                  w: np.ndarray | None = None, x0: np.ndarray | None = None,
+                  P0: np.ndarray | None = None) -> Estimates:
+    """Causal estimates (what firmware can compute) of ``(theta, thd, a)``.
+
+    Parameters
+    ----------
+    model : StateSpace
+    z : (n,) measured angle [rad] on a regular grid of period ``model.ts``; NaN = missing
+    measured : (n,) bool, optional
+        False marks a missing sample (also implied by NaN in ``z``).
+    w : (n,) known input acceleration [rad/s^2] (model-aided filter); default zero
+    x0, P0 : prior mean and covariance; default the first measured angle, at rest,
+        with :func:`default_prior`.
+    """
+    xf, Pf, _, _, ll, nm = _run(model, z, measured, w, x0, P0)
+    return Estimates(xf, Pf, ll, nm)
+
+
+def rts_smoother(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | None = None,
+                 w: np.ndarray | None = None, x0: np.ndarray | None = None,
+                 P0: np.ndarray | None = None) -> tuple[Estimates, Estimates]:
+    """Causal and smoothed (Rauch-Tung-Striebel) estimates; arguments as :func:`kalman_filter`."""
+    xf, Pf, xp, Pp, ll, nm = _run(model, z, measured, w, x0, P0)
+    xs, Ps = np.empty_like(xf), np.empty_like(Pf)
+    if xf.shape[0]:
+        _smooth(model.F, xf, Pf, xp, Pp, xs, Ps)
+    return Estimates(xf, Pf, ll, nm), Estimates(xs, Ps, ll, nm)
+
+
+def log_likelihood(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | None = None,
+                   w: np.ndarray | None = None) -> float:
+    """Innovation log-likelihood of the recording under ``model`` (for tuning)."""
+    return _run(model, z, measured, w, None, None)[4]

@@ -1,0 +1,186 @@
+"""Angle recordings for the estimators: read, put on the sample grid, mark missing samples.
+
+A recording is a CSV with a time column (``t_s``) and the measured angle,
+either ``theta_meas_rad`` (the simulator's, or a converted capture) or raw
+``adc`` counts (converted with ``sensor.rad_per_count`` and
+``sensor.upright_counts``). The model-aided filter also needs the motor
+voltages, ``v_alpha_V``/``v_beta_V`` or the PWM counts ``pwm_alpha``/``pwm_beta``
+(``pwm1``/``pwm2``). The truth columns a simulation writes (``theta_rad``,
+``theta_dot_rad_s``) are kept for scoring only, never fed to a filter.
+
+Samples are placed on a regular grid at the estimator's period; a time with
+no row (a frame lost on the serial link) or a NaN angle is *missing*: it gets
+a grid slot marked unmeasured, and no value is invented for it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from pipeline.errors import UserError
+from pipeline.model.params import Params
+from pipeline.model.sensor import quantise
+
+
+@dataclass(frozen=True)
+class Recording:
+    """Samples on a regular grid ``t = t0 + k ts``."""
+
+    t: np.ndarray              # [s]
+    theta_meas: np.ndarray     # measured angle [rad], NaN where missing
+    measured: np.ndarray       # bool
+    v_alpha: np.ndarray        # applied voltages [V] (zeros if not recorded)
+    v_beta: np.ndarray
+    ts: float                  # sample period [s]
+    has_voltages: bool
+    truth_theta: np.ndarray | None = None      # [rad] (simulations only)
+    truth_theta_dot: np.ndarray | None = None  # [rad/s]
+    source: dict = field(default_factory=dict)
+
+    @property
+    def n_missing(self) -> int:
+        return int((~self.measured).sum())
+
+
+def _grid_index(t: np.ndarray, ts: float, where: str) -> np.ndarray:
+    """Grid slot of each time; times must rise and lie on the grid within a quarter period."""
+    k = np.rint((t - t[0]) / ts)
+    if np.any(np.abs((t - t[0]) - k * ts) > 0.25 * ts):
+        bad = int(np.argmax(np.abs((t - t[0]) - k * ts) > 0.25 * ts))
+        raise UserError(f"{where}: time {t[bad]:.6g} s is off the {ts * 1e3:g} ms sample grid")
+    k = k.astype(np.int64)
+    if np.any(np.diff(k) <= 0):
+        bad = int(np.argmax(np.diff(k) <= 0)) + 1
+        raise UserError(f"{where}: time {t[bad]:.6g} s does not increase (row {bad + 2})")
+    return k
+
+
+def _on_grid(k: np.ndarray, n: int, values: np.ndarray | None, fill: float) -> np.ndarray | None:
+    if values is None:
+        return None
+    out = np.full(n, fill)
+    out[k] = values
+    return out
+
+
+def from_arrays(t: np.ndarray, theta_meas: np.ndarray, *, ts: float, v_alpha=None, v_beta=None,
+                truth_theta=None, truth_theta_dot=None, where: str = "recording",
+                source: dict | None = None) -> Recording:
+    """Put samples at times ``t`` [s] onto the grid of period ``ts`` [s]."""
+    t = np.asarray(t, float)
+    if t.size < 2:
+        raise UserError(f"{where}: needs at least two samples")
+    if not np.all(np.isfinite(t)):
+        raise UserError(f"{where}: time column has empty or non-numeric values")
+    k = _grid_index(t, ts, where)
+    n = int(k[-1]) + 1
+    z = _on_grid(k, n, np.asarray(theta_meas, float), np.nan)
+    has_v = v_alpha is not None and v_beta is not None
+    va = _on_grid(k, n, np.asarray(v_alpha, float), np.nan) if has_v else np.zeros(n)
+    vb = _on_grid(k, n, np.asarray(v_beta, float), np.nan) if has_v else np.zeros(n)
+    if has_v:
+        # the voltage written at a lost frame is unknown: hold the last one written
+        # (the firmware holds its PWM between periods); it is an input, not a measurement
+        va, vb = (pd.Series(v).ffill().fillna(0.0).to_numpy() for v in (va, vb))
+    return Recording(t=t[0] + np.arange(n) * ts, theta_meas=z, measured=np.isfinite(z),
+                     v_alpha=va, v_beta=vb, ts=ts, has_voltages=has_v,
+                     truth_theta=_on_grid(k, n, truth_theta, np.nan),
+                     truth_theta_dot=_on_grid(k, n, truth_theta_dot, np.nan),
+                     source=dict(source or {}))
+
+
+def decimation(step_s: float, ts: float, where: str) -> int:
+    """Rows per estimator sample when a recording is finer than the estimator's period."""
+    ratio = ts / step_s
+    m = round(ratio)
+    if m < 1 or abs(ratio - m) > 1e-6 * ratio:
+        raise UserError(f"{where}: sample step {step_s * 1e3:g} ms does not divide the estimator "
+                        f"period {ts * 1e3:g} ms")
+    return m
+
+
+def from_simulation(result, params: Params, *, rate_hz: float | None = None,
+                    drop_mask: np.ndarray | None = None) -> Recording:
+    """A recording of a :class:`~pipeline.sim.runner.SimResult`, sampled at ``rate_hz``.
+
+    The closed loop measures the angle every control period; a drop test
+    measures it every ``dt`` and with ideal sensing not at all, so here the
+    true angle is quantised with the sensor's calibration. ``drop_mask``
+    (bool per kept sample) marks samples to treat as lost.
+    """
+    rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
+    ts = 1.0 / rate_hz
+    m = decimation(params.sim.dt, ts, "simulation")
+    sel = np.arange(0, result.t.size, m)
+    if drop_mask is not None:
+        sel = sel[~np.asarray(drop_mask, bool)]
+    se = params.sensor
+    if result.config.get("sensing") == "adc":
+        z = result.theta_meas[sel]
+    else:
+        z = (quantise(result.theta[sel], se.rad_per_count, se.upright_counts) - se.upright_counts) \
+            * se.rad_per_count
+    t = result.t[sel]
+    return from_arrays(t, z, ts=ts, v_alpha=result.v_alpha[sel], v_beta=result.v_beta[sel],
+                       truth_theta=result.theta[sel], truth_theta_dot=result.theta_dot[sel],
+                       where="simulation", source={"source": "simulation",
+                                                   "controller": result.config.get("controller"),
+                                                   "experiment": result.config.get("experiment")})
+
+
+_T_COLS = ("t_s", "t")
+_V_COLS = (("v_alpha_V", "v_beta_V"), ("pwm_alpha", "pwm_beta"), ("pwm1", "pwm2"))
+
+
+def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) -> Recording:
+    """Read a recording CSV (module docstring) onto the estimator's grid at ``rate_hz``."""
+    path = Path(path)
+    try:
+        df = pd.read_csv(path)
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file") from None
+    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: not a readable CSV ({type(exc).__name__})") from None
+    tcol = next((c for c in _T_COLS if c in df.columns), None)
+    if tcol is None:
+        raise UserError(f"{path}: no time column (expected one of {', '.join(_T_COLS)})")
+    t = pd.to_numeric(df[tcol], errors="coerce").to_numpy(float)
+    if not np.all(np.isfinite(t)):
+        bad = int(np.argmax(~np.isfinite(t)))
+        raise UserError(f"{path} line {bad + 2}: column {tcol} is not a number")
+    se = params.sensor
+    if "theta_meas_rad" in df.columns:
+        z = pd.to_numeric(df["theta_meas_rad"], errors="coerce").to_numpy(float)
+    elif "adc" in df.columns:
+        z = (pd.to_numeric(df["adc"], errors="coerce").to_numpy(float) - se.upright_counts) \
+            * se.rad_per_count
+    else:
+        raise UserError(f"{path}: no measured angle (expected a theta_meas_rad or adc column)")
+    rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
+    ts = 1.0 / rate_hz
+    if t.size >= 2:
+        step = float(np.median(np.diff(t)))
+        if step <= 0:
+            raise UserError(f"{path}: column {tcol} does not increase")
+        if step < 0.75 * ts:
+            m = decimation(step, ts, str(path))
+            k = np.rint((t - t[0]) / step).astype(np.int64)
+            keep = k % m == 0
+            df, t, z = df[keep], t[keep], z[keep]
+    va = vb = None
+    for a, b in _V_COLS:
+        if a in df.columns and b in df.columns:
+            va, vb = (pd.to_numeric(df[c], errors="coerce").to_numpy(float) for c in (a, b))
+            if a.startswith("pwm"):
+                va, vb = va * params.motor.v_max / params.motor.pwm_max, vb * params.motor.v_max / params.motor.pwm_max
+            break
+    truth = {}
+    if "theta_rad" in df.columns and "theta_dot_rad_s" in df.columns:
+        truth = {"truth_theta": df["theta_rad"].to_numpy(float),
+                 "truth_theta_dot": df["theta_dot_rad_s"].to_numpy(float)}
+    return from_arrays(t, z, ts=ts, v_alpha=va, v_beta=vb, where=str(path), **truth,
+                       source={"file": str(path)})
