@@ -68,3 +68,19 @@ sim:
 
 report:
   controllers: [smc, pd, pid]
+
+estimate:            # angle/rate estimators (pipeline/estimate/; issue 4)
+  # Process noise by maximum likelihood on the innovations of a 90 deg drop test on the
+  # virtual rig (3-turn pot, 500 Hz): `rwp estimate tune --virtual-drop 90 --out
+  # data/processed/estimator.json`. The likelihood sums only samples whose ADC code changes
+  # within 0.2 s (at rest the quantisation error is a constant, not white); closed-loop
+  # trials are not used (the rod hovers at a code edge, where it is not white either).
+  # Measurement noise: sensor step^2/12 + (sensor.noise_counts step)^2.
+  jerk_psd: 29.0            # kinematic: white jerk [rad^2/s^5]
+  bias_psd: 1.0             # model-aided: random-walk disturbance acceleration [rad^2/s^5]
+  accel_psd: 0.031          # model-aided: white acceleration on thd [rad^2/s^3]
+  # The loop's fixed-gain form (pipeline/estimate/loop.py). Not from data: chosen by the
+  # in-loop scan of the closing note (paper's PD and SMC, 3 calibrations x 3 initial angles).
+  deadzone: true            # correct only by how far the prediction leaves the code's cell
+  edge_var_ratio: 0.1       # measurement variance of that update, over step^2/12
+  law_uses_estimate: true   # the law sees the estimator's angle, not the ADC's

@@ -29,7 +29,8 @@ ALLOC, WEIGHT, THDD_SRC, SENSING, RATE_SRC, LP_A, N_SUB, TS = 22, 23, 24, 25, 26
 Q_CAL, C0_CAL = 30, 31
 KF_F, KF_B, KF_K = 32, 41, 44  # 3x3 row-major, 3, 3
 KF_THETA = 47  # 1: the law uses the estimator's angle x0 instead of the quantised one
-NC = 48
+KF_DZ = 48  # half-width of the innovation dead zone [rad] (0: linear update)
+NC = 49
 
 LAW_OFF = -1
 LAW_CODES = {name: i for i, name in enumerate(CONTROLLERS)}
@@ -86,8 +87,9 @@ def rate_limit_message(params: Params, law: str) -> str | None:
 def control_vector(params: Params, law: str | None, *, kalman: dict | None = None) -> np.ndarray:
     """Pack the controller's parameters; ``law=None`` leaves the motors off (drop test).
 
-    ``kalman`` (``F`` 3x3, ``B`` 3, ``K`` 3) supplies a fixed-gain estimator
-    for ``control.estimator = kalman`` or ``kalman_model``
+    ``kalman`` (``F`` 3x3, ``B`` 3, ``K`` 3, optional ``deadzone_rad`` and
+    ``law_uses_estimate``) supplies a fixed-gain estimator for
+    ``control.estimator = kalman`` or ``kalman_model``
     (:func:`pipeline.estimate.loop.fixed_gains`).
     """
     pl, fr, mo, se, co, sim = (params.plant, params.friction, params.motor, params.sensor,
@@ -120,7 +122,8 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
         c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
         c[KF_B:KF_B + 3] = np.asarray(kalman.get("B", np.zeros(3)), float).ravel()
         c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
-        c[KF_THETA] = float(kalman.get("use_theta", 0.0))
+        c[KF_THETA] = float(bool(kalman.get("law_uses_estimate", False)))
+        c[KF_DZ] = float(kalman.get("deadzone_rad", 0.0))
     elif co.estimator != "fd" and sim.sensing == "adc":
         raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c
@@ -166,14 +169,20 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
         p1 = c[KF_F + 3] * x0 + c[KF_F + 4] * x1 + c[KF_F + 5] * x2 + c[KF_B + 1] * w
         p2 = c[KF_F + 6] * x0 + c[KF_F + 7] * x1 + c[KF_F + 8] * x2 + c[KF_B + 2] * w
         r = theta_meas - p0
+        dz = c[KF_DZ]
+        if dz > 0.0:
+            # the measured code says only that theta lies within +-dz of theta_meas: correct by
+            # how far the prediction lies outside that cell, not by the distance to its centre
+            r = r - dz if r > dz else (r + dz if r < -dz else 0.0)
         cs[S_X0] = p0 + c[KF_K] * r
         cs[S_X1] = p1 + c[KF_K + 1] * r
         cs[S_X2] = p2 + c[KF_K + 2] * r
         thd_hat = cs[S_X1]
         thdd_est = cs[S_X2]
     cs[S_THM_PREV] = theta_meas
+    theta_adc = theta_meas
     if c[SENSING] != 0.0 and c[RATE_SRC] != RATE_FD and c[KF_THETA] != 0.0:
-        theta_meas = cs[S_X0]
+        theta_meas = cs[S_X0]  # the law sees the estimator's angle, finer than one ADC code
     cs[S_THD_PREV] = thd_hat
     # --- law
     law = c[LAW]
@@ -190,8 +199,9 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     thdd_model = (g_hat * math.sin(theta_meas) - friction_hat(thd_hat, cv, cc) - u) / i_eq
     c1, c2 = c[C1], c[C2]
     if c[RATE_SRC] == RATE_KALMAN_MODEL:
-        # model-aided: x2 is the disturbance acceleration on the rod (inertia I_eq - c1 - c2);
-        # solving I_rod thdd = G sin - u - (c1 + c2) thdd + I_rod x2 for thdd (no algebraic loop)
+        # model-aided: x2 is the disturbance acceleration on the rod (inertia I_eq - c1 - c2),
+        # friction included; I_rod thdd = G sin - u - (c1 + c2) thdd + I_rod x2 solved for thdd
+        # (no algebraic loop: x2 comes from past samples)
         thdd_est = (g_hat * math.sin(theta_meas) - u + (i_eq - c1 - c2) * cs[S_X2]) / i_eq
     src = c[THDD_SRC]
     thdd_hat = thdd_model if src == 0.0 else (thdd_est if src == 1.0 else 0.0)
@@ -207,8 +217,9 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
                             c[VMAX], c[PWM_MAX], quant)
     # known input of the model-aided estimator for the next period: the rod's acceleration from
     # gravity and the torques the applied (clamped, quantised) volts command, eqs. 36-37 inverted
-    # (pipeline/estimate/models.py known_acceleration); friction is left to the disturbance state
+    # (pipeline/estimate/models.py known_acceleration), with the ADC's angle as the offline
+    # filter has it; friction is left to the disturbance state x2
     ta1 = (v1 - (c[KV1_HAT] * ad if full else 0.0)) / c[RAKT1]
     ta2 = (v2 - (c[KV2_HAT] * bd if full else 0.0)) / c[RAKT2]
-    cs[S_W] = (g_hat * math.sin(theta_meas) - c1 / c[J1_HAT] * ta1 - c2 / c[J2_HAT] * ta2) / (i_eq - c1 - c2)
+    cs[S_W] = (g_hat * math.sin(theta_adc) - c1 / c[J1_HAT] * ta1 - c2 / c[J2_HAT] * ta2) / (i_eq - c1 - c2)
     return v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u

@@ -29,8 +29,9 @@ class Estimates:
 
     x: np.ndarray          # (n, 3) filtered (causal) or smoothed means
     P: np.ndarray          # (n, 3, 3) their covariances
-    log_likelihood: float  # sum over measured samples of log N(innovation; 0, S)
-    n_measured: int
+    log_likelihood: float  # sum over scored samples of log N(innovation; 0, S)
+    n_scored: int
+    w: np.ndarray          # (n,) input applied over [t_k, t_k+1] [rad/s^2] (friction included)
 
     @property
     def std(self) -> np.ndarray:
@@ -39,7 +40,7 @@ class Estimates:
 
 
 @njit(cache=True)
-def _filter(F, B, Q, R, z, measured, w, x0, P0, xf, Pf, xp, Pp):
+def _filter(F, B, Q, R, z, measured, scored, w, fr, x0, P0, xf, Pf, xp, Pp, w_used):
     n = z.shape[0]
     x = x0.copy()
     P = P0.copy()
@@ -48,7 +49,7 @@ def _filter(F, B, Q, R, z, measured, w, x0, P0, xf, Pf, xp, Pp):
     for k in range(n):
         if k > 0:
             # predict: x = F x + B w[k-1]; P = F P F' + Q
-            xn = F @ x + B * w[k - 1]
+            xn = F @ x + B * w_used[k - 1]
             FP[:, :] = F @ P
             P = FP @ F.T + Q
             x = xn
@@ -63,9 +64,19 @@ def _filter(F, B, Q, R, z, measured, w, x0, P0, xf, Pf, xp, Pp):
             IKH = np.eye(3)
             IKH[:, 0] -= K
             P = IKH @ P @ IKH.T + R * np.outer(K, K)
-            ll += -0.5 * (math.log(2.0 * math.pi * S) + y * y / S)
+            if scored[k]:
+                ll += -0.5 * (math.log(2.0 * math.pi * S) + y * y / S)
         xf[k] = x
         Pf[k] = P
+        # input over [t_k, t_k+1]: the known acceleration less the friction estimate
+        # -sgn(thd) (Cv |thd| + Cc) / I_rod at the current rate estimate (paper eq. 8)
+        thd = x[1]
+        f = 0.0
+        if thd > 0.0:
+            f = fr[0] * thd + fr[1]
+        elif thd < 0.0:
+            f = fr[0] * thd - fr[1]
+        w_used[k] = w[k] - f
     return ll
 
 
@@ -98,17 +109,28 @@ def _inputs(model: StateSpace, z: np.ndarray, measured: np.ndarray | None, w: np
 
 
 def default_prior(model: StateSpace) -> np.ndarray:
-    """A vague prior: the ADC's noise on the angle; 10 rad/s and 1000 rad/s^2 (1 sigma)."""
-    return np.diag([model.R, 10.0**2, 1000.0**2])
+    """Prior covariance of a record that starts with the rod held (model.md sections 3-4).
+
+    Angle: the ADC's noise; rate: 1 rad/s; third state: 20 rad/s^2 for the
+    kinematic filter (gravity, ``G / I_arm = 8``, plus both motors' stall torque,
+    5.8) and 2 rad/s^2 for the model-aided disturbance (Coulomb friction
+    ``Cc / I_arm = 0.45`` with a margin), all 1 sigma.
+    """
+    a_std = 20.0 if model.kind == "kinematic" else 2.0
+    return np.diag([model.R, 1.0, a_std**2])
 
 
-def _run(model, z, measured, w, x0, P0):
+def _run(model, z, measured, w, x0, P0, scored=None):
     z, measured, w, x0, P0 = _inputs(model, z, measured, w, x0, P0)
+    scored = measured if scored is None else np.ascontiguousarray(scored, bool) & measured
     n = z.shape[0]
     xf, xp = np.empty((n, 3)), np.empty((n, 3))
     Pf, Pp = np.empty((n, 3, 3)), np.empty((n, 3, 3))
-    ll = _filter(model.F, model.B, model.Q, model.R, z, measured, w, x0, P0, xf, Pf, xp, Pp)
-    return xf, Pf, xp, Pp, ll, int(measured.sum())
+    w_used = np.empty(n)
+    fr = np.array(model.friction, dtype=float)
+    ll = _filter(model.F, model.B, model.Q, model.R, z, measured, scored, w, fr, x0, P0,
+                 xf, Pf, xp, Pp, w_used)
+    return xf, Pf, xp, Pp, ll, int(scored.sum()), w_used
 
 
 def kalman_filter(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | None = None,
@@ -122,26 +144,33 @@ def kalman_filter(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | No
     z : (n,) measured angle [rad] on a regular grid of period ``model.ts``; NaN = missing
     measured : (n,) bool, optional
         False marks a missing sample (also implied by NaN in ``z``).
-    w : (n,) known input acceleration [rad/s^2] (model-aided filter); default zero
+    w : (n,) known input acceleration [rad/s^2] (model-aided filter); default zero.
+        The model's friction estimate at the current rate estimate is subtracted.
     x0, P0 : prior mean and covariance; default the first measured angle, at rest,
         with :func:`default_prior`.
     """
-    xf, Pf, _, _, ll, nm = _run(model, z, measured, w, x0, P0)
-    return Estimates(xf, Pf, ll, nm)
+    xf, Pf, _, _, ll, nm, wu = _run(model, z, measured, w, x0, P0)
+    return Estimates(xf, Pf, ll, nm, wu)
 
 
 def rts_smoother(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | None = None,
                  w: np.ndarray | None = None, x0: np.ndarray | None = None,
                  P0: np.ndarray | None = None) -> tuple[Estimates, Estimates]:
-    """Causal and smoothed (Rauch-Tung-Striebel) estimates; arguments as :func:`kalman_filter`."""
-    xf, Pf, xp, Pp, ll, nm = _run(model, z, measured, w, x0, P0)
+    """Causal and smoothed (Rauch-Tung-Striebel) estimates; arguments as :func:`kalman_filter`.
+
+    The smoother uses the input sequence the causal pass applied.
+    """
+    xf, Pf, xp, Pp, ll, nm, wu = _run(model, z, measured, w, x0, P0)
     xs, Ps = np.empty_like(xf), np.empty_like(Pf)
     if xf.shape[0]:
         _smooth(model.F, xf, Pf, xp, Pp, xs, Ps)
-    return Estimates(xf, Pf, ll, nm), Estimates(xs, Ps, ll, nm)
+    return Estimates(xf, Pf, ll, nm, wu), Estimates(xs, Ps, ll, nm, wu)
 
 
 def log_likelihood(model: StateSpace, z: np.ndarray, *, measured: np.ndarray | None = None,
-                   w: np.ndarray | None = None) -> float:
-    """Innovation log-likelihood of the recording under ``model`` (for tuning)."""
-    return _run(model, z, measured, w, None, None)[4]
+                   w: np.ndarray | None = None, scored: np.ndarray | None = None) -> float:
+    """Innovation log-likelihood of the recording under ``model`` (for tuning).
+
+    ``scored`` (bool) limits the sum to some samples; all measured ones by default.
+    """
+    return _run(model, z, measured, w, None, None, scored)[4]

@@ -5,7 +5,16 @@ the discrete algebraic Riccati equation, so the firmware needs no covariance
 arithmetic, only the fixed-gain recursion (what
 :func:`pipeline.control.controller.controller_update` does every period)::
 
-    x_pred = F x + B w;    x = x_pred + K (z - x_pred[0])
+    x_pred = F x + B w;    r = z - x_pred[0];    x = x_pred + K dz(r)
+
+The ADC code says only that the angle lies inside its cell, ``|theta - z| <= q/2``.
+A linear update (``dz(r) = r``) pulls the estimate to the cell's centre at
+every sample, which is wrong whenever the rod moves slowly or rests inside a
+cell (the quantisation error is then a constant, not white noise). With
+``estimate.deadzone`` the update corrects only by how far the prediction lies
+outside the cell, ``dz(r) = r -+ q/2`` beyond the edges and 0 inside, so the
+model-aided prediction carries the angle between code changes and the law
+can see it finer than one code (``estimate.law_uses_estimate``).
 
 :func:`fixed_gains` gives ``F``, ``B``, ``K`` for the estimator that
 ``control.estimator`` names (``kalman``: kinematic; ``kalman_model``:
@@ -14,6 +23,7 @@ model-aided), with the noise intensities of ``params.estimate``.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
@@ -55,61 +65,84 @@ def kind_of(params: Params, estimator: str | None = None) -> str:
 def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
     """Fixed-gain estimator at the controller rate ``control.rate_hz``.
 
+    The gain ``K`` is the steady-state Kalman gain of the model with the
+    measurement variance the loop's update assumes: ``q^2/12`` (plus measured
+    noise) for the linear update, times ``estimate.edge_var_ratio`` with the
+    dead-zone update (the code's cell edge is known better than a white-noise
+    reading of the cell's centre). ``K_linear`` is always the plain Kalman gain.
+
     Parameters
     ----------
     params : Params
-        ``estimate`` (noise intensities), ``sensor`` (ADC step), ``control.rate_hz``.
+        ``estimate`` (noise intensities, update rule), ``sensor`` (ADC step),
+        ``control.rate_hz``.
     kind : {"kinematic", "model"}, optional
         Default: the one ``control.estimator`` selects.
 
     Returns
     -------
-    dict with ``F`` (3x3 nested list), ``B``, ``K`` (lists of 3 floats), ``ts`` [s],
-    ``kind``, the noise intensities, ``R`` [rad^2] and the steady-state standard
-    deviations ``std_filt`` of ``(theta, thd, a)`` [rad, rad/s, rad/s^2].
+    dict of plain floats and lists: ``F`` (3x3), ``B``, ``K``, ``K_linear`` (3),
+    ``deadzone_rad`` (half an ADC step, or 0), ``law_uses_estimate``, ``ts`` [s],
+    ``rate_hz``, ``kind``, ``R`` and ``R_update`` [rad^2], the noise intensities
+    and the steady-state standard deviations ``std_filt`` of ``(theta, thd, a)``
+    of the linear filter [rad, rad/s, rad/s^2].
     """
     kind = kind_of(params) if kind is None else kind
     model = from_params(params, kind)
-    ss = steady_state(model)
     est = params.estimate
+    linear = steady_state(model)
+    r_update = model.R * est.edge_var_ratio if est.deadzone else model.R
+    loop = steady_state(dataclasses.replace(model, R=r_update)) if est.deadzone else linear
     noise = ({"jerk_psd": est.jerk_psd} if kind == "kinematic"
              else {"bias_psd": est.bias_psd, "accel_psd": est.accel_psd})
     return {
         "kind": kind,
         "ts": model.ts,
-        "rate_hz": params.control.rate_hz,
+        "rate_hz": float(params.control.rate_hz),
         "F": model.F.tolist(),
         "B": model.B.tolist(),
-        "K": ss["K"].tolist(),
+        "K": loop["K"].tolist(),
+        "K_linear": linear["K"].tolist(),
+        "deadzone_rad": params.sensor.rad_per_count / 2 if est.deadzone else 0.0,
+        "law_uses_estimate": bool(est.law_uses_estimate),
         "R": model.R,
+        "R_update": r_update,
         **noise,
-        "std_filt": np.sqrt(np.diag(ss["P_filt"])).tolist(),
+        "std_filt": np.sqrt(np.diag(linear["P_filt"])).tolist(),
     }
 
 
 @njit(cache=True)
-def _fixed_gain(F, B, K, z, w, x0, out):
+def _fixed_gain(F, B, K, dz, z, w, x0, out):
     x = x0.copy()
     for k in range(z.shape[0]):
-        xp = F @ x + (B * w[k - 1] if k > 0 else np.zeros(3))
-        x = xp + K * (z[k] - xp[0])
+        xp = F @ x
+        if k > 0:
+            xp += B * w[k - 1]
+        r = z[k] - xp[0]
+        if dz > 0.0:
+            r = r - dz if r > dz else (r + dz if r < -dz else 0.0)
+        x = xp + K * r
         out[k] = x
 
 
 def fixed_gain_filter(gains: dict[str, Any], z: np.ndarray, *, w: np.ndarray | None = None,
-                      x0: np.ndarray | None = None) -> np.ndarray:
-    """Run the fixed-gain recursion over measured angles ``z`` [rad] (no missing samples).
+                      x0: np.ndarray | None = None, linear: bool = False) -> np.ndarray:
+    """Run the loop's recursion over measured angles ``z`` [rad] (no missing samples).
 
     ``w[k]`` is the known input applied over ``[t_k, t_{k+1}]``; ``x0`` defaults
     to the first angle, at rest (as :func:`~pipeline.control.controller.controller_reset`).
-    Returns ``(n, 3)`` estimates.
+    ``linear`` uses ``K_linear`` without the dead zone (the plain steady-state Kalman
+    filter). Returns ``(n, 3)`` estimates.
     """
     z = np.ascontiguousarray(z, dtype=float)
     if not np.all(np.isfinite(z)):
         raise UserError("the fixed-gain recursion needs every sample (the firmware reads its own ADC)")
     w = np.zeros_like(z) if w is None else np.ascontiguousarray(w, dtype=float)
     x0 = np.array([z[0], 0.0, 0.0]) if x0 is None else np.asarray(x0, float)
+    K = gains["K_linear"] if linear else gains["K"]
+    dz = 0.0 if linear else float(gains.get("deadzone_rad", 0.0))
     out = np.empty((z.size, 3))
     _fixed_gain(np.asarray(gains["F"], float), np.asarray(gains["B"], float),
-                np.asarray(gains["K"], float), z, w, x0, out)
+                np.asarray(K, float), dz, z, w, x0, out)
     return out

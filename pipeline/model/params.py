@@ -257,20 +257,26 @@ class Sim:
 
 @dataclass(frozen=True)
 class Estimate:
-    """Process-noise intensities of the angle estimators (pipeline/estimate/models.py).
+    """Angle estimators (pipeline/estimate/): noise intensities and the loop's update rule.
 
-    Tuned by maximum likelihood on the innovations of a recording
-    (``rwp estimate tune``); the measurement noise comes from the sensor section.
+    The intensities are tuned by maximum likelihood on the innovations of a
+    recording (``rwp estimate tune``); the measurement noise comes from the
+    sensor section. ``deadzone``, ``edge_var_ratio`` and ``law_uses_estimate``
+    shape the fixed-gain form the controller runs (pipeline/estimate/loop.py).
     """
 
-    jerk_psd: float = 1.0e4     # kinematic filter: white jerk [rad^2/s^5]
-    bias_psd: float = 1.0e2     # model-aided: random-walk disturbance acceleration [rad^2/s^5]
-    accel_psd: float = 1.0e-2   # model-aided: white acceleration on thd [rad^2/s^3]
+    jerk_psd: float = 29.0          # kinematic filter: white jerk [rad^2/s^5]
+    bias_psd: float = 1.0           # model-aided: random-walk disturbance acceleration [rad^2/s^5]
+    accel_psd: float = 0.031        # model-aided: white acceleration on thd [rad^2/s^3]
+    deadzone: bool = True           # loop: correct only by how far the prediction leaves the code's cell
+    edge_var_ratio: float = 0.1     # loop: measurement variance of that update over q^2/12
+    law_uses_estimate: bool = True  # loop: the law sees the estimator's angle, not the ADC's
 
     def __post_init__(self) -> None:
         _positive("estimate.jerk_psd", self.jerk_psd)
         _positive("estimate.bias_psd", self.bias_psd)
         _non_negative("estimate.accel_psd", self.accel_psd)
+        _positive("estimate.edge_var_ratio", self.edge_var_ratio)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,115 @@
+"""The estimator's figures of merit (issue 4's done-when), on simulated recordings.
+
+Offline: RMS error of ``theta_dot`` of the causal filter and the RTS smoother
+against a first difference, on a closed-loop SMC trial from 5 deg and a drop
+test from 90 deg (virtual rig, ADC sensing at the controller rate). In the
+loop: IAE and RMS voltage of the paper's PD and SMC with raw finite
+differences, the kinematic and the model-aided fixed-gain filters, at the
+default calibration and over an ensemble of upright calibrations and initial
+angles; and the low-pass finite-difference baseline with its cutoff scanned.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from pipeline.estimate.recording import Recording, from_simulation
+from pipeline.estimate.series import estimate, first_difference, rms
+from pipeline.model.params import Params
+from pipeline.sim.runner import drop, simulate
+
+LAWS = ("pd", "smc")
+ENSEMBLE_UPRIGHT_COUNTS = (512.0, 512.25, 512.5)   # code centre, quarter, edge
+ENSEMBLE_THETA0_DEG = (4.0, 5.0, 6.0)
+FD_CUTOFFS_HZ = (5.0, 10.0, 20.0, 30.0, 40.0, 60.0, 80.0, 120.0, 200.0)
+
+
+def adc_params(params: Params) -> Params:
+    """``params`` with the rig's ADC sensing (recordings and in-loop runs)."""
+    return params.replace(sim=dataclasses.replace(params.sim, sensing="adc"))
+
+
+def with_estimator(params: Params, estimator: str, **control: Any) -> Params:
+    return params.replace(control=dataclasses.replace(params.control, estimator=estimator, **control))
+
+
+def standard_recordings(params: Params, *, lost_fraction: float = 0.0,
+                        seed: int = 4) -> dict[str, Recording]:
+    """The two test recordings: ``trial`` (SMC from 5 deg, raw-FD controller) and ``drop`` (90 deg).
+
+    ``lost_fraction`` drops that share of samples at random (frames lost on the link).
+    """
+    p = adc_params(params)
+    runs = {"trial": simulate(with_estimator(p, "fd"), "smc", theta0_deg=5.0), "drop": drop(p, 90.0)}
+    rng = np.random.default_rng(seed)
+    out = {}
+    for name, res in runs.items():
+        n = res.t[::round(1 / (p.control.rate_hz * p.sim.dt))].size
+        mask = rng.random(n) < lost_fraction if lost_fraction > 0 else None
+        if mask is not None:
+            mask[0] = mask[-1] = False
+        out[name] = from_simulation(res, p, drop_mask=mask)
+    return out
+
+
+def offline_errors(rec: Recording, params: Params) -> dict[str, float]:
+    """RMS ``theta_dot`` error [rad/s] of FD, filters and smoothers on ``rec``, and the ratios."""
+    truth = rec.truth_theta_dot
+    out = {"fd": rms(first_difference(rec) - truth)}
+    for kind in ("kinematic", "model"):
+        for smooth in (False, True):
+            est = estimate(rec, params, kind=kind, smooth=smooth)
+            key = f"{kind}_{'smoother' if smooth else 'filter'}"
+            out[key] = rms(est.theta_dot - truth)
+            out[f"{key}_ratio"] = out[key] / out["fd"]
+    return out
+
+
+def loop_metrics(params: Params, law: str, estimator: str, *, theta0_deg: float = 5.0,
+                 **control: Any) -> dict[str, float]:
+    """IAE [deg s], ITAE, RMS voltage [V] and saturation share of one in-loop run."""
+    p = with_estimator(adc_params(params), estimator, **control)
+    m = simulate(p, law, theta0_deg=theta0_deg).metrics
+    return {"iae": m.iae, "itae": m.itae, "rms_v": 0.5 * (m.rms_v_alpha + m.rms_v_beta),
+            "sat_frac": m.sat_frac, "final_error_deg": m.final_error_deg, "fell": m.fell}
+
+
+def ensemble(params: Params, law: str, estimator: str, **control: Any) -> dict[str, Any]:
+    """Mean IAE and RMS voltage over the upright calibrations x initial angles."""
+    rows = []
+    for c0, th0 in itertools.product(ENSEMBLE_UPRIGHT_COUNTS, ENSEMBLE_THETA0_DEG):
+        p = params.replace(sensor=dataclasses.replace(params.sensor, upright_counts=c0))
+        rows.append(loop_metrics(p, law, estimator, theta0_deg=th0, **control))
+    return {"iae": float(np.mean([r["iae"] for r in rows])),
+            "rms_v": float(np.mean([r["rms_v"] for r in rows])), "runs": rows}
+
+
+def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
+    """All figures of the closing note (takes about a minute)."""
+    p = params.replace(control=dataclasses.replace(params.control, thdd=thdd))
+    out: dict[str, Any] = {"source": "virtual rig (simulation)", "model": p.sim.model,
+                           "rate_hz": p.control.rate_hz, "pot_turns": p.sensor.pot_turns,
+                           "thdd": thdd, "estimate": p.to_dict()["estimate"]}
+    recs = standard_recordings(p)
+    lost = standard_recordings(p, lost_fraction=0.05)
+    out["offline"] = {name: offline_errors(rec, p) for name, rec in recs.items()}
+    out["offline_5pct_lost"] = {name: offline_errors(rec, p) for name, rec in lost.items()}
+    steps = [(law, est) for law in LAWS for est in ("fd", "kalman", "kalman_model")]
+    out["loop"] = {law: {} for law in LAWS}
+    out["loop_ensemble"] = {law: {} for law in LAWS}
+    for law, est in tqdm(steps, desc="in-loop runs", leave=False):
+        out["loop"][law][est] = loop_metrics(p, law, est)
+        ens = ensemble(p, law, est)
+        out["loop_ensemble"][law][est] = {k: ens[k] for k in ("iae", "rms_v")}
+    out["fd_lowpass_scan"] = {}
+    for src in ("estimate", "model"):
+        q = p.replace(control=dataclasses.replace(p.control, thdd=src))
+        out["fd_lowpass_scan"][f"thdd_{src}"] = {
+            law: {f"{fc:g}": loop_metrics(q, law, "fd", fd_cutoff_hz=fc) for fc in FD_CUTOFFS_HZ}
+            for law in LAWS}
+    return out
