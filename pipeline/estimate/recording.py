@@ -162,10 +162,11 @@ def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) 
         raise UserError(f"{path}: no measured angle (expected a theta_meas_rad or adc column)")
     rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
     ts = 1.0 / rate_hz
+    if np.any(np.diff(t) <= 0):
+        bad = int(np.argmax(np.diff(t) <= 0)) + 1
+        raise UserError(f"{path} line {bad + 2}: time {t[bad]:.6g} s does not increase")
     if t.size >= 2:
         step = float(np.median(np.diff(t)))
-        if step <= 0:
-            raise UserError(f"{path}: column {tcol} does not increase")
         if step < 0.75 * ts:
             m = decimation(step, ts, str(path))
             k = np.rint((t - t[0]) / step).astype(np.int64)

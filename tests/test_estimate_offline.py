@@ -1,0 +1,61 @@
+"""Done-when figures of issue 4 offline: RMS rate error against a first difference.
+
+Simulated recordings, 3-turn pot on the 10-bit ADC at 500 Hz: a closed-loop SMC
+trial from 5 deg (raw-FD controller, as today's firmware) and a drop test from
+90 deg. The causal filter must reach 1/5 of the first difference's RMS error
+of ``theta_dot``, the smoother 1/10; also with 5% of the samples lost.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from pipeline.estimate.evaluate import offline_errors, standard_recordings
+from pipeline.model.params import load_params
+
+PARAMS = load_params("params.yaml")
+
+
+@pytest.fixture(scope="module")
+def recordings():
+    return standard_recordings(PARAMS)
+
+
+@pytest.fixture(scope="module")
+def lossy_recordings():
+    return standard_recordings(PARAMS, lost_fraction=0.05, seed=4)
+
+
+def test_recordings_are_the_issues():
+    assert PARAMS.sensor.pot_turns == 3 and PARAMS.control.rate_hz == 500
+    recs = standard_recordings(PARAMS)
+    # a quantised angle: every sample lies on the ADC grid
+    q = PARAMS.sensor.rad_per_count
+    for rec in recs.values():
+        codes = rec.theta_meas / q
+        np.testing.assert_allclose(codes, np.round(codes), atol=1e-9)
+        assert rec.ts == pytest.approx(1 / 500)
+
+
+@pytest.mark.parametrize("name", ["trial", "drop"])
+@pytest.mark.parametrize("kind", ["kinematic", "model"])
+def test_rate_error_ratios(recordings, name, kind):
+    e = offline_errors(recordings[name], PARAMS)
+    assert e[f"{kind}_filter_ratio"] <= 1 / 5, e
+    assert e[f"{kind}_smoother_ratio"] <= 1 / 10, e
+
+
+@pytest.mark.parametrize("name", ["trial", "drop"])
+def test_ratios_hold_with_lost_frames(lossy_recordings, name):
+    rec = lossy_recordings[name]
+    assert 0.03 < rec.n_missing / rec.t.size < 0.07
+    e = offline_errors(rec, PARAMS)
+    assert e["kinematic_filter_ratio"] <= 1 / 5, e
+    assert e["kinematic_smoother_ratio"] <= 1 / 10, e
+
+
+def test_model_aided_filter_beats_kinematic_on_the_trial(recordings):
+    """The commanded torque is known: the causal model-aided filter has the smaller error."""
+    e = offline_errors(recordings["trial"], PARAMS)
+    assert e["model_filter"] < e["kinematic_filter"]
