@@ -84,3 +84,4 @@ estimate:            # angle/rate estimators (pipeline/estimate/; issue 4)
   deadzone: true            # correct only by how far the prediction leaves the code's cell
   edge_var_ratio: 0.1       # measurement variance of that update, over step^2/12
   law_uses_estimate: true   # the law sees the estimator's angle, not the ADC's
+  friction_in_prediction: true  # model-aided: predict with friction (eq. 8) and its stick zone

@@ -102,15 +102,9 @@ def test_in_loop_rms_voltage_beats_raw_fd(default_point, law):
     assert kf["rms_v"] < 0.5 * fd["rms_v"], (fd, kf)
 
 
-def test_in_loop_smc_iae_beats_raw_fd(default_point):
-    fd, kf = default_point[("smc", "fd")], default_point[("smc", "kalman_model")]
-    assert kf["iae"] < fd["iae"], (fd, kf)
-
-
-@pytest.mark.xfail(strict=True, reason="known shortfall: at upright_counts 512.0 the PD parks "
-                   "0.45 deg off inside the zero code (IAE 7.9 against raw FD's 6.9 deg s)")
-def test_in_loop_pd_iae_beats_raw_fd_at_the_default_calibration(default_point):
-    fd, kf = default_point[("pd", "fd")], default_point[("pd", "kalman_model")]
+@pytest.mark.parametrize("law", ["pd", "smc"])
+def test_in_loop_iae_beats_raw_fd(default_point, law):
+    fd, kf = default_point[(law, "fd")], default_point[(law, "kalman_model")]
     assert kf["iae"] < fd["iae"], (fd, kf)
 
 
@@ -123,7 +117,7 @@ def test_in_loop_beats_raw_fd_over_calibrations_and_initial_angles(law):
     assert kf["iae"] < fd["iae"], (fd["iae"], kf["iae"])
     assert kf["rms_v"] < 0.5 * fd["rms_v"], (fd["rms_v"], kf["rms_v"])
     wins = sum(k["iae"] < f["iae"] and k["rms_v"] < f["rms_v"] for f, k in zip(fd["runs"], kf["runs"]))
-    assert wins >= 7
+    assert wins >= 7  # PD 9/9, SMC 7/9 (closing note)
 
 
 def test_rwp_simulate_with_the_kalman_estimator():

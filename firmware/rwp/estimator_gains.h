@@ -2,13 +2,17 @@
  * Do not edit: regenerate from params.yaml.
  *
  * Fixed-gain state estimator at the controller rate (500 Hz, T = 0.002 s), the
- * steady-state Kalman gain of the model-aided model (pipeline/estimate/models.py), from:
+ * steady-state Kalman gain of the model-aided filter (pipeline/estimate/models.py), from:
  *   disturbance random-walk PSD 1 rad^2/s^5, white acceleration PSD 0.031 rad^2/s^3
  *   measurement variance R = 2.82372e-05 rad^2 (ADC step^2/12), update variance 2.82372e-06 rad^2
  * State x = (theta [rad], theta_dot [rad/s], disturbance acceleration [rad/s^2]).
- * Each period: p = F x + B w;  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
+ * Each period: p = predict(x, w);  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
  *              x = p + K r.   w: rod acceleration [rad/s^2] from gravity and the applied volts.
- * Provenance: params params.yaml sha256 0079b47f14d116bc022bcb1fee7b68a4ed8b38f9639c353262a7db2e998a6993.
+ * predict(x, w) = F x + B w, less friction when RWP_KF_CC_ROD > 0 (Karnopp, paper eq. 8, as
+ * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
+ * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
+ * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
+ * Provenance: params params.yaml sha256 e4bf7b57b654ebf8b9e50c4974948f1650bd1ff5a5ad85fc447ca229bc708718.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
 #define RWP_ESTIMATOR_GAINS_H
@@ -17,6 +21,8 @@
 #define RWP_KF_LAW_USES_ESTIMATE 1
 #define RWP_KF_RATE_HZ 500.0f
 #define RWP_KF_DEADZONE_RAD 0.00920388473f
+#define RWP_KF_CV_ROD 0.126101695f /* Cv / I_rod [1/s] */
+#define RWP_KF_CC_ROD 0.447457627f /* Cc / I_rod [rad/s^2] */
 
 static const float RWP_KF_F[3][3] = {
     {1.0f, 0.002f, 2e-06f},

@@ -30,7 +30,8 @@ Q_CAL, C0_CAL = 30, 31
 KF_F, KF_B, KF_K = 32, 41, 44  # 3x3 row-major, 3, 3
 KF_THETA = 47  # 1: the law uses the estimator's angle x0 instead of the quantised one
 KF_DZ = 48  # half-width of the innovation dead zone [rad] (0: linear update)
-NC = 49
+KF_CV, KF_CC = 49, 50  # friction in the prediction, (Cv, Cc) / I_rod [1/s, rad/s^2] (0: none)
+NC = 51
 
 LAW_OFF = -1
 LAW_CODES = {name: i for i, name in enumerate(CONTROLLERS)}
@@ -124,9 +125,38 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
         c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
         c[KF_THETA] = float(bool(kalman.get("law_uses_estimate", False)))
         c[KF_DZ] = float(kalman.get("deadzone_rad", 0.0))
+        c[KF_CV], c[KF_CC] = (float(f) for f in kalman.get("friction", (0.0, 0.0)))
     elif co.estimator != "fd" and sim.sensing == "adc":
         raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c
+
+
+@njit(cache=True)
+def kf_predict(c, x0, x1, x2, w):
+    """Prediction of the fixed-gain estimator: ``F x + B w``, less friction if the slots hold it.
+
+    With friction, the rod's acceleration is ``w + x2 - sgn(x1) (Cv |x1| + Cc) / I_rod``
+    (paper eq. 8) with the stick zone of model.md section 3: a rod at rest stays at
+    rest while ``|w + x2| <= Cc / I_rod``, and a rate that would cross zero within the
+    period stops there.
+    """
+    p0 = c[KF_F] * x0 + c[KF_F + 1] * x1 + c[KF_F + 2] * x2 + c[KF_B] * w
+    p1 = c[KF_F + 3] * x0 + c[KF_F + 4] * x1 + c[KF_F + 5] * x2 + c[KF_B + 1] * w
+    p2 = c[KF_F + 6] * x0 + c[KF_F + 7] * x1 + c[KF_F + 8] * x2 + c[KF_B + 2] * w
+    cvr, ccr = c[KF_CV], c[KF_CC]
+    if cvr == 0.0 and ccr == 0.0:
+        return p0, p1, p2
+    ts = c[TS]
+    net = w + x2
+    if x1 == 0.0 and abs(net) <= ccr:
+        return x0, 0.0, p2
+    s = 1.0 if (x1 > 0.0 or (x1 == 0.0 and net > 0.0)) else -1.0
+    acc = net - s * (cvr * abs(x1) + ccr)
+    x1n = x1 + acc * ts
+    if x1n * s < 0.0 and abs(net) <= ccr + cvr * abs(x1):
+        t_stop = -x1 / acc
+        return x0 + 0.5 * x1 * t_stop, 0.0, p2
+    return x0 + x1 * ts + 0.5 * acc * ts * ts, x1n, p2
 
 
 @njit(cache=True)
@@ -164,10 +194,7 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
         thd_hat = cs[S_THD_LP]
         thdd_est = (thd_hat - cs[S_THD_PREV]) / ts
     else:
-        x0, x1, x2, w = cs[S_X0], cs[S_X1], cs[S_X2], cs[S_W]
-        p0 = c[KF_F] * x0 + c[KF_F + 1] * x1 + c[KF_F + 2] * x2 + c[KF_B] * w
-        p1 = c[KF_F + 3] * x0 + c[KF_F + 4] * x1 + c[KF_F + 5] * x2 + c[KF_B + 1] * w
-        p2 = c[KF_F + 6] * x0 + c[KF_F + 7] * x1 + c[KF_F + 8] * x2 + c[KF_B + 2] * w
+        p0, p1, p2 = kf_predict(c, cs[S_X0], cs[S_X1], cs[S_X2], cs[S_W])
         r = theta_meas - p0
         dz = c[KF_DZ]
         if dz > 0.0:

@@ -3,10 +3,12 @@
 The header holds float constants only; the recursion itself is the
 firmware's (mirroring :func:`pipeline.control.controller.controller_update`)::
 
-    p = F x + B w;  r = z - p[0];  r = dz(r, RWP_KF_DEADZONE_RAD);  x = p + K r
+    p = predict(x, w);  r = z - p[0];  r = dz(r, RWP_KF_DEADZONE_RAD);  x = p + K r
 
 where ``w`` is the acceleration the applied volts and gravity give (computed
-in the previous period) and ``dz`` subtracts the half-code dead zone.
+in the previous period), ``predict`` is ``F x + B w`` less Karnopp friction
+(:func:`pipeline.control.controller.kf_predict`) and ``dz`` subtracts the
+half-code dead zone.
 """
 
 from __future__ import annotations
@@ -20,12 +22,16 @@ _HEADER = """\
  * Do not edit: regenerate from params.yaml.
  *
  * Fixed-gain state estimator at the controller rate ({rate_hz:g} Hz, T = {ts:.6g} s), the
- * steady-state Kalman gain of the {kind} model (pipeline/estimate/models.py), from:
+ * steady-state Kalman gain of the {kind} filter (pipeline/estimate/models.py), from:
  *   {noise}
  *   measurement variance R = {R:.6g} rad^2 (ADC step^2/12{noise_counts}), update variance {R_update:.6g} rad^2
  * State x = (theta [rad], theta_dot [rad/s], {third}).
- * Each period: p = F x + B w;  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
+ * Each period: p = predict(x, w);  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
  *              x = p + K r.   w: rod acceleration [rad/s^2] from gravity and the applied volts.
+ * predict(x, w) = F x + B w, less friction when RWP_KF_CC_ROD > 0 (Karnopp, paper eq. 8, as
+ * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
+ * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
+ * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
  * Provenance: params {params_sha}.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
@@ -35,6 +41,8 @@ _HEADER = """\
 #define RWP_KF_LAW_USES_ESTIMATE {law_uses}
 #define RWP_KF_RATE_HZ {rate_c}
 #define RWP_KF_DEADZONE_RAD {dz_c}
+#define RWP_KF_CV_ROD {cv_c} /* Cv / I_rod [1/s] */
+#define RWP_KF_CC_ROD {cc_c} /* Cc / I_rod [rad/s^2] */
 
 static const float RWP_KF_F[3][3] = {{
 {F}
@@ -76,5 +84,6 @@ def render_header(gains: dict[str, Any], *, params_sha: str = "defaults",
         noise_counts=f" + ({noise_counts:g} counts)^2" if noise_counts else "",
         third=third, params_sha=params_sha, model_aided=int(gains["kind"] == "model"),
         law_uses=int(bool(gains["law_uses_estimate"])), dz_c=c_float(gains["deadzone_rad"]),
-        rate_c=c_float(gains["rate_hz"]),
+        rate_c=c_float(gains["rate_hz"]), cv_c=c_float(gains["friction"][0]),
+        cc_c=c_float(gains["friction"][1]),
         F=rows, B=_floats(gains["B"]), K=_floats(gains["K"]))

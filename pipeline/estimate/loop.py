@@ -5,7 +5,7 @@ the discrete algebraic Riccati equation, so the firmware needs no covariance
 arithmetic, only the fixed-gain recursion (what
 :func:`pipeline.control.controller.controller_update` does every period)::
 
-    x_pred = F x + B w;    r = z - x_pred[0];    x = x_pred + K dz(r)
+    x_pred = F x + B w - friction;    r = z - x_pred[0];    x = x_pred + K dz(r)
 
 The ADC code says only that the angle lies inside its cell, ``|theta - z| <= q/2``.
 A linear update (``dz(r) = r``) pulls the estimate to the cell's centre at
@@ -14,7 +14,12 @@ cell (the quantisation error is then a constant, not white noise). With
 ``estimate.deadzone`` the update corrects only by how far the prediction lies
 outside the cell, ``dz(r) = r -+ q/2`` beyond the edges and 0 inside, so the
 model-aided prediction carries the angle between code changes and the law
-can see it finer than one code (``estimate.law_uses_estimate``).
+can see it finer than one code (``estimate.law_uses_estimate``). Between
+code changes the prediction is all there is, so for the model-aided filter it
+includes the pivot's Karnopp friction (paper eq. 8 with the stick zone of
+model.md section 3, ``estimate.friction_in_prediction``): without it the
+estimate glides on to zero while the real rod sticks a few tenths of a degree
+short, and the law, seeing zero, stops pushing.
 
 :func:`fixed_gains` gives ``F``, ``B``, ``K`` for the estimator that
 ``control.estimator`` names (``kalman``: kinematic; ``kalman_model``:
@@ -30,8 +35,9 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
+from pipeline.control.controller import KF_B, KF_CC, KF_CV, KF_DZ, KF_F, KF_K, NC, TS, kf_predict
 from pipeline.errors import UserError
-from pipeline.estimate.models import H, StateSpace, from_params
+from pipeline.estimate.models import H, StateSpace, friction_on_rod, from_params
 from pipeline.model.params import Params
 
 ESTIMATOR_KINDS = {"kalman": "kinematic", "kalman_model": "model"}
@@ -82,7 +88,8 @@ def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
     Returns
     -------
     dict of plain floats and lists: ``F`` (3x3), ``B``, ``K``, ``K_linear`` (3),
-    ``deadzone_rad`` (half an ADC step, or 0), ``law_uses_estimate``, ``ts`` [s],
+    ``deadzone_rad`` (half an ADC step, or 0), ``law_uses_estimate``, ``friction``
+    (``(Cv, Cc) / I_rod`` [1/s, rad/s^2] in the prediction, or zeros), ``ts`` [s],
     ``rate_hz``, ``kind``, ``R`` and ``R_update`` [rad^2], the noise intensities
     and the steady-state standard deviations ``std_filt`` of ``(theta, thd, a)``
     of the linear filter [rad, rad/s, rad/s^2].
@@ -105,6 +112,8 @@ def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
         "K_linear": linear["K"].tolist(),
         "deadzone_rad": params.sensor.rad_per_count / 2 if est.deadzone else 0.0,
         "law_uses_estimate": bool(est.law_uses_estimate),
+        "friction": (list(friction_on_rod(params)) if kind == "model" and est.friction_in_prediction
+                     else [0.0, 0.0]),
         "R": model.R,
         "R_update": r_update,
         **noise,
@@ -113,17 +122,35 @@ def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
 
 
 @njit(cache=True)
-def _fixed_gain(F, B, K, dz, z, w, x0, out):
+def _fixed_gain(c, z, w, x0, out):
     x = x0.copy()
+    dz = c[KF_DZ]
     for k in range(z.shape[0]):
-        xp = F @ x
-        if k > 0:
-            xp += B * w[k - 1]
-        r = z[k] - xp[0]
+        if k == 0:
+            # the first period predicts from the held start with no input, as the loop does
+            p0, p1, p2 = kf_predict(c, x[0], x[1], x[2], 0.0)
+        else:
+            p0, p1, p2 = kf_predict(c, x[0], x[1], x[2], w[k - 1])
+        r = z[k] - p0
         if dz > 0.0:
             r = r - dz if r > dz else (r + dz if r < -dz else 0.0)
-        x = xp + K * r
+        x[0] = p0 + c[KF_K] * r
+        x[1] = p1 + c[KF_K + 1] * r
+        x[2] = p2 + c[KF_K + 2] * r
         out[k] = x
+
+
+def gain_vector(gains: dict[str, Any], *, linear: bool = False) -> np.ndarray:
+    """The estimator slots of a controller vector (what the loop reads) filled from ``gains``."""
+    c = np.zeros(NC)
+    c[KF_F:KF_F + 9] = np.asarray(gains["F"], float).ravel()
+    c[KF_B:KF_B + 3] = np.asarray(gains["B"], float)
+    c[KF_K:KF_K + 3] = np.asarray(gains["K_linear"] if linear else gains["K"], float)
+    c[TS] = gains["ts"]
+    if not linear:
+        c[KF_DZ] = gains.get("deadzone_rad", 0.0)
+        c[KF_CV], c[KF_CC] = gains.get("friction", (0.0, 0.0))
+    return c
 
 
 def fixed_gain_filter(gains: dict[str, Any], z: np.ndarray, *, w: np.ndarray | None = None,
@@ -132,17 +159,14 @@ def fixed_gain_filter(gains: dict[str, Any], z: np.ndarray, *, w: np.ndarray | N
 
     ``w[k]`` is the known input applied over ``[t_k, t_{k+1}]``; ``x0`` defaults
     to the first angle, at rest (as :func:`~pipeline.control.controller.controller_reset`).
-    ``linear`` uses ``K_linear`` without the dead zone (the plain steady-state Kalman
-    filter). Returns ``(n, 3)`` estimates.
+    ``linear`` uses ``K_linear`` without the dead zone or friction (the plain
+    steady-state Kalman filter). Returns ``(n, 3)`` estimates.
     """
     z = np.ascontiguousarray(z, dtype=float)
     if not np.all(np.isfinite(z)):
         raise UserError("the fixed-gain recursion needs every sample (the firmware reads its own ADC)")
     w = np.zeros_like(z) if w is None else np.ascontiguousarray(w, dtype=float)
     x0 = np.array([z[0], 0.0, 0.0]) if x0 is None else np.asarray(x0, float)
-    K = gains["K_linear"] if linear else gains["K"]
-    dz = 0.0 if linear else float(gains.get("deadzone_rad", 0.0))
     out = np.empty((z.size, 3))
-    _fixed_gain(np.asarray(gains["F"], float), np.asarray(gains["B"], float),
-                np.asarray(K, float), dz, z, w, x0, out)
+    _fixed_gain(gain_vector(gains, linear=linear), z, w, x0, out)
     return out

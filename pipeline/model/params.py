@@ -271,6 +271,7 @@ class Estimate:
     deadzone: bool = True           # loop: correct only by how far the prediction leaves the code's cell
     edge_var_ratio: float = 0.1     # loop: measurement variance of that update over q^2/12
     law_uses_estimate: bool = True  # loop: the law sees the estimator's angle, not the ADC's
+    friction_in_prediction: bool = True  # loop, model-aided: Karnopp friction (eq. 8) in the prediction
 
     def __post_init__(self) -> None:
         _positive("estimate.jerk_psd", self.jerk_psd)
