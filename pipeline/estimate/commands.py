@@ -28,7 +28,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Kalman filter / RTS smoother of a recording (rwp estimate REC.csv --out est.csv), "
                     "or one of: tune REC.csv..., gains, evaluate, figure.",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    p.add_argument("words", nargs="+", metavar="REC.csv | ACTION [REC.csv ...]")
+    p.add_argument("words", nargs="+", metavar="ARG",
+                   help="REC.csv, or an action (tune, gains, evaluate, figure) and its recordings")
     p.add_argument("--smooth", action="store_true", help="RTS smoother (offline) instead of the causal filter")
     p.add_argument("--model", choices=("kinematic", "model"), default="kinematic",
                    help="kinematic (constant acceleration) or model-aided (needs the motor voltages)")

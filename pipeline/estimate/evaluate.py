@@ -71,22 +71,45 @@ def offline_errors(rec: Recording, params: Params) -> dict[str, float]:
 
 
 def loop_metrics(params: Params, law: str, estimator: str, *, theta0_deg: float = 5.0,
-                 **control: Any) -> dict[str, float]:
-    """IAE [deg s], ITAE, RMS voltage [V] and saturation share of one in-loop run."""
+                 estimate: dict | None = None, **control: Any) -> dict[str, float]:
+    """IAE [deg s], ITAE, RMS voltage [V] and saturation share of one in-loop run.
+
+    ``estimate`` overrides fields of ``params.estimate``; ``control`` of ``params.control``.
+    """
     p = with_estimator(adc_params(params), estimator, **control)
+    if estimate:
+        p = p.replace(estimate=dataclasses.replace(p.estimate, **estimate))
     m = simulate(p, law, theta0_deg=theta0_deg).metrics
     return {"iae": m.iae, "itae": m.itae, "rms_v": 0.5 * (m.rms_v_alpha + m.rms_v_beta),
             "sat_frac": m.sat_frac, "final_error_deg": m.final_error_deg, "fell": m.fell}
 
 
-def ensemble(params: Params, law: str, estimator: str, **control: Any) -> dict[str, Any]:
+def ensemble(params: Params, law: str, estimator: str, *, estimate: dict | None = None,
+             **control: Any) -> dict[str, Any]:
     """Mean IAE and RMS voltage over the upright calibrations x initial angles."""
     rows = []
     for c0, th0 in itertools.product(ENSEMBLE_UPRIGHT_COUNTS, ENSEMBLE_THETA0_DEG):
         p = params.replace(sensor=dataclasses.replace(params.sensor, upright_counts=c0))
-        rows.append(loop_metrics(p, law, estimator, theta0_deg=th0, **control))
+        rows.append(loop_metrics(p, law, estimator, theta0_deg=th0, estimate=estimate, **control))
     return {"iae": float(np.mean([r["iae"] for r in rows])),
             "rms_v": float(np.mean([r["rms_v"] for r in rows])), "runs": rows}
+
+
+def _wins(base: dict[str, Any], other: dict[str, Any]) -> int:
+    """Runs of an ensemble where ``other`` beats ``base`` on both IAE and RMS voltage."""
+    return sum(o["iae"] < b["iae"] and o["rms_v"] < b["rms_v"] for b, o in zip(base["runs"], other["runs"]))
+
+
+# the loop form's choices, each changed alone (closing note: which of them matter)
+VARIANTS = {
+    "as_configured": {},
+    "edge_var_ratio_0.03": {"edge_var_ratio": 0.03},
+    "edge_var_ratio_0.3": {"edge_var_ratio": 0.3},
+    "edge_var_ratio_1": {"edge_var_ratio": 1.0},
+    "no_deadzone": {"deadzone": False},
+    "law_sees_adc_angle": {"law_uses_estimate": False},
+    "no_friction_in_prediction": {"friction_in_prediction": False},
+}
 
 
 def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
@@ -102,14 +125,29 @@ def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
     steps = [(law, est) for law in LAWS for est in ("fd", "kalman", "kalman_model")]
     out["loop"] = {law: {} for law in LAWS}
     out["loop_ensemble"] = {law: {} for law in LAWS}
+    fd_ens = {}
     for law, est in tqdm(steps, desc="in-loop runs", leave=False):
         out["loop"][law][est] = loop_metrics(p, law, est)
         ens = ensemble(p, law, est)
-        out["loop_ensemble"][law][est] = {k: ens[k] for k in ("iae", "rms_v")}
+        fd_ens.setdefault(law, ens)
+        out["loop_ensemble"][law][est] = {"iae": ens["iae"], "rms_v": ens["rms_v"],
+                                          "wins_over_raw_fd": _wins(fd_ens[law], ens)}
+    out["loop_variants"] = {law: {} for law in LAWS}
+    for law, (name, v) in tqdm(list(itertools.product(LAWS, VARIANTS.items())), desc="variants", leave=False):
+        ens = ensemble(p, law, "kalman_model", estimate=v)
+        out["loop_variants"][law][name] = {
+            "default_point": loop_metrics(p, law, "kalman_model", estimate=v),
+            "ensemble_iae": ens["iae"], "ensemble_rms_v": ens["rms_v"],
+            "wins_over_raw_fd": _wins(fd_ens[law], ens)}
     out["fd_lowpass_scan"] = {}
     for src in ("estimate", "model"):
         q = p.replace(control=dataclasses.replace(p.control, thdd=src))
-        out["fd_lowpass_scan"][f"thdd_{src}"] = {
-            law: {f"{fc:g}": loop_metrics(q, law, "fd", fd_cutoff_hz=fc) for fc in FD_CUTOFFS_HZ}
-            for law in LAWS}
+        scan = {}
+        for law in LAWS:
+            scan[law] = {}
+            for fc in tqdm(FD_CUTOFFS_HZ, desc=f"low-pass FD, thdd {src}, {law}", leave=False):
+                ens = ensemble(q, law, "fd", fd_cutoff_hz=fc)
+                scan[law][f"{fc:g}"] = {"default_point": loop_metrics(q, law, "fd", fd_cutoff_hz=fc),
+                                        "ensemble_iae": ens["iae"], "ensemble_rms_v": ens["rms_v"]}
+        out["fd_lowpass_scan"][f"thdd_{src}"] = scan
     return out
