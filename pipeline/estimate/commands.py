@@ -108,10 +108,9 @@ def _series(args: argparse.Namespace, params, paths: list[str]) -> int:
 
 
 def _tune(args: argparse.Namespace, params, paths: list[str]) -> int:
+    from pipeline.estimate.models import measurement_variance
     from pipeline.estimate.recording import read_csv
     from pipeline.estimate.tune import at_bound, tune
-
-    from pipeline.estimate.models import measurement_variance
 
     if not paths and args.virtual_drop is None:
         raise UserError("rwp estimate tune: give one or more recordings (or --virtual-drop DEG)")
