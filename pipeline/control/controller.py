@@ -226,10 +226,12 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     thdd_model = (g_hat * math.sin(theta_meas) - friction_hat(thd_hat, cv, cc) - u) / i_eq
     c1, c2 = c[C1], c[C2]
     if c[RATE_SRC] == RATE_KALMAN_MODEL:
-        # model-aided: x2 is the disturbance acceleration on the rod (inertia I_eq - c1 - c2),
-        # friction included; I_rod thdd = G sin - u - (c1 + c2) thdd + I_rod x2 solved for thdd
+        # model-aided: x2 is the disturbance acceleration on the rod (inertia I_eq - c1 - c2), with
+        # friction in it unless the prediction models friction (KF_CC > 0);
+        # I_rod thdd = G sin - T_fr - u - (c1 + c2) thdd + I_rod x2 solved for thdd
         # (no algebraic loop: x2 comes from past samples)
-        thdd_est = (g_hat * math.sin(theta_meas) - u + (i_eq - c1 - c2) * cs[S_X2]) / i_eq
+        fr_hat = friction_hat(thd_hat, cv, cc) if c[KF_CC] > 0.0 else 0.0
+        thdd_est = (g_hat * math.sin(theta_meas) - fr_hat - u + (i_eq - c1 - c2) * cs[S_X2]) / i_eq
     src = c[THDD_SRC]
     thdd_hat = thdd_model if src == 0.0 else (thdd_est if src == 1.0 else 0.0)
     # --- allocation, torques (paper eqs. 2-3), volts (eqs. 36-37), PWM
@@ -245,7 +247,7 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     # known input of the model-aided estimator for the next period: the rod's acceleration from
     # gravity and the torques the applied (clamped, quantised) volts command, eqs. 36-37 inverted
     # (pipeline/estimate/models.py known_acceleration), with the ADC's angle as the offline
-    # filter has it; friction is left to the disturbance state x2
+    # filter has it; friction is added by kf_predict (or left to the disturbance state x2)
     ta1 = (v1 - (c[KV1_HAT] * ad if full else 0.0)) / c[RAKT1]
     ta2 = (v2 - (c[KV2_HAT] * bd if full else 0.0)) / c[RAKT2]
     cs[S_W] = (g_hat * math.sin(theta_adc) - c1 / c[J1_HAT] * ta1 - c2 / c[J2_HAT] * ta2) / (i_eq - c1 - c2)
