@@ -32,3 +32,79 @@ stages:
     plots:
       - reports/figures:
           cache: false
+
+  # --- state estimation (issue 4). `estimate_tune` gives the intensities that params.yaml's
+  # `estimate:` section holds (copy `params_yaml.estimate` of its output there); the other
+  # stages read params.yaml.
+  estimate_tune:
+    cmd: rwp estimate tune --virtual-drop 90 --out data/processed/estimator.json
+    deps:
+      - pipeline/estimate
+      - pipeline/sim
+      - pipeline/model
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - sim.dt
+    outs:
+      - data/processed/estimator.json:
+          cache: false
+
+  estimate_gains:
+    cmd: rwp estimate gains --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
+    deps:
+      - pipeline/estimate
+    params:
+      - estimate
+      - sensor
+      - control.rate_hz
+      - control.estimator
+      - plant
+      - friction
+      - sim.model
+    outs:
+      - data/processed/estimator_gains.json:
+          cache: false
+      - firmware/rwp/estimator_gains.h:
+          cache: false
+
+  estimate_eval:
+    cmd: rwp estimate evaluate --out data/processed/estimate_eval.json
+    deps:
+      - pipeline/estimate
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/model
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    metrics:
+      - data/processed/estimate_eval.json:
+          cache: false
+
+  estimate_figure:
+    cmd: rwp estimate figure --out-dir reports/estimate
+    deps:
+      - pipeline/estimate
+      - pipeline/sim
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    plots:
+      - reports/estimate/estimate_theta_dot.png:
+          cache: false
+      - reports/estimate/estimate_theta_dot.pdf:
+          cache: false
