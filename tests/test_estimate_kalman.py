@@ -114,3 +114,17 @@ def test_smoother_is_never_less_certain_than_the_filter():
     filt, smooth = kalman.rts_smoother(model, np.where(lost, np.nan, z))
     assert np.all(smooth.std <= filt.std * (1 + 1e-9))
     assert np.all(smooth.std[:-50, 1] < filt.std[:-50, 1])
+
+
+def test_friction_option_takes_the_estimate_off_the_input():
+    """With ``friction = (Cv, Cc) / I_rod`` the input applied after sample k is
+    ``w[k] - sgn(thd_k) (Cv |thd_k| + Cc) / I_rod`` at the filtered rate (paper eq. 8)."""
+    z, w, lost = swing(400, seed=9)
+    fr = (0.13, 0.45)
+    m = models.model_aided(TS, 1.0, 0.03, models.measurement_variance(PARAMS), fr)
+    est = kalman.kalman_filter(m, np.where(lost, np.nan, z), w=w)
+    thd = est.x[:, 1]
+    expected = w - np.sign(thd) * (fr[0] * np.abs(thd) + fr[1])
+    np.testing.assert_allclose(est.w, expected, atol=1e-12)
+    plain = kalman.kalman_filter(models.model_aided(TS, 1.0, 0.03, m.R), np.where(lost, np.nan, z), w=w)
+    np.testing.assert_array_equal(plain.w, w)
