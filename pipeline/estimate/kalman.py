@@ -2,14 +2,15 @@
 
 The recursions are filterpy's (``KalmanFilter.predict``/``update`` and
 ``rts_smoother``), compiled with numba because filterpy's Python loop costs
-about 70 us a step; ``tests/test_estimate_kalman.py`` checks them against
+tens of microseconds a step (benchmarks/bench_estimate.py); ``tests/test_estimate_kalman.py`` checks them against
 filterpy on the same data. Missing samples (frames lost on the link) are
 predicted through, never filled in: their innovation is not formed and they
 add nothing to the likelihood.
 
 Conventions: sample ``k`` is predicted from ``k - 1`` with the input
 ``w[k - 1]`` (the acceleration applied over ``[t_{k-1}, t_k]``, zero-order
-hold), then updated with ``z[k]``; sample 0 is updated from the prior.
+hold; less the friction estimate at the rate estimate of ``k - 1`` if the
+model carries one), then updated with ``z[k]``; sample 0 is updated from the prior.
 """
 
 from __future__ import annotations
