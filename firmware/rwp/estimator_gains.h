@@ -12,7 +12,7 @@
  * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
  * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
  * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
- * Provenance: params params.yaml sha256 e4bf7b57b654ebf8b9e50c4974948f1650bd1ff5a5ad85fc447ca229bc708718.
+ * Provenance: params params.yaml sha256 a992411e4efa69811396249c6399ba47669f0122429660fe4423a3043a913ee5.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
 #define RWP_ESTIMATOR_GAINS_H
