@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 from pipeline.estimate.evaluate import standard_recordings  # noqa: E402
 from pipeline.estimate.series import estimate, first_difference  # noqa: E402
-from pipeline.io import atomic_path  # noqa: E402
+from pipeline.report.style import save  # noqa: E402
 from pipeline.model.params import Params  # noqa: E402
 
 STYLE = {
@@ -80,13 +80,5 @@ def estimate_figure(params: Params, out_dir: str | Path, *, stem: str = "estimat
         handles, labels = axes[0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="upper center", ncol=2, frameon=False, handlelength=2.6,
                    bbox_to_anchor=(0.5, 1.0))
-        fig.tight_layout(pad=0.4, rect=(0, 0, 1, 0.93))
-        out_dir = Path(out_dir)
-        paths = []
-        for ext in ("png", "pdf"):
-            path = out_dir / f"{stem}.{ext}"
-            with atomic_path(path, "wb") as fh:
-                fig.savefig(fh, format=ext, dpi=300)
-            paths.append(path)
-        plt.close(fig)
-    return paths
+        fig.tight_layout(pad=0.4, rect=(0, 0, 1, 0.90))
+        return save(fig, Path(out_dir) / stem)
