@@ -23,7 +23,7 @@ ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")
 MODELS = ("lagrange", "paper")
 SENSINGS = ("ideal", "adc")
 THDD_SOURCES = ("model", "estimate", "zero")
-ESTIMATORS = ("fd", "kalman")
+ESTIMATORS = ("fd", "kalman", "kalman_model")
 VOLTAGE_LAWS = ("firmware", "full")
 
 
@@ -264,6 +264,31 @@ class Sim:
 
 
 @dataclass(frozen=True)
+class Estimate:
+    """Angle estimators (pipeline/estimate/): noise intensities and the loop's update rule.
+
+    The intensities are tuned by maximum likelihood on the innovations of a
+    recording (``rwp estimate tune``); the measurement noise comes from the
+    sensor section. ``deadzone``, ``edge_var_ratio`` and ``law_uses_estimate``
+    shape the fixed-gain form the controller runs (pipeline/estimate/loop.py).
+    """
+
+    jerk_psd: float = 29.0          # kinematic filter: white jerk [rad^2/s^5]
+    bias_psd: float = 1.0           # model-aided: random-walk disturbance acceleration [rad^2/s^5]
+    accel_psd: float = 0.031        # model-aided: white acceleration on thd [rad^2/s^3]
+    deadzone: bool = True           # loop: correct only by how far the prediction leaves the code's cell
+    edge_var_ratio: float = 0.1     # loop: measurement variance of that update over q^2/12
+    law_uses_estimate: bool = True  # loop: the law sees the estimator's angle, not the ADC's
+    friction_in_prediction: bool = True  # loop, model-aided: Karnopp friction (eq. 8) in the prediction
+
+    def __post_init__(self) -> None:
+        _positive("estimate.jerk_psd", self.jerk_psd)
+        _positive("estimate.bias_psd", self.bias_psd)
+        _non_negative("estimate.accel_psd", self.accel_psd)
+        _positive("estimate.edge_var_ratio", self.edge_var_ratio)
+
+
+@dataclass(frozen=True)
 class Params:
     """Everything the model, controllers and simulator read."""
 
@@ -273,6 +298,7 @@ class Params:
     sensor: Sensor = field(default_factory=Sensor)
     control: Control = field(default_factory=Control)
     sim: Sim = field(default_factory=Sim)
+    estimate: Estimate = field(default_factory=Estimate)
 
     def replace(self, **sections: Any) -> "Params":
         """A copy with whole sections replaced (dataclasses.replace on this object)."""

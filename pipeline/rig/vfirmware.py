@@ -228,11 +228,11 @@ class VirtualFirmware:
         control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), **gains)
         params = self.design.replace(control=control)
         kalman = None
-        if co.estimator == "kalman":  # the estimation stage's fixed gains, as the simulator uses
+        if co.estimator != "fd":  # the estimation stage's fixed gains, as the simulator uses
             try:
                 from pipeline.estimate.loop import fixed_gains
             except ImportError:
-                raise UserError("control.estimator = kalman needs pipeline.estimate") from None
+                raise UserError(f"control.estimator = {co.estimator} needs pipeline.estimate") from None
             kalman = fixed_gains(params)
         return control_vector(params, law, kalman=kalman)
 
