@@ -156,10 +156,11 @@ def test_trial_starts_when_still_and_aborts_beyond_the_window():
     assert h.events()[-1] == P.EV_ANGLE_LIMIT and h.fw.pwm1 == h.fw.pwm2 == 0
 
 
-def _exact_rig(**operator) -> tuple[VirtualRig, dict]:
+def _exact_rig(estimator: str = "fd", **operator) -> tuple[VirtualRig, dict]:
     """A virtual rig whose truth is the design model, without noise or jitter."""
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["truth"] = {}
+    data["control"]["estimator"] = estimator
     data["virtual_rig"]["operator"].update(jitter_deg=0.0, **operator)
     return VirtualRig(spec_from_dict(data)), data
 
@@ -176,9 +177,12 @@ def _run(rig: VirtualRig, msg_type: int, payload: bytes, n: int, seq: int = 0) -
     return tel
 
 
-def test_virtual_trial_runs_the_simulators_controller():
+@pytest.mark.parametrize("estimator", ["fd", "kalman_model"])
+def test_virtual_trial_runs_the_simulators_controller(estimator):
     """Two implementations, one answer: a virtual trial against rwp simulate with ADC sensing."""
-    rig, data = _exact_rig(trial_hold_deg=5.0)
+    if estimator != "fd":
+        pytest.importorskip("pipeline.estimate.loop")
+    rig, data = _exact_rig(trial_hold_deg=5.0, estimator=estimator)
     design = params_from_dict(data)
     gains = (design.control.smc.eta, design.control.smc.gamma, design.control.smc.delta)
     tel = _run(rig, P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, gains, 3000, 10.0), 2000)

@@ -164,7 +164,8 @@ class VirtualRig:
         """Load the compiled plant and controller now, not in the middle of a mode."""
         step(self.x.copy(), 0.0, 0.0, 0.0, 0.0, self.p, self.dt)
         adc_code(self.x[0], self.p, self.adc_state.copy())
-        c = control_vector(self.fw.design, "smc")
+        design = self.fw.design
+        c = control_vector(design.replace(control=dataclasses.replace(design.control, estimator="fd")), "smc")
         controller_update(np.zeros(NCS), c, 0.0, 0.0, 0.0, 0.0, 0.0)
 
     def _motor(self) -> tuple[float, float, float, float]:
