@@ -117,6 +117,7 @@ stages:
     deps:
       - pipeline/rig
       - pipeline/model
+      - pipeline/control
     params:
       - rig.port
       - rig.speed
@@ -138,6 +139,7 @@ stages:
     deps:
       - pipeline/rig
       - pipeline/model
+      - pipeline/control
     params:
       - rig.port
       - rig.speed

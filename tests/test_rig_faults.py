@@ -21,6 +21,7 @@ import yaml
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
 from pipeline.rig.faults import FaultProxy, Schedule
+from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
@@ -84,6 +85,10 @@ def test_fault_counts_are_exact_and_no_bad_frame_becomes_a_row(tmp_path, seed):
     expect = sent[~sent["tick"].isin(gone)].reset_index(drop=True)
     # every row is a frame the rig sent, unaltered, once, in order
     assert rows[COLS].equals(expect[COLS])
+    # ingest leaves the lost frames as gaps in t, never filled in
+    series = pd.read_csv(ingest(out.path, tmp_path / "processed.csv"))
+    dt = np.diff(series["t"].to_numpy()) * 500
+    assert len(series) == n - lost and round(float(np.sum(dt - 1))) == lost
 
 
 def test_disconnect_mid_capture(tmp_path):
