@@ -25,7 +25,7 @@ from pipeline import __version__
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
-from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, unique_path
+from pipeline.rig.rawfile import RawWriter, unique_path
 
 KINDS = ("drop", "step", "trial")
 ABORTS = {P.EV_WATCHDOG: "WATCHDOG", P.EV_ANGLE_LIMIT: "ANGLE_LIMIT"}

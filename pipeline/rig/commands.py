@@ -13,7 +13,6 @@ from typing import Any
 from pipeline import cliutil
 from pipeline.control.controller import gains_of
 from pipeline.errors import UserError
-from pipeline.io import write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, params_from_dict
 from pipeline.rig.rawfile import meta_path, recover
 

@@ -21,7 +21,7 @@ import numpy as np
 from pipeline.control.controller import NCS, control_vector, controller_reset, controller_update
 from pipeline.control.voltage import volts_to_pwm
 from pipeline.errors import UserError
-from pipeline.model.params import PDGains, PIDGains, Params, SMCGains
+from pipeline.model.params import PDGains, Params, SMCGains
 from pipeline.rig import protocol as P
 
 
