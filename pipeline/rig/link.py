@@ -99,8 +99,12 @@ class RigLink:
         if time.monotonic() - self._t_hb >= self.heartbeat_s:
             self.send(P.HEARTBEAT)
 
-    def handshake(self, attempts: int = 3, timeout_s: float = 1.0) -> P.HelloReply:
-        """HELLO until a HELLO_REPLY; the reply sets the sequence reference."""
+    def handshake(self, attempts: int = 5, timeout_s: float = 1.0) -> P.HelloReply:
+        """HELLO until a HELLO_REPLY; the reply sets the sequence reference.
+
+        Opening the Uno's port resets it (DTR); its bootloader takes a second or
+        two before the firmware answers, hence several attempts.
+        """
         try:
             self.port.reset_input_buffer()
         except Exception:
