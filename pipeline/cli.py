@@ -18,6 +18,7 @@ from pipeline.errors import UserError
 COMMAND_MODULES = (
     "pipeline.sim.commands",
     "pipeline.tune.commands",
+    "pipeline.rig.trial_commands",
     "pipeline.report.commands",
     "pipeline.estimate.commands",
     "pipeline.rig.commands",
