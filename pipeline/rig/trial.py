@@ -40,8 +40,10 @@ def series_metrics(t: np.ndarray, theta: np.ndarray, v_alpha: np.ndarray, v_beta
     dt = np.diff(t)
     iae = float(np.sum(0.5 * (e[:-1] + e[1:]) * dt))
     itae = float(np.sum(0.5 * (t[:-1] * e[:-1] + t[1:] * e[1:]) * dt))
-    span = (duration if duration is not None else t[-1] - t[0] + np.median(dt))
-    hold = np.append(dt, np.median(dt))     # each sample's voltage holds until the next
+    # each sample's voltage holds until the next; the last one until the end of the trial
+    last = max(0.0, t[0] + duration - t[-1]) if duration is not None else float(np.median(dt))
+    hold = np.append(dt, last)
+    span = float(hold.sum())
     rms = [float(math.sqrt(np.sum(np.asarray(v, float) ** 2 * hold) / span)) for v in (v_alpha, v_beta)]
     sign0 = np.sign(theta[0])
     overshoot = float(max(0.0, np.max(-sign0 * np.degrees(theta)))) if sign0 != 0 else float(e.max())

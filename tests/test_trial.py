@@ -1,0 +1,61 @@
+"""Trials: metrics of a recording match the simulator's definitions; repeats through the
+virtual rig give mean and spread; raw recordings are never overwritten."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from pipeline.rig.trial import series_metrics, summarise
+from pipeline.sim.runner import simulate
+from tests.conftest import ROOT, with_overrides
+
+
+def test_recording_metrics_match_the_simulators(params):
+    res = simulate(params, "smc")
+    m = series_metrics(res.t, res.theta, res.v_alpha, res.v_beta, band_deg=params.sim.settle_band_deg,
+                       duration=params.sim.duration)
+    sim = res.metrics
+    # same trapezoid on the same 1 ms grid: equal to rounding
+    assert m["iae"] == pytest.approx(sim.iae, rel=1e-9)
+    assert m["itae"] == pytest.approx(sim.itae, rel=1e-9)
+    # the simulator holds each voltage over [t_k, t_k+1); so does the recording's sample-and-hold
+    assert m["rms_v_alpha"] == pytest.approx(sim.rms_v_alpha, rel=1e-9)
+    assert m["settle_time"] == pytest.approx(sim.settle_time, abs=params.sim.dt)
+    assert m["overshoot_deg"] == pytest.approx(sim.overshoot_deg, abs=1e-12)
+
+
+def test_settling_inside_the_quantisation_is_not_reported():
+    t = np.arange(0, 2, 0.002)
+    theta = np.radians(5) * np.exp(-t)
+    q = np.radians(3 * 360 / 1024)          # 3-turn pot: 1.05 deg per count
+    m = series_metrics(t, theta, 0 * t, 0 * t, band_deg=0.5, rad_per_count=q)
+    assert m["settle_time"] is None and "half step" in m["settle_note"]
+    assert series_metrics(t, theta, 0 * t, 0 * t, band_deg=1.0, rad_per_count=q)["settle_time"] > 1.5
+
+
+def test_summary_spread():
+    s = summarise([{"iae": 1.0}, {"iae": 3.0}])
+    assert s["iae"]["mean"] == 2.0 and s["iae"]["std"] == pytest.approx(np.sqrt(2.0))
+    assert s["itae"]["n"] == 0
+
+
+def test_rwp_trial_on_the_virtual_rig(tmp_path):
+    cmd = [sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "2",
+           "--duration", "2", "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
+           str(tmp_path / "proc"), "--no-progress", "--label", "t"]
+    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert out.returncode == 0, out.stderr
+    summary = json.loads((tmp_path / "proc" / "t_pd.json").read_text())
+    assert len(summary["repeats"]) == 2 and summary["source"]["kind"] == "virtual_rig"
+    assert summary["summary"]["iae"]["n"] == 2
+    for r in summary["repeats"]:
+        assert r["frames_lost"] == 0 and r["complete"]
+        # 2 s at 500 Hz: the recording holds every period of the trial
+        assert r["frames_received"] >= 1000
+    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 2 and "never overwritten" in again.stderr
