@@ -1,0 +1,127 @@
+"""Known-truth recordings from the simulator: drop tests and motor steps as a rig would give them.
+
+Until the capture stage lands these stand in for the (virtual) rig, and the
+tests use them to check that the fits recover parameters they were not told.
+A drop is simulated with the project's plant (:func:`pipeline.sim.runner.drop`,
+motors open-circuited) at ``sim.dt``, sampled at the recording rate after an
+unaligned release instant, offset by a calibration error, and read through
+the ADC (:func:`pipeline.model.sensor.quantise`) with seeded Gaussian noise.
+A step integrates the clamped-rod wheel (:func:`pipeline.model.motor.wheel_accel`,
+RK4) under a PWM-quantised voltage that reaches the wheel after a dead time.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from pipeline.model.motor import wheel_accel
+from pipeline.model.params import Params
+from pipeline.model.sensor import quantise
+from pipeline.sim.runner import drop
+
+
+def _hermite(t_grid: np.ndarray, x: np.ndarray, xd: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Cubic Hermite interpolation of ``x`` (rate ``xd``) on a uniform ``t_grid`` at ``t``."""
+    dt = t_grid[1] - t_grid[0]
+    k = np.clip(np.floor((t - t_grid[0]) / dt).astype(int), 0, t_grid.size - 2)
+    s = (t - t_grid[k]) / dt
+    s2, s3 = s * s, s * s * s
+    return ((2 * s3 - 3 * s2 + 1) * x[k] + (s3 - 2 * s2 + s) * dt * xd[k]
+            + (3 * s2 - 2 * s3) * x[k + 1] + (s3 - s2) * dt * xd[k + 1])
+
+
+def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 30.0,
+               wheels: str = "free", rate_hz: float = 500.0, t_release_s: float = 0.5,
+               offset_rad: float = 0.0, quantised: bool = True, noise_counts: float | None = None,
+               seed: int = 0, truth_dt: float = 1e-4) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A drop-test recording (columns ``t``, ``theta``) and its sidecar metadata.
+
+    Parameters
+    ----------
+    params : Params
+        The truth: plant, friction and sensor (``pot_turns``, ``adc_bits``, ``upright_counts``).
+    theta0_deg : release angle from upright [deg]
+    duration_s : recording length [s], from ``t = 0``; the release is at ``t_release_s``
+    wheels : ``free`` or ``locked`` (model.md section 3)
+    offset_rad : calibration error of the recorded angle (recorded minus true) [rad]
+    quantised : read through the ADC; ``False`` records the true angle plus noise
+    noise_counts : Gaussian noise before quantisation [counts, 1 sigma]; default ``sensor.noise_counts``
+    seed : noise generator seed
+    truth_dt : the simulator's RK4 step for the truth [s]; finer than the fit's 1 ms so
+        that the recording is not made of the model's own discretisation
+    """
+    truth = params.replace(sim=dataclasses.replace(params.sim, dt=truth_dt))
+    sim = drop(truth, theta0_deg, duration=duration_s - t_release_s + 2 * truth_dt, wheels=wheels)
+    t = np.arange(round(duration_s * rate_hz) + 1) / rate_hz
+    tau = t - t_release_s
+    theta = np.where(tau <= 0, sim.theta[0], _hermite(sim.t, sim.theta, sim.theta_dot, np.maximum(tau, 0)))
+    se = params.sensor
+    q = se.rad_per_count
+    noise = se.noise_counts if noise_counts is None else noise_counts
+    rng = np.random.default_rng(seed)
+    jitter = noise * q * rng.standard_normal(t.size)
+    if quantised:
+        codes = quantise(theta + jitter, q, se.upright_counts)
+        recorded = (codes - se.upright_counts) * q + offset_rad
+    else:
+        recorded = theta + jitter + offset_rad
+    meta = {
+        "source": "virtual rig (simulation)", "experiment": "drop", "wheels": wheels,
+        "model": params.sim.model, "rate_hz": rate_hz, "seed": seed,
+        "theta0_deg": theta0_deg, "t_release_s": t_release_s, "offset_rad": offset_rad,
+        "noise_counts": noise, "truth_dt": truth_dt,
+        "truth": {"Cv": params.friction.Cv, "Cc": params.friction.Cc, "G": params.plant.G,
+                  "I": params.plant.I_eq if wheels == "locked" else params.plant.I_arm},
+    }
+    if quantised:
+        meta.update(adc_bits=se.adc_bits, pot_turns=se.pot_turns, rad_per_count=q)
+    return pd.DataFrame({"t": t, "theta": recorded}), meta
+
+
+def synth_step(params: Params, *, wheel: int = 2, volts: float = 6.0, t_step_s: float = 1.0,
+               dead_time_s: float = 0.02, duration_s: float = 30.0, rate_hz: float = 100.0,
+               noise_rad_s: float = 0.0, seed: int = 0, dt: float = 1e-3) -> tuple[pd.DataFrame, dict[str, Any]]:
+    """A clamped-rod motor step (columns ``t``, ``voltage``, ``omega``) and its sidecar.
+
+    The commanded voltage is rounded to a whole PWM count (``motor.pwm_max``)
+    and reaches the wheel ``dead_time_s`` after it is recorded; the wheel's
+    inertia is ``J1`` or ``J2`` by ``wheel``; ``noise_rad_s`` is the speed
+    sensor's white noise [rad/s, 1 sigma].
+    """
+    mo = params.motor
+    J = params.plant.J1 if wheel == 1 else params.plant.J2
+    v_cmd = mo.v_max * round(volts / mo.v_max * mo.pwm_max) / mo.pwm_max
+    n = round(duration_s / dt)
+    w = np.zeros(n + 1)
+    for k in range(n):
+        def volt_at(tt: float) -> float:
+            return v_cmd if tt >= t_step_s + dead_time_s else 0.0
+
+        tk = k * dt
+
+        def f(ww: float, tt: float) -> float:
+            return wheel_accel(ww, volt_at(tt), J, mo.Kt, mo.Kv, mo.Ra, mo.b)
+
+        k1 = f(w[k], tk)
+        k2 = f(w[k] + 0.5 * dt * k1, tk + 0.5 * dt)
+        k3 = f(w[k] + 0.5 * dt * k2, tk + 0.5 * dt)
+        k4 = f(w[k] + dt * k3, tk + dt)
+        w[k + 1] = w[k] + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    t_grid = np.arange(n + 1) * dt
+    t = np.arange(round(duration_s * rate_hz) + 1) / rate_hz
+    omega = np.interp(t, t_grid, w)
+    rng = np.random.default_rng(seed)
+    omega = omega + noise_rad_s * rng.standard_normal(t.size)
+    voltage = np.where(t >= t_step_s, v_cmd, 0.0)
+    damping = mo.Kt * mo.Kv / mo.Ra + mo.b
+    meta = {
+        "source": "virtual rig (simulation)", "experiment": "motor step", "wheel": wheel,
+        "rate_hz": rate_hz, "seed": seed, "noise_rad_s": noise_rad_s, "t_step_s": t_step_s,
+        "truth": {"K": (mo.Kt / mo.Ra) / damping, "tau": J / damping, "dead_time": dead_time_s,
+                  "Kt": mo.Kt, "Kv": mo.Kv, "Ra": mo.Ra, "b": mo.b, "J": J},
+    }
+    return pd.DataFrame({"t": t, "voltage": voltage, "omega": omega}), meta
