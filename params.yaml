@@ -68,3 +68,40 @@ sim:
 
 report:
   controllers: [smc, pd, pid]
+
+identify:            # how the fits run (pipeline/identify; rwp fit friction|motor)
+  friction:
+    dt: 0.001            # model RK4 step [s] (the simulator's)
+    rest_check_s: 1.0    # the recording's last stretch must be at rest [s]
+    settle_margin_s: 0.1 # samples kept after the rod stops [s]
+    max_nfev: 200        # evaluations before "did not converge"
+    rel_step: 0.001      # relative finite-difference step of the Jacobian
+    hac_lag_s: 0.05      # Bartlett window of the residuals' correlation for stderr [s]
+  motor:
+    min_settle_taus: 3.0 # a step must run this many time constants [-]
+    max_nfev: 200
+  ra_measured: 0.0       # ohmmeter reading across the tested motor [ohm]; 0 = none
+
+virtual_rig:         # truth for `rwp synth` (simulated recordings until the capture stage lands)
+  Cv: 0.0042         # [N m s/rad] (not the paper's 0.0031)
+  Cc: 0.0085         # [N m] (not the paper's 0.011)
+  Ra: 1.2            # [ohm] (not the paper's 1.06)
+  b: 6.0e-5          # wheel drag [N m s/rad]
+  seed: 7
+  drops:
+    theta0_deg: [90.0, 75.0, 105.0]
+    duration_s: 30.0
+    rate_hz: 500.0
+    t_release_s: 0.5
+    offset_deg: 0.4      # calibration error of the recorded angle [deg]
+    pot_turns: 3.0
+    noise_counts: 0.3
+    wheels: free         # free | locked
+  steps:
+    wheel: 2
+    volts: [6.0, 9.0]
+    t_step_s: 1.0
+    dead_time_s: 0.02
+    duration_s: 40.0
+    rate_hz: 100.0
+    noise_rad_s: 2.0

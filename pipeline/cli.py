@@ -17,6 +17,7 @@ from pipeline.errors import UserError
 
 COMMAND_MODULES = (
     "pipeline.sim.commands",
+    "pipeline.identify.commands",
     # "pipeline.report.commands",  (lands with the report stage)
 )
 

@@ -44,10 +44,10 @@ class FrictionSettings:
 
     dt: float = 1e-3               # model RK4 step [s] (the simulator's)
     rest_check_s: float = 1.0      # the last stretch that must be at rest [s]
-    settle_margin_s: float = 0.5   # samples kept after the rod stops [s]
+    settle_margin_s: float = 0.1   # samples kept after the rod stops [s]
     max_nfev: int = 200            # least-squares evaluations before "did not converge"
     rel_step: float = 1e-3         # relative finite-difference step for the ratios
-    hac_lag_s: float = 0.2         # Bartlett window of the residual correlation [s]
+    hac_lag_s: float = 0.05        # Bartlett window of the residual correlation [s]
 
 
 @dataclass

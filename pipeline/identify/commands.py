@@ -1,0 +1,151 @@
+"""``rwp fit friction|motor`` and ``rwp synth``: the identification stage's sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+import sys
+from pathlib import Path
+
+from pipeline import cliutil
+from pipeline.errors import UserError
+from pipeline.io import write_csv, write_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    fit = sub.add_parser("fit", help="identify friction or motor constants from recordings",
+                         description="Fit model parameters to processed recordings (model.md sections 3-4).")
+    fsub = fit.add_subparsers(dest="fit_what", metavar="WHAT", required=True)
+
+    p = fsub.add_parser("friction", help="Cv, Cc and rod inertia from drop tests",
+                        description="Fit Cv, Cc and the rod's effective inertia to drop tests jointly "
+                                    "(each CSV: t [s], theta [rad, 0 = upright]).")
+    p.add_argument("drops", nargs="+", type=Path, metavar="DROP.csv")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.json")
+    p.add_argument("--figures", type=Path, metavar="DIR", help="write drop_fit_<i>.png/.pdf here")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_friction)
+
+    p = fsub.add_parser("motor", help="K, tau, dead time, Kt, Ra, b from voltage steps",
+                        description="Fit the clamped-rod first-order response to voltage steps of one "
+                                    "wheel (each CSV: t [s], voltage [V], omega [rad/s]).")
+    p.add_argument("steps", nargs="+", type=Path, metavar="STEP.csv")
+    p.add_argument("--wheel", type=int, choices=(1, 2),
+                   help="wheel under test (its inertia J1 or J2); default from the sidecars")
+    p.add_argument("--ra-measured", type=float, metavar="OHM",
+                   help="armature resistance measured across the terminals (default identify.ra_measured)")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.json")
+    p.add_argument("--figures", type=Path, metavar="DIR", help="write step_fit.png/.pdf here")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_motor)
+
+    p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from virtual_rig",
+                       description="Simulate the recordings a rig would give, from the truth in "
+                                   "params.yaml's virtual_rig section (stands in for the capture stage).")
+    p.add_argument("--out-dir", type=Path, required=True, metavar="DIR",
+                   help="writes drop_<i>.csv, step_<i>.csv and their .meta.json sidecars")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_synth)
+
+
+def _summary(out: dict, keys: tuple[str, ...]) -> str:
+    parts = []
+    for k in keys:
+        se = out.get(f"{k}_stderr")
+        parts.append(f"{k} = {out[k]:.5g}" + (f" +- {se:.2g}" if se is not None else ""))
+    return ", ".join(parts)
+
+
+def run_friction(args: argparse.Namespace) -> int:
+    from pipeline.identify.config import load_identify
+    from pipeline.identify.friction import fit_friction
+    from pipeline.identify.recording import read_drop
+    from pipeline.model.params import params_from_dict
+
+    raw = cliutil.load_raw(args)
+    params = params_from_dict(raw)
+    settings = load_identify(raw).friction
+    recs = [read_drop(path) for path in args.drops]
+    out = fit_friction(recs, params, settings)
+    out["params_file"] = str(args.params)
+    figures = []
+    if args.figures:
+        from pipeline.identify.figures import drop_fit_figure
+
+        figures = drop_fit_figure(out, recs, args.figures / "drop_fit")
+        out["figures"] = [str(f) for f in figures]
+    write_json(args.out, out)
+    if sys.stdout.isatty():
+        print(f"friction: {_summary(out, ('Cv', 'Cc', 'I'))}; wheels {out['wheels']}, "
+              f"RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples -> {args.out}")
+    return 0
+
+
+def run_motor(args: argparse.Namespace) -> int:
+    from pipeline.identify.config import load_identify
+    from pipeline.identify.motor_fit import fit_motor
+    from pipeline.identify.recording import read_step
+    from pipeline.model.params import params_from_dict
+
+    raw = cliutil.load_raw(args)
+    params = params_from_dict(raw)
+    ident = load_identify(raw)
+    recs = [read_step(path) for path in args.steps]
+    wheel = args.wheel
+    sidecar = {r.meta.get("wheel") for r in recs} - {None}
+    if wheel is None:
+        if len(sidecar) != 1:
+            raise UserError(f"{recs[0].path}: give --wheel 1 or 2 (the sidecars do not say which wheel"
+                            + (f"; they disagree: {sorted(sidecar)}" if len(sidecar) > 1 else "") + ")")
+        wheel = int(next(iter(sidecar)))
+    elif sidecar and sidecar != {wheel}:
+        raise UserError(f"{recs[0].path}: --wheel {wheel} but the sidecar says wheel {sorted(sidecar)}")
+    ra = args.ra_measured if args.ra_measured is not None else (ident.ra_measured or None)
+    out = fit_motor(recs, params, wheel, ra_measured=ra, settings=ident.motor)
+    out["params_file"] = str(args.params)
+    if args.figures:
+        from pipeline.identify.figures import step_fit_figure
+
+        out["figures"] = [str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")]
+    write_json(args.out, out)
+    if sys.stdout.isatty():
+        print(f"motor (wheel {wheel}): {_summary(out, ('K', 'tau', 'dead_time'))}; Kt = {out['Kt']:.4g}, "
+              f"Ra = {out['Ra']:.4g}, b = {out['b']:.3g}, K Kv = {out['K_Kv']:.3f} -> {args.out}")
+    return 0
+
+
+def run_synth(args: argparse.Namespace) -> int:
+    from pipeline.identify.config import load_virtual_rig
+    from pipeline.identify.synth import synth_drop, synth_step
+    from pipeline.model.params import params_from_dict
+
+    raw = cliutil.load_raw(args)
+    params = params_from_dict(raw)
+    vr = load_virtual_rig(raw)
+    truth = params.replace(
+        friction=dataclasses.replace(params.friction, Cv=vr.Cv, Cc=vr.Cc),
+        motor=dataclasses.replace(params.motor, Ra=vr.Ra, b=vr.b),
+        sensor=dataclasses.replace(params.sensor, pot_turns=vr.drops.pot_turns,
+                                   noise_counts=vr.drops.noise_counts))
+    d, s = vr.drops, vr.steps
+    written = []
+    for i, th0 in enumerate(d.theta0_deg, start=1):
+        frame, meta = synth_drop(truth, theta0_deg=float(th0), duration_s=d.duration_s, wheels=d.wheels,
+                                 rate_hz=d.rate_hz, t_release_s=d.t_release_s + 0.0137 * i,
+                                 offset_rad=math.radians(d.offset_deg), seed=vr.seed * 1000 + i)
+        written.append(_write_recording(args.out_dir / f"drop_{i}.csv", frame, meta))
+    for i, volts in enumerate(s.volts, start=1):
+        frame, meta = synth_step(truth, wheel=s.wheel, volts=float(volts), t_step_s=s.t_step_s,
+                                 dead_time_s=s.dead_time_s, duration_s=s.duration_s, rate_hz=s.rate_hz,
+                                 noise_rad_s=s.noise_rad_s, seed=vr.seed * 1000 + 100 + i)
+        written.append(_write_recording(args.out_dir / f"step_{i}.csv", frame, meta))
+    if sys.stdout.isatty():
+        print(f"synth: {len(written)} recordings in {args.out_dir}")
+    return 0
+
+
+def _write_recording(path: Path, frame, meta: dict) -> Path:
+    write_csv(path, frame, float_format="%.9g")
+    write_json(path.with_name(path.stem + ".meta.json"), meta)
+    return path

@@ -1,0 +1,128 @@
+"""Figures of the fits in the paper's style: recorded solid, model dashed (paper Fig. 2).
+
+Each function takes a fit's JSON (as returned by the fit and written by
+``rwp fit``) and the recordings it came from, and writes ``STEM.png`` and
+``STEM.pdf``, one column wide, with the residuals underneath.
+"""
+
+from __future__ import annotations
+
+import math
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any, Iterator
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pipeline.identify.drop_model import free_response, scaled_plant  # noqa: E402
+from pipeline.identify.recording import Recording  # noqa: E402
+from pipeline.io import atomic_path  # noqa: E402
+from pipeline.model.motor import step_response  # noqa: E402
+
+COLUMN_WIDTH_IN = 3.5
+# Paper Fig. 2 caption: "--- numerical result, — experimental result".
+RECORDED = dict(linestyle="-", color="black", linewidth=0.9)
+MODEL = dict(linestyle="--", color="0.35", linewidth=1.0)
+RESIDUAL = dict(linestyle="-", color="black", linewidth=0.5)
+RC = {
+    "font.family": "serif",
+    "font.serif": ["DejaVu Serif", "Times New Roman", "Times"],
+    "mathtext.fontset": "dejavuserif",
+    "font.size": 8, "axes.labelsize": 8, "legend.fontsize": 7,
+    "xtick.labelsize": 7, "ytick.labelsize": 7, "axes.linewidth": 0.6,
+    "axes.grid": True, "grid.linewidth": 0.4, "grid.color": "0.85",
+    "legend.frameon": False, "savefig.dpi": 300, "savefig.bbox": "tight",
+    "savefig.pad_inches": 0.02, "pdf.fonttype": 42,
+}
+
+
+@contextmanager
+def _style() -> Iterator[None]:
+    with plt.rc_context(RC):
+        yield
+
+
+def _save(fig: plt.Figure, stem: Path) -> list[Path]:
+    paths = []
+    for ext in ("png", "pdf"):
+        path = stem.with_name(stem.name + f".{ext}")
+        with atomic_path(path, "wb") as fh:
+            fig.savefig(fh, format=ext)
+        paths.append(path)
+    plt.close(fig)
+    return paths
+
+
+def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
+    """The fitted model's recorded angle [rad] for one drop on times ``t_s`` [s]."""
+    p = scaled_plant(fit["G_over_I"], fit["Cv_over_I"], fit["Cc_over_I"])
+    theta = np.empty(t_s.size)
+    omega = np.empty(t_s.size)
+    free_response(p, math.radians(drop["theta0_deg"]), t_s - drop["t_release_s"], dt, theta, omega)
+    return theta + math.radians(drop["offset_deg"])
+
+
+def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
+    """Drop tests recorded (solid) against the fitted model (dashed), residuals below.
+
+    One figure per drop: ``STEM_<i>.png/.pdf`` (``i`` from 1, in the fit's
+    order). Time is from the fitted release; angles in degrees, as the
+    paper's Fig. 2. Returns the paths written.
+    """
+    stem = Path(path_stem)
+    dt = fit.get("assumptions", {}).get("dt", 1e-3)
+    paths = []
+    for i, (rec, drop) in enumerate(zip(recordings, fit["drops"]), start=1):
+        t = rec.t_s
+        y = rec.columns["theta"]
+        model = drop_model_curve(fit, drop, t, dt)
+        t_rel = t - drop["t_release_s"]
+        w0, w1 = drop["window_s"]
+        shown = (t >= w0 - 0.05 * (w1 - w0)) & (t <= w1 + 0.05 * (w1 - w0))
+        used = (t >= w0) & (t <= w1)
+        with _style():
+            fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
+                                          gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
+            ax.plot(t_rel[shown], np.degrees(y[shown]), label="experimental", **RECORDED)
+            ax.plot(t_rel[shown], np.degrees(model[shown]), label="numerical", **MODEL)
+            ax.set_ylabel(r"$\theta$ (deg)")
+            ax.legend(loc="upper right")
+            ax.set_title(f"{rec.path.name}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m, "
+                         f"wheels {fit['wheels']}", fontsize=7)
+            axr.plot(t_rel[used], np.degrees(y[used] - model[used]), **RESIDUAL)
+            axr.set_ylabel("residual (deg)")
+            axr.set_xlabel("t (s) after release")
+            fig.align_ylabels((ax, axr))
+            paths += _save(fig, stem.with_name(f"{stem.name}_{i}"))
+    return paths
+
+
+def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
+    """Motor steps recorded (solid) against the first-order fit (dashed), residuals below.
+
+    One figure with every step of the fit: ``STEM.png/.pdf``. Returns the paths written.
+    """
+    with _style():
+        fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
+        for k, (rec, st) in enumerate(zip(recordings, fit["steps"])):
+            t = rec.t_s
+            w = rec.columns["omega"]
+            model = step_response(t, st["v_after_V"], fit["K"], fit["tau"], fit["dead_time"],
+                                  st["t_step_s"], st["w0_rad_s"])
+            ax.plot(t, w, label="experimental" if k == 0 else None, **RECORDED)
+            ax.plot(t, model, label="first-order fit" if k == 0 else None, **MODEL)
+            ax.annotate(f"{st['v_after_V']:.2f} V", (t[-1], model[-1]), fontsize=6, ha="right", va="bottom")
+            axr.plot(t, w - model, **RESIDUAL)
+        ax.set_ylabel(r"$\dot\beta$ (rad/s)" if fit["wheel"] == 2 else r"$\dot\alpha$ (rad/s)")
+        ax.legend(loc="lower right")
+        ax.set_title(f"wheel {fit['wheel']}: K = {fit['K']:.4g} rad/(V s), "
+                     f"$\\tau$ = {fit['tau']:.3g} s", fontsize=7)
+        axr.set_ylabel("residual (rad/s)")
+        axr.set_xlabel("t (s)")
+        fig.align_ylabels((ax, axr))
+        return _save(fig, Path(path_stem))
