@@ -104,7 +104,7 @@ def prepare_drop(rec: Recording, *, rest_check_s: float = 1.0, settle_margin_s: 
         if k1 > k0:
             ext_idx.append(k0 + int(np.argmax(np.abs(dev[k0:k1]))))
     ext_val = y[seg][ext_idx]
-    ext_val[0] = hold if ext_idx else hold
+    ext_val[0] = hold   # the release is the first extremum
     mids = 0.5 * (ext_val[:-1] + ext_val[1:])
     n_mid = mids.size - (mids.size % 2) if mids.size > 1 else mids.size
     centre = float(np.mean(mids[:n_mid])) if n_mid else rest
@@ -129,8 +129,12 @@ def prepare_drop(rec: Recording, *, rest_check_s: float = 1.0, settle_margin_s: 
 
     # Decay of the amplitudes: A[n+1] = r A[n] - (1 + r) Cc/G (linearised swings).
     cv_over_i = cc_over_i = math.nan
+    # Swings under 1 rad are near enough linear; use them if there are enough.
     big = amps > 3 * threshold
-    a_n, a_n1 = amps[:-1][big[:-1] & big[1:]], amps[1:][big[:-1] & big[1:]]
+    pair = big[:-1] & big[1:]
+    if np.count_nonzero(pair & (amps[:-1] < 1.0)) >= 3:
+        pair &= amps[:-1] < 1.0
+    a_n, a_n1 = amps[:-1][pair], amps[1:][pair]
     if a_n.size >= 2 and math.isfinite(g_over_i):
         slope, intercept = np.polyfit(a_n, a_n1, 1)
         r = float(np.clip(slope, 0.05, 0.999))

@@ -1,0 +1,151 @@
+"""Known-truth recovery of friction and rod inertia from simulated drop tests (issue 3, item 1).
+
+Recordings come from the project's simulator with friction and masses that
+are not the paper's, sampled at 500 Hz, released off the sample grid, with a
+calibration offset; the fit is told the masses only.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import identify_cases as cases
+from pipeline.identify.drop_model import free_response, scaled_plant
+from pipeline.identify.drop_prep import prepare_drop
+from pipeline.identify.friction import fit_friction
+from pipeline.model.params import Friction, Params, Sim
+from pipeline.sim.runner import drop
+
+# (wheels, quantised, pot turns, noise [counts], tolerance on Cv and Cc [relative]).
+# Tolerances are the issue's acceptance bounds: 5% clean, 10% with a 3-turn pot plus noise
+# (the 10-turn pot's 3.5 deg step is held to the same 10%).
+CASES = [
+    ("free", False, 3.0, 0.0, 0.05),
+    ("locked", False, 3.0, 0.0, 0.05),
+    ("free", True, 3.0, 0.3, 0.10),
+    ("locked", True, 3.0, 0.3, 0.10),
+    ("free", True, 10.0, 0.3, 0.10),
+]
+
+
+@pytest.fixture(scope="module", params=CASES, ids=lambda c: f"{c[0]}-{'adc%gturn' % c[2] if c[1] else 'clean'}")
+def case(request):
+    wheels, quantised, turns, noise, tol = request.param
+    recs = cases.drops(wheels, quantised=quantised, pot_turns=turns, noise_counts=noise, seed=1)
+    return request.param, fit_friction(recs, cases.fit_params())
+
+
+def test_recovers_friction_within_issue_tolerance(case):
+    (wheels, quantised, turns, noise, tol), out = case
+    assert out["Cv"] == pytest.approx(cases.TRUTH_CV, rel=tol)
+    assert out["Cc"] == pytest.approx(cases.TRUTH_CC, rel=tol)
+
+
+def test_recovers_inertia_within_two_percent(case):
+    (wheels, *_), out = case
+    assert out["I"] == pytest.approx(cases.truth_inertia(wheels), rel=0.02)
+
+
+def test_supports_the_true_wheel_hypothesis(case):
+    (wheels, *_), out = case
+    assert out["wheels"] == wheels
+
+
+def test_noisy_estimates_lie_within_four_stderr(case):
+    (wheels, quantised, *_), out = case
+    if not quantised:
+        pytest.skip("noise-free: the stderr measures only the model's discretisation")
+    for key, true in (("Cv", cases.TRUTH_CV), ("Cc", cases.TRUTH_CC), ("I", cases.truth_inertia(wheels))):
+        assert abs(out[key] - true) < 4 * out[f"{key}_stderr"], key
+
+
+def test_output_has_the_required_fields(case):
+    _, out = case
+    for key in ("Cv", "Cc", "Cv_stderr", "Cc_stderr", "I", "I_stderr", "wheels", "rmse_deg", "n_samples"):
+        assert key in out
+    assert out["n_samples"] == sum(d["samples_used"] for d in out["drops"])
+    assert all(len(s["sha256"]) == 64 for s in out["sources"])
+
+
+def test_release_and_offset_are_aligned():
+    """Release instants within a sample (2 ms at 500 Hz) and offsets within a tenth of the ADC step."""
+    recs = cases.drops("free", quantised=True, noise_counts=0.3, seed=2)
+    out = fit_friction(recs, cases.fit_params())
+    q_deg = math.degrees(cases.truth_params().sensor.rad_per_count)
+    for rec, d in zip(recs, out["drops"]):
+        assert d["t_release_s"] == pytest.approx(rec.meta["t_release_s"], abs=2e-3)
+        assert d["offset_deg"] == pytest.approx(math.degrees(rec.meta["offset_rad"]), abs=0.1 * q_deg)
+        assert d["theta0_deg"] == pytest.approx(rec.meta["theta0_deg"], abs=0.1 * q_deg)
+
+
+def test_fit_ignores_the_friction_prior():
+    """The answer comes from the data: changing params.friction changes nothing."""
+    recs = cases.drops("free", quantised=True, noise_counts=0.3, seed=3, angles=(90.0,))
+    a = fit_friction(recs, cases.fit_params())
+    b = fit_friction(recs, cases.fit_params().replace(friction=Friction(Cv=0.05, Cc=0.0)))
+    assert a["Cv"] == b["Cv"] and a["Cc"] == b["Cc"]
+
+
+def test_initial_guesses_are_data_driven_and_close():
+    """Guesses from the period (within 5%) and the decay envelope (within 50%: the linearised
+    envelope splits the decay between Cv and Cc only roughly) are a start, not the answer."""
+    rec = cases.drops("free", quantised=True, noise_counts=0.3, seed=4, angles=(90.0,))[0]
+    w = prepare_drop(rec)
+    I = cases.truth_inertia("free")
+    assert w.g_over_i == pytest.approx(cases.TRUTH_PLANT.G / I, rel=0.05)
+    assert w.cv_over_i == pytest.approx(cases.TRUTH_CV / I, rel=0.5)
+    assert w.cc_over_i == pytest.approx(cases.TRUTH_CC / I, rel=0.5)
+
+
+def test_free_model_fitted_to_locked_data_is_told_apart():
+    """Locked-wheel data give the locked inertia (7-8% above free), not a negative Cv (model.md 3)."""
+    recs = cases.drops("locked", quantised=True, noise_counts=0.3, seed=5)
+    out = fit_friction(recs, cases.fit_params())
+    hyp = out["wheel_hypotheses"]
+    assert out["Cv"] > 0
+    assert abs(hyp["rel_dev_locked"]) < abs(hyp["rel_dev_free"])
+
+
+def _model(params: Params, theta0: float, tau: np.ndarray, dt: float) -> np.ndarray:
+    pl, fr = params.plant, params.friction
+    p = scaled_plant(pl.G / pl.I_arm, fr.Cv / pl.I_arm, fr.Cc / pl.I_arm)
+    th, om = np.empty(tau.size), np.empty(tau.size)
+    free_response(p, theta0, tau, dt, th, om)
+    return th
+
+
+def test_free_response_matches_the_simulator():
+    """The fit's model is the simulator's plant: against a 10-us simulator run it is within the
+    plain 1-ms simulator's own error, and closer (turning points land on step boundaries)."""
+    params = Params()
+    tau = np.arange(0, 12, 0.002)
+    fine = drop(params.replace(sim=Sim(dt=1e-5)), 90.0, duration=12.0).theta[::200][:tau.size]
+    coarse = drop(params, 90.0, duration=12.0).theta[::2][:tau.size]
+    model = _model(params, math.pi / 2, tau, 1e-3)
+    err_sim = np.abs(coarse - fine).max()
+    err_model = np.abs(model - fine).max()
+    assert err_model < err_sim
+    assert np.abs(model[-1] - fine[-1]) < 1e-5   # comes to rest at the same angle
+
+
+def test_free_response_is_smooth_in_the_friction():
+    """Second differences in Cv/I are far below first differences: no jumps at turning points.
+
+    Plain RK4 across a reversal jumps by up to 2 Cc dt/(6 I) in rate, which made the
+    second differences as large as the first (the fit's cost rough at its own stderr)."""
+    params = Params()
+    tau = np.arange(0, 11, 0.002)
+    pl = params.plant
+    base = params.friction.Cv
+    traj = []
+    for cv in base * (1 + np.linspace(-0.02, 0.02, 21)):
+        p = params.replace(friction=Friction(Cv=cv, Cc=params.friction.Cc))
+        traj.append(_model(p, math.pi / 2, tau, 1e-3))
+    T = np.array(traj)
+    moving = tau < 9.0   # before the rod sticks (stick instants sit on the ms grid)
+    d1 = np.abs(np.diff(T[:, moving], axis=0)).max()
+    d2 = np.abs(np.diff(T[:, moving], 2, axis=0)).max()
+    assert d2 < 0.01 * d1, (d1, d2, pl.I_arm)
