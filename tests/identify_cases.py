@@ -56,11 +56,13 @@ def motor_truth_params() -> Params:
 
 
 def steps(wheel: int, *, volts=(6.0, 9.0), noise_rad_s: float = 2.0, dead_time_s: float = 0.03, seed: int = 0):
+    """Steps at 100 Hz lasting over 5 time constants (wheel 1's is about 11 s, wheel 2's 7 s)."""
     params = motor_truth_params()
     recs, metas = [], []
     for i, v in enumerate(volts):
         frame, meta = synth_step(params, wheel=wheel, volts=v, dead_time_s=dead_time_s,
-                                 noise_rad_s=noise_rad_s, seed=seed * 10 + i)
+                                 noise_rad_s=noise_rad_s, seed=seed * 10 + i,
+                                 duration_s=60.0 if wheel == 1 else 40.0)
         recs.append(from_frame(frame, meta, f"step_w{wheel}_{i + 1}.csv"))
         metas.append(meta)
     return recs, metas[0]["truth"]

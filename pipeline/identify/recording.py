@@ -97,7 +97,7 @@ def read_recording(path: str | Path, required: tuple[str, ...], min_samples: int
         bad = np.flatnonzero(~np.isfinite(values))
         if bad.size:
             raise UserError(f"{path}: column {name} has {bad.size} NaN or non-numeric value(s), "
-                            f"first at data line {bad[0] + 2}")
+                            f"first at line {bad[0] + 2}")
         columns[name] = values
     t = columns["t"]
     if t.size < min_samples:
@@ -105,7 +105,7 @@ def read_recording(path: str | Path, required: tuple[str, ...], min_samples: int
     dt = np.diff(t)
     bad = np.flatnonzero(dt <= 0)
     if bad.size:
-        raise UserError(f"{path}: time not increasing at data line {bad[0] + 3} "
+        raise UserError(f"{path}: time not increasing at line {bad[0] + 3} "
                         f"(t = {t[bad[0]]:.6g} then {t[bad[0] + 1]:.6g})")
     return Recording(path=path, sha256=sha256(path), columns=columns, meta=_read_meta(path))
 

@@ -1,0 +1,153 @@
+"""``rwp fit friction|motor`` and ``rwp synth`` end to end, and every bad input (issue 3, item 6).
+
+Each bad input must give one line naming the file and the problem, exit
+status 2, and no output file.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import identify_cases as cases
+from pipeline.cli import main
+from pipeline.identify.synth import synth_drop, synth_step
+
+PARAMS = str(Path(__file__).resolve().parents[1] / "params.yaml")
+
+
+def _drop_csv(path: Path, **kw) -> Path:
+    frame, _ = synth_drop(cases.truth_params(3.0, 0.3), seed=11, **{"duration_s": 20.0, **kw})
+    frame.to_csv(path, index=False)
+    return path
+
+
+def _step_csv(path: Path, frame: pd.DataFrame | None = None) -> Path:
+    if frame is None:
+        frame, _ = synth_step(cases.motor_truth_params(), wheel=2, noise_rad_s=2.0, seed=3)
+    frame.to_csv(path, index=False)
+    return path
+
+
+def _run(argv: list[str], capsys) -> tuple[int, str]:
+    rc = main(argv + ["--params", PARAMS])
+    return rc, capsys.readouterr().err
+
+
+def _assert_one_line_error(rc: int, err: str, *must_contain: str) -> None:
+    assert rc == 2
+    lines = err.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("rwp: error: "), err
+    for text in must_contain:
+        assert text in lines[0], (text, lines[0])
+
+
+@pytest.fixture
+def good_drop(tmp_path):
+    return _drop_csv(tmp_path / "good.csv")
+
+
+def _bad_drops(tmp_path: Path) -> dict[str, tuple[Path, str]]:
+    t = np.arange(2000) / 500.0
+    theta = np.full(t.size, math.pi)
+    good, _ = synth_drop(cases.truth_params(3.0, 0.3), duration_s=20.0, seed=5)
+    bad = {}
+
+    def write(name: str, frame: pd.DataFrame, problem: str) -> None:
+        path = tmp_path / f"{name}.csv"
+        frame.to_csv(path, index=False)
+        bad[name] = (path, problem)
+
+    write("missing_column", pd.DataFrame({"t": t, "angle": theta}), "missing column theta")
+    nan = good.copy()
+    nan.loc[1234, "theta"] = np.nan
+    write("nan", nan, "NaN")
+    back = good.copy()
+    back.loc[500, "t"] = back.loc[499, "t"]
+    write("time_not_increasing", back, "time not increasing")
+    write("too_few", good.iloc[:40], "too few")
+    write("never_moves", pd.DataFrame({"t": t, "theta": theta}), "never moves")
+    write("never_settles", good.iloc[:1500], "never settles")
+    bad["no_such_file"] = (tmp_path / "absent.csv", "no such file")
+    return bad
+
+
+@pytest.mark.parametrize("name", ["missing_column", "nan", "time_not_increasing", "too_few", "never_moves",
+                                  "never_settles", "no_such_file"])
+def test_bad_drop_is_one_line_error_and_no_output(name, tmp_path, capsys, good_drop):
+    path, problem = _bad_drops(tmp_path)[name]
+    out = tmp_path / "friction.json"
+    rc, err = _run(["fit", "friction", str(good_drop), str(path), "--out", str(out),
+                    "--figures", str(tmp_path / "fig")], capsys)
+    _assert_one_line_error(rc, err, path.name, problem)
+    assert not out.exists() and not (tmp_path / "fig").exists()
+
+
+def test_fit_that_does_not_converge_is_an_error(tmp_path, capsys, good_drop):
+    out = tmp_path / "friction.json"
+    rc, err = _run(["fit", "friction", str(good_drop), "--out", str(out),
+                    "--set", "identify.friction.max_nfev=3"], capsys)
+    _assert_one_line_error(rc, err, good_drop.name, "did not converge")
+    assert not out.exists()
+
+
+def test_step_with_no_response_is_an_error(tmp_path, capsys):
+    frame, _ = synth_step(cases.motor_truth_params(), wheel=2, noise_rad_s=2.0, seed=3)
+    frame["omega"] = np.random.default_rng(0).normal(0.0, 2.0, len(frame))
+    path = _step_csv(tmp_path / "dead_motor.csv", frame)
+    out = tmp_path / "motor.json"
+    rc, err = _run(["fit", "motor", str(path), "--wheel", "2", "--out", str(out)], capsys)
+    _assert_one_line_error(rc, err, "dead_motor.csv", "does not respond")
+    assert not out.exists()
+
+
+def test_step_without_voltage_change_is_an_error(tmp_path, capsys):
+    frame, _ = synth_step(cases.motor_truth_params(), wheel=2, seed=3)
+    frame["voltage"] = 6.0
+    path = _step_csv(tmp_path / "flat.csv", frame)
+    rc, err = _run(["fit", "motor", str(path), "--wheel", "2", "--out", str(tmp_path / "m.json")], capsys)
+    _assert_one_line_error(rc, err, "flat.csv", "voltage never changes")
+
+
+def test_step_missing_column_is_an_error(tmp_path, capsys):
+    frame, _ = synth_step(cases.motor_truth_params(), wheel=2, seed=3)
+    path = _step_csv(tmp_path / "nospeed.csv", frame.drop(columns=["omega"]))
+    rc, err = _run(["fit", "motor", str(path), "--wheel", "2", "--out", str(tmp_path / "m.json")], capsys)
+    _assert_one_line_error(rc, err, "nospeed.csv", "missing column omega")
+
+
+def test_motor_needs_a_wheel(tmp_path, capsys):
+    path = _step_csv(tmp_path / "s.csv")
+    rc, err = _run(["fit", "motor", str(path), "--out", str(tmp_path / "m.json")], capsys)
+    _assert_one_line_error(rc, err, "s.csv", "--wheel")
+
+
+def test_synth_then_fit_end_to_end(tmp_path, capsys):
+    """The stage as dvc runs it: recordings from virtual_rig, both fits, figures, provenance."""
+    raw = tmp_path / "raw"
+    assert main(["synth", "--out-dir", str(raw), "--params", PARAMS]) == 0
+    drops = sorted(raw.glob("drop_*.csv"))
+    steps = sorted(raw.glob("step_*.csv"))
+    assert len(drops) == 3 and len(steps) == 2
+    fr, mo, fig = tmp_path / "friction.json", tmp_path / "motor.json", tmp_path / "fig"
+    assert main(["fit", "friction", *map(str, drops), "--out", str(fr), "--figures", str(fig),
+                 "--params", PARAMS]) == 0
+    assert main(["fit", "motor", *map(str, steps), "--out", str(mo), "--figures", str(fig),
+                 "--params", PARAMS]) == 0
+    f, m = json.loads(fr.read_text()), json.loads(mo.read_text())
+    truth = json.loads(drops[0].with_name("drop_1.meta.json").read_text())["truth"]
+    # Free wheels with bearing drag b add about 2 b of viscous friction through the rod (model.md 3).
+    assert f["Cv"] == pytest.approx(truth["Cv"], rel=0.05)
+    assert f["Cc"] == pytest.approx(truth["Cc"], rel=0.05)
+    assert f["wheels"] == "free"
+    assert [s["file"] for s in f["sources"]] == [str(p) for p in drops]
+    assert m["wheel"] == 2   # from the sidecars
+    for key in ("K", "tau", "dead_time", "Kt", "Kv", "Ra", "b"):
+        assert key in m
+    assert sorted(p.name for p in fig.iterdir()) == sorted(
+        [f"drop_fit_{i}.{e}" for i in (1, 2, 3) for e in ("png", "pdf")] + ["step_fit.png", "step_fit.pdf"])
