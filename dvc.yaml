@@ -1,12 +1,69 @@
 # The pipeline. Each stage is one `rwp` sub-command and lists exactly the
 # params it reads, so changing one parameter reruns only what depends on it.
 stages:
+  # --- identification (issue 3) -------------------------------------------------------------
+  # Until the capture stage lands, `rwp synth` simulates the rig's recordings from the truth in
+  # params.yaml's virtual_rig section (friction and motor values that are not the paper's).
+  virtual_rig:
+    cmd: rwp synth --out-dir data/raw/virtual_rig
+    deps:
+      - pipeline/identify/synth.py
+      - pipeline/model
+      - pipeline/sim
+    params:
+      - plant
+      - motor
+      - sensor
+      - sim
+      - virtual_rig
+    outs:
+      - data/raw/virtual_rig
+
+  fit_friction:
+    cmd: >-
+      rwp fit friction data/raw/virtual_rig/drop_1.csv data/raw/virtual_rig/drop_2.csv
+      data/raw/virtual_rig/drop_3.csv --out data/processed/friction.json
+    deps:
+      - data/raw/virtual_rig
+      - pipeline/identify
+      - pipeline/model
+    params:
+      - plant
+      - friction
+      - identify.friction
+    outs:
+      - data/processed/friction.json:
+          cache: false
+
+  fit_motor:
+    cmd: >-
+      rwp fit motor data/raw/virtual_rig/step_1.csv data/raw/virtual_rig/step_2.csv --wheel 2
+      --out data/processed/motor.json
+    deps:
+      - data/raw/virtual_rig
+      - pipeline/identify
+      - pipeline/model
+    params:
+      - plant
+      - motor
+      - identify.motor
+      - identify.ra_measured
+    outs:
+      - data/processed/motor.json:
+          cache: false
+
   simulate:
-    cmd: rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim
+      --friction data/processed/friction.json --motor data/processed/motor.json
     deps:
       - pipeline/model
       - pipeline/control
       - pipeline/sim
+      - pipeline/identify/apply.py
+      - pipeline/tune/identified.py
+      - data/processed/friction.json
+      - data/processed/motor.json
     params:
       - plant
       - friction
@@ -18,10 +75,17 @@ stages:
       - data/processed/sim
 
   report:
-    cmd: rwp report --sim-dir data/processed/sim --out reports
+    cmd: >-
+      rwp report --sim-dir data/processed/sim --out reports
+      --friction data/processed/friction.json --motor data/processed/motor.json
     deps:
       - data/processed/sim
       - pipeline/report
+      - pipeline/identify/report_section.py
+      - pipeline/identify/figures.py
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/raw/virtual_rig
     outs:
       - reports/tables
       - reports/report.md

@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-import identify_cases as cases
+from tests import identify_cases as cases
 from pipeline.cli import main
 from pipeline.identify.synth import synth_drop, synth_step
 

@@ -11,7 +11,7 @@ import dataclasses
 
 import pytest
 
-import identify_cases as cases
+from tests import identify_cases as cases
 from pipeline.errors import UserError
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.model.motor import kv_from_no_load

@@ -75,7 +75,11 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         "theta0_deg": theta0_deg, "t_release_s": t_release_s, "offset_rad": offset_rad,
         "noise_counts": noise, "truth_dt": truth_dt,
         "truth": {"Cv": params.friction.Cv, "Cc": params.friction.Cc, "G": params.plant.G,
-                  "I": params.plant.I_eq if wheels == "locked" else params.plant.I_arm},
+                  "I": params.plant.I_eq if wheels == "locked" else params.plant.I_arm,
+                  # Free wheels turn against the rod through their bearings' drag b (model.md
+                  # section 3): the rod feels about 2 b more viscous friction (wheel time constants
+                  # J/b of 10-20 s are far slower than the swing).
+                  "Cv_apparent": params.friction.Cv + (2 * params.motor.b if wheels == "free" else 0.0)},
     }
     if quantised:
         meta.update(adc_bits=se.adc_bits, pot_turns=se.pot_turns, rad_per_count=q)

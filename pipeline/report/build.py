@@ -25,6 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-dir", type=Path, default=Path("data/processed/sim"),
                    help="the simulate stage's output folder")
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
+    p.add_argument("--friction", type=Path, help="identified friction (rwp fit friction's JSON)")
+    p.add_argument("--motor", type=Path, help="identified motor (rwp fit motor's JSON)")
 
 
 def source_label(cfg: dict[str, Any]) -> str:
@@ -75,6 +77,12 @@ def run(args: argparse.Namespace) -> int:
                                 "overshoot_deg", "final_error_deg")}
         for law, m in metrics.items()}})
     md = _markdown(metas, source, md1, md2, figs, out)
+    if getattr(args, "friction", None) or getattr(args, "motor", None):
+        from pipeline.identify.report_section import identification_section
+
+        ident_md, ident_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
+        md += "\n" + ident_md
+        figs += ident_figs
     write_text(out / "report.md", md)
     from pipeline.report.html import render
 

@@ -42,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out-dir", type=Path, metavar="DIR",
                    help="write DIR/<controller>.csv, .meta.json and DIR/metrics.json")
     p.add_argument("--json", action="store_true", help="print the metrics and configuration as JSON")
+    p.add_argument("--friction", type=Path, metavar="FILE.json", help="identified friction (rwp fit friction)")
+    p.add_argument("--motor", type=Path, metavar="FILE.json", help="identified motor (rwp fit motor)")
     p.set_defaults(func=run)
 
 
@@ -59,6 +61,11 @@ def run(args: argparse.Namespace) -> int:
     if args.out and len(laws) > 1:
         raise UserError("--out takes one controller; use --out-dir for several")
     params = cliutil.load(args, _overrides(args))
+    identified = None
+    if args.friction or args.motor:
+        from pipeline.identify.apply import apply_identified
+
+        params, identified = apply_identified(params, args.friction, args.motor)
     for law in laws:
         msg = rate_limit_message(params, law)
         if msg and not args.force:
@@ -66,6 +73,9 @@ def run(args: argparse.Namespace) -> int:
         if msg:
             print(f"rwp: warning: {msg}", file=sys.stderr)
     results = {law: simulate(params, law) for law in laws}
+    if identified is not None:
+        for r in results.values():
+            r.config["identified"] = identified
     summary = {law: {**r.metrics.to_dict(), "config": {k: v for k, v in r.config.items() if k != "params"}}
                for law, r in results.items()}
     if args.out:

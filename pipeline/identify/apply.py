@@ -1,0 +1,39 @@
+"""Identified values into a :class:`Params`: what the simulate stage runs on.
+
+The fits' JSON (``rwp fit friction``, ``rwp fit motor``) replace the paper's
+friction, rod inertia and motor constants, through the same function the
+tune stage uses (:func:`pipeline.tune.identified.identified_model`), so both
+stages read the identification alike. The paper's values stay in
+``params.yaml`` as the prior and for comparison.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from pipeline.errors import UserError
+from pipeline.model.params import Params
+
+
+def read_fit(path: Path | None) -> dict[str, Any] | None:
+    """A fit's JSON, or None without a path; unreadable is a :class:`UserError`."""
+    if path is None:
+        return None
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise UserError(f"{path}: cannot read the identification ({exc})") from None
+
+
+def apply_identified(params: Params, friction_path: Path | None,
+                     motor_path: Path | None) -> tuple[Params, dict[str, Any]]:
+    """``params`` with the identified values; the provenance entry says which files and values."""
+    from pipeline.tune.identified import identified_model
+
+    friction, motor = read_fit(friction_path), read_fit(motor_path)
+    identified, _, info = identified_model(params, friction, motor, {})
+    info["files"] = {"friction": str(friction_path) if friction_path else None,
+                     "motor": str(motor_path) if motor_path else None}
+    return identified, info
