@@ -8,7 +8,6 @@ supplies real (or virtual-rig) ones. Unknown keys are errors naming the key.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass, field
 from typing import Any, Mapping
 
@@ -69,8 +68,7 @@ class Identify:
 
 def _section(data: Mapping[str, Any], name: str, cls: type) -> Any:
     raw = data.get(name, {}) or {}
-    obj = _build(cls, raw, name)
-    return obj
+    return _build(cls, raw, name)
 
 
 def load_identify(data: Mapping[str, Any]) -> Identify:
@@ -93,7 +91,3 @@ def load_virtual_rig(data: Mapping[str, Any]) -> VirtualRig:
     if vr.steps.wheel not in (1, 2):
         raise UserError(f"virtual_rig.steps.wheel = {vr.steps.wheel!r}: must be 1 or 2")
     return vr
-
-
-def as_dict(obj: Any) -> dict[str, Any]:
-    return dataclasses.asdict(obj)

@@ -35,6 +35,8 @@ class DropWindow:
     g_over_i: float           # guesses: G/I [1/s^2] (NaN if no full half swing)
     cv_over_i: float          # Cv/I [1/s] (NaN if too few swings)
     cc_over_i: float          # Cc/I [1/s^2] (NaN if too few swings)
+    cv_only_over_i: float     # Cv/I if all the decay were viscous (exponential envelope)
+    cc_only_over_i: float     # Cc/I if all the decay were Coulomb (linear envelope)
     half_period_s: float      # median half period [s] (NaN if none)
     t0_s: float               # release instant [s]
     theta0_rad: float         # release angle, sensor offset removed [rad]
@@ -141,6 +143,13 @@ def prepare_drop(rec: Recording, *, rest_check_s: float = 1.0, settle_margin_s: 
         cv_over_i = -2.0 * math.log(r) / half_period
         cc_over_i = max(-intercept, 0.0) * g_over_i / (1.0 + r)
 
+    # The two extremes, the fit's fall-back starts: all viscous, all Coulomb.
+    cv_only = cc_only = math.nan
+    if a_n.size >= 1 and math.isfinite(g_over_i):
+        ratio = float(np.clip(np.median(a_n1 / a_n), 0.05, 0.999))
+        cv_only = -2.0 * math.log(ratio) / half_period
+        cc_only = max(float(np.median(a_n - a_n1)), 0.0) * g_over_i / 2.0
+
     theta0 = hold - offset
     accel = (g_over_i if math.isfinite(g_over_i) else 0.0) * abs(math.sin(theta0))
     accel -= cc_over_i if math.isfinite(cc_over_i) else 0.0
@@ -148,5 +157,6 @@ def prepare_drop(rec: Recording, *, rest_check_s: float = 1.0, settle_margin_s: 
     return DropWindow(rec=rec, t_s=t[first:last], theta_rad=y[first:last], quantum_rad=q,
                       noise_rad=sigma, threshold_rad=threshold, first=first, last=last,
                       g_over_i=g_over_i, cv_over_i=cv_over_i, cc_over_i=cc_over_i,
+                      cv_only_over_i=cv_only, cc_only_over_i=cc_only,
                       half_period_s=half_period, t0_s=float(t[first] - lead), theta0_rad=theta0,
                       offset_rad=offset)

@@ -102,18 +102,30 @@ class _Problem:
         return J
 
 
-def _initial_guess(drops: list[DropWindow], params: Params) -> np.ndarray:
-    a = np.nanmedian([w.g_over_i for w in drops]) if any(np.isfinite(w.g_over_i) for w in drops) else math.nan
-    if not math.isfinite(a):
-        a = params.plant.G / params.plant.I_arm   # no full half swing anywhere: the masses' value
-    cvs = [w.cv_over_i for w in drops if math.isfinite(w.cv_over_i)]
-    ccs = [w.cc_over_i for w in drops if math.isfinite(w.cc_over_i)]
-    c = float(np.median(cvs)) if cvs else 0.1 * math.sqrt(a)
-    d = float(np.median(ccs)) if ccs else 0.01 * a
-    x0 = [a, max(c, 1e-4 * math.sqrt(a)), max(d, 1e-4 * a)]
-    for w in drops:
-        x0 += [w.t0_s, w.theta0_rad, w.offset_rad]
-    return np.array(x0, dtype=float)
+def _initial_guesses(drops: list[DropWindow], params: Params) -> list[tuple[str, np.ndarray]]:
+    """Starts for the fit: the envelope's split of the decay, then all viscous, then all Coulomb."""
+    finite = [w.g_over_i for w in drops if math.isfinite(w.g_over_i)]
+    # No full half swing anywhere: the masses' value (with free wheels) as the start.
+    a = float(np.median(finite)) if finite else params.plant.G / params.plant.I_arm
+
+    def med(values: list[float], default: float) -> float:
+        values = [v for v in values if math.isfinite(v)]
+        return float(np.median(values)) if values else default
+
+    c_floor, d_floor = 1e-4 * math.sqrt(a), 1e-4 * a
+    starts = [
+        ("envelope split", med([w.cv_over_i for w in drops], 0.1 * math.sqrt(a)),
+         med([w.cc_over_i for w in drops], 0.01 * a)),
+        ("all viscous", med([w.cv_only_over_i for w in drops], 0.1 * math.sqrt(a)), 0.0),
+        ("all Coulomb", 0.0, med([w.cc_only_over_i for w in drops], 0.01 * a)),
+    ]
+    out = []
+    for label, c, d in starts:
+        x0 = [a, max(c, c_floor), max(d, d_floor)]
+        for w in drops:
+            x0 += [w.t0_s, w.theta0_rad, w.offset_rad]
+        out.append((label, np.array(x0, dtype=float)))
+    return out
 
 
 def _hac_meat(G: np.ndarray, lags: int) -> np.ndarray:
@@ -171,15 +183,29 @@ def fit_friction(recordings: list[Recording], params: Params,
     drops = [prepare_drop(r, rest_check_s=settings.rest_check_s, settle_margin_s=settings.settle_margin_s)
              for r in recordings]
     prob = _Problem(drops=drops, settings=settings, plant=scaled_plant(1.0, 0.0, 0.0))
-    x0 = _initial_guess(drops, params)
-    lo = np.full(x0.size, -np.inf)
-    hi = np.full(x0.size, np.inf)
-    lo[:N_SHARED] = [1e-6 * x0[0], 0.0, 0.0]
+    lo = np.full(3 + N_PER_DROP * len(drops), -np.inf)
+    hi = np.full(lo.size, np.inf)
     names = ", ".join(str(r.path) for r in recordings)
-    sol = levenberg_marquardt(prob.residuals, prob.jacobian, x0, lo, hi, max_nfev=settings.max_nfev)
+    noise_floor = max(math.sqrt(np.mean([w.quantum_rad**2 / 12 + w.noise_rad**2 for w in drops])), 1e-9)
+    rmse_limit = 3 * noise_floor + math.radians(0.05)   # a fit that matches leaves the sensor floor
+    best = None
+    for label, x0 in _initial_guesses(drops, params):
+        lo[:N_SHARED] = [1e-6 * x0[0], 0.0, 0.0]
+        sol = levenberg_marquardt(prob.residuals, prob.jacobian, x0, lo, hi, max_nfev=settings.max_nfev)
+        ok = sol.converged and np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.fun))
+        rmse = math.sqrt(float(sol.fun @ sol.fun) / sol.fun.size) if ok else math.inf
+        if best is None or rmse < best[1]:
+            best = (sol, rmse, x0, label)
+        if ok and rmse <= rmse_limit:
+            break
+    sol, rmse, x0, start = best
     res = sol.fun
-    if not sol.converged or not np.all(np.isfinite(sol.x)) or not np.all(np.isfinite(res)):
+    if not math.isfinite(rmse):
         raise UserError(f"{names}: the friction fit did not converge ({sol.message})")
+    if rmse > rmse_limit:
+        raise UserError(f"{names}: the friction fit did not converge to the data (RMS error "
+                        f"{math.degrees(rmse):.3g} deg against a sensor floor of "
+                        f"{math.degrees(noise_floor):.3g} deg)")
     x = sol.x
     cov_iid, cov_hac, s2 = _covariances(prob, x, res)
     a, c, d = x[:N_SHARED]
@@ -193,12 +219,6 @@ def fit_friction(recordings: list[Recording], params: Params,
     g_Cc[0], g_Cc[2] = -d * G / a**2, G / a
     se = {k: _stderr(cov_hac, g) for k, g in (("I", g_I), ("Cv", g_Cv), ("Cc", g_Cc))}
     se_iid = {k: _stderr(cov_iid, g) for k, g in (("I", g_I), ("Cv", g_Cv), ("Cc", g_Cc))}
-    rmse = math.sqrt(float(res @ res) / res.size)
-    noise_floor = max(math.sqrt(np.mean([w.quantum_rad**2 / 12 + w.noise_rad**2 for w in drops])), 1e-9)
-    if rmse > 20 * noise_floor + math.radians(0.5):
-        raise UserError(f"{names}: the friction fit did not converge to the data (RMS error "
-                        f"{math.degrees(rmse):.3g} deg against a sensor floor of "
-                        f"{math.degrees(noise_floor):.3g} deg)")
     hyp = wheel_hypothesis(I, se["I"], params)
     per_drop = []
     row = 0
@@ -237,6 +257,7 @@ def fit_friction(recordings: list[Recording], params: Params,
         "at_bounds": [n for n, v in (("Cv", c), ("Cc", d)) if v <= 0.0],
         "solver": {"method": "Levenberg-Marquardt (normal equations, Marquardt scaling)",
                    "nfev": sol.nfev, "njev": sol.njev, "message": sol.message,
+                   "start": start,
                    "initial": {"G_over_I": x0[0], "Cv_over_I": x0[1], "Cc_over_I": x0[2]}},
         "paper": {"Cv": params.friction.Cv, "Cc": params.friction.Cc},
         "drops": per_drop,

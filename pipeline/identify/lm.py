@@ -83,12 +83,19 @@ def levenberg_marquardt(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[
         if converged:
             break
         if not accepted:
-            # No step lowers the cost: at a (possibly bounded) minimum if the gradient is flat.
+            # No step lowers the cost. At the minimum (to the Jacobian's finite-difference precision)
+            # if the Gauss-Newton step over the free parameters would lower the cost by under a
+            # hundredth of the residual variance: a hundredth of one standard error squared.
             g = J.T @ r
             free = ~(((x <= lower) & (g > 0)) | ((x >= upper) & (g < 0)))
-            scale = np.sqrt(np.maximum(np.diag(J.T @ J), 1e-300))
-            if np.all(np.abs(g[free]) / scale[free] <= 1e-6 * np.sqrt(max(cost, 1e-300))):
-                converged, message = True, "no downhill step; gradient flat"
+            A = (J.T @ J)[np.ix_(free, free)]
+            try:
+                gain = float(g[free] @ np.linalg.lstsq(A, g[free], rcond=None)[0])
+            except np.linalg.LinAlgError:
+                gain = np.inf
+            variance = cost / max(r.size - x.size, 1)
+            if gain <= 1e-2 * variance:
+                converged, message = True, "no downhill step; at the minimum within 0.1 stderr"
             else:
                 message = "no step lowers the cost"
             break
