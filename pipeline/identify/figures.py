@@ -25,8 +25,9 @@ from pipeline.model.motor import step_response  # noqa: E402
 
 COLUMN_WIDTH_IN = 3.5
 # Paper Fig. 2 caption: "--- numerical result, — experimental result".
-RECORDED = dict(linestyle="-", color="black", linewidth=0.9)
-MODEL = dict(linestyle="--", color="0.35", linewidth=1.0)
+# The recording is drawn wide and light so that the dashed model stays visible on top of it.
+RECORDED = dict(linestyle="-", color="0.6", linewidth=1.8)
+MODEL = dict(linestyle="--", color="black", linewidth=0.9)
 RESIDUAL = dict(linestyle="-", color="black", linewidth=0.5)
 RC = {
     "font.family": "serif",
@@ -91,8 +92,8 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
             ax.plot(t_rel[shown], np.degrees(model[shown]), label="numerical", **MODEL)
             ax.set_ylabel(r"$\theta$ (deg)")
             ax.legend(loc="upper right")
-            ax.set_title(f"{rec.path.name}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m, "
-                         f"wheels {fit['wheels']}", fontsize=7)
+            ax.set_title(f"{rec.path.stem}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m "
+                         f"({fit['wheels']} wheels)", fontsize=6.5)
             axr.plot(t_rel[used], np.degrees(y[used] - model[used]), **RESIDUAL)
             axr.set_ylabel("residual (deg)")
             axr.set_xlabel("t (s) after release")
