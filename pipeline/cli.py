@@ -20,6 +20,7 @@ COMMAND_MODULES = (
     "pipeline.tune.commands",
     "pipeline.report.commands",
     "pipeline.identify.commands",
+    "pipeline.estimate.commands",
 )
 
 
