@@ -2,15 +2,15 @@
 
 Each function takes a fit's JSON (as returned by the fit and written by
 ``rwp fit``) and the recordings it came from, and writes ``STEM.png`` and
-``STEM.pdf``, one column wide, with the residuals underneath.
+``STEM.pdf``, one column wide, with the residuals underneath, in the report's
+style (:mod:`pipeline.report.style`).
 """
 
 from __future__ import annotations
 
 import math
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 import matplotlib
 
@@ -20,42 +20,14 @@ import numpy as np  # noqa: E402
 
 from pipeline.identify.drop_model import free_response, scaled_plant  # noqa: E402
 from pipeline.identify.recording import Recording  # noqa: E402
-from pipeline.io import atomic_path  # noqa: E402
 from pipeline.model.motor import step_response  # noqa: E402
+from pipeline.report.style import COLUMN_WIDTH_IN, paper_style, save  # noqa: E402
 
-COLUMN_WIDTH_IN = 3.5
-# Paper Fig. 2 caption: "--- numerical result, — experimental result".
-# The recording is drawn wide and light so that the dashed model stays visible on top of it.
+# Paper Fig. 2 caption: "--- numerical result, — experimental result". The recording is drawn
+# wide and light so that the dashed model stays visible on top of it.
 RECORDED = dict(linestyle="-", color="0.6", linewidth=1.8)
 MODEL = dict(linestyle="--", color="black", linewidth=0.9)
 RESIDUAL = dict(linestyle="-", color="black", linewidth=0.5)
-RC = {
-    "font.family": "serif",
-    "font.serif": ["DejaVu Serif", "Times New Roman", "Times"],
-    "mathtext.fontset": "dejavuserif",
-    "font.size": 8, "axes.labelsize": 8, "legend.fontsize": 7,
-    "xtick.labelsize": 7, "ytick.labelsize": 7, "axes.linewidth": 0.6,
-    "axes.grid": True, "grid.linewidth": 0.4, "grid.color": "0.85",
-    "legend.frameon": False, "savefig.dpi": 300, "savefig.bbox": "tight",
-    "savefig.pad_inches": 0.02, "pdf.fonttype": 42,
-}
-
-
-@contextmanager
-def _style() -> Iterator[None]:
-    with plt.rc_context(RC):
-        yield
-
-
-def _save(fig: plt.Figure, stem: Path) -> list[Path]:
-    paths = []
-    for ext in ("png", "pdf"):
-        path = stem.with_name(stem.name + f".{ext}")
-        with atomic_path(path, "wb") as fh:
-            fig.savefig(fh, format=ext)
-        paths.append(path)
-    plt.close(fig)
-    return paths
 
 
 def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
@@ -85,7 +57,7 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         w0, w1 = drop["window_s"]
         shown = (t >= w0 - 0.05 * (w1 - w0)) & (t <= w1 + 0.05 * (w1 - w0))
         used = (t >= w0) & (t <= w1)
-        with _style():
+        with paper_style():
             fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
                                           gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
             ax.plot(t_rel[shown], np.degrees(y[shown]), label="experimental", **RECORDED)
@@ -98,7 +70,7 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
             axr.set_ylabel("residual (deg)")
             axr.set_xlabel("t (s) after release")
             fig.align_ylabels((ax, axr))
-            paths += _save(fig, stem.with_name(f"{stem.name}_{i}"))
+            paths += save(fig, stem.with_name(f"{stem.name}_{i}"))
     return paths
 
 
@@ -107,7 +79,7 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
 
     One figure with every step of the fit: ``STEM.png/.pdf``. Returns the paths written.
     """
-    with _style():
+    with paper_style():
         fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
         for k, (rec, st) in enumerate(zip(recordings, fit["steps"])):
@@ -126,4 +98,4 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         axr.set_ylabel("residual (rad/s)")
         axr.set_xlabel("t (s)")
         fig.align_ylabels((ax, axr))
-        return _save(fig, Path(path_stem))
+        return save(fig, Path(path_stem))
