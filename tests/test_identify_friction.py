@@ -16,6 +16,8 @@ from tests import identify_cases as cases
 from pipeline.identify.drop_model import free_response, scaled_plant
 from pipeline.identify.drop_prep import prepare_drop
 from pipeline.identify.friction import fit_friction
+from pipeline.identify.recording import from_frame
+from pipeline.identify.synth import synth_drop
 from pipeline.model.params import Friction, Params, Sim
 from pipeline.sim.runner import drop
 
@@ -149,3 +151,16 @@ def test_free_response_is_smooth_in_the_friction():
     d1 = np.abs(np.diff(T[:, moving], axis=0)).max()
     d2 = np.abs(np.diff(T[:, moving], 2, axis=0)).max()
     assert d2 < 0.01 * d1, (d1, d2, pl.I_arm)
+
+
+@pytest.mark.parametrize("theta0_deg,t_release_s", [(-90.0, 0.4), (90.0, 0.0)],
+                         ids=["falls-to-minus-pi", "recording-starts-at-release"])
+def test_other_release_geometries(theta0_deg, t_release_s):
+    """The rod falling the other way (rest at -pi) and a recording with no held samples."""
+    frame, meta = synth_drop(cases.truth_params(3.0, 0.3), theta0_deg=theta0_deg, duration_s=20.0,
+                             t_release_s=t_release_s, offset_rad=0.01, noise_counts=0.3, seed=3)
+    out = fit_friction([from_frame(frame, meta, "geom.csv")], cases.fit_params())
+    assert out["Cv"] == pytest.approx(cases.TRUTH_CV, rel=0.10)
+    assert out["Cc"] == pytest.approx(cases.TRUTH_CC, rel=0.10)
+    assert out["I"] == pytest.approx(cases.truth_inertia("free"), rel=0.02)
+    assert out["drops"][0]["t_release_s"] == pytest.approx(t_release_s, abs=2e-3)
