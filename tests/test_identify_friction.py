@@ -164,3 +164,25 @@ def test_other_release_geometries(theta0_deg, t_release_s):
     assert out["Cc"] == pytest.approx(cases.TRUTH_CC, rel=0.10)
     assert out["I"] == pytest.approx(cases.truth_inertia("free"), rel=0.02)
     assert out["drops"][0]["t_release_s"] == pytest.approx(t_release_s, abs=2e-3)
+
+
+def test_small_swings_say_what_the_data_cannot_give():
+    """A drop from 15 deg off hanging through a 10-turn pot: numbers with notes, not false confidence."""
+    frame, meta = synth_drop(cases.truth_params(10.0, 0.3), theta0_deg=165.0, duration_s=20.0,
+                             t_release_s=0.3, offset_rad=0.01, noise_counts=0.3, seed=3)
+    out = fit_friction([from_frame(frame, meta, "small.csv")], cases.fit_params())
+    assert out["wheels_verdict"] == "undetermined"
+    assert any("poorly determined" in n for n in out["notes"])
+    assert any("inseparable" in n for n in out["notes"])
+    # Honest: the truth still lies within 2 stderr of what was found.
+    assert abs(out["Cc"] - cases.TRUTH_CC) < 2 * out["Cc_stderr"]
+
+
+def test_hypotheses_come_from_the_masses_not_an_identified_inertia():
+    import dataclasses
+
+    recs = cases.drops("free", quantised=True, noise_counts=0.3, seed=6, angles=(90.0,))
+    told = cases.fit_params()
+    with_fit = told.replace(plant=dataclasses.replace(told.plant, I_arm_fit=0.03))
+    a, b = fit_friction(recs, told), fit_friction(recs, with_fit)
+    assert a["wheel_hypotheses"] == b["wheel_hypotheses"] and a["I"] == b["I"]

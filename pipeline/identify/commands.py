@@ -76,6 +76,8 @@ def run_friction(args: argparse.Namespace) -> int:
         figures = drop_fit_figure(out, recs, args.figures / "drop_fit")
         out["figures"] = [str(f) for f in figures]
     write_json(args.out, out)
+    for note in out["notes"]:
+        print(f"rwp: warning: {note}", file=sys.stderr)
     if sys.stdout.isatty():
         print(f"friction: {_summary(out, ('Cv', 'Cc', 'I'))}; wheels {out['wheels']}, "
               f"RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples -> {args.out}")
@@ -109,6 +111,8 @@ def run_motor(args: argparse.Namespace) -> int:
 
         out["figures"] = [str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")]
     write_json(args.out, out)
+    for note in out["notes"]:
+        print(f"rwp: warning: {note}", file=sys.stderr)
     if sys.stdout.isatty():
         print(f"motor (wheel {wheel}): {_summary(out, ('K', 'tau', 'dead_time'))}; Kt = {out['Kt']:.4g}, "
               f"Ra = {out['Ra']:.4g}, b = {out['b']:.3g}, K Kv = {out['K_Kv']:.3f} -> {args.out}")

@@ -83,9 +83,10 @@ def prepare_drop(rec: Recording, *, rest_check_s: float = 1.0, settle_margin_s: 
     span_rest = float(rest_vals.max() - rest_vals.min())
     hold = float(np.median(y[:5]))
     rest = float(np.median(rest_vals))
-    if float(np.max(np.abs(y - hold))) < 10 * threshold:
+    if float(np.max(np.abs(y - hold))) <= 2 * threshold:
         raise UserError(f"{path}: the rod never moves (the angle spans {math.degrees(np.ptp(y)):.3g} deg, "
-                        f"under ten times the sensor's resolution and noise)")
+                        f"within twice the motion threshold of {math.degrees(threshold):.3g} deg that the "
+                        f"sensor's step and noise set)")
     if span_rest > max(3 * q, 8 * sigma, 2 * threshold):
         raise UserError(f"{path}: the rod never settles (its last {rest_check_s:g} s span "
                         f"{math.degrees(span_rest):.3g} deg; record until it is at rest)")

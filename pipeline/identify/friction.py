@@ -18,6 +18,7 @@ the textbook ``s^2 (J^T J)^-1``. Both are reported.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -180,6 +181,7 @@ def fit_friction(recordings: list[Recording], params: Params,
     """
     if not recordings:
         raise UserError("fit friction: no drop recordings given")
+    params = _masses_only(params)
     drops = [prepare_drop(r, rest_check_s=settings.rest_check_s, settle_margin_s=settings.settle_margin_s)
              for r in recordings]
     prob = _Problem(drops=drops, settings=settings, plant=scaled_plant(1.0, 0.0, 0.0))
@@ -220,6 +222,10 @@ def fit_friction(recordings: list[Recording], params: Params,
     se = {k: _stderr(cov_hac, g) for k, g in (("I", g_I), ("Cv", g_Cv), ("Cc", g_Cc))}
     se_iid = {k: _stderr(cov_iid, g) for k, g in (("I", g_I), ("Cv", g_Cv), ("Cc", g_Cc))}
     hyp = wheel_hypothesis(I, se["I"], params)
+    grads = {"Cv": g_Cv, "Cc": g_Cc, "I": g_I}
+    corr = {f"{p}_{q}": float((grads[p] @ cov_hac @ grads[q]) / (se[p] * se[q])) if se[p] * se[q] > 0 else 0.0
+            for p, q in (("Cv", "Cc"), ("Cv", "I"), ("Cc", "I"))}
+    notes = _notes(c * I, d * I, se, corr, hyp, drops)
     per_drop = []
     row = 0
     for i, w in enumerate(drops):
@@ -243,7 +249,7 @@ def fit_friction(recordings: list[Recording], params: Params,
         "I": float(I), "I_stderr": se["I"],
         "G_over_I": float(a), "G_over_I_stderr": float(math.sqrt(cov_hac[0, 0])),
         "Cv_over_I": float(c), "Cc_over_I": float(d),
-        "wheels": hyp["supported"], "wheel_hypotheses": hyp,
+        "wheels": hyp["supported"], "wheels_verdict": hyp["verdict"], "wheel_hypotheses": hyp,
         "rmse_deg": math.degrees(rmse), "n_samples": int(res.size), "n_drops": len(drops),
         "stderr_method": ("Jacobian at the solution, sandwich covariance with a Newey-West "
                           f"(Bartlett, {settings.hac_lag_s:g} s) estimate of the residual correlation"),
@@ -254,7 +260,9 @@ def fit_friction(recordings: list[Recording], params: Params,
                      "zone, RK4 at dt (pipeline.model.plant.step)",
             "dt": settings.dt,
         },
+        "correlation": corr,
         "at_bounds": [n for n, v in (("Cv", c), ("Cc", d)) if v <= 0.0],
+        "notes": notes,
         "solver": {"method": "Levenberg-Marquardt (normal equations, Marquardt scaling)",
                    "nfev": sol.nfev, "njev": sol.njev, "message": sol.message,
                    "start": start,
@@ -265,22 +273,61 @@ def fit_friction(recordings: list[Recording], params: Params,
     }
 
 
+def _notes(cv: float, cc: float, se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
+           drops: list[DropWindow]) -> list[str]:
+    """What a user should know before trusting the numbers (empty when nothing stands out)."""
+    notes = []
+    for name, value in (("Cv", cv), ("Cc", cc)):
+        if value <= 0.0:
+            notes.append(f"{name} is at its bound 0: the recordings show no {name} (or cannot tell it apart)")
+        elif se[name] > 0.25 * value:
+            size = f"{100 * se[name] / value:.0f}% of it" if se[name] < value else "larger than the value"
+            notes.append(f"{name} is poorly determined (stderr {size}): "
+                         "record more drops, from larger angles, until the rod rests")
+    if abs(corr["Cv_Cc"]) > 0.98:
+        notes.append(f"Cv and Cc are nearly inseparable in these recordings (correlation {corr['Cv_Cc']:+.3f}); "
+                     "their stderrs say how much each could trade for the other")
+    if hyp["verdict"] == "undetermined":
+        notes.append("the recordings cannot tell free from locked wheels (both inertias within 2 stderr)")
+    if hyp["verdict"] == "neither":
+        notes.append("the inertia matches neither wheel hypothesis within their difference: "
+                     "check the masses in params.plant (G = (m1 - m2) g l / 2 is taken as exact)")
+    if not any(np.isfinite(w.g_over_i) for w in drops):
+        notes.append("no drop shows a full half swing: the start for G/I came from the masses")
+    return notes
+
+
+def _masses_only(params: Params) -> Params:
+    """``params`` with any identified rod inertia removed: the hypotheses come from the masses."""
+    if getattr(params.plant, "I_arm_fit", 0.0):
+        return params.replace(plant=dataclasses.replace(params.plant, I_arm_fit=0.0))
+    return params
+
+
 def wheel_hypothesis(I: float, I_stderr: float, params: Params) -> dict[str, Any]:
     """Which drop-test hypothesis (model.md section 3) the fitted inertia ``I`` supports.
 
     ``free``: wheels keep their orientation, ``I = I_arm``; ``locked``: they
-    turn with the rod, ``I = I_eq``. The nearer one is supported; if ``I`` is
-    farther from both than they are from each other, the masses in
-    ``params.plant`` are suspect and the answer is ``neither``.
+    turn with the rod, ``I = I_eq``. ``supported`` is the nearer one; its
+    ``verdict`` is ``supported`` if the other lies beyond 2 stderr,
+    ``undetermined`` if not, and ``neither`` if ``I`` is farther from both
+    than they are from each other (the masses in ``params.plant`` are then
+    suspect).
     """
-    pl = params.plant
+    pl = _masses_only(params).plant
     cand = {"free": pl.I_arm, "locked": pl.I_eq}
     dist = {k: abs(I - v) for k, v in cand.items()}
     best = min(dist, key=dist.get)
+    other = "locked" if best == "free" else "free"
     gap = abs(pl.I_eq - pl.I_arm)
-    supported = best if dist[best] <= gap else "neither"
+    if dist[best] > gap:
+        verdict = "neither"
+    elif dist[other] <= 2 * I_stderr:
+        verdict = "undetermined"   # the other hypothesis lies within 2 stderr too
+    else:
+        verdict = "supported"
     return {
-        "supported": supported,
+        "supported": best, "verdict": verdict,
         "I_free": pl.I_arm, "I_locked": pl.I_eq,
         "rel_dev_free": (I - pl.I_arm) / pl.I_arm, "rel_dev_locked": (I - pl.I_eq) / pl.I_eq,
         "z_free": (I - pl.I_arm) / I_stderr if I_stderr > 0 else math.inf,

@@ -117,9 +117,10 @@ def identification_section(friction_path: Path | None, motor_path: Path | None, 
         src = ", ".join(Path(s["file"]).name for s in friction["sources"])
         lines.append(f"Friction from drop tests ({src}; source: "
                      f"{(friction['drops'][0].get('meta') or {}).get('source', 'recording')}), wheels "
-                     f"**{friction['wheels']}** supported (I {100 * friction['wheel_hypotheses']['rel_dev_free']:+.1f}% "
+                     f"**{friction['wheels']}** ({friction.get('wheels_verdict', 'supported')}; I {100 * friction['wheel_hypotheses']['rel_dev_free']:+.1f}% "
                      f"from free, {100 * friction['wheel_hypotheses']['rel_dev_locked']:+.1f}% from locked), "
-                     f"RMS error {friction['rmse_deg']:.3g} deg over {friction['n_samples']} samples.")
+                     f"RMS error {friction['rmse_deg']:.3g} deg over {friction['n_samples']} samples."
+                     + "".join(f" Note: {n}." for n in friction.get("notes", [])))
         figs += drop_fit_figure(friction, _recordings(friction, read_drop, friction_path),
                                 fig_dir / "fig2_drop_fit")
     if motor:
