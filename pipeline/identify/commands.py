@@ -22,7 +22,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                         description="Fit Cv, Cc and the rod's effective inertia to drop tests jointly "
                                     "(each CSV: t [s], theta [rad, 0 = upright]).")
     p.add_argument("drops", nargs="+", type=Path, metavar="DROP.csv")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.json")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
+                   help="Cv, Cc, I with stderr, wheel hypothesis, rmse_deg, n_samples, sources (sha256)")
     p.add_argument("--figures", type=Path, metavar="DIR", help="write drop_fit_<i>.png/.pdf here")
     cliutil.add_params_args(p)
     p.set_defaults(func=run_friction)
@@ -35,7 +36,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="wheel under test (its inertia J1 or J2); default from the sidecars")
     p.add_argument("--ra-measured", type=float, metavar="OHM",
                    help="armature resistance measured across the terminals (default identify.ra_measured)")
-    p.add_argument("--out", type=Path, required=True, metavar="FILE.json")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
+                   help="K, tau, dead_time, Kt, Kv, Ra, b with stderr or assumption, K_Kv, drag_ratio")
     p.add_argument("--figures", type=Path, metavar="DIR", help="write step_fit.png/.pdf here")
     cliutil.add_params_args(p)
     p.set_defaults(func=run_motor)

@@ -177,7 +177,13 @@ def fit_friction(recordings: list[Recording], params: Params,
     Returns
     -------
     dict
-        The JSON-ready result (see ``rwp fit friction --help``).
+        JSON-ready: ``Cv`` [N m s/rad], ``Cc`` [N m], ``I`` [kg m^2] with their
+        ``*_stderr``; ``G_over_I``, ``Cv_over_I``, ``Cc_over_I`` (what the free
+        response depends on); ``wheels`` (nearer hypothesis) with
+        ``wheels_verdict`` and ``wheel_hypotheses``; ``correlation``;
+        ``rmse_deg``, ``n_samples``; ``notes`` (what the data cannot give);
+        ``drops`` (per recording: release instant, angle, offset, window,
+        residual, sidecar); ``sources`` with sha256; ``assumptions``; ``solver``.
     """
     if not recordings:
         raise UserError("fit friction: no drop recordings given")
