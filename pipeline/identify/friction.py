@@ -27,13 +27,13 @@ import numpy as np
 
 from pipeline.errors import UserError
 from pipeline.identify.drop_model import free_response, response_and_sensitivities, scaled_plant
-from pipeline.model.plant import CC as CC_SLOT
-from pipeline.model.plant import CV as CV_SLOT
-from pipeline.model.plant import G as G_SLOT
 from pipeline.identify.drop_prep import DropWindow, prepare_drop
 from pipeline.identify.lm import levenberg_marquardt
 from pipeline.identify.recording import Recording
 from pipeline.model.params import Params
+from pipeline.model.plant import CC as CC_SLOT
+from pipeline.model.plant import CV as CV_SLOT
+from pipeline.model.plant import G as G_SLOT
 
 N_SHARED = 3          # G/I, Cv/I, Cc/I
 N_PER_DROP = 3        # t0, theta0, offset
@@ -215,7 +215,7 @@ def fit_friction(recordings: list[Recording], params: Params,
                         f"{math.degrees(rmse):.3g} deg against a sensor floor of "
                         f"{math.degrees(noise_floor):.3g} deg)")
     x = sol.x
-    cov_iid, cov_hac, s2 = _covariances(prob, x, res)
+    cov_iid, cov_hac, _ = _covariances(prob, x, res)
     a, c, d = x[:N_SHARED]
     G = params.plant.G
     I = G / a
