@@ -21,6 +21,7 @@ COMMAND_MODULES = (
     "pipeline.report.commands",
     "pipeline.identify.commands",
     "pipeline.estimate.commands",
+    "pipeline.rig.commands",
 )
 
 
