@@ -2,10 +2,11 @@
 # params it reads, so changing one parameter reruns only what depends on it.
 stages:
   # --- identification (issue 3) -------------------------------------------------------------
-  # Until the capture stage lands, `rwp synth` simulates the rig's recordings from the truth in
-  # params.yaml's virtual_rig section (friction and motor values that are not the paper's).
-  virtual_rig:
-    cmd: rwp synth --out-dir data/raw/virtual_rig
+  # `rwp synth` simulates drop tests and motor steps from the truth in params.yaml's synth
+  # section (friction and motor values that are not the paper's); the fits read them. To fit
+  # captured recordings instead, point fit_friction / fit_motor at the ingest stage's CSVs.
+  synth:
+    cmd: rwp synth --out-dir data/raw/synth
     deps:
       - pipeline/identify/synth.py
       - pipeline/model
@@ -15,16 +16,16 @@ stages:
       - motor
       - sensor
       - sim
-      - virtual_rig
+      - synth
     outs:
-      - data/raw/virtual_rig
+      - data/raw/synth
 
   fit_friction:
     cmd: >-
-      rwp fit friction data/raw/virtual_rig/drop_1.csv data/raw/virtual_rig/drop_2.csv
-      data/raw/virtual_rig/drop_3.csv --out data/processed/friction.json
+      rwp fit friction data/raw/synth/drop_1.csv data/raw/synth/drop_2.csv
+      data/raw/synth/drop_3.csv --out data/processed/friction.json
     deps:
-      - data/raw/virtual_rig
+      - data/raw/synth
       - pipeline/identify
       - pipeline/model
     params:
@@ -37,10 +38,10 @@ stages:
 
   fit_motor:
     cmd: >-
-      rwp fit motor data/raw/virtual_rig/step_1.csv data/raw/virtual_rig/step_2.csv --wheel 2
+      rwp fit motor data/raw/synth/step_1.csv data/raw/synth/step_2.csv --wheel 2
       --out data/processed/motor.json
     deps:
-      - data/raw/virtual_rig
+      - data/raw/synth
       - pipeline/identify
       - pipeline/model
     params:
@@ -85,7 +86,7 @@ stages:
       - pipeline/identify/figures.py
       - data/processed/friction.json
       - data/processed/motor.json
-      - data/raw/virtual_rig
+      - data/raw/synth
     outs:
       - reports/tables
       - reports/report.md

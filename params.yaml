@@ -100,7 +100,7 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
     max_nfev: 200
   ra_measured: 0.0       # ohmmeter reading across the tested motor [ohm]; 0 = none
 
-virtual_rig:         # truth for `rwp synth` (simulated recordings until the capture stage lands)
+synth:               # truth for `rwp synth`: simulated drop and step recordings (stands in for capture)
   Cv: 0.0042         # [N m s/rad] (not the paper's 0.0031)
   Cc: 0.0085         # [N m] (not the paper's 0.011)
   Ra: 1.2            # [ohm] (not the paper's 1.06)

@@ -1,6 +1,6 @@
 """Benchmark: fitting three 30-s drop tests sampled at 500 Hz (issue 3, item 7; target 5 s).
 
-Recordings: the virtual rig's truth in params.yaml (3-turn pot on 10 bits,
+Recordings: the truth in params.yaml's synth section (3-turn pot on 10 bits,
 0.3 counts of noise), simulated in-process and fitted by the same function
 ``rwp fit friction`` calls. Numba compilation is excluded (one warm-up fit on
 a short drop first); the figure is the best of three timed fits.
@@ -16,7 +16,7 @@ import json
 import math
 import time
 
-from pipeline.identify.config import load_identify, load_virtual_rig
+from pipeline.identify.config import load_identify, load_synth
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.recording import from_frame
 from pipeline.identify.synth import synth_drop
@@ -28,7 +28,7 @@ def main() -> None:
     ap.add_argument("--params", default="params.yaml")
     args = ap.parse_args()
     raw = read_yaml(args.params)
-    params, vr, settings = params_from_dict(raw), load_virtual_rig(raw), load_identify(raw).friction
+    params, vr, settings = params_from_dict(raw), load_synth(raw), load_identify(raw).friction
     truth = params.replace(friction=dataclasses.replace(params.friction, Cv=vr.Cv, Cc=vr.Cc),
                            sensor=dataclasses.replace(params.sensor, pot_turns=vr.drops.pot_turns,
                                                       noise_counts=vr.drops.noise_counts))

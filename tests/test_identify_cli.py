@@ -128,7 +128,7 @@ def test_motor_needs_a_wheel(tmp_path, capsys):
 
 
 def test_synth_then_fit_end_to_end(tmp_path, capsys):
-    """The stage as dvc runs it: recordings from virtual_rig, both fits, figures, provenance."""
+    """The stage as dvc runs it: recordings from params.yaml synth:, both fits, figures, provenance."""
     raw = tmp_path / "raw"
     assert main(["synth", "--out-dir", str(raw), "--params", PARAMS]) == 0
     drops = sorted(raw.glob("drop_*.csv"))

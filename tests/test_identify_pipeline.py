@@ -63,7 +63,7 @@ def test_identified_vs_paper_table(fitted, tmp_path):
     assert table["Cv"]["paper"] == 0.0031 and table["Cv"]["identified"] == f["Cv"]
     assert table["Cv"]["stderr"] == f["Cv_stderr"]
     assert table["Ra"]["paper"] == 1.06
-    assert table["Cc"]["virtual_rig_truth"] == 0.0085          # the sidecar's truth is shown
+    assert table["Cc"]["truth"] == 0.0085          # the sidecar's truth is shown
     md, figs = identification_section(fr, mo, tmp_path / "figures", tmp_path / "tables", tmp_path)
     assert "identified vs paper" in md and markdown_table(rows(f, m)) in md
     assert (tmp_path / "tables" / "identified_vs_paper.csv").exists()

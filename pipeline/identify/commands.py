@@ -42,9 +42,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     cliutil.add_params_args(p)
     p.set_defaults(func=run_motor)
 
-    p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from virtual_rig",
+    p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from params.yaml synth:",
                        description="Simulate the recordings a rig would give, from the truth in "
-                                   "params.yaml's virtual_rig section (stands in for the capture stage).")
+                                   "params.yaml's synth section (a stand-in for the capture stage).")
     p.add_argument("--out-dir", type=Path, required=True, metavar="DIR",
                    help="writes drop_<i>.csv, step_<i>.csv and their .meta.json sidecars")
     cliutil.add_params_args(p)
@@ -122,13 +122,13 @@ def run_motor(args: argparse.Namespace) -> int:
 
 
 def run_synth(args: argparse.Namespace) -> int:
-    from pipeline.identify.config import load_virtual_rig
+    from pipeline.identify.config import load_synth
     from pipeline.identify.synth import synth_drop, synth_step
     from pipeline.model.params import params_from_dict
 
     raw = cliutil.load_raw(args)
     params = params_from_dict(raw)
-    vr = load_virtual_rig(raw)
+    vr = load_synth(raw)
     truth = params.replace(
         friction=dataclasses.replace(params.friction, Cv=vr.Cv, Cc=vr.Cc),
         motor=dataclasses.replace(params.motor, Ra=vr.Ra, b=vr.b),

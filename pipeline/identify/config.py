@@ -1,7 +1,7 @@
-"""The ``identify:`` and ``virtual_rig:`` sections of params.yaml.
+"""The ``identify:`` and ``synth:`` sections of params.yaml.
 
 ``identify`` holds how the fits run (:class:`~pipeline.identify.friction.FrictionSettings`,
-:class:`~pipeline.identify.motor_fit.MotorSettings`); ``virtual_rig`` the
+:class:`~pipeline.identify.motor_fit.MotorSettings`); ``synth`` the
 truth that ``rwp synth`` simulates recordings from until the capture stage
 supplies real (or virtual-rig) ones. Unknown keys are errors naming the key.
 """
@@ -19,7 +19,7 @@ from pipeline.model.params import _build
 
 @dataclass(frozen=True)
 class DropPlan:
-    """Drop tests to simulate (``virtual_rig.drops``)."""
+    """Drop tests to simulate (``synth.drops``)."""
 
     theta0_deg: list = field(default_factory=lambda: [90.0, 75.0, 105.0])
     duration_s: float = 30.0
@@ -33,7 +33,7 @@ class DropPlan:
 
 @dataclass(frozen=True)
 class StepPlan:
-    """Motor steps to simulate (``virtual_rig.steps``)."""
+    """Motor steps to simulate (``synth.steps``)."""
 
     wheel: int = 2
     volts: list = field(default_factory=lambda: [6.0, 9.0])
@@ -45,7 +45,7 @@ class StepPlan:
 
 
 @dataclass(frozen=True)
-class VirtualRig:
+class SynthRig:
     """Truth of the simulated rig: friction and motor values that are not the paper's."""
 
     Cv: float = 0.0042
@@ -83,11 +83,11 @@ def load_identify(data: Mapping[str, Any]) -> Identify:
     return ident
 
 
-def load_virtual_rig(data: Mapping[str, Any]) -> VirtualRig:
-    """``virtual_rig`` truth from a parameters mapping."""
-    vr = _section(data, "virtual_rig", VirtualRig)
+def load_synth(data: Mapping[str, Any]) -> SynthRig:
+    """``synth`` truth from a parameters mapping."""
+    vr = _section(data, "synth", SynthRig)
     if vr.drops.wheels not in ("free", "locked"):
-        raise UserError(f"virtual_rig.drops.wheels = {vr.drops.wheels!r}: must be free or locked")
+        raise UserError(f"synth.drops.wheels = {vr.drops.wheels!r}: must be free or locked")
     if vr.steps.wheel not in (1, 2):
-        raise UserError(f"virtual_rig.steps.wheel = {vr.steps.wheel!r}: must be 1 or 2")
+        raise UserError(f"synth.steps.wheel = {vr.steps.wheel!r}: must be 1 or 2")
     return vr

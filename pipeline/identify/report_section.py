@@ -54,7 +54,7 @@ def rows(friction: dict[str, Any] | None, motor: dict[str, Any] | None) -> list[
         rel = (value - paper) / paper if paper not in (None, 0) else None
         z = (value - paper) / se if (paper is not None and se) else None
         out.append({"parameter": name, "unit": unit, "identified": value, "stderr": se, "paper": paper,
-                    "virtual_rig_truth": truth, "truth_note": truth_note, "identified_minus_paper_rel": rel, "z_vs_paper": z,
+                    "truth": truth, "truth_note": truth_note, "identified_minus_paper_rel": rel, "z_vs_paper": z,
                     "basis": basis})
 
     if friction:
@@ -87,8 +87,8 @@ def rows(friction: dict[str, Any] | None, motor: dict[str, Any] | None) -> list[
 
 
 def markdown_table(table: list[dict[str, Any]]) -> str:
-    has_truth = any(r["virtual_rig_truth"] is not None for r in table)
-    head = "| parameter | identified ± stderr | paper | identified - paper |" + (" virtual-rig truth |" if has_truth else "")
+    has_truth = any(r["truth"] is not None for r in table)
+    head = "| parameter | identified ± stderr | paper | identified - paper |" + (" truth (simulation) |" if has_truth else "")
     lines = [head, "|---|---|---|---|" + ("---|" if has_truth else "")]
     for r in table:
         rel = r["identified_minus_paper_rel"]
@@ -97,7 +97,7 @@ def markdown_table(table: list[dict[str, Any]]) -> str:
         line = (f"| {r['parameter']} [{r['unit']}] | {_fmt(r['identified'], r['stderr'])} | {_fmt(r['paper'])} "
                 f"| {diff} |")
         if has_truth:
-            line += f" {_fmt(r['virtual_rig_truth'])}{r['truth_note']} |"
+            line += f" {_fmt(r['truth'])}{r['truth_note']} |"
         lines.append(line)
     return "\n".join(lines)
 
