@@ -9,6 +9,7 @@ stages:
     cmd: rwp synth --out-dir data/raw/synth
     deps:
       - pipeline/identify/synth.py
+      - pipeline/identify/config.py
       - pipeline/model
       - pipeline/sim
     params:

@@ -3,14 +3,12 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
-import math
 import sys
 from pathlib import Path
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import write_csv, write_json
+from pipeline.io import write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -123,35 +121,11 @@ def run_motor(args: argparse.Namespace) -> int:
 
 def run_synth(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_synth
-    from pipeline.identify.synth import synth_drop, synth_step
+    from pipeline.identify.synth import write_synth_recordings
     from pipeline.model.params import params_from_dict
 
     raw = cliutil.load_raw(args)
-    params = params_from_dict(raw)
-    vr = load_synth(raw)
-    truth = params.replace(
-        friction=dataclasses.replace(params.friction, Cv=vr.Cv, Cc=vr.Cc),
-        motor=dataclasses.replace(params.motor, Ra=vr.Ra, b=vr.b),
-        sensor=dataclasses.replace(params.sensor, pot_turns=vr.drops.pot_turns,
-                                   noise_counts=vr.drops.noise_counts))
-    d, s = vr.drops, vr.steps
-    written = []
-    for i, th0 in enumerate(d.theta0_deg, start=1):
-        frame, meta = synth_drop(truth, theta0_deg=float(th0), duration_s=d.duration_s, wheels=d.wheels,
-                                 rate_hz=d.rate_hz, t_release_s=d.t_release_s + 0.0137 * i,
-                                 offset_rad=math.radians(d.offset_deg), seed=vr.seed * 1000 + i)
-        written.append(_write_recording(args.out_dir / f"drop_{i}.csv", frame, meta))
-    for i, volts in enumerate(s.volts, start=1):
-        frame, meta = synth_step(truth, wheel=s.wheel, volts=float(volts), t_step_s=s.t_step_s,
-                                 dead_time_s=s.dead_time_s, duration_s=s.duration_s, rate_hz=s.rate_hz,
-                                 noise_rad_s=s.noise_rad_s, seed=vr.seed * 1000 + 100 + i)
-        written.append(_write_recording(args.out_dir / f"step_{i}.csv", frame, meta))
+    written = write_synth_recordings(params_from_dict(raw), load_synth(raw), args.out_dir)
     if sys.stdout.isatty():
         print(f"synth: {len(written)} recordings in {args.out_dir}")
     return 0
-
-
-def _write_recording(path: Path, frame, meta: dict) -> Path:
-    write_csv(path, frame, float_format="%.9g")
-    write_json(path.with_name(path.stem + ".meta.json"), meta)
-    return path

@@ -13,11 +13,14 @@ RK4) under a PWM-quantised voltage that reaches the wheel after a dead time.
 from __future__ import annotations
 
 import dataclasses
+import math
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pandas as pd
 
+from pipeline.io import write_csv, write_json
 from pipeline.model.motor import wheel_accel
 from pipeline.model.params import Params
 from pipeline.model.sensor import quantise
@@ -129,3 +132,36 @@ def synth_step(params: Params, *, wheel: int = 2, volts: float = 6.0, t_step_s: 
                   "Kt": mo.Kt, "Kv": mo.Kv, "Ra": mo.Ra, "b": mo.b, "J": J},
     }
     return pd.DataFrame({"t": t, "voltage": voltage, "omega": omega}), meta
+
+
+def write_synth_recordings(params: Params, plan: Any, out_dir: Path) -> list[Path]:
+    """``drop_<i>.csv`` and ``step_<i>.csv`` with sidecars from the ``synth`` truth ``plan``.
+
+    ``plan`` is :class:`pipeline.identify.config.SynthRig`: its friction, ``Ra``
+    and ``b`` and the sensor of its drops replace ``params``'; each drop is
+    released a little later than the last (13.7 ms), off the sample grid.
+    """
+    truth = params.replace(
+        friction=dataclasses.replace(params.friction, Cv=plan.Cv, Cc=plan.Cc),
+        motor=dataclasses.replace(params.motor, Ra=plan.Ra, b=plan.b),
+        sensor=dataclasses.replace(params.sensor, pot_turns=plan.drops.pot_turns,
+                                   noise_counts=plan.drops.noise_counts))
+    d, s = plan.drops, plan.steps
+    written = []
+    for i, th0 in enumerate(d.theta0_deg, start=1):
+        frame, meta = synth_drop(truth, theta0_deg=float(th0), duration_s=d.duration_s, wheels=d.wheels,
+                                 rate_hz=d.rate_hz, t_release_s=d.t_release_s + 0.0137 * i,
+                                 offset_rad=math.radians(d.offset_deg), seed=plan.seed * 1000 + i)
+        written.append(_write(out_dir / f"drop_{i}.csv", frame, meta))
+    for i, volts in enumerate(s.volts, start=1):
+        frame, meta = synth_step(truth, wheel=s.wheel, volts=float(volts), t_step_s=s.t_step_s,
+                                 dead_time_s=s.dead_time_s, duration_s=s.duration_s, rate_hz=s.rate_hz,
+                                 noise_rad_s=s.noise_rad_s, seed=plan.seed * 1000 + 100 + i)
+        written.append(_write(out_dir / f"step_{i}.csv", frame, meta))
+    return written
+
+
+def _write(path: Path, frame: pd.DataFrame, meta: dict[str, Any]) -> Path:
+    write_csv(path, frame, float_format="%.9g")
+    write_json(path.with_name(path.stem + ".meta.json"), meta)
+    return path
