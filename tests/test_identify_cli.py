@@ -151,3 +151,13 @@ def test_synth_then_fit_end_to_end(tmp_path, capsys):
         assert key in m
     assert sorted(p.name for p in fig.iterdir()) == sorted(
         [f"drop_fit_{i}.{e}" for i in (1, 2, 3) for e in ("png", "pdf")] + ["step_fit.png", "step_fit.pdf"])
+
+
+def test_angle_step_from_a_capture_sidecar():
+    """The capture stage nests the ADC calibration; the quantum is read from there first."""
+    from pipeline.identify.recording import angle_quantum
+
+    theta = np.linspace(0, 1, 1000)   # not on a grid: the data alone would say 0
+    assert angle_quantum(theta, {"calibration": {"rad_per_count": 0.0184}}) == 0.0184
+    assert angle_quantum(theta, {"adc_bits": 10, "pot_turns": 3}) == pytest.approx(2 * math.pi * 3 / 1024)
+    assert angle_quantum(theta, {}) == 0.0

@@ -123,10 +123,14 @@ def read_step(path: str | Path, min_samples: int = 50) -> Recording:
 def angle_quantum(theta_rad: np.ndarray, meta: dict[str, Any]) -> float:
     """The angle sensor's step [rad]: from the sidecar if it says, else from the data.
 
-    The sidecar may give ``rad_per_count`` or ``adc_bits`` with ``pot_turns``.
-    From the data: the smallest spacing of the distinct values, if the values
-    sit on a grid (far fewer distinct values than samples); otherwise 0.
+    The sidecar may give ``rad_per_count`` or ``adc_bits`` with ``pot_turns``,
+    at its top level or in a ``calibration`` object (as the capture stage
+    writes). From the data: the smallest spacing of the distinct values, if
+    the values sit on a grid (far fewer distinct values than samples);
+    otherwise 0.
     """
+    if isinstance(meta.get("calibration"), dict):
+        meta = {**meta["calibration"], **{k: v for k, v in meta.items() if k != "calibration"}}
     if "rad_per_count" in meta:
         return float(meta["rad_per_count"])
     if "adc_bits" in meta and "pot_turns" in meta:
