@@ -1,183 +1,12 @@
-# The pipeline. Each stage is one `rwp` sub-command and lists exactly the
+# The pipeline: capture -> ingest -> estimate -> fit friction / fit motor -> tune ->
+# simulate -> trial -> report. Each stage is one `rwp` sub-command and lists exactly the
 # params it reads, so changing one parameter reruns only what depends on it.
+#
+# rig.port: sim (the default) captures from the seeded virtual rig: repeatable. With a real
+# serial port in rig.port, capture once and then `dvc freeze capture_drop capture_step` (and
+# the trial stages) so that later `dvc repro` runs reuse the recordings (README, "A real rig").
 stages:
-  # --- identification (issue 3) -------------------------------------------------------------
-  # `rwp synth` simulates drop tests and motor steps from the truth in params.yaml's synth
-  # section (friction and motor values that are not the paper's); the fits read them. To fit
-  # captured recordings instead, point fit_friction / fit_motor at the ingest stage's CSVs.
-  synth:
-    cmd: rwp synth --out-dir data/raw/synth
-    deps:
-      - pipeline/identify/synth.py
-      - pipeline/identify/config.py
-      - pipeline/model
-      - pipeline/sim
-    params:
-      - plant
-      - motor
-      - sensor
-      - sim
-      - synth
-    outs:
-      - data/raw/synth
-
-  fit_friction:
-    cmd: >-
-      rwp fit friction data/raw/synth/drop_1.csv data/raw/synth/drop_2.csv
-      data/raw/synth/drop_3.csv --out data/processed/friction.json
-    deps:
-      - data/raw/synth
-      - pipeline/identify
-      - pipeline/model
-    params:
-      - plant
-      - friction
-      - identify.friction
-    outs:
-      - data/processed/friction.json:
-          cache: false
-
-  fit_motor:
-    cmd: >-
-      rwp fit motor data/raw/synth/step_1.csv data/raw/synth/step_2.csv --wheel 2
-      --out data/processed/motor.json
-    deps:
-      - data/raw/synth
-      - pipeline/identify
-      - pipeline/model
-    params:
-      - plant
-      - motor
-      - identify.motor
-      - identify.ra_measured
-    outs:
-      - data/processed/motor.json:
-          cache: false
-
-  simulate:
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim
-      --friction data/processed/friction.json --motor data/processed/motor.json
-    deps:
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/identify/apply.py
-      - pipeline/tune/identified.py
-      - data/processed/friction.json
-      - data/processed/motor.json
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-    outs:
-      - data/processed/sim
-
-  report:
-    cmd: >-
-      rwp report --sim-dir data/processed/sim --out reports
-      --friction data/processed/friction.json --motor data/processed/motor.json
-    deps:
-      - data/processed/sim
-      - pipeline/report
-      - pipeline/identify/report_section.py
-      - pipeline/identify/figures.py
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/raw/synth
-    outs:
-      - reports/tables
-      - reports/report.md
-      - reports/report.html
-    metrics:
-      - reports/metrics.json:
-          cache: false
-    plots:
-      - reports/figures:
-          cache: false
-
-  # --- state estimation (issue 4). `estimate_tune` gives the intensities that params.yaml's
-  # `estimate:` section holds (copy `params_yaml.estimate` of its output there); the other
-  # stages read params.yaml.
-  estimate_tune:
-    cmd: rwp estimate tune --virtual-drop 90 --out data/processed/estimator.json
-    deps:
-      - pipeline/estimate
-      - pipeline/sim
-      - pipeline/model
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control.rate_hz
-      - sim.dt
-    outs:
-      - data/processed/estimator.json:
-          cache: false
-
-  estimate_gains:
-    cmd: rwp estimate gains --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
-    deps:
-      - pipeline/estimate
-    params:
-      - estimate
-      - sensor
-      - control.rate_hz
-      - control.estimator
-      - plant
-      - friction
-      - sim.model
-    outs:
-      - data/processed/estimator_gains.json:
-          cache: false
-      - firmware/rwp/estimator_gains.h:
-          cache: false
-
-  estimate_eval:
-    cmd: rwp estimate evaluate --out data/processed/estimate_eval.json
-    deps:
-      - pipeline/estimate
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/model
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-    metrics:
-      - data/processed/estimate_eval.json:
-          cache: false
-
-  estimate_figure:
-    cmd: rwp estimate figure --out-dir reports/estimate
-    deps:
-      - pipeline/estimate
-      - pipeline/sim
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-    plots:
-      - reports/estimate/estimate_theta_dot.png:
-          cache: false
-      - reports/estimate/estimate_theta_dot.pdf:
-          cache: false
-
-  # ---- rig capture (pipeline/rig): rig.port sim = the seeded virtual rig (repeatable);
-  # a serial port records a new hardware file under data/raw/<kind>/ (never overwritten)
-  # and hands the stage a copy, or copies rig.<kind>.file without capturing again.
+  # ---- capture (pipeline/rig) ------------------------------------------------------------
   capture_drop:
     cmd: rwp capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv
     deps:
@@ -235,3 +64,291 @@ stages:
       - data/processed/drop/drop.meta.json
       - data/processed/step/step.csv
       - data/processed/step/step.meta.json
+
+  # ---- estimation (pipeline/estimate): process noise by maximum likelihood on the drop ---
+  estimate_tune:
+    cmd: rwp estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json
+    deps:
+      - data/processed/drop/drop.csv
+      - pipeline/estimate
+    params:
+      - sensor
+      - motor
+      - control.rate_hz
+    outs:
+      - data/processed/estimator.json:
+          cache: false
+
+  estimate_gains:
+    cmd: >-
+      rwp estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
+    deps:
+      - data/processed/estimator.json
+      - pipeline/estimate
+    params:
+      - estimate
+      - sensor
+      - control.rate_hz
+      - plant
+      - friction
+      - sim.model
+    outs:
+      - data/processed/estimator_gains.json:
+          cache: false
+      - firmware/rwp/estimator_gains.h:
+          cache: false
+
+  estimate_eval:
+    cmd: rwp estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json
+    deps:
+      - data/processed/estimator.json
+      - pipeline/estimate
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/model
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    metrics:
+      - data/processed/estimate_eval.json:
+          cache: false
+
+  # ---- identification (pipeline/identify) --------------------------------------------------
+  fit_friction:
+    cmd: rwp fit friction data/processed/drop/drop.csv --out data/processed/friction.json
+    deps:
+      - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
+      - pipeline/identify
+      - pipeline/model
+    params:
+      - plant
+      - friction
+      - identify.friction
+    outs:
+      - data/processed/friction.json:
+          cache: false
+
+  fit_motor:
+    cmd: rwp fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json
+    deps:
+      - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
+      - pipeline/identify
+      - pipeline/model
+    params:
+      - plant
+      - motor
+      - identify.motor
+      - identify.ra_measured
+    outs:
+      - data/processed/motor.json:
+          cache: false
+
+  # ---- retuning on the identified model (pipeline/tune) -----------------------------------
+  tune:
+    matrix:
+      law: [pd, smc, pid]
+      mode: [tuned, paper]
+    cmd: >-
+      rwp tune --controller ${item.law} --mode ${item.mode}
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --out data/processed/tune/${item.law}_${item.mode}.yaml
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/tune
+      - pipeline/estimate
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/model
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - tune
+    outs:
+      - data/processed/tune/${item.law}_${item.mode}.yaml:
+          cache: false
+
+  # ---- simulation (pipeline/sim) on the identified model ----------------------------------
+  simulate:        # the paper's gains, ideal sensing: the numerical curves of Figs. 5-8
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
+      --friction data/processed/friction.json --motor data/processed/motor.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/model
+      - pipeline/control
+      - pipeline/sim
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+    outs:
+      - data/processed/sim/ideal
+
+  simulate_published:   # the rig's sensing (ADC, 500 Hz) with the paper's gains and raw finite differences
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/sim/published
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/model
+      - pipeline/control
+      - pipeline/sim
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+    outs:
+      - data/processed/sim/published
+
+  simulate_rig:   # the rig's sensing: paper gains + tuned estimator (paper), tuned gains + estimator (tuned)
+    matrix:
+      set: [paper, tuned]
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_${item.set}.yaml
+      --out-dir data/processed/sim/${item.set}
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_${item.set}.yaml
+      - data/processed/tune/smc_${item.set}.yaml
+      - data/processed/tune/pid_${item.set}.yaml
+      - pipeline/model
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/estimate
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    outs:
+      - data/processed/sim/${item.set}
+
+  # ---- trials through the rig protocol (virtual rig by default) ---------------------------
+  trial_published:   # the paper's gains and its raw finite differences
+    matrix:
+      law: [smc, pd, pid]
+    cmd: >-
+      rwp trial --controller ${item.law} --label published --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --raw-dir data/raw/pipeline/trial/published_${item.law}
+      --processed-dir data/processed/trial/published_${item.law}
+      --out data/processed/trial/published_${item.law}.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/rig
+      - pipeline/control
+      - pipeline/model
+    params:
+      - rig.port
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim.dt
+      - sim.settle_band_deg
+    outs:
+      - data/raw/pipeline/trial/published_${item.law}
+      - data/processed/trial/published_${item.law}
+      - data/processed/trial/published_${item.law}.json:
+          cache: false
+
+  trial_tuned:   # the tuned gains and estimator, as a re-flashed rig would run them
+    matrix:
+      law: [smc, pd, pid]
+    cmd: >-
+      rwp trial --controller ${item.law} --label tuned --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_tuned.yaml
+      --raw-dir data/raw/pipeline/trial/tuned_${item.law}
+      --processed-dir data/processed/trial/tuned_${item.law}
+      --out data/processed/trial/tuned_${item.law}.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/${item.law}_tuned.yaml
+      - pipeline/rig
+      - pipeline/control
+      - pipeline/model
+      - pipeline/estimate
+    params:
+      - rig.port
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - estimate
+      - sim.dt
+      - sim.settle_band_deg
+    outs:
+      - data/raw/pipeline/trial/tuned_${item.law}
+      - data/processed/trial/tuned_${item.law}
+      - data/processed/trial/tuned_${item.law}.json:
+          cache: false
+
+  # ---- the report (pipeline/report) -------------------------------------------------------
+  report:
+    cmd: >-
+      rwp report --sim-dir data/processed/sim/ideal --out reports
+      --friction data/processed/friction.json --motor data/processed/motor.json
+    deps:
+      - data/processed/sim
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/drop/drop.csv
+      - data/processed/step/step.csv
+      - pipeline/report
+      - pipeline/identify/report_section.py
+      - pipeline/identify/figures.py
+    outs:
+      - reports/tables
+      - reports/report.md
+      - reports/report.html
+    metrics:
+      - reports/metrics.json:
+          cache: false
+    plots:
+      - reports/figures:
+          cache: false

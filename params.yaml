@@ -68,6 +68,7 @@ sim:
   seed: 1                # sensor-noise generator
 
 tune:                # robust retuning (rwp tune)
+  estimator: kalman_model  # the estimator tuned with the gains (fd | kalman | kalman_model)
   draws: 64          # Monte Carlo draws per candidate
   seed: 1
   budget: 15         # generations of differential evolution
@@ -163,7 +164,7 @@ rig:                 # capture from the rig (pipeline/rig, firmware/PROTOCOL.md)
 
 virtual_rig:         # the virtual rig (rwp rig sim); its design model is the nominal values above
   rig_id: VRIG-01    # at most 8 ASCII characters; VRIG* tells the host it is virtual
-  pulses_per_rev: 1  # simulated tachometer pulses per wheel revolution (as the firmware's default)
+  pulses_per_rev: 16 # simulated tachometer pulses per wheel revolution (a slotted disc)
   operator:          # the simulated operator
     drop_hold_deg: 90.0
     trial_hold_deg: 5.0

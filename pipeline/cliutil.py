@@ -6,19 +6,39 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+import yaml
+
+from pipeline.errors import UserError
 from pipeline.model.params import Params, apply_overrides, params_from_dict, read_yaml
 
 
 def add_params_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", default="params.yaml", metavar="FILE",
                         help="parameters file (default: params.yaml)")
-    parser.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE",
+    parser.add_argument("--overrides", dest="overrides_files", action="append", default=[], type=Path,
+                        metavar="FILE",
+                        help="a stage's output whose `overrides` mapping (dotted key: value) replaces "
+                             "parameters, e.g. the tuned estimator noise (repeatable; before --set)")
+    parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
                         help="override a parameter, e.g. --set control.smc.eta=8 (repeatable)")
 
 
+def file_overrides(path: Path) -> list[str]:
+    """``key=value`` items from the ``overrides`` mapping of a YAML or JSON file."""
+    data = read_yaml(path)
+    over = data.get("overrides")
+    if not isinstance(over, dict) or not over:
+        raise UserError(f"{path}: no `overrides` mapping of dotted parameter keys")
+    return [f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}"
+            for k, v in over.items()]
+
+
 def load_raw(args: argparse.Namespace, extra: list[str] | None = None) -> dict[str, Any]:
-    """The parameters mapping with ``--set`` and ``extra`` overrides applied (extras last)."""
-    return apply_overrides(read_yaml(Path(args.params)), list(args.overrides) + list(extra or []))
+    """The parameters mapping with ``--overrides`` files, ``--set`` and ``extra`` applied, in that order."""
+    items: list[str] = []
+    for path in getattr(args, "overrides_files", []):
+        items += file_overrides(path)
+    return apply_overrides(read_yaml(Path(args.params)), items + list(args.sets) + list(extra or []))
 
 
 def load(args: argparse.Namespace, extra: list[str] | None = None) -> Params:

@@ -3,7 +3,7 @@
  *
  * Fixed-gain state estimator at the controller rate (500 Hz, T = 0.002 s), the
  * steady-state Kalman gain of the model-aided filter (pipeline/estimate/models.py), from:
- *   disturbance random-walk PSD 1 rad^2/s^5, white acceleration PSD 0.031 rad^2/s^3
+ *   disturbance random-walk PSD 1.00166 rad^2/s^5, white acceleration PSD 0.0179823 rad^2/s^3
  *   measurement variance R = 2.82372e-05 rad^2 (ADC step^2/12), update variance 2.82372e-06 rad^2
  * State x = (theta [rad], theta_dot [rad/s], disturbance acceleration [rad/s^2]).
  * Each period: p = predict(x, w);  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
@@ -12,7 +12,7 @@
  * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
  * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
  * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
- * Provenance: params params.yaml sha256 a992411e4efa69811396249c6399ba47669f0122429660fe4423a3043a913ee5.
+ * Provenance: params params.yaml sha256 0ec7398f13efea8ff4e83eadd23f6209261f36fe2bf5a8ab892bc4b57726a2f0.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
 #define RWP_ESTIMATOR_GAINS_H
@@ -30,6 +30,6 @@ static const float RWP_KF_F[3][3] = {
     {0.0f, 0.0f, 1.0f}
 };
 static const float RWP_KF_B[3] = {2e-06f, 0.002f, 0.0f};
-static const float RWP_KF_K[3] = {0.137395302f, 5.07270485f, 24.7178313f};
+static const float RWP_KF_K[3] = {0.124966657f, 4.1680119f, 24.9159769f};
 
 #endif /* RWP_ESTIMATOR_GAINS_H */

@@ -62,7 +62,8 @@ def _source(path: Path) -> dict[str, Any]:
 def _params_source(args: argparse.Namespace) -> dict[str, Any]:
     path = Path(args.params)
     return {"params_file": str(path), "params_sha256": sha256(path) if path.exists() else None,
-            "overrides": list(args.overrides)}
+            "overrides": list(args.sets),
+            "override_files": [str(p) for p in args.overrides_files]}
 
 
 def run(args: argparse.Namespace) -> int:
@@ -130,6 +131,8 @@ def _tune(args: argparse.Namespace, params, paths: list[str]) -> int:
         "jerk_psd": out["kinematic"]["jerk_psd"],
         **({"bias_psd": out["model"]["bias_psd"], "accel_psd": out["model"]["accel_psd"]}
            if "model" in out else {})}}
+    # what later stages apply with `--overrides` (pipeline.cliutil)
+    out["overrides"] = {f"estimate.{k}": v for k, v in out["params_yaml"]["estimate"].items()}
     if args.out:
         write_json(args.out, out)
     else:

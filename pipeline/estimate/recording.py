@@ -133,7 +133,7 @@ def from_simulation(result, params: Params, *, rate_hz: float | None = None,
 
 
 _T_COLS = ("t_s", "t")
-_V_COLS = (("v_alpha_V", "v_beta_V"), ("pwm_alpha", "pwm_beta"), ("pwm1", "pwm2"))
+_V_COLS = (("v_alpha_V", "v_beta_V"), ("v_alpha", "v_beta"), ("pwm_alpha", "pwm_beta"), ("pwm1", "pwm2"))
 
 
 def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) -> Recording:
@@ -155,11 +155,13 @@ def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) 
     se = params.sensor
     if "theta_meas_rad" in df.columns:
         z = pd.to_numeric(df["theta_meas_rad"], errors="coerce").to_numpy(float)
+    elif "theta" in df.columns:   # a processed recording (rwp ingest): the rig's measured angle
+        z = pd.to_numeric(df["theta"], errors="coerce").to_numpy(float)
     elif "adc" in df.columns:
         z = (pd.to_numeric(df["adc"], errors="coerce").to_numpy(float) - se.upright_counts) \
             * se.rad_per_count
     else:
-        raise UserError(f"{path}: no measured angle (expected a theta_meas_rad or adc column)")
+        raise UserError(f"{path}: no measured angle (expected a theta_meas_rad, theta or adc column)")
     rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
     ts = 1.0 / rate_hz
     if np.any(np.diff(t) <= 0):

@@ -237,8 +237,11 @@ def _counts(link: RigLink, rows: int) -> dict[str, int]:
 
 @contextmanager
 def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
-             seed: int | None = None, timeout_s: float = 0.05) -> Iterator[tuple[Any, dict[str, Any], Any]]:
+             seed: int | None = None, timeout_s: float = 0.05,
+             design_data: dict[str, Any] | None = None) -> Iterator[tuple[Any, dict[str, Any], Any]]:
     """Open ``port`` (``sim`` starts a virtual rig); yields ``(serial, source, server)``.
+
+    ``design_data``: the virtual rig's firmware build (see :func:`~pipeline.rig.virtual.spec_from_dict`).
 
     The virtual rig (and its pseudo-terminal) ends when the block ends.
     """
@@ -248,7 +251,7 @@ def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: flo
     if port == "sim":
         from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
 
-        spec = spec_from_dict(params_data or {}, seed=seed)
+        spec = spec_from_dict(params_data or {}, seed=seed, design_data=design_data)
         server = PtyServer(VirtualRig(spec), speed=speed).start()
         path = server.path
         source = {"kind": "virtual_rig", "seed": spec.seed, "speed": speed,

@@ -35,13 +35,15 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="summary JSON (default PROCESSED_DIR/<label>_<law>.json)")
     p.add_argument("--speed", type=float, help="virtual rig pace (default rig.speed; 0 = max)")
     p.add_argument("--seed", type=int, help="virtual rig seed of the first repeat (default rig.seed)")
+    p.add_argument("--friction", type=Path, help="identified friction JSON: the rig's firmware model")
+    p.add_argument("--motor", type=Path, help="identified motor JSON: the rig's firmware model")
     p.add_argument("--no-progress", action="store_true")
     cliutil.add_params_args(p)
     p.set_defaults(func=run)
 
 
 def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None]:
-    """``--set`` style overrides from a tune output's ``values``, and the file's content."""
+    """``key=value`` overrides from a tune output's ``values``, and the file's content."""
     if path is None:
         return [], None
     try:
@@ -50,7 +52,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     except yaml.YAMLError:
         raise UserError(f"{path}: not valid YAML") from None
-    values = (doc or {}).get("values")
+    values = (doc or {}).get("overrides") or (doc or {}).get("values")
     if not isinstance(values, dict) or not values:
         raise UserError(f"{path}: no `values` mapping (expected the output of `rwp tune`)")
     return [f"{k}={v}" for k, v in values.items()], doc
@@ -67,9 +69,18 @@ def run(args: argparse.Namespace) -> int:
 
     if args.repeats < 1:
         raise UserError(f"--repeats {args.repeats}: must be at least 1")
-    extra, gains_doc = gains_overrides(args.gains)
-    data = cliutil.load_raw(args, extra)
-    params = params_from_dict(data)
+    from pipeline.identify.apply import read_fit
+    from pipeline.model.params import apply_overrides, read_yaml
+    from pipeline.tune.identified import identified_overrides
+
+    gains, gains_doc = gains_overrides(args.gains)
+    # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set;
+    # its firmware model from the identification, the tuned estimator and gains on top
+    data = apply_overrides(read_yaml(args.params), args.sets)
+    ident = identified_overrides(params_from_dict(data), read_fit(args.friction), read_fit(args.motor))
+    files = [item for f in args.overrides_files for item in cliutil.file_overrides(f)]
+    design = apply_overrides(data, [f"{k}={v}" for k, v in ident.items()] + files + gains)
+    params = params_from_dict(design)
     rig = data.get("rig") or {}
     tcfg = rig.get("trial") or {}
     port = str(args.port or rig.get("port") or "sim")
@@ -88,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
     repeats, raws = [], []
     interactive = port != "sim" and sys.stdin.isatty()
     for i in range(args.repeats):
-        with open_rig(port, data, speed=speed, seed=seed0 + i) as (ser, source, _server):
+        with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
             link = RigLink(ser)
             hello = link.handshake()
             if port == "sim":
@@ -116,6 +127,7 @@ def run(args: argparse.Namespace) -> int:
         "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware",
                    "rig_id": hello.rig_id, "firmware": hello.firmware},
         "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
+        "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files]},
         "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),
         "metrics_from": "measured angle (ADC) and PWM voltages, as the paper's experiment",
     }

@@ -79,10 +79,14 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def spec_from_dict(data: Mapping[str, Any], seed: int | None = None) -> VirtualRigSpec:
+def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
+                   design_data: Mapping[str, Any] | None = None) -> VirtualRigSpec:
     """Build the virtual rig from a params mapping (its ``virtual_rig:`` and ``rig:`` sections).
 
     The seed is ``seed``, else ``virtual_rig.seed``, else ``rig.seed``.
+    ``design_data`` (default ``data``) is what its firmware is built with: after an
+    identification and retuning, the identified model and tuned estimator, as a
+    re-flashed rig would have; the hidden truth always comes from ``data``.
 
     ``virtual_rig.truth`` holds sections (``plant``, ``friction``, ``motor``,
     ``sensor``) that override the nominal values to give the hidden true rig.
@@ -92,7 +96,7 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None) -> VirtualR
     for key in vr:
         if key not in known:
             raise UserError(f"virtual_rig.{key}: unknown parameter (known: {', '.join(sorted(known))})")
-    design = params_from_dict(data)
+    design = params_from_dict(design_data if design_data is not None else data)
     truth_over = vr.get("truth") or {}
     for key in truth_over:
         if key not in ("plant", "friction", "motor", "sensor"):

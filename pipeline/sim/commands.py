@@ -56,23 +56,35 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     return out
 
 
-def run(args: argparse.Namespace) -> int:
-    laws = args.controller or ["smc"]
-    if args.out and len(laws) > 1:
-        raise UserError("--out takes one controller; use --out-dir for several")
-    params = cliutil.load(args, _overrides(args))
+def _params_for(args: argparse.Namespace, law: str):
+    """Parameters of one law's run: ``{law}`` in an ``--overrides`` path names that law's file
+    (e.g. its tuned gains), then the identified model on top."""
+    import copy
+
+    a = copy.copy(args)
+    a.overrides_files = [Path(str(p).replace("{law}", law)) for p in args.overrides_files]
+    params = cliutil.load(a, _overrides(args))
     identified = None
     if args.friction or args.motor:
         from pipeline.identify.apply import apply_identified
 
         params, identified = apply_identified(params, args.friction, args.motor)
-    for law in laws:
+    return params, identified
+
+
+def run(args: argparse.Namespace) -> int:
+    laws = args.controller or ["smc"]
+    if args.out and len(laws) > 1:
+        raise UserError("--out takes one controller; use --out-dir for several")
+    per_law = {law: _params_for(args, law) for law in laws}
+    for law, (params, _) in per_law.items():
         msg = rate_limit_message(params, law)
         if msg and not args.force:
             raise UserError(msg + " (--force runs it anyway)")
         if msg:
             print(f"rwp: warning: {msg}", file=sys.stderr)
-    results = {law: simulate(params, law) for law in laws}
+    results = {law: simulate(params, law) for law, (params, _) in per_law.items()}
+    identified = next(iter(per_law.values()))[1]
     if identified is not None:
         for r in results.values():
             r.config["identified"] = identified

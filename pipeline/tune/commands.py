@@ -61,6 +61,12 @@ def run(args: argparse.Namespace) -> int:
     friction, motor = _read_json(args.friction), _read_json(args.motor)
     params, unc, model_info = identified_model(base, friction, motor, tcfg.get("prior", {}))
     params = params.replace(sim=_rig_sim(params))
+    estimator = tcfg.get("estimator", params.control.estimator)
+    if estimator not in ("fd", "kalman", "kalman_model"):
+        raise UserError(f"tune.estimator = {estimator!r}: must be fd, kalman or kalman_model")
+    import dataclasses
+
+    params = params.replace(control=dataclasses.replace(params.control, estimator=estimator))
     try:
         weights = Weights(**tcfg.get("weights", {}))
     except TypeError as exc:
@@ -81,13 +87,24 @@ def run(args: argparse.Namespace) -> int:
     bar.close()
     from pipeline.tune.search import with_values
 
+    from pipeline.tune.robust import cost_breakdown, evaluate
+
     tuned = with_values(params, res.values)
     roa = region_of_attraction(tuned, candidate_row(params, args.controller, res.values))
+    # the paper's rig as published: its gains with raw finite differences, on the same draws
+    raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0}
+    as_published = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], draws),
+                                  weights)
+    as_published = {k: float(v[0]) for k, v in as_published.items()}
     out = {
         "controller": args.controller,
         "mode": args.mode,
         "values": res.values,
-        "cost": {"tuned": res.breakdown, "paper_gains_as_configured": res.baseline},
+        # what `--overrides FILE` applies: the tuned values and the estimator they were tuned with
+        "overrides": {**res.values, "control.estimator": params.control.estimator},
+        "cost": {"tuned": res.breakdown, "paper_gains_as_configured": res.baseline,
+                 "paper_gains_raw_fd": as_published},
+        "improvement_robust_itae": 1 - res.breakdown["robust_itae"] / res.baseline["robust_itae"],
         "improvement_itae_mean": 1 - res.breakdown["itae_mean"] / res.baseline["itae_mean"],
         "region_of_attraction": roa,
         "search": {"generations": res.generations, "evaluations": res.n_evaluations,

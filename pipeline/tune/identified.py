@@ -8,7 +8,6 @@ prior uncertainties of ``tune.prior``.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Any
 
@@ -24,39 +23,52 @@ def _num(d: dict[str, Any], key: str, where: str) -> float:
     return float(v)
 
 
+def identified_overrides(params: Params, friction: dict | None, motor: dict | None) -> dict[str, float]:
+    """The identified values as dotted ``params.yaml`` keys (what a re-flashed rig is built with)."""
+    out: dict[str, float] = {}
+    if friction is not None:
+        where = "friction JSON"
+        out["friction.Cv"] = _num(friction, "Cv", where)
+        out["friction.Cc"] = _num(friction, "Cc", where)
+        if "I" in friction:
+            inertia = _num(friction, "I", where)
+            pl = params.plant
+            locked = friction.get("wheels", "free") != "free"
+            out["plant.I_arm_fit"] = inertia - pl.J1 - pl.J2 if locked else inertia
+    if motor is not None:
+        where = "motor JSON"
+        out["motor.Kt"] = _num(motor, "Kt", where)
+        out["motor.Ra"] = _num(motor, "Ra", where)
+        if "Kv" in motor:
+            out["motor.Kv"] = _num(motor, "Kv", where)
+        if isinstance(motor.get("b"), (int, float)):
+            out["motor.b"] = max(0.0, float(motor["b"]))
+    return out
+
+
 def identified_model(params: Params, friction: dict | None, motor: dict | None,
                      prior: dict[str, float]) -> tuple[Params, Uncertainty, dict[str, Any]]:
     """``params`` with identified values applied, their uncertainty, and where they came from."""
+    from pipeline.tune.search import with_values
+
     pr = {"Cv_rel": 0.1, "Cc_rel": 0.1, "inertia_rel": 0.02, "torque_rel": 0.05, **prior}
-    fr, pl, mo = params.friction, params.plant, params.motor
+    fr = params.friction
     cv_sd, cc_sd = pr["Cv_rel"] * fr.Cv, pr["Cc_rel"] * fr.Cc
     inertia_rel, torque_rel = pr["inertia_rel"], pr["torque_rel"]
     info: dict[str, Any] = {"friction": "params.yaml (prior)", "motor": "params.yaml (prior)"}
+    values = identified_overrides(params, friction, motor)
     if friction is not None:
         where = "friction JSON"
-        cv, cc = _num(friction, "Cv", where), _num(friction, "Cc", where)
         cv_sd, cc_sd = _num(friction, "Cv_stderr", where), _num(friction, "Cc_stderr", where)
-        fr = dataclasses.replace(fr, Cv=cv, Cc=cc)
         if "I" in friction:
-            inertia = _num(friction, "I", where)
-            inertia_rel = _num(friction, "I_stderr", where) / inertia
-            wheels = friction.get("wheels", "free")
-            i_arm = inertia if wheels == "free" else inertia - pl.J1 - pl.J2
-            pl = dataclasses.replace(pl, I_arm_fit=i_arm)
+            inertia_rel = _num(friction, "I_stderr", where) / _num(friction, "I", where)
         info["friction"] = {k: friction.get(k) for k in ("Cv", "Cv_stderr", "Cc", "Cc_stderr", "I",
                                                         "I_stderr", "wheels", "sources")}
     if motor is not None:
-        where = "motor JSON"
-        kt, ra = _num(motor, "Kt", where), _num(motor, "Ra", where)
-        changes = {"Kt": kt, "Ra": ra}
-        if "Kv" in motor:
-            changes["Kv"] = _num(motor, "Kv", where)
-        if "b" in motor and isinstance(motor["b"], (int, float)):
-            changes["b"] = max(0.0, float(motor["b"]))
-        mo = dataclasses.replace(mo, **changes)
+        ra = values["motor.Ra"]
         if isinstance(motor.get("Ra_stderr"), (int, float)) and ra > 0:
             torque_rel = float(motor["Ra_stderr"]) / ra
         info["motor"] = {k: motor.get(k) for k in ("K", "tau", "Kt", "Ra", "b", "Ra_stderr", "sources")}
     unc = Uncertainty(Cv=cv_sd, Cc=cc_sd, inertia_rel=inertia_rel, torque_rel=torque_rel,
                       source="identification" if friction is not None else "prior")
-    return params.replace(friction=fr, plant=pl, motor=mo), unc, info
+    return with_values(params, values), unc, info

@@ -118,7 +118,7 @@ def cost_breakdown(M: np.ndarray, w: Weights) -> dict[str, np.ndarray]:
         "chatter": chatter,
         "iae_mean": np.where(fell, np.nan, M[..., core.IAE]).mean(axis=1),
     }
-    parts["cost"] = (w.itae_mean * parts["itae_mean"] + w.itae_worst * parts["itae_worst"]
-                     + w.rms_v * parts["rms_v_mean"] + w.fall * parts["fell_fraction"]
+    parts["robust_itae"] = w.itae_mean * parts["itae_mean"] + w.itae_worst * parts["itae_worst"]
+    parts["cost"] = (parts["robust_itae"] + w.rms_v * parts["rms_v_mean"] + w.fall * parts["fell_fraction"]
                      + w.chatter * parts["chatter"])
     return parts
