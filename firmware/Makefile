@@ -96,6 +96,7 @@ size: $(B)/rwp.elf
 	        if (flash > 0.75*fmax || ram > 0.75*rmax) { print "ERROR: above 75% budget"; exit 1 } }'
 
 -include tests/tests.mk
+-include simavr/sim.mk
 
 clean:
 	rm -rf $(B)

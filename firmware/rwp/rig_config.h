@@ -52,6 +52,13 @@
 /** Control rate, Hz: from params.yaml control.rate_hz (Ts and Kg depend on it). */
 #define RIG_RATE_HZ GEN_RATE_HZ
 
+/** Write GPIOR0/GPIOR1 around the control step and per received byte, for
+ *  the simulator's cycle counts (firmware/simavr); 1 cycle each, harmless on
+ *  the board. 0 removes them. */
+#ifndef RIG_TIMING_MARKERS
+#define RIG_TIMING_MARKERS 1
+#endif
+
 /* ---- compiled-in maxima (the host can lower, never raise, them) -------- */
 #define RIG_V_MAX 12.0f            /**< |V| ceiling and PWM full scale, V */
 #define RIG_WINDOW_MAX_DEG 30.0f   /**< trial aborts beyond this |theta|, deg */

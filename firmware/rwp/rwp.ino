@@ -14,6 +14,15 @@
 
 static const uint32_t PERIOD_US = 1000000UL / RIG_RATE_HZ;
 
+#if RIG_TIMING_MARKERS
+/* For the simulator's cycle counts (firmware/simavr): one `out` each, 1 cycle. */
+#define RIG_MARK(v) (GPIOR0 = (v))
+#define RIG_MARK_RX(b) (GPIOR1 = (b))
+#else
+#define RIG_MARK(v) ((void)0)
+#define RIG_MARK_RX(b) ((void)0)
+#endif
+
 static RigConfig g_cfg;
 static Rig g_rig;
 static uint32_t g_next_us;
@@ -106,7 +115,9 @@ void setup()
 void loop()
 {
     while (Serial.available() > 0) {
-        rig_on_byte(&g_rig, (uint8_t)Serial.read(), micros());
+        const uint8_t b = (uint8_t)Serial.read();
+        RIG_MARK_RX(b);
+        rig_on_byte(&g_rig, b, micros());
     }
     apply_outputs();  // a STOP or rejected command takes effect at once
 
@@ -119,7 +130,11 @@ void loop()
         g_next_us = now + PERIOD_US;  // fell behind: skip, never burst
         g_overruns++;
     }
+    RIG_MARK(1);
     const uint16_t adc = (uint16_t)analogRead(PIN_ANGLE);
+    RIG_MARK(2);
     rig_tick(&g_rig, adc, read_pulse_aux(now), now);
+    RIG_MARK(3);
     apply_outputs();
+    RIG_MARK(0);
 }
