@@ -1,0 +1,505 @@
+"""The firmware engine of the virtual rig: the compiled sketch in simavr, the physics in Python.
+
+``firmware/build/sim/rwp_sim`` (``make -C firmware sim``) runs
+``firmware/build/rwp.elf`` on a simulated ATmega328P at 16 MHz, cycle by
+cycle, and exchanges one record per simulated millisecond with
+:class:`FirmwareRig` over a pipe (lock-step, so a run is repeatable): the
+ADC code of the rod angle goes in, the PWM duty and relay state of both
+motors (time-averaged over the millisecond) and the UART's bytes come out.
+The plant is :func:`pipeline.model.plant.step` (RK4 + Karnopp at ``sim.dt``)
+with :func:`pipeline.model.plant.plant_vector` of the *true* parameters and
+the ADC of :func:`pipeline.model.sensor.adc_code`; volts are
+``v_max * duty/255`` with the relay's sign, and a motor whose PWM is 0 is
+open-circuited (the PWM board's switch is off: no current).
+
+:class:`FirmwarePtyServer` serves the rig on a pseudo-terminal with the same
+interface as the Python virtual rig (``path``, ``start``, ``close``,
+``error``, context manager): everything a host sends goes to the firmware's
+UART, except the virtual operator's ``SIM_OPERATOR`` command, which the
+simulated operator here answers itself. To make room for its ``ACK`` the
+engine renumbers the rig's frames (``SEQ`` + the number of frames it
+inserted, so a telemetry frame the firmware skipped is still a gap) and
+names the rig ``virtual_rig.rig_id`` (default ``VRIG-FW``) in
+``HELLO_REPLY``, so hosts know it is virtual. Everything else is the
+firmware's own bytes, at the firmware's own pace on a simulated 115200-baud
+line.
+
+``python -m pipeline.rig.firmware_engine --print-port`` runs one from the
+command line; :func:`serve_firmware` is the hook for ``rwp rig sim --engine
+firmware`` and ``--port sim`` when ``firmware_sim.engine: firmware``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import select
+import struct
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Mapping
+
+import numpy as np
+
+from pipeline.errors import UserError
+from pipeline.model.params import Params, params_from_dict
+from pipeline.model.plant import J1, J2, plant_vector, step
+from pipeline.model.sensor import adc_code
+from pipeline.rig import fw_wire as W
+
+ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"
+DEFAULT_HARNESS = ROOT / "firmware" / "build" / "sim" / "rwp_sim"
+ENGINES = ("python", "firmware")
+SLICE_US = 1000              # one exchange with the simulator [us]
+F_CPU_HZ = 16_000_000
+MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
+_REQ = struct.Struct("<BBHHHHH")
+_REP = struct.Struct("<ffffHBBIII")
+_MARK = struct.Struct("<4I")
+_SIM_OP_LEN = W.OVERHEAD + struct.calcsize(W.SIM_OPERATOR_FMT)
+
+
+@dataclass(frozen=True)
+class Operator:
+    """The simulated operator (params.yaml ``virtual_rig.operator``, as the Python virtual rig)."""
+
+    drop_hold_deg: float = 90.0
+    trial_hold_deg: float = 5.0
+    jitter_deg: float = 0.5
+    release_ms: int = 1000
+
+
+@dataclass
+class Reply:
+    """One simulated slice: PWM (signed, -255..255) while driven, driven fraction, UART bytes."""
+
+    duty: tuple[float, float]
+    on: tuple[float, float]
+    out: bytes
+    marks: list[tuple[int, int, int, int]]   # (adc, rig_tick, total, start) [cycles]
+    rx_delivered: int
+    rx_consumed: int
+    queued: int
+
+
+def engine_of(data: Mapping[str, Any]) -> str:
+    """The engine params.yaml chooses (``firmware_sim.engine``; default ``python``)."""
+    engine = str((data.get("firmware_sim") or {}).get("engine", "python"))
+    if engine not in ENGINES:
+        raise UserError(f"firmware_sim.engine = {engine!r}: must be one of {', '.join(ENGINES)}")
+    return engine
+
+
+def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
+    out = dict(base)
+    for k, v in over.items():
+        out[k] = _merge(out.get(k) or {}, v) if isinstance(v, Mapping) else v
+    return out
+
+
+def truth_and_operator(data: Mapping[str, Any]) -> tuple[Params, Operator, str]:
+    """True plant (``virtual_rig.truth`` over the nominal values), operator and rig id."""
+    vr = dict(data.get("virtual_rig") or {})
+    truth = params_from_dict(_merge(dict(data), vr.get("truth") or {}))
+    op = vr.get("operator") or {}
+    try:
+        operator = Operator(**op)
+    except TypeError as exc:
+        raise UserError(f"virtual_rig.operator: {exc}") from None
+    return truth, operator, str(vr.get("rig_id_firmware", "VRIG-FW"))[:8]
+
+
+class Simulator:
+    """The ``rwp_sim`` process: one :meth:`run` per slice of simulated time."""
+
+    def __init__(self, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS) -> None:
+        for path, what in ((harness, "simulator"), (elf, "firmware")):
+            if not Path(path).is_file():
+                raise UserError(f"{path}: no {what}; run `make -C firmware sim` "
+                                "(needs firmware/install-deps.sh)")
+        self.proc = subprocess.Popen([str(harness), str(elf)], stdin=subprocess.PIPE,
+                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+
+    def run(self, adc: int, data: bytes = b"", us: int = SLICE_US, *, reset: bool = False,
+            pulse_us: int | None = None) -> Reply:
+        pin, out = self.proc.stdin, self.proc.stdout
+        pin.write(_REQ.pack(1 if reset else 0, 0 if pulse_us is None else 1, adc, len(data), us,
+                            pulse_us or 0, 0) + data)
+        pin.flush()
+        head = out.read(_REP.size)
+        if len(head) != _REP.size:
+            raise RuntimeError("rwp_sim stopped")
+        d1, o1, d2, o2, n_out, n_marks, status, delivered, consumed, queued = _REP.unpack(head)
+        if status:
+            raise RuntimeError("the simulated AVR crashed")
+        raw = out.read(n_out)
+        mk = out.read(n_marks * _MARK.size)
+        marks = [_MARK.unpack_from(mk, i * _MARK.size) for i in range(n_marks)]
+        return Reply((d1, d2), (o1, o2), raw, marks, delivered, consumed, queued)
+
+    def close(self) -> None:
+        if self.proc.poll() is None:
+            try:
+                self.proc.stdin.write(_REQ.pack(2, 0, 0, 0, 0, 0, 0))
+                self.proc.stdin.close()
+            except (BrokenPipeError, ValueError):
+                pass
+            try:
+                self.proc.wait(timeout=2)
+            except subprocess.TimeoutExpired:
+                self.proc.kill()
+                self.proc.wait()
+
+
+@dataclass
+class Timing:
+    """Cycle counts of the control periods, by (mode, law) [cycles]."""
+
+    by_key: dict[tuple[int, int], list[tuple[int, int, int]]] = field(default_factory=dict)
+
+    def add(self, mode: int, law: int, marks: list[tuple[int, int, int, int]]) -> None:
+        self.by_key.setdefault((mode, law if mode == W.MODE_TRIAL else -1), []).extend(m[:3] for m in marks)
+
+
+class FirmwareRig:
+    """Firmware (in simavr), plant, sensor and operator, advanced one millisecond at a time."""
+
+    def __init__(self, truth: Params, operator: Operator = Operator(), *, seed: int = 1,
+                 rig_id: str = "VRIG-FW", elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
+                 record: bool = False) -> None:
+        self.truth, self.operator, self.rig_id = truth, operator, rig_id
+        self.p = plant_vector(truth, model="lagrange", wheels="free")
+        self.dt = truth.sim.dt
+        self.n_sub = round(SLICE_US * 1e-6 / self.dt)
+        if self.n_sub < 1 or abs(self.n_sub * self.dt - SLICE_US * 1e-6) > 1e-12:
+            raise UserError(f"sim.dt = {self.dt}: the firmware engine needs 1 ms / sim.dt to be whole")
+        self.v_scale = min(truth.motor.v_max, 12.0) / 255.0
+        self.adc_state = np.array([np.uint64(seed)], dtype=np.uint64)
+        self.rng = np.random.default_rng(seed)
+        self.x = np.array([math.pi, 0.0, 0.0, 0.0])    # hanging at rest
+        self.ms = 0                                     # simulated time [ms]
+        self.held: float | None = None
+        self.hold_for: int | None = None                # the mode the operator holds the rod for
+        self.release_left: int | None = None
+        self.pending_release_ms: int | None = None
+        self.mode = W.MODE_IDLE
+        self.law = -1
+        self.step_motor = 2
+        self.phase = 0.0                                # pulse wheel angle since its last pulse [rad]
+        self.sim = Simulator(elf, harness)
+        self._host_hold = bytearray()                   # host bytes that may be a SIM_OPERATOR frame
+        self._hold_ms = 0
+        self._host_dec = W.Decoder()                    # host frames the firmware will see
+        self._fw_dec = W.Decoder()                      # the firmware's frames
+        self._inserted = 0
+        self._last_seq = 0
+        self._to_host: list[bytes] = []
+        self.timing = Timing()
+        self.rx = (0, 0)                                # bytes into the UART, bytes the sketch read
+        self.record = record
+        self.trace: list[tuple[float, ...]] = []        # (t, theta, thd, ad, bd, v1, v2, mode)
+
+    # ------------------------------------------------------------------ host side
+    def _filter_host(self, data: bytes) -> bytes:
+        """The host's bytes for the firmware: SIM_OPERATOR frames cut out and answered here."""
+        buf = self._host_hold
+        buf += data
+        out = bytearray()
+        while buf:
+            i = buf.find(W.SYNC0)
+            if i < 0:
+                out += buf
+                buf.clear()
+                break
+            out += buf[:i]
+            del buf[:i]
+            head = bytes(buf[:4])
+            could_be = head == bytes((W.SYNC0, W.SYNC1, _SIM_OP_LEN - W.OVERHEAD, W.SIM_OPERATOR))[:len(head)]
+            if could_be and len(buf) < _SIM_OP_LEN:
+                if self._hold_ms < 20:          # as the firmware's RX gap: never hold a frame longer
+                    break
+                out += buf
+                buf.clear()
+                break
+            frame = bytes(buf[:_SIM_OP_LEN])
+            if could_be and W.crc16(frame[2:-2]) == frame[-2] | (frame[-1] << 8):
+                self._operator_cmd(frame[4], frame[5:-2])
+                del buf[:_SIM_OP_LEN]
+                continue
+            out.append(buf[0])
+            del buf[0]
+        self._hold_ms = self._hold_ms + 1 if buf else 0
+        for f in self._host_dec.feed(bytes(out)):
+            if f.msg_type == W.STEP and len(f.payload) == struct.calcsize(W.STEP_FMT):
+                self.step_motor = f.payload[0] if f.payload[0] in (1, 2) else self.step_motor
+            elif f.msg_type == W.TRIAL and len(f.payload) == struct.calcsize(W.TRIAL_FMT):
+                self.law = f.payload[0]
+        return bytes(out)
+
+    def _operator_cmd(self, seq: int, payload: bytes) -> None:
+        theta_deg, jitter_deg, release_ms = struct.unpack(W.SIM_OPERATOR_FMT, payload)
+        status = W.ACK_OK
+        if not (math.isfinite(theta_deg) and math.isfinite(jitter_deg) and jitter_deg >= 0):
+            status = W.ACK_BAD_VALUE
+        elif self.mode != W.MODE_IDLE:
+            status = W.ACK_BUSY
+        else:
+            self._hold(theta_deg, jitter_deg)
+            self.pending_release_ms = release_ms
+        self._inserted += 1
+        self._to_host.append(W.encode(W.ACK, self._last_seq + self._inserted,
+                                      bytes((W.SIM_OPERATOR, seq, status))))
+
+    def _reframe(self, raw: bytes) -> None:
+        """The firmware's frames to the host, renumbered past inserted ones; HELLO_REPLY renamed."""
+        for f in self._fw_dec.feed(raw):
+            payload = f.payload
+            if f.msg_type == W.HELLO_REPLY and len(payload) == struct.calcsize(W.HELLO_REPLY_FMT):
+                payload = payload[:4] + self.rig_id.encode("ascii").ljust(8, b"\0") + payload[12:]
+            elif f.msg_type == W.TELEMETRY and len(payload) == struct.calcsize(W.TELEMETRY_FMT):
+                self._on_mode(struct.unpack(W.TELEMETRY_FMT, payload)[5])
+            self._last_seq = f.seq
+            self._to_host.append(W.encode(f.msg_type, f.seq + self._inserted, payload))
+
+    # ------------------------------------------------------------------ operator
+    def _hold(self, theta_deg: float, jitter_deg: float) -> None:
+        self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
+        self.x[0], self.x[1] = self.held, 0.0
+
+    def _on_mode(self, mode: int) -> None:
+        if mode == self.mode:
+            return
+        self.mode, op = mode, self.operator
+        if mode == W.MODE_DROP:
+            if self.held is None:
+                self._hold(op.drop_hold_deg, op.jitter_deg)
+            self.release_left = self.pending_release_ms if self.pending_release_ms is not None else op.release_ms
+            self.hold_for = mode
+        elif mode == W.MODE_ARMED:
+            if self.held is None:
+                self._hold(op.trial_hold_deg, op.jitter_deg)
+            self.hold_for = mode
+        elif mode == W.MODE_STEP:
+            self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, mode
+        else:                                   # trial, idle: let go
+            self.held = self.hold_for = self.release_left = None
+            self.pending_release_ms = None
+
+    # ------------------------------------------------------------------ physics
+    def reset(self) -> None:
+        """Reset the AVR (the reset button, or DTR on a real Uno)."""
+        self.exchange(b"", reset=True)
+
+    def exchange(self, host_bytes: bytes = b"", *, reset: bool = False) -> bytes:
+        """One millisecond: host bytes in, ADC sample, firmware, plant; the rig's bytes out."""
+        data = self._filter_host(host_bytes)
+        if reset:
+            self._fw_dec = W.Decoder()
+        adc = int(adc_code(self.x[0], self.p, self.adc_state))
+        w = abs(self.x[1 + self.step_motor]) if self.mode == W.MODE_STEP else abs(self.x[3])
+        pulse_us, step_rad = None, 2.0 * math.pi   # RIG_PULSES_PER_REV = 1
+        if w * SLICE_US * 1e-6 + self.phase >= step_rad:
+            pulse_us = min(SLICE_US - 1, int((step_rad - self.phase) / w * 1e6))
+            self.phase -= step_rad
+        self.phase += w * SLICE_US * 1e-6
+        r = self.sim.run(adc, data, reset=reset, pulse_us=pulse_us)
+        self.rx = (r.rx_delivered, r.rx_consumed)
+        self.timing.add(self.mode, self.law, r.marks)
+        self._reframe(r.out)
+        if self.hold_for == W.MODE_ARMED and (r.on[0] > 0 or r.on[1] > 0):
+            self._on_mode(W.MODE_TRIAL)        # the motors push: the operator lets go at once
+        if self.release_left is not None:
+            self.release_left -= 1
+            if self.release_left <= 0:
+                self.held, self.release_left = None, None
+        v1, v2 = r.duty[0] * self.v_scale, r.duty[1] * self.v_scale
+        d1, d2 = r.on
+        for _ in range(self.n_sub):
+            if self.held is None:
+                step(self.x, v1, v2, d1, d2, self.p, self.dt)
+            else:
+                self._clamped_step(v1, v2, d1, d2)
+        self.ms += 1
+        if self.record:
+            self.trace.append((self.ms * 1e-3, *self.x, v1 * d1, v2 * d2, self.mode))
+        out, self._to_host = b"".join(self._to_host), []
+        return out
+
+    def _clamped_step(self, v1: float, v2: float, d1: float, d2: float) -> None:
+        """Rod held: each wheel is a first-order motor (pipeline.model.motor), solved exactly.
+
+        Driven a fraction ``d`` of the step: ``J dw/dt = d (Kt/Ra)(v - Kv w) - b w``.
+        """
+        self.x[0], self.x[1] = self.held, 0.0
+        mo = self.truth.motor
+        for i, (v, d, J) in enumerate(((v1, d1, self.p[J1]), (v2, d2, self.p[J2]))):
+            drag = d * mo.Kt * mo.Kv / mo.Ra + mo.b          # [N m s/rad]
+            if drag <= 0.0:
+                continue                                      # coasting without drag
+            w_inf = d * mo.Kt / mo.Ra * v / drag
+            self.x[2 + i] = w_inf + (self.x[2 + i] - w_inf) * math.exp(-self.dt * drag / J)
+
+    def close(self) -> None:
+        self.sim.close()
+
+
+class FirmwarePtyServer:
+    """Serve a :class:`FirmwareRig` on a pseudo-terminal from a background thread.
+
+    ``speed`` paces simulated time at that multiple of the wall clock (the
+    simulator reaches about 3); 0 runs as fast as the host reads the port.
+    """
+
+    def __init__(self, rig: FirmwareRig, speed: float = 1.0) -> None:
+        if not (speed >= 0 and math.isfinite(speed)):
+            raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
+        import termios
+        import tty
+        self.rig, self.speed = rig, speed
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        attrs = termios.tcgetattr(self.slave)
+        attrs[4] = attrs[5] = termios.B115200
+        termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self.slave)
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self._pending_reset = False
+        self._thread = threading.Thread(target=self._serve, name="firmware-rig", daemon=True)
+
+    def start(self) -> "FirmwarePtyServer":
+        if not self._thread.is_alive() and not self._stop.is_set():
+            self._thread.start()
+        return self
+
+    def reset(self) -> None:
+        """Reset the simulated AVR at the next millisecond."""
+        with self._lock:
+            self._pending_reset = True
+
+    def _unread(self) -> int:
+        import fcntl
+        import termios
+        return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
+
+    def _read_host(self) -> bytes:
+        try:
+            return os.read(self.master, 4096)
+        except (BlockingIOError, OSError):
+            return b""
+
+    def _write_all(self, data: bytes) -> None:
+        view = memoryview(data)
+        while view and not self._stop.is_set():
+            try:
+                view = view[os.write(self.master, view):]
+            except BlockingIOError:
+                select.select([], [self.master], [], 0.05)
+
+    def _serve(self) -> None:
+        rig, t0, k0 = self.rig, time.perf_counter(), self.rig.ms
+        try:
+            while not self._stop.is_set():
+                if self.speed == 0:
+                    while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
+                        time.sleep(0.0005)
+                else:
+                    wait = t0 + (rig.ms - k0) * 1e-3 / self.speed - time.perf_counter()
+                    if wait > 0:
+                        time.sleep(wait)
+                with self._lock:
+                    reset, self._pending_reset = self._pending_reset, False
+                out = rig.exchange(self._read_host(), reset=reset)
+                if out:
+                    self._write_all(out)
+        except BaseException as exc:  # reported by close() / error
+            self.error = exc
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        self.rig.close()
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def __enter__(self) -> "FirmwarePtyServer":
+        return self.start()
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
+
+
+def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
+                   elf: Path | None = None, harness: Path | None = None,
+                   record: bool = False) -> FirmwarePtyServer:
+    """Start the firmware engine for a params mapping; returns the started server (``.path``).
+
+    The caller closes it (or uses it as a context manager). ``seed`` defaults
+    to ``virtual_rig.seed``, else 1.
+    """
+    truth, operator, rig_id = truth_and_operator(data)
+    if seed is None:
+        seed = int((data.get("virtual_rig") or {}).get("seed", 1))
+    fs = data.get("firmware_sim") or {}
+    rig = FirmwareRig(truth, operator, seed=seed, rig_id=rig_id, record=record,
+                      elf=Path(elf or fs.get("elf") or DEFAULT_ELF),
+                      harness=Path(harness or fs.get("harness") or DEFAULT_HARNESS))
+    return FirmwarePtyServer(rig, speed=speed).start()
+
+
+def source_of(server: FirmwarePtyServer, seed: int) -> dict[str, Any]:
+    """Provenance of a port served by the firmware engine (for a capture's ``source``)."""
+    from pipeline.io import sha256
+
+    elf = Path(server.rig.sim.proc.args[2])
+    return {"kind": "virtual_rig", "engine": "firmware", "seed": seed, "speed": server.speed,
+            "firmware_elf": str(elf), "firmware_sha256": sha256(elf),
+            "note": "compiled firmware on a simulated ATmega328P (simavr), Python plant"}
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m pipeline.rig.firmware_engine``: serve the firmware engine until Ctrl-C."""
+    from pipeline import cliutil
+
+    ap = argparse.ArgumentParser(prog="firmware_engine", description=__doc__.splitlines()[0])
+    cliutil.add_params_args(ap)
+    ap.add_argument("--speed", type=float, default=1.0, help="x real time; 0 = as fast as the host reads")
+    ap.add_argument("--seed", type=int, default=None)
+    ap.add_argument("--print-port", action="store_true", help="print only the port's path")
+    ap.add_argument("--for-s", type=float, default=None, help="stop after this many wall seconds")
+    args = ap.parse_args(argv)
+    try:
+        server = serve_firmware(cliutil.load_raw(args), speed=args.speed, seed=args.seed)
+    except UserError as exc:
+        print(f"rwp: {exc}", file=sys.stderr)
+        return 2
+    print(server.path if args.print_port else
+          f"firmware engine (simavr) on {server.path}; Ctrl-C stops it", flush=True)
+    t_end = time.monotonic() + args.for_s if args.for_s else None
+    try:
+        while (t_end is None or time.monotonic() < t_end) and server.error is None:
+            time.sleep(0.1)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        server.close()
+    if server.error is not None:
+        print(f"rwp: firmware engine stopped: {server.error}", file=sys.stderr)
+        return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
