@@ -240,6 +240,8 @@ class FirmwareRig:
                 self.step_motor = f.payload[0] if f.payload[0] in (1, 2) else self.step_motor
             elif f.msg_type == W.TRIAL and len(f.payload) == struct.calcsize(W.TRIAL_FMT):
                 self.law = f.payload[0]
+            if f.msg_type in (W.DROP, W.STEP, W.TRIAL) and self.mode == W.MODE_IDLE:
+                self._prepare(f.msg_type)      # the operator is ready before the command lands
         return bytes(out)
 
     def _operator_cmd(self, seq: int, payload: bytes) -> None:
@@ -264,6 +266,9 @@ class FirmwareRig:
                 payload = payload[:4] + self.rig_id.encode("ascii").ljust(8, b"\0") + payload[12:]
             elif f.msg_type == W.TELEMETRY and len(payload) == struct.calcsize(W.TELEMETRY_FMT):
                 self._on_mode(struct.unpack(W.TELEMETRY_FMT, payload)[5])
+            elif (f.msg_type == W.ACK and len(payload) == 3 and payload[0] in (W.DROP, W.STEP, W.TRIAL)
+                  and payload[2] != W.ACK_OK and self.mode == W.MODE_IDLE):
+                self._let_go()                  # refused: the operator puts the rod down
             self._last_seq = f.seq
             self._to_host.append(W.encode(f.msg_type, f.seq + self._inserted, payload))
 
@@ -272,24 +277,29 @@ class FirmwareRig:
         self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
         self.x[0], self.x[1] = self.held, 0.0
 
-    def _on_mode(self, mode: int) -> None:
-        if mode == self.mode:
-            return
-        self.mode, op = mode, self.operator
-        if mode == W.MODE_DROP:
+    def _prepare(self, command: int) -> None:
+        """Hold the rod (drop, trial) or clamp it (step) for the command the host sends."""
+        op = self.operator
+        if command == W.DROP:
             if self.held is None:
                 self._hold(op.drop_hold_deg, op.jitter_deg)
             self.release_left = self.pending_release_ms if self.pending_release_ms is not None else op.release_ms
-            self.hold_for = mode
-        elif mode == W.MODE_ARMED:
+            self.hold_for = W.MODE_DROP
+        elif command == W.TRIAL:
             if self.held is None:
                 self._hold(op.trial_hold_deg, op.jitter_deg)
-            self.hold_for = mode
-        elif mode == W.MODE_STEP:
-            self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, mode
-        else:                                   # trial, idle: let go
-            self.held = self.hold_for = self.release_left = None
-            self.pending_release_ms = None
+            self.hold_for = W.MODE_ARMED
+        else:
+            self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, W.MODE_STEP
+
+    def _let_go(self) -> None:
+        self.held = self.hold_for = self.release_left = None
+        self.pending_release_ms = None
+
+    def _on_mode(self, mode: int) -> None:
+        if mode != self.mode and mode in (W.MODE_TRIAL, W.MODE_IDLE):
+            self._let_go()
+        self.mode = mode
 
     # ------------------------------------------------------------------ physics
     def reset(self) -> None:
@@ -313,7 +323,7 @@ class FirmwareRig:
         self.timing.add(self.mode, self.law, r.marks)
         self._reframe(r.out)
         if self.hold_for == W.MODE_ARMED and (r.on[0] > 0 or r.on[1] > 0):
-            self._on_mode(W.MODE_TRIAL)        # the motors push: the operator lets go at once
+            self._let_go()                      # the motors push: the operator lets go at once
         if self.release_left is not None:
             self.release_left -= 1
             if self.release_left <= 0:

@@ -1,0 +1,357 @@
+"""The compiled firmware (``firmware/build/rwp.elf``) in simavr, driven from outside.
+
+Everything here talks to the real program a user flashes, through its UART,
+with the plant in Python (:mod:`pipeline.rig.firmware_engine`). Marked
+``firmware``: needs ``firmware/install-deps.sh`` (gcc-avr, simavr); the
+session fixture runs ``make -C firmware sim``. Simulated time is counted in
+milliseconds (one exchange with the simulator each).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import struct
+import subprocess
+import time
+
+import numpy as np
+import pytest
+
+from pipeline.control.controller import gains_of
+from pipeline.model.params import load_params
+from pipeline.model.sensor import quantise
+from pipeline.rig import fw_wire as W
+from pipeline.rig.firmware_engine import FirmwareRig, Operator, serve_firmware
+from pipeline.sim.runner import drop as sim_drop
+
+from tests.conftest import ROOT
+
+LAW_CODES = {"pd": 0, "smc": 1, "pid": 2}
+PERIOD_MS = 2                     # 500 Hz (params.yaml control.rate_hz, compiled in)
+
+
+# --------------------------------------------------------------------------- a minimal host
+class Host:
+    """A host on the rig's UART: frames out, frames in, each tagged with the millisecond it arrived."""
+
+    def __init__(self, rig: FirmwareRig, heartbeat_ms: int | None = 100) -> None:
+        self.rig, self.dec, self.seq = rig, W.Decoder(), 0
+        self.out = bytearray()
+        self.frames: list[tuple[int, W.Frame]] = []
+        self.heartbeat_ms = heartbeat_ms
+        self.sent: list[tuple[int, int]] = []          # (type, seq)
+        self._last_sent = 0
+
+    def send(self, msg_type: int, payload: bytes = b"") -> int:
+        seq = self.seq
+        self.out += W.encode(msg_type, seq, payload)
+        self.sent.append((msg_type, seq))
+        self.seq = (self.seq + 1) & 0xFF
+        self._last_sent = self.rig.ms
+        return seq
+
+    def run(self, ms: int, until=None) -> W.Frame | None:
+        """Run up to ``ms`` milliseconds; stop at the first frame for which ``until`` is true."""
+        for _ in range(ms):
+            if self.heartbeat_ms and self.rig.ms - self._last_sent >= self.heartbeat_ms:
+                self.send(W.HEARTBEAT)
+            data, self.out = bytes(self.out), bytearray()
+            for f in self.dec.feed(self.rig.exchange(data)):
+                self.frames.append((self.rig.ms, f))
+                if until is not None and until(f):
+                    return f
+        return None
+
+    def events(self) -> list[tuple[int, int, int]]:
+        """(ms, code, tick) of every EVENT so far."""
+        return [(ms, *struct.unpack("<BH", f.payload)) for ms, f in self.frames if f.msg_type == W.EVENT]
+
+    def telemetry(self) -> list[tuple[int, tuple]]:
+        return [(ms, struct.unpack(W.TELEMETRY_FMT, f.payload)) for ms, f in self.frames
+                if f.msg_type == W.TELEMETRY]
+
+    def command(self, msg_type: int, payload: bytes = b"") -> int:
+        """Send and wait for the ACK; its status."""
+        seq = self.send(msg_type, payload)
+        f = self.run(200, lambda f: f.msg_type == W.ACK and f.payload[:2] == bytes((msg_type, seq)))
+        assert f is not None, f"no ACK for 0x{msg_type:02X}"
+        return f.payload[2]
+
+
+def event(code: int):
+    return lambda f: f.msg_type == W.EVENT and f.payload[0] == code
+
+
+@pytest.fixture(scope="module")
+def built() -> None:
+    r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "sim"], capture_output=True, text=True)
+    assert r.returncode == 0, f"make -C firmware sim failed (firmware/install-deps.sh?):\n{r.stdout}{r.stderr}"
+
+
+@pytest.fixture
+def truth():
+    return load_params(ROOT / "params.yaml")
+
+
+@pytest.fixture
+def rig(built, truth):
+    r = FirmwareRig(truth, Operator(jitter_deg=0.0), seed=3, record=True)
+    yield r
+    r.close()
+
+
+def booted(rig: FirmwareRig, heartbeat_ms: int | None = 100) -> Host:
+    host = Host(rig, heartbeat_ms)
+    assert host.run(300, event(W.EV_RESET)) is not None, "no EVENT RESET after power-up"
+    return host
+
+
+# --------------------------------------------------------------------------- the client itself
+def test_client_reads_the_golden_frames(root):
+    """The test host's framing against firmware/tests/golden_frames.json (the shared contract)."""
+    g = json.loads((root / "firmware" / "tests" / "golden_frames.json").read_text())
+    assert W.crc16(g["crc_check"]["ascii"].encode()) == g["crc_check"]["crc"]
+    for fr in g["frames"]:
+        raw = bytes.fromhex(fr["hex"])
+        assert W.encode(fr["type"], fr["seq"], raw[5:-2]) == raw, fr["name"]
+    for st in g["streams"]:
+        dec = W.Decoder()
+        frames = list(dec.feed(bytes.fromhex(st["hex"])))
+        kept = [f for i, f in enumerate(frames) if i == 0 or f.seq != frames[i - 1].seq]
+        assert [(f.msg_type, f.seq) for f in kept] == [(a["type"], a["seq"]) for a in st["accepted"]], st["name"]
+        assert dec.rejected == st["crc_rejected"], st["name"]
+
+
+# --------------------------------------------------------------------------- handshake, reset
+@pytest.mark.firmware
+def test_power_up_and_handshake(rig):
+    host = booted(rig)
+    assert rig.trace[-1][5:7] == (0.0, 0.0), "motors driven at power-up"
+    host.send(W.HELLO)
+    f = host.run(100, lambda f: f.msg_type == W.HELLO_REPLY)
+    assert f is not None
+    h = struct.unpack(W.HELLO_REPLY_FMT, f.payload)
+    assert h[3] == 1 and h[4].rstrip(b"\0") == b"VRIG-FW"
+    assert h[5] == 500 and h[6] == 10                        # rate_hz, adc_bits (compiled in)
+    assert h[9] == 12.0 and h[10] == 30.0 and h[11] == 500   # v_max, window_max_deg, watchdog_ms
+    # 3-turn pot on 10 bits: 6 pi / 1024 rad per count, as float32
+    assert h[7] == pytest.approx(6 * math.pi / 1024, rel=1e-7)
+    tel = host.telemetry()
+    assert tel and all(t[5] == W.MODE_IDLE and t[2] == t[3] == 0 for _, t in tel)
+    ticks = [t[0] for _, t in tel]
+    assert np.all(np.diff(ticks) == 1), "idle telemetry lost a period"
+
+
+@pytest.mark.firmware
+def test_reset_stops_the_motors_and_announces_itself(rig):
+    host = booted(rig)
+    assert host.command(W.STEP, struct.pack(W.STEP_FMT, 2, 6.0, 0, 5000)) == W.ACK_OK
+    host.run(100)
+    assert rig.trace[-1][6] > 5.0, "step not applied"
+    rig.reset()
+    assert rig.trace[-1][5:7] == (0.0, 0.0), "motors still driven after reset"
+    host.dec = W.Decoder()
+    assert host.run(300, event(W.EV_RESET)) is not None
+    host.run(20)
+    assert host.telemetry()[-1][1][5] == W.MODE_IDLE
+
+
+# --------------------------------------------------------------------------- drop, step
+@pytest.mark.firmware
+def test_drop_follows_the_physics(rig, truth):
+    host = booted(rig)
+    rig.operator = Operator(drop_hold_deg=60.0, jitter_deg=0.0, release_ms=400)
+    assert host.command(W.DROP, struct.pack("<I", 3000)) == W.ACK_OK
+    start_ms = rig.ms
+    assert host.run(4000, event(W.EV_END)) is not None
+    ev = {code: (ms, tick) for ms, code, tick in host.events()}
+    assert W.EV_RELEASED in ev and ev[W.EV_END][1] == 3000 // PERIOD_MS
+    tel = [t for _, t in host.telemetry() if t[5] == W.MODE_DROP]
+    codes = np.array([t[1] for t in tel], dtype=float)
+    assert np.all(np.array([t[2:4] for t in tel]) == 0), "motors driven in a drop"
+    # The Python simulator's drop from the same release, sampled every period.
+    se = truth.sensor
+    sim = sim_drop(truth, 60.0, duration=3.0)
+    sim_codes = quantise(sim.theta, se.rad_per_count, se.upright_counts)
+    release_tick = next(i for i, c in enumerate(codes) if abs(c - codes[0]) > 2)
+    # detected when the simulated rod has moved more than 2 counts (RIG_RELEASE_COUNTS)
+    moved_ms = int(np.argmax(np.abs(sim_codes - sim_codes[0]) > 2))
+    assert abs(release_tick * PERIOD_MS - (400 + moved_ms)) <= 2 * PERIOD_MS + 2
+    assert ev[W.EV_RELEASED][1] == release_tick
+    ks = np.arange(release_tick, len(codes))
+
+    def mismatch(lag_ms: int) -> float:
+        idx = ks * PERIOD_MS - 400 + lag_ms
+        ok = (idx >= 0) & (idx < len(sim_codes))
+        return float(np.max(np.abs(codes[ks[ok]] - sim_codes[idx[ok]])))
+
+    best = min(mismatch(lag) for lag in range(-4, 5))
+    # one count: quantisation of the same trajectory sampled up to 1 ms apart
+    assert best <= 1, f"firmware's ADC trace departs from the simulated drop by {best} counts"
+
+
+@pytest.mark.firmware
+def test_motor_step_and_pulse_speed(rig, truth):
+    host = booted(rig)
+    assert host.command(W.STEP, struct.pack(W.STEP_FMT, 1, 6.0, 200, 1500)) == W.ACK_OK
+    assert host.run(2000, event(W.EV_END)) is not None
+    tel = [t for _, t in host.telemetry() if t[5] == W.MODE_STEP]
+    tel_ms = [ms for ms, t in host.telemetry() if t[5] == W.MODE_STEP]
+    pwm = np.array([t[2] for t in tel])
+    pre = 200 // PERIOD_MS
+    assert np.all(pwm[:pre] == 0) and np.all(pwm[pre + 1:] == round(6.0 * 255 / 12.0))
+    assert np.all(np.array([t[3] for t in tel]) == 0), "the other motor was driven"
+    # The pulse input (pin 2, one pulse a revolution) as the plant turned wheel 1: the
+    # firmware's speed is 2 pi over the time between the last two pulses.
+    tr = np.array(rig.trace)
+    turned = np.concatenate(([0.0], np.cumsum(np.abs(tr[:-1, 3]) * 1e-3)))   # rad, at each ms
+    t_ms = np.arange(len(tr)) + 1.0
+    revs = np.arange(1, int(turned[-1] / (2 * math.pi)) + 1) * 2 * math.pi
+    pulse_ms = np.interp(revs, turned, t_ms)
+    last_ms = tel_ms[-1]
+    done = pulse_ms[pulse_ms < last_ms - 1]
+    expected = 2 * math.pi / ((done[-1] - done[-2]) * 1e-3)
+    # speed quantised to 0.1 rad/s; pulse times to 1 us over a 0.1-0.2 s period: < 0.1 %
+    assert tel[-1][4] * 0.1 == pytest.approx(expected, rel=2e-3, abs=0.1)
+    # and the wheel itself: first-order motor K v (1 - exp(-t/tau)) at 128/255 of 12 V
+    mo, J = truth.motor, truth.plant.J1
+    drag = mo.Kt * mo.Kv / mo.Ra + mo.b
+    t_on = (len(tel) - pre) * PERIOD_MS * 1e-3
+    w_model = mo.Kt / mo.Ra * (128 / 255 * 12.0) / drag * (1 - math.exp(-t_on * drag / J))
+    assert tr[-1, 3] == pytest.approx(w_model, rel=0.01)
+    assert rig.trace[-1][5:7] == (0.0, 0.0)
+
+
+# --------------------------------------------------------------------------- trials
+@pytest.mark.firmware
+@pytest.mark.parametrize("law", ["pd", "smc", "pid"])
+def test_closed_loop_trial(rig, truth, law):
+    host = booted(rig)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    g = gains_of(truth, law)
+    payload = struct.pack(W.TRIAL_FMT, LAW_CODES[law], 0, 0.5, *g, 3000, 10.0)
+    assert host.command(W.TRIAL, payload) == W.ACK_OK
+    armed_ms = rig.ms
+    assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
+    # held still: 0.5 s (RIG_STILL_MS) of periods, then one more to decide
+    assert 500 <= rig.ms - armed_ms <= 500 + 4 * PERIOD_MS + 10
+    assert host.run(4000, lambda f: f.msg_type == W.EVENT and f.payload[0] in (3, 4, 5)) is not None
+    codes = [c for _, c, _ in host.events()]
+    assert codes[-1] == W.EV_END, f"trial ended by event {codes[-1]}"
+    tr = np.array(rig.trace)
+    in_trial = tr[:, 7] == W.MODE_TRIAL
+    assert in_trial.sum() >= 2900, "the rod was not under control for the trial's 3 s"
+    theta_deg = np.degrees(tr[in_trial, 1])
+    # stabilised: never near the 30-deg limit, and the late half within the start window
+    assert np.max(np.abs(theta_deg)) < 15.0
+    assert np.mean(np.abs(theta_deg[len(theta_deg) // 2:])) < 5.0
+    tel = [t for _, t in host.telemetry() if t[5] == W.MODE_TRIAL]
+    assert any(t[2] != 0 for t in tel) and all(abs(t[2]) <= 255 and abs(t[3]) <= 255 for t in tel)
+    host.run(10)
+    assert rig.trace[-1][5:7] == (0.0, 0.0), "motors on after END"
+
+
+@pytest.mark.firmware
+def test_angle_limit_stops_the_trial(rig, truth):
+    host = booted(rig)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    payload = struct.pack(W.TRIAL_FMT, 1, 0, 0.5, *gains_of(truth, "smc"), 10000, 10.0)
+    assert host.command(W.TRIAL, payload) == W.ACK_OK
+    assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
+    host.run(100)
+    rig.x[0], rig.x[1] = math.radians(31.0), 0.0     # knocked beyond WINDOW_MAX_DEG
+    rig.held = math.radians(31.0)
+    t_knock = rig.ms
+    assert host.run(50, event(W.EV_ANGLE_LIMIT)) is not None
+    assert rig.ms - t_knock <= 2 * PERIOD_MS + 3       # the next period sees it (+ the frame's wire time)
+    host.run(2)
+    assert rig.trace[-1][5:7] == (0.0, 0.0)
+
+
+@pytest.mark.firmware
+def test_watchdog_on_host_silence(rig):
+    host = booted(rig, heartbeat_ms=None)
+    assert host.command(W.STEP, struct.pack(W.STEP_FMT, 2, 3.0, 0, 10000)) == W.ACK_OK
+    last_frame_ms = host._last_sent
+    assert host.run(1500, event(W.EV_WATCHDOG)) is not None
+    silent = rig.ms - last_frame_ms
+    # 500 ms (RIG_WATCHDOG_MS) after the frame's last byte, noticed at the next period
+    assert 500 <= silent <= 500 + 2 * PERIOD_MS + 4, silent
+    host.run(2)
+    assert rig.trace[-1][5:7] == (0.0, 0.0)
+    assert host.telemetry()[-1][1][5] == W.MODE_IDLE
+
+
+@pytest.mark.firmware
+def test_rx_keeps_up_with_a_fast_host(rig, truth):
+    """Heartbeats every 5 ms (20 x the host's rate) through a trial: every byte read, every frame ACKed."""
+    host = booted(rig, heartbeat_ms=5)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    payload = struct.pack(W.TRIAL_FMT, 1, 0, 0.5, *gains_of(truth, "smc"), 1500, 10.0)
+    assert host.command(W.TRIAL, payload) == W.ACK_OK
+    assert host.run(4000, event(W.EV_END)) is not None
+    host.heartbeat_ms = None
+    host.run(50)
+    delivered, consumed = rig.rx
+    assert delivered == consumed, f"{delivered - consumed} received bytes never read (RX overflow)"
+    acked = {(f.payload[0], f.payload[1]) for _, f in host.frames if f.msg_type == W.ACK}
+    sent = [(t, s) for t, s in host.sent]
+    missing = [x for x in sent[-256:] if x not in acked]   # SEQ wraps at 256
+    assert not missing, f"{len(missing)} commands unanswered"
+
+
+# --------------------------------------------------------------------------- the port
+@pytest.mark.firmware
+def test_pty_serves_a_drop_capture(built):
+    """Through the pseudo-terminal with pyserial: handshake, operator, drop, no frame lost."""
+    import serial
+    import yaml
+
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    with serve_firmware(data, speed=0) as srv:
+        ser = serial.Serial(srv.path, 115200, timeout=0.05)
+        dec, seq, frames = W.Decoder(), 0, []
+
+        def send(t, p=b""):
+            nonlocal seq
+            ser.write(W.encode(t, seq, p))
+            seq += 1
+
+        def wait(pred, timeout_s=20.0, resend=None):
+            """Frames until ``pred``; a HEARTBEAT every 25 telemetry frames (as the host's link)."""
+            t0 = t_sent = time.monotonic()
+            n_tel = 0
+            while time.monotonic() - t0 < timeout_s:
+                for f in dec.feed(ser.read(4096)):
+                    frames.append(f)
+                    n_tel += f.msg_type == W.TELEMETRY
+                    if pred(f):
+                        return f
+                if n_tel >= 25:
+                    send(W.HEARTBEAT)
+                    n_tel = 0
+                if resend and time.monotonic() - t_sent > 0.5:
+                    send(resend)
+                    t_sent = time.monotonic()
+            raise AssertionError("timed out")
+
+        # pyserial's open flushes what the rig sent meanwhile; HELLO until the firmware answers
+        send(W.HELLO)
+        wait(lambda f: f.msg_type == W.HELLO_REPLY, resend=W.HELLO)
+        send(W.SIM_OPERATOR, struct.pack(W.SIM_OPERATOR_FMT, 45.0, 0.0, 300))
+        ack = wait(lambda f: f.msg_type == W.ACK and f.payload[0] == W.SIM_OPERATOR)
+        assert ack.payload[2] == W.ACK_OK
+        frames.clear()
+        send(W.DROP, struct.pack("<I", 1000))
+        wait(event(W.EV_END))
+        ser.close()
+        assert srv.error is None
+    seqs = np.array([f.seq for f in frames])
+    gaps = (np.diff(seqs) - 1) % 256
+    assert gaps.sum() == 0, "frames lost on the link"
+    tel = [struct.unpack(W.TELEMETRY_FMT, f.payload) for f in frames if f.msg_type == W.TELEMETRY]
+    drop = [t for t in tel if t[5] == W.MODE_DROP]
+    assert len(drop) == 500 and any(t[6] & W.FLAG_RELEASED for t in drop)
+    # held at 45 deg: (pi/4) / (6 pi / 1024) = 42.7 counts from upright (512)
+    assert drop[0][1] == math.floor(512 + 1024 / 24 + 0.5)
