@@ -118,7 +118,9 @@ def test_client_reads_the_golden_frames(root):
     for st in g["streams"]:
         dec = W.Decoder()
         frames = list(dec.feed(bytes.fromhex(st["hex"])))
-        kept = [f for i, f in enumerate(frames) if i == 0 or f.seq != frames[i - 1].seq]
+        # a repeated SEQ is a duplicate, except a HELLO (it resets the reference)
+        kept = [f for i, f in enumerate(frames)
+                if i == 0 or f.seq != frames[i - 1].seq or f.msg_type == W.HELLO]
         assert [(f.msg_type, f.seq) for f in kept] == [(a["type"], a["seq"]) for a in st["accepted"]], st["name"]
         assert dec.rejected == st["crc_rejected"], st["name"]
 
