@@ -10,6 +10,6 @@ $SUDO apt-get update
 $SUDO apt-get install -y --no-install-recommends \
     make gcc-avr avr-libc binutils-avr arduino-core-avr \
     g++ python3 python3-yaml python3-numpy python3-scipy
-# optional: simulator for the .elf (a later task); do not fail without it
-$SUDO apt-get install -y --no-install-recommends simavr || \
-    echo "install-deps: simavr not available, skipped" >&2
+# simavr: runs build/rwp.elf on a simulated ATmega328P (`make sim`, pytest -m firmware)
+$SUDO apt-get install -y --no-install-recommends \
+    simavr libsimavr-dev libsimavrparts1 libelf-dev pkg-config gcc libc6-dev
