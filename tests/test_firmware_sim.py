@@ -23,64 +23,13 @@ from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
 from pipeline.rig import fw_wire as W
 from pipeline.rig.firmware_engine import FirmwareRig, Operator, serve_firmware
+from pipeline.rig.firmware_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
 
 from tests.conftest import ROOT
 
 LAW_CODES = {"pd": 0, "smc": 1, "pid": 2}
 PERIOD_MS = 2                     # 500 Hz (params.yaml control.rate_hz, compiled in)
-
-
-# --------------------------------------------------------------------------- a minimal host
-class Host:
-    """A host on the rig's UART: frames out, frames in, each tagged with the millisecond it arrived."""
-
-    def __init__(self, rig: FirmwareRig, heartbeat_ms: int | None = 100) -> None:
-        self.rig, self.dec, self.seq = rig, W.Decoder(), 0
-        self.out = bytearray()
-        self.frames: list[tuple[int, W.Frame]] = []
-        self.heartbeat_ms = heartbeat_ms
-        self.sent: list[tuple[int, int]] = []          # (type, seq)
-        self._last_sent = 0
-
-    def send(self, msg_type: int, payload: bytes = b"") -> int:
-        seq = self.seq
-        self.out += W.encode(msg_type, seq, payload)
-        self.sent.append((msg_type, seq))
-        self.seq = (self.seq + 1) & 0xFF
-        self._last_sent = self.rig.ms
-        return seq
-
-    def run(self, ms: int, until=None) -> W.Frame | None:
-        """Run up to ``ms`` milliseconds; stop at the first frame for which ``until`` is true."""
-        for _ in range(ms):
-            if self.heartbeat_ms and self.rig.ms - self._last_sent >= self.heartbeat_ms:
-                self.send(W.HEARTBEAT)
-            data, self.out = bytes(self.out), bytearray()
-            for f in self.dec.feed(self.rig.exchange(data)):
-                self.frames.append((self.rig.ms, f))
-                if until is not None and until(f):
-                    return f
-        return None
-
-    def events(self) -> list[tuple[int, int, int]]:
-        """(ms, code, tick) of every EVENT so far."""
-        return [(ms, *struct.unpack("<BH", f.payload)) for ms, f in self.frames if f.msg_type == W.EVENT]
-
-    def telemetry(self) -> list[tuple[int, tuple]]:
-        return [(ms, struct.unpack(W.TELEMETRY_FMT, f.payload)) for ms, f in self.frames
-                if f.msg_type == W.TELEMETRY]
-
-    def command(self, msg_type: int, payload: bytes = b"") -> int:
-        """Send and wait for the ACK; its status."""
-        seq = self.send(msg_type, payload)
-        f = self.run(200, lambda f: f.msg_type == W.ACK and f.payload[:2] == bytes((msg_type, seq)))
-        assert f is not None, f"no ACK for 0x{msg_type:02X}"
-        return f.payload[2]
-
-
-def event(code: int):
-    return lambda f: f.msg_type == W.EVENT and f.payload[0] == code
 
 
 @pytest.fixture(scope="module")
@@ -101,8 +50,8 @@ def rig(built, truth):
     r.close()
 
 
-def booted(rig: FirmwareRig, heartbeat_ms: int | None = 100) -> Host:
-    host = Host(rig, heartbeat_ms)
+def booted(rig: FirmwareRig, heartbeat_ms: int | None = 50) -> ScriptedHost:
+    host = ScriptedHost(rig, heartbeat_ms)
     assert host.run(300, event(W.EV_RESET)) is not None, "no EVENT RESET after power-up"
     return host
 
@@ -238,7 +187,7 @@ def test_closed_loop_trial(rig, truth, law):
     assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
     # held still: 0.5 s (RIG_STILL_MS) of periods, then one more to decide
     assert 500 <= rig.ms - armed_ms <= 500 + 4 * PERIOD_MS + 10
-    assert host.run(4000, lambda f: f.msg_type == W.EVENT and f.payload[0] in (3, 4, 5)) is not None
+    assert host.run(4000, ended) is not None
     codes = [c for _, c, _ in host.events()]
     assert codes[-1] == W.EV_END, f"trial ended by event {codes[-1]}"
     tr = np.array(rig.trace)
@@ -275,7 +224,7 @@ def test_angle_limit_stops_the_trial(rig, truth):
 def test_watchdog_on_host_silence(rig):
     host = booted(rig, heartbeat_ms=None)
     assert host.command(W.STEP, struct.pack(W.STEP_FMT, 2, 3.0, 0, 10000)) == W.ACK_OK
-    last_frame_ms = host._last_sent
+    last_frame_ms = host.last_sent_ms
     assert host.run(1500, event(W.EV_WATCHDOG)) is not None
     silent = rig.ms - last_frame_ms
     # 500 ms (RIG_WATCHDOG_MS) after the frame's last byte, noticed at the next period
