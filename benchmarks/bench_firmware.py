@@ -1,0 +1,156 @@
+"""The compiled firmware's timing on a simulated ATmega328P (simavr, 16 MHz).
+
+Run: ``python benchmarks/bench_firmware.py [--seconds S] [--no-1khz]`` (needs
+``make -C firmware sim``; prints JSON). Figures, per control law (trial mode,
+estimator included, equal-torque allocation, the params.yaml gains):
+
+- cycles of the control period's work, counted by the harness between the
+  sketch's GPIOR0 markers, every interrupt that ran meanwhile included:
+  ``analogRead``, ``rig_tick`` (estimator, law, allocation, PWM, telemetry
+  frame queued) and the whole (+ PWM/relay writes); mean and worst;
+- as a fraction of the period at 500 Hz (32 000 cycles) and 1 kHz (16 000);
+- telemetry throughput (bytes/s the rig sent) against the link's 11 520
+  bytes/s (115 200 baud 8N1; the Uno's UBRR = 16 with U2X gives 117 647
+  baud, 11 765 bytes/s), and telemetry frames lost (SEQ gaps);
+- the serial RX buffer: bytes the UART received that the sketch never read,
+  at the host's heartbeat rate (one per 50 ms) and faster.
+
+With ``--no-1khz`` skipped: the same firmware rebuilt with
+``control.rate_hz: 1000`` in a scratch copy, to see whether it keeps 1 kHz.
+Target (issue 8): the worst period's work below the period at the default
+500 Hz; the RX buffer never overflows at the host's rate.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import shutil
+import struct
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.control.controller import gains_of  # noqa: E402
+from pipeline.model.params import params_from_dict  # noqa: E402
+from pipeline.rig import fw_wire as W  # noqa: E402
+from pipeline.rig.firmware_engine import DEFAULT_ELF, DEFAULT_HARNESS, FirmwareRig, Operator  # noqa: E402
+from pipeline.rig.firmware_host import ScriptedHost, ended, event  # noqa: E402
+
+ROOT = Path(__file__).resolve().parents[1]
+F_CPU = 16_000_000
+LINK_BYTES_S = 11_520
+LAWS = {"pd": 0, "smc": 1, "pid": 2}
+
+
+def build_variant(rate_hz: int, workdir: Path) -> Path:
+    """The firmware rebuilt at ``rate_hz`` in a copy of firmware/ (header from params.yaml)."""
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data["control"]["rate_hz"] = rate_hz
+    (workdir / "params.yaml").write_text(yaml.safe_dump(data))
+    fw = workdir / "firmware"
+    shutil.copytree(ROOT / "firmware", fw, ignore=shutil.ignore_patterns("build"))
+    subprocess.run([sys.executable, str(ROOT / "pipeline/rig/firmware_header.py"), str(workdir / "params.yaml"),
+                    str(fw / "rwp/generated_params.h")], check=True, capture_output=True)
+    subprocess.run(["make", "-C", str(fw), "build/rwp.elf", "PARAMS=/nonexistent"], check=True,
+                   capture_output=True)
+    return fw / "build" / "rwp.elf"
+
+
+def booted(rig: FirmwareRig, heartbeat_ms: int | None) -> ScriptedHost:
+    host = ScriptedHost(rig, heartbeat_ms)
+    if host.run(300, event(W.EV_RESET)) is None:
+        raise RuntimeError("the firmware did not boot")
+    return host
+
+
+def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) -> dict:
+    """One trial of ``law``; cycles per period, link bytes, telemetry lost, RX overflow."""
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    params = params_from_dict(data)
+    rig = FirmwareRig(params, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=1, elf=elf,
+                      harness=DEFAULT_HARNESS)
+    try:
+        host = booted(rig, 50)
+        payload = struct.pack(W.TRIAL_FMT, LAWS[law], 0, 0.5, *gains_of(params, law),
+                              int(seconds * 1000), 10.0)
+        if host.command(W.TRIAL, payload) != W.ACK_OK:
+            raise RuntimeError("TRIAL refused")
+        if host.run(2000, event(W.EV_TRIAL_STARTED)) is None:
+            raise RuntimeError("trial never started")
+        host.heartbeat_ms = heartbeat_ms
+        n0, ms0, bytes0 = len(host.frames), rig.ms, host.bytes_in
+        f = host.run(int(seconds * 1000) + 500, ended)
+        end = f.payload[0] if f is not None else None
+        span_s = (rig.ms - ms0) * 1e-3
+        link_bytes = host.bytes_in - bytes0
+        frames = [fr for _, fr in host.frames[n0:]]
+        seqs = np.array([fr.seq for fr in frames])
+        lost = int(((np.diff(seqs) - 1) % 256).sum())
+        n_tel = sum(fr.msg_type == W.TELEMETRY for fr in frames)
+        host.heartbeat_ms = None
+        host.run(100)                              # let the last received bytes be read
+        delivered, consumed = rig.rx
+        marks = np.array(rig.timing.by_key.get((W.MODE_TRIAL, LAWS[law]), []), dtype=float)
+    finally:
+        rig.close()
+    period = F_CPU / rate_hz
+    out = {"end_event": end, "periods_timed": len(marks),
+           "telemetry_bytes_s": round(n_tel * (W.OVERHEAD + 12) / span_s, 1),
+           "link_bytes_s": round(link_bytes / span_s, 1),
+           "link_fraction_of_11520": round(link_bytes / span_s / LINK_BYTES_S, 3),
+           "frames_lost": lost, "rx_bytes_unread": int(delivered - consumed)}
+    if len(marks):
+        for i, name in enumerate(("analogread", "rig_tick", "period_work")):
+            out[f"{name}_cycles_mean"] = round(float(marks[:, i].mean()), 1)
+            out[f"{name}_cycles_worst"] = int(marks[:, i].max())
+        out["worst_fraction_of_period"] = round(out["period_work_cycles_worst"] / period, 3)
+        out["worst_fraction_at_500hz"] = round(out["period_work_cycles_worst"] / (F_CPU / 500), 3)
+        out["worst_fraction_at_1khz"] = round(out["period_work_cycles_worst"] / (F_CPU / 1000), 3)
+        out["mean_fraction_at_500hz"] = round(out["period_work_cycles_mean"] / (F_CPU / 500), 3)
+        out["mean_fraction_at_1khz"] = round(out["period_work_cycles_mean"] / (F_CPU / 1000), 3)
+    return out
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--seconds", type=float, default=5.0, help="simulated trial length [s]")
+    ap.add_argument("--no-1khz", action="store_true", help="skip the 1 kHz rebuild")
+    ap.add_argument("--out", type=Path, default=None, help="also write the JSON here (atomically)")
+    args = ap.parse_args()
+    subprocess.run(["make", "-C", str(ROOT / "firmware"), "sim"], check=True, capture_output=True)
+    from pipeline.io import sha256
+
+    result: dict = {"mcu": "ATmega328P @ 16 MHz (simavr 1.6)", "elf": str(DEFAULT_ELF.relative_to(ROOT)),
+                    "elf_sha256": sha256(DEFAULT_ELF), "source": "compiled firmware in simavr, Python plant",
+                    "trial_s": args.seconds, "allocation": "equal_torque", "link_limit_bytes_s": LINK_BYTES_S,
+                    "rate_500hz": {}}
+    for law in LAWS:
+        result["rate_500hz"][law] = trial(DEFAULT_ELF, law, args.seconds, 50, 500)
+    result["rx_stress_500hz_smc"] = {
+        f"heartbeat_every_{hb}_ms": {k: v for k, v in trial(DEFAULT_ELF, "smc", 2.0, hb, 500).items()
+                                     if k in ("rx_bytes_unread", "frames_lost", "link_bytes_s", "end_event")}
+        for hb in (5, 2, 1)}
+    if not args.no_1khz:
+        with tempfile.TemporaryDirectory() as tmp:
+            elf = build_variant(1000, Path(tmp))
+            result["rate_1khz"] = {law: trial(elf, law, min(args.seconds, 3.0), 50, 1000) for law in LAWS}
+    worst = max(r["period_work_cycles_worst"] for r in result["rate_500hz"].values())
+    result["target"] = "worst period work < 1.0 of the 500 Hz period; rx_bytes_unread == 0 at the host's rate"
+    result["pass"] = bool(worst < F_CPU / 500 and all(r["rx_bytes_unread"] == 0
+                                                       for r in result["rate_500hz"].values()))
+    print(json.dumps(result, indent=2))
+    if args.out is not None:
+        from pipeline.io import write_json
+
+        write_json(args.out, result)
+
+
+if __name__ == "__main__":
+    main()
