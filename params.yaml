@@ -86,3 +86,6 @@ tune:                # robust retuning (rwp tune)
     Cc_rel: 0.10
     inertia_rel: 0.02
     torque_rel: 0.05
+
+firmware_sim:          # the virtual rig's engine (pipeline/rig/firmware_engine.py)
+  engine: python       # python: the Python firmware model | firmware: the compiled firmware/build/rwp.elf in simavr
