@@ -98,6 +98,7 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) 
         host.run(100)                              # let the last received bytes be read
         delivered, consumed = rig.rx
         marks = np.array(rig.timing.by_key.get((W.MODE_TRIAL, LAWS[law]), []), dtype=float)
+        every = np.array([m for v in rig.timing.by_key.values() for m in v], dtype=float)
     finally:
         rig.close()
     period = F_CPU / rate_hz
@@ -110,6 +111,8 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) 
         for i, name in enumerate(("analogread", "rig_tick", "period_work")):
             out[f"{name}_cycles_mean"] = round(float(marks[:, i].mean()), 1)
             out[f"{name}_cycles_worst"] = int(marks[:, i].max())
+        # any period of the run (idle, armed, the switch to trial): a bound whatever the mode
+        out["period_work_cycles_worst_any_mode"] = int(every[:, 2].max())
         out["worst_fraction_of_period"] = round(out["period_work_cycles_worst"] / period, 3)
         out["worst_fraction_at_500hz"] = round(out["period_work_cycles_worst"] / (F_CPU / 500), 3)
         out["worst_fraction_at_1khz"] = round(out["period_work_cycles_worst"] / (F_CPU / 1000), 3)

@@ -124,7 +124,7 @@ class Simulator:
                 raise UserError(f"{path}: no {what}; run `make -C firmware sim` "
                                 "(needs firmware/install-deps.sh)")
         self.proc = subprocess.Popen([str(harness), str(elf)], stdin=subprocess.PIPE,
-                                     stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
+                                     stdout=subprocess.PIPE, stderr=None if os.environ.get("RWP_SIM_STDERR") else subprocess.DEVNULL)
 
     def run(self, adc: int, data: bytes = b"", us: int = SLICE_US, *, reset: bool = False,
             pulse_us: int | None = None) -> Reply:
