@@ -13,6 +13,7 @@ import json
 import math
 import struct
 import subprocess
+import sys
 import time
 
 import numpy as np
@@ -306,3 +307,36 @@ def test_pty_serves_a_drop_capture(built):
     assert len(drop) == 500 and any(t[6] & W.FLAG_RELEASED for t in drop)
     # held at 45 deg: (pi/4) / (6 pi / 1024) = 42.7 counts from upright (512)
     assert drop[0][1] == math.floor(512 + 1024 / 24 + 0.5)
+
+
+# --------------------------------------------------------------------------- the report's section
+def _timing(worst: int) -> dict:
+    law = {"period_work_cycles_mean": 20000.0, "period_work_cycles_worst": worst,
+           "worst_fraction_at_500hz": worst / 32000, "worst_fraction_at_1khz": worst / 16000,
+           "rig_tick_cycles_mean": 18000.0, "analogread_cycles_mean": 1700.0, "telemetry_bytes_s": 9500.0,
+           "link_bytes_s": 9700.0, "link_fraction_of_11520": 9700 / 11520, "frames_lost": 0, "rx_bytes_unread": 0}
+    return {"source": "compiled firmware in simavr, Python plant", "mcu": "ATmega328P", "elf": "x.elf",
+            "elf_sha256": "ab" * 32, "trial_s": 5.0, "allocation": "equal_torque", "link_limit_bytes_s": 11520,
+            "rate_500hz": {"pd": law}, "pass": worst < 32000}
+
+
+def test_report_section_states_cycles_and_fractions():
+    from pipeline.rig.firmware_report import markdown
+
+    md = markdown(_timing(24000))
+    assert "| PD | 20000 | 24000 | 75% | 150% | 18000 | 1700 |" in md
+    assert "fits its default 500 Hz" in md and "does NOT" not in md
+    assert "does NOT fit" in markdown(_timing(33000))
+
+
+def test_report_refuses_a_bad_timing_file(tmp_path):
+    sim = tmp_path / "sim"
+    r = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--controller", "pd", "--out-dir", str(sim)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "t.json").write_text("{}")
+    r = subprocess.run([sys.executable, "-m", "pipeline", "report", "--sim-dir", str(sim),
+                        "--out", str(tmp_path / "rep"), "--firmware-timing", str(tmp_path / "t.json")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "not a firmware timing result" in r.stderr
+    assert not (tmp_path / "rep").exists(), "partial report written"

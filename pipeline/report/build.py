@@ -25,6 +25,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-dir", type=Path, default=Path("data/processed/sim"),
                    help="the simulate stage's output folder")
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
+    p.add_argument("--firmware-timing", type=Path, default=Path("data/processed/firmware_timing.json"),
+                   help="benchmarks/bench_firmware.py --out result: adds the firmware section if present")
 
 
 def source_label(cfg: dict[str, Any]) -> str:
@@ -51,8 +53,21 @@ def load_runs(folder: Path) -> tuple[dict[str, pd.DataFrame], dict[str, dict[str
     return runs, metas
 
 
+def _firmware_section(path: Path | None) -> str:
+    """The firmware timing section (pipeline.rig.firmware_report) if ``path`` exists, else ''."""
+    if path is None or not path.exists():
+        return ""
+    from pipeline.rig.firmware_report import markdown
+
+    try:
+        return "\n" + markdown(json.loads(path.read_text()))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"{path}: not a firmware timing result ({exc})") from None
+
+
 def run(args: argparse.Namespace) -> int:
     runs, metas = load_runs(args.sim_dir)
+    firmware_md = _firmware_section(getattr(args, "firmware_timing", None))
     out: Path = args.out
     fig_dir, tab_dir = out / "figures", out / "tables"
     first = metas[next(iter(metas))]
@@ -74,7 +89,7 @@ def run(args: argparse.Namespace) -> int:
         law: {k: m[k] for k in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time",
                                 "overshoot_deg", "final_error_deg")}
         for law, m in metrics.items()}})
-    md = _markdown(metas, source, md1, md2, figs, out)
+    md = _markdown(metas, source, md1, md2, figs, out) + firmware_md
     write_text(out / "report.md", md)
     from pipeline.report.html import render
 
