@@ -13,6 +13,9 @@
 #include "src/rig.h"
 
 static const uint32_t PERIOD_US = 1000000UL / RIG_RATE_HZ;
+/** Room a received frame's answer needs in the TX buffer (an ACK: 7 + 3 bytes).
+ *  Bytes are read only while it is there, so answering never blocks the loop. */
+static const int TX_RESERVE = 10;
 
 #if RIG_TIMING_MARKERS
 /* For the simulator's cycle counts (firmware/simavr): one `out` each, 1 cycle. */
@@ -42,11 +45,11 @@ static void on_pulse()
 }
 #endif
 
-/** Frame sink: telemetry may be skipped when the TX buffer is full. */
+/** Frame sink: telemetry is skipped when it would leave no room for an answer. */
 static void serial_sink(void *ctx, const uint8_t *bytes, uint8_t len, uint8_t droppable)
 {
     (void)ctx;
-    if (droppable && Serial.availableForWrite() < (int)len) {
+    if (droppable && Serial.availableForWrite() < (int)len + TX_RESERVE) {  // answers first
         g_tx_dropped++;
         return;
     }
@@ -114,7 +117,11 @@ void setup()
 
 void loop()
 {
-    while (Serial.available() > 0) {
+    // Read while an answer cannot block and the period is not due: a host that
+    // commands faster than the link carries the ACKs waits in the RX buffer
+    // (the UART's flow is its problem), never the control period.
+    while (Serial.available() > 0 && Serial.availableForWrite() >= TX_RESERVE &&
+           (int32_t)(micros() - g_next_us) < 0) {
         const uint8_t b = (uint8_t)Serial.read();
         RIG_MARK_RX(b);
         rig_on_byte(&g_rig, b, micros());
