@@ -107,7 +107,13 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) 
            "link_bytes_s": round(link_bytes / span_s, 1),
            "link_fraction_of_11520": round(link_bytes / span_s / LINK_BYTES_S, 3),
            "frames_lost": lost, "rx_bytes_unread": int(delivered - consumed)}
-    if len(marks):
+    if len(marks) > 2:
+        # sampling instants: analogRead starts one period apart, give or take the loop's latency
+        gaps = np.diff(marks[:, 3]) % 2**32
+        gaps = gaps[gaps < 1.5 * period]                # a skipped period is counted apart
+        out["control_rate_hz"] = round(len(marks) / span_s, 1)
+        out["sampling_jitter_us_max"] = round(float(np.max(np.abs(gaps - period))) / 16, 1)
+        out["sampling_jitter_us_rms"] = round(float(np.sqrt(np.mean((gaps - period) ** 2))) / 16, 2)
         for i, name in enumerate(("analogread", "rig_tick", "period_work")):
             out[f"{name}_cycles_mean"] = round(float(marks[:, i].mean()), 1)
             out[f"{name}_cycles_worst"] = int(marks[:, i].max())
@@ -138,7 +144,8 @@ def main() -> None:
         result["rate_500hz"][law] = trial(DEFAULT_ELF, law, args.seconds, 50, 500)
     result["rx_stress_500hz_smc"] = {
         f"heartbeat_every_{hb}_ms": {k: v for k, v in trial(DEFAULT_ELF, "smc", 2.0, hb, 500).items()
-                                     if k in ("rx_bytes_unread", "frames_lost", "link_bytes_s", "end_event")}
+                                     if k in ("rx_bytes_unread", "frames_lost", "link_bytes_s", "end_event", "control_rate_hz",
+                                              "period_work_cycles_worst")}
         for hb in (5, 2, 1)}
     if not args.no_1khz:
         with tempfile.TemporaryDirectory() as tmp:

@@ -159,12 +159,12 @@ class Simulator:
 
 @dataclass
 class Timing:
-    """Cycle counts of the control periods, by (mode, law) [cycles]."""
+    """Cycle counts of the control periods, by (mode, law): (adc, rig_tick, total, start mod 2^32)."""
 
-    by_key: dict[tuple[int, int], list[tuple[int, int, int]]] = field(default_factory=dict)
+    by_key: dict[tuple[int, int], list[tuple[int, int, int, int]]] = field(default_factory=dict)
 
     def add(self, mode: int, law: int, marks: list[tuple[int, int, int, int]]) -> None:
-        self.by_key.setdefault((mode, law if mode == W.MODE_TRIAL else -1), []).extend(m[:3] for m in marks)
+        self.by_key.setdefault((mode, law if mode == W.MODE_TRIAL else -1), []).extend(marks)
 
 
 class FirmwareRig:
