@@ -253,6 +253,26 @@ def test_rx_keeps_up_with_a_fast_host(rig, truth):
     assert not missing, f"{len(missing)} commands unanswered"
 
 
+@pytest.mark.firmware
+def test_control_period_holds_under_a_command_flood(rig, truth):
+    """A HEARTBEAT every 1 ms: its ACKs alone fill 85 % of the link. The trial still ends on time.
+
+    Time in a mode is counted in control periods, so a loop stalled by blocking
+    writes (215 Hz before the fix) would end a 1-s trial about 1.3 s late.
+    """
+    host = booted(rig)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    payload = struct.pack(W.TRIAL_FMT, 1, 0, 0.5, *gains_of(truth, "smc"), 1000, 10.0)
+    assert host.command(W.TRIAL, payload) == W.ACK_OK
+    assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
+    started = rig.ms
+    host.heartbeat_ms = 1
+    assert host.run(3000, ended) is not None
+    assert host.events()[-1][1] == W.EV_END
+    # 500 periods of 2 ms; the EVENT frame's wire time and one late period of slack
+    assert 1000 <= rig.ms - started <= 1000 + 2 * PERIOD_MS + 4, rig.ms - started
+
+
 # --------------------------------------------------------------------------- the port
 @pytest.mark.firmware
 def test_pty_serves_a_drop_capture(built):
