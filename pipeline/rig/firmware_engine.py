@@ -19,7 +19,7 @@ UART, except the virtual operator's ``SIM_OPERATOR`` command, which the
 simulated operator here answers itself. To make room for its ``ACK`` the
 engine renumbers the rig's frames (``SEQ`` + the number of frames it
 inserted, so a telemetry frame the firmware skipped is still a gap) and
-names the rig ``virtual_rig.rig_id`` (default ``VRIG-FW``) in
+names the rig ``firmware_sim.rig_id`` (default ``VRIG-FW``) in
 ``HELLO_REPLY``, so hosts know it is virtual. Everything else is the
 firmware's own bytes, at the firmware's own pace on a simulated 115200-baud
 line.
@@ -104,7 +104,11 @@ def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def truth_and_operator(data: Mapping[str, Any]) -> tuple[Params, Operator, str]:
-    """True plant (``virtual_rig.truth`` over the nominal values), operator and rig id."""
+    """True plant (``virtual_rig.truth`` over the nominal values), operator, rig id.
+
+    ``virtual_rig`` is read as the Python virtual rig reads it; the rig id the
+    engine announces is ``firmware_sim.rig_id`` (default ``VRIG-FW``).
+    """
     vr = dict(data.get("virtual_rig") or {})
     truth = params_from_dict(_merge(dict(data), vr.get("truth") or {}))
     op = vr.get("operator") or {}
@@ -112,7 +116,10 @@ def truth_and_operator(data: Mapping[str, Any]) -> tuple[Params, Operator, str]:
         operator = Operator(**op)
     except TypeError as exc:
         raise UserError(f"virtual_rig.operator: {exc}") from None
-    return truth, operator, str(vr.get("rig_id_firmware", "VRIG-FW"))[:8]
+    rig_id = str((data.get("firmware_sim") or {}).get("rig_id", "VRIG-FW"))
+    if not rig_id.isascii() or not 1 <= len(rig_id) <= 8:
+        raise UserError(f"firmware_sim.rig_id = {rig_id!r}: 1 to 8 ASCII characters")
+    return truth, operator, rig_id
 
 
 class Simulator:
