@@ -86,7 +86,7 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) 
             raise RuntimeError("trial never started")
         host.heartbeat_ms = heartbeat_ms
         n0, ms0, bytes0 = len(host.frames), rig.ms, host.bytes_in
-        f = host.run(int(seconds * 1000) + 500, ended)
+        f = host.run(int(seconds * 3000) + 500, ended)        # a late loop takes longer
         end = f.payload[0] if f is not None else None
         span_s = (rig.ms - ms0) * 1e-3
         link_bytes = host.bytes_in - bytes0

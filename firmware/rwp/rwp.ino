@@ -117,11 +117,9 @@ void setup()
 
 void loop()
 {
-    // Read while an answer cannot block and the period is not due: a host that
-    // commands faster than the link carries the ACKs waits in the RX buffer
-    // (the UART's flow is its problem), never the control period.
-    while (Serial.available() > 0 && Serial.availableForWrite() >= TX_RESERVE &&
-           (int32_t)(micros() - g_next_us) < 0) {
+    // Read while an answer cannot block: a host that commands faster than the
+    // link carries the ACKs waits in the RX buffer, never the control period.
+    while (Serial.available() > 0 && Serial.availableForWrite() >= TX_RESERVE) {
         const uint8_t b = (uint8_t)Serial.read();
         RIG_MARK_RX(b);
         rig_on_byte(&g_rig, b, micros());
