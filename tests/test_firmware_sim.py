@@ -271,6 +271,10 @@ def test_control_period_holds_under_a_command_flood(rig, truth):
     assert host.events()[-1][1] == W.EV_END
     # 500 periods of 2 ms; the EVENT frame's wire time and one late period of slack
     assert 1000 <= rig.ms - started <= 1000 + 2 * PERIOD_MS + 4, rig.ms - started
+    host.heartbeat_ms = None
+    host.run(50)
+    delivered, consumed = rig.rx
+    assert delivered == consumed, f"{delivered - consumed} received bytes never read (RX overflow)"
 
 
 # --------------------------------------------------------------------------- the port
