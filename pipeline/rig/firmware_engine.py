@@ -59,6 +59,7 @@ ENGINES = ("python", "firmware")
 SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
 MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
+HOST_LAG_MS = 100            # speed 0: a mode runs at most real time once the host is this quiet
 _REQ = struct.Struct("<BBHHHHH")
 _REP = struct.Struct("<ffffHBBIII")
 _MARK = struct.Struct("<4I")
@@ -130,6 +131,7 @@ class Simulator:
             if not Path(path).is_file():
                 raise UserError(f"{path}: no {what}; run `make -C firmware sim` "
                                 "(needs firmware/install-deps.sh)")
+        self.elf = Path(elf)
         self.proc = subprocess.Popen([str(harness), str(elf)], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=None if os.environ.get("RWP_SIM_STDERR") else subprocess.DEVNULL)
 
@@ -370,7 +372,9 @@ class FirmwarePtyServer:
     """Serve a :class:`FirmwareRig` on a pseudo-terminal from a background thread.
 
     ``speed`` paces simulated time at that multiple of the wall clock (the
-    simulator reaches about 3); 0 runs as fast as the host reads the port.
+    simulator reaches about 3); 0 runs as fast as the host reads the port,
+    and, in a mode, no faster than real time once the host has sent nothing
+    for ``HOST_LAG_MS`` of rig time (a busy host is not taken for a dead one).
     """
 
     def __init__(self, rig: FirmwareRig, speed: float = 1.0) -> None:
@@ -423,18 +427,26 @@ class FirmwarePtyServer:
 
     def _serve(self) -> None:
         rig, t0, k0 = self.rig, time.perf_counter(), self.rig.ms
+        last_host_ms = 0
         try:
             while not self._stop.is_set():
                 if self.speed == 0:
                     while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
                         time.sleep(0.0005)
+                    if rig.mode != W.MODE_IDLE and rig.ms - last_host_ms > HOST_LAG_MS:
+                        # the host is behind (or silent): never let its watchdog fire for lack of
+                        # CPU on the host's side; at real time a silent host still meets it
+                        time.sleep(SLICE_US * 1e-6)
                 else:
                     wait = t0 + (rig.ms - k0) * 1e-3 / self.speed - time.perf_counter()
                     if wait > 0:
                         time.sleep(wait)
                 with self._lock:
                     reset, self._pending_reset = self._pending_reset, False
-                out = rig.exchange(self._read_host(), reset=reset)
+                host = self._read_host()
+                if host:
+                    last_host_ms = rig.ms
+                out = rig.exchange(host, reset=reset)
                 if out:
                     self._write_all(out)
         except BaseException as exc:  # reported by close() / error
@@ -480,7 +492,7 @@ def source_of(server: FirmwarePtyServer, seed: int) -> dict[str, Any]:
     """Provenance of a port served by the firmware engine (for a capture's ``source``)."""
     from pipeline.io import sha256
 
-    elf = Path(server.rig.sim.proc.args[2])
+    elf = server.rig.sim.elf
     return {"kind": "virtual_rig", "engine": "firmware", "seed": seed, "speed": server.speed,
             "firmware_elf": str(elf), "firmware_sha256": sha256(elf),
             "note": "compiled firmware on a simulated ATmega328P (simavr), Python plant"}
