@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "pipeline.sim.commands",
     "pipeline.tune.commands",
     "pipeline.report.commands",
+    "pipeline.estimate.commands",
 )
 
 
