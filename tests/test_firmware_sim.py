@@ -278,61 +278,97 @@ def test_control_period_holds_under_a_command_flood(rig, truth):
 
 
 # --------------------------------------------------------------------------- the port
-@pytest.mark.firmware
-def test_pty_serves_a_drop_capture(built):
-    """Through the pseudo-terminal with pyserial: handshake, operator, drop, no frame lost."""
-    import serial
+class PtyHost:
+    """A host on the engine's pseudo-terminal (pyserial), heartbeating every 25 telemetry frames."""
+
+    def __init__(self, path: str) -> None:
+        import serial
+
+        self.ser = serial.Serial(path, 115200, timeout=0.05)
+        self.dec, self.seq, self.frames = W.Decoder(), 0, []
+
+    def send(self, msg_type: int, payload: bytes = b"") -> None:
+        self.ser.write(W.encode(msg_type, self.seq, payload))
+        self.seq = (self.seq + 1) & 0xFF
+
+    def wait(self, pred, timeout_s: float = 30.0, resend: int | None = None) -> W.Frame:
+        t0 = t_sent = time.monotonic()
+        n_tel = 0
+        while time.monotonic() - t0 < timeout_s:
+            for f in self.dec.feed(self.ser.read(4096)):
+                self.frames.append(f)
+                n_tel += f.msg_type == W.TELEMETRY
+                if pred(f):
+                    return f
+            if n_tel >= 25:
+                self.send(W.HEARTBEAT)
+                n_tel = 0
+            if resend is not None and time.monotonic() - t_sent > 0.5:
+                self.send(resend)
+                t_sent = time.monotonic()
+        raise AssertionError("timed out")
+
+    def start(self, hold_deg: float, release_ms: int = 300) -> None:
+        """Handshake (pyserial's open flushed what the rig sent: HELLO until it answers), operator."""
+        self.send(W.HELLO)
+        self.wait(lambda f: f.msg_type == W.HELLO_REPLY, resend=W.HELLO)
+        self.send(W.SIM_OPERATOR, struct.pack(W.SIM_OPERATOR_FMT, hold_deg, 0.0, release_ms))
+        ack = self.wait(lambda f: f.msg_type == W.ACK and f.payload[0] == W.SIM_OPERATOR)
+        assert ack.payload[2] == W.ACK_OK
+        self.frames.clear()
+
+    def lost(self) -> list[int]:
+        """SEQ gaps, except behind a 41-byte HELLO_REPLY (telemetry skipped by design)."""
+        gaps = (np.diff([f.seq for f in self.frames]) - 1) % 256
+        return [i for i in np.nonzero(gaps)[0] if self.frames[i].msg_type != W.HELLO_REPLY]
+
+    def telemetry(self, mode: int) -> list[tuple]:
+        tel = [struct.unpack(W.TELEMETRY_FMT, f.payload) for f in self.frames if f.msg_type == W.TELEMETRY]
+        return [t for t in tel if t[5] == mode]
+
+
+@pytest.fixture
+def params_data():
     import yaml
 
-    data = yaml.safe_load((ROOT / "params.yaml").read_text())
-    with serve_firmware(data, speed=0) as srv:
-        ser = serial.Serial(srv.path, 115200, timeout=0.05)
-        dec, seq, frames = W.Decoder(), 0, []
+    return yaml.safe_load((ROOT / "params.yaml").read_text())
 
-        def send(t, p=b""):
-            nonlocal seq
-            ser.write(W.encode(t, seq, p))
-            seq += 1
 
-        def wait(pred, timeout_s=20.0, resend=None):
-            """Frames until ``pred``; a HEARTBEAT every 25 telemetry frames (as the host's link)."""
-            t0 = t_sent = time.monotonic()
-            n_tel = 0
-            while time.monotonic() - t0 < timeout_s:
-                for f in dec.feed(ser.read(4096)):
-                    frames.append(f)
-                    n_tel += f.msg_type == W.TELEMETRY
-                    if pred(f):
-                        return f
-                if n_tel >= 25:
-                    send(W.HEARTBEAT)
-                    n_tel = 0
-                if resend and time.monotonic() - t_sent > 0.5:
-                    send(resend)
-                    t_sent = time.monotonic()
-            raise AssertionError("timed out")
-
-        # pyserial's open flushes what the rig sent meanwhile; HELLO until the firmware answers
-        send(W.HELLO)
-        wait(lambda f: f.msg_type == W.HELLO_REPLY, resend=W.HELLO)
-        send(W.SIM_OPERATOR, struct.pack(W.SIM_OPERATOR_FMT, 45.0, 0.0, 300))
-        ack = wait(lambda f: f.msg_type == W.ACK and f.payload[0] == W.SIM_OPERATOR)
-        assert ack.payload[2] == W.ACK_OK
-        frames.clear()
-        send(W.DROP, struct.pack("<I", 1000))
-        wait(event(W.EV_END))
-        ser.close()
+@pytest.mark.firmware
+def test_pty_serves_a_drop_capture(built, params_data):
+    """Through the pseudo-terminal with pyserial: handshake, operator, drop, no frame lost."""
+    with serve_firmware(params_data, speed=0) as srv:
+        host = PtyHost(srv.path)
+        host.start(45.0)
+        host.send(W.DROP, struct.pack("<I", 1000))
+        host.wait(event(W.EV_END))
+        host.ser.close()
         assert srv.error is None
-    seqs = np.array([f.seq for f in frames])
-    gaps = (np.diff(seqs) - 1) % 256
-    # telemetry may be skipped only behind a 41-byte HELLO_REPLY (a late handshake retry)
-    lost = [i for i in np.nonzero(gaps)[0] if frames[i].msg_type != W.HELLO_REPLY]
-    assert not lost, "frames lost on the link"
-    tel = [struct.unpack(W.TELEMETRY_FMT, f.payload) for f in frames if f.msg_type == W.TELEMETRY]
-    drop = [t for t in tel if t[5] == W.MODE_DROP]
+    assert not host.lost(), "frames lost on the link"
+    drop = host.telemetry(W.MODE_DROP)
     assert len(drop) == 500 and any(t[6] & W.FLAG_RELEASED for t in drop)
     # held at 45 deg: (pi/4) / (6 pi / 1024) = 42.7 counts from upright (512)
     assert drop[0][1] == math.floor(512 + 1024 / 24 + 0.5)
+
+
+@pytest.mark.firmware
+@pytest.mark.parametrize("law", ["pd", "smc", "pid"])
+def test_pty_serves_a_trial(built, params_data, truth, law):
+    """A 3-s trial of each law over the pseudo-terminal, as a capture runs it: started, ended, complete."""
+    with serve_firmware(params_data, speed=0) as srv:
+        host = PtyHost(srv.path)
+        host.start(3.0)
+        host.send(W.TRIAL, struct.pack(W.TRIAL_FMT, LAW_CODES[law], 0, 0.5, *gains_of(truth, law), 3000, 10.0))
+        host.wait(ended)
+        host.ser.close()
+        assert srv.error is None
+    codes = [f.payload[0] for f in host.frames if f.msg_type == W.EVENT]
+    assert codes == [W.EV_TRIAL_STARTED, W.EV_END]
+    assert not host.lost(), "frames lost on the link"
+    trial = host.telemetry(W.MODE_TRIAL)
+    assert [t[0] for t in trial] == list(range(3000 // PERIOD_MS))   # every period, in order
+    upright, q = 512.0, 6 * math.pi / 1024
+    assert max(abs(t[1] - upright) * q for t in trial) < math.radians(15.0)
 
 
 # --------------------------------------------------------------------------- the report's section
