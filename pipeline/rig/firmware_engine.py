@@ -188,7 +188,7 @@ class FirmwareRig:
         self.n_sub = round(SLICE_US * 1e-6 / self.dt)
         if self.n_sub < 1 or abs(self.n_sub * self.dt - SLICE_US * 1e-6) > 1e-12:
             raise UserError(f"sim.dt = {self.dt}: the firmware engine needs 1 ms / sim.dt to be whole")
-        self.v_scale = min(truth.motor.v_max, 12.0) / 255.0
+        self.v_scale = truth.motor.v_max / 255.0       # the supply across the motor at PWM 255 [V]
         self.adc_state = np.array([np.uint64(seed)], dtype=np.uint64)
         self.rng = np.random.default_rng(seed)
         self.x = np.array([math.pi, 0.0, 0.0, 0.0])    # hanging at rest
