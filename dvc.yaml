@@ -140,6 +140,7 @@ stages:
       - rig.port
       - rig.speed
       - rig.seed
+      - rig.engine
       - rig.drop
       - virtual_rig
       - plant
@@ -162,6 +163,7 @@ stages:
       - rig.port
       - rig.speed
       - rig.seed
+      - rig.engine
       - rig.step
       - virtual_rig
       - plant

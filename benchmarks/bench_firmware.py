@@ -39,8 +39,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.model.params import params_from_dict  # noqa: E402
-from pipeline.rig import fw_wire as W  # noqa: E402
-from pipeline.rig.firmware_engine import DEFAULT_ELF, DEFAULT_HARNESS, FirmwareRig, Operator  # noqa: E402
+from pipeline.rig import protocol as P  # noqa: E402
+from pipeline.rig.firmware_engine import DEFAULT_ELF, DEFAULT_HARNESS, FirmwareRig  # noqa: E402
+from pipeline.rig.virtual import Operator  # noqa: E402
 from pipeline.rig.firmware_host import ScriptedHost, ended, event  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -65,7 +66,7 @@ def build_variant(rate_hz: int, workdir: Path) -> Path:
 
 def booted(rig: FirmwareRig, heartbeat_ms: int | None) -> ScriptedHost:
     host = ScriptedHost(rig, heartbeat_ms)
-    if host.run(300, event(W.EV_RESET)) is None:
+    if host.run(300, event(P.EV_RESET)) is None:
         raise RuntimeError("the firmware did not boot")
     return host
 
@@ -78,11 +79,11 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) 
                       harness=DEFAULT_HARNESS)
     try:
         host = booted(rig, 50)
-        payload = struct.pack(W.TRIAL_FMT, LAWS[law], 0, 0.5, *gains_of(params, law),
+        payload = P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law),
                               int(seconds * 1000), 10.0)
-        if host.command(W.TRIAL, payload) != W.ACK_OK:
+        if host.command(P.TRIAL, payload) != P.ACK_OK:
             raise RuntimeError("TRIAL refused")
-        if host.run(2000, event(W.EV_TRIAL_STARTED)) is None:
+        if host.run(2000, event(P.EV_TRIAL_STARTED)) is None:
             raise RuntimeError("trial never started")
         host.heartbeat_ms = heartbeat_ms
         n0, ms0, bytes0 = len(host.frames), rig.ms, host.bytes_in
@@ -93,17 +94,17 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) 
         frames = [fr for _, fr in host.frames[n0:]]
         seqs = np.array([fr.seq for fr in frames])
         lost = int(((np.diff(seqs) - 1) % 256).sum())
-        n_tel = sum(fr.msg_type == W.TELEMETRY for fr in frames)
+        n_tel = sum(fr.msg_type == P.TELEMETRY for fr in frames)
         host.heartbeat_ms = None
         host.run(100)                              # let the last received bytes be read
         delivered, consumed = rig.rx
-        marks = np.array(rig.timing.by_key.get((W.MODE_TRIAL, LAWS[law]), []), dtype=float)
+        marks = np.array(rig.timing.by_key.get((P.MODE_TRIAL, LAWS[law]), []), dtype=float)
         every = np.array([m for v in rig.timing.by_key.values() for m in v], dtype=float)
     finally:
         rig.close()
     period = F_CPU / rate_hz
     out = {"end_event": end, "periods_timed": len(marks),
-           "telemetry_bytes_s": round(n_tel * (W.OVERHEAD + 12) / span_s, 1),
+           "telemetry_bytes_s": round(n_tel * (P.OVERHEAD + 12) / span_s, 1),
            "link_bytes_s": round(link_bytes / span_s, 1),
            "link_fraction_of_11520": round(link_bytes / span_s / LINK_BYTES_S, 3),
            "frames_lost": lost, "rx_bytes_unread": int(delivered - consumed)}

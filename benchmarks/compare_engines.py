@@ -24,8 +24,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.model.params import params_from_dict  # noqa: E402
-from pipeline.rig import fw_wire as W  # noqa: E402
-from pipeline.rig.firmware_engine import DEFAULT_ELF, FirmwareRig, Operator  # noqa: E402
+from pipeline.rig import protocol as P  # noqa: E402
+from pipeline.rig.firmware_engine import DEFAULT_ELF, FirmwareRig  # noqa: E402
+from pipeline.rig.virtual import Operator  # noqa: E402
 from pipeline.rig.firmware_host import ScriptedHost, ended, event  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -46,15 +47,15 @@ def firmware_trial(data: dict, law: str, seconds: float, elf: Path) -> dict[str,
     rig = FirmwareRig(params, Operator(trial_hold_deg=HOLD_DEG, jitter_deg=0.0), seed=1, record=True, elf=elf)
     try:
         host = ScriptedHost(rig, 50)
-        host.run(300, event(W.EV_RESET))
-        host.command(W.TRIAL, struct.pack(W.TRIAL_FMT, LAWS[law], 0, 0.5, *gains_of(params, law),
+        host.run(300, event(P.EV_RESET))
+        host.command(P.TRIAL, P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law),
                                           int(seconds * 1000), 10.0))
-        host.run(2000, event(W.EV_TRIAL_STARTED))
+        host.run(2000, event(P.EV_TRIAL_STARTED))
         host.run(int(seconds * 1000) + 500, ended)
         tr = np.array(rig.trace)
     finally:
         rig.close()
-    return metrics(tr[tr[:, 7] == W.MODE_TRIAL, 1], 1e-3)
+    return metrics(tr[tr[:, 7] == P.MODE_TRIAL, 1], 1e-3)
 
 
 def python_trial(data: dict, law: str, seconds: float) -> dict[str, float]:

@@ -22,14 +22,14 @@ import pytest
 from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
-from pipeline.rig import fw_wire as W
-from pipeline.rig.firmware_engine import FirmwareRig, Operator, serve_firmware
+from pipeline.rig import protocol as P
+from pipeline.rig.firmware_engine import FirmwareRig, serve_firmware
+from pipeline.rig.virtual import Operator
 from pipeline.rig.firmware_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
 
 from tests.conftest import ROOT
 
-LAW_CODES = {"pd": 0, "smc": 1, "pid": 2}
 PERIOD_MS = 2                     # 500 Hz (params.yaml control.rate_hz, compiled in)
 
 
@@ -53,26 +53,8 @@ def rig(built, truth):
 
 def booted(rig: FirmwareRig, heartbeat_ms: int | None = 50) -> ScriptedHost:
     host = ScriptedHost(rig, heartbeat_ms)
-    assert host.run(300, event(W.EV_RESET)) is not None, "no EVENT RESET after power-up"
+    assert host.run(300, event(P.EV_RESET)) is not None, "no EVENT RESET after power-up"
     return host
-
-
-# --------------------------------------------------------------------------- the client itself
-def test_client_reads_the_golden_frames(root):
-    """The test host's framing against firmware/tests/golden_frames.json (the shared contract)."""
-    g = json.loads((root / "firmware" / "tests" / "golden_frames.json").read_text())
-    assert W.crc16(g["crc_check"]["ascii"].encode()) == g["crc_check"]["crc"]
-    for fr in g["frames"]:
-        raw = bytes.fromhex(fr["hex"])
-        assert W.encode(fr["type"], fr["seq"], raw[5:-2]) == raw, fr["name"]
-    for st in g["streams"]:
-        dec = W.Decoder()
-        frames = list(dec.feed(bytes.fromhex(st["hex"])))
-        # a repeated SEQ is a duplicate, except a HELLO (it resets the reference)
-        kept = [f for i, f in enumerate(frames)
-                if i == 0 or f.seq != frames[i - 1].seq or f.msg_type == W.HELLO]
-        assert [(f.msg_type, f.seq) for f in kept] == [(a["type"], a["seq"]) for a in st["accepted"]], st["name"]
-        assert dec.rejected == st["crc_rejected"], st["name"]
 
 
 # --------------------------------------------------------------------------- handshake, reset
@@ -80,17 +62,17 @@ def test_client_reads_the_golden_frames(root):
 def test_power_up_and_handshake(rig):
     host = booted(rig)
     assert rig.trace[-1][5:7] == (0.0, 0.0), "motors driven at power-up"
-    host.send(W.HELLO)
-    f = host.run(100, lambda f: f.msg_type == W.HELLO_REPLY)
+    host.send(P.HELLO)
+    f = host.run(100, lambda f: f.msg_type == P.HELLO_REPLY)
     assert f is not None
-    h = struct.unpack(W.HELLO_REPLY_FMT, f.payload)
-    assert h[3] == 1 and h[4].rstrip(b"\0") == b"VRIG-FW"
-    assert h[5] == 500 and h[6] == 10                        # rate_hz, adc_bits (compiled in)
-    assert h[9] == 12.0 and h[10] == 30.0 and h[11] == 500   # v_max, window_max_deg, watchdog_ms
+    h = P.HelloReply.unpack(f.payload)
+    assert h.protocol == 1 and h.rig_id == "VRIG-FW"
+    assert h.rate_hz == 500 and h.adc_bits == 10              # compiled in
+    assert (h.v_max, h.window_max_deg, h.watchdog_ms) == (12.0, 30.0, 500)
     # 3-turn pot on 10 bits: 6 pi / 1024 rad per count, as float32
-    assert h[7] == pytest.approx(6 * math.pi / 1024, rel=1e-7)
+    assert h.rad_per_count == pytest.approx(6 * math.pi / 1024, rel=1e-7)
     tel = host.telemetry()
-    assert tel and all(t[5] == W.MODE_IDLE and t[2] == t[3] == 0 for _, t in tel)
+    assert tel and all(t[5] == P.MODE_IDLE and t[2] == t[3] == 0 for _, t in tel)
     ticks = [t[0] for _, t in tel]
     assert np.all(np.diff(ticks) == 1), "idle telemetry lost a period"
 
@@ -98,15 +80,15 @@ def test_power_up_and_handshake(rig):
 @pytest.mark.firmware
 def test_reset_stops_the_motors_and_announces_itself(rig):
     host = booted(rig)
-    assert host.command(W.STEP, struct.pack(W.STEP_FMT, 2, 6.0, 0, 5000)) == W.ACK_OK
+    assert host.command(P.STEP, P.pack_step(2, 6.0, 0, 5000)) == P.ACK_OK
     host.run(100)
     assert rig.trace[-1][6] > 5.0, "step not applied"
     rig.reset()
     assert rig.trace[-1][5:7] == (0.0, 0.0), "motors still driven after reset"
-    host.dec = W.Decoder()
-    assert host.run(300, event(W.EV_RESET)) is not None
+    host.dec = P.Decoder()
+    assert host.run(300, event(P.EV_RESET)) is not None
     host.run(20)
-    assert host.telemetry()[-1][1][5] == W.MODE_IDLE
+    assert host.telemetry()[-1][1][5] == P.MODE_IDLE
 
 
 # --------------------------------------------------------------------------- drop, step
@@ -114,12 +96,12 @@ def test_reset_stops_the_motors_and_announces_itself(rig):
 def test_drop_follows_the_physics(rig, truth):
     host = booted(rig)
     rig.operator = Operator(drop_hold_deg=60.0, jitter_deg=0.0, release_ms=400)
-    assert host.command(W.DROP, struct.pack("<I", 3000)) == W.ACK_OK
+    assert host.command(P.DROP, P.pack_drop(3000)) == P.ACK_OK
     start_ms = rig.ms
-    assert host.run(4000, event(W.EV_END)) is not None
+    assert host.run(4000, event(P.EV_END)) is not None
     ev = {code: (ms, tick) for ms, code, tick in host.events()}
-    assert W.EV_RELEASED in ev and ev[W.EV_END][1] == 3000 // PERIOD_MS
-    tel = [t for _, t in host.telemetry() if t[5] == W.MODE_DROP]
+    assert P.EV_RELEASED in ev and ev[P.EV_END][1] == 3000 // PERIOD_MS
+    tel = [t for _, t in host.telemetry() if t[5] == P.MODE_DROP]
     codes = np.array([t[1] for t in tel], dtype=float)
     assert np.all(np.array([t[2:4] for t in tel]) == 0), "motors driven in a drop"
     # The Python simulator's drop from the same release, sampled every period.
@@ -130,7 +112,7 @@ def test_drop_follows_the_physics(rig, truth):
     # detected when the simulated rod has moved more than 2 counts (RIG_RELEASE_COUNTS)
     moved_ms = int(np.argmax(np.abs(sim_codes - sim_codes[0]) > 2))
     assert abs(release_tick * PERIOD_MS - (400 + moved_ms)) <= 2 * PERIOD_MS + 2
-    assert ev[W.EV_RELEASED][1] == release_tick
+    assert ev[P.EV_RELEASED][1] == release_tick
     ks = np.arange(release_tick, len(codes))
 
     def mismatch(lag_ms: int) -> float:
@@ -146,10 +128,10 @@ def test_drop_follows_the_physics(rig, truth):
 @pytest.mark.firmware
 def test_motor_step_and_pulse_speed(rig, truth):
     host = booted(rig)
-    assert host.command(W.STEP, struct.pack(W.STEP_FMT, 1, 6.0, 200, 1500)) == W.ACK_OK
-    assert host.run(2000, event(W.EV_END)) is not None
-    tel = [t for _, t in host.telemetry() if t[5] == W.MODE_STEP]
-    tel_ms = [ms for ms, t in host.telemetry() if t[5] == W.MODE_STEP]
+    assert host.command(P.STEP, P.pack_step(1, 6.0, 200, 1500)) == P.ACK_OK
+    assert host.run(2000, event(P.EV_END)) is not None
+    tel = [t for _, t in host.telemetry() if t[5] == P.MODE_STEP]
+    tel_ms = [ms for ms, t in host.telemetry() if t[5] == P.MODE_STEP]
     pwm = np.array([t[2] for t in tel])
     pre = 200 // PERIOD_MS
     assert np.all(pwm[:pre] == 0) and np.all(pwm[pre + 1:] == round(6.0 * 255 / 12.0))
@@ -182,23 +164,23 @@ def test_closed_loop_trial(rig, truth, law):
     host = booted(rig)
     rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
     g = gains_of(truth, law)
-    payload = struct.pack(W.TRIAL_FMT, LAW_CODES[law], 0, 0.5, *g, 3000, 10.0)
-    assert host.command(W.TRIAL, payload) == W.ACK_OK
+    payload = P.pack_trial(law, "equal_torque", 0.5, g, 3000, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
     armed_ms = rig.ms
-    assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
+    assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
     # held still: 0.5 s (RIG_STILL_MS) of periods, then one more to decide
     assert 500 <= rig.ms - armed_ms <= 500 + 4 * PERIOD_MS + 10
     assert host.run(4000, ended) is not None
     codes = [c for _, c, _ in host.events()]
-    assert codes[-1] == W.EV_END, f"trial ended by event {codes[-1]}"
+    assert codes[-1] == P.EV_END, f"trial ended by event {codes[-1]}"
     tr = np.array(rig.trace)
-    in_trial = tr[:, 7] == W.MODE_TRIAL
+    in_trial = tr[:, 7] == P.MODE_TRIAL
     assert in_trial.sum() >= 2900, "the rod was not under control for the trial's 3 s"
     theta_deg = np.degrees(tr[in_trial, 1])
     # stabilised: never near the 30-deg limit, and the late half within the start window
     assert np.max(np.abs(theta_deg)) < 15.0
     assert np.mean(np.abs(theta_deg[len(theta_deg) // 2:])) < 5.0
-    tel = [t for _, t in host.telemetry() if t[5] == W.MODE_TRIAL]
+    tel = [t for _, t in host.telemetry() if t[5] == P.MODE_TRIAL]
     assert any(t[2] != 0 for t in tel) and all(abs(t[2]) <= 255 and abs(t[3]) <= 255 for t in tel)
     host.run(10)
     assert rig.trace[-1][5:7] == (0.0, 0.0), "motors on after END"
@@ -208,14 +190,14 @@ def test_closed_loop_trial(rig, truth, law):
 def test_angle_limit_stops_the_trial(rig, truth):
     host = booted(rig)
     rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
-    payload = struct.pack(W.TRIAL_FMT, 1, 0, 0.5, *gains_of(truth, "smc"), 10000, 10.0)
-    assert host.command(W.TRIAL, payload) == W.ACK_OK
-    assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains_of(truth, "smc"), 10000, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
     host.run(100)
     rig.x[0], rig.x[1] = math.radians(31.0), 0.0     # knocked beyond WINDOW_MAX_DEG
     rig.held = math.radians(31.0)
     t_knock = rig.ms
-    assert host.run(50, event(W.EV_ANGLE_LIMIT)) is not None
+    assert host.run(50, event(P.EV_ANGLE_LIMIT)) is not None
     assert rig.ms - t_knock <= 2 * PERIOD_MS + 3       # the next period sees it (+ the frame's wire time)
     host.run(2)
     assert rig.trace[-1][5:7] == (0.0, 0.0)
@@ -224,15 +206,15 @@ def test_angle_limit_stops_the_trial(rig, truth):
 @pytest.mark.firmware
 def test_watchdog_on_host_silence(rig):
     host = booted(rig, heartbeat_ms=None)
-    assert host.command(W.STEP, struct.pack(W.STEP_FMT, 2, 3.0, 0, 10000)) == W.ACK_OK
+    assert host.command(P.STEP, P.pack_step(2, 3.0, 0, 10000)) == P.ACK_OK
     last_frame_ms = host.last_sent_ms
-    assert host.run(1500, event(W.EV_WATCHDOG)) is not None
+    assert host.run(1500, event(P.EV_WATCHDOG)) is not None
     silent = rig.ms - last_frame_ms
     # 500 ms (RIG_WATCHDOG_MS) after the frame's last byte, noticed at the next period
     assert 500 <= silent <= 500 + 2 * PERIOD_MS + 4, silent
     host.run(2)
     assert rig.trace[-1][5:7] == (0.0, 0.0)
-    assert host.telemetry()[-1][1][5] == W.MODE_IDLE
+    assert host.telemetry()[-1][1][5] == P.MODE_IDLE
 
 
 @pytest.mark.firmware
@@ -240,14 +222,14 @@ def test_rx_keeps_up_with_a_fast_host(rig, truth):
     """Heartbeats every 5 ms (20 x the host's rate) through a trial: every byte read, every frame ACKed."""
     host = booted(rig, heartbeat_ms=5)
     rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
-    payload = struct.pack(W.TRIAL_FMT, 1, 0, 0.5, *gains_of(truth, "smc"), 1500, 10.0)
-    assert host.command(W.TRIAL, payload) == W.ACK_OK
-    assert host.run(4000, event(W.EV_END)) is not None
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains_of(truth, "smc"), 1500, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    assert host.run(4000, event(P.EV_END)) is not None
     host.heartbeat_ms = None
     host.run(50)
     delivered, consumed = rig.rx
     assert delivered == consumed, f"{delivered - consumed} received bytes never read (RX overflow)"
-    acked = {(f.payload[0], f.payload[1]) for _, f in host.frames if f.msg_type == W.ACK}
+    acked = {(f.payload[0], f.payload[1]) for _, f in host.frames if f.msg_type == P.ACK}
     sent = [(t, s) for t, s in host.sent]
     missing = [x for x in sent[-256:] if x not in acked]   # SEQ wraps at 256
     assert not missing, f"{len(missing)} commands unanswered"
@@ -262,13 +244,13 @@ def test_control_period_holds_under_a_command_flood(rig, truth):
     """
     host = booted(rig)
     rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
-    payload = struct.pack(W.TRIAL_FMT, 1, 0, 0.5, *gains_of(truth, "smc"), 1000, 10.0)
-    assert host.command(W.TRIAL, payload) == W.ACK_OK
-    assert host.run(2000, event(W.EV_TRIAL_STARTED)) is not None
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains_of(truth, "smc"), 1000, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
     started = rig.ms
     host.heartbeat_ms = 1
     assert host.run(3000, ended) is not None
-    assert host.events()[-1][1] == W.EV_END
+    assert host.events()[-1][1] == P.EV_END
     # 500 periods of 2 ms; the EVENT frame's wire time and one late period of slack
     assert 1000 <= rig.ms - started <= 1000 + 2 * PERIOD_MS + 4, rig.ms - started
     host.heartbeat_ms = None
@@ -285,23 +267,23 @@ class PtyHost:
         import serial
 
         self.ser = serial.Serial(path, 115200, timeout=0.05)
-        self.dec, self.seq, self.frames = W.Decoder(), 0, []
+        self.dec, self.seq, self.frames = P.Decoder(), 0, []
 
     def send(self, msg_type: int, payload: bytes = b"") -> None:
-        self.ser.write(W.encode(msg_type, self.seq, payload))
+        self.ser.write(P.encode(msg_type, self.seq, payload))
         self.seq = (self.seq + 1) & 0xFF
 
-    def wait(self, pred, timeout_s: float = 30.0, resend: int | None = None) -> W.Frame:
+    def wait(self, pred, timeout_s: float = 30.0, resend: int | None = None) -> P.Frame:
         t0 = t_sent = time.monotonic()
         n_tel = 0
         while time.monotonic() - t0 < timeout_s:
             for f in self.dec.feed(self.ser.read(4096)):
                 self.frames.append(f)
-                n_tel += f.msg_type == W.TELEMETRY
+                n_tel += f.msg_type == P.TELEMETRY
                 if pred(f):
                     return f
             if n_tel >= 25:
-                self.send(W.HEARTBEAT)
+                self.send(P.HEARTBEAT)
                 n_tel = 0
             if resend is not None and time.monotonic() - t_sent > 0.5:
                 self.send(resend)
@@ -310,20 +292,20 @@ class PtyHost:
 
     def start(self, hold_deg: float, release_ms: int = 300) -> None:
         """Handshake (pyserial's open flushed what the rig sent: HELLO until it answers), operator."""
-        self.send(W.HELLO)
-        self.wait(lambda f: f.msg_type == W.HELLO_REPLY, resend=W.HELLO)
-        self.send(W.SIM_OPERATOR, struct.pack(W.SIM_OPERATOR_FMT, hold_deg, 0.0, release_ms))
-        ack = self.wait(lambda f: f.msg_type == W.ACK and f.payload[0] == W.SIM_OPERATOR)
-        assert ack.payload[2] == W.ACK_OK
+        self.send(P.HELLO)
+        self.wait(lambda f: f.msg_type == P.HELLO_REPLY, resend=P.HELLO)
+        self.send(P.SIM_OPERATOR, P.pack_sim_operator(hold_deg, 0.0, release_ms))
+        ack = self.wait(lambda f: f.msg_type == P.ACK and f.payload[0] == P.SIM_OPERATOR)
+        assert ack.payload[2] == P.ACK_OK
         self.frames.clear()
 
     def lost(self) -> list[int]:
         """SEQ gaps, except behind a 41-byte HELLO_REPLY (telemetry skipped by design)."""
         gaps = (np.diff([f.seq for f in self.frames]) - 1) % 256
-        return [i for i in np.nonzero(gaps)[0] if self.frames[i].msg_type != W.HELLO_REPLY]
+        return [i for i in np.nonzero(gaps)[0] if self.frames[i].msg_type != P.HELLO_REPLY]
 
     def telemetry(self, mode: int) -> list[tuple]:
-        tel = [struct.unpack(W.TELEMETRY_FMT, f.payload) for f in self.frames if f.msg_type == W.TELEMETRY]
+        tel = [P.unpack(P.TELEMETRY, f.payload) for f in self.frames if f.msg_type == P.TELEMETRY]
         return [t for t in tel if t[5] == mode]
 
 
@@ -340,15 +322,16 @@ def test_pty_serves_a_drop_capture(built, params_data):
     with serve_firmware(params_data, speed=0) as srv:
         host = PtyHost(srv.path)
         host.start(45.0)
-        host.send(W.DROP, struct.pack("<I", 1000))
-        host.wait(event(W.EV_END))
+        host.send(P.DROP, P.pack_drop(1000))
+        host.wait(event(P.EV_END))
         host.ser.close()
         assert srv.error is None
     assert not host.lost(), "frames lost on the link"
-    drop = host.telemetry(W.MODE_DROP)
-    assert len(drop) == 500 and any(t[6] & W.FLAG_RELEASED for t in drop)
-    # held at 45 deg: (pi/4) / (6 pi / 1024) = 42.7 counts from upright (512)
-    assert drop[0][1] == math.floor(512 + 1024 / 24 + 0.5)
+    drop = host.telemetry(P.MODE_DROP)
+    assert len(drop) == 500 and any(t[6] & P.FLAG_RELEASED for t in drop)
+    # held at 45 deg: (pi/4) / (6 pi / 1024) = 42.7 counts from upright (512); the virtual
+    # rig's truth has 0.2 counts of ADC noise (virtual_rig.truth.sensor): one count either way
+    assert abs(drop[0][1] - math.floor(512 + 1024 / 24 + 0.5)) <= 1
 
 
 @pytest.mark.firmware
@@ -358,17 +341,57 @@ def test_pty_serves_a_trial(built, params_data, truth, law):
     with serve_firmware(params_data, speed=0) as srv:
         host = PtyHost(srv.path)
         host.start(3.0)
-        host.send(W.TRIAL, struct.pack(W.TRIAL_FMT, LAW_CODES[law], 0, 0.5, *gains_of(truth, law), 3000, 10.0))
+        host.send(P.TRIAL, P.pack_trial(law, "equal_torque", 0.5, gains_of(truth, law), 3000, 10.0))
         host.wait(ended)
         host.ser.close()
         assert srv.error is None
-    codes = [f.payload[0] for f in host.frames if f.msg_type == W.EVENT]
-    assert codes == [W.EV_TRIAL_STARTED, W.EV_END]
+    codes = [f.payload[0] for f in host.frames if f.msg_type == P.EVENT]
+    assert codes == [P.EV_TRIAL_STARTED, P.EV_END]
     assert not host.lost(), "frames lost on the link"
-    trial = host.telemetry(W.MODE_TRIAL)
+    trial = host.telemetry(P.MODE_TRIAL)
     assert [t[0] for t in trial] == list(range(3000 // PERIOD_MS))   # every period, in order
     upright, q = 512.0, 6 * math.pi / 1024
     assert max(abs(t[1] - upright) * q for t in trial) < math.radians(15.0)
+
+
+@pytest.mark.firmware
+@pytest.mark.parametrize("kind", ["drop", "step", "trial pd", "trial smc", "trial pid"])
+def test_cli_capture_with_the_firmware_engine(built, tmp_path, monkeypatch, kind):
+    """`rwp capture ... --port sim --engine firmware`: complete, provenance names the .elf.
+
+    Frames lost are only those the firmware itself skipped (a TELEMETRY that
+    would leave no room for an ACK when the host's writes bunch up); the
+    engine and the pseudo-terminal lose none.
+    """
+    from pipeline.cli import main
+    from pipeline.io import sha256
+
+    rigs = []
+    init = FirmwareRig.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        rigs.append(self)
+
+    monkeypatch.setattr(FirmwareRig, "__init__", keep)
+
+    words = kind.split()
+    extra = ["--controller", words[1]] if len(words) > 1 else []
+    out = tmp_path / "rec.csv"
+    rc = main(["capture", words[0], *extra, "--port", "sim", "--engine", "firmware", "--speed", "max",
+               "--duration", "2", "--no-progress", "--out", str(out), "--params", str(ROOT / "params.yaml")])
+    assert rc == 0
+    meta = json.loads(out.with_suffix(".meta.json").read_text())
+    assert meta["complete"] and meta["rig_id"] == "VRIG-FW"
+    assert meta["frames_lost"] <= rigs[0].fw_skipped, "frames lost between the firmware and the host"
+    assert meta["frames_lost"] <= 2
+    assert meta["source"]["engine"] == "firmware"
+    assert meta["source"]["firmware_sha256"] == sha256(ROOT / "firmware" / "build" / "rwp.elf")
+    rows = out.read_text().splitlines()
+    mode = {"drop": P.MODE_DROP, "step": P.MODE_STEP, "trial": P.MODE_TRIAL}[words[0]]
+    header = rows[0].split(",")
+    in_mode = [r for r in rows[1:] if int(r.split(",")[header.index("mode")]) == mode]
+    assert len(in_mode) == 2000 // PERIOD_MS                      # every period of the mode
 
 
 # --------------------------------------------------------------------------- the report's section

@@ -237,15 +237,26 @@ def _counts(link: RigLink, rows: int) -> dict[str, int]:
 
 @contextmanager
 def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
-             seed: int | None = None, timeout_s: float = 0.05) -> Iterator[tuple[Any, dict[str, Any], Any]]:
+             seed: int | None = None, timeout_s: float = 0.05,
+             engine: str | None = None) -> Iterator[tuple[Any, dict[str, Any], Any]]:
     """Open ``port`` (``sim`` starts a virtual rig); yields ``(serial, source, server)``.
 
-    The virtual rig (and its pseudo-terminal) ends when the block ends.
+    The virtual rig (and its pseudo-terminal) ends when the block ends. Its
+    ``engine`` is ``python`` or ``firmware`` (the compiled firmware in simavr,
+    :mod:`pipeline.rig.firmware_engine`); default ``rig.engine``.
     """
     import serial
 
+    from pipeline.rig.firmware_engine import engine_of
+
     server = None
-    if port == "sim":
+    if port == "sim" and (engine or engine_of(params_data or {})) == "firmware":
+        from pipeline.rig.firmware_engine import serve_firmware, source_of
+
+        server = serve_firmware(params_data or {}, speed=speed, seed=seed)
+        path = server.path
+        source = source_of(server)
+    elif port == "sim":
         from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
 
         spec = spec_from_dict(params_data or {}, seed=seed)

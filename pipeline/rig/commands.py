@@ -16,6 +16,7 @@ from pipeline.errors import UserError
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, params_from_dict
 from pipeline.rig.rawfile import meta_path, recover
 
+ENGINES = ("python", "firmware")    # pipeline.rig.firmware_engine.ENGINES (imported lazily)
 PIPELINE_KEYS = {"drop": ("duration_s", "hold_deg", "file"),
                  "step": ("motor", "volts", "pre_s", "duration_s", "file"),
                  "trial": ("controller", "duration_s", "window_deg", "hold_deg")}
@@ -47,6 +48,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, help="noise and operator seed (default rig.seed)")
     p.add_argument("--print-port", action="store_true", help="print only the port path (for scripts)")
     p.add_argument("--for", dest="for_s", type=float, metavar="S", help="stop after S seconds of wall time")
+    p.add_argument("--engine", choices=ENGINES, help="python, or firmware: the compiled firmware/build/"
+                   "rwp.elf in simavr (make -C firmware sim); default rig.engine")
     cliutil.add_params_args(p)
     p.set_defaults(func=run_sim)
 
@@ -63,6 +66,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--out-root", type=Path, default=Path("data/raw"), metavar="DIR")
         p.add_argument("--speed", type=_speed, metavar="N|max", help="virtual rig pace (default 1 = real time)")
         p.add_argument("--seed", type=int, help="virtual rig seed (default rig.seed)")
+        p.add_argument("--engine", choices=ENGINES, help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter before starting")
         p.add_argument("--no-progress", action="store_true")
         p.add_argument("--from-params", action="store_true",
@@ -109,16 +113,25 @@ def run_ports(args: argparse.Namespace) -> int:
 
 
 def run_sim(args: argparse.Namespace) -> int:
+    from pipeline.rig.firmware_engine import engine_of
     from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
 
-    spec = spec_from_dict(cliutil.load_raw(args), seed=args.seed)
-    server = PtyServer(VirtualRig(spec), speed=args.speed).start()
+    data = cliutil.load_raw(args)
+    spec = spec_from_dict(data, seed=args.seed)
+    pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
+    if (args.engine or engine_of(data)) == "firmware":
+        from pipeline.rig.firmware_engine import RIG_ID, serve_firmware
+
+        server = serve_firmware(data, speed=args.speed, seed=args.seed)
+        what = f"virtual rig {RIG_ID} (firmware/build/rwp.elf in simavr)"
+    else:
+        server = PtyServer(VirtualRig(spec), speed=args.speed).start()
+        what = f"virtual rig {spec.cfg.rig_id}"
     if args.print_port:
         print(server.path, flush=True)
     else:
-        pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
-        print(f"virtual rig {spec.cfg.rig_id} on {server.path} ({spec.cfg.rate_hz} Hz, {pace}, "
-              f"seed {spec.seed}); Ctrl-C stops it", flush=True)
+        print(f"{what} on {server.path} ({spec.cfg.rate_hz} Hz, {pace}, seed {spec.seed}); Ctrl-C stops it",
+              flush=True)
     signal.signal(signal.SIGTERM, lambda *_: (_ for _ in ()).throw(KeyboardInterrupt()))
     t_end = time.monotonic() + args.for_s if args.for_s else None
     try:
@@ -178,7 +191,7 @@ def run_capture(args: argparse.Namespace) -> int:
     for stale in recover(args.out_root):
         print(f"rwp: recovered an interrupted capture as incomplete: {stale}", file=sys.stderr)
     interactive = port != "sim" and not args.yes and sys.stdin.isatty()
-    with open_rig(port, data, speed=speed, seed=seed) as (ser, source, _server):
+    with open_rig(port, data, speed=speed, seed=seed, engine=args.engine) as (ser, source, _server):
         link = RigLink(ser)
         hello = link.handshake()
         if args.out is not None and not hardware_stage:

@@ -19,25 +19,23 @@ UART, except the virtual operator's ``SIM_OPERATOR`` command, which the
 simulated operator here answers itself. To make room for its ``ACK`` the
 engine renumbers the rig's frames (``SEQ`` + the number of frames it
 inserted, so a telemetry frame the firmware skipped is still a gap) and
-names the rig ``firmware_sim.rig_id`` (default ``VRIG-FW``) in
+names the rig ``VRIG-FW`` in
 ``HELLO_REPLY``, so hosts know it is virtual. Everything else is the
 firmware's own bytes, at the firmware's own pace on a simulated 115200-baud
 line.
 
-``python -m pipeline.rig.firmware_engine --print-port`` runs one from the
-command line; :func:`serve_firmware` is the hook for ``rwp rig sim --engine
-firmware`` and ``--port sim`` when ``firmware_sim.engine: firmware``.
+``rwp rig sim --engine firmware`` serves one; ``--port sim`` captures use it
+when ``rig.engine: firmware`` (or ``--engine firmware``). Truth, operator
+and seed come from ``virtual_rig`` as for the Python virtual rig.
 """
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import select
 import struct
 import subprocess
-import sys
 import threading
 import time
 from dataclasses import dataclass, field
@@ -47,15 +45,17 @@ from typing import Any, Mapping
 import numpy as np
 
 from pipeline.errors import UserError
-from pipeline.model.params import Params, params_from_dict
+from pipeline.model.params import Params
 from pipeline.model.plant import J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
-from pipeline.rig import fw_wire as W
+from pipeline.rig import protocol as P
+from pipeline.rig.virtual import Operator, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"
 DEFAULT_HARNESS = ROOT / "firmware" / "build" / "sim" / "rwp_sim"
 ENGINES = ("python", "firmware")
+RIG_ID = "VRIG-FW"           # what the engine announces in HELLO_REPLY (VRIG*: virtual, to hosts)
 SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
 MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
@@ -63,17 +63,7 @@ HOST_LAG_MS = 100            # speed 0: a mode runs at most real time once the h
 _REQ = struct.Struct("<BBHHHHH")
 _REP = struct.Struct("<ffffHBBIII")
 _MARK = struct.Struct("<4I")
-_SIM_OP_LEN = W.OVERHEAD + struct.calcsize(W.SIM_OPERATOR_FMT)
-
-
-@dataclass(frozen=True)
-class Operator:
-    """The simulated operator (params.yaml ``virtual_rig.operator``, as the Python virtual rig)."""
-
-    drop_hold_deg: float = 90.0
-    trial_hold_deg: float = 5.0
-    jitter_deg: float = 0.5
-    release_ms: int = 1000
+_SIM_OP_LEN = P.OVERHEAD + P.LENGTHS[P.SIM_OPERATOR]
 
 
 @dataclass
@@ -90,37 +80,11 @@ class Reply:
 
 
 def engine_of(data: Mapping[str, Any]) -> str:
-    """The engine params.yaml chooses (``firmware_sim.engine``; default ``python``)."""
-    engine = str((data.get("firmware_sim") or {}).get("engine", "python"))
+    """The virtual rig's engine params.yaml chooses (``rig.engine``; default ``python``)."""
+    engine = str((data.get("rig") or {}).get("engine", "python"))
     if engine not in ENGINES:
-        raise UserError(f"firmware_sim.engine = {engine!r}: must be one of {', '.join(ENGINES)}")
+        raise UserError(f"rig.engine = {engine!r}: must be one of {', '.join(ENGINES)}")
     return engine
-
-
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = dict(base)
-    for k, v in over.items():
-        out[k] = _merge(out.get(k) or {}, v) if isinstance(v, Mapping) else v
-    return out
-
-
-def truth_and_operator(data: Mapping[str, Any]) -> tuple[Params, Operator, str]:
-    """True plant (``virtual_rig.truth`` over the nominal values), operator, rig id.
-
-    ``virtual_rig`` is read as the Python virtual rig reads it; the rig id the
-    engine announces is ``firmware_sim.rig_id`` (default ``VRIG-FW``).
-    """
-    vr = dict(data.get("virtual_rig") or {})
-    truth = params_from_dict(_merge(dict(data), vr.get("truth") or {}))
-    op = vr.get("operator") or {}
-    try:
-        operator = Operator(**op)
-    except TypeError as exc:
-        raise UserError(f"virtual_rig.operator: {exc}") from None
-    rig_id = str((data.get("firmware_sim") or {}).get("rig_id", "VRIG-FW"))
-    if not rig_id.isascii() or not 1 <= len(rig_id) <= 8:
-        raise UserError(f"firmware_sim.rig_id = {rig_id!r}: 1 to 8 ASCII characters")
-    return truth, operator, rig_id
 
 
 class Simulator:
@@ -173,18 +137,19 @@ class Timing:
     by_key: dict[tuple[int, int], list[tuple[int, int, int, int]]] = field(default_factory=dict)
 
     def add(self, mode: int, law: int, marks: list[tuple[int, int, int, int]]) -> None:
-        self.by_key.setdefault((mode, law if mode == W.MODE_TRIAL else -1), []).extend(marks)
+        self.by_key.setdefault((mode, law if mode == P.MODE_TRIAL else -1), []).extend(marks)
 
 
 class FirmwareRig:
     """Firmware (in simavr), plant, sensor and operator, advanced one millisecond at a time."""
 
     def __init__(self, truth: Params, operator: Operator = Operator(), *, seed: int = 1,
-                 rig_id: str = "VRIG-FW", elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
-                 record: bool = False) -> None:
+                 rig_id: str = RIG_ID, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
+                 record: bool = False, dt: float | None = None, pulses_per_rev: int = 1) -> None:
         self.truth, self.operator, self.rig_id = truth, operator, rig_id
         self.p = plant_vector(truth, model="lagrange", wheels="free")
-        self.dt = truth.sim.dt
+        self.dt = truth.sim.dt if dt is None else dt
+        self.pulses_per_rev = pulses_per_rev
         self.n_sub = round(SLICE_US * 1e-6 / self.dt)
         if self.n_sub < 1 or abs(self.n_sub * self.dt - SLICE_US * 1e-6) > 1e-12:
             raise UserError(f"sim.dt = {self.dt}: the firmware engine needs 1 ms / sim.dt to be whole")
@@ -197,17 +162,18 @@ class FirmwareRig:
         self.hold_for: int | None = None                # the mode the operator holds the rod for
         self.release_left: int | None = None
         self.pending_release_ms: int | None = None
-        self.mode = W.MODE_IDLE
+        self.mode = P.MODE_IDLE
         self.law = -1
         self.step_motor = 2
         self.phase = 0.0                                # pulse wheel angle since its last pulse [rad]
         self.sim = Simulator(elf, harness)
         self._host_hold = bytearray()                   # host bytes that may be a SIM_OPERATOR frame
         self._hold_ms = 0
-        self._host_dec = W.Decoder()                    # host frames the firmware will see
-        self._fw_dec = W.Decoder()                      # the firmware's frames
+        self._host_dec = P.Decoder()                    # host frames the firmware will see
+        self._fw_dec = P.Decoder()                      # the firmware's frames
         self._inserted = 0
-        self._last_seq = 0
+        self._last_seq, self._have_seq = 0, False
+        self.fw_skipped = 0                             # frames the firmware numbered but never sent
         self._to_host: list[bytes] = []
         self.timing = Timing()
         self.rx = (0, 0)                                # bytes into the UART, bytes the sketch read
@@ -221,7 +187,7 @@ class FirmwareRig:
         buf += data
         out = bytearray()
         while buf:
-            i = buf.find(W.SYNC0)
+            i = buf.find(P.SYNC0)
             if i < 0:
                 out += buf
                 buf.clear()
@@ -229,7 +195,7 @@ class FirmwareRig:
             out += buf[:i]
             del buf[:i]
             head = bytes(buf[:4])
-            could_be = head == bytes((W.SYNC0, W.SYNC1, _SIM_OP_LEN - W.OVERHEAD, W.SIM_OPERATOR))[:len(head)]
+            could_be = head == bytes((P.SYNC0, P.SYNC1, _SIM_OP_LEN - P.OVERHEAD, P.SIM_OPERATOR))[:len(head)]
             if could_be and len(buf) < _SIM_OP_LEN:
                 if self._hold_ms < 20:          # as the firmware's RX gap: never hold a frame longer
                     break
@@ -237,7 +203,7 @@ class FirmwareRig:
                 buf.clear()
                 break
             frame = bytes(buf[:_SIM_OP_LEN])
-            if could_be and W.crc16(frame[2:-2]) == frame[-2] | (frame[-1] << 8):
+            if could_be and P.crc16(frame[2:-2]) == frame[-2] | (frame[-1] << 8):
                 self._operator_cmd(frame[4], frame[5:-2])
                 del buf[:_SIM_OP_LEN]
                 continue
@@ -245,41 +211,43 @@ class FirmwareRig:
             del buf[0]
         self._hold_ms = self._hold_ms + 1 if buf else 0
         for f in self._host_dec.feed(bytes(out)):
-            if f.msg_type == W.STEP and len(f.payload) == struct.calcsize(W.STEP_FMT):
+            if f.msg_type == P.STEP and len(f.payload) == P.LENGTHS[P.STEP]:
                 self.step_motor = f.payload[0] if f.payload[0] in (1, 2) else self.step_motor
-            elif f.msg_type == W.TRIAL and len(f.payload) == struct.calcsize(W.TRIAL_FMT):
+            elif f.msg_type == P.TRIAL and len(f.payload) == P.LENGTHS[P.TRIAL]:
                 self.law = f.payload[0]
-            if f.msg_type in (W.DROP, W.STEP, W.TRIAL) and self.mode == W.MODE_IDLE:
+            if f.msg_type in (P.DROP, P.STEP, P.TRIAL) and self.mode == P.MODE_IDLE:
                 self._prepare(f.msg_type)      # the operator is ready before the command lands
         return bytes(out)
 
     def _operator_cmd(self, seq: int, payload: bytes) -> None:
-        theta_deg, jitter_deg, release_ms = struct.unpack(W.SIM_OPERATOR_FMT, payload)
-        status = W.ACK_OK
+        theta_deg, jitter_deg, release_ms = P.unpack(P.SIM_OPERATOR, payload)
+        status = P.ACK_OK
         if not (math.isfinite(theta_deg) and math.isfinite(jitter_deg) and jitter_deg >= 0):
-            status = W.ACK_BAD_VALUE
-        elif self.mode != W.MODE_IDLE:
-            status = W.ACK_BUSY
+            status = P.ACK_BAD_VALUE
+        elif self.mode != P.MODE_IDLE:
+            status = P.ACK_BUSY
         else:
             self._hold(theta_deg, jitter_deg)
             self.pending_release_ms = release_ms
         self._inserted += 1
-        self._to_host.append(W.encode(W.ACK, self._last_seq + self._inserted,
-                                      bytes((W.SIM_OPERATOR, seq, status))))
+        self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
+                                      bytes((P.SIM_OPERATOR, seq, status))))
 
     def _reframe(self, raw: bytes) -> None:
         """The firmware's frames to the host, renumbered past inserted ones; HELLO_REPLY renamed."""
         for f in self._fw_dec.feed(raw):
             payload = f.payload
-            if f.msg_type == W.HELLO_REPLY and len(payload) == struct.calcsize(W.HELLO_REPLY_FMT):
+            if f.msg_type == P.HELLO_REPLY and len(payload) == P.LENGTHS[P.HELLO_REPLY]:
                 payload = payload[:4] + self.rig_id.encode("ascii").ljust(8, b"\0") + payload[12:]
-            elif f.msg_type == W.TELEMETRY and len(payload) == struct.calcsize(W.TELEMETRY_FMT):
-                self._on_mode(struct.unpack(W.TELEMETRY_FMT, payload)[5])
-            elif (f.msg_type == W.ACK and len(payload) == 3 and payload[0] in (W.DROP, W.STEP, W.TRIAL)
-                  and payload[2] != W.ACK_OK and self.mode == W.MODE_IDLE):
+            elif f.msg_type == P.TELEMETRY and len(payload) == P.LENGTHS[P.TELEMETRY]:
+                self._on_mode(P.unpack(P.TELEMETRY, payload)[5])
+            elif (f.msg_type == P.ACK and len(payload) == 3 and payload[0] in (P.DROP, P.STEP, P.TRIAL)
+                  and payload[2] != P.ACK_OK and self.mode == P.MODE_IDLE):
                 self._let_go()                  # refused: the operator puts the rod down
-            self._last_seq = f.seq
-            self._to_host.append(W.encode(f.msg_type, f.seq + self._inserted, payload))
+            if self._have_seq:
+                self.fw_skipped += (f.seq - self._last_seq - 1) & 0xFF
+            self._last_seq, self._have_seq = f.seq, True
+            self._to_host.append(P.encode(f.msg_type, f.seq + self._inserted, payload))
 
     # ------------------------------------------------------------------ operator
     def _hold(self, theta_deg: float, jitter_deg: float) -> None:
@@ -289,24 +257,24 @@ class FirmwareRig:
     def _prepare(self, command: int) -> None:
         """Hold the rod (drop, trial) or clamp it (step) for the command the host sends."""
         op = self.operator
-        if command == W.DROP:
+        if command == P.DROP:
             if self.held is None:
                 self._hold(op.drop_hold_deg, op.jitter_deg)
             self.release_left = self.pending_release_ms if self.pending_release_ms is not None else op.release_ms
-            self.hold_for = W.MODE_DROP
-        elif command == W.TRIAL:
+            self.hold_for = P.MODE_DROP
+        elif command == P.TRIAL:
             if self.held is None:
                 self._hold(op.trial_hold_deg, op.jitter_deg)
-            self.hold_for = W.MODE_ARMED
+            self.hold_for = P.MODE_ARMED
         else:
-            self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, W.MODE_STEP
+            self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, P.MODE_STEP
 
     def _let_go(self) -> None:
         self.held = self.hold_for = self.release_left = None
         self.pending_release_ms = None
 
     def _on_mode(self, mode: int) -> None:
-        if mode != self.mode and mode in (W.MODE_TRIAL, W.MODE_IDLE):
+        if mode != self.mode and mode in (P.MODE_TRIAL, P.MODE_IDLE):
             self._let_go()
         self.mode = mode
 
@@ -319,10 +287,11 @@ class FirmwareRig:
         """One millisecond: host bytes in, ADC sample, firmware, plant; the rig's bytes out."""
         data = self._filter_host(host_bytes)
         if reset:
-            self._fw_dec = W.Decoder()
+            self._fw_dec = P.Decoder()
+            self._have_seq = False
         adc = int(adc_code(self.x[0], self.p, self.adc_state))
-        w = abs(self.x[1 + self.step_motor]) if self.mode == W.MODE_STEP else abs(self.x[3])
-        pulse_us, step_rad = None, 2.0 * math.pi   # RIG_PULSES_PER_REV = 1
+        w = abs(self.x[1 + self.step_motor]) if self.mode == P.MODE_STEP else abs(self.x[3])
+        pulse_us, step_rad = None, 2.0 * math.pi / self.pulses_per_rev   # the tachometer on pin 2
         if w * SLICE_US * 1e-6 + self.phase >= step_rad:
             pulse_us = min(SLICE_US - 1, int((step_rad - self.phase) / w * 1e6))
             self.phase -= step_rad
@@ -331,7 +300,7 @@ class FirmwareRig:
         self.rx = (r.rx_delivered, r.rx_consumed)
         self.timing.add(self.mode, self.law, r.marks)
         self._reframe(r.out)
-        if self.hold_for == W.MODE_ARMED and (r.on[0] > 0 or r.on[1] > 0):
+        if self.hold_for == P.MODE_ARMED and (r.on[0] > 0 or r.on[1] > 0):
             self._let_go()                      # the motors push: the operator lets go at once
         if self.release_left is not None:
             self.release_left -= 1
@@ -391,6 +360,7 @@ class FirmwarePtyServer:
         os.set_blocking(self.master, False)
         self.path = os.ttyname(self.slave)
         self.error: BaseException | None = None
+        self.seed: int | None = None                    # set by serve_firmware (provenance)
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self._pending_reset = False
@@ -433,7 +403,7 @@ class FirmwarePtyServer:
                 if self.speed == 0:
                     while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
                         time.sleep(0.0005)
-                    if rig.mode != W.MODE_IDLE and rig.ms - last_host_ms > HOST_LAG_MS:
+                    if rig.mode != P.MODE_IDLE and rig.ms - last_host_ms > HOST_LAG_MS:
                         # the host is behind (or silent): never let its watchdog fire for lack of
                         # CPU on the host's side; at real time a silent host still meets it
                         time.sleep(SLICE_US * 1e-6)
@@ -471,64 +441,27 @@ class FirmwarePtyServer:
 
 
 def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
-                   elf: Path | None = None, harness: Path | None = None,
+                   elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
                    record: bool = False) -> FirmwarePtyServer:
     """Start the firmware engine for a params mapping; returns the started server (``.path``).
 
-    The caller closes it (or uses it as a context manager). ``seed`` defaults
-    to ``virtual_rig.seed``, else 1.
+    Truth, operator, seed and tachometer come from ``virtual_rig`` exactly as
+    for the Python virtual rig (:func:`pipeline.rig.virtual.spec_from_dict`).
+    The caller closes the server (or uses it as a context manager).
     """
-    truth, operator, rig_id = truth_and_operator(data)
-    if seed is None:
-        seed = int((data.get("virtual_rig") or {}).get("seed", 1))
-    fs = data.get("firmware_sim") or {}
-    rig = FirmwareRig(truth, operator, seed=seed, rig_id=rig_id, record=record,
-                      elf=Path(elf or fs.get("elf") or DEFAULT_ELF),
-                      harness=Path(harness or fs.get("harness") or DEFAULT_HARNESS))
-    return FirmwarePtyServer(rig, speed=speed).start()
+    spec = spec_from_dict(data, seed=seed)
+    rig = FirmwareRig(spec.truth, spec.operator, seed=spec.seed, record=record, elf=Path(elf),
+                      harness=Path(harness), dt=spec.design.sim.dt, pulses_per_rev=spec.pulses_per_rev)
+    server = FirmwarePtyServer(rig, speed=speed).start()
+    server.seed = spec.seed
+    return server
 
 
-def source_of(server: FirmwarePtyServer, seed: int) -> dict[str, Any]:
+def source_of(server: FirmwarePtyServer) -> dict[str, Any]:
     """Provenance of a port served by the firmware engine (for a capture's ``source``)."""
     from pipeline.io import sha256
 
     elf = server.rig.sim.elf
-    return {"kind": "virtual_rig", "engine": "firmware", "seed": seed, "speed": server.speed,
+    return {"kind": "virtual_rig", "engine": "firmware", "seed": server.seed, "speed": server.speed,
             "firmware_elf": str(elf), "firmware_sha256": sha256(elf),
             "note": "compiled firmware on a simulated ATmega328P (simavr), Python plant"}
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m pipeline.rig.firmware_engine``: serve the firmware engine until Ctrl-C."""
-    from pipeline import cliutil
-
-    ap = argparse.ArgumentParser(prog="firmware_engine", description=__doc__.splitlines()[0])
-    cliutil.add_params_args(ap)
-    ap.add_argument("--speed", type=float, default=1.0, help="x real time; 0 = as fast as the host reads")
-    ap.add_argument("--seed", type=int, default=None)
-    ap.add_argument("--print-port", action="store_true", help="print only the port's path")
-    ap.add_argument("--for-s", type=float, default=None, help="stop after this many wall seconds")
-    args = ap.parse_args(argv)
-    try:
-        server = serve_firmware(cliutil.load_raw(args), speed=args.speed, seed=args.seed)
-    except UserError as exc:
-        print(f"rwp: {exc}", file=sys.stderr)
-        return 2
-    print(server.path if args.print_port else
-          f"firmware engine (simavr) on {server.path}; Ctrl-C stops it", flush=True)
-    t_end = time.monotonic() + args.for_s if args.for_s else None
-    try:
-        while (t_end is None or time.monotonic() < t_end) and server.error is None:
-            time.sleep(0.1)
-    except KeyboardInterrupt:
-        pass
-    finally:
-        server.close()
-    if server.error is not None:
-        print(f"rwp: firmware engine stopped: {server.error}", file=sys.stderr)
-        return 1
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
