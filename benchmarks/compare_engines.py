@@ -1,8 +1,7 @@
 """Trial metrics of the two virtual-rig engines on the same plant, hold and gains.
 
 Run: ``python benchmarks/compare_engines.py [--seconds S] [--elf PATH]`` (needs
-``make -C firmware sim`` and the Python virtual rig, ``pipeline/rig/virtual.py``
-of branch ``rig``); prints JSON: per law, IAE [deg s], max |theta| [deg] and the
+``make -C firmware sim``); prints JSON: per law, IAE [deg s], max |theta| [deg] and the
 RMS of theta over the second half [deg] of the *true* angle during the trial,
 for the Python virtual rig and for the compiled firmware in simavr. The
 virtual rig is run with its truth equal to the nominal plant (no
@@ -13,7 +12,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import struct
 import sys
 from pathlib import Path
 
@@ -94,19 +92,10 @@ def main() -> None:
     args = ap.parse_args()
     data = yaml.safe_load((ROOT / "params.yaml").read_text())
     data.pop("virtual_rig", None)             # truth = the nominal plant, for both engines
-    try:
-        import pipeline.rig.virtual  # noqa: F401
-        have_python = True
-    except ImportError:
-        have_python = False
     out = {"hold_deg": HOLD_DEG, "trial_s": args.seconds, "elf": str(args.elf), "laws": {}}
     for law in LAWS:
-        row = {"firmware": firmware_trial(data, law, args.seconds, args.elf)}
-        if have_python:
-            row["python"] = python_trial(data, law, args.seconds)
-        out["laws"][law] = row
-    if not have_python:
-        out["note"] = "pipeline.rig.virtual not importable: firmware engine only"
+        out["laws"][law] = {"firmware": firmware_trial(data, law, args.seconds, args.elf),
+                            "python": python_trial(data, law, args.seconds)}
     print(json.dumps(out, indent=2))
 
 
