@@ -1,0 +1,131 @@
+"""``rwp fit friction|motor`` and ``rwp synth``: the identification stage's sub-commands."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from pipeline import cliutil
+from pipeline.errors import UserError
+from pipeline.io import write_json
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    fit = sub.add_parser("fit", help="identify friction or motor constants from recordings",
+                         description="Fit model parameters to processed recordings (model.md sections 3-4).")
+    fsub = fit.add_subparsers(dest="fit_what", metavar="WHAT", required=True)
+
+    p = fsub.add_parser("friction", help="Cv, Cc and rod inertia from drop tests",
+                        description="Fit Cv, Cc and the rod's effective inertia to drop tests jointly "
+                                    "(each CSV: t [s], theta [rad, 0 = upright]).")
+    p.add_argument("drops", nargs="+", type=Path, metavar="DROP.csv")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
+                   help="Cv, Cc, I with stderr, wheel hypothesis, rmse_deg, n_samples, sources (sha256)")
+    p.add_argument("--figures", type=Path, metavar="DIR", help="write drop_fit_<i>.png/.pdf here")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_friction)
+
+    p = fsub.add_parser("motor", help="K, tau, dead time, Kt, Ra, b from voltage steps",
+                        description="Fit the clamped-rod first-order response to voltage steps of one "
+                                    "wheel (each CSV: t [s], voltage [V], omega [rad/s]).")
+    p.add_argument("steps", nargs="+", type=Path, metavar="STEP.csv")
+    p.add_argument("--wheel", type=int, choices=(1, 2),
+                   help="wheel under test (its inertia J1 or J2); default from the sidecars")
+    p.add_argument("--ra-measured", type=float, metavar="OHM",
+                   help="armature resistance measured across the terminals (default identify.ra_measured)")
+    p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
+                   help="K, tau, dead_time, Kt, Kv, Ra, b with stderr or assumption, K_Kv, drag_ratio")
+    p.add_argument("--figures", type=Path, metavar="DIR", help="write step_fit.png/.pdf here")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_motor)
+
+    p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from params.yaml synth:",
+                       description="Simulate the recordings a rig would give, from the truth in "
+                                   "params.yaml's synth section (a stand-in for the capture stage).")
+    p.add_argument("--out-dir", type=Path, required=True, metavar="DIR",
+                   help="writes drop_<i>.csv, step_<i>.csv and their .meta.json sidecars")
+    cliutil.add_params_args(p)
+    p.set_defaults(func=run_synth)
+
+
+def _summary(out: dict, keys: tuple[str, ...]) -> str:
+    parts = []
+    for k in keys:
+        se = out.get(f"{k}_stderr")
+        parts.append(f"{k} = {out[k]:.5g}" + (f" +- {se:.2g}" if se is not None else ""))
+    return ", ".join(parts)
+
+
+def run_friction(args: argparse.Namespace) -> int:
+    from pipeline.identify.config import load_identify
+    from pipeline.identify.friction import fit_friction
+    from pipeline.identify.recording import read_drop
+    from pipeline.model.params import params_from_dict
+
+    raw = cliutil.load_raw(args)
+    params = params_from_dict(raw)
+    settings = load_identify(raw).friction
+    recs = [read_drop(path) for path in args.drops]
+    out = fit_friction(recs, params, settings)
+    out["params_file"] = str(args.params)
+    figures = []
+    if args.figures:
+        from pipeline.identify.figures import drop_fit_figure
+
+        figures = drop_fit_figure(out, recs, args.figures / "drop_fit")
+        out["figures"] = [str(f) for f in figures]
+    write_json(args.out, out)
+    for note in out["notes"]:
+        print(f"rwp: warning: {note}", file=sys.stderr)
+    if sys.stdout.isatty():
+        print(f"friction: {_summary(out, ('Cv', 'Cc', 'I'))}; wheels {out['wheels']}, "
+              f"RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples -> {args.out}")
+    return 0
+
+
+def run_motor(args: argparse.Namespace) -> int:
+    from pipeline.identify.config import load_identify
+    from pipeline.identify.motor_fit import fit_motor
+    from pipeline.identify.recording import read_step
+    from pipeline.model.params import params_from_dict
+
+    raw = cliutil.load_raw(args)
+    params = params_from_dict(raw)
+    ident = load_identify(raw)
+    recs = [read_step(path) for path in args.steps]
+    wheel = args.wheel
+    sidecar = {r.meta.get("wheel") for r in recs} - {None}
+    if wheel is None:
+        if len(sidecar) != 1:
+            raise UserError(f"{recs[0].path}: give --wheel 1 or 2 (the sidecars do not say which wheel"
+                            + (f"; they disagree: {sorted(sidecar)}" if len(sidecar) > 1 else "") + ")")
+        wheel = int(next(iter(sidecar)))
+    elif sidecar and sidecar != {wheel}:
+        raise UserError(f"{recs[0].path}: --wheel {wheel} but the sidecar says wheel {sorted(sidecar)}")
+    ra = args.ra_measured if args.ra_measured is not None else (ident.ra_measured or None)
+    out = fit_motor(recs, params, wheel, ra_measured=ra, settings=ident.motor)
+    out["params_file"] = str(args.params)
+    if args.figures:
+        from pipeline.identify.figures import step_fit_figure
+
+        out["figures"] = [str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")]
+    write_json(args.out, out)
+    for note in out["notes"]:
+        print(f"rwp: warning: {note}", file=sys.stderr)
+    if sys.stdout.isatty():
+        print(f"motor (wheel {wheel}): {_summary(out, ('K', 'tau', 'dead_time'))}; Kt = {out['Kt']:.4g}, "
+              f"Ra = {out['Ra']:.4g}, b = {out['b']:.3g}, K Kv = {out['K_Kv']:.3f} -> {args.out}")
+    return 0
+
+
+def run_synth(args: argparse.Namespace) -> int:
+    from pipeline.identify.config import load_synth
+    from pipeline.identify.synth import write_synth_recordings
+    from pipeline.model.params import params_from_dict
+
+    raw = cliutil.load_raw(args)
+    written = write_synth_recordings(params_from_dict(raw), load_synth(raw), args.out_dir)
+    if sys.stdout.isatty():
+        print(f"synth: {len(written)} recordings in {args.out_dir}")
+    return 0
