@@ -15,6 +15,7 @@ stages:
       - pipeline/control
     params:
       - rig.port
+      - rig.engine
       - rig.speed
       - rig.seed
       - rig.drop
@@ -37,6 +38,7 @@ stages:
       - pipeline/control
     params:
       - rig.port
+      - rig.engine
       - rig.speed
       - rig.seed
       - rig.step
@@ -272,6 +274,7 @@ stages:
       - pipeline/model
     params:
       - rig.port
+      - rig.engine
       - rig.speed
       - rig.seed
       - rig.trial
@@ -310,6 +313,7 @@ stages:
       - pipeline/estimate
     params:
       - rig.port
+      - rig.engine
       - rig.speed
       - rig.seed
       - rig.trial
@@ -328,12 +332,31 @@ stages:
       - data/processed/trial/tuned_${item.law}.json:
           cache: false
 
+  # ---- the compiled firmware on a simulated ATmega328P (simavr; firmware/install-deps.sh) --
+  firmware_timing:
+    cmd: make -C firmware sim && python benchmarks/bench_firmware.py --out data/processed/firmware_timing.json
+    deps:
+      - firmware/rwp
+      - firmware/simavr
+      - pipeline/rig/firmware_engine.py
+      - benchmarks/bench_firmware.py
+    params:              # generated_params.h (the firmware's constants) is made from these
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+    outs:
+      - data/processed/firmware_timing.json
+
   # ---- the report (pipeline/report) -------------------------------------------------------
   report:
     cmd: >-
       rwp report --sim-dir data/processed/sim/ideal --out reports
       --friction data/processed/friction.json --motor data/processed/motor.json
+      --firmware-timing data/processed/firmware_timing.json
     deps:
+      - data/processed/firmware_timing.json
       - data/processed/sim
       - data/processed/friction.json
       - data/processed/motor.json

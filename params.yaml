@@ -146,6 +146,7 @@ rig:                 # capture from the rig (pipeline/rig, firmware/PROTOCOL.md)
   port: sim          # sim = the virtual rig; a serial port (e.g. /dev/ttyACM0) captures from hardware
   speed: 0           # virtual rig pace for the pipeline: N x real time, 0 = as fast as the link drains
   seed: 1            # virtual rig's sensor noise and operator (seeded: repeatable recordings)
+  engine: python     # virtual rig: python (Python firmware model) | firmware (build/rwp.elf in simavr)
   drop:
     duration_s: 20.0 # [s] (firmware maximum 60 s)
     hold_deg: 90.0   # where the rod is held before release [deg from upright]

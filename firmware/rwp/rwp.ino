@@ -13,6 +13,18 @@
 #include "src/rig.h"
 
 static const uint32_t PERIOD_US = 1000000UL / RIG_RATE_HZ;
+/** Room a received frame's answer needs in the TX buffer (an ACK: 7 + 3 bytes).
+ *  Bytes are read only while it is there, so answering never blocks the loop. */
+static const int TX_RESERVE = 10;
+
+#if RIG_TIMING_MARKERS
+/* For the simulator's cycle counts (firmware/simavr): one `out` each, 1 cycle. */
+#define RIG_MARK(v) (GPIOR0 = (v))
+#define RIG_MARK_RX(b) (GPIOR1 = (b))
+#else
+#define RIG_MARK(v) ((void)0)
+#define RIG_MARK_RX(b) ((void)0)
+#endif
 
 static RigConfig g_cfg;
 static Rig g_rig;
@@ -33,11 +45,11 @@ static void on_pulse()
 }
 #endif
 
-/** Frame sink: telemetry may be skipped when the TX buffer is full. */
+/** Frame sink: telemetry is skipped when it would leave no room for an answer. */
 static void serial_sink(void *ctx, const uint8_t *bytes, uint8_t len, uint8_t droppable)
 {
     (void)ctx;
-    if (droppable && Serial.availableForWrite() < (int)len) {
+    if (droppable && Serial.availableForWrite() < (int)len + TX_RESERVE) {  // answers first
         g_tx_dropped++;
         return;
     }
@@ -105,8 +117,12 @@ void setup()
 
 void loop()
 {
-    while (Serial.available() > 0) {
-        rig_on_byte(&g_rig, (uint8_t)Serial.read(), micros());
+    // Read while an answer cannot block: a host that commands faster than the
+    // link carries the ACKs waits in the RX buffer, never the control period.
+    while (Serial.available() > 0 && Serial.availableForWrite() >= TX_RESERVE) {
+        const uint8_t b = (uint8_t)Serial.read();
+        RIG_MARK_RX(b);
+        rig_on_byte(&g_rig, b, micros());
     }
     apply_outputs();  // a STOP or rejected command takes effect at once
 
@@ -119,7 +135,11 @@ void loop()
         g_next_us = now + PERIOD_US;  // fell behind: skip, never burst
         g_overruns++;
     }
+    RIG_MARK(1);
     const uint16_t adc = (uint16_t)analogRead(PIN_ANGLE);
+    RIG_MARK(2);
     rig_tick(&g_rig, adc, read_pulse_aux(now), now);
+    RIG_MARK(3);
     apply_outputs();
+    RIG_MARK(0);
 }

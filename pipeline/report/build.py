@@ -27,6 +27,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
     p.add_argument("--friction", type=Path, help="identified friction (rwp fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (rwp fit motor's JSON)")
+    p.add_argument("--firmware-timing", type=Path, default=Path("data/processed/firmware_timing.json"),
+                   help="benchmarks/bench_firmware.py --out result: adds the firmware section if present")
 
 
 def source_label(cfg: dict[str, Any]) -> str:
@@ -53,8 +55,21 @@ def load_runs(folder: Path) -> tuple[dict[str, pd.DataFrame], dict[str, dict[str
     return runs, metas
 
 
+def _firmware_section(path: Path | None) -> str:
+    """The firmware timing section (pipeline.rig.firmware_report) if ``path`` exists, else ''."""
+    if path is None or not path.exists():
+        return ""
+    from pipeline.rig.firmware_report import markdown
+
+    try:
+        return "\n" + markdown(json.loads(path.read_text()))
+    except (ValueError, KeyError, TypeError) as exc:
+        raise UserError(f"{path}: not a firmware timing result ({exc})") from None
+
+
 def run(args: argparse.Namespace) -> int:
     runs, metas = load_runs(args.sim_dir)
+    firmware_md = _firmware_section(getattr(args, "firmware_timing", None))
     out: Path = args.out
     fig_dir, tab_dir = out / "figures", out / "tables"
     first = metas[next(iter(metas))]
@@ -83,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         ident_md, ident_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
         md += "\n" + ident_md
         figs += ident_figs
+    md += firmware_md
     write_text(out / "report.md", md)
     from pipeline.report.html import render
 

@@ -1,0 +1,426 @@
+"""The compiled firmware (``firmware/build/rwp.elf``) in simavr, driven from outside.
+
+Everything here talks to the real program a user flashes, through its UART,
+with the plant in Python (:mod:`pipeline.rig.firmware_engine`). Marked
+``firmware``: needs ``firmware/install-deps.sh`` (gcc-avr, simavr); the
+session fixture runs ``make -C firmware sim``. Simulated time is counted in
+milliseconds (one exchange with the simulator each).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+import time
+
+import numpy as np
+import pytest
+
+from pipeline.control.controller import gains_of
+from pipeline.model.params import load_params
+from pipeline.model.sensor import quantise
+from pipeline.rig import protocol as P
+from pipeline.rig.firmware_engine import FirmwareRig, serve_firmware
+from pipeline.rig.virtual import Operator
+from pipeline.rig.firmware_host import ScriptedHost, ended, event
+from pipeline.sim.runner import drop as sim_drop
+
+from tests.conftest import ROOT
+
+PERIOD_MS = 2                     # 500 Hz (params.yaml control.rate_hz, compiled in)
+
+
+@pytest.fixture(scope="module")
+def built() -> None:
+    r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "sim"], capture_output=True, text=True)
+    assert r.returncode == 0, f"make -C firmware sim failed (firmware/install-deps.sh?):\n{r.stdout}{r.stderr}"
+
+
+@pytest.fixture
+def truth():
+    return load_params(ROOT / "params.yaml")
+
+
+@pytest.fixture
+def rig(built, truth):
+    r = FirmwareRig(truth, Operator(jitter_deg=0.0), seed=3, record=True)
+    yield r
+    r.close()
+
+
+def booted(rig: FirmwareRig, heartbeat_ms: int | None = 50) -> ScriptedHost:
+    host = ScriptedHost(rig, heartbeat_ms)
+    assert host.run(300, event(P.EV_RESET)) is not None, "no EVENT RESET after power-up"
+    return host
+
+
+# --------------------------------------------------------------------------- handshake, reset
+@pytest.mark.firmware
+def test_power_up_and_handshake(rig):
+    host = booted(rig)
+    assert rig.trace[-1][5:7] == (0.0, 0.0), "motors driven at power-up"
+    host.send(P.HELLO)
+    f = host.run(100, lambda f: f.msg_type == P.HELLO_REPLY)
+    assert f is not None
+    h = P.HelloReply.unpack(f.payload)
+    assert h.protocol == 1 and h.rig_id == "VRIG-FW"
+    assert h.rate_hz == 500 and h.adc_bits == 10              # compiled in
+    assert (h.v_max, h.window_max_deg, h.watchdog_ms) == (12.0, 30.0, 500)
+    # 3-turn pot on 10 bits: 6 pi / 1024 rad per count, as float32
+    assert h.rad_per_count == pytest.approx(6 * math.pi / 1024, rel=1e-7)
+    tel = host.telemetry()
+    assert tel and all(t[5] == P.MODE_IDLE and t[2] == t[3] == 0 for _, t in tel)
+    ticks = [t[0] for _, t in tel]
+    assert np.all(np.diff(ticks) == 1), "idle telemetry lost a period"
+
+
+@pytest.mark.firmware
+def test_reset_stops_the_motors_and_announces_itself(rig):
+    host = booted(rig)
+    assert host.command(P.STEP, P.pack_step(2, 6.0, 0, 5000)) == P.ACK_OK
+    host.run(100)
+    assert rig.trace[-1][6] > 5.0, "step not applied"
+    rig.reset()
+    assert rig.trace[-1][5:7] == (0.0, 0.0), "motors still driven after reset"
+    host.dec = P.Decoder()
+    assert host.run(300, event(P.EV_RESET)) is not None
+    host.run(20)
+    assert host.telemetry()[-1][1][5] == P.MODE_IDLE
+
+
+# --------------------------------------------------------------------------- drop, step
+@pytest.mark.firmware
+def test_drop_follows_the_physics(rig, truth):
+    host = booted(rig)
+    rig.operator = Operator(drop_hold_deg=60.0, jitter_deg=0.0, release_ms=400)
+    assert host.command(P.DROP, P.pack_drop(3000)) == P.ACK_OK
+    start_ms = rig.ms
+    assert host.run(4000, event(P.EV_END)) is not None
+    ev = {code: (ms, tick) for ms, code, tick in host.events()}
+    assert P.EV_RELEASED in ev and ev[P.EV_END][1] == 3000 // PERIOD_MS
+    tel = [t for _, t in host.telemetry() if t[5] == P.MODE_DROP]
+    codes = np.array([t[1] for t in tel], dtype=float)
+    assert np.all(np.array([t[2:4] for t in tel]) == 0), "motors driven in a drop"
+    # The Python simulator's drop from the same release, sampled every period.
+    se = truth.sensor
+    sim = sim_drop(truth, 60.0, duration=3.0)
+    sim_codes = quantise(sim.theta, se.rad_per_count, se.upright_counts)
+    release_tick = next(i for i, c in enumerate(codes) if abs(c - codes[0]) > 2)
+    # detected when the simulated rod has moved more than 2 counts (RIG_RELEASE_COUNTS)
+    moved_ms = int(np.argmax(np.abs(sim_codes - sim_codes[0]) > 2))
+    assert abs(release_tick * PERIOD_MS - (400 + moved_ms)) <= 2 * PERIOD_MS + 2
+    assert ev[P.EV_RELEASED][1] == release_tick
+    ks = np.arange(release_tick, len(codes))
+
+    def mismatch(lag_ms: int) -> float:
+        idx = ks * PERIOD_MS - 400 + lag_ms
+        ok = (idx >= 0) & (idx < len(sim_codes))
+        return float(np.max(np.abs(codes[ks[ok]] - sim_codes[idx[ok]])))
+
+    best = min(mismatch(lag) for lag in range(-4, 5))
+    # one count: quantisation of the same trajectory sampled up to 1 ms apart
+    assert best <= 1, f"firmware's ADC trace departs from the simulated drop by {best} counts"
+
+
+@pytest.mark.firmware
+def test_motor_step_and_pulse_speed(rig, truth):
+    host = booted(rig)
+    assert host.command(P.STEP, P.pack_step(1, 6.0, 200, 1500)) == P.ACK_OK
+    assert host.run(2000, event(P.EV_END)) is not None
+    tel = [t for _, t in host.telemetry() if t[5] == P.MODE_STEP]
+    tel_ms = [ms for ms, t in host.telemetry() if t[5] == P.MODE_STEP]
+    pwm = np.array([t[2] for t in tel])
+    pre = 200 // PERIOD_MS
+    assert np.all(pwm[:pre] == 0) and np.all(pwm[pre + 1:] == round(6.0 * 255 / 12.0))
+    assert np.all(np.array([t[3] for t in tel]) == 0), "the other motor was driven"
+    # The pulse input (pin 2, one pulse a revolution) as the plant turned wheel 1: the
+    # firmware's speed is 2 pi over the time between the last two pulses.
+    tr = np.array(rig.trace)
+    turned = np.concatenate(([0.0], np.cumsum(np.abs(tr[:-1, 3]) * 1e-3)))   # rad, at each ms
+    t_ms = np.arange(len(tr)) + 1.0
+    revs = np.arange(1, int(turned[-1] / (2 * math.pi)) + 1) * 2 * math.pi
+    pulse_ms = np.interp(revs, turned, t_ms)
+    last_ms = tel_ms[-1]
+    done = pulse_ms[pulse_ms < last_ms - 1]
+    expected = 2 * math.pi / ((done[-1] - done[-2]) * 1e-3)
+    # speed quantised to 0.1 rad/s; pulse times to 1 us over a 0.1-0.2 s period: < 0.1 %
+    assert tel[-1][4] * 0.1 == pytest.approx(expected, rel=2e-3, abs=0.1)
+    # and the wheel itself: first-order motor K v (1 - exp(-t/tau)) at 128/255 of 12 V
+    mo, J = truth.motor, truth.plant.J1
+    drag = mo.Kt * mo.Kv / mo.Ra + mo.b
+    t_on = (len(tel) - pre) * PERIOD_MS * 1e-3
+    w_model = mo.Kt / mo.Ra * (128 / 255 * 12.0) / drag * (1 - math.exp(-t_on * drag / J))
+    assert tr[-1, 3] == pytest.approx(w_model, rel=0.01)
+    assert rig.trace[-1][5:7] == (0.0, 0.0)
+
+
+# --------------------------------------------------------------------------- trials
+@pytest.mark.firmware
+@pytest.mark.parametrize("law", ["pd", "smc", "pid"])
+def test_closed_loop_trial(rig, truth, law):
+    host = booted(rig)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    g = gains_of(truth, law)
+    payload = P.pack_trial(law, "equal_torque", 0.5, g, 3000, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    armed_ms = rig.ms
+    assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
+    # held still: 0.5 s (RIG_STILL_MS) of periods, then one more to decide
+    assert 500 <= rig.ms - armed_ms <= 500 + 4 * PERIOD_MS + 10
+    assert host.run(4000, ended) is not None
+    codes = [c for _, c, _ in host.events()]
+    assert codes[-1] == P.EV_END, f"trial ended by event {codes[-1]}"
+    tr = np.array(rig.trace)
+    in_trial = tr[:, 7] == P.MODE_TRIAL
+    assert in_trial.sum() >= 2900, "the rod was not under control for the trial's 3 s"
+    theta_deg = np.degrees(tr[in_trial, 1])
+    # stabilised: never near the 30-deg limit, and the late half within the start window
+    assert np.max(np.abs(theta_deg)) < 15.0
+    assert np.mean(np.abs(theta_deg[len(theta_deg) // 2:])) < 5.0
+    tel = [t for _, t in host.telemetry() if t[5] == P.MODE_TRIAL]
+    assert any(t[2] != 0 for t in tel) and all(abs(t[2]) <= 255 and abs(t[3]) <= 255 for t in tel)
+    host.run(10)
+    assert rig.trace[-1][5:7] == (0.0, 0.0), "motors on after END"
+
+
+@pytest.mark.firmware
+def test_angle_limit_stops_the_trial(rig, truth):
+    host = booted(rig)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains_of(truth, "smc"), 10000, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
+    host.run(100)
+    rig.x[0], rig.x[1] = math.radians(31.0), 0.0     # knocked beyond WINDOW_MAX_DEG
+    rig.held = math.radians(31.0)
+    t_knock = rig.ms
+    assert host.run(50, event(P.EV_ANGLE_LIMIT)) is not None
+    assert rig.ms - t_knock <= 2 * PERIOD_MS + 3       # the next period sees it (+ the frame's wire time)
+    host.run(2)
+    assert rig.trace[-1][5:7] == (0.0, 0.0)
+
+
+@pytest.mark.firmware
+def test_watchdog_on_host_silence(rig):
+    host = booted(rig, heartbeat_ms=None)
+    assert host.command(P.STEP, P.pack_step(2, 3.0, 0, 10000)) == P.ACK_OK
+    last_frame_ms = host.last_sent_ms
+    assert host.run(1500, event(P.EV_WATCHDOG)) is not None
+    silent = rig.ms - last_frame_ms
+    # 500 ms (RIG_WATCHDOG_MS) after the frame's last byte, noticed at the next period
+    assert 500 <= silent <= 500 + 2 * PERIOD_MS + 4, silent
+    host.run(2)
+    assert rig.trace[-1][5:7] == (0.0, 0.0)
+    assert host.telemetry()[-1][1][5] == P.MODE_IDLE
+
+
+@pytest.mark.firmware
+def test_rx_keeps_up_with_a_fast_host(rig, truth):
+    """Heartbeats every 5 ms (20 x the host's rate) through a trial: every byte read, every frame ACKed."""
+    host = booted(rig, heartbeat_ms=5)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains_of(truth, "smc"), 1500, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    assert host.run(4000, event(P.EV_END)) is not None
+    host.heartbeat_ms = None
+    host.run(50)
+    delivered, consumed = rig.rx
+    assert delivered == consumed, f"{delivered - consumed} received bytes never read (RX overflow)"
+    acked = {(f.payload[0], f.payload[1]) for _, f in host.frames if f.msg_type == P.ACK}
+    sent = [(t, s) for t, s in host.sent]
+    missing = [x for x in sent[-256:] if x not in acked]   # SEQ wraps at 256
+    assert not missing, f"{len(missing)} commands unanswered"
+
+
+@pytest.mark.firmware
+def test_control_period_holds_under_a_command_flood(rig, truth):
+    """A HEARTBEAT every 1 ms: its ACKs alone fill 85 % of the link. The trial still ends on time.
+
+    Time in a mode is counted in control periods, so a loop stalled by blocking
+    writes (215 Hz before the fix) would end a 1-s trial about 1.3 s late.
+    """
+    host = booted(rig)
+    rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains_of(truth, "smc"), 1000, 10.0)
+    assert host.command(P.TRIAL, payload) == P.ACK_OK
+    assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
+    started = rig.ms
+    host.heartbeat_ms = 1
+    assert host.run(3000, ended) is not None
+    assert host.events()[-1][1] == P.EV_END
+    # 500 periods of 2 ms; the EVENT frame's wire time and one late period of slack
+    assert 1000 <= rig.ms - started <= 1000 + 2 * PERIOD_MS + 4, rig.ms - started
+    host.heartbeat_ms = None
+    host.run(50)
+    delivered, consumed = rig.rx
+    assert delivered == consumed, f"{delivered - consumed} received bytes never read (RX overflow)"
+
+
+# --------------------------------------------------------------------------- the port
+class PtyHost:
+    """A host on the engine's pseudo-terminal (pyserial), heartbeating every 25 telemetry frames."""
+
+    def __init__(self, path: str) -> None:
+        import serial
+
+        self.ser = serial.Serial(path, 115200, timeout=0.05)
+        self.dec, self.seq, self.frames = P.Decoder(), 0, []
+
+    def send(self, msg_type: int, payload: bytes = b"") -> None:
+        self.ser.write(P.encode(msg_type, self.seq, payload))
+        self.seq = (self.seq + 1) & 0xFF
+
+    def wait(self, pred, timeout_s: float = 30.0, resend: int | None = None) -> P.Frame:
+        t0 = t_sent = time.monotonic()
+        n_tel = 0
+        while time.monotonic() - t0 < timeout_s:
+            for f in self.dec.feed(self.ser.read(4096)):
+                self.frames.append(f)
+                n_tel += f.msg_type == P.TELEMETRY
+                if pred(f):
+                    return f
+            if n_tel >= 25:
+                self.send(P.HEARTBEAT)
+                n_tel = 0
+            if resend is not None and time.monotonic() - t_sent > 0.5:
+                self.send(resend)
+                t_sent = time.monotonic()
+        raise AssertionError("timed out")
+
+    def start(self, hold_deg: float, release_ms: int = 300) -> None:
+        """Handshake (pyserial's open flushed what the rig sent: HELLO until it answers), operator."""
+        self.send(P.HELLO)
+        self.wait(lambda f: f.msg_type == P.HELLO_REPLY, resend=P.HELLO)
+        self.send(P.SIM_OPERATOR, P.pack_sim_operator(hold_deg, 0.0, release_ms))
+        ack = self.wait(lambda f: f.msg_type == P.ACK and f.payload[0] == P.SIM_OPERATOR)
+        assert ack.payload[2] == P.ACK_OK
+        self.frames.clear()
+
+    def lost(self) -> list[int]:
+        """SEQ gaps, except behind a 41-byte HELLO_REPLY (telemetry skipped by design)."""
+        gaps = (np.diff([f.seq for f in self.frames]) - 1) % 256
+        return [i for i in np.nonzero(gaps)[0] if self.frames[i].msg_type != P.HELLO_REPLY]
+
+    def telemetry(self, mode: int) -> list[tuple]:
+        tel = [P.unpack(P.TELEMETRY, f.payload) for f in self.frames if f.msg_type == P.TELEMETRY]
+        return [t for t in tel if t[5] == mode]
+
+
+@pytest.fixture
+def params_data():
+    import yaml
+
+    return yaml.safe_load((ROOT / "params.yaml").read_text())
+
+
+@pytest.mark.firmware
+def test_pty_serves_a_drop_capture(built, params_data):
+    """Through the pseudo-terminal with pyserial: handshake, operator, drop, no frame lost."""
+    with serve_firmware(params_data, speed=0) as srv:
+        host = PtyHost(srv.path)
+        host.start(45.0)
+        host.send(P.DROP, P.pack_drop(1000))
+        host.wait(event(P.EV_END))
+        host.ser.close()
+        assert srv.error is None
+    assert not host.lost(), "frames lost on the link"
+    drop = host.telemetry(P.MODE_DROP)
+    assert len(drop) == 500 and any(t[6] & P.FLAG_RELEASED for t in drop)
+    # held at 45 deg: (pi/4) / (6 pi / 1024) = 42.7 counts from upright (512); the virtual
+    # rig's truth has 0.2 counts of ADC noise (virtual_rig.truth.sensor): one count either way
+    assert abs(drop[0][1] - math.floor(512 + 1024 / 24 + 0.5)) <= 1
+
+
+@pytest.mark.firmware
+@pytest.mark.parametrize("law", ["pd", "smc", "pid"])
+def test_pty_serves_a_trial(built, params_data, truth, law):
+    """A 3-s trial of each law over the pseudo-terminal, as a capture runs it: started, ended, complete."""
+    with serve_firmware(params_data, speed=0) as srv:
+        host = PtyHost(srv.path)
+        host.start(3.0)
+        host.send(P.TRIAL, P.pack_trial(law, "equal_torque", 0.5, gains_of(truth, law), 3000, 10.0))
+        host.wait(ended)
+        host.ser.close()
+        assert srv.error is None
+    codes = [f.payload[0] for f in host.frames if f.msg_type == P.EVENT]
+    assert codes == [P.EV_TRIAL_STARTED, P.EV_END]
+    assert not host.lost(), "frames lost on the link"
+    trial = host.telemetry(P.MODE_TRIAL)
+    assert [t[0] for t in trial] == list(range(3000 // PERIOD_MS))   # every period, in order
+    upright, q = 512.0, 6 * math.pi / 1024
+    assert max(abs(t[1] - upright) * q for t in trial) < math.radians(15.0)
+
+
+@pytest.mark.firmware
+@pytest.mark.parametrize("kind", ["drop", "step", "trial pd", "trial smc", "trial pid"])
+def test_cli_capture_with_the_firmware_engine(built, tmp_path, monkeypatch, kind):
+    """`rwp capture ... --port sim --engine firmware`: complete, provenance names the .elf.
+
+    Frames lost are only those the firmware itself skipped (a TELEMETRY that
+    would leave no room for an ACK when the host's writes bunch up); the
+    engine and the pseudo-terminal lose none.
+    """
+    from pipeline.cli import main
+    from pipeline.io import sha256
+
+    rigs = []
+    init = FirmwareRig.__init__
+
+    def keep(self, *a, **k):
+        init(self, *a, **k)
+        rigs.append(self)
+
+    monkeypatch.setattr(FirmwareRig, "__init__", keep)
+
+    words = kind.split()
+    extra = ["--controller", words[1]] if len(words) > 1 else []
+    out = tmp_path / "rec.csv"
+    rc = main(["capture", words[0], *extra, "--port", "sim", "--engine", "firmware", "--speed", "max",
+               "--duration", "2", "--no-progress", "--out", str(out), "--params", str(ROOT / "params.yaml")])
+    assert rc == 0
+    meta = json.loads(out.with_suffix(".meta.json").read_text())
+    assert meta["complete"] and meta["rig_id"] == "VRIG-FW"
+    assert meta["frames_lost"] <= rigs[0].fw_skipped, "frames lost between the firmware and the host"
+    assert meta["frames_lost"] <= 2
+    assert meta["source"]["engine"] == "firmware"
+    assert meta["source"]["firmware_sha256"] == sha256(ROOT / "firmware" / "build" / "rwp.elf")
+    rows = out.read_text().splitlines()
+    mode = {"drop": P.MODE_DROP, "step": P.MODE_STEP, "trial": P.MODE_TRIAL}[words[0]]
+    header = rows[0].split(",")
+    in_mode = [r for r in rows[1:] if int(r.split(",")[header.index("mode")]) == mode]
+    assert len(in_mode) == 2000 // PERIOD_MS                      # every period of the mode
+
+
+# --------------------------------------------------------------------------- the report's section
+def _timing(worst: int) -> dict:
+    law = {"period_work_cycles_mean": 20000.0, "period_work_cycles_worst": worst,
+           "worst_fraction_at_500hz": worst / 32000, "worst_fraction_at_1khz": worst / 16000,
+           "rig_tick_cycles_mean": 18000.0, "analogread_cycles_mean": 1700.0, "telemetry_bytes_s": 9500.0,
+           "link_bytes_s": 9700.0, "link_fraction_of_11520": 9700 / 11520, "frames_lost": 0, "rx_bytes_unread": 0}
+    return {"source": "compiled firmware in simavr, Python plant", "mcu": "ATmega328P", "elf": "x.elf",
+            "elf_sha256": "ab" * 32, "trial_s": 5.0, "allocation": "equal_torque", "link_limit_bytes_s": 11520,
+            "rate_500hz": {"pd": law}, "pass": worst < 32000}
+
+
+def test_report_section_states_cycles_and_fractions():
+    from pipeline.rig.firmware_report import markdown
+
+    md = markdown(_timing(24000))
+    assert "| PD | 20000 | 24000 | 75% | 150% | 18000 | 1700 |" in md
+    assert "fits its default 500 Hz" in md and "does NOT" not in md
+    assert "does NOT fit" in markdown(_timing(33000))
+
+
+def test_report_refuses_a_bad_timing_file(tmp_path):
+    sim = tmp_path / "sim"
+    r = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--controller", "pd", "--out-dir", str(sim)],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    (tmp_path / "t.json").write_text("{}")
+    r = subprocess.run([sys.executable, "-m", "pipeline", "report", "--sim-dir", str(sim),
+                        "--out", str(tmp_path / "rep"), "--firmware-timing", str(tmp_path / "t.json")],
+                       capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "not a firmware timing result" in r.stderr
+    assert not (tmp_path / "rep").exists(), "partial report written"
