@@ -225,12 +225,16 @@ def test_virtual_step_follows_the_motor_model():
     w_true = step_response(t, v, K, tau, t_step=1.0)
     w_meas = np.array([r.aux for r in rows]) / 10.0
     late = t > 2.0
-    # A one-pulse-per-revolution input reports the mean speed over the last whole revolution and
-    # holds it until the next pulse: a reading covers an interval that began at most two
-    # revolutions (2 * 2 pi / w) ago; plus 0.05 rad/s of rounding to 0.1 rad/s units and one
-    # control period of sampling.
+    # A pulse input with `ppr` pulses per revolution reports the mean speed over the last whole
+    # pulse interval and holds it until the next pulse: a reading covers an interval that began
+    # at most two pulse intervals (2 * 2 pi / (ppr w)) ago; plus 0.05 rad/s of rounding to
+    # 0.1 rad/s units, one control period of sampling and one of the step's start (the mode
+    # switches the motor on at a period boundary); and the edges' timestamps are micros()
+    # (4 us on the Uno): two of them on an interval of 2 pi / (ppr w) err by w * 8 us / interval.
+    ppr = spec.pulses_per_rev
     accel = (K * v - w_true) / tau
-    tol = accel * (2 * 2 * np.pi / np.maximum(w_true, 1e-9) + 1 / 500) + 0.05
+    interval = 2 * np.pi / (ppr * np.maximum(w_true, 1e-9))
+    tol = accel * (2 * interval + 2 / 500) + w_true * 8e-6 / interval + 0.05
     assert np.all(np.abs(w_meas[late] - w_true[late]) <= tol[late])
     # the rod is clamped: the ADC moves only by its noise (0.2 counts, 1 sigma)
     assert max(abs(r.adc - rows[0].adc) for r in rows) <= 1
