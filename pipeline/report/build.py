@@ -1,8 +1,12 @@
 """``rwp report``: the paper's tables and figures from the pipeline's outputs.
 
-Reads the simulate stage's recordings (``<law>.csv`` with ``<law>.meta.json``)
-and writes under the output folder: ``tables/`` (CSV, Markdown, LaTeX),
-``figures/`` (PNG, PDF), ``metrics.json`` (DVC metrics) and ``report.md``.
+Reads (never recomputes) the simulate, trial, tune, fit and estimate stages'
+outputs and writes under the output folder: ``tables/`` (CSV, Markdown,
+LaTeX booktabs), ``figures/`` (PNG, PDF), ``metrics.json`` (DVC metrics: every
+number Tables 1-2 show), ``report.md``, a self-contained ``report.html`` and
+``report.pdf`` (figures and tables through matplotlib). Only the errata
+evidence and the estimator figure are computed here, from the package, since
+no stage stores them.
 """
 
 from __future__ import annotations
@@ -12,113 +16,185 @@ import json
 from pathlib import Path
 from typing import Any
 
-import pandas as pd
-
+from pipeline.cliutil import add_params_args, load
 from pipeline.errors import UserError
-from pipeline.io import write_json, write_text
-from pipeline.report import figures, tables
+from pipeline.io import sha256, write_json, write_text
+from pipeline.report import figures, sections, tables
+from pipeline.report.loaders import (SET_TITLE, load_sim_set, load_sim_sets, load_trial_sets, load_tunes,
+                                     read_json, sim_metrics, sim_source, trial_metrics, trial_source)
 
 LAWS = ("smc", "pd", "pid")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--sim-dir", type=Path, default=Path("data/processed/sim"),
-                   help="the simulate stage's output folder")
+    p.add_argument("--sim-root", type=Path, help="folder of simulation sets (ideal/, published/, paper/, tuned/)")
+    p.add_argument("--sim-dir", type=Path, help="one simulation set's folder (used when --sim-root is not given)")
+    p.add_argument("--trial-dir", type=Path, help="the trial stages' folder (<set>_<law>.json)")
+    p.add_argument("--tune-dir", type=Path, help="the tune stage's folder (<law>_<mode>.yaml)")
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
     p.add_argument("--friction", type=Path, help="identified friction (rwp fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (rwp fit motor's JSON)")
+    p.add_argument("--estimate-eval", type=Path, help="rwp estimate evaluate's JSON (the estimator section)")
+    p.add_argument("--raw-meta", type=Path, action="append", default=[],
+                   help="a capture's sidecar (*.meta.json) for the provenance table (repeatable)")
     p.add_argument("--firmware-timing", type=Path, default=Path("data/processed/firmware_timing.json"),
                    help="benchmarks/bench_firmware.py --out result: adds the firmware section if present")
+    p.add_argument("--no-pdf", action="store_true", help="skip report.pdf")
+    add_params_args(p)
 
 
 def source_label(cfg: dict[str, Any]) -> str:
-    """Short provenance of a run: 'simulation, lagrange, ideal sensing, 500 Hz'."""
-    sensing = "ideal sensing" if cfg.get("sensing") == "ideal" else f"ADC + {cfg.get('estimator')}"
-    return f"{cfg.get('source', '?')}, {cfg.get('model')}, {sensing}, {cfg.get('rate_hz'):g} Hz"
-
-
-def load_runs(folder: Path) -> tuple[dict[str, pd.DataFrame], dict[str, dict[str, Any]]]:
-    runs, metas = {}, {}
-    for law in LAWS:
-        csv, meta = folder / f"{law}.csv", folder / f"{law}.meta.json"
-        if not csv.exists():
-            continue
-        if not meta.exists():
-            raise UserError(f"{meta}: missing (every recording needs its provenance sidecar)")
-        try:
-            runs[law] = pd.read_csv(csv)
-            metas[law] = json.loads(meta.read_text())
-        except (ValueError, pd.errors.ParserError) as exc:
-            raise UserError(f"{csv}: unreadable ({exc})") from None
-    if not runs:
-        raise UserError(f"{folder}: no recordings (<law>.csv) found; run `rwp simulate --out-dir {folder}`")
-    return runs, metas
+    """Short provenance of a simulated run (kept for callers of the first version)."""
+    return sim_source(cfg)
 
 
 def _firmware_section(path: Path | None) -> str:
-    """The firmware timing section (pipeline.rig.firmware_report) if ``path`` exists, else ''."""
+    """The firmware timing section (pipeline.rig.firmware_report) if ``path`` exists, else a note."""
     if path is None or not path.exists():
-        return ""
+        return ("## Firmware timing\n\nNo firmware timing result (`firmware_timing` stage: needs avr-gcc "
+                "and simavr, `firmware/install-deps.sh`).\n")
     from pipeline.rig.firmware_report import markdown
 
     try:
-        return "\n" + markdown(json.loads(path.read_text()))
+        return markdown(json.loads(path.read_text()))
     except (ValueError, KeyError, TypeError) as exc:
         raise UserError(f"{path}: not a firmware timing result ({exc})") from None
 
 
+def _inputs(args: argparse.Namespace) -> dict[str, Any]:
+    """Load and check every input before anything is written (no partial report)."""
+    if args.sim_root:
+        sims = load_sim_sets(args.sim_root)
+        if not sims:
+            raise UserError(f"{args.sim_root}: no simulation set folders (ideal/, published/, ...)")
+    elif args.sim_dir:
+        sims = {"ideal": load_sim_set(args.sim_dir, "ideal")}
+    else:
+        raise UserError("give --sim-root (the simulation sets) or --sim-dir (one set)")
+    inp = {"sims": sims, "firmware_md": _firmware_section(args.firmware_timing),
+           "trials": load_trial_sets(args.trial_dir) if args.trial_dir else {},
+           "tunes": load_tunes(args.tune_dir) if args.tune_dir else {},
+           "evaluation": read_json(args.estimate_eval) if args.estimate_eval else None,
+           "params": load(args)}
+    return inp
+
+
+def _images(paths: list[Path], out: Path) -> list[str]:
+    return [f"![{p.stem}]({p.relative_to(out).as_posix()})\n" for p in paths if p.suffix == ".png"]
+
+
+def _trial_figures(ts, sims, fig_dir: Path) -> list[Path]:
+    """Figs. 5, 6a, 6b (trials, repeat 1) and 7, 8 (numerical beside experimental) for one trial set."""
+    src = trial_source(ts) + ", repeat 1"
+    runs = {law: recs[0] for law, recs in ts.recordings.items() if recs}
+    name = ts.name
+    paths = figures.fig5_angle(runs, src, fig_dir / f"fig5_angle_trial_{name}")
+    paths += figures.fig6_voltage(runs, "alpha", src, fig_dir / f"fig6a_v_alpha_trial_{name}")
+    paths += figures.fig6_voltage(runs, "beta", src, fig_dir / f"fig6b_v_beta_trial_{name}")
+    numerical = sims.get("ideal" if name == "published" else name)
+    if "smc" in runs and numerical is not None and "smc" in numerical.runs:
+        gamma = ts.results["smc"]["gains"]["gamma"]
+        exp = runs["smc"].copy()
+        exp["sigma_rad_s"] = exp["theta_dot_rad_s"] + gamma * exp["theta_rad"]
+        both = f"numerical: sim {numerical.name}; experimental: {src}"
+        paths += figures.fig7_phase(numerical.runs["smc"], gamma, both, fig_dir / f"fig7_phase_{name}",
+                                    smc_experimental=exp)
+        paths += figures.fig8_sigma(numerical.runs["smc"], both, fig_dir / f"fig8_sigma_{name}",
+                                    smc_experimental=exp)
+    return paths
+
+
 def run(args: argparse.Namespace) -> int:
-    runs, metas = load_runs(args.sim_dir)
-    firmware_md = _firmware_section(getattr(args, "firmware_timing", None))
+    inp = _inputs(args)
+    sims, trials, params = inp["sims"], inp["trials"], inp["params"]
     out: Path = args.out
     fig_dir, tab_dir = out / "figures", out / "tables"
-    first = metas[next(iter(metas))]
-    source = source_label(first)
-    metrics = {law: m["metrics"] for law, m in metas.items()}
+    md: list[str] = ["# Two-reaction-wheel pendulum: identification, control and trials", "",
+                     "Every table and figure names its source. Published values are the paper's experimental "
+                     "Tables 1-2 (units per model.md section 8: deg s, deg s^2, V), shown for reference, never "
+                     "as a target. Sets: " + "; ".join(f"**{k}** = {v}" for k, v in SET_TITLE.items()) + ".", ""]
+    params_note = f"`{args.params}` (sha256 `{sha256(args.params)[:12]}`)" + "".join(
+        f", overrides `{p}`" for p in args.overrides_files)
+    raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
+    md.append(sections.provenance(raw_metas, trials, params_note))
 
-    t1, md1 = tables.write_table("table1", metrics, "simulation", tab_dir, "table1_simulation")
-    t2, md2 = tables.write_table("table2", metrics, "simulation", tab_dir, "table2_simulation")
-    figs = []
-    figs += figures.fig5_angle(runs, source, fig_dir / "fig5_angle_simulation")
-    figs += figures.fig6_voltage(runs, "alpha", source, fig_dir / "fig6a_v_alpha_simulation")
-    figs += figures.fig6_voltage(runs, "beta", source, fig_dir / "fig6b_v_beta_simulation")
-    if "smc" in runs:
-        gamma = metas["smc"]["gains"]["gamma"]
-        figs += figures.fig7_phase(runs["smc"], gamma, source, fig_dir / "fig7_phase_simulation")
-        figs += figures.fig8_sigma(runs["smc"], source, fig_dir / "fig8_sigma_simulation")
-
-    write_json(out / "metrics.json", {"simulation": {
-        law: {k: m[k] for k in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time",
-                                "overshoot_deg", "final_error_deg")}
-        for law, m in metrics.items()}})
-    md = _markdown(metas, source, md1, md2, figs, out)
-    if getattr(args, "friction", None) or getattr(args, "motor", None):
+    figs: list[Path] = []
+    if args.friction or args.motor:
         from pipeline.identify.report_section import identification_section
 
         ident_md, ident_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
-        md += "\n" + ident_md
+        md.append(ident_md)
         figs += ident_figs
-    md += firmware_md
-    write_text(out / "report.md", md)
+
+    from pipeline.report import errata
+
+    ev = errata.evidence(params)
+    ev_figs = errata.momentum_figure(params, fig_dir / "errata_angular_momentum",
+                                     "pipeline.model.plant, open loop at 6 V, no gravity or friction")
+    md.append(sections.errata_section(ev, ev_figs, out, tab_dir, params.plant.G))
+    figs += ev_figs
+
+    from pipeline.estimate.figures import estimate_figure
+
+    est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
+    md.append(sections.estimator_section(inp["evaluation"], est_figs, out))
+    figs += est_figs
+
+    design_md, roa = sections.design_section(inp["tunes"], tab_dir)
+    md.append(design_md)
+
+    # ---- Tables 1-2: simulation (every set), then trials (as the paper's were from experiment)
+    sim_m = {name: sim_metrics(ss) for name, ss in sims.items()}
+    md += ["## Results in simulation", "",
+           f"Sources: {sections.sim_note(sims)}. Initial angle 5 deg, 10 s.", ""]
+    sim_sources = {f"sim, {name}": m for name, m in sim_m.items()}
+    for t in ("table1", "table2"):
+        md += [tables.write_table(t, sim_sources, "simulation (" + ", ".join(sims) + ")", tab_dir,
+                                  f"{t}_simulation")[1], ""]
+    if "ideal" in sims:
+        ideal = sims["ideal"]
+        src = "simulation: " + sim_source(next(iter(ideal.metas.values())))
+        sim_figs = figures.fig5_angle(ideal.runs, src, fig_dir / "fig5_angle_simulation")
+        sim_figs += figures.fig6_voltage(ideal.runs, "alpha", src, fig_dir / "fig6a_v_alpha_simulation")
+        sim_figs += figures.fig6_voltage(ideal.runs, "beta", src, fig_dir / "fig6b_v_beta_simulation")
+        md += ["The paper's numerical curves (ideal sensing, paper gains):", ""] + _images(sim_figs, out)
+        figs += sim_figs
+
+    trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
+    if trials:
+        md += ["## Results in trials (the rig protocol)", "",
+               "Tables 1 and 2 from the trials, as the paper's were from experiment: the metrics of the "
+               "measured (ADC) angle and the PWM voltages, mean ± standard deviation over the repeats. "
+               "Sources: " + "; ".join(f"{n}: {trial_source(ts)}" for n, ts in trials.items()) + ".", ""]
+        trial_sources = {f"trial, {name}": m for name, m in trial_m.items()}
+        for t in ("table1", "table2"):
+            md += [tables.write_table(t, trial_sources, "trials (" + ", ".join(trials) + ")", tab_dir,
+                                      f"{t}_trial")[1], ""]
+        for name, ts in trials.items():
+            tf = _trial_figures(ts, sims, fig_dir)
+            md += [f"### Trials: {SET_TITLE[name]}", ""] + _images(tf, out)
+            figs += tf
+        groups = {f"sim, {n}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
+        groups.update({f"trial, {n}": trial_m[n] for n in trials})
+        cmp_figs = figures.comparison_bars(groups, "simulation and " + trial_source(next(iter(trials.values()))),
+                                           fig_dir / "comparison_tuned_vs_paper")
+        md += ["### Tuned vs paper gains, simulation vs trial", ""] + _images(cmp_figs, out)
+        figs += cmp_figs
+
+    md += ["", inp["firmware_md"]]
+    write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m,
+                                      "errata": ev, "region_of_attraction": {
+                                          law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}
+                                          for law, d in roa.items()}})
+    text = "\n".join(md)
+    write_text(out / "report.md", text)
     from pipeline.report.html import render
 
-    write_text(out / "report.html", render(md, out, "2-RWP report"))
-    print(f"report: {out / 'report.html'} and report.md, {len(figs) // 2} figures, 2 tables")
+    write_text(out / "report.html", render(text, out, "2-RWP report"))
+    if not args.no_pdf:
+        from pipeline.report.pdf import write_pdf
+
+        write_pdf(out / "report.pdf", text, figs, tab_dir)
+    print(f"report: {out / 'report.html'}, report.md{'' if args.no_pdf else ', report.pdf'}; "
+          f"{len(figs) // 2} figures, tables in {tab_dir}")
     return 0
-
-
-def _markdown(metas: dict[str, dict], source: str, md1: str, md2: str, figs: list[Path], out: Path) -> str:
-    lines = ["# Two-reaction-wheel pendulum: simulation report", "",
-             f"Source of every number below: **{source}**.", ""]
-    lines.append("| controller | gains | allocation | thdd_hat | voltage law |")
-    lines.append("|---|---|---|---|---|")
-    for law, m in metas.items():
-        gains = ", ".join(f"{k} = {v:g}" for k, v in m["gains"].items())
-        lines.append(f"| {law.upper()} | {gains} | {m['allocation']} | {m['thdd']} | {m['voltage_law']} |")
-    lines += ["", "Published values are the paper's **experimental** Tables 1-2, shown for reference, "
-              "never as a target (units per model.md section 8: deg s, deg s^2, V).", "",
-              md1, "", md2, ""]
-    for path in figs:
-        if path.suffix == ".png":
-            lines += [f"![{path.stem}]({path.relative_to(out).as_posix()})", ""]
-    return "\n".join(lines)

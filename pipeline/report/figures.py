@@ -100,3 +100,48 @@ def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
         ax.legend(loc="best")
         label_source(ax, source)
         return save(fig, stem)
+
+
+HATCH = ("", "////", "....", "xxxx", "\\\\\\\\")
+FACE = ("white", "0.85", "0.6", "white", "0.35")
+
+
+def comparison_bars(groups: Mapping[str, Mapping[str, Mapping[str, float]]], source: str,
+                    stem: Path) -> list[Path]:
+    """Tuned vs paper gains, simulation vs trial: ITAE [deg s^2] and mean RMS voltage [V] per law.
+
+    ``groups`` maps a bar label (``"trial, paper gains"``) to ``{law: metrics}``;
+    a ``<metric>_std`` entry draws an error bar (one standard deviation over repeats).
+    """
+    import matplotlib.pyplot as plt
+
+    from pipeline.report.tables import PUBLISHED
+
+    groups = {**groups, "published (paper's experiment)": PUBLISHED}
+    with paper_style():
+        fig, axes = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.9), sharex=True)
+        width = 0.8 / len(groups)
+        x = np.arange(len(ORDER))
+        for ax, (key, ylabel) in zip(axes, (("itae", r"ITAE [deg s$^2$]"), ("rms_v", "RMS(V) [V], mean of both"))):
+            for i, (label, metrics) in enumerate(groups.items()):
+                vals, errs = [], []
+                for law in ORDER:
+                    m = metrics.get(law, {})
+                    if key == "rms_v":
+                        vals.append(0.5 * (m.get("rms_v_alpha", np.nan) + m.get("rms_v_beta", np.nan)))
+                        errs.append(0.5 * (m.get("rms_v_alpha_std", 0.0) + m.get("rms_v_beta_std", 0.0)))
+                    else:
+                        vals.append(m.get(key, np.nan))
+                        errs.append(m.get(f"{key}_std", 0.0))
+                ax.bar(x + (i - (len(groups) - 1) / 2) * width, vals, width, yerr=errs,
+                       label=label, color=FACE[i % len(FACE)], hatch=HATCH[i % len(HATCH)],
+                       edgecolor="black", linewidth=0.5, error_kw=dict(lw=0.6, capsize=1.5))
+            ax.set_ylabel(ylabel)
+            ax.grid(axis="x", visible=False)
+        axes[1].set_xticks(x, [LABEL[law] for law in ORDER])
+        handles, labels = axes[0].get_legend_handles_labels()
+        fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=6, bbox_to_anchor=(0.5, 1.0))
+        fig.tight_layout(rect=(0, 0, 1, 0.84), h_pad=0.4)
+        axes[1].annotate(source, xy=(1.0, -0.28), xycoords="axes fraction", ha="right", va="top",
+                         fontsize=5.5, color="0.3")
+        return save(fig, stem)

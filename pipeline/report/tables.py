@@ -23,6 +23,7 @@ PUBLISHED = {
     "pd": {"iae": 3.3379, "itae": 2.9042, "rms_v_alpha": 4.8650, "rms_v_beta": 4.3569},
     "pid": {"iae": 3.6902, "itae": 3.2878, "rms_v_alpha": 4.9391, "rms_v_beta": 4.9391},
 }
+PUBLISHED_LABEL = "published, paper's experiment"
 
 TABLES = {
     "table1": ("Performance indices", (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s^2]"))),
@@ -31,40 +32,66 @@ TABLES = {
 }
 
 
-def build_table(name: str, metrics: Mapping[str, Mapping[str, float]], source: str) -> pd.DataFrame:
-    """Table ``name`` (``table1`` or ``table2``): our values from ``source`` and the paper's."""
+def build_table(name: str, sources: Mapping[str, Mapping[str, Mapping[str, float]]],
+                with_published: bool = True) -> pd.DataFrame:
+    """Table ``name`` (``table1``, ``table2``) in the paper's layout: one row per controller.
+
+    ``sources`` maps a column label (``"trial, paper gains"``) to ``{law: {metric: value}}``;
+    a ``<metric>_std`` entry adds a ``... std`` column beside the value. The paper's
+    published (experimental) values come last, labelled as such.
+    """
     _, cols = TABLES[name]
     rows = []
     for law in ROW_ORDER:
-        if law not in metrics:
+        if not any(law in m for m in sources.values()):
             continue
         row = {"Controller": ROW_NAME[law]}
         for key, label in cols:
-            row[f"{label} ({source})"] = metrics[law][key]
-        for key, label in cols:
-            row[f"{label} (paper, experiment)"] = PUBLISHED[law][key]
+            for src, metrics in sources.items():
+                m = metrics.get(law, {})
+                row[f"{label} ({src})"] = m.get(key, float("nan"))
+                if f"{key}_std" in m:
+                    row[f"{label} ({src}) std"] = m[f"{key}_std"]
+        if with_published:
+            for key, label in cols:
+                row[f"{label} ({PUBLISHED_LABEL})"] = PUBLISHED[law][key]
         rows.append(row)
     return pd.DataFrame(rows)
 
 
+def _merge_std(df: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+    """Column names and cell texts with each ``X std`` column folded into ``X`` as 'mean ± std'."""
+    names = [c for c in df.columns if not c.endswith(" std")]
+    cells = []
+    for _, row in df.iterrows():
+        cells.append([_fmt(row[c]) + (f" ± {_fmt(row[c + ' std'])}" if c + " std" in df.columns else "")
+                      for c in names])
+    return names, cells
+
+
 def to_markdown(df: pd.DataFrame, caption: str) -> str:
-    head = "| " + " | ".join(df.columns) + " |"
-    rule = "|" + "|".join("---" if i == 0 else "---:" for i in range(len(df.columns))) + "|"
-    body = ["| " + " | ".join(_fmt(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    names, cells = _merge_std(df)
+    head = "| " + " | ".join(names) + " |"
+    rule = "|" + "|".join("---" if i == 0 else "---:" for i in range(len(names))) + "|"
+    body = ["| " + " | ".join(row) + " |" for row in cells]
     return f"**{caption}**\n\n" + "\n".join([head, rule, *body]) + "\n"
 
 
 def to_latex(df: pd.DataFrame, caption: str, label: str) -> str:
     """A booktabs table (no pandas Styler/jinja2 needed)."""
     def tex(s: str) -> str:
-        return (s.replace("_alpha", r"$_\alpha$").replace("_beta", r"$_\beta$")
-                .replace("^2", r"$^2$").replace("%", r"\%"))
+        s = s.replace("_alpha", "\0a").replace("_beta", "\0b")
+        for a, b in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("%", r"\%"), ("&", r"\&"), ("#", r"\#"),
+                     ("^2", r"$^2$"), ("±", r"$\pm$"), ("\0a", r"$_\alpha$"), ("\0b", r"$_\beta$")):
+            s = s.replace(a, b)
+        return s
 
-    cols = "l" + "r" * (len(df.columns) - 1)
+    names, cells = _merge_std(df)
+    cols = "l" + "r" * (len(names) - 1)
     lines = [r"\begin{table}[t]", r"\centering", rf"\caption{{{tex(caption)}}}", rf"\label{{{label}}}",
              rf"\begin{{tabular}}{{{cols}}}", r"\toprule",
-             " & ".join(tex(c) for c in df.columns) + r" \\", r"\midrule"]
-    lines += [" & ".join(_fmt(v) for v in row) + r" \\" for row in df.itertuples(index=False)]
+             " & ".join(tex(c) for c in names) + r" \\", r"\midrule"]
+    lines += [" & ".join(tex(c) for c in row) + r" \\" for row in cells]
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 
@@ -75,15 +102,20 @@ def _fmt(v: object) -> str:
     return str(v)
 
 
-def write_table(name: str, metrics: Mapping[str, Mapping[str, float]], source: str,
-                out_dir: Path, stem: str | None = None) -> tuple[pd.DataFrame, str]:
-    """Write ``stem``.csv/.md/.tex under ``out_dir``; returns the frame and its Markdown."""
-    title, _ = TABLES[name]
-    caption = f"{'Table 1' if name == 'table1' else 'Table 2'}. {title}: {source} beside the paper's published experiment"
-    df = build_table(name, metrics, source)
-    stem = stem or name
+def write_frame(df: pd.DataFrame, caption: str, out_dir: Path, stem: str) -> str:
+    """Write ``stem``.csv/.md/.tex (booktabs) under ``out_dir``; returns the Markdown."""
     write_csv(out_dir / f"{stem}.csv", df)
     md = to_markdown(df, caption)
     write_text(out_dir / f"{stem}.md", md)
     write_text(out_dir / f"{stem}.tex", to_latex(df, caption, f"tab:{stem}"))
-    return df, md
+    return md
+
+
+def write_table(name: str, sources: Mapping[str, Mapping[str, Mapping[str, float]]], source_note: str,
+                out_dir: Path, stem: str | None = None) -> tuple[pd.DataFrame, str]:
+    """Table 1 or 2 from ``sources`` (see :func:`build_table`), written by :func:`write_frame`."""
+    title, _ = TABLES[name]
+    caption = (f"{'Table 1' if name == 'table1' else 'Table 2'}. {title}. Source: {source_note}. "
+               "The published values are the paper's experiment, for reference, never a target")
+    df = build_table(name, sources)
+    return df, write_frame(df, caption, out_dir, stem or name)

@@ -1,0 +1,182 @@
+"""Read the pipeline's outputs for the report and the notebooks (never recompute a stage).
+
+Simulation sets live under ``data/processed/sim/<set>/<law>.csv`` with
+``<law>.meta.json``; trials under ``data/processed/trial/<set>_<law>.json``
+with their recordings; tuning results under ``data/processed/tune``. Trial
+recordings are returned with the simulator's column names (``t_s``,
+``theta_rad``, ``v_alpha_V``, ``v_beta_V``, ``theta_dot_rad_s`` = the rig's
+estimate) so that one set of figure functions draws both.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+import yaml
+
+from pipeline.errors import UserError
+
+LAWS = ("smc", "pd", "pid")  # the paper's table order
+SIM_SETS = ("ideal", "published", "paper", "tuned")
+TRIAL_SETS = ("published", "tuned")
+SET_TITLE = {
+    "ideal": "paper gains, ideal sensing (the paper's numerical curves)",
+    "published": "paper gains, raw finite differences (the paper's rig)",
+    "paper": "paper gains, tuned estimator",
+    "tuned": "tuned gains and estimator",
+}
+TRIAL_COLUMNS = {"t": "t_s", "theta": "theta_rad", "v_alpha": "v_alpha_V", "v_beta": "v_beta_V",
+                 "theta_dot_hat": "theta_dot_rad_s"}
+
+
+@dataclass
+class SimSet:
+    """One simulate stage's output: recordings and metas by law."""
+
+    name: str
+    runs: dict[str, pd.DataFrame] = field(default_factory=dict)
+    metas: dict[str, dict[str, Any]] = field(default_factory=dict)
+
+
+@dataclass
+class TrialSet:
+    """One trial set: the per-law JSON (repeats, summary, provenance) and repeat recordings."""
+
+    name: str
+    results: dict[str, dict[str, Any]] = field(default_factory=dict)
+    recordings: dict[str, list[pd.DataFrame]] = field(default_factory=dict)
+    metas: dict[str, list[dict[str, Any]]] = field(default_factory=dict)
+
+
+def read_json(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise UserError(f"{path}: unreadable JSON ({exc})") from None
+
+
+def read_yaml(path: Path) -> dict[str, Any]:
+    try:
+        return yaml.safe_load(Path(path).read_text()) or {}
+    except (OSError, yaml.YAMLError) as exc:
+        raise UserError(f"{path}: unreadable YAML ({exc})") from None
+
+
+def _read_csv(path: Path) -> pd.DataFrame:
+    try:
+        return pd.read_csv(path)
+    except (OSError, ValueError, pd.errors.ParserError) as exc:
+        raise UserError(f"{path}: unreadable CSV ({exc})") from None
+
+
+def load_sim_set(folder: Path, name: str | None = None) -> SimSet:
+    """The recordings ``<law>.csv`` and sidecars ``<law>.meta.json`` in ``folder``."""
+    folder = Path(folder)
+    out = SimSet(name or folder.name)
+    for law in LAWS:
+        csv, meta = folder / f"{law}.csv", folder / f"{law}.meta.json"
+        if not csv.exists():
+            continue
+        if not meta.exists():
+            raise UserError(f"{meta}: missing (every recording needs its provenance sidecar)")
+        out.runs[law] = _read_csv(csv)
+        out.metas[law] = read_json(meta)
+    if not out.runs:
+        raise UserError(f"{folder}: no recordings (<law>.csv) found; run `rwp simulate --out-dir {folder}`")
+    return out
+
+
+def load_sim_sets(root: Path) -> dict[str, SimSet]:
+    """Every simulation set present under ``root`` (``ideal``, ``published``, ``paper``, ``tuned``)."""
+    return {s: load_sim_set(Path(root) / s, s) for s in SIM_SETS if (Path(root) / s).is_dir()}
+
+
+def trial_frame(path: Path) -> pd.DataFrame:
+    """A trial recording with the simulator's column names (see module docstring)."""
+    df = _read_csv(path)
+    missing = [c for c in ("t", "theta", "v_alpha", "v_beta") if c not in df.columns]
+    if missing:
+        raise UserError(f"{path}: not a trial recording (no column {missing[0]!r})")
+    return df.rename(columns=TRIAL_COLUMNS)
+
+
+def load_trial_set(trial_dir: Path, name: str, root: Path = Path(".")) -> TrialSet:
+    """``<trial_dir>/<name>_<law>.json`` and the processed recordings each one names."""
+    out = TrialSet(name)
+    for law in LAWS:
+        path = Path(trial_dir) / f"{name}_{law}.json"
+        if not path.exists():
+            continue
+        res = read_json(path)
+        if "summary" not in res or "repeats" not in res:
+            raise UserError(f"{path}: not a trial result (needs `summary` and `repeats`)")
+        out.results[law] = res
+        recs, metas = [], []
+        for rep in res["repeats"]:
+            csv = root / rep["processed"]
+            if csv.exists():
+                recs.append(trial_frame(csv))
+                meta = csv.with_suffix(".meta.json")
+                metas.append(read_json(meta) if meta.exists() else {})
+        out.recordings[law], out.metas[law] = recs, metas
+    return out
+
+
+def load_trial_sets(trial_dir: Path, root: Path = Path(".")) -> dict[str, TrialSet]:
+    sets = {s: load_trial_set(trial_dir, s, root) for s in TRIAL_SETS}
+    return {k: v for k, v in sets.items() if v.results}
+
+
+def load_tunes(tune_dir: Path) -> dict[str, dict[str, dict[str, Any]]]:
+    """``{mode: {law: tune result}}`` from ``<law>_<mode>.yaml`` (modes ``tuned``, ``paper``)."""
+    out: dict[str, dict[str, dict[str, Any]]] = {}
+    for mode in ("tuned", "paper"):
+        for law in LAWS:
+            path = Path(tune_dir) / f"{law}_{mode}.yaml"
+            if path.exists():
+                res = read_yaml(path)
+                if "cost" not in res:
+                    raise UserError(f"{path}: not a tune result (no `cost`)")
+                out.setdefault(mode, {})[law] = res
+    return out
+
+
+def trial_metrics(ts: TrialSet) -> dict[str, dict[str, float]]:
+    """``{law: {metric: mean, metric_std: std}}`` from a trial set's summaries."""
+    out = {}
+    for law, res in ts.results.items():
+        row = {}
+        for key in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "overshoot_deg", "final_error_deg"):
+            s = res["summary"].get(key)
+            if s:
+                row[key], row[f"{key}_std"] = float(s["mean"]), float(s["std"])
+        row["repeats"] = len(res["repeats"])
+        out[law] = row
+    return out
+
+
+def sim_metrics(ss: SimSet) -> dict[str, dict[str, float]]:
+    keys = ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time", "overshoot_deg", "final_error_deg")
+    return {law: {k: m["metrics"][k] for k in keys} for law, m in ss.metas.items()}
+
+
+def sim_source(meta: dict[str, Any]) -> str:
+    """'simulation, lagrange model, ADC + kalman_model, equal_torque, 500 Hz'."""
+    sensing = "ideal sensing" if meta.get("sensing") == "ideal" else f"ADC + {meta.get('estimator')}"
+    return (f"{meta.get('source', 'simulation')}, {meta.get('model')} model, {sensing}, "
+            f"{meta.get('allocation')}, {meta.get('rate_hz'):g} Hz")
+
+
+def trial_source(ts: TrialSet) -> str:
+    """'virtual rig VRIG-01, firmware 0.1.0, 2026-12-13 04:31 UTC, fd, equal_torque'."""
+    law = next(iter(ts.results))
+    res, metas = ts.results[law], ts.metas.get(law) or [{}]
+    src = res.get("source", {})
+    kind = {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(src.get("kind"), src.get("kind", "?"))
+    when = (metas[0].get("started_utc") or "?").replace("T", " ")[:16]
+    return (f"{kind} {src.get('rig_id', '')}, firmware {src.get('firmware', '?')}, captured {when} UTC, "
+            f"estimator {res.get('estimator')}, {res.get('allocation')}")

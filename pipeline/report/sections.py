@@ -1,0 +1,141 @@
+"""Markdown sections of the report that are not Tables 1-2: provenance, errata, design, estimator.
+
+Each function takes already-loaded pipeline outputs and returns Markdown (and,
+where a table belongs in ``tables/``, writes it with :func:`tables.write_frame`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any, Mapping
+
+import pandas as pd
+
+from pipeline.report.loaders import LAWS, SET_TITLE, SimSet, TrialSet, sim_source, trial_source
+from pipeline.report.tables import ROW_NAME, write_frame
+
+
+def _capture(meta_path: Path) -> str:
+    from pipeline.report.loaders import read_json
+
+    if not meta_path.exists():
+        return f"`{meta_path}`: no sidecar"
+    m = read_json(meta_path)
+    src = m.get("source", {})
+    kind = {"virtual_rig": "virtual rig (simulated physics behind the serial protocol)",
+            "hardware": "hardware"}.get(src.get("kind"), str(src.get("kind")))
+    return (f"{kind}, rig `{m.get('rig_id')}`, firmware {m.get('firmware')}, protocol {m.get('protocol')}, "
+            f"{m.get('rate_hz')} Hz, captured {m.get('started_utc')}")
+
+
+def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], params_note: str) -> str:
+    """The rig and where every input came from."""
+    lines = ["## The rig and its provenance", "",
+             "| recording | source |", "|---|---|"]
+    for name, path in raw_metas.items():
+        lines.append(f"| {name} (`{path}`) | {_capture(path)} |")
+    for name, ts in trials.items():
+        lines.append(f"| trials, {SET_TITLE[name]} | {trial_source(ts)} |")
+    lines += ["", f"Parameters: {params_note}.", ""]
+    return "\n".join(lines)
+
+
+def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[Path], out: Path, tab_dir: Path,
+                   G_Nm: float) -> str:
+    """The two readings of the paper's eq. 1 and the evidence that tells them apart."""
+    rows = [{"reading": r, "angular momentum drift (relative)": ev[r]["momentum_drift_rel"],
+             "stall torque on the rod at 12 V [N m]": ev[r]["stall_torque_on_rod_Nm"],
+             "stall torque / G": ev[r]["stall_over_G"]} for r in ("lagrange", "paper")]
+    df = pd.DataFrame(rows)
+    caption = ("Model readings. Source: pipeline.model.plant, params.yaml masses and identified motor; "
+               "open-loop run, both motors at 6 V, no gravity or friction, 0.5 s, RK4 dt = 1 ms")
+    md = write_frame(df, caption, tab_dir, "errata_evidence")
+    ratio = ev["paper_over_lagrange_torque"]["ratio"]
+    lines = ["## Model readings and errata", "",
+             "The paper's eq. 1 multiplies the wheels' accelerations by `I^O_zw = J + m l^2/4` instead of "
+             "the spin inertia `J` (model.md section 2). Two tests tell the readings apart, computed here "
+             "from the package:", "",
+             "* **Angular momentum about the pivot.** With gravity and friction removed nothing outside "
+             "exerts a torque about the pivot, so `L = I_eq thd + J1 ad + J2 bd` must stay at zero while the "
+             "motors spin the wheels up. The `lagrange` reading keeps it to round-off; the `paper` reading "
+             f"gains {ev['paper']['momentum_drift_rel']:.1f} times the wheels' own momentum.",
+             f"* **The paper reading's {ratio:.0f}x actuator.** At 12 V and standstill the two motors put "
+             f"{ev['lagrange']['stall_torque_on_rod_Nm']:.3f} N m on the rod in `lagrange` (less than "
+             f"G = {G_Nm:.3f} N m: the rod cannot be held beyond about 42 deg) and "
+             f"{ev['paper']['stall_torque_on_rod_Nm']:.2f} N m in `paper`, {ratio:.1f} times more. In that "
+             "reading the motors never saturate and the simulated RMS voltages fall far below the paper's "
+             "measured 4.4-5.4 V; the rig behaves like `lagrange`, which every result below uses.",
+             "",
+             "Other errata that matter here: the friction term of eqs. 25, 27 and 32 has the wrong sign "
+             "(compensated with a minus, as eq. 34 has it); eq. 34 writes `gamma thd` for `gamma ed`; "
+             "eqs. 18-20 drop a `1/I_eq`; the paper swaps the units of `Kt` and `Kv`.", "", md, ""]
+    lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in fig if p.suffix == ".png"]
+    return "\n".join(lines + [""])
+
+
+def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[Path], out: Path) -> str:
+    lines = ["## The velocity estimator", ""]
+    if evaluation:
+        off = evaluation.get("offline", {})
+        lines += [f"Source: {evaluation.get('source')}, {evaluation.get('model')} model, "
+                  f"{evaluation.get('rate_hz'):g} Hz, {evaluation.get('pot_turns'):g}-turn pot on the 10-bit ADC "
+                  "(`data/processed/estimate_eval.json`). RMS error of `theta_dot` [rad/s]:", "",
+                  "| recording | first difference | Kalman filter | model-aided filter | RTS smoother |",
+                  "|---|---:|---:|---:|---:|"]
+        for name, r in off.items():
+            lines.append(f"| {name} | {r['fd']:.4f} | {r['kinematic_filter']:.4f} | {r['model_filter']:.4f} "
+                         f"| {r['kinematic_smoother']:.4f} |")
+        lines.append("")
+    lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in fig if p.suffix == ".png"]
+    return "\n".join(lines + [""])
+
+
+def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir: Path) -> tuple[str, dict]:
+    """Tuned gains vs paper gains: values, cost breakdowns, search time, region of attraction."""
+    tuned = tunes.get("tuned", {})
+    if not tuned:
+        return "", {}
+    rows, roa = [], {}
+    for law in LAWS:
+        t = tuned.get(law)
+        if not t:
+            continue
+        c, r, s = t["cost"], t.get("region_of_attraction", {}), t.get("search", {})
+        for which, label in (("paper_gains_raw_fd", "paper gains, raw finite differences"),
+                             ("paper_gains_as_configured", "paper gains, tuned estimator"),
+                             ("tuned", "tuned gains and estimator")):
+            k = c[which]
+            rows.append({"Controller": ROW_NAME[law], "gains": label, "cost": k["cost"],
+                         "ITAE mean [deg s^2]": k["itae_mean"], "ITAE worst [deg s^2]": k["itae_worst"],
+                         "RMS(V) mean [V]": k["rms_v_mean"], "fell fraction": k["fell_fraction"],
+                         "chatter": k["chatter"]})
+        roa[law] = {"roa_deg": r.get("roa_deg"), "physical_bound_deg": r.get("physical_bound_deg"),
+                    "search_s": s.get("seconds"), "evaluations": s.get("evaluations"),
+                    "values": {k: float(v) for k, v in t["values"].items()}}
+    prov = next(iter(tuned.values())).get("provenance", {})
+    draws = next(iter(tuned.values())).get("draws", {})
+    src = (f"{prov.get('source')}, {prov.get('model')} model, {prov.get('sensing')} + {prov.get('estimator')}, "
+           f"{prov.get('allocation')}, {prov.get('rate_hz'):g} Hz; {draws.get('n')} draws of the identified "
+           f"uncertainty, theta0 in {draws.get('theta0_range_deg')} deg (seed {draws.get('seed')})")
+    md_cost = write_frame(pd.DataFrame(rows), f"Tuning costs (rwp tune). Source: {src}", tab_dir, "tuning_costs")
+    roa_rows = [{"Controller": ROW_NAME[law], "tuned values": ", ".join(f"{k.split('.')[-1]} = {v:.4g}"
+                                                                      for k, v in d["values"].items()),
+                 "region of attraction [deg]": d["roa_deg"], "physical bound [deg]": d["physical_bound_deg"],
+                 "search time [s]": d["search_s"], "evaluations": d["evaluations"]} for law, d in roa.items()]
+    md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values, region of attraction (largest initial angle "
+                         "recovered, simulated) against the physical bound G sin(theta0) + Cc < 2 Kt 12 / Ra, "
+                         f"and search time. Source: {src}", tab_dir, "tuned_roa")
+    lines = ["## Control design: tuned gains vs the paper's", "",
+             "`rwp tune` retunes each law's gains (and the estimator's bias noise) on the identified model "
+             "with the rig's sensing, minimising a robust cost over draws of the identified uncertainty. "
+             "The same cost, evaluated for the paper's gains, is shown beside it.", "", md_cost, "", md_roa, ""]
+    return "\n".join(lines), roa
+
+
+def sim_label(ss: SimSet) -> str:
+    return f"simulation, {SET_TITLE[ss.name]}"
+
+
+def sim_note(sets: Mapping[str, SimSet]) -> str:
+    """One provenance line per simulation set for the tables' captions."""
+    return "; ".join(f"{name}: {sim_source(next(iter(ss.metas.values())))}" for name, ss in sets.items())
