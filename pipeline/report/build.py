@@ -20,7 +20,7 @@ from pipeline.cliutil import add_params_args, load
 from pipeline.errors import UserError
 from pipeline.io import sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
-from pipeline.report.loaders import (SET_TITLE, load_sim_set, load_sim_sets, load_trial_sets, load_tunes,
+from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_sim_set, load_sim_sets, load_trial_sets, load_tunes,
                                      read_json, sim_metrics, sim_source, trial_metrics, trial_source)
 
 LAWS = ("smc", "pd", "pid")
@@ -147,7 +147,7 @@ def run(args: argparse.Namespace) -> int:
     sim_m = {name: sim_metrics(ss) for name, ss in sims.items()}
     md += ["## Results in simulation", "",
            f"Sources: {sections.sim_note(sims)}. Initial angle 5 deg, 10 s.", ""]
-    sim_sources = {f"sim, {name}": m for name, m in sim_m.items()}
+    sim_sources = {f"sim, {SET_SHORT[name]}": m for name, m in sim_m.items()}
     for t in ("table1", "table2"):
         md += [tables.write_table(t, sim_sources, "simulation (" + ", ".join(sims) + ")", tab_dir,
                                   f"{t}_simulation")[1], ""]
@@ -165,8 +165,11 @@ def run(args: argparse.Namespace) -> int:
         md += ["## Results in trials (the rig protocol)", "",
                "Tables 1 and 2 from the trials, as the paper's were from experiment: the metrics of the "
                "measured (ADC) angle and the PWM voltages, mean ± standard deviation over the repeats. "
+               "The simulations' indices use the true angle; a trial's use the measured one, which reads "
+               "zero anywhere inside the upright ADC code (about ±0.5 deg), so a trial's ITAE misses the "
+               "small parked residual that dominates a simulation's. "
                "Sources: " + "; ".join(f"{n}: {trial_source(ts)}" for n, ts in trials.items()) + ".", ""]
-        trial_sources = {f"trial, {name}": m for name, m in trial_m.items()}
+        trial_sources = {f"trial, {SET_SHORT[name]}": m for name, m in trial_m.items()}
         for t in ("table1", "table2"):
             md += [tables.write_table(t, trial_sources, "trials (" + ", ".join(trials) + ")", tab_dir,
                                       f"{t}_trial")[1], ""]
@@ -174,8 +177,8 @@ def run(args: argparse.Namespace) -> int:
             tf = _trial_figures(ts, sims, fig_dir)
             md += [f"### Trials: {SET_TITLE[name]}", ""] + _images(tf, out)
             figs += tf
-        groups = {f"sim, {n}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
-        groups.update({f"trial, {n}": trial_m[n] for n in trials})
+        groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
+        groups.update({f"trial, {SET_SHORT[n]}": trial_m[n] for n in trials})
         cmp_figs = figures.comparison_bars(groups, "simulation and " + trial_source(next(iter(trials.values()))),
                                            fig_dir / "comparison_tuned_vs_paper")
         md += ["### Tuned vs paper gains, simulation vs trial", ""] + _images(cmp_figs, out)

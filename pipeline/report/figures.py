@@ -14,7 +14,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.report.style import (COLUMN_WIDTH_IN, HEIGHT_IN, LABEL, LINE_STYLE, NUMERICAL,
-                                   SLIDING_LINE, label_source, paper_style, pid_style, save)
+                                   SLIDING_LINE, label_source, legend_above, paper_style, pid_style, save)
 
 ORDER = ("pd", "smc", "pid")
 
@@ -24,7 +24,7 @@ def _style(law: str, n: int) -> dict:
 
 
 def _plot_laws(runs: Mapping[str, pd.DataFrame], column: str, scale: float, ylabel: str,
-               source: str, stem: Path) -> list[Path]:
+               source: str, stem: Path, thin: bool = False) -> list[Path]:
     import matplotlib.pyplot as plt
 
     with paper_style():
@@ -32,11 +32,14 @@ def _plot_laws(runs: Mapping[str, pd.DataFrame], column: str, scale: float, ylab
         for law in ORDER:
             if law in runs:
                 df = runs[law]
-                ax.plot(df["t_s"], df[column] * scale, label=LABEL[law], **_style(law, len(df)))
+                style = _style(law, len(df))
+                if thin:
+                    style = {**style, "linewidth": 0.45}
+                ax.plot(df["t_s"], df[column] * scale, label=LABEL[law], **style)
         ax.set_xlabel("Time [s]")
         ax.set_ylabel(ylabel)
         ax.set_xlim(0, max(float(df["t_s"].iloc[-1]) for df in runs.values()))
-        ax.legend(loc="best")
+        legend_above(ax)
         label_source(ax, source)
         return save(fig, stem)
 
@@ -49,7 +52,7 @@ def fig5_angle(runs: Mapping[str, pd.DataFrame], source: str, stem: Path) -> lis
 def fig6_voltage(runs: Mapping[str, pd.DataFrame], wheel: str, source: str, stem: Path) -> list[Path]:
     """Fig. 6a (``wheel="alpha"``) or 6b (``"beta"``): applied motor voltage against time."""
     sym = r"V_\alpha" if wheel == "alpha" else r"V_\beta"
-    return _plot_laws(runs, f"v_{wheel}_V", 1.0, rf"${sym}(t)$ [V]", source, stem)
+    return _plot_laws(runs, f"v_{wheel}_V", 1.0, rf"${sym}(t)$ [V]", source, stem, thin=True)
 
 
 def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Path,
@@ -66,17 +69,17 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
         ax.plot(e, ed, label="numerical", **NUMERICAL)
         if smc_experimental is not None:
             ax.plot(np.degrees(smc_experimental["theta_rad"]), np.degrees(smc_experimental["theta_dot_rad_s"]),
-                    label="experimental", **EXPERIMENTAL)
+                    label="experimental", **{**EXPERIMENTAL, "linewidth": 0.5})
         lim = max(abs(e).max(), 1e-3) * 1.1
         line = np.linspace(-lim, lim, 3)
-        ax.plot(line, -gamma * line, label=rf"$\sigma = 0$ ($\gamma$ = {gamma:g})", **SLIDING_LINE)
-        ax.set_xlim(min(e.min(), 0) - 0.05 * lim, max(e.max(), 0) + 0.05 * lim)
+        ax.plot(line, -gamma * line, label=rf"$\sigma = 0$ ($\gamma$ = {gamma:.3g})", **SLIDING_LINE)
+        ax.set_xlim(min(e.min(), 0) - 0.15 * lim, max(e.max(), 0) + 0.15 * lim)
         lo, hi = min(ed.min(), (-gamma * e).min()), max(ed.max(), (-gamma * e).max())
-        pad = 0.1 * (hi - lo + 1e-9)
-        ax.set_ylim(lo - pad, hi + pad)
+        pad = 0.3 * (hi - lo + 1e-9)
+        ax.set_ylim(lo - pad, hi + pad)  # the numerical range: a raw finite difference's spikes are clipped
         ax.set_xlabel(r"$e$ [deg]")
         ax.set_ylabel(r"$\dot e$ [deg/s]")
-        ax.legend(loc="best")
+        legend_above(ax)
         label_source(ax, source)
         return save(fig, stem)
 
@@ -93,11 +96,14 @@ def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
         ax.plot(smc_numerical["t_s"], smc_numerical["sigma_rad_s"], label="numerical", **NUMERICAL)
         if smc_experimental is not None:
             ax.plot(smc_experimental["t_s"], smc_experimental["sigma_rad_s"], label="experimental",
-                    **EXPERIMENTAL)
+                    **{**EXPERIMENTAL, "linewidth": 0.5})
         ax.set_xlabel("Time [s]")
         ax.set_ylabel(r"$\sigma$ [rad/s]")
         ax.set_xlim(0, float(smc_numerical["t_s"].iloc[-1]))
-        ax.legend(loc="best")
+        sig = smc_numerical["sigma_rad_s"].to_numpy()
+        span = max(abs(sig).max(), 1e-3)
+        ax.set_ylim(-0.6 * span, 1.3 * span)  # the numerical range: finite-difference spikes are clipped
+        legend_above(ax)
         label_source(ax, source)
         return save(fig, stem)
 
@@ -117,7 +123,7 @@ def comparison_bars(groups: Mapping[str, Mapping[str, Mapping[str, float]]], sou
 
     from pipeline.report.tables import PUBLISHED
 
-    groups = {**groups, "published (paper's experiment)": PUBLISHED}
+    groups = {**groups, "published: paper's experiment": PUBLISHED}
     with paper_style():
         fig, axes = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.9), sharex=True)
         width = 0.8 / len(groups)
@@ -141,7 +147,6 @@ def comparison_bars(groups: Mapping[str, Mapping[str, Mapping[str, float]]], sou
         axes[1].set_xticks(x, [LABEL[law] for law in ORDER])
         handles, labels = axes[0].get_legend_handles_labels()
         fig.legend(handles, labels, loc="upper center", ncol=2, fontsize=6, bbox_to_anchor=(0.5, 1.0))
-        fig.tight_layout(rect=(0, 0, 1, 0.84), h_pad=0.4)
-        axes[1].annotate(source, xy=(1.0, -0.28), xycoords="axes fraction", ha="right", va="top",
-                         fontsize=5.5, color="0.3")
+        fig.tight_layout(rect=(0, 0, 1, 0.88), h_pad=0.4)
+        label_source(axes[1], source)
         return save(fig, stem)

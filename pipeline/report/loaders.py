@@ -29,6 +29,8 @@ SET_TITLE = {
     "paper": "paper gains, tuned estimator",
     "tuned": "tuned gains and estimator",
 }
+SET_SHORT = {"ideal": "paper gains, ideal", "published": "paper gains, raw FD",
+             "paper": "paper gains, tuned est.", "tuned": "tuned gains"}
 TRIAL_COLUMNS = {"t": "t_s", "theta": "theta_rad", "v_alpha": "v_alpha_V", "v_beta": "v_beta_V",
                  "theta_dot_hat": "theta_dot_rad_s"}
 

@@ -65,10 +65,19 @@ def pid_style(n: int) -> dict:
     return {**LINE_STYLE["pid"], "markevery": markevery_for(n)}
 
 
-def label_source(ax: "plt.Axes", source: str) -> None:
-    """Where the data came from, small, above the axes' right corner."""
-    ax.annotate(source, xy=(1.0, 1.01), xycoords="axes fraction", ha="right", va="bottom",
-                fontsize=6, color="0.3")
+def label_source(ax: "plt.Axes", source: str, width_chars: int = 85) -> None:
+    """Where the data came from: small grey text under the axes, wrapped to the column width."""
+    import textwrap
+
+    ax.annotate(textwrap.fill(source, width_chars), xy=(0.0, 0.0), xycoords="axes fraction",
+                xytext=(0, -26), textcoords="offset points", ha="left", va="top", fontsize=5,
+                color="0.3", annotation_clip=False)
+
+
+def legend_above(ax: "plt.Axes", ncol: int = 3) -> None:
+    """The legend in one row above the axes, clear of the data."""
+    ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=ncol, handlelength=2.4,
+              columnspacing=1.2, borderaxespad=0.2)
 
 
 def save(fig: "plt.Figure", stem: Path) -> list[Path]:

@@ -23,7 +23,7 @@ PUBLISHED = {
     "pd": {"iae": 3.3379, "itae": 2.9042, "rms_v_alpha": 4.8650, "rms_v_beta": 4.3569},
     "pid": {"iae": 3.6902, "itae": 3.2878, "rms_v_alpha": 4.9391, "rms_v_beta": 4.9391},
 }
-PUBLISHED_LABEL = "published, paper's experiment"
+PUBLISHED_LABEL = "published: paper's experiment"
 
 TABLES = {
     "table1": ("Performance indices", (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s^2]"))),
