@@ -352,23 +352,66 @@ stages:
   # ---- the report (pipeline/report) -------------------------------------------------------
   report:
     cmd: >-
-      rwp report --sim-dir data/processed/sim/ideal --out reports
+      rwp report --sim-root data/processed/sim --trial-dir data/processed/trial --tune-dir data/processed/tune
       --friction data/processed/friction.json --motor data/processed/motor.json
-      --firmware-timing data/processed/firmware_timing.json
+      --estimate-eval data/processed/estimate_eval.json --overrides data/processed/estimator.json
+      --raw-meta data/raw/pipeline/drop.meta.json --raw-meta data/raw/pipeline/step.meta.json
+      --firmware-timing data/processed/firmware_timing.json --out reports
     deps:
-      - data/processed/firmware_timing.json
-      - data/processed/sim
+      - data/processed/sim/ideal
+      - data/processed/sim/published
+      - data/processed/sim/paper
+      - data/processed/sim/tuned
+      - data/processed/trial/published_smc.json
+      - data/processed/trial/published_pd.json
+      - data/processed/trial/published_pid.json
+      - data/processed/trial/tuned_smc.json
+      - data/processed/trial/tuned_pd.json
+      - data/processed/trial/tuned_pid.json
+      - data/processed/trial/published_smc
+      - data/processed/trial/published_pd
+      - data/processed/trial/published_pid
+      - data/processed/trial/tuned_smc
+      - data/processed/trial/tuned_pd
+      - data/processed/trial/tuned_pid
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pid_paper.yaml
       - data/processed/friction.json
       - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/estimate_eval.json
       - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
       - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
+      - data/raw/pipeline/drop.meta.json
+      - data/raw/pipeline/step.meta.json
+      - data/processed/firmware_timing.json
       - pipeline/report
       - pipeline/identify/report_section.py
       - pipeline/identify/figures.py
+      - pipeline/estimate            # the estimator figure (simulated recordings)
+      - pipeline/model               # the errata evidence
+      - pipeline/sim
+      - pipeline/control
+      - pipeline/rig/firmware_report.py
+    params:            # the errata evidence and the estimator figure are computed from these
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
     outs:
       - reports/tables
       - reports/report.md
       - reports/report.html
+      - reports/report.pdf
     metrics:
       - reports/metrics.json:
           cache: false
