@@ -1,0 +1,148 @@
+"""``rwp report`` on the pipeline's outputs: tables agree with metrics.json and with their sources.
+
+Needs ``dvc repro`` (or a copy of data/processed) first; skipped otherwise.
+The report is built once per session into a temporary folder.
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from pipeline.report import errata
+from pipeline.report.loaders import SET_SHORT
+from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
+
+ROOT = Path(__file__).resolve().parents[1]
+PROC = ROOT / "data" / "processed"
+NEEDED = [PROC / "sim" / "ideal" / "smc.meta.json", PROC / "trial" / "tuned_smc.json",
+          PROC / "tune" / "smc_tuned.yaml", PROC / "friction.json", PROC / "motor.json"]
+# The Markdown prints 4 decimals: a printed value is within half a unit of the last digit.
+PRINTED = 0.5e-4
+
+
+def _report_args(out: Path) -> list[str]:
+    p = "data/processed"
+    return [sys.executable, "-m", "pipeline", "report", "--sim-root", f"{p}/sim", "--trial-dir", f"{p}/trial",
+            "--tune-dir", f"{p}/tune", "--friction", f"{p}/friction.json", "--motor", f"{p}/motor.json",
+            "--estimate-eval", f"{p}/estimate_eval.json", "--overrides", f"{p}/estimator.json",
+            "--raw-meta", "data/raw/pipeline/drop.meta.json", "--no-pdf", "--out", str(out)]
+
+
+@pytest.fixture(scope="session")
+def report(tmp_path_factory) -> Path:
+    missing = [str(p.relative_to(ROOT)) for p in NEEDED if not p.exists()]
+    if missing:
+        pytest.skip(f"pipeline outputs missing ({missing[0]}, ...): run `dvc repro` first")
+    out = tmp_path_factory.mktemp("report")
+    r = subprocess.run(_report_args(out), capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    return out
+
+
+def _md_table(path: Path) -> pd.DataFrame:
+    """The Markdown table in ``path`` as strings (caption and rule lines dropped)."""
+    rows = [ln.strip().strip("|").split("|") for ln in path.read_text().splitlines() if ln.startswith("|")]
+    head, body = rows[0], rows[2:]
+    return pd.DataFrame([[c.strip() for c in r] for r in body], columns=[c.strip() for c in head])
+
+
+@pytest.mark.parametrize("kind", ["simulation", "trial"])
+@pytest.mark.parametrize("table,keys", [("table1", ("iae", "itae")), ("table2", ("rms_v_alpha", "rms_v_beta"))])
+def test_tables_agree_with_metrics_json(report, kind, table, keys):
+    metrics = json.loads((report / "metrics.json").read_text())[kind]
+    csv = pd.read_csv(report / "tables" / f"{table}_{kind}.csv").set_index("Controller")
+    md = _md_table(report / "tables" / f"{table}_{kind}.md").set_index("Controller")
+    prefix = "sim" if kind == "simulation" else "trial"
+    checked = 0
+    for set_name, by_law in metrics.items():
+        for law, m in by_law.items():
+            for key in keys:
+                col = f"{_label(key)} ({prefix}, {SET_SHORT[set_name]})"
+                assert csv.loc[ROW_NAME[law], col] == pytest.approx(m[key], rel=1e-12)
+                cell = md.loc[ROW_NAME[law], col]
+                assert abs(float(cell.split("±")[0]) - m[key]) <= PRINTED
+                if kind == "trial":
+                    assert csv.loc[ROW_NAME[law], col + " std"] == pytest.approx(m[f"{key}_std"], rel=1e-12)
+                    assert abs(float(cell.split("±")[1]) - m[f"{key}_std"]) <= PRINTED
+                checked += 1
+    assert checked >= 2 * len(keys) * 3
+    # the published values sit beside ours, labelled as the paper's experiment
+    for law in ("smc", "pd", "pid"):
+        for key in keys:
+            assert csv.loc[ROW_NAME[law], f"{_label(key)} ({PUBLISHED_LABEL})"] == PUBLISHED[law][key]
+
+
+def _label(key: str) -> str:
+    """The column label Tables 1-2 give ``key`` ('IAE [deg s]')."""
+    return {k: label for _, cols in TABLES.values() for k, label in cols}[key]
+
+
+def test_metrics_json_carries_the_stage_outputs(report):
+    """metrics.json holds the trial summaries and simulation metas unchanged (no recomputation)."""
+    metrics = json.loads((report / "metrics.json").read_text())
+    for set_name, by_law in metrics["trial"].items():
+        for law, m in by_law.items():
+            src = json.loads((PROC / "trial" / f"{set_name}_{law}.json").read_text())
+            assert m["iae"] == src["summary"]["iae"]["mean"]
+            assert m["repeats"] == len(src["repeats"])
+    for set_name, by_law in metrics["simulation"].items():
+        for law, m in by_law.items():
+            src = json.loads((PROC / "sim" / set_name / f"{law}.meta.json").read_text())
+            assert m["itae"] == src["metrics"]["itae"]
+
+
+def test_html_is_self_contained_and_shows_every_figure(report):
+    html = (report / "report.html").read_text()
+    assert not re.search(r'(src|href)="(https?:)?//', html), "the report must not need the network"
+    srcs = re.findall(r'<img alt="[^"]*" src="([^"]+)"', html)
+    assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
+    pngs = sorted((report / "figures").glob("*.png"))
+    assert len(srcs) == len(pngs)
+    for png in pngs:
+        assert png.with_suffix(".pdf").exists(), f"{png.name}: no PDF beside the PNG"
+    for tex in (report / "tables").glob("*.tex"):
+        assert r"\toprule" in tex.read_text() and tex.with_suffix(".csv").exists()
+    for section in ("provenance", "Model readings", "Control design", "Results in trials", "Firmware"):
+        assert section in html
+
+
+def test_every_figure_and_table_names_its_source(report):
+    md = (report / "report.md").read_text()
+    for cap in re.findall(r"^\*\*(Table [12]\..*)\*\*$", md, flags=re.M):
+        assert "Source:" in cap
+    assert "virtual rig" in md and "firmware 0.1.0" in md
+
+
+def test_a_broken_trial_result_is_refused_without_partial_output(tmp_path):
+    trial = tmp_path / "trial"
+    trial.mkdir()
+    (trial / "tuned_smc.json").write_text('{"controller": "smc"}')
+    sim = ROOT / "data" / "processed" / "sim"
+    if not (sim / "ideal").exists():
+        pytest.skip("pipeline outputs missing: run `dvc repro` first")
+    out = tmp_path / "rep"
+    r = subprocess.run([sys.executable, "-m", "pipeline", "report", "--sim-root", str(sim),
+                        "--trial-dir", str(trial), "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
+    assert r.returncode == 2 and "tuned_smc.json: not a trial result" in r.stderr
+    assert "Traceback" not in r.stderr and not out.exists()
+
+
+def test_errata_evidence_separates_the_readings(params):
+    ev = errata.evidence(params)
+    # lagrange: L conserved to RK4 round-off (500 steps of ~1e-16 relative each)
+    assert ev["lagrange"]["momentum_drift_rel"] < 1e-12
+    # paper: the drift is of the order of the wheels' own momentum, not round-off
+    assert ev["paper"]["momentum_drift_rel"] > 1.0
+    pl = params.plant
+    expected = (pl.Io1 / pl.J1 + pl.Io2 / pl.J2) / 2.0  # the paper's k1 + k2 over lagrange's 1 + 1
+    assert ev["paper_over_lagrange_torque"]["ratio"] == pytest.approx(expected, rel=1e-12)
+    assert ev["lagrange"]["stall_over_G"] < 1.0 < ev["paper"]["stall_over_G"]
+    assert np.isclose(ev["lagrange"]["stall_torque_on_rod_Nm"], 2 * params.motor.stall_torque)
