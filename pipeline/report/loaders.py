@@ -182,3 +182,19 @@ def trial_source(ts: TrialSet) -> str:
     when = (metas[0].get("started_utc") or "?").replace("T", " ")[:16]
     return (f"{kind} {src.get('rig_id', '')}, firmware {src.get('firmware', '?')}, captured {when} UTC, "
             f"estimator {res.get('estimator')}, {res.get('allocation')}")
+
+
+def repo_root(start: Path | None = None) -> Path:
+    """The project folder (the one holding ``dvc.yaml``) at or above ``start`` (default: cwd)."""
+    here = Path(start or Path.cwd()).resolve()
+    for p in (here, *here.parents):
+        if (p / "dvc.yaml").exists():
+            return p
+    raise UserError(f"{here}: not inside the project (no dvc.yaml above)")
+
+
+def require(root: Path, *paths: str) -> None:
+    """Raise a one-line error naming the first missing pipeline output (run `dvc repro`)."""
+    for p in paths:
+        if not (root / p).exists():
+            raise UserError(f"{root / p}: missing; run `dvc repro` first")

@@ -1,0 +1,133 @@
+"""Write the three notebooks (without outputs) with nbformat: ``python notebooks/make_notebooks.py``.
+
+Each notebook reads the pipeline's outputs (after ``dvc repro``) through
+:mod:`pipeline.report.loaders`; none recomputes a stage.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import nbformat
+from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+
+HERE = Path(__file__).resolve().parent
+
+SETUP = """\
+%matplotlib inline
+import json
+import matplotlib.pyplot as plt
+import numpy as np
+import pandas as pd
+from pipeline.report import loaders
+from pipeline.report.style import RC, COLUMN_WIDTH_IN, HEIGHT_IN, LINE_STYLE, LABEL
+plt.rcParams.update(RC)
+ROOT = loaders.repo_root()
+PROC = ROOT / "data" / "processed"
+"""
+
+NOTEBOOKS = {
+    "01_identification.ipynb": [
+        new_markdown_cell("# Identification\n\nFriction from the drop test and the motor from the clamped-rod "
+                          "step, as fitted by `rwp fit friction` and `rwp fit motor` (DVC stages `fit_friction`, "
+                          "`fit_motor`). This notebook only reads their outputs."),
+        new_code_cell(SETUP + 'loaders.require(ROOT, "data/processed/friction.json", "data/processed/motor.json",\n'
+                      '                 "data/processed/drop/drop.csv")'),
+        new_code_cell("friction = loaders.read_json(PROC / 'friction.json')\n"
+                      "motor = loaders.read_json(PROC / 'motor.json')\n"
+                      "drop_meta = loaders.read_json(PROC / 'drop' / 'drop.meta.json')\n"
+                      "print('drop test source:', drop_meta.get('source', {}).get('kind'),\n"
+                      "      '| firmware', drop_meta.get('firmware'), '| captured', drop_meta.get('started_utc'))\n"
+                      "print('wheels:', friction['wheels'], '| RMS error', round(friction['rmse_deg'], 4), 'deg')"),
+        new_markdown_cell("## Identified vs the paper (1 standard error)"),
+        new_code_cell("from pipeline.identify.report_section import rows\n"
+                      "table = pd.DataFrame(rows(friction, motor))\n"
+                      "table[['parameter', 'unit', 'identified', 'stderr', 'paper', 'identified_minus_paper_rel']]"),
+        new_markdown_cell("## The drop test (paper Fig. 2): recorded angle and the fitted model"),
+        new_code_cell("from pipeline.identify.figures import drop_model_curve\n"
+                      "drop = pd.read_csv(PROC / 'drop' / 'drop.csv', comment='#')\n"
+                      "t, theta = drop.iloc[:, 0].to_numpy(), drop['theta'].to_numpy()\n"
+                      "d0 = friction['drops'][0]\n"
+                      "model = drop_model_curve(friction, d0, t, friction.get('assumptions', {}).get('dt', 1e-3))\n"
+                      "fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))\n"
+                      "ax.plot(t - d0['t_release_s'], np.degrees(theta), color='0.6', lw=1.8, label='experimental')\n"
+                      "ax.plot(t - d0['t_release_s'], np.degrees(model), 'k--', lw=0.9, label='numerical')\n"
+                      "ax.set_xlabel('Time after release [s]'); ax.set_ylabel(r'$\\theta$ [deg]'); ax.legend()\n"
+                      "assert np.isfinite(model).all()"),
+        new_markdown_cell("## The motor step"),
+        new_code_cell("print({k: motor[k] for k in ('K', 'tau', 'dead_time', 'Kt', 'Ra', 'b', 'K_Kv', 'drag_ratio')})\n"
+                      "print('derived values rest on:', motor['assumption'])"),
+    ],
+    "02_control_design.ipynb": [
+        new_markdown_cell("# Control design\n\nThe model readings (the errata evidence, from `pipeline.model`), "
+                          "and the tuned gains against the paper's, as `rwp tune` wrote them "
+                          "(`data/processed/tune/<law>_<mode>.yaml`)."),
+        new_code_cell(SETUP + 'loaders.require(ROOT, "data/processed/tune/smc_tuned.yaml")'),
+        new_markdown_cell("## Two readings of the paper's eq. 1\n\nWithout gravity and friction the angular "
+                          "momentum about the pivot must stay constant; the stall torque on the rod must be "
+                          "below `G` for a physical rig (model.md section 2)."),
+        new_code_cell("from pipeline.model.params import load_params\n"
+                      "from pipeline.report import errata\n"
+                      "params = load_params(ROOT / 'params.yaml')\n"
+                      "pd.DataFrame({k: v for k, v in errata.evidence(params).items() if k in errata.READINGS}).T"),
+        new_code_cell("fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))\n"
+                      "for model, ls in (('lagrange', '-'), ('paper', '--')):\n"
+                      "    run = errata.momentum_run(params, model)\n"
+                      "    ax.plot(run.t_s, 1e3 * run.L_Nms, 'k' + ls, label=model)\n"
+                      "ax.set_xlabel('Time [s]'); ax.set_ylabel('L [mN m s]'); ax.legend()"),
+        new_markdown_cell("## Tuned vs paper gains: the tuning cost, its time and the region of attraction"),
+        new_code_cell("tunes = loaders.load_tunes(PROC / 'tune')\n"
+                      "rows = []\n"
+                      "for law, t in tunes['tuned'].items():\n"
+                      "    for which in ('paper_gains_raw_fd', 'paper_gains_as_configured', 'tuned'):\n"
+                      "        rows.append({'law': law, 'gains': which, **t['cost'][which]})\n"
+                      "pd.DataFrame(rows).set_index(['law', 'gains'])[['cost', 'itae_mean', 'itae_worst', 'rms_v_mean', 'fell_fraction']]"),
+        new_code_cell("pd.DataFrame({law: {**t['values'], **t['region_of_attraction'], 'search_s': t['search']['seconds']}\n"
+                      "              for law, t in tunes['tuned'].items()}).T"),
+    ],
+    "03_results.ipynb": [
+        new_markdown_cell("# Results\n\nTables 1 and 2 from simulation and from the trials (through the rig "
+                          "protocol), the paper's published values beside them, and the trials' angle in the "
+                          "style of the paper's Fig. 5. Read from `data/processed/sim` and `data/processed/trial`."),
+        new_code_cell(SETUP + 'loaders.require(ROOT, "data/processed/sim/ideal/smc.meta.json",\n'
+                      '                 "data/processed/trial/published_smc.json")'),
+        new_code_cell("from pipeline.report.tables import build_table\n"
+                      "sims = loaders.load_sim_sets(PROC / 'sim')\n"
+                      "trials = loaders.load_trial_sets(PROC / 'trial', ROOT)\n"
+                      "for name, ts in trials.items():\n"
+                      "    print(name, ':', loaders.trial_source(ts))\n"
+                      "trial_m = {f'trial, {loaders.SET_SHORT[n]}': loaders.trial_metrics(ts) for n, ts in trials.items()}\n"
+                      "sim_m = {f'sim, {loaders.SET_SHORT[n]}': loaders.sim_metrics(s) for n, s in sims.items()}"),
+        new_markdown_cell("## Table 1 (trials): performance indices"),
+        new_code_cell("build_table('table1', trial_m).set_index('Controller').round(4)"),
+        new_markdown_cell("## Table 2 (trials): RMS voltages"),
+        new_code_cell("build_table('table2', trial_m).set_index('Controller').round(4)"),
+        new_markdown_cell("## Tables 1 and 2 in simulation"),
+        new_code_cell("build_table('table1', sim_m).set_index('Controller').round(4)"),
+        new_code_cell("build_table('table2', sim_m).set_index('Controller').round(4)"),
+        new_markdown_cell("## Fig. 5 from the trials (repeat 1 of each law)"),
+        new_code_cell("fig, axes = plt.subplots(len(trials), 1, figsize=(COLUMN_WIDTH_IN, HEIGHT_IN * len(trials)),\n"
+                      "                         sharex=True, squeeze=False)\n"
+                      "for ax, (name, ts) in zip(axes[:, 0], trials.items()):\n"
+                      "    for law in ('pd', 'smc', 'pid'):\n"
+                      "        df = ts.recordings[law][0]\n"
+                      "        style = dict(LINE_STYLE[law], markevery=max(1, len(df) // 25))\n"
+                      "        ax.plot(df['t_s'], np.degrees(df['theta_rad']), label=LABEL[law], **style)\n"
+                      "    ax.set_ylabel(r'$\\theta$ [deg]'); ax.set_title(loaders.SET_TITLE[name], fontsize=7)\n"
+                      "axes[0, 0].legend(); axes[-1, 0].set_xlabel('Time [s]')"),
+        new_markdown_cell("The same numbers are in `reports/metrics.json` (written by `rwp report`)."),
+    ],
+}
+
+
+def main() -> None:
+    for name, cells in NOTEBOOKS.items():
+        nb = new_notebook(cells=cells, metadata={"kernelspec": {"name": "python3", "display_name": "Python 3",
+                                                               "language": "python"}})
+        nbformat.validate(nb)
+        nbformat.write(nb, HERE / name)
+        print(HERE / name)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,42 @@
+"""Execute each notebook top to bottom (nbclient, the current Python's kernel).
+
+Marked ``notebooks``; CI runs ``dvc repro`` first. Skipped with a message when
+the pipeline's outputs are missing.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+NEEDED = ["data/processed/friction.json", "data/processed/motor.json", "data/processed/drop/drop.csv",
+          "data/processed/tune/smc_tuned.yaml", "data/processed/sim/ideal/smc.meta.json",
+          "data/processed/trial/published_smc.json"]
+
+pytestmark = pytest.mark.notebooks
+
+
+def test_the_three_notebooks_are_there():
+    assert [p.name for p in NOTEBOOKS] == ["01_identification.ipynb", "02_control_design.ipynb",
+                                           "03_results.ipynb"]
+
+
+@pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
+def test_notebook_runs_top_to_bottom(path):
+    missing = [p for p in NEEDED if not (ROOT / p).exists()]
+    if missing:
+        pytest.skip(f"pipeline outputs missing ({missing[0]}): run `dvc repro` before `pytest -m notebooks`")
+    import nbformat
+    from nbclient import NotebookClient
+
+    nb = nbformat.read(path, as_version=4)
+    assert not any(c.get("outputs") for c in nb.cells if c.cell_type == "code"), "commit notebooks without outputs"
+    client = NotebookClient(nb, timeout=300, kernel_name="python3",
+                            resources={"metadata": {"path": str(path.parent)}})
+    client.execute()  # raises CellExecutionError naming the failing cell
+    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
+              if o.get("output_type") == "error"]
+    assert not errors
