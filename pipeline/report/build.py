@@ -175,11 +175,21 @@ def run(args: argparse.Namespace) -> int:
                                       f"{t}_trial")[1], ""]
         for name, ts in trials.items():
             tf = _trial_figures(ts, sims, fig_dir)
-            md += [f"### Trials: {SET_TITLE[name]}", ""] + _images(tf, out)
+            est = next(iter(ts.results.values())).get("estimator")
+            md += [f"### Trials: {SET_TITLE[name]}", "",
+                   f"Figs. 5 and 6 from repeat 1 of each law; Figs. 7 and 8 put the SMC trial (experimental, "
+                   f"its rate from the rig's `{est}` estimate) beside the simulation (numerical). "
+                   + ("With raw finite differences the rate jumps by one ADC step per sample (about 527 deg/s "
+                      "at 500 Hz), so the experimental curves are clipped to the numerical range." if est == "fd"
+                      else ""), ""] + _images(tf, out)
             figs += tf
         groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
         groups.update({f"trial, {SET_SHORT[n]}": trial_m[n] for n in trials})
-        cmp_figs = figures.comparison_bars(groups, "simulation and " + trial_source(next(iter(trials.values()))),
+        first = next(iter(trials.values())).results
+        rig = next(iter(first.values()))["source"]
+        cmp_src = (f"simulation on the identified model; trials on {rig.get('kind', '?').replace('_', ' ')} "
+                   f"{rig.get('rig_id', '')}, firmware {rig.get('firmware', '?')}; mean ± 1 std over repeats")
+        cmp_figs = figures.comparison_bars(groups, cmp_src,
                                            fig_dir / "comparison_tuned_vs_paper")
         md += ["### Tuned vs paper gains, simulation vs trial", ""] + _images(cmp_figs, out)
         figs += cmp_figs

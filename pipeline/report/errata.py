@@ -93,6 +93,6 @@ def momentum_figure(params: Params, stem, source: str) -> list:
         ax.set_xlabel("Time [s]")
         ax.set_ylabel(r"Angular momentum [mN m s]")
         ax.set_xlim(0, float(run.t_s[-1]))
-        ax.legend(loc="center left")
+        ax.legend(loc="lower left")
         label_source(ax, source)
         return save(fig, stem)
