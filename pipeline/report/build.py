@@ -104,6 +104,17 @@ def _trial_figures(ts, sims, fig_dir: Path) -> list[Path]:
     return paths
 
 
+def _identified_tex(tab_dir: Path) -> None:
+    """``identified_vs_paper.tex`` (booktabs) beside the identification section's CSV."""
+    import pandas as pd
+
+    df = pd.read_csv(tab_dir / "identified_vs_paper.csv")
+    df = df[[c for c in ("parameter", "unit", "identified", "stderr", "paper", "truth") if c in df.columns]]
+    caption = ("Identified parameters (1 standard error) beside the paper's. Source: rwp fit friction / "
+               "rwp fit motor on the captured drop and step tests")
+    write_text(tab_dir / "identified_vs_paper.tex", tables.to_latex(df, caption, "tab:identified_vs_paper"))
+
+
 def run(args: argparse.Namespace) -> int:
     inp = _inputs(args)
     sims, trials, params = inp["sims"], inp["trials"], inp["params"]
@@ -125,6 +136,7 @@ def run(args: argparse.Namespace) -> int:
         ident_md, ident_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
         md.append(ident_md)
         figs += ident_figs
+        _identified_tex(tab_dir)
 
     from pipeline.report import errata
 
@@ -136,7 +148,10 @@ def run(args: argparse.Namespace) -> int:
 
     from pipeline.estimate.figures import estimate_figure
 
-    est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
+    import matplotlib.pyplot as plt
+
+    with plt.rc_context({"savefig.dpi": 300}):  # the estimator's own style leaves matplotlib's 100 dpi
+        est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
     md.append(sections.estimator_section(inp["evaluation"], est_figs, out))
     figs += est_figs
 

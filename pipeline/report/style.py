@@ -70,7 +70,7 @@ def label_source(ax: "plt.Axes", source: str, width_chars: int = 85) -> None:
     import textwrap
 
     ax.annotate(textwrap.fill(source, width_chars), xy=(0.0, 0.0), xycoords="axes fraction",
-                xytext=(0, -26), textcoords="offset points", ha="left", va="top", fontsize=5,
+                xytext=(0, -28), textcoords="offset points", ha="left", va="top", fontsize=5,
                 color="0.3", annotation_clip=False)
 
 

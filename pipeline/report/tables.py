@@ -98,7 +98,9 @@ def to_latex(df: pd.DataFrame, caption: str, label: str) -> str:
 
 def _fmt(v: object) -> str:
     if isinstance(v, float):
-        return "n/a" if v != v else f"{v:.4f}"
+        if v != v:
+            return "n/a"
+        return f"{v:.4f}" if v == 0 or 1e-3 <= abs(v) < 1e5 else f"{v:.4g}"
     return str(v)
 
 
