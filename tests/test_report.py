@@ -58,26 +58,27 @@ def _md_table(path: Path) -> pd.DataFrame:
 @pytest.mark.parametrize("table,keys", [("table1", ("iae", "itae")), ("table2", ("rms_v_alpha", "rms_v_beta"))])
 def test_tables_agree_with_metrics_json(report, kind, table, keys):
     metrics = json.loads((report / "metrics.json").read_text())[kind]
-    csv = pd.read_csv(report / "tables" / f"{table}_{kind}.csv").set_index("Controller")
-    md = _md_table(report / "tables" / f"{table}_{kind}.md").set_index("Controller")
+    csv = pd.read_csv(report / "tables" / f"{table}_{kind}.csv").set_index(["Controller", "Source"])
+    md = _md_table(report / "tables" / f"{table}_{kind}.md").set_index(["Controller", "Source"])
     prefix = "sim" if kind == "simulation" else "trial"
     checked = 0
     for set_name, by_law in metrics.items():
         for law, m in by_law.items():
+            row = (ROW_NAME[law], f"{prefix}, {SET_SHORT[set_name]}")
             for key in keys:
-                col = f"{_label(key)} ({prefix}, {SET_SHORT[set_name]})"
-                assert csv.loc[ROW_NAME[law], col] == pytest.approx(m[key], rel=1e-12)
-                cell = md.loc[ROW_NAME[law], col]
+                col = _label(key)
+                assert csv.loc[row, col] == pytest.approx(m[key], rel=1e-12)
+                cell = md.loc[row, col]
                 assert abs(float(cell.split("±")[0]) - m[key]) <= PRINTED
                 if kind == "trial":
-                    assert csv.loc[ROW_NAME[law], col + " std"] == pytest.approx(m[f"{key}_std"], rel=1e-12)
+                    assert csv.loc[row, col + " std"] == pytest.approx(m[f"{key}_std"], rel=1e-12)
                     assert abs(float(cell.split("±")[1]) - m[f"{key}_std"]) <= PRINTED
                 checked += 1
     assert checked >= 2 * len(keys) * 3
-    # the published values sit beside ours, labelled as the paper's experiment
+    # the published values close each controller's group, labelled as the paper's experiment
     for law in ("smc", "pd", "pid"):
         for key in keys:
-            assert csv.loc[ROW_NAME[law], f"{_label(key)} ({PUBLISHED_LABEL})"] == PUBLISHED[law][key]
+            assert csv.loc[(ROW_NAME[law], PUBLISHED_LABEL), _label(key)] == PUBLISHED[law][key]
 
 
 def _label(key: str) -> str:

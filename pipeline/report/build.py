@@ -164,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
            f"Sources: {sections.sim_note(sims)}. Initial angle 5 deg, 10 s.", ""]
     sim_sources = {f"sim, {SET_SHORT[name]}": m for name, m in sim_m.items()}
     for t in ("table1", "table2"):
-        md += [tables.write_table(t, sim_sources, "simulation (" + ", ".join(sims) + ")", tab_dir,
+        md += [tables.write_table(t, sim_sources, sections.sim_note(sims), tab_dir,
                                   f"{t}_simulation")[1], ""]
     if "ideal" in sims:
         ideal = sims["ideal"]
@@ -186,7 +186,9 @@ def run(args: argparse.Namespace) -> int:
                "Sources: " + "; ".join(f"{n}: {trial_source(ts)}" for n, ts in trials.items()) + ".", ""]
         trial_sources = {f"trial, {SET_SHORT[name]}": m for name, m in trial_m.items()}
         for t in ("table1", "table2"):
-            md += [tables.write_table(t, trial_sources, "trials (" + ", ".join(trials) + ")", tab_dir,
+            md += [tables.write_table(t, trial_sources, "; ".join(
+                f"{SET_SHORT[n]}: {trial_source(ts)}, {len(next(iter(ts.results.values()))['repeats'])} repeats"
+                for n, ts in trials.items()), tab_dir,
                                       f"{t}_trial")[1], ""]
         for name, ts in trials.items():
             tf = _trial_figures(ts, sims, fig_dir)

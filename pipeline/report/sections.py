@@ -138,4 +138,6 @@ def sim_label(ss: SimSet) -> str:
 
 def sim_note(sets: Mapping[str, SimSet]) -> str:
     """One provenance line per simulation set for the tables' captions."""
-    return "; ".join(f"{name}: {sim_source(next(iter(ss.metas.values())))}" for name, ss in sets.items())
+    from pipeline.report.loaders import SET_SHORT
+
+    return "; ".join(f"{SET_SHORT[name]}: {sim_source(next(iter(ss.metas.values())))}" for name, ss in sets.items())

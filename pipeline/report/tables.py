@@ -34,28 +34,29 @@ TABLES = {
 
 def build_table(name: str, sources: Mapping[str, Mapping[str, Mapping[str, float]]],
                 with_published: bool = True) -> pd.DataFrame:
-    """Table ``name`` (``table1``, ``table2``) in the paper's layout: one row per controller.
+    """Table ``name`` (``table1``, ``table2``) with the paper's columns, one row per controller and source.
 
-    ``sources`` maps a column label (``"trial, paper gains"``) to ``{law: {metric: value}}``;
-    a ``<metric>_std`` entry adds a ``... std`` column beside the value. The paper's
-    published (experimental) values come last, labelled as such.
+    ``sources`` maps a source label (``"trial, paper gains, raw FD"``) to
+    ``{law: {metric: value}}``; a ``<metric>_std`` entry adds a ``... std``
+    column (over repeats). The paper's published (experimental) values close
+    each controller's group, labelled as such.
     """
     _, cols = TABLES[name]
+    has_std = any(f"{key}_std" in m for metrics in sources.values() for m in metrics.values() for key, _ in cols)
     rows = []
     for law in ROW_ORDER:
         if not any(law in m for m in sources.values()):
             continue
-        row = {"Controller": ROW_NAME[law]}
-        for key, label in cols:
-            for src, metrics in sources.items():
-                m = metrics.get(law, {})
-                row[f"{label} ({src})"] = m.get(key, float("nan"))
-                if f"{key}_std" in m:
-                    row[f"{label} ({src}) std"] = m[f"{key}_std"]
+        groups = [(src, metrics.get(law)) for src, metrics in sources.items() if law in metrics]
         if with_published:
+            groups.append((PUBLISHED_LABEL, PUBLISHED[law]))
+        for src, m in groups:
+            row = {"Controller": ROW_NAME[law], "Source": src}
             for key, label in cols:
-                row[f"{label} ({PUBLISHED_LABEL})"] = PUBLISHED[law][key]
-        rows.append(row)
+                row[label] = m.get(key, float("nan"))
+                if has_std:
+                    row[f"{label} std"] = m.get(f"{key}_std", float("nan"))
+            rows.append(row)
     return pd.DataFrame(rows)
 
 
@@ -64,7 +65,8 @@ def _merge_std(df: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     names = [c for c in df.columns if not c.endswith(" std")]
     cells = []
     for _, row in df.iterrows():
-        cells.append([_fmt(row[c]) + (f" ± {_fmt(row[c + ' std'])}" if c + " std" in df.columns else "")
+        cells.append([_fmt(row[c]) + (f" ± {_fmt(row[c + ' std'])}"
+                                      if c + " std" in df.columns and row[c + " std"] == row[c + " std"] else "")
                       for c in names])
     return names, cells
 
@@ -72,7 +74,7 @@ def _merge_std(df: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
 def to_markdown(df: pd.DataFrame, caption: str) -> str:
     names, cells = _merge_std(df)
     head = "| " + " | ".join(names) + " |"
-    rule = "|" + "|".join("---" if i == 0 else "---:" for i in range(len(names))) + "|"
+    rule = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else ":---" for c in names) + "|"
     body = ["| " + " | ".join(row) + " |" for row in cells]
     return f"**{caption}**\n\n" + "\n".join([head, rule, *body]) + "\n"
 
@@ -87,11 +89,16 @@ def to_latex(df: pd.DataFrame, caption: str, label: str) -> str:
         return s
 
     names, cells = _merge_std(df)
-    cols = "l" + "r" * (len(names) - 1)
+    cols = "".join("r" if pd.api.types.is_numeric_dtype(df[c]) else "l" for c in names)
     lines = [r"\begin{table}[t]", r"\centering", rf"\caption{{{tex(caption)}}}", rf"\label{{{label}}}",
              rf"\begin{{tabular}}{{{cols}}}", r"\toprule",
              " & ".join(tex(c) for c in names) + r" \\", r"\midrule"]
-    lines += [" & ".join(tex(c) for c in row) + r" \\" for row in cells]
+    for i, row in enumerate(cells):
+        grouped = i and names[0] == "Controller" and row[0] == cells[i - 1][0]
+        if i and names[0] == "Controller" and not grouped:
+            lines.append(r"\midrule")  # between the controllers' groups
+        shown = ([""] + row[1:]) if grouped else row  # the controller named once per group
+        lines.append(" & ".join(tex(c) for c in shown) + r" \\")
     lines += [r"\bottomrule", r"\end{tabular}", r"\end{table}"]
     return "\n".join(lines) + "\n"
 
