@@ -116,7 +116,7 @@ def identification_section(friction_path: Path | None, motor_path: Path | None, 
     if friction:
         src = ", ".join(Path(s["file"]).name for s in friction["sources"])
         lines.append(f"Friction from drop tests ({src}; source: "
-                     f"{(friction['drops'][0].get('meta') or {}).get('source', 'recording')}), wheels "
+                     f"{_source_kind(friction['drops'][0].get('meta'))}), wheels "
                      f"**{friction['wheels']}** ({friction.get('wheels_verdict', 'supported')}; I {100 * friction['wheel_hypotheses']['rel_dev_free']:+.1f}% "
                      f"from free, {100 * friction['wheel_hypotheses']['rel_dev_locked']:+.1f}% from locked), "
                      f"RMS error {friction['rmse_deg']:.3g} deg over {friction['n_samples']} samples."
@@ -133,5 +133,21 @@ def identification_section(friction_path: Path | None, motor_path: Path | None, 
               "between wheel and rod adds to the rod's apparent Cv.", "", md_table, ""]
     for path in figs:
         if path.suffix == ".png":
-            lines += [f"![{path.stem}]({path.relative_to(out_dir).as_posix()})", ""]
+            what = ("Paper Fig. 2: the drop test, — experimental, - - - numerical (the fitted model), residual below"
+                    if path.stem.startswith("fig2") else
+                    "The motor step: — experimental wheel speed, - - - first-order fit, residual below")
+            fit = friction if path.stem.startswith("fig2") else motor
+            src = ", ".join(f"{Path(s['file']).name} ({_source_kind((fit.get('drops') or fit.get('steps') or [{}])[0].get('meta'))})"
+                            for s in fit["sources"])
+            lines += [f"![{path.stem}]({path.relative_to(out_dir).as_posix()})", "",
+                      f"*{what}. Source: {src}. Files: `figures/{path.name}`, `figures/{path.stem}.pdf`.*", ""]
     return "\n".join(lines), figs
+
+
+def _source_kind(meta: dict[str, Any] | None) -> str:
+    """'virtual rig' or 'hardware' (or the recording's own words) from a sidecar's ``source``."""
+    src = (meta or {}).get("source", "recording")
+    if isinstance(src, dict):
+        kind = src.get("kind", "recording")
+        return {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(kind, str(kind))
+    return str(src)

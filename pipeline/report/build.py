@@ -79,11 +79,35 @@ def _inputs(args: argparse.Namespace) -> dict[str, Any]:
     return inp
 
 
-def _images(paths: list[Path], out: Path) -> list[str]:
-    return [f"![{p.stem}]({p.relative_to(out).as_posix()})\n" for p in paths if p.suffix == ".png"]
+CAPTIONS = {
+    "fig5_angle": "Paper Fig. 5: pendulum angle against time; - - - nonlinear PD, — sliding modes, -o- PID",
+    "fig6a_v_alpha": "Paper Fig. 6a: voltage applied to the motor of reaction wheel 1; line styles as Fig. 5",
+    "fig6b_v_beta": "Paper Fig. 6b: voltage applied to the motor of reaction wheel 2; line styles as Fig. 5",
+    "fig7_phase": "Paper Fig. 7: the SMC's error configuration space; - - - numerical, — experimental, "
+                  "-.- the desired sliding function",
+    "fig8_sigma": "Paper Fig. 8: the SMC's sliding function; - - - numerical, — experimental",
+    "errata_angular_momentum": "Angular momentum about the pivot without gravity or friction, both motors at "
+                               "6 V: conserved in the lagrange reading, not in the paper's eq. 1",
+    "estimate_theta_dot": "The velocity estimator: first difference, causal filters and smoother against the "
+                          "truth, on a closed-loop trial and a drop test",
+    "comparison_tuned_vs_paper": "Tuned vs paper gains, simulation vs trial: ITAE and mean RMS voltage per "
+                                 "law (error bars: 1 std over the trial repeats)",
+}
 
 
-def _trial_figures(ts, sims, fig_dir: Path) -> list[Path]:
+def _images(paths: list[Path], out: Path, source: str) -> list[str]:
+    """Markdown for each PNG in ``paths``: the image and a caption naming its source and files."""
+    lines = []
+    for p in paths:
+        if p.suffix != ".png":
+            continue
+        cap = next((c for k, c in CAPTIONS.items() if p.stem.startswith(k)), p.stem)
+        lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})", "",
+                  f"*{cap}. Source: {source}. Files: `figures/{p.name}`, `figures/{p.stem}.pdf`.*", ""]
+    return lines
+
+
+def _trial_figures(ts, sims, fig_dir: Path, out: Path) -> tuple[list[Path], list[str]]:
     """Figs. 5, 6a, 6b (trials, repeat 1) and 7, 8 (numerical beside experimental) for one trial set."""
     src = trial_source(ts) + ", repeat 1"
     runs = {law: recs[0] for law, recs in ts.recordings.items() if recs}
@@ -91,17 +115,21 @@ def _trial_figures(ts, sims, fig_dir: Path) -> list[Path]:
     paths = figures.fig5_angle(runs, src, fig_dir / f"fig5_angle_trial_{name}")
     paths += figures.fig6_voltage(runs, "alpha", src, fig_dir / f"fig6a_v_alpha_trial_{name}")
     paths += figures.fig6_voltage(runs, "beta", src, fig_dir / f"fig6b_v_beta_trial_{name}")
+    md = _images(paths, out, "trials on the " + src)
     numerical = sims.get("ideal" if name == "published" else name)
     if "smc" in runs and numerical is not None and "smc" in numerical.runs:
         gamma = ts.results["smc"]["gains"]["gamma"]
         exp = runs["smc"].copy()
         exp["sigma_rad_s"] = exp["theta_dot_rad_s"] + gamma * exp["theta_rad"]
         both = f"numerical: sim {numerical.name}; experimental: {src}"
-        paths += figures.fig7_phase(numerical.runs["smc"], gamma, both, fig_dir / f"fig7_phase_{name}",
-                                    smc_experimental=exp)
-        paths += figures.fig8_sigma(numerical.runs["smc"], both, fig_dir / f"fig8_sigma_{name}",
-                                    smc_experimental=exp)
-    return paths
+        smc = figures.fig7_phase(numerical.runs["smc"], gamma, both, fig_dir / f"fig7_phase_{name}",
+                                 smc_experimental=exp)
+        smc += figures.fig8_sigma(numerical.runs["smc"], both, fig_dir / f"fig8_sigma_{name}",
+                                  smc_experimental=exp)
+        md += _images(smc, out, f"numerical: simulation set {numerical.name} "
+                                f"({sim_source(numerical.metas['smc'])}); experimental: {src}")
+        paths += smc
+    return paths, md
 
 
 def _identified_tex(tab_dir: Path) -> None:
@@ -143,7 +171,8 @@ def run(args: argparse.Namespace) -> int:
     ev = errata.evidence(params)
     ev_figs = errata.momentum_figure(params, fig_dir / "errata_angular_momentum",
                                      "pipeline.model.plant, open loop at 6 V, no gravity or friction")
-    md.append(sections.errata_section(ev, ev_figs, out, tab_dir, params.plant.G))
+    ev_src = "pipeline.model.plant (both readings), params.yaml masses, open loop, RK4 dt = 1 ms"
+    md.append(sections.errata_section(ev, _images(ev_figs, out, ev_src), tab_dir, params.plant.G))
     figs += ev_figs
 
     from pipeline.estimate.figures import estimate_figure
@@ -152,7 +181,9 @@ def run(args: argparse.Namespace) -> int:
 
     with plt.rc_context({"savefig.dpi": 300}):  # the estimator's own style leaves matplotlib's 100 dpi
         est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
-    md.append(sections.estimator_section(inp["evaluation"], est_figs, out))
+    est_src = ("pipeline.estimate on simulated recordings (virtual rig physics, 3-turn pot, 10-bit ADC, "
+               "500 Hz), the tuned estimator noise of data/processed/estimator.json")
+    md.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, est_src)))
     figs += est_figs
 
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)
@@ -168,11 +199,11 @@ def run(args: argparse.Namespace) -> int:
                                   f"{t}_simulation")[1], ""]
     if "ideal" in sims:
         ideal = sims["ideal"]
-        src = "simulation: " + sim_source(next(iter(ideal.metas.values())))
+        src = sim_source(next(iter(ideal.metas.values()))) + ", paper gains"
         sim_figs = figures.fig5_angle(ideal.runs, src, fig_dir / "fig5_angle_simulation")
         sim_figs += figures.fig6_voltage(ideal.runs, "alpha", src, fig_dir / "fig6a_v_alpha_simulation")
         sim_figs += figures.fig6_voltage(ideal.runs, "beta", src, fig_dir / "fig6b_v_beta_simulation")
-        md += ["The paper's numerical curves (ideal sensing, paper gains):", ""] + _images(sim_figs, out)
+        md += ["The paper's numerical curves (ideal sensing, paper gains):", ""] + _images(sim_figs, out, src)
         figs += sim_figs
 
     trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
@@ -191,14 +222,14 @@ def run(args: argparse.Namespace) -> int:
                 for n, ts in trials.items()), tab_dir,
                                       f"{t}_trial")[1], ""]
         for name, ts in trials.items():
-            tf = _trial_figures(ts, sims, fig_dir)
+            tf, tf_md = _trial_figures(ts, sims, fig_dir, out)
             est = next(iter(ts.results.values())).get("estimator")
             md += [f"### Trials: {SET_TITLE[name]}", "",
                    f"Figs. 5 and 6 from repeat 1 of each law; Figs. 7 and 8 put the SMC trial (experimental, "
                    f"its rate from the rig's `{est}` estimate) beside the simulation (numerical). "
                    + ("With raw finite differences the rate jumps by one ADC step per sample (about 527 deg/s "
                       "at 500 Hz), so the experimental curves are clipped to the numerical range." if est == "fd"
-                      else ""), ""] + _images(tf, out)
+                      else ""), ""] + tf_md
             figs += tf
         groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
         groups.update({f"trial, {SET_SHORT[n]}": trial_m[n] for n in trials})
@@ -208,7 +239,7 @@ def run(args: argparse.Namespace) -> int:
                    f"{rig.get('rig_id', '')}, firmware {rig.get('firmware', '?')}; mean ± 1 std over repeats")
         cmp_figs = figures.comparison_bars(groups, cmp_src,
                                            fig_dir / "comparison_tuned_vs_paper")
-        md += ["### Tuned vs paper gains, simulation vs trial", ""] + _images(cmp_figs, out)
+        md += ["### Tuned vs paper gains, simulation vs trial", ""] + _images(cmp_figs, out, cmp_src)
         figs += cmp_figs
 
     md += ["", inp["firmware_md"]]

@@ -40,7 +40,7 @@ def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], pa
     return "\n".join(lines)
 
 
-def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[Path], out: Path, tab_dir: Path,
+def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_dir: Path,
                    G_Nm: float) -> str:
     """The two readings of the paper's eq. 1 and the evidence that tells them apart."""
     rows = [{"reading": r, "angular momentum drift (relative)": ev[r]["momentum_drift_rel"],
@@ -69,11 +69,10 @@ def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[Path], out: 
              "Other errata that matter here: the friction term of eqs. 25, 27 and 32 has the wrong sign "
              "(compensated with a minus, as eq. 34 has it); eq. 34 writes `gamma thd` for `gamma ed`; "
              "eqs. 18-20 drop a `1/I_eq`; the paper swaps the units of `Kt` and `Kv`.", "", md, ""]
-    lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in fig if p.suffix == ".png"]
-    return "\n".join(lines + [""])
+    return "\n".join(lines + fig + [""])
 
 
-def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[Path], out: Path) -> str:
+def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str]) -> str:
     lines = ["## The velocity estimator", ""]
     if evaluation:
         off = evaluation.get("offline", {})
@@ -86,8 +85,7 @@ def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[Path], out
             lines.append(f"| {name} | {r['fd']:.4f} | {r['kinematic_filter']:.4f} | {r['model_filter']:.4f} "
                          f"| {r['kinematic_smoother']:.4f} |")
         lines.append("")
-    lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})" for p in fig if p.suffix == ".png"]
-    return "\n".join(lines + [""])
+    return "\n".join(lines + fig + [""])
 
 
 def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir: Path) -> tuple[str, dict]:
