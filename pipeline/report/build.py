@@ -239,7 +239,8 @@ def run(args: argparse.Namespace) -> int:
                    f"{rig.get('rig_id', '')}, firmware {rig.get('firmware', '?')}; mean ± 1 std over repeats")
         cmp_figs = figures.comparison_bars(groups, cmp_src,
                                            fig_dir / "comparison_tuned_vs_paper")
-        md += ["### Tuned vs paper gains, simulation vs trial", ""] + _images(cmp_figs, out, cmp_src)
+        md += ["### Tuned vs paper gains, simulation vs trial", "",
+               sections.comparison_section(sim_m, trial_m, tab_dir)] + _images(cmp_figs, out, cmp_src)
         figs += cmp_figs
 
     md += ["", inp["firmware_md"]]

@@ -139,3 +139,36 @@ def sim_note(sets: Mapping[str, SimSet]) -> str:
     from pipeline.report.loaders import SET_SHORT
 
     return "; ".join(f"{SET_SHORT[name]}: {sim_source(next(iter(ss.metas.values())))}" for name, ss in sets.items())
+
+
+def comparison_section(sim_m: Mapping[str, Mapping[str, Mapping[str, float]]],
+                       trial_m: Mapping[str, Mapping[str, Mapping[str, float]]], tab_dir: Path) -> str:
+    """Per controller: paper gains (raw FD, as the paper's rig) vs tuned gains, in simulation and in trials."""
+    def rms(m: Mapping[str, float]) -> float:
+        return 0.5 * (m["rms_v_alpha"] + m["rms_v_beta"])
+
+    pairs = [(kind, data) for kind, data in (("sim", sim_m), ("trial", trial_m))
+             if "published" in data and "tuned" in data]
+    if not pairs:
+        return ""
+    rows, words = [], []
+    for law in LAWS:
+        said = []
+        for kind, data in pairs:
+            a, b = data["published"].get(law), data["tuned"].get(law)
+            if not a or not b:
+                continue
+            rows.append({"Controller": ROW_NAME[law], "Where": {"sim": "simulation", "trial": "trials"}[kind],
+                         "ITAE paper gains [deg s^2]": a["itae"], "ITAE tuned [deg s^2]": b["itae"],
+                         "ITAE change": b["itae"] / a["itae"] - 1.0,
+                         "RMS(V) paper gains [V]": rms(a), "RMS(V) tuned [V]": rms(b),
+                         "RMS(V) change": rms(b) / rms(a) - 1.0})
+            said.append(f"{kind}: ITAE {100 * (b['itae'] / a['itae'] - 1):+.0f}%, "
+                        f"RMS(V) {100 * (rms(b) / rms(a) - 1):+.0f}%")
+        words.append(f"* **{ROW_NAME[law]}**, tuned against paper gains: " + "; ".join(said) + ".")
+    caption = ("Per controller: the paper's gains with raw finite differences (the paper's rig) against the "
+               "tuned gains and estimator, in simulation (true angle) and in trials (measured angle); "
+               "RMS(V) the mean of both motors; change = tuned / paper - 1. Source: data/processed/sim/{published,tuned}, "
+               "data/processed/trial/{published,tuned}_<law>.json")
+    md = write_frame(pd.DataFrame(rows), caption, tab_dir, "comparison_tuned_vs_paper")
+    return "\n".join(["", *words, "", md, ""])
