@@ -71,7 +71,9 @@ def _inputs(args: argparse.Namespace) -> dict[str, Any]:
         sims = {"ideal": load_sim_set(args.sim_dir, "ideal")}
     else:
         raise UserError("give --sim-root (the simulation sets) or --sim-dir (one set)")
-    inp = {"sims": sims, "firmware_md": _firmware_section(args.firmware_timing),
+    timing = args.firmware_timing if args.firmware_timing and args.firmware_timing.exists() else None
+    inp = {"sims": sims, "firmware_md": _firmware_section(timing),
+           "firmware": read_json(timing) if timing else None,
            "trials": load_trial_sets(args.trial_dir) if args.trial_dir else {},
            "tunes": load_tunes(args.tune_dir) if args.tune_dir else {},
            "evaluation": read_json(args.estimate_eval) if args.estimate_eval else None,
@@ -247,12 +249,17 @@ def run(args: argparse.Namespace) -> int:
     write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m,
                                       "errata": ev, "region_of_attraction": {
                                           law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}
-                                          for law, d in roa.items()}})
+                                          for law, d in roa.items()},
+                                      **({"firmware": {law: {k: r[k] for k in (
+                                          "period_work_cycles_worst", "worst_fraction_at_500hz")}
+                                          for law, r in inp["firmware"]["rate_500hz"].items()}}
+                                         if inp["firmware"] else {})})
     text = "\n".join(md)
     write_text(out / "report.md", text)
     from pipeline.report.html import render
 
-    write_text(out / "report.html", render(text, out, "2-RWP report"))
+    with_toc = text.replace("\n## ", "\n**Contents**\n\n[TOC]\n\n## ", 1)  # the HTML's table of contents
+    write_text(out / "report.html", render(with_toc, out, "2-RWP report"))
     if not args.no_pdf:
         from pipeline.report.pdf import write_pdf
 

@@ -27,7 +27,7 @@ _IMG = re.compile(r'<img alt="([^"]*)" src="([^"]+)"')
 
 def render(md_text: str, base_dir: Path, title: str) -> str:
     """HTML for ``md_text``; image paths relative to ``base_dir`` become data URIs."""
-    body = markdown.markdown(md_text, extensions=["tables", "fenced_code"])
+    body = markdown.markdown(md_text, extensions=["tables", "fenced_code", "toc"])
 
     def embed(m: re.Match) -> str:
         alt, src = m.group(1), m.group(2)

@@ -26,18 +26,21 @@ def _table_page(pdf, csv: Path) -> None:
     caption = md.read_text().splitlines()[0].strip("*") if md.exists() else csv.stem
     fig = plt.figure(figsize=A4_IN)
     fig.text(0.06, 0.95, textwrap.fill(caption, 110), va="top", fontsize=8)
-    cells = [[f"{v:.4g}" if isinstance(v, float) else str(v) for v in row] for row in df.itertuples(index=False)]
+    from pipeline.report.tables import _merge_std
+
+    names, cells = _merge_std(df)  # the Markdown's cells: 4 decimals, 'mean ± std'
     ax = fig.add_axes((0.04, 0.05, 0.92, 0.82))
     ax.axis("off")
-    cols = [textwrap.fill(str(c), 16) for c in df.columns]
-    tab = ax.table(cellText=cells, colLabels=cols, loc="upper center", cellLoc="right")
+    tab = ax.table(cellText=cells, colLabels=[textwrap.fill(str(c), 22) for c in names], loc="upper center")
     tab.auto_set_font_size(False)
-    tab.set_fontsize(6 if len(cols) > 6 else 7)
-    tab.scale(1.0, 2.2)
-    for (r, _), cell in tab.get_celld().items():
+    tab.set_fontsize(6.5)
+    tab.auto_set_column_width(list(range(len(names))))
+    numeric = [pd.api.types.is_numeric_dtype(df[c]) for c in names]
+    for (r, c), cell in tab.get_celld().items():
         cell.set_linewidth(0.3)
-        if r == 0:
-            cell.set_height(cell.get_height() * 2.2)
+        cell.set_height(0.022 if r else 0.04)
+        cell.get_text().set_horizontalalignment("right" if numeric[c] and r else "left")
+        cell.PAD = 0.04
     pdf.savefig(fig)
     plt.close(fig)
 
