@@ -24,6 +24,7 @@ from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_sim_set, load_si
                                      read_json, sim_metrics, sim_source, trial_metrics, trial_source)
 
 LAWS = ("smc", "pd", "pid")
+TRIAL_MEAN_S = 0.1  # trials' Fig. 6: moving mean over 100 ms (50 PWM periods at 500 Hz) over the faint raw PWM
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
@@ -115,9 +116,12 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path) -> tuple[list[Path], list
     runs = {law: recs[0] for law, recs in ts.recordings.items() if recs}
     name = ts.name
     paths = figures.fig5_angle(runs, src, fig_dir / f"fig5_angle_trial_{name}")
-    paths += figures.fig6_voltage(runs, "alpha", src, fig_dir / f"fig6a_v_alpha_trial_{name}")
-    paths += figures.fig6_voltage(runs, "beta", src, fig_dir / f"fig6b_v_beta_trial_{name}")
-    md = _images(paths, out, "trials on the " + src)
+    paths += figures.fig6_voltage(runs, "alpha", src, fig_dir / f"fig6a_v_alpha_trial_{name}",
+                                  mean_window_s=TRIAL_MEAN_S)
+    paths += figures.fig6_voltage(runs, "beta", src, fig_dir / f"fig6b_v_beta_trial_{name}",
+                                  mean_window_s=TRIAL_MEAN_S)
+    md = _images(paths, out, "trials on the " + src + "; Fig. 6: raw PWM voltage faint grey, its 100 ms "
+                 "moving mean in the laws' line styles")
     numerical = sims.get("ideal" if name == "published" else name)
     if "smc" in runs and numerical is not None and "smc" in numerical.runs:
         gamma = ts.results["smc"]["gains"]["gamma"]

@@ -24,18 +24,25 @@ def _style(law: str, n: int) -> dict:
 
 
 def _plot_laws(runs: Mapping[str, pd.DataFrame], column: str, scale: float, ylabel: str,
-               source: str, stem: Path, thin: bool = False) -> list[Path]:
+               source: str, stem: Path, thin: bool = False, mean_window_s: float | None = None) -> list[Path]:
     import matplotlib.pyplot as plt
 
     with paper_style():
         fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
         for law in ORDER:
-            if law in runs:
-                df = runs[law]
-                style = _style(law, len(df))
-                if thin:
-                    style = {**style, "linewidth": 0.45}
-                ax.plot(df["t_s"], df[column] * scale, label=LABEL[law], **style)
+            if law not in runs:
+                continue
+            df = runs[law]
+            y = df[column].to_numpy() * scale
+            style = _style(law, len(df))
+            if mean_window_s:
+                # raw samples faint behind, the moving mean in the law's style on top
+                ax.plot(df["t_s"], y, color="0.82", linewidth=0.3, zorder=1)
+                n = max(1, int(round(mean_window_s / float(np.median(np.diff(df["t_s"]))))))
+                y = pd.Series(y).rolling(n, center=True, min_periods=1).mean().to_numpy()
+            elif thin:
+                style = {**style, "linewidth": 0.45}
+            ax.plot(df["t_s"], y, label=LABEL[law], zorder=2, **style)
         ax.set_xlabel("Time [s]")
         ax.set_ylabel(ylabel)
         ax.set_xlim(0, max(float(df["t_s"].iloc[-1]) for df in runs.values()))
@@ -49,10 +56,16 @@ def fig5_angle(runs: Mapping[str, pd.DataFrame], source: str, stem: Path) -> lis
     return _plot_laws(runs, "theta_rad", 180 / np.pi, r"$\theta$ [deg]", source, stem)
 
 
-def fig6_voltage(runs: Mapping[str, pd.DataFrame], wheel: str, source: str, stem: Path) -> list[Path]:
-    """Fig. 6a (``wheel="alpha"``) or 6b (``"beta"``): applied motor voltage against time."""
+def fig6_voltage(runs: Mapping[str, pd.DataFrame], wheel: str, source: str, stem: Path,
+                 mean_window_s: float | None = None) -> list[Path]:
+    """Fig. 6a (``wheel="alpha"``) or 6b (``"beta"``): applied motor voltage against time.
+
+    With ``mean_window_s`` [s] (trials, whose PWM switches between the limits) the
+    raw samples are drawn faint and their centred moving mean in the laws' styles.
+    """
     sym = r"V_\alpha" if wheel == "alpha" else r"V_\beta"
-    return _plot_laws(runs, f"v_{wheel}_V", 1.0, rf"${sym}(t)$ [V]", source, stem, thin=True)
+    label = rf"${sym}(t)$ [V]" if not mean_window_s else rf"${sym}(t)$ [V], {1e3 * mean_window_s:.0f} ms mean"
+    return _plot_laws(runs, f"v_{wheel}_V", 1.0, label, source, stem, thin=True, mean_window_s=mean_window_s)
 
 
 def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Path,
@@ -101,8 +114,8 @@ def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
         ax.set_ylabel(r"$\sigma$ [rad/s]")
         ax.set_xlim(0, float(smc_numerical["t_s"].iloc[-1]))
         sig = smc_numerical["sigma_rad_s"].to_numpy()
-        span = max(abs(sig).max(), 1e-3)
-        ax.set_ylim(-0.6 * span, 1.3 * span)  # the numerical range: finite-difference spikes are clipped
+        pad = 0.15 * max(sig.max() - sig.min(), 1e-3)
+        ax.set_ylim(sig.min() - pad, sig.max() + pad)  # the numerical range: finite-difference spikes clipped
         legend_above(ax)
         label_source(ax, source)
         return save(fig, stem)
