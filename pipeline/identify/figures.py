@@ -21,13 +21,23 @@ import numpy as np  # noqa: E402
 from pipeline.identify.drop_model import free_response, scaled_plant  # noqa: E402
 from pipeline.identify.recording import Recording  # noqa: E402
 from pipeline.model.motor import step_response  # noqa: E402
-from pipeline.report.style import COLUMN_WIDTH_IN, paper_style, save  # noqa: E402
+from pipeline.report.style import COLUMN_WIDTH_IN, label_source, paper_style, save  # noqa: E402
 
 # Paper Fig. 2 caption: "--- numerical result, — experimental result". The recording is drawn
 # wide and light so that the dashed model stays visible on top of it.
 RECORDED = dict(linestyle="-", color="0.6", linewidth=1.8)
 MODEL = dict(linestyle="--", color="black", linewidth=0.9)
 RESIDUAL = dict(linestyle="-", color="black", linewidth=0.5)
+
+
+def _source(rec: Recording) -> str:
+    """'drop.csv: virtual rig VRIG-01, firmware 0.1.0, captured 2026-12-13T04:28' from the sidecar."""
+    m = rec.meta or {}
+    src = m.get("source", {})
+    kind = src.get("kind", "recording") if isinstance(src, dict) else str(src)
+    kind = {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(kind, kind)
+    return (f"{rec.path.name}: {kind} {m.get('rig_id', '')}, firmware {m.get('firmware', '?')}, "
+            f"captured {str(m.get('started_utc', '?'))[:16]}")
 
 
 def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
@@ -62,13 +72,14 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
                                           gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
             ax.plot(t_rel[shown], np.degrees(y[shown]), label="experimental", **RECORDED)
             ax.plot(t_rel[shown], np.degrees(model[shown]), label="numerical", **MODEL)
-            ax.set_ylabel(r"$\theta$ (deg)")
+            ax.set_ylabel(r"$\theta$ [deg]")
             ax.legend(loc="upper right")
             ax.set_title(f"{rec.path.stem}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m "
                          f"({fit['wheels']} wheels)", fontsize=6.5)
             axr.plot(t_rel[used], np.degrees(y[used] - model[used]), **RESIDUAL)
-            axr.set_ylabel("residual (deg)")
-            axr.set_xlabel("t (s) after release")
+            axr.set_ylabel("residual [deg]")
+            axr.set_xlabel("Time after release [s]")
+            label_source(axr, _source(rec))
             fig.align_ylabels((ax, axr))
             paths += save(fig, stem.with_name(f"{stem.name}_{i}"))
     return paths
@@ -89,13 +100,15 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
                                   st["t_step_s"], st["w0_rad_s"])
             ax.plot(t, w, label="experimental" if k == 0 else None, **RECORDED)
             ax.plot(t, model, label="first-order fit" if k == 0 else None, **MODEL)
-            ax.annotate(f"{st['v_after_V']:.2f} V", (t[-1], model[-1]), fontsize=6, ha="right", va="bottom")
+            ax.annotate(f"{st['v_after_V']:.2f} V", (t[-1], model[-1]), xytext=(-2, -4), textcoords="offset points",
+                        fontsize=6, ha="right", va="top")
             axr.plot(t, w - model, **RESIDUAL)
-        ax.set_ylabel(r"$\dot\beta$ (rad/s)" if fit["wheel"] == 2 else r"$\dot\alpha$ (rad/s)")
+        ax.set_ylabel(r"$\dot\beta$ [rad/s]" if fit["wheel"] == 2 else r"$\dot\alpha$ [rad/s]")
         ax.legend(loc="lower right")
         ax.set_title(f"wheel {fit['wheel']}: K = {fit['K']:.4g} rad/(V s), "
                      f"$\\tau$ = {fit['tau']:.3g} s", fontsize=7)
-        axr.set_ylabel("residual (rad/s)")
-        axr.set_xlabel("t (s)")
+        axr.set_ylabel("residual [rad/s]")
+        axr.set_xlabel("Time [s]")
+        label_source(axr, "; ".join(_source(r) for r in recordings))
         fig.align_ylabels((ax, axr))
         return save(fig, Path(path_stem))
