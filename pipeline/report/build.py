@@ -189,7 +189,7 @@ def run(args: argparse.Namespace) -> int:
         est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
     est_src = ("pipeline.estimate on simulated recordings (virtual rig physics, 3-turn pot, 10-bit ADC, "
                "500 Hz), the tuned estimator noise of data/processed/estimator.json")
-    md.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, est_src)))
+    md.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, est_src), tab_dir))
     figs += est_figs
 
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)
@@ -250,6 +250,7 @@ def run(args: argparse.Namespace) -> int:
         figs += cmp_figs
 
     md += ["", inp["firmware_md"]]
+    sections.firmware_table(inp["firmware"], tab_dir)
     write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m,
                                       "errata": ev, "region_of_attraction": {
                                           law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}

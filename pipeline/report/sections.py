@@ -72,19 +72,18 @@ def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_di
     return "\n".join(lines + fig + [""])
 
 
-def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str]) -> str:
+def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str], tab_dir: Path) -> str:
     lines = ["## The velocity estimator", ""]
     if evaluation:
-        off = evaluation.get("offline", {})
-        lines += [f"Source: {evaluation.get('source')}, {evaluation.get('model')} model, "
-                  f"{evaluation.get('rate_hz'):g} Hz, {evaluation.get('pot_turns'):g}-turn pot on the 10-bit ADC "
-                  "(`data/processed/estimate_eval.json`). RMS error of `theta_dot` [rad/s]:", "",
-                  "| recording | first difference | Kalman filter | model-aided filter | RTS smoother |",
-                  "|---|---:|---:|---:|---:|"]
-        for name, r in off.items():
-            lines.append(f"| {name} | {r['fd']:.4f} | {r['kinematic_filter']:.4f} | {r['model_filter']:.4f} "
-                         f"| {r['kinematic_smoother']:.4f} |")
-        lines.append("")
+        names = (("fd", "first difference"), ("kinematic_filter", "Kalman filter"),
+                 ("model_filter", "model-aided filter"), ("kinematic_smoother", "RTS smoother"),
+                 ("model_smoother", "model-aided smoother"))
+        rows = [{"recording": name, **{label: r[key] for key, label in names if key in r}}
+                for name, r in evaluation.get("offline", {}).items()]
+        caption = (f"RMS error of theta_dot [rad/s] against the truth. Source: {evaluation.get('source')}, "
+                   f"{evaluation.get('model')} model, {evaluation.get('rate_hz'):g} Hz, "
+                   f"{evaluation.get('pot_turns'):g}-turn pot on the 10-bit ADC (data/processed/estimate_eval.json)")
+        lines += [write_frame(pd.DataFrame(rows), caption, tab_dir, "estimator_rms_error"), ""]
     return "\n".join(lines + fig + [""])
 
 
@@ -172,3 +171,16 @@ def comparison_section(sim_m: Mapping[str, Mapping[str, Mapping[str, float]]],
                "data/processed/trial/{published,tuned}_<law>.json")
     md = write_frame(pd.DataFrame(rows), caption, tab_dir, "comparison_tuned_vs_paper")
     return "\n".join(["", *words, "", md, ""])
+
+
+def firmware_table(timing: Mapping[str, Any] | None, tab_dir: Path) -> None:
+    """``tables/firmware_timing.{csv,md,tex}``: cycles per control period of the compiled firmware."""
+    if not timing:
+        return
+    rows = [{"Controller": ROW_NAME.get(law, law), "mean cycles": r["period_work_cycles_mean"],
+             "worst cycles": r["period_work_cycles_worst"], "worst / period at 500 Hz": r["worst_fraction_at_500hz"],
+             "worst / period at 1 kHz": r["worst_fraction_at_1khz"], "link bytes/s": r["link_bytes_s"],
+             "frames lost": r["frames_lost"]} for law, r in timing["rate_500hz"].items()]
+    caption = (f"Firmware timing. Source: {timing.get('source')}, {timing.get('mcu')}, {timing.get('elf')} "
+               f"(sha256 {str(timing.get('elf_sha256', ''))[:12]}), {timing.get('trial_s')} s per law")
+    write_frame(pd.DataFrame(rows), caption, tab_dir, "firmware_timing")
