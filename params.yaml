@@ -77,7 +77,7 @@ tune:                # robust retuning (rwp tune)
   weights:           # J = itae_mean mean + itae_worst max + rms_v RMS + fall + chatter terms
     itae_mean: 1.0
     itae_worst: 1.0
-    rms_v: 0.5
+    rms_v: 0.1        # a tie-breaker: "no higher RMS voltage" is checked, ITAE is the aim
     fall: 1000.0
     fall_itae: 500.0 # ITAE charged to a draw that falls over [deg s^2]
     chatter: 1000.0

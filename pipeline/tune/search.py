@@ -42,7 +42,8 @@ DELTA = ("control.smc.delta", math.log10(0.003), math.log10(2.0))
 ESTIMATOR_SPACE = {
     "fd": [("control.fd_cutoff_hz", math.log10(1.0), math.log10(250.0))],
     "kalman": [("estimate.jerk_psd", 0.0, 9.0)],
-    "kalman_model": [("estimate.bias_psd", -2.0, 8.0)],
+    "kalman_model": [("estimate.bias_psd", -2.0, 8.0),
+                     ("estimate.edge_var_ratio", -2.0, 0.5)],
 }
 
 

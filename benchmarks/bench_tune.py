@@ -1,0 +1,62 @@
+"""Tuning speed: all three laws, robust cost over 64 Monte Carlo draws (issue: retuning).
+
+Run: ``python benchmarks/bench_tune.py`` (after ``dvc repro``, so the identified model and
+the tuned estimator noise exist; without them the params.yaml prior is used). Prints JSON
+with the wall time of tuning PD, SMC and PID in ``tuned`` mode with the ``tune`` section of
+params.yaml, each law's robust-ITAE change against the paper's gains and its RMS voltage,
+and the target (at most 120 s on this 2-core machine).
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from pipeline.model.params import apply_overrides, params_from_dict, read_yaml  # noqa: E402
+
+
+def main() -> None:
+    import dataclasses
+
+    from pipeline.cliutil import file_overrides
+    from pipeline.identify.apply import read_fit
+    from pipeline.tune.identified import identified_model
+    from pipeline.tune.robust import Weights, make_draws
+    from pipeline.tune.search import tune
+
+    data = read_yaml(ROOT / "params.yaml")
+    est = ROOT / "data/processed/estimator.json"
+    if est.exists():
+        data = apply_overrides(data, file_overrides(est))
+    tcfg = data["tune"]
+    base = params_from_dict(data)
+    fr, mo = ROOT / "data/processed/friction.json", ROOT / "data/processed/motor.json"
+    params, unc, _ = identified_model(base, read_fit(fr) if fr.exists() else None,
+                                      read_fit(mo) if mo.exists() else None, tcfg.get("prior", {}))
+    params = params.replace(sim=dataclasses.replace(params.sim, sensing="adc"),
+                            control=dataclasses.replace(params.control, estimator=tcfg["estimator"]))
+    draws = make_draws(params, unc, int(tcfg["draws"]), int(tcfg["seed"]), tuple(tcfg["theta0_range_deg"]))
+    # warm-up: compile or load the cache outside the timing
+    tune(params, "pd", draws, budget=1, popsize=2, seed=0)
+    out = {"draws": draws.n, "budget": tcfg["budget"], "popsize": tcfg["popsize"], "laws": {}}
+    t0 = time.perf_counter()
+    for law in ("pd", "smc", "pid"):
+        res = tune(params, law, draws, weights=Weights(**tcfg["weights"]), budget=int(tcfg["budget"]),
+                   popsize=int(tcfg["popsize"]), seed=int(tcfg["seed"]))
+        b, p = res.breakdown, res.baseline
+        out["laws"][law] = {"seconds": round(res.seconds, 2), "evaluations": res.n_evaluations,
+                            "robust_itae_change": round(b["robust_itae"] / p["robust_itae"] - 1, 3),
+                            "rms_v": [round(p["rms_v_mean"], 3), round(b["rms_v_mean"], 3)],
+                            "fell_fraction": b["fell_fraction"]}
+    total = time.perf_counter() - t0
+    out.update({"total_s": round(total, 1), "target_s": 120.0, "pass": total <= 120.0})
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
