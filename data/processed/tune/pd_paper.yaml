@@ -2,20 +2,22 @@
 controller: pd
 mode: paper
 values:
-  estimate.bias_psd: 0.011194225818456917
+  estimate.bias_psd: 0.023497834935462043
+  estimate.edge_var_ratio: 0.05296346801626788
 overrides:
-  estimate.bias_psd: 0.011194225818456917
+  estimate.bias_psd: 0.023497834935462043
+  estimate.edge_var_ratio: 0.05296346801626788
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 19.93715913302522
-    itae_worst: 48.796904392910164
-    rms_v_mean: 1.9456415214495457
+    itae_mean: 17.836796302496786
+    itae_worst: 37.99908517876139
+    rms_v_mean: 2.153429650625455
     fell_fraction: 0.0
-    chatter: 0.0014937499999999999
-    iae_mean: 8.41308385161031
-    robust_itae: 68.73406352593538
-    cost: 71.20063428666016
+    chatter: 0.0041218750000000005
+    iae_mean: 7.704785614575568
+    robust_itae: 55.83588148125818
+    cost: 60.17309944632073
   paper_gains_as_configured:
     itae_mean: 20.681216379478222
     itae_worst: 50.34781036962768
@@ -24,7 +26,7 @@ cost:
     chatter: 0.050525
     iae_mean: 8.246329497943622
     robust_itae: 71.0290267491059
-    cost: 123.27880856188563
+    cost: 121.89898311166183
   paper_gains_raw_fd:
     itae_mean: 20.00206746378707
     itae_worst: 49.08081831955831
@@ -33,18 +35,18 @@ cost:
     chatter: 0.170575
     iae_mean: 6.632471035857115
     robust_itae: 69.08288578334538
-    cost: 242.2617212585273
-improvement_robust_itae: 0.03231021637501741
-improvement_itae_mean: 0.035977441210437
+    cost: 240.17865287838177
+improvement_robust_itae: 0.21390051311718095
+improvement_itae_mean: 0.13753640137936607
 region_of_attraction:
-  roa_deg: 40.25
+  roa_deg: 40.5
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
-  evaluations: 96
-  seconds: 5.81
+  evaluations: 192
+  seconds: 12.09
   budget: 15
   popsize: 6
   seed: 1
@@ -64,7 +66,7 @@ draws:
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
-  rms_v: 0.5
+  rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
   chatter: 1000.0

@@ -2,24 +2,26 @@
 controller: pd
 mode: tuned
 values:
-  control.pd.kp: 6.4156258556344
-  control.pd.kd: 0.3556622755002661
-  estimate.bias_psd: 0.03508564267799066
+  control.pd.kp: 1.4456434613074438
+  control.pd.kd: 0.3972538555560815
+  estimate.bias_psd: 0.8465368010871499
+  estimate.edge_var_ratio: 0.23491455706843228
 overrides:
-  control.pd.kp: 6.4156258556344
-  control.pd.kd: 0.3556622755002661
-  estimate.bias_psd: 0.03508564267799066
+  control.pd.kp: 1.4456434613074438
+  control.pd.kd: 0.3972538555560815
+  estimate.bias_psd: 0.8465368010871499
+  estimate.edge_var_ratio: 0.23491455706843228
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 14.874830841987624
-    itae_worst: 30.82167912325115
-    rms_v_mean: 2.7192578814120414
+    itae_mean: 15.830127267545368
+    itae_worst: 30.80694611484184
+    rms_v_mean: 1.608866653729491
     fell_fraction: 0.0
-    chatter: 0.00540625
-    iae_mean: 3.91306503845366
-    robust_itae: 45.696509965238775
-    cost: 52.4623889059448
+    chatter: 0.0
+    iae_mean: 4.689352864494927
+    robust_itae: 46.63707338238721
+    cost: 46.79796004776016
   paper_gains_as_configured:
     itae_mean: 20.681216379478222
     itae_worst: 50.34781036962768
@@ -28,7 +30,7 @@ cost:
     chatter: 0.050525
     iae_mean: 8.246329497943622
     robust_itae: 71.0290267491059
-    cost: 123.27880856188563
+    cost: 121.89898311166183
   paper_gains_raw_fd:
     itae_mean: 20.00206746378707
     itae_worst: 49.08081831955831
@@ -37,18 +39,18 @@ cost:
     chatter: 0.170575
     iae_mean: 6.632471035857115
     robust_itae: 69.08288578334538
-    cost: 242.2617212585273
-improvement_robust_itae: 0.3566502026467089
-improvement_itae_mean: 0.28075648119286734
+    cost: 240.17865287838177
+improvement_robust_itae: 0.343408244250309
+improvement_itae_mean: 0.23456498026617745
 region_of_attraction:
-  roa_deg: 40.5
+  roa_deg: 35.0
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
-  evaluations: 288
-  seconds: 27.68
+  evaluations: 384
+  seconds: 44.25
   budget: 15
   popsize: 6
   seed: 1
@@ -68,7 +70,7 @@ draws:
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
-  rms_v: 0.5
+  rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
   chatter: 1000.0

@@ -2,20 +2,22 @@
 controller: pid
 mode: paper
 values:
-  estimate.bias_psd: 0.012505858498500892
+  estimate.bias_psd: 0.3617757995535743
+  estimate.edge_var_ratio: 2.019645795504822
 overrides:
-  estimate.bias_psd: 0.012505858498500892
+  estimate.bias_psd: 0.3617757995535743
+  estimate.edge_var_ratio: 2.019645795504822
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 18.33098135405052
-    itae_worst: 40.105216183722455
-    rms_v_mean: 4.839660325121477
+    itae_mean: 18.981718904436928
+    itae_worst: 37.81040310592175
+    rms_v_mean: 3.175200226081315
     fell_fraction: 0.0
-    chatter: 0.1734625
-    iae_mean: 4.498817685510558
-    robust_itae: 58.436197537772976
-    cost: 234.31852770033373
+    chatter: 0.004884375
+    iae_mean: 4.6300469265387605
+    robust_itae: 56.79212201035868
+    cost: 61.99401703296681
   paper_gains_as_configured:
     itae_mean: 22.617581641667044
     itae_worst: 35.63228708705478
@@ -24,7 +26,7 @@ cost:
     chatter: 0.35765625
     iae_mean: 5.315308923447976
     robust_itae: 58.24986872872182
-    cost: 419.4331914465905
+    cost: 416.61153327229556
   paper_gains_raw_fd:
     itae_mean: 20.767273313060713
     itae_worst: 49.45078078004428
@@ -33,18 +35,18 @@ cost:
     chatter: 0.18385
     iae_mean: 6.862340578096966
     robust_itae: 70.218054093105
-    cost: 256.7638550135023
-improvement_robust_itae: -0.0031987850465193812
-improvement_itae_mean: 0.18952513825437334
+    cost: 254.60721427718448
+improvement_robust_itae: 0.025025751133484597
+improvement_itae_mean: 0.16075382394252002
 region_of_attraction:
-  roa_deg: 33.25
+  roa_deg: 30.5
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
-  generations: 6
-  evaluations: 42
-  seconds: 3.85
+  generations: 15
+  evaluations: 192
+  seconds: 13.02
   budget: 15
   popsize: 6
   seed: 1
@@ -64,7 +66,7 @@ draws:
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
-  rms_v: 0.5
+  rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
   chatter: 1000.0

@@ -2,26 +2,28 @@
 controller: pid
 mode: tuned
 values:
-  control.pid.kp: 2.199963233951918
-  control.pid.ki: 0.048609032550737244
-  control.pid.kd: 0.4044557381268433
-  estimate.bias_psd: 0.981420588509239
+  control.pid.kp: 3.3301454764656104
+  control.pid.ki: 7.917998970966661
+  control.pid.kd: 0.4557572827431425
+  estimate.bias_psd: 0.4150195994069839
+  estimate.edge_var_ratio: 0.10032231910294662
 overrides:
-  control.pid.kp: 2.199963233951918
-  control.pid.ki: 0.048609032550737244
-  control.pid.kd: 0.4044557381268433
-  estimate.bias_psd: 0.981420588509239
+  control.pid.kp: 3.3301454764656104
+  control.pid.ki: 7.917998970966661
+  control.pid.kd: 0.4557572827431425
+  estimate.bias_psd: 0.4150195994069839
+  estimate.edge_var_ratio: 0.10032231910294662
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 11.46110696323468
-    itae_worst: 32.65376678972735
-    rms_v_mean: 1.8053841673517637
+    itae_mean: 18.472285052215064
+    itae_worst: 26.836689126295592
+    rms_v_mean: 3.492531318984145
     fell_fraction: 0.0
-    chatter: 6.25e-05
-    iae_mean: 3.6638453577628907
-    robust_itae: 44.114873752962026
-    cost: 45.08006583663791
+    chatter: 0.00011249999999999992
+    iae_mean: 5.205976529247916
+    robust_itae: 45.30897417851065
+    cost: 45.770727310409065
   paper_gains_as_configured:
     itae_mean: 22.617581641667044
     itae_worst: 35.63228708705478
@@ -30,7 +32,7 @@ cost:
     chatter: 0.35765625
     iae_mean: 5.315308923447976
     robust_itae: 58.24986872872182
-    cost: 419.4331914465905
+    cost: 416.61153327229556
   paper_gains_raw_fd:
     itae_mean: 20.767273313060713
     itae_worst: 49.45078078004428
@@ -39,18 +41,18 @@ cost:
     chatter: 0.18385
     iae_mean: 6.862340578096966
     robust_itae: 70.218054093105
-    cost: 256.7638550135023
-improvement_robust_itae: 0.24266140481085952
-improvement_itae_mean: 0.4932655867097411
+    cost: 254.60721427718448
+improvement_robust_itae: 0.22216178049222413
+improvement_itae_mean: 0.18327762247646073
 region_of_attraction:
-  roa_deg: 40.5
+  roa_deg: 20.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
-  evaluations: 384
-  seconds: 20.91
+  evaluations: 480
+  seconds: 29.77
   budget: 15
   popsize: 6
   seed: 1
@@ -70,7 +72,7 @@ draws:
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
-  rms_v: 0.5
+  rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
   chatter: 1000.0

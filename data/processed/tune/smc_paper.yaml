@@ -2,22 +2,24 @@
 controller: smc
 mode: paper
 values:
-  control.smc.delta: 0.3185881245965714
-  estimate.bias_psd: 1.3681522191945514
+  control.smc.delta: 0.19074916118981433
+  estimate.bias_psd: 0.041375346019717915
+  estimate.edge_var_ratio: 0.057635979570806885
 overrides:
-  control.smc.delta: 0.3185881245965714
-  estimate.bias_psd: 1.3681522191945514
+  control.smc.delta: 0.19074916118981433
+  estimate.bias_psd: 0.041375346019717915
+  estimate.edge_var_ratio: 0.057635979570806885
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 16.561496520539535
-    itae_worst: 38.305278659558574
-    rms_v_mean: 2.390597311183737
+    itae_mean: 15.119404429909622
+    itae_worst: 32.780874195371574
+    rms_v_mean: 1.9645409102440912
     fell_fraction: 0.0
-    chatter: 0.004221875
-    iae_mean: 5.9315702542213895
-    robust_itae: 54.86677518009811
-    cost: 60.283948835689976
+    chatter: 0.0025281249999999996
+    iae_mean: 5.703281027798848
+    robust_itae: 47.900278625281196
+    cost: 50.624857716305605
   paper_gains_as_configured:
     itae_mean: 17.950230871189213
     itae_worst: 41.6661554910619
@@ -26,7 +28,7 @@ cost:
     chatter: 0.08609375
     iae_mean: 6.128070687893052
     robust_itae: 59.61638636225111
-    cost: 147.75553107009011
+    cost: 146.11921530381892
   paper_gains_raw_fd:
     itae_mean: 20.786411935174907
     itae_worst: 47.77152454054628
@@ -35,18 +37,18 @@ cost:
     chatter: 0.069784375
     iae_mean: 6.703175406984483
     robust_itae: 68.55793647572119
-    cost: 140.461316130936
-improvement_robust_itae: 0.07966955852192414
-improvement_itae_mean: 0.07736582112036494
+    cost: 138.76611240676414
+improvement_robust_itae: 0.19652495650740276
+improvement_itae_mean: 0.15770418005169906
 region_of_attraction:
-  roa_deg: 27.25
+  roa_deg: 34.5
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
-  evaluations: 192
-  seconds: 10.28
+  evaluations: 288
+  seconds: 20.59
   budget: 15
   popsize: 6
   seed: 1
@@ -66,7 +68,7 @@ draws:
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
-  rms_v: 0.5
+  rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
   chatter: 1000.0

@@ -2,26 +2,28 @@
 controller: smc
 mode: tuned
 values:
-  control.smc.eta: 4.10380787905222
-  control.smc.gamma: 2.0666316573870485
-  control.smc.delta: 0.026494318830673397
-  estimate.bias_psd: 0.020583430719486775
+  control.smc.eta: 4.430758342849019
+  control.smc.gamma: 11.647688949638377
+  control.smc.delta: 0.1935654225829006
+  estimate.bias_psd: 0.14870437319660482
+  estimate.edge_var_ratio: 0.5322897845070632
 overrides:
-  control.smc.eta: 4.10380787905222
-  control.smc.gamma: 2.0666316573870485
-  control.smc.delta: 0.026494318830673397
-  estimate.bias_psd: 0.020583430719486775
+  control.smc.eta: 4.430758342849019
+  control.smc.gamma: 11.647688949638377
+  control.smc.delta: 0.1935654225829006
+  estimate.bias_psd: 0.14870437319660482
+  estimate.edge_var_ratio: 0.5322897845070632
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 17.656091916741154
-    itae_worst: 34.1540324515084
-    rms_v_mean: 1.7163738641910111
+    itae_mean: 18.3053561641535
+    itae_worst: 28.917816225947423
+    rms_v_mean: 2.812241447754738
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 6.02163356202632
-    robust_itae: 51.810124368249554
-    cost: 52.66831130034506
+    iae_mean: 4.904790636196855
+    robust_itae: 47.22317239010093
+    cost: 47.5043965348764
   paper_gains_as_configured:
     itae_mean: 17.950230871189213
     itae_worst: 41.6661554910619
@@ -30,7 +32,7 @@ cost:
     chatter: 0.08609375
     iae_mean: 6.128070687893052
     robust_itae: 59.61638636225111
-    cost: 147.75553107009011
+    cost: 146.11921530381892
   paper_gains_raw_fd:
     itae_mean: 20.786411935174907
     itae_worst: 47.77152454054628
@@ -39,18 +41,18 @@ cost:
     chatter: 0.069784375
     iae_mean: 6.703175406984483
     robust_itae: 68.55793647572119
-    cost: 140.461316130936
-improvement_robust_itae: 0.1309415493010233
-improvement_itae_mean: 0.016386360518636178
+    cost: 138.76611240676414
+improvement_robust_itae: 0.20788267669973248
+improvement_itae_mean: -0.01978388442536838
 region_of_attraction:
-  roa_deg: 40.25
+  roa_deg: 40.5
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
-  evaluations: 384
-  seconds: 21.25
+  evaluations: 480
+  seconds: 23.12
   budget: 15
   popsize: 6
   seed: 1
@@ -70,7 +72,7 @@ draws:
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
-  rms_v: 0.5
+  rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
   chatter: 1000.0
