@@ -74,6 +74,7 @@ tune:                # robust retuning (rwp tune)
   budget: 15         # generations of differential evolution
   popsize: 6         # population = popsize x number of tuned parameters
   theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
+  noise_counts_range: [0.0, 0.3]  # ADC noise drawn per trial [counts, 1 sigma]: not identified
   weights:           # J = itae_mean mean + itae_worst max + rms_v RMS + fall + chatter terms
     itae_mean: 1.0
     itae_worst: 1.0

@@ -40,7 +40,8 @@ def main() -> None:
                                       read_fit(mo) if mo.exists() else None, tcfg.get("prior", {}))
     params = params.replace(sim=dataclasses.replace(params.sim, sensing="adc"),
                             control=dataclasses.replace(params.control, estimator=tcfg["estimator"]))
-    draws = make_draws(params, unc, int(tcfg["draws"]), int(tcfg["seed"]), tuple(tcfg["theta0_range_deg"]))
+    draws = make_draws(params, unc, int(tcfg["draws"]), int(tcfg["seed"]), tuple(tcfg["theta0_range_deg"]),
+                       tuple(tcfg.get("noise_counts_range", (0.0, 0.0))))
     # warm-up: compile or load the cache outside the timing
     tune(params, "pd", draws, budget=1, popsize=2, seed=0)
     out = {"draws": draws.n, "budget": tcfg["budget"], "popsize": tcfg["popsize"], "laws": {}}

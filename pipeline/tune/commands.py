@@ -74,7 +74,8 @@ def run(args: argparse.Namespace) -> int:
     n_draws = args.draws or int(tcfg.get("draws", 64))
     budget = args.budget or int(tcfg.get("budget", 15))
     draws = make_draws(params, unc, n_draws, int(tcfg.get("seed", 1)),
-                       tuple(tcfg.get("theta0_range_deg", (2.0, 10.0))))
+                       tuple(tcfg.get("theta0_range_deg", (2.0, 10.0))),
+                       tuple(tcfg.get("noise_counts_range", (0.0, 0.0))))
     bar = tqdm(total=budget, desc=f"tune {args.controller} ({args.mode})", unit="gen",
                file=sys.stderr, disable=None)
 

@@ -71,8 +71,13 @@ class Draws:
 
 
 def make_draws(params: Params, unc: Uncertainty, n: int, seed: int,
-               theta0_range_deg: tuple[float, float] = (2.0, 10.0)) -> Draws:
-    """``n`` seeded draws around ``params`` (the identified model)."""
+               theta0_range_deg: tuple[float, float] = (2.0, 10.0),
+               noise_counts_range: tuple[float, float] = (0.0, 0.0)) -> Draws:
+    """``n`` seeded draws around ``params`` (the identified model).
+
+    ``noise_counts_range``: the ADC's Gaussian noise [counts, 1 sigma] drawn uniformly in it
+    (the identification does not measure it; a code flickering at rest needs only a little).
+    """
     rng = np.random.default_rng(seed)
     base = pl.plant_vector(params)
     P = np.repeat(base[None, :], n, axis=0)
@@ -88,11 +93,13 @@ def make_draws(params: Params, unc: Uncertainty, n: int, seed: int,
     P[:, pl.ADC_C0] = base[pl.ADC_C0] + offset
     lo, hi = theta0_range_deg
     theta0 = rng.uniform(lo, hi, n) * rng.choice([-1.0, 1.0], n)
+    P[:, pl.ADC_NOISE] = np.maximum(base[pl.ADC_NOISE], rng.uniform(*noise_counts_range, n))
     seeds = rng.integers(1, 2**31, n)
     S = np.stack([run_vector(params, math.radians(t), seed=int(s)) for t, s in zip(theta0, seeds)])
     return Draws(P=P, S=S, theta0_deg=theta0, grid_offset=offset,
                  info={"n": n, "seed": seed, "uncertainty": unc.__dict__,
-                       "theta0_range_deg": list(theta0_range_deg)})
+                       "theta0_range_deg": list(theta0_range_deg),
+                       "noise_counts_range": list(noise_counts_range)})
 
 
 def evaluate(C_rows: np.ndarray, draws: Draws) -> np.ndarray:
