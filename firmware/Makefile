@@ -6,8 +6,8 @@
 #   make clean
 #
 # generated_params.h is regenerated from $(PARAMS) when python3 (with
-# PyYAML and SciPy) and that file are available; otherwise the committed copy
-# is used.
+# PyYAML, SciPy and Numba: the pipeline's estimator gains) and that file are
+# available; otherwise the committed copy is used.
 
 ARDUINO_DIR ?= /usr/share/arduino/hardware/arduino/avr
 CORE_DIR    := $(ARDUINO_DIR)/cores/arduino
@@ -52,10 +52,10 @@ RWP_OBJ   := $(patsubst rwp/src/%.cpp,$(B)/rwp/%.o,$(LOGIC_SRC)) $(B)/rwp/rwp.in
 all: $(B)/rwp.hex size
 
 # ---- generated header -------------------------------------------------------
-HAVE_PY := $(shell $(PYTHON) -c "import yaml, scipy" >/dev/null 2>&1 && echo yes)
+HAVE_PY := $(shell PYTHONPATH=.. $(PYTHON) -c "import yaml, scipy, numba" >/dev/null 2>&1 && echo yes)
 ifneq ($(and $(HAVE_PY),$(wildcard $(PARAMS))),)
-rwp/generated_params.h: $(PARAMS) $(HEADER_GEN)
-	$(PYTHON) $(HEADER_GEN) $(PARAMS) $@
+rwp/generated_params.h: $(PARAMS) $(HEADER_GEN) $(wildcard ../pipeline/estimate/*.py)
+	PYTHONPATH=.. $(PYTHON) $(HEADER_GEN) $(PARAMS) $@
 	@touch $@
 endif
 header: rwp/generated_params.h

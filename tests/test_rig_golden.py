@@ -35,7 +35,9 @@ def _encode_fields(name: str, f: dict) -> bytes:
         return P.pack_step(f["motor"], f["volts"], f["pre_ms"], f["duration_ms"])
     if name == "TRIAL":
         return P.pack_trial(P.LAWS[f["law"]], P.ALLOCATIONS[f["allocation"]], f["weight"],
-                            (f["g0"], f["g1"], f["g2"], f["g3"]), f["duration_ms"], f["window_deg"])
+                            (f["g0"], f["g1"], f["g2"], f["g3"]), f["duration_ms"], f["window_deg"],
+                            P.ESTIMATORS[f["estimator"]], f["est_flags"], (f["k0"], f["k1"], f["k2"]),
+                            f["lp_a"])
     cls = {"ACK": P.Ack, "HELLO_REPLY": P.HelloReply, "TELEMETRY": P.Telemetry, "EVENT": P.Event}[name]
     return cls(**f).pack()
 

@@ -29,7 +29,8 @@ def test_payload_lengths_follow_the_field_tables():
     # Sizes from the field lists of PROTOCOL.md (u8 = 1, u16/i16 = 2, u32/f32 = 4).
     assert P.LENGTHS[P.DROP] == 4
     assert P.LENGTHS[P.STEP] == 1 + 4 + 2 + 4
-    assert P.LENGTHS[P.TRIAL] == 1 + 1 + 4 + 4 * 4 + 4 + 4
+    assert P.LENGTHS[P.TRIAL] == 1 + 1 + 4 + 4 * 4 + 4 + 4 + 1 + 1 + 3 * 4 + 4  # v2: estimator fields
+    assert P.LENGTHS[P.TRIAL] <= P.MAX_PAYLOAD
     assert P.LENGTHS[P.ACK] == 3 and P.LENGTHS[P.EVENT] == 3
     assert P.LENGTHS[P.HELLO_REPLY] == 4 + 8 + 2 + 1 + 4 * 4 + 2
     assert P.LENGTHS[P.TELEMETRY] == 2 * 5 + 1 + 1
@@ -111,4 +112,10 @@ def test_messages_roundtrip():
     t = P.Telemetry(65535, 1023, -255, 255, -32768, 4, 7)
     assert P.Telemetry.unpack(t.pack()) == t
     trial = P.unpack(P.TRIAL, P.pack_trial("pid", "wheel2", 0.3, (30.0, 1.0, 2.0, 1.0), 10000, 8.0))
-    assert trial[:2] == (2, 4) and trial[-2:] == (10000, 8.0)
+    assert trial[:2] == (2, 4) and trial[7:9] == (10000, 8.0)
+    assert trial[9:] == (0, 0, 0.0, 0.0, 0.0, 1.0)  # v2 defaults: raw finite differences
+    flags = P.est_flags(True, True, True, "estimate")
+    assert flags == 0x0F
+    trial = P.unpack(P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, (10.0, 2.0, 0.1), 5000, 10.0,
+                                           "kalman_model", flags, (0.125, 4.25, 24.5), 0.5))
+    assert trial[9:] == (2, 0x0F, 0.125, 4.25, 24.5, 0.5)  # exact in f32

@@ -185,7 +185,12 @@ def test_virtual_trial_runs_the_simulators_controller(estimator):
     rig, data = _exact_rig(trial_hold_deg=5.0, estimator=estimator)
     design = params_from_dict(data)
     gains = (design.control.smc.eta, design.control.smc.gamma, design.control.smc.delta)
-    tel = _run(rig, P.TRIAL, P.pack_trial("smc", "equal_torque", 0.5, gains, 3000, 10.0), 2000)
+    from pipeline.rig.capture import trial_estimator
+
+    est = trial_estimator(design)  # the TRIAL carries the estimator (protocol v2)
+    payload = P.pack_trial("smc", "equal_torque", 0.5, gains, 3000, 10.0, est["estimator"], est["est_flags"],
+                           est["est_gains"], est["lp_a"])
+    tel = _run(rig, P.TRIAL, payload, 2000)
     trial = [t for t in tel if t.mode == P.MODE_TRIAL]
     assert len(trial) == 1500
     sim_params = design.replace(sim=design.sim.__class__(**{**design.sim.__dict__, "sensing": "adc"}))
@@ -260,3 +265,29 @@ def test_corrupted_command_is_ignored_and_the_next_one_works():
     h.seq = 1
     assert h.send(P.STEP, P.pack_step(1, 6.0, 0, 1000)) == P.ACK_OK and h.fw.mode == P.MODE_STEP
     assert h.fw.rx.rejected == 1
+
+
+@pytest.mark.parametrize("est, status", [
+    (("kalman_model", 0x07, (0.14, 5.0, 25.0), 1.0), P.ACK_OK),
+    (("fd", 0x00, (0.0, 0.0, 0.0), 0.4), P.ACK_OK),
+    (("kalman_model", 0x07, (float("nan"), 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),
+    (("kalman_model", 0x07, (1.5, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),      # K0 above 1
+    (("kalman", 0x00, (0.1, 1001.0, 25.0), 1.0), P.ACK_BAD_VALUE),         # |K1| above 2/Ts
+    (("kalman", 0x00, (0.1, 5.0, 5.1e5), 1.0), P.ACK_BAD_VALUE),           # |K2| above 2/Ts^2
+    (("kalman", 0x20, (0.1, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),            # unknown flag bit
+    (("kalman", 0x18, (0.1, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),            # thdd source 3
+    (("fd", 0x00, (0.0, 0.0, 0.0), 0.0), P.ACK_BAD_VALUE),                 # lp_a outside (0, 1]
+])
+def test_virtual_trial_checks_the_estimator_fields_as_the_firmware(est, status):
+    rig, _ = _exact_rig()
+    payload = P.pack_trial("pd", "equal_torque", 0.5, (15.0, 15.0), 1000, 10.0, *est)
+    rig.period(P.encode(P.TRIAL, 0, payload))
+    acks = [P.Ack.unpack(f.payload) for b, _ in rig.outbox for f in P.Decoder().feed(b) if f.msg_type == P.ACK]
+    assert acks and acks[-1].status == status
+    if status == P.ACK_OK:  # the trial's estimator, not the design's (fd here), is what runs
+        from pipeline.control.controller import KF_K, LP_A, RATE_CODES, RATE_SRC
+
+        assert rig.fw.ctrl[RATE_SRC] == RATE_CODES[est[0]]
+        assert rig.fw.ctrl[LP_A] == pytest.approx(est[3])
+        if est[0] != "fd":
+            assert list(rig.fw.ctrl[KF_K:KF_K + 3]) == pytest.approx(est[2], rel=1e-7)

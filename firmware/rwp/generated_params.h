@@ -25,18 +25,35 @@
 #define GEN_ADC_BITS 10
 #define GEN_RAD_PER_COUNT_NOMINAL 0.01840777f
 
-/* Estimator gain, constant-acceleration model, x = (theta, thd, thdd).
- * PLACEHOLDER until the estimation work supplies tuned gains:
- * steady-state Kalman (scipy solve_discrete_are) with measurement
- * variance q^2/12, q = 0.0184078 rad, and white-jerk
- * intensity 10000 rad^2/s^5 (PLACEHOLDER_JERK_PSD). */
-#define GEN_KG_PLACEHOLDER 1
-#define GEN_KG0 0.2589926f
-#define GEN_KG1 19.371647f
-#define GEN_KG2 724.4622f
-/* Known-input column B (x += B u, u in N m): zero = no input term yet. */
-#define GEN_EST_B0 0.0f
-#define GEN_EST_B1 0.0f
-#define GEN_EST_B2 0.0f
+/* Estimator (firmware/rwp/src/estimator.h), pipeline.estimate.loop.fixed_gains:
+ * F, B (model-aided known input; the kinematic filter has none) follow from Ts;
+ * friction in the prediction (Cv, Cc) / I_rod, I_rod = I_eq - J1 - J2. */
+#define GEN_KF_F0 1.0f
+#define GEN_KF_F1 0.002f
+#define GEN_KF_F2 0.000002f
+#define GEN_KF_F3 0.0f
+#define GEN_KF_F4 1.0f
+#define GEN_KF_F5 0.002f
+#define GEN_KF_F6 0.0f
+#define GEN_KF_F7 0.0f
+#define GEN_KF_F8 1.0f
+#define GEN_KF_B0 0.000002f
+#define GEN_KF_B1 0.002f
+#define GEN_KF_B2 0.0f
+#define GEN_KF_CV_ROD 0.12610169f
+#define GEN_KF_CC_ROD 0.44745764f
+/* Default per-trial numbers (TRIAL v2 sends its own): steady-state gains of the
+ * kinematic (jerk PSD 29) and model-aided (bias PSD 1, accel PSD 0.031) filters,
+ * estimator 0 fd / 1 kalman / 2 kalman_model, flags bit 0 dead zone, 1 law uses
+ * the estimate, 2 friction in the prediction, bits 3-4 thdd source; fd low-pass. */
+#define GEN_KF_K_KALMAN0 0.15307567f
+#define GEN_KF_K_KALMAN1 6.3544936f
+#define GEN_KF_K_KALMAN2 131.89421f
+#define GEN_KF_K_MODEL0 0.1373953f
+#define GEN_KF_K_MODEL1 5.072705f
+#define GEN_KF_K_MODEL2 24.71783f
+#define GEN_EST_KIND 0
+#define GEN_EST_FLAGS 7
+#define GEN_LP_A 1.0f
 
 #endif

@@ -15,7 +15,7 @@
 
 /* ---- firmware identity ------------------------------------------------ */
 #define RWP_FW_MAJOR 0
-#define RWP_FW_MINOR 1
+#define RWP_FW_MINOR 2
 #define RWP_FW_PATCH 0
 #ifndef RIG_ID
 #define RIG_ID "RWP-01"            /**< at most 8 ASCII characters */
@@ -65,6 +65,13 @@
 #define RIG_DURATION_MAX_MS 60000UL/**< longest mode, ms */
 #define RIG_WATCHDOG_MS 500u       /**< host silence that stops a mode, ms */
 #define RIG_INTEG_MAX 1.0f         /**< PID |int e dt| clamp, rad s */
+/* Estimator numbers a TRIAL may send (BAD_VALUE outside): 0 <= K0 <= 1 (a larger
+ * angle gain overshoots the measurement), |K1| <= 2/Ts, |K2| <= 2/Ts^2 (twice the
+ * finite-difference gains 1/Ts, 1/Ts^2: beyond, the filter amplifies one ADC step
+ * more than raw differences do), fd low-pass 0 < lp_a <= 1. */
+#define RIG_KF_K0_MAX 1.0f
+#define RIG_KF_K1_MAX (2.0f * (float)GEN_RATE_HZ)
+#define RIG_KF_K2_MAX (2.0f * (float)GEN_RATE_HZ * (float)GEN_RATE_HZ)
 
 /* ---- mode thresholds (PROTOCOL.md) ------------------------------------ */
 #define RIG_STILL_MS 500u          /**< hold still this long to start a trial */

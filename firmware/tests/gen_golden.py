@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Generate golden_frames.json: protocol-v1 frames as hex bytes + decoded fields.
+"""Generate golden_frames.json: protocol-v2 frames as hex bytes + decoded fields.
 
 An implementation of PROTOCOL.md written independently of the C firmware,
 using only the standard library. The firmware test (tests/test_golden.cpp)
@@ -24,8 +24,9 @@ MESSAGES = {
     0x03: ("STOP", "host_to_rig", "", []),
     0x10: ("DROP", "host_to_rig", "I", ["duration_ms"]),
     0x11: ("STEP", "host_to_rig", "BfHI", ["motor", "volts", "pre_ms", "duration_ms"]),
-    0x12: ("TRIAL", "host_to_rig", "BBfffffIf",
-           ["law", "allocation", "weight", "g0", "g1", "g2", "g3", "duration_ms", "window_deg"]),
+    0x12: ("TRIAL", "host_to_rig", "BBfffffIfBBffff",
+           ["law", "allocation", "weight", "g0", "g1", "g2", "g3", "duration_ms", "window_deg",
+            "estimator", "est_flags", "k0", "k1", "k2", "lp_a"]),
     0x80: ("ACK", "rig_to_host", "BBB", ["of_type", "of_seq", "status"]),
     0x81: ("HELLO_REPLY", "rig_to_host", "BBBB8sHBffffH",
            ["fw_major", "fw_minor", "fw_patch", "protocol", "rig_id", "rate_hz", "adc_bits",
@@ -161,14 +162,17 @@ def build() -> dict:
         frame("STEP", 3, motor=2, volts=-6.5, pre_ms=500, duration_ms=5000),
         frame("STEP", 4, motor=1, volts=12.0, pre_ms=0, duration_ms=60000),
         frame("TRIAL", 5, law=0, allocation=0, weight=0.5, g0=15.0, g1=15.0, g2=0.0, g3=0.0,
-              duration_ms=10000, window_deg=5.0),
+              duration_ms=10000, window_deg=5.0, estimator=0, est_flags=0, k0=0.0, k1=0.0, k2=0.0,
+              lp_a=1.0),
         frame("TRIAL", 6, law=1, allocation=2, weight=0.3, g0=10.0, g1=2.0, g2=0.05, g3=0.0,
-              duration_ms=20000, window_deg=2.5),
+              duration_ms=20000, window_deg=2.5, estimator=2, est_flags=7, k0=0.1249667, k1=4.168012,
+              k2=24.91598, lp_a=1.0),
         frame("TRIAL", 7, law=2, allocation=3, weight=0.0, g0=30.0, g1=1.0, g2=2.0, g3=1.0,
-              duration_ms=1, window_deg=30.0),
+              duration_ms=1, window_deg=30.0, estimator=1, est_flags=11, k0=0.1530757, k1=6.354494,
+              k2=131.8942, lp_a=0.3995),
         frame("ACK", 0, of_type=0x12, of_seq=7, status=0),
         frame("ACK", 1, of_type=0x10, of_seq=200, status=4),
-        frame("HELLO_REPLY", 2, fw_major=0, fw_minor=1, fw_patch=0, protocol=1, rig_id="RWP-01",
+        frame("HELLO_REPLY", 2, fw_major=0, fw_minor=1, fw_patch=0, protocol=2, rig_id="RWP-01",
               rate_hz=500, adc_bits=10, rad_per_count=0.01840777, upright_counts=511.5,
               v_max=12.0, window_max_deg=30.0, watchdog_ms=500),
         frame("TELEMETRY", 3, tick=0, adc=512, pwm1=0, pwm2=0, aux=0, mode=0, flags=4),
@@ -205,7 +209,7 @@ def build() -> dict:
     assert by["hello_resets_reference"]["duplicates"] == 0
     assert len(by["sync_bytes_inside_payload"]["accepted"]) == 2
     return {
-        "protocol": 1,
+        "protocol": 2,
         "generator": "firmware/tests/gen_golden.py",
         "notes": "little-endian; f32 fields are given as the exact double value of the float32; "
                  "rig_id is ASCII, NUL padded to 8 bytes on the wire; crc_rejected counts CRC "

@@ -56,7 +56,11 @@ def load_params(header: str, config: str) -> dict:
         "Cv": g["GEN_CV"], "Cc": g["GEN_CC"], "Ra": g["GEN_RA"], "Kt": g["GEN_KT"],
         "Ts": g["GEN_TS"], "v_limit": min(g["GEN_V_MAX"], v_max), "v_full_scale": v_max,
         "integ_max": c["RIG_INTEG_MAX"],
-        "Kg0": g["GEN_KG0"], "Kg1": g["GEN_KG1"], "Kg2": g["GEN_KG2"],
+        **{f"F{i}": g[f"GEN_KF_F{i}"] for i in range(9)}, **{f"B{i}": g[f"GEN_KF_B{i}"] for i in range(3)},
+        "cv_rod": g["GEN_KF_CV_ROD"], "cc_rod": g["GEN_KF_CC_ROD"],
+        **{f"K_kalman{i}": g[f"GEN_KF_K_KALMAN{i}"] for i in range(3)},
+        **{f"K_model{i}": g[f"GEN_KF_K_MODEL{i}"] for i in range(3)},
+        "lp_a": g["GEN_LP_A"], "est_kind": g["GEN_EST_KIND"], "est_flags": g["GEN_EST_FLAGS"],
     }.items()}
 
 
@@ -125,21 +129,116 @@ def control_step(inp: dict, p: dict) -> dict:
     }
 
 
-def estimator_run(adcs, upright, rpc, p) -> list:
-    """Fixed-gain CA estimator (estimator.h) over ADC samples; thd_hat list."""
-    Ts, K = p["Ts"], (p["Kg0"], p["Kg1"], p["Kg2"])
-    z0 = (adcs[0] - upright) * rpc
-    x = [z0, 0.0, 0.0]
-    out = []
-    for adc in adcs:
-        z = (adc - upright) * rpc
-        th = x[0] + Ts * x[1] + 0.5 * Ts * Ts * x[2]
-        thd = x[1] + Ts * x[2]
-        thdd = x[2]
-        r = z - th
-        x = [th + K[0] * r, thd + K[1] * r, thdd + K[2] * r]
-        out.append(x[1])
+KINDS = {"fd": 0, "kalman": 1, "kalman_model": 2}
+THDD = {"model": 0, "estimate": 1, "zero": 2}
+
+
+def period_vector(params, p: dict, case: dict, rpc: float):
+    """The pipeline's controller vector for ``case`` with the firmware's float32 constants.
+
+    The law, allocation, estimator and its flags come from ``case``; every constant
+    the firmware has compiled in (generated_params.h, rig_config.h) overwrites the
+    slot control_vector filled from params, so both sides compute with the same numbers.
+    """
+    import dataclasses
+
+    import numpy as np
+
+    from pipeline.control import controller as C
+
+    co = dataclasses.replace(params.control, estimator=case["kind"], thdd=case["thdd"],
+                             allocation=case["alloc"], weight=case["weight"])
+    prm = params.replace(control=co, sim=dataclasses.replace(params.sim, sensing="adc", model="lagrange"))
+    kalman = None
+    flags = case["flags"]
+    if case["kind"] != "fd":
+        kalman = {"F": np.zeros((3, 3)), "K": np.zeros(3)}
+    c = C.control_vector(prm, case["law"], kalman=kalman)
+    c[C.GAIN0:C.GAIN3 + 1] = case["gains"]
+    c[C.G_HAT], c[C.IEQ_HAT], c[C.CV_HAT], c[C.CC_HAT] = p["G"], p["I_eq"], p["Cv"], p["Cc"]
+    c[C.J1_HAT], c[C.J2_HAT], c[C.C1], c[C.C2] = p["J1"], p["J2"], p["J1"], p["J2"]
+    c[C.RAKT1] = c[C.RAKT2] = f32(p["Ra"] / p["Kt"])
+    c[C.VLAW], c[C.VMAX], c[C.PWM_MAX], c[C.PWM_Q] = 0.0, p["v_full_scale"], 255.0, 1.0
+    c[C.INTEG_MAX], c[C.TS], c[C.LP_A] = p["integ_max"], p["Ts"], case["lp_a"]
+    c[C.RATE_SRC] = KINDS[case["kind"]]
+    c[C.THDD_SRC] = THDD[case["thdd"]]
+    if case["kind"] != "fd":
+        c[C.KF_F:C.KF_F + 9] = [p[f"F{i}"] for i in range(9)]
+        c[C.KF_B:C.KF_B + 3] = [p[f"B{i}"] for i in range(3)] if case["kind"] == "kalman_model" else 0.0
+        c[C.KF_K:C.KF_K + 3] = case["K"]
+        c[C.KF_THETA] = float(bool(flags & 2))
+        c[C.KF_DZ] = f32(0.5 * rpc) if flags & 1 else 0.0
+        fric = case["kind"] == "kalman_model" and flags & 4
+        c[C.KF_CV], c[C.KF_CC] = (p["cv_rod"], p["cc_rod"]) if fric else (0.0, 0.0)
+    return c
+
+
+def period_run(params, p: dict, case: dict) -> dict:
+    """``controller_reset`` / ``controller_update`` over the ADC sequence of ``case``."""
+    import numpy as np
+
+    from pipeline.control.controller import NCS, controller_reset, controller_update
+
+    up, rpc = case["upright_counts"], case["rad_per_count"]
+    c = period_vector(params, p, case, rpc)
+    cs = np.zeros(NCS)
+    theta = [f32((a - up) * rpc) for a in case["adc"]]
+    controller_reset(cs, theta[0])
+    out = {k: [] for k in ("thd_hat", "u", "V1", "V2", "pwm1", "pwm2")}
+    out["state"] = []
+    for th in theta:
+        out["state"].append([float(v) for v in cs])  # (integ, thm_prev, thd_lp, thd_prev, x0, x1, x2, w)
+        v1, v2, pwm1, pwm2, _, _, _, thd_hat, _, u = controller_update(cs, c, th, 0.0, 0.0, 0.0, 0.0)
+        for k, v in zip(out, (thd_hat, u, v1, v2, int(pwm1), int(pwm2))):
+            out[k].append(float(v) if k[:3] != "pwm" else v)
     return out
+
+
+def adc_sequences(params, p: dict, rng: random.Random) -> dict:
+    """Realistic ADC sequences: a simulated closed-loop trial, a drop, holds and steps."""
+    import dataclasses
+
+    from pipeline.sim.runner import drop, simulate
+
+    up, rpc = 512.0, f32(params.sensor.rad_per_count)
+    n_sub = max(1, round(p["Ts"] / params.sim.dt))
+
+    def codes(theta):
+        return [int(min(1023, max(0, round(float(t) / rpc + up)))) for t in theta[::n_sub]]
+
+    prm = params.replace(sim=dataclasses.replace(params.sim, sensing="adc", duration=3.0))
+    trial = codes(simulate(prm, "pd", theta0_deg=5.0).theta_meas)
+    swing = codes(drop(prm, 30.0, duration=2.0).theta_meas)
+    steps, a = [], 512
+    for _ in range(30):  # holds of random length, then jumps of a few codes (one period)
+        steps += [a] * rng.randint(5, 60)
+        a = min(540, max(484, a + rng.choice([-3, -1, 1, 2, 5])))
+    return {"trial": trial[:1200], "drop": swing[:600], "steps": steps[:800]}, up, rpc
+
+
+def period_cases(params, p: dict, rng: random.Random) -> list:
+    """Each estimator kind (and the fd low-pass, and thdd = estimate) x each law x each sequence."""
+    seqs, up, rpc = adc_sequences(params, p, rng)
+    k_kal = [p[f"K_kalman{i}"] for i in range(3)]
+    k_mod = [p[f"K_model{i}"] for i in range(3)]
+    lp = f32(1.0 - math.exp(-2 * math.pi * 40.0 * p["Ts"]))  # a 40 Hz low-pass
+    estimators = [("fd", 0, [0.0] * 3, 1.0, "model"), ("fd", 0, [0.0] * 3, lp, "estimate"),
+                  ("kalman", 0, k_kal, 1.0, "model"), ("kalman", 3, k_kal, 1.0, "estimate"),
+                  ("kalman_model", 7, k_mod, 1.0, "model"), ("kalman_model", 7, k_mod, 1.0, "estimate"),
+                  ("kalman_model", 0, k_mod, 1.0, "estimate")]
+    laws = {"pd": (15.0, 15.0, 0.0, 0.0), "smc": (10.0, 2.0, 0.1, 0.0), "pid": (30.0, 1.0, 2.0, 1.0)}
+    cases = []
+    for name, adc in seqs.items():
+        for kind, flags, K, lp_a, thdd in estimators:
+            for law, g in laws.items():
+                case = {"seq": name, "law": law, "law_code": LAWS[law.upper()], "gains": [f32(x) for x in g],
+                        "alloc": "equal_torque", "alloc_code": 0, "weight": 0.5, "kind": kind,
+                        "kind_code": KINDS[kind], "flags": flags | (THDD[thdd] << 3), "thdd": thdd,
+                        "K": [f32(k) for k in K], "lp_a": f32(lp_a), "upright_counts": up,
+                        "rad_per_count": rpc, "adc": adc}
+                case["out"] = period_run(params, p, case)
+                cases.append(case)
+    return cases
 
 
 def make_inputs(rng: random.Random) -> list:
@@ -177,22 +276,19 @@ def main(argv=None) -> int:
     ap.add_argument("--header", required=True)
     ap.add_argument("--config", required=True)
     ap.add_argument("-o", "--output", required=True)
+    ap.add_argument("--params", default=str(Path(__file__).resolve().parents[2] / "params.yaml"),
+                    help="params.yaml for the simulated sequences and the controller layout")
     ap.add_argument("--seed", type=int, default=20240501)
     args = ap.parse_args(argv)
     p = load_params(args.header, args.config)
     rng = random.Random(args.seed)
     vectors = [{"in": i, "out": control_step(i, p)} for i in make_inputs(rng)]
-    est = []
-    for k in range(4):
-        upright, rpc = 512.0, f32(2 * math.pi * 3 / 1024)
-        n = 1500
-        adcs = [int(round(512 + 20 * math.sin(2 * math.pi * (0.5 + k) * j * p["Ts"]) + rng.choice([-1, 0, 0, 1])))
-                for j in range(n)]
-        est.append({"adc": adcs, "upright_counts": upright, "rad_per_count": rpc,
-                    "thd_hat": estimator_run(adcs, upright, rpc, p)})
+    from pipeline.model.params import load_params as load_yaml_params
+
+    est = period_cases(load_yaml_params(args.params), p, rng)
     with open(args.output, "w") as fh:
         json.dump({"generator": "firmware/tests/gen_vectors.py", "seed": args.seed, "params": p,
-                   "vectors": vectors, "estimator": est}, fh)
+                   "vectors": vectors, "periods": est}, fh)
     return 0
 
 

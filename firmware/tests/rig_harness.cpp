@@ -17,6 +17,7 @@ static void sink(void *ctx, const uint8_t *b, uint8_t n, uint8_t)
 Harness::Harness()
 {
     rig_default_config(&cfg);
+    est = cfg.est_default;
     frame_rx_init(&rx);
     period_us = 1000000u / cfg.rate_hz;
     rig_init(&rig, &cfg, sink, this, now_us);
@@ -61,6 +62,10 @@ void Harness::trial(uint8_t law, uint8_t alloc, float w, float g0, float g1, flo
     m.g[3] = g3;
     m.duration_ms = ms;
     m.window_deg = window_deg;
+    m.estimator = est.kind;  // the build's default estimator unless a test set `est`
+    m.est_flags = est.flags;
+    for (int i = 0; i < 3; i++) m.K[i] = est.K[i];
+    m.lp_a = est.lp_a;
     uint8_t p[LEN_TRIAL];
     send(MSG_TRIAL, p, pack_trial(p, &m));
 }

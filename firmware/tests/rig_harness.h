@@ -15,6 +15,7 @@
 
 struct Harness {
     RigConfig cfg;
+    EstConfig est;          // estimator the next trial() sends (default: the build's)
     Rig rig;
     FrameRx rx;             // decodes what the rig sends
     std::vector<Frame> out; // every frame the rig sent

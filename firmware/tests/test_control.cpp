@@ -1,6 +1,7 @@
 /** @file test_control.cpp  @brief Laws, allocation, volts/PWM, estimator, pulse. */
 #include "testlib.h"
 
+#include "../rwp/generated_params.h"
 #include "../rwp/src/config.h"
 #include "../rwp/src/control.h"
 #include "../rwp/src/estimator.h"
@@ -170,29 +171,104 @@ TEST(voltage_never_above_12V_whatever_the_inputs)
     }
 }
 
+/** A kalman-kind config with the build's gains, linear update, law on the ADC angle. */
+static EstConfig kalman_cfg(uint8_t kind)
+{
+    EstConfig k;
+    k.kind = kind;
+    k.flags = 0;
+    k.K[0] = (kind == EST_KALMAN_MODEL) ? GEN_KF_K_MODEL0 : GEN_KF_K_KALMAN0;
+    k.K[1] = (kind == EST_KALMAN_MODEL) ? GEN_KF_K_MODEL1 : GEN_KF_K_KALMAN1;
+    k.K[2] = (kind == EST_KALMAN_MODEL) ? GEN_KF_K_MODEL2 : GEN_KF_K_KALMAN2;
+    k.lp_a = 1.0f;
+    k.dz = 0.0f;
+    return k;
+}
+
 TEST(estimator_tracks_a_ramp_and_holds_still)
 {
     const RigConfig c = cfg();
+    const EstConfig k = kalman_cfg(EST_KALMAN);
     Estimator e;
+    float thd, thdd, th;
     est_init(&e, 0.1f);
-    for (int k = 0; k < 500; k++) est_step(&e, &c.est, 0.1f, 0.0f);
+    for (int i = 0; i < 500; i++) est_step(&e, &c.est, &k, 0.1f, &thd, &thdd, &th);
     CHECK_NEAR(e.x[0], 0.1, 1e-6);
     CHECK_NEAR(e.x[1], 0.0, 1e-4);
-    // theta = 0.5 rad/s * t: the CA model follows a ramp without bias
+    // theta = 0.5 rad/s * t: the CA model follows a ramp without bias (float32 sums of
+    // 1500 steps: 1e-3 rad/s)
     est_init(&e, 0.0f);
-    for (int k = 1; k <= 1500; k++) est_step(&e, &c.est, 0.5f * c.est.Ts * (float)k, 0.0f);
-    CHECK_NEAR(e.x[1], 0.5, 1e-3);
+    for (int i = 1; i <= 1500; i++) est_step(&e, &c.est, &k, 0.5f * c.est.Ts * (float)i, &thd, &thdd, &th);
+    CHECK_NEAR(thd, 0.5, 1e-3);
 }
 
-TEST(estimator_input_term_is_zero_by_default)
+TEST(estimator_known_input_moves_only_the_model_aided_filter)
 {
     const RigConfig c = cfg();
-    Estimator a, b;
-    est_init(&a, 0.2f);
-    est_init(&b, 0.2f);
-    est_step(&a, &c.est, 0.21f, 0.0f);
-    est_step(&b, &c.est, 0.21f, 5.0f);
-    CHECK(a.x[0] == b.x[0] && a.x[1] == b.x[1] && a.x[2] == b.x[2]);
+    for (uint8_t kind = EST_KALMAN; kind <= EST_KALMAN_MODEL; kind++) {
+        const EstConfig k = kalman_cfg(kind);
+        Estimator a, b;
+        float thd, thdd, th;
+        est_init(&a, 0.2f);
+        est_init(&b, 0.2f);
+        b.w = 5.0f;
+        est_step(&a, &c.est, &k, 0.21f, &thd, &thdd, &th);
+        est_step(&b, &c.est, &k, 0.21f, &thd, &thdd, &th);
+        const bool same = a.x[0] == b.x[0] && a.x[1] == b.x[1] && a.x[2] == b.x[2];
+        CHECK(same == (kind == EST_KALMAN));
+    }
+}
+
+TEST(estimator_dead_zone_ignores_a_code_that_agrees_with_the_prediction)
+{
+    const RigConfig c = cfg();
+    EstConfig k = kalman_cfg(EST_KALMAN);
+    k.dz = 0.5f * c.rad_per_count;
+    Estimator e;
+    float thd, thdd, th;
+    est_init(&e, 0.0f);
+    // a reading 0.4 codes away lies inside the cell around the prediction: no correction
+    est_step(&e, &c.est, &k, 0.4f * c.rad_per_count, &thd, &thdd, &th);
+    CHECK(e.x[0] == 0.0f && e.x[1] == 0.0f && e.x[2] == 0.0f);
+    k.flags = EST_FLAG_LAW_THETA;
+    est_step(&e, &c.est, &k, 1.5f * c.rad_per_count, &thd, &thdd, &th);
+    CHECK(thd > 0.0f);
+    CHECK(th == e.x[0]);  // the law sees the estimator's angle
+}
+
+TEST(estimator_friction_holds_a_rod_at_rest_inside_the_stick_zone)
+{
+    const RigConfig c = cfg();
+    EstConfig k = kalman_cfg(EST_KALMAN_MODEL);
+    k.flags = EST_FLAG_FRICTION;
+    k.dz = 0.5f * c.rad_per_count;
+    Estimator e;
+    float thd, thdd, th;
+    est_init(&e, 0.0f);
+    e.w = 0.5f * c.est.cc_rod;  // less than Coulomb friction can hold
+    for (int i = 0; i < 100; i++) est_step(&e, &c.est, &k, 0.0f, &thd, &thdd, &th);
+    CHECK(thd == 0.0f && e.x[0] == 0.0f);
+    k.flags = 0;  // without friction in the prediction the same input moves the estimate
+    est_init(&e, 0.0f);
+    e.w = 0.5f * c.est.cc_rod;
+    est_step(&e, &c.est, &k, 0.0f, &thd, &thdd, &th);
+    CHECK(thd > 0.0f);
+}
+
+TEST(fd_estimate_is_the_difference_quotient_low_passed)
+{
+    const RigConfig c = cfg();
+    EstConfig k = kalman_cfg(EST_FD);
+    Estimator e;
+    float thd, thdd, th;
+    est_init(&e, 0.0f);
+    est_step(&e, &c.est, &k, 0.01f, &thd, &thdd, &th);
+    CHECK_NEAR(thd, 0.01 / c.est.Ts, 1e-4);
+    CHECK_NEAR(thdd, 0.01 / c.est.Ts / c.est.Ts, 1e-1);
+    k.lp_a = 0.25f;
+    est_init(&e, 0.0f);
+    est_step(&e, &c.est, &k, 0.01f, &thd, &thdd, &th);
+    CHECK_NEAR(thd, 0.25 * 0.01 / c.est.Ts, 1e-4);
 }
 
 TEST(adc_to_theta_uses_calibration)

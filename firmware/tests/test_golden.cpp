@@ -81,6 +81,12 @@ std::vector<uint8_t> check_and_repack(const Frame &fr, const Json &f)
         CHECK(m.g[3] == F(f, "g3"));
         CHECK_EQ(m.duration_ms, I(f, "duration_ms"));
         CHECK(m.window_deg == F(f, "window_deg"));
+        CHECK_EQ(m.estimator, I(f, "estimator"));
+        CHECK_EQ(m.est_flags, I(f, "est_flags"));
+        CHECK(m.K[0] == F(f, "k0"));
+        CHECK(m.K[1] == F(f, "k1"));
+        CHECK(m.K[2] == F(f, "k2"));
+        CHECK(m.lp_a == F(f, "lp_a"));
         n = pack_trial(p, &m);
         break;
     }

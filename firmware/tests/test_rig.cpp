@@ -1,6 +1,7 @@
 /** @file test_rig.cpp  @brief Mode state machine and every safety rule. */
 #include "testlib.h"
 #include "rig_harness.h"
+#include "../rwp/generated_params.h"
 
 #include <limits>
 
@@ -36,7 +37,7 @@ TEST(hello_reply_reports_compiled_limits)
     CHECK_EQ(h.count(MSG_HELLO_REPLY), 1);
     MsgHelloReply r;
     CHECK(unpack_hello_reply(h.out.back().payload, h.out.back().len, &r));
-    CHECK_EQ(r.protocol, 1);
+    CHECK_EQ(r.protocol, 2);
     CHECK_EQ(r.rate_hz, h.cfg.rate_hz);
     CHECK_EQ(r.adc_bits, 10);
     CHECK(r.v_max == 12.0f);
@@ -143,6 +144,41 @@ TEST(trial_rejects_bad_values_and_limits)
         h.trial(c.law, c.alloc, c.w, c.g0, 2, c.g2, 0, c.ms, c.win);
         CHECK_EQ(h.last_ack_status(), c.status);
         CHECK_EQ(h.rig.mode, c.status == ACK_OK ? MODE_ARMED : MODE_IDLE);
+    }
+}
+
+TEST(trial_rejects_bad_estimator_numbers)
+{
+    // v2 fields: kind, flags, gains inside the compiled-in bounds, fd low-pass in (0, 1]
+    struct Case { uint8_t kind, flags; float k0, k1, k2, lp_a; int status; };
+    const float big1 = 2.5f * (float)GEN_RATE_HZ, big2 = 2.5f * (float)GEN_RATE_HZ * (float)GEN_RATE_HZ;
+    const Case cases[] = {
+        {3, 0, 0.1f, 5, 25, 1, ACK_BAD_VALUE},  {2, 0x20, 0.1f, 5, 25, 1, ACK_BAD_VALUE},
+        {2, 0x18, 0.1f, 5, 25, 1, ACK_BAD_VALUE},  // thdd source 3
+        {2, 7, NaN, 5, 25, 1, ACK_BAD_VALUE},      {2, 7, 0.1f, NaN, 25, 1, ACK_BAD_VALUE},
+        {2, 7, 0.1f, 5, NaN, 1, ACK_BAD_VALUE},    {2, 7, -0.1f, 5, 25, 1, ACK_BAD_VALUE},
+        {2, 7, 1.5f, 5, 25, 1, ACK_BAD_VALUE},     {2, 7, 0.1f, big1, 25, 1, ACK_BAD_VALUE},
+        {2, 7, 0.1f, 5, big2, 1, ACK_BAD_VALUE},   {0, 0, 0, 0, 0, 0, ACK_BAD_VALUE},
+        {0, 0, 0, 0, 0, 1.5f, ACK_BAD_VALUE},      {0, 0, 0, 0, 0, NaN, ACK_BAD_VALUE},
+        {0, 0, 0, 0, 0, 1, ACK_OK},                {1, 0x0B, 0.15f, 6, 130, 1, ACK_OK},
+        {2, 0x0F, 0.14f, 5, 25, 1, ACK_OK},
+    };
+    for (const Case &c : cases) {
+        Harness h;
+        h.est.kind = c.kind;
+        h.est.flags = c.flags;
+        h.est.K[0] = c.k0;
+        h.est.K[1] = c.k1;
+        h.est.K[2] = c.k2;
+        h.est.lp_a = c.lp_a;
+        h.trial(LAW_PD, ALLOC_EQUAL_TORQUE, 0.5f, 15, 15, 0, 0, 1000, 5.0f);
+        CHECK_EQ(h.last_ack_status(), c.status);
+        CHECK_EQ(h.rig.mode, c.status == ACK_OK ? MODE_ARMED : MODE_IDLE);
+        if (c.status == ACK_OK) {
+            CHECK_EQ(h.rig.estc.kind, c.kind);
+            CHECK(h.rig.estc.K[1] == c.k1);
+            CHECK(h.rig.estc.dz == ((c.flags & EST_FLAG_DEADZONE) ? 0.5f * h.cfg.rad_per_count : 0.0f));
+        }
     }
 }
 

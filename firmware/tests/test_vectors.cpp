@@ -15,6 +15,9 @@
 #include "../rwp/src/control.h"
 #include "../rwp/src/estimator.h"
 
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <string>
 
@@ -54,9 +57,10 @@ TEST(vectors_use_the_firmware_constants)
     CHECK(F(p, "v_limit") == c.ctrl.v_limit);
     CHECK(F(p, "v_full_scale") == c.ctrl.v_full_scale);
     CHECK(F(p, "integ_max") == c.ctrl.integ_max);
-    CHECK(F(p, "Kg0") == c.est.Kg[0]);
-    CHECK(F(p, "Kg1") == c.est.Kg[1]);
-    CHECK(F(p, "Kg2") == c.est.Kg[2]);
+    for (int i = 0; i < 9; i++) CHECK(F(p, ("F" + std::to_string(i)).c_str()) == c.est.F[i]);
+    for (int i = 0; i < 3; i++) CHECK(F(p, ("B" + std::to_string(i)).c_str()) == c.est.B[i]);
+    CHECK(F(p, "cv_rod") == c.est.cv_rod);
+    CHECK(F(p, "cc_rod") == c.est.cc_rod);
 }
 
 TEST(control_law_parity_with_python_reference)
@@ -97,23 +101,85 @@ TEST(control_law_parity_with_python_reference)
     CHECK(pwm_off_by_one <= 2);  // a rounding tie can differ, not a habit
 }
 
-TEST(estimator_parity_with_python_reference)
+/**
+ * The firmware's whole control period (ctrl_period) against the pipeline's
+ * controller_update over the same ADC sequences, for each estimator and law.
+ *
+ * One period (the firmware started from the Python state before it): u within
+ * 1e-5 of |u| + the summed gain terms + 0.1 N m (float32 rounding of a few terms,
+ * 0.1 N m the size of the gravity term G), applied volts (pwm 12/255, what the Python side returns) within
+ * 1e-5 of 12 V where PWM agrees, PWM within one count (a value near
+ * x.5 may round either way; rarely, at most 0.5% of periods).
+ * Free running (the firmware's own state all along): thd_hat within 1 mrad/s (the
+ * telemetry unit): float32 rounding carried through the recursion for the whole
+ * sequence. (PWM is not compared free running: near upright one count is ~0.6 mN m
+ * of demand, so a 0.1 mrad/s rate difference times kd already moves it.)
+ */
+TEST(control_period_parity_with_python_reference)
 {
     Json j;
     if (!load(&j)) return;
     RigConfig c;
     rig_default_config(&c);
-    const Json &seqs = j["estimator"];
-    CHECK(seqs.size() >= 1);
-    for (size_t k = 0; k < seqs.size(); k++) {
-        const Json &s = seqs[k];
-        const float up = F(s, "upright_counts"), rpc = F(s, "rad_per_count");
-        const Json &adc = s["adc"], &ref = s["thd_hat"];
-        Estimator e;
-        est_init(&e, adc_to_theta((uint16_t)adc[0].num, up, rpc));
-        for (size_t i = 0; i < adc.size(); i++) {
-            est_step(&e, &c.est, adc_to_theta((uint16_t)adc[i].num, up, rpc), 0.0f);
-            CHECK_NEAR(e.x[1], ref[i].num, 1e-3);
+    const Json &cases = j["periods"];
+    CHECK(cases.size() >= 9 * 3);
+    int worst_pwm = 0, pwm_off = 0, periods = 0;
+    double worst_thd = 0.0, worst_du = 0.0;
+    for (size_t k = 0; k < cases.size(); k++) {
+        const Json &cs = cases[k];
+        LawConfig l;
+        l.law = (uint8_t)cs["law_code"].num;
+        l.alloc = (uint8_t)cs["alloc_code"].num;
+        l.weight = F(cs, "weight");
+        for (int i = 0; i < 4; i++) l.g[i] = (float)cs["gains"][(size_t)i].num;
+        EstConfig ec;
+        ec.kind = (uint8_t)cs["kind_code"].num;
+        ec.flags = (uint8_t)cs["flags"].num;
+        for (int i = 0; i < 3; i++) ec.K[i] = (float)cs["K"][(size_t)i].num;
+        ec.lp_a = F(cs, "lp_a");
+        const float up = F(cs, "upright_counts"), rpc = F(cs, "rad_per_count");
+        ec.dz = (ec.flags & EST_FLAG_DEADZONE) ? 0.5f * rpc : 0.0f;
+        const Json &adc = cs["adc"], &o = cs["out"], &state = o["state"];
+        Estimator free_e, e;
+        CtrlState free_s, st;
+        free_s.integ = 0.0f;
+        est_init(&free_e, adc_to_theta((uint16_t)adc[0].num, up, rpc));
+        const size_t n = adc.size();
+        for (size_t i = 0; i < n; i++) {
+            const float th = adc_to_theta((uint16_t)adc[i].num, up, rpc);
+            CtrlOut out;
+            ctrl_period(&c.ctrl, &c.est, &l, &ec, &free_e, &free_s, th, &out);
+            const double dthd = std::fabs(out.thd_hat - o["thd_hat"][i].num);
+            CHECK(dthd <= 1e-3);
+            worst_thd = std::max(worst_thd, dthd);
+            // one period from the reference's state
+            const Json &x = state[i];
+            st.integ = (float)x[0].num;
+            e.thm_prev = (float)x[1].num;
+            e.thd_lp = (float)x[2].num;
+            e.thd_prev = (float)x[3].num;
+            e.x[0] = (float)x[4].num;
+            e.x[1] = (float)x[5].num;
+            e.x[2] = (float)x[6].num;
+            e.w = (float)x[7].num;
+            ctrl_period(&c.ctrl, &c.est, &l, &ec, &e, &st, th, &out);
+            const double u = o["u"][i].num, du = std::fabs(out.u - u);
+            const double terms = std::fabs(l.g[0] * th) + (std::fabs(l.g[1]) + std::fabs(l.g[2])) *
+                                 std::fabs(out.thd_hat);
+            CHECK(du <= 1e-5 * (std::fabs(u) + terms + 0.1));
+            if (out.pwm1 == (int)o["pwm1"][i].num) CHECK(std::fabs(out.Va1 - o["V1"][i].num) <= 1e-5 * 12.0);
+            if (out.pwm2 == (int)o["pwm2"][i].num) CHECK(std::fabs(out.Va2 - o["V2"][i].num) <= 1e-5 * 12.0);
+            const int dp = std::max(std::abs(out.pwm1 - (int)o["pwm1"][i].num),
+                                    std::abs(out.pwm2 - (int)o["pwm2"][i].num));
+            CHECK(dp <= 1);
+            worst_pwm = std::max(worst_pwm, dp);
+            worst_du = std::max(worst_du, du);
+            pwm_off += dp > 0;
+            periods++;
         }
     }
+    std::fprintf(stderr, "  control period parity over %d periods: free-running worst |d thd_hat| "
+                 "%.3g rad/s; one period worst |d u| %.3g N m, |d pwm| %d (%d periods off by one)\n",
+                 periods, worst_thd, worst_du, worst_pwm, pwm_off);
+    CHECK(pwm_off * 200 <= periods);
 }

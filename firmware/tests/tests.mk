@@ -28,7 +28,7 @@ $(T)/run_tests: $(HOST_LOGIC_OBJ) $(HOST_TEST_OBJ)
 PIPELINE_CONTROL := $(wildcard ../pipeline/control/*.py ../pipeline/estimate/*.py)
 $(VECTORS): tests/gen_vectors.py rwp/generated_params.h rwp/rig_config.h $(PIPELINE_CONTROL)
 	@mkdir -p $(@D)
-	$(PYTHON) tests/gen_vectors.py --header rwp/generated_params.h --config rwp/rig_config.h -o $@
+	PYTHONPATH=.. $(PYTHON) tests/gen_vectors.py --header rwp/generated_params.h --config rwp/rig_config.h --params $(PARAMS) -o $@
 
 # The logic also compiles warning-free for the AVR (16-bit int, 32-bit double
 # = float): the firmware objects are built with -Werror, so depend on them.

@@ -55,6 +55,10 @@ class Request:
     jitter_deg: float = 0.5        # virtual operator: scatter of the hold angle [deg]
     release_ms: int = 1000         # virtual operator, drop: hold time before letting go [ms]
     arm_timeout_s: float = 60.0    # trial: give up if the rod is not held still by then (rig time)
+    estimator: str = "fd"          # trial: fd | kalman | kalman_model (protocol v2)
+    est_flags: int = 0             # trial: dead zone, law on the estimate, friction, thdd source
+    est_gains: tuple[float, float, float] = (0.0, 0.0, 0.0)  # trial: steady-state gain K
+    lp_a: float = 1.0              # trial: fd low-pass coefficient (1 = raw differences)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:
@@ -74,7 +78,8 @@ class Request:
                 raise UserError(f"--pre {self.pre_s}: must lie in [0, duration)")
             return P.STEP, P.pack_step(self.motor, self.volts, int(round(self.pre_s * 1000)), self.duration_ms)
         return P.TRIAL, P.pack_trial(self.law, self.allocation, self.weight, self.gains, self.duration_ms,
-                                     self.window_deg)
+                                     self.window_deg, self.estimator, self.est_flags, self.est_gains,
+                                     self.lp_a)
 
     def guidance(self) -> tuple[str, str]:
         """What the operator is told before the command, and once it is running."""
@@ -86,6 +91,28 @@ class Request:
                     f"Stepping motor {self.motor} to {self.volts:g} V after {self.pre_s:g} s.")
         return (f"Hold the rod still near upright, inside +-{self.window_deg:g} deg.",
                 "The trial starts when the rod is still: let go as soon as the motors start.")
+
+
+def trial_estimator(params: Any) -> dict[str, Any]:
+    """The TRIAL's estimator fields (protocol v2) from the Params of the trial.
+
+    ``control.estimator`` and ``control.thdd``; for the Kalman kinds the steady-state
+    gain of :func:`pipeline.estimate.loop.fixed_gains` and the ``estimate.*`` update
+    rules; for ``fd`` the low-pass coefficient of ``control.fd_cutoff_hz``. Returns
+    keyword arguments of :class:`Request`.
+    """
+    co, est = params.control, params.estimate
+    kind = co.estimator
+    lp_a = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz / co.rate_hz)
+    if kind == "fd":
+        return {"estimator": kind, "est_flags": P.est_flags(False, False, False, co.thdd),
+                "est_gains": (0.0, 0.0, 0.0), "lp_a": lp_a}
+    from pipeline.estimate.loop import fixed_gains
+
+    g = fixed_gains(params)
+    flags = P.est_flags(g["deadzone_rad"] > 0, g["law_uses_estimate"], any(f != 0 for f in g["friction"]),
+                        co.thdd)
+    return {"estimator": kind, "est_flags": flags, "est_gains": tuple(float(k) for k in g["K"]), "lp_a": lp_a}
 
 
 @dataclass

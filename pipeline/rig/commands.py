@@ -165,12 +165,14 @@ def _request(args: argparse.Namespace, data: dict[str, Any]):
     if kind == "step":
         return Request("step", duration, motor=pick("motor", "motor", 2), volts=pick("volts", "volts", 6.0),
                        pre_s=pick("pre", "pre_s", 1.0))
+    from pipeline.rig.capture import trial_estimator
+
     params = params_from_dict(data)
     law = pick("controller", "controller", "smc")
     allocation = pick("allocation", "allocation", params.control.allocation)
     return Request("trial", duration, law=law, allocation=allocation, weight=params.control.weight,
                    gains=gains_of(params, law), window_deg=pick("window_deg", "window_deg", 10.0),
-                   hold_deg=pick("hold_deg", "hold_deg", params.sim.theta0_deg))
+                   hold_deg=pick("hold_deg", "hold_deg", params.sim.theta0_deg), **trial_estimator(params))
 
 
 def run_capture(args: argparse.Namespace) -> int:

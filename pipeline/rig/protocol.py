@@ -1,4 +1,4 @@
-"""The serial protocol, version 1 (``firmware/PROTOCOL.md``): frames, messages, receiver.
+"""The serial protocol, version 2 (``firmware/PROTOCOL.md``): frames, messages, receiver.
 
 A frame is ``A5 5A LEN TYPE SEQ PAYLOAD CRC``; the CRC is CRC-16/CCITT-FALSE
 (poly 0x1021, init 0xFFFF) over ``LEN TYPE SEQ PAYLOAD``, stored little-endian.
@@ -20,7 +20,7 @@ from typing import Iterator
 SYNC0, SYNC1 = 0xA5, 0x5A
 MAX_PAYLOAD = 48
 OVERHEAD = 7
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 
 # Host to rig.
 HELLO, HEARTBEAT, STOP, DROP, STEP, TRIAL = 0x01, 0x02, 0x03, 0x10, 0x11, 0x12
@@ -42,13 +42,19 @@ FLAG_MOTORS, FLAG_RELEASED, FLAG_PULSE = 0x01, 0x02, 0x04
 
 LAWS = ("pd", "smc", "pid")                      # TRIAL law codes 0, 1, 2
 ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")  # codes 0..4
+ESTIMATORS = ("fd", "kalman", "kalman_model")    # TRIAL estimator codes 0, 1, 2 (v2)
+THDD_SOURCES = ("model", "estimate", "zero")     # TRIAL est_flags bits 3-4 (v2)
+# TRIAL est_flags bits (v2)
+EST_DEADZONE, EST_LAW_THETA, EST_FRICTION, EST_THDD_SHIFT = 0x01, 0x02, 0x04, 3
+EST_FLAGS_KNOWN = 0x1F
 
 # Payload layouts (little-endian).
 _FMT = {
     HELLO: "<", HEARTBEAT: "<", STOP: "<",
     DROP: "<I",
     STEP: "<BfHI",
-    TRIAL: "<BB5fIf",        # law, allocation, weight, g0..g3, duration_ms, window_deg
+    TRIAL: "<BB5fIfBB4f",    # law, allocation, weight, g0..g3, duration_ms, window_deg,
+                             # estimator, est_flags, k0..k2, lp_a (v2)
     SIM_OPERATOR: "<ffH",    # theta_deg, jitter_deg, release_ms
     ACK: "<BBB",
     HELLO_REPLY: "<4B8sHB4fH",
@@ -164,12 +170,23 @@ def pack_step(motor: int, volts: float, pre_ms: int, duration_ms: int) -> bytes:
     return struct.pack(_FMT[STEP], motor, volts, pre_ms, duration_ms)
 
 
+def est_flags(deadzone: bool, law_uses_estimate: bool, friction: bool, thdd: str = "model") -> int:
+    """TRIAL ``est_flags`` (PROTOCOL.md v2)."""
+    return ((EST_DEADZONE if deadzone else 0) | (EST_LAW_THETA if law_uses_estimate else 0)
+            | (EST_FRICTION if friction else 0) | (THDD_SOURCES.index(thdd) << EST_THDD_SHIFT))
+
+
 def pack_trial(law: str, allocation: str, weight: float, gains: tuple[float, ...],
-               duration_ms: int, window_deg: float) -> bytes:
-    """TRIAL payload; ``gains`` are the four slots of PROTOCOL.md (unused ones 0)."""
+               duration_ms: int, window_deg: float, estimator: str = "fd", flags: int = 0,
+               k: tuple[float, float, float] = (0.0, 0.0, 0.0), lp_a: float = 1.0) -> bytes:
+    """TRIAL payload; ``gains`` are the four slots of PROTOCOL.md (unused ones 0).
+
+    ``estimator`` (``fd``, ``kalman``, ``kalman_model``), ``flags`` (:func:`est_flags`),
+    the steady-state gain ``k`` and the fd low-pass coefficient ``lp_a`` are the v2 fields.
+    """
     g = tuple(gains) + (0.0,) * (4 - len(gains))
     return struct.pack(_FMT[TRIAL], LAWS.index(law), ALLOCATIONS.index(allocation), weight, *g[:4],
-                       duration_ms, window_deg)
+                       duration_ms, window_deg, ESTIMATORS.index(estimator), flags, *tuple(k)[:3], lp_a)
 
 
 def pack_sim_operator(theta_deg: float, jitter_deg: float, release_ms: int) -> bytes:

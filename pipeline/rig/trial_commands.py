@@ -61,7 +61,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of
     from pipeline.model.params import params_from_dict
-    from pipeline.rig.capture import Request, capture, default_path, open_rig, wait_enter
+    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator, wait_enter
     from pipeline.rig.ingest import ingest
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import meta_path
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(f"--theta0-deg {theta0:g}: must lie inside the start window {window:g} deg")
     req = Request("trial", duration, law=law, allocation=args.allocation or params.control.allocation,
                   weight=params.control.weight, gains=gains_of(params, law), window_deg=window,
-                  hold_deg=theta0)
+                  hold_deg=theta0, **trial_estimator(params))
     label = args.label or ("tuned" if args.gains else "params")
     repeats, raws = [], []
     interactive = port != "sim" and sys.stdin.isatty()

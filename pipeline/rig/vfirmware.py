@@ -30,7 +30,7 @@ class RigConfig:
     """What a rig has compiled in: identity, calibration, rate and maxima."""
 
     rig_id: str = "VRIG-01"
-    fw: tuple[int, int, int] = (0, 1, 0)
+    fw: tuple[int, int, int] = (0, 2, 0)
     rate_hz: int = 500
     adc_bits: int = 10
     rad_per_count: float = 2 * math.pi * 3 / 1024
@@ -49,6 +49,12 @@ class RigConfig:
         return P.HelloReply(*self.fw, P.PROTOCOL_VERSION, self.rig_id, self.rate_hz, self.adc_bits,
                             self.rad_per_count, self.upright_counts, self.v_max, self.window_max_deg,
                             self.watchdog_ms)
+
+
+def _friction_on_rod(params: Params) -> tuple[float, float]:
+    from pipeline.estimate.models import friction_on_rod
+
+    return friction_on_rod(params)
 
 
 def ms_to_ticks(ms: int, rate_hz: int) -> int:
@@ -194,10 +200,13 @@ class VirtualFirmware:
         return P.ACK_OK
 
     def _cmd_trial(self, law: int, alloc: int, weight: float, g0: float, g1: float, g2: float, g3: float,
-                   duration_ms: int, window_deg: float) -> int:
+                   duration_ms: int, window_deg: float, estimator: int = 0, flags: int = 0,
+                   k0: float = 0.0, k1: float = 0.0, k2: float = 0.0, lp_a: float = 1.0) -> int:
         if law > 2 or alloc > 4 or not P.finite(weight, g0, g1, g2, g3, window_deg):
             return P.ACK_BAD_VALUE
         if not window_deg > 0:
+            return P.ACK_BAD_VALUE
+        if not self._estimator_ok(estimator, flags, (k0, k1, k2), lp_a):
             return P.ACK_BAD_VALUE
         st = self._check_duration(duration_ms)
         if st != P.ACK_OK:
@@ -205,7 +214,8 @@ class VirtualFirmware:
         if window_deg > self.cfg.window_max_deg:
             return P.ACK_LIMIT
         try:
-            self.ctrl = self._control_vector(P.LAWS[law], P.ALLOCATIONS[alloc], weight, (g0, g1, g2, g3))
+            self.ctrl = self._control_vector(P.LAWS[law], P.ALLOCATIONS[alloc], weight, (g0, g1, g2, g3),
+                                             (P.ESTIMATORS[estimator], flags, (k0, k1, k2), lp_a))
         except UserError:
             return P.ACK_BAD_VALUE  # a gain the law's dataclass refuses (e.g. kp <= 0, delta <= 0)
         self._enter(P.MODE_ARMED)
@@ -216,25 +226,51 @@ class VirtualFirmware:
         self.cs = np.zeros(NCS)
         return P.ACK_OK
 
-    def _control_vector(self, law: str, alloc: str, weight: float, g: tuple[float, ...]) -> np.ndarray:
-        """The simulator's controller vector with the host's law, gains and allocation."""
+    def _estimator_ok(self, kind: int, flags: int, k: tuple[float, float, float], lp_a: float) -> bool:
+        """The firmware's checks of the v2 fields (rig.cpp cmd_trial, rig_config.h RIG_KF_*)."""
+        rate = float(self.cfg.rate_hz)
+        return (kind <= 2 and not flags & ~P.EST_FLAGS_KNOWN and (flags >> P.EST_THDD_SHIFT) <= 2
+                and 0.0 < lp_a <= 1.0 and 0.0 <= k[0] <= 1.0 and abs(k[1]) <= 2 * rate
+                and abs(k[2]) <= 2 * rate * rate)  # NaN fails every comparison
+
+    def _control_vector(self, law: str, alloc: str, weight: float, g: tuple[float, ...],
+                        est: tuple[str, int, tuple[float, float, float], float] = ("fd", 0, (0.0, 0.0, 0.0), 1.0),
+                        ) -> np.ndarray:
+        """The simulator's controller vector with the host's law, gains, allocation and estimator.
+
+        The estimator's ``F``, ``B`` and friction constants are the rig's own (from its design
+        model, as the firmware's are compiled in); its kind, flags, gain and low-pass come
+        from the TRIAL (protocol v2).
+        """
+        from pipeline.control.controller import LP_A
+
         co = self.design.control
+        kind, flags, k, lp_a = est
         if law == "pd":
             gains = {"pd": PDGains(kp=g[0], kd=g[1])}
         elif law == "smc":
             gains = {"smc": SMCGains(eta=g[0], gamma=g[1], delta=g[2])}
         else:
             gains = {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2], feedforward=bool(g[3]))}
-        control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), **gains)
+        control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), estimator=kind,
+                                      thdd=P.THDD_SOURCES[flags >> P.EST_THDD_SHIFT], **gains)
         params = self.design.replace(control=control)
         kalman = None
-        if co.estimator != "fd":  # the estimation stage's fixed gains, as the simulator uses
+        if kind != "fd":
             try:
                 from pipeline.estimate.loop import fixed_gains
             except ImportError:
-                raise UserError(f"control.estimator = {co.estimator} needs pipeline.estimate") from None
-            kalman = fixed_gains(params)
-        return control_vector(params, law, kalman=kalman)
+                raise UserError(f"estimator {kind} needs pipeline.estimate") from None
+            fixed = fixed_gains(params)
+            model = kind == "kalman_model"
+            kalman = {"F": fixed["F"], "B": fixed["B"], "K": list(k),
+                      "deadzone_rad": self.cfg.rad_per_count / 2 if flags & P.EST_DEADZONE else 0.0,
+                      "law_uses_estimate": bool(flags & P.EST_LAW_THETA),
+                      "friction": (_friction_on_rod(params) if model and flags & P.EST_FRICTION
+                                   else (0.0, 0.0))}
+        c = control_vector(params, law, kalman=kalman)
+        c[LP_A] = lp_a
+        return c
 
     # ------------------------------------------------------------------ control period
     def theta_of(self, adc: int) -> float:

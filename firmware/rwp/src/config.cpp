@@ -25,18 +25,37 @@ void rig_default_config(RigConfig *c)
     p->v_full_scale = RIG_V_MAX;
     p->integ_max = RIG_INTEG_MAX;
 
+    p->I_rod = GEN_I_EQ - GEN_J1 - GEN_J2;
+    p->Ra_Kt = GEN_RA / GEN_KT;
+
+    static const float F[9] = {GEN_KF_F0, GEN_KF_F1, GEN_KF_F2, GEN_KF_F3, GEN_KF_F4,
+                               GEN_KF_F5, GEN_KF_F6, GEN_KF_F7, GEN_KF_F8};
     c->est.Ts = GEN_TS;
-    c->est.Kg[0] = GEN_KG0;
-    c->est.Kg[1] = GEN_KG1;
-    c->est.Kg[2] = GEN_KG2;
-    c->est.B[0] = GEN_EST_B0;
-    c->est.B[1] = GEN_EST_B1;
-    c->est.B[2] = GEN_EST_B2;
+    memcpy(c->est.F, F, sizeof(F));
+    c->est.B[0] = GEN_KF_B0;
+    c->est.B[1] = GEN_KF_B1;
+    c->est.B[2] = GEN_KF_B2;
+    c->est.cv_rod = GEN_KF_CV_ROD;
+    c->est.cc_rod = GEN_KF_CC_ROD;
+
+    // the build's default estimator (params.yaml); every TRIAL sends its own
+    EstConfig *d = &c->est_default;
+    d->kind = GEN_EST_KIND;
+    d->flags = GEN_EST_FLAGS;
+    const uint8_t model = (GEN_EST_KIND == EST_KALMAN_MODEL);
+    d->K[0] = model ? GEN_KF_K_MODEL0 : GEN_KF_K_KALMAN0;
+    d->K[1] = model ? GEN_KF_K_MODEL1 : GEN_KF_K_KALMAN1;
+    d->K[2] = model ? GEN_KF_K_MODEL2 : GEN_KF_K_KALMAN2;
+    d->lp_a = GEN_LP_A;
+    d->dz = (GEN_EST_FLAGS & EST_FLAG_DEADZONE) ? 0.5f * RIG_RAD_PER_COUNT : 0.0f;
 
     c->lim.v_max = RIG_V_MAX;
     c->lim.window_max_deg = RIG_WINDOW_MAX_DEG;
     c->lim.duration_max_ms = RIG_DURATION_MAX_MS;
     c->lim.watchdog_ms = RIG_WATCHDOG_MS;
+    c->lim.kf_k_max[0] = RIG_KF_K0_MAX;
+    c->lim.kf_k_max[1] = RIG_KF_K1_MAX;
+    c->lim.kf_k_max[2] = RIG_KF_K2_MAX;
 
     c->rad_per_count = RIG_RAD_PER_COUNT;
     c->upright_counts = RIG_UPRIGHT_COUNTS;

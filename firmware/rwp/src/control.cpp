@@ -142,3 +142,55 @@ void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
     out->pwm1 = volts_to_pwm(p, out->V1);
     out->pwm2 = volts_to_pwm(p, out->V2);
 }
+
+/** PWM count -> the volts it applies, V. */
+static float pwm_volts(const CtrlParams *p, int16_t pwm)
+{
+    return (float)pwm * p->v_full_scale / 255.0f;
+}
+
+void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
+                 const EstConfig *ec, Estimator *e, CtrlState *s, float theta_adc,
+                 CtrlOut *out)
+{
+    float thd_hat, thdd_est, theta;
+    est_step(e, ep, ec, theta_adc, &thd_hat, &thdd_est, &theta);
+    out->thd_hat = thd_hat;
+    const float gs = p->G * sinf(theta);
+    const float fr = friction_hat(p, thd_hat);
+    const float comp = gs - fr;
+    out->u = demand(p, c, theta, thd_hat, comp, s);
+    const uint8_t src = (uint8_t)((ec->flags & EST_THDD_MASK) >> EST_THDD_SHIFT);
+    float thdd;
+    if (src == THDD_MODEL) {
+        thdd = (comp - out->u) / p->I_eq;
+    } else if (src == THDD_ESTIMATE) {
+        if (ec->kind == EST_KALMAN_MODEL) {
+            // x[2] is the disturbance acceleration on the rod (inertia I_rod):
+            // I_rod thdd = G sin - fr - u - (c1 + c2) thdd + I_rod x[2], solved for thdd
+            const float base = (ec->flags & EST_FLAG_FRICTION) ? comp : gs;
+            thdd = (base - out->u + p->I_rod * e->x[2]) / p->I_eq;
+        } else {
+            thdd = thdd_est;
+        }
+    } else {
+        thdd = 0.0f;
+    }
+    out->thdd_hat = thdd;
+    uint8_t unpowered = 0;
+    allocate(p, c, out->u, &out->add_d, &out->bdd_d, &unpowered);
+    out->T1 = (unpowered & 1u) ? 0.0f : p->J1 * (thdd + out->add_d);
+    out->T2 = (unpowered & 2u) ? 0.0f : p->J2 * (thdd + out->bdd_d);
+    out->V1 = torque_to_volts(p, out->T1);
+    out->V2 = torque_to_volts(p, out->T2);
+    out->pwm1 = volts_to_pwm(p, out->V1);
+    out->pwm2 = volts_to_pwm(p, out->V2);
+    out->Va1 = pwm_volts(p, out->pwm1);
+    out->Va2 = pwm_volts(p, out->pwm2);
+    if (ec->kind == EST_KALMAN_MODEL) {
+        // known input of the next prediction: gravity at the ADC angle and the torques the
+        // applied volts command (eqs. 36-37 inverted; c1 = J1, c2 = J2), over I_rod
+        const float gs_adc = (theta == theta_adc) ? gs : p->G * sinf(theta_adc);
+        e->w = (gs_adc - out->Va1 / p->Ra_Kt - out->Va2 / p->Ra_Kt) / p->I_rod;
+    }
+}

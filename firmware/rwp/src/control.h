@@ -13,6 +13,8 @@
 
 #include <stdint.h>
 
+#include "estimator.h"
+
 /** Plant and actuator constants the laws use (SI units). */
 struct CtrlParams {
     float G;            /**< gravity torque amplitude (m1-m2) g l / 2, N m */
@@ -26,6 +28,8 @@ struct CtrlParams {
     float v_limit;      /**< |V| clamp, V (<= v_full_scale) */
     float v_full_scale; /**< voltage at PWM 255 (supply), V */
     float integ_max;    /**< PID integrator clamp |int e dt|, rad s */
+    float I_rod;        /**< I_eq - J1 - J2: the inertia the motors turn, kg m^2 */
+    float Ra_Kt;        /**< Ra / Kt, ohm A/(N m) */
 };
 
 /** What a TRIAL selects: law, gains, allocation. */
@@ -50,6 +54,8 @@ struct CtrlOut {
     float T1, T2;    /**< motor torques, N m (eqs. 2-3) */
     float V1, V2;    /**< clamped voltages, V (eqs. 36-37) */
     int16_t pwm1, pwm2; /**< signed PWM, -255..255 */
+    float thd_hat;   /**< rate estimate the law used, rad/s (ctrl_period) */
+    float Va1, Va2;  /**< applied volts pwm v_full_scale / 255, V (ctrl_period) */
 };
 
 /** theta = (adc - upright_counts) * rad_per_count, rad. */
@@ -87,5 +93,15 @@ int16_t volts_to_pwm(const CtrlParams *p, float V);
 /** One full period: law, thdd_hat, allocation, torques, volts, PWM. */
 void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
                float thd_hat, CtrlState *s, CtrlOut *out);
+
+/**
+ * The whole control period of pipeline/control/controller.py controller_update
+ * from the ADC angle: estimate (est_step), law, thdd_hat (model, the estimator's
+ * or zero; model-aided: from the disturbance state), allocation, volts, PWM,
+ * and the known input w of the next prediction from the applied volts.
+ */
+void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
+                 const EstConfig *ec, Estimator *e, CtrlState *s, float theta_adc,
+                 CtrlOut *out);
 
 #endif

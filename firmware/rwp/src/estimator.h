@@ -1,32 +1,72 @@
 /**
  * @file estimator.h
- * @brief Fixed-gain (steady-state Kalman) estimator for the rod angle,
- *        constant-acceleration model over x = (theta, thd, thdd).
+ * @brief The rate (and acceleration) estimate of one control period, as
+ *        pipeline/control/controller.py controller_update / kf_predict:
  *
- *     predict:  x <- F x + B u_known,   F = [[1, Ts, Ts^2/2], [0, 1, Ts], [0, 0, 1]]
- *     update:   x <- x + Kg (z - x[0]), z = measured theta (rad)
+ *     fd:            thd = thd_lp += lp_a ((z - z_prev) / Ts - thd_lp),  thdd = (thd - thd_prev) / Ts
+ *     kalman(_model): p = F x + B w  (less Karnopp friction with its stick zone when enabled),
+ *                     r = z - p[0]   (dead zone: r -+ dz beyond +-dz, else 0),   x = p + K r
  *
- * Kg and B come from generated_params.h. B is zero today: the place where
- * a known-input term (the commanded demand u) enters once the estimation
- * work supplies it.
+ * x = (theta [rad], thd [rad/s], a [rad/s^2]); for kalman, a is the rod's
+ * acceleration, for kalman_model the disturbance acceleration and w the
+ * known rod acceleration from gravity and the applied volts (set by the
+ * control period, control.h ctrl_period). F, B, the dead-zone width and
+ * the friction constants are compiled in (generated_params.h); the kind,
+ * the flags, K and lp_a come with each TRIAL (protocol v2).
  */
 #ifndef RWP_ESTIMATOR_H
 #define RWP_ESTIMATOR_H
 
+#include <stdint.h>
+
+/** TRIAL `estimator`. */
+enum EstKind { EST_FD = 0, EST_KALMAN = 1, EST_KALMAN_MODEL = 2 };
+
+/** TRIAL `est_flags` bits. */
+#define EST_FLAG_DEADZONE 0x01u   /**< update only by how far p[0] leaves the code's cell */
+#define EST_FLAG_LAW_THETA 0x02u  /**< the law uses x[0], not the ADC angle (kalman kinds) */
+#define EST_FLAG_FRICTION 0x04u   /**< kalman_model: friction in the prediction and in thdd_est */
+#define EST_THDD_SHIFT 3u         /**< bits 3-4: thdd_hat source 0 model, 1 estimate, 2 zero */
+#define EST_THDD_MASK 0x18u
+#define EST_FLAGS_KNOWN 0x1Fu
+enum ThddSrc { THDD_MODEL = 0, THDD_ESTIMATE = 1, THDD_ZERO = 2 };
+
+/** Compiled in: what follows from Ts and the fixed params. */
 struct EstParams {
-    float Ts;     /**< period, s */
-    float Kg[3];  /**< steady-state Kalman gain (rad, rad/s, rad/s^2 per rad) */
-    float B[3];   /**< known-input column, per N m; zero = pure CA model */
+    float Ts;      /**< period, s */
+    float F[9];    /**< transition, row-major */
+    float B[3];    /**< known-input column of kalman_model (kalman: none) */
+    float cv_rod;  /**< Cv / I_rod, 1/s */
+    float cc_rod;  /**< Cc / I_rod, rad/s^2 */
 };
 
+/** Per trial (TRIAL v2). */
+struct EstConfig {
+    uint8_t kind;   /**< EstKind */
+    uint8_t flags;  /**< EST_FLAG_*, thdd source */
+    float K[3];     /**< steady-state gain (kalman kinds) */
+    float lp_a;     /**< fd low-pass coefficient, 0 < lp_a <= 1 (1: raw) */
+    float dz;       /**< dead-zone half width, rad (0: linear update) */
+};
+
+/** State carried between periods (controller.py S_*). */
 struct Estimator {
-    float x[3];   /**< theta (rad), thd (rad/s), thdd (rad/s^2) */
+    float x[3];      /**< kalman state */
+    float w;         /**< known input for the next prediction, rad/s^2 */
+    float thm_prev;  /**< previous ADC angle, rad */
+    float thd_lp;    /**< fd: low-passed rate, rad/s */
+    float thd_prev;  /**< previous thd_hat, rad/s */
 };
 
-/** Start at rest at the measured angle: x = (theta0, 0, 0). */
+/** Start of trial: rod held still at theta0 (controller_reset). */
 void est_init(Estimator *e, float theta0_rad);
 
-/** One period: predict with input u_known (N m), then correct with z (rad). */
-void est_step(Estimator *e, const EstParams *p, float z_rad, float u_known);
+/**
+ * The estimate of one period from the ADC angle z: sets *thd_hat, *thdd_est
+ * (fd: difference of rates; kalman kinds: x[2]) and *theta_law (z, or x[0]
+ * with EST_FLAG_LAW_THETA for the kalman kinds).
+ */
+void est_step(Estimator *e, const EstParams *p, const EstConfig *c, float z_rad,
+              float *thd_hat, float *thdd_est, float *theta_law);
 
 #endif

@@ -70,6 +70,12 @@ uint8_t pack_trial(uint8_t *p, const MsgTrial *m)
     }
     put_u32(&p[22], m->duration_ms);
     put_f32(&p[26], m->window_deg);
+    p[30] = m->estimator;
+    p[31] = m->est_flags;
+    for (uint8_t i = 0; i < 3; i++) {
+        put_f32(&p[32 + 4 * i], m->K[i]);
+    }
+    put_f32(&p[44], m->lp_a);
     return LEN_TRIAL;
 }
 
@@ -145,6 +151,12 @@ uint8_t unpack_trial(const uint8_t *p, uint8_t len, MsgTrial *m)
     }
     m->duration_ms = get_u32(&p[22]);
     m->window_deg = get_f32(&p[26]);
+    m->estimator = p[30];
+    m->est_flags = p[31];
+    for (uint8_t i = 0; i < 3; i++) {
+        m->K[i] = get_f32(&p[32 + 4 * i]);
+    }
+    m->lp_a = get_f32(&p[44]);
     return 1;
 }
 

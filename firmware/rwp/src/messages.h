@@ -1,6 +1,6 @@
 /**
  * @file messages.h
- * @brief Message types and payload layouts of protocol version 1
+ * @brief Message types and payload layouts of protocol version 2
  *        (PROTOCOL.md, "Host to rig", "Rig to host"). Little-endian,
  *        f32 = IEEE-754 single. Pack/unpack only; no behaviour.
  */
@@ -9,7 +9,7 @@
 
 #include <stdint.h>
 
-#define PROTOCOL_VERSION 1u
+#define PROTOCOL_VERSION 2u
 
 /** Message types. */
 enum MsgType {
@@ -31,7 +31,7 @@ enum MsgType {
 #define LEN_STOP 0u
 #define LEN_DROP 4u
 #define LEN_STEP 11u
-#define LEN_TRIAL 30u
+#define LEN_TRIAL 48u
 #define LEN_ACK 3u
 #define LEN_HELLO_REPLY 33u
 #define LEN_TELEMETRY 12u
@@ -92,6 +92,10 @@ struct MsgTrial {
     float g[4];            /**< gains, meaning by law (PROTOCOL.md) */
     uint32_t duration_ms;  /**< trial length after TRIAL_STARTED, ms */
     float window_deg;      /**< start window half-width, deg */
+    uint8_t estimator;     /**< EstKind: 0 fd, 1 kalman, 2 kalman_model (v2) */
+    uint8_t est_flags;     /**< EST_FLAG_* and the thdd source (v2) */
+    float K[3];            /**< estimator gain (kalman kinds) (v2) */
+    float lp_a;            /**< fd low-pass coefficient, 0 < lp_a <= 1 (v2) */
 };
 
 struct MsgAck { uint8_t of_type; uint8_t of_seq; uint8_t status; };

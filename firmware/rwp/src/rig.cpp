@@ -158,6 +158,16 @@ static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
     }
     if (m->law == LAW_SMC && !(m->g[2] > 0.0f)) return ACK_BAD_VALUE;  // delta
     if (!(m->window_deg > 0.0f)) return ACK_BAD_VALUE;
+    if (m->estimator > EST_KALMAN_MODEL) return ACK_BAD_VALUE;
+    if ((m->est_flags & ~EST_FLAGS_KNOWN) ||
+        ((m->est_flags & EST_THDD_MASK) >> EST_THDD_SHIFT) > THDD_ZERO) {
+        return ACK_BAD_VALUE;
+    }
+    // finite and inside the compiled-in bounds (rig_config.h), NaN fails every comparison
+    if (!(m->lp_a > 0.0f && m->lp_a <= 1.0f)) return ACK_BAD_VALUE;
+    const float *kmax = r->cfg->lim.kf_k_max;
+    if (!(m->K[0] >= 0.0f && m->K[0] <= kmax[0])) return ACK_BAD_VALUE;
+    if (!(fabsf(m->K[1]) <= kmax[1]) || !(fabsf(m->K[2]) <= kmax[2])) return ACK_BAD_VALUE;
     const uint8_t st = check_duration(r, m->duration_ms);
     if (st != ACK_OK) return st;
     if (m->window_deg > r->cfg->lim.window_max_deg) return ACK_LIMIT;
@@ -168,6 +178,11 @@ static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
     r->law.weight = m->weight;
     for (uint8_t i = 0; i < 4; i++) r->law.g[i] = m->g[i];
     r->window_rad = m->window_deg * DEG_TO_RAD_F;
+    r->estc.kind = m->estimator;
+    r->estc.flags = m->est_flags;
+    for (uint8_t i = 0; i < 3; i++) r->estc.K[i] = m->K[i];
+    r->estc.lp_a = m->lp_a;
+    r->estc.dz = (m->est_flags & EST_FLAG_DEADZONE) ? 0.5f * r->cfg->rad_per_count : 0.0f;
     r->have_ref = 0;
     r->still_ticks = 0;
     return ACK_OK;
@@ -301,7 +316,6 @@ static void tick_armed(Rig *r, uint16_t adc, float theta)
         send_event(r, EV_TRIAL_STARTED);
         est_init(&r->est, theta);
         r->cs.integ = 0.0f;
-        r->u_prev = 0.0f;
     }
 }
 
@@ -313,10 +327,8 @@ static int16_t tick_trial(Rig *r, float theta)
         stop_with_event(r, EV_ANGLE_LIMIT);
         return 0;
     }
-    est_step(&r->est, &c->est, theta, r->u_prev);
-    const float thd_hat = r->est.x[1];
-    ctrl_step(&c->ctrl, &r->law, theta, thd_hat, &r->cs, &r->last);
-    r->u_prev = r->last.u;
+    ctrl_period(&c->ctrl, &c->est, &r->law, &r->estc, &r->est, &r->cs, theta, &r->last);
+    const float thd_hat = r->last.thd_hat;
     r->pwm1 = r->last.pwm1;
     r->pwm2 = r->last.pwm2;
     r->motors_enabled = 1;

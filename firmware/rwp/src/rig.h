@@ -22,12 +22,14 @@ struct RigLimits {
     float window_max_deg;      /**< trial aborts beyond |theta| > this, deg */
     uint32_t duration_max_ms;  /**< longest mode, ms */
     uint16_t watchdog_ms;      /**< host silence that stops a mode, ms */
+    float kf_k_max[3];         /**< TRIAL estimator gain bounds (rig_config.h RIG_KF_K*_MAX) */
 };
 
 /** Everything fixed at build time (see config.h for the defaults). */
 struct RigConfig {
     CtrlParams ctrl;
     EstParams est;
+    EstConfig est_default;     /**< params.yaml's estimator (tests; TRIAL sends its own) */
     RigLimits lim;
     float rad_per_count;       /**< calibration, rad/count */
     float upright_counts;      /**< calibration: ADC counts at theta = 0 */
@@ -85,10 +87,10 @@ struct Rig {
     LawConfig law;
     float window_rad;
     uint32_t still_ticks;
+    EstConfig estc;         /**< this trial's estimator (TRIAL v2) */
     Estimator est;
     CtrlState cs;
     CtrlOut last;           /**< last control period's numbers */
-    float u_prev;           /**< demand applied over the last period, N m */
 };
 
 /** Power-up: motors off, idle, sends EVENT RESET. */
