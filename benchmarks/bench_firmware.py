@@ -70,16 +70,27 @@ def booted(rig: FirmwareRig, heartbeat_ms: int | None) -> ScriptedHost:
     return host
 
 
-def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int) -> dict:
-    """One trial of ``law``; cycles per period, link bytes, telemetry lost, RX overflow."""
+ESTIMATORS = ("fd", "kalman_model")  # the paper's raw differences, the tuned model-aided filter
+
+
+def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int,
+          estimator: str = "kalman_model") -> dict:
+    """One trial of ``law`` with ``estimator``; cycles per period, link bytes, telemetry lost, RX overflow."""
+    import dataclasses
+
+    from pipeline.rig.capture import trial_estimator
+
     data = yaml.safe_load((ROOT / "params.yaml").read_text())
     params = params_from_dict(data)
+    params = params.replace(control=dataclasses.replace(params.control, estimator=estimator,
+                                                        rate_hz=rate_hz))
+    est = trial_estimator(params)
     rig = FirmwareRig(params, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=1, elf=elf,
                       harness=DEFAULT_HARNESS)
     try:
         host = booted(rig, 50)
-        payload = P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law),
-                              int(seconds * 1000), 10.0)
+        payload = P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law), int(seconds * 1000), 10.0,
+                               est["estimator"], est["est_flags"], est["est_gains"], est["lp_a"])
         if host.command(P.TRIAL, payload) != P.ACK_OK:
             raise RuntimeError("TRIAL refused")
         if host.run(2000, event(P.EV_TRIAL_STARTED)) is None:
@@ -140,8 +151,8 @@ def main() -> None:
                     "elf_sha256": sha256(DEFAULT_ELF), "source": "compiled firmware in simavr, Python plant",
                     "trial_s": args.seconds, "allocation": "equal_torque", "link_limit_bytes_s": LINK_BYTES_S,
                     "rate_500hz": {}}
-    for law in LAWS:
-        result["rate_500hz"][law] = trial(DEFAULT_ELF, law, args.seconds, 50, 500)
+    for est in ESTIMATORS:
+        result["rate_500hz"][est] = {law: trial(DEFAULT_ELF, law, args.seconds, 50, 500, est) for law in LAWS}
     result["rx_stress_500hz_smc"] = {
         f"heartbeat_every_{hb}_ms": {k: v for k, v in trial(DEFAULT_ELF, "smc", 2.0, hb, 500).items()
                                      if k in ("rx_bytes_unread", "frames_lost", "link_bytes_s", "end_event", "control_rate_hz",
@@ -151,10 +162,11 @@ def main() -> None:
         with tempfile.TemporaryDirectory() as tmp:
             elf = build_variant(1000, Path(tmp))
             result["rate_1khz"] = {law: trial(elf, law, min(args.seconds, 3.0), 50, 1000) for law in LAWS}
-    worst = max(r["period_work_cycles_worst"] for r in result["rate_500hz"].values())
+    runs = [r for by_law in result["rate_500hz"].values() for r in by_law.values()]
+    worst = max(r["period_work_cycles_worst"] for r in runs)
     result["target"] = "worst period work < 1.0 of the 500 Hz period; rx_bytes_unread == 0 at the host's rate"
     result["pass"] = bool(worst < F_CPU / 500 and all(r["rx_bytes_unread"] == 0
-                                                       for r in result["rate_500hz"].values()))
+                                                       for r in runs))
     print(json.dumps(result, indent=2))
     if args.out is not None:
         from pipeline.io import write_json

@@ -40,14 +40,22 @@ def metrics(theta_rad: np.ndarray, dt: float) -> dict[str, float]:
             "rms_late_deg": round(float(np.sqrt(np.mean(late ** 2))), 3)}
 
 
+def trial_payload(params, law: str, seconds: float) -> bytes:
+    """TRIAL v2 with the estimator of ``params`` (``control.estimator``)."""
+    from pipeline.rig.capture import trial_estimator
+
+    est = trial_estimator(params)
+    return P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law), int(seconds * 1000), 10.0,
+                        est["estimator"], est["est_flags"], est["est_gains"], est["lp_a"])
+
+
 def firmware_trial(data: dict, law: str, seconds: float, elf: Path) -> dict[str, float]:
     params = params_from_dict(data)
     rig = FirmwareRig(params, Operator(trial_hold_deg=HOLD_DEG, jitter_deg=0.0), seed=1, record=True, elf=elf)
     try:
         host = ScriptedHost(rig, 50)
         host.run(300, event(P.EV_RESET))
-        host.command(P.TRIAL, P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law),
-                                          int(seconds * 1000), 10.0))
+        host.command(P.TRIAL, trial_payload(params, law, seconds))
         host.run(2000, event(P.EV_TRIAL_STARTED))
         host.run(int(seconds * 1000) + 500, ended)
         tr = np.array(rig.trace)
@@ -70,8 +78,7 @@ def python_trial(data: dict, law: str, seconds: float) -> dict[str, float]:
         return P.encode(msg_type, seq - 1, payload)
 
     pending = (frame(P.SIM_OPERATOR, P.pack_sim_operator(HOLD_DEG, 0.0, 1000))
-               + frame(P.TRIAL, P.pack_trial(law, "equal_torque", 0.5, gains_of(params, law),
-                                             int(seconds * 1000), 10.0)))
+               + frame(P.TRIAL, trial_payload(params, law, seconds)))
     theta = []
     rate = params.control.rate_hz
     for k in range(int((seconds + 2.0) * rate)):
@@ -92,10 +99,11 @@ def main() -> None:
     args = ap.parse_args()
     data = yaml.safe_load((ROOT / "params.yaml").read_text())
     data.pop("virtual_rig", None)             # truth = the nominal plant, for both engines
-    out = {"hold_deg": HOLD_DEG, "trial_s": args.seconds, "elf": str(args.elf), "laws": {}}
-    for law in LAWS:
-        out["laws"][law] = {"firmware": firmware_trial(data, law, args.seconds, args.elf),
-                            "python": python_trial(data, law, args.seconds)}
+    out = {"hold_deg": HOLD_DEG, "trial_s": args.seconds, "elf": str(args.elf), "estimators": {}}
+    for est in ("fd", "kalman_model"):  # the paper's raw differences; the tuned model-aided filter
+        d = {**data, "control": {**data["control"], "estimator": est}}
+        out["estimators"][est] = {law: {"firmware": firmware_trial(d, law, args.seconds, args.elf),
+                                        "python": python_trial(d, law, args.seconds)} for law in LAWS}
     print(json.dumps(out, indent=2))
 
 

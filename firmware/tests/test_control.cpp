@@ -9,6 +9,7 @@
 #include "../rwp/src/pulse.h"
 #include "../rwp/src/rig.h"
 
+#include <cmath>
 #include <cstdlib>
 #include <limits>
 
@@ -297,4 +298,16 @@ TEST(ms_to_ticks_rounds_up_without_16bit_overflow)
     CHECK_EQ(rig_ms_to_ticks(3u, 500), 2u);
     CHECK_EQ(rig_ms_to_ticks(0u, 500), 0u);
     CHECK_EQ(rig_ms_to_ticks(4294967u, 1000), 4294967u);
+}
+
+TEST(sin_rod_matches_sin_within_float32_rounding)
+{
+    // |x| <= 0.8 rad: the polynomial; the first omitted term is 2e-10, so the error is the
+    // float32 rounding of a few products: within 4 ulp of |sin x| (+ 1e-12 near 0)
+    for (int i = -2000; i <= 2000; i++) {
+        const float x = 0.0005f * (float)i;
+        const double ref = std::sin((double)x);
+        CHECK_NEAR(sin_rod(x), ref, 4.0 * 6e-8 * std::fabs(ref) + 1e-12);
+    }
+    CHECK(sin_rod(2.0f) == sinf(2.0f));  // beyond: the library's
 }

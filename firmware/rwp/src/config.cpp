@@ -25,12 +25,12 @@ void rig_default_config(RigConfig *c)
     p->v_full_scale = RIG_V_MAX;
     p->integ_max = RIG_INTEG_MAX;
 
-    p->I_rod = GEN_I_EQ - GEN_J1 - GEN_J2;
-    p->Ra_Kt = GEN_RA / GEN_KT;
+    ctrl_precompute(p);
 
     static const float F[9] = {GEN_KF_F0, GEN_KF_F1, GEN_KF_F2, GEN_KF_F3, GEN_KF_F4,
                                GEN_KF_F5, GEN_KF_F6, GEN_KF_F7, GEN_KF_F8};
     c->est.Ts = GEN_TS;
+    c->est.rate = (float)GEN_RATE_HZ;
     memcpy(c->est.F, F, sizeof(F));
     c->est.B[0] = GEN_KF_B0;
     c->est.B[1] = GEN_KF_B1;

@@ -4,6 +4,31 @@
 
 #include <math.h>
 
+void ctrl_precompute(CtrlParams *p)
+{
+    p->I_rod = p->I_eq - p->J1 - p->J2;
+    p->Ra_Kt = p->Ra / p->Kt;
+    p->inv_I_eq = 1.0f / p->I_eq;
+    p->inv_I_rod = 1.0f / p->I_rod;
+    p->inv_2J1 = 1.0f / (2.0f * p->J1);
+    p->inv_2J2 = 1.0f / (2.0f * p->J2);
+    p->inv_J1J2 = 1.0f / (p->J1 + p->J2);
+    p->inv_J1 = 1.0f / p->J1;
+    p->inv_J2 = 1.0f / p->J2;
+    p->pwm_per_volt = 255.0f / p->v_full_scale;
+    p->volt_per_pwm = p->v_full_scale / 255.0f;
+    p->torque_per_pwm = p->volt_per_pwm / p->Ra_Kt;
+}
+
+float sin_rod(float x)
+{
+    if (!(fabsf(x) <= 0.8f)) return sinf(x);
+    // Taylor to x^9: the first omitted term, x^11 / 11!, is below 2.2e-10 at 0.8 rad
+    const float x2 = x * x;
+    return x * (1.0f + x2 * (-1.0f / 6.0f + x2 * (1.0f / 120.0f + x2 * (-1.0f / 5040.0f +
+                                                                       x2 * (1.0f / 362880.0f)))));
+}
+
 float adc_to_theta(uint16_t adc, float upright_counts, float rad_per_count)
 {
     return ((float)adc - upright_counts) * rad_per_count;
@@ -27,7 +52,7 @@ float sat_unit(float x)
 /** G sin(theta) - fr(thd): gravity and friction compensation, N m. */
 static float compensation(const CtrlParams *p, float theta, float thd_hat)
 {
-    return p->G * sinf(theta) - friction_hat(p, thd_hat);
+    return p->G * sin_rod(theta) - friction_hat(p, thd_hat);
 }
 
 /** The laws, given the compensation term (computed once per period). */
@@ -65,35 +90,34 @@ float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
 
 float thdd_model(const CtrlParams *p, float theta, float thd_hat, float u)
 {
-    return (compensation(p, theta, thd_hat) - u) / p->I_eq;
+    return (compensation(p, theta, thd_hat) - u) * p->inv_I_eq;
 }
 
 void allocate(const CtrlParams *p, const LawConfig *c, float u, float *add_d,
               float *bdd_d, uint8_t *unpowered)
 {
-    const float c1 = p->J1, c2 = p->J2;
     *unpowered = 0;
     switch (c->alloc) {
     case ALLOC_EQUAL_TORQUE:
-        *add_d = u / (2.0f * c1);
-        *bdd_d = u / (2.0f * c2);
+        *add_d = u * p->inv_2J1;
+        *bdd_d = u * p->inv_2J2;
         break;
     case ALLOC_EQUAL_ACCEL:
-        *add_d = u / (c1 + c2);
+        *add_d = u * p->inv_J1J2;
         *bdd_d = *add_d;
         break;
     case ALLOC_WEIGHTED:
-        *add_d = c->weight * u / c1;
-        *bdd_d = (1.0f - c->weight) * u / c2;
+        *add_d = c->weight * u * p->inv_J1;
+        *bdd_d = (1.0f - c->weight) * u * p->inv_J2;
         break;
     case ALLOC_WHEEL1:
-        *add_d = u / c1;
+        *add_d = u * p->inv_J1;
         *bdd_d = 0.0f;
         *unpowered = 2;
         break;
     case ALLOC_WHEEL2:
         *add_d = 0.0f;
-        *bdd_d = u / c2;
+        *bdd_d = u * p->inv_J2;
         *unpowered = 1;
         break;
     default:  // unreachable: TRIAL validation rejects other allocations
@@ -114,12 +138,12 @@ float clamp_volts(const CtrlParams *p, float V)
 
 float torque_to_volts(const CtrlParams *p, float T)
 {
-    return clamp_volts(p, T * p->Ra / p->Kt);  // eqs. 36-37 without Kv w
+    return clamp_volts(p, T * p->Ra_Kt);  // eqs. 36-37 without Kv w
 }
 
 int16_t volts_to_pwm(const CtrlParams *p, float V)
 {
-    float x = V * 255.0f / p->v_full_scale;
+    float x = V * p->pwm_per_volt;
     if (x != x) return 0;
     if (x > 255.0f) x = 255.0f;
     if (x < -255.0f) x = -255.0f;
@@ -131,7 +155,7 @@ void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
 {
     const float comp = compensation(p, theta, thd_hat);  // one sinf per period
     out->u = demand(p, c, theta, thd_hat, comp, s);
-    out->thdd_hat = (comp - out->u) / p->I_eq;  // = thdd_model()
+    out->thdd_hat = (comp - out->u) * p->inv_I_eq;  // = thdd_model()
     uint8_t unpowered = 0;
     allocate(p, c, out->u, &out->add_d, &out->bdd_d, &unpowered);
     // eqs. 2-3: T = J (thdd + wheel acceleration); an unpowered motor has T = 0
@@ -146,7 +170,7 @@ void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
 /** PWM count -> the volts it applies, V. */
 static float pwm_volts(const CtrlParams *p, int16_t pwm)
 {
-    return (float)pwm * p->v_full_scale / 255.0f;
+    return (float)pwm * p->volt_per_pwm;
 }
 
 void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
@@ -156,20 +180,20 @@ void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
     float thd_hat, thdd_est, theta;
     est_step(e, ep, ec, theta_adc, &thd_hat, &thdd_est, &theta);
     out->thd_hat = thd_hat;
-    const float gs = p->G * sinf(theta);
+    const float gs = p->G * sin_rod(theta);
     const float fr = friction_hat(p, thd_hat);
     const float comp = gs - fr;
     out->u = demand(p, c, theta, thd_hat, comp, s);
     const uint8_t src = (uint8_t)((ec->flags & EST_THDD_MASK) >> EST_THDD_SHIFT);
     float thdd;
     if (src == THDD_MODEL) {
-        thdd = (comp - out->u) / p->I_eq;
+        thdd = (comp - out->u) * p->inv_I_eq;
     } else if (src == THDD_ESTIMATE) {
         if (ec->kind == EST_KALMAN_MODEL) {
             // x[2] is the disturbance acceleration on the rod (inertia I_rod):
             // I_rod thdd = G sin - fr - u - (c1 + c2) thdd + I_rod x[2], solved for thdd
             const float base = (ec->flags & EST_FLAG_FRICTION) ? comp : gs;
-            thdd = (base - out->u + p->I_rod * e->x[2]) / p->I_eq;
+            thdd = (base - out->u + p->I_rod * e->x[2]) * p->inv_I_eq;
         } else {
             thdd = thdd_est;
         }
@@ -190,7 +214,8 @@ void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
     if (ec->kind == EST_KALMAN_MODEL) {
         // known input of the next prediction: gravity at the ADC angle and the torques the
         // applied volts command (eqs. 36-37 inverted; c1 = J1, c2 = J2), over I_rod
-        const float gs_adc = (theta == theta_adc) ? gs : p->G * sinf(theta_adc);
-        e->w = (gs_adc - out->Va1 / p->Ra_Kt - out->Va2 / p->Ra_Kt) / p->I_rod;
+        const float gs_adc = (theta == theta_adc) ? gs : p->G * sin_rod(theta_adc);
+        const float ta = (float)(out->pwm1 + out->pwm2) * p->torque_per_pwm;  // both motors' torque
+        e->w = (gs_adc - ta) * p->inv_I_rod;
     }
 }

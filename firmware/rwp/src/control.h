@@ -30,6 +30,12 @@ struct CtrlParams {
     float integ_max;    /**< PID integrator clamp |int e dt|, rad s */
     float I_rod;        /**< I_eq - J1 - J2: the inertia the motors turn, kg m^2 */
     float Ra_Kt;        /**< Ra / Kt, ohm A/(N m) */
+    /* Reciprocals and products precomputed by ctrl_precompute (a float division
+     * costs ~500 cycles on the AVR, a multiplication ~150): */
+    float inv_I_eq, inv_I_rod, inv_2J1, inv_2J2, inv_J1J2, inv_J1, inv_J2;
+    float pwm_per_volt;      /**< 255 / v_full_scale */
+    float volt_per_pwm;      /**< v_full_scale / 255 */
+    float torque_per_pwm;    /**< (v_full_scale / 255) / (Ra / Kt), N m per count */
 };
 
 /** What a TRIAL selects: law, gains, allocation. */
@@ -57,6 +63,13 @@ struct CtrlOut {
     float thd_hat;   /**< rate estimate the law used, rad/s (ctrl_period) */
     float Va1, Va2;  /**< applied volts pwm v_full_scale / 255, V (ctrl_period) */
 };
+
+/** Fill the precomputed members of `p` from the physical ones. */
+void ctrl_precompute(CtrlParams *p);
+
+/** sin(x): a degree-9 odd polynomial for |x| <= 0.8 rad (error below 2e-10, far
+ *  under float32 rounding; every trial angle is within the 30 deg limit), sinf beyond. */
+float sin_rod(float x);
 
 /** theta = (adc - upright_counts) * rad_per_count, rad. */
 float adc_to_theta(uint16_t adc, float upright_counts, float rad_per_count);

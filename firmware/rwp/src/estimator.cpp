@@ -23,9 +23,17 @@ static void predict(const Estimator *e, const EstParams *p, const EstConfig *c, 
     const float w = model ? e->w : 0.0f;
     const float b0 = model ? p->B[0] : 0.0f, b1 = model ? p->B[1] : 0.0f,
                 b2 = model ? p->B[2] : 0.0f;
-    out[0] = F[0] * x0 + F[1] * x1 + F[2] * x2 + b0 * w;
-    out[1] = F[3] * x0 + F[4] * x1 + F[5] * x2 + b1 * w;
-    out[2] = F[6] * x0 + F[7] * x1 + F[8] * x2 + b2 * w;
+    if (F[0] == 1.0f && F[3] == 0.0f && F[4] == 1.0f && F[6] == 0.0f && F[7] == 0.0f && F[8] == 1.0f) {
+        // the constant-acceleration form (models.py transition): the same sums without the
+        // products by 1 and 0, which are exact, so the result is bit-identical
+        out[0] = x0 + F[1] * x1 + F[2] * x2 + b0 * w;
+        out[1] = x1 + F[5] * x2 + b1 * w;
+        out[2] = x2 + b2 * w;
+    } else {
+        out[0] = F[0] * x0 + F[1] * x1 + F[2] * x2 + b0 * w;
+        out[1] = F[3] * x0 + F[4] * x1 + F[5] * x2 + b1 * w;
+        out[2] = F[6] * x0 + F[7] * x1 + F[8] * x2 + b2 * w;
+    }
     if (!model || !(c->flags & EST_FLAG_FRICTION)) return;
     const float cvr = p->cv_rod, ccr = p->cc_rod, ts = p->Ts;
     if (cvr == 0.0f && ccr == 0.0f) return;
@@ -53,10 +61,10 @@ void est_step(Estimator *e, const EstParams *p, const EstConfig *c, float z_rad,
 {
     *theta_law = z_rad;
     if (c->kind == EST_FD) {
-        const float fd = (z_rad - e->thm_prev) / p->Ts;
+        const float fd = (z_rad - e->thm_prev) * p->rate;
         e->thd_lp += c->lp_a * (fd - e->thd_lp);
         *thd_hat = e->thd_lp;
-        *thdd_est = (*thd_hat - e->thd_prev) / p->Ts;
+        *thdd_est = (*thd_hat - e->thd_prev) * p->rate;
     } else {
         float pr[3];
         predict(e, p, c, pr);

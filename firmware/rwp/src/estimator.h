@@ -34,6 +34,7 @@ enum ThddSrc { THDD_MODEL = 0, THDD_ESTIMATE = 1, THDD_ZERO = 2 };
 /** Compiled in: what follows from Ts and the fixed params. */
 struct EstParams {
     float Ts;      /**< period, s */
+    float rate;    /**< 1 / Ts, Hz */
     float F[9];    /**< transition, row-major */
     float B[3];    /**< known-input column of kalman_model (kalman: none) */
     float cv_rod;  /**< Cv / I_rod, 1/s */
