@@ -70,10 +70,14 @@ def test_power_up_and_handshake(rig):
     assert (h.v_max, h.window_max_deg, h.watchdog_ms) == (12.0, 30.0, 500)
     # 3-turn pot on 10 bits: 6 pi / 1024 rad per count, as float32
     assert h.rad_per_count == pytest.approx(6 * math.pi / 1024, rel=1e-7)
+    host.run(20)  # the reply can beat the first period's frame: watch the idle stream a while
     tel = host.telemetry()
     assert tel and all(t[5] == P.MODE_IDLE and t[2] == t[3] == 0 for _, t in tel)
-    ticks = [t[0] for _, t in tel]
-    assert np.all(np.diff(ticks) == 1), "idle telemetry lost a period"
+    # a TELEMETRY frame may be skipped while the 40-byte reply fills the TX buffer (README,
+    # "Interpretations"); after it the idle stream has every period
+    reply_ms = next(ms for ms, fr in host.frames if fr.msg_type == P.HELLO_REPLY)
+    ticks = [t[0] for ms, t in tel if ms > reply_ms + 2 * PERIOD_MS]
+    assert len(ticks) > 5 and np.all(np.diff(ticks) == 1), "idle telemetry lost a period"
 
 
 @pytest.mark.firmware
@@ -153,6 +157,7 @@ def test_motor_step_and_pulse_speed(rig, truth):
     t_on = (len(tel) - pre) * PERIOD_MS * 1e-3
     w_model = mo.Kt / mo.Ra * (128 / 255 * 12.0) / drag * (1 - math.exp(-t_on * drag / J))
     assert tr[-1, 3] == pytest.approx(w_model, rel=0.01)
+    host.run(2)  # END is on the wire while the period that sent it writes the outputs
     assert rig.trace[-1][5:7] == (0.0, 0.0)
 
 
@@ -167,8 +172,10 @@ def test_closed_loop_trial(rig, truth, law):
     assert host.command(P.TRIAL, payload) == P.ACK_OK
     armed_ms = rig.ms
     assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
-    # held still: 0.5 s (RIG_STILL_MS) of periods, then one more to decide
-    assert 500 <= rig.ms - armed_ms <= 500 + 4 * PERIOD_MS + 10
+    # held still: 0.5 s (RIG_STILL_MS) of periods, then one more to decide; counted from
+    # the ACK's arrival, which trails the command's acceptance by the ACK's wire time (1 ms)
+    # and a telemetry frame ahead of it (2 ms)
+    assert 500 - 3 <= rig.ms - armed_ms <= 500 + 4 * PERIOD_MS + 10
     assert host.run(4000, ended) is not None
     codes = [c for _, c, _ in host.events()]
     assert codes[-1] == P.EV_END, f"trial ended by event {codes[-1]}"

@@ -138,7 +138,9 @@ void loop()
     RIG_MARK(1);
     const uint16_t adc = (uint16_t)analogRead(PIN_ANGLE);
     RIG_MARK(2);
-    rig_tick(&g_rig, adc, read_pulse_aux(now), now);
+    rig_control(&g_rig, adc, read_pulse_aux(now), now);
+    apply_outputs();  // the motors first, then the telemetry frame
+    rig_report(&g_rig);
     RIG_MARK(3);
     apply_outputs();
     RIG_MARK(0);

@@ -335,7 +335,7 @@ static int16_t tick_trial(Rig *r, float theta)
     return clip_i16(thd_hat * 1000.0f);  // mrad/s
 }
 
-void rig_tick(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
+void rig_control(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
 {
     const RigConfig *c = r->cfg;
     r->now_us = now_us;
@@ -379,13 +379,19 @@ void rig_tick(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
         r->pwm2 = 0;
         break;
     }
+    r->tel_adc = adc;
+    r->tel_aux = aux;
+}
 
+void rig_report(Rig *r)
+{
+    const RigConfig *c = r->cfg;
     MsgTelemetry t;
     t.tick = (uint16_t)r->tick;
-    t.adc = adc;
+    t.adc = r->tel_adc;
     t.pwm1 = r->pwm1;
     t.pwm2 = r->pwm2;
-    t.aux = aux;
+    t.aux = r->tel_aux;
     t.mode = r->mode;
     t.flags = (uint8_t)((r->motors_enabled ? FLAG_MOTORS_ENABLED : 0u) |
                         ((r->mode == MODE_DROP && r->released) ? FLAG_RELEASED : 0u) |
@@ -393,4 +399,10 @@ void rig_tick(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
     uint8_t p[LEN_TELEMETRY];
     send(r, MSG_TELEMETRY, p, pack_telemetry(p, &t), 1);
     r->tick++;
+}
+
+void rig_tick(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
+{
+    rig_control(r, adc, pulse_aux, now_us);
+    rig_report(r);
 }

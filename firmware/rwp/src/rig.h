@@ -91,6 +91,8 @@ struct Rig {
     Estimator est;
     CtrlState cs;
     CtrlOut last;           /**< last control period's numbers */
+    uint16_t tel_adc;       /**< this period's ADC and aux, for rig_report */
+    int16_t tel_aux;
 };
 
 /** Power-up: motors off, idle, sends EVENT RESET. */
@@ -100,7 +102,16 @@ void rig_init(Rig *r, const RigConfig *cfg, RigSink sink, void *ctx, uint32_t no
 void rig_on_byte(Rig *r, uint8_t byte, uint32_t now_us);
 
 /**
- * One control period: watchdog, mode logic, control law, TELEMETRY.
+ * The control part of a period: watchdog, mode logic, control law; the PWM to
+ * write is ready afterwards (rig_outputs). Then rig_report sends its TELEMETRY
+ * and counts the period: the I/O layer writes the PWM in between, so the
+ * frame's encoding does not delay the motors.
+ */
+void rig_control(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us);
+void rig_report(Rig *r);
+
+/**
+ * One control period: rig_control then rig_report.
  * @param adc     raw angle ADC count
  * @param pulse_aux wheel speed from the pulse input, 0.1 rad/s (step mode)
  */
