@@ -431,3 +431,53 @@ def test_report_refuses_a_bad_timing_file(tmp_path):
                        capture_output=True, text=True, cwd=ROOT)
     assert r.returncode == 2 and "not a firmware timing result" in r.stderr
     assert not (tmp_path / "rep").exists(), "partial report written"
+
+
+# --------------------------------------------------------------------------- engines agree
+def _rwp_trial(tmp_path, law: str, estimator: str, engine: str) -> dict:
+    """``rwp trial`` (3 repeats, seeds 1-3) on the virtual rig with ``engine``; its summary."""
+    from pipeline.cli import main
+
+    out = tmp_path / f"{engine}_{estimator}_{law}.json"
+    argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
+            "--set", f"control.estimator={estimator}", "--set", f"rig.engine={engine}",
+            "--set", "virtual_rig.truth.sensor.noise_counts=0.0",
+            "--raw-dir", str(tmp_path / "raw" / engine), "--processed-dir", str(tmp_path / "proc" / engine),
+            "--label", f"{engine}_{estimator}", "--out", str(out), "--params", str(ROOT / "params.yaml")]
+    assert main(argv) == 0
+    return json.loads(out.read_text())
+
+
+AGREE = [(law, est) for est in ("fd", "kalman_model") for law in ("pd", "smc", "pid")]
+
+
+@pytest.mark.firmware
+@pytest.mark.parametrize("law, estimator", [
+    pytest.param(law, est, marks=pytest.mark.xfail(
+        strict=False, reason="open: with the model-aided estimator some repeats fall (ANGLE_LIMIT) on "
+                             "the compiled firmware, none on the Python rig; the firmware's period matches "
+                             "controller_update offline on the same ADC stream, so it is the loop's "
+                             "sensitivity to the firmware's ~1 ms output delay (simavr README)"))
+    if est == "kalman_model" else (law, est) for law, est in AGREE])
+def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, law, estimator):
+    """``rwp trial`` on the compiled firmware and on the Python virtual rig, same seeds and hidden truth.
+
+    The TRIAL carries the estimator (protocol v2), so both run the same control period. Every
+    repeat must run its whole duration on both engines, and the mean IAE of the two must agree
+    within 3 x the spread of single repeats, sqrt(s_fw^2 + s_py^2): the engines differ in what
+    the Python model leaves out (the firmware applies its PWM ~1 ms after it samples, and the
+    simulated PWM pin is averaged per ms), which moves a trial by about one repeat's spread.
+    Sensor noise is off: with 0.2 counts the firmware engine's fd trials chatter at the voltage
+    limit, an open difference (simavr README).
+    """
+    fw = _rwp_trial(tmp_path, law, estimator, "firmware")
+    py = _rwp_trial(tmp_path, law, estimator, "python")
+    assert fw["source"]["rig_id"] == "VRIG-FW" and py["source"]["rig_id"] == "VRIG-01"
+    assert fw["estimator"] == py["estimator"] == estimator
+    for s in (fw, py):
+        assert len(s["repeats"]) == 3
+        assert all(r["complete"] and r["end_reason"] == "END" for r in s["repeats"]), \
+            [r.get("end_reason") for r in s["repeats"]]
+    a, b = fw["summary"]["iae"], py["summary"]["iae"]
+    spread = math.hypot(a["std"], b["std"])
+    assert abs(a["mean"] - b["mean"]) <= 3 * spread, (a, b)
