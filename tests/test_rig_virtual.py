@@ -291,3 +291,28 @@ def test_virtual_trial_checks_the_estimator_fields_as_the_firmware(est, status):
         assert rig.fw.ctrl[LP_A] == pytest.approx(est[3])
         if est[0] != "fd":
             assert list(rig.fw.ctrl[KF_K:KF_K + 3]) == pytest.approx(est[2], rel=1e-7)
+
+
+def test_trial_request_carries_the_estimator_of_the_params():
+    """capture.trial_estimator: control.estimator, fixed_gains' K and flags, or fd's low-pass."""
+    import dataclasses
+
+    from pipeline.estimate.loop import fixed_gains
+    from pipeline.rig.capture import Request, trial_estimator
+
+    design = params_from_dict(copy.deepcopy(PARAMS))
+    tuned = design.replace(control=dataclasses.replace(design.control, estimator="kalman_model"))
+    est = trial_estimator(tuned)
+    assert est["estimator"] == "kalman_model" and est["lp_a"] == 1.0
+    assert est["est_gains"] == tuple(fixed_gains(tuned)["K"])
+    e = tuned.estimate
+    assert est["est_flags"] == P.est_flags(e.deadzone, e.law_uses_estimate, e.friction_in_prediction, "model")
+    paper = design.replace(control=dataclasses.replace(design.control, estimator="fd", fd_cutoff_hz=50.0,
+                                                       thdd="estimate"))
+    est = trial_estimator(paper)
+    assert est["estimator"] == "fd" and est["est_gains"] == (0.0, 0.0, 0.0)
+    assert est["lp_a"] == pytest.approx(1 - math.exp(-2 * math.pi * 50.0 / paper.control.rate_hz))
+    assert est["est_flags"] == 1 << P.EST_THDD_SHIFT
+    fields = P.unpack(P.TRIAL, Request("trial", 1.0, law="pd", gains=(15.0, 15.0), **est).command()[1])
+    assert fields[9] == 0 and fields[10] == est["est_flags"]
+    assert fields[14] == pytest.approx(est["lp_a"], rel=1e-7)  # f32 on the wire
