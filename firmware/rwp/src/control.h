@@ -13,6 +13,8 @@
 
 #include <stdint.h>
 
+#include "estimator.h"
+
 /** Plant and actuator constants the laws use (SI units). */
 struct CtrlParams {
     float G;            /**< gravity torque amplitude (m1-m2) g l / 2, N m */
@@ -26,6 +28,14 @@ struct CtrlParams {
     float v_limit;      /**< |V| clamp, V (<= v_full_scale) */
     float v_full_scale; /**< voltage at PWM 255 (supply), V */
     float integ_max;    /**< PID integrator clamp |int e dt|, rad s */
+    float I_rod;        /**< I_eq - J1 - J2: the inertia the motors turn, kg m^2 */
+    float Ra_Kt;        /**< Ra / Kt, ohm A/(N m) */
+    /* Reciprocals and products precomputed by ctrl_precompute (a float division
+     * costs ~500 cycles on the AVR, a multiplication ~150): */
+    float inv_I_eq, inv_I_rod, inv_2J1, inv_2J2, inv_J1J2, inv_J1, inv_J2;
+    float pwm_per_volt;      /**< 255 / v_full_scale */
+    float volt_per_pwm;      /**< v_full_scale / 255 */
+    float torque_per_pwm;    /**< (v_full_scale / 255) / (Ra / Kt), N m per count */
 };
 
 /** What a TRIAL selects: law, gains, allocation. */
@@ -50,7 +60,16 @@ struct CtrlOut {
     float T1, T2;    /**< motor torques, N m (eqs. 2-3) */
     float V1, V2;    /**< clamped voltages, V (eqs. 36-37) */
     int16_t pwm1, pwm2; /**< signed PWM, -255..255 */
+    float thd_hat;   /**< rate estimate the law used, rad/s (ctrl_period) */
+    float Va1, Va2;  /**< applied volts pwm v_full_scale / 255, V (ctrl_period) */
 };
+
+/** Fill the precomputed members of `p` from the physical ones. */
+void ctrl_precompute(CtrlParams *p);
+
+/** sin(x): a degree-9 odd polynomial for |x| <= 0.8 rad (error below 2e-10, far
+ *  under float32 rounding; every trial angle is within the 30 deg limit), sinf beyond. */
+float sin_rod(float x);
 
 /** theta = (adc - upright_counts) * rad_per_count, rad. */
 float adc_to_theta(uint16_t adc, float upright_counts, float rad_per_count);
@@ -87,5 +106,15 @@ int16_t volts_to_pwm(const CtrlParams *p, float V);
 /** One full period: law, thdd_hat, allocation, torques, volts, PWM. */
 void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,
                float thd_hat, CtrlState *s, CtrlOut *out);
+
+/**
+ * The whole control period of pipeline/control/controller.py controller_update
+ * from the ADC angle: estimate (est_step), law, thdd_hat (model, the estimator's
+ * or zero; model-aided: from the disturbance state), allocation, volts, PWM,
+ * and the known input w of the next prediction from the applied volts.
+ */
+void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
+                 const EstConfig *ec, Estimator *e, CtrlState *s, float theta_adc,
+                 CtrlOut *out);
 
 #endif

@@ -22,12 +22,14 @@ struct RigLimits {
     float window_max_deg;      /**< trial aborts beyond |theta| > this, deg */
     uint32_t duration_max_ms;  /**< longest mode, ms */
     uint16_t watchdog_ms;      /**< host silence that stops a mode, ms */
+    float kf_k_max[3];         /**< TRIAL estimator gain bounds (rig_config.h RIG_KF_K*_MAX) */
 };
 
 /** Everything fixed at build time (see config.h for the defaults). */
 struct RigConfig {
     CtrlParams ctrl;
     EstParams est;
+    EstConfig est_default;     /**< params.yaml's estimator (tests; TRIAL sends its own) */
     RigLimits lim;
     float rad_per_count;       /**< calibration, rad/count */
     float upright_counts;      /**< calibration: ADC counts at theta = 0 */
@@ -85,10 +87,12 @@ struct Rig {
     LawConfig law;
     float window_rad;
     uint32_t still_ticks;
+    EstConfig estc;         /**< this trial's estimator (TRIAL v2) */
     Estimator est;
     CtrlState cs;
     CtrlOut last;           /**< last control period's numbers */
-    float u_prev;           /**< demand applied over the last period, N m */
+    uint16_t tel_adc;       /**< this period's ADC and aux, for rig_report */
+    int16_t tel_aux;
 };
 
 /** Power-up: motors off, idle, sends EVENT RESET. */
@@ -98,7 +102,16 @@ void rig_init(Rig *r, const RigConfig *cfg, RigSink sink, void *ctx, uint32_t no
 void rig_on_byte(Rig *r, uint8_t byte, uint32_t now_us);
 
 /**
- * One control period: watchdog, mode logic, control law, TELEMETRY.
+ * The control part of a period: watchdog, mode logic, control law; the PWM to
+ * write is ready afterwards (rig_outputs). Then rig_report sends its TELEMETRY
+ * and counts the period: the I/O layer writes the PWM in between, so the
+ * frame's encoding does not delay the motors.
+ */
+void rig_control(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us);
+void rig_report(Rig *r);
+
+/**
+ * One control period: rig_control then rig_report.
  * @param adc     raw angle ADC count
  * @param pulse_aux wheel speed from the pulse input, 0.1 rad/s (step mode)
  */
