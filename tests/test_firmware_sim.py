@@ -418,6 +418,10 @@ def test_report_section_states_cycles_and_fractions():
     assert "| PD | 20000 | 24000 | 75% | 150% | 18000 | 1700 |" in md
     assert "fits its default 500 Hz" in md and "does NOT" not in md
     assert "does NOT fit" in markdown(_timing(33000))
+    # protocol v2's benchmark times each estimator the host can choose
+    t = _timing(24000)
+    t["rate_500hz"] = {"kalman_model": t["rate_500hz"]}
+    assert "| PD (kalman_model) | 20000 | 24000 | 75% | 150% | 18000 | 1700 |" in markdown(t)
 
 
 def test_report_refuses_a_bad_timing_file(tmp_path):

@@ -49,6 +49,12 @@ def source_label(cfg: dict[str, Any]) -> str:
     return sim_source(cfg)
 
 
+def per_law(section: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    from pipeline.rig.firmware_report import per_law as flatten
+
+    return flatten(section)
+
+
 def _firmware_section(path: Path | None) -> str:
     """The firmware timing section (pipeline.rig.firmware_report) if ``path`` exists, else a note."""
     if path is None or not path.exists():
@@ -257,7 +263,7 @@ def run(args: argparse.Namespace) -> int:
                                           for law, d in roa.items()},
                                       **({"firmware": {law: {k: r[k] for k in (
                                           "period_work_cycles_worst", "worst_fraction_at_500hz")}
-                                          for law, r in inp["firmware"]["rate_500hz"].items()}}
+                                          for law, r in per_law(inp["firmware"]["rate_500hz"]).items()}}
                                          if inp["firmware"] else {})})
     text = "\n".join(md)
     write_text(out / "report.md", text)

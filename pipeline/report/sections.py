@@ -173,14 +173,21 @@ def comparison_section(sim_m: Mapping[str, Mapping[str, Mapping[str, float]]],
     return "\n".join(["", *words, "", md, ""])
 
 
+def _fw_name(label: str) -> str:
+    law, _, est = label.partition(", ")
+    return ROW_NAME.get(law, law) + (f" ({est})" if est else "")
+
+
 def firmware_table(timing: Mapping[str, Any] | None, tab_dir: Path) -> None:
     """``tables/firmware_timing.{csv,md,tex}``: cycles per control period of the compiled firmware."""
     if not timing:
         return
-    rows = [{"Controller": ROW_NAME.get(law, law), "mean cycles": r["period_work_cycles_mean"],
+    from pipeline.rig.firmware_report import per_law
+
+    rows = [{"Controller": _fw_name(law), "mean cycles": r["period_work_cycles_mean"],
              "worst cycles": r["period_work_cycles_worst"], "worst / period at 500 Hz": r["worst_fraction_at_500hz"],
              "worst / period at 1 kHz": r["worst_fraction_at_1khz"], "link bytes/s": r["link_bytes_s"],
-             "frames lost": r["frames_lost"]} for law, r in timing["rate_500hz"].items()]
+             "frames lost": r["frames_lost"]} for law, r in per_law(timing["rate_500hz"]).items()]
     caption = (f"Firmware timing. Source: {timing.get('source')}, {timing.get('mcu')}, {timing.get('elf')} "
                f"(sha256 {str(timing.get('elf_sha256', ''))[:12]}), {timing.get('trial_s')} s per law")
     write_frame(pd.DataFrame(rows), caption, tab_dir, "firmware_timing")

@@ -11,9 +11,30 @@ from typing import Any
 LAW_NAMES = {"pd": "PD", "smc": "SMC", "pid": "PID"}
 
 
+def per_law(section: dict[str, Any]) -> dict[str, dict[str, Any]]:
+    """``{label: stats}`` of a rate section, ``label`` the law or ``"<law>, <estimator>"``.
+
+    The benchmark writes ``{law: stats}``, or ``{estimator: {law: stats}}`` when it times each
+    estimator the host can choose (protocol v2).
+    """
+    out: dict[str, dict[str, Any]] = {}
+    for key, value in section.items():
+        if "period_work_cycles_mean" in value:
+            out[key] = value
+        else:
+            for law, stats in value.items():
+                out[f"{law}, {key}"] = stats
+    return out
+
+
+def _name(label: str) -> str:
+    law, _, est = label.partition(", ")
+    return LAW_NAMES.get(law, law) + (f" ({est})" if est else "")
+
+
 def markdown(t: dict[str, Any]) -> str:
     """The section, from the benchmark's result ``t``."""
-    r500 = t["rate_500hz"]
+    r500 = per_law(t["rate_500hz"])
     lines = ["## Firmware timing (compiled firmware on a simulated ATmega328P)", "",
              f"Source: **{t['source']}**, {t['mcu']}, `{t['elf']}` (sha256 `{t['elf_sha256'][:12]}`), "
              f"{t['trial_s']:g}-s trial per law, {t['allocation']} allocation, the params.yaml gains. "
@@ -24,7 +45,7 @@ def markdown(t: dict[str, Any]) -> str:
              "rig_tick mean | analogRead mean |",
              "|---|---|---|---|---|---|---|"]
     for law, r in r500.items():
-        lines.append(f"| {LAW_NAMES.get(law, law)} | {r['period_work_cycles_mean']:.0f} | "
+        lines.append(f"| {_name(law)} | {r['period_work_cycles_mean']:.0f} | "
                      f"{r['period_work_cycles_worst']} | {r['worst_fraction_at_500hz']:.0%} | "
                      f"{r['worst_fraction_at_1khz']:.0%} | {r['rig_tick_cycles_mean']:.0f} | "
                      f"{r['analogread_cycles_mean']:.0f} |")
@@ -43,7 +64,7 @@ def markdown(t: dict[str, Any]) -> str:
             lines.append(f"| {ms} ms | {r['link_bytes_s']:.0f} | {r['frames_lost']} | {r['rx_bytes_unread']} |")
         lines.append("")
     if "rate_1khz" in t:
-        r1k = t["rate_1khz"]
+        r1k = per_law(t["rate_1khz"])
         worst = max(r["period_work_cycles_worst"] for r in r1k.values())
         lines += [f"Rebuilt at 1 kHz: worst period work {worst} cycles = {worst / 16000:.0%} of the 1-ms "
                   "period (it misses its period and runs late), and 19 000 bytes/s of telemetry would "

@@ -2,42 +2,42 @@
 controller: pd
 mode: paper
 values:
-  estimate.bias_psd: 0.023497834935462043
-  estimate.edge_var_ratio: 0.05296346801626788
+  estimate.bias_psd: 0.15932648543560632
+  estimate.edge_var_ratio: 2.116404029403932
 overrides:
-  estimate.bias_psd: 0.023497834935462043
-  estimate.edge_var_ratio: 0.05296346801626788
+  estimate.bias_psd: 0.15932648543560632
+  estimate.edge_var_ratio: 2.116404029403932
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 17.836796302496786
-    itae_worst: 37.99908517876139
-    rms_v_mean: 2.153429650625455
+    itae_mean: 20.147982566438415
+    itae_worst: 35.253304873816894
+    rms_v_mean: 2.2786115674643947
     fell_fraction: 0.0
-    chatter: 0.0041218750000000005
-    iae_mean: 7.704785614575568
-    robust_itae: 55.83588148125818
-    cost: 60.17309944632073
+    chatter: 0.00019062499999999993
+    iae_mean: 8.493194394917726
+    robust_itae: 55.40128744025531
+    cost: 55.81977359700175
   paper_gains_as_configured:
-    itae_mean: 20.681216379478222
-    itae_worst: 50.34781036962768
-    rms_v_mean: 3.4495636255594815
+    itae_mean: 21.44536243276238
+    itae_worst: 39.58476493349366
+    rms_v_mean: 5.466491159846909
     fell_fraction: 0.0
-    chatter: 0.050525
-    iae_mean: 8.246329497943622
-    robust_itae: 71.0290267491059
-    cost: 121.89898311166183
+    chatter: 0.18150625
+    iae_mean: 8.384381428252723
+    robust_itae: 61.03012736625604
+    cost: 243.0830264822407
   paper_gains_raw_fd:
-    itae_mean: 20.00206746378707
-    itae_worst: 49.08081831955831
-    rms_v_mean: 5.207670950363784
+    itae_mean: 17.90266341750477
+    itae_worst: 44.05097463688103
+    rms_v_mean: 5.842054443285997
     fell_fraction: 0.0
-    chatter: 0.170575
-    iae_mean: 6.632471035857115
-    robust_itae: 69.08288578334538
-    cost: 240.17865287838177
-improvement_robust_itae: 0.21390051311718095
-improvement_itae_mean: 0.13753640137936607
+    chatter: 0.221165625
+    iae_mean: 6.317002952985975
+    robust_itae: 61.9536380543858
+    cost: 283.7034684987144
+improvement_robust_itae: 0.0922305125175431
+improvement_itae_mean: 0.06049698951890592
 region_of_attraction:
   roa_deg: 40.5
   grid_step_deg: 0.25
@@ -46,7 +46,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 192
-  seconds: 12.09
+  seconds: 12.89
   budget: 15
   popsize: 6
   seed: 1
@@ -63,6 +63,9 @@ draws:
   theta0_range_deg:
   - 2.0
   - 10.0
+  noise_counts_range:
+  - 0.0
+  - 0.3
 weights:
   itae_mean: 1.0
   itae_worst: 1.0

@@ -2,55 +2,55 @@
 controller: pd
 mode: tuned
 values:
-  control.pd.kp: 1.4456434613074438
-  control.pd.kd: 0.3972538555560815
-  estimate.bias_psd: 0.8465368010871499
-  estimate.edge_var_ratio: 0.23491455706843228
+  control.pd.kp: 20.668709364677426
+  control.pd.kd: 2.697883826203803
+  estimate.bias_psd: 0.1381407269758525
+  estimate.edge_var_ratio: 1.4079559051930615
 overrides:
-  control.pd.kp: 1.4456434613074438
-  control.pd.kd: 0.3972538555560815
-  estimate.bias_psd: 0.8465368010871499
-  estimate.edge_var_ratio: 0.23491455706843228
+  control.pd.kp: 20.668709364677426
+  control.pd.kd: 2.697883826203803
+  estimate.bias_psd: 0.1381407269758525
+  estimate.edge_var_ratio: 1.4079559051930615
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 15.830127267545368
-    itae_worst: 30.80694611484184
-    rms_v_mean: 1.608866653729491
+    itae_mean: 14.944291789624883
+    itae_worst: 27.51955654877119
+    rms_v_mean: 2.2715434508987276
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 4.689352864494927
-    robust_itae: 46.63707338238721
-    cost: 46.79796004776016
+    iae_mean: 4.0432431788222924
+    robust_itae: 42.463848338396076
+    cost: 42.69100268348595
   paper_gains_as_configured:
-    itae_mean: 20.681216379478222
-    itae_worst: 50.34781036962768
-    rms_v_mean: 3.4495636255594815
+    itae_mean: 21.44536243276238
+    itae_worst: 39.58476493349366
+    rms_v_mean: 5.466491159846909
     fell_fraction: 0.0
-    chatter: 0.050525
-    iae_mean: 8.246329497943622
-    robust_itae: 71.0290267491059
-    cost: 121.89898311166183
+    chatter: 0.18150625
+    iae_mean: 8.384381428252723
+    robust_itae: 61.03012736625604
+    cost: 243.0830264822407
   paper_gains_raw_fd:
-    itae_mean: 20.00206746378707
-    itae_worst: 49.08081831955831
-    rms_v_mean: 5.207670950363784
+    itae_mean: 17.90266341750477
+    itae_worst: 44.05097463688103
+    rms_v_mean: 5.842054443285997
     fell_fraction: 0.0
-    chatter: 0.170575
-    iae_mean: 6.632471035857115
-    robust_itae: 69.08288578334538
-    cost: 240.17865287838177
-improvement_robust_itae: 0.343408244250309
-improvement_itae_mean: 0.23456498026617745
+    chatter: 0.221165625
+    iae_mean: 6.317002952985975
+    robust_itae: 61.9536380543858
+    cost: 283.7034684987144
+improvement_robust_itae: 0.3042149808477277
+improvement_itae_mean: 0.30314575766766805
 region_of_attraction:
-  roa_deg: 35.0
+  roa_deg: 40.5
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
   evaluations: 384
-  seconds: 44.25
+  seconds: 26.77
   budget: 15
   popsize: 6
   seed: 1
@@ -67,6 +67,9 @@ draws:
   theta0_range_deg:
   - 2.0
   - 10.0
+  noise_counts_range:
+  - 0.0
+  - 0.3
 weights:
   itae_mean: 1.0
   itae_worst: 1.0

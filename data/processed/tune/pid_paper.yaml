@@ -2,51 +2,51 @@
 controller: pid
 mode: paper
 values:
-  estimate.bias_psd: 0.3617757995535743
-  estimate.edge_var_ratio: 2.019645795504822
+  estimate.bias_psd: 0.025940995261279295
+  estimate.edge_var_ratio: 2.9151167012497567
 overrides:
-  estimate.bias_psd: 0.3617757995535743
-  estimate.edge_var_ratio: 2.019645795504822
+  estimate.bias_psd: 0.025940995261279295
+  estimate.edge_var_ratio: 2.9151167012497567
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 18.981718904436928
-    itae_worst: 37.81040310592175
-    rms_v_mean: 3.175200226081315
+    itae_mean: 14.810664021158544
+    itae_worst: 30.822222863164182
+    rms_v_mean: 2.0665305458591106
     fell_fraction: 0.0
-    chatter: 0.004884375
-    iae_mean: 4.6300469265387605
-    robust_itae: 56.79212201035868
-    cost: 61.99401703296681
+    chatter: 0.0048125
+    iae_mean: 3.8295023460310302
+    robust_itae: 45.63288688432273
+    cost: 50.65203993890864
   paper_gains_as_configured:
-    itae_mean: 22.617581641667044
-    itae_worst: 35.63228708705478
-    rms_v_mean: 7.054145435737354
+    itae_mean: 21.782122166039798
+    itae_worst: 30.000828723036697
+    rms_v_mean: 8.528211914586187
     fell_fraction: 0.0
-    chatter: 0.35765625
-    iae_mean: 5.315308923447976
-    robust_itae: 58.24986872872182
-    cost: 416.61153327229556
+    chatter: 0.415778125
+    iae_mean: 5.156957373007073
+    robust_itae: 51.782950889076496
+    cost: 468.4138970805351
   paper_gains_raw_fd:
-    itae_mean: 20.767273313060713
-    itae_worst: 49.45078078004428
-    rms_v_mean: 5.391601840794454
+    itae_mean: 15.51075456806793
+    itae_worst: 44.31128967943254
+    rms_v_mean: 5.993216184509273
     fell_fraction: 0.0
-    chatter: 0.18385
-    iae_mean: 6.862340578096966
-    robust_itae: 70.218054093105
-    cost: 254.60721427718448
-improvement_robust_itae: 0.025025751133484597
-improvement_itae_mean: 0.16075382394252002
+    chatter: 0.23459375
+    iae_mean: 5.98493291460615
+    robust_itae: 59.82204424750047
+    cost: 295.01511586595143
+improvement_robust_itae: 0.1187661942620406
+improvement_itae_mean: 0.32005412933319954
 region_of_attraction:
-  roa_deg: 30.5
+  roa_deg: 35.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
   evaluations: 192
-  seconds: 13.02
+  seconds: 10.76
   budget: 15
   popsize: 6
   seed: 1
@@ -63,6 +63,9 @@ draws:
   theta0_range_deg:
   - 2.0
   - 10.0
+  noise_counts_range:
+  - 0.0
+  - 0.3
 weights:
   itae_mean: 1.0
   itae_worst: 1.0

@@ -2,57 +2,57 @@
 controller: pid
 mode: tuned
 values:
-  control.pid.kp: 3.3301454764656104
-  control.pid.ki: 7.917998970966661
-  control.pid.kd: 0.4557572827431425
-  estimate.bias_psd: 0.4150195994069839
-  estimate.edge_var_ratio: 0.10032231910294662
+  control.pid.kp: 1.7256193455895248
+  control.pid.ki: 2.6344245689641457
+  control.pid.kd: 0.15439720773225146
+  estimate.bias_psd: 0.3243584978293325
+  estimate.edge_var_ratio: 0.03596274535442997
 overrides:
-  control.pid.kp: 3.3301454764656104
-  control.pid.ki: 7.917998970966661
-  control.pid.kd: 0.4557572827431425
-  estimate.bias_psd: 0.4150195994069839
-  estimate.edge_var_ratio: 0.10032231910294662
+  control.pid.kp: 1.7256193455895248
+  control.pid.ki: 2.6344245689641457
+  control.pid.kd: 0.15439720773225146
+  estimate.bias_psd: 0.3243584978293325
+  estimate.edge_var_ratio: 0.03596274535442997
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 18.472285052215064
-    itae_worst: 26.836689126295592
-    rms_v_mean: 3.492531318984145
+    itae_mean: 15.093613949424213
+    itae_worst: 27.708367070631258
+    rms_v_mean: 2.114676241433296
     fell_fraction: 0.0
-    chatter: 0.00011249999999999992
-    iae_mean: 5.205976529247916
-    robust_itae: 45.30897417851065
-    cost: 45.770727310409065
+    chatter: 0.0
+    iae_mean: 4.756494140626001
+    robust_itae: 42.80198102005547
+    cost: 43.0134486441988
   paper_gains_as_configured:
-    itae_mean: 22.617581641667044
-    itae_worst: 35.63228708705478
-    rms_v_mean: 7.054145435737354
+    itae_mean: 21.782122166039798
+    itae_worst: 30.000828723036697
+    rms_v_mean: 8.528211914586187
     fell_fraction: 0.0
-    chatter: 0.35765625
-    iae_mean: 5.315308923447976
-    robust_itae: 58.24986872872182
-    cost: 416.61153327229556
+    chatter: 0.415778125
+    iae_mean: 5.156957373007073
+    robust_itae: 51.782950889076496
+    cost: 468.4138970805351
   paper_gains_raw_fd:
-    itae_mean: 20.767273313060713
-    itae_worst: 49.45078078004428
-    rms_v_mean: 5.391601840794454
+    itae_mean: 15.51075456806793
+    itae_worst: 44.31128967943254
+    rms_v_mean: 5.993216184509273
     fell_fraction: 0.0
-    chatter: 0.18385
-    iae_mean: 6.862340578096966
-    robust_itae: 70.218054093105
-    cost: 254.60721427718448
-improvement_robust_itae: 0.22216178049222413
-improvement_itae_mean: 0.18327762247646073
+    chatter: 0.23459375
+    iae_mean: 5.98493291460615
+    robust_itae: 59.82204424750047
+    cost: 295.01511586595143
+improvement_robust_itae: 0.17343487991364237
+improvement_itae_mean: 0.3070641219267214
 region_of_attraction:
-  roa_deg: 20.25
+  roa_deg: 21.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
   evaluations: 480
-  seconds: 29.77
+  seconds: 25.58
   budget: 15
   popsize: 6
   seed: 1
@@ -69,6 +69,9 @@ draws:
   theta0_range_deg:
   - 2.0
   - 10.0
+  noise_counts_range:
+  - 0.0
+  - 0.3
 weights:
   itae_mean: 1.0
   itae_worst: 1.0

@@ -2,53 +2,53 @@
 controller: smc
 mode: paper
 values:
-  control.smc.delta: 0.19074916118981433
-  estimate.bias_psd: 0.041375346019717915
-  estimate.edge_var_ratio: 0.057635979570806885
+  control.smc.delta: 0.21335938971173518
+  estimate.bias_psd: 0.2675776322506179
+  estimate.edge_var_ratio: 0.9933249258319915
 overrides:
-  control.smc.delta: 0.19074916118981433
-  estimate.bias_psd: 0.041375346019717915
-  estimate.edge_var_ratio: 0.057635979570806885
+  control.smc.delta: 0.21335938971173518
+  estimate.bias_psd: 0.2675776322506179
+  estimate.edge_var_ratio: 0.9933249258319915
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 15.119404429909622
-    itae_worst: 32.780874195371574
-    rms_v_mean: 1.9645409102440912
+    itae_mean: 18.387320309047993
+    itae_worst: 34.98103709383535
+    rms_v_mean: 1.7159930746405652
     fell_fraction: 0.0
-    chatter: 0.0025281249999999996
-    iae_mean: 5.703281027798848
-    robust_itae: 47.900278625281196
-    cost: 50.624857716305605
+    chatter: 0.0
+    iae_mean: 6.068154213903956
+    robust_itae: 53.36835740288334
+    cost: 53.5399567103474
   paper_gains_as_configured:
-    itae_mean: 17.950230871189213
-    itae_worst: 41.6661554910619
-    rms_v_mean: 4.090789415677989
+    itae_mean: 19.75539641248423
+    itae_worst: 33.41675692125013
+    rms_v_mean: 5.8998716032338905
     fell_fraction: 0.0
-    chatter: 0.08609375
-    iae_mean: 6.128070687893052
-    robust_itae: 59.61638636225111
-    cost: 146.11921530381892
+    chatter: 0.17162500000000003
+    iae_mean: 6.270117779140607
+    robust_itae: 53.172153333734364
+    cost: 225.38714049405777
   paper_gains_raw_fd:
-    itae_mean: 20.786411935174907
-    itae_worst: 47.77152454054628
-    rms_v_mean: 4.238009310429639
+    itae_mean: 17.589740480312674
+    itae_worst: 43.42421609591248
+    rms_v_mean: 5.154302683374856
     fell_fraction: 0.0
-    chatter: 0.069784375
-    iae_mean: 6.703175406984483
-    robust_itae: 68.55793647572119
-    cost: 138.76611240676414
-improvement_robust_itae: 0.19652495650740276
-improvement_itae_mean: 0.15770418005169906
+    chatter: 0.13931875
+    iae_mean: 6.188172088169765
+    robust_itae: 61.013956576225155
+    cost: 200.84813684456265
+improvement_robust_itae: -0.003689977870888539
+improvement_itae_mean: 0.06925075431904237
 region_of_attraction:
-  roa_deg: 34.5
+  roa_deg: 32.75
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.30200974109429
 search:
   generations: 15
   evaluations: 288
-  seconds: 20.59
+  seconds: 17.08
   budget: 15
   popsize: 6
   seed: 1
@@ -65,6 +65,9 @@ draws:
   theta0_range_deg:
   - 2.0
   - 10.0
+  noise_counts_range:
+  - 0.0
+  - 0.3
 weights:
   itae_mean: 1.0
   itae_worst: 1.0

@@ -2,48 +2,48 @@
 controller: smc
 mode: tuned
 values:
-  control.smc.eta: 4.430758342849019
-  control.smc.gamma: 11.647688949638377
-  control.smc.delta: 0.1935654225829006
-  estimate.bias_psd: 0.14870437319660482
-  estimate.edge_var_ratio: 0.5322897845070632
+  control.smc.eta: 10.216712072422498
+  control.smc.gamma: 14.29296005066592
+  control.smc.delta: 0.28414490899277883
+  estimate.bias_psd: 0.07414575493993855
+  estimate.edge_var_ratio: 0.6076495003737863
 overrides:
-  control.smc.eta: 4.430758342849019
-  control.smc.gamma: 11.647688949638377
-  control.smc.delta: 0.1935654225829006
-  estimate.bias_psd: 0.14870437319660482
-  estimate.edge_var_ratio: 0.5322897845070632
+  control.smc.eta: 10.216712072422498
+  control.smc.gamma: 14.29296005066592
+  control.smc.delta: 0.28414490899277883
+  estimate.bias_psd: 0.07414575493993855
+  estimate.edge_var_ratio: 0.6076495003737863
   control.estimator: kalman_model
 cost:
   tuned:
-    itae_mean: 18.3053561641535
-    itae_worst: 28.917816225947423
-    rms_v_mean: 2.812241447754738
+    itae_mean: 14.971527489898687
+    itae_worst: 25.996185458969613
+    rms_v_mean: 2.566928158026509
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 4.904790636196855
-    robust_itae: 47.22317239010093
-    cost: 47.5043965348764
+    iae_mean: 3.9594107077922587
+    robust_itae: 40.9677129488683
+    cost: 41.22440576467095
   paper_gains_as_configured:
-    itae_mean: 17.950230871189213
-    itae_worst: 41.6661554910619
-    rms_v_mean: 4.090789415677989
+    itae_mean: 19.75539641248423
+    itae_worst: 33.41675692125013
+    rms_v_mean: 5.8998716032338905
     fell_fraction: 0.0
-    chatter: 0.08609375
-    iae_mean: 6.128070687893052
-    robust_itae: 59.61638636225111
-    cost: 146.11921530381892
+    chatter: 0.17162500000000003
+    iae_mean: 6.270117779140607
+    robust_itae: 53.172153333734364
+    cost: 225.38714049405777
   paper_gains_raw_fd:
-    itae_mean: 20.786411935174907
-    itae_worst: 47.77152454054628
-    rms_v_mean: 4.238009310429639
+    itae_mean: 17.589740480312674
+    itae_worst: 43.42421609591248
+    rms_v_mean: 5.154302683374856
     fell_fraction: 0.0
-    chatter: 0.069784375
-    iae_mean: 6.703175406984483
-    robust_itae: 68.55793647572119
-    cost: 138.76611240676414
-improvement_robust_itae: 0.20788267669973248
-improvement_itae_mean: -0.01978388442536838
+    chatter: 0.13931875
+    iae_mean: 6.188172088169765
+    robust_itae: 61.013956576225155
+    cost: 200.84813684456265
+improvement_robust_itae: 0.22952691624627364
+improvement_itae_mean: 0.24215504577586833
 region_of_attraction:
   roa_deg: 40.5
   grid_step_deg: 0.25
@@ -52,7 +52,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 23.12
+  seconds: 29.76
   budget: 15
   popsize: 6
   seed: 1
@@ -69,6 +69,9 @@ draws:
   theta0_range_deg:
   - 2.0
   - 10.0
+  noise_counts_range:
+  - 0.0
+  - 0.3
 weights:
   itae_mean: 1.0
   itae_worst: 1.0
