@@ -119,7 +119,10 @@ def test_every_figure_and_table_names_its_source(report):
     md = (report / "report.md").read_text()
     for cap in re.findall(r"^\*\*(Table [12]\..*)\*\*$", md, flags=re.M):
         assert "Source:" in cap
-    assert "virtual rig" in md and "firmware 0.1.0" in md
+    from pipeline.rig.vfirmware import RigConfig
+
+    version = ".".join(str(v) for v in RigConfig.__dataclass_fields__["fw"].default)
+    assert "virtual rig" in md and f"firmware {version}" in md   # the version the rig reported
 
 
 def test_a_broken_trial_result_is_refused_without_partial_output(tmp_path):
