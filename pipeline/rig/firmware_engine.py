@@ -49,6 +49,7 @@ from pipeline.model.params import Params
 from pipeline.model.plant import J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
+from pipeline.rig.ptyserve import PtyThread
 from pipeline.rig.virtual import Operator, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -337,7 +338,7 @@ class FirmwareRig:
         self.sim.close()
 
 
-class FirmwarePtyServer:
+class FirmwarePtyServer(PtyThread):
     """Serve a :class:`FirmwareRig` on a pseudo-terminal from a background thread.
 
     ``speed`` paces simulated time at that multiple of the wall clock (the
@@ -346,30 +347,20 @@ class FirmwarePtyServer:
     for ``HOST_LAG_MS`` of rig time (a busy host is not taken for a dead one).
     """
 
+    thread_name = "firmware-rig"
+
     def __init__(self, rig: FirmwareRig, speed: float = 1.0) -> None:
         if not (speed >= 0 and math.isfinite(speed)):
             raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
         import termios
-        import tty
         self.rig, self.speed = rig, speed
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)
+        self.seed: int | None = None                    # set by serve_firmware (provenance)
+        self._lock = threading.Lock()
+        self._pending_reset = False
+        super().__init__()
         attrs = termios.tcgetattr(self.slave)
         attrs[4] = attrs[5] = termios.B115200
         termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
-        os.set_blocking(self.master, False)
-        self.path = os.ttyname(self.slave)
-        self.error: BaseException | None = None
-        self.seed: int | None = None                    # set by serve_firmware (provenance)
-        self._stop = threading.Event()
-        self._lock = threading.Lock()
-        self._pending_reset = False
-        self._thread = threading.Thread(target=self._serve, name="firmware-rig", daemon=True)
-
-    def start(self) -> "FirmwarePtyServer":
-        if not self._thread.is_alive() and not self._stop.is_set():
-            self._thread.start()
-        return self
 
     def reset(self) -> None:
         """Reset the simulated AVR at the next millisecond."""
@@ -427,17 +418,7 @@ class FirmwarePtyServer:
         if self._thread.is_alive():
             self._thread.join(timeout=5)
         self.rig.close()
-        for fd in (self.master, self.slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
-
-    def __enter__(self) -> "FirmwarePtyServer":
-        return self.start()
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
+        super().close()
 
 
 def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,

@@ -25,9 +25,7 @@ import os
 import select
 import struct
 import termios
-import threading
 import time
-import tty
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -40,6 +38,7 @@ from pipeline.model.params import Params, params_from_dict
 from pipeline.model.plant import J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
+from pipeline.rig.ptyserve import PtyThread
 from pipeline.rig.vfirmware import RigConfig, VirtualFirmware, ms_to_ticks
 
 MAX_AHEAD_BYTES = 256       # speed 0: at most this much unread telemetry in the pty (13 frames)
@@ -275,32 +274,21 @@ class VirtualRig:
             self.x[2 + i] = w_inf + (w - w_inf) * math.exp(-self.dt / tau)
 
 
-class PtyServer:
-    """Serve a :class:`VirtualRig` on a pseudo-terminal from a background thread.
+class PtyServer(PtyThread):
+    """Serve a :class:`VirtualRig` on a pseudo-terminal from a background thread
+    (:class:`~pipeline.rig.ptyserve.PtyThread`)."""
 
-    ``path`` is the slave device to open with pyserial. ``close()`` stops the
-    thread and closes the terminal (the host then sees a disconnect).
-    """
+    thread_name = "virtual-rig"
 
     def __init__(self, rig: VirtualRig, speed: float = 1.0) -> None:
         if not (speed >= 0 and math.isfinite(speed)):
             raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
         self.rig = rig
         self.speed = speed
-        self.master, self.slave = os.openpty()
-        tty.setraw(self.slave)
-        os.set_blocking(self.master, False)
-        self.path = os.ttyname(self.slave)
         self.dropped = 0
         self._waited: int | None = None
         self.lockstep_waits = 0
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, name="virtual-rig", daemon=True)
-        self.error: BaseException | None = None
-
-    def start(self) -> "PtyServer":
-        self._thread.start()
-        return self
+        super().__init__()
 
     def _unread(self) -> int:
         return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
@@ -371,18 +359,3 @@ class PtyServer:
         except BaseException as exc:  # reported by close()
             self.error = exc
 
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=5)
-        for fd in (self.master, self.slave):
-            try:
-                os.close(fd)
-            except OSError:
-                pass
-
-    def __enter__(self) -> "PtyServer":
-        return self.start()
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()

@@ -1,0 +1,55 @@
+"""A pseudo-terminal served from a background thread: what both virtual rigs share.
+
+The Python virtual rig (:class:`pipeline.rig.virtual.PtyServer`) and the
+compiled firmware in simavr (:class:`pipeline.rig.firmware_engine.FirmwarePtyServer`)
+both look to the host like a serial port: ``path`` is the slave device to open
+with pyserial; ``close()`` stops the thread and closes the terminal (the host
+then sees a disconnect). A subclass provides ``_serve`` (the thread's loop,
+which watches ``self._stop``) and may extend ``close``.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import tty
+from typing import Any
+
+
+class PtyThread:
+    """Raw pseudo-terminal plus the thread that serves it."""
+
+    thread_name = "pty"
+
+    def __init__(self) -> None:
+        self.master, self.slave = os.openpty()
+        tty.setraw(self.slave)
+        os.set_blocking(self.master, False)
+        self.path = os.ttyname(self.slave)
+        self.error: BaseException | None = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._serve, name=self.thread_name, daemon=True)
+
+    def _serve(self) -> None:  # pragma: no cover - subclasses serve
+        raise NotImplementedError
+
+    def start(self) -> Any:
+        if not self._thread.is_alive() and not self._stop.is_set():
+            self._thread.start()
+        return self
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        for fd in (self.master, self.slave):
+            try:
+                os.close(fd)
+            except OSError:
+                pass
+
+    def __enter__(self) -> Any:
+        return self.start()
+
+    def __exit__(self, *exc: Any) -> None:
+        self.close()
