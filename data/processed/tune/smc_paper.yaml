@@ -48,7 +48,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 288
-  seconds: 17.08
+  seconds: 15.72
   budget: 15
   popsize: 6
   seed: 1
