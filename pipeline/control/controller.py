@@ -44,6 +44,15 @@ S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W = range(8)
 NCS = 8
 
 
+GAIN_NAMES = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
+              "pid": ("kp", "ki", "kd", "feedforward")}
+
+
+def named_gains(params: Params, law: str) -> dict[str, float]:
+    """The law's gains by name (the used slots of :func:`gains_of`)."""
+    return dict(zip(GAIN_NAMES[law], gains_of(params, law)))
+
+
 def gains_of(params: Params, law: str) -> tuple[float, float, float, float]:
     """The four gain slots of ``law`` (same order as the protocol's TRIAL command)."""
     c = params.control

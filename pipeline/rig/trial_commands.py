@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 from typing import Any
@@ -59,7 +60,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.control.controller import gains_of
+    from pipeline.control.controller import gains_of, named_gains
     from pipeline.model.params import params_from_dict
     from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator, wait_enter
     from pipeline.rig.ingest import ingest
@@ -113,8 +114,6 @@ def run(args: argparse.Namespace) -> int:
                           say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
         raws.append(str(out.path))
         processed = ingest(out.path, args.processed_dir / label / out.path.name)
-        import json
-
         meta = json.loads(meta_path(processed).read_text())
         m = trial_metrics(processed, meta, params.sim.settle_band_deg)
         m.update({"raw": str(out.path), "processed": str(processed), "seed": seed0 + i})
@@ -122,7 +121,7 @@ def run(args: argparse.Namespace) -> int:
         if not out.complete:
             print(f"rwp: warning: repeat {i + 1} incomplete ({out.end_reason})", file=sys.stderr)
     summary = {
-        "controller": law, "label": label, "gains": dict(zip(_names(law), gains_of(params, law))),
+        "controller": law, "label": label, "gains": named_gains(params, law),
         "gains_file": str(args.gains) if args.gains else None,
         "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware",
                    "rig_id": hello.rig_id, "firmware": hello.firmware},
@@ -139,6 +138,3 @@ def run(args: argparse.Namespace) -> int:
           f"{s['rms_v_beta']['mean']:.2f} V over {args.repeats} repeats -> {out_json}")
     return 0
 
-
-def _names(law: str) -> tuple[str, ...]:
-    return {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"), "pid": ("kp", "ki", "kd", "feedforward")}[law]

@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.control.controller import control_vector, gains_of
+from pipeline.control.controller import control_vector, named_gains
 from pipeline.model.params import CONTROLLERS, Params
 from pipeline.model.plant import plant_vector
 from pipeline.sim import core
@@ -126,7 +126,7 @@ def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:
         "theta0_deg": params.sim.theta0_deg,
     }
     if law is not None:
-        cfg["gains"] = dict(zip(_GAIN_NAMES[law], gains_of(params, law)))
+        cfg["gains"] = named_gains(params, law)
     if params.sim.model == "paper":
         cfg["note"] = ("paper reading of eq. 1 (erratum: violates angular momentum); "
                        "meaningful only with thdd from the model")
@@ -135,8 +135,6 @@ def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:
     return cfg
 
 
-_GAIN_NAMES = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
-               "pid": ("kp", "ki", "kd", "feedforward")}
 
 
 def _result(rec: np.ndarray, n_valid: int, dt: float, m: np.ndarray, cfg: dict) -> SimResult:

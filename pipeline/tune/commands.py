@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 from pathlib import Path
@@ -13,7 +12,7 @@ import yaml
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import sha256, write_text
+from pipeline.io import write_text
 from pipeline.model.params import CONTROLLERS, Params
 
 
@@ -34,17 +33,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _read_json(path: Path | None) -> dict[str, Any] | None:
-    if path is None:
-        return None
-    try:
-        return json.loads(path.read_text())
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise UserError(f"{path}: line {exc.lineno}: not valid JSON") from None
-
-
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
@@ -58,7 +46,9 @@ def run(args: argparse.Namespace) -> int:
     if not isinstance(tcfg, dict):
         raise UserError(f"{args.params}: no `tune` section")
     base = cliutil.load(args)
-    friction, motor = _read_json(args.friction), _read_json(args.motor)
+    from pipeline.identify.apply import read_fit
+
+    friction, motor = read_fit(args.friction), read_fit(args.motor)
     params, unc, model_info = identified_model(base, friction, motor, tcfg.get("prior", {}))
     params = params.replace(sim=_rig_sim(params))
     estimator = tcfg.get("estimator", params.control.estimator)
