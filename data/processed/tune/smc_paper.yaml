@@ -48,7 +48,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 288
-  seconds: 15.72
+  seconds: 15.45
   budget: 15
   popsize: 6
   seed: 1
