@@ -161,3 +161,30 @@ def test_angle_step_from_a_capture_sidecar():
     assert angle_quantum(theta, {"calibration": {"rad_per_count": 0.0184}}) == 0.0184
     assert angle_quantum(theta, {"adc_bits": 10, "pot_turns": 3}) == pytest.approx(2 * math.pi * 3 / 1024)
     assert angle_quantum(theta, {}) == 0.0
+
+
+def test_a_recapture_at_another_time_gives_a_byte_identical_fit(tmp_path, capsys):
+    """Only the host's clock differs between two captures of the seeded virtual rig.
+
+    The fit keeps the sidecar's rig, request and calibration but not when the
+    capture ran, its frames' host arrival times or the raw files' hashes, so
+    its JSON (a DVC dependency of tuning) does not change and nothing
+    downstream reruns; the sidecar still has them.
+    """
+    outs = []
+    for i, when in enumerate(("2026-01-01T00:00:00+00:00", "2026-06-30T12:34:56+00:00")):
+        folder = tmp_path / str(i)
+        folder.mkdir()
+        drop = _drop_csv(folder / "drop.csv")
+        meta = {"kind": "drop", "rig_id": "VRIG-01", "started_utc": when, "source_sha256": when * 2,
+                "source_meta_sha256": when[::-1], "events": [{"event": "END", "tick": 9, "t_host_s": 0.1 * i}]}
+        (folder / "drop.meta.json").write_text(json.dumps(meta))
+        out = folder / "friction.json"
+        assert _run(["fit", "friction", str(drop), "--out", str(out)], capsys)[0] == 0
+        outs.append(json.loads(out.read_text()))
+    for o in outs:
+        o["drops"][0].pop("file"), o["drops"][0].pop("meta_file"), o.pop("sources")   # the folder differs
+    assert outs[0] == outs[1]
+    meta = outs[0]["drops"][0]["meta"]
+    assert meta["rig_id"] == "VRIG-01" and meta["events"] == [{"event": "END", "tick": 9}]
+    assert "started_utc" not in meta and "source_sha256" not in meta

@@ -47,8 +47,29 @@ class Recording:
         return int(self.t_s.size)
 
     def source(self) -> dict[str, Any]:
-        """Provenance entry: file, hash, samples and the sidecar's metadata."""
-        return {"file": str(self.path), "sha256": self.sha256, "samples": self.n, "meta": self.meta}
+        """Provenance entry: file, hash, samples and the sidecar's metadata.
+
+        The sidecar's host-clock fields (:data:`HOST_CLOCK_FIELDS`) are left out:
+        they stay in the sidecar, which the entry names. A fit then depends only
+        on what its numbers depend on, so recapturing the seeded virtual rig gives
+        a byte-identical fit and DVC reruns nothing downstream of it.
+        """
+        return {"file": str(self.path), "sha256": self.sha256, "samples": self.n,
+                "meta": without_host_clock(self.meta), "meta_file": str(meta_path(self.path))}
+
+
+# When a capture ran and when its frames reached the host, and the raw files' hashes (the raw
+# CSV has a host-time column): true of one capture, not of the data a fit is computed from.
+HOST_CLOCK_FIELDS = ("started_utc", "source_sha256", "source_meta_sha256")
+
+
+def without_host_clock(meta: dict[str, Any]) -> dict[str, Any]:
+    """``meta`` without :data:`HOST_CLOCK_FIELDS` and the events' ``t_host_s``."""
+    out = {k: v for k, v in meta.items() if k not in HOST_CLOCK_FIELDS}
+    if isinstance(out.get("events"), list):
+        out["events"] = [{k: v for k, v in e.items() if k != "t_host_s"} if isinstance(e, dict) else e
+                         for e in out["events"]]
+    return out
 
 
 def meta_path(path: str | Path) -> Path:
