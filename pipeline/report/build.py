@@ -4,7 +4,7 @@ Reads (never recomputes) the simulate, trial, tune, fit and estimate stages'
 outputs and writes under the output folder: ``tables/`` (CSV, Markdown,
 LaTeX booktabs), ``figures/`` (PNG, PDF), ``metrics.json`` (DVC metrics: every
 number Tables 1-2 show), ``report.md``, a self-contained ``report.html`` and
-``report.pdf`` (figures and tables through matplotlib). Only the errata
+``report.pdf`` (the same, typeset by WeasyPrint). Only the errata
 evidence and the estimator figure are computed here, from the package, since
 no stage stores them.
 """
@@ -270,11 +270,13 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.report.html import render
 
     with_toc = text.replace("\n## ", "\n**Contents**\n\n[TOC]\n\n## ", 1)  # the HTML's table of contents
-    write_text(out / "report.html", render(with_toc, out, "2-RWP report"))
+    html_text = render(with_toc, out, "2-RWP report")
+    write_text(out / "report.html", html_text)
+    pdf_note = ""
     if not args.no_pdf:
         from pipeline.report.pdf import write_pdf
 
-        write_pdf(out / "report.pdf", text, figs, tab_dir)
-    print(f"report: {out / 'report.html'}, report.md{'' if args.no_pdf else ', report.pdf'}; "
-          f"{len(figs) // 2} figures, tables in {tab_dir}")
+        how = write_pdf(out / "report.pdf", html_text, text, figs, tab_dir)
+        pdf_note = ", report.pdf" + ("" if how == "weasyprint" else f" ({how})")
+    print(f"report: {out / 'report.html'}, report.md{pdf_note}; {len(figs) // 2} figures, tables in {tab_dir}")
     return 0

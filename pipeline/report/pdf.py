@@ -1,8 +1,12 @@
-"""``report.pdf`` with matplotlib alone (no LaTeX, no browser engine): tables, then figures.
+"""``report.pdf``: the whole report, typeset from its HTML by WeasyPrint.
 
-One page per table (from ``tables/*.csv`` and the caption in its ``.md``) and
-one per figure (its PNG at 300 dpi, so the page matches the HTML report).
-Deterministic: no creation date in the file.
+Running text, tables and figures, as in ``report.html``, laid out for A4 with
+the print stylesheet below (figures and table rows never split across pages).
+WeasyPrint is a pip package that needs Pango (Debian's ``libpango-1.0-0``,
+``libpangoft2-1.0-0``; ``.ci/run`` installs them). Where it cannot load, the
+report falls back to a PDF drawn by matplotlib alone with the tables and the
+figures but no running text, and says so. Both are deterministic: no creation
+date, a fixed file identifier.
 """
 
 from __future__ import annotations
@@ -62,7 +66,37 @@ def _figure_page(pdf, png: Path) -> None:
     plt.close(fig)
 
 
-def write_pdf(path: Path, md_text: str, figures: list[Path], tab_dir: Path) -> Path:
+PRINT_CSS = """
+@page { size: A4; margin: 16mm 15mm 18mm 15mm;
+        @bottom-center { content: counter(page) " / " counter(pages); font-size: 8pt; color: #555; } }
+body { max-width: none; margin: 0; padding: 0; font-size: 9.5pt; line-height: 1.35; }
+h1 { font-size: 16pt; } h2 { font-size: 13pt; break-after: avoid; } h3 { font-size: 11pt; break-after: avoid; }
+table { font-size: 7.5pt; break-inside: auto; } tr, img { break-inside: avoid; }
+th, td { padding: 0.12rem 0.35rem; }
+img { width: 13cm; max-width: 100%; margin: 0.3rem 0 0.2rem; }
+img { break-after: avoid; }
+code { font-size: 0.85em; }
+"""
+
+
+def write_pdf(path: Path, html_text: str, md_text: str, figures: list[Path], tab_dir: Path) -> str:
+    """Write ``path`` from the report's HTML; returns how (``"weasyprint"`` or the fallback's reason)."""
+    try:
+        import weasyprint
+    except (ImportError, OSError) as exc:      # OSError: Pango's shared libraries are missing
+        reason = f"matplotlib fallback, no running text (WeasyPrint unavailable: {str(exc).splitlines()[0]})"
+        _write_pdf_matplotlib(path, md_text, figures, tab_dir)
+        return reason
+    import hashlib
+
+    ident = hashlib.sha256(html_text.encode()).hexdigest()[:32].encode()
+    doc = weasyprint.HTML(string=html_text).render(stylesheets=[weasyprint.CSS(string=PRINT_CSS)])
+    with atomic_path(path, "wb") as fh:
+        doc.write_pdf(fh, pdf_identifier=ident)
+    return "weasyprint"
+
+
+def _write_pdf_matplotlib(path: Path, md_text: str, figures: list[Path], tab_dir: Path) -> Path:
     """Write ``path``: a title page, every table in ``tab_dir``, every figure PNG in ``figures``."""
     import matplotlib.pyplot as plt
     from matplotlib.backends.backend_pdf import PdfPages
@@ -72,8 +106,8 @@ def write_pdf(path: Path, md_text: str, figures: list[Path], tab_dir: Path) -> P
         title = md_text.splitlines()[0].lstrip("# ")
         fig.text(0.06, 0.94, title, fontsize=13, va="top")
         fig.text(0.06, 0.90, textwrap.fill(md_text.splitlines()[2], 100), fontsize=8, va="top")
-        fig.text(0.06, 0.80, "Full text with every section: report.html / report.md. This PDF holds the "
-                 "tables and the figures.", fontsize=8, va="top")
+        fig.text(0.06, 0.80, "WeasyPrint could not load, so this PDF holds only the tables and the figures; "
+                 "the full text is in report.html / report.md.", fontsize=8, va="top")
         pdf.savefig(fig)
         plt.close(fig)
         for csv in sorted(Path(tab_dir).glob("*.csv")):

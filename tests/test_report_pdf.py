@@ -1,0 +1,47 @@
+"""``report.pdf`` is the report's text, tables and figures typeset from its HTML (issue 7, item 2)."""
+
+from __future__ import annotations
+
+import base64
+import io
+
+import pytest
+
+from pipeline.report.html import render
+from pipeline.report.pdf import write_pdf
+
+pytest.importorskip("weasyprint")
+pypdf = pytest.importorskip("pypdf")
+
+# a 2x2 grey PNG, so the page carries an embedded figure as the report's do
+PNG = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAIAAAACCAAAAABX3VL4AAAADklEQVR4nGNoaGhgYAAABIQBAd7nSUYAAAAASUVORK5CYII=")
+
+MD = """# Two-reaction-wheel pendulum
+
+## The rig and its provenance
+
+The drop test was captured from the virtual rig VRIG-01.
+
+| law | IAE [deg s] |
+|---|---|
+| SMC | 3.1181 |
+
+![fig](fig.png)
+
+*Paper Fig. 2: the drop test.*
+"""
+
+
+def test_the_pdf_carries_the_running_text_and_tables_and_is_repeatable(tmp_path):
+    (tmp_path / "fig.png").write_bytes(PNG)
+    html = render(MD, tmp_path, "report")
+    first, second = tmp_path / "a.pdf", tmp_path / "b.pdf"
+    assert write_pdf(first, html, MD, [], tmp_path) == "weasyprint"
+    write_pdf(second, html, MD, [], tmp_path)
+    assert first.read_bytes() == second.read_bytes(), "no creation date, a fixed identifier"
+    reader = pypdf.PdfReader(io.BytesIO(first.read_bytes()))
+    text = " ".join(" ".join(p.extract_text().split()) for p in reader.pages)
+    for phrase in ("The rig and its provenance", "captured from the virtual rig VRIG-01", "3.1181",
+                   "Paper Fig. 2: the drop test."):
+        assert phrase in text, phrase
+    assert any("/XObject" in p["/Resources"] for p in reader.pages), "the figure is not embedded"
