@@ -24,6 +24,7 @@ Target (issue 8): the worst period's work below the period at the default
 from __future__ import annotations
 
 import argparse
+from concurrent.futures import ProcessPoolExecutor
 import json
 import shutil
 import subprocess
@@ -143,6 +144,7 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated trial length [s]")
     ap.add_argument("--no-1khz", action="store_true", help="skip the 1 kHz rebuild")
     ap.add_argument("--out", type=Path, default=None, help="also write the JSON here (atomically)")
+    ap.add_argument("--jobs", type=int, default=2, help="simavr runs at a time (default 2, the cores)")
     args = ap.parse_args()
     subprocess.run(["make", "-C", str(ROOT / "firmware"), "sim"], check=True, capture_output=True)
     from pipeline.io import sha256
@@ -151,17 +153,26 @@ def main() -> None:
                     "elf_sha256": sha256(DEFAULT_ELF), "source": "compiled firmware in simavr, Python plant",
                     "trial_s": args.seconds, "allocation": "equal_torque", "link_limit_bytes_s": LINK_BYTES_S,
                     "rate_500hz": {}}
+    # The trials are independent simavr runs: two at a time on the 2-core machine; the 1 kHz
+    # variant is built (in its own folder) while the 500 Hz runs go.
+    with tempfile.TemporaryDirectory() as tmp, ProcessPoolExecutor(max_workers=args.jobs) as pool:
+        jobs = {("rate_500hz", est, law): pool.submit(trial, DEFAULT_ELF, law, args.seconds, 50, 500, est)
+                for est in ESTIMATORS for law in LAWS}
+        jobs.update({("rx", hb): pool.submit(trial, DEFAULT_ELF, "smc", 2.0, hb, 500) for hb in (5, 2, 1)})
+        elf_1k = None if args.no_1khz else build_variant(1000, Path(tmp))
+        if elf_1k is not None:
+            jobs.update({("rate_1khz", law): pool.submit(trial, elf_1k, law, min(args.seconds, 3.0), 50, 1000)
+                         for law in LAWS})
+        done = {key: job.result() for key, job in jobs.items()}
     for est in ESTIMATORS:
-        result["rate_500hz"][est] = {law: trial(DEFAULT_ELF, law, args.seconds, 50, 500, est) for law in LAWS}
+        result["rate_500hz"][est] = {law: done[("rate_500hz", est, law)] for law in LAWS}
     result["rx_stress_500hz_smc"] = {
-        f"heartbeat_every_{hb}_ms": {k: v for k, v in trial(DEFAULT_ELF, "smc", 2.0, hb, 500).items()
+        f"heartbeat_every_{hb}_ms": {k: v for k, v in done[("rx", hb)].items()
                                      if k in ("rx_bytes_unread", "frames_lost", "link_bytes_s", "end_event", "control_rate_hz",
                                               "period_work_cycles_worst")}
         for hb in (5, 2, 1)}
-    if not args.no_1khz:
-        with tempfile.TemporaryDirectory() as tmp:
-            elf = build_variant(1000, Path(tmp))
-            result["rate_1khz"] = {law: trial(elf, law, min(args.seconds, 3.0), 50, 1000) for law in LAWS}
+    if elf_1k is not None:
+        result["rate_1khz"] = {law: done[("rate_1khz", law)] for law in LAWS}
     runs = [r for by_law in result["rate_500hz"].values() for r in by_law.values()]
     worst = max(r["period_work_cycles_worst"] for r in runs)
     result["target"] = "worst period work < 1.0 of the 500 Hz period; rx_bytes_unread == 0 at the host's rate"
