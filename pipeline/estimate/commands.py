@@ -55,7 +55,10 @@ def _source(path: Path) -> dict[str, Any]:
             data = json.loads(meta.read_text())
         except (OSError, ValueError):
             raise UserError(f"{meta}: not valid JSON") from None
-        out["meta"] = {k: v for k, v in data.items() if k not in ("params", "metrics")}
+        from pipeline.identify.recording import without_host_clock   # the fits' rule: see there
+
+        out["meta"] = without_host_clock({k: v for k, v in data.items() if k not in ("params", "metrics")})
+        out["meta_file"] = str(meta)
     return out
 
 

@@ -68,7 +68,7 @@ def kind_of(params: Params, estimator: str | None = None) -> str:
     return ESTIMATOR_KINDS[estimator]
 
 
-def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
+def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = False) -> dict[str, Any]:
     """Fixed-gain estimator at the controller rate ``control.rate_hz``.
 
     The gain ``K`` is the steady-state Kalman gain of the model with the
@@ -84,6 +84,10 @@ def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
         ``control.rate_hz``.
     kind : {"kinematic", "model"}, optional
         Default: the one ``control.estimator`` selects.
+    loop_only : bool
+        Only what the loop runs on (``F``, ``B``, ``K``, dead zone, friction): one
+        Riccati solve, not two; ``K_linear`` and ``std_filt`` are left out (the tuner's
+        candidates).
 
     Returns
     -------
@@ -97,19 +101,18 @@ def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
     kind = kind_of(params) if kind is None else kind
     model = from_params(params, kind)
     est = params.estimate
-    linear = steady_state(model)
     r_update = model.R * est.edge_var_ratio if est.deadzone else model.R
-    loop = steady_state(dataclasses.replace(model, R=r_update)) if est.deadzone else linear
+    loop = steady_state(dataclasses.replace(model, R=r_update))
+    linear = None if loop_only else (steady_state(model) if est.deadzone else loop)
     noise = ({"jerk_psd": est.jerk_psd} if kind == "kinematic"
              else {"bias_psd": est.bias_psd, "accel_psd": est.accel_psd})
-    return {
+    out = {
         "kind": kind,
         "ts": model.ts,
         "rate_hz": float(params.control.rate_hz),
         "F": model.F.tolist(),
         "B": model.B.tolist(),
         "K": loop["K"].tolist(),
-        "K_linear": linear["K"].tolist(),
         "deadzone_rad": params.sensor.rad_per_count / 2 if est.deadzone else 0.0,
         "law_uses_estimate": bool(est.law_uses_estimate),
         "friction": (list(friction_on_rod(params)) if kind == "model" and est.friction_in_prediction
@@ -117,8 +120,11 @@ def fixed_gains(params: Params, kind: str | None = None) -> dict[str, Any]:
         "R": model.R,
         "R_update": r_update,
         **noise,
-        "std_filt": np.sqrt(np.diag(linear["P_filt"])).tolist(),
     }
+    if linear is not None:
+        out["K_linear"] = linear["K"].tolist()
+        out["std_filt"] = np.sqrt(np.diag(linear["P_filt"])).tolist()
+    return out
 
 
 @njit(cache=True)

@@ -83,7 +83,7 @@ def candidate_row(params: Params, law: str, values: dict[str, float]) -> np.ndar
     if p.sim.sensing == "adc" and p.control.estimator != "fd":
         from pipeline.estimate.loop import fixed_gains
 
-        kalman = fixed_gains(p)
+        kalman = fixed_gains(p, loop_only=True)
     return control_vector(p, law, kalman=kalman)
 
 
