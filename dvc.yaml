@@ -256,6 +256,66 @@ stages:
     outs:
       - data/processed/sim/${item.set}
 
+  # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
+  # measured angle at the control rate by the trials' own metric code (pipeline/sim/as_trial.py)
+  simulate_as_trial_published:
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/sim_as_trial/published
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/model
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/rig/trial.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/sim_as_trial/published:
+          cache: false
+
+  simulate_as_trial_tuned:
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --out-dir data/processed/sim_as_trial/tuned
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/model
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/estimate
+      - pipeline/rig/trial.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/sim_as_trial/tuned:
+          cache: false
+
   # ---- trials through the rig protocol (virtual rig by default) ---------------------------
   trial_published:   # the paper's gains and its raw finite differences
     matrix:
@@ -353,6 +413,7 @@ stages:
   report:
     cmd: >-
       rwp report --sim-root data/processed/sim --trial-dir data/processed/trial --tune-dir data/processed/tune
+      --as-trial-dir data/processed/sim_as_trial
       --friction data/processed/friction.json --motor data/processed/motor.json
       --estimate-eval data/processed/estimate_eval.json --overrides data/processed/estimator.json
       --raw-meta data/raw/pipeline/drop.meta.json --raw-meta data/raw/pipeline/step.meta.json
@@ -362,6 +423,8 @@ stages:
       - data/processed/sim/published
       - data/processed/sim/paper
       - data/processed/sim/tuned
+      - data/processed/sim_as_trial/published
+      - data/processed/sim_as_trial/tuned
       - data/processed/trial/published_smc.json
       - data/processed/trial/published_pd.json
       - data/processed/trial/published_pid.json

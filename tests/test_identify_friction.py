@@ -186,3 +186,15 @@ def test_hypotheses_come_from_the_masses_not_an_identified_inertia():
     with_fit = told.replace(plant=dataclasses.replace(told.plant, I_arm_fit=0.03))
     a, b = fit_friction(recs, told), fit_friction(recs, with_fit)
     assert a["wheel_hypotheses"] == b["wheel_hypotheses"] and a["I"] == b["I"]
+
+
+@pytest.mark.parametrize("noise_counts", [0.0, 0.2, 0.5])
+def test_adc_noise_is_recovered_from_the_residual_beyond_quantisation(noise_counts):
+    """Three drops (3-turn pot) with known noise before the ADC: the fit's estimate.
+
+    Tolerance 0.03 counts: the residual's variance from ~15 000 samples,
+    correlated over ~10 (the Newey-West lag), has a relative error of about
+    sqrt(2/1500) ~ 4%, i.e. 2% on the noise, 0.01 counts at 0.5; three times that.
+    """
+    out = fit_friction(cases.drops("free", quantised=True, noise_counts=noise_counts), cases.fit_params())
+    assert out["adc_noise_counts"] == pytest.approx(noise_counts, abs=0.03)

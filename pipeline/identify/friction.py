@@ -257,6 +257,7 @@ def fit_friction(recordings: list[Recording], params: Params,
         "Cv_over_I": float(c), "Cc_over_I": float(d),
         "wheels": hyp["supported"], "wheels_verdict": hyp["verdict"], "wheel_hypotheses": hyp,
         "rmse_deg": math.degrees(rmse), "n_samples": int(res.size), "n_drops": len(drops),
+        **_adc_noise(rmse, drops),
         "stderr_method": ("Jacobian at the solution, sandwich covariance with a Newey-West "
                           f"(Bartlett, {settings.hac_lag_s:g} s) estimate of the residual correlation"),
         "stderr_iid": {"Cv": se_iid["Cv"], "Cc": se_iid["Cc"], "I": se_iid["I"]},
@@ -301,6 +302,21 @@ def _notes(cv: float, cc: float, se: dict[str, float], corr: dict[str, float], h
     if not any(np.isfinite(w.g_over_i) for w in drops):
         notes.append("no drop shows a full half swing: the start for G/I came from the masses")
     return notes
+
+
+def _adc_noise(rmse_rad: float, drops: list) -> dict[str, Any]:
+    """The ADC's noise before quantisation [counts, 1 sigma] from the fit's residual.
+
+    A swinging rod's quantisation error is uniform over one step, variance
+    ``q^2/12``; what the residual has beyond it is taken as noise. An upper
+    bound: model error counts as noise. ``nan`` without a quantised sensor.
+    """
+    q = float(np.mean([w.quantum_rad for w in drops]))
+    if q <= 0:
+        return {"adc_noise_counts": math.nan}
+    excess = max(rmse_rad**2 - q**2 / 12, 0.0)
+    return {"adc_noise_counts": math.sqrt(excess) / q,
+            "adc_noise_from": "sqrt(rmse^2 - q^2/12) / q: the residual beyond quantisation (an upper bound)"}
 
 
 def _masses_only(params: Params) -> Params:

@@ -20,8 +20,9 @@ from pipeline.cliutil import add_params_args, load
 from pipeline.errors import UserError
 from pipeline.io import sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
-from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_sim_set, load_sim_sets, load_trial_sets, load_tunes,
-                                     read_json, sim_metrics, sim_source, trial_metrics, trial_source)
+from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_as_trial_sets, load_sim_set, load_sim_sets,
+                                     load_trial_sets, load_tunes, read_json, sim_metrics, sim_source,
+                                     trial_metrics, trial_source)
 
 LAWS = ("smc", "pd", "pid")
 TRIAL_MEAN_S = 0.1  # trials' Fig. 6: moving mean over 100 ms (50 PWM periods at 500 Hz) over the faint raw PWM
@@ -32,6 +33,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--sim-dir", type=Path, help="one simulation set's folder (used when --sim-root is not given)")
     p.add_argument("--trial-dir", type=Path, help="the trial stages' folder (<set>_<law>.json)")
     p.add_argument("--tune-dir", type=Path, help="the tune stage's folder (<law>_<mode>.yaml)")
+    p.add_argument("--as-trial-dir", type=Path,
+                   help="rwp simulate --as-trial results (<set>/<law>.json): simulation scored as the trials")
     p.add_argument("--out", type=Path, default=Path("reports"), help="report folder")
     p.add_argument("--friction", type=Path, help="identified friction (rwp fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (rwp fit motor's JSON)")
@@ -82,6 +85,7 @@ def _inputs(args: argparse.Namespace) -> dict[str, Any]:
     inp = {"sims": sims, "firmware_md": _firmware_section(timing),
            "firmware": read_json(timing) if timing else None,
            "trials": load_trial_sets(args.trial_dir) if args.trial_dir else {},
+           "as_trial": load_as_trial_sets(args.as_trial_dir) if args.as_trial_dir else {},
            "tunes": load_tunes(args.tune_dir) if args.tune_dir else {},
            "evaluation": read_json(args.estimate_eval) if args.estimate_eval else None,
            "params": load(args)}
@@ -219,6 +223,8 @@ def run(args: argparse.Namespace) -> int:
         figs += sim_figs
 
     trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
+    as_m = {name: trial_metrics(ts) for name, ts in inp["as_trial"].items()}
+    agreement: dict = {}
     if trials:
         md += ["## Results in trials (the rig protocol)", "",
                "Tables 1 and 2 from the trials, as the paper's were from experiment: the metrics of the "
@@ -227,12 +233,21 @@ def run(args: argparse.Namespace) -> int:
                "zero anywhere inside the upright ADC code (about ±0.5 deg), so a trial's ITAE misses the "
                "small parked residual that dominates a simulation's. "
                "Sources: " + "; ".join(f"{n}: {trial_source(ts)}" for n, ts in trials.items()) + ".", ""]
-        trial_sources = {f"trial, {SET_SHORT[name]}": m for name, m in trial_m.items()}
+        trial_sources = {}
+        for name, m in trial_m.items():
+            trial_sources[f"trial, {SET_SHORT[name]}"] = m
+            if name in as_m:
+                trial_sources[f"sim as trial, {SET_SHORT[name]}"] = as_m[name]
+        note = "; ".join(
+            f"{SET_SHORT[n]}: {trial_source(ts)}, {len(next(iter(ts.results.values()))['repeats'])} repeats"
+            for n, ts in trials.items())
+        if as_m:
+            note += "; sim as trial: " + sections.as_trial_note(inp["as_trial"])
         for t in ("table1", "table2"):
-            md += [tables.write_table(t, trial_sources, "; ".join(
-                f"{SET_SHORT[n]}: {trial_source(ts)}, {len(next(iter(ts.results.values()))['repeats'])} repeats"
-                for n, ts in trials.items()), tab_dir,
-                                      f"{t}_trial")[1], ""]
+            md += [tables.write_table(t, trial_sources, note, tab_dir, f"{t}_trial")[1], ""]
+        if as_m:
+            agree_md, agreement = sections.agreement_section(as_m, trial_m, inp["as_trial"], tab_dir)
+            md += ["### Simulation against the trials, scored alike", "", agree_md, ""]
         for name, ts in trials.items():
             tf, tf_md = _trial_figures(ts, sims, fig_dir, out)
             est = next(iter(ts.results.values())).get("estimator")
@@ -257,7 +272,8 @@ def run(args: argparse.Namespace) -> int:
 
     md += ["", inp["firmware_md"]]
     sections.firmware_table(inp["firmware"], tab_dir)
-    write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m,
+    write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m, "simulated_trial": as_m,
+                                      "trial_agreement": agreement,
                                       "errata": ev, "region_of_attraction": {
                                           law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}
                                           for law, d in roa.items()},

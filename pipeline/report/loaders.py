@@ -133,6 +133,23 @@ def load_trial_sets(trial_dir: Path, root: Path = Path(".")) -> dict[str, TrialS
     return {k: v for k, v in sets.items() if v.results}
 
 
+def load_as_trial_sets(folder: Path) -> dict[str, TrialSet]:
+    """``<folder>/<set>/<law>.json`` of ``rwp simulate --as-trial``: simulated trials, trial layout."""
+    out = {}
+    for name in TRIAL_SETS:
+        ts = TrialSet(name)
+        for law in LAWS:
+            path = Path(folder) / name / f"{law}.json"
+            if path.exists():
+                res = read_json(path)
+                if "summary" not in res or "ensemble" not in res:
+                    raise UserError(f"{path}: not an rwp simulate --as-trial result (needs `summary`, `ensemble`)")
+                ts.results[law] = res
+        if ts.results:
+            out[name] = ts
+    return out
+
+
 def load_tunes(tune_dir: Path) -> dict[str, dict[str, dict[str, Any]]]:
     """``{mode: {law: tune result}}`` from ``<law>_<mode>.yaml`` (modes ``tuned``, ``paper``)."""
     out: dict[str, dict[str, dict[str, Any]]] = {}

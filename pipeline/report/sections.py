@@ -6,12 +6,13 @@ where a table belongs in ``tables/``, writes it with :func:`tables.write_frame`)
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any, Mapping
 
 import pandas as pd
 
-from pipeline.report.loaders import LAWS, SET_TITLE, SimSet, TrialSet, sim_source, trial_source
+from pipeline.report.loaders import LAWS, SET_SHORT, SET_TITLE, SimSet, TrialSet, sim_source, trial_source
 from pipeline.report.tables import ROW_NAME, write_frame
 
 
@@ -171,6 +172,59 @@ def comparison_section(sim_m: Mapping[str, Mapping[str, Mapping[str, float]]],
                "data/processed/trial/{published,tuned}_<law>.json")
     md = write_frame(pd.DataFrame(rows), caption, tab_dir, "comparison_tuned_vs_paper")
     return "\n".join(["", *words, "", md, ""])
+
+
+# A simulated trial agrees with the trials when the means differ by at most this many standard
+# deviations of the difference of one simulated run and one trial, sqrt(s_sim^2 + s_trial^2).
+AGREE_SIGMAS = 2.0
+AGREE_METRICS = (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s^2]"), ("rms_v_alpha", "RMS(V_alpha) [V]"),
+                 ("rms_v_beta", "RMS(V_beta) [V]"))
+
+
+def as_trial_note(as_sets: Mapping[str, Any]) -> str:
+    """'N runs, hold 5 +- 0.5 deg, ADC noise 0.191 counts (from ...), 10 s, lagrange model, ...'."""
+    res = next(iter(next(iter(as_sets.values())).results.values()))
+    src = res.get("source") or {}
+    return (f"{res['note']} (noise from {res['ensemble'].get('noise_from', '?')}); simulation, "
+            f"{src.get('model', '?')} model, identified parameters, {src.get('allocation', '?')}, "
+            f"{src.get('rate_hz', '?')} Hz, scored on the measured angle like a trial")
+
+
+def agreement_section(as_m: Mapping[str, Mapping[str, Mapping[str, float]]],
+                      trial_m: Mapping[str, Mapping[str, Mapping[str, float]]],
+                      as_sets: Mapping[str, Any], tab_dir: Path) -> tuple[str, dict]:
+    """Simulated trials against the trials, metric by metric: difference in units of the spread."""
+    rows, verdict = [], {}
+    for name in ("published", "tuned"):
+        if name not in as_m or name not in trial_m:
+            continue
+        for law in LAWS:
+            a, b = as_m[name].get(law), trial_m[name].get(law)
+            if not a or not b:
+                continue
+            for key, label in AGREE_METRICS:
+                spread = math.hypot(a[f"{key}_std"], b[f"{key}_std"])
+                z = (b[key] - a[key]) / spread if spread > 0 else math.inf * (b[key] != a[key])
+                ok = abs(z) <= AGREE_SIGMAS
+                verdict.setdefault(name, {}).setdefault(law, {})[key] = {"z": z, "agree": bool(ok)}
+                rows.append({"Controller": ROW_NAME[law], "Set": SET_SHORT[name], "Metric": label,
+                             "sim as trial": a[key], "sim as trial std": a[f"{key}_std"],
+                             "trial": b[key], "trial std": b[f"{key}_std"],
+                             "(trial - sim) / spread": z, "agree": "yes" if ok else "NO"})
+    if not rows:
+        return "", {}
+    n_ok = sum(r["agree"] == "yes" for r in rows)
+    caption = (f"Simulated trials against the trials, mean ± std: spread = sqrt(std_sim^2 + std_trial^2), one "
+               f"run each; agree when |trial - sim| <= {AGREE_SIGMAS:g} spreads. Source: sim as trial: "
+               f"{as_trial_note(as_sets)}; trials: data/processed/trial/<set>_<law>.json")
+    md = write_frame(pd.DataFrame(rows), caption, tab_dir, "agreement_sim_vs_trial")
+    worst = max(rows, key=lambda r: abs(r["(trial - sim) / spread"]))
+    text = (f"The simulator, run as the rig runs a trial (the operator's hold and its scatter, the ADC noise "
+            f"the drop fit found, the measured angle at the control rate) and scored by the trials' own "
+            f"metric code, against the trials: {n_ok} of {len(rows)} metrics agree within "
+            f"{AGREE_SIGMAS:g} spreads; the largest difference is {worst['Controller']}, {worst['Set']}, "
+            f"{worst['Metric']}: {worst['(trial - sim) / spread']:+.2f} spreads.")
+    return "\n".join([text, "", md]), verdict
 
 
 def _fw_name(label: str) -> str:

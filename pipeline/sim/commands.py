@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -42,6 +43,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out-dir", type=Path, metavar="DIR",
                    help="write DIR/<controller>.csv, .meta.json and DIR/metrics.json")
     p.add_argument("--json", action="store_true", help="print the metrics and configuration as JSON")
+    p.add_argument("--as-trial", type=int, metavar="N",
+                   help="N runs as the rig's trials run and are scored (hold rig.trial.hold_deg with "
+                        "virtual_rig.operator.jitter_deg, rig.trial.duration_s, the ADC noise the friction "
+                        "fit found, measured angle at the control rate); --out-dir gets <controller>.json")
     p.add_argument("--friction", type=Path, metavar="FILE.json", help="identified friction (rwp fit friction)")
     p.add_argument("--motor", type=Path, metavar="FILE.json", help="identified motor (rwp fit motor)")
     p.set_defaults(func=run)
@@ -83,6 +88,8 @@ def run(args: argparse.Namespace) -> int:
             raise UserError(msg + " (--force runs it anyway)")
         if msg:
             print(f"rwp: warning: {msg}", file=sys.stderr)
+    if args.as_trial is not None:
+        return _run_as_trial(args, per_law)
     results = {law: simulate(params, law) for law, (params, _) in per_law.items()}
     identified = next(iter(per_law.values()))[1]
     if identified is not None:
@@ -113,4 +120,61 @@ def run(args: argparse.Namespace) -> int:
                   f"RMS V {m.rms_v_alpha:.3f}/{m.rms_v_beta:.3f} V, settle {settle}, "
                   f"overshoot {m.overshoot_deg:.3f} deg, final {m.final_error_deg:+.3f} deg"
                   + (" FELL" if m.fell else ""))
+    return 0
+
+
+def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
+    """``--as-trial N``: simulated trials scored as ``rwp trial`` scores the rig's."""
+    from tqdm import tqdm
+
+    from pipeline.identify.apply import read_fit
+    from pipeline.sim.as_trial import trial_ensemble
+
+    if args.as_trial < 2:
+        raise UserError(f"--as-trial {args.as_trial}: needs at least 2 runs for a spread")
+    if args.out:
+        raise UserError("--as-trial writes <controller>.json per law: use --out-dir")
+    import copy
+
+    a = copy.copy(args)      # rig and operator settings are common to the laws: the first law's files
+    a.overrides_files = [Path(str(p).replace("{law}", next(iter(per_law)))) for p in args.overrides_files]
+    raw = cliutil.load_raw(a)
+    trial_cfg = (raw.get("rig") or {}).get("trial") or {}
+    operator = (raw.get("virtual_rig") or {}).get("operator") or {}
+    try:
+        hold, duration = float(trial_cfg["hold_deg"]), float(trial_cfg["duration_s"])
+        jitter = float(operator.get("jitter_deg", 0.0))
+    except (KeyError, TypeError, ValueError) as exc:
+        raise UserError(f"{args.params}: rig.trial.hold_deg / duration_s: {exc}") from None
+    noise, noise_from = None, "params.yaml sensor.noise_counts (no friction fit given)"
+    if args.friction:
+        noise = read_fit(args.friction).get("adc_noise_counts")
+        noise_from = f"{args.friction}: adc_noise_counts (the drop fit's residual beyond quantisation)"
+    bar = tqdm(total=args.as_trial * len(per_law), desc="simulated trials", unit="run", file=sys.stderr,
+               disable=None)
+    out = {}
+    for law, (params, identified) in per_law.items():
+        n_counts = params.sensor.noise_counts if noise is None or noise != noise else float(noise)
+        res = trial_ensemble(params, law, n=args.as_trial, hold_deg=hold, jitter_deg=jitter,
+                             noise_counts=n_counts, duration_s=duration, seed=params.sim.seed,
+                             progress=lambda: bar.update(1))
+        res["ensemble"]["noise_from"] = noise_from
+        from pipeline.sim.runner import provenance
+
+        cfg = provenance(params.replace(sim=dataclasses.replace(params.sim, sensing="adc")), law)
+        if identified is not None:
+            cfg["identified"] = identified
+        res["source"] = {k: v for k, v in cfg.items() if k != "params"} | {
+            "source": "simulation scored as a trial (model, not the rig)"}
+        res["params"] = cfg["params"]
+        out[law] = res
+    bar.close()
+    if args.out_dir:
+        for law, res in out.items():
+            write_json(args.out_dir / f"{law}.json", res)
+    for law, res in out.items():
+        s = res["summary"]
+        print(f"{law.upper():>4} as trial ({res['ensemble']['n']} runs): IAE {s['iae']['mean']:.3f} +- "
+              f"{s['iae']['std']:.3f} deg s, ITAE {s['itae']['mean']:.3f} +- {s['itae']['std']:.3f}, "
+              f"RMS V {s['rms_v_alpha']['mean']:.2f}/{s['rms_v_beta']['mean']:.2f} V, fell {res['fell']}")
     return 0
