@@ -52,7 +52,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 23.75
+  seconds: 24.12
   budget: 15
   popsize: 6
   seed: 1

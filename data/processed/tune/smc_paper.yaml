@@ -48,7 +48,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 288
-  seconds: 15.45
+  seconds: 32.89
   budget: 15
   popsize: 6
   seed: 1
