@@ -161,6 +161,31 @@ def test_motor_step_and_pulse_speed(rig, truth):
     assert rig.trace[-1][5:7] == (0.0, 0.0)
 
 
+@pytest.mark.firmware
+@pytest.mark.parametrize("motor", [1, 2])
+def test_direction_relay_follows_the_sign_through_zero(rig, motor):
+    """-3 V, motors off (PWM 0), then +3 V: the second step must drive the wheel forwards.
+
+    The relay keeps its position while the PWM is 0; a sketch that compares the new sign
+    with the last PWM written (0, "not negative") leaves it negative and drives the
+    wheel backwards (it made model-aided trials fall: the two wheels fought each other).
+    """
+    host = booted(rig)
+    col = 4 + motor                       # trace: (t, theta, thd, ad, bd, v1, v2, mode)
+    for volts in (-3.0, 3.0, -3.0):
+        assert host.command(P.STEP, P.pack_step(motor, volts, 0, 100)) == P.ACK_OK
+        assert host.run(500, event(P.EV_END)) is not None
+        tr = np.array(rig.trace)
+        driven = tr[(tr[:, 7] == P.MODE_STEP) & (tr[:, col] != 0.0), col]
+        assert np.all(np.sign(driven) == np.sign(volts)), \
+            f"step at {volts} V applied {np.unique(np.round(driven, 3))} V"
+        # whole PWM counts: 3 V is round(3 * 255 / 12) = 64 counts of 12/255 V, over every whole
+        # millisecond of the 100-ms step (the first and last are driven in part)
+        assert np.sum(np.isclose(driven, volts * 64 / 63.75, rtol=0, atol=1e-4)) >= 98
+        host.run(5)
+        rig.trace.clear()
+
+
 # --------------------------------------------------------------------------- trials
 @pytest.mark.firmware
 @pytest.mark.parametrize("law", ["pd", "smc", "pid"])

@@ -9,6 +9,7 @@
  */
 #include "rig_config.h"
 #include "src/config.h"
+#include "src/motor.h"
 #include "src/pulse.h"
 #include "src/rig.h"
 
@@ -30,6 +31,7 @@ static RigConfig g_cfg;
 static Rig g_rig;
 static uint32_t g_next_us;
 static int16_t g_written1, g_written2;  // PWM currently on the pins
+static uint8_t g_relay1, g_relay2;      // direction relays' positions (1: negative)
 static uint16_t g_tx_dropped;           // telemetry frames skipped (link full)
 static uint16_t g_overruns;             // periods started late by > 1 period
 
@@ -56,18 +58,21 @@ static void serial_sink(void *ctx, const uint8_t *bytes, uint8_t len, uint8_t dr
     Serial.write(bytes, len);
 }
 
-/** Write one motor: magnitude to PWM, sign to the relay (PWM off while switching). */
-static void write_motor(uint8_t pwm_pin, uint8_t dir_pin, int16_t pwm, int16_t *written)
+/** Write one motor: magnitude to PWM, sign to the relay (PWM off while switching).
+ *  The relay is compared with where it is, not with the last PWM's sign: a
+ *  command through 0 (-33, 0, +17) must still switch it. */
+static void write_motor(uint8_t pwm_pin, uint8_t dir_pin, int16_t pwm, int16_t *written, uint8_t *relay_neg)
 {
     if (pwm == *written) {
         return;
     }
-    const bool was_neg = *written < 0, neg = pwm < 0;
-    if (pwm != 0 && neg != was_neg) {
+    const uint8_t neg = motor_relay_neg(pwm, *relay_neg);
+    if (neg != *relay_neg) {
         analogWrite(pwm_pin, 0);
         digitalWrite(dir_pin, neg ? HIGH : LOW);
+        *relay_neg = neg;
     }
-    analogWrite(pwm_pin, (int)(neg ? -pwm : pwm));
+    analogWrite(pwm_pin, (int)(pwm < 0 ? -pwm : pwm));
     *written = pwm;
 }
 
@@ -75,8 +80,8 @@ static void apply_outputs()
 {
     int16_t p1, p2;
     rig_outputs(&g_rig, &p1, &p2);
-    write_motor(PIN_PWM1, PIN_DIR1, p1, &g_written1);
-    write_motor(PIN_PWM2, PIN_DIR2, p2, &g_written2);
+    write_motor(PIN_PWM1, PIN_DIR1, p1, &g_written1, &g_relay1);
+    write_motor(PIN_PWM2, PIN_DIR2, p2, &g_written2, &g_relay2);
 }
 
 static int16_t read_pulse_aux(uint32_t now)
@@ -105,6 +110,8 @@ void setup()
     pinMode(PIN_DIR2, OUTPUT);
     g_written1 = 0;
     g_written2 = 0;
+    g_relay1 = 0;
+    g_relay2 = 0;
 #if RIG_HAS_PULSE_INPUT
     pinMode(PIN_PULSE, INPUT_PULLUP);
     attachInterrupt(digitalPinToInterrupt(PIN_PULSE), on_pulse, RISING);

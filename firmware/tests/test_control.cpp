@@ -1,4 +1,4 @@
-/** @file test_control.cpp  @brief Laws, allocation, volts/PWM, estimator, pulse. */
+/** @file test_control.cpp  @brief Laws, allocation, volts/PWM, estimator, pulse, relay. */
 #include "testlib.h"
 
 #include "../rwp/generated_params.h"
@@ -6,6 +6,7 @@
 #include "../rwp/src/control.h"
 #include "../rwp/src/estimator.h"
 #include "../rwp/src/messages.h"
+#include "../rwp/src/motor.h"
 #include "../rwp/src/pulse.h"
 #include "../rwp/src/rig.h"
 
@@ -288,6 +289,21 @@ TEST(pulse_speed_from_period)
     CHECK_EQ(pulse_speed_aux(10000, 600000, 1, 500000, 1), 0);  // timed out
     CHECK_EQ(pulse_speed_aux(10000, 20000, 1, 500000, 1), 3142); // slowing: bounded
     CHECK_EQ(pulse_speed_aux(10, 1, 1, 500000, 1), 32767);      // saturates
+}
+
+TEST(relay_follows_the_sign_through_zero)
+{
+    // the sketch's sequence: relay where it is, each command's position kept for the next
+    const int16_t cmd[] = {-33, 0, 17, 0, 0, -5, -5, 0, -1, 255, 0, 0, -255};
+    const uint8_t want[] = {1, 1, 0, 0, 0, 1, 1, 1, 1, 0, 0, 0, 1};
+    uint8_t relay = 0;  // setup(): LOW
+    for (unsigned i = 0; i < sizeof cmd / sizeof cmd[0]; i++) {
+        relay = motor_relay_neg(cmd[i], relay);
+        CHECK_EQ(relay, want[i]);
+    }
+    // a PWM of 0 never moves the relay, whichever way it is
+    CHECK_EQ(motor_relay_neg(0, 0), 0);
+    CHECK_EQ(motor_relay_neg(0, 1), 1);
 }
 
 TEST(ms_to_ticks_rounds_up_without_16bit_overflow)
