@@ -9,6 +9,7 @@ milliseconds (one exchange with the simulator each).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -22,7 +23,7 @@ from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
-from pipeline.rig.firmware_engine import FirmwareRig, serve_firmware
+from pipeline.rig.firmware_engine import FirmwareRig, Simulator, serve_firmware
 from pipeline.rig.virtual import Operator
 from pipeline.rig.firmware_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
@@ -92,6 +93,65 @@ def test_reset_stops_the_motors_and_announces_itself(rig):
     assert host.run(300, event(P.EV_RESET)) is not None
     host.run(20)
     assert host.telemetry()[-1][1][5] == P.MODE_IDLE
+
+
+# --------------------------------------------------------------------------- the ADC
+def _sampled_codes(shift_us: int) -> tuple[np.ndarray, np.ndarray]:
+    """Codes conversions sampled, and TELEMETRY's, with the input ramping 100 -> 900 every ms."""
+    sim, dec = Simulator(), P.Decoder()
+    try:
+        for _ in range(300):
+            sim.run(512)
+        if shift_us:
+            sim.run(512, us=shift_us)        # moves the firmware's periods against the slices
+        sampled, tel = [], []
+        for _ in range(60):
+            r = sim.run(100.0, adc_end=900.0)
+            sampled += [] if r.adc is None else [r.adc]
+            tel += [P.unpack(P.TELEMETRY, f.payload)[1] for f in dec.feed(r.out) if f.msg_type == P.TELEMETRY]
+    finally:
+        sim.close()
+    return np.array(sampled), np.array(tel)
+
+
+@pytest.mark.firmware
+def test_adc_samples_the_angle_when_the_conversion_starts(built):
+    """The AVR's sample-and-hold: the code is the input at the conversion's start, not at the slice's.
+
+    With the input ramping 800 counts a millisecond, starting the firmware 250 us later against
+    the slices lowers every code by 200; a harness that set the code once per slice would not.
+    """
+    base, base_tel = _sampled_codes(0)
+    late, late_tel = _sampled_codes(250)
+    assert len(base) >= 25 and len(late) >= 25
+    for tel, sampled in ((base_tel, base), (late_tel, late)):
+        # the last frame or two are still on the wire
+        assert any(np.array_equal(tel[-20:], sampled[len(sampled) - 20 - k:len(sampled) - k]) for k in range(3)), \
+            "the firmware read other codes than the harness sampled"
+    # 800 counts/ms: 0.8 a us; the idle loop polls micros() (4 us steps) every few us: 8 counts
+    assert abs(np.median(late) - np.median(base) + 200) <= 8, (np.median(base), np.median(late))
+
+
+@pytest.mark.firmware
+def test_firmware_reads_the_code_the_sensor_gave_it(built, truth):
+    """In a closed-loop trial with sensor noise, TELEMETRY's ADC is, period by period, the code sampled."""
+    noisy = truth.replace(sensor=dataclasses.replace(truth.sensor, noise_counts=0.5))
+    rig = FirmwareRig(noisy, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=2, record=True)
+    try:
+        host = booted(rig)
+        assert host.command(P.TRIAL, P.pack_trial("pd", "equal_torque", 0.5, gains_of(truth, "pd"),
+                                                  1000, 10.0)) == P.ACK_OK
+        assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
+        assert host.run(1500, ended) is not None
+    finally:
+        rig.close()
+    tel = np.array([t[1] for _, t in host.telemetry()])
+    sampled = np.array([c for _, c in rig.adc_sampled])
+    n = len(tel)
+    # one conversion a period from power-up (0.5 s held still, 1 s trial), the last frames on the wire
+    assert n >= (500 + 1000) // PERIOD_MS - 5 and 0 <= len(sampled) - n <= 2
+    assert np.array_equal(tel, sampled[:n]), f"{np.sum(tel != sampled[:n])} of {n} periods read another code"
+    assert len(np.unique(np.diff(tel))) >= 3, "no noise reached the firmware"
 
 
 # --------------------------------------------------------------------------- drop, step

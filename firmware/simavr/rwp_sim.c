@@ -8,11 +8,12 @@
  * records (little-endian), one exchange per slice of simulated time:
  *
  *   request:  u8 op (0 run, 1 reset then run, 2 quit), u8 pulse (1: a rising
- *             edge on pin 2 at pulse_us), u16 adc_code (0..1023), u16 n_in,
- *             u16 run_us, u16 pulse_us, u16 reserved, then n_in bytes for
- *             the UART (host -> rig).
+ *             edge on pin 2 at pulse_us), u16 n_in, u16 run_us, u16 pulse_us,
+ *             f64 adc_start, f64 adc_end, then n_in bytes for the UART
+ *             (host -> rig).
  *   reply:    f32 duty1, f32 on1, f32 duty2, f32 on2, u16 n_out, u8 n_marks,
  *             u8 status, u32 rx_delivered, u32 rx_consumed, u32 queued,
+ *             u16 adc_code (the last code sampled in the slice, 0xFFFF: none),
  *             then n_out bytes (rig -> host), then n_marks records
  *             {u32 t_adc, u32 t_tick, u32 t_total, u32 t_start_lo} [cycles].
  *
@@ -21,9 +22,14 @@
  * with a non-zero PWM (the board's switch open otherwise: no current), so
  * the mean voltage over the slice is v_max * duty/255 * on.
  *
- * The ADC input is the code converted to millivolts at a 5 V reference
- * (simavr scales by 1023/vref); host bytes wait in a queue and enter the
- * UART at the line rate (simavr's receive FIFO stands for the wire).
+ * adc_start and adc_end are the ADC's reading of the rod angle in counts,
+ * real-valued (noise included, before the converter's floor), at the
+ * slice's start and end. Each conversion samples it when it starts
+ * (simavr's ADC_IRQ_OUT_TRIGGER; the AVR's sample-and-hold): linear in
+ * between, floored, clipped to 0..1023 and given to simavr as the smallest
+ * millivolts that simavr's floor(mV * 1023 / 5000) turns back into that
+ * code. Host bytes wait in a queue and enter the UART at the line rate
+ * (simavr's receive FIFO stands for the wire).
  * Timing markers (firmware RIG_TIMING_MARKERS): the sketch writes GPIOR0 =
  * 1 at the start of a control period's work, 2 after analogRead, 3 after
  * rig_tick, 0 after the outputs are written; GPIOR1 once per received byte
@@ -33,6 +39,7 @@
  * No signal handling (Ctrl-C simply ends the process) and no uart_pty: the
  * partner owns the pseudo-terminal, so runs are deterministic.
  */
+#include <math.h>
 #include <stdint.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -69,6 +76,11 @@
 static avr_t *avr;
 static avr_uart_t *uart;
 static avr_irq_t *irq_rx, *irq_adc0, *irq_pin2;
+
+/* the slice being run: the ADC reading's ends and the cycles they belong to */
+static double adc_start, adc_end;
+static avr_cycle_count_t slice_t0, slice_t1;
+static uint16_t adc_sampled;        /* last code a conversion took (0xFFFF: none) */
 
 static uint8_t out_buf[MAX_OUT];
 static uint32_t n_out;
@@ -183,6 +195,20 @@ static uint16_t adc_mv(uint16_t code)
     return (uint16_t)(((uint32_t)code * VREF_MV + 1022u) / 1023u);
 }
 
+/** A conversion starts: hold the rod angle's reading of this instant on ADC0. */
+static void on_adc_trigger(struct avr_irq_t *irq, uint32_t value, void *param)
+{
+    (void)irq;
+    (void)value;
+    (void)param;
+    double f = slice_t1 > slice_t0 ? (double)(avr->cycle - slice_t0) / (double)(slice_t1 - slice_t0) : 0.0;
+    f = f < 0.0 ? 0.0 : (f > 1.0 ? 1.0 : f);
+    const double a = floor(adc_start + f * (adc_end - adc_start));
+    const uint16_t code = a < 0.0 ? 0 : (a > 1023.0 ? 1023 : (uint16_t)a);
+    adc_sampled = code;
+    avr_raise_irq(irq_adc0, adc_mv(code));
+}
+
 static int read_full(void *buf, size_t n)
 {
     uint8_t *p = buf;
@@ -213,13 +239,15 @@ static void write_full(int fd, const void *buf, size_t n)
 #pragma pack(push, 1)
 struct request {
     uint8_t op, pulse;
-    uint16_t adc_code, n_in, run_us, pulse_us, reserved;
+    uint16_t n_in, run_us, pulse_us;
+    double adc_start, adc_end;
 };
 struct reply {
     float duty1, on1, duty2, on2;
     uint16_t n_out;
     uint8_t n_marks, status;
     uint32_t rx_delivered, rx_consumed, queued;
+    uint16_t adc_code;
 };
 #pragma pack(pop)
 
@@ -263,6 +291,7 @@ int main(int argc, char **argv)
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XOFF), on_xoff, 0);
     avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_UART_GETIRQ('0'), UART_IRQ_OUT_XON), on_xon, 0);
     irq_adc0 = avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_ADC0);
+    avr_irq_register_notify(avr_io_getirq(avr, AVR_IOCTL_ADC_GETIRQ, ADC_IRQ_OUT_TRIGGER), on_adc_trigger, 0);
     irq_pin2 = avr_io_getirq(avr, AVR_IOCTL_IOPORT_GETIRQ('D'), IOPORT_IRQ_PIN2);
     avr_register_io_write(avr, R_GPIOR0, on_gpior0, 0);
     avr_register_io_write(avr, R_GPIOR1, on_gpior1, 0);
@@ -286,12 +315,16 @@ int main(int argc, char **argv)
         for (uint16_t i = 0; i < rq.n_in && q_tail < QUEUE; i++) {
             queue[q_tail++] = in_buf[i];
         }
-        avr_raise_irq(irq_adc0, adc_mv(rq.adc_code > 1023 ? 1023 : rq.adc_code));
         n_out = 0;
         n_marks = 0;
 
         const avr_cycle_count_t t0 = avr->cycle;
         const avr_cycle_count_t t_end = t0 + (avr_cycle_count_t)rq.run_us * (F_CPU_HZ / 1000000u);
+        adc_start = rq.adc_start;
+        adc_end = rq.adc_end;
+        slice_t0 = t0;
+        slice_t1 = t_end;
+        adc_sampled = 0xFFFF;
         const avr_cycle_count_t t_pulse = t0 + (avr_cycle_count_t)rq.pulse_us * (F_CPU_HZ / 1000000u);
         int pulse_state = rq.pulse ? 0 : 2; /* 0 pending, 1 high, 2 done */
         double sum1 = 0, sum2 = 0, on1 = 0, on2 = 0;
@@ -336,6 +369,7 @@ int main(int argc, char **argv)
         rp.rx_delivered = rx_delivered;
         rp.rx_consumed = rx_consumed;
         rp.queued = q_tail - q_head;
+        rp.adc_code = adc_sampled;
         write_full(out_fd, &rp, sizeof rp);
         write_full(out_fd, out_buf, n_out);
         write_full(out_fd, marks, (size_t)n_marks * sizeof marks[0]);

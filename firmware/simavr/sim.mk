@@ -3,7 +3,7 @@
 # Makefile; `make sim` builds build/rwp.elf and build/sim/rwp_sim.
 SIM_CC     ?= cc
 SIM_CFLAGS := -O2 -Wall -Wextra -Werror -std=gnu11 $(shell pkg-config --cflags simavr 2>/dev/null)
-SIM_LIBS   := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf
+SIM_LIBS   := $(shell pkg-config --libs simavr 2>/dev/null || echo -lsimavr) -lelf -lm
 
 .PHONY: sim
 sim: $(B)/rwp.elf $(B)/sim/rwp_sim

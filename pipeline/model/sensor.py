@@ -40,12 +40,18 @@ def rng_normal(state):
 
 
 @njit(cache=True)
-def adc_code(theta, p, state):
-    """The ADC's reading of rod angle ``theta`` [rad] (an integer-valued float)."""
+def adc_input(theta, p, state):
+    """What the ADC converts, in counts before its floor: ``theta / q + c0 + 0.5 + noise``."""
     x = theta / p[ADC_Q] + p[ADC_C0] + 0.5
     if p[ADC_NOISE] > 0.0:
         x += p[ADC_NOISE] * rng_normal(state)
-    code = math.floor(x)
+    return x
+
+
+@njit(cache=True)
+def adc_code(theta, p, state):
+    """The ADC's reading of rod angle ``theta`` [rad] (an integer-valued float)."""
+    code = math.floor(adc_input(theta, p, state))
     top = p[ADC_NCODES] - 1.0
     return 0.0 if code < 0.0 else (top if code > top else code)
 

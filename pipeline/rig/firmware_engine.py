@@ -4,11 +4,13 @@
 ``firmware/build/rwp.elf`` on a simulated ATmega328P at 16 MHz, cycle by
 cycle, and exchanges one record per simulated millisecond with
 :class:`FirmwareRig` over a pipe (lock-step, so a run is repeatable): the
-ADC code of the rod angle goes in, the PWM duty and relay state of both
-motors (time-averaged over the millisecond) and the UART's bytes come out.
+ADC's input over the millisecond goes in (each conversion samples it when
+it starts), the PWM duty and relay state of both motors (time-averaged over
+the millisecond) and the UART's bytes come out.
 The plant is :func:`pipeline.model.plant.step` (RK4 + Karnopp at ``sim.dt``)
 with :func:`pipeline.model.plant.plant_vector` of the *true* parameters and
-the ADC of :func:`pipeline.model.sensor.adc_code`; volts are
+the ADC of :func:`pipeline.model.sensor.adc_input`, floored by the harness
+at the sampling instant (as :func:`~pipeline.model.sensor.adc_code`); volts are
 ``v_max * duty/255`` with the relay's sign, and a motor whose PWM is 0 is
 open-circuited (the PWM board's switch is off: no current).
 
@@ -46,8 +48,8 @@ import numpy as np
 
 from pipeline.errors import UserError
 from pipeline.model.params import Params
-from pipeline.model.plant import J1, J2, plant_vector, step
-from pipeline.model.sensor import adc_code
+from pipeline.model.plant import ADC_Q, J1, J2, plant_vector, step
+from pipeline.model.sensor import adc_input
 from pipeline.rig import protocol as P
 from pipeline.rig.ptyserve import PtyThread
 from pipeline.rig.virtual import Operator, spec_from_dict
@@ -61,8 +63,9 @@ SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
 MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
 HOST_LAG_MS = 100            # speed 0: a mode runs at most real time once the host is this quiet
-_REQ = struct.Struct("<BBHHHHH")
-_REP = struct.Struct("<ffffHBBIII")
+_REQ = struct.Struct("<BBHHHdd")
+_REP = struct.Struct("<ffffHBBIIIH")
+NO_SAMPLE = 0xFFFF           # reply's adc_code when no conversion started in the slice
 _MARK = struct.Struct("<4I")
 _SIM_OP_LEN = P.OVERHEAD + P.LENGTHS[P.SIM_OPERATOR]
 
@@ -78,6 +81,7 @@ class Reply:
     rx_delivered: int
     rx_consumed: int
     queued: int
+    adc: int | None = None                   # the code the slice's last conversion sampled
 
 
 def engine_of(data: Mapping[str, Any]) -> str:
@@ -100,27 +104,34 @@ class Simulator:
         self.proc = subprocess.Popen([str(harness), str(elf)], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=None if os.environ.get("RWP_SIM_STDERR") else subprocess.DEVNULL)
 
-    def run(self, adc: int, data: bytes = b"", us: int = SLICE_US, *, reset: bool = False,
-            pulse_us: int | None = None) -> Reply:
+    def run(self, adc: float, data: bytes = b"", us: int = SLICE_US, *, adc_end: float | None = None,
+            reset: bool = False, pulse_us: int | None = None) -> Reply:
+        """Run ``us`` of simulated time.
+
+        ``adc`` is the ADC's input [counts, before its floor] at the slice's start,
+        ``adc_end`` at its end (default: ``adc`` throughout); a conversion that starts
+        in between samples the straight line and floors it (an integer ``adc`` is that code).
+        """
         pin, out = self.proc.stdin, self.proc.stdout
-        pin.write(_REQ.pack(1 if reset else 0, 0 if pulse_us is None else 1, adc, len(data), us,
-                            pulse_us or 0, 0) + data)
+        pin.write(_REQ.pack(1 if reset else 0, 0 if pulse_us is None else 1, len(data), us, pulse_us or 0,
+                            adc, adc if adc_end is None else adc_end) + data)
         pin.flush()
         head = out.read(_REP.size)
         if len(head) != _REP.size:
             raise RuntimeError("rwp_sim stopped")
-        d1, o1, d2, o2, n_out, n_marks, status, delivered, consumed, queued = _REP.unpack(head)
+        d1, o1, d2, o2, n_out, n_marks, status, delivered, consumed, queued, sampled = _REP.unpack(head)
         if status:
             raise RuntimeError("the simulated AVR crashed")
         raw = out.read(n_out)
         mk = out.read(n_marks * _MARK.size)
         marks = [_MARK.unpack_from(mk, i * _MARK.size) for i in range(n_marks)]
-        return Reply((d1, d2), (o1, o2), raw, marks, delivered, consumed, queued)
+        return Reply((d1, d2), (o1, o2), raw, marks, delivered, consumed, queued,
+                     None if sampled == NO_SAMPLE else sampled)
 
     def close(self) -> None:
         if self.proc.poll() is None:
             try:
-                self.proc.stdin.write(_REQ.pack(2, 0, 0, 0, 0, 0, 0))
+                self.proc.stdin.write(_REQ.pack(2, 0, 0, 0, 0, 0.0, 0.0))
                 self.proc.stdin.close()
             except (BrokenPipeError, ValueError):
                 pass
@@ -180,6 +191,7 @@ class FirmwareRig:
         self.rx = (0, 0)                                # bytes into the UART, bytes the sketch read
         self.record = record
         self.trace: list[tuple[float, ...]] = []        # (t, theta, thd, ad, bd, v1, v2, mode)
+        self.adc_sampled: list[tuple[int, int]] = []    # record: (ms, code) of each slice's last sample
 
     # ------------------------------------------------------------------ host side
     def _filter_host(self, data: bytes) -> bytes:
@@ -290,14 +302,20 @@ class FirmwareRig:
         if reset:
             self._fw_dec = P.Decoder()
             self._have_seq = False
-        adc = int(adc_code(self.x[0], self.p, self.adc_state))
+        # The ADC's input over this millisecond, to first order: theta'' dt^2 / 2 is below 1e-3
+        # counts (|theta''| < 16 rad/s^2 at any angle, 12 V on both motors; 18 mrad a count);
+        # the harness samples it when a conversion starts, as the AVR's sample-and-hold does.
+        adc0 = float(adc_input(self.x[0], self.p, self.adc_state))
+        adc1 = adc0 + self.x[1] * SLICE_US * 1e-6 / self.p[ADC_Q]
         w = abs(self.x[1 + self.step_motor]) if self.mode == P.MODE_STEP else abs(self.x[3])
         pulse_us, step_rad = None, 2.0 * math.pi / self.pulses_per_rev   # the tachometer on pin 2
         if w * SLICE_US * 1e-6 + self.phase >= step_rad:
             pulse_us = min(SLICE_US - 1, int((step_rad - self.phase) / w * 1e6))
             self.phase -= step_rad
         self.phase += w * SLICE_US * 1e-6
-        r = self.sim.run(adc, data, reset=reset, pulse_us=pulse_us)
+        r = self.sim.run(adc0, data, adc_end=adc1, reset=reset, pulse_us=pulse_us)
+        if self.record and r.adc is not None:
+            self.adc_sampled.append((self.ms, r.adc))
         self.rx = (r.rx_delivered, r.rx_consumed)
         self.timing.add(self.mode, self.law, r.marks)
         self._reframe(r.out)
