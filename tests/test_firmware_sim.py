@@ -523,44 +523,43 @@ def test_report_refuses_a_bad_timing_file(tmp_path):
 
 
 # --------------------------------------------------------------------------- engines agree
-def _rwp_trial(tmp_path, law: str, estimator: str, engine: str) -> dict:
-    """``rwp trial`` (3 repeats, seeds 1-3) on the virtual rig with ``engine``; its summary."""
+def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: float | None) -> dict:
+    """``rwp trial`` (3 repeats, seeds 1-3) on the virtual rig with ``engine``; its summary.
+
+    ``noise_counts`` overrides the hidden truth's ADC noise; ``None`` keeps params.yaml's.
+    """
     from pipeline.cli import main
 
     out = tmp_path / f"{engine}_{estimator}_{law}.json"
+    noise = [] if noise_counts is None else ["--set", f"virtual_rig.truth.sensor.noise_counts={noise_counts}"]
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
-            "--set", f"control.estimator={estimator}", "--set", f"rig.engine={engine}",
-            "--set", "virtual_rig.truth.sensor.noise_counts=0.0",
+            "--set", f"control.estimator={estimator}", "--set", f"rig.engine={engine}", *noise,
             "--raw-dir", str(tmp_path / "raw" / engine), "--processed-dir", str(tmp_path / "proc" / engine),
             "--label", f"{engine}_{estimator}", "--out", str(out), "--params", str(ROOT / "params.yaml")]
     assert main(argv) == 0
     return json.loads(out.read_text())
 
 
-AGREE = [(law, est) for est in ("fd", "kalman_model") for law in ("pd", "smc", "pid")]
+AGREE = [(law, est, noise) for noise in ("off", "params") for est in ("fd", "kalman_model")
+         for law in ("pd", "smc", "pid")]
 
 
 @pytest.mark.firmware
-@pytest.mark.parametrize("law, estimator", [
-    pytest.param(law, est, marks=pytest.mark.xfail(
-        strict=False, reason="open: with the model-aided estimator some repeats fall (ANGLE_LIMIT) on "
-                             "the compiled firmware, none on the Python rig; the firmware's period matches "
-                             "controller_update offline on the same ADC stream, so it is the loop's "
-                             "sensitivity to the firmware's ~1 ms output delay (simavr README)"))
-    if est == "kalman_model" else (law, est) for law, est in AGREE])
-def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, law, estimator):
+@pytest.mark.parametrize("law, estimator, noise", AGREE)
+def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, params_data, law, estimator, noise):
     """``rwp trial`` on the compiled firmware and on the Python virtual rig, same seeds and hidden truth.
 
     The TRIAL carries the estimator (protocol v2), so both run the same control period. Every
     repeat must run its whole duration on both engines, and the mean IAE of the two must agree
     within 3 x the spread of single repeats, sqrt(s_fw^2 + s_py^2): the engines differ in what
-    the Python model leaves out (the firmware applies its PWM ~1 ms after it samples, and the
+    the Python model leaves out (the firmware applies its PWM 0.6-1 ms after it samples, and the
     simulated PWM pin is averaged per ms), which moves a trial by about one repeat's spread.
-    Sensor noise is off: with 0.2 counts the firmware engine's fd trials chatter at the voltage
-    limit, an open difference (simavr README).
+    Sensor noise off, and params.yaml's hidden truth (0.2 counts).
     """
-    fw = _rwp_trial(tmp_path, law, estimator, "firmware")
-    py = _rwp_trial(tmp_path, law, estimator, "python")
+    if noise == "params":
+        assert params_data["virtual_rig"]["truth"]["sensor"]["noise_counts"] > 0, "the noisy case has no noise"
+    fw = _rwp_trial(tmp_path, law, estimator, "firmware", 0.0 if noise == "off" else None)
+    py = _rwp_trial(tmp_path, law, estimator, "python", 0.0 if noise == "off" else None)
     assert fw["source"]["rig_id"] == "VRIG-FW" and py["source"]["rig_id"] == "VRIG-01"
     assert fw["estimator"] == py["estimator"] == estimator
     for s in (fw, py):
