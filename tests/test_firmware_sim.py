@@ -9,6 +9,7 @@ milliseconds (one exchange with the simulator each).
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 import subprocess
@@ -22,7 +23,7 @@ from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
-from pipeline.rig.firmware_engine import FirmwareRig, serve_firmware
+from pipeline.rig.firmware_engine import FirmwareRig, Simulator, serve_firmware
 from pipeline.rig.virtual import Operator
 from pipeline.rig.firmware_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
@@ -94,6 +95,65 @@ def test_reset_stops_the_motors_and_announces_itself(rig):
     assert host.telemetry()[-1][1][5] == P.MODE_IDLE
 
 
+# --------------------------------------------------------------------------- the ADC
+def _sampled_codes(shift_us: int) -> tuple[np.ndarray, np.ndarray]:
+    """Codes conversions sampled, and TELEMETRY's, with the input ramping 100 -> 900 every ms."""
+    sim, dec = Simulator(), P.Decoder()
+    try:
+        for _ in range(300):
+            sim.run(512)
+        if shift_us:
+            sim.run(512, us=shift_us)        # moves the firmware's periods against the slices
+        sampled, tel = [], []
+        for _ in range(60):
+            r = sim.run(100.0, adc_end=900.0)
+            sampled += [] if r.adc is None else [r.adc]
+            tel += [P.unpack(P.TELEMETRY, f.payload)[1] for f in dec.feed(r.out) if f.msg_type == P.TELEMETRY]
+    finally:
+        sim.close()
+    return np.array(sampled), np.array(tel)
+
+
+@pytest.mark.firmware
+def test_adc_samples_the_angle_when_the_conversion_starts(built):
+    """The AVR's sample-and-hold: the code is the input at the conversion's start, not at the slice's.
+
+    With the input ramping 800 counts a millisecond, starting the firmware 250 us later against
+    the slices lowers every code by 200; a harness that set the code once per slice would not.
+    """
+    base, base_tel = _sampled_codes(0)
+    late, late_tel = _sampled_codes(250)
+    assert len(base) >= 25 and len(late) >= 25
+    for tel, sampled in ((base_tel, base), (late_tel, late)):
+        # the last frame or two are still on the wire
+        assert any(np.array_equal(tel[-20:], sampled[len(sampled) - 20 - k:len(sampled) - k]) for k in range(3)), \
+            "the firmware read other codes than the harness sampled"
+    # 800 counts/ms: 0.8 a us; the idle loop polls micros() (4 us steps) every few us: 8 counts
+    assert abs(np.median(late) - np.median(base) + 200) <= 8, (np.median(base), np.median(late))
+
+
+@pytest.mark.firmware
+def test_firmware_reads_the_code_the_sensor_gave_it(built, truth):
+    """In a closed-loop trial with sensor noise, TELEMETRY's ADC is, period by period, the code sampled."""
+    noisy = truth.replace(sensor=dataclasses.replace(truth.sensor, noise_counts=0.5))
+    rig = FirmwareRig(noisy, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=2, record=True)
+    try:
+        host = booted(rig)
+        assert host.command(P.TRIAL, P.pack_trial("pd", "equal_torque", 0.5, gains_of(truth, "pd"),
+                                                  1000, 10.0)) == P.ACK_OK
+        assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
+        assert host.run(1500, ended) is not None
+    finally:
+        rig.close()
+    tel = np.array([t[1] for _, t in host.telemetry()])
+    sampled = np.array([c for _, c in rig.adc_sampled])
+    n = len(tel)
+    # one conversion a period from power-up (0.5 s held still, 1 s trial), the last frames on the wire
+    assert n >= (500 + 1000) // PERIOD_MS - 5 and 0 <= len(sampled) - n <= 2
+    assert np.array_equal(tel, sampled[:n]), f"{np.sum(tel != sampled[:n])} of {n} periods read another code"
+    assert len(np.unique(np.diff(tel))) >= 3, "no noise reached the firmware"
+
+
 # --------------------------------------------------------------------------- drop, step
 @pytest.mark.firmware
 def test_drop_follows_the_physics(rig, truth):
@@ -159,6 +219,31 @@ def test_motor_step_and_pulse_speed(rig, truth):
     assert tr[-1, 3] == pytest.approx(w_model, rel=0.01)
     host.run(2)  # END is on the wire while the period that sent it writes the outputs
     assert rig.trace[-1][5:7] == (0.0, 0.0)
+
+
+@pytest.mark.firmware
+@pytest.mark.parametrize("motor", [1, 2])
+def test_direction_relay_follows_the_sign_through_zero(rig, motor):
+    """-3 V, motors off (PWM 0), then +3 V: the second step must drive the wheel forwards.
+
+    The relay keeps its position while the PWM is 0; a sketch that compares the new sign
+    with the last PWM written (0, "not negative") leaves it negative and drives the
+    wheel backwards (it made model-aided trials fall: the two wheels fought each other).
+    """
+    host = booted(rig)
+    col = 4 + motor                       # trace: (t, theta, thd, ad, bd, v1, v2, mode)
+    for volts in (-3.0, 3.0, -3.0):
+        assert host.command(P.STEP, P.pack_step(motor, volts, 0, 100)) == P.ACK_OK
+        assert host.run(500, event(P.EV_END)) is not None
+        tr = np.array(rig.trace)
+        driven = tr[(tr[:, 7] == P.MODE_STEP) & (tr[:, col] != 0.0), col]
+        assert np.all(np.sign(driven) == np.sign(volts)), \
+            f"step at {volts} V applied {np.unique(np.round(driven, 3))} V"
+        # whole PWM counts: 3 V is round(3 * 255 / 12) = 64 counts of 12/255 V, over every whole
+        # millisecond of the 100-ms step (the first and last are driven in part)
+        assert np.sum(np.isclose(driven, volts * 64 / 63.75, rtol=0, atol=1e-4)) >= 98
+        host.run(5)
+        rig.trace.clear()
 
 
 # --------------------------------------------------------------------------- trials
@@ -438,44 +523,43 @@ def test_report_refuses_a_bad_timing_file(tmp_path):
 
 
 # --------------------------------------------------------------------------- engines agree
-def _rwp_trial(tmp_path, law: str, estimator: str, engine: str) -> dict:
-    """``rwp trial`` (3 repeats, seeds 1-3) on the virtual rig with ``engine``; its summary."""
+def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: float | None) -> dict:
+    """``rwp trial`` (3 repeats, seeds 1-3) on the virtual rig with ``engine``; its summary.
+
+    ``noise_counts`` overrides the hidden truth's ADC noise; ``None`` keeps params.yaml's.
+    """
     from pipeline.cli import main
 
     out = tmp_path / f"{engine}_{estimator}_{law}.json"
+    noise = [] if noise_counts is None else ["--set", f"virtual_rig.truth.sensor.noise_counts={noise_counts}"]
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
-            "--set", f"control.estimator={estimator}", "--set", f"rig.engine={engine}",
-            "--set", "virtual_rig.truth.sensor.noise_counts=0.0",
+            "--set", f"control.estimator={estimator}", "--set", f"rig.engine={engine}", *noise,
             "--raw-dir", str(tmp_path / "raw" / engine), "--processed-dir", str(tmp_path / "proc" / engine),
             "--label", f"{engine}_{estimator}", "--out", str(out), "--params", str(ROOT / "params.yaml")]
     assert main(argv) == 0
     return json.loads(out.read_text())
 
 
-AGREE = [(law, est) for est in ("fd", "kalman_model") for law in ("pd", "smc", "pid")]
+AGREE = [(law, est, noise) for noise in ("off", "params") for est in ("fd", "kalman_model")
+         for law in ("pd", "smc", "pid")]
 
 
 @pytest.mark.firmware
-@pytest.mark.parametrize("law, estimator", [
-    pytest.param(law, est, marks=pytest.mark.xfail(
-        strict=False, reason="open: with the model-aided estimator some repeats fall (ANGLE_LIMIT) on "
-                             "the compiled firmware, none on the Python rig; the firmware's period matches "
-                             "controller_update offline on the same ADC stream, so it is the loop's "
-                             "sensitivity to the firmware's ~1 ms output delay (simavr README)"))
-    if est == "kalman_model" else (law, est) for law, est in AGREE])
-def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, law, estimator):
+@pytest.mark.parametrize("law, estimator, noise", AGREE)
+def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, params_data, law, estimator, noise):
     """``rwp trial`` on the compiled firmware and on the Python virtual rig, same seeds and hidden truth.
 
     The TRIAL carries the estimator (protocol v2), so both run the same control period. Every
     repeat must run its whole duration on both engines, and the mean IAE of the two must agree
     within 3 x the spread of single repeats, sqrt(s_fw^2 + s_py^2): the engines differ in what
-    the Python model leaves out (the firmware applies its PWM ~1 ms after it samples, and the
+    the Python model leaves out (the firmware applies its PWM 0.6-1 ms after it samples, and the
     simulated PWM pin is averaged per ms), which moves a trial by about one repeat's spread.
-    Sensor noise is off: with 0.2 counts the firmware engine's fd trials chatter at the voltage
-    limit, an open difference (simavr README).
+    Sensor noise off, and params.yaml's hidden truth (0.2 counts).
     """
-    fw = _rwp_trial(tmp_path, law, estimator, "firmware")
-    py = _rwp_trial(tmp_path, law, estimator, "python")
+    if noise == "params":
+        assert params_data["virtual_rig"]["truth"]["sensor"]["noise_counts"] > 0, "the noisy case has no noise"
+    fw = _rwp_trial(tmp_path, law, estimator, "firmware", 0.0 if noise == "off" else None)
+    py = _rwp_trial(tmp_path, law, estimator, "python", 0.0 if noise == "off" else None)
     assert fw["source"]["rig_id"] == "VRIG-FW" and py["source"]["rig_id"] == "VRIG-01"
     assert fw["estimator"] == py["estimator"] == estimator
     for s in (fw, py):
