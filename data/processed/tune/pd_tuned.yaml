@@ -50,7 +50,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 384
-  seconds: 38.65
+  seconds: 36.23
   budget: 15
   popsize: 6
   seed: 1

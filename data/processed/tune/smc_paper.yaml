@@ -48,7 +48,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 288
-  seconds: 32.89
+  seconds: 23.21
   budget: 15
   popsize: 6
   seed: 1
