@@ -102,6 +102,21 @@ NOTEBOOKS = {
         new_code_cell("build_table('table1', trial_m).set_index('Controller').round(4)"),
         new_markdown_cell("## Table 2 (trials): RMS voltages"),
         new_code_cell("build_table('table2', trial_m).set_index('Controller').round(4)"),
+        new_markdown_cell("## The simulator run and scored as the trials are\n\n"
+                          "`rwp simulate --as-trial` (stages `simulate_as_trial_*`): the operator's hold and "
+                          "scatter, the ADC noise the drop fit found, the measured angle at the control rate, "
+                          "against the trials; *z* = (trial - sim) / sqrt(std_sim^2 + std_trial^2)."),
+        new_code_cell("as_trial = loaders.load_as_trial_sets(PROC / 'sim_as_trial')\n"
+                      "rows = []\n"
+                      "for name, ts in as_trial.items():\n"
+                      "    a, b = loaders.trial_metrics(ts), loaders.trial_metrics(trials[name])\n"
+                      "    for law in a:\n"
+                      "        for key in ('iae', 'itae', 'rms_v_alpha'):\n"
+                      "            spread = np.hypot(a[law][key + '_std'], b[law][key + '_std'])\n"
+                      "            rows.append({'set': loaders.SET_SHORT[name], 'law': law, 'metric': key,\n"
+                      "                         'sim as trial': a[law][key], 'trial': b[law][key],\n"
+                      "                         'z': (b[law][key] - a[law][key]) / spread})\n"
+                      "pd.DataFrame(rows).round(3)"),
         new_markdown_cell("## Tables 1 and 2 in simulation"),
         new_code_cell("build_table('table1', sim_m).set_index('Controller').round(4)"),
         new_code_cell("build_table('table2', sim_m).set_index('Controller').round(4)"),
