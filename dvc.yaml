@@ -394,7 +394,7 @@ stages:
 
   # ---- the compiled firmware on a simulated ATmega328P (simavr; firmware/install-deps.sh) --
   firmware_timing:
-    cmd: make -C firmware sim && python benchmarks/bench_firmware.py --out data/processed/firmware_timing.json
+    cmd: make -j2 -C firmware sim && python benchmarks/bench_firmware.py --out data/processed/firmware_timing.json
     deps:
       - firmware/rwp
       - firmware/simavr
