@@ -45,3 +45,25 @@ def test_the_pdf_carries_the_running_text_and_tables_and_is_repeatable(tmp_path)
                    "Paper Fig. 2: the drop test."):
         assert phrase in text, phrase
     assert any("/XObject" in p["/Resources"] for p in reader.pages), "the figure is not embedded"
+
+
+def test_without_pango_the_pdf_falls_back_to_tables_and_figures_and_says_so(tmp_path, monkeypatch):
+    """WeasyPrint raises OSError at import when Pango's libraries are missing."""
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_pango(name, *args, **kwargs):
+        if name == "weasyprint":
+            raise OSError("cannot load library 'libpango-1.0-0'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_pango)
+    (tmp_path / "fig.png").write_bytes(PNG)
+    tab = tmp_path / "tables"
+    tab.mkdir()
+    (tab / "t.csv").write_text("law,IAE [deg s]\nSMC,3.1181\n")
+    how = write_pdf(tmp_path / "r.pdf", render(MD, tmp_path, "report"), MD, [tmp_path / "fig.png"], tab)
+    assert how.startswith("matplotlib fallback") and "libpango" in how
+    text = " ".join(p.extract_text() for p in pypdf.PdfReader(tmp_path / "r.pdf").pages)
+    assert "3.1181" in text and "WeasyPrint could not load" in " ".join(text.split())
