@@ -176,7 +176,14 @@ stages:
       - friction
       - motor
       - sensor
-      - control
+      - control.rate_hz
+      - control.thdd
+      - control.estimator
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.${item.law}
       - sim
       - estimate
       - tune
@@ -343,7 +350,14 @@ stages:
       - friction
       - motor
       - sensor
-      - control
+      - control.rate_hz
+      - control.thdd
+      - control.estimator
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.${item.law}
       - sim.dt
       - sim.settle_band_deg
     outs:
@@ -382,7 +396,14 @@ stages:
       - friction
       - motor
       - sensor
-      - control
+      - control.rate_hz
+      - control.thdd
+      - control.estimator
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.${item.law}
       - estimate
       - sim.dt
       - sim.settle_band_deg
