@@ -21,7 +21,7 @@ import numpy as np
 
 from pipeline.model.params import Params
 from pipeline.rig.trial import series_metrics, summarise
-from pipeline.sim.runner import simulate
+from pipeline.sim.runner import provenance, simulate
 
 
 def trial_ensemble(params: Params, law: str, *, n: int, hold_deg: float, jitter_deg: float,
@@ -66,8 +66,12 @@ def trial_ensemble(params: Params, law: str, *, n: int, hold_deg: float, jitter_
                                    duration=duration_s))
         if progress is not None:
             progress()
+    cfg = provenance(params, law, theta0_deg=hold_deg)
     return {
         "controller": law,
+        "source": {**{k: v for k, v in cfg.items() if k != "params"},
+                   "source": "simulation scored as a trial (model, not the rig)"},
+        "params": cfg["params"],
         "repeats": runs,
         "summary": summarise(runs),
         "summary_true_angle": summarise(true),

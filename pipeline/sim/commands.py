@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import sys
 from pathlib import Path
@@ -61,14 +60,18 @@ def _overrides(args: argparse.Namespace) -> list[str]:
     return out
 
 
-def _params_for(args: argparse.Namespace, law: str):
-    """Parameters of one law's run: ``{law}`` in an ``--overrides`` path names that law's file
-    (e.g. its tuned gains), then the identified model on top."""
+def _args_for(args: argparse.Namespace, law: str) -> argparse.Namespace:
+    """``args`` with ``{law}`` in each ``--overrides`` path replaced by ``law`` (e.g. its tuned gains)."""
     import copy
 
     a = copy.copy(args)
     a.overrides_files = [Path(str(p).replace("{law}", law)) for p in args.overrides_files]
-    params = cliutil.load(a, _overrides(args))
+    return a
+
+
+def _params_for(args: argparse.Namespace, law: str):
+    """Parameters of one law's run: its ``--overrides`` files, then the identified model on top."""
+    params = cliutil.load(_args_for(args, law), _overrides(args))
     identified = None
     if args.friction or args.motor:
         from pipeline.identify.apply import apply_identified
@@ -134,11 +137,7 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
         raise UserError(f"--as-trial {args.as_trial}: needs at least 2 runs for a spread")
     if args.out:
         raise UserError("--as-trial writes <controller>.json per law: use --out-dir")
-    import copy
-
-    a = copy.copy(args)      # rig and operator settings are common to the laws: the first law's files
-    a.overrides_files = [Path(str(p).replace("{law}", next(iter(per_law)))) for p in args.overrides_files]
-    raw = cliutil.load_raw(a)
+    raw = cliutil.load_raw(_args_for(args, next(iter(per_law))))   # rig and operator: common to the laws
     trial_cfg = (raw.get("rig") or {}).get("trial") or {}
     operator = (raw.get("virtual_rig") or {}).get("operator") or {}
     try:
@@ -146,27 +145,23 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
         jitter = float(operator.get("jitter_deg", 0.0))
     except (KeyError, TypeError, ValueError) as exc:
         raise UserError(f"{args.params}: rig.trial.hold_deg / duration_s: {exc}") from None
-    noise, noise_from = None, "params.yaml sensor.noise_counts (no friction fit given)"
-    if args.friction:
-        noise = read_fit(args.friction).get("adc_noise_counts")
+    noise = read_fit(args.friction).get("adc_noise_counts") if args.friction else None
+    if noise is not None and noise == noise:
         noise_from = f"{args.friction}: adc_noise_counts (the drop fit's residual beyond quantisation)"
+    else:
+        noise = None
+        noise_from = ("params.yaml sensor.noise_counts (" + (f"{args.friction} has no adc_noise_counts"
+                      if args.friction else "no friction fit given") + ")")
     bar = tqdm(total=args.as_trial * len(per_law), desc="simulated trials", unit="run", file=sys.stderr,
                disable=None)
     out = {}
     for law, (params, identified) in per_law.items():
-        n_counts = params.sensor.noise_counts if noise is None or noise != noise else float(noise)
         res = trial_ensemble(params, law, n=args.as_trial, hold_deg=hold, jitter_deg=jitter,
-                             noise_counts=n_counts, duration_s=duration, seed=params.sim.seed,
-                             progress=lambda: bar.update(1))
+                             noise_counts=params.sensor.noise_counts if noise is None else float(noise),
+                             duration_s=duration, seed=params.sim.seed, progress=lambda: bar.update(1))
         res["ensemble"]["noise_from"] = noise_from
-        from pipeline.sim.runner import provenance
-
-        cfg = provenance(params.replace(sim=dataclasses.replace(params.sim, sensing="adc")), law)
         if identified is not None:
-            cfg["identified"] = identified
-        res["source"] = {k: v for k, v in cfg.items() if k != "params"} | {
-            "source": "simulation scored as a trial (model, not the rig)"}
-        res["params"] = cfg["params"]
+            res["source"]["identified"] = identified
         out[law] = res
     bar.close()
     if args.out_dir:
