@@ -23,7 +23,8 @@ from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
 ROOT = Path(__file__).resolve().parents[1]
 PROC = ROOT / "data" / "processed"
 NEEDED = [PROC / "sim" / "ideal" / "smc.meta.json", PROC / "trial" / "tuned_smc.json",
-          PROC / "tune" / "smc_tuned.yaml", PROC / "friction.json", PROC / "motor.json"]
+          PROC / "tune" / "smc_tuned.yaml", PROC / "friction.json", PROC / "motor.json",
+          PROC / "sim_as_trial" / "tuned" / "smc.json"]
 # The Markdown prints 4 decimals: a printed value is within half a unit of the last digit.
 PRINTED = 0.5e-4
 
@@ -33,6 +34,7 @@ def _report_args(out: Path) -> list[str]:
     return [sys.executable, "-m", "pipeline", "report", "--sim-root", f"{p}/sim", "--trial-dir", f"{p}/trial",
             "--tune-dir", f"{p}/tune", "--friction", f"{p}/friction.json", "--motor", f"{p}/motor.json",
             "--estimate-eval", f"{p}/estimate_eval.json", "--overrides", f"{p}/estimator.json",
+            "--as-trial-dir", f"{p}/sim_as_trial",
             "--raw-meta", "data/raw/pipeline/drop.meta.json", "--no-pdf", "--out", str(out)]
 
 
@@ -98,6 +100,30 @@ def test_metrics_json_carries_the_stage_outputs(report):
         for law, m in by_law.items():
             src = json.loads((PROC / "sim" / set_name / f"{law}.meta.json").read_text())
             assert m["itae"] == src["metrics"]["itae"]
+
+
+def test_sim_vs_trial_agreement_is_computed_from_both_stages_outputs(report):
+    """Each z in metrics.json is (trial - sim) / sqrt(std_sim^2 + std_trial^2) of the two summaries."""
+    import math
+
+    from pipeline.report.sections import AGREE_SIGMAS
+
+    agreement = json.loads((report / "metrics.json").read_text())["trial_agreement"]
+    table = pd.read_csv(report / "tables" / "agreement_sim_vs_trial.csv")
+    n = 0
+    for set_name, by_law in agreement.items():
+        for law, by_key in by_law.items():
+            sim = json.loads((PROC / "sim_as_trial" / set_name / f"{law}.json").read_text())["summary"]
+            trial = json.loads((PROC / "trial" / f"{set_name}_{law}.json").read_text())["summary"]
+            for key, v in by_key.items():
+                z = (trial[key]["mean"] - sim[key]["mean"]) / math.hypot(sim[key]["std"], trial[key]["std"])
+                assert v["z"] == pytest.approx(z, rel=1e-12)
+                assert v["agree"] == (abs(z) <= AGREE_SIGMAS)
+                n += 1
+    assert n == len(table) >= 2 * 3 * 3        # two sets, three laws, at least IAE, ITAE and RMS(V)
+    # and the trials' Tables 1-2 carry the simulated trials beside the trials
+    t1 = pd.read_csv(report / "tables" / "table1_trial.csv")
+    assert any(str(s).startswith("sim as trial") for s in t1["Source"])
 
 
 def test_html_is_self_contained_and_shows_every_figure(report):

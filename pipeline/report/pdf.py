@@ -11,6 +11,7 @@ date, a fixed file identifier.
 
 from __future__ import annotations
 
+import os
 import textwrap
 from pathlib import Path
 
@@ -90,9 +91,19 @@ def write_pdf(path: Path, html_text: str, md_text: str, figures: list[Path], tab
     import hashlib
 
     ident = hashlib.sha256(html_text.encode()).hexdigest()[:32].encode()
-    doc = weasyprint.HTML(string=html_text).render(stylesheets=[weasyprint.CSS(string=PRINT_CSS)])
-    with atomic_path(path, "wb") as fh:
-        doc.write_pdf(fh, pdf_identifier=ident)
+    # fontTools stamps each embedded font subset's `head.modified` with the time, unless
+    # SOURCE_DATE_EPOCH (the reproducible-builds convention) fixes it
+    saved = os.environ.get("SOURCE_DATE_EPOCH")
+    os.environ["SOURCE_DATE_EPOCH"] = "0"
+    try:
+        doc = weasyprint.HTML(string=html_text).render(stylesheets=[weasyprint.CSS(string=PRINT_CSS)])
+        with atomic_path(path, "wb") as fh:
+            doc.write_pdf(fh, pdf_identifier=ident)
+    finally:
+        if saved is None:
+            del os.environ["SOURCE_DATE_EPOCH"]
+        else:
+            os.environ["SOURCE_DATE_EPOCH"] = saved
     return "weasyprint"
 
 

@@ -204,7 +204,8 @@ def agreement_section(as_m: Mapping[str, Mapping[str, Mapping[str, float]]],
                 continue
             for key, label in AGREE_METRICS:
                 spread = math.hypot(a[f"{key}_std"], b[f"{key}_std"])
-                z = (b[key] - a[key]) / spread if spread > 0 else math.inf * (b[key] != a[key])
+                diff = b[key] - a[key]
+                z = diff / spread if spread > 0 else (0.0 if diff == 0 else math.copysign(math.inf, diff))
                 ok = abs(z) <= AGREE_SIGMAS
                 verdict.setdefault(name, {}).setdefault(law, {})[key] = {"z": z, "agree": bool(ok)}
                 rows.append({"Controller": ROW_NAME[law], "Set": SET_SHORT[name], "Metric": label,
