@@ -46,7 +46,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 192
-  seconds: 15.65
+  seconds: 11.83
   budget: 15
   popsize: 6
   seed: 1

@@ -50,7 +50,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 384
-  seconds: 36.23
+  seconds: 22.43
   budget: 15
   popsize: 6
   seed: 1

@@ -46,7 +46,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 192
-  seconds: 14.15
+  seconds: 14.33
   budget: 15
   popsize: 6
   seed: 1

@@ -52,7 +52,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 30.14
+  seconds: 27.78
   budget: 15
   popsize: 6
   seed: 1

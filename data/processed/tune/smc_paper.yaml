@@ -48,7 +48,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 288
-  seconds: 23.21
+  seconds: 21.78
   budget: 15
   popsize: 6
   seed: 1

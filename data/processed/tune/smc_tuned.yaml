@@ -52,7 +52,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 37.2
+  seconds: 27.53
   budget: 15
   popsize: 6
   seed: 1
