@@ -10,7 +10,10 @@ import pytest
 from pipeline.report.html import render
 from pipeline.report.pdf import write_pdf
 
-pytest.importorskip("weasyprint")
+try:
+    import weasyprint  # noqa: F401
+except (ImportError, OSError) as exc:   # OSError: Pango's libraries missing (.ci/run installs them)
+    pytest.skip(f"WeasyPrint cannot load: {exc}", allow_module_level=True)
 pypdf = pytest.importorskip("pypdf")
 
 # a 2x2 grey PNG, so the page carries an embedded figure as the report's do
