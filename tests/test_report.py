@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 
 from pipeline.report import errata
 from pipeline.report.loaders import SET_SHORT
@@ -102,28 +103,52 @@ def test_metrics_json_carries_the_stage_outputs(report):
             assert m["itae"] == src["metrics"]["itae"]
 
 
-def test_sim_vs_trial_agreement_is_computed_from_both_stages_outputs(report):
-    """Each z in metrics.json is (trial - sim) / sqrt(std_sim^2 + std_trial^2) of the two summaries."""
+def test_sim_vs_trial_difference_uses_the_standard_error_of_the_means(report):
+    """Each z is (trial - sim) / sqrt(s_sim^2/n_sim + s_trial^2/n_trial) of the two stages' summaries."""
     import math
 
-    from pipeline.report.sections import AGREE_SIGMAS
+    from pipeline.report.stats import RESOLVE_Z
 
     agreement = json.loads((report / "metrics.json").read_text())["trial_agreement"]
     table = pd.read_csv(report / "tables" / "agreement_sim_vs_trial.csv")
     n = 0
-    for set_name, by_law in agreement.items():
-        for law, by_key in by_law.items():
+    for set_name, a in agreement.items():
+        diffs = []
+        for law, by_key in a["by_law"].items():
             sim = json.loads((PROC / "sim_as_trial" / set_name / f"{law}.json").read_text())["summary"]
             trial = json.loads((PROC / "trial" / f"{set_name}_{law}.json").read_text())["summary"]
             for key, v in by_key.items():
-                z = (trial[key]["mean"] - sim[key]["mean"]) / math.hypot(sim[key]["std"], trial[key]["std"])
+                se = math.sqrt(sim[key]["std"] ** 2 / sim[key]["n"] + trial[key]["std"] ** 2 / trial[key]["n"])
+                z = (trial[key]["mean"] - sim[key]["mean"]) / se
                 assert v["z"] == pytest.approx(z, rel=1e-12)
-                assert v["agree"] == (abs(z) <= AGREE_SIGMAS)
+                assert v["differs"] == (abs(z) > RESOLVE_Z)
+                diffs.append(v["diff"])
                 n += 1
+        assert a["sign_test"]["positive"] == sum(d > 0 for d in diffs)
     assert n == len(table) >= 2 * 3 * 3        # two sets, three laws, at least IAE, ITAE and RMS(V)
     # and the trials' Tables 1-2 carry the simulated trials beside the trials
     t1 = pd.read_csv(report / "tables" / "table1_trial.csv")
     assert any(str(s).startswith("sim as trial") for s in t1["Source"])
+
+
+def test_summary_opens_the_report_and_says_the_trials_are_virtual(report):
+    md = (report / "report.md").read_text()
+    heads = re.findall(r"^## (.+)$", md, flags=re.M)
+    assert heads[0] == "Summary" and heads[-1] == "Conclusions"
+    first = md.split("## Summary", 1)[1].split("\n\n", 2)[1]
+    assert "virtual rig" in first
+    assert not re.search(r"\bexperimental\b", md.split("## Sources")[0])
+
+
+def test_identification_table_has_the_virtual_rigs_truth(report):
+    df = pd.read_csv(report / "tables" / "identified_vs_truth.csv").set_index("parameter")
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    truth = params["virtual_rig"]["truth"]
+    assert df.loc["Cc", "truth"] == pytest.approx(truth["friction"]["Cc"], rel=1e-12)
+    # free wheels: the rod's apparent viscous friction carries twice the wheels' bearing drag
+    assert df.loc["Cv", "truth"] == pytest.approx(truth["friction"]["Cv"] + 2 * truth["motor"]["b"], rel=1e-12)
+    z = (df.loc["Cc", "identified"] - df.loc["Cc", "truth"]) / df.loc["Cc", "stderr"]
+    assert df.loc["Cc", "z_vs_truth"] == pytest.approx(z, rel=1e-12)
 
 
 def test_html_is_self_contained_and_shows_every_figure(report):
@@ -137,7 +162,7 @@ def test_html_is_self_contained_and_shows_every_figure(report):
         assert png.with_suffix(".pdf").exists(), f"{png.name}: no PDF beside the PNG"
     for tex in (report / "tables").glob("*.tex"):
         assert r"\toprule" in tex.read_text() and tex.with_suffix(".csv").exists()
-    for section in ("provenance", "Model readings", "Control design", "Results in trials", "Firmware"):
+    for section in ("Sources", "Model readings", "Control design", "Results in trials", "Firmware"):
         assert section in html
 
 

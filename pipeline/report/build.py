@@ -14,7 +14,9 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, Mapping
+
+import numpy as np
 
 from pipeline.cliutil import add_params_args, load
 from pipeline.errors import UserError
@@ -43,6 +45,12 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="a capture's sidecar (*.meta.json) for the provenance table (repeatable)")
     p.add_argument("--firmware-timing", type=Path, default=Path("data/processed/firmware_timing.json"),
                    help="benchmarks/bench_firmware.py --out result: adds the firmware section if present")
+    p.add_argument("--previous-friction", type=Path,
+                   help="the previous friction fit's JSON (default: params.yaml report.previous_fit.friction)")
+    p.add_argument("--previous-motor", type=Path,
+                   help="the previous motor fit's JSON (default: params.yaml report.previous_fit.motor)")
+    p.add_argument("--previous-sim-dir", type=Path,
+                   help="rwp simulate's folder of the retuned laws on the previous fit (the re-fit section)")
     p.add_argument("--no-pdf", action="store_true", help="skip report.pdf")
     add_params_args(p)
 
@@ -93,57 +101,103 @@ def _inputs(args: argparse.Namespace) -> dict[str, Any]:
 
 
 CAPTIONS = {
-    "fig5_angle": "Paper Fig. 5: pendulum angle against time; - - - nonlinear PD, — sliding modes, -o- PID",
-    "fig6a_v_alpha": "Paper Fig. 6a: voltage applied to the motor of reaction wheel 1; line styles as Fig. 5",
-    "fig6b_v_beta": "Paper Fig. 6b: voltage applied to the motor of reaction wheel 2; line styles as Fig. 5",
-    "fig7_phase": "Paper Fig. 7: the SMC's error configuration space; - - - numerical, — experimental, "
-                  "-.- the desired sliding function",
-    "fig8_sigma": "Paper Fig. 8: the SMC's sliding function; - - - numerical, — experimental",
-    "errata_angular_momentum": "Angular momentum about the pivot without gravity or friction, both motors at "
-                               "6 V: conserved in the lagrange reading, not in the paper's eq. 1",
-    "estimate_theta_dot": "The velocity estimator: first difference, causal filters and smoother against the "
-                          "truth, on a closed-loop trial and a drop test",
-    "comparison_tuned_vs_paper": "Tuned vs paper gains, simulation vs trial: ITAE and mean RMS voltage per "
-                                 "law (error bars: 1 std over the trial repeats)",
+    "fig5_angle": "Fig. 5: pendulum angle",
+    "fig6a_v_alpha": "Fig. 6a: voltage on the motor of wheel 1",
+    "fig6b_v_beta": "Fig. 6b: voltage on the motor of wheel 2",
+    "fig7_phase": "Fig. 7: the SMC's error configuration space",
+    "fig8_sigma": "Fig. 8: the SMC's sliding function",
+    "errata_angular_momentum": "Angular momentum about the pivot, no gravity or friction, both motors at 6 V: "
+                               "conserved with the spin inertias, not with the paper's eq. 1",
+    "estimate_theta_dot": "Rate estimators against the truth, on a closed-loop trial and a drop test",
+    "comparison_tuned_vs_paper": "Paper gains against retuned, simulation against trial: ITAE and mean RMS "
+                                 "voltage (bars: 1 std over repeats)",
+    "fig2_drop_fit": "Fig. 2: drop test, recorded and the identified model, residual below",
+    "motor_step_fit": "Motor step, recorded and the first-order fit, residual below",
+    "motor_step_band": "The identified motor's step response; below, the residual and the model's "
+                       "2-standard-error band",
 }
 
 
-def _images(paths: list[Path], out: Path, source: str) -> list[str]:
-    """Markdown for each PNG in ``paths``: the image and a caption naming its source and files."""
+def _images(paths: list[Path], out: Path, source: str, extra: str = "") -> list[str]:
+    """Markdown for each PNG in ``paths``: the image and a short caption ending with its source."""
     lines = []
     for p in paths:
         if p.suffix != ".png":
             continue
         cap = next((c for k, c in CAPTIONS.items() if p.stem.startswith(k)), p.stem)
         lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})", "",
-                  f"*{cap}. Source: {source}. Files: `figures/{p.name}`, `figures/{p.stem}.pdf`.*", ""]
+                  f"*{cap}{extra}. Source: {source}.*", ""]
     return lines
 
 
-def _trial_figures(ts, sims, fig_dir: Path, out: Path) -> tuple[list[Path], list[str]]:
-    """Figs. 5, 6a, 6b (trials, repeat 1) and 7, 8 (numerical beside experimental) for one trial set."""
-    src = trial_source(ts) + ", repeat 1"
-    runs = {law: recs[0] for law, recs in ts.recordings.items() if recs}
+def _sources_table(raw_metas: Mapping[str, Path], sims, trials, as_sets, params_note: str,
+                   fits: Mapping[str, Path | None], previous: Mapping[str, Path | None]) -> tuple[str, dict]:
+    """The one provenance table: an id per source, which every caption cites."""
+    ids: dict[str, str] = {}
+    rows = []
+    for name, path in raw_metas.items():
+        ids[f"rec:{name}"] = f"R{len(ids) + 1}"
+        rows.append((ids[f"rec:{name}"], f"{name} recording", sections.capture_words(path)))
+    for key, path in fits.items():
+        if path:
+            ids[f"fit:{key}"] = f"F{sum(k.startswith('fit:') for k in ids) + 1}"
+            rows.append((ids[f"fit:{key}"], f"{key} fit", f"`{path}` (sha256 `{sha256(path)[:12]}`)"))
+    for key, path in previous.items():
+        if path:
+            ids[f"prev:{key}"] = f"F{sum(k.startswith(('fit:', 'prev:')) for k in ids) + 1}"
+            rows.append((ids[f"prev:{key}"], f"previous {key} fit", f"`{path}` (sha256 `{sha256(path)[:12]}`)"))
+    for i, (name, ss) in enumerate(sims.items()):
+        ids[f"sim:{name}"] = f"S{i + 1}"
+        rows.append((ids[f"sim:{name}"], f"simulation, {SET_TITLE[name]}", sim_source(next(iter(ss.metas.values())))))
+    for i, (name, ts) in enumerate(as_sets.items()):
+        ids[f"as:{name}"] = f"A{i + 1}"
+        rows.append((ids[f"as:{name}"], f"simulated trials, {SET_TITLE[name]}", sections.as_trial_note({name: ts})))
+    for i, (name, ts) in enumerate(trials.items()):
+        ids[f"trial:{name}"] = f"T{i + 1}"
+        n = len(next(iter(ts.results.values()))["repeats"])
+        rows.append((ids[f"trial:{name}"], f"trials, {SET_TITLE[name]}", f"{trial_source(ts)}, {n} repeats per law"))
+    lines = ["## Sources", "", "Every table and figure cites these. Parameters: " + params_note + ".", "",
+             "| id | what | where from |", "|:---|:---|:---|"]
+    lines += [f"| {a} | {b} | {c} |" for a, b, c in rows]
+    return "\n".join(lines + [""]), ids
+
+
+def _cite(ids: Mapping[str, str], *keys: str) -> str:
+    got = [ids[k] for k in keys if k in ids]
+    return ", ".join(got) if got else "see Sources"
+
+
+def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str, smooth_params) -> tuple[list[Path], list[str]]:
+    """Figs. 5, 6a, 6b (every repeat) and 7, 8 (the simulation beside the trial) for one trial set."""
+    runs_all = {law: recs for law, recs in ts.recordings.items() if recs}
     name = ts.name
-    paths = figures.fig5_angle(runs, src, fig_dir / f"fig5_angle_trial_{name}")
-    paths += figures.fig6_voltage(runs, "alpha", src, fig_dir / f"fig6a_v_alpha_trial_{name}",
-                                  mean_window_s=TRIAL_MEAN_S)
-    paths += figures.fig6_voltage(runs, "beta", src, fig_dir / f"fig6b_v_beta_trial_{name}",
-                                  mean_window_s=TRIAL_MEAN_S)
-    md = _images(paths, out, "trials on the " + src + "; Fig. 6: raw PWM voltage faint grey, its 100 ms "
-                 "moving mean in the laws' line styles")
+    cite = _cite(ids, f"trial:{name}")
+    paths = figures.fig5_panels(runs_all, kind_word, fig_dir / f"fig5_angle_trial_{name}")
+    first = {law: recs[0] for law, recs in runs_all.items()}
+    paths += figures.fig6_voltage(first, "alpha", "", fig_dir / f"fig6a_v_alpha_trial_{name}",
+                                  mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
+    paths += figures.fig6_voltage(first, "beta", "", fig_dir / f"fig6b_v_beta_trial_{name}",
+                                  mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
+    md = _images(paths[:2], out, cite, f" ({kind_word} trials, every repeat: mean line, band min to max)")
+    md += _images(paths[2:], out, cite, f" ({kind_word}, repeat 1: raw PWM voltage faint, its 100 ms mean "
+                                        "in the laws' styles; inset: the first 0.5 s)")
     numerical = sims.get("ideal" if name == "published" else name)
-    if "smc" in runs and numerical is not None and "smc" in numerical.runs:
-        gamma = ts.results["smc"]["gains"]["gamma"]
-        exp = runs["smc"].copy()
+    if "smc" in first and numerical is not None and "smc" in numerical.runs:
+        g = ts.results["smc"]["gains"]
+        gamma, delta = float(g["gamma"]), float(g.get("delta", 0.1))
+        exp = first["smc"].copy()
         exp["sigma_rad_s"] = exp["theta_dot_rad_s"] + gamma * exp["theta_rad"]
-        both = f"numerical: sim {numerical.name}; experimental: {src}"
-        smc = figures.fig7_phase(numerical.runs["smc"], gamma, both, fig_dir / f"fig7_phase_{name}",
-                                 smc_experimental=exp)
-        smc += figures.fig8_sigma(numerical.runs["smc"], both, fig_dir / f"fig8_sigma_{name}",
-                                  smc_experimental=exp)
-        md += _images(smc, out, f"numerical: simulation set {numerical.name} "
-                                f"({sim_source(numerical.metas['smc'])}); experimental: {src}")
+        smooth = figures.smoothed_rate(exp, smooth_params)
+        if smooth is not None:
+            exp["theta_dot_smooth_rad_s"] = smooth
+            exp["sigma_smooth_rad_s"] = smooth + gamma * exp["theta_rad"]
+        smc = figures.fig7_phase(numerical.runs["smc"], gamma, "", fig_dir / f"fig7_phase_{name}",
+                                 smc_experimental=exp, kind_word=kind_word)
+        smc += figures.fig8_sigma(numerical.runs["smc"], "", fig_dir / f"fig8_sigma_{name}",
+                                  smc_experimental=exp, kind_word=kind_word, delta=delta)
+        md += _images(smc, out, _cite(ids, f"sim:{numerical.name}", f"trial:{name}"),
+                      f" (simulation dashed; {kind_word} repeat 1 with the rig's rate estimate grey, the same "
+                      "angle with an offline smoothed rate solid; inset: the reaching phase)")
         paths += smc
     return paths, md
 
@@ -154,41 +208,139 @@ def _identified_tex(tab_dir: Path) -> None:
 
     df = pd.read_csv(tab_dir / "identified_vs_paper.csv")
     df = df[[c for c in ("parameter", "unit", "identified", "stderr", "paper", "truth") if c in df.columns]]
-    caption = ("Identified parameters (1 standard error) beside the paper's. Source: rwp fit friction / "
-               "rwp fit motor on the captured drop and step tests")
-    write_text(tab_dir / "identified_vs_paper.tex", tables.to_latex(df, caption, "tab:identified_vs_paper"))
+    write_text(tab_dir / "identified_vs_paper.tex",
+               tables.to_latex(df, "Identified parameters (1 standard error) beside the paper's",
+                               "tab:identified_vs_paper"))
+
+
+def _kind(trials, raw_metas: Mapping[str, Path]) -> tuple[str, str]:
+    """'virtual rig' or 'hardware', and the rig id, from the trials (else the recordings' sidecars)."""
+    for ts in trials.values():
+        src = next(iter(ts.results.values())).get("source", {})
+        return ("virtual rig" if src.get("kind") == "virtual_rig" else "hardware"), str(src.get("rig_id", ""))
+    for path in raw_metas.values():
+        if path.exists():
+            m = read_json(path)
+            k = (m.get("source") or {}).get("kind")
+            return ("virtual rig" if k == "virtual_rig" else "hardware"), str(m.get("rig_id", ""))
+    return "virtual rig", ""
+
+
+def _identification(args, raw, fig_dir, tab_dir, out, kind_word, ids, previous) -> tuple[str, list[Path], list]:
+    """Truth (virtual rig) or previous fit (hardware) beside the identified values, and the fit figures."""
+    from pipeline.identify.report_section import identification_section
+    from pipeline.report import identification
+
+    friction = read_json(args.friction) if args.friction else None
+    motor = read_json(args.motor) if args.motor else None
+    _, fit_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
+    _identified_tex(tab_dir)
+    truth = None
+    if kind_word == "virtual rig":
+        truth = identification.truth_values(raw, wheels=(friction or {}).get("wheels", "free"),
+                                            wheel=int((motor or {}).get("wheel", 2)))
+    prev = identification.fitted(previous.get("friction"), previous.get("motor")) if any(previous.values()) else None
+    rows = identification.table_rows(friction, motor, truth, prev)
+    what = ("the virtual rig's truth, z = (identified − truth) / stderr" if truth is not None else
+            "the previous fit, z = (new − previous) / sqrt(stderr² + previous stderr²)" if prev else
+            "no truth on hardware; z not computed")
+    cap = f"Identification against {what}; the paper's values for reference only. Source: " + \
+        _cite(ids, "fit:friction", "fit:motor", "prev:friction", "prev:motor")
+    md = ["## Identification", "", identification.write_table(rows, cap, tab_dir)]
+    notes = []
+    if friction:
+        notes.append(f"Friction: {friction['n_drops']} drop test(s), wheels {friction['wheels']} "
+                     f"({friction.get('wheels_verdict', 'supported')}), RMS residual {friction['rmse_deg']:.3g} deg "
+                     f"over {friction['n_samples']} samples"
+                     + (f"; verdict **{friction['verdict']}**: {friction.get('verdict_reason', '')}"
+                        if friction.get("verdict") else "") + ".")
+        for c in friction.get("candidates") or []:
+            notes.append(f"Friction candidate {c.get('model')}: RMS {c.get('rmse_deg', float('nan')):.3g} deg, "
+                         f"BIC {c.get('bic', float('nan')):.1f}.")
+    if motor:
+        notes.append(f"Motor: wheel {motor['wheel']}, {len(motor.get('steps') or [])} step(s), RMS residual "
+                     f"{motor['rmse_rad_s']:.3g} rad/s; K Kv = {motor['K_Kv']:.3f} (at most 1); Kt = Kv rest on the "
+                     "rated no-load speed" + (f"; verdict **{motor['verdict']}**: {motor.get('verdict_reason', '')}"
+                                              if motor.get("verdict") else "") + ".")
+        notes += [f"Motor warning: {w}." for w in motor.get("warnings") or []]
+    notes.append("Uncertainties: 1 standard error (friction: with the residuals' correlation, Newey-West). "
+                 "With free wheels the bearings' drag adds about 2 b to the rod's apparent Cv, and the truth "
+                 "column shows that apparent value (docs/model.md section 3).")
+    md += ["", *notes, ""]
+    figs = list(fit_figs)
+    src = lambda key: _cite(ids, key)  # noqa: E731
+    for p in fit_figs:
+        if p.suffix == ".png":
+            md += _images([p], out, src("rec:drop" if p.stem.startswith("fig2") else "rec:step"), f" ({kind_word})")
+    if motor:
+        step_csv = Path((motor.get("sources") or [{}])[0].get("file", ""))
+        frame = None
+        if step_csv.is_file():
+            import pandas as pd
+
+            frame = pd.read_csv(step_csv)
+        band = identification.step_band_figure(motor, frame, fig_dir / "motor_step_band", kind_word)
+        figs += band
+        md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})")
+    return "\n".join(md), figs, rows
+
+
+def _previous_fit(args, raw) -> dict[str, Path | None]:
+    """The previous fit's files: the command line's, else params.yaml ``report.previous_fit``."""
+    cfg = ((raw.get("report") or {}).get("previous_fit") or {})
+    out = {}
+    for key in ("friction", "motor"):
+        given = getattr(args, f"previous_{key}", None) or cfg.get(key) or ""
+        path = Path(given) if given else None
+        if path is not None and not path.is_file():
+            raise UserError(f"report.previous_fit.{key} = {given}: no such file")
+        current = getattr(args, key)
+        if path is not None and current and sha256(path) == sha256(current):
+            path = None          # the previous fit is the current one: nothing was re-fitted
+        out[key] = path
+    return out
 
 
 def run(args: argparse.Namespace) -> int:
+    from pipeline.cliutil import load_raw
+
     inp = _inputs(args)
     sims, trials, params = inp["sims"], inp["trials"], inp["params"]
+    raw = load_raw(args)
     out: Path = args.out
     fig_dir, tab_dir = out / "figures", out / "tables"
-    md: list[str] = ["# Two-reaction-wheel pendulum: identification, control and trials", "",
-                     "Every table and figure names its source. Published values are the paper's experimental "
-                     "Tables 1-2 (units per model.md section 8: deg s, deg s^2, V), shown for reference, never "
-                     "as a target. Sets: " + "; ".join(f"**{k}** = {v}" for k, v in SET_TITLE.items()) + ".", ""]
+    raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
+    kind_word, rig_id = _kind(trials, raw_metas)
+    prev_paths = _previous_fit(args, raw)
+    previous = {k: read_json(v) if v else None for k, v in prev_paths.items()}
     params_note = f"`{args.params}` (sha256 `{sha256(args.params)[:12]}`)" + "".join(
         f", overrides `{p}`" for p in args.overrides_files)
-    raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
-    md.append(sections.provenance(raw_metas, trials, params_note))
-
+    prov_md, ids = _sources_table(raw_metas, sims, trials, inp["as_trial"], params_note,
+                                  {"friction": args.friction, "motor": args.motor}, prev_paths)
+    body: list[str] = [prov_md]
+    body.append(sections.unpublished_section(params, raw, tab_dir))
     figs: list[Path] = []
+    ident_rows = None
+    fits = {"friction": read_json(args.friction) if args.friction else None,
+            "motor": read_json(args.motor) if args.motor else None}
     if args.friction or args.motor:
-        from pipeline.identify.report_section import identification_section
-
-        ident_md, ident_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
-        md.append(ident_md)
+        ident_md, ident_figs, ident_rows = _identification(args, raw, fig_dir, tab_dir, out, kind_word, ids,
+                                                           previous)
+        body.append(ident_md)
         figs += ident_figs
-        _identified_tex(tab_dir)
+    refit_md, refit = "", {}
+    if any(previous.values()):
+        from pipeline.report import refit as refit_mod
+
+        refit_md, refit = refit_mod.section(fits, previous, sims, args.previous_sim_dir, tab_dir, ids)
+        body.append(refit_md)
 
     from pipeline.report import errata
 
     ev = errata.evidence(params)
-    ev_figs = errata.momentum_figure(params, fig_dir / "errata_angular_momentum",
-                                     "pipeline.model.plant, open loop at 6 V, no gravity or friction")
-    ev_src = "pipeline.model.plant (both readings), params.yaml masses, open loop, RK4 dt = 1 ms"
-    md.append(sections.errata_section(ev, _images(ev_figs, out, ev_src), tab_dir, params.plant.G))
+    ev_figs = errata.momentum_figure(params, fig_dir / "errata_angular_momentum", "")
+    body.append(sections.errata_section(ev, _images(ev_figs, out, "the model, nominal parameters"), tab_dir,
+                                        params, inp["tunes"]))
     figs += ev_figs
 
     from pipeline.estimate.figures import estimate_figure
@@ -197,83 +349,93 @@ def run(args: argparse.Namespace) -> int:
 
     with plt.rc_context({"savefig.dpi": 300}):  # the estimator's own style leaves matplotlib's 100 dpi
         est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
-    est_src = ("pipeline.estimate on simulated recordings (virtual rig physics, 3-turn pot, 10-bit ADC, "
-               "500 Hz), the tuned estimator noise of data/processed/estimator.json")
-    md.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, est_src), tab_dir))
+    body.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, "simulated recordings, "
+                                                                      "the rig's sensor"), tab_dir))
     figs += est_figs
 
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)
-    md.append(design_md)
+    body.append(design_md)
 
     # ---- Tables 1-2: simulation (every set), then trials (as the paper's were from experiment)
+    from pipeline.report import stats
+    from pipeline.report.loaders import add_settling
+
+    noise = float((fits["friction"] or {}).get("adc_noise_counts", params.sensor.noise_counts))
+    band = stats.settle_band_deg(np.degrees(params.sensor.rad_per_count), noise)
     sim_m = {name: sim_metrics(ss) for name, ss in sims.items()}
-    md += ["## Results in simulation", "",
-           f"Sources: {sections.sim_note(sims)}. Initial angle 5 deg, 10 s.", ""]
+    for name, ss in sims.items():
+        add_settling(sim_m[name], {law: [df] for law, df in ss.runs.items()}, band)
+    settle_words = (f"Settling time: the last time |θ| leaves a band of {band:.2f} deg, one ADC code "
+                    f"({np.degrees(params.sensor.rad_per_count):.2f} deg) plus {stats.NOISE_SIGMAS:g} noise sigmas "
+                    f"({noise:.2f} codes each, the drop fit's estimate); a 1-deg band is narrower than one code. "
+                    "A run that never enters it shows the record's end.")
+    sim_cite = _cite(ids, *[f"sim:{n}" for n in sims])
+    body += ["## Results in simulation", "",
+             f"Initial angle {params.sim.theta0_deg:g} deg, {params.sim.duration:g} s, the true angle. {settle_words}", ""]
     sim_sources = {f"sim, {SET_SHORT[name]}": m for name, m in sim_m.items()}
     for t in ("table1", "table2"):
-        md += [tables.write_table(t, sim_sources, sections.sim_note(sims), tab_dir,
-                                  f"{t}_simulation")[1], ""]
+        body += [tables.write_table(t, sim_sources, f"simulation. Source: {sim_cite}", tab_dir,
+                                    f"{t}_simulation")[1], ""]
     if "ideal" in sims:
         ideal = sims["ideal"]
-        src = sim_source(next(iter(ideal.metas.values()))) + ", paper gains"
-        sim_figs = figures.fig5_angle(ideal.runs, src, fig_dir / "fig5_angle_simulation")
-        sim_figs += figures.fig6_voltage(ideal.runs, "alpha", src, fig_dir / "fig6a_v_alpha_simulation")
-        sim_figs += figures.fig6_voltage(ideal.runs, "beta", src, fig_dir / "fig6b_v_beta_simulation")
-        md += ["The paper's numerical curves (ideal sensing, paper gains):", ""] + _images(sim_figs, out, src)
+        sim_figs = figures.fig5_angle(ideal.runs, "", fig_dir / "fig5_angle_simulation")
+        sim_figs += figures.fig6_voltage(ideal.runs, "alpha", "", fig_dir / "fig6a_v_alpha_simulation", inset_s=0.5)
+        sim_figs += figures.fig6_voltage(ideal.runs, "beta", "", fig_dir / "fig6b_v_beta_simulation", inset_s=0.5)
+        body += _images(sim_figs[:2], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing)")
+        body += _images(sim_figs[2:], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing; "
+                        "inset: the first 0.5 s)")
         figs += sim_figs
 
     trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
+    for name, ts in trials.items():
+        add_settling(trial_m[name], ts.recordings, band)
     as_m = {name: trial_metrics(ts) for name, ts in inp["as_trial"].items()}
     agreement: dict = {}
     if trials:
-        md += ["## Results in trials (the rig protocol)", "",
-               "Tables 1 and 2 from the trials, as the paper's were from experiment: the metrics of the "
-               "measured (ADC) angle and the PWM voltages, mean ± standard deviation over the repeats. "
-               "The simulations' indices use the true angle; a trial's use the measured one, which reads "
-               "zero anywhere inside the upright ADC code (about ±0.5 deg), so a trial's ITAE misses the "
-               "small parked residual that dominates a simulation's. "
-               "Sources: " + "; ".join(f"{n}: {trial_source(ts)}" for n, ts in trials.items()) + ".", ""]
+        body += [f"## Results in trials ({kind_word})", "",
+                 f"Tables 1 and 2 from the {kind_word} trials, as the paper's came from its experiment: the measured "
+                 "(ADC) angle and the PWM voltages, mean ± standard deviation over the repeats. A trial's angle reads "
+                 "zero anywhere inside the upright ADC code, so its ITAE misses the small parked residual that "
+                 f"dominates a simulation's. {settle_words}", ""]
         trial_sources = {}
         for name, m in trial_m.items():
             trial_sources[f"trial, {SET_SHORT[name]}"] = m
             if name in as_m:
                 trial_sources[f"sim as trial, {SET_SHORT[name]}"] = as_m[name]
-        note = "; ".join(
-            f"{SET_SHORT[n]}: {trial_source(ts)}, {len(next(iter(ts.results.values()))['repeats'])} repeats"
-            for n, ts in trials.items())
-        if as_m:
-            note += "; sim as trial: " + sections.as_trial_note(inp["as_trial"])
+        cite = _cite(ids, *[f"trial:{n}" for n in trials], *[f"as:{n}" for n in as_m])
         for t in ("table1", "table2"):
-            md += [tables.write_table(t, trial_sources, note, tab_dir, f"{t}_trial")[1], ""]
+            body += [tables.write_table(t, trial_sources, f"{kind_word} trials. Source: {cite}", tab_dir,
+                                        f"{t}_trial")[1], ""]
+        body.append(sections.ranking_section(trial_m, tab_dir))
         if as_m:
             agree_md, agreement = sections.agreement_section(as_m, trial_m, inp["as_trial"], tab_dir)
-            md += ["### Simulation against the trials, scored alike", "", agree_md, ""]
+            body += ["### Simulation against the trials, scored alike", "", agree_md, ""]
         for name, ts in trials.items():
-            tf, tf_md = _trial_figures(ts, sims, fig_dir, out)
-            est = next(iter(ts.results.values())).get("estimator")
-            md += [f"### Trials: {SET_TITLE[name]}", "",
-                   f"Figs. 5 and 6 from repeat 1 of each law; Figs. 7 and 8 put the SMC trial (experimental, "
-                   f"its rate from the rig's `{est}` estimate) beside the simulation (numerical). "
-                   + ("With raw finite differences the rate jumps by one ADC step per sample (about 527 deg/s "
-                      "at 500 Hz), so the experimental curves are clipped to the numerical range." if est == "fd"
-                      else ""), ""] + tf_md
+            tf, tf_md = _trial_figures(ts, sims, fig_dir, out, ids, kind_word, params)
+            body += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
             figs += tf
         groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
         groups.update({f"trial, {SET_SHORT[n]}": trial_m[n] for n in trials})
-        first = next(iter(trials.values())).results
-        rig = next(iter(first.values()))["source"]
-        cmp_src = (f"simulation on the identified model; trials on {rig.get('kind', '?').replace('_', ' ')} "
-                   f"{rig.get('rig_id', '')}, firmware {rig.get('firmware', '?')}; mean ± 1 std over repeats")
-        cmp_figs = figures.comparison_bars(groups, cmp_src,
-                                           fig_dir / "comparison_tuned_vs_paper")
-        md += ["### Tuned vs paper gains, simulation vs trial", "",
-               sections.comparison_section(sim_m, trial_m, tab_dir)] + _images(cmp_figs, out, cmp_src)
+        cmp_figs = figures.comparison_bars(groups, "", fig_dir / "comparison_tuned_vs_paper")
+        body += ["### Paper gains against retuned, simulation and trial", "",
+                 sections.comparison_section(sim_m, trial_m, tab_dir)] + _images(
+                     cmp_figs, out, _cite(ids, "sim:published", "sim:tuned", *[f"trial:{n}" for n in trials]))
         figs += cmp_figs
 
-    md += ["", inp["firmware_md"]]
+    body += ["", inp["firmware_md"]]
     sections.firmware_table(inp["firmware"], tab_dir)
+
+    from pipeline.report import findings as fnd
+
+    found = fnd.findings(trials=trials, trial_m=trial_m, sim_m=sim_m, as_m=as_m, agreement=agreement,
+                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id)
+    if refit:
+        found["refit"] = refit
+    md = ["# Two-reaction-wheel pendulum: identification, control and trials", "",
+          fnd.summary(found, SET_TITLE), *body, "", fnd.conclusions(found, SET_TITLE)]
     write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m, "simulated_trial": as_m,
-                                      "trial_agreement": agreement,
+                                      "trial_agreement": agreement, "summary": found,
+                                      "settle_band_deg": band,
                                       "errata": ev, "region_of_attraction": {
                                           law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}
                                           for law, d in roa.items()},
@@ -285,7 +447,7 @@ def run(args: argparse.Namespace) -> int:
     write_text(out / "report.md", text)
     from pipeline.report.html import render
 
-    with_toc = text.replace("\n## ", "\n**Contents**\n\n[TOC]\n\n## ", 1)  # the HTML's table of contents
+    with_toc = text.replace("\n## Sources", "\n**Contents**\n\n[TOC]\n\n## Sources", 1)
     html_text = render(with_toc, out, "2-RWP report")
     write_text(out / "report.html", html_text)
     pdf_note = ""

@@ -20,9 +20,29 @@ td { text-align: right; } td:first-child { text-align: left; }
 img { max-width: 100%; width: 32rem; display: block; margin: 0.6rem 0 1.2rem; }
 code { font-size: 0.9em; background: #f4f4f4; padding: 0 0.2em; }
 .note { color: #555; font-size: 0.9rem; }
+figure { margin: 0.6rem 0 1.2rem; } figure img { margin: 0 0 0.3rem; }
+figcaption { font-style: italic; font-size: 0.9rem; max-width: 40rem; }
+p.caption { margin-bottom: 0.2rem; }
 """
 
 _IMG = re.compile(r'<img alt="([^"]*)" src="([^"]+)"')
+
+
+_FIG = re.compile(r'<p>(<img [^>]*>)</p>\s*<p><em>(.*?)</em></p>', re.S)
+_TAB = re.compile(r'<p><strong>(.*?)</strong></p>\s*(<table>.*?</table>)', re.S)
+SMALL_TABLE_ROWS = 30   # a table up to this many rows is kept on one page with its caption
+
+
+def keep_together(body: str) -> str:
+    """Figures with their captions as <figure>; small tables with their captions in one unbreakable block."""
+    body = _FIG.sub(lambda m: f'<figure>{m.group(1)}<figcaption>{m.group(2)}</figcaption></figure>', body)
+
+    def table(m: re.Match) -> str:
+        rows = m.group(2).count("<tr>")
+        cls = "tab keep" if rows <= SMALL_TABLE_ROWS else "tab"
+        return f'<div class="{cls}"><p class="caption"><strong>{m.group(1)}</strong></p>{m.group(2)}</div>'
+
+    return _TAB.sub(table, body)
 
 
 def render(md_text: str, base_dir: Path, title: str) -> str:
@@ -39,5 +59,6 @@ def render(md_text: str, base_dir: Path, title: str) -> str:
         return f'<img alt="{alt}" src="data:{mime};base64,{data}"'
 
     body = _IMG.sub(embed, body)
+    body = keep_together(body)
     return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
             f"<title>{title}</title><style>{CSS}</style></head><body>\n{body}\n</body></html>\n")

@@ -23,14 +23,18 @@ from pipeline.errors import UserError
 LAWS = ("smc", "pd", "pid")  # the paper's table order
 SIM_SETS = ("ideal", "published", "paper", "tuned")
 TRIAL_SETS = ("published", "tuned")
+# The sets' names in the report's words. The folder names (``published``, ``paper``) are the
+# stages'; the report never prints them, so that no set reads like the paper's own rows.
 SET_TITLE = {
-    "ideal": "paper gains, ideal sensing (the paper's numerical curves)",
-    "published": "paper gains, raw finite differences (the paper's rig)",
+    "ideal": "paper gains, ideal sensing (as the paper's numerical curves)",
+    "published": "paper gains, raw finite differences (as the paper's rig)",
     "paper": "paper gains, tuned estimator",
-    "tuned": "tuned gains and estimator",
+    "tuned": "retuned gains and estimator",
 }
-SET_SHORT = {"ideal": "paper gains, ideal", "published": "paper gains, raw FD",
-             "paper": "paper gains, tuned est.", "tuned": "tuned gains"}
+SET_SHORT = {"ideal": "paper gains, ideal sensing", "published": "paper gains, raw FD",
+             "paper": "paper gains, tuned est.", "tuned": "retuned"}
+# After-recovery and relay metrics of newer trial stages: shown when a summary carries them.
+QUIET_KEYS = ("relay_switches_per_s", "rms_v_after_recovery", "upright_code_frac")
 TRIAL_COLUMNS = {"t": "t_s", "theta": "theta_rad", "v_alpha": "v_alpha_V", "v_beta": "v_beta_V",
                  "theta_dot_hat": "theta_dot_rad_s"}
 
@@ -169,13 +173,32 @@ def trial_metrics(ts: TrialSet) -> dict[str, dict[str, float]]:
     out = {}
     for law, res in ts.results.items():
         row = {}
-        for key in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "overshoot_deg", "final_error_deg"):
+        for key in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "overshoot_deg", "final_error_deg",
+                    *QUIET_KEYS):
             s = res["summary"].get(key)
-            if s:
+            if isinstance(s, dict) and "mean" in s:
                 row[key], row[f"{key}_std"] = float(s["mean"]), float(s["std"])
         row["repeats"] = len(res["repeats"])
         out[law] = row
     return out
+
+
+def add_settling(metrics: dict[str, dict[str, float]], runs: dict[str, list[pd.DataFrame]],
+                 band_deg: float) -> None:
+    """``settle_time_band`` (and ``_std`` over repeats) from the recordings, in ``band_deg`` [deg]."""
+    import numpy as np
+
+    from pipeline.report.stats import mean_std, settling_time
+
+    for law, frames in runs.items():
+        if law not in metrics or not frames:
+            continue
+        times = [settling_time(df["t_s"].to_numpy(), np.degrees(df["theta_rad"].to_numpy()), band_deg)
+                 for df in frames]
+        m, s = mean_std(times)
+        metrics[law]["settle_time_band"] = m
+        if len(frames) > 1:
+            metrics[law]["settle_time_band_std"] = s
 
 
 def sim_metrics(ss: SimSet) -> dict[str, dict[str, float]]:

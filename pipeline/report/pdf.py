@@ -72,10 +72,16 @@ PRINT_CSS = """
         @bottom-center { content: counter(page) " / " counter(pages); font-size: 8pt; color: #555; } }
 body { max-width: none; margin: 0; padding: 0; font-size: 9.5pt; line-height: 1.35; }
 h1 { font-size: 16pt; } h2 { font-size: 13pt; break-after: avoid; } h3 { font-size: 11pt; break-after: avoid; }
-table { font-size: 7.5pt; break-inside: auto; } tr, img { break-inside: avoid; }
+table { font-size: 7.5pt; break-inside: auto; width: 100%; } tr, img { break-inside: avoid; }
 th, td { padding: 0.12rem 0.35rem; }
-img { width: 13cm; max-width: 100%; margin: 0.3rem 0 0.2rem; }
-img { break-after: avoid; }
+img { width: 8.9cm; max-width: 100%; margin: 0.3rem 0 0.2rem; }   /* one IEEE column, as printed */
+figure { display: inline-block; width: 8.9cm; vertical-align: top; margin-right: 0.4cm; }
+figure { break-inside: avoid; margin-top: 0.3rem; margin-bottom: 0.6rem; }
+figcaption { font-size: 8pt; }
+div.tab { break-inside: auto; } div.tab.keep { break-inside: avoid; }
+p.caption { break-after: avoid; font-size: 8pt; }
+thead { display: table-header-group; }
+tr:last-child, tr:nth-last-child(2) { break-before: avoid; }
 code { font-size: 0.85em; }
 """
 

@@ -16,7 +16,7 @@ from pipeline.report.loaders import LAWS, SET_SHORT, SET_TITLE, SimSet, TrialSet
 from pipeline.report.tables import ROW_NAME, write_frame
 
 
-def _capture(meta_path: Path) -> str:
+def capture_words(meta_path: Path) -> str:
     from pipeline.report.loaders import read_json
 
     if not meta_path.exists():
@@ -34,43 +34,78 @@ def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], pa
     lines = ["## The rig and its provenance", "",
              "| recording | source |", "|---|---|"]
     for name, path in raw_metas.items():
-        lines.append(f"| {name} (`{path}`) | {_capture(path)} |")
+        lines.append(f"| {name} (`{path}`) | {capture_words(path)} |")
     for name, ts in trials.items():
         lines.append(f"| trials, {SET_TITLE[name]} | {trial_source(ts)} |")
     lines += ["", f"Parameters: {params_note}.", ""]
     return "\n".join(lines)
 
 
-def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_dir: Path,
-                   G_Nm: float) -> str:
-    """The two readings of the paper's eq. 1 and the evidence that tells them apart."""
-    rows = [{"reading": r, "angular momentum drift (relative)": ev[r]["momentum_drift_rel"],
+def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_dir: Path, params,
+                   tunes: Mapping[str, Any] | None = None) -> str:
+    """The paper's errata as a table, and the evidence that tells the two readings of eq. 1 apart."""
+    import math
+
+    from pipeline.report.glossary import errata_table
+
+    md_err = write_frame(pd.DataFrame(errata_table(ev)), "Errata of the paper (docs/model.md sections 2, 4, 5)",
+                         tab_dir, "errata")
+    rows = [{"reading": {"lagrange": "spin inertias (ours)", "paper": "eq. 1 as printed"}[r],
+             "angular momentum drift (relative)": ev[r]["momentum_drift_rel"],
              "stall torque on the rod at 12 V [N m]": ev[r]["stall_torque_on_rod_Nm"],
              "stall torque / G": ev[r]["stall_over_G"]} for r in ("lagrange", "paper")]
-    df = pd.DataFrame(rows)
-    caption = ("Model readings. Source: pipeline.model.plant, params.yaml masses and identified motor; "
-               "open-loop run, both motors at 6 V, no gravity or friction, 0.5 s, RK4 dt = 1 ms")
-    md = write_frame(df, caption, tab_dir, "errata_evidence")
-    ratio = ev["paper_over_lagrange_torque"]["ratio"]
-    lines = ["## Model readings and errata", "",
-             "The paper's eq. 1 multiplies the wheels' accelerations by `I^O_zw = J + m l^2/4` instead of "
-             "the spin inertia `J` (model.md section 2). Two tests tell the readings apart, computed here "
-             "from the package:", "",
-             "* **Angular momentum about the pivot.** With gravity and friction removed nothing outside "
-             "exerts a torque about the pivot, so `L = I_eq thd + J1 ad + J2 bd` must stay at zero while the "
-             "motors spin the wheels up. The `lagrange` reading keeps it to round-off; the `paper` reading "
-             f"gains {ev['paper']['momentum_drift_rel']:.1f} times the wheels' own momentum.",
-             f"* **The paper reading's {ratio:.0f}x actuator.** At 12 V and standstill the two motors put "
-             f"{ev['lagrange']['stall_torque_on_rod_Nm']:.3f} N m on the rod in `lagrange` (less than "
-             f"G = {G_Nm:.3f} N m: the rod cannot be held beyond about 42 deg) and "
-             f"{ev['paper']['stall_torque_on_rod_Nm']:.2f} N m in `paper`, {ratio:.1f} times more. In that "
-             "reading the motors never saturate and the simulated RMS voltages fall far below the paper's "
-             "measured 4.4-5.4 V; the rig behaves like `lagrange`, which every result below uses.",
-             "",
-             "Other errata that matter here: the friction term of eqs. 25, 27 and 32 has the wrong sign "
-             "(compensated with a minus, as eq. 34 has it); eq. 34 writes `gamma thd` for `gamma ed`; "
-             "eqs. 18-20 drop a `1/I_eq`; the paper swaps the units of `Kt` and `Kv`.", "", md, ""]
+    md = write_frame(pd.DataFrame(rows), "The two readings of eq. 1: open loop, both motors at 6 V, no gravity or "
+                     "friction, 0.5 s; nominal motor and masses (params.yaml)", tab_dir, "errata_evidence")
+    stall = ev["lagrange"]["stall_torque_on_rod_Nm"]
+    G = params.plant.G
+
+    def bound(cc: float) -> float:
+        return math.degrees(math.asin(min(1.0, max(0.0, (stall - cc) / G))))
+
+    tuned = (tunes or {}).get("tuned") or {}
+    ident_bound = next((t.get("region_of_attraction", {}).get("physical_bound_deg") for t in tuned.values()), None)
+    lines = ["## Model readings and errata", "", md_err, "",
+             f"At 12 V and standstill the two motors put {stall:.3f} N m on the rod with the spin inertias, less "
+             f"than G = {G:.3f} N m, and {ev['paper']['stall_torque_on_rod_Nm']:.2f} N m in eq. 1 as printed. "
+             f"The rod can be held from rest up to {bound(params.friction.Cc):.1f} deg from upright with the "
+             f"paper's Cc = {params.friction.Cc:g} N m"
+             + (f" ({ident_bound:.1f} deg with the identified Cc, the bound in the tuning table)"
+                if ident_bound else "")
+             + ". In the printed reading the motors never saturate and the simulated RMS voltages fall far below "
+             "the paper's measured 4.4-5.4 V; the rig behaves like the spin-inertia reading, which every result "
+             "below uses.", "", md, ""]
     return "\n".join(lines + fig + [""])
+
+
+def unpublished_section(params, raw: Mapping[str, Any], tab_dir: Path) -> str:
+    """What the paper does not publish, with the value this report uses."""
+    from pipeline.report.glossary import unpublished_parameters
+
+    md = write_frame(pd.DataFrame(unpublished_parameters(params, raw)),
+                     "Values the paper does not publish, as used here", tab_dir, "unpublished_parameters")
+    return "\n".join(["## What the paper leaves open", "", md, ""])
+
+
+def ranking_section(trial_m: Mapping[str, Mapping[str, Mapping[str, float]]], tab_dir: Path) -> str:
+    """Per trial set and index: the laws' order, each step's difference and standard error, repeats to resolve."""
+    from pipeline.report import stats
+
+    rows = []
+    for name, by_law in trial_m.items():
+        for key, label in (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s²]")):
+            r = stats.ranking(by_law, key)
+            for p in r["pairs"]:
+                rows.append({"Set": SET_SHORT[name], "Index": label,
+                             "lower": ROW_NAME[p["lower"]], "higher": ROW_NAME[p["higher"]],
+                             "difference": p["diff"], "std. error": p["se"], "z": p["z"],
+                             "resolved": "yes" if p["resolved"] else "no",
+                             "repeats per law to resolve": "-" if p["resolved"] else str(p["repeats_needed"])})
+    if not rows:
+        return ""
+    md = write_frame(pd.DataFrame(rows), f"Ranking of the laws in the trials: neighbours in the order of the means; "
+                     f"resolved when the difference exceeds {stats.RESOLVE_Z:g} standard errors; otherwise the "
+                     "repeats per law that would resolve it at the observed spread", tab_dir, "ranking")
+    return "\n".join(["### Is the ranking of the laws resolved?", "", md, ""])
 
 
 def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str], tab_dir: Path) -> str:
@@ -81,9 +116,8 @@ def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str], tab_
                  ("model_smoother", "model-aided smoother"))
         rows = [{"recording": name, **{label: r[key] for key, label in names if key in r}}
                 for name, r in evaluation.get("offline", {}).items()]
-        caption = (f"RMS error of theta_dot [rad/s] against the truth. Source: {evaluation.get('source')}, "
-                   f"{evaluation.get('model')} model, {evaluation.get('rate_hz'):g} Hz, "
-                   f"{evaluation.get('pot_turns'):g}-turn pot on the 10-bit ADC (data/processed/estimate_eval.json)")
+        caption = (f"RMS error of the rate estimate [rad/s] against the truth: simulated recordings, "
+                   f"{evaluation.get('rate_hz'):g} Hz, {evaluation.get('pot_turns'):g}-turn pot, 10-bit ADC")
         lines += [write_frame(pd.DataFrame(rows), caption, tab_dir, "estimator_rms_error"), ""]
     return "\n".join(lines + fig + [""])
 
@@ -101,11 +135,11 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
         c, r, s = t["cost"], t.get("region_of_attraction", {}), t.get("search", {})
         for which, label in (("paper_gains_raw_fd", "paper gains, raw finite differences"),
                              ("paper_gains_as_configured", "paper gains, tuned estimator"),
-                             ("tuned", "tuned gains and estimator")):
+                             ("tuned", "retuned gains and estimator")):
             k = c[which]
-            rows.append({"Controller": ROW_NAME[law], "gains": label, "cost": k["cost"],
-                         "ITAE mean [deg s^2]": k["itae_mean"], "ITAE worst [deg s^2]": k["itae_worst"],
-                         "RMS(V) mean [V]": k["rms_v_mean"], "fell fraction": k["fell_fraction"],
+            rows.append({"Controller": ROW_NAME[law], "gains": label, "cost [deg s²]": k["cost"],
+                         "itae_mean [deg s²]": k["itae_mean"], "itae_worst [deg s²]": k["itae_worst"],
+                         "rms_v_mean [V]": k["rms_v_mean"], "fell_fraction": k["fell_fraction"],
                          "chatter": k["chatter"]})
         roa[law] = {"roa_deg": r.get("roa_deg"), "physical_bound_deg": r.get("physical_bound_deg"),
                     "search_s": s.get("seconds"), "evaluations": s.get("evaluations"),
@@ -115,18 +149,25 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
     src = (f"{prov.get('source')}, {prov.get('model')} model, {prov.get('sensing')} + {prov.get('estimator')}, "
            f"{prov.get('allocation')}, {prov.get('rate_hz'):g} Hz; {draws.get('n')} draws of the identified "
            f"uncertainty, theta0 in {draws.get('theta0_range_deg')} deg (seed {draws.get('seed')})")
-    md_cost = write_frame(pd.DataFrame(rows), f"Tuning costs (rwp tune). Source: {src}", tab_dir, "tuning_costs")
+    md_cost = write_frame(pd.DataFrame(rows), "Tuning cost and its terms per law (terms defined below)",
+                          tab_dir, "tuning_costs")
+    from pipeline.report.glossary import cost_terms
+
+    first = next(iter(tuned.values()))
+    md_terms = write_frame(pd.DataFrame(cost_terms(list(first["cost"]["tuned"].keys()), first.get("weights") or {},
+                                                   list(first.get("values") or {}))),
+                           f"Terms of the tuning cost. Draws: {src}", tab_dir, "tuning_cost_terms")
     roa_rows = [{"Controller": ROW_NAME[law], "tuned values": ", ".join(f"{k.split('.')[-1]} = {v:.4g}"
                                                                       for k, v in d["values"].items()),
                  "region of attraction [deg]": d["roa_deg"], "physical bound [deg]": d["physical_bound_deg"],
                  "search time [s]": d["search_s"], "evaluations": d["evaluations"]} for law, d in roa.items()]
     md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values, region of attraction (largest initial angle "
                          "recovered, simulated) against the physical bound G sin(theta0) + Cc < 2 Kt 12 / Ra, "
-                         f"and search time. Source: {src}", tab_dir, "tuned_roa")
-    lines = ["## Control design: tuned gains vs the paper's", "",
-             "`rwp tune` retunes each law's gains (and the estimator's bias noise) on the identified model "
-             "with the rig's sensing, minimising a robust cost over draws of the identified uncertainty. "
-             "The same cost, evaluated for the paper's gains, is shown beside it.", "", md_cost, "", md_roa, ""]
+                         "and search time", tab_dir, "tuned_roa")
+    lines = ["## Control design: retuned gains against the paper's", "",
+             "Each law's gains (and the estimator's noise settings) are retuned on the identified model with the "
+             "rig's sensing, minimising a robust cost over draws of the identified uncertainty. The same cost, "
+             "evaluated for the paper's gains, is shown beside it.", "", md_cost, "", md_terms, "", md_roa, ""]
     return "\n".join(lines), roa
 
 
@@ -159,73 +200,82 @@ def comparison_section(sim_m: Mapping[str, Mapping[str, Mapping[str, float]]],
             if not a or not b:
                 continue
             rows.append({"Controller": ROW_NAME[law], "Where": {"sim": "simulation", "trial": "trials"}[kind],
-                         "ITAE paper gains [deg s^2]": a["itae"], "ITAE tuned [deg s^2]": b["itae"],
+                         "ITAE paper gains [deg s²]": a["itae"], "ITAE retuned [deg s²]": b["itae"],
                          "ITAE change": b["itae"] / a["itae"] - 1.0,
-                         "RMS(V) paper gains [V]": rms(a), "RMS(V) tuned [V]": rms(b),
+                         "RMS(V) paper gains [V]": rms(a), "RMS(V) retuned [V]": rms(b),
                          "RMS(V) change": rms(b) / rms(a) - 1.0})
             said.append(f"{kind}: ITAE {100 * (b['itae'] / a['itae'] - 1):+.0f}%, "
                         f"RMS(V) {100 * (rms(b) / rms(a) - 1):+.0f}%")
-        words.append(f"* **{ROW_NAME[law]}**, tuned against paper gains: " + "; ".join(said) + ".")
-    caption = ("Per controller: the paper's gains with raw finite differences (the paper's rig) against the "
-               "tuned gains and estimator, in simulation (true angle) and in trials (measured angle); "
-               "RMS(V) the mean of both motors; change = tuned / paper - 1. Source: data/processed/sim/{published,tuned}, "
-               "data/processed/trial/{published,tuned}_<law>.json")
+        words.append(f"* **{ROW_NAME[law]}**, retuned against paper gains: " + "; ".join(said) + ".")
+    caption = ("Paper gains with raw finite differences against the retuned gains and estimator, in simulation "
+               "(true angle) and in trials (measured angle); RMS(V) the mean of both motors; change = "
+               "retuned / paper gains - 1")
     md = write_frame(pd.DataFrame(rows), caption, tab_dir, "comparison_tuned_vs_paper")
     return "\n".join(["", *words, "", md, ""])
 
 
-# A simulated trial agrees with the trials when the means differ by at most this many standard
-# deviations of the difference of one simulated run and one trial, sqrt(s_sim^2 + s_trial^2).
+# Two single runs (one simulated, one trial) agree within this many spreads sqrt(s_sim^2 + s_trial^2);
+# the report compares means, with their standard error (pipeline.report.stats), not single runs.
 AGREE_SIGMAS = 2.0
-AGREE_METRICS = (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s^2]"), ("rms_v_alpha", "RMS(V_alpha) [V]"),
+AGREE_METRICS = (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s²]"), ("rms_v_alpha", "RMS(V_alpha) [V]"),
                  ("rms_v_beta", "RMS(V_beta) [V]"))
 
 
 def as_trial_note(as_sets: Mapping[str, Any]) -> str:
-    """'N runs, hold 5 +- 0.5 deg, ADC noise 0.191 counts (from ...), 10 s, lagrange model, ...'."""
+    """'N runs, hold 5 +- 0.5 deg, ADC noise 0.191 counts, 10 s, lagrange model, ...'."""
     res = next(iter(next(iter(as_sets.values())).results.values()))
     src = res.get("source") or {}
-    return (f"{res['note']} (noise from {res['ensemble'].get('noise_from', '?')}); simulation, "
-            f"{src.get('model', '?')} model, identified parameters, {src.get('allocation', '?')}, "
-            f"{src.get('rate_hz', '?')} Hz, scored on the measured angle like a trial")
+    return (f"{res['note']}; {src.get('model', '?')} model, identified parameters, "
+            f"{src.get('allocation', '?')}, {src.get('rate_hz', '?')} Hz, scored on the measured angle like a trial")
 
 
 def agreement_section(as_m: Mapping[str, Mapping[str, Mapping[str, float]]],
                       trial_m: Mapping[str, Mapping[str, Mapping[str, float]]],
                       as_sets: Mapping[str, Any], tab_dir: Path) -> tuple[str, dict]:
-    """Simulated trials against the trials, metric by metric: difference in units of the spread."""
-    rows, verdict = [], {}
+    """Simulated trials against the trials: mean difference, its standard error, and a sign count per set.
+
+    The standard error of a difference of means is ``sqrt(s_sim^2/n_sim + s_trial^2/n_trial)``;
+    a set whose differences share a sign beyond chance (two-sided sign test) is flagged as biased.
+    """
+    from pipeline.report import stats
+
+    rows, out = [], {}
     for name in ("published", "tuned"):
         if name not in as_m or name not in trial_m:
             continue
+        by_law, diffs = {}, []
         for law in LAWS:
             a, b = as_m[name].get(law), trial_m[name].get(law)
             if not a or not b:
                 continue
             for key, label in AGREE_METRICS:
-                spread = math.hypot(a[f"{key}_std"], b[f"{key}_std"])
-                diff = b[key] - a[key]
-                z = diff / spread if spread > 0 else (0.0 if diff == 0 else math.copysign(math.inf, diff))
-                ok = abs(z) <= AGREE_SIGMAS
-                verdict.setdefault(name, {}).setdefault(law, {})[key] = {"z": z, "agree": bool(ok)}
+                d = stats.difference(a[key], a[f"{key}_std"], int(a.get("repeats", 1)),
+                                     b[key], b[f"{key}_std"], int(b.get("repeats", 1)))
+                by_law.setdefault(law, {})[key] = {"diff": d.diff, "se": d.se, "z": d.z, "differs": d.resolved}
+                diffs.append(d.diff)
                 rows.append({"Controller": ROW_NAME[law], "Set": SET_SHORT[name], "Metric": label,
-                             "sim as trial": a[key], "sim as trial std": a[f"{key}_std"],
-                             "trial": b[key], "trial std": b[f"{key}_std"],
-                             "(trial - sim) / spread": z, "agree": "yes" if ok else "NO"})
+                             "simulated": a[key], "n sim": d.n_a, "trial": b[key], "n trial": d.n_b,
+                             "trial - sim": d.diff, "std. error": d.se, "z": d.z,
+                             "differs": "yes" if d.resolved else "no"})
+        if by_law:
+            out[name] = {"by_law": by_law, "sign_test": stats.sign_test(diffs), "n": len(diffs),
+                         "beyond": sum(v["differs"] for m in by_law.values() for v in m.values())}
     if not rows:
         return "", {}
-    n_ok = sum(r["agree"] == "yes" for r in rows)
-    caption = (f"Simulated trials against the trials, mean ± std: spread = sqrt(std_sim^2 + std_trial^2), one "
-               f"run each; agree when |trial - sim| <= {AGREE_SIGMAS:g} spreads. Source: sim as trial: "
-               f"{as_trial_note(as_sets)}; trials: data/processed/trial/<set>_<law>.json")
+    caption = ("Simulated trials against the trials: the difference of the means and its standard error "
+               f"sqrt(s_sim²/n_sim + s_trial²/n_trial); differs when |z| > {stats.RESOLVE_Z:g}")
     md = write_frame(pd.DataFrame(rows), caption, tab_dir, "agreement_sim_vs_trial")
-    worst = max(rows, key=lambda r: abs(r["(trial - sim) / spread"]))
-    text = (f"The simulator, run as the rig runs a trial (the operator's hold and its scatter, the ADC noise "
-            f"the drop fit found, the measured angle at the control rate) and scored by the trials' own "
-            f"metric code, against the trials: {n_ok} of {len(rows)} metrics agree within "
-            f"{AGREE_SIGMAS:g} spreads; the largest difference is {worst['Controller']}, {worst['Set']}, "
-            f"{worst['Metric']}: {worst['(trial - sim) / spread']:+.2f} spreads.")
-    return "\n".join([text, "", md]), verdict
+    words = []
+    for name, a in out.items():
+        st = a["sign_test"]
+        words.append(f"* **{SET_TITLE[name]}**: the trial is above the simulation in {st['positive']} of {st['n']} "
+                     f"metrics (two-sided sign test p = {st['p']:.2g}"
+                     + ("; **a systematic bias**, not agreement" if st["biased"] else "; no systematic sign")
+                     + f"); {a['beyond']} of {a['n']} differences exceed {stats.RESOLVE_Z:g} standard errors.")
+    text = ("The simulator run as the rig runs a trial (the operator's hold and its scatter, the ADC noise "
+            "the drop fit found, the measured angle at the control rate) and scored by the trials' own "
+            "metric code, against the trials:")
+    return "\n".join([text, "", *words, "", md]), out
 
 
 def _fw_name(label: str) -> str:

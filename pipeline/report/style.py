@@ -69,6 +69,8 @@ def label_source(ax: "plt.Axes", source: str, width_chars: int = 85) -> None:
     """Where the data came from: small grey text under the axes, wrapped to the column width."""
     import textwrap
 
+    if not source:
+        return  # the caption names the source
     ax.annotate(textwrap.fill(source, width_chars), xy=(0.0, 0.0), xycoords="axes fraction",
                 xytext=(0, -28), textcoords="offset points", ha="left", va="top", fontsize=5,
                 color="0.3", annotation_clip=False)

@@ -14,19 +14,21 @@ import pandas as pd
 
 from pipeline.io import write_csv, write_text
 
-ROW_NAME = {"smc": "Sliding modes", "pd": "Nonlinear proportional-derivative", "pid": "PID"}
+# The PID is the paper's baseline (its ref. [13]); the paper publishes no gains for it, so ours are used.
+ROW_NAME = {"smc": "Sliding modes", "pd": "Nonlinear proportional-derivative", "pid": "Baseline PID (our gains)"}
 ROW_ORDER = ("smc", "pd", "pid")  # the paper's order
 
-# Paper, Tables 1 and 2 (experiment; units inferred in model.md section 8: deg s, deg s^2, V).
+# Paper, Tables 1 and 2 (experiment; units inferred in docs/model.md section 8: deg s, deg s², V).
 PUBLISHED = {
     "smc": {"iae": 3.2083, "itae": 2.1256, "rms_v_alpha": 5.4235, "rms_v_beta": 4.6609},
     "pd": {"iae": 3.3379, "itae": 2.9042, "rms_v_alpha": 4.8650, "rms_v_beta": 4.3569},
     "pid": {"iae": 3.6902, "itae": 3.2878, "rms_v_alpha": 4.9391, "rms_v_beta": 4.9391},
 }
-PUBLISHED_LABEL = "published: paper's experiment"
+PUBLISHED_LABEL = "printed in the paper (its experiment)"
 
 TABLES = {
-    "table1": ("Performance indices", (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s^2]"))),
+    "table1": ("Performance indices", (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s²]"),
+                                       ("settle_time_band", "settling time [s]"), ("overshoot_deg", "overshoot [deg]"))),
     "table2": ("RMS of the voltages applied to the DC motors",
                (("rms_v_alpha", "RMS(V_alpha) [V]"), ("rms_v_beta", "RMS(V_beta) [V]"))),
 }
@@ -84,7 +86,7 @@ def to_latex(df: pd.DataFrame, caption: str, label: str) -> str:
     def tex(s: str) -> str:
         s = s.replace("_alpha", "\0a").replace("_beta", "\0b")
         for a, b in (("\\", r"\textbackslash{}"), ("_", r"\_"), ("%", r"\%"), ("&", r"\&"), ("#", r"\#"),
-                     ("^2", r"$^2$"), ("±", r"$\pm$"), ("\0a", r"$_\alpha$"), ("\0b", r"$_\beta$")):
+                     ("^2", r"$^2$"), ("²", r"$^2$"), ("±", r"$\pm$"), ("\0a", r"$_\alpha$"), ("\0b", r"$_\beta$")):
             s = s.replace(a, b)
         return s
 
@@ -124,7 +126,6 @@ def write_table(name: str, sources: Mapping[str, Mapping[str, Mapping[str, float
                 out_dir: Path, stem: str | None = None) -> tuple[pd.DataFrame, str]:
     """Table 1 or 2 from ``sources`` (see :func:`build_table`), written by :func:`write_frame`."""
     title, _ = TABLES[name]
-    caption = (f"{'Table 1' if name == 'table1' else 'Table 2'}. {title}. Source: {source_note}. "
-               "The published values are the paper's experiment, for reference, never a target")
+    caption = f"{'Table 1' if name == 'table1' else 'Table 2'}. {title}, {source_note}"
     df = build_table(name, sources)
     return df, write_frame(df, caption, out_dir, stem or name)

@@ -1,0 +1,98 @@
+"""Tables that say what the paper leaves open and what our terms mean.
+
+* :func:`unpublished_parameters`: every value the results depend on that the
+  paper does not publish, with the value used (read from the parameters).
+* :func:`cost_terms`: the tuning cost's terms with definitions and units.
+* :func:`errata_table`: the paper's errata (equation, printed, correct, effect),
+  the effect's numbers from the errata evidence.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Mapping
+
+from pipeline.model.params import Params
+
+
+def _row(name: str, value: str, why: str) -> dict[str, str]:
+    return {"parameter": name, "value used": value, "note": why}
+
+
+def unpublished_parameters(p: Params, raw: Mapping[str, Any]) -> list[dict[str, str]]:
+    """What the paper does not state, as this report uses it."""
+    c, s, se = p.control, p.sim, p.sensor
+    trial = ((raw.get("rig") or {}).get("trial") or {})
+    op = ((raw.get("virtual_rig") or {}).get("operator") or {})
+    return [
+        _row("SMC boundary layer Δ", f"{c.smc.delta:g} rad/s", "eq. 31 names it, no value"),
+        _row("PID gains kp, ki, kd", f"{c.pid.kp:g}, {c.pid.ki:g}, {c.pid.kd:g}",
+             "the baseline of the paper's ref. [13]; ours (docs/model.md section 5)"),
+        _row("PID anti-windup clamp", f"{c.pid.integ_max:g} rad s", "ours"),
+        _row("controller rate", f"{c.rate_hz:g} Hz", "not stated"),
+        _row("rate estimate (paper-gain sets)", "raw finite differences" if c.estimator == "fd" else c.estimator,
+             "the paper differentiates the pot's angle (section V)"),
+        _row("rod acceleration in the laws", c.thdd, "docs/model.md section 5"),
+        _row("torque allocation", c.allocation, "docs/model.md section 6"),
+        _row("potentiometer turns, ADC", f"{se.pot_turns:g} turns, {se.adc_bits} bit "
+             f"({math.degrees(se.rad_per_count):.3f} deg per code)", "model 533 comes in 3, 5, 10 turns"),
+        _row("upright on the ADC grid", f"code {se.upright_counts:g}", "a code's centre (.0) or edge (.5)"),
+        _row("initial angle", f"{s.theta0_deg:g} deg (trials: held at {op.get('trial_hold_deg', trial.get('hold_deg', '?'))} "
+             f"± {op.get('jitter_deg', '?')} deg)", "inferred from Table 1 (docs/model.md section 8)"),
+        _row("index units", "deg, s (IAE deg s, ITAE deg s²)", "inferred (docs/model.md section 8)"),
+        _row("record length", f"{s.duration:g} s", "stated for RMS only"),
+    ]
+
+
+COST_TERMS = {
+    "itae_mean": ("mean ITAE over the draws", "deg s²"),
+    "itae_worst": ("largest ITAE over the draws", "deg s²"),
+    "rms_v_mean": ("mean over the draws of (RMS(V_alpha) + RMS(V_beta)) / 2", "V"),
+    "fell_fraction": ("share of draws whose rod passes 90 deg (its ITAE counted as fall_itae)", "-"),
+    "chatter": ("mean over the draws of max(0, share of control periods at ±12 V − sat_tol)", "-"),
+    "iae_mean": ("mean IAE over the draws (reported, not weighted)", "deg s"),
+    "robust_itae": ("w_mean itae_mean + w_worst itae_worst", "deg s²"),
+    "cost": ("J = robust_itae + w_v rms_v_mean + w_fall fell_fraction + w_chatter chatter", "deg s²"),
+}
+WEIGHT_UNITS = {"itae_mean": "-", "itae_worst": "-", "rms_v": "deg s²/V", "fall": "deg s²", "fall_itae": "deg s²",
+                "chatter": "deg s²", "sat_tol": "-"}
+ESTIMATOR_TERMS = {
+    "bias_psd": ("model-aided estimator: random-walk disturbance acceleration, power spectral density", "rad²/s⁵"),
+    "edge_var_ratio": ("variance of the update when the angle leaves its ADC code, over step²/12", "-"),
+    "jerk_psd": ("kinematic estimator: white jerk, power spectral density", "rad²/s⁵"),
+    "accel_psd": ("model-aided estimator: white acceleration on the rate", "rad²/s³"),
+}
+
+
+def cost_terms(cost_keys: list[str], weights: Mapping[str, float], tuned_keys: list[str]) -> list[dict[str, str]]:
+    """Definitions and units of every term in the tuning table (unknown terms say so)."""
+    rows = []
+    for k in cost_keys:
+        what, unit = COST_TERMS.get(k, ("a term of the tuning stage's cost (not described here)", "?"))
+        rows.append({"term": k, "definition": what, "unit": unit})
+    for k, v in weights.items():
+        rows.append({"term": f"weight {k}", "definition": f"= {v:g}", "unit": WEIGHT_UNITS.get(k, "?")})
+    for k in tuned_keys:
+        name = k.split(".")[-1]
+        if name in ESTIMATOR_TERMS:
+            what, unit = ESTIMATOR_TERMS[name]
+            rows.append({"term": name, "definition": what + " (tuned with the gains)", "unit": unit})
+    return rows
+
+
+def errata_table(ev: Mapping[str, Mapping[str, float]]) -> list[dict[str, str]]:
+    """The paper's errata: equation, as printed, as it should read, what it changes."""
+    ratio = ev["paper_over_lagrange_torque"]["ratio"]
+    drift = ev["paper"]["momentum_drift_rel"]
+    return [
+        {"equation": "1, 9", "printed": "I^O_zw1 α̈ + I^O_zw2 β̈", "correct": "J1 α̈ + J2 β̈ (spin inertias)",
+         "effect": f"motors act {ratio:.1f}x stronger; angular momentum drifts by {drift:.1f}x the wheels' own"},
+        {"equation": "25, 27, 32", "printed": "+ T_fr / I_eq", "correct": "− T_fr / I_eq (as eq. 34)",
+         "effect": "friction doubled instead of compensated"},
+        {"equation": "34", "printed": "γ θ̇", "correct": "γ ė", "effect": "equal only when θ̇_d = 0"},
+        {"equation": "18-20", "printed": "δθ̈ = −k_p δθ", "correct": "δθ̈ = −(k_p / I_eq) δθ",
+         "effect": "scale of the stability proof only"},
+        {"equation": "13-15", "printed": "I_zew", "correct": "I_zw", "effect": "typo"},
+        {"equation": "section II", "printed": "K in V s/rad; Kt in V s/rad, Kv in N m/A",
+         "correct": "K in rad/(V s); Kt in N m/A, Kv in V s/rad", "effect": "units only (same numbers in SI)"},
+    ]
