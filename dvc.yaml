@@ -323,6 +323,36 @@ stages:
       - data/processed/sim_as_trial/tuned:
           cache: false
 
+  # the retuned laws on the previous fit's model (params.yaml report.previous_fit): the report's
+  # re-fit section sets their indices beside the new model's (sim/tuned)
+  simulate_previous_fit:
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction ${report.previous_fit.friction} --motor ${report.previous_fit.motor}
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --out-dir data/processed/sim_previous_fit
+    deps:
+      - ${report.previous_fit.friction}
+      - ${report.previous_fit.motor}
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/model
+      - pipeline/control
+      - pipeline/sim
+      - pipeline/estimate
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    outs:
+      - data/processed/sim_previous_fit
+
   # ---- trials through the rig protocol (virtual rig by default) ---------------------------
   trial_published:   # the paper's gains and its raw finite differences
     matrix:
@@ -439,6 +469,7 @@ stages:
       --estimate-eval data/processed/estimate_eval.json --overrides data/processed/estimator.json
       --raw-meta data/raw/pipeline/drop.meta.json --raw-meta data/raw/pipeline/step.meta.json
       --firmware-timing data/processed/firmware_timing.json --out reports
+      --previous-sim-dir data/processed/sim_previous_fit
     deps:
       - data/processed/sim/ideal
       - data/processed/sim/published
@@ -475,6 +506,7 @@ stages:
       - data/raw/pipeline/drop.meta.json
       - data/raw/pipeline/step.meta.json
       - data/processed/firmware_timing.json
+      - data/processed/sim_previous_fit
       - pipeline/report
       - pipeline/identify/report_section.py
       - pipeline/identify/figures.py
@@ -484,6 +516,8 @@ stages:
       - pipeline/control
       - pipeline/rig/firmware_report.py
     params:            # the errata evidence and the estimator figure are computed from these
+      - report
+      - virtual_rig      # the truth the identification is checked against
       - plant
       - friction
       - motor

@@ -189,8 +189,8 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str, smoo
         exp["sigma_rad_s"] = exp["theta_dot_rad_s"] + gamma * exp["theta_rad"]
         smooth = figures.smoothed_rate(exp, smooth_params)
         if smooth is not None:
-            exp["theta_dot_smooth_rad_s"] = smooth
-            exp["sigma_smooth_rad_s"] = smooth + gamma * exp["theta_rad"]
+            exp["theta_smooth_rad"], exp["theta_dot_smooth_rad_s"] = smooth
+            exp["sigma_smooth_rad_s"] = smooth[1] + gamma * smooth[0]
         smc = figures.fig7_phase(numerical.runs["smc"], gamma, "", fig_dir / f"fig7_phase_{name}",
                                  smc_experimental=exp, kind_word=kind_word)
         smc += figures.fig8_sigma(numerical.runs["smc"], "", fig_dir / f"fig8_sigma_{name}",

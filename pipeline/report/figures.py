@@ -117,8 +117,8 @@ def fig5_panels(runs: Mapping[str, list[pd.DataFrame]], kind_word: str, stem: Pa
         return save(fig, stem)
 
 
-def smoothed_rate(df: pd.DataFrame, params) -> np.ndarray | None:
-    """An offline (non-causal) smoothed rate of a recorded angle [rad/s]: the kinematic RTS smoother.
+def smoothed_rate(df: pd.DataFrame, params) -> tuple[np.ndarray, np.ndarray] | None:
+    """Offline (non-causal) smoothed angle [rad] and rate [rad/s] of a recording: the kinematic RTS smoother.
 
     Drawn beside the rig's own estimate, labelled as offline: the firmware could not have had it.
     """
@@ -130,7 +130,7 @@ def smoothed_rate(df: pd.DataFrame, params) -> np.ndarray | None:
     ts = float(np.median(np.diff(t)))
     model = models.kinematic(ts, params.estimate.jerk_psd, models.measurement_variance(params))
     _, sm = kalman.rts_smoother(model, df["theta_rad"].to_numpy())
-    return sm.x[:, 1]
+    return sm.x[:, 0], sm.x[:, 1]
 
 
 def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Path,
@@ -149,7 +149,7 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
             ax.plot(np.degrees(smc_experimental["theta_rad"]), np.degrees(smc_experimental["theta_dot_rad_s"]),
                     label=f"{kind_word}, rig's estimate", color="0.7", lw=0.4, zorder=1)
             if "theta_dot_smooth_rad_s" in smc_experimental:
-                ax.plot(np.degrees(smc_experimental["theta_rad"]),
+                ax.plot(np.degrees(smc_experimental["theta_smooth_rad"]),
                         np.degrees(smc_experimental["theta_dot_smooth_rad_s"]),
                         label=f"{kind_word}, offline smoothed", **{**EXPERIMENTAL, "linewidth": 0.7})
         lim = max(abs(e).max(), 1e-3) * 1.1
@@ -157,6 +157,9 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
         ax.plot(line, -gamma * line, label=rf"$\sigma = 0$ ($\gamma$ = {gamma:.3g})", **SLIDING_LINE)
         ax.set_xlim(min(e.min(), 0) - 0.15 * lim, max(e.max(), 0) + 0.15 * lim)
         lo, hi = min(ed.min(), (-gamma * e).min()), max(ed.max(), (-gamma * e).max())
+        if smc_experimental is not None and "theta_dot_smooth_rad_s" in smc_experimental:
+            sm = np.degrees(smc_experimental["theta_dot_smooth_rad_s"].to_numpy())
+            lo, hi = min(lo, float(sm.min())), max(hi, float(sm.max()))
         pad = 0.3 * (hi - lo + 1e-9)
         ax.set_ylim(lo - pad, hi + pad)  # the numerical range: a raw finite difference's spikes are clipped
         ax.set_xlabel(r"$e$ [deg]")

@@ -175,23 +175,24 @@ def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, 
     band = 2 * np.sqrt((dw_dK * sK) ** 2 + (dw_dtau * st_) ** 2)
     with paper_style():
         fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
-                                      gridspec_kw={"height_ratios": [2.2, 1.3], "hspace": 0.1})
+                                      gridspec_kw={"height_ratios": [2.2, 1.3], "hspace": 0.28})
         if step_frame is not None and "omega" in step_frame:
             ax.plot(step_frame["t"], step_frame["omega"], color="0.65", lw=0.8, label=f"recorded, {source_label}")
         ax.plot(t, w, color="black", lw=0.9, ls="--", label=f"identified: K = {K:.4g} rad/(V s), τ = {tau:.3g} s")
         ax.set_ylabel("wheel speed [rad/s]")
         ax.set_xlim(0, t_end)
         ax.legend(loc="lower right", fontsize=6)
-        axr.fill_between(t, -band, band, color="0.55", alpha=0.6, lw=0, label="model ±2 std. errors")
+        axr.fill_between(t, -band, band, color="0.45", alpha=0.8, lw=0.6, edgecolor="0.2", zorder=3,
+                         label=f"model ±2 std. errors (at most ±{band.max():.2g} rad/s)")
         if step_frame is not None and "omega" in step_frame:
             tr = step_frame["t"].to_numpy()
             model_at = np.interp(tr, t, w)
-            axr.plot(tr, step_frame["omega"].to_numpy() - model_at, color="black", lw=0.4, label="residual")
+            axr.plot(tr, step_frame["omega"].to_numpy() - model_at, color="0.7", lw=0.3, label="residual", zorder=2)
             lim = 1.2 * max(float(np.nanpercentile(np.abs(step_frame["omega"].to_numpy() - model_at), 99)),
                             float(band.max()))
             axr.set_ylim(-lim, lim)
         axr.set_ylabel("recorded − model\n[rad/s]")
         axr.set_xlabel("Time [s]")
-        axr.legend(loc="upper right", fontsize=5.5, ncol=2)
+        axr.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=5.5, ncol=2, borderaxespad=0.1)
         fig.align_ylabels((ax, axr))
         return save(fig, stem)
