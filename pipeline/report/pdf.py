@@ -70,19 +70,22 @@ def _figure_page(pdf, png: Path) -> None:
 PRINT_CSS = """
 @page { size: A4; margin: 16mm 15mm 18mm 15mm;
         @bottom-center { content: counter(page) " / " counter(pages); font-size: 8pt; color: #555; } }
-body { max-width: none; margin: 0; padding: 0; font-size: 9.5pt; line-height: 1.35; }
-h1 { font-size: 16pt; } h2 { font-size: 13pt; break-after: avoid; } h3 { font-size: 11pt; break-after: avoid; }
-table { font-size: 7.5pt; break-inside: auto; width: 100%; } tr, img { break-inside: avoid; }
-th, td { padding: 0.12rem 0.35rem; }
-img { width: 8.9cm; max-width: 100%; margin: 0.3rem 0 0.2rem; }   /* one IEEE column, as printed */
-figure { display: inline-block; width: 8.9cm; vertical-align: top; margin-right: 0.4cm; }
-figure { break-inside: avoid; margin-top: 0.3rem; margin-bottom: 0.6rem; }
-figcaption { font-size: 8pt; }
-div.tab { break-inside: auto; } div.tab.keep { break-inside: avoid; }
-p.caption { break-after: avoid; font-size: 8pt; }
-thead { display: table-header-group; }
-tr:last-child, tr:nth-last-child(2) { break-before: avoid; }
-code { font-size: 0.85em; }
+html body { max-width: none; margin: 0; padding: 0; font-size: 9pt; line-height: 1.3; }
+html body h1 { font-size: 15pt; } html body h2 { font-size: 12pt; break-after: avoid; margin: 0.8em 0 0.3em; }
+html body h3 { font-size: 10.5pt; break-after: avoid; margin: 0.6em 0 0.2em; }
+html body table { font-size: 6.8pt; break-inside: auto; width: 100%; margin: 0.3rem 0; }
+html body tr, html body img { break-inside: avoid; }
+html body th, html body td { padding: 0.08rem 0.25rem; }
+html body img { width: 8.6cm; max-width: 100%; margin: 0.2rem 0 0.1rem; }   /* one IEEE column, as printed */
+html body figure { display: inline-block; width: 8.6cm; vertical-align: top; margin: 0.2rem 0.3cm 0.5rem 0;
+                   break-inside: avoid; }
+html body figcaption { font-size: 7.5pt; max-width: 8.6cm; }
+html body div.tab { break-inside: auto; } html body div.tab.keep { break-inside: avoid; }
+html body p.caption { break-after: avoid; font-size: 7.5pt; margin: 0.4rem 0 0.1rem; }
+html body thead { display: table-header-group; }
+html body tr:last-child { break-before: avoid; }
+html body code { font-size: 0.85em; }
+html body ul, html body ol { margin: 0.2em 0; padding-left: 1.4em; }
 """
 
 
@@ -102,7 +105,9 @@ def write_pdf(path: Path, html_text: str, md_text: str, figures: list[Path], tab
     saved = os.environ.get("SOURCE_DATE_EPOCH")
     os.environ["SOURCE_DATE_EPOCH"] = "0"
     try:
-        doc = weasyprint.HTML(string=html_text).render(stylesheets=[weasyprint.CSS(string=PRINT_CSS)])
+        # after the page's own style, so that the print rules win the cascade
+        printed = html_text.replace("</head>", f"<style>{PRINT_CSS}</style></head>", 1)
+        doc = weasyprint.HTML(string=printed).render(stylesheets=[weasyprint.CSS(string=PRINT_CSS)])
         with atomic_path(path, "wb") as fh:
             doc.write_pdf(fh, pdf_identifier=ident)
     finally:
