@@ -91,3 +91,16 @@ def test_summary_degrades_without_the_newer_stages_keys():
     assert "misfit" in text2 and "relay switches 12.5/s" in text2 and "80%" in text2
     assert "hardware rig UNO-1" in text2
     assert "After recovery" in findings.conclusions(f2, {"published": "paper gains"})
+
+
+def test_html_keeps_captions_with_their_figure_and_table_but_not_with_the_next_paragraph():
+    from pipeline.report.html import keep_together
+
+    body = ("<p><strong>Bold opening</strong> of a paragraph.</p>\n<ul><li>x</li></ul>\n"
+            "<p><strong>Table 1. Indices</strong></p>\n<table><tr><td>1</td></tr></table>\n"
+            '<p><img alt="f" src="f.png"></p>\n<p><em>Fig. 5: angle. Source: T1.</em></p>')
+    out = keep_together(body)
+    assert out.count('<div class="tab keep">') == 1 and "<p>Bold opening" not in out
+    assert '<div class="tab keep"><p class="caption"><strong>Table 1. Indices</strong>' in out
+    assert "<figure><img" in out and "<figcaption>Fig. 5: angle. Source: T1.</figcaption></figure>" in out
+    assert out.startswith("<p><strong>Bold opening</strong>")

@@ -28,8 +28,9 @@ p.caption { margin-bottom: 0.2rem; }
 _IMG = re.compile(r'<img alt="([^"]*)" src="([^"]+)"')
 
 
-_FIG = re.compile(r'<p>(<img [^>]*>)</p>\s*<p><em>(.*?)</em></p>', re.S)
-_TAB = re.compile(r'<p><strong>(.*?)</strong></p>\s*(<table>.*?</table>)', re.S)
+# a caption is one paragraph: the groups may not run past a </p>
+_FIG = re.compile(r'<p>(<img [^>]*>)</p>\s*<p><em>((?:(?!</p>).)*?)</em></p>', re.S)
+_TAB = re.compile(r'<p><strong>((?:(?!</p>).)*?)</strong></p>\s*(<table>.*?</table>)', re.S)
 SMALL_TABLE_ROWS = 30   # a table up to this many rows is kept on one page with its caption
 
 
