@@ -40,6 +40,13 @@ def _source(rec: Recording) -> str:
             f"captured {str(m.get('started_utc', '?'))[:16]}")
 
 
+def _kind(rec: Recording) -> str:
+    """'virtual rig' or 'hardware' (the recording's own word otherwise), for the legends."""
+    src = (rec.meta or {}).get("source", {})
+    kind = src.get("kind", "recording") if isinstance(src, dict) else str(src)
+    return {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(kind, kind)
+
+
 def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
     """The fitted model's recorded angle [rad] for one drop on times ``t_s`` [s]."""
     p = scaled_plant(fit["G_over_I"], fit["Cv_over_I"], fit["Cc_over_I"])
@@ -70,8 +77,8 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         with paper_style():
             fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
                                           gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
-            ax.plot(t_rel[shown], np.degrees(y[shown]), label="experimental", **RECORDED)
-            ax.plot(t_rel[shown], np.degrees(model[shown]), label="numerical", **MODEL)
+            ax.plot(t_rel[shown], np.degrees(y[shown]), label=f"recorded ({_kind(rec)})", **RECORDED)
+            ax.plot(t_rel[shown], np.degrees(model[shown]), label="identified model", **MODEL)
             ax.set_ylabel(r"$\theta$ [deg]")
             ax.legend(loc="upper right")
             ax.set_title(f"{rec.path.stem}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m "
@@ -98,7 +105,7 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
             w = rec.columns["omega"]
             model = step_response(t, st["v_after_V"], fit["K"], fit["tau"], fit["dead_time"],
                                   st["t_step_s"], st["w0_rad_s"])
-            ax.plot(t, w, label="experimental" if k == 0 else None, **RECORDED)
+            ax.plot(t, w, label=f"recorded ({_kind(rec)})" if k == 0 else None, **RECORDED)
             ax.plot(t, model, label="first-order fit" if k == 0 else None, **MODEL)
             ax.annotate(f"{st['v_after_V']:.2f} V", (t[-1], model[-1]), xytext=(-2, -4), textcoords="offset points",
                         fontsize=6, ha="right", va="top")

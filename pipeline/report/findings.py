@@ -173,13 +173,16 @@ def summary(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
             return f"{_pct(min(v))} to {_pct(max(v))}"
         items.append(f"**What the retuning bought and cost** (trials, retuned against paper gains, per law): IAE "
                      f"{span('iae')}, mean RMS voltage {span('rms_v')}, ITAE {span('itae')}.")
-    sl = (f.get("sliding") or {}).get("tuned") or (f.get("sliding") or {}).get("published")
-    if sl:
-        which = "retuned" if "tuned" in (f.get("sliding") or {}) else "paper-gain"
-        items.append(f"**Does the SMC slide?** After {sl['after_s']:g} s the {which} SMC's sliding variable is "
-                     f"inside its boundary layer (±{sl['delta_rad_s']:.3g} rad/s) {100 * sl['inside_layer_frac']:.0f}% "
-                     f"of the time (RMS {sl['rms_sigma_rad_s']:.2f} rad/s); its voltage oscillates at about "
-                     f"{sl['v_freq_hz']:.1f} Hz, ±{sl['v_amp_V']:.1f} V (100 ms mean).")
+    sl_all = f.get("sliding") or {}
+    if sl_all:
+        parts = []
+        for name, sl in sl_all.items():
+            parts.append(f"{set_title.get(name, name)}: inside its boundary layer (±{sl['delta_rad_s']:.3g} rad/s) "
+                         f"{100 * sl['inside_layer_frac']:.0f}% of the time after {sl['after_s']:g} s (RMS "
+                         f"{sl['rms_sigma_rad_s']:.2f} rad/s), the voltage's 100 ms mean oscillating at about "
+                         f"{sl['v_freq_hz']:.1f} Hz, ±{sl['v_amp_V']:.1f} V")
+        items.append("**Does the SMC slide?** Its sliding variable as the firmware computed it, "
+                     + "; ".join(parts) + ".")
     ag = f.get("agreement")
     if ag:
         parts = []
@@ -236,11 +239,12 @@ def conclusions(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
                      "the other laws: the quantised angle's finite difference turns every law into a relay.")
     sl = f.get("sliding") or {}
     if sl:
-        s = sl.get("tuned") or sl.get("published")
-        verdict = "stays on" if s["inside_layer_frac"] > 0.9 else "does not stay on"
-        lines.append(f"3. *Does the system reach the sliding function and slide (paper, Fig. 8)?* It {verdict} it: "
-                     f"{100 * s['inside_layer_frac']:.0f}% of the samples after {s['after_s']:g} s are inside the "
-                     "boundary layer.")
+        said = []
+        for name, s in sl.items():
+            verdict = "stays on it" if s["inside_layer_frac"] > 0.9 else "does not stay on it"
+            said.append(f"{set_title.get(name, name)}: it {verdict} ({100 * s['inside_layer_frac']:.0f}% of the "
+                        f"samples after {s['after_s']:g} s inside the boundary layer)")
+        lines.append("3. *Does the system reach the sliding function and slide (paper, Fig. 8)?* " + "; ".join(said) + ".")
     rt = f.get("retuning")
     if rt:
         better = sum(d["iae"] < 0 for d in rt.values())
