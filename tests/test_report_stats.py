@@ -104,3 +104,38 @@ def test_html_keeps_captions_with_their_figure_and_table_but_not_with_the_next_p
     assert '<div class="tab keep"><p class="caption"><strong>Table 1. Indices</strong>' in out
     assert "<figure><img" in out and "<figcaption>Fig. 5: angle. Source: T1.</figcaption></figure>" in out
     assert out.startswith("<p><strong>Bold opening</strong>")
+
+
+def test_refit_section_reads_both_models_indices_from_simulation_outputs(tmp_path):
+    """The section compares the retuned laws' stored indices on the old and the new model; it simulates nothing."""
+    import json
+
+    from pipeline.report.loaders import SimSet
+
+    def meta(iae, itae, v):
+        return {"metrics": {"iae": iae, "itae": itae, "rms_v_alpha": v, "rms_v_beta": v, "fell": False}}
+
+    old_dir = tmp_path / "previous"
+    old_dir.mkdir()
+    (old_dir / "smc.csv").write_text("t_s,theta_rad\n0,0\n")
+    (old_dir / "smc.meta.json").write_text(json.dumps(meta(4.0, 16.0, 2.0)))
+    new = SimSet("tuned", runs={"smc": None}, metas={"smc": meta(4.1, 20.0, 2.0)})
+    previous = {"friction": _fit(0.0043, 1e-5), "motor": None}
+    md, out = refit.section({"friction": _fit(0.0046, 1e-5), "motor": None}, previous, {"tuned": new}, old_dir,
+                            tmp_path / "tables", {"fit:friction": "F1", "prev:friction": "F2", "sim:tuned": "S4"})
+    row = out["controllers"][0]
+    assert row["ITAE [deg s²] change"] == pytest.approx(0.25) and out["retune"]
+    assert "Retuning advised" in md and (tmp_path / "tables" / "refit_parameters.csv").exists()
+
+
+def test_identification_rows_show_quadratic_drag_and_truth_when_the_fit_has_them():
+    from pipeline.report.identification import table_rows
+
+    friction = {**_fit(0.0043, 1e-5), "model": "vcq", "Cq": 2e-4, "Cq_stderr": 1e-5, "paper": {"Cv": 0.0031},
+                "verdict": "good"}
+    rows = {r["parameter"]: r for r in table_rows(friction, None, {"Cv": 0.0043, "Cc": 0.0085, "Cq": 2.1e-4,
+                                                                   "I": 0.0248})}
+    assert rows["Cq"]["z_vs_truth"] == pytest.approx(-1.0)
+    assert rows["Cv"]["paper"] == 0.0031 and rows["Cv"]["z_vs_truth"] == pytest.approx(0.0)
+    plain = {r["parameter"] for r in table_rows(_fit(0.0043, 1e-5), None, None)}
+    assert "Cq" not in plain      # a viscous + Coulomb fit has no Cq row

@@ -1,4 +1,4 @@
-"""Evidence for the model errata (model.md section 2), computed from the package.
+"""Evidence for the model errata (docs/model.md section 2), computed from the package.
 
 Two tests tell the readings of the paper's eq. 1 apart:
 
