@@ -180,7 +180,7 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str, smoo
                                   mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
     md = _images(paths[:2], out, cite, f" ({kind_word} trials, every repeat: mean line, band min to max)")
     md += _images(paths[2:], out, cite, f" ({kind_word}, repeat 1: raw PWM voltage faint, its 100 ms mean "
-                                        "in the laws' styles; inset: the first 0.5 s)")
+                                        "in the laws' styles; inset: the first 0.5 s, 10 ms mean)")
     numerical = sims.get("ideal" if name == "published" else name)
     if "smc" in first and numerical is not None and "smc" in numerical.runs:
         g = ts.results["smc"]["gains"]

@@ -49,16 +49,23 @@ def _plot_laws(runs: Mapping[str, pd.DataFrame], column: str, scale: float, ylab
         ax.set_xlim(0, max(float(df["t_s"].iloc[-1]) for df in runs.values()))
         if inset_s:
             # the first push, unreadable at 10 s full scale: raw samples, every law
+            # (trials: a 10 ms mean, since the raw PWM of a relay-like law is a solid band)
             axin = ax.inset_axes((0.55, 0.52, 0.42, 0.42))
+            short = 0.01 if mean_window_s else None
             for law in ORDER:
                 if law in runs:
                     df = runs[law]
-                    sel = df["t_s"] <= inset_s
+                    sel = (df["t_s"] <= inset_s).to_numpy()
+                    yy = df[column].to_numpy() * scale
+                    if short:
+                        k = max(1, int(round(short / float(np.median(np.diff(df["t_s"]))))))
+                        yy = pd.Series(yy).rolling(k, center=True, min_periods=1).mean().to_numpy()
                     st = {k: v for k, v in _style(law, int(sel.sum())).items()}
-                    axin.plot(df["t_s"][sel], df[column][sel] * scale, **{**st, "linewidth": 0.6})
+                    axin.plot(df["t_s"].to_numpy()[sel], yy[sel], **{**st, "linewidth": 0.6})
             axin.set_xlim(0, inset_s)
             axin.tick_params(labelsize=5, pad=1)
-            axin.set_title(f"0-{inset_s:g} s, raw", fontsize=5, pad=1)
+            axin.set_title(f"0-{inset_s:g} s" + (f", {1e3 * short:.0f} ms mean" if short else ", raw"),
+                           fontsize=5, pad=1)
             axin.grid(False)
         legend_above(ax)
         label_source(ax, source)
