@@ -428,7 +428,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.report import findings as fnd
 
     found = fnd.findings(trials=trials, trial_m=trial_m, sim_m=sim_m, as_m=as_m, agreement=agreement,
-                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id)
+                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id, params=params)
     if refit:
         found["refit"] = refit
     md = ["# Two-reaction-wheel pendulum: identification, control and trials", "",

@@ -32,13 +32,13 @@ def _rms(m: Mapping[str, float]) -> float:
     return 0.5 * (m["rms_v_alpha"] + m["rms_v_beta"])
 
 
-def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0) -> dict[str, float] | None:
+def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0, params=None) -> dict[str, float] | None:
     """How the SMC trials' sliding variable behaves after ``t_reach_s``: share inside the layer, RMS, period.
 
     sigma from the recorded angle and the rig's own rate estimate, as the firmware saw it.
     """
     recs = ts.recordings.get("smc") or []
-    inside, rms_sigma, freq, v_amp = [], [], [], []
+    inside, rms_sigma, freq, v_amp, inside_smooth = [], [], [], [], []
     for df in recs:
         t = df["t_s"].to_numpy()
         if "theta_dot_rad_s" not in df or t.size < 16:
@@ -49,6 +49,12 @@ def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0) -> dict[str
             continue
         s = sig[after]
         inside.append(float(np.mean(np.abs(s) <= delta)))
+        if params is not None:
+            from pipeline.report.figures import smoothed_rate
+
+            sm = smoothed_rate(df, params)
+            if sm is not None:
+                inside_smooth.append(float(np.mean(np.abs((sm[1] + gamma * sm[0])[after]) <= delta)))
         rms_sigma.append(float(np.sqrt(np.mean(s * s))))
         v = 0.5 * (df["v_alpha_V"].to_numpy()[after] + df["v_beta_V"].to_numpy()[after])
         dt = float(np.median(np.diff(t)))
@@ -64,12 +70,13 @@ def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0) -> dict[str
         return None
     return {"inside_layer_frac": float(np.mean(inside)), "rms_sigma_rad_s": float(np.mean(rms_sigma)),
             "v_freq_hz": float(np.median(freq)), "v_amp_V": float(np.mean(v_amp)), "delta_rad_s": delta,
-            "gamma": gamma, "after_s": t_reach_s, "repeats": len(inside)}
+            "gamma": gamma, "after_s": t_reach_s, "repeats": len(inside),
+            **({"inside_layer_frac_smoothed": float(np.mean(inside_smooth))} if inside_smooth else {})}
 
 
 def findings(*, trials: Mapping[str, Any], trial_m: Mapping, sim_m: Mapping, as_m: Mapping,
              agreement: Mapping, ident: list[dict[str, Any]] | None, fits: Mapping[str, Any],
-             source_kind: str, rig_id: str) -> dict[str, Any]:
+             source_kind: str, rig_id: str, params=None) -> dict[str, Any]:
     """Every number the summary and the conclusions quote (also written to metrics.json)."""
     f: dict[str, Any] = {"source_kind": source_kind, "rig_id": rig_id}
     base = trial_m.get("published") or {}
@@ -95,7 +102,7 @@ def findings(*, trials: Mapping[str, Any], trial_m: Mapping, sim_m: Mapping, as_
         smc = ts.results.get("smc")
         if smc:
             g = smc.get("gains", {})
-            sl = _sliding(ts, float(g.get("gamma", 2.0)), float(g.get("delta", 0.1)))
+            sl = _sliding(ts, float(g.get("gamma", 2.0)), float(g.get("delta", 0.1)), params=params)
             if sl:
                 f.setdefault("sliding", {})[name] = sl
     if ident:
@@ -104,6 +111,7 @@ def findings(*, trials: Mapping[str, Any], trial_m: Mapping, sim_m: Mapping, as_
             worst = max(with_truth, key=lambda r: abs(r["z_vs_truth"]))
             f["identification"] = {"n": len(with_truth), "within_2": sum(abs(r["z_vs_truth"]) <= 2 for r in with_truth),
                                    "within_3": sum(abs(r["z_vs_truth"]) <= 3 for r in with_truth),
+                                   "beyond_3": [r["parameter"] for r in with_truth if abs(r["z_vs_truth"]) > 3],
                                    "worst": {"parameter": worst["parameter"], "z": worst["z_vs_truth"]}}
     verdicts = {k: {"verdict": v.get("verdict"), "reason": v.get("verdict_reason", "")}
                 for k, v in fits.items() if v and v.get("verdict")}
@@ -177,12 +185,14 @@ def summary(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
     if sl_all:
         parts = []
         for name, sl in sl_all.items():
-            parts.append(f"{set_title.get(name, name)}: inside its boundary layer (±{sl['delta_rad_s']:.3g} rad/s) "
-                         f"{100 * sl['inside_layer_frac']:.0f}% of the time after {sl['after_s']:g} s (RMS "
-                         f"{sl['rms_sigma_rad_s']:.2f} rad/s), the voltage's 100 ms mean oscillating at about "
-                         f"{sl['v_freq_hz']:.1f} Hz, ±{sl['v_amp_V']:.1f} V")
-        items.append("**Does the SMC slide?** Its sliding variable as the firmware computed it, "
-                     + "; ".join(parts) + ".")
+            smooth = sl.get("inside_layer_frac_smoothed")
+            parts.append(f"{set_title.get(name, name)}: inside the boundary layer (±{sl['delta_rad_s']:.3g} rad/s) "
+                         f"{100 * sl['inside_layer_frac']:.0f}% of the time after {sl['after_s']:g} s as the firmware "
+                         "computed it" + (f", {100 * smooth:.0f}% with the offline smoothed rate" if smooth is not None
+                                          else "")
+                         + f"; the voltage's 100 ms mean oscillates at about {sl['v_freq_hz']:.1f} Hz, "
+                         f"±{sl['v_amp_V']:.1f} V")
+        items.append("**Does the SMC slide?** " + "; ".join(parts) + ".")
     ag = f.get("agreement")
     if ag:
         parts = []
@@ -196,7 +206,10 @@ def summary(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
     if idf:
         items.append(f"**Identification against the truth.** {idf['within_2']} of {idf['n']} parameters lie within "
                      f"2 standard errors of the virtual rig's truth, {idf['within_3']} within 3; the largest "
-                     f"deviation is {idf['worst']['parameter']}, z = {idf['worst']['z']:+.1f}.")
+                     f"deviation is {idf['worst']['parameter']}, z = {idf['worst']['z']:+.1f}"
+                     + (f"; beyond 3 standard errors: {', '.join(idf['beyond_3'])}, whose standard errors "
+                        "understate the error (or rest on an assumption that is off)" if idf.get("beyond_3") else "")
+                     + ".")
     vd = f.get("verdicts")
     if vd:
         items.append("**Fit verdicts.** " + "; ".join(f"{k}: {v['verdict']}" + (f" ({v['reason']})" if v["reason"] else "")
@@ -241,9 +254,13 @@ def conclusions(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
     if sl:
         said = []
         for name, s in sl.items():
-            verdict = "stays on it" if s["inside_layer_frac"] > 0.9 else "does not stay on it"
-            said.append(f"{set_title.get(name, name)}: it {verdict} ({100 * s['inside_layer_frac']:.0f}% of the "
-                        f"samples after {s['after_s']:g} s inside the boundary layer)")
+            frac = s.get("inside_layer_frac_smoothed", s["inside_layer_frac"])
+            verdict = "stays on it" if frac > 0.9 else "does not stay on it"
+            said.append(f"{set_title.get(name, name)}: it {verdict} ({100 * frac:.0f}% of the "
+                        f"samples after {s['after_s']:g} s inside the boundary layer), yet the voltage keeps "
+                        f"oscillating at about {s['v_freq_hz']:.1f} Hz, ±{s['v_amp_V']:.1f} V: inside the layer the "
+                        "law is a high-gain linear loop on a quantised angle, not the steady signal the paper "
+                        "describes")
         lines.append("3. *Does the system reach the sliding function and slide (paper, Fig. 8)?* " + "; ".join(said) + ".")
     rt = f.get("retuning")
     if rt:
