@@ -19,6 +19,7 @@ from pipeline.report import stats
 from pipeline.report.tables import PUBLISHED
 
 LAW_WORD = {"smc": "SMC", "pd": "PD", "pid": "PID"}
+OSCILLATION_V = 1.0     # a 100 ms mean voltage swinging by more than this [V] is called an oscillation
 PAPER_ORDER = ("smc", "pd", "pid")   # the paper's ranking, best first, in IAE and ITAE (its Table 1)
 QUIET_KEYS = (("relay_switches_per_s", "relay switches", "/s"), ("rms_v_after_recovery", "RMS(V) after recovery", " V"),
               ("upright_code_frac", "time at the upright code", ""))
@@ -257,10 +258,11 @@ def conclusions(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
             frac = s.get("inside_layer_frac_smoothed", s["inside_layer_frac"])
             verdict = "stays on it" if frac > 0.9 else "does not stay on it"
             said.append(f"{set_title.get(name, name)}: it {verdict} ({100 * frac:.0f}% of the "
-                        f"samples after {s['after_s']:g} s inside the boundary layer), yet the voltage keeps "
-                        f"oscillating at about {s['v_freq_hz']:.1f} Hz, ±{s['v_amp_V']:.1f} V: inside the layer the "
-                        "law is a high-gain linear loop on a quantised angle, not the steady signal the paper "
-                        "describes")
+                        f"samples after {s['after_s']:g} s inside the boundary layer)"
+                        + (f", yet the voltage keeps oscillating at about {s['v_freq_hz']:.1f} Hz, "
+                           f"±{s['v_amp_V']:.1f} V: inside the layer the law is a high-gain linear loop on a "
+                           "quantised angle, not the steady signal the paper describes"
+                           if s["v_amp_V"] > OSCILLATION_V else ""))
         lines.append("3. *Does the system reach the sliding function and slide (paper, Fig. 8)?* " + "; ".join(said) + ".")
     rt = f.get("retuning")
     if rt:
