@@ -139,3 +139,14 @@ def test_identification_rows_show_quadratic_drag_and_truth_when_the_fit_has_them
     assert rows["Cv"]["paper"] == 0.0031 and rows["Cv"]["z_vs_truth"] == pytest.approx(0.0)
     plain = {r["parameter"] for r in table_rows(_fit(0.0043, 1e-5), None, None)}
     assert "Cq" not in plain      # a viscous + Coulomb fit has no Cq row
+
+
+def test_after_recovery_table_appears_only_when_the_trials_carry_its_metrics(tmp_path):
+    from pipeline.report.sections import after_recovery_section
+
+    plain = {"published": {"smc": {"iae": 3.4, "iae_std": 0.3, "repeats": 3}}}
+    assert after_recovery_section(plain, {}, tmp_path) == ""
+    quiet = {"published": {"smc": {"iae": 3.4, "relay_switches_per_s": 12.0, "relay_switches_per_s_std": 1.5,
+                                   "upright_code_frac": 0.8}}}
+    md = after_recovery_section(quiet, {}, tmp_path)
+    assert "12.0000 ± 1.5000" in md and "0.8000" in md and "RMS(V) after recovery" not in md

@@ -407,6 +407,7 @@ def run(args: argparse.Namespace) -> int:
             body += [tables.write_table(t, trial_sources, f"{kind_word} trials. Source: {cite}", tab_dir,
                                         f"{t}_trial")[1], ""]
         body.append(sections.ranking_section(trial_m, tab_dir))
+        body.append(sections.after_recovery_section(trial_m, as_m, tab_dir))
         if as_m:
             agree_md, agreement = sections.agreement_section(as_m, trial_m, inp["as_trial"], tab_dir)
             body += ["### Simulation against the trials, scored alike", "", agree_md, ""]

@@ -86,6 +86,33 @@ def unpublished_section(params, raw: Mapping[str, Any], tab_dir: Path) -> str:
     return "\n".join(["## What the paper leaves open", "", md, ""])
 
 
+QUIET_LABELS = {"relay_switches_per_s": "relay switches [1/s]", "rms_v_after_recovery": "RMS(V) after recovery [V]",
+                "upright_code_frac": "share at the upright code"}
+
+
+def after_recovery_section(trial_m: Mapping[str, Mapping[str, Mapping[str, float]]],
+                           as_m: Mapping[str, Mapping[str, Mapping[str, float]]], tab_dir: Path) -> str:
+    """The quiet-balance metrics (from the recovery time on) where the trial stages wrote them; else nothing."""
+    rows = []
+    for kind, data in (("trial", trial_m), ("sim as trial", as_m)):
+        for name, by_law in data.items():
+            for law, m in by_law.items():
+                got = {label: m[key] for key, label in QUIET_LABELS.items() if key in m}
+                if got:
+                    row = {"Controller": ROW_NAME[law], "Source": f"{kind}, {SET_SHORT[name]}"}
+                    for key, label in QUIET_LABELS.items():
+                        if key in m:
+                            row[label] = m[key]
+                            if f"{key}_std" in m:
+                                row[f"{label} std"] = m[f"{key}_std"]
+                    rows.append(row)
+    if not rows:
+        return ""
+    md = write_frame(pd.DataFrame(rows), "After recovery: relay switching, voltage and time at the upright code, "
+                     "mean ± std over the repeats", tab_dir, "after_recovery")
+    return "\n".join(["### After recovery", "", md, ""])
+
+
 def ranking_section(trial_m: Mapping[str, Mapping[str, Mapping[str, float]]], tab_dir: Path) -> str:
     """Per trial set and index: the laws' order, each step's difference and standard error, repeats to resolve."""
     from pipeline.report import stats
