@@ -99,8 +99,18 @@ def section(new: Mapping[str, Any], previous: Mapping[str, Any], sims: Mapping[s
     prows = parameter_rows(new, previous)
     md = ["## Re-fit against the previous fit", ""]
     cite = ", ".join(v for k, v in ids.items() if k.startswith(("fit:", "prev:")))
-    md.append(write_frame(pd.DataFrame(prows), "New fit against the previous one (1 standard error each); "
-                          f"significant when |z| > {SIGNIFICANT_Z:g}. Source: {cite}", tab_dir, "refit_parameters"))
+    def g(v, se):
+        return "-" if v is None else f"{v:.4g}" + (f" ± {se:.2g}" if se else "")
+
+    shown = pd.DataFrame([{"parameter": f"{r['parameter']} [{r['unit']}]",
+                           "previous": g(r["previous"], r["previous stderr"]), "new": g(r["new"], r["new stderr"]),
+                           "change": "-" if r["change"] is None else f"{100 * r['change']:+.1f}%",
+                           "z": "-" if r["z"] is None else f"{r['z']:+.1f}", "significant": r["significant"]}
+                          for r in prows])
+    caption = (f"New fit against the previous one (1 standard error each); significant when |z| > "
+               f"{SIGNIFICANT_Z:g}. Source: {cite}")
+    md.append(write_frame(shown, caption, tab_dir, "refit_parameters"))
+    write_frame(pd.DataFrame(prows), caption, tab_dir, "refit_parameters_values")   # every digit
     crows = []
     if previous_sim_dir is not None and Path(previous_sim_dir).is_dir() and "tuned" in sims:
         old = load_sim_set(Path(previous_sim_dir), "previous")
