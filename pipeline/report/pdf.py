@@ -70,7 +70,9 @@ def _figure_page(pdf, png: Path) -> None:
 PRINT_CSS = """
 @page { size: A4; margin: 16mm 15mm 18mm 15mm;
         @bottom-center { content: counter(page) " / " counter(pages); font-size: 8pt; color: #555; } }
-html body { max-width: none; margin: 0; padding: 0; font-size: 9pt; line-height: 1.3; }
+html body { max-width: none; margin: 0; padding: 0; font-size: 9pt; line-height: 1.3;
+            orphans: 1; widows: 1; }   /* a row of figures is a line: any row may start a page */
+html body p, html body li { orphans: 2; widows: 2; }
 html body h1 { font-size: 15pt; } html body h2 { font-size: 12pt; break-after: avoid; margin: 0.8em 0 0.3em; }
 html body h3 { font-size: 10.5pt; break-after: avoid; margin: 0.6em 0 0.2em; }
 html body table { font-size: 6.8pt; break-inside: auto; width: 100%; margin: 0.3rem 0; }
