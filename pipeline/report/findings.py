@@ -256,14 +256,16 @@ def conclusions(f: Mapping[str, Any], set_title: Mapping[str, str]) -> str:
         said = []
         for name, s in sl.items():
             frac = s.get("inside_layer_frac_smoothed", s["inside_layer_frac"])
-            verdict = "stays on it" if frac > 0.9 else "does not stay on it"
-            said.append(f"{set_title.get(name, name)}: it {verdict} ({100 * frac:.0f}% of the "
+            verdict = "it stays on it" if frac > 0.9 else "it does not stay on it"
+            said.append(f"with {set_title.get(name, name)}, {verdict} ({100 * frac:.0f}% of the "
                         f"samples after {s['after_s']:g} s inside the boundary layer)"
                         + (f", yet the voltage keeps oscillating at about {s['v_freq_hz']:.1f} Hz, "
                            f"±{s['v_amp_V']:.1f} V: inside the layer the law is a high-gain linear loop on a "
                            "quantised angle, not the steady signal the paper describes"
                            if s["v_amp_V"] > OSCILLATION_V else ""))
-        lines.append("3. *Does the system reach the sliding function and slide (paper, Fig. 8)?* " + "; ".join(said) + ".")
+        text = "; ".join(said)
+        lines.append("3. *Does the system reach the sliding function and slide (paper, Fig. 8)?* "
+                     + text[0].upper() + text[1:] + " (judged on the offline smoothed rate).")
     rt = f.get("retuning")
     if rt:
         better = sum(d["iae"] < 0 for d in rt.values())
