@@ -290,11 +290,11 @@ def _previous_fit(args, raw) -> dict[str, Path | None]:
     cfg = ((raw.get("report") or {}).get("previous_fit") or {})
     out = {}
     for key in ("friction", "motor"):
+        current = getattr(args, key)
         given = getattr(args, f"previous_{key}", None) or cfg.get(key) or ""
-        path = Path(given) if given else None
+        path = Path(given) if given and current else None     # no current fit: nothing to compare
         if path is not None and not path.is_file():
             raise UserError(f"report.previous_fit.{key} = {given}: no such file")
-        current = getattr(args, key)
         if path is not None and current and sha256(path) == sha256(current):
             path = None          # the previous fit is the current one: nothing was re-fitted
         out[key] = path
