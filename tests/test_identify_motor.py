@@ -67,10 +67,15 @@ def test_measured_ra_gives_kt_and_b():
     assert out["from_no_load_speed"]["Ra"] != out["Ra"]   # both kept for comparison
 
 
-def test_wheel_faster_than_no_load_is_an_error():
-    """K Kv > 1 means the wheel outruns its rated no-load speed: an error naming the files."""
-    recs, _ = cases.steps(2)
+def test_wheel_faster_than_no_load_names_the_rated_kv_assumption():
+    """K Kv > 1: the wheel outruns its rated no-load speed, so b comes out negative; K and tau still
+    stand, the verdict is misfit and the warning names the assumption (Kt = Kv from the rating)."""
+    recs, truth = cases.steps(2)
     params = cases.motor_truth_params()
     slow = params.replace(motor=dataclasses.replace(params.motor, no_load_rpm=5000.0))
-    with pytest.raises(UserError, match=r"step_w2_1.csv.*K Kv = .* > 1"):
-        fit_motor(recs, slow, 2)
+    out = fit_motor(recs, slow, 2)
+    assert out["verdict"] == "misfit"
+    assert out["b"] < 0
+    assert any("K Kv = " in w and "> 1" in w and "no-load speed" in w and "step_w2_1.csv" in w
+               for w in out["warnings"])
+    assert out["K"] == pytest.approx(truth["K"], rel=0.02)

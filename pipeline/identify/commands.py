@@ -37,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
                    help="K, tau, dead_time, Kt, Kv, Ra, b with stderr or assumption, K_Kv, drag_ratio")
     p.add_argument("--figures", type=Path, metavar="DIR", help="write step_fit.png/.pdf here")
+    p.add_argument("--model", choices=("auto", "first", "electrical", "current_limit"),
+                   help="response model (default identify.motor.model, auto: by BIC among the three)")
     cliutil.add_params_args(p)
     p.set_defaults(func=run_motor)
 
@@ -104,17 +106,22 @@ def run_motor(args: argparse.Namespace) -> int:
     elif sidecar and sidecar != {wheel}:
         raise UserError(f"{recs[0].path}: --wheel {wheel} but the sidecar says wheel {sorted(sidecar)}")
     ra = args.ra_measured if args.ra_measured is not None else (ident.ra_measured or None)
-    out = fit_motor(recs, params, wheel, ra_measured=ra, settings=ident.motor)
+    settings = ident.motor
+    if getattr(args, "model", None):
+        import dataclasses
+
+        settings = dataclasses.replace(settings, model=args.model)
+    out = fit_motor(recs, params, wheel, ra_measured=ra, settings=settings)
     out["params_file"] = str(args.params)
     if args.figures:
         from pipeline.identify.figures import step_fit_figure
 
         out["figures"] = [str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")]
     write_json(args.out, out)
-    for note in out["notes"]:
+    for note in out.get("warnings", []) + out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
     if sys.stdout.isatty():
-        print(f"motor (wheel {wheel}): {_summary(out, ('K', 'tau', 'dead_time'))}; Kt = {out['Kt']:.4g}, "
+        print(f"motor (wheel {wheel}, {out['verdict']}, {out['model']}): {_summary(out, ('K', 'tau', 'dead_time'))}; Kt = {out['Kt']:.4g}, "
               f"Ra = {out['Ra']:.4g}, b = {out['b']:.3g}, K Kv = {out['K_Kv']:.3f} -> {args.out}")
     return 0
 
