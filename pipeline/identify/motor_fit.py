@@ -247,7 +247,7 @@ class Fit:
         return float(math.sqrt(max(self.cov[i, i], 0.0)))
 
 
-def _residual_fn(steps: list[Step], model: str, n_shared: int):
+def _residual_fn(steps: list[Step], model: str, n_shared: int, with_v0: bool = False):
     prepared = []
     for s in steps:
         idx = np.flatnonzero(s.used)
@@ -256,11 +256,13 @@ def _residual_fn(steps: list[Step], model: str, n_shared: int):
 
     def fun(x: np.ndarray) -> np.ndarray:
         K, tau, dead = x[0], x[1], x[2]
-        extra = x[3] if n_shared == 4 else 0.0
+        extra = x[3] if mm.EXTRA[model] else 0.0
+        V0 = x[n_shared - 1] if with_v0 else 0.0
         out = []
         for i, (u0, w, interval, V) in enumerate(prepared):
             w0 = x[n_shared + i]
-            out.append(w - mm.predict(model, u0 - dead, w0, K * V - w0, tau, extra, interval))
+            out.append(w - mm.predict(model, u0 - dead, w0, K * (V - math.copysign(V0, V)) - w0, tau, extra,
+                                      interval))
         return np.concatenate(out)
 
     return fun, [p[1].size for p in prepared]
@@ -308,12 +310,15 @@ def _hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.nda
 
 
 def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSettings(),
-              x_start: dict[str, float] | None = None) -> Fit:
+              x_start: dict[str, float] | None = None, with_v0: bool = False) -> Fit:
     """Joint least-squares fit of ``model`` to ``steps``: ``K``, ``tau``, dead time (and the
-    model's extra parameter) shared, ``w0`` per step."""
+    model's extra parameter, and with ``with_v0`` a dead zone ``V0``: ``w_ss = K (V - V0)``)
+    shared, ``w0`` per step. The current-limit model also starts from the data's steepest slope
+    and keeps the better of the two fits."""
     extra = mm.EXTRA[model]
-    names = ["K", "tau", "dead_time"] + ([extra] if extra else []) + [f"w0_{i}" for i in range(len(steps))]
-    n_shared = 4 if extra else 3
+    names = (["K", "tau", "dead_time"] + ([extra] if extra else []) + (["V0"] if with_v0 else [])
+             + [f"w0_{i}" for i in range(len(steps))])
+    n_shared = 3 + bool(extra) + with_v0
     K0 = float(np.median([s.K for s in steps]))
     tau0 = float(np.median([s.tau for s in steps]))
     dead0 = float(np.median([s.dead for s in steps]))
@@ -330,7 +335,11 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
     elif model == "current_limit":
         x0.append(0.7 * tau0 / A0)           # a limit at 1.4 times the first-order initial slope
         lo.append(0.0)
-        hi.append(100 * tau0 / A0)
+        hi.append(100 * span / A0)
+    if with_v0:
+        x0.append(0.0)
+        lo.append(-np.inf)
+        hi.append(np.inf)
     for s in steps:
         x0.append(s.w0)
         lo.append(-np.inf)
@@ -341,13 +350,30 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
             if k in names:
                 x0[names.index(k)] = v
     x0 = np.clip(x0, lo, hi)
-    fun, sizes = _residual_fn(steps, model, n_shared)
+    fun, sizes = _residual_fn(steps, model, n_shared, with_v0)
     # First pass with a robust loss (outlier samples weigh little), then the plain least-squares fit the
     # covariance belongs to, started there.
     scale = max(3 * float(np.median([s.noise for s in steps])), 1e-6 * max(1.0, A0))
-    first = least_squares(fun, x0, bounds=(lo, hi), x_scale="jac", loss="soft_l1", f_scale=scale,
-                          max_nfev=settings.max_nfev)
-    sol = least_squares(fun, first.x, bounds=(lo, hi), x_scale="jac", max_nfev=settings.max_nfev)
+    starts = [x0]
+    if model == "current_limit":
+        # A ramp: the steepest smoothed slope is the limit; the end speed is a floor for K V.
+        slopes = []
+        for s in steps:
+            k = np.flatnonzero(s.used & (s.t_s >= s.t_step))
+            sm = _smooth(s.omega[k], max(5, k.size // 100))
+            slopes.append(np.max(np.abs(np.gradient(sm, s.t_s[k]))))
+        x1 = x0.copy()
+        x1[3] = 1.0 / max(float(np.max(slopes)), 1e-12)
+        x1[1] = tau0 / 2
+        starts.append(np.clip(x1, lo, hi))
+    sol, nfev = None, 0
+    for xs in starts:
+        first = least_squares(fun, xs, bounds=(lo, hi), x_scale="jac", loss="soft_l1", f_scale=scale,
+                              max_nfev=settings.max_nfev)
+        trial = least_squares(fun, first.x, bounds=(lo, hi), x_scale="jac", max_nfev=settings.max_nfev)
+        nfev += first.nfev + trial.nfev
+        if sol is None or trial.cost < sol.cost:
+            sol = trial
     r = sol.fun
     resid, row = [], 0
     for m in sizes:
@@ -355,7 +381,7 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
         row += m
     cov, cov_iid, lags = _hac_cov(sol.jac, resid)
     return Fit(model=model, x=sol.x, names=names, lower=lo, upper=hi, resid=resid, jac=sol.jac, cov=cov,
-               cov_iid=cov_iid, rss=float(r @ r), n=int(r.size), nfev=int(sol.nfev + first.nfev),
+               cov_iid=cov_iid, rss=float(r @ r), n=int(r.size), nfev=int(nfev),
                message=str(sol.message), success=bool(sol.status > 0), lags=lags, active=sol.active_mask)
 
 
@@ -365,8 +391,15 @@ def bic(fit: Fit, n_eff: float) -> float:
 
 
 def _at_bound(fit: Fit, name: str) -> bool:
+    """At its bound, and held there: freed, the Gauss-Newton step would carry it beyond the bound by
+    more than 2 stderr (a parameter that merely touches its bound within its noise is not pinned)."""
     i = fit.names.index(name)
-    return bool(fit.active[i] != 0)
+    if fit.active[i] == 0:
+        return False
+    r = np.concatenate(fit.resid)
+    step = -(np.linalg.pinv(fit.jac.T @ fit.jac) @ (fit.jac.T @ r))[i]
+    outward = step * fit.active[i] > 0
+    return bool(outward and abs(step) > 2 * max(fit.se(name), 1e-300)) or fit.se(name) == 0
 
 
 # ----------------------------------------------------------------------------- checks
@@ -388,11 +421,19 @@ def _saturation(s: Step, fit: Fit, index: int) -> None:
     if k_before <= 0 or np.count_nonzero(near) < 10:
         return
     approach = (top - sm[k_before]) / band   # a lag's approach: exp(0.3) = 1.35 bands in 0.3 tau
-    w_inf = sign * fit.value("K") * s.v_after
-    if approach < 3.0 or w_inf - top < 2 * band:
+    if approach < 3.0:
+        return
+    plateau_idx = post[np.flatnonzero(w >= top - band)]
+    censored = Step(**{**s.__dict__, "used": s.used.copy(), "warnings": []})
+    censored.used[plateau_idx] = False
+    try:
+        cf = fit_steps([censored], "first")
+    except (ValueError, np.linalg.LinAlgError):
+        return
+    w_inf = sign * cf.value("K") * s.v_after
+    if w_inf - top < 2 * band + 2 * abs(s.v_after) * cf.se("K"):
         return
     s.plateau = sign * top
-    plateau_idx = post[np.flatnonzero(w >= top - band)]
     s.used[plateau_idx] = False
     s.warnings.append(f"{s.name}: the speed stops at a plateau of {sign * top:.4g} rad/s below K V = "
                       f"{sign * w_inf:.4g} rad/s, reached at full slope: the speed sensor saturates; "
@@ -457,6 +498,16 @@ def _voltage_check(per_step: list[dict[str, Any]]) -> dict[str, Any] | None:
 # ----------------------------------------------------------------------------- the command's core
 def fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_measured: float | None = None,
               settings: MotorSettings = MotorSettings()) -> dict[str, Any]:
+    """See :func:`_fit_motor`; BLAS runs on one thread (on a shared 2-core machine a threaded SVD of
+    the tall Jacobian costs five times more than one thread: benchmarks/coverage_motor.py)."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(limits=1, user_api="blas"):
+        return _fit_motor(recordings, params, wheel, ra_measured=ra_measured, settings=settings)
+
+
+def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_measured: float | None = None,
+               settings: MotorSettings = MotorSettings()) -> dict[str, Any]:
     """Fit ``K``, ``tau``, dead time to step responses of one wheel, then derive ``Kt``, ``Ra``, ``b``.
 
     Parameters
@@ -555,6 +606,13 @@ def fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_mea
         })
     inflate = {"K": 1.0, "tau": 1.0}
     spread = None
+    vcheck = _voltage_check(per_step) if len(steps) >= 2 else None
+    dead_zone = bool(vcheck and abs(vcheck["V0"]) > Z_WARN * vcheck["V0_stderr"])
+    if dead_zone:
+        fit = fit_steps(steps, chosen, settings, start, with_v0=True)
+        warnings.append(f"{names}: K depends on the voltage: the steady speeds follow w_ss = K (V - V0) with "
+                        f"V0 = {fit.value('V0'):.3g} +- {fit.se('V0'):.2g} V (a dead zone, or Coulomb friction "
+                        f"in the motor), not K V; K and tau are from the fit with V0")
     if len(steps) >= 2:
         spread = {}
         for key in ("K", "tau"):
@@ -564,15 +622,10 @@ def fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_mea
             birge = math.sqrt(chi2 / (len(steps) - 1))
             spread[key] = {"std": float(np.std(vals, ddof=1)), "chi2": chi2, "dof": len(steps) - 1,
                            "birge_ratio": birge}
-            if birge > 2.0:
+            if birge > 2.0 and not (key == "K" and dead_zone):
                 inflate[key] = birge
                 warnings.append(f"{names}: the steps disagree on {key} ({', '.join(f'{v:.4g}' for v in vals)}; "
                                 f"{birge:.1f} times their standard errors): its stderr is widened by that ratio")
-    vcheck = _voltage_check(per_step) if len(steps) >= 2 else None
-    if vcheck and abs(vcheck["V0"]) > Z_WARN * vcheck["V0_stderr"]:
-        warnings.append(f"{names}: K depends on the voltage: the steady speeds follow w_ss = K (V - V0) with "
-                        f"V0 = {vcheck['V0']:.3g} +- {vcheck['V0_stderr']:.2g} V (a dead zone, or Coulomb friction "
-                        f"in the motor), not K V")
 
     # The result: K, tau with HAC stderr (widened by the steps' scatter), the derived values.
     cov = fit.cov.copy()
@@ -644,6 +697,8 @@ def fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_mea
         "steps": per_step,
         "sources": [{"file": str(s.rec.path), "sha256": s.rec.sha256} for s in steps],
     }
+    if dead_zone:
+        out["V0"], out["V0_stderr"] = fit.value("V0"), fit.se("V0")
     if mm.EXTRA[chosen]:
         out[mm.EXTRA[chosen]] = fit.value(mm.EXTRA[chosen])
         out[mm.EXTRA[chosen] + "_stderr"] = fit.se(mm.EXTRA[chosen])
