@@ -575,8 +575,10 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     for key, why in (("K", "the speed does not follow the voltage"),
                      ("tau", "the response is a jump, faster than the samples can show (a corrupt log, "
                              "or the speed sensor's own filter)")):
-        if _at_bound(fit, key):
-            raise UserError(f"{names}: {key} = {fit.value(key):.4g} is pinned at its bound: {why}; "
+        below_sample = key == "tau" and fit.value(key) < min(x.dt for x in steps)
+        pinned = _at_bound(fit, key) or fit.se(key) == 0 or below_sample
+        if pinned:
+            raise UserError(f"{names}: {key} = {fit.value(key):.4g} is pinned at its bound (or below one sample): {why}; "
                             f"no value of the fit can be trusted")
     if _at_bound(fit, "dead_time") and fit.value("dead_time") > 0:
         warnings.append(f"{names}: the dead time is pinned at its upper bound {fit.value('dead_time'):.4g} s: "
@@ -651,8 +653,8 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         notes.append(f"K Kv = {k_kv:.4f} exceeds 1 by less than 2 stderr: drag consistent with zero")
     if measured and measured["b"] < -2 * measured["b_stderr"]:
         warnings.append(f"{names}: b = {measured['b']:.3g} N m s/rad < 0 under the measured Ra = {ra_measured:g} "
-                        f"ohm (--ra-measured): with it Kt^2/Ra exceeds J/tau; the ohmmeter reading is too low "
-                        f"(brush and lead resistance left out?) or J is off")
+                        f"ohm (--ra-measured): with it Kt^2/Ra exceeds J/tau; the ohmmeter reading is too high "
+                        f"(the leads' or a driver's resistance included?) or J is off")
     derived = measured or no_load
     if derived["Ra"] <= 0:
         warnings.append(f"{names}: Ra = {derived['Ra']:.3g} ohm <= 0 under the assumption {derived['assumption']}")
