@@ -272,9 +272,10 @@ def _acf_lag(r: np.ndarray) -> tuple[int, float]:
     """HAC window [samples] and integrated autocorrelation time of residuals ``r``.
 
     The correlation has died out at the lag beyond which no autocorrelation
-    reaches 0.05 in magnitude (an envelope: a pulse timer's quantum beats
-    with the pulse interval and gives an oscillating, slowly decaying
-    correlation); the Bartlett window is twice that (its weights fall
+    reaches 0.05 in magnitude, or 4/sqrt(n) (four times the estimate's own
+    noise for white residuals), whichever is larger (an envelope: a pulse
+    timer's quantum beats with the pulse interval and gives an oscillating,
+    slowly decaying correlation); the Bartlett window is twice that (its weights fall
     linearly), at least the Newey-West rule ``4 (n/100)^(2/9)``, at most n/4.
     """
     from statsmodels.tsa.stattools import acf
@@ -283,7 +284,7 @@ def _acf_lag(r: np.ndarray) -> tuple[int, float]:
     nlags = max(1, min(n // 4, 5000))
     rho = acf(r - r.mean(), nlags=nlags, fft=True)
     envelope = np.maximum.accumulate(np.abs(rho[::-1]))[::-1]
-    below = np.flatnonzero(envelope[1:] < 0.05)
+    below = np.flatnonzero(envelope[1:] < max(0.05, 4.0 / math.sqrt(n)))
     last = int(below[0]) + 1 if below.size else nlags
     tau_int = float(max(1.0, 1.0 + 2.0 * np.sum(rho[1:last])))
     nw = int(math.floor(4 * (n / 100.0) ** (2.0 / 9.0)))
@@ -291,8 +292,17 @@ def _acf_lag(r: np.ndarray) -> tuple[int, float]:
 
 
 def _hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Sandwich ``H^-1 S H^-1`` with ``S`` the Bartlett-kernel HAC sum of each step's scores
-    (steps independent), and the textbook ``s^2 (J^T J)^-1`` beside it."""
+    """Sandwich ``H^-1 S H^-1`` with ``S`` each step's HAC sum of scores (steps independent), and
+    the textbook ``s^2 (J^T J)^-1`` beside it.
+
+    Prewhitened (Andrews & Monahan 1992): where the residuals are positively
+    correlated from one sample to the next (``phi``, their lag-1
+    autocorrelation), the scores ``g_t = J_t r_t`` are whitened to
+    ``g_t - phi g_{t-1}``, summed with a Bartlett window (statsmodels
+    ``S_hac_simple``) and recoloured by ``1/(1 - phi)^2``. A long window on raw
+    scores is biased low (at the solution the scores sum to zero), a short one
+    misses slow noise; whitening needs only a short window.
+    """
     from statsmodels.stats.sandwich_covariance import S_hac_simple
 
     H_inv = np.linalg.pinv(J.T @ J)
@@ -300,10 +310,14 @@ def _hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.nda
     row, lags = 0, []
     for r in resid:
         m = r.size
-        lag, _ = _acf_lag(r)
-        S += S_hac_simple(J[row:row + m] * r[:, None], nlags=lag)
-        lags.append(lag)
+        g = J[row:row + m] * r[:, None]
         row += m
+        phi = float(np.clip((r[1:] @ r[:-1]) / max(r @ r, 1e-300), 0.0, 0.98)) if m > 2 else 0.0
+        e_r = r[1:] - phi * r[:-1]
+        e_g = g[1:] - phi * g[:-1]
+        lag, _ = _acf_lag(e_r)
+        S += S_hac_simple(e_g, nlags=lag) / (1.0 - phi) ** 2
+        lags.append(lag)
     r_all = np.concatenate(resid)
     s2 = float(r_all @ r_all) / max(r_all.size - J.shape[1], 1)
     return H_inv @ S @ H_inv, s2 * H_inv, lags
@@ -435,9 +449,12 @@ def _saturation(s: Step, fit: Fit, index: int) -> None:
         return
     s.plateau = sign * top
     s.used[plateau_idx] = False
+    beyond = (w_inf - top) / max(rise, 1e-12)
+    extrapolated = (f"; K V lies {beyond:.0%} beyond the last speed seen, so K rests on the shape of the rise "
+                    f"alone (step below the plateau to measure it)") if beyond > 0.2 else ""
     s.warnings.append(f"{s.name}: the speed stops at a plateau of {sign * top:.4g} rad/s below K V = "
                       f"{sign * w_inf:.4g} rad/s, reached at full slope: the speed sensor saturates; "
-                      f"its {plateau_idx.size} samples there are left out")
+                      f"its {plateau_idx.size} samples there are left out{extrapolated}")
 
 
 def _derived(K_u, tau_u, Jw: float, Kv: float, ra_measured: float | None, wheel: int, mo) -> dict[str, Any]:
@@ -611,7 +628,11 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     vcheck = _voltage_check(per_step) if len(steps) >= 2 else None
     dead_zone = bool(vcheck and abs(vcheck["V0"]) > Z_WARN * vcheck["V0_stderr"])
     if dead_zone:
-        fit = fit_steps(steps, chosen, settings, start, with_v0=True)
+        fit_v0 = fit_steps(steps, chosen, settings, start, with_v0=True)
+        # The steps' own steady speeds said V0; the joint fit with V0 must say it too.
+        dead_zone = abs(fit_v0.value("V0")) > Z_WARN * fit_v0.se("V0")
+    if dead_zone:
+        fit = fit_v0
         warnings.append(f"{names}: K depends on the voltage: the steady speeds follow w_ss = K (V - V0) with "
                         f"V0 = {fit.value('V0'):.3g} +- {fit.se('V0'):.2g} V (a dead zone, or Coulomb friction "
                         f"in the motor), not K V; K and tau are from the fit with V0")
@@ -681,8 +702,8 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "from_measured_Ra": measured,
         "rmse_rad_s": float(math.sqrt(fit.rss / fit.n)), "n_samples": fit.n,
         "n_effective": n_eff,
-        "stderr_method": ("HAC (Newey-West, Bartlett window per step from the residuals' autocorrelation, "
-                          "statsmodels S_hac_simple) sandwich on the Jacobian, widened by the Birge ratio "
+        "stderr_method": ("HAC (AR(1)-prewhitened Newey-West, Bartlett window per step from the residuals' "
+                          "autocorrelation, statsmodels S_hac_simple) sandwich on the Jacobian, widened by the Birge ratio "
                           "of the steps' scatter when above 2; derived values by the uncertainties package"),
         "stderr_iid": {k: float(math.sqrt(max(fit.cov_iid[i, i], 0))) for i, k in enumerate(fit.names[:3])},
         "hac_lag_samples": fit.lags,
