@@ -100,6 +100,7 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
   motor:
     min_settle_taus: 3.0 # a step must run this many time constants [-]
     max_nfev: 200
+    model: auto          # auto (BIC among first | electrical | current_limit) or one of them
   ra_measured: 0.0       # ohmmeter reading across the tested motor [ohm]; 0 = none
 
 synth:               # truth for `rwp synth`: simulated drop and step recordings (stands in for capture)
