@@ -85,6 +85,21 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
     return paths
 
 
+def _step_model(fit: dict[str, Any], st: dict[str, Any], t: np.ndarray) -> np.ndarray:
+    """The fitted response of one step, in the fit's own model (first order or a second-order one)."""
+    from pipeline.identify import motor_models
+
+    name = fit.get("model", "first")
+    if name == "first":
+        return step_response(t, st["v_after_V"], fit["K"], fit["tau"], fit["dead_time"], st["t_step_s"],
+                             st["w0_rad_s"])
+    V = st["v_after_V"]
+    w_inf = fit["K"] * (V - np.copysign(fit.get("V0", 0.0), V))
+    u = t - st["t_step_s"] - fit["dead_time"]
+    return motor_models.response(name, u, st["w0_rad_s"], w_inf - st["w0_rad_s"], fit["tau"],
+                                 fit.get(motor_models.EXTRA[name], 0.0))[0]
+
+
 def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
     """Motor steps recorded (solid) against the first-order fit (dashed), residuals below.
 
@@ -96,10 +111,9 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         for k, (rec, st) in enumerate(zip(recordings, fit["steps"])):
             t = rec.t_s
             w = rec.columns["omega"]
-            model = step_response(t, st["v_after_V"], fit["K"], fit["tau"], fit["dead_time"],
-                                  st["t_step_s"], st["w0_rad_s"])
+            model = _step_model(fit, st, t)
             ax.plot(t, w, label="experimental" if k == 0 else None, **RECORDED)
-            ax.plot(t, model, label="first-order fit" if k == 0 else None, **MODEL)
+            ax.plot(t, model, label=f"{fit.get('model', 'first')} fit" if k == 0 else None, **MODEL)
             ax.annotate(f"{st['v_after_V']:.2f} V", (t[-1], model[-1]), xytext=(-2, -4), textcoords="offset points",
                         fontsize=6, ha="right", va="top")
             axr.plot(t, w - model, **RESIDUAL)
