@@ -6,6 +6,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
+
 from pipeline.cli import main
 from pipeline.identify.motor_synth import MotorTruth, synth_motor_step
 
@@ -19,6 +21,7 @@ def _csv(path: Path, **kw) -> Path:
     return path
 
 
+@pytest.mark.slow
 def test_two_steps_and_a_saturated_one_give_misfit_with_per_step_values(tmp_path, capsys):
     a = _csv(tmp_path / "s6.csv", volts=6.0, seed=1)
     b = _csv(tmp_path / "s9.csv", volts=9.0, seed=2, saturate_rad_s=420.0)

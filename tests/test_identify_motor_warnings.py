@@ -3,6 +3,8 @@
 Steps come from :mod:`pipeline.identify.motor_synth` (the physical motor
 integrated by solve_ivp, read through the sensor of the case), not from the
 fit's closed forms. 25 Hz keeps them small; the motor's tau is about 7 s.
+Each fit takes a few seconds (three candidate models); the default tier keeps
+one test per warning, the rest are ``slow``.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ def _fit(recs, **kw):
     return fit_motor(recs, Params(), 2, **kw)
 
 
+@pytest.mark.slow
 def test_clean_first_order_step_is_good_and_within_two_stderr():
     out = _fit(_steps(BASE, noise_rad_s=1.0))
     assert out["verdict"] == "good" and out["warnings"] == []
@@ -42,6 +45,7 @@ def test_clean_first_order_step_is_good_and_within_two_stderr():
         assert abs(out[key] - truth) < 2 * out[f"{key}_stderr"] + 1e-12, key
 
 
+@pytest.mark.slow
 def test_correlated_noise_widens_the_stderr_beyond_the_textbook_one():
     """AR(1) noise with a 1 s correlation time: the HAC stderr must exceed s^2 (J^T J)^-1's by far
     (about sqrt(2 x 25 samples) for a Bartlett window over 25 correlated samples)."""
@@ -97,6 +101,7 @@ def test_current_limit_ramp_is_offered_and_fits_better():
     assert out["K"] == pytest.approx(truth.K, rel=0.01)
 
 
+@pytest.mark.slow
 def test_dead_zone_across_voltages_is_named_and_fitted():
     """Coulomb torque 4 mN m in the motor: w_ss = K (V - V0), V0 = Tc Ra / Kt = 0.76 V."""
     truth = MotorTruth(Ra=1.2, b=6.0e-5, Tc=0.004)
@@ -108,6 +113,7 @@ def test_dead_zone_across_voltages_is_named_and_fitted():
     assert [s["v_after_V"] for s in out["steps"]] == [4.0, 8.0, 12.0]
 
 
+@pytest.mark.slow
 def test_several_clean_steps_agree_and_give_per_step_values():
     out = _fit(_steps(BASE, volts=(6.0, 9.0), noise_rad_s=1.0))
     assert out["verdict"] == "good"
@@ -125,6 +131,7 @@ def test_measured_ra_too_high_gives_negative_b_and_names_the_assumption():
     assert any("b = " in w and "--ra-measured" in w for w in out["warnings"])
 
 
+@pytest.mark.slow
 def test_step_with_a_jump_and_no_lag_is_refused_as_pinned_tau():
     """tau far below one sample (0.4 ms at 25 Hz): a jump; tau pins at its bound and nothing is trusted."""
     truth = MotorTruth(J=6.5e-4 * 1e-4, Ra=1.2, b=6.0e-5)
@@ -133,6 +140,7 @@ def test_step_with_a_jump_and_no_lag_is_refused_as_pinned_tau():
         _fit(_steps(truth, noise_rad_s=1.0, duration_s=20.0))
 
 
+@pytest.mark.slow
 def test_outlier_samples_do_not_move_the_fit():
     """20 spikes of 30% of the speed: the robust first pass and the final fit stay within 1% of K."""
     out = _fit(_steps(BASE, noise_rad_s=1.0, outliers=20))
@@ -140,6 +148,7 @@ def test_outlier_samples_do_not_move_the_fit():
     assert out["tau"] == pytest.approx(BASE.tau, rel=0.02)
 
 
+@pytest.mark.slow
 def test_pulse_tachometer_is_read_as_one():
     """16 pulses per rev at 500 Hz: read as a tachometer, tau within 0.2% (as read raw it was 0.35% low)."""
     frame, meta = synth_motor_step(BASE, volts=6.0, rate_hz=500.0, duration_s=30.0, sensor="tach")
