@@ -65,11 +65,12 @@ def test_min_hits_is_a_binomial_bound():
 
 
 def test_motor_stderr_covers_the_truth():
-    z = _step_runs(40, seed=1)
+    n = 20      # each fit compares three candidate models; the coverage benchmark runs the long suite
+    z = _step_runs(n, seed=1)
     hits = (np.abs(z) < 2).sum(axis=0)
-    assert np.all(hits >= min_hits(40)), hits
+    assert np.all(hits >= min_hits(n)), hits
     # Not inflated either: the spread of z is 1 within 3 sampling sd (1/sqrt(2n)).
-    assert np.all(np.abs(z.std(axis=0) - 1) < 3 / math.sqrt(2 * 40)), z.std(axis=0)
+    assert np.all(np.abs(z.std(axis=0) - 1) < 3 / math.sqrt(2 * n)), z.std(axis=0)
 
 
 def test_friction_stderr_covers_the_truth_small():
