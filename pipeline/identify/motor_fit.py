@@ -595,7 +595,8 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         below_sample = key == "tau" and fit.value(key) < min(x.dt for x in steps)
         pinned = _at_bound(fit, key) or fit.se(key) == 0 or below_sample
         if pinned:
-            raise UserError(f"{names}: {key} = {fit.value(key):.4g} is pinned at its bound (or below one sample): {why}; "
+            raise UserError(f"{names}: {key} = {fit.value(key):.4g} is pinned at its bound (or below one "
+                            f"sample): {why}; "
                             f"no value of the fit can be trusted")
     if _at_bound(fit, "dead_time") and fit.value("dead_time") > 0:
         warnings.append(f"{names}: the dead time is pinned at its upper bound {fit.value('dead_time'):.4g} s: "
@@ -703,7 +704,8 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "rmse_rad_s": float(math.sqrt(fit.rss / fit.n)), "n_samples": fit.n,
         "n_effective": n_eff,
         "stderr_method": ("HAC (AR(1)-prewhitened Newey-West, Bartlett window per step from the residuals' "
-                          "autocorrelation, statsmodels S_hac_simple) sandwich on the Jacobian, widened by the Birge ratio "
+                          "autocorrelation, statsmodels S_hac_simple) sandwich on the Jacobian, widened by the "
+                          "Birge ratio "
                           "of the steps' scatter when above 2; derived values by the uncertainties package"),
         "stderr_iid": {k: float(math.sqrt(max(fit.cov_iid[i, i], 0))) for i, k in enumerate(fit.names[:3])},
         "hac_lag_samples": fit.lags,
