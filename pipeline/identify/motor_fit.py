@@ -43,6 +43,7 @@ from typing import Any
 
 import numpy as np
 from scipy.optimize import least_squares
+from scipy.stats import chi2 as chi2_dist
 
 from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
@@ -320,7 +321,11 @@ def _hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.nda
         lags.append(lag)
     r_all = np.concatenate(resid)
     s2 = float(r_all @ r_all) / max(r_all.size - J.shape[1], 1)
-    return H_inv @ S @ H_inv, s2 * H_inv, lags
+    hac, iid = H_inv @ S @ H_inv, s2 * H_inv
+    # A Bartlett HAC is biased low in short records (a few hundred samples: 20% in stderr for white
+    # residuals); no parameter's stderr is let below the textbook one (correlations kept).
+    scale = np.sqrt(np.maximum(1.0, np.diag(iid) / np.maximum(np.diag(hac), 1e-300)))
+    return hac * np.outer(scale, scale), iid, lags
 
 
 def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSettings(),
@@ -437,7 +442,11 @@ def _saturation(s: Step, fit: Fit, index: int) -> None:
     approach = (top - sm[k_before]) / band   # a lag's approach: exp(0.3) = 1.35 bands in 0.3 tau
     if approach < 3.0:
         return
-    plateau_idx = post[np.flatnonzero(w >= top - band)]
+    # Left out from two smoothing windows before the smoothed speed first comes within two bands of the
+    # plateau: cut in time, not by value, and clear of the window whose noise decided the cut, so that
+    # the noise of the samples kept is not selected.
+    width = max(5, post.size // 200)
+    plateau_idx = post[max(int(np.argmax(sm >= top - 2 * band)) - 2 * width, 0):]
     censored = Step(**{**s.__dict__, "used": s.used.copy(), "warnings": []})
     censored.used[plateau_idx] = False
     try:
@@ -644,12 +653,14 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
             ses = np.array([max(p[f"{key}_stderr"], 1e-300) for p in per_step])
             chi2 = float(np.sum(((vals - fit.value(key)) / ses) ** 2))
             birge = math.sqrt(chi2 / (len(steps) - 1))
+            p_value = float(chi2_dist.sf(chi2, len(steps) - 1))
             spread[key] = {"std": float(np.std(vals, ddof=1)), "chi2": chi2, "dof": len(steps) - 1,
-                           "birge_ratio": birge}
-            if birge > 2.0 and not (key == "K" and dead_zone):
+                           "birge_ratio": birge, "p_value": p_value}
+            if p_value < 0.01 and not (key == "K" and dead_zone):
                 inflate[key] = birge
                 warnings.append(f"{names}: the steps disagree on {key} ({', '.join(f'{v:.4g}' for v in vals)}; "
-                                f"{birge:.1f} times their standard errors): its stderr is widened by that ratio")
+                                f"{birge:.1f} times their standard errors, p = {p_value:.2g}): its stderr is "
+                                f"widened by that ratio")
 
     # The result: K, tau with HAC stderr (widened by the steps' scatter), the derived values.
     cov = fit.cov.copy()
@@ -704,9 +715,10 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "rmse_rad_s": float(math.sqrt(fit.rss / fit.n)), "n_samples": fit.n,
         "n_effective": n_eff,
         "stderr_method": ("HAC (AR(1)-prewhitened Newey-West, Bartlett window per step from the residuals' "
-                          "autocorrelation, statsmodels S_hac_simple) sandwich on the Jacobian, widened by the "
-                          "Birge ratio "
-                          "of the steps' scatter when above 2; derived values by the uncertainties package"),
+                          "autocorrelation, statsmodels S_hac_simple) sandwich on the Jacobian, never below the "
+                          "textbook s^2 (J^T J)^-1 one, widened by the Birge ratio "
+                          "of the steps' scatter when they disagree (chi-square p < 0.01); derived values by the "
+                          "uncertainties package"),
         "stderr_iid": {k: float(math.sqrt(max(fit.cov_iid[i, i], 0))) for i, k in enumerate(fit.names[:3])},
         "hac_lag_samples": fit.lags,
         "notes": notes,
