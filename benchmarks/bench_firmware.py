@@ -37,6 +37,7 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from pipeline import yamlio  # noqa: E402
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
@@ -52,7 +53,7 @@ LAWS = {"pd": 0, "smc": 1, "pid": 2}
 
 def build_variant(rate_hz: int, workdir: Path) -> Path:
     """The firmware rebuilt at ``rate_hz`` in a copy of firmware/ (header from params.yaml)."""
-    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data = yamlio.load((ROOT / "params.yaml").read_text())
     data["control"]["rate_hz"] = rate_hz
     (workdir / "params.yaml").write_text(yaml.safe_dump(data))
     fw = workdir / "firmware"
@@ -81,7 +82,7 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int,
 
     from pipeline.rig.capture import trial_estimator
 
-    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data = yamlio.load((ROOT / "params.yaml").read_text())
     params = params_from_dict(data)
     params = params.replace(control=dataclasses.replace(params.control, estimator=estimator,
                                                         rate_hz=rate_hz))

@@ -16,10 +16,10 @@ import time
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from pipeline import yamlio  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
 from pipeline.rig.capture import Request, capture, open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
@@ -30,7 +30,7 @@ BAUD_BYTES_S = 115200 / 10  # 8N1: 10 bits per byte
 
 
 def main() -> None:
-    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data = yamlio.load((ROOT / "params.yaml").read_text())
     rate = int(data["control"]["rate_hz"])
     frame = P.TELEMETRY_FRAME_BYTES
 

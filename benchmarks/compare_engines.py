@@ -21,10 +21,10 @@ import sys
 from pathlib import Path
 
 import numpy as np
-import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from pipeline import yamlio  # noqa: E402
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
@@ -114,7 +114,7 @@ def main() -> None:
     ap.add_argument("--noise", type=float, default=0.0, help="ADC noise of the plant [counts, 1 sigma]")
     ap.add_argument("--elf", type=Path, default=DEFAULT_ELF)
     args = ap.parse_args()
-    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data = yamlio.load((ROOT / "params.yaml").read_text())
     data.pop("virtual_rig", None)             # truth = the nominal plant, for both engines
     data["sensor"] = {**data["sensor"], "noise_counts": args.noise}
     out = {"hold_deg": HOLD_DEG, "jitter_deg": JITTER_DEG, "noise_counts": args.noise, "trial_s": args.seconds,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import re
 
 import numpy as np
-import yaml
+from pipeline import yamlio
 
 from pipeline.estimate.loop import fixed_gains
 from pipeline.model.params import load_params
@@ -21,13 +21,13 @@ def _defines(text: str) -> dict[str, float]:
 
 def test_committed_header_is_what_params_yaml_generates():
     # a hand edit or a stale copy fails here (make -C firmware regenerates it)
-    text = render_header(yaml.safe_load((ROOT / "params.yaml").read_text()))
+    text = render_header(yamlio.load((ROOT / "params.yaml").read_text()))
     assert (ROOT / "firmware/rwp/generated_params.h").read_text() == text
 
 
 def test_header_gains_are_fixed_gains_of_params_in_float32():
     params = load_params(ROOT / "params.yaml")
-    d = _defines(render_header(yaml.safe_load((ROOT / "params.yaml").read_text())))
+    d = _defines(render_header(yamlio.load((ROOT / "params.yaml").read_text())))
     for kind, name in (("kinematic", "KALMAN"), ("model", "MODEL")):
         k = fixed_gains(params, kind)["K"]
         got = [np.float32(d[f"GEN_KF_K_{name}{i}"]) for i in range(3)]
@@ -36,4 +36,4 @@ def test_header_gains_are_fixed_gains_of_params_in_float32():
     assert [np.float32(d[f"GEN_KF_F{i}"]) for i in range(9)] == [np.float32(x) for x in f]
     i_rod = params.plant.I_eq - params.plant.J1 - params.plant.J2
     assert np.float32(d["GEN_KF_CC_ROD"]) == np.float32(params.friction.Cc / i_rod)
-    assert "PLACEHOLDER" not in render_header(yaml.safe_load((ROOT / "params.yaml").read_text()))
+    assert "PLACEHOLDER" not in render_header(yamlio.load((ROOT / "params.yaml").read_text()))

@@ -404,7 +404,7 @@ class PtyHost:
 def params_data():
     import yaml
 
-    return yaml.safe_load((ROOT / "params.yaml").read_text())
+    return yamlio.load((ROOT / "params.yaml").read_text())
 
 
 @pytest.mark.firmware

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-import yaml
+from pipeline import yamlio
 
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
@@ -26,7 +26,7 @@ from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
 from pipeline.rig.virtual import spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
-PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+PARAMS = yamlio.load((REPO / "params.yaml").read_text())
 
 
 def _capture(tmp_path: Path, req: Request, name: str = "rec.csv", data: dict | None = None):

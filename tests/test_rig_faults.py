@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 import serial
-import yaml
+from pipeline import yamlio
 
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
@@ -27,7 +27,7 @@ from pipeline.rig.rawfile import meta_path
 from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
-PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+PARAMS = yamlio.load((REPO / "params.yaml").read_text())
 SOURCE = {"kind": "virtual_rig", "note": "fault-injection test"}
 
 

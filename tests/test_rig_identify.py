@@ -9,7 +9,7 @@ import copy
 from pathlib import Path
 
 import pytest
-import yaml
+from pipeline import yamlio
 
 from pipeline.rig.capture import Request, capture, open_rig
 from pipeline.rig.ingest import ingest
@@ -21,7 +21,7 @@ config = pytest.importorskip("pipeline.identify.config")
 recording = pytest.importorskip("pipeline.identify.recording")
 
 REPO = Path(__file__).resolve().parents[1]
-PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+PARAMS = yamlio.load((REPO / "params.yaml").read_text())
 
 
 def test_fit_friction_recovers_the_virtual_rigs_truth(tmp_path):

@@ -7,7 +7,7 @@ import math
 
 import numpy as np
 import pytest
-import yaml
+from pipeline import yamlio
 
 from pipeline.errors import UserError
 from pipeline.model.motor import first_order_constants, step_response
@@ -18,7 +18,7 @@ from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
 from pipeline.rig.virtual import VirtualRig, spec_from_dict
 from pipeline.sim.runner import drop, simulate
 
-PARAMS = yaml.safe_load(open(__file__.rsplit("/tests/", 1)[0] + "/params.yaml"))
+PARAMS = yamlio.load(open(__file__.rsplit("/tests/", 1)[0] + "/params.yaml"))
 
 
 class Host:

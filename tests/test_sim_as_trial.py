@@ -15,6 +15,8 @@ import sys
 import pytest
 import yaml
 
+from pipeline import yamlio
+
 from pipeline.report.sections import AGREE_SIGMAS
 from pipeline.sim.as_trial import trial_ensemble
 from tests.conftest import ROOT, with_overrides
@@ -41,7 +43,7 @@ def test_as_trial_needs_two_runs(tmp_path):
 
 def test_simulated_trials_agree_with_the_virtual_rigs_when_its_truth_is_the_model(tmp_path):
     """Nominal plant behind the rig, 0.2 counts of ADC noise on both sides, the paper's PD and raw FD."""
-    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data = yamlio.load((ROOT / "params.yaml").read_text())
     data["virtual_rig"]["truth"] = {"sensor": {"noise_counts": 0.2}}
     data["sensor"]["noise_counts"] = 0.2          # what --as-trial uses without a friction fit
     data["rig"]["trial"]["duration_s"] = 5.0

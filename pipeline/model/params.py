@@ -16,6 +16,7 @@ from typing import Any, Mapping
 
 import yaml
 
+from pipeline import yamlio
 from pipeline.errors import UserError
 
 CONTROLLERS = ("pd", "smc", "pid")
@@ -361,7 +362,7 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text) or {}
+        data = yamlio.load(text) or {}
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark else ""
@@ -395,7 +396,7 @@ def apply_overrides(data: dict[str, Any], overrides: list[str] | tuple[str, ...]
         if isinstance(node[parts[-1]], dict):
             raise UserError(f"--set {key}: is a section, give one of its keys")
         try:
-            node[parts[-1]] = yaml.safe_load(raw)
+            node[parts[-1]] = yamlio.load(raw)
         except yaml.YAMLError:
             raise UserError(f"--set {key}: value {raw!r} is not valid") from None
     return data

@@ -18,6 +18,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
+from pipeline import yamlio
 from pipeline.errors import UserError
 
 LAWS = ("smc", "pd", "pid")  # the paper's table order
@@ -63,7 +64,7 @@ def read_json(path: Path) -> dict[str, Any]:
 
 def read_yaml(path: Path) -> dict[str, Any]:
     try:
-        return yaml.safe_load(Path(path).read_text()) or {}
+        return yamlio.load(Path(path).read_text()) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise UserError(f"{path}: unreadable YAML ({exc})") from None
 

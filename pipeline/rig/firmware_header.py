@@ -163,14 +163,14 @@ def write_header(params: dict, path) -> Path:
 
 def main(argv=None) -> int:
     """``firmware_header.py PARAMS_YAML OUT_H``."""
-    import yaml
+    from pipeline import yamlio
 
     argv = sys.argv[1:] if argv is None else argv
     if len(argv) != 2:
         print("usage: firmware_header.py params.yaml generated_params.h", file=sys.stderr)
         return 2
     with open(argv[0]) as fh:
-        params = yaml.safe_load(fh)
+        params = yamlio.load(fh)
     write_header(params, argv[1])
     return 0
 

@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from pipeline import cliutil
+from pipeline import cliutil, yamlio
 from pipeline.errors import UserError
 from pipeline.io import write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
@@ -48,7 +48,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
     if path is None:
         return [], None
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yamlio.load(path.read_text())
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     except yaml.YAMLError:
