@@ -4,4 +4,10 @@ from pipeline import _jitcache
 
 __version__ = "0.1.0"
 
-JIT_CACHE_DIR = _jitcache.configure()
+_jitcache.install()
+
+
+def __getattr__(name: str):
+    if name == "JIT_CACHE_DIR":  # where numba keeps compiled code (hashing the sources on first use)
+        return _jitcache.cache_dir()
+    raise AttributeError(f"module 'pipeline' has no attribute {name!r}")

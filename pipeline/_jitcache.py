@@ -5,12 +5,18 @@ a function it calls (in another module) does: after an edit to
 ``pipeline/model`` the closed loop in ``pipeline/sim/core.py`` would silently
 run the old physics. Keying the cache folder on a hash of every source file
 that holds compiled code makes any such edit a fresh cache.
+
+Hashing the sources costs time, and a command that compiles nothing (``rwp
+--help``, ``rwp report``) should not pay it: :func:`install` only arranges for
+the folder to be set at the moment ``numba`` is first imported.
 """
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
+import sys
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
@@ -26,16 +32,38 @@ def source_hash() -> str:
     return h.hexdigest()[:16]
 
 
-def configure() -> Path:
-    """Point numba's cache at ``$RWP_CACHE_DIR`` (default ``~/.cache/rwp``) ``/numba/<hash>``."""
+@functools.cache
+def cache_dir() -> Path:
+    """``$RWP_CACHE_DIR`` (default ``~/.cache/rwp``) ``/numba/<hash of the compiled sources>``."""
     root = Path(os.environ.get("RWP_CACHE_DIR")
                 or Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "rwp")
-    cache = root / "numba" / source_hash()
-    os.environ["NUMBA_CACHE_DIR"] = str(cache)
-    try:
-        import numba.core.config as cfg
+    return root / "numba" / source_hash()
 
-        cfg.CACHE_DIR = str(cache)
-    except ImportError:  # pragma: no cover - numba is a dependency
-        pass
+
+def configure() -> Path:
+    """Point numba's cache at :func:`cache_dir` (numba reads ``NUMBA_CACHE_DIR`` when it loads)."""
+    cache = cache_dir()
+    os.environ["NUMBA_CACHE_DIR"] = str(cache)
+    if "numba.core.config" in sys.modules:
+        sys.modules["numba.core.config"].CACHE_DIR = str(cache)
     return cache
+
+
+class _BeforeNumba:
+    """A meta-path finder that finds nothing: it sets the cache folder as ``numba`` is first imported."""
+
+    @classmethod
+    def find_spec(cls, name, path=None, target=None):
+        if name == "numba":
+            if cls in sys.meta_path:
+                sys.meta_path.remove(cls)
+            os.environ["NUMBA_CACHE_DIR"] = str(cache_dir())
+        return None
+
+
+def install() -> None:
+    """Set the cache folder now if numba is loaded, else just before it loads."""
+    if "numba" in sys.modules:
+        configure()
+    elif _BeforeNumba not in sys.meta_path:
+        sys.meta_path.insert(0, _BeforeNumba)

@@ -4,6 +4,11 @@ Each stage registers its sub-commands from its own ``commands`` module (listed
 in ``COMMAND_MODULES``); a sub-command parses arguments, calls one package
 function and writes files. User mistakes raise :class:`UserError` and end as
 one line on stderr with exit status 2, never a traceback.
+
+Only the module of the sub-command that runs is imported (``COMMANDS`` says
+which registers what), so ``rwp --help`` and each pipeline stage start without
+loading every other stage's libraries. A sub-command missing from
+``COMMANDS`` still works: then every module is imported.
 """
 
 from __future__ import annotations
@@ -25,19 +30,47 @@ COMMAND_MODULES = (
     "pipeline.rig.commands",
 )
 
+COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
+    "simulate": ("pipeline.sim.commands", "simulate closed-loop runs"),
+    "tune": ("pipeline.tune.commands", "robust gain tuning on the identified model"),
+    "trial": ("pipeline.rig.trial_commands", "closed-loop trials on the rig (virtual by default)"),
+    "report": ("pipeline.report.commands", "regenerate the paper's tables and figures"),
+    "fit": ("pipeline.identify.commands", "identify friction or motor constants from recordings"),
+    "synth": ("pipeline.identify.commands",
+              "simulated rig recordings (drop tests, motor steps) from params.yaml synth:"),
+    "estimate": ("pipeline.estimate.commands", "estimate angle, rate and acceleration; tune; firmware gains"),
+    "ports": ("pipeline.rig.commands", "list serial ports"),
+    "rig": ("pipeline.rig.commands", "the virtual rig"),
+    "capture": ("pipeline.rig.commands", "record a drop test, motor step or trial from the rig"),
+    "ingest": ("pipeline.rig.commands", "raw recordings to data/processed/"),
+}
 
-def build_parser() -> argparse.ArgumentParser:
+
+def build_parser(modules: tuple[str, ...] = COMMAND_MODULES) -> argparse.ArgumentParser:
+    """The parser with ``modules``' sub-commands in full and every other one by name and help only."""
     parser = argparse.ArgumentParser(
         prog="rwp", description="Two-reaction-wheel pendulum: identify, estimate, control, report.")
     parser.add_argument("--version", action="version", version=f"rwp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
-    for name in COMMAND_MODULES:
+    for name in modules:
         importlib.import_module(name).register(sub)
+    for command, (_, help_) in COMMANDS.items():
+        if command not in sub.choices:
+            sub.add_parser(command, help=help_, add_help=False)
     return parser
 
 
+def modules_for(argv: list[str]) -> tuple[str, ...]:
+    """The command modules ``argv`` needs: none for ``--help``/``--version``, all for an unknown word."""
+    words = [a for a in argv if not a.startswith("-")]
+    if not words:
+        return ()
+    return (COMMANDS[words[0]][0],) if words[0] in COMMANDS else COMMAND_MODULES
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    parser = build_parser(modules_for(argv))
     args = parser.parse_args(argv)
     try:
         return int(args.func(args) or 0)

@@ -24,3 +24,15 @@ def test_numba_uses_the_keyed_folder():
 
     assert cfg.CACHE_DIR == str(pipeline.JIT_CACHE_DIR)
     assert pipeline.JIT_CACHE_DIR.name == _jitcache.source_hash()
+
+
+def test_the_keyed_folder_is_set_before_numba_loads_when_numba_loads_after_the_package():
+    import subprocess
+    import sys
+
+    probe = ("import os, pipeline, numba.core.config as cfg\n"
+             "from pipeline import _jitcache\n"
+             "print(os.environ['NUMBA_CACHE_DIR'] == cfg.CACHE_DIR == str(_jitcache.cache_dir()))\n")
+    env = {k: v for k, v in __import__("os").environ.items() if k != "NUMBA_CACHE_DIR"}
+    out = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=120, env=env)
+    assert out.stdout.strip() == "True", out.stderr
