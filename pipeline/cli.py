@@ -72,6 +72,8 @@ def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(modules_for(argv))
     args = parser.parse_args(argv)
+    if getattr(args, "params", False) is None:   # no --params: ./params.yaml, else the packaged defaults
+        args.params = args.params_file_default()
     try:
         return int(args.func(args) or 0)
     except UserError as exc:

@@ -12,9 +12,21 @@ from pipeline.errors import UserError
 from pipeline.model.params import Params, apply_overrides, params_from_dict, read_yaml
 
 
+PACKAGED_DEFAULTS = Path(__file__).resolve().parent / "defaults.yaml"
+"""The defaults that ship inside the package: the file the project's ``params.yaml`` starts from."""
+
+
+def default_params_file() -> Path:
+    """``params.yaml`` in the working folder if there is one, else the package's defaults."""
+    here = Path("params.yaml")
+    return here if here.is_file() else PACKAGED_DEFAULTS
+
+
 def add_params_args(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--params", default="params.yaml", metavar="FILE",
-                        help="parameters file (default: params.yaml)")
+    parser.add_argument("--params", default=None, type=Path, metavar="FILE",
+                        help="parameters file (default: ./params.yaml, else the defaults shipped "
+                             "in the package)")
+    parser.set_defaults(params_file_default=default_params_file)
     parser.add_argument("--overrides", dest="overrides_files", action="append", default=[], type=Path,
                         metavar="FILE",
                         help="a stage's output whose `overrides` mapping (dotted key: value) replaces "
@@ -38,7 +50,8 @@ def load_raw(args: argparse.Namespace, extra: list[str] | None = None) -> dict[s
     items: list[str] = []
     for path in getattr(args, "overrides_files", []):
         items += file_overrides(path)
-    return apply_overrides(read_yaml(Path(args.params)), items + list(args.sets) + list(extra or []))
+    return apply_overrides(read_yaml(Path(args.params or default_params_file())),
+                           items + list(args.sets) + list(extra or []))
 
 
 def load(args: argparse.Namespace, extra: list[str] | None = None) -> Params:

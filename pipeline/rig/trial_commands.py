@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         "controller": law, "label": label, "gains": named_gains(params, law),
         "gains_file": str(args.gains) if args.gains else None,
         "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware",
-                   "rig_id": hello.rig_id, "firmware": hello.firmware},
+                   "rig_id": hello.rig_id, "firmware": hello.firmware, "params_file": str(args.params)},
         "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
         "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files]},
         "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),

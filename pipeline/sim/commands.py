@@ -95,6 +95,8 @@ def run(args: argparse.Namespace) -> int:
         return _run_as_trial(args, per_law)
     results = {law: simulate(params, law) for law, (params, _) in per_law.items()}
     identified = next(iter(per_law.values()))[1]
+    for r in results.values():
+        r.config["params_file"] = str(args.params)
     if identified is not None:
         for r in results.values():
             r.config["identified"] = identified

@@ -106,7 +106,7 @@ def run(args: argparse.Namespace) -> int:
         "provenance": {"source": "simulation (virtual rig model)", "model": params.sim.model,
                        "sensing": params.sim.sensing, "estimator": params.control.estimator,
                        "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
-                       "identified": model_info},
+                       "identified": model_info, "params_file": str(args.params)},
     }
     text = "# rwp tune: robust gains (values are the tuned parameters as params.yaml paths)\n" + \
         yaml.safe_dump(_plain(out), sort_keys=False)

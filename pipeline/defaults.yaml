@@ -1,0 +1,184 @@
+# Every default of the pipeline. Units: SI (kg, m, s, rad, V, ohm, N m) unless a
+# key's name says otherwise (_deg, _hz, _ms). Values are the paper's rig
+# (../shared/docs/model.md sections 1-4) unless noted.
+
+plant:               # geometry and masses (model.md section 1)
+  m1: 0.21           # wheel 1 mass [kg] (the heavier end: upright = wheel 1 up)
+  r1: 0.11           # wheel 1 radius [m]
+  m2: 0.13           # wheel 2 mass [kg]
+  r2: 0.10           # wheel 2 radius [m]
+  mp: 0.16           # rod mass [kg]
+  l: 0.5             # rod length [m], pivot at its centre
+  g: 9.81            # gravity [m/s^2]
+  I_arm_fit: 0.0     # identified rod inertia, wheels' spin excluded [kg m^2]; 0 = from the masses
+
+friction:            # paper eq. 8, Karnopp stick zone (model.md section 3)
+  Cv: 0.0031         # viscous [N m s/rad]
+  Cc: 0.011          # Coulomb [N m]
+
+motor:               # both motors are the same part (Akiyama AK555/390ML)
+  Ra: 1.06           # armature resistance [ohm]
+  Kt: 0.0063         # torque constant [N m/A]
+  Kv: 0.0063         # back-EMF constant [V s/rad]
+  b: 0.0             # wheel bearing drag [N m s/rad] (0 = none)
+  v_max: 12.0        # supply and firmware clamp [V]
+  pwm_max: 255       # PWM full scale; V = v_max * pwm / pwm_max
+  pwm_quantise: true # round the command to whole PWM counts
+  no_load_rpm: 18200 # rated no-load speed at v_rated (gives Kv)
+  v_rated: 12.0      # [V]
+  K: 54.62           # step-response gain of ref. [13] [rad/(V s)]
+  tau: 5.88          # step-response time constant of ref. [13] [s]
+
+sensor:              # Vishay Spectrol 533 multi-turn pot on the Uno's ADC (model.md section 7)
+  adc_bits: 10
+  pot_turns: 3       # 3, 5 or 10
+  upright_counts: 512.0  # ADC value at upright; .0 = a code's centre, .5 = an edge
+  noise_counts: 0.0  # Gaussian noise before quantisation [counts, 1 sigma]
+
+control:
+  rate_hz: 500               # controller rate (zero-order hold between samples)
+  thdd: model                # thdd_hat source: model | estimate | zero (model.md section 5)
+  estimator: fd              # rate source with ADC sensing: fd (finite differences) | kalman
+  fd_cutoff_hz: 0.0          # first-order low-pass on fd rates [Hz]; 0 = raw
+  allocation: equal_torque   # equal_torque | equal_accel | weighted | wheel1 | wheel2
+  weight: 0.5                # wheel 1's share for `weighted`
+  voltage_law: firmware      # firmware: V = T Ra/Kt (eqs. 36-37); full: + Kv w (eqs. 6-7)
+  pd:                        # nonlinear PD, paper eq. 15
+    kp: 15.0
+    kd: 15.0
+  smc:                       # sliding mode, paper eqs. 21-35
+    eta: 10.0
+    gamma: 2.0
+    delta: 0.1               # boundary layer [rad/s]; not given by the paper
+  pid:                       # baseline of ref. [13]; gains not published (model.md section 5)
+    kp: 30.0
+    ki: 1.0
+    kd: 2.0
+    feedforward: false       # add gravity/friction compensation
+    integ_max: 1.0           # anti-windup clamp on int(e) [rad s]
+
+sim:
+  model: lagrange        # lagrange (physical) | paper (eq. 1 as printed; erratum)
+  sensing: ideal         # ideal | adc
+  dt: 0.001              # RK4 step [s] (the paper's)
+  duration: 10.0         # [s] (Tables 1-2 use 10 s)
+  theta0_deg: 5.0        # initial angle [deg]
+  settle_band_deg: 1.0   # settling band [deg]
+  fall_limit_deg: 90.0   # a run beyond this has fallen over [deg]
+  seed: 1                # sensor-noise generator
+
+tune:                # robust retuning (rwp tune)
+  estimator: kalman_model  # the estimator tuned with the gains (fd | kalman | kalman_model)
+  draws: 64          # Monte Carlo draws per candidate
+  seed: 1
+  budget: 15         # generations of differential evolution
+  popsize: 6         # population = popsize x number of tuned parameters
+  theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
+  noise_counts_range: [0.0, 0.3]  # ADC noise drawn per trial [counts, 1 sigma]: not identified
+  weights:           # J = itae_mean mean + itae_worst max + rms_v RMS + fall + chatter terms
+    itae_mean: 1.0
+    itae_worst: 1.0
+    rms_v: 0.1        # a tie-breaker: "no higher RMS voltage" is checked, ITAE is the aim
+    fall: 1000.0
+    fall_itae: 500.0 # ITAE charged to a draw that falls over [deg s^2]
+    chatter: 1000.0
+    sat_tol: 0.02    # fraction of periods at the voltage limit tolerated (the first push)
+  prior:             # 1-sigma uncertainty when no identification is given (relative)
+    Cv_rel: 0.10
+    Cc_rel: 0.10
+    inertia_rel: 0.02
+    torque_rel: 0.05
+
+identify:            # how the fits run (pipeline/identify; rwp fit friction|motor)
+  friction:
+    dt: 0.001            # model RK4 step [s] (the simulator's)
+    rest_check_s: 1.0    # the recording's last stretch must be at rest [s]
+    settle_margin_s: 0.1 # samples kept after the rod stops [s]
+    max_nfev: 200        # evaluations before "did not converge"
+    rel_step: 0.001      # relative finite-difference step of the Jacobian
+    hac_lag_s: 0.05      # Bartlett window of the residuals' correlation for stderr [s]
+  motor:
+    min_settle_taus: 3.0 # a step must run this many time constants [-]
+    max_nfev: 200
+  ra_measured: 0.0       # ohmmeter reading across the tested motor [ohm]; 0 = none
+
+synth:               # truth for `rwp synth`: simulated drop and step recordings (stands in for capture)
+  Cv: 0.0042         # [N m s/rad] (not the paper's 0.0031)
+  Cc: 0.0085         # [N m] (not the paper's 0.011)
+  Ra: 1.2            # [ohm] (not the paper's 1.06)
+  b: 6.0e-5          # wheel drag [N m s/rad]
+  seed: 7
+  drops:
+    theta0_deg: [90.0, 75.0, 105.0]
+    duration_s: 30.0
+    rate_hz: 500.0
+    t_release_s: 0.5
+    offset_deg: 0.4      # calibration error of the recorded angle [deg]
+    pot_turns: 3.0
+    noise_counts: 0.3
+    wheels: free         # free | locked
+  steps:
+    wheel: 2
+    volts: [6.0, 9.0]
+    t_step_s: 1.0
+    dead_time_s: 0.02
+    duration_s: 40.0
+    rate_hz: 100.0
+    noise_rad_s: 2.0
+
+estimate:            # angle/rate estimators (pipeline/estimate/; issue 4)
+  # Process noise by maximum likelihood on the innovations of a 90 deg drop test on the
+  # virtual rig (3-turn pot, 500 Hz): `rwp estimate tune --virtual-drop 90 --out
+  # data/processed/estimator.json`. The likelihood sums only samples whose ADC code changes
+  # within 0.2 s (at rest the quantisation error is a constant, not white); closed-loop
+  # trials are not used (the rod hovers at a code edge, where it is not white either).
+  # Measurement noise: sensor step^2/12 + (sensor.noise_counts step)^2.
+  jerk_psd: 29.0            # kinematic: white jerk [rad^2/s^5]
+  bias_psd: 1.0             # model-aided: random-walk disturbance acceleration [rad^2/s^5]
+  accel_psd: 0.031          # model-aided: white acceleration on thd [rad^2/s^3]
+  # The loop's fixed-gain form (pipeline/estimate/loop.py). Not from data: chosen by the
+  # in-loop scan of the closing note (paper's PD and SMC, 3 calibrations x 3 initial angles).
+  deadzone: true            # correct only by how far the prediction leaves the code's cell
+  edge_var_ratio: 0.1       # measurement variance of that update, over step^2/12
+  law_uses_estimate: true   # the law sees the estimator's angle, not the ADC's
+  friction_in_prediction: true  # model-aided: predict with friction (eq. 8) and its stick zone
+
+rig:                 # capture from the rig (pipeline/rig, firmware/PROTOCOL.md)
+  port: sim          # sim = the virtual rig; a serial port (e.g. /dev/ttyACM0) captures from hardware
+  speed: 0           # virtual rig pace for the pipeline: N x real time, 0 = as fast as the link drains
+  seed: 1            # virtual rig's sensor noise and operator (seeded: repeatable recordings)
+  engine: python     # virtual rig: python (Python firmware model) | firmware (build/rwp.elf in simavr)
+  drop:
+    duration_s: 20.0 # [s] (firmware maximum 60 s)
+    hold_deg: 90.0   # where the rod is held before release [deg from upright]
+    file: ""         # hardware: an earlier raw recording to use instead of capturing again
+  step:
+    motor: 2         # the paper's step test was on a wheel of wheel 2's inertia (model.md section 4)
+    volts: 6.0       # [V]
+    pre_s: 1.0       # 0 V lead-in [s]
+    duration_s: 40.0 # [s]; about 6 time constants
+    file: ""
+  trial:
+    controller: smc
+    duration_s: 10.0
+    window_deg: 10.0 # start window [deg]
+    hold_deg: 5.0    # virtual operator's hold angle [deg]
+
+virtual_rig:         # the virtual rig (rwp rig sim); its design model is the nominal values above
+  rig_id: VRIG-01    # at most 8 ASCII characters; VRIG* tells the host it is virtual
+  pulses_per_rev: 16 # simulated tachometer pulses per wheel revolution (a slotted disc)
+  operator:          # the simulated operator
+    drop_hold_deg: 90.0
+    trial_hold_deg: 5.0
+    jitter_deg: 0.5  # 1-sigma scatter of the hold angle [deg]
+    release_ms: 1000 # drop: let go this long after the mode starts [ms]
+  truth:             # the hidden true rig that identification should recover (not the paper's values)
+    plant:
+      mp: 0.17       # rod mass [kg] (paper 0.16)
+    friction:
+      Cv: 0.0042     # [N m s/rad] (paper 0.0031)
+      Cc: 0.0085     # [N m] (paper 0.011)
+    motor:
+      b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; model.md section 4)
+    sensor:
+      noise_counts: 0.2  # ADC noise [counts, 1 sigma]
