@@ -414,13 +414,18 @@ stages:
           cache: false
 
   # ---- the compiled firmware on a simulated ATmega328P (simavr; firmware/install-deps.sh) --
+  # Measured where avr-gcc and simavr are on PATH; elsewhere the committed measurement (git-tracked,
+  # persisted) is kept, marked as an older build's when the firmware's sources changed since.
   firmware_timing:
-    cmd: make -j2 -C firmware sim && python benchmarks/bench_firmware.py --out data/processed/firmware_timing.json
+    cmd: python benchmarks/firmware_timing.py --out data/processed/firmware_timing.json
     deps:
       - firmware/rwp
       - firmware/simavr
+      - firmware/Makefile
       - pipeline/rig/firmware_engine.py
+      - pipeline/rig/firmware_header.py
       - benchmarks/bench_firmware.py
+      - benchmarks/firmware_timing.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant
       - friction
@@ -428,7 +433,9 @@ stages:
       - sensor
       - control
     outs:
-      - data/processed/firmware_timing.json
+      - data/processed/firmware_timing.json:
+          cache: false
+          persist: true
 
   # ---- the report (pipeline/report) -------------------------------------------------------
   report:
@@ -491,11 +498,15 @@ stages:
       - control
       - sim
       - estimate
-    outs:
-      - reports/tables
-      - reports/report.md
-      - reports/report.html
-      - reports/report.pdf
+    outs:              # git-tracked, so the repository shows the report
+      - reports/tables:
+          cache: false
+      - reports/report.md:
+          cache: false
+      - reports/report.html:
+          cache: false
+      - reports/report.pdf:
+          cache: false
     metrics:
       - reports/metrics.json:
           cache: false

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -294,5 +295,9 @@ def run(args: argparse.Namespace) -> int:
 
         how = write_pdf(out / "report.pdf", html_text, text, figs, tab_dir)
         pdf_note = ", report.pdf" + ("" if how == "weasyprint" else f" ({how})")
+        if how != "weasyprint":
+            print(f"rwp: warning: {out / 'report.pdf'} now holds only the tables and figures ({how}); "
+                  "it replaces the full typeset PDF (`git checkout reports/report.pdf` brings the committed "
+                  "one back; Debian's libpango-1.0-0 and libpangoft2-1.0-0 make the full one)", file=sys.stderr)
     print(f"report: {out / 'report.html'}, report.md{pdf_note}; {len(figs) // 2} figures, tables in {tab_dir}")
     return 0

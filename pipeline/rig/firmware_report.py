@@ -32,6 +32,17 @@ def _name(label: str) -> str:
     return LAW_NAMES.get(law, law) + (f" ({est})" if est else "")
 
 
+def measured_when(t: dict[str, Any]) -> list[str]:
+    """When and from which build the timing was measured; a loud line when that build is not today's."""
+    m = t.get("measurement")
+    if not m:
+        return ["Measured: build and date not recorded.", ""]
+    lines = [f"Measured {m['measured_at']} from commit `{m['git_commit']}` ({m['compiler']}).", ""]
+    if not m.get("current", True):
+        lines += [f"**Warning: {m['stale_reason']}.**", ""]
+    return lines
+
+
 def markdown(t: dict[str, Any]) -> str:
     """The section, from the benchmark's result ``t``."""
     r500 = per_law(t["rate_500hz"])
@@ -41,6 +52,7 @@ def markdown(t: dict[str, Any]) -> str:
              "Cycles counted between the sketch's markers around one control period's work "
              "(analogRead, estimator + law + allocation + PWM + telemetry frame, PWM/relay writes), "
              "every interrupt that ran meanwhile included.", "",
+             *measured_when(t),
              "| law | mean cycles | worst cycles | worst / period at 500 Hz | worst / period at 1 kHz | "
              "rig_tick mean | analogRead mean |",
              "|---|---|---|---|---|---|---|"]
