@@ -13,6 +13,14 @@ stages:
       - pipeline/rig
       - pipeline/model
       - pipeline/control
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/yamlio.py
     params:
       - rig.port
       - rig.engine
@@ -36,6 +44,14 @@ stages:
       - pipeline/rig
       - pipeline/model
       - pipeline/control
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/yamlio.py
     params:
       - rig.port
       - rig.engine
@@ -61,6 +77,26 @@ stages:
       - data/raw/pipeline/step.csv
       - data/raw/pipeline/step.meta.json
       - pipeline/rig/ingest.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/model
+      - pipeline/rig/__init__.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/commands.py
+      - pipeline/rig/firmware_engine.py
+      - pipeline/rig/link.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/ptyserve.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/vfirmware.py
+      - pipeline/rig/virtual.py
+      - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
       - data/processed/drop/drop.meta.json
@@ -73,6 +109,18 @@ stages:
     deps:
       - data/processed/drop/drop.csv
       - pipeline/estimate
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/model
+      - pipeline/report
+      - pipeline/sim
+      - pipeline/yamlio.py
     params:
       - sensor
       - motor
@@ -88,6 +136,18 @@ stages:
     deps:
       - data/processed/estimator.json
       - pipeline/estimate
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/model
+      - pipeline/report
+      - pipeline/sim
+      - pipeline/yamlio.py
     params:
       - estimate
       - sensor
@@ -109,6 +169,15 @@ stages:
       - pipeline/control
       - pipeline/sim
       - pipeline/model
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/report
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -129,6 +198,17 @@ stages:
       - data/processed/drop/drop.meta.json
       - pipeline/identify
       - pipeline/model
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/report
+      - pipeline/sim
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -144,6 +224,17 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/identify
       - pipeline/model
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/report
+      - pipeline/sim
+      - pipeline/yamlio.py
     params:
       - plant
       - motor
@@ -171,6 +262,14 @@ stages:
       - pipeline/control
       - pipeline/sim
       - pipeline/model
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -202,6 +301,17 @@ stages:
       - pipeline/model
       - pipeline/control
       - pipeline/sim
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/rig
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -223,6 +333,17 @@ stages:
       - pipeline/model
       - pipeline/control
       - pipeline/sim
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/rig
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -252,6 +373,16 @@ stages:
       - pipeline/control
       - pipeline/sim
       - pipeline/estimate
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/rig
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -277,6 +408,17 @@ stages:
       - pipeline/control
       - pipeline/sim
       - pipeline/rig/trial.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/rig/__init__.py
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -309,6 +451,16 @@ stages:
       - pipeline/sim
       - pipeline/estimate
       - pipeline/rig/trial.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/rig/__init__.py
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -339,6 +491,17 @@ stages:
       - pipeline/rig
       - pipeline/control
       - pipeline/model
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/sim
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - rig.port
       - rig.engine
@@ -385,6 +548,16 @@ stages:
       - pipeline/control
       - pipeline/model
       - pipeline/estimate
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/sim
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - rig.port
       - rig.engine
@@ -426,6 +599,23 @@ stages:
       - pipeline/rig/firmware_header.py
       - benchmarks/bench_firmware.py
       - benchmarks/firmware_timing.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/model
+      - pipeline/rig/__init__.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/firmware_host.py
+      - pipeline/rig/link.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/ptyserve.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/vfirmware.py
+      - pipeline/rig/virtual.py
+      - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant
       - friction
@@ -490,6 +680,17 @@ stages:
       - pipeline/sim
       - pipeline/control
       - pipeline/rig/firmware_report.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify/__init__.py
+      - pipeline/identify/drop_model.py
+      - pipeline/identify/recording.py
+      - pipeline/io.py
+      - pipeline/rig/__init__.py
+      - pipeline/yamlio.py
     params:            # the errata evidence and the estimator figure are computed from these
       - plant
       - friction

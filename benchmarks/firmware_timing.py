@@ -21,8 +21,10 @@ prints, so an older build's timing is never shown as the current one.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import datetime as dt
 import hashlib
+import io
 import json
 import shutil
 import subprocess
@@ -76,12 +78,18 @@ def _git_commit() -> str:
 
 def measure(out: Path, bench_args: list[str]) -> dict:
     subprocess.run(["make", "-j2", "-C", str(ROOT / "firmware"), "sim"], check=True)
+    sys.path.insert(0, str(ROOT / "benchmarks"))
+    import bench_firmware
+
     tmp = out.with_name(f".{out.name}.measuring")
+    argv = sys.argv
+    sys.argv = ["bench_firmware.py", "--out", str(tmp), *bench_args]
     try:
-        subprocess.run([sys.executable, str(ROOT / "benchmarks" / "bench_firmware.py"), "--out", str(tmp),
-                        *bench_args], check=True, stdout=subprocess.DEVNULL)
+        with contextlib.redirect_stdout(io.StringIO()):      # the JSON goes to the file
+            bench_firmware.main()
         result = json.loads(tmp.read_text())
     finally:
+        sys.argv = argv
         tmp.unlink(missing_ok=True)
     cc = subprocess.run(["avr-gcc", "--version"], capture_output=True, text=True).stdout.splitlines()
     result["measurement"] = {
