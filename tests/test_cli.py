@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import pytest
 
+from tests import inprocess
 from tests.conftest import ROOT
 
 
 def rwp(*args: str, cwd=ROOT):
-    return subprocess.run([sys.executable, "-m", "pipeline", *args], cwd=cwd,
-                          capture_output=True, text=True, timeout=300)
+    return inprocess.rwp(*args, cwd=cwd)
 
 
 def test_simulate_json_has_the_metrics_and_its_configuration():

@@ -8,8 +8,6 @@ estimator (``control.estimator = kalman_model``) against raw finite differences.
 from __future__ import annotations
 
 import dataclasses
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -21,6 +19,7 @@ from pipeline.estimate.evaluate import ensemble, loop_metrics, with_estimator, a
 from pipeline.estimate.loop import fixed_gain_filter, fixed_gains, steady_state
 from pipeline.model.params import load_params
 from pipeline.sim.runner import simulate
+from tests import inprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 PARAMS = load_params(ROOT / "params.yaml", ["control.thdd=estimate"])
@@ -122,9 +121,8 @@ def test_in_loop_beats_raw_fd_over_calibrations_and_initial_angles(law):
 
 def test_rwp_simulate_with_the_kalman_estimator():
     for est in ("kalman", "kalman_model"):
-        out = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--sensing", "adc",
+        out = inprocess.rwp("simulate", "--sensing", "adc",
                               "--thdd", "estimate", "--set", f"control.estimator={est}",
-                              "--params", str(ROOT / "params.yaml")],
-                             capture_output=True, text=True, cwd=ROOT, timeout=120)
+                              "--params", str(ROOT / "params.yaml"), cwd=ROOT)
         assert out.returncode == 0, out.stderr
         assert "IAE" in out.stdout

@@ -5,8 +5,8 @@ from __future__ import annotations
 import re
 
 import numpy as np
-from pipeline import yamlio
 
+from pipeline import yamlio
 from pipeline.estimate.loop import fixed_gains
 from pipeline.model.params import load_params
 from pipeline.rig.firmware_header import render_header

@@ -8,8 +8,6 @@ from __future__ import annotations
 
 import json
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +17,7 @@ import pytest
 from pipeline.report import errata
 from pipeline.report.loaders import SET_SHORT
 from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
+from tests import inprocess
 
 ROOT = Path(__file__).resolve().parents[1]
 PROC = ROOT / "data" / "processed"
@@ -31,7 +30,7 @@ PRINTED = 0.5e-4
 
 def _report_args(out: Path) -> list[str]:
     p = "data/processed"
-    return [sys.executable, "-m", "pipeline", "report", "--sim-root", f"{p}/sim", "--trial-dir", f"{p}/trial",
+    return ["report", "--sim-root", f"{p}/sim", "--trial-dir", f"{p}/trial",
             "--tune-dir", f"{p}/tune", "--friction", f"{p}/friction.json", "--motor", f"{p}/motor.json",
             "--estimate-eval", f"{p}/estimate_eval.json", "--overrides", f"{p}/estimator.json",
             "--as-trial-dir", f"{p}/sim_as_trial",
@@ -44,7 +43,7 @@ def report(tmp_path_factory) -> Path:
     if missing:
         pytest.skip(f"pipeline outputs missing ({missing[0]}, ...): run `dvc repro` first")
     out = tmp_path_factory.mktemp("report")
-    r = subprocess.run(_report_args(out), capture_output=True, text=True, cwd=ROOT)
+    r = inprocess.rwp(*_report_args(out), cwd=ROOT)
     assert r.returncode == 0, r.stderr
     return out
 
@@ -159,8 +158,8 @@ def test_a_broken_trial_result_is_refused_without_partial_output(tmp_path):
     if not (sim / "ideal").exists():
         pytest.skip("pipeline outputs missing: run `dvc repro` first")
     out = tmp_path / "rep"
-    r = subprocess.run([sys.executable, "-m", "pipeline", "report", "--sim-root", str(sim),
-                        "--trial-dir", str(trial), "--out", str(out)], capture_output=True, text=True, cwd=ROOT)
+    r = inprocess.rwp("report", "--sim-root", str(sim),
+                        "--trial-dir", str(trial), "--out", str(out), cwd=ROOT)
     assert r.returncode == 2 and "tuned_smc.json: not a trial result" in r.stderr
     assert "Traceback" not in r.stderr and not out.exists()
 

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from pipeline import yamlio
 
+from pipeline import yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture, open_rig
@@ -24,6 +24,7 @@ from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
 from pipeline.rig.virtual import spec_from_dict
+from tests import inprocess
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yamlio.load((REPO / "params.yaml").read_text())
@@ -176,22 +177,18 @@ def test_ingest_errors_name_the_file(tmp_path):
 
 def test_cli_capture_and_ingest_from_params(tmp_path):
     """The dvc stages' commands: seeded virtual captures are repeatable."""
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    base = [sys.executable, "-m", "pipeline"]
     outs = []
     for i in range(2):
         raw = tmp_path / f"r{i}" / "drop.csv"
-        subprocess.run(base + ["capture", "drop", "--from-params", "--duration", "3", "--out", str(raw),
-                               "--no-progress", "--out-root", str(tmp_path / f"r{i}"),
-                               "--params", str(REPO / "params.yaml")],
-                       env=env, check=True, capture_output=True, cwd=tmp_path)
+        r = inprocess.rwp("capture", "drop", "--from-params", "--duration", "3", "--out", raw, "--no-progress",
+                          "--out-root", tmp_path / f"r{i}", "--params", REPO / "params.yaml", cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
         proc = tmp_path / f"p{i}" / "drop.csv"
-        subprocess.run(base + ["ingest", str(raw), "--out", str(proc)], env=env, check=True,
-                       capture_output=True, cwd=tmp_path)
+        r = inprocess.rwp("ingest", raw, "--out", proc, cwd=tmp_path)
+        assert r.returncode == 0, r.stderr
         outs.append(proc.read_bytes())
     assert outs[0] == outs[1]
-    bad = subprocess.run(base + ["ingest", str(tmp_path / "nope.csv")], env=env, capture_output=True,
-                         text=True, cwd=tmp_path)
+    bad = inprocess.rwp("ingest", tmp_path / "nope.csv", cwd=tmp_path)
     assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "nope.meta.json" in bad.stderr
 
 

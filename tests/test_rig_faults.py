@@ -16,8 +16,8 @@ import numpy as np
 import pandas as pd
 import pytest
 import serial
-from pipeline import yamlio
 
+from pipeline import yamlio
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
 from pipeline.rig.faults import FaultProxy, Schedule

@@ -9,8 +9,8 @@ import copy
 from pathlib import Path
 
 import pytest
-from pipeline import yamlio
 
+from pipeline import yamlio
 from pipeline.rig.capture import Request, capture, open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink

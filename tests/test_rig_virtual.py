@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 import pytest
-from pipeline import yamlio
 
+from pipeline import yamlio
 from pipeline.errors import UserError
 from pipeline.model.motor import first_order_constants, step_response
 from pipeline.model.params import Params, params_from_dict

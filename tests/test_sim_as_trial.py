@@ -9,16 +9,14 @@ from __future__ import annotations
 
 import json
 import math
-import subprocess
-import sys
 
 import pytest
 import yaml
 
 from pipeline import yamlio
-
 from pipeline.report.sections import AGREE_SIGMAS
 from pipeline.sim.as_trial import trial_ensemble
+from tests import inprocess
 from tests.conftest import ROOT, with_overrides
 
 
@@ -35,8 +33,8 @@ def test_the_measured_angle_is_scored_and_differs_from_the_true_one_by_at_most_h
 
 
 def test_as_trial_needs_two_runs(tmp_path):
-    r = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--controller", "pd", "--as-trial", "1",
-                        "--out-dir", str(tmp_path / "o")], cwd=ROOT, capture_output=True, text=True)
+    r = inprocess.rwp("simulate", "--controller", "pd", "--as-trial", "1",
+                        "--out-dir", str(tmp_path / "o"), cwd=ROOT)
     assert r.returncode == 2 and r.stderr.strip().count("\n") == 0 and "--as-trial 1" in r.stderr
     assert not (tmp_path / "o").exists()
 
@@ -49,13 +47,13 @@ def test_simulated_trials_agree_with_the_virtual_rigs_when_its_truth_is_the_mode
     data["rig"]["trial"]["duration_s"] = 5.0
     params = tmp_path / "params.yaml"
     params.write_text(yaml.safe_dump(data))
-    run = dict(cwd=ROOT, capture_output=True, text=True, timeout=600)
-    trial = subprocess.run([sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "4",
+    run = dict(cwd=ROOT)
+    trial = inprocess.rwp("trial", "--controller", "pd", "--repeats", "4",
                             "--no-progress", "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
-                            str(tmp_path / "proc"), "--label", "t", "--params", str(params)], **run)
+                            str(tmp_path / "proc"), "--label", "t", "--params", str(params), **run)
     assert trial.returncode == 0, trial.stderr
-    sim = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--controller", "pd", "--as-trial", "16",
-                          "--out-dir", str(tmp_path / "sim"), "--params", str(params)], **run)
+    sim = inprocess.rwp("simulate", "--controller", "pd", "--as-trial", "16",
+                          "--out-dir", str(tmp_path / "sim"), "--params", str(params), **run)
     assert sim.returncode == 0, sim.stderr
     t = json.loads((tmp_path / "proc" / "t_pd.json").read_text())["summary"]
     s = json.loads((tmp_path / "sim" / "pd.json").read_text())

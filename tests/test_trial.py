@@ -4,14 +4,13 @@ virtual rig give mean and spread; raw recordings are never overwritten."""
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from pipeline.rig.trial import series_metrics, summarise
 from pipeline.sim.runner import simulate
+from tests import inprocess
 from tests.conftest import ROOT, with_overrides
 
 
@@ -45,10 +44,10 @@ def test_summary_spread():
 
 
 def test_rwp_trial_on_the_virtual_rig(tmp_path):
-    cmd = [sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "2",
+    cmd = ["trial", "--controller", "pd", "--repeats", "2",
            "--duration", "2", "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
            str(tmp_path / "proc"), "--no-progress", "--label", "t"]
-    out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    out = inprocess.rwp(*cmd, cwd=ROOT)
     assert out.returncode == 0, out.stderr
     summary = json.loads((tmp_path / "proc" / "t_pd.json").read_text())
     assert len(summary["repeats"]) == 2 and summary["source"]["kind"] == "virtual_rig"
@@ -57,5 +56,5 @@ def test_rwp_trial_on_the_virtual_rig(tmp_path):
         assert r["frames_lost"] == 0 and r["complete"]
         # 2 s at 500 Hz: the recording holds every period of the trial
         assert r["frames_received"] >= 1000
-    again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
+    again = inprocess.rwp(*cmd, cwd=ROOT)
     assert again.returncode == 2 and "never overwritten" in again.stderr
