@@ -1,6 +1,8 @@
 # Every default of the pipeline. Units: SI (kg, m, s, rad, V, ohm, N m) unless a
 # key's name says otherwise (_deg, _hz, _ms). Values are the paper's rig
 # (../shared/docs/model.md sections 1-4) unless noted.
+# pipeline/defaults.yaml is this file as shipped in the package (what `rwp` reads outside the
+# project); after editing here: cp params.yaml pipeline/defaults.yaml (a test checks they agree).
 
 plant:               # geometry and masses (model.md section 1)
   m1: 0.21           # wheel 1 mass [kg] (the heavier end: upright = wheel 1 up)
