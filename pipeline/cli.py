@@ -73,7 +73,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser(modules_for(argv))
     args = parser.parse_args(argv)
     if getattr(args, "params", False) is None:   # no --params: ./params.yaml, else the packaged defaults
-        args.params = args.params_file_default()
+        from pipeline.cliutil import default_params_file
+
+        args.params = default_params_file()
     try:
         return int(args.func(args) or 0)
     except UserError as exc:

@@ -26,7 +26,6 @@ def add_params_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", default=None, type=Path, metavar="FILE",
                         help="parameters file (default: ./params.yaml, else the defaults shipped "
                              "in the package)")
-    parser.set_defaults(params_file_default=default_params_file)
     parser.add_argument("--overrides", dest="overrides_files", action="append", default=[], type=Path,
                         metavar="FILE",
                         help="a stage's output whose `overrides` mapping (dotted key: value) replaces "
