@@ -29,6 +29,7 @@ from pipeline.rig.firmware_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
 
 from tests.conftest import ROOT
+from tests import inprocess
 
 PERIOD_MS = 2                     # 500 Hz (params.yaml control.rate_hz, compiled in)
 
@@ -511,13 +512,11 @@ def test_report_section_states_cycles_and_fractions():
 
 def test_report_refuses_a_bad_timing_file(tmp_path):
     sim = tmp_path / "sim"
-    r = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--controller", "pd", "--out-dir", str(sim)],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = inprocess.rwp("simulate", "--controller", "pd", "--out-dir", sim, cwd=ROOT)
     assert r.returncode == 0, r.stderr
     (tmp_path / "t.json").write_text("{}")
-    r = subprocess.run([sys.executable, "-m", "pipeline", "report", "--sim-dir", str(sim),
-                        "--out", str(tmp_path / "rep"), "--firmware-timing", str(tmp_path / "t.json")],
-                       capture_output=True, text=True, cwd=ROOT)
+    r = inprocess.rwp("report", "--sim-dir", sim, "--out", tmp_path / "rep",
+                      "--firmware-timing", tmp_path / "t.json", cwd=ROOT)
     assert r.returncode == 2 and "not a firmware timing result" in r.stderr
     assert not (tmp_path / "rep").exists(), "partial report written"
 

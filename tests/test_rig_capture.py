@@ -133,6 +133,7 @@ def test_watchdog_when_the_host_falls_silent(tmp_path):
     assert P.EV_WATCHDOG in events
 
 
+@pytest.mark.slow   # a real process: signals and a served pty need one
 def test_crash_leaves_a_recoverable_partial_file(tmp_path):
     """kill -9 of a real capture process, then `rwp capture recover`."""
     out = tmp_path / "raw" / "crash.csv"
@@ -198,6 +199,7 @@ def _partial_grows(partial: Path, min_bytes: int, timeout_s: float = 60) -> None
         time.sleep(0.05)
 
 
+@pytest.mark.slow   # a real process: signals and a served pty need one
 def test_ctrl_c_finalises_as_incomplete(tmp_path):
     out = tmp_path / "int.csv"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
@@ -214,6 +216,7 @@ def test_ctrl_c_finalises_as_incomplete(tmp_path):
     assert not list(tmp_path.glob(".*partial*"))
 
 
+@pytest.mark.slow   # a real process: signals and a served pty need one
 def test_rig_sim_command_serves_a_port(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     cmd = [sys.executable, "-m", "pipeline", "rig", "sim", "--print-port", "--speed", "max", "--seed", "3",
