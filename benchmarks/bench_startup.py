@@ -1,14 +1,15 @@
 """Start-up of the command line: ``rwp --help`` and ``rwp --version``, median of 5 (wall time).
 
 Run: ``python benchmarks/bench_startup.py`` (prints JSON with the figures and the target).
-Target on a 2-core machine: each at most 0.3 s (a bare interpreter, ``python -c pass``,
-is printed beside them for scale). Every pipeline stage is one ``rwp`` process and pays
+Target on a 2-core machine: each at most 0.3 s wall (a bare interpreter, ``python -c pass``,
+is printed beside them for scale, and the CPU time, which other jobs on the machine do not inflate). Every pipeline stage is one ``rwp`` process and pays
 this start-up before its own work.
 """
 
 from __future__ import annotations
 
 import json
+import resource
 import shutil
 import statistics
 import subprocess
@@ -20,12 +21,20 @@ REPEATS = 5
 
 
 def median_wall(cmd: list[str]) -> float:
-    times = []
+    return median_wall_and_cpu(cmd)[0]
+
+
+def median_wall_and_cpu(cmd: list[str]) -> tuple[float, float]:
+    """Median wall time and median CPU time (user + sys of the child) of ``cmd`` over the repeats."""
+    walls, cpus = [], []
     for _ in range(REPEATS):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
         t0 = time.perf_counter()
         subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times)
+        walls.append(time.perf_counter() - t0)
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpus.append(after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime)
+    return statistics.median(walls), statistics.median(cpus)
 
 
 def main() -> None:
@@ -34,7 +43,9 @@ def main() -> None:
     out = {"command": " ".join(base), "repeats": REPEATS, "target_s": TARGET_S,
            "bare_interpreter_s": round(median_wall([sys.executable, "-c", "pass"]), 3)}
     for flag in ("--help", "--version"):
-        out[f"rwp {flag} s"] = round(median_wall(base + [flag]), 3)
+        wall, cpu = median_wall_and_cpu(base + [flag])
+        out[f"rwp {flag} s"] = round(wall, 3)
+        out[f"rwp {flag} cpu_s"] = round(cpu, 3)   # what a shared machine's load does not inflate
     out["meets_target"] = all(out[f"rwp {f} s"] <= TARGET_S for f in ("--help", "--version"))
     print(json.dumps(out, indent=2))
 
