@@ -10,7 +10,7 @@ from typing import Any
 
 import yaml
 
-from pipeline import cliutil
+from pipeline import cliutil, yamlio
 from pipeline.errors import UserError
 from pipeline.io import write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
@@ -48,7 +48,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
     if path is None:
         return [], None
     try:
-        doc = yaml.safe_load(path.read_text())
+        doc = yamlio.load(path.read_text())
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     except yaml.YAMLError:
@@ -124,7 +124,7 @@ def run(args: argparse.Namespace) -> int:
         "controller": law, "label": label, "gains": named_gains(params, law),
         "gains_file": str(args.gains) if args.gains else None,
         "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware",
-                   "rig_id": hello.rig_id, "firmware": hello.firmware},
+                   "rig_id": hello.rig_id, "firmware": hello.firmware, "params_file": str(args.params)},
         "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
         "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files]},
         "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),
