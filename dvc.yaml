@@ -494,6 +494,16 @@ stages:
       - pipeline/control
       - pipeline/sim
       - pipeline/estimate
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/identify
+      - pipeline/io.py
+      - pipeline/rig
+      - pipeline/tune
+      - pipeline/yamlio.py
     params:
       - plant
       - friction
@@ -720,8 +730,13 @@ stages:
       - pipeline/identify/__init__.py
       - pipeline/identify/drop_model.py
       - pipeline/identify/recording.py
+      - pipeline/identify/motor_models.py
       - pipeline/io.py
       - pipeline/rig/__init__.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/ptyserve.py
+      - pipeline/rig/vfirmware.py
+      - pipeline/rig/virtual.py     # the virtual rig's truth, which the identification is checked against
       - pipeline/yamlio.py
     params:            # the errata evidence and the estimator figure are computed from these
       - report

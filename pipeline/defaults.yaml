@@ -102,6 +102,7 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
   motor:
     min_settle_taus: 3.0 # a step must run this many time constants [-]
     max_nfev: 200
+    model: auto          # auto (BIC among first | electrical | current_limit) or one of them
   ra_measured: 0.0       # ohmmeter reading across the tested motor [ohm]; 0 = none
 
 synth:               # truth for `rwp synth`: simulated drop and step recordings (stands in for capture)
@@ -184,3 +185,13 @@ virtual_rig:         # the virtual rig (rwp rig sim); its design model is the no
       b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; model.md section 4)
     sensor:
       noise_counts: 0.2  # ADC noise [counts, 1 sigma]
+
+report:              # rwp report
+  # The previous fit, for the report's re-fit section (a rebuilt rig): before re-fitting, save
+  # copies of data/processed/friction.json and motor.json (e.g. under data/previous_fit/) and name
+  # them here; the simulate_previous_fit stage then runs the retuned laws on that model, and the
+  # report shows old against new values, their significance, both models' indices and whether to
+  # retune. Naming the current fits (the default) means "no re-fit": the section is left out.
+  previous_fit:
+    friction: data/processed/friction.json
+    motor: data/processed/motor.json
