@@ -15,6 +15,7 @@ plant:               # geometry and masses (model.md section 1)
 friction:            # paper eq. 8, Karnopp stick zone (model.md section 3)
   Cv: 0.0031         # viscous [N m s/rad]
   Cc: 0.011          # Coulomb [N m]
+  Cq: 0.0            # quadratic drag [N m s^2/rad^2], torque Cq thd |thd| (paper: none)
 
 motor:               # both motors are the same part (Akiyama AK555/390ML)
   Ra: 1.06           # armature resistance [ohm]
@@ -97,6 +98,7 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
     max_nfev: 200        # evaluations before "did not converge"
     rel_step: 0.001      # relative finite-difference step of the Jacobian
     hac_lag_s: 0.05      # Bartlett window of the residuals' correlation for stderr [s]
+    model: auto          # auto (vc and vcq fitted, chosen by BIC + residual pattern) | vc | vcq
   motor:
     min_settle_taus: 3.0 # a step must run this many time constants [-]
     max_nfev: 200
@@ -178,6 +180,7 @@ virtual_rig:         # the virtual rig (rwp rig sim); its design model is the no
     friction:
       Cv: 0.0042     # [N m s/rad] (paper 0.0031)
       Cc: 0.0085     # [N m] (paper 0.011)
+      Cq: 0.0        # [N m s^2/rad^2] (no aerodynamic drag: the fit must pick vc or find Cq ~ 0)
     motor:
       b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; model.md section 4)
     sensor:

@@ -105,14 +105,20 @@ class Plant:
 
 @dataclass(frozen=True)
 class Friction:
-    """Pivot friction ``T_fr = sgn(thd) (Cv |thd| + Cc)`` (paper eq. 8)."""
+    """Pivot friction ``T_fr = sgn(thd) (Cv |thd| + Cq thd^2 + Cc)`` (paper eq. 8 plus drag).
+
+    ``Cq`` [N m s^2/rad^2] is aerodynamic drag growing with the square of the
+    speed (model.md section 3); the paper has none (0).
+    """
 
     Cv: float = 0.0031
     Cc: float = 0.011
+    Cq: float = 0.0
 
     def __post_init__(self) -> None:
         _non_negative("friction.Cv", self.Cv)
         _non_negative("friction.Cc", self.Cc)
+        _non_negative("friction.Cq", self.Cq)
 
 
 @dataclass(frozen=True)

@@ -6,6 +6,7 @@ motor shaft turns at). Both readings of model.md section 2 share one
 right-hand side,
 
     I_rod thdd = G sin(theta) - T_fr(thd) - k1 T1 - k2 T2
+    T_fr = sgn(thd) (Cv |thd| + Cq thd^2 + Cc)        (model.md section 3)
     J1 (thdd + add) = T1,   J2 (thdd + bdd) = T2       (paper eqs. 2-3)
 
 with ``(I_rod, k1, k2) = (I_arm, 1, 1)`` for ``lagrange`` and
@@ -31,7 +32,8 @@ from pipeline.model.params import Params
 I_ROD, K1, K2, G, CV, CC, J1, J2 = 0, 1, 2, 3, 4, 5, 6, 7
 KT1, KV1, RA1, B1, KT2, KV2, RA2, B2 = 8, 9, 10, 11, 12, 13, 14, 15
 ADC_Q, ADC_C0, ADC_NCODES, ADC_NOISE = 16, 17, 18, 19
-NP = 20
+CQ = 20               # quadratic (aerodynamic) drag [N m s^2/rad^2], torque Cq thd |thd|
+NP = 21
 
 
 def plant_vector(params: Params, model: str | None = None, wheels: str = "free") -> np.ndarray:
@@ -63,6 +65,7 @@ def plant_vector(params: Params, model: str | None = None, wheels: str = "free")
     p[KT2], p[KV2], p[RA2], p[B2] = mo.Kt, mo.Kv, mo.Ra, mo.b
     p[ADC_Q], p[ADC_C0] = se.rad_per_count, se.upright_counts
     p[ADC_NCODES], p[ADC_NOISE] = 2.0**se.adc_bits, se.noise_counts
+    p[CQ] = fr.Cq
     return p
 
 
@@ -94,9 +97,9 @@ def rhs(theta, thd, ad, bd, v1, v2, d1, d2, p, stuck):
     else:
         fr = 0.0
         if thd > 0.0:
-            fr = p[CV] * thd + p[CC]
+            fr = (p[CV] + p[CQ] * thd) * thd + p[CC]
         elif thd < 0.0:
-            fr = p[CV] * thd - p[CC]
+            fr = (p[CV] - p[CQ] * thd) * thd - p[CC]
         thdd = (other_torque(theta, t1, t2, p) - fr) / p[I_ROD]
     return thd, thdd, t1 / p[J1] - thdd, t2 / p[J2] - thdd
 
