@@ -72,13 +72,13 @@ def _bad_drops(tmp_path: Path) -> dict[str, tuple[Path, str]]:
     write("time_not_increasing", back, "time not increasing")
     write("too_few", good.iloc[:40], "too few")
     write("never_moves", pd.DataFrame({"t": t, "theta": theta}), "never moves")
-    write("never_settles", good.iloc[:1500], "never settles")
+    write("under_two_swings", good.iloc[:1500], "full swings")   # 3 s: one swing, still moving
     bad["no_such_file"] = (tmp_path / "absent.csv", "no such file")
     return bad
 
 
 @pytest.mark.parametrize("name", ["missing_column", "nan", "time_not_increasing", "too_few", "never_moves",
-                                  "never_settles", "no_such_file"])
+                                  "under_two_swings", "no_such_file"])
 def test_bad_drop_is_one_line_error_and_no_output(name, tmp_path, capsys, good_drop):
     path, problem = _bad_drops(tmp_path)[name]
     out = tmp_path / "friction.json"

@@ -115,7 +115,7 @@ def _model(params: Params, theta0: float, tau: np.ndarray, dt: float) -> np.ndar
     pl, fr = params.plant, params.friction
     p = scaled_plant(pl.G / pl.I_arm, fr.Cv / pl.I_arm, fr.Cc / pl.I_arm)
     th, om = np.empty(tau.size), np.empty(tau.size)
-    free_response(p, theta0, tau, dt, th, om)
+    free_response(p, theta0, 0.0, tau, dt, th, om)
     return th
 
 
@@ -166,16 +166,15 @@ def test_other_release_geometries(theta0_deg, t_release_s):
     assert out["drops"][0]["t_release_s"] == pytest.approx(t_release_s, abs=2e-3)
 
 
-def test_small_swings_say_what_the_data_cannot_give():
-    """A drop from 15 deg off hanging through a 10-turn pot: numbers with notes, not false confidence."""
+def test_fewer_than_two_swings_is_refused_and_says_how_many():
+    """A drop from 15 deg off hanging through a 10-turn pot (3.5 deg step): after a swing and a
+    half the amplitude is within one step of hanging, below the two full swings a fit needs."""
+    from pipeline.errors import UserError
+
     frame, meta = synth_drop(cases.truth_params(10.0, 0.3), theta0_deg=165.0, duration_s=20.0,
                              t_release_s=0.3, offset_rad=0.01, noise_counts=0.3, seed=3)
-    out = fit_friction([from_frame(frame, meta, "small.csv")], cases.fit_params())
-    assert out["wheels_verdict"] == "undetermined"
-    assert any("poorly determined" in n for n in out["notes"])
-    assert any("inseparable" in n for n in out["notes"])
-    # Honest: the truth still lies within 2 stderr of what was found.
-    assert abs(out["Cc"] - cases.TRUTH_CC) < 2 * out["Cc_stderr"]
+    with pytest.raises(UserError, match=r"(0|0\.5|1|1\.5) full swings .* at least 2"):
+        fit_friction([from_frame(frame, meta, "small.csv")], cases.fit_params())
 
 
 def test_hypotheses_come_from_the_masses_not_an_identified_inertia():

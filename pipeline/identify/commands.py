@@ -16,13 +16,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                          description="Fit model parameters to processed recordings (model.md sections 3-4).")
     fsub = fit.add_subparsers(dest="fit_what", metavar="WHAT", required=True)
 
-    p = fsub.add_parser("friction", help="Cv, Cc and rod inertia from drop tests",
-                        description="Fit Cv, Cc and the rod's effective inertia to drop tests jointly "
-                                    "(each CSV: t [s], theta [rad, 0 = upright]).")
+    p = fsub.add_parser("friction", help="Cv, Cc (Cq) and rod inertia from drop tests or free swings",
+                        description="Fit Cv, Cc (and quadratic drag Cq) and the rod's effective inertia to "
+                                    "drop tests or free swings jointly (each CSV: t [s], theta [rad, 0 = "
+                                    "upright]); exit 2 and no output when unusable.")
     p.add_argument("drops", nargs="+", type=Path, metavar="DROP.csv")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
                    help="Cv, Cc, I with stderr, wheel hypothesis, rmse_deg, n_samples, sources (sha256)")
     p.add_argument("--figures", type=Path, metavar="DIR", help="write drop_fit_<i>.png/.pdf here")
+    p.add_argument("--model", choices=("auto", "vc", "vcq"),
+                   help="friction model: vc (viscous + Coulomb), vcq (plus quadratic drag Cq), auto "
+                        "(both fitted, chosen by BIC and the residual pattern; default identify.friction.model)")
     cliutil.add_params_args(p)
     p.set_defaults(func=run_friction)
 
@@ -67,7 +71,7 @@ def run_friction(args: argparse.Namespace) -> int:
     params = params_from_dict(raw)
     settings = load_identify(raw).friction
     recs = [read_drop(path) for path in args.drops]
-    out = fit_friction(recs, params, settings)
+    out = fit_friction(recs, params, settings, model=args.model)
     out["params_file"] = str(args.params)
     figures = []
     if args.figures:
@@ -79,8 +83,9 @@ def run_friction(args: argparse.Namespace) -> int:
     for note in out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
     if sys.stdout.isatty():
-        print(f"friction: {_summary(out, ('Cv', 'Cc', 'I'))}; wheels {out['wheels']}, "
-              f"RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples -> {args.out}")
+        print(f"friction ({out['model']}, {out['verdict']}): {_summary(out, ('Cv', 'Cc', 'Cq', 'I'))}; "
+              f"wheels {out['wheels']}, RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples, "
+              f"{out['swings_used']:g} swings -> {args.out}")
     return 0
 
 

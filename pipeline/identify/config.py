@@ -50,6 +50,7 @@ class SynthRig:
 
     Cv: float = 0.0042
     Cc: float = 0.0085
+    Cq: float = 0.0          # quadratic drag [N m s^2/rad^2]
     Ra: float = 1.2
     b: float = 6.0e-5
     seed: int = 7
@@ -78,6 +79,8 @@ def load_identify(data: Mapping[str, Any]) -> Identify:
     for key in ("dt", "rest_check_s", "settle_margin_s", "rel_step", "hac_lag_s"):
         if not getattr(fr, key) > 0:
             raise UserError(f"identify.friction.{key} = {getattr(fr, key)!r}: must be positive")
+    if fr.model not in ("auto", "vc", "vcq"):
+        raise UserError(f"identify.friction.model = {fr.model!r}: must be auto, vc or vcq")
     if ident.ra_measured < 0:
         raise UserError(f"identify.ra_measured = {ident.ra_measured!r}: must be 0 (none) or positive")
     return ident

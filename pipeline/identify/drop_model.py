@@ -3,20 +3,21 @@
 With the motors open-circuited the rod obeys (model.md section 3, paper eq. 9
 with the wheels' reactions absent)
 
-    I thdd = G sin(theta) - sgn(thd) (Cv |thd| + Cc)
+    I thdd = G sin(theta) - sgn(thd) (Cv |thd| + Cq thd^2 + Cc)
 
-which depends only on ``G/I``, ``Cv/I`` and ``Cc/I``. The fit integrates it
+which depends only on ``G/I``, ``Cv/I``, ``Cc/I`` and ``Cq/I``. The fit integrates it
 with the project's compiled plant (:func:`pipeline.model.plant.step`, RK4 with
 the Karnopp stick zone) on a plant vector whose rod inertia is 1 and whose
-``G``, ``Cv``, ``Cc`` slots hold those ratios: the same arithmetic as the
+``G``, ``Cv``, ``Cc``, ``Cq`` slots hold those ratios: the same arithmetic as the
 simulator, scaled. The wheels are decoupled (``K1 = K2 = 0``), which is both
 hypotheses of section 3 once ``I`` is free.
 
 Steps end just before each reversal of the rate (see :func:`free_response`)
 so that the response is smooth in the parameters. The
-model is sampled at ``t - t0`` (``t0`` the release instant) by cubic Hermite
-interpolation between steps, using the angle and rate at both ends, so it is
-smooth in ``t0``.
+model starts at ``t0`` (the window's first sample: a release from rest or a
+swing under way) from a fitted angle and rate, and is sampled at ``t - t0`` by
+cubic Hermite interpolation between steps, using the angle and rate at both
+ends (any time stamps: irregular sampling needs nothing else).
 """
 
 from __future__ import annotations
@@ -25,27 +26,27 @@ import numpy as np
 from numba import njit
 
 from pipeline.model import plant
-from pipeline.model.plant import CC, CV, G, step
-
-# Index of the fitted ratios in the reduced parameter triple.
-A_GI, C_CVI, D_CCI = 0, 1, 2
+from pipeline.model.plant import CC, CQ, CV, G, step
 
 
-def scaled_plant(g_over_i: float, cv_over_i: float, cc_over_i: float) -> np.ndarray:
+
+def scaled_plant(g_over_i: float, cv_over_i: float, cc_over_i: float, cq_over_i: float = 0.0) -> np.ndarray:
     """Plant vector with unit rod inertia and decoupled wheels (see module docstring)."""
     p = np.zeros(plant.NP)
     p[plant.I_ROD] = 1.0
     p[plant.J1] = p[plant.J2] = 1.0        # dummies: the wheels act on nothing (K1 = K2 = 0)
     p[plant.RA1] = p[plant.RA2] = 1.0      # avoid 0/0 in the open-circuit wheel torque
-    p[plant.G], p[plant.CV], p[plant.CC] = g_over_i, cv_over_i, cc_over_i
+    p[plant.G], p[plant.CV], p[plant.CC], p[plant.CQ] = g_over_i, cv_over_i, cc_over_i, cq_over_i
     return p
 
 
 @njit(cache=True)
-def _set_ratios(p, a, c, d):
+def set_ratios(p, a, c, d, e):
+    """Write ``G/I``, ``Cv/I``, ``Cc/I``, ``Cq/I`` into the scaled plant ``p``."""
     p[G] = a
     p[CV] = c
     p[CC] = d
+    p[CQ] = e
 
 
 @njit(cache=True)
@@ -76,8 +77,8 @@ def _step_to_rate(x, p, w_target, h_guess, xs):
 
 
 @njit(cache=True)
-def free_response(p, theta0, tau, dt, theta_out, omega_out):
-    """Free response from rest at ``theta0`` [rad] sampled at times ``tau`` [s] after release.
+def free_response(p, theta0, omega0, tau, dt, theta_out, omega_out):
+    """Free response from ``theta0`` [rad], ``omega0`` [rad/s] sampled at times ``tau`` [s] after the start.
 
     ``tau`` must be ascending; samples with ``tau <= 0`` hold ``theta0``. Once
     the rod sticks it stays (no other torque changes in a free response), so
@@ -97,10 +98,11 @@ def free_response(p, theta0, tau, dt, theta_out, omega_out):
     x = np.zeros(4)
     xs = np.zeros(4)
     x[0] = theta0
+    x[1] = omega0
     j = 0
     while j < n and tau[j] <= 0.0:
         theta_out[j] = theta0
-        omega_out[j] = 0.0
+        omega_out[j] = omega0
         j += 1
     t_a = 0.0
     th0 = x[0]
@@ -140,35 +142,3 @@ def free_response(p, theta0, tau, dt, theta_out, omega_out):
         th0 = th1
         om0 = om1
         t_a = t_b
-
-
-@njit(cache=True)
-def response_and_sensitivities(p, a, c, d, theta0, tau, dt, rel_step, out):
-    """Model angle and its derivatives for one drop, by forward differences.
-
-    ``out`` is ``(6, n)``: row 0 the angle [rad], row 1 the rate [rad/s]
-    (``-d theta / d t0``), rows 2-4 ``d theta / d(a, c, d)``, row 5
-    ``d theta / d theta0``. Steps are ``rel_step`` times ``a`` (times
-    ``sqrt(a)`` for ``c``), large enough to step over the millisecond grid of
-    stick instants; the derivatives are then good to about ``rel_step``.
-    """
-    n = tau.size
-    om = np.empty(n)
-    tp = np.empty(n)
-    _set_ratios(p, a, c, d)
-    free_response(p, theta0, tau, dt, out[0], out[1])
-    base = np.array([a, c, d])
-    scale = np.array([a, np.sqrt(a), a])
-    for i in range(3):
-        h = max(abs(base[i]), scale[i]) * rel_step
-        q = base.copy()
-        q[i] = base[i] + h
-        _set_ratios(p, q[0], q[1], q[2])
-        free_response(p, theta0, tau, dt, tp, om)
-        for j in range(n):
-            out[2 + i, j] = (tp[j] - out[0, j]) / h
-    _set_ratios(p, a, c, d)
-    h = 1e-4
-    free_response(p, theta0 + h, tau, dt, tp, om)
-    for j in range(n):
-        out[5, j] = (tp[j] - out[0, j]) / h

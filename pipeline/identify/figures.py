@@ -42,10 +42,11 @@ def _source(rec: Recording) -> str:
 
 def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
     """The fitted model's recorded angle [rad] for one drop on times ``t_s`` [s]."""
-    p = scaled_plant(fit["G_over_I"], fit["Cv_over_I"], fit["Cc_over_I"])
+    p = scaled_plant(fit["G_over_I"], fit["Cv_over_I"], fit["Cc_over_I"], fit.get("Cq_over_I", 0.0))
     theta = np.empty(t_s.size)
     omega = np.empty(t_s.size)
-    free_response(p, math.radians(drop["theta0_deg"]), t_s - drop["t_release_s"], dt, theta, omega)
+    free_response(p, math.radians(drop["theta0_deg"]), math.radians(drop.get("omega0_deg_s", 0.0)),
+                  t_s - drop["t_release_s"], dt, theta, omega)
     return theta + math.radians(drop["offset_deg"])
 
 

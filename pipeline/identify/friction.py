@@ -1,19 +1,33 @@
-"""Friction and rod inertia from drop tests (model.md section 3, paper eq. 8-9, Fig. 2).
+"""Friction and rod inertia from free swings (model.md section 3, paper eq. 8-9, Fig. 2).
 
-Several drops are fitted jointly by nonlinear least squares
-(:func:`pipeline.identify.lm.levenberg_marquardt`): the shared ratios ``G/I``, ``Cv/I``,
-``Cc/I`` of the free response, and for each drop its release instant ``t0``,
-release angle ``theta0`` and the sensor's angle offset. With ``G`` from the
-masses (``params.plant``) the ratios give the rod's effective inertia ``I``,
-``Cv`` and ``Cc``; ``I`` is compared with ``I_arm`` (wheels free) and ``I_eq``
+Several recordings are fitted jointly by bounded nonlinear least squares
+(:func:`scipy.optimize.least_squares`, trust-region reflective,
+``x_scale='jac'``): the shared ratios ``G/I``, ``Cv/I``, ``Cc/I`` (and
+``Cq/I`` for the ``vcq`` model) of the free response, and for each recording
+its start (a release instant from rest, or the angle and rate of a swing
+already under way) and the sensor's angle offset. With ``G`` from the masses
+(``params.plant``) the ratios give the rod's effective inertia ``I``, ``Cv``,
+``Cc`` and ``Cq``; ``I`` is compared with ``I_arm`` (wheels free) and ``I_eq``
 (wheels locked) to say which hypothesis the data support.
 
-Standard errors come from the Jacobian at the solution scaled by the
-residual. Residuals of a quantised angle are not independent from sample to
-sample (the rounding error of a slow swing persists for many samples), so
-the covariance is the sandwich form with a Bartlett-weighted (Newey-West)
-estimate of the residuals' correlation; with white residuals it reduces to
-the textbook ``s^2 (J^T J)^-1``. Both are reported.
+Two friction models are candidates: ``vc`` (viscous + Coulomb, the paper's)
+and ``vcq`` (plus quadratic drag). ``auto`` fits both and keeps ``vcq`` only
+if its BIC, counted on the residuals' effective number of independent samples,
+is lower and ``Cq`` is above twice its standard error, or if ``vc`` leaves a
+structured residual that ``vcq`` removes. The structure check looks at the
+amplitude error swing by swing: a model whose damping has the wrong amplitude
+dependence leaves a smooth pattern there (see :func:`swing_structure`).
+
+Standard errors are the sandwich form with a Newey-West (Bartlett) estimate of
+the residuals' correlation (:func:`statsmodels.stats.sandwich_covariance.S_hac_simple`),
+its window at least ``hac_lag_s`` and at least twice the residuals' own
+correlation length: a misfit's slowly varying residual widens them. With
+several recordings each is also fitted alone and the spread between them
+(divided by sqrt(N)) is a floor under the joint stderr.
+
+Verdicts: ``good``; ``misfit`` (exit 0, with the likely cause and remedy in one
+line); ``unusable`` (:class:`~pipeline.errors.UserError`, exit 2, no output):
+fewer than two full swings, no motion, not converged, ``G/I`` at its bound.
 """
 
 from __future__ import annotations
@@ -24,19 +38,23 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+from scipy import stats
+from scipy.optimize import least_squares
+from statsmodels.stats.sandwich_covariance import S_hac_simple
+from threadpoolctl import threadpool_limits
 
 from pipeline.errors import UserError
-from pipeline.identify.drop_model import free_response, response_and_sensitivities, scaled_plant
-from pipeline.identify.drop_prep import DropWindow, prepare_drop
-from pipeline.identify.lm import levenberg_marquardt
+from pipeline.identify.drop_model import free_response, scaled_plant, set_ratios
+from pipeline.identify.drop_prep import MIN_SWINGS, DropWindow, prepare_drop
 from pipeline.identify.recording import Recording
 from pipeline.model.params import Params
-from pipeline.model.plant import CC as CC_SLOT
-from pipeline.model.plant import CV as CV_SLOT
-from pipeline.model.plant import G as G_SLOT
 
-N_SHARED = 3          # G/I, Cv/I, Cc/I
-N_PER_DROP = 3        # t0, theta0, offset
+MODELS = ("vc", "vcq")
+SHARED = {"vc": ("G_over_I", "Cv_over_I", "Cc_over_I"),
+          "vcq": ("G_over_I", "Cv_over_I", "Cc_over_I", "Cq_over_I")}
+N_PER_DROP = 3        # (t0 or theta0), (theta0 or omega0), offset
+STRUCTURE_P = 1e-3    # a swing pattern this unlikely under white residuals is a misfit
+MISFIT_FLOOR_RATIO = 5.0    # a residual this many sensor floors above is a misfit whatever its shape
 
 
 @dataclass(frozen=True)
@@ -44,254 +62,575 @@ class FrictionSettings:
     """How the drop fit runs (params.yaml ``identify.friction``)."""
 
     dt: float = 1e-3               # model RK4 step [s] (the simulator's)
-    rest_check_s: float = 1.0      # the last stretch that must be at rest [s]
+    rest_check_s: float = 1.0      # (kept for params.yaml compatibility; rest is detected, not required)
     settle_margin_s: float = 0.1   # samples kept after the rod stops [s]
     max_nfev: int = 200            # least-squares evaluations before "did not converge"
     rel_step: float = 1e-3         # relative finite-difference step for the ratios
-    hac_lag_s: float = 0.05        # Bartlett window of the residual correlation [s]
+    hac_lag_s: float = 0.05        # shortest Bartlett window of the residual correlation [s]
+    model: str = "auto"            # auto | vc | vcq
 
 
 @dataclass
 class _Problem:
     drops: list[DropWindow]
     settings: FrictionSettings
+    n_shared: int
     plant: np.ndarray
-    cache_x: np.ndarray | None = None
-    cache: list[np.ndarray] | None = None
 
-    def evaluate(self, x: np.ndarray) -> list[np.ndarray]:
-        """Model and sensitivities of every drop at ``x`` (cached: the Jacobian asks twice)."""
-        if self.cache_x is not None and np.array_equal(x, self.cache_x):
-            return self.cache
-        a, c, d = x[:N_SHARED]
-        outs = []
-        for i, w in enumerate(self.drops):
-            t0, th0, _ = x[N_SHARED + N_PER_DROP * i: N_SHARED + N_PER_DROP * (i + 1)]
-            out = np.empty((6, w.t_s.size))
-            response_and_sensitivities(self.plant, a, c, d, th0, w.t_s - t0, self.settings.dt,
-                                       self.settings.rel_step, out)
-            outs.append(out)
-        self.cache_x, self.cache = x.copy(), outs
-        return outs
+    def _unpack(self, x: np.ndarray, i: int) -> tuple[float, float, float, float]:
+        """(t0, theta0, omega0, offset) of drop ``i``."""
+        w = self.drops[i]
+        p1, p2, off = x[self.n_shared + N_PER_DROP * i: self.n_shared + N_PER_DROP * (i + 1)]
+        if w.from_rest:
+            return p1, p2, 0.0, off
+        return w.t0_s, p1, p2, off
+
+    def _ratios(self, x: np.ndarray) -> tuple[float, float, float, float]:
+        e = x[3] if self.n_shared == 4 else 0.0
+        return x[0], x[1], x[2], e
+
+    def model_one(self, x: np.ndarray, i: int, ratios=None) -> tuple[np.ndarray, np.ndarray]:
+        w = self.drops[i]
+        a, c, d, e = ratios if ratios is not None else self._ratios(x)
+        set_ratios(self.plant, a, c, d, e)
+        t0, th0, om0, off = self._unpack(x, i)
+        theta = np.empty(w.t_s.size)
+        omega = np.empty(w.t_s.size)
+        free_response(self.plant, th0, om0, w.t_s - t0, self.settings.dt, theta, omega)
+        return theta + off, omega
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """Recorded minus modelled angle of every drop in the window [rad]."""
-        a, c, d = x[:N_SHARED]
-        self.plant[G_SLOT], self.plant[CV_SLOT], self.plant[CC_SLOT] = a, c, d
-        res = []
-        for i, w in enumerate(self.drops):
-            t0, th0, off = x[N_SHARED + N_PER_DROP * i: N_SHARED + N_PER_DROP * (i + 1)]
-            theta = np.empty(w.t_s.size)
-            omega = np.empty(w.t_s.size)
-            free_response(self.plant, th0, w.t_s - t0, self.settings.dt, theta, omega)
-            res.append(w.theta_rad - theta - off)
-        return np.concatenate(res)
+        """Recorded minus modelled angle of every drop in its window [rad]."""
+        return np.concatenate([w.theta_rad - self.model_one(x, i)[0] for i, w in enumerate(self.drops)])
 
     def jacobian(self, x: np.ndarray) -> np.ndarray:
-        outs = self.evaluate(x)
+        """Forward differences; the release instant by the model's rate, the offset exactly."""
         n = sum(w.t_s.size for w in self.drops)
         J = np.zeros((n, x.size))
+        rs = self.settings.rel_step
+        a = max(abs(x[0]), 1e-9)
+        scale = [a, math.sqrt(a), a, 1e-2][:self.n_shared]
+        base = []
         row = 0
-        for i, (w, out) in enumerate(zip(self.drops, outs)):
+        for i, w in enumerate(self.drops):
             m = w.t_s.size
-            col = N_SHARED + N_PER_DROP * i
-            J[row:row + m, :N_SHARED] = -out[2:5].T
-            J[row:row + m, col] = out[1]          # d(-theta(t - t0))/dt0 = +omega
-            J[row:row + m, col + 1] = -out[5]
+            th, om = self.model_one(x, i)
+            base.append(th)
+            col = self.n_shared + N_PER_DROP * i
+            if w.from_rest:
+                J[row:row + m, col] = om          # d(-theta(t - t0))/dt0 = +omega
+                h = 1e-4
+                xp = x.copy()
+                xp[col + 1] += h
+                J[row:row + m, col + 1] = -(self.model_one(xp, i)[0] - th) / h
+            else:
+                for k, h in ((0, 1e-4), (1, 1e-4 * math.sqrt(a))):
+                    xp = x.copy()
+                    xp[col + k] += h
+                    J[row:row + m, col + k] = -(self.model_one(xp, i)[0] - th) / h
             J[row:row + m, col + 2] = -1.0
             row += m
+        for k in range(self.n_shared):
+            h = max(abs(x[k]), scale[k]) * rs
+            xp = x.copy()
+            xp[k] += h
+            row = 0
+            for i, w in enumerate(self.drops):
+                m = w.t_s.size
+                J[row:row + m, k] = -(self.model_one(xp, i)[0] - base[i]) / h
+                row += m
         return J
 
 
-def _initial_guesses(drops: list[DropWindow], params: Params) -> list[tuple[str, np.ndarray]]:
-    """Starts for the fit: the envelope's split of the decay, then all viscous, then all Coulomb."""
-    finite = [w.g_over_i for w in drops if math.isfinite(w.g_over_i)]
-    # No full half swing anywhere: the masses' value (with free wheels) as the start.
-    a = float(np.median(finite)) if finite else params.plant.G / params.plant.I_arm
-
-    def med(values: list[float], default: float) -> float:
+def _x0(drops: list[DropWindow], model: str, shared: np.ndarray | None = None) -> np.ndarray:
+    def med(values: list[float]) -> float:
         values = [v for v in values if math.isfinite(v)]
-        return float(np.median(values)) if values else default
+        return float(np.median(values)) if values else 0.0
 
-    c_floor, d_floor = 1e-4 * math.sqrt(a), 1e-4 * a
-    starts = [
-        ("envelope split", med([w.cv_over_i for w in drops], 0.1 * math.sqrt(a)),
-         med([w.cc_over_i for w in drops], 0.01 * a)),
-        ("all viscous", med([w.cv_only_over_i for w in drops], 0.1 * math.sqrt(a)), 0.0),
-        ("all Coulomb", 0.0, med([w.cc_only_over_i for w in drops], 0.01 * a)),
-    ]
-    out = []
-    for label, c, d in starts:
-        x0 = [a, max(c, c_floor), max(d, d_floor)]
-        for w in drops:
+    a = med([w.g_over_i for w in drops])
+    if shared is None:
+        c = max(med([w.cv_over_i for w in drops]), 1e-4 * math.sqrt(a))
+        d = max(med([w.cc_over_i for w in drops]), 1e-4 * a)
+        e = med([w.cq_over_i for w in drops])
+        shared = np.array([a, c, d, e][:len(SHARED[model])])
+    x0 = list(shared)
+    for w in drops:
+        if w.from_rest:
             x0 += [w.t0_s, w.theta0_rad, w.offset_rad]
-        out.append((label, np.array(x0, dtype=float)))
+        else:
+            x0 += [w.theta0_rad, w.omega0_rad_s, w.offset_rad]
+    return np.array(x0, dtype=float)
+
+
+def _starts(drops: list[DropWindow], model: str, prior: dict[str, np.ndarray]) -> list[tuple[str, np.ndarray]]:
+    """Starts: the decrement split, then all viscous, all Coulomb; vcq also from vc's answer."""
+    x0 = _x0(drops, model)
+    a = x0[0]
+    out = [("decrement split", x0)]
+    if model == "vcq" and "vc" in prior:
+        # vc's answer with no drag, and with the decrements' drag: vcq can only do better than vc.
+        x = np.insert(prior["vc"], 3, 0.0)
+        out.insert(0, ("from vc", x))
+        if x0[3] > 0:
+            y = x.copy()
+            y[3] = x0[3]
+            out.insert(1, ("from vc, decrement drag", y))
+    for label, c, d in (("all viscous", np.median([w.cv_only_over_i for w in drops]), 0.0),
+                        ("all Coulomb", 0.0, np.median([w.cc_only_over_i for w in drops]))):
+        x = x0.copy()
+        x[1], x[2] = max(float(c), 1e-4 * math.sqrt(a)), max(float(d), 1e-4 * a)
+        if model == "vcq":
+            x[3] = 0.0
+        out.append((label, x))
     return out
 
 
-def _hac_meat(G: np.ndarray, lags: int) -> np.ndarray:
-    """Newey-West estimate of ``sum_t sum_s g_t g_s^T`` with Bartlett weights up to ``lags``."""
-    S = G.T @ G
-    for lag in range(1, min(lags, G.shape[0] - 1) + 1):
-        w = 1.0 - lag / (lags + 1.0)
-        C = G[lag:].T @ G[:-lag]
-        S += w * (C + C.T)
-    return S
+def _hac(G: np.ndarray, res: np.ndarray, rate: float, min_lag_s: float) -> tuple[np.ndarray, int]:
+    """Newey-West meat of one recording and its window [samples].
+
+    The window covers ``min_lag_s`` and twice the lag at which the residuals'
+    autocorrelation first falls below 1/e (at most a third of the record).
+    """
+    m = res.size
+    r = res - res.mean()
+    f = np.fft.rfft(r, 2 * m)
+    acf = np.fft.irfft(f * np.conj(f))[:m]
+    acf = acf / acf[0] if acf[0] > 0 else acf
+    below = np.flatnonzero(acf < math.exp(-1))
+    corr_len = int(below[0]) if below.size else m
+    lags = int(min(max(1, round(min_lag_s * rate), 2 * corr_len), max(1, m // 3)))
+    return S_hac_simple(G, nlags=lags), lags
 
 
-def _covariances(prob: _Problem, x: np.ndarray, res: np.ndarray) -> tuple[np.ndarray, np.ndarray, float]:
+def _covariance(prob: _Problem, x: np.ndarray, res: np.ndarray) -> dict[str, Any]:
     J = prob.jacobian(x)
     n, p = J.shape
     dof = max(n - p, 1)
     s2 = float(res @ res) / dof
     JtJ_inv = np.linalg.pinv(J.T @ J)
-    cov_iid = s2 * JtJ_inv
     meat = np.zeros((p, p))
     row = 0
+    n_eff = 0.0
+    lags_used = []
     for w in prob.drops:
         m = w.t_s.size
         rate = (m - 1) / (w.t_s[-1] - w.t_s[0])
-        lags = max(1, int(round(prob.settings.hac_lag_s * rate)))
-        G = J[row:row + m] * res[row:row + m, None]
-        meat += _hac_meat(G, lags)
+        r = res[row:row + m]
+        S, lags = _hac(J[row:row + m] * r[:, None], r, rate, prob.settings.hac_lag_s)
+        meat += S
+        lrv = float(S_hac_simple(r - r.mean(), nlags=lags)[0, 0])
+        n_eff += m * float(r @ r) / max(lrv, 1e-300) if lrv > 0 else m
+        lags_used.append(lags)
         row += m
     cov_hac = JtJ_inv @ meat @ JtJ_inv * (n / dof)
-    return cov_iid, cov_hac, s2
+    return {"iid": s2 * JtJ_inv, "hac": cov_hac, "n_eff": min(n_eff, float(n)), "lags": lags_used}
 
 
-def _stderr(cov: np.ndarray, grad: np.ndarray) -> float:
-    return float(math.sqrt(max(grad @ cov @ grad, 0.0)))
+def swing_structure(prob: _Problem, x: np.ndarray, res: np.ndarray) -> dict[str, Any]:
+    """Is the residual structured swing by swing? (an amplitude pattern a right model leaves as noise)
+
+    For each half swing the residual near its extremum, signed outward, is the
+    amplitude error ``delta_n``. A model with the wrong amplitude dependence of
+    its damping leaves ``delta_n`` varying smoothly with the amplitude; a right
+    one, noise. The test regresses ``delta_n`` on ``(1, A, A^2)`` and asks how
+    likely so large a fit would be by chance (F-test, p-value).
+    """
+    deltas, amps = [], []
+    row = 0
+    for i, w in enumerate(prob.drops):
+        m = w.t_s.size
+        th, _ = prob.model_one(x, i)
+        off = prob._unpack(x, i)[3]
+        dev = th - off - math.pi * (2 * round((float(np.median(th - off)) - math.pi) / (2 * math.pi)) + 1)
+        r = res[row:row + m]
+        row += m
+        sign = np.sign(dev)
+        change = np.flatnonzero(np.diff(sign) != 0) + 1
+        edges = [0, *change.tolist(), m]
+        for k0, k1 in zip(edges[:-1], edges[1:]):
+            if k1 - k0 < 5:
+                continue
+            seg = np.abs(dev[k0:k1])
+            peak = float(seg.max())
+            near = seg >= 0.8 * peak
+            if peak <= 3 * max(w.threshold_rad, 1e-9) or np.count_nonzero(near) < 2:
+                continue
+            deltas.append(float(np.mean(r[k0:k1][near] * sign[k0:k1][near])))
+            amps.append(peak)
+    k = len(deltas)
+    out = {"half_swings": k, "p_value": 1.0, "pattern_deg": 0.0, "structured": False, "slope_sign": 0}
+    if k < 6:
+        return out
+    d, A = np.array(deltas), np.array(amps)
+    X = np.column_stack([np.ones(k), A, A**2])
+    coef, *_ = np.linalg.lstsq(X, d, rcond=None)
+    fit = X @ coef
+    rss1 = float(np.sum((d - fit) ** 2))
+    rss0 = float(np.sum(d**2))
+    dfn, dfd = 3, k - 3
+    F = ((rss0 - rss1) / dfn) / max(rss1 / dfd, 1e-300)
+    p = float(stats.f.sf(F, dfn, dfd))
+    pattern = float(np.sqrt(np.mean(fit**2)))
+    floor = float(np.mean([math.sqrt(w.quantum_rad**2 / 12 + w.noise_rad**2) for w in prob.drops]))
+    # The data's damping grows faster with amplitude than the model's: the big swings come out
+    # smaller than modelled (negative delta at large A relative to small A).
+    order = np.argsort(A)
+    trend = float(np.mean(fit[order[-k // 3:]]) - np.mean(fit[order[:k // 3]]))
+    out.update(p_value=p, pattern_deg=math.degrees(pattern),
+               structured=bool(p < STRUCTURE_P and pattern > 0.5 * floor),
+               slope_sign=int(np.sign(trend)))
+    return out
+
+
+def _half_swing_rms(prob: _Problem, x: np.ndarray, res: np.ndarray, i: int = 0) -> np.ndarray:
+    """RMS residual of each half swing of drop ``i`` (split where the model crosses hanging) [rad]."""
+    th, _ = prob.model_one(x, i)
+    off = prob._unpack(x, i)[3]
+    dev = th - off
+    dev = dev - math.pi * (2 * round((float(np.median(dev)) - math.pi) / (2 * math.pi)) + 1)
+    edges = [0, *(np.flatnonzero(np.diff(np.sign(dev)) != 0) + 1).tolist(), dev.size]
+    row = sum(w.t_s.size for w in prob.drops[:i])
+    r = res[row:row + dev.size]
+    return np.array([math.sqrt(float(np.mean(r[a:b] ** 2))) for a, b in zip(edges[:-1], edges[1:]) if b > a])
+
+
+def _find_release(w: DropWindow, settings: FrictionSettings, names: str) -> DropWindow:
+    """Where a log that opens moving really starts: its first sample, or a turning point.
+
+    A log that opens mid-swing fits from its first sample (the first half
+    swing's residual like the rest's); one that opens with a hand carrying the
+    rod does not, and starts at the first turning point. A hand still on the
+    rod through the first half swing leaves its residual
+    far above the rest's (several times their median) while the later swings
+    fit; the window then starts one turning point later, at most twice, and
+    never below two full swings.
+    """
+    if w.start != "first turning point":
+        return w
+    # Free from the first sample (a log that opens mid-swing)? Then its first half swing fits too.
+    u = prepare_drop(w.rec, settle_margin_s=settings.settle_margin_s, from_first_sample=True)
+    fit = _fit_model([u], "vcq", settings, {}, names)
+    rms = _half_swing_rms(fit["prob"], fit["x"], fit["res"])
+    if rms.size >= 3 and (rms[0] <= 3 * float(np.median(rms[1:])) or rms[0] <= 3 * _floor([u])):
+        return u
+    for skip in (1, 2):
+        fit = _fit_model([w], "vcq", settings, {}, names)
+        rms = _half_swing_rms(fit["prob"], fit["x"], fit["res"])
+        if rms.size < 3 or rms[0] <= 3 * float(np.median(rms[1:])) or rms[0] <= 3 * _floor([w]):
+            return w
+        try:
+            w = prepare_drop(w.rec, settle_margin_s=settings.settle_margin_s, skip_half_swings=skip)
+        except UserError:
+            return w
+    return w
+
+
+def _fit_model(drops: list[DropWindow], model: str, settings: FrictionSettings,
+               prior: dict[str, np.ndarray], names: str, x_start: np.ndarray | None = None) -> dict[str, Any]:
+    n_shared = len(SHARED[model])
+    prob = _Problem(drops=drops, settings=settings, n_shared=n_shared, plant=scaled_plant(1.0, 0.0, 0.0))
+    lo = np.full(n_shared + N_PER_DROP * len(drops), -np.inf)
+    hi = np.full(lo.size, np.inf)
+    best = None
+    floor = _floor(drops)
+    starts = [("joint fit", x_start)] if x_start is not None else _starts(drops, model, prior)
+    for label, x0 in starts:
+        lo[:n_shared] = [1e-6 * x0[0]] + [0.0] * (n_shared - 1)
+        x0 = np.clip(x0, lo, hi)
+        try:
+            # The trust-region step is an SVD of a tall, narrow Jacobian: one BLAS thread does it
+            # in a millisecond; many, on a shared machine, ten times slower (benchmarks/fit_speed.py).
+            with threadpool_limits(1, user_api="blas"):
+                sol = least_squares(prob.residuals, x0, jac=lambda x, *_: prob.jacobian(x), bounds=(lo, hi),
+                                    x_scale="jac", method="trf", max_nfev=settings.max_nfev,
+                                    xtol=1e-10, ftol=1e-12, gtol=1e-10)
+        except ValueError as exc:   # non-finite residuals at the start
+            sol = None
+            msg = str(exc)
+        ok = sol is not None and sol.status > 0 and np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.fun))
+        rmse = math.sqrt(float(sol.fun @ sol.fun) / sol.fun.size) if ok else math.inf
+        if best is None or rmse < best[1]:
+            best = (sol, rmse, x0, label)
+        if ok and (rmse <= 3 * floor or label.startswith("from vc") or x_start is not None):
+            break           # at the sensor floor, or vcq refining vc: no other start does better
+    sol, rmse, x0, start = best
+    if not math.isfinite(rmse):
+        why = sol.message if sol is not None else msg
+        raise UserError(f"{names}: the friction fit ({model}) did not converge ({why}): "
+                        "check the angle column's units (rad) and the sample times")
+    lo[:n_shared] = [1e-6 * x0[0]] + [0.0] * (n_shared - 1)
+    if sol.x[0] <= lo[0] * 1.0001:
+        raise UserError(f"{names}: the friction fit ({model}) put G/I at its bound: no pendulum motion fits")
+    x, res = sol.x, sol.fun
+    cov = _covariance(prob, x, res)
+    n, p = res.size, x.size
+    rss = float(res @ res)
+    n_eff = cov["n_eff"]
+    bic = n_eff * math.log(rss / n) + p * math.log(n_eff)
+    return {"model": model, "prob": prob, "x": x, "res": res, "rmse": rmse, "cov": cov, "bic": bic,
+            "structure": swing_structure(prob, x, res), "sol": sol, "start": start, "x0": x0}
+
+
+def _floor(drops: list[DropWindow]) -> float:
+    """The sensor's floor [rad]: quantisation (uniform over one step) and white noise."""
+    return max(math.sqrt(np.mean([w.quantum_rad**2 / 12 + w.noise_rad**2 for w in drops])), 1e-9)
+
+
+def _values(fit: dict[str, Any], G: float) -> tuple[dict[str, float], dict[str, float], dict[str, np.ndarray]]:
+    """Physical values, HAC stderrs and their gradients in the fitted vector."""
+    x, cov = fit["x"], fit["cov"]["hac"]
+    a, c, d = x[:3]
+    e = x[3] if fit["model"] == "vcq" else 0.0
+    I = G / a
+    grads = {}
+    g = np.zeros(x.size)
+    g[0] = -G / a**2
+    grads["I"] = g
+    for name, k, v in (("Cv", 1, c), ("Cc", 2, d), ("Cq", 3, e)):
+        g = np.zeros(x.size)
+        if k < len(SHARED[fit["model"]]):
+            g[0], g[k] = -v * G / a**2, G / a
+        grads[name] = g
+    vals = {"I": I, "Cv": c * I, "Cc": d * I, "Cq": e * I}
+    se = {k: float(math.sqrt(max(grads[k] @ cov @ grads[k], 0.0))) for k in vals}
+    return vals, se, grads
+
+
+def _choose(fits: dict[str, dict[str, Any]], G: float) -> tuple[str, str]:
+    """Which candidate ``auto`` keeps and why (one line)."""
+    vc, vcq = fits["vc"], fits["vcq"]
+    vals, se, _ = _values(vcq, G)
+    z = vals["Cq"] / se["Cq"] if se["Cq"] > 0 else 0.0
+    dbic = vcq["bic"] - vc["bic"]
+    if vc["structure"]["structured"] and not vcq["structure"]["structured"]:
+        return "vcq", (f"vc leaves a structured swing pattern (p = {vc['structure']['p_value']:.1g}) that vcq "
+                       f"removes; BIC {dbic:+.1f}, Cq = {z:.1f} stderr")
+    if vc["structure"]["structured"] and vcq["structure"]["structured"] and dbic < 0 and z > 2:
+        return "vcq", f"both leave a swing pattern; vcq has the lower BIC ({dbic:+.1f}), Cq {z:.1f} stderr"
+    if dbic < 0 and z > 2:
+        return "vcq", f"vcq has the lower BIC ({dbic:+.1f}) and Cq is {z:.1f} stderr above 0"
+    if dbic < 0:
+        return "vc", f"Cq is only {z:.1f} stderr above 0 (BIC {dbic:+.1f}): no drag shows; vc kept"
+    return "vc", f"vc has the lower BIC (vcq {dbic:+.1f}); Cq = {z:.1f} stderr"
+
+
+def _drag_shows(fits: dict[str, dict[str, Any]], G: float) -> tuple[bool, float, float]:
+    """Does vcq beat vc clearly? (BIC lower by over 10, Cq over 3 stderr); with the BIC gap and z."""
+    if "vcq" not in fits or "vc" not in fits:
+        return False, 0.0, 0.0
+    vals, se, _ = _values(fits["vcq"], G)
+    z = vals["Cq"] / se["Cq"] if se["Cq"] > 0 else 0.0
+    dbic = fits["vcq"]["bic"] - fits["vc"]["bic"]
+    return bool(dbic < -10 and z > 3), dbic, z
+
+
+def _verdict(chosen: dict[str, Any], fits: dict[str, dict[str, Any]], floor: float, G: float) -> tuple[str, str]:
+    """``good`` or ``misfit`` with the likely cause and the remedy (one line)."""
+    st = chosen["structure"]
+    ratio = chosen["rmse"] / floor if floor > 0 else math.inf
+    drag, dbic, z = _drag_shows(fits, G)
+    if chosen["model"] == "vc" and drag:
+        other = fits["vcq"]
+        return "misfit", ("damping grows with speed: the vcq model fits better "
+                          f"(RMS {math.degrees(other['rmse']):.3g} vs {math.degrees(chosen['rmse']):.3g} deg, "
+                          f"BIC {dbic:+.0f}, Cq {z:.0f} stderr above 0): use --model vcq or auto")
+    if st["structured"]:
+        return "misfit", (f"structured residual under {chosen['model']} (swing pattern "
+                          f"{st['pattern_deg']:.2g} deg, p = {st['p_value']:.1g}): check the sample times and the "
+                          "angle scale (sensor counts per unit), or look for a hand or cable touching the rod")
+    if ratio > MISFIT_FLOOR_RATIO:
+        return "misfit", (f"residual {math.degrees(chosen['rmse']):.3g} deg, {ratio:.0f} x the sensor floor, "
+                          "without a friction pattern: check the time stamps (a logger that stalls), the angle "
+                          "scale, or something touching the rod")
+    return "good", (f"residual {math.degrees(chosen['rmse']):.3g} deg ({ratio:.1f} x the sensor floor), "
+                    f"no swing pattern (p = {st['p_value']:.2g} over {st['half_swings']} half swings)")
+
+
+def _between(drops: list[DropWindow], model: str, settings: FrictionSettings, G: float,
+             names: str, x: np.ndarray) -> dict[str, Any] | None:
+    """Each recording fitted alone (from the joint answer): the spread of the values between them."""
+    if len(drops) < 2:
+        return None
+    per = []
+    ns = len(SHARED[model])
+    for i, w in enumerate(drops):
+        x_i = np.concatenate([x[:ns], x[ns + N_PER_DROP * i: ns + N_PER_DROP * (i + 1)]])
+        f = _fit_model([w], model, settings, {}, names, x_start=x_i)
+        per.append(_values(f, G)[0])
+    keys = ("I", "Cv", "Cc") + (("Cq",) if model == "vcq" else ())
+    return {k: {"values": [float(v[k]) for v in per], "std": float(np.std([v[k] for v in per], ddof=1))}
+            for k in keys}
 
 
 def fit_friction(recordings: list[Recording], params: Params,
-                 settings: FrictionSettings = FrictionSettings()) -> dict[str, Any]:
-    """Fit ``Cv``, ``Cc`` and the rod's inertia to drop recordings, jointly.
+                 settings: FrictionSettings = FrictionSettings(), model: str | None = None) -> dict[str, Any]:
+    """Fit the friction and the rod's inertia to free-swing recordings, jointly.
 
     Parameters
     ----------
-    recordings : drop tests (``t`` [s], ``theta`` [rad])
+    recordings : free swings (``t`` [s], ``theta`` [rad, 0 = upright])
     params : Params
         ``plant`` supplies ``G`` (assumed exact) and the two inertia hypotheses;
         ``friction`` only the paper's values for comparison.
+    model : ``auto`` (default ``settings.model``), ``vc`` or ``vcq``
 
     Returns
     -------
     dict
-        JSON-ready: ``Cv`` [N m s/rad], ``Cc`` [N m], ``I`` [kg m^2] with their
-        ``*_stderr``; ``G_over_I``, ``Cv_over_I``, ``Cc_over_I`` (what the free
-        response depends on); ``wheels`` (nearer hypothesis) with
-        ``wheels_verdict`` and ``wheel_hypotheses``; ``correlation``;
-        ``rmse_deg``, ``n_samples``; ``notes`` (what the data cannot give);
-        ``drops`` (per recording: release instant, angle, offset, window,
-        residual, sidecar); ``sources`` with sha256; ``assumptions``; ``solver``.
+        JSON-ready: ``model``, ``Cv``, ``Cc``, ``Cq`` [N m s^2/rad^2], ``I``
+        with their ``*_stderr``; ``verdict`` and ``verdict_reason``;
+        ``candidates`` (every model fitted: values, stderr, rmse_deg, bic);
+        ``choice`` (why); ``swings_used``; the ratios; ``wheels``;
+        ``correlation``; ``rmse_deg``; ``drops`` (per recording); ``sources``.
+
+    Raises
+    ------
+    UserError
+        Unusable: no recordings, no motion, fewer than two full swings, not
+        converged, ``G/I`` at its bound.
     """
+    model = model or settings.model
+    if model not in ("auto", *MODELS):
+        raise UserError(f"fit friction: --model {model!r}: must be auto, vc or vcq")
     if not recordings:
         raise UserError("fit friction: no drop recordings given")
     params = _masses_only(params)
-    drops = [prepare_drop(r, rest_check_s=settings.rest_check_s, settle_margin_s=settings.settle_margin_s)
-             for r in recordings]
-    prob = _Problem(drops=drops, settings=settings, plant=scaled_plant(1.0, 0.0, 0.0))
-    lo = np.full(3 + N_PER_DROP * len(drops), -np.inf)
-    hi = np.full(lo.size, np.inf)
     names = ", ".join(str(r.path) for r in recordings)
-    noise_floor = max(math.sqrt(np.mean([w.quantum_rad**2 / 12 + w.noise_rad**2 for w in drops])), 1e-9)
-    rmse_limit = 3 * noise_floor + math.radians(0.05)   # a fit that matches leaves the sensor floor
-    best = None
-    for label, x0 in _initial_guesses(drops, params):
-        lo[:N_SHARED] = [1e-6 * x0[0], 0.0, 0.0]
-        sol = levenberg_marquardt(prob.residuals, prob.jacobian, x0, lo, hi, max_nfev=settings.max_nfev)
-        ok = sol.converged and np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.fun))
-        rmse = math.sqrt(float(sol.fun @ sol.fun) / sol.fun.size) if ok else math.inf
-        if best is None or rmse < best[1]:
-            best = (sol, rmse, x0, label)
-        if ok and rmse <= rmse_limit:
-            break
-    sol, rmse, x0, start = best
-    res = sol.fun
-    if not math.isfinite(rmse):
-        raise UserError(f"{names}: the friction fit did not converge ({sol.message})")
-    if rmse > rmse_limit:
-        raise UserError(f"{names}: the friction fit did not converge to the data (RMS error "
-                        f"{math.degrees(rmse):.3g} deg against a sensor floor of "
-                        f"{math.degrees(noise_floor):.3g} deg)")
-    x = sol.x
-    cov_iid, cov_hac, _ = _covariances(prob, x, res)
-    a, c, d = x[:N_SHARED]
+    drops = [_find_release(prepare_drop(r, settle_margin_s=settings.settle_margin_s), settings, str(r.path))
+             for r in recordings]
     G = params.plant.G
-    I = G / a
-    g_I = np.zeros(x.size)
-    g_I[0] = -G / a**2
-    g_Cv = np.zeros(x.size)
-    g_Cv[0], g_Cv[1] = -c * G / a**2, G / a
-    g_Cc = np.zeros(x.size)
-    g_Cc[0], g_Cc[2] = -d * G / a**2, G / a
-    se = {k: _stderr(cov_hac, g) for k, g in (("I", g_I), ("Cv", g_Cv), ("Cc", g_Cc))}
-    se_iid = {k: _stderr(cov_iid, g) for k, g in (("I", g_I), ("Cv", g_Cv), ("Cc", g_Cc))}
+    fits: dict[str, dict[str, Any]] = {}
+    prior: dict[str, np.ndarray] = {}
+    # Both candidates, whichever is told: the verdict on one needs the other's figures.
+    for m in MODELS:
+        try:
+            fits[m] = _fit_model(drops, m, settings, prior, names)
+        except UserError:
+            if m == model or (model == "auto" and m == "vc"):
+                raise
+            continue
+        prior[m] = fits[m]["x"]
+    if model == "auto" and "vcq" in fits:
+        chosen_name, why = _choose(fits, G)
+    elif model == "auto":
+        chosen_name, why = "vc", "the vcq fit failed; vc kept"
+    else:
+        chosen_name, why = model, f"--model {model} (told)"
+    fit = fits[chosen_name]
+    floor = _floor(drops)
+    verdict, reason = _verdict(fit, fits, floor, G)
+    x, res, cov = fit["x"], fit["res"], fit["cov"]
+    vals, se, grads = _values(fit, G)
+    se_hac = dict(se)
+    between = _between(drops, chosen_name, settings, G, names, x)
+    if between:
+        n_rec = len(drops)
+        for k, b in between.items():
+            se[k] = max(se[k], b["std"] / math.sqrt(n_rec))
+    a, c, d = x[:3]
+    e = x[3] if chosen_name == "vcq" else 0.0
+    I = vals["I"]
     hyp = wheel_hypothesis(I, se["I"], params)
-    grads = {"Cv": g_Cv, "Cc": g_Cc, "I": g_I}
-    corr = {f"{p}_{q}": float((grads[p] @ cov_hac @ grads[q]) / (se[p] * se[q])) if se[p] * se[q] > 0 else 0.0
-            for p, q in (("Cv", "Cc"), ("Cv", "I"), ("Cc", "I"))}
-    notes = _notes(c * I, d * I, se, corr, hyp, drops)
+    cov_hac = cov["hac"]
+    keys = ("Cv", "Cc", "I") + (("Cq",) if chosen_name == "vcq" else ())
+    corr = {}
+    for i1, p1 in enumerate(keys):
+        for p2 in keys[i1 + 1:]:
+            s12 = se_hac[p1] * se_hac[p2]
+            corr[f"{p1}_{p2}"] = float(grads[p1] @ cov_hac @ grads[p2] / s12) if s12 > 0 else 0.0
+    notes = _notes(vals, se, corr, hyp, chosen_name)
+    if verdict == "misfit":
+        notes.insert(0, f"misfit: {reason}")
     per_drop = []
     row = 0
+    prob = fit["prob"]
+    n_shared = len(SHARED[chosen_name])
     for i, w in enumerate(drops):
         m = w.t_s.size
         r_i = res[row:row + m]
         row += m
-        t0, th0, off = x[N_SHARED + N_PER_DROP * i: N_SHARED + N_PER_DROP * (i + 1)]
-        k = N_SHARED + N_PER_DROP * i
+        t0, th0, om0, off = prob._unpack(x, i)
+        k = n_shared + N_PER_DROP * i
         per_drop.append({
             **w.rec.source(),
             "samples_used": m, "window_s": [float(w.t_s[0]), float(w.t_s[-1])],
-            "t_release_s": float(t0), "t_release_stderr_s": float(math.sqrt(cov_hac[k, k])),
-            "theta0_deg": math.degrees(th0), "offset_deg": math.degrees(off),
+            "start": w.start, "settled": w.settled, "swings": w.swings,
+            "t_release_s": float(t0),
+            "t_release_stderr_s": float(math.sqrt(cov_hac[k, k])) if w.from_rest else 0.0,
+            "theta0_deg": math.degrees(th0), "omega0_deg_s": math.degrees(om0),
+            "offset_deg": math.degrees(off),
             "offset_stderr_deg": math.degrees(math.sqrt(cov_hac[k + 2, k + 2])),
             "rmse_deg": math.degrees(math.sqrt(float(r_i @ r_i) / m)),
             "quantum_deg": math.degrees(w.quantum_rad), "noise_deg": math.degrees(w.noise_rad),
-            "initial_guess": {"G_over_I": w.g_over_i, "Cv_over_I": w.cv_over_i, "Cc_over_I": w.cc_over_i},
+            "hac_lag_samples": cov["lags"][i],
+            "initial_guess": {"G_over_I": w.g_over_i, "Cv_over_I": w.cv_over_i, "Cc_over_I": w.cc_over_i,
+                              "Cq_over_I": w.cq_over_i},
         })
+    candidates = []
+    for m_name, f in fits.items():
+        v, s, _ = _values(f, G)
+        candidates.append({
+            "model": m_name,
+            "values": {k: v[k] for k in ("Cv", "Cc", "I")} | ({"Cq": v["Cq"]} if m_name == "vcq" else {}),
+            "stderr": {k: s[k] for k in ("Cv", "Cc", "I")} | ({"Cq": s["Cq"]} if m_name == "vcq" else {}),
+            "rmse_deg": math.degrees(f["rmse"]), "bic": f["bic"], "n_eff": f["cov"]["n_eff"],
+            "structure": f["structure"],
+        })
+    sol = fit["sol"]
+    x0 = fit["x0"]
     return {
-        "Cv": float(c * I), "Cv_stderr": se["Cv"], "Cc": float(d * I), "Cc_stderr": se["Cc"],
+        "model": chosen_name, "verdict": verdict, "verdict_reason": reason,
+        "choice": why, "candidates": candidates,
+        "Cv": float(vals["Cv"]), "Cv_stderr": se["Cv"], "Cc": float(vals["Cc"]), "Cc_stderr": se["Cc"],
+        "Cq": float(vals["Cq"]), "Cq_stderr": se["Cq"] if chosen_name == "vcq" else 0.0,
         "I": float(I), "I_stderr": se["I"],
         "G_over_I": float(a), "G_over_I_stderr": float(math.sqrt(cov_hac[0, 0])),
-        "Cv_over_I": float(c), "Cc_over_I": float(d),
+        "Cv_over_I": float(c), "Cc_over_I": float(d), "Cq_over_I": float(e),
+        "swings_used": float(sum(w.swings for w in drops)),
         "wheels": hyp["supported"], "wheels_verdict": hyp["verdict"], "wheel_hypotheses": hyp,
-        "rmse_deg": math.degrees(rmse), "n_samples": int(res.size), "n_drops": len(drops),
-        **_adc_noise(rmse, drops),
-        "stderr_method": ("Jacobian at the solution, sandwich covariance with a Newey-West "
-                          f"(Bartlett, {settings.hac_lag_s:g} s) estimate of the residual correlation"),
-        "stderr_iid": {"Cv": se_iid["Cv"], "Cc": se_iid["Cc"], "I": se_iid["I"]},
+        "rmse_deg": math.degrees(fit["rmse"]), "sensor_floor_deg": math.degrees(floor),
+        "n_samples": int(res.size), "n_drops": len(drops), "n_eff": cov["n_eff"],
+        **_adc_noise(fit["rmse"], drops),
+        "stderr_method": ("sandwich covariance with a Newey-West (Bartlett) estimate of the residual "
+                          f"correlation (statsmodels S_hac_simple; window >= {settings.hac_lag_s:g} s and "
+                          ">= twice the residuals' correlation length)"
+                          + ("; floored by the spread between recordings / sqrt(N)" if between else "")),
+        "stderr_hac": {k: se_hac[k] for k in keys},
+        "stderr_iid": {k: float(math.sqrt(max(grads[k] @ cov["iid"] @ grads[k], 0.0))) for k in keys},
+        "between_recordings": between,
         "assumptions": {
             "G": G, "G_from": "params.plant masses: (m1 - m2) g l / 2, taken as exact",
-            "model": "free response I thdd = G sin(theta) - sgn(thd)(Cv |thd| + Cc), Karnopp stick "
-                     "zone, RK4 at dt (pipeline.model.plant.step)",
+            "model": "free response I thdd = G sin(theta) - sgn(thd)(Cv |thd| + Cq thd^2 + Cc), Karnopp stick "
+                     "zone, RK4 at dt (pipeline.model.plant.step)" + ("; Cq = 0" if chosen_name == "vc" else ""),
             "dt": settings.dt,
         },
         "correlation": corr,
-        "at_bounds": [n for n, v in (("Cv", c), ("Cc", d)) if v <= 0.0],
+        "at_bounds": [n for n, v in (("Cv", c), ("Cc", d), ("Cq", e)) if v <= 0.0
+                      and (n != "Cq" or chosen_name == "vcq")],
         "notes": notes,
-        "solver": {"method": "Levenberg-Marquardt (normal equations, Marquardt scaling)",
-                   "nfev": sol.nfev, "njev": sol.njev, "message": sol.message,
-                   "start": start,
-                   "initial": {"G_over_I": x0[0], "Cv_over_I": x0[1], "Cc_over_I": x0[2]}},
+        "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac', bounds)",
+                   "nfev": int(sol.nfev), "njev": int(sol.njev or 0), "message": sol.message,
+                   "start": fit["start"],
+                   "initial": dict(zip(SHARED[chosen_name], map(float, x0[:n_shared])))},
         "paper": {"Cv": params.friction.Cv, "Cc": params.friction.Cc},
         "drops": per_drop,
         "sources": [{"file": str(r.path), "sha256": r.sha256} for r in recordings],
     }
 
 
-def _notes(cv: float, cc: float, se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
-           drops: list[DropWindow]) -> list[str]:
+def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
+           model: str) -> list[str]:
     """What a user should know before trusting the numbers (empty when nothing stands out)."""
     notes = []
-    for name, value in (("Cv", cv), ("Cc", cc)):
+    for name in ("Cv", "Cc") + (("Cq",) if model == "vcq" else ()):
+        value = vals[name]
         if value <= 0.0:
             notes.append(f"{name} is at its bound 0: the recordings show no {name} (or cannot tell it apart)")
         elif se[name] > 0.25 * value:
             size = f"{100 * se[name] / value:.0f}% of it" if se[name] < value else "larger than the value"
             notes.append(f"{name} is poorly determined (stderr {size}): "
-                         "record more drops, from larger angles, until the rod rests")
-    if abs(corr["Cv_Cc"]) > 0.98:
+                         "record more swings, from larger angles, or until the rod rests")
+    if abs(corr.get("Cv_Cc", 0.0)) > 0.98:
         notes.append(f"Cv and Cc are nearly inseparable in these recordings (correlation {corr['Cv_Cc']:+.3f}); "
                      "their stderrs say how much each could trade for the other")
     if hyp["verdict"] == "undetermined":
@@ -299,8 +638,6 @@ def _notes(cv: float, cc: float, se: dict[str, float], corr: dict[str, float], h
     if hyp["verdict"] == "neither":
         notes.append("the inertia matches neither wheel hypothesis within their difference: "
                      "check the masses in params.plant (G = (m1 - m2) g l / 2 is taken as exact)")
-    if not any(np.isfinite(w.g_over_i) for w in drops):
-        notes.append("no drop shows a full half swing: the start for G/I came from the masses")
     return notes
 
 

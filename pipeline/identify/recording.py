@@ -144,7 +144,8 @@ def read_step(path: str | Path, min_samples: int = 50) -> Recording:
 def angle_quantum(theta_rad: np.ndarray, meta: dict[str, Any]) -> float:
     """The angle sensor's step [rad]: from the sidecar if it says, else from the data.
 
-    The sidecar may give ``rad_per_count`` or ``adc_bits`` with ``pot_turns``,
+    The sidecar may give ``rad_per_count``, ``counts_per_rev`` (an incremental
+    encoder) or ``adc_bits`` with ``pot_turns``,
     at its top level or in a ``calibration`` object (as the capture stage
     writes). From the data: the smallest spacing of the distinct values, if
     the values sit on a grid (far fewer distinct values than samples);
@@ -154,6 +155,8 @@ def angle_quantum(theta_rad: np.ndarray, meta: dict[str, Any]) -> float:
         meta = {**meta["calibration"], **{k: v for k, v in meta.items() if k != "calibration"}}
     if "rad_per_count" in meta:
         return float(meta["rad_per_count"])
+    if "counts_per_rev" in meta and meta["counts_per_rev"]:     # incremental encoder
+        return 2 * math.pi / float(meta["counts_per_rev"])
     if "adc_bits" in meta and "pot_turns" in meta:
         return 2 * math.pi * float(meta["pot_turns"]) / 2.0 ** float(meta["adc_bits"])
     values = np.unique(theta_rad)

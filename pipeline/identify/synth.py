@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 import pandas as pd
+from scipy.signal import lfilter
 
 from pipeline.io import write_csv, write_json
 from pipeline.model.motor import wheel_accel
@@ -40,7 +41,9 @@ def _hermite(t_grid: np.ndarray, x: np.ndarray, xd: np.ndarray, t: np.ndarray) -
 def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 30.0,
                wheels: str = "free", rate_hz: float = 500.0, t_release_s: float = 0.5,
                offset_rad: float = 0.0, quantised: bool = True, noise_counts: float | None = None,
-               seed: int = 0, truth_dt: float = 1e-4) -> tuple[pd.DataFrame, dict[str, Any]]:
+               seed: int = 0, truth_dt: float = 1e-4, counts_per_rev: int | None = None,
+               noise_corr_s: float = 0.0, start_s: float = 0.0, hand_s: float = 0.0,
+               time_jitter: float = 0.0) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A drop-test recording (columns ``t``, ``theta``) and its sidecar metadata.
 
     Parameters
@@ -56,18 +59,44 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
     seed : noise generator seed
     truth_dt : the simulator's RK4 step for the truth [s]; finer than the fit's 1 ms so
         that the recording is not made of the model's own discretisation
+    counts_per_rev : read through an incremental encoder of this many counts per revolution
+        (zeroed hanging) instead of the potentiometer's ADC
+    noise_corr_s : correlation time of the noise [s] (first-order, AR(1)); 0 = white
+    start_s : the log starts this long after ``t = 0`` (``start_s > t_release_s``: mid-swing)
+    hand_s : before the release a hand carries the rod for this long from 20 deg short of
+        ``theta0_deg`` to it, arriving at rest (a hand-held start); 0 = held still
+    time_jitter : irregular sampling: each time stamp moves by up to this fraction of the period
     """
     truth = params.replace(sim=dataclasses.replace(params.sim, dt=truth_dt))
     sim = drop(truth, theta0_deg, duration=duration_s - t_release_s + 2 * truth_dt, wheels=wheels)
+    rng = np.random.default_rng(seed)
     t = np.arange(round(duration_s * rate_hz) + 1) / rate_hz
+    if time_jitter > 0:
+        t = t + time_jitter / rate_hz * rng.uniform(-1.0, 1.0, t.size)
+        t[0] = 0.0
+    t = t[t >= start_s]
     tau = t - t_release_s
     theta = np.where(tau <= 0, sim.theta[0], _hermite(sim.t, sim.theta, sim.theta_dot, np.maximum(tau, 0)))
+    if hand_s > 0:
+        # A smooth carry (cosine blend) that ends at rest at the release angle.
+        s_hand = np.clip((tau + hand_s) / hand_s, 0.0, 1.0)
+        carry = math.radians(20.0) * (1.0 - 0.5 * (1.0 - np.cos(math.pi * s_hand)))
+        theta = np.where(tau <= 0, sim.theta[0] + np.sign(math.pi - sim.theta[0]) * carry, theta)
     se = params.sensor
-    q = se.rad_per_count
+    q = se.rad_per_count if counts_per_rev is None else 2 * math.pi / counts_per_rev
     noise = se.noise_counts if noise_counts is None else noise_counts
-    rng = np.random.default_rng(seed)
-    jitter = noise * q * rng.standard_normal(t.size)
-    if quantised:
+    white = rng.standard_normal(t.size)
+    if noise_corr_s > 0:
+        # AR(1) with unit variance and correlation exp(-dt / noise_corr_s) between samples.
+        phi = math.exp(-1.0 / (rate_hz * noise_corr_s))
+        white = lfilter([math.sqrt(1 - phi**2)], [1.0, -phi], white)
+        white[0] = rng.standard_normal()
+    jitter = noise * q * white
+    if counts_per_rev is not None:
+        hang = math.pi * (2 * round((theta[0] - math.pi) / (2 * math.pi)) + 1)
+        counts = np.floor((theta + jitter - hang) / q + 0.5)
+        recorded = hang + counts * q + offset_rad
+    elif quantised:
         codes = quantise(theta + jitter, q, se.upright_counts)
         recorded = (codes - se.upright_counts) * q + offset_rad
     else:
@@ -77,14 +106,19 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         "model": params.sim.model, "rate_hz": rate_hz, "seed": seed,
         "theta0_deg": theta0_deg, "t_release_s": t_release_s, "offset_rad": offset_rad,
         "noise_counts": noise, "truth_dt": truth_dt,
-        "truth": {"Cv": params.friction.Cv, "Cc": params.friction.Cc, "G": params.plant.G,
+        "counts_per_rev": counts_per_rev, "noise_corr_s": noise_corr_s, "start_s": start_s,
+        "hand_s": hand_s, "time_jitter": time_jitter,
+        "truth": {"Cv": params.friction.Cv, "Cc": params.friction.Cc, "Cq": params.friction.Cq,
+                  "G": params.plant.G,
                   "I": params.plant.I_eq if wheels == "locked" else params.plant.I_arm,
                   # Free wheels turn against the rod through their bearings' drag b (model.md
                   # section 3): the rod feels about 2 b more viscous friction (wheel time constants
                   # J/b of 10-20 s are far slower than the swing).
                   "Cv_apparent": params.friction.Cv + (2 * params.motor.b if wheels == "free" else 0.0)},
     }
-    if quantised:
+    if counts_per_rev is not None:
+        meta.update(counts_per_rev=counts_per_rev, rad_per_count=q)
+    elif quantised:
         meta.update(adc_bits=se.adc_bits, pot_turns=se.pot_turns, rad_per_count=q)
     return pd.DataFrame({"t": t, "theta": recorded}), meta
 
@@ -142,7 +176,7 @@ def write_synth_recordings(params: Params, plan: Any, out_dir: Path) -> list[Pat
     released a little later than the last (13.7 ms), off the sample grid.
     """
     truth = params.replace(
-        friction=dataclasses.replace(params.friction, Cv=plan.Cv, Cc=plan.Cc),
+        friction=dataclasses.replace(params.friction, Cv=plan.Cv, Cc=plan.Cc, Cq=plan.Cq),
         motor=dataclasses.replace(params.motor, Ra=plan.Ra, b=plan.b),
         sensor=dataclasses.replace(params.sensor, pot_turns=plan.drops.pot_turns,
                                    noise_counts=plan.drops.noise_counts))

@@ -1,6 +1,6 @@
 """The identified model and its uncertainty, from the identification stage's JSON.
 
-Friction (``Cv``, ``Cc``) and the rod inertia come from ``rwp fit friction``,
+Friction (``Cv``, ``Cc``, and ``Cq`` where fitted) and the rod inertia come from ``rwp fit friction``,
 the motor's torque per volt ``Kt/Ra`` (and ``Kv``, ``b``) from ``rwp fit
 motor``; without them the ``params.yaml`` values stand, with the relative
 prior uncertainties of ``tune.prior``.
@@ -30,6 +30,8 @@ def identified_overrides(params: Params, friction: dict | None, motor: dict | No
         where = "friction JSON"
         out["friction.Cv"] = _num(friction, "Cv", where)
         out["friction.Cc"] = _num(friction, "Cc", where)
+        if "Cq" in friction:      # quadratic drag, when the fit chose (or was told) the vcq model
+            out["friction.Cq"] = _num(friction, "Cq", where)
         if "I" in friction:
             inertia = _num(friction, "I", where)
             pl = params.plant
@@ -63,7 +65,8 @@ def identified_model(params: Params, friction: dict | None, motor: dict | None,
         if "I" in friction:
             inertia_rel = _num(friction, "I_stderr", where) / _num(friction, "I", where)
         info["friction"] = {k: friction.get(k) for k in ("Cv", "Cv_stderr", "Cc", "Cc_stderr", "I",
-                                                        "I_stderr", "wheels", "sources")}
+                                                        "I_stderr", "wheels", "sources",
+                                                        "model", "Cq", "Cq_stderr", "verdict")}
     if motor is not None:
         ra = values["motor.Ra"]
         if isinstance(motor.get("Ra_stderr"), (int, float)) and ra > 0:
