@@ -114,12 +114,19 @@ def _release(out: pd.DataFrame, released: np.ndarray) -> dict[str, Any]:
     if not released.any():
         return {"released": False, "t_release": None}
     first = int(np.argmax(released))
-    held = out["theta"].to_numpy()[0]
-    still = np.flatnonzero(out["theta"].to_numpy()[:first] == held)
+    theta = out["theta"].to_numpy()
+    held = theta[0]
+    still = np.flatnonzero(theta[:first] == held)
     t_rel = float(out["t"].iloc[still[-1]]) if still.size else float(out["t"].iloc[0])
-    return {"released": True, "t_release": t_rel, "theta_hold": float(held),
-            "t_release_flag": float(out["t"].iloc[first]),
-            "note_release": "t_release = last sample at the held ADC code; the rod starts from rest there"}
+    # From rest only if the log opens with the rod held: its first samples at one code. A log that
+    # opens moving (mid-swing, or a hand still carrying it) says so: the fit finds the start itself.
+    from_rest = theta.size > 2 and theta[1] == held and theta[2] == held
+    note = ("t_release = last sample at the held ADC code; the rod starts from rest there" if from_rest else
+            "the log starts with the rod moving (mid-swing or hand-held): no rest, no release instant "
+            "in it; the fit takes the start angle and rate from the data")
+    return {"released": True, "t_release": t_rel if from_rest else None, "theta_hold": float(held),
+            "starts_from_rest": bool(from_rest),
+            "t_release_flag": float(out["t"].iloc[first]), "note_release": note}
 
 
 def processed_path(raw: Path, processed_root: Path, kind: str) -> Path:
