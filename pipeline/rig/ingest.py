@@ -105,11 +105,11 @@ def process(frame: pd.DataFrame, meta: dict[str, Any]) -> tuple[pd.DataFrame, di
     if kind == "drop":
         released = (rows["flags"].to_numpy() & P.FLAG_RELEASED) != 0
         out["released"] = released.astype(int)
-        extra.update(_release(out, released))
+        extra.update(_release(out, released, float(cal["rad_per_count"])))
     return out, extra
 
 
-def _release(out: pd.DataFrame, released: np.ndarray) -> dict[str, Any]:
+def _release(out: pd.DataFrame, released: np.ndarray, q: float) -> dict[str, Any]:
     """When the rod was let go: the last sample still at the held code before the RELEASED flag."""
     if not released.any():
         return {"released": False, "t_release": None}
@@ -118,9 +118,11 @@ def _release(out: pd.DataFrame, released: np.ndarray) -> dict[str, Any]:
     held = theta[0]
     still = np.flatnonzero(theta[:first] == held)
     t_rel = float(out["t"].iloc[still[-1]]) if still.size else float(out["t"].iloc[0])
-    # From rest only if the log opens with the rod held: its first samples at one code. A log that
-    # opens moving (mid-swing, or a hand still carrying it) says so: the fit finds the start itself.
-    from_rest = theta.size > 2 and theta[1] == held and theta[2] == held
+    # From rest only if the log opens with the rod held: its samples before the flag (the first 50)
+    # within two ADC steps (a code flickering under noise). A log that opens moving (mid-swing, or a
+    # hand still carrying it) says so: the fit finds the start itself.
+    lead = theta[:max(2, min(first, 50))]
+    from_rest = bool(np.ptp(lead) <= 2 * q + 1e-12)
     note = ("t_release = last sample at the held ADC code; the rod starts from rest there" if from_rest else
             "the log starts with the rod moving (mid-swing or hand-held): no rest, no release instant "
             "in it; the fit takes the start angle and rate from the data")
