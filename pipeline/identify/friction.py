@@ -54,6 +54,7 @@ SHARED = {"vc": ("G_over_I", "Cv_over_I", "Cc_over_I"),
           "vcq": ("G_over_I", "Cv_over_I", "Cc_over_I", "Cq_over_I")}
 N_PER_DROP = 3        # (t0 or theta0), (theta0 or omega0), offset
 STRUCTURE_P = 1e-3    # a swing pattern this unlikely under white residuals is a misfit
+HAC_CORR_LENGTHS = 6    # Bartlett window in residual correlation lengths (1/e): 2 undercovered (benchmark)
 MISFIT_FLOOR_RATIO = 5.0    # a residual this many sensor floors above is a misfit whatever its shape
 
 
@@ -198,7 +199,7 @@ def _hac(G: np.ndarray, res: np.ndarray, rate: float, min_lag_s: float) -> tuple
     acf = acf / acf[0] if acf[0] > 0 else acf
     below = np.flatnonzero(acf < math.exp(-1))
     corr_len = int(below[0]) if below.size else m
-    lags = int(min(max(1, round(min_lag_s * rate), 2 * corr_len), max(1, m // 3)))
+    lags = int(min(max(1, round(min_lag_s * rate), HAC_CORR_LENGTHS * corr_len), max(1, m // 3)))
     return S_hac_simple(G, nlags=lags), lags
 
 
