@@ -283,46 +283,40 @@ def swing_structure(prob: _Problem, x: np.ndarray, res: np.ndarray) -> dict[str,
     return out
 
 
-def _half_swing_rms(prob: _Problem, x: np.ndarray, res: np.ndarray, i: int = 0) -> np.ndarray:
-    """RMS residual of each half swing of drop ``i`` (split where the model crosses hanging) [rad]."""
-    th, _ = prob.model_one(x, i)
-    off = prob._unpack(x, i)[3]
-    dev = th - off
-    dev = dev - math.pi * (2 * round((float(np.median(dev)) - math.pi) / (2 * math.pi)) + 1)
-    edges = [0, *(np.flatnonzero(np.diff(np.sign(dev)) != 0) + 1).tolist(), dev.size]
-    row = sum(w.t_s.size for w in prob.drops[:i])
-    r = res[row:row + dev.size]
-    return np.array([math.sqrt(float(np.mean(r[a:b] ** 2))) for a, b in zip(edges[:-1], edges[1:]) if b > a])
-
-
 def _find_release(w: DropWindow, settings: FrictionSettings, names: str) -> DropWindow:
     """Where a log that opens moving really starts: its first sample, or a turning point.
 
-    A log that opens mid-swing fits from its first sample (the first half
-    swing's residual like the rest's); one that opens with a hand carrying the
-    rod does not, and starts at the first turning point. A hand still on the
-    rod through the first half swing leaves its residual
-    far above the rest's (several times their median) while the later swings
-    fit; the window then starts one turning point later, at most twice, and
-    never below two full swings.
+    Candidates: the first sample (the log opens mid-swing, the rod free), the
+    first turning point (a hand carried the rod there), and the next two (the
+    hand let go later). Each is fitted (vcq) and judged on the samples they all
+    share, after the latest start: the earliest start whose fit there is within
+    half again of the best one's RMS is the release. A hand on the rod makes the
+    fit from before its release contort and miss the later swings.
     """
     if w.start != "first turning point":
         return w
-    # Free from the first sample (a log that opens mid-swing)? Then its first half swing fits too.
-    u = prepare_drop(w.rec, settle_margin_s=settings.settle_margin_s, from_first_sample=True)
-    fit = _fit_model([u], "vcq", settings, {}, names)
-    rms = _half_swing_rms(fit["prob"], fit["x"], fit["res"])
-    if rms.size >= 3 and (rms[0] <= 3 * float(np.median(rms[1:])) or rms[0] <= 3 * _floor([u])):
-        return u
-    for skip in (1, 2):
-        fit = _fit_model([w], "vcq", settings, {}, names)
-        rms = _half_swing_rms(fit["prob"], fit["x"], fit["res"])
-        if rms.size < 3 or rms[0] <= 3 * float(np.median(rms[1:])) or rms[0] <= 3 * _floor([w]):
-            return w
+    cands = []
+    for kw in ({"from_first_sample": True}, {}, {"skip_half_swings": 1}, {"skip_half_swings": 2}):
         try:
-            w = prepare_drop(w.rec, settle_margin_s=settings.settle_margin_s, skip_half_swings=skip)
+            cands.append(prepare_drop(w.rec, settle_margin_s=settings.settle_margin_s, **kw))
         except UserError:
-            return w
+            break
+    if len(cands) < 2:
+        return w
+    t_common = max(c.t_s[0] for c in cands)
+    rms = []
+    for c in cands:
+        try:
+            f = _fit_model([c], "vcq", settings, {}, names)
+        except UserError:
+            rms.append(math.inf)
+            continue
+        keep = c.t_s >= t_common
+        rms.append(math.sqrt(float(np.mean(f["res"][keep] ** 2))))
+    best = min(rms)
+    for c, r in zip(cands, rms):
+        if r <= 1.5 * best:
+            return c
     return w
 
 
