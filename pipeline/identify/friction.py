@@ -290,8 +290,10 @@ def _find_release(w: DropWindow, settings: FrictionSettings, names: str) -> Drop
     first turning point (a hand carried the rod there), and the next two (the
     hand let go later). Each is fitted (vcq) and judged on the samples they all
     share, after the latest start: the earliest start whose fit there is within
-    half again of the best one's RMS is the release. A hand on the rod makes the
-    fit from before its release contort and miss the later swings.
+    half again of the best one's RMS, and whose own lead (the samples before the
+    next candidate's start) fits as well, is the release. A hand on the rod makes
+    the fit from before its release contort and miss the later swings, or leaves
+    the carry itself misfitted.
     """
     if w.start != "first turning point":
         return w
@@ -304,18 +306,23 @@ def _find_release(w: DropWindow, settings: FrictionSettings, names: str) -> Drop
     if len(cands) < 2:
         return w
     t_common = max(c.t_s[0] for c in cands)
-    rms = []
-    for c in cands:
+    rms, rms_lead = [], []
+    for k, c in enumerate(cands):
         try:
             f = _fit_model([c], "vcq", settings, {}, names)
         except UserError:
             rms.append(math.inf)
+            rms_lead.append(math.inf)
             continue
         keep = c.t_s >= t_common
         rms.append(math.sqrt(float(np.mean(f["res"][keep] ** 2))))
+        # Its own lead: the samples before the next candidate's start.
+        lead = c.t_s < (cands[k + 1].t_s[0] if k + 1 < len(cands) else c.t_s[0])
+        rms_lead.append(math.sqrt(float(np.mean(f["res"][lead] ** 2))) if lead.any() else 0.0)
     best = min(rms)
-    for c, r in zip(cands, rms):
-        if r <= 1.5 * best:
+    for c, r, r_lead in zip(cands, rms, rms_lead):
+        # As good on the shared swings, and its own lead as well fitted as they are.
+        if r <= 1.5 * best and r_lead <= 1.5 * max(r, _floor([c])):
             return c
     return w
 
