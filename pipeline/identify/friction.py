@@ -224,7 +224,33 @@ def _covariance(prob: _Problem, x: np.ndarray, res: np.ndarray) -> dict[str, Any
         lags_used.append(lags)
         row += m
     cov_hac = JtJ_inv @ meat @ JtJ_inv * (n / dof)
-    return {"iid": s2 * JtJ_inv, "hac": cov_hac, "n_eff": min(n_eff, float(n)), "lags": lags_used}
+    # Clustered by half swing: the residual's correlation within a swing (quantisation at a slow
+    # turning point, a misfit's pattern) taken whole, swings independent. The larger of the two
+    # variances is the stderr: Newey-West's Bartlett window undercounts slow correlation.
+    meat_c = np.zeros((p, p))
+    row = 0
+    n_clusters = 0
+    for i, w in enumerate(prob.drops):
+        m = w.t_s.size
+        g = J[row:row + m] * res[row:row + m, None]
+        for a, b in _half_swings(prob, x, i):
+            s_c = g[a:b].sum(axis=0)
+            meat_c += np.outer(s_c, s_c)
+            n_clusters += 1
+        row += m
+    k = max(n_clusters, 2)
+    cov_cl = JtJ_inv @ meat_c @ JtJ_inv * (k / (k - 1)) * ((n - 1) / dof)
+    return {"iid": s2 * JtJ_inv, "hac": cov_hac, "cluster": cov_cl, "n_clusters": n_clusters,
+            "n_eff": min(n_eff, float(n)), "lags": lags_used}
+
+
+def _half_swings(prob: _Problem, x: np.ndarray, i: int) -> list[tuple[int, int]]:
+    """Sample ranges of drop ``i``'s half swings (split where the model crosses hanging)."""
+    th, _ = prob.model_one(x, i)
+    dev = th - prob._unpack(x, i)[3]
+    dev = dev - math.pi * (2 * round((float(np.median(dev)) - math.pi) / (2 * math.pi)) + 1)
+    edges = [0, *(np.flatnonzero(np.diff(np.sign(dev)) != 0) + 1).tolist(), dev.size]
+    return [(a, b) for a, b in zip(edges[:-1], edges[1:]) if b > a]
 
 
 def swing_structure(prob: _Problem, x: np.ndarray, res: np.ndarray) -> dict[str, Any]:
@@ -394,7 +420,8 @@ def _values(fit: dict[str, Any], G: float) -> tuple[dict[str, float], dict[str, 
             g[0], g[k] = -v * G / a**2, G / a
         grads[name] = g
     vals = {"I": I, "Cv": c * I, "Cc": d * I, "Cq": e * I}
-    se = {k: float(math.sqrt(max(grads[k] @ cov @ grads[k], 0.0))) for k in vals}
+    cl = fit["cov"]["cluster"]
+    se = {k: float(math.sqrt(max(grads[k] @ cov @ grads[k], grads[k] @ cl @ grads[k], 0.0))) for k in vals}
     return vals, se, grads
 
 
@@ -593,9 +620,9 @@ def fit_friction(recordings: list[Recording], params: Params,
         "rmse_deg": math.degrees(fit["rmse"]), "sensor_floor_deg": math.degrees(floor),
         "n_samples": int(res.size), "n_drops": len(drops), "n_eff": cov["n_eff"],
         **_adc_noise(fit["rmse"], drops),
-        "stderr_method": ("sandwich covariance with a Newey-West (Bartlett) estimate of the residual "
+        "stderr_method": ("the larger of two sandwich covariances: Newey-West (Bartlett) estimate of the residual "
                           f"correlation (statsmodels S_hac_simple; window >= {settings.hac_lag_s:g} s and "
-                          ">= twice the residuals' correlation length)"
+                          f">= {HAC_CORR_LENGTHS} residual correlation lengths) and clustered by half swing)"
                           + ("; floored by the spread between recordings / sqrt(N)" if between else "")),
         "stderr_hac": {k: se_hac[k] for k in keys},
         "stderr_iid": {k: float(math.sqrt(max(grads[k] @ cov["iid"] @ grads[k], 0.0))) for k in keys},
