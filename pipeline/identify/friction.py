@@ -20,8 +20,9 @@ dependence leaves a smooth pattern there (see :func:`swing_structure`).
 
 Standard errors are the sandwich form with a Newey-West (Bartlett) estimate of
 the residuals' correlation (:func:`statsmodels.stats.sandwich_covariance.S_hac_simple`),
-its window at least ``hac_lag_s`` and at least twice the residuals' own
-correlation length: a misfit's slowly varying residual widens them. With
+its window at least ``hac_lag_s`` and six times the residuals' own correlation
+length, or, where larger, the covariance clustered by half swing: a misfit's
+slowly varying residual widens them. With
 several recordings each is also fitted alone and the spread between them
 (divided by sqrt(N)) is a floor under the joint stderr.
 
