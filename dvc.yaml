@@ -184,6 +184,7 @@ stages:
       - control.weight
       - control.voltage_law
       - control.${item.law}
+      - control.rest
       - sim
       - estimate
       - tune
@@ -358,8 +359,10 @@ stages:
       - control.weight
       - control.voltage_law
       - control.${item.law}
+      - control.rest
       - sim.dt
       - sim.settle_band_deg
+      - sim.recovery_s
     outs:
       - data/raw/pipeline/trial/published_${item.law}
       - data/processed/trial/published_${item.law}
@@ -404,9 +407,11 @@ stages:
       - control.weight
       - control.voltage_law
       - control.${item.law}
+      - control.rest
       - estimate
       - sim.dt
       - sim.settle_band_deg
+      - sim.recovery_s
     outs:
       - data/raw/pipeline/trial/tuned_${item.law}
       - data/processed/trial/tuned_${item.law}

@@ -274,7 +274,7 @@ def test_corrupted_command_is_ignored_and_the_next_one_works():
     (("kalman_model", 0x07, (1.5, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),      # K0 above 1
     (("kalman", 0x00, (0.1, 1001.0, 25.0), 1.0), P.ACK_BAD_VALUE),         # |K1| above 2/Ts
     (("kalman", 0x00, (0.1, 5.0, 5.1e5), 1.0), P.ACK_BAD_VALUE),           # |K2| above 2/Ts^2
-    (("kalman", 0x20, (0.1, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),            # unknown flag bit
+    (("kalman", 0x40, (0.1, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),            # unknown flag bit
     (("kalman", 0x18, (0.1, 5.0, 25.0), 1.0), P.ACK_BAD_VALUE),            # thdd source 3
     (("fd", 0x00, (0.0, 0.0, 0.0), 0.0), P.ACK_BAD_VALUE),                 # lp_a outside (0, 1]
 ])

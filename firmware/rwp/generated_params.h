@@ -56,4 +56,15 @@
 #define GEN_EST_FLAGS 7
 #define GEN_LP_A 1.0f
 
+/* Rest (control.rest): periods in the upright code (and slower than the rate,
+ * rad/s, the law's angle within the offset of the code's centre, counts) before
+ * the motors rest, periods outside it before they drive again; resting, readings
+ * outside the code per block of periods that end the rest (0: never). */
+#define GEN_REST_ENTER 1
+#define GEN_REST_EXIT 5
+#define GEN_REST_MAX_RATE 0.05f
+#define GEN_REST_OFFSET_COUNTS 0.3f
+#define GEN_REST_BLOCK 250
+#define GEN_REST_FLICKER 15
+
 #endif

@@ -61,6 +61,9 @@ def load_params(header: str, config: str) -> dict:
         **{f"K_kalman{i}": g[f"GEN_KF_K_KALMAN{i}"] for i in range(3)},
         **{f"K_model{i}": g[f"GEN_KF_K_MODEL{i}"] for i in range(3)},
         "lp_a": g["GEN_LP_A"], "est_kind": g["GEN_EST_KIND"], "est_flags": g["GEN_EST_FLAGS"],
+        "rest_enter": g["GEN_REST_ENTER"], "rest_exit": g["GEN_REST_EXIT"], "rest_max_rate": g["GEN_REST_MAX_RATE"],
+        "rest_offset_counts": g["GEN_REST_OFFSET_COUNTS"], "rest_block": g["GEN_REST_BLOCK"],
+        "rest_flicker": g["GEN_REST_FLICKER"],
     }.items()}
 
 
@@ -170,6 +173,11 @@ def period_vector(params, p: dict, case: dict, rpc: float):
         c[C.KF_DZ] = f32(0.5 * rpc) if flags & 1 else 0.0
         fric = case["kind"] == "kalman_model" and flags & 4
         c[C.KF_CV], c[C.KF_CC] = (p["cv_rod"], p["cc_rod"]) if fric else (0.0, 0.0)
+    c[C.REST_ON] = 1.0 if flags & 0x20 else 0.0
+    c[C.REST_HALF], c[C.REST_FAR] = f32(f32(0.5 + 1e-3) * rpc), f32(f32(1.5 + 1e-3) * rpc)
+    c[C.REST_OFFSET] = f32(p["rest_offset_counts"] * rpc)
+    c[C.REST_ENTER], c[C.REST_EXIT], c[C.REST_RATE] = p["rest_enter"], p["rest_exit"], p["rest_max_rate"]
+    c[C.REST_BLOCK], c[C.REST_FLICKER] = p["rest_block"], p["rest_flicker"]
     return c
 
 
@@ -187,7 +195,8 @@ def period_run(params, p: dict, case: dict) -> dict:
     out = {k: [] for k in ("thd_hat", "u", "V1", "V2", "pwm1", "pwm2")}
     out["state"] = []
     for th in theta:
-        out["state"].append([float(v) for v in cs])  # (integ, thm_prev, thd_lp, thd_prev, x0, x1, x2, w)
+        # (integ, thm_prev, thd_lp, thd_prev, x0, x1, x2, w, rest, rest_n, flick, block)
+        out["state"].append([float(v) for v in cs])
         v1, v2, pwm1, pwm2, _, _, _, thd_hat, _, u = controller_update(cs, c, th, 0.0, 0.0, 0.0, 0.0)
         for k, v in zip(out, (thd_hat, u, v1, v2, int(pwm1), int(pwm2))):
             out[k].append(float(v) if k[:3] != "pwm" else v)
@@ -213,7 +222,15 @@ def adc_sequences(params, p: dict, rng: random.Random) -> dict:
     for _ in range(30):  # holds of random length, then jumps of a few codes (one period)
         steps += [a] * rng.randint(5, 60)
         a = min(540, max(484, a + rng.choice([-3, -1, 1, 2, 5])))
-    return {"trial": trial[:1200], "drop": swing[:600], "steps": steps[:800]}, up, rpc
+    # at rest in the upright code: single-period flicker to a neighbour (not a move), a block with
+    # more flicker than the rest allows, a move out by one code and by two
+    rest = [512] * 80
+    for i in range(300):
+        rest.append(513 if i % 9 == 4 else (511 if i % 23 == 11 else 512))
+    rest += [512] * 40 + [513] * 8 + [512] * 60 + [514] * 3 + [512] * 60
+    for i in range(260):
+        rest.append(513 if i % 12 == 0 else 512)
+    return {"trial": trial[:1200], "drop": swing[:600], "steps": steps[:800], "rest": rest}, up, rpc
 
 
 def period_cases(params, p: dict, rng: random.Random) -> list:
@@ -225,7 +242,8 @@ def period_cases(params, p: dict, rng: random.Random) -> list:
     estimators = [("fd", 0, [0.0] * 3, 1.0, "model"), ("fd", 0, [0.0] * 3, lp, "estimate"),
                   ("kalman", 0, k_kal, 1.0, "model"), ("kalman", 3, k_kal, 1.0, "estimate"),
                   ("kalman_model", 7, k_mod, 1.0, "model"), ("kalman_model", 7, k_mod, 1.0, "estimate"),
-                  ("kalman_model", 0, k_mod, 1.0, "estimate")]
+                  ("kalman_model", 0, k_mod, 1.0, "estimate"),
+                  ("kalman_model", 7 | 0x20, k_mod, 1.0, "model"), ("fd", 0x20, [0.0] * 3, 1.0, "model")]
     laws = {"pd": (15.0, 15.0, 0.0, 0.0), "smc": (10.0, 2.0, 0.1, 0.0), "pid": (30.0, 1.0, 2.0, 1.0)}
     cases = []
     for name, adc in seqs.items():

@@ -47,7 +47,7 @@ TEST(pd_at_rest_upright_commands_nothing)
 {
     const RigConfig c = cfg();
     LawConfig l = law(LAW_PD, ALLOC_EQUAL_TORQUE, 15, 15);
-    CtrlState s = {0};
+    CtrlState s = {0.0f, 0, 0, 0, 0};
     CtrlOut o;
     ctrl_step(&c.ctrl, &l, 0.0f, 0.0f, &s, &o);
     CHECK(o.u == 0.0f);
@@ -59,7 +59,7 @@ TEST(pd_matches_eq15_by_hand)
 {
     const RigConfig c = cfg();
     LawConfig l = law(LAW_PD, ALLOC_EQUAL_TORQUE, 15, 15);
-    CtrlState s = {0};
+    CtrlState s = {0.0f, 0, 0, 0, 0};
     const double th = 0.05, thd = -0.2;
     const double fr = -(c.ctrl.Cv * 0.2 + c.ctrl.Cc);
     const double u = c.ctrl.G * std::sin(th) - fr + 15 * th + 15 * thd;
@@ -70,7 +70,7 @@ TEST(smc_saturates_outside_boundary_layer)
 {
     const RigConfig c = cfg();
     LawConfig l = law(LAW_SMC, ALLOC_EQUAL_TORQUE, 10, 2, 0.1f);
-    CtrlState s = {0};
+    CtrlState s = {0.0f, 0, 0, 0, 0};
     // sigma = 0 + 2*0.3 = 0.6 >> delta: sat = 1
     const double u = c.ctrl.G * std::sin(0.3) + c.ctrl.I_eq * (0 + 10 * 1.0);
     CHECK_NEAR(law_demand(&c.ctrl, &l, 0.3f, 0.0f, &s), u, 1e-6);
@@ -83,7 +83,7 @@ TEST(pid_integrator_accumulates_and_clamps)
 {
     const RigConfig c = cfg();
     LawConfig l = law(LAW_PID, ALLOC_EQUAL_TORQUE, 0, 1, 0, 0);
-    CtrlState s = {0};
+    CtrlState s = {0.0f, 0, 0, 0, 0};
     law_demand(&c.ctrl, &l, 0.5f, 0.0f, &s);
     CHECK_NEAR(s.integ, 0.5 * c.ctrl.Ts, 1e-9);
     for (int k = 0; k < 100000; k++) law_demand(&c.ctrl, &l, 0.5f, 0.0f, &s);
@@ -116,7 +116,7 @@ TEST(single_wheel_allocation_leaves_other_motor_unpowered)
     const RigConfig c = cfg();
     for (uint8_t a = ALLOC_WHEEL1; a <= ALLOC_WHEEL2; a++) {
         LawConfig l = law(LAW_PD, a, 15, 15);
-        CtrlState s = {0};
+        CtrlState s = {0.0f, 0, 0, 0, 0};
         CtrlOut o;
         ctrl_step(&c.ctrl, &l, 0.1f, 0.3f, &s, &o);
         if (a == ALLOC_WHEEL1) {
@@ -161,7 +161,7 @@ TEST(voltage_never_above_12V_whatever_the_inputs)
                           big[std::rand() % 8], big[std::rand() % 8],
                           0.01f + (float)(std::rand() % 100), big[std::rand() % 8],
                           (float)(std::rand() % 101) / 100.0f);
-        CtrlState s = {0};
+        CtrlState s = {0.0f, 0, 0, 0, 0};
         CtrlOut o;
         const float th = ((float)(std::rand() % 2001) - 1000.0f) * 1e-3f;
         const float thd = big[std::rand() % 8] * ((std::rand() & 1) ? 1.0f : -1.0f);

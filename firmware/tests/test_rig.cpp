@@ -153,7 +153,7 @@ TEST(trial_rejects_bad_estimator_numbers)
     struct Case { uint8_t kind, flags; float k0, k1, k2, lp_a; int status; };
     const float big1 = 2.5f * (float)GEN_RATE_HZ, big2 = 2.5f * (float)GEN_RATE_HZ * (float)GEN_RATE_HZ;
     const Case cases[] = {
-        {3, 0, 0.1f, 5, 25, 1, ACK_BAD_VALUE},  {2, 0x20, 0.1f, 5, 25, 1, ACK_BAD_VALUE},
+        {3, 0, 0.1f, 5, 25, 1, ACK_BAD_VALUE},  {2, 0x40, 0.1f, 5, 25, 1, ACK_BAD_VALUE},
         {2, 0x18, 0.1f, 5, 25, 1, ACK_BAD_VALUE},  // thdd source 3
         {2, 7, NaN, 5, 25, 1, ACK_BAD_VALUE},      {2, 7, 0.1f, NaN, 25, 1, ACK_BAD_VALUE},
         {2, 7, 0.1f, 5, NaN, 1, ACK_BAD_VALUE},    {2, 7, -0.1f, 5, 25, 1, ACK_BAD_VALUE},
@@ -161,7 +161,7 @@ TEST(trial_rejects_bad_estimator_numbers)
         {2, 7, 0.1f, 5, big2, 1, ACK_BAD_VALUE},   {0, 0, 0, 0, 0, 0, ACK_BAD_VALUE},
         {0, 0, 0, 0, 0, 1.5f, ACK_BAD_VALUE},      {0, 0, 0, 0, 0, NaN, ACK_BAD_VALUE},
         {0, 0, 0, 0, 0, 1, ACK_OK},                {1, 0x0B, 0.15f, 6, 130, 1, ACK_OK},
-        {2, 0x0F, 0.14f, 5, 25, 1, ACK_OK},
+        {2, 0x0F, 0.14f, 5, 25, 1, ACK_OK},     {2, 0x2F, 0.14f, 5, 25, 1, ACK_OK},  // with rest
     };
     for (const Case &c : cases) {
         Harness h;

@@ -141,8 +141,7 @@ TEST(control_period_parity_with_python_reference)
         ec.dz = (ec.flags & EST_FLAG_DEADZONE) ? 0.5f * rpc : 0.0f;
         const Json &adc = cs["adc"], &o = cs["out"], &state = o["state"];
         Estimator free_e, e;
-        CtrlState free_s, st;
-        free_s.integ = 0.0f;
+        CtrlState free_s = {0.0f, 0, 0, 0, 0}, st = {0.0f, 0, 0, 0, 0};
         est_init(&free_e, adc_to_theta((uint16_t)adc[0].num, up, rpc));
         const size_t n = adc.size();
         for (size_t i = 0; i < n; i++) {
@@ -162,6 +161,10 @@ TEST(control_period_parity_with_python_reference)
             e.x[1] = (float)x[5].num;
             e.x[2] = (float)x[6].num;
             e.w = (float)x[7].num;
+            st.rest = (uint8_t)x[8].num;  // rest inside the upright code (est flag 0x20)
+            st.rest_n = (uint8_t)x[9].num;
+            st.flick = (uint8_t)x[10].num;
+            st.block = (uint8_t)x[11].num;
             ctrl_period(&c.ctrl, &c.est, &l, &ec, &e, &st, th, &out);
             const double u = o["u"][i].num, du = std::fabs(out.u - u);
             const double terms = std::fabs(l.g[0] * th) + (std::fabs(l.g[1]) + std::fabs(l.g[2])) *

@@ -31,7 +31,14 @@ KF_F, KF_B, KF_K = 32, 41, 44  # 3x3 row-major, 3, 3
 KF_THETA = 47  # 1: the law uses the estimator's angle x0 instead of the quantised one
 KF_DZ = 48  # half-width of the innovation dead zone [rad] (0: linear update)
 KF_CV, KF_CC = 49, 50  # friction in the prediction, (Cv, Cc) / I_rod [1/s, rad/s^2] (0: none)
-NC = 51
+# Rest inside the upright code (params.Rest): on/off, the zone's and the far edge's half-widths
+# [rad], periods to enter and to leave, the largest rate that may rest [rad/s]
+REST_ON, REST_HALF, REST_FAR, REST_ENTER, REST_EXIT, REST_RATE, REST_OFFSET = 51, 52, 53, 54, 55, 56, 57
+REST_BLOCK, REST_FLICKER = 58, 59  # flicker check: periods per block, readings outside that end a rest
+NC = 60
+# Half-widths of the rest zone in counts about the calibration's upright: the upright code, and
+# two codes away (leave at once); the 1e-3 count margin only absorbs float rounding of (code - c0) q.
+REST_HALF_COUNTS, REST_FAR_COUNTS = 0.5 + 1e-3, 1.5 + 1e-3
 
 LAW_OFF = -1
 LAW_CODES = {name: i for i, name in enumerate(CONTROLLERS)}
@@ -40,8 +47,8 @@ RATE_FD, RATE_KALMAN, RATE_KALMAN_MODEL = 0, 1, 2
 RATE_CODES = {"fd": RATE_FD, "kalman": RATE_KALMAN, "kalman_model": RATE_KALMAN_MODEL}
 
 # Controller state layout (persistent between periods).
-S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W = range(8)
-NCS = 8
+S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W, S_REST, S_REST_N, S_FLICK, S_BLOCK = range(12)
+NCS = 12
 
 
 GAIN_NAMES = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
@@ -128,6 +135,12 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[N_SUB], c[TS] = round(n_sub), ts
     c[LP_A] = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz * ts)
     c[Q_CAL], c[C0_CAL] = se.rad_per_count, se.upright_counts
+    rest = co.rest
+    c[REST_ON] = 1.0 if rest.enabled and sim.sensing == "adc" else 0.0
+    c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * se.rad_per_count, REST_FAR_COUNTS * se.rad_per_count
+    c[REST_ENTER], c[REST_EXIT], c[REST_RATE] = rest.enter_periods, rest.exit_periods, rest.max_rate
+    c[REST_OFFSET] = rest.max_offset_counts * se.rad_per_count
+    c[REST_BLOCK], c[REST_FLICKER] = rest.flicker_periods, rest.flicker_max
     if kalman is not None:
         c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
         c[KF_B:KF_B + 3] = np.asarray(kalman.get("B", np.zeros(3)), float).ravel()
@@ -166,6 +179,52 @@ def kf_predict(c, x0, x1, x2, w):
         t_stop = -x1 / acc
         return x0 + 0.5 * x1 * t_stop, 0.0, p2
     return x0 + x1 * ts + 0.5 * acc * ts * ts, x1n, p2
+
+
+@njit(cache=True)
+def rest_update(cs, c, theta_adc, thd_hat, theta_law):
+    """Whether the motors rest this period (and the rest state for the next one).
+
+    Rest starts after ``REST_ENTER`` periods with the ADC in the upright code
+    (``|theta_adc| <= REST_HALF``) once ``|thd_hat| <= REST_RATE`` and the law's angle
+    lies within ``REST_OFFSET`` of the code's centre (away from its edges); it ends
+    after ``REST_EXIT`` periods outside it (hysteresis: a noisy code edge
+    flickers for single samples), at once beyond ``REST_FAR``, or when
+    ``REST_FLICKER`` readings of a block of ``REST_BLOCK`` periods fall outside
+    the code (the rod rests so near an edge that the noise reads the next code:
+    the law drives again to park it nearer the centre).
+    """
+    if c[REST_ON] == 0.0:
+        return False
+    inside = abs(theta_adc) <= c[REST_HALF]
+    if cs[S_REST] != 0.0:
+        if inside:
+            cs[S_REST_N] = 0.0
+        else:
+            cs[S_REST_N] += 1.0
+            cs[S_FLICK] += 1.0
+            if cs[S_REST_N] >= c[REST_EXIT] or abs(theta_adc) > c[REST_FAR]:
+                cs[S_REST] = 0.0
+                cs[S_REST_N] = 0.0
+        cs[S_BLOCK] += 1.0
+        if cs[S_BLOCK] >= c[REST_BLOCK]:
+            # the noise reads the next code this often: the rod rests near an edge, try again
+            if c[REST_FLICKER] > 0.0 and cs[S_FLICK] >= c[REST_FLICKER]:
+                cs[S_REST] = 0.0
+                cs[S_REST_N] = 0.0
+            cs[S_BLOCK] = 0.0
+            cs[S_FLICK] = 0.0
+    elif inside:
+        cs[S_REST_N] = min(cs[S_REST_N] + 1.0, 255.0)  # the firmware's uint8_t counter
+        if (cs[S_REST_N] >= c[REST_ENTER] and abs(thd_hat) <= c[REST_RATE]
+                and abs(theta_law - theta_adc) <= c[REST_OFFSET]):
+            cs[S_REST] = 1.0
+            cs[S_REST_N] = 0.0
+            cs[S_FLICK] = 0.0
+            cs[S_BLOCK] = 0.0
+    else:
+        cs[S_REST_N] = 0.0
+    return cs[S_REST] != 0.0
 
 
 @njit(cache=True)
@@ -220,6 +279,7 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     if c[SENSING] != 0.0 and c[RATE_SRC] != RATE_FD and c[KF_THETA] != 0.0:
         theta_meas = cs[S_X0]  # the law sees the estimator's angle, finer than one ADC code
     cs[S_THD_PREV] = thd_hat
+    resting = rest_update(cs, c, theta_adc, thd_hat, theta_meas)
     # --- law
     law = c[LAW]
     g_hat, i_eq, cv, cc = c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT]
@@ -230,7 +290,8 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
         sigma = smc_sigma(theta_meas, thd_hat, c[GAIN1])
         u = smc_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], c[GAIN2], g_hat, i_eq, cv, cc)
     else:
-        cs[S_INTEG] = pid_integrate(cs[S_INTEG], theta_meas, ts, c[INTEG_MAX])
+        if not resting:  # a resting rod is where it should be: nothing to integrate
+            cs[S_INTEG] = pid_integrate(cs[S_INTEG], theta_meas, ts, c[INTEG_MAX])
         u = pid_law(theta_meas, thd_hat, cs[S_INTEG], c[GAIN0], c[GAIN1], c[GAIN2], c[GAIN3], g_hat, cv, cc)
     thdd_model = (g_hat * math.sin(theta_meas) - friction_hat(thd_hat, cv, cc) - u) / i_eq
     c1, c2 = c[C1], c[C2]
@@ -253,6 +314,8 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
                             c[VMAX], c[PWM_MAX], quant)
     pwm2, v2 = volts_to_pwm(d2 * torque_to_volts(t2, c[RAKT2], c[KV2_HAT], bd, full),
                             c[VMAX], c[PWM_MAX], quant)
+    if resting:  # friction holds the rod: motors at 0 V, and the estimator is told so
+        pwm1, v1, pwm2, v2 = 0.0, 0.0, 0.0, 0.0
     # known input of the model-aided estimator for the next period: the rod's acceleration from
     # gravity and the torques the applied (clamped, quantised) volts command, eqs. 36-37 inverted
     # (pipeline/estimate/models.py known_acceleration), with the ADC's angle as the offline

@@ -211,6 +211,40 @@ class PIDGains:
 
 
 @dataclass(frozen=True)
+class Rest:
+    """Rest inside the upright code: motors off where Coulomb friction holds the rod.
+
+    Inside the upright code gravity's torque (at most ``G sin(q/2)``) is far below
+    Coulomb friction, so a rod that stops there stays with the motors off. The law
+    rests (0 V) once the ADC reads the upright code for ``enter_periods`` periods
+    and the rate estimate is below ``max_rate``; it drives again only after
+    ``exit_periods`` periods outside that code (ADC noise flickering a code edge
+    is not a move), or at once two codes away. To rest away from the code's edges
+    (where the ADC's noise reads the next code), resting also needs the law's angle
+    (the estimator's, finer than a code) within ``max_offset_counts`` of the code's
+    centre, and a rest ends when more than ``flicker_max`` of a block of
+    ``flicker_periods`` readings fall outside the code. Off reproduces the paper's laws.
+    """
+
+    enabled: bool = False
+    enter_periods: int = 1
+    exit_periods: int = 5
+    max_rate: float = 0.05
+    max_offset_counts: float = 0.3
+    flicker_periods: int = 250
+    flicker_max: int = 15
+
+    def __post_init__(self) -> None:
+        if int(self.flicker_max) != self.flicker_max or not 0 <= self.flicker_max <= 255:
+            raise UserError(f"control.rest.flicker_max = {self.flicker_max!r}: must be an integer in 0..255")
+        for name in ("enter_periods", "exit_periods", "flicker_periods"):
+            if int(getattr(self, name)) != getattr(self, name) or not 1 <= getattr(self, name) <= 255:
+                raise UserError(f"control.rest.{name} = {getattr(self, name)!r}: must be an integer in 1..255")
+        _non_negative("control.rest.max_rate", self.max_rate)
+        _non_negative("control.rest.max_offset_counts", self.max_offset_counts)
+
+
+@dataclass(frozen=True)
 class Control:
     """What the firmware does each control period (model.md sections 5-7)."""
 
@@ -224,6 +258,7 @@ class Control:
     pd: PDGains = field(default_factory=PDGains)
     smc: SMCGains = field(default_factory=SMCGains)
     pid: PIDGains = field(default_factory=PIDGains)
+    rest: Rest = field(default_factory=Rest)
 
     def __post_init__(self) -> None:
         _positive("control.rate_hz", self.rate_hz)
@@ -248,6 +283,7 @@ class Sim:
     settle_band_deg: float = 1.0
     fall_limit_deg: float = 90.0
     seed: int = 1
+    recovery_s: float = 5.0     # the after-recovery metrics count from here [s]
 
     def __post_init__(self) -> None:
         _choice("sim.model", self.model, MODELS)
@@ -256,6 +292,7 @@ class Sim:
         _positive("sim.duration", self.duration)
         _positive("sim.settle_band_deg", self.settle_band_deg)
         _positive("sim.fall_limit_deg", self.fall_limit_deg)
+        _non_negative("sim.recovery_s", self.recovery_s)
         if not math.isfinite(self.theta0_deg) or abs(self.theta0_deg) >= self.fall_limit_deg:
             raise UserError(f"sim.theta0_deg = {self.theta0_deg!r}: must be finite and inside "
                             f"sim.fall_limit_deg = {self.fall_limit_deg}")

@@ -105,13 +105,13 @@ def trial_estimator(params: Any) -> dict[str, Any]:
     kind = co.estimator
     lp_a = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz / co.rate_hz)
     if kind == "fd":
-        return {"estimator": kind, "est_flags": P.est_flags(False, False, False, co.thdd),
+        return {"estimator": kind, "est_flags": P.est_flags(False, False, False, co.thdd, co.rest.enabled),
                 "est_gains": (0.0, 0.0, 0.0), "lp_a": lp_a}
     from pipeline.estimate.loop import fixed_gains
 
     g = fixed_gains(params)
     flags = P.est_flags(g["deadzone_rad"] > 0, g["law_uses_estimate"], any(f != 0 for f in g["friction"]),
-                        co.thdd)
+                        co.thdd, co.rest.enabled)
     return {"estimator": kind, "est_flags": flags, "est_gains": tuple(float(k) for k in g["K"]), "lp_a": lp_a}
 
 

@@ -141,10 +141,29 @@ def render_header(params: dict) -> str:
         f"#define GEN_EST_FLAGS {e['flags']}",
         f"#define GEN_LP_A {_f32(e['lp_a'])}",
         "",
+        *_rest_lines(params),
+        "",
         "#endif",
         "",
     ]
     return "\n".join(lines)
+
+
+def _rest_lines(params: dict) -> list[str]:
+    """Rest inside the upright code (params.Rest; a TRIAL turns it on with est_flags bit 5)."""
+    rest = (params.get("control") or {}).get("rest") or {}
+    return [
+        "/* Rest (control.rest): periods in the upright code (and slower than the rate,",
+        " * rad/s, the law's angle within the offset of the code's centre, counts) before",
+        " * the motors rest, periods outside it before they drive again; resting, readings",
+        " * outside the code per block of periods that end the rest (0: never). */",
+        f"#define GEN_REST_ENTER {int(rest.get('enter_periods', 1))}",
+        f"#define GEN_REST_EXIT {int(rest.get('exit_periods', 5))}",
+        f"#define GEN_REST_MAX_RATE {_f32(float(rest.get('max_rate', 0.05)))}",
+        f"#define GEN_REST_OFFSET_COUNTS {_f32(float(rest.get('max_offset_counts', 0.3)))}",
+        f"#define GEN_REST_BLOCK {int(rest.get('flicker_periods', 250))}",
+        f"#define GEN_REST_FLICKER {int(rest.get('flicker_max', 15))}",
+    ]
 
 
 def write_header(params: dict, path) -> Path:

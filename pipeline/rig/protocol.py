@@ -46,7 +46,9 @@ ESTIMATORS = ("fd", "kalman", "kalman_model")    # TRIAL estimator codes 0, 1, 2
 THDD_SOURCES = ("model", "estimate", "zero")     # TRIAL est_flags bits 3-4 (v2)
 # TRIAL est_flags bits (v2)
 EST_DEADZONE, EST_LAW_THETA, EST_FRICTION, EST_THDD_SHIFT = 0x01, 0x02, 0x04, 3
-EST_FLAGS_KNOWN = 0x1F
+EST_THDD_MASK = 0x18
+EST_REST = 0x20          # rest inside the upright code (motors off where friction holds the rod)
+EST_FLAGS_KNOWN = 0x3F
 
 # Payload layouts (little-endian).
 _FMT = {
@@ -170,10 +172,12 @@ def pack_step(motor: int, volts: float, pre_ms: int, duration_ms: int) -> bytes:
     return struct.pack(_FMT[STEP], motor, volts, pre_ms, duration_ms)
 
 
-def est_flags(deadzone: bool, law_uses_estimate: bool, friction: bool, thdd: str = "model") -> int:
+def est_flags(deadzone: bool, law_uses_estimate: bool, friction: bool, thdd: str = "model",
+              rest: bool = False) -> int:
     """TRIAL ``est_flags`` (PROTOCOL.md v2)."""
     return ((EST_DEADZONE if deadzone else 0) | (EST_LAW_THETA if law_uses_estimate else 0)
-            | (EST_FRICTION if friction else 0) | (THDD_SOURCES.index(thdd) << EST_THDD_SHIFT))
+            | (EST_FRICTION if friction else 0) | (THDD_SOURCES.index(thdd) << EST_THDD_SHIFT)
+            | (EST_REST if rest else 0))
 
 
 def pack_trial(law: str, allocation: str, weight: float, gains: tuple[float, ...],

@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
         raws.append(str(out.path))
         processed = ingest(out.path, args.processed_dir / label / out.path.name)
         meta = json.loads(meta_path(processed).read_text())
-        m = trial_metrics(processed, meta, params.sim.settle_band_deg)
+        m = trial_metrics(processed, meta, params.sim.settle_band_deg, params.sim.recovery_s)
         m.update({"raw": str(out.path), "processed": str(processed), "seed": seed0 + i})
         repeats.append(m)
         if not out.complete:

@@ -229,7 +229,7 @@ class VirtualFirmware:
     def _estimator_ok(self, kind: int, flags: int, k: tuple[float, float, float], lp_a: float) -> bool:
         """The firmware's checks of the v2 fields (rig.cpp cmd_trial, rig_config.h RIG_KF_*)."""
         rate = float(self.cfg.rate_hz)
-        return (kind <= 2 and not flags & ~P.EST_FLAGS_KNOWN and (flags >> P.EST_THDD_SHIFT) <= 2
+        return (kind <= 2 and not flags & ~P.EST_FLAGS_KNOWN and ((flags & P.EST_THDD_MASK) >> P.EST_THDD_SHIFT) <= 2
                 and 0.0 < lp_a <= 1.0 and 0.0 <= k[0] <= 1.0 and abs(k[1]) <= 2 * rate
                 and abs(k[2]) <= 2 * rate * rate)  # NaN fails every comparison
 
@@ -253,7 +253,9 @@ class VirtualFirmware:
         else:
             gains = {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2], feedforward=bool(g[3]))}
         control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), estimator=kind,
-                                      thdd=P.THDD_SOURCES[flags >> P.EST_THDD_SHIFT], **gains)
+                                      thdd=P.THDD_SOURCES[(flags & P.EST_THDD_MASK) >> P.EST_THDD_SHIFT],
+                                      rest=dataclasses.replace(co.rest, enabled=bool(flags & P.EST_REST)),
+                                      **gains)
         params = self.design.replace(control=control)
         kalman = None
         if kind != "fd":

@@ -58,12 +58,13 @@ def trial_ensemble(params: Params, law: str, *, n: int, hold_deg: float, jitter_
         r = simulate(params, law, theta0_deg=float(th0), seed=int(s))
         k = np.arange(0, r.t.size, step)
         m = series_metrics(r.t[k], r.theta_meas[k], r.v_alpha[k], r.v_beta[k], band_deg=band,
-                           rad_per_count=rad_per_count, duration=duration_s)
+                           rad_per_count=rad_per_count, duration=duration_s,
+                           recovery_s=params.sim.recovery_s)
         m.update({"theta0_deg": float(th0), "seed": int(s), "fell": bool(r.metrics.fell),
                   "complete": not r.metrics.fell, "end_reason": "FELL" if r.metrics.fell else "END"})
         runs.append(m)
         true.append(series_metrics(r.t[k], r.theta[k], r.v_alpha[k], r.v_beta[k], band_deg=band,
-                                   duration=duration_s))
+                                   duration=duration_s, recovery_s=params.sim.recovery_s))
         if progress is not None:
             progress()
     cfg = provenance(params, law, theta0_deg=hold_deg)

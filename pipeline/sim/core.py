@@ -5,6 +5,12 @@ metrics; :func:`run_batch` calls it for many trajectories in parallel. The
 single-trajectory API records every step, the batch records nothing, and both
 go through the same code: one path for the physics.
 
+From the recovery time ``T_REC`` on (what the hardware feels once the rod is up):
+direction-relay switches per second (sign changes of the PWM, a 0 leaves a relay
+where it is, both motors summed), the RMS of ``sqrt((V1^2 + V2^2) / 2)`` and the
+share of control periods whose measured angle is the upright code; all NaN if
+the rod fell or the run ends before ``T_REC``. ``iae_2s``: IAE over the first 2 s.
+
 Metrics (model.md section 8) use the true angle, in degrees and seconds:
 IAE and ITAE by the trapezoid rule on the ``dt`` grid, RMS of the applied
 (piecewise-constant) voltages, settling time (the first instant after which
@@ -24,20 +30,23 @@ from numba import njit, prange
 # numba's on-disk cache of this module compiles controller_update (and the plant) into run(); it
 # is keyed on this file only, so after editing pipeline/control or pipeline/model delete
 # pipeline/sim/__pycache__/*.nbi and *.nbc, or a stale loop runs.
-from pipeline.control.controller import (C0_CAL, LAW, N_SUB, NCS, Q_CAL, SENSING, VMAX, controller_reset,
-                                         controller_update)
+from pipeline.control.controller import (C0_CAL, LAW, N_SUB, NCS, Q_CAL, REST_HALF, SENSING, VMAX,
+                                         controller_reset, controller_update)
 from pipeline.model.plant import step, theta_ddot
 from pipeline.model.sensor import adc_code
 
 # Run-settings vector layout.
-DT, N_STEPS, THETA0, THD0, BAND, FALL, SEED = range(7)
-NS = 7
+DT, N_STEPS, THETA0, THD0, BAND, FALL, SEED, T_REC = range(8)
+NS = 8
 
 # Metrics vector layout.
 IAE, ITAE, RMS_V1, RMS_V2, SETTLE, OVERSHOOT, FINAL_ERR, PEAK_WHEEL, FELL, T_FALL, SAT_FRAC, MAX_ABS = range(12)
-NM = 12
+RELAY_SW, RMS_V_REC, UPRIGHT_FRAC, IAE_2S = 12, 13, 14, 15
+NM = 16
 METRIC_NAMES = ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time", "overshoot_deg",
-                "final_error_deg", "peak_wheel_speed", "fell", "t_fall", "sat_frac", "max_abs_theta_deg")
+                "final_error_deg", "peak_wheel_speed", "fell", "t_fall", "sat_frac", "max_abs_theta_deg",
+                "relay_switches_per_s", "rms_v_after_recovery", "upright_code_frac", "iae_2s")
+RECOVERY_IAE_S = 2.0  # the recovery's IAE window [s]
 
 # Recorded channels per step.
 R_THETA, R_THD, R_AD, R_BD, R_V1, R_V2, R_PWM1, R_PWM2, R_SIGMA, R_THM, R_THDH, R_THDDH, R_U = range(13)
@@ -96,6 +105,12 @@ def run(p, c, s, rec, record):
     peak_w = 0.0
     max_abs = e_prev
     n_valid = n + 1
+    k_rec = int(math.ceil(s[T_REC] / dt - 1e-9))
+    k_2s = int(round(RECOVERY_IAE_S / dt))
+    relay1 = relay2 = 0.0  # direction relays, 1: negative (both start positive, as at reset)
+    n_switch = 0
+    n_rec = 0
+    n_up = 0
     for k in range(n + 1):
         th = x[0]
         e = abs(th) * RAD2DEG
@@ -113,6 +128,8 @@ def run(p, c, s, rec, record):
             t = k * dt
             m[IAE] += 0.5 * (e_prev + e) * dt
             m[ITAE] += 0.5 * ((t - dt) * e_prev + t * e) * dt
+            if k <= k_2s:
+                m[IAE_2S] += 0.5 * (e_prev + e) * dt
         e_prev = e
         if abs(th) > fall:
             m[FELL] = 1.0
@@ -129,6 +146,14 @@ def run(p, c, s, rec, record):
             n_ctrl += 1
             if abs(v1) >= c[VMAX] or abs(v2) >= c[VMAX]:
                 n_sat += 1
+            r1 = 0.0 if pwm1 > 0.0 else (1.0 if pwm1 < 0.0 else relay1)
+            r2 = 0.0 if pwm2 > 0.0 else (1.0 if pwm2 < 0.0 else relay2)
+            if k >= k_rec:
+                n_switch += int(r1 != relay1) + int(r2 != relay2)
+                n_rec += 1
+                if abs(thm) <= c[REST_HALF]:
+                    n_up += 1
+            relay1, relay2 = r1, r2
         elif not law_on and sensing != 0.0:
             thm = _measure(th, p, c, state, sensing)
         elif not law_on:
@@ -139,11 +164,20 @@ def run(p, c, s, rec, record):
             break
         m[RMS_V1] += v1 * v1 * dt
         m[RMS_V2] += v2 * v2 * dt
+        if k >= k_rec:
+            m[RMS_V_REC] += 0.5 * (v1 * v1 + v2 * v2) * dt
         step(x, v1, v2, d1, d2, p, dt)
     t_end = (n_valid - 1) * dt
     if t_end > 0:
         m[RMS_V1] = math.sqrt(m[RMS_V1] / t_end)
         m[RMS_V2] = math.sqrt(m[RMS_V2] / t_end)
+    span_rec = (n - k_rec) * dt
+    if m[FELL] != 0.0 or span_rec <= 0.0 or n_rec == 0:
+        m[RELAY_SW] = m[RMS_V_REC] = m[UPRIGHT_FRAC] = math.nan
+    else:
+        m[RELAY_SW] = n_switch / span_rec
+        m[RMS_V_REC] = math.sqrt(m[RMS_V_REC] / span_rec)
+        m[UPRIGHT_FRAC] = n_up / n_rec
     if m[FELL] != 0.0 or last_out == n:
         m[SETTLE] = math.nan
     else:

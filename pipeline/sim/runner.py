@@ -36,6 +36,10 @@ class Metrics:
     t_fall: float              # when it fell [s], NaN if it did not
     sat_frac: float            # fraction of control periods with a motor at the voltage limit
     max_abs_theta_deg: float   # [deg]
+    relay_switches_per_s: float   # direction-relay sign changes, both motors, per s, from sim.recovery_s
+    rms_v_after_recovery: float   # sqrt(mean((V1^2 + V2^2) / 2)) from sim.recovery_s [V]
+    upright_code_frac: float      # share of control periods measuring the upright code, from sim.recovery_s
+    iae_2s: float                 # IAE over the first 2 s: the recovery [deg s]
 
     @classmethod
     def from_vector(cls, m: np.ndarray) -> "Metrics":
@@ -97,6 +101,7 @@ def run_vector(params: Params, theta0_rad: float, *, thd0: float = 0.0, seed: in
     s[core.BAND] = math.radians(sim.settle_band_deg)
     s[core.FALL] = math.radians(sim.fall_limit_deg)
     s[core.SEED] = sim.seed if seed is None else seed
+    s[core.T_REC] = sim.recovery_s
     return s
 
 

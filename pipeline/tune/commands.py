@@ -57,6 +57,9 @@ def run(args: argparse.Namespace) -> int:
     import dataclasses
 
     params = params.replace(control=dataclasses.replace(params.control, estimator=estimator))
+    # the tuned configuration rests inside the upright code; the paper's laws run as published
+    params = params.replace(control=dataclasses.replace(
+        params.control, rest=dataclasses.replace(params.control.rest, enabled=args.mode == "tuned")))
     try:
         weights = Weights(**tcfg.get("weights", {}))
     except TypeError as exc:
@@ -83,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     tuned = with_values(params, res.values)
     roa = region_of_attraction(tuned, candidate_row(params, args.controller, res.values))
     # the paper's rig as published: its gains with raw finite differences, on the same draws
-    raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0}
+    raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0, "control.rest.enabled": False}
     as_published = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], draws),
                                   weights)
     as_published = {k: float(v[0]) for k, v in as_published.items()}
@@ -92,7 +95,8 @@ def run(args: argparse.Namespace) -> int:
         "mode": args.mode,
         "values": res.values,
         # what `--overrides FILE` applies: the tuned values and the estimator they were tuned with
-        "overrides": {**res.values, "control.estimator": params.control.estimator},
+        "overrides": {**res.values, "control.estimator": params.control.estimator,
+                      "control.rest.enabled": params.control.rest.enabled},
         "cost": {"tuned": res.breakdown, "paper_gains_as_configured": res.baseline,
                  "paper_gains_raw_fd": as_published},
         "improvement_robust_itae": 1 - res.breakdown["robust_itae"] / res.baseline["robust_itae"],
@@ -116,7 +120,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{args.controller} ({args.mode}): cost {p0['cost']:.3g} -> {b['cost']:.3g}, "
           f"ITAE mean {p0['itae_mean']:.3g} -> {b['itae_mean']:.3g}, worst {p0['itae_worst']:.3g} -> "
           f"{b['itae_worst']:.3g}, RMS V {p0['rms_v_mean']:.3g} -> {b['rms_v_mean']:.3g}, "
-          f"fell {b['fell_fraction']:.0%}, ROA {roa['roa_deg']:g} deg, {res.seconds:.1f} s")
+          f"fell {b['fell_fraction']:.0%}, ROA {roa['roa_deg']:g} deg, {res.seconds:.1f} s; from "
+          f"{params.sim.recovery_s:g} s: RMS V {b['rms_v_after_recovery']:.3g}, relay "
+          f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
     return 0
 
 

@@ -11,6 +11,11 @@ Cost of a candidate over the draws (weights in ``params.yaml`` ``tune``):
 
     J = w_mean mean(ITAE) + w_worst max(ITAE) + w_v mean(RMS V)
         + w_fall (fraction fallen) + w_chatter mean(max(0, sat_frac - sat_tol))
+        + w_quiet mean(RMS V after recovery) + w_relay mean(relay switches/s after recovery)
+        + w_upright mean(1 - share of the upright code after recovery)
+
+The last three are what the hardware feels once the rod is up (heat, relay wear,
+noise; ``pipeline.sim.core``), averaged over the draws that did not fall.
 
 A fallen draw's ITAE is replaced by ``fall_itae`` so the mean and worst see it.
 """
@@ -53,6 +58,9 @@ class Weights:
     fall_itae: float = 500.0
     chatter: float = 1000.0
     sat_tol: float = 0.02
+    rms_v_after_recovery: float = 0.0
+    relay_switches_per_s: float = 0.0
+    upright_miss: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -125,7 +133,20 @@ def cost_breakdown(M: np.ndarray, w: Weights) -> dict[str, np.ndarray]:
         "chatter": chatter,
         "iae_mean": np.where(fell, np.nan, M[..., core.IAE]).mean(axis=1),
     }
+    for key, col in (("rms_v_after_recovery", core.RMS_V_REC), ("relay_switches_per_s", core.RELAY_SW),
+                     ("upright_code_frac", core.UPRIGHT_FRAC), ("iae_2s_mean", core.IAE_2S)):
+        parts[key] = _mean_standing(M[..., col], fell)
     parts["robust_itae"] = w.itae_mean * parts["itae_mean"] + w.itae_worst * parts["itae_worst"]
     parts["cost"] = (parts["robust_itae"] + w.rms_v * parts["rms_v_mean"] + w.fall * parts["fell_fraction"]
-                     + w.chatter * parts["chatter"])
+                     + w.chatter * parts["chatter"]
+                     + w.rms_v_after_recovery * parts["rms_v_after_recovery"]
+                     + w.relay_switches_per_s * parts["relay_switches_per_s"]
+                     + w.upright_miss * (1.0 - parts["upright_code_frac"]))
     return parts
+
+
+def _mean_standing(x: np.ndarray, fell: np.ndarray) -> np.ndarray:
+    """Mean over the draws that stood (and reached the recovery time); 0 if none did."""
+    ok = ~fell & np.isfinite(x)
+    n = ok.sum(axis=1)
+    return np.where(n > 0, np.where(ok, x, 0.0).sum(axis=1) / np.maximum(n, 1), 0.0)

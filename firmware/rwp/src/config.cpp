@@ -26,6 +26,15 @@ void rig_default_config(RigConfig *c)
     p->integ_max = RIG_INTEG_MAX;
 
     ctrl_precompute(p);
+    // the upright code and two codes away, about the calibration (controller.py REST_*_COUNTS)
+    p->rest_half = (0.5f + 1e-3f) * RIG_RAD_PER_COUNT;
+    p->rest_far = (1.5f + 1e-3f) * RIG_RAD_PER_COUNT;
+    p->rest_max_rate = GEN_REST_MAX_RATE;
+    p->rest_enter = GEN_REST_ENTER;
+    p->rest_exit = GEN_REST_EXIT;
+    p->rest_offset = GEN_REST_OFFSET_COUNTS * RIG_RAD_PER_COUNT;
+    p->rest_block = GEN_REST_BLOCK;
+    p->rest_flicker = GEN_REST_FLICKER;
 
     static const float F[9] = {GEN_KF_F0, GEN_KF_F1, GEN_KF_F2, GEN_KF_F3, GEN_KF_F4,
                                GEN_KF_F5, GEN_KF_F6, GEN_KF_F7, GEN_KF_F8};

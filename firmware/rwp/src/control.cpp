@@ -55,9 +55,50 @@ static float compensation(const CtrlParams *p, float theta, float thd_hat)
     return p->G * sin_rod(theta) - friction_hat(p, thd_hat);
 }
 
+uint8_t ctrl_rest(const CtrlParams *p, const EstConfig *ec, CtrlState *s, float theta_adc,
+                  float thd_hat, float theta_law)
+{
+    if (!(ec->flags & EST_FLAG_REST)) return 0;
+    const float a = fabsf(theta_adc);
+    const uint8_t inside = a <= p->rest_half;
+    if (s->rest) {
+        if (inside) {
+            s->rest_n = 0;
+        } else {
+            s->rest_n++;
+            s->flick++;
+            if (s->rest_n >= p->rest_exit || a > p->rest_far) {
+                s->rest = 0;  // moved out (a noisy code edge flickers for single periods only)
+                s->rest_n = 0;
+            }
+        }
+        if (++s->block >= p->rest_block) {
+            // the noise reads the next code this often: the rod rests near an edge, try again
+            if (p->rest_flicker > 0u && s->flick >= p->rest_flicker) {
+                s->rest = 0;
+                s->rest_n = 0;
+            }
+            s->block = 0;
+            s->flick = 0;
+        }
+    } else if (inside) {
+        if (s->rest_n < 255u) s->rest_n++;
+        if (s->rest_n >= p->rest_enter && fabsf(thd_hat) <= p->rest_max_rate &&
+            fabsf(theta_law - theta_adc) <= p->rest_offset) {
+            s->rest = 1;
+            s->rest_n = 0;
+            s->flick = 0;
+            s->block = 0;
+        }
+    } else {
+        s->rest_n = 0;
+    }
+    return s->rest;
+}
+
 /** The laws, given the compensation term (computed once per period). */
 static float demand(const CtrlParams *p, const LawConfig *c, float theta,
-                    float thd_hat, float comp, CtrlState *s)
+                    float thd_hat, float comp, CtrlState *s, uint8_t resting = 0)
 {
     const float e = theta;    // theta_d = 0
     const float ed = thd_hat; // thd_d = 0
@@ -71,10 +112,13 @@ static float demand(const CtrlParams *p, const LawConfig *c, float theta,
         return comp + p->I_eq * (gamma * ed + eta * sat_unit(sigma / delta));
     }
     case LAW_PID: { // u = kp e + ki int(e) + kd ed + ff (G sin - fr)
-        float integ = s->integ + e * p->Ts;
-        if (integ > p->integ_max) integ = p->integ_max;
-        if (integ < -p->integ_max) integ = -p->integ_max;
-        s->integ = integ;
+        float integ = s->integ;
+        if (!resting) {  // a resting rod is where it should be: nothing to integrate
+            integ += e * p->Ts;
+            if (integ > p->integ_max) integ = p->integ_max;
+            if (integ < -p->integ_max) integ = -p->integ_max;
+            s->integ = integ;
+        }
         return c->g[0] * e + c->g[1] * integ + c->g[2] * ed + c->g[3] * comp;
     }
     default:
@@ -180,10 +224,11 @@ void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
     float thd_hat, thdd_est, theta;
     est_step(e, ep, ec, theta_adc, &thd_hat, &thdd_est, &theta);
     out->thd_hat = thd_hat;
+    const uint8_t resting = ctrl_rest(p, ec, s, theta_adc, thd_hat, theta);
     const float gs = p->G * sin_rod(theta);
     const float fr = friction_hat(p, thd_hat);
     const float comp = gs - fr;
-    out->u = demand(p, c, theta, thd_hat, comp, s);
+    out->u = demand(p, c, theta, thd_hat, comp, s, resting);
     const uint8_t src = (uint8_t)((ec->flags & EST_THDD_MASK) >> EST_THDD_SHIFT);
     float thdd;
     if (src == THDD_MODEL) {
@@ -209,6 +254,10 @@ void ctrl_period(const CtrlParams *p, const EstParams *ep, const LawConfig *c,
     out->V2 = torque_to_volts(p, out->T2);
     out->pwm1 = volts_to_pwm(p, out->V1);
     out->pwm2 = volts_to_pwm(p, out->V2);
+    if (resting) {  // friction holds the rod: motors at 0 V, and the estimator is told so
+        out->V1 = out->V2 = 0.0f;
+        out->pwm1 = out->pwm2 = 0;
+    }
     out->Va1 = pwm_volts(p, out->pwm1);
     out->Va2 = pwm_volts(p, out->pwm2);
     if (ec->kind == EST_KALMAN_MODEL) {

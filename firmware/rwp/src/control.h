@@ -36,6 +36,15 @@ struct CtrlParams {
     float pwm_per_volt;      /**< 255 / v_full_scale */
     float volt_per_pwm;      /**< v_full_scale / 255 */
     float torque_per_pwm;    /**< (v_full_scale / 255) / (Ra / Kt), N m per count */
+    /* Rest inside the upright code (EST_FLAG_REST; controller.py rest_update): */
+    float rest_half;         /**< |theta_adc| at most this is the upright code, rad */
+    float rest_far;          /**< beyond this (two codes away) driving resumes at once, rad */
+    float rest_max_rate;     /**< |thd_hat| at most this may start a rest, rad/s */
+    float rest_offset;       /**< |theta_law - theta_adc| at most this may start a rest, rad */
+    uint8_t rest_enter;      /**< periods in the upright code before resting */
+    uint8_t rest_exit;       /**< periods outside it before driving again */
+    uint8_t rest_block;      /**< resting, readings are checked in blocks of this many periods */
+    uint8_t rest_flicker;    /**< this many outside the code in a block end the rest (0: never) */
 };
 
 /** What a TRIAL selects: law, gains, allocation. */
@@ -49,6 +58,10 @@ struct LawConfig {
 /** Law state carried between periods. */
 struct CtrlState {
     float integ;    /**< PID integral of e, rad s */
+    uint8_t rest;   /**< 1: resting (motors at 0 V) */
+    uint8_t rest_n; /**< periods counted towards entering or leaving the rest */
+    uint8_t flick;  /**< resting: readings outside the code in this block */
+    uint8_t block;  /**< resting: periods of this block so far */
 };
 
 /** Everything one control period computes (for telemetry and tests). */
@@ -102,6 +115,10 @@ float torque_to_volts(const CtrlParams *p, float T);
 
 /** pwm = round(V 255 / v_full_scale), half away from zero, within +-255. */
 int16_t volts_to_pwm(const CtrlParams *p, float V);
+
+/** Rest decision of one period (updates `s`); 1 = motors at 0 V. Off without EST_FLAG_REST. */
+uint8_t ctrl_rest(const CtrlParams *p, const EstConfig *ec, CtrlState *s, float theta_adc,
+                  float thd_hat, float theta_law);
 
 /** One full period: law, thdd_hat, allocation, torques, volts, PWM. */
 void ctrl_step(const CtrlParams *p, const LawConfig *c, float theta,

@@ -28,7 +28,8 @@ enum EstKind { EST_FD = 0, EST_KALMAN = 1, EST_KALMAN_MODEL = 2 };
 #define EST_FLAG_FRICTION 0x04u   /**< kalman_model: friction in the prediction and in thdd_est */
 #define EST_THDD_SHIFT 3u         /**< bits 3-4: thdd_hat source 0 model, 1 estimate, 2 zero */
 #define EST_THDD_MASK 0x18u
-#define EST_FLAGS_KNOWN 0x1Fu
+#define EST_FLAG_REST 0x20u       /**< rest inside the upright code (control.h ctrl_rest) */
+#define EST_FLAGS_KNOWN 0x3Fu
 enum ThddSrc { THDD_MODEL = 0, THDD_ESTIMATE = 1, THDD_ZERO = 2 };
 
 /** Compiled in: what follows from Ts and the fixed params. */

@@ -316,6 +316,10 @@ static void tick_armed(Rig *r, uint16_t adc, float theta)
         send_event(r, EV_TRIAL_STARTED);
         est_init(&r->est, theta);
         r->cs.integ = 0.0f;
+        r->cs.rest = 0;
+        r->cs.rest_n = 0;
+        r->cs.flick = 0;
+        r->cs.block = 0;
     }
 }
 
