@@ -71,7 +71,9 @@ def booted(rig: FirmwareRig, heartbeat_ms: int | None) -> ScriptedHost:
     return host
 
 
-ESTIMATORS = ("fd", "kalman_model")  # the paper's raw differences, the tuned model-aided filter
+# the paper's raw differences, the tuned model-aided filter, and that with the rest inside the
+# upright code (control.rest: the tuned configuration)
+ESTIMATORS = ("fd", "kalman_model", "kalman_model+rest")
 
 
 def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int,
@@ -83,8 +85,10 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int,
 
     data = yaml.safe_load((ROOT / "params.yaml").read_text())
     params = params_from_dict(data)
-    params = params.replace(control=dataclasses.replace(params.control, estimator=estimator,
-                                                        rate_hz=rate_hz))
+    kind, _, rest = estimator.partition("+")
+    params = params.replace(control=dataclasses.replace(
+        params.control, estimator=kind, rate_hz=rate_hz,
+        rest=dataclasses.replace(params.control.rest, enabled=rest == "rest")))
     est = trial_estimator(params)
     rig = FirmwareRig(params, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=1, elf=elf,
                       harness=DEFAULT_HARNESS)

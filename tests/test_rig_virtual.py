@@ -156,11 +156,12 @@ def test_trial_starts_when_still_and_aborts_beyond_the_window():
     assert h.events()[-1] == P.EV_ANGLE_LIMIT and h.fw.pwm1 == h.fw.pwm2 == 0
 
 
-def _exact_rig(estimator: str = "fd", **operator) -> tuple[VirtualRig, dict]:
+def _exact_rig(estimator: str = "fd", rest: bool = False, **operator) -> tuple[VirtualRig, dict]:
     """A virtual rig whose truth is the design model, without noise or jitter."""
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["truth"] = {}
     data["control"]["estimator"] = estimator
+    data["control"]["rest"]["enabled"] = rest
     data["virtual_rig"]["operator"].update(jitter_deg=0.0, **operator)
     return VirtualRig(spec_from_dict(data)), data
 
@@ -177,12 +178,12 @@ def _run(rig: VirtualRig, msg_type: int, payload: bytes, n: int, seq: int = 0) -
     return tel
 
 
-@pytest.mark.parametrize("estimator", ["fd", "kalman_model"])
-def test_virtual_trial_runs_the_simulators_controller(estimator):
+@pytest.mark.parametrize("estimator,rest", [("fd", False), ("kalman_model", False), ("kalman_model", True)])
+def test_virtual_trial_runs_the_simulators_controller(estimator, rest):
     """Two implementations, one answer: a virtual trial against rwp simulate with ADC sensing."""
     if estimator != "fd":
         pytest.importorskip("pipeline.estimate.loop")
-    rig, data = _exact_rig(trial_hold_deg=5.0, estimator=estimator)
+    rig, data = _exact_rig(trial_hold_deg=5.0, estimator=estimator, rest=rest)
     design = params_from_dict(data)
     gains = (design.control.smc.eta, design.control.smc.gamma, design.control.smc.delta)
     from pipeline.rig.capture import trial_estimator
@@ -201,6 +202,8 @@ def test_virtual_trial_runs_the_simulators_controller(estimator):
     # The rig converts counts with the f32 calibration it reports; that may move a PWM by one count.
     assert np.abs(pwm_rig - pwm_sim).max() <= 1
     assert np.mean(np.all(pwm_rig == pwm_sim, axis=1)) > 0.99
+    if rest:  # the TRIAL's rest flag reached the rig's controller: it rests, as the simulator does
+        assert np.all(pwm_rig[-250:] == 0) and np.all(pwm_sim[-250:] == 0)
 
 
 def test_virtual_drop_follows_the_true_plant():
