@@ -97,6 +97,7 @@ tune:                # robust retuning (rwp tune)
     rms_v_after_recovery: 10.0   # per V
     relay_switches_per_s: 0.5    # per switch/s (both motors)
     upright_miss: 20.0           # per unit of (1 - upright_code_frac)
+    iae_2s: 20.0                 # per deg s of IAE over the first 2 s: the recovery stays quick
   prior:             # 1-sigma uncertainty when no identification is given (relative)
     Cv_rel: 0.10
     Cc_rel: 0.10

@@ -13,9 +13,12 @@ Cost of a candidate over the draws (weights in ``params.yaml`` ``tune``):
         + w_fall (fraction fallen) + w_chatter mean(max(0, sat_frac - sat_tol))
         + w_quiet mean(RMS V after recovery) + w_relay mean(relay switches/s after recovery)
         + w_upright mean(1 - share of the upright code after recovery)
+        + w_recovery mean(IAE over the first 2 s)
 
-The last three are what the hardware feels once the rod is up (heat, relay wear,
-noise; ``pipeline.sim.core``), averaged over the draws that did not fall.
+Three terms are what the hardware feels once the rod is up (heat, relay wear,
+noise; ``pipeline.sim.core``), averaged over the draws that did not fall; the
+last keeps the recovery quick, which ITAE (weighting late errors) would trade
+away for a quiet end.
 
 A fallen draw's ITAE is replaced by ``fall_itae`` so the mean and worst see it.
 """
@@ -61,6 +64,7 @@ class Weights:
     rms_v_after_recovery: float = 0.0
     relay_switches_per_s: float = 0.0
     upright_miss: float = 0.0
+    iae_2s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -141,7 +145,8 @@ def cost_breakdown(M: np.ndarray, w: Weights) -> dict[str, np.ndarray]:
                      + w.chatter * parts["chatter"]
                      + w.rms_v_after_recovery * parts["rms_v_after_recovery"]
                      + w.relay_switches_per_s * parts["relay_switches_per_s"]
-                     + w.upright_miss * (1.0 - parts["upright_code_frac"]))
+                     + w.upright_miss * (1.0 - parts["upright_code_frac"])
+                     + w.iae_2s * parts["iae_2s_mean"])
     return parts
 
 
