@@ -532,8 +532,10 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
 
     out = tmp_path / f"{engine}_{estimator}_{law}.json"
     noise = [] if noise_counts is None else ["--set", f"virtual_rig.truth.sensor.noise_counts={noise_counts}"]
+    kind, _, rest = estimator.partition("+")   # "+rest": the rest inside the upright code, counted from 3 s
+    rest_args = ["--set", "control.rest.enabled=true", "--set", "sim.recovery_s=3"] if rest else []
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
-            "--set", f"control.estimator={estimator}", "--set", f"rig.engine={engine}", *noise,
+            "--set", f"control.estimator={kind}", "--set", f"rig.engine={engine}", *noise, *rest_args,
             "--raw-dir", str(tmp_path / "raw" / engine), "--processed-dir", str(tmp_path / "proc" / engine),
             "--label", f"{engine}_{estimator}", "--out", str(out), "--params", str(ROOT / "params.yaml")]
     assert main(argv) == 0
@@ -541,7 +543,7 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
 
 
 AGREE = [(law, est, noise) for noise in ("off", "params") for est in ("fd", "kalman_model")
-         for law in ("pd", "smc", "pid")]
+         for law in ("pd", "smc", "pid")] + [("pd", "kalman_model+rest", "params")]
 
 
 @pytest.mark.firmware
@@ -561,7 +563,7 @@ def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, para
     fw = _rwp_trial(tmp_path, law, estimator, "firmware", 0.0 if noise == "off" else None)
     py = _rwp_trial(tmp_path, law, estimator, "python", 0.0 if noise == "off" else None)
     assert fw["source"]["rig_id"] == "VRIG-FW" and py["source"]["rig_id"] == "VRIG-01"
-    assert fw["estimator"] == py["estimator"] == estimator
+    assert fw["estimator"] == py["estimator"] == estimator.partition("+")[0]
     for s in (fw, py):
         assert len(s["repeats"]) == 3
         assert all(r["complete"] and r["end_reason"] == "END" for r in s["repeats"]), \
@@ -569,3 +571,10 @@ def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, para
     a, b = fw["summary"]["iae"], py["summary"]["iae"]
     spread = math.hypot(a["std"], b["std"])
     assert abs(a["mean"] - b["mean"]) <= 3 * spread, (a, b)
+    if estimator.endswith("+rest"):
+        # both engines rest once recovered: in some repeat the motors stay off from 3 s on (below
+        # one PWM count, 0.047 V, RMS), which no law does without the rest (the estimator's
+        # noise keeps it driving)
+        for s in (fw, py):
+            quiet = min(r["rms_v_after_recovery"] for r in s["repeats"])
+            assert quiet < 12.0 / 255, (s["source"]["rig_id"], [r["rms_v_after_recovery"] for r in s["repeats"]])
