@@ -61,7 +61,7 @@ control:
     enter_periods: 1         # periods in the upright code (and slower than max_rate) before resting
     exit_periods: 5          # periods outside it before driving again: ADC noise at a code edge is no move
     max_rate: 0.05           # |thd_hat| below which the rod may rest [rad/s]
-    max_offset_counts: 0.3   # the law's angle within this of the code's centre to rest [counts]
+    max_offset_counts: 0.4   # the law's angle within this of the code's centre to rest [counts]
     flicker_periods: 250     # resting, the ADC's readings are checked in blocks of this many periods
     flicker_max: 15          # this many outside the code in a block: too near an edge, drive again (0: never)
 

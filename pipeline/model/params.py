@@ -230,7 +230,7 @@ class Rest:
     enter_periods: int = 1
     exit_periods: int = 5
     max_rate: float = 0.05
-    max_offset_counts: float = 0.3
+    max_offset_counts: float = 0.4
     flicker_periods: int = 250
     flicker_max: int = 15
 

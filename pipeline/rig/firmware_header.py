@@ -160,7 +160,7 @@ def _rest_lines(params: dict) -> list[str]:
         f"#define GEN_REST_ENTER {int(rest.get('enter_periods', 1))}",
         f"#define GEN_REST_EXIT {int(rest.get('exit_periods', 5))}",
         f"#define GEN_REST_MAX_RATE {_f32(float(rest.get('max_rate', 0.05)))}",
-        f"#define GEN_REST_OFFSET_COUNTS {_f32(float(rest.get('max_offset_counts', 0.3)))}",
+        f"#define GEN_REST_OFFSET_COUNTS {_f32(float(rest.get('max_offset_counts', 0.4)))}",
         f"#define GEN_REST_BLOCK {int(rest.get('flicker_periods', 250))}",
         f"#define GEN_REST_FLICKER {int(rest.get('flicker_max', 15))}",
     ]
