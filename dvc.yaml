@@ -283,6 +283,7 @@ stages:
       - control.weight
       - control.voltage_law
       - control.${item.law}
+      - control.rest
       - sim
       - estimate
       - tune
@@ -561,8 +562,10 @@ stages:
       - control.weight
       - control.voltage_law
       - control.${item.law}
+      - control.rest
       - sim.dt
       - sim.settle_band_deg
+      - sim.recovery_s
     outs:
       - data/raw/pipeline/trial/published_${item.law}
       - data/processed/trial/published_${item.law}
@@ -617,9 +620,11 @@ stages:
       - control.weight
       - control.voltage_law
       - control.${item.law}
+      - control.rest
       - estimate
       - sim.dt
       - sim.settle_band_deg
+      - sim.recovery_s
     outs:
       - data/raw/pipeline/trial/tuned_${item.law}
       - data/processed/trial/tuned_${item.law}
