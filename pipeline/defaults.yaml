@@ -59,6 +59,14 @@ control:
     kd: 2.0
     feedforward: false       # add gravity/friction compensation
     integ_max: 1.0           # anti-windup clamp on int(e) [rad s]
+  rest:                      # motors off inside the upright code, where Coulomb friction holds the rod
+    enabled: false           # the paper's laws as published; `rwp tune --mode tuned` turns it on
+    enter_periods: 1         # periods in the upright code (and slower than max_rate) before resting
+    exit_periods: 5          # periods outside it before driving again: ADC noise at a code edge is no move
+    max_rate: 0.05           # |thd_hat| below which the rod may rest [rad/s]
+    max_offset_counts: 0.4   # the law's angle within this of the code's centre to rest [counts]
+    flicker_periods: 250     # resting, the ADC's readings are checked in blocks of this many periods
+    flicker_max: 15          # this many outside the code in a block: too near an edge, drive again (0: never)
 
 sim:
   model: lagrange        # lagrange (physical) | paper (eq. 1 as printed; erratum)
@@ -69,6 +77,7 @@ sim:
   settle_band_deg: 1.0   # settling band [deg]
   fall_limit_deg: 90.0   # a run beyond this has fallen over [deg]
   seed: 1                # sensor-noise generator
+  recovery_s: 5.0        # relay switches, RMS V and upright-code share are counted from here [s]
 
 tune:                # robust retuning (rwp tune)
   estimator: kalman_model  # the estimator tuned with the gains (fd | kalman | kalman_model)
@@ -86,6 +95,12 @@ tune:                # robust retuning (rwp tune)
     fall_itae: 500.0 # ITAE charged to a draw that falls over [deg s^2]
     chatter: 1000.0
     sat_tol: 0.02    # fraction of periods at the voltage limit tolerated (the first push)
+    # from sim.recovery_s on, what the hardware feels: 1 V RMS ~ 10 deg s^2 of ITAE, 10 relay
+    # switches/s ~ 5, a 5% miss of the upright code ~ 1
+    rms_v_after_recovery: 10.0   # per V
+    relay_switches_per_s: 0.5    # per switch/s (both motors)
+    upright_miss: 20.0           # per unit of (1 - upright_code_frac)
+    iae_2s: 20.0                 # per deg s of IAE over the first 2 s: the recovery stays quick
   prior:             # 1-sigma uncertainty when no identification is given (relative)
     Cv_rel: 0.10
     Cc_rel: 0.10
