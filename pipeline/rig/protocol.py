@@ -219,6 +219,15 @@ class Decoder:
     ``known`` (type -> payload length) is given, frames of another type or
     of the wrong length. The host passes the rig-to-host types; the rig
     passes None and answers such frames itself with ACK ``BAD_FRAME``.
+
+    Resynchronisation starts at the earliest possible sync: after a bad
+    frame, from the byte after its ``SYNC0``; after a good one, from the
+    byte after *its* ``SYNC0`` too, because a frame cut short is completed by
+    the next frame's first bytes and can still pass its CRC (a frame cut by
+    one byte whose CRC ends in ``0xA5`` does, 1 in 256). A frame found
+    inside bytes that already made a frame is delivered only if it ends after
+    that frame and its own CRC holds; a failed attempt there is not counted as
+    rejected (those bytes were already accounted for).
     """
 
     def __init__(self, known: dict[int, int] | None = None) -> None:
@@ -226,6 +235,17 @@ class Decoder:
         self.rejected = 0
         self.good = 0
         self.known = known
+        self._owned = 0     # leading bytes of buf that belong to a frame already accepted
+
+    def _drop(self, n: int) -> None:
+        del self.buf[:n]
+        self._owned = max(0, self._owned - n)
+
+    def _reject(self) -> None:
+        """A failed attempt at buf[0]: count it (unless inside an accepted frame), hunt on."""
+        if self._owned == 0:
+            self.rejected += 1
+        self._drop(1)
 
     def feed(self, data: bytes) -> Iterator[Frame]:
         buf = self.buf
@@ -233,37 +253,59 @@ class Decoder:
         while True:
             i = buf.find(SYNC0)
             if i < 0:
-                buf.clear()
+                self._drop(len(buf))
                 return
             if i:
-                del buf[:i]
+                self._drop(i)
             if len(buf) < 2:
                 return
             if buf[1] != SYNC1:
-                del buf[0]
+                self._drop(1)
                 continue
             if len(buf) < 3:
                 return
             n = buf[2]
             if n > MAX_PAYLOAD:
-                self.rejected += 1
-                del buf[0]
+                self._reject()
                 continue
             total = n + OVERHEAD
+            if 0 < self._owned and total <= self._owned:   # wholly inside an accepted frame: its content
+                self._drop(1)
+                continue
             if len(buf) < total:
                 return
             body = bytes(buf[2:5 + n])
             if crc16(body) != buf[5 + n] | (buf[6 + n] << 8):
-                self.rejected += 1
-                del buf[0]
+                self._reject()
                 continue
             msg_type = body[1]
-            del buf[:total]
+            inside = self._owned > 0
+            # keep the frame's bytes after SYNC0: the next frame may start inside them
+            self._drop(1)
+            self._owned = total - 1
             if self.known is not None and self.known.get(msg_type) != n:
-                self.rejected += 1
+                if not inside:
+                    self.rejected += 1
                 continue
             self.good += 1
             yield Frame(msg_type, body[2], body[3:])
+
+
+    def flush(self) -> Iterator[Frame]:
+        """End of the stream: a frame still waiting for bytes is rejected, the rest searched.
+
+        On a live link more bytes always come and complete (or fail) a frame
+        whose ``LEN`` was corrupted upwards; when the stream ends, the good
+        frames buffered behind it are found here.
+        """
+        while True:
+            yield from self.feed(b"")
+            if not self.buf:
+                return
+            if len(self.buf) >= 2 and self.buf[1] == SYNC1:
+                self._reject()
+            else:
+                self._drop(1)
 
 
 class SeqTracker:
