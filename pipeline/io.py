@@ -11,13 +11,41 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
+from pipeline.errors import UserError
+
+
+def check_output(path: str | Path, *, overwrite: bool = True) -> Path:
+    """``path`` as a destination, checked before any work: a one-line :class:`UserError` if it
+    is a folder, if a parent is a file, if its folder cannot be written, or (``overwrite``
+    False) if it exists. Creates no folder."""
+    path = Path(path)
+    if path.name in ("", ".", ".."):
+        raise UserError(f"{path}: a file name is needed, not a folder")
+    if path.is_dir():
+        raise UserError(f"{path}: is a folder; give a file name")
+    if not overwrite and path.exists():
+        raise UserError(f"{path}: exists; it is never overwritten")
+    parent = path.parent
+    while not parent.exists():
+        if parent == parent.parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UserError(f"{path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"{path}: cannot write in {parent} (permission denied)")
+    return path
+
 
 @contextmanager
 def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
     """Open a temporary file beside ``path``; it replaces ``path`` only if the block succeeds."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    path = check_output(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write there ({exc.strerror})") from None
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)

@@ -25,9 +25,11 @@ from pipeline import __version__
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
+from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RawWriter, unique_path
 
 KINDS = ("drop", "step", "trial")
+BAUD = 115200                  # PROTOCOL.md's link rate (the firmware's Serial.begin)
 ABORTS = {P.EV_WATCHDOG: "WATCHDOG", P.EV_ANGLE_LIMIT: "ANGLE_LIMIT"}
 COLUMN_UNITS = {"seq": "frame sequence number (mod 256)", "tick": "control periods since the mode started (mod 65536)",
                 "adc": "raw ADC count of the angle", "pwm1": "signed PWM count, motor 1 (-255..255)",
@@ -164,26 +166,37 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     prompt : called with the preparation message; ``input`` waits for Enter,
         None only prints it (the virtual rig's operator needs no prompt)
     """
-    before, running = req.guidance()
-    say(before)
-    if prompt is not None:
-        prompt("Press Enter when ready (Ctrl-C to cancel) ")
-    if is_virtual(hello) and req.kind != "step":  # a step clamps the rod where it rests
-        st = link.command(P.SIM_OPERATOR, P.pack_sim_operator(req.hold_deg, req.jitter_deg, req.release_ms))
-        if st != P.ACK_OK:
-            raise UserError(f"virtual rig refused the operator command: {P.ACK_NAMES.get(st, st)}")
     msg_type, payload = req.command()
-    link.reset_counts()
-    status = link.command(msg_type, payload)
-    if status != P.ACK_OK:
-        raise UserError(f"rig refused the {req.kind} command: {P.ACK_NAMES.get(status, status)} "
-                        f"(limits: v_max {hello.v_max:g} V, window {hello.window_max_deg:g} deg)")
+    meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
+            "columns": COLUMN_UNITS, "pipeline_version": __version__}
+    writer = RawWriter(path, meta)   # the destination is taken before the rig or the operator is asked anything
+    before, running = req.guidance()
+    try:
+        say(before)
+        if prompt is not None:
+            prompt("Press Enter when ready (Ctrl-C to cancel) ")
+        if is_virtual(hello) and req.kind != "step":  # a step clamps the rod where it rests
+            st = link.command(P.SIM_OPERATOR, P.pack_sim_operator(req.hold_deg, req.jitter_deg, req.release_ms))
+            if st != P.ACK_OK:
+                raise UserError(f"virtual rig refused the operator command: {P.ACK_NAMES.get(st, st)}")
+        link.reset_counts()
+        status = link.command(msg_type, payload)
+        if status != P.ACK_OK:
+            raise UserError(f"rig refused the {req.kind} command: {P.ACK_NAMES.get(status, status)} "
+                            f"(limits: v_max {hello.v_max:g} V, window {hello.window_max_deg:g} deg)")
+    except BaseException as exc:
+        writer.abandon()
+        if isinstance(exc, (UserError, KeyboardInterrupt)):
+            try:
+                link.send(P.STOP)   # a command may have reached the rig before its ACK was lost
+            except LinkClosed:
+                pass
+        if isinstance(exc, LinkClosed):
+            raise UserError(f"the rig's port closed before the {req.kind} started ({exc})") from None
+        raise
     t0 = time.monotonic()
     say(running)
-    meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
-            "started_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-            "columns": COLUMN_UNITS, "pipeline_version": __version__}
-    writer = RawWriter(path, meta)
+    writer.meta["started_utc"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
     n_expected = math.ceil(req.duration_ms * hello.rate_hz / 1000)
     rate = hello.rate_hz
     events: list[dict[str, Any]] = []
@@ -298,11 +311,16 @@ def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: flo
     else:
         path = port
         source = {"kind": "hardware", "port": port}
+    lock = PortLock(path)
     try:
-        ser = serial.Serial(path, 115200, timeout=timeout_s)
-    except (serial.SerialException, OSError) as exc:
+        lock.acquire()
+        ser = serial.Serial(path, BAUD, timeout=timeout_s)
+    except (serial.SerialException, OSError, UserError) as exc:
+        lock.release()
         if server is not None:
             server.close()
+        if isinstance(exc, UserError):
+            raise
         raise UserError(f"--port {port}: cannot open ({exc}); `rwp ports` lists the ports") from None
     try:
         yield ser, source, server
@@ -310,6 +328,7 @@ def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: flo
         try:
             ser.close()
         finally:
+            lock.release()
             if server is not None:
                 server.close()
 

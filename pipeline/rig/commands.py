@@ -14,7 +14,8 @@ from pipeline import cliutil
 from pipeline.control.controller import gains_of
 from pipeline.errors import UserError
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, params_from_dict
-from pipeline.rig.rawfile import meta_path, recover
+from pipeline.io import check_output
+from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
 ENGINES = ("python", "firmware")    # pipeline.rig.firmware_engine.ENGINES (imported lazily)
 PIPELINE_KEYS = {"drop": ("duration_s", "hold_deg", "file"),
@@ -190,8 +191,17 @@ def run_capture(args: argparse.Namespace) -> int:
     hardware_stage = args.from_params and port != "sim"
     if hardware_stage and ((rig.get(args.kind) or {}).get("file") or "").strip():
         return _copy_recording(Path(rig[args.kind]["file"].strip()), args.out)
-    for stale in recover(args.out_root):
+    # every destination is checked before the rig is opened (a raw file is never overwritten)
+    if args.out is not None:
+        check_output(args.out, overwrite=hardware_stage)
+        if not hardware_stage:
+            RawWriter.check(args.out)
+    check_output(Path(args.out_root) / req.kind / "x.csv")
+    busy: list[tuple[Path, str]] = []
+    for stale in recover(args.out_root, busy):
         print(f"rwp: recovered an interrupted capture as incomplete: {stale}", file=sys.stderr)
+    for partial, holder in busy:
+        print(f"rwp: left alone {partial}: a capture still writing it ({holder})", file=sys.stderr)
     interactive = port != "sim" and not args.yes and sys.stdin.isatty()
     with open_rig(port, data, speed=speed, seed=seed, engine=args.engine) as (ser, source, _server):
         link = RigLink(ser)
@@ -225,10 +235,15 @@ def _copy_recording(src: Path, dst: Path | None) -> int:
 
 
 def run_recover(args: argparse.Namespace) -> int:
-    done = recover(args.folder)
+    if not Path(args.folder).is_dir():
+        raise UserError(f"{args.folder}: no such folder")
+    busy: list[tuple[Path, str]] = []
+    done = recover(args.folder, busy)
     for path in done:
         print(f"{path}: recovered (incomplete)")
-    if not done:
+    for partial, holder in busy:
+        print(f"{partial}: left alone, a capture is still writing it ({holder})", file=sys.stderr)
+    if not done and not busy:
         print(f"{args.folder}: nothing to recover", file=sys.stderr)
     return 0
 

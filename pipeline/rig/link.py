@@ -106,6 +106,13 @@ class RigLink:
         two before the firmware answers, hence several attempts.
         """
         try:
+            return self._handshake(attempts, timeout_s)
+        except LinkClosed as exc:
+            raise UserError(f"the rig's port closed during the handshake ({exc or 'disconnected'}): "
+                            f"is another program using it?") from None
+
+    def _handshake(self, attempts: int, timeout_s: float) -> P.HelloReply:
+        try:
             self.port.reset_input_buffer()
         except Exception:
             pass

@@ -4,9 +4,12 @@ A capture writes ``.<name>.partial`` (CSV rows, handed to the OS after every
 read, fsynced every ``FSYNC_S``) and ``.<name>.partial.json`` (the sidecar so
 far, counts updated at each fsync) beside the destination. :meth:`RawWriter.finish`
 renames the CSV into place and writes ``<name>.meta.json`` with
-``complete`` and the final counts. A process that dies leaves the partial
-pair; :func:`recover` finalises it as incomplete, keeping every whole row.
-Existing raw files are never overwritten.
+``complete`` and the final counts. The writer holds an exclusive lock on its
+partial CSV (:mod:`pipeline.rig.locks`) and names its PID in the partial
+sidecar. A process that dies leaves the partial pair and releases the lock;
+:func:`recover` finalises as incomplete, keeping every whole row, only the
+partial files whose lock it can take (whose writer is gone): a live capture's
+files are left alone. Existing raw files are never overwritten.
 """
 
 from __future__ import annotations
@@ -18,14 +21,19 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from pipeline.errors import UserError
-from pipeline.io import write_json
+from pipeline.io import check_output, write_json
+from pipeline.rig.locks import try_lock
 
 RAW_COLUMNS = ("seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags", "t_host_s")
 FSYNC_S = 1.0
 
 
 def meta_path(csv_path: Path) -> Path:
-    return csv_path.with_name(csv_path.name[:-len(".csv")] + ".meta.json")
+    """The sidecar of a data file: ``x.csv`` -> ``x.meta.json``, any other ``name`` -> ``name.meta.json``."""
+    csv_path = Path(csv_path)
+    name = csv_path.name
+    stem = name[:-len(".csv")] if name.endswith(".csv") and len(name) > len(".csv") else name
+    return csv_path.with_name(stem + ".meta.json")
 
 
 def partial_paths(csv_path: Path) -> tuple[Path, Path]:
@@ -46,19 +54,32 @@ def unique_path(folder: Path, stem: str) -> Path:
 class RawWriter:
     """Stream telemetry rows to a partial file; finalise atomically."""
 
-    def __init__(self, path: Path, meta: dict[str, Any]) -> None:
-        self.path = Path(path)
-        if not self.path.name.endswith(".csv"):
-            raise UserError(f"{self.path}: a raw recording must end in .csv")
-        self.partial, self.partial_meta = partial_paths(self.path)
-        for p in (self.path, meta_path(self.path), self.partial, self.partial_meta):
+    @staticmethod
+    def check(path: Path) -> Path:
+        """``path`` as a new raw recording: a one-line :class:`UserError` if it cannot be one."""
+        path = Path(path)
+        if not path.name.endswith(".csv") or path.name == ".csv":
+            raise UserError(f"{path}: a raw recording must end in .csv")
+        check_output(path, overwrite=False)
+        for p in (path, meta_path(path), *partial_paths(path)):
             if p.exists():
                 raise UserError(f"{p}: exists; raw files are never overwritten "
                                 f"(remove it, or `rwp capture recover` a partial one)")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.meta = dict(meta)
+        return path
+
+    def __init__(self, path: Path, meta: dict[str, Any]) -> None:
+        self.path = self.check(path)
+        self.partial, self.partial_meta = partial_paths(self.path)
+        try:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
+            self._fh = open(self.partial, "x", encoding="ascii", newline="")
+        except OSError as exc:
+            raise UserError(f"{self.path}: cannot write there ({exc.strerror})") from None
+        if not try_lock(self._fh):   # cannot happen after "x", unless the file system ignores locks
+            self._fh.close()
+            raise UserError(f"{self.partial}: locked by another writer")
+        self.meta = {**dict(meta), "writer_pid": os.getpid()}
         self.rows = 0
-        self._fh = open(self.partial, "x", encoding="ascii", newline="")
         self._fh.write(",".join(RAW_COLUMNS) + "\n")
         self._t_sync = time.monotonic()
         self._sync({})
@@ -79,17 +100,30 @@ class RawWriter:
                                        "rows_synced": self.rows})
         self._t_sync = time.monotonic()
 
+    def abandon(self) -> None:
+        """Nothing was recorded (the rig refused, or the operator cancelled): remove the partial pair."""
+        self._fh.close()
+        self.partial.unlink(missing_ok=True)
+        self.partial_meta.unlink(missing_ok=True)
+
     def finish(self, complete: bool, extra: dict[str, Any]) -> Path:
         """Close, rename the CSV into place, write the sidecar; returns the CSV path."""
         self._fh.flush()
         os.fsync(self._fh.fileno())
-        self._fh.close()
         # count what is on disk (an interrupt between a write and its bookkeeping cannot skew it)
-        self.rows = self.partial.read_bytes().count(b"\n") - 1
-        os.replace(self.partial, self.path)
+        try:
+            self.rows = self.partial.read_bytes().count(b"\n") - 1
+            os.replace(self.partial, self.path)
+        except OSError as exc:
+            self._fh.close()
+            raise UserError(f"{self.partial}: lost before it was finalised ({exc.strerror}); "
+                            f"was it moved or removed by hand?") from None
         extra = {**extra, **({"frames_received": self.rows} if "frames_received" in extra else {})}
-        write_json(meta_path(self.path), {**self.meta, **extra, "rows": self.rows, "complete": complete})
-        self.partial_meta.unlink(missing_ok=True)
+        try:
+            write_json(meta_path(self.path), {**self.meta, **extra, "rows": self.rows, "complete": complete})
+            self.partial_meta.unlink(missing_ok=True)
+        finally:
+            self._fh.close()   # the lock is held until the recording and its sidecar are in place
         return self.path
 
 
@@ -97,9 +131,11 @@ def _fmt(v: Any) -> str:
     return f"{v:.6f}" if isinstance(v, float) else str(v)
 
 
-def recover(folder: Path) -> list[Path]:
-    """Finalise every partial recording under ``folder`` as incomplete; returns the CSVs made.
+def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Path]:
+    """Finalise the partial recordings under ``folder`` whose writer is gone; returns the CSVs made.
 
+    A partial file whose lock is held belongs to a capture still running: it
+    is left alone and, when ``busy`` is given, listed there with its writer.
     Rows are kept up to the last whole line; the sidecar keeps the counts of
     the last fsync and says ``recovered: true``.
     """
@@ -107,19 +143,29 @@ def recover(folder: Path) -> list[Path]:
     for partial in sorted(Path(folder).rglob(".*.csv.partial")):
         csv_path = partial.with_name(partial.name[1:-len(".partial")])
         pmeta = partial.with_name(partial.name + ".json")
-        meta = _read_partial_meta(pmeta, csv_path)
-        data = partial.read_bytes()
-        cut = data.rfind(b"\n") + 1
-        whole = data[:cut]
-        if not whole.startswith(",".join(RAW_COLUMNS).encode() + b"\n"):
-            whole = (",".join(RAW_COLUMNS) + "\n").encode()
-        if csv_path.exists():
-            raise UserError(f"{csv_path}: exists beside its partial file; resolve by hand")
-        with open(partial, "r+b") as fh:
+        try:
+            fh = open(partial, "r+b")
+        except FileNotFoundError:    # its writer finished meanwhile
+            continue
+        except OSError as exc:
+            raise UserError(f"{partial}: cannot open to recover ({exc.strerror})") from None
+        with fh:
+            meta = _read_partial_meta(pmeta, csv_path)
+            if not try_lock(fh) or not partial.exists():
+                if busy is not None:
+                    busy.append((partial, f"PID {meta.get('writer_pid', '?')}"))
+                continue
+            if csv_path.exists():
+                raise UserError(f"{csv_path}: exists beside its partial file; resolve by hand")
+            data = fh.read()
+            cut = data.rfind(b"\n") + 1
+            whole = data[:cut]
+            if not whole.startswith(",".join(RAW_COLUMNS).encode() + b"\n"):
+                whole = (",".join(RAW_COLUMNS) + "\n").encode()
             fh.truncate(len(whole))
             fh.flush()
             os.fsync(fh.fileno())
-        os.replace(partial, csv_path)
+            os.replace(partial, csv_path)
         rows = whole.count(b"\n") - 1
         write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
                                          "end_reason": "crash (recovered)"})
@@ -129,6 +175,9 @@ def recover(folder: Path) -> list[Path]:
     for pmeta in sorted(Path(folder).rglob(".*.csv.partial.json")):
         csv_path = pmeta.with_name(pmeta.name[1:-len(".partial.json")])
         if csv_path.exists() and not meta_path(csv_path).exists():
+            with open(csv_path, "rb") as fh:
+                if not try_lock(fh):     # its writer is between the rename and the sidecar
+                    continue
             meta = _read_partial_meta(pmeta, csv_path)
             rows = max(csv_path.read_bytes().count(b"\n") - 1, 0)
             write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
