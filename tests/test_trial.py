@@ -4,8 +4,11 @@ virtual rig give mean and spread; raw recordings are never overwritten."""
 from __future__ import annotations
 
 import json
+import signal
 import subprocess
 import sys
+import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -59,3 +62,64 @@ def test_rwp_trial_on_the_virtual_rig(tmp_path):
         assert r["frames_received"] >= 1000
     again = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, timeout=300)
     assert again.returncode == 2 and "never overwritten" in again.stderr
+
+
+def _wait_for(path: Path, min_bytes: int, timeout_s: float = 120) -> None:
+    t_end = time.monotonic() + timeout_s
+    while time.monotonic() < t_end and (not path.exists() or path.stat().st_size < min_bytes):
+        time.sleep(0.02)
+    assert path.exists(), f"{path} never appeared"
+
+
+@pytest.mark.slow
+def test_ctrl_c_in_a_repeat_stops_the_set_and_resume_finishes_it(tmp_path):
+    cmd = [sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "3",
+           "--duration", "3", "--speed", "2", "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
+           str(tmp_path / "proc"), "--no-progress", "--label", "t"]
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    _wait_for(tmp_path / "raw" / ".t_pd_r2.csv.partial", 5000)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    assert not (tmp_path / "proc" / "t_pd.json").exists()        # no summary from a cut-short set
+    assert not (tmp_path / "raw" / "t_pd_r3.csv").exists()       # repeat 3 never ran
+    r2 = json.loads((tmp_path / "raw" / "t_pd_r2.meta.json").read_text())
+    assert r2["complete"] is False and r2["end_reason"] == "interrupted"
+    assert "--resume" in err.strip().splitlines()[-1]
+    prog = json.loads((tmp_path / "proc" / "t_pd.progress.json").read_text())
+    assert [r["repeat"] for r in prog["repeats"]] == [1] and [r["repeat"] for r in prog["incomplete"]] == [2]
+
+    again = subprocess.run(cmd + ["--resume"], cwd=ROOT, capture_output=True, text=True, timeout=300)
+    assert again.returncode == 0, again.stderr
+    summary = json.loads((tmp_path / "proc" / "t_pd.json").read_text())
+    assert [r["repeat"] for r in summary["repeats"]] == [1, 2, 3] and all(r["complete"] for r in summary["repeats"])
+    assert summary["summary"]["iae"]["n"] == 3
+    assert summary["incomplete_repeats"][0]["raw"].endswith("t_pd_r2.csv")   # kept, named, not averaged
+    assert summary["repeats"][1]["raw"].endswith("t_pd_r2-2.csv")
+    assert not (tmp_path / "proc" / "t_pd.progress.json").exists()
+
+
+@pytest.mark.slow
+def test_a_lost_rig_ends_the_set_with_exit_1_and_no_summary(tmp_path):
+    sim = subprocess.Popen([sys.executable, "-m", "pipeline", "rig", "sim", "--print-port", "--speed", "2"],
+                           cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    try:
+        port = sim.stdout.readline().strip()
+        cmd = [sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "3",
+               "--duration", "3", "--port", port, "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
+               str(tmp_path / "proc"), "--no-progress", "--label", "t"]
+        proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        t_end = time.monotonic() + 120      # repeat 1 done, repeat 2 recording: the rig goes away
+        while time.monotonic() < t_end and not (list((tmp_path / "raw").glob("*.meta.json"))
+                                                and list((tmp_path / "raw").glob(".*.partial"))):
+            time.sleep(0.02)
+        _wait_for(next((tmp_path / "raw").glob(".*.partial")), 5000)
+    finally:
+        sim.kill()
+        sim.wait()
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 1, err
+    assert "lost" in err.strip().splitlines()[-1]
+    assert not (tmp_path / "proc" / "t_pd.json").exists()
+    metas = [json.loads(m.read_text()) for m in sorted((tmp_path / "raw").glob("*.meta.json"))]
+    assert [m["complete"] for m in metas] == [True, False]

@@ -12,7 +12,7 @@ import yaml
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import write_json
+from pipeline.io import check_output, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 
 
@@ -39,8 +39,64 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--friction", type=Path, help="identified friction JSON: the rig's firmware model")
     p.add_argument("--motor", type=Path, help="identified motor JSON: the rig's firmware model")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--resume", action="store_true",
+                   help="finish a set of trials that Ctrl-C or a lost rig cut short (its OUT.progress.json): "
+                        "keeps the complete repeats, redoes the cut one and runs the rest")
     cliutil.add_params_args(p)
     p.set_defaults(func=run)
+
+
+# how a repeat ended that stops the set: Ctrl-C (exit 130) or a lost rig (exit 1)
+STOPPING_ENDS = ("interrupted", "disconnected", "timeout", "error")
+
+
+def progress_path_of(out_json: Path) -> Path:
+    """Where an interrupted set of trials keeps its state for ``--resume``."""
+    return out_json.with_name(f"{out_json.stem}.progress.json")
+
+
+def _resume_state(args: argparse.Namespace, progress_path: Path, law: str,
+                  label: str) -> tuple[list, list, int, dict]:
+    """Complete repeats, incomplete ones, the first repeat to run and the rig's identity so far."""
+    if not args.resume:
+        if progress_path.exists():
+            raise UserError(f"{progress_path}: an interrupted set of these trials; finish it with --resume, "
+                            f"or remove the file to start again")
+        return [], [], 0, {}
+    try:
+        prog = json.loads(progress_path.read_text())
+    except FileNotFoundError:
+        raise UserError(f"{progress_path}: nothing to resume (no interrupted set of {label} {law} trials)") from None
+    except (OSError, ValueError) as exc:
+        raise UserError(f"{progress_path}: unreadable ({exc})") from None
+    if not isinstance(prog, dict) or not isinstance(prog.get("repeats"), list):
+        raise UserError(f"{progress_path}: not a trial progress file")
+    if prog.get("controller") != law or prog.get("label") != label:
+        raise UserError(f"{progress_path}: records {prog.get('label')} {prog.get('controller')} trials, "
+                        f"not {label} {law}")
+    if prog.get("repeats_planned") != args.repeats:
+        raise UserError(f"{progress_path}: planned {prog.get('repeats_planned')} repeats; "
+                        f"resume with --repeats {prog.get('repeats_planned')}")
+    done = prog["repeats"]
+    return done, list(prog.get("incomplete") or []), len(done), dict(prog.get("source") or {})
+
+
+def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float) -> dict[str, Any]:
+    """Ingest one repeat's recording and score it; an unusable incomplete one is kept by name only."""
+    from pipeline.rig.ingest import ingest
+    from pipeline.rig.rawfile import meta_path
+    from pipeline.rig.trial import trial_metrics
+
+    try:
+        processed = ingest(out.path, processed_dir / out.path.name)
+        meta = json.loads(meta_path(processed).read_text())
+        m = trial_metrics(processed, meta, band_deg)
+    except UserError as exc:
+        if out.complete:
+            raise
+        return {"raw": str(out.path), "complete": False, "end_reason": out.end_reason, "unusable": str(exc)}
+    m.update({"raw": str(out.path), "processed": str(processed)})
+    return m
 
 
 def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None]:
@@ -63,10 +119,9 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.model.params import params_from_dict
     from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator, wait_enter
-    from pipeline.rig.ingest import ingest
     from pipeline.rig.link import RigLink
-    from pipeline.rig.rawfile import meta_path
-    from pipeline.rig.trial import summarise, trial_metrics
+    from pipeline.rig.rawfile import RawWriter, unique_path
+    from pipeline.rig.trial import summarise
 
     if args.repeats < 1:
         raise UserError(f"--repeats {args.repeats}: must be at least 1")
@@ -97,41 +152,75 @@ def run(args: argparse.Namespace) -> int:
                   weight=params.control.weight, gains=gains_of(params, law), window_deg=window,
                   hold_deg=theta0, **trial_estimator(params))
     label = args.label or ("tuned" if args.gains else "params")
-    repeats, raws = [], []
+    out_json = Path(args.out or args.processed_dir / f"{label}_{law}.json")
+    check_output(out_json)
+    progress_path = progress_path_of(out_json)
+    repeats, incomplete, start, source_info = _resume_state(args, progress_path, law, label)
+    for i in range(start, args.repeats):   # every destination checked before the rig is opened
+        check_output(args.processed_dir / label / f"{label}_{law}_r{i + 1}.csv")
+        if port == "sim" and not args.resume:
+            RawWriter.check(args.raw_dir / f"{label}_{law}_r{i + 1}.csv")
     interactive = port != "sim" and sys.stdin.isatty()
-    for i in range(args.repeats):
-        with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
-            link = RigLink(ser)
-            hello = link.handshake()
-            if port == "sim":
-                path = args.raw_dir / f"{label}_{law}_r{i + 1}.csv"
-                if path.exists() or meta_path(path).exists():
-                    raise UserError(f"{path}: exists; raw recordings are never overwritten")
-            else:
-                path = default_path(args.raw_dir, "", hello.rig_id)
-            print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
-            out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
-                          say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
-        raws.append(str(out.path))
-        processed = ingest(out.path, args.processed_dir / label / out.path.name)
-        meta = json.loads(meta_path(processed).read_text())
-        m = trial_metrics(processed, meta, params.sim.settle_band_deg)
-        m.update({"raw": str(out.path), "processed": str(processed), "seed": seed0 + i})
+    stop: tuple[int, str] | None = None
+    for i in range(start, args.repeats):
+        try:
+            with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
+                link = RigLink(ser)
+                hello = link.handshake()
+                if port == "sim":
+                    stem = f"{label}_{law}_r{i + 1}"
+                    path = unique_path(args.raw_dir, stem) if args.resume else RawWriter.check(
+                        args.raw_dir / f"{stem}.csv")
+                else:
+                    path = default_path(args.raw_dir, "", hello.rig_id)
+                source_info = {"rig_id": hello.rig_id, "firmware": hello.firmware}
+                print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
+                out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
+                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
+        except KeyboardInterrupt:
+            stop = (130, f"interrupted before repeat {i + 1} recorded anything")
+            break
+        except UserError as exc:
+            if i == start:
+                raise                 # the rig was never reached: a wrong port, a refused command
+            stop = (1, f"the rig was lost before repeat {i + 1} ({exc})")
+            break
+        try:
+            m = _repeat_metrics(out, args.processed_dir / label, params.sim.settle_band_deg)
+        except KeyboardInterrupt:
+            m = {"raw": str(out.path), "complete": False, "end_reason": "interrupted"}
+            out.end_reason = "interrupted"
+        m.update({"repeat": i + 1, "seed": seed0 + i})
+        if out.end_reason in STOPPING_ENDS:
+            incomplete.append(m)
+            code = 130 if out.end_reason == "interrupted" else 1
+            what = "interrupted" if code == 130 else f"the rig was lost ({out.end_reason})"
+            stop = (code, f"{what} in repeat {i + 1}: kept as incomplete ({out.path}, {out.received} frames)")
+            break
         repeats.append(m)
         if not out.complete:
             print(f"rwp: warning: repeat {i + 1} incomplete ({out.end_reason})", file=sys.stderr)
+    if stop is not None:
+        write_json(progress_path, {"controller": law, "label": label, "repeats_planned": args.repeats,
+                                   "repeats": repeats, "incomplete": incomplete, "source": source_info,
+                                   "note": "an interrupted set of trials: no summary written; the same "
+                                           "command with --resume runs the remaining repeats"})
+        print(f"rwp: {stop[1]}; no summary written ({len(repeats)} of {args.repeats} repeats done); "
+              f"run the same command with --resume to finish", file=sys.stderr)
+        return stop[0]
+    raws = [m["raw"] for m in repeats]
     summary = {
         "controller": law, "label": label, "gains": named_gains(params, law),
         "gains_file": str(args.gains) if args.gains else None,
-        "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware",
-                   "rig_id": hello.rig_id, "firmware": hello.firmware},
+        "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware", **source_info},
         "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
         "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files]},
         "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),
+        "incomplete_repeats": incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
         "metrics_from": "measured angle (ADC) and PWM voltages, as the paper's experiment",
     }
-    out_json = args.out or args.processed_dir / f"{label}_{law}.json"
     write_json(out_json, summary)
+    progress_path.unlink(missing_ok=True)
     s = summary["summary"]
     print(f"{law} ({label}): IAE {s['iae']['mean']:.3f} +- {s['iae']['std']:.3f} deg s, ITAE "
           f"{s['itae']['mean']:.3f} +- {s['itae']['std']:.3f} deg s^2, RMS V {s['rms_v_alpha']['mean']:.2f}/"
