@@ -170,6 +170,11 @@ def test_ingest_errors_name_the_file(tmp_path):
     with pytest.raises(UserError, match="a.meta.json: missing"):
         ingest(tmp_path / "a.csv")
     (tmp_path / "a.meta.json").write_text("{}")
+    with pytest.raises(UserError, match="a.meta.json: missing field 'kind'"):
+        ingest(tmp_path / "a.csv")
+    (tmp_path / "a.meta.json").write_text(json.dumps(
+        {"kind": "drop", "rate_hz": 500, "calibration": {"adc_bits": 10, "rad_per_count": 0.006,
+                                                         "upright_counts": 512}, "limits": {"v_max": 12}}))
     with pytest.raises(UserError, match="a.csv: missing column 'adc'"):
         ingest(tmp_path / "a.csv")
 
@@ -192,7 +197,7 @@ def test_cli_capture_and_ingest_from_params(tmp_path):
     assert outs[0] == outs[1]
     bad = subprocess.run(base + ["ingest", str(tmp_path / "nope.csv")], env=env, capture_output=True,
                          text=True, cwd=tmp_path)
-    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "nope.meta.json" in bad.stderr
+    assert bad.returncode == 2 and bad.stderr.count("\n") == 1 and "nope.csv: no such raw recording" in bad.stderr
 
 
 def _partial_grows(partial: Path, min_bytes: int, timeout_s: float = 60) -> None:

@@ -20,7 +20,9 @@ carries the raw sidecar's provenance.
 
 from __future__ import annotations
 
+import io
 import json
+import math
 from pathlib import Path
 from typing import Any
 
@@ -28,7 +30,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.io import sha256, write_csv, write_json
+from pipeline.io import check_output, sha256, write_csv, write_json
 from pipeline.rig import protocol as P
 from pipeline.rig.rawfile import RAW_COLUMNS, meta_path
 
@@ -41,28 +43,129 @@ PROCESSED_UNITS = {"t": "s", "theta": "rad (0 = upright, pi = hanging)", "v_alph
 MODE_OF_KIND = {"drop": P.MODE_DROP, "step": P.MODE_STEP, "trial": P.MODE_TRIAL}
 
 
+# raw columns: (lowest, highest) allowed; t_host_s is the only real-valued one
+RAW_RANGES = {"seq": (0, 255), "tick": (0, 65535), "adc": (0, 65535), "pwm1": (-255, 255),
+              "pwm2": (-255, 255), "aux": (-32768, 32767), "mode": (0, 255), "flags": (0, 255)}
+
+
 def read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """A raw CSV and its sidecar; a malformed file is a :class:`UserError` naming it."""
+    """A raw CSV and its sidecar, every field checked; a bad one is a :class:`UserError` naming
+    the file, the line or the field."""
     path = Path(path)
     mpath = meta_path(path)
+    if path.is_dir():
+        raise UserError(f"{path}: is a folder, not a raw recording")
+    if not path.exists():
+        raise UserError(f"{path}: no such raw recording")
     try:
         meta = json.loads(mpath.read_text())
     except OSError:
         raise UserError(f"{mpath}: missing (a raw recording needs its sidecar; "
                         f"`rwp capture recover` finalises an interrupted one)") from None
-    except ValueError as exc:
+    except (ValueError, UnicodeDecodeError) as exc:
         raise UserError(f"{mpath}: not valid JSON ({exc})") from None
+    meta = check_meta(meta, mpath)
+    frame = read_raw_csv(path)
+    adc_max = 2 ** meta["calibration"]["adc_bits"] - 1
+    bad = np.flatnonzero(frame["adc"].to_numpy() > adc_max)
+    if bad.size:
+        raise UserError(f"{path} line {bad[0] + 2}: adc {frame['adc'].iloc[bad[0]]} above the "
+                        f"{meta['calibration']['adc_bits']}-bit ADC's {adc_max}")
+    return frame, meta
+
+
+def read_raw_csv(path: Path) -> pd.DataFrame:
+    """The raw CSV with every cell checked: whole lines, integers in range, a finite host time."""
     try:
-        frame = pd.read_csv(path)
-    except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError) as exc:
-        raise UserError(f"{path}: cannot read as CSV ({exc})") from None
+        data = Path(path).read_bytes()
+    except OSError as exc:
+        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    if b"\0" in data:
+        raise UserError(f"{path}: a binary file, not a raw CSV")
+    try:
+        text = data.decode("ascii")
+    except UnicodeDecodeError as exc:
+        raise UserError(f"{path}: not an ASCII CSV (byte {exc.start})") from None
+    if not text.strip():
+        raise UserError(f"{path}: empty (no header line)")
+    if not text.endswith("\n"):
+        raise UserError(f"{path} line {text.count(chr(10)) + 1}: the last line is cut short "
+                        f"(a capture ends every row with a newline)")
+    try:
+        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
+        raise UserError(f"{path}: cannot read as CSV ({str(exc).strip().splitlines()[-1]})") from None
     missing = [c for c in RAW_COLUMNS if c not in frame.columns]
     if missing:
         raise UserError(f"{path}: missing column {missing[0]!r} (a raw file has {', '.join(RAW_COLUMNS)})")
+    out = {}
+    for col in RAW_COLUMNS:
+        cells = frame[col].fillna("")
+        values = pd.to_numeric(cells, errors="coerce")
+        if col == "t_host_s":
+            ok = np.isfinite(values.to_numpy(float))
+        else:
+            lo, hi = RAW_RANGES[col]
+            v = values.to_numpy(float)
+            with np.errstate(invalid="ignore"):
+                ok = np.isfinite(v) & (v == np.round(v)) & (v >= lo) & (v <= hi)
+        if not ok.all():
+            i = int(np.flatnonzero(~ok)[0])
+            cell = cells.iloc[i]
+            what = ("empty" if cell == "" else f"{cell!r} is not a finite number" if col == "t_host_s"
+                    else f"{cell!r} is not an integer in [{RAW_RANGES[col][0]}, {RAW_RANGES[col][1]}]")
+            raise UserError(f"{path} line {i + 2}: {col} {what}")
+        out[col] = values.astype(float if col == "t_host_s" else np.int64)
+    return pd.DataFrame(out)
+
+
+def _number(meta: dict, key: str, where: Path, *, section: str = "", positive: bool = False,
+            integer: bool = False, lo: float | None = None, hi: float | None = None) -> float:
+    """``meta[key]`` as a finite number within its range, or a one-line error naming the field."""
+    value = meta.get(key)
+    name = f"{section}.{key}" if section else key
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise UserError(f"{where}: field {name!r} must be a number, not {json.dumps(value)}")
+    if not math.isfinite(value):
+        raise UserError(f"{where}: field {name!r} must be finite, not {value}")
+    if positive and not value > 0:
+        raise UserError(f"{where}: field {name!r} must be positive, not {value}")
+    if integer and value != int(value):
+        raise UserError(f"{where}: field {name!r} must be a whole number, not {value}")
+    if (lo is not None and value < lo) or (hi is not None and value > hi):
+        raise UserError(f"{where}: field {name!r} = {value} outside [{lo}, {hi}]")
+    return value
+
+
+def check_meta(meta: Any, mpath: Path) -> dict[str, Any]:
+    """The raw sidecar's fields that ingest uses, type- and range-checked."""
+    if not isinstance(meta, dict):
+        raise UserError(f"{mpath}: not a sidecar (a JSON object with kind, rate_hz, calibration, limits)")
     for key in ("kind", "rate_hz", "calibration", "limits"):
         if key not in meta:
             raise UserError(f"{mpath}: missing field {key!r}")
-    return frame, meta
+    if meta["kind"] not in MODE_OF_KIND:
+        raise UserError(f"{mpath}: field 'kind' {meta['kind']!r}: expected one of {', '.join(MODE_OF_KIND)}")
+    _number(meta, "rate_hz", mpath, positive=True)
+    for key in ("calibration", "limits"):
+        if not isinstance(meta[key], dict):
+            raise UserError(f"{mpath}: field {key!r} must be an object")
+    cal, lim = meta["calibration"], meta["limits"]
+    for key in ("adc_bits", "rad_per_count", "upright_counts"):
+        if key not in cal:
+            raise UserError(f"{mpath}: missing field 'calibration.{key}'")
+    _number(cal, "adc_bits", mpath, section="calibration", integer=True, lo=1, hi=16)
+    _number(cal, "rad_per_count", mpath, section="calibration", positive=True)
+    _number(cal, "upright_counts", mpath, section="calibration")
+    if "v_max" not in lim:
+        raise UserError(f"{mpath}: missing field 'limits.v_max'")
+    _number(lim, "v_max", mpath, section="limits", positive=True)
+    req = meta.get("request") or {}
+    if not isinstance(req, dict):
+        raise UserError(f"{mpath}: field 'request' must be an object")
+    if meta["kind"] == "step" and req.get("motor", 2) not in (1, 2):
+        raise UserError(f"{mpath}: field 'request.motor' must be 1 or 2, not {json.dumps(req.get('motor'))}")
+    return meta
 
 
 def unwrap_ticks(tick: np.ndarray) -> np.ndarray:
@@ -129,11 +232,15 @@ def processed_path(raw: Path, processed_root: Path, kind: str) -> Path:
 def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data/processed")) -> Path:
     """Convert ``raw`` into ``out`` (default ``processed_root/<kind>/<name>``) and its sidecar."""
     raw = Path(raw)
+    if out is not None:
+        check_output(out)
+        check_output(meta_path(Path(out)))
     frame, meta = read_raw(raw)
     series, extra = process(frame, meta)
     if series.empty:
         raise UserError(f"{raw}: no {meta['kind']}-mode rows to ingest")
     out = Path(out) if out is not None else processed_path(raw, processed_root, meta["kind"])
+    check_output(out)
     provenance = {
         "source_file": str(raw), "source_sha256": sha256(raw),
         "source_meta": str(meta_path(raw)), "source_meta_sha256": sha256(meta_path(raw)),
