@@ -40,6 +40,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        from pipeline.cliutil import check_outputs
+
+        check_outputs(args)
         return int(args.func(args) or 0)
     except UserError as exc:
         print(f"rwp: error: {exc}", file=sys.stderr)

@@ -44,3 +44,25 @@ def load_raw(args: argparse.Namespace, extra: list[str] | None = None) -> dict[s
 def load(args: argparse.Namespace, extra: list[str] | None = None) -> Params:
     """:class:`Params` from ``--params`` with ``--set`` and ``extra`` overrides."""
     return params_from_dict(load_raw(args, extra))
+
+
+# destinations every sub-command may take, checked before any work starts
+OUTPUT_FILE_ARGS = ("out", "header")
+OUTPUT_DIR_ARGS = ("out_dir", "figures", "processed_dir", "raw_dir", "out_root", "processed_root")
+DIR_OUT_COMMANDS = ("report",)    # whose --out is a folder
+
+
+def check_outputs(args: argparse.Namespace) -> None:
+    """One-line :class:`UserError` for a destination that cannot be written (a folder given for
+    a file, a file for a folder, a parent that is a file, no permission), before anything runs."""
+    from pipeline.io import check_output, check_output_dir
+
+    dirs = OUTPUT_DIR_ARGS + (("out",) if getattr(args, "command", None) in DIR_OUT_COMMANDS else ())
+    for name in OUTPUT_FILE_ARGS + OUTPUT_DIR_ARGS + ("out",):
+        value = getattr(args, name, None)
+        if not isinstance(value, (str, Path)):
+            continue
+        if name in dirs:
+            check_output_dir(value)
+        else:
+            check_output(value)

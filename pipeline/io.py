@@ -6,7 +6,10 @@ import hashlib
 import json
 import math
 import os
+import shutil
+import signal
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
@@ -37,6 +40,15 @@ def check_output(path: str | Path, *, overwrite: bool = True) -> Path:
     return path
 
 
+def check_output_dir(path: str | Path) -> Path:
+    """``path`` as an output folder, checked before any work (it may not exist yet)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{path}: is a file, not a folder")
+    check_output(path / "x")
+    return path
+
+
 @contextmanager
 def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
     """Open a temporary file beside ``path``; it replaces ``path`` only if the block succeeds."""
@@ -61,6 +73,41 @@ def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
         except FileNotFoundError:
             pass
         raise
+
+
+@contextmanager
+def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]:
+    """Write several files as one set: all new or all old.
+
+    The block writes into a hidden temporary folder inside ``folder``; only when it
+    succeeds are the files moved into place (renames, ``last`` -- the file that says
+    the set is complete -- at the end), with Ctrl-C held off for those few renames.
+    A failure or Ctrl-C inside the block leaves ``folder`` as it was. Files of the
+    folder that the set does not write are left alone.
+    """
+    folder = check_output_dir(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".set-", suffix=".tmp", dir=folder))
+    except OSError as exc:
+        raise UserError(f"{folder}: cannot write there ({exc.strerror})") from None
+    try:
+        yield tmp
+        files = sorted((p for p in tmp.rglob("*") if p.is_file()),
+                       key=lambda p: (p.relative_to(tmp).as_posix() == last, p.relative_to(tmp).as_posix()))
+        main = threading.current_thread() is threading.main_thread()
+        if main:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            for src in files:
+                dst = folder / src.relative_to(tmp)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(src, dst)
+        finally:
+            if main:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _clean(obj: Any) -> Any:

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import write_json
+from pipeline.io import output_set, write_json
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -125,7 +125,8 @@ def run_synth(args: argparse.Namespace) -> int:
     from pipeline.model.params import params_from_dict
 
     raw = cliutil.load_raw(args)
-    written = write_synth_recordings(params_from_dict(raw), load_synth(raw), args.out_dir)
+    with output_set(args.out_dir, last="") as tmp:     # the recordings as one set: all new or all old
+        written = write_synth_recordings(params_from_dict(raw), load_synth(raw), tmp)
     if sys.stdout.isatty():
         print(f"synth: {len(written)} recordings in {args.out_dir}")
     return 0

@@ -10,7 +10,7 @@ from pathlib import Path
 from pipeline import cliutil
 from pipeline.control.controller import rate_limit_message
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, write_csv, write_json
+from pipeline.io import dumps_json, output_set, write_csv, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, ESTIMATORS, MODELS, SENSINGS, THDD_SOURCES
 from pipeline.sim.runner import simulate
 
@@ -105,10 +105,11 @@ def run(args: argparse.Namespace) -> int:
         write_csv(args.out, r.to_frame())
         write_json(args.out.with_suffix(".meta.json"), {"metrics": r.metrics.to_dict(), **r.config})
     if args.out_dir:
-        for law, r in results.items():
-            write_csv(args.out_dir / f"{law}.csv", r.to_frame())
-            write_json(args.out_dir / f"{law}.meta.json", {"metrics": r.metrics.to_dict(), **r.config})
-        write_json(args.out_dir / "metrics.json", summary)
+        with output_set(args.out_dir) as tmp:    # all laws' files and metrics.json new, or all old
+            for law, r in results.items():
+                write_csv(tmp / f"{law}.csv", r.to_frame())
+                write_json(tmp / f"{law}.meta.json", {"metrics": r.metrics.to_dict(), **r.config})
+            write_json(tmp / "metrics.json", summary)
     if args.json:
         if len(laws) == 1:
             r = results[laws[0]]
@@ -165,8 +166,9 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
         out[law] = res
     bar.close()
     if args.out_dir:
-        for law, res in out.items():
-            write_json(args.out_dir / f"{law}.json", res)
+        with output_set(args.out_dir) as tmp:
+            for law, res in out.items():
+                write_json(tmp / f"{law}.json", res)
     for law, res in out.items():
         s = res["summary"]
         print(f"{law.upper():>4} as trial ({res['ensemble']['n']} runs): IAE {s['iae']['mean']:.3f} +- "
