@@ -33,10 +33,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--smooth", action="store_true", help="RTS smoother (offline) instead of the causal filter")
     p.add_argument("--model", choices=("kinematic", "model"), default="kinematic",
                    help="kinematic (constant acceleration) or model-aided (needs the motor voltages)")
-    p.add_argument("--rate-hz", type=float, help="estimator rate [Hz] (default control.rate_hz)")
+    p.add_argument("--rate-hz", type=cliutil.positive_float, help="estimator rate [Hz] (default control.rate_hz)")
     p.add_argument("--estimator", choices=("kalman", "kalman_model"),
                    help="gains: which filter (default control.estimator, or kalman_model)")
-    p.add_argument("--window-s", type=float, default=0.2, help="tune: moving-sample window [s]")
+    p.add_argument("--window-s", type=cliutil.positive_float, default=0.2, help="tune: moving-sample window [s]")
     p.add_argument("--virtual-drop", type=float, metavar="DEG",
                    help="tune: add a drop test from DEG simulated on the virtual rig")
     p.add_argument("--out", type=Path, help="output file (CSV for a series, JSON otherwise)")
@@ -55,7 +55,11 @@ def _source(path: Path) -> dict[str, Any]:
             data = json.loads(meta.read_text())
         except (OSError, ValueError):
             raise UserError(f"{meta}: not valid JSON") from None
-        from pipeline.identify.recording import without_host_clock   # the fits' rule: see there
+        from pipeline.identify.recording import check_sidecar, without_host_clock   # the fits' rules
+
+        if not isinstance(data, dict):
+            raise UserError(f"{meta}: metadata sidecar must be a JSON object")
+        check_sidecar(data, meta)
 
         out["meta"] = without_host_clock({k: v for k, v in data.items() if k not in ("params", "metrics")})
         out["meta_file"] = str(meta)

@@ -72,6 +72,11 @@ def without_host_clock(meta: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+# no recording of this rig holds a larger magnitude (units of the column): a 10-turn pot is
+# 63 rad, the motors' supply 12 V, the wheels' free speed a few hundred rad/s
+MAGNITUDE_LIMITS = {"theta": 1e3, "voltage": 1e3, "omega": 1e5, "t": 1e8}
+
+
 def meta_path(path: str | Path) -> Path:
     """The sidecar of ``NAME.csv``: ``NAME.meta.json`` beside it."""
     path = Path(path)
@@ -88,6 +93,31 @@ def _read_meta(path: Path) -> dict[str, Any]:
         raise UserError(f"{mp}: unreadable metadata sidecar ({exc})") from None
     if not isinstance(meta, dict):
         raise UserError(f"{mp}: metadata sidecar must be a JSON object")
+    return check_sidecar(meta, mp)
+
+
+# sidecar fields the fits and the estimator read: (must be positive, must be whole)
+SIDECAR_NUMBERS = {"rad_per_count": (True, False), "adc_bits": (True, True), "pot_turns": (True, False),
+                   "sample_rate_hz": (True, False), "rate_hz": (True, False), "upright_counts": (False, False)}
+
+
+def check_sidecar(meta: dict[str, Any], where: Path) -> dict[str, Any]:
+    """The sidecar's calibration and wheel, type- and range-checked (top level or ``calibration``)."""
+    scopes = [("", meta)] + ([("calibration.", meta["calibration"])]
+                             if isinstance(meta.get("calibration"), dict) else [])
+    for prefix, scope in scopes:
+        for key, (positive, whole) in SIDECAR_NUMBERS.items():
+            if key not in scope:
+                continue
+            v = scope[key]
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                raise UserError(f"{where}: field {prefix}{key} must be a finite number, not {json.dumps(v)}")
+            if positive and not v > 0:
+                raise UserError(f"{where}: field {prefix}{key} must be positive, not {v}")
+            if whole and v != int(v):
+                raise UserError(f"{where}: field {prefix}{key} must be a whole number, not {v}")
+    if "wheel" in meta and meta["wheel"] not in (1, 2):
+        raise UserError(f"{where}: field wheel must be 1 or 2, not {json.dumps(meta['wheel'])}")
     return meta
 
 
@@ -119,6 +149,11 @@ def read_recording(path: str | Path, required: tuple[str, ...], min_samples: int
         if bad.size:
             raise UserError(f"{path}: column {name} has {bad.size} NaN or non-numeric value(s), "
                             f"first at line {bad[0] + 2}")
+        limit = MAGNITUDE_LIMITS.get(name, 1e9)
+        bad = np.flatnonzero(np.abs(values) > limit)
+        if bad.size:
+            raise UserError(f"{path} line {bad[0] + 2}: {name} = {values[bad[0]]:.6g} is beyond any "
+                            f"recording (|{name}| <= {limit:g})")
         columns[name] = values
     t = columns["t"]
     if t.size < min_samples:

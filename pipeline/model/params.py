@@ -360,6 +360,8 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
         text = path.read_text()
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
+    except UnicodeDecodeError:
+        raise UserError(f"{path}: not a text file (a parameters file is YAML)") from None
     try:
         data = yaml.safe_load(text) or {}
     except yaml.YAMLError as exc:

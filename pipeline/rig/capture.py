@@ -67,6 +67,9 @@ class Request:
             raise UserError(f"capture kind {self.kind!r}: choose one of {', '.join(KINDS)}")
         if not (self.duration_s > 0 and math.isfinite(self.duration_s)):
             raise UserError(f"--duration {self.duration_s}: must be a positive number of seconds")
+        if self.duration_ms > 0xFFFFFFFF:   # PROTOCOL.md: duration_ms is a u32
+            raise UserError(f"--duration {self.duration_s:g}: above the protocol's limit of "
+                            f"{0xFFFFFFFF / 1000:.0f} s (the rig's own limit is lower)")
 
     @property
     def duration_ms(self) -> int:

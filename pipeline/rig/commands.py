@@ -48,7 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="N times real time (default 1); max = as fast as the host reads")
     p.add_argument("--seed", type=int, help="noise and operator seed (default rig.seed)")
     p.add_argument("--print-port", action="store_true", help="print only the port path (for scripts)")
-    p.add_argument("--for", dest="for_s", type=float, metavar="S", help="stop after S seconds of wall time")
+    p.add_argument("--for", dest="for_s", type=cliutil.positive_float, metavar="S", help="stop after S seconds of wall time")
     p.add_argument("--engine", choices=ENGINES, help="python, or firmware: the compiled firmware/build/"
                    "rwp.elf in simavr (make -C firmware sim); default rig.engine")
     cliutil.add_params_args(p)
@@ -61,7 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        ("trial", "closed-loop trial of a controller")):
         p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
         p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
-        p.add_argument("--duration", type=float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
+        p.add_argument("--duration", type=cliutil.positive_float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
         p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
                        "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")
         p.add_argument("--out-root", type=Path, default=Path("data/raw"), metavar="DIR")

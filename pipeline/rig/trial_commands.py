@@ -28,7 +28,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--theta0-deg", type=float, help="start angle [deg]: where the (virtual) operator "
                                                     "holds the rod (default rig.trial.hold_deg)")
     p.add_argument("--allocation", choices=ALLOCATIONS)
-    p.add_argument("--duration", type=float, help="[s] (default rig.trial.duration_s)")
+    p.add_argument("--duration", type=cliutil.positive_float, help="[s] (default rig.trial.duration_s)")
     p.add_argument("--label", default="", help="name of this set of trials (e.g. paper, tuned)")
     p.add_argument("--raw-dir", type=Path, default=Path("data/raw/trial"),
                    help="where raw recordings go (never overwritten)")
@@ -107,9 +107,11 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
         doc = yaml.safe_load(path.read_text())
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
-    except yaml.YAMLError:
+    except (yaml.YAMLError, UnicodeDecodeError):
         raise UserError(f"{path}: not valid YAML") from None
-    values = (doc or {}).get("overrides") or (doc or {}).get("values")
+    if not isinstance(doc, dict):
+        raise UserError(f"{path}: not a gains file (expected a mapping with `values`, the output of `rwp tune`)")
+    values = doc.get("overrides") or doc.get("values")
     if not isinstance(values, dict) or not values:
         raise UserError(f"{path}: no `values` mapping (expected the output of `rwp tune`)")
     return [f"{k}={v}" for k, v in values.items()], doc

@@ -24,8 +24,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("tuned", "paper"), default="tuned",
                    help="tuned: gains + estimator; paper: the paper's gains fixed, estimator (and "
                         "SMC boundary layer) tuned")
-    p.add_argument("--budget", type=int, help="generations (default tune.budget)")
-    p.add_argument("--draws", type=int, help="Monte Carlo draws (default tune.draws)")
+    p.add_argument("--budget", type=cliutil.positive_int, help="generations (default tune.budget)")
+    p.add_argument("--draws", type=cliutil.positive_int, help="Monte Carlo draws (default tune.draws)")
     p.add_argument("--friction", type=Path, help="identified friction (fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (fit motor's JSON)")
     p.add_argument("--out", type=Path, help="write the gains and the cost breakdown (YAML)")
