@@ -26,8 +26,15 @@ COMMAND_MODULES = (
 )
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (``--help`` still prints the usage)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="rwp", description="Two-reaction-wheel pendulum: identify, estimate, control, report.")
     parser.add_argument("--version", action="version", version=f"rwp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
