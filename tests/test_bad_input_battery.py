@@ -248,8 +248,8 @@ CASES = [
                                           "--params", PARAMS, "--budget", "1", "--draws", "2"], "f.json"),
     ("tune-out-folder", lambda d: ["tune", "--controller", "pd", "--out", str(d / "out"), "--params", PARAMS], "is a folder"),
     # ---- simulate
-    ("simulate-duration-negative", lambda d: ["simulate", "--controller", "pd", "--duration", "-1"], "--duration"),
-    ("simulate-rate-zero", lambda d: ["simulate", "--controller", "pd", "--rate-hz", "0"], "--rate-hz"),
+    ("simulate-duration-negative", lambda d: ["simulate", "--controller", "pd", "--duration", "-1"], "sim.duration"),
+    ("simulate-rate-zero", lambda d: ["simulate", "--controller", "pd", "--rate-hz", "0"], "control.rate_hz"),
     ("simulate-out-dir-file", lambda d: ["simulate", "--controller", "pd", "--out-dir", str(d / "out" / "friction.json"),
                                          "--params", PARAMS], "is a file, not a folder"),
     ("simulate-friction-missing", lambda d: ["simulate", "--controller", "pd", "--friction", str(d / "nf.json"),

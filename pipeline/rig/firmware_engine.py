@@ -63,6 +63,7 @@ SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
 MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
 HOST_LAG_MS = 100            # speed 0: a mode runs at most real time once the host is this quiet
+MAX_SLIP_S = 0.02            # speed > 0: behind the wall clock by more, the rig's clock slips
 _REQ = struct.Struct("<BBHHHdd")
 _REP = struct.Struct("<ffffHBBIIIH")
 NO_SAMPLE = 0xFFFF           # reply's adc_code when no conversion started in the slice
@@ -420,6 +421,10 @@ class FirmwarePtyServer(PtyThread):
                     wait = t0 + (rig.ms - k0) * 1e-3 / self.speed - time.perf_counter()
                     if wait > 0:
                         time.sleep(wait)
+                    elif wait < -MAX_SLIP_S:
+                        # fallen behind the wall clock (no CPU): slip, never catch up in a burst,
+                        # or the rig's clock would outrun the host's heartbeats (a false WATCHDOG)
+                        t0 -= wait
                 with self._lock:
                     reset, self._pending_reset = self._pending_reset, False
                 host = self._read_host()
