@@ -9,8 +9,8 @@ estimator included, equal-torque allocation, the params.yaml gains):
   ``analogRead``, ``rig_tick`` (estimator, law, allocation, PWM, telemetry
   frame queued) and the whole (+ PWM/relay writes); mean and worst;
 - as a fraction of the period at 500 Hz (32 000 cycles) and 1 kHz (16 000);
-- telemetry throughput (bytes/s the rig sent) against the link's 11 520
-  bytes/s (115 200 baud 8N1; the Uno's UBRR = 16 with U2X gives 117 647
+- telemetry throughput (bytes/s the rig sent) against the link's 25 000
+  bytes/s (250 000 baud 8N1, exact: UBRR = 7 with U2X; at 115 200 the Uno's UBRR = 16 with U2X gave 117 647
   baud, 11 765 bytes/s), and telemetry frames lost (SEQ gaps);
 - the serial RX buffer: bytes the UART received that the sketch never read,
   at the host's heartbeat rate (one per 50 ms) and faster.
@@ -46,7 +46,7 @@ from pipeline.rig.firmware_host import ScriptedHost, ended, event  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 F_CPU = 16_000_000
-LINK_BYTES_S = 11_520
+LINK_BYTES_S = 25_000   # 250 000 baud 8N1 (PROTOCOL.md)
 LAWS = {"pd": 0, "smc": 1, "pid": 2}
 
 
@@ -117,7 +117,7 @@ def trial(elf: Path, law: str, seconds: float, heartbeat_ms: int, rate_hz: int,
     out = {"end_event": end, "periods_timed": len(marks),
            "telemetry_bytes_s": round(n_tel * (P.OVERHEAD + 12) / span_s, 1),
            "link_bytes_s": round(link_bytes / span_s, 1),
-           "link_fraction_of_11520": round(link_bytes / span_s / LINK_BYTES_S, 3),
+           "link_fraction": round(link_bytes / span_s / LINK_BYTES_S, 3),
            "frames_lost": lost, "rx_bytes_unread": int(delivered - consumed)}
     if len(marks) > 2:
         # sampling instants: analogRead starts one period apart, give or take the loop's latency

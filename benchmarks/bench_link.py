@@ -6,7 +6,7 @@ Serves ``firmware/build/rwp.elf`` in simavr on a pseudo-terminal from a separate
 UBRR, so the simulated line runs at the firmware's baud rate), then records a drop, a step
 and a trial through it as ``rwp capture`` does (heartbeats, ACKs and all) and prints JSON:
 per kind the telemetry frames received, lost (sequence gaps) and rejected, and the rig-to-host
-bytes per second against the line's capacity (``baud / 10`` bytes/s, 8N1).
+bytes per second of rig time against the line's capacity (``baud / 10`` bytes/s, 8N1).
 Target: 0 frames lost in every kind; utilisation well under 1 (room for answers and events).
 """
 
@@ -71,11 +71,15 @@ def main() -> None:
                     t0, b0 = time.monotonic(), counting.bytes_in
                     o = capture(link, hello, req, Path(tmp) / f"{req.kind}.csv", source, progress=False,
                                 say=lambda m: None)
-                    span = time.monotonic() - t0
-                    rate = (counting.bytes_in - b0) / span
+                    # per second of the rig's clock (every telemetry period sent, received or lost):
+                    # the wall clock also holds the simulator's slips on a busy machine
+                    rig_s = (o.received + o.lost) / hello.rate_hz
+                    rate = (counting.bytes_in - b0) / rig_s
+                    wall = time.monotonic() - t0
                 out["kinds"][req.kind] = {"received": o.received, "lost": o.lost, "rejected": o.rejected,
                                           "complete": o.complete, "end": o.end_reason,
-                                          "rig_to_host_bytes_s": round(rate), "utilisation": round(rate / (BAUD / 10), 3)}
+                                          "rig_to_host_bytes_s": round(rate), "utilisation": round(rate / (BAUD / 10), 3),
+                                          "wall_s": round(wall, 2), "rig_s": round(rig_s, 2)}
     finally:
         sim.terminate()
         sim.wait()

@@ -26,7 +26,7 @@ from pipeline.rig.link import RigLink  # noqa: E402
 from pipeline.rig.virtual import VirtualRig, spec_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
-BAUD_BYTES_S = 115200 / 10  # 8N1: 10 bits per byte
+BAUD_BYTES_S = 250000 / 10  # 8N1: 10 bits per byte (PROTOCOL.md's link rate)
 
 
 def main() -> None:
@@ -61,7 +61,7 @@ def main() -> None:
         "telemetry_frame_bytes": frame,
         "rate_hz": rate,
         "link_bytes_per_s": rate * frame,
-        "link_fraction_115200_8N1": round(rate * frame / BAUD_BYTES_S, 4),
+        "link_fraction_250000_8N1": round(rate * frame / BAUD_BYTES_S, 4),
         "decode_frames_per_s": round(decode_fps),
         "decode_target_frames_per_s": 10 * rate,
         "virtual_rig_periods_per_s": round(rig_pps),

@@ -490,9 +490,9 @@ def _timing(worst: int) -> dict:
     law = {"period_work_cycles_mean": 20000.0, "period_work_cycles_worst": worst,
            "worst_fraction_at_500hz": worst / 32000, "worst_fraction_at_1khz": worst / 16000,
            "rig_tick_cycles_mean": 18000.0, "analogread_cycles_mean": 1700.0, "telemetry_bytes_s": 9500.0,
-           "link_bytes_s": 9700.0, "link_fraction_of_11520": 9700 / 11520, "frames_lost": 0, "rx_bytes_unread": 0}
+           "link_bytes_s": 9700.0, "link_fraction": 9700 / 25000, "frames_lost": 0, "rx_bytes_unread": 0}
     return {"source": "compiled firmware in simavr, Python plant", "mcu": "ATmega328P", "elf": "x.elf",
-            "elf_sha256": "ab" * 32, "trial_s": 5.0, "allocation": "equal_torque", "link_limit_bytes_s": 11520,
+            "elf_sha256": "ab" * 32, "trial_s": 5.0, "allocation": "equal_torque", "link_limit_bytes_s": 25000,
             "rate_500hz": {"pd": law}, "pass": worst < 32000}
 
 

@@ -78,7 +78,7 @@
 #define RIG_STILL_COUNTS 1u        /**< |adc change| <= this counts as still */
 #define RIG_RELEASE_COUNTS 2u      /**< drop: |adc change| > this = released */
 /** A partial frame with no byte for this long is abandoned and rescanned
- *  (a 55-byte frame takes 4.8 ms at 115200 baud), ms. */
+ *  (a 55-byte frame takes 2.2 ms at 250000 baud), ms. */
 #define RIG_RX_GAP_MS 20u
 
 #if GEN_ADC_BITS != RIG_ADC_BITS

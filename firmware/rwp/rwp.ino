@@ -3,7 +3,7 @@
  * @brief Thin Arduino I/O layer of the two-reaction-wheel pendulum rig.
  *
  * Everything that decides anything lives in src/ (plain C++, host-tested);
- * this file only moves bytes and samples: Serial at 115200, analogRead(A0),
+ * this file only moves bytes and samples: Serial at 250000, analogRead(A0),
  * analogWrite PWM + direction relays, the optional pulse input on pin 2, and
  * the fixed-rate schedule (micros(), RIG_RATE_HZ, default 500 Hz).
  */
@@ -116,7 +116,7 @@ void setup()
     pinMode(PIN_PULSE, INPUT_PULLUP);
     attachInterrupt(digitalPinToInterrupt(PIN_PULSE), on_pulse, RISING);
 #endif
-    Serial.begin(115200);
+    Serial.begin(250000);   // PROTOCOL.md: exact at 16 MHz (UBRR 7, U2X), 38% load at 500 Hz
     rig_default_config(&g_cfg);
     rig_init(&g_rig, &g_cfg, serial_sink, 0, micros());
     g_next_us = micros() + PERIOD_US;

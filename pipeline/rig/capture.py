@@ -29,7 +29,7 @@ from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RawWriter, unique_path
 
 KINDS = ("drop", "step", "trial")
-BAUD = 115200                  # PROTOCOL.md's link rate (the firmware's Serial.begin)
+BAUD = 250000                  # PROTOCOL.md's link rate (the firmware's Serial.begin): exact at 16 MHz
 ABORTS = {P.EV_WATCHDOG: "WATCHDOG", P.EV_ANGLE_LIMIT: "ANGLE_LIMIT"}
 COLUMN_UNITS = {"seq": "frame sequence number (mod 256)", "tick": "control periods since the mode started (mod 65536)",
                 "adc": "raw ADC count of the angle", "pwm1": "signed PWM count, motor 1 (-255..255)",

@@ -23,8 +23,8 @@ engine renumbers the rig's frames (``SEQ`` + the number of frames it
 inserted, so a telemetry frame the firmware skipped is still a gap) and
 names the rig ``VRIG-FW`` in
 ``HELLO_REPLY``, so hosts know it is virtual. Everything else is the
-firmware's own bytes, at the firmware's own pace on a simulated 115200-baud
-line.
+firmware's own bytes, at the firmware's own pace on a simulated line at the
+firmware's own baud rate (simavr's byte time from its UBRR).
 
 ``rwp rig sim --engine firmware`` serves one; ``--port sim`` captures use it
 when ``rig.engine: firmware`` (or ``--engine firmware``). Truth, operator

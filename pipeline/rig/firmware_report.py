@@ -51,8 +51,8 @@ def markdown(t: dict[str, Any]) -> str:
                      f"{r['analogread_cycles_mean']:.0f} |")
     any_r = next(iter(r500.values()))
     lines += ["", f"Link at 500 Hz: telemetry {any_r['telemetry_bytes_s']:.0f} bytes/s, everything the rig "
-              f"sent {any_r['link_bytes_s']:.0f} bytes/s = {any_r['link_fraction_of_11520']:.0%} of "
-              f"{t['link_limit_bytes_s']} bytes/s (115 200 baud 8N1); frames lost "
+              f"sent {any_r['link_bytes_s']:.0f} bytes/s = {any_r['link_fraction']:.0%} of "
+              f"{t['link_limit_bytes_s']} bytes/s (8N1); frames lost "
               f"{sum(r['frames_lost'] for r in r500.values())}; received bytes never read (RX overflow) "
               f"{sum(r['rx_bytes_unread'] for r in r500.values())} at the host's heartbeat rate.", ""]
     stress = t.get("rx_stress_500hz_smc") or {}
