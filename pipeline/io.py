@@ -17,6 +17,15 @@ from typing import Any, Iterator
 from pipeline.errors import UserError
 
 
+def sidecar_path(path: str | Path) -> Path:
+    """The sidecar of a data file, from its full name: ``x.csv`` -> ``x.meta.json``, any other
+    ``name`` -> ``name.meta.json`` (so ``x.dat`` and ``x.txt`` never share one)."""
+    path = Path(path)
+    name = path.name
+    stem = name[:-len(".csv")] if name.endswith(".csv") and len(name) > len(".csv") else name
+    return path.with_name(stem + ".meta.json")
+
+
 def check_output(path: str | Path, *, overwrite: bool = True) -> Path:
     """``path`` as a destination, checked before any work: a one-line :class:`UserError` if it
     is a folder, if a parent is a file, if its folder cannot be written, or (``overwrite``

@@ -17,7 +17,7 @@ from typing import Any
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, sha256, write_csv, write_json, write_text
+from pipeline.io import dumps_json, sha256, sidecar_path, write_csv, write_json, write_text
 
 ACTIONS = ("tune", "gains", "evaluate", "figure")
 
@@ -49,7 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _source(path: Path) -> dict[str, Any]:
     """Provenance of an input recording: path, sha256 and its sidecar's description."""
     out: dict[str, Any] = {"file": str(path), "sha256": sha256(path)}
-    meta = path.with_suffix(".meta.json")
+    meta = sidecar_path(path)
     if meta.exists():
         try:
             data = json.loads(meta.read_text())
@@ -109,7 +109,7 @@ def _series(args: argparse.Namespace, params, paths: list[str]) -> int:
             "log_likelihood": est.log_likelihood, "estimate": params.to_dict()["estimate"],
             "sensor": params.to_dict()["sensor"], **_params_source(args)}
     write_csv(args.out, est.to_frame())
-    write_json(args.out.with_suffix(".meta.json"), meta)
+    write_json(sidecar_path(args.out), meta)
     print(f"{args.out}: {rec.t.size} samples ({rec.n_missing} missing), "
           f"{'smoothed' if args.smooth else 'causal'} {args.model} estimates", file=sys.stderr)
     return 0

@@ -23,7 +23,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.io import sha256
+from pipeline.io import sha256, sidecar_path
 
 DROP_COLUMNS = ("t", "theta")
 STEP_COLUMNS = ("t", "voltage", "omega")
@@ -78,9 +78,8 @@ MAGNITUDE_LIMITS = {"theta": 1e3, "voltage": 1e3, "omega": 1e5, "t": 1e8}
 
 
 def meta_path(path: str | Path) -> Path:
-    """The sidecar of ``NAME.csv``: ``NAME.meta.json`` beside it."""
-    path = Path(path)
-    return path.with_name(path.stem + ".meta.json")
+    """The sidecar of ``NAME.csv``: ``NAME.meta.json`` beside it (:func:`pipeline.io.sidecar_path`)."""
+    return sidecar_path(path)
 
 
 def _read_meta(path: Path) -> dict[str, Any]:

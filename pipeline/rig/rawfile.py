@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from pipeline.errors import UserError
-from pipeline.io import check_output, write_json
+from pipeline.io import check_output, sidecar_path, write_json
 from pipeline.rig.locks import try_lock
 
 RAW_COLUMNS = ("seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags", "t_host_s")
@@ -30,10 +30,7 @@ FSYNC_S = 1.0
 
 def meta_path(csv_path: Path) -> Path:
     """The sidecar of a data file: ``x.csv`` -> ``x.meta.json``, any other ``name`` -> ``name.meta.json``."""
-    csv_path = Path(csv_path)
-    name = csv_path.name
-    stem = name[:-len(".csv")] if name.endswith(".csv") and len(name) > len(".csv") else name
-    return csv_path.with_name(stem + ".meta.json")
+    return sidecar_path(csv_path)
 
 
 def partial_paths(csv_path: Path) -> tuple[Path, Path]:

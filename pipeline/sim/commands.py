@@ -10,7 +10,7 @@ from pathlib import Path
 from pipeline import cliutil
 from pipeline.control.controller import rate_limit_message
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, output_set, write_csv, write_json
+from pipeline.io import dumps_json, output_set, sidecar_path, write_csv, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, ESTIMATORS, MODELS, SENSINGS, THDD_SOURCES
 from pipeline.sim.runner import simulate
 
@@ -103,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         law, r = next(iter(results.items()))
         write_csv(args.out, r.to_frame())
-        write_json(args.out.with_suffix(".meta.json"), {"metrics": r.metrics.to_dict(), **r.config})
+        write_json(sidecar_path(args.out), {"metrics": r.metrics.to_dict(), **r.config})
     if args.out_dir:
         with output_set(args.out_dir) as tmp:    # all laws' files and metrics.json new, or all old
             for law, r in results.items():
