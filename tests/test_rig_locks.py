@@ -63,6 +63,7 @@ def test_recover_leaves_a_live_capture_alone_and_finishes_a_dead_one(tmp_path):
     path = live.finish(True, {"end_reason": "END"})
     meta = json.loads(meta_path(path).read_text())
     assert meta["rows"] == 2 and meta["complete"] is True and "recovered" not in meta
+    assert "writer_pid" not in meta                       # a property of the run, not of the data
 
 
 def test_sidecar_name_keeps_the_data_files_full_name():

@@ -75,7 +75,7 @@ class RawWriter:
         if not try_lock(self._fh):   # cannot happen after "x", unless the file system ignores locks
             self._fh.close()
             raise UserError(f"{self.partial}: locked by another writer")
-        self.meta = {**dict(meta), "writer_pid": os.getpid()}
+        self.meta = dict(meta)
         self.rows = 0
         self._fh.write(",".join(RAW_COLUMNS) + "\n")
         self._t_sync = time.monotonic()
@@ -93,7 +93,7 @@ class RawWriter:
 
     def _sync(self, counts: dict[str, Any]) -> None:
         os.fsync(self._fh.fileno())
-        write_json(self.partial_meta, {**self.meta, **counts, "complete": False,
+        write_json(self.partial_meta, {**self.meta, **counts, "complete": False, "writer_pid": os.getpid(),
                                        "rows_synced": self.rows})
         self._t_sync = time.monotonic()
 
@@ -164,6 +164,7 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
             os.fsync(fh.fileno())
             os.replace(partial, csv_path)
         rows = whole.count(b"\n") - 1
+        meta.pop("writer_pid", None)
         write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
                                          "end_reason": "crash (recovered)"})
         pmeta.unlink(missing_ok=True)
@@ -176,6 +177,7 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
                 if not try_lock(fh):     # its writer is between the rename and the sidecar
                     continue
             meta = _read_partial_meta(pmeta, csv_path)
+            meta.pop("writer_pid", None)
             rows = max(csv_path.read_bytes().count(b"\n") - 1, 0)
             write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
                                              "end_reason": "crash (recovered)"})
