@@ -115,6 +115,32 @@ TEST(truncated_frame_costs_only_itself)
     }
 }
 
+TEST(frame_cut_by_one_byte_and_completed_by_the_next_sync_costs_only_itself)
+{
+    // A frame missing its last byte is completed by the next frame's SYNC0;
+    // when its CRC's high byte is 0xA5 it passes (1 frame in 256), and the
+    // next frame must still be found in the bytes after the accepted SYNC0.
+    uint8_t seq = 0;
+    std::vector<uint8_t> a;
+    for (unsigned s = 0; s < 256; s++) {
+        a = make_frame(MSG_STEP, (uint8_t)s, k_step_payload, LEN_STEP);
+        if (a.back() == FRAME_SYNC0) {
+            seq = (uint8_t)s;
+            break;
+        }
+    }
+    CHECK_EQ(a.back(), FRAME_SYNC0);
+    a.pop_back();
+    const std::vector<uint8_t> b = make_frame(MSG_STOP, (uint8_t)(seq + 1u), 0, 0);
+    FrameRx rx;
+    frame_rx_init(&rx);
+    Collected c;
+    feed(&rx, cat(a, b), &c);
+    CHECK_EQ(c.frames.size(), 2u);
+    if (c.frames.size() == 2u) CHECK_EQ(c.frames[1].type, MSG_STOP);
+    CHECK_EQ(rx.rejected, 0);
+}
+
 TEST(truncated_frame_abandoned_after_silence)
 {
     // Without more traffic a truncated header would hold the next frame

@@ -34,6 +34,18 @@ static void rx_drop_first(FrameRx *rx)
 {
     memmove(&rx->buf[0], &rx->buf[1], (size_t)(rx->n - 1u));
     rx->n = (uint8_t)(rx->n - 1u);
+    if (rx->owned > 0) {
+        rx->owned--;
+    }
+}
+
+/** A failed candidate at buf[0]: counted unless it lies inside an accepted frame. */
+static void rx_reject_first(FrameRx *rx)
+{
+    if (rx->owned == 0) {
+        rx->rejected++;
+    }
+    rx_drop_first(rx);
 }
 
 void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
@@ -60,11 +72,14 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
         }
         const uint8_t len = rx->buf[2];
         if (len > FRAME_MAX_PAYLOAD) {
-            rx->rejected++;
-            rx_drop_first(rx);
+            rx_reject_first(rx);
             continue;
         }
         const uint8_t total = (uint8_t)(len + FRAME_OVERHEAD);
+        if (rx->owned > 0 && total <= rx->owned) {  /* wholly inside an accepted frame */
+            rx_drop_first(rx);
+            continue;
+        }
         if (rx->n < total) {
             return;
         }
@@ -72,8 +87,7 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
         const uint16_t got = (uint16_t)(rx->buf[5 + len] |
                                         (uint16_t)((uint16_t)rx->buf[6 + len] << 8));
         if (want != got) {
-            rx->rejected++;
-            rx_drop_first(rx);
+            rx_reject_first(rx);
             continue;
         }
         Frame f;
@@ -81,10 +95,11 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
         f.type = rx->buf[3];
         f.seq = rx->buf[4];
         memcpy(f.payload, &rx->buf[5], len);
-        // Consume the frame before calling out, so the handler sees a
-        // consistent receiver.
-        memmove(&rx->buf[0], &rx->buf[total], (size_t)(rx->n - total));
-        rx->n = (uint8_t)(rx->n - total);
+        // Consume the frame's SYNC0 before calling out, so the handler sees a
+        // consistent receiver; the rest is rescanned (a frame cut short may
+        // have swallowed the next frame's first bytes).
+        rx_drop_first(rx);
+        rx->owned = (uint8_t)(total - 1u);
         rx->good++;
         if (handler) {
             handler(ctx, &f);
@@ -101,7 +116,10 @@ void frame_rx_abandon(FrameRx *rx, FrameHandler handler, void *ctx)
     const uint8_t m = (uint8_t)(rx->n - 1u);
     memcpy(rest, &rx->buf[1], m);
     rx->n = 0;
-    rx->rejected++;
+    if (rx->owned == 0) {
+        rx->rejected++;
+    }
+    rx->owned = rx->owned > 1u ? (uint8_t)(rx->owned - 1u) : 0u;
     for (uint8_t i = 0; i < m; i++) {
         frame_rx_push(rx, rest[i], handler, ctx);
     }

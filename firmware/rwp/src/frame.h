@@ -39,11 +39,16 @@ typedef void (*FrameHandler)(void *ctx, const Frame *frame);
  * Byte-wise receiver. It keeps the bytes of the candidate frame that starts
  * at a SYNC0; when the candidate fails (bad SYNC1, LEN too large, bad CRC) it
  * drops that SYNC0 and rescans the bytes after it, so a bad frame costs at
- * most itself and the next good frame is always found.
+ * most itself and the next good frame is always found. After a good frame it
+ * also rescans the bytes after that frame's SYNC0 (a frame cut short can be
+ * completed by the next frame's first bytes and still pass its CRC); a frame
+ * found there must end after the accepted one, and a failed attempt there is
+ * not counted.
  */
 struct FrameRx {
     uint8_t buf[FRAME_MAX_BYTES]; /**< candidate frame, buf[0] == SYNC0 */
     uint8_t n;                    /**< bytes held in buf */
+    uint8_t owned;                /**< leading bytes that belong to a frame already accepted */
     uint16_t good;                /**< frames with a good CRC (mod 65536) */
     uint16_t rejected;            /**< bad CRC or LEN > MAX (mod 65536) */
 };
