@@ -136,17 +136,22 @@ def test_adc_samples_the_angle_when_the_conversion_starts(built):
 def test_firmware_reads_the_code_the_sensor_gave_it(built, truth):
     """In a closed-loop trial with sensor noise, TELEMETRY's ADC is, period by period, the code sampled."""
     noisy = truth.replace(sensor=dataclasses.replace(truth.sensor, noise_counts=0.5))
-    # a seed whose noisy hold passes the firmware's 1-count still test within 2 s (the check here
-    # is the ADC parity; at 0.5 counts of noise about 1 hold in 3 needs longer than that)
-    rig = FirmwareRig(noisy, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=4, record=True)
-    try:
-        host = booted(rig)
-        assert host.command(P.TRIAL, P.pack_trial("pd", "equal_torque", 0.5, gains_of(truth, "pd"),
-                                                  1000, 10.0)) == P.ACK_OK
-        assert host.run(2000, event(P.EV_TRIAL_STARTED)) is not None
-        assert host.run(1500, ended) is not None
-    finally:
-        rig.close()
+    # the check is the ADC parity; at 0.5 counts of noise about 1 hold in 3 does not pass the
+    # firmware's 1-count still test within 2 s, so take the first seed whose hold does
+    for seed in range(1, 9):
+        rig = FirmwareRig(noisy, Operator(trial_hold_deg=3.0, jitter_deg=0.0), seed=seed, record=True)
+        try:
+            host = booted(rig)
+            assert host.command(P.TRIAL, P.pack_trial("pd", "equal_torque", 0.5, gains_of(truth, "pd"),
+                                                      1000, 10.0)) == P.ACK_OK
+            if host.run(2000, event(P.EV_TRIAL_STARTED)) is None:
+                continue
+            assert host.run(1500, ended) is not None
+            break
+        finally:
+            rig.close()
+    else:
+        pytest.fail("no noisy hold of 8 passed the still test within 2 s")
     tel = np.array([t[1] for _, t in host.telemetry()])
     sampled = np.array([c for _, c in rig.adc_sampled])
     n = len(tel)

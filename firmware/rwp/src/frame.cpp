@@ -30,13 +30,16 @@ void frame_rx_init(FrameRx *rx)
 }
 
 /** Drop buf[0] (a SYNC0 that led nowhere) and keep the bytes after it. */
+static void rx_drop(FrameRx *rx, uint8_t k)
+{
+    memmove(&rx->buf[0], &rx->buf[k], (size_t)(rx->n - k));
+    rx->n = (uint8_t)(rx->n - k);
+    rx->owned = rx->owned > k ? (uint8_t)(rx->owned - k) : 0u;
+}
+
 static void rx_drop_first(FrameRx *rx)
 {
-    memmove(&rx->buf[0], &rx->buf[1], (size_t)(rx->n - 1u));
-    rx->n = (uint8_t)(rx->n - 1u);
-    if (rx->owned > 0) {
-        rx->owned--;
-    }
+    rx_drop(rx, 1u);
 }
 
 /** A failed candidate at buf[0]: counted unless it lies inside an accepted frame. */
@@ -57,7 +60,12 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
     // one byte; the buffer never holds more than one maximal frame.
     while (rx->n > 0) {
         if (rx->buf[0] != FRAME_SYNC0) {
-            rx_drop_first(rx);
+            // up to the next SYNC0 in one move (a rescanned frame is up to 54 bytes)
+            uint8_t k = 1;
+            while (k < rx->n && rx->buf[k] != FRAME_SYNC0) {
+                k++;
+            }
+            rx_drop(rx, k);
             continue;
         }
         if (rx->n < 2) {
