@@ -46,9 +46,16 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
 }
 
 
+class OneLineParser(argparse.ArgumentParser):
+    """argparse with its errors on one line (``--help`` still prints the usage)."""
+
+    def error(self, message: str):  # type: ignore[override]
+        self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+
 def build_parser(modules: tuple[str, ...] = COMMAND_MODULES) -> argparse.ArgumentParser:
     """The parser with ``modules``' sub-commands in full and every other one by name and help only."""
-    parser = argparse.ArgumentParser(
+    parser = OneLineParser(
         prog="rwp", description="Two-reaction-wheel pendulum: identify, estimate, control, report.")
     parser.add_argument("--version", action="version", version=f"rwp {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
@@ -77,6 +84,9 @@ def main(argv: list[str] | None = None) -> int:
 
         args.params = default_params_file()
     try:
+        from pipeline.cliutil import check_outputs
+
+        check_outputs(args)
         return int(args.func(args) or 0)
     except UserError as exc:
         print(f"rwp: error: {exc}", file=sys.stderr)

@@ -6,18 +6,67 @@ import hashlib
 import json
 import math
 import os
+import shutil
+import signal
 import tempfile
+import threading
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
+
+from pipeline.errors import UserError
+
+
+def sidecar_path(path: str | Path) -> Path:
+    """The sidecar of a data file, from its full name: ``x.csv`` -> ``x.meta.json``, any other
+    ``name`` -> ``name.meta.json`` (so ``x.dat`` and ``x.txt`` never share one)."""
+    path = Path(path)
+    name = path.name
+    stem = name[:-len(".csv")] if name.endswith(".csv") and len(name) > len(".csv") else name
+    return path.with_name(stem + ".meta.json")
+
+
+def check_output(path: str | Path, *, overwrite: bool = True) -> Path:
+    """``path`` as a destination, checked before any work: a one-line :class:`UserError` if it
+    is a folder, if a parent is a file, if its folder cannot be written, or (``overwrite``
+    False) if it exists. Creates no folder."""
+    path = Path(path)
+    if path.name in ("", ".", ".."):
+        raise UserError(f"{path}: a file name is needed, not a folder")
+    if path.is_dir():
+        raise UserError(f"{path}: is a folder; give a file name")
+    if not overwrite and path.exists():
+        raise UserError(f"{path}: exists; it is never overwritten")
+    parent = path.parent
+    while not parent.exists():
+        if parent == parent.parent:
+            break
+        parent = parent.parent
+    if not parent.is_dir():
+        raise UserError(f"{path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise UserError(f"{path}: cannot write in {parent} (permission denied)")
+    return path
+
+
+def check_output_dir(path: str | Path) -> Path:
+    """``path`` as an output folder, checked before any work (it may not exist yet)."""
+    path = Path(path)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"{path}: is a file, not a folder")
+    check_output(path / "x")
+    return path
 
 
 @contextmanager
 def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
     """Open a temporary file beside ``path``; it replaces ``path`` only if the block succeeds."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    path = check_output(path)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise UserError(f"{path}: cannot write there ({exc.strerror})") from None
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)
@@ -33,6 +82,41 @@ def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
         except FileNotFoundError:
             pass
         raise
+
+
+@contextmanager
+def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]:
+    """Write several files as one set: all new or all old.
+
+    The block writes into a hidden temporary folder inside ``folder``; only when it
+    succeeds are the files moved into place (renames, ``last`` -- the file that says
+    the set is complete -- at the end), with Ctrl-C held off for those few renames.
+    A failure or Ctrl-C inside the block leaves ``folder`` as it was. Files of the
+    folder that the set does not write are left alone.
+    """
+    folder = check_output_dir(folder)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".set-", suffix=".tmp", dir=folder))
+    except OSError as exc:
+        raise UserError(f"{folder}: cannot write there ({exc.strerror})") from None
+    try:
+        yield tmp
+        files = sorted((p for p in tmp.rglob("*") if p.is_file()),
+                       key=lambda p: (p.relative_to(tmp).as_posix() == last, p.relative_to(tmp).as_posix()))
+        main = threading.current_thread() is threading.main_thread()
+        if main:
+            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        try:
+            for src in files:
+                dst = folder / src.relative_to(tmp)
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(src, dst)
+        finally:
+            if main:
+                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
 
 
 def _clean(obj: Any) -> Any:

@@ -17,7 +17,7 @@ from typing import Any
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, sha256, write_csv, write_json, write_text
+from pipeline.io import dumps_json, sha256, sidecar_path, write_csv, write_json, write_text
 
 ACTIONS = ("tune", "gains", "evaluate", "figure")
 
@@ -33,10 +33,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--smooth", action="store_true", help="RTS smoother (offline) instead of the causal filter")
     p.add_argument("--model", choices=("kinematic", "model"), default="kinematic",
                    help="kinematic (constant acceleration) or model-aided (needs the motor voltages)")
-    p.add_argument("--rate-hz", type=float, help="estimator rate [Hz] (default control.rate_hz)")
+    p.add_argument("--rate-hz", type=cliutil.positive_float, help="estimator rate [Hz] (default control.rate_hz)")
     p.add_argument("--estimator", choices=("kalman", "kalman_model"),
                    help="gains: which filter (default control.estimator, or kalman_model)")
-    p.add_argument("--window-s", type=float, default=0.2, help="tune: moving-sample window [s]")
+    p.add_argument("--window-s", type=cliutil.positive_float, default=0.2, help="tune: moving-sample window [s]")
     p.add_argument("--virtual-drop", type=float, metavar="DEG",
                    help="tune: add a drop test from DEG simulated on the virtual rig")
     p.add_argument("--out", type=Path, help="output file (CSV for a series, JSON otherwise)")
@@ -49,13 +49,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 def _source(path: Path) -> dict[str, Any]:
     """Provenance of an input recording: path, sha256 and its sidecar's description."""
     out: dict[str, Any] = {"file": str(path), "sha256": sha256(path)}
-    meta = path.with_suffix(".meta.json")
+    meta = sidecar_path(path)
     if meta.exists():
         try:
             data = json.loads(meta.read_text())
         except (OSError, ValueError):
             raise UserError(f"{meta}: not valid JSON") from None
-        from pipeline.identify.recording import without_host_clock   # the fits' rule: see there
+        from pipeline.identify.recording import check_sidecar, without_host_clock   # the fits' rules
+
+        if not isinstance(data, dict):
+            raise UserError(f"{meta}: metadata sidecar must be a JSON object")
+        check_sidecar(data, meta)
 
         out["meta"] = without_host_clock({k: v for k, v in data.items() if k not in ("params", "metrics")})
         out["meta_file"] = str(meta)
@@ -105,7 +109,7 @@ def _series(args: argparse.Namespace, params, paths: list[str]) -> int:
             "log_likelihood": est.log_likelihood, "estimate": params.to_dict()["estimate"],
             "sensor": params.to_dict()["sensor"], **_params_source(args)}
     write_csv(args.out, est.to_frame())
-    write_json(args.out.with_suffix(".meta.json"), meta)
+    write_json(sidecar_path(args.out), meta)
     print(f"{args.out}: {rec.t.size} samples ({rec.n_missing} missing), "
           f"{'smoothed' if args.smooth else 'causal'} {args.model} estimates", file=sys.stderr)
     return 0

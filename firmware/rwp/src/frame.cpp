@@ -30,10 +30,25 @@ void frame_rx_init(FrameRx *rx)
 }
 
 /** Drop buf[0] (a SYNC0 that led nowhere) and keep the bytes after it. */
+static void rx_drop(FrameRx *rx, uint8_t k)
+{
+    memmove(&rx->buf[0], &rx->buf[k], (size_t)(rx->n - k));
+    rx->n = (uint8_t)(rx->n - k);
+    rx->owned = rx->owned > k ? (uint8_t)(rx->owned - k) : 0u;
+}
+
 static void rx_drop_first(FrameRx *rx)
 {
-    memmove(&rx->buf[0], &rx->buf[1], (size_t)(rx->n - 1u));
-    rx->n = (uint8_t)(rx->n - 1u);
+    rx_drop(rx, 1u);
+}
+
+/** A failed candidate at buf[0]: counted unless it lies inside an accepted frame. */
+static void rx_reject_first(FrameRx *rx)
+{
+    if (rx->owned == 0) {
+        rx->rejected++;
+    }
+    rx_drop_first(rx);
 }
 
 void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
@@ -45,7 +60,12 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
     // one byte; the buffer never holds more than one maximal frame.
     while (rx->n > 0) {
         if (rx->buf[0] != FRAME_SYNC0) {
-            rx_drop_first(rx);
+            // up to the next SYNC0 in one move (a rescanned frame is up to 54 bytes)
+            uint8_t k = 1;
+            while (k < rx->n && rx->buf[k] != FRAME_SYNC0) {
+                k++;
+            }
+            rx_drop(rx, k);
             continue;
         }
         if (rx->n < 2) {
@@ -60,11 +80,14 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
         }
         const uint8_t len = rx->buf[2];
         if (len > FRAME_MAX_PAYLOAD) {
-            rx->rejected++;
-            rx_drop_first(rx);
+            rx_reject_first(rx);
             continue;
         }
         const uint8_t total = (uint8_t)(len + FRAME_OVERHEAD);
+        if (rx->owned > 0 && total <= rx->owned) {  /* wholly inside an accepted frame */
+            rx_drop_first(rx);
+            continue;
+        }
         if (rx->n < total) {
             return;
         }
@@ -72,8 +95,7 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
         const uint16_t got = (uint16_t)(rx->buf[5 + len] |
                                         (uint16_t)((uint16_t)rx->buf[6 + len] << 8));
         if (want != got) {
-            rx->rejected++;
-            rx_drop_first(rx);
+            rx_reject_first(rx);
             continue;
         }
         Frame f;
@@ -81,10 +103,11 @@ void frame_rx_push(FrameRx *rx, uint8_t byte, FrameHandler handler, void *ctx)
         f.type = rx->buf[3];
         f.seq = rx->buf[4];
         memcpy(f.payload, &rx->buf[5], len);
-        // Consume the frame before calling out, so the handler sees a
-        // consistent receiver.
-        memmove(&rx->buf[0], &rx->buf[total], (size_t)(rx->n - total));
-        rx->n = (uint8_t)(rx->n - total);
+        // Consume the frame's SYNC0 before calling out, so the handler sees a
+        // consistent receiver; the rest is rescanned (a frame cut short may
+        // have swallowed the next frame's first bytes).
+        rx_drop_first(rx);
+        rx->owned = (uint8_t)(total - 1u);
         rx->good++;
         if (handler) {
             handler(ctx, &f);
@@ -101,7 +124,10 @@ void frame_rx_abandon(FrameRx *rx, FrameHandler handler, void *ctx)
     const uint8_t m = (uint8_t)(rx->n - 1u);
     memcpy(rest, &rx->buf[1], m);
     rx->n = 0;
-    rx->rejected++;
+    if (rx->owned == 0) {
+        rx->rejected++;
+    }
+    rx->owned = rx->owned > 1u ? (uint8_t)(rx->owned - 1u) : 0u;
     for (uint8_t i = 0; i < m; i++) {
         frame_rx_push(rx, rest[i], handler, ctx);
     }
