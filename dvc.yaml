@@ -72,6 +72,7 @@ stages:
   ingest:
     cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
     deps:
+      - pipeline/rig/locks.py
       - data/raw/pipeline/drop.csv
       - data/raw/pipeline/drop.meta.json
       - data/raw/pipeline/step.csv
@@ -637,6 +638,7 @@ stages:
   firmware_timing:
     cmd: python benchmarks/firmware_timing.py --out data/processed/firmware_timing.json
     deps:
+      - pipeline/rig/locks.py
       - firmware/rwp
       - firmware/simavr
       - firmware/Makefile
