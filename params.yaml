@@ -182,3 +182,14 @@ virtual_rig:         # the virtual rig (rwp rig sim); its design model is the no
       b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; model.md section 4)
     sensor:
       noise_counts: 0.2  # ADC noise [counts, 1 sigma]
+  faults:            # rig faults to inject (rwp rig check must catch each); all off = a healthy rig
+    motor1_reversed: false   # motor 1 wired backwards
+    motor2_reversed: false
+    relay1_stuck: false      # motor 1's direction relay never switches (stays positive)
+    relay2_stuck: false
+    pot_reversed: false      # the pot reads backwards (code -> 1023 - code)
+    adc_noise_counts: 0.0    # extra ADC noise [counts, 1 sigma]
+    link_loss: 0.0           # share of telemetry frames lost on the link
+    link_corrupt: 0.0        # share of telemetry frames with a flipped bit (rejected)
+    firmware: ""             # firmware version the rig reports ("" = its own)
+    protocol: 0              # protocol version it reports (0 = its own)

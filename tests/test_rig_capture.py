@@ -48,7 +48,8 @@ def test_drop_capture_files_and_counts(tmp_path):
     assert (raw["mode"] == P.MODE_DROP).all() and (raw["pwm1"] == 0).all() and (raw["pwm2"] == 0).all()
     assert meta["frames_received"] == meta["rows"] == 4000
     assert meta["frames_lost"] == 0 and meta["frames_rejected"] == 0 and meta["complete"] is True
-    assert meta["rig_id"] == "VRIG-01" and meta["firmware"] == "0.2.0" and meta["rate_hz"] == 500
+    assert meta["rig_id"] == "VRIG-01" and meta["firmware"] == "0.3.0" and meta["rate_hz"] == 500
+    assert meta["calibration"]["source"] == "build"                # an erased EEPROM: the build's
     assert meta["source"]["kind"] == "virtual_rig"
     assert '"friction"' not in meta_path(out.path).read_text()    # the hidden truth stays hidden
     assert [e["event"] for e in meta["events"]] == ["RELEASED", "END"]
@@ -230,7 +231,7 @@ def test_rig_sim_command_serves_a_port(tmp_path):
         with serial.Serial(port, 115200, timeout=0.05) as ser:
             link = RigLink(ser)
             hello = link.handshake()
-            assert hello.rig_id == "VRIG-01" and hello.protocol == P.PROTOCOL_VERSION == 2
+            assert hello.rig_id == "VRIG-01" and hello.protocol == P.PROTOCOL_VERSION == 3
             out = capture(link, hello, Request("step", 2.0, pre_s=0.2), tmp_path / "s.csv",
                           {"kind": "virtual_rig", "port": port}, progress=False, say=lambda m: None)
         assert out.complete and out.received == 1000 and out.lost == 0

@@ -27,8 +27,10 @@ def golden() -> dict:
 
 
 def _encode_fields(name: str, f: dict) -> bytes:
-    if name in ("HELLO", "HEARTBEAT", "STOP"):
+    if name in ("HELLO", "HEARTBEAT", "STOP", "CAL_CLEAR"):
         return b""
+    if name == "CAL_SET":
+        return P.pack_cal_set(f["rad_per_count"], f["upright_counts"])
     if name == "DROP":
         return P.pack_drop(f["duration_ms"])
     if name == "STEP":
@@ -102,3 +104,19 @@ def test_virtual_firmware_answers_the_golden_commands():
             ack = P.Ack.unpack(replies[-1].payload)
             assert (ack.of_type, ack.of_seq) == (item["type"], item["seq"]), item["name"]
             assert ack.status != P.ACK_BAD_FRAME, item["name"]
+
+
+def test_calibration_record_matches_the_golden_bytes():
+    """The host's EEPROM record encoder gives the independent generator's bytes, and reads them back."""
+    from pipeline.rig import calrecord
+
+    g = golden()
+    assert g["cal_records"]
+    for rec in g["cal_records"]:
+        raw = bytes.fromhex(rec["hex"])
+        assert calrecord.encode(rec["rad_per_count"], rec["upright_counts"]) == raw
+        assert calrecord.decode(raw) == (P.CAL_EEPROM, rec["rad_per_count"], rec["upright_counts"])
+        for i in range(len(raw)):   # any flipped bit leaves the build's defaults in force
+            bad = bytearray(raw)
+            bad[i] ^= 0x01
+            assert calrecord.decode(bytes(bad))[0] != P.CAL_EEPROM

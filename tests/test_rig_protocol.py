@@ -32,7 +32,8 @@ def test_payload_lengths_follow_the_field_tables():
     assert P.LENGTHS[P.TRIAL] == 1 + 1 + 4 + 4 * 4 + 4 + 4 + 1 + 1 + 3 * 4 + 4  # v2: estimator fields
     assert P.LENGTHS[P.TRIAL] <= P.MAX_PAYLOAD
     assert P.LENGTHS[P.ACK] == 3 and P.LENGTHS[P.EVENT] == 3
-    assert P.LENGTHS[P.HELLO_REPLY] == 4 + 8 + 2 + 1 + 4 * 4 + 2
+    assert P.LENGTHS[P.HELLO_REPLY] == 4 + 8 + 2 + 1 + 4 * 4 + 2 + 1  # v3: cal_source
+    assert P.LENGTHS[P.CAL_SET] == 2 * 4 and P.LENGTHS[P.CAL_CLEAR] == 0
     assert P.LENGTHS[P.TELEMETRY] == 2 * 5 + 1 + 1
     assert P.TELEMETRY_FRAME_BYTES == 19
     assert 0x70 <= P.SIM_OPERATOR <= 0x7F  # the appendix range for virtual-rig-only messages

@@ -27,10 +27,12 @@ MESSAGES = {
     0x12: ("TRIAL", "host_to_rig", "BBfffffIfBBffff",
            ["law", "allocation", "weight", "g0", "g1", "g2", "g3", "duration_ms", "window_deg",
             "estimator", "est_flags", "k0", "k1", "k2", "lp_a"]),
+    0x20: ("CAL_SET", "host_to_rig", "ff", ["rad_per_count", "upright_counts"]),
+    0x21: ("CAL_CLEAR", "host_to_rig", "", []),
     0x80: ("ACK", "rig_to_host", "BBB", ["of_type", "of_seq", "status"]),
-    0x81: ("HELLO_REPLY", "rig_to_host", "BBBB8sHBffffH",
+    0x81: ("HELLO_REPLY", "rig_to_host", "BBBB8sHBffffHB",
            ["fw_major", "fw_minor", "fw_patch", "protocol", "rig_id", "rate_hz", "adc_bits",
-            "rad_per_count", "upright_counts", "v_max", "window_max_deg", "watchdog_ms"]),
+            "rad_per_count", "upright_counts", "v_max", "window_max_deg", "watchdog_ms", "cal_source"]),
     0x82: ("TELEMETRY", "rig_to_host", "HHhhhBB", ["tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags"]),
     0x83: ("EVENT", "rig_to_host", "BH", ["code", "tick"]),
 }
@@ -153,6 +155,14 @@ def stream(name: str, parts) -> dict:
     }
 
 
+def cal_record(rad_per_count: float, upright_counts: float) -> dict:
+    """The EEPROM calibration record (PROTOCOL.md, Calibration): "RWC", version 1,
+    rad_per_count f32, upright_counts f32, CRC-16/CCITT-FALSE of those 12 bytes."""
+    body = b"RWC\x01" + struct.pack("<ff", rad_per_count, upright_counts)
+    rec = body + struct.pack("<H", crc16_ccitt_false(body))
+    return {"rad_per_count": f32(rad_per_count), "upright_counts": f32(upright_counts), "hex": rec.hex()}
+
+
 def build() -> dict:
     frames = [
         frame("HELLO", 0),
@@ -170,11 +180,13 @@ def build() -> dict:
         frame("TRIAL", 7, law=2, allocation=3, weight=0.0, g0=30.0, g1=1.0, g2=2.0, g3=1.0,
               duration_ms=1, window_deg=30.0, estimator=1, est_flags=11, k0=0.1530757, k1=6.354494,
               k2=131.8942, lp_a=0.3995),
+        frame("CAL_SET", 8, rad_per_count=0.01840777, upright_counts=519.3),
+        frame("CAL_CLEAR", 9),
         frame("ACK", 0, of_type=0x12, of_seq=7, status=0),
         frame("ACK", 1, of_type=0x10, of_seq=200, status=4),
-        frame("HELLO_REPLY", 2, fw_major=0, fw_minor=1, fw_patch=0, protocol=2, rig_id="RWP-01",
+        frame("HELLO_REPLY", 2, fw_major=0, fw_minor=3, fw_patch=0, protocol=3, rig_id="RWP-01",
               rate_hz=500, adc_bits=10, rad_per_count=0.01840777, upright_counts=511.5,
-              v_max=12.0, window_max_deg=30.0, watchdog_ms=500),
+              v_max=12.0, window_max_deg=30.0, watchdog_ms=500, cal_source=1),
         frame("TELEMETRY", 3, tick=0, adc=512, pwm1=0, pwm2=0, aux=0, mode=0, flags=4),
         frame("TELEMETRY", 4, tick=65535, adc=1023, pwm1=-255, pwm2=255, aux=-32768, mode=4, flags=5),
         frame("TELEMETRY", 5, tick=1234, adc=37, pwm1=128, pwm2=-1, aux=32767, mode=2, flags=1),
@@ -209,12 +221,13 @@ def build() -> dict:
     assert by["hello_resets_reference"]["duplicates"] == 0
     assert len(by["sync_bytes_inside_payload"]["accepted"]) == 2
     return {
-        "protocol": 2,
+        "protocol": 3,
         "generator": "firmware/tests/gen_golden.py",
         "notes": "little-endian; f32 fields are given as the exact double value of the float32; "
                  "rig_id is ASCII, NUL padded to 8 bytes on the wire; crc_rejected counts CRC "
                  "failures and LEN > 48 headers; 'accepted' excludes duplicates",
         "crc_check": {"ascii": "123456789", "crc": crc16_ccitt_false(b"123456789")},
+        "cal_records": [cal_record(0.01840777, 519.3), cal_record(0.006135923, 7.25)],
         "frames": frames,
         "streams": streams,
     }

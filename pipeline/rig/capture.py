@@ -142,7 +142,8 @@ def default_path(out_root: Path, kind: str, rig_id: str) -> Path:
 def hello_meta(h: P.HelloReply) -> dict[str, Any]:
     return {"rig_id": h.rig_id, "firmware": h.firmware, "protocol": h.protocol, "rate_hz": h.rate_hz,
             "calibration": {"adc_bits": h.adc_bits, "rad_per_count": h.rad_per_count,
-                            "upright_counts": h.upright_counts},
+                            "upright_counts": h.upright_counts,
+                            "source": P.CAL_SOURCES.get(h.cal_source, str(h.cal_source))},
             "limits": {"v_max": h.v_max, "window_max_deg": h.window_max_deg, "watchdog_ms": h.watchdog_ms}}
 
 

@@ -1,4 +1,4 @@
-"""The serial protocol, version 2 (``firmware/PROTOCOL.md``): frames, messages, receiver.
+"""The serial protocol, version 3 (``firmware/PROTOCOL.md``): frames, messages, receiver.
 
 A frame is ``A5 5A LEN TYPE SEQ PAYLOAD CRC``; the CRC is CRC-16/CCITT-FALSE
 (poly 0x1021, init 0xFFFF) over ``LEN TYPE SEQ PAYLOAD``, stored little-endian.
@@ -20,10 +20,12 @@ from typing import Iterator
 SYNC0, SYNC1 = 0xA5, 0x5A
 MAX_PAYLOAD = 48
 OVERHEAD = 7
-PROTOCOL_VERSION = 2
+PROTOCOL_VERSION = 3
+FIRMWARE_VERSION = (0, 3, 0)   # the firmware this host was written against (rig_config.h RWP_FW_*)
 
 # Host to rig.
 HELLO, HEARTBEAT, STOP, DROP, STEP, TRIAL = 0x01, 0x02, 0x03, 0x10, 0x11, 0x12
+CAL_SET, CAL_CLEAR = 0x20, 0x21                  # v3: the calibration record in EEPROM
 # Virtual rig only (PROTOCOL.md appendix A; the firmware answers BAD_FRAME).
 SIM_OPERATOR = 0x70
 # Rig to host.
@@ -40,6 +42,10 @@ MODE_NAMES = ("idle", "drop", "step", "armed", "trial")
 
 FLAG_MOTORS, FLAG_RELEASED, FLAG_PULSE = 0x01, 0x02, 0x04
 
+# HELLO_REPLY cal_source (v3): where the calibration in the reply comes from.
+CAL_BUILD, CAL_EEPROM, CAL_BAD_RECORD = 0, 1, 2
+CAL_SOURCES = {CAL_BUILD: "build", CAL_EEPROM: "eeprom", CAL_BAD_RECORD: "build (EEPROM record failed its CRC)"}
+
 LAWS = ("pd", "smc", "pid")                      # TRIAL law codes 0, 1, 2
 ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")  # codes 0..4
 ESTIMATORS = ("fd", "kalman", "kalman_model")    # TRIAL estimator codes 0, 1, 2 (v2)
@@ -55,9 +61,11 @@ _FMT = {
     STEP: "<BfHI",
     TRIAL: "<BB5fIfBB4f",    # law, allocation, weight, g0..g3, duration_ms, window_deg,
                              # estimator, est_flags, k0..k2, lp_a (v2)
+    CAL_SET: "<ff",          # rad_per_count, upright_counts (v3)
+    CAL_CLEAR: "<",          # (v3)
     SIM_OPERATOR: "<ffH",    # theta_deg, jitter_deg, release_ms
     ACK: "<BBB",
-    HELLO_REPLY: "<4B8sHB4fH",
+    HELLO_REPLY: "<4B8sHB4fHB",  # ... watchdog_ms, cal_source (v3)
     TELEMETRY: "<HHhhhBB",
     EVENT: "<BH",
 }
@@ -97,6 +105,7 @@ class HelloReply:
     v_max: float
     window_max_deg: float
     watchdog_ms: int
+    cal_source: int = CAL_BUILD
 
     @property
     def firmware(self) -> str:
@@ -106,7 +115,7 @@ class HelloReply:
         rid = self.rig_id.encode("ascii")[:8].ljust(8, b"\0")
         return struct.pack(_FMT[HELLO_REPLY], self.fw_major, self.fw_minor, self.fw_patch, self.protocol,
                            rid, self.rate_hz, self.adc_bits, self.rad_per_count, self.upright_counts,
-                           self.v_max, self.window_max_deg, self.watchdog_ms)
+                           self.v_max, self.window_max_deg, self.watchdog_ms, self.cal_source)
 
     @classmethod
     def unpack(cls, payload: bytes) -> "HelloReply":
@@ -187,6 +196,10 @@ def pack_trial(law: str, allocation: str, weight: float, gains: tuple[float, ...
     g = tuple(gains) + (0.0,) * (4 - len(gains))
     return struct.pack(_FMT[TRIAL], LAWS.index(law), ALLOCATIONS.index(allocation), weight, *g[:4],
                        duration_ms, window_deg, ESTIMATORS.index(estimator), flags, *tuple(k)[:3], lp_a)
+
+
+def pack_cal_set(rad_per_count: float, upright_counts: float) -> bytes:
+    return struct.pack(_FMT[CAL_SET], rad_per_count, upright_counts)
 
 
 def pack_sim_operator(theta_deg: float, jitter_deg: float, release_ms: int) -> bytes:

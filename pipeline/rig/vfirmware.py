@@ -22,6 +22,7 @@ from pipeline.control.controller import NCS, control_vector, controller_reset, c
 from pipeline.control.voltage import volts_to_pwm
 from pipeline.errors import UserError
 from pipeline.model.params import PDGains, Params, SMCGains
+from pipeline.rig import calrecord
 from pipeline.rig import protocol as P
 
 
@@ -30,7 +31,8 @@ class RigConfig:
     """What a rig has compiled in: identity, calibration, rate and maxima."""
 
     rig_id: str = "VRIG-01"
-    fw: tuple[int, int, int] = (0, 2, 0)
+    fw: tuple[int, int, int] = P.FIRMWARE_VERSION
+    protocol: int = P.PROTOCOL_VERSION
     rate_hz: int = 500
     adc_bits: int = 10
     rad_per_count: float = 2 * math.pi * 3 / 1024
@@ -45,10 +47,11 @@ class RigConfig:
     still_counts: int = 1
     release_counts: int = 2
 
-    def hello(self) -> P.HelloReply:
-        return P.HelloReply(*self.fw, P.PROTOCOL_VERSION, self.rig_id, self.rate_hz, self.adc_bits,
-                            self.rad_per_count, self.upright_counts, self.v_max, self.window_max_deg,
-                            self.watchdog_ms)
+    def hello(self, cal: tuple[int, float, float] | None = None) -> P.HelloReply:
+        """The handshake; ``cal`` = ``(cal_source, rad_per_count, upright_counts)`` in force."""
+        source, rpc, up = cal or (P.CAL_BUILD, self.rad_per_count, self.upright_counts)
+        return P.HelloReply(*self.fw, self.protocol, self.rig_id, self.rate_hz, self.adc_bits,
+                            rpc, up, self.v_max, self.window_max_deg, self.watchdog_ms, source)
 
 
 def _friction_on_rod(params: Params) -> tuple[float, float]:
@@ -75,10 +78,17 @@ class VirtualFirmware:
         The rig's design model and controller settings (params.yaml's nominal values).
     sink : callable
         ``sink(frame_bytes, droppable)``; TELEMETRY is droppable.
+    eeprom : bytearray, optional
+        The rig's EEPROM (kept by the caller, so it outlives a reset); default an erased one.
+        Its calibration record (:mod:`pipeline.rig.calrecord`), when valid, replaces the
+        build's calibration from power-up on.
     """
 
-    def __init__(self, cfg: RigConfig, design: Params, sink: Sink, now_us: int = 0) -> None:
+    def __init__(self, cfg: RigConfig, design: Params, sink: Sink, now_us: int = 0,
+                 eeprom: bytearray | None = None) -> None:
         self.cfg = cfg
+        self.eeprom = eeprom if eeprom is not None else bytearray(b"\xff" * 1024)
+        self._load_calibration()
         self.design = dataclasses.replace(
             design, sim=dataclasses.replace(design.sim, sensing="adc"))
         self.sink = sink
@@ -92,6 +102,25 @@ class VirtualFirmware:
         self.on_mode: Callable[[int], None] | None = None
         self._go_idle()
         self._event(P.EV_RESET)
+
+    # ------------------------------------------------------------------ calibration
+    def _load_calibration(self) -> None:
+        source, rpc, up = calrecord.decode(self.eeprom, self.cfg.adc_bits)
+        if source != P.CAL_EEPROM:
+            rpc, up = self.cfg.rad_per_count, self.cfg.upright_counts
+        self.cal = (source, rpc, up)
+
+    def _cmd_cal_set(self, rad_per_count: float, upright_counts: float) -> int:
+        if not calrecord.valid(rad_per_count, upright_counts, self.cfg.adc_bits):
+            return P.ACK_BAD_VALUE
+        self.eeprom[:calrecord.SIZE] = calrecord.encode(rad_per_count, upright_counts)
+        self._load_calibration()   # the stored float32 values, as the firmware reads them back
+        return P.ACK_OK
+
+    def _cmd_cal_clear(self) -> int:
+        self.eeprom[0] = 0xFF
+        self._load_calibration()
+        return P.ACK_OK
 
     # ------------------------------------------------------------------ output
     def _send(self, msg_type: int, payload: bytes, droppable: bool = False) -> None:
@@ -133,7 +162,7 @@ class VirtualFirmware:
             return  # duplicate: rejected and dropped, not answered
         self.last_rx_us = self.now_us
         if f.msg_type == P.HELLO and not f.payload:
-            self._send(P.HELLO_REPLY, self.cfg.hello().pack())
+            self._send(P.HELLO_REPLY, self.cfg.hello(self.cal).pack())
             return
         want = P.LENGTHS.get(f.msg_type)
         busy = self.mode != P.MODE_IDLE
@@ -153,6 +182,10 @@ class VirtualFirmware:
             status = self._cmd_drop(*P.unpack(f.msg_type, f.payload))
         elif f.msg_type == P.STEP:
             status = self._cmd_step(*P.unpack(f.msg_type, f.payload))
+        elif f.msg_type == P.CAL_SET:
+            status = self._cmd_cal_set(*P.unpack(f.msg_type, f.payload))
+        elif f.msg_type == P.CAL_CLEAR:
+            status = self._cmd_cal_clear()
         else:
             status = self._cmd_trial(*P.unpack(f.msg_type, f.payload))
         if status != P.ACK_OK:
@@ -264,7 +297,7 @@ class VirtualFirmware:
             fixed = fixed_gains(params)
             model = kind == "kalman_model"
             kalman = {"F": fixed["F"], "B": fixed["B"], "K": list(k),
-                      "deadzone_rad": self.cfg.rad_per_count / 2 if flags & P.EST_DEADZONE else 0.0,
+                      "deadzone_rad": self.cal[1] / 2 if flags & P.EST_DEADZONE else 0.0,
                       "law_uses_estimate": bool(flags & P.EST_LAW_THETA),
                       "friction": (_friction_on_rod(params) if model and flags & P.EST_FRICTION
                                    else (0.0, 0.0))}
@@ -274,7 +307,8 @@ class VirtualFirmware:
 
     # ------------------------------------------------------------------ control period
     def theta_of(self, adc: int) -> float:
-        return (adc - self.cfg.upright_counts) * self.cfg.rad_per_count
+        _, rpc, up = self.cal
+        return (adc - up) * rpc
 
     def on_tick(self, adc: int, pulse_aux: int, now_us: int) -> None:
         """One control period: watchdog, mode logic, law, TELEMETRY (PROTOCOL.md)."""

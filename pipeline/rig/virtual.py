@@ -35,7 +35,7 @@ from pipeline.control.controller import NCS, control_vector, controller_update
 from pipeline.errors import UserError
 from pipeline.model.motor import first_order_constants
 from pipeline.model.params import Params, params_from_dict
-from pipeline.model.plant import J1, J2, plant_vector, step
+from pipeline.model.plant import ADC_NCODES, ADC_NOISE, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
 from pipeline.rig.ptyserve import PtyThread
@@ -60,6 +60,52 @@ class Operator:
 
 
 @dataclass(frozen=True)
+class Faults:
+    """Faults the virtual rig can be built with (params.yaml ``virtual_rig.faults``; all off = healthy).
+
+    Each is one that ``rwp rig check`` must catch (:mod:`pipeline.rig.check`).
+    """
+
+    motor1_reversed: bool = False   # motor 1 wired backwards: it turns against its command
+    motor2_reversed: bool = False
+    relay1_stuck: bool = False      # motor 1's direction relay never leaves its positive position
+    relay2_stuck: bool = False
+    pot_reversed: bool = False      # the pot reads backwards: code -> 2^bits - 1 - code
+    adc_noise_counts: float = 0.0   # extra ADC noise [counts, 1 sigma] (a noisy supply or wiper)
+    link_loss: float = 0.0          # share of TELEMETRY frames lost on the link
+    link_corrupt: float = 0.0       # share of TELEMETRY frames with one bit flipped (rejected)
+    firmware: str = ""              # the firmware version the rig reports (e.g. "0.2.0"; "" = its own)
+    protocol: int = 0               # the protocol version it reports (0 = its own)
+
+    def active(self) -> list[str]:
+        return [f.name for f in dataclasses.fields(self) if getattr(self, f.name) != f.default]
+
+
+def faults_from_dict(data: Mapping[str, Any] | None) -> Faults:
+    data = dict(data or {})
+    fields = {f.name: f for f in dataclasses.fields(Faults)}
+    out: dict[str, Any] = {}
+    for key, value in data.items():
+        if key not in fields:
+            raise UserError(f"virtual_rig.faults.{key}: unknown fault (known: {', '.join(fields)})")
+        kind = type(fields[key].default)
+        if kind is bool and not isinstance(value, bool):
+            raise UserError(f"virtual_rig.faults.{key} = {value!r}: true or false")
+        try:
+            out[key] = kind(value) if value is not None else fields[key].default
+        except (TypeError, ValueError):
+            raise UserError(f"virtual_rig.faults.{key} = {value!r}: must be a {kind.__name__}") from None
+    f = Faults(**out)
+    for key in ("adc_noise_counts", "link_loss", "link_corrupt"):
+        v = getattr(f, key)
+        if not (v >= 0 and math.isfinite(v)) or (key.startswith("link") and v > 1):
+            raise UserError(f"virtual_rig.faults.{key} = {v}: must be >= 0" + (" and <= 1" if key.startswith("link") else ""))
+    if f.firmware and (len(f.firmware.split(".")) != 3 or not all(x.isdigit() for x in f.firmware.split("."))):
+        raise UserError(f"virtual_rig.faults.firmware = {f.firmware!r}: a version MAJOR.MINOR.PATCH")
+    return f
+
+
+@dataclass(frozen=True)
 class VirtualRigSpec:
     """Everything that defines a virtual rig: truth, design model, firmware, operator."""
 
@@ -69,6 +115,7 @@ class VirtualRigSpec:
     operator: Operator
     pulses_per_rev: int = 1
     seed: int = 1
+    faults: Faults = Faults()
 
 
 def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
@@ -91,7 +138,7 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
     ``sensor``) that override the nominal values to give the hidden true rig.
     """
     vr = dict(data.get("virtual_rig") or {})
-    known = {"truth", "operator", "rig_id", "pulses_per_rev", "seed"}
+    known = {"truth", "operator", "rig_id", "pulses_per_rev", "seed", "faults"}
     for key in vr:
         if key not in known:
             raise UserError(f"virtual_rig.{key}: unknown parameter (known: {', '.join(sorted(known))})")
@@ -116,11 +163,16 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
                     rad_per_count=float(np.float32(se.rad_per_count)),
                     upright_counts=float(np.float32(se.upright_counts)),
                     v_max=design.motor.v_max, pwm_max=design.motor.pwm_max)
+    faults = faults_from_dict(vr.get("faults"))
+    if faults.firmware:
+        cfg = dataclasses.replace(cfg, fw=tuple(int(x) for x in faults.firmware.split(".")))
+    if faults.protocol:
+        cfg = dataclasses.replace(cfg, protocol=faults.protocol)
     ppr = int(vr.get("pulses_per_rev", 1))
     if ppr < 1:
         raise UserError(f"virtual_rig.pulses_per_rev = {ppr}: must be at least 1")
     return VirtualRigSpec(truth=truth, design=design, cfg=cfg, operator=operator, pulses_per_rev=ppr,
-                          seed=int(seed if seed is not None else vr.get("seed", (data.get("rig") or {}).get("seed", 1))))
+                          faults=faults, seed=int(seed if seed is not None else vr.get("seed", (data.get("rig") or {}).get("seed", 1))))
 
 
 class VirtualRig:
@@ -135,6 +187,9 @@ class VirtualRig:
         self.spec = spec
         self.cfg = spec.cfg
         self.p = plant_vector(spec.truth, model="lagrange", wheels="free")
+        fl = spec.faults
+        self.p[ADC_NOISE] = math.hypot(self.p[ADC_NOISE], fl.adc_noise_counts)
+        self.link_rng = np.random.default_rng(spec.seed + 7919)
         self.dt = spec.design.sim.dt
         self.n_sub = round(1.0 / (self.cfg.rate_hz * self.dt))
         if abs(self.n_sub * self.cfg.rate_hz * self.dt - 1.0) > 1e-9:
@@ -158,10 +213,20 @@ class VirtualRig:
         self.outbox: list[tuple[bytes, bool]] = []
         self.keep_sent = keep_sent
         self.sent: list[bytes] = []
-        self.fw = VirtualFirmware(self.cfg, spec.design, self._sink, now_us=0)
+        self.eeprom = bytearray(b"\xff" * 1024)        # the ATmega328P's 1 KiB, erased
+        self._boot()
+        self._warm_up()
+
+    def _boot(self) -> None:
+        self.fw = VirtualFirmware(self.cfg, self.spec.design, self._sink, now_us=self.now_us,
+                                  eeprom=self.eeprom)
         self.fw.on_operator = self._operator_cmd
         self.fw.on_mode = self._mode_changed
-        self._warm_up()
+
+    def reset(self) -> None:
+        """Reset the microcontroller (the reset button, or DTR): RAM lost, EEPROM kept."""
+        self.held = self.release_left = self.pending_op = None
+        self._boot()
 
     def _warm_up(self) -> None:
         """Load the compiled plant and controller now, not in the middle of a mode."""
@@ -176,6 +241,15 @@ class VirtualRig:
         return mo.Kt, mo.Kv, mo.Ra, mo.b
 
     def _sink(self, frame: bytes, droppable: bool) -> None:
+        fl = self.spec.faults
+        if droppable and (fl.link_loss or fl.link_corrupt):
+            u = self.link_rng.random()
+            if u < fl.link_loss:
+                return
+            if u < fl.link_loss + fl.link_corrupt:
+                b = bytearray(frame)
+                b[5 + int(self.link_rng.integers(len(b) - 7))] ^= 0x08   # a payload bit
+                frame = bytes(b)
         self.outbox.append((frame, droppable))
 
     @property
@@ -208,7 +282,10 @@ class VirtualRig:
             if self.held is None:
                 self._hold(op.trial_hold_deg, op.jitter_deg)
         elif mode == P.MODE_STEP:
-            self.held, self.x[1] = float(self.x[0]), 0.0    # the rod clamped where it is
+            if self.pending_op is not None:                 # held where SIM_OPERATOR put it, let go
+                self.release_left = ms_to_ticks(self.pending_op[2], self.cfg.rate_hz)
+            else:
+                self.held, self.x[1] = float(self.x[0]), 0.0    # the rod clamped where it is
         elif mode in (P.MODE_TRIAL, P.MODE_IDLE):
             self.held = None                                 # let go
             self.release_left = None
@@ -242,14 +319,16 @@ class VirtualRig:
         if host_bytes:
             fw.on_bytes(host_bytes, self.now_us)
         adc = int(adc_code(self.x[0], self.p, self.adc_state))
+        if self.spec.faults.pot_reversed:
+            adc = int(self.p[ADC_NCODES]) - 1 - adc
         motor = fw.step_motor if fw.mode == P.MODE_STEP else 2
         fw.on_tick(adc, self._pulse_aux(motor), self.now_us)
-        if self.release_left is not None and fw.mode == P.MODE_DROP:
+        if self.release_left is not None and fw.mode in (P.MODE_DROP, P.MODE_STEP):
             self.release_left -= 1
             if self.release_left <= 0:
                 self.held, self.release_left = None, None
         scale = self.cfg.v_max / self.cfg.pwm_max
-        v1, v2 = fw.pwm1 * scale, fw.pwm2 * scale
+        v1, v2 = self._wiring(fw.pwm1 * scale, fw.pwm2 * scale)
         d1, d2 = fw.driven
         x, p, dt = self.x, self.p, self.dt
         for j in range(self.n_sub):
@@ -259,6 +338,13 @@ class VirtualRig:
                 self._clamped_step(v1, v2, d1, d2)
             self._advance_pulses((self.k * self.n_sub + j + 1) * dt)
         self.k += 1
+
+    def _wiring(self, v1: float, v2: float) -> tuple[float, float]:
+        """The volts the motors get: the commanded ones through the faults' relays and wires."""
+        fl = self.spec.faults
+        v1 = abs(v1) if fl.relay1_stuck else v1
+        v2 = abs(v2) if fl.relay2_stuck else v2
+        return (-v1 if fl.motor1_reversed else v1), (-v2 if fl.motor2_reversed else v2)
 
     def _clamped_step(self, v1: float, v2: float, d1: float, d2: float) -> None:
         """Rod held: each wheel is the first-order motor of pipeline.model.motor, solved exactly."""
@@ -288,7 +374,12 @@ class PtyServer(PtyThread):
         self.dropped = 0
         self._waited: int | None = None
         self.lockstep_waits = 0
+        self._pending_reset = False
         super().__init__()
+
+    def reset(self) -> None:
+        """Reset the rig's microcontroller at its next period (EEPROM kept; :meth:`VirtualRig.reset`)."""
+        self._pending_reset = True
 
     def _unread(self) -> int:
         return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
@@ -345,6 +436,9 @@ class PtyServer(PtyThread):
                         time.sleep(wait)
                     elif wait < -SLIP_S:
                         t0 -= wait          # fell behind (a stalled process): slip, never burst
+                if self._pending_reset:
+                    self._pending_reset = False
+                    rig.reset()
                 rig.period(host + self._read_host())
                 lagging = self.speed != 0 and self._unread() > PACED_DROP_BYTES
                 for frame, droppable in rig.outbox:
