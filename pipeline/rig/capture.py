@@ -153,7 +153,7 @@ def is_virtual(h: P.HelloReply) -> bool:
 
 def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source: dict[str, Any],
             *, prompt: Callable[[str], None] | None = None, say: Callable[[str], None] = print,
-            progress: bool = True, timeout_margin_s: float = 10.0) -> Outcome:
+            progress: bool = True, timeout_margin_s: float = 10.0, live: Any = None) -> Outcome:
     """Run one capture and write ``path`` (CSV) and its ``.meta.json``.
 
     Parameters
@@ -164,6 +164,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     source : provenance of the port (``{"kind": "virtual_rig", ...}`` or hardware)
     prompt : called with the preparation message; ``input`` waits for Enter,
         None only prints it (the virtual rig's operator needs no prompt)
+    live : a :class:`~pipeline.rig.readout.CaptureReadout` (angle, stillness and what the mode
+        waits for on one line while the operator acts), or None
     """
     before, running = req.guidance()
     say(before)
@@ -189,7 +191,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     rate = hello.rate_hz
     events: list[dict[str, Any]] = []
     end_reason, last_tick, last_mode = None, None, None
-    armed = 0
+    armed = held_back = 0
     wall_limit = (req.duration_s + timeout_margin_s + (req.arm_timeout_s if req.kind == "trial" else 0.0))
     bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False,
                mininterval=0.5)
@@ -205,8 +207,13 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                         break
                     rows.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags,
                                  round(r.t_host - t0, 6)))
-                    if t.mode != P.MODE_ARMED:
-                        bar.update(1)
+                    if live is not None:
+                        live.on_telemetry(t.adc, t.mode)
+                    if live is not None and live.waiting:
+                        held_back += 1             # the readout has the line; the bar catches up after
+                    elif t.mode != P.MODE_ARMED:
+                        bar.update(1 + held_back)
+                        held_back = 0
                     else:
                         armed += 1
                         if armed >= req.arm_timeout_s * rate:  # in the rig's time, at any --speed
@@ -217,6 +224,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                     ev = P.Event.unpack(f.payload)
                     name = P.EVENT_NAMES.get(ev.code, str(ev.code))
                     events.append({"event": name, "tick": ev.tick, "t_host_s": round(r.t_host - t0, 6)})
+                    if live is not None:
+                        live.on_event(ev.code)
                     if ev.code == P.EV_RELEASED:
                         say("Released: recording the swing.")
                     elif ev.code == P.EV_TRIAL_STARTED:
@@ -234,6 +243,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     except KeyboardInterrupt:
         end_reason = "interrupted"
     finally:
+        if live is not None:
+            live.stop()
         bar.close()
         if rows:
             writer.write_rows(rows, _counts(link, writer.rows + len(rows)))

@@ -40,6 +40,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_ports)
 
     rig = sub.add_parser("rig", help="the virtual rig").add_subparsers(dest="rig_command", required=True)
+    from pipeline.rig.operator_commands import register_rig
+
+    register_rig(rig, _speed)         # rig calibrate, rig check
     p = rig.add_parser("sim", help="serve the virtual rig on a pseudo-terminal",
                        description="Serve a virtual rig (same protocol, modes and safety as the firmware; "
                                    "simulated physics) and print its port.")
@@ -103,9 +106,13 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_ports(args: argparse.Namespace) -> int:
     from serial.tools import list_ports
 
+    from pipeline.rig.operator_commands import uno_name
+
     ports = sorted(list_ports.comports(), key=lambda p: p.device)
     for port in ports:
-        print(f"{port.device}\t{port.description or ''}\t{port.hwid or ''}")
+        uno = uno_name(port.vid, port.pid)
+        mark = f"\t<- likely the rig: {uno}" if uno else ""
+        print(f"{port.device}\t{port.description or ''}\t{port.hwid or ''}{mark}")
     if not ports:
         print("no serial ports found", file=sys.stderr)
     print("(--port sim runs the virtual rig)", file=sys.stderr)
@@ -176,7 +183,7 @@ def _request(args: argparse.Namespace, data: dict[str, Any]):
 
 
 def run_capture(args: argparse.Namespace) -> int:
-    from pipeline.rig.capture import capture, default_path, open_rig, wait_enter
+    from pipeline.rig.capture import capture, default_path, open_rig
     from pipeline.rig.link import RigLink
 
     data = cliutil.load_raw(args)
@@ -202,8 +209,11 @@ def run_capture(args: argparse.Namespace) -> int:
             path = default_path(args.out_root, req.kind, hello.rig_id)
         print(f"{hello.rig_id} firmware {hello.firmware}, {hello.rate_hz} Hz, "
               f"{hello.rad_per_count:.6g} rad/count, upright {hello.upright_counts:g}", file=sys.stderr)
-        out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
-                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
+        from pipeline.rig.readout import capture_live
+
+        live, prompt = capture_live(link, hello, req, enabled=not args.no_progress)
+        out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
+                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
     if hardware_stage and args.out is not None:
         _copy_recording(out.path, args.out)
     state = "complete" if out.complete else f"INCOMPLETE ({out.end_reason})"
