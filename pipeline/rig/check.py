@@ -44,11 +44,13 @@ from pipeline.rig.readout import Readout, live_wait
 LINK_S = 10.0               # idle telemetry counted for the link item [s of rig time]
 LINK_MAX_ERROR_FRAC = 1e-3  # (lost + rejected) / frames: a clean USB link loses none
 NOISE_FACTOR = 3.0          # measured ADC std over the fit's expectation that still passes
-STEP_VOLTS = 8.0            # reaction test voltage [V]: about 6 counts of swing on the nominal rig
-STEP_MS = 300               # reaction test length [ms]
-WATCH_MS = 800              # the swing's first excursion is looked for this long from the step [ms]
-MIN_SWING_COUNTS = 3        # an excursion smaller than this is no answer (noise is ~1 count)
+STEP_VOLTS = 8.0            # reaction test voltage [V]: 10-16 counts (deg) of swing on the nominal rig
+STEP_MS = 500               # reaction test length [ms]
+WATCH_MS = 1000             # the swing's first excursion is looked for this long from the step [ms]
+MIN_SWING_COUNTS = 2        # an excursion smaller than this is no answer (noise at rest: ~0.4 count rms)
 SETTLE_TIMEOUT_S = 30.0     # rig time to wait for the rod to hang still between steps
+SETTLE_STILL_MS = 1500      # still this long before a step: more than half the swing's period (~2.4 s),
+                            # so a slow swing of a count does not pass for rest
 
 
 @dataclass(frozen=True)
@@ -113,14 +115,15 @@ def link_noise_items(link, hello: P.HelloReply, noise_counts: float, readout: Re
 
 def swing(link, hello: P.HelloReply, motor: int, volts: float, readout: Readout,
           virtual: bool) -> tuple[int, float]:
-    """One reaction step on the hanging rod: the first excursion [counts] and the tach's peak [rad/s]."""
-    codes = live_wait(link, hello, readout, "hang", until_still=True, timeout_s=SETTLE_TIMEOUT_S)
+    """One reaction step on the hanging rod: its swing [counts; the peak, signed the way it first went
+    past ``MIN_SWING_COUNTS``] and the tachometer's peak [rad/s]."""
+    codes = live_wait(link, hello, readout, "hang", until_still=True, timeout_s=SETTLE_TIMEOUT_S,
+                      still_ms=SETTLE_STILL_MS)
     if not codes:
         raise UserError("no telemetry from the rig")
     adc0 = codes[-1]
     if virtual:   # the virtual operator lets the rod hang free through the step
-        deg = math.degrees((adc0 - hello.upright_counts) * hello.rad_per_count)
-        st = link.command(P.SIM_OPERATOR, P.pack_sim_operator(deg, 0.0, 1))
+        st = link.command(P.SIM_FREE)
         if st != P.ACK_OK:
             raise UserError(f"virtual rig refused the operator command: {P.ACK_NAMES.get(st, st)}")
     frames: list[P.Received] = []
@@ -140,9 +143,11 @@ def swing(link, hello: P.HelloReply, motor: int, volts: float, readout: Readout,
                     aux_peak = max(aux_peak, abs(t.aux))
         frames = []
     dev = np.asarray(adcs, dtype=int) - adc0
+    if not dev.size:
+        return 0, aux_peak / 10.0
     big = np.flatnonzero(np.abs(dev) >= MIN_SWING_COUNTS)
-    first = int(dev[big[0]]) if big.size else int(dev[np.argmax(np.abs(dev))]) if dev.size else 0
-    return first, aux_peak / 10.0
+    sign = np.sign(dev[big[0]]) if big.size else np.sign(dev[np.argmax(np.abs(dev))])
+    return int(sign * np.max(np.abs(dev) * (np.sign(dev) == sign))), aux_peak / 10.0   # peak, first way
 
 
 def motor_items(link, hello: P.HelloReply, readout: Readout, virtual: bool,
@@ -179,7 +184,7 @@ def motor_items(link, hello: P.HelloReply, readout: Readout, virtual: bool,
 
 def run_check(link, *, noise_counts: float, virtual: bool, say: Callable[[str], None] = print,
               readout: Readout | None = None, link_s: float = LINK_S) -> list[Item]:
-    """Every item (those the protocol does not allow to run fail as not run)."""
+    """Every item (those that cannot run, for the protocol or the ADC noise, fail as not run)."""
     readout = readout or Readout(enabled=False)
     fw, protocol, _ = probe(link)
     items = version_items(fw, protocol)
@@ -197,7 +202,12 @@ def run_check(link, *, noise_counts: float, virtual: bool, say: Callable[[str], 
     for it in link_noise_items(link, hello, noise_counts, readout, link_s):
         items.append(it)
         say(it.line())
-    for it in motor_items(link, hello, readout, virtual):
+    if not items[-1].ok:    # the swing of a few counts cannot be read through that noise
+        motors = [Item(f"motor {m} {what}", False, "not run", "the ADC is too noisy to read the rod's swing")
+                  for m in (1, 2) for what in ("direction", "relay")]
+    else:
+        motors = motor_items(link, hello, readout, virtual)
+    for it in motors:
         items.append(it)
         say(it.line())
     link.send(P.STOP)

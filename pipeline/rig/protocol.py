@@ -28,6 +28,7 @@ HELLO, HEARTBEAT, STOP, DROP, STEP, TRIAL = 0x01, 0x02, 0x03, 0x10, 0x11, 0x12
 CAL_SET, CAL_CLEAR = 0x20, 0x21                  # v3: the calibration record in EEPROM
 # Virtual rig only (PROTOCOL.md appendix A; the firmware answers BAD_FRAME).
 SIM_OPERATOR = 0x70
+SIM_FREE = 0x71          # v3: the operator lets the rod hang free through the next STEP
 # Rig to host.
 ACK, HELLO_REPLY, TELEMETRY, EVENT = 0x80, 0x81, 0x82, 0x83
 
@@ -64,6 +65,7 @@ _FMT = {
     CAL_SET: "<ff",          # rad_per_count, upright_counts (v3)
     CAL_CLEAR: "<",          # (v3)
     SIM_OPERATOR: "<ffH",    # theta_deg, jitter_deg, release_ms
+    SIM_FREE: "<",
     ACK: "<BBB",
     HELLO_REPLY: "<4B8sHB4fHB",  # ... watchdog_ms, cal_source (v3)
     TELEMETRY: "<HHhhhBB",

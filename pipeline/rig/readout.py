@@ -160,7 +160,7 @@ class CaptureReadout:
 
 def live_wait(link, hello, readout: Readout, state: str, *, until_still: bool = False,
               until_enter: bool = False, timeout_s: float | None = None, target_deg: float | None = None,
-              stdin: TextIO | None = None) -> list[int]:
+              stdin: TextIO | None = None, still_ms: int = STILL_MS) -> list[int]:
     """Read idle telemetry, showing the readout, until the rod is still and/or Enter is pressed.
 
     Returns the ADC codes read meanwhile. ``timeout_s`` counts the rig's time (its
@@ -170,7 +170,7 @@ def live_wait(link, hello, readout: Readout, state: str, *, until_still: bool = 
 
     from pipeline.rig import protocol as P
 
-    still = Stillness(hello.rate_hz)
+    still = Stillness(hello.rate_hz, still_ms)
     codes: list[int] = []
     stdin = stdin or sys.stdin
     limit = None if timeout_s is None else timeout_s * hello.rate_hz

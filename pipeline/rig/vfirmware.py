@@ -100,6 +100,7 @@ class VirtualFirmware:
         self.bad_frames = 0
         self.on_operator: Callable[[float, float, int], None] | None = None
         self.on_mode: Callable[[int], None] | None = None
+        self.on_free: Callable[[], None] | None = None
         self._go_idle()
         self._event(P.EV_RESET)
 
@@ -176,6 +177,10 @@ class VirtualFirmware:
             status = P.ACK_OK
         elif f.msg_type == P.SIM_OPERATOR:
             status = self._cmd_operator(*P.unpack(f.msg_type, f.payload))
+        elif f.msg_type == P.SIM_FREE:
+            if self.on_free is not None:
+                self.on_free()
+            status = P.ACK_OK
         elif busy:
             status = P.ACK_BUSY
         elif f.msg_type == P.DROP:

@@ -203,6 +203,7 @@ class VirtualRig:
         self.held: float | None = None                 # angle the operator holds the rod at [rad]
         self.release_left: int | None = None           # drop: periods until the operator lets go
         self.pending_op: tuple[float, float, int] | None = None
+        self.free_step = False                         # SIM_FREE: the next STEP leaves the rod free
         self.n_modes = 0
         self.phase = [0.0, 0.0]                        # wheel angle since the last pulse [rad]
         self.t_pulse = [math.nan, math.nan]
@@ -222,6 +223,7 @@ class VirtualRig:
                                   eeprom=self.eeprom)
         self.fw.on_operator = self._operator_cmd
         self.fw.on_mode = self._mode_changed
+        self.fw.on_free = self._free_cmd
 
     def reset(self) -> None:
         """Reset the microcontroller (the reset button, or DTR): RAM lost, EEPROM kept."""
@@ -262,6 +264,11 @@ class VirtualRig:
         self._hold(theta_deg, jitter_deg)
         self.pending_op = (theta_deg, jitter_deg, release_ms)
 
+    def _free_cmd(self) -> None:
+        """SIM_FREE: hands off; the next STEP swings the rod on the wheel's reaction."""
+        self.free_step = True
+        self.held = None
+
     def _hold(self, theta_deg: float, jitter_deg: float) -> None:
         self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
         self.x[0], self.x[1] = self.held, 0.0
@@ -282,11 +289,12 @@ class VirtualRig:
             if self.held is None:
                 self._hold(op.trial_hold_deg, op.jitter_deg)
         elif mode == P.MODE_STEP:
-            if self.pending_op is not None:                 # held where SIM_OPERATOR put it, let go
-                self.release_left = ms_to_ticks(self.pending_op[2], self.cfg.rate_hz)
+            if self.free_step:                              # SIM_FREE: hanging free, not clamped
+                self.held = None
             else:
                 self.held, self.x[1] = float(self.x[0]), 0.0    # the rod clamped where it is
         elif mode in (P.MODE_TRIAL, P.MODE_IDLE):
+            self.free_step = self.free_step and mode != P.MODE_IDLE
             self.held = None                                 # let go
             self.release_left = None
             self.pending_op = None if mode == P.MODE_IDLE else self.pending_op
@@ -323,7 +331,7 @@ class VirtualRig:
             adc = int(self.p[ADC_NCODES]) - 1 - adc
         motor = fw.step_motor if fw.mode == P.MODE_STEP else 2
         fw.on_tick(adc, self._pulse_aux(motor), self.now_us)
-        if self.release_left is not None and fw.mode in (P.MODE_DROP, P.MODE_STEP):
+        if self.release_left is not None and fw.mode == P.MODE_DROP:
             self.release_left -= 1
             if self.release_left <= 0:
                 self.held, self.release_left = None, None

@@ -1,0 +1,271 @@
+"""The operator's tools on the virtual rig: calibration into the rig's EEPROM, the rig check, the readout."""
+
+from __future__ import annotations
+
+import copy
+import io
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from pipeline.errors import UserError
+from pipeline.rig import calibrate as C
+from pipeline.rig import check as K
+from pipeline.rig import protocol as P
+from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.link import RigLink
+from pipeline.rig.rawfile import meta_path
+from pipeline.rig.readout import Readout, Stillness, readout_text
+
+REPO = Path(__file__).resolve().parents[1]
+PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+OFFSET = 7.3   # counts between the pot's true upright and the build's default (params sensor.upright_counts)
+
+
+def _offset_rig(offset: float = OFFSET) -> dict:
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["truth"]["sensor"]["upright_counts"] = PARAMS["sensor"]["upright_counts"] + offset
+    return data
+
+
+def _quiet(_msg: str) -> None:
+    pass
+
+
+# --------------------------------------------------------------------------- calibration
+
+def test_code_centre_finds_a_dithered_input_to_a_fraction_of_a_count():
+    rng = np.random.default_rng(3)
+    x = 689.967
+    codes = np.floor(x + 0.5 + 0.2 * rng.standard_normal(1000)).astype(int)
+    c = C.code_centre(codes)
+    # 1000 readings of 0.2-count noise: the centre to a few hundredths (3 stderr), noise recovered.
+    assert abs(c.counts - x) < 3 * c.stderr < 0.1
+    assert c.noise_counts == pytest.approx(0.2, rel=0.2)
+    # Without noise one code is all there is: its centre, known to the uniform +-0.5.
+    flat = C.code_centre([690] * 50)
+    assert flat.counts == 690 and flat.stderr == pytest.approx(1 / math.sqrt(12))
+
+
+def test_level_on_the_wrong_side_is_refused_as_a_reversed_pot():
+    rpc = 2 * math.pi * 3 / 1024
+    half, quarter = math.pi / rpc, math.pi / 2 / rpc
+    hang = C.Centre(512 + half, 0.02, 0.2, 1000)
+    ok = C.solve(hang, C.Centre(512 + quarter, 0.02, 0.2, 1000), rpc)
+    assert ok.upright_counts == pytest.approx(512) and ok.side == 1
+    assert ok.counts_per_turn_measured == pytest.approx(2 * math.pi / rpc)
+    with pytest.raises(UserError, match="backwards"):
+        C.solve(hang, C.Centre(512 - quarter, 0.02, 0.2, 1000), rpc)
+    with pytest.raises(UserError, match="scale"):      # a 5-turn pot taken for a 3-turn one
+        C.solve(hang, C.Centre(512 + quarter * 3 / 5, 0.02, 0.2, 1000), rpc)
+
+
+def test_calibration_stored_in_the_rig_reaches_the_handshake_and_every_sidecar(tmp_path):
+    """A pot 7.3 counts off the build's default: calibrated within a quarter count, kept by the rig."""
+    data = _offset_rig()
+    truth_up = data["virtual_rig"]["truth"]["sensor"]["upright_counts"]
+    with open_rig("sim", data, speed=0) as (ser, source, server):
+        link = RigLink(ser)
+        hello = link.handshake()
+        assert hello.cal_source == P.CAL_BUILD and hello.upright_counts == PARAMS["sensor"]["upright_counts"]
+        cal = C.calibrate(link, hello, virtual=True, say=_quiet)
+        # The quarter count: the dithered centre's error (a few hundredths at 0.2-count noise)
+        # well inside it, where the build's default is 7.3 counts (7.7 deg) off.
+        assert abs(cal.upright_counts - truth_up) < 0.25
+        stored = C.store(link, cal)
+        assert stored.cal_source == P.CAL_EEPROM
+        assert stored.upright_counts == pytest.approx(cal.upright_counts, abs=1e-4)   # float32
+        server.reset()                                 # the EEPROM outlives a reset
+        again = link.handshake()
+        assert (again.cal_source, again.upright_counts) == (P.CAL_EEPROM, stored.upright_counts)
+        out = capture(link, again, Request("drop", 2.0), tmp_path / "drop.csv", source, progress=False,
+                      say=_quiet)
+        assert out.complete
+        meta = json.loads(meta_path(out.path).read_text())
+        assert meta["calibration"]["source"] == "eeprom"
+        assert meta["calibration"]["upright_counts"] == stored.upright_counts
+        erased = C.clear(link)
+        assert (erased.cal_source, erased.upright_counts) == (P.CAL_BUILD, PARAMS["sensor"]["upright_counts"])
+
+
+def test_calibration_refused_while_a_mode_runs_and_for_impossible_values():
+    from pipeline.model.params import Params
+    from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
+
+    out: list[bytes] = []
+    fw = VirtualFirmware(RigConfig(), Params(), lambda b, d: out.append(b))
+
+    def status(msg_type: int, payload: bytes, seq: int) -> int:
+        out.clear()
+        fw.on_bytes(P.encode(msg_type, seq, payload), 0)
+        acks = [f for b in out for f in P.Decoder().feed(b) if f.msg_type == P.ACK]
+        return P.Ack.unpack(acks[-1].payload).status
+
+    assert status(P.CAL_SET, P.pack_cal_set(math.nan, 512.0), 1) == P.ACK_BAD_VALUE
+    assert status(P.CAL_SET, P.pack_cal_set(0.0184, 1024.0), 2) == P.ACK_BAD_VALUE   # above the 10-bit ADC
+    assert status(P.CAL_SET, P.pack_cal_set(-0.0184, 512.0), 3) == P.ACK_BAD_VALUE
+    assert status(P.DROP, P.pack_drop(1000), 4) == P.ACK_OK
+    assert status(P.CAL_SET, P.pack_cal_set(0.0184, 500.0), 5) == P.ACK_BUSY
+    assert fw.cal[0] == P.CAL_BUILD and bytes(fw.eeprom[:3]) != b"RWC"                # nothing written
+
+
+@pytest.mark.slow
+def test_the_drop_fit_after_calibration_recovers_the_truth(tmp_path):
+    """The next drop after calibrating an offset pot is ingested with the rig's calibration and fits."""
+    friction = pytest.importorskip("pipeline.identify.friction")
+    config = pytest.importorskip("pipeline.identify.config")
+    recording = pytest.importorskip("pipeline.identify.recording")
+    from pipeline.model.params import params_from_dict
+    from pipeline.rig.ingest import ingest
+    from pipeline.rig.virtual import spec_from_dict
+
+    data = _offset_rig()
+    with open_rig("sim", data, speed=0) as (ser, source, _):
+        link = RigLink(ser)
+        hello = C.store(link, C.calibrate(link, link.handshake(), virtual=True, say=_quiet))
+        out = capture(link, hello, Request("drop", 20.0), tmp_path / "drop.csv", source, progress=False,
+                      say=_quiet)
+    processed = ingest(out.path, tmp_path / "processed" / "drop.csv")
+    fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
+                                config.load_identify(data).friction)
+    truth = spec_from_dict(data).truth
+    # The tolerances of test_rig_identify's uncalibrated-but-matching rig: calibration restores them.
+    assert fit["Cv"] == pytest.approx(truth.friction.Cv, rel=0.05)
+    assert fit["Cc"] == pytest.approx(truth.friction.Cc, rel=0.02)
+
+
+# --------------------------------------------------------------------------- rig check
+
+def _check(faults: dict, link_s: float = 2.0) -> dict[str, K.Item]:
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["faults"] = {**(data["virtual_rig"].get("faults") or {}), **faults}
+    noise = data["sensor"]["noise_counts"]
+    with open_rig("sim", data, speed=0) as (ser, _source, _server):
+        items = K.run_check(RigLink(ser), noise_counts=noise, virtual=True, say=_quiet, link_s=link_s)
+    return {i.name: i for i in items}
+
+
+def _failed(items: dict[str, K.Item]) -> set[str]:
+    return {n for n, i in items.items() if not i.ok}
+
+
+def test_healthy_virtual_rig_passes_every_item():
+    items = _check({})
+    assert not _failed(items), [i.line() for i in items.values()]
+    assert set(items) == {"firmware", "protocol", "link", "adc noise", "motor 1 direction", "motor 1 relay",
+                          "motor 2 direction", "motor 2 relay"}
+
+
+def test_old_firmware_and_protocol_are_named():
+    assert _failed(_check({"firmware": "0.2.0"})) == {"firmware"}
+    items = _check({"protocol": 2})
+    assert {"protocol", "link", "motor 1 relay"} <= _failed(items) and items["firmware"].ok
+    assert items["link"].value == "not run"
+
+
+# Each fault alone fails exactly the items it should (and no other).
+FAULTS = [
+    ({"motor1_reversed": True}, {"motor 1 direction"}),
+    ({"motor2_reversed": True}, {"motor 2 direction"}),
+    ({"relay1_stuck": True}, {"motor 1 relay"}),
+    ({"relay2_stuck": True}, {"motor 2 relay"}),
+    ({"pot_reversed": True}, {"motor 1 direction", "motor 2 direction"}),
+    ({"adc_noise_counts": 2.0}, {"adc noise", "motor 1 direction", "motor 1 relay", "motor 2 direction",
+                                 "motor 2 relay"}),   # not run: a swing of a few counts is lost in it
+    ({"link_loss": 0.01}, {"link"}),
+    ({"link_corrupt": 0.01}, {"link"}),
+]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("faults,expect", FAULTS, ids=[next(iter(f)) for f, _ in FAULTS])
+def test_each_injected_fault_is_caught_by_the_check(faults, expect):
+    assert _failed(_check(faults)) == expect
+
+
+def test_wiring_faults_are_caught_together():
+    """Independent faults on one rig (the default tier's version of the per-fault test)."""
+    failed = _check({"motor1_reversed": True, "relay2_stuck": True, "link_loss": 0.01})
+    assert _failed(failed) == {"motor 1 direction", "motor 2 relay", "link"}
+    assert "backwards" in failed["motor 1 direction"].hint and "relay" in failed["motor 2 relay"].hint
+
+
+def test_unknown_fault_is_a_one_line_error():
+    from pipeline.rig.virtual import spec_from_dict
+
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["faults"] = {"motor3_reversed": True}
+    with pytest.raises(UserError, match="virtual_rig.faults.motor3_reversed"):
+        spec_from_dict(data)
+
+
+# --------------------------------------------------------------------------- readout
+
+@pytest.mark.parametrize("state,kw,words", [
+    ("enter", {}, "waiting for: Enter"),
+    ("release", {}, "waiting for: the release (let go of the rod)"),
+    ("window", {"window_deg": 10.0}, "waiting for: the rod still inside +-10 deg"),
+    ("hang", {}, "waiting for: the rod hanging still"),
+    ("hold", {"target_deg": 90.0}, "waiting for: the rod held still at +90 deg"),
+    ("step", {}, "waiting for: the step to finish"),
+])
+def test_readout_line_for_each_wait_state(state, kw, words):
+    text = readout_text(math.radians(3.25), 0.2, 0.5, state, **kw)
+    assert text.startswith("angle   +3.2 deg  still 0.2/0.5 s  ") and words in text
+    assert "(outside)" not in text
+    assert "  still  " in readout_text(0.0, 0.5, 0.5, state, **kw)
+    assert "  moving  " in readout_text(0.0, 0.0, 0.5, state, **kw)
+
+
+def test_readout_says_when_the_rod_is_outside_the_start_window_and_wraps_hanging():
+    assert readout_text(math.radians(12.0), 0.0, 0.5, "window", window_deg=10.0).endswith("(outside)")
+    assert readout_text(math.radians(-181.0), 0.5, 0.5, "hang").startswith("angle +179.0 deg")
+
+
+def test_stillness_follows_the_firmware_rule():
+    st = Stillness(500)                       # RIG_STILL_MS 500 at 500 Hz: 250 periods within 1 count
+    for _ in range(250):
+        st.push(600)
+    assert not st.still
+    st.push(601)
+    assert st.still
+    st.push(602)                              # two counts from the reference: starts again
+    assert not st.still and st.still_s == 0
+
+
+def test_readout_is_quiet_without_progress_and_rate_limited():
+    buf = io.StringIO()
+    Readout(enabled=False, stream=buf).show("x")
+    assert buf.getvalue() == ""
+    r = Readout(enabled=True, stream=buf)
+    for _ in range(50):                       # 50 updates in far less than 0.1 s: one line drawn
+        r.show("angle")
+    r.clear()
+    assert buf.getvalue().count("angle") == 1 and buf.getvalue().endswith("\r\x1b[2K")
+
+
+def test_capture_readout_shows_the_armed_wait_then_stops():
+    from pipeline.rig.readout import CaptureReadout
+
+    buf = io.StringIO()
+    live = CaptureReadout(Readout(stream=buf), 2 * math.pi * 3 / 1024, 512.0, 500, "trial", window_deg=10.0)
+    live.on_telemetry(512 + 20, P.MODE_ARMED)              # 20 counts = 21 deg: outside
+    assert "inside +-10 deg (outside)" in buf.getvalue()
+    live.on_event(P.EV_TRIAL_STARTED)
+    n = len(buf.getvalue())
+    live.readout._t_last = -math.inf
+    live.on_telemetry(512, P.MODE_TRIAL)
+    assert len(buf.getvalue()) == n and not live.waiting
+
+
+def test_ports_marks_unos_and_clones():
+    from pipeline.rig.operator_commands import UNO_USB_IDS, uno_name
+
+    assert uno_name(0x2341, 0x0043) == "Arduino Uno R3"
+    assert "CH340" in uno_name(0x1A86, 0x7523)
+    assert uno_name(0x046D, 0xC52B) is None and uno_name(None, None) is None   # a mouse receiver
+    assert len(UNO_USB_IDS) == 6
