@@ -66,7 +66,8 @@ def test_power_up_and_handshake(rig):
     f = host.run(100, lambda f: f.msg_type == P.HELLO_REPLY)
     assert f is not None
     h = P.HelloReply.unpack(f.payload)
-    assert h.protocol == P.PROTOCOL_VERSION == 2 and h.rig_id == "VRIG-FW"
+    assert h.protocol == P.PROTOCOL_VERSION == 3 and h.rig_id == "VRIG-FW"
+    assert h.cal_source == P.CAL_BUILD                        # a fresh AVR: EEPROM erased
     assert h.rate_hz == 500 and h.adc_bits == 10              # compiled in
     assert (h.v_max, h.window_max_deg, h.watchdog_ms) == (12.0, 30.0, 500)
     # 3-turn pot on 10 bits: 6 pi / 1024 rad per count, as float32

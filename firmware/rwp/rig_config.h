@@ -15,8 +15,11 @@
 
 /* ---- firmware identity ------------------------------------------------ */
 #define RWP_FW_MAJOR 0
-#define RWP_FW_MINOR 2
+#define RWP_FW_MINOR 3
 #define RWP_FW_PATCH 0
+#ifndef RIG_CAL_EEPROM_ADDR
+#define RIG_CAL_EEPROM_ADDR 0      /**< EEPROM address of the calibration record (src/calib.h) */
+#endif
 #ifndef RIG_ID
 #define RIG_ID "RWP-01"            /**< at most 8 ASCII characters */
 #endif

@@ -7,7 +7,10 @@
  * analogWrite PWM + direction relays, the optional pulse input on pin 2, and
  * the fixed-rate schedule (micros(), RIG_RATE_HZ, default 500 Hz).
  */
+#include <avr/eeprom.h>
+
 #include "rig_config.h"
+#include "src/calib.h"
 #include "src/config.h"
 #include "src/motor.h"
 #include "src/pulse.h"
@@ -76,6 +79,14 @@ static void write_motor(uint8_t pwm_pin, uint8_t dir_pin, int16_t pwm, int16_t *
     *written = pwm;
 }
 
+/** The calibration record's writer (CAL_SET, CAL_CLEAR; idle only): eeprom_update_block
+ *  writes only the bytes that change, about 3.4 ms each, with the motors off. */
+static void eeprom_store(void *ctx, const uint8_t *rec, uint8_t len)
+{
+    (void)ctx;
+    eeprom_update_block(rec, (void *)RIG_CAL_EEPROM_ADDR, len);
+}
+
 static void apply_outputs()
 {
     int16_t p1, p2;
@@ -119,6 +130,9 @@ void setup()
     Serial.begin(115200);
     rig_default_config(&g_cfg);
     rig_init(&g_rig, &g_cfg, serial_sink, 0, micros());
+    uint8_t rec[CAL_RECORD_BYTES];
+    eeprom_read_block(rec, (const void *)RIG_CAL_EEPROM_ADDR, CAL_RECORD_BYTES);
+    rig_set_calibration(&g_rig, rec, eeprom_store, 0);  // a valid record replaces the build's
     g_next_us = micros() + PERIOD_US;
 }
 

@@ -14,13 +14,44 @@ static void sink(void *ctx, const uint8_t *b, uint8_t n, uint8_t)
     for (uint8_t i = 0; i < n; i++) frame_rx_push(&h->rx, b[i], on_out, h);
 }
 
+static void store(void *ctx, const uint8_t *rec, uint8_t len)
+{
+    Harness *h = static_cast<Harness *>(ctx);
+    for (uint8_t i = 0; i < len; i++) h->eeprom[i] = rec[i];
+}
+
 Harness::Harness()
 {
     rig_default_config(&cfg);
     est = cfg.est_default;
     frame_rx_init(&rx);
     period_us = 1000000u / cfg.rate_hz;
+    for (uint8_t &b : eeprom) b = 0xFFu;
+    reset();
+}
+
+void Harness::reset()
+{
     rig_init(&rig, &cfg, sink, this, now_us);
+    rig_set_calibration(&rig, eeprom, store, this);
+    seq = 0;
+}
+
+void Harness::cal_set(float rad_per_count, float upright_counts)
+{
+    MsgCalSet m = {rad_per_count, upright_counts};
+    uint8_t p[LEN_CAL_SET];
+    send(MSG_CAL_SET, p, pack_cal_set(p, &m));
+}
+
+MsgHelloReply Harness::hello()
+{
+    MsgHelloReply r = {};
+    send(MSG_HELLO, 0, 0);
+    for (size_t i = out.size(); i-- > 0;) {
+        if (out[i].type == MSG_HELLO_REPLY && unpack_hello_reply(out[i].payload, out[i].len, &r)) break;
+    }
+    return r;
 }
 
 void Harness::send_raw(const std::vector<uint8_t> &bytes)

@@ -22,8 +22,13 @@ struct Harness {
     uint8_t seq = 0;        // host TX sequence
     uint32_t now_us = 0;
     uint32_t period_us;
+    uint8_t eeprom[64];     // the rig's EEPROM (erased: 0xFF); outlives reset()
 
     Harness();
+    /** Power-up again: RAM state lost, the EEPROM kept and read (as rwp.ino's setup). */
+    void reset();
+    void cal_set(float rad_per_count, float upright_counts);
+    MsgHelloReply hello();
     void send(uint8_t type, const uint8_t *payload, uint8_t len);
     void send_raw(const std::vector<uint8_t> &bytes);
     void heartbeat() { send(MSG_HEARTBEAT, 0, 0); }

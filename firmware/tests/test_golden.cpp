@@ -5,6 +5,7 @@
  *        byte-identically; run every byte stream through FrameRx+SeqTracker.
  *        The file is argv[1] of the test runner.
  */
+#include "../rwp/src/calib.h"
 #include "testlib.h"
 #include "minijson.h"
 
@@ -49,9 +50,17 @@ std::vector<uint8_t> check_and_repack(const Frame &fr, const Json &f)
     uint8_t p[FRAME_MAX_PAYLOAD];
     uint8_t n = 0;
     switch (fr.type) {
-    case MSG_HELLO: case MSG_HEARTBEAT: case MSG_STOP:
+    case MSG_HELLO: case MSG_HEARTBEAT: case MSG_STOP: case MSG_CAL_CLEAR:
         CHECK_EQ(fr.len, 0);
         break;
+    case MSG_CAL_SET: {
+        MsgCalSet m;
+        CHECK(unpack_cal_set(fr.payload, fr.len, &m));
+        CHECK(m.rad_per_count == F(f, "rad_per_count"));
+        CHECK(m.upright_counts == F(f, "upright_counts"));
+        n = pack_cal_set(p, &m);
+        break;
+    }
     case MSG_DROP: {
         MsgDrop m;
         CHECK(unpack_drop(fr.payload, fr.len, &m));
@@ -114,6 +123,7 @@ std::vector<uint8_t> check_and_repack(const Frame &fr, const Json &f)
         CHECK(m.v_max == F(f, "v_max"));
         CHECK(m.window_max_deg == F(f, "window_max_deg"));
         CHECK_EQ(m.watchdog_ms, I(f, "watchdog_ms"));
+        CHECK_EQ(m.cal_source, I(f, "cal_source"));
         n = pack_hello_reply(p, &m);
         break;
     }
@@ -191,6 +201,29 @@ void on_stream_frame(void *ctx, const Frame *f)
     if (seq_accept(&s->seq, f->seq) != SEQ_DUP) s->accepted.push_back(*f);
 }
 }  // namespace
+
+TEST(golden_calibration_records_encode_and_decode)
+{
+    Json j;
+    if (!load(&j)) return;
+    const Json &recs = j["cal_records"];
+    CHECK(recs.size() >= 1);
+    for (size_t i = 0; i < recs.size(); i++) {
+        const std::vector<uint8_t> want = unhex(recs[i]["hex"].str);
+        CHECK_EQ(want.size(), CAL_RECORD_BYTES);
+        uint8_t rec[CAL_RECORD_BYTES];
+        cal_encode(rec, F(recs[i], "rad_per_count"), F(recs[i], "upright_counts"));
+        CHECK(std::memcmp(rec, want.data(), CAL_RECORD_BYTES) == 0);
+        float rpc = 0, up = 0;
+        CHECK_EQ(cal_decode(want.data(), 10, &rpc, &up), CAL_EEPROM);
+        CHECK(rpc == F(recs[i], "rad_per_count") && up == F(recs[i], "upright_counts"));
+        for (size_t b = 0; b < CAL_RECORD_BYTES; b++) {   // any flipped bit: not taken
+            std::vector<uint8_t> bad = want;
+            bad[b] ^= 0x01u;
+            CHECK(cal_decode(bad.data(), 10, &rpc, &up) != CAL_EEPROM);
+        }
+    }
+}
 
 TEST(golden_streams_resync_and_seq_counts)
 {

@@ -2,6 +2,7 @@
 #include "testlib.h"
 #include "rig_harness.h"
 #include "../rwp/generated_params.h"
+#include "../rwp/src/calib.h"
 
 #include <limits>
 
@@ -37,7 +38,8 @@ TEST(hello_reply_reports_compiled_limits)
     CHECK_EQ(h.count(MSG_HELLO_REPLY), 1);
     MsgHelloReply r;
     CHECK(unpack_hello_reply(h.out.back().payload, h.out.back().len, &r));
-    CHECK_EQ(r.protocol, 2);
+    CHECK_EQ(r.protocol, 3);
+    CHECK_EQ(r.cal_source, CAL_BUILD);          // an erased EEPROM: the build's calibration
     CHECK_EQ(r.rate_hz, h.cfg.rate_hz);
     CHECK_EQ(r.adc_bits, 10);
     CHECK(r.v_max == 12.0f);
@@ -395,4 +397,52 @@ TEST(truncated_frame_does_not_delay_a_stop)
     h.ticks(512, 1, false);           // 22 ms
     CHECK_EQ(h.rig.mode, MODE_IDLE);
     CHECK_EQ(h.pwm1(), 0);
+}
+
+TEST(calibration_stored_reported_and_kept_across_reset)
+{
+    Harness h;
+    const float rpc = h.cfg.rad_per_count, up = h.cfg.upright_counts + 7.3f;
+    h.cal_set(rpc, up);
+    CHECK_EQ(h.last_ack_status(), ACK_OK);
+    MsgHelloReply r = h.hello();
+    CHECK_EQ(r.cal_source, CAL_EEPROM);
+    CHECK(r.upright_counts == up && r.rad_per_count == rpc);
+    h.reset();                                   // power cycle: RAM lost, EEPROM read back
+    r = h.hello();
+    CHECK_EQ(r.cal_source, CAL_EEPROM);
+    CHECK(r.upright_counts == up);
+    // the trial's angle uses it: the code 7 counts above the build's upright is about upright now
+    h.trial(LAW_PD, ALLOC_EQUAL_TORQUE, 0.5f, 15, 15, 0, 0, 10000, 1.0f);
+    h.ticks((uint16_t)(h.cfg.upright_counts + 7.0f), 260);
+    CHECK_EQ(h.rig.mode, MODE_TRIAL);            // inside +-1 deg only with the stored upright
+    h.stop();
+    h.send(MSG_CAL_CLEAR, 0, 0);
+    CHECK_EQ(h.last_ack_status(), ACK_OK);
+    h.reset();
+    r = h.hello();
+    CHECK_EQ(r.cal_source, CAL_BUILD);
+    CHECK(r.upright_counts == h.cfg.upright_counts);
+}
+
+TEST(calibration_refused_busy_out_of_range_and_corrupt_record_ignored)
+{
+    Harness h;
+    h.cal_set(NaN, 512.0f);
+    CHECK_EQ(h.last_ack_status(), ACK_BAD_VALUE);
+    h.cal_set(h.cfg.rad_per_count, 1024.0f);    // above a 10-bit ADC's top code
+    CHECK_EQ(h.last_ack_status(), ACK_BAD_VALUE);
+    h.cal_set(0.2f, 512.0f);                    // fewer than 63 counts a turn
+    CHECK_EQ(h.last_ack_status(), ACK_BAD_VALUE);
+    h.drop(1000);
+    h.cal_set(h.cfg.rad_per_count, 500.0f);
+    CHECK_EQ(h.last_ack_status(), ACK_BUSY);
+    CHECK_EQ(h.eeprom[0], 0xFF);                // nothing written
+    h.cal_set(h.cfg.rad_per_count, 500.0f);     // idle again (a rejected command stops the mode)
+    CHECK_EQ(h.last_ack_status(), ACK_OK);
+    h.eeprom[9] ^= 0x04u;                       // a bit of upright_counts flips in EEPROM
+    h.reset();
+    MsgHelloReply r = h.hello();
+    CHECK_EQ(r.cal_source, CAL_BAD_RECORD);
+    CHECK(r.upright_counts == h.cfg.upright_counts);
 }

@@ -177,6 +177,7 @@ class FirmwareRig:
         self.mode = P.MODE_IDLE
         self.law = -1
         self.step_motor = 2
+        self.free_step = False                          # SIM_FREE: the next STEP leaves the rod free
         self.phase = 0.0                                # pulse wheel angle since its last pulse [rad]
         self.sim = Simulator(elf, harness)
         self._host_hold = bytearray()                   # host bytes that may be a SIM_OPERATOR frame
@@ -208,17 +209,23 @@ class FirmwareRig:
             out += buf[:i]
             del buf[:i]
             head = bytes(buf[:4])
+            size = _SIM_OP_LEN
             could_be = head == bytes((P.SYNC0, P.SYNC1, _SIM_OP_LEN - P.OVERHEAD, P.SIM_OPERATOR))[:len(head)]
-            if could_be and len(buf) < _SIM_OP_LEN:
+            if not could_be and head == bytes((P.SYNC0, P.SYNC1, 0, P.SIM_FREE))[:len(head)]:
+                could_be, size = True, P.OVERHEAD            # SIM_FREE (no payload)
+            if could_be and len(buf) < size:
                 if self._hold_ms < 20:          # as the firmware's RX gap: never hold a frame longer
                     break
                 out += buf
                 buf.clear()
                 break
-            frame = bytes(buf[:_SIM_OP_LEN])
-            if could_be and P.crc16(frame[2:-2]) == frame[-2] | (frame[-1] << 8):
-                self._operator_cmd(frame[4], frame[5:-2])
-                del buf[:_SIM_OP_LEN]
+            frame = bytes(buf[:size])
+            if could_be and len(frame) == size and P.crc16(frame[2:-2]) == frame[-2] | (frame[-1] << 8):
+                if frame[3] == P.SIM_FREE:
+                    self._free_cmd(frame[4])
+                else:
+                    self._operator_cmd(frame[4], frame[5:-2])
+                del buf[:size]
                 continue
             out.append(buf[0])
             del buf[0]
@@ -245,6 +252,16 @@ class FirmwareRig:
         self._inserted += 1
         self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
                                       bytes((P.SIM_OPERATOR, seq, status))))
+
+    def _free_cmd(self, seq: int) -> None:
+        """SIM_FREE: hands off; the next STEP leaves the rod hanging free (not clamped)."""
+        status = P.ACK_OK if self.mode == P.MODE_IDLE else P.ACK_BUSY
+        if status == P.ACK_OK:
+            self.free_step = True
+            self.held = None
+        self._inserted += 1
+        self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
+                                      bytes((P.SIM_FREE, seq, status))))
 
     def _reframe(self, raw: bytes) -> None:
         """The firmware's frames to the host, renumbered past inserted ones; HELLO_REPLY renamed."""
@@ -279,10 +296,13 @@ class FirmwareRig:
             if self.held is None:
                 self._hold(op.trial_hold_deg, op.jitter_deg)
             self.hold_for = P.MODE_ARMED
+        elif self.free_step:                             # SIM_FREE: the rod hangs free
+            self.held, self.hold_for = None, P.MODE_STEP
         else:
             self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, P.MODE_STEP
 
     def _let_go(self) -> None:
+        self.free_step = False
         self.held = self.hold_for = self.release_left = None
         self.pending_release_ms = None
 

@@ -101,7 +101,23 @@ uint8_t pack_hello_reply(uint8_t *p, const MsgHelloReply *m)
     put_f32(&p[23], m->v_max);
     put_f32(&p[27], m->window_max_deg);
     put_u16(&p[31], m->watchdog_ms);
+    p[33] = m->cal_source;
     return LEN_HELLO_REPLY;
+}
+
+uint8_t pack_cal_set(uint8_t *p, const MsgCalSet *m)
+{
+    put_f32(&p[0], m->rad_per_count);
+    put_f32(&p[4], m->upright_counts);
+    return LEN_CAL_SET;
+}
+
+uint8_t unpack_cal_set(const uint8_t *p, uint8_t len, MsgCalSet *m)
+{
+    if (len != LEN_CAL_SET) return 0;
+    m->rad_per_count = get_f32(&p[0]);
+    m->upright_counts = get_f32(&p[4]);
+    return 1;
 }
 
 uint8_t pack_telemetry(uint8_t *p, const MsgTelemetry *m)
@@ -184,6 +200,7 @@ uint8_t unpack_hello_reply(const uint8_t *p, uint8_t len, MsgHelloReply *m)
     m->v_max = get_f32(&p[23]);
     m->window_max_deg = get_f32(&p[27]);
     m->watchdog_ms = get_u16(&p[31]);
+    m->cal_source = p[33];
     return 1;
 }
 

@@ -1,6 +1,6 @@
 /**
  * @file messages.h
- * @brief Message types and payload layouts of protocol version 2
+ * @brief Message types and payload layouts of protocol version 3
  *        (PROTOCOL.md, "Host to rig", "Rig to host"). Little-endian,
  *        f32 = IEEE-754 single. Pack/unpack only; no behaviour.
  */
@@ -9,7 +9,7 @@
 
 #include <stdint.h>
 
-#define PROTOCOL_VERSION 2u
+#define PROTOCOL_VERSION 3u
 
 /** Message types. */
 enum MsgType {
@@ -19,6 +19,8 @@ enum MsgType {
     MSG_DROP = 0x10,
     MSG_STEP = 0x11,
     MSG_TRIAL = 0x12,
+    MSG_CAL_SET = 0x20,    /**< v3: store the calibration in EEPROM */
+    MSG_CAL_CLEAR = 0x21,  /**< v3: erase it (the build's defaults apply) */
     MSG_ACK = 0x80,
     MSG_HELLO_REPLY = 0x81,
     MSG_TELEMETRY = 0x82,
@@ -33,7 +35,9 @@ enum MsgType {
 #define LEN_STEP 11u
 #define LEN_TRIAL 48u
 #define LEN_ACK 3u
-#define LEN_HELLO_REPLY 33u
+#define LEN_CAL_SET 8u
+#define LEN_CAL_CLEAR 0u
+#define LEN_HELLO_REPLY 34u
 #define LEN_TELEMETRY 12u
 #define LEN_EVENT 3u
 
@@ -110,7 +114,10 @@ struct MsgHelloReply {
     float v_max;             /**< V */
     float window_max_deg;    /**< deg */
     uint16_t watchdog_ms;    /**< ms */
+    uint8_t cal_source;      /**< v3: CalSource (calib.h) */
 };
+
+struct MsgCalSet { float rad_per_count; float upright_counts; };
 
 struct MsgTelemetry {
     uint16_t tick;  /**< control periods since the mode started, mod 65536 */
@@ -140,6 +147,7 @@ uint8_t pack_ack(uint8_t *p, const MsgAck *m);
 uint8_t pack_hello_reply(uint8_t *p, const MsgHelloReply *m);
 uint8_t pack_telemetry(uint8_t *p, const MsgTelemetry *m);
 uint8_t pack_event(uint8_t *p, const MsgEvent *m);
+uint8_t pack_cal_set(uint8_t *p, const MsgCalSet *m);
 
 /* Unpack: return 1 if `len` is right for the type, else 0 (m untouched). */
 uint8_t unpack_drop(const uint8_t *p, uint8_t len, MsgDrop *m);
@@ -149,5 +157,6 @@ uint8_t unpack_ack(const uint8_t *p, uint8_t len, MsgAck *m);
 uint8_t unpack_hello_reply(const uint8_t *p, uint8_t len, MsgHelloReply *m);
 uint8_t unpack_telemetry(const uint8_t *p, uint8_t len, MsgTelemetry *m);
 uint8_t unpack_event(const uint8_t *p, uint8_t len, MsgEvent *m);
+uint8_t unpack_cal_set(const uint8_t *p, uint8_t len, MsgCalSet *m);
 
 #endif

@@ -1,6 +1,8 @@
 /** @file rig.cpp  @brief Command handling, modes and safety. */
 #include "rig.h"
 
+#include "calib.h"
+
 #include <math.h>
 #include <string.h>
 
@@ -56,8 +58,9 @@ static void send_hello_reply(Rig *r)
     memcpy(h.rig_id, c->rig_id, 8);
     h.rate_hz = c->rate_hz;
     h.adc_bits = c->adc_bits;
-    h.rad_per_count = c->rad_per_count;
-    h.upright_counts = c->upright_counts;
+    h.rad_per_count = r->cal_rpc;
+    h.upright_counts = r->cal_up;
+    h.cal_source = r->cal_source;
     h.v_max = c->lim.v_max;
     h.window_max_deg = c->lim.window_max_deg;
     h.watchdog_ms = c->lim.watchdog_ms;
@@ -99,6 +102,7 @@ void rig_init(Rig *r, const RigConfig *cfg, RigSink sink, void *ctx, uint32_t no
     frame_rx_init(&r->rx);
     r->now_us = now_us;
     r->last_rx_us = now_us;
+    rig_set_calibration(r, 0, 0, 0);  // the build's, until the I/O layer hands over the EEPROM's
     go_idle(r);
     send_event(r, EV_RESET);
 }
@@ -182,9 +186,41 @@ static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
     r->estc.flags = m->est_flags;
     for (uint8_t i = 0; i < 3; i++) r->estc.K[i] = m->K[i];
     r->estc.lp_a = m->lp_a;
-    r->estc.dz = (m->est_flags & EST_FLAG_DEADZONE) ? 0.5f * r->cfg->rad_per_count : 0.0f;
+    r->estc.dz = (m->est_flags & EST_FLAG_DEADZONE) ? 0.5f * r->cal_rpc : 0.0f;
     r->have_ref = 0;
     r->still_ticks = 0;
+    return ACK_OK;
+}
+
+/* ---- calibration (v3) ------------------------------------------------ */
+
+void rig_set_calibration(Rig *r, const uint8_t *rec, RigStore store, void *ctx)
+{
+    r->store = store;
+    r->store_ctx = ctx;
+    r->cal_rpc = r->cfg->rad_per_count;
+    r->cal_up = r->cfg->upright_counts;
+    r->cal_source = rec ? cal_decode(rec, r->cfg->adc_bits, &r->cal_rpc, &r->cal_up) : (uint8_t)CAL_BUILD;
+}
+
+static uint8_t cmd_cal_set(Rig *r, const MsgCalSet *m)
+{
+    if (!r->store || !cal_valid(m->rad_per_count, m->upright_counts, r->cfg->adc_bits)) return ACK_BAD_VALUE;
+    uint8_t rec[CAL_RECORD_BYTES];
+    cal_encode(rec, m->rad_per_count, m->upright_counts);
+    r->store(r->store_ctx, rec, CAL_RECORD_BYTES);
+    r->cal_rpc = m->rad_per_count;
+    r->cal_up = m->upright_counts;
+    r->cal_source = CAL_EEPROM;
+    return ACK_OK;
+}
+
+static uint8_t cmd_cal_clear(Rig *r)
+{
+    if (!r->store) return ACK_BAD_VALUE;
+    const uint8_t erased = 0xFFu;   // the magic's first byte: no record
+    r->store(r->store_ctx, &erased, 1);
+    rig_set_calibration(r, 0, r->store, r->store_ctx);
     return ACK_OK;
 }
 
@@ -230,6 +266,18 @@ static void on_frame(void *ctx, const Frame *f)
         else status = cmd_step(r, &m);
         break;
     }
+    case MSG_CAL_SET: {
+        MsgCalSet m;
+        if (!unpack_cal_set(f->payload, f->len, &m)) status = ACK_BAD_FRAME;
+        else if (busy) status = ACK_BUSY;
+        else status = cmd_cal_set(r, &m);
+        break;
+    }
+    case MSG_CAL_CLEAR:
+        if (f->len != LEN_CAL_CLEAR) status = ACK_BAD_FRAME;
+        else if (busy) status = ACK_BUSY;
+        else status = cmd_cal_clear(r);
+        break;
     case MSG_TRIAL: {
         MsgTrial m;
         if (!unpack_trial(f->payload, f->len, &m)) status = ACK_BAD_FRAME;
@@ -351,7 +399,7 @@ void rig_control(Rig *r, uint16_t adc, int16_t pulse_aux, uint32_t now_us)
         stop_with_event(r, EV_END);
     }
 
-    const float theta = adc_to_theta(adc, c->upright_counts, c->rad_per_count);
+    const float theta = adc_to_theta(adc, r->cal_up, r->cal_rpc);
     int16_t aux = 0;
     r->motors_enabled = 0;
     switch (r->mode) {

@@ -51,6 +51,9 @@ struct RigConfig {
  */
 typedef void (*RigSink)(void *ctx, const uint8_t *bytes, uint8_t len, uint8_t droppable);
 
+/** EEPROM writer for the calibration record (CAL_SET, CAL_CLEAR); the I/O layer's. */
+typedef void (*RigStore)(void *ctx, const uint8_t *rec, uint8_t len);
+
 /** Link counters for diagnostics. */
 struct RigStats {
     uint16_t bad_frames;   /**< unknown type or wrong length */
@@ -93,10 +96,23 @@ struct Rig {
     CtrlOut last;           /**< last control period's numbers */
     uint16_t tel_adc;       /**< this period's ADC and aux, for rig_report */
     int16_t tel_aux;
+
+    // calibration in force (v3): the build's, or the EEPROM record's
+    float cal_rpc;          /**< rad/count */
+    float cal_up;           /**< ADC counts at theta = 0 */
+    uint8_t cal_source;     /**< CalSource */
+    RigStore store;         /**< 0: CAL_SET/CAL_CLEAR answer BAD_VALUE (nowhere to keep it) */
+    void *store_ctx;
 };
 
 /** Power-up: motors off, idle, sends EVENT RESET. */
 void rig_init(Rig *r, const RigConfig *cfg, RigSink sink, void *ctx, uint32_t now_us);
+
+/**
+ * The calibration record read from EEPROM at power-up (CAL_RECORD_BYTES; calib.h),
+ * and where CAL_SET/CAL_CLEAR write. A valid record replaces the build's calibration.
+ */
+void rig_set_calibration(Rig *r, const uint8_t *rec, RigStore store, void *ctx);
 
 /** One byte from the host. */
 void rig_on_byte(Rig *r, uint8_t byte, uint32_t now_us);

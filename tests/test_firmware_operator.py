@@ -1,0 +1,102 @@
+"""The compiled firmware in simavr: the calibration record in its EEPROM, calibration and the rig check.
+
+Marked ``firmware`` (needs the AVR toolchain and simavr; the fixture runs ``make -C firmware sim``).
+"""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+
+import pytest
+import yaml
+
+from pipeline.model.params import load_params
+from pipeline.rig import calibrate as C
+from pipeline.rig import protocol as P
+from pipeline.rig.firmware_engine import FirmwareRig, serve_firmware
+from pipeline.rig.firmware_host import ScriptedHost, event
+from pipeline.rig.link import RigLink
+from pipeline.rig.virtual import Operator
+
+from tests.conftest import ROOT
+
+pytestmark = pytest.mark.firmware
+
+
+@pytest.fixture(scope="module")
+def built() -> None:
+    r = subprocess.run(["make", "-C", str(ROOT / "firmware"), "sim"], capture_output=True, text=True)
+    assert r.returncode == 0, f"make -C firmware sim failed (firmware/install-deps.sh?):\n{r.stdout}{r.stderr}"
+
+
+def _hello(host: ScriptedHost) -> P.HelloReply:
+    host.send(P.HELLO)
+    f = host.run(100, lambda f: f.msg_type == P.HELLO_REPLY)
+    assert f is not None, "no HELLO_REPLY"
+    return P.HelloReply.unpack(f.payload)
+
+
+def test_eeprom_calibration_survives_a_reset_and_can_be_erased(built):
+    truth = load_params(ROOT / "params.yaml")
+    rig = FirmwareRig(truth, Operator(jitter_deg=0.0), seed=3)
+    try:
+        host = ScriptedHost(rig)
+        assert host.run(300, event(P.EV_RESET)) is not None
+        before = _hello(host)
+        assert before.cal_source == P.CAL_BUILD
+        up = before.upright_counts + 7.3
+        assert host.command(P.CAL_SET, P.pack_cal_set(before.rad_per_count, up)) == P.ACK_OK
+        host.run(100)                      # the EEPROM's writes (~3.4 ms a byte) are done by now
+        now = _hello(host)
+        want = P.unpack(P.CAL_SET, P.pack_cal_set(before.rad_per_count, up))   # as float32
+        assert now.cal_source == P.CAL_EEPROM and (now.rad_per_count, now.upright_counts) == want
+        rig.reset()
+        host.dec = P.Decoder()
+        assert host.run(300, event(P.EV_RESET)) is not None
+        after = _hello(host)
+        assert after.cal_source == P.CAL_EEPROM and (after.rad_per_count, after.upright_counts) == want
+        assert host.command(P.CAL_SET, P.pack_cal_set(before.rad_per_count, 1024.0)) == P.ACK_BAD_VALUE
+        assert host.command(P.CAL_CLEAR) == P.ACK_OK
+        host.run(50)
+        rig.reset()
+        host.dec = P.Decoder()
+        assert host.run(300, event(P.EV_RESET)) is not None
+        erased = _hello(host)
+        assert (erased.cal_source, erased.upright_counts) == (P.CAL_BUILD, before.upright_counts)
+    finally:
+        rig.close()
+
+
+def test_calibration_round_trip_on_the_firmware(built):
+    """A pot 7.3 counts off the build's default, calibrated through the pty to within a quarter count."""
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    data = copy.deepcopy(data)
+    truth_up = data["sensor"]["upright_counts"] + 7.3
+    data["virtual_rig"]["truth"]["sensor"]["upright_counts"] = truth_up
+    with serve_firmware(data, speed=0) as srv:
+        import serial
+
+        with serial.Serial(srv.path, 115200, timeout=0.05) as ser:
+            link = RigLink(ser)
+            hello = link.handshake()
+            cal = C.calibrate(link, hello, virtual=True, say=lambda m: None)
+            assert abs(cal.upright_counts - truth_up) < 0.25      # see test_rig_operator
+            stored = C.store(link, cal)
+            srv.reset()
+            again = link.handshake()
+            assert again.cal_source == P.CAL_EEPROM and again.upright_counts == stored.upright_counts
+        assert srv.error is None
+
+
+def test_rig_check_passes_on_the_healthy_firmware(built):
+    from pipeline.rig.check import run_check
+
+    data = yaml.safe_load((ROOT / "params.yaml").read_text())
+    with serve_firmware(data, speed=0) as srv:
+        import serial
+
+        with serial.Serial(srv.path, 115200, timeout=0.05) as ser:
+            items = run_check(RigLink(ser), noise_counts=data["sensor"]["noise_counts"], virtual=True,
+                              say=lambda m: None, link_s=2.0)
+    assert all(i.ok for i in items), [i.line() for i in items]
