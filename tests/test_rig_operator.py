@@ -253,12 +253,12 @@ def test_capture_readout_shows_the_armed_wait_then_stops():
 
     buf = io.StringIO()
     live = CaptureReadout(Readout(stream=buf), 2 * math.pi * 3 / 1024, 512.0, 500, "trial", window_deg=10.0)
-    live.on_telemetry(512 + 20, P.MODE_ARMED)              # 20 counts = 21 deg: outside
+    live.on_telemetry(P.Telemetry(0, 512 + 20, 0, 0, 0, P.MODE_ARMED, 0))   # 20 counts = 21 deg: outside
     assert "inside +-10 deg (outside)" in buf.getvalue()
     live.on_event(P.EV_TRIAL_STARTED)
     n = len(buf.getvalue())
     live.readout._t_last = -math.inf
-    live.on_telemetry(512, P.MODE_TRIAL)
+    live.on_telemetry(P.Telemetry(1, 512, 0, 0, 0, P.MODE_TRIAL, 0))
     assert len(buf.getvalue()) == n and not live.waiting
 
 
@@ -269,3 +269,41 @@ def test_ports_marks_unos_and_clones():
     assert "CH340" in uno_name(0x1A86, 0x7523)
     assert uno_name(0x046D, 0xC52B) is None and uno_name(None, None) is None   # a mouse receiver
     assert len(UNO_USB_IDS) == 6
+
+
+# --------------------------------------------------------------------------- rwp trial --plot
+
+def test_plot_without_a_display_says_so_and_goes_on(monkeypatch):
+    from types import SimpleNamespace
+
+    from pipeline.rig.liveplot import live_for_trial
+    from pipeline.rig.readout import CaptureReadout
+
+    monkeypatch.setattr("sys.platform", "linux")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    said: list[str] = []
+    hello = SimpleNamespace(rad_per_count=0.0184, upright_counts=512.0, rate_hz=500, v_max=12.0)
+    req = Request("trial", 1.0, law="smc")
+    live = live_for_trial(None, hello, req, progress=False, plot=True, say=said.append)
+    assert isinstance(live, CaptureReadout)
+    assert said == ["rwp: --plot: no display (DISPLAY is not set); continuing without the live plot"]
+
+
+def test_live_plot_draws_angle_and_volts_from_telemetry():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pipeline.rig.liveplot import LivePlot
+    from pipeline.rig.readout import CaptureReadout
+
+    inner = CaptureReadout(Readout(enabled=False), 2 * math.pi * 3 / 1024, 512.0, 500, "trial")
+    plot = LivePlot(inner, 500, 12.0)
+    for k in range(600):
+        plot.on_telemetry(P.Telemetry(k, 512 + (k // 100), 255, -128, 0, P.MODE_TRIAL, 1))
+    plot.redraw()
+    # 10 s window at 500 Hz holds all 600; the angle is the rig's calibration, volts PWM * 12/255
+    assert len(plot.l_th.get_xdata()) == 600
+    assert plot.l_th.get_ydata()[-1] == pytest.approx(math.degrees(5 * 2 * math.pi * 3 / 1024))
+    assert plot.l_v1.get_ydata()[0] == pytest.approx(12.0) and plot.l_v2.get_ydata()[0] == pytest.approx(-128 * 12 / 255)
+    plot.plt.close(plot.fig)

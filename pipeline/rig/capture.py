@@ -208,7 +208,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                     rows.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags,
                                  round(r.t_host - t0, 6)))
                     if live is not None:
-                        live.on_telemetry(t.adc, t.mode)
+                        live.on_telemetry(t)
                     if live is not None and live.waiting:
                         held_back += 1             # the readout has the line; the bar catches up after
                     elif t.mode != P.MODE_ARMED:

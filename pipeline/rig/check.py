@@ -49,6 +49,7 @@ STEP_MS = 500               # reaction test length [ms]
 WATCH_MS = 1000             # the swing's first excursion is looked for this long from the step [ms]
 MIN_SWING_COUNTS = 2        # an excursion smaller than this is no answer (noise at rest: ~0.4 count rms)
 SETTLE_TIMEOUT_S = 30.0     # rig time to wait for the rod to hang still between steps
+STEP_WALL_S = 60.0          # wall time allowed for a step's WATCH_MS of telemetry (a loaded host)
 SETTLE_STILL_MS = 1500      # still this long before a step: more than half the swing's period (~2.4 s),
                             # so a slow swing of a count does not pass for rest
 
@@ -133,7 +134,7 @@ def swing(link, hello: P.HelloReply, motor: int, volts: float, readout: Readout,
     need = math.ceil(WATCH_MS * hello.rate_hz / 1000)
     adcs: list[int] = []
     aux_peak = 0
-    deadline = time.monotonic() + 10.0
+    deadline = time.monotonic() + STEP_WALL_S
     while len(adcs) < need and time.monotonic() < deadline:
         for r in frames or link.poll():
             if r.frame.msg_type == P.TELEMETRY:
@@ -142,6 +143,9 @@ def swing(link, hello: P.HelloReply, motor: int, volts: float, readout: Readout,
                 if t.mode == P.MODE_STEP:
                     aux_peak = max(aux_peak, abs(t.aux))
         frames = []
+    if len(adcs) < need:
+        raise UserError(f"only {len(adcs)} of {need} telemetry frames within {STEP_WALL_S:g} s of the "
+                        f"step on motor {motor}: the link is too slow or stalled")
     dev = np.asarray(adcs, dtype=int) - adc0
     if not dev.size:
         return 0, aux_peak / 10.0

@@ -135,9 +135,11 @@ class CaptureReadout:
     def theta(self, adc: int) -> float:
         return (adc - self.up) * self.rpc
 
-    def on_telemetry(self, adc: int, mode: int) -> None:
+    def on_telemetry(self, t) -> None:
+        """One TELEMETRY (:class:`~pipeline.rig.protocol.Telemetry`)."""
         from pipeline.rig import protocol as P
 
+        adc, mode = t.adc, t.mode
         self.still.push(adc)
         if not self.waiting:
             return

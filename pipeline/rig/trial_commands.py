@@ -39,6 +39,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--friction", type=Path, help="identified friction JSON: the rig's firmware model")
     p.add_argument("--motor", type=Path, help="identified motor JSON: the rig's firmware model")
     p.add_argument("--no-progress", action="store_true")
+    p.add_argument("--plot", action="store_true", help="show the angle and voltages live in a matplotlib "
+                   "window (needs a display; without one, says so and goes on)")
     cliutil.add_params_args(p)
     p.set_defaults(func=run)
 
@@ -99,6 +101,7 @@ def run(args: argparse.Namespace) -> int:
     label = args.label or ("tuned" if args.gains else "params")
     repeats, raws = [], []
     interactive = port != "sim" and sys.stdin.isatty()
+    window = None
     for i in range(args.repeats):
         with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
             link = RigLink(ser)
@@ -110,8 +113,13 @@ def run(args: argparse.Namespace) -> int:
             else:
                 path = default_path(args.raw_dir, "", hello.rig_id)
             print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
+            from pipeline.rig.liveplot import live_for_trial
+
+            live = live_for_trial(link, hello, req, progress=not args.no_progress, plot=args.plot,
+                                  say=lambda m: print(m, file=sys.stderr), reuse=window)
+            window = live if hasattr(live, "fig") else None     # one window for every repeat
             out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
-                          say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
+                          say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
         raws.append(str(out.path))
         processed = ingest(out.path, args.processed_dir / label / out.path.name)
         meta = json.loads(meta_path(processed).read_text())
