@@ -17,7 +17,7 @@ open-circuited (the PWM board's switch is off: no current).
 :class:`FirmwarePtyServer` serves the rig on a pseudo-terminal with the same
 interface as the Python virtual rig (``path``, ``start``, ``close``,
 ``error``, context manager): everything a host sends goes to the firmware's
-UART, except the virtual operator's ``SIM_OPERATOR`` command, which the
+UART, except the virtual operator's ``SIM_OPERATOR`` and ``SIM_FREE`` commands, which the
 simulated operator here answers itself. To make room for its ``ACK`` the
 engine renumbers the rig's frames (``SEQ`` + the number of frames it
 inserted, so a telemetry frame the firmware skipped is still a gap) and
