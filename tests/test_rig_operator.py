@@ -307,3 +307,19 @@ def test_live_plot_draws_angle_and_volts_from_telemetry():
     assert plot.l_th.get_ydata()[-1] == pytest.approx(math.degrees(5 * 2 * math.pi * 3 / 1024))
     assert plot.l_v1.get_ydata()[0] == pytest.approx(12.0) and plot.l_v2.get_ydata()[0] == pytest.approx(-128 * 12 / 255)
     plot.plt.close(plot.fig)
+
+
+def test_estimator_reads_raw_codes_with_the_calibration_the_rig_reported(tmp_path):
+    """Counts with a sidecar are turned into angles with the rig's calibration, not params' copy."""
+    from pipeline.estimate.recording import read_csv
+    from pipeline.model.params import Params
+
+    csv = tmp_path / "hold.csv"
+    csv.write_text("t_s,adc\n0.000,520\n0.002,520\n0.004,521\n")
+    rpc = 2 * math.pi * 3 / 1024
+    meta_path(csv).write_text(json.dumps({"calibration": {"rad_per_count": rpc, "upright_counts": 519.3}}))
+    rec = read_csv(csv, Params(), rate_hz=500)
+    assert rec.theta_meas == pytest.approx((np.array([520, 520, 521]) - 519.3) * rpc)
+    meta_path(csv).write_text("{not json")
+    with pytest.raises(UserError, match="hold.meta.json"):
+        read_csv(csv, Params(), rate_hz=500)

@@ -2,7 +2,8 @@
 
 A recording is a CSV with a time column (``t_s``) and the measured angle,
 either ``theta_meas_rad`` (the simulator's, or a converted capture) or raw
-``adc`` counts (converted with ``sensor.rad_per_count`` and
+``adc`` counts (converted with the calibration the rig reported, from the
+capture's ``.meta.json`` sidecar, or without one ``sensor.rad_per_count`` and
 ``sensor.upright_counts``). The model-aided filter also needs the motor
 voltages, ``v_alpha_V``/``v_beta_V`` or the PWM counts ``pwm_alpha``/``pwm_beta``
 (``pwm1``/``pwm2``). The truth columns a simulation writes (``theta_rad``,
@@ -44,6 +45,22 @@ class Recording:
     @property
     def n_missing(self) -> int:
         return int((~self.measured).sum())
+
+
+def _rig_calibration(path: Path, rad_per_count: float, upright_counts: float) -> tuple[float, float]:
+    """The calibration a capture's sidecar (``<name>.meta.json``) recorded from the rig's handshake,
+    else the given one (``sensor:``)."""
+    import json
+
+    meta = path.with_name(path.name[:-len(".csv")] + ".meta.json") if path.name.endswith(".csv") else None
+    if meta is None or not meta.exists():
+        return rad_per_count, upright_counts
+    try:
+        cal = json.loads(meta.read_text())["calibration"]
+        return float(cal["rad_per_count"]), float(cal["upright_counts"])
+    except (TypeError, KeyError, ValueError, OSError) as exc:
+        raise UserError(f"{meta}: no readable calibration (rad_per_count, upright_counts) in the "
+                        f"capture's sidecar ({type(exc).__name__})") from None
 
 
 def _grid_index(t: np.ndarray, ts: float, where: str) -> np.ndarray:
@@ -157,9 +174,9 @@ def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) 
         z = pd.to_numeric(df["theta_meas_rad"], errors="coerce").to_numpy(float)
     elif "theta" in df.columns:   # a processed recording (rwp ingest): the rig's measured angle
         z = pd.to_numeric(df["theta"], errors="coerce").to_numpy(float)
-    elif "adc" in df.columns:
-        z = (pd.to_numeric(df["adc"], errors="coerce").to_numpy(float) - se.upright_counts) \
-            * se.rad_per_count
+    elif "adc" in df.columns:   # a raw capture: the rig's own calibration, from its sidecar if there
+        rpc, up = _rig_calibration(path, se.rad_per_count, se.upright_counts)
+        z = (pd.to_numeric(df["adc"], errors="coerce").to_numpy(float) - up) * rpc
     else:
         raise UserError(f"{path}: no measured angle (expected a theta_meas_rad, theta or adc column)")
     rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
