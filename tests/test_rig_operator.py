@@ -72,10 +72,15 @@ def test_calibration_stored_in_the_rig_reaches_the_handshake_and_every_sidecar(t
         link = RigLink(ser)
         hello = link.handshake()
         assert hello.cal_source == P.CAL_BUILD and hello.upright_counts == PARAMS["sensor"]["upright_counts"]
+        # the rod swung down from horizontal first: friction leaves it resting off true hanging
+        assert link.command(P.SIM_OPERATOR, P.pack_sim_operator(90.0, 0.0, 0)) == P.ACK_OK
+        assert link.command(P.STOP) == P.ACK_OK
         cal = C.calibrate(link, hello, virtual=True, say=_quiet)
-        # The quarter count: the dithered centre's error (a few hundredths at 0.2-count noise)
-        # well inside it, where the build's default is 7.3 counts (7.7 deg) off.
+        # The quarter count: the swing's centre is good to about 0.1 count (its turning points'
+        # quantisation), where the build's default is 7.3 counts (7.7 deg) off and the rest
+        # code, held by Coulomb friction (up to Cc/G = 2.3 counts here), is off by more than half.
         assert abs(cal.upright_counts - truth_up) < 0.25
+        assert cal.rest is not None and abs(cal.rest.counts - cal.hanging.counts) > 0.5
         stored = C.store(link, cal)
         assert stored.cal_source == P.CAL_EEPROM
         assert stored.upright_counts == pytest.approx(cal.upright_counts, abs=1e-4)   # float32

@@ -1,7 +1,9 @@
 """``rwp rig calibrate``: the pot's upright code from gravity, checked at a second known angle, stored in the rig.
 
 1. The rod hangs at rest: gravity puts it at theta = +-pi, so its code (the
-   centre of the ADC's readings, :func:`code_centre`) is the hanging code.
+   centre of the ADC's readings, :func:`code_centre`) is the hanging code, to
+   within friction's dead band; the centre of its free swing down from the
+   level (step 3, :func:`swing_centre`) removes that.
 2. Upright is half a turn away: ``pi / rad_per_count`` counts, the pot's
    counts per turn over two. Which way (the pot is multi-turn) is decided by
 3. a second known angle: the rod held horizontal against a level at
@@ -34,6 +36,9 @@ from pipeline.rig import protocol as P
 LEVEL_TOL_DEG = 1.0       # a spirit level and a hand: the horizontal is good to about 1 deg
 HANG_S = 2.0              # readings averaged at each position [s of rig time]
 SETTLE_TIMEOUT_S = 60.0   # rig time to wait for the rod to come to rest
+SWING_TIMEOUT_S = 90.0    # rig time to record the swing down from the level to rest
+STILL_MS = 1500           # still this long counts as rest: longer than a slow swing lingers at its
+                          # turning point within a count (about 0.7 s at 5 counts, period 2.4 s)
 
 
 @dataclass(frozen=True)
@@ -77,6 +82,50 @@ def code_centre(codes: Sequence[int]) -> Centre:
     return Centre(x, se, s, int(c.size))
 
 
+def swing_centre(codes: Sequence[int], guess: float, hysteresis: float = 1.5,
+                 min_amplitude: float = 4.0) -> Centre | None:
+    """The centre of a rod's free swing down to rest: the hanging code, free of friction's dead band.
+
+    Coulomb friction stops a pendulum anywhere within ``+-Cc / G`` of true hanging (about
+    3 counts on the nominal rig), so the rest code alone is off by up to that. The swing is
+    not: with Coulomb friction the turning points ``e_i`` (about the centre, alternating in
+    sign) shrink by the same step each half swing, so ``(e_i + 2 e_(i+1) + e_(i+2)) / 4`` is the
+    centre for every ``i``; viscous decay leaves an error that alternates in sign with ``i``
+    and cancels in the mean over an even number of them. Turning points are the largest
+    excursions between crossings of ``guess +- hysteresis``; the first (the release) and
+    those under ``min_amplitude`` counts (the quantised tail) are left out; three passes
+    re-centre on the estimate. None when fewer than four turning points remain.
+    """
+    x = np.asarray(codes, dtype=float)
+    c0 = float(guess)
+    for _ in range(3):
+        ext: list[float] = []
+        sign, cur = 0, None
+        for v in x - c0:
+            s = 1 if v > hysteresis else -1 if v < -hysteresis else 0
+            if s and s != sign:
+                if cur is not None:
+                    ext.append(cur)
+                sign, cur = s, v
+            elif s and cur is not None and abs(v) > abs(cur):
+                cur = v
+        if cur is not None:
+            ext.append(cur)
+        e = np.array(ext[1:])
+        e = e[np.abs(e) >= min_amplitude]
+        if e.size < 4:
+            return None
+        m = (e[:-2] + 2 * e[1:-1] + e[2:]) / 4
+        if m.size % 2:
+            m = m[1:]
+        c0 += float(m.mean())
+    # each estimate's error is the turning points' quantisation (a uniform +-0.5 count, weights
+    # 1/4, 1/2, 1/4): sqrt(6)/4 * 0.29 per estimate, neighbours share points, so no better than
+    # that over sqrt(n/2)
+    se = math.sqrt(6) / 4 / math.sqrt(12) / math.sqrt(max(m.size / 2, 1))
+    return Centre(c0, se, 0.0, int(m.size))
+
+
 @dataclass(frozen=True)
 class Calibration:
     """The result: the values to store and how they were checked."""
@@ -91,12 +140,18 @@ class Calibration:
     level_tol_counts: float
     counts_per_turn_measured: float  # the scale the two positions imply
     side: int                        # +1: hanging at theta = +pi (code above upright), -1: at -pi
+    rest: Centre | None = None       # the rest code, when the hanging code is the swing's centre
 
     def lines(self) -> list[str]:
         cpt = 2 * math.pi / self.rad_per_count
+        how = (f"centre of the swing, {self.hanging.n} turning-point estimates"
+               if self.rest is not None else
+               f"at rest, {self.hanging.n} readings, noise {self.hanging.noise_counts:.2f} counts")
+        rest = ([f"at rest the rod read {self.rest.counts:.2f} ({self.rest.counts - self.hanging.counts:+.2f} "
+                 f"counts: friction holds it off true hanging)"] if self.rest is not None else [])
         return [
-            f"hanging code {self.hanging.counts:.2f} +- {self.hanging.stderr:.2f} counts "
-            f"({self.hanging.n} readings, noise {self.hanging.noise_counts:.2f} counts)",
+            f"hanging code {self.hanging.counts:.2f} +- {self.hanging.stderr:.2f} counts ({how})",
+            *rest,
             f"upright code {self.upright_counts:.2f} +- {self.upright_stderr:.2f} counts "
             f"(half a turn {'below' if self.side > 0 else 'above'} at {cpt:.1f} counts/turn)",
             f"level at {self.level_deg:+g} deg: code {self.level.counts:.2f}, "
@@ -106,7 +161,7 @@ class Calibration:
 
 
 def solve(hanging: Centre, level: Centre, rad_per_count: float, level_deg: float = 90.0,
-          adc_bits: int = 10, level_tol_deg: float = LEVEL_TOL_DEG) -> Calibration:
+          adc_bits: int = 10, level_tol_deg: float = LEVEL_TOL_DEG, rest: Centre | None = None) -> Calibration:
     """Upright code from the hanging code and the pot's scale; the side and the scale from the level.
 
     Raises :class:`UserError` when neither side puts the level where it should be (a wrong
@@ -134,7 +189,7 @@ def solve(hanging: Centre, level: Centre, rad_per_count: float, level_deg: float
     cal = Calibration(rad_per_count=rad_per_count, upright_counts=up,
                       upright_stderr=hanging.stderr, hanging=hanging, level=level, level_deg=level_deg,
                       level_residual_counts=resid, level_tol_counts=tol, counts_per_turn_measured=cpt,
-                      side=side)
+                      side=side, rest=rest)
     if abs(resid) > tol:
         mirrored = level.counts - (up - level_deg * per_deg)
         why = ("the pot reads backwards, or the rod was held on the other side"
@@ -177,10 +232,10 @@ def measure(link, hello: P.HelloReply, readout, state: str, *, target_deg: float
     from pipeline.rig.readout import live_wait
 
     codes = live_wait(link, hello, readout, state, until_still=True, timeout_s=SETTLE_TIMEOUT_S,
-                      target_deg=target_deg)
+                      target_deg=target_deg, still_ms=STILL_MS)
     from pipeline.rig.readout import Stillness
 
-    st = Stillness(hello.rate_hz)
+    st = Stillness(hello.rate_hz, STILL_MS)
     for c in codes:
         st.push(c)
     if not st.still:
@@ -218,6 +273,17 @@ def calibrate(link, hello: P.HelloReply, *, counts_per_turn: float | None = None
     finally:
         if virtual:
             link.command(P.STOP)           # the virtual operator lets go
-    say("Let go of the rod.")
-    return solve(hanging, level, rpc, level_deg, hello.adc_bits)
+    say("Let go of the rod (do not push it): its swing down to rest centres the hanging code.")
+    if not virtual and prompt is not None:
+        prompt("Press Enter as you let go ")
+    from pipeline.rig.readout import live_wait
+
+    swing = live_wait(link, hello, readout, "hang", until_still=True, timeout_s=SWING_TIMEOUT_S,
+                      still_ms=STILL_MS)
+    centre = swing_centre(swing, hanging.counts)
+    if centre is None:
+        say("warning: no free swing seen (fewer than four turning points): the hanging code is the "
+            "rest code, which friction may hold a few counts off")
+        return solve(hanging, level, rpc, level_deg, hello.adc_bits)
+    return solve(centre, level, rpc, level_deg, hello.adc_bits, rest=hanging)
 

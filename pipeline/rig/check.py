@@ -97,6 +97,9 @@ def expected_noise_counts(noise_counts: float) -> float:
 
 def link_noise_items(link, hello: P.HelloReply, noise_counts: float, readout: Readout,
                      seconds: float = LINK_S) -> list[Item]:
+    # the firmware may skip a telemetry frame while its handshake reply fills the TX buffer
+    # (firmware/README.md): start counting a moment after it
+    live_wait(link, hello, readout, "hang", timeout_s=0.2)
     link.reset_counts()
     codes = live_wait(link, hello, readout, "hang", timeout_s=seconds)
     frames = len(codes)
