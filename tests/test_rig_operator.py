@@ -74,7 +74,7 @@ def test_calibration_stored_in_the_rig_reaches_the_handshake_and_every_sidecar(t
         assert hello.cal_source == P.CAL_BUILD and hello.upright_counts == PARAMS["sensor"]["upright_counts"]
         # the rod swung down from horizontal first: friction leaves it resting off true hanging
         assert link.command(P.SIM_OPERATOR, P.pack_sim_operator(90.0, 0.0, 0)) == P.ACK_OK
-        assert link.command(P.STOP) == P.ACK_OK
+        assert link.command(P.SIM_FREE, bytes((0,))) == P.ACK_OK          # let go
         cal = C.calibrate(link, hello, virtual=True, say=_quiet)
         # The quarter count: the swing's centre is good to about 0.1 count (its turning points'
         # quantisation), where the build's default is 7.3 counts (7.7 deg) off and the rest

@@ -272,7 +272,7 @@ def calibrate(link, hello: P.HelloReply, *, counts_per_turn: float | None = None
         level = measure(link, hello, readout, "hold", target_deg=level_deg)
     finally:
         if virtual:
-            link.command(P.STOP)           # the virtual operator lets go
+            link.command(P.SIM_FREE, bytes((0,)))   # the virtual operator lets go
     say("Let go of the rod (do not push it): its swing down to rest centres the hanging code.")
     if not virtual and prompt is not None:
         prompt("Press Enter as you let go ")

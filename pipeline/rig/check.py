@@ -127,7 +127,7 @@ def swing(link, hello: P.HelloReply, motor: int, volts: float, readout: Readout,
         raise UserError("no telemetry from the rig")
     adc0 = codes[-1]
     if virtual:   # the virtual operator lets the rod hang free through the step
-        st = link.command(P.SIM_FREE)
+        st = link.command(P.SIM_FREE, bytes((1,)))
         if st != P.ACK_OK:
             raise UserError(f"virtual rig refused the operator command: {P.ACK_NAMES.get(st, st)}")
     frames: list[P.Received] = []

@@ -211,8 +211,8 @@ class FirmwareRig:
             head = bytes(buf[:4])
             size = _SIM_OP_LEN
             could_be = head == bytes((P.SYNC0, P.SYNC1, _SIM_OP_LEN - P.OVERHEAD, P.SIM_OPERATOR))[:len(head)]
-            if not could_be and head == bytes((P.SYNC0, P.SYNC1, 0, P.SIM_FREE))[:len(head)]:
-                could_be, size = True, P.OVERHEAD            # SIM_FREE (no payload)
+            if not could_be and head == bytes((P.SYNC0, P.SYNC1, 1, P.SIM_FREE))[:len(head)]:
+                could_be, size = True, P.OVERHEAD + 1        # SIM_FREE (one byte)
             if could_be and len(buf) < size:
                 if self._hold_ms < 20:          # as the firmware's RX gap: never hold a frame longer
                     break
@@ -222,7 +222,7 @@ class FirmwareRig:
             frame = bytes(buf[:size])
             if could_be and len(frame) == size and P.crc16(frame[2:-2]) == frame[-2] | (frame[-1] << 8):
                 if frame[3] == P.SIM_FREE:
-                    self._free_cmd(frame[4])
+                    self._free_cmd(frame[4], bool(frame[5] & 1))
                 else:
                     self._operator_cmd(frame[4], frame[5:-2])
                 del buf[:size]
@@ -253,12 +253,13 @@ class FirmwareRig:
         self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
                                       bytes((P.SIM_OPERATOR, seq, status))))
 
-    def _free_cmd(self, seq: int) -> None:
-        """SIM_FREE: hands off; the next STEP leaves the rod hanging free (not clamped)."""
+    def _free_cmd(self, seq: int, through_step: bool) -> None:
+        """SIM_FREE: hands off now; with ``through_step`` the next STEP leaves the rod hanging free."""
         status = P.ACK_OK if self.mode == P.MODE_IDLE else P.ACK_BUSY
         if status == P.ACK_OK:
-            self.free_step = True
-            self.held = None
+            self.free_step = through_step
+            self.held = self.hold_for = self.release_left = None
+            self.pending_release_ms = None
         self._inserted += 1
         self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
                                       bytes((P.SIM_FREE, seq, status))))

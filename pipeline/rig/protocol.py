@@ -65,7 +65,7 @@ _FMT = {
     CAL_SET: "<ff",          # rad_per_count, upright_counts (v3)
     CAL_CLEAR: "<",          # (v3)
     SIM_OPERATOR: "<ffH",    # theta_deg, jitter_deg, release_ms
-    SIM_FREE: "<",
+    SIM_FREE: "<B",          # 1: also leave the rod free through the next STEP
     ACK: "<BBB",
     HELLO_REPLY: "<4B8sHB4fHB",  # ... watchdog_ms, cal_source (v3)
     TELEMETRY: "<HHhhhBB",

@@ -100,7 +100,7 @@ class VirtualFirmware:
         self.bad_frames = 0
         self.on_operator: Callable[[float, float, int], None] | None = None
         self.on_mode: Callable[[int], None] | None = None
-        self.on_free: Callable[[], None] | None = None
+        self.on_free: Callable[[bool], None] | None = None
         self._go_idle()
         self._event(P.EV_RESET)
 
@@ -179,7 +179,7 @@ class VirtualFirmware:
             status = self._cmd_operator(*P.unpack(f.msg_type, f.payload))
         elif f.msg_type == P.SIM_FREE:
             if self.on_free is not None:
-                self.on_free()
+                self.on_free(bool(f.payload[0] & 1))
             status = P.ACK_OK
         elif busy:
             status = P.ACK_BUSY

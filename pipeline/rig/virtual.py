@@ -264,9 +264,10 @@ class VirtualRig:
         self._hold(theta_deg, jitter_deg)
         self.pending_op = (theta_deg, jitter_deg, release_ms)
 
-    def _free_cmd(self) -> None:
-        """SIM_FREE: hands off; the next STEP swings the rod on the wheel's reaction."""
-        self.free_step = True
+    def _free_cmd(self, through_step: bool) -> None:
+        """SIM_FREE: hands off now; with ``through_step`` the next STEP swings the rod on the
+        wheel's reaction instead of clamping it."""
+        self.free_step = through_step
         self.held = None
 
     def _hold(self, theta_deg: float, jitter_deg: float) -> None:
