@@ -6,7 +6,6 @@ import argparse
 import sys
 
 from pipeline import cliutil
-from pipeline.errors import UserError
 
 # USB VID:PID of Arduino Unos and the USB-serial chips of common clones (pyserial's list_ports).
 UNO_USB_IDS = {
@@ -103,7 +102,6 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 def run_check(args: argparse.Namespace) -> int:
     from pipeline.model.params import params_from_dict
-    from pipeline.rig.capture import is_virtual
     from pipeline.rig.check import run_check as check
     from pipeline.rig.link import RigLink
     from pipeline.rig.readout import Readout
