@@ -226,6 +226,11 @@ def test_readout_line_for_each_wait_state(state, kw, words):
     assert "  moving  " in readout_text(0.0, 0.0, 0.5, state, **kw)
 
 
+def test_readout_names_the_hold_angle_while_waiting_for_enter():
+    assert readout_text(math.radians(88.0), 0.0, 0.5, "enter", target_deg=90.0).endswith(
+        "waiting for: Enter (the rod held still at +90 deg)")
+
+
 def test_readout_says_when_the_rod_is_outside_the_start_window_and_wraps_hanging():
     assert readout_text(math.radians(12.0), 0.0, 0.5, "window", window_deg=10.0).endswith("(outside)")
     assert readout_text(math.radians(-181.0), 0.5, 0.5, "hang").startswith("angle +179.0 deg")

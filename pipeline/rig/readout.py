@@ -51,6 +51,8 @@ def readout_text(theta_rad: float, still_s: float, still_need_s: float, state: s
     still = still_s >= still_need_s
     stillness = "still" if still else f"still {still_s:.1f}/{still_need_s:.1f} s" if still_s > 0 else "moving"
     what = wait_text(state, window=window_deg or 0.0, target=target_deg or 0.0)
+    if state == "enter" and target_deg is not None:
+        what = f"Enter (the rod held still at {target_deg:+g} deg)"
     extra = ""
     if state == "window" and window_deg is not None and abs(math.degrees(theta_rad)) > window_deg:
         extra = " (outside)"

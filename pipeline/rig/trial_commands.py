@@ -64,7 +64,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.model.params import params_from_dict
-    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator, wait_enter
+    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator
     from pipeline.rig.ingest import ingest
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import meta_path
@@ -118,7 +118,10 @@ def run(args: argparse.Namespace) -> int:
             live = live_for_trial(link, hello, req, progress=not args.no_progress, plot=args.plot,
                                   say=lambda m: print(m, file=sys.stderr), reuse=window)
             window = live if hasattr(live, "fig") else None     # one window for every repeat
-            out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
+            from pipeline.rig.readout import capture_live
+
+            _, prompt = capture_live(link, hello, req, enabled=not args.no_progress)   # angle live at Enter
+            out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
                           say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
         raws.append(str(out.path))
         processed = ingest(out.path, args.processed_dir / label / out.path.name)
