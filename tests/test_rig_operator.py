@@ -333,3 +333,25 @@ def test_estimator_reads_raw_codes_with_the_calibration_the_rig_reported(tmp_pat
     meta_path(csv).write_text("{not json")
     with pytest.raises(UserError, match="hold.meta.json"):
         read_csv(csv, Params(), rate_hz=500)
+
+
+@pytest.mark.slow
+def test_rig_check_command_exits_non_zero_on_an_injected_fault(capsys):
+    """`rwp rig check --set virtual_rig.faults...`: one line per item, exit 1 on the fault."""
+    from pipeline.cli import main
+
+    rc = main(["rig", "check", "--port", "sim", "--no-progress", "--params", str(REPO / "params.yaml"),
+               "--set", "virtual_rig.faults.motor2_reversed=true"])
+    out = capsys.readouterr().out.splitlines()
+    assert rc == 1
+    assert sum(line.startswith(("PASS", "FAIL")) for line in out) == 8
+    assert out[-1] == "7 of 8 passed; FAILED: motor 2 direction"
+
+
+def test_faults_need_the_python_engine():
+    from pipeline.rig.firmware_engine import serve_firmware
+
+    data = copy.deepcopy(PARAMS)
+    data["virtual_rig"]["faults"]["relay1_stuck"] = True
+    with pytest.raises(UserError, match="Python virtual rig only"):
+        serve_firmware(data)

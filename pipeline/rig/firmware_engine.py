@@ -470,6 +470,9 @@ def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | N
     The caller closes the server (or uses it as a context manager).
     """
     spec = spec_from_dict(data, seed=seed)
+    if spec.faults.active():
+        raise UserError(f"virtual_rig.faults ({', '.join(spec.faults.active())}): injected rig faults are "
+                        f"modelled by the Python virtual rig only; use --engine python")
     rig = FirmwareRig(spec.truth, spec.operator, seed=spec.seed, record=record, elf=Path(elf),
                       harness=Path(harness), dt=spec.design.sim.dt, pulses_per_rev=spec.pulses_per_rev)
     server = FirmwarePtyServer(rig, speed=speed).start()
