@@ -98,5 +98,5 @@ def test_rig_check_passes_on_the_healthy_firmware(built):
 
         with serial.Serial(srv.path, 115200, timeout=0.05) as ser:
             items = run_check(RigLink(ser), noise_counts=data["sensor"]["noise_counts"], virtual=True,
-                              say=lambda m: None, link_s=2.0)
+                              say=lambda m: None)     # the CLI's 10 s link window
     assert all(i.ok for i in items), [i.line() for i in items]

@@ -42,7 +42,9 @@ from pipeline.rig import protocol as P
 from pipeline.rig.readout import Readout, live_wait
 
 LINK_S = 10.0               # idle telemetry counted for the link item [s of rig time]
-LINK_MAX_ERROR_FRAC = 1e-3  # (lost + rejected) / frames: a clean USB link loses none
+LINK_MAX_ERROR_FRAC = 2e-3  # (lost + rejected) / frames: a clean USB link loses none, but the firmware
+                            # skips a frame now and then when an answer fills its TX buffer (the
+                            # simavr engine: 0-4 in 10 s idle); a 1 % lossy link is 5 times over
 NOISE_FACTOR = 3.0          # measured ADC std over the fit's expectation that still passes
 STEP_VOLTS = 8.0            # reaction test voltage [V]: 10-16 counts (deg) of swing on the nominal rig
 STEP_MS = 500               # reaction test length [ms]
