@@ -42,6 +42,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--resume", action="store_true",
                    help="finish a set of trials that Ctrl-C or a lost rig cut short (its OUT.progress.json): "
                         "keeps the complete repeats, redoes the cut one and runs the rest")
+    p.add_argument("--plot", action="store_true", help="show the angle and voltages live in a matplotlib "
+                   "window (needs a display; without one, says so and goes on)")
     cliutil.add_params_args(p)
     p.set_defaults(func=run)
 
@@ -120,7 +122,7 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.model.params import params_from_dict
-    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator, wait_enter
+    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
     from pipeline.rig.trial import summarise
@@ -164,6 +166,7 @@ def run(args: argparse.Namespace) -> int:
             RawWriter.check(args.raw_dir / f"{label}_{law}_r{i + 1}.csv")
     interactive = port != "sim" and sys.stdin.isatty()
     stop: tuple[int, str] | None = None
+    plot_window = None
     for i in range(start, args.repeats):
         try:
             with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
@@ -177,8 +180,15 @@ def run(args: argparse.Namespace) -> int:
                     path = default_path(args.raw_dir, "", hello.rig_id)
                 source_info = {"rig_id": hello.rig_id, "firmware": hello.firmware}
                 print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
-                out = capture(link, hello, req, path, source, prompt=wait_enter if interactive else None,
-                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress)
+                from pipeline.rig.liveplot import live_for_trial
+                from pipeline.rig.readout import capture_live
+
+                live = live_for_trial(link, hello, req, progress=not args.no_progress, plot=args.plot,
+                                      say=lambda m: print(m, file=sys.stderr), reuse=plot_window)
+                plot_window = live if hasattr(live, "fig") else None     # one window for every repeat
+                _, prompt = capture_live(link, hello, req, enabled=not args.no_progress)   # angle live at Enter
+                out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
+                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
         except KeyboardInterrupt:
             stop = (130, f"interrupted before repeat {i + 1} recorded anything")
             break
