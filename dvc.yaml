@@ -72,6 +72,11 @@ stages:
   ingest:
     cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
     deps:
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/check.py
+      - pipeline/rig/operator_commands.py
+      - pipeline/rig/readout.py
       - pipeline/rig/locks.py
       - data/raw/pipeline/drop.csv
       - data/raw/pipeline/drop.meta.json
@@ -638,6 +643,7 @@ stages:
   firmware_timing:
     cmd: python benchmarks/firmware_timing.py --out data/processed/firmware_timing.json
     deps:
+      - pipeline/rig/calrecord.py
       - pipeline/rig/locks.py
       - firmware/rwp
       - firmware/simavr
@@ -685,6 +691,7 @@ stages:
       --firmware-timing data/processed/firmware_timing.json --out reports
       --previous-sim-dir data/processed/sim_previous_fit
     deps:
+      - pipeline/rig/calrecord.py
       - data/processed/sim/ideal
       - data/processed/sim/published
       - data/processed/sim/paper
