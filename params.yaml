@@ -1,10 +1,10 @@
 # Every default of the pipeline. Units: SI (kg, m, s, rad, V, ohm, N m) unless a
 # key's name says otherwise (_deg, _hz, _ms). Values are the paper's rig
-# (../shared/docs/model.md sections 1-4) unless noted.
+# (docs/model.md sections 1-4) unless noted.
 # pipeline/defaults.yaml is this file as shipped in the package (what `rwp` reads outside the
 # project); after editing here: cp params.yaml pipeline/defaults.yaml (a test checks they agree).
 
-plant:               # geometry and masses (model.md section 1)
+plant:               # geometry and masses (docs/model.md section 1)
   m1: 0.21           # wheel 1 mass [kg] (the heavier end: upright = wheel 1 up)
   r1: 0.11           # wheel 1 radius [m]
   m2: 0.13           # wheel 2 mass [kg]
@@ -14,7 +14,7 @@ plant:               # geometry and masses (model.md section 1)
   g: 9.81            # gravity [m/s^2]
   I_arm_fit: 0.0     # identified rod inertia, wheels' spin excluded [kg m^2]; 0 = from the masses
 
-friction:            # paper eq. 8, Karnopp stick zone (model.md section 3)
+friction:            # paper eq. 8, Karnopp stick zone (docs/model.md section 3)
   Cv: 0.0031         # viscous [N m s/rad]
   Cc: 0.011          # Coulomb [N m]
   Cq: 0.0            # quadratic drag [N m s^2/rad^2], torque Cq thd |thd| (paper: none)
@@ -32,7 +32,7 @@ motor:               # both motors are the same part (Akiyama AK555/390ML)
   K: 54.62           # step-response gain of ref. [13] [rad/(V s)]
   tau: 5.88          # step-response time constant of ref. [13] [s]
 
-sensor:              # Vishay Spectrol 533 multi-turn pot on the Uno's ADC (model.md section 7)
+sensor:              # Vishay Spectrol 533 multi-turn pot on the Uno's ADC (docs/model.md section 7)
   adc_bits: 10
   pot_turns: 3       # 3, 5 or 10
   upright_counts: 512.0  # ADC value at upright; .0 = a code's centre, .5 = an edge
@@ -40,7 +40,7 @@ sensor:              # Vishay Spectrol 533 multi-turn pot on the Uno's ADC (mode
 
 control:
   rate_hz: 500               # controller rate (zero-order hold between samples)
-  thdd: model                # thdd_hat source: model | estimate | zero (model.md section 5)
+  thdd: model                # thdd_hat source: model | estimate | zero (docs/model.md section 5)
   estimator: fd              # rate source with ADC sensing: fd (finite differences) | kalman
   fd_cutoff_hz: 0.0          # first-order low-pass on fd rates [Hz]; 0 = raw
   allocation: equal_torque   # equal_torque | equal_accel | weighted | wheel1 | wheel2
@@ -53,7 +53,7 @@ control:
     eta: 10.0
     gamma: 2.0
     delta: 0.1               # boundary layer [rad/s]; not given by the paper
-  pid:                       # baseline of ref. [13]; gains not published (model.md section 5)
+  pid:                       # baseline of ref. [13]; gains not published (docs/model.md section 5)
     kp: 30.0
     ki: 1.0
     kd: 2.0
@@ -173,7 +173,7 @@ rig:                 # capture from the rig (pipeline/rig, firmware/PROTOCOL.md)
     hold_deg: 90.0   # where the rod is held before release [deg from upright]
     file: ""         # hardware: an earlier raw recording to use instead of capturing again
   step:
-    motor: 2         # the paper's step test was on a wheel of wheel 2's inertia (model.md section 4)
+    motor: 2         # the paper's step test was on a wheel of wheel 2's inertia (docs/model.md section 4)
     volts: 6.0       # [V]
     pre_s: 1.0       # 0 V lead-in [s]
     duration_s: 40.0 # [s]; about 6 time constants
@@ -200,7 +200,7 @@ virtual_rig:         # the virtual rig (rwp rig sim); its design model is the no
       Cc: 0.0085     # [N m] (paper 0.011)
       Cq: 0.0        # [N m s^2/rad^2] (no aerodynamic drag: the fit must pick vc or find Cq ~ 0)
     motor:
-      b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; model.md section 4)
+      b: 7.0e-5      # wheel bearing drag [N m s/rad] (paper-implied 7.1e-5; docs/model.md section 4)
     sensor:
       noise_counts: 0.2  # ADC noise [counts, 1 sigma]
   faults:            # rig faults to inject (rwp rig check must catch each); all off = a healthy rig

@@ -65,7 +65,7 @@ NOTEBOOKS = {
         new_code_cell(SETUP + 'loaders.require(ROOT, "data/processed/tune/smc_tuned.yaml")'),
         new_markdown_cell("## Two readings of the paper's eq. 1\n\nWithout gravity and friction the angular "
                           "momentum about the pivot must stay constant; the stall torque on the rod must be "
-                          "below `G` for a physical rig (model.md section 2)."),
+                          "below `G` for a physical rig (docs/model.md section 2)."),
         new_code_cell("from pipeline.model.params import load_params\n"
                       "from pipeline.report import errata\n"
                       "params = load_params(ROOT / 'params.yaml')\n"

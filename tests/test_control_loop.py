@@ -54,7 +54,7 @@ def test_smc_reaches_the_sliding_surface_and_slides():
 
 
 def test_smc_settles_faster_than_pd_without_overshoot_and_iae_a_few_deg_s():
-    """model.md section 5 (lagrange, ideal sensing, 1 kHz, thdd from the model)."""
+    """docs/model.md section 5 (lagrange, ideal sensing, 1 kHz, thdd from the model)."""
     prm = with_overrides("control.rate_hz=1000")
     smc, pd = simulate(prm, "smc").metrics, simulate(prm, "pd").metrics
     assert smc.settle_time < pd.settle_time
@@ -120,11 +120,11 @@ def test_adc_sensing_quantises_what_the_controller_sees():
 
 
 def test_paper_reading_needs_thdd_from_the_model():
-    """model.md section 5: feeding back a measured thdd in the paper reading is an algebraic
+    """docs/model.md section 5: feeding back a measured thdd in the paper reading is an algebraic
     loop with per-sample gain -(c1 + c2) / (m_p l^2 / 12) = -6.95: it diverges to the voltage
     limit; the model-based thdd_hat keeps the loop (and its tiny RMS voltage) intact."""
     measured = simulate(with_overrides("sim.model=paper", "control.thdd=estimate",
                                        "control.rate_hz=1000"), "smc").metrics
     modelled = simulate(with_overrides("sim.model=paper", "control.rate_hz=1000"), "smc").metrics
     assert measured.fell or measured.sat_frac > 0.5
-    assert not modelled.fell and modelled.rms_v_alpha < 0.5   # model.md: 0.05-0.16 V
+    assert not modelled.fell and modelled.rms_v_alpha < 0.5   # docs/model.md section 2.4: 0.05-0.18 V

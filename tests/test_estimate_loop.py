@@ -109,7 +109,7 @@ def test_in_loop_iae_beats_raw_fd(default_point, law):
 
 @pytest.mark.parametrize("law", ["pd", "smc"])
 def test_in_loop_beats_raw_fd_over_calibrations_and_initial_angles(law):
-    """Where upright falls in its code moves one run's IAE by several deg s (model.md
+    """Where upright falls in its code moves one run's IAE by several deg s (docs/model.md
     section 7); over 3 calibrations x 3 initial angles the estimator wins on both indices."""
     fd = ensemble(PARAMS, law, "fd")
     kf = ensemble(PARAMS, law, "kalman_model")

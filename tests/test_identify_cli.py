@@ -141,7 +141,7 @@ def test_synth_then_fit_end_to_end(tmp_path, capsys):
                  "--params", PARAMS]) == 0
     f, m = json.loads(fr.read_text()), json.loads(mo.read_text())
     truth = json.loads(drops[0].with_name("drop_1.meta.json").read_text())["truth"]
-    # Free wheels with bearing drag b add about 2 b of viscous friction through the rod (model.md 3).
+    # Free wheels with bearing drag b add about 2 b of viscous friction through the rod (docs/model.md section 3).
     assert f["Cv"] == pytest.approx(truth["Cv"], rel=0.05)
     assert f["Cc"] == pytest.approx(truth["Cc"], rel=0.05)
     assert f["wheels"] == "free"

@@ -103,7 +103,7 @@ def test_initial_guesses_are_data_driven_and_close():
 
 
 def test_free_model_fitted_to_locked_data_is_told_apart():
-    """Locked-wheel data give the locked inertia (7-8% above free), not a negative Cv (model.md 3)."""
+    """Locked-wheel data give the locked inertia (7-8% above free), not a negative Cv (docs/model.md section 3)."""
     recs = cases.drops("locked", quantised=True, noise_counts=0.3, seed=5)
     out = fit_friction(recs, cases.fit_params())
     hyp = out["wheel_hypotheses"]

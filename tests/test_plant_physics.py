@@ -79,13 +79,13 @@ def test_paper_reading_violates_angular_momentum(frictionless):
 
 
 def test_paper_reading_amplifies_the_actuator_about_twelvefold(params):
-    """model.md section 2: the two motors' stall torques reach the rod ~12x larger in eq. 1."""
+    """docs/model.md section 2: the two motors' stall torques reach the rod ~12x larger in eq. 1."""
     lag, pap = plant_vector(params, model="lagrange"), plant_vector(params, model="paper")
     stall = params.motor.stall_torque
     rod_lag = (lag[plant.K1] + lag[plant.K2]) * stall
     rod_pap = (pap[plant.K1] + pap[plant.K2]) * stall
-    assert rod_lag == pytest.approx(0.143, abs=5e-4)   # model.md: 0.143 N m
-    assert rod_pap == pytest.approx(1.77, abs=5e-3)    # model.md: 1.77 N m
+    assert rod_lag == pytest.approx(0.143, abs=5e-4)   # docs/model.md section 2.4: 0.143 N m
+    assert rod_pap == pytest.approx(1.77, abs=5e-3)    # docs/model.md section 2.4: 1.77 N m
     assert rod_pap > params.plant.G > rod_lag
 
 
@@ -97,7 +97,7 @@ def test_drop_from_90_deg_comes_to_rest_in_the_dead_band_and_stays(params, wheel
     t_rest = res.t[moving[-1] + 1]
     assert abs(math.sin(res.theta[-1] - math.pi)) <= params.friction.Cc / params.plant.G
     assert abs(res.theta[-1] - math.pi) <= dead_band
-    # model.md section 3: a correct stick zone rests in about 10 s; a leaky one creeps to ~36 s.
+    # docs/model.md section 3: a correct stick zone rests in about 10 s; a leaky one creeps to ~36 s.
     assert t_rest < 15.0
     # the step after the last move finds the rate below one step's change and holds it at 0
     assert np.all(res.theta_dot[moving[-1] + 2:] == 0.0)

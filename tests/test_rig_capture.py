@@ -68,7 +68,7 @@ def test_ingest_drop_rests_in_the_friction_dead_band(tmp_path):
     assert np.allclose(np.diff(series["t"]), 1 / 500)
     # held at 90 deg (+- the operator's 0.5 deg jitter, 4 sigma) before release
     assert abs(series["theta"].iloc[0] - math.pi / 2) < math.radians(2.0) + q
-    # at rest inside |sin(theta - pi)| <= Cc / G of the true rig (model.md section 3), one ADC step wide
+    # at rest inside |sin(theta - pi)| <= Cc / G of the true rig (docs/model.md section 3), one ADC step wide
     end = series["theta"].to_numpy()[-500:]
     assert np.all(np.abs(np.sin(end - math.pi)) <= truth.friction.Cc / truth.plant.G + q)
     assert meta["released"] is True and 0.9 < meta["t_release"] < 1.1   # operator lets go at 1 s
@@ -248,7 +248,7 @@ def test_rig_sim_command_serves_a_port(tmp_path):
 
 def test_trial_that_falls_ends_with_angle_limit(tmp_path):
     # One wheel gives at most 0.071 N m at 12 V; gravity at 28.5 deg is G sin(28.5 deg) = 0.094 N m
-    # (model.md section 4): the rod must fall past the 30 deg limit and the rig must stop it.
+    # (docs/model.md section 4): the rod must fall past the 30 deg limit and the rig must stop it.
     # Held at 28.5 deg the ADC reads 28.5 or 29.5 deg (1.05 deg steps): inside the 30 deg window.
     req = Request("trial", 10.0, law="smc", allocation="wheel1", gains=(10.0, 2.0, 0.1),
                   window_deg=30.0, hold_deg=28.5, jitter_deg=0.0)

@@ -1,8 +1,7 @@
 """The golden frames the firmware is tested against, decoded and re-encoded by the host codec.
 
 The file is generated on the firmware side (``firmware/tests/gen_golden.py``);
-the repository copy is used when present, else the firmware engineer's
-worktree; without either the test is skipped.
+without it (not generated yet) the test is skipped.
 """
 
 from __future__ import annotations
@@ -15,8 +14,7 @@ import pytest
 from pipeline.rig import protocol as P
 
 REPO = Path(__file__).resolve().parents[1]
-CANDIDATES = (REPO / "firmware/tests/golden_frames.json",
-              Path("/work/wt-firmware/firmware/tests/golden_frames.json"))
+CANDIDATES = (REPO / "firmware/tests/golden_frames.json",)
 
 
 def golden() -> dict:

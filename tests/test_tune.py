@@ -63,6 +63,6 @@ def test_batch_evaluation_matches_single_runs(adc_params):
 
 def test_region_of_attraction_is_below_the_physical_bound(params):
     bound = physical_bound_deg(params)
-    assert bound == pytest.approx(42.1, abs=0.2)   # model.md section 4: about 42 deg
+    assert bound == pytest.approx(42.1, abs=0.2)   # docs/model.md section 4: about 42 deg
     roa = region_of_attraction(params, control_vector(params, "smc"), step_deg=1.0, max_deg=50)
     assert 30.0 <= roa["roa_deg"] <= bound

@@ -2,7 +2,7 @@
 """Generate control-law parity vectors for the firmware test (test_vectors.cpp).
 
 The reference is the pipeline's own control code (``pipeline.control``:
-model.md sections 5-6, paper eqs. 15, 21-35, 36-37) evaluated in float64 by
+docs/model.md sections 5-6, paper eqs. 15, 21-35, 36-37) evaluated in float64 by
 :func:`control_step`, so the C laws are checked against exactly what the
 simulator and the virtual rig run. Run it with the project's Python (the
 virtual environment of the README); the repository root is put on the path.

@@ -1,4 +1,4 @@
-# Paper values (model.md section 1, 3, 4), the keys firmware_header.py reads.
+# Paper values (docs/model.md section 1, 3, 4), the keys firmware_header.py reads.
 # Used to generate the committed firmware/rwp/generated_params.h when the
 # project's params.yaml is not available; the project's params.yaml wins.
 plant: {m1: 0.21, r1: 0.11, m2: 0.13, r2: 0.10, mp: 0.16, l: 0.5, g: 9.81}

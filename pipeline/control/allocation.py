@@ -1,4 +1,4 @@
-"""Splitting the wheel demand ``u = c1 add_d + c2 bdd_d`` between the wheels (model.md section 6).
+"""Splitting the wheel demand ``u = c1 add_d + c2 bdd_d`` between the wheels (docs/model.md section 6).
 
 ``(c1, c2) = (J1, J2)`` in the lagrange model, ``(I^O_zw1, I^O_zw2)`` in the
 paper's reading. Single-wheel allocations leave the idle motor unpowered.

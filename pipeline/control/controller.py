@@ -86,7 +86,7 @@ def rate_limit_message(params: Params, law: str) -> str | None:
     """A message if the controller period makes the sampled law unstable, else None.
 
     The fast pole of ``I_eq s^2 + kd s + kp`` is ``kd / I_eq``; its zero-order
-    hold discretisation is stable only for ``Ts < 2 I_eq / kd`` (model.md
+    hold discretisation is stable only for ``Ts < 2 I_eq / kd`` (docs/model.md
     section 5: 3.5 ms, 285 Hz, for the paper's PD).
     """
     kd = effective_kd(params, law)
@@ -158,7 +158,7 @@ def kf_predict(c, x0, x1, x2, w):
     """Prediction of the fixed-gain estimator: ``F x + B w``, less friction if the slots hold it.
 
     With friction, the rod's acceleration is ``w + x2 - sgn(x1) (Cv |x1| + Cc) / I_rod``
-    (paper eq. 8) with the stick zone of model.md section 3: a rod at rest stays at
+    (paper eq. 8) with the stick zone of docs/model.md section 3: a rod at rest stays at
     rest while ``|w + x2| <= Cc / I_rod``, and a rate that would cross zero within the
     period stops there.
     """

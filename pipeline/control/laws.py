@@ -1,4 +1,4 @@
-"""The three control laws as pure scalar functions (model.md section 5).
+"""The three control laws as pure scalar functions (docs/model.md section 5).
 
 Each returns the total wheel demand ``u = c1 add_d + c2 bdd_d`` [N m] such
 that, on the design model, ``I_eq thdd = G sin(theta) - T_fr - u``. Regulation

@@ -110,7 +110,7 @@ def _inputs(model: StateSpace, z: np.ndarray, measured: np.ndarray | None, w: np
 
 
 def default_prior(model: StateSpace) -> np.ndarray:
-    """Prior covariance of a record that starts with the rod held (model.md sections 3-4).
+    """Prior covariance of a record that starts with the rod held (docs/model.md sections 3-4).
 
     Angle: the ADC's noise; rate: 1 rad/s; third state: 20 rad/s^2 for the
     kinematic filter (gravity, ``G / I_arm = 8``, plus both motors' stall torque,

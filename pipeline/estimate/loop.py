@@ -17,7 +17,7 @@ model-aided prediction carries the angle between code changes and the law
 can see it finer than one code (``estimate.law_uses_estimate``). Between
 code changes the prediction is all there is, so for the model-aided filter it
 includes the pivot's Karnopp friction (paper eq. 8 with the stick zone of
-model.md section 3, ``estimate.friction_in_prediction``): without it the
+docs/model.md section 3, ``estimate.friction_in_prediction``): without it the
 estimate glides on to zero while the real rod sticks a few tenths of a degree
 short, and the law, seeing zero, stops pushing.
 

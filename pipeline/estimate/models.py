@@ -1,4 +1,4 @@
-"""Discrete state-space models of the rod's angle for the estimators (model.md sections 5, 7).
+"""Discrete state-space models of the rod's angle for the estimators (docs/model.md sections 5, 7).
 
 Two models share the state layout ``x = (theta, thd, a)`` [rad, rad/s, rad/s^2]
 and the transition of a constant acceleration over one sample period ``T``::
@@ -119,7 +119,7 @@ def rod_inertias(params: Params) -> tuple[float, float, float]:
     """``(c1/J1, c2/J2, I_rod)``: reaction-torque factors and the inertia the motors turn.
 
     ``I_rod = I_eq - c1 - c2`` (``I_arm`` in the ``lagrange`` model, ``m_p l^2/12``
-    in the ``paper`` reading; model.md sections 2 and 5).
+    in the ``paper`` reading; docs/model.md sections 2 and 5).
     """
     pl = params.plant
     c1, c2 = (pl.J1, pl.J2) if params.sim.model == "lagrange" else (pl.Io1, pl.Io2)

@@ -13,7 +13,7 @@ from pipeline.io import output_set, write_json
 
 def register(sub: argparse._SubParsersAction) -> None:
     fit = sub.add_parser("fit", help="identify friction or motor constants from recordings",
-                         description="Fit model parameters to processed recordings (model.md sections 3-4).")
+                         description="Fit model parameters to processed recordings (docs/model.md sections 3-4).")
     fsub = fit.add_subparsers(dest="fit_what", metavar="WHAT", required=True)
 
     p = fsub.add_parser("friction", help="Cv, Cc (Cq) and rod inertia from drop tests or free swings",

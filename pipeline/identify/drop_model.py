@@ -1,6 +1,6 @@
 """The drop test's free response, sampled on a recording's time grid.
 
-With the motors open-circuited the rod obeys (model.md section 3, paper eq. 9
+With the motors open-circuited the rod obeys (docs/model.md section 3, paper eq. 9
 with the wheels' reactions absent)
 
     I thdd = G sin(theta) - sgn(thd) (Cv |thd| + Cq thd^2 + Cc)

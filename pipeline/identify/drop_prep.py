@@ -10,7 +10,7 @@ Nothing here knows the answer: the angle quantum comes from the sidecar or the
 data, the swings from the centre crossings, ``G/I`` from the half periods
 (corrected for amplitude with the pendulum's elliptic integral), and the
 friction ratios from how the amplitude decrement per half swing grows with the
-amplitude (model.md section 3): a constant for Coulomb friction, linear for
+amplitude (docs/model.md section 3): a constant for Coulomb friction, linear for
 viscous, quadratic for aerodynamic drag.
 """
 

@@ -1,4 +1,4 @@
-"""Friction and rod inertia from free swings (model.md section 3, paper eq. 8-9, Fig. 2).
+"""Friction and rod inertia from free swings (docs/model.md section 3, paper eq. 8-9, Fig. 2).
 
 Several recordings are fitted jointly by bounded nonlinear least squares
 (:func:`scipy.optimize.least_squares`, trust-region reflective,
@@ -694,7 +694,7 @@ def _masses_only(params: Params) -> Params:
 
 
 def wheel_hypothesis(I: float, I_stderr: float, params: Params) -> dict[str, Any]:
-    """Which drop-test hypothesis (model.md section 3) the fitted inertia ``I`` supports.
+    """Which drop-test hypothesis (docs/model.md section 3) the fitted inertia ``I`` supports.
 
     ``free``: wheels keep their orientation, ``I = I_arm``; ``locked``: they
     turn with the rod, ``I = I_eq``. ``supported`` is the nearer one; its

@@ -1,4 +1,4 @@
-"""Motor constants from clamped-rod voltage steps (model.md section 4, paper section II).
+"""Motor constants from clamped-rod voltage steps (docs/model.md section 4, paper section II).
 
 A voltage step ``V0 -> V1`` at ``t_s`` gives, to first order, the response
 

@@ -52,7 +52,7 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         The truth: plant, friction and sensor (``pot_turns``, ``adc_bits``, ``upright_counts``).
     theta0_deg : release angle from upright [deg]
     duration_s : recording length [s], from ``t = 0``; the release is at ``t_release_s``
-    wheels : ``free`` or ``locked`` (model.md section 3)
+    wheels : ``free`` or ``locked`` (docs/model.md section 3)
     offset_rad : calibration error of the recorded angle (recorded minus true) [rad]
     quantised : read through the ADC; ``False`` records the true angle plus noise
     noise_counts : Gaussian noise before quantisation [counts, 1 sigma]; default ``sensor.noise_counts``
@@ -111,7 +111,7 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         "truth": {"Cv": params.friction.Cv, "Cc": params.friction.Cc, "Cq": params.friction.Cq,
                   "G": params.plant.G,
                   "I": params.plant.I_eq if wheels == "locked" else params.plant.I_arm,
-                  # Free wheels turn against the rod through their bearings' drag b (model.md
+                  # Free wheels turn against the rod through their bearings' drag b (docs/model.md
                   # section 3): the rod feels about 2 b more viscous friction (wheel time constants
                   # J/b of 10-20 s are far slower than the swing).
                   "Cv_apparent": params.friction.Cv + (2 * params.motor.b if wheels == "free" else 0.0)},

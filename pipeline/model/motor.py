@@ -1,4 +1,4 @@
-"""DC motor and wheel with the rod clamped: the motor step test (model.md section 4).
+"""DC motor and wheel with the rod clamped: the motor step test (docs/model.md section 4).
 
 With the rod held still, wheel speed ``w`` (relative to the rod) obeys
 

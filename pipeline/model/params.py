@@ -1,7 +1,7 @@
 """Parameters as frozen dataclasses, loaded from ``params.yaml``.
 
 Each section of ``params.yaml`` that the model, the controllers and the
-simulator read maps to one dataclass below; derived quantities (model.md
+simulator read maps to one dataclass below; derived quantities (docs/model.md
 section 1) are properties, never stored twice. Values are validated when
 built, so a negative mass or a zero rate fails with a message naming the key.
 """
@@ -45,7 +45,7 @@ def _choice(name: str, value: str, choices: tuple[str, ...]) -> None:
 
 @dataclass(frozen=True)
 class Plant:
-    """Geometry and masses of the rod and wheels (model.md section 1)."""
+    """Geometry and masses of the rod and wheels (docs/model.md section 1)."""
 
     m1: float = 0.21
     r1: float = 0.11
@@ -109,7 +109,7 @@ class Friction:
     """Pivot friction ``T_fr = sgn(thd) (Cv |thd| + Cq thd^2 + Cc)`` (paper eq. 8 plus drag).
 
     ``Cq`` [N m s^2/rad^2] is aerodynamic drag growing with the square of the
-    speed (model.md section 3); the paper has none (0).
+    speed (docs/model.md section 3); the paper has none (0).
     """
 
     Cv: float = 0.0031
@@ -124,7 +124,7 @@ class Friction:
 
 @dataclass(frozen=True)
 class Motor:
-    """DC motor and drive (paper eqs. 4-7, model.md section 4); both motors alike."""
+    """DC motor and drive (paper eqs. 4-7, docs/model.md section 4); both motors alike."""
 
     Ra: float = 1.06
     Kt: float = 0.0063
@@ -153,7 +153,7 @@ class Motor:
 
 @dataclass(frozen=True)
 class Sensor:
-    """Multi-turn potentiometer on the ADC (model.md section 7)."""
+    """Multi-turn potentiometer on the ADC (docs/model.md section 7)."""
 
     adc_bits: int = 10
     pot_turns: float = 3.0
@@ -253,7 +253,7 @@ class Rest:
 
 @dataclass(frozen=True)
 class Control:
-    """What the firmware does each control period (model.md sections 5-7)."""
+    """What the firmware does each control period (docs/model.md sections 5-7)."""
 
     rate_hz: float = 500.0
     thdd: str = "model"

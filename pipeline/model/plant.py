@@ -2,11 +2,11 @@
 
 State ``x = (theta, thd, ad, bd)``: rod angle from upright [rad], its rate
 [rad/s], and the two wheels' speeds *relative to the rod* [rad/s] (what a
-motor shaft turns at). Both readings of model.md section 2 share one
+motor shaft turns at). Both readings of docs/model.md section 2 share one
 right-hand side,
 
     I_rod thdd = G sin(theta) - T_fr(thd) - k1 T1 - k2 T2
-    T_fr = sgn(thd) (Cv |thd| + Cq thd^2 + Cc)        (model.md section 3)
+    T_fr = sgn(thd) (Cv |thd| + Cq thd^2 + Cc)        (docs/model.md section 3)
     J1 (thdd + add) = T1,   J2 (thdd + bdd) = T2       (paper eqs. 2-3)
 
 with ``(I_rod, k1, k2) = (I_arm, 1, 1)`` for ``lagrange`` and
@@ -46,7 +46,7 @@ def plant_vector(params: Params, model: str | None = None, wheels: str = "free")
         Reading of the equations of motion; default ``params.sim.model``.
     wheels : {"free", "locked"}
         ``locked`` makes the wheels turn with the rod (a drop-test hypothesis,
-        model.md section 3): the rod's inertia is then ``I_eq`` and the motors
+        docs/model.md section 3): the rod's inertia is then ``I_eq`` and the motors
         act on nothing.
     """
     pl, fr, mo, se = params.plant, params.friction, params.motor, params.sensor
@@ -113,7 +113,7 @@ def _sgn(v):
 def step(x, v1, v2, d1, d2, p, dt):
     """Advance the state ``x`` (modified in place) by one RK4 step of ``dt``.
 
-    Karnopp friction (model.md section 3): the rod sticks when its speed is
+    Karnopp friction (docs/model.md section 3): the rod sticks when its speed is
     below one step's velocity change ``(Cc + |other|) dt / I_rod`` or crosses
     zero within the step (at any RK4 stage), provided the other torques on it
     are at most ``Cc``. Returns 1 if the rod is stuck after the step.
@@ -163,7 +163,7 @@ def angular_momentum(x: np.ndarray, params: Params) -> np.ndarray:
 
 
 def mechanical_energy(x: np.ndarray, params: Params) -> np.ndarray:
-    """Kinetic plus potential energy of the lagrange model [J] (model.md section 2)."""
+    """Kinetic plus potential energy of the lagrange model [J] (docs/model.md section 2)."""
     pl = params.plant
     x = np.asarray(x)
     th, thd, ad, bd = x[..., 0], x[..., 1], x[..., 2], x[..., 3]

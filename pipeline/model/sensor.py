@@ -1,4 +1,4 @@
-"""The angle sensor: a multi-turn potentiometer on the ADC (model.md section 7).
+"""The angle sensor: a multi-turn potentiometer on the ADC (docs/model.md section 7).
 
 The ADC code is ``floor(theta / q + c0 + 0.5 + noise)``, clipped to the ADC's
 range, where ``q`` is the rod angle per count and ``c0`` the (real-valued) ADC

@@ -2,7 +2,7 @@
 
 The firmware never carries hand-typed physical numbers: ``G``, ``I_eq``,
 ``J1``, ``J2``, ``Cv``, ``Cc``, ``Ra``, ``Kt``, ``Ts``, the estimator's ``F``, ``B`` and friction
-constants and its default gains all come from here (model.md sections 1, 3, 4;
+constants and its default gains all come from here (docs/model.md sections 1, 3, 4;
 the estimator of firmware/rwp/src/estimator.h). The gains are
 :func:`pipeline.estimate.loop.fixed_gains` of the same params (the host sends
 its own with every TRIAL, protocol v2; these are the build's defaults).

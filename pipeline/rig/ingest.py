@@ -7,7 +7,7 @@ aux, mode, flags); ingest converts it with the calibration in its sidecar:
   lost frames leave gaps, never filled in;
 - ``theta`` [rad]: ``(adc - upright_counts) * rad_per_count``, 0 = upright, pi = hanging (a drop
   test too);
-- ``v_alpha``, ``v_beta`` [V]: ``v_max * pwm / 255`` (model.md section 4);
+- ``v_alpha``, ``v_beta`` [V]: ``v_max * pwm / 255`` (docs/model.md section 4);
 - ``omega`` [rad/s]: step mode, the pulse input's wheel speed (``aux`` / 10); NaN otherwise;
 - ``voltage`` [V]: step mode, the stepped motor's voltage (what the motor fit reads);
 - ``theta_dot_hat`` [rad/s]: trial mode, the firmware's rate estimate (``aux`` / 1000);

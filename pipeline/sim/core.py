@@ -11,7 +11,7 @@ where it is, both motors summed), the RMS of ``sqrt((V1^2 + V2^2) / 2)`` and the
 share of control periods whose measured angle is the upright code; all NaN if
 the rod fell or the run ends before ``T_REC``. ``iae_2s``: IAE over the first 2 s.
 
-Metrics (model.md section 8) use the true angle, in degrees and seconds:
+Metrics (docs/model.md section 8) use the true angle, in degrees and seconds:
 IAE and ITAE by the trapezoid rule on the ``dt`` grid, RMS of the applied
 (piecewise-constant) voltages, settling time (the first instant after which
 ``|e|`` stays inside the band; NaN if it never does), overshoot beyond zero

@@ -22,7 +22,7 @@ from pipeline.sim import core
 
 @dataclass(frozen=True)
 class Metrics:
-    """Performance of one run (model.md section 8); angles in degrees, times in seconds."""
+    """Performance of one run (docs/model.md section 8); angles in degrees, times in seconds."""
 
     iae: float                 # int |e| dt [deg s]
     itae: float                # int t |e| dt [deg s^2]
@@ -178,7 +178,7 @@ def simulate(params: Params, law: str, *, theta0_deg: float | None = None,
 
 def drop(params: Params, theta0_deg: float = 90.0, *, duration: float | None = None,
          wheels: str = "free", thd0: float = 0.0, seed: int | None = None) -> SimResult:
-    """Free response with the motors open-circuited: the drop test of model.md section 3.
+    """Free response with the motors open-circuited: the drop test of docs/model.md section 3.
 
     ``theta`` here is measured from upright as everywhere; the rod comes to
     rest near ``pi``. ``wheels`` is ``free`` or ``locked``.

@@ -1,4 +1,4 @@
-"""Region of attraction: the largest initial angle a law recovers from (model.md section 4).
+"""Region of attraction: the largest initial angle a law recovers from (docs/model.md section 4).
 
 From rest at ``theta0`` the motors must overcome gravity and Coulomb friction
 with both stall torques, ``G sin(theta0) + Cc < 2 Kt V_max / Ra``, which

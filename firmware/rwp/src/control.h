@@ -1,6 +1,6 @@
 /**
  * @file control.h
- * @brief Control laws (model.md section 5), allocation (section 6) and the
+ * @brief Control laws (docs/model.md section 5), allocation (section 6) and the
  *        torque -> voltage -> PWM conversion (paper eqs. 2-3, 36-37).
  *
  * Pure functions of (inputs, params, state): the same formulas as the

@@ -71,7 +71,7 @@ enum RigMode { MODE_IDLE = 0, MODE_DROP = 1, MODE_STEP = 2, MODE_ARMED = 3, MODE
 /** Control law selector of TRIAL. */
 enum LawId { LAW_PD = 0, LAW_SMC = 1, LAW_PID = 2 };
 
-/** Allocation selector of TRIAL (model.md section 6). */
+/** Allocation selector of TRIAL (docs/model.md section 6). */
 enum AllocId {
     ALLOC_EQUAL_TORQUE = 0,
     ALLOC_EQUAL_ACCEL = 1,
