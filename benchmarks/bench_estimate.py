@@ -1,4 +1,4 @@
-"""Benchmark: causal filter + RTS smoother over 60 000 samples (issue 4: at most 3 s).
+"""Benchmark: causal filter + RTS smoother over 60 000 samples (target: at most 3 s).
 
 Prints JSON with the time of the compiled recursions (after a warm-up call that
 compiles them) for both models, and, for reference, filterpy's step-by-step

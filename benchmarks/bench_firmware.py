@@ -17,7 +17,7 @@ estimator included, equal-torque allocation, the params.yaml gains):
 
 With ``--no-1khz`` skipped: the same firmware rebuilt with
 ``control.rate_hz: 1000`` in a scratch copy, to see whether it keeps 1 kHz.
-Target (issue 8): the worst period's work below the period at the default
+Target: the worst period's work below the period at the default
 500 Hz; the RX buffer never overflows at the host's rate.
 """
 

@@ -1,4 +1,4 @@
-"""Benchmark: fitting three 30-s drop tests sampled at 500 Hz (issue 3, item 7; target 5 s).
+"""Benchmark: fitting three 30-s drop tests sampled at 500 Hz (target 5 s).
 
 Recordings: the truth in params.yaml's synth section (3-turn pot on 10 bits,
 0.3 counts of noise), simulated in-process and fitted by the same function

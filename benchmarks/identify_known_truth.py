@@ -2,7 +2,7 @@
 
 The same recordings as ``tests/test_identify_friction.py`` and
 ``tests/test_identify_motor.py`` (``tests/identify_cases.py``), printed as one
-JSON line per case: the issue's closing note.
+JSON line per case.
 
 Usage: PYTHONPATH=. python benchmarks/identify_known_truth.py
 """

@@ -146,7 +146,7 @@ synth:               # truth for `rwp synth`: simulated drop and step recordings
     rate_hz: 100.0
     noise_rad_s: 2.0
 
-estimate:            # angle/rate estimators (pipeline/estimate/; issue 4)
+estimate:            # angle/rate estimators (pipeline/estimate/)
   # Process noise by maximum likelihood on the innovations of a 90 deg drop test on the
   # virtual rig (3-turn pot, 500 Hz): `rwp estimate tune --virtual-drop 90 --out
   # data/processed/estimator.json`. The likelihood sums only samples whose ADC code changes
@@ -157,7 +157,7 @@ estimate:            # angle/rate estimators (pipeline/estimate/; issue 4)
   bias_psd: 1.0             # model-aided: random-walk disturbance acceleration [rad^2/s^5]
   accel_psd: 0.031          # model-aided: white acceleration on thd [rad^2/s^3]
   # The loop's fixed-gain form (pipeline/estimate/loop.py). Not from data: chosen by the
-  # in-loop scan of the closing note (paper's PD and SMC, 3 calibrations x 3 initial angles).
+  # in-loop scan (paper's PD and SMC, 3 calibrations x 3 initial angles).
   deadzone: true            # correct only by how far the prediction leaves the code's cell
   edge_var_ratio: 0.1       # measurement variance of that update, over step^2/12
   law_uses_estimate: true   # the law sees the estimator's angle, not the ADC's

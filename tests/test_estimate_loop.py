@@ -1,6 +1,6 @@
 """The estimator in the loop: steady-state gains, parity with the loop, and the closed loop.
 
-In-loop done-when of issue 4: ``--sensing adc --thdd estimate``, the paper's PD
+In the loop: ``--sensing adc --thdd estimate``, the paper's PD
 and SMC gains from 5 deg, 500 Hz, 3-turn pot; the model-aided fixed-gain
 estimator (``control.estimator = kalman_model``) against raw finite differences.
 """
@@ -116,7 +116,7 @@ def test_in_loop_beats_raw_fd_over_calibrations_and_initial_angles(law):
     assert kf["iae"] < fd["iae"], (fd["iae"], kf["iae"])
     assert kf["rms_v"] < 0.5 * fd["rms_v"], (fd["rms_v"], kf["rms_v"])
     wins = sum(k["iae"] < f["iae"] and k["rms_v"] < f["rms_v"] for f, k in zip(fd["runs"], kf["runs"]))
-    assert wins >= 7  # PD 8/9, SMC 7/9 (closing note)
+    assert wins >= 7  # PD 8/9, SMC 7/9 when measured
 
 
 def test_rwp_simulate_with_the_kalman_estimator():

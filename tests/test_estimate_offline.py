@@ -1,4 +1,4 @@
-"""Done-when figures of issue 4 offline: RMS rate error against a first difference.
+"""The estimator's figures of merit offline: RMS rate error against a first difference.
 
 Simulated recordings, 3-turn pot on the 10-bit ADC at 500 Hz: a closed-loop SMC
 trial from 5 deg (raw-FD controller, as today's firmware) and a drop test from

@@ -1,4 +1,4 @@
-"""``rwp fit friction|motor`` and ``rwp synth`` end to end, and every bad input (issue 3, item 6).
+"""``rwp fit friction|motor`` and ``rwp synth`` end to end, and every bad input.
 
 Each bad input must give one line naming the file and the problem, exit
 status 2, and no output file.

@@ -1,4 +1,4 @@
-"""Known-truth recovery of friction and rod inertia from simulated drop tests (issue 3, item 1).
+"""Known-truth recovery of friction and rod inertia from simulated drop tests.
 
 Recordings come from the project's simulator with friction and masses that
 are not the paper's, sampled at 500 Hz, released off the sample grid, with a

@@ -1,4 +1,4 @@
-"""Known-truth recovery of the motor constants from simulated clamped-rod steps (issue 3, item 2).
+"""Known-truth recovery of the motor constants from simulated clamped-rod steps.
 
 The steps integrate the wheel's ODE (RK4, PWM-quantised voltage, a dead time),
 not the closed form the fit uses; truth Ra = 1.3 ohm and drag b = 5e-5 N m s/rad

@@ -1,7 +1,4 @@
-"""The identification in the pipeline: the simulate stage on identified values, the report's table.
-
-(issue 3, item 5)
-"""
+"""The identification in the pipeline: the simulate stage on identified values, the report's table."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Do the standard errors mean something? Repeated noisy simulations (issue 3, item 3).
+"""Do the standard errors mean something? Repeated noisy simulations.
 
 For each configuration, many recordings differing only in their seeded noise
 (and, for drops, release angle, release instant and calibration offset) are

@@ -1,4 +1,4 @@
-"""``report.pdf`` is the report's text, tables and figures typeset from its HTML (issue 7, item 2)."""
+"""``report.pdf`` is the report's text, tables and figures typeset from its HTML."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``rwp simulate --as-trial``: the simulator run and scored as the rig's trials (issue 6, item 5).
+"""``rwp simulate --as-trial``: the simulator run and scored as the rig's trials.
 
 The report's "simulation vs trial" comparison is only like for like if the
 simulated trial is run and scored as ``rwp trial`` runs and scores one: these

@@ -1,4 +1,4 @@
-"""State estimation: angle, rate and acceleration from the quantised pot (issue 4).
+"""State estimation: angle, rate and acceleration from the quantised pot.
 
 ``models`` (constant-acceleration and model-aided state spaces), ``kalman``
 (compiled filter and RTS smoother, checked against filterpy), ``tune``

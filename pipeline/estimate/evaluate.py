@@ -1,4 +1,4 @@
-"""The estimator's figures of merit (issue 4's done-when), on simulated recordings.
+"""The estimator's figures of merit, on simulated recordings.
 
 Offline: RMS error of ``theta_dot`` of the causal filter and the RTS smoother
 against a first difference, on a closed-loop SMC trial from 5 deg and a drop
@@ -100,7 +100,7 @@ def _wins(base: dict[str, Any], other: dict[str, Any]) -> int:
     return sum(o["iae"] < b["iae"] and o["rms_v"] < b["rms_v"] for b, o in zip(base["runs"], other["runs"]))
 
 
-# the loop form's choices, each changed alone (closing note: which of them matter)
+# the loop form's choices, each changed alone (which of them matter)
 VARIANTS = {
     "as_configured": {},
     "edge_var_ratio_0.03": {"edge_var_ratio": 0.03},
@@ -113,7 +113,7 @@ VARIANTS = {
 
 
 def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
-    """All figures of the closing note (takes about a minute)."""
+    """All the figures of merit (takes about a minute)."""
     p = params.replace(control=dataclasses.replace(params.control, thdd=thdd))
     out: dict[str, Any] = {"source": "virtual rig (simulation)", "model": p.sim.model,
                            "rate_hz": p.control.rate_hz, "pot_turns": p.sensor.pot_turns,

@@ -4,7 +4,7 @@ The measurement noise is fixed by the ADC (``q^2/12`` plus any measured
 noise); the process-noise intensities are the free parameters, chosen to
 maximise the innovation log-likelihood summed over one or more recordings.
 
-Rule for the quantisation (documented in the closing note of issue 4): at
+Rule for the quantisation: at
 rest, or creeping inside one ADC code, the quantisation error is a constant,
 not white noise of variance ``q^2/12``, and a run of identical codes would
 reward ever smaller process noise. So the likelihood is summed only over
