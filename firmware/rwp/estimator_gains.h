@@ -12,7 +12,7 @@
  * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
  * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
  * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
- * Provenance: params params.yaml sha256 4f9b49aec83ab67bad481a68246ea87a45fdbae507ce5792cf9a8f31ce171cd6.
+ * Provenance: params params.yaml sha256 143f7a40877e7d03f66477fc42cb5222ba3ec9c6d354ce9fdc574d5a8392e384.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
 #define RWP_ESTIMATOR_GAINS_H

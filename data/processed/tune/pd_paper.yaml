@@ -2,51 +2,64 @@
 controller: pd
 mode: paper
 values:
-  estimate.bias_psd: 0.15932648543560632
-  estimate.edge_var_ratio: 2.116404029403932
+  estimate.bias_psd: 0.08088864604718818
+  estimate.edge_var_ratio: 2.715189042764638
 overrides:
-  estimate.bias_psd: 0.15932648543560632
-  estimate.edge_var_ratio: 2.116404029403932
+  estimate.bias_psd: 0.08088864604718818
+  estimate.edge_var_ratio: 2.715189042764638
   control.estimator: kalman_model
+  control.rest.enabled: false
 cost:
   tuned:
-    itae_mean: 20.147982566438415
-    itae_worst: 35.253304873816894
-    rms_v_mean: 2.2786115674643947
+    itae_mean: 20.97778530792172
+    itae_worst: 37.98640106087177
+    rms_v_mean: 1.9629127852171608
     fell_fraction: 0.0
-    chatter: 0.00019062499999999993
-    iae_mean: 8.493194394917726
-    robust_itae: 55.40128744025531
-    cost: 55.81977359700175
+    chatter: 0.0
+    iae_mean: 8.739806067382645
+    rms_v_after_recovery: 1.8655744248346662
+    relay_switches_per_s: 28.43125
+    upright_code_frac: 0.9581375000000001
+    iae_2s_mean: 5.487411834205716
+    robust_itae: 58.96418636879349
+    cost: 202.6173335797762
   paper_gains_as_configured:
-    itae_mean: 21.44536243276238
-    itae_worst: 39.58476493349366
-    rms_v_mean: 5.466491159846909
+    itae_mean: 22.056202903050234
+    itae_worst: 39.04975674273118
+    rms_v_mean: 5.6210701608714135
     fell_fraction: 0.0
-    chatter: 0.18150625
-    iae_mean: 8.384381428252723
-    robust_itae: 61.03012736625604
-    cost: 243.0830264822407
+    chatter: 0.195065625
+    iae_mean: 8.48193690757711
+    rms_v_after_recovery: 5.281669339229269
+    relay_switches_per_s: 34.0125
+    upright_code_frac: 0.85605625
+    iae_2s_mean: 5.193754824301976
+    robust_itae: 61.10595964578141
+    cost: 433.31060654020075
   paper_gains_raw_fd:
-    itae_mean: 17.90266341750477
-    itae_worst: 44.05097463688103
-    rms_v_mean: 5.842054443285997
+    itae_mean: 18.801528879794514
+    itae_worst: 40.04184664427639
+    rms_v_mean: 5.825892829977505
     fell_fraction: 0.0
-    chatter: 0.221165625
-    iae_mean: 6.317002952985975
-    robust_itae: 61.9536380543858
-    cost: 283.7034684987144
-improvement_robust_itae: 0.0922305125175431
-improvement_itae_mean: 0.06049698951890592
+    chatter: 0.219890625
+    iae_mean: 6.480761618784757
+    rms_v_after_recovery: 2.0591079268316506
+    relay_switches_per_s: 37.493750000000006
+    upright_code_frac: 0.97664375
+    iae_2s_mean: 3.6679346486927322
+    robust_itae: 58.84337552407091
+    cost: 392.48036204923983
+improvement_robust_itae: 0.035050153690463826
+improvement_itae_mean: 0.04889407301287452
 region_of_attraction:
-  roa_deg: 40.5
+  roa_deg: 40.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
-  physical_bound_deg: 43.30200974109429
+  physical_bound_deg: 43.14435876977039
 search:
   generations: 15
   evaluations: 192
-  seconds: 11.83
+  seconds: 20.31
   budget: 15
   popsize: 6
   seed: 1
@@ -54,10 +67,10 @@ draws:
   n: 64
   seed: 1
   uncertainty:
-    Cv: 1.340837057530717e-05
-    Cc: 2.0350601344743992e-05
-    inertia_rel: 7.546571588477999e-05
-    torque_rel: 9.111614473679547e-05
+    Cv: 1.2050952794312696e-05
+    Cc: 1.932594556224016e-05
+    inertia_rel: 7.92526842792973e-05
+    torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
   theta0_range_deg:
@@ -74,6 +87,10 @@ weights:
   fall_itae: 500.0
   chatter: 1000.0
   sat_tol: 0.02
+  rms_v_after_recovery: 10.0
+  relay_switches_per_s: 0.5
+  upright_miss: 20.0
+  iae_2s: 20.0
 provenance:
   source: simulation (virtual rig model)
   model: lagrange
@@ -83,23 +100,28 @@ provenance:
   rate_hz: 500.0
   identified:
     friction:
-      Cv: 0.004318912927072415
-      Cv_stderr: 1.340837057530717e-05
-      Cc: 0.008534561849048248
-      Cc_stderr: 2.0350601344743992e-05
-      I: 0.02478931024147496
-      I_stderr: 1.870743043662816e-06
+      Cv: 0.00431963884158625
+      Cv_stderr: 1.2050952794312696e-05
+      Cc: 0.008535158734807494
+      Cc_stderr: 1.932594556224016e-05
+      I: 0.02478924618600534
+      I_stderr: 1.9646143015012558e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
         sha256: 361aacb11429a22dbd3ffb22de09b4e1c4b0e51934172ee7d87fca45a835a2a1
+      model: vc
+      Cq: 0.0
+      Cq_stderr: 0.0
+      verdict: good
     motor:
-      K: 55.30503878355244
-      tau: 6.029181703416568
+      K: 55.31127778202557
+      tau: 6.046458773289318
       Kt: 0.0062962395069321225
-      Ra: 1.0559942532567834
-      b: 7.026841622321697e-05
-      Ra_stderr: 9.621812522096933e-05
+      Ra: 1.0589008282416912
+      b: 7.00634093204911e-05
+      Ra_stderr: 0.0003691896438250701
       sources:
       - file: data/processed/step/step.csv
         sha256: d5a6692477f998b57ee49582f98538118b8234f7bf506b6385e216afee004616
+  params_file: params.yaml
