@@ -156,6 +156,40 @@ def test_trial_starts_when_still_and_aborts_beyond_the_window():
     assert h.events()[-1] == P.EV_ANGLE_LIMIT and h.fw.pwm1 == h.fw.pwm2 == 0
 
 
+@pytest.mark.parametrize("finer", [True, False])
+def test_rest_inside_the_upright_code_of_the_calibration_in_force(finer):
+    """The rest's upright code and "two codes away" are codes of the rig's calibration
+    (CAL_SET), not of the design model's: another pot's turns give other codes.
+
+    As firmware/tests/test_rig.cpp: fd estimator, rod held still (rate 0, the law's angle
+    the ADC angle), so only the code decides.
+    """
+    from pipeline.control.controller import S_REST
+
+    cfg = RigConfig()
+    h = Host(cfg)
+    up = int(cfg.upright_counts)
+    rpc = cfg.rad_per_count * (0.5 if finer else 2.0)   # twice / half the counts a turn
+    assert h.send(P.CAL_SET, P.pack_cal_set(rpc, up)) == P.ACK_OK
+    trial = P.pack_trial("pd", "equal_torque", 0.5, (15.0, 15.0), 10000, 5.0, "fd", P.EST_REST)
+    exit_periods = h.fw.design.control.rest.exit_periods
+    assert exit_periods > 1   # else one reading off the code ends a rest anyway
+    assert h.send(P.TRIAL, trial) == P.ACK_OK
+    h.ticks(260, adc=up)                          # held still 500 ms: the trial starts, then rests
+    assert h.fw.mode == P.MODE_TRIAL and h.fw.cs[S_REST] == 1.0
+    if finer:   # one code off: half a design-model code, yet outside this rig's upright code
+        h.send(P.STOP)
+        assert h.send(P.TRIAL, trial) == P.ACK_OK
+        h.ticks(260, adc=up + 1)
+        assert h.fw.mode == P.MODE_TRIAL and h.fw.cs[S_REST] == 0.0
+        assert h.fw.pwm1 != 0 and h.fw.pwm2 != 0
+    else:       # one code off: two design codes, but not two of this rig's codes away
+        h.ticks(1, adc=up + 1)
+        assert h.fw.cs[S_REST] == 1.0 and h.fw.pwm1 == 0
+        h.ticks(exit_periods - 1, adc=up + 1, heartbeat_every=None)
+        assert h.fw.cs[S_REST] == 0.0
+
+
 def _exact_rig(estimator: str = "fd", rest: bool = False, **operator) -> tuple[VirtualRig, dict]:
     """A virtual rig whose truth is the design model, without noise or jitter."""
     data = copy.deepcopy(PARAMS)

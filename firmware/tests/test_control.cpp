@@ -184,6 +184,7 @@ static EstConfig kalman_cfg(uint8_t kind)
     k.K[2] = (kind == EST_KALMAN_MODEL) ? GEN_KF_K_MODEL2 : GEN_KF_K_KALMAN2;
     k.lp_a = 1.0f;
     k.dz = 0.0f;
+    k.rest_half = k.rest_far = k.rest_offset = 0.0f;  // no EST_FLAG_REST: unused
     return k;
 }
 

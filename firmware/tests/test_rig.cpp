@@ -425,6 +425,51 @@ TEST(calibration_stored_reported_and_kept_across_reset)
     CHECK(r.upright_counts == h.cfg.upright_counts);
 }
 
+/**
+ * The rest's upright code (half a code either side) and "two codes away" (one and
+ * a half) are codes of the calibration in force, not of the build's rad_per_count:
+ * a pot of other turns has other codes. fd estimator, rod held still: rate 0 and the
+ * law's angle is the ADC angle, so only the code decides. rest_exit = GEN_REST_EXIT.
+ */
+TEST(rest_inside_the_upright_code_of_the_calibration_in_force)
+{
+    CHECK(GEN_REST_EXIT > 1);  // else a single reading off the code ends a rest anyway
+    for (int finer = 1; finer >= 0; finer--) {
+        Harness h;
+        const float rpc = h.cfg.rad_per_count;
+        const uint16_t up = (uint16_t)h.cfg.upright_counts;  // a whole code: theta 0 exactly
+        // finer: twice the counts a turn (one code is half a build code); else half as many
+        h.cal_set(finer ? 0.5f * rpc : 2.0f * rpc, (float)up);
+        CHECK_EQ(h.last_ack_status(), ACK_OK);
+        h.est.kind = EST_FD;
+        h.est.flags = EST_FLAG_REST;
+        h.est.lp_a = 1.0f;
+        h.est.K[0] = h.est.K[1] = h.est.K[2] = 0.0f;
+        h.trial(LAW_PD, ALLOC_EQUAL_TORQUE, 0.5f, 15, 15, 0, 0, 10000, 5.0f);
+        CHECK_EQ(h.last_ack_status(), ACK_OK);
+        h.ticks(up, 260);                 // held still 500 ms: the trial starts, then rests
+        CHECK_EQ(h.rig.mode, MODE_TRIAL);
+        CHECK_EQ(h.rig.cs.rest, 1);       // its own upright code
+        if (finer) {
+            // one code off upright: half a build code, yet outside this rig's upright code
+            h.stop();
+            h.trial(LAW_PD, ALLOC_EQUAL_TORQUE, 0.5f, 15, 15, 0, 0, 10000, 5.0f);
+            h.ticks(up + 1, 260);
+            CHECK_EQ(h.rig.mode, MODE_TRIAL);
+            CHECK_EQ(h.rig.cs.rest, 0);
+            CHECK(h.pwm1() != 0 && h.pwm2() != 0);  // the law drives the rod back
+        } else {
+            // one code off: two build codes, but not two of this rig's codes away, so
+            // a reading there is a noisy edge until rest_exit periods say otherwise
+            h.ticks(up + 1, 1);
+            CHECK_EQ(h.rig.cs.rest, 1);
+            CHECK_EQ(h.pwm1(), 0);
+            h.ticks(up + 1, GEN_REST_EXIT - 1);
+            CHECK_EQ(h.rig.cs.rest, 0);
+        }
+    }
+}
+
 TEST(calibration_refused_busy_out_of_range_and_corrupt_record_ignored)
 {
     Harness h;

@@ -139,6 +139,7 @@ TEST(control_period_parity_with_python_reference)
         ec.lp_a = F(cs, "lp_a");
         const float up = F(cs, "upright_counts"), rpc = F(cs, "rad_per_count");
         ec.dz = (ec.flags & EST_FLAG_DEADZONE) ? 0.5f * rpc : 0.0f;
+        ctrl_rest_scale(&c.ctrl, rpc, &ec);  // the vectors' calibration, as a TRIAL does
         const Json &adc = cs["adc"], &o = cs["out"], &state = o["state"];
         Estimator free_e, e;
         CtrlState free_s = {0.0f, 0, 0, 0, 0}, st = {0.0f, 0, 0, 0, 0};

@@ -278,9 +278,10 @@ class VirtualFirmware:
 
         The estimator's ``F``, ``B`` and friction constants are the rig's own (from its design
         model, as the firmware's are compiled in); its kind, flags, gain and low-pass come
-        from the TRIAL (protocol v2).
+        from the TRIAL (protocol v2); the rest's code widths from the calibration in force.
         """
-        from pipeline.control.controller import LP_A
+        from pipeline.control.controller import (LP_A, REST_FAR, REST_FAR_COUNTS, REST_HALF, REST_HALF_COUNTS,
+                                                 REST_OFFSET)
 
         co = self.design.control
         kind, flags, k, lp_a = est
@@ -310,6 +311,11 @@ class VirtualFirmware:
                                    else (0.0, 0.0))}
         c = control_vector(params, law, kalman=kalman)
         c[LP_A] = lp_a
+        # the rest's codes are the calibration in force (rig.cpp cmd_trial ctrl_rest_scale),
+        # not the design model's: a pot of other turns has other codes
+        rpc = self.cal[1]
+        c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * rpc, REST_FAR_COUNTS * rpc
+        c[REST_OFFSET] = co.rest.max_offset_counts * rpc
         return c
 
     # ------------------------------------------------------------------ control period

@@ -26,13 +26,13 @@ void rig_default_config(RigConfig *c)
     p->integ_max = RIG_INTEG_MAX;
 
     ctrl_precompute(p);
-    // the upright code and two codes away, about the calibration (controller.py REST_*_COUNTS)
-    p->rest_half = (0.5f + 1e-3f) * RIG_RAD_PER_COUNT;
-    p->rest_far = (1.5f + 1e-3f) * RIG_RAD_PER_COUNT;
+    // the upright code and two codes away, in counts about the calibration (controller.py REST_*_COUNTS)
+    p->rest_half_counts = 0.5f + 1e-3f;
+    p->rest_far_counts = 1.5f + 1e-3f;
     p->rest_max_rate = GEN_REST_MAX_RATE;
     p->rest_enter = GEN_REST_ENTER;
     p->rest_exit = GEN_REST_EXIT;
-    p->rest_offset = GEN_REST_OFFSET_COUNTS * RIG_RAD_PER_COUNT;
+    p->rest_offset_counts = GEN_REST_OFFSET_COUNTS;
     p->rest_block = GEN_REST_BLOCK;
     p->rest_flicker = GEN_REST_FLICKER;
 
@@ -57,6 +57,7 @@ void rig_default_config(RigConfig *c)
     d->K[2] = model ? GEN_KF_K_MODEL2 : GEN_KF_K_KALMAN2;
     d->lp_a = GEN_LP_A;
     d->dz = (GEN_EST_FLAGS & EST_FLAG_DEADZONE) ? 0.5f * RIG_RAD_PER_COUNT : 0.0f;
+    ctrl_rest_scale(p, RIG_RAD_PER_COUNT, d);  // the build's calibration; a TRIAL rescales
 
     c->lim.v_max = RIG_V_MAX;
     c->lim.window_max_deg = RIG_WINDOW_MAX_DEG;

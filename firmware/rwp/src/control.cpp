@@ -55,19 +55,26 @@ static float compensation(const CtrlParams *p, float theta, float thd_hat)
     return p->G * sin_rod(theta) - friction_hat(p, thd_hat);
 }
 
+void ctrl_rest_scale(const CtrlParams *p, float rad_per_count, EstConfig *ec)
+{
+    ec->rest_half = p->rest_half_counts * rad_per_count;
+    ec->rest_far = p->rest_far_counts * rad_per_count;
+    ec->rest_offset = p->rest_offset_counts * rad_per_count;
+}
+
 uint8_t ctrl_rest(const CtrlParams *p, const EstConfig *ec, CtrlState *s, float theta_adc,
                   float thd_hat, float theta_law)
 {
     if (!(ec->flags & EST_FLAG_REST)) return 0;
     const float a = fabsf(theta_adc);
-    const uint8_t inside = a <= p->rest_half;
+    const uint8_t inside = a <= ec->rest_half;
     if (s->rest) {
         if (inside) {
             s->rest_n = 0;
         } else {
             s->rest_n++;
             s->flick++;
-            if (s->rest_n >= p->rest_exit || a > p->rest_far) {
+            if (s->rest_n >= p->rest_exit || a > ec->rest_far) {
                 s->rest = 0;  // moved out (a noisy code edge flickers for single periods only)
                 s->rest_n = 0;
             }
@@ -84,7 +91,7 @@ uint8_t ctrl_rest(const CtrlParams *p, const EstConfig *ec, CtrlState *s, float 
     } else if (inside) {
         if (s->rest_n < 255u) s->rest_n++;
         if (s->rest_n >= p->rest_enter && fabsf(thd_hat) <= p->rest_max_rate &&
-            fabsf(theta_law - theta_adc) <= p->rest_offset) {
+            fabsf(theta_law - theta_adc) <= ec->rest_offset) {
             s->rest = 1;
             s->rest_n = 0;
             s->flick = 0;

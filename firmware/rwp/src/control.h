@@ -37,10 +37,12 @@ struct CtrlParams {
     float volt_per_pwm;      /**< v_full_scale / 255 */
     float torque_per_pwm;    /**< (v_full_scale / 255) / (Ra / Kt), N m per count */
     /* Rest inside the upright code (EST_FLAG_REST; controller.py rest_update): */
-    float rest_half;         /**< |theta_adc| at most this is the upright code, rad */
-    float rest_far;          /**< beyond this (two codes away) driving resumes at once, rad */
+    /* The three thresholds in ADC counts: ctrl_rest_scale turns them into radians with
+     * the calibration in force (EstConfig rest_half, rest_far, rest_offset). */
+    float rest_half_counts;  /**< |theta_adc| at most this is the upright code, counts */
+    float rest_far_counts;   /**< beyond this (two codes away) driving resumes at once, counts */
     float rest_max_rate;     /**< |thd_hat| at most this may start a rest, rad/s */
-    float rest_offset;       /**< |theta_law - theta_adc| at most this may start a rest, rad */
+    float rest_offset_counts;/**< |theta_law - theta_adc| at most this may start a rest, counts */
     uint8_t rest_enter;      /**< periods in the upright code before resting */
     uint8_t rest_exit;       /**< periods outside it before driving again */
     uint8_t rest_block;      /**< resting, readings are checked in blocks of this many periods */
@@ -115,6 +117,13 @@ float torque_to_volts(const CtrlParams *p, float T);
 
 /** pwm = round(V 255 / v_full_scale), half away from zero, within +-255. */
 int16_t volts_to_pwm(const CtrlParams *p, float V);
+
+/**
+ * The rest thresholds in radians for a rig whose calibration in force is
+ * `rad_per_count` (the build's or the EEPROM record's): sets ec->rest_half,
+ * rest_far and rest_offset from p's counts. Once per TRIAL, not per period.
+ */
+void ctrl_rest_scale(const CtrlParams *p, float rad_per_count, EstConfig *ec);
 
 /** Rest decision of one period (updates `s`); 1 = motors at 0 V. Off without EST_FLAG_REST. */
 uint8_t ctrl_rest(const CtrlParams *p, const EstConfig *ec, CtrlState *s, float theta_adc,

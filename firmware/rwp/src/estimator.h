@@ -49,6 +49,11 @@ struct EstConfig {
     float K[3];     /**< steady-state gain (kalman kinds) */
     float lp_a;     /**< fd low-pass coefficient, 0 < lp_a <= 1 (1: raw) */
     float dz;       /**< dead-zone half width, rad (0: linear update) */
+    /* Rest inside the upright code (EST_FLAG_REST; control.h ctrl_rest), in radians of
+     * the calibration in force (ctrl_rest_scale, at TRIAL start like dz): */
+    float rest_half;   /**< |theta_adc| at most this is the upright code, rad */
+    float rest_far;    /**< beyond this (two codes away) driving resumes at once, rad */
+    float rest_offset; /**< |theta_law - theta_adc| at most this may start a rest, rad */
 };
 
 /** State carried between periods (controller.py S_*). */

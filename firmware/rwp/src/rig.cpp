@@ -187,6 +187,7 @@ static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
     for (uint8_t i = 0; i < 3; i++) r->estc.K[i] = m->K[i];
     r->estc.lp_a = m->lp_a;
     r->estc.dz = (m->est_flags & EST_FLAG_DEADZONE) ? 0.5f * r->cal_rpc : 0.0f;
+    ctrl_rest_scale(&r->cfg->ctrl, r->cal_rpc, &r->estc);  // the calibration in force, not the build's
     r->have_ref = 0;
     r->still_ticks = 0;
     return ACK_OK;
