@@ -410,7 +410,7 @@ class PtyHost:
 
 @pytest.fixture
 def params_data():
-    import yaml
+    from pipeline import yamlio
 
     return yamlio.load((ROOT / "params.yaml").read_text())
 
