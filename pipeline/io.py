@@ -91,17 +91,28 @@ def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]
     The block writes into a hidden temporary folder inside ``folder``; only when it
     succeeds are the files moved into place (renames, ``last`` -- the file that says
     the set is complete -- at the end), with Ctrl-C held off for those few renames.
-    A failure or Ctrl-C inside the block leaves ``folder`` as it was. Files of the
-    folder that the set does not write are left alone.
+    A failure or Ctrl-C inside the block leaves ``folder`` as it was (a folder it had
+    to create is removed again). Files of the folder that the set does not write, in
+    it or in its subfolders, are left alone; subfolders are merged, never replaced.
     """
     folder = check_output_dir(folder)
+    created = [p for p in (folder, *folder.parents) if not p.exists()]
     try:
         folder.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=".set-", suffix=".tmp", dir=folder))
     except OSError as exc:
         raise UserError(f"{folder}: cannot write there ({exc.strerror})") from None
     try:
-        yield tmp
+        try:
+            yield tmp
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            for p in created:           # innermost first; only if still empty
+                try:
+                    p.rmdir()
+                except OSError:
+                    break
+            raise
         files = sorted((p for p in tmp.rglob("*") if p.is_file()),
                        key=lambda p: (p.relative_to(tmp).as_posix() == last, p.relative_to(tmp).as_posix()))
         main = threading.current_thread() is threading.main_thread()

@@ -28,6 +28,15 @@ def test_interrupted_set_leaves_the_old_set_and_no_temporary(tmp_path):
     assert _snapshot(out) == before
 
 
+def test_failed_set_in_a_new_folder_leaves_no_folder(tmp_path):
+    out = tmp_path / "new" / "set"
+    with pytest.raises(KeyboardInterrupt):
+        with output_set(out) as tmp:
+            write_text(tmp / "sub" / "fig.png", "png\n")
+            raise KeyboardInterrupt
+    assert list(tmp_path.iterdir()) == []
+
+
 def test_completed_set_replaces_its_files_and_keeps_others(tmp_path):
     out = tmp_path / "set"
     out.mkdir()
