@@ -17,7 +17,7 @@ from typing import Any
 
 from pipeline import cliutil
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, sha256, sidecar_path, write_csv, write_json, write_text
+from pipeline.io import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
 
 ACTIONS = ("tune", "gains", "evaluate", "figure")
 
@@ -195,6 +195,8 @@ def _figure(args: argparse.Namespace, params) -> int:
 
     if args.out_dir is None:
         raise UserError("rwp estimate figure: --out-dir DIR is required")
-    for path in estimate_figure(params, args.out_dir):
+    with output_set(args.out_dir, last="") as tmp:     # the PNG and the PDF as one set: both new or both old
+        paths = [args.out_dir / p.relative_to(tmp) for p in estimate_figure(params, tmp)]
+    for path in paths:
         print(path)
     return 0

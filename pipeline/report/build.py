@@ -6,7 +6,8 @@ LaTeX booktabs), ``figures/`` (PNG, PDF), ``metrics.json`` (DVC metrics: every
 number Tables 1-2 show), ``report.md``, a self-contained ``report.html`` and
 ``report.pdf`` (the same, typeset by WeasyPrint). Only the errata
 evidence and the estimator figure are computed here, from the package, since
-no stage stores them.
+no stage stores them. The files are written as one set (``pipeline.io.output_set``):
+all new or, after a failure or Ctrl-C, all as they were.
 """
 
 from __future__ import annotations
@@ -304,15 +305,35 @@ def _previous_fit(args, raw) -> dict[str, Path | None]:
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.cliutil import load_raw
+    from pipeline.io import output_set
 
     inp = _inputs(args)
-    sims, trials, params = inp["sims"], inp["trials"], inp["params"]
     raw = load_raw(args)
+    prev_paths = _previous_fit(args, raw)
     out: Path = args.out
+    # every file of the report new, or every one as it was: written into a temporary folder
+    # inside out/, then moved into place (metrics.json last); files it does not write stay
+    with output_set(out) as tmp:
+        n_figs, how = _write(args, inp, raw, prev_paths, tmp)
+    pdf_note = ""
+    if how is not None:
+        pdf_note = ", report.pdf" + ("" if how == "weasyprint" else f" ({how})")
+        if how != "weasyprint":
+            print(f"rwp: warning: {out / 'report.pdf'} now holds only the tables and figures ({how}); "
+                  "it replaces the full typeset PDF (`git checkout reports/report.pdf` brings the committed "
+                  "one back; Debian's libpango-1.0-0 and libpangoft2-1.0-0 make the full one)", file=sys.stderr)
+    print(f"report: {out / 'report.html'}, report.md{pdf_note}; {n_figs} figures, tables in {out / 'tables'}")
+    return 0
+
+
+def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any],
+           prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
+    """Write the whole report under ``out``; returns the figure count and how report.pdf was made
+    (None: not made)."""
+    sims, trials, params = inp["sims"], inp["trials"], inp["params"]
     fig_dir, tab_dir = out / "figures", out / "tables"
     raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
     kind_word, rig_id = _kind(trials, raw_metas)
-    prev_paths = _previous_fit(args, raw)
     previous = {k: read_json(v) if v else None for k, v in prev_paths.items()}
     params_note = f"`{args.params}` (sha256 `{sha256(args.params)[:12]}`)" + "".join(
         f", overrides `{p}`" for p in args.overrides_files)
@@ -452,15 +473,9 @@ def run(args: argparse.Namespace) -> int:
     with_toc = text.replace("\n## Sources", "\n**Contents**\n\n[TOC]\n\n## Sources", 1)
     html_text = render(with_toc, out, "2-RWP report")
     write_text(out / "report.html", html_text)
-    pdf_note = ""
+    how = None
     if not args.no_pdf:
         from pipeline.report.pdf import write_pdf
 
         how = write_pdf(out / "report.pdf", html_text, text, figs, tab_dir)
-        pdf_note = ", report.pdf" + ("" if how == "weasyprint" else f" ({how})")
-        if how != "weasyprint":
-            print(f"rwp: warning: {out / 'report.pdf'} now holds only the tables and figures ({how}); "
-                  "it replaces the full typeset PDF (`git checkout reports/report.pdf` brings the committed "
-                  "one back; Debian's libpango-1.0-0 and libpangoft2-1.0-0 make the full one)", file=sys.stderr)
-    print(f"report: {out / 'report.html'}, report.md{pdf_note}; {len(figs) // 2} figures, tables in {tab_dir}")
-    return 0
+    return len(figs) // 2, how
