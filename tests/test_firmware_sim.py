@@ -538,8 +538,11 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
 
     out = tmp_path / f"{engine}_{estimator}_{law}.json"
     noise = [] if noise_counts is None else ["--set", f"virtual_rig.truth.sensor.noise_counts={noise_counts}"]
-    kind, _, rest = estimator.partition("+")   # "+rest": the rest inside the upright code, counted from 3 s
-    rest_args = ["--set", "control.rest.enabled=true", "--set", "sim.recovery_s=3"] if rest else []
+    kind, _, rest = estimator.partition("+")   # "+rest": the retuned PD with its rest, counted from 3 s
+    processed = ROOT / "data/processed"
+    rest_args = ["--gains", str(processed / "tune/pd_tuned.yaml"), "--overrides", str(processed / "estimator.json"),
+                 "--friction", str(processed / "friction.json"), "--motor", str(processed / "motor.json"),
+                 "--set", "control.rest.enabled=true", "--set", "sim.recovery_s=3"] if rest else []
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
             "--set", f"control.estimator={kind}", "--set", f"rig.engine={engine}", *noise, *rest_args,
             "--raw-dir", str(tmp_path / "raw" / engine), "--processed-dir", str(tmp_path / "proc" / engine),
