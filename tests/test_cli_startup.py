@@ -51,4 +51,7 @@ def test_a_sub_command_loads_only_its_own_module():
              "print(json.dumps(sorted(m for m in sys.modules if m.endswith('commands'))))\n")
     out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    assert json.loads(out.stdout.strip().splitlines()[-1]) == ["pipeline.rig.commands"]
+    loaded = set(json.loads(out.stdout.strip().splitlines()[-1]))
+    # its own module (and the helpers that module imports), no other sub-command's module
+    assert "pipeline.rig.commands" in loaded
+    assert not loaded & (set(cli.COMMAND_MODULES) - {"pipeline.rig.commands"}), loaded
