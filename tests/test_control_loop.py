@@ -11,17 +11,27 @@ from scipy.integrate import solve_ivp
 
 from pipeline.control.allocation import CODES, allocate
 from pipeline.control.controller import control_vector, rate_limit_message
+from pipeline.control.laws import friction_hat
+from pipeline.model import plant
 from pipeline.model.plant import plant_vector
 from pipeline.sim import core
 from pipeline.sim.runner import run_vector, simulate, simulate_batch
 from tests.conftest import with_overrides
 
 
-def test_unsaturated_pd_follows_its_linear_error_dynamics():
-    """With exact model, back-EMF compensated and no friction, I_eq e'' + kd e' + kp e = 0."""
+@pytest.mark.parametrize("cq", [0.0, 0.05])
+def test_unsaturated_pd_follows_its_linear_error_dynamics(cq):
+    """With exact model, back-EMF compensated and no pivot friction but drag, I_eq e'' + kd e' + kp e = 0.
+
+    The law's T_fr_hat carries the quadratic drag Cq thd |thd| (docs/model.md section 5), so
+    with ideal sensing it cancels the plant's drag: 0.05 N m s^2/rad^2 is about 4% of kd's
+    torque at the swing's peak rate, and left out of the law it moves the angle six times
+    the bound below.
+    """
     prm = with_overrides("control.pd.kp=0.5", "control.pd.kd=0.1", "control.rate_hz=1000",
                          "control.voltage_law=full", "motor.pwm_quantise=false",
-                         "friction.Cv=0", "friction.Cc=0", "sim.theta0_deg=2", "sim.duration=4")
+                         "friction.Cv=0", "friction.Cc=0", f"friction.Cq={cq}",
+                         "sim.theta0_deg=2", "sim.duration=4")
     res = simulate(prm, "pd")
     assert np.abs(res.v_alpha).max() < prm.motor.v_max      # stays unsaturated
     i_eq, kp, kd = prm.plant.I_eq, 0.5, 0.1
@@ -128,3 +138,20 @@ def test_paper_reading_needs_thdd_from_the_model():
     modelled = simulate(with_overrides("sim.model=paper", "control.rate_hz=1000"), "smc").metrics
     assert measured.fell or measured.sat_frac > 0.5
     assert not modelled.fell and modelled.rms_v_alpha < 0.5   # docs/model.md section 2.4: 0.05-0.18 V
+
+
+@pytest.mark.parametrize("thd", [-4.0, -0.3, 0.0, 1e-3, 2.5])
+def test_friction_estimate_is_the_plants_pivot_friction_with_quadratic_drag(thd):
+    """T_fr_hat = sgn(thd)(Cv |thd| + Cc) + Cq thd |thd|, the torque the plant's rod feels."""
+    prm = with_overrides("friction.Cq=0.003")
+    p = plant_vector(prm)
+    # upright, wheels still, motors open: friction is the only torque on the rod
+    _, thdd, _, _ = plant.rhs(0.0, thd, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, p, False)
+    fr = prm.friction
+    want = -thdd * p[plant.I_ROD]
+    got = friction_hat(thd, fr.Cv, fr.Cc, fr.Cq)
+    eps = np.finfo(float).eps
+    assert got == pytest.approx(want, rel=4 * eps, abs=0.0)   # a division and a product of rounding
+    drag = fr.Cq * thd * abs(thd)
+    # the drag is what the term adds to eq. 8, to the float64 rounding of the sums
+    assert got - friction_hat(thd, fr.Cv, fr.Cc) == pytest.approx(drag, rel=0.0, abs=4 * eps * abs(got))

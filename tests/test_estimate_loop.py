@@ -16,7 +16,8 @@ from filterpy.kalman import KalmanFilter
 
 from pipeline.estimate import models
 from pipeline.estimate.evaluate import ensemble, loop_metrics, with_estimator, adc_params
-from pipeline.estimate.loop import fixed_gain_filter, fixed_gains, steady_state
+from pipeline.control.controller import kf_predict
+from pipeline.estimate.loop import fixed_gain_filter, fixed_gains, gain_vector, steady_state
 from pipeline.model.params import load_params
 from pipeline.sim.runner import simulate
 from tests import inprocess
@@ -86,6 +87,24 @@ def test_gains_are_plain_and_at_the_controller_rate():
     assert g["ts"] == pytest.approx(1e-3) and g["F"][0][1] == pytest.approx(1e-3)
     assert all(isinstance(v, float) for v in g["K"]) and len(g["K"]) == 3
     assert g["deadzone_rad"] == pytest.approx(Q_STEP / 2)
+
+
+def test_prediction_decelerates_a_coasting_rod_by_its_friction_with_drag():
+    """Between code changes the model-aided prediction slows the rod by (Cv + Cq |thd|) |thd| + Cc over I_rod."""
+    p = PARAMS.replace(friction=dataclasses.replace(PARAMS.friction, Cq=0.003))
+    g = fixed_gains(p, "model")
+    i_rod = models.rod_inertias(p)[2]
+    assert g["friction"] == pytest.approx([p.friction.Cv / i_rod, p.friction.Cc / i_rod, 0.003 / i_rod])
+    c = gain_vector(g)
+    for x1 in (3.0, -3.0):
+        # no input and no disturbance: friction is the only acceleration over the period
+        _, p1, _ = kf_predict(c, 0.0, x1, 0.0, 0.0)
+        fr = (p.friction.Cv * abs(x1) + p.friction.Cc + 0.003 * x1 * x1) / i_rod
+        assert p1 == pytest.approx(x1 - np.sign(x1) * fr * TS, rel=1e-12)
+    # params without drag: eq. 8's deceleration, Cq thd^2 / I_rod less of it over the period
+    _, with_drag, _ = kf_predict(c, 0.0, 3.0, 0.0, 0.0)
+    _, without, _ = kf_predict(gain_vector(fixed_gains(PARAMS, "model")), 0.0, 3.0, 0.0, 0.0)
+    assert without - with_drag == pytest.approx(0.003 * 9.0 / i_rod * TS, rel=1e-9)
 
 
 @pytest.fixture(scope="module")

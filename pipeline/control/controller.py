@@ -35,7 +35,10 @@ KF_CV, KF_CC = 49, 50  # friction in the prediction, (Cv, Cc) / I_rod [1/s, rad/
 # [rad], periods to enter and to leave, the largest rate that may rest [rad/s]
 REST_ON, REST_HALF, REST_FAR, REST_ENTER, REST_EXIT, REST_RATE, REST_OFFSET = 51, 52, 53, 54, 55, 56, 57
 REST_BLOCK, REST_FLICKER = 58, 59  # flicker check: periods per block, readings outside that end a rest
-NC = 60
+# Quadratic drag Cq thd |thd| (docs/model.md section 3): in the laws' T_fr_hat [N m s^2/rad^2], and
+# in the prediction as Cq / I_rod [1/rad] (0: none)
+CQ_HAT, KF_CQ = 60, 61
+NC = 62
 # Half-widths of the rest zone in counts about the calibration's upright: the upright code, and
 # two codes away (leave at once); the 1e-3 count margin only absorbs float rounding of (code - c0) q.
 REST_HALF_COUNTS, REST_FAR_COUNTS = 0.5 + 1e-3, 1.5 + 1e-3
@@ -116,7 +119,7 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     if law is not None:
         c[GAIN0:GAIN3 + 1] = gains_of(params, law)
     c[INTEG_MAX] = co.pid.integ_max
-    c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT] = pl.G, pl.I_eq, fr.Cv, fr.Cc
+    c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT], c[CQ_HAT] = pl.G, pl.I_eq, fr.Cv, fr.Cc, fr.Cq
     c[J1_HAT], c[J2_HAT] = pl.J1, pl.J2
     c[C1], c[C2] = (pl.J1, pl.J2) if sim.model == "lagrange" else (pl.Io1, pl.Io2)
     c[RAKT1] = c[RAKT2] = mo.Ra / mo.Kt
@@ -147,7 +150,9 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
         c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
         c[KF_THETA] = float(bool(kalman.get("law_uses_estimate", False)))
         c[KF_DZ] = float(kalman.get("deadzone_rad", 0.0))
-        c[KF_CV], c[KF_CC] = (float(f) for f in kalman.get("friction", (0.0, 0.0)))
+        fric = [float(f) for f in kalman.get("friction", (0.0, 0.0))]
+        c[KF_CV], c[KF_CC] = fric[0], fric[1]
+        c[KF_CQ] = fric[2] if len(fric) > 2 else 0.0  # gains written before the drag term have two
     elif co.estimator != "fd" and sim.sensing == "adc":
         raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c
@@ -157,25 +162,27 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
 def kf_predict(c, x0, x1, x2, w):
     """Prediction of the fixed-gain estimator: ``F x + B w``, less friction if the slots hold it.
 
-    With friction, the rod's acceleration is ``w + x2 - sgn(x1) (Cv |x1| + Cc) / I_rod``
-    (paper eq. 8) with the stick zone of docs/model.md section 3: a rod at rest stays at
+    With friction, the rod's acceleration is ``w + x2 - sgn(x1) ((Cv + Cq |x1|) |x1| + Cc) / I_rod``
+    (paper eq. 8 plus the quadratic drag, docs/model.md section 3) with the stick zone of docs/model.md section 3: a rod at rest stays at
     rest while ``|w + x2| <= Cc / I_rod``, and a rate that would cross zero within the
     period stops there.
     """
     p0 = c[KF_F] * x0 + c[KF_F + 1] * x1 + c[KF_F + 2] * x2 + c[KF_B] * w
     p1 = c[KF_F + 3] * x0 + c[KF_F + 4] * x1 + c[KF_F + 5] * x2 + c[KF_B + 1] * w
     p2 = c[KF_F + 6] * x0 + c[KF_F + 7] * x1 + c[KF_F + 8] * x2 + c[KF_B + 2] * w
-    cvr, ccr = c[KF_CV], c[KF_CC]
-    if cvr == 0.0 and ccr == 0.0:
+    cvr, ccr, cqr = c[KF_CV], c[KF_CC], c[KF_CQ]
+    if cvr == 0.0 and ccr == 0.0 and cqr == 0.0:
         return p0, p1, p2
     ts = c[TS]
     net = w + x2
     if x1 == 0.0 and abs(net) <= ccr:
         return x0, 0.0, p2
     s = 1.0 if (x1 > 0.0 or (x1 == 0.0 and net > 0.0)) else -1.0
-    acc = net - s * (cvr * abs(x1) + ccr)
+    a1 = abs(x1)
+    fm = (cvr + cqr * a1) * a1 + ccr  # |friction| at x1 (cqr = 0: cvr |x1| + ccr, bit for bit)
+    acc = net - s * fm
     x1n = x1 + acc * ts
-    if x1n * s < 0.0 and abs(net) <= ccr + cvr * abs(x1):
+    if x1n * s < 0.0 and abs(net) <= fm:
         t_stop = -x1 / acc
         return x0 + 0.5 * x1 * t_stop, 0.0, p2
     return x0 + x1 * ts + 0.5 * acc * ts * ts, x1n, p2
@@ -282,25 +289,27 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     resting = rest_update(cs, c, theta_adc, thd_hat, theta_meas)
     # --- law
     law = c[LAW]
-    g_hat, i_eq, cv, cc = c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT]
+    g_hat, i_eq, cv, cc, cq = c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT], c[CQ_HAT]
     sigma = 0.0
     if law == 0.0:
-        u = pd_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], g_hat, cv, cc)
+        u = pd_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], g_hat, cv, cc, cq)
     elif law == 1.0:
         sigma = smc_sigma(theta_meas, thd_hat, c[GAIN1])
-        u = smc_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], c[GAIN2], g_hat, i_eq, cv, cc)
+        u = smc_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], c[GAIN2], g_hat, i_eq, cv, cc, cq)
     else:
         if not resting:  # a resting rod is where it should be: nothing to integrate
             cs[S_INTEG] = pid_integrate(cs[S_INTEG], theta_meas, ts, c[INTEG_MAX])
-        u = pid_law(theta_meas, thd_hat, cs[S_INTEG], c[GAIN0], c[GAIN1], c[GAIN2], c[GAIN3], g_hat, cv, cc)
-    thdd_model = (g_hat * math.sin(theta_meas) - friction_hat(thd_hat, cv, cc) - u) / i_eq
+        u = pid_law(theta_meas, thd_hat, cs[S_INTEG], c[GAIN0], c[GAIN1], c[GAIN2], c[GAIN3], g_hat, cv, cc,
+                    cq)
+    fr_law = friction_hat(thd_hat, cv, cc, cq)
+    thdd_model = (g_hat * math.sin(theta_meas) - fr_law - u) / i_eq
     c1, c2 = c[C1], c[C2]
     if c[RATE_SRC] == RATE_KALMAN_MODEL:
         # model-aided: x2 is the disturbance acceleration on the rod (inertia I_eq - c1 - c2), with
         # friction in it unless the prediction models friction (KF_CC > 0);
         # I_rod thdd = G sin - T_fr - u - (c1 + c2) thdd + I_rod x2 solved for thdd
         # (no algebraic loop: x2 comes from past samples)
-        fr_hat = friction_hat(thd_hat, cv, cc) if c[KF_CC] > 0.0 else 0.0
+        fr_hat = fr_law if c[KF_CC] > 0.0 else 0.0
         thdd_est = (g_hat * math.sin(theta_meas) - fr_hat - u + (i_eq - c1 - c2) * cs[S_X2]) / i_eq
     src = c[THDD_SRC]
     thdd_hat = thdd_model if src == 0.0 else (thdd_est if src == 1.0 else 0.0)

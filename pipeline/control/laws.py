@@ -14,12 +14,16 @@ from numba import njit
 
 
 @njit(cache=True)
-def friction_hat(thd, cv, cc):
-    """Friction estimate ``sgn(thd) (Cv |thd| + Cc)`` (paper eq. 8), zero at rest."""
+def friction_hat(thd, cv, cc, cq=0.0):
+    """Friction estimate ``sgn(thd) (Cv |thd| + Cc) + Cq thd |thd|`` (docs/model.md section 3), zero at rest.
+
+    Paper eq. 8 plus the quadratic drag, in the plant's arithmetic (``pipeline.model.plant.rhs``):
+    with ``cq = 0`` the result is bit for bit eq. 8's (``cv +- 0 thd`` is ``cv``).
+    """
     if thd > 0.0:
-        return cv * thd + cc
+        return (cv + cq * thd) * thd + cc
     if thd < 0.0:
-        return cv * thd - cc
+        return (cv - cq * thd) * thd - cc
     return 0.0
 
 
@@ -30,9 +34,9 @@ def sat(x):
 
 
 @njit(cache=True)
-def pd_law(theta, thd, kp, kd, g_hat, cv, cc):
+def pd_law(theta, thd, kp, kd, g_hat, cv, cc, cq=0.0):
     """Nonlinear PD (paper eq. 15): ``u = G sin - T_fr_hat + kp e + kd ed``."""
-    return g_hat * math.sin(theta) - friction_hat(thd, cv, cc) + kp * theta + kd * thd
+    return g_hat * math.sin(theta) - friction_hat(thd, cv, cc, cq) + kp * theta + kd * thd
 
 
 @njit(cache=True)
@@ -42,14 +46,14 @@ def smc_sigma(theta, thd, gamma):
 
 
 @njit(cache=True)
-def smc_law(theta, thd, eta, gamma, delta, g_hat, i_eq, cv, cc):
+def smc_law(theta, thd, eta, gamma, delta, g_hat, i_eq, cv, cc, cq=0.0):
     """Sliding mode with boundary layer (paper eqs. 32-35, signs corrected).
 
     ``u = G sin - T_fr_hat + I_eq (gamma ed + eta sat(sigma / delta))`` gives
     ``sigma' = -eta sat(sigma / delta)`` on the model.
     """
     s = smc_sigma(theta, thd, gamma)
-    return (g_hat * math.sin(theta) - friction_hat(thd, cv, cc)
+    return (g_hat * math.sin(theta) - friction_hat(thd, cv, cc, cq)
             + i_eq * (gamma * thd + eta * sat(s / delta)))
 
 
@@ -61,9 +65,9 @@ def pid_integrate(integ, theta, ts, integ_max):
 
 
 @njit(cache=True)
-def pid_law(theta, thd, integ, kp, ki, kd, ff, g_hat, cv, cc):
+def pid_law(theta, thd, integ, kp, ki, kd, ff, g_hat, cv, cc, cq=0.0):
     """PID ``u = kp e + ki int(e) + kd ed`` plus ``ff (G sin - T_fr_hat)`` (ref. [13])."""
     u = kp * theta + ki * integ + kd * thd
     if ff != 0.0:
-        u += g_hat * math.sin(theta) - friction_hat(thd, cv, cc)
+        u += g_hat * math.sin(theta) - friction_hat(thd, cv, cc, cq)
     return u

@@ -70,13 +70,14 @@ def _filter(F, B, Q, R, z, measured, scored, w, fr, x0, P0, xf, Pf, xp, Pp, w_us
         xf[k] = x
         Pf[k] = P
         # input over [t_k, t_k+1]: the known acceleration less the friction estimate
-        # -sgn(thd) (Cv |thd| + Cc) / I_rod at the current rate estimate (paper eq. 8)
+        # -(sgn(thd) (Cv |thd| + Cc) + Cq thd |thd|) / I_rod at the current rate estimate
+        # (paper eq. 8 plus the quadratic drag; fr[2] = 0 gives eq. 8 bit for bit)
         thd = x[1]
         f = 0.0
         if thd > 0.0:
-            f = fr[0] * thd + fr[1]
+            f = (fr[0] + fr[2] * thd) * thd + fr[1]
         elif thd < 0.0:
-            f = fr[0] * thd - fr[1]
+            f = (fr[0] - fr[2] * thd) * thd - fr[1]
         w_used[k] = w[k] - f
     return ll
 
@@ -128,7 +129,8 @@ def _run(model, z, measured, w, x0, P0, scored=None):
     xf, xp = np.empty((n, 3)), np.empty((n, 3))
     Pf, Pp = np.empty((n, 3, 3)), np.empty((n, 3, 3))
     w_used = np.empty(n)
-    fr = np.array(model.friction, dtype=float)
+    fr = np.zeros(3)
+    fr[:len(model.friction)] = model.friction
     ll = _filter(model.F, model.B, model.Q, model.R, z, measured, scored, w, fr, x0, P0,
                  xf, Pf, xp, Pp, w_used)
     return xf, Pf, xp, Pp, ll, int(scored.sum()), w_used

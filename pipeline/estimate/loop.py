@@ -35,7 +35,7 @@ import numpy as np
 import scipy.linalg
 from numba import njit
 
-from pipeline.control.controller import KF_B, KF_CC, KF_CV, KF_DZ, KF_F, KF_K, NC, TS, kf_predict
+from pipeline.control.controller import KF_B, KF_CC, KF_CQ, KF_CV, KF_DZ, KF_F, KF_K, NC, TS, kf_predict
 from pipeline.errors import UserError
 from pipeline.estimate.models import H, StateSpace, friction_on_rod, from_params
 from pipeline.model.params import Params
@@ -93,7 +93,7 @@ def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = Fa
     -------
     dict of plain floats and lists: ``F`` (3x3), ``B``, ``K``, ``K_linear`` (3),
     ``deadzone_rad`` (half an ADC step, or 0), ``law_uses_estimate``, ``friction``
-    (``(Cv, Cc) / I_rod`` [1/s, rad/s^2] in the prediction, or zeros), ``ts`` [s],
+    (``(Cv, Cc, Cq) / I_rod`` [1/s, rad/s^2, 1/rad] in the prediction, or zeros), ``ts`` [s],
     ``rate_hz``, ``kind``, ``R`` and ``R_update`` [rad^2], the noise intensities
     and the steady-state standard deviations ``std_filt`` of ``(theta, thd, a)``
     of the linear filter [rad, rad/s, rad/s^2].
@@ -116,7 +116,7 @@ def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = Fa
         "deadzone_rad": params.sensor.rad_per_count / 2 if est.deadzone else 0.0,
         "law_uses_estimate": bool(est.law_uses_estimate),
         "friction": (list(friction_on_rod(params)) if kind == "model" and est.friction_in_prediction
-                     else [0.0, 0.0]),
+                     else [0.0, 0.0, 0.0]),
         "R": model.R,
         "R_update": r_update,
         **noise,
@@ -155,7 +155,9 @@ def gain_vector(gains: dict[str, Any], *, linear: bool = False) -> np.ndarray:
     c[TS] = gains["ts"]
     if not linear:
         c[KF_DZ] = gains.get("deadzone_rad", 0.0)
-        c[KF_CV], c[KF_CC] = gains.get("friction", (0.0, 0.0))
+        fric = list(gains.get("friction", (0.0, 0.0)))
+        c[KF_CV], c[KF_CC] = fric[0], fric[1]
+        c[KF_CQ] = fric[2] if len(fric) > 2 else 0.0  # gains written before the drag term have two
     return c
 
 

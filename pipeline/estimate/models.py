@@ -42,7 +42,8 @@ class StateSpace:
     B: np.ndarray      # (3,)
     Q: np.ndarray      # (3, 3) process covariance per period
     R: float           # measurement variance [rad^2]
-    friction: tuple[float, float] = (0.0, 0.0)  # (Cv, Cc) / I_rod [1/s, rad/s^2] on the input
+    # (Cv, Cc, Cq) / I_rod [1/s, rad/s^2, 1/rad] on the input (Cq may be left out: no drag)
+    friction: tuple[float, ...] = (0.0, 0.0, 0.0)
 
 
 def transition(ts: float) -> np.ndarray:
@@ -74,16 +75,18 @@ def kinematic(ts: float, jerk_psd: float, r: float) -> StateSpace:
 
 
 def model_aided(ts: float, bias_psd: float, accel_psd: float, r: float,
-                friction: tuple[float, float] = (0.0, 0.0)) -> StateSpace:
+                friction: tuple[float, ...] = (0.0, 0.0, 0.0)) -> StateSpace:
     """Known-acceleration model with a random-walk disturbance (module docstring).
 
-    ``friction`` = ``(Cv, Cc) / I_rod``: the friction estimate (paper eq. 8) at the
-    current rate estimate is taken off the known input.
+    ``friction`` = ``(Cv, Cc, Cq) / I_rod`` (``Cq`` optional): the friction estimate
+    (paper eq. 8 plus the quadratic drag, docs/model.md section 3) at the current rate
+    estimate is taken off the known input.
     """
     _check(ts, bias_psd, accel_psd, r)
     B = np.array([ts * ts / 2, ts, 0.0])
     Q = bias_psd * q_jerk(ts) + accel_psd * q_accel(ts)
-    return StateSpace("model", ts, transition(ts), B, Q, r, tuple(float(f) for f in friction))
+    fr = tuple(float(f) for f in friction)
+    return StateSpace("model", ts, transition(ts), B, Q, r, fr + (0.0,) * (3 - len(fr)))
 
 
 def _check(ts: float, a: float, b: float, r: float) -> None:
@@ -109,10 +112,11 @@ def from_params(params: Params, kind: str, ts: float | None = None) -> StateSpac
     return model_aided(ts, est.bias_psd, est.accel_psd, r)
 
 
-def friction_on_rod(params: Params) -> tuple[float, float]:
-    """``(Cv, Cc) / I_rod`` [1/s, rad/s^2]: the friction estimate as rod acceleration."""
+def friction_on_rod(params: Params) -> tuple[float, float, float]:
+    """``(Cv, Cc, Cq) / I_rod`` [1/s, rad/s^2, 1/rad]: the friction estimate as rod acceleration."""
     i_rod = rod_inertias(params)[2]
-    return params.friction.Cv / i_rod, params.friction.Cc / i_rod
+    fr = params.friction
+    return fr.Cv / i_rod, fr.Cc / i_rod, fr.Cq / i_rod
 
 
 def rod_inertias(params: Params) -> tuple[float, float, float]:

@@ -60,7 +60,7 @@ def moving_mask(rec: Recording, window_s: float = 0.2) -> np.ndarray:
 
 
 def model_for(kind: str, ts: float, r: float, logs: np.ndarray,
-              friction: tuple[float, float] = (0.0, 0.0)) -> models.StateSpace:
+              friction: tuple[float, ...] = (0.0, 0.0)) -> models.StateSpace:
     """The model of ``kind`` at log10 intensities ``logs``."""
     if kind == "kinematic":
         return models.kinematic(ts, 10.0 ** logs[0], r)

@@ -54,7 +54,7 @@ class RigConfig:
                             rpc, up, self.v_max, self.window_max_deg, self.watchdog_ms, source)
 
 
-def _friction_on_rod(params: Params) -> tuple[float, float]:
+def _friction_on_rod(params: Params) -> tuple[float, float, float]:
     from pipeline.estimate.models import friction_on_rod
 
     return friction_on_rod(params)
@@ -307,7 +307,7 @@ class VirtualFirmware:
                       "deadzone_rad": self.cal[1] / 2 if flags & P.EST_DEADZONE else 0.0,
                       "law_uses_estimate": bool(flags & P.EST_LAW_THETA),
                       "friction": (_friction_on_rod(params) if model and flags & P.EST_FRICTION
-                                   else (0.0, 0.0))}
+                                   else (0.0, 0.0, 0.0))}
         c = control_vector(params, law, kalman=kalman)
         c[LP_A] = lp_a
         return c
