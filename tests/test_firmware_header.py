@@ -36,4 +36,19 @@ def test_header_gains_are_fixed_gains_of_params_in_float32():
     assert [np.float32(d[f"GEN_KF_F{i}"]) for i in range(9)] == [np.float32(x) for x in f]
     i_rod = params.plant.I_eq - params.plant.J1 - params.plant.J2
     assert np.float32(d["GEN_KF_CC_ROD"]) == np.float32(params.friction.Cc / i_rod)
+    assert np.float32(d["GEN_CQ"]) == np.float32(params.friction.Cq)
+    assert np.float32(d["GEN_KF_CQ_ROD"]) == np.float32(params.friction.Cq / i_rod)
     assert "PLACEHOLDER" not in render_header(yamlio.load((ROOT / "params.yaml").read_text()))
+
+
+def test_header_carries_an_identified_quadratic_drag_to_the_laws_and_the_prediction():
+    data = yamlio.load((ROOT / "params.yaml").read_text())
+    data["friction"]["Cq"] = 0.003   # N m s^2/rad^2
+    d = _defines(render_header(data))
+    params = load_params(ROOT / "params.yaml", ["friction.Cq=0.003"])
+    i_rod = params.plant.I_eq - params.plant.J1 - params.plant.J2
+    assert np.float32(d["GEN_CQ"]) == np.float32(0.003)
+    assert np.float32(d["GEN_KF_CQ_ROD"]) == np.float32(0.003 / i_rod)
+    # a header without the key (an older params file) builds a firmware without drag
+    del data["friction"]["Cq"]
+    assert _defines(render_header(data))["GEN_CQ"] == 0.0

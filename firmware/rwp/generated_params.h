@@ -14,6 +14,8 @@
 /* friction (paper eq. 8): Cv N m s/rad, Cc N m */
 #define GEN_CV 0.0031f
 #define GEN_CC 0.011f
+/* quadratic (aerodynamic) drag, torque Cq thd |thd|: Cq N m s^2/rad^2 (0: none) */
+#define GEN_CQ 0.0f
 /* motor: Ra ohm, Kt N m/A; v_max V */
 #define GEN_RA 1.06f
 #define GEN_KT 0.0063f
@@ -42,6 +44,7 @@
 #define GEN_KF_B2 0.0f
 #define GEN_KF_CV_ROD 0.12610169f
 #define GEN_KF_CC_ROD 0.44745764f
+#define GEN_KF_CQ_ROD 0.0f
 /* Default per-trial numbers (TRIAL v2 sends its own): steady-state gains of the
  * kinematic (jerk PSD 29) and model-aided (bias PSD 1, accel PSD 0.031) filters,
  * estimator 0 fd / 1 kalman / 2 kalman_model, flags bit 0 dead zone, 1 law uses

@@ -53,11 +53,11 @@ def load_params(header: str, config: str) -> dict:
     v_max = c["RIG_V_MAX"]
     return {k: f32(v) for k, v in {
         "G": g["GEN_G"], "I_eq": g["GEN_I_EQ"], "J1": g["GEN_J1"], "J2": g["GEN_J2"],
-        "Cv": g["GEN_CV"], "Cc": g["GEN_CC"], "Ra": g["GEN_RA"], "Kt": g["GEN_KT"],
+        "Cv": g["GEN_CV"], "Cc": g["GEN_CC"], "Cq": g["GEN_CQ"], "Ra": g["GEN_RA"], "Kt": g["GEN_KT"],
         "Ts": g["GEN_TS"], "v_limit": min(g["GEN_V_MAX"], v_max), "v_full_scale": v_max,
         "integ_max": c["RIG_INTEG_MAX"],
         **{f"F{i}": g[f"GEN_KF_F{i}"] for i in range(9)}, **{f"B{i}": g[f"GEN_KF_B{i}"] for i in range(3)},
-        "cv_rod": g["GEN_KF_CV_ROD"], "cc_rod": g["GEN_KF_CC_ROD"],
+        "cv_rod": g["GEN_KF_CV_ROD"], "cc_rod": g["GEN_KF_CC_ROD"], "cq_rod": g["GEN_KF_CQ_ROD"],
         **{f"K_kalman{i}": g[f"GEN_KF_K_KALMAN{i}"] for i in range(3)},
         **{f"K_model{i}": g[f"GEN_KF_K_MODEL{i}"] for i in range(3)},
         "lp_a": g["GEN_LP_A"], "est_kind": g["GEN_EST_KIND"], "est_flags": g["GEN_EST_FLAGS"],
@@ -82,14 +82,16 @@ def control_step(inp: dict, p: dict) -> dict:
     (what the simulator and the virtual rig run); only the tolerance scales
     (sums of the magnitudes that float32 rounding acts on) are computed here.
     Returns u (N m), integ (rad s), thdd_hat (rad/s^2), add_d, bdd_d (rad/s^2),
-    T1, T2 (N m), V1, V2 (V), pwm1, pwm2, and the scales.
+    T1, T2 (N m), V1, V2 (V), pwm1, pwm2, and the scales. An input's ``Cq`` (quadratic
+    drag) replaces the firmware's compiled-in one.
     """
     from pipeline.control import allocation, laws, voltage
 
     theta = (inp["adc"] - inp["upright_counts"]) * inp["rad_per_count"]
     thd = inp["thd_hat"]
     e, ed = theta, thd
-    fr = laws.friction_hat(thd, p["Cv"], p["Cc"])            # eq. 8
+    cq = inp.get("Cq", p["Cq"])
+    fr = laws.friction_hat(thd, p["Cv"], p["Cc"], cq)        # eq. 8 plus the drag Cq thd |thd|
     gs = p["G"] * math.sin(theta)
     comp = gs - fr
     g0, g1, g2, g3 = inp["g0"], inp["g1"], inp["g2"], inp["g3"]
@@ -97,14 +99,14 @@ def control_step(inp: dict, p: dict) -> dict:
     law = inp["law"]
     if law == LAWS["PD"]:                                     # eq. 15
         terms = [gs, fr, g0 * e, g1 * ed]
-        u = laws.pd_law(theta, thd, g0, g1, p["G"], p["Cv"], p["Cc"])
+        u = laws.pd_law(theta, thd, g0, g1, p["G"], p["Cv"], p["Cc"], cq)
     elif law == LAWS["SMC"]:                                  # eqs. 21-35
         terms = [gs, fr, p["I_eq"] * g1 * ed, p["I_eq"] * g0]
-        u = laws.smc_law(theta, thd, g0, g1, g2, p["G"], p["I_eq"], p["Cv"], p["Cc"])
+        u = laws.smc_law(theta, thd, g0, g1, g2, p["G"], p["I_eq"], p["Cv"], p["Cc"], cq)
     else:                                                     # PID
         integ = laws.pid_integrate(integ, theta, p["Ts"], p["integ_max"])
         terms = [g0 * e, g1 * integ, g2 * ed, g3 * gs, g3 * fr]
-        u = laws.pid_law(theta, thd, integ, g0, g1, g2, g3, p["G"], p["Cv"], p["Cc"])
+        u = laws.pid_law(theta, thd, integ, g0, g1, g2, g3, p["G"], p["Cv"], p["Cc"], cq)
     thdd = (comp - u) / p["I_eq"]
     a = inp["alloc"]
     add, bdd, d1, d2 = allocation.allocate(u, p["J1"], p["J2"], a, inp["weight"])
@@ -141,7 +143,8 @@ def period_vector(params, p: dict, case: dict, rpc: float):
 
     The law, allocation, estimator and its flags come from ``case``; every constant
     the firmware has compiled in (generated_params.h, rig_config.h) overwrites the
-    slot control_vector filled from params, so both sides compute with the same numbers.
+    slot control_vector filled from params, so both sides compute with the same numbers;
+    a case's ``Cq`` and ``cq_rod`` (quadratic drag) replace the compiled-in ones.
     """
     import dataclasses
 
@@ -159,6 +162,7 @@ def period_vector(params, p: dict, case: dict, rpc: float):
     c = C.control_vector(prm, case["law"], kalman=kalman)
     c[C.GAIN0:C.GAIN3 + 1] = case["gains"]
     c[C.G_HAT], c[C.IEQ_HAT], c[C.CV_HAT], c[C.CC_HAT] = p["G"], p["I_eq"], p["Cv"], p["Cc"]
+    c[C.CQ_HAT] = case.get("Cq", p["Cq"])
     c[C.J1_HAT], c[C.J2_HAT], c[C.C1], c[C.C2] = p["J1"], p["J2"], p["J1"], p["J2"]
     c[C.RAKT1] = c[C.RAKT2] = f32(p["Ra"] / p["Kt"])
     c[C.VLAW], c[C.VMAX], c[C.PWM_MAX], c[C.PWM_Q] = 0.0, p["v_full_scale"], 255.0, 1.0
@@ -173,6 +177,7 @@ def period_vector(params, p: dict, case: dict, rpc: float):
         c[C.KF_DZ] = f32(0.5 * rpc) if flags & 1 else 0.0
         fric = case["kind"] == "kalman_model" and flags & 4
         c[C.KF_CV], c[C.KF_CC] = (p["cv_rod"], p["cc_rod"]) if fric else (0.0, 0.0)
+        c[C.KF_CQ] = case.get("cq_rod", p["cq_rod"]) if fric else 0.0
     c[C.REST_ON] = 1.0 if flags & 0x20 else 0.0
     c[C.REST_HALF], c[C.REST_FAR] = f32(f32(0.5 + 1e-3) * rpc), f32(f32(1.5 + 1e-3) * rpc)
     c[C.REST_OFFSET] = f32(p["rest_offset_counts"] * rpc)
@@ -233,8 +238,17 @@ def adc_sequences(params, p: dict, rng: random.Random) -> dict:
     return {"trial": trial[:1200], "drop": swing[:600], "steps": steps[:800], "rest": rest}, up, rpc
 
 
+# Quadratic drag for the cases that exercise it [N m s^2/rad^2]: about Cc at 2 rad/s, so that in
+# the drop and the trial the term is many float32 roundings of u (the firmware's build has Cq = 0)
+DRAG_CQ = 0.003
+
+
 def period_cases(params, p: dict, rng: random.Random) -> list:
-    """Each estimator kind (and the fd low-pass, and thdd = estimate) x each law x each sequence."""
+    """Each estimator kind (and the fd low-pass, and thdd = estimate) x each law x each sequence.
+
+    Then with quadratic drag (``DRAG_CQ``, in the laws and in the model-aided prediction):
+    the swinging sequences with the model-aided filter and with raw differences, each law.
+    """
     seqs, up, rpc = adc_sequences(params, p, rng)
     k_kal = [p[f"K_kalman{i}"] for i in range(3)]
     k_mod = [p[f"K_model{i}"] for i in range(3)]
@@ -254,6 +268,19 @@ def period_cases(params, p: dict, rng: random.Random) -> list:
                         "kind_code": KINDS[kind], "flags": flags | (THDD[thdd] << 3), "thdd": thdd,
                         "K": [f32(k) for k in K], "lp_a": f32(lp_a), "upright_counts": up,
                         "rad_per_count": rpc, "adc": adc}
+                case["out"] = period_run(params, p, case)
+                cases.append(case)
+    cq = f32(DRAG_CQ)
+    cq_rod = f32(cq / (p["I_eq"] - p["J1"] - p["J2"]))
+    drag_estimators = [e for e in estimators if e[0] == "kalman_model" and e[1] & 4] + [estimators[0]]
+    for name in ("drop", "trial"):
+        for kind, flags, K, lp_a, thdd in drag_estimators:
+            for law, g in laws.items():
+                case = {"seq": name, "law": law, "law_code": LAWS[law.upper()], "gains": [f32(x) for x in g],
+                        "alloc": "equal_torque", "alloc_code": 0, "weight": 0.5, "kind": kind,
+                        "kind_code": KINDS[kind], "flags": flags | (THDD[thdd] << 3), "thdd": thdd,
+                        "K": [f32(k) for k in K], "lp_a": f32(lp_a), "upright_counts": up,
+                        "rad_per_count": rpc, "adc": seqs[name], "Cq": cq, "cq_rod": cq_rod}
                 case["out"] = period_run(params, p, case)
                 cases.append(case)
     return cases
@@ -289,6 +316,23 @@ def make_inputs(rng: random.Random) -> list:
     return cases
 
 
+def make_drag_inputs(rng: random.Random) -> list:
+    """Law inputs with quadratic drag ``DRAG_CQ``: each law and allocation, rates up to 6 rad/s."""
+    cases = []
+    gains = {"PD": (15.0, 15.0, 0.0, 0.0), "SMC": (10.0, 2.0, 0.1, 0.0), "PID": (30.0, 1.0, 2.0, 1.0)}
+    for law, g in gains.items():
+        for alloc in ALLOCS:
+            for _ in range(12):
+                thd = rng.choice([0.0, rng.uniform(-0.05, 0.05), rng.uniform(-6, 6), rng.uniform(-6, 6)])
+                cases.append({
+                    "adc": rng.randint(482, 542), "upright_counts": f32(512.0),
+                    "rad_per_count": f32(2 * math.pi * 3 / 1024), "thd_hat": f32(thd), "integ": 0.0,
+                    "law": LAWS[law], "alloc": ALLOCS[alloc], "weight": f32(0.5),
+                    "g0": f32(g[0]), "g1": f32(g[1]), "g2": f32(g[2]), "g3": f32(g[3]), "Cq": f32(DRAG_CQ),
+                })
+    return cases
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--header", required=True)
@@ -301,6 +345,8 @@ def main(argv=None) -> int:
     p = load_params(args.header, args.config)
     rng = random.Random(args.seed)
     vectors = [{"in": i, "out": control_step(i, p)} for i in make_inputs(rng)]
+    # a generator of their own, so that the drag cases leave every other vector as it was
+    vectors += [{"in": i, "out": control_step(i, p)} for i in make_drag_inputs(random.Random(args.seed + 1))]
     from pipeline.model.params import load_params as load_yaml_params
 
     est = period_cases(load_yaml_params(args.params), p, rng)

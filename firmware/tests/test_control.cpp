@@ -43,6 +43,19 @@ TEST(friction_sign_zero_is_zero_and_odd)
     CHECK(friction_hat(&c.ctrl, -2.0f) == -friction_hat(&c.ctrl, 2.0f));
 }
 
+TEST(friction_with_drag_adds_cq_thd_abs_thd_and_stays_odd)
+{
+    RigConfig c = cfg();
+    c.ctrl.Cq = 0.003f;  // N m s^2/rad^2
+    ctrl_precompute(&c.ctrl);
+    CHECK(c.ctrl.has_cq);
+    CHECK(friction_hat(&c.ctrl, 0.0f) == 0.0f);
+    // sgn(thd)(Cv |thd| + Cc) + Cq thd |thd| at 3 rad/s; float32 rounding of a few terms
+    const double want = 3.0 * c.ctrl.Cv + c.ctrl.Cc + 0.003 * 9.0;
+    CHECK_NEAR(friction_hat(&c.ctrl, 3.0f), want, 1e-6 * want);
+    CHECK(friction_hat(&c.ctrl, -3.0f) == -friction_hat(&c.ctrl, 3.0f));
+}
+
 TEST(pd_at_rest_upright_commands_nothing)
 {
     const RigConfig c = cfg();

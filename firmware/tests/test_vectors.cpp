@@ -51,6 +51,8 @@ TEST(vectors_use_the_firmware_constants)
     CHECK(F(p, "J2") == c.ctrl.J2);
     CHECK(F(p, "Cv") == c.ctrl.Cv);
     CHECK(F(p, "Cc") == c.ctrl.Cc);
+    CHECK(F(p, "Cq") == c.ctrl.Cq);
+    CHECK(c.ctrl.has_cq == (c.ctrl.Cq != 0.0f));
     CHECK(F(p, "Ra") == c.ctrl.Ra);
     CHECK(F(p, "Kt") == c.ctrl.Kt);
     CHECK(F(p, "Ts") == c.ctrl.Ts);
@@ -61,7 +63,22 @@ TEST(vectors_use_the_firmware_constants)
     for (int i = 0; i < 3; i++) CHECK(F(p, ("B" + std::to_string(i)).c_str()) == c.est.B[i]);
     CHECK(F(p, "cv_rod") == c.est.cv_rod);
     CHECK(F(p, "cc_rod") == c.est.cc_rod);
+    CHECK(F(p, "cq_rod") == c.est.cq_rod);
+    CHECK(c.est.has_cq == (c.est.cq_rod != 0.0f));
 }
+
+namespace {
+/** The build's law constants, with a vector's quadratic drag `Cq` when it carries one. */
+CtrlParams with_drag(const CtrlParams &base, const Json &in)
+{
+    CtrlParams p = base;
+    if (in.has("Cq")) {
+        p.Cq = F(in, "Cq");
+        ctrl_precompute(&p);
+    }
+    return p;
+}
+}  // namespace
 
 TEST(control_law_parity_with_python_reference)
 {
@@ -71,7 +88,7 @@ TEST(control_law_parity_with_python_reference)
     rig_default_config(&c);
     const Json &v = j["vectors"];
     CHECK(v.size() >= 100);
-    int pwm_off_by_one = 0;
+    int pwm_off_by_one = 0, drag = 0;
     for (size_t i = 0; i < v.size(); i++) {
         const Json &in = v[i]["in"], &out = v[i]["out"];
         LawConfig l;
@@ -86,9 +103,22 @@ TEST(control_law_parity_with_python_reference)
         s.integ = F(in, "integ");
         const float theta = adc_to_theta((uint16_t)in["adc"].num, F(in, "upright_counts"),
                                          F(in, "rad_per_count"));
+        const CtrlParams cp = with_drag(c.ctrl, in);
+        const CtrlState s0 = s;
         CtrlOut o;
-        ctrl_step(&c.ctrl, &l, theta, F(in, "thd_hat"), &s, &o);
+        ctrl_step(&cp, &l, theta, F(in, "thd_hat"), &s, &o);
         const double rel = 1e-5;
+        if (cp.Cq != c.ctrl.Cq) {
+            // the drag enters the demand as -Cq thd |thd| (times ff for the PID): against the
+            // build's own law on the same input, within the float32 rounding of the terms
+            CtrlState sb = s0;
+            CtrlOut b;
+            ctrl_step(&c.ctrl, &l, theta, F(in, "thd_hat"), &sb, &b);
+            const double w = (l.law == LAW_PID) ? l.g[3] : 1.0, thd = F(in, "thd_hat");
+            const double dq = -w * (cp.Cq - c.ctrl.Cq) * thd * std::fabs(thd);
+            CHECK_NEAR((double)o.u - b.u, dq, 2.0 * rel * out["u_scale"].num + 1e-12);
+            drag += std::fabs(dq) > 100.0 * rel * out["u_scale"].num;  // far above the rounding
+        }
         CHECK_NEAR(theta, out["theta"].num, rel * std::fabs(out["theta"].num) + 1e-9);
         CHECK_NEAR(o.u, out["u"].num, rel * out["u_scale"].num + 1e-12);
         CHECK_NEAR(s.integ, out["integ"].num, rel * (std::fabs(out["integ"].num) + c.ctrl.Ts) + 1e-12);
@@ -99,6 +129,7 @@ TEST(control_law_parity_with_python_reference)
         pwm_off_by_one += (o.pwm1 != (int)out["pwm1"].num) + (o.pwm2 != (int)out["pwm2"].num);
     }
     CHECK(pwm_off_by_one <= 2);  // a rounding tie can differ, not a habit
+    CHECK(drag >= 20);  // the drag vectors include fast ones, where the term is not lost in rounding
 }
 
 /**
@@ -123,7 +154,7 @@ TEST(control_period_parity_with_python_reference)
     rig_default_config(&c);
     const Json &cases = j["periods"];
     CHECK(cases.size() >= 9 * 3);
-    int worst_pwm = 0, pwm_off = 0, periods = 0;
+    int worst_pwm = 0, pwm_off = 0, periods = 0, drag_cases = 0;
     double worst_thd = 0.0, worst_du = 0.0;
     for (size_t k = 0; k < cases.size(); k++) {
         const Json &cs = cases[k];
@@ -139,6 +170,14 @@ TEST(control_period_parity_with_python_reference)
         ec.lp_a = F(cs, "lp_a");
         const float up = F(cs, "upright_counts"), rpc = F(cs, "rad_per_count");
         ec.dz = (ec.flags & EST_FLAG_DEADZONE) ? 0.5f * rpc : 0.0f;
+        // the case's quadratic drag, in the laws and in the prediction, or the build's
+        const CtrlParams cp = with_drag(c.ctrl, cs);
+        EstParams ep = c.est;
+        if (cs.has("cq_rod")) {
+            ep.cq_rod = F(cs, "cq_rod");
+            ep.has_cq = ep.cq_rod != 0.0f;
+            drag_cases += cp.has_cq && ep.has_cq;
+        }
         const Json &adc = cs["adc"], &o = cs["out"], &state = o["state"];
         Estimator free_e, e;
         CtrlState free_s = {0.0f, 0, 0, 0, 0}, st = {0.0f, 0, 0, 0, 0};
@@ -147,7 +186,7 @@ TEST(control_period_parity_with_python_reference)
         for (size_t i = 0; i < n; i++) {
             const float th = adc_to_theta((uint16_t)adc[i].num, up, rpc);
             CtrlOut out;
-            ctrl_period(&c.ctrl, &c.est, &l, &ec, &free_e, &free_s, th, &out);
+            ctrl_period(&cp, &ep, &l, &ec, &free_e, &free_s, th, &out);
             const double dthd = std::fabs(out.thd_hat - o["thd_hat"][i].num);
             CHECK(dthd <= 1e-3);
             worst_thd = std::max(worst_thd, dthd);
@@ -165,7 +204,7 @@ TEST(control_period_parity_with_python_reference)
             st.rest_n = (uint8_t)x[9].num;
             st.flick = (uint8_t)x[10].num;
             st.block = (uint8_t)x[11].num;
-            ctrl_period(&c.ctrl, &c.est, &l, &ec, &e, &st, th, &out);
+            ctrl_period(&cp, &ep, &l, &ec, &e, &st, th, &out);
             const double u = o["u"][i].num, du = std::fabs(out.u - u);
             const double terms = std::fabs(l.g[0] * th) + (std::fabs(l.g[1]) + std::fabs(l.g[2])) *
                                  std::fabs(out.thd_hat);
@@ -181,8 +220,9 @@ TEST(control_period_parity_with_python_reference)
             periods++;
         }
     }
-    std::fprintf(stderr, "  control period parity over %d periods: free-running worst |d thd_hat| "
-                 "%.3g rad/s; one period worst |d u| %.3g N m, |d pwm| %d (%d periods off by one)\n",
-                 periods, worst_thd, worst_du, worst_pwm, pwm_off);
+    std::fprintf(stderr, "  control period parity over %d periods (%d cases with drag Cq): free-running "
+                 "worst |d thd_hat| %.3g rad/s; one period worst |d u| %.3g N m, |d pwm| %d (%d periods "
+                 "off by one)\n", periods, drag_cases, worst_thd, worst_du, worst_pwm, pwm_off);
+    CHECK(drag_cases >= 12);
     CHECK(pwm_off * 200 <= periods);
 }

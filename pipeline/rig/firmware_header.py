@@ -1,7 +1,7 @@
 """Write the firmware's generated constants header from ``params.yaml``.
 
 The firmware never carries hand-typed physical numbers: ``G``, ``I_eq``,
-``J1``, ``J2``, ``Cv``, ``Cc``, ``Ra``, ``Kt``, ``Ts``, the estimator's ``F``, ``B`` and friction
+``J1``, ``J2``, ``Cv``, ``Cc``, ``Cq``, ``Ra``, ``Kt``, ``Ts``, the estimator's ``F``, ``B`` and friction
 constants and its default gains all come from here (docs/model.md sections 1, 3, 4;
 the estimator of firmware/rwp/src/estimator.h). The gains are
 :func:`pipeline.estimate.loop.fixed_gains` of the same params (the host sends
@@ -30,7 +30,7 @@ def derived(params: dict) -> dict:
     Parameters
     ----------
     params : dict
-        ``plant.{m1,r1,m2,r2,mp,l,g}``, ``friction.{Cv,Cc}``,
+        ``plant.{m1,r1,m2,r2,mp,l,g}``, ``friction.{Cv,Cc}`` (and ``Cq``, default 0),
         ``motor.{Ra,Kt,Kv,v_max}``, ``control.rate_hz``,
         ``sensor.{adc_bits,pot_turns}``.
 
@@ -53,6 +53,7 @@ def derived(params: dict) -> dict:
         "G": (m1 - m2) * g * l / 2.0,
         "Cv": float(f["Cv"]),
         "Cc": float(f["Cc"]),
+        "Cq": float(f.get("Cq", 0.0)),
         "Ra": float(m["Ra"]),
         "Kt": float(m["Kt"]),
         "v_max": float(m["v_max"]),
@@ -87,7 +88,8 @@ def estimator_defaults(params: dict) -> dict:
              | (4 if est.friction_in_prediction else 0) | (THDD_CODES[co.thdd] << 3))
     i_rod = p.plant.I_eq - p.plant.J1 - p.plant.J2
     return {"F": np.ravel(mod["F"]), "B": np.ravel(mod["B"]), "K_kalman": kin["K"], "K_model": mod["K"],
-            "cv_rod": p.friction.Cv / i_rod, "cc_rod": p.friction.Cc / i_rod, "lp_a": lp_a,
+            "cv_rod": p.friction.Cv / i_rod, "cc_rod": p.friction.Cc / i_rod,
+            "cq_rod": p.friction.Cq / i_rod, "lp_a": lp_a,
             "kind": RATE_CODES[co.estimator], "flags": flags, "estimate": est}
 
 
@@ -112,6 +114,8 @@ def render_header(params: dict) -> str:
         "/* friction (paper eq. 8): Cv N m s/rad, Cc N m */",
         f"#define GEN_CV {_f32(d['Cv'])}",
         f"#define GEN_CC {_f32(d['Cc'])}",
+        "/* quadratic (aerodynamic) drag, torque Cq thd |thd|: Cq N m s^2/rad^2 (0: none) */",
+        f"#define GEN_CQ {_f32(d['Cq'])}",
         "/* motor: Ra ohm, Kt N m/A; v_max V */",
         f"#define GEN_RA {_f32(d['Ra'])}",
         f"#define GEN_KT {_f32(d['Kt'])}",
@@ -130,6 +134,7 @@ def render_header(params: dict) -> str:
         *[f"#define GEN_KF_B{i} {_f32(v)}" for i, v in enumerate(e["B"])],
         f"#define GEN_KF_CV_ROD {_f32(e['cv_rod'])}",
         f"#define GEN_KF_CC_ROD {_f32(e['cc_rod'])}",
+        f"#define GEN_KF_CQ_ROD {_f32(e['cq_rod'])}",
         "/* Default per-trial numbers (TRIAL v2 sends its own): steady-state gains of the",
         f" * kinematic (jerk PSD {e['estimate'].jerk_psd:g}) and model-aided (bias PSD "
         f"{e['estimate'].bias_psd:g}, accel PSD {e['estimate'].accel_psd:g}) filters,",

@@ -17,6 +17,7 @@ void rig_default_config(RigConfig *c)
     p->J2 = GEN_J2;
     p->Cv = GEN_CV;
     p->Cc = GEN_CC;
+    p->Cq = GEN_CQ;
     p->Ra = GEN_RA;
     p->Kt = GEN_KT;
     p->Ts = GEN_TS;
@@ -46,6 +47,8 @@ void rig_default_config(RigConfig *c)
     c->est.B[2] = GEN_KF_B2;
     c->est.cv_rod = GEN_KF_CV_ROD;
     c->est.cc_rod = GEN_KF_CC_ROD;
+    c->est.cq_rod = GEN_KF_CQ_ROD;
+    c->est.has_cq = GEN_KF_CQ_ROD != 0.0f;
 
     // the build's default estimator (params.yaml); every TRIAL sends its own
     EstConfig *d = &c->est_default;

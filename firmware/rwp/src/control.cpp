@@ -18,6 +18,7 @@ void ctrl_precompute(CtrlParams *p)
     p->pwm_per_volt = 255.0f / p->v_full_scale;
     p->volt_per_pwm = p->v_full_scale / 255.0f;
     p->torque_per_pwm = p->volt_per_pwm / p->Ra_Kt;
+    p->has_cq = p->Cq != 0.0f;
 }
 
 float sin_rod(float x)
@@ -41,7 +42,11 @@ static float sgnf(float x)
 
 float friction_hat(const CtrlParams *p, float thd)
 {
-    return sgnf(thd) * (p->Cv * fabsf(thd) + p->Cc);
+    const float a = fabsf(thd);
+    // (Cv + Cq |thd|) |thd|: the drag costs one multiply-add, and nothing without it (the
+    // byte test keeps the Cq = 0 period as it was, bit for bit and within a few cycles)
+    const float cv = p->has_cq ? p->Cv + p->Cq * a : p->Cv;
+    return sgnf(thd) * (cv * a + p->Cc);
 }
 
 float sat_unit(float x)

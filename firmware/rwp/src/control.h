@@ -22,6 +22,7 @@ struct CtrlParams {
     float J1, J2;       /**< wheel spin inertias, kg m^2; also (c1, c2) */
     float Cv;           /**< viscous friction, N m s/rad */
     float Cc;           /**< Coulomb friction, N m */
+    float Cq;           /**< quadratic (aerodynamic) drag, N m s^2/rad^2 (torque Cq thd |thd|) */
     float Ra;           /**< armature resistance, ohm */
     float Kt;           /**< torque constant, N m/A */
     float Ts;           /**< control period, s */
@@ -45,6 +46,7 @@ struct CtrlParams {
     uint8_t rest_exit;       /**< periods outside it before driving again */
     uint8_t rest_block;      /**< resting, readings are checked in blocks of this many periods */
     uint8_t rest_flicker;    /**< this many outside the code in a block end the rest (0: never) */
+    uint8_t has_cq;          /**< Cq != 0 (ctrl_precompute): without drag the period skips its term */
 };
 
 /** What a TRIAL selects: law, gains, allocation. */
@@ -87,7 +89,8 @@ float sin_rod(float x);
 /** theta = (adc - upright_counts) * rad_per_count, rad. */
 float adc_to_theta(uint16_t adc, float upright_counts, float rad_per_count);
 
-/** Friction estimate sgn(thd)(Cv |thd| + Cc), sgn(0) = 0 (paper eq. 8), N m. */
+/** Friction estimate sgn(thd)(Cv |thd| + Cc) + Cq thd |thd|, sgn(0) = 0 (paper eq. 8 plus
+ *  the quadratic drag, docs/model.md section 3), N m. */
 float friction_hat(const CtrlParams *p, float thd);
 
 /** sat(x) clipped to [-1, 1]. */

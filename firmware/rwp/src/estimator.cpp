@@ -36,7 +36,7 @@ static void predict(const Estimator *e, const EstParams *p, const EstConfig *c, 
     }
     if (!model || !(c->flags & EST_FLAG_FRICTION)) return;
     const float cvr = p->cv_rod, ccr = p->cc_rod, ts = p->Ts;
-    if (cvr == 0.0f && ccr == 0.0f) return;
+    if (cvr == 0.0f && ccr == 0.0f && !p->has_cq) return;
     const float net = w + x2;
     if (x1 == 0.0f && fabsf(net) <= ccr) {  // at rest, inside the stick zone
         out[0] = x0;
@@ -44,9 +44,13 @@ static void predict(const Estimator *e, const EstParams *p, const EstConfig *c, 
         return;
     }
     const float s = (x1 > 0.0f || (x1 == 0.0f && net > 0.0f)) ? 1.0f : -1.0f;
-    const float acc = net - s * (cvr * fabsf(x1) + ccr);
+    const float a1 = fabsf(x1);
+    // |friction| at x1; the drag (Cv + Cq |x1|) |x1| costs one multiply-add, nothing without it
+    const float cv = p->has_cq ? cvr + p->cq_rod * a1 : cvr;
+    const float fm = cv * a1 + ccr;
+    const float acc = net - s * fm;
     const float x1n = x1 + acc * ts;
-    if (x1n * s < 0.0f && fabsf(net) <= ccr + cvr * fabsf(x1)) {  // stops within the period
+    if (x1n * s < 0.0f && fabsf(net) <= fm) {  // stops within the period
         const float t_stop = -x1 / acc;
         out[0] = x0 + 0.5f * x1 * t_stop;
         out[1] = 0.0f;

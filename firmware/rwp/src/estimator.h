@@ -4,7 +4,8 @@
  *        pipeline/control/controller.py controller_update / kf_predict:
  *
  *     fd:            thd = thd_lp += lp_a ((z - z_prev) / Ts - thd_lp),  thdd = (thd - thd_prev) / Ts
- *     kalman(_model): p = F x + B w  (less Karnopp friction with its stick zone when enabled),
+ *     kalman(_model): p = F x + B w  (less Karnopp friction, viscous + Coulomb + quadratic drag,
+ *                     with its stick zone when enabled),
  *                     r = z - p[0]   (dead zone: r -+ dz beyond +-dz, else 0),   x = p + K r
  *
  * x = (theta [rad], thd [rad/s], a [rad/s^2]); for kalman, a is the rod's
@@ -40,6 +41,8 @@ struct EstParams {
     float B[3];    /**< known-input column of kalman_model (kalman: none) */
     float cv_rod;  /**< Cv / I_rod, 1/s */
     float cc_rod;  /**< Cc / I_rod, rad/s^2 */
+    float cq_rod;  /**< Cq / I_rod, 1/rad (quadratic drag) */
+    uint8_t has_cq; /**< cq_rod != 0: without drag the prediction skips its term */
 };
 
 /** Per trial (TRIAL v2). */
