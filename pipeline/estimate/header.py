@@ -28,10 +28,11 @@ _HEADER = """\
  * State x = (theta [rad], theta_dot [rad/s], {third}).
  * Each period: p = predict(x, w);  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
  *              x = p + K r.   w: rod acceleration [rad/s^2] from gravity and the applied volts.
- * predict(x, w) = F x + B w, less friction when RWP_KF_CC_ROD > 0 (Karnopp, paper eq. 8, as
- * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
- * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
- * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
+ * predict(x, w) = F x + B w, less friction when RWP_KF_CC_ROD > 0 (Karnopp, paper eq. 8 plus the
+ * quadratic drag, as pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest
+ * (x[1] == 0) with |a| <= CC stays put; otherwise, with f = (CV + CQ |x[1]|) |x[1]| + CC,
+ * acc = a - s f, s = sgn(x[1]) (sgn(a) at rest), and a rate that would change sign within T
+ * (with |a| <= f) stops at zero.
  * Provenance: params {params_sha}.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
@@ -43,6 +44,7 @@ _HEADER = """\
 #define RWP_KF_DEADZONE_RAD {dz_c}
 #define RWP_KF_CV_ROD {cv_c} /* Cv / I_rod [1/s] */
 #define RWP_KF_CC_ROD {cc_c} /* Cc / I_rod [rad/s^2] */
+#define RWP_KF_CQ_ROD {cq_c} /* Cq / I_rod [1/rad] (quadratic drag) */
 
 static const float RWP_KF_F[3][3] = {{
 {F}
@@ -86,4 +88,5 @@ def render_header(gains: dict[str, Any], *, params_sha: str = "defaults",
         law_uses=int(bool(gains["law_uses_estimate"])), dz_c=c_float(gains["deadzone_rad"]),
         rate_c=c_float(gains["rate_hz"]), cv_c=c_float(gains["friction"][0]),
         cc_c=c_float(gains["friction"][1]),
+        cq_c=c_float(gains["friction"][2] if len(gains["friction"]) > 2 else 0.0),
         F=rows, B=_floats(gains["B"]), K=_floats(gains["K"]))
