@@ -8,10 +8,11 @@
  * State x = (theta [rad], theta_dot [rad/s], disturbance acceleration [rad/s^2]).
  * Each period: p = predict(x, w);  r = z - p[0];  if (DEADZONE > 0) r = r > DZ ? r - DZ : (r < -DZ ? r + DZ : 0);
  *              x = p + K r.   w: rod acceleration [rad/s^2] from gravity and the applied volts.
- * predict(x, w) = F x + B w, less friction when RWP_KF_CC_ROD > 0 (Karnopp, paper eq. 8, as
- * pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest (x[1] == 0) with
- * |a| <= CC stays put; otherwise acc = a - s (CV |x[1]| + CC), s = sgn(x[1]) (sgn(a) at rest),
- * and a rate that would change sign within T (with |a| <= CC + CV |x[1]|) stops at zero.
+ * predict(x, w) = F x + B w, less friction when RWP_KF_CC_ROD > 0 (Karnopp, paper eq. 8 plus the
+ * quadratic drag, as pipeline/control/controller.py kf_predict): with a = w + x[2], a rod at rest
+ * (x[1] == 0) with |a| <= CC stays put; otherwise, with f = (CV + CQ |x[1]|) |x[1]| + CC,
+ * acc = a - s f, s = sgn(x[1]) (sgn(a) at rest), and a rate that would change sign within T
+ * (with |a| <= f) stops at zero.
  * Provenance: params params.yaml sha256 143f7a40877e7d03f66477fc42cb5222ba3ec9c6d354ce9fdc574d5a8392e384.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
@@ -23,6 +24,7 @@
 #define RWP_KF_DEADZONE_RAD 0.00920388473f
 #define RWP_KF_CV_ROD 0.126101695f /* Cv / I_rod [1/s] */
 #define RWP_KF_CC_ROD 0.447457627f /* Cc / I_rod [rad/s^2] */
+#define RWP_KF_CQ_ROD 0.0f /* Cq / I_rod [1/rad] (quadratic drag) */
 
 static const float RWP_KF_F[3][3] = {
     {1.0f, 0.002f, 2e-06f},

@@ -63,7 +63,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 384
-  seconds: 113.16
+  seconds: 23.54
   budget: 15
   popsize: 6
   seed: 1
