@@ -5,7 +5,9 @@ Several recordings are fitted jointly by bounded nonlinear least squares
 ``x_scale='jac'``): the shared ratios ``G/I``, ``Cv/I``, ``Cc/I`` (and
 ``Cq/I`` for the ``vcq`` model) of the free response, and for each recording
 its start (a release instant from rest, or the angle and rate of a swing
-already under way) and the sensor's angle offset. With ``G`` from the masses
+already under way) and the sensor's angle offset. A decay recorded to rest has
+one cost basin per half swing at which the model sticks; the fit tries the
+neighbouring ones and keeps the lowest (see :func:`_other_stick_basins`). With ``G`` from the masses
 (``params.plant``) the ratios give the rod's effective inertia ``I``, ``Cv``,
 ``Cc`` and ``Cq``; ``I`` is compared with ``I_arm`` (wheels free) and ``I_eq``
 (wheels locked) to say which hypothesis the data support.
@@ -366,21 +368,10 @@ def _fit_model(drops: list[DropWindow], model: str, settings: FrictionSettings,
     for label, x0 in starts:
         lo[:n_shared] = [1e-6 * x0[0]] + [0.0] * (n_shared - 1)
         x0 = np.clip(x0, lo, hi)
-        try:
-            # The trust-region step is an SVD of a tall, narrow Jacobian: one BLAS thread does it
-            # in a millisecond; many, on a shared machine, ten times slower (benchmarks/fit_speed.py).
-            with threadpool_limits(1, user_api="blas"):
-                sol = least_squares(prob.residuals, x0, jac=lambda x, *_: prob.jacobian(x), bounds=(lo, hi),
-                                    x_scale="jac", method="trf", max_nfev=settings.max_nfev,
-                                    xtol=1e-10, ftol=1e-12, gtol=1e-10)
-        except ValueError as exc:   # non-finite residuals at the start
-            sol = None
-            msg = str(exc)
-        ok = sol is not None and sol.status > 0 and np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.fun))
-        rmse = math.sqrt(float(sol.fun @ sol.fun) / sol.fun.size) if ok else math.inf
+        sol, rmse, msg = _solve(prob, x0, lo, hi, settings)
         if best is None or rmse < best[1]:
             best = (sol, rmse, x0, label)
-        if ok and (rmse <= 3 * floor or label.startswith("from vc") or x_start is not None):
+        if math.isfinite(rmse) and (rmse <= 3 * floor or label.startswith("from vc") or x_start is not None):
             break           # at the sensor floor, or vcq refining vc: no other start does better
     sol, rmse, x0, start = best
     if not math.isfinite(rmse):
@@ -388,6 +379,8 @@ def _fit_model(drops: list[DropWindow], model: str, settings: FrictionSettings,
         raise UserError(f"{names}: the friction fit ({model}) did not converge ({why}): "
                         "check the angle column's units (rad) and the sample times")
     lo[:n_shared] = [1e-6 * x0[0]] + [0.0] * (n_shared - 1)
+    if x_start is None:
+        sol, rmse, start = _other_stick_basins(prob, sol, rmse, start, lo, hi, settings)
     if sol.x[0] <= lo[0] * 1.0001:
         raise UserError(f"{names}: the friction fit ({model}) put G/I at its bound: no pendulum motion fits")
     x, res = sol.x, sol.fun
@@ -398,6 +391,82 @@ def _fit_model(drops: list[DropWindow], model: str, settings: FrictionSettings,
     bic = n_eff * math.log(rss / n) + p * math.log(n_eff)
     return {"model": model, "prob": prob, "x": x, "res": res, "rmse": rmse, "cov": cov, "bic": bic,
             "structure": swing_structure(prob, x, res), "sol": sol, "start": start, "x0": x0}
+
+
+def _solve(prob: _Problem, x0: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+           settings: FrictionSettings) -> tuple[Any, float, str]:
+    """One local least-squares fit from ``x0``: the solution, its RMS (inf if it failed) and why."""
+    try:
+        # The trust-region step is an SVD of a tall, narrow Jacobian: one BLAS thread does it
+        # in a millisecond; many, on a shared machine, ten times slower (benchmarks/fit_speed.py).
+        with threadpool_limits(1, user_api="blas"):
+            sol = least_squares(prob.residuals, x0, jac=lambda x, *_: prob.jacobian(x), bounds=(lo, hi),
+                                x_scale="jac", method="trf", max_nfev=settings.max_nfev,
+                                xtol=1e-10, ftol=1e-12, gtol=1e-10)
+    except ValueError as exc:   # non-finite residuals at the start
+        return None, math.inf, str(exc)
+    ok = sol.status > 0 and np.all(np.isfinite(sol.x)) and np.all(np.isfinite(sol.fun))
+    return sol, (math.sqrt(float(sol.fun @ sol.fun) / sol.fun.size) if ok else math.inf), sol.message
+
+
+def _stick_counts(prob: _Problem, x: np.ndarray) -> list[int]:
+    """Turning points each drop's model passes before it sticks for good (-1: it never sticks)."""
+    out = []
+    for i in range(len(prob.drops)):
+        _, om = prob.model_one(x, i)
+        moving = np.flatnonzero(om != 0.0)
+        if moving.size == 0 or moving[-1] == om.size - 1:
+            out.append(-1)
+            continue
+        s = np.sign(om[:moving[-1] + 1])
+        s = s[s != 0]
+        out.append(int(np.count_nonzero(np.diff(s) != 0)))
+    return out
+
+
+def _other_stick_basins(prob: _Problem, sol: Any, rmse: float, start: str, lo: np.ndarray, hi: np.ndarray,
+                        settings: FrictionSettings) -> tuple[Any, float, str]:
+    """The best fit over the half swing at which the model sticks, where it sticks inside the window.
+
+    A decay recorded to rest makes the cost multimodal: the Karnopp stick ends
+    the model's motion at a turning point, and parameters that stick one half
+    swing earlier or later form another basin, separated by a ridge where the
+    extra half swing appears. A local solver stays in the basin of its start,
+    which the decrement guesses can miss by one half swing; the fit is then
+    biased by many stderrs (Cv up, Cc down) while the truth has the lower cost
+    (benchmarks/friction_coverage.py, the full decay on the potentiometer). So
+    the friction ratios are scaled until the model sticks one half swing
+    earlier (larger) or later (smaller), refitted from there, and the lowest
+    cost kept, walking on while it falls.
+    """
+    n_shared = prob.n_shared
+    counts = _stick_counts(prob, sol.x)
+    if max(counts) < 0:
+        return sol, rmse, start
+    best = (sol, rmse, start)
+    for direction in (+1, -1):
+        for _ in range(3):          # a few half swings either way at most
+            x = best[0].x
+            ref = _stick_counts(prob, x)
+            n = max(max(ref), 2)
+            trial = None
+            for k in (1.0, 2.0, 4.0):
+                f = 1.0 + direction * k / n
+                if f <= 0:
+                    break
+                x_try = x.copy()
+                x_try[1:n_shared] = x[1:n_shared] * f
+                got = _stick_counts(prob, x_try)
+                if got != ref and all(g >= 0 for g in got):
+                    trial = np.clip(x_try, lo, hi)
+                    break
+            if trial is None:
+                break
+            s_new, r_new, _ = _solve(prob, trial, lo, hi, settings)
+            if not r_new < best[1] * (1 - 1e-9):
+                break
+            best = (s_new, r_new, f"{best[2]}, then {'earlier' if direction > 0 else 'later'} stick")
+    return best
 
 
 def _floor(drops: list[DropWindow]) -> float:
