@@ -23,8 +23,9 @@ dependence leaves a smooth pattern there (see :func:`swing_structure`).
 Standard errors are the sandwich form with a Newey-West (Bartlett) estimate of
 the residuals' correlation (:func:`statsmodels.stats.sandwich_covariance.S_hac_simple`),
 its window at least ``hac_lag_s`` and six times the residuals' own correlation
-length, or, where larger, the covariance clustered by half swing: a misfit's
-slowly varying residual widens them. With
+length, or, where larger, the covariance clustered by half swing, each half
+swing's residual corrected for the fit's leverage there (CR2, see
+:func:`_cr2_residual`): a misfit's slowly varying residual widens them. With
 several recordings each is also fitted alone and the spread between them
 (divided by sqrt(N)) is a floor under the joint stderr.
 
@@ -235,16 +236,35 @@ def _covariance(prob: _Problem, x: np.ndarray, res: np.ndarray) -> dict[str, Any
     n_clusters = 0
     for i, w in enumerate(prob.drops):
         m = w.t_s.size
-        g = J[row:row + m] * res[row:row + m, None]
         for a, b in _half_swings(prob, x, i):
-            s_c = g[a:b].sum(axis=0)
+            Jc = J[row + a:row + b]
+            s_c = Jc.T @ _cr2_residual(Jc, JtJ_inv, res[row + a:row + b])
             meat_c += np.outer(s_c, s_c)
             n_clusters += 1
         row += m
-    k = max(n_clusters, 2)
-    cov_cl = JtJ_inv @ meat_c @ JtJ_inv * (k / (k - 1)) * ((n - 1) / dof)
+    cov_cl = JtJ_inv @ meat_c @ JtJ_inv
     return {"iid": s2 * JtJ_inv, "hac": cov_hac, "cluster": cov_cl, "n_clusters": n_clusters,
             "n_eff": min(n_eff, float(n)), "lags": lags_used}
+
+
+def _cr2_residual(Jc: np.ndarray, JtJ_inv: np.ndarray, r: np.ndarray) -> np.ndarray:
+    """One cluster's residual undone from the fit's shrinkage: ``(I - H_cc)^(-1/2) r`` (Bell-McCaffrey CR2).
+
+    A half swing holds a large share of the fit's leverage (seven parameters
+    over about twelve half swings in a 12-s log: ``trace H_cc`` near 0.6), and
+    the fitted residual there is smaller than the error by ``I - H_cc``; the
+    plain clustered sandwich (CR1, ``k/(k-1)``) then understates the variance
+    by a fifth to a third (benchmarks/friction_coverage.py). CR2 rescales the
+    residual along each leverage direction, exact for independent errors.
+    """
+    U, sv, Vt = np.linalg.svd(Jc, full_matrices=False)
+    # H_cc = Jc A Jc' = U (S V' A V S) U': its eigenvectors lie in span(U).
+    core = (sv[:, None] * Vt) @ JtJ_inv @ (Vt.T * sv[None, :])
+    lam, Q = np.linalg.eigh(0.5 * (core + core.T))
+    W = U @ Q
+    lam = np.clip(lam, 0.0, 1.0 - 1e-6)
+    proj = W.T @ r
+    return r + W @ (proj * (1.0 / np.sqrt(1.0 - lam) - 1.0))
 
 
 def _half_swings(prob: _Problem, x: np.ndarray, i: int) -> list[tuple[int, int]]:
@@ -692,7 +712,8 @@ def fit_friction(recordings: list[Recording], params: Params,
         **_adc_noise(fit["rmse"], drops),
         "stderr_method": ("the larger of two sandwich covariances: Newey-West (Bartlett) estimate of the residual "
                           f"correlation (statsmodels S_hac_simple; window >= {settings.hac_lag_s:g} s and "
-                          f">= {HAC_CORR_LENGTHS} residual correlation lengths) and clustered by half swing)"
+                          f">= {HAC_CORR_LENGTHS} residual correlation lengths) and clustered by half swing, CR2 leverage "
+                          "correction)"
                           + ("; floored by the spread between recordings / sqrt(N)" if between else "")),
         "stderr_hac": {k: se_hac[k] for k in keys},
         "stderr_iid": {k: float(math.sqrt(max(grads[k] @ cov["iid"] @ grads[k], 0.0))) for k in keys},
