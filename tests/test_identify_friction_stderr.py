@@ -1,0 +1,69 @@
+"""The friction fit's uncertainty: the estimate sits in the data's basin and the stderr is not shrunk.
+
+Known truth both ways: a linear least-squares problem with independent errors,
+where the clustered covariance has an exact expectation, and a free decay to
+rest simulated by the project's plant and read through the potentiometer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from pipeline.identify.friction import _cr2_residual, fit_friction
+from pipeline.identify.recording import from_frame
+from pipeline.identify.synth import synth_drop
+from pipeline.model.params import Friction, Params, Plant, Sensor
+
+
+def test_cr2_clustered_meat_is_unbiased_for_independent_errors():
+    """E[J_c' r~_c r~_c' J_c] summed over clusters is sigma^2 J'J when errors are iid.
+
+    Few clusters for the parameters (5 of 8 samples, 3 parameters): the fitted
+    residual is shrunk by I - H, and the uncorrected meat is low by about the
+    leverage share (3/5 here). 4000 draws: the Monte Carlo error of the mean
+    meat's diagonal is about 2.5%, so 8% bounds it.
+    """
+    rng = np.random.default_rng(7)
+    n, p, k = 40, 3, 5
+    J = rng.standard_normal((n, p))
+    A = np.linalg.inv(J.T @ J)
+    H = J @ A @ J.T
+    edges = np.linspace(0, n, k + 1).astype(int)
+    meat_cr2 = np.zeros((p, p))
+    meat_raw = np.zeros((p, p))
+    draws = 4000
+    for _ in range(draws):
+        r = (np.eye(n) - H) @ rng.standard_normal(n)    # fitted residual, sigma = 1
+        for a, b in zip(edges[:-1], edges[1:]):
+            s_c = J[a:b].T @ _cr2_residual(J[a:b], A, r[a:b])
+            meat_cr2 += np.outer(s_c, s_c) / draws
+            s_raw = J[a:b].T @ r[a:b]
+            meat_raw += np.outer(s_raw, s_raw) / draws
+    want = np.diag(J.T @ J)
+    assert np.all(np.abs(np.diag(meat_cr2) / want - 1) < 0.08), np.diag(meat_cr2) / want
+    assert np.all(np.diag(meat_raw) / want < 0.85)       # what CR2 corrects: the raw meat is shrunk
+
+
+@pytest.mark.slow
+def test_decay_to_rest_is_fitted_in_the_stick_basin_of_the_data():
+    """A 25-s potentiometer decay to rest whose decrement start lies one stick basin off.
+
+    From the decrements the local fit stuck the model one half swing later than
+    the data and stayed there: Cc 8% low, Cv 8% high, 7-18 stderr off, at a
+    higher cost than the truth's. The fit must land within 2 stderr of the
+    truth, and within 2% (a few stderr of this recording's ~0.5% Cc).
+    """
+    plant = Plant(m1=0.23, mp=0.18)
+    truth = Params().replace(plant=plant, friction=Friction(Cv=0.0045, Cc=0.0070, Cq=0.0),
+                             sensor=Sensor(pot_turns=3.0, noise_counts=0.0))
+    frame, meta = synth_drop(truth, rate_hz=500.0, t_release_s=0.40752, offset_rad=-0.0010961,
+                             noise_counts=0.5, noise_corr_s=0.02, seed=305, duration_s=25.0,
+                             theta0_deg=98.4436)
+    out = fit_friction([from_frame(frame, meta, "decay.csv")], Params().replace(plant=plant), model="vc")
+    for key, want in (("Cv", 0.0045), ("Cc", 0.0070), ("I", plant.I_arm)):
+        assert abs(out[key] - want) <= 2 * out[f"{key}_stderr"], (key, out[key], out[f"{key}_stderr"])
+        assert abs(out[key] / want - 1) < 0.02, (key, out[key])
+    assert "stick" in out["solver"]["start"]
