@@ -147,6 +147,11 @@ class _Problem:
         return J
 
 
+
+def _sd(var: float, unit=float) -> float | None:
+    """A nuisance parameter's standard error (in ``unit``), or None where rounding left its variance below 0."""
+    return unit(math.sqrt(var)) if var >= 0 else None
+
 def _x0(drops: list[DropWindow], model: str, shared: np.ndarray | None = None) -> np.ndarray:
     def med(values: list[float]) -> float:
         values = [v for v in values if math.isfinite(v)]
@@ -675,10 +680,10 @@ def fit_friction(recordings: list[Recording], params: Params,
             "samples_used": m, "window_s": [float(w.t_s[0]), float(w.t_s[-1])],
             "start": w.start, "settled": w.settled, "swings": w.swings,
             "t_release_s": float(t0),
-            "t_release_stderr_s": float(math.sqrt(cov_hac[k, k])) if w.from_rest else 0.0,
+            "t_release_stderr_s": _sd(cov_hac[k, k]) if w.from_rest else 0.0,
             "theta0_deg": math.degrees(th0), "omega0_deg_s": math.degrees(om0),
             "offset_deg": math.degrees(off),
-            "offset_stderr_deg": math.degrees(math.sqrt(cov_hac[k + 2, k + 2])),
+            "offset_stderr_deg": _sd(cov_hac[k + 2, k + 2], math.degrees),
             "rmse_deg": math.degrees(math.sqrt(float(r_i @ r_i) / m)),
             "quantum_deg": math.degrees(w.quantum_rad), "noise_deg": math.degrees(w.noise_rad),
             "hac_lag_samples": cov["lags"][i],
