@@ -2,55 +2,55 @@
 controller: pd
 mode: paper
 values:
-  estimate.bias_psd: 0.08088864604718818
-  estimate.edge_var_ratio: 2.715189042764638
+  estimate.bias_psd: 0.054157714974633994
+  estimate.edge_var_ratio: 2.1782141228980714
 overrides:
-  estimate.bias_psd: 0.08088864604718818
-  estimate.edge_var_ratio: 2.715189042764638
+  estimate.bias_psd: 0.054157714974633994
+  estimate.edge_var_ratio: 2.1782141228980714
   control.estimator: kalman_model
   control.rest.enabled: false
 cost:
   tuned:
-    itae_mean: 20.97778530792172
-    itae_worst: 37.98640106087177
-    rms_v_mean: 1.9629127852171608
+    itae_mean: 20.6028868479062
+    itae_worst: 37.99292068659342
+    rms_v_mean: 1.9525380170097097
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 8.739806067382645
-    rms_v_after_recovery: 1.8655744248346662
-    relay_switches_per_s: 28.43125
-    upright_code_frac: 0.9581375000000001
-    iae_2s_mean: 5.487411834205716
-    robust_itae: 58.96418636879349
-    cost: 202.6173335797762
+    iae_mean: 8.691407824601727
+    rms_v_after_recovery: 1.8298013738694614
+    relay_switches_per_s: 25.140625
+    upright_code_frac: 0.96515
+    iae_2s_mean: 5.491087331741495
+    robust_itae: 58.59580753449962
+    cost: 200.1781342097251
   paper_gains_as_configured:
-    itae_mean: 22.056202903050234
-    itae_worst: 39.04975674273118
-    rms_v_mean: 5.6210701608714135
+    itae_mean: 21.732367870125845
+    itae_worst: 37.7712732747067
+    rms_v_mean: 5.583417686872664
     fell_fraction: 0.0
-    chatter: 0.195065625
-    iae_mean: 8.48193690757711
-    rms_v_after_recovery: 5.281669339229269
-    relay_switches_per_s: 34.0125
-    upright_code_frac: 0.85605625
-    iae_2s_mean: 5.193754824301976
-    robust_itae: 61.10595964578141
-    cost: 433.31060654020075
+    chatter: 0.19225625
+    iae_mean: 8.419201788912602
+    rms_v_after_recovery: 5.141018352320987
+    relay_switches_per_s: 34.025000000000006
+    upright_code_frac: 0.86125625
+    iae_2s_mean: 5.191471211368727
+    robust_itae: 59.50364114483254
+    cost: 427.3452156641042
   paper_gains_raw_fd:
-    itae_mean: 18.801528879794514
-    itae_worst: 40.04184664427639
-    rms_v_mean: 5.825892829977505
+    itae_mean: 18.414716871620918
+    itae_worst: 43.60886108809237
+    rms_v_mean: 5.859081924209383
     fell_fraction: 0.0
-    chatter: 0.219890625
-    iae_mean: 6.480761618784757
-    rms_v_after_recovery: 2.0591079268316506
-    relay_switches_per_s: 37.493750000000006
-    upright_code_frac: 0.97664375
-    iae_2s_mean: 3.6679346486927322
-    robust_itae: 58.84337552407091
-    cost: 392.48036204923983
-improvement_robust_itae: 0.035050153690463826
-improvement_itae_mean: 0.04889407301287452
+    chatter: 0.222675
+    iae_mean: 6.4293362346135385
+    rms_v_after_recovery: 2.1563133167401602
+    relay_switches_per_s: 40.08125
+    upright_code_frac: 0.975325
+    iae_2s_mean: 3.6674341135030444
+    robust_itae: 62.023577959713286
+    cost: 400.73042658959673
+improvement_robust_itae: 0.015256774087542668
+improvement_itae_mean: 0.05197229445817886
 region_of_attraction:
   roa_deg: 40.25
   grid_step_deg: 0.25
@@ -59,7 +59,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 192
-  seconds: 17.3
+  seconds: 24.52
   budget: 15
   popsize: 6
   seed: 1
@@ -69,7 +69,7 @@ draws:
   uncertainty:
     Cv: 1.2050952794312696e-05
     Cc: 1.932594556224016e-05
-    inertia_rel: 7.92526842792973e-05
+    inertia_rel: 8.584319824905729e-05
     torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
@@ -105,7 +105,7 @@ provenance:
       Cc: 0.008535158734807494
       Cc_stderr: 1.932594556224016e-05
       I: 0.02478924618600534
-      I_stderr: 1.9646143015012558e-06
+      I_stderr: 2.1279881747899436e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv

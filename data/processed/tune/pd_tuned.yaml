@@ -2,59 +2,59 @@
 controller: pd
 mode: tuned
 values:
-  control.pd.kp: 4.034424144809853
-  control.pd.kd: 0.5155218151479165
-  estimate.bias_psd: 0.04457100647044646
-  estimate.edge_var_ratio: 0.2977900392913854
+  control.pd.kp: 2.5591711792433025
+  control.pd.kd: 0.25406777601003594
+  estimate.bias_psd: 0.22712310180959075
+  estimate.edge_var_ratio: 0.4983726429542102
 overrides:
-  control.pd.kp: 4.034424144809853
-  control.pd.kd: 0.5155218151479165
-  estimate.bias_psd: 0.04457100647044646
-  estimate.edge_var_ratio: 0.2977900392913854
+  control.pd.kp: 2.5591711792433025
+  control.pd.kd: 0.25406777601003594
+  estimate.bias_psd: 0.22712310180959075
+  estimate.edge_var_ratio: 0.4983726429542102
   control.estimator: kalman_model
   control.rest.enabled: true
 cost:
   tuned:
-    itae_mean: 12.9214438516872
-    itae_worst: 26.589729748289784
-    rms_v_mean: 1.4267608627035022
+    itae_mean: 13.508072583549778
+    itae_worst: 28.46923056450758
+    rms_v_mean: 1.4193616687208732
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 3.5996221921063447
-    rms_v_after_recovery: 0.223340795624401
-    relay_switches_per_s: 0.6875
-    upright_code_frac: 0.9633125
-    iae_2s_mean: 1.5471473215811202
-    robust_itae: 39.511173599976985
-    cost: 73.90770407411375
+    iae_mean: 3.756213430751989
+    rms_v_after_recovery: 0.07182814608029808
+    relay_switches_per_s: 0.31875000000000003
+    upright_code_frac: 0.97539375
+    iae_2s_mean: 1.627590579491382
+    robust_itae: 41.97730314805736
+    cost: 76.04083236556008
   paper_gains_as_configured:
-    itae_mean: 18.965230226098303
-    itae_worst: 41.119151488415646
-    rms_v_mean: 3.1329251092930033
+    itae_mean: 19.759198643813463
+    itae_worst: 37.57295872454647
+    rms_v_mean: 3.103550157636507
     fell_fraction: 0.0
-    chatter: 0.037996875
-    iae_mean: 8.042369994359412
-    rms_v_after_recovery: 0.4954433479552742
-    relay_switches_per_s: 2.55
-    upright_code_frac: 0.9624124999999999
-    iae_2s_mean: 5.206417432268514
-    robust_itae: 60.08438171451395
-    cost: 209.5040813503663
+    chatter: 0.037281249999999995
+    iae_mean: 8.14691474329587
+    rms_v_after_recovery: 0.5561212039911165
+    relay_switches_per_s: 3.375
+    upright_code_frac: 0.9472
+    iae_2s_mean: 5.2041330303843045
+    robust_itae: 57.33215736835993
+    cost: 207.31113503172082
   paper_gains_raw_fd:
-    itae_mean: 18.801528879794514
-    itae_worst: 40.04184664427639
-    rms_v_mean: 5.825892829977505
+    itae_mean: 18.414716871620918
+    itae_worst: 43.60886108809237
+    rms_v_mean: 5.859081924209383
     fell_fraction: 0.0
-    chatter: 0.219890625
-    iae_mean: 6.480761618784757
-    rms_v_after_recovery: 2.0591079268316506
-    relay_switches_per_s: 37.493750000000006
-    upright_code_frac: 0.97664375
-    iae_2s_mean: 3.6679346486927322
-    robust_itae: 58.84337552407091
-    cost: 392.48036204923983
-improvement_robust_itae: 0.3424052561993379
-improvement_itae_mean: 0.3186771951807982
+    chatter: 0.222675
+    iae_mean: 6.4293362346135385
+    rms_v_after_recovery: 2.1563133167401602
+    relay_switches_per_s: 40.08125
+    upright_code_frac: 0.975325
+    iae_2s_mean: 3.6674341135030444
+    robust_itae: 62.023577959713286
+    cost: 400.73042658959673
+improvement_robust_itae: 0.267822718089037
+improvement_itae_mean: 0.31636536344154276
 region_of_attraction:
   roa_deg: 40.25
   grid_step_deg: 0.25
@@ -63,7 +63,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 384
-  seconds: 23.54
+  seconds: 53.75
   budget: 15
   popsize: 6
   seed: 1
@@ -73,7 +73,7 @@ draws:
   uncertainty:
     Cv: 1.2050952794312696e-05
     Cc: 1.932594556224016e-05
-    inertia_rel: 7.92526842792973e-05
+    inertia_rel: 8.584319824905729e-05
     torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
@@ -109,7 +109,7 @@ provenance:
       Cc: 0.008535158734807494
       Cc_stderr: 1.932594556224016e-05
       I: 0.02478924618600534
-      I_stderr: 1.9646143015012558e-06
+      I_stderr: 2.1279881747899436e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv

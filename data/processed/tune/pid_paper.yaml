@@ -2,64 +2,64 @@
 controller: pid
 mode: paper
 values:
-  estimate.bias_psd: 0.010347527293336337
-  estimate.edge_var_ratio: 3.077024373735845
+  estimate.bias_psd: 0.012988449140557507
+  estimate.edge_var_ratio: 3.015909211401915
 overrides:
-  estimate.bias_psd: 0.010347527293336337
-  estimate.edge_var_ratio: 3.077024373735845
+  estimate.bias_psd: 0.012988449140557507
+  estimate.edge_var_ratio: 3.015909211401915
   control.estimator: kalman_model
   control.rest.enabled: false
 cost:
   tuned:
-    itae_mean: 15.340871521549024
-    itae_worst: 31.642075792288068
-    rms_v_mean: 2.0342800050447516
+    itae_mean: 15.060923912988851
+    itae_worst: 31.84317605579775
+    rms_v_mean: 2.0352951455151453
     fell_fraction: 0.0
     chatter: 0.0048718749999999995
-    iae_mean: 3.9314297114205177
-    rms_v_after_recovery: 0.8608043225446846
-    relay_switches_per_s: 9.887500000000001
-    upright_code_frac: 0.97821875
-    iae_2s_mean: 1.4920938097363812
-    robust_itae: 46.982947313837094
-    cost: 95.88754473451604
+    iae_mean: 3.8918862753114007
+    rms_v_after_recovery: 0.8609581039269625
+    relay_switches_per_s: 9.659374999999999
+    upright_code_frac: 0.9786
+    iae_2s_mean: 1.4937735644452632
+    robust_itae: 46.904099968786596
+    cost: 95.722244311513
   paper_gains_as_configured:
-    itae_mean: 21.84961923432744
-    itae_worst: 29.6635124854939
-    rms_v_mean: 8.551983593917686
+    itae_mean: 21.78975994783086
+    itae_worst: 29.32415537014285
+    rms_v_mean: 8.550141849269467
     fell_fraction: 0.0
-    chatter: 0.41889999999999994
-    iae_mean: 5.15253646093554
-    rms_v_after_recovery: 8.503401760513897
-    relay_switches_per_s: 24.012500000000003
-    upright_code_frac: 0.66943125
-    iae_2s_mean: 1.6671788654131598
-    robust_itae: 51.513131719821345
-    cost: 608.2635499926153
+    chatter: 0.418303125
+    iae_mean: 5.140793046158597
+    rms_v_after_recovery: 8.509535893090607
+    relay_switches_per_s: 24.65
+    upright_code_frac: 0.66905625
+    iae_2s_mean: 1.667032763979999
+    robust_itae: 51.11391531797371
+    cost: 607.6519437134068
   paper_gains_raw_fd:
-    itae_mean: 17.551077295313714
-    itae_worst: 44.352814039856334
-    rms_v_mean: 6.0508795958740595
+    itae_mean: 17.890278590680047
+    itae_worst: 44.72952287880354
+    rms_v_mean: 6.03816466332408
     fell_fraction: 0.0
-    chatter: 0.2385625
-    iae_mean: 6.3615059094386215
-    rms_v_after_recovery: 2.48865040878896
-    relay_switches_per_s: 58.37500000000001
-    upright_code_frac: 0.9679562500000001
-    iae_2s_mean: 3.7572661551113047
-    robust_itae: 61.903891335170044
-    cost: 430.93168148487314
-improvement_robust_itae: 0.0879423217874582
-improvement_itae_mean: 0.2978883816223521
+    chatter: 0.23743124999999998
+    iae_mean: 6.413775670930455
+    rms_v_after_recovery: 2.459476386592918
+    relay_switches_per_s: 57.3125
+    upright_code_frac: 0.9686125
+    iae_2s_mean: 3.7506307557875624
+    robust_itae: 62.61980146948359
+    cost: 429.5462469174964
+improvement_robust_itae: 0.08236143373088012
+improvement_itae_mean: 0.30880725859083424
 region_of_attraction:
-  roa_deg: 36.5
+  roa_deg: 36.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.14435876977039
 search:
   generations: 15
   evaluations: 192
-  seconds: 24.02
+  seconds: 18.35
   budget: 15
   popsize: 6
   seed: 1
@@ -69,7 +69,7 @@ draws:
   uncertainty:
     Cv: 1.2050952794312696e-05
     Cc: 1.932594556224016e-05
-    inertia_rel: 7.92526842792973e-05
+    inertia_rel: 8.584319824905729e-05
     torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
@@ -105,7 +105,7 @@ provenance:
       Cc: 0.008535158734807494
       Cc_stderr: 1.932594556224016e-05
       I: 0.02478924618600534
-      I_stderr: 1.9646143015012558e-06
+      I_stderr: 2.1279881747899436e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv

@@ -2,70 +2,70 @@
 controller: pid
 mode: tuned
 values:
-  control.pid.kp: 7.537984678408356
-  control.pid.ki: 0.26123170244588106
-  control.pid.kd: 0.6501344696063371
-  estimate.bias_psd: 0.1764550874038033
-  estimate.edge_var_ratio: 1.5864883377106933
+  control.pid.kp: 4.5894858064923
+  control.pid.ki: 0.13671238014425507
+  control.pid.kd: 0.46014525892668356
+  estimate.bias_psd: 0.11430927153335618
+  estimate.edge_var_ratio: 0.7759263974266657
 overrides:
-  control.pid.kp: 7.537984678408356
-  control.pid.ki: 0.26123170244588106
-  control.pid.kd: 0.6501344696063371
-  estimate.bias_psd: 0.1764550874038033
-  estimate.edge_var_ratio: 1.5864883377106933
+  control.pid.kp: 4.5894858064923
+  control.pid.ki: 0.13671238014425507
+  control.pid.kd: 0.46014525892668356
+  estimate.bias_psd: 0.11430927153335618
+  estimate.edge_var_ratio: 0.7759263974266657
   control.estimator: kalman_model
   control.rest.enabled: true
 cost:
   tuned:
-    itae_mean: 14.178800023038619
-    itae_worst: 27.268961626143238
-    rms_v_mean: 1.650585269906426
+    itae_mean: 13.149258737919027
+    itae_worst: 29.69399343165346
+    rms_v_mean: 1.432546739061101
     fell_fraction: 0.0
-    chatter: 0.00019062499999999998
-    iae_mean: 3.8017568138386704
-    rms_v_after_recovery: 0.13672379727439374
-    relay_switches_per_s: 0.26875
-    upright_code_frac: 0.96995
-    iae_2s_mean: 1.5242976846799707
-    robust_itae: 41.44776164918186
-    cost: 74.39201184251584
+    chatter: 0.0
+    iae_mean: 3.5954926030755043
+    rms_v_after_recovery: 0.07392978726063483
+    relay_switches_per_s: 0.35624999999999996
+    upright_code_frac: 0.97335
+    iae_2s_mean: 1.5116364109753437
+    robust_itae: 42.84325216957249
+    cost: 74.66965793559183
   paper_gains_as_configured:
-    itae_mean: 14.580302506777535
-    itae_worst: 31.91328351257158
-    rms_v_mean: 3.553686731863837
+    itae_mean: 14.880624510579565
+    itae_worst: 30.027796200877496
+    rms_v_mean: 3.6260730400576278
     fell_fraction: 0.0
-    chatter: 0.083740625
-    iae_mean: 3.8910108009165274
-    rms_v_after_recovery: 1.6900076067646408
-    relay_switches_per_s: 3.703125
-    upright_code_frac: 0.9033499999999999
-    iae_2s_mean: 1.5642719941600038
-    robust_itae: 46.49358601934912
-    cost: 182.55965814338197
+    chatter: 0.08765624999999999
+    iae_mean: 3.9457964881241407
+    rms_v_after_recovery: 1.8120282635839402
+    relay_switches_per_s: 3.96875
+    upright_code_frac: 0.89783125
+    iae_2s_mean: 1.5669908951321196
+    robust_itae: 44.90842071145706
+    cost: 186.4151285539446
   paper_gains_raw_fd:
-    itae_mean: 17.551077295313714
-    itae_worst: 44.352814039856334
-    rms_v_mean: 6.0508795958740595
+    itae_mean: 17.890278590680047
+    itae_worst: 44.72952287880354
+    rms_v_mean: 6.03816466332408
     fell_fraction: 0.0
-    chatter: 0.2385625
-    iae_mean: 6.3615059094386215
-    rms_v_after_recovery: 2.48865040878896
-    relay_switches_per_s: 58.37500000000001
-    upright_code_frac: 0.9679562500000001
-    iae_2s_mean: 3.7572661551113047
-    robust_itae: 61.903891335170044
-    cost: 430.93168148487314
-improvement_robust_itae: 0.10852732177009006
-improvement_itae_mean: 0.027537321914430812
+    chatter: 0.23743124999999998
+    iae_mean: 6.413775670930455
+    rms_v_after_recovery: 2.459476386592918
+    relay_switches_per_s: 57.3125
+    upright_code_frac: 0.9686125
+    iae_2s_mean: 3.7506307557875624
+    robust_itae: 62.61980146948359
+    cost: 429.5462469174964
+improvement_robust_itae: 0.045986220605564676
+improvement_itae_mean: 0.11635034345699691
 region_of_attraction:
-  roa_deg: 30.75
+  roa_deg: 35.5
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.14435876977039
 search:
   generations: 15
   evaluations: 480
-  seconds: 57.55
+  seconds: 41.05
   budget: 15
   popsize: 6
   seed: 1
@@ -75,7 +75,7 @@ draws:
   uncertainty:
     Cv: 1.2050952794312696e-05
     Cc: 1.932594556224016e-05
-    inertia_rel: 7.92526842792973e-05
+    inertia_rel: 8.584319824905729e-05
     torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
@@ -111,7 +111,7 @@ provenance:
       Cc: 0.008535158734807494
       Cc_stderr: 1.932594556224016e-05
       I: 0.02478924618600534
-      I_stderr: 1.9646143015012558e-06
+      I_stderr: 2.1279881747899436e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv

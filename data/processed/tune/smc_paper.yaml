@@ -2,66 +2,66 @@
 controller: smc
 mode: paper
 values:
-  control.smc.delta: 0.3559771473618814
-  estimate.bias_psd: 0.019319906229426056
-  estimate.edge_var_ratio: 0.2684704405386569
+  control.smc.delta: 0.2383447762904773
+  estimate.bias_psd: 0.01353007662897639
+  estimate.edge_var_ratio: 1.0620897278524999
 overrides:
-  control.smc.delta: 0.3559771473618814
-  estimate.bias_psd: 0.019319906229426056
-  estimate.edge_var_ratio: 0.2684704405386569
+  control.smc.delta: 0.2383447762904773
+  estimate.bias_psd: 0.01353007662897639
+  estimate.edge_var_ratio: 1.0620897278524999
   control.estimator: kalman_model
   control.rest.enabled: false
 cost:
   tuned:
-    itae_mean: 18.491145730285037
-    itae_worst: 36.852991769716354
-    rms_v_mean: 1.4101077697572828
+    itae_mean: 17.173623216753974
+    itae_worst: 38.6188813589223
+    rms_v_mean: 1.123997740360835
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 6.213001214130055
-    rms_v_after_recovery: 1.0045965206114031
-    relay_switches_per_s: 11.490625000000001
-    upright_code_frac: 0.9500375
-    iae_2s_mean: 3.4634331388342563
-    robust_itae: 55.344137500001395
-    cost: 141.54433875977628
+    iae_mean: 6.0333069427461385
+    rms_v_after_recovery: 0.6710283692808212
+    relay_switches_per_s: 17.353125
+    upright_code_frac: 0.976475
+    iae_2s_mean: 3.4774450728536994
+    robust_itae: 55.792504575676276
+    cost: 141.31115199959456
   paper_gains_as_configured:
-    itae_mean: 20.515246248054446
-    itae_worst: 32.06651610828298
-    rms_v_mean: 6.228114502269228
+    itae_mean: 19.648173669061393
+    itae_worst: 34.14044689633832
+    rms_v_mean: 6.0431216025948
     fell_fraction: 0.0
-    chatter: 0.19073125
-    iae_mean: 6.3688195458933965
-    rms_v_after_recovery: 6.0640312651166814
-    relay_switches_per_s: 21.59375
-    upright_code_frac: 0.809075
-    iae_2s_mean: 3.227090158067848
-    robust_itae: 52.58176235633743
-    cost: 383.7333146190881
+    chatter: 0.17713125000000002
+    iae_mean: 6.256534212651966
+    rms_v_after_recovery: 5.492218902283195
+    relay_switches_per_s: 19.4875
+    upright_code_frac: 0.8338687499999999
+    iae_2s_mean: 3.2287534301266287
+    robust_itae: 53.78862056539971
+    cost: 364.0878153510238
   paper_gains_raw_fd:
-    itae_mean: 16.82965462822284
-    itae_worst: 39.17968766947147
-    rms_v_mean: 5.138196089908683
+    itae_mean: 16.833456058496992
+    itae_worst: 39.13992348243288
+    rms_v_mean: 5.14845101751687
     fell_fraction: 0.0
-    chatter: 0.1373375
-    iae_mean: 6.067214343916504
-    rms_v_after_recovery: 2.088556306605996
-    relay_switches_per_s: 40.31875
-    upright_code_frac: 0.97533125
-    iae_2s_mean: 3.6161804440647662
-    robust_itae: 56.00934229769431
-    cost: 307.7225838540405
-improvement_robust_itae: -0.05253485276784442
-improvement_itae_mean: 0.09866323286084677
+    chatter: 0.13796250000000002
+    iae_mean: 6.073552640401173
+    rms_v_after_recovery: 2.1407107638611773
+    relay_switches_per_s: 40.76875
+    upright_code_frac: 0.9750125000000001
+    iae_2s_mean: 3.613669914577689
+    robust_itae: 55.97337954092987
+    cost: 309.0153555728471
+improvement_robust_itae: -0.037254794586897955
+improvement_itae_mean: 0.1259430262571386
 region_of_attraction:
-  roa_deg: 13.0
+  roa_deg: 20.0
   grid_step_deg: 0.25
   searched_to_deg: 60.0
   physical_bound_deg: 43.14435876977039
 search:
   generations: 15
   evaluations: 288
-  seconds: 38.58
+  seconds: 27.81
   budget: 15
   popsize: 6
   seed: 1
@@ -71,7 +71,7 @@ draws:
   uncertainty:
     Cv: 1.2050952794312696e-05
     Cc: 1.932594556224016e-05
-    inertia_rel: 7.92526842792973e-05
+    inertia_rel: 8.584319824905729e-05
     torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
@@ -107,7 +107,7 @@ provenance:
       Cc: 0.008535158734807494
       Cc_stderr: 1.932594556224016e-05
       I: 0.02478924618600534
-      I_stderr: 1.9646143015012558e-06
+      I_stderr: 2.1279881747899436e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv

@@ -2,61 +2,61 @@
 controller: smc
 mode: tuned
 values:
-  control.smc.eta: 6.50448533456314
-  control.smc.gamma: 10.441945578950378
-  control.smc.delta: 0.04230329260540969
-  estimate.bias_psd: 0.06830561475607683
-  estimate.edge_var_ratio: 0.8696910846609598
+  control.smc.eta: 7.850679681942541
+  control.smc.gamma: 9.179407941028398
+  control.smc.delta: 0.012240036570898503
+  estimate.bias_psd: 0.010364230396911932
+  estimate.edge_var_ratio: 2.160271634632489
 overrides:
-  control.smc.eta: 6.50448533456314
-  control.smc.gamma: 10.441945578950378
-  control.smc.delta: 0.04230329260540969
-  estimate.bias_psd: 0.06830561475607683
-  estimate.edge_var_ratio: 0.8696910846609598
+  control.smc.eta: 7.850679681942541
+  control.smc.gamma: 9.179407941028398
+  control.smc.delta: 0.012240036570898503
+  estimate.bias_psd: 0.010364230396911932
+  estimate.edge_var_ratio: 2.160271634632489
   control.estimator: kalman_model
   control.rest.enabled: true
 cost:
   tuned:
-    itae_mean: 14.544242790304542
-    itae_worst: 29.88149933279351
-    rms_v_mean: 1.573499914818663
+    itae_mean: 15.30478583251207
+    itae_worst: 31.405010720971788
+    rms_v_mean: 1.495286471772937
     fell_fraction: 0.0
-    chatter: 0.001934375
-    iae_mean: 3.9978468148153907
-    rms_v_after_recovery: 0.21234780165860376
-    relay_switches_per_s: 0.6625
-    upright_code_frac: 0.9750624999999999
-    iae_2s_mean: 1.6886211958310557
-    robust_itae: 44.425742123098054
-    cost: 83.24336904778707
+    chatter: 0.0
+    iae_mean: 4.089653088835698
+    rms_v_after_recovery: 0.1282331957207335
+    relay_switches_per_s: 0.26875000000000004
+    upright_code_frac: 0.9781500000000001
+    iae_2s_mean: 1.6691191732186865
+    robust_itae: 46.709796553483855
+    cost: 82.0954156222422
   paper_gains_as_configured:
-    itae_mean: 15.642959214149094
-    itae_worst: 40.682516107869226
-    rms_v_mean: 2.1370701368054554
+    itae_mean: 14.923847535107123
+    itae_worst: 33.36114083200621
+    rms_v_mean: 2.187560102572987
     fell_fraction: 0.0
-    chatter: 0.005925
-    iae_mean: 5.5821689393241805
-    rms_v_after_recovery: 0.3081896174743978
-    relay_switches_per_s: 0.84375
-    upright_code_frac: 0.9639499999999999
-    iae_2s_mean: 3.2092845614125354
-    robust_itae: 56.32547532201832
-    cost: 130.87464473869355
+    chatter: 0.008271875000000001
+    iae_mean: 5.461008826830549
+    rms_v_after_recovery: 0.40620491009793486
+    relay_switches_per_s: 1.05625
+    upright_code_frac: 0.96343125
+    iae_2s_mean: 3.207423266330747
+    robust_itae: 48.28498836711333
+    cost: 126.24563380496492
   paper_gains_raw_fd:
-    itae_mean: 16.82965462822284
-    itae_worst: 39.17968766947147
-    rms_v_mean: 5.138196089908683
+    itae_mean: 16.833456058496992
+    itae_worst: 39.13992348243288
+    rms_v_mean: 5.14845101751687
     fell_fraction: 0.0
-    chatter: 0.1373375
-    iae_mean: 6.067214343916504
-    rms_v_after_recovery: 2.088556306605996
-    relay_switches_per_s: 40.31875
-    upright_code_frac: 0.97533125
-    iae_2s_mean: 3.6161804440647662
-    robust_itae: 56.00934229769431
-    cost: 307.7225838540405
-improvement_robust_itae: 0.2112673373973023
-improvement_itae_mean: 0.07023712130188009
+    chatter: 0.13796250000000002
+    iae_mean: 6.073552640401173
+    rms_v_after_recovery: 2.1407107638611773
+    relay_switches_per_s: 40.76875
+    upright_code_frac: 0.9750125000000001
+    iae_2s_mean: 3.613669914577689
+    robust_itae: 55.97337954092987
+    cost: 309.0153555728471
+improvement_robust_itae: 0.0326228061121856
+improvement_itae_mean: -0.02552547501633362
 region_of_attraction:
   roa_deg: 40.25
   grid_step_deg: 0.25
@@ -65,7 +65,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 40.88
+  seconds: 50.61
   budget: 15
   popsize: 6
   seed: 1
@@ -75,7 +75,7 @@ draws:
   uncertainty:
     Cv: 1.2050952794312696e-05
     Cc: 1.932594556224016e-05
-    inertia_rel: 7.92526842792973e-05
+    inertia_rel: 8.584319824905729e-05
     torque_rel: 0.00034865365478853284
     source: identification
     corr_cv_cc: 0.0
@@ -111,7 +111,7 @@ provenance:
       Cc: 0.008535158734807494
       Cc_stderr: 1.932594556224016e-05
       I: 0.02478924618600534
-      I_stderr: 1.9646143015012558e-06
+      I_stderr: 2.1279881747899436e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
