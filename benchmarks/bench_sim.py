@@ -1,7 +1,7 @@
 """Simulator speed: one 10-s closed-loop SMC trajectory, and a batch of 1000.
 
 Run: ``python benchmarks/bench_sim.py`` (prints JSON with the figures and the targets).
-Targets on a 2-core machine (issue: foundation): one trajectory <= 20 ms; a batch of
+Targets on a 2-core machine: one trajectory <= 20 ms; a batch of
 1000 <= 3 s.
 """
 

@@ -1,4 +1,4 @@
-"""Tuning speed: all three laws, robust cost over 64 Monte Carlo draws (issue: retuning).
+"""Tuning speed: all three laws, robust cost over 64 Monte Carlo draws.
 
 Run: ``python benchmarks/bench_tune.py`` (after ``dvc repro``, so the identified model and
 the tuned estimator noise exist; without them the params.yaml prior is used). Prints JSON

@@ -22,8 +22,9 @@ from pipeline.model.params import Friction, Params, Sim
 from pipeline.sim.runner import drop
 
 # (wheels, quantised, pot turns, noise [counts], tolerance on Cv and Cc [relative]).
-# Tolerances are the issue's acceptance bounds: 5% clean, 10% with a 3-turn pot plus noise
-# (the 10-turn pot's 3.5 deg step is held to the same 10%).
+# Tolerances: 5% where the angle is exact (the fit's error is the RK4 step's), 10% where a
+# 3-turn pot's 1.05 deg step and 0.3 counts of noise blur the stick zone's edges (the
+# 10-turn pot's 3.5 deg step is held to the same 10%).
 CASES = [
     ("free", False, 3.0, 0.0, 0.05),
     ("locked", False, 3.0, 0.0, 0.05),
@@ -40,7 +41,7 @@ def case(request):
     return request.param, fit_friction(recs, cases.fit_params())
 
 
-def test_recovers_friction_within_issue_tolerance(case):
+def test_recovers_viscous_and_coulomb_friction_from_free_swings(case):
     (wheels, quantised, turns, noise, tol), out = case
     assert out["Cv"] == pytest.approx(cases.TRUTH_CV, rel=tol)
     assert out["Cc"] == pytest.approx(cases.TRUTH_CC, rel=tol)

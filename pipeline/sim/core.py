@@ -27,9 +27,8 @@ import math
 import numpy as np
 from numba import njit, prange
 
-# numba's on-disk cache of this module compiles controller_update (and the plant) into run(); it
-# is keyed on this file only, so after editing pipeline/control or pipeline/model delete
-# pipeline/sim/__pycache__/*.nbi and *.nbc, or a stale loop runs.
+# run() compiles controller_update and the plant into itself; numba's cache folder is keyed on
+# every compiled source (pipeline/_jitcache.py), so an edit to control or model recompiles it.
 from pipeline.control.controller import (C0_CAL, LAW, N_SUB, NCS, Q_CAL, REST_HALF, SENSING, VMAX,
                                          controller_reset, controller_update)
 from pipeline.model.plant import step, theta_ddot
