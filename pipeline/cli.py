@@ -37,7 +37,7 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "report": ("pipeline.report.commands", "regenerate the paper's tables and figures"),
     "fit": ("pipeline.identify.commands", "identify friction or motor constants from recordings"),
     "synth": ("pipeline.identify.commands",
-              "simulated rig recordings (drop tests, motor steps) from params.yaml synth:"),
+              "simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth"),
     "estimate": ("pipeline.estimate.commands", "estimate angle, rate and acceleration; tune; firmware gains"),
     "ports": ("pipeline.rig.commands", "list serial ports"),
     "rig": ("pipeline.rig.commands", "the virtual rig"),

@@ -1,15 +1,14 @@
-"""Arguments every sub-command shares: the parameters file and ``--set`` overrides."""
+"""Arguments every sub-command shares, and the one composition of parameters from their sources."""
 
 from __future__ import annotations
 
 import argparse
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import yaml
-
 from pipeline.errors import UserError
-from pipeline.model.params import Params, apply_overrides, params_from_dict, read_yaml
+from pipeline.model.params import Params, params_from_dict, parse_sets, read_yaml, with_values
 
 
 PACKAGED_DEFAULTS = Path(__file__).resolve().parent / "defaults.yaml"
@@ -53,33 +52,105 @@ def add_params_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--overrides", dest="overrides_files", action="append", default=[], type=Path,
                         metavar="FILE",
                         help="a stage's output whose `overrides` mapping (dotted key: value) replaces "
-                             "parameters, e.g. the tuned estimator noise (repeatable; before --set)")
+                             "parameters, e.g. the tuned estimator noise (repeatable; over --friction/"
+                             "--motor, under --set)")
     parser.add_argument("--set", dest="sets", action="append", default=[], metavar="KEY=VALUE",
-                        help="override a parameter, e.g. --set control.smc.eta=8 (repeatable)")
+                        help="override a parameter, e.g. --set control.smc.eta=8 (repeatable; wins over every "
+                             "other source)")
 
 
-def file_overrides(path: Path) -> list[str]:
-    """``key=value`` items from the ``overrides`` mapping of a YAML or JSON file."""
+def file_overrides(path: Path, key: str = "overrides") -> dict[str, Any]:
+    """The ``overrides`` mapping (dotted key: typed value) of a stage's YAML or JSON output."""
     data = read_yaml(path)
-    over = data.get("overrides")
+    over = data.get(key)
+    if key == "overrides" and not isinstance(over, dict):
+        over = data.get("values")        # an older `rwp tune` output: its tuned values only
     if not isinstance(over, dict) or not over:
         raise UserError(f"{path}: no `overrides` mapping of dotted parameter keys")
-    return [f"{k}={yaml.safe_dump(v, default_flow_style=True).strip().removesuffix('...').strip()}"
-            for k, v in over.items()]
+    return dict(over)
+
+
+PRECEDENCE = ("package defaults", "params file", "identified (--friction, --motor)",
+              "override files (--overrides, --gains)", "command-line options", "--set")
+"""The order parameters are composed in, every command alike: each later source wins."""
+
+
+@dataclass(frozen=True)
+class Composed:
+    """Parameters composed from their sources, and the record of which ones were applied."""
+
+    params: Params
+    provenance: dict[str, Any]
+    identified: dict[str, Any] | None = None    # the identification's values, files and uncertainty
+
+
+def compose_params(params_file: Path | str | None = None, friction: Path | None = None,
+                   motor: Path | None = None, override_files: tuple | list = (),
+                   sets: tuple | list = (), options: dict[str, Any] | None = None) -> Composed:
+    """The parameters of one run: package defaults < ``params_file`` < identified values
+    (``friction``, ``motor``: the fits' JSON) < ``override_files`` (their ``overrides``
+    mapping, in order) < ``options`` (a command's own flags, dotted key -> value) < ``sets``
+    (``--set key=value``, each value parsed once by YAML 1.2). Every value stays typed;
+    each layer is checked by the schema and an error names the source and the key.
+    The provenance lists the sources applied and every ``--set`` key with its value,
+    and which earlier sources it won over.
+    """
+    path = Path(params_file) if params_file is not None else default_params_file()
+    params = params_from_dict(read_yaml(path), str(path))
+    applied: list[dict[str, Any]] = [{"source": "params file", "file": str(path)}]
+    keys_from: dict[str, list[str]] = {}
+
+    def layer(values: dict[str, Any], where: str, entry: dict[str, Any]) -> None:
+        nonlocal params
+        params = with_values(params, values, where)
+        for k in values:
+            keys_from.setdefault(str(k), []).append(where)
+        applied.append({**entry, "keys": sorted(map(str, values))})
+
+    identified = None
+    if friction is not None or motor is not None:
+        from pipeline.model.identified import identified_overrides, read_fit
+
+        fr, mo = read_fit(friction), read_fit(motor)
+        values = identified_overrides(params, fr, mo)
+        files = {"friction": str(friction) if friction else None, "motor": str(motor) if motor else None}
+        layer(values, " + ".join(f for f in files.values() if f), {"source": "identified", "files": files})
+        identified = {"values": values, "files": files, "friction": fr, "motor": mo}
+    for f in override_files:
+        layer(file_overrides(Path(f)), str(f), {"source": "override file", "file": str(f)})
+    if options:
+        layer(dict(options), "command-line option", {"source": "command-line options"})
+    set_values = parse_sets(list(sets))
+    if set_values:
+        layer(set_values, "--set", {"source": "--set"})
+    provenance = {
+        "precedence": " < ".join(PRECEDENCE),
+        "applied": applied,
+        "set": {k: {"value": v, "won": True, "over": [w for w in keys_from.get(k, []) if w != "--set"]}
+                for k, v in set_values.items()},
+    }
+    return Composed(params, provenance, identified)
+
+
+def compose(args: argparse.Namespace, options: dict[str, Any] | None = None, *, identified: bool = True,
+            override_files: list | None = None, extra_files: tuple | list = ()) -> Composed:
+    """:func:`compose_params` from a sub-command's arguments (``--params``, ``--friction``,
+    ``--motor``, ``--overrides``, ``--set``); ``identified=False`` leaves the fits out."""
+    files = list(getattr(args, "overrides_files", []) if override_files is None else override_files)
+    return compose_params(args.params or default_params_file(),
+                          getattr(args, "friction", None) if identified else None,
+                          getattr(args, "motor", None) if identified else None,
+                          files + list(extra_files), getattr(args, "sets", []), options)
 
 
 def load_raw(args: argparse.Namespace, extra: list[str] | None = None) -> dict[str, Any]:
-    """The parameters mapping with ``--overrides`` files, ``--set`` and ``extra`` applied, in that order."""
-    items: list[str] = []
-    for path in getattr(args, "overrides_files", []):
-        items += file_overrides(path)
-    return apply_overrides(read_yaml(Path(args.params or default_params_file())),
-                           items + list(args.sets) + list(extra or []))
+    """The composed parameters as a plain mapping (every section, checked by the schema)."""
+    return load(args, extra).to_file_dict()
 
 
 def load(args: argparse.Namespace, extra: list[str] | None = None) -> Params:
-    """:class:`Params` from ``--params`` with ``--set`` and ``extra`` overrides."""
-    return params_from_dict(load_raw(args, extra))
+    """:class:`Params` from ``--params``, ``--overrides`` and ``--set`` (and ``extra`` items before --set)."""
+    return compose(args, parse_sets(list(extra or [])) or None, identified=False).params
 
 
 # destinations every sub-command may take, checked before any work starts

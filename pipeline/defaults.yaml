@@ -122,11 +122,7 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
     model: auto          # auto (BIC among first | electrical | current_limit) or one of them
   ra_measured: 0.0       # ohmmeter reading across the tested motor [ohm]; 0 = none
 
-synth:               # truth for `rwp synth`: simulated drop and step recordings (stands in for capture)
-  Cv: 0.0042         # [N m s/rad] (not the paper's 0.0031)
-  Cc: 0.0085         # [N m] (not the paper's 0.011)
-  Ra: 1.2            # [ohm] (not the paper's 1.06)
-  b: 6.0e-5          # wheel drag [N m s/rad]
+synth:               # `rwp synth`: drop and step recordings simulated from virtual_rig.truth (stands in for capture)
   seed: 7
   drops:
     theta0_deg: [90.0, 75.0, 105.0]

@@ -70,13 +70,15 @@ def _params_source(args: argparse.Namespace) -> dict[str, Any]:
     path = Path(args.params)
     return {"params_file": str(path), "params_sha256": sha256(path) if path.exists() else None,
             "overrides": list(args.sets),
-            "override_files": [str(p) for p in args.overrides_files]}
+            "override_files": [str(p) for p in args.overrides_files],
+            "parameters": getattr(args, "parameters", None)}
 
 
 def run(args: argparse.Namespace) -> int:
     action = args.words[0] if args.words[0] in ACTIONS else None
     rest = args.words[1:] if action else args.words
-    params = cliutil.load(args)
+    composed = cliutil.compose(args)
+    params, args.parameters = composed.params, composed.provenance
     if action is None:
         return _series(args, params, rest)
     if action == "tune":

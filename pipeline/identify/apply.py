@@ -9,22 +9,11 @@ stages read the identification alike. The paper's values stay in
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import UserError
+from pipeline.model.identified import read_fit  # noqa: F401 (re-exported: the stages' reader)
 from pipeline.model.params import Params
-
-
-def read_fit(path: Path | None) -> dict[str, Any] | None:
-    """A fit's JSON, or None without a path; unreadable is a :class:`UserError`."""
-    if path is None:
-        return None
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise UserError(f"{path}: cannot read the identification ({exc})") from None
 
 
 def apply_identified(params: Params, friction_path: Path | None,
@@ -37,3 +26,13 @@ def apply_identified(params: Params, friction_path: Path | None,
     info["files"] = {"friction": str(friction_path) if friction_path else None,
                      "motor": str(motor_path) if motor_path else None}
     return identified, info
+
+
+def identified_info(params: Params, identified: dict[str, Any]) -> dict[str, Any]:
+    """The provenance entry of identified values already composed into ``params``
+    (:func:`pipeline.cliutil.compose_params`): which files and values."""
+    from pipeline.tune.identified import identified_model
+
+    _, _, info = identified_model(params, identified["friction"], identified["motor"], {})
+    info["files"] = dict(identified["files"])
+    return info

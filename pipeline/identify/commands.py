@@ -46,9 +46,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     cliutil.add_params_args(p)
     p.set_defaults(func=run_motor)
 
-    p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from params.yaml synth:",
-                       description="Simulate the recordings a rig would give, from the truth in "
-                                   "params.yaml's synth section (a stand-in for the capture stage).")
+    p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth",
+                       description="Simulate the recordings a rig would give, from the hidden truth in "
+                                   "params.yaml's virtual_rig.truth with the drops and steps of its synth "
+                                   "section (a stand-in for the capture stage).")
     p.add_argument("--out-dir", type=Path, required=True, metavar="DIR",
                    help="writes drop_<i>.csv, step_<i>.csv and their .meta.json sidecars")
     cliutil.add_params_args(p)
@@ -67,14 +68,14 @@ def run_friction(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
     from pipeline.identify.friction import fit_friction
     from pipeline.identify.recording import read_drop
-    from pipeline.model.params import params_from_dict
 
-    raw = cliutil.load_raw(args)
-    params = params_from_dict(raw)
-    settings = load_identify(raw).friction
+    composed = cliutil.compose(args)
+    params = composed.params
+    settings = load_identify(params).friction
     recs = [read_drop(path) for path in args.drops]
     out = fit_friction(recs, params, settings, model=args.model)
     out["params_file"] = str(args.params)
+    out["parameters"] = composed.provenance
     figures = []
     if args.figures:
         from pipeline.identify.figures import drop_fit_figure
@@ -95,11 +96,10 @@ def run_motor(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
     from pipeline.identify.motor_fit import fit_motor
     from pipeline.identify.recording import read_step
-    from pipeline.model.params import params_from_dict
 
-    raw = cliutil.load_raw(args)
-    params = params_from_dict(raw)
-    ident = load_identify(raw)
+    composed = cliutil.compose(args)
+    params = composed.params
+    ident = load_identify(params)
     recs = [read_step(path) for path in args.steps]
     wheel = args.wheel
     sidecar = {r.meta.get("wheel") for r in recs} - {None}
@@ -118,6 +118,7 @@ def run_motor(args: argparse.Namespace) -> int:
         settings = dataclasses.replace(settings, model=args.model)
     out = fit_motor(recs, params, wheel, ra_measured=ra, settings=settings)
     out["params_file"] = str(args.params)
+    out["parameters"] = composed.provenance
     if args.figures:
         from pipeline.identify.figures import step_fit_figure
 
@@ -132,13 +133,11 @@ def run_motor(args: argparse.Namespace) -> int:
 
 
 def run_synth(args: argparse.Namespace) -> int:
-    from pipeline.identify.config import load_synth
     from pipeline.identify.synth import write_synth_recordings
-    from pipeline.model.params import params_from_dict
 
-    raw = cliutil.load_raw(args)
+    params = cliutil.compose(args).params
     with output_set(args.out_dir, last="") as tmp:     # the recordings as one set: all new or all old
-        written = write_synth_recordings(params_from_dict(raw), load_synth(raw), tmp)
+        written = write_synth_recordings(params.truth(), params.synth, tmp)
     if sys.stdout.isatty():
         print(f"synth: {len(written)} recordings in {args.out_dir}")
     return 0

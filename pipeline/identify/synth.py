@@ -168,17 +168,16 @@ def synth_step(params: Params, *, wheel: int = 2, volts: float = 6.0, t_step_s: 
     return pd.DataFrame({"t": t, "voltage": voltage, "omega": omega}), meta
 
 
-def write_synth_recordings(params: Params, plan: Any, out_dir: Path) -> list[Path]:
-    """``drop_<i>.csv`` and ``step_<i>.csv`` with sidecars from the ``synth`` truth ``plan``.
+def write_synth_recordings(truth: Params, plan: Any, out_dir: Path) -> list[Path]:
+    """``drop_<i>.csv`` and ``step_<i>.csv`` with sidecars, simulated from ``truth``.
 
-    ``plan`` is :class:`pipeline.identify.config.SynthRig`: its friction, ``Ra``
-    and ``b`` and the sensor of its drops replace ``params``'; each drop is
+    ``truth`` is the hidden true rig (:meth:`pipeline.model.params.Params.truth`, from
+    ``virtual_rig.truth``); ``plan`` the ``synth`` section (:class:`pipeline.model.params.Synth`),
+    whose drops' pot and ADC noise are the recordings' sensor; each drop is
     released a little later than the last (13.7 ms), off the sample grid.
     """
-    truth = params.replace(
-        friction=dataclasses.replace(params.friction, Cv=plan.Cv, Cc=plan.Cc, Cq=plan.Cq),
-        motor=dataclasses.replace(params.motor, Ra=plan.Ra, b=plan.b),
-        sensor=dataclasses.replace(params.sensor, pot_turns=plan.drops.pot_turns,
+    truth = truth.replace(
+        sensor=dataclasses.replace(truth.sensor, pot_turns=plan.drops.pot_turns,
                                    noise_counts=plan.drops.noise_counts))
     d, s = plan.drops, plan.steps
     written = []

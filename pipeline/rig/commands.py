@@ -13,14 +13,11 @@ from typing import Any
 from pipeline import cliutil
 from pipeline.control.controller import gains_of
 from pipeline.errors import UserError
-from pipeline.model.params import ALLOCATIONS, CONTROLLERS, params_from_dict
+from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 from pipeline.io import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
 ENGINES = ("python", "firmware")    # pipeline.rig.firmware_engine.ENGINES (imported lazily)
-PIPELINE_KEYS = {"drop": ("duration_s", "hold_deg", "file"),
-                 "step": ("motor", "volts", "pre_s", "duration_s", "file"),
-                 "trial": ("controller", "duration_s", "window_deg", "hold_deg")}
 
 
 def _speed(text: str) -> float:
@@ -124,7 +121,7 @@ def run_sim(args: argparse.Namespace) -> int:
     from pipeline.rig.firmware_engine import engine_of
     from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
 
-    data = cliutil.load_raw(args)
+    data = cliutil.compose(args).params.to_file_dict()
     spec = spec_from_dict(data, seed=args.seed)
     pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
     if (args.engine or engine_of(data)) == "firmware":
@@ -154,50 +151,49 @@ def run_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-def _request(args: argparse.Namespace, data: dict[str, Any]):
+def _request(args: argparse.Namespace, params):
+    """The capture's request: the flags, else params.yaml's ``rig.<kind>`` (defaults: the schema's)."""
     from pipeline.rig.capture import Request
 
     kind = args.kind
-    section = (data.get("rig") or {}).get(kind) or {}   # flags > params rig.<kind> > built-ins
-    for key in section:
-        if key not in PIPELINE_KEYS[kind]:
-            raise UserError(f"rig.{kind}.{key}: unknown parameter (known: {', '.join(PIPELINE_KEYS[kind])})")
+    section = getattr(params.rig, kind)
 
-    def pick(flag: str | None, key: str, default: Any) -> Any:
+    def pick(flag: str | None, key: str) -> Any:
         value = getattr(args, flag, None) if flag else None
-        return value if value is not None else section.get(key, default)
+        return value if value is not None else getattr(section, key)
 
-    duration = pick("duration", "duration_s", {"drop": 20.0, "step": 30.0, "trial": 10.0}[kind])
+    duration = pick("duration", "duration_s")
     if kind == "drop":
-        return Request("drop", duration, hold_deg=pick("hold_deg", "hold_deg", 90.0))
+        return Request("drop", duration, hold_deg=pick("hold_deg", "hold_deg"))
     if kind == "step":
-        return Request("step", duration, motor=pick("motor", "motor", 2), volts=pick("volts", "volts", 6.0),
-                       pre_s=pick("pre", "pre_s", 1.0))
+        return Request("step", duration, motor=pick("motor", "motor"), volts=pick("volts", "volts"),
+                       pre_s=pick("pre", "pre_s"))
     from pipeline.rig.capture import trial_estimator
 
-    params = params_from_dict(data)
-    law = pick("controller", "controller", "smc")
-    allocation = pick("allocation", "allocation", params.control.allocation)
+    law = pick("controller", "controller")
+    allocation = args.allocation or params.control.allocation
     return Request("trial", duration, law=law, allocation=allocation, weight=params.control.weight,
-                   gains=gains_of(params, law), window_deg=pick("window_deg", "window_deg", 10.0),
-                   hold_deg=pick("hold_deg", "hold_deg", params.sim.theta0_deg), **trial_estimator(params))
+                   gains=gains_of(params, law), window_deg=pick("window_deg", "window_deg"),
+                   hold_deg=pick("hold_deg", "hold_deg"), **trial_estimator(params))
 
 
 def run_capture(args: argparse.Namespace) -> int:
     from pipeline.rig.capture import capture, default_path, open_rig
     from pipeline.rig.link import RigLink
 
-    data = cliutil.load_raw(args)
-    rig = data.get("rig") or {}
-    port = str(args.port or rig.get("port") or "sim")
-    speed = args.speed if args.speed is not None else (float(rig.get("speed", 0)) if args.from_params else 1.0)
+    params = cliutil.compose(args).params
+    data = params.to_file_dict()
+    rig = params.rig
+    port = str(args.port or rig.port)
+    speed = args.speed if args.speed is not None else (rig.speed if args.from_params else 1.0)
     seed = args.seed
-    req = _request(args, data)
+    req = _request(args, params)
     # A pipeline stage on hardware records a new archive file and hands the stage a copy,
     # or, with rig.<kind>.file set, only copies that earlier recording (no re-capture).
     hardware_stage = args.from_params and port != "sim"
-    if hardware_stage and ((rig.get(args.kind) or {}).get("file") or "").strip():
-        return _copy_recording(Path(rig[args.kind]["file"].strip()), args.out)
+    earlier = getattr(rig, args.kind).file.strip() if args.kind != "trial" else ""
+    if hardware_stage and earlier:
+        return _copy_recording(Path(earlier), args.out)
     # every destination is checked before the rig is opened (a raw file is never overwritten)
     if args.out is not None:
         check_output(args.out, overwrite=hardware_stage)

@@ -86,11 +86,10 @@ class Reply:
 
 
 def engine_of(data: Mapping[str, Any]) -> str:
-    """The virtual rig's engine params.yaml chooses (``rig.engine``; default ``python``)."""
-    engine = str((data.get("rig") or {}).get("engine", "python"))
-    if engine not in ENGINES:
-        raise UserError(f"rig.engine = {engine!r}: must be one of {', '.join(ENGINES)}")
-    return engine
+    """The virtual rig's engine params.yaml chooses (``rig.engine``, checked by the schema)."""
+    from pipeline.model.params import params_from_dict
+
+    return params_from_dict(data).rig.engine
 
 
 class Simulator:

@@ -52,9 +52,10 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
 def _open(args: argparse.Namespace):
     from pipeline.rig.capture import open_rig
 
-    data = cliutil.load_raw(args)
-    port = str(args.port or (data.get("rig") or {}).get("port") or "sim")
-    return data, port, open_rig(port, data, speed=args.speed, seed=args.seed, engine=args.engine)
+    params = cliutil.compose(args).params
+    port = str(args.port or params.rig.port)
+    return params, port, open_rig(port, params.to_file_dict(), speed=args.speed, seed=args.seed,
+                                  engine=args.engine)
 
 
 def _say(message: str) -> None:
@@ -68,7 +69,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
     from pipeline.rig.link import RigLink
     from pipeline.rig.readout import Readout, live_wait
 
-    data, port, rig = _open(args)
+    _params, port, rig = _open(args)
     with rig as (ser, _source, _server):
         link = RigLink(ser)
         hello = link.handshake()
@@ -101,13 +102,12 @@ def run_calibrate(args: argparse.Namespace) -> int:
 
 
 def run_check(args: argparse.Namespace) -> int:
-    from pipeline.model.params import params_from_dict
     from pipeline.rig.check import run_check as check
     from pipeline.rig.link import RigLink
     from pipeline.rig.readout import Readout
 
-    data, port, rig = _open(args)
-    noise = params_from_dict(data).sensor.noise_counts
+    params, port, rig = _open(args)
+    noise = params.sensor.noise_counts
     with rig as (ser, _source, _server):
         link = RigLink(ser)
         from pipeline.rig.check import probe

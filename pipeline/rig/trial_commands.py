@@ -101,10 +101,10 @@ def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: 
     return m
 
 
-def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None]:
-    """``key=value`` overrides from a tune output's ``values``, and the file's content."""
+def gains_file(path: Path | None) -> dict[str, Any] | None:
+    """A tune output's content (its ``overrides`` are applied as an override file), or None."""
     if path is None:
-        return [], None
+        return None
     try:
         doc = yamlio.load(path.read_text())
     except OSError as exc:
@@ -116,12 +116,11 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
     values = doc.get("overrides") or doc.get("values")
     if not isinstance(values, dict) or not values:
         raise UserError(f"{path}: no `values` mapping (expected the output of `rwp tune`)")
-    return [f"{k}={v}" for k, v in values.items()], doc
+    return doc
 
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
-    from pipeline.model.params import params_from_dict
     from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
@@ -129,27 +128,24 @@ def run(args: argparse.Namespace) -> int:
 
     if args.repeats < 1:
         raise UserError(f"--repeats {args.repeats}: must be at least 1")
-    from pipeline.identify.apply import read_fit
-    from pipeline.model.params import apply_overrides, read_yaml
-    from pipeline.tune.identified import identified_overrides
-
-    gains, gains_doc = gains_overrides(args.gains)
-    # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set;
-    # its firmware model from the identification, the tuned estimator and gains on top
-    data = apply_overrides(read_yaml(args.params), args.sets)
-    ident = identified_overrides(params_from_dict(data), read_fit(args.friction), read_fit(args.motor))
-    files = [item for f in args.overrides_files for item in cliutil.file_overrides(f)]
-    design = apply_overrides(data, [f"{k}={v}" for k, v in ident.items()] + files + gains)
-    params = params_from_dict(design)
-    rig = data.get("rig") or {}
-    tcfg = rig.get("trial") or {}
-    port = str(args.port or rig.get("port") or "sim")
-    speed = args.speed if args.speed is not None else float(rig.get("speed", 0))
-    seed0 = args.seed if args.seed is not None else int(rig.get("seed", 1))
+    gains_file(args.gains)          # a file that is no tune output: a clear error before anything runs
+    # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set; its
+    # firmware model composes the identification, the tuned estimator and gains (--overrides,
+    # then --gains) under --set, in the one precedence
+    rig_params = cliutil.compose(args, identified=False, override_files=[]).params
+    composed = cliutil.compose(args, extra_files=[args.gains] if args.gains else [])
+    params = composed.params
+    ident = composed.identified["values"] if composed.identified else {}
+    data, design = rig_params.to_file_dict(), params.to_file_dict()
+    rig = rig_params.rig
+    tcfg = rig.trial
+    port = str(args.port or rig.port)
+    speed = args.speed if args.speed is not None else rig.speed
+    seed0 = args.seed if args.seed is not None else rig.seed
     law = args.controller
-    duration = args.duration or float(tcfg.get("duration_s", params.sim.duration))
-    theta0 = args.theta0_deg if args.theta0_deg is not None else float(tcfg.get("hold_deg", params.sim.theta0_deg))
-    window = float(tcfg.get("window_deg", 10.0))
+    duration = args.duration or tcfg.duration_s
+    theta0 = args.theta0_deg if args.theta0_deg is not None else tcfg.hold_deg
+    window = tcfg.window_deg
     if abs(theta0) >= window:
         raise UserError(f"--theta0-deg {theta0:g}: must lie inside the start window {window:g} deg")
     req = Request("trial", duration, law=law, allocation=args.allocation or params.control.allocation,
@@ -227,7 +223,9 @@ def run(args: argparse.Namespace) -> int:
         "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware", **source_info,
                    "params_file": str(args.params)},
         "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
-        "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files]},
+        "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files],
+                           "parameters": composed.provenance,
+                           "model": params.to_dict(("plant", "friction", "motor"))},
         "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),
         "incomplete_repeats": incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
         "metrics_from": "measured angle (ADC) and PWM voltages, as the paper's experiment",

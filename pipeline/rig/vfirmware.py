@@ -254,7 +254,7 @@ class VirtualFirmware:
         try:
             self.ctrl = self._control_vector(P.LAWS[law], P.ALLOCATIONS[alloc], weight, (g0, g1, g2, g3),
                                              (P.ESTIMATORS[estimator], flags, (k0, k1, k2), lp_a))
-        except UserError:
+        except (UserError, ValueError):   # the schema's ValidationError is a ValueError
             return P.ACK_BAD_VALUE  # a gain the law's dataclass refuses (e.g. kp <= 0, delta <= 0)
         self._enter(P.MODE_ARMED)
         self.duration_ticks = ms_to_ticks(duration_ms, self.cfg.rate_hz)

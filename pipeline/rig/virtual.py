@@ -34,7 +34,7 @@ import numpy as np
 from pipeline.control.controller import NCS, control_vector, controller_update
 from pipeline.errors import UserError
 from pipeline.model.motor import first_order_constants
-from pipeline.model.params import Params, params_from_dict
+from pipeline.model.params import Faults, Operator, Params, params_from_dict  # Operator, Faults: the schema's
 from pipeline.model.plant import ADC_NCODES, ADC_NOISE, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
@@ -50,62 +50,6 @@ PULSE_TIMEOUT_S = 0.5       # no pulse this long: the pulse input reads 0 (as th
 
 
 @dataclass(frozen=True)
-class Operator:
-    """The simulated operator's defaults (params.yaml ``virtual_rig.operator``)."""
-
-    drop_hold_deg: float = 90.0    # where the rod is held before a drop [deg from upright]
-    trial_hold_deg: float = 5.0    # where it is held before a trial [deg]
-    jitter_deg: float = 0.5        # 1-sigma scatter of the hold angle [deg]
-    release_ms: int = 1000         # drop: let go this long after the mode starts [ms]
-
-
-@dataclass(frozen=True)
-class Faults:
-    """Faults the virtual rig can be built with (params.yaml ``virtual_rig.faults``; all off = healthy).
-
-    Each is one that ``rwp rig check`` must catch (:mod:`pipeline.rig.check`).
-    """
-
-    motor1_reversed: bool = False   # motor 1 wired backwards: it turns against its command
-    motor2_reversed: bool = False
-    relay1_stuck: bool = False      # motor 1's direction relay never leaves its positive position
-    relay2_stuck: bool = False
-    pot_reversed: bool = False      # the pot reads backwards: code -> 2^bits - 1 - code
-    adc_noise_counts: float = 0.0   # extra ADC noise [counts, 1 sigma] (a noisy supply or wiper)
-    link_loss: float = 0.0          # share of TELEMETRY frames lost on the link
-    link_corrupt: float = 0.0       # share of TELEMETRY frames with one bit flipped (rejected)
-    firmware: str = ""              # the firmware version the rig reports (e.g. "0.2.0"; "" = its own)
-    protocol: int = 0               # the protocol version it reports (0 = its own)
-
-    def active(self) -> list[str]:
-        return [f.name for f in dataclasses.fields(self) if getattr(self, f.name) != f.default]
-
-
-def faults_from_dict(data: Mapping[str, Any] | None) -> Faults:
-    data = dict(data or {})
-    fields = {f.name: f for f in dataclasses.fields(Faults)}
-    out: dict[str, Any] = {}
-    for key, value in data.items():
-        if key not in fields:
-            raise UserError(f"virtual_rig.faults.{key}: unknown fault (known: {', '.join(fields)})")
-        kind = type(fields[key].default)
-        if kind is bool and not isinstance(value, bool):
-            raise UserError(f"virtual_rig.faults.{key} = {value!r}: true or false")
-        try:
-            out[key] = kind(value) if value is not None else fields[key].default
-        except (TypeError, ValueError):
-            raise UserError(f"virtual_rig.faults.{key} = {value!r}: must be a {kind.__name__}") from None
-    f = Faults(**out)
-    for key in ("adc_noise_counts", "link_loss", "link_corrupt"):
-        v = getattr(f, key)
-        if not (v >= 0 and math.isfinite(v)) or (key.startswith("link") and v > 1):
-            raise UserError(f"virtual_rig.faults.{key} = {v}: must be >= 0" + (" and <= 1" if key.startswith("link") else ""))
-    if f.firmware and (len(f.firmware.split(".")) != 3 or not all(x.isdigit() for x in f.firmware.split("."))):
-        raise UserError(f"virtual_rig.faults.firmware = {f.firmware!r}: a version MAJOR.MINOR.PATCH")
-    return f
-
-
-@dataclass(frozen=True)
 class VirtualRigSpec:
     """Everything that defines a virtual rig: truth, design model, firmware, operator."""
 
@@ -113,16 +57,9 @@ class VirtualRigSpec:
     design: Params
     cfg: RigConfig
     operator: Operator
-    pulses_per_rev: int = 1
+    pulses_per_rev: int = 16
     seed: int = 1
     faults: Faults = Faults()
-
-
-def _merge(base: Mapping[str, Any], over: Mapping[str, Any]) -> dict[str, Any]:
-    out = {k: (dict(v) if isinstance(v, Mapping) else v) for k, v in base.items()}
-    for k, v in over.items():
-        out[k] = _merge(out.get(k, {}), v) if isinstance(v, Mapping) else v
-    return out
 
 
 def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
@@ -137,42 +74,27 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
     ``virtual_rig.truth`` holds sections (``plant``, ``friction``, ``motor``,
     ``sensor``) that override the nominal values to give the hidden true rig.
     """
-    vr = dict(data.get("virtual_rig") or {})
-    known = {"truth", "operator", "rig_id", "pulses_per_rev", "seed", "faults"}
-    for key in vr:
-        if key not in known:
-            raise UserError(f"virtual_rig.{key}: unknown parameter (known: {', '.join(sorted(known))})")
-    design = params_from_dict(design_data if design_data is not None else data)
-    truth_over = vr.get("truth") or {}
-    for key in truth_over:
-        if key not in ("plant", "friction", "motor", "sensor"):
-            raise UserError(f"virtual_rig.truth.{key}: only plant, friction, motor, sensor may differ")
-    truth = params_from_dict(_merge({k: data.get(k, {}) for k in ("plant", "friction", "motor", "sensor")},
-                                    truth_over))
-    op_data = vr.get("operator") or {}
-    fields = {f.name for f in dataclasses.fields(Operator)}
-    for key in op_data:
-        if key not in fields:
-            raise UserError(f"virtual_rig.operator.{key}: unknown parameter")
-    operator = Operator(**op_data)
+    nominal = params_from_dict(data)
+    vr = nominal.virtual_rig
+    design = params_from_dict(design_data) if design_data is not None else nominal
+    truth = nominal.truth()
+    operator = vr.operator
     rate = design.control.rate_hz
     if rate != int(rate):
         raise UserError(f"control.rate_hz = {rate}: the rig's rate is a whole number of Hz")
     se = design.sensor
-    cfg = RigConfig(rig_id=str(vr.get("rig_id", "VRIG-01"))[:8], rate_hz=int(rate), adc_bits=se.adc_bits,
+    cfg = RigConfig(rig_id=vr.rig_id, rate_hz=int(rate), adc_bits=se.adc_bits,
                     rad_per_count=float(np.float32(se.rad_per_count)),
                     upright_counts=float(np.float32(se.upright_counts)),
                     v_max=design.motor.v_max, pwm_max=design.motor.pwm_max)
-    faults = faults_from_dict(vr.get("faults"))
+    faults = vr.faults
     if faults.firmware:
         cfg = dataclasses.replace(cfg, fw=tuple(int(x) for x in faults.firmware.split(".")))
     if faults.protocol:
         cfg = dataclasses.replace(cfg, protocol=faults.protocol)
-    ppr = int(vr.get("pulses_per_rev", 1))
-    if ppr < 1:
-        raise UserError(f"virtual_rig.pulses_per_rev = {ppr}: must be at least 1")
-    return VirtualRigSpec(truth=truth, design=design, cfg=cfg, operator=operator, pulses_per_rev=ppr,
-                          faults=faults, seed=int(seed if seed is not None else vr.get("seed", (data.get("rig") or {}).get("seed", 1))))
+    return VirtualRigSpec(truth=truth, design=design, cfg=cfg, operator=operator, pulses_per_rev=vr.pulses_per_rev,
+                          faults=faults, seed=seed if seed is not None else
+                          (vr.seed if vr.seed is not None else nominal.rig.seed))
 
 
 class VirtualRig:

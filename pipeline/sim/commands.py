@@ -51,33 +51,22 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _overrides(args: argparse.Namespace) -> list[str]:
-    out = []
-    for attr, key in _FLAG_PARAMS.items():
-        value = getattr(args, attr)
-        if value is not None:
-            out.append(f"{key}={value}")
-    return out
-
-
-def _args_for(args: argparse.Namespace, law: str) -> argparse.Namespace:
-    """``args`` with ``{law}`` in each ``--overrides`` path replaced by ``law`` (e.g. its tuned gains)."""
-    import copy
-
-    a = copy.copy(args)
-    a.overrides_files = [Path(str(p).replace("{law}", law)) for p in args.overrides_files]
-    return a
+def _options(args: argparse.Namespace) -> dict:
+    """The command's own flags as dotted parameter keys (typed values, as argparse parsed them)."""
+    return {key: getattr(args, attr) for attr, key in _FLAG_PARAMS.items() if getattr(args, attr) is not None}
 
 
 def _params_for(args: argparse.Namespace, law: str):
-    """Parameters of one law's run: its ``--overrides`` files, then the identified model on top."""
-    params = cliutil.load(_args_for(args, law), _overrides(args))
+    """Parameters of one law's run (``{law}`` in each ``--overrides`` path replaced by ``law``, e.g.
+    its tuned gains), composed in the one precedence; with the identification's provenance."""
+    files = [Path(str(p).replace("{law}", law)) for p in args.overrides_files]
+    composed = cliutil.compose(args, _options(args), override_files=files)
     identified = None
-    if args.friction or args.motor:
-        from pipeline.identify.apply import apply_identified
+    if composed.identified is not None:
+        from pipeline.identify.apply import identified_info
 
-        params, identified = apply_identified(params, args.friction, args.motor)
-    return params, identified
+        identified = identified_info(composed.params, composed.identified)
+    return composed.params, identified, composed.provenance
 
 
 def run(args: argparse.Namespace) -> int:
@@ -85,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     if args.out and len(laws) > 1:
         raise UserError("--out takes one controller; use --out-dir for several")
     per_law = {law: _params_for(args, law) for law in laws}
-    for law, (params, _) in per_law.items():
+    for law, (params, _, _) in per_law.items():
         msg = rate_limit_message(params, law)
         if msg and not args.force:
             raise UserError(msg + " (--force runs it anyway)")
@@ -93,10 +82,11 @@ def run(args: argparse.Namespace) -> int:
             print(f"rwp: warning: {msg}", file=sys.stderr)
     if args.as_trial is not None:
         return _run_as_trial(args, per_law)
-    results = {law: simulate(params, law) for law, (params, _) in per_law.items()}
+    results = {law: simulate(params, law) for law, (params, _, _) in per_law.items()}
     identified = next(iter(per_law.values()))[1]
-    for r in results.values():
+    for law, r in results.items():
         r.config["params_file"] = str(args.params)
+        r.config["parameters"] = per_law[law][2]
     if identified is not None:
         for r in results.values():
             r.config["identified"] = identified
@@ -140,14 +130,9 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
         raise UserError(f"--as-trial {args.as_trial}: needs at least 2 runs for a spread")
     if args.out:
         raise UserError("--as-trial writes <controller>.json per law: use --out-dir")
-    raw = cliutil.load_raw(_args_for(args, next(iter(per_law))))   # rig and operator: common to the laws
-    trial_cfg = (raw.get("rig") or {}).get("trial") or {}
-    operator = (raw.get("virtual_rig") or {}).get("operator") or {}
-    try:
-        hold, duration = float(trial_cfg["hold_deg"]), float(trial_cfg["duration_s"])
-        jitter = float(operator.get("jitter_deg", 0.0))
-    except (KeyError, TypeError, ValueError) as exc:
-        raise UserError(f"{args.params}: rig.trial.hold_deg / duration_s: {exc}") from None
+    first = next(iter(per_law.values()))[0]          # rig and operator: common to the laws
+    hold, duration = first.rig.trial.hold_deg, first.rig.trial.duration_s
+    jitter = first.virtual_rig.operator.jitter_deg
     noise = read_fit(args.friction).get("adc_noise_counts") if args.friction else None
     if noise is not None and noise == noise:
         noise_from = f"{args.friction}: adc_noise_counts (the drop fit's residual beyond quantisation)"
@@ -158,13 +143,14 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
     bar = tqdm(total=args.as_trial * len(per_law), desc="simulated trials", unit="run", file=sys.stderr,
                disable=None)
     out = {}
-    for law, (params, identified) in per_law.items():
+    for law, (params, identified, provenance) in per_law.items():
         res = trial_ensemble(params, law, n=args.as_trial, hold_deg=hold, jitter_deg=jitter,
                              noise_counts=params.sensor.noise_counts if noise is None else float(noise),
                              duration_s=duration, seed=params.sim.seed, progress=lambda: bar.update(1))
         res["ensemble"]["noise_from"] = noise_from
         if identified is not None:
             res["source"]["identified"] = identified
+        res["source"]["parameters"] = provenance
         out[law] = res
     bar.close()
     if args.out_dir:

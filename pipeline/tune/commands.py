@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import math
 import sys
 from pathlib import Path
@@ -13,7 +14,7 @@ import yaml
 from pipeline import cliutil
 from pipeline.errors import UserError
 from pipeline.io import write_text
-from pipeline.model.params import CONTROLLERS, Params
+from pipeline.model.params import CONTROLLERS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -37,38 +38,27 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from pipeline.tune.identified import identified_model
-    from pipeline.tune.robust import Weights, make_draws
+    from pipeline.tune.robust import make_draws
     from pipeline.tune.roa import region_of_attraction
-    from pipeline.tune.search import candidate_row, tune
+    from pipeline.tune.search import candidate_row, tune, with_values
 
-    raw = cliutil.load_raw(args)
-    tcfg = raw.get("tune")
-    if not isinstance(tcfg, dict):
-        raise UserError(f"{args.params}: no `tune` section")
-    base = cliutil.load(args)
     from pipeline.identify.apply import read_fit
 
-    friction, motor = read_fit(args.friction), read_fit(args.motor)
-    params, unc, model_info = identified_model(base, friction, motor, tcfg.get("prior", {}))
-    params = params.replace(sim=_rig_sim(params))
-    estimator = tcfg.get("estimator", params.control.estimator)
-    if estimator not in ("fd", "kalman", "kalman_model"):
-        raise UserError(f"tune.estimator = {estimator!r}: must be fd, kalman or kalman_model")
-    import dataclasses
-
-    params = params.replace(control=dataclasses.replace(params.control, estimator=estimator))
-    # the tuned configuration rests inside the upright code; the paper's laws run as published
-    params = params.replace(control=dataclasses.replace(
-        params.control, rest=dataclasses.replace(params.control.rest, enabled=args.mode == "tuned")))
-    try:
-        weights = Weights(**tcfg.get("weights", {}))
-    except TypeError as exc:
-        raise UserError(f"tune.weights: {exc}") from None
-    n_draws = args.draws or int(tcfg.get("draws", 64))
-    budget = args.budget or int(tcfg.get("budget", 15))
-    draws = make_draws(params, unc, n_draws, int(tcfg.get("seed", 1)),
-                       tuple(tcfg.get("theta0_range_deg", (2.0, 10.0))),
-                       tuple(tcfg.get("noise_counts_range", (0.0, 0.0))))
+    flags = {k: v for k, v in (("tune.draws", args.draws), ("tune.budget", args.budget)) if v is not None}
+    composed = cliutil.compose(args, flags)
+    params = composed.params
+    tcfg = params.tune
+    # the uncertainty and provenance of the identification (its values are in `params` already)
+    _, unc, model_info = identified_model(params, read_fit(args.friction), read_fit(args.motor),
+                                          dataclasses.asdict(tcfg.prior))
+    # the rig's sensing and the estimator tuned with the gains; the tuned configuration rests inside
+    # the upright code, the paper's laws run as published
+    params = with_values(params, {"sim.sensing": "adc", "control.estimator": tcfg.estimator,
+                                  "control.rest.enabled": args.mode == "tuned"}, "rwp tune")
+    weights = tcfg.weights
+    n_draws, budget = tcfg.draws, tcfg.budget
+    draws = make_draws(params, unc, n_draws, tcfg.seed, tuple(tcfg.theta0_range_deg),
+                       tuple(tcfg.noise_counts_range))
     bar = tqdm(total=budget, desc=f"tune {args.controller} ({args.mode})", unit="gen",
                file=sys.stderr, disable=None)
 
@@ -77,10 +67,8 @@ def run(args: argparse.Namespace) -> int:
         bar.set_postfix(best=f"{best:.3g}")
 
     res = tune(params, args.controller, draws, mode=args.mode, weights=weights, budget=budget,
-               popsize=int(tcfg.get("popsize", 6)), seed=int(tcfg.get("seed", 1)), progress=progress)
+               popsize=tcfg.popsize, seed=tcfg.seed, progress=progress)
     bar.close()
-    from pipeline.tune.search import with_values
-
     from pipeline.tune.robust import cost_breakdown, evaluate
 
     tuned = with_values(params, res.values)
@@ -104,13 +92,15 @@ def run(args: argparse.Namespace) -> int:
         "region_of_attraction": roa,
         "search": {"generations": res.generations, "evaluations": res.n_evaluations,
                    "seconds": round(res.seconds, 2), "budget": budget,
-                   "popsize": int(tcfg.get("popsize", 6)), "seed": int(tcfg.get("seed", 1))},
+                   "popsize": tcfg.popsize, "seed": tcfg.seed},
         "draws": draws.info,
-        "weights": weights.__dict__,
+        "weights": dataclasses.asdict(weights),
         "provenance": {"source": "simulation (virtual rig model)", "model": params.sim.model,
                        "sensing": params.sim.sensing, "estimator": params.control.estimator,
                        "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
-                       "identified": model_info, "params_file": str(args.params)},
+                       "identified": model_info, "params_file": str(args.params),
+                       "parameters": composed.provenance,
+                       "model": params.to_dict(("plant", "friction", "motor"))},
     }
     text = "# rwp tune: robust gains (values are the tuned parameters as params.yaml paths)\n" + \
         yaml.safe_dump(_plain(out), sort_keys=False)
@@ -124,12 +114,6 @@ def run(args: argparse.Namespace) -> int:
           f"{params.sim.recovery_s:g} s: RMS V {b['rms_v_after_recovery']:.3g}, relay "
           f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
     return 0
-
-
-def _rig_sim(params: Params):
-    import dataclasses
-
-    return dataclasses.replace(params.sim, sensing="adc")
 
 
 def _plain(obj: Any) -> Any:

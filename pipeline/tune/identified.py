@@ -8,44 +8,12 @@ prior uncertainties of ``tune.prior``.
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
-from pipeline.errors import UserError
+from pipeline.model.identified import identified_overrides  # noqa: F401 (re-exported)
+from pipeline.model.identified import num as _num
 from pipeline.model.params import Params
 from pipeline.tune.robust import Uncertainty
-
-
-def _num(d: dict[str, Any], key: str, where: str) -> float:
-    v = d.get(key)
-    if not isinstance(v, (int, float)) or isinstance(v, bool) or not math.isfinite(v):
-        raise UserError(f"{where}: field {key!r} missing or not a number")
-    return float(v)
-
-
-def identified_overrides(params: Params, friction: dict | None, motor: dict | None) -> dict[str, float]:
-    """The identified values as dotted ``params.yaml`` keys (what a re-flashed rig is built with)."""
-    out: dict[str, float] = {}
-    if friction is not None:
-        where = "friction JSON"
-        out["friction.Cv"] = _num(friction, "Cv", where)
-        out["friction.Cc"] = _num(friction, "Cc", where)
-        if "Cq" in friction:      # quadratic drag, when the fit chose (or was told) the vcq model
-            out["friction.Cq"] = _num(friction, "Cq", where)
-        if "I" in friction:
-            inertia = _num(friction, "I", where)
-            pl = params.plant
-            locked = friction.get("wheels", "free") != "free"
-            out["plant.I_arm_fit"] = inertia - pl.J1 - pl.J2 if locked else inertia
-    if motor is not None:
-        where = "motor JSON"
-        out["motor.Kt"] = _num(motor, "Kt", where)
-        out["motor.Ra"] = _num(motor, "Ra", where)
-        if "Kv" in motor:
-            out["motor.Kv"] = _num(motor, "Kv", where)
-        if isinstance(motor.get("b"), (int, float)):
-            out["motor.b"] = max(0.0, float(motor["b"]))
-    return out
 
 
 def identified_model(params: Params, friction: dict | None, motor: dict | None,

@@ -32,6 +32,7 @@ import numpy as np
 
 from pipeline.model import plant as pl
 from pipeline.model.params import Params
+from pipeline.model.params import TuneWeights as Weights  # the cost's weights: params.yaml tune.weights
 from pipeline.sim import core
 from pipeline.sim.runner import run_vector, simulate_batch
 
@@ -50,21 +51,6 @@ class Uncertainty:
     torque_rel: float        # motor torque per volt Kt/Ra, relative, each motor independently
     source: str = "prior"
     corr_cv_cc: float = 0.0  # correlation of the friction estimates
-
-
-@dataclass(frozen=True)
-class Weights:
-    itae_mean: float = 1.0
-    itae_worst: float = 1.0
-    rms_v: float = 0.5
-    fall: float = 1000.0
-    fall_itae: float = 500.0
-    chatter: float = 1000.0
-    sat_tol: float = 0.02
-    rms_v_after_recovery: float = 0.0
-    relay_switches_per_s: float = 0.0
-    upright_miss: float = 0.0
-    iae_2s: float = 0.0
 
 
 @dataclass(frozen=True)

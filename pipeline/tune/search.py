@@ -25,7 +25,7 @@ from scipy.optimize import differential_evolution
 
 from pipeline.control.controller import control_vector
 from pipeline.errors import UserError
-from pipeline.model.params import Params
+from pipeline.model.params import Params, with_values  # noqa: F401 (with_values: the one override function)
 from pipeline.tune.robust import Draws, Weights, cost_breakdown, evaluate
 
 # (parameter path, log10 lower bound, log10 upper bound)
@@ -59,21 +59,6 @@ def space(law: str, estimator: str, mode: str, sensing: str = "adc") -> list[tup
     if not dims:
         raise UserError(f"nothing to tune for {law} in mode {mode!r} with ideal sensing")
     return dims
-
-
-def with_values(params: Params, values: dict[str, float]) -> Params:
-    """A copy of ``params`` with dotted-path values replaced."""
-    for path, value in values.items():
-        parts = path.split(".")
-        params = _replace_path(params, parts, value)
-    return params
-
-
-def _replace_path(obj: Any, parts: list[str], value: float) -> Any:
-    if len(parts) == 1:
-        return dataclasses.replace(obj, **{parts[0]: value})
-    child = getattr(obj, parts[0])
-    return dataclasses.replace(obj, **{parts[0]: _replace_path(child, parts[1:], value)})
 
 
 def candidate_row(params: Params, law: str, values: dict[str, float]) -> np.ndarray:
