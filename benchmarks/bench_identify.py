@@ -1,6 +1,6 @@
 """Benchmark: fitting three 30-s drop tests sampled at 500 Hz (target 5 s).
 
-Recordings: the truth in params.yaml's synth section (3-turn pot on 10 bits,
+Recordings: the hidden truth in params.yaml's virtual_rig.truth (friction) and synth's drops (3-turn pot on 10 bits,
 0.3 counts of noise), simulated in-process and fitted by the same function
 ``rwp fit friction`` calls. Numba compilation is excluded (one warm-up fit on
 a short drop first); the figure is the best of three timed fits.
@@ -29,7 +29,8 @@ def main() -> None:
     args = ap.parse_args()
     raw = read_yaml(args.params)
     params, vr, settings = params_from_dict(raw), load_synth(raw), load_identify(raw).friction
-    truth = params.replace(friction=dataclasses.replace(params.friction, Cv=vr.Cv, Cc=vr.Cc),
+    hidden = params.truth().friction           # virtual_rig.truth: the one hidden truth
+    truth = params.replace(friction=dataclasses.replace(params.friction, Cv=hidden.Cv, Cc=hidden.Cc),
                            sensor=dataclasses.replace(params.sensor, pot_turns=vr.drops.pot_turns,
                                                       noise_counts=vr.drops.noise_counts))
     truth = truth.replace(motor=dataclasses.replace(truth.motor, b=0.0))

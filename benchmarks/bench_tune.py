@@ -17,24 +17,21 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.model.params import apply_overrides, params_from_dict, read_yaml  # noqa: E402
+from pipeline.cliutil import compose_params  # noqa: E402
 
 
 def main() -> None:
     import dataclasses
 
-    from pipeline.cliutil import file_overrides
     from pipeline.identify.apply import read_fit
     from pipeline.tune.identified import identified_model
     from pipeline.tune.robust import Weights, make_draws
     from pipeline.tune.search import tune
 
-    data = read_yaml(ROOT / "params.yaml")
     est = ROOT / "data/processed/estimator.json"
-    if est.exists():
-        data = apply_overrides(data, file_overrides(est))
-    tcfg = data["tune"]
-    base = params_from_dict(data)
+    composed = compose_params(ROOT / "params.yaml", override_files=[est] if est.exists() else [])
+    base = composed.params
+    tcfg = base.to_file_dict()["tune"]
     fr, mo = ROOT / "data/processed/friction.json", ROOT / "data/processed/motor.json"
     params, unc, _ = identified_model(base, read_fit(fr) if fr.exists() else None,
                                       read_fit(mo) if mo.exists() else None, tcfg.get("prior", {}))

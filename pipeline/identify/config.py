@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from typing import Any, Mapping
 
 from pipeline.identify.friction import FrictionSettings
-from pipeline.identify.motor_fit import MotorSettings
+from pipeline.identify.motor_fit import MotorSettings  # noqa: F401 (the schema's IdentifyMotor)
 from pipeline.model.params import Params, Synth, params_from_dict
 
 
@@ -35,7 +35,7 @@ def load_identify(data: Mapping[str, Any] | Params) -> Identify:
     """``identify`` settings from the parameters (or a parameters mapping)."""
     ident = _params(data).identify
     return Identify(friction=FrictionSettings(**dataclasses.asdict(ident.friction)),
-                    motor=MotorSettings(**dataclasses.asdict(ident.motor)),
+                    motor=ident.motor,
                     ra_measured=ident.ra_measured)
 
 

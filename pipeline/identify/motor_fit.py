@@ -49,19 +49,11 @@ from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
 from pipeline.identify.recording import Recording
 from pipeline.model.motor import kv_from_no_load
+from pipeline.model.params import IdentifyMotor as MotorSettings  # how the step fit runs: identify.motor
 from pipeline.model.params import Params
 
 BIC_DECISIVE = 10.0      # a BIC difference above this is "very strong" evidence (Kass & Raftery 1995)
 Z_WARN = 3.0             # a discrepancy beyond this many standard errors is reported
-
-
-@dataclass(frozen=True)
-class MotorSettings:
-    """How the step fit runs (params.yaml ``identify.motor``)."""
-
-    min_settle_taus: float = 3.0   # the recording must run this many time constants past the step
-    max_nfev: int = 200
-    model: str = "auto"            # auto (BIC among the candidates) | first | electrical | current_limit
 
 
 @dataclass

@@ -358,7 +358,7 @@ class Identify:
 class SynthDrops:
     """Drop tests ``rwp synth`` simulates (``synth.drops``)."""
 
-    theta0_deg: list[Num] = field(default_factory=lambda: [90.0, 75.0, 105.0])
+    theta0_deg: tuple[Num, ...] = (90.0, 75.0, 105.0)
     duration_s: Pos = 30.0
     rate_hz: Pos = 500.0
     t_release_s: NonNeg = 0.5
@@ -373,7 +373,7 @@ class SynthSteps:
     """Motor steps ``rwp synth`` simulates (``synth.steps``)."""
 
     wheel: Literal[1, 2] = 2
-    volts: list[Num] = field(default_factory=lambda: [6.0, 9.0])
+    volts: tuple[Num, ...] = (6.0, 9.0)
     t_step_s: NonNeg = 1.0
     dead_time_s: NonNeg = 0.02
     duration_s: Pos = 40.0

@@ -44,17 +44,19 @@ def run(args: argparse.Namespace) -> int:
 
     from pipeline.identify.apply import read_fit
 
-    flags = {k: v for k, v in (("tune.draws", args.draws), ("tune.budget", args.budget)) if v is not None}
-    composed = cliutil.compose(args, flags)
+    # what this command sets, under --set as every command's options: the rig's sensing, the
+    # estimator tuned with the gains (tune.estimator), and the tuned configuration resting inside
+    # the upright code (the paper's laws run as published)
+    options = {"sim.sensing": "adc",
+               "control.estimator": cliutil.compose(args, identified=False).params.tune.estimator,
+               "control.rest.enabled": args.mode == "tuned",
+               **{k: v for k, v in (("tune.draws", args.draws), ("tune.budget", args.budget)) if v is not None}}
+    composed = cliutil.compose(args, options)
     params = composed.params
     tcfg = params.tune
     # the uncertainty and provenance of the identification (its values are in `params` already)
     _, unc, model_info = identified_model(params, read_fit(args.friction), read_fit(args.motor),
                                           dataclasses.asdict(tcfg.prior))
-    # the rig's sensing and the estimator tuned with the gains; the tuned configuration rests inside
-    # the upright code, the paper's laws run as published
-    params = with_values(params, {"sim.sensing": "adc", "control.estimator": tcfg.estimator,
-                                  "control.rest.enabled": args.mode == "tuned"}, "rwp tune")
     weights = tcfg.weights
     n_draws, budget = tcfg.draws, tcfg.budget
     draws = make_draws(params, unc, n_draws, tcfg.seed, tuple(tcfg.theta0_range_deg),

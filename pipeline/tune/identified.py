@@ -8,6 +8,7 @@ prior uncertainties of ``tune.prior``.
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 from pipeline.model.identified import identified_overrides  # noqa: F401 (re-exported)
@@ -21,7 +22,7 @@ def identified_model(params: Params, friction: dict | None, motor: dict | None,
     """``params`` with identified values applied, their uncertainty, and where they came from."""
     from pipeline.tune.search import with_values
 
-    pr = {"Cv_rel": 0.1, "Cc_rel": 0.1, "inertia_rel": 0.02, "torque_rel": 0.05, **prior}
+    pr = {**dataclasses.asdict(params.tune.prior), **(prior or {})}    # tune.prior, or what is given
     fr = params.friction
     cv_sd, cc_sd = pr["Cv_rel"] * fr.Cv, pr["Cc_rel"] * fr.Cc
     inertia_rel, torque_rel = pr["inertia_rel"], pr["torque_rel"]
