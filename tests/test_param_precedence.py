@@ -132,3 +132,15 @@ def test_set_beats_an_override_file_and_the_friction_fit_in_trial(tmp_path, sour
     model = json.loads((tmp_path / "proc" / "t_pd.json").read_text())["firmware_model"]
     assert model["model"]["friction"]["Cv"] == CV_SET
     assert model["parameters"]["set"]["friction.Cv"]["won"] is True
+
+
+def test_a_bad_override_is_one_line_naming_its_source(tmp_path):
+    over = tmp_path / "over.json"
+    over.write_text('{"overrides": {"friction.Cvv": 0.1}}')
+    with pytest.raises(UserError, match=rf"^{over}: friction.Cvv: unknown parameter \(known: Cc, Cq, Cv\)"):
+        cliutil.compose_params(PARAMS, override_files=[over])
+    over.write_text('{"overrides": {"friction.Cv": "high"}}')
+    with pytest.raises(UserError, match=rf"^{over}: friction.Cv = 'high': must be a number"):
+        cliutil.compose_params(PARAMS, override_files=[over])
+    with pytest.raises(UserError, match=r"^--set: friction.Cv = -1: must be zero or positive"):
+        cliutil.compose_params(PARAMS, sets=["friction.Cv=-1"])

@@ -719,18 +719,17 @@ def with_values(params: Any, values: Mapping[str, Any], where: str = "--set") ->
         for depth, part in enumerate(parts):
             names = {f.name for f in dataclasses.fields(obj)} if dataclasses.is_dataclass(obj) else set()
             if part not in names:
-                dotted = ".".join(parts[:depth + 1])
                 if not dataclasses.is_dataclass(obj):
-                    raise UserError(f"{where} {key}: '{'.'.join(parts[:depth])}' is not a section")
-                raise UserError(f"{where} {key}: unknown parameter '{dotted}'"
-                                + (f" (known: {_known(type(obj))})" if depth else ""))
+                    raise UserError(f"{where}: {key}: {'.'.join(parts[:depth])} is a value, not a section")
+                raise UserError(f"{where}: {'.'.join(parts[:depth + 1])}: unknown parameter"
+                                + f" (known: {_known(type(obj))})")
             obj = getattr(obj, part)
             if depth < len(parts) - 1:
                 node = node.setdefault(part, {})
                 if not isinstance(node, dict):
-                    raise UserError(f"{where} {key}: '{'.'.join(parts[:depth + 1])}' is not a section")
+                    raise UserError(f"{where}: {key}: {'.'.join(parts[:depth + 1])} is a value, not a section")
         if dataclasses.is_dataclass(obj) and not (value is None or dataclasses.is_dataclass(value)):
-            raise UserError(f"{where} {key}: is a section, give one of its keys")
+            raise UserError(f"{where}: {key}: is a section, give one of its keys")
         node[parts[-1]] = _Leaf(value)
     return _apply(params, tree, where, ())
 
