@@ -144,3 +144,17 @@ def test_a_bad_override_is_one_line_naming_its_source(tmp_path):
         cliutil.compose_params(PARAMS, override_files=[over])
     with pytest.raises(UserError, match=r"^--set: friction.Cv = -1: must be zero or positive"):
         cliutil.compose_params(PARAMS, sets=["friction.Cv=-1"])
+
+
+def test_synth_simulates_the_virtual_rigs_hidden_truth(tmp_path):
+    """One hidden truth: `rwp synth` records what virtual_rig.truth says (a --set on it reaches the recordings)."""
+    out = tmp_path / "raw"
+    assert main(["synth", "--out-dir", str(out), "--params", str(PARAMS),
+                 "--set", "synth.drops.theta0_deg=[90]", "--set", "synth.drops.duration_s=2",
+                 "--set", "synth.steps.volts=[6]", "--set", "synth.steps.duration_s=3",
+                 "--set", "virtual_rig.truth.motor.b=8e-5"]) == 0
+    drop = json.loads((out / "drop_1.meta.json").read_text())["truth"]
+    step = json.loads((out / "step_1.meta.json").read_text())["truth"]
+    truth = load_params(PARAMS).truth()
+    assert (drop["Cv"], drop["Cc"]) == (truth.friction.Cv, truth.friction.Cc)
+    assert step["b"] == 8e-5 and step["Ra"] == truth.motor.Ra
