@@ -10,6 +10,12 @@ stages:
   capture_drop:
     cmd: rwp capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv
     deps:
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/rig
       - pipeline/model
       - pipeline/control
@@ -41,6 +47,12 @@ stages:
   capture_step:
     cmd: rwp capture step --from-params --no-progress --out data/raw/pipeline/step.csv
     deps:
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/rig
       - pipeline/model
       - pipeline/control
@@ -72,6 +84,8 @@ stages:
   ingest:
     cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
     deps:
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/__init__.py
       - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/check.py
@@ -95,13 +109,13 @@ stages:
       - pipeline/rig/__init__.py
       - pipeline/rig/capture.py
       - pipeline/rig/commands.py
-      - pipeline/rig/firmware_engine.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/rig/link.py
       - pipeline/rig/protocol.py
-      - pipeline/rig/ptyserve.py
+      - pipeline/vrig/pty.py
       - pipeline/rig/rawfile.py
-      - pipeline/rig/vfirmware.py
-      - pipeline/rig/virtual.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/bench.py
       - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
@@ -533,6 +547,12 @@ stages:
       --processed-dir data/processed/trial/published_${item.law}
       --out data/processed/trial/published_${item.law}.json
     deps:
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/simavr_firmware.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/rig
@@ -589,6 +609,12 @@ stages:
       --processed-dir data/processed/trial/tuned_${item.law}
       --out data/processed/trial/tuned_${item.law}.json
     deps:
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/simavr_firmware.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -643,12 +669,13 @@ stages:
   firmware_timing:
     cmd: python benchmarks/firmware_timing.py --out data/processed/firmware_timing.json
     deps:
+      - pipeline/vrig/__init__.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/locks.py
       - firmware/rwp
       - firmware/simavr
       - firmware/Makefile
-      - pipeline/rig/firmware_engine.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/rig/firmware_header.py
       - benchmarks/bench_firmware.py
       - benchmarks/firmware_timing.py
@@ -661,13 +688,13 @@ stages:
       - pipeline/model
       - pipeline/rig/__init__.py
       - pipeline/rig/capture.py
-      - pipeline/rig/firmware_host.py
+      - pipeline/vrig/scripted_host.py
       - pipeline/rig/link.py
       - pipeline/rig/protocol.py
-      - pipeline/rig/ptyserve.py
+      - pipeline/vrig/pty.py
       - pipeline/rig/rawfile.py
-      - pipeline/rig/vfirmware.py
-      - pipeline/rig/virtual.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/bench.py
       - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant
@@ -691,6 +718,7 @@ stages:
       --firmware-timing data/processed/firmware_timing.json --out reports
       --previous-sim-dir data/processed/sim_previous_fit
     deps:
+      - pipeline/vrig/__init__.py
       - pipeline/rig/calrecord.py
       - data/processed/sim/ideal
       - data/processed/sim/published
@@ -748,9 +776,9 @@ stages:
       - pipeline/io.py
       - pipeline/rig/__init__.py
       - pipeline/rig/protocol.py
-      - pipeline/rig/ptyserve.py
-      - pipeline/rig/vfirmware.py
-      - pipeline/rig/virtual.py     # the virtual rig's truth, which the identification is checked against
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/bench.py     # the virtual rig's truth, which the identification is checked against
       - pipeline/yamlio.py
     params:            # the errata evidence and the estimator figure are computed from these
       - report

@@ -41,9 +41,9 @@ from pipeline import yamlio  # noqa: E402
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
-from pipeline.rig.firmware_engine import DEFAULT_ELF, DEFAULT_HARNESS, FirmwareRig  # noqa: E402
-from pipeline.rig.virtual import Operator  # noqa: E402
-from pipeline.rig.firmware_host import ScriptedHost, ended, event  # noqa: E402
+from pipeline.vrig.simavr_firmware import DEFAULT_ELF, DEFAULT_HARNESS, FirmwareRig  # noqa: E402
+from pipeline.vrig.bench import Operator  # noqa: E402
+from pipeline.vrig.scripted_host import ScriptedHost, ended, event  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 F_CPU = 16_000_000

@@ -21,9 +21,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline import yamlio  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
-from pipeline.rig.capture import Request, capture, open_rig  # noqa: E402
+from pipeline.rig.capture import Request, capture  # noqa: E402
+from pipeline.rig.commands import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
-from pipeline.rig.virtual import VirtualRig, spec_from_dict  # noqa: E402
+from pipeline.vrig.bench import VirtualRig, spec_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BAUD_BYTES_S = 250000 / 10  # 8N1: 10 bits per byte (PROTOCOL.md's link rate)

@@ -28,9 +28,9 @@ from pipeline import yamlio  # noqa: E402
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
-from pipeline.rig.firmware_engine import DEFAULT_ELF, FirmwareRig  # noqa: E402
-from pipeline.rig.firmware_host import ScriptedHost, ended, event  # noqa: E402
-from pipeline.rig.virtual import Operator, VirtualRig, spec_from_dict  # noqa: E402
+from pipeline.vrig.simavr_firmware import DEFAULT_ELF, FirmwareRig  # noqa: E402
+from pipeline.vrig.scripted_host import ScriptedHost, ended, event  # noqa: E402
+from pipeline.vrig.bench import Operator, VirtualRig, spec_from_dict  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LAWS = {"pd": 0, "smc": 1, "pid": 2}

@@ -14,10 +14,10 @@ import yaml
 from pipeline.model.params import load_params
 from pipeline.rig import calibrate as C
 from pipeline.rig import protocol as P
-from pipeline.rig.firmware_engine import FirmwareRig, serve_firmware
-from pipeline.rig.firmware_host import ScriptedHost, event
+from pipeline.vrig.simavr_firmware import FirmwareRig, serve_firmware
+from pipeline.vrig.scripted_host import ScriptedHost, event
 from pipeline.rig.link import RigLink
-from pipeline.rig.virtual import Operator
+from pipeline.vrig.bench import Operator
 
 from tests.conftest import ROOT
 

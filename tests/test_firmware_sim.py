@@ -1,7 +1,7 @@
 """The compiled firmware (``firmware/build/rwp.elf``) in simavr, driven from outside.
 
 Everything here talks to the real program a user flashes, through its UART,
-with the plant in Python (:mod:`pipeline.rig.firmware_engine`). Marked
+with the plant in Python (:mod:`pipeline.vrig.simavr_firmware`). Marked
 ``firmware``: needs ``firmware/install-deps.sh`` (gcc-avr, simavr); the
 session fixture runs ``make -C firmware sim``. Simulated time is counted in
 milliseconds (one exchange with the simulator each).
@@ -22,9 +22,9 @@ from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
-from pipeline.rig.firmware_engine import FirmwareRig, Simulator, serve_firmware
-from pipeline.rig.virtual import Operator
-from pipeline.rig.firmware_host import ScriptedHost, ended, event
+from pipeline.vrig.simavr_firmware import FirmwareRig, Simulator, serve_firmware
+from pipeline.vrig.bench import Operator
+from pipeline.vrig.scripted_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
 
 from tests.conftest import ROOT

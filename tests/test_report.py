@@ -169,7 +169,7 @@ def test_every_figure_and_table_names_its_source(report):
     md = (report / "report.md").read_text()
     for cap in re.findall(r"^\*\*(Table [12]\..*)\*\*$", md, flags=re.M):
         assert "Source:" in cap
-    from pipeline.rig.vfirmware import RigConfig
+    from pipeline.vrig.python_firmware import RigConfig
 
     version = ".".join(str(v) for v in RigConfig.__dataclass_fields__["fw"].default)
     assert "virtual rig" in md and f"firmware {version}" in md   # the version the rig reported

@@ -19,11 +19,12 @@ import pytest
 from pipeline import yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
-from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.capture import Request, capture
+from pipeline.rig.commands import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
-from pipeline.rig.virtual import spec_from_dict
+from pipeline.vrig.bench import spec_from_dict
 from tests import inprocess
 
 REPO = Path(__file__).resolve().parents[1]

@@ -1,6 +1,6 @@
 """Fault injection between the virtual rig and the host, over real pseudo-terminals.
 
-The proxy (pipeline.rig.faults) applies a seeded schedule of faults to the
+The proxy (pipeline.vrig.link_faults) applies a seeded schedule of faults to the
 mode's TELEMETRY frames and logs each one; the host's lost and rejected
 counts must equal what the faults imply, exactly, and every row must be a
 frame the rig sent, unaltered.
@@ -20,11 +20,11 @@ import serial
 from pipeline import yamlio
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.rig.faults import FaultProxy, Schedule
+from pipeline.vrig.link_faults import FaultProxy, Schedule
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
-from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
+from pipeline.vrig.bench import PtyServer, VirtualRig, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yamlio.load((REPO / "params.yaml").read_text())

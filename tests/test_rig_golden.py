@@ -82,7 +82,7 @@ def test_golden_streams_give_the_same_accepts_and_counts():
 def test_virtual_firmware_answers_the_golden_commands():
     """Each golden host-to-rig command is accepted by the virtual rig's receiver (ACK, not BAD_FRAME)."""
     from pipeline.model.params import Params
-    from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
+    from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
 
     g = golden()
     out = []

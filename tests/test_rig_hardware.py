@@ -8,7 +8,8 @@ import os
 import pytest
 
 from pipeline.rig import protocol as P
-from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.capture import Request, capture
+from pipeline.rig.commands import open_rig
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 

@@ -11,10 +11,11 @@ from pathlib import Path
 import pytest
 
 from pipeline import yamlio
-from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.capture import Request, capture
+from pipeline.rig.commands import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
-from pipeline.rig.virtual import spec_from_dict
+from pipeline.vrig.bench import spec_from_dict
 
 friction = pytest.importorskip("pipeline.identify.friction")
 config = pytest.importorskip("pipeline.identify.config")

@@ -11,10 +11,10 @@ import pytest
 import yaml
 
 from pipeline.errors import UserError
-from pipeline.rig.capture import open_rig
+from pipeline.rig.commands import open_rig
 from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, partial_paths, recover
-from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
+from pipeline.vrig.bench import PtyServer, VirtualRig, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())

@@ -19,10 +19,11 @@ from pipeline.identify.motor_fit import fit_motor
 from pipeline.identify.recording import read_step
 from pipeline.model.motor import first_order_constants
 from pipeline.model.params import params_from_dict
-from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.capture import Request, capture
+from pipeline.rig.commands import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
-from pipeline.rig.virtual import spec_from_dict
+from pipeline.vrig.bench import spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())

@@ -16,7 +16,8 @@ from pipeline.errors import UserError
 from pipeline.rig import calibrate as C
 from pipeline.rig import check as K
 from pipeline.rig import protocol as P
-from pipeline.rig.capture import Request, capture, open_rig
+from pipeline.rig.capture import Request, capture
+from pipeline.rig.commands import open_rig
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.rig.readout import Readout, Stillness, readout_text
@@ -99,7 +100,7 @@ def test_calibration_stored_in_the_rig_reaches_the_handshake_and_every_sidecar(t
 
 def test_calibration_refused_while_a_mode_runs_and_for_impossible_values():
     from pipeline.model.params import Params
-    from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
+    from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
 
     out: list[bytes] = []
     fw = VirtualFirmware(RigConfig(), Params(), lambda b, d: out.append(b))
@@ -126,7 +127,7 @@ def test_the_drop_fit_after_calibration_recovers_the_truth(tmp_path):
     recording = pytest.importorskip("pipeline.identify.recording")
     from pipeline.model.params import params_from_dict
     from pipeline.rig.ingest import ingest
-    from pipeline.rig.virtual import spec_from_dict
+    from pipeline.vrig.bench import spec_from_dict
 
     data = _offset_rig()
     with open_rig("sim", data, speed=0) as (ser, source, _):
@@ -200,7 +201,7 @@ def test_wiring_faults_are_caught_together():
 
 
 def test_unknown_fault_is_a_one_line_error():
-    from pipeline.rig.virtual import spec_from_dict
+    from pipeline.vrig.bench import spec_from_dict
 
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["faults"] = {"motor3_reversed": True}
@@ -349,7 +350,7 @@ def test_rig_check_command_exits_non_zero_on_an_injected_fault(capsys):
 
 
 def test_faults_need_the_python_engine():
-    from pipeline.rig.firmware_engine import serve_firmware
+    from pipeline.vrig.simavr_firmware import serve_firmware
 
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["faults"]["relay1_stuck"] = True

@@ -14,8 +14,8 @@ from pipeline.model.motor import first_order_constants, step_response
 from pipeline.model.params import Params, params_from_dict
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
-from pipeline.rig.vfirmware import RigConfig, VirtualFirmware
-from pipeline.rig.virtual import VirtualRig, spec_from_dict
+from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
+from pipeline.vrig.bench import VirtualRig, spec_from_dict
 from pipeline.sim.runner import drop, simulate
 
 PARAMS = yamlio.load(open(__file__.rsplit("/tests/", 1)[0] + "/params.yaml"))

@@ -2,7 +2,7 @@
  * @file rwp_sim.c
  * @brief The compiled rig firmware (build/rwp.elf) on a simulated ATmega328P
  *        at 16 MHz (simavr), coupled in lock-step to a plant that lives
- *        elsewhere (pipeline/rig/firmware_engine.py).
+ *        elsewhere (pipeline/vrig/simavr_firmware.py).
  *
  * The partner drives this program over stdin/stdout with fixed binary
  * records (little-endian), one exchange per slice of simulated time:

@@ -1,5 +1,5 @@
 # simavr harness: the compiled firmware on a simulated ATmega328P, lock-step
-# with a plant elsewhere (pipeline/rig/firmware_engine.py). Included by the
+# with a plant elsewhere (pipeline/vrig/simavr_firmware.py). Included by the
 # Makefile; `make sim` builds build/rwp.elf and build/sim/rwp_sim.
 SIM_CC     ?= cc
 SIM_CFLAGS := -O2 -Wall -Wextra -Werror -std=gnu11 $(shell pkg-config --cflags simavr 2>/dev/null)

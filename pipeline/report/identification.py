@@ -35,7 +35,7 @@ def truth_values(raw: Mapping[str, Any], wheels: str = "free", wheel: int = 2) -
     ``I_arm`` (free) or ``I_eq`` (locked). The step fit sees
     ``K = (Kt/Ra) / (Kt Kv/Ra + b)`` and ``tau = J / (Kt Kv/Ra + b)`` (section 4).
     """
-    from pipeline.rig.virtual import spec_from_dict
+    from pipeline.vrig.bench import spec_from_dict
 
     t = spec_from_dict(raw).truth
     pl, fr, mo = t.plant, t.friction, t.motor

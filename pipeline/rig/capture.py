@@ -291,61 +291,32 @@ def _counts(link: RigLink, rows: int) -> dict[str, int]:
 # --------------------------------------------------------------------------- ports
 
 @contextmanager
-def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
-             seed: int | None = None, timeout_s: float = 0.05,
-             design_data: dict[str, Any] | None = None,
-             engine: str | None = None) -> Iterator[tuple[Any, dict[str, Any], Any]]:
-    """Open ``port`` (``sim`` starts a virtual rig); yields ``(serial, source, server)``.
+def open_port(path: str, *, timeout_s: float = 0.05, name: str | None = None) -> Iterator[Any]:
+    """Open the serial port ``path`` (a rig's, or a virtual bench's pseudo-terminal) under its lock.
 
-    The virtual rig (and its pseudo-terminal) ends when the block ends. Its
-    ``engine`` is ``python`` or ``firmware`` (the compiled firmware in simavr,
-    :mod:`pipeline.rig.firmware_engine`); default ``rig.engine``. ``design_data``:
-    the Python virtual rig's firmware model (see :func:`~pipeline.rig.virtual.spec_from_dict`);
-    the compiled firmware has its own, from its generated headers.
+    Yields the pyserial port; closes it and releases the lock when the block ends.
+    ``name`` is what the user asked for (``--port``), for the error message.
+    Starting a virtual rig is the caller's business (:mod:`pipeline.vrig`): the host
+    side only ever opens a port.
     """
     import serial
 
-    from pipeline.rig.firmware_engine import engine_of
-
-    server = None
-    if port == "sim" and (engine or engine_of(params_data or {})) == "firmware":
-        from pipeline.rig.firmware_engine import serve_firmware, source_of
-
-        server = serve_firmware(params_data or {}, speed=speed, seed=seed)
-        path = server.path
-        source = source_of(server)
-    elif port == "sim":
-        from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
-
-        spec = spec_from_dict(params_data or {}, seed=seed, design_data=design_data)
-        server = PtyServer(VirtualRig(spec), speed=speed).start()
-        path = server.path
-        source = {"kind": "virtual_rig", "seed": spec.seed, "speed": speed,
-                  "note": "simulated physics behind the rig protocol (rwp rig sim); truth hidden in "
-                          "params.yaml virtual_rig"}
-    else:
-        path = port
-        source = {"kind": "hardware", "port": port}
     lock = PortLock(path)
     try:
         lock.acquire()
         ser = serial.Serial(path, BAUD, timeout=timeout_s)
     except (serial.SerialException, OSError, UserError) as exc:
         lock.release()
-        if server is not None:
-            server.close()
         if isinstance(exc, UserError):
             raise
-        raise UserError(f"--port {port}: cannot open ({exc}); `rwp ports` lists the ports") from None
+        raise UserError(f"--port {name or path}: cannot open ({exc}); `rwp ports` lists the ports") from None
     try:
-        yield ser, source, server
+        yield ser
     finally:
         try:
             ser.close()
         finally:
             lock.release()
-            if server is not None:
-                server.close()
 
 
 def wait_enter(message: str) -> None:

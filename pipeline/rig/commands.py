@@ -7,8 +7,9 @@ import shutil
 import signal
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 from pipeline import cliutil
 from pipeline.control.controller import gains_of
@@ -17,7 +18,7 @@ from pipeline.model.params import ALLOCATIONS, CONTROLLERS, params_from_dict
 from pipeline.io import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
-ENGINES = ("python", "firmware")    # pipeline.rig.firmware_engine.ENGINES (imported lazily)
+ENGINES = ("python", "firmware")    # pipeline.vrig.serve.ENGINES (imported lazily)
 PIPELINE_KEYS = {"drop": ("duration_s", "hold_deg", "file"),
                  "step": ("motor", "volts", "pre_s", "duration_s", "file"),
                  "trial": ("controller", "duration_s", "window_deg", "hold_deg")}
@@ -121,20 +122,15 @@ def run_ports(args: argparse.Namespace) -> int:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    from pipeline.rig.firmware_engine import engine_of
-    from pipeline.rig.virtual import PtyServer, VirtualRig, spec_from_dict
+    from pipeline.vrig.bench import spec_from_dict
+    from pipeline.vrig.serve import engine_of, start_bench
 
     data = cliutil.load_raw(args)
     spec = spec_from_dict(data, seed=args.seed)
     pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
-    if (args.engine or engine_of(data)) == "firmware":
-        from pipeline.rig.firmware_engine import RIG_ID, serve_firmware
-
-        server = serve_firmware(data, speed=args.speed, seed=args.seed)
-        what = f"virtual rig {RIG_ID} (firmware/build/rwp.elf in simavr)"
-    else:
-        server = PtyServer(VirtualRig(spec), speed=args.speed).start()
-        what = f"virtual rig {spec.cfg.rig_id}"
+    engine = args.engine or engine_of(data)
+    server = start_bench(data, engine=engine, speed=args.speed, seed=args.seed)
+    what = f"virtual rig {server.rig_id}" + (" (firmware/build/rwp.elf in simavr)" if engine == "firmware" else "")
     if args.print_port:
         print(server.path, flush=True)
     else:
@@ -152,6 +148,32 @@ def run_sim(args: argparse.Namespace) -> int:
     finally:
         server.close()
     return 0
+
+
+@contextmanager
+def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
+             seed: int | None = None, timeout_s: float = 0.05,
+             design_data: dict[str, Any] | None = None,
+             engine: str | None = None) -> Iterator[tuple[Any, dict[str, Any], Any]]:
+    """Open ``port``; ``sim`` starts a virtual bench first. Yields ``(serial, source, server)``.
+
+    The host side only opens ports (:func:`pipeline.rig.capture.open_port`); this
+    command layer decides whether there is a bench to start
+    (:func:`pipeline.vrig.serve.start_bench`: ``engine``, default ``rig.engine``;
+    ``design_data``, the design model the bench's firmware runs a trial with). The
+    bench ends when the block ends. ``server`` is None for a real port.
+    """
+    from pipeline.rig.capture import open_port
+
+    if port != "sim":
+        with open_port(port, timeout_s=timeout_s) as ser:
+            yield ser, {"kind": "hardware", "port": port}, None
+        return
+    from pipeline.vrig.serve import start_bench
+
+    with start_bench(params_data or {}, engine=engine, speed=speed, seed=seed, design_data=design_data) as server:
+        with open_port(server.path, timeout_s=timeout_s, name=port) as ser:
+            yield ser, server.source, server
 
 
 def _request(args: argparse.Namespace, data: dict[str, Any]):
@@ -184,7 +206,7 @@ def _request(args: argparse.Namespace, data: dict[str, Any]):
 
 
 def run_capture(args: argparse.Namespace) -> int:
-    from pipeline.rig.capture import capture, default_path, open_rig
+    from pipeline.rig.capture import capture, default_path
     from pipeline.rig.link import RigLink
 
     data = cliutil.load_raw(args)

@@ -50,7 +50,7 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
 
 
 def _open(args: argparse.Namespace):
-    from pipeline.rig.capture import open_rig
+    from pipeline.rig.commands import open_rig
 
     data = cliutil.load_raw(args)
     port = str(args.port or (data.get("rig") or {}).get("port") or "sim")

@@ -122,7 +122,8 @@ def gains_overrides(path: Path | None) -> tuple[list[str], dict[str, Any] | None
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.model.params import params_from_dict
-    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator
+    from pipeline.rig.capture import Request, capture, default_path, trial_estimator
+    from pipeline.rig.commands import open_rig
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
     from pipeline.rig.trial import summarise

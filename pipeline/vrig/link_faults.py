@@ -42,7 +42,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.rig import protocol as P
-from pipeline.rig.virtual import MAX_AHEAD_BYTES
+from pipeline.vrig.bench import MAX_AHEAD_BYTES
 
 FAULTS = ("drop", "dup", "flip", "truncate", "drop_byte", "dup_byte", "garbage", "fake_header", "disconnect")
 EFFECT = {"drop": (1, 0), "dup": (0, 1), "flip": (1, 1), "truncate": (1, 1), "drop_byte": (1, 1),

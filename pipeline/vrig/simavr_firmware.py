@@ -27,7 +27,8 @@ firmware's own bytes, at the firmware's own pace on a simulated line at the
 firmware's own baud rate (simavr's byte time from its UBRR).
 
 ``rwp rig sim --engine firmware`` serves one; ``--port sim`` captures use it
-when ``rig.engine: firmware`` (or ``--engine firmware``). Truth, operator
+when ``rig.engine: firmware`` (or ``--engine firmware``), through
+:func:`pipeline.vrig.serve.start_bench`. Truth, operator
 and seed come from ``virtual_rig`` as for the Python virtual rig.
 """
 
@@ -51,13 +52,12 @@ from pipeline.model.params import Params
 from pipeline.model.plant import ADC_Q, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_input
 from pipeline.rig import protocol as P
-from pipeline.rig.ptyserve import PtyThread
-from pipeline.rig.virtual import Operator, spec_from_dict
+from pipeline.vrig.pty import PtyThread
+from pipeline.vrig.bench import Operator, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"
 DEFAULT_HARNESS = ROOT / "firmware" / "build" / "sim" / "rwp_sim"
-ENGINES = ("python", "firmware")
 RIG_ID = "VRIG-FW"           # what the engine announces in HELLO_REPLY (VRIG*: virtual, to hosts)
 SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
@@ -83,14 +83,6 @@ class Reply:
     rx_consumed: int
     queued: int
     adc: int | None = None                   # the code the slice's last conversion sampled
-
-
-def engine_of(data: Mapping[str, Any]) -> str:
-    """The virtual rig's engine params.yaml chooses (``rig.engine``; default ``python``)."""
-    engine = str((data.get("rig") or {}).get("engine", "python"))
-    if engine not in ENGINES:
-        raise UserError(f"rig.engine = {engine!r}: must be one of {', '.join(ENGINES)}")
-    return engine
 
 
 class Simulator:
@@ -395,6 +387,8 @@ class FirmwarePtyServer(PtyThread):
         import termios
         self.rig, self.speed = rig, speed
         self.seed: int | None = None                    # set by serve_firmware (provenance)
+        self.source: dict[str, Any] = {}                # set by serve_firmware: a capture's ``source``
+        self.rig_id = rig.rig_id
         self._lock = threading.Lock()
         self._pending_reset = False
         super().__init__()
@@ -471,7 +465,7 @@ def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | N
     """Start the firmware engine for a params mapping; returns the started server (``.path``).
 
     Truth, operator, seed and tachometer come from ``virtual_rig`` exactly as
-    for the Python virtual rig (:func:`pipeline.rig.virtual.spec_from_dict`).
+    for the Python virtual rig (:func:`pipeline.vrig.bench.spec_from_dict`).
     The caller closes the server (or uses it as a context manager).
     """
     spec = spec_from_dict(data, seed=seed)
@@ -482,6 +476,7 @@ def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | N
                       harness=Path(harness), dt=spec.design.sim.dt, pulses_per_rev=spec.pulses_per_rev)
     server = FirmwarePtyServer(rig, speed=speed).start()
     server.seed = spec.seed
+    server.source = source_of(server)
     return server
 
 

@@ -1,6 +1,6 @@
 """A scripted host for the firmware engine, in lock-step (no pty, no wall clock).
 
-Tests and the firmware benchmark drive :class:`~pipeline.rig.firmware_engine.FirmwareRig`
+Tests and the firmware benchmark drive :class:`~pipeline.vrig.simavr_firmware.FirmwareRig`
 with it: frames are queued, every simulated millisecond carries them to the
 firmware's UART, and each frame the rig sends is kept with the millisecond it
 arrived. Heartbeats go out every ``heartbeat_ms`` of *simulated* time (the
@@ -13,7 +13,7 @@ import struct
 from typing import Callable
 
 from pipeline.rig import protocol as P
-from pipeline.rig.firmware_engine import FirmwareRig
+from pipeline.vrig.simavr_firmware import FirmwareRig
 
 
 class ScriptedHost:

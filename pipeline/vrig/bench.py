@@ -4,7 +4,7 @@ The plant is the simulator's (:func:`pipeline.model.plant.step`, RK4 with
 Karnopp friction at ``dt``) with a hidden *true* parameter set (params.yaml's
 ``virtual_rig:`` section over the nominal values); the ADC is
 :func:`pipeline.model.sensor.adc_code` with seeded noise; PWM is whole counts;
-the firmware logic (:mod:`pipeline.rig.vfirmware`) runs once per control
+the firmware logic (:mod:`pipeline.vrig.python_firmware`) runs once per control
 period on the rig's own clock. A simulated operator raises and holds the rod
 for a drop test or a trial and lets go (PROTOCOL.md appendix A), and clamps
 it for a motor step test, where a pulse input on the wheel measures speed
@@ -38,8 +38,8 @@ from pipeline.model.params import Params, params_from_dict
 from pipeline.model.plant import ADC_NCODES, ADC_NOISE, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
-from pipeline.rig.ptyserve import PtyThread
-from pipeline.rig.vfirmware import RigConfig, VirtualFirmware, ms_to_ticks
+from pipeline.vrig.pty import PtyThread
+from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware, ms_to_ticks
 
 MAX_AHEAD_BYTES = 256       # speed 0: at most this much unread telemetry in the pty (13 frames)
 LOCKSTEP_WAIT_S = 0.5       # speed 0: how long the rig waits for a silent host before its watchdog runs on
@@ -371,7 +371,7 @@ class VirtualRig:
 
 class PtyServer(PtyThread):
     """Serve a :class:`VirtualRig` on a pseudo-terminal from a background thread
-    (:class:`~pipeline.rig.ptyserve.PtyThread`)."""
+    (:class:`~pipeline.vrig.pty.PtyThread`)."""
 
     thread_name = "virtual-rig"
 
@@ -384,6 +384,8 @@ class PtyServer(PtyThread):
         self._waited: int | None = None
         self.lockstep_waits = 0
         self._pending_reset = False
+        self.source: dict[str, Any] = {}     # set by serve_python: a capture's ``source``
+        self.rig_id = rig.cfg.rig_id
         super().__init__()
 
     def reset(self) -> None:
@@ -462,3 +464,17 @@ class PtyServer(PtyThread):
         except BaseException as exc:  # reported by close()
             self.error = exc
 
+
+
+def serve_python(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
+                 design_data: Mapping[str, Any] | None = None) -> PtyServer:
+    """Start the Python engine for a params mapping; returns the started server (``.path``, ``.source``).
+
+    ``design_data``: the design model its firmware runs with (:func:`spec_from_dict`).
+    """
+    spec = spec_from_dict(data, seed=seed, design_data=design_data)
+    server = PtyServer(VirtualRig(spec), speed=speed).start()
+    server.source = {"kind": "virtual_rig", "seed": spec.seed, "speed": speed,
+                     "note": "simulated physics behind the rig protocol (rwp rig sim); truth hidden in "
+                             "params.yaml virtual_rig"}
+    return server

@@ -1,7 +1,7 @@
 """A pseudo-terminal served from a background thread: what both virtual rigs share.
 
-The Python virtual rig (:class:`pipeline.rig.virtual.PtyServer`) and the
-compiled firmware in simavr (:class:`pipeline.rig.firmware_engine.FirmwarePtyServer`)
+The Python virtual rig (:class:`pipeline.vrig.bench.PtyServer`) and the
+compiled firmware in simavr (:class:`pipeline.vrig.simavr_firmware.FirmwarePtyServer`)
 both look to the host like a serial port: ``path`` is the slave device to open
 with pyserial; ``close()`` stops the thread and closes the terminal (the host
 then sees a disconnect). A subclass provides ``_serve`` (the thread's loop,
