@@ -540,8 +540,9 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
     noise = [] if noise_counts is None else ["--set", f"virtual_rig.truth.sensor.noise_counts={noise_counts}"]
     kind, _, rest = estimator.partition("+")   # "+rest": the retuned PD with its rest, counted from 3 s
     processed = ROOT / "data/processed"
+    # the tuned gains and estimator travel in the TRIAL frame; an identified friction or motor would
+    # not reach the compiled firmware (its engine refuses it), so both engines run params.yaml's model
     rest_args = ["--gains", str(processed / "tune/pd_tuned.yaml"), "--overrides", str(processed / "estimator.json"),
-                 "--friction", str(processed / "friction.json"), "--motor", str(processed / "motor.json"),
                  "--set", "control.rest.enabled=true", "--set", "sim.recovery_s=3"] if rest else []
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
             "--set", f"control.estimator={kind}", "--set", f"rig.engine={engine}", *noise, *rest_args,

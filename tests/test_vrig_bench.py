@@ -1,0 +1,73 @@
+"""The virtual bench seen from the host and from the design model it runs.
+
+The host side (``pipeline/rig`` outside its command modules) opens ports and
+never starts a simulator; the compiled-firmware engine refuses a trial whose
+design model it would not run (its own is compiled in from params.yaml).
+"""
+
+from __future__ import annotations
+
+import ast
+import json
+from pathlib import Path
+
+from pipeline.vrig.serve import firmware_ignores
+
+REPO = Path(__file__).resolve().parents[1]
+COMMAND_MODULES = {"commands.py", "trial_commands.py", "operator_commands.py"}
+
+
+def _imports(path: Path) -> set[str]:
+    names: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.ImportFrom) and node.module:
+            names.add(node.module)
+        elif isinstance(node, ast.Import):
+            names.update(a.name for a in node.names)
+    return names
+
+
+def test_host_side_of_the_rig_never_imports_the_virtual_bench():
+    offenders = {p.name: sorted(m for m in _imports(p) if m.startswith("pipeline.vrig"))
+                 for p in (REPO / "pipeline/rig").glob("*.py") if p.name not in COMMAND_MODULES}
+    assert {k: v for k, v in offenders.items() if v} == {}
+
+
+def test_firmware_ignores_the_identified_model_but_not_what_a_trial_frame_carries():
+    data = {"friction": {"Cv": 0.0042, "Cc": 0.0085}, "control": {"smc": {"eta": 1.0}, "weight": 0.5},
+            "rig": {"engine": "firmware"}}
+    gains_only = {"friction": {"Cv": 0.0042, "Cc": 0.0085}, "control": {"smc": {"eta": 2.5}, "weight": 0.3},
+                  "estimate": {"accel_psd": 0.02}, "rig": {"engine": "firmware"}}
+    identified = {**gains_only, "friction": {"Cv": 0.0060, "Cc": 0.0085}, "motor": {"Ra": 2.5}}
+    assert firmware_ignores(data, None) == []
+    assert firmware_ignores(data, gains_only) == []          # gains, weight, estimator: in every TRIAL
+    assert firmware_ignores(data, identified) == ["friction.Cv", "motor.Ra"]
+
+
+def test_trial_on_the_firmware_engine_refuses_an_identified_model_in_one_line(tmp_path, monkeypatch, capsys):
+    """`rwp trial --friction F` with rig.engine=firmware: exit 2 naming the ignored keys, nothing written.
+
+    The refusal comes before simavr is started, so it needs no AVR toolchain.
+    """
+    from pipeline.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    fit = tmp_path / "friction.json"
+    fit.write_text(json.dumps({"Cv": 0.0060, "Cc": 0.0120}))          # a rebuilt bearing's friction
+    rc = main(["trial", "--controller", "smc", "--repeats", "1", "--no-progress", "--friction", str(fit),
+               "--set", "rig.engine=firmware", "--raw-dir", str(tmp_path / "raw"),
+               "--processed-dir", str(tmp_path / "proc"), "--params", str(REPO / "params.yaml")])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert rc == 2
+    assert len(err) == 1 and "friction.Cc, friction.Cv" in err[0] and "rig.engine=python" in err[0], err
+    assert not (tmp_path / "raw").exists() and not (tmp_path / "proc").exists()
+
+
+def test_bench_source_says_which_virtual_rig_served_the_port():
+    from pipeline.model.params import read_yaml
+    from pipeline.vrig.serve import start_bench
+
+    data = read_yaml(REPO / "params.yaml")
+    with start_bench(data, engine="python", speed=0, seed=3) as server:
+        assert server.source["kind"] == "virtual_rig" and server.source["seed"] == 3
+        assert server.rig_id.startswith("VRIG")
