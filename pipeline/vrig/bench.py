@@ -25,6 +25,7 @@ import os
 import select
 import struct
 import termios
+import threading
 import time
 from dataclasses import dataclass
 from typing import Any, Mapping
@@ -33,7 +34,6 @@ import numpy as np
 
 from pipeline.control.controller import NCS, control_vector, controller_update
 from pipeline.errors import UserError
-from pipeline.model.motor import first_order_constants
 from pipeline.model.params import Params, params_from_dict
 from pipeline.model.plant import ADC_NCODES, ADC_NOISE, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
@@ -175,42 +175,164 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
                           faults=faults, seed=int(seed if seed is not None else vr.get("seed", (data.get("rig") or {}).get("seed", 1))))
 
 
+# --------------------------------------------------------------------------- the bench's devices
+# What both engines share: the rod and wheels, the operator's hands, the tachometer on the
+# wheel and the pty serving. The firmware side (the Python model or the compiled sketch)
+# only sees sensor readings and the host's bytes and gives PWM, relays and serial bytes.
+
+class RodAndWheels:
+    """The true plant: :func:`pipeline.model.plant.step` while the rod is free, the held-rod
+    wheels solved exactly while the operator holds or clamps it.
+
+    The motor drive is one model for both engines: ``v`` is the PWM's mean volts over the
+    step (``v_max * duty``, with the relay's sign) and ``d`` the share of the step the board
+    conducts (0 while its PWM is 0: open circuit, no current). Averaging over the PWM cycle is
+    right here because the wheel's mechanical time constant (``J Ra / (Kt Kv)``, tenths of a
+    second) is far longer than a PWM cycle (about 2 ms) and the winding's inductance is
+    neglected (docs/model.md); the Python firmware model holds a PWM for a whole control
+    period (``d`` 0 or 1), the compiled one may change it inside a 1 ms slice (``d`` between).
+    """
+
+    def __init__(self, truth: Params, dt: float) -> None:
+        self.p = plant_vector(truth, model="lagrange", wheels="free")
+        self.motor = truth.motor
+        self.dt = dt
+        self.x = np.array([math.pi, 0.0, 0.0, 0.0])   # hanging at rest
+
+    def advance(self, v1: float, v2: float, d1: float, d2: float, held: float | None, n: int,
+                each: Any = None) -> None:
+        """``n`` steps of ``dt`` with the drive held; ``each(j)`` after step ``j`` (the tachometer)."""
+        x, p, dt = self.x, self.p, self.dt
+        for j in range(n):
+            if held is None:
+                step(x, v1, v2, d1, d2, p, dt)
+            else:
+                self.held_step(held, v1, v2, d1, d2)
+            if each is not None:
+                each(j)
+
+    def held_step(self, held: float, v1: float, v2: float, d1: float, d2: float) -> None:
+        """Rod held at ``held``: each wheel is the first-order motor of pipeline.model.motor, exact.
+
+        Driven a share ``d`` of the step: ``J dw/dt = d (Kt/Ra)(v - Kv w) - b w``.
+        """
+        self.x[0], self.x[1] = held, 0.0
+        mo = self.motor
+        for i, (v, d, J) in enumerate(((v1, d1, self.p[J1]), (v2, d2, self.p[J2]))):
+            drag = d * mo.Kt * mo.Kv / mo.Ra + mo.b          # [N m s/rad]
+            if drag <= 0.0:
+                continue                                      # coasting without drag
+            w_inf = d * mo.Kt / mo.Ra * v / drag
+            self.x[2 + i] = w_inf + (self.x[2 + i] - w_inf) * math.exp(-self.dt * drag / J)
+
+
+class Hands:
+    """The simulated operator's hands on the rod (PROTOCOL.md appendix A), for both engines.
+
+    ``hold`` raises the rod to an angle plus seeded jitter and keeps it still;
+    ``prepare`` readies it for a mode: held for a drop or a trial (at the
+    operator's default angle unless already held), clamped where it rests for a
+    step, or left hanging after ``SIM_FREE``; a drop's release is counted down
+    in the engine's own ticks (``count_release``); ``let_go`` takes the hands off.
+    """
+
+    def __init__(self, operator: Operator, seed: int) -> None:
+        self.operator = operator
+        self.rng = np.random.default_rng(seed)
+        self.held: float | None = None               # angle the rod is held at [rad]
+        self.release_left: int | None = None         # drop: ticks until the operator lets go
+        self.pending_release_ms: int | None = None   # SIM_OPERATOR's release time for the next drop
+        self.free_step = False                       # SIM_FREE: the next STEP leaves the rod free
+
+    def hold(self, x: np.ndarray, theta_deg: float, jitter_deg: float) -> None:
+        self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
+        x[0], x[1] = self.held, 0.0
+
+    def prepare(self, mode: int, x: np.ndarray, ticks_of_ms: Any) -> None:
+        """Hands for ``mode`` (DROP, ARMED or STEP); ``ticks_of_ms`` turns the release time into ticks."""
+        op = self.operator
+        if mode == P.MODE_DROP:
+            if self.held is None:
+                self.hold(x, op.drop_hold_deg, op.jitter_deg)
+            ms = self.pending_release_ms if self.pending_release_ms is not None else op.release_ms
+            self.release_left = ticks_of_ms(ms)
+        elif mode == P.MODE_ARMED:
+            if self.held is None:
+                self.hold(x, op.trial_hold_deg, op.jitter_deg)
+        elif mode == P.MODE_STEP:
+            if self.free_step:                              # SIM_FREE: hanging free, not clamped
+                self.held = None
+            else:
+                self.held, x[1] = float(x[0]), 0.0          # the rod clamped where it is
+
+    def free(self, through_step: bool) -> None:
+        """SIM_FREE: hands off now; with ``through_step`` the next STEP swings the rod free."""
+        self.let_go()
+        self.free_step = through_step
+
+    def let_go(self) -> None:
+        self.held = self.release_left = self.pending_release_ms = None
+        self.free_step = False
+
+    def count_release(self) -> None:
+        """One tick of a drop's hold: let go when the count runs out."""
+        if self.release_left is not None:
+            self.release_left -= 1
+            if self.release_left <= 0:
+                self.held, self.release_left = None, None
+
+
+class Tachometer:
+    """The pulse input on the wheel: ``pulses_per_rev`` edges a turn, in either direction."""
+
+    def __init__(self, pulses_per_rev: int) -> None:
+        self.step_rad = 2 * math.pi / pulses_per_rev
+        self.phase = 0.0                 # wheel angle since the last edge [rad]
+
+    def turn(self, w: float, dt: float) -> float | None:
+        """Turn at ``w`` for ``dt``; if an edge passed, how long before the end of ``dt`` [s]."""
+        w = abs(w)
+        self.phase += w * dt
+        if self.phase < self.step_rad:
+            return None
+        self.phase -= self.step_rad
+        return self.phase / w
+
+
 class VirtualRig:
-    """Plant, sensor, operator and firmware, advanced one control period at a time.
+    """The Python engine: the bench's devices and the Python firmware model, one control period
+    at a time.
 
     ``period()`` is the whole rig: sample, firmware tick, PWM to volts, plant
     steps. Frames the firmware sends are collected in ``outbox``; ``sent``
     (when ``keep_sent``) keeps every TELEMETRY frame for tests.
     """
 
+    max_ahead_bytes = MAX_AHEAD_BYTES
+    drops_when_lagging = True            # paced and behind: TELEMETRY is dropped (a SEQ gap)
+
     def __init__(self, spec: VirtualRigSpec, keep_sent: bool = False) -> None:
         self.spec = spec
         self.cfg = spec.cfg
-        self.p = plant_vector(spec.truth, model="lagrange", wheels="free")
+        self.dt = spec.design.sim.dt
+        self.plant = RodAndWheels(spec.truth, self.dt)
+        self.p = self.plant.p
         fl = spec.faults
         self.p[ADC_NOISE] = math.hypot(self.p[ADC_NOISE], fl.adc_noise_counts)
         self.link_rng = np.random.default_rng(spec.seed + 7919)
-        self.dt = spec.design.sim.dt
         self.n_sub = round(1.0 / (self.cfg.rate_hz * self.dt))
         if abs(self.n_sub * self.cfg.rate_hz * self.dt - 1.0) > 1e-9:
             raise UserError(f"control.rate_hz = {self.cfg.rate_hz}: the period must be a whole number "
                             f"of sim.dt = {self.dt} s steps")
         self.period_us = 1_000_000 // self.cfg.rate_hz
+        self.tick_s = 1.0 / self.cfg.rate_hz
         self.adc_state = np.array([np.uint64(spec.seed)], dtype=np.uint64)
-        self.rng = np.random.default_rng(spec.seed)
-        self.x = np.array([math.pi, 0.0, 0.0, 0.0])   # hanging at rest
+        self.hands = Hands(spec.operator, spec.seed)
         self.k = 0                                     # control periods since power-up
-        self.held: float | None = None                 # angle the operator holds the rod at [rad]
-        self.release_left: int | None = None           # drop: periods until the operator lets go
-        self.pending_op: tuple[float, float, int] | None = None
-        self.free_step = False                         # SIM_FREE: the next STEP leaves the rod free
         self.n_modes = 0
-        self.phase = [0.0, 0.0]                        # wheel angle since the last pulse [rad]
+        self.tachs = (Tachometer(spec.pulses_per_rev), Tachometer(spec.pulses_per_rev))
         self.t_pulse = [math.nan, math.nan]
         self.w_pulse = [0.0, 0.0]
-        w1 = first_order_constants(spec.truth.plant.J1, *self._motor())
-        w2 = first_order_constants(spec.truth.plant.J2, *self._motor())
-        self.k_tau = (w1, w2)
         self.outbox: list[tuple[bytes, bool]] = []
         self.keep_sent = keep_sent
         self.sent: list[bytes] = []
@@ -218,16 +340,28 @@ class VirtualRig:
         self._boot()
         self._warm_up()
 
+    @property
+    def x(self) -> np.ndarray:
+        return self.plant.x
+
+    @property
+    def held(self) -> float | None:
+        return self.hands.held
+
+    @property
+    def ticks(self) -> int:
+        return self.k
+
     def _boot(self) -> None:
         self.fw = VirtualFirmware(self.cfg, self.spec.design, self._sink, now_us=self.now_us,
                                   eeprom=self.eeprom)
         self.fw.on_operator = self._operator_cmd
         self.fw.on_mode = self._mode_changed
-        self.fw.on_free = self._free_cmd
+        self.fw.on_free = self.hands.free
 
     def reset(self) -> None:
         """Reset the microcontroller (the reset button, or DTR): RAM lost, EEPROM kept."""
-        self.held = self.release_left = self.pending_op = None
+        self.hands.let_go()
         self._boot()
 
     def _warm_up(self) -> None:
@@ -237,10 +371,6 @@ class VirtualRig:
         design = self.fw.design
         c = control_vector(design.replace(control=dataclasses.replace(design.control, estimator="fd")), "smc")
         controller_update(np.zeros(NCS), c, 0.0, 0.0, 0.0, 0.0, 0.0)
-
-    def _motor(self) -> tuple[float, float, float, float]:
-        mo = self.spec.truth.motor
-        return mo.Kt, mo.Kv, mo.Ra, mo.b
 
     def _sink(self, frame: bytes, droppable: bool) -> None:
         fl = self.spec.faults
@@ -261,44 +391,19 @@ class VirtualRig:
     # ------------------------------------------------------------------ operator
     def _operator_cmd(self, theta_deg: float, jitter_deg: float, release_ms: int) -> None:
         """SIM_OPERATOR: raise the rod to ``theta_deg`` (+ seeded jitter) and hold it still now."""
-        self._hold(theta_deg, jitter_deg)
-        self.pending_op = (theta_deg, jitter_deg, release_ms)
-
-    def _free_cmd(self, through_step: bool) -> None:
-        """SIM_FREE: hands off now; with ``through_step`` the next STEP swings the rod on the
-        wheel's reaction instead of clamping it."""
-        self.free_step = through_step
-        self.held = None
-
-    def _hold(self, theta_deg: float, jitter_deg: float) -> None:
-        self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
-        self.x[0], self.x[1] = self.held, 0.0
+        self.hands.hold(self.x, theta_deg, jitter_deg)
+        self.hands.pending_release_ms = release_ms
 
     def _mode_changed(self, mode: int) -> None:
-        op = self.spec.operator
         if mode != P.MODE_IDLE:
             # A fresh noise stream per mode, so a capture does not depend on how long the rig
             # idled before the command came (repeatable recordings for the pipeline).
             self.n_modes += 1
             self.adc_state[0] = np.uint64((self.spec.seed * 1_000_003 + self.n_modes) % 2**63)
-        if mode == P.MODE_DROP:
-            if self.held is None:
-                self._hold(op.drop_hold_deg, op.jitter_deg)
-            release_ms = self.pending_op[2] if self.pending_op else op.release_ms
-            self.release_left = ms_to_ticks(release_ms, self.cfg.rate_hz)
-        elif mode == P.MODE_ARMED:
-            if self.held is None:
-                self._hold(op.trial_hold_deg, op.jitter_deg)
-        elif mode == P.MODE_STEP:
-            if self.free_step:                              # SIM_FREE: hanging free, not clamped
-                self.held = None
-            else:
-                self.held, self.x[1] = float(self.x[0]), 0.0    # the rod clamped where it is
+        if mode in (P.MODE_DROP, P.MODE_ARMED, P.MODE_STEP):
+            self.hands.prepare(mode, self.x, lambda ms: ms_to_ticks(ms, self.cfg.rate_hz))
         elif mode in (P.MODE_TRIAL, P.MODE_IDLE):
-            self.free_step = self.free_step and mode != P.MODE_IDLE
-            self.held = None                                 # let go
-            self.release_left = None
-            self.pending_op = None if mode == P.MODE_IDLE else self.pending_op
+            self.hands.let_go()
 
     # ------------------------------------------------------------------ physics
     def _pulse_aux(self, motor: int) -> int:
@@ -310,16 +415,13 @@ class VirtualRig:
         return int(round(10.0 * self.w_pulse[i]))
 
     def _advance_pulses(self, t: float) -> None:
-        step_rad = 2 * math.pi / self.spec.pulses_per_rev
         for i in (0, 1):
-            w = abs(self.x[2 + i])
-            self.phase[i] += w * self.dt
-            if self.phase[i] >= step_rad:
-                self.phase[i] -= step_rad
+            ago = self.tachs[i].turn(self.x[2 + i], self.dt)
+            if ago is not None:
                 # the edge fell inside the step; the Uno timestamps it with micros() (4 us)
-                t_edge = math.floor((t - self.phase[i] / w) / MICROS_S) * MICROS_S
+                t_edge = math.floor((t - ago) / MICROS_S) * MICROS_S
                 if self.t_pulse[i] == self.t_pulse[i]:
-                    self.w_pulse[i] = step_rad / (t_edge - self.t_pulse[i])
+                    self.w_pulse[i] = self.tachs[i].step_rad / (t_edge - self.t_pulse[i])
                 self.t_pulse[i] = t_edge
 
     def period(self, host_bytes: bytes = b"") -> None:
@@ -332,21 +434,41 @@ class VirtualRig:
             adc = int(self.p[ADC_NCODES]) - 1 - adc
         motor = fw.step_motor if fw.mode == P.MODE_STEP else 2
         fw.on_tick(adc, self._pulse_aux(motor), self.now_us)
-        if self.release_left is not None and fw.mode == P.MODE_DROP:
-            self.release_left -= 1
-            if self.release_left <= 0:
-                self.held, self.release_left = None, None
+        if fw.mode == P.MODE_DROP:
+            self.hands.count_release()
         scale = self.cfg.v_max / self.cfg.pwm_max
         v1, v2 = self._wiring(fw.pwm1 * scale, fw.pwm2 * scale)
         d1, d2 = fw.driven
-        x, p, dt = self.x, self.p, self.dt
-        for j in range(self.n_sub):
-            if self.held is None:
-                step(x, v1, v2, d1, d2, p, dt)
-            else:
-                self._clamped_step(v1, v2, d1, d2)
-            self._advance_pulses((self.k * self.n_sub + j + 1) * dt)
+        self.plant.advance(v1, v2, d1, d2, self.hands.held, self.n_sub,
+                           lambda j: self._advance_pulses((self.k * self.n_sub + j + 1) * self.dt))
         self.k += 1
+
+    def exchange(self, host_bytes: bytes = b"", *, reset: bool = False) -> list[tuple[bytes, bool]]:
+        """One tick of the bench (:class:`BenchServer`): the frames it sent, and whether each may drop."""
+        if reset:
+            self.reset()
+        self.period(host_bytes)
+        out, self.outbox = self.outbox, []
+        return out
+
+    def wait_for_host(self, wait: Any) -> bytes:
+        """Speed 0: the rig's clock runs only as fast as the host answers.
+
+        Once the host has been silent for half the watchdog period of rig time in a
+        mode, wait (once per silence) up to ``LOCKSTEP_WAIT_S`` of wall time for its
+        next bytes (``wait(seconds)``), so a host that is merely slower than the rig is
+        not taken for a dead one; a host that stays silent still trips the watchdog.
+        """
+        fw = self.fw
+        silent_us = self.now_us - fw.last_rx_us
+        if fw.mode == P.MODE_IDLE or silent_us <= fw.cfg.watchdog_ms * 500 or self._waited == fw.last_rx_us:
+            return b""
+        self._waited = fw.last_rx_us   # one wait per silence: until the host is heard again
+        self.lockstep_waits += 1
+        return wait(LOCKSTEP_WAIT_S)
+
+    _waited: int | None = None
+    lockstep_waits = 0
 
     def _wiring(self, v1: float, v2: float) -> tuple[float, float]:
         """The volts the motors get: the commanded ones through the faults' relays and wires."""
@@ -355,42 +477,48 @@ class VirtualRig:
         v2 = abs(v2) if fl.relay2_stuck else v2
         return (-v1 if fl.motor1_reversed else v1), (-v2 if fl.motor2_reversed else v2)
 
-    def _clamped_step(self, v1: float, v2: float, d1: float, d2: float) -> None:
-        """Rod held: each wheel is the first-order motor of pipeline.model.motor, solved exactly."""
-        self.x[0], self.x[1] = self.held, 0.0
-        mo = self.spec.truth.motor
-        for i, (v, d, J) in enumerate(((v1, d1, self.p[J1]), (v2, d2, self.p[J2]))):
-            w = self.x[2 + i]
-            if d:
-                K, tau = self.k_tau[i]
-                w_inf = K * v
-            else:                       # open circuit: bearing drag only
-                w_inf, tau = 0.0, (J / mo.b if mo.b > 0 else math.inf)
-            self.x[2 + i] = w_inf + (w - w_inf) * math.exp(-self.dt / tau)
+    def close(self) -> None:
+        pass
 
 
-class PtyServer(PtyThread):
-    """Serve a :class:`VirtualRig` on a pseudo-terminal from a background thread
-    (:class:`~pipeline.vrig.pty.PtyThread`)."""
+class BenchServer(PtyThread):
+    """Serve a bench (either engine) on a pseudo-terminal from a background thread
+    (:class:`~pipeline.vrig.pty.PtyThread`).
+
+    The engine provides ``tick_s`` (rig time per :meth:`exchange`), ``ticks``,
+    ``exchange(host_bytes, reset=...)`` (the frames it sent, each with whether it
+    may be dropped, or plain bytes that all go), ``wait_for_host(wait)`` (its speed-0 policy for a quiet host),
+    ``max_ahead_bytes``, ``drops_when_lagging`` and ``close()``.
+
+    ``speed`` paces the rig's clock at that multiple of the wall clock (a rig that
+    falls more than ``SLIP_S`` behind slips, never catches up in a burst: that would
+    outrun the host's heartbeats, a false WATCHDOG); 0 runs as fast as the host
+    drains the link, at most ``max_ahead_bytes`` ahead of the reader.
+    """
 
     thread_name = "virtual-rig"
 
-    def __init__(self, rig: VirtualRig, speed: float = 1.0) -> None:
+    def __init__(self, rig: Any, speed: float = 1.0) -> None:
         if not (speed >= 0 and math.isfinite(speed)):
             raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
         self.rig = rig
         self.speed = speed
         self.dropped = 0
-        self._waited: int | None = None
-        self.lockstep_waits = 0
         self._pending_reset = False
-        self.source: dict[str, Any] = {}     # set by serve_python: a capture's ``source``
-        self.rig_id = rig.cfg.rig_id
+        self._lock = threading.Lock()
+        self.source: dict[str, Any] = {}     # set by serve_python / serve_firmware: a capture's ``source``
+        self.seed: int | None = None
+        self.rig_id = getattr(rig, "rig_id", None) or rig.cfg.rig_id
         super().__init__()
 
+    @property
+    def lockstep_waits(self) -> int:
+        return self.rig.lockstep_waits
+
     def reset(self) -> None:
-        """Reset the rig's microcontroller at its next period (EEPROM kept; :meth:`VirtualRig.reset`)."""
-        self._pending_reset = True
+        """Reset the rig's microcontroller at its next tick (EEPROM kept)."""
+        with self._lock:
+            self._pending_reset = True
 
     def _unread(self) -> int:
         return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
@@ -401,21 +529,8 @@ class PtyServer(PtyThread):
         except (BlockingIOError, OSError):
             return b""
 
-    def _lockstep(self) -> bytes:
-        """Speed 0: the rig's clock runs only as fast as the host answers.
-
-        Once the host has been silent for half the watchdog period of rig time in a
-        mode, wait (once per silence) up to ``LOCKSTEP_WAIT_S`` of wall time for its
-        next bytes, so a host that is merely slower than the rig is not taken for a
-        dead one; a host that stays silent still trips the watchdog.
-        """
-        fw = self.rig.fw
-        silent_us = self.rig.now_us - fw.last_rx_us
-        if fw.mode == P.MODE_IDLE or silent_us <= fw.cfg.watchdog_ms * 500 or self._waited == fw.last_rx_us:
-            return b""
-        self._waited = fw.last_rx_us   # one wait per silence: until the host is heard again
-        self.lockstep_waits += 1
-        ready, _, _ = select.select([self.master], [], [], LOCKSTEP_WAIT_S)
+    def _wait_host(self, seconds: float) -> bytes:
+        ready, _, _ = select.select([self.master], [], [], seconds)
         return self._read_host() if ready else b""
 
     def _write_all(self, data: bytes) -> bool:
@@ -431,49 +546,59 @@ class PtyServer(PtyThread):
         return True
 
     def _serve(self) -> None:
-        rig, period_s = self.rig, 1.0 / self.rig.cfg.rate_hz
+        rig = self.rig
         t0 = time.perf_counter()
-        k0 = rig.k
+        k0 = rig.ticks
         try:
             while not self._stop.is_set():
                 host = b""
                 if self.speed == 0:
-                    while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
+                    while self._unread() > rig.max_ahead_bytes and not self._stop.is_set():
                         time.sleep(0.0002)
-                    host = self._lockstep()
+                    host = rig.wait_for_host(self._wait_host)
                 else:
-                    wait = t0 + (rig.k - k0) * period_s / self.speed - time.perf_counter()
+                    wait = t0 + (rig.ticks - k0) * rig.tick_s / self.speed - time.perf_counter()
                     if wait > 0:
                         time.sleep(wait)
                     elif wait < -SLIP_S:
                         t0 -= wait          # fell behind (a stalled process): slip, never burst
-                if self._pending_reset:
-                    self._pending_reset = False
-                    rig.reset()
-                rig.period(host + self._read_host())
-                lagging = self.speed != 0 and self._unread() > PACED_DROP_BYTES
-                for frame, droppable in rig.outbox:
+                with self._lock:
+                    reset, self._pending_reset = self._pending_reset, False
+                out = rig.exchange(host + self._read_host(), reset=reset)
+                if isinstance(out, bytes):      # an engine whose bytes all go (never dropped)
+                    out = [(out, False)] if out else []
+                lagging = rig.drops_when_lagging and self.speed != 0 and self._unread() > PACED_DROP_BYTES
+                for frame, droppable in out:
                     if droppable and lagging:
                         self.dropped += 1
                         continue
-                    if rig.keep_sent and droppable:
+                    if droppable and getattr(rig, "keep_sent", False):
                         rig.sent.append(frame)
                     if not self._write_all(frame):
                         break
-                rig.outbox.clear()
         except BaseException as exc:  # reported by close()
             self.error = exc
 
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread.is_alive():
+            self._thread.join(timeout=5)
+        self.rig.close()
+        super().close()
+
+
+PtyServer = BenchServer     # the Python engine's server (its historical name)
 
 
 def serve_python(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
-                 design_data: Mapping[str, Any] | None = None) -> PtyServer:
+                 design_data: Mapping[str, Any] | None = None) -> BenchServer:
     """Start the Python engine for a params mapping; returns the started server (``.path``, ``.source``).
 
     ``design_data``: the design model its firmware runs with (:func:`spec_from_dict`).
     """
     spec = spec_from_dict(data, seed=seed, design_data=design_data)
-    server = PtyServer(VirtualRig(spec), speed=speed).start()
+    server = BenchServer(VirtualRig(spec), speed=speed).start()
+    server.seed = spec.seed
     server.source = {"kind": "virtual_rig", "seed": spec.seed, "speed": speed,
                      "note": "simulated physics behind the rig protocol (rwp rig sim); truth hidden in "
                              "params.yaml virtual_rig"}

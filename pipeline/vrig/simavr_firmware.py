@@ -36,10 +36,8 @@ from __future__ import annotations
 
 import math
 import os
-import select
 import struct
 import subprocess
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -49,11 +47,10 @@ import numpy as np
 
 from pipeline.errors import UserError
 from pipeline.model.params import Params
-from pipeline.model.plant import ADC_Q, J1, J2, plant_vector, step
+from pipeline.model.plant import ADC_Q
 from pipeline.model.sensor import adc_input
 from pipeline.rig import protocol as P
-from pipeline.vrig.pty import PtyThread
-from pipeline.vrig.bench import Operator, spec_from_dict
+from pipeline.vrig.bench import BenchServer, Hands, Operator, RodAndWheels, Tachometer, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"
@@ -63,7 +60,6 @@ SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
 MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
 HOST_LAG_MS = 100            # speed 0: a mode runs at most real time once the host is this quiet
-MAX_SLIP_S = 0.02            # speed > 0: behind the wall clock by more, the rig's clock slips
 _REQ = struct.Struct("<BBHHHdd")
 _REP = struct.Struct("<ffffHBBIIIH")
 NO_SAMPLE = 0xFFFF           # reply's adc_code when no conversion started in the slice
@@ -152,26 +148,22 @@ class FirmwareRig:
                  rig_id: str = RIG_ID, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
                  record: bool = False, dt: float | None = None, pulses_per_rev: int = 1) -> None:
         self.truth, self.operator, self.rig_id = truth, operator, rig_id
-        self.p = plant_vector(truth, model="lagrange", wheels="free")
         self.dt = truth.sim.dt if dt is None else dt
-        self.pulses_per_rev = pulses_per_rev
+        self.plant = RodAndWheels(truth, self.dt)       # the bench's rod and wheels, hands, tachometer
+        self.p = self.plant.p
+        self.hands = Hands(operator, seed)
+        self.tach = Tachometer(pulses_per_rev)          # on pin 2, on the stepped wheel (else wheel 2)
         self.n_sub = round(SLICE_US * 1e-6 / self.dt)
         if self.n_sub < 1 or abs(self.n_sub * self.dt - SLICE_US * 1e-6) > 1e-12:
             raise UserError(f"sim.dt = {self.dt}: the firmware engine needs 1 ms / sim.dt to be whole")
         self.v_scale = truth.motor.v_max / 255.0       # the supply across the motor at PWM 255 [V]
         self.adc_state = np.array([np.uint64(seed)], dtype=np.uint64)
-        self.rng = np.random.default_rng(seed)
-        self.x = np.array([math.pi, 0.0, 0.0, 0.0])    # hanging at rest
         self.ms = 0                                     # simulated time [ms]
-        self.held: float | None = None
+        self.last_host_ms = 0                           # when the host's bytes last came
         self.hold_for: int | None = None                # the mode the operator holds the rod for
-        self.release_left: int | None = None
-        self.pending_release_ms: int | None = None
         self.mode = P.MODE_IDLE
         self.law = -1
         self.step_motor = 2
-        self.free_step = False                          # SIM_FREE: the next STEP leaves the rod free
-        self.phase = 0.0                                # pulse wheel angle since its last pulse [rad]
         self.sim = Simulator(elf, harness)
         self._host_hold = bytearray()                   # host bytes that may be a SIM_OPERATOR frame
         self._hold_ms = 0
@@ -186,6 +178,36 @@ class FirmwareRig:
         self.record = record
         self.trace: list[tuple[float, ...]] = []        # (t, theta, thd, ad, bd, v1, v2, mode)
         self.adc_sampled: list[tuple[int, int]] = []    # record: (ms, code) of each slice's last sample
+
+    # the bench's interface (pipeline.vrig.bench.BenchServer)
+    tick_s = SLICE_US * 1e-6
+    max_ahead_bytes = MAX_AHEAD_BYTES
+    drops_when_lagging = False       # the firmware's own bytes, at its own pace, all delivered
+    lockstep_waits = 0
+
+    @property
+    def ticks(self) -> int:
+        return self.ms
+
+    @property
+    def x(self) -> np.ndarray:
+        return self.plant.x
+
+    @property
+    def held(self) -> float | None:
+        return self.hands.held
+
+    @held.setter
+    def held(self, angle: float | None) -> None:
+        self.hands.held = angle
+
+    def wait_for_host(self, wait: object) -> bytes:
+        """Speed 0: in a mode, no faster than real time once the host has sent nothing for
+        ``HOST_LAG_MS`` of rig time (never let its watchdog fire for lack of CPU on the host's
+        side; at real time a silent host still meets it)."""
+        if self.mode != P.MODE_IDLE and self.ms - self.last_host_ms > HOST_LAG_MS:
+            time.sleep(SLICE_US * 1e-6)
+        return b""
 
     # ------------------------------------------------------------------ host side
     def _filter_host(self, data: bytes) -> bytes:
@@ -240,8 +262,8 @@ class FirmwareRig:
         elif self.mode != P.MODE_IDLE:
             status = P.ACK_BUSY
         else:
-            self._hold(theta_deg, jitter_deg)
-            self.pending_release_ms = release_ms
+            self.hands.hold(self.x, theta_deg, jitter_deg)
+            self.hands.pending_release_ms = release_ms
         self._inserted += 1
         self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
                                       bytes((P.SIM_OPERATOR, seq, status))))
@@ -250,9 +272,8 @@ class FirmwareRig:
         """SIM_FREE: hands off now; with ``through_step`` the next STEP leaves the rod hanging free."""
         status = P.ACK_OK if self.mode == P.MODE_IDLE else P.ACK_BUSY
         if status == P.ACK_OK:
-            self.free_step = through_step
-            self.held = self.hold_for = self.release_left = None
-            self.pending_release_ms = None
+            self.hands.free(through_step)
+            self.hold_for = None
         self._inserted += 1
         self._to_host.append(P.encode(P.ACK, self._last_seq + self._inserted,
                                       bytes((P.SIM_FREE, seq, status))))
@@ -274,31 +295,14 @@ class FirmwareRig:
             self._to_host.append(P.encode(f.msg_type, f.seq + self._inserted, payload))
 
     # ------------------------------------------------------------------ operator
-    def _hold(self, theta_deg: float, jitter_deg: float) -> None:
-        self.held = math.radians(theta_deg + jitter_deg * self.rng.standard_normal())
-        self.x[0], self.x[1] = self.held, 0.0
-
     def _prepare(self, command: int) -> None:
         """Hold the rod (drop, trial) or clamp it (step) for the command the host sends."""
-        op = self.operator
-        if command == P.DROP:
-            if self.held is None:
-                self._hold(op.drop_hold_deg, op.jitter_deg)
-            self.release_left = self.pending_release_ms if self.pending_release_ms is not None else op.release_ms
-            self.hold_for = P.MODE_DROP
-        elif command == P.TRIAL:
-            if self.held is None:
-                self._hold(op.trial_hold_deg, op.jitter_deg)
-            self.hold_for = P.MODE_ARMED
-        elif self.free_step:                             # SIM_FREE: the rod hangs free
-            self.held, self.hold_for = None, P.MODE_STEP
-        else:
-            self.held, self.x[1], self.hold_for = float(self.x[0]), 0.0, P.MODE_STEP
+        self.hold_for = {P.DROP: P.MODE_DROP, P.TRIAL: P.MODE_ARMED}.get(command, P.MODE_STEP)
+        self.hands.prepare(self.hold_for, self.x, lambda ms: ms)      # counted in 1 ms slices
 
     def _let_go(self) -> None:
-        self.free_step = False
-        self.held = self.hold_for = self.release_left = None
-        self.pending_release_ms = None
+        self.hands.let_go()
+        self.hold_for = None
 
     def _on_mode(self, mode: int) -> None:
         if mode != self.mode and mode in (P.MODE_TRIAL, P.MODE_IDLE):
@@ -312,6 +316,8 @@ class FirmwareRig:
 
     def exchange(self, host_bytes: bytes = b"", *, reset: bool = False) -> bytes:
         """One millisecond: host bytes in, ADC sample, firmware, plant; the rig's bytes out."""
+        if host_bytes:
+            self.last_host_ms = self.ms
         data = self._filter_host(host_bytes)
         if reset:
             self._fw_dec = P.Decoder()
@@ -321,12 +327,9 @@ class FirmwareRig:
         # the harness samples it when a conversion starts, as the AVR's sample-and-hold does.
         adc0 = float(adc_input(self.x[0], self.p, self.adc_state))
         adc1 = adc0 + self.x[1] * SLICE_US * 1e-6 / self.p[ADC_Q]
-        w = abs(self.x[1 + self.step_motor]) if self.mode == P.MODE_STEP else abs(self.x[3])
-        pulse_us, step_rad = None, 2.0 * math.pi / self.pulses_per_rev   # the tachometer on pin 2
-        if w * SLICE_US * 1e-6 + self.phase >= step_rad:
-            pulse_us = min(SLICE_US - 1, int((step_rad - self.phase) / w * 1e6))
-            self.phase -= step_rad
-        self.phase += w * SLICE_US * 1e-6
+        w = self.x[1 + self.step_motor] if self.mode == P.MODE_STEP else self.x[3]
+        ago = self.tach.turn(w, SLICE_US * 1e-6)     # the tachometer on pin 2: an edge in this slice?
+        pulse_us = None if ago is None else min(SLICE_US - 1, int((SLICE_US * 1e-6 - ago) * 1e6))
         r = self.sim.run(adc0, data, adc_end=adc1, reset=reset, pulse_us=pulse_us)
         if self.record and r.adc is not None:
             self.adc_sampled.append((self.ms, r.adc))
@@ -335,43 +338,22 @@ class FirmwareRig:
         self._reframe(r.out)
         if self.hold_for == P.MODE_ARMED and (r.on[0] > 0 or r.on[1] > 0):
             self._let_go()                      # the motors push: the operator lets go at once
-        if self.release_left is not None:
-            self.release_left -= 1
-            if self.release_left <= 0:
-                self.held, self.release_left = None, None
+        self.hands.count_release()
         v1, v2 = r.duty[0] * self.v_scale, r.duty[1] * self.v_scale
         d1, d2 = r.on
-        for _ in range(self.n_sub):
-            if self.held is None:
-                step(self.x, v1, v2, d1, d2, self.p, self.dt)
-            else:
-                self._clamped_step(v1, v2, d1, d2)
+        self.plant.advance(v1, v2, d1, d2, self.hands.held, self.n_sub)
         self.ms += 1
         if self.record:
             self.trace.append((self.ms * 1e-3, *self.x, v1 * d1, v2 * d2, self.mode))
         out, self._to_host = b"".join(self._to_host), []
         return out
 
-    def _clamped_step(self, v1: float, v2: float, d1: float, d2: float) -> None:
-        """Rod held: each wheel is a first-order motor (pipeline.model.motor), solved exactly.
-
-        Driven a fraction ``d`` of the step: ``J dw/dt = d (Kt/Ra)(v - Kv w) - b w``.
-        """
-        self.x[0], self.x[1] = self.held, 0.0
-        mo = self.truth.motor
-        for i, (v, d, J) in enumerate(((v1, d1, self.p[J1]), (v2, d2, self.p[J2]))):
-            drag = d * mo.Kt * mo.Kv / mo.Ra + mo.b          # [N m s/rad]
-            if drag <= 0.0:
-                continue                                      # coasting without drag
-            w_inf = d * mo.Kt / mo.Ra * v / drag
-            self.x[2 + i] = w_inf + (self.x[2 + i] - w_inf) * math.exp(-self.dt * drag / J)
-
     def close(self) -> None:
         self.sim.close()
 
 
-class FirmwarePtyServer(PtyThread):
-    """Serve a :class:`FirmwareRig` on a pseudo-terminal from a background thread.
+class FirmwarePtyServer(BenchServer):
+    """Serve a :class:`FirmwareRig` on a pseudo-terminal (:class:`~pipeline.vrig.bench.BenchServer`).
 
     ``speed`` paces simulated time at that multiple of the wall clock (the
     simulator reaches about 3); 0 runs as fast as the host reads the port,
@@ -382,81 +364,12 @@ class FirmwarePtyServer(PtyThread):
     thread_name = "firmware-rig"
 
     def __init__(self, rig: FirmwareRig, speed: float = 1.0) -> None:
-        if not (speed >= 0 and math.isfinite(speed)):
-            raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
         import termios
-        self.rig, self.speed = rig, speed
-        self.seed: int | None = None                    # set by serve_firmware (provenance)
-        self.source: dict[str, Any] = {}                # set by serve_firmware: a capture's ``source``
-        self.rig_id = rig.rig_id
-        self._lock = threading.Lock()
-        self._pending_reset = False
-        super().__init__()
+
+        super().__init__(rig, speed)
         attrs = termios.tcgetattr(self.slave)
         attrs[4] = attrs[5] = termios.B115200
         termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
-
-    def reset(self) -> None:
-        """Reset the simulated AVR at the next millisecond."""
-        with self._lock:
-            self._pending_reset = True
-
-    def _unread(self) -> int:
-        import fcntl
-        import termios
-        return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
-
-    def _read_host(self) -> bytes:
-        try:
-            return os.read(self.master, 4096)
-        except (BlockingIOError, OSError):
-            return b""
-
-    def _write_all(self, data: bytes) -> None:
-        view = memoryview(data)
-        while view and not self._stop.is_set():
-            try:
-                view = view[os.write(self.master, view):]
-            except BlockingIOError:
-                select.select([], [self.master], [], 0.05)
-
-    def _serve(self) -> None:
-        rig, t0, k0 = self.rig, time.perf_counter(), self.rig.ms
-        last_host_ms = 0
-        try:
-            while not self._stop.is_set():
-                if self.speed == 0:
-                    while self._unread() > MAX_AHEAD_BYTES and not self._stop.is_set():
-                        time.sleep(0.0005)
-                    if rig.mode != P.MODE_IDLE and rig.ms - last_host_ms > HOST_LAG_MS:
-                        # the host is behind (or silent): never let its watchdog fire for lack of
-                        # CPU on the host's side; at real time a silent host still meets it
-                        time.sleep(SLICE_US * 1e-6)
-                else:
-                    wait = t0 + (rig.ms - k0) * 1e-3 / self.speed - time.perf_counter()
-                    if wait > 0:
-                        time.sleep(wait)
-                    elif wait < -MAX_SLIP_S:
-                        # fallen behind the wall clock (no CPU): slip, never catch up in a burst,
-                        # or the rig's clock would outrun the host's heartbeats (a false WATCHDOG)
-                        t0 -= wait
-                with self._lock:
-                    reset, self._pending_reset = self._pending_reset, False
-                host = self._read_host()
-                if host:
-                    last_host_ms = rig.ms
-                out = rig.exchange(host, reset=reset)
-                if out:
-                    self._write_all(out)
-        except BaseException as exc:  # reported by close() / error
-            self.error = exc
-
-    def close(self) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=5)
-        self.rig.close()
-        super().close()
 
 
 def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
