@@ -1,14 +1,19 @@
-"""The virtual rig: simulated physics behind the rig's serial protocol on a pseudo-terminal.
+"""The virtual bench: simulated physics behind the rig's serial protocol on a pseudo-terminal.
 
-The plant is the simulator's (:func:`pipeline.model.plant.step`, RK4 with
-Karnopp friction at ``dt``) with a hidden *true* parameter set (params.yaml's
-``virtual_rig:`` section over the nominal values); the ADC is
-:func:`pipeline.model.sensor.adc_code` with seeded noise; PWM is whole counts;
-the firmware logic (:mod:`pipeline.vrig.python_firmware`) runs once per control
-period on the rig's own clock. A simulated operator raises and holds the rod
-for a drop test or a trial and lets go (PROTOCOL.md appendix A), and clamps
-it for a motor step test, where a pulse input on the wheel measures speed
-from the time between pulses.
+The bench's devices are written once, for both engines: the plant
+(:class:`RodAndWheels`: :func:`pipeline.model.plant.step`, RK4 with Karnopp
+friction at ``dt``, with a hidden *true* parameter set, params.yaml's
+``virtual_rig:`` section over the nominal values, and the held rod's wheels
+solved exactly), the simulated operator (:class:`Hands`: raises and holds the
+rod for a drop test or a trial and lets go, PROTOCOL.md appendix A, clamps it
+for a motor step test), the pulse input on the wheel (:class:`Tachometer`) and
+the pty loop (:class:`BenchServer`). A firmware side plugs in as a
+:class:`BenchEngine`: :class:`VirtualRig` runs the Python firmware model
+(:mod:`pipeline.vrig.python_firmware`) once per control period on the rig's own
+clock, with the ADC of :func:`pipeline.model.sensor.adc_code` (seeded noise)
+and whole PWM counts; :class:`pipeline.vrig.simavr_firmware.FirmwareRig` runs
+the compiled sketch in simavr, one millisecond at a time.
+:func:`pipeline.vrig.serve.start_bench` builds either from a params mapping.
 
 ``speed`` paces the rig by the wall clock at ``speed`` times real time; 0 runs
 as fast as the host drains the link (the rig never gets more than
@@ -299,7 +304,39 @@ class Tachometer:
         return self.phase / w
 
 
-class VirtualRig:
+class BenchEngine:
+    """One engine of the bench: its devices (``plant``, ``hands``) and a firmware side.
+
+    The firmware side sees only what a real one would: the ADC's input, the
+    tachometer's edges, the host's bytes and its own clock; it gives PWM and
+    relay states (which drive :class:`RodAndWheels`) and serial bytes. A
+    subclass provides ``tick_s`` (rig time per :meth:`exchange`), ``ticks``,
+    ``exchange(host_bytes, reset=...)``, ``wait_for_host(wait)``,
+    ``max_ahead_bytes`` and ``drops_when_lagging``; :class:`BenchServer` serves it.
+    """
+
+    plant: RodAndWheels
+    hands: Hands
+    lockstep_waits = 0               # speed 0: how often the engine waited for a quiet host
+
+    @property
+    def x(self) -> np.ndarray:
+        """The plant's state ``(theta, theta_dot, alpha_dot, beta_dot)``."""
+        return self.plant.x
+
+    @property
+    def held(self) -> float | None:
+        return self.hands.held
+
+    @held.setter
+    def held(self, angle: float | None) -> None:
+        self.hands.held = angle
+
+    def close(self) -> None:
+        pass
+
+
+class VirtualRig(BenchEngine):
     """The Python engine: the bench's devices and the Python firmware model, one control period
     at a time.
 
@@ -339,14 +376,6 @@ class VirtualRig:
         self.eeprom = bytearray(b"\xff" * 1024)        # the ATmega328P's 1 KiB, erased
         self._boot()
         self._warm_up()
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.plant.x
-
-    @property
-    def held(self) -> float | None:
-        return self.hands.held
 
     @property
     def ticks(self) -> int:
@@ -468,7 +497,6 @@ class VirtualRig:
         return wait(LOCKSTEP_WAIT_S)
 
     _waited: int | None = None
-    lockstep_waits = 0
 
     def _wiring(self, v1: float, v2: float) -> tuple[float, float]:
         """The volts the motors get: the commanded ones through the faults' relays and wires."""
@@ -476,9 +504,6 @@ class VirtualRig:
         v1 = abs(v1) if fl.relay1_stuck else v1
         v2 = abs(v2) if fl.relay2_stuck else v2
         return (-v1 if fl.motor1_reversed else v1), (-v2 if fl.motor2_reversed else v2)
-
-    def close(self) -> None:
-        pass
 
 
 class BenchServer(PtyThread):

@@ -1,8 +1,8 @@
-"""A pseudo-terminal served from a background thread: what both virtual rigs share.
+"""A pseudo-terminal served from a background thread: what the virtual bench serves on.
 
-The Python virtual rig (:class:`pipeline.vrig.bench.PtyServer`) and the
-compiled firmware in simavr (:class:`pipeline.vrig.simavr_firmware.FirmwarePtyServer`)
-both look to the host like a serial port: ``path`` is the slave device to open
+The bench's server (:class:`pipeline.vrig.bench.BenchServer`, for either
+engine) and the link-fault proxy (:mod:`pipeline.vrig.link_faults`) look to
+the host like a serial port: ``path`` is the slave device to open
 with pyserial; ``close()`` stops the thread and closes the terminal (the host
 then sees a disconnect). A subclass provides ``_serve`` (the thread's loop,
 which watches ``self._stop``) and may extend ``close``.

@@ -7,15 +7,16 @@ cycle, and exchanges one record per simulated millisecond with
 ADC's input over the millisecond goes in (each conversion samples it when
 it starts), the PWM duty and relay state of both motors (time-averaged over
 the millisecond) and the UART's bytes come out.
-The plant is :func:`pipeline.model.plant.step` (RK4 + Karnopp at ``sim.dt``)
-with :func:`pipeline.model.plant.plant_vector` of the *true* parameters and
+The plant, the operator and the tachometer are the bench's
+(:mod:`pipeline.vrig.bench`: :func:`pipeline.model.plant.step`, RK4 + Karnopp at
+``sim.dt``, on the *true* parameters; the held rod's wheels exact), and
 the ADC of :func:`pipeline.model.sensor.adc_input`, floored by the harness
 at the sampling instant (as :func:`~pipeline.model.sensor.adc_code`); volts are
 ``v_max * duty/255`` with the relay's sign, and a motor whose PWM is 0 is
 open-circuited (the PWM board's switch is off: no current).
 
-:class:`FirmwarePtyServer` serves the rig on a pseudo-terminal with the same
-interface as the Python virtual rig (``path``, ``start``, ``close``,
+:class:`FirmwarePtyServer` serves the rig on a pseudo-terminal with the bench's
+loop (:class:`~pipeline.vrig.bench.BenchServer`) (``path``, ``start``, ``close``,
 ``error``, context manager): everything a host sends goes to the firmware's
 UART, except the virtual operator's ``SIM_OPERATOR`` and ``SIM_FREE`` commands, which the
 simulated operator here answers itself. To make room for its ``ACK`` the
@@ -50,7 +51,7 @@ from pipeline.model.params import Params
 from pipeline.model.plant import ADC_Q
 from pipeline.model.sensor import adc_input
 from pipeline.rig import protocol as P
-from pipeline.vrig.bench import BenchServer, Hands, Operator, RodAndWheels, Tachometer, spec_from_dict
+from pipeline.vrig.bench import BenchEngine, BenchServer, Hands, Operator, RodAndWheels, Tachometer, spec_from_dict
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"
@@ -141,8 +142,9 @@ class Timing:
         self.by_key.setdefault((mode, law if mode == P.MODE_TRIAL else -1), []).extend(marks)
 
 
-class FirmwareRig:
-    """Firmware (in simavr), plant, sensor and operator, advanced one millisecond at a time."""
+class FirmwareRig(BenchEngine):
+    """The simavr engine of the bench: the compiled firmware on the bench's plant, operator and
+    tachometer, advanced one millisecond at a time."""
 
     def __init__(self, truth: Params, operator: Operator = Operator(), *, seed: int = 1,
                  rig_id: str = RIG_ID, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
@@ -183,23 +185,10 @@ class FirmwareRig:
     tick_s = SLICE_US * 1e-6
     max_ahead_bytes = MAX_AHEAD_BYTES
     drops_when_lagging = False       # the firmware's own bytes, at its own pace, all delivered
-    lockstep_waits = 0
 
     @property
     def ticks(self) -> int:
         return self.ms
-
-    @property
-    def x(self) -> np.ndarray:
-        return self.plant.x
-
-    @property
-    def held(self) -> float | None:
-        return self.hands.held
-
-    @held.setter
-    def held(self, angle: float | None) -> None:
-        self.hands.held = angle
 
     def wait_for_host(self, wait: object) -> bytes:
         """Speed 0: in a mode, no faster than real time once the host has sent nothing for
