@@ -325,6 +325,15 @@ class BenchEngine:
         return self.plant.x
 
     @property
+    def operator(self) -> Operator:
+        """The simulated operator's settings (the hands' defaults)."""
+        return self.hands.operator
+
+    @operator.setter
+    def operator(self, operator: Operator) -> None:
+        self.hands.operator = operator
+
+    @property
     def held(self) -> float | None:
         return self.hands.held
 

@@ -149,7 +149,7 @@ class FirmwareRig(BenchEngine):
     def __init__(self, truth: Params, operator: Operator = Operator(), *, seed: int = 1,
                  rig_id: str = RIG_ID, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
                  record: bool = False, dt: float | None = None, pulses_per_rev: int = 1) -> None:
-        self.truth, self.operator, self.rig_id = truth, operator, rig_id
+        self.truth, self.rig_id = truth, rig_id
         self.dt = truth.sim.dt if dt is None else dt
         self.plant = RodAndWheels(truth, self.dt)       # the bench's rod and wheels, hands, tachometer
         self.p = self.plant.p
