@@ -11,6 +11,8 @@ import ast
 import json
 from pathlib import Path
 
+import pytest
+
 from pipeline.vrig.serve import firmware_ignores
 
 REPO = Path(__file__).resolve().parents[1]
@@ -71,3 +73,30 @@ def test_bench_source_says_which_virtual_rig_served_the_port():
     with start_bench(data, engine="python", speed=0, seed=3) as server:
         assert server.source["kind"] == "virtual_rig" and server.source["seed"] == 3
         assert server.rig_id.startswith("VRIG")
+
+
+def test_held_wheel_follows_the_first_order_motor_and_a_half_conducting_board_averages():
+    """The one held-rod drive model: fully driven it is pipeline.model.motor's first-order step
+    (K v (1 - exp(-t/tau))); conducting half of each step it settles where the averaged torque
+    d (Kt/Ra)(v - Kv w) balances the bearing drag b w."""
+    import math
+
+    from pipeline.model.motor import first_order_constants
+    from pipeline.model.params import params_from_dict, read_yaml
+    from pipeline.model.plant import J2
+    from pipeline.vrig.bench import RodAndWheels
+
+    truth = params_from_dict(read_yaml(REPO / "params.yaml"))
+    mo, dt = truth.motor, truth.sim.dt
+    rod = RodAndWheels(truth, dt)
+    rod.x[:] = 0.3, 0.0, 0.0, 0.0
+    n = round(0.2 / dt)
+    rod.advance(0.0, 6.0, 0.0, 1.0, 0.3, n)
+    K, tau = first_order_constants(rod.p[J2], mo.Kt, mo.Kv, mo.Ra, mo.b)
+    # exact solution of the same linear ODE: only float rounding separates them
+    assert rod.x[3] == pytest.approx(K * 6.0 * (1 - math.exp(-n * dt / tau)), rel=1e-9)
+    assert rod.x[0] == 0.3 and rod.x[1] == 0.0 and rod.x[2] == 0.0       # held; wheel 1 open circuit
+    drag = 0.5 * mo.Kt * mo.Kv / mo.Ra + mo.b                            # [N m s/rad], half conducting
+    rod.advance(0.0, 6.0, 0.0, 0.5, 0.3, round(20 * rod.p[J2] / drag / dt))   # 20 time constants: settled
+    w_inf = 0.5 * mo.Kt / mo.Ra * 6.0 / drag
+    assert rod.x[3] == pytest.approx(w_inf, rel=1e-6)

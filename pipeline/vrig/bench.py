@@ -312,11 +312,12 @@ class BenchEngine:
     relay states (which drive :class:`RodAndWheels`) and serial bytes. A
     subclass provides ``tick_s`` (rig time per :meth:`exchange`), ``ticks``,
     ``exchange(host_bytes, reset=...)``, ``wait_for_host(wait)``,
-    ``max_ahead_bytes`` and ``drops_when_lagging``; :class:`BenchServer` serves it.
+    ``max_ahead_bytes``, ``drops_when_lagging`` and may set ``poll_s``; :class:`BenchServer` serves it.
     """
 
     plant: RodAndWheels
     hands: Hands
+    poll_s = 0.0002                  # speed 0, the reader behind: how often to look again [s]
     lockstep_waits = 0               # speed 0: how often the engine waited for a quiet host
 
     @property
@@ -588,7 +589,7 @@ class BenchServer(PtyThread):
                 host = b""
                 if self.speed == 0:
                     while self._unread() > rig.max_ahead_bytes and not self._stop.is_set():
-                        time.sleep(0.0002)
+                        time.sleep(rig.poll_s)
                     host = rig.wait_for_host(self._wait_host)
                 else:
                     wait = t0 + (rig.ticks - k0) * rig.tick_s / self.speed - time.perf_counter()

@@ -185,6 +185,7 @@ class FirmwareRig(BenchEngine):
     tick_s = SLICE_US * 1e-6
     max_ahead_bytes = MAX_AHEAD_BYTES
     drops_when_lagging = False       # the firmware's own bytes, at its own pace, all delivered
+    poll_s = 0.0005                  # a slice is 1 ms: a coarser look at a slow reader suffices
 
     @property
     def ticks(self) -> int:
