@@ -1,7 +1,7 @@
 """The compiled firmware (``firmware/build/rwp.elf``) in simavr, driven from outside.
 
 Everything here talks to the real program a user flashes, through its UART,
-with the plant in Python (:mod:`pipeline.rig.firmware_engine`). Marked
+with the plant in Python (:mod:`pipeline.vrig.simavr_firmware`). Marked
 ``firmware``: needs ``firmware/install-deps.sh`` (gcc-avr, simavr); the
 session fixture runs ``make -C firmware sim``. Simulated time is counted in
 milliseconds (one exchange with the simulator each).
@@ -22,9 +22,9 @@ from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
-from pipeline.rig.firmware_engine import FirmwareRig, Simulator, serve_firmware
-from pipeline.rig.virtual import Operator
-from pipeline.rig.firmware_host import ScriptedHost, ended, event
+from pipeline.vrig.simavr_firmware import FirmwareRig, Simulator, serve_firmware
+from pipeline.vrig.bench import Operator
+from pipeline.vrig.scripted_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
 
 from tests.conftest import ROOT
@@ -540,8 +540,9 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
     noise = [] if noise_counts is None else ["--set", f"virtual_rig.truth.sensor.noise_counts={noise_counts}"]
     kind, _, rest = estimator.partition("+")   # "+rest": the retuned PD with its rest, counted from 3 s
     processed = ROOT / "data/processed"
+    # the tuned gains and estimator travel in the TRIAL frame; an identified friction or motor would
+    # not reach the compiled firmware (its engine refuses it), so both engines run params.yaml's model
     rest_args = ["--gains", str(processed / "tune/pd_tuned.yaml"), "--overrides", str(processed / "estimator.json"),
-                 "--friction", str(processed / "friction.json"), "--motor", str(processed / "motor.json"),
                  "--set", "control.rest.enabled=true", "--set", "sim.recovery_s=3"] if rest else []
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
             "--set", f"control.estimator={kind}", "--set", f"rig.engine={engine}", *noise, *rest_args,

@@ -121,7 +121,8 @@ def gains_file(path: Path | None) -> dict[str, Any] | None:
 
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
-    from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator
+    from pipeline.rig.capture import Request, capture, default_path, trial_estimator
+    from pipeline.rig.commands import open_rig
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
     from pipeline.rig.trial import summarise
