@@ -14,7 +14,7 @@ import pytest
 
 from pipeline.control import controller as C
 from pipeline.errors import UserError
-from pipeline.rig.trial import series_metrics
+from pipeline.sim.metrics import series_metrics
 from pipeline.sim import core
 from pipeline.sim.runner import simulate
 from tests.conftest import with_overrides

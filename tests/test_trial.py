@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pipeline.rig.trial import series_metrics, summarise
+from pipeline.sim.metrics import series_metrics, summarise
 from pipeline.sim.runner import simulate
 from tests import inprocess
 from tests.conftest import ROOT, with_overrides

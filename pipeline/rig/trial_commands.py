@@ -125,7 +125,7 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.rig.capture import Request, capture, default_path, open_rig, trial_estimator
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
-    from pipeline.rig.trial import summarise
+    from pipeline.sim.metrics import summarise
 
     if args.repeats < 1:
         raise UserError(f"--repeats {args.repeats}: must be at least 1")

@@ -5,7 +5,7 @@ runs the law on the ADC's angle through the chosen estimator, and is scored on
 what the rig *measured*: the ADC's angle and the applied PWM volts, sampled
 once per control period (``pipeline.rig.trial``). This module repeats that on
 the model: ``n`` runs from the hold angle plus its scatter, each with its own
-seeded ADC noise, scored by the trial's own :func:`~pipeline.rig.trial.series_metrics`
+seeded ADC noise, scored by the trials' own :func:`~pipeline.sim.metrics.series_metrics`
 on the control-period samples of the measured angle (and, beside it, of the
 true angle, which the rig cannot see). The summary has the trials' layout, so
 the two can be compared mean for mean and spread for spread.
@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pipeline.model.params import Params
-from pipeline.rig.trial import series_metrics, summarise
+from pipeline.sim.metrics import series_metrics, summarise
 from pipeline.sim.runner import provenance, simulate
 
 

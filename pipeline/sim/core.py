@@ -11,7 +11,8 @@ where it is, both motors summed), the RMS of ``sqrt((V1^2 + V2^2) / 2)`` and the
 share of control periods whose measured angle is the upright code; all NaN if
 the rod fell or the run ends before ``T_REC``. ``iae_2s``: IAE over the first 2 s.
 
-Metrics (docs/model.md section 8) use the true angle, in degrees and seconds:
+Metrics (docs/model.md section 8; the definitions are :mod:`pipeline.sim.metrics`'s, which
+scores a recorded run, and a test holds the two equal) use the true angle, in degrees and seconds:
 IAE and ITAE by the trapezoid rule on the ``dt`` grid, RMS of the applied
 (piecewise-constant) voltages, settling time (the first instant after which
 ``|e|`` stays inside the band; NaN if it never does), overshoot beyond zero
@@ -34,6 +35,7 @@ from pipeline.control.controller import (C0_CAL, LAW, N_SUB, NCS, Q_CAL, REST_HA
                                          controller_reset, controller_update)
 from pipeline.model.plant import step, theta_ddot
 from pipeline.model.sensor import adc_code
+from pipeline.sim.metrics import RECOVERY_IAE_S
 
 # Run-settings vector layout.
 DT, N_STEPS, THETA0, THD0, BAND, FALL, SEED, T_REC = range(8)
@@ -46,7 +48,6 @@ NM = 16
 METRIC_NAMES = ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time", "overshoot_deg",
                 "final_error_deg", "peak_wheel_speed", "fell", "t_fall", "sat_frac", "max_abs_theta_deg",
                 "relay_switches_per_s", "rms_v_after_recovery", "upright_code_frac", "iae_2s")
-RECOVERY_IAE_S = 2.0  # the recovery's IAE window [s]
 
 # Recorded channels per step.
 R_THETA, R_THD, R_AD, R_BD, R_V1, R_V2, R_PWM1, R_PWM2, R_SIGMA, R_THM, R_THDH, R_THDDH, R_U = range(13)
