@@ -10,6 +10,7 @@ stages:
   capture_drop:
     cmd: rwp capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv
     deps:
+      - pipeline/recording.py
       - pipeline/rig
       - pipeline/model
       - pipeline/control
@@ -41,6 +42,7 @@ stages:
   capture_step:
     cmd: rwp capture step --from-params --no-progress --out data/raw/pipeline/step.csv
     deps:
+      - pipeline/recording.py
       - pipeline/rig
       - pipeline/model
       - pipeline/control
@@ -72,6 +74,7 @@ stages:
   ingest:
     cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
     deps:
+      - pipeline/recording.py
       - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/check.py
@@ -113,6 +116,7 @@ stages:
   estimate_tune:
     cmd: rwp estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json
     deps:
+      - pipeline/recording.py
       - data/processed/drop/drop.csv
       - pipeline/estimate
       - pipeline/__init__.py
@@ -140,6 +144,7 @@ stages:
       rwp estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model
       --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
     deps:
+      - pipeline/recording.py
       - data/processed/estimator.json
       - pipeline/estimate
       - pipeline/__init__.py
@@ -170,6 +175,7 @@ stages:
   estimate_eval:
     cmd: rwp estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json
     deps:
+      - pipeline/recording.py
       - data/processed/estimator.json
       - pipeline/estimate
       - pipeline/control
@@ -200,6 +206,7 @@ stages:
   fit_friction:
     cmd: rwp fit friction data/processed/drop/drop.csv --out data/processed/friction.json
     deps:
+      - pipeline/recording.py
       - data/processed/drop/drop.csv
       - data/processed/drop/drop.meta.json
       - pipeline/identify
@@ -226,6 +233,7 @@ stages:
   fit_motor:
     cmd: rwp fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json
     deps:
+      - pipeline/recording.py
       - data/processed/step/step.csv
       - data/processed/step/step.meta.json
       - pipeline/identify
@@ -303,6 +311,7 @@ stages:
       rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
       --friction data/processed/friction.json --motor data/processed/motor.json
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/model
@@ -335,6 +344,7 @@ stages:
       --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/sim/published
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/model
@@ -370,6 +380,7 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_${item.set}.yaml
       --out-dir data/processed/sim/${item.set}
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -409,6 +420,7 @@ stages:
       --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/sim_as_trial/published
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/model
@@ -447,6 +459,7 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
       --out-dir data/processed/sim_as_trial/tuned
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -491,6 +504,7 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
       --out-dir data/processed/sim_previous_fit
     deps:
+      - pipeline/recording.py
       - ${report.previous_fit.friction}
       - ${report.previous_fit.motor}
       - data/processed/estimator.json
@@ -533,6 +547,7 @@ stages:
       --processed-dir data/processed/trial/published_${item.law}
       --out data/processed/trial/published_${item.law}.json
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/rig
@@ -589,6 +604,7 @@ stages:
       --processed-dir data/processed/trial/tuned_${item.law}
       --out data/processed/trial/tuned_${item.law}.json
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -691,6 +707,7 @@ stages:
       --firmware-timing data/processed/firmware_timing.json --out reports
       --previous-sim-dir data/processed/sim_previous_fit
     deps:
+      - pipeline/recording.py
       - pipeline/rig/calrecord.py
       - data/processed/sim/ideal
       - data/processed/sim/published

@@ -45,8 +45,9 @@ NOTEBOOKS = {
                       "table[['parameter', 'unit', 'identified', 'stderr', 'paper', 'identified_minus_paper_rel']]"),
         new_markdown_cell("## The drop test (paper Fig. 2): recorded angle and the fitted model"),
         new_code_cell("from pipeline.identify.figures import drop_model_curve\n"
-                      "drop = pd.read_csv(PROC / 'drop' / 'drop.csv', comment='#')\n"
-                      "t, theta = drop.iloc[:, 0].to_numpy(), drop['theta'].to_numpy()\n"
+                      "from pipeline import recording\n"
+                      "drop = recording.read(PROC / 'drop' / 'drop.csv', recording.DROP)\n"
+                      "t, theta = drop['t_s'], drop['theta_rad']\n"
                       "d0 = friction['drops'][0]\n"
                       "model = drop_model_curve(friction, d0, t, friction.get('assumptions', {}).get('dt', 1e-3))\n"
                       "fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))\n"

@@ -62,7 +62,7 @@ def _drop(folder: Path, name: str, meta=None, theta=None) -> Path:
     t = np.arange(0, 6, 0.002)
     th = np.pi - 1.5 * np.exp(-0.4 * t) * np.cos(6 * t) if theta is None else theta(t)
     path = folder / name
-    path.write_text("t,theta\n" + "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(t, th)) + "\n")
+    path.write_text("t_s,theta_rad\n" + "\n".join(f"{a:.4f},{b:.6f}" for a, b in zip(t, th)) + "\n")
     if meta is not None:
         path.with_name(path.stem + ".meta.json").write_text(json.dumps(meta) if not isinstance(meta, str) else meta)
     return path
@@ -71,7 +71,7 @@ def _drop(folder: Path, name: str, meta=None, theta=None) -> Path:
 def _step(folder: Path, name: str, meta=None) -> Path:
     t = np.arange(0, 2, 0.002)
     path = folder / name
-    path.write_text("t,voltage,omega\n" + "\n".join(
+    path.write_text("t_s,voltage_V,omega_rad_s\n" + "\n".join(
         f"{a:.4f},{6.0 if a > 0.2 else 0.0},{0 if a < 0.2 else 100 * (1 - math.exp(-(a - 0.2) / 0.3)):.4f}"
         for a in t) + "\n")
     if meta is not None:
@@ -198,15 +198,15 @@ CASES = [
     # ---- fit friction / motor / synth
     ("fit-friction-missing", lambda d: ["fit", "friction", str(d / "nope.csv"), "--out", str(d / "f.json")], "no such file"),
     ("fit-friction-folder", lambda d: ["fit", "friction", str(d / "out"), "--out", str(d / "f.json")], "out"),
-    ("fit-friction-text-cell", lambda d: ["fit", "friction", str(_text(d / "d.csv", "t,theta\n0,1\n0.1,abc\n")),
-                                          "--out", str(d / "f.json")], "column theta"),
-    ("fit-friction-few-samples", lambda d: ["fit", "friction", str(_text(d / "d.csv", "t,theta\n0,1\n0.1,1.1\n")),
+    ("fit-friction-text-cell", lambda d: ["fit", "friction", str(_text(d / "d.csv", "t_s,theta_rad\n0,1\n0.1,abc\n")),
+                                          "--out", str(d / "f.json")], "column theta_rad"),
+    ("fit-friction-few-samples", lambda d: ["fit", "friction", str(_text(d / "d.csv", "t_s,theta_rad\n0,1\n0.1,1.1\n")),
                                             "--out", str(d / "f.json")], "too few"),
-    ("fit-friction-time-back", lambda d: ["fit", "friction", str(_text(d / "d.csv", "t,theta\n" + "".join(
+    ("fit-friction-time-back", lambda d: ["fit", "friction", str(_text(d / "d.csv", "t_s,theta_rad\n" + "".join(
         f"{(i if i != 100 else 50) * 0.01},{math.cos(i / 9)}\n" for i in range(300)))), "--out", str(d / "f.json")],
      "time not increasing"),
     ("fit-friction-huge-cell", lambda d: ["fit", "friction", str(_drop(d, "d.csv", theta=_one_bad_cell)),
-                                          "--out", str(d / "f.json")], "line 102: theta = 1e+308 is beyond any recording"),
+                                          "--out", str(d / "f.json")], "line 102: theta_rad = 1e+308 is beyond any recording"),
     ("fit-friction-cal-string", lambda d: ["fit", "friction", str(_drop(d, "d.csv", meta={"rad_per_count": "0.006"})),
                                            "--out", str(d / "f.json")], "rad_per_count must be a finite number"),
     ("fit-friction-cal-null", lambda d: ["fit", "friction", str(_drop(d, "d.csv", meta={"rad_per_count": None})),
@@ -224,8 +224,8 @@ CASES = [
      "wheel must be 1 or 2"),
     ("fit-motor-wheel-arg", lambda d: ["fit", "motor", str(_step(d, "s.csv")), "--wheel", "3", "--out", str(d / "m.json")],
      "--wheel"),
-    ("fit-motor-no-omega", lambda d: ["fit", "motor", str(_text(d / "s.csv", "t,voltage\n0,0\n")), "--out", str(d / "m.json")],
-     "omega"),
+    ("fit-motor-no-omega", lambda d: ["fit", "motor", str(_text(d / "s.csv", "t_s,voltage_V\n0,0\n")), "--out", str(d / "m.json")],
+     "omega_rad_s"),
     ("fit-motor-rate-negative", lambda d: ["fit", "motor", str(_step(d, "s.csv", meta={"wheel": 2, "sample_rate_hz": -500})),
                                            "--out", str(d / "m.json")], "sample_rate_hz must be positive"),
     ("synth-out-dir-file", lambda d: ["synth", "--out-dir", str(d / "out" / "friction.json"), "--params", PARAMS],

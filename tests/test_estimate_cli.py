@@ -65,7 +65,8 @@ def test_bad_input_is_one_line_and_writes_nothing(tmp_path, capsys):
     assert "no such file" in capsys.readouterr().err
     bad.write_text("t_s,theta_meas_rad\n0,0\n0.002,0\n0.001,0\n")
     assert main(["estimate", str(bad), "--out", str(out)]) == 2
-    assert "does not increase" in capsys.readouterr().err or "off the" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "time not increasing at line 4" in err and "bad.csv" in err
     assert not out.exists()
 
 

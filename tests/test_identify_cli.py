@@ -63,21 +63,23 @@ def _bad_drops(tmp_path: Path) -> dict[str, tuple[Path, str]]:
         frame.to_csv(path, index=False)
         bad[name] = (path, problem)
 
-    write("missing_column", pd.DataFrame({"t": t, "angle": theta}), "missing column theta")
+    write("missing_column", pd.DataFrame({"t_s": t}), "missing column theta_rad")
+    write("old_layout", pd.DataFrame({"t": t, "theta": theta}), "column 't' is not in the recording schema")
+    write("other_unit", pd.DataFrame({"t_s": t, "theta_deg": theta}), "theta is recorded as 'theta_rad' [rad]")
     nan = good.copy()
-    nan.loc[1234, "theta"] = np.nan
+    nan.loc[1234, "theta_rad"] = np.nan
     write("nan", nan, "NaN")
     back = good.copy()
-    back.loc[500, "t"] = back.loc[499, "t"]
+    back.loc[500, "t_s"] = back.loc[499, "t_s"]
     write("time_not_increasing", back, "time not increasing")
     write("too_few", good.iloc[:40], "too few")
-    write("never_moves", pd.DataFrame({"t": t, "theta": theta}), "never moves")
+    write("never_moves", pd.DataFrame({"t_s": t, "theta_rad": theta}), "never moves")
     write("under_two_swings", good.iloc[:1500], "full swings")   # 3 s: one swing, still moving
     bad["no_such_file"] = (tmp_path / "absent.csv", "no such file")
     return bad
 
 
-@pytest.mark.parametrize("name", ["missing_column", "nan", "time_not_increasing", "too_few", "never_moves",
+@pytest.mark.parametrize("name", ["missing_column", "old_layout", "other_unit", "nan", "time_not_increasing", "too_few", "never_moves",
                                   "under_two_swings", "no_such_file"])
 def test_bad_drop_is_one_line_error_and_no_output(name, tmp_path, capsys, good_drop):
     path, problem = _bad_drops(tmp_path)[name]
@@ -98,7 +100,7 @@ def test_fit_that_does_not_converge_is_an_error(tmp_path, capsys, good_drop):
 
 def test_step_with_no_response_is_an_error(tmp_path, capsys):
     frame, _ = synth_step(cases.motor_truth_params(), wheel=2, noise_rad_s=2.0, seed=3)
-    frame["omega"] = np.random.default_rng(0).normal(0.0, 2.0, len(frame))
+    frame["omega_rad_s"] = np.random.default_rng(0).normal(0.0, 2.0, len(frame))
     path = _step_csv(tmp_path / "dead_motor.csv", frame)
     out = tmp_path / "motor.json"
     rc, err = _run(["fit", "motor", str(path), "--wheel", "2", "--out", str(out)], capsys)
@@ -108,7 +110,7 @@ def test_step_with_no_response_is_an_error(tmp_path, capsys):
 
 def test_step_without_voltage_change_is_an_error(tmp_path, capsys):
     frame, _ = synth_step(cases.motor_truth_params(), wheel=2, seed=3)
-    frame["voltage"] = 6.0
+    frame["voltage_V"] = 6.0
     path = _step_csv(tmp_path / "flat.csv", frame)
     rc, err = _run(["fit", "motor", str(path), "--wheel", "2", "--out", str(tmp_path / "m.json")], capsys)
     _assert_one_line_error(rc, err, "flat.csv", "voltage never changes")
@@ -116,9 +118,9 @@ def test_step_without_voltage_change_is_an_error(tmp_path, capsys):
 
 def test_step_missing_column_is_an_error(tmp_path, capsys):
     frame, _ = synth_step(cases.motor_truth_params(), wheel=2, seed=3)
-    path = _step_csv(tmp_path / "nospeed.csv", frame.drop(columns=["omega"]))
+    path = _step_csv(tmp_path / "nospeed.csv", frame.drop(columns=["omega_rad_s"]))
     rc, err = _run(["fit", "motor", str(path), "--wheel", "2", "--out", str(tmp_path / "m.json")], capsys)
-    _assert_one_line_error(rc, err, "nospeed.csv", "missing column omega")
+    _assert_one_line_error(rc, err, "nospeed.csv", "missing column omega_rad_s")
 
 
 def test_motor_needs_a_wheel(tmp_path, capsys):

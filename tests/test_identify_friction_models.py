@@ -103,7 +103,7 @@ def test_any_rate_and_irregular_time_stamps(rate_hz, jitter):
     """20 Hz with time stamps moved by up to 30% of a period, and 2 kHz (a 10-bit 3-turn pot)."""
     frame, meta = synth_drop(_params(0.0), theta0_deg=90.0, duration_s=8.0, t_release_s=0.3,
                              rate_hz=rate_hz, time_jitter=jitter, offset_rad=0.004, seed=14)
-    assert jitter == 0 or np.ptp(np.diff(frame["t"])) > 0.4 / rate_hz
+    assert jitter == 0 or np.ptp(np.diff(frame["t_s"])) > 0.4 / rate_hz
     out = _fit(frame, meta)
     for key, true in (("Cv", cases.TRUTH_CV), ("Cc", cases.TRUTH_CC)):
         assert abs(out[key] - true) < 3 * out[f"{key}_stderr"], key

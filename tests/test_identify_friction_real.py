@@ -30,12 +30,12 @@ AUTHORS = (1000.0, 1.0)
 
 
 def _read(path: Path, rate: float, scale: float, window: tuple[float, float] | None = None):
-    """One log as a recording: ``t = k / rate``, ``theta = pi + radians(angle * scale)``."""
+    """One log as a recording: ``t_s = k / rate``, ``theta_rad = pi + radians(angle * scale)``."""
     angles = np.array([float(s) for s in path.read_text().splitlines()[2:] if s.strip()])
     t = np.arange(angles.size) / rate
     theta = math.pi + np.radians(angles * scale)
     keep = slice(None) if window is None else (t >= window[0]) & (t < window[1])
-    frame = pd.DataFrame({"t": t[keep], "theta": theta[keep]})
+    frame = pd.DataFrame({"t_s": t[keep], "theta_rad": theta[keep]})
     return from_frame(frame, {"counts_per_rev": 4000 if scale != 1.0 else 360 * 11}, path.stem + ".csv")
 
 

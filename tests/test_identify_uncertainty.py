@@ -54,7 +54,7 @@ def _step_runs(n: int, seed: int):
     z = []
     for _ in range(n):
         noisy = frame.copy()
-        noisy["omega"] = frame["omega"] + 2.0 * rng.standard_normal(len(frame))
+        noisy["omega_rad_s"] = frame["omega_rad_s"] + 2.0 * rng.standard_normal(len(frame))
         out = fit_motor([from_frame(noisy, meta, "mc_step.csv")], params, 2)
         z.append([(out[k] - truth[k]) / out[f"{k}_stderr"] for k in ("K", "tau", "dead_time")])
     return np.array(z)

@@ -15,7 +15,7 @@ Q = 2 * math.pi * 3 / 1024          # the rig's 3-turn pot on 10 bits [rad per c
 def _log(theta: np.ndarray) -> tuple[pd.DataFrame, np.ndarray]:
     t = np.arange(theta.size) / 500.0
     released = t >= 0.2
-    return pd.DataFrame({"t": t, "theta": theta}), released
+    return pd.DataFrame({"t_s": t, "theta_rad": theta}), released
 
 
 def test_a_held_start_is_a_release_from_rest():

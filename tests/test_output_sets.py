@@ -63,15 +63,15 @@ def test_ctrl_c_in_simulate_out_dir_keeps_every_earlier_file(tmp_path, monkeypat
     assert main(args) == 0
     before = _snapshot(out)
     calls = []
-    real = sim_commands.write_csv
+    real = sim_commands.recording.write
 
     def interrupted(path, frame, **kw):     # Ctrl-C after the first law's CSV is written
         calls.append(path)
         if len(calls) == 2:
             raise KeyboardInterrupt
-        real(path, frame, **kw)
+        return real(path, frame, **kw)
 
-    monkeypatch.setattr(sim_commands, "write_csv", interrupted)
+    monkeypatch.setattr(sim_commands.recording, "write", interrupted)
     assert main(args + ["--set", "control.pd.kp=30"]) == 130
     assert _snapshot(out) == before
 

@@ -16,7 +16,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import yamlio
+from pipeline import recording, yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture, open_rig
@@ -60,16 +60,16 @@ def test_drop_capture_files_and_counts(tmp_path):
 def test_ingest_drop_rests_in_the_friction_dead_band(tmp_path):
     out, _ = _capture(tmp_path, Request("drop", 20.0))
     processed = ingest(out.path, tmp_path / "proc" / "drop.csv")
-    series = pd.read_csv(processed)
+    series = recording.read(processed).frame()
     meta = json.loads(meta_path(processed).read_text())
     truth = spec_from_dict(PARAMS).truth
     q = meta["calibration"]["rad_per_count"]
-    assert list(series.columns[:5]) == ["t", "theta", "v_alpha", "v_beta", "omega"]
-    assert np.allclose(np.diff(series["t"]), 1 / 500)
+    assert list(series.columns[:5]) == ["t_s", "theta_rad", "v_alpha_V", "v_beta_V", "omega_rad_s"]
+    assert np.allclose(np.diff(series["t_s"]), 1 / 500)
     # held at 90 deg (+- the operator's 0.5 deg jitter, 4 sigma) before release
-    assert abs(series["theta"].iloc[0] - math.pi / 2) < math.radians(2.0) + q
+    assert abs(series["theta_rad"].iloc[0] - math.pi / 2) < math.radians(2.0) + q
     # at rest inside |sin(theta - pi)| <= Cc / G of the true rig (docs/model.md section 3), one ADC step wide
-    end = series["theta"].to_numpy()[-500:]
+    end = series["theta_rad"].to_numpy()[-500:]
     assert np.all(np.abs(np.sin(end - math.pi)) <= truth.friction.Cc / truth.plant.G + q)
     assert meta["released"] is True and 0.9 < meta["t_release"] < 1.1   # operator lets go at 1 s
     assert meta["source_sha256"] and meta["source"]["kind"] == "virtual_rig"
@@ -78,17 +78,17 @@ def test_ingest_drop_rests_in_the_friction_dead_band(tmp_path):
 def test_ingest_step_and_trial(tmp_path):
     out, _ = _capture(tmp_path, Request("step", 10.0, motor=1, volts=-4.0, pre_s=0.5), "step.csv")
     processed = ingest(out.path, tmp_path / "p" / "step.csv")
-    series = pd.read_csv(processed)
+    series = recording.read(processed).frame()
     assert json.loads(meta_path(processed).read_text())["wheel"] == 1
-    assert np.all(series["v_beta"] == 0) and np.array_equal(series["voltage"], series["v_alpha"])
+    assert np.all(series["v_beta_V"] == 0) and np.array_equal(series["voltage_V"], series["v_alpha_V"])
     # -4 V is -85 PWM counts: 12 * -85 / 255 V
-    assert np.allclose(series["v_alpha"][series["t"] >= 0.5], 12 * -85 / 255)
-    assert series["omega"].iloc[-1] < -50          # the wheel spins backwards, sign from the command
+    assert np.allclose(series["v_alpha_V"][series["t_s"] >= 0.5], 12 * -85 / 255)
+    assert series["omega_rad_s"].iloc[-1] < -50          # the wheel spins backwards, sign from the command
     out, _ = _capture(tmp_path, Request("trial", 4.0, law="pd", gains=(15.0, 15.0), hold_deg=4.0), "tr.csv")
     assert out.complete
-    series = pd.read_csv(ingest(out.path, tmp_path / "p" / "trial.csv"))
-    assert series["t"].iloc[0] == 0 and len(series) == 2000
-    assert abs(series["theta"].iloc[-1]) < abs(series["theta"].iloc[0])
+    series = recording.read(ingest(out.path, tmp_path / "p" / "trial.csv")).frame()
+    assert series["t_s"].iloc[0] == 0 and len(series) == 2000
+    assert abs(series["theta_rad"].iloc[-1]) < abs(series["theta_rad"].iloc[0])
 
 
 def test_refused_command_writes_nothing(tmp_path):

@@ -87,7 +87,7 @@ def test_fault_counts_are_exact_and_no_bad_frame_becomes_a_row(tmp_path, seed):
     assert rows[COLS].equals(expect[COLS])
     # ingest leaves the lost frames as gaps in t, never filled in
     series = pd.read_csv(ingest(out.path, tmp_path / "processed.csv"))
-    dt = np.diff(series["t"].to_numpy()) * 500
+    dt = np.diff(series["t_s"].to_numpy()) * 500
     assert len(series) == n - lost and round(float(np.sum(dt - 1))) == lost
 
 

@@ -33,6 +33,35 @@ def test_recording_metrics_match_the_simulators(params):
     assert m["overshoot_deg"] == pytest.approx(sim.overshoot_deg, abs=1e-12)
 
 
+def test_a_trial_scored_on_a_simulated_series_gets_the_loops_own_metrics(params, tmp_path):
+    """The same series, scored by the compiled loop as it runs and by the trial from its recording
+    file: the after-recovery counts included (noisy ADC, so the relays switch and the code leaves
+    upright once the rod is up)."""
+    import dataclasses
+
+    from pipeline import recording
+    from pipeline.rig.trial import trial_metrics
+
+    p = params.replace(sim=dataclasses.replace(params.sim, sensing="adc", recovery_s=0.5),
+                       sensor=dataclasses.replace(params.sensor, noise_counts=0.8))
+    res = simulate(p, "pid")
+    csv = recording.write(tmp_path / "trial.csv", {"t_s": res.t, "theta_rad": res.theta,
+                                                   "v_alpha_V": res.v_alpha, "v_beta_V": res.v_beta})
+    meta = {"request": {"duration_ms": p.sim.duration * 1000}}
+    trial = trial_metrics(csv, meta, band_deg=p.sim.settle_band_deg, recovery_s=p.sim.recovery_s)
+    upright = series_metrics(res.t, res.theta, res.v_alpha, res.v_beta, duration=p.sim.duration,
+                             recovery_s=p.sim.recovery_s, theta_meas=res.theta_meas,
+                             rad_per_count=p.sensor.rad_per_count)["upright_code_frac"]
+    sim = res.metrics
+    assert not sim.fell and sim.relay_switches_per_s > 10      # a case where the counts mean something
+    # sums of ~1e4 terms in another order: equal to double rounding, far below any physical step
+    for key in ("iae", "itae", "rms_v_alpha", "rms_v_beta", "iae_2s", "rms_v_after_recovery"):
+        assert trial[key] == pytest.approx(getattr(sim, key), rel=1e-9), key
+    for key in ("settle_time", "overshoot_deg", "final_error_deg", "relay_switches_per_s"):
+        assert trial[key] == getattr(sim, key), key                  # the same samples picked
+    assert upright == pytest.approx(sim.upright_code_frac, rel=1e-9)
+
+
 def test_settling_inside_the_quantisation_is_not_reported():
     t = np.arange(0, 2, 0.002)
     theta = np.radians(5) * np.exp(-t)

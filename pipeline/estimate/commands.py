@@ -55,7 +55,7 @@ def _source(path: Path) -> dict[str, Any]:
             data = json.loads(meta.read_text())
         except (OSError, ValueError):
             raise UserError(f"{meta}: not valid JSON") from None
-        from pipeline.identify.recording import check_sidecar, without_host_clock   # the fits' rules
+        from pipeline.recording import check_sidecar, without_host_clock   # the recordings' rules
 
         if not isinstance(data, dict):
             raise UserError(f"{meta}: metadata sidecar must be a JSON object")

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from pipeline.estimate.recording import Recording, from_simulation
+from pipeline.estimate.recording import Samples, from_simulation
 from pipeline.estimate.series import estimate, first_difference, rms
 from pipeline.model.params import Params
 from pipeline.sim.runner import drop, simulate
@@ -39,7 +39,7 @@ def with_estimator(params: Params, estimator: str, **control: Any) -> Params:
 
 
 def standard_recordings(params: Params, *, lost_fraction: float = 0.0,
-                        seed: int = 4) -> dict[str, Recording]:
+                        seed: int = 4) -> dict[str, Samples]:
     """The two test recordings: ``trial`` (SMC from 5 deg, raw-FD controller) and ``drop`` (90 deg).
 
     ``lost_fraction`` drops that share of samples at random (frames lost on the link).
@@ -57,7 +57,7 @@ def standard_recordings(params: Params, *, lost_fraction: float = 0.0,
     return out
 
 
-def offline_errors(rec: Recording, params: Params) -> dict[str, float]:
+def offline_errors(rec: Samples, params: Params) -> dict[str, float]:
     """RMS ``theta_dot`` error [rad/s] of FD, filters and smoothers on ``rec``, and the ratios."""
     truth = rec.truth_theta_dot
     out = {"fd": rms(first_difference(rec) - truth)}

@@ -1,13 +1,15 @@
 """Angle recordings for the estimators: read, put on the sample grid, mark missing samples.
 
-A recording is a CSV with a time column (``t_s``) and the measured angle,
-either ``theta_meas_rad`` (the simulator's, or a converted capture) or raw
-``adc`` counts (converted with the calibration the rig reported, from the
-capture's ``.meta.json`` sidecar, or without one ``sensor.rad_per_count`` and
-``sensor.upright_counts``). The model-aided filter also needs the motor
-voltages, ``v_alpha_V``/``v_beta_V`` or the PWM counts ``pwm_alpha``/``pwm_beta``
-(``pwm1``/``pwm2``). The truth columns a simulation writes (``theta_rad``,
-``theta_dot_rad_s``) are kept for scoring only, never fed to a filter.
+A recording of the one schema (:mod:`pipeline.recording`, read by its reader) gives
+the time ``t_s`` and the measured angle: ``theta_meas_rad`` in a simulation's,
+``theta_rad`` in a rig's (ingest: the potentiometer's angle). A raw capture's
+``adc`` counts (the serial layout, beside ``t_s``) are converted with the
+calibration the rig reported, from the capture's ``.meta.json`` sidecar, or without
+one ``sensor.rad_per_count`` and ``sensor.upright_counts``. The model-aided filter
+also needs the motor voltages, ``v_alpha_V``/``v_beta_V`` or the PWM counts
+``pwm_alpha``/``pwm_beta`` (a capture's ``pwm1``/``pwm2``). The truth columns a
+simulation writes (``theta_rad``, ``theta_dot_rad_s`` beside ``theta_meas_rad``)
+are kept for scoring only, never fed to a filter.
 
 Samples are placed on a regular grid at the estimator's period; a time with
 no row (a frame lost on the serial link) or a NaN angle is *missing*: it gets
@@ -22,14 +24,15 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from pipeline import recording
 from pipeline.errors import UserError
 from pipeline.model.params import Params
 from pipeline.model.sensor import quantise
 
 
 @dataclass(frozen=True)
-class Recording:
-    """Samples on a regular grid ``t = t0 + k ts``."""
+class Samples:
+    """A recording's samples on the estimator's regular grid ``t = t0 + k ts``."""
 
     t: np.ndarray              # [s]
     theta_meas: np.ndarray     # measured angle [rad], NaN where missing
@@ -86,7 +89,7 @@ def _on_grid(k: np.ndarray, n: int, values: np.ndarray | None, fill: float) -> n
 
 def from_arrays(t: np.ndarray, theta_meas: np.ndarray, *, ts: float, v_alpha=None, v_beta=None,
                 truth_theta=None, truth_theta_dot=None, where: str = "recording",
-                source: dict | None = None) -> Recording:
+                source: dict | None = None) -> Samples:
     """Put samples at times ``t`` [s] onto the grid of period ``ts`` [s]."""
     t = np.asarray(t, float)
     if t.size < 2:
@@ -103,7 +106,7 @@ def from_arrays(t: np.ndarray, theta_meas: np.ndarray, *, ts: float, v_alpha=Non
         # the voltage written at a lost frame is unknown: hold the last one written
         # (the firmware holds its PWM between periods); it is an input, not a measurement
         va, vb = (pd.Series(v).ffill().fillna(0.0).to_numpy() for v in (va, vb))
-    return Recording(t=t[0] + np.arange(n) * ts, theta_meas=z, measured=np.isfinite(z),
+    return Samples(t=t[0] + np.arange(n) * ts, theta_meas=z, measured=np.isfinite(z),
                      v_alpha=va, v_beta=vb, ts=ts, has_voltages=has_v,
                      truth_theta=_on_grid(k, n, truth_theta, np.nan),
                      truth_theta_dot=_on_grid(k, n, truth_theta_dot, np.nan),
@@ -121,7 +124,7 @@ def decimation(step_s: float, ts: float, where: str) -> int:
 
 
 def from_simulation(result, params: Params, *, rate_hz: float | None = None,
-                    drop_mask: np.ndarray | None = None) -> Recording:
+                    drop_mask: np.ndarray | None = None) -> Samples:
     """A recording of a :class:`~pipeline.sim.runner.SimResult`, sampled at ``rate_hz``.
 
     The closed loop measures the angle every control period; a drop test
@@ -149,41 +152,58 @@ def from_simulation(result, params: Params, *, rate_hz: float | None = None,
                                                    "experiment": result.config.get("experiment")})
 
 
-_T_COLS = ("t_s", "t")
-_V_COLS = (("v_alpha_V", "v_beta_V"), ("v_alpha", "v_beta"), ("pwm_alpha", "pwm_beta"), ("pwm1", "pwm2"))
+_V_COLS = (("v_alpha_V", "v_beta_V"), ("pwm_alpha", "pwm_beta"), ("pwm1", "pwm2"))
 
 
-def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) -> Recording:
-    """Read a recording CSV (module docstring) onto the estimator's grid at ``rate_hz``."""
-    path = Path(path)
+def _raw_capture(path: Path, params: Params) -> tuple[pd.DataFrame, np.ndarray, np.ndarray]:
+    """A capture's counts (``adc``; ``pwm1``, ``pwm2``) -- the raw serial layout, not the recording
+    schema -- as ``(frame, t [s], angle [rad])``, with the rig's own calibration from its sidecar
+    if there."""
     try:
         df = pd.read_csv(path)
-    except FileNotFoundError:
-        raise UserError(f"{path}: no such file") from None
     except (OSError, pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
         raise UserError(f"{path}: not a readable CSV ({type(exc).__name__})") from None
-    tcol = next((c for c in _T_COLS if c in df.columns), None)
-    if tcol is None:
-        raise UserError(f"{path}: no time column (expected one of {', '.join(_T_COLS)})")
-    t = pd.to_numeric(df[tcol], errors="coerce").to_numpy(float)
+    if "t_s" not in df.columns:
+        raise UserError(f"{path}: no time column t_s")
+    t = pd.to_numeric(df["t_s"], errors="coerce").to_numpy(float)
     if not np.all(np.isfinite(t)):
         bad = int(np.argmax(~np.isfinite(t)))
-        raise UserError(f"{path} line {bad + 2}: column {tcol} is not a number")
-    se = params.sensor
-    if "theta_meas_rad" in df.columns:
-        z = pd.to_numeric(df["theta_meas_rad"], errors="coerce").to_numpy(float)
-    elif "theta" in df.columns:   # a processed recording (rwp ingest): the rig's measured angle
-        z = pd.to_numeric(df["theta"], errors="coerce").to_numpy(float)
-    elif "adc" in df.columns:   # a raw capture: the rig's own calibration, from its sidecar if there
-        rpc, up = _rig_calibration(path, se.rad_per_count, se.upright_counts)
-        z = (pd.to_numeric(df["adc"], errors="coerce").to_numpy(float) - up) * rpc
-    else:
-        raise UserError(f"{path}: no measured angle (expected a theta_meas_rad, theta or adc column)")
-    rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
-    ts = 1.0 / rate_hz
+        raise UserError(f"{path} line {bad + 2}: column t_s is not a number")
     if np.any(np.diff(t) <= 0):
         bad = int(np.argmax(np.diff(t) <= 0)) + 1
         raise UserError(f"{path} line {bad + 2}: time {t[bad]:.6g} s does not increase")
+    se = params.sensor
+    rpc, up = _rig_calibration(path, se.rad_per_count, se.upright_counts)
+    return df, t, (pd.to_numeric(df["adc"], errors="coerce").to_numpy(float) - up) * rpc
+
+
+def _header(path: Path) -> list[str]:
+    try:
+        with open(path, newline="") as fh:
+            return [c.strip() for c in fh.readline().strip().split(",")]
+    except FileNotFoundError:
+        raise UserError(f"{path}: no such file") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise UserError(f"{path}: not a readable CSV ({type(exc).__name__})") from None
+
+
+def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) -> Samples:
+    """Read a recording CSV (module docstring) onto the estimator's grid at ``rate_hz``."""
+    path = Path(path)
+    if "adc" in _header(path):            # a raw capture's counts
+        df, t, z = _raw_capture(path, params)
+    else:                                 # a recording of the schema, through its one reader
+        rec = recording.read(path, ("t_s",))
+        if "theta_meas_rad" in rec:       # a simulation: what the controller measured
+            z = rec["theta_meas_rad"]
+        elif "theta_rad" in rec:          # a rig's recording: its angle is the measured one
+            z = rec["theta_rad"]
+        else:
+            raise UserError(f"{path}: no measured angle (expected a theta_meas_rad or theta_rad column, "
+                            f"or a capture's adc)")
+        df, t = rec.frame(), rec.t_s
+    rate_hz = params.control.rate_hz if rate_hz is None else rate_hz
+    ts = 1.0 / rate_hz
     if t.size >= 2:
         step = float(np.median(np.diff(t)))
         if step < 0.75 * ts:
@@ -199,7 +219,7 @@ def read_csv(path: str | Path, params: Params, *, rate_hz: float | None = None) 
                 va, vb = va * params.motor.v_max / params.motor.pwm_max, vb * params.motor.v_max / params.motor.pwm_max
             break
     truth = {}
-    if "theta_rad" in df.columns and "theta_dot_rad_s" in df.columns:
+    if "theta_meas_rad" in df.columns and "theta_rad" in df.columns and "theta_dot_rad_s" in df.columns:
         truth = {"truth_theta": df["theta_rad"].to_numpy(float),
                  "truth_theta_dot": df["theta_dot_rad_s"].to_numpy(float)}
     return from_arrays(t, z, ts=ts, v_alpha=va, v_beta=vb, where=str(path), **truth,

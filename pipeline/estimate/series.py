@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.estimate import kalman, models
-from pipeline.estimate.recording import Recording
+from pipeline.estimate.recording import Samples
 from pipeline.estimate.tune import known_input
 from pipeline.model.params import Params
 
@@ -43,7 +43,7 @@ class EstimatedSeries:
         })
 
 
-def estimate(rec: Recording, params: Params, *, kind: str = "kinematic",
+def estimate(rec: Samples, params: Params, *, kind: str = "kinematic",
              smooth: bool = False) -> EstimatedSeries:
     """Filter (or smooth) ``rec`` with the ``kind`` model and ``params.estimate`` intensities.
 
@@ -62,7 +62,7 @@ def estimate(rec: Recording, params: Params, *, kind: str = "kinematic",
                            log_likelihood=filt.log_likelihood)
 
 
-def first_difference(rec: Recording) -> np.ndarray:
+def first_difference(rec: Samples) -> np.ndarray:
     """Backward first difference of the measured angle [rad/s] (NaN where a sample is missing)."""
     d = np.full(rec.t.size, np.nan)
     d[1:] = np.diff(rec.theta_meas) / rec.ts

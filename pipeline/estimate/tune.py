@@ -23,7 +23,7 @@ import scipy.optimize
 
 from pipeline.errors import UserError
 from pipeline.estimate import kalman, models
-from pipeline.estimate.recording import Recording
+from pipeline.estimate.recording import Samples
 from pipeline.model.params import Params
 
 # search boxes in log10 of the intensities [rad^2/s^5, rad^2/s^3]
@@ -50,7 +50,7 @@ class TuneResult:
                 "window_s": self.window_s, "recordings": self.per_recording}
 
 
-def moving_mask(rec: Recording, window_s: float = 0.2) -> np.ndarray:
+def moving_mask(rec: Samples, window_s: float = 0.2) -> np.ndarray:
     """True where the measured code changes within ``window_s`` centred on the sample."""
     n = max(1, int(round(window_s / rec.ts)) | 1)
     z = pd.Series(rec.theta_meas)
@@ -67,7 +67,7 @@ def model_for(kind: str, ts: float, r: float, logs: np.ndarray,
     return models.model_aided(ts, 10.0 ** logs[0], 10.0 ** logs[1], r, friction)
 
 
-def known_input(rec: Recording, params: Params, kind: str) -> np.ndarray | None:
+def known_input(rec: Samples, params: Params, kind: str) -> np.ndarray | None:
     """The model-aided filter's input for ``rec`` (None for the kinematic filter)."""
     if kind == "kinematic":
         return None
@@ -76,7 +76,7 @@ def known_input(rec: Recording, params: Params, kind: str) -> np.ndarray | None:
     return models.known_acceleration(params, z, rec.v_alpha, rec.v_beta)
 
 
-def tune(recordings: list[Recording], params: Params, kind: str, *,
+def tune(recordings: list[Samples], params: Params, kind: str, *,
          window_s: float = 0.2) -> TuneResult:
     """Maximise the summed innovation log-likelihood over the intensities of ``kind``.
 

@@ -110,7 +110,7 @@ def prepare_drop(rec: Recording, *, settle_margin_s: float = 0.1, hold_s: float 
     UserError
         The rod never moves, or the window holds fewer than ``min_swings`` full swings.
     """
-    t, y = rec.t_s, rec.columns["theta"]
+    t, y = rec.t_s, rec.columns["theta_rad"]
     path = rec.path
     q = angle_quantum(y, rec.meta)
     sigma, rests = _noise(y, t, q)

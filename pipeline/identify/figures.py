@@ -69,7 +69,7 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
     paths = []
     for i, (rec, drop) in enumerate(zip(recordings, fit["drops"]), start=1):
         t = rec.t_s
-        y = rec.columns["theta"]
+        y = rec.columns["theta_rad"]
         model = drop_model_curve(fit, drop, t, dt)
         t_rel = t - drop["t_release_s"]
         w0, w1 = drop["window_s"]
@@ -118,7 +118,7 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
                                       gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
         for k, (rec, st) in enumerate(zip(recordings, fit["steps"])):
             t = rec.t_s
-            w = rec.columns["omega"]
+            w = rec.columns["omega_rad_s"]
             model = _step_model(fit, st, t)
             ax.plot(t, w, label=f"recorded ({_kind(rec)})" if k == 0 else None, **RECORDED)
             name = fit.get("model", "first")

@@ -144,7 +144,7 @@ def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> S
         No voltage step, no response to it, or a recording that ends (or whose
         speed falls) before the wheel settles.
     """
-    t, v, w = rec.t_s, rec.columns["voltage"], rec.columns["omega"]
+    t, v, w = rec.t_s, rec.columns["voltage_V"], rec.columns["omega_rad_s"]
     path = rec.path
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
         raise UserError(f"{path}: t or voltage holds a blank or non-number")
@@ -538,7 +538,7 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
 
     Parameters
     ----------
-    recordings : steps (``t`` [s], ``voltage`` [V], ``omega`` [rad/s])
+    recordings : steps (``t_s`` [s], ``voltage_V`` [V], ``omega_rad_s`` [rad/s])
     params : Params
         ``plant`` gives the wheel's inertia ``J``; ``motor`` the rated no-load
         speed (``Kv``) and the paper's values for comparison.

@@ -89,7 +89,7 @@ def synth_motor_step(truth: MotorTruth, *, volts: float = 6.0, t_step_s: float =
                      collapse_at_s: float | None = None, collapse_to: float = 0.3, outliers: int = 0,
                      seed: int = 0) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A step ``0 -> volts`` at ``t_step_s`` (reaching the motor ``dead_time_s`` later), sampled at
-    ``rate_hz``: columns ``t``, ``voltage``, ``omega`` and the sidecar with the truth."""
+    ``rate_hz``: columns ``t_s``, ``voltage_V``, ``omega_rad_s`` and the sidecar with the truth."""
     rng = np.random.default_rng(seed)
     t = np.arange(round(duration_s * rate_hz) + 1) / rate_hz
     t_on = t_step_s + dead_time_s
@@ -153,4 +153,4 @@ def synth_motor_step(truth: MotorTruth, *, volts: float = 6.0, t_step_s: float =
                   "accel_max": truth.Kt * truth.i_max / truth.J if math.isfinite(truth.i_max) else None,
                   "V0": truth.Tc * truth.Ra / truth.Kt},
     }
-    return pd.DataFrame({"t": t, "voltage": voltage, "omega": omega}), meta
+    return pd.DataFrame({"t_s": t, "voltage_V": voltage, "omega_rad_s": omega}), meta

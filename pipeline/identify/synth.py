@@ -21,7 +21,8 @@ import numpy as np
 import pandas as pd
 from scipy.signal import lfilter
 
-from pipeline.io import write_csv, write_json
+from pipeline import recording
+from pipeline.io import write_json
 from pipeline.model.motor import wheel_accel
 from pipeline.model.params import Params
 from pipeline.model.sensor import quantise
@@ -44,7 +45,7 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
                seed: int = 0, truth_dt: float = 1e-4, counts_per_rev: int | None = None,
                noise_corr_s: float = 0.0, start_s: float = 0.0, hand_s: float = 0.0,
                time_jitter: float = 0.0) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """A drop-test recording (columns ``t``, ``theta``) and its sidecar metadata.
+    """A drop-test recording (columns ``t_s``, ``theta_rad``) and its sidecar metadata.
 
     Parameters
     ----------
@@ -120,13 +121,13 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         meta.update(counts_per_rev=counts_per_rev, rad_per_count=q)
     elif quantised:
         meta.update(adc_bits=se.adc_bits, pot_turns=se.pot_turns, rad_per_count=q)
-    return pd.DataFrame({"t": t, "theta": recorded}), meta
+    return pd.DataFrame({"t_s": t, "theta_rad": recorded}), meta
 
 
 def synth_step(params: Params, *, wheel: int = 2, volts: float = 6.0, t_step_s: float = 1.0,
                dead_time_s: float = 0.02, duration_s: float = 30.0, rate_hz: float = 100.0,
                noise_rad_s: float = 0.0, seed: int = 0, dt: float = 1e-3) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """A clamped-rod motor step (columns ``t``, ``voltage``, ``omega``) and its sidecar.
+    """A clamped-rod motor step (columns ``t_s``, ``voltage_V``, ``omega_rad_s``) and its sidecar.
 
     The commanded voltage is rounded to a whole PWM count (``motor.pwm_max``)
     and reaches the wheel ``dead_time_s`` after it is recorded; the wheel's
@@ -165,7 +166,7 @@ def synth_step(params: Params, *, wheel: int = 2, volts: float = 6.0, t_step_s: 
         "truth": {"K": (mo.Kt / mo.Ra) / damping, "tau": J / damping, "dead_time": dead_time_s,
                   "Kt": mo.Kt, "Kv": mo.Kv, "Ra": mo.Ra, "b": mo.b, "J": J},
     }
-    return pd.DataFrame({"t": t, "voltage": voltage, "omega": omega}), meta
+    return pd.DataFrame({"t_s": t, "voltage_V": voltage, "omega_rad_s": omega}), meta
 
 
 def write_synth_recordings(params: Params, plan: Any, out_dir: Path) -> list[Path]:
@@ -196,6 +197,6 @@ def write_synth_recordings(params: Params, plan: Any, out_dir: Path) -> list[Pat
 
 
 def _write(path: Path, frame: pd.DataFrame, meta: dict[str, Any]) -> Path:
-    write_csv(path, frame, float_format="%.9g")
+    recording.write(path, frame, float_format="%.9g")
     write_json(path.with_name(path.stem + ".meta.json"), meta)
     return path

@@ -188,7 +188,7 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str, smoo
         g = ts.results["smc"]["gains"]
         gamma, delta = float(g["gamma"]), float(g.get("delta", 0.1))
         exp = first["smc"].copy()
-        exp["sigma_rad_s"] = exp["theta_dot_rad_s"] + gamma * exp["theta_rad"]
+        exp["sigma_rad_s"] = exp["theta_dot_hat_rad_s"] + gamma * exp["theta_rad"]
         smooth = figures.smoothed_rate(exp, smooth_params)
         if smooth is not None:
             exp["theta_smooth_rad"], exp["theta_dot_smooth_rad_s"] = smooth
@@ -278,9 +278,9 @@ def _identification(args, raw, fig_dir, tab_dir, out, kind_word, ids, previous) 
         step_csv = Path((motor.get("sources") or [{}])[0].get("file", ""))
         frame = None
         if step_csv.is_file():
-            import pandas as pd
+            from pipeline import recording
 
-            frame = pd.read_csv(step_csv)
+            frame = recording.read(step_csv).frame()
         band = identification.step_band_figure(motor, frame, fig_dir / "motor_step_band", kind_word)
         figs += band
         md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})")

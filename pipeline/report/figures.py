@@ -153,7 +153,7 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
         ed = np.degrees(smc_numerical["theta_dot_rad_s"].to_numpy())
         ax.plot(e, ed, label="simulation", **NUMERICAL)
         if smc_experimental is not None:
-            ax.plot(np.degrees(smc_experimental["theta_rad"]), np.degrees(smc_experimental["theta_dot_rad_s"]),
+            ax.plot(np.degrees(smc_experimental["theta_rad"]), np.degrees(smc_experimental["theta_dot_hat_rad_s"]),
                     label=f"{kind_word}, rig's estimate", color="0.7", lw=0.4, zorder=1)
             if "theta_dot_smooth_rad_s" in smc_experimental:
                 ax.plot(np.degrees(smc_experimental["theta_smooth_rad"]),

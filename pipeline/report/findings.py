@@ -42,9 +42,9 @@ def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0, params=None
     inside, rms_sigma, freq, v_amp, inside_smooth = [], [], [], [], []
     for df in recs:
         t = df["t_s"].to_numpy()
-        if "theta_dot_rad_s" not in df or t.size < 16:
+        if "theta_dot_hat_rad_s" not in df or t.size < 16:
             continue
-        sig = (df["theta_dot_rad_s"] + gamma * df["theta_rad"]).to_numpy()
+        sig = (df["theta_dot_hat_rad_s"] + gamma * df["theta_rad"]).to_numpy()
         after = t >= t_reach_s
         if after.sum() < 16:
             continue

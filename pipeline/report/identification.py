@@ -165,7 +165,7 @@ def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, 
     t0 = float(st.get("t_step_s", 1.0)) + float(motor.get("dead_time", 0.0))
     K, tau = motor["K"], motor["tau"]
     sK, st_ = motor.get("K_stderr") or 0.0, motor.get("tau_stderr") or 0.0
-    t_end = float(step_frame["t"].iloc[-1]) if step_frame is not None else t0 + 6 * tau
+    t_end = float(step_frame["t_s"].iloc[-1]) if step_frame is not None else t0 + 6 * tau
     t = np.linspace(0.0, t_end, 1200)
     x = np.clip(t - t0, 0.0, None)
     e = np.exp(-x / tau)
@@ -177,7 +177,7 @@ def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, 
         fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
                                       gridspec_kw={"height_ratios": [2.2, 1.3], "hspace": 0.28})
         if step_frame is not None and "omega" in step_frame:
-            ax.plot(step_frame["t"], step_frame["omega"], color="0.65", lw=0.8, label=f"recorded, {source_label}")
+            ax.plot(step_frame["t_s"], step_frame["omega_rad_s"], color="0.65", lw=0.8, label=f"recorded, {source_label}")
         ax.plot(t, w, color="black", lw=0.9, ls="--", label=f"identified: K = {K:.4g} rad/(V s), τ = {tau:.3g} s")
         ax.set_ylabel("wheel speed [rad/s]")
         ax.set_xlim(0, t_end)
@@ -185,10 +185,10 @@ def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, 
         axr.fill_between(t, -band, band, color="0.45", alpha=0.8, lw=0.6, edgecolor="0.2", zorder=3,
                          label=f"model ±2 std. errors (at most ±{band.max():.2g} rad/s)")
         if step_frame is not None and "omega" in step_frame:
-            tr = step_frame["t"].to_numpy()
+            tr = step_frame["t_s"].to_numpy()
             model_at = np.interp(tr, t, w)
-            axr.plot(tr, step_frame["omega"].to_numpy() - model_at, color="0.7", lw=0.3, label="residual", zorder=2)
-            lim = 1.2 * max(float(np.nanpercentile(np.abs(step_frame["omega"].to_numpy() - model_at), 99)),
+            axr.plot(tr, step_frame["omega_rad_s"].to_numpy() - model_at, color="0.7", lw=0.3, label="residual", zorder=2)
+            lim = 1.2 * max(float(np.nanpercentile(np.abs(step_frame["omega_rad_s"].to_numpy() - model_at), 99)),
                             float(band.max()))
             axr.set_ylim(-lim, lim)
         axr.set_ylabel("recorded − model\n[rad/s]")

@@ -2,10 +2,10 @@
 
 Simulation sets live under ``data/processed/sim/<set>/<law>.csv`` with
 ``<law>.meta.json``; trials under ``data/processed/trial/<set>_<law>.json``
-with their recordings; tuning results under ``data/processed/tune``. Trial
-recordings are returned with the simulator's column names (``t_s``,
-``theta_rad``, ``v_alpha_V``, ``v_beta_V``, ``theta_dot_rad_s`` = the rig's
-estimate) so that one set of figure functions draws both.
+with their recordings; tuning results under ``data/processed/tune``. Both kinds of
+recording are read through the one recording reader (:mod:`pipeline.recording`):
+the same column names (``t_s``, ``theta_rad``, ``v_alpha_V``, ...), so that one set
+of figure functions draws both.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from pipeline import yamlio
+from pipeline import recording, yamlio
 from pipeline.errors import UserError
 
 LAWS = ("smc", "pd", "pid")  # the paper's table order
@@ -36,8 +36,6 @@ SET_SHORT = {"ideal": "paper gains, ideal sensing", "published": "paper gains, r
              "paper": "paper gains, tuned est.", "tuned": "retuned"}
 # After-recovery and relay metrics of newer trial stages: shown when a summary carries them.
 QUIET_KEYS = ("relay_switches_per_s", "rms_v_after_recovery", "upright_code_frac")
-TRIAL_COLUMNS = {"t": "t_s", "theta": "theta_rad", "v_alpha": "v_alpha_V", "v_beta": "v_beta_V",
-                 "theta_dot_hat": "theta_dot_rad_s"}
 
 
 @dataclass
@@ -73,13 +71,6 @@ def read_yaml(path: Path) -> dict[str, Any]:
         raise UserError(f"{path}: unreadable YAML ({exc})") from None
 
 
-def _read_csv(path: Path) -> pd.DataFrame:
-    try:
-        return pd.read_csv(path)
-    except (OSError, ValueError, pd.errors.ParserError) as exc:
-        raise UserError(f"{path}: unreadable CSV ({exc})") from None
-
-
 def load_sim_set(folder: Path, name: str | None = None) -> SimSet:
     """The recordings ``<law>.csv`` and sidecars ``<law>.meta.json`` in ``folder``."""
     folder = Path(folder)
@@ -90,7 +81,7 @@ def load_sim_set(folder: Path, name: str | None = None) -> SimSet:
             continue
         if not meta.exists():
             raise UserError(f"{meta}: missing (every recording needs its provenance sidecar)")
-        out.runs[law] = _read_csv(csv)
+        out.runs[law] = recording.read(csv).frame()
         out.metas[law] = read_json(meta)
     if not out.runs:
         raise UserError(f"{folder}: no recordings (<law>.csv) found; run `rwp simulate --out-dir {folder}`")
@@ -103,12 +94,8 @@ def load_sim_sets(root: Path) -> dict[str, SimSet]:
 
 
 def trial_frame(path: Path) -> pd.DataFrame:
-    """A trial recording with the simulator's column names (see module docstring)."""
-    df = _read_csv(path)
-    missing = [c for c in ("t", "theta", "v_alpha", "v_beta") if c not in df.columns]
-    if missing:
-        raise UserError(f"{path}: not a trial recording (no column {missing[0]!r})")
-    return df.rename(columns=TRIAL_COLUMNS)
+    """A trial recording, read and checked by the recording reader."""
+    return recording.read(path, recording.CLOSED_LOOP).frame()
 
 
 def load_trial_set(trial_dir: Path, name: str, root: Path = Path(".")) -> TrialSet:

@@ -3,16 +3,17 @@
 A raw file keeps the telemetry as it arrived (ticks, ADC counts, PWM counts,
 aux, mode, flags); ingest converts it with the calibration in its sidecar:
 
-- ``t`` [s]: control periods since the mode started (tick, unwrapped mod 65 536) over the rate;
+- ``t_s`` [s]: control periods since the mode started (tick, unwrapped mod 65 536) over the rate;
   lost frames leave gaps, never filled in;
-- ``theta`` [rad]: ``(adc - upright_counts) * rad_per_count``, 0 = upright, pi = hanging (a drop
+- ``theta_rad`` [rad]: ``(adc - upright_counts) * rad_per_count``, 0 = upright, pi = hanging (a drop
   test too);
-- ``v_alpha``, ``v_beta`` [V]: ``v_max * pwm / 255`` (docs/model.md section 4);
-- ``omega`` [rad/s]: step mode, the pulse input's wheel speed (``aux`` / 10); NaN otherwise;
-- ``voltage`` [V]: step mode, the stepped motor's voltage (what the motor fit reads);
-- ``theta_dot_hat`` [rad/s]: trial mode, the firmware's rate estimate (``aux`` / 1000);
+- ``v_alpha_V``, ``v_beta_V`` [V]: ``v_max * pwm / 255`` (docs/model.md section 4);
+- ``omega_rad_s`` [rad/s]: step mode, the pulse input's wheel speed (``aux`` / 10); NaN otherwise;
+- ``voltage_V`` [V]: step mode, the stepped motor's voltage (what the motor fit reads);
+- ``theta_dot_hat_rad_s`` [rad/s]: trial mode, the firmware's rate estimate (``aux`` / 1000);
 - ``released``: drop mode, the firmware's release flag.
 
+The columns are those of the one recording schema (:mod:`pipeline.recording`).
 A trial keeps only its trial-mode rows (the armed wait is dropped; its tick restarts at
 TRIAL_STARTED). The processed sidecar names the raw file with its sha256 and
 carries the raw sidecar's provenance.
@@ -30,16 +31,12 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.io import check_output, sha256, write_csv, write_json
+from pipeline import recording
+from pipeline.io import check_output, sha256, write_json
 from pipeline.rig import protocol as P
 from pipeline.rig.rawfile import RAW_COLUMNS, meta_path
 
 PWM_FULL_SCALE = 255
-PROCESSED_UNITS = {"t": "s", "theta": "rad (0 = upright, pi = hanging)", "v_alpha": "V", "v_beta": "V",
-                   "omega": "rad/s (wheel speed from the pulse input, step mode)",
-                   "theta_dot_hat": "rad/s (firmware estimate, trial mode)",
-                   "released": "drop: release detected (firmware flag)",
-                   "voltage": "V (step: the stepped motor's, v_alpha or v_beta)"}
 MODE_OF_KIND = {"drop": P.MODE_DROP, "step": P.MODE_STEP, "trial": P.MODE_TRIAL}
 
 
@@ -186,19 +183,19 @@ def process(frame: pd.DataFrame, meta: dict[str, Any]) -> tuple[pd.DataFrame, di
     cal, lim, rate = meta["calibration"], meta["limits"], float(meta["rate_hz"])
     ticks = unwrap_ticks(rows["tick"].to_numpy())
     out = pd.DataFrame({
-        "t": ticks / rate,
-        "theta": (rows["adc"].to_numpy(float) - cal["upright_counts"]) * cal["rad_per_count"],
-        "v_alpha": lim["v_max"] * rows["pwm1"].to_numpy(float) / PWM_FULL_SCALE,
-        "v_beta": lim["v_max"] * rows["pwm2"].to_numpy(float) / PWM_FULL_SCALE,
-        "omega": np.nan,
+        "t_s": ticks / rate,
+        "theta_rad": (rows["adc"].to_numpy(float) - cal["upright_counts"]) * cal["rad_per_count"],
+        "v_alpha_V": lim["v_max"] * rows["pwm1"].to_numpy(float) / PWM_FULL_SCALE,
+        "v_beta_V": lim["v_max"] * rows["pwm2"].to_numpy(float) / PWM_FULL_SCALE,
+        "omega_rad_s": np.nan,
     })
     pulse = (rows["flags"].to_numpy() & P.FLAG_PULSE) != 0
     if kind == "step":
-        out["omega"] = np.where(pulse, rows["aux"].to_numpy(float) / 10.0, np.nan)
+        out["omega_rad_s"] = np.where(pulse, rows["aux"].to_numpy(float) / 10.0, np.nan)
         wheel = int((meta.get("request") or {}).get("motor", 2))
-        out["voltage"] = out["v_alpha" if wheel == 1 else "v_beta"]   # the stepped motor's
+        out["voltage_V"] = out["v_alpha_V" if wheel == 1 else "v_beta_V"]   # the stepped motor's
     if kind == "trial":
-        out["theta_dot_hat"] = rows["aux"].to_numpy(float) / 1000.0
+        out["theta_dot_hat_rad_s"] = rows["aux"].to_numpy(float) / 1000.0
     # flat calibration keys, as the identification stage reads them
     extra: dict[str, Any] = {"rows": len(out), "gaps": int(np.count_nonzero(np.diff(ticks) > 1)),
                              "rad_per_count": cal["rad_per_count"], "adc_bits": cal["adc_bits"],
@@ -217,10 +214,10 @@ def _release(out: pd.DataFrame, released: np.ndarray, q: float) -> dict[str, Any
     if not released.any():
         return {"released": False, "t_release": None}
     first = int(np.argmax(released))
-    theta = out["theta"].to_numpy()
+    theta = out["theta_rad"].to_numpy()
     held = theta[0]
     still = np.flatnonzero(theta[:first] == held)
-    t_rel = float(out["t"].iloc[still[-1]]) if still.size else float(out["t"].iloc[0])
+    t_rel = float(out["t_s"].iloc[still[-1]]) if still.size else float(out["t_s"].iloc[0])
     # From rest only if the log opens with the rod held: its samples before the flag (the first 50)
     # within two ADC steps (a code flickering under noise). A log that opens moving (mid-swing, or a
     # hand still carrying it) says so: the fit finds the start itself.
@@ -231,7 +228,7 @@ def _release(out: pd.DataFrame, released: np.ndarray, q: float) -> dict[str, Any
             "in it; the fit takes the start angle and rate from the data")
     return {"released": True, "t_release": t_rel if from_rest else None, "theta_hold": float(held),
             "starts_from_rest": bool(from_rest),
-            "t_release_flag": float(out["t"].iloc[first]), "note_release": note}
+            "t_release_flag": float(out["t_s"].iloc[first]), "note_release": note}
 
 
 def processed_path(raw: Path, processed_root: Path, kind: str) -> Path:
@@ -254,12 +251,12 @@ def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data
         "source_file": str(raw), "source_sha256": sha256(raw),
         "source_meta": str(meta_path(raw)), "source_meta_sha256": sha256(meta_path(raw)),
         "produced_by": "rwp ingest",
-        "columns": {c: PROCESSED_UNITS[c] for c in series.columns},
+        "columns": recording.units(series.columns),
     }
     keep = {k: meta.get(k) for k in ("kind", "source", "rig_id", "firmware", "protocol", "rate_hz",
                                      "calibration", "limits", "request", "started_utc", "complete",
                                      "end_reason", "frames_received", "frames_lost", "frames_rejected",
                                      "events")}
-    write_csv(out, series, float_format="%.9g")
+    recording.write(out, series, float_format="%.9g")
     write_json(meta_path(out), {**keep, **extra, **provenance})
     return out

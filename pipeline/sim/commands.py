@@ -7,10 +7,10 @@ import json
 import sys
 from pathlib import Path
 
-from pipeline import cliutil
+from pipeline import cliutil, recording
 from pipeline.control.controller import rate_limit_message
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, output_set, sidecar_path, write_csv, write_json
+from pipeline.io import dumps_json, output_set, sidecar_path, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, ESTIMATORS, MODELS, SENSINGS, THDD_SOURCES
 from pipeline.sim.runner import simulate
 
@@ -104,12 +104,12 @@ def run(args: argparse.Namespace) -> int:
                for law, r in results.items()}
     if args.out:
         law, r = next(iter(results.items()))
-        write_csv(args.out, r.to_frame())
+        recording.write(args.out, r.to_frame())
         write_json(sidecar_path(args.out), {"metrics": r.metrics.to_dict(), **r.config})
     if args.out_dir:
         with output_set(args.out_dir) as tmp:    # all laws' files and metrics.json new, or all old
             for law, r in results.items():
-                write_csv(tmp / f"{law}.csv", r.to_frame())
+                recording.write(tmp / f"{law}.csv", r.to_frame())
                 write_json(tmp / f"{law}.meta.json", {"metrics": r.metrics.to_dict(), **r.config})
             write_json(tmp / "metrics.json", summary)
     if args.json:

@@ -78,7 +78,7 @@ class SimResult:
         return np.column_stack([self.theta, self.theta_dot, self.alpha_dot, self.beta_dot])
 
     def to_frame(self) -> pd.DataFrame:
-        """The recording with unit-carrying column names (what ``--out`` writes)."""
+        """The recording in the recording schema (:mod:`pipeline.recording`; what ``--out`` writes)."""
         return pd.DataFrame({
             "t_s": self.t, "theta_rad": self.theta, "theta_dot_rad_s": self.theta_dot,
             "alpha_dot_rad_s": self.alpha_dot, "beta_dot_rad_s": self.beta_dot,
