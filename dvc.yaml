@@ -16,6 +16,7 @@ stages:
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/recording.py
       - pipeline/rig
       - pipeline/model
       - pipeline/control
@@ -53,6 +54,7 @@ stages:
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/recording.py
       - pipeline/rig
       - pipeline/model
       - pipeline/control
@@ -86,6 +88,7 @@ stages:
     deps:
       - pipeline/vrig/serve.py
       - pipeline/vrig/__init__.py
+      - pipeline/recording.py
       - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/check.py
@@ -127,6 +130,7 @@ stages:
   estimate_tune:
     cmd: rwp estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json
     deps:
+      - pipeline/recording.py
       - data/processed/drop/drop.csv
       - pipeline/estimate
       - pipeline/__init__.py
@@ -154,6 +158,7 @@ stages:
       rwp estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model
       --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
     deps:
+      - pipeline/recording.py
       - data/processed/estimator.json
       - pipeline/estimate
       - pipeline/__init__.py
@@ -184,6 +189,7 @@ stages:
   estimate_eval:
     cmd: rwp estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json
     deps:
+      - pipeline/recording.py
       - data/processed/estimator.json
       - pipeline/estimate
       - pipeline/control
@@ -214,6 +220,7 @@ stages:
   fit_friction:
     cmd: rwp fit friction data/processed/drop/drop.csv --out data/processed/friction.json
     deps:
+      - pipeline/recording.py
       - data/processed/drop/drop.csv
       - data/processed/drop/drop.meta.json
       - pipeline/identify
@@ -240,6 +247,7 @@ stages:
   fit_motor:
     cmd: rwp fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json
     deps:
+      - pipeline/recording.py
       - data/processed/step/step.csv
       - data/processed/step/step.meta.json
       - pipeline/identify
@@ -317,6 +325,7 @@ stages:
       rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
       --friction data/processed/friction.json --motor data/processed/motor.json
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/model
@@ -349,6 +358,7 @@ stages:
       --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/sim/published
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/model
@@ -384,6 +394,7 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_${item.set}.yaml
       --out-dir data/processed/sim/${item.set}
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -423,6 +434,7 @@ stages:
       --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/sim_as_trial/published
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/model
@@ -461,6 +473,7 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
       --out-dir data/processed/sim_as_trial/tuned
     deps:
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -505,6 +518,7 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
       --out-dir data/processed/sim_previous_fit
     deps:
+      - pipeline/recording.py
       - ${report.previous_fit.friction}
       - ${report.previous_fit.motor}
       - data/processed/estimator.json
@@ -553,6 +567,7 @@ stages:
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - pipeline/rig
@@ -615,6 +630,7 @@ stages:
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
@@ -719,6 +735,7 @@ stages:
       --previous-sim-dir data/processed/sim_previous_fit
     deps:
       - pipeline/vrig/__init__.py
+      - pipeline/recording.py
       - pipeline/rig/calrecord.py
       - data/processed/sim/ideal
       - data/processed/sim/published
