@@ -125,6 +125,7 @@ stages:
       - pipeline/io.py
       - pipeline/model
       - pipeline/report
+      - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
     params:
@@ -152,6 +153,7 @@ stages:
       - pipeline/io.py
       - pipeline/model
       - pipeline/report
+      - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
     params:
@@ -183,6 +185,7 @@ stages:
       - pipeline/identify
       - pipeline/io.py
       - pipeline/report
+      - pipeline/plotstyle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -213,6 +216,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/report
+      - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
     params:
@@ -239,6 +243,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/report
+      - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
     params:
@@ -729,6 +734,7 @@ stages:
       - data/processed/firmware_timing.json
       - data/processed/sim_previous_fit
       - pipeline/report
+      - pipeline/plotstyle.py
       - pipeline/identify/report_section.py
       - pipeline/identify/figures.py
       - pipeline/estimate            # the estimator figure (simulated recordings)

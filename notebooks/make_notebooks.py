@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from pipeline.report import loaders
-from pipeline.report.style import RC, COLUMN_WIDTH_IN, HEIGHT_IN, LINE_STYLE, LABEL
+from pipeline.plotstyle import RC, COLUMN_WIDTH_IN, HEIGHT_IN, LINE_STYLE, LABEL
 plt.rcParams.update(RC)
 ROOT = loaders.repo_root()
 PROC = ROOT / "data" / "processed"

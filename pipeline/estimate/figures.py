@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 
 from pipeline.estimate.evaluate import standard_recordings  # noqa: E402
 from pipeline.estimate.series import estimate, first_difference  # noqa: E402
-from pipeline.report.style import save  # noqa: E402
+from pipeline.plotstyle import save  # noqa: E402
 from pipeline.model.params import Params  # noqa: E402
 
 STYLE = {

@@ -3,7 +3,7 @@
 Each function takes a fit's JSON (as returned by the fit and written by
 ``rwp fit``) and the recordings it came from, and writes ``STEM.png`` and
 ``STEM.pdf``, one column wide, with the residuals underneath, in the report's
-style (:mod:`pipeline.report.style`).
+style (:mod:`pipeline.plotstyle`).
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ import numpy as np  # noqa: E402
 from pipeline.identify.drop_model import free_response, scaled_plant  # noqa: E402
 from pipeline.identify.recording import Recording  # noqa: E402
 from pipeline.model.motor import step_response  # noqa: E402
-from pipeline.report.style import COLUMN_WIDTH_IN, label_source, paper_style, save  # noqa: E402
+from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save  # noqa: E402
 
 # Paper Fig. 2 caption: "--- numerical result, — experimental result". The recording is drawn
 # wide and light so that the dashed model stays visible on top of it.

@@ -80,7 +80,7 @@ def momentum_figure(params: Params, stem, source: str) -> list:
     """L(t) of both readings (lagrange solid, paper dashed) with the wheels' momentum for scale."""
     import matplotlib.pyplot as plt
 
-    from pipeline.report.style import COLUMN_WIDTH_IN, HEIGHT_IN, label_source, paper_style, save
+    from pipeline.plotstyle import COLUMN_WIDTH_IN, HEIGHT_IN, label_source, paper_style, save
 
     with paper_style():
         fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))

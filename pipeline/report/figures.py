@@ -13,7 +13,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-from pipeline.report.style import (COLUMN_WIDTH_IN, HEIGHT_IN, LABEL, LINE_STYLE, NUMERICAL,
+from pipeline.plotstyle import (COLUMN_WIDTH_IN, HEIGHT_IN, LABEL, LINE_STYLE, NUMERICAL,
                                    SLIDING_LINE, label_source, legend_above, paper_style, pid_style, save)
 
 ORDER = ("pd", "smc", "pid")
@@ -145,7 +145,7 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
     """Fig. 7: error configuration space (e, e') of the SMC with the sliding line ``e' = -gamma e``."""
     import matplotlib.pyplot as plt
 
-    from pipeline.report.style import EXPERIMENTAL
+    from pipeline.plotstyle import EXPERIMENTAL
 
     with paper_style():
         fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
@@ -182,7 +182,7 @@ def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
     """Fig. 8: the sliding function against time."""
     import matplotlib.pyplot as plt
 
-    from pipeline.report.style import EXPERIMENTAL
+    from pipeline.plotstyle import EXPERIMENTAL
 
     with paper_style():
         fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))

@@ -18,7 +18,7 @@ from pathlib import Path
 import pandas as pd
 
 from pipeline.io import atomic_path
-from pipeline.report.style import RC
+from pipeline.plotstyle import RC
 
 A4_IN = (8.27, 11.69)
 
