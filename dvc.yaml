@@ -741,7 +741,7 @@ stages:
       - pipeline/model               # the errata evidence
       - pipeline/sim
       - pipeline/control
-      - pipeline/rig/firmware_report.py
+      - pipeline/report/firmware.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py

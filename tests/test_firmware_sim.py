@@ -505,7 +505,7 @@ def _timing(worst: int) -> dict:
 
 
 def test_report_section_states_cycles_and_fractions():
-    from pipeline.rig.firmware_report import markdown
+    from pipeline.report.firmware import markdown
 
     md = markdown(_timing(24000))
     assert "| PD | 20000 | 24000 | 75% | 150% | 18000 | 1700 |" in md

@@ -8,7 +8,7 @@ import shutil
 
 import pytest
 
-from pipeline.rig.firmware_report import measured_when
+from pipeline.report.firmware import measured_when
 from tests.conftest import ROOT
 
 spec = importlib.util.spec_from_file_location("firmware_timing", ROOT / "benchmarks" / "firmware_timing.py")

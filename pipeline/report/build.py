@@ -63,17 +63,17 @@ def source_label(cfg: dict[str, Any]) -> str:
 
 
 def per_law(section: dict[str, Any]) -> dict[str, dict[str, Any]]:
-    from pipeline.rig.firmware_report import per_law as flatten
+    from pipeline.report.firmware import per_law as flatten
 
     return flatten(section)
 
 
 def _firmware_section(path: Path | None) -> str:
-    """The firmware timing section (pipeline.rig.firmware_report) if ``path`` exists, else a note."""
+    """The firmware timing section (pipeline.report.firmware) if ``path`` exists, else a note."""
     if path is None or not path.exists():
         return ("## Firmware timing\n\nNo firmware timing result (`firmware_timing` stage: needs avr-gcc "
                 "and simavr, `firmware/install-deps.sh`).\n")
-    from pipeline.rig.firmware_report import markdown
+    from pipeline.report.firmware import markdown
 
     try:
         return markdown(json.loads(path.read_text()))

@@ -314,7 +314,7 @@ def firmware_table(timing: Mapping[str, Any] | None, tab_dir: Path) -> None:
     """``tables/firmware_timing.{csv,md,tex}``: cycles per control period of the compiled firmware."""
     if not timing:
         return
-    from pipeline.rig.firmware_report import per_law
+    from pipeline.report.firmware import per_law
 
     rows = [{"Controller": _fw_name(law), "mean cycles": r["period_work_cycles_mean"],
              "worst cycles": r["period_work_cycles_worst"], "worst / period at 500 Hz": r["worst_fraction_at_500hz"],
