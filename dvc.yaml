@@ -124,7 +124,6 @@ stages:
       - pipeline/identify
       - pipeline/io.py
       - pipeline/model
-      - pipeline/report
       - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
@@ -152,7 +151,6 @@ stages:
       - pipeline/identify
       - pipeline/io.py
       - pipeline/model
-      - pipeline/report
       - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
@@ -184,7 +182,6 @@ stages:
       - pipeline/errors.py
       - pipeline/identify
       - pipeline/io.py
-      - pipeline/report
       - pipeline/plotstyle.py
       - pipeline/yamlio.py
     params:
@@ -215,7 +212,6 @@ stages:
       - pipeline/errors.py
       - pipeline/estimate
       - pipeline/io.py
-      - pipeline/report
       - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
@@ -242,7 +238,6 @@ stages:
       - pipeline/errors.py
       - pipeline/estimate
       - pipeline/io.py
-      - pipeline/report
       - pipeline/plotstyle.py
       - pipeline/sim
       - pipeline/yamlio.py
@@ -685,7 +680,149 @@ stages:
           cache: false
           persist: true
 
-  # ---- the report (pipeline/report) -------------------------------------------------------
+  # ---- what the report shows that is computed, each by the package that owns it -----------
+  model_evidence:
+    cmd: rwp model evidence --out-dir data/processed/report_inputs/model
+    deps:
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/yamlio.py
+      - pipeline/model
+    params:            # the errata evidence, the virtual rig's truth and the values the report quotes
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - virtual_rig
+      - rig.trial
+    outs:
+      - data/processed/report_inputs/model
+
+  estimate_smooth:
+    cmd: >-
+      rwp estimate smooth data/processed/trial/published_smc.json data/processed/trial/tuned_smc.json
+      --overrides data/processed/estimator.json --out-dir data/processed/report_inputs/smoothed
+    deps:
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control/__init__.py
+      - pipeline/control/allocation.py
+      - pipeline/control/controller.py
+      - pipeline/control/laws.py
+      - pipeline/control/voltage.py
+      - pipeline/errors.py
+      - pipeline/identify/__init__.py
+      - pipeline/identify/recording.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/plotstyle.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/runner.py
+      - pipeline/yamlio.py
+      - data/processed/estimator.json
+      - data/processed/trial/published_smc.json
+      - data/processed/trial/tuned_smc.json
+      - data/processed/trial/published_smc
+      - data/processed/trial/tuned_smc
+      - pipeline/estimate
+    params:
+      - sensor
+      - estimate
+    outs:
+      - data/processed/report_inputs/smoothed
+
+  estimate_figure:
+    cmd: >-
+      rwp estimate figure --overrides data/processed/estimator.json
+      --out-dir data/processed/report_inputs/estimate_figure
+    deps:
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control/__init__.py
+      - pipeline/control/allocation.py
+      - pipeline/control/controller.py
+      - pipeline/control/laws.py
+      - pipeline/control/voltage.py
+      - pipeline/errors.py
+      - pipeline/identify/__init__.py
+      - pipeline/identify/recording.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/plotstyle.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/runner.py
+      - pipeline/yamlio.py
+      - data/processed/estimator.json
+      - pipeline/estimate
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    outs:
+      - data/processed/report_inputs/estimate_figure
+
+  fit_figures:
+    cmd: >-
+      rwp fit figures --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/report_inputs/fit_figures
+    deps:
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/cliutil.py
+      - pipeline/control/__init__.py
+      - pipeline/control/allocation.py
+      - pipeline/control/controller.py
+      - pipeline/control/laws.py
+      - pipeline/control/voltage.py
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/motor.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/plotstyle.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/runner.py
+      - pipeline/yamlio.py
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
+      - pipeline/identify
+    outs:
+      - data/processed/report_inputs/fit_figures
+
+  # ---- the report (pipeline/report): reads files only -------------------------------------
   report:
     cmd: >-
       rwp report --sim-root data/processed/sim --trial-dir data/processed/trial --tune-dir data/processed/tune
@@ -695,8 +832,14 @@ stages:
       --raw-meta data/raw/pipeline/drop.meta.json --raw-meta data/raw/pipeline/step.meta.json
       --firmware-timing data/processed/firmware_timing.json --out reports
       --previous-sim-dir data/processed/sim_previous_fit
+      --model-evidence data/processed/report_inputs/model --smoothed data/processed/report_inputs/smoothed
+      --estimate-figure data/processed/report_inputs/estimate_figure
+      --fit-figures data/processed/report_inputs/fit_figures
     deps:
-      - pipeline/rig/calrecord.py
+      - pipeline/_jitcache.py
+      - pipeline/cliutil.py
+      - pipeline/model/__init__.py
+      - pipeline/model/params.py
       - data/processed/sim/ideal
       - data/processed/sim/published
       - data/processed/sim/paper
@@ -725,49 +868,24 @@ stages:
       - data/processed/motor.json
       - data/processed/estimator.json
       - data/processed/estimate_eval.json
-      - data/processed/drop/drop.csv
-      - data/processed/drop/drop.meta.json
-      - data/processed/step/step.csv
-      - data/processed/step/step.meta.json
+      - data/processed/step/step.csv     # the motor step band figure
       - data/raw/pipeline/drop.meta.json
       - data/raw/pipeline/step.meta.json
       - data/processed/firmware_timing.json
       - data/processed/sim_previous_fit
+      - data/processed/report_inputs/model
+      - data/processed/report_inputs/smoothed
+      - data/processed/report_inputs/estimate_figure
+      - data/processed/report_inputs/fit_figures
       - pipeline/report
       - pipeline/plotstyle.py
-      - pipeline/identify/report_section.py
-      - pipeline/identify/figures.py
-      - pipeline/estimate            # the estimator figure (simulated recordings)
-      - pipeline/model               # the errata evidence
-      - pipeline/sim
-      - pipeline/control
-      - pipeline/report/firmware.py
       - pipeline/__init__.py
-      - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/errors.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/recording.py
-      - pipeline/identify/motor_models.py
       - pipeline/io.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/ptyserve.py
-      - pipeline/rig/vfirmware.py
-      - pipeline/rig/virtual.py     # the virtual rig's truth, which the identification is checked against
       - pipeline/yamlio.py
-    params:            # the errata evidence and the estimator figure are computed from these
-      - report
-      - virtual_rig      # the truth the identification is checked against
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
+    params:
+      - report           # report.previous_fit
     outs:              # git-tracked, so the repository shows the report
       - reports/tables:
           cache: false

@@ -40,7 +40,7 @@ NOTEBOOKS = {
                       "      '| firmware', drop_meta.get('firmware'), '| captured', drop_meta.get('started_utc'))\n"
                       "print('wheels:', friction['wheels'], '| RMS error', round(friction['rmse_deg'], 4), 'deg')"),
         new_markdown_cell("## Identified vs the paper (1 standard error)"),
-        new_code_cell("from pipeline.identify.report_section import rows\n"
+        new_code_cell("from pipeline.report.fit_table import rows\n"
                       "table = pd.DataFrame(rows(friction, motor))\n"
                       "table[['parameter', 'unit', 'identified', 'stderr', 'paper', 'identified_minus_paper_rel']]"),
         new_markdown_cell("## The drop test (paper Fig. 2): recorded angle and the fitted model"),

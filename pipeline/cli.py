@@ -28,6 +28,7 @@ COMMAND_MODULES = (
     "pipeline.identify.commands",
     "pipeline.estimate.commands",
     "pipeline.rig.commands",
+    "pipeline.model.commands",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
@@ -43,6 +44,7 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "rig": ("pipeline.rig.commands", "the virtual rig"),
     "capture": ("pipeline.rig.commands", "record a drop test, motor step or trial from the rig"),
     "ingest": ("pipeline.rig.commands", "raw recordings to data/processed/"),
+    "model": ("pipeline.model.commands", "the model's own evidence for the report (errata, truth, quoted values)"),
 }
 
 

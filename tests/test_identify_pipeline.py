@@ -10,7 +10,8 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import UserError
 from pipeline.identify.apply import apply_identified
-from pipeline.identify.report_section import identification_section, markdown_table, rows
+from pipeline.identify.figures import fit_figures
+from pipeline.report.fit_table import identification_section, markdown_table, rows
 from pipeline.model.params import load_params
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -61,18 +62,20 @@ def test_identified_vs_paper_table(fitted, tmp_path):
     assert table["Cv"]["stderr"] == f["Cv_stderr"]
     assert table["Ra"]["paper"] == 1.06
     assert table["Cc"]["truth"] == 0.0085          # the sidecar's truth is shown
-    md, figs = identification_section(fr, mo, tmp_path / "figures", tmp_path / "tables", tmp_path)
+    figs = fit_figures(fr, mo, tmp_path / "figures")
+    md = identification_section(fr, mo, figs, tmp_path / "tables", tmp_path)
     assert "identified vs paper" in md and markdown_table(rows(f, m)) in md
+    assert "![fig2_drop_fit_1](figures/fig2_drop_fit_1.png)" in md
     assert (tmp_path / "tables" / "identified_vs_paper.csv").exists()
     assert sorted(p.name for p in figs if p.suffix == ".png") == [
         "fig2_drop_fit_1.png", "fig2_drop_fit_2.png", "fig2_drop_fit_3.png", "motor_step_fit.png"]
 
 
-def test_report_refuses_a_recording_changed_since_the_fit(fitted, tmp_path):
+def test_fit_figures_refuse_a_recording_changed_since_the_fit(fitted, tmp_path):
     d, fr, mo = fitted
     f = json.loads(fr.read_text())
     f["sources"][0]["sha256"] = "0" * 64
     stale = tmp_path / "stale.json"
     stale.write_text(json.dumps(f))
     with pytest.raises(UserError, match="changed since the fit"):
-        identification_section(stale, None, tmp_path / "figures", tmp_path / "tables", tmp_path)
+        fit_figures(stale, None, tmp_path / "figures")

@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.report import errata
+from pipeline.model import evidence as errata
 from pipeline.report.loaders import SET_SHORT
 from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
 from tests import inprocess
@@ -24,7 +24,10 @@ ROOT = Path(__file__).resolve().parents[1]
 PROC = ROOT / "data" / "processed"
 NEEDED = [PROC / "sim" / "ideal" / "smc.meta.json", PROC / "trial" / "tuned_smc.json",
           PROC / "tune" / "smc_tuned.yaml", PROC / "friction.json", PROC / "motor.json",
-          PROC / "sim_as_trial" / "tuned" / "smc.json"]
+          PROC / "sim_as_trial" / "tuned" / "smc.json", PROC / "report_inputs" / "model" / "evidence.json",
+          PROC / "report_inputs" / "smoothed" / "index.json",
+          PROC / "report_inputs" / "estimate_figure" / "estimate_theta_dot.png",
+          PROC / "report_inputs" / "fit_figures" / "motor_step_fit.png"]
 # The Markdown prints 4 decimals: a printed value is within half a unit of the last digit.
 PRINTED = 0.5e-4
 

@@ -5,6 +5,7 @@
     rwp estimate gains [--out data/processed/estimator_gains.json] [--header firmware/rwp/estimator_gains.h]
     rwp estimate evaluate --out data/processed/estimate_eval.json
     rwp estimate figure --out-dir reports/figures
+    rwp estimate smooth data/processed/trial/tuned_smc.json [...] --out-dir data/processed/report_inputs/smoothed
 """
 
 from __future__ import annotations
@@ -19,17 +20,17 @@ from pipeline import cliutil
 from pipeline.errors import UserError
 from pipeline.io import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
 
-ACTIONS = ("tune", "gains", "evaluate", "figure")
+ACTIONS = ("tune", "gains", "evaluate", "figure", "smooth")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "estimate", help="estimate angle, rate and acceleration; tune; firmware gains",
         description="Kalman filter / RTS smoother of a recording (rwp estimate REC.csv --out est.csv), "
-                    "or one of: tune REC.csv..., gains, evaluate, figure.",
+                    "or one of: tune REC.csv..., gains, evaluate, figure, smooth TRIAL.json....",
         formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("words", nargs="+", metavar="ARG",
-                   help="REC.csv, or an action (tune, gains, evaluate, figure) and its recordings")
+                   help="REC.csv, or an action (tune, gains, evaluate, figure, smooth) and its recordings")
     p.add_argument("--smooth", action="store_true", help="RTS smoother (offline) instead of the causal filter")
     p.add_argument("--model", choices=("kinematic", "model"), default="kinematic",
                    help="kinematic (constant acceleration) or model-aided (needs the motor voltages)")
@@ -41,7 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="tune: add a drop test from DEG simulated on the virtual rig")
     p.add_argument("--out", type=Path, help="output file (CSV for a series, JSON otherwise)")
     p.add_argument("--header", type=Path, metavar="PATH.h", help="gains: also write the C header")
-    p.add_argument("--out-dir", type=Path, metavar="DIR", help="figure: where to write PNG and PDF")
+    p.add_argument("--out-dir", type=Path, metavar="DIR", help="figure: where to write PNG and PDF; smooth: where to write the smoothed series")
     cliutil.add_params_args(p)
     p.set_defaults(func=run)
 
@@ -81,6 +82,8 @@ def run(args: argparse.Namespace) -> int:
         return _series(args, params, rest)
     if action == "tune":
         return _tune(args, params, rest)
+    if action == "smooth":
+        return _smooth(args, params, rest)
     if rest:
         raise UserError(f"rwp estimate {action}: takes no recordings (got {' '.join(rest)})")
     if action == "gains":
@@ -187,6 +190,33 @@ def _evaluate(args: argparse.Namespace, params) -> int:
         write_json(args.out, result)
     else:
         sys.stdout.write(dumps_json(result))
+    return 0
+
+
+def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
+    """The offline smoothed angle and rate of every repeat of the trial results ``paths``."""
+    from pipeline.estimate.smoothed import smooth_recording, trial_recordings
+
+    if not paths or args.out_dir is None:
+        raise UserError("rwp estimate smooth: give trial results (<set>_<law>.json) and --out-dir DIR")
+    index: dict[str, Any] = {"series": {}, **_params_source(args)}
+    with output_set(args.out_dir, last="index.json") as tmp:
+        for name in paths:
+            path = Path(name)
+            try:
+                result = json.loads(path.read_text())
+            except (OSError, ValueError) as exc:
+                raise UserError(f"{path}: cannot read the trial result ({exc})") from None
+            for rec in trial_recordings(result, path):
+                frame = smooth_recording(rec, params)
+                if frame is None:
+                    continue
+                rel = Path(path.stem) / rec.name
+                (tmp / path.stem).mkdir(exist_ok=True)
+                write_csv(tmp / rel, frame, float_format="%.17g")
+                index["series"][str(rec)] = {"file": rel.as_posix(), "recording_sha256": sha256(rec)}
+        write_json(tmp / "index.json", index)
+    print(f"{args.out_dir / 'index.json'}: {len(index['series'])} smoothed recordings")
     return 0
 
 

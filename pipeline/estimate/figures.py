@@ -25,6 +25,7 @@ STYLE = {
     "font.family": "serif", "font.serif": ["DejaVu Serif", "Times New Roman", "Times"],
     "mathtext.fontset": "dejavuserif", "font.size": 8, "axes.labelsize": 8, "legend.fontsize": 6.5,
     "xtick.labelsize": 7, "ytick.labelsize": 7, "axes.linewidth": 0.6, "lines.linewidth": 0.9,
+    "savefig.dpi": 300,  # print resolution, as the report's other figures
 }
 WINDOWS_S = {"trial": (0.0, 3.0), "drop": (0.0, 4.0)}
 TITLES = {"trial": "(a) closed-loop SMC trial from 5 deg", "drop": "(b) drop test from 90 deg"}

@@ -30,6 +30,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     cliutil.add_params_args(p)
     p.set_defaults(func=run_friction)
 
+    p = fsub.add_parser("figures", help="the fits' figures: drop tests and motor steps against the fitted models",
+                        description="Draw fig2_drop_fit_<i> and motor_step_fit (PNG and PDF) from the fits' "
+                                    "JSON and the recordings they name (refused if one changed since its fit).")
+    p.add_argument("--friction", type=Path, metavar="FILE.json", help="rwp fit friction's result")
+    p.add_argument("--motor", type=Path, metavar="FILE.json", help="rwp fit motor's result")
+    p.add_argument("--out-dir", type=Path, required=True, metavar="DIR", help="where to write the figures")
+    p.set_defaults(func=run_figures)
+
     p = fsub.add_parser("motor", help="K, tau, dead time, Kt, Ra, b from voltage steps",
                         description="Fit the clamped-rod first-order response to voltage steps of one "
                                     "wheel (each CSV: t [s], voltage [V], omega [rad/s]).")
@@ -88,6 +96,18 @@ def run_friction(args: argparse.Namespace) -> int:
         print(f"friction ({out['model']}, {out['verdict']}): {_summary(out, ('Cv', 'Cc', 'Cq', 'I'))}; "
               f"wheels {out['wheels']}, RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples, "
               f"{out['swings_used']:g} swings -> {args.out}")
+    return 0
+
+
+def run_figures(args: argparse.Namespace) -> int:
+    from pipeline.identify.figures import fit_figures
+
+    if not (args.friction or args.motor):
+        raise UserError("rwp fit figures: give --friction FILE.json, --motor FILE.json or both")
+    with output_set(args.out_dir, last="") as tmp:     # the figures as one set: all new or all old
+        paths = [args.out_dir / p.relative_to(tmp) for p in fit_figures(args.friction, args.motor, tmp)]
+    for path in paths:
+        print(path)
     return 0
 
 

@@ -2,12 +2,15 @@
 
 Each function takes a fit's JSON (as returned by the fit and written by
 ``rwp fit``) and the recordings it came from, and writes ``STEM.png`` and
-``STEM.pdf``, one column wide, with the residuals underneath, in the report's
-style (:mod:`pipeline.plotstyle`).
+``STEM.pdf``, one column wide, with the residuals underneath, in the paper's
+style (:mod:`pipeline.plotstyle`). :func:`fit_figures` draws the report's set
+from the fits' files (``rwp fit figures``), checking each recording is the one
+the fit used.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 from typing import Any
@@ -18,8 +21,9 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from pipeline.errors import UserError  # noqa: E402
 from pipeline.identify.drop_model import free_response, scaled_plant  # noqa: E402
-from pipeline.identify.recording import Recording  # noqa: E402
+from pipeline.identify.recording import Recording, read_drop, read_step  # noqa: E402
 from pipeline.model.motor import step_response  # noqa: E402
 from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save  # noqa: E402
 
@@ -136,3 +140,37 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         label_source(axr, "; ".join(_source(r) for r in recordings))
         fig.align_ylabels((ax, axr))
         return save(fig, Path(path_stem))
+
+
+def _load(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise UserError(f"{path}: cannot read the fit ({exc})") from None
+
+
+def _recordings(fit: dict[str, Any], reader, where: Path) -> list[Recording]:
+    recs = []
+    for src in fit["sources"]:
+        rec = reader(src["file"])
+        if rec.sha256 != src["sha256"]:
+            raise UserError(f"{src['file']}: changed since the fit in {where} (sha256 differs); rerun the fit")
+        recs.append(rec)
+    return recs
+
+
+def fit_figures(friction_path: Path | None, motor_path: Path | None, out_dir: Path) -> list[Path]:
+    """``fig2_drop_fit_<i>`` (every drop of the friction fit) and ``motor_step_fit`` (the motor fit's
+    steps) under ``out_dir``, from the fits' JSON and the recordings they name; returns the paths.
+
+    A recording changed since its fit (sha256 differs) is refused: the figure would not show the fit.
+    """
+    paths: list[Path] = []
+    if friction_path:
+        friction = _load(friction_path)
+        paths += drop_fit_figure(friction, _recordings(friction, read_drop, friction_path),
+                                 Path(out_dir) / "fig2_drop_fit")
+    if motor_path:
+        motor = _load(motor_path)
+        paths += step_fit_figure(motor, _recordings(motor, read_step, motor_path), Path(out_dir) / "motor_step_fit")
+    return paths

@@ -1,13 +1,15 @@
 """``rwp report``: the paper's tables and figures from the pipeline's outputs.
 
-Reads (never recomputes) the simulate, trial, tune, fit and estimate stages'
-outputs and writes under the output folder: ``tables/`` (CSV, Markdown,
-LaTeX booktabs), ``figures/`` (PNG, PDF), ``metrics.json`` (DVC metrics: every
-number Tables 1-2 show), ``report.md``, a self-contained ``report.html`` and
-``report.pdf`` (the same, typeset by WeasyPrint). Only the errata
-evidence and the estimator figure are computed here, from the package, since
-no stage stores them. The files are written as one set (``pipeline.io.output_set``):
-all new or, after a failure or Ctrl-C, all as they were.
+Reads files only, never recomputes: the simulate, trial, tune, fit and estimate
+stages' outputs, and what the computing stages write for the report under
+``data/processed/report_inputs/`` (:mod:`pipeline.report.inputs`: the model's
+errata evidence, truth and quoted values, the offline smoothed rates, the
+estimator and fit figures). Writes under the output folder: ``tables/`` (CSV,
+Markdown, LaTeX booktabs), ``figures/`` (PNG, PDF), ``metrics.json`` (DVC
+metrics: every number Tables 1-2 show), ``report.md``, a self-contained
+``report.html`` and ``report.pdf`` (the same, typeset by WeasyPrint). The files
+are written as one set (``pipeline.io.output_set``): all new or, after a failure
+or Ctrl-C, all as they were.
 """
 
 from __future__ import annotations
@@ -20,10 +22,10 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from pipeline.cliutil import add_params_args, load
 from pipeline.errors import UserError
 from pipeline.io import sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
+from pipeline.report.inputs import DEFAULT_ROOT, copy_figures, load_model_evidence, load_smoothed
 from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_as_trial_sets, load_sim_set, load_sim_sets,
                                      load_trial_sets, load_tunes, read_json, sim_metrics, sim_source,
                                      trial_metrics, trial_source)
@@ -53,13 +55,20 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="the previous motor fit's JSON (default: params.yaml report.previous_fit.motor)")
     p.add_argument("--previous-sim-dir", type=Path,
                    help="rwp simulate's folder of the retuned laws on the previous fit (the re-fit section)")
+    p.add_argument("--model-evidence", type=Path, default=DEFAULT_ROOT / "model",
+                   help="rwp model evidence's folder (errata evidence, the virtual rig's truth, quoted values)")
+    p.add_argument("--smoothed", type=Path, default=DEFAULT_ROOT / "smoothed",
+                   help="rwp estimate smooth's folder (the SMC trials' offline smoothed rate, Figs. 7-8)")
+    p.add_argument("--estimate-figure", type=Path, default=DEFAULT_ROOT / "estimate_figure",
+                   help="rwp estimate figure's folder (estimate_theta_dot.png/.pdf)")
+    p.add_argument("--fit-figures", type=Path, default=DEFAULT_ROOT / "fit_figures",
+                   help="rwp fit figures' folder (the drop and step fit figures)")
     p.add_argument("--no-pdf", action="store_true", help="skip report.pdf")
-    add_params_args(p)
-
-
-def source_label(cfg: dict[str, Any]) -> str:
-    """Short provenance of a simulated run (kept for callers of the first version)."""
-    return sim_source(cfg)
+    p.add_argument("--params", default=None, type=Path, metavar="FILE",
+                   help="parameters file, read for report.previous_fit and cited (default: ./params.yaml)")
+    p.add_argument("--overrides", dest="overrides_files", action="append", default=[], type=Path,
+                   metavar="FILE", help="an override file the computing stages were run with: cited in the "
+                                        "provenance (repeatable)")
 
 
 def per_law(section: dict[str, Any]) -> dict[str, dict[str, Any]]:
@@ -97,9 +106,21 @@ def _inputs(args: argparse.Namespace) -> dict[str, Any]:
            "trials": load_trial_sets(args.trial_dir) if args.trial_dir else {},
            "as_trial": load_as_trial_sets(args.as_trial_dir) if args.as_trial_dir else {},
            "tunes": load_tunes(args.tune_dir) if args.tune_dir else {},
-           "evaluation": read_json(args.estimate_eval) if args.estimate_eval else None,
-           "params": load(args)}
+           "evaluation": read_json(args.estimate_eval) if args.estimate_eval else None}
+    inp["evidence"] = load_model_evidence(args.model_evidence)
+    inp["smoothed"] = _smoothed_by_set(inp["trials"], load_smoothed(args.smoothed) if inp["trials"] else {})
     return inp
+
+
+def _smoothed_by_set(trials, series) -> dict[str, list]:
+    """Per trial set, the SMC recordings' smoothed series in the recordings' order (None where there is none)."""
+    out = {}
+    for name, ts in trials.items():
+        res = ts.results.get("smc")
+        if res:
+            paths = [Path(".") / rep["processed"] for rep in res["repeats"] if (Path(".") / rep["processed"]).exists()]
+            out[name] = [series.get(str(p)) for p in paths]
+    return out
 
 
 CAPTIONS = {
@@ -169,7 +190,8 @@ def _cite(ids: Mapping[str, str], *keys: str) -> str:
     return ", ".join(got) if got else "see Sources"
 
 
-def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str, smooth_params) -> tuple[list[Path], list[str]]:
+def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
+                   smoothed: list | None) -> tuple[list[Path], list[str]]:
     """Figs. 5, 6a, 6b (every repeat) and 7, 8 (the simulation beside the trial) for one trial set."""
     runs_all = {law: recs for law, recs in ts.recordings.items() if recs}
     name = ts.name
@@ -189,10 +211,11 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str, smoo
         gamma, delta = float(g["gamma"]), float(g.get("delta", 0.1))
         exp = first["smc"].copy()
         exp["sigma_rad_s"] = exp["theta_dot_rad_s"] + gamma * exp["theta_rad"]
-        smooth = figures.smoothed_rate(exp, smooth_params)
+        smooth = (smoothed or [None])[0]
         if smooth is not None:
-            exp["theta_smooth_rad"], exp["theta_dot_smooth_rad_s"] = smooth
-            exp["sigma_smooth_rad_s"] = smooth[1] + gamma * smooth[0]
+            exp["theta_smooth_rad"] = smooth["theta_smooth_rad"].to_numpy()
+            exp["theta_dot_smooth_rad_s"] = smooth["theta_dot_smooth_rad_s"].to_numpy()
+            exp["sigma_smooth_rad_s"] = exp["theta_dot_smooth_rad_s"] + gamma * exp["theta_smooth_rad"]
         smc = figures.fig7_phase(numerical.runs["smc"], gamma, "", fig_dir / f"fig7_phase_{name}",
                                  smc_experimental=exp, kind_word=kind_word)
         smc += figures.fig8_sigma(numerical.runs["smc"], "", fig_dir / f"fig8_sigma_{name}",
@@ -228,18 +251,19 @@ def _kind(trials, raw_metas: Mapping[str, Path]) -> tuple[str, str]:
     return "virtual rig", ""
 
 
-def _identification(args, raw, fig_dir, tab_dir, out, kind_word, ids, previous) -> tuple[str, list[Path], list]:
+def _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids, previous) -> tuple[str, list[Path], list]:
     """Truth (virtual rig) or previous fit (hardware) beside the identified values, and the fit figures."""
-    from pipeline.identify.report_section import identification_section
     from pipeline.report import identification
+    from pipeline.report.fit_table import identification_section
 
     friction = read_json(args.friction) if args.friction else None
     motor = read_json(args.motor) if args.motor else None
-    _, fit_figs = identification_section(args.friction, args.motor, fig_dir, tab_dir, out)
+    fit_figs = copy_figures(args.fit_figures, None, fig_dir, "rwp fit figures, the fit_figures stage")
+    identification_section(args.friction, args.motor, fit_figs, tab_dir, out)
     _identified_tex(tab_dir)
     truth = None
-    if kind_word == "virtual rig":
-        truth = identification.truth_values(raw, wheels=(friction or {}).get("wheels", "free"),
+    if kind_word == "virtual rig" and evidence.truth is not None:
+        truth = identification.truth_values(evidence.truth, wheels=(friction or {}).get("wheels", "free"),
                                             wheel=int((motor or {}).get("wheel", 2)))
     prev = identification.fitted(previous.get("friction"), previous.get("motor")) if any(previous.values()) else None
     rows = identification.table_rows(friction, motor, truth, prev)
@@ -304,11 +328,11 @@ def _previous_fit(args, raw) -> dict[str, Path | None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.cliutil import load_raw
     from pipeline.io import output_set
+    from pipeline.report.loaders import read_yaml
 
     inp = _inputs(args)
-    raw = load_raw(args)
+    raw = read_yaml(Path(args.params or "params.yaml"))
     prev_paths = _previous_fit(args, raw)
     out: Path = args.out
     # every file of the report new, or every one as it was: written into a temporary folder
@@ -330,7 +354,8 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
            prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
     """Write the whole report under ``out``; returns the figure count and how report.pdf was made
     (None: not made)."""
-    sims, trials, params = inp["sims"], inp["trials"], inp["params"]
+    sims, trials, evidence = inp["sims"], inp["trials"], inp["evidence"]
+    values = evidence.values
     fig_dir, tab_dir = out / "figures", out / "tables"
     raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
     kind_word, rig_id = _kind(trials, raw_metas)
@@ -340,13 +365,13 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     prov_md, ids = _sources_table(raw_metas, sims, trials, inp["as_trial"], params_note,
                                   {"friction": args.friction, "motor": args.motor}, prev_paths)
     body: list[str] = [prov_md]
-    body.append(sections.unpublished_section(params, raw, tab_dir))
+    body.append(sections.unpublished_section(evidence, tab_dir))
     figs: list[Path] = []
     ident_rows = None
     fits = {"friction": read_json(args.friction) if args.friction else None,
             "motor": read_json(args.motor) if args.motor else None}
     if args.friction or args.motor:
-        ident_md, ident_figs, ident_rows = _identification(args, raw, fig_dir, tab_dir, out, kind_word, ids,
+        ident_md, ident_figs, ident_rows = _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids,
                                                            previous)
         body.append(ident_md)
         figs += ident_figs
@@ -359,18 +384,14 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
 
     from pipeline.report import errata
 
-    ev = errata.evidence(params)
-    ev_figs = errata.momentum_figure(params, fig_dir / "errata_angular_momentum", "")
+    ev = evidence.errata
+    ev_figs = errata.momentum_figure(evidence.momentum, fig_dir / "errata_angular_momentum", "")
     body.append(sections.errata_section(ev, _images(ev_figs, out, "the model, nominal parameters"), tab_dir,
-                                        params, inp["tunes"]))
+                                        values, inp["tunes"]))
     figs += ev_figs
 
-    from pipeline.estimate.figures import estimate_figure
-
-    import matplotlib.pyplot as plt
-
-    with plt.rc_context({"savefig.dpi": 300}):  # the estimator's own style leaves matplotlib's 100 dpi
-        est_figs = estimate_figure(params, fig_dir, stem="estimate_theta_dot")
+    est_figs = copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
+                            "rwp estimate figure, the estimate_figure stage")
     body.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, "simulated recordings, "
                                                                       "the rig's sensor"), tab_dir))
     figs += est_figs
@@ -382,18 +403,18 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     from pipeline.report import stats
     from pipeline.report.loaders import add_settling
 
-    noise = float((fits["friction"] or {}).get("adc_noise_counts", params.sensor.noise_counts))
-    band = stats.settle_band_deg(np.degrees(params.sensor.rad_per_count), noise)
+    noise = float((fits["friction"] or {}).get("adc_noise_counts", values["sensor.noise_counts"]))
+    band = stats.settle_band_deg(np.degrees(values["sensor.rad_per_count"]), noise)
     sim_m = {name: sim_metrics(ss) for name, ss in sims.items()}
     for name, ss in sims.items():
         add_settling(sim_m[name], {law: [df] for law, df in ss.runs.items()}, band)
     settle_words = (f"Settling time: the last time |θ| leaves a band of {band:.2f} deg, one ADC code "
-                    f"({np.degrees(params.sensor.rad_per_count):.2f} deg) plus {stats.NOISE_SIGMAS:g} noise sigmas "
+                    f"({np.degrees(values['sensor.rad_per_count']):.2f} deg) plus {stats.NOISE_SIGMAS:g} noise sigmas "
                     f"({noise:.2f} codes each, the drop fit's estimate); a 1-deg band is narrower than one code. "
                     "A run that never enters it shows the record's end.")
     sim_cite = _cite(ids, *[f"sim:{n}" for n in sims])
     body += ["## Results in simulation", "",
-             f"Initial angle {params.sim.theta0_deg:g} deg, {params.sim.duration:g} s, the true angle. {settle_words}", ""]
+             f"Initial angle {values['sim.theta0_deg']:g} deg, {values['sim.duration']:g} s, the true angle. {settle_words}", ""]
     sim_sources = {f"sim, {SET_SHORT[name]}": m for name, m in sim_m.items()}
     for t in ("table1", "table2"):
         body += [tables.write_table(t, sim_sources, f"simulation. Source: {sim_cite}", tab_dir,
@@ -434,7 +455,7 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
             agree_md, agreement = sections.agreement_section(as_m, trial_m, inp["as_trial"], tab_dir)
             body += ["### Simulation against the trials, scored alike", "", agree_md, ""]
         for name, ts in trials.items():
-            tf, tf_md = _trial_figures(ts, sims, fig_dir, out, ids, kind_word, params)
+            tf, tf_md = _trial_figures(ts, sims, fig_dir, out, ids, kind_word, inp["smoothed"].get(name))
             body += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
             figs += tf
         groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
@@ -451,7 +472,8 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     from pipeline.report import findings as fnd
 
     found = fnd.findings(trials=trials, trial_m=trial_m, sim_m=sim_m, as_m=as_m, agreement=agreement,
-                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id, params=params)
+                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id,
+                         smoothed=inp["smoothed"])
     if refit:
         found["refit"] = refit
     md = ["# Two-reaction-wheel pendulum: identification, control and trials", "",

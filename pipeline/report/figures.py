@@ -124,22 +124,6 @@ def fig5_panels(runs: Mapping[str, list[pd.DataFrame]], kind_word: str, stem: Pa
         return save(fig, stem)
 
 
-def smoothed_rate(df: pd.DataFrame, params) -> tuple[np.ndarray, np.ndarray] | None:
-    """Offline (non-causal) smoothed angle [rad] and rate [rad/s] of a recording: the kinematic RTS smoother.
-
-    Drawn beside the rig's own estimate, labelled as offline: the firmware could not have had it.
-    """
-    from pipeline.estimate import kalman, models
-
-    t = df["t_s"].to_numpy()
-    if t.size < 8:
-        return None
-    ts = float(np.median(np.diff(t)))
-    model = models.kinematic(ts, params.estimate.jerk_psd, models.measurement_variance(params))
-    _, sm = kalman.rts_smoother(model, df["theta_rad"].to_numpy())
-    return sm.x[:, 0], sm.x[:, 1]
-
-
 def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Path,
                smc_experimental: pd.DataFrame | None = None, kind_word: str = "trial") -> list[Path]:
     """Fig. 7: error configuration space (e, e') of the SMC with the sliding line ``e' = -gamma e``."""

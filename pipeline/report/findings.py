@@ -33,14 +33,18 @@ def _rms(m: Mapping[str, float]) -> float:
     return 0.5 * (m["rms_v_alpha"] + m["rms_v_beta"])
 
 
-def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0, params=None) -> dict[str, float] | None:
+def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0,
+             smoothed: list | None = None) -> dict[str, float] | None:
     """How the SMC trials' sliding variable behaves after ``t_reach_s``: share inside the layer, RMS, period.
 
-    sigma from the recorded angle and the rig's own rate estimate, as the firmware saw it.
+    sigma from the recorded angle and the rig's own rate estimate, as the firmware saw it;
+    ``smoothed``: per recording, its offline smoothed series (``rwp estimate smooth``) or None.
     """
     recs = ts.recordings.get("smc") or []
+    smoothed = list(smoothed or [])
+    smoothed += [None] * (len(recs) - len(smoothed))
     inside, rms_sigma, freq, v_amp, inside_smooth = [], [], [], [], []
-    for df in recs:
+    for df, sm in zip(recs, smoothed):
         t = df["t_s"].to_numpy()
         if "theta_dot_rad_s" not in df or t.size < 16:
             continue
@@ -50,12 +54,9 @@ def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0, params=None
             continue
         s = sig[after]
         inside.append(float(np.mean(np.abs(s) <= delta)))
-        if params is not None:
-            from pipeline.report.figures import smoothed_rate
-
-            sm = smoothed_rate(df, params)
-            if sm is not None:
-                inside_smooth.append(float(np.mean(np.abs((sm[1] + gamma * sm[0])[after]) <= delta)))
+        if sm is not None:
+            sig_sm = (sm["theta_dot_smooth_rad_s"] + gamma * sm["theta_smooth_rad"]).to_numpy()
+            inside_smooth.append(float(np.mean(np.abs(sig_sm[after]) <= delta)))
         rms_sigma.append(float(np.sqrt(np.mean(s * s))))
         v = 0.5 * (df["v_alpha_V"].to_numpy()[after] + df["v_beta_V"].to_numpy()[after])
         dt = float(np.median(np.diff(t)))
@@ -77,8 +78,11 @@ def _sliding(ts, gamma: float, delta: float, t_reach_s: float = 2.0, params=None
 
 def findings(*, trials: Mapping[str, Any], trial_m: Mapping, sim_m: Mapping, as_m: Mapping,
              agreement: Mapping, ident: list[dict[str, Any]] | None, fits: Mapping[str, Any],
-             source_kind: str, rig_id: str, params=None) -> dict[str, Any]:
-    """Every number the summary and the conclusions quote (also written to metrics.json)."""
+             source_kind: str, rig_id: str, smoothed: Mapping[str, list] | None = None) -> dict[str, Any]:
+    """Every number the summary and the conclusions quote (also written to metrics.json).
+
+    ``smoothed``: per trial set, the SMC recordings' offline smoothed series (or None each), in order.
+    """
     f: dict[str, Any] = {"source_kind": source_kind, "rig_id": rig_id}
     base = trial_m.get("published") or {}
     if base:
@@ -103,7 +107,8 @@ def findings(*, trials: Mapping[str, Any], trial_m: Mapping, sim_m: Mapping, as_
         smc = ts.results.get("smc")
         if smc:
             g = smc.get("gains", {})
-            sl = _sliding(ts, float(g.get("gamma", 2.0)), float(g.get("delta", 0.1)), params=params)
+            sl = _sliding(ts, float(g.get("gamma", 2.0)), float(g.get("delta", 0.1)),
+                          smoothed=(smoothed or {}).get(name))
             if sl:
                 f.setdefault("sliding", {})[name] = sl
     if ident:

@@ -12,35 +12,38 @@ from __future__ import annotations
 import math
 from typing import Any, Mapping
 
-from pipeline.model.params import Params
 
 
 def _row(name: str, value: str, why: str) -> dict[str, str]:
     return {"parameter": name, "value used": value, "note": why}
 
 
-def unpublished_parameters(p: Params, raw: Mapping[str, Any]) -> list[dict[str, str]]:
-    """What the paper does not state, as this report uses it."""
-    c, s, se = p.control, p.sim, p.sensor
-    trial = ((raw.get("rig") or {}).get("trial") or {})
-    op = ((raw.get("virtual_rig") or {}).get("operator") or {})
+def unpublished_parameters(v: Mapping[str, Any], op: Mapping[str, Any],
+                           trial: Mapping[str, Any]) -> list[dict[str, str]]:
+    """What the paper does not state, as this report uses it.
+
+    ``v``: the quoted parameter values by dotted name; ``op``: the virtual rig's
+    operator; ``trial``: ``rig.trial`` (all from ``rwp model evidence``).
+    """
     return [
-        _row("SMC boundary layer Δ", f"{c.smc.delta:g} rad/s", "eq. 31 names it, no value"),
-        _row("PID gains kp, ki, kd", f"{c.pid.kp:g}, {c.pid.ki:g}, {c.pid.kd:g}",
+        _row("SMC boundary layer Δ", f"{v['control.smc.delta']:g} rad/s", "eq. 31 names it, no value"),
+        _row("PID gains kp, ki, kd", f"{v['control.pid.kp']:g}, {v['control.pid.ki']:g}, {v['control.pid.kd']:g}",
              "the baseline of the paper's ref. [13]; ours (docs/model.md section 5)"),
-        _row("PID anti-windup clamp", f"{c.pid.integ_max:g} rad s", "ours"),
-        _row("controller rate", f"{c.rate_hz:g} Hz", "not stated"),
-        _row("rate estimate (paper-gain sets)", "raw finite differences" if c.estimator == "fd" else c.estimator,
+        _row("PID anti-windup clamp", f"{v['control.pid.integ_max']:g} rad s", "ours"),
+        _row("controller rate", f"{v['control.rate_hz']:g} Hz", "not stated"),
+        _row("rate estimate (paper-gain sets)",
+             "raw finite differences" if v["control.estimator"] == "fd" else v["control.estimator"],
              "the paper differentiates the pot's angle (section V)"),
-        _row("rod acceleration in the laws", c.thdd, "docs/model.md section 5"),
-        _row("torque allocation", c.allocation, "docs/model.md section 6"),
-        _row("potentiometer turns, ADC", f"{se.pot_turns:g} turns, {se.adc_bits} bit "
-             f"({math.degrees(se.rad_per_count):.3f} deg per code)", "model 533 comes in 3, 5, 10 turns"),
-        _row("upright on the ADC grid", f"code {se.upright_counts:g}", "a code's centre (.0) or edge (.5)"),
-        _row("initial angle", f"{s.theta0_deg:g} deg (trials: held at {op.get('trial_hold_deg', trial.get('hold_deg', '?'))} "
+        _row("rod acceleration in the laws", v["control.thdd"], "docs/model.md section 5"),
+        _row("torque allocation", v["control.allocation"], "docs/model.md section 6"),
+        _row("potentiometer turns, ADC", f"{v['sensor.pot_turns']:g} turns, {v['sensor.adc_bits']} bit "
+             f"({math.degrees(v['sensor.rad_per_count']):.3f} deg per code)", "model 533 comes in 3, 5, 10 turns"),
+        _row("upright on the ADC grid", f"code {v['sensor.upright_counts']:g}", "a code's centre (.0) or edge (.5)"),
+        _row("initial angle", f"{v['sim.theta0_deg']:g} deg (trials: held at "
+             f"{op.get('trial_hold_deg', trial.get('hold_deg', '?'))} "
              f"± {op.get('jitter_deg', '?')} deg)", "inferred from Table 1 (docs/model.md section 8)"),
         _row("index units", "deg, s (IAE deg s, ITAE deg s²)", "inferred (docs/model.md section 8)"),
-        _row("record length", f"{s.duration:g} s", "stated for RMS only"),
+        _row("record length", f"{v['sim.duration']:g} s", "stated for RMS only"),
     ]
 
 

@@ -1,7 +1,7 @@
 """Identification checked against what it should recover.
 
 On the virtual rig the truth is known (``params.yaml`` ``virtual_rig.truth``
-over the nominal values): each parameter gets truth, identified value,
+over the nominal values, as ``rwp model evidence`` writes it): each parameter gets truth, identified value,
 standard error and ``z = (identified - truth) / stderr``, with the paper's
 value beside it for reference (no z: the paper's rig is another rig). On
 hardware there is no truth; the table shows the paper's values and, when
@@ -21,32 +21,25 @@ from typing import Any, Mapping
 import numpy as np
 import pandas as pd
 
+from pipeline.errors import UserError
 from pipeline.report.tables import write_frame
 
 UNITS = {"Cv": "N m s/rad", "Cc": "N m", "Cq": "N m s²/rad²", "I": "kg m²", "K": "rad/(V s)", "tau": "s",
          "dead time": "s", "Kt": "N m/A", "Kv": "V s/rad", "Ra": "ohm", "b": "N m s/rad"}
 
 
-def truth_values(raw: Mapping[str, Any], wheels: str = "free", wheel: int = 2) -> dict[str, float]:
-    """The virtual rig's true values of what the fits estimate (``virtual_rig.truth`` over the nominal).
+def truth_values(truth: Mapping[str, Any], wheels: str = "free", wheel: int = 2) -> dict[str, float]:
+    """The virtual rig's true values of what the fits estimate, for the fits' wheel condition and wheel.
 
-    The drop fit sees the rod's apparent viscous friction: with free wheels the
-    bearings' drag adds about ``2 b`` (docs/model.md section 3); its inertia is
-    ``I_arm`` (free) or ``I_eq`` (locked). The step fit sees
-    ``K = (Kt/Ra) / (Kt Kv/Ra + b)`` and ``tau = J / (Kt Kv/Ra + b)`` (section 4).
+    ``truth``: ``rwp model evidence``'s ``truth`` (:func:`pipeline.model.evidence.truth_as_fitted`):
+    the rod's apparent viscous friction and inertia per wheel condition (free wheels add
+    about ``2 b`` of bearing drag, docs/model.md section 3), each wheel's ``K`` and ``tau``
+    (section 4), and the rest in common.
     """
-    from pipeline.rig.virtual import spec_from_dict
-
-    t = spec_from_dict(raw).truth
-    pl, fr, mo = t.plant, t.friction, t.motor
-    J = pl.J1 if wheel == 1 else pl.J2
-    damping = mo.Kt * mo.Kv / mo.Ra + mo.b
-    out = {"Cv": fr.Cv + (2 * mo.b if wheels == "free" else 0.0), "Cc": fr.Cc,
-           "I": pl.I_arm if wheels == "free" else pl.I_eq,
-           "K": (mo.Kt / mo.Ra) / damping, "tau": J / damping, "Kt": mo.Kt, "Kv": mo.Kv, "Ra": mo.Ra, "b": mo.b}
-    if hasattr(fr, "Cq"):
-        out["Cq"] = float(fr.Cq)
-    return out
+    try:
+        return {**truth["wheels"][wheels], **truth["common"], **truth["wheel"][str(wheel)]}
+    except KeyError as exc:
+        raise UserError(f"model evidence: the truth has no {exc} (rerun rwp model evidence)") from None
 
 
 def fitted(friction: Mapping[str, Any] | None, motor: Mapping[str, Any] | None) -> dict[str, tuple]:

@@ -41,7 +41,7 @@ def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], pa
     return "\n".join(lines)
 
 
-def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_dir: Path, params,
+def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_dir: Path, values: Mapping[str, Any],
                    tunes: Mapping[str, Any] | None = None) -> str:
     """The paper's errata as a table, and the evidence that tells the two readings of eq. 1 apart."""
     import math
@@ -57,7 +57,7 @@ def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_di
     md = write_frame(pd.DataFrame(rows), "The two readings of eq. 1: open loop, both motors at 6 V, no gravity or "
                      "friction, 0.5 s; nominal motor and masses (params.yaml)", tab_dir, "errata_evidence")
     stall = ev["lagrange"]["stall_torque_on_rod_Nm"]
-    G = params.plant.G
+    G = values["plant.G"]
 
     def bound(cc: float) -> float:
         return math.degrees(math.asin(min(1.0, max(0.0, (stall - cc) / G))))
@@ -67,8 +67,8 @@ def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_di
     lines = ["## Model readings and errata", "", md_err, "",
              f"At 12 V and standstill the two motors put {stall:.3f} N m on the rod with the spin inertias, less "
              f"than G = {G:.3f} N m, and {ev['paper']['stall_torque_on_rod_Nm']:.2f} N m in eq. 1 as printed. "
-             f"The rod can be held from rest up to {bound(params.friction.Cc):.1f} deg from upright with the "
-             f"paper's Cc = {params.friction.Cc:g} N m"
+             f"The rod can be held from rest up to {bound(values['friction.Cc']):.1f} deg from upright with the "
+             f"paper's Cc = {values['friction.Cc']:g} N m"
              + (f" ({ident_bound:.1f} deg with the identified Cc, the bound in the tuning table)"
                 if ident_bound else "")
              + ". In the printed reading the motors never saturate and the simulated RMS voltages fall far below "
@@ -77,11 +77,11 @@ def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_di
     return "\n".join(lines + fig + [""])
 
 
-def unpublished_section(params, raw: Mapping[str, Any], tab_dir: Path) -> str:
-    """What the paper does not publish, with the value this report uses."""
+def unpublished_section(evidence, tab_dir: Path) -> str:
+    """What the paper does not publish, with the value this report uses (``evidence``: rwp model evidence's)."""
     from pipeline.report.glossary import unpublished_parameters
 
-    md = write_frame(pd.DataFrame(unpublished_parameters(params, raw)),
+    md = write_frame(pd.DataFrame(unpublished_parameters(evidence.values, evidence.operator, evidence.rig_trial)),
                      "Values the paper does not publish, as used here", tab_dir, "unpublished_parameters")
     return "\n".join(["## What the paper leaves open", "", md, ""])
 

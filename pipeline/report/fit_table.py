@@ -1,10 +1,10 @@
-"""The report's identification section: "identified vs paper" table and the fit figures.
+"""The report's identification section: "identified vs paper" table and the fit figures' captions.
 
-Reads the fit stages' JSON (``rwp fit friction``, ``rwp fit motor``) and the
-recordings they name (checked against their sha256), writes
-``tables/identified_vs_paper.{csv,md}`` and the figures, and returns the
-Markdown for ``report.md``. Where a recording's sidecar carries the virtual
-rig's truth, the table shows it too.
+Reads the fit stages' JSON (``rwp fit friction``, ``rwp fit motor``), writes
+``tables/identified_vs_paper.{csv,md}`` and returns the Markdown for
+``report.md`` around the fit figures (drawn by ``rwp fit figures``, which checks
+the recordings against the fits' sha256). Where a recording's sidecar carries
+the truth (``rwp synth``'s do), the table shows it too.
 """
 
 from __future__ import annotations
@@ -17,8 +17,6 @@ from typing import Any
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.identify.figures import drop_fit_figure, step_fit_figure
-from pipeline.identify.recording import read_drop, read_step
 from pipeline.io import write_csv, write_text
 
 
@@ -27,16 +25,6 @@ def _load(path: Path) -> dict[str, Any]:
         return json.loads(Path(path).read_text())
     except (OSError, json.JSONDecodeError) as exc:
         raise UserError(f"{path}: cannot read the fit ({exc})") from None
-
-
-def _recordings(fit: dict[str, Any], reader, where: Path) -> list:
-    recs = []
-    for src in fit["sources"]:
-        rec = reader(src["file"])
-        if rec.sha256 != src["sha256"]:
-            raise UserError(f"{src['file']}: changed since the fit in {where} (sha256 differs); rerun the fit")
-        recs.append(rec)
-    return recs
 
 
 def _fmt(v: float | None, se: float | None = None) -> str:
@@ -102,16 +90,15 @@ def markdown_table(table: list[dict[str, Any]]) -> str:
     return "\n".join(lines)
 
 
-def identification_section(friction_path: Path | None, motor_path: Path | None, fig_dir: Path,
-                           tab_dir: Path, out_dir: Path) -> tuple[str, list[Path]]:
-    """Write the table and figures; return the section's Markdown and the figure paths."""
+def identification_section(friction_path: Path | None, motor_path: Path | None, figs: list[Path],
+                           tab_dir: Path, out_dir: Path) -> str:
+    """Write the table; return the section's Markdown, citing the fit figures ``figs`` (under ``out_dir``)."""
     friction = _load(friction_path) if friction_path else None
     motor = _load(motor_path) if motor_path else None
     table = rows(friction, motor)
     write_csv(tab_dir / "identified_vs_paper.csv", pd.DataFrame(table))
     md_table = markdown_table(table)
     write_text(tab_dir / "identified_vs_paper.md", md_table + "\n")
-    figs: list[Path] = []
     lines = ["## Identification: identified vs paper", ""]
     if friction:
         src = ", ".join(Path(s["file"]).name for s in friction["sources"])
@@ -121,13 +108,10 @@ def identification_section(friction_path: Path | None, motor_path: Path | None, 
                      f"from free, {100 * friction['wheel_hypotheses']['rel_dev_locked']:+.1f}% from locked), "
                      f"RMS error {friction['rmse_deg']:.3g} deg over {friction['n_samples']} samples."
                      + "".join(f" Note: {n}." for n in friction.get("notes", [])))
-        figs += drop_fit_figure(friction, _recordings(friction, read_drop, friction_path),
-                                fig_dir / "fig2_drop_fit")
     if motor:
         lines.append(f"Motor from {len(motor['steps'])} clamped-rod step(s) on wheel {motor['wheel']}: "
                      f"K Kv = {motor['K_Kv']:.3f} (at most 1), drag ratio b / (Kt Kv / Ra) = "
                      f"{motor['drag_ratio']:.2f}; derived values rest on: {motor['assumption']}.")
-        figs += step_fit_figure(motor, _recordings(motor, read_step, motor_path), fig_dir / "motor_step_fit")
     lines += ["", "Uncertainties are 1 standard error from the fit's Jacobian scaled by the residual "
               "(friction: with the residuals' correlation, Newey-West). With free wheels, bearing drag "
               "between wheel and rod adds to the rod's apparent Cv.", "", md_table, ""]
@@ -141,7 +125,7 @@ def identification_section(friction_path: Path | None, motor_path: Path | None, 
                             for s in fit["sources"])
             lines += [f"![{path.stem}]({path.relative_to(out_dir).as_posix()})", "",
                       f"*{what}. Source: {src}. Files: `figures/{path.name}`, `figures/{path.stem}.pdf`.*", ""]
-    return "\n".join(lines), figs
+    return "\n".join(lines)
 
 
 def _source_kind(meta: dict[str, Any] | None) -> str:
