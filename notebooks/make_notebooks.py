@@ -67,7 +67,7 @@ NOTEBOOKS = {
                           "momentum about the pivot must stay constant; the stall torque on the rod must be "
                           "below `G` for a physical rig (docs/model.md section 2)."),
         new_code_cell("from pipeline.model.params import load_params\n"
-                      "from pipeline.report import errata\n"
+                      "from pipeline.model import evidence as errata\n"
                       "params = load_params(ROOT / 'params.yaml')\n"
                       "pd.DataFrame({k: v for k, v in errata.evidence(params).items() if k in errata.READINGS}).T"),
         new_code_cell("fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))\n"
