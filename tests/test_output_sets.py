@@ -112,11 +112,17 @@ def _interrupt_after(monkeypatch, n: int) -> list[tuple[Path, bytes]]:
 
 def _report_args(sim: Path, out: Path, *extra: str) -> list[str]:
     return ["report", "--sim-dir", str(sim), "--no-pdf", "--firmware-timing", str(sim / "none.json"),
+            "--model-evidence", str(sim.parent / "model"), "--estimate-figure", str(sim / "none"),
             "--out", str(out), "--params", str(ROOT / "params.yaml"), *extra]
 
 
-# a change to the first table the report writes (the unpublished parameters), and to the SMC's figures
+# a change to the SMC's parameters: the estimator figure's, and in the report the first table it
+# writes (the unpublished parameters, from the model evidence)
 CHANGED = ("--set", "control.smc.delta=0.2")
+
+
+def _report_changed(sim: Path) -> tuple[str, ...]:
+    return ("--model-evidence", str(sim.parent / "model_changed"))
 
 
 @pytest.fixture(scope="module")
@@ -126,6 +132,9 @@ def built_report(tmp_path_factory):
     sim = base / "sim"
     assert main(["simulate", "--controller", "pd", "--controller", "smc", "--duration", "0.5",
                  "--out-dir", str(sim), "--params", str(ROOT / "params.yaml")]) == 0
+    for name, extra in (("model", ()), ("model_changed", CHANGED)):
+        assert main(["model", "evidence", "--out-dir", str(base / name), "--params", str(ROOT / "params.yaml"),
+                     *extra]) == 0
     out = base / "reports"
     with pytest.MonkeyPatch.context() as mp:
         written = _interrupt_after(mp, 10**9)    # never interrupts: counts the files
@@ -147,7 +156,7 @@ def test_ctrl_c_after_the_reports_first_file_keeps_every_earlier_file(built_repo
     sim, out = _report_copy(built_report, tmp_path)
     before, dirs = _files(out), _dirs(out)
     written = _interrupt_after(monkeypatch, 1)
-    assert main(_report_args(sim, out, *CHANGED)) == 130
+    assert main(_report_args(sim, out, *_report_changed(sim))) == 130
     assert _files(out) == before and _dirs(out) == dirs     # byte for byte, and no temporary left
     (first, new), = written
     assert new != before[_set_name(first, out)], "the interrupted run had a new first file to lose"
@@ -158,7 +167,7 @@ def test_ctrl_c_before_the_reports_last_file_keeps_every_earlier_file(built_repo
     sim, out = _report_copy(built_report, tmp_path)
     before, dirs = _files(out), _dirs(out)
     written = _interrupt_after(monkeypatch, built_report[2] - 1)
-    assert main(_report_args(sim, out, *CHANGED)) == 130
+    assert main(_report_args(sim, out, *_report_changed(sim))) == 130
     assert _files(out) == before and _dirs(out) == dirs
     assert any(new != before[_set_name(p, out)] for p, new in written)
 

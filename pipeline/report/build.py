@@ -390,10 +390,16 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
                                         values, inp["tunes"]))
     figs += ev_figs
 
-    est_figs = copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
-                            "rwp estimate figure, the estimate_figure stage")
-    body.append(sections.estimator_section(inp["evaluation"], _images(est_figs, out, "simulated recordings, "
-                                                                      "the rig's sensor"), tab_dir))
+    if (Path(args.estimate_figure) / "estimate_theta_dot.png").is_file():
+        est_figs = copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
+                                "rwp estimate figure, the estimate_figure stage")
+        est_md = _images(est_figs, out, "simulated recordings, the rig's sensor")
+    else:
+        est_figs, est_md = [], [f"No estimator figure (`rwp estimate figure --out-dir {args.estimate_figure}`, "
+                                "the estimate_figure stage).", ""]
+        print(f"rwp: warning: {args.estimate_figure}: no estimate_theta_dot.png; the report goes without the "
+              "estimator figure", file=sys.stderr)
+    body.append(sections.estimator_section(inp["evaluation"], est_md, tab_dir))
     figs += est_figs
 
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)

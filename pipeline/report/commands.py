@@ -9,6 +9,6 @@ def register(sub: argparse._SubParsersAction) -> None:
     from pipeline.report.build import add_arguments, run
 
     p = sub.add_parser("report", help="regenerate the paper's tables and figures",
-                       description="Build reports/ from the simulation (and later trial) outputs.")
+                       description="Build reports/ from the pipeline stages' outputs (it reads files only).")
     add_arguments(p)
     p.set_defaults(func=run)
