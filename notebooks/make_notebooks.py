@@ -20,7 +20,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 import pandas as pd
 from pipeline.report import loaders
-from pipeline.report.style import RC, COLUMN_WIDTH_IN, HEIGHT_IN, LINE_STYLE, LABEL
+from pipeline.plotstyle import RC, COLUMN_WIDTH_IN, HEIGHT_IN, LINE_STYLE, LABEL
 plt.rcParams.update(RC)
 ROOT = loaders.repo_root()
 PROC = ROOT / "data" / "processed"
@@ -40,7 +40,7 @@ NOTEBOOKS = {
                       "      '| firmware', drop_meta.get('firmware'), '| captured', drop_meta.get('started_utc'))\n"
                       "print('wheels:', friction['wheels'], '| RMS error', round(friction['rmse_deg'], 4), 'deg')"),
         new_markdown_cell("## Identified vs the paper (1 standard error)"),
-        new_code_cell("from pipeline.identify.report_section import rows\n"
+        new_code_cell("from pipeline.report.fit_table import rows\n"
                       "table = pd.DataFrame(rows(friction, motor))\n"
                       "table[['parameter', 'unit', 'identified', 'stderr', 'paper', 'identified_minus_paper_rel']]"),
         new_markdown_cell("## The drop test (paper Fig. 2): recorded angle and the fitted model"),
@@ -68,7 +68,7 @@ NOTEBOOKS = {
                           "momentum about the pivot must stay constant; the stall torque on the rod must be "
                           "below `G` for a physical rig (docs/model.md section 2)."),
         new_code_cell("from pipeline.model.params import load_params\n"
-                      "from pipeline.report import errata\n"
+                      "from pipeline.model import evidence as errata\n"
                       "params = load_params(ROOT / 'params.yaml')\n"
                       "pd.DataFrame({k: v for k, v in errata.evidence(params).items() if k in errata.READINGS}).T"),
         new_code_cell("fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))\n"

@@ -13,7 +13,7 @@ from typing import Mapping
 import numpy as np
 import pandas as pd
 
-from pipeline.report.style import (COLUMN_WIDTH_IN, HEIGHT_IN, LABEL, LINE_STYLE, NUMERICAL,
+from pipeline.plotstyle import (COLUMN_WIDTH_IN, HEIGHT_IN, LABEL, LINE_STYLE, NUMERICAL,
                                    SLIDING_LINE, label_source, legend_above, paper_style, pid_style, save)
 
 ORDER = ("pd", "smc", "pid")
@@ -124,28 +124,12 @@ def fig5_panels(runs: Mapping[str, list[pd.DataFrame]], kind_word: str, stem: Pa
         return save(fig, stem)
 
 
-def smoothed_rate(df: pd.DataFrame, params) -> tuple[np.ndarray, np.ndarray] | None:
-    """Offline (non-causal) smoothed angle [rad] and rate [rad/s] of a recording: the kinematic RTS smoother.
-
-    Drawn beside the rig's own estimate, labelled as offline: the firmware could not have had it.
-    """
-    from pipeline.estimate import kalman, models
-
-    t = df["t_s"].to_numpy()
-    if t.size < 8:
-        return None
-    ts = float(np.median(np.diff(t)))
-    model = models.kinematic(ts, params.estimate.jerk_psd, models.measurement_variance(params))
-    _, sm = kalman.rts_smoother(model, df["theta_rad"].to_numpy())
-    return sm.x[:, 0], sm.x[:, 1]
-
-
 def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Path,
                smc_experimental: pd.DataFrame | None = None, kind_word: str = "trial") -> list[Path]:
     """Fig. 7: error configuration space (e, e') of the SMC with the sliding line ``e' = -gamma e``."""
     import matplotlib.pyplot as plt
 
-    from pipeline.report.style import EXPERIMENTAL
+    from pipeline.plotstyle import EXPERIMENTAL
 
     with paper_style():
         fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
@@ -182,7 +166,7 @@ def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
     """Fig. 8: the sliding function against time."""
     import matplotlib.pyplot as plt
 
-    from pipeline.report.style import EXPERIMENTAL
+    from pipeline.plotstyle import EXPERIMENTAL
 
     with paper_style():
         fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN))
