@@ -459,6 +459,11 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m, "simulated_trial": as_m,
                                       "trial_agreement": agreement, "summary": found,
                                       "settle_band_deg": band,
+                                      # the fits beside the truth or the previous fit: `dvc metrics diff`
+                                      # shows what a re-fit changed
+                                      "identification": {r["parameter"]: {k: v for k, v in r.items()
+                                                                          if k != "parameter"}
+                                                         for r in ident_rows or []},
                                       "errata": ev, "region_of_attraction": {
                                           law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}
                                           for law, d in roa.items()},
