@@ -163,7 +163,8 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
     _copy_tree(work)
     proc = work / "data" / "processed"
     old_params = yaml.safe_load((work / "params.yaml").read_text())
-    old_truth = old_params["virtual_rig"]["truth"]["friction"]
+    # float(): PyYAML (YAML 1.1) reads an exponent without a dot, such as 7e-5, as a string
+    old_truth = {k: float(old_params["virtual_rig"]["truth"]["friction"][k]) for k in REBUILT}
     assert all(old_truth[k] != v for k, v in REBUILT.items()), "params.yaml's truth is the rebuilt one already"
     for name in ("friction.json", "motor.json"):
         assert (proc / name).is_file(), f"data/processed/{name} (git-tracked) is missing: no previous fit"
@@ -195,11 +196,11 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
     say(f"dvc repro in {work} (truth Cv {REBUILT['Cv']}, Cc {REBUILT['Cc']})")
     _run(dvc + ["repro", "--no-run-cache"], work, env, say, log)
     _run(dvc + ["status"], work, env, say, log)
-    assert "up to date" in log[-1] or any("up to date" in ln for ln in log[-3:]), "\n".join(log[-20:])
+    assert any("up to date" in ln for ln in log[-3:]), "a second repro would run:\n" + "\n".join(log[-20:])
 
     # 1. the drop fit recovers the rebuilt friction within its own stderr, and tells it from the old
     fit = json.loads((proc / "friction.json").read_text())
-    b = old_params["virtual_rig"]["truth"]["motor"]["b"]
+    b = float(old_params["virtual_rig"]["truth"]["motor"]["b"])
     # free wheels: the rod's apparent viscous friction carries twice the wheels' bearing drag
     # (docs/model.md section 3); the drop runs with the motors off, so the wheels are free
     assert fit["wheels"] == "free", fit["wheels"]
@@ -238,7 +239,8 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
     lock = yaml.safe_load((work / "dvc.lock").read_text())["stages"]
     friction_md5 = hashlib.md5((proc / "friction.json").read_bytes()).hexdigest()
     drop_sha = _sha256(proc / "drop" / "drop.csv")
-    plant, motor_p = old_params["plant"], old_params["motor"]
+    plant = {k: float(old_params["plant"][k]) for k in ("m1", "m2", "g", "l")}
+    v_max = float(old_params["motor"]["v_max"])
     G = (plant["m1"] - plant["m2"]) * plant["g"] * plant["l"] / 2      # docs/model.md section 1
     for law in LAWS:
         tuned = yaml.safe_load((proc / "tune" / f"{law}_tuned.yaml").read_text())
@@ -253,7 +255,7 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
         assert tuned["values"] != old_tunes[law]["values"], f"{law}: the tuned values are the old run's"
         # holding the rod from rest needs G sin(theta0) + Cc < 2 Kt V_max / Ra (docs/model.md
         # section 4): the tuning's bound is the rebuilt bearing's (1.8 % of G higher Cc: 1.4 deg)
-        stall2 = 2 * ident["motor"]["Kt"] * motor_p["v_max"] / ident["motor"]["Ra"]
+        stall2 = 2 * ident["motor"]["Kt"] * v_max / ident["motor"]["Ra"]
         bound = tuned["region_of_attraction"]["physical_bound_deg"]
         assert math.sin(math.radians(bound)) * G == pytest.approx(stall2 - fit["Cc"], rel=1e-9), bound
         trial = json.loads((proc / "trial" / f"tuned_{law}.json").read_text())
