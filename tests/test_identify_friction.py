@@ -197,3 +197,26 @@ def test_adc_noise_is_recovered_from_the_residual_beyond_quantisation(noise_coun
     """
     out = fit_friction(cases.drops("free", quantised=True, noise_counts=noise_counts), cases.fit_params())
     assert out["adc_noise_counts"] == pytest.approx(noise_counts, abs=0.03)
+
+
+def test_unquantised_noise_is_measured_over_the_whole_swing():
+    """An unquantised angle with 1 count (1.05 deg on a 3-turn 10-bit pot) of white noise.
+
+    Without a sensor step the noise is the only motion threshold: taken as 0,
+    every noisy wiggle is a "turning point" and the fit is nonsense. The noise
+    estimate (robust spread of third differences) has a relative error of about
+    1.5/sqrt(n) ~ 2% over 10 000 samples, plus the swing's own third difference
+    (far below); 10% allowed. The fit then lands within 3 stderr of the truth.
+    """
+    params = cases.truth_params(3.0, 1.0)
+    frame, meta = synth_drop(params, theta0_deg=80.0, duration_s=20.0, t_release_s=0.4, offset_rad=0.02,
+                             quantised=False, noise_counts=1.0, seed=5)
+    rec = from_frame(frame, meta, "unquantised.csv")
+    w = prepare_drop(rec)
+    count = 2 * math.pi * 3.0 / 1024
+    assert w.quantum_rad == 0.0 and w.noise_rad == pytest.approx(count, rel=0.10)
+    assert w.start == "release from rest" and w.settled
+    out = fit_friction([rec], cases.fit_params(), model="vc")
+    assert out["verdict"] == "good", out["verdict_reason"]
+    for key, truth in (("Cv", cases.TRUTH_CV), ("Cc", cases.TRUTH_CC), ("I", cases.truth_inertia("free"))):
+        assert abs(out[key] - truth) < 3 * out[f"{key}_stderr"], key

@@ -80,19 +80,17 @@ def test_friction_stderr_covers_the_truth_small():
     assert np.all(hits >= min_hits(12)), hits
 
 
-# Known shortfalls of the friction fit's stderrs, kept visible (strict: the test fails once they are fixed):
+# Known shortfall of the friction fit's stderrs, kept visible (strict: the test fails once it is fixed):
 # with the pot's quantisation and no noise the residual is deterministic and 2 stderr cover 82-94% of the
-# truths; with 1 count of unquantised noise some fits put a friction term on its bound with a stderr of 0.
+# truths.
 _STDERR_SHORT = pytest.mark.xfail(strict=True, raises=AssertionError,
                                   reason="deterministic quantisation residual: stderrs understate (82-94%)")
-_STDERR_ZERO = pytest.mark.xfail(strict=True, raises=(ZeroDivisionError, ValueError),
-                                 reason="a friction term on its bound is reported with a stderr of 0")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pot_turns,noise,quantised", [
     (3.0, 0.3, True), (10.0, 0.3, True), pytest.param(3.0, 0.0, True, marks=_STDERR_SHORT),
-    pytest.param(3.0, 1.0, False, marks=_STDERR_ZERO)],
+    (3.0, 1.0, False)],
     ids=["3turn-noise", "10turn-noise", "3turn-clean", "unquantised-noise"])
 def test_friction_stderr_coverage_monte_carlo(pot_turns, noise, quantised):
     """100 drops per sensor configuration: coverage of 2 stderr at least the binomial bound of 95%."""

@@ -37,7 +37,7 @@ class DropWindow:
     t_s: np.ndarray           # window times [s]
     theta_rad: np.ndarray     # window angles as recorded [rad]
     quantum_rad: float        # angle sensor step (0 if not quantised) [rad]
-    noise_rad: float          # white-noise level [rad, 1 sigma] (0 where no rest shows it)
+    noise_rad: float          # white-noise level [rad, 1 sigma] (0 where no rest shows it on a quantised sensor)
     threshold_rad: float      # "moving" threshold used for the window [rad]
     first: int                # index of the window's first sample in the recording
     last: int                 # one past its last
@@ -85,13 +85,25 @@ def _hanging(y: np.ndarray) -> float:
 
 
 def _noise(y: np.ndarray, t: np.ndarray, q: float) -> tuple[float, bool]:
-    """White noise [rad] from a final stretch at rest (the last second), and whether it rests."""
+    """White noise [rad] and whether the rod rests over the last second.
+
+    A quantised sensor's noise shows at rest only (a moving rod's codes change
+    anyway): the spread of the last second's steps, if it rests. An unquantised
+    one's shows everywhere: the robust spread of the third differences over
+    the whole record (white noise gives ``20 sigma^2``; a swing's own third
+    difference, ``omega^3 A dt^3``, is far below any real noise at 20 Hz and
+    up), and the rod rests if the last second spans no more than that noise.
+    """
     k = max(int(np.searchsorted(t, t[-1] - 1.0)), 0)
     k = min(k, t.size - 20)
     tail = y[max(k, 0):]
-    sigma = float(np.std(np.diff(tail)) / math.sqrt(2)) if tail.size > 2 else 0.0
     span = float(np.ptp(tail))
-    rests = span <= max(3 * q, 1e-6) or (q == 0 and span <= 8 * sigma + 1e-9 and sigma < math.radians(0.05))
+    if q == 0:
+        d3 = np.diff(y, 3)
+        sigma = float(1.4826 * np.median(np.abs(d3 - np.median(d3))) / math.sqrt(20)) if d3.size else 0.0
+        return sigma, span <= 8 * sigma + 1e-6
+    sigma = float(np.std(np.diff(tail)) / math.sqrt(2)) if tail.size > 2 else 0.0
+    rests = span <= max(3 * q, 1e-6)
     return (sigma if rests else 0.0), rests
 
 
