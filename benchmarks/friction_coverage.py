@@ -7,8 +7,8 @@ a 4000-count encoder and a 10-bit 3-turn potentiometer. Each recording is fitted
 alone, twice:
 
 - with the right model (``vcq`` where the truth has drag, ``vc`` where not):
-  the share of true values (``Cv``, ``Cc``, ``I``, and ``Cq``) inside 2 stderr,
-  target >= 90%;
+  the share of true values (``Cv``, ``Cc``, ``I``, and ``Cq``) inside 2 stderr
+  (below the one-sided limit for a term the fit puts on its bound 0), target >= 90%;
 - with the wrong model (``vc`` on drag data): the share flagged ``misfit``,
   target >= 90%;
 
@@ -82,7 +82,10 @@ def main() -> None:
             out = fit_friction([rec], told, model=right)
             keys = ("Cv", "Cc", "I") + (("Cq",) if right == "vcq" else ())
             for key in keys:
-                ok = abs(out[key] - truth[key]) <= 2 * out[f"{key}_stderr"]
+                if key in out["at_bounds"]:     # on its bound 0: the one-sided limit (the bound holds it above)
+                    ok = truth[key] <= out[f"{key}_upper"]
+                else:
+                    ok = abs(out[key] - truth[key]) <= 2 * out[f"{key}_stderr"]
                 hits += ok
                 case["hits"] += ok
             total += len(keys)

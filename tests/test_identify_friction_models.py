@@ -80,6 +80,31 @@ def test_no_drag_in_the_data_keeps_vc_or_finds_cq_near_zero():
     assert out["Cv"] == pytest.approx(cases.TRUTH_CV, rel=0.05)
 
 
+@pytest.mark.parametrize("seed", [0, 3])
+def test_no_drag_fitted_with_drag_puts_cq_on_its_bound_with_a_one_sided_limit(seed):
+    """No drag in the truth, vcq told: these two recordings' fits end with Cq on its bound 0.
+
+    Cq = 0 is a physical answer, not a failure: the verdict stays good, Cq is
+    listed in ``at_bounds`` with an upper limit 2 stderr above 0 that holds the
+    truth, and its stderr is the unconstrained problem's (never 0). Terms off
+    their bound get no one-sided limit.
+    """
+    frame, meta = synth_drop(_params(0.0), theta0_deg=80.0, duration_s=20.0, t_release_s=0.4, offset_rad=0.02,
+                             quantised=True, noise_counts=0.3, seed=seed)
+    out = _fit(frame, meta, model="vcq")
+    assert out["verdict"] == "good" and out["at_bounds"] == ["Cq"]
+    assert out["Cq_stderr"] > 0 and out["Cq_upper"] == pytest.approx(out["Cq"] + 2 * out["Cq_stderr"])
+    assert "Cv_upper" not in out and "Cc_upper" not in out
+    assert any("Cq is at its bound 0" in n for n in out["notes"])
+
+
+def test_cq_is_not_given_a_stderr_when_the_model_has_no_drag():
+    frame, meta = synth_drop(_params(0.0), theta0_deg=80.0, duration_s=12.0, t_release_s=0.4,
+                             quantised=True, noise_counts=0.3, seed=1)
+    out = _fit(frame, meta, model="vc")
+    assert out["Cq"] == 0.0 and out["Cq_stderr"] is None and out["at_bounds"] == []
+
+
 @pytest.mark.parametrize("case", ["mid-swing", "hand-held"])
 def test_any_start(case):
     """A log that begins 1.3 s after the release (no rest, no release in it), and one whose

@@ -34,15 +34,24 @@ def _drop_runs(n: int, pot_turns: float, noise_counts: float, quantised: bool, s
     rng = np.random.default_rng(seed)
     params = cases.truth_params(pot_turns, noise_counts)
     truth = {"Cv": cases.TRUTH_CV, "Cc": cases.TRUTH_CC, "I": cases.truth_inertia("free")}
-    z = []
+    z, hit = [], []
     for _ in range(n):
         frame, meta = synth_drop(params, theta0_deg=rng.uniform(60, 120), duration_s=20.0,
                                  t_release_s=rng.uniform(0.2, 0.8), offset_rad=rng.uniform(-0.05, 0.05),
                                  quantised=quantised, noise_counts=noise_counts,
                                  seed=int(rng.integers(2**31)))
         out = fit_friction([from_frame(frame, meta, "mc.csv")], cases.fit_params())
+        assert all(out[f"{k}_stderr"] > 0 for k in truth), "a stderr of 0"
         z.append([(out[k] - truth[k]) / out[f"{k}_stderr"] for k in ("Cv", "Cc", "I")])
-    return np.array(z)
+        hit.append([_covers(out, k, truth[k]) for k in ("Cv", "Cc", "I")])
+    return np.array(z), np.array(hit)
+
+
+def _covers(out: dict, key: str, truth: float) -> bool:
+    """Truth inside 2 stderr; for a term on its bound 0, below its one-sided limit (the bound holds it above)."""
+    if key in out["at_bounds"]:
+        return truth <= out[f"{key}_upper"]
+    return abs(out[key] - truth) < 2 * out[f"{key}_stderr"]
 
 
 def _step_runs(n: int, seed: int):
@@ -75,8 +84,8 @@ def test_motor_stderr_covers_the_truth():
 
 def test_friction_stderr_covers_the_truth_small():
     """12 drops through a 3-turn pot with 0.3 counts of noise (the default run's version)."""
-    z = _drop_runs(12, 3.0, 0.3, True, seed=2)
-    hits = (np.abs(z) < 2).sum(axis=0)
+    _, hit = _drop_runs(12, 3.0, 0.3, True, seed=2)
+    hits = hit.sum(axis=0)
     assert np.all(hits >= min_hits(12)), hits
 
 
@@ -93,8 +102,11 @@ _STDERR_SHORT = pytest.mark.xfail(strict=True, raises=AssertionError,
     (3.0, 1.0, False)],
     ids=["3turn-noise", "10turn-noise", "3turn-clean", "unquantised-noise"])
 def test_friction_stderr_coverage_monte_carlo(pot_turns, noise, quantised):
-    """100 drops per sensor configuration: coverage of 2 stderr at least the binomial bound of 95%."""
-    z = _drop_runs(100, pot_turns, noise, quantised, seed=3)
-    hits = (np.abs(z) < 2).sum(axis=0)
+    """100 drops per sensor configuration: coverage of 2 stderr at least the binomial bound of 95%.
+
+    A friction term on its bound 0 counts as covered when the truth is below its one-sided limit.
+    """
+    z, hit = _drop_runs(100, pot_turns, noise, quantised, seed=3)
+    hits = hit.sum(axis=0)
     print(f"coverage Cv, Cc, I: {hits / 100}; std z {z.std(axis=0)}; mean z {z.mean(axis=0)}")
     assert np.all(hits >= min_hits(100)), hits

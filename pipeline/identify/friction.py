@@ -31,7 +31,10 @@ several recordings each is also fitted alone and the spread between them
 
 Verdicts: ``good``; ``misfit`` (exit 0, with the likely cause and remedy in one
 line); ``unusable`` (:class:`~pipeline.errors.UserError`, exit 2, no output):
-fewer than two full swings, no motion, not converged, ``G/I`` at its bound.
+fewer than two full swings, no motion, not converged, ``G/I`` at its bound (an
+artificial box edge), a stderr of 0. A friction term on its natural bound 0
+("no such friction") is not a failure: it is listed in ``at_bounds`` with a
+one-sided upper limit ``<name>_upper`` instead of a symmetric interval.
 """
 
 from __future__ import annotations
@@ -604,7 +607,8 @@ def fit_friction(recordings: list[Recording], params: Params,
         JSON-ready: ``model``, ``Cv``, ``Cc``, ``Cq`` [N m s^2/rad^2], ``I``
         with their ``*_stderr``; ``verdict`` and ``verdict_reason``;
         ``candidates`` (every model fitted: values, stderr, rmse_deg, bic);
-        ``choice`` (why); ``swings_used``; the ratios; ``wheels``;
+        ``choice`` (why); ``at_bounds`` (friction terms at 0) with
+        ``<name>_upper`` (one-sided 2-stderr limit) for each; ``swings_used``; the ratios; ``wheels``;
         ``correlation``; ``rmse_deg``; ``drops`` (per recording); ``sources``.
 
     Raises
@@ -662,7 +666,12 @@ def fit_friction(recordings: list[Recording], params: Params,
         for p2 in keys[i1 + 1:]:
             s12 = se_hac[p1] * se_hac[p2]
             corr[f"{p1}_{p2}"] = float(grads[p1] @ cov_hac @ grads[p2] / s12) if s12 > 0 else 0.0
-    notes = _notes(vals, se, corr, hyp, chosen_name)
+    bounded, upper = _at_natural_bound(keys, fit["sol"].active_mask, vals, se, names, chosen_name)
+    for k in keys:
+        if not se[k] > 0.0:
+            raise UserError(f"{names}: the friction fit ({chosen_name}) gives {k} a standard error of 0: "
+                            "the recordings do not constrain it (a Jacobian blind to it); no value can be trusted")
+    notes = _notes(vals, se, corr, hyp, chosen_name, bounded)
     if verdict == "misfit":
         notes.insert(0, f"misfit: {reason}")
     per_drop = []
@@ -706,7 +715,7 @@ def fit_friction(recordings: list[Recording], params: Params,
         "model": chosen_name, "verdict": verdict, "verdict_reason": reason,
         "choice": why, "candidates": candidates,
         "Cv": float(vals["Cv"]), "Cv_stderr": se["Cv"], "Cc": float(vals["Cc"]), "Cc_stderr": se["Cc"],
-        "Cq": float(vals["Cq"]), "Cq_stderr": se["Cq"] if chosen_name == "vcq" else 0.0,
+        "Cq": float(vals["Cq"]), "Cq_stderr": se["Cq"] if chosen_name == "vcq" else None,
         "I": float(I), "I_stderr": se["I"],
         "G_over_I": float(a), "G_over_I_stderr": float(math.sqrt(cov_hac[0, 0])),
         "Cv_over_I": float(c), "Cc_over_I": float(d), "Cq_over_I": float(e),
@@ -730,8 +739,8 @@ def fit_friction(recordings: list[Recording], params: Params,
             "dt": settings.dt,
         },
         "correlation": corr,
-        "at_bounds": [n for n, v in (("Cv", c), ("Cc", d), ("Cq", e)) if v <= 0.0
-                      and (n != "Cq" or chosen_name == "vcq")],
+        "at_bounds": bounded,
+        **{f"{k}_upper": u for k, u in upper.items()},
         "notes": notes,
         "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac', bounds)",
                    "nfev": int(sol.nfev), "njev": int(sol.njev or 0), "message": sol.message,
@@ -743,14 +752,42 @@ def fit_friction(recordings: list[Recording], params: Params,
     }
 
 
+def _at_natural_bound(keys: tuple[str, ...], active: np.ndarray, vals: dict[str, float],
+                      se: dict[str, float], names: str, model: str) -> tuple[list[str], dict[str, float]]:
+    """Friction terms on their bound 0, and a one-sided upper limit for each.
+
+    ``Cv = 0``, ``Cc = 0`` or ``Cq = 0`` is a physical answer ("no such
+    friction"), not a solver stuck on a box edge: the term is listed in
+    ``at_bounds`` and given ``<name>_upper``, the one-sided 97.7% limit (2
+    stderr above the bound, the stderr from the unconstrained problem's
+    Jacobian there; conservative when the unconstrained optimum lies below 0).
+    A bounded term whose stderr is 0 (a Jacobian blind to it) cannot be judged
+    at all: unusable. ``I`` has no natural bound (``G/I`` at its bound is
+    refused in the fit). On the bound: the solver's active mask says so, or the
+    value is within a thousandth of its stderr of 0 (the trust-region
+    reflective solver stays strictly inside and may not flag it).
+    """
+    bounded, upper = [], {}
+    for k, name in enumerate(("Cv", "Cc", "Cq"), start=1):
+        if name not in keys or not (active[k] != 0 or vals[name] <= 1e-3 * se[name]):
+            continue
+        if not se[name] > 0.0:
+            raise UserError(f"{names}: {name} sits on its bound 0 with no measurable effect on the fit ({model}): "
+                            "the recordings cannot bound it")
+        bounded.append(name)
+        upper[name] = float(vals[name] + 2.0 * se[name])
+    return bounded, upper
+
+
 def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
-           model: str) -> list[str]:
+           model: str, bounded: list[str]) -> list[str]:
     """What a user should know before trusting the numbers (empty when nothing stands out)."""
     notes = []
     for name in ("Cv", "Cc") + (("Cq",) if model == "vcq" else ()):
         value = vals[name]
-        if value <= 0.0:
-            notes.append(f"{name} is at its bound 0: the recordings show no {name} (or cannot tell it apart)")
+        if name in bounded:
+            notes.append(f"{name} is at its bound 0: the recordings show no {name} (or cannot tell it apart); "
+                         f"{name} < {2 * se[name]:.3g} (one-sided, 2 stderr: {name}_upper)")
         elif se[name] > 0.25 * value:
             size = f"{100 * se[name] / value:.0f}% of it" if se[name] < value else "larger than the value"
             notes.append(f"{name} is poorly determined (stderr {size}): "
