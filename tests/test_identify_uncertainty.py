@@ -89,17 +89,9 @@ def test_friction_stderr_covers_the_truth_small():
     assert np.all(hits >= min_hits(12)), hits
 
 
-# Known shortfall of the friction fit's stderrs, kept visible (strict: the test fails once it is fixed):
-# with the pot's quantisation and no noise the residual is deterministic and 2 stderr cover 82-94% of the
-# truths.
-_STDERR_SHORT = pytest.mark.xfail(strict=True, raises=AssertionError,
-                                  reason="deterministic quantisation residual: stderrs understate (82-94%)")
-
-
 @pytest.mark.slow
 @pytest.mark.parametrize("pot_turns,noise,quantised", [
-    (3.0, 0.3, True), (10.0, 0.3, True), pytest.param(3.0, 0.0, True, marks=_STDERR_SHORT),
-    (3.0, 1.0, False)],
+    (3.0, 0.3, True), (10.0, 0.3, True), (3.0, 0.0, True), (3.0, 1.0, False)],
     ids=["3turn-noise", "10turn-noise", "3turn-clean", "unquantised-noise"])
 def test_friction_stderr_coverage_monte_carlo(pot_turns, noise, quantised):
     """100 drops per sensor configuration: coverage of 2 stderr at least the binomial bound of 95%.

@@ -15,7 +15,8 @@ neighbouring ones and keeps the lowest (see :func:`_other_stick_basins`). With `
 Two friction models are candidates: ``vc`` (viscous + Coulomb, the paper's)
 and ``vcq`` (plus quadratic drag). ``auto`` fits both and keeps ``vcq`` only
 if its BIC, counted on the residuals' effective number of independent samples,
-is lower and ``Cq`` is above twice its standard error, or if ``vc`` leaves a
+is lower and ``Cq`` is above ``sqrt(ln n_eff)`` (at least 2) standard errors
+(see :func:`_choose`), or if ``vc`` leaves a
 structured residual that ``vcq`` removes. The structure check looks at the
 amplitude error swing by swing: a model whose damping has the wrong amplitude
 dependence leaves a smooth pattern there (see :func:`swing_structure`).
@@ -524,20 +525,31 @@ def _values(fit: dict[str, Any], G: float) -> tuple[dict[str, float], dict[str, 
 
 
 def _choose(fits: dict[str, dict[str, Any]], G: float) -> tuple[str, str]:
-    """Which candidate ``auto`` keeps and why (one line)."""
+    """Which candidate ``auto`` keeps and why (one line).
+
+    Besides a lower BIC, ``Cq`` must stand out of its robust stderr by Schwarz's
+    penalty for one parameter, ``z^2 > ln(n_eff)`` (BIC on the Wald statistic,
+    at least 2): the RSS-based BIC takes the residual for Gaussian white noise,
+    and a deterministic quantisation residual makes its gap hundreds where the
+    robust z is 2-3. Kept at ``z > 2``, a noiseless pot log of a rod without
+    drag chose vcq one time in nine, and Cv, Cc came out selection-biased by
+    2.4 stderr (tests/test_identify_uncertainty.py, 3turn-clean).
+    """
     vc, vcq = fits["vc"], fits["vcq"]
     vals, se, _ = _values(vcq, G)
     z = vals["Cq"] / se["Cq"] if se["Cq"] > 0 else 0.0
+    z_min = max(2.0, math.sqrt(math.log(max(vcq["cov"]["n_eff"], 1.0))))
     dbic = vcq["bic"] - vc["bic"]
     if vc["structure"]["structured"] and not vcq["structure"]["structured"]:
         return "vcq", (f"vc leaves a structured swing pattern (p = {vc['structure']['p_value']:.1g}) that vcq "
                        f"removes; BIC {dbic:+.1f}, Cq = {z:.1f} stderr")
-    if vc["structure"]["structured"] and vcq["structure"]["structured"] and dbic < 0 and z > 2:
+    if vc["structure"]["structured"] and vcq["structure"]["structured"] and dbic < 0 and z > z_min:
         return "vcq", f"both leave a swing pattern; vcq has the lower BIC ({dbic:+.1f}), Cq {z:.1f} stderr"
-    if dbic < 0 and z > 2:
-        return "vcq", f"vcq has the lower BIC ({dbic:+.1f}) and Cq is {z:.1f} stderr above 0"
+    if dbic < 0 and z > z_min:
+        return "vcq", f"vcq has the lower BIC ({dbic:+.1f}) and Cq is {z:.1f} stderr above 0 (> {z_min:.1f})"
     if dbic < 0:
-        return "vc", f"Cq is only {z:.1f} stderr above 0 (BIC {dbic:+.1f}): no drag shows; vc kept"
+        return "vc", (f"Cq is only {z:.1f} stderr above 0, below sqrt(ln n_eff) = {z_min:.1f} "
+                      f"(BIC {dbic:+.1f}): no drag shows; vc kept")
     return "vc", f"vc has the lower BIC (vcq {dbic:+.1f}); Cq = {z:.1f} stderr"
 
 
