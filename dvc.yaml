@@ -10,23 +10,42 @@ stages:
   capture_drop:
     cmd: rwp capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv
     deps:
-      - pipeline/vrig/serve.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
-      - pipeline/recording.py
-      - pipeline/rig
-      - pipeline/model
-      - pipeline/control
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/cli.py
-      - pipeline/cliutil.py
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/io.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -48,23 +67,42 @@ stages:
   capture_step:
     cmd: rwp capture step --from-params --no-progress --out data/raw/pipeline/step.csv
     deps:
-      - pipeline/vrig/serve.py
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
-      - pipeline/recording.py
-      - pipeline/rig
-      - pipeline/model
-      - pipeline/control
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/cli.py
-      - pipeline/cliutil.py
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/io.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -86,39 +124,46 @@ stages:
   ingest:
     cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
     deps:
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/__init__.py
-      - pipeline/recording.py
-      - pipeline/rig/calibrate.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/check.py
-      - pipeline/rig/operator_commands.py
-      - pipeline/rig/readout.py
-      - pipeline/rig/locks.py
       - data/raw/pipeline/drop.csv
       - data/raw/pipeline/drop.meta.json
       - data/raw/pipeline/step.csv
       - data/raw/pipeline/step.meta.json
-      - pipeline/rig/ingest.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/model
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
       - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/commands.py
-      - pipeline/vrig/simavr_firmware.py
+      - pipeline/rig/check.py
+      - pipeline/rig/ingest.py
       - pipeline/rig/link.py
+      - pipeline/rig/locks.py
       - pipeline/rig/protocol.py
-      - pipeline/vrig/pty.py
       - pipeline/rig/rawfile.py
-      - pipeline/vrig/python_firmware.py
+      - pipeline/rig/readout.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
@@ -130,20 +175,30 @@ stages:
   estimate_tune:
     cmd: rwp estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json
     deps:
-      - pipeline/recording.py
       - data/processed/drop/drop.csv
-      - pipeline/estimate
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate
       - pipeline/io.py
-      - pipeline/model
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/plotstyle.py
-      - pipeline/sim
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
       - pipeline/yamlio.py
     params:
       - sensor
@@ -158,20 +213,30 @@ stages:
       rwp estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model
       --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
     deps:
-      - pipeline/recording.py
       - data/processed/estimator.json
-      - pipeline/estimate
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate
       - pipeline/io.py
-      - pipeline/model
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/plotstyle.py
-      - pipeline/sim
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
       - pipeline/yamlio.py
     params:
       - estimate
@@ -189,20 +254,30 @@ stages:
   estimate_eval:
     cmd: rwp estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json
     deps:
-      - pipeline/recording.py
       - data/processed/estimator.json
-      - pipeline/estimate
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/model
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate
       - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -220,21 +295,42 @@ stages:
   fit_friction:
     cmd: rwp fit friction data/processed/drop/drop.csv --out data/processed/friction.json
     deps:
-      - pipeline/recording.py
       - data/processed/drop/drop.csv
       - data/processed/drop/drop.meta.json
-      - pipeline/identify
-      - pipeline/model
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/identify/__init__.py
+      - pipeline/identify/config.py
+      - pipeline/identify/drop_model.py
+      - pipeline/identify/drop_prep.py
+      - pipeline/identify/figures.py
+      - pipeline/identify/friction.py
+      - pipeline/identify/motor_fit.py
+      - pipeline/identify/motor_models.py
+      - pipeline/identify/recording.py
       - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/motor.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/plotstyle.py
-      - pipeline/sim
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/sim/synthetic.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/fit.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -247,21 +343,42 @@ stages:
   fit_motor:
     cmd: rwp fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json
     deps:
-      - pipeline/recording.py
       - data/processed/step/step.csv
       - data/processed/step/step.meta.json
-      - pipeline/identify
-      - pipeline/model
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/identify/__init__.py
+      - pipeline/identify/config.py
+      - pipeline/identify/drop_model.py
+      - pipeline/identify/drop_prep.py
+      - pipeline/identify/figures.py
+      - pipeline/identify/friction.py
+      - pipeline/identify/motor_fit.py
+      - pipeline/identify/motor_models.py
+      - pipeline/identify/recording.py
       - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/motor.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/plotstyle.py
-      - pipeline/sim
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/sim/synthetic.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/fit.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -285,18 +402,29 @@ stages:
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
-      - pipeline/tune
-      - pipeline/estimate
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/model
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/tune.py
+      - pipeline/tune
       - pipeline/yamlio.py
     params:
       - plant
@@ -325,22 +453,36 @@ stages:
       rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
       --friction data/processed/friction.json --motor data/processed/motor.json
     deps:
-      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/rig
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -358,22 +500,36 @@ stages:
       --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/sim/published
     deps:
-      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/rig
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -394,26 +550,40 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_${item.set}.yaml
       --out-dir data/processed/sim/${item.set}
     deps:
-      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
       - data/processed/tune/pd_${item.set}.yaml
       - data/processed/tune/smc_${item.set}.yaml
       - data/processed/tune/pid_${item.set}.yaml
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/estimate
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/rig
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -427,30 +597,43 @@ stages:
       - data/processed/sim/${item.set}
 
   # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
-  # measured angle at the control rate by the trials' own metric code (pipeline/sim/as_trial.py)
+  # measured angle at the control rate by the trials' own metric code (pipeline/sim/measured_trials.py)
   simulate_as_trial_published:
     cmd: >-
       rwp simulate --controller smc --controller pd --controller pid --as-trial 32
       --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/sim_as_trial/published
     deps:
-      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/rig/trial.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/rig/__init__.py
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -473,27 +656,40 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
       --out-dir data/processed/sim_as_trial/tuned
     deps:
-      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
       - data/processed/tune/pd_tuned.yaml
       - data/processed/tune/smc_tuned.yaml
       - data/processed/tune/pid_tuned.yaml
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/estimate
-      - pipeline/rig/trial.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/rig/__init__.py
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -518,26 +714,40 @@ stages:
       --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
       --out-dir data/processed/sim_previous_fit
     deps:
-      - pipeline/recording.py
       - ${report.previous_fit.friction}
       - ${report.previous_fit.motor}
       - data/processed/estimator.json
       - data/processed/tune/pd_tuned.yaml
       - data/processed/tune/smc_tuned.yaml
       - data/processed/tune/pid_tuned.yaml
-      - pipeline/model
-      - pipeline/control
-      - pipeline/sim
-      - pipeline/estimate
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/rig
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -561,28 +771,49 @@ stages:
       --processed-dir data/processed/trial/published_${item.law}
       --out data/processed/trial/published_${item.law}.json
     deps:
-      - pipeline/vrig/serve.py
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/stages/trial.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
       - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
-      - pipeline/recording.py
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - pipeline/rig
-      - pipeline/control
-      - pipeline/model
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/cli.py
-      - pipeline/cliutil.py
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/identify
-      - pipeline/io.py
-      - pipeline/sim
-      - pipeline/tune
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -624,30 +855,51 @@ stages:
       --processed-dir data/processed/trial/tuned_${item.law}
       --out data/processed/trial/tuned_${item.law}.json
     deps:
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/recording.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
       - data/processed/tune/${item.law}_tuned.yaml
-      - pipeline/rig
-      - pipeline/control
-      - pipeline/model
-      - pipeline/estimate
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/sim
-      - pipeline/tune
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/stages/trial.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -685,32 +937,37 @@ stages:
   firmware_timing:
     cmd: python benchmarks/firmware_timing.py --out data/processed/firmware_timing.json
     deps:
-      - pipeline/vrig/__init__.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/locks.py
       - firmware/rwp
       - firmware/simavr
       - firmware/Makefile
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/rig/firmware_header.py
       - benchmarks/bench_firmware.py
       - benchmarks/firmware_timing.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/io.py
-      - pipeline/model
+      - pipeline/model/__init__.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/rig/__init__.py
+      - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/vrig/scripted_host.py
+      - pipeline/rig/firmware_header.py
       - pipeline/rig/link.py
+      - pipeline/rig/locks.py
       - pipeline/rig/protocol.py
-      - pipeline/vrig/pty.py
       - pipeline/rig/rawfile.py
-      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/scripted_host.py
+      - pipeline/vrig/simavr_firmware.py
       - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant
@@ -730,11 +987,17 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
       - pipeline/errors.py
       - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/evidence.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/model.py
       - pipeline/yamlio.py
-      - pipeline/model
     params:            # the errata evidence, the virtual rig's truth and the values the report quotes
       - plant
       - friction
@@ -752,34 +1015,35 @@ stages:
       rwp estimate smooth data/processed/trial/published_smc.json data/processed/trial/tuned_smc.json
       --overrides data/processed/estimator.json --out-dir data/processed/report_inputs/smoothed
     deps:
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/cli.py
-      - pipeline/cliutil.py
-      - pipeline/control/__init__.py
-      - pipeline/control/allocation.py
-      - pipeline/control/controller.py
-      - pipeline/control/laws.py
-      - pipeline/control/voltage.py
-      - pipeline/errors.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/recording.py
-      - pipeline/io.py
-      - pipeline/model/__init__.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/runner.py
-      - pipeline/yamlio.py
       - data/processed/estimator.json
       - data/processed/trial/published_smc.json
       - data/processed/trial/tuned_smc.json
       - data/processed/trial/published_smc
       - data/processed/trial/tuned_smc
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
       - pipeline/estimate
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/plotstyle.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
+      - pipeline/yamlio.py
     params:
       - sensor
       - estimate
@@ -791,30 +1055,31 @@ stages:
       rwp estimate figure --overrides data/processed/estimator.json
       --out-dir data/processed/report_inputs/estimate_figure
     deps:
+      - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
-      - pipeline/cliutil.py
-      - pipeline/control/__init__.py
-      - pipeline/control/allocation.py
-      - pipeline/control/controller.py
-      - pipeline/control/laws.py
-      - pipeline/control/voltage.py
+      - pipeline/control
       - pipeline/errors.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/recording.py
+      - pipeline/estimate
       - pipeline/io.py
       - pipeline/model/__init__.py
+      - pipeline/model/identified.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
+      - pipeline/sim/metrics.py
       - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
       - pipeline/yamlio.py
-      - data/processed/estimator.json
-      - pipeline/estimate
     params:
       - plant
       - friction
@@ -831,37 +1096,47 @@ stages:
       rwp fit figures --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/report_inputs/fit_figures
     deps:
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/cli.py
-      - pipeline/cliutil.py
-      - pipeline/control/__init__.py
-      - pipeline/control/allocation.py
-      - pipeline/control/controller.py
-      - pipeline/control/laws.py
-      - pipeline/control/voltage.py
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/io.py
-      - pipeline/model/__init__.py
-      - pipeline/model/motor.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/runner.py
-      - pipeline/yamlio.py
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/drop/drop.csv
       - data/processed/drop/drop.meta.json
       - data/processed/step/step.csv
       - data/processed/step/step.meta.json
-      - pipeline/identify
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/identify/__init__.py
+      - pipeline/identify/config.py
+      - pipeline/identify/drop_model.py
+      - pipeline/identify/drop_prep.py
+      - pipeline/identify/figures.py
+      - pipeline/identify/friction.py
+      - pipeline/identify/motor_fit.py
+      - pipeline/identify/motor_models.py
+      - pipeline/identify/recording.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/motor.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/plotstyle.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/sim/synthetic.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/fit.py
+      - pipeline/yamlio.py
     outs:
       - data/processed/report_inputs/fit_figures
 
@@ -879,13 +1154,6 @@ stages:
       --estimate-figure data/processed/report_inputs/estimate_figure
       --fit-figures data/processed/report_inputs/fit_figures
     deps:
-      - pipeline/vrig/__init__.py
-      - pipeline/recording.py
-      - pipeline/rig/calrecord.py
-      - pipeline/_jitcache.py
-      - pipeline/cliutil.py
-      - pipeline/model/__init__.py
-      - pipeline/model/params.py
       - data/processed/sim/ideal
       - data/processed/sim/published
       - data/processed/sim/paper
@@ -923,17 +1191,19 @@ stages:
       - data/processed/report_inputs/smoothed
       - data/processed/report_inputs/estimate_figure
       - data/processed/report_inputs/fit_figures
-      - pipeline/report
-      - pipeline/plotstyle.py
       - pipeline/__init__.py
+      - pipeline/_jitcache.py
       - pipeline/cli.py
       - pipeline/errors.py
       - pipeline/io.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/protocol.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/bench.py     # the virtual rig's truth, which the identification is checked against
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/plotstyle.py
+      - pipeline/recording.py
+      - pipeline/report
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
       - pipeline/yamlio.py
     params:
       - report           # report.previous_fit

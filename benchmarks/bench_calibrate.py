@@ -19,7 +19,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline.rig import calibrate as C  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
-from pipeline.rig.commands import open_rig  # noqa: E402
+from pipeline.stages.rig import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -19,7 +19,7 @@ import time
 from pipeline.identify.config import load_identify, load_synth
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.recording import from_frame
-from pipeline.identify.synth import synth_drop
+from pipeline.sim.synthetic import synth_drop
 from pipeline.model.params import params_from_dict, read_yaml
 
 

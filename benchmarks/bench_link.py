@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.rig.capture import BAUD, Request, capture, trial_estimator  # noqa: E402
-from pipeline.rig.commands import open_rig  # noqa: E402
+from pipeline.stages.rig import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
 
 

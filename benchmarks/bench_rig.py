@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pipeline import yamlio  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
 from pipeline.rig.capture import Request, capture  # noqa: E402
-from pipeline.rig.commands import open_rig  # noqa: E402
+from pipeline.stages.rig import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
 from pipeline.vrig.bench import VirtualRig, spec_from_dict  # noqa: E402
 

@@ -17,13 +17,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from pipeline.cliutil import compose_params  # noqa: E402
+from pipeline.stages.common import compose_params  # noqa: E402
 
 
 def main() -> None:
     import dataclasses
 
-    from pipeline.identify.apply import read_fit
+    from pipeline.stages.identified import read_fit
     from pipeline.tune.identified import identified_model
     from pipeline.tune.robust import Weights, make_draws
     from pipeline.tune.search import tune

@@ -32,7 +32,7 @@ from tqdm import tqdm
 from pipeline.errors import UserError
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.recording import from_frame
-from pipeline.identify.synth import synth_drop
+from pipeline.sim.synthetic import synth_drop
 from pipeline.model.params import Friction, Params, Plant, Sensor
 
 PLANT = Plant(m1=0.23, mp=0.18)          # not the paper's masses: G/I = 9.3 s^-2

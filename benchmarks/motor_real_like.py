@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pipeline.errors import UserError
 from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.motor_synth import MotorTruth, synth_motor_step
+from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
 from pipeline.identify.recording import from_frame
 from pipeline.model.params import Params
 

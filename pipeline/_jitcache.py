@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 _PACKAGE = Path(__file__).resolve().parent
-_COMPILED = ("model", "control", "sim", "estimate", "identify", "rig", "tune")
+_COMPILED = ("model", "control", "sim", "estimate", "identify", "rig", "vrig", "tune")
 
 
 def source_hash() -> str:

@@ -21,30 +21,30 @@ from pipeline import __version__
 from pipeline.errors import UserError
 
 COMMAND_MODULES = (
-    "pipeline.sim.commands",
-    "pipeline.tune.commands",
-    "pipeline.rig.trial_commands",
+    "pipeline.stages.simulate",
+    "pipeline.stages.tune",
+    "pipeline.stages.trial",
     "pipeline.report.commands",
-    "pipeline.identify.commands",
-    "pipeline.estimate.commands",
-    "pipeline.rig.commands",
-    "pipeline.model.commands",
+    "pipeline.stages.fit",
+    "pipeline.stages.estimate",
+    "pipeline.stages.rig",
+    "pipeline.stages.model",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
-    "simulate": ("pipeline.sim.commands", "simulate closed-loop runs"),
-    "tune": ("pipeline.tune.commands", "robust gain tuning on the identified model"),
-    "trial": ("pipeline.rig.trial_commands", "closed-loop trials on the rig (virtual by default)"),
+    "simulate": ("pipeline.stages.simulate", "simulate closed-loop runs"),
+    "tune": ("pipeline.stages.tune", "robust gain tuning on the identified model"),
+    "trial": ("pipeline.stages.trial", "closed-loop trials on the rig (virtual by default)"),
     "report": ("pipeline.report.commands", "regenerate the paper's tables and figures"),
-    "fit": ("pipeline.identify.commands", "identify friction or motor constants from recordings"),
-    "synth": ("pipeline.identify.commands",
+    "fit": ("pipeline.stages.fit", "identify friction or motor constants from recordings"),
+    "synth": ("pipeline.stages.fit",
               "simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth"),
-    "estimate": ("pipeline.estimate.commands", "estimate angle, rate and acceleration; tune; firmware gains"),
-    "ports": ("pipeline.rig.commands", "list serial ports"),
-    "rig": ("pipeline.rig.commands", "the virtual rig"),
-    "capture": ("pipeline.rig.commands", "record a drop test, motor step or trial from the rig"),
-    "ingest": ("pipeline.rig.commands", "raw recordings to data/processed/"),
-    "model": ("pipeline.model.commands", "the model's own evidence for the report (errata, truth, quoted values)"),
+    "estimate": ("pipeline.stages.estimate", "estimate angle, rate and acceleration; tune; firmware gains"),
+    "ports": ("pipeline.stages.rig", "list serial ports"),
+    "rig": ("pipeline.stages.rig", "the virtual rig"),
+    "capture": ("pipeline.stages.rig", "record a drop test, motor step or trial from the rig"),
+    "ingest": ("pipeline.stages.rig", "raw recordings to data/processed/"),
+    "model": ("pipeline.stages.model", "the model's own evidence for the report (errata, truth, quoted values)"),
 }
 
 
@@ -82,11 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser(modules_for(argv))
     args = parser.parse_args(argv)
     if getattr(args, "params", False) is None:   # no --params: ./params.yaml, else the packaged defaults
-        from pipeline.cliutil import default_params_file
+        from pipeline.stages.common import default_params_file
 
         args.params = default_params_file()
     try:
-        from pipeline.cliutil import check_outputs
+        from pipeline.stages.common import check_outputs
 
         check_outputs(args)
         return int(args.func(args) or 0)

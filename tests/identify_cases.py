@@ -10,7 +10,7 @@ import dataclasses
 import math
 
 from pipeline.identify.recording import from_frame
-from pipeline.identify.synth import synth_drop, synth_step
+from pipeline.sim.synthetic import synth_drop, synth_step
 from pipeline.model.params import Friction, Params, Plant, Sensor
 
 TRUTH_CV = 0.0045      # N m s/rad (paper 0.0031)

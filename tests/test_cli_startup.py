@@ -37,7 +37,7 @@ def test_help_and_version_load_no_sub_command_and_hash_no_sources():
         "    except SystemExit:\n"
         "        pass\n"
         "heavy = ('numba', 'matplotlib', 'scipy', 'numpy', 'pandas', 'yaml')\n"
-        "print(repr(sorted(m for m in sys.modules if m.split('.')[0] in heavy or m.endswith('commands'))))\n"
+        "print(repr(sorted(m for m in sys.modules if m.split('.')[0] in heavy or m in cli.COMMAND_MODULES)))\n"
         "print(_jitcache.cache_dir.cache_info().currsize)\n")
     out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
@@ -48,10 +48,10 @@ def test_help_and_version_load_no_sub_command_and_hash_no_sources():
 def test_a_sub_command_loads_only_its_own_module():
     probe = ("import sys, json\nfrom pipeline import cli\n"
              "try:\n    cli.main(['ports', '--help'])\nexcept SystemExit:\n    pass\n"
-             "print(json.dumps(sorted(m for m in sys.modules if m.endswith('commands'))))\n")
+             "print(json.dumps(sorted(m for m in sys.modules if m in cli.COMMAND_MODULES)))\n")
     out = subprocess.run([sys.executable, "-c", probe], cwd=ROOT, capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
     loaded = set(json.loads(out.stdout.strip().splitlines()[-1]))
     # its own module (and the helpers that module imports), no other sub-command's module
-    assert "pipeline.rig.commands" in loaded
-    assert not loaded & (set(cli.COMMAND_MODULES) - {"pipeline.rig.commands"}), loaded
+    assert "pipeline.stages.rig" in loaded
+    assert not loaded & (set(cli.COMMAND_MODULES) - {"pipeline.stages.rig"}), loaded

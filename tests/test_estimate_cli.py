@@ -11,9 +11,10 @@ import pandas as pd
 import pytest
 
 from pipeline.cli import main
-from pipeline.estimate import models, tune
+from pipeline.estimate import models
+from pipeline.estimate import process_noise as tune
 from pipeline.estimate.loop import fixed_gains
-from pipeline.estimate.recording import from_arrays
+from pipeline.estimate.samples import from_arrays
 from pipeline.model.params import Params, load_params
 from pipeline.sim.runner import simulate
 

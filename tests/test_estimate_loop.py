@@ -15,7 +15,7 @@ import pytest
 from filterpy.kalman import KalmanFilter
 
 from pipeline.estimate import models
-from pipeline.estimate.evaluate import ensemble, loop_metrics, with_estimator, adc_params
+from pipeline.sim.estimator_merit import ensemble, loop_metrics, with_estimator, adc_params
 from pipeline.control.controller import kf_predict
 from pipeline.estimate.loop import fixed_gain_filter, fixed_gains, gain_vector, steady_state
 from pipeline.model.params import load_params

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pipeline.estimate.evaluate import offline_errors, standard_recordings
+from pipeline.sim.estimator_merit import offline_errors, standard_recordings
 from pipeline.model.params import load_params
 
 PARAMS = load_params("params.yaml")

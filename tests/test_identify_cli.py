@@ -16,7 +16,7 @@ import pytest
 
 from tests import identify_cases as cases
 from pipeline.cli import main
-from pipeline.identify.synth import synth_drop, synth_step
+from pipeline.sim.synthetic import synth_drop, synth_step
 
 PARAMS = str(Path(__file__).resolve().parents[1] / "params.yaml")
 

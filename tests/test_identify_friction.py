@@ -17,7 +17,7 @@ from pipeline.identify.drop_model import free_response, scaled_plant
 from pipeline.identify.drop_prep import prepare_drop
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.recording import from_frame
-from pipeline.identify.synth import synth_drop
+from pipeline.sim.synthetic import synth_drop
 from pipeline.model.params import Friction, Params, Sim
 from pipeline.sim.runner import drop
 

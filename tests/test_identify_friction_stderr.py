@@ -14,7 +14,7 @@ import pytest
 
 from pipeline.identify.friction import _cr2_residual, fit_friction
 from pipeline.identify.recording import from_frame
-from pipeline.identify.synth import synth_drop
+from pipeline.sim.synthetic import synth_drop
 from pipeline.model.params import Friction, Params, Plant, Sensor
 
 

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.cli import main
-from pipeline.identify.motor_synth import MotorTruth, synth_motor_step
+from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
 
 PARAMS = str(Path(__file__).resolve().parents[1] / "params.yaml")
 BASE = MotorTruth(Ra=1.2, b=6.0e-5)

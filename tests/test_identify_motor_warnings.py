@@ -1,6 +1,6 @@
 """The motor fit knows when it is wrong: each warning on a known-truth step that has its cause.
 
-Steps come from :mod:`pipeline.identify.motor_synth` (the physical motor
+Steps come from :mod:`pipeline.sim.synthetic_steps` (the physical motor
 integrated by solve_ivp, read through the sensor of the case), not from the
 fit's closed forms. 25 Hz keeps them small; the motor's tau is about 7 s.
 Each fit takes a few seconds (three candidate models); the default tier keeps
@@ -15,7 +15,7 @@ import pytest
 
 from pipeline.errors import UserError
 from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.motor_synth import MotorTruth, synth_motor_step
+from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
 from pipeline.identify.recording import from_frame
 from pipeline.model.params import Params
 

@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.errors import UserError
-from pipeline.identify.apply import apply_identified
+from pipeline.stages.identified import apply_identified
 from pipeline.identify.figures import fit_figures
 from pipeline.report.fit_table import identification_section, markdown_table, rows
 from pipeline.model.params import load_params

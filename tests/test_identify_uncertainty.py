@@ -19,7 +19,7 @@ from tests import identify_cases as cases
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.identify.recording import from_frame
-from pipeline.identify.synth import synth_drop, synth_step
+from pipeline.sim.synthetic import synth_drop, synth_step
 
 
 def min_hits(n: int, coverage: float = 0.95, risk: float = 0.005) -> int:

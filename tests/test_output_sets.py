@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 
 import pipeline.io as io
-import pipeline.sim.commands as sim_commands
+import pipeline.stages.simulate as sim_commands
 from pipeline.cli import main
 from pipeline.io import output_set, write_text
 from tests.conftest import ROOT

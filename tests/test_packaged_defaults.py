@@ -6,8 +6,8 @@ import json
 
 from pipeline import yamlio
 from pipeline.cli import main
-from pipeline.cliutil import PACKAGED_DEFAULTS
-from pipeline.identify.synth import synth_drop
+from pipeline.stages.common import PACKAGED_DEFAULTS
+from pipeline.sim.synthetic import synth_drop
 from tests import identify_cases as cases
 from tests.conftest import ROOT
 

@@ -11,7 +11,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline import cliutil
+from pipeline.stages import common
 from pipeline.cli import main
 from pipeline.errors import UserError
 from pipeline.model.params import Params, load_params, params_from_dict, read_yaml
@@ -33,7 +33,7 @@ def sources(tmp_path: Path) -> dict[str, Path]:
 
 def test_schema_defaults_are_the_packaged_defaults():
     """Defaults are defined once: the schema's equal pipeline/defaults.yaml (and so params.yaml)."""
-    packaged = read_yaml(cliutil.PACKAGED_DEFAULTS)
+    packaged = read_yaml(common.PACKAGED_DEFAULTS)
     assert Params().to_file_dict() == packaged
     assert params_from_dict({}) == params_from_dict(packaged)
 
@@ -80,15 +80,15 @@ def test_numbers_in_every_yaml_12_and_json_form(tmp_path, sources):
     assert p.plant.m2 == 1e-6 and p.estimate.accel_psd == 1e-8
     over = tmp_path / "est.json"
     over.write_text('{"overrides": {"estimate.accel_psd": 1e-08}}')
-    assert cliutil.compose_params(PARAMS, override_files=[over]).params.estimate.accel_psd == 1e-8
+    assert common.compose_params(PARAMS, override_files=[over]).params.estimate.accel_psd == 1e-8
 
 
 def test_compose_applies_the_sources_in_one_order(sources):
     fit, over = sources["friction"], sources["overrides"]
-    assert cliutil.compose_params(PARAMS).params.friction.Cv == load_params(PARAMS).friction.Cv
-    assert cliutil.compose_params(PARAMS, friction=fit).params.friction.Cv == CV_FIT
-    assert cliutil.compose_params(PARAMS, friction=fit, override_files=[over]).params.friction.Cv == CV_FILE
-    c = cliutil.compose_params(PARAMS, friction=fit, override_files=[over], sets=[f"friction.Cv={CV_SET}"],
+    assert common.compose_params(PARAMS).params.friction.Cv == load_params(PARAMS).friction.Cv
+    assert common.compose_params(PARAMS, friction=fit).params.friction.Cv == CV_FIT
+    assert common.compose_params(PARAMS, friction=fit, override_files=[over]).params.friction.Cv == CV_FILE
+    c = common.compose_params(PARAMS, friction=fit, override_files=[over], sets=[f"friction.Cv={CV_SET}"],
                                options={"friction.Cv": 0.001})
     assert c.params.friction.Cv == CV_SET
     assert c.params.friction.Cc == 0.0102                     # the fit's, nothing overrode it
@@ -117,7 +117,7 @@ def test_set_beats_an_override_file_and_the_friction_fit_in_tune(tmp_path, sourc
                  "--budget", "1", "--draws", "2", "--out", str(out), "--set", f"friction.Cv={CV_SET}",
                  "--set", "tune.popsize=3", "--set", "sim.duration=0.2"]) == 0
     prov = yaml.safe_load(out.read_text())["provenance"]
-    assert prov["model"]["friction"]["Cv"] == CV_SET
+    assert prov["design_model"]["friction"]["Cv"] == CV_SET
     assert prov["parameters"]["set"]["friction.Cv"]["over"] == [str(sources["friction"]),
                                                                  str(sources["overrides"])]
 
@@ -138,12 +138,12 @@ def test_a_bad_override_is_one_line_naming_its_source(tmp_path):
     over = tmp_path / "over.json"
     over.write_text('{"overrides": {"friction.Cvv": 0.1}}')
     with pytest.raises(UserError, match=rf"^{over}: friction.Cvv: unknown parameter \(known: Cc, Cq, Cv\)"):
-        cliutil.compose_params(PARAMS, override_files=[over])
+        common.compose_params(PARAMS, override_files=[over])
     over.write_text('{"overrides": {"friction.Cv": "high"}}')
     with pytest.raises(UserError, match=rf"^{over}: friction.Cv = 'high': must be a number"):
-        cliutil.compose_params(PARAMS, override_files=[over])
+        common.compose_params(PARAMS, override_files=[over])
     with pytest.raises(UserError, match=r"^--set: friction.Cv = -1: must be zero or positive"):
-        cliutil.compose_params(PARAMS, sets=["friction.Cv=-1"])
+        common.compose_params(PARAMS, sets=["friction.Cv=-1"])
 
 
 def test_synth_simulates_the_virtual_rigs_hidden_truth(tmp_path):

@@ -11,7 +11,7 @@ import pytest
 
 from pipeline import recording
 from pipeline.errors import UserError
-from pipeline.identify.synth import synth_drop, synth_step
+from pipeline.sim.synthetic import synth_drop, synth_step
 from pipeline.sim.runner import drop
 from tests import identify_cases as cases
 from tests.conftest import ROOT

@@ -20,7 +20,7 @@ from pipeline import recording, yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.rig.commands import open_rig
+from pipeline.stages.rig import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover

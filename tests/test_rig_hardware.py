@@ -9,7 +9,7 @@ import pytest
 
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.rig.commands import open_rig
+from pipeline.stages.rig import open_rig
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 

@@ -12,7 +12,7 @@ import pytest
 
 from pipeline import yamlio
 from pipeline.rig.capture import Request, capture
-from pipeline.rig.commands import open_rig
+from pipeline.stages.rig import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import spec_from_dict

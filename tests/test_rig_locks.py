@@ -11,7 +11,7 @@ import pytest
 import yaml
 
 from pipeline.errors import UserError
-from pipeline.rig.commands import open_rig
+from pipeline.stages.rig import open_rig
 from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, partial_paths, recover
 from pipeline.vrig.bench import PtyServer, VirtualRig, spec_from_dict

@@ -20,7 +20,7 @@ from pipeline.identify.recording import read_step
 from pipeline.model.motor import first_order_constants
 from pipeline.model.params import params_from_dict
 from pipeline.rig.capture import Request, capture
-from pipeline.rig.commands import open_rig
+from pipeline.stages.rig import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import spec_from_dict

@@ -17,7 +17,7 @@ from pipeline.rig import calibrate as C
 from pipeline.rig import check as K
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.rig.commands import open_rig
+from pipeline.stages.rig import open_rig
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.rig.readout import Readout, Stillness, readout_text
@@ -274,7 +274,7 @@ def test_capture_readout_shows_the_armed_wait_then_stops():
 
 
 def test_ports_marks_unos_and_clones():
-    from pipeline.rig.operator_commands import UNO_USB_IDS, uno_name
+    from pipeline.stages.operator import UNO_USB_IDS, uno_name
 
     assert uno_name(0x2341, 0x0043) == "Arduino Uno R3"
     assert "CH340" in uno_name(0x1A86, 0x7523)
@@ -322,7 +322,7 @@ def test_live_plot_draws_angle_and_volts_from_telemetry():
 
 def test_estimator_reads_raw_codes_with_the_calibration_the_rig_reported(tmp_path):
     """Counts with a sidecar are turned into angles with the rig's calibration, not params' copy."""
-    from pipeline.estimate.recording import read_csv
+    from pipeline.estimate.samples import read_csv
     from pipeline.model.params import Params
 
     csv = tmp_path / "hold.csv"

@@ -15,7 +15,7 @@ import yaml
 
 from pipeline import yamlio
 from pipeline.report.sections import AGREE_SIGMAS
-from pipeline.sim.as_trial import trial_ensemble
+from pipeline.sim.measured_trials import trial_ensemble
 from tests import inprocess
 from tests.conftest import ROOT, with_overrides
 

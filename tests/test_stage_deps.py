@@ -92,11 +92,68 @@ def test_the_derivation_sees_imports_inside_functions_and_package_inits():
     # pipeline.cli imports pipeline.errors at module level; the package __init__ runs on any import
     found = {module_file(m) for m in closure({"pipeline.cli"})}
     assert {"pipeline/cli.py", "pipeline/errors.py", "pipeline/__init__.py", "pipeline/_jitcache.py"} <= found
-    sim = {module_file(m) for m in closure({"pipeline.sim.commands"})}
-    assert "pipeline/identify/apply.py" in sim      # imported inside a function of sim/commands.py
+    sim = {module_file(m) for m in closure({"pipeline.stages.simulate"})}
+    assert "pipeline/stages/identified.py" in sim      # imported inside a function of stages/simulate.py
 
 
 @pytest.mark.parametrize("name", sorted(STAGES))
 def test_stage_deps_cover_every_pipeline_module_its_command_runs(name):
     missing = uncovered(STAGES[name])
-    assert not missing, f"dvc.yaml stage {name}: add to deps: {', '.join(missing)}"
+    assert not missing, (f"dvc.yaml stage {name}: add to deps: {', '.join(missing)}"
+                         " (python -m tests.test_stage_deps rewrites them)")
+
+
+def derived_deps(stage: dict) -> list[str]:
+    """The ``pipeline/`` deps a stage needs: a package's folder when it runs all of it, else files."""
+    cmd = stage["cmd"] if isinstance(stage["cmd"], str) else " && ".join(stage["cmd"])
+    modules, _ = entry_points(cmd)
+    needed = {module_file(m) for m in closure(modules)}
+    out = set()
+    for f in needed:
+        folder = Path(f).parent
+        while folder != Path("pipeline") and all(
+                p.relative_to(ROOT).as_posix() in needed for p in (ROOT / folder).rglob("*.py")):
+            f, folder = folder.as_posix(), folder.parent
+        out.add(f)
+    return sorted(out)
+
+
+def test_stage_deps_list_no_code_the_stage_does_not_run():
+    """An edit to code a stage does not import must not rerun it.
+
+    ``python -m tests.test_stage_deps`` rewrites every stage's ``pipeline/`` deps from the graph.
+    """
+    for stage_name, stage in STAGES.items():
+        listed = {str(d).rstrip("/") for d in stage.get("deps", []) if str(d).startswith("pipeline/")}
+        extra = listed - set(derived_deps(stage))
+        assert not extra, (f"dvc.yaml stage {stage_name}: deps it does not run: {', '.join(sorted(extra))}"
+                           " (python -m tests.test_stage_deps rewrites them)")
+
+
+def write_derived_deps(path: Path = ROOT / "dvc.yaml") -> None:
+    """Rewrite each stage's ``pipeline/`` deps in ``dvc.yaml`` to the derived ones, other lines kept."""
+    lines, out, stage = path.read_text().split("\n"), [], None
+    i = 0
+    while i < len(lines):
+        line = lines[i]
+        m = re.match(r"^  ([A-Za-z0-9_]+):\s*(#.*)?$", line)
+        if m:
+            stage = m.group(1)
+        out.append(line)
+        if stage in STAGES and re.match(r"^\s+deps:\s*$", line):
+            i += 1
+            indent = None
+            while i < len(lines) and re.match(r"^\s+- ", lines[i]):
+                indent = indent or re.match(r"^(\s+)- ", lines[i]).group(1)
+                if not lines[i].strip()[2:].startswith("pipeline/"):
+                    out.append(lines[i])
+                i += 1
+            out += [f"{indent}- {d}" for d in derived_deps(STAGES[stage])]
+            continue
+        i += 1
+    path.write_text("\n".join(out))
+
+
+if __name__ == "__main__":
+    write_derived_deps()
+    print("dvc.yaml: pipeline deps rewritten from the import graph")

@@ -1,8 +1,9 @@
 """State estimation: angle, rate and acceleration from the quantised pot.
 
 ``models`` (constant-acceleration and model-aided state spaces), ``kalman``
-(compiled filter and RTS smoother, checked against filterpy), ``tune``
+(compiled filter and RTS smoother, checked against filterpy), ``process_noise``
 (process noise by maximum likelihood), ``loop`` (steady-state gains and the
 fixed-gain form the controller and firmware run), ``header`` (the C header),
-``recording``/``series`` (CSV in, estimates out), ``evaluate`` and ``figures``.
+``samples``/``series`` (samples on the grid in, estimates out), ``smoothed`` (the offline
+smoothed rate). Their figures of merit on simulated recordings are in ``pipeline/sim``.
 """

@@ -13,8 +13,8 @@ import numpy as np
 import pandas as pd
 
 from pipeline.estimate import kalman, models
-from pipeline.estimate.recording import Samples
-from pipeline.estimate.tune import known_input
+from pipeline.estimate.samples import Samples
+from pipeline.estimate.process_noise import known_input
 from pipeline.model.params import Params
 
 

@@ -3,7 +3,7 @@
 The fits' JSON (``rwp fit friction``, ``rwp fit motor``) give friction (``Cv``, ``Cc``,
 ``Cq`` where fitted), the rod inertia and the motor constants; here they become dotted
 ``params.yaml`` keys, one layer of the composition every command runs
-(``pipeline.cliutil.compose_params``). Their uncertainty is the tuning's business
+(``pipeline.stages.common.compose_params``). Their uncertainty is the tuning's business
 (:mod:`pipeline.tune.identified`).
 """
 

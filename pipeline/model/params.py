@@ -9,7 +9,7 @@ Derived quantities (docs/model.md section 1) are properties, never stored twice.
 The defaults here are the package's (``pipeline/defaults.yaml`` and the
 project's ``params.yaml`` hold the same values; a test checks they agree).
 Values change only through :func:`with_values` (dotted key -> typed value),
-the one override function every command uses (``pipeline.cliutil.compose_params``).
+the one override function every command uses (``pipeline.stages.common.compose_params``).
 Numbers are read in every YAML 1.2 / JSON form (``1e-08`` too, :mod:`pipeline.yamlio`).
 """
 

@@ -1,1 +1,1 @@
-"""tune stage."""
+"""Robust retuning of the laws on the identified model: Monte Carlo cost, gain search, region of attraction."""

@@ -11,7 +11,7 @@ from pipeline.errors import UserError
 from pipeline.model.params import Params, params_from_dict, parse_sets, read_yaml, with_values
 
 
-PACKAGED_DEFAULTS = Path(__file__).resolve().parent / "defaults.yaml"
+PACKAGED_DEFAULTS = Path(__file__).resolve().parents[1] / "defaults.yaml"   # pipeline/defaults.yaml
 """The defaults that ship inside the package: the file the project's ``params.yaml`` starts from."""
 
 

@@ -30,7 +30,7 @@ def apply_identified(params: Params, friction_path: Path | None,
 
 def identified_info(params: Params, identified: dict[str, Any]) -> dict[str, Any]:
     """The provenance entry of identified values already composed into ``params``
-    (:func:`pipeline.cliutil.compose_params`): which files and values."""
+    (:func:`pipeline.stages.common.compose_params`): which files and values."""
     from pipeline.tune.identified import identified_model
 
     _, _, info = identified_model(params, identified["friction"], identified["motor"], {})

@@ -16,7 +16,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from pipeline.estimate.evaluate import standard_recordings  # noqa: E402
+from pipeline.sim.estimator_merit import standard_recordings  # noqa: E402
 from pipeline.estimate.series import estimate, first_difference  # noqa: E402
 from pipeline.plotstyle import save  # noqa: E402
 from pipeline.model.params import Params  # noqa: E402

@@ -11,7 +11,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any, Iterator
 
-from pipeline import cliutil
+from pipeline.stages import common
 from pipeline.control.controller import gains_of
 from pipeline.errors import UserError
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_ports)
 
     rig = sub.add_parser("rig", help="the virtual rig").add_subparsers(dest="rig_command", required=True)
-    from pipeline.rig.operator_commands import register_rig
+    from pipeline.stages.operator import register_rig
 
     register_rig(rig, _speed)         # rig calibrate, rig check
     p = rig.add_parser("sim", help="serve the virtual rig on a pseudo-terminal",
@@ -49,10 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="N times real time (default 1); max = as fast as the host reads")
     p.add_argument("--seed", type=int, help="noise and operator seed (default rig.seed)")
     p.add_argument("--print-port", action="store_true", help="print only the port path (for scripts)")
-    p.add_argument("--for", dest="for_s", type=cliutil.positive_float, metavar="S", help="stop after S seconds of wall time")
+    p.add_argument("--for", dest="for_s", type=common.positive_float, metavar="S", help="stop after S seconds of wall time")
     p.add_argument("--engine", choices=ENGINES, help="python, or firmware: the compiled firmware/build/"
                    "rwp.elf in simavr (make -C firmware sim); default rig.engine")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run_sim)
 
     cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig")
@@ -62,7 +62,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        ("trial", "closed-loop trial of a controller")):
         p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
         p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
-        p.add_argument("--duration", type=cliutil.positive_float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
+        p.add_argument("--duration", type=common.positive_float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
         p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
                        "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")
         p.add_argument("--out-root", type=Path, default=Path("data/raw"), metavar="DIR")
@@ -85,7 +85,7 @@ def register(sub: argparse._SubParsersAction) -> None:
             p.add_argument("--allocation", choices=ALLOCATIONS, help="default control.allocation")
             p.add_argument("--window-deg", type=float, help="start window [deg] (default 10)")
             p.add_argument("--hold-deg", type=float, help="virtual operator's hold angle [deg] (default 5)")
-        cliutil.add_params_args(p)
+        common.add_params_args(p)
         p.set_defaults(func=run_capture)
     p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)")
     p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"))
@@ -105,7 +105,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run_ports(args: argparse.Namespace) -> int:
     from serial.tools import list_ports
 
-    from pipeline.rig.operator_commands import uno_name
+    from pipeline.stages.operator import uno_name
 
     ports = sorted(list_ports.comports(), key=lambda p: p.device)
     for port in ports:
@@ -122,7 +122,7 @@ def run_sim(args: argparse.Namespace) -> int:
     from pipeline.vrig.bench import spec_from_dict
     from pipeline.vrig.serve import engine_of, start_bench
 
-    data = cliutil.compose(args).params.to_file_dict()
+    data = common.compose(args).params.to_file_dict()
     spec = spec_from_dict(data, seed=args.seed)
     pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
     engine = args.engine or engine_of(data)
@@ -203,7 +203,7 @@ def run_capture(args: argparse.Namespace) -> int:
     from pipeline.rig.capture import capture, default_path
     from pipeline.rig.link import RigLink
 
-    params = cliutil.compose(args).params
+    params = common.compose(args).params
     data = params.to_file_dict()
     rig = params.rig
     port = str(args.port or rig.port)

@@ -6,7 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from pipeline import cliutil
+from pipeline.stages import common
 from pipeline.errors import UserError
 from pipeline.io import output_set, write_json
 
@@ -27,7 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--model", choices=("auto", "vc", "vcq"),
                    help="friction model: vc (viscous + Coulomb), vcq (plus quadratic drag Cq), auto "
                         "(both fitted, chosen by BIC and the residual pattern; default identify.friction.model)")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run_friction)
 
     p = fsub.add_parser("figures", help="the fits' figures: drop tests and motor steps against the fitted models",
@@ -51,7 +51,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--figures", type=Path, metavar="DIR", help="write step_fit.png/.pdf here")
     p.add_argument("--model", choices=("auto", "first", "electrical", "current_limit"),
                    help="response model (default identify.motor.model, auto: by BIC among the three)")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run_motor)
 
     p = sub.add_parser("synth", help="simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth",
@@ -60,7 +60,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "section (a stand-in for the capture stage).")
     p.add_argument("--out-dir", type=Path, required=True, metavar="DIR",
                    help="writes drop_<i>.csv, step_<i>.csv and their .meta.json sidecars")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run_synth)
 
 
@@ -77,7 +77,7 @@ def run_friction(args: argparse.Namespace) -> int:
     from pipeline.identify.friction import fit_friction
     from pipeline.identify.recording import read_drop
 
-    composed = cliutil.compose(args)
+    composed = common.compose(args)
     params = composed.params
     settings = load_identify(params).friction
     recs = [read_drop(path) for path in args.drops]
@@ -117,7 +117,7 @@ def run_motor(args: argparse.Namespace) -> int:
     from pipeline.identify.motor_fit import fit_motor
     from pipeline.identify.recording import read_step
 
-    composed = cliutil.compose(args)
+    composed = common.compose(args)
     params = composed.params
     ident = load_identify(params)
     recs = [read_step(path) for path in args.steps]
@@ -153,9 +153,9 @@ def run_motor(args: argparse.Namespace) -> int:
 
 
 def run_synth(args: argparse.Namespace) -> int:
-    from pipeline.identify.synth import write_synth_recordings
+    from pipeline.sim.synthetic import write_synth_recordings
 
-    params = cliutil.compose(args).params
+    params = common.compose(args).params
     with output_set(args.out_dir, last="") as tmp:     # the recordings as one set: all new or all old
         written = write_synth_recordings(params.truth(), params.synth, tmp)
     if sys.stdout.isatty():

@@ -16,7 +16,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from pipeline import cliutil
+from pipeline.stages import common
 from pipeline.errors import UserError
 from pipeline.io import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
 
@@ -34,16 +34,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--smooth", action="store_true", help="RTS smoother (offline) instead of the causal filter")
     p.add_argument("--model", choices=("kinematic", "model"), default="kinematic",
                    help="kinematic (constant acceleration) or model-aided (needs the motor voltages)")
-    p.add_argument("--rate-hz", type=cliutil.positive_float, help="estimator rate [Hz] (default control.rate_hz)")
+    p.add_argument("--rate-hz", type=common.positive_float, help="estimator rate [Hz] (default control.rate_hz)")
     p.add_argument("--estimator", choices=("kalman", "kalman_model"),
                    help="gains: which filter (default control.estimator, or kalman_model)")
-    p.add_argument("--window-s", type=cliutil.positive_float, default=0.2, help="tune: moving-sample window [s]")
+    p.add_argument("--window-s", type=common.positive_float, default=0.2, help="tune: moving-sample window [s]")
     p.add_argument("--virtual-drop", type=float, metavar="DEG",
                    help="tune: add a drop test from DEG simulated on the virtual rig")
     p.add_argument("--out", type=Path, help="output file (CSV for a series, JSON otherwise)")
     p.add_argument("--header", type=Path, metavar="PATH.h", help="gains: also write the C header")
     p.add_argument("--out-dir", type=Path, metavar="DIR", help="figure: where to write PNG and PDF; smooth: where to write the smoothed series")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run)
 
 
@@ -78,7 +78,7 @@ def _params_source(args: argparse.Namespace) -> dict[str, Any]:
 def run(args: argparse.Namespace) -> int:
     action = args.words[0] if args.words[0] in ACTIONS else None
     rest = args.words[1:] if action else args.words
-    composed = cliutil.compose(args)
+    composed = common.compose(args)
     params, args.parameters = composed.params, composed.provenance
     if action is None:
         return _series(args, params, rest)
@@ -96,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _series(args: argparse.Namespace, params, paths: list[str]) -> int:
-    from pipeline.estimate.recording import read_csv
+    from pipeline.estimate.samples import read_csv
     from pipeline.estimate.series import estimate
 
     if len(paths) != 1:
@@ -122,8 +122,8 @@ def _series(args: argparse.Namespace, params, paths: list[str]) -> int:
 
 def _tune(args: argparse.Namespace, params, paths: list[str]) -> int:
     from pipeline.estimate.models import measurement_variance
-    from pipeline.estimate.recording import read_csv
-    from pipeline.estimate.tune import at_bound, tune
+    from pipeline.estimate.samples import read_csv
+    from pipeline.estimate.process_noise import at_bound, tune
 
     if not paths and args.virtual_drop is None:
         raise UserError("rwp estimate tune: give one or more recordings (or --virtual-drop DEG)")
@@ -143,7 +143,7 @@ def _tune(args: argparse.Namespace, params, paths: list[str]) -> int:
         "jerk_psd": out["kinematic"]["jerk_psd"],
         **({"bias_psd": out["model"]["bias_psd"], "accel_psd": out["model"]["accel_psd"]}
            if "model" in out else {})}}
-    # what later stages apply with `--overrides` (pipeline.cliutil)
+    # what later stages apply with `--overrides` (pipeline.stages.common)
     out["overrides"] = {f"estimate.{k}": v for k, v in out["params_yaml"]["estimate"].items()}
     if args.out:
         write_json(args.out, out)
@@ -155,7 +155,7 @@ def _tune(args: argparse.Namespace, params, paths: list[str]) -> int:
 def _virtual_drop(params, theta0_deg: float, rate_hz: float | None):
     import dataclasses
 
-    from pipeline.estimate.recording import from_simulation
+    from pipeline.estimate.samples import from_simulation
     from pipeline.sim.runner import drop
 
     if not 0 < abs(theta0_deg) < 180:
@@ -185,7 +185,7 @@ def _gains(args: argparse.Namespace, params) -> int:
 
 
 def _evaluate(args: argparse.Namespace, params) -> int:
-    from pipeline.estimate.evaluate import evaluate
+    from pipeline.sim.estimator_merit import evaluate
 
     result = {**evaluate(params), **_params_source(args)}
     if args.out:
@@ -223,7 +223,7 @@ def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
 
 
 def _figure(args: argparse.Namespace, params) -> int:
-    from pipeline.estimate.figures import estimate_figure
+    from pipeline.sim.estimator_figure import estimate_figure
 
     if args.out_dir is None:
         raise UserError("rwp estimate figure: --out-dir DIR is required")

@@ -11,7 +11,7 @@ from typing import Any
 
 import yaml
 
-from pipeline import cliutil
+from pipeline.stages import common
 from pipeline.errors import UserError
 from pipeline.io import write_text
 from pipeline.model.params import CONTROLLERS
@@ -25,12 +25,12 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--mode", choices=("tuned", "paper"), default="tuned",
                    help="tuned: gains + estimator; paper: the paper's gains fixed, estimator (and "
                         "SMC boundary layer) tuned")
-    p.add_argument("--budget", type=cliutil.positive_int, help="generations (default tune.budget)")
-    p.add_argument("--draws", type=cliutil.positive_int, help="Monte Carlo draws (default tune.draws)")
+    p.add_argument("--budget", type=common.positive_int, help="generations (default tune.budget)")
+    p.add_argument("--draws", type=common.positive_int, help="Monte Carlo draws (default tune.draws)")
     p.add_argument("--friction", type=Path, help="identified friction (fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (fit motor's JSON)")
     p.add_argument("--out", type=Path, help="write the gains and the cost breakdown (YAML)")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run)
 
 
@@ -42,16 +42,16 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.tune.roa import region_of_attraction
     from pipeline.tune.search import candidate_row, tune, with_values
 
-    from pipeline.identify.apply import read_fit
+    from pipeline.stages.identified import read_fit
 
     # what this command sets, under --set as every command's options: the rig's sensing, the
     # estimator tuned with the gains (tune.estimator), and the tuned configuration resting inside
     # the upright code (the paper's laws run as published)
     options = {"sim.sensing": "adc",
-               "control.estimator": cliutil.compose(args, identified=False).params.tune.estimator,
+               "control.estimator": common.compose(args, identified=False).params.tune.estimator,
                "control.rest.enabled": args.mode == "tuned",
                **{k: v for k, v in (("tune.draws", args.draws), ("tune.budget", args.budget)) if v is not None}}
-    composed = cliutil.compose(args, options)
+    composed = common.compose(args, options)
     params = composed.params
     tcfg = params.tune
     # the uncertainty and provenance of the identification (its values are in `params` already)
@@ -102,7 +102,7 @@ def run(args: argparse.Namespace) -> int:
                        "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
                        "identified": model_info, "params_file": str(args.params),
                        "parameters": composed.provenance,
-                       "model": params.to_dict(("plant", "friction", "motor"))},
+                       "design_model": params.to_dict(("plant", "friction", "motor"))},
     }
     text = "# rwp tune: robust gains (values are the tuned parameters as params.yaml paths)\n" + \
         yaml.safe_dump(_plain(out), sort_keys=False)

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from pipeline.estimate.recording import Samples, from_simulation
+from pipeline.estimate.samples import Samples, from_simulation
 from pipeline.estimate.series import estimate, first_difference, rms
 from pipeline.model.params import Params
 from pipeline.sim.runner import drop, simulate

@@ -146,7 +146,7 @@ def synth_motor_step(truth: MotorTruth, *, volts: float = 6.0, t_step_s: float =
         omega[idx] += rng.choice([-1, 1], size=outliers) * 0.3 * abs(truth.K * volts)
     voltage = np.where(t >= t_step_s, volts, 0.0)
     meta = {
-        "source": "virtual rig (simulation: pipeline.identify.motor_synth)", "experiment": "motor step",
+        "source": "virtual rig (simulation: pipeline.sim.synthetic_steps)", "experiment": "motor step",
         "rate_hz": rate_hz, "seed": seed, "sensor": sensor,
         "truth": {"K": truth.K, "tau": truth.tau, "dead_time": dead_time_s, "Kt": truth.Kt, "Kv": truth.Kv,
                   "Ra": truth.Ra, "b": truth.b, "J": truth.J, "tau_e": truth.La / truth.Ra,

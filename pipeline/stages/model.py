@@ -12,7 +12,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from pipeline import cliutil
+from pipeline.stages import common
 from pipeline.errors import UserError
 from pipeline.io import output_set, sha256, write_csv, write_json
 
@@ -26,7 +26,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
     p.add_argument("action", choices=ACTIONS)
     p.add_argument("--out-dir", type=Path, metavar="DIR", help="where to write evidence.json and momentum.csv")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run)
 
 
@@ -38,7 +38,7 @@ def run(args: argparse.Namespace) -> int:
 
     if args.out_dir is None:
         raise UserError("rwp model evidence: --out-dir DIR is required")
-    raw = cliutil.load_raw(args)
+    raw = common.load_raw(args)
     params = params_from_dict(raw)
     result = report_evidence(params, raw)
     path = Path(args.params)

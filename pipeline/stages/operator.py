@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from pipeline import cliutil
+from pipeline.stages import common
 
 # USB VID:PID of Arduino Unos and the USB-serial chips of common clones (pyserial's list_ports).
 UNO_USB_IDS = {
@@ -45,14 +45,14 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
             p.add_argument("--dry-run", action="store_true", help="measure and check, store nothing")
             p.add_argument("--clear", action="store_true",
                            help="erase the stored calibration (the build's defaults apply again)")
-        cliutil.add_params_args(p)
+        common.add_params_args(p)
         p.set_defaults(func=run_calibrate if name == "calibrate" else run_check)
 
 
 def _open(args: argparse.Namespace):
-    from pipeline.rig.commands import open_rig
+    from pipeline.stages.rig import open_rig
 
-    params = cliutil.compose(args).params
+    params = common.compose(args).params
     port = str(args.port or params.rig.port)
     return params, port, open_rig(port, params.to_file_dict(), speed=args.speed, seed=args.seed,
                                   engine=args.engine)

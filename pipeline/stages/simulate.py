@@ -7,7 +7,8 @@ import json
 import sys
 from pathlib import Path
 
-from pipeline import cliutil, recording
+from pipeline import recording
+from pipeline.stages import common
 from pipeline.control.controller import rate_limit_message
 from pipeline.errors import UserError
 from pipeline.io import dumps_json, output_set, sidecar_path, write_json
@@ -35,7 +36,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--estimator", choices=ESTIMATORS, help="rate source with ADC sensing")
     p.add_argument("--rate-hz", type=float, help="controller rate [Hz] (control.rate_hz)")
     p.add_argument("--allocation", choices=ALLOCATIONS, help="split between wheels")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.add_argument("--force", action="store_true", help="run even if the sampled law is unstable")
     p.add_argument("--out", type=Path, metavar="FILE.csv",
                    help="write the recording (one controller) and FILE.meta.json")
@@ -60,10 +61,10 @@ def _params_for(args: argparse.Namespace, law: str):
     """Parameters of one law's run (``{law}`` in each ``--overrides`` path replaced by ``law``, e.g.
     its tuned gains), composed in the one precedence; with the identification's provenance."""
     files = [Path(str(p).replace("{law}", law)) for p in args.overrides_files]
-    composed = cliutil.compose(args, _options(args), override_files=files)
+    composed = common.compose(args, _options(args), override_files=files)
     identified = None
     if composed.identified is not None:
-        from pipeline.identify.apply import identified_info
+        from pipeline.stages.identified import identified_info
 
         identified = identified_info(composed.params, composed.identified)
     return composed.params, identified, composed.provenance
@@ -123,8 +124,8 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
     """``--as-trial N``: simulated trials scored as ``rwp trial`` scores the rig's."""
     from tqdm import tqdm
 
-    from pipeline.identify.apply import read_fit
-    from pipeline.sim.as_trial import trial_ensemble
+    from pipeline.stages.identified import read_fit
+    from pipeline.sim.measured_trials import trial_ensemble
 
     if args.as_trial < 2:
         raise UserError(f"--as-trial {args.as_trial}: needs at least 2 runs for a spread")

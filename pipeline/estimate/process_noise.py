@@ -23,7 +23,7 @@ import scipy.optimize
 
 from pipeline.errors import UserError
 from pipeline.estimate import kalman, models
-from pipeline.estimate.recording import Samples
+from pipeline.estimate.samples import Samples
 from pipeline.model.params import Params
 
 # search boxes in log10 of the intensities [rad^2/s^5, rad^2/s^3]

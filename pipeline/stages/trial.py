@@ -10,7 +10,8 @@ from typing import Any
 
 import yaml
 
-from pipeline import cliutil, yamlio
+from pipeline import yamlio
+from pipeline.stages import common
 from pipeline.errors import UserError
 from pipeline.io import check_output, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
@@ -28,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--theta0-deg", type=float, help="start angle [deg]: where the (virtual) operator "
                                                     "holds the rod (default rig.trial.hold_deg)")
     p.add_argument("--allocation", choices=ALLOCATIONS)
-    p.add_argument("--duration", type=cliutil.positive_float, help="[s] (default rig.trial.duration_s)")
+    p.add_argument("--duration", type=common.positive_float, help="[s] (default rig.trial.duration_s)")
     p.add_argument("--label", default="", help="name of this set of trials (e.g. paper, tuned)")
     p.add_argument("--raw-dir", type=Path, default=Path("data/raw/trial"),
                    help="where raw recordings go (never overwritten)")
@@ -44,7 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                         "keeps the complete repeats, redoes the cut one and runs the rest")
     p.add_argument("--plot", action="store_true", help="show the angle and voltages live in a matplotlib "
                    "window (needs a display; without one, says so and goes on)")
-    cliutil.add_params_args(p)
+    common.add_params_args(p)
     p.set_defaults(func=run)
 
 
@@ -122,7 +123,7 @@ def gains_file(path: Path | None) -> dict[str, Any] | None:
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.rig.capture import Request, capture, default_path, trial_estimator
-    from pipeline.rig.commands import open_rig
+    from pipeline.stages.rig import open_rig
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
     from pipeline.sim.metrics import summarise
@@ -133,8 +134,8 @@ def run(args: argparse.Namespace) -> int:
     # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set; its
     # firmware model composes the identification, the tuned estimator and gains (--overrides,
     # then --gains) under --set, in the one precedence
-    rig_params = cliutil.compose(args, identified=False, override_files=[]).params
-    composed = cliutil.compose(args, extra_files=[args.gains] if args.gains else [])
+    rig_params = common.compose(args, identified=False, override_files=[]).params
+    composed = common.compose(args, extra_files=[args.gains] if args.gains else [])
     params = composed.params
     ident = composed.identified["values"] if composed.identified else {}
     data, design = rig_params.to_file_dict(), params.to_file_dict()
