@@ -9,7 +9,6 @@ also runs), with the drops and steps of ``synth:``.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
 from typing import Any, Mapping
 
@@ -34,7 +33,7 @@ def _params(data: Mapping[str, Any] | Params) -> Params:
 def load_identify(data: Mapping[str, Any] | Params) -> Identify:
     """``identify`` settings from the parameters (or a parameters mapping)."""
     ident = _params(data).identify
-    return Identify(friction=FrictionSettings(**dataclasses.asdict(ident.friction)),
+    return Identify(friction=ident.friction,
                     motor=ident.motor,
                     ra_measured=ident.ra_measured)
 

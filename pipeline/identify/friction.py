@@ -55,7 +55,7 @@ from pipeline.errors import UserError
 from pipeline.identify.drop_model import free_response, scaled_plant, set_ratios
 from pipeline.identify.drop_prep import MIN_SWINGS, DropWindow, prepare_drop
 from pipeline.identify.recording import Recording
-from pipeline.model.params import Params
+from pipeline.model.params import IdentifyFriction, Params
 
 MODELS = ("vc", "vcq")
 SHARED = {"vc": ("G_over_I", "Cv_over_I", "Cc_over_I"),
@@ -65,18 +65,7 @@ STRUCTURE_P = 1e-3    # a swing pattern this unlikely under white residuals is a
 HAC_CORR_LENGTHS = 6    # Bartlett window in residual correlation lengths (1/e): 2 undercovered (benchmark)
 MISFIT_FLOOR_RATIO = 5.0    # a residual this many sensor floors above is a misfit whatever its shape
 
-
-@dataclass(frozen=True)
-class FrictionSettings:
-    """How the drop fit runs (params.yaml ``identify.friction``)."""
-
-    dt: float = 1e-3               # model RK4 step [s] (the simulator's)
-    rest_check_s: float = 1.0      # (kept for params.yaml compatibility; rest is detected, not required)
-    settle_margin_s: float = 0.1   # samples kept after the rod stops [s]
-    max_nfev: int = 200            # least-squares evaluations before "did not converge"
-    rel_step: float = 1e-3         # relative finite-difference step for the ratios
-    hac_lag_s: float = 0.05        # shortest Bartlett window of the residual correlation [s]
-    model: str = "auto"            # auto | vc | vcq
+FrictionSettings = IdentifyFriction   # how the drop fit runs: the schema's identify.friction
 
 
 @dataclass

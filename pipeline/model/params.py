@@ -327,12 +327,12 @@ class Tune:
 class IdentifyFriction:
     """How the drop fit runs (``identify.friction``)."""
 
-    dt: Pos = 0.001
-    rest_check_s: Pos = 1.0
-    settle_margin_s: Pos = 0.1
-    max_nfev: PosInt = 200
-    rel_step: Pos = 0.001
-    hac_lag_s: Pos = 0.05
+    dt: Pos = 0.001                 # model RK4 step [s] (the simulator's)
+    rest_check_s: Pos = 1.0         # (kept for params.yaml compatibility; rest is detected, not required)
+    settle_margin_s: Pos = 0.1      # samples kept after the rod stops [s]
+    max_nfev: PosInt = 200          # least-squares evaluations before "did not converge"
+    rel_step: Pos = 0.001           # relative finite-difference step for the ratios
+    hac_lag_s: Pos = 0.05           # shortest Bartlett window of the residual correlation [s]
     model: Literal["auto", "vc", "vcq"] = "auto"
 
 

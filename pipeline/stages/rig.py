@@ -92,8 +92,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_recover)
 
     p = sub.add_parser("ingest", help="raw recordings to data/processed/",
-                       description="Convert raw captures (with their sidecars) into t, theta, voltages "
-                                   "and wheel speed in SI units.")
+                       description="Convert raw captures (with their sidecars) into the recording schema "
+                                   "(t_s, theta_rad, v_alpha_V, v_beta_V, omega_rad_s, ...: README, "
+                                   "'Recordings: columns and units').")
     p.add_argument("raw", type=Path, nargs="+", metavar="RAW.csv")
     p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (one input only)")
     p.add_argument("--processed-root", type=Path, default=Path("data/processed"), metavar="DIR")
