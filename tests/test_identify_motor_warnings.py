@@ -157,3 +157,17 @@ def test_pulse_tachometer_is_read_as_one():
     assert float(out["steps"][0]["sensor"].split()[2]) == pytest.approx(2 * math.pi / 16, rel=0.02)
     assert out["tau"] == pytest.approx(BASE.tau, rel=0.002)
     assert abs(out["tau"] - BASE.tau) < 3 * out["tau_stderr"]
+
+
+@pytest.mark.parametrize("model,extra", [("electrical", "tau_e_ratio"), ("current_limit", "inv_accel")])
+def test_a_second_order_term_a_first_order_motor_lacks_gets_no_stderr_of_zero(model, extra):
+    # a noiseless first-order motor told to fit a second-order model: the extra term ends on its
+    # bound, where a linearised stderr means nothing; it must be named, never reported as +- 0
+    from pipeline.model.params import IdentifyMotor
+
+    out = _fit(_steps(BASE, noise_rad_s=0.0), settings=IdentifyMotor(model=model))
+    assert out["model"] == model
+    assert out[f"{extra}_stderr"] is None
+    assert out["verdict"] == "misfit" and any(extra in w and "bound" in w for w in out["warnings"])
+    for cand in out["candidates"]:
+        assert all(se is None or se > 0 for se in cand["stderr"].values()), cand["model"]

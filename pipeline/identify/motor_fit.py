@@ -413,6 +413,20 @@ def _at_bound(fit: Fit, name: str) -> bool:
     return bool(outward and abs(step) > 2 * max(fit.se(name), 1e-300)) or fit.se(name) == 0
 
 
+def _undetermined(fit: Fit, name: str) -> bool:
+    """No standard error can be trusted: none at all, or the value sits on its bound (the solver's
+    active set, or within 1e-6 of the bound's range: TRF keeps a term just inside its box), where
+    the linearised covariance does not hold (a one-sided question, not a symmetric error)."""
+    i = fit.names.index(name)
+    se = fit.se(name)
+    if not (se > 0 and math.isfinite(se)) or fit.active[i] != 0:
+        return True
+    lo, hi = fit.lower[i], fit.upper[i]
+    if math.isfinite(lo) and math.isfinite(hi):
+        return min(fit.x[i] - lo, hi - fit.x[i]) < 1e-6 * (hi - lo)
+    return False
+
+
 # ----------------------------------------------------------------------------- checks
 def _saturation(s: Step, fit: Fit, index: int) -> None:
     """A plateau the speed reaches too abruptly for a lag: a saturating sensor. Leaves it out."""
@@ -683,8 +697,15 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     derived = measured or no_load
     if derived["Ra"] <= 0:
         warnings.append(f"{names}: Ra = {derived['Ra']:.3g} ohm <= 0 under the assumption {derived['assumption']}")
+    extra = mm.EXTRA[chosen]
+    extra_se = fit.se(extra) if extra else None
+    if extra and _undetermined(fit, extra):
+        warnings.append(f"{names}: {extra} = {fit.value(extra):.3g} has no standard error (at its bound): "
+                        f"the {chosen} model's extra term is not determined by these steps; compare the "
+                        f"first-order candidate")
+        extra_se = None
     candidates = [{"model": m, "values": {k: f.value(k) for k in f.names if not k.startswith("w0_")},
-                   "stderr": {k: f.se(k) for k in f.names if not k.startswith("w0_")},
+                   "stderr": {k: (f.se(k) or None) for k in f.names if not k.startswith("w0_")},
                    "rmse_rad_s": math.sqrt(f.rss / f.n), "bic": bics[m]} for m, f in fits.items()]
     verdict = "misfit" if warnings else "good"
     out = {
@@ -728,9 +749,9 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     }
     if dead_zone:
         out["V0"], out["V0_stderr"] = fit.value("V0"), fit.se("V0")
-    if mm.EXTRA[chosen]:
-        out[mm.EXTRA[chosen]] = fit.value(mm.EXTRA[chosen])
-        out[mm.EXTRA[chosen] + "_stderr"] = fit.se(mm.EXTRA[chosen])
+    if extra:
+        out[extra] = fit.value(extra)
+        out[extra + "_stderr"] = extra_se      # None, never 0, when the term sits at its bound
     if measured:
         out["Kt_stderr"] = measured["Kt_stderr"]
         out["Ra_assumption"] = "measured"
