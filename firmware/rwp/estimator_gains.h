@@ -13,7 +13,7 @@
  * (x[1] == 0) with |a| <= CC stays put; otherwise, with f = (CV + CQ |x[1]|) |x[1]| + CC,
  * acc = a - s f, s = sgn(x[1]) (sgn(a) at rest), and a rate that would change sign within T
  * (with |a| <= f) stops at zero.
- * Provenance: params params.yaml sha256 143f7a40877e7d03f66477fc42cb5222ba3ec9c6d354ce9fdc574d5a8392e384.
+ * Provenance: params params.yaml sha256 654a52fd581e047c4fef18fb054ced2737ebe696b801b85494e4b29dd356df23.
  */
 #ifndef RWP_ESTIMATOR_GAINS_H
 #define RWP_ESTIMATOR_GAINS_H

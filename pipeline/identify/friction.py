@@ -690,7 +690,7 @@ def fit_friction(recordings: list[Recording], params: Params,
             "samples_used": m, "window_s": [float(w.t_s[0]), float(w.t_s[-1])],
             "start": w.start, "settled": w.settled, "swings": w.swings,
             "t_release_s": float(t0),
-            "t_release_stderr_s": _sd(cov_hac[k, k]) if w.from_rest else 0.0,
+            "t_release_stderr_s": _sd(cov_hac[k, k]) if w.from_rest else None,   # None: fixed at the window's start, not fitted
             "theta0_deg": math.degrees(th0), "omega0_deg_s": math.degrees(om0),
             "offset_deg": math.degrees(off),
             "offset_stderr_deg": _sd(cov_hac[k + 2, k + 2], math.degrees),

@@ -65,7 +65,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 50.61
+  seconds: 39.84
   budget: 15
   popsize: 6
   seed: 1
@@ -115,10 +115,10 @@ provenance:
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
-        sha256: 361aacb11429a22dbd3ffb22de09b4e1c4b0e51934172ee7d87fca45a835a2a1
+        sha256: b3f40b618f2fff4cabc097975e764e3053cb4e62d53f8d1076351e8e3d7055f7
       model: vc
       Cq: 0.0
-      Cq_stderr: 0.0
+      Cq_stderr: null
       verdict: good
     motor:
       K: 55.31127778202557
@@ -129,5 +129,62 @@ provenance:
       Ra_stderr: 0.0003691896438250701
       sources:
       - file: data/processed/step/step.csv
-        sha256: d5a6692477f998b57ee49582f98538118b8234f7bf506b6385e216afee004616
+        sha256: d9f3bb9d5c66f3e22fd35f05af27a9d09cc9884992e5b6c01fd1eaee1d5c12c8
   params_file: params.yaml
+  parameters:
+    precedence: package defaults < params file < identified (--friction, --motor)
+      < override files (--overrides, --gains) < command-line options < --set
+    applied:
+    - source: params file
+      file: params.yaml
+    - source: identified
+      files:
+        friction: data/processed/friction.json
+        motor: data/processed/motor.json
+      keys:
+      - friction.Cc
+      - friction.Cq
+      - friction.Cv
+      - motor.Kt
+      - motor.Kv
+      - motor.Ra
+      - motor.b
+      - plant.I_arm_fit
+    - source: override file
+      file: data/processed/estimator.json
+      keys:
+      - estimate.accel_psd
+      - estimate.bias_psd
+      - estimate.jerk_psd
+    - source: command-line options
+      keys:
+      - control.estimator
+      - control.rest.enabled
+      - sim.sensing
+    set: {}
+  design_model:
+    plant:
+      m1: 0.21
+      r1: 0.11
+      m2: 0.13
+      r2: 0.1
+      mp: 0.16
+      l: 0.5
+      g: 9.81
+      I_arm_fit: 0.02478924618600534
+    friction:
+      Cv: 0.00431963884158625
+      Cc: 0.008535158734807494
+      Cq: 0.0
+    motor:
+      Ra: 1.0589008282416912
+      Kt: 0.0062962395069321225
+      Kv: 0.0062962395069321225
+      b: 7.00634093204911e-05
+      v_max: 12.0
+      pwm_max: 255
+      pwm_quantise: true
+      no_load_rpm: 18200.0
+      v_rated: 12.0
+      K: 54.62
+      tau: 5.88
