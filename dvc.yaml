@@ -211,7 +211,7 @@ stages:
   estimate_gains:
     cmd: >-
       rwp estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model
-      --out data/processed/estimator_gains.json --header firmware/rwp/estimator_gains.h
+      --out data/processed/estimator_gains.json
     deps:
       - data/processed/estimator.json
       - pipeline/__init__.py
@@ -247,8 +247,6 @@ stages:
       - sim.model
     outs:
       - data/processed/estimator_gains.json:
-          cache: false
-      - firmware/rwp/estimator_gains.h:
           cache: false
 
   estimate_eval:

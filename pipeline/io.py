@@ -115,9 +115,11 @@ def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]
             raise
         files = sorted((p for p in tmp.rglob("*") if p.is_file()),
                        key=lambda p: (p.relative_to(tmp).as_posix() == last, p.relative_to(tmp).as_posix()))
+        # Ctrl-C during the renames is recorded, not raised, and raised once every file is in place
+        # (a handler of our own: the default one could fire inside a finaliser, which swallows it)
         main = threading.current_thread() is threading.main_thread()
-        if main:
-            signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+        interrupted: list[int] = []
+        previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(1)) if main else None
         try:
             for src in files:
                 dst = folder / src.relative_to(tmp)
@@ -125,7 +127,9 @@ def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]
                 os.replace(src, dst)
         finally:
             if main:
-                signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+                signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
+        if interrupted:
+            raise KeyboardInterrupt
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
 

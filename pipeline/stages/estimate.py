@@ -2,7 +2,7 @@
 
     rwp estimate REC.csv [--smooth] [--model kinematic|model] --out est.csv
     rwp estimate tune REC.csv [REC2.csv ...] --out data/processed/estimator.json
-    rwp estimate gains [--out data/processed/estimator_gains.json] [--header firmware/rwp/estimator_gains.h]
+    rwp estimate gains [--out data/processed/estimator_gains.json] [--header FILE.h]
     rwp estimate evaluate --out data/processed/estimate_eval.json
     rwp estimate figure --out-dir reports/figures
     rwp estimate smooth data/processed/trial/tuned_smc.json [...] --out-dir data/processed/report_inputs/smoothed
