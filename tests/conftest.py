@@ -24,3 +24,24 @@ def params() -> Params:
 
 def with_overrides(*overrides: str) -> Params:
     return load_params(ROOT / "params.yaml", list(overrides))
+
+
+def sigint_as_default() -> None:
+    """``preexec_fn`` for a child that a test interrupts: SIGINT back to its default action.
+
+    A shell runs a background job (``cmd &``) with SIGINT ignored, and an ignored
+    signal is inherited: a Python child would then never see Ctrl-C.
+    """
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.fixture
+def sigint_raises():
+    """In-process: SIGINT raises KeyboardInterrupt, as in a terminal (whatever the runner inherited)."""
+    import signal
+
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, previous)

@@ -172,7 +172,8 @@ def test_ctrl_c_before_the_reports_last_file_keeps_every_earlier_file(built_repo
     assert any(new != before[_set_name(p, out)] for p, new in written)
 
 
-def test_ctrl_c_while_the_report_moves_into_place_waits_for_the_whole_set(built_report, tmp_path, monkeypatch):
+def test_ctrl_c_while_the_report_moves_into_place_waits_for_the_whole_set(built_report, tmp_path, monkeypatch,
+                                                                          sigint_raises):
     """Ctrl-C at the first rename: held off until every file is in place, then honoured (exit 130)."""
     sim, out = _report_copy(built_report, tmp_path)
     before = _files(out)

@@ -16,6 +16,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.conftest import sigint_as_default
+
 from pipeline import recording, yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
@@ -212,7 +214,8 @@ def test_ctrl_c_finalises_as_incomplete(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "max",
            "--duration", "60", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
-    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
+                            preexec_fn=sigint_as_default)
     _partial_grows(out.with_name(f".{out.name}.partial"), 20000)
     proc.send_signal(signal.SIGINT)
     stdout, _ = proc.communicate(timeout=30)

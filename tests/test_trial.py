@@ -16,7 +16,7 @@ import pytest
 from pipeline.sim.metrics import series_metrics, summarise
 from pipeline.sim.runner import simulate
 from tests import inprocess
-from tests.conftest import ROOT, with_overrides
+from tests.conftest import ROOT, with_overrides, sigint_as_default
 
 
 def test_recording_metrics_match_the_simulators(params):
@@ -106,7 +106,8 @@ def test_ctrl_c_in_a_repeat_stops_the_set_and_resume_finishes_it(tmp_path):
     cmd = [sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "3",
            "--duration", "3", "--speed", "2", "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
            str(tmp_path / "proc"), "--no-progress", "--label", "t"]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_as_default)
     _wait_for(tmp_path / "raw" / ".t_pd_r2.csv.partial", 5000)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=60)
