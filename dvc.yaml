@@ -420,7 +420,6 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
       - pipeline/stages/tune.py
       - pipeline/tune
       - pipeline/yamlio.py

@@ -23,7 +23,7 @@ from pipeline.stages.common import compose_params  # noqa: E402
 def main() -> None:
     import dataclasses
 
-    from pipeline.stages.identified import read_fit
+    from pipeline.model.identified import read_fit
     from pipeline.tune.identified import identified_model
     from pipeline.tune.robust import Weights, make_draws
     from pipeline.tune.search import tune

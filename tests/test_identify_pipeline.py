@@ -9,7 +9,8 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.errors import UserError
-from pipeline.stages.identified import apply_identified
+from pipeline.stages.common import compose_params
+from pipeline.stages.identified import identified_info
 from pipeline.identify.figures import fit_figures
 from pipeline.report.fit_table import identification_section, markdown_table, rows
 from pipeline.model.params import load_params
@@ -31,11 +32,12 @@ def fitted(tmp_path_factory):
     return d, fr, mo
 
 
-def test_apply_identified_replaces_the_papers_values(fitted):
+def test_identified_values_replace_the_papers_values(fitted):
     _, fr, mo = fitted
     paper = load_params(PARAMS)
     f, m = json.loads(fr.read_text()), json.loads(mo.read_text())
-    ident, info = apply_identified(paper, fr, mo)
+    composed = compose_params(PARAMS, fr, mo)
+    ident, info = composed.params, identified_info(composed.params, composed.identified)
     assert (ident.friction.Cv, ident.friction.Cc) == (f["Cv"], f["Cc"])
     assert ident.plant.I_arm == pytest.approx(f["I"])          # wheels free: I is I_arm
     assert (ident.motor.Kt, ident.motor.Ra) == (m["Kt"], m["Ra"])

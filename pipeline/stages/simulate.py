@@ -124,7 +124,7 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
     """``--as-trial N``: simulated trials scored as ``rwp trial`` scores the rig's."""
     from tqdm import tqdm
 
-    from pipeline.stages.identified import read_fit
+    from pipeline.model.identified import read_fit
     from pipeline.sim.measured_trials import trial_ensemble
 
     if args.as_trial < 2:

@@ -42,8 +42,6 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.tune.roa import region_of_attraction
     from pipeline.tune.search import candidate_row, tune, with_values
 
-    from pipeline.stages.identified import read_fit
-
     # what this command sets, under --set as every command's options: the rig's sensing, the
     # estimator tuned with the gains (tune.estimator), and the tuned configuration resting inside
     # the upright code (the paper's laws run as published)
@@ -54,8 +52,10 @@ def run(args: argparse.Namespace) -> int:
     composed = common.compose(args, options)
     params = composed.params
     tcfg = params.tune
-    # the uncertainty and provenance of the identification (its values are in `params` already)
-    _, unc, model_info = identified_model(params, read_fit(args.friction), read_fit(args.motor),
+    # the uncertainty and provenance of the identification (its values are in `params` already,
+    # from the fits compose_params read)
+    fits = composed.identified or {}
+    _, unc, model_info = identified_model(params, fits.get("friction"), fits.get("motor"),
                                           dataclasses.asdict(tcfg.prior))
     weights = tcfg.weights
     n_draws, budget = tcfg.draws, tcfg.budget

@@ -59,7 +59,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 192
-  seconds: 14.1
+  seconds: 11.35
   budget: 15
   popsize: 6
   seed: 1

@@ -63,7 +63,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 384
-  seconds: 32.33
+  seconds: 21.6
   budget: 15
   popsize: 6
   seed: 1

@@ -65,7 +65,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 52.35
+  seconds: 25.84
   budget: 15
   popsize: 6
   seed: 1

@@ -61,7 +61,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 288
-  seconds: 34.11
+  seconds: 16.3
   budget: 15
   popsize: 6
   seed: 1

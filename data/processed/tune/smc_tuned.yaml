@@ -65,7 +65,7 @@ region_of_attraction:
 search:
   generations: 15
   evaluations: 480
-  seconds: 42.08
+  seconds: 24.95
   budget: 15
   popsize: 6
   seed: 1
