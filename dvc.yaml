@@ -303,15 +303,7 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
@@ -351,15 +343,7 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
@@ -1107,15 +1091,7 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py

@@ -38,15 +38,16 @@ result carries ``verdict`` ``good`` or ``misfit`` and its ``warnings``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from scipy.optimize import least_squares
 from scipy.stats import chi2 as chi2_dist
 
 from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
+from pipeline.identify.motor_ceiling import saturation
+from pipeline.identify.motor_prep import Step, prepare_step
+from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, fit_steps, undetermined
 from pipeline.identify.recording import Recording
 from pipeline.model.motor import kv_from_no_load
 from pipeline.model.params import IdentifyMotor as MotorSettings  # how the step fit runs: identify.motor
@@ -54,422 +55,6 @@ from pipeline.model.params import Params
 
 BIC_DECISIVE = 10.0      # a BIC difference above this is "very strong" evidence (Kass & Raftery 1995)
 Z_WARN = 3.0             # a discrepancy beyond this many standard errors is reported
-
-
-@dataclass
-class Step:
-    """One step response prepared for the fit."""
-
-    rec: Recording
-    t_s: np.ndarray          # [s]
-    omega: np.ndarray        # [rad/s]
-    t_step: float            # first sample at the new voltage [s]
-    v_before: float          # [V]
-    v_after: float           # [V]
-    noise: float             # high-frequency speed noise [rad/s, 1 sigma]
-    w0: float                # guess: speed before [rad/s]
-    K: float                 # guesses
-    tau: float
-    dead: float
-    used: np.ndarray = None              # samples in the fit
-    interval: np.ndarray | None = None   # pulse tachometer: each sample's pulse interval [s]
-    edge_lag: float = 0.0                # pulse tachometer: mean lag of a sample behind its pulse [s]
-    step_rad: float | None = None        # pulse tachometer: angle between pulses [rad]
-    t_cut: float | None = None           # speed falls after this [s]
-    plateau: float | None = None         # saturating sensor's plateau [rad/s]
-    warnings: list[str] = field(default_factory=list)
-
-    @property
-    def name(self) -> str:
-        return str(self.rec.path)
-
-    @property
-    def dt(self) -> float:
-        return float(np.median(np.diff(self.t_s)))
-
-
-# ----------------------------------------------------------------------------- preparation
-def _smooth(x: np.ndarray, width: int) -> np.ndarray:
-    from scipy.ndimage import median_filter
-
-    return median_filter(x, size=max(1, width), mode="nearest")
-
-
-def _hf_noise(w: np.ndarray) -> float:
-    """Sample-to-sample noise [1 sigma] from the median absolute second difference (robust to the trend)."""
-    if w.size < 5:
-        return 0.0
-    d2 = np.diff(w, 2)
-    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6))
-
-
-def _pulse_angle(t: np.ndarray, w: np.ndarray) -> float | None:
-    """A pulse tachometer's angle per pulse [rad], from how long each reading is held, or None.
-
-    A reading ``w_j`` that replaces one held since the sample of the last change
-    is ``step_rad / T_j`` with ``T_j`` the time between the two pulses, which the
-    hold shows to a sample: ``step_rad ~ w_j (t_j - t_i)``. Held for at least four
-    samples (a quarter-sample precision or better), in at least five places.
-    """
-    change = np.flatnonzero(np.diff(w) != 0) + 1
-    if change.size < 6:
-        return None
-    gaps = np.diff(t[change])
-    dt = float(np.median(np.diff(t)))
-    vals = w[change[1:]]
-    ok = (gaps >= 4 * dt) & (np.abs(vals) > 0) & (np.abs(w[change[:-1]]) > 0)
-    if np.count_nonzero(ok) < 5:
-        return None
-    # At speed a reading can repeat because the pulse timer's quantum gives it the same value; the
-    # ten slowest readings are held for want of a pulse.
-    idx = np.flatnonzero(ok)
-    slow = idx[np.argsort(np.abs(vals[idx]))[:10]]
-    return float(np.median(np.abs(vals[slow]) * gaps[slow]))
-
-
-def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> Step:
-    """Locate the step, read the sensor, cut a fall, guess ``K``, ``tau``, dead time.
-
-    Raises
-    ------
-    UserError
-        No voltage step, no response to it, or a recording that ends (or whose
-        speed falls) before the wheel settles.
-    """
-    t, v, w = rec.t_s, rec.columns["voltage_V"], rec.columns["omega_rad_s"]
-    path = rec.path
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
-        raise UserError(f"{path}: t or voltage holds a blank or non-number")
-    dv = np.abs(v - v[0])
-    if dv.max() < 1e-6 * max(1.0, abs(v[0])):
-        raise UserError(f"{path}: the voltage never changes (no step to fit)")
-    k_s = int(np.argmax(dv > 0.5 * dv.max()))
-    if k_s < 3:
-        raise UserError(f"{path}: the step is at sample {k_s}: record at least a few samples before it")
-    v_before = float(np.median(v[:k_s]))
-    v_after = float(np.median(v[k_s:]))
-    if np.max(np.abs(v[k_s:] - v_after)) > 0.05 * abs(v_after - v_before) + 1e-9:
-        raise UserError(f"{path}: the voltage is not one step (it changes again after t = {t[k_s]:.6g} s)")
-    if v_after == 0.0:
-        raise UserError(f"{path}: the step ends at 0 V: K cannot be found from a step to zero")
-    finite = np.isfinite(w)
-    if np.count_nonzero(finite[k_s:]) < 10:
-        raise UserError(f"{path}: omega has fewer than 10 readings after the step")
-    w0 = float(np.median(w[:k_s][finite[:k_s]])) if finite[:k_s].any() else 0.0
-    step_rad = _pulse_angle(t[finite], w[finite])
-    s = Step(rec=rec, t_s=t, omega=w, t_step=float(t[k_s]), v_before=v_before, v_after=v_after,
-             noise=0.0, w0=w0, K=0.0, tau=0.0, dead=0.0, step_rad=step_rad)
-    used = finite.copy()
-    dt = s.dt
-    if step_rad is not None:
-        # Only a sample with a new reading says something new; one at 0 after the step has no pulse pair yet.
-        fresh = np.concatenate([[True], np.diff(w) != 0])
-        after = t >= s.t_step
-        used &= ~after | (fresh & (w != 0))
-        s.interval = np.where(after & used & (w != 0), step_rad / np.where(w != 0, np.abs(w), 1.0), 0.0)
-        s.edge_lag = dt / 2           # the pulse fell somewhere in the sample period before the reading
-    post = np.flatnonzero(used & (t >= s.t_step))
-    w_post = w[post]
-    s.noise = _hf_noise(w_post[w_post.size // 2:])
-    end_guess = float(np.median(w_post[int(0.9 * w_post.size):]))
-    sign = 1.0 if end_guess >= w0 else -1.0
-    # A fall against the step: the smoothed speed drops from its running extreme by over a tenth of the
-    # rise (and 8 sigma of the noise); the step is cut at that extreme.
-    width = max(5, post.size // 200)
-    sm = sign * _smooth(w_post, width)
-    run = np.maximum.accumulate(sm)
-    rise = max(run[-1] - sign * w0, 1e-12)
-    threshold = max(0.1 * rise, 8 * s.noise)
-    below = np.flatnonzero(run - sm > threshold)
-    if below.size:
-        k_peak = int(np.argmax(sm[:below[0] + 1]))
-        s.t_cut = float(t[post[k_peak]])
-        low = float(sign * np.min(sm[below[0]:]))
-        s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
-                          f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
-                          f"the samples after it are left out")
-        used &= t <= s.t_cut
-        post = post[:k_peak + 1]
-        w_post = w[post]
-    s.used = used
-    change = float(np.median(w_post[int(0.9 * w_post.size):])) - w0
-    if abs(change) < max(5 * s.noise, 1e-9 + 1e-6 * abs(w0)):
-        raise UserError(f"{path}: the wheel does not respond to the step (speed changes by "
-                        f"{change:.3g} rad/s against noise of {s.noise:.3g} rad/s)")
-    frac = (w_post - w0) / change
-    t_post = t[post]
-    k5 = int(np.argmax(frac > 0.05))
-    k63 = int(np.argmax(frac > 1 - math.exp(-1)))
-    tau = max((t_post[k63] - t_post[k5]) / (1 - 0.0513), dt)
-    dead = max(t_post[k5] - s.t_step - 0.0513 * tau, 0.0)
-    after = t_post[-1] - s.t_step - dead
-    if after < settings.min_settle_taus * tau:
-        why = "its speed falls" if s.t_cut is not None else "the recording ends"
-        raise UserError(f"{path}: {why} {after:.3g} s after the step, before the wheel settles "
-                        f"(time constant about {tau:.3g} s; record at least "
-                        f"{settings.min_settle_taus:g} time constants)")
-    s.K, s.tau, s.dead = (w0 + change) / v_after, float(tau), float(dead)
-    return s
-
-
-# ----------------------------------------------------------------------------- the fit
-@dataclass
-class Fit:
-    model: str
-    x: np.ndarray
-    names: list[str]
-    lower: np.ndarray
-    upper: np.ndarray
-    resid: list[np.ndarray]          # per step, over its used samples
-    jac: np.ndarray
-    cov: np.ndarray                  # HAC
-    cov_iid: np.ndarray
-    rss: float
-    n: int
-    nfev: int
-    message: str
-    success: bool
-    lags: list[int]
-    active: np.ndarray
-
-    def value(self, name: str) -> float:
-        return float(self.x[self.names.index(name)])
-
-    def se(self, name: str) -> float:
-        i = self.names.index(name)
-        return float(math.sqrt(max(self.cov[i, i], 0.0)))
-
-
-def _residual_fn(steps: list[Step], model: str, n_shared: int, with_v0: bool = False):
-    prepared = []
-    for s in steps:
-        idx = np.flatnonzero(s.used)
-        interval = s.interval[idx] if s.interval is not None else None
-        prepared.append((s.t_s[idx] - s.t_step - s.edge_lag, s.omega[idx], interval, s.v_after))
-
-    def fun(x: np.ndarray) -> np.ndarray:
-        K, tau, dead = x[0], x[1], x[2]
-        extra = x[3] if mm.EXTRA[model] else 0.0
-        V0 = x[n_shared - 1] if with_v0 else 0.0
-        out = []
-        for i, (u0, w, interval, V) in enumerate(prepared):
-            w0 = x[n_shared + i]
-            out.append(w - mm.predict(model, u0 - dead, w0, K * (V - math.copysign(V0, V)) - w0, tau, extra,
-                                      interval))
-        return np.concatenate(out)
-
-    return fun, [p[1].size for p in prepared]
-
-
-def _acf_lag(r: np.ndarray) -> tuple[int, float]:
-    """HAC window [samples] and integrated autocorrelation time of residuals ``r``.
-
-    The correlation has died out at the lag beyond which no autocorrelation
-    reaches 0.05 in magnitude, or 4/sqrt(n) (four times the estimate's own
-    noise for white residuals), whichever is larger (an envelope: a pulse
-    timer's quantum beats with the pulse interval and gives an oscillating,
-    slowly decaying correlation); the Bartlett window is twice that (its weights fall
-    linearly), at least the Newey-West rule ``4 (n/100)^(2/9)``, at most n/4.
-    """
-    from statsmodels.tsa.stattools import acf
-
-    n = r.size
-    nlags = max(1, min(n // 4, 5000))
-    rho = acf(r - r.mean(), nlags=nlags, fft=True)
-    envelope = np.maximum.accumulate(np.abs(rho[::-1]))[::-1]
-    below = np.flatnonzero(envelope[1:] < max(0.05, 4.0 / math.sqrt(n)))
-    last = int(below[0]) + 1 if below.size else nlags
-    tau_int = float(max(1.0, 1.0 + 2.0 * np.sum(rho[1:last])))
-    nw = int(math.floor(4 * (n / 100.0) ** (2.0 / 9.0)))
-    return int(min(n // 4, max(nw, 2 * last))), tau_int
-
-
-def _hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, list[int]]:
-    """Sandwich ``H^-1 S H^-1`` with ``S`` each step's HAC sum of scores (steps independent), and
-    the textbook ``s^2 (J^T J)^-1`` beside it.
-
-    Prewhitened (Andrews & Monahan 1992): where the residuals are positively
-    correlated from one sample to the next (``phi``, their lag-1
-    autocorrelation), the scores ``g_t = J_t r_t`` are whitened to
-    ``g_t - phi g_{t-1}``, summed with a Bartlett window (statsmodels
-    ``S_hac_simple``) and recoloured by ``1/(1 - phi)^2``. A long window on raw
-    scores is biased low (at the solution the scores sum to zero), a short one
-    misses slow noise; whitening needs only a short window.
-    """
-    from statsmodels.stats.sandwich_covariance import S_hac_simple
-
-    H_inv = np.linalg.pinv(J.T @ J)
-    S = np.zeros((J.shape[1], J.shape[1]))
-    row, lags = 0, []
-    for r in resid:
-        m = r.size
-        g = J[row:row + m] * r[:, None]
-        row += m
-        phi = float(np.clip((r[1:] @ r[:-1]) / max(r @ r, 1e-300), 0.0, 0.98)) if m > 2 else 0.0
-        e_r = r[1:] - phi * r[:-1]
-        e_g = g[1:] - phi * g[:-1]
-        lag, _ = _acf_lag(e_r)
-        S += S_hac_simple(e_g, nlags=lag) / (1.0 - phi) ** 2
-        lags.append(lag)
-    r_all = np.concatenate(resid)
-    s2 = float(r_all @ r_all) / max(r_all.size - J.shape[1], 1)
-    hac, iid = H_inv @ S @ H_inv, s2 * H_inv
-    # A Bartlett HAC is biased low in short records (a few hundred samples: 20% in stderr for white
-    # residuals); no parameter's stderr is let below the textbook one (correlations kept).
-    scale = np.sqrt(np.maximum(1.0, np.diag(iid) / np.maximum(np.diag(hac), 1e-300)))
-    return hac * np.outer(scale, scale), iid, lags
-
-
-def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSettings(),
-              x_start: dict[str, float] | None = None, with_v0: bool = False) -> Fit:
-    """Joint least-squares fit of ``model`` to ``steps``: ``K``, ``tau``, dead time (and the
-    model's extra parameter, and with ``with_v0`` a dead zone ``V0``: ``w_ss = K (V - V0)``)
-    shared, ``w0`` per step. The current-limit model also starts from the data's steepest slope
-    and keeps the better of the two fits."""
-    extra = mm.EXTRA[model]
-    names = (["K", "tau", "dead_time"] + ([extra] if extra else []) + (["V0"] if with_v0 else [])
-             + [f"w0_{i}" for i in range(len(steps))])
-    n_shared = 3 + bool(extra) + with_v0
-    K0 = float(np.median([s.K for s in steps]))
-    tau0 = float(np.median([s.tau for s in steps]))
-    dead0 = float(np.median([s.dead for s in steps]))
-    dt = min(s.dt for s in steps)
-    span = max(s.t_s[-1] - s.t_s[0] for s in steps)
-    A0 = max(abs(K0 * s.v_after - s.w0) for s in steps)
-    x0 = [K0, tau0, dead0]
-    lo = [0.0 if K0 > 0 else -np.inf, dt / 10, -dt]
-    hi = [np.inf if K0 > 0 else 0.0, 100 * span, span / 2]
-    if model == "electrical":
-        x0.append(0.1)
-        lo.append(0.0)
-        hi.append(0.9)
-    elif model == "current_limit":
-        x0.append(0.7 * tau0 / A0)           # a limit at 1.4 times the first-order initial slope
-        lo.append(0.0)
-        hi.append(100 * span / A0)
-    if with_v0:
-        x0.append(0.0)
-        lo.append(-np.inf)
-        hi.append(np.inf)
-    for s in steps:
-        x0.append(s.w0)
-        lo.append(-np.inf)
-        hi.append(np.inf)
-    x0, lo, hi = np.array(x0), np.array(lo), np.array(hi)
-    if x_start:
-        for k, v in x_start.items():
-            if k in names:
-                x0[names.index(k)] = v
-    x0 = np.clip(x0, lo, hi)
-    fun, sizes = _residual_fn(steps, model, n_shared, with_v0)
-    # First pass with a robust loss (outlier samples weigh little), then the plain least-squares fit the
-    # covariance belongs to, started there.
-    scale = max(3 * float(np.median([s.noise for s in steps])), 1e-6 * max(1.0, A0))
-    starts = [x0]
-    if model == "current_limit":
-        # A ramp: the steepest smoothed slope is the limit; the end speed is a floor for K V.
-        slopes = []
-        for s in steps:
-            k = np.flatnonzero(s.used & (s.t_s >= s.t_step))
-            sm = _smooth(s.omega[k], max(5, k.size // 100))
-            slopes.append(np.max(np.abs(np.gradient(sm, s.t_s[k]))))
-        x1 = x0.copy()
-        x1[3] = 1.0 / max(float(np.max(slopes)), 1e-12)
-        x1[1] = tau0 / 2
-        starts.append(np.clip(x1, lo, hi))
-    sol, nfev = None, 0
-    for xs in starts:
-        first = least_squares(fun, xs, bounds=(lo, hi), x_scale="jac", loss="soft_l1", f_scale=scale,
-                              max_nfev=settings.max_nfev)
-        trial = least_squares(fun, first.x, bounds=(lo, hi), x_scale="jac", max_nfev=settings.max_nfev)
-        nfev += first.nfev + trial.nfev
-        if sol is None or trial.cost < sol.cost:
-            sol = trial
-    r = sol.fun
-    resid, row = [], 0
-    for m in sizes:
-        resid.append(r[row:row + m])
-        row += m
-    cov, cov_iid, lags = _hac_cov(sol.jac, resid)
-    return Fit(model=model, x=sol.x, names=names, lower=lo, upper=hi, resid=resid, jac=sol.jac, cov=cov,
-               cov_iid=cov_iid, rss=float(r @ r), n=int(r.size), nfev=int(nfev),
-               message=str(sol.message), success=bool(sol.status > 0), lags=lags, active=sol.active_mask)
-
-
-def bic(fit: Fit, n_eff: float) -> float:
-    """BIC on ``n_eff`` independent samples: ``n_eff ln(RSS/n) + p ln(n_eff)``."""
-    return float(n_eff * math.log(max(fit.rss, 1e-300) / fit.n) + len(fit.x) * math.log(n_eff))
-
-
-def _at_bound(fit: Fit, name: str) -> bool:
-    """At its bound, and held there: freed, the Gauss-Newton step would carry it beyond the bound by
-    more than 2 stderr (a parameter that merely touches its bound within its noise is not pinned)."""
-    i = fit.names.index(name)
-    if fit.active[i] == 0:
-        return False
-    r = np.concatenate(fit.resid)
-    step = -(np.linalg.pinv(fit.jac.T @ fit.jac) @ (fit.jac.T @ r))[i]
-    outward = step * fit.active[i] > 0
-    return bool(outward and abs(step) > 2 * max(fit.se(name), 1e-300)) or fit.se(name) == 0
-
-
-def _undetermined(fit: Fit, name: str) -> bool:
-    """No standard error can be trusted: none at all, or the value sits on its bound (the solver's
-    active set, or within 1e-6 of the bound's range: TRF keeps a term just inside its box), where
-    the linearised covariance does not hold (a one-sided question, not a symmetric error)."""
-    i = fit.names.index(name)
-    se = fit.se(name)
-    if not (se > 0 and math.isfinite(se)) or fit.active[i] != 0:
-        return True
-    lo, hi = fit.lower[i], fit.upper[i]
-    if math.isfinite(lo) and math.isfinite(hi):
-        return min(fit.x[i] - lo, hi - fit.x[i]) < 1e-6 * (hi - lo)
-    return False
-
-
-# ----------------------------------------------------------------------------- checks
-def _saturation(s: Step, fit: Fit, index: int) -> None:
-    """A plateau the speed reaches too abruptly for a lag: a saturating sensor. Leaves it out."""
-    sign = 1.0 if fit.value("K") * s.v_after >= s.w0 else -1.0
-    post = np.flatnonzero(s.used & (s.t_s >= s.t_step))
-    w = sign * s.omega[post]
-    t = s.t_s[post]
-    sm = _smooth(w, max(5, post.size // 200))
-    top = float(np.max(sm))
-    rise = top - sign * fit.value(f"w0_{index}")
-    band = max(5 * s.noise, 0.005 * abs(rise))
-    near = sm >= top - band
-    k_hit = int(np.argmax(near))
-    tau = fit.value("tau")
-    dwell = 0.3 * tau
-    k_before = int(np.searchsorted(t, t[k_hit] - dwell))
-    if k_before <= 0 or np.count_nonzero(near) < 10:
-        return
-    approach = (top - sm[k_before]) / band   # a lag's approach: exp(0.3) = 1.35 bands in 0.3 tau
-    if approach < 3.0:
-        return
-    # Left out from two smoothing windows before the smoothed speed first comes within two bands of the
-    # plateau: cut in time, not by value, and clear of the window whose noise decided the cut, so that
-    # the noise of the samples kept is not selected.
-    width = max(5, post.size // 200)
-    plateau_idx = post[max(int(np.argmax(sm >= top - 2 * band)) - 2 * width, 0):]
-    censored = Step(**{**s.__dict__, "used": s.used.copy(), "warnings": []})
-    censored.used[plateau_idx] = False
-    try:
-        cf = fit_steps([censored], "first")
-    except (ValueError, np.linalg.LinAlgError):
-        return
-    w_inf = sign * cf.value("K") * s.v_after
-    if w_inf - top < 2 * band + 2 * abs(s.v_after) * cf.se("K"):
-        return
-    s.plateau = sign * top
-    s.used[plateau_idx] = False
-    beyond = (w_inf - top) / max(rise, 1e-12)
-    extrapolated = (f"; K V lies {beyond:.0%} beyond the last speed seen, so K rests on the shape of the rise "
-                    f"alone (step below the plateau to measure it)") if beyond > 0.2 else ""
-    s.warnings.append(f"{s.name}: the speed stops at a plateau of {sign * top:.4g} rad/s below K V = "
-                      f"{sign * w_inf:.4g} rad/s, reached at full slope: the speed sensor saturates; "
-                      f"its {plateau_idx.size} samples there are left out{extrapolated}")
 
 
 def _derived(K_u, tau_u, Jw: float, Kv: float, ra_measured: float | None, wheel: int, mo) -> dict[str, Any]:
@@ -583,7 +168,7 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     # Saturation: judged on a first-order fit of each step, which then leaves the plateau out.
     pre = fit_steps(steps, "first", settings)
     for i, s in enumerate(steps):
-        _saturation(s, pre, i)
+        saturation(s, pre, i)
     for s in steps:
         warnings.extend(s.warnings)
 
@@ -591,7 +176,7 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     start = {"K": pre.value("K"), "tau": pre.value("tau"), "dead_time": pre.value("dead_time")}
     fits = {m: fit_steps(steps, m, settings, start) for m in models}
     best_rss = min(fits.values(), key=lambda f: f.rss)
-    tau_int = float(np.mean([_acf_lag(r)[1] for r in best_rss.resid]))
+    tau_int = float(np.mean([acf_lag(r)[1] for r in best_rss.resid]))
     n_eff = max(best_rss.n / tau_int, 10.0)
     bics = {m: bic(f, n_eff) for m, f in fits.items()}
     chosen = "first" if "first" in fits else models[0]
@@ -608,15 +193,15 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
                      ("tau", "the response is a jump, faster than the samples can show (a corrupt log, "
                              "or the speed sensor's own filter)")):
         below_sample = key == "tau" and fit.value(key) < min(x.dt for x in steps)
-        pinned = _at_bound(fit, key) or fit.se(key) == 0 or below_sample
+        pinned = at_bound(fit, key) or fit.se(key) == 0 or below_sample
         if pinned:
             raise UserError(f"{names}: {key} = {fit.value(key):.4g} is pinned at its bound (or below one "
                             f"sample): {why}; "
                             f"no value of the fit can be trusted")
-    if _at_bound(fit, "dead_time") and fit.value("dead_time") > 0:
+    if at_bound(fit, "dead_time") and fit.value("dead_time") > 0:
         warnings.append(f"{names}: the dead time is pinned at its upper bound {fit.value('dead_time'):.4g} s: "
                         f"the speed barely moves in the record")
-    elif _at_bound(fit, "dead_time") and fit.value("dead_time") < 0:
+    elif at_bound(fit, "dead_time") and fit.value("dead_time") < 0:
         warnings.append(f"{names}: the dead time is pinned at its lower bound (-1 sample): the speed moves "
                         f"before the log shows the voltage (misaligned columns?)")
 
@@ -699,7 +284,7 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         warnings.append(f"{names}: Ra = {derived['Ra']:.3g} ohm <= 0 under the assumption {derived['assumption']}")
     extra = mm.EXTRA[chosen]
     extra_se = fit.se(extra) if extra else None
-    if extra and _undetermined(fit, extra):
+    if extra and undetermined(fit, extra):
         warnings.append(f"{names}: {extra} = {fit.value(extra):.3g} has no standard error (at its bound): "
                         f"the {chosen} model's extra term is not determined by these steps; compare the "
                         f"first-order candidate")
@@ -738,8 +323,11 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "candidates": candidates,
         "between_steps": spread,
         "voltage_check": vcheck,
-        "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac'; soft_l1 first pass)",
-                   "nfev": fit.nfev, "message": fit.message,
+        "solver": {"method": ("scipy.optimize.least_squares (trf, x_scale='jac'; soft_l1 first pass) with a "
+                              "complex-step Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton "
+                              "step would lower the cost by under 1e-6 residual variances"),
+                   "nfev": fit.nfev, "message": fit.message, "converged": fit.converged, "gap": fit.gap,
+                   "local_solves": fit.starts,
                    "initial": {"K": float(np.median([s.K for s in steps])),
                                "tau": float(np.median([s.tau for s in steps])),
                                "dead_time": float(np.median([s.dead for s in steps]))}},

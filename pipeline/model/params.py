@@ -334,6 +334,15 @@ class IdentifyFriction:
     rel_step: Pos = 0.001           # relative finite-difference step for the ratios
     hac_lag_s: Pos = 0.05           # shortest Bartlett window of the residual correlation [s]
     model: Literal["auto", "vc", "vcq"] = "auto"
+    # A plain pendulum (no wheels) given directly: its G/I [1/s^2] and I [kg m^2], both or neither.
+    # 0 = the 2-RWP, G and the two wheel hypotheses from plant's masses.
+    pendulum_G_over_I: NonNeg = 0.0
+    pendulum_I: NonNeg = 0.0
+
+    def __post_init__(self) -> None:
+        if (self.pendulum_G_over_I > 0) != (self.pendulum_I > 0):
+            raise ValueError("identify.friction: a plain pendulum needs both pendulum_G_over_I and pendulum_I "
+                             "(or neither: the 2-RWP from plant's masses)")
 
 
 @section

@@ -1,0 +1,178 @@
+"""A voltage step prepared for the motor fit: the step located, the speed sensor read, first guesses.
+
+A recording of one step ``V0 -> V1`` (``t_s`` [s], ``voltage_V`` [V], ``omega_rad_s``
+[rad/s]) becomes a :class:`Step`: the first sample at the new voltage, the speed
+before, the high-frequency noise, a pulse tachometer recognised from its hold times
+(the mean speed over each pulse interval), the samples the fit uses, and guesses of
+``K``, ``tau`` and the dead time from the 5% and 63% rise times. A step whose speed
+falls against it is cut where it falls (a slip, a brown-out or a corrupt log), or, when
+the speed was still rising fast at the peak, read as a speed sensor that loses counts
+above a ceiling (:mod:`pipeline.identify.motor_ceiling`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pipeline.errors import UserError
+from pipeline.identify.recording import Recording
+from pipeline.model.params import IdentifyMotor as MotorSettings
+
+@dataclass
+class Step:
+    """One step response prepared for the fit."""
+
+    rec: Recording
+    t_s: np.ndarray          # [s]
+    omega: np.ndarray        # [rad/s]
+    t_step: float            # first sample at the new voltage [s]
+    v_before: float          # [V]
+    v_after: float           # [V]
+    noise: float             # high-frequency speed noise [rad/s, 1 sigma]
+    w0: float                # guess: speed before [rad/s]
+    K: float                 # guesses
+    tau: float
+    dead: float
+    used: np.ndarray = None              # samples in the fit
+    interval: np.ndarray | None = None   # pulse tachometer: each sample's pulse interval [s]
+    edge_lag: float = 0.0                # pulse tachometer: mean lag of a sample behind its pulse [s]
+    step_rad: float | None = None        # pulse tachometer: angle between pulses [rad]
+    t_cut: float | None = None           # speed falls after this [s]
+    plateau: float | None = None         # saturating sensor's plateau [rad/s]
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def name(self) -> str:
+        return str(self.rec.path)
+
+    @property
+    def dt(self) -> float:
+        return float(np.median(np.diff(self.t_s)))
+
+
+# ----------------------------------------------------------------------------- preparation
+def smooth(x: np.ndarray, width: int) -> np.ndarray:
+    from scipy.ndimage import median_filter
+
+    return median_filter(x, size=max(1, width), mode="nearest")
+
+
+def hf_noise(w: np.ndarray) -> float:
+    """Sample-to-sample noise [1 sigma] from the median absolute second difference (robust to the trend)."""
+    if w.size < 5:
+        return 0.0
+    d2 = np.diff(w, 2)
+    return float(1.4826 * np.median(np.abs(d2 - np.median(d2))) / math.sqrt(6))
+
+
+def pulse_angle(t: np.ndarray, w: np.ndarray) -> float | None:
+    """A pulse tachometer's angle per pulse [rad], from how long each reading is held, or None.
+
+    A reading ``w_j`` that replaces one held since the sample of the last change
+    is ``step_rad / T_j`` with ``T_j`` the time between the two pulses, which the
+    hold shows to a sample: ``step_rad ~ w_j (t_j - t_i)``. Held for at least four
+    samples (a quarter-sample precision or better), in at least five places.
+    """
+    change = np.flatnonzero(np.diff(w) != 0) + 1
+    if change.size < 6:
+        return None
+    gaps = np.diff(t[change])
+    dt = float(np.median(np.diff(t)))
+    vals = w[change[1:]]
+    ok = (gaps >= 4 * dt) & (np.abs(vals) > 0) & (np.abs(w[change[:-1]]) > 0)
+    if np.count_nonzero(ok) < 5:
+        return None
+    # At speed a reading can repeat because the pulse timer's quantum gives it the same value; the
+    # ten slowest readings are held for want of a pulse.
+    idx = np.flatnonzero(ok)
+    slow = idx[np.argsort(np.abs(vals[idx]))[:10]]
+    return float(np.median(np.abs(vals[slow]) * gaps[slow]))
+
+
+def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> Step:
+    """Locate the step, read the sensor, cut a fall, guess ``K``, ``tau``, dead time.
+
+    Raises
+    ------
+    UserError
+        No voltage step, no response to it, or a recording that ends (or whose
+        speed falls) before the wheel settles.
+    """
+    t, v, w = rec.t_s, rec.columns["voltage_V"], rec.columns["omega_rad_s"]
+    path = rec.path
+    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
+        raise UserError(f"{path}: t or voltage holds a blank or non-number")
+    dv = np.abs(v - v[0])
+    if dv.max() < 1e-6 * max(1.0, abs(v[0])):
+        raise UserError(f"{path}: the voltage never changes (no step to fit)")
+    k_s = int(np.argmax(dv > 0.5 * dv.max()))
+    if k_s < 3:
+        raise UserError(f"{path}: the step is at sample {k_s}: record at least a few samples before it")
+    v_before = float(np.median(v[:k_s]))
+    v_after = float(np.median(v[k_s:]))
+    if np.max(np.abs(v[k_s:] - v_after)) > 0.05 * abs(v_after - v_before) + 1e-9:
+        raise UserError(f"{path}: the voltage is not one step (it changes again after t = {t[k_s]:.6g} s)")
+    if v_after == 0.0:
+        raise UserError(f"{path}: the step ends at 0 V: K cannot be found from a step to zero")
+    finite = np.isfinite(w)
+    if np.count_nonzero(finite[k_s:]) < 10:
+        raise UserError(f"{path}: omega has fewer than 10 readings after the step")
+    w0 = float(np.median(w[:k_s][finite[:k_s]])) if finite[:k_s].any() else 0.0
+    step_rad = pulse_angle(t[finite], w[finite])
+    s = Step(rec=rec, t_s=t, omega=w, t_step=float(t[k_s]), v_before=v_before, v_after=v_after,
+             noise=0.0, w0=w0, K=0.0, tau=0.0, dead=0.0, step_rad=step_rad)
+    used = finite.copy()
+    dt = s.dt
+    if step_rad is not None:
+        # Only a sample with a new reading says something new; one at 0 after the step has no pulse pair yet.
+        fresh = np.concatenate([[True], np.diff(w) != 0])
+        after = t >= s.t_step
+        used &= ~after | (fresh & (w != 0))
+        s.interval = np.where(after & used & (w != 0), step_rad / np.where(w != 0, np.abs(w), 1.0), 0.0)
+        s.edge_lag = dt / 2           # the pulse fell somewhere in the sample period before the reading
+    post = np.flatnonzero(used & (t >= s.t_step))
+    w_post = w[post]
+    s.noise = hf_noise(w_post[w_post.size // 2:])
+    end_guess = float(np.median(w_post[int(0.9 * w_post.size):]))
+    sign = 1.0 if end_guess >= w0 else -1.0
+    # A fall against the step: the smoothed speed drops from its running extreme by over a tenth of the
+    # rise (and 8 sigma of the noise); the step is cut at that extreme.
+    width = max(5, post.size // 200)
+    sm = sign * smooth(w_post, width)
+    run = np.maximum.accumulate(sm)
+    rise = max(run[-1] - sign * w0, 1e-12)
+    threshold = max(0.1 * rise, 8 * s.noise)
+    below = np.flatnonzero(run - sm > threshold)
+    if below.size:
+        k_peak = int(np.argmax(sm[:below[0] + 1]))
+        s.t_cut = float(t[post[k_peak]])
+        low = float(sign * np.min(sm[below[0]:]))
+        s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
+                          f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
+                          f"the samples after it are left out")
+        used &= t <= s.t_cut
+        post = post[:k_peak + 1]
+        w_post = w[post]
+    s.used = used
+    change = float(np.median(w_post[int(0.9 * w_post.size):])) - w0
+    if abs(change) < max(5 * s.noise, 1e-9 + 1e-6 * abs(w0)):
+        raise UserError(f"{path}: the wheel does not respond to the step (speed changes by "
+                        f"{change:.3g} rad/s against noise of {s.noise:.3g} rad/s)")
+    frac = (w_post - w0) / change
+    t_post = t[post]
+    k5 = int(np.argmax(frac > 0.05))
+    k63 = int(np.argmax(frac > 1 - math.exp(-1)))
+    tau = max((t_post[k63] - t_post[k5]) / (1 - 0.0513), dt)
+    dead = max(t_post[k5] - s.t_step - 0.0513 * tau, 0.0)
+    after = t_post[-1] - s.t_step - dead
+    if after < settings.min_settle_taus * tau:
+        why = "its speed falls" if s.t_cut is not None else "the recording ends"
+        raise UserError(f"{path}: {why} {after:.3g} s after the step, before the wheel settles "
+                        f"(time constant about {tau:.3g} s; record at least "
+                        f"{settings.min_settle_taus:g} time constants)")
+    s.K, s.tau, s.dead = (w0 + change) / v_after, float(tau), float(dead)
+    return s
+
