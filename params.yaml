@@ -116,6 +116,8 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
     rel_step: 0.001      # relative finite-difference step of the Jacobian
     hac_lag_s: 0.05      # Bartlett window of the residuals' correlation for stderr [s]
     model: auto          # auto (vc and vcq fitted, chosen by BIC + residual pattern) | vc | vcq
+    pendulum_G_over_I: 0.0 # a plain pendulum (no wheels) given directly: G/I [1/s^2], with pendulum_I;
+    pendulum_I: 0.0        # its I [kg m^2]. Both 0 = the 2-RWP: G and the wheel hypotheses from plant masses
   motor:
     min_settle_taus: 3.0 # a step must run this many time constants [-]
     max_nfev: 200
