@@ -30,6 +30,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -87,6 +88,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -148,6 +150,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -774,6 +777,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -860,6 +864,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py

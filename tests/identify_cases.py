@@ -66,3 +66,17 @@ def steps(wheel: int, *, volts=(6.0, 9.0), noise_rad_s: float = 2.0, dead_time_s
         recs.append(from_frame(frame, meta, f"step_w{wheel}_{i + 1}.csv"))
         metas.append(meta)
     return recs, metas[0]["truth"]
+
+
+ENCODER_COUNTS = 4000      # the rigs of the faults: a 1000-line encoder, 0.09 deg a count
+
+
+def encoder_drop(name: str = "encoder_drop.csv", *, theta0_deg: float = 110.0, duration_s: float = 25.0,
+                 seed: int = 3, **faults):
+    """One 25-s decay to rest from 110 deg on a 4000-count encoder (0.3 counts of noise), at 500 Hz,
+    with any of :func:`pipeline.sim.synthetic.synth_drop`'s faults injected."""
+    kw = dict(theta0_deg=theta0_deg, duration_s=duration_s, t_release_s=0.5, offset_rad=math.radians(0.3),
+              seed=seed, counts_per_rev=ENCODER_COUNTS)
+    kw.update(faults)
+    frame, meta = synth_drop(truth_params(noise_counts=0.3), **kw)
+    return from_frame(frame, meta, name)

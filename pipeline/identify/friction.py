@@ -40,6 +40,7 @@ from pipeline.errors import UserError
 from pipeline.identify import drop_stats as ds
 from pipeline.identify.drop_fit import MODELS, N_PER_DROP, SHARED, Candidate, fit_candidate, floor_rad
 from pipeline.identify.drop_prep import DropWindow, prepare_drop
+from pipeline.identify.drop_faults import find_faults
 from pipeline.identify.drop_verdict import diagnose
 from pipeline.identify.recording import Recording
 from pipeline.model.params import IdentifyFriction, Params
@@ -140,6 +141,53 @@ def _assess(f: Candidate, settings: FrictionSettings, G: float) -> dict[str, Any
             "structure": ds.swing_structure(f.prob, f.x, f.res), "rmse": f.rmse}
 
 
+def _solve_candidates(drops: list[DropWindow], model: str, settings: FrictionSettings, G: float, names: str,
+                      plant: dict[str, Any]) -> dict[str, Any]:
+    """Both candidates fitted on ``drops``, assessed, compared, one chosen, and the log's faults tested."""
+    fits: dict[str, Candidate] = {}
+    prior: dict[str, np.ndarray] = {}
+    # Both candidates, whichever is told: the verdict on one needs the other's figures.
+    for m in MODELS:
+        try:
+            fits[m] = fit_candidate(drops, m, settings, prior, names)
+        except UserError:
+            if m == model or (model == "auto" and m == "vc"):
+                raise
+            continue
+        prior[m] = fits[m].x
+    assessed = {m: _assess(f, settings, G) for m, f in fits.items()}
+    comparison = ds.compare(fits, settings.hac_lag_s)
+    if model == "auto" and "vcq" in fits:
+        chosen, why = _choose(assessed, comparison)
+    elif model == "auto":
+        chosen, why = "vc", "the vcq fit failed; vc kept"
+    else:
+        chosen, why = model, f"--model {model} (told)"
+    comparison["chosen"] = chosen
+    comparison["why"] = why
+    for m, a in assessed.items():
+        comparison["candidates"][m]["pattern_p"] = a["structure"]["p_value"]
+        comparison["candidates"][m]["pattern_structured"] = a["structure"]["structured"]
+    ch = assessed[chosen]
+    fit = ch["fit"]
+    hyp = wheel_hypothesis(ch["vals"]["I"], ch["se"]["I"], plant["hypotheses"])
+    findings = find_faults(fit, drops, settings.hac_lag_s, floor_rad(drops), _expected_g_over_i(plant, hyp, G),
+                           ch["cov"]["hac"], math.sqrt(ch["cov"]["hac"][0, 0] + ch["opt"][0] ** 2))
+    return {"fits": fits, "assessed": assessed, "comparison": comparison, "chosen": chosen, "why": why,
+            "findings": findings}
+
+
+def _expected_g_over_i(plant: dict[str, Any], hyp: dict[str, Any], G: float) -> float | None:
+    """The ``G/I`` the plant says the periods should give: a plain pendulum's, or the nearer wheel
+    hypothesis's when the inertia matches neither (otherwise the hypotheses themselves are the test)."""
+    hyps = plant["hypotheses"]
+    if "plain" in hyps:
+        return G / hyps["plain"]
+    if hyp["verdict"] == "neither":
+        return G / hyps[hyp["supported"]]
+    return None
+
+
 def fit_friction(recordings: list[Recording], params: Params,
                  settings: FrictionSettings = FrictionSettings(), model: str | None = None) -> dict[str, Any]:
     """See :func:`_fit_friction`; BLAS runs on one thread (the fit's linear algebra is on tall, narrow
@@ -189,30 +237,18 @@ def _fit_friction(recordings: list[Recording], params: Params,
     names = ", ".join(str(r.path) for r in recordings)
     drops = [_find_release(prepare_drop(r, settle_margin_s=settings.settle_margin_s), settings, str(r.path))
              for r in recordings]
-    fits: dict[str, Candidate] = {}
-    prior: dict[str, np.ndarray] = {}
-    # Both candidates, whichever is told: the verdict on one needs the other's figures.
-    for m in MODELS:
-        try:
-            fits[m] = fit_candidate(drops, m, settings, prior, names)
-        except UserError:
-            if m == model or (model == "auto" and m == "vc"):
-                raise
-            continue
-        prior[m] = fits[m].x
-    assessed = {m: _assess(f, settings, G) for m, f in fits.items()}
-    comparison = ds.compare(fits, settings.hac_lag_s)
-    if model == "auto" and "vcq" in fits:
-        chosen_name, why = _choose(assessed, comparison)
-    elif model == "auto":
-        chosen_name, why = "vc", "the vcq fit failed; vc kept"
-    else:
-        chosen_name, why = model, f"--model {model} (told)"
-    comparison["chosen"] = chosen_name
-    comparison["why"] = why
-    for m, a in assessed.items():
-        comparison["candidates"][m]["pattern_p"] = a["structure"]["p_value"]
-        comparison["candidates"][m]["pattern_structured"] = a["structure"]["structured"]
+    core = _solve_candidates(drops, model, settings, G, names, plant)
+    pushed = {f.drop for f in core["findings"] if f.kind == "hand_push"}
+    if pushed:
+        # A push at release: the free swing starts at the first turning point after it.
+        drops = [prepare_drop(w.rec, settle_margin_s=settings.settle_margin_s, skip_half_swings=1)
+                 if i in pushed else w for i, w in enumerate(drops)]
+        first = core["findings"]
+        core = _solve_candidates(drops, model, settings, G, names, plant)
+        core["findings"] = [dataclasses.replace(f, biases_fit=False) for f in first if f.kind == "hand_push"] + \
+            [f for f in core["findings"] if f.kind != "hand_push"]
+    fits, assessed, comparison = core["fits"], core["assessed"], core["comparison"]
+    chosen_name, why = core["chosen"], core["why"]
     ch = assessed[chosen_name]
     fit = ch["fit"]
     floor = floor_rad(drops)
@@ -228,8 +264,8 @@ def _fit_friction(recordings: list[Recording], params: Params,
     e = x[3] if chosen_name == "vcq" else 0.0
     I = vals["I"]
     hyp = wheel_hypothesis(I, se["I"], plant["hypotheses"])
-    faults = diagnose(fit, assessed, comparison, drops, floor, G, hyp, settings)
-    verdict, reason = faults["verdict"], faults["reason"]
+    judged = diagnose(fit, assessed, comparison, floor, core["findings"])
+    verdict, reason = judged["verdict"], judged["reason"]
     cov_hac = cov["hac"]
     keys = ("Cv", "Cc", "I") + (("Cq",) if chosen_name == "vcq" else ())
     corr = {}
@@ -242,7 +278,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
         if not se[k] > 0.0:
             raise UserError(f"{names}: the friction fit ({chosen_name}) gives {k} a standard error of 0: "
                             "the recordings do not constrain it (a Jacobian blind to it); no value can be trusted")
-    notes = _notes(vals, se, corr, hyp, chosen_name, bounded, faults)
+    notes = _notes(vals, se, corr, hyp, chosen_name, bounded, judged["faults"])
     if verdict == "misfit":
         notes.insert(0, f"misfit: {reason}")
     opt = ch["opt"]
@@ -286,7 +322,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
     sol = fit.sol
     x0 = fit.x0
     return {
-        "model": chosen_name, "verdict": verdict, "verdict_reason": reason, "faults": faults["faults"],
+        "model": chosen_name, "verdict": verdict, "verdict_reason": reason, "faults": judged["faults"],
         "choice": why, "candidates": candidates, "comparison": comparison,
         "Cv": float(vals["Cv"]), "Cv_stderr": se["Cv"], "Cc": float(vals["Cc"]), "Cc_stderr": se["Cc"],
         "Cq": float(vals["Cq"]), "Cq_stderr": se["Cq"] if chosen_name == "vcq" else None,
@@ -360,10 +396,10 @@ def _at_natural_bound(keys: tuple[str, ...], active: np.ndarray, vals: dict[str,
 
 
 def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
-           model: str, bounded: list[str], faults: dict[str, Any]) -> list[str]:
+           model: str, bounded: list[str], faults: list[dict[str, Any]]) -> list[str]:
     """What a user should know before trusting the numbers (empty when nothing stands out)."""
-    notes = []
-    data_fault = any(f["kind"] != "model" for f in faults["faults"])
+    notes = [f["reason"] for f in faults if not f["biases_fit"]]
+    data_fault = any(f["biases_fit"] and f["kind"] != "friction_model" for f in faults)
     for name in ("Cv", "Cc") + (("Cq",) if model == "vcq" else ()):
         value = vals[name]
         if name in bounded:
@@ -379,7 +415,7 @@ def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float],
                      "their stderrs say how much each could trade for the other")
     if hyp["verdict"] == "undetermined":
         notes.append("the recordings cannot tell free from locked wheels (both inertias within 2 stderr)")
-    if hyp["verdict"] == "neither" and not any(f["kind"] == "time_base" for f in faults["faults"]):
+    if hyp["verdict"] == "neither" and not any(f["kind"] == "time_rate" for f in faults):
         notes.append("the inertia matches neither wheel hypothesis within their difference: "
                      "check the masses in params.plant (G = (m1 - m2) g l / 2 is taken as exact)")
     return notes

@@ -45,8 +45,8 @@ from scipy.stats import chi2 as chi2_dist
 
 from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
-from pipeline.identify.motor_ceiling import saturation
-from pipeline.identify.motor_prep import Step, prepare_step
+from pipeline.identify.motor_ceiling import below_ceiling, ceiling, saturation
+from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
 from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, fit_steps, undetermined
 from pipeline.identify.recording import Recording
 from pipeline.model.motor import kv_from_no_load
@@ -76,6 +76,40 @@ def _derived(K_u, tau_u, Jw: float, Kv: float, ra_measured: float | None, wheel:
                     "Kt_over_rated_Kv": (Kt_m / Kv).n,
                     "assumption": f"Ra measured ({ra_measured:g} ohm), Kv = Kt (SI), J = J{wheel} from params.plant"}
     return {"K_Kv": k_kv, "no_load": no_load, "measured": measured}
+
+
+def _sensor_limits(steps: list[Step], ceil: dict[str, Any] | None, near: list[int], K: float, se_K: float,
+                   names: str) -> dict[str, list[str]]:
+    """What the speed sensor's limits did, in words: the ceiling the steps share and what to do about it,
+    how far K is extrapolated beyond the speeds seen, and the plateaus kept just below the ceiling."""
+    warnings, notes = [], []
+    if ceil:
+        level = ceil["level_rad_s"]
+        at = ", ".join(f"{steps[i].v_after:g}" for i in ceil["steps"])
+        v_safe = level / abs(K) if K else math.inf
+        counts = [s.rec.meta.get("counts_per_rev") for s in steps if s.rec.meta.get("counts_per_rev")]
+        rate = f" ({level * counts[0] / (2 * math.pi):.0f} counts/s at {counts[0]:g} counts per revolution)" \
+            if counts else ""
+        warnings.append(f"{names}: the readings stop at {level:.4g} rad/s{rate} in the steps at {at} V, whatever "
+                        f"the voltage: a speed-sensor ceiling, not the motor (it saturates or loses counts above "
+                        f"it); the samples at and above it are left out; step at {0.97 * v_safe:.3g} V or less "
+                        f"(K V below the ceiling), or use a sensor that counts faster (fewer counts per "
+                        f"revolution, a hardware counter)")
+    for s in steps:
+        last = s.plateau if s.plateau is not None else s.peak
+        if last is None:
+            continue
+        beyond = (abs(K * s.v_after) - abs(last)) / max(abs(last - s.w0), 1e-12)
+        if beyond > 0.2 and all(x.plateau is not None or x.peak is not None for x in steps):
+            warnings.append(f"{s.name}: K V = {K * s.v_after:.4g} rad/s lies {beyond:.0%} beyond the last speed "
+                            f"seen ({last:.4g} rad/s) and no step settles below the sensor's limit, so K rests on "
+                            f"the shape of the rise alone (step below the limit to measure it)")
+    for i in near:
+        s = steps[i]
+        notes.append(f"{s.name}: its plateau of {s.near_ceiling:.4g} rad/s lies just below the sensor's ceiling "
+                     f"({ceil['level_rad_s']:.4g} rad/s) but is settled onto as a lag settles: a steady speed, not "
+                     f"a saturation, and kept (K V = {K * s.v_after:.4g} +- {abs(s.v_after) * se_K:.2g} rad/s)")
+    return {"warnings": warnings, "notes": notes}
 
 
 def _ufloats(fit: Fit):
@@ -152,25 +186,42 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     warnings: list[str] = []
     steps: list[Step] = []
     refused: list[str] = []
+    collapsed: list[CollapsedStep] = []
     for r in recordings:
         try:
             steps.append(prepare_step(r, settings))
+        except CollapsedStep as exc:
+            collapsed.append(exc)
         except UserError as exc:
             if len(recordings) == 1:
                 raise
             refused.append(str(exc))
+    if steps:
+        # Saturation: judged on the shape of each step's arrival, which then leaves the plateau out.
+        pre = fit_steps(steps, "first", settings)
+        for i, s in enumerate(steps):
+            saturation(s, pre, i)
+    # A reading several steps stop at is the sensor's ceiling; a step that collapsed there while
+    # rising (too early to fit alone) keeps its rise below it.
+    ceil = ceiling(steps + [c.step for c in collapsed])
+    first_collapsed = len(steps)
+    for k, c in enumerate(collapsed):
+        if ceil and first_collapsed + k in ceil["steps"]:
+            steps.append(c.step)
+        elif len(recordings) == 1:
+            raise c
+        else:
+            refused.append(str(c))
     if not steps:
         raise UserError("fit motor: no step is usable: " + "; ".join(refused))
+    ceil = ceiling(steps)
     for msg in refused:
         warnings.append(f"{msg}: the step is left out")
     names = ", ".join(s.name for s in steps)
-
-    # Saturation: judged on a first-order fit of each step, which then leaves the plateau out.
-    pre = fit_steps(steps, "first", settings)
-    for i, s in enumerate(steps):
-        saturation(s, pre, i)
+    near = below_ceiling(steps, ceil) if ceil else []
     for s in steps:
         warnings.extend(s.warnings)
+    pre = fit_steps(steps, "first", settings)
 
     models = mm.MODELS if settings.model == "auto" else (settings.model,)
     start = {"K": pre.value("K"), "tau": pre.value("tau"), "dead_time": pre.value("dead_time")}
@@ -222,7 +273,8 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
             "samples_used": int(r_i.size), "hac_lag_samples": f1.lags[wi],
             "sensor": (f"pulse tachometer, {s.step_rad:.4g} rad per pulse (from the hold times)"
                        if s.step_rad else "speed read as sampled"),
-            "t_cut_s": s.t_cut, "plateau_rad_s": s.plateau, "warnings": s.warnings,
+            "t_cut_s": s.t_cut, "plateau_rad_s": s.plateau, "collapse_rad_s": s.peak,
+            "cut_by_sensor": s.plateau is not None or s.peak is not None, "warnings": s.warnings,
         })
     inflate = {"K": 1.0, "tau": 1.0}
     spread = None
@@ -237,16 +289,21 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         warnings.append(f"{names}: K depends on the voltage: the steady speeds follow w_ss = K (V - V0) with "
                         f"V0 = {fit.value('V0'):.3g} +- {fit.se('V0'):.2g} V (a dead zone, or Coulomb friction "
                         f"in the motor), not K V; K and tau are from the fit with V0")
-    if len(steps) >= 2:
+    # The steps' scatter, over the steps whose own fit measures K: a step cut short by the sensor (a
+    # plateau left out, a collapse) gives K only by extrapolating its rise, and joins the joint fit alone.
+    whole = [i for i, st in enumerate(steps) if st.plateau is None and st.peak is None]
+    if len(whole) >= 2:
         spread = {}
+        dof = len(whole) - 1
         for key in ("K", "tau"):
-            vals = np.array([p[key] for p in per_step])
-            ses = np.array([max(p[f"{key}_stderr"], 1e-300) for p in per_step])
+            vals = np.array([per_step[i][key] for i in whole])
+            ses = np.array([max(per_step[i][f"{key}_stderr"], 1e-300) for i in whole])
             chi2 = float(np.sum(((vals - fit.value(key)) / ses) ** 2))
-            birge = math.sqrt(chi2 / (len(steps) - 1))
-            p_value = float(chi2_dist.sf(chi2, len(steps) - 1))
-            spread[key] = {"std": float(np.std(vals, ddof=1)), "chi2": chi2, "dof": len(steps) - 1,
-                           "birge_ratio": birge, "p_value": p_value}
+            birge = math.sqrt(chi2 / dof)
+            p_value = float(chi2_dist.sf(chi2, dof))
+            spread[key] = {"std": float(np.std(vals, ddof=1)), "chi2": chi2, "dof": dof,
+                           "birge_ratio": birge, "p_value": p_value,
+                           "steps": [steps[i].name for i in whole]}
             if p_value < 0.01 and not (key == "K" and dead_zone):
                 inflate[key] = birge
                 warnings.append(f"{names}: the steps disagree on {key} ({', '.join(f'{v:.4g}' for v in vals)}; "
@@ -269,6 +326,9 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     no_load, measured = d["no_load"], d["measured"]
     k_kv, k_kv_se = d["K_Kv"].n, d["K_Kv"].s
     notes = []
+    sensor = _sensor_limits(steps, ceil, near, K, se_K, names)
+    warnings = sensor["warnings"] + warnings
+    notes += sensor["notes"]
     if k_kv > 1 + 2 * k_kv_se:
         warnings.append(f"{names}: K Kv = {k_kv:.4f} > 1 makes the drag b = {no_load['b']:.3g} N m s/rad negative "
                         f"under the assumption Kt = Kv from the rated no-load speed ({mo.no_load_rpm:g} rpm at "

@@ -42,6 +42,8 @@ class Step:
     step_rad: float | None = None        # pulse tachometer: angle between pulses [rad]
     t_cut: float | None = None           # speed falls after this [s]
     plateau: float | None = None         # saturating sensor's plateau [rad/s]
+    peak: float | None = None            # the reading where it collapsed while still rising [rad/s]
+    near_ceiling: float | None = None    # a genuine plateau this close below a sensor ceiling [rad/s]
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -90,6 +92,46 @@ def pulse_angle(t: np.ndarray, w: np.ndarray) -> float | None:
     idx = np.flatnonzero(ok)
     slow = idx[np.argsort(np.abs(vals[idx]))[:10]]
     return float(np.median(np.abs(vals[slow]) * gaps[slow]))
+
+
+RISING = 0.45    # a rise whose slope 2 bands below its top is over 0.45 of its slope 8 bands below (a lag's: 1/4)
+
+
+class CollapsedStep(UserError):
+    """A step whose reading collapses while the wheel still speeds up, too early to fit alone.
+
+    Carries the prepared :class:`Step` (cut at its peak): with other steps that stop at the
+    same reading it is a sensor's ceiling, and the rise below it can still be used.
+    """
+
+    def __init__(self, message: str, step: "Step"):
+        super().__init__(message)
+        self.step = step
+
+
+def arrival_slope(t: np.ndarray, sm: np.ndarray, top: float, band: float, width: int = 0) -> float:
+    """How a smoothed rise ``sm`` arrives at ``top``: its slope at ``2 band`` below it over its slope at ``8 band``.
+
+    A lag approaching its steady speed slows in proportion to the distance left (the slope
+    is ``distance / tau``): about 1/4. A sensor that stops the reading, or loses counts,
+    cuts the rise off while it still climbs at its own pace: near 1. Each slope is a
+    straight line through the rise's samples within ``band`` of that depth (at least five
+    noise sigmas wide, so the noise barely tilts it); 0 when the rise is too short to tell.
+    """
+    end = int(np.argmax(sm >= top - band))          # the rise: up to its first arrival within a band of the top
+
+    def slope_at(depth: float) -> float | None:
+        level = top - depth
+        pick = np.flatnonzero(np.abs(sm[:end + 1] - level) <= band)
+        if pick.size < 3 or np.ptp(t[pick]) <= 0:
+            return None
+        slope = float(np.polyfit(t[pick], sm[pick], 1)[0])
+        return slope if slope > 0 else None
+
+    near, far = slope_at(2 * band), slope_at(8 * band)
+    if near is None or far is None:
+        return 0.0
+    return near / far
 
 
 def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> Step:
@@ -146,13 +188,29 @@ def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> S
     rise = max(run[-1] - sign * w0, 1e-12)
     threshold = max(0.1 * rise, 8 * s.noise)
     below = np.flatnonzero(run - sm > threshold)
+    collapse = False
     if below.size:
         k_peak = int(np.argmax(sm[:below[0] + 1]))
         s.t_cut = float(t[post[k_peak]])
         low = float(sign * np.min(sm[below[0]:]))
-        s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
-                          f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
-                          f"the samples after it are left out")
+        band = max(5 * s.noise, 0.005 * rise)
+        rising = arrival_slope(t[post[:k_peak + 1]], sm[:k_peak + 1], float(sm[k_peak]), band, width)
+        collapse = rising > RISING
+        if collapse:
+            # Still speeding up when the reading turned: the wheel did not slow (a lag would roll over).
+            s.peak = float(sign * sm[k_peak])
+            cut = int(np.argmax(sm[:k_peak + 1] >= sm[k_peak] - 2 * band))
+            k_peak = max(cut - 2 * width, 1)
+            s.t_cut = float(t[post[k_peak]])
+            s.warnings.append(f"{path}: the reading rises to {s.peak:.4g} rad/s and collapses to {low:.4g} rad/s "
+                              f"while still rising (its slope near the top {rising:.2f} of what it was, a lag's "
+                              "would be about 1/4), during "
+                              "the step: a speed sensor that loses counts above its ceiling, or a corrupt log; "
+                              f"the samples from t = {s.t_cut:.4g} s on are left out")
+        else:
+            s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
+                              f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
+                              f"the samples after it are left out")
         used &= t <= s.t_cut
         post = post[:k_peak + 1]
         w_post = w[post]
@@ -168,11 +226,14 @@ def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> S
     tau = max((t_post[k63] - t_post[k5]) / (1 - 0.0513), dt)
     dead = max(t_post[k5] - s.t_step - 0.0513 * tau, 0.0)
     after = t_post[-1] - s.t_step - dead
+    s.K, s.tau, s.dead = (w0 + change) / v_after, float(tau), float(dead)
     if after < settings.min_settle_taus * tau:
         why = "its speed falls" if s.t_cut is not None else "the recording ends"
-        raise UserError(f"{path}: {why} {after:.3g} s after the step, before the wheel settles "
-                        f"(time constant about {tau:.3g} s; record at least "
-                        f"{settings.min_settle_taus:g} time constants)")
-    s.K, s.tau, s.dead = (w0 + change) / v_after, float(tau), float(dead)
+        message = (f"{path}: {why} {after:.3g} s after the step, before the wheel settles "
+                   f"(time constant about {tau:.3g} s; record at least {settings.min_settle_taus:g} time constants)")
+        if collapse:
+            raise CollapsedStep(message + f": the reading collapsed at {s.peak:.4g} rad/s while still rising (a "
+                                "speed sensor that loses counts above it, or a corrupt log)", s)
+        raise UserError(message)
     return s
 

@@ -44,7 +44,9 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
                offset_rad: float = 0.0, quantised: bool = True, noise_counts: float | None = None,
                seed: int = 0, truth_dt: float = 1e-4, counts_per_rev: int | None = None,
                noise_corr_s: float = 0.0, start_s: float = 0.0, hand_s: float = 0.0,
-               time_jitter: float = 0.0) -> tuple[pd.DataFrame, dict[str, Any]]:
+               time_jitter: float = 0.0, angle_scale: float = 1.0, sensor_bend: float = 0.0,
+               stall_at_s: float | None = None, stall_s: float = 0.0, push_deg_s: float = 0.0,
+               ) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A drop-test recording (columns ``t_s``, ``theta_rad``) and its sidecar metadata.
 
     Parameters
@@ -67,16 +69,27 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
     hand_s : before the release a hand carries the rod for this long from 20 deg short of
         ``theta0_deg`` to it, arriving at rest (a hand-held start); 0 = held still
     time_jitter : irregular sampling: each time stamp moves by up to this fraction of the period
+
+    The faults a real rig's log has (each 0 / None: absent):
+
+    angle_scale : the sensor reads this many times the angle about hanging (a wrong counts-per-degree)
+    sensor_bend : a non-linear sensor: the reading about hanging is ``dev + sensor_bend dev^2``
+        [1/rad], bent on one side of rest and not the other (a magnetic sensor off its axis)
+    stall_at_s, stall_s : the logger pauses at ``stall_at_s`` for ``stall_s`` while its time stamps come
+        from a sample count: that stretch is lost and every later stamp is ``stall_s`` early
+    push_deg_s : the hand that lets go pushes: the rod leaves the release angle at this rate [deg/s]
     """
     truth = params.replace(sim=dataclasses.replace(params.sim, dt=truth_dt))
-    sim = drop(truth, theta0_deg, duration=duration_s - t_release_s + 2 * truth_dt, wheels=wheels)
+    sim = drop(truth, theta0_deg, duration=duration_s - t_release_s + 2 * truth_dt + stall_s, wheels=wheels,
+               thd0=math.radians(push_deg_s))
     rng = np.random.default_rng(seed)
     t = np.arange(round(duration_s * rate_hz) + 1) / rate_hz
     if time_jitter > 0:
         t = t + time_jitter / rate_hz * rng.uniform(-1.0, 1.0, t.size)
         t[0] = 0.0
     t = t[t >= start_s]
-    tau = t - t_release_s
+    t_true = t if stall_at_s is None else np.where(t >= stall_at_s, t + stall_s, t)
+    tau = t_true - t_release_s
     theta = np.where(tau <= 0, sim.theta[0], _hermite(sim.t, sim.theta, sim.theta_dot, np.maximum(tau, 0)))
     if hand_s > 0:
         # A smooth carry (cosine blend) that ends at rest at the release angle.
@@ -93,6 +106,10 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         white = lfilter([math.sqrt(1 - phi**2)], [1.0, -phi], white)
         white[0] = rng.standard_normal()
     jitter = noise * q * white
+    if angle_scale != 1.0 or sensor_bend != 0.0:
+        hang0 = math.pi * (2 * round((theta[-1] - math.pi) / (2 * math.pi)) + 1)
+        dev = theta - hang0
+        theta = hang0 + angle_scale * dev + sensor_bend * dev * dev
     if counts_per_rev is not None:
         hang = math.pi * (2 * round((theta[0] - math.pi) / (2 * math.pi)) + 1)
         counts = np.floor((theta + jitter - hang) / q + 0.5)
@@ -109,6 +126,8 @@ def synth_drop(params: Params, *, theta0_deg: float = 90.0, duration_s: float = 
         "noise_counts": noise, "truth_dt": truth_dt,
         "counts_per_rev": counts_per_rev, "noise_corr_s": noise_corr_s, "start_s": start_s,
         "hand_s": hand_s, "time_jitter": time_jitter,
+        "faults": {"angle_scale": angle_scale, "sensor_bend": sensor_bend, "stall_at_s": stall_at_s,
+                   "stall_s": stall_s, "push_deg_s": push_deg_s},
         "truth": {"Cv": params.friction.Cv, "Cc": params.friction.Cc, "Cq": params.friction.Cq,
                   "G": params.plant.G,
                   "I": params.plant.I_eq if wheels == "locked" else params.plant.I_arm,

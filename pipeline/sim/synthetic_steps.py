@@ -11,8 +11,10 @@ and read through a sensor: ``ideal`` (the speed at the sample), ``tach`` (a
 pulse per ``2 pi / ppr``; the mean speed over the last pulse interval, edges
 stamped to 4 us, held, 0.1 rad/s display steps) or ``encoder`` (counts per
 revolution, speed from the count change over a sample). Then an optional
-plateau (``saturate_rad_s``), a collapse of the reading from ``collapse_at_s``
-(a corrupt log), white and AR(1)-correlated noise and outlier spikes.
+plateau (``saturate_rad_s``), counts lost above a ceiling (``lost_counts_above_rad_s``:
+above it the reading folds back, ``2 L - w``, as a decoder that misses edges reads a
+faster wheel as a slower one), a collapse of the reading from ``collapse_at_s`` (a
+corrupt log), white and AR(1)-correlated noise and outlier spikes.
 """
 
 from __future__ import annotations
@@ -86,6 +88,7 @@ def synth_motor_step(truth: MotorTruth, *, volts: float = 6.0, t_step_s: float =
                      duration_s: float = 30.0, rate_hz: float = 100.0, sensor: str = "ideal",
                      ppr: int = 16, counts_per_rev: int = 4000, noise_rad_s: float = 0.0,
                      ar_noise_rad_s: float = 0.0, ar_time_s: float = 0.0, saturate_rad_s: float | None = None,
+                     lost_counts_above_rad_s: float | None = None,
                      collapse_at_s: float | None = None, collapse_to: float = 0.3, outliers: int = 0,
                      seed: int = 0) -> tuple[pd.DataFrame, dict[str, Any]]:
     """A step ``0 -> volts`` at ``t_step_s`` (reaching the motor ``dead_time_s`` later), sampled at
@@ -125,6 +128,9 @@ def synth_motor_step(truth: MotorTruth, *, volts: float = 6.0, t_step_s: float =
         omega = np.round(omega * 10) / 10
     else:
         raise ValueError(sensor)
+    if lost_counts_above_rad_s is not None:
+        L = lost_counts_above_rad_s
+        omega = np.where(omega > L, np.maximum(2 * L - omega, 0.0), omega)
     if saturate_rad_s is not None:
         omega = np.minimum(omega, saturate_rad_s)
     if collapse_at_s is not None:
@@ -148,6 +154,8 @@ def synth_motor_step(truth: MotorTruth, *, volts: float = 6.0, t_step_s: float =
     meta = {
         "source": "virtual rig (simulation: pipeline.sim.synthetic_steps)", "experiment": "motor step",
         "rate_hz": rate_hz, "seed": seed, "sensor": sensor,
+        "faults": {"saturate_rad_s": saturate_rad_s, "lost_counts_above_rad_s": lost_counts_above_rad_s,
+                   "collapse_at_s": collapse_at_s},
         "truth": {"K": truth.K, "tau": truth.tau, "dead_time": dead_time_s, "Kt": truth.Kt, "Kv": truth.Kv,
                   "Ra": truth.Ra, "b": truth.b, "J": truth.J, "tau_e": truth.La / truth.Ra,
                   "accel_max": truth.Kt * truth.i_max / truth.J if math.isfinite(truth.i_max) else None,

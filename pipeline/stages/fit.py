@@ -18,15 +18,30 @@ def register(sub: argparse._SubParsersAction) -> None:
 
     p = fsub.add_parser("friction", help="Cv, Cc (Cq) and rod inertia from drop tests or free swings",
                         description="Fit Cv, Cc (and quadratic drag Cq) and the rod's effective inertia to "
-                                    "drop tests or free swings jointly (each CSV: t [s], theta [rad, 0 = "
-                                    "upright]); exit 2 and no output when unusable.")
+                                    "drop tests or free swings jointly. Each CSV is a recording of the schema "
+                                    "(README, 'Recordings: columns and units') with columns t_s [s] and "
+                                    "theta_rad [rad, 0 = upright, pi = hanging], and an optional NAME.meta.json "
+                                    "sidecar giving the sensor's step (rad_per_count, counts_per_rev, or "
+                                    "adc_bits with pot_turns); another logger's file becomes one with rwp "
+                                    "ingest --columns. The verdict names what is wrong (friction model, angle "
+                                    "scale, non-linear sensor, stalled clock, a push at release); exit 2 and "
+                                    "no output when unusable.",
+                        epilog="A plain pendulum (no wheels): --pendulum G_OVER_I I, e.g. --pendulum 21.42 0.01816.")
     p.add_argument("drops", nargs="+", type=Path, metavar="DROP.csv")
     p.add_argument("--out", type=Path, required=True, metavar="FILE.json",
-                   help="Cv, Cc, I with stderr, wheel hypothesis, rmse_deg, n_samples, sources (sha256)")
+                   help="Cv, Cc, I with stderr, wheel hypothesis, verdict and faults, rmse_deg, n_samples, "
+                        "sources (sha256)")
     p.add_argument("--figures", type=Path, metavar="DIR", help="write drop_fit_<i>.png/.pdf here")
     p.add_argument("--model", choices=("auto", "vc", "vcq"),
                    help="friction model: vc (viscous + Coulomb), vcq (plus quadratic drag Cq), auto "
-                        "(both fitted, chosen by BIC and the residual pattern; default identify.friction.model)")
+                        "(both fitted, compared on the same samples and noise model; default "
+                        "identify.friction.model)")
+    p.add_argument("--pendulum", nargs=2, type=common.positive_float, metavar=("G_OVER_I", "I"),
+                   help="the plant is a plain pendulum given directly: G/I [1/s^2] and I [kg m^2] "
+                        "(identify.friction.pendulum_G_over_I, pendulum_I); default the 2-RWP from plant's masses")
+    p.add_argument("--validate", action="append", default=[], type=Path, metavar="OTHER.csv",
+                   help="score the fit on a recording it did not see (repeatable): NRMSE fit %% as MATLAB's "
+                        "compare, RMS, residual pattern; written under validation")
     common.add_params_args(p)
     p.set_defaults(func=run_friction)
 
@@ -39,8 +54,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run_figures)
 
     p = fsub.add_parser("motor", help="K, tau, dead time, Kt, Ra, b from voltage steps",
-                        description="Fit the clamped-rod first-order response to voltage steps of one "
-                                    "wheel (each CSV: t [s], voltage [V], omega [rad/s]).")
+                        description="Fit the clamped-rod response (first order, or with an electrical time "
+                                    "constant or a current limit) to voltage steps of one wheel. Each CSV is a "
+                                    "recording of the schema (README, 'Recordings: columns and units') with "
+                                    "columns t_s [s], voltage_V [V] and omega_rad_s [rad/s, the wheel's speed "
+                                    "relative to the rod], and an optional NAME.meta.json sidecar (wheel, "
+                                    "counts_per_rev); another logger's file becomes one with rwp ingest "
+                                    "--columns. A speed sensor's ceiling (a clipped plateau, a collapse after "
+                                    "a peak) is named and its samples left out.")
     p.add_argument("steps", nargs="+", type=Path, metavar="STEP.csv")
     p.add_argument("--wheel", type=int, choices=(1, 2),
                    help="wheel under test (its inertia J1 or J2); default from the sidecars")
@@ -51,6 +72,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--figures", type=Path, metavar="DIR", help="write step_fit.png/.pdf here")
     p.add_argument("--model", choices=("auto", "first", "electrical", "current_limit"),
                    help="response model (default identify.motor.model, auto: by BIC among the three)")
+    p.add_argument("--validate", action="append", default=[], type=Path, metavar="OTHER.csv",
+                   help="score the fit on a step it did not see (repeatable): NRMSE fit %% as MATLAB's compare, "
+                        "RMS, residual pattern; written under validation")
     common.add_params_args(p)
     p.set_defaults(func=run_motor)
 
@@ -80,10 +104,22 @@ def run_friction(args: argparse.Namespace) -> int:
     composed = common.compose(args)
     params = composed.params
     settings = load_identify(params).friction
+    if args.pendulum:
+        import dataclasses
+
+        settings = dataclasses.replace(settings, pendulum_G_over_I=args.pendulum[0], pendulum_I=args.pendulum[1])
     recs = [read_drop(path) for path in args.drops]
+    held_out = [read_drop(path) for path in args.validate]
     out = fit_friction(recs, params, settings, model=args.model)
+    if held_out:
+        from pipeline.identify.validate import validate_friction
+
+        out["validation"] = validate_friction(out, held_out, settings)
     out["params_file"] = str(args.params)
     out["parameters"] = composed.provenance
+    if args.pendulum:
+        out["parameters"]["pendulum"] = {"G_over_I": args.pendulum[0], "I": args.pendulum[1],
+                                         "from": "--pendulum"}
     figures = []
     if args.figures:
         from pipeline.identify.figures import drop_fit_figure
@@ -93,11 +129,23 @@ def run_friction(args: argparse.Namespace) -> int:
     write_json(args.out, out)
     for note in out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
+    _report_validation(out.get("validation", []), "deg", "rmse_deg")
     if sys.stdout.isatty():
         print(f"friction ({out['model']}, {out['verdict']}): {_summary(out, ('Cv', 'Cc', 'Cq', 'I'))}; "
               f"wheels {out['wheels']}, RMS {out['rmse_deg']:.3g} deg over {out['n_samples']} samples, "
               f"{out['swings_used']:g} swings -> {args.out}")
     return 0
+
+
+def _report_validation(results: list[dict], unit: str, key: str) -> None:
+    """One line per held-out recording: its fit %, RMS and whether the fit carries over to it."""
+    for v in results:
+        line = (f"validation {v['file']}: fit {v['fit_percent']:.1f}% (NRMSE, as MATLAB compare), RMS "
+                f"{v[key]:.3g} {unit}: {v['verdict']}")
+        if v["verdict"] != "carries over":
+            print(f"rwp: warning: {line} ({v['verdict_reason']})", file=sys.stderr)
+        elif sys.stdout.isatty():
+            print(line)
 
 
 def run_figures(args: argparse.Namespace) -> int:
@@ -136,7 +184,12 @@ def run_motor(args: argparse.Namespace) -> int:
         import dataclasses
 
         settings = dataclasses.replace(settings, model=args.model)
+    held_out = [read_step(path) for path in args.validate]
     out = fit_motor(recs, params, wheel, ra_measured=ra, settings=settings)
+    if held_out:
+        from pipeline.identify.validate import validate_motor
+
+        out["validation"] = validate_motor(out, held_out, settings)
     out["params_file"] = str(args.params)
     out["parameters"] = composed.provenance
     if args.figures:
@@ -146,6 +199,7 @@ def run_motor(args: argparse.Namespace) -> int:
     write_json(args.out, out)
     for note in out.get("warnings", []) + out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
+    _report_validation(out.get("validation", []), "rad/s", "rmse_rad_s")
     if sys.stdout.isatty():
         print(f"motor (wheel {wheel}, {out['verdict']}, {out['model']}): {_summary(out, ('K', 'tau', 'dead_time'))}; Kt = {out['Kt']:.4g}, "
               f"Ra = {out['Ra']:.4g}, b = {out['b']:.3g}, K Kv = {out['K_Kv']:.3f} -> {args.out}")

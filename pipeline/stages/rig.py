@@ -91,13 +91,35 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"))
     p.set_defaults(func=run_recover)
 
-    p = sub.add_parser("ingest", help="raw recordings to data/processed/",
+    p = sub.add_parser("ingest", help="raw recordings (or another logger's files) to data/processed/",
                        description="Convert raw captures (with their sidecars) into the recording schema "
                                    "(t_s, theta_rad, v_alpha_V, v_beta_V, omega_rad_s, ...: README, "
-                                   "'Recordings: columns and units').")
+                                   "'Recordings: columns and units'). With --columns, another lab's log "
+                                   "(any delimited text) instead: a drop test needs t_s [s] (or --rate) and "
+                                   "theta_rad [rad, 0 = upright, pi = hanging]; a motor step t_s, voltage_V [V] "
+                                   "and omega_rad_s [rad/s].",
+                       epilog="e.g. rwp ingest galileo.csv --columns t_s=Time,theta=Angle --angle-unit deg "
+                              "--zero hanging; rwp ingest swing.txt --skip-rows 2 --no-header --columns theta=1 "
+                              "--angle-unit deg --zero hanging --rate 976.5625")
     p.add_argument("raw", type=Path, nargs="+", metavar="RAW.csv")
     p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (one input only)")
     p.add_argument("--processed-root", type=Path, default=Path("data/processed"), metavar="DIR")
+    g = p.add_argument_group("another logger's file (pipeline/rig/foreign.py)")
+    g.add_argument("--columns", metavar="NAME=COL,...",
+                   help="map the log's columns (header names, or numbers from 1) to the schema: t_s, theta, "
+                        "omega, voltage, e.g. t_s=Time,theta=Angle")
+    g.add_argument("--angle-unit", choices=("deg", "rad", "counts"), help="the log's angle unit (default deg)")
+    g.add_argument("--counts-per-rev", type=common.positive_float, metavar="N", help="with --angle-unit counts")
+    g.add_argument("--zero", choices=("upright", "hanging"),
+                   help="where the log's angle reads 0 (default upright; hanging: theta_rad = pi + angle)")
+    g.add_argument("--angle-scale", type=common.positive_float, metavar="K",
+                   help="multiply the log's angles by K first (a logger's wrong counts per degree); default 1")
+    g.add_argument("--rate", type=common.positive_float, metavar="HZ",
+                   help="sample rate of a log without time stamps: t_s = row / HZ")
+    g.add_argument("--time-unit", choices=("s", "ms", "us"), help="unit of the time column (default s)")
+    g.add_argument("--speed-unit", choices=("rad/s", "rpm", "deg/s"), help="unit of omega (default rad/s)")
+    g.add_argument("--skip-rows", type=int, default=0, metavar="N", help="lines before the header (or the data)")
+    g.add_argument("--no-header", action="store_true", help="the log has no header row: columns by number")
     p.set_defaults(func=run_ingest)
 
 
@@ -282,7 +304,30 @@ def run_ingest(args: argparse.Namespace) -> int:
 
     if args.out is not None and len(args.raw) > 1:
         raise UserError("--out takes one input; use --processed-root for several")
+    foreign = ("angle_unit", "counts_per_rev", "zero", "angle_scale", "rate", "time_unit", "speed_unit")
+    if args.columns is not None or args.no_header or args.skip_rows:
+        return _ingest_foreign(args)
+    given = [f"--{k.replace('_', '-')}" for k in foreign if getattr(args, k) is not None]
+    if given:
+        raise UserError(f"{' '.join(given)}: for another logger's file, with --columns (a raw capture's sidecar "
+                        "says all of that)")
     for raw in args.raw:
         out = ingest(raw, args.out, args.processed_root)
         print(f"{out}")
+    return 0
+
+
+def _ingest_foreign(args: argparse.Namespace) -> int:
+    from pipeline.rig.foreign import ForeignFormat, ingest_foreign, parse_columns
+
+    if args.columns is None:
+        raise UserError("--no-header and --skip-rows read another logger's file: give --columns too")
+    if args.skip_rows < 0:
+        raise UserError(f"--skip-rows {args.skip_rows}: must be 0 or more")
+    fmt = ForeignFormat(columns=parse_columns(args.columns), angle_unit=args.angle_unit or "deg",
+                        zero=args.zero or "upright", rate_hz=args.rate, angle_scale=args.angle_scale or 1.0,
+                        counts_per_rev=args.counts_per_rev, time_unit=args.time_unit or "s",
+                        speed_unit=args.speed_unit or "rad/s", skip_rows=args.skip_rows, header=not args.no_header)
+    for log in args.raw:
+        print(f"{ingest_foreign(log, fmt, args.out, args.processed_root)}")
     return 0
