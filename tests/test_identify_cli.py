@@ -190,3 +190,26 @@ def test_a_recapture_at_another_time_gives_a_byte_identical_fit(tmp_path, capsys
     meta = outs[0]["drops"][0]["meta"]
     assert meta["rig_id"] == "VRIG-01" and meta["events"] == [{"event": "END", "tick": 9}]
     assert "started_utc" not in meta and "source_sha256" not in meta
+
+
+def test_the_help_says_what_the_schema_requires(capsys):
+    for what, words in (("friction", ("t_s [s]", "theta_rad [rad, 0 = upright, pi = hanging]", "--columns")),
+                        ("motor", ("t_s [s]", "voltage_V [V]", "omega_rad_s [rad/s", "--columns"))):
+        with pytest.raises(SystemExit):
+            main(["fit", what, "--help"])
+        text = " ".join(capsys.readouterr().out.split())
+        for w in words:
+            assert w in text, (what, w)
+
+
+def test_a_plain_pendulum_given_directly_is_one_hypothesis(tmp_path, capsys):
+    """--pendulum G/I I instead of a point mass faked through five plant masses: I compared with that I."""
+    path = _drop_csv(tmp_path / "pendulum.csv")
+    I = cases.truth_inertia("free")
+    out = tmp_path / "f.json"
+    rc, _ = _run(["fit", "friction", str(path), "--pendulum", str(cases.TRUTH_PLANT.G / I), str(I),
+                  "--out", str(out)], capsys)
+    fit = json.loads(out.read_text())
+    assert rc == 0 and fit["wheels"] == "none (plain pendulum)" and fit["wheels_verdict"] == "supported"
+    assert fit["I"] == pytest.approx(I, rel=0.02)
+    assert fit["parameters"]["pendulum"]["I"] == I and "plain pendulum" in fit["assumptions"]["G_from"]

@@ -68,3 +68,27 @@ def test_decay_to_rest_is_fitted_in_the_stick_basin_of_the_data():
         assert abs(out[key] - want) <= 2 * out[f"{key}_stderr"], (key, out[key], out[f"{key}_stderr"])
         assert abs(out[key] / want - 1) < 0.02, (key, out[key])
     assert "stick" in out["solver"]["start"]
+
+
+def test_candidates_are_compared_on_the_same_samples_and_noise_model():
+    """Drag in the data (Cq): both candidates' evidence sits in the output, counted alike.
+
+    Same samples and one effective sample count for both, so the BIC difference is
+    ``n_eff ln(RSS_vcq / RSS_vc) + ln(n_eff)`` (one parameter more), recomputed here from
+    the output's own RMS; vcq, which nests vc, cannot fit worse.
+    """
+    from tests import identify_cases as cases
+
+    truth = cases.truth_params(noise_counts=0.3).replace(friction=Friction(Cv=0.002, Cc=0.004, Cq=0.004))
+    frame, meta = synth_drop(truth, theta0_deg=110.0, duration_s=25.0, t_release_s=0.5, seed=4,
+                             counts_per_rev=4000)
+    out = fit_friction([from_frame(frame, meta, "drag.csv")], cases.fit_params())
+    cmp = out["comparison"]
+    vc, vcq = cmp["candidates"]["vc"], cmp["candidates"]["vcq"]
+    assert cmp["samples"] == out["n_samples"] and vcq["rmse_deg"] <= vc["rmse_deg"]
+    n_eff = cmp["n_eff"]
+    want = n_eff * math.log((vcq["rmse_deg"] / vc["rmse_deg"]) ** 2) + math.log(n_eff)
+    assert cmp["delta_bic_vcq_minus_vc"] == pytest.approx(want, rel=1e-9)
+    assert {c["n_eff"] for c in out["candidates"]} == {n_eff}
+    assert cmp["chosen"] == out["model"] == "vcq" and "same" in out["choice"]
+    assert {"pattern_p", "pattern_structured", "bic", "rmse_deg"} <= set(vc) and vc["pattern_p"] <= 1

@@ -1,4 +1,4 @@
-"""The friction fit on real free swings from another rig (truncated, hand-held starts).
+"""The friction fit on real free swings from other rigs (truncated, hand-held starts, a decay to rest).
 
 Three 5-s logs of a rotary inverted pendulum's rod on a 4000-count encoder, read
 in place from the shared data folder beside the repository (skipped when it is
@@ -9,6 +9,7 @@ and ``angle x 11 / (4000/360)``; the authors read 1000 Hz and printed degrees.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -19,7 +20,7 @@ import pytest
 from pipeline.errors import UserError
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.recording import from_frame
-from pipeline.model.params import Params
+from pipeline.model.params import IdentifyFriction, Params
 
 RAW = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "external" / "rip_freeswing" / "raw"
 RUNS = sorted(RAW.glob("pendulum_free_swing_data_0*.txt")) if RAW.is_dir() else []
@@ -56,6 +57,8 @@ def test_hand_held_start_is_found_and_the_truncated_log_is_fitted(fits):
     # The periods fix G/I: 114 s^-2 read at 976.6 Hz (an independent scipy fit gives 114.2-114.7).
     assert out["G_over_I"] == pytest.approx(114.4, rel=0.01)
     assert out["rmse_deg"] < 0.5
+    # Misfit (13 times the encoder's floor), and no fault named: none of the tested ones explains it.
+    assert out["verdict"] == "misfit" and out["faults"] == [] and "each tested" in out["verdict_reason"]
 
 
 def test_the_sample_rate_scales_g_over_i_by_its_square(fits):
@@ -88,3 +91,43 @@ def test_a_window_under_two_swings_is_refused():
     path = RUNS[0]
     with pytest.raises(UserError, match="full swings"):
         fit_friction([_read(path, *CORRECTED, window=(1.0, 1.8))], Params())
+
+
+GALILEO = RAW.parents[1] / "galileo_pendulum" / "raw" / "galileo_2024-07-19_15-25-54.csv"
+# The rod (M = 0.11544 kg, L = 0.687 m, pivot at one end), given directly: G/I = 3 g / (2 L), I = M L^2 / 3.
+ROD = dataclasses.replace(IdentifyFriction(), pendulum_G_over_I=3 * 9.81 / (2 * 0.687),
+                          pendulum_I=0.11544 * 0.687**2 / 3)
+
+
+def _galileo(from_s: float | None = None):
+    """The 88-s decay to rest (50 Hz, printed at 0.1 deg, 0 = hanging), whole or from the first turning
+    point after ``from_s`` with time shifted to 0 (the shared converter's --from-turn-after)."""
+    raw = pd.read_csv(GALILEO)
+    t, a = raw["Time"].to_numpy(float), raw["Angle"].to_numpy(float)
+    if from_s is not None:
+        k = next(k for k in range(1, a.size - 1) if t[k] >= from_s and abs(a[k]) > 1.0 and
+                 ((a[k] >= a[k - 1] and a[k] > a[k + 1]) or (a[k] <= a[k - 1] and a[k] < a[k + 1])))
+        t, a = t[k:] - t[k], a[k:]
+    frame = pd.DataFrame({"t_s": t, "theta_rad": math.pi + np.radians(a)})
+    return from_frame(frame, {"rad_per_count": math.radians(0.1)}, f"galileo_from{from_s}.csv")
+
+
+def test_a_tail_of_the_galileo_decay_is_fitted_to_its_optimum_and_judged_good():
+    """From 40 s: before, the fit stopped on xtol at 0.152 deg and blamed the data; plain scipy from its
+    stop reached 0.1135 deg (vc), good. Now the fit reaches it itself and says good."""
+    out = fit_friction([_galileo(40.0)], Params(), ROD)
+    assert out["model"] == "vc" and out["verdict"] == "good", out["verdict_reason"]
+    assert out["rmse_deg"] == pytest.approx(0.1135, abs=0.0005)
+    assert out["solver"]["converged"]
+    assert out["G_over_I"] == pytest.approx(ROD.pendulum_G_over_I, rel=0.005)    # within 0.5% of 3g/2L
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("from_s,model,verdict,rms", [(None, "vcq", "misfit", 0.1363), (20.0, "vcq", "good", 0.1017),
+                                                      (60.0, "vc", "good", 0.1181)])
+def test_the_galileo_windows_reach_their_optimum(from_s, model, verdict, rms):
+    out = fit_friction([_galileo(from_s)], Params(), ROD)
+    assert (out["model"], out["verdict"]) == (model, verdict), out["verdict_reason"]
+    assert out["rmse_deg"] == pytest.approx(rms, abs=0.0005)
+    if verdict == "misfit":
+        assert "structured" in out["verdict_reason"] and out["faults"] == []   # no fault named that is not there

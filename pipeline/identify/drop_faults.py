@@ -39,6 +39,7 @@ MATERIAL = 0.30        # ... and take this share off the residual's RMS (half it
                        # unmodelled effects (friction at tiny amplitudes, a rod not quite rigid) take 10-25%
 OFFSET_NOTE_DEG = 2.0  # a fitted offset above this (and 5 stderr) is a zero to recalibrate
 RATE_NOTE = 0.005      # G/I off the plant's by more than this (and 3 stderr) points at the clock
+CLOCK_PLAUSIBLE = 0.1  # a clock off by more than 10% is no logger's: the plant is the wrong one (a note of its own)
 ASYMMETRY = 0.10       # one side's amplitude more than 10% above the other's about the fitted centre: a bent sensor
 CLOCK_RATIOS = {1.024: "a clock ticking every 1.024 ms read as 1 ms (976.6 Hz logged as 1000 Hz; "
                        "an Arduino's millis() advances by 1.024 ms per timer-0 overflow)"}
@@ -224,7 +225,7 @@ def find_faults(fit: Candidate, drops: list[DropWindow], min_lag_s: float, floor
     if expected_g_over_i:
         ratio = float(x[0]) / expected_g_over_i
         rel_se = g_over_i_stderr / float(x[0])
-        if abs(ratio - 1.0) > max(3 * rel_se, RATE_NOTE):
+        if max(3 * rel_se, RATE_NOTE) < abs(ratio - 1.0) and abs(math.sqrt(ratio) - 1.0) < CLOCK_PLAUSIBLE:
             factor = math.sqrt(ratio)
             match = next((why for r, why in CLOCK_RATIOS.items()
                           if abs(factor - r) < 0.002 or abs(1 / factor - r) < 0.002), None)
