@@ -46,6 +46,20 @@ def _acc(th, w, gth, gw, a, c, d, e, P, stuck, gacc):
 
 
 @njit(cache=True)
+def _stage(th, w, gth, gw, cf, dt, gdt, r_prev, q_prev, gr_prev, gq_prev, g_th_s, g_w_s, a, c, d, e, P, stuck,
+           gr, gq):
+    """One RK4 stage from the step's start, moved ``cf dt`` along the previous stage's (rate, acceleration):
+    its (rate, acceleration), their gradients into ``gr``, ``gq`` (``g_th_s``, ``g_w_s``: scratch)."""
+    h = cf * dt
+    th_s, w_s = th + h * r_prev, w + h * q_prev
+    for j in range(gdt.size):
+        g_th_s[j] = gth[j] + cf * gdt[j] * r_prev + h * gr_prev[j]
+        g_w_s[j] = gw[j] + cf * gdt[j] * q_prev + h * gq_prev[j]
+        gr[j] = 0.0 if stuck else g_w_s[j]
+    return (0.0 if stuck else w_s), _acc(th_s, w_s, g_th_s, g_w_s, a, c, d, e, P, stuck, gq)
+
+
+@njit(cache=True)
 def rod_step_grad(x, gx, a, c, d, e, P, dt, gdt, W):
     """:func:`pipeline.identify.drop_model.rod_step` with gradients.
 
@@ -56,40 +70,18 @@ def rod_step_grad(x, gx, a, c, d, e, P, dt, gdt, W):
     th, w = x[0], x[1]
     other = a * math.sin(th)
     stick_now = abs(w) < (d + abs(other)) * dt and abs(other) <= d
-    h = 0.5 * dt
     gth, gw = gx[0], gx[1]
     # W rows: 0-1 stage state (th, w) gradient; 2,3 / 4,5 / 6,7 / 8,9 the stages' (rate, acc) gradients
     r1 = 0.0 if stick_now else w
     for j in range(k):
         W[2, j] = 0.0 if stick_now else gw[j]
     q1 = _acc(th, w, gth, gw, a, c, d, e, P, stick_now, W[3])
-    # stage 2
-    th2, w2 = th + h * r1, w + h * q1
-    for j in range(k):
-        W[0, j] = gth[j] + 0.5 * gdt[j] * r1 + h * W[2, j]
-        W[1, j] = gw[j] + 0.5 * gdt[j] * q1 + h * W[3, j]
-    r2 = 0.0 if stick_now else w2
-    for j in range(k):
-        W[4, j] = 0.0 if stick_now else W[1, j]
-    q2 = _acc(th2, w2, W[0], W[1], a, c, d, e, P, stick_now, W[5])
-    # stage 3
-    th3, w3 = th + h * r2, w + h * q2
-    for j in range(k):
-        W[0, j] = gth[j] + 0.5 * gdt[j] * r2 + h * W[4, j]
-        W[1, j] = gw[j] + 0.5 * gdt[j] * q2 + h * W[5, j]
-    r3 = 0.0 if stick_now else w3
-    for j in range(k):
-        W[6, j] = 0.0 if stick_now else W[1, j]
-    q3 = _acc(th3, w3, W[0], W[1], a, c, d, e, P, stick_now, W[7])
-    # stage 4
-    th4, w4 = th + dt * r3, w + dt * q3
-    for j in range(k):
-        W[0, j] = gth[j] + gdt[j] * r3 + dt * W[6, j]
-        W[1, j] = gw[j] + gdt[j] * q3 + dt * W[7, j]
-    r4 = 0.0 if stick_now else w4
-    for j in range(k):
-        W[8, j] = 0.0 if stick_now else W[1, j]
-    q4 = _acc(th4, w4, W[0], W[1], a, c, d, e, P, stick_now, W[9])
+    r2, q2 = _stage(th, w, gth, gw, 0.5, dt, gdt, r1, q1, W[2], W[3], W[0], W[1], a, c, d, e, P, stick_now,
+                    W[4], W[5])
+    r3, q3 = _stage(th, w, gth, gw, 0.5, dt, gdt, r2, q2, W[4], W[5], W[0], W[1], a, c, d, e, P, stick_now,
+                    W[6], W[7])
+    r4, q4 = _stage(th, w, gth, gw, 1.0, dt, gdt, r3, q3, W[6], W[7], W[0], W[1], a, c, d, e, P, stick_now,
+                    W[8], W[9])
     if stick_now:
         x[1] = 0.0
         for j in range(k):
