@@ -50,7 +50,7 @@ def main() -> None:
         "all_runs_s": [round(t, 3) for t in times], "samples": sum(r.n for r in recs),
         "samples_used": out["n_samples"],
         "recovered": {"Cv": out["Cv"], "Cc": out["Cc"], "I": out["I"]},
-        "truth": {"Cv": vr.Cv, "Cc": vr.Cc, "I": params.plant.I_arm},
+        "truth": {"Cv": hidden.Cv, "Cc": hidden.Cc, "I": params.plant.I_arm},
     }))
 
 

@@ -91,7 +91,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"))
     p.set_defaults(func=run_recover)
 
-    p = sub.add_parser("ingest", help="raw recordings (or another logger's files) to data/processed/",
+    p = sub.add_parser("ingest", help="raw recordings to data/processed/",
                        description="Convert raw captures (with their sidecars) into the recording schema "
                                    "(t_s, theta_rad, v_alpha_V, v_beta_V, omega_rad_s, ...: README, "
                                    "'Recordings: columns and units'). With --columns, another lab's log "
