@@ -92,3 +92,28 @@ def test_candidates_are_compared_on_the_same_samples_and_noise_model():
     assert {c["n_eff"] for c in out["candidates"]} == {n_eff}
     assert cmp["chosen"] == out["model"] == "vcq" and "same" in out["choice"]
     assert {"pattern_p", "pattern_structured", "bic", "rmse_deg"} <= set(vc) and vc["pattern_p"] <= 1
+
+
+def test_the_optimisers_own_uncertainty_counts_only_where_the_stop_is_short():
+    """At the optimum it is 0; at a stop half a standard error short along Cv/I (as a solver that gave
+    up would leave) it is that distance, the Gauss-Newton step still left."""
+    import dataclasses as dc
+
+    from pipeline.identify import drop_stats as ds
+    from pipeline.identify import lsq
+    from pipeline.identify.drop_fit import fit_candidate
+    from pipeline.identify.drop_prep import prepare_drop
+    from pipeline.model.params import IdentifyFriction
+    from tests import identify_cases as cases
+
+    w = prepare_drop(cases.encoder_drop("tail.csv", start_s=6.0))
+    fit = fit_candidate([w], "vc", IdentifyFriction(), {}, "tail")
+    cov = ds.covariance(fit, 0.05)["hac"]
+    assert not np.any(ds.optimiser_spread(fit, cov))
+    se = math.sqrt(cov[1, 1])
+    x = fit.x.copy()
+    x[1] += 0.5 * se
+    short = lsq.Solution(x=x, fun=fit.prob.residuals(x), jac=fit.prob.jacobian(x), active=fit.sol.active,
+                         nfev=0, njev=0, message="gave up", gap=math.inf, ok=True)
+    spread = ds.optimiser_spread(dc.replace(fit, sol=short, tried=[]), cov)
+    assert spread[1] == pytest.approx(0.5 * se, rel=0.1)       # the step back, to the curvature's 10%

@@ -240,6 +240,10 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     fit = fits[chosen]
     if not fit.success or not np.all(np.isfinite(fit.x)):
         raise UserError(f"{names}: the step fit did not converge ({fit.message})")
+    if not fit.converged:
+        warnings.append(f"{names}: the step fit stopped short of its optimum even after restarts (a Gauss-Newton "
+                        f"step would still gain {fit.gap:.2g} residual variances): the step left is added to the "
+                        "stderrs (stderr_optimiser)")
     for key, why in (("K", "the speed does not follow the voltage"),
                      ("tau", "the response is a jump, faster than the samples can show (a corrupt log, "
                              "or the speed sensor's own filter)")):
@@ -375,9 +379,12 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "stderr_method": ("HAC (AR(1)-prewhitened Newey-West, Bartlett window per step from the residuals' "
                           "autocorrelation, statsmodels S_hac_simple) sandwich on the Jacobian, never below the "
                           "textbook s^2 (J^T J)^-1 one, widened by the Birge ratio "
-                          "of the steps' scatter when they disagree (chi-square p < 0.01); derived values by the "
+                          "of the steps' scatter when they disagree (chi-square p < 0.01), plus the optimiser's own "
+                          "uncertainty where the stop failed the cost test (stderr_optimiser); derived values by the "
                           "uncertainties package"),
         "stderr_iid": {k: float(math.sqrt(max(fit.cov_iid[i, i], 0))) for i, k in enumerate(fit.names[:3])},
+        "stderr_optimiser": {k: float(fit.optimiser[i]) if fit.optimiser is not None else 0.0
+                             for i, k in enumerate(fit.names[:3])},
         "hac_lag_samples": fit.lags,
         "notes": notes,
         "candidates": candidates,

@@ -24,6 +24,7 @@ from pipeline.identify.motor_prep import Step, smooth
 from pipeline.model.params import IdentifyMotor as MotorSettings
 
 CS_STEP = 1e-30    # complex step: far below any parameter's rounding, far above underflow
+OPTIMISER_NEGLIGIBLE = 0.05   # the optimiser's own uncertainty counts once above this fraction of a stderr
 
 
 @dataclass
@@ -47,6 +48,7 @@ class Fit:
     gap: float = 0.0                 # the cost test at the stop (lsq.gauss_newton_gap)
     converged: bool = True
     starts: int = 1                  # local solves run (restarts included)
+    optimiser: np.ndarray | None = None   # the optimiser's own uncertainty, in cov already (0: negligible)
 
     def value(self, name: str) -> float:
         return float(self.x[self.names.index(name)])
@@ -231,9 +233,18 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
         resid.append(r[row:row + m])
         row += m
     cov, cov_iid, lags = hac_cov(sol.jac, resid)
+    # A stop that failed the cost test even after the restarts: the Gauss-Newton step still left is the
+    # optimiser's own uncertainty, added to the covariance where it is not negligible.
+    left = np.zeros(sol.x.size)
+    if sol.ok and not sol.converged:
+        _, step = lsq.gauss_newton_gap(sol.jac, sol.fun, sol.x, lo, hi)
+        left = np.where(np.abs(step) > OPTIMISER_NEGLIGIBLE * np.sqrt(np.maximum(np.diag(cov), 0.0)),
+                        np.abs(step), 0.0)
+        cov = cov + np.diag(left**2)
     return Fit(model=model, x=sol.x, names=names, lower=lo, upper=hi, resid=resid, jac=sol.jac, cov=cov,
                cov_iid=cov_iid, rss=sol.cost, n=int(r.size), nfev=int(nfev), message=sol.message,
-               success=sol.ok, lags=lags, active=sol.active, gap=sol.gap, converged=sol.converged, starts=runs)
+               success=sol.ok, lags=lags, active=sol.active, gap=sol.gap, converged=sol.converged, starts=runs,
+               optimiser=left)
 
 
 def bic(fit: Fit, n_eff: float) -> float:
