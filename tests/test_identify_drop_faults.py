@@ -95,3 +95,13 @@ def test_a_clock_1024_times_slow_is_named_against_a_plain_pendulum():
     assert f["estimate"] == pytest.approx(0.024, abs=0.001)
     assert "millis()" in f["reason"] and "--rate" in f["reason"]
     assert out["wheels"] == "none (plain pendulum)"
+
+
+def test_a_log_zeroed_hanging_read_as_upright_is_refused_naming_the_zero():
+    """The swing about 0 rad (upright) instead of pi: not 'no swing', the zero 180 deg off, and the option."""
+    from pipeline.errors import UserError
+
+    rec = cases.encoder_drop("zeroed_hanging.csv", theta0_deg=160.0)
+    frame = pd.DataFrame({"t_s": rec.t_s, "theta_rad": rec.columns["theta_rad"] - math.pi})
+    with pytest.raises(UserError, match=r"swings about .* [+-]1(79\.\d|80) deg from hanging.*--zero hanging"):
+        _fit(from_frame(frame, rec.meta, "zeroed_hanging.csv"))

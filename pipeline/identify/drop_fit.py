@@ -30,7 +30,7 @@ from pipeline.errors import UserError
 from pipeline.identify import lsq
 from pipeline.identify.drop_model import response
 from pipeline.identify.drop_sensitivity import free_response_grad
-from pipeline.identify.lsq import GAP_TOL, Solution, gauss_newton_gap  # noqa: F401 (re-exported)
+from pipeline.identify.lsq import Solution
 from pipeline.identify.drop_prep import DropWindow
 from pipeline.model.params import IdentifyFriction
 

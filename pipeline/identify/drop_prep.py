@@ -138,6 +138,14 @@ def prepare_drop(rec: Recording, *, settle_margin_s: float = 0.1, hold_s: float 
     hyst = max(1.5 * q, 4.0 * sigma if sigma > q else 0.0, 1e-6)
     cross_all = _crossings(dev_all, hyst)
     if not cross_all:
+        # Swinging about another angle: a zero off (a log zeroed hanging read as zeroed upright, a
+        # sensor's offset larger than the swing) rather than no swing.
+        centre = 0.5 * (float(np.max(y[y.size // 2:])) + float(np.min(y[y.size // 2:])))
+        if len(_crossings(y - centre, hyst)) >= 2 * min_swings:
+            off = math.degrees(centre - hang)
+            raise UserError(f"{path}: the rod swings about {math.degrees(centre):.4g} deg, {off:+.4g} deg from "
+                            "hanging (theta_rad is 0 upright, pi hanging): the angle's zero is off; a log zeroed "
+                            "hanging needs rwp ingest --zero hanging, a rig rwp rig calibrate")
         raise UserError(f"{path}: the rod never swings through hanging: not a free swing (0 of the "
                         f"{min_swings:g} full swings a fit needs)")
 

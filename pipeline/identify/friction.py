@@ -247,7 +247,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
         core = _solve_candidates(drops, model, settings, G, names, plant)
         core["findings"] = [dataclasses.replace(f, biases_fit=False) for f in first if f.kind == "hand_push"] + \
             [f for f in core["findings"] if f.kind != "hand_push"]
-    fits, assessed, comparison = core["fits"], core["assessed"], core["comparison"]
+    assessed, comparison = core["assessed"], core["comparison"]
     chosen_name, why = core["chosen"], core["why"]
     ch = assessed[chosen_name]
     fit = ch["fit"]
