@@ -59,6 +59,12 @@ control:
     kd: 2.0
     feedforward: false       # add gravity/friction compensation
     integ_max: 1.0           # anti-windup clamp on int(e) [rad s]
+  lqr:                       # ours, not the paper's: LQR on the identified linearisation (docs/model.md section 12)
+    # K minimises int (q_theta theta^2 + q_theta_dot thd^2 + r u^2) dt on the rod's (theta, thd) with
+    # the wheel demand u [N m] as input; design choices by Bryson's rule, 1 / (largest value)^2:
+    q_theta: 131.3           # [1/rad^2]: 1 / (5 deg)^2, the trials' hold angle
+    q_theta_dot: 0.0         # [s^2/rad^2]: the rate is left to the Riccati solution
+    r: 49.15                 # [1/(N m)^2]: 1 / (0.1426 N m)^2, both motors' stall torque at 12 V (2 Kt v_max / Ra)
   rest:                      # motors off inside the upright code, where Coulomb friction holds the rod
     enabled: false           # the paper's laws as published; `rwp tune --mode tuned` turns it on
     enter_periods: 1         # periods in the upright code (and slower than max_rate) before resting

@@ -29,6 +29,7 @@ COMMAND_MODULES = (
     "pipeline.stages.estimate",
     "pipeline.stages.rig",
     "pipeline.stages.model",
+    "pipeline.stages.export",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
@@ -45,6 +46,8 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "capture": ("pipeline.stages.rig", "record a drop test, motor step or trial from the rig"),
     "ingest": ("pipeline.stages.rig", "raw recordings to data/processed/"),
     "model": ("pipeline.stages.model", "the model's own evidence for the report (errata, truth, quoted values)"),
+    "export": ("pipeline.stages.export",
+               "the identified plant as a python-control system and its linearisation (JSON, .mat)"),
 }
 
 

@@ -52,7 +52,7 @@ def test_drop_capture_files_and_counts(tmp_path):
     assert (raw["mode"] == P.MODE_DROP).all() and (raw["pwm1"] == 0).all() and (raw["pwm2"] == 0).all()
     assert meta["frames_received"] == meta["rows"] == 4000
     assert meta["frames_lost"] == 0 and meta["frames_rejected"] == 0 and meta["complete"] is True
-    assert meta["rig_id"] == "VRIG-01" and meta["firmware"] == "0.3.0" and meta["rate_hz"] == 500
+    assert meta["rig_id"] == "VRIG-01" and meta["firmware"] == "0.3.1" and meta["rate_hz"] == 500
     assert meta["calibration"]["source"] == "build"                # an erased EEPROM: the build's
     assert meta["source"]["kind"] == "virtual_rig"
     assert '"friction"' not in meta_path(out.path).read_text()    # the hidden truth stays hidden

@@ -16,7 +16,7 @@ from numba import njit
 
 from pipeline.control.allocation import CODES as ALLOC_CODES
 from pipeline.control.allocation import allocate
-from pipeline.control.laws import friction_hat, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
+from pipeline.control.laws import friction_hat, lqr_law, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
 from pipeline.control.voltage import torque_to_volts, volts_to_pwm
 from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Params
 from pipeline.errors import UserError
@@ -55,7 +55,7 @@ NCS = 12
 
 
 GAIN_NAMES = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
-              "pid": ("kp", "ki", "kd", "feedforward")}
+              "pid": ("kp", "ki", "kd", "feedforward"), "lqr": ("k_theta", "k_theta_dot")}
 
 
 def named_gains(params: Params, law: str) -> dict[str, float]:
@@ -72,6 +72,10 @@ def gains_of(params: Params, law: str) -> tuple[float, float, float, float]:
         return c.smc.eta, c.smc.gamma, c.smc.delta, 0.0
     if law == "pid":
         return c.pid.kp, c.pid.ki, c.pid.kd, float(c.pid.feedforward)
+    if law == "lqr":   # designed from control.lqr's weights on the linearisation of these params
+        from pipeline.control.lqr import design
+
+        return (*design(params).gains, 0.0, 0.0)
     raise UserError(f"unknown controller {law!r}: choose one of {', '.join(CONTROLLERS)}")
 
 
@@ -92,6 +96,14 @@ def rate_limit_message(params: Params, law: str) -> str | None:
     hold discretisation is stable only for ``Ts < 2 I_eq / kd`` (docs/model.md
     section 5: 3.5 ms, 285 Hz, for the paper's PD).
     """
+    if law == "lqr":     # the exact test: the sampled law on the design model (docs/model.md section 12)
+        from pipeline.control.lqr import design
+
+        radius = design(params).radius_sampled
+        if radius < 1.0:
+            return None
+        return (f"control.rate_hz = {params.control.rate_hz:g}: the sampled LQR is unstable (spectral radius "
+                f"{radius:.4f} >= 1); raise the rate or lower control.lqr's q_theta / r")
     kd = effective_kd(params, law)
     if kd <= 0:
         return None
@@ -296,6 +308,8 @@ def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     elif law == 1.0:
         sigma = smc_sigma(theta_meas, thd_hat, c[GAIN1])
         u = smc_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1], c[GAIN2], g_hat, i_eq, cv, cc, cq)
+    elif law == 3.0:
+        u = lqr_law(theta_meas, thd_hat, c[GAIN0], c[GAIN1])
     else:
         if not resting:  # a resting rod is where it should be: nothing to integrate
             cs[S_INTEG] = pid_integrate(cs[S_INTEG], theta_meas, ts, c[INTEG_MAX])

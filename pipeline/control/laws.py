@@ -71,3 +71,13 @@ def pid_law(theta, thd, integ, kp, ki, kd, ff, g_hat, cv, cc, cq=0.0):
     if ff != 0.0:
         u += g_hat * math.sin(theta) - friction_hat(thd, cv, cc, cq)
     return u
+
+
+@njit(cache=True)
+def lqr_law(theta, thd, k_theta, k_theta_dot):
+    """LQR state feedback ``u = -K (e, ed) = k_theta e + k_theta_dot ed`` (docs/model.md section 12).
+
+    ``(k_theta, k_theta_dot) = -K`` from :func:`pipeline.control.lqr.design`: linear, with no
+    gravity or friction compensation (the design model's ``G theta`` is in ``K``).
+    """
+    return k_theta * theta + k_theta_dot * thd

@@ -28,7 +28,8 @@ from pydantic.dataclasses import dataclass as _pydantic_dataclass
 from pipeline import yamlio
 from pipeline.errors import UserError
 
-CONTROLLERS = ("pd", "smc", "pid")
+PAPER_LAWS = ("pd", "smc", "pid")           # the paper's three laws (the ones `rwp tune` retunes)
+CONTROLLERS = PAPER_LAWS + ("lqr",)         # and ours: an LQR on the identified linearisation
 ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")
 MODELS = ("lagrange", "paper")
 SENSINGS = ("ideal", "adc")
@@ -197,6 +198,19 @@ class PIDGains:
 
 
 @section
+class LQRWeights:
+    """Weights of the LQR on the identified linearisation (docs/model.md section 12).
+
+    ``K`` minimises ``int (q_theta theta^2 + q_theta_dot thd^2 + r u^2) dt`` on the reduced
+    model (rod angle and rate; input the wheel demand ``u`` [N m]). Design choices, not fitted.
+    """
+
+    q_theta: Pos = 131.3        # [1/rad^2]
+    q_theta_dot: NonNeg = 0.0   # [s^2/rad^2]
+    r: Pos = 49.15              # [1/(N m)^2]
+
+
+@section
 class Rest:
     """Rest inside the upright code: motors off where Coulomb friction holds the rod.
 
@@ -235,6 +249,7 @@ class Control:
     pd: PDGains = field(default_factory=PDGains)
     smc: SMCGains = field(default_factory=SMCGains)
     pid: PIDGains = field(default_factory=PIDGains)
+    lqr: LQRWeights = field(default_factory=LQRWeights)
     rest: Rest = field(default_factory=Rest)
 
 

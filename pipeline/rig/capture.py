@@ -172,6 +172,9 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     live : a :class:`~pipeline.rig.readout.CaptureReadout` (angle, stillness and what the mode
         waits for on one line while the operator acts), or None
     """
+    if req.kind == "trial" and req.law not in P.laws_of((hello.fw_major, hello.fw_minor, hello.fw_patch)):
+        raise UserError(f"the rig's firmware {hello.firmware} has no {req.law} law (firmware "
+                        f"{'.'.join(map(str, P.LQR_FIRMWARE))} on): flash firmware/build/rwp.hex")
     msg_type, payload = req.command()
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
             "columns": COLUMN_UNITS, "pipeline_version": __version__}

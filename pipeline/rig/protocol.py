@@ -21,7 +21,7 @@ SYNC0, SYNC1 = 0xA5, 0x5A
 MAX_PAYLOAD = 48
 OVERHEAD = 7
 PROTOCOL_VERSION = 3
-FIRMWARE_VERSION = (0, 3, 0)   # the firmware this host was written against (rig_config.h RWP_FW_*)
+FIRMWARE_VERSION = (0, 3, 1)   # the firmware this host was written against (rig_config.h RWP_FW_*)
 
 # Host to rig.
 HELLO, HEARTBEAT, STOP, DROP, STEP, TRIAL = 0x01, 0x02, 0x03, 0x10, 0x11, 0x12
@@ -47,7 +47,8 @@ FLAG_MOTORS, FLAG_RELEASED, FLAG_PULSE = 0x01, 0x02, 0x04
 CAL_BUILD, CAL_EEPROM, CAL_BAD_RECORD = 0, 1, 2
 CAL_SOURCES = {CAL_BUILD: "build", CAL_EEPROM: "eeprom", CAL_BAD_RECORD: "build (EEPROM record failed its CRC)"}
 
-LAWS = ("pd", "smc", "pid")                      # TRIAL law codes 0, 1, 2
+LAWS = ("pd", "smc", "pid", "lqr")               # TRIAL law codes 0, 1, 2, 3 (lqr: firmware 0.3.1 on)
+LQR_FIRMWARE = (0, 3, 1)                         # the first firmware that knows law code 3
 ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")  # codes 0..4
 ESTIMATORS = ("fd", "kalman", "kalman_model")    # TRIAL estimator codes 0, 1, 2 (v2)
 THDD_SOURCES = ("model", "estimate", "zero")     # TRIAL est_flags bits 3-4 (v2)
@@ -76,6 +77,11 @@ _FMT = {
 LENGTHS = {t: struct.calcsize(f) for t, f in _FMT.items()}
 RIG_TO_HOST = {t: LENGTHS[t] for t in (ACK, HELLO_REPLY, TELEMETRY, EVENT)}
 TELEMETRY_FRAME_BYTES = LENGTHS[TELEMETRY] + OVERHEAD
+
+
+def laws_of(firmware: tuple[int, int, int]) -> tuple[str, ...]:
+    """The TRIAL laws a rig's firmware knows: the LQR's code 3 from :data:`LQR_FIRMWARE` on."""
+    return LAWS if tuple(firmware) >= LQR_FIRMWARE else LAWS[:3]
 
 
 def crc16(data: bytes) -> int:

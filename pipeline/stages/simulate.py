@@ -26,8 +26,8 @@ _FLAG_PARAMS = {
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate closed-loop runs",
                        description="Simulate the closed loop of one or more controllers.")
-    p.add_argument("--controller", action="append", choices=CONTROLLERS, metavar="{pd,smc,pid}",
-                   help="law to simulate (repeatable; default smc)")
+    p.add_argument("--controller", action="append", choices=CONTROLLERS, metavar="{" + ",".join(CONTROLLERS) + "}",
+                   help="law to simulate (repeatable; default smc; lqr: ours, designed on the linearisation)")
     p.add_argument("--theta0-deg", type=float, help="initial angle [deg] (sim.theta0_deg)")
     p.add_argument("--duration", type=float, help="length [s] (sim.duration)")
     p.add_argument("--model", choices=MODELS, help="equations of motion (sim.model)")

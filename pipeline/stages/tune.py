@@ -14,14 +14,14 @@ import yaml
 from pipeline.stages import common
 from pipeline.errors import UserError
 from pipeline.io import write_text
-from pipeline.model.params import CONTROLLERS
+from pipeline.model.params import PAPER_LAWS
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tune", help="robust gain tuning on the identified model",
                        description="Tune a law's gains, its estimator and the SMC boundary layer "
                                    "for a robust Monte Carlo cost (differential evolution).")
-    p.add_argument("--controller", required=True, choices=CONTROLLERS)
+    p.add_argument("--controller", required=True, choices=PAPER_LAWS)
     p.add_argument("--mode", choices=("tuned", "paper"), default="tuned",
                    help="tuned: gains + estimator; paper: the paper's gains fixed, estimator (and "
                         "SMC boundary layer) tuned")

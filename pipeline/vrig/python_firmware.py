@@ -240,7 +240,7 @@ class VirtualFirmware:
     def _cmd_trial(self, law: int, alloc: int, weight: float, g0: float, g1: float, g2: float, g3: float,
                    duration_ms: int, window_deg: float, estimator: int = 0, flags: int = 0,
                    k0: float = 0.0, k1: float = 0.0, k2: float = 0.0, lp_a: float = 1.0) -> int:
-        if law > 2 or alloc > 4 or not P.finite(weight, g0, g1, g2, g3, window_deg):
+        if law >= len(P.LAWS) or alloc > 4 or not P.finite(weight, g0, g1, g2, g3, window_deg):
             return P.ACK_BAD_VALUE
         if not window_deg > 0:
             return P.ACK_BAD_VALUE
@@ -280,8 +280,8 @@ class VirtualFirmware:
         model, as the firmware's are compiled in); its kind, flags, gain and low-pass come
         from the TRIAL (protocol v2); the rest's code widths from the calibration in force.
         """
-        from pipeline.control.controller import (LP_A, REST_FAR, REST_FAR_COUNTS, REST_HALF, REST_HALF_COUNTS,
-                                                 REST_OFFSET)
+        from pipeline.control.controller import (GAIN0, GAIN3, LP_A, REST_FAR, REST_FAR_COUNTS, REST_HALF,
+                                                 REST_HALF_COUNTS, REST_OFFSET)
 
         co = self.design.control
         kind, flags, k, lp_a = est
@@ -289,6 +289,8 @@ class VirtualFirmware:
             gains = {"pd": PDGains(kp=g[0], kd=g[1])}
         elif law == "smc":
             gains = {"smc": SMCGains(eta=g[0], gamma=g[1], delta=g[2])}
+        elif law == "lqr":
+            gains = {}      # the host's gains (its design on its linearisation), set into the slots below
         else:
             gains = {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2], feedforward=bool(g[3]))}
         control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), estimator=kind,
@@ -310,6 +312,8 @@ class VirtualFirmware:
                       "friction": (_friction_on_rod(params) if model and flags & P.EST_FRICTION
                                    else (0.0, 0.0, 0.0))}
         c = control_vector(params, law, kalman=kalman)
+        if law == "lqr":
+            c[GAIN0:GAIN3 + 1] = g
         c[LP_A] = lp_a
         # the rest's codes are the calibration in force (rig.cpp cmd_trial ctrl_rest_scale),
         # not the design model's: a pot of other turns has other codes
