@@ -256,7 +256,7 @@ def test_direction_relay_follows_the_sign_through_zero(rig, motor):
 
 # --------------------------------------------------------------------------- trials
 @pytest.mark.firmware
-@pytest.mark.parametrize("law", ["pd", "smc", "pid"])
+@pytest.mark.parametrize("law", ["pd", "smc", "pid", "lqr"])
 def test_closed_loop_trial(rig, truth, law):
     host = booted(rig)
     rig.operator = Operator(trial_hold_deg=3.0, jitter_deg=0.0)
@@ -434,7 +434,7 @@ def test_pty_serves_a_drop_capture(built, params_data):
 
 
 @pytest.mark.firmware
-@pytest.mark.parametrize("law", ["pd", "smc", "pid"])
+@pytest.mark.parametrize("law", ["pd", "smc", "pid", "lqr"])
 def test_pty_serves_a_trial(built, params_data, truth, law):
     """A 3-s trial of each law over the pseudo-terminal, as a capture runs it: started, ended, complete."""
     with serve_firmware(params_data, speed=0) as srv:
@@ -553,7 +553,7 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
 
 
 AGREE = [(law, est, noise) for noise in ("off", "params") for est in ("fd", "kalman_model")
-         for law in ("pd", "smc", "pid")] + [("pd", "kalman_model+rest", "params")]
+         for law in ("pd", "smc", "pid")] + [("pd", "kalman_model+rest", "params"), ("lqr", "kalman_model", "params")]
 
 
 @pytest.mark.firmware

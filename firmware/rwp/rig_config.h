@@ -16,7 +16,7 @@
 /* ---- firmware identity ------------------------------------------------ */
 #define RWP_FW_MAJOR 0
 #define RWP_FW_MINOR 3
-#define RWP_FW_PATCH 0
+#define RWP_FW_PATCH 1
 #ifndef RIG_CAL_EEPROM_ADDR
 #define RIG_CAL_EEPROM_ADDR 0      /**< EEPROM address of the calibration record (src/calib.h) */
 #endif

@@ -27,7 +27,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))
 
-LAWS = {"PD": 0, "SMC": 1, "PID": 2}
+LAWS = {"PD": 0, "SMC": 1, "PID": 2, "LQR": 3}
 ALLOCS = {"equal_torque": 0, "equal_accel": 1, "weighted": 2, "wheel1": 3, "wheel2": 4}
 
 
@@ -103,6 +103,9 @@ def control_step(inp: dict, p: dict) -> dict:
     elif law == LAWS["SMC"]:                                  # eqs. 21-35
         terms = [gs, fr, p["I_eq"] * g1 * ed, p["I_eq"] * g0]
         u = laws.smc_law(theta, thd, g0, g1, g2, p["G"], p["I_eq"], p["Cv"], p["Cc"], cq)
+    elif law == LAWS["LQR"]:                                  # u = -K x (docs/model.md section 12)
+        terms = [g0 * e, g1 * ed]
+        u = laws.lqr_law(theta, thd, g0, g1)
     else:                                                     # PID
         integ = laws.pid_integrate(integ, theta, p["Ts"], p["integ_max"])
         terms = [g0 * e, g1 * integ, g2 * ed, g3 * gs, g3 * fr]
@@ -258,7 +261,8 @@ def period_cases(params, p: dict, rng: random.Random) -> list:
                   ("kalman_model", 7, k_mod, 1.0, "model"), ("kalman_model", 7, k_mod, 1.0, "estimate"),
                   ("kalman_model", 0, k_mod, 1.0, "estimate"),
                   ("kalman_model", 7 | 0x20, k_mod, 1.0, "model"), ("fd", 0x20, [0.0] * 3, 1.0, "model")]
-    laws = {"pd": (15.0, 15.0, 0.0, 0.0), "smc": (10.0, 2.0, 0.1, 0.0), "pid": (30.0, 1.0, 2.0, 1.0)}
+    laws = {"pd": (15.0, 15.0, 0.0, 0.0), "smc": (10.0, 2.0, 0.1, 0.0), "pid": (30.0, 1.0, 2.0, 1.0),
+            "lqr": (LQR_GAINS[0][0], LQR_GAINS[0][1], 0.0, 0.0)}
     cases = []
     for name, adc in seqs.items():
         for kind, flags, K, lp_a, thdd in estimators:
@@ -316,6 +320,28 @@ def make_inputs(rng: random.Random) -> list:
     return cases
 
 
+# LQR gains (k_theta, k_theta_dot): about params.yaml's design (docs/model.md section 12), a stiff and a soft one
+LQR_GAINS = [(1.84, 0.31, 0.0, 0.0), (8.4, 0.66, 0.0, 0.0), (0.25, 0.05, 0.0, 0.0)]
+
+
+def make_lqr_inputs(rng: random.Random) -> list:
+    """Law inputs of the LQR state feedback: each allocation, its gains, small and large states."""
+    cases = []
+    rpc0 = f32(2 * math.pi * 3 / 1024)
+    for alloc in ALLOCS:
+        for g in LQR_GAINS:
+            for _ in range(12):
+                thd = rng.choice([0.0, rng.uniform(-0.05, 0.05), rng.uniform(-6, 6)])
+                cases.append({
+                    "adc": rng.choice([rng.randint(509, 515), rng.randint(482, 542)]),
+                    "upright_counts": f32(rng.choice([512.0, 511.5])), "rad_per_count": rpc0,
+                    "thd_hat": f32(thd), "integ": 0.0, "law": LAWS["LQR"], "alloc": ALLOCS[alloc],
+                    "weight": f32(rng.choice([0.0, 0.3, 1.0])),
+                    "g0": f32(g[0]), "g1": f32(g[1]), "g2": 0.0, "g3": 0.0,
+                })
+    return cases
+
+
 def make_drag_inputs(rng: random.Random) -> list:
     """Law inputs with quadratic drag ``DRAG_CQ``: each law and allocation, rates up to 6 rad/s."""
     cases = []
@@ -347,6 +373,7 @@ def main(argv=None) -> int:
     vectors = [{"in": i, "out": control_step(i, p)} for i in make_inputs(rng)]
     # a generator of their own, so that the drag cases leave every other vector as it was
     vectors += [{"in": i, "out": control_step(i, p)} for i in make_drag_inputs(random.Random(args.seed + 1))]
+    vectors += [{"in": i, "out": control_step(i, p)} for i in make_lqr_inputs(random.Random(args.seed + 2))]
     from pipeline.model.params import load_params as load_yaml_params
 
     est = period_cases(load_yaml_params(args.params), p, rng)

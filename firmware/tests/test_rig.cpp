@@ -134,12 +134,14 @@ TEST(trial_rejects_bad_values_and_limits)
 {
     struct Case { uint8_t law, alloc; float w, g0, g2; uint32_t ms; float win; int status; };
     const Case cases[] = {
-        {3, 0, 0.5f, 1, 0, 1000, 5, ACK_BAD_VALUE}, {0, 5, 0.5f, 1, 0, 1000, 5, ACK_BAD_VALUE},
+        {4, 0, 0.5f, 1, 0, 1000, 5, ACK_BAD_VALUE}, {0, 5, 0.5f, 1, 0, 1000, 5, ACK_BAD_VALUE},
         {0, 2, 1.5f, 1, 0, 1000, 5, ACK_BAD_VALUE}, {0, 0, 0.5f, NaN, 0, 1000, 5, ACK_BAD_VALUE},
         {1, 0, 0.5f, 1, 0, 1000, 5, ACK_BAD_VALUE},  // SMC with delta = 0
         {0, 0, 0.5f, 1, 0, 1000, NaN, ACK_BAD_VALUE}, {0, 0, 0.5f, 1, 0, 1000, -1, ACK_BAD_VALUE},
         {0, 0, 0.5f, 1, 0, 1000, 30.5f, ACK_LIMIT},  {0, 0, 0.5f, 1, 0, 70000, 5, ACK_LIMIT},
         {1, 2, 0.25f, 10, 0.1f, 60000, 30, ACK_OK},
+        {3, 0, 0.5f, 1.84f, 0, 3000, 10, ACK_OK},     // the LQR (firmware 0.3.1): k_theta, k_theta_dot = 2
+        {3, 0, 0.5f, NaN, 0, 3000, 10, ACK_BAD_VALUE},
     };
     for (const Case &c : cases) {
         Harness h;

@@ -140,7 +140,9 @@ TEST(control_law_parity_with_python_reference)
  * 1e-5 of |u| + the summed gain terms + 0.1 N m (float32 rounding of a few terms,
  * 0.1 N m the size of the gravity term G), applied volts (pwm 12/255, what the Python side returns) within
  * 1e-5 of 12 V where PWM agrees, PWM within one count (a value near
- * x.5 may round either way; rarely, at most 0.5% of periods).
+ * x.5 may round either way; rarely, at most 0.5% of periods), except where the rate
+ * sits at the stick zone's edge (float64's 1e-12 rad/s residue against float32's 0: the
+ * Coulomb term's sign; at most 0.5% of periods).
  * Free running (the firmware's own state all along): thd_hat within 1 mrad/s (the
  * telemetry unit): float32 rounding carried through the recursion for the whole
  * sequence. (PWM is not compared free running: near upright one count is ~0.6 mN m
@@ -154,7 +156,7 @@ TEST(control_period_parity_with_python_reference)
     rig_default_config(&c);
     const Json &cases = j["periods"];
     CHECK(cases.size() >= 9 * 3);
-    int worst_pwm = 0, pwm_off = 0, periods = 0, drag_cases = 0;
+    int worst_pwm = 0, pwm_off = 0, periods = 0, drag_cases = 0, stick_edges = 0;
     double worst_thd = 0.0, worst_du = 0.0;
     for (size_t k = 0; k < cases.size(); k++) {
         const Json &cs = cases[k];
@@ -214,8 +216,18 @@ TEST(control_period_parity_with_python_reference)
             if (out.pwm2 == (int)o["pwm2"][i].num) CHECK(std::fabs(out.Va2 - o["V2"][i].num) <= 1e-5 * 12.0);
             const int dp = std::max(std::abs(out.pwm1 - (int)o["pwm1"][i].num),
                                     std::abs(out.pwm2 - (int)o["pwm2"][i].num));
-            CHECK(dp <= 1);
-            worst_pwm = std::max(worst_pwm, dp);
+            // a rate at the stick zone's edge: float64 leaves a residue (|thd| ~ 1e-12 rad/s) where
+            // float32 reads exactly 0, and friction_hat's Coulomb term Cc sgn(thd) differs (Cc / I_eq in
+            // thdd_hat, two or three PWM counts); u, without it for the LQR, still agrees above
+            const double thd_ref = o["thd_hat"][i].num;
+            const bool stick_edge = std::fabs(thd_ref) < 1e-9 && std::fabs(out.thd_hat) < 1e-9 &&
+                                    ((thd_ref > 0.0) - (thd_ref < 0.0)) != ((out.thd_hat > 0.0f) - (out.thd_hat < 0.0f));
+            if (stick_edge) {
+                stick_edges++;
+            } else {
+                CHECK(dp <= 1);
+            }
+            worst_pwm = std::max(worst_pwm, stick_edge ? 0 : dp);
             worst_du = std::max(worst_du, du);
             pwm_off += dp > 0;
             periods++;
@@ -223,7 +235,9 @@ TEST(control_period_parity_with_python_reference)
     }
     std::fprintf(stderr, "  control period parity over %d periods (%d cases with drag Cq): free-running "
                  "worst |d thd_hat| %.3g rad/s; one period worst |d u| %.3g N m, |d pwm| %d (%d periods "
-                 "off by one)\n", periods, drag_cases, worst_thd, worst_du, worst_pwm, pwm_off);
+                 "off by one, %d at the stick zone's edge)\n", periods, drag_cases, worst_thd, worst_du, worst_pwm,
+                 pwm_off, stick_edges);
     CHECK(drag_cases >= 12);
+    CHECK(stick_edges * 200 <= periods);   // a rounding coincidence, not a habit
     CHECK(pwm_off * 200 <= periods);
 }

@@ -133,6 +133,9 @@ static float demand(const CtrlParams *p, const LawConfig *c, float theta,
         }
         return c->g[0] * e + c->g[1] * integ + c->g[2] * ed + c->g[3] * comp;
     }
+    case LAW_LQR: { // u = -K (e, ed) = k_theta e + k_theta_dot ed: the host's design, no compensation
+        return c->g[0] * e + c->g[1] * ed;
+    }
     default:
         return 0.0f;  // unreachable: TRIAL validation rejects other laws
     }

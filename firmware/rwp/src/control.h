@@ -100,7 +100,8 @@ float sat_unit(float x);
 
 /**
  * Demand u of the selected law, N m. PD eq. 15; SMC eqs. 21-35; PID with
- * integrator update integ += e Ts, |integ| <= integ_max (updates `s`).
+ * integrator update integ += e Ts, |integ| <= integ_max (updates `s`); LQR
+ * u = g0 e + g1 ed (the host's gain, docs/model.md section 12).
  */
 float law_demand(const CtrlParams *p, const LawConfig *c, float theta,
                  float thd_hat, CtrlState *s);

@@ -69,7 +69,7 @@ enum RigMode { MODE_IDLE = 0, MODE_DROP = 1, MODE_STEP = 2, MODE_ARMED = 3, MODE
 #define FLAG_PULSE_INPUT 0x04u
 
 /** Control law selector of TRIAL. */
-enum LawId { LAW_PD = 0, LAW_SMC = 1, LAW_PID = 2 };
+enum LawId { LAW_PD = 0, LAW_SMC = 1, LAW_PID = 2, LAW_LQR = 3 };
 
 /** Allocation selector of TRIAL (docs/model.md section 6). */
 enum AllocId {

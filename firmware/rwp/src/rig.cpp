@@ -152,7 +152,7 @@ static uint8_t cmd_step(Rig *r, const MsgStep *m)
 
 static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
 {
-    if (m->law > LAW_PID || m->allocation > ALLOC_WHEEL2) return ACK_BAD_VALUE;
+    if (m->law > LAW_LQR || m->allocation > ALLOC_WHEEL2) return ACK_BAD_VALUE;
     if (!finitef_(m->weight) || !finitef_(m->window_deg)) return ACK_BAD_VALUE;
     for (uint8_t i = 0; i < 4; i++) {
         if (!finitef_(m->g[i])) return ACK_BAD_VALUE;
