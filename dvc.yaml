@@ -21,6 +21,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -78,6 +79,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -139,6 +141,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -185,6 +188,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -223,6 +227,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -262,6 +267,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -315,6 +321,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -363,6 +370,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -411,6 +419,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -463,6 +472,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -510,6 +520,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -564,6 +575,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -614,6 +626,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -670,6 +683,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -728,6 +742,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -781,6 +796,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -867,6 +883,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -928,6 +945,280 @@ stages:
       - data/processed/trial/tuned_${item.law}.json:
           cache: false
 
+  # ---- ours, not the paper's: the identified plant exported, and an LQR law designed on it ---
+  # (docs/model.md section 12): the plant as a python-control module, A B C D (JSON, .mat), the design
+  export:
+    cmd: >-
+      rwp export --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/model
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.meta.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/export.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sim.model
+      - control.rate_hz
+      - control.thdd
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.lqr
+    outs:
+      - data/processed/model:
+          cache: false
+
+  simulate_lqr:   # ideal sensing: beside the paper's gains' numerical curves (sim/ideal)
+    cmd: >-
+      rwp simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/lqr/sim/ideal
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+    outs:
+      - data/processed/lqr/sim/ideal
+
+  simulate_lqr_rig:   # the rig's sensing: ADC, the identified estimator (model-aided), beside sim/paper and sim/tuned
+    cmd: >-
+      rwp simulate --controller lqr --sensing adc --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --set control.estimator=kalman_model --out-dir data/processed/lqr/sim/rig
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    outs:
+      - data/processed/lqr/sim/rig
+
+  simulate_as_trial_lqr:   # scored as the trials are, beside sim_as_trial/{published,tuned}
+    cmd: >-
+      rwp simulate --controller lqr --as-trial 32 --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --set control.estimator=kalman_model --out-dir data/processed/lqr/sim_as_trial
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/lqr/sim_as_trial:
+          cache: false
+
+  trial_lqr:   # through the rig protocol (law code 3), the identified estimator, beside trial/{published,tuned}_*
+    cmd: >-
+      rwp trial --controller lqr --label lqr --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --raw-dir data/raw/pipeline/trial/lqr --processed-dir data/processed/lqr/trial
+      --out data/processed/lqr/trial_lqr.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/stages/trial.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/yamlio.py
+    params:
+      - rig.port
+      - rig.engine
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.estimator
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.lqr
+      - control.rest
+      - estimate
+      - sim.dt
+      - sim.settle_band_deg
+      - sim.recovery_s
+    outs:
+      - data/raw/pipeline/trial/lqr
+      - data/processed/lqr/trial
+      - data/processed/lqr/trial_lqr.json:
+          cache: false
+
   # ---- the compiled firmware on a simulated ATmega328P (simavr; firmware/install-deps.sh) --
   # Measured where avr-gcc and simavr are on PATH; elsewhere the committed measurement (git-tracked,
   # persisted) is kept, marked as an older build's when the firmware's sources changed since.
@@ -948,6 +1239,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -1026,6 +1318,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -1062,6 +1355,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -1119,6 +1413,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
