@@ -63,6 +63,9 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
                    help="rwp estimate figure's folder (estimate_theta_dot.png/.pdf)")
     p.add_argument("--fit-figures", type=Path, default=DEFAULT_ROOT / "fit_figures",
                    help="rwp fit figures' folder (the drop and step fit figures)")
+    p.add_argument("--lqr-dir", type=Path, help="the LQR stages' folder (sim/, sim_as_trial/, trial_lqr.json): "
+                                                "the section setting our LQR beside the paper's laws")
+    p.add_argument("--model-dir", type=Path, help="rwp export's folder (lqr.json: the LQR's design)")
     p.add_argument("--no-pdf", action="store_true", help="skip report.pdf")
     p.add_argument("--params", default=None, type=Path, metavar="FILE",
                    help="parameters file, read for report.previous_fit and cited (default: ./params.yaml)")
@@ -472,6 +475,11 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
                      cmp_figs, out, _cite(ids, "sim:published", "sim:tuned", *[f"trial:{n}" for n in trials]))
         figs += cmp_figs
 
+    from pipeline.report import lqr
+
+    lqr_md, lqr_metrics = lqr.section(args.lqr_dir, args.model_dir, args.sim_root, args.trial_dir,
+                                      args.as_trial_dir, tab_dir)
+    body.append(lqr_md)
     body += ["", inp["firmware_md"]]
     sections.firmware_table(inp["firmware"], tab_dir)
 
@@ -498,7 +506,8 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
                                       **({"firmware": {law: {k: r[k] for k in (
                                           "period_work_cycles_worst", "worst_fraction_at_500hz")}
                                           for law, r in per_law(inp["firmware"]["rate_500hz"]).items()}}
-                                         if inp["firmware"] else {})})
+                                         if inp["firmware"] else {}),
+                                      **({"lqr": lqr_metrics} if lqr_metrics else {})})
     text = "\n".join(md)
     write_text(out / "report.md", text)
     from pipeline.report.html import render
