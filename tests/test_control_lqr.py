@@ -83,6 +83,7 @@ def test_the_simulated_lqr_follows_its_linear_closed_loop():
     res = simulate(prm, "lqr")
     assert np.abs(res.v_alpha).max() < prm.motor.v_max and np.abs(res.v_beta).max() < prm.motor.v_max
     d = design(prm)
+    assert res.config["lqr"]["K"] == d.K.tolist()          # the output names the design it ran
     lin = linearise(prm)
     Mx, Mu = torque_chain(prm, lin)
     F = np.zeros((1, 4))
@@ -150,3 +151,24 @@ def test_a_rig_whose_firmware_predates_the_lqr_is_refused_in_one_line(tmp_path):
         capture(None, hello, req, tmp_path / "t.csv", {"kind": "hardware"})
     assert not (tmp_path / "t.csv").exists()
     assert P.laws_of((0, 3, 1)) == P.LAWS and "lqr" not in P.laws_of((0, 3, 0))
+
+
+@pytest.mark.slow
+def test_rwp_trial_runs_the_lqr_through_the_protocol_and_names_its_design(tmp_path):
+    """``rwp trial --controller lqr`` on the virtual rig: law code 3 over the link, the host's design in
+    the summary, and the rod held (the trial runs to its end inside the 30-deg limit)."""
+    import json
+
+    from tests import inprocess
+    from tests.conftest import ROOT
+
+    out = tmp_path / "lqr.json"
+    res = inprocess.rwp("trial", "--controller", "lqr", "--repeats", "1", "--duration", "3", "--no-progress",
+                        "--raw-dir", tmp_path / "raw", "--processed-dir", tmp_path / "proc", "--out", out,
+                        "--set", "control.estimator=kalman_model", cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    s = json.loads(out.read_text())
+    d = design(with_overrides("control.estimator=kalman_model"))
+    assert (s["gains"]["k_theta"], s["gains"]["k_theta_dot"]) == d.gains and s["lqr"]["K"] == d.K.tolist()
+    rep = s["repeats"][0]
+    assert rep["complete"] and rep["end_reason"] == "END"

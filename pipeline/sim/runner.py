@@ -132,6 +132,10 @@ def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:
     }
     if law is not None:
         cfg["gains"] = named_gains(params, law)
+    if law == "lqr":   # ours: the design the gains come from (weights, K, closed-loop poles)
+        from pipeline.control.lqr import design
+
+        cfg["lqr"] = design(params).to_dict()
     if params.sim.model == "paper":
         cfg["note"] = ("paper reading of eq. 1 (erratum: violates angular momentum); "
                        "meaningful only with thdd from the model")

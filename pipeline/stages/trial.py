@@ -232,6 +232,10 @@ def run(args: argparse.Namespace) -> int:
         "incomplete_repeats": incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
         "metrics_from": "measured angle (ADC) and PWM voltages, as the paper's experiment",
     }
+    if law == "lqr":   # ours: the design the host sent the gains of (weights, K, closed-loop poles)
+        from pipeline.control.lqr import design
+
+        summary["lqr"] = design(params).to_dict()
     write_json(out_json, summary)
     progress_path.unlink(missing_ok=True)
     s = summary["summary"]
