@@ -27,7 +27,8 @@ def outputs(tmp_path):
     """Stage outputs with distinct numbers per law and setting, so a row read from the wrong file shows."""
     d = design(with_overrides())
     _write(tmp_path / "model/lqr.json", {**d.to_dict(), "source": {"data_source": "virtual_rig", "model": "lagrange",
-                                                                   "allocation": "equal_torque"}})
+                                                                   "allocation": "equal_torque",
+                                                                   "fits": {"friction": {}}}})
     sim = lambda base: {"iae": base, "itae": base + 1, "rms_v_alpha": base + 2, "rms_v_beta": base + 3}  # noqa: E731
     _write(tmp_path / "lqr/sim/ideal/metrics.json", {"lqr": sim(10.0)})
     _write(tmp_path / "lqr/sim/rig/metrics.json", {"lqr": sim(20.0)})
@@ -64,7 +65,9 @@ def test_the_section_labels_the_lqr_as_ours_and_writes_its_table(outputs, tmp_pa
     md, metrics = section.section(root / "lqr", root / "model", root / "sim", root / "trial",
                                   root / "sim_as_trial", tmp_path / "tables")
     assert "ours, not the paper's" in md and "LQR (ours)" in md
-    assert f"{d.gains[0]:.4g}" in md and "stable" in md
+    assert f"{-d.gains[0]:.4g} N m/rad" in md and "(stable)" in md
+    drift = max(z.real for z in d.poles_full)               # the wheels' slow mode, unstable without encoders
+    assert "identification of the virtual rig recordings" in md and f"time constant of {1 / drift:.3g} s" in md
     for ext in ("csv", "md", "tex"):
         assert (tmp_path / "tables" / f"lqr_comparison.{ext}").is_file()
     assert metrics["indices"]["trial"]["iae"] == 40.0 and metrics["gains"]["k_theta"] == d.gains[0]

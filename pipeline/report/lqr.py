@@ -34,6 +34,8 @@ SETTINGS = {
     "trial": "trials through the rig protocol",
 }
 KIND_WORDS = {"virtual_rig": "virtual rig", "hardware": "hardware"}
+ALLOC_WORDS = {"equal_torque": "equal-torque", "equal_accel": "equal-acceleration", "weighted": "weighted",
+             "wheel1": "wheel-1-only", "wheel2": "wheel-2-only"}
 
 
 @dataclass
@@ -127,7 +129,11 @@ def markdown(result: LqrComparison, tab_dir: Path) -> str:
     w, g = d["weights"], d["gains"]
     slow = [p for p in d["closed_loop_poles_full"]
             if abs(p["re"]) < 0.1 * min(abs(q["re"]) for q in d["closed_loop_poles"])]
+    drift = max(slow, key=lambda p: p["re"]) if slow else None
     src = d.get("source") or {}
+    kinds = [KIND_WORDS.get(k.strip(), "unknown") for k in str(src.get("data_source", "")).split(",")]
+    made_from = (f"the identification of the {' and '.join(kinds)} recordings" if src.get("fits")
+                 else "the params file's nominal values (no identification)")
     lines = [
         "## An LQR beside the paper's laws (ours, not the paper's)", "",
         "Not in the paper: a linear-quadratic regulator designed on the identified plant's linearisation about "
@@ -142,14 +148,15 @@ def markdown(result: LqrComparison, tab_dir: Path) -> str:
         f"{_fmt_poles(d['closed_loop_poles'])} 1/s, on the full linearisation "
         f"{_fmt_poles(d['closed_loop_poles_full'])} 1/s"
         + (f" (the slow one{'s' if len(slow) > 1 else ''}: the wheels' speed, which no law without encoders holds; "
-           f"{max(p['re'] for p in slow):+.3g} 1/s is a time constant of {1 / max(abs(p['re']) for p in slow):.3g} "
-           "s or more, beyond a 10-s trial)" if slow else "")
+           f"at {drift['re']:+.3g} 1/s it {'drifts' if drift['re'] > 0 else 'settles'} with a time constant of "
+           f"{1 / abs(drift['re']):.3g} s, against a 10-s trial)" if slow else "")
         + f"; sampled at {d['sampled']['rate_hz']:g} Hz the spectral radius is {d['sampled']['spectral_radius']:.4f}"
         f" ({'stable' if d['sampled']['stable'] else 'UNSTABLE'}). At rest Coulomb friction outweighs the law's "
         f"restoring torque within ±{d['stick_band_deg']:.2f} deg: the linear law has no friction term, so its "
         "rod may park anywhere inside that band, which its ITAE carries.", "",
-        f"Design made from: {src.get('data_source', 'unknown source')}, {src.get('model', '?')} model, "
-        f"{src.get('allocation', '?')} allocation. The LQR runs with the identified estimator "
+        f"Design made from: {made_from}, "
+        f"{'the paper' if src.get('model') == 'paper' else 'the lagrange'} model reading, "
+        f"{ALLOC_WORDS.get(src.get('allocation'), 'an unknown')} allocation. The LQR runs with the identified estimator "
         "(`data/processed/estimator.json`, model-aided), untuned; the paper's laws with their gains (paper "
         "gains) and with the retuned gains and estimator (retuned), as in the sections above.", "",
     ]
