@@ -1445,6 +1445,7 @@ stages:
       --model-evidence data/processed/report_inputs/model --smoothed data/processed/report_inputs/smoothed
       --estimate-figure data/processed/report_inputs/estimate_figure
       --fit-figures data/processed/report_inputs/fit_figures
+      --lqr-dir data/processed/lqr --model-dir data/processed/model
     deps:
       - data/processed/sim/ideal
       - data/processed/sim/published
@@ -1483,6 +1484,11 @@ stages:
       - data/processed/report_inputs/smoothed
       - data/processed/report_inputs/estimate_figure
       - data/processed/report_inputs/fit_figures
+      - data/processed/model/lqr.json         # the LQR section (ours): its design and its runs
+      - data/processed/lqr/sim/ideal
+      - data/processed/lqr/sim/rig
+      - data/processed/lqr/sim_as_trial
+      - data/processed/lqr/trial_lqr.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
