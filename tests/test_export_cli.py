@@ -95,3 +95,15 @@ def test_without_fits_it_warns_that_the_plant_is_the_nominal_one(tmp_path):
     assert res.stderr.count("\n") == 1 and "not an identified one" in res.stderr
     lin = json.loads((tmp_path / "m" / "linear.json").read_text())
     assert lin["source"]["data_source"].startswith("no identification")
+
+
+def test_a_repeated_export_writes_the_same_bytes(exported, tmp_path):
+    """No clock in any file (the .mat header's creation time is replaced): a second `dvc repro` in a
+    fresh clone leaves the committed export as it was."""
+    first, _ = exported
+    again = tmp_path / "again"
+    res = inprocess.rwp("export", "--friction", FRICTION, "--motor", MOTOR, "--out-dir", again, cwd=ROOT)
+    assert res.returncode == 0, res.stderr
+    for name in ("rwp_plant.py", "linear.json", "linear.mat", "lqr.json"):
+        assert (again / name).read_bytes() == (first / name).read_bytes(), name
+    assert (again / "linear.mat").read_bytes().startswith(b"MATLAB 5.0 MAT-file, written by rwp export")

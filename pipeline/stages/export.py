@@ -82,9 +82,31 @@ def provenance(args: argparse.Namespace, composed: common.Composed) -> dict[str,
     }
 
 
+MAT_DESCRIPTION = b"MATLAB 5.0 MAT-file, written by rwp export: the identified plant linearised about upright"
+
+
+def write_mat(path: Path, variables: dict[str, Any]) -> None:
+    """``scipy.io.savemat`` (compressed), its header's creation time replaced by a fixed description.
+
+    The header's first 116 bytes are free text (scipy writes the time there): without it the
+    file is the same bytes for the same plant, so a repeated export changes nothing.
+    """
+    import io
+
+    from scipy.io import savemat
+
+    from pipeline.io import atomic_path
+
+    buf = io.BytesIO()
+    savemat(buf, variables, do_compression=True)
+    data = bytearray(buf.getvalue())
+    data[:116] = MAT_DESCRIPTION.ljust(116, b" ")
+    with atomic_path(path, "wb") as fh:
+        fh.write(bytes(data))
+
+
 def run(args: argparse.Namespace) -> int:
     import numpy as np
-    from scipy.io import savemat
 
     from pipeline.control.controller import rate_limit_message
     from pipeline.control.lqr import design
@@ -110,7 +132,7 @@ def run(args: argparse.Namespace) -> int:
     with output_set(args.out_dir, last="lqr.json") as tmp:
         write_text(tmp / MODULE, module)
         write_json(tmp / "linear.json", lin_doc)
-        savemat(tmp / "linear.mat", {
+        write_mat(tmp / "linear.mat", {
             **matrices, "x0": np.zeros(4), "v0": np.zeros(2),
             "states": np.array([s["name"] for s in lin_doc["states"]], dtype=object),
             "state_units": np.array([s["unit"] for s in lin_doc["states"]], dtype=object),
@@ -119,7 +141,7 @@ def run(args: argparse.Namespace) -> int:
             "outputs": np.array([s["name"] for s in lin_doc["outputs"]], dtype=object),
             "model": lin.model, "provenance_json": json.dumps(prov, default=str),
             "K_lqr": lqr.K, "Q_lqr": np.diag([lqr.q_theta, lqr.q_theta_dot]), "R_lqr": np.array([[lqr.r]]),
-        }, do_compression=True)
+        })
         write_json(tmp / "lqr.json", lqr_doc)
     k1, k2 = lqr.gains
     print(f"{args.out_dir / MODULE}, linear.json, linear.mat, lqr.json: {prov['data_source']}, {lin.model} model; "
