@@ -170,7 +170,7 @@ CASES = [
      "not valid YAML"),
     ("capture-set-unknown", lambda d: ["capture", "drop", "--set", "nosuch.key=1", "--params", PARAMS], "nosuch"),
     ("capture-recover-missing", lambda d: ["capture", "recover", str(d / "nowhere")], "no such folder"),
-    ("capture-trial-law", lambda d: ["capture", "trial", "--controller", "lqr"], "--controller"),
+    ("capture-trial-law", lambda d: ["capture", "trial", "--controller", "mpc"], "--controller"),
     # ---- rig sim
     ("rig-sim-for-negative", lambda d: ["rig", "sim", "--for", "-5"], "--for"),
     ("rig-sim-speed-negative", lambda d: ["rig", "sim", "--speed", "-1"], "--speed"),
@@ -256,7 +256,7 @@ CASES = [
                                              "--params", PARAMS], "nf.json"),
     ("simulate-as-trial-one", lambda d: ["simulate", "--controller", "pd", "--as-trial", "1", "--out-dir", str(d / "s"),
                                          "--params", PARAMS], "--as-trial 1"),
-    ("simulate-controller", lambda d: ["simulate", "--controller", "lqr"], "--controller"),
+    ("simulate-controller", lambda d: ["simulate", "--controller", "mpc"], "--controller"),
     # ---- report
     ("report-out-file", lambda d: ["report", "--out", str(d / "out" / "friction.json"), "--params", PARAMS],
      "is a file, not a folder"),
