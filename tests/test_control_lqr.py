@@ -137,6 +137,7 @@ def test_the_virtual_rig_runs_the_hosts_gains_not_its_own_design(params):
     assert st == P.ACK_OK
     assert (fw.ctrl[GAIN0], fw.ctrl[GAIN1]) == host_gains[:2] != design(params).gains
     assert fw._cmd_trial(len(P.LAWS), 0, 0.5, *host_gains, 3000, 10.0) == P.ACK_BAD_VALUE
+    assert with_overrides("rig.trial.controller=lqr").rig.trial.controller == "lqr"   # rwp capture trial's default
 
 
 def test_a_rig_whose_firmware_predates_the_lqr_is_refused_in_one_line(tmp_path):

@@ -38,11 +38,13 @@ def test_host_side_of_the_rig_never_imports_the_virtual_bench():
 def test_firmware_ignores_the_identified_model_but_not_what_a_trial_frame_carries():
     data = {"friction": {"Cv": 0.0042, "Cc": 0.0085}, "control": {"smc": {"eta": 1.0}, "weight": 0.5},
             "rig": {"engine": "firmware"}}
-    gains_only = {"friction": {"Cv": 0.0042, "Cc": 0.0085}, "control": {"smc": {"eta": 2.5}, "weight": 0.3},
+    gains_only = {"friction": {"Cv": 0.0042, "Cc": 0.0085},
+                  "control": {"smc": {"eta": 2.5}, "lqr": {"q_theta": 500.0}, "weight": 0.3},
                   "estimate": {"accel_psd": 0.02}, "rig": {"engine": "firmware"}}
     identified = {**gains_only, "friction": {"Cv": 0.0060, "Cc": 0.0085}, "motor": {"Ra": 2.5}}
     assert firmware_ignores(data, None) == []
-    assert firmware_ignores(data, gains_only) == []          # gains, weight, estimator: in every TRIAL
+    assert firmware_ignores(data, gains_only) == []          # gains (the LQR's from its weights), weight,
+    #                                                          estimator: in every TRIAL
     assert firmware_ignores(data, identified) == ["friction.Cv", "motor.Ra"]
 
 

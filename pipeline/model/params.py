@@ -423,7 +423,7 @@ class RigStep:
 
 @section
 class RigTrial:
-    controller: Literal["pd", "smc", "pid"] = "smc"
+    controller: Literal["pd", "smc", "pid", "lqr"] = "smc"
     duration_s: Pos = 10.0
     window_deg: Pos = 10.0
     hold_deg: Num = 5.0

@@ -25,10 +25,11 @@ from pipeline.errors import UserError
 ENGINES = ("python", "firmware")
 
 # Design-model keys the host sends in every TRIAL (PROTOCOL.md): the firmware follows them
-# whatever it was built with. Prefixes of dotted keys.
-SENT_IN_TRIAL = ("control.pd.", "control.smc.", "control.pid.", "control.allocation", "control.weight",
-                 "control.estimator", "control.thdd", "control.rest.enabled", "control.fd_cutoff_hz",
-                 "estimate.")
+# whatever it was built with. Prefixes of dotted keys. The LQR's weights travel as the gain the
+# host designs from them.
+SENT_IN_TRIAL = ("control.pd.", "control.smc.", "control.pid.", "control.lqr.", "control.allocation",
+                 "control.weight", "control.estimator", "control.thdd", "control.rest.enabled",
+                 "control.fd_cutoff_hz", "estimate.")
 
 
 def engine_of(data: Mapping[str, Any]) -> str:
