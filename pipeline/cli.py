@@ -2,8 +2,10 @@
 
 Each stage registers its sub-commands from its own ``commands`` module (listed
 in ``COMMAND_MODULES``); a sub-command parses arguments, calls one package
-function and writes files. User mistakes raise :class:`UserError` and end as
-one line on stderr with exit status 2, never a traceback.
+function and writes files. Every failure ends as one line on stderr, never a
+traceback, with the exit status of its kind (:mod:`pipeline.errors`): 2 for a
+user's mistake, 1 for the rig or the machine (a full disk, no memory), 130 for
+Ctrl-C and 143 for SIGTERM, which runs the same clean-up as Ctrl-C.
 
 Only the module of the sub-command that runs is imported (``COMMANDS`` says
 which registers what), so ``rwp --help`` and each pipeline stage start without
@@ -18,6 +20,7 @@ import importlib
 import sys
 
 from pipeline import __version__
+from pipeline import errors
 from pipeline.errors import UserError
 
 COMMAND_MODULES = (
@@ -85,6 +88,7 @@ def main(argv: list[str] | None = None) -> int:
         from pipeline.stages.common import default_params_file
 
         args.params = default_params_file()
+    previous = errors.install_sigterm()     # SIGTERM cleans up as Ctrl-C does
     try:
         from pipeline.stages.common import check_outputs
 
@@ -92,10 +96,23 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except UserError as exc:
         print(f"rwp: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("rwp: interrupted", file=sys.stderr)
-        return 130
+        return exc.exit_code
+    except KeyboardInterrupt as exc:
+        print(f"rwp: {errors.interrupt_word(exc)}", file=sys.stderr)
+        return errors.interrupt_code(exc)
+    except MemoryError:
+        print("rwp: error: out of memory; close other programs or give the command smaller inputs "
+              "(nothing saved before was changed)", file=sys.stderr)
+        return errors.EXIT_RIG
+    except OSError as exc:      # the machine's, not the input's: the stages name their own files
+        what = exc.filename or "a file"
+        print(f"rwp: error: {errors.os_error(exc, str(what))}", file=sys.stderr)
+        return errors.EXIT_RIG
+    finally:
+        if previous is not None:
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -207,3 +207,186 @@ def test_ctrl_c_after_the_estimator_png_keeps_the_earlier_png_and_pdf(tmp_path, 
     assert _files(out) == before and _dirs(out) == dirs
     (first, new), = written
     assert new != before[_set_name(first, out)], "the interrupted run had a new first file to lose"
+
+
+# ---- kills, full disks and signals: the set is all old or all new, and nothing is left behind
+
+def _old_set(out: Path, n: int = 12) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    for i in range(n):
+        (out / f"f{i:02d}.txt").write_text("old\n")
+    (out / "metrics.json").write_text("old\n")
+
+
+_KILL_AT_RENAME = """
+import os, sys
+import pipeline.io as io
+real, n, k = os.replace, [0], int(sys.argv[2])
+def replace(a, b):
+    if ".set-" in str(a) and ".set-" not in str(b):      # a move into place, not a file's own rename
+        n[0] += 1
+        if n[0] == k:
+            os.kill(os.getpid(), 9)
+    real(a, b)
+io.os.replace = replace
+with io.output_set(sys.argv[1]) as tmp:
+    for i in range(12):
+        io.write_text(tmp / f"f{i:02d}.txt", "new\\n")
+    io.write_text(tmp / "metrics.json", "new\\n")
+"""
+
+
+@pytest.mark.parametrize("kill_at", [1, 7, 13])
+def test_kill_9_while_a_set_moves_in_is_finished_by_the_next_set(tmp_path, kill_at):
+    """kill -9 cannot be held off: the next set written into the folder moves the rest in first."""
+    import subprocess
+    import sys
+
+    out = tmp_path / "set"
+    _old_set(out)
+    proc = subprocess.run([sys.executable, "-c", _KILL_AT_RENAME, str(out), str(kill_at)], capture_output=True,
+                          timeout=60)
+    assert proc.returncode == -signal.SIGKILL
+    moved = [p.read_text() for p in sorted(out.glob("f*.txt"))] + [(out / "metrics.json").read_text()]
+    assert moved.count("new\n") == kill_at - 1, "killed mid-way: a mixed set on disk until the next run"
+    assert len(list(out.glob(".set-*.tmp"))) == 1
+    with output_set(out) as tmp:             # the next run of any set into the folder
+        write_text(tmp / "other.txt", "x\n")
+    assert {p.read_text() for p in out.glob("f*.txt")} == {"new\n"}
+    assert (out / "metrics.json").read_text() == "new\n" and (out / "other.txt").exists()
+    assert not list(out.glob(".set-*"))
+
+
+def test_a_set_killed_before_its_renames_is_removed_and_the_old_set_kept(tmp_path):
+    out = tmp_path / "set"
+    _old_set(out)
+    stale = out / ".set-killed.tmp"          # a killed writer's: written, never committed, its lock free
+    (stale / "figures").mkdir(parents=True)
+    (stale / "figures" / "fig.png").write_bytes(b"\0" * 3000)
+    (stale / "f00.txt").write_text("new\n")
+    with output_set(out) as tmp:
+        write_text(tmp / "f01.txt", "newer\n")
+    assert not stale.exists() and (out / "f00.txt").read_text() == "old\n" and not (out / "figures").exists()
+
+
+def test_a_live_writers_temporary_folder_is_left_alone(tmp_path):
+    out = tmp_path / "set"
+    _old_set(out)
+    with output_set(out) as first:
+        write_text(first / "f00.txt", "first\n")
+        with output_set(out) as second:       # another process's set into the same folder meanwhile
+            write_text(second / "f01.txt", "second\n")
+        assert first.is_dir() and (first / "f00.txt").exists()
+    assert (out / "f00.txt").read_text() == "first\n" and (out / "f01.txt").read_text() == "second\n"
+
+
+def test_full_disk_in_a_set_is_one_line_exit_1_and_the_old_set_kept(built_report, tmp_path, monkeypatch):
+    import errno
+
+    sim, out = _report_copy(built_report, tmp_path)
+    before, dirs = _files(out), _dirs(out)
+    real = io.atomic_path
+    count = []
+
+    @contextlib.contextmanager
+    def full(path, mode="w"):
+        count.append(path)
+        if len(count) == 3:                  # the third file finds the disk full
+            raise io.os_error(OSError(errno.ENOSPC, os.strerror(errno.ENOSPC)), str(path))
+        with real(path, mode) as fh:
+            yield fh
+
+    monkeypatch.setattr(io, "atomic_path", full)
+    from tests.inprocess import rwp
+
+    res = rwp(*_report_args(sim, out, *_report_changed(sim)))
+    assert res.returncode == 1, res.stderr
+    err = res.stderr.strip().splitlines()
+    assert "Traceback" not in res.stderr and "the disk is full" in err[-1] and "free some space" in err[-1]
+    assert _files(out) == before and _dirs(out) == dirs
+
+
+def test_a_real_write_error_inside_atomic_path_names_the_file_and_keeps_the_old_one(tmp_path):
+    """RLIMIT_FSIZE in a child: the kernel refuses the write (EFBIG) as a full disk would."""
+    import subprocess
+    import sys
+
+    target = tmp_path / "big.txt"
+    target.write_text("the earlier file\n")
+    code = ("import resource, signal, sys\n"
+            "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
+            "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
+            "from pipeline.errors import UserError\n"
+            "from pipeline.io import write_text\n"
+            "try:\n"
+            "    write_text(sys.argv[1], 'x' * 100000)\n"
+            "except UserError as exc:\n"
+            "    print(exc.exit_code, exc)\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(target)], capture_output=True, text=True, timeout=60)
+    assert proc.stdout.startswith("1 ") and str(target) in proc.stdout and "disk is full" in proc.stdout
+    assert target.read_text() == "the earlier file\n" and sorted(p.name for p in tmp_path.iterdir()) == ["big.txt"]
+
+
+def test_sigterm_while_a_set_moves_in_waits_for_the_whole_set(tmp_path, monkeypatch):
+    from pipeline.errors import Terminated
+
+    out = tmp_path / "set"
+    _old_set(out)
+    real = os.replace
+    sent = []
+
+    def replace(src, dst):
+        if ".set-" in str(src) and ".set-" not in str(dst) and not sent:
+            sent.append(dst)
+            signal.raise_signal(signal.SIGTERM)
+        real(src, dst)
+
+    monkeypatch.setattr(io.os, "replace", replace)
+    previous = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        with pytest.raises(Terminated):
+            with output_set(out) as tmp:
+                for i in range(12):
+                    write_text(tmp / f"f{i:02d}.txt", "new\n")
+                write_text(tmp / "metrics.json", "new\n")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert sent and {p.read_text() for p in out.iterdir()} == {"new\n"}
+
+
+_KILL_IN_PAIR = """
+import os, sys
+import pipeline.io as io
+real, n, k = os.replace, [0], int(sys.argv[3])
+def replace(a, b):
+    n[0] += 1
+    if n[0] == k:
+        os.kill(os.getpid(), 9)
+    real(a, b)
+io.os.replace = replace
+data = sys.argv[1]
+with io.file_pair(data, io.sidecar_path(data)) as (d, s):
+    io.write_text(d, sys.argv[2] + "\\n")
+    io.write_json(s, {"of": sys.argv[2]})
+"""
+
+
+def test_a_file_pair_killed_at_any_rename_is_never_mixed(tmp_path):
+    """The new data beside the old sidecar must never happen: old pair, new pair, or no sidecar."""
+    import json
+    import subprocess
+    import sys
+
+    data = tmp_path / "x.csv"
+    states = set()
+    for k in range(1, 6):
+        data.write_text("old\n")
+        io.sidecar_path(data).write_text(json.dumps({"of": "old"}))
+        proc = subprocess.run([sys.executable, "-c", _KILL_IN_PAIR, str(data), "new", str(k)], timeout=60)
+        side = io.sidecar_path(data)
+        state = (data.read_text().strip(), json.loads(side.read_text())["of"] if side.exists() else None)
+        assert state in {("old", "old"), ("new", "new"), ("old", None), ("new", None)}, (k, state)
+        states.add(state)
+        for p in tmp_path.glob(".*"):
+            p.unlink()
+    assert ("new", "new") in states and ("new", None) in states      # both sides of the kill were reached
