@@ -32,7 +32,7 @@ import pandas as pd
 
 from pipeline.errors import UserError
 from pipeline import recording
-from pipeline.io import check_output, sha256, write_json
+from pipeline.io import check_output, file_pair, sha256, write_json
 from pipeline.rig import protocol as P
 from pipeline.rig.rawfile import RAW_COLUMNS, meta_path
 
@@ -71,39 +71,70 @@ def read_raw(path: Path) -> tuple[pd.DataFrame, dict[str, Any]]:
     return frame, meta
 
 
+MAX_RAW_BYTES = 64 * 2 ** 20
+"""Ingest's limit on a raw CSV (about 1.3 million rows, 45 minutes at 500 Hz; the firmware's longest
+mode is 60 s): a larger file is refused before it is read, so that ingest's memory stays bounded
+(it reads :data:`CHUNK_ROWS` rows at a time into compact integer arrays)."""
+CHUNK_ROWS = 100_000
+RAW_DTYPES = {"seq": np.uint8, "tick": np.uint16, "adc": np.uint16, "pwm1": np.int16, "pwm2": np.int16,
+              "aux": np.int16, "mode": np.uint8, "flags": np.uint8, "t_host_s": np.float64}
+
+
 def read_raw_csv(path: Path) -> pd.DataFrame:
-    """The raw CSV with every cell checked: whole lines, integers in range, a finite host time."""
+    """The raw CSV with every cell checked: whole lines, integers in range, a finite host time.
+
+    Read :data:`CHUNK_ROWS` rows at a time; a file above :data:`MAX_RAW_BYTES` is refused unread.
+    """
+    path = Path(path)
     try:
-        data = Path(path).read_bytes()
+        size = path.stat().st_size
+        if size > MAX_RAW_BYTES:
+            raise UserError(f"{path}: {size / 2 ** 20:.0f} MB, above ingest's limit of {MAX_RAW_BYTES >> 20} MB "
+                            f"(about 45 minutes at 500 Hz; a capture's longest mode is 60 s): not one capture? "
+                            f"split it into recordings")
+        data = path.read_bytes()
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     if b"\0" in data:
         raise UserError(f"{path}: a binary file, not a raw CSV")
     try:
-        text = data.decode("ascii")
+        data.decode("ascii")
     except UnicodeDecodeError as exc:
         raise UserError(f"{path}: not an ASCII CSV (byte {exc.start})") from None
-    if not text.strip():
+    if not data.strip():
         raise UserError(f"{path}: empty (no header line)")
-    if not text.endswith("\n"):
-        raise UserError(f"{path} line {text.count(chr(10)) + 1}: the last line is cut short "
+    if not data.endswith(b"\n"):
+        lines = data.count(b"\n") + 1
+        raise UserError(f"{path} line {lines}: the last line is cut short "
                         f"(a capture ends every row with a newline)")
+    del data
+    parts: dict[str, list[np.ndarray]] = {c: [] for c in RAW_COLUMNS}
     try:
-        frame = pd.read_csv(io.StringIO(text), dtype=str, keep_default_na=False)
+        chunks = pd.read_csv(path, dtype=str, keep_default_na=False, chunksize=CHUNK_ROWS)
+        first = 0
+        for chunk in chunks:
+            missing = [c for c in RAW_COLUMNS if c not in chunk.columns]
+            if missing:
+                raise UserError(f"{path}: missing column {missing[0]!r} (a raw file has {', '.join(RAW_COLUMNS)})")
+            for col, values in _checked(chunk, path, first).items():
+                parts[col].append(values)
+            first += len(chunk)
     except (pd.errors.ParserError, pd.errors.EmptyDataError, ValueError) as exc:
         raise UserError(f"{path}: cannot read as CSV ({str(exc).strip().splitlines()[-1]})") from None
-    missing = [c for c in RAW_COLUMNS if c not in frame.columns]
-    if missing:
-        raise UserError(f"{path}: missing column {missing[0]!r} (a raw file has {', '.join(RAW_COLUMNS)})")
+    return pd.DataFrame({c: (np.concatenate(v) if v else np.zeros(0, RAW_DTYPES[c])) for c, v in parts.items()})
+
+
+def _checked(frame: pd.DataFrame, path: Path, first: int) -> dict[str, np.ndarray]:
+    """One chunk's columns as compact arrays (:data:`RAW_DTYPES`); ``first``: its first row's index."""
     out = {}
     for col in RAW_COLUMNS:
         cells = frame[col].fillna("")
         values = pd.to_numeric(cells, errors="coerce")
+        v = values.to_numpy(float)
         if col == "t_host_s":
-            ok = np.isfinite(values.to_numpy(float))
+            ok = np.isfinite(v)
         else:
             lo, hi = RAW_RANGES[col]
-            v = values.to_numpy(float)
             with np.errstate(invalid="ignore"):
                 ok = np.isfinite(v) & (v == np.round(v)) & (v >= lo) & (v <= hi)
         if not ok.all():
@@ -111,9 +142,9 @@ def read_raw_csv(path: Path) -> pd.DataFrame:
             cell = cells.iloc[i]
             what = ("empty" if cell == "" else f"{cell!r} is not a finite number" if col == "t_host_s"
                     else f"{cell!r} is not an integer in [{RAW_RANGES[col][0]}, {RAW_RANGES[col][1]}]")
-            raise UserError(f"{path} line {i + 2}: {col} {what}")
-        out[col] = values.astype(float if col == "t_host_s" else np.int64)
-    return pd.DataFrame(out)
+            raise UserError(f"{path} line {first + i + 2}: {col} {what}")
+        out[col] = v.astype(RAW_DTYPES[col])
+    return out
 
 
 def _number(meta: dict, key: str, where: Path, *, section: str = "", positive: bool = False,
@@ -138,6 +169,11 @@ def check_meta(meta: Any, mpath: Path) -> dict[str, Any]:
     """The raw sidecar's fields that ingest uses, type- and range-checked."""
     if not isinstance(meta, dict):
         raise UserError(f"{mpath}: not a sidecar (a JSON object with kind, rate_hz, calibration, limits)")
+    if meta.get("sidecar_lost") and not all(k in meta for k in ("rate_hz", "calibration", "limits")):
+        raise UserError(f"{mpath}: the capture's sidecar was lost in a crash (`rwp capture recover` kept "
+                        f"the rows), and with it the rig's rate and calibration, without which ADC counts "
+                        f"are no angle: copy 'rate_hz', 'calibration' and 'limits' from a sidecar of the "
+                        f"same rig into it, or capture again")
     for key in ("kind", "rate_hz", "calibration", "limits"):
         if key not in meta:
             raise UserError(f"{mpath}: missing field {key!r}")
@@ -174,13 +210,57 @@ def unwrap_ticks(tick: np.ndarray) -> np.ndarray:
     return tick[0] + np.concatenate([[0], np.cumsum(step)])
 
 
-def process(frame: pd.DataFrame, meta: dict[str, Any]) -> tuple[pd.DataFrame, dict[str, Any]]:
-    """The processed series and what ingest adds to the sidecar."""
+def check_ticks(rows: pd.DataFrame, where: Path | str) -> tuple[pd.DataFrame, list[int]]:
+    """The mode's rows with their ticks in order: a repeated row is dropped, any other disorder refused.
+
+    A raw file keeps the frames as the host received them, each once, so ticks only go forward
+    (modulo 65 536; a gap is lost frames). A row repeated whole is dropped (a copy, not a frame: the
+    link drops repeated frames itself), and its line named in the result. A tick that goes back is
+    refused, naming the lines: if the rows after it never come back past where the ticks were, the rig
+    restarted (a reset) and they are another run; otherwise rows are out of order. Neither may become a jump in time. ``rows``' index is the
+    row's position in the file (line = index + 2).
+    """
+    tick = rows["tick"].to_numpy(np.int64)
+    if tick.size < 2:
+        return rows, []
+    step = np.diff(tick) % 65536
+    same = step == 0
+    dropped: list[int] = []
+    if same.any():
+        data = rows.drop(columns="t_host_s").to_numpy()
+        copies = np.flatnonzero(same & (data[1:] == data[:-1]).all(axis=1)) + 1
+        other = np.flatnonzero(same)[~np.isin(np.flatnonzero(same) + 1, copies)] + 1
+        if other.size:
+            i = int(other[0])
+            raise UserError(f"{where} line {rows.index[i] + 2}: tick {tick[i]} twice with different data "
+                            f"(lines {rows.index[i - 1] + 2} and {rows.index[i] + 2}): two frames cannot share a "
+                            f"tick; the file was edited or merged, use the capture's own file")
+        dropped = [int(rows.index[i]) + 2 for i in copies]
+        rows = rows.drop(rows.index[copies])
+        tick = rows["tick"].to_numpy(np.int64)
+        step = np.diff(tick) % 65536
+    back = np.flatnonzero(step > 32768)        # backwards: more than half the tick counter "ahead"
+    if back.size:
+        i = int(back[0]) + 1
+        a, b = rows.index[i - 1] + 2, rows.index[i] + 2
+        ahead = (tick[i + 1:i + 51] - tick[i - 1]) % 65536
+        if not ((ahead > 0) & (ahead < 32768)).any():      # it never comes back past where it was: a restart
+            raise UserError(f"{where} line {b}: tick {tick[i]} after {tick[i - 1]} (line {a}): the rig's tick "
+                            f"restarted (a reset mid-mode?); the rows from line {b} on are another run: split "
+                            f"the file there, or capture again")
+        raise UserError(f"{where} lines {a}-{b}: tick {tick[i]} after {tick[i - 1]}: rows out of order (a raw "
+                        f"file keeps the frames in the order received; was it edited or merged?); "
+                        f"restore the capture's own file")
+    return rows, dropped
+
+
+def process(frame: pd.DataFrame, meta: dict[str, Any], where: Path | str = "raw file") -> tuple[pd.DataFrame, dict[str, Any]]:
+    """The processed series and what ingest adds to the sidecar (``where`` names the raw file in errors)."""
     kind = meta["kind"]
     if kind not in MODE_OF_KIND:
         raise UserError(f"sidecar kind {kind!r}: expected one of {', '.join(MODE_OF_KIND)}")
-    rows = frame[frame["mode"] == MODE_OF_KIND[kind]]
     cal, lim, rate = meta["calibration"], meta["limits"], float(meta["rate_hz"])
+    rows, dropped = check_ticks(frame[frame["mode"] == MODE_OF_KIND[kind]], where)
     ticks = unwrap_ticks(rows["tick"].to_numpy())
     out = pd.DataFrame({
         "t_s": ticks / rate,
@@ -200,6 +280,9 @@ def process(frame: pd.DataFrame, meta: dict[str, Any]) -> tuple[pd.DataFrame, di
     extra: dict[str, Any] = {"rows": len(out), "gaps": int(np.count_nonzero(np.diff(ticks) > 1)),
                              "rad_per_count": cal["rad_per_count"], "adc_bits": cal["adc_bits"],
                              "sample_rate_hz": rate}
+    if dropped:
+        extra["repaired"] = {"duplicate_rows_dropped": len(dropped), "lines": dropped[:100],
+                             "note": "rows repeated whole in the raw file, dropped (a frame is recorded once)"}
     if kind == "step":
         extra["wheel"] = int((meta.get("request") or {}).get("motor", 2))
     if kind == "drop":
@@ -242,7 +325,7 @@ def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data
         check_output(out)
         check_output(meta_path(Path(out)))
     frame, meta = read_raw(raw)
-    series, extra = process(frame, meta)
+    series, extra = process(frame, meta, raw)
     if series.empty:
         raise UserError(f"{raw}: no {meta['kind']}-mode rows to ingest")
     out = Path(out) if out is not None else processed_path(raw, processed_root, meta["kind"])
@@ -257,6 +340,7 @@ def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data
                                      "calibration", "limits", "request", "started_utc", "complete",
                                      "end_reason", "frames_received", "frames_lost", "frames_rejected",
                                      "events")}
-    recording.write(out, series, float_format="%.9g")
-    write_json(meta_path(out), {**keep, **extra, **provenance})
+    with file_pair(out, meta_path(out)) as (tmp_csv, tmp_meta):     # never the new CSV beside the old sidecar
+        recording.write(tmp_csv, series, float_format="%.9g")
+        write_json(tmp_meta, {**keep, **extra, **provenance})
     return out
