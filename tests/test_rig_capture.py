@@ -209,7 +209,9 @@ def _partial_grows(partial: Path, min_bytes: int, timeout_s: float = 60) -> None
 
 
 @pytest.mark.slow   # a real process: signals and a served pty need one
-def test_ctrl_c_finalises_as_incomplete(tmp_path):
+@pytest.mark.parametrize("sig, code, reason", [(signal.SIGINT, 130, "interrupted"),
+                                               (signal.SIGTERM, 143, "terminated")])
+def test_ctrl_c_and_sigterm_finalise_as_incomplete(tmp_path, sig, code, reason):
     out = tmp_path / "int.csv"
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "max",
@@ -217,11 +219,11 @@ def test_ctrl_c_finalises_as_incomplete(tmp_path):
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             preexec_fn=sigint_as_default)
     _partial_grows(out.with_name(f".{out.name}.partial"), 20000)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     stdout, _ = proc.communicate(timeout=30)
     meta = json.loads(meta_path(out).read_text())
-    assert proc.returncode == 1 and "INCOMPLETE (interrupted)" in stdout
-    assert meta["complete"] is False and meta["end_reason"] == "interrupted"
+    assert proc.returncode == code and f"INCOMPLETE ({reason})" in stdout
+    assert meta["complete"] is False and meta["end_reason"] == reason
     assert len(pd.read_csv(out)) == meta["rows"] == meta["frames_received"] > 500
     assert not list(tmp_path.glob(".*partial*"))
 
@@ -287,3 +289,190 @@ def test_pipeline_stage_on_hardware_reuses_a_recording(tmp_path):
                "--out", str(out)])
     assert rc == 0 and out.read_bytes() == src.read_bytes()
     assert meta_path(out).read_bytes() == meta_path(src).read_bytes()
+
+
+# ---- how a capture ends when something other than the rig's END stops it
+
+class _Waiting:
+    """A live readout that always has the line (what an operator's terminal shows while arming)."""
+
+    waiting = True
+
+    def on_telemetry(self, t): pass
+
+    def on_event(self, code): pass
+
+    def stop(self): pass
+
+
+def test_never_armed_gives_up_in_rig_time_with_a_live_readout(tmp_path):
+    req = Request("trial", 5.0, law="smc", gains=(10.0, 2.0, 0.1), window_deg=29.2, hold_deg=29.0,
+                  jitter_deg=0.0, arm_timeout_s=2.0)
+    with open_rig("sim", PARAMS, speed=0) as (ser, source, server):
+        link = RigLink(ser)
+        out = capture(link, link.handshake(), req, tmp_path / "never.csv", source, progress=False,
+                      say=lambda m: None, live=_Waiting())
+    assert not out.complete and out.end_reason == "not_started" and "never held still" in out.problem
+    assert out.received == pytest.approx(2.0 * 500, abs=2)     # the arm timeout, in frames at 500 Hz
+
+
+def test_the_wall_clock_limit_follows_the_rigs_pace(tmp_path):
+    """At a quarter of real time a 1 s drop takes 4 s of wall time: not a timeout of 1 + 0.5 s."""
+    with open_rig("sim", PARAMS, speed=0.25) as (ser, source, server):
+        link = RigLink(ser)
+        out = capture(link, link.handshake(), Request("drop", 1.0), tmp_path / "slow.csv", source,
+                      progress=False, say=lambda m: None, timeout_margin_s=0.5, pace=0.25)
+    assert out.complete and out.end_reason == "END" and out.received == 500
+
+
+def test_sigterm_stops_the_rig_at_once_and_keeps_the_rows(tmp_path, monkeypatch):
+    from pipeline.errors import Terminated
+
+    real = RigLink.poll
+    seen = []
+
+    def poll(self):
+        for r in real(self):
+            seen.append(r)
+            if len(seen) == 400:
+                raise Terminated()
+            yield r
+
+    monkeypatch.setattr(RigLink, "poll", poll)
+    with open_rig("sim", PARAMS, speed=1.0) as (ser, source, server):
+        link = RigLink(ser)
+        out = capture(link, link.handshake(), Request("drop", 10.0), tmp_path / "term.csv", source,
+                      progress=False, say=lambda m: None, pace=1.0, rig_error=lambda: server.error)
+        t_end = time.monotonic() + 0.25       # half the rig's 500 ms watchdog: only STOP idles it this soon
+        while server.rig.fw.mode != P.MODE_IDLE and time.monotonic() < t_end:
+            time.sleep(0.01)
+        assert server.rig.fw.mode == P.MODE_IDLE, "STOP was sent: the rig did not wait for its watchdog"
+    meta = json.loads(meta_path(out.path).read_text())
+    assert out.end_reason == "terminated" and isinstance(out.interrupt, Terminated)
+    assert meta["end_reason"] == "terminated" and meta["complete"] is False
+    assert meta["rows"] == len(pd.read_csv(out.path)) > 100
+
+
+def _dying_engine(monkeypatch, after_ticks: int) -> None:
+    from pipeline.vrig import bench
+
+    real = bench.VirtualRig.exchange
+    ticks = [0]
+
+    def exchange(self, *a, **kw):
+        ticks[0] += 1
+        if ticks[0] > after_ticks:
+            raise RuntimeError("rwp_sim stopped")
+        return real(self, *a, **kw)
+
+    monkeypatch.setattr(bench.VirtualRig, "exchange", exchange)
+
+
+def test_a_dying_engine_ends_the_capture_at_once_as_rig_died(tmp_path, monkeypatch):
+    _dying_engine(monkeypatch, 1500)
+    t0 = time.monotonic()
+    with open_rig("sim", PARAMS, speed=0) as (ser, source, server):
+        link = RigLink(ser)
+        out = capture(link, link.handshake(), Request("drop", 20.0), tmp_path / "dead.csv", source,
+                      progress=False, say=lambda m: None, pace=0, rig_error=lambda: server.error)
+    assert out.end_reason == "rig_died" and "rwp_sim stopped" in out.problem
+    assert time.monotonic() - t0 < 5.0           # not the silence limit (5 s), let alone 20 s + margin
+    meta = json.loads(meta_path(out.path).read_text())
+    assert meta["end_reason"] == "rig_died" and 0 < meta["rows"] == len(pd.read_csv(out.path))
+
+
+def test_cli_capture_on_a_dying_engine_exits_1_with_one_line(tmp_path, monkeypatch):
+    _dying_engine(monkeypatch, 1500)
+    res = inprocess.rwp("capture", "drop", "--port", "sim", "--speed", "max", "--duration", "20", "--yes",
+                        "--no-progress", "--out", tmp_path / "d.csv", "--params", REPO / "params.yaml")
+    assert res.returncode == 1 and "Traceback" not in res.stderr
+    assert res.stderr.splitlines()[-1] == ("rwp: the rig stopped working mid-capture (rwp_sim stopped); "
+                                           "the recording is kept, marked incomplete")
+    assert "INCOMPLETE (rig_died)" in res.stdout
+
+
+def test_an_unknown_firmware_version_is_warned_and_marked(tmp_path):
+    import dataclasses
+
+    said = []
+    with open_rig("sim", PARAMS, speed=0) as (ser, source, server):
+        link = RigLink(ser)
+        hello = dataclasses.replace(link.handshake(), fw_major=P.FIRMWARE_VERSION[0] + 9)
+        out = capture(link, hello, Request("drop", 0.5), tmp_path / "fw.csv", source, progress=False,
+                      say=said.append)
+    warn = [m for m in said if m.startswith("warning:") and "firmware" in m]
+    assert len(warn) == 1 and "flash firmware/build/rwp.hex" in warn[0]
+    assert json.loads(meta_path(out.path).read_text())["firmware_warning"] == warn[0][len("warning: "):]
+
+
+def test_a_full_disk_mid_capture_stops_the_rig_and_keeps_the_rows(tmp_path, monkeypatch):
+    import errno
+
+    real = RawWriter.write_rows
+    calls = [0]
+
+    def write_rows(self, rows, counts):
+        calls[0] += 1
+        if calls[0] == 50:
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(self, rows, counts)
+
+    monkeypatch.setattr(RawWriter, "write_rows", write_rows)
+    with open_rig("sim", PARAMS, speed=1.0) as (ser, source, server):
+        link = RigLink(ser)
+        out = capture(link, link.handshake(), Request("drop", 10.0), tmp_path / "full.csv", source,
+                      progress=False, say=lambda m: None)
+        t_end = time.monotonic() + 0.25
+        while server.rig.fw.mode != P.MODE_IDLE and time.monotonic() < t_end:
+            time.sleep(0.01)
+        assert server.rig.fw.mode == P.MODE_IDLE
+    assert out.end_reason == "disk_full" and "the disk is full" in out.problem and "rows kept" in out.problem
+    assert json.loads(meta_path(out.path).read_text())["rows"] == len(pd.read_csv(out.path)) > 0
+
+
+def test_a_full_disk_when_finalising_keeps_a_recoverable_partial_pair(tmp_path, monkeypatch):
+    import errno
+
+    from pipeline.rig import rawfile
+
+    real = rawfile.write_json
+
+    def write_json(path, obj):
+        if Path(path).name.endswith(".meta.json") and not Path(path).name.startswith("."):
+            raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
+        return real(path, obj)
+
+    monkeypatch.setattr(rawfile, "write_json", write_json)
+    out, _ = _capture(tmp_path, Request("drop", 1.0), "fin.csv")
+    assert "the disk is full" in out.problem and f"rwp capture recover {tmp_path}" in out.problem
+    monkeypatch.setattr(rawfile, "write_json", real)
+    assert recover(tmp_path) == [out.path]
+    assert json.loads(meta_path(out.path).read_text())["rows"] == len(pd.read_csv(out.path)) == 500
+
+
+@pytest.mark.parametrize("cut, first_kept", [(30, 0), (len(",".join(RAW_COLUMNS)) + 6, 1)])
+def test_recover_keeps_every_whole_row_when_the_header_was_lost(tmp_path, cut, first_kept):
+    """The file's first bytes lost (into the header, or into the first row): every whole row stays."""
+    src, _ = _capture(tmp_path, Request("drop", 1.0), "src.csv")
+    partial = tmp_path / "lost" / ".h.csv.partial"
+    partial.parent.mkdir()
+    partial.write_bytes(src.path.read_bytes()[cut:] + b"12,34")   # and the last row cut by the crash
+    (tmp_path / "lost" / ".h.csv.partial.json").write_text(meta_path(src.path).read_text())
+    (csv,) = recover(tmp_path / "lost")
+    got, want = pd.read_csv(csv), pd.read_csv(src.path)
+    assert got.equals(want.iloc[first_kept:].reset_index(drop=True))
+    rec = json.loads(meta_path(csv).read_text())["recovery"]
+    assert rec["header_restored"] is True and rec["lines_dropped"] == 0
+
+
+def test_a_lost_sidecar_is_recovered_as_flagged_and_ingest_says_what_to_do(tmp_path):
+    src, _ = _capture(tmp_path, Request("drop", 1.0), "src.csv")
+    partial = tmp_path / "lost" / ".s.csv.partial"
+    partial.parent.mkdir()
+    partial.write_bytes(src.path.read_bytes())
+    (csv,) = recover(tmp_path / "lost")
+    meta = json.loads(meta_path(csv).read_text())
+    assert meta["sidecar_lost"] is True and meta["kind"] == "drop" and meta["rows"] == 500
+    res = inprocess.rwp("ingest", csv, "--out", tmp_path / "p.csv")
+    line = res.stderr.strip().splitlines()[-1]
+    assert res.returncode == 2 and "sidecar was lost in a crash" in line and "copy 'rate_hz'" in line

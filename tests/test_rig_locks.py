@@ -1,4 +1,8 @@
-"""Two processes, one rig: the port and each capture's partial files are held exclusively."""
+"""Two processes, one rig: the port and each capture's partial files are held exclusively.
+
+The port's lock is found by every process whatever its environment (TMPDIR, RWP_LOCK_DIR), and
+the port itself is opened exclusively, so a program that is not rwp is kept out too.
+"""
 
 from __future__ import annotations
 
@@ -18,11 +22,6 @@ from pipeline.vrig.bench import PtyServer, VirtualRig, spec_from_dict
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
-
-
-@pytest.fixture(autouse=True)
-def _lock_dir(tmp_path, monkeypatch):
-    monkeypatch.setenv("RWP_LOCK_DIR", str(tmp_path / "locks"))
 
 
 def test_second_opener_of_a_port_is_told_the_holders_pid(tmp_path):
@@ -70,3 +69,77 @@ def test_sidecar_name_keeps_the_data_files_full_name():
     assert meta_path(Path("d/x.csv")) == Path("d/x.meta.json")
     assert meta_path(Path("d/x")) == Path("d/x.meta.json")
     assert meta_path(Path("d/x.dat")) != meta_path(Path("d/x.txt"))
+
+
+def test_the_port_lock_is_the_same_whatever_the_environment(monkeypatch, tmp_path):
+    import tempfile
+
+    from pipeline.rig.locks import lock_dir, port_lock_path
+
+    first = port_lock_path("/dev/ttyACM0")
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "a"))
+    monkeypatch.setenv("RWP_LOCK_DIR", str(tmp_path / "b"))
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "c"))
+    assert port_lock_path("/dev/ttyACM0") == first and first.parent == lock_dir()
+
+
+def test_a_second_capture_from_another_environment_is_refused_and_the_first_loses_nothing(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    from tests.inprocess import rwp
+
+    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0) as server:
+        env = {**os.environ, "TMPDIR": str(tmp_path), "RWP_LOCK_DIR": str(tmp_path), "PYTHONPATH": str(REPO)}
+        first = subprocess.Popen([sys.executable, "-m", "pipeline", "capture", "drop", "--port", server.path,
+                                  "--duration", "4", "--yes", "--no-progress", "--out", str(tmp_path / "a.csv"),
+                                  "--params", str(REPO / "params.yaml")], env=env, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        partial = tmp_path / ".a.csv.partial"
+        t_end = time.monotonic() + 60
+        while not partial.exists() and time.monotonic() < t_end:
+            time.sleep(0.05)
+        second = rwp("capture", "drop", "--port", server.path, "--duration", "1", "--yes", "--no-progress",
+                     "--out", tmp_path / "b.csv", "--params", REPO / "params.yaml",
+                     env={**os.environ, "TMPDIR": "/nonexistent", "RWP_LOCK_DIR": str(tmp_path / "other")})
+        _, err = first.communicate(timeout=60)
+    assert second.returncode == 1, second.stderr
+    assert f"in use by PID {first.pid} (rwp capture drop)" in second.stderr.strip().splitlines()[-1]
+    assert not (tmp_path / "b.csv").exists()
+    meta = json.loads((tmp_path / "a.meta.json").read_text())
+    assert first.returncode == 0, err
+    assert meta["complete"] and meta["frames_lost"] == 0 and meta["frames_received"] == 2000
+
+
+def test_the_port_is_opened_exclusively(tmp_path):
+    import serial
+
+    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=0) as server:
+        with open_rig(server.path):
+            with pytest.raises(serial.SerialException, match="exclusively lock"):
+                serial.Serial(server.path, 250000, exclusive=True)    # another program: not rwp
+        other = serial.Serial(server.path, 250000, exclusive=True)
+        try:
+            with pytest.raises(UserError, match="in use by another program") as err:
+                with open_rig(server.path):
+                    pass
+            assert err.value.exit_code == 1
+        finally:
+            other.close()
+
+
+def test_the_host_side_imports_no_posix_only_module_at_load():
+    """The host side runs on Windows and macOS too: fcntl, termios (POSIX) or msvcrt only inside functions."""
+    import ast
+
+    posix_only = {"fcntl", "termios", "tty", "msvcrt", "pty"}
+    found = []
+    for path in sorted((REPO / "pipeline").rglob("*.py")):
+        if "vrig" in path.parts:          # the virtual devices serve pseudo-terminals: POSIX by nature
+            continue
+        for node in ast.parse(path.read_text()).body:
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                     [node.module] if isinstance(node, ast.ImportFrom) and node.module else [])
+            found += [f"{path.relative_to(REPO)}: {n}" for n in names if n.split(".")[0] in posix_only]
+    assert found == []

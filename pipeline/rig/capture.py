@@ -3,7 +3,7 @@
 :func:`capture` guides the operator, sends the mode command, streams every
 accepted TELEMETRY frame of the mode into a :class:`~pipeline.rig.rawfile.RawWriter`
 and finalises it, complete or not, on END, an abort event, a disconnect, a
-timeout or Ctrl-C. The sidecar says where the data came from (rig id,
+timeout, a dead rig, a full disk, Ctrl-C or SIGTERM. The sidecar says where the data came from (rig id,
 firmware, calibration, rate), what was asked (test parameters) and how the
 link did (frames received, lost, rejected).
 """
@@ -22,7 +22,8 @@ from typing import Any, Callable, Iterator
 from tqdm import tqdm
 
 from pipeline import __version__
-from pipeline.errors import UserError
+from pipeline.errors import RigError, UserError, interrupt_word, os_error
+from pipeline.io import hold_signals
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
 from pipeline.rig.locks import PortLock
@@ -122,7 +123,7 @@ def trial_estimator(params: Any) -> dict[str, Any]:
 
 @dataclass
 class Outcome:
-    """How a capture ended."""
+    """How a capture ended; ``problem`` is the one line that says why an incomplete one stopped."""
 
     path: Path
     complete: bool
@@ -131,6 +132,25 @@ class Outcome:
     lost: int
     rejected: int
     events: list[dict[str, Any]] = field(default_factory=list)
+    problem: str | None = None
+    interrupt: BaseException | None = None   # the Ctrl-C or SIGTERM that cut it, raised by the caller
+
+
+# how a capture can end, and what each says to the operator when it is not the rig's END
+END_WORDS = {
+    "interrupted": "Ctrl-C: the rig was stopped",
+    "terminated": "SIGTERM: the rig was stopped",
+    "disconnected": "the rig's port closed (unplugged, or the rig reset); check the cable and the rig",
+    "timeout": "the rig went silent; check the cable and that the rig is powered",
+    "not_started": "the rod was never held still inside the start window, so the trial never started; "
+                   "hold it still nearer upright and capture again",
+    "rig_died": "the rig stopped working mid-capture",
+    "disk_full": "the disk is full; free some space",
+    "WATCHDOG": "the rig's watchdog stopped it (the host fell silent for too long)",
+    "ANGLE_LIMIT": "the rod left the rig's angle window and the rig stopped the motors",
+    "idle": "the rig left the mode early",
+}
+SILENCE_S = 5.0       # no frame for this long (wall time) while a mode runs: the rig is gone
 
 
 def utc_stamp(now: dt.datetime | None = None) -> str:
@@ -156,9 +176,19 @@ def is_virtual(h: P.HelloReply) -> bool:
     return h.rig_id.startswith("VRIG")
 
 
+def firmware_mismatch(h: P.HelloReply) -> str | None:
+    """Why the rig's firmware is not the one this host was written for (major.minor), or None."""
+    host = P.FIRMWARE_VERSION
+    if (h.fw_major, h.fw_minor) == host[:2]:
+        return None
+    return (f"the rig runs firmware {h.firmware}, this host expects {host[0]}.{host[1]}.x: the recording is "
+            f"kept and marked so; flash firmware/build/rwp.hex (`rwp rig check` tells more)")
+
+
 def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source: dict[str, Any],
             *, prompt: Callable[[str], None] | None = None, say: Callable[[str], None] = print,
-            progress: bool = True, timeout_margin_s: float = 10.0, live: Any = None) -> Outcome:
+            progress: bool = True, timeout_margin_s: float = 10.0, live: Any = None,
+            pace: float = 1.0, rig_error: Callable[[], BaseException | None] | None = None) -> Outcome:
     """Run one capture and write ``path`` (CSV) and its ``.meta.json``.
 
     Parameters
@@ -171,10 +201,24 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
         None only prints it (the virtual rig's operator needs no prompt)
     live : a :class:`~pipeline.rig.readout.CaptureReadout` (angle, stillness and what the mode
         waits for on one line while the operator acts), or None
+    pace : rig seconds per wall second (1 for hardware; a virtual rig's ``--speed``; 0 when the
+        rig runs as fast as the host reads): the wall-clock limit is the mode's length at that
+        pace plus ``timeout_margin_s``; at 0 only silence (:data:`SILENCE_S`) and the rig's own
+        ticks bound it
+    rig_error : returns the error that stopped the rig's engine (a virtual rig's), or None while
+        it runs: checked at every read, so a dead engine ends the capture at once ("rig_died")
+
+    Ctrl-C and SIGTERM end the capture as ``interrupted`` / ``terminated`` (the rig stopped, the
+    rows kept); the caller raises :attr:`Outcome.interrupt` after its own clean-up. A full disk
+    ends it as ``disk_full``, the rows written so far kept.
     """
     msg_type, payload = req.command()
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
             "columns": COLUMN_UNITS, "pipeline_version": __version__}
+    mismatch = firmware_mismatch(hello)
+    if mismatch:
+        meta["firmware_warning"] = mismatch
+        say(f"warning: {mismatch}")
     writer = RawWriter(path, meta)   # the destination is taken before the rig or the operator is asked anything
     before, running = req.guidance()
     try:
@@ -198,7 +242,10 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
             except LinkClosed:
                 pass
         if isinstance(exc, LinkClosed):
-            raise UserError(f"the rig's port closed before the {req.kind} started ({exc})") from None
+            raise RigError(f"the rig's port closed before the {req.kind} started ({exc})") from None
+        died = rig_error() if rig_error is not None else None
+        if died is not None and isinstance(exc, UserError):
+            raise RigError(f"the rig stopped working before the {req.kind} started ({died})") from None
         raise
     t0 = time.monotonic()
     say(running)
@@ -207,8 +254,12 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     rate = hello.rate_hz
     events: list[dict[str, Any]] = []
     end_reason, last_tick, last_mode = None, None, None
+    problem: str | None = None
+    interrupt: BaseException | None = None
     armed = held_back = 0
-    wall_limit = (req.duration_s + timeout_margin_s + (req.arm_timeout_s if req.kind == "trial" else 0.0))
+    rig_s = req.duration_s + (req.arm_timeout_s if req.kind == "trial" else 0.0)
+    wall_limit = rig_s / pace + timeout_margin_s if pace > 0 else math.inf
+    t_heard = t0
     bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False,
                mininterval=0.5)
     rows: list[tuple] = []
@@ -216,6 +267,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
         while end_reason is None:
             for r in link.poll():
                 f = r.frame
+                t_heard = r.t_host
                 if f.msg_type == P.TELEMETRY:
                     t = P.Telemetry.unpack(f.payload)
                     if t.mode == P.MODE_IDLE:
@@ -225,15 +277,18 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                                  round(r.t_host - t0, 6)))
                     if live is not None:
                         live.on_telemetry(t)
-                    if live is not None and live.waiting:
-                        held_back += 1             # the readout has the line; the bar catches up after
-                    elif t.mode != P.MODE_ARMED:
-                        bar.update(1 + held_back)
-                        held_back = 0
-                    else:
+                    if t.mode == P.MODE_ARMED:
                         armed += 1
                         if armed >= req.arm_timeout_s * rate:  # in the rig's time, at any --speed
                             end_reason = "not_started"
+                            break
+                    elif live is not None and live.waiting:
+                        held_back += 1             # the readout has the line; the bar catches up after
+                    else:
+                        bar.update(1 + held_back)
+                        held_back = 0
+                        if t.tick >= n_expected + rate:   # a second of the rig's time past its END
+                            end_reason = "timeout"
                             break
                     last_tick, last_mode = t.tick, t.mode
                 elif f.msg_type == P.EVENT:
@@ -252,34 +307,66 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                         end_reason = ABORTS[ev.code]
             batch, rows = rows, []     # handed over first: an interrupt never writes a row twice
             writer.write_rows(batch, _counts(link, writer.rows + len(batch)))
-            if end_reason is None and time.monotonic() - t0 > wall_limit:
-                end_reason = "timeout"
+            if end_reason is None:
+                died = rig_error() if rig_error is not None else None
+                now = time.monotonic()
+                if died is not None:
+                    end_reason, problem = "rig_died", f"the rig stopped working mid-capture ({died})"
+                elif now - t0 > wall_limit or now - t_heard > SILENCE_S:
+                    end_reason = "timeout"
     except LinkClosed:
-        end_reason = "disconnected"
-    except KeyboardInterrupt:
-        end_reason = "interrupted"
+        died = rig_error() if rig_error is not None else None
+        end_reason = "rig_died" if died is not None else "disconnected"
+        if died is not None:
+            problem = f"the rig stopped working mid-capture ({died})"
+    except KeyboardInterrupt as exc:
+        end_reason, interrupt = interrupt_word(exc), exc
+    except (OSError, RigError) as exc:      # the raw file's disk (the port's errors are LinkClosed)
+        oserr = exc if isinstance(exc, OSError) else getattr(exc, "os_error", None)
+        if oserr is None:
+            raise
+        end_reason = "disk_full"
+        problem = str(os_error(oserr, str(path), kept=f"{writer.rows} rows kept"))
     finally:
         if live is not None:
             live.stop()
         bar.close()
-        if rows:
-            writer.write_rows(rows, _counts(link, writer.rows + len(rows)))
         if end_reason is None:
             end_reason = "error"
-        if end_reason != "disconnected":
+        if end_reason not in ("disconnected", "rig_died"):
             try:
                 link.send(P.STOP)
             except LinkClosed:
                 pass
         ran_out = end_reason == "idle" and last_tick is not None and last_tick + 1 >= n_expected
         complete = end_reason == "END" or ran_out
-        extra = {**_counts(link, writer.rows), "complete": complete, "end_reason": end_reason, "events": events,
-                 "ended_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-                 "last_mode": P.MODE_NAMES[last_mode] if last_mode is not None else None}
-        writer.finish(complete, extra)
+        with hold_signals():          # a second Ctrl-C or SIGTERM waits for the recording to be finalised
+            problem = _finish(writer, link, rows, path, problem, complete, {
+                "end_reason": end_reason, "events": events,
+                "ended_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+                "last_mode": P.MODE_NAMES[last_mode] if last_mode is not None else None})
     if req.kind == "drop" and not any(e["event"] == "RELEASED" for e in events):
         say("warning: no release detected (the rod never moved more than 2 ADC counts from where it was held)")
-    return Outcome(path, complete, end_reason, writer.rows, link.lost, link.rejected, events)
+    if problem is None and not complete and end_reason in END_WORDS:
+        problem = END_WORDS[end_reason]
+    return Outcome(path, complete, end_reason, writer.rows, link.lost, link.rejected, events, problem, interrupt)
+
+
+def _finish(writer: RawWriter, link: RigLink, rows: list[tuple], path: Path, problem: str | None,
+            complete: bool, extra: dict[str, Any]) -> str | None:
+    """Write the last rows and finalise the recording; a full disk keeps the partial pair instead."""
+    try:
+        if rows:
+            writer.write_rows(rows, _counts(link, writer.rows + len(rows)))
+        writer.finish(complete, {**_counts(link, writer.rows), "complete": complete, **extra})
+    except (OSError, RigError) as exc:
+        oserr = exc if isinstance(exc, OSError) else getattr(exc, "os_error", None)
+        if oserr is None:
+            raise
+        writer.close()
+        return str(os_error(oserr, str(path), kept=f"the {writer.rows} rows written are kept in {writer.partial.name}; "
+                                              f"`rwp capture recover {path.parent}` finalises them"))
+    return problem
 
 
 def _counts(link: RigLink, rows: int) -> dict[str, int]:
@@ -304,11 +391,14 @@ def open_port(path: str, *, timeout_s: float = 0.05, name: str | None = None) ->
     lock = PortLock(path)
     try:
         lock.acquire()
-        ser = serial.Serial(path, BAUD, timeout=timeout_s)
+        ser = serial.Serial(path, BAUD, timeout=timeout_s, exclusive=True)   # the port's own lock
     except (serial.SerialException, OSError, UserError) as exc:
         lock.release()
         if isinstance(exc, UserError):
             raise
+        if "exclusively lock" in str(exc):
+            raise RigError(f"--port {name or path}: in use by another program (it holds the port's own "
+                           f"lock); close it and run again") from None
         raise UserError(f"--port {name or path}: cannot open ({exc}); `rwp ports` lists the ports") from None
     try:
         yield ser

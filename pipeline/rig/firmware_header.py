@@ -194,7 +194,7 @@ def main(argv=None) -> int:
         print("usage: firmware_header.py params.yaml generated_params.h", file=sys.stderr)
         return 2
     with open(argv[0]) as fh:
-        params = yamlio.load(fh)
+        params = yamlio.load(fh, where=argv[0])
     write_header(params, argv[1])
     return 0
 

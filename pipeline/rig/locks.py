@@ -1,41 +1,52 @@
 """Exclusive locks: one process per serial port, one writer per partial recording.
 
-Both are ``flock`` locks, held for as long as the holder has the file open and
-released by the kernel when it exits, however it exits: a lock that can be
-taken means its holder is gone. The port lock is a small file named after the
-port in ``RWP_LOCK_DIR`` (default the system's temporary folder) that holds the
-holder's PID and command, so a second opener is told who has the port.
+A port is held twice over. The port itself is opened exclusively
+(:func:`pipeline.rig.capture.open_port`: pyserial's ``exclusive``, an ``flock`` on
+the device on POSIX; Windows opens a port for one process only). Before that, a
+lock file keyed to the device (its real path, symlinks resolved) is taken with
+``filelock``, in one folder every process finds whatever its environment
+(:func:`lock_dir`: ``/tmp`` on POSIX, ``%ProgramData%\\rwp`` on Windows; never
+``TMPDIR``), and the holder's PID and command are written beside it so that a
+second opener is told who has the port. Both are released by the operating
+system when the holder exits, however it exits: a lock that can be taken means
+its holder is gone. A partial recording's writer holds its file with
+:func:`pipeline.io.try_lock`.
 """
 
 from __future__ import annotations
 
-import fcntl
 import os
 import sys
-import tempfile
 from pathlib import Path
-from typing import IO
 
-from pipeline.errors import UserError
+from pipeline.errors import RigError, UserError
+from pipeline.io import try_lock
 
-
-def try_lock(fh: IO) -> bool:
-    """Take an exclusive lock on an open file without waiting; False if another holds it."""
-    try:
-        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
-    except BlockingIOError:
-        return False
-    return True
+__all__ = ["PortLock", "lock_dir", "port_lock_path", "try_lock"]
 
 
 def lock_dir() -> Path:
-    return Path(os.environ.get("RWP_LOCK_DIR") or tempfile.gettempdir())
+    """Where every process looks for the port locks: one fixed folder, never ``TMPDIR``."""
+    if os.name == "nt":
+        return Path(os.environ.get("ProgramData") or "C:/ProgramData") / "rwp"
+    return Path("/tmp")
 
 
 def port_lock_path(port: str) -> Path:
+    """The lock file of ``port``: named after the device's real path (a symlink is its target)."""
     real = os.path.realpath(port)
-    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in real.strip("/"))
+    safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in real.strip("/\\"))
     return lock_dir() / f"rwp-port-{safe}.lock"
+
+
+def _file_lock(path: Path):
+    from filelock import FileLock
+
+    try:       # a flock only (a stale marker file would outlive a killed holder); the file kept
+        return FileLock(str(path), timeout=0, mode=0o666, thread_local=False, fallback_to_soft=False,
+                        preserve_lock_file=True)
+    except TypeError:          # filelock 3: flock on POSIX, the file kept
+        return FileLock(str(path), timeout=0, mode=0o666, thread_local=False)
 
 
 class PortLock:
@@ -44,30 +55,36 @@ class PortLock:
     def __init__(self, port: str) -> None:
         self.port = port
         self.path = port_lock_path(port)
-        self._fh: IO | None = None
+        self.holder_path = self.path.with_name(self.path.name + ".holder")
+        self._lock = None
 
     def acquire(self) -> "PortLock":
+        from filelock import Timeout
+
+        lock = _file_lock(self.path)
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            fh = open(self.path, "a+", encoding="utf-8")
+            lock.acquire()
+        except Timeout:
+            try:
+                holder = self.holder_path.read_text(encoding="utf-8").strip() or "another process"
+            except (OSError, UnicodeDecodeError):
+                holder = "another process"
+            raise RigError(f"--port {self.port}: in use by {holder}; wait for it to finish or stop it") from None
         except OSError as exc:
             raise UserError(f"{self.path}: cannot create the lock of port {self.port} ({exc.strerror})") from None
-        if not try_lock(fh):
-            fh.seek(0)
-            holder = fh.read().strip() or "another process"
-            fh.close()
-            raise UserError(f"--port {self.port}: in use by {holder}; wait for it to finish or stop it")
-        fh.seek(0)
-        fh.truncate()
-        fh.write(f"PID {os.getpid()} ({' '.join(['rwp', *sys.argv[1:3]])})\n")
-        fh.flush()
-        self._fh = fh
+        self._lock = lock
+        try:
+            self.holder_path.write_text(f"PID {os.getpid()} ({' '.join(['rwp', *sys.argv[1:3]])})\n",
+                                        encoding="utf-8")
+        except OSError:
+            pass                 # the lock holds without the name; a second opener reads "another process"
         return self
 
     def release(self) -> None:
-        if self._fh is not None:
-            self._fh.close()       # closing releases the flock; the file stays (no unlink race)
-            self._fh = None
+        if self._lock is not None:
+            self._lock.release()     # the file stays (no unlink race); the next holder rewrites the name
+            self._lock = None
 
     def __enter__(self) -> "PortLock":
         return self.acquire()

@@ -16,16 +16,21 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import time
+from collections import Counter
 from pathlib import Path
 from typing import Any, Iterable
 
 from pipeline.errors import UserError
-from pipeline.io import check_output, sidecar_path, write_json
-from pipeline.rig.locks import try_lock
+from pipeline.io import check_output, sidecar_path, try_lock, write_json
 
 RAW_COLUMNS = ("seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags", "t_host_s")
+HEADER = (",".join(RAW_COLUMNS) + "\n").encode()
 FSYNC_S = 1.0
+# one row as the writer writes it: eight integers and the host time (``_fmt``)
+ROW = re.compile(rb"(?:-?[0-9]+,){8}-?[0-9]+(?:\.[0-9]+)?")
+KIND_OF_MODE = {1: "drop", 2: "step", 3: "trial", 4: "trial"}    # protocol MODE_* (a trial arms first)
 
 
 def meta_path(csv_path: Path) -> Path:
@@ -97,6 +102,11 @@ class RawWriter:
                                        "rows_synced": self.rows})
         self._t_sync = time.monotonic()
 
+    def close(self) -> None:
+        """Close the partial file (its lock goes with it), leaving the partial pair for :func:`recover`."""
+        if not self._fh.closed:
+            self._fh.close()
+
     def abandon(self) -> None:
         """Nothing was recorded (the rig refused, or the operator cancelled): remove the partial pair."""
         self._fh.close()
@@ -155,16 +165,19 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
             if csv_path.exists():
                 raise UserError(f"{csv_path}: exists beside its partial file; resolve by hand")
             data = fh.read()
-            cut = data.rfind(b"\n") + 1
-            whole = data[:cut]
-            if not whole.startswith(",".join(RAW_COLUMNS).encode() + b"\n"):
-                whole = (",".join(RAW_COLUMNS) + "\n").encode()
+            whole, restored, dropped = whole_rows(data)
+            fh.seek(0)
+            fh.write(whole)
             fh.truncate(len(whole))
             fh.flush()
             os.fsync(fh.fileno())
             os.replace(partial, csv_path)
         rows = whole.count(b"\n") - 1
+        meta = _flag_lost_sidecar(meta, whole)
         meta.pop("writer_pid", None)
+        if restored or dropped:
+            meta["recovery"] = {"header_restored": restored, "lines_dropped": dropped,
+                                "note": "lines that are not whole raw rows (a crash's cut) were dropped"}
         write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
                                          "end_reason": "crash (recovered)"})
         pmeta.unlink(missing_ok=True)
@@ -176,7 +189,7 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
             with open(csv_path, "rb") as fh:
                 if not try_lock(fh):     # its writer is between the rename and the sidecar
                     continue
-            meta = _read_partial_meta(pmeta, csv_path)
+            meta = _flag_lost_sidecar(_read_partial_meta(pmeta, csv_path), csv_path.read_bytes())
             meta.pop("writer_pid", None)
             rows = max(csv_path.read_bytes().count(b"\n") - 1, 0)
             write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
@@ -186,8 +199,39 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
     return done
 
 
+def whole_rows(data: bytes) -> tuple[bytes, bool, int]:
+    """A crashed capture's bytes as a raw CSV: the header, then every whole row, in order.
+
+    Returns the bytes, whether the header had to be restored (the file's start was lost) and how
+    many lines that are no whole row were dropped (a cut last line is not counted: it is the crash's).
+    """
+    lines = data[:data.rfind(b"\n") + 1].split(b"\n")[:-1]
+    restored = not (lines and lines[0] + b"\n" == HEADER)
+    body = lines if restored else lines[1:]
+    keep = [ln for ln in body if ROW.fullmatch(ln)]
+    dropped = len(body) - len(keep) - (1 if restored and body and not ROW.fullmatch(body[0]) else 0)
+    return HEADER + b"".join(ln + b"\n" for ln in keep), restored, max(dropped, 0)
+
+
 def _read_partial_meta(pmeta: Path, csv_path: Path) -> dict[str, Any]:
     try:
-        return json.loads(pmeta.read_text())
+        meta = json.loads(pmeta.read_text())
+        if isinstance(meta, dict):
+            return meta
     except (OSError, ValueError):
-        return {"note": f"sidecar of {csv_path.name} lost in the crash"}
+        pass
+    return {"sidecar_lost": True,
+            "note": f"the sidecar of {csv_path.name} was lost in the crash: no rig, calibration or rate"}
+
+
+def _flag_lost_sidecar(meta: dict[str, Any], csv_bytes: bytes) -> dict[str, Any]:
+    """A lost sidecar's ``kind``, from the rows' modes (what the data itself says); the rest stays lost."""
+    if not meta.get("sidecar_lost") or "kind" in meta:
+        return meta
+    modes = Counter(ln.split(b",")[6] for ln in csv_bytes.split(b"\n")[1:] if ROW.fullmatch(ln))
+    kinds = Counter()
+    for mode, n in modes.items():
+        kind = KIND_OF_MODE.get(int(mode))
+        if kind:
+            kinds[kind] += n
+    return {**meta, **({"kind": kinds.most_common(1)[0][0]} if kinds else {})}

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import signal
 import sys
@@ -13,7 +14,7 @@ from typing import Any, Iterator
 
 from pipeline.stages import common
 from pipeline.control.controller import gains_of
-from pipeline.errors import UserError
+from pipeline.errors import EXIT_OK, EXIT_RIG, RigError, UserError, interrupt_code
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 from pipeline.io import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
@@ -140,7 +141,8 @@ def run_sim(args: argparse.Namespace) -> int:
         while t_end is None or time.monotonic() < t_end:
             time.sleep(0.1)
             if server.error is not None:
-                raise server.error
+                raise RigError(f"the virtual rig's engine stopped ({server.error!r}); the port is closed: "
+                               f"start it again (a simavr engine: check `make -C firmware sim`)")
     except KeyboardInterrupt:
         pass
     finally:
@@ -242,12 +244,29 @@ def run_capture(args: argparse.Namespace) -> int:
 
         live, prompt = capture_live(link, hello, req, enabled=not args.no_progress)
         out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
-                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
-    if hardware_stage and args.out is not None:
+                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live,
+                      **rig_watch(_server, speed))
+    if hardware_stage and args.out is not None and out.complete:
         _copy_recording(out.path, args.out)
     state = "complete" if out.complete else f"INCOMPLETE ({out.end_reason})"
     print(f"{out.path}: {out.received} frames, {out.lost} lost, {out.rejected} rejected, {state}")
-    return 0 if out.complete else 1
+    if out.problem and not out.complete:
+        print(f"rwp: {out.problem}; the recording is kept, marked incomplete", file=sys.stderr)
+    if out.interrupt is not None:
+        return interrupt_code(out.interrupt)
+    return EXIT_OK if out.complete else EXIT_RIG
+
+
+def rig_watch(server: Any, speed: float) -> dict[str, Any]:
+    """The capture's pace (rig seconds per wall second) and, on the virtual rig, its engine's health.
+
+    A real rig runs in real time; a virtual one at ``speed`` (0: as fast as the host reads). The
+    bench's server records the error that stopped its engine (a simavr that died, a Python
+    exception): the capture ends on it at once instead of waiting for silence.
+    """
+    if server is None:
+        return {"pace": 1.0}
+    return {"pace": speed, "rig_error": lambda: server.error}
 
 
 def _copy_recording(src: Path, dst: Path | None) -> int:
@@ -285,4 +304,9 @@ def run_ingest(args: argparse.Namespace) -> int:
     for raw in args.raw:
         out = ingest(raw, args.out, args.processed_root)
         print(f"{out}")
+        fixed = json.loads(meta_path(out).read_text()).get("repaired")
+        if fixed:
+            print(f"rwp: warning: {raw}: {fixed['duplicate_rows_dropped']} repeated rows dropped (lines "
+                  f"{', '.join(map(str, fixed['lines'][:5]))}{', ...' if len(fixed['lines']) > 5 else ''})",
+                  file=sys.stderr)
     return 0

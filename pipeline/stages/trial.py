@@ -12,7 +12,7 @@ import yaml
 
 from pipeline import yamlio
 from pipeline.stages import common
-from pipeline.errors import UserError
+from pipeline.errors import EXIT_INTERRUPTED, EXIT_RIG, EXIT_TERMINATED, UserError, interrupt_code, interrupt_word
 from pipeline.io import check_output, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 
@@ -49,8 +49,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-# how a repeat ended that stops the set: Ctrl-C (exit 130) or a lost rig (exit 1)
-STOPPING_ENDS = ("interrupted", "disconnected", "timeout", "error")
+# how a repeat ended that stops the set: Ctrl-C (exit 130), SIGTERM (143), or a lost or dead rig or a
+# full disk (exit 1)
+STOPPING_ENDS = {"interrupted": EXIT_INTERRUPTED, "terminated": EXIT_TERMINATED, "disconnected": EXIT_RIG,
+                 "timeout": EXIT_RIG, "error": EXIT_RIG, "rig_died": EXIT_RIG, "disk_full": EXIT_RIG}
 
 
 def progress_path_of(out_json: Path) -> Path:
@@ -107,7 +109,7 @@ def gains_file(path: Path | None) -> dict[str, Any] | None:
     if path is None:
         return None
     try:
-        doc = yamlio.load(path.read_text())
+        doc = yamlio.load(path.read_text(), where=str(path))
     except OSError as exc:
         raise UserError(f"{path}: cannot read ({exc.strerror})") from None
     except (yaml.YAMLError, UnicodeDecodeError):
@@ -123,7 +125,7 @@ def gains_file(path: Path | None) -> dict[str, Any] | None:
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.rig.capture import Request, capture, default_path, trial_estimator
-    from pipeline.stages.rig import open_rig
+    from pipeline.stages.rig import open_rig, rig_watch
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
     from pipeline.sim.metrics import summarise
@@ -186,25 +188,27 @@ def run(args: argparse.Namespace) -> int:
                 plot_window = live if hasattr(live, "fig") else None     # one window for every repeat
                 _, prompt = capture_live(link, hello, req, enabled=not args.no_progress)   # angle live at Enter
                 out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
-                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
-        except KeyboardInterrupt:
-            stop = (130, f"interrupted before repeat {i + 1} recorded anything")
+                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live,
+                              **rig_watch(_server, speed))
+        except KeyboardInterrupt as exc:
+            stop = (interrupt_code(exc), f"{interrupt_word(exc)} before repeat {i + 1} recorded anything")
             break
         except UserError as exc:
             if i == start:
                 raise                 # the rig was never reached: a wrong port, a refused command
-            stop = (1, f"the rig was lost before repeat {i + 1} ({exc})")
+            stop = (EXIT_RIG, f"the rig was lost before repeat {i + 1} ({exc})")
             break
         try:
             m = _repeat_metrics(out, args.processed_dir / label, params.sim.settle_band_deg, params.sim.recovery_s)
-        except KeyboardInterrupt:
-            m = {"raw": str(out.path), "complete": False, "end_reason": "interrupted"}
-            out.end_reason = "interrupted"
+        except KeyboardInterrupt as exc:
+            out.end_reason = interrupt_word(exc)
+            m = {"raw": str(out.path), "complete": False, "end_reason": out.end_reason}
         m.update({"repeat": i + 1, "seed": seed0 + i})
         if out.end_reason in STOPPING_ENDS:
             incomplete.append(m)
-            code = 130 if out.end_reason == "interrupted" else 1
-            what = "interrupted" if code == 130 else f"the rig was lost ({out.end_reason})"
+            code = STOPPING_ENDS[out.end_reason]
+            what = (out.end_reason if code != EXIT_RIG else
+                    f"the rig was lost ({out.problem or out.end_reason})")
             stop = (code, f"{what} in repeat {i + 1}: kept as incomplete ({out.path}, {out.received} frames)")
             break
         repeats.append(m)

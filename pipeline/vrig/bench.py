@@ -533,8 +533,9 @@ class BenchServer(PtyThread):
                         rig.sent.append(frame)
                     if not self._write_all(frame):
                         break
-        except BaseException as exc:  # reported by close()
+        except BaseException as exc:  # the engine died: the host is told at once (error, and a hang-up)
             self.error = exc
+            self.hang_up()
 
     def close(self) -> None:
         self._stop.set()
