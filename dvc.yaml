@@ -1204,18 +1204,27 @@ stages:
       - pipeline/yamlio.py
     params:
       - report           # report.previous_fit
-    outs:              # git-tracked, so the repository shows the report
+    # git-tracked, so the repository shows the report. persist: DVC would otherwise delete these
+    # before `rwp report` runs, and an interrupted repro would leave no report; rwp report writes
+    # them as one set (all new, or all as they were, pipeline.io.output_set)
+    outs:
       - reports/tables:
           cache: false
+          persist: true
       - reports/report.md:
           cache: false
+          persist: true
       - reports/report.html:
           cache: false
+          persist: true
       - reports/report.pdf:
           cache: false
+          persist: true
     metrics:
       - reports/metrics.json:
           cache: false
+          persist: true
     plots:
       - reports/figures:
           cache: false
+          persist: true

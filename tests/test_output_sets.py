@@ -390,3 +390,68 @@ def test_a_file_pair_killed_at_any_rename_is_never_mixed(tmp_path):
         for p in tmp_path.glob(".*"):
             p.unlink()
     assert ("new", "new") in states and ("new", None) in states      # both sides of the kill were reached
+
+
+# ---- under DVC: a stage's cache: false outputs are deleted before its command runs, unless persisted
+
+def _stage_outs(stage: dict) -> list[tuple[str, dict]]:
+    return [(name, opts or {}) for kind in ("outs", "metrics", "plots") for entry in stage.get(kind, [])
+            for name, opts in (entry.items() if isinstance(entry, dict) else [(entry, {})])]
+
+
+def test_the_report_stage_persists_what_it_writes_as_one_set():
+    """rwp report writes its outputs as one set; DVC deleting them first would defeat it."""
+    import yaml
+
+    stage = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]["report"]
+    outs = _stage_outs(stage)
+    assert outs and all(opts.get("persist") is True for _, opts in outs), outs
+
+
+_WRITER = """
+import os, sys, time
+from pipeline.io import output_set, write_text
+v = open("dep.txt").read().strip()
+with output_set("out") as tmp:
+    for i in range(3):
+        write_text(tmp / f"f{i}.txt", v)
+    open("started", "w").close()
+    time.sleep(float(os.environ.get("SLOW", "0")))
+    write_text(tmp / "metrics.json", v)
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("persist", [False, True])
+def test_an_interrupted_dvc_repro_keeps_a_persisted_set(tmp_path, persist):
+    """Ctrl-C (to the whole process group, as a terminal sends it) while the stage writes its set."""
+    import subprocess
+    import sys
+    import time
+
+    import yaml
+
+    (tmp_path / "writer.py").write_text(_WRITER)
+    (tmp_path / "dep.txt").write_text("v1\n")
+    opts = {"cache": False, **({"persist": True} if persist else {})}
+    outs = [{f"out/f{i}.txt": dict(opts)} for i in range(3)] + [{"out/metrics.json": dict(opts)}]
+    (tmp_path / "dvc.yaml").write_text(yaml.safe_dump({"stages": {"s": {
+        "cmd": f"{sys.executable} writer.py", "deps": ["dep.txt", "writer.py"], "outs": outs}}}))
+    dvc = [sys.executable, "-m", "dvc"]
+    env = {**os.environ, "PYTHONPATH": str(ROOT), "DVC_NO_ANALYTICS": "1"}
+    subprocess.run(dvc + ["init", "--no-scm", "-q"], cwd=tmp_path, check=True, env=env)
+    subprocess.run(dvc + ["repro", "-q"], cwd=tmp_path, check=True, env=env, capture_output=True)
+    (tmp_path / "dep.txt").write_text("v2\n")
+    (tmp_path / "started").unlink()
+    proc = subprocess.Popen(dvc + ["repro"], cwd=tmp_path, env={**env, "SLOW": "30"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, preexec_fn=os.setsid)
+    t_end = time.monotonic() + 120
+    while not (tmp_path / "started").exists() and time.monotonic() < t_end:
+        time.sleep(0.1)
+    os.killpg(proc.pid, signal.SIGINT)
+    proc.communicate(timeout=60)
+    left = {p.name: p.read_text() for p in (tmp_path / "out").glob("*")} if (tmp_path / "out").exists() else {}
+    if persist:
+        assert left == {"f0.txt": "v1", "f1.txt": "v1", "f2.txt": "v1", "metrics.json": "v1"}
+    else:       # what the report stage did before: DVC had deleted the report
+        assert left == {}

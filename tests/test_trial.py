@@ -102,20 +102,22 @@ def _wait_for(path: Path, min_bytes: int, timeout_s: float = 120) -> None:
 
 
 @pytest.mark.slow
-def test_ctrl_c_in_a_repeat_stops_the_set_and_resume_finishes_it(tmp_path):
+@pytest.mark.parametrize("sig, code, reason", [(signal.SIGINT, 130, "interrupted"),
+                                               (signal.SIGTERM, 143, "terminated")])
+def test_ctrl_c_or_sigterm_in_a_repeat_stops_the_set_and_resume_finishes_it(tmp_path, sig, code, reason):
     cmd = [sys.executable, "-m", "pipeline", "trial", "--controller", "pd", "--repeats", "3",
            "--duration", "3", "--speed", "2", "--raw-dir", str(tmp_path / "raw"), "--processed-dir",
            str(tmp_path / "proc"), "--no-progress", "--label", "t"]
     proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             preexec_fn=sigint_as_default)
     _wait_for(tmp_path / "raw" / ".t_pd_r2.csv.partial", 5000)
-    proc.send_signal(signal.SIGINT)
+    proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    assert proc.returncode == code, err
     assert not (tmp_path / "proc" / "t_pd.json").exists()        # no summary from a cut-short set
     assert not (tmp_path / "raw" / "t_pd_r3.csv").exists()       # repeat 3 never ran
     r2 = json.loads((tmp_path / "raw" / "t_pd_r2.meta.json").read_text())
-    assert r2["complete"] is False and r2["end_reason"] == "interrupted"
+    assert r2["complete"] is False and r2["end_reason"] == reason
     assert "--resume" in err.strip().splitlines()[-1]
     prog = json.loads((tmp_path / "proc" / "t_pd.progress.json").read_text())
     assert [r["repeat"] for r in prog["repeats"]] == [1] and [r["repeat"] for r in prog["incomplete"]] == [2]

@@ -54,3 +54,43 @@ def test_estimator_gains_accept_a_tuned_noise_written_as_json(tmp_path):
     assert code == 0
     doc = json.loads(out.read_text())
     assert doc["override_files"] == [str(tuned)] and "plant.m2=1e-6" in doc["overrides"]
+
+
+# ---- limits: YAML from a file is data, and may be hostile
+
+def _laughs(levels: int = 9) -> str:
+    """The "billion laughs": each level nine aliases of the one before (9**9 = 387 million leaves)."""
+    lines = ["  _a: &a [lol, lol, lol, lol, lol, lol, lol, lol, lol]"]
+    names = "abcdefghijk"
+    for i in range(1, levels):
+        lines.append(f"  _{names[i]}: &{names[i]} [" + ", ".join([f"*{names[i - 1]}"] * 9) + "]")
+    return "plant:\n" + "\n".join(lines) + f"\n  m1: *{names[levels - 1]}\n"
+
+
+def test_a_billion_laughs_is_refused_before_anything_is_built(tmp_path, capsys):
+    import time
+
+    path = tmp_path / "lol.yaml"
+    path.write_text(_laughs())
+    t0 = time.process_time()
+    assert main(["simulate", "--controller", "pd", "--duration", "0.1", "--params", str(path)]) == 2
+    # the refusal walks the parser's events once: a few hundred, not 387 million nodes (once > 100 s)
+    assert time.process_time() - t0 < 1.0
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err.startswith(f"rwp: error: {path}: more than 1,000,000 values once its aliases")
+
+
+def test_aliases_that_stay_small_are_read_as_before():
+    doc = yamlio.load(_laughs(levels=3))          # 9**3 = 729 leaves
+    assert len(doc["plant"]["m1"]) == 9 and doc["plant"]["m1"][0][0][0] == "lol"
+
+
+def test_deep_nesting_and_a_huge_text_are_refused(monkeypatch):
+    from pipeline.errors import UserError
+
+    with pytest.raises(UserError, match=r"--set plant.m1 line 1: nested more than 64 levels deep"):
+        yamlio.load("[" * 65 + "1" + "]" * 65, where="--set plant.m1")
+    yamlio.load("[" * 64 + "1" + "]" * 64)
+    monkeypatch.setattr(yamlio, "MAX_BYTES", 100)
+    with pytest.raises(UserError, match=r"x.yaml: .* MB of YAML, above the limit"):
+        yamlio.load("a: " + "1" * 200, where="x.yaml")

@@ -681,7 +681,7 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError:
         raise UserError(f"{path}: not a text file (a parameters file is YAML)") from None
     try:
-        data = yamlio.load(text) or {}
+        data = yamlio.load(text, where=str(path)) or {}
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark else ""
@@ -699,7 +699,7 @@ def parse_sets(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
             raise UserError(f"--set {item!r}: expected section.key=value")
         key, raw = item.split("=", 1)
         try:
-            out[key.strip()] = yamlio.load(raw)
+            out[key.strip()] = yamlio.load(raw, where=f"--set {key.strip()}")
         except yaml.YAMLError:
             raise UserError(f"--set {key.strip()}: value {raw!r} is not valid") from None
     return out

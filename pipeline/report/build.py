@@ -25,6 +25,7 @@ import numpy as np
 from pipeline.errors import UserError
 from pipeline.io import sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
+from pipeline.report.escape import md_code, md_text
 from pipeline.report.inputs import DEFAULT_ROOT, copy_figures, load_model_evidence, load_smoothed
 from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_as_trial_sets, load_sim_set, load_sim_sets,
                                      load_trial_sets, load_tunes, read_json, sim_metrics, sim_source,
@@ -160,15 +161,15 @@ def _sources_table(raw_metas: Mapping[str, Path], sims, trials, as_sets, params_
     rows = []
     for name, path in raw_metas.items():
         ids[f"rec:{name}"] = f"R{len(ids) + 1}"
-        rows.append((ids[f"rec:{name}"], f"{name} recording", sections.capture_words(path)))
+        rows.append((ids[f"rec:{name}"], f"{md_text(name)} recording", sections.capture_words(path)))
     for key, path in fits.items():
         if path:
             ids[f"fit:{key}"] = f"F{sum(k.startswith('fit:') for k in ids) + 1}"
-            rows.append((ids[f"fit:{key}"], f"{key} fit", f"`{path}` (sha256 `{sha256(path)[:12]}`)"))
+            rows.append((ids[f"fit:{key}"], f"{key} fit", f"{md_code(path)} (sha256 `{sha256(path)[:12]}`)"))
     for key, path in previous.items():
         if path:
             ids[f"prev:{key}"] = f"F{sum(k.startswith(('fit:', 'prev:')) for k in ids) + 1}"
-            rows.append((ids[f"prev:{key}"], f"previous {key} fit", f"`{path}` (sha256 `{sha256(path)[:12]}`)"))
+            rows.append((ids[f"prev:{key}"], f"previous {key} fit", f"{md_code(path)} (sha256 `{sha256(path)[:12]}`)"))
     for i, (name, ss) in enumerate(sims.items()):
         ids[f"sim:{name}"] = f"S{i + 1}"
         rows.append((ids[f"sim:{name}"], f"simulation, {SET_TITLE[name]}", sim_source(next(iter(ss.metas.values())))))
@@ -275,20 +276,20 @@ def _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids, previ
     md = ["## Identification", "", identification.write_table(rows, cap, tab_dir)]
     notes = []
     if friction:
-        notes.append(f"Friction: {friction['n_drops']} drop test(s), wheels {friction['wheels']} "
-                     f"({friction.get('wheels_verdict', 'supported')}), RMS residual {friction['rmse_deg']:.3g} deg "
-                     f"over {friction['n_samples']} samples"
-                     + (f"; verdict **{friction['verdict']}**: {friction.get('verdict_reason', '')}"
+        notes.append(f"Friction: {md_text(friction['n_drops'])} drop test(s), wheels {md_text(friction['wheels'])} "
+                     f"({md_text(friction.get('wheels_verdict', 'supported'))}), RMS residual {friction['rmse_deg']:.3g} deg "
+                     f"over {md_text(friction['n_samples'])} samples"
+                     + (f"; verdict **{md_text(friction['verdict'])}**: {md_text(friction.get('verdict_reason', ''))}"
                         if friction.get("verdict") else "") + ".")
         for c in friction.get("candidates") or []:
-            notes.append(f"Friction candidate {c.get('model')}: RMS {c.get('rmse_deg', float('nan')):.3g} deg, "
+            notes.append(f"Friction candidate {md_text(c.get('model'))}: RMS {c.get('rmse_deg', float('nan')):.3g} deg, "
                          f"BIC {c.get('bic', float('nan')):.1f}.")
     if motor:
-        notes.append(f"Motor: wheel {motor['wheel']}, {len(motor.get('steps') or [])} step(s), RMS residual "
+        notes.append(f"Motor: wheel {md_text(motor['wheel'])}, {len(motor.get('steps') or [])} step(s), RMS residual "
                      f"{motor['rmse_rad_s']:.3g} rad/s; K Kv = {motor['K_Kv']:.3f} (at most 1); Kt = Kv rest on the "
-                     "rated no-load speed" + (f"; verdict **{motor['verdict']}**: {motor.get('verdict_reason', '')}"
+                     "rated no-load speed" + (f"; verdict **{md_text(motor['verdict'])}**: {md_text(motor.get('verdict_reason', ''))}"
                                               if motor.get("verdict") else "") + ".")
-        notes += [f"Motor warning: {w}." for w in motor.get("warnings") or []]
+        notes += [f"Motor warning: {md_text(w)}." for w in motor.get("warnings") or []]
     notes.append("Uncertainties: 1 standard error (friction: with the residuals' correlation, Newey-West). "
                  "With free wheels the bearings' drag adds about 2 b to the rod's apparent Cv, and the truth "
                  "column shows that apparent value (docs/model.md section 3).")
@@ -360,8 +361,8 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
     kind_word, rig_id = _kind(trials, raw_metas)
     previous = {k: read_json(v) if v else None for k, v in prev_paths.items()}
-    params_note = f"`{args.params}` (sha256 `{sha256(args.params)[:12]}`)" + "".join(
-        f", overrides `{p}`" for p in args.overrides_files)
+    params_note = f"{md_code(args.params)} (sha256 `{sha256(args.params)[:12]}`)" + "".join(
+        f", overrides {md_code(p)}" for p in args.overrides_files)
     prov_md, ids = _sources_table(raw_metas, sims, trials, inp["as_trial"], params_note,
                                   {"friction": args.friction, "motor": args.motor}, prev_paths)
     body: list[str] = [prov_md]

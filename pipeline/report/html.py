@@ -1,9 +1,20 @@
-"""A self-contained HTML page from the report's Markdown: images embedded, no network."""
+"""A self-contained HTML page from the report's Markdown: images embedded, no network.
+
+The Markdown holds text read from files (escaped where it is inserted,
+:mod:`pipeline.report.escape`); the page guards once more. Raw HTML in the
+Markdown is shown as text, never passed through; an image is embedded only from
+the report's own ``figures/`` folder (anything else, a path outside it or one
+missing, becomes its alt text and a warning); a link goes only to an anchor of the
+page.
+"""
 
 from __future__ import annotations
 
 import base64
+import html
+import os
 import re
+import sys
 from pathlib import Path
 
 import markdown
@@ -25,9 +36,6 @@ figcaption { font-style: italic; font-size: 0.9rem; max-width: 40rem; }
 p.caption { margin-bottom: 0.2rem; }
 """
 
-_IMG = re.compile(r'<img alt="([^"]*)" src="([^"]+)"')
-
-
 # a caption is one paragraph: the groups may not run past a </p>
 _FIG = re.compile(r'<p>(<img [^>]*>)</p>\s*<p><em>((?:(?!</p>).)*?)</em></p>', re.S)
 _TAB = re.compile(r'<p><strong>((?:(?!</p>).)*?)</strong></p>\s*(<table>.*?</table>)', re.S)
@@ -46,20 +54,47 @@ def keep_together(body: str) -> str:
     return _TAB.sub(table, body)
 
 
+FIGURES = "figures"          # the only folder (under the page's) an image is embedded from
+IMAGE_TYPES = {".png": "image/png", ".svg": "image/svg+xml"}
+_IMG_TAG = re.compile(r'<img alt="([^"]*)" src="([^"]*)"([^>]*>)')
+_HREF = re.compile(r'<a href="([^"]*)"')
+
+
+def to_html(md_text: str) -> str:
+    """The Markdown as HTML, raw HTML in it shown as text (Python-Markdown would pass it through)."""
+    md = markdown.Markdown(extensions=["tables", "fenced_code", "toc"])
+    md.preprocessors.deregister("html_block")
+    md.inlinePatterns.deregister("html")
+    return md.convert(md_text)
+
+
+def figure_file(src: str, base_dir: Path) -> Path | None:
+    """The file of an image ``src`` if it is one of the report's figures (inside ``base_dir/figures``)."""
+    if not src or "://" in src or src.startswith(("/", "\\")) or ":" in src.split("/")[0]:
+        return None
+    root = os.path.realpath(base_dir / FIGURES)
+    path = os.path.realpath(base_dir / src)
+    if os.path.commonpath([root, path]) != root or Path(path).suffix not in IMAGE_TYPES:
+        return None
+    return Path(path) if os.path.isfile(path) else None
+
+
 def render(md_text: str, base_dir: Path, title: str) -> str:
-    """HTML for ``md_text``; image paths relative to ``base_dir`` become data URIs."""
-    body = markdown.markdown(md_text, extensions=["tables", "fenced_code", "toc"])
+    """HTML for ``md_text``; the report's figures (``base_dir/figures/...``) become data URIs."""
+    body = to_html(md_text)
 
     def embed(m: re.Match) -> str:
-        alt, src = m.group(1), m.group(2)
-        if src.startswith("data:"):
-            return m.group(0)
-        path = base_dir / src
+        alt, src = m.group(1), html.unescape(m.group(2))
+        path = figure_file(src, base_dir)
+        if path is None:
+            print(f"rwp: warning: report image {src!r}: not one of the report's figures; shown as its "
+                  f"name, not embedded", file=sys.stderr)
+            return f'<span class="note">[image not embedded: {html.escape(src)}]</span>'
         data = base64.b64encode(path.read_bytes()).decode("ascii")
-        mime = "image/png" if path.suffix == ".png" else "image/svg+xml"
-        return f'<img alt="{alt}" src="data:{mime};base64,{data}"'
+        return f'<img alt="{alt}" src="data:{IMAGE_TYPES[path.suffix]};base64,{data}"{m.group(3)}'
 
-    body = _IMG.sub(embed, body)
+    body = _IMG_TAG.sub(embed, body)
+    body = _HREF.sub(lambda m: m.group(0) if m.group(1).startswith("#") else "<a", body)   # anchors only
     body = keep_together(body)
     return (f"<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-            f"<title>{title}</title><style>{CSS}</style></head><body>\n{body}\n</body></html>\n")
+            f"<title>{html.escape(title)}</title><style>{CSS}</style></head><body>\n{body}\n</body></html>\n")

@@ -66,7 +66,7 @@ def read_json(path: Path) -> dict[str, Any]:
 
 def read_yaml(path: Path) -> dict[str, Any]:
     try:
-        return yamlio.load(Path(path).read_text()) or {}
+        return yamlio.load(Path(path).read_text(), where=str(path)) or {}
     except (OSError, yaml.YAMLError) as exc:
         raise UserError(f"{path}: unreadable YAML ({exc})") from None
 
@@ -196,9 +196,11 @@ def sim_metrics(ss: SimSet) -> dict[str, dict[str, float]]:
 
 def sim_source(meta: dict[str, Any]) -> str:
     """'simulation, lagrange model, ADC + kalman_model, equal_torque, 500 Hz'."""
-    sensing = "ideal sensing" if meta.get("sensing") == "ideal" else f"ADC + {meta.get('estimator')}"
-    return (f"{meta.get('source', 'simulation')}, {meta.get('model')} model, {sensing}, "
-            f"{meta.get('allocation')}, {meta.get('rate_hz'):g} Hz")
+    from pipeline.report.escape import md_text
+
+    sensing = "ideal sensing" if meta.get("sensing") == "ideal" else f"ADC + {md_text(meta.get('estimator'))}"
+    return (f"{md_text(meta.get('source', 'simulation'))}, {md_text(meta.get('model'))} model, {sensing}, "
+            f"{md_text(meta.get('allocation'))}, {meta.get('rate_hz'):g} Hz")
 
 
 def trial_source(ts: TrialSet) -> str:
@@ -206,10 +208,12 @@ def trial_source(ts: TrialSet) -> str:
     law = next(iter(ts.results))
     res, metas = ts.results[law], ts.metas.get(law) or [{}]
     src = res.get("source", {})
-    kind = {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(src.get("kind"), src.get("kind", "?"))
-    when = (metas[0].get("started_utc") or "?").replace("T", " ")[:16]
-    return (f"{kind} {src.get('rig_id', '')}, firmware {src.get('firmware', '?')}, captured {when} UTC, "
-            f"estimator {res.get('estimator')}, {res.get('allocation')}")
+    from pipeline.report.escape import md_text
+
+    kind = {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(src.get("kind"), md_text(src.get("kind", "?")))
+    when = md_text(str(metas[0].get("started_utc") or "?").replace("T", " ")[:16])
+    return (f"{kind} {md_text(src.get('rig_id', ''))}, firmware {md_text(src.get('firmware', '?'))}, captured "
+            f"{when} UTC, estimator {md_text(res.get('estimator'))}, {md_text(res.get('allocation'))}")
 
 
 def repo_root(start: Path | None = None) -> Path:

@@ -12,6 +12,7 @@ from typing import Any, Mapping
 
 import pandas as pd
 
+from pipeline.report.escape import md_code, md_text
 from pipeline.report.loaders import LAWS, SET_SHORT, SET_TITLE, SimSet, TrialSet, sim_source, trial_source
 from pipeline.report.tables import ROW_NAME, write_frame
 
@@ -20,13 +21,14 @@ def capture_words(meta_path: Path) -> str:
     from pipeline.report.loaders import read_json
 
     if not meta_path.exists():
-        return f"`{meta_path}`: no sidecar"
+        return f"{md_code(meta_path)}: no sidecar"
     m = read_json(meta_path)
     src = m.get("source", {})
+    src = src if isinstance(src, dict) else {}
     kind = {"virtual_rig": "virtual rig (simulated physics behind the serial protocol)",
-            "hardware": "hardware"}.get(src.get("kind"), str(src.get("kind")))
-    return (f"{kind}, rig `{m.get('rig_id')}`, firmware {m.get('firmware')}, protocol {m.get('protocol')}, "
-            f"{m.get('rate_hz')} Hz, captured {m.get('started_utc')}")
+            "hardware": "hardware"}.get(src.get("kind"), md_text(src.get("kind")))
+    return (f"{kind}, rig {md_code(m.get('rig_id'))}, firmware {md_text(m.get('firmware'))}, protocol "
+            f"{md_text(m.get('protocol'))}, {md_text(m.get('rate_hz'))} Hz, captured {md_text(m.get('started_utc'))}")
 
 
 def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], params_note: str) -> str:
@@ -34,7 +36,7 @@ def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], pa
     lines = ["## The rig and its provenance", "",
              "| recording | source |", "|---|---|"]
     for name, path in raw_metas.items():
-        lines.append(f"| {name} (`{path}`) | {capture_words(path)} |")
+        lines.append(f"| {md_text(name)} ({md_code(path)}) | {capture_words(path)} |")
     for name, ts in trials.items():
         lines.append(f"| trials, {SET_TITLE[name]} | {trial_source(ts)} |")
     lines += ["", f"Parameters: {params_note}.", ""]
@@ -173,9 +175,10 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
                     "values": {k: float(v) for k, v in t["values"].items()}}
     prov = next(iter(tuned.values())).get("provenance", {})
     draws = next(iter(tuned.values())).get("draws", {})
-    src = (f"{prov.get('source')}, {prov.get('model')} model, {prov.get('sensing')} + {prov.get('estimator')}, "
-           f"{prov.get('allocation')}, {prov.get('rate_hz'):g} Hz; {draws.get('n')} draws of the identified "
-           f"uncertainty, theta0 in {draws.get('theta0_range_deg')} deg (seed {draws.get('seed')})")
+    src = (f"{md_text(prov.get('source'))}, {md_text(prov.get('model'))} model, {md_text(prov.get('sensing'))} + "
+           f"{md_text(prov.get('estimator'))}, {md_text(prov.get('allocation'))}, {prov.get('rate_hz'):g} Hz; "
+           f"{md_text(draws.get('n'))} draws of the identified uncertainty, theta0 in "
+           f"{md_text(draws.get('theta0_range_deg'))} deg (seed {md_text(draws.get('seed'))})")
     md_cost = write_frame(pd.DataFrame(rows), "Tuning cost and its terms per law (terms defined below)",
                           tab_dir, "tuning_costs")
     from pipeline.report.glossary import cost_terms
@@ -252,8 +255,9 @@ def as_trial_note(as_sets: Mapping[str, Any]) -> str:
     """'N runs, hold 5 +- 0.5 deg, ADC noise 0.191 counts, 10 s, lagrange model, ...'."""
     res = next(iter(next(iter(as_sets.values())).results.values()))
     src = res.get("source") or {}
-    return (f"{res['note']}; {src.get('model', '?')} model, identified parameters, "
-            f"{src.get('allocation', '?')}, {src.get('rate_hz', '?')} Hz, scored on the measured angle like a trial")
+    return (f"{md_text(res['note'])}; {md_text(src.get('model', '?'))} model, identified parameters, "
+            f"{md_text(src.get('allocation', '?'))}, {md_text(src.get('rate_hz', '?'))} Hz, scored on the measured "
+            "angle like a trial")
 
 
 def agreement_section(as_m: Mapping[str, Mapping[str, Mapping[str, float]]],

@@ -74,7 +74,12 @@ def _merge_std(df: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
 
 
 def to_markdown(df: pd.DataFrame, caption: str) -> str:
+    """The table as Markdown; a text cell (it may come from a file) is escaped, shown as its text."""
+    from pipeline.report.escape import md_text
+
     names, cells = _merge_std(df)
+    text = [c for c in names if not pd.api.types.is_numeric_dtype(df[c])]
+    cells = [[md_text(v) if name in text else v for name, v in zip(names, row)] for row in cells]
     head = "| " + " | ".join(names) + " |"
     rule = "|" + "|".join("---:" if pd.api.types.is_numeric_dtype(df[c]) else ":---" for c in names) + "|"
     body = ["| " + " | ".join(row) + " |" for row in cells]
