@@ -45,3 +45,18 @@ def sigint_raises():
     previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     yield
     signal.signal(signal.SIGINT, previous)
+
+
+KILL_AT_NTH_REPLACE = """
+import os, sys
+import pipeline.io as io
+_real, _n, _k = os.replace, [0], int(sys.argv[-1])
+def _replace(a, b):
+    _n[0] += 1
+    if _n[0] == _k:
+        os.kill(os.getpid(), 9)
+    _real(a, b)
+io.os.replace = _replace
+"""
+"""The prelude of a child script (``python -c PRELUDE + BODY ... N``) that kill -9s itself at its N-th
+rename (``os.replace``, what every atomic write ends with): a kill between any two files."""

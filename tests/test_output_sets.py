@@ -14,7 +14,7 @@ import pipeline.io as io
 import pipeline.stages.simulate as sim_commands
 from pipeline.cli import main
 from pipeline.io import output_set, write_text
-from tests.conftest import ROOT
+from tests.conftest import KILL_AT_NTH_REPLACE, ROOT
 
 
 def _snapshot(folder):
@@ -354,16 +354,7 @@ def test_sigterm_while_a_set_moves_in_waits_for_the_whole_set(tmp_path, monkeypa
     assert sent and {p.read_text() for p in out.iterdir()} == {"new\n"}
 
 
-_KILL_IN_PAIR = """
-import os, sys
-import pipeline.io as io
-real, n, k = os.replace, [0], int(sys.argv[3])
-def replace(a, b):
-    n[0] += 1
-    if n[0] == k:
-        os.kill(os.getpid(), 9)
-    real(a, b)
-io.os.replace = replace
+_KILL_IN_PAIR = KILL_AT_NTH_REPLACE + """
 data = sys.argv[1]
 with io.file_pair(data, io.sidecar_path(data)) as (d, s):
     io.write_text(d, sys.argv[2] + "\\n")

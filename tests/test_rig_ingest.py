@@ -21,6 +21,7 @@ from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.stages.rig import open_rig
 from pipeline import yamlio
+from tests.conftest import KILL_AT_NTH_REPLACE
 from tests.inprocess import rwp
 
 REPO = Path(__file__).resolve().parents[1]
@@ -148,16 +149,7 @@ def test_memory_of_ingest_stays_bounded_at_the_size_limit(drop_raw, tmp_path):
     assert json.loads(meta_path(tmp_path / "p.csv").read_text())["rows"] == k
 
 
-_KILL_AT = """
-import os, sys
-import pipeline.io as io
-real, n, k = os.replace, [0], int(sys.argv[3])
-def replace(a, b):
-    n[0] += 1
-    if n[0] == k:
-        os.kill(os.getpid(), 9)
-    real(a, b)
-io.os.replace = replace
+_KILL_AT = KILL_AT_NTH_REPLACE + """
 from pipeline.cli import main
 main(["ingest", sys.argv[1], "--out", sys.argv[2]])
 """

@@ -38,6 +38,7 @@ import termios
 import threading
 import tty
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -86,6 +87,8 @@ class FaultProxy:
     upstream: str
     schedule: Schedule
     applied: list[Applied] = field(default_factory=list)
+    eligible: Callable[[P.Telemetry], bool] | None = None   # which mode frames the schedule counts (default all)
+    keep_log: bool = False      # log every mode frame the rig sent (``log``) and which were harmed (``gone``)
 
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.schedule.seed + 1)
@@ -95,7 +98,9 @@ class FaultProxy:
         tty.setraw(self.slave)
         self.path = os.ttyname(self.slave)
         self.framer = P.Decoder()
-        self.index = 0            # mode TELEMETRY frames seen
+        self.index = 0            # mode TELEMETRY frames seen (that are ``eligible``)
+        self.log: list[tuple[int, ...]] = []
+        self.gone: list[int] = []   # positions in ``log`` of frames the host cannot receive intact
         self.deferred: str | None = None
         self.closed = False
         self._stop = threading.Event()
@@ -132,6 +137,11 @@ class FaultProxy:
             return b""
         if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
             return frame
+        t = P.Telemetry.unpack(f.payload)
+        if self.keep_log:
+            self.log.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags))
+        if self.eligible is not None and not self.eligible(t):
+            return frame
         kind = self.deferred or self.schedule.at.get(self.index)
         self.deferred = None
         tick = P.Telemetry.unpack(f.payload).tick
@@ -156,6 +166,8 @@ class FaultProxy:
                 return b""
             if kind is not None:
                 self.applied.append(Applied(kind, self.index, f.seq, tick))
+                if self.keep_log and EFFECT[kind][0]:
+                    self.gone.append(len(self.log) - 1)
         self.index += 1
         return out
 
