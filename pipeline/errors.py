@@ -28,6 +28,7 @@ EXIT_TERMINATED = 128 + signal.SIGTERM
 
 # a write that failed because the disk (or the quota, or the file-size limit) is full
 FULL_DISK_ERRNOS = frozenset(e for e in (errno.ENOSPC, getattr(errno, "EDQUOT", None), errno.EFBIG) if e)
+PATH_ERRNOS = frozenset((errno.EACCES, errno.EPERM, errno.EROFS, errno.ENOENT, errno.ENOTDIR, errno.EISDIR))
 
 
 class UserError(Exception):
@@ -75,10 +76,16 @@ def install_sigterm() -> Callable | int | None:
     return signal.signal(signal.SIGTERM, raise_terminated)
 
 
-def os_error(exc: OSError, what: str, kept: str = "nothing saved before was changed") -> RigError:
-    """One line for an OSError met while writing ``what``: the cause, what was kept, the remedy."""
+def os_error(exc: OSError, what: str, kept: str = "nothing saved before was changed") -> UserError:
+    """One line for an OSError met while writing ``what``: the cause, what was kept, the remedy.
+
+    A full disk or a failing one is the machine's (:class:`RigError`, exit 1); a destination that
+    cannot be written (permissions, a read-only or missing folder) is the input's (exit 2).
+    """
     if exc.errno in FULL_DISK_ERRNOS:
-        err = RigError(f"{what}: the disk is full ({exc.strerror}); {kept}; free some space and run again")
+        err: UserError = RigError(f"{what}: the disk is full ({exc.strerror}); {kept}; free some space and run again")
+    elif exc.errno in PATH_ERRNOS:      # where the user asked to write: their input
+        err = UserError(f"{what}: cannot write there ({exc.strerror}); {kept}")
     else:
         err = RigError(f"{what}: cannot write ({exc.strerror or exc}); {kept}")
     err.os_error = exc          # for a caller that words what it kept itself

@@ -476,3 +476,28 @@ def test_a_lost_sidecar_is_recovered_as_flagged_and_ingest_says_what_to_do(tmp_p
     res = inprocess.rwp("ingest", csv, "--out", tmp_path / "p.csv")
     line = res.stderr.strip().splitlines()[-1]
     assert res.returncode == 2 and "sidecar was lost in a crash" in line and "copy 'rate_hz'" in line
+
+
+def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypatch):
+    """A host that cannot see the bench's error (another process) sees a disconnect at once."""
+    import serial
+
+    from pipeline.vrig.bench import PtyServer, VirtualRig
+
+    _dying_engine(monkeypatch, 200)
+    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0) as server:
+        with serial.Serial(server.path, 250000, timeout=0.05) as ser:
+            link = RigLink(ser)
+            t0 = time.monotonic()
+            with pytest.raises(Exception) as err:      # pyserial's error for a hung-up terminal
+                while time.monotonic() - t0 < 5:
+                    list(link.poll())
+            assert time.monotonic() - t0 < 2.0 and "LinkClosed" in type(err.value).__name__
+        assert isinstance(server.error, RuntimeError)
+
+
+def test_rig_sim_says_in_one_line_that_its_engine_stopped(monkeypatch):
+    _dying_engine(monkeypatch, 200)
+    res = inprocess.rwp("rig", "sim", "--speed", "1", "--for", "5", "--params", REPO / "params.yaml")
+    assert res.returncode == 1 and "Traceback" not in res.stderr
+    assert "the virtual rig's engine stopped (RuntimeError('rwp_sim stopped'))" in res.stderr.splitlines()[-1]

@@ -89,6 +89,7 @@ def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
     assert len(raws) == REPEATS and all(r["complete"] for r in summary["repeats"])
     rows = pd.concat([pd.read_csv(p) for p in raws], ignore_index=True)
     assert rows[COLS].equals(expect[COLS])
+    assert sum(proxy.skipped.values()) < 0.01 * len(sent), "the rig itself skipped over 1 % of its frames"
 
     # each repeat's counts are the faults applied within it (none lies within MARGIN of a repeat's ends)
     lengths = [len(pd.read_csv(p)) for p in raws]
@@ -99,7 +100,10 @@ def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
         meta = json.loads(raw.with_name(raw.name[:-len(".csv")] + ".meta.json").read_text())
         inside = [pos for pos in proxy.gone if bounds[k] <= pos < bounds[k + 1]]
         rejected = sum(EFFECT[harm[pos]][1] for pos in inside)
-        assert (meta["frames_lost"], meta["frames_rejected"]) == (len(inside), rejected), raw.name
+        # frames the rig itself skipped (a loaded machine: the rig drops telemetry it cannot send in
+        # time, as the firmware does on a full link) are lost too, and the proxy saw their gaps
+        skipped = sum(n for pos, n in proxy.skipped.items() if bounds[k] < pos < bounds[k + 1])
+        assert (meta["frames_lost"], meta["frames_rejected"]) == (len(inside) + skipped, rejected), raw.name
         assert meta["frames_received"] == lengths[k]
 
     # memory flat in both processes: the last minute against the second (after start-up)

@@ -101,6 +101,10 @@ class FaultProxy:
         self.index = 0            # mode TELEMETRY frames seen (that are ``eligible``)
         self.log: list[tuple[int, ...]] = []
         self.gone: list[int] = []   # positions in ``log`` of frames the host cannot receive intact
+        self.skipped: dict[int, int] = {}   # position in ``log`` -> frames the rig itself skipped before it
+        self.upstream_lost = 0      # frames the rig did not send (its sequence numbers jump): not ours
+        self._seq: int | None = None
+        self._pending_skip = 0
         self.deferred: str | None = None
         self.closed = False
         self._stop = threading.Event()
@@ -133,12 +137,20 @@ class FaultProxy:
 
     def _process(self, frame: bytes, f: P.Frame) -> bytes:
         """The bytes to forward for one frame of the rig's stream."""
+        if self._seq is not None:          # a rig that falls behind skips frames (its own loss, counted apart)
+            skip = (f.seq - self._seq - 1) & 0xFF
+            self.upstream_lost += skip
+            self._pending_skip += skip
+        self._seq = f.seq
         if self.closed:
             return b""
         if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
             return frame
         t = P.Telemetry.unpack(f.payload)
         if self.keep_log:
+            if self._pending_skip:
+                self.skipped[len(self.log)] = self._pending_skip
+                self._pending_skip = 0
             self.log.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags))
         if self.eligible is not None and not self.eligible(t):
             return frame
