@@ -131,7 +131,12 @@ def file_pair(data: str | Path, sidecar: str | Path) -> Iterator[tuple[Path, Pat
     tmp_data = data.with_name(f".{data.name}.{tag}.tmp{data.suffix}")
     tmp_side = sidecar.with_name(f".{sidecar.name}.{tag}.tmp{sidecar.suffix}")
     try:
-        yield tmp_data, tmp_side
+        try:
+            yield tmp_data, tmp_side
+        except UserError as exc:           # a write that failed names the destination, not the temporary
+            if getattr(exc, "os_error", None) is None:
+                raise
+            raise os_error(exc.os_error, str(data)) from None
         if not (tmp_data.is_file() and tmp_side.is_file()):
             raise RuntimeError(f"file_pair({data}): the block must write both {tmp_data.name} and {tmp_side.name}")
         with hold_signals():
@@ -265,6 +270,9 @@ def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]
                     break
             if isinstance(exc, OSError):
                 raise os_error(exc, str(folder)) from None
+            if isinstance(exc, UserError) and getattr(exc, "os_error", None) is not None:
+                # name the file where it was to go, not inside the temporary folder
+                raise type(exc)(str(exc).replace(str(tmp), str(folder))) from None
             raise
         with hold_signals():
             _move_in(tmp, folder, last)

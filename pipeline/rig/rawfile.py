@@ -82,9 +82,13 @@ class RawWriter:
             raise UserError(f"{self.partial}: locked by another writer")
         self.meta = dict(meta)
         self.rows = 0
-        self._fh.write(",".join(RAW_COLUMNS) + "\n")
         self._t_sync = time.monotonic()
-        self._sync({})
+        try:
+            self._fh.write(",".join(RAW_COLUMNS) + "\n")
+            self._sync({})
+        except BaseException:        # a full disk before the first row: nothing to keep
+            self.abandon()
+            raise
 
     def write_rows(self, rows: Iterable[tuple], counts: dict[str, Any]) -> None:
         """Append rows (one OS write); fsync and refresh the partial sidecar every ``FSYNC_S``."""
@@ -103,13 +107,20 @@ class RawWriter:
         self._t_sync = time.monotonic()
 
     def close(self) -> None:
-        """Close the partial file (its lock goes with it), leaving the partial pair for :func:`recover`."""
+        """Close the partial file (its lock goes with it), leaving the partial pair for :func:`recover`.
+
+        On a full disk the rows still buffered cannot be written; they are given up (the file keeps
+        what reached the disk, which :func:`recover` cuts at the last whole row).
+        """
         if not self._fh.closed:
-            self._fh.close()
+            try:
+                self._fh.close()
+            except OSError:
+                pass
 
     def abandon(self) -> None:
         """Nothing was recorded (the rig refused, or the operator cancelled): remove the partial pair."""
-        self._fh.close()
+        self.close()
         self.partial.unlink(missing_ok=True)
         self.partial_meta.unlink(missing_ok=True)
 
@@ -130,7 +141,7 @@ class RawWriter:
             write_json(meta_path(self.path), {**self.meta, **extra, "rows": self.rows, "complete": complete})
             self.partial_meta.unlink(missing_ok=True)
         finally:
-            self._fh.close()   # the lock is held until the recording and its sidecar are in place
+            self.close()       # the lock is held until the recording and its sidecar are in place
         return self.path
 
 
