@@ -49,10 +49,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-# how a repeat ended that stops the set: Ctrl-C (exit 130), SIGTERM (143), or a lost or dead rig or a
-# full disk (exit 1)
+# how a repeat ended that stops the set: Ctrl-C (exit 130), SIGTERM (143), or a lost or dead rig, a
+# full disk or a trial that never started (exit 1)
 STOPPING_ENDS = {"interrupted": EXIT_INTERRUPTED, "terminated": EXIT_TERMINATED, "disconnected": EXIT_RIG,
-                 "timeout": EXIT_RIG, "error": EXIT_RIG, "rig_died": EXIT_RIG, "disk_full": EXIT_RIG}
+                 "timeout": EXIT_RIG, "error": EXIT_RIG, "rig_died": EXIT_RIG, "disk_full": EXIT_RIG,
+                 "not_started": EXIT_RIG}     # never armed: nothing to score, the operator acts, then --resume
 
 
 def progress_path_of(out_json: Path) -> Path:
@@ -207,8 +208,7 @@ def run(args: argparse.Namespace) -> int:
         if out.end_reason in STOPPING_ENDS:
             incomplete.append(m)
             code = STOPPING_ENDS[out.end_reason]
-            what = (out.end_reason if code != EXIT_RIG else
-                    f"the rig was lost ({out.problem or out.end_reason})")
+            what = out.end_reason if code != EXIT_RIG else (out.problem or f"the rig was lost ({out.end_reason})")
             stop = (code, f"{what} in repeat {i + 1}: kept as incomplete ({out.path}, {out.received} frames)")
             break
         repeats.append(m)
