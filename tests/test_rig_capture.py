@@ -376,7 +376,7 @@ def test_a_dying_engine_ends_the_capture_at_once_as_rig_died(tmp_path, monkeypat
         out = capture(link, link.handshake(), Request("drop", 20.0), tmp_path / "dead.csv", source,
                       progress=False, say=lambda m: None, pace=0, rig_error=lambda: server.error)
     assert out.end_reason == "rig_died" and "rwp_sim stopped" in out.problem
-    assert time.monotonic() - t0 < 5.0           # not the silence limit (5 s), let alone 20 s + margin
+    assert time.monotonic() - t0 < 5.0           # not the silence limit (10 s), let alone 20 s + margin
     meta = json.loads(meta_path(out.path).read_text())
     assert meta["end_reason"] == "rig_died" and 0 < meta["rows"] == len(pd.read_csv(out.path))
 

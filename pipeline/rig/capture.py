@@ -150,7 +150,8 @@ END_WORDS = {
     "ANGLE_LIMIT": "the rod left the rig's angle window and the rig stopped the motors",
     "idle": "the rig left the mode early",
 }
-SILENCE_S = 5.0       # no frame for this long (wall time) while a mode runs: the rig is gone
+SILENCE_S = 10.0      # no frame for this long (wall time) while a mode runs: the rig is gone (a host
+                      # starved on a loaded machine reads late, but reads what came meanwhile)
 
 
 def utc_stamp(now: dt.datetime | None = None) -> str:
