@@ -4,16 +4,14 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import math
 import sys
 from pathlib import Path
-from typing import Any
 
 import yaml
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import write_text
+from pipeline.io import rounded, write_text
 from pipeline.model.params import CONTROLLERS
 
 
@@ -105,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
                        "design_model": params.to_dict(("plant", "friction", "motor"))},
     }
     text = "# rwp tune: robust gains (values are the tuned parameters as params.yaml paths)\n" + \
-        yaml.safe_dump(_plain(out), sort_keys=False)
+        yaml.safe_dump(rounded(out), sort_keys=False)
     if args.out:
         write_text(args.out, text)
     b, p0 = res.breakdown, res.baseline
@@ -117,14 +115,3 @@ def run(args: argparse.Namespace) -> int:
           f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
     return 0
 
-
-def _plain(obj: Any) -> Any:
-    if isinstance(obj, dict):
-        return {str(k): _plain(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_plain(v) for v in obj]
-    if isinstance(obj, float):
-        return None if not math.isfinite(obj) else obj
-    if hasattr(obj, "item"):
-        return _plain(obj.item())
-    return obj
