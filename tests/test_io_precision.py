@@ -104,6 +104,29 @@ def test_friction_fit_writes_the_same_bytes_when_its_data_move_by_1e_12():
         assert dumps_json(fit_friction(moved, params, settings)) == written, seed
 
 
+def test_motor_fit_writes_the_same_bytes_when_a_tachometers_speeds_move_by_1e_12():
+    # the virtual rig's sensor: a 16-pulse tachometer read as the mean speed over each pulse, where
+    # the fit's prediction once subtracted two integrals of the whole record (its Jacobian was off
+    # by percents and K moved in the 7th digit)
+    from pipeline.identify.config import load_identify
+    from pipeline.identify.motor_fit import fit_motor
+    from pipeline.identify.recording import from_frame
+    from pipeline.model.params import Params
+    from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
+
+    frame, meta = synth_motor_step(MotorTruth(), sensor="tach", rate_hz=500.0, duration_s=20.0,
+                                   seed=3)
+    rec = from_frame(frame, {**meta, "wheel": 2}, "tach_step.csv")
+    params = Params()
+    settings = load_identify(params).motor
+    out = fit_motor([rec], params, 2, settings=settings)
+    assert "pulse tachometer" in out["steps"][0]["sensor"] and len(out["candidates"]) == 3
+    written = dumps_json(out)
+    for seed in (1, 2):
+        assert dumps_json(fit_motor([_perturbed(rec, "omega_rad_s", seed)], params, 2, settings=settings)) \
+            == written, seed
+
+
 def test_estimator_noise_tune_writes_the_same_bytes_when_its_angles_move_by_1e_12():
     from pipeline.estimate.process_noise import tune
     from pipeline.estimate.samples import Samples

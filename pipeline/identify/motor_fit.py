@@ -53,6 +53,14 @@ from pipeline.model.params import IdentifyMotor as MotorSettings  # how the step
 from pipeline.model.params import Params
 
 BIC_DECISIVE = 10.0      # a BIC difference above this is "very strong" evidence (Kass & Raftery 1995)
+# The solver's stopping rule and Jacobian. The fit's outputs are written at 8 significant digits
+# (pipeline.io.RESULT_DIGITS) and must not move when the inputs or the CPU change the last bits: with
+# least_squares' defaults (ftol = xtol = gtol = 1e-8, a forward-difference Jacobian, whose rounding
+# error is ~1e-8 of the residual's scale) K, tau and Ra moved in the 7th digit and the dead time by
+# percents under a 1e-12 change of the speeds. Central differences and 1e-12 bring K, tau, Ra to
+# ~1e-13 and the dead time to ~1e-7 of its standard error, and still stop on one test (the evaluation
+# count repeats); 1e-15 stops on noise, wherever it happens to be.
+SOLVER = {"jac": "3-point", "ftol": 1e-12, "xtol": 1e-12, "gtol": 1e-12}
 Z_WARN = 3.0             # a discrepancy beyond this many standard errors is reported
 
 
@@ -315,8 +323,13 @@ def _hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.nda
     s2 = float(r_all @ r_all) / max(r_all.size - J.shape[1], 1)
     hac, iid = H_inv @ S @ H_inv, s2 * H_inv
     # A Bartlett HAC is biased low in short records (a few hundred samples: 20% in stderr for white
-    # residuals); no parameter's stderr is let below the textbook one (correlations kept).
-    scale = np.sqrt(np.maximum(1.0, np.diag(iid) / np.maximum(np.diag(hac), 1e-300)))
+    # residuals); no parameter's stderr is let below the textbook one (correlations kept). A step's
+    # offset w0 acts on few samples whose scores sum to zero inside one window: its HAC variance
+    # vanishes (to rounding, either sign), and it takes the textbook row and column.
+    flat = ~(np.diag(hac) > 1e-12 * np.diag(iid))
+    hac[flat, :], hac[:, flat] = iid[flat, :], iid[:, flat]
+    d_hac = np.diag(hac)
+    scale = np.sqrt(np.maximum(1.0, np.divide(np.diag(iid), d_hac, out=np.ones_like(d_hac), where=d_hac > 0)))
     return hac * np.outer(scale, scale), iid, lags
 
 
@@ -380,8 +393,8 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
     sol, nfev = None, 0
     for xs in starts:
         first = least_squares(fun, xs, bounds=(lo, hi), x_scale="jac", loss="soft_l1", f_scale=scale,
-                              max_nfev=settings.max_nfev)
-        trial = least_squares(fun, first.x, bounds=(lo, hi), x_scale="jac", max_nfev=settings.max_nfev)
+                              max_nfev=settings.max_nfev, **SOLVER)
+        trial = least_squares(fun, first.x, bounds=(lo, hi), x_scale="jac", max_nfev=settings.max_nfev, **SOLVER)
         nfev += first.nfev + trial.nfev
         if sol is None or trial.cost < sol.cost:
             sol = trial
@@ -394,6 +407,32 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
     return Fit(model=model, x=sol.x, names=names, lower=lo, upper=hi, resid=resid, jac=sol.jac, cov=cov,
                cov_iid=cov_iid, rss=float(r @ r), n=int(r.size), nfev=int(nfev),
                message=str(sol.message), success=bool(sol.status > 0), lags=lags, active=sol.active_mask)
+
+
+def _collapsed(first: Fit, fit: Fit) -> Fit:
+    """``fit`` of a model that holds the first-order one (the extra term at 0 is first order), or,
+    when its extra term lowers the residual sum of squares by less than one residual variance, the
+    first-order fit itself with that term at 0 and no standard error.
+
+    Such a term is not determined by the steps: on a first-order motor a small electrical time
+    constant trades off against the dead time, and a current limit that never binds changes
+    nothing, so the solver stops anywhere along a valley whose floor is flat to the last digit
+    (a 1e-12 change of the data moved them by 10 %). The first-order point is the one answer the
+    data give, and the same on every machine.
+    """
+    extra = mm.EXTRA[fit.model]
+    if extra is None or fit.rss < first.rss - first.rss / max(first.n - len(first.x), 1):
+        return fit
+    i = fit.names.index(extra)
+
+    def insert(a, value, axis=0):
+        return np.insert(np.asarray(a, dtype=float), i, value, axis=axis)
+
+    cov, cov_iid = (np.insert(insert(c, 0.0, 0), i, 0.0, axis=1) for c in (first.cov, first.cov_iid))
+    return Fit(model=fit.model, x=insert(first.x, 0.0), names=list(fit.names), lower=fit.lower,
+               upper=fit.upper, resid=first.resid, jac=np.insert(first.jac, i, 0.0, axis=1), cov=cov,
+               cov_iid=cov_iid, rss=first.rss, n=first.n, nfev=first.nfev, message=first.message,
+               success=first.success, lags=first.lags, active=np.insert(first.active, i, -1))
 
 
 def bic(fit: Fit, n_eff: float) -> float:
@@ -590,9 +629,11 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     models = mm.MODELS if settings.model == "auto" else (settings.model,)
     start = {"K": pre.value("K"), "tau": pre.value("tau"), "dead_time": pre.value("dead_time")}
     fits = {m: fit_steps(steps, m, settings, start) for m in models}
-    best_rss = min(fits.values(), key=lambda f: f.rss)
+    if "first" in fits:
+        fits = {m: _collapsed(fits["first"], f) for m, f in fits.items()}
+    best_rss = min(fits.values(), key=lambda f: f.rss)     # "first" on a tie (a collapsed candidate)
     tau_int = float(np.mean([_acf_lag(r)[1] for r in best_rss.resid]))
-    n_eff = max(best_rss.n / tau_int, 10.0)
+    n_eff = float(max(round(best_rss.n / tau_int), 10))    # whole samples: no last-digit noise in the BICs
     bics = {m: bic(f, n_eff) for m, f in fits.items()}
     chosen = "first" if "first" in fits else models[0]
     alt = min((m for m in fits if m != chosen), key=lambda m: bics[m], default=None)
@@ -630,9 +671,9 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         Ki, se_Ki = f1.value("K"), f1.se("K")
         per_step.append({
             **s.rec.source(), "t_step_s": s.t_step, "v_before_V": s.v_before, "v_after_V": s.v_after,
-            "w0_rad_s": float(fit.value(f"w0_{i}")),
+            "w0_rad_s": float(fit.value(f"w0_{i}")), "w0_stderr": fit.se(f"w0_{i}"),
             "K": Ki, "K_stderr": se_Ki, "tau": f1.value("tau"), "tau_stderr": f1.se("tau"),
-            "dead_time": f1.value("dead_time"), "w_ss_rad_s": Ki * s.v_after, "w_ss_stderr": abs(se_Ki * s.v_after),
+            "dead_time": f1.value("dead_time"), "dead_time_stderr": f1.se("dead_time"), "w_ss_rad_s": Ki * s.v_after, "w_ss_stderr": abs(se_Ki * s.v_after),
             "rmse_rad_s": float(math.sqrt(r_i @ r_i / max(r_i.size, 1))), "noise_rad_s": s.noise,
             "samples_used": int(r_i.size), "hac_lag_samples": f1.lags[wi],
             "sensor": (f"pulse tachometer, {s.step_rad:.4g} rad per pulse (from the hold times)"
@@ -738,8 +779,11 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "candidates": candidates,
         "between_steps": spread,
         "voltage_check": vcheck,
-        "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac'; soft_l1 first pass)",
-                   "nfev": fit.nfev, "message": fit.message,
+        "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac', central differences, "
+                             "ftol = xtol = gtol = 1e-12; soft_l1 first pass)",
+                   # no evaluation count: it is the search's path, not its answer, and moves with
+                   # the data's last bits where the answer does not
+                   "converged": fit.success, "message": fit.message,
                    "initial": {"K": float(np.median([s.K for s in steps])),
                                "tau": float(np.median([s.tau for s in steps])),
                                "dead_time": float(np.median([s.dead for s in steps]))}},

@@ -23,7 +23,8 @@ mean speed over the interval since the last one, ``step_rad / T``, and holds
 it until the next pulse; at low speed that interval is long and the reading
 lags the wheel by about one interval. :func:`predict` reads a model through
 that sensor when ``step_rad`` is known: the mean of ``w`` over the interval
-``T = step_rad / reading`` that ends at the pulse, ``(Phi(u_e) - Phi(u_e - T)) / T``.
+``T = step_rad / reading`` that ends at the pulse, ``(Phi(u_e) - Phi(u_e - T)) / T``, computed piece by piece
+(:func:`_interval_mean`).
 """
 
 from __future__ import annotations
@@ -89,17 +90,51 @@ def response(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: 
     raise ValueError(model)
 
 
+def _decay_integral(x1: np.ndarray, length: np.ndarray, tau: float) -> np.ndarray:
+    """``int_{x1}^{x1+length} exp(-x/tau) dx``, with no difference of nearly equal numbers."""
+    return -tau * np.exp(-x1 / tau) * np.expm1(-length / tau)
+
+
+def _interval_mean(model: str, u: np.ndarray, T: np.ndarray, w0: float, A: float, tau: float,
+                   extra: float) -> np.ndarray:
+    """The mean of ``w`` over ``[u - T, u]``, from the lengths inside each piece of the response.
+
+    ``(Phi(u) - Phi(u - T)) / T`` subtracts two integrals of the whole record (``w u``, thousands
+    of rad at the end of a step) to get one pulse's worth: its rounding error is that of the
+    record's integral over ``T``, a few 1e-10 rad/s, which makes the fit's finite-difference
+    Jacobian wrong by percents in the dead time and offset. Here a length that lies wholly after
+    the step's onset is ``T`` itself, and each exponential's change is an ``expm1``.
+    """
+    ua = u - T
+    x1 = np.clip(ua, 0.0, None)                             # the part after the onset: [x1, x1 + L]
+    L = np.where(ua >= 0.0, T, np.clip(u, 0.0, None))
+    if model == "electrical" and extra > 1e-9:
+        t1, t2 = tau, extra * tau
+        rise = L - (t1 * _decay_integral(x1, L, t1) - t2 * _decay_integral(x1, L, t2)) / (t1 - t2)
+    elif model == "current_limit" and extra > 0.0 and extra * abs(A) > tau:
+        a, s = 1.0 / extra, (1.0 if A > 0 else -1.0)
+        uc = (abs(A) - a * tau) / a                         # end of the ramp
+        Lr = np.where(x1 + L <= uc, L, np.clip(uc - x1, 0.0, None))   # L itself when wholly on the ramp
+        Lt = L - Lr
+        # on the ramp w - w0 = s a x; on the tail A - s a tau exp(-(x - uc)/tau)
+        rise_ramp = s * a * Lr * (x1 + Lr / 2.0)
+        rise_tail = A * Lt - s * a * tau * _decay_integral(np.maximum(x1, uc) - uc, Lt, tau)
+        return w0 + (rise_ramp + rise_tail) / T
+    else:
+        rise = L - _decay_integral(x1, L, tau)
+    return w0 + A * rise / T
+
+
 def predict(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: float,
             interval: np.ndarray | None) -> np.ndarray:
     """What the sensor reads at times ``u``: ``w(u)``, or with a pulse tachometer the mean of
     ``w`` over the pulse ``interval`` [s] that ends at ``u`` (``interval`` 0 = an ideal reading)."""
+    w = response(model, u, w0, A, tau, extra)[0]
     if interval is None:
-        return response(model, u, w0, A, tau, extra)[0]
-    w, phi = response(model, u, w0, A, tau, extra)
+        return w
     long = interval > 0
     if not np.any(long):
         return w
-    _, phi_a = response(model, u - interval, w0, A, tau, extra)
     out = w.copy()
-    out[long] = (phi[long] - phi_a[long]) / interval[long]
+    out[long] = _interval_mean(model, u[long], interval[long], w0, A, tau, extra)
     return out
