@@ -324,6 +324,26 @@ def write_csv(path: str | Path, frame: Any, **kwargs: Any) -> None:
         frame.to_csv(fh, index=False, **kwargs)
 
 
+LIBRARIES = ("numpy", "scipy", "numba")
+"""The libraries whose arithmetic a result's last digits depend on (vector maths, BLAS and
+LAPACK, the compiled simulator): their versions go into every output's provenance, and
+``constraints.txt`` fixes them."""
+
+
+def library_versions() -> dict[str, str | None]:
+    """The installed versions of :data:`LIBRARIES` (None for one that is not installed), read from
+    the installed packages' metadata without importing them."""
+    from importlib import metadata
+
+    out: dict[str, str | None] = {}
+    for name in LIBRARIES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def sha256(path: str | Path) -> str:
     """Hex SHA-256 of a file's bytes (provenance of inputs)."""
     h = hashlib.sha256()

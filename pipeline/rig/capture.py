@@ -23,6 +23,7 @@ from tqdm import tqdm
 
 from pipeline import __version__
 from pipeline.errors import UserError
+from pipeline.io import library_versions
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
 from pipeline.rig.locks import PortLock
@@ -174,7 +175,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     """
     msg_type, payload = req.command()
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
-            "columns": COLUMN_UNITS, "pipeline_version": __version__}
+            "columns": COLUMN_UNITS, "pipeline_version": __version__, "libraries": library_versions()}
     writer = RawWriter(path, meta)   # the destination is taken before the rig or the operator is asked anything
     before, running = req.guidance()
     try:

@@ -92,8 +92,8 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     mapping, in order) < ``options`` (a command's own flags, dotted key -> value) < ``sets``
     (``--set key=value``, each value parsed once by YAML 1.2). Every value stays typed;
     each layer is checked by the schema and an error names the source and the key.
-    The provenance lists the sources applied and every ``--set`` key with its value,
-    and which earlier sources it won over.
+    The provenance lists the library versions (:func:`pipeline.io.library_versions`), the sources
+    applied and every ``--set`` key with its value, and which earlier sources it won over.
     """
     path = Path(params_file) if params_file is not None else default_params_file()
     params = params_from_dict(read_yaml(path), str(path))
@@ -123,7 +123,10 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     set_values = parse_sets(list(sets))
     if set_values:
         layer(set_values, "--set", {"source": "--set"})
+    from pipeline.io import library_versions
+
     provenance = {
+        "libraries": library_versions(),
         "precedence": " < ".join(PRECEDENCE),
         "applied": applied,
         "set": {k: {"value": v, "won": True, "over": [w for w in keys_from.get(k, []) if w != "--set"]}
