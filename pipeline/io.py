@@ -187,6 +187,11 @@ _UNITS = frozenset({"s", "deg", "rad", "V", "Nm", "counts", "rad_s", "deg_s", "r
 """Unit suffixes of the project's names (:mod:`pipeline.recording`), for :func:`_stderr_keys`."""
 
 
+def _lead(x: float) -> int:
+    """The decimal exponent of ``x``'s leading digit."""
+    return math.floor(math.log10(abs(x)))
+
+
 def round_sig(x: float, digits: int = RESULT_DIGITS) -> float:
     """``x`` to ``digits`` significant digits, correctly rounded (printf's ``%.{digits}g``);
     ``-0.0`` becomes ``0.0``, NaN and infinities stay."""
@@ -200,17 +205,24 @@ def round_place(x: float, place: int) -> float:
     significant digits."""
     if not math.isfinite(x) or x == 0:
         return round_sig(x)
-    place = max(place, math.floor(math.log10(abs(x))) - (RESULT_DIGITS - 1))
+    place = max(place, _lead(x) - (RESULT_DIGITS - 1))
     return round(x, -place) + 0.0 if place <= 0 else round_sig(round(x / 10.0 ** place) * 10.0 ** place)
+
+
+def stderr_place(stderr: float | None) -> int | None:
+    """The decimal place of the last of :data:`STDERR_DIGITS` significant digits of ``stderr``
+    (None when it is not a positive finite number)."""
+    if stderr is None or not (math.isfinite(stderr) and stderr > 0):
+        return None
+    return _lead(round_sig(stderr, STDERR_DIGITS)) - (STDERR_DIGITS - 1)
 
 
 def round_with_stderr(x: float, stderr: float | None) -> float:
     """``x`` to the decimal place of the last of :data:`STDERR_DIGITS` significant digits of
     ``stderr`` (and to no more than :data:`RESULT_DIGITS` digits); ``x`` at
     :data:`RESULT_DIGITS` when the error is not a positive finite number."""
-    if stderr is None or not (math.isfinite(stderr) and stderr > 0):
-        return round_sig(x)
-    return round_place(x, math.floor(math.log10(round_sig(stderr, STDERR_DIGITS))) - (STDERR_DIGITS - 1))
+    place = stderr_place(stderr)
+    return round_sig(x) if place is None else round_place(x, place)
 
 
 def _stderr_keys(key: str) -> list[str]:
@@ -241,7 +253,16 @@ def rounded(obj: Any) -> Any:
     :data:`LIKELIHOOD_DECIMALS`; a value with its standard error beside it (``NAME`` and
     ``NAME_stderr``, or ``values: {NAME}`` and ``stderr: {NAME}``) to that error's last digit.
     NaN and infinity become None (JSON has neither). Rounding twice changes nothing."""
-    return _rounded(obj, "value")
+    return _rounded(obj, "value", "", None)
+
+
+def written_places(obj: Any) -> dict[str, int]:
+    """The decimal place (``10**place``) of the last digit :func:`rounded` writes of each float of
+    ``obj``, by path (a mapping's keys joined by ``.``, a list's items as ``[i]``): a change of
+    one unit there is a value on the other side of a rounding boundary, not a change."""
+    places: dict[str, int] = {}
+    _rounded(obj, "value", "", places)
+    return places
 
 
 def _kind(key: str, inherited: str) -> str:
@@ -252,39 +273,54 @@ def _kind(key: str, inherited: str) -> str:
     return "likelihood" if LIKELIHOODS.search(key) else "value"
 
 
-def _round_float(x: float, kind: str, stderr: float | None = None) -> float | None:
+def _place(x: float, kind: str, stderr: float | None) -> int:
+    """The decimal place of the last digit written of the finite, non-zero ``x``."""
+    digits = RESULT_DIGITS
+    if kind == "statistic":
+        digits = STDERR_DIGITS
+    elif kind == "likelihood":
+        return max(-LIKELIHOOD_DECIMALS, _lead(x) - (RESULT_DIGITS - 1))
+    elif stderr_place(stderr) is not None:
+        return max(stderr_place(stderr), _lead(x) - (RESULT_DIGITS - 1))
+    return _lead(x) - (digits - 1)
+
+
+def _round_float(x: float, kind: str, path: str, places: dict | None, stderr: float | None = None) -> float | None:
     if not math.isfinite(x):
         return None
-    if kind == "statistic":
-        return round_sig(x, STDERR_DIGITS)
-    if kind == "likelihood":
-        return round_place(x, -LIKELIHOOD_DECIMALS)
-    return round_with_stderr(x, stderr)
+    if x == 0:
+        return 0.0
+    place = _place(x, kind, stderr)
+    if places is not None:
+        places[path] = place
+    return round_sig(x, STDERR_DIGITS) if kind == "statistic" else round_place(x, place)
 
 
-def _rounded(obj: Any, kind: str) -> Any:
+def _rounded(obj: Any, kind: str, path: str, places: dict | None) -> Any:
     if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
         return obj
     if isinstance(obj, float):
-        return _round_float(obj, kind)
+        return _round_float(obj, kind, path, places)
     if isinstance(obj, dict):
         errors = obj.get("stderr") if isinstance(obj.get("stderr"), dict) else {}
         out = {}
         for k, v in obj.items():
             key, sub = str(k), _kind(str(k), kind)
+            here = f"{path}.{key}" if path else key
             if key == "values" and isinstance(v, dict) and errors and sub == "value":
-                out[key] = {str(n): (_round_float(float(x), "value", _as_float(errors.get(n))) if _is_float(x)
-                                     else _rounded(x, "value")) for n, x in v.items()}
+                out[key] = {str(n): (_round_float(float(x), "value", f"{here}.{n}", places, _as_float(errors.get(n)))
+                                     if _is_float(x) else _rounded(x, "value", f"{here}.{n}", places))
+                            for n, x in v.items()}
             elif _is_float(v) and sub == "value":
                 se = next((_as_float(obj[s]) for s in _stderr_keys(key) if s in obj), None)
-                out[key] = _round_float(float(v), "value", se)
+                out[key] = _round_float(float(v), "value", here, places, se)
             else:
-                out[key] = _rounded(v, sub)
+                out[key] = _rounded(v, sub, here, places)
         return out
     if isinstance(obj, (list, tuple)):
-        return [_rounded(v, kind) for v in obj]
+        return [_rounded(v, kind, f"{path}[{i}]", places) for i, v in enumerate(obj)]
     if hasattr(obj, "tolist") and callable(obj.tolist):   # numpy scalars and arrays
-        return _rounded(obj.tolist(), kind)
+        return _rounded(obj.tolist(), kind, path, places)
     return obj
 
 
