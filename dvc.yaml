@@ -1213,9 +1213,45 @@ stages:
           cache: false
       - reports/report.pdf:
           cache: false
+      - reports/metrics.json:      # every number the tables show (some six hundred)
+          cache: false
+      - reports/figures_pdf:       # the figures as PDF, for LaTeX (not plots: DVC renders images only)
+          cache: false
     metrics:
-      - reports/metrics.json:
+      - reports/headline.json:     # 38 numbers: dvc metrics show, dvc exp show
           cache: false
     plots:
-      - reports/figures:
+      - reports/figures:           # PNG only
           cache: false
+
+# Traces as DVC plots: `dvc plots show` draws them, `dvc plots diff REV` (or an experiment's name)
+# overlays two runs' angle against time.
+plots:
+  - angle_simulation_ideal:
+      title: "Simulation, the paper's gains, ideal sensing: angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/sim/ideal/smc.csv: theta_rad
+        data/processed/sim/ideal/pd.csv: theta_rad
+        data/processed/sim/ideal/pid.csv: theta_rad
+  - angle_simulation_tuned:
+      title: "Simulation, the tuned gains and estimator, the rig's sensing: angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/sim/tuned/smc.csv: theta_rad
+        data/processed/sim/tuned/pd.csv: theta_rad
+        data/processed/sim/tuned/pid.csv: theta_rad
+  - angle_trial_published:
+      title: "Trials (first repeat), the paper's gains: measured angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/trial/published_smc/published/published_smc_r1.csv: theta_rad
+        data/processed/trial/published_pd/published/published_pd_r1.csv: theta_rad
+        data/processed/trial/published_pid/published/published_pid_r1.csv: theta_rad
+  - angle_trial_tuned:
+      title: "Trials (first repeat), the tuned gains and estimator: measured angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/trial/tuned_smc/tuned/tuned_smc_r1.csv: theta_rad
+        data/processed/trial/tuned_pd/tuned/tuned_pd_r1.csv: theta_rad
+        data/processed/trial/tuned_pid/tuned/tuned_pid_r1.csv: theta_rad

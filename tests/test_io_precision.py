@@ -148,3 +148,31 @@ def test_estimator_noise_tune_writes_the_same_bytes_when_its_angles_move_by_1e_1
     for seed in (1, 2):
         moved = distinct * (1 + PERTURBATION * np.random.default_rng(seed).standard_normal(distinct.size))
         assert dumps_json(tune([samples(moved[where])], params, "kinematic").to_dict()) == written, seed
+
+
+# ----------------------------------------------------------------------------- the simulator
+def test_the_simulator_without_numba_gives_the_committed_metrics():
+    # the compiled closed loop run as plain Python (another code path through the same arithmetic):
+    # the published set of the committed report (the rig's sensing: ADC, raw finite differences, PWM)
+    # on the committed fits, every index within the CI's tolerance (.ci/number_tolerances.yaml: 1e-6)
+    import os
+    import subprocess
+    import sys
+
+    from tests.conftest import ROOT
+
+    committed = json.loads((ROOT / "reports" / "metrics.json").read_text())["simulation"]["published"]
+    env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}
+    out = subprocess.run([sys.executable, "-m", "pipeline", "simulate", "--controller", "smc", "--controller", "pd",
+                          "--controller", "pid", "--sensing", "adc", "--friction", "data/processed/friction.json",
+                          "--motor", "data/processed/motor.json", "--json"],
+                         cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert out.returncode == 0, out.stderr
+    fresh = json.loads(out.stdout)
+    compared = 0
+    for law, metrics in committed.items():
+        for key, value in metrics.items():
+            if key in fresh[law] and isinstance(value, float):
+                assert fresh[law][key] == pytest.approx(value, rel=1e-6, abs=1e-12), (law, key)
+                compared += 1
+    assert compared >= 18       # IAE, ITAE, both RMS V, overshoot, final error of each law

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any, Mapping
@@ -23,7 +24,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from pipeline.errors import UserError
-from pipeline.io import sha256, write_json, write_text
+from pipeline.io import library_versions, sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
 from pipeline.report.inputs import DEFAULT_ROOT, copy_figures, load_model_evidence, load_smoothed
 from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_as_trial_sets, load_sim_set, load_sim_sets,
@@ -484,9 +485,12 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
         found["refit"] = refit
     md = ["# Two-reaction-wheel pendulum: identification, control and trials", "",
           fnd.summary(found, SET_TITLE), *body, "", fnd.conclusions(found, SET_TITLE)]
+    from pipeline.report.headline import headline
+
+    write_json(out / "headline.json", headline(trial_m, ident_rows))     # DVC's metrics: a few numbers
     write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m, "simulated_trial": as_m,
                                       "trial_agreement": agreement, "summary": found,
-                                      "settle_band_deg": band,
+                                      "settle_band_deg": band, "libraries": library_versions(),
                                       # the fits beside the truth or the previous fit: `dvc metrics diff`
                                       # shows what a re-fit changed
                                       "identification": {r["parameter"]: {k: v for k, v in r.items()
@@ -511,4 +515,13 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
         from pipeline.report.pdf import write_pdf
 
         how = write_pdf(out / "report.pdf", html_text, text, figs, tab_dir)
+    _pdfs_apart(fig_dir, out / "figures_pdf")
     return len(figs) // 2, how
+
+
+def _pdfs_apart(fig_dir: Path, pdf_dir: Path) -> None:
+    """The figures' PDFs (for LaTeX) in a folder of their own: ``reports/figures`` holds the images
+    that ``dvc plots show`` renders, and it refuses a PDF."""
+    pdf_dir.mkdir(parents=True, exist_ok=True)
+    for path in sorted(fig_dir.glob("*.pdf")):
+        os.replace(path, pdf_dir / path.name)

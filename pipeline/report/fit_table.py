@@ -124,7 +124,7 @@ def identification_section(friction_path: Path | None, motor_path: Path | None, 
             src = ", ".join(f"{Path(s['file']).name} ({_source_kind((fit.get('drops') or fit.get('steps') or [{}])[0].get('meta'))})"
                             for s in fit["sources"])
             lines += [f"![{path.stem}]({path.relative_to(out_dir).as_posix()})", "",
-                      f"*{what}. Source: {src}. Files: `figures/{path.name}`, `figures/{path.stem}.pdf`.*", ""]
+                      f"*{what}. Source: {src}. Files: `figures/{path.name}`, `figures_pdf/{path.stem}.pdf`.*", ""]
     return "\n".join(lines)
 
 
