@@ -203,6 +203,8 @@ stages:
     params:
       - sensor
       - motor
+      - plant             # the model-aided filter's known input: gravity and the motors' torque
+      - sim.model         # through the reading of eq. 1 (pipeline/estimate/models.py)
       - control.rate_hz
     outs:
       - data/processed/estimator.json:
@@ -488,6 +490,7 @@ stages:
       - sensor
       - control
       - sim
+      - estimate          # each run's record holds the estimate section
     outs:
       - data/processed/sim/ideal
 
@@ -535,24 +538,23 @@ stages:
       - sensor
       - control
       - sim
+      - estimate          # each run's record holds the estimate section
     outs:
       - data/processed/sim/published
 
-  simulate_rig:   # the rig's sensing: paper gains + tuned estimator (paper), tuned gains + estimator (tuned)
-    matrix:
-      set: [paper, tuned]
+  simulate_rig_paper:   # the rig's sensing: the paper's gains with the tuned estimator
     cmd: >-
       rwp simulate --controller smc --controller pd --controller pid --sensing adc
       --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_${item.set}.yaml
-      --out-dir data/processed/sim/${item.set}
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_paper.yaml
+      --out-dir data/processed/sim/paper
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
-      - data/processed/tune/pd_${item.set}.yaml
-      - data/processed/tune/smc_${item.set}.yaml
-      - data/processed/tune/pid_${item.set}.yaml
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
@@ -591,7 +593,70 @@ stages:
       - sim
       - estimate
     outs:
-      - data/processed/sim/${item.set}
+      - data/processed/sim/paper
+
+  simulate_rig_tuned:   # the rig's sensing: the tuned gains and estimator
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --out-dir data/processed/sim/tuned
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - sim
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+    outs:
+      - data/processed/sim/tuned
 
   # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
   # measured angle at the control rate by the trials' own metric code (pipeline/sim/measured_trials.py)
@@ -693,9 +758,19 @@ stages:
       - friction
       - motor
       - sensor
-      - control
       - sim
-      - estimate
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
       - rig.trial
       - virtual_rig.operator
     outs:
@@ -751,9 +826,19 @@ stages:
       - friction
       - motor
       - sensor
-      - control
       - sim
-      - estimate
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
     outs:
       - data/processed/sim_previous_fit
 
@@ -911,14 +996,16 @@ stages:
       - sensor
       - control.rate_hz
       - control.thdd
-      - control.estimator
       - control.fd_cutoff_hz
       - control.allocation
       - control.weight
       - control.voltage_law
-      - control.${item.law}
+      - control.pid.feedforward   # the tuned file sets the law's gains and estimator
+      - control.pid.integ_max
       - control.rest
-      - estimate
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
       - sim.dt
       - sim.settle_band_deg
       - sim.recovery_s
@@ -996,14 +1083,23 @@ stages:
       - pipeline/stages/model.py
       - pipeline/yamlio.py
     params:            # the errata evidence, the virtual rig's truth and the values the report quotes
-      - plant
+      - plant          # (pipeline/model/evidence.py REPORTED)
       - friction
       - motor
       - sensor
-      - control
-      - sim
       - virtual_rig
       - rig.trial
+      - sim.theta0_deg
+      - sim.duration
+      - control.rate_hz
+      - control.estimator
+      - control.thdd
+      - control.allocation
+      - control.smc.delta
+      - control.pid.kp
+      - control.pid.ki
+      - control.pid.kd
+      - control.pid.integ_max
     outs:
       - data/processed/report_inputs/model
 

@@ -137,6 +137,11 @@ def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:
                        "meaningful only with thdd from the model")
     cfg.update(extra)
     cfg["params"] = params.to_dict()
+    # a run reads its own law's gains and no other's: the others are left out of its record, so a
+    # change of the smc gains in params.yaml reaches no result of a tuned pd (dvc.yaml's params:)
+    for other in CONTROLLERS:
+        if other != law:
+            cfg["params"]["control"].pop(other, None)
     return cfg
 
 
