@@ -288,8 +288,8 @@ def _place(x: float, kind: str, stderr: float | None) -> int:
 def _round_float(x: float, kind: str, path: str, places: dict | None, stderr: float | None = None) -> float | None:
     if not math.isfinite(x):
         return None
-    if x == 0:
-        return 0.0
+    if x == 0 or kind == "exact":
+        return x + 0.0
     place = _place(x, kind, stderr)
     if places is not None:
         places[path] = place
@@ -328,16 +328,17 @@ def _is_float(x: Any) -> bool:
     return isinstance(x, float) or (getattr(x, "ndim", None) == 0 and getattr(x.dtype, "kind", "") == "f")
 
 
-def dumps_json(obj: Any) -> str:
-    """``obj`` as indented JSON, every number at its written precision (:func:`rounded`)."""
-    return json.dumps(rounded(obj), indent=2, sort_keys=False) + "\n"
+def dumps_json(obj: Any, *, exact: bool = False) -> str:
+    """``obj`` as indented JSON, every number at its written precision (:func:`rounded`), or with
+    ``exact`` every bit of it (a capture's sidecar: raw data, a calibration the rig reported)."""
+    return json.dumps(_rounded(obj, "exact", "", None) if exact else rounded(obj), indent=2, sort_keys=False) + "\n"
 
 
-def write_json(path: str | Path, obj: Any) -> None:
+def write_json(path: str | Path, obj: Any, *, exact: bool = False) -> None:
     """Write ``obj`` as JSON atomically, at the written precision (:func:`rounded`; NaN and
-    infinity become null)."""
+    infinity become null), or with ``exact`` every bit (:func:`dumps_json`)."""
     with atomic_path(path) as fh:
-        fh.write(dumps_json(obj))
+        fh.write(dumps_json(obj, exact=exact))
 
 
 def write_text(path: str | Path, text: str) -> None:
@@ -346,16 +347,15 @@ def write_text(path: str | Path, text: str) -> None:
 
 
 CSV_FLOAT_FORMAT = f"%.{RESULT_DIGITS}g"
-"""A CSV's numbers, at :data:`RESULT_DIGITS` significant digits (the same rounding as
+"""A CSV table's numbers, at :data:`RESULT_DIGITS` significant digits (the same rounding as
 :func:`round_sig`)."""
 
 
 def write_csv(path: str | Path, frame: Any, **kwargs: Any) -> None:
     """Write a DataFrame as CSV atomically, its floats at :data:`CSV_FLOAT_FORMAT` unless the
-    caller gives fewer digits (``float_format``)."""
+    caller says otherwise (``float_format``; None keeps every bit, as a recording's samples do:
+    :func:`pipeline.recording.write`)."""
     kwargs.setdefault("float_format", CSV_FLOAT_FORMAT)
-    if kwargs["float_format"] is None:
-        kwargs["float_format"] = CSV_FLOAT_FORMAT
     with atomic_path(path) as fh:
         frame.to_csv(fh, index=False, **kwargs)
 

@@ -258,5 +258,5 @@ def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data
                                      "end_reason", "frames_received", "frames_lost", "frames_rejected",
                                      "events")}
     recording.write(out, series, float_format="%.9g")
-    write_json(meta_path(out), {**keep, **extra, **provenance})
+    write_json(meta_path(out), {**keep, **extra, **provenance}, exact=True)   # the capture's own numbers
     return out

@@ -94,7 +94,7 @@ class RawWriter:
     def _sync(self, counts: dict[str, Any]) -> None:
         os.fsync(self._fh.fileno())
         write_json(self.partial_meta, {**self.meta, **counts, "complete": False, "writer_pid": os.getpid(),
-                                       "rows_synced": self.rows})
+                                       "rows_synced": self.rows}, exact=True)
         self._t_sync = time.monotonic()
 
     def abandon(self) -> None:
@@ -117,7 +117,8 @@ class RawWriter:
                             f"was it moved or removed by hand?") from None
         extra = {**extra, **({"frames_received": self.rows} if "frames_received" in extra else {})}
         try:
-            write_json(meta_path(self.path), {**self.meta, **extra, "rows": self.rows, "complete": complete})
+            write_json(meta_path(self.path), {**self.meta, **extra, "rows": self.rows, "complete": complete},
+                       exact=True)      # raw data: every bit the rig reported
             self.partial_meta.unlink(missing_ok=True)
         finally:
             self._fh.close()   # the lock is held until the recording and its sidecar are in place
@@ -166,7 +167,7 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
         rows = whole.count(b"\n") - 1
         meta.pop("writer_pid", None)
         write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
-                                         "end_reason": "crash (recovered)"})
+                                         "end_reason": "crash (recovered)"}, exact=True)
         pmeta.unlink(missing_ok=True)
         done.append(csv_path)
     # a crash between the CSV rename and the sidecar: the CSV is whole, only the meta is missing
@@ -180,7 +181,7 @@ def recover(folder: Path, busy: list[tuple[Path, str]] | None = None) -> list[Pa
             meta.pop("writer_pid", None)
             rows = max(csv_path.read_bytes().count(b"\n") - 1, 0)
             write_json(meta_path(csv_path), {**meta, "rows": rows, "complete": False, "recovered": True,
-                                             "end_reason": "crash (recovered)"})
+                                             "end_reason": "crash (recovered)"}, exact=True)
             pmeta.unlink()
             done.append(csv_path)
     return done

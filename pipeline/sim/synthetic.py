@@ -197,5 +197,5 @@ def write_synth_recordings(truth: Params, plan: Any, out_dir: Path) -> list[Path
 
 def _write(path: Path, frame: pd.DataFrame, meta: dict[str, Any]) -> Path:
     recording.write(path, frame, float_format="%.9g")
-    write_json(path.with_name(path.stem + ".meta.json"), meta)
+    write_json(path.with_name(path.stem + ".meta.json"), meta, exact=True)   # the truth, every bit
     return path

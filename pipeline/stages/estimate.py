@@ -215,7 +215,7 @@ def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
                     continue
                 rel = Path(path.stem) / rec.name
                 (tmp / path.stem).mkdir(exist_ok=True)
-                write_csv(tmp / rel, frame)
+                write_csv(tmp / rel, frame, float_format="%.17g")
                 index["series"][str(rec)] = {"file": rel.as_posix(), "recording_sha256": sha256(rec)}
         write_json(tmp / "index.json", index)
     print(f"{args.out_dir / 'index.json'}: {len(index['series'])} smoothed recordings")

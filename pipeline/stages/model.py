@@ -45,7 +45,7 @@ def run(args: argparse.Namespace) -> int:
     result["source"] = {"params_file": str(path), "params_sha256": sha256(path) if path.exists() else None,
                         "overrides": list(args.sets), "override_files": [str(p) for p in args.overrides_files]}
     with output_set(args.out_dir, last="evidence.json") as tmp:
-        write_csv(tmp / "momentum.csv", pd.DataFrame(momentum_series(params)))
-        write_json(tmp / "evidence.json", result)
+        write_csv(tmp / "momentum.csv", pd.DataFrame(momentum_series(params)), float_format="%.17g")
+        write_json(tmp / "evidence.json", result, exact=True)   # the parameters' own values
     print(args.out_dir / "evidence.json")
     return 0
