@@ -287,7 +287,7 @@ stages:
       - control
       - sim
       - estimate
-    metrics:
+    outs:              # every figure of reports/estimate/note.md (hundreds: not DVC's metrics)
       - data/processed/estimate_eval.json:
           cache: false
 
