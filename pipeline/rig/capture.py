@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from pipeline import __version__
 from pipeline.errors import RigError, UserError, interrupt_word, os_error
-from pipeline.io import hold_signals
+from pipeline.io import hold_signals, library_versions
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
 from pipeline.rig.locks import PortLock
@@ -218,7 +218,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
                         f"{'.'.join(map(str, P.LQR_FIRMWARE))} on): flash firmware/build/rwp.hex")
     msg_type, payload = req.command()
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
-            "columns": COLUMN_UNITS, "pipeline_version": __version__}
+            "columns": COLUMN_UNITS, "pipeline_version": __version__, "libraries": library_versions()}
     mismatch = firmware_mismatch(hello)
     if mismatch:
         meta["firmware_warning"] = mismatch

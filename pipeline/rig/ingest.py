@@ -342,5 +342,5 @@ def ingest(raw: Path, out: Path | None = None, processed_root: Path = Path("data
                                      "events")}
     with file_pair(out, meta_path(out)) as (tmp_csv, tmp_meta):     # never the new CSV beside the old sidecar
         recording.write(tmp_csv, series, float_format="%.9g")
-        write_json(tmp_meta, {**keep, **extra, **provenance})
+        write_json(tmp_meta, {**keep, **extra, **provenance}, exact=True)   # the capture's own numbers
     return out
