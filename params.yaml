@@ -81,15 +81,24 @@ sim:
 
 tune:                # robust retuning (rwp tune)
   estimator: kalman_model  # the estimator tuned with the gains (fd | kalman | kalman_model)
-  draws: 64          # Monte Carlo draws per candidate
-  seed: 1
-  budget: 15         # generations of differential evolution
-  popsize: 6         # population = popsize x number of tuned parameters
+  # The answer is settled on validation draws that do not depend on `seed` (docs/model.md
+  # section 5): a global search on their first replicate, a descent on a fixed log grid, and the
+  # gentlest value within one standard error of the least cost; a second search, seeded by
+  # `seed` on draws of its own, checks it.
+  draws: 32          # Monte Carlo draws per candidate of the check search (seeded by `seed`)
+  seed: 1            # the check search's seed
+  budget: 7          # generations of each differential evolution
+  popsize: 4         # population = popsize x number of tuned parameters
+  validation:
+    draws: 256       # replicates x a scrambled Sobol' sequence: the cost the answer is settled and reported on
+    replicates: 8    # independent scrambles: the cost's Monte Carlo standard error from their spread
+    seed: 7919       # the validation draws' (and the global search's) seed
+    shortlist: 6     # a search's best grid nodes validated
   theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
   noise_counts_range: [0.0, 0.3]  # ADC noise drawn per trial [counts, 1 sigma]: not identified
-  weights:           # J = itae_mean mean + itae_worst max + rms_v RMS + fall + chatter terms
+  weights:           # J = itae_mean mean + itae_tail CVaR10% + rms_v RMS + fall + chatter terms
     itae_mean: 1.0
-    itae_worst: 1.0
+    itae_tail: 1.0   # the mean of the worst 10 % of the draws' ITAE (CVaR)
     rms_v: 0.1        # a tie-breaker: "no higher RMS voltage" is checked, ITAE is the aim
     fall: 1000.0
     fall_itae: 500.0 # ITAE charged to a draw that falls over [deg s^2]

@@ -286,7 +286,7 @@ class TuneWeights:
     """Weights of the robust cost (pipeline/tune/robust.py)."""
 
     itae_mean: NonNeg = 1.0
-    itae_worst: NonNeg = 1.0
+    itae_tail: NonNeg = 1.0      # CVaR: the mean of the worst 10 % of the draws' ITAE
     rms_v: NonNeg = 0.1
     fall: NonNeg = 1000.0
     fall_itae: NonNeg = 500.0
@@ -309,14 +309,25 @@ class TunePrior:
 
 
 @section
+class TuneValidation:
+    """The draws a tuning's answer is settled and its cost reported on (``tune.validation``)."""
+
+    draws: PosInt = 256          # in all: replicates x a scrambled Sobol' sequence each
+    replicates: PosInt = 8       # independent scrambles: the cost's standard error from their spread
+    seed: Int = 7919             # the validation draws' and the global search's seed (not tune.seed)
+    shortlist: PosInt = 6        # a search's best grid nodes validated
+
+
+@section
 class Tune:
     """Robust retuning (``rwp tune``)."""
 
     estimator: Literal["fd", "kalman", "kalman_model"] = "kalman_model"
-    draws: PosInt = 64
-    seed: Int = 1
-    budget: PosInt = 15
-    popsize: PosInt = 6
+    draws: PosInt = 32           # the check search's draws (seeded by seed)
+    seed: Int = 1                # the check search's seed: the answer does not depend on it
+    budget: PosInt = 7           # generations of each differential evolution
+    popsize: PosInt = 4          # population = popsize x the tuned dimensions
+    validation: TuneValidation = field(default_factory=TuneValidation)
     theta0_range_deg: tuple[Num, Num] = (2.0, 10.0)
     noise_counts_range: tuple[NonNeg, NonNeg] = (0.0, 0.3)
     weights: TuneWeights = field(default_factory=TuneWeights)

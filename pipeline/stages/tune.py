@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 import math
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -20,13 +21,17 @@ from pipeline.model.params import CONTROLLERS
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("tune", help="robust gain tuning on the identified model",
                        description="Tune a law's gains, its estimator and the SMC boundary layer "
-                                   "for a robust Monte Carlo cost (differential evolution).")
+                                   "for a robust Monte Carlo cost: differential evolution, then the answer "
+                                   "settled on validation draws (tune.validation) by a stated rule.")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--mode", choices=("tuned", "paper"), default="tuned",
                    help="tuned: gains + estimator; paper: the paper's gains fixed, estimator (and "
                         "SMC boundary layer) tuned")
-    p.add_argument("--budget", type=common.positive_int, help="generations (default tune.budget)")
-    p.add_argument("--draws", type=common.positive_int, help="Monte Carlo draws (default tune.draws)")
+    p.add_argument("--budget", type=common.positive_int,
+                   help="generations of each search (default tune.budget)")
+    p.add_argument("--draws", type=common.positive_int,
+                   help="Monte Carlo draws of the check search (default tune.draws; the validation's: "
+                        "tune.validation.draws)")
     p.add_argument("--friction", type=Path, help="identified friction (fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (fit motor's JSON)")
     p.add_argument("--out", type=Path, help="write the gains and the cost breakdown (YAML)")
@@ -38,7 +43,7 @@ def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
     from pipeline.tune.identified import identified_model
-    from pipeline.tune.robust import make_draws
+    from pipeline.tune.robust import cost_breakdown, evaluate, make_draws
     from pipeline.tune.roa import region_of_attraction
     from pipeline.tune.search import candidate_row, tune, with_values
 
@@ -52,34 +57,41 @@ def run(args: argparse.Namespace) -> int:
     composed = common.compose(args, options)
     params = composed.params
     tcfg = params.tune
+    val = tcfg.validation
+    if val.replicates < 2 or val.draws % val.replicates:
+        raise UserError(f"tune.validation.draws = {val.draws}: must be a multiple of "
+                        f"tune.validation.replicates = {val.replicates} (2 or more: the standard error)")
     # the uncertainty and provenance of the identification (its values are in `params` already,
     # from the fits compose_params read)
     fits = composed.identified or {}
     _, unc, model_info = identified_model(params, fits.get("friction"), fits.get("motor"),
                                           dataclasses.asdict(tcfg.prior))
     weights = tcfg.weights
-    n_draws, budget = tcfg.draws, tcfg.budget
-    draws = make_draws(params, unc, n_draws, tcfg.seed, tuple(tcfg.theta0_range_deg),
-                       tuple(tcfg.noise_counts_range))
-    bar = tqdm(total=budget, desc=f"tune {args.controller} ({args.mode})", unit="gen",
-               file=sys.stderr, disable=None)
+    ranges = (tuple(tcfg.theta0_range_deg), tuple(tcfg.noise_counts_range))
+    draws = make_draws(params, unc, tcfg.draws, tcfg.seed, *ranges)
+    validation = make_draws(params, unc, val.draws, val.seed, *ranges, replicates=val.replicates)
+    bar = tqdm(desc=f"tune {args.controller} ({args.mode})", unit="batch", file=sys.stderr, disable=None)
 
-    def progress(gen: int, best: float) -> None:
+    def progress(phase: str, step: int, best: float) -> None:
         bar.update(1)
-        bar.set_postfix(best=f"{best:.3g}")
+        bar.set_postfix(phase=phase, best=f"{best:.3g}")
 
-    res = tune(params, args.controller, draws, mode=args.mode, weights=weights, budget=budget,
-               popsize=tcfg.popsize, seed=tcfg.seed, progress=progress)
+    res = tune(params, args.controller, draws, validation, mode=args.mode, weights=weights,
+               budget=tcfg.budget, popsize=tcfg.popsize, seed=tcfg.seed, validation_seed=val.seed,
+               shortlist=val.shortlist, progress=progress)
     bar.close()
-    from pipeline.tune.robust import cost_breakdown, evaluate
 
+    cpu0 = time.process_time()
     tuned = with_values(params, res.values)
     roa = region_of_attraction(tuned, candidate_row(params, args.controller, res.values))
     # the paper's rig as published: its gains with raw finite differences, on the same draws
     raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0, "control.rest.enabled": False}
-    as_published = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], draws),
+    as_published = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], validation),
                                   weights)
     as_published = {k: float(v[0]) for k, v in as_published.items()}
+    cpu_s = {**res.cpu_s, "region_of_attraction_and_raw_fd": round(time.process_time() - cpu0, 2)}
+    sims = {**res.simulations, "region_of_attraction_and_raw_fd": int(roa["starts"]) + validation.n}
+    at_bound = _at_bound(res.values, res.equally_good, args.controller, params, args.mode)
     out = {
         "controller": args.controller,
         "mode": args.mode,
@@ -87,15 +99,21 @@ def run(args: argparse.Namespace) -> int:
         # what `--overrides FILE` applies: the tuned values and the estimator they were tuned with
         "overrides": {**res.values, "control.estimator": params.control.estimator,
                       "control.rest.enabled": params.control.rest.enabled},
-        "cost": {"tuned": res.breakdown, "paper_gains_as_configured": res.baseline,
-                 "paper_gains_raw_fd": as_published},
+        # the cost on the validation draws (tune.validation), and its Monte Carlo standard error
+        "cost": {"tuned": {**res.breakdown, "standard_error": res.pick_standard_error},
+                 "paper_gains_as_configured": res.baseline, "paper_gains_raw_fd": as_published},
+        # every tuned value's range over the validated candidates within one standard error of the least
+        "equally_good": res.equally_good,
+        "standard_error": res.standard_error,
+        "best_cost": res.best_cost,
+        "rule": res.rule,
+        "at_search_bound": at_bound,
         "improvement_robust_itae": 1 - res.breakdown["robust_itae"] / res.baseline["robust_itae"],
         "improvement_itae_mean": 1 - res.breakdown["itae_mean"] / res.baseline["itae_mean"],
         "region_of_attraction": roa,
-        "search": {"generations": res.generations, "evaluations": res.n_evaluations,
-                   "seconds": round(res.seconds, 2), "budget": budget,
-                   "popsize": tcfg.popsize, "seed": tcfg.seed},
-        "draws": draws.info,
+        "search": {**res.search, "settle": res.settle, "seconds": round(res.seconds, 2),
+                   "cpu_s": cpu_s, "simulations": sims},
+        "draws": {"validation": validation.info, "check": draws.info},
         "weights": dataclasses.asdict(weights),
         "provenance": {"source": "simulation (virtual rig model)", "model": params.sim.model,
                        "sensing": params.sim.sensing, "estimator": params.control.estimator,
@@ -109,13 +127,37 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         write_text(args.out, text)
     b, p0 = res.breakdown, res.baseline
-    print(f"{args.controller} ({args.mode}): cost {p0['cost']:.3g} -> {b['cost']:.3g}, "
-          f"ITAE mean {p0['itae_mean']:.3g} -> {b['itae_mean']:.3g}, worst {p0['itae_worst']:.3g} -> "
-          f"{b['itae_worst']:.3g}, RMS V {p0['rms_v_mean']:.3g} -> {b['rms_v_mean']:.3g}, "
-          f"fell {b['fell_fraction']:.0%}, ROA {roa['roa_deg']:g} deg, {res.seconds:.1f} s; from "
-          f"{params.sim.recovery_s:g} s: RMS V {b['rms_v_after_recovery']:.3g}, relay "
-          f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
+    print(f"{args.controller} ({args.mode}): cost {p0['cost']:.3g} -> {b['cost']:.3g} "
+          f"(+- {res.pick_standard_error:.2g}; least {res.best_cost:.3g} +- {res.standard_error:.2g}), "
+          f"ITAE mean {p0['itae_mean']:.3g} -> {b['itae_mean']:.3g}, tail {p0['itae_tail']:.3g} -> "
+          f"{b['itae_tail']:.3g}, RMS V {p0['rms_v_mean']:.3g} -> {b['rms_v_mean']:.3g}, "
+          f"fell {b['fell_fraction']:.0%}, ROA {roa['roa_deg']:g} deg, {res.seconds:.1f} s, "
+          f"{sum(cpu_s.values()):.0f} s CPU; from {params.sim.recovery_s:g} s: RMS V "
+          f"{b['rms_v_after_recovery']:.3g}, relay {b['relay_switches_per_s']:.3g}/s, upright code "
+          f"{b['upright_code_frac']:.1%}")
+    flat = ", ".join(f"{k} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in res.equally_good.items() if hi > lo * 1.1)
+    if flat:
+        print(f"  equally good within {res.standard_error:.2g} of the least cost: {flat}")
+    check = res.search["check"]
+    if check["resolvably_better"]:
+        print(f"rwp: warning: tune {args.controller} ({args.mode}): the check search (tune.seed = "
+              f"{tcfg.seed}) found a cost lower by {-check['minus_settled_best']:.2g} +- "
+              f"{check['standard_error']:.2g} than the global search: settled again from it", file=sys.stderr)
     return 0
+
+
+def _at_bound(values: dict[str, float], equally_good: dict[str, list[float]], law: str, params: Any,
+              mode: str) -> list[str]:
+    """The tuned values that sit at (one grid node of) their search bound: the cost is flat to there."""
+    from pipeline.tune.search import space
+    from pipeline.tune.settle import GRID_DECADES
+
+    out = []
+    for path, lo, hi in space(law, params.control.estimator, mode, params.sim.sensing):
+        x = math.log10(values[path])
+        if x - lo < GRID_DECADES or hi - x < GRID_DECADES:
+            out.append(path)
+    return out
 
 
 def _plain(obj: Any) -> Any:

@@ -43,5 +43,5 @@ def region_of_attraction(params: Params, c_row: np.ndarray, *, step_deg: float =
     failed = np.flatnonzero(~ok_both)
     largest = float(angles[failed[0] - 1]) if failed.size and failed[0] > 0 else (
         0.0 if failed.size else float(angles[-1]))
-    return {"roa_deg": largest, "grid_step_deg": step_deg, "searched_to_deg": max_deg,
+    return {"roa_deg": largest, "grid_step_deg": step_deg, "searched_to_deg": max_deg, "starts": int(n),
             "physical_bound_deg": physical_bound_deg(params)}

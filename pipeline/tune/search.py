@@ -1,9 +1,15 @@
-"""Gain search: differential evolution over a law's gains and its estimator's tuning.
+"""Gain search: differential evolution over a law's gains and its estimator's tuning, then the
+answer settled on validation draws (:mod:`pipeline.tune.settle`).
 
-Every candidate of a generation is simulated over every Monte Carlo draw in
-one batch call (scipy's ``vectorized=True``), so a generation costs one
-parallel run of ``popsize x n_draws`` trajectories. Positive parameters are
-searched in log10; the search is seeded and repeatable.
+The search is global and seeded: differential evolution on the run's own
+*search draws* (seeded by ``tune.seed``), every candidate of a generation
+simulated over every draw in one batch call (scipy's ``vectorized=True``), in
+``log10`` of every value, from a Latin hypercube in the bounds (the configured
+gains play no part: the answer does not depend on where the search starts).
+Its best candidates are then scored on *validation draws* of their own seed
+(``tune.validation``), and the answer is settled there, on a fixed grid, by a
+deterministic rule: the reported cost and the answer are functions of the
+validation cost, not of the search's path.
 
 Two modes per law:
 - ``tuned``: the law's gains, the SMC boundary layer and the estimator;
@@ -26,7 +32,8 @@ from scipy.optimize import differential_evolution
 from pipeline.control.controller import control_vector
 from pipeline.errors import UserError
 from pipeline.model.params import Params, with_values  # noqa: F401 (with_values: the one override function)
-from pipeline.tune.robust import Draws, Weights, cost_breakdown, evaluate
+from pipeline.tune import settle as st
+from pipeline.tune.robust import Draws, Weights, cost_breakdown, evaluate, influence, standard_error
 
 # (parameter path, log10 lower bound, log10 upper bound)
 GAIN_SPACE = {
@@ -39,6 +46,17 @@ GAIN_SPACE = {
             ("control.pid.kd", math.log10(0.02), math.log10(15.0))],
 }
 DELTA = ("control.smc.delta", math.log10(0.003), math.log10(2.0))
+# the direction (in log10) of a lower loop bandwidth: smaller gains, process noise and cut-off, a larger
+# boundary layer and measurement variance; the equally good answer picked is the farthest that way
+GENTLE = {"control.pd.kp": -1, "control.pd.kd": -1, "control.smc.eta": -1, "control.smc.gamma": -1,
+          "control.smc.delta": 1, "control.pid.kp": -1, "control.pid.ki": -1, "control.pid.kd": -1,
+          "control.fd_cutoff_hz": -1, "estimate.jerk_psd": -1, "estimate.bias_psd": -1,
+          "estimate.edge_var_ratio": 1}
+
+
+def WALK_PRIORITY(path: str) -> int:  # noqa: N802 (a fixed table, as a function)
+    """The order the pick moves values in: the boundary layer, the law's gains, the estimator."""
+    return 0 if path == DELTA[0] else 1 if path.startswith("control.") else 2
 ESTIMATOR_SPACE = {
     "fd": [("control.fd_cutoff_hz", math.log10(1.0), math.log10(250.0))],
     "kalman": [("estimate.jerk_psd", 0.0, 9.0)],
@@ -74,83 +92,193 @@ def candidate_row(params: Params, law: str, values: dict[str, float]) -> np.ndar
 
 @dataclass(frozen=True)
 class TuneResult:
+    """A tuning run's answer, its validation cost, the equally good set and where the time went.
+
+    ``breakdown`` and ``baseline`` are cost terms on the validation draws;
+    ``equally_good`` maps each tuned value to the range ``[lo, hi]`` of that value
+    over the validated candidates whose cost is within ``standard_error`` of the best.
+    """
+
     law: str
     mode: str
     values: dict[str, float]
     breakdown: dict[str, float]
     baseline: dict[str, float]
-    n_evaluations: int
-    generations: int
-    seconds: float
+    standard_error: float                  # of the best validated cost
+    best_cost: float
+    pick_standard_error: float             # of the answer's cost
+    equally_good: dict[str, list[float]]
+    rule: str
+    search: dict[str, Any]                 # the seeded search: generations, evaluations, best on its draws
+    settle: dict[str, Any]                 # the settling: candidates validated, rounds, grid
+    cpu_s: dict[str, float]                # CPU time [s] (user + sys, this process) by phase
+    simulations: dict[str, int]            # trajectories simulated by phase
+    seconds: float                         # wall time [s]
+
+
+RESOLVE_Z = 2.0   # the check replaces the settled start only when better by this many paired standard errors
+RULE = ("the gentlest equally good answer: from the least validation cost on a fixed log10 grid of "
+        f"{st.GRID_DECADES:g} decades, each value moved in turn toward a lower loop bandwidth (smaller gains, "
+        "process noise and cut-off; larger boundary layer and measurement variance) while the cost stays "
+        "within one Monte Carlo standard error of the least")
 
 
 def _decode(x: np.ndarray, dims: list[tuple[str, float, float]]) -> dict[str, float]:
     return {path: float(10.0 ** xi) for (path, _, _), xi in zip(dims, x)}
 
 
-def tune(params: Params, law: str, draws: Draws, *, mode: str = "tuned", weights: Weights = Weights(),
-         budget: int = 20, popsize: int = 8, seed: int = 0,
-         progress: Callable[[int, float], None] | None = None) -> TuneResult:
-    """Minimise the robust cost of ``law`` over ``draws``.
+def _node_values(node: st.Index, dims: list[tuple[str, float, float]]) -> dict[str, float]:
+    return {path: float(10.0 ** (k * st.GRID_DECADES)) for (path, _, _), k in zip(dims, node)}
+
+
+def tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: str = "tuned",
+         weights: Weights = Weights(), budget: int = 7, popsize: int = 4, seed: int = 0,
+         validation_seed: int = 0, shortlist: int = 6,
+         progress: Callable[[str, int, float], None] | None = None) -> TuneResult:
+    """Minimise the robust cost of ``law``: settle the answer on ``validation``, check it with a search on ``draws``.
+
+    Two differential evolutions of the same size run: one on the validation draws'
+    first replicate, seeded by ``validation_seed``, whose best ``shortlist`` grid
+    nodes start the settling (:func:`pipeline.tune.settle.settle`); and one on the
+    search draws, seeded by ``seed``, whose best ``shortlist`` nodes are validated as a
+    check. The check's best replaces the settled one's start only when it is *resolvably*
+    better on the validation draws (by more than ``RESOLVE_Z`` paired standard
+    errors): then the settled answer was not the problem's, and the output says so.
+    So a change of ``seed`` changes the answer only when it finds a better one.
 
     Parameters
     ----------
+    draws : Draws
+        The check's search draws (seeded by ``seed``).
+    validation : Draws
+        The draws the answer is settled and its cost reported on (seeded by ``validation_seed``).
     budget : int
-        Generations of differential evolution (``maxiter``).
+        Generations of each differential evolution (``maxiter``).
     popsize : int
         Population multiplier (scipy's ``popsize``: ``popsize x n_dims`` candidates).
-    progress : callable(generation, best_cost), optional
+    shortlist : int
+        The global search's best distinct grid nodes validated as starts of the settling.
+    progress : callable, optional
+        Called with (phase, step, best cost) after each generation or validation batch.
     """
     dims = space(law, params.control.estimator, mode, params.sim.sensing)
-    bounds = [(lo, hi) for _, lo, hi in dims]
-    n_eval = 0
+    bounds = [(a, b) for _, a, b in dims]
+    cpu: dict[str, float] = {}
+    sims: dict[str, int] = {"global": 0, "settle": 0, "check": 0, "baselines": 0}
+    t_wall = time.perf_counter()
 
-    def objective(X: np.ndarray) -> np.ndarray:
-        nonlocal n_eval
-        X = np.atleast_2d(X.T) if X.ndim == 2 else X[None, :]
-        rows = np.stack([candidate_row(params, law, _decode(x, dims)) for x in X])
-        n_eval += rows.shape[0]
-        return cost_breakdown(evaluate(rows, draws), weights)["cost"]
+    def rows_of(X: np.ndarray) -> np.ndarray:
+        return np.stack([candidate_row(params, law, _decode(x, dims)) for x in X])
 
-    generation = 0
+    def search(on: Draws, phase: str, de_seed: int) -> Any:
+        generation = 0
 
-    def callback(intermediate_result: Any) -> None:
-        nonlocal generation
-        generation += 1
+        def objective(X: np.ndarray) -> np.ndarray:
+            X = np.atleast_2d(X.T) if X.ndim == 2 else X[None, :]
+            sims[phase] += X.shape[0] * on.n
+            return cost_breakdown(evaluate(rows_of(X), on), weights)["cost"]
+
+        def callback(intermediate_result: Any) -> None:
+            nonlocal generation
+            generation += 1
+            if progress is not None:
+                progress(phase, generation, float(intermediate_result.fun))
+
+        t0 = time.process_time()
+        res = differential_evolution(objective, bounds, maxiter=budget, popsize=popsize, seed=de_seed,
+                                     vectorized=True, updating="deferred", polish=False, tol=0.0,
+                                     init=_initial_population(dims, popsize, de_seed), callback=callback,
+                                     mutation=(0.5, 1.0), recombination=0.7)
+        cpu[phase] = time.process_time() - t0
+        res.generations = generation
+        return res
+
+    phis: dict[st.Index, np.ndarray] = {}
+    batches = 0
+
+    def score(nodes):
+        nonlocal batches
+        X = np.array(nodes, dtype=float) * st.GRID_DECADES
+        phi = influence(evaluate(rows_of(X), validation), weights)["cost"]
+        sims["settle"] += len(nodes) * validation.n
+        phis.update(zip(nodes, phi))
+        batches += 1
+        J, se = phi.mean(axis=1), standard_error(phi, validation.replicate)
         if progress is not None:
-            progress(generation, float(intermediate_result.fun))
+            progress("settle", batches, float(J.min()))
+        return list(zip(J, se))
 
-    t0 = time.perf_counter()
-    # paper's gains as one member of the initial population, so tuning can only improve on them
-    init = _initial_population(params, dims, popsize, seed)
-    res = differential_evolution(objective, bounds, maxiter=budget, popsize=popsize, seed=seed,
-                                 vectorized=True, updating="deferred", polish=False, tol=1e-3,
-                                 init=init, callback=callback, mutation=(0.5, 1.0), recombination=0.7)
-    seconds = time.perf_counter() - t0
-    values = _decode(res.x, dims)
-    best = cost_breakdown(evaluate(candidate_row(params, law, values)[None, :], draws), weights)
-    base = cost_breakdown(evaluate(candidate_row(params, law, {})[None, :], draws), weights)
-    return TuneResult(law=law, mode=mode, values=values,
-                      breakdown={k: float(v[0]) for k, v in best.items()},
-                      baseline={k: float(v[0]) for k, v in base.items()},
-                      n_evaluations=n_eval, generations=generation, seconds=seconds)
+    lo, hi = st.node_bounds(bounds)
+    order = sorted(range(len(dims)), key=lambda j: (WALK_PRIORITY(dims[j][0]), j))
+    gentle = [GENTLE[p] for p, _, _ in dims]
+
+    def settle_from(starts: list[st.Index]) -> st.Settled:
+        t0 = time.process_time()
+        out = st.settle(score, starts, lo, hi, gentle, order=order, cache=scores)
+        cpu["settle"] = cpu.get("settle", 0.0) + time.process_time() - t0
+        return out
+
+    scores: dict[st.Index, tuple[float, float]] = {}
+    glob = search(validation.replicate_subset(0), "global", validation_seed)
+    ranked = np.argsort(glob.population_energies, kind="stable")
+    starts = list(dict.fromkeys(st.to_node(glob.population[i]) for i in ranked))[:shortlist]
+    s = settle_from(starts)
+
+    chk = search(draws, "check", seed)
+    t0 = time.process_time()
+    ranked = np.argsort(chk.population_energies, kind="stable")
+    checks = list(dict.fromkeys(tuple(int(v) for v in np.clip(st.to_node(chk.population[i]), lo, hi))
+                                for i in ranked))[:shortlist]
+    new = [n for n in checks if n not in phis]
+    if new:
+        scores.update(zip(new, score(new)))
+    node = min(checks, key=lambda n: (scores[n][0], checks.index(n)))
+    diff = phis[node] - phis[s.best]
+    d_mean = float(diff.mean())
+    d_se = float(standard_error(diff, validation.replicate)[0])
+    resolved = d_mean < -RESOLVE_Z * d_se
+    cpu["check"] += time.process_time() - t0
+    if resolved:              # the check found a resolvably better basin: settle again from it
+        s = settle_from([node])
+
+    t0 = time.process_time()
+    values = _node_values(s.pick, dims)
+    M = evaluate(np.stack([candidate_row(params, law, values), candidate_row(params, law, {})]), validation)
+    sims["baselines"] += 2 * validation.n
+    parts = cost_breakdown(M, weights)
+    pick_se = float(standard_error(influence(M[:1], weights)["cost"], validation.replicate)[0])
+    cpu["baselines"] = time.process_time() - t0
+    equally = {p: [float(10.0 ** (a * st.GRID_DECADES)), float(10.0 ** (b * st.GRID_DECADES))]
+               for (p, _, _), (a, b) in zip(dims, s.ranges)}
+    inside = sum(1 for c, _ in s.scores.values() if c <= s.threshold)
+    return TuneResult(
+        law=law, mode=mode, values=values,
+        breakdown={k: float(v[0]) for k, v in parts.items()},
+        baseline={k: float(v[1]) for k, v in parts.items()},
+        standard_error=s.standard_error, best_cost=s.cost(s.best), pick_standard_error=pick_se,
+        equally_good=equally, rule=RULE,
+        search={"global": {"seed": validation_seed, "draws": "the validation draws' first replicate",
+                           "generations": glob.generations, "evaluations": int(glob.nfev),
+                           "best_cost": float(glob.fun), "shortlist": shortlist},
+                "check": {"seed": seed, "draws": draws.n, "generations": chk.generations,
+                          "evaluations": int(chk.nfev), "best_on_its_draws": float(chk.fun),
+                          "validated": len(checks), "best_validated": _node_values(node, dims),
+                          "validation_cost": float(phis[node].mean()),
+                          "minus_settled_best": d_mean, "standard_error": d_se,
+                          "resolvably_better": bool(resolved)},
+                "budget": budget, "popsize": popsize},
+        settle={"validated": len(s.scores), "equally_good_validated": inside,
+                "grid_decades": st.GRID_DECADES, "best_values": _node_values(s.best, dims),
+                "lowest_cost_validated": s.cost(s.lowest)},
+        cpu_s={k: round(v, 2) for k, v in cpu.items()}, simulations=sims,
+        seconds=time.perf_counter() - t_wall)
 
 
-def _initial_population(params: Params, dims: list[tuple[str, float, float]], popsize: int,
-                        seed: int) -> np.ndarray:
-    """Latin hypercube in the bounds, with the current parameter values as the first member."""
+def _initial_population(dims: list[tuple[str, float, float]], popsize: int, seed: int) -> np.ndarray:
+    """A seeded Latin hypercube in the bounds (``popsize x dims`` members)."""
     from scipy.stats import qmc
 
-    n = popsize * len(dims)
+    n = max(popsize * len(dims), 5)          # scipy's differential evolution needs 5 members or more
     lo = np.array([d[1] for d in dims])
     hi = np.array([d[2] for d in dims])
-    pop = qmc.scale(qmc.LatinHypercube(d=len(dims), seed=seed).random(n), lo, hi)
-    current = []
-    for path, a, b in dims:
-        obj: Any = params
-        for part in path.split("."):
-            obj = getattr(obj, part)
-        v = float(obj)
-        current.append(min(max(math.log10(v), a), b) if v > 0 else a)
-    pop[0] = current
-    return pop
+    return qmc.scale(qmc.LatinHypercube(d=len(dims), seed=seed).random(n), lo, hi)
