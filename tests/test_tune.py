@@ -1,14 +1,18 @@
-"""Robust tuning: seeded draws, a cost that punishes falls and chatter, and a search that
-cannot return something worse than where it started."""
+"""Robust tuning: stratified seeded draws, a cost that punishes falls and chatter with a smooth
+tail, its Monte Carlo standard error, and an answer that does not depend on the search's seed."""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 import pytest
 
 from pipeline.control.controller import control_vector
 from pipeline.sim import core
-from pipeline.tune.robust import Uncertainty, Weights, cost_breakdown, evaluate, make_draws
+from pipeline.tune import settle as st
+from pipeline.tune.robust import (TAIL, Uncertainty, Weights, cost_breakdown, evaluate, influence, make_draws,
+                                  standard_error)
 from pipeline.tune.roa import physical_bound_deg, region_of_attraction
 from pipeline.tune.search import candidate_row, tune
 from tests.conftest import with_overrides
@@ -31,6 +35,21 @@ def test_draws_are_seeded_and_cover_both_signs(adc_params):
     assert not np.array_equal(a.P, make_draws(adc_params, UNC, 16, 8).P)
 
 
+def test_draws_are_stratified_in_what_the_cost_varies_with(adc_params):
+    """A scrambled Sobol' sequence of 2^m points puts exactly one point in each of 2^m equal
+    intervals of every coordinate: 16 draws, 8 starts per side, one |theta0| and one grid
+    offset per sixteenth of their ranges, in each replicate."""
+    d = make_draws(adc_params, UNC, 32, 3, replicates=2)
+    for r in (0, 1):
+        keep = d.replicate == r
+        assert (d.theta0_deg[keep] > 0).sum() == 8
+        size = (np.abs(d.theta0_deg[keep]) - 2.0) / 8.0                  # |theta0| in 2-10 deg, as 0-1
+        np.testing.assert_array_equal(np.sort(np.floor(size * 16)), np.arange(16))
+        np.testing.assert_array_equal(np.sort(np.floor((d.grid_offset[keep] + 0.5) * 16)), np.arange(16))
+    with pytest.raises(ValueError, match="replicates"):
+        make_draws(adc_params, UNC, 30, 3, replicates=4)
+
+
 def test_cost_charges_falls_and_chatter():
     w = Weights()
     M = np.zeros((2, 4, core.NM))
@@ -40,16 +59,38 @@ def test_cost_charges_falls_and_chatter():
     parts = cost_breakdown(M, w)
     assert parts["fell_fraction"][1] == 0.25 and parts["fell_fraction"][0] == 0.0
     assert parts["itae_worst"][1] == w.fall_itae
+    # four draws: the tail (10 %) is the worst draw, the fallen one
+    assert parts["itae_tail"][1] == w.fall_itae
     assert parts["cost"][1] > parts["cost"][0] + w.fall * 0.25
 
 
-def test_search_never_ends_worse_than_the_configured_gains():
-    """The configured values are a member of the initial population and DE keeps its best."""
-    prm = with_overrides("sim.sensing=adc", "sim.duration=3", "control.fd_cutoff_hz=20")
-    draws = make_draws(prm, UNC, 8, 3)
-    res = tune(prm, "smc", draws, mode="paper", budget=2, popsize=3, seed=0)
-    # floating point: the member is 10**log10(v), equal to v within a few ulps
-    assert res.breakdown["cost"] <= res.baseline["cost"] * (1 + 1e-9)
+def test_tail_is_the_mean_of_the_worst_tenth_with_a_fraction_pro_rata():
+    M = np.zeros((1, 25, core.NM))
+    M[0, :, core.ITAE] = np.arange(1.0, 26.0)          # worst 10 % of 25 draws: 2.5 draws
+    parts = cost_breakdown(M, Weights())
+    assert TAIL == 0.10
+    assert parts["itae_tail"][0] == pytest.approx((25 + 24 + 0.5 * 23) / 2.5)
+    assert parts["itae_worst"][0] == 25.0
+
+
+def test_every_term_is_the_mean_of_its_influence_and_the_standing_means_skip_falls():
+    rng = np.random.default_rng(0)
+    M = np.abs(rng.normal(size=(3, 40, core.NM)))
+    M[..., core.FELL] = rng.random((3, 40)) < 0.2
+    M[..., core.UPRIGHT_FRAC] = rng.random((3, 40))
+    phi, parts = influence(M, Weights()), cost_breakdown(M, Weights())
+    for k in phi:
+        np.testing.assert_allclose(phi[k].mean(axis=1), parts[k], rtol=1e-12)
+    stood = M[..., core.FELL] == 0
+    for i in range(3):
+        assert parts["rms_v_after_recovery"][i] == pytest.approx(M[i, stood[i], core.RMS_V_REC].mean())
+
+
+def test_standard_error_from_replicates_and_from_independent_draws():
+    phi = np.array([[1.0, 3.0, 2.0, 6.0]])
+    # two replicates, means 2 and 4: sd sqrt(2), over sqrt(2)
+    assert standard_error(phi, np.array([0, 0, 1, 1]))[0] == pytest.approx(1.0)
+    assert standard_error(phi, np.zeros(4, dtype=int))[0] == pytest.approx(np.std(phi, ddof=1) / 2)
 
 
 def test_batch_evaluation_matches_single_runs(adc_params):
@@ -59,6 +100,65 @@ def test_batch_evaluation_matches_single_runs(adc_params):
     for i in range(4):
         m, _ = core.run(draws.P[i], row, draws.S[i], np.empty((1, core.NR)), False)
         np.testing.assert_array_equal(M[i], m)
+
+
+# ---- settling on a known landscape: a wall on the gentle side of value 0, flat beyond it; a
+# clear minimum in value 1. In grid nodes: J = 10 + ((20 - k0)/10)^2 for k0 < 20, + ((k1 - 50)/5)^2.
+SE = 0.25
+
+
+def _valley(nodes):
+    out = []
+    for k0, k1 in nodes:
+        wall = ((20 - k0) / 10) ** 2 if k0 < 20 else 0.0
+        out.append((10.0 + wall + ((k1 - 50) / 5) ** 2, SE))
+    return out
+
+
+LO, HI = np.array([0, 0]), np.array([100, 100])
+GENTLE = (-1, 1)                   # value 0: a gain (smaller is gentler); value 1: a boundary layer
+
+
+@pytest.mark.parametrize("start", [(90, 10), (30, 90), (60, 60), (21, 47)])
+def test_settle_picks_the_gentlest_equally_good_node_from_any_start_in_the_basin(start):
+    s = st.settle(_valley, [start], LO, HI, GENTLE)
+    # the least cost, 10, is the flat floor; one standard error above it the wall reaches node 15
+    # ((20 - 15) / 10)^2 = 0.25; value 1 stays at its minimum: one node gentler costs 0.04 more
+    assert s.cost(s.best) == 10.0 and s.threshold == 10.0 + SE
+    assert s.pick == (15, 50)
+    assert s.ranges[0] == (15, 100)          # flat to the bound on the aggressive side
+    lo1, hi1 = s.ranges[1]                   # the set is |k1 - 50| <= 2.5
+    assert 48 <= lo1 <= 50 <= hi1 <= 52
+
+
+def test_settle_answer_is_a_function_of_the_cost_not_of_the_start_order():
+    a = st.settle(_valley, [(90, 10), (30, 90)], LO, HI, GENTLE)
+    b = st.settle(_valley, [(30, 90), (90, 10)], LO, HI, GENTLE)
+    assert a.pick == b.pick and a.ranges == b.ranges
+
+
+def test_grid_nodes_are_within_five_percent_of_each_other():
+    """The grid the answers snap to: adjacent nodes differ by 4.7 %, inside the 5 % a value repeats to."""
+    assert 10 ** st.GRID_DECADES - 1 < 0.05
+    assert st.to_node(np.array([math.log10(7.9), math.log10(8.1)])) == (45, 45)
+
+
+def test_tuned_values_do_not_depend_on_the_search_seed():
+    """A reduced problem (3 s runs, 32 validation draws, two generations): two search seeds, the
+    same answer (to the grid node, within 5 %) and the same validation cost (within 1 %)."""
+    prm = with_overrides("sim.sensing=adc", "sim.duration=3", "control.estimator=kalman_model")
+    val = make_draws(prm, UNC, 32, 11, replicates=4)
+    runs = [tune(prm, "pd", make_draws(prm, UNC, 8, seed), val, mode="paper", budget=2, popsize=3, seed=seed,
+                 validation_seed=11, shortlist=3) for seed in (1, 2)]
+    a, b = runs
+    assert a.search["check"]["seed"] != b.search["check"]["seed"]
+    for k in a.values:
+        assert b.values[k] == pytest.approx(a.values[k], rel=0.05)
+        lo, hi = a.equally_good[k]
+        assert lo <= a.values[k] <= hi
+    assert b.breakdown["cost"] == pytest.approx(a.breakdown["cost"], rel=0.01)
+    assert a.breakdown["cost"] <= a.best_cost + a.standard_error + 1e-9    # the pick is in the set
+    assert a.simulations["settle"] > 0 and set(a.cpu_s) >= {"global", "settle", "check", "baselines"}
 
 
 def test_region_of_attraction_is_below_the_physical_bound(params):

@@ -38,7 +38,7 @@ from typing import Callable, Sequence
 import numpy as np
 
 GRID_DECADES = 0.02          # the fixed grid's step in log10: 10**0.02 = 1.047, finer than 5 %
-DESCENT_STEPS = (8, 4, 2)    # the descent's compass steps in grid nodes: 0.16, 0.08, 0.04 decades
+DESCENT_STEPS = (8, 4, 2, 1)  # the descent's compass steps in grid nodes: 0.16 ... 0.02 decades
 WALK_STEPS = (16, 8, 4, 2, 1)  # the pick's steps in grid nodes: 0.32 ... 0.02 decades
 RANGE_STEP = 8               # the range's probe step in grid nodes: 0.16 decades
 
