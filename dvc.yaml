@@ -388,10 +388,12 @@ stages:
           cache: false
 
   # ---- retuning on the identified model (pipeline/tune) -----------------------------------
+  # The paper's gains kept, the estimator (and SMC boundary layer) tuned; this file also costs the
+  # paper's gains as configured and with raw finite differences on the same validation draws.
   tune:
     matrix:
       law: [pd, smc, pid]
-      mode: [tuned, paper]
+      mode: [paper]
     cmd: >-
       rwp tune --controller ${item.law} --mode ${item.mode}
       --friction data/processed/friction.json --motor data/processed/motor.json
@@ -444,6 +446,65 @@ stages:
       - data/processed/tune/${item.law}_${item.mode}.yaml:
           cache: false
 
+  # Gains, estimator and boundary layer retuned: the answer does not depend on where the search
+  # starts, so the paper's gains (control.<law>) are not read and a change of one does not rerun it.
+  retune:
+    matrix:
+      law: [pd, smc, pid]
+      mode: [tuned]
+    cmd: >-
+      rwp tune --controller ${item.law} --mode ${item.mode}
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --out data/processed/tune/${item.law}_${item.mode}.yaml
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/tune.py
+      - pipeline/tune
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.estimator
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward   # the PID's keys the search does not tune
+      - control.pid.integ_max
+      - control.rest
+      - sim
+      - estimate
+      - tune
+    outs:
+      - data/processed/tune/${item.law}_${item.mode}.yaml:
+          cache: false
+
   # ---- simulation (pipeline/sim) on the identified model ----------------------------------
   simulate:        # the paper's gains, ideal sensing: the numerical curves of Figs. 5-8
     cmd: >-
@@ -480,6 +541,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -527,6 +589,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -581,6 +644,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -631,6 +695,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -687,6 +752,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -745,6 +811,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant

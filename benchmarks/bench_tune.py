@@ -1,10 +1,12 @@
-"""Tuning speed: all three laws, robust cost over 64 Monte Carlo draws.
+"""Tuning's CPU: the six tunes of ``dvc.yaml`` (three laws, modes tuned and paper), by phase.
 
-Run: ``python benchmarks/bench_tune.py`` (after ``dvc repro``, so the identified model and
-the tuned estimator noise exist; without them the params.yaml prior is used). Prints JSON
-with the wall time of tuning PD, SMC and PID in ``tuned`` mode with the ``tune`` section of
-params.yaml, each law's robust-ITAE change against the paper's gains and its RMS voltage,
-and the target (at most 120 s on this 2-core machine).
+Run: ``python benchmarks/bench_tune.py`` (after ``dvc repro``, so the identified model and the
+tuned estimator noise exist; without them the params.yaml prior is used). Prints JSON with each
+tune's CPU time (user + sys of this process, all threads) split into its phases (the global
+search on the validation draws' first replicate, the settling on the validation draws, the check
+search, the baselines), the trajectories each simulated, the answer's validation cost and
+standard error, the total, and the target: at most the 296 s of CPU the six tunes of the search
+this replaced took here (main at d701218, ``/usr/bin/time``, a loaded 2-core machine).
 """
 
 from __future__ import annotations
@@ -19,40 +21,50 @@ sys.path.insert(0, str(ROOT))
 
 from pipeline.stages.common import compose_params  # noqa: E402
 
+TARGET_CPU_S = 296.0
+
 
 def main() -> None:
     import dataclasses
 
-    from pipeline.model.identified import read_fit
     from pipeline.tune.identified import identified_model
-    from pipeline.tune.robust import Weights, make_draws
+    from pipeline.tune.robust import make_draws
     from pipeline.tune.search import tune
 
-    est = ROOT / "data/processed/estimator.json"
-    composed = compose_params(ROOT / "params.yaml", override_files=[est] if est.exists() else [])
-    base = composed.params
-    tcfg = base.to_file_dict()["tune"]
-    fr, mo = ROOT / "data/processed/friction.json", ROOT / "data/processed/motor.json"
-    params, unc, _ = identified_model(base, read_fit(fr) if fr.exists() else None,
-                                      read_fit(mo) if mo.exists() else None, tcfg.get("prior", {}))
-    params = params.replace(sim=dataclasses.replace(params.sim, sensing="adc"),
-                            control=dataclasses.replace(params.control, estimator=tcfg["estimator"]))
-    draws = make_draws(params, unc, int(tcfg["draws"]), int(tcfg["seed"]), tuple(tcfg["theta0_range_deg"]),
-                       tuple(tcfg.get("noise_counts_range", (0.0, 0.0))))
-    # warm-up: compile or load the cache outside the timing
-    tune(params, "pd", draws, budget=1, popsize=2, seed=0)
-    out = {"draws": draws.n, "budget": tcfg["budget"], "popsize": tcfg["popsize"], "laws": {}}
-    t0 = time.perf_counter()
+    proc = ROOT / "data/processed"
+    fr, mo, est = proc / "friction.json", proc / "motor.json", proc / "estimator.json"
+    out: dict = {"tunes": {}}
+    total = 0.0
     for law in ("pd", "smc", "pid"):
-        res = tune(params, law, draws, weights=Weights(**tcfg["weights"]), budget=int(tcfg["budget"]),
-                   popsize=int(tcfg["popsize"]), seed=int(tcfg["seed"]))
-        b, p = res.breakdown, res.baseline
-        out["laws"][law] = {"seconds": round(res.seconds, 2), "evaluations": res.n_evaluations,
-                            "robust_itae_change": round(b["robust_itae"] / p["robust_itae"] - 1, 3),
-                            "rms_v": [round(p["rms_v_mean"], 3), round(b["rms_v_mean"], 3)],
-                            "fell_fraction": b["fell_fraction"]}
-    total = time.perf_counter() - t0
-    out.update({"total_s": round(total, 1), "target_s": 120.0, "pass": total <= 120.0})
+        for mode in ("tuned", "paper"):
+            c0 = compose_params(ROOT / "params.yaml")
+            opts = {"sim.sensing": "adc", "control.estimator": c0.params.tune.estimator,
+                    "control.rest.enabled": mode == "tuned"}
+            composed = compose_params(ROOT / "params.yaml", fr if fr.exists() else None,
+                                      mo if mo.exists() else None, [est] if est.exists() else [], options=opts)
+            params, t = composed.params, composed.params.tune
+            fits = composed.identified or {}
+            _, unc, _ = identified_model(params, fits.get("friction"), fits.get("motor"),
+                                         dataclasses.asdict(t.prior))
+            ranges = (tuple(t.theta0_range_deg), tuple(t.noise_counts_range))
+            if not out["tunes"]:      # warm-up: compile or load numba's cache outside the timing
+                d = make_draws(params, unc, 4, 0, *ranges, replicates=2)
+                tune(params, law, d, d, mode=mode, weights=t.weights, budget=1, popsize=2, shortlist=1)
+            cpu0 = time.process_time()
+            draws = make_draws(params, unc, t.draws, t.seed, *ranges)
+            val = make_draws(params, unc, t.validation.draws, t.validation.seed, *ranges,
+                             replicates=t.validation.replicates)
+            res = tune(params, law, draws, val, mode=mode, weights=t.weights, budget=t.budget,
+                       popsize=t.popsize, seed=t.seed, validation_seed=t.validation.seed,
+                       shortlist=t.validation.shortlist)
+            cpu = time.process_time() - cpu0
+            total += cpu
+            out["tunes"][f"{law}_{mode}"] = {"cpu_s": round(cpu, 1), "by_phase_cpu_s": res.cpu_s,
+                                             "simulations": res.simulations,
+                                             "cost": round(res.breakdown["cost"], 2),
+                                             "standard_error": round(res.pick_standard_error, 2),
+                                             "values": {k: float(f"{v:.4g}") for k, v in res.values.items()}}
+    out.update({"total_cpu_s": round(total, 1), "target_cpu_s": TARGET_CPU_S, "pass": total <= TARGET_CPU_S})
     print(json.dumps(out, indent=2))
 
 

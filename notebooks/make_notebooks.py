@@ -80,8 +80,10 @@ NOTEBOOKS = {
         new_code_cell("tunes = loaders.load_tunes(PROC / 'tune')\n"
                       "rows = []\n"
                       "for law, t in tunes['tuned'].items():\n"
-                      "    for which in ('paper_gains_raw_fd', 'paper_gains_as_configured', 'tuned'):\n"
-                      "        rows.append({'law': law, 'gains': which, **t['cost'][which]})\n"
+                      "    p = tunes['paper'][law]['cost']   # the paper's gains, costed on the same draws\n"
+                      "    for which, cost in (('paper_gains_raw_fd', p['paper_gains_raw_fd']),\n"
+                      "                        ('paper_gains_tuned_estimator', p['tuned']), ('tuned', t['cost']['tuned'])):\n"
+                      "        rows.append({'law': law, 'gains': which, **cost})\n"
                       "pd.DataFrame(rows).set_index(['law', 'gains'])[['cost', 'itae_mean', 'itae_worst', 'rms_v_mean', 'fell_fraction']]"),
         new_code_cell("pd.DataFrame({law: {**t['values'], **t['region_of_attraction'], 'search_s': t['search']['seconds']}\n"
                       "              for law, t in tunes['tuned'].items()}).T"),

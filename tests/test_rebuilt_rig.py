@@ -250,7 +250,7 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
         # the Monte Carlo draws spread friction by the new fit's uncertainty
         assert tuned["draws"]["uncertainty"]["Cv"] == fit["Cv_stderr"]
         assert tuned["draws"]["uncertainty"]["Cc"] == fit["Cc_stderr"]
-        deps = {d["path"]: d["md5"] for d in lock[f"tune@{law}-tuned"]["deps"]}
+        deps = {d["path"]: d["md5"] for d in lock[f"retune@{law}-tuned"]["deps"]}
         assert deps["data/processed/friction.json"] == friction_md5
         assert tuned["values"] != old_tunes[law]["values"], f"{law}: the tuned values are the old run's"
         # holding the rod from rest needs G sin(theta0) + Cc < 2 Kt V_max / Ra (docs/model.md

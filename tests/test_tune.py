@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+import yaml
 
 from pipeline.control.controller import control_vector
 from pipeline.sim import core
@@ -144,10 +145,10 @@ def test_grid_nodes_are_within_five_percent_of_each_other():
 
 
 def test_tuned_values_do_not_depend_on_the_search_seed():
-    """A reduced problem (3 s runs, 32 validation draws, two generations): two search seeds, the
+    """A reduced problem (2 s runs, 16 validation draws, two generations): two search seeds, the
     same answer (to the grid node, within 5 %) and the same validation cost (within 1 %)."""
-    prm = with_overrides("sim.sensing=adc", "sim.duration=3", "control.estimator=kalman_model")
-    val = make_draws(prm, UNC, 32, 11, replicates=4)
+    prm = with_overrides("sim.sensing=adc", "sim.duration=2", "control.estimator=kalman_model")
+    val = make_draws(prm, UNC, 16, 11, replicates=2)
     runs = [tune(prm, "pd", make_draws(prm, UNC, 8, seed), val, mode="paper", budget=2, popsize=3, seed=seed,
                  validation_seed=11, shortlist=3) for seed in (1, 2)]
     a, b = runs
@@ -159,6 +160,55 @@ def test_tuned_values_do_not_depend_on_the_search_seed():
     assert b.breakdown["cost"] == pytest.approx(a.breakdown["cost"], rel=0.01)
     assert a.breakdown["cost"] <= a.best_cost + a.standard_error + 1e-9    # the pick is in the set
     assert a.simulations["settle"] > 0 and set(a.cpu_s) >= {"global", "settle", "check", "baselines"}
+
+
+REDUCED = ("--set", "sim.duration=2", "--set", "tune.draws=4", "--set", "tune.budget=1", "--set", "tune.popsize=3",
+           "--set", "tune.validation.draws=8", "--set", "tune.validation.replicates=2",
+           "--set", "tune.validation.shortlist=2")
+
+
+def test_retuned_file_does_not_read_the_paper_gains(tmp_path):
+    """Mode tuned never reads the law's configured gains (dvc.yaml's retune stages do not list them):
+    two very different configured PD gains, the same values and costs, to the bit."""
+    from tests.conftest import ROOT
+    from tests.inprocess import rwp
+
+    got = []
+    for kp in ("15", "40"):
+        path = tmp_path / f"{kp}.yaml"
+        r = rwp("tune", "--controller", "pd", "--mode", "tuned", "--params", ROOT / "params.yaml", "--out", path,
+                *REDUCED, "--set", f"control.pd.kp={kp}", "--set", f"control.pd.kd={kp}")
+        assert r.returncode == 0, r.stderr
+        got.append(yaml.safe_load(path.read_text()))
+    a, b = got
+    assert a["values"] == b["values"] and a["cost"] == b["cost"] and a["equally_good"] == b["equally_good"]
+    assert set(a["cost"]) == {"tuned"}       # the paper's gains are costed in the paper-mode file
+    assert {"standard_error", "best_cost", "rule", "equally_good"} <= set(a)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("law,mode", [("smc", "tuned"), ("pid", "paper")])
+def test_full_size_tune_does_not_depend_on_its_seed(tmp_path, law, mode):
+    """The stage as dvc.yaml runs it, on the committed identification, seeds 1 and 2: every tuned value
+    within 5 % and the validation cost within 1 % (about 60 s of CPU per run)."""
+    from tests.conftest import ROOT
+    from tests.inprocess import rwp
+
+    proc = ROOT / "data/processed"
+    out = {}
+    for seed in (1, 2):
+        path = tmp_path / f"{seed}.yaml"
+        r = rwp("tune", "--controller", law, "--mode", mode, "--friction", proc / "friction.json",
+                "--motor", proc / "motor.json", "--overrides", proc / "estimator.json", "--out", path,
+                "--params", ROOT / "params.yaml", "--set", f"tune.seed={seed}")
+        assert r.returncode == 0, r.stderr
+        out[seed] = yaml.safe_load(path.read_text())
+    a, b = out[1], out[2]
+    for k, v in a["values"].items():
+        assert b["values"][k] == pytest.approx(v, rel=0.05), k
+        assert a["equally_good"][k][0] <= v <= a["equally_good"][k][1]
+    assert b["cost"]["tuned"]["cost"] == pytest.approx(a["cost"]["tuned"]["cost"], rel=0.01)
+    assert a["draws"]["validation"]["seed"] == b["draws"]["validation"]["seed"]
 
 
 def test_region_of_attraction_is_below_the_physical_bound(params):

@@ -49,15 +49,18 @@ def unpublished_parameters(v: Mapping[str, Any], op: Mapping[str, Any],
 
 COST_TERMS = {
     "itae_mean": ("mean ITAE over the draws", "deg s²"),
-    "itae_worst": ("largest ITAE over the draws", "deg s²"),
+    "itae_tail": ("mean of the worst 10 % of the draws' ITAE (CVaR)", "deg s²"),
+    "itae_worst": ("largest ITAE over the draws (reported, not weighted)", "deg s²"),
     "rms_v_mean": ("mean over the draws of (RMS(V_alpha) + RMS(V_beta)) / 2", "V"),
     "fell_fraction": ("share of draws whose rod passes 90 deg (its ITAE counted as fall_itae)", "-"),
     "chatter": ("mean over the draws of max(0, share of control periods at ±12 V − sat_tol)", "-"),
     "iae_mean": ("mean IAE over the draws (reported, not weighted)", "deg s"),
-    "robust_itae": ("w_mean itae_mean + w_worst itae_worst", "deg s²"),
-    "cost": ("J = robust_itae + w_v rms_v_mean + w_fall fell_fraction + w_chatter chatter", "deg s²"),
+    "robust_itae": ("w_mean itae_mean + w_tail itae_tail", "deg s²"),
+    "cost": ("J = robust_itae + w_v rms_v_mean + w_fall fell_fraction + w_chatter chatter + the after-recovery "
+             "terms", "deg s²"),
+    "standard_error": ("the cost's Monte Carlo standard error (the spread of its replicates)", "deg s²"),
 }
-WEIGHT_UNITS = {"itae_mean": "-", "itae_worst": "-", "rms_v": "deg s²/V", "fall": "deg s²", "fall_itae": "deg s²",
+WEIGHT_UNITS = {"itae_mean": "-", "itae_tail": "-", "rms_v": "deg s²/V", "fall": "deg s²", "fall_itae": "deg s²",
                 "chatter": "deg s²", "sat_tol": "-"}
 ESTIMATOR_TERMS = {
     "bias_psd": ("model-aided estimator: random-walk disturbance acceleration, power spectral density", "rad²/s⁵"),

@@ -160,22 +160,30 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
         if not t:
             continue
         c, r, s = t["cost"], t.get("region_of_attraction", {}), t.get("search", {})
-        for which, label in (("paper_gains_raw_fd", "paper gains, raw finite differences"),
-                             ("paper_gains_as_configured", "paper gains, tuned estimator"),
-                             ("tuned", "retuned gains and estimator")):
-            k = c[which]
+        # the paper's gains are costed on the same draws by the paper-mode tune (its tuned estimator)
+        pc = (tunes.get("paper") or {}).get(law, {}).get("cost", {})
+        paper_rows = ((pc["paper_gains_raw_fd"], pc["tuned"]) if "tuned" in pc and "paper_gains_raw_fd" in pc
+                      else (c.get("paper_gains_raw_fd"), c.get("paper_gains_as_configured")))
+        for k, label in zip((*paper_rows, c["tuned"]), ("paper gains, raw finite differences",
+                                                        "paper gains, tuned estimator",
+                                                        "retuned gains and estimator")):
+            if k is None:
+                continue
             rows.append({"Controller": ROW_NAME[law], "gains": label, "cost [deg s²]": k["cost"],
-                         "itae_mean [deg s²]": k["itae_mean"], "itae_worst [deg s²]": k["itae_worst"],
+                         "itae_mean [deg s²]": k["itae_mean"], "itae_tail [deg s²]": k.get("itae_tail"),
+                         "itae_worst [deg s²]": k["itae_worst"],
                          "rms_v_mean [V]": k["rms_v_mean"], "fell_fraction": k["fell_fraction"],
                          "chatter": k["chatter"]})
         roa[law] = {"roa_deg": r.get("roa_deg"), "physical_bound_deg": r.get("physical_bound_deg"),
                     "search_s": s.get("seconds"), "evaluations": s.get("evaluations"),
-                    "values": {k: float(v) for k, v in t["values"].items()}}
+                    "values": {k: float(v) for k, v in t["values"].items()},
+                    "equally_good": t.get("equally_good") or {}, "standard_error": t.get("standard_error")}
     prov = next(iter(tuned.values())).get("provenance", {})
     draws = next(iter(tuned.values())).get("draws", {})
+    draws = draws.get("validation", draws)      # the validation draws the costs are on
     src = (f"{prov.get('source')}, {prov.get('model')} model, {prov.get('sensing')} + {prov.get('estimator')}, "
-           f"{prov.get('allocation')}, {prov.get('rate_hz'):g} Hz; {draws.get('n')} draws of the identified "
-           f"uncertainty, theta0 in {draws.get('theta0_range_deg')} deg (seed {draws.get('seed')})")
+           f"{prov.get('allocation')}, {prov.get('rate_hz'):g} Hz; {draws.get('n')} validation draws of the "
+           f"identified uncertainty, theta0 in {draws.get('theta0_range_deg')} deg (seed {draws.get('seed')})")
     md_cost = write_frame(pd.DataFrame(rows), "Tuning cost and its terms per law (terms defined below)",
                           tab_dir, "tuning_costs")
     from pipeline.report.glossary import cost_terms
@@ -186,11 +194,16 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
                            f"Terms of the tuning cost. Draws: {src}", tab_dir, "tuning_cost_terms")
     roa_rows = [{"Controller": ROW_NAME[law], "tuned values": ", ".join(f"{k.split('.')[-1]} = {v:.4g}"
                                                                       for k, v in d["values"].items()),
+                 "equally good (cost within one standard error of the least)":
+                     ", ".join(f"{k.split('.')[-1]} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in d["equally_good"].items()),
+                 "standard error [deg s²]": d["standard_error"],
                  "region of attraction [deg]": d["roa_deg"], "physical bound [deg]": d["physical_bound_deg"],
-                 "search time [s]": d["search_s"], "evaluations": d["evaluations"]} for law, d in roa.items()]
-    md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values, region of attraction (largest initial angle "
-                         "recovered, simulated) against the physical bound G sin(theta0) + Cc < 2 Kt 12 / Ra, "
-                         "and search time", tab_dir, "tuned_roa")
+                 "search time [s]": d["search_s"]} for law, d in roa.items()]
+    md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values (the gentlest of the equally good: smaller gains, "
+                         "larger boundary layer, smoother estimator), the range of each value whose validation "
+                         "cost is within its Monte Carlo standard error of the least, region of attraction "
+                         "(largest initial angle recovered, simulated) against the physical bound "
+                         "G sin(theta0) + Cc < 2 Kt 12 / Ra, and search time", tab_dir, "tuned_roa")
     lines = ["## Control design: retuned gains against the paper's", "",
              "Each law's gains (and the estimator's noise settings) are retuned on the identified model with the "
              "rig's sensing, minimising a robust cost over draws of the identified uncertainty. The same cost, "

@@ -84,13 +84,17 @@ def run(args: argparse.Namespace) -> int:
     cpu0 = time.process_time()
     tuned = with_values(params, res.values)
     roa = region_of_attraction(tuned, candidate_row(params, args.controller, res.values))
-    # the paper's rig as published: its gains with raw finite differences, on the same draws
-    raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0, "control.rest.enabled": False}
-    as_published = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], validation),
-                                  weights)
-    as_published = {k: float(v[0]) for k, v in as_published.items()}
-    cpu_s = {**res.cpu_s, "region_of_attraction_and_raw_fd": round(time.process_time() - cpu0, 2)}
-    sims = {**res.simulations, "region_of_attraction_and_raw_fd": int(roa["starts"]) + validation.n}
+    cost: dict[str, Any] = {"tuned": {**res.breakdown, "standard_error": res.pick_standard_error}}
+    sims = {**res.simulations, "region_of_attraction": int(roa["starts"])}
+    if args.mode == "paper":
+        # the paper's rig as published: its gains with raw finite differences, on the same draws (mode
+        # tuned never reads the paper's gains: its file does not change when they do)
+        raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0, "control.rest.enabled": False}
+        raw = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], validation), weights)
+        cost["paper_gains_as_configured"] = res.baseline
+        cost["paper_gains_raw_fd"] = {k: float(v[0]) for k, v in raw.items()}
+        sims["region_of_attraction"] += validation.n
+    cpu_s = {**res.cpu_s, "region_of_attraction": round(time.process_time() - cpu0, 2)}
     at_bound = _at_bound(res.values, res.equally_good, args.controller, params, args.mode)
     out = {
         "controller": args.controller,
@@ -100,16 +104,13 @@ def run(args: argparse.Namespace) -> int:
         "overrides": {**res.values, "control.estimator": params.control.estimator,
                       "control.rest.enabled": params.control.rest.enabled},
         # the cost on the validation draws (tune.validation), and its Monte Carlo standard error
-        "cost": {"tuned": {**res.breakdown, "standard_error": res.pick_standard_error},
-                 "paper_gains_as_configured": res.baseline, "paper_gains_raw_fd": as_published},
+        "cost": cost,
         # every tuned value's range over the validated candidates within one standard error of the least
         "equally_good": res.equally_good,
         "standard_error": res.standard_error,
         "best_cost": res.best_cost,
         "rule": res.rule,
         "at_search_bound": at_bound,
-        "improvement_robust_itae": 1 - res.breakdown["robust_itae"] / res.baseline["robust_itae"],
-        "improvement_itae_mean": 1 - res.breakdown["itae_mean"] / res.baseline["itae_mean"],
         "region_of_attraction": roa,
         "search": {**res.search, "settle": res.settle, "seconds": round(res.seconds, 2),
                    "cpu_s": cpu_s, "simulations": sims},
@@ -126,15 +127,14 @@ def run(args: argparse.Namespace) -> int:
         yaml.safe_dump(_plain(out), sort_keys=False)
     if args.out:
         write_text(args.out, text)
-    b, p0 = res.breakdown, res.baseline
-    print(f"{args.controller} ({args.mode}): cost {p0['cost']:.3g} -> {b['cost']:.3g} "
-          f"(+- {res.pick_standard_error:.2g}; least {res.best_cost:.3g} +- {res.standard_error:.2g}), "
-          f"ITAE mean {p0['itae_mean']:.3g} -> {b['itae_mean']:.3g}, tail {p0['itae_tail']:.3g} -> "
-          f"{b['itae_tail']:.3g}, RMS V {p0['rms_v_mean']:.3g} -> {b['rms_v_mean']:.3g}, "
-          f"fell {b['fell_fraction']:.0%}, ROA {roa['roa_deg']:g} deg, {res.seconds:.1f} s, "
-          f"{sum(cpu_s.values()):.0f} s CPU; from {params.sim.recovery_s:g} s: RMS V "
-          f"{b['rms_v_after_recovery']:.3g}, relay {b['relay_switches_per_s']:.3g}/s, upright code "
-          f"{b['upright_code_frac']:.1%}")
+    b = res.breakdown
+    was = "" if not res.baseline else f"the paper's estimator {res.baseline['cost']:.3g} -> "
+    print(f"{args.controller} ({args.mode}): cost {was}{b['cost']:.3g} +- {res.pick_standard_error:.2g} "
+          f"(least {res.best_cost:.3g} +- {res.standard_error:.2g}), ITAE mean {b['itae_mean']:.3g}, tail "
+          f"{b['itae_tail']:.3g}, RMS V {b['rms_v_mean']:.3g}, fell {b['fell_fraction']:.0%}, ROA "
+          f"{roa['roa_deg']:g} deg, {res.seconds:.1f} s, {sum(cpu_s.values()):.0f} s CPU; from "
+          f"{params.sim.recovery_s:g} s: RMS V {b['rms_v_after_recovery']:.3g}, relay "
+          f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
     flat = ", ".join(f"{k} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in res.equally_good.items() if hi > lo * 1.1)
     if flat:
         print(f"  equally good within {res.standard_error:.2g} of the least cost: {flat}")

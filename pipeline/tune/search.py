@@ -94,7 +94,8 @@ def candidate_row(params: Params, law: str, values: dict[str, float]) -> np.ndar
 class TuneResult:
     """A tuning run's answer, its validation cost, the equally good set and where the time went.
 
-    ``breakdown`` and ``baseline`` are cost terms on the validation draws;
+    ``breakdown`` and ``baseline`` (the paper's gains as configured; mode ``paper`` only: mode
+    ``tuned`` never reads the paper's gains) are cost terms on the validation draws;
     ``equally_good`` maps each tuned value to the range ``[lo, hi]`` of that value
     over the validated candidates whose cost is within ``standard_error`` of the best.
     """
@@ -243,8 +244,11 @@ def tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: str
 
     t0 = time.process_time()
     values = _node_values(s.pick, dims)
-    M = evaluate(np.stack([candidate_row(params, law, values), candidate_row(params, law, {})]), validation)
-    sims["baselines"] += 2 * validation.n
+    rows = [candidate_row(params, law, values)]
+    if mode == "paper":       # the paper's gains as configured, beside their tuned estimator
+        rows.append(candidate_row(params, law, {}))
+    M = evaluate(np.stack(rows), validation)
+    sims["baselines"] += len(rows) * validation.n
     parts = cost_breakdown(M, weights)
     pick_se = float(standard_error(influence(M[:1], weights)["cost"], validation.replicate)[0])
     cpu["baselines"] = time.process_time() - t0
@@ -254,7 +258,7 @@ def tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: str
     return TuneResult(
         law=law, mode=mode, values=values,
         breakdown={k: float(v[0]) for k, v in parts.items()},
-        baseline={k: float(v[1]) for k, v in parts.items()},
+        baseline={k: float(v[1]) for k, v in parts.items()} if mode == "paper" else {},
         standard_error=s.standard_error, best_cost=s.cost(s.best), pick_standard_error=pick_se,
         equally_good=equally, rule=RULE,
         search={"global": {"seed": validation_seed, "draws": "the validation draws' first replicate",
