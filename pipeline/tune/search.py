@@ -132,10 +132,20 @@ def _node_values(node: st.Index, dims: list[tuple[str, float, float]]) -> dict[s
     return {path: float(10.0 ** (k * st.GRID_DECADES)) for (path, _, _), k in zip(dims, node)}
 
 
-def tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: str = "tuned",
-         weights: Weights = Weights(), budget: int = 7, popsize: int = 4, seed: int = 0,
-         validation_seed: int = 0, shortlist: int = 6,
-         progress: Callable[[str, int, float], None] | None = None) -> TuneResult:
+def tune(params: Params, law: str, draws: Draws, validation: Draws, **kw: Any) -> TuneResult:
+    """:func:`_tune` with one BLAS thread: each candidate's estimator solves a 3 x 3 Riccati
+    equation, a fraction of a millisecond on one thread, where a pool of threads on a shared
+    machine took 50 ms each (half of a small tune's time); the simulations run in numba's threads."""
+    from threadpoolctl import threadpool_limits
+
+    with threadpool_limits(1, user_api="blas"):
+        return _tune(params, law, draws, validation, **kw)
+
+
+def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: str = "tuned",
+          weights: Weights = Weights(), budget: int = 7, popsize: int = 4, seed: int = 0,
+          validation_seed: int = 0, shortlist: int = 6,
+          progress: Callable[[str, int, float], None] | None = None) -> TuneResult:
     """Minimise the robust cost of ``law``: settle the answer on ``validation``, check it with a search on ``draws``.
 
     Two differential evolutions of the same size run: one on the validation draws'
