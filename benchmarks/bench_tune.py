@@ -3,7 +3,7 @@
 Run: ``python benchmarks/bench_tune.py`` (after ``dvc repro``, so the identified model and the
 tuned estimator noise exist; without them the params.yaml prior is used). Prints JSON with each
 tune's CPU time (user + sys of this process, all threads) split into its phases (the global
-search on the validation draws' first replicate, the settling on the validation draws, the check
+search on the validation draws' first replicates, the settling on the validation draws, the check
 search, the baselines), the trajectories each simulated, the answer's validation cost and
 standard error, the total, and the target: at most the 296 s of CPU the six tunes of the search
 this replaced took here (main at d701218, ``/usr/bin/time``, a loaded 2-core machine).
@@ -56,7 +56,7 @@ def main() -> None:
                              replicates=t.validation.replicates)
             res = tune(params, law, draws, val, mode=mode, weights=t.weights, budget=t.budget,
                        popsize=t.popsize, seed=t.seed, validation_seed=t.validation.seed,
-                       shortlist=t.validation.shortlist)
+                       shortlist=t.validation.shortlist, search_replicates=t.validation.search_replicates)
             cpu = time.process_time() - cpu0
             total += cpu
             out["tunes"][f"{law}_{mode}"] = {"cpu_s": round(cpu, 1), "by_phase_cpu_s": res.cpu_s,

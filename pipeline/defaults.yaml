@@ -82,17 +82,18 @@ sim:
 tune:                # robust retuning (rwp tune)
   estimator: kalman_model  # the estimator tuned with the gains (fd | kalman | kalman_model)
   # The answer is settled on validation draws that do not depend on `seed` (docs/model.md
-  # section 5): a global search on their first replicate, a descent on a fixed log grid, and the
-  # gentlest value within one standard error of the least cost; a second search, seeded by
+  # section 5.1): a global search on their first replicates, a descent on a fixed log grid, and
+  # the gentlest value within one standard error of the least cost; a second search, seeded by
   # `seed` on draws of its own, checks it.
   draws: 32          # Monte Carlo draws per candidate of the check search (seeded by `seed`)
   seed: 1            # the check search's seed
-  budget: 7          # generations of each differential evolution
+  budget: 8          # generations of the global search (the check search: half as many)
   popsize: 4         # population = popsize x number of tuned parameters
   validation:
     draws: 256       # replicates x a scrambled Sobol' sequence: the cost the answer is settled and reported on
     replicates: 8    # independent scrambles: the cost's Monte Carlo standard error from their spread
     seed: 7919       # the validation draws' (and the global search's) seed
+    search_replicates: 1  # the global search runs on the first replicates (32 draws each)
     shortlist: 6     # a search's best grid nodes validated
   theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
   noise_counts_range: [0.0, 0.3]  # ADC noise drawn per trial [counts, 1 sigma]: not identified

@@ -315,6 +315,7 @@ class TuneValidation:
     draws: PosInt = 256          # in all: replicates x a scrambled Sobol' sequence each
     replicates: PosInt = 8       # independent scrambles: the cost's standard error from their spread
     seed: Int = 7919             # the validation draws' and the global search's seed (not tune.seed)
+    search_replicates: PosInt = 1  # the global search runs on the first replicates
     shortlist: PosInt = 6        # a search's best grid nodes validated
 
 
@@ -325,7 +326,7 @@ class Tune:
     estimator: Literal["fd", "kalman", "kalman_model"] = "kalman_model"
     draws: PosInt = 32           # the check search's draws (seeded by seed)
     seed: Int = 1                # the check search's seed: the answer does not depend on it
-    budget: PosInt = 7           # generations of each differential evolution
+    budget: PosInt = 8           # generations of the global search (the check: half as many)
     popsize: PosInt = 4          # population = popsize x the tuned dimensions
     validation: TuneValidation = field(default_factory=TuneValidation)
     theta0_range_deg: tuple[Num, Num] = (2.0, 10.0)

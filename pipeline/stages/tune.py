@@ -78,7 +78,8 @@ def run(args: argparse.Namespace) -> int:
 
     res = tune(params, args.controller, draws, validation, mode=args.mode, weights=weights,
                budget=tcfg.budget, popsize=tcfg.popsize, seed=tcfg.seed, validation_seed=val.seed,
-               shortlist=val.shortlist, progress=progress)
+               shortlist=val.shortlist, search_replicates=min(val.search_replicates, val.replicates),
+               progress=progress)
     bar.close()
 
     cpu0 = time.process_time()

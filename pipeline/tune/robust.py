@@ -93,12 +93,12 @@ class Draws:
     def n(self) -> int:
         return self.P.shape[0]
 
-    def replicate_subset(self, r: int) -> "Draws":
-        """The draws of replicate ``r`` alone (one scrambled sequence, balanced in itself)."""
-        keep = self.replicate == r
+    def first_replicates(self, r: int) -> "Draws":
+        """The draws of the first ``r`` replicates (each a scrambled sequence, balanced in itself)."""
+        keep = self.replicate < r
         return Draws(P=self.P[keep], S=self.S[keep], theta0_deg=self.theta0_deg[keep],
                      grid_offset=self.grid_offset[keep], replicate=self.replicate[keep],
-                     info={**self.info, "n": int(keep.sum()), "replicates": 1, "of_replicate": r})
+                     info={**self.info, "n": int(keep.sum()), "replicates": r})
 
 
 # the Sobol' coordinates of one draw

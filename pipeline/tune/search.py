@@ -144,12 +144,12 @@ def tune(params: Params, law: str, draws: Draws, validation: Draws, **kw: Any) -
 
 def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: str = "tuned",
           weights: Weights = Weights(), budget: int = 7, popsize: int = 4, seed: int = 0,
-          validation_seed: int = 0, shortlist: int = 6,
+          validation_seed: int = 0, shortlist: int = 6, search_replicates: int = 1,
           progress: Callable[[str, int, float], None] | None = None) -> TuneResult:
     """Minimise the robust cost of ``law``: settle the answer on ``validation``, check it with a search on ``draws``.
 
-    Two differential evolutions of the same size run: one on the validation draws'
-    first replicate, seeded by ``validation_seed``, whose best ``shortlist`` grid
+    Two differential evolutions run: one on the validation draws'
+    first ``search_replicates`` replicates, seeded by ``validation_seed``, whose best ``shortlist`` grid
     nodes start the settling (:func:`pipeline.tune.settle.settle`); and one on the
     search draws, seeded by ``seed``, whose best ``shortlist`` nodes are validated as a
     check. The check's best replaces the settled one's start only when it is *resolvably*
@@ -164,11 +164,13 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
     validation : Draws
         The draws the answer is settled and its cost reported on (seeded by ``validation_seed``).
     budget : int
-        Generations of each differential evolution (``maxiter``).
+        Generations of the global differential evolution (``maxiter``); the check runs half as many.
     popsize : int
         Population multiplier (scipy's ``popsize``: ``popsize x n_dims`` candidates).
     shortlist : int
         The global search's best distinct grid nodes validated as starts of the settling.
+    search_replicates : int
+        The validation replicates the global search runs on.
     progress : callable, optional
         Called with (phase, step, best cost) after each generation or validation batch.
     """
@@ -181,7 +183,7 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
     def rows_of(X: np.ndarray) -> np.ndarray:
         return np.stack([candidate_row(params, law, _decode(x, dims)) for x in X])
 
-    def search(on: Draws, phase: str, de_seed: int) -> Any:
+    def search(on: Draws, phase: str, de_seed: int, generations: int) -> Any:
         generation = 0
 
         def objective(X: np.ndarray) -> np.ndarray:
@@ -196,7 +198,7 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
                 progress(phase, generation, float(intermediate_result.fun))
 
         t0 = time.process_time()
-        res = differential_evolution(objective, bounds, maxiter=budget, popsize=popsize, seed=de_seed,
+        res = differential_evolution(objective, bounds, maxiter=generations, popsize=popsize, seed=de_seed,
                                      vectorized=True, updating="deferred", polish=False, tol=0.0,
                                      init=_initial_population(dims, popsize, de_seed), callback=callback,
                                      mutation=(0.5, 1.0), recombination=0.7)
@@ -230,12 +232,12 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
         return out
 
     scores: dict[st.Index, tuple[float, float]] = {}
-    glob = search(validation.replicate_subset(0), "global", validation_seed)
+    glob = search(validation.first_replicates(search_replicates), "global", validation_seed, budget)
     ranked = np.argsort(glob.population_energies, kind="stable")
     starts = list(dict.fromkeys(st.to_node(glob.population[i]) for i in ranked))[:shortlist]
     s = settle_from(starts)
 
-    chk = search(draws, "check", seed)
+    chk = search(draws, "check", seed, max(1, budget // 2))
     t0 = time.process_time()
     ranked = np.argsort(chk.population_energies, kind="stable")
     checks = list(dict.fromkeys(tuple(int(v) for v in np.clip(st.to_node(chk.population[i]), lo, hi))
@@ -271,7 +273,8 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
         baseline={k: float(v[1]) for k, v in parts.items()} if mode == "paper" else {},
         standard_error=s.standard_error, best_cost=s.cost(s.best), pick_standard_error=pick_se,
         equally_good=equally, rule=RULE,
-        search={"global": {"seed": validation_seed, "draws": "the validation draws' first replicate",
+        search={"global": {"seed": validation_seed,
+                           "draws": f"the validation draws' first {search_replicates} replicates",
                            "generations": glob.generations, "evaluations": int(glob.nfev),
                            "best_cost": float(glob.fun), "shortlist": shortlist},
                 "check": {"seed": seed, "draws": draws.n, "generations": chk.generations,

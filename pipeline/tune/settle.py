@@ -20,7 +20,7 @@ are within the 5 % a tuned value is reproduced to), by three deterministic steps
    ``J* + se*``; of the moves that do, the lowest cost goes first. A value whose
    move leaves the set stops for that step size.
 3. **Range**: from the pick, each value alone toward its aggressive side, by
-   ``RANGE_STEP`` nodes until the cost leaves the set. ``equally_good`` is, per
+   ``RANGE_STEP`` nodes (0.32 decades) until the cost leaves the set. ``equally_good`` is, per
    value, the range over every validated candidate inside the set.
 
 If any candidate validated on the way costs less than ``J*``, the descent starts
@@ -40,7 +40,7 @@ import numpy as np
 GRID_DECADES = 0.02          # the fixed grid's step in log10: 10**0.02 = 1.047, finer than 5 %
 DESCENT_STEPS = (8, 4, 2, 1)  # the descent's compass steps in grid nodes: 0.16 ... 0.02 decades
 WALK_STEPS = (16, 8, 4, 2, 1)  # the pick's steps in grid nodes: 0.32 ... 0.02 decades
-RANGE_STEP = 8               # the range's probe step in grid nodes: 0.16 decades
+RANGE_STEP = 16              # the range's probe step in grid nodes: 0.32 decades
 
 Index = tuple[int, ...]
 Scorer = Callable[[Sequence[Index]], Sequence[tuple[float, float]]]   # nodes -> (cost, standard error)
