@@ -186,6 +186,18 @@ def test_retuned_file_does_not_read_the_paper_gains(tmp_path):
     assert {"standard_error", "best_cost", "rule", "equally_good"} <= set(a)
 
 
+def test_validation_draws_that_do_not_split_into_replicates_are_one_line_and_exit_2(tmp_path):
+    from tests.conftest import ROOT
+    from tests.inprocess import rwp
+
+    out = tmp_path / "t.yaml"
+    r = rwp("tune", "--controller", "pd", "--params", ROOT / "params.yaml", "--out", out,
+            "--set", "tune.validation.draws=30", "--set", "tune.validation.replicates=4")
+    assert r.returncode == 2 and not out.exists()
+    assert len(r.stderr.strip().splitlines()) == 1 and "tune.validation.draws = 30" in r.stderr
+    assert "Traceback" not in r.stderr
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("law,mode", [("smc", "tuned"), ("pid", "paper")])
 def test_full_size_tune_does_not_depend_on_its_seed(tmp_path, law, mode):
