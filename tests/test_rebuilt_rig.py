@@ -48,6 +48,9 @@ CHEAP_PARAMS = {
     "tune.draws": "4",        # Monte Carlo draws per candidate
     "tune.budget": "1",       # generations of differential evolution
     "tune.popsize": "3",      # x the tuned dimensions (2 at least): scipy wants 5 members or more
+    "tune.validation.draws": "4",        # the draws the answer is settled on: 2 replicates of 2
+    "tune.validation.replicates": "2",
+    "tune.validation.shortlist": "2",
 }
 # the README's re-fit: the previous fit named, the rig rebuilt; then the cheap configuration
 EDITS = {"report.previous_fit.friction": "data/previous_fit/friction.json",
