@@ -38,6 +38,7 @@ import termios
 import threading
 import tty
 from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 
@@ -86,6 +87,8 @@ class FaultProxy:
     upstream: str
     schedule: Schedule
     applied: list[Applied] = field(default_factory=list)
+    eligible: Callable[[P.Telemetry], bool] | None = None   # which mode frames the schedule counts (default all)
+    keep_log: bool = False      # log every mode frame the rig sent (``log``) and which were harmed (``gone``)
 
     def __post_init__(self) -> None:
         self.rng = np.random.default_rng(self.schedule.seed + 1)
@@ -95,7 +98,13 @@ class FaultProxy:
         tty.setraw(self.slave)
         self.path = os.ttyname(self.slave)
         self.framer = P.Decoder()
-        self.index = 0            # mode TELEMETRY frames seen
+        self.index = 0            # mode TELEMETRY frames seen (that are ``eligible``)
+        self.log: list[tuple[int, ...]] = []
+        self.gone: list[int] = []   # positions in ``log`` of frames the host cannot receive intact
+        self.skipped: dict[int, int] = {}   # position in ``log`` -> frames the rig itself skipped before it
+        self.upstream_lost = 0      # frames the rig did not send (its sequence numbers jump): not ours
+        self._seq: int | None = None
+        self._pending_skip = 0
         self.deferred: str | None = None
         self.closed = False
         self._stop = threading.Event()
@@ -128,9 +137,22 @@ class FaultProxy:
 
     def _process(self, frame: bytes, f: P.Frame) -> bytes:
         """The bytes to forward for one frame of the rig's stream."""
+        if self._seq is not None:          # a rig that falls behind skips frames (its own loss, counted apart)
+            skip = (f.seq - self._seq - 1) & 0xFF
+            self.upstream_lost += skip
+            self._pending_skip += skip
+        self._seq = f.seq
         if self.closed:
             return b""
         if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
+            return frame
+        t = P.Telemetry.unpack(f.payload)
+        if self.keep_log:
+            if self._pending_skip:
+                self.skipped[len(self.log)] = self._pending_skip
+                self._pending_skip = 0
+            self.log.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags))
+        if self.eligible is not None and not self.eligible(t):
             return frame
         kind = self.deferred or self.schedule.at.get(self.index)
         self.deferred = None
@@ -156,6 +178,8 @@ class FaultProxy:
                 return b""
             if kind is not None:
                 self.applied.append(Applied(kind, self.index, f.seq, tick))
+                if self.keep_log and EFFECT[kind][0]:
+                    self.gone.append(len(self.log) - 1)
         self.index += 1
         return out
 
