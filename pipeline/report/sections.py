@@ -197,14 +197,14 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
                            f"Terms of the tuning cost. Draws: {src}", tab_dir, "tuning_cost_terms")
     roa_rows = [{"Controller": ROW_NAME[law], "tuned values": ", ".join(f"{k.split('.')[-1]} = {v:.4g}"
                                                                       for k, v in d["values"].items()),
-                 "equally good (cost within one standard error of the least)":
+                 "equally good (cost within one standard error of the minimum)":
                      ", ".join(f"{k.split('.')[-1]} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in d["equally_good"].items()),
                  "standard error [deg s²]": d["standard_error"],
                  "region of attraction [deg]": d["roa_deg"], "physical bound [deg]": d["physical_bound_deg"],
                  "search time [s]": d["search_s"]} for law, d in roa.items()]
     md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values (the gentlest of the equally good: smaller gains, "
                          "larger boundary layer, smoother estimator), the range of each value whose validation "
-                         "cost is within its Monte Carlo standard error of the least, region of attraction "
+                         "cost is within its Monte Carlo standard error of the settled minimum, region of attraction "
                          "(largest initial angle recovered, simulated) against the physical bound "
                          "G sin(theta0) + Cc < 2 Kt 12 / Ra, and search time", tab_dir, "tuned_roa")
     lines = ["## Control design: retuned gains against the paper's", "",

@@ -106,7 +106,8 @@ def run(args: argparse.Namespace) -> int:
                       "control.rest.enabled": params.control.rest.enabled},
         # the cost on the validation draws (tune.validation), and its Monte Carlo standard error
         "cost": cost,
-        # every tuned value's range over the validated candidates within one standard error of the least
+        # every tuned value's range over the validated candidates within one standard error of the
+        # descent's minimum (best_cost; the walk to the pick may pass lower: search.settle)
         "equally_good": res.equally_good,
         "standard_error": res.standard_error,
         "best_cost": res.best_cost,
@@ -131,14 +132,14 @@ def run(args: argparse.Namespace) -> int:
     b = res.breakdown
     was = "" if not res.baseline else f"the paper's estimator {res.baseline['cost']:.3g} -> "
     print(f"{args.controller} ({args.mode}): cost {was}{b['cost']:.3g} +- {res.pick_standard_error:.2g} "
-          f"(least {res.best_cost:.3g} +- {res.standard_error:.2g}), ITAE mean {b['itae_mean']:.3g}, tail "
+          f"(the descent's minimum {res.best_cost:.3g} +- {res.standard_error:.2g}), ITAE mean {b['itae_mean']:.3g}, tail "
           f"{b['itae_tail']:.3g}, RMS V {b['rms_v_mean']:.3g}, fell {b['fell_fraction']:.0%}, ROA "
           f"{roa['roa_deg']:g} deg, {res.seconds:.1f} s, {sum(cpu_s.values()):.0f} s CPU; from "
           f"{params.sim.recovery_s:g} s: RMS V {b['rms_v_after_recovery']:.3g}, relay "
           f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
     flat = ", ".join(f"{k} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in res.equally_good.items() if hi > lo * 1.1)
     if flat:
-        print(f"  equally good within {res.standard_error:.2g} of the least cost: {flat}")
+        print(f"  equally good within {res.standard_error:.2g} of that minimum: {flat}")
     check = res.search["check"]
     if check["resolvably_better"]:
         print(f"rwp: warning: tune {args.controller} ({args.mode}): the check search (tune.seed = "

@@ -118,10 +118,10 @@ class TuneResult:
 
 
 RESOLVE_Z = 2.0   # the check replaces the settled start only when better by this many paired standard errors
-RULE = ("the gentlest equally good answer: from the least validation cost on a fixed log10 grid of "
+RULE = ("the gentlest equally good answer: from a local minimum of the validation cost on a fixed log10 grid of "
         f"{st.GRID_DECADES:g} decades, each value moved in turn toward a lower loop bandwidth (smaller gains, "
         "process noise and cut-off; larger boundary layer and measurement variance) while the cost stays "
-        "within one Monte Carlo standard error of the least")
+        "within one Monte Carlo standard error of that minimum")
 
 
 def _decode(x: np.ndarray, dims: list[tuple[str, float, float]]) -> dict[str, float]:

@@ -8,23 +8,23 @@ on *validation draws* that do not depend on the search's seed, on a fixed grid
 of ``GRID_DECADES`` in ``log10`` of every value (4.7 %: two answers one node apart
 are within the 5 % a tuned value is reproduced to), by three deterministic steps:
 
-1. **Descend**: from the search's best candidate, compass search on the grid
-   (steps of ``STEPS`` nodes, largest first): move to the lowest neighbour while it
-   lowers the cost; halve the step when none does. Its end is a local minimum
-   ``J*`` with standard error ``se*``.
+1. **Descend**: from the best of the search's validated candidates, compass search
+   on the grid (steps of ``DESCENT_STEPS`` nodes, largest first): move to the lowest
+   neighbour while it lowers the cost; halve the step when none does. Its end is a
+   local minimum ``J*`` of the grid with standard error ``se*``.
 2. **Pick the gentlest equally good value** (the one-standard-error rule): from
-   there, move one value at a time, by the same steps, in its *gentle* direction
+   there, each value in turn (in a fixed order) as far in its *gentle* direction
    (smaller gains, process noise and cut-off; a larger boundary layer and
    measurement variance: a lower loop bandwidth, less noise and heat on the rig,
-   more margin for what the model leaves out) as long as the cost stays within
-   ``J* + se*``; of the moves that do, the lowest cost goes first. A value whose
-   move leaves the set stops for that step size.
+   more margin for what the model leaves out) as the cost stays within
+   ``J* + se*``, by steps of ``WALK_STEPS`` nodes, a smaller one after a step
+   that leaves the set.
 3. **Range**: from the pick, each value alone toward its aggressive side, by
    ``RANGE_STEP`` nodes (0.32 decades) until the cost leaves the set. ``equally_good`` is, per
    value, the range over every validated candidate inside the set.
 
-If any candidate validated on the way costs less than ``J*``, the descent starts
-again from it (and so the pick), so ``J*`` is the least cost seen. Every
+The walk may pass a node lower than ``J*`` (it is recorded, ``lowest``); the set
+stays the one of ``J*``, so the answer is a function of where the descent ends. Every
 tie is broken by the candidates' fixed order. Nothing here draws a random number:
 the same validation cost gives the same answer on any machine, whatever the
 search's path was, as long as the search's best lies in the same basin.
