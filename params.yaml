@@ -91,7 +91,7 @@ tune:                # robust retuning (rwp tune)
   # section 5.1): a global search on their first replicates, a descent on a fixed log grid, and
   # the gentlest value within one standard error of the least cost; a second search, seeded by
   # `seed` on draws of its own, checks it.
-  draws: 32          # Monte Carlo draws per candidate of the check search (seeded by `seed`)
+  draws: 16          # Monte Carlo draws per candidate of the check search (seeded by `seed`)
   seed: 1            # the check search's seed
   budget: 8          # generations of the global search (the check search: half as many)
   popsize: 4         # population = popsize x number of tuned parameters
@@ -100,7 +100,7 @@ tune:                # robust retuning (rwp tune)
     replicates: 8    # independent scrambles: the cost's Monte Carlo standard error from their spread
     seed: 7919       # the validation draws' (and the global search's) seed
     search_replicates: 1  # the global search runs on the first replicates (32 draws each)
-    shortlist: 6     # a search's best grid nodes validated
+    shortlist: 6     # the global search's best grid nodes validated (the check's: 2)
   theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
   noise_counts_range: [0.0, 0.3]  # ADC noise drawn per trial [counts, 1 sigma]: not identified
   weights:           # J = itae_mean mean + itae_tail CVaR10% + rms_v RMS + fall + chatter terms

@@ -331,7 +331,7 @@ class TuneValidation:
     replicates: PosInt = 8       # independent scrambles: the cost's standard error from their spread
     seed: Int = 7919             # the validation draws' and the global search's seed (not tune.seed)
     search_replicates: PosInt = 1  # the global search runs on the first replicates
-    shortlist: PosInt = 6        # a search's best grid nodes validated
+    shortlist: PosInt = 6        # the global search's best grid nodes validated
 
 
 @section
@@ -339,7 +339,7 @@ class Tune:
     """Robust retuning (``rwp tune``)."""
 
     estimator: Literal["fd", "kalman", "kalman_model"] = "kalman_model"
-    draws: PosInt = 32           # the check search's draws (seeded by seed)
+    draws: PosInt = 16           # the check search's draws (seeded by seed)
     seed: Int = 1                # the check search's seed: the answer does not depend on it
     budget: PosInt = 8           # generations of the global search (the check: half as many)
     popsize: PosInt = 4          # population = popsize x the tuned dimensions

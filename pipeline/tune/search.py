@@ -117,6 +117,7 @@ class TuneResult:
     seconds: float                         # wall time [s]
 
 
+CHECK_SHORTLIST = 2   # the check search's best nodes validated
 RESOLVE_Z = 2.0   # the check replaces the settled start only when better by this many paired standard errors
 RULE = ("the gentlest equally good answer: from a local minimum of the validation cost on a fixed log10 grid of "
         f"{st.GRID_DECADES:g} decades, each value moved in turn toward a lower loop bandwidth (smaller gains, "
@@ -151,7 +152,7 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
     Two differential evolutions run: one on the validation draws'
     first ``search_replicates`` replicates, seeded by ``validation_seed``, whose best ``shortlist`` grid
     nodes start the settling (:func:`pipeline.tune.settle.settle`); and one on the
-    search draws, seeded by ``seed``, whose best ``shortlist`` nodes are validated as a
+    search draws, seeded by ``seed``, whose best ``CHECK_SHORTLIST`` nodes are validated as a
     check. The check's best replaces the settled one's start only when it is *resolvably*
     better on the validation draws (by more than ``RESOLVE_Z`` paired standard
     errors): then the settled answer was not the problem's, and the output says so.
@@ -241,7 +242,7 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
     t0 = time.process_time()
     ranked = np.argsort(chk.population_energies, kind="stable")
     checks = list(dict.fromkeys(tuple(int(v) for v in np.clip(st.to_node(chk.population[i]), lo, hi))
-                                for i in ranked))[:shortlist]
+                                for i in ranked))[:CHECK_SHORTLIST]
     new = [n for n in checks if n not in phis]
     if new:
         scores.update(zip(new, score(new)))
