@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from pipeline.control.lqr import design
-from pipeline.io import sha256
+from pipeline.io import rounded, sha256
 from pipeline.model.linear import linearise
 from pipeline.stages.common import compose_params
 from tests import inprocess
@@ -43,7 +43,8 @@ def test_the_module_json_and_mat_hold_the_identified_linearisation(exported):
     lin = json.loads((out / "linear.json").read_text())
     composed = compose_params(ROOT / "params.yaml", FRICTION, MOTOR)
     want = linearise(composed.params)
-    np.testing.assert_array_equal(lin["A"], want.A.tolist())
+    # the files hold every number at the project's written precision (pipeline.io.rounded)
+    np.testing.assert_array_equal(lin["A"], rounded(want.A.tolist()))
     mat = loadmat(out / "linear.mat")
     mod = _module(out / "rwp_plant.py")
     for key in ("A", "B", "C", "D"):
@@ -56,7 +57,7 @@ def test_the_module_json_and_mat_hold_the_identified_linearisation(exported):
     np.testing.assert_allclose(num.B, want.B, atol=1e-6 * np.abs(want.B).max())
     assert mod.linear().nstates == 4 and [s["unit"] for s in lin["states"]] == ["rad", "rad/s", "rad/s", "rad/s"]
     # the identified values, not the paper's: the fitted Cv is in the module's parameters
-    assert mod.PARAMS["Cv"] == json.loads(FRICTION.read_text())["Cv"] != 0.0031
+    assert mod.PARAMS["Cv"] == rounded(json.loads(FRICTION.read_text())["Cv"]) != 0.0031
 
 
 def test_every_file_says_where_it_came_from(exported):
@@ -66,13 +67,13 @@ def test_every_file_says_where_it_came_from(exported):
     assert src["fits"]["friction"]["file"] == str(FRICTION) and src["fits"]["friction"]["sha256"] == sha256(FRICTION)
     assert src["fits"]["motor"]["sha256"] == sha256(MOTOR)
     assert src["model"] == "lagrange" and src["allocation"] == "equal_torque"
-    assert src["identified_values"]["friction.Cv"] == json.loads(FRICTION.read_text())["Cv"]
+    assert src["identified_values"]["friction.Cv"] == rounded(json.loads(FRICTION.read_text())["Cv"])
     assert lin["operating_point"]["x"] == [0.0] * 4 and "Coulomb" in lin["neglected"][0]
     mod = _module(out / "rwp_plant.py")
     assert mod.PROVENANCE["fits"]["motor"]["sha256"] == sha256(MOTOR)
     lqr = json.loads((out / "lqr.json").read_text())
     want = design(compose_params(ROOT / "params.yaml", FRICTION, MOTOR).params)
-    assert (lqr["gains"]["k_theta"], lqr["gains"]["k_theta_dot"]) == want.gains
+    assert [lqr["gains"]["k_theta"], lqr["gains"]["k_theta_dot"]] == rounded(list(want.gains))
     assert lqr["sampled"]["stable"] and lqr["source"]["fits"] == src["fits"]
     assert "k_theta" in res.stdout and res.stderr == ""
 

@@ -437,10 +437,10 @@ def test_a_full_disk_when_finalising_keeps_a_recoverable_partial_pair(tmp_path, 
 
     real = rawfile.write_json
 
-    def write_json(path, obj):
+    def write_json(path, obj, **kwargs):
         if Path(path).name.endswith(".meta.json") and not Path(path).name.startswith("."):
             raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
-        return real(path, obj)
+        return real(path, obj, **kwargs)
 
     monkeypatch.setattr(rawfile, "write_json", write_json)
     out, _ = _capture(tmp_path, Request("drop", 1.0), "fin.csv")

@@ -25,7 +25,7 @@ from typing import Any
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set, sha256, sidecar_path, write_json, write_text
+from pipeline.io import output_set, rounded, sha256, sidecar_path, write_json, write_text
 
 MODULE = "rwp_plant.py"
 
@@ -125,7 +125,9 @@ def run(args: argparse.Namespace) -> int:
         raise UserError(msg)
     lqr = design(params)
     lqr_doc = {**lqr.to_dict(), "source": prov}
-    matrices = {k: np.asarray(lin_doc[k], float) for k in ("A", "B", "C", "D")}
+    # at the written precision of every number the project writes (the JSON's, the module's), so the
+    # three files agree and a CPU's last-bit noise cannot change the .mat's bytes
+    matrices = {k: np.asarray(rounded(lin_doc[k]), float) for k in ("A", "B", "C", "D")}
     module = iosys_source(iosys_params(params), {k: lin_doc[k] for k in ("A", "B", "C", "D")},
                           {k: prov[k] for k in ("made_by", "data_source", "model", "params_file", "params_sha256")}
                           | {"fits": {k: {"file": f["file"], "sha256": f["sha256"]} for k, f in prov["fits"].items()}})
