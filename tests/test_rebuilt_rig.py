@@ -48,6 +48,9 @@ CHEAP_PARAMS = {
     "tune.draws": "4",        # Monte Carlo draws per candidate
     "tune.budget": "1",       # generations of differential evolution
     "tune.popsize": "3",      # x the tuned dimensions (2 at least): scipy wants 5 members or more
+    "tune.validation.draws": "4",        # the draws the answer is settled on: 2 replicates of 2
+    "tune.validation.replicates": "2",
+    "tune.validation.shortlist": "2",
 }
 # the README's re-fit: the previous fit named, the rig rebuilt; then the cheap configuration
 EDITS = {"report.previous_fit.friction": "data/previous_fit/friction.json",
@@ -250,7 +253,7 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
         # the Monte Carlo draws spread friction by the new fit's uncertainty
         assert tuned["draws"]["uncertainty"]["Cv"] == fit["Cv_stderr"]
         assert tuned["draws"]["uncertainty"]["Cc"] == fit["Cc_stderr"]
-        deps = {d["path"]: d["md5"] for d in lock[f"tune@{law}-tuned"]["deps"]}
+        deps = {d["path"]: d["md5"] for d in lock[f"retune@{law}-tuned"]["deps"]}
         assert deps["data/processed/friction.json"] == friction_md5
         assert tuned["values"] != old_tunes[law]["values"], f"{law}: the tuned values are the old run's"
         # holding the rod from rest needs G sin(theta0) + Cc < 2 Kt V_max / Ra (docs/model.md

@@ -132,11 +132,20 @@ def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:
     }
     if law is not None:
         cfg["gains"] = named_gains(params, law)
+    if law == "lqr":   # ours: the design the gains come from (weights, K, closed-loop poles)
+        from pipeline.control.lqr import design
+
+        cfg["lqr"] = design(params).to_dict()
     if params.sim.model == "paper":
         cfg["note"] = ("paper reading of eq. 1 (erratum: violates angular momentum); "
                        "meaningful only with thdd from the model")
     cfg.update(extra)
     cfg["params"] = params.to_dict()
+    # a run reads its own law's gains and no other's: the others are left out of its record, so a
+    # change of the smc gains in params.yaml reaches no result of a tuned pd (dvc.yaml's params:)
+    for other in CONTROLLERS:
+        if other != law:
+            cfg["params"]["control"].pop(other, None)
     return cfg
 
 
