@@ -1036,6 +1036,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py

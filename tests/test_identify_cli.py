@@ -212,4 +212,5 @@ def test_a_plain_pendulum_given_directly_is_one_hypothesis(tmp_path, capsys):
     fit = json.loads(out.read_text())
     assert rc == 0 and fit["wheels"] == "none (plain pendulum)" and fit["wheels_verdict"] == "supported"
     assert fit["I"] == pytest.approx(I, rel=0.02)
-    assert fit["parameters"]["pendulum"]["I"] == I and "plain pendulum" in fit["assumptions"]["G_from"]
+    assert fit["parameters"]["pendulum"]["I"] == pytest.approx(I, rel=1e-7)      # written at 8 digits
+    assert "plain pendulum" in fit["assumptions"]["G_from"]

@@ -42,7 +42,7 @@ def test_an_angle_scale_error_is_named_with_its_size_and_remedy():
     out = _fit(cases.encoder_drop("scale.csv", angle_scale=1.03))
     assert out["verdict"] == "misfit" and _kinds(out)[0] == "angle_scale"
     f = out["faults"][0]
-    assert abs(f["estimate"] - 0.03) < 3 * f["stderr"] + 0.005      # the scale, to its stderr and 0.5%
+    assert abs(f["estimate"] - 0.03) < 3 * f["estimate_stderr"] + 0.005      # the scale, to its stderr and 0.5%
     assert "counts per degree" in out["verdict_reason"]
 
 

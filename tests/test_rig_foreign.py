@@ -40,8 +40,8 @@ def test_the_galileo_csv_ingested_is_what_its_converter_writes(tmp_path):
     ours = read_drop(tmp_path / "proc" / "drop" / raw.name)
     theirs = read_drop(tmp_path / "conv" / raw.name)
     assert np.array_equal(ours.t_s, theirs.t_s)
-    # convert prints 9 decimals (half a unit: 5e-10), this file 12 significant digits (5e-12 at pi)
-    assert np.abs(ours.columns["theta_rad"] - theirs.columns["theta_rad"]).max() <= 5e-10 + 5e-12
+    # convert prints 9 decimals (half a unit: 5e-10); this file keeps every bit
+    assert np.abs(ours.columns["theta_rad"] - theirs.columns["theta_rad"]).max() <= 5e-10 + 1e-15
     assert ours.meta["rad_per_count"] == pytest.approx(theirs.meta["rad_per_count"], rel=1e-12)
     assert ours.meta["source_sha256"] and ours.meta["mapping"] == {"t_s": "Time", "theta_rad": "Angle"}
 

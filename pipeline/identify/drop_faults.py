@@ -51,9 +51,9 @@ class Finding:
 
     kind: str                      # angle_scale, sensor_nonlinear, time_stall, hand_push, angle_offset, time_rate
     estimate: float                # k - 1, c2 [1/rad], dt [s], omega0 [rad/s], offset [rad], clock factor - 1
-    stderr: float | None = None
+    estimate_stderr: float | None = None
     z: float | None = None
-    rms_after_rad: float | None = None   # the residual's RMS with the fault allowed for
+    rmse_after_rad: float | None = None  # the residual's RMS with the fault allowed for
     drop: int | None = None
     at_s: float | None = None            # the stall's instant [s]
     biases_fit: bool = True              # a fault that leaves the model misfitted (not a note)
@@ -208,12 +208,12 @@ def find_faults(fit: Candidate, drops: list[DropWindow], min_lag_s: float, floor
             se = math.sqrt(max(cov[k + 1, k + 1], 0.0))
             step = max(w.quantum_rad, w.noise_rad, 1e-9)
             if abs(shift) > max(4 * step, 5 * se):
-                found.append(Finding(kind="hand_push", estimate=shift, stderr=se, drop=i,
+                found.append(Finding(kind="hand_push", estimate=shift, estimate_stderr=se, drop=i,
                                      at_s=float(prob.unpack(x, i)[0]),
                                      evidence={"release_angle_shift_rad": shift, "by": "release angle"}))
         se_off = math.sqrt(max(cov[k + 2, k + 2], 0.0))
         if abs(math.degrees(off)) > OFFSET_NOTE_DEG and abs(off) > 5 * se_off:
-            found.append(Finding(kind="angle_offset", estimate=off, stderr=se_off, drop=i, biases_fit=False))
+            found.append(Finding(kind="angle_offset", estimate=off, estimate_stderr=se_off, drop=i, biases_fit=False))
     for f in found:
         if f.kind == "sensor_nonlinear" and not f.evidence:
             w = drops[f.drop or 0]
@@ -229,7 +229,7 @@ def find_faults(fit: Candidate, drops: list[DropWindow], min_lag_s: float, floor
             factor = math.sqrt(ratio)
             match = next((why for r, why in CLOCK_RATIOS.items()
                           if abs(factor - r) < 0.002 or abs(1 / factor - r) < 0.002), None)
-            found.append(Finding(kind="time_rate", estimate=factor - 1.0, stderr=0.5 * rel_se * factor,
+            found.append(Finding(kind="time_rate", estimate=factor - 1.0, estimate_stderr=0.5 * rel_se * factor,
                                  z=(ratio - 1.0) / max(rel_se, 1e-300), biases_fit=False,
                                  evidence={"G_over_I": float(x[0]), "expected_G_over_I": expected_g_over_i,
                                            "clock": match}))
@@ -269,7 +269,7 @@ def _forward_select(sc: _Scorer, candidates: list[tuple[Finding, np.ndarray]], r
             break
         k, beta, se, after, m = best
         f, _ = left.pop(k)
-        chosen.append(Finding(kind=f.kind, estimate=beta, stderr=se, z=beta / se, rms_after_rad=after, drop=f.drop,
+        chosen.append(Finding(kind=f.kind, estimate=beta, estimate_stderr=se, z=beta / se, rmse_after_rad=after, drop=f.drop,
                               at_s=f.at_s))
         q = m / math.sqrt(float(m @ m))
         Q = np.column_stack([Q, q])

@@ -226,8 +226,8 @@ def fit_candidate(drops: list[DropWindow], model: str, settings: IdentifyFrictio
 
 def _tried(label: str, sol: Solution) -> dict[str, Any]:
     """One start's record: its label, where it stopped (``x``, ``cost``: kept out of the output)."""
-    return {"start": label, "rmse_deg": math.degrees(sol.rmse), "gap": sol.gap, "nfev": sol.nfev,
-            "message": sol.message, "x": sol.x.copy(), "cost": sol.cost if sol.ok else math.inf}
+    return {"start": label, "rmse_deg": math.degrees(sol.rmse), "converged": bool(sol.converged),
+            "x": sol.x.copy(), "cost": sol.cost if sol.ok else math.inf}
 
 
 def _restart(prob: DropProblem, sol: Solution, start: str, lo: np.ndarray, hi: np.ndarray,

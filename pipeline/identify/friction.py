@@ -317,7 +317,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
             "stderr": {k: s[k] for k in ("Cv", "Cc", "I")} | ({"Cq": s["Cq"]} if m_name == "vcq" else {}),
             "rmse_deg": math.degrees(am["rmse"]), "bic": comparison["candidates"][m_name]["bic"],
             "n_eff": comparison["n_eff"], "structure": am["structure"],
-            "converged": bool(am["fit"].sol.converged), "gap": am["fit"].sol.gap,
+            "converged": bool(am["fit"].sol.converged),
         })
     sol = fit.sol
     x0 = fit.x0
@@ -357,10 +357,12 @@ def _fit_friction(recordings: list[Recording], params: Params,
         "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac', bounds) with a complex-step "
                              "Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton step would "
                              "lower the cost by under 1e-6 residual variances",
-                   "nfev": int(sol.nfev), "njev": int(sol.njev), "message": sol.message,
-                   "converged": bool(sol.converged), "gap": sol.gap,
+                   # no evaluation counts, cost-test figures or solver messages: they are the search's
+                   # path, not its answer, and move with the data's last bits where the answer does not
+                   "converged": bool(sol.converged),
                    "start": fit.start,
-                   "starts_tried": [{k: v for k, v in t.items() if k not in ("x", "cost")} for t in fit.tried],
+                   "starts_tried": [{"start": t["start"], "rmse_deg": t["rmse_deg"], "converged": t["converged"]}
+                                    for t in fit.tried],
                    "initial": dict(zip(SHARED[chosen_name], map(float, x0[:n_shared])))},
         "paper": {"Cv": params.friction.Cv, "Cc": params.friction.Cc},
         "drops": per_drop,

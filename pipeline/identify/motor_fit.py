@@ -47,7 +47,7 @@ from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
 from pipeline.identify.motor_ceiling import below_ceiling, ceiling, saturation
 from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
-from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, fit_steps, undetermined
+from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, collapse_extra, fit_steps, undetermined
 from pipeline.identify.recording import Recording
 from pipeline.model.motor import kv_from_no_load
 from pipeline.model.params import IdentifyMotor as MotorSettings  # how the step fit runs: identify.motor
@@ -226,9 +226,11 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     models = mm.MODELS if settings.model == "auto" else (settings.model,)
     start = {"K": pre.value("K"), "tau": pre.value("tau"), "dead_time": pre.value("dead_time")}
     fits = {m: fit_steps(steps, m, settings, start) for m in models}
-    best_rss = min(fits.values(), key=lambda f: f.rss)
+    if "first" in fits:
+        fits = {m: collapse_extra(fits["first"], f) for m, f in fits.items()}
+    best_rss = min(fits.values(), key=lambda f: f.rss)     # "first" on a tie (a collapsed candidate)
     tau_int = float(np.mean([acf_lag(r)[1] for r in best_rss.resid]))
-    n_eff = max(best_rss.n / tau_int, 10.0)
+    n_eff = float(max(round(best_rss.n / tau_int), 10))    # whole samples: no last-digit noise in the BICs
     bics = {m: bic(f, n_eff) for m, f in fits.items()}
     chosen = "first" if "first" in fits else models[0]
     alt = min((m for m in fits if m != chosen), key=lambda m: bics[m], default=None)
@@ -270,9 +272,9 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         Ki, se_Ki = f1.value("K"), f1.se("K")
         per_step.append({
             **s.rec.source(), "t_step_s": s.t_step, "v_before_V": s.v_before, "v_after_V": s.v_after,
-            "w0_rad_s": float(fit.value(f"w0_{i}")),
+            "w0_rad_s": float(fit.value(f"w0_{i}")), "w0_stderr": fit.se(f"w0_{i}"),
             "K": Ki, "K_stderr": se_Ki, "tau": f1.value("tau"), "tau_stderr": f1.se("tau"),
-            "dead_time": f1.value("dead_time"), "w_ss_rad_s": Ki * s.v_after, "w_ss_stderr": abs(se_Ki * s.v_after),
+            "dead_time": f1.value("dead_time"), "dead_time_stderr": f1.se("dead_time"), "w_ss_rad_s": Ki * s.v_after, "w_ss_stderr": abs(se_Ki * s.v_after),
             "rmse_rad_s": float(math.sqrt(r_i @ r_i / max(r_i.size, 1))), "noise_rad_s": s.noise,
             "samples_used": int(r_i.size), "hac_lag_samples": f1.lags[wi],
             "sensor": (f"pulse tachometer, {s.step_rad:.4g} rad per pulse (from the hold times)"
@@ -393,8 +395,9 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         "solver": {"method": ("scipy.optimize.least_squares (trf, x_scale='jac'; soft_l1 first pass) with a "
                               "complex-step Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton "
                               "step would lower the cost by under 1e-6 residual variances"),
-                   "nfev": fit.nfev, "message": fit.message, "converged": fit.converged, "gap": fit.gap,
-                   "local_solves": fit.starts,
+                   # no evaluation count, cost-test figure or solver message: they are the search's
+                   # path, not its answer, and move with the data's last bits where the answer does not
+                   "converged": fit.converged,
                    "initial": {"K": float(np.median([s.K for s in steps])),
                                "tau": float(np.median([s.tau for s in steps])),
                                "dead_time": float(np.median([s.dead for s in steps]))}},

@@ -148,8 +148,13 @@ def hac_cov(J: np.ndarray, resid: list[np.ndarray]) -> tuple[np.ndarray, np.ndar
     s2 = float(r_all @ r_all) / max(r_all.size - J.shape[1], 1)
     hac, iid = H_inv @ S @ H_inv, s2 * H_inv
     # A Bartlett HAC is biased low in short records (a few hundred samples: 20% in stderr for white
-    # residuals); no parameter's stderr is let below the textbook one (correlations kept).
-    scale = np.sqrt(np.maximum(1.0, np.diag(iid) / np.maximum(np.diag(hac), 1e-300)))
+    # residuals); no parameter's stderr is let below the textbook one (correlations kept). A step's
+    # offset w0 acts on few samples whose scores sum to zero inside one window: its HAC variance
+    # vanishes (to rounding, either sign), and it takes the textbook row and column.
+    flat = ~(np.diag(hac) > 1e-12 * np.diag(iid))
+    hac[flat, :], hac[:, flat] = iid[flat, :], iid[:, flat]
+    d_hac = np.diag(hac)
+    scale = np.sqrt(np.maximum(1.0, np.divide(np.diag(iid), d_hac, out=np.ones_like(d_hac), where=d_hac > 0)))
     return hac * np.outer(scale, scale), iid, lags
 
 
@@ -245,6 +250,34 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
                cov_iid=cov_iid, rss=sol.cost, n=int(r.size), nfev=int(nfev), message=sol.message,
                success=sol.ok, lags=lags, active=sol.active, gap=sol.gap, converged=sol.converged, starts=runs,
                optimiser=left)
+
+
+def collapse_extra(first: Fit, fit: Fit) -> Fit:
+    """``fit`` of a model that holds the first-order one (the extra term at 0 is first order), or,
+    when its extra term lowers the residual sum of squares by less than one residual variance, the
+    first-order fit itself with that term at 0 and no standard error.
+
+    Such a term is not determined by the steps: on a first-order motor a small electrical time
+    constant trades off against the dead time, and a current limit that never binds changes
+    nothing, so the solver stops anywhere along a valley whose floor is flat to the last digit
+    (a 1e-12 change of the data moved them by 10 %). The first-order point is the one answer the
+    data give, and the same on every machine.
+    """
+    extra = mm.EXTRA[fit.model]
+    if extra is None or fit.rss < first.rss - first.rss / max(first.n - len(first.x), 1):
+        return fit
+    i = fit.names.index(extra)
+
+    def insert(a, value, axis=0):
+        return np.insert(np.asarray(a, dtype=float), i, value, axis=axis)
+
+    cov, cov_iid = (np.insert(insert(c, 0.0, 0), i, 0.0, axis=1) for c in (first.cov, first.cov_iid))
+    return Fit(model=fit.model, x=insert(first.x, 0.0), names=list(fit.names), lower=fit.lower,
+               upper=fit.upper, resid=first.resid, jac=np.insert(first.jac, i, 0.0, axis=1), cov=cov,
+               cov_iid=cov_iid, rss=first.rss, n=first.n, nfev=first.nfev, message=first.message,
+               success=first.success, lags=first.lags, active=np.insert(first.active, i, -1),
+               gap=first.gap, converged=first.converged, starts=first.starts,
+               optimiser=None if first.optimiser is None else insert(first.optimiser, 0.0))
 
 
 def bic(fit: Fit, n_eff: float) -> float:

@@ -252,6 +252,6 @@ def ingest_foreign(path: Path, fmt: ForeignFormat, out: Path | None = None,
         "columns": recording.units(frame.columns),
     }
     with output_set(out.parent, last="") as tmp:
-        recording.write(tmp / out.name, frame, float_format="%.12g")
-        write_json(tmp / (out.stem + ".meta.json"), meta)
+        recording.write(tmp / out.name, frame, float_format=None)      # raw data keeps every bit
+        write_json(tmp / (out.stem + ".meta.json"), meta, exact=True)
     return out
