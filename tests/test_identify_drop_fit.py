@@ -9,7 +9,7 @@ starts at small amplitude, a hand-held start) rwp's stop must be at least as low
 every reference's (to a millionth of the residual variance: the reference's own
 rounding), agree with every reference that found the same basin to a hundredth of a
 standard error, and pass its own test on the cost. The answer must not depend on the
-start beyond the 11th significant digit (the outputs are written at 10).
+start beyond the 11th significant digit (the outputs are written at 8).
 """
 
 from __future__ import annotations

@@ -34,7 +34,7 @@ def test_the_stop_is_the_optimum_to_machine_precision_from_any_start():
     stops = [lsq.solve(fun, jac, np.array(x0), LO, HI, 200) for x0 in ([1.0, 0.1, 0.0], [5.0, 3.0, 1.0])]
     for s in stops:
         assert s.converged and s.gap < lsq.GAP_TOL
-    # Far below ten significant digits: the two starts agree to 1e-13 relative.
+    # Far below the eight significant digits written: the two starts agree to 1e-13 relative.
     assert np.all(np.abs(stops[0].x - stops[1].x) <= 1e-13 * np.abs(stops[0].x))
 
 

@@ -1,4 +1,4 @@
-"""The step fit's optimum to far below ten significant digits, and the tachometer's mean without cancellation.
+"""The step fit's optimum to far below the digits written, and the tachometer's mean without cancellation.
 
 The virtual rig's speed sensor is a 16-pulse tachometer: each reading is the mean speed
 over a pulse interval of a millisecond or two, the difference of the speed's integral
