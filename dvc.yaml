@@ -46,6 +46,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -103,6 +104,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -164,6 +166,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
@@ -811,6 +814,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -897,6 +901,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -965,6 +970,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/scripted_host.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant

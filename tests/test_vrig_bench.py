@@ -13,6 +13,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.errors import UserError
 from pipeline.vrig.serve import firmware_ignores
 
 REPO = Path(__file__).resolve().parents[1]
@@ -100,3 +101,24 @@ def test_held_wheel_follows_the_first_order_motor_and_a_half_conducting_board_av
     rod.advance(0.0, 6.0, 0.0, 0.5, 0.3, round(20 * rod.p[J2] / drag / dt))   # 20 time constants: settled
     w_inf = 0.5 * mo.Kt / mo.Ra * 6.0 / drag
     assert rod.x[3] == pytest.approx(w_inf, rel=1e-6)
+
+
+def test_the_firmware_engine_finds_a_checkouts_build_from_any_install(tmp_path, monkeypatch):
+    """RWP_FIRMWARE_BUILD, else the checkout an editable install runs from, else ./firmware/build
+    (a non-editable install sits in site-packages, which has no firmware/)."""
+    from pipeline.vrig import simavr_firmware as S
+
+    monkeypatch.delenv(S.BUILD_ENV, raising=False)
+    assert S.firmware_build_dir() == REPO / "firmware" / "build"          # this checkout (editable)
+    site = tmp_path / "site-packages"
+    (site / "pipeline").mkdir(parents=True)
+    monkeypatch.setattr(S, "ROOT", site)                                   # installed without its checkout
+    monkeypatch.chdir(tmp_path)
+    assert S.firmware_build_dir() == tmp_path / "firmware" / "build"
+    monkeypatch.setenv(S.BUILD_ENV, str(tmp_path / "elsewhere"))
+    assert S.firmware_build_dir() == tmp_path / "elsewhere"
+    with pytest.raises(UserError) as err:
+        S.Simulator()
+    text = str(err.value)
+    assert str(tmp_path / "elsewhere" / "sim" / "rwp_sim") in text and "RWP_FIRMWARE_BUILD" in text
+    assert "make -C firmware sim" in text and "rig.engine=python" in text

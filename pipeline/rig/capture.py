@@ -209,8 +209,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     end_reason, last_tick, last_mode = None, None, None
     armed = held_back = 0
     wall_limit = (req.duration_s + timeout_margin_s + (req.arm_timeout_s if req.kind == "trial" else 0.0))
-    bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False,
-               mininterval=0.5)
+    bar = tqdm(total=n_expected, unit="frame", disable=None if progress else True, desc=req.kind, leave=False,
+               mininterval=0.5)   # disable=None: on a terminal only, never ANSI codes into a log
     rows: list[tuple] = []
     try:
         while end_reason is None:
@@ -292,7 +292,7 @@ def _counts(link: RigLink, rows: int) -> dict[str, int]:
 
 @contextmanager
 def open_port(path: str, *, timeout_s: float = 0.05, name: str | None = None) -> Iterator[Any]:
-    """Open the serial port ``path`` (a rig's, or a virtual bench's pseudo-terminal) under its lock.
+    """Open the serial port ``path`` (a rig's, or a virtual bench's socket URL or pty) under its lock.
 
     Yields the pyserial port; closes it and releases the lock when the block ends.
     ``name`` is what the user asked for (``--port``), for the error message.
@@ -301,11 +301,13 @@ def open_port(path: str, *, timeout_s: float = 0.05, name: str | None = None) ->
     """
     import serial
 
+    from pipeline.rig.link import open_serial
+
     lock = PortLock(path)
     try:
         lock.acquire()
-        ser = serial.Serial(path, BAUD, timeout=timeout_s)
-    except (serial.SerialException, OSError, UserError) as exc:
+        ser = open_serial(path, BAUD, timeout_s)
+    except (serial.SerialException, OSError, ValueError, UserError) as exc:
         lock.release()
         if isinstance(exc, UserError):
             raise

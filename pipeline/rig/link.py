@@ -1,5 +1,8 @@
-"""The host's end of the serial link: handshake, commands with ACKs, telemetry with loss counts.
+"""The host's end of the serial link: opening a port, handshake, commands with ACKs, telemetry.
 
+:func:`open_serial` opens what ``--port`` names: a serial device (``/dev/ttyACM0``,
+``COM3``), or a pyserial URL (``socket://HOST:PORT``: the virtual rig of ``rwp rig
+sim``, or a rig behind a serial-to-network bridge; ``rfc2217://``, ``loop://``).
 :class:`RigLink` wraps any object with pyserial's ``read``/``write``
 (``serial.Serial``, or a test double). It numbers what it sends, decodes what
 it receives with :class:`~pipeline.rig.protocol.Decoder` and counts, from
@@ -9,12 +12,93 @@ it receives with :class:`~pipeline.rig.protocol.Decoder` and counts, from
 
 from __future__ import annotations
 
+import functools
+import socket
 import time
 from dataclasses import dataclass
 from typing import Any, Iterator
 
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
+
+
+def open_serial(port: str, baud: int, timeout_s: float) -> Any:
+    """An open pyserial port for ``port``: a device path, or a URL (``socket://``, ``rfc2217://``, ...).
+
+    A ``socket://`` URL gets :func:`socket_port`'s class: pyserial's own, with ``in_waiting``
+    that counts the bytes waiting. Raises pyserial's ``SerialException`` (or ``OSError``,
+    ``ValueError``) when the port cannot be opened.
+    """
+    import serial
+
+    if port.startswith("socket://"):
+        return socket_port()(port, baud, timeout=timeout_s)
+    return serial.serial_for_url(port, baud, timeout=timeout_s)
+
+
+RCVBUF_BYTES = 8192   # a socket:// port's receive buffer (the system may double it): a serial line's
+                      # few kB of buffering, not TCP's megabytes, between the rig and a host that lags
+
+
+@functools.cache
+def socket_port() -> type:
+    """pyserial's ``socket://`` port with a serial line's buffering (:data:`RCVBUF_BYTES`, set
+    before connecting), ``in_waiting`` counting the bytes that have arrived (pyserial's says 0
+    or 1, so a reader would take one byte per read) and no pause on close."""
+    import serial
+    from serial.urlhandler import protocol_socket
+
+    class SocketPort(protocol_socket.Serial):
+        def open(self) -> None:
+            if self.is_open:
+                raise serial.SerialException("Port is already open.")
+            self.logger = None
+            host, port = self.from_url(self.portstr)
+            sock, error = None, None
+            try:
+                addresses = socket.getaddrinfo(host, port, type=socket.SOCK_STREAM)
+            except OSError as exc:
+                raise serial.SerialException(f"could not open port {self.portstr}: {exc}") from None
+            for family, kind, proto, _, address in addresses:   # as socket.create_connection
+                sock = socket.socket(family, kind, proto)
+                try:
+                    sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, RCVBUF_BYTES)
+                    sock.settimeout(protocol_socket.POLL_TIMEOUT)
+                    sock.connect(address)
+                    break
+                except OSError as exc:
+                    sock.close()
+                    sock, error = None, exc
+            if sock is None:
+                raise serial.SerialException(f"could not open port {self.portstr}: {error}")
+            sock.setblocking(False)
+            sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)   # commands go as written
+            self._socket = sock
+            self.is_open = True
+            self.reset_input_buffer()
+
+        @property
+        def in_waiting(self) -> int:
+            if not self.is_open:
+                raise serial.PortNotOpenError()
+            try:
+                return len(self._socket.recv(4096, socket.MSG_PEEK))   # b"": the far end closed
+            except (BlockingIOError, InterruptedError):
+                return 0
+            except OSError as exc:
+                raise serial.SerialException(f"read failed: {exc}") from None
+
+        def close(self) -> None:
+            if self.is_open and self._socket:
+                try:
+                    self._socket.shutdown(socket.SHUT_RDWR)
+                except OSError:
+                    pass
+                self._socket.close()
+                self._socket = None
+            self.is_open = False
+
+    return SocketPort
 
 
 class LinkClosed(Exception):
@@ -77,9 +161,15 @@ class RigLink:
         return seq
 
     def _read(self) -> bytes:
+        """What has arrived; with nothing waiting, up to the port's timeout for a byte and then
+        whatever came with it (the rest of its frame: one read per frame, not two)."""
         try:
-            n = getattr(self.port, "in_waiting", 0) or 1
-            return self.port.read(min(max(n, 1), 4096))
+            n = getattr(self.port, "in_waiting", 0)
+            if n:
+                return self.port.read(min(n, 4096))
+            data = self.port.read(1)
+            more = getattr(self.port, "in_waiting", 0) if data else 0
+            return data + self.port.read(min(more, 4096)) if more else data
         except Exception as exc:
             raise LinkClosed(str(exc)) from exc
 

@@ -21,6 +21,18 @@ def default_params_file() -> Path:
     return here if here.is_file() else PACKAGED_DEFAULTS
 
 
+def add_progress_arg(parser: argparse.ArgumentParser, what: str = "progress bar") -> None:
+    """``--no-progress``: no progress display (it is off anyway when stderr is not a terminal)."""
+    parser.add_argument("--no-progress", action="store_true",
+                        help=f"no {what} (off anyway when stderr is not a terminal, as in a log)")
+
+
+def bar_disable(args: argparse.Namespace) -> bool | None:
+    """tqdm's ``disable`` for a command's bars: True with ``--no-progress``, else None (shown only
+    on a terminal: nothing, ANSI codes included, goes into a redirected log)."""
+    return True if getattr(args, "no_progress", False) else None
+
+
 def positive_float(text: str) -> float:
     """An argparse type: a finite number above 0."""
     import math

@@ -19,6 +19,7 @@ from pipeline.io import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
 ENGINES = ("python", "firmware")    # pipeline.vrig.serve.ENGINES (imported lazily)
+TRANSPORTS = ("socket", "pty")      # pipeline.vrig.transport.TRANSPORTS: socket on any OS, pty on POSIX
 
 
 def _speed(text: str) -> float:
@@ -42,9 +43,11 @@ def register(sub: argparse._SubParsersAction) -> None:
     from pipeline.stages.operator import register_rig
 
     register_rig(rig, _speed)         # rig calibrate, rig check
-    p = rig.add_parser("sim", help="serve the virtual rig on a pseudo-terminal",
+    p = rig.add_parser("sim", help="serve the virtual rig on a local socket (or a pty) for other programs",
                        description="Serve a virtual rig (same protocol, modes and safety as the firmware; "
-                                   "simulated physics) and print its port.")
+                                   "simulated physics) and print its port: a socket://127.0.0.1:PORT URL "
+                                   "(any OS; pyserial opens it, as --port does), or with --transport pty a "
+                                   "pseudo-terminal any serial program opens (Linux, macOS).")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="N|max",
                    help="N times real time (default 1); max = as fast as the host reads")
     p.add_argument("--seed", type=int, help="noise and operator seed (default rig.seed)")
@@ -52,6 +55,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--for", dest="for_s", type=common.positive_float, metavar="S", help="stop after S seconds of wall time")
     p.add_argument("--engine", choices=ENGINES, help="python, or firmware: the compiled firmware/build/"
                    "rwp.elf in simavr (make -C firmware sim); default rig.engine")
+    p.add_argument("--transport", choices=TRANSPORTS, default="socket",
+                   help="socket (default; any OS) or pty (a /dev/pts device; Linux, macOS)")
+    p.add_argument("--tcp-port", type=int, default=0, metavar="N",
+                   help="socket: the TCP port on 127.0.0.1 (default: any free one, printed)")
     common.add_params_args(p)
     p.set_defaults(func=run_sim)
 
@@ -70,7 +77,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--seed", type=int, help="virtual rig seed (default rig.seed)")
         p.add_argument("--engine", choices=ENGINES, help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter before starting")
-        p.add_argument("--no-progress", action="store_true")
+        common.add_progress_arg(p, "progress bar or live readout")
         p.add_argument("--from-params", action="store_true",
                        help="the pipeline's capture (dvc stages): speed from rig.speed; on hardware a new "
                             "archive file under --out-root copied to --out, or rig.<kind>.file reused")
@@ -87,8 +94,14 @@ def register(sub: argparse._SubParsersAction) -> None:
             p.add_argument("--hold-deg", type=float, help="virtual operator's hold angle [deg] (default 5)")
         common.add_params_args(p)
         p.set_defaults(func=run_capture)
-    p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)")
-    p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"))
+    p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)",
+                         description="Finalise the partial files of captures that a crash, a power cut or "
+                                     "a killed process left behind: every frame written is kept, the "
+                                     "recording is marked incomplete in its .meta.json. A partial file "
+                                     "whose capture is still running (its lock held) is left alone. "
+                                     "Every capture runs this on its --out-root first.")
+    p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"),
+                   help="where to look, sub-folders included (default data/raw)")
     p.set_defaults(func=run_recover)
 
     p = sub.add_parser("ingest", help="raw recordings to data/processed/",
@@ -122,12 +135,22 @@ def run_ports(args: argparse.Namespace) -> int:
 def run_sim(args: argparse.Namespace) -> int:
     from pipeline.vrig.bench import spec_from_dict
     from pipeline.vrig.serve import engine_of, start_bench
+    from pipeline.vrig.transport import open_transport
 
+    if not 0 <= args.tcp_port <= 65535:
+        raise UserError(f"--tcp-port {args.tcp_port}: must lie in 0..65535 (0: any free port)")
+    if args.tcp_port and args.transport != "socket":
+        raise UserError("--tcp-port is the socket's port: it needs --transport socket")
     data = common.compose(args).params.to_file_dict()
     spec = spec_from_dict(data, seed=args.seed)
     pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
     engine = args.engine or engine_of(data)
-    server = start_bench(data, engine=engine, speed=args.speed, seed=args.seed)
+    transport = open_transport(args.transport, tcp_port=args.tcp_port)
+    try:
+        server = start_bench(data, engine=engine, speed=args.speed, seed=args.seed, transport=transport)
+    except BaseException:
+        transport.close()
+        raise
     what = f"virtual rig {server.rig_id}" + (" (firmware/build/rwp.elf in simavr)" if engine == "firmware" else "")
     if args.print_port:
         print(server.path, flush=True)
@@ -152,13 +175,14 @@ def run_sim(args: argparse.Namespace) -> int:
 def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
              seed: int | None = None, timeout_s: float = 0.05,
              design_data: dict[str, Any] | None = None,
-             engine: str | None = None) -> Iterator[tuple[Any, dict[str, Any], Any]]:
+             engine: str | None = None, transport: str = "socket") -> Iterator[tuple[Any, dict[str, Any], Any]]:
     """Open ``port``; ``sim`` starts a virtual bench first. Yields ``(serial, source, server)``.
 
-    The host side only opens ports (:func:`pipeline.rig.capture.open_port`); this
-    command layer decides whether there is a bench to start
+    The host side only opens ports (:func:`pipeline.rig.capture.open_port`: a device or a
+    pyserial URL); this command layer decides whether there is a bench to start
     (:func:`pipeline.vrig.serve.start_bench`: ``engine``, default ``rig.engine``;
-    ``design_data``, the design model the bench's firmware runs a trial with). The
+    ``design_data``, the design model the bench's firmware runs a trial with;
+    ``transport``, ``socket`` on any OS or ``pty`` on POSIX, the same bytes either way). The
     bench ends when the block ends. ``server`` is None for a real port.
     """
     from pipeline.rig.capture import open_port
@@ -169,7 +193,8 @@ def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: flo
         return
     from pipeline.vrig.serve import start_bench
 
-    with start_bench(params_data or {}, engine=engine, speed=speed, seed=seed, design_data=design_data) as server:
+    with start_bench(params_data or {}, engine=engine, speed=speed, seed=seed, design_data=design_data,
+                     transport=transport) as server:
         with open_port(server.path, timeout_s=timeout_s, name=port) as ser:
             yield ser, server.source, server
 

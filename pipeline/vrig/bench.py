@@ -1,4 +1,4 @@
-"""The virtual bench: simulated physics behind the rig's serial protocol on a pseudo-terminal.
+"""The virtual bench: simulated physics behind the rig's serial protocol, on a socket or a pty.
 
 The bench's devices are written once, for both engines: the plant
 (:class:`RodAndWheels`: :func:`pipeline.model.plant.step`, RK4 with Karnopp
@@ -7,7 +7,7 @@ friction at ``dt``, with a hidden *true* parameter set, params.yaml's
 solved exactly), the simulated operator (:class:`Hands`: raises and holds the
 rod for a drop test or a trial and lets go, PROTOCOL.md appendix A, clamps it
 for a motor step test), the pulse input on the wheel (:class:`Tachometer`) and
-the pty loop (:class:`BenchServer`). A firmware side plugs in as a
+the serving loop (:class:`BenchServer`, on a transport of :mod:`pipeline.vrig.transport`). A firmware side plugs in as a
 :class:`BenchEngine`: :class:`VirtualRig` runs the Python firmware model
 (:mod:`pipeline.vrig.python_firmware`) once per control period on the rig's own
 clock, with the ADC of :func:`pipeline.model.sensor.adc_code` (seeded noise)
@@ -24,12 +24,7 @@ host's heartbeats on time).
 from __future__ import annotations
 
 import dataclasses
-import fcntl
 import math
-import os
-import select
-import struct
-import termios
 import threading
 import time
 from dataclasses import dataclass
@@ -43,10 +38,10 @@ from pipeline.model.params import Faults, Operator, Params, params_from_dict  # 
 from pipeline.model.plant import ADC_NCODES, ADC_NOISE, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
-from pipeline.vrig.pty import PtyThread
+from pipeline.vrig.transport import DEFAULT_TRANSPORT, ServerThread
 from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware, ms_to_ticks
 
-MAX_AHEAD_BYTES = 256       # speed 0: at most this much unread telemetry in the pty (13 frames)
+MAX_AHEAD_BYTES = 256       # speed 0: at most this much unread telemetry on the line (13 frames)
 LOCKSTEP_WAIT_S = 0.5       # speed 0: how long the rig waits for a silent host before its watchdog runs on
 SLIP_S = 0.02               # paced: a rig this far behind its schedule slips instead of catching up
 PACED_DROP_BYTES = 3072     # paced: telemetry is dropped (a SEQ gap) when this much is unread
@@ -104,7 +99,7 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
 
 # --------------------------------------------------------------------------- the bench's devices
 # What both engines share: the rod and wheels, the operator's hands, the tachometer on the
-# wheel and the pty serving. The firmware side (the Python model or the compiled sketch)
+# wheel and the serving loop. The firmware side (the Python model or the compiled sketch)
 # only sees sensor readings and the host's bytes and gives PWM, relays and serial bytes.
 
 class RodAndWheels:
@@ -438,9 +433,10 @@ class VirtualRig(BenchEngine):
         return (-v1 if fl.motor1_reversed else v1), (-v2 if fl.motor2_reversed else v2)
 
 
-class BenchServer(PtyThread):
-    """Serve a bench (either engine) on a pseudo-terminal from a background thread
-    (:class:`~pipeline.vrig.pty.PtyThread`).
+class BenchServer(ServerThread):
+    """Serve a bench (either engine) on a transport from a background thread
+    (:class:`~pipeline.vrig.transport.ServerThread`: ``transport`` is ``socket``, the
+    default on every OS, ``pty``, or a transport object).
 
     The engine provides ``tick_s`` (rig time per :meth:`exchange`), ``ticks``,
     ``exchange(host_bytes, reset=...)`` (the frames it sent, each with whether it
@@ -450,12 +446,13 @@ class BenchServer(PtyThread):
     ``speed`` paces the rig's clock at that multiple of the wall clock (a rig that
     falls more than ``SLIP_S`` behind slips, never catches up in a burst: that would
     outrun the host's heartbeats, a false WATCHDOG); 0 runs as fast as the host
-    drains the link, at most ``max_ahead_bytes`` ahead of the reader.
+    drains the link, at most ``max_ahead_bytes`` ahead of the reader (what the
+    transport can tell: a pty exactly, a socket to within its send buffer).
     """
 
     thread_name = "virtual-rig"
 
-    def __init__(self, rig: Any, speed: float = 1.0) -> None:
+    def __init__(self, rig: Any, speed: float = 1.0, transport: Any = DEFAULT_TRANSPORT) -> None:
         if not (speed >= 0 and math.isfinite(speed)):
             raise UserError(f"--speed {speed}: must be a positive number, or 0 for as fast as possible")
         self.rig = rig
@@ -466,7 +463,11 @@ class BenchServer(PtyThread):
         self.source: dict[str, Any] = {}     # set by serve_python / serve_firmware: a capture's ``source``
         self.seed: int | None = None
         self.rig_id = getattr(rig, "rig_id", None) or rig.cfg.rig_id
-        super().__init__()
+        try:
+            super().__init__(transport)
+        except BaseException:
+            rig.close()                      # the firmware engine's simulator process
+            raise
 
     @property
     def lockstep_waits(self) -> int:
@@ -477,42 +478,17 @@ class BenchServer(PtyThread):
         with self._lock:
             self._pending_reset = True
 
-    def _unread(self) -> int:
-        return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
-
-    def _read_host(self) -> bytes:
-        try:
-            return os.read(self.master, 4096)
-        except (BlockingIOError, OSError):
-            return b""
-
-    def _wait_host(self, seconds: float) -> bytes:
-        ready, _, _ = select.select([self.master], [], [], seconds)
-        return self._read_host() if ready else b""
-
-    def _write_all(self, data: bytes) -> bool:
-        view = memoryview(data)
-        while view:
-            if self._stop.is_set():
-                return False
-            try:
-                n = os.write(self.master, view)
-                view = view[n:]
-            except BlockingIOError:
-                select.select([], [self.master], [], 0.05)
-        return True
-
     def _serve(self) -> None:
-        rig = self.rig
+        rig, line = self.rig, self.transport
         t0 = time.perf_counter()
         k0 = rig.ticks
         try:
             while not self._stop.is_set():
                 host = b""
                 if self.speed == 0:
-                    while self._unread() > rig.max_ahead_bytes and not self._stop.is_set():
+                    while line.unread() > rig.max_ahead_bytes and not self._stop.is_set():
                         time.sleep(rig.poll_s)
-                    host = rig.wait_for_host(self._wait_host)
+                    host = rig.wait_for_host(line.wait)
                 else:
                     wait = t0 + (rig.ticks - k0) * rig.tick_s / self.speed - time.perf_counter()
                     if wait > 0:
@@ -521,17 +497,17 @@ class BenchServer(PtyThread):
                         t0 -= wait          # fell behind (a stalled process): slip, never burst
                 with self._lock:
                     reset, self._pending_reset = self._pending_reset, False
-                out = rig.exchange(host + self._read_host(), reset=reset)
+                out = rig.exchange(host + line.read(), reset=reset)
                 if isinstance(out, bytes):      # an engine whose bytes all go (never dropped)
                     out = [(out, False)] if out else []
-                lagging = rig.drops_when_lagging and self.speed != 0 and self._unread() > PACED_DROP_BYTES
+                lagging = rig.drops_when_lagging and self.speed != 0 and line.unread() > PACED_DROP_BYTES
                 for frame, droppable in out:
                     if droppable and lagging:
                         self.dropped += 1
                         continue
                     if droppable and getattr(rig, "keep_sent", False):
                         rig.sent.append(frame)
-                    if not self._write_all(frame):
+                    if not line.write_all(frame, self._stop):
                         break
         except BaseException as exc:  # reported by close()
             self.error = exc
@@ -544,17 +520,23 @@ class BenchServer(PtyThread):
         super().close()
 
 
-PtyServer = BenchServer     # the Python engine's server (its historical name)
+class PtyServer(BenchServer):
+    """The Python engine's bench on a pseudo-terminal (POSIX): a device path that serial
+    terminal programs, and the link-fault proxy (:mod:`pipeline.vrig.link_faults`), open."""
+
+    def __init__(self, rig: Any, speed: float = 1.0) -> None:
+        super().__init__(rig, speed, transport="pty")
 
 
 def serve_python(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
-                 design_data: Mapping[str, Any] | None = None) -> BenchServer:
+                 design_data: Mapping[str, Any] | None = None, transport: Any = DEFAULT_TRANSPORT) -> BenchServer:
     """Start the Python engine for a params mapping; returns the started server (``.path``, ``.source``).
 
-    ``design_data``: the design model its firmware runs with (:func:`spec_from_dict`).
+    ``design_data``: the design model its firmware runs with (:func:`spec_from_dict`);
+    ``transport``: ``socket`` (default) or ``pty`` (:mod:`pipeline.vrig.transport`).
     """
     spec = spec_from_dict(data, seed=seed, design_data=design_data)
-    server = BenchServer(VirtualRig(spec), speed=speed).start()
+    server = BenchServer(VirtualRig(spec), speed=speed, transport=transport).start()
     server.seed = spec.seed
     server.source = {"kind": "virtual_rig", "seed": spec.seed, "speed": speed,
                      "note": "simulated physics behind the rig protocol (rwp rig sim); truth hidden in "

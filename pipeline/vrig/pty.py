@@ -1,55 +1,66 @@
-"""A pseudo-terminal served from a background thread: what the virtual bench serves on.
+"""The bench's pseudo-terminal transport (POSIX: Linux, macOS): a device any serial program opens.
 
-The bench's server (:class:`pipeline.vrig.bench.BenchServer`, for either
-engine) and the link-fault proxy (:mod:`pipeline.vrig.link_faults`) look to
-the host like a serial port: ``path`` is the slave device to open
-with pyserial; ``close()`` stops the thread and closes the terminal (the host
-then sees a disconnect). A subclass provides ``_serve`` (the thread's loop,
-which watches ``self._stop``) and may extend ``close``.
+:class:`PtyTransport` is a raw pseudo-terminal; the host opens ``url``, the slave
+device (``/dev/pts/N``), with pyserial or a terminal program. It counts exactly
+what the host has still to read (``FIONREAD`` on the slave). The interface is
+:mod:`pipeline.vrig.transport`'s; this module is imported only when a pty is asked for
+(``termios``, ``fcntl`` and ``os.openpty`` do not exist on Windows).
 """
 
 from __future__ import annotations
 
+import fcntl
 import os
+import select
+import struct
+import termios
 import threading
 import tty
-from typing import Any
 
 
-class PtyThread:
-    """Raw pseudo-terminal plus the thread that serves it."""
-
-    thread_name = "pty"
+class PtyTransport:
+    """Raw pseudo-terminal: the bench writes the master, the host opens the slave (``url``)."""
 
     def __init__(self) -> None:
         self.master, self.slave = os.openpty()
         tty.setraw(self.slave)
         os.set_blocking(self.master, False)
-        self.path = os.ttyname(self.slave)
-        self.error: BaseException | None = None
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._serve, name=self.thread_name, daemon=True)
+        self.url = os.ttyname(self.slave)
 
-    def _serve(self) -> None:  # pragma: no cover - subclasses serve
-        raise NotImplementedError
+    def unread(self) -> int:
+        return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
 
-    def start(self) -> Any:
-        if not self._thread.is_alive() and not self._stop.is_set():
-            self._thread.start()
-        return self
+    def read(self) -> bytes:
+        try:
+            return os.read(self.master, 4096)
+        except (BlockingIOError, OSError):
+            return b""
+
+    def wait(self, seconds: float) -> bytes:
+        ready, _, _ = select.select([self.master], [], [], seconds)
+        return self.read() if ready else b""
+
+    def write_all(self, data: bytes, stop: threading.Event) -> bool:
+        view = memoryview(data)
+        while view:
+            if stop.is_set():
+                return False
+            try:
+                n = os.write(self.master, view)
+                view = view[n:]
+            except BlockingIOError:
+                select.select([], [self.master], [], 0.05)
+        return True
+
+    def set_line_speed(self, baud: int) -> None:
+        """The terminal's nominal speed (``termios.B<baud>``), as a serial port's."""
+        attrs = termios.tcgetattr(self.slave)
+        attrs[4] = attrs[5] = getattr(termios, f"B{baud}")
+        termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
 
     def close(self) -> None:
-        self._stop.set()
-        if self._thread.is_alive():
-            self._thread.join(timeout=5)
         for fd in (self.master, self.slave):
             try:
                 os.close(fd)
             except OSError:
                 pass
-
-    def __enter__(self) -> Any:
-        return self.start()
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()

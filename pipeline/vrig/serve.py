@@ -1,10 +1,12 @@
-"""Start a virtual bench on a pseudo-terminal: the Python firmware model or the compiled firmware.
+"""Start a virtual bench: the Python firmware model or the compiled firmware, on a socket or a pty.
 
 :func:`start_bench` is what a command calls for ``--port sim``: it builds the
 bench from a params mapping (truth, operator, seed, tachometer from
-``virtual_rig``), starts its pty server and returns it; the host then opens
-``server.path`` like any serial port (:func:`pipeline.rig.capture.open_port`)
-and records ``server.source`` as the capture's provenance.
+``virtual_rig``), starts its server on a transport (:mod:`pipeline.vrig.transport`:
+a loopback TCP socket by default, on any OS; a pseudo-terminal on POSIX) and
+returns it; the host then opens ``server.path`` (``socket://127.0.0.1:PORT``, or
+``/dev/pts/N``) like any serial port (:func:`pipeline.rig.capture.open_port`) and
+records ``server.source`` as the capture's provenance.
 
 Both engines run a trial with the same design model, or the firmware engine
 refuses: the compiled firmware has its design model (friction, motor, plant,
@@ -21,6 +23,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from pipeline.errors import UserError
+from pipeline.vrig.transport import DEFAULT_TRANSPORT
 
 ENGINES = ("python", "firmware")
 
@@ -66,13 +69,14 @@ def firmware_ignores(data: Mapping[str, Any], design_data: Mapping[str, Any] | N
 
 def start_bench(data: Mapping[str, Any], *, engine: str | None = None, speed: float = 1.0,
                 seed: int | None = None, design_data: Mapping[str, Any] | None = None,
-                elf: Any = None) -> Any:
-    """Build and start the virtual bench for a params mapping; returns the started pty server.
+                elf: Any = None, transport: Any = DEFAULT_TRANSPORT) -> Any:
+    """Build and start the virtual bench for a params mapping; returns the started server.
 
     ``engine``: ``python`` (the firmware model of :mod:`pipeline.vrig.python_firmware`)
     or ``firmware`` (``firmware/build/rwp.elf`` in simavr); default ``rig.engine``.
     ``design_data``: the design model the bench's firmware runs a trial with (default
     ``data``); the firmware engine refuses one it would ignore (:func:`firmware_ignores`).
+    ``transport``: ``socket`` (default) or ``pty``, or a transport object (a fixed TCP port).
     The server has ``path`` (open it as a serial port), ``source`` (provenance) and
     ``rig_id``; the caller closes it (or uses it as a context manager).
     """
@@ -89,7 +93,7 @@ def start_bench(data: Mapping[str, Any], *, engine: str | None = None, speed: fl
                             f"or use rig.engine=python")
         from pipeline.vrig.simavr_firmware import serve_firmware
 
-        return serve_firmware(data, speed=speed, seed=seed, **({"elf": elf} if elf is not None else {}))
+        return serve_firmware(data, speed=speed, seed=seed, elf=elf, transport=transport)
     from pipeline.vrig.bench import serve_python
 
-    return serve_python(data, speed=speed, seed=seed, design_data=design_data)
+    return serve_python(data, speed=speed, seed=seed, design_data=design_data, transport=transport)

@@ -15,7 +15,7 @@ at the sampling instant (as :func:`~pipeline.model.sensor.adc_code`); volts are
 ``v_max * duty/255`` with the relay's sign, and a motor whose PWM is 0 is
 open-circuited (the PWM board's switch is off: no current).
 
-:class:`FirmwarePtyServer` serves the rig on a pseudo-terminal with the bench's
+:class:`FirmwareServer` serves the rig on a transport (a socket, or a pty) with the bench's
 loop (:class:`~pipeline.vrig.bench.BenchServer`) (``path``, ``start``, ``close``,
 ``error``, context manager): everything a host sends goes to the firmware's
 UART, except the virtual operator's ``SIM_OPERATOR`` and ``SIM_FREE`` commands, which the
@@ -31,6 +31,10 @@ firmware's own baud rate (simavr's byte time from its UBRR).
 when ``rig.engine: firmware`` (or ``--engine firmware``), through
 :func:`pipeline.vrig.serve.start_bench`. Truth, operator
 and seed come from ``virtual_rig`` as for the Python virtual rig.
+
+The engine runs a checkout's build (``make -C firmware sim``): :func:`firmware_build_dir`
+finds it (``RWP_FIRMWARE_BUILD``, else the checkout an editable install runs from, else
+``firmware/build`` in the working folder); a package installed without its checkout has none.
 """
 
 from __future__ import annotations
@@ -52,14 +56,16 @@ from pipeline.model.plant import ADC_Q
 from pipeline.model.sensor import adc_input
 from pipeline.rig import protocol as P
 from pipeline.vrig.bench import BenchEngine, BenchServer, Hands, Operator, RodAndWheels, Tachometer, spec_from_dict
+from pipeline.vrig.transport import DEFAULT_TRANSPORT
 
-ROOT = Path(__file__).resolve().parents[2]
-DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"
+ROOT = Path(__file__).resolve().parents[2]     # the checkout, when the package runs from one
+DEFAULT_ELF = ROOT / "firmware" / "build" / "rwp.elf"            # the checkout's build (benchmarks)
 DEFAULT_HARNESS = ROOT / "firmware" / "build" / "sim" / "rwp_sim"
+BUILD_ENV = "RWP_FIRMWARE_BUILD"
 RIG_ID = "VRIG-FW"           # what the engine announces in HELLO_REPLY (VRIG*: virtual, to hosts)
 SLICE_US = 1000              # one exchange with the simulator [us]
 F_CPU_HZ = 16_000_000
-MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output in the pty
+MAX_AHEAD_BYTES = 1024       # speed 0: at most this much unread output on the line
 HOST_LAG_MS = 100            # speed 0: a mode runs at most real time once the host is this quiet
 _REQ = struct.Struct("<BBHHHdd")
 _REP = struct.Struct("<ffffHBBIIIH")
@@ -82,14 +88,37 @@ class Reply:
     adc: int | None = None                   # the code the slice's last conversion sampled
 
 
-class Simulator:
-    """The ``rwp_sim`` process: one :meth:`run` per slice of simulated time."""
+def firmware_build_dir() -> Path:
+    """Where the built firmware and its simulator are (``rwp.elf``, ``sim/rwp_sim``).
 
-    def __init__(self, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS) -> None:
+    ``RWP_FIRMWARE_BUILD`` if set; else the checkout the package runs from (an editable
+    install, ``pip install -e .``); else ``firmware/build`` in the working folder (``dvc
+    repro`` runs in the checkout, whatever the install).
+    """
+    env = os.environ.get(BUILD_ENV)
+    if env:
+        return Path(env)
+    if (ROOT / "firmware" / "Makefile").is_file():
+        return ROOT / "firmware" / "build"
+    return Path.cwd() / "firmware" / "build"
+
+
+class Simulator:
+    """The ``rwp_sim`` process: one :meth:`run` per slice of simulated time.
+
+    ``elf``, ``harness``: default :func:`firmware_build_dir`'s ``rwp.elf`` and ``sim/rwp_sim``.
+    """
+
+    def __init__(self, elf: Path | None = None, harness: Path | None = None) -> None:
+        build = firmware_build_dir()
+        elf = Path(elf) if elf is not None else build / "rwp.elf"
+        harness = Path(harness) if harness is not None else build / "sim" / "rwp_sim"
         for path, what in ((harness, "simulator"), (elf, "firmware")):
             if not Path(path).is_file():
-                raise UserError(f"{path}: no {what}; run `make -C firmware sim` "
-                                "(needs firmware/install-deps.sh)")
+                raise UserError(f"{path}: no {what}. The firmware engine needs a checkout's build: "
+                                f"`make -C firmware sim` in the checkout (needs firmware/install-deps.sh), "
+                                f"then run from the checkout or set {BUILD_ENV} to its firmware/build; "
+                                f"or use rig.engine=python")
         self.elf = Path(elf)
         self.proc = subprocess.Popen([str(harness), str(elf)], stdin=subprocess.PIPE,
                                      stdout=subprocess.PIPE, stderr=None if os.environ.get("RWP_SIM_STDERR") else subprocess.DEVNULL)
@@ -147,7 +176,7 @@ class FirmwareRig(BenchEngine):
     tachometer, advanced one millisecond at a time."""
 
     def __init__(self, truth: Params, operator: Operator = Operator(), *, seed: int = 1,
-                 rig_id: str = RIG_ID, elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
+                 rig_id: str = RIG_ID, elf: Path | None = None, harness: Path | None = None,
                  record: bool = False, dt: float | None = None, pulses_per_rev: int = 1) -> None:
         self.truth, self.rig_id = truth, rig_id
         self.dt = truth.sim.dt if dt is None else dt
@@ -342,8 +371,9 @@ class FirmwareRig(BenchEngine):
         self.sim.close()
 
 
-class FirmwarePtyServer(BenchServer):
-    """Serve a :class:`FirmwareRig` on a pseudo-terminal (:class:`~pipeline.vrig.bench.BenchServer`).
+class FirmwareServer(BenchServer):
+    """Serve a :class:`FirmwareRig` on a transport (:class:`~pipeline.vrig.bench.BenchServer`;
+    ``socket``, the default, or ``pty``, whose line speed is set to 115 200 baud).
 
     ``speed`` paces simulated time at that multiple of the wall clock (the
     simulator reaches about 3); 0 runs as fast as the host reads the port,
@@ -353,37 +383,34 @@ class FirmwarePtyServer(BenchServer):
 
     thread_name = "firmware-rig"
 
-    def __init__(self, rig: FirmwareRig, speed: float = 1.0) -> None:
-        import termios
-
-        super().__init__(rig, speed)
-        attrs = termios.tcgetattr(self.slave)
-        attrs[4] = attrs[5] = termios.B115200
-        termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
+    def __init__(self, rig: FirmwareRig, speed: float = 1.0, transport: Any = DEFAULT_TRANSPORT) -> None:
+        super().__init__(rig, speed, transport)
+        self.transport.set_line_speed(115200)
 
 
 def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
-                   elf: Path = DEFAULT_ELF, harness: Path = DEFAULT_HARNESS,
-                   record: bool = False) -> FirmwarePtyServer:
+                   elf: Path | None = None, harness: Path | None = None,
+                   record: bool = False, transport: Any = DEFAULT_TRANSPORT) -> FirmwareServer:
     """Start the firmware engine for a params mapping; returns the started server (``.path``).
 
     Truth, operator, seed and tachometer come from ``virtual_rig`` exactly as
     for the Python virtual rig (:func:`pipeline.vrig.bench.spec_from_dict`).
-    The caller closes the server (or uses it as a context manager).
+    ``elf``, ``harness``: default :func:`firmware_build_dir`'s. The caller closes the
+    server (or uses it as a context manager).
     """
     spec = spec_from_dict(data, seed=seed)
     if spec.faults.active():
         raise UserError(f"virtual_rig.faults ({', '.join(spec.faults.active())}): injected rig faults are "
                         f"modelled by the Python virtual rig only; use --engine python")
-    rig = FirmwareRig(spec.truth, spec.operator, seed=spec.seed, record=record, elf=Path(elf),
-                      harness=Path(harness), dt=spec.design.sim.dt, pulses_per_rev=spec.pulses_per_rev)
-    server = FirmwarePtyServer(rig, speed=speed).start()
+    rig = FirmwareRig(spec.truth, spec.operator, seed=spec.seed, record=record, elf=elf,
+                      harness=harness, dt=spec.design.sim.dt, pulses_per_rev=spec.pulses_per_rev)
+    server = FirmwareServer(rig, speed=speed, transport=transport).start()
     server.seed = spec.seed
     server.source = source_of(server)
     return server
 
 
-def source_of(server: FirmwarePtyServer) -> dict[str, Any]:
+def source_of(server: FirmwareServer) -> dict[str, Any]:
     """Provenance of a port served by the firmware engine (for a capture's ``source``)."""
     from pipeline.io import sha256
 
