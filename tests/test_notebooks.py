@@ -1,11 +1,14 @@
-"""Execute each notebook top to bottom (nbclient, the current Python's kernel).
+"""Execute each notebook top to bottom (nbclient, the current Python's kernel); each shows a figure.
 
 Marked ``notebooks``; CI runs ``dvc repro`` first. Skipped with a message when
-the pipeline's outputs are missing.
+the pipeline's outputs are missing. The kernel starts as a user's Jupyter would
+(no ``MPLBACKEND`` of the test run's): a figure a cell draws must reach the
+notebook as an image output, inline.
 """
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -36,7 +39,10 @@ def test_notebook_runs_top_to_bottom(path):
     assert not any(c.get("outputs") for c in nb.cells if c.cell_type == "code"), "commit notebooks without outputs"
     client = NotebookClient(nb, timeout=300, kernel_name="python3",
                             resources={"metadata": {"path": str(path.parent)}})
-    client.execute()  # raises CellExecutionError naming the failing cell
-    errors = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])
-              if o.get("output_type") == "error"]
-    assert not errors
+    env = {k: v for k, v in os.environ.items() if k != "MPLBACKEND"}
+    client.execute(env=env)  # raises CellExecutionError naming the failing cell
+    outputs = [o for c in nb.cells if c.cell_type == "code" for o in c.get("outputs", [])]
+    assert not [o for o in outputs if o.get("output_type") == "error"]
+    images = [o for o in outputs if o.get("output_type") in ("display_data", "execute_result")
+              and "image/png" in o.get("data", {})]
+    assert images, f"{path.name}: no figure reached the notebook"

@@ -15,17 +15,14 @@ import math
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pipeline.errors import UserError  # noqa: E402
-from pipeline.identify.drop_model import free_response, scaled_plant  # noqa: E402
-from pipeline.identify.recording import Recording, read_drop, read_step  # noqa: E402
-from pipeline.model.motor import step_response  # noqa: E402
-from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save  # noqa: E402
+from pipeline.errors import UserError
+from pipeline.identify.drop_model import free_response, scaled_plant
+from pipeline.identify.recording import Recording, read_drop, read_step
+from pipeline.model.motor import step_response
+from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
 
 # Paper Fig. 2 caption: "--- numerical result, — experimental result". The recording is drawn
 # wide and light so that the dashed model stays visible on top of it.

@@ -10,16 +10,13 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import matplotlib
+import matplotlib.pyplot as plt
+import numpy as np
 
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-
-from pipeline.sim.estimator_merit import standard_recordings  # noqa: E402
-from pipeline.estimate.series import estimate, first_difference  # noqa: E402
-from pipeline.plotstyle import save  # noqa: E402
-from pipeline.model.params import Params  # noqa: E402
+from pipeline.sim.estimator_merit import standard_recordings
+from pipeline.estimate.series import estimate, first_difference
+from pipeline.plotstyle import save
+from pipeline.model.params import Params
 
 STYLE = {
     "font.family": "serif", "font.serif": ["DejaVu Serif", "Times New Roman", "Times"],
