@@ -9,16 +9,23 @@ Only the module of the sub-command that runs is imported (``COMMANDS`` says
 which registers what), so ``rwp --help`` and each pipeline stage start without
 loading every other stage's libraries. A sub-command missing from
 ``COMMANDS`` still works: then every module is imported.
+
+A word that is not one of a command's choices is answered with the closest ones
+(``rwp simulat`` -> did you mean simulate?). The ``rwp`` process draws its figures
+into files with matplotlib's Agg backend (no window, any OS, with or without a
+display) unless ``MPLBACKEND`` says otherwise; called in-process (a notebook, the
+tests) it leaves the caller's backend alone.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from pipeline import __version__
-from pipeline.errors import UserError
+from pipeline.errors import UserError, did_you_mean
 
 COMMAND_MODULES = (
     "pipeline.stages.simulate",
@@ -41,7 +48,7 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
               "simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth"),
     "estimate": ("pipeline.stages.estimate", "estimate angle, rate and acceleration; tune; firmware gains"),
     "ports": ("pipeline.stages.rig", "list serial ports"),
-    "rig": ("pipeline.stages.rig", "the virtual rig"),
+    "rig": ("pipeline.stages.rig", "the rig itself: calibrate it, check it, or serve the virtual one"),
     "capture": ("pipeline.stages.rig", "record a drop test, motor step or trial from the rig"),
     "ingest": ("pipeline.stages.rig", "raw recordings to data/processed/"),
     "model": ("pipeline.stages.model", "the model's own evidence for the report (errata, truth, quoted values)"),
@@ -49,10 +56,18 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """argparse with its errors on one line (``--help`` still prints the usage)."""
+    """argparse with its errors on one line (``--help`` still prints the usage), and the closest
+    choices named when a word is not one of them."""
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _check_value(self, action: argparse.Action, value) -> None:  # type: ignore[override]
+        if action.choices is not None and value not in action.choices:
+            hint = did_you_mean(str(value), [str(c) for c in action.choices])
+            if isinstance(action, argparse._SubParsersAction):
+                raise argparse.ArgumentError(None, f"unknown command {value!r}{hint}")
+            raise argparse.ArgumentError(action, f"invalid choice {value!r}{hint}")
 
 
 def build_parser(modules: tuple[str, ...] = COMMAND_MODULES) -> argparse.ArgumentParser:
@@ -78,6 +93,9 @@ def modules_for(argv: list[str]) -> tuple[str, ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``rwp ARGV``; None: this process's own command line (then figures go to files: Agg)."""
+    if argv is None and "MPLBACKEND" not in os.environ:
+        os.environ["MPLBACKEND"] = "Agg"    # read by matplotlib when a command first imports it
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(modules_for(argv))
     args = parser.parse_args(argv)

@@ -175,6 +175,9 @@ CASES = [
     ("rig-sim-for-negative", lambda d: ["rig", "sim", "--for", "-5"], "--for"),
     ("rig-sim-speed-negative", lambda d: ["rig", "sim", "--speed", "-1"], "--speed"),
     ("rig-sim-engine", lambda d: ["rig", "sim", "--engine", "fpga"], "--engine"),
+    ("rig-sim-transport", lambda d: ["rig", "sim", "--transport", "usb"], "--transport"),
+    ("rig-sim-tcp-port", lambda d: ["rig", "sim", "--tcp-port", "70000"], "--tcp-port 70000"),
+    ("rig-sim-tcp-port-pty", lambda d: ["rig", "sim", "--transport", "pty", "--tcp-port", "5000"], "--tcp-port"),
     # ---- trial
     ("trial-repeats-zero", lambda d: ["trial", "--controller", "pd", "--repeats", "0", "--params", PARAMS], "--repeats"),
     ("trial-duration-zero", lambda d: ["trial", "--controller", "pd", "--duration", "0"], "--duration"),
@@ -261,7 +264,12 @@ CASES = [
     ("report-out-file", lambda d: ["report", "--out", str(d / "out" / "friction.json"), "--params", PARAMS],
      "is a file, not a folder"),
     # ---- no such command
-    ("unknown-command", lambda d: ["calibrate-everything"], "invalid choice"),
+    ("unknown-command", lambda d: ["calibrate-everything"], "unknown command 'calibrate-everything' (choose from"),
+    ("misspelt-command", lambda d: ["simulat", "--controller", "smc"], "unknown command 'simulat' (did you mean simulate?)"),
+    ("misspelt-sub-command", lambda d: ["capture", "drp"], "unknown command 'drp' (did you mean drop?)"),
+    ("misspelt-choice", lambda d: ["simulate", "--controller", "smcc"], "invalid choice 'smcc' (did you mean smc?)"),
+    ("misspelt-action", lambda d: ["estimate", "tnue", "x.csv"], "estimate tnue: no such action (did you mean tune?)"),
+    ("unknown-action", lambda d: ["estimate", "frobnicate"], "no such action (choose from tune, gains"),
 ]
 
 

@@ -248,8 +248,15 @@ def test_stillness_follows_the_firmware_rule():
     assert not st.still and st.still_s == 0
 
 
+class Terminal(io.StringIO):
+    """A stream that says it is a terminal (the readout draws only on one)."""
+
+    def isatty(self) -> bool:
+        return True
+
+
 def test_readout_is_quiet_without_progress_and_rate_limited():
-    buf = io.StringIO()
+    buf = Terminal()
     Readout(enabled=False, stream=buf).show("x")
     assert buf.getvalue() == ""
     r = Readout(enabled=True, stream=buf)
@@ -259,10 +266,19 @@ def test_readout_is_quiet_without_progress_and_rate_limited():
     assert buf.getvalue().count("angle") == 1 and buf.getvalue().endswith("\r\x1b[2K")
 
 
+def test_readout_writes_nothing_into_a_stream_that_is_not_a_terminal():
+    """A redirected log (a file, a pipe) gets no line rewrites and no ANSI codes, even when asked."""
+    log = io.StringIO()
+    r = Readout(enabled=True, stream=log)
+    r.show("angle", force=True)
+    r.clear()
+    assert log.getvalue() == "" and not r.enabled and r.last == "angle"
+
+
 def test_capture_readout_shows_the_armed_wait_then_stops():
     from pipeline.rig.readout import CaptureReadout
 
-    buf = io.StringIO()
+    buf = Terminal()
     live = CaptureReadout(Readout(stream=buf), 2 * math.pi * 3 / 1024, 512.0, 500, "trial", window_deg=10.0)
     live.on_telemetry(P.Telemetry(0, 512 + 20, 0, 0, 0, P.MODE_ARMED, 0))   # 20 counts = 21 deg: outside
     assert "inside +-10 deg (outside)" in buf.getvalue()

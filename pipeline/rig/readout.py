@@ -15,6 +15,7 @@ uses the calibration the rig reported in its handshake.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from dataclasses import dataclass
@@ -90,13 +91,19 @@ class Stillness:
 
 @dataclass
 class Readout:
-    """Rewrites one terminal line at most ``RATE_HZ`` times a second; silent when not ``enabled``."""
+    """Rewrites one terminal line at most ``RATE_HZ`` times a second; silent when not ``enabled``
+    and when its stream (default stderr) is not a terminal (a log gets no control codes)."""
 
     enabled: bool = True
     stream: TextIO | None = None
     _t_last: float = -math.inf
     _shown: bool = False
     last: str = ""
+
+    def __post_init__(self) -> None:
+        out = self.stream or sys.stderr
+        isatty = getattr(out, "isatty", None)
+        self.enabled = self.enabled and bool(isatty and isatty())
 
     def show(self, text: str, force: bool = False) -> None:
         self.last = text
@@ -162,6 +169,24 @@ class CaptureReadout:
         self.readout.clear()
 
 
+def enter_pressed(stdin: TextIO) -> bool:
+    """Whether Enter was pressed (its line read), without waiting: ``select`` on the stream where
+    it works on one (POSIX), the console's key buffer on Windows (``select`` takes sockets only)."""
+    if os.name == "nt" and stdin is sys.stdin:
+        import msvcrt
+
+        while msvcrt.kbhit():
+            if msvcrt.getwch() in "\r\n":
+                return True
+        return False
+    import select
+
+    ready, _, _ = select.select([stdin], [], [], 0.0)
+    if ready:
+        stdin.readline()
+    return bool(ready)
+
+
 def live_wait(link, hello, readout: Readout, state: str, *, until_still: bool = False,
               until_enter: bool = False, timeout_s: float | None = None, target_deg: float | None = None,
               stdin: TextIO | None = None, still_ms: int = STILL_MS) -> list[int]:
@@ -170,8 +195,6 @@ def live_wait(link, hello, readout: Readout, state: str, *, until_still: bool = 
     Returns the ADC codes read meanwhile. ``timeout_s`` counts the rig's time (its
     telemetry), so a virtual rig at any ``--speed`` waits as long as a real one.
     """
-    import select
-
     from pipeline.rig import protocol as P
 
     still = Stillness(hello.rate_hz, still_ms)
@@ -189,11 +212,8 @@ def live_wait(link, hello, readout: Readout, state: str, *, until_still: bool = 
                                               still.still_s, still.need_s, state, target_deg=target_deg))
             if until_still and still.still and not until_enter:
                 return codes
-            if until_enter:
-                ready, _, _ = select.select([stdin], [], [], 0.0)
-                if ready:
-                    stdin.readline()
-                    return codes
+            if until_enter and enter_pressed(stdin):
+                return codes
             if limit is not None and len(codes) >= limit:
                 return codes
     finally:

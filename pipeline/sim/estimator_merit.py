@@ -112,8 +112,9 @@ VARIANTS = {
 }
 
 
-def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
-    """All the figures of merit (takes about a minute)."""
+def evaluate(params: Params, *, thdd: str = "estimate", progress: bool = True) -> dict[str, Any]:
+    """All the figures of merit (takes about a minute); ``progress``: bars on stderr when it is a terminal."""
+    off = None if progress else True       # tqdm: None = only on a terminal
     p = params.replace(control=dataclasses.replace(params.control, thdd=thdd))
     out: dict[str, Any] = {"source": "virtual rig (simulation)", "model": p.sim.model,
                            "rate_hz": p.control.rate_hz, "pot_turns": p.sensor.pot_turns,
@@ -126,14 +127,14 @@ def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
     out["loop"] = {law: {} for law in LAWS}
     out["loop_ensemble"] = {law: {} for law in LAWS}
     fd_ens = {}
-    for law, est in tqdm(steps, desc="in-loop runs", leave=False):
+    for law, est in tqdm(steps, desc="in-loop runs", leave=False, disable=off):
         out["loop"][law][est] = loop_metrics(p, law, est)
         ens = ensemble(p, law, est)
         fd_ens.setdefault(law, ens)
         out["loop_ensemble"][law][est] = {"iae": ens["iae"], "rms_v": ens["rms_v"],
                                           "wins_over_raw_fd": _wins(fd_ens[law], ens)}
     out["loop_variants"] = {law: {} for law in LAWS}
-    for law, (name, v) in tqdm(list(itertools.product(LAWS, VARIANTS.items())), desc="variants", leave=False):
+    for law, (name, v) in tqdm(list(itertools.product(LAWS, VARIANTS.items())), desc="variants", leave=False, disable=off):
         ens = ensemble(p, law, "kalman_model", estimate=v)
         out["loop_variants"][law][name] = {
             "default_point": loop_metrics(p, law, "kalman_model", estimate=v),
@@ -145,7 +146,7 @@ def evaluate(params: Params, *, thdd: str = "estimate") -> dict[str, Any]:
         scan = {}
         for law in LAWS:
             scan[law] = {}
-            for fc in tqdm(FD_CUTOFFS_HZ, desc=f"low-pass FD, thdd {src}, {law}", leave=False):
+            for fc in tqdm(FD_CUTOFFS_HZ, desc=f"low-pass FD, thdd {src}, {law}", leave=False, disable=off):
                 ens = ensemble(q, law, "fd", fd_cutoff_hz=fc)
                 scan[law][f"{fc:g}"] = {"default_point": loop_metrics(q, law, "fd", fd_cutoff_hz=fc),
                                         "ensemble_iae": ens["iae"], "ensemble_rms_v": ens["rms_v"]}

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.stages import common
-from pipeline.errors import UserError
+from pipeline.errors import UserError, did_you_mean
 from pipeline.io import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
 
 ACTIONS = ("tune", "gains", "evaluate", "figure", "smooth")
@@ -43,6 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="output file (CSV for a series, JSON otherwise)")
     p.add_argument("--header", type=Path, metavar="PATH.h", help="gains: also write the C header")
     p.add_argument("--out-dir", type=Path, metavar="DIR", help="figure: where to write PNG and PDF; smooth: where to write the smoothed series")
+    common.add_progress_arg(p)
     common.add_params_args(p)
     p.set_defaults(func=run)
 
@@ -77,6 +78,11 @@ def _params_source(args: argparse.Namespace) -> dict[str, Any]:
 
 def run(args: argparse.Namespace) -> int:
     action = args.words[0] if args.words[0] in ACTIONS else None
+    word = args.words[0]
+    looks_like_a_file = Path(word).suffix or "/" in word or "\\" in word
+    if action is None and not looks_like_a_file and not Path(word).exists():
+        raise UserError(f"rwp estimate {word}: no such action{did_you_mean(word, ACTIONS)}, nor a recording "
+                        f"(rwp estimate REC.csv --out est.csv)")
     rest = args.words[1:] if action else args.words
     composed = common.compose(args)
     params, args.parameters = composed.params, composed.provenance
@@ -187,7 +193,7 @@ def _gains(args: argparse.Namespace, params) -> int:
 def _evaluate(args: argparse.Namespace, params) -> int:
     from pipeline.sim.estimator_merit import evaluate
 
-    result = {**evaluate(params), **_params_source(args)}
+    result = {**evaluate(params, progress=not args.no_progress), **_params_source(args)}
     if args.out:
         write_json(args.out, result)
     else:

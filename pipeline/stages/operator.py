@@ -30,13 +30,13 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
     for name, text in (("calibrate", "store the pot's calibration in the rig (EEPROM), guided"),
                        ("check", "check the rig before use: motors, relays, ADC noise, link, firmware")):
         p = rig.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
-        p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
+        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
         p.add_argument("--speed", type=speed_type, default=0.0, metavar="N|max",
                        help="virtual rig pace (default max)")
         p.add_argument("--seed", type=int, help="virtual rig seed")
         p.add_argument("--engine", choices=("python", "firmware"), help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter")
-        p.add_argument("--no-progress", action="store_true", help="no live readout")
+        common.add_progress_arg(p, "live readout")
         if name == "calibrate":
             p.add_argument("--counts-per-turn", type=float, metavar="N",
                            help="the pot's ADC counts per turn (default: the rig's current scale)")

@@ -39,7 +39,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "shows up as /dev/ttyACM* or /dev/ttyUSB*); --port sim is the virtual rig.")
     p.set_defaults(func=run_ports)
 
-    rig = sub.add_parser("rig", help="the virtual rig").add_subparsers(dest="rig_command", required=True)
+    rig = sub.add_parser("rig", help="the rig itself: calibrate it, check it, or serve the virtual one",
+                         description="The rig itself (a serial port, or --port sim): calibrate its pot, "
+                                     "check its wiring and link, or serve the virtual rig for other "
+                                     "programs.").add_subparsers(dest="rig_command", metavar="WHAT", required=True)
     from pipeline.stages.operator import register_rig
 
     register_rig(rig, _speed)         # rig calibrate, rig check
@@ -62,13 +65,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     common.add_params_args(p)
     p.set_defaults(func=run_sim)
 
-    cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig")
-    kinds = cap.add_subparsers(dest="kind", required=True)
+    cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig",
+                         description="Record a drop test, a motor step or a trial from the rig (a serial "
+                                     "port, a socket:// URL, or sim for the virtual rig) into data/raw/, "
+                                     "or finalise what a crash left partial (recover).")
+    kinds = cap.add_subparsers(dest="kind", metavar="KIND", required=True)
     for kind, text in (("drop", "drop test: motors off, the rod released from horizontal"),
                        ("step", "motor step: rod clamped, a voltage step on one motor"),
                        ("trial", "closed-loop trial of a controller")):
         p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
-        p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
+        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
         p.add_argument("--duration", type=common.positive_float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
         p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
                        "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")

@@ -38,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--allocation", choices=ALLOCATIONS, help="split between wheels")
     common.add_params_args(p)
     p.add_argument("--force", action="store_true", help="run even if the sampled law is unstable")
+    common.add_progress_arg(p, "progress bar (--as-trial)")
     p.add_argument("--out", type=Path, metavar="FILE.csv",
                    help="write the recording (one controller) and FILE.meta.json")
     p.add_argument("--out-dir", type=Path, metavar="DIR",
@@ -142,7 +143,7 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
         noise_from = ("params.yaml sensor.noise_counts (" + (f"{args.friction} has no adc_noise_counts"
                       if args.friction else "no friction fit given") + ")")
     bar = tqdm(total=args.as_trial * len(per_law), desc="simulated trials", unit="run", file=sys.stderr,
-               disable=None)
+               disable=common.bar_disable(args))
     out = {}
     for law, (params, identified, provenance) in per_law.items():
         res = trial_ensemble(params, law, n=args.as_trial, hold_deg=hold, jitter_deg=jitter,

@@ -22,7 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run repeated trials of a controller through the rig protocol, "
                                    "write each raw recording and its ingested form, and the metrics "
                                    "of each repeat with mean and spread.")
-    p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
+    p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--gains", type=Path, help="gains file from `rwp tune` (default: params.yaml's)")
     p.add_argument("--repeats", type=int, default=3)
@@ -39,7 +39,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seed", type=int, help="virtual rig seed of the first repeat (default rig.seed)")
     p.add_argument("--friction", type=Path, help="identified friction JSON: the rig's firmware model")
     p.add_argument("--motor", type=Path, help="identified motor JSON: the rig's firmware model")
-    p.add_argument("--no-progress", action="store_true")
+    common.add_progress_arg(p, "progress bar or live readout")
     p.add_argument("--resume", action="store_true",
                    help="finish a set of trials that Ctrl-C or a lost rig cut short (its OUT.progress.json): "
                         "keeps the complete repeats, redoes the cut one and runs the rest")

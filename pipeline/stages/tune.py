@@ -30,6 +30,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--friction", type=Path, help="identified friction (fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (fit motor's JSON)")
     p.add_argument("--out", type=Path, help="write the gains and the cost breakdown (YAML)")
+    common.add_progress_arg(p)
     common.add_params_args(p)
     p.set_defaults(func=run)
 
@@ -62,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
     draws = make_draws(params, unc, n_draws, tcfg.seed, tuple(tcfg.theta0_range_deg),
                        tuple(tcfg.noise_counts_range))
     bar = tqdm(total=budget, desc=f"tune {args.controller} ({args.mode})", unit="gen",
-               file=sys.stderr, disable=None)
+               file=sys.stderr, disable=common.bar_disable(args))
 
     def progress(gen: int, best: float) -> None:
         bar.update(1)
