@@ -36,6 +36,7 @@ COMMAND_MODULES = (
     "pipeline.stages.estimate",
     "pipeline.stages.rig",
     "pipeline.stages.model",
+    "pipeline.stages.init",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
@@ -47,6 +48,7 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "synth": ("pipeline.stages.fit",
               "simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth"),
     "estimate": ("pipeline.stages.estimate", "estimate angle, rate and acceleration; tune; firmware gains"),
+    "init": ("pipeline.stages.init", "set up a new rig: write its params.yaml, then check and calibrate it"),
     "ports": ("pipeline.stages.rig", "list serial ports"),
     "rig": ("pipeline.stages.rig", "the rig itself: calibrate it, check it, or serve the virtual one"),
     "capture": ("pipeline.stages.rig", "record a drop test, motor step or trial from the rig"),

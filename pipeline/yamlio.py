@@ -36,3 +36,82 @@ Loader.add_implicit_resolver("tag:yaml.org,2002:float", FLOAT_12, list("-+012345
 def load(stream: str | bytes | IO[Any]) -> Any:
     """Parse one YAML document (``yaml.safe_load`` with YAML 1.2 floats)."""
     return yaml.load(stream, Loader=Loader)  # noqa: S506 - a safe loader
+
+
+def scalar_text(value: Any) -> str:
+    """``value`` as a YAML scalar that :func:`load` reads back equal (bool, int, float, str)."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, (int, float)):
+        text = repr(value)
+        if load(text) != value:
+            raise ValueError(f"{value!r} does not survive YAML")
+        return text
+    if isinstance(value, str):
+        if value and load(value) == value and not re.search(r"[#:{}\[\],&*!|>'\"%@`]|^\s|\s$", value):
+            return value
+        import json
+
+        return json.dumps(value)      # a double-quoted YAML scalar
+    raise TypeError(f"{type(value).__name__} is not a YAML scalar here")
+
+
+def set_values(text: str, values: dict[str, Any]) -> str:
+    """The YAML document ``text`` with the dotted keys of ``values`` set, comments and layout kept.
+
+    An existing scalar is replaced where it stands (the rest of its line, a comment, stays);
+    a missing key is added at the end of its block mapping (its missing parents with it).
+    Raises ``ValueError`` for a key whose parent is not a block mapping.
+    """
+    for dotted, value in values.items():
+        text = _set_one(text, dotted.split("."), scalar_text(value))
+    return text
+
+
+def _set_one(text: str, path: list[str], scalar: str) -> str:
+    root = yaml.compose(text, Loader=Loader) if text.strip() else None
+    node, depth = root, 0
+    while depth < len(path):
+        if not isinstance(node, yaml.MappingNode):
+            break
+        child = next((v for k, v in node.value if isinstance(k, yaml.ScalarNode) and k.value == path[depth]), None)
+        if child is None:
+            break
+        node, depth = child, depth + 1
+    if depth == len(path):
+        if not isinstance(node, yaml.ScalarNode):
+            raise ValueError(f"{'.'.join(path)}: a section, not a value")
+        start, end = node.start_mark.index, node.end_mark.index
+        rest = text[end:]
+        gap = len(rest) - len(rest.lstrip(" "))
+        if gap and rest[gap:gap + 1] == "#":        # keep the line's comment in its column
+            rest = " " * max(1, gap - (len(scalar) - (end - start))) + rest[gap:]
+        return text[:start] + scalar + rest
+    # add path[depth:] under ``node`` (a block mapping, or the document when it is empty)
+    if node is not None and not (isinstance(node, yaml.MappingNode) and not node.flow_style):
+        raise ValueError(f"{'.'.join(path[:depth]) or 'the document'}: not a block mapping to add "
+                         f"{'.'.join(path[depth:])} to")
+    if node is None or not node.value:
+        indent = 0 if depth == 0 else _indent_of(text, node) + 2
+        at = len(text) if node is None else node.end_mark.index
+    else:
+        indent = node.value[0][0].start_mark.column
+        at = _line_end(text, node.value[-1][1].end_mark.index)
+    lines = [" " * (indent + 2 * i) + f"{key}:" for i, key in enumerate(path[depth:])]
+    lines[-1] += f" {scalar}"
+    block = "\n".join(lines) + "\n"
+    head = text[:at]
+    if head and not head.endswith("\n"):
+        head += "\n"
+    return head + block + text[at:]
+
+
+def _line_end(text: str, index: int) -> int:
+    """The index after the end of the line that holds ``index - 1`` (its comment included)."""
+    end = text.find("\n", max(index - 1, 0))
+    return len(text) if end < 0 else end + 1
+
+
+def _indent_of(text: str, node: Any) -> int:
+    line = text.rfind("\n", 0, node.start_mark.index) + 1
+    return len(text[line:]) - len(text[line:].lstrip(" "))

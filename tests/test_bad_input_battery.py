@@ -270,6 +270,17 @@ CASES = [
     ("misspelt-choice", lambda d: ["simulate", "--controller", "smcc"], "invalid choice 'smcc' (did you mean smc?)"),
     ("misspelt-action", lambda d: ["estimate", "tnue", "x.csv"], "estimate tnue: no such action (did you mean tune?)"),
     ("unknown-action", lambda d: ["estimate", "frobnicate"], "no such action (choose from tune, gains"),
+    # ---- init
+    ("init-wheel1-lighter", lambda d: ["init", "--yes", "--out", str(d / "p.yaml"), "--m1", "0.1", "--m2", "0.2"],
+     "--m1 0.1 kg must exceed --m2 0.2 kg"),
+    ("init-wheel-past-pivot", lambda d: ["init", "--yes", "--out", str(d / "p.yaml"), "--r2", "0.3", "--l", "0.5"],
+     "--r2 0.3 m must be under half the rod"),
+    ("init-pot-turns-zero", lambda d: ["init", "--yes", "--out", str(d / "p.yaml"), "--pot-turns", "0"], "--pot-turns"),
+    ("init-out-exists", lambda d: ["init", "--yes", "--out", str(d / "out" / "friction.json")], "exists; --force"),
+    ("init-from-missing", lambda d: ["init", "--yes", "--out", str(d / "p.yaml"), "--from", str(d / "nope.yaml")],
+     "nope.yaml: no such file"),
+    ("init-from-bad", lambda d: ["init", "--yes", "--out", str(d / "p.yaml"), "--from", str(d / "out" / "friction.json")],
+     "friction.json"),
 ]
 
 
@@ -304,7 +315,8 @@ def folder(tmp_path, monkeypatch):
 
 def test_battery_counts_every_sub_command():
     commands = {case[0].split("-")[0] for case in CASES}
-    assert commands >= {"ingest", "capture", "rig", "trial", "fit", "estimate", "tune", "simulate", "report", "synth"}
+    assert commands >= {"ingest", "capture", "rig", "trial", "fit", "estimate", "tune", "simulate", "report", "synth",
+                        "init"}
     assert len({c[0] for c in CASES}) == len(CASES)
 
 

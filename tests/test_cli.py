@@ -110,7 +110,7 @@ def _leaves(parser, prefix=()):
 
 
 # the commands that show progress (a bar or the operator's live readout) while they work
-PROGRESSING = {"simulate", "tune", "trial", "estimate", "rig calibrate", "rig check", "capture drop",
+PROGRESSING = {"simulate", "tune", "trial", "estimate", "init", "rig calibrate", "rig check", "capture drop",
                "capture step", "capture trial"}
 
 

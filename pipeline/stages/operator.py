@@ -63,6 +63,13 @@ def _say(message: str) -> None:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
+    calibrate_rig(args)
+    return 0
+
+
+def calibrate_rig(args: argparse.Namespace):
+    """``rwp rig calibrate``'s work; the handshake once the calibration is stored (None with
+    ``--clear`` or ``--dry-run``), which holds the stored values."""
     from pipeline.rig import calibrate as C
     from pipeline.rig import protocol as P
     from pipeline.rig.capture import is_virtual
@@ -79,7 +86,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
             hello = C.clear(link)
             print(f"calibration erased: {hello.rad_per_count:.6g} rad/count, upright {hello.upright_counts:g} "
                   f"({P.CAL_SOURCES.get(hello.cal_source)})")
-            return 0
+            return None
         virtual = is_virtual(hello)
         interactive = not virtual and not args.yes and sys.stdin.isatty()
         readout = Readout(enabled=not args.no_progress)
@@ -94,11 +101,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
             print(line)
         if args.dry_run:
             print("dry run: nothing stored")
-            return 0
+            return None
         hello = C.store(link, cal)
         print(f"stored in {hello.rig_id}'s EEPROM: {hello.rad_per_count:.6g} rad/count, upright "
               f"{hello.upright_counts:.3f} counts; every capture from now on reads it from the handshake")
-    return 0
+    return hello
 
 
 def run_check(args: argparse.Namespace) -> int:
