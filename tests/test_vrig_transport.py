@@ -28,6 +28,7 @@ from pipeline.rig.link import RigLink
 from pipeline.stages.rig import open_rig
 from pipeline.vrig.serve import start_bench
 from pipeline.vrig.transport import SocketTransport, open_transport
+from tests import inprocess
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yamlio.load((REPO / "params.yaml").read_text())
@@ -120,6 +121,18 @@ def test_the_socket_serves_one_host_at_a_time_and_the_next_after_it(tmp_path):
         with open_port(server.path, name="sim") as again:  # the first has gone: the next connects
             assert RigLink(again).handshake().rig_id == "VRIG-01"
         assert server.transport.refused == 1 and server.error is None
+
+
+def test_a_capture_from_a_served_virtual_rig_says_it_is_virtual(tmp_path):
+    """Through the URL of `rwp rig sim` the host cannot tell the port from a rig's: the handshake's
+    VRIG id can, and the sidecar says virtual rig."""
+    with start_bench(PARAMS, speed=0, seed=1, transport="socket") as server:
+        run = inprocess.rwp("capture", "drop", "--port", server.path, "--duration", "2", "--yes", "--no-progress",
+                            "--out", tmp_path / "d.csv", "--out-root", tmp_path / "raw", "--params",
+                            REPO / "params.yaml", cwd=tmp_path)
+    assert run.returncode == 0, run.stderr
+    source = json.loads((tmp_path / "d.meta.json").read_text())["source"]
+    assert source["kind"] == "virtual_rig" and source["port"] == server.path
 
 
 def test_a_closed_socket_port_is_one_line():

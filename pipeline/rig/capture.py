@@ -173,9 +173,13 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
         waits for on one line while the operator acts), or None
     """
     msg_type, payload = req.command()
+    if source.get("kind") == "hardware" and is_virtual(hello):     # a virtual rig served on a port or URL
+        source = {**source, "kind": "virtual_rig", "note": f"{hello.rig_id} says it is virtual (served by rwp rig sim)"}
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
             "columns": COLUMN_UNITS, "pipeline_version": __version__}
     writer = RawWriter(path, meta)   # the destination is taken before the rig or the operator is asked anything
+    tqdm.get_lock()                  # tqdm's first bar makes a multiprocessing lock (tenths of a second on a busy
+                                     # machine): made now, not while the started mode waits for heartbeats
     before, running = req.guidance()
     try:
         say(before)

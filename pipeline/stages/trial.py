@@ -219,10 +219,11 @@ def run(args: argparse.Namespace) -> int:
               f"run the same command with --resume to finish", file=sys.stderr)
         return stop[0]
     raws = [m["raw"] for m in repeats]
+    virtual = port == "sim" or str(source_info.get("rig_id", "")).startswith("VRIG")   # VRIG*: a virtual rig's id
     summary = {
         "controller": law, "label": label, "gains": named_gains(params, law),
         "gains_file": str(args.gains) if args.gains else None,
-        "source": {"port": port, "kind": "virtual_rig" if port == "sim" else "hardware", **source_info,
+        "source": {"port": port, "kind": "virtual_rig" if virtual else "hardware", **source_info,
                    "params_file": str(args.params)},
         "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
         "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files],
