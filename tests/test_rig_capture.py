@@ -1,4 +1,5 @@
-"""Captures from the virtual rig over a real pseudo-terminal: files, sidecars, crashes, ingest."""
+"""Captures from the virtual rig over its default transport (a loopback socket): files, sidecars,
+crashes, ingest. The pty carries the same bytes (tests/test_vrig_transport.py)."""
 
 from __future__ import annotations
 
@@ -226,18 +227,20 @@ def test_ctrl_c_finalises_as_incomplete(tmp_path):
     assert not list(tmp_path.glob(".*partial*"))
 
 
-@pytest.mark.slow   # a real process: signals and a served pty need one
-def test_rig_sim_command_serves_a_port(tmp_path):
+@pytest.mark.slow   # a real process: signals and a served port need one
+@pytest.mark.parametrize("transport, prefix", [("socket", "socket://127.0.0.1:"), ("pty", "/dev/pts/")])
+def test_rig_sim_command_serves_a_port(tmp_path, transport, prefix):
+    from pipeline.rig.link import open_serial
+
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     cmd = [sys.executable, "-m", "pipeline", "rig", "sim", "--print-port", "--speed", "max", "--seed", "3",
-           "--for", "60", "--params", str(REPO / "params.yaml")]
+           "--for", "60", "--transport", transport, "--params", str(REPO / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         port = proc.stdout.readline().strip()
-        assert port.startswith("/dev/pts/")
-        import serial
+        assert port.startswith(prefix)
 
-        with serial.Serial(port, 115200, timeout=0.05) as ser:
+        with open_serial(port, 115200, 0.05) as ser:
             link = RigLink(ser)
             hello = link.handshake()
             assert hello.rig_id == "VRIG-01" and hello.protocol == P.PROTOCOL_VERSION == 3

@@ -372,3 +372,23 @@ def test_faults_need_the_python_engine():
     data["virtual_rig"]["faults"]["relay1_stuck"] = True
     with pytest.raises(UserError, match="Python virtual rig only"):
         serve_firmware(data)
+
+
+def test_enter_is_read_from_the_windows_console_without_select(monkeypatch):
+    """On Windows ``select`` takes sockets only: the console's key buffer (msvcrt) says Enter."""
+    import sys
+    import types
+
+    from pipeline.rig import readout
+
+    keys = list("ok\r")
+    console = types.SimpleNamespace(kbhit=lambda: bool(keys), getwch=lambda: keys.pop(0))
+    monkeypatch.setitem(sys.modules, "msvcrt", console)
+    monkeypatch.setattr(readout.os, "name", "nt")
+
+    def no_select(*_):
+        raise OSError("select() takes sockets only")                  # as Windows answers for stdin
+
+    monkeypatch.setattr("select.select", no_select)
+    assert readout.enter_pressed(sys.stdin) is True and keys == []
+    assert readout.enter_pressed(sys.stdin) is False                  # nothing pressed since
