@@ -45,12 +45,12 @@ class Field:
 FIELDS = (
     Field("rig.port", "--port", "serial port of the rig (sim: the virtual rig)", "", str),
     Field("sensor.pot_turns", "--pot-turns", "turns of the potentiometer on the pivot", "turns"),
-    Field("plant.m1", "--m1", "wheel 1 mass, with its motor (the heavier end: upright is wheel 1 up)", "kg"),
+    Field("plant.m1", "--m1", "wheel 1 mass (the heavier end: upright is wheel 1 up)", "kg"),
     Field("plant.r1", "--r1", "wheel 1 radius", "m"),
-    Field("plant.m2", "--m2", "wheel 2 mass, with its motor", "kg"),
+    Field("plant.m2", "--m2", "wheel 2 mass", "kg"),
     Field("plant.r2", "--r2", "wheel 2 radius", "m"),
     Field("plant.mp", "--mp", "rod mass", "kg"),
-    Field("plant.l", "--l", "rod length, pivot to pivot through the centre (a wheel at each end)", "m"),
+    Field("plant.l", "--l", "rod length, end to end (the pivot at its centre, a wheel at each end)", "m"),
 )
 
 

@@ -102,7 +102,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.set_defaults(func=run_capture)
     p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)",
                          description="Finalise the partial files of captures that a crash, a power cut or "
-                                     "a killed process left behind: every frame written is kept, the "
+                                     "a killed process left behind: every whole row written is kept, the "
                                      "recording is marked incomplete in its .meta.json. A partial file "
                                      "whose capture is still running (its lock held) is left alone. "
                                      "Every capture runs this on its --out-root first.")
