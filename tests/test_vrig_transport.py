@@ -155,11 +155,15 @@ def test_pty_transport_without_pseudo_terminals_says_to_use_the_socket(monkeypat
 
 
 NO_PTY_PROBE = r"""
-import os, sys
-import pipeline.rig.locks            # the port lock keeps flock until its portable version (fcntl bound now)
+import os, sys, types
+import fcntl
+import pipeline.rig.locks, filelock  # the lock files (filelock picks its own platform module)
 import serial, serial.urlhandler.protocol_socket   # pyserial's own platform module (serialwin32 on Windows)
-for name in ("fcntl", "termios", "tty", "pty"):
+for name in ("termios", "tty", "pty"):
     sys.modules[name] = None         # importing them now fails, as on Windows
+# fcntl keeps only the partial files' lock (pipeline.io.try_lock: msvcrt.locking on Windows)
+sys.modules["fcntl"] = types.SimpleNamespace(flock=fcntl.flock, LOCK_EX=fcntl.LOCK_EX, LOCK_NB=fcntl.LOCK_NB,
+                                             LOCK_UN=fcntl.LOCK_UN)
 del os.openpty, os.ttyname
 from pathlib import Path
 from pipeline.cli import main
@@ -172,10 +176,11 @@ print(code, loaded)
 
 def test_the_host_side_and_the_socket_need_no_pty_fcntl_or_termios(tmp_path):
     """Windows stand-in: ``rwp capture --port sim`` (command, bench, socket, link, capture) with
-    the POSIX-only modules removed records a complete drop test."""
+    the POSIX-only modules removed (``fcntl`` down to the file lock that stands for Windows'
+    ``msvcrt.locking``) records a complete drop test."""
     out = tmp_path / "drop.csv"
     run = subprocess.run([sys.executable, "-c", NO_PTY_PROBE, str(out), str(REPO / "params.yaml")], cwd=tmp_path,
-                         capture_output=True, text=True, timeout=120, env={**_env(), "RWP_LOCK_DIR": str(tmp_path)})
+                         capture_output=True, text=True, timeout=120, env=_env())
     assert run.returncode == 0, run.stderr
     assert run.stdout.split("\n")[-2] == "0 []", run.stdout + run.stderr
     meta = json.loads(out.with_suffix(".meta.json").read_text())

@@ -25,15 +25,18 @@ from pipeline.rig import protocol as P
 def open_serial(port: str, baud: int, timeout_s: float) -> Any:
     """An open pyserial port for ``port``: a device path, or a URL (``socket://``, ``rfc2217://``, ...).
 
-    A ``socket://`` URL gets :func:`socket_port`'s class: pyserial's own, with ``in_waiting``
-    that counts the bytes waiting. Raises pyserial's ``SerialException`` (or ``OSError``,
-    ``ValueError``) when the port cannot be opened.
+    A device is opened exclusively (pyserial's ``exclusive``: a second opener is refused); a
+    ``socket://`` URL gets :func:`socket_port`'s class: pyserial's own, with ``in_waiting``
+    that counts the bytes waiting (its server takes one host at a time). Raises pyserial's
+    ``SerialException`` (or ``OSError``, ``ValueError``) when the port cannot be opened.
     """
     import serial
 
     if port.startswith("socket://"):
         return socket_port()(port, baud, timeout=timeout_s)
-    return serial.serial_for_url(port, baud, timeout=timeout_s)
+    if "://" in port:
+        return serial.serial_for_url(port, baud, timeout=timeout_s)
+    return serial.Serial(port, baud, timeout=timeout_s, exclusive=True)
 
 
 RCVBUF_BYTES = 8192   # a socket:// port's receive buffer (the system may double it): a serial line's

@@ -509,8 +509,9 @@ class BenchServer(ServerThread):
                         rig.sent.append(frame)
                     if not line.write_all(frame, self._stop):
                         break
-        except BaseException as exc:  # reported by close()
+        except BaseException as exc:  # the engine died: the host is told at once (error, and a hang-up)
             self.error = exc
+            self.hang_up()
 
     def close(self) -> None:
         self._stop.set()

@@ -26,6 +26,7 @@ class PtyTransport:
         tty.setraw(self.slave)
         os.set_blocking(self.master, False)
         self.url = os.ttyname(self.slave)
+        self._hung_up = False
 
     def unread(self) -> int:
         return struct.unpack("i", fcntl.ioctl(self.slave, termios.FIONREAD, b"\0\0\0\0"))[0]
@@ -58,9 +59,18 @@ class PtyTransport:
         attrs[4] = attrs[5] = getattr(termios, f"B{baud}")
         termios.tcsetattr(self.slave, termios.TCSANOW, attrs)
 
-    def close(self) -> None:
-        for fd in (self.master, self.slave):
+    def hang_up(self) -> None:
+        """Close the master side: the host's next read fails at once (a disconnect)."""
+        if not self._hung_up:       # never close a descriptor twice: its number may be reused by then
+            self._hung_up = True
             try:
-                os.close(fd)
+                os.close(self.master)
             except OSError:
                 pass
+
+    def close(self) -> None:
+        self.hang_up()
+        try:
+            os.close(self.slave)
+        except OSError:
+            pass

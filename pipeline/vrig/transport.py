@@ -12,7 +12,8 @@ A transport is the bench's end of the serial line:
   once the system's buffers between the two ends (a few kB, :data:`SNDBUF_BYTES` and
   the host's ``RCVBUF_BYTES``) are full, so it reads 0 until the host is that far behind;
 - ``set_line_speed(baud)``: the line's nominal rate (a pty's termios; a socket has none);
-- ``close()``.
+- ``hang_up()``: the line goes dead at once (the host's next read fails: a disconnect),
+  what a dead rig looks like to a host in another process; ``close()``.
 
 :class:`ServerThread` is the thread that serves one (the bench's server,
 :class:`pipeline.vrig.bench.BenchServer`). :func:`open_transport` makes one by name.
@@ -170,20 +171,24 @@ class SocketTransport:
     def set_line_speed(self, baud: int) -> None:
         """A socket has no line speed (the firmware engine paces its UART itself)."""
 
-    def close(self) -> None:
+    def hang_up(self) -> None:
+        """Disconnect the host and stop listening: its next read fails, a new one is refused."""
         self._drop()
         try:
             self._listener.close()
         except OSError:
             pass
 
+    def close(self) -> None:
+        self.hang_up()
+
 
 class ServerThread:
     """A transport plus the background thread that serves it (``_serve``, which watches ``self._stop``).
 
     ``path`` is the port the host opens (the transport's ``url``); ``close()`` stops the
-    thread and closes the transport (the host then sees a disconnect). A subclass provides
-    ``_serve`` and may extend ``close``.
+    thread and closes the transport (the host then sees a disconnect), as :meth:`hang_up`
+    does when the served device dies. A subclass provides ``_serve`` and may extend ``close``.
     """
 
     thread_name = "bench"
@@ -203,9 +208,14 @@ class ServerThread:
             self._thread.start()
         return self
 
+    def hang_up(self) -> None:
+        """The line goes dead at once: a dead rig, to a host in another process (which cannot see
+        ``error``)."""
+        self.transport.hang_up()
+
     def close(self) -> None:
         self._stop.set()
-        if self._thread.is_alive():
+        if self._thread.is_alive() and threading.current_thread() is not self._thread:
             self._thread.join(timeout=5)
         self.transport.close()
 
