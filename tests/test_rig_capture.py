@@ -481,15 +481,15 @@ def test_a_lost_sidecar_is_recovered_as_flagged_and_ingest_says_what_to_do(tmp_p
     assert res.returncode == 2 and "sidecar was lost in a crash" in line and "copy 'rate_hz'" in line
 
 
-def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypatch):
+@pytest.mark.parametrize("transport", ["socket", "pty"])
+def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypatch, transport):
     """A host that cannot see the bench's error (another process) sees a disconnect at once."""
-    import serial
-
-    from pipeline.vrig.bench import PtyServer, VirtualRig
+    from pipeline.rig.link import open_serial
+    from pipeline.vrig.bench import BenchServer, VirtualRig
 
     _dying_engine(monkeypatch, 200)
-    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0) as server:
-        with serial.Serial(server.path, 250000, timeout=0.05) as ser:
+    with BenchServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0, transport=transport) as server:
+        with open_serial(server.path, 250000, 0.05) as ser:
             link = RigLink(ser)
             t0 = time.monotonic()
             with pytest.raises(Exception) as err:      # pyserial's error for a hung-up terminal
