@@ -75,9 +75,9 @@ def test_calibration_round_trip_on_the_firmware(built):
     truth_up = data["sensor"]["upright_counts"] + 7.3
     data["virtual_rig"]["truth"]["sensor"]["upright_counts"] = truth_up
     with serve_firmware(data, speed=0) as srv:
-        import serial
+        from pipeline.rig.link import open_serial
 
-        with serial.Serial(srv.path, 115200, timeout=0.05) as ser:
+        with open_serial(srv.path, 115200, 0.05) as ser:      # the bench's socket (its default transport)
             link = RigLink(ser)
             hello = link.handshake()
             cal = C.calibrate(link, hello, virtual=True, say=lambda m: None)
@@ -94,9 +94,9 @@ def test_rig_check_passes_on_the_healthy_firmware(built):
 
     data = yaml.safe_load((ROOT / "params.yaml").read_text())
     with serve_firmware(data, speed=0) as srv:
-        import serial
+        from pipeline.rig.link import open_serial
 
-        with serial.Serial(srv.path, 115200, timeout=0.05) as ser:
+        with open_serial(srv.path, 115200, 0.05) as ser:      # the bench's socket (its default transport)
             items = run_check(RigLink(ser), noise_counts=data["sensor"]["noise_counts"], virtual=True,
                               say=lambda m: None)     # the CLI's 10 s link window
     assert all(i.ok for i in items), [i.line() for i in items]

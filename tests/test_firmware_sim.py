@@ -360,12 +360,12 @@ def test_control_period_holds_under_a_command_flood(rig, truth):
 
 # --------------------------------------------------------------------------- the port
 class PtyHost:
-    """A host on the engine's pseudo-terminal (pyserial), heartbeating every 25 telemetry frames."""
+    """A host on the engine's port (its socket, pyserial), heartbeating every 25 telemetry frames."""
 
     def __init__(self, path: str) -> None:
-        import serial
+        from pipeline.rig.link import open_serial
 
-        self.ser = serial.Serial(path, 115200, timeout=0.05)
+        self.ser = open_serial(path, 115200, 0.05)
         self.dec, self.seq, self.frames = P.Decoder(), 0, []
 
     def send(self, msg_type: int, payload: bytes = b"") -> None:

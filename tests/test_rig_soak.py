@@ -53,6 +53,7 @@ def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     params = str(REPO / "params.yaml")
     rig = subprocess.Popen([sys.executable, "-m", "pipeline", "rig", "sim", "--speed", "1", "--print-port",
+                            "--transport", "pty",    # the fault proxy sits between two terminals
                             "--seed", "3", "--params", params], env=env, stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, text=True)
     proxy = None
