@@ -108,13 +108,24 @@ def test_a_slow_host_on_the_socket_gets_the_same_recording_and_the_rig_waits_for
 
 
 def test_the_socket_serves_one_host_at_a_time_and_the_next_after_it(tmp_path):
+    """Even while the rig waits for its host (which reads nothing here: the idle telemetry fills
+    the line and the rig stops), a second host is turned away within ACCEPT_S."""
+    from pipeline.vrig.transport import ACCEPT_S
+
     with start_bench(PARAMS, speed=0, seed=1, transport="socket") as server:
         assert server.path.startswith("socket://127.0.0.1:")
         with open_port(server.path, name="sim") as first:
             link = RigLink(first)
             assert link.handshake().rig_id == "VRIG-01"
+            deadline = time.monotonic() + 10.0
+            while time.monotonic() < deadline:       # until the rig's clock stops: the line is full
+                k = server.rig.k
+                time.sleep(0.3)
+                if server.rig.k == k:
+                    break
+            assert server.rig.k == k, "the rig never waited for its host"
             second = socket.create_connection(("127.0.0.1", int(server.path.rsplit(":", 1)[1])))
-            second.settimeout(2.0)
+            second.settimeout(10 * ACCEPT_S)         # ten times the look's period: a loaded machine
             assert second.recv(64) == b""            # turned away: the port is taken
             second.close()
             assert link.command(P.HEARTBEAT) == P.ACK_OK    # the first host is still served

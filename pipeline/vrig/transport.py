@@ -157,6 +157,7 @@ class SocketTransport:
         return self.read() if ready else b""
 
     def unread(self) -> int:
+        self._accept()                           # a rig waiting for its slow host still turns others away
         self._flush()
         return len(self._pending)
 
