@@ -47,6 +47,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -105,6 +106,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -167,6 +169,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
@@ -982,6 +985,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -1069,6 +1073,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -1348,6 +1353,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -1417,6 +1423,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/scripted_host.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant

@@ -35,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--friction", type=Path, help="identified friction (fit friction's JSON)")
     p.add_argument("--motor", type=Path, help="identified motor (fit motor's JSON)")
     p.add_argument("--out", type=Path, help="write the gains and the cost breakdown (YAML)")
+    common.add_progress_arg(p)
     common.add_params_args(p)
     p.set_defaults(func=run)
 
@@ -70,7 +71,8 @@ def run(args: argparse.Namespace) -> int:
     ranges = (tuple(tcfg.theta0_range_deg), tuple(tcfg.noise_counts_range))
     draws = make_draws(params, unc, tcfg.draws, tcfg.seed, *ranges)
     validation = make_draws(params, unc, val.draws, val.seed, *ranges, replicates=val.replicates)
-    bar = tqdm(desc=f"tune {args.controller} ({args.mode})", unit="batch", file=sys.stderr, disable=None)
+    bar = tqdm(desc=f"tune {args.controller} ({args.mode})", unit="batch", file=sys.stderr,
+               disable=common.bar_disable(args))
 
     def progress(phase: str, step: int, best: float) -> None:
         bar.update(1)
