@@ -83,6 +83,17 @@ def test_the_port_lock_is_the_same_whatever_the_environment(monkeypatch, tmp_pat
     assert port_lock_path("/dev/ttyACM0") == first and first.parent == lock_dir()
 
 
+def test_a_url_ports_lock_is_keyed_by_the_url_not_the_working_folder(monkeypatch, tmp_path):
+    """A pyserial URL names no file: resolving it as a path made its lock depend on the folder."""
+    from pipeline.rig.locks import port_lock_path
+
+    url = "socket://127.0.0.1:5000"
+    first = port_lock_path(url)
+    monkeypatch.chdir(tmp_path)
+    assert port_lock_path(url) == first
+    assert port_lock_path("socket://127.0.0.1:5001") != first
+
+
 def test_a_second_capture_from_another_environment_is_refused_and_the_first_loses_nothing(tmp_path):
     import subprocess
     import sys

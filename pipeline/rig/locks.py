@@ -33,8 +33,10 @@ def lock_dir() -> Path:
 
 
 def port_lock_path(port: str) -> Path:
-    """The lock file of ``port``: named after the device's real path (a symlink is its target)."""
-    real = os.path.realpath(port)
+    """The lock file of ``port``: named after the device's real path (a symlink is its target), or
+    after the URL itself for a pyserial URL (``socket://127.0.0.1:5000``: no file to resolve, and
+    every process must find the same name whatever its working folder)."""
+    real = port if "://" in port else os.path.realpath(port)
     safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in real.strip("/\\"))
     return lock_dir() / f"rwp-port-{safe}.lock"
 
