@@ -48,6 +48,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -107,6 +108,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -170,6 +172,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
@@ -970,6 +973,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -1058,6 +1062,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -1338,6 +1343,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -1407,6 +1413,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/scripted_host.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant

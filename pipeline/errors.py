@@ -90,3 +90,13 @@ def os_error(exc: OSError, what: str, kept: str = "nothing saved before was chan
         err = RigError(f"{what}: cannot write ({exc.strerror or exc}); {kept}")
     err.os_error = exc          # for a caller that words what it kept itself
     return err
+
+
+def did_you_mean(word: str, choices: list[str] | tuple[str, ...]) -> str:
+    """``" (did you mean X?)"`` naming the choices closest to ``word`` (difflib), else all of them."""
+    import difflib
+
+    close = difflib.get_close_matches(word, list(choices), n=3, cutoff=0.7)
+    if close:
+        return f" (did you mean {' or '.join(close)}?)"
+    return f" (choose from {', '.join(choices)})"

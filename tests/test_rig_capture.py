@@ -1,4 +1,5 @@
-"""Captures from the virtual rig over a real pseudo-terminal: files, sidecars, crashes, ingest."""
+"""Captures from the virtual rig over its default transport (a loopback socket): files, sidecars,
+crashes, ingest. The pty carries the same bytes (tests/test_vrig_transport.py)."""
 
 from __future__ import annotations
 
@@ -228,18 +229,20 @@ def test_ctrl_c_and_sigterm_finalise_as_incomplete(tmp_path, sig, code, reason):
     assert not list(tmp_path.glob(".*partial*"))
 
 
-@pytest.mark.slow   # a real process: signals and a served pty need one
-def test_rig_sim_command_serves_a_port(tmp_path):
+@pytest.mark.slow   # a real process: signals and a served port need one
+@pytest.mark.parametrize("transport, prefix", [("socket", "socket://127.0.0.1:"), ("pty", "/dev/pts/")])
+def test_rig_sim_command_serves_a_port(tmp_path, transport, prefix):
+    from pipeline.rig.link import open_serial
+
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     cmd = [sys.executable, "-m", "pipeline", "rig", "sim", "--print-port", "--speed", "max", "--seed", "3",
-           "--for", "60", "--params", str(REPO / "params.yaml")]
+           "--for", "60", "--transport", transport, "--params", str(REPO / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         port = proc.stdout.readline().strip()
-        assert port.startswith("/dev/pts/")
-        import serial
+        assert port.startswith(prefix)
 
-        with serial.Serial(port, 115200, timeout=0.05) as ser:
+        with open_serial(port, 115200, 0.05) as ser:
             link = RigLink(ser)
             hello = link.handshake()
             assert hello.rig_id == "VRIG-01" and hello.protocol == P.PROTOCOL_VERSION == 3
@@ -478,15 +481,15 @@ def test_a_lost_sidecar_is_recovered_as_flagged_and_ingest_says_what_to_do(tmp_p
     assert res.returncode == 2 and "sidecar was lost in a crash" in line and "copy 'rate_hz'" in line
 
 
-def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypatch):
+@pytest.mark.parametrize("transport", ["socket", "pty"])
+def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypatch, transport):
     """A host that cannot see the bench's error (another process) sees a disconnect at once."""
-    import serial
-
-    from pipeline.vrig.bench import PtyServer, VirtualRig
+    from pipeline.rig.link import open_serial
+    from pipeline.vrig.bench import BenchServer, VirtualRig
 
     _dying_engine(monkeypatch, 200)
-    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0) as server:
-        with serial.Serial(server.path, 250000, timeout=0.05) as ser:
+    with BenchServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0, transport=transport) as server:
+        with open_serial(server.path, 250000, 0.05) as ser:
             link = RigLink(ser)
             t0 = time.monotonic()
             with pytest.raises(Exception) as err:      # pyserial's error for a hung-up terminal

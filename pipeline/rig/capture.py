@@ -217,6 +217,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
         raise UserError(f"the rig's firmware {hello.firmware} has no {req.law} law (firmware "
                         f"{'.'.join(map(str, P.LQR_FIRMWARE))} on): flash firmware/build/rwp.hex")
     msg_type, payload = req.command()
+    if source.get("kind") == "hardware" and is_virtual(hello):     # a virtual rig served on a port or URL
+        source = {**source, "kind": "virtual_rig", "note": f"{hello.rig_id} says it is virtual (served by rwp rig sim)"}
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
             "columns": COLUMN_UNITS, "pipeline_version": __version__, "libraries": library_versions()}
     mismatch = firmware_mismatch(hello)
@@ -224,6 +226,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
         meta["firmware_warning"] = mismatch
         say(f"warning: {mismatch}")
     writer = RawWriter(path, meta)   # the destination is taken before the rig or the operator is asked anything
+    tqdm.get_lock()                  # tqdm's first bar makes a multiprocessing lock (tenths of a second on a busy
+                                     # machine): made now, not while the started mode waits for heartbeats
     before, running = req.guidance()
     try:
         say(before)
@@ -264,8 +268,8 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     rig_s = req.duration_s + (req.arm_timeout_s if req.kind == "trial" else 0.0)
     wall_limit = rig_s / pace + timeout_margin_s if pace > 0 else math.inf
     t_heard = t0
-    bar = tqdm(total=n_expected, unit="frame", disable=not progress, desc=req.kind, leave=False,
-               mininterval=0.5)
+    bar = tqdm(total=n_expected, unit="frame", disable=None if progress else True, desc=req.kind, leave=False,
+               mininterval=0.5)   # disable=None: on a terminal only, never ANSI codes into a log
     rows: list[tuple] = []
     try:
         while end_reason is None:
@@ -383,7 +387,7 @@ def _counts(link: RigLink, rows: int) -> dict[str, int]:
 
 @contextmanager
 def open_port(path: str, *, timeout_s: float = 0.05, name: str | None = None) -> Iterator[Any]:
-    """Open the serial port ``path`` (a rig's, or a virtual bench's pseudo-terminal) under its lock.
+    """Open the serial port ``path`` (a rig's, or a virtual bench's socket URL or pty) under its lock.
 
     Yields the pyserial port; closes it and releases the lock when the block ends.
     ``name`` is what the user asked for (``--port``), for the error message.
@@ -392,11 +396,13 @@ def open_port(path: str, *, timeout_s: float = 0.05, name: str | None = None) ->
     """
     import serial
 
+    from pipeline.rig.link import open_serial
+
     lock = PortLock(path)
     try:
         lock.acquire()
-        ser = serial.Serial(path, BAUD, timeout=timeout_s, exclusive=True)   # the port's own lock
-    except (serial.SerialException, OSError, UserError) as exc:
+        ser = open_serial(path, BAUD, timeout_s)     # a device exclusively: the port's own lock
+    except (serial.SerialException, OSError, ValueError, UserError) as exc:
         lock.release()
         if isinstance(exc, UserError):
             raise
