@@ -113,18 +113,19 @@ def _galileo(from_s: float | None = None):
 
 
 def test_a_tail_of_the_galileo_decay_is_fitted_to_its_optimum_and_judged_good():
-    """From 40 s: before, the fit stopped on xtol at 0.152 deg and blamed the data; plain scipy from its
-    stop reached 0.1135 deg (vc), good. Now the fit reaches it itself and says good."""
-    out = fit_friction([_galileo(40.0)], Params(), ROD)
+    """From 60 s: before, the fit stopped on xtol at 0.123 deg and blamed the data (misfit); plain scipy
+    from its stop went on to 0.118-0.120 deg. Now the fit reaches the optimum itself (0.1181 deg, vc)
+    and says good. (From 40 s: 0.152 then, 0.1135 now; the slow tier.)"""
+    out = fit_friction([_galileo(60.0)], Params(), ROD)
     assert out["model"] == "vc" and out["verdict"] == "good", out["verdict_reason"]
-    assert out["rmse_deg"] == pytest.approx(0.1135, abs=0.0005)
+    assert out["rmse_deg"] == pytest.approx(0.1181, abs=0.0005)
     assert out["solver"]["converged"]
     assert out["G_over_I"] == pytest.approx(ROD.pendulum_G_over_I, rel=0.005)    # within 0.5% of 3g/2L
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("from_s,model,verdict,rms", [(None, "vcq", "misfit", 0.1363), (20.0, "vcq", "good", 0.1017),
-                                                      (60.0, "vc", "good", 0.1181)])
+                                                      (40.0, "vc", "good", 0.1135)])
 def test_the_galileo_windows_reach_their_optimum(from_s, model, verdict, rms):
     out = fit_friction([_galileo(from_s)], Params(), ROD)
     assert (out["model"], out["verdict"]) == (model, verdict), out["verdict_reason"]
