@@ -31,6 +31,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -90,6 +91,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -153,6 +155,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -314,15 +317,7 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
@@ -363,15 +358,7 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
@@ -964,6 +951,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1052,6 +1040,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1332,6 +1321,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1577,15 +1567,7 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
