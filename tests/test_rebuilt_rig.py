@@ -34,6 +34,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from pipeline.io import rounded
+
 ROOT = Path(__file__).resolve().parents[1]
 LAWS = ("pd", "smc", "pid")
 # the rebuilt bearing's friction, as measured on a rebuilt rig [N m s/rad], [N m]
@@ -224,10 +226,10 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
         row = metrics["identification"][k]
         assert row["identified"] == fit[k] and row["stderr"] == fit[f"{k}_stderr"], row
         assert row["truth"] == pytest.approx(truth[k], rel=1e-12), row
-        assert row["previous"] == previous[k], row
+        assert row["previous"] == rounded(previous[k]), row
     refit = {r["parameter"]: r for r in metrics["summary"]["refit"]["parameters"]}
     for k in ("Cv", "Cc"):
-        assert refit[k]["new"] == fit[k] and refit[k]["previous"] == previous[k], refit[k]
+        assert refit[k]["new"] == fit[k] and refit[k]["previous"] == rounded(previous[k]), refit[k]
         assert refit[k]["significant"] == "yes", refit[k]
     say(f"re-fit section: {metrics['summary']['refit'].get('why', '')}")
     report = (work / "reports" / "report.md").read_text()

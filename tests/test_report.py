@@ -15,6 +15,7 @@ import pandas as pd
 import pytest
 import yaml
 
+from pipeline.io import RESULT_DIGITS, STDERR_DIGITS
 from pipeline.model import evidence as errata
 from pipeline.report.loaders import SET_SHORT
 from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
@@ -122,7 +123,9 @@ def test_sim_vs_trial_difference_uses_the_standard_error_of_the_means(report):
             for key, v in by_key.items():
                 se = math.sqrt(sim[key]["std"] ** 2 / sim[key]["n"] + trial[key]["std"] ** 2 / trial[key]["n"])
                 z = (trial[key]["mean"] - sim[key]["mean"]) / se
-                assert v["z"] == pytest.approx(z, rel=1e-12)
+                # z is a statistic, written at STDERR_DIGITS significant digits: half a unit of the
+                # last of them is at most 5e-4 of it (leading digit 1)
+                assert v["z"] == pytest.approx(z, rel=0.5 * 10.0 ** (1 - STDERR_DIGITS))
                 assert v["differs"] == (abs(z) > RESOLVE_Z)
                 diffs.append(v["diff"])
                 n += 1
@@ -150,7 +153,8 @@ def test_identification_table_has_the_virtual_rigs_truth(report):
     # free wheels: the rod's apparent viscous friction carries twice the wheels' bearing drag
     assert df.loc["Cv", "truth"] == pytest.approx(truth["friction"]["Cv"] + 2 * truth["motor"]["b"], rel=1e-12)
     z = (df.loc["Cc", "identified"] - df.loc["Cc", "truth"]) / df.loc["Cc", "stderr"]
-    assert df.loc["Cc", "z_vs_truth"] == pytest.approx(z, rel=1e-12)
+    # z from the table's own (written) values, the z itself written at RESULT_DIGITS significant digits
+    assert df.loc["Cc", "z_vs_truth"] == pytest.approx(z, rel=0.5 * 10.0 ** (1 - RESULT_DIGITS))
 
 
 def test_html_is_self_contained_and_shows_every_figure(report):
@@ -161,7 +165,8 @@ def test_html_is_self_contained_and_shows_every_figure(report):
     pngs = sorted((report / "figures").glob("*.png"))
     assert len(srcs) == len(pngs)
     for png in pngs:
-        assert png.with_suffix(".pdf").exists(), f"{png.name}: no PDF beside the PNG"
+        # the print copies live apart from the PNGs (DVC's plots folder holds the PNGs only)
+        assert (report / "figures_pdf" / f"{png.stem}.pdf").exists(), f"{png.name}: no PDF for the PNG"
     for tex in (report / "tables").glob("*.tex"):
         assert r"\toprule" in tex.read_text() and tex.with_suffix(".csv").exists()
     for section in ("Sources", "Model readings", "Control design", "Results in trials", "Firmware"):
