@@ -2,90 +2,148 @@
 controller: pd
 mode: tuned
 values:
-  control.pd.kp: 2.5591711792433025
-  control.pd.kd: 0.25406777601003594
-  estimate.bias_psd: 0.22712310180959075
-  estimate.edge_var_ratio: 0.4983726429542102
+  control.pd.kp: 4.3651583
+  control.pd.kd: 0.41686938
+  estimate.bias_psd: 0.33113112
+  estimate.edge_var_ratio: 3.0199517
 overrides:
-  control.pd.kp: 2.5591711792433025
-  control.pd.kd: 0.25406777601003594
-  estimate.bias_psd: 0.22712310180959075
-  estimate.edge_var_ratio: 0.4983726429542102
+  control.pd.kp: 4.3651583
+  control.pd.kd: 0.41686938
+  estimate.bias_psd: 0.33113112
+  estimate.edge_var_ratio: 3.0199517
   control.estimator: kalman_model
   control.rest.enabled: true
 cost:
   tuned:
-    itae_mean: 13.508072583549778
-    itae_worst: 28.46923056450758
-    rms_v_mean: 1.4193616687208732
+    itae_mean: 14.135355
+    itae_tail: 29.167719
+    rms_v_mean: 1.5071226
     fell_fraction: 0.0
-    chatter: 0.0
-    iae_mean: 3.756213430751989
-    rms_v_after_recovery: 0.07182814608029808
-    relay_switches_per_s: 0.31875000000000003
-    upright_code_frac: 0.97539375
-    iae_2s_mean: 1.627590579491382
-    robust_itae: 41.97730314805736
-    cost: 76.04083236556008
-  paper_gains_as_configured:
-    itae_mean: 19.759198643813463
-    itae_worst: 37.57295872454647
-    rms_v_mean: 3.103550157636507
-    fell_fraction: 0.0
-    chatter: 0.037281249999999995
-    iae_mean: 8.14691474329587
-    rms_v_after_recovery: 0.5561212039911165
-    relay_switches_per_s: 3.375
-    upright_code_frac: 0.9472
-    iae_2s_mean: 5.2041330303843045
-    robust_itae: 57.33215736835993
-    cost: 207.31113503172082
-  paper_gains_raw_fd:
-    itae_mean: 18.414716871620918
-    itae_worst: 43.60886108809237
-    rms_v_mean: 5.859081924209383
-    fell_fraction: 0.0
-    chatter: 0.222675
-    iae_mean: 6.4293362346135385
-    rms_v_after_recovery: 2.1563133167401602
-    relay_switches_per_s: 40.08125
-    upright_code_frac: 0.975325
-    iae_2s_mean: 3.6674341135030444
-    robust_itae: 62.023577959713286
-    cost: 400.73042658959673
-improvement_robust_itae: 0.267822718089037
-improvement_itae_mean: 0.31636536344154276
+    chatter: 1.953125e-05
+    rms_v_after_recovery: 0.043951275
+    relay_switches_per_s: 0.1328125
+    upright_code_frac: 0.97674219
+    iae_2s_mean: 1.5681816
+    robust_itae: 43.303074
+    cost: 75.808024
+    itae_worst: 36.69714
+    iae_mean: 3.8074658
+    standard_error: 0.82784435
+equally_good:
+  control.pd.kp:
+  - 4.3651583
+  - 4.3651583
+  control.pd.kd:
+  - 0.41686938
+  - 0.41686938
+  estimate.bias_psd:
+  - 0.33113112
+  - 0.3801894
+  estimate.edge_var_ratio:
+  - 2.8840315
+  - 3.0199517
+standard_error: 0.83425334
+best_cost: 75.114338
+rule: 'the gentlest equally good answer: from a local minimum of the validation cost
+  on a fixed log10 grid of 0.02 decades, each value moved in turn toward a lower loop
+  bandwidth (smaller gains, process noise and cut-off; larger boundary layer and measurement
+  variance) while the cost stays within one Monte Carlo standard error of that minimum'
+at_search_bound: []
 region_of_attraction:
   roa_deg: 40.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
-  physical_bound_deg: 43.14435876977039
+  starts: 480
+  physical_bound_deg: 43.144248
 search:
-  generations: 15
-  evaluations: 384
-  seconds: 21.6
-  budget: 15
-  popsize: 6
-  seed: 1
+  global:
+    seed: 7919
+    draws: the validation draws' first 1 replicates
+    generations: 8
+    evaluations: 9
+    best_cost: 76.615418
+    shortlist: 6
+  check:
+    seed: 1
+    draws: 16
+    generations: 4
+    evaluations: 5
+    best_on_its_draws: 72.411255
+    validated: 2
+    best_validated:
+      control.pd.kp: 3.3113112
+      control.pd.kd: 0.41686938
+      estimate.bias_psd: 0.22908677
+      estimate.edge_var_ratio: 3.1622777
+    validation_cost: 81.870783
+    minus_settled_best: 6.7564446
+    standard_error: 1.3282125
+    resolvably_better: false
+  budget: 8
+  popsize: 4
+  settle:
+    validated: 74
+    equally_good_validated: 5
+    grid_decades: 0.02
+    best_values:
+      control.pd.kp: 4.3651583
+      control.pd.kd: 0.41686938
+      estimate.bias_psd: 0.34673685
+      estimate.edge_var_ratio: 3.0199517
+    lowest_cost_validated: 75.114338
+  seconds: 19.5
+  cpu_s:
+    global: 7.66
+    settle: 27.58
+    check: 2.85
+    baselines: 0.37
+    region_of_attraction: 0.57
+  simulations:
+    global: 4608
+    settle: 19456
+    check: 1280
+    baselines: 256
+    region_of_attraction: 480
 draws:
-  n: 64
-  seed: 1
-  uncertainty:
-    Cv: 1.2050952794312696e-05
-    Cc: 1.932594556224016e-05
-    inertia_rel: 8.584319824905729e-05
-    torque_rel: 0.00034865365478853284
-    source: identification
-    corr_cv_cc: 0.0
-  theta0_range_deg:
-  - 2.0
-  - 10.0
-  noise_counts_range:
-  - 0.0
-  - 0.3
+  validation:
+    n: 256
+    seed: 7919
+    replicates: 8
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
+  check:
+    n: 16
+    seed: 1
+    replicates: 1
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
 weights:
   itae_mean: 1.0
-  itae_worst: 1.0
+  itae_tail: 1.0
   rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
@@ -104,12 +162,12 @@ provenance:
   rate_hz: 500.0
   identified:
     friction:
-      Cv: 0.00431963884158625
-      Cv_stderr: 1.2050952794312696e-05
-      Cc: 0.008535158734807494
-      Cc_stderr: 1.932594556224016e-05
-      I: 0.02478924618600534
-      I_stderr: 2.1279881747899436e-06
+      Cv: 0.00431948
+      Cv_stderr: 1.21e-05
+      Cc: 0.00853544
+      Cc_stderr: 1.951e-05
+      I: 0.024789233
+      I_stderr: 2.117e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
@@ -119,17 +177,21 @@ provenance:
       Cq_stderr: null
       verdict: good
     motor:
-      K: 55.31127778202557
-      tau: 6.046458773289318
-      Kt: 0.0062962395069321225
-      Ra: 1.0589008282416912
-      b: 7.00634093204911e-05
-      Ra_stderr: 0.0003691896438250701
+      K: 55.311279
+      tau: 6.046459
+      Kt: 0.0062962395
+      Ra: 1.0589008
+      b: 7.006341e-05
+      Ra_stderr: 0.0003692
       sources:
       - file: data/processed/step/step.csv
         sha256: d9f3bb9d5c66f3e22fd35f05af27a9d09cc9884992e5b6c01fd1eaee1d5c12c8
   params_file: params.yaml
   parameters:
+    libraries:
+      numpy: 2.4.6
+      scipy: 1.17.1
+      numba: 0.68.1
     precedence: package defaults < params file < identified (--friction, --motor)
       < override files (--overrides, --gains) < command-line options < --set
     applied:
@@ -169,16 +231,16 @@ provenance:
       mp: 0.16
       l: 0.5
       g: 9.81
-      I_arm_fit: 0.02478924618600534
+      I_arm_fit: 0.024789233
     friction:
-      Cv: 0.00431963884158625
-      Cc: 0.008535158734807494
+      Cv: 0.00431948
+      Cc: 0.00853544
       Cq: 0.0
     motor:
-      Ra: 1.0589008282416912
-      Kt: 0.0062962395069321225
-      Kv: 0.0062962395069321225
-      b: 7.00634093204911e-05
+      Ra: 1.0589008
+      Kt: 0.0062962395
+      Kv: 0.0062962395
+      b: 7.006341e-05
       v_max: 12.0
       pwm_max: 255
       pwm_quantise: true

@@ -2,92 +2,155 @@
 controller: pid
 mode: tuned
 values:
-  control.pid.kp: 4.5894858064923
-  control.pid.ki: 0.13671238014425507
-  control.pid.kd: 0.46014525892668356
-  estimate.bias_psd: 0.11430927153335618
-  estimate.edge_var_ratio: 0.7759263974266657
+  control.pid.kp: 13.182567
+  control.pid.ki: 0.028840315
+  control.pid.kd: 1.2589254
+  estimate.bias_psd: 0.034673685
+  estimate.edge_var_ratio: 2.7542287
 overrides:
-  control.pid.kp: 4.5894858064923
-  control.pid.ki: 0.13671238014425507
-  control.pid.kd: 0.46014525892668356
-  estimate.bias_psd: 0.11430927153335618
-  estimate.edge_var_ratio: 0.7759263974266657
+  control.pid.kp: 13.182567
+  control.pid.ki: 0.028840315
+  control.pid.kd: 1.2589254
+  estimate.bias_psd: 0.034673685
+  estimate.edge_var_ratio: 2.7542287
   control.estimator: kalman_model
   control.rest.enabled: true
 cost:
   tuned:
-    itae_mean: 13.149258737919027
-    itae_worst: 29.69399343165346
-    rms_v_mean: 1.432546739061101
+    itae_mean: 14.347612
+    itae_tail: 30.422024
+    rms_v_mean: 1.5711532
     fell_fraction: 0.0
-    chatter: 0.0
-    iae_mean: 3.5954926030755043
-    rms_v_after_recovery: 0.07392978726063483
-    relay_switches_per_s: 0.35624999999999996
-    upright_code_frac: 0.97335
-    iae_2s_mean: 1.5116364109753437
-    robust_itae: 42.84325216957249
-    cost: 74.66965793559183
-  paper_gains_as_configured:
-    itae_mean: 14.880624510579565
-    itae_worst: 30.027796200877496
-    rms_v_mean: 3.6260730400576278
-    fell_fraction: 0.0
-    chatter: 0.08765624999999999
-    iae_mean: 3.9457964881241407
-    rms_v_after_recovery: 1.8120282635839402
-    relay_switches_per_s: 3.96875
-    upright_code_frac: 0.89783125
-    iae_2s_mean: 1.5669908951321196
-    robust_itae: 44.90842071145706
-    cost: 186.4151285539446
-  paper_gains_raw_fd:
-    itae_mean: 17.890278590680047
-    itae_worst: 44.72952287880354
-    rms_v_mean: 6.03816466332408
-    fell_fraction: 0.0
-    chatter: 0.23743124999999998
-    iae_mean: 6.413775670930455
-    rms_v_after_recovery: 2.459476386592918
-    relay_switches_per_s: 57.3125
-    upright_code_frac: 0.9686125
-    iae_2s_mean: 3.7506307557875624
-    robust_itae: 62.61980146948359
-    cost: 429.5462469174964
-improvement_robust_itae: 0.045986220605564676
-improvement_itae_mean: 0.11635034345699691
+    chatter: 0.00023359375
+    rms_v_after_recovery: 0.08114839
+    relay_switches_per_s: 0.16015625
+    upright_code_frac: 0.977025
+    iae_2s_mean: 1.5887444
+    robust_itae: 44.769636
+    cost: 78.286296
+    itae_worst: 39.867817
+    iae_mean: 3.8663187
+    standard_error: 0.96071652
+equally_good:
+  control.pid.kp:
+  - 13.182567
+  - 13.182567
+  control.pid.ki:
+  - 0.028840315
+  - 0.069183097
+  control.pid.kd:
+  - 1.2589254
+  - 1.2589254
+  estimate.bias_psd:
+  - 0.034673685
+  - 0.041686938
+  estimate.edge_var_ratio:
+  - 2.3988329
+  - 2.7542287
+standard_error: 0.96231005
+best_cost: 77.568158
+rule: 'the gentlest equally good answer: from a local minimum of the validation cost
+  on a fixed log10 grid of 0.02 decades, each value moved in turn toward a lower loop
+  bandwidth (smaller gains, process noise and cut-off; larger boundary layer and measurement
+  variance) while the cost stays within one Monte Carlo standard error of that minimum'
+at_search_bound: []
 region_of_attraction:
-  roa_deg: 35.5
+  roa_deg: 40.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
-  physical_bound_deg: 43.14435876977039
+  starts: 480
+  physical_bound_deg: 43.144248
 search:
-  generations: 15
-  evaluations: 480
-  seconds: 25.84
-  budget: 15
-  popsize: 6
-  seed: 1
+  global:
+    seed: 7919
+    draws: the validation draws' first 1 replicates
+    generations: 8
+    evaluations: 9
+    best_cost: 74.385433
+    shortlist: 6
+  check:
+    seed: 1
+    draws: 16
+    generations: 4
+    evaluations: 5
+    best_on_its_draws: 76.637133
+    validated: 2
+    best_validated:
+      control.pid.kp: 3.3113112
+      control.pid.ki: 0.039810717
+      control.pid.kd: 0.33113112
+      estimate.bias_psd: 0.19952623
+      estimate.edge_var_ratio: 0.20892961
+    validation_cost: 83.466082
+    minus_settled_best: 5.8979239
+    standard_error: 1.8482159
+    resolvably_better: false
+  budget: 8
+  popsize: 4
+  settle:
+    validated: 114
+    equally_good_validated: 19
+    grid_decades: 0.02
+    best_values:
+      control.pid.kp: 13.182567
+      control.pid.ki: 0.060255959
+      control.pid.kd: 1.2589254
+      estimate.bias_psd: 0.036307805
+      estimate.edge_var_ratio: 2.630268
+    lowest_cost_validated: 77.568158
+  seconds: 42.72
+  cpu_s:
+    global: 8.66
+    settle: 40.28
+    check: 2.99
+    baselines: 0.36
+    region_of_attraction: 0.53
+  simulations:
+    global: 5760
+    settle: 29696
+    check: 1600
+    baselines: 256
+    region_of_attraction: 480
 draws:
-  n: 64
-  seed: 1
-  uncertainty:
-    Cv: 1.2050952794312696e-05
-    Cc: 1.932594556224016e-05
-    inertia_rel: 8.584319824905729e-05
-    torque_rel: 0.00034865365478853284
-    source: identification
-    corr_cv_cc: 0.0
-  theta0_range_deg:
-  - 2.0
-  - 10.0
-  noise_counts_range:
-  - 0.0
-  - 0.3
+  validation:
+    n: 256
+    seed: 7919
+    replicates: 8
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
+  check:
+    n: 16
+    seed: 1
+    replicates: 1
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
 weights:
   itae_mean: 1.0
-  itae_worst: 1.0
+  itae_tail: 1.0
   rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
@@ -106,12 +169,12 @@ provenance:
   rate_hz: 500.0
   identified:
     friction:
-      Cv: 0.00431963884158625
-      Cv_stderr: 1.2050952794312696e-05
-      Cc: 0.008535158734807494
-      Cc_stderr: 1.932594556224016e-05
-      I: 0.02478924618600534
-      I_stderr: 2.1279881747899436e-06
+      Cv: 0.00431948
+      Cv_stderr: 1.21e-05
+      Cc: 0.00853544
+      Cc_stderr: 1.951e-05
+      I: 0.024789233
+      I_stderr: 2.117e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
@@ -121,17 +184,21 @@ provenance:
       Cq_stderr: null
       verdict: good
     motor:
-      K: 55.31127778202557
-      tau: 6.046458773289318
-      Kt: 0.0062962395069321225
-      Ra: 1.0589008282416912
-      b: 7.00634093204911e-05
-      Ra_stderr: 0.0003691896438250701
+      K: 55.311279
+      tau: 6.046459
+      Kt: 0.0062962395
+      Ra: 1.0589008
+      b: 7.006341e-05
+      Ra_stderr: 0.0003692
       sources:
       - file: data/processed/step/step.csv
         sha256: d9f3bb9d5c66f3e22fd35f05af27a9d09cc9884992e5b6c01fd1eaee1d5c12c8
   params_file: params.yaml
   parameters:
+    libraries:
+      numpy: 2.4.6
+      scipy: 1.17.1
+      numba: 0.68.1
     precedence: package defaults < params file < identified (--friction, --motor)
       < override files (--overrides, --gains) < command-line options < --set
     applied:
@@ -171,16 +238,16 @@ provenance:
       mp: 0.16
       l: 0.5
       g: 9.81
-      I_arm_fit: 0.02478924618600534
+      I_arm_fit: 0.024789233
     friction:
-      Cv: 0.00431963884158625
-      Cc: 0.008535158734807494
+      Cv: 0.00431948
+      Cc: 0.00853544
       Cq: 0.0
     motor:
-      Ra: 1.0589008282416912
-      Kt: 0.0062962395069321225
-      Kv: 0.0062962395069321225
-      b: 7.00634093204911e-05
+      Ra: 1.0589008
+      Kt: 0.0062962395
+      Kv: 0.0062962395
+      b: 7.006341e-05
       v_max: 12.0
       pwm_max: 255
       pwm_quantise: true

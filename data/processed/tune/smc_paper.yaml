@@ -2,88 +2,169 @@
 controller: smc
 mode: paper
 values:
-  control.smc.delta: 0.2383447762904773
-  estimate.bias_psd: 0.01353007662897639
-  estimate.edge_var_ratio: 1.0620897278524999
+  control.smc.delta: 0.14454398
+  estimate.bias_psd: 0.015135612
+  estimate.edge_var_ratio: 2.7542287
 overrides:
-  control.smc.delta: 0.2383447762904773
-  estimate.bias_psd: 0.01353007662897639
-  estimate.edge_var_ratio: 1.0620897278524999
+  control.smc.delta: 0.14454398
+  estimate.bias_psd: 0.015135612
+  estimate.edge_var_ratio: 2.7542287
   control.estimator: kalman_model
   control.rest.enabled: false
 cost:
   tuned:
-    itae_mean: 17.173623216753974
-    itae_worst: 38.6188813589223
-    rms_v_mean: 1.123997740360835
+    itae_mean: 16.662607
+    itae_tail: 34.405727
+    rms_v_mean: 1.1899225
     fell_fraction: 0.0
     chatter: 0.0
-    iae_mean: 6.0333069427461385
-    rms_v_after_recovery: 0.6710283692808212
-    relay_switches_per_s: 17.353125
-    upright_code_frac: 0.976475
-    iae_2s_mean: 3.4774450728536994
-    robust_itae: 55.792504575676276
-    cost: 141.31115199959456
+    rms_v_after_recovery: 0.75645719
+    relay_switches_per_s: 20.360156
+    upright_code_frac: 0.96787969
+    iae_2s_mean: 3.5106449
+    robust_itae: 51.068334
+    cost: 139.78728
+    itae_worst: 46.808721
+    iae_mean: 5.9835248
+    standard_error: 1.155879
   paper_gains_as_configured:
-    itae_mean: 19.648173669061393
-    itae_worst: 34.14044689633832
-    rms_v_mean: 6.0431216025948
+    itae_mean: 19.85425
+    itae_tail: 31.154544
+    rms_v_mean: 5.8463586
     fell_fraction: 0.0
-    chatter: 0.17713125000000002
-    iae_mean: 6.256534212651966
-    rms_v_after_recovery: 5.492218902283195
-    relay_switches_per_s: 19.4875
-    upright_code_frac: 0.8338687499999999
-    iae_2s_mean: 3.2287534301266287
-    robust_itae: 53.78862056539971
-    cost: 364.0878153510238
+    chatter: 0.17055156
+    rms_v_after_recovery: 5.5487078
+    relay_switches_per_s: 19.21875
+    upright_code_frac: 0.82889687
+    iae_2s_mean: 3.3014346
+    robust_itae: 51.008794
+    cost: 356.6922
+    itae_worst: 41.039693
+    iae_mean: 6.3323257
   paper_gains_raw_fd:
-    itae_mean: 16.833456058496992
-    itae_worst: 39.13992348243288
-    rms_v_mean: 5.14845101751687
+    itae_mean: 18.350483
+    itae_tail: 37.619844
+    rms_v_mean: 5.1568192
     fell_fraction: 0.0
-    chatter: 0.13796250000000002
-    iae_mean: 6.073552640401173
-    rms_v_after_recovery: 2.1407107638611773
-    relay_switches_per_s: 40.76875
-    upright_code_frac: 0.9750125000000001
-    iae_2s_mean: 3.613669914577689
-    robust_itae: 55.97337954092987
-    cost: 309.0153555728471
-improvement_robust_itae: -0.037254794586897955
-improvement_itae_mean: 0.1259430262571386
+    chatter: 0.13963281
+    rms_v_after_recovery: 2.0881519
+    relay_switches_per_s: 40.601562
+    upright_code_frac: 0.97506875
+    iae_2s_mean: 3.7586987
+    robust_itae: 55.970326
+    cost: 312.97372
+    itae_worst: 47.462977
+    iae_mean: 6.4766312
+equally_good:
+  control.smc.delta:
+  - 0.033113112
+  - 0.16595869
+  estimate.bias_psd:
+  - 0.015135612
+  - 0.023988329
+  estimate.edge_var_ratio:
+  - 2.2908677
+  - 3.0199517
+standard_error: 1.1670958
+best_cost: 138.91919
+rule: 'the gentlest equally good answer: from a local minimum of the validation cost
+  on a fixed log10 grid of 0.02 decades, each value moved in turn toward a lower loop
+  bandwidth (smaller gains, process noise and cut-off; larger boundary layer and measurement
+  variance) while the cost stays within one Monte Carlo standard error of that minimum'
+at_search_bound: []
 region_of_attraction:
-  roa_deg: 20.0
+  roa_deg: 33.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
-  physical_bound_deg: 43.14435876977039
+  starts: 480
+  physical_bound_deg: 43.144248
 search:
-  generations: 15
-  evaluations: 288
-  seconds: 16.3
-  budget: 15
-  popsize: 6
-  seed: 1
+  global:
+    seed: 7919
+    draws: the validation draws' first 1 replicates
+    generations: 8
+    evaluations: 9
+    best_cost: 137.02251
+    shortlist: 6
+  check:
+    seed: 1
+    draws: 16
+    generations: 4
+    evaluations: 5
+    best_on_its_draws: 132.92851
+    validated: 2
+    best_validated:
+      control.smc.delta: 0.20892961
+      estimate.bias_psd: 0.017378008
+      estimate.edge_var_ratio: 1.1481536
+    validation_cost: 139.67932
+    minus_settled_best: 0.7601252
+    standard_error: 2.404025
+    resolvably_better: false
+  budget: 8
+  popsize: 4
+  settle:
+    validated: 62
+    equally_good_validated: 18
+    grid_decades: 0.02
+    best_values:
+      control.smc.delta: 0.13803843
+      estimate.bias_psd: 0.019952623
+      estimate.edge_var_ratio: 2.7542287
+    lowest_cost_validated: 138.30582
+  seconds: 16.53
+  cpu_s:
+    global: 5.71
+    settle: 23.74
+    check: 2.35
+    baselines: 0.81
+    region_of_attraction: 0.92
+  simulations:
+    global: 3456
+    settle: 16384
+    check: 960
+    baselines: 512
+    region_of_attraction: 736
 draws:
-  n: 64
-  seed: 1
-  uncertainty:
-    Cv: 1.2050952794312696e-05
-    Cc: 1.932594556224016e-05
-    inertia_rel: 8.584319824905729e-05
-    torque_rel: 0.00034865365478853284
-    source: identification
-    corr_cv_cc: 0.0
-  theta0_range_deg:
-  - 2.0
-  - 10.0
-  noise_counts_range:
-  - 0.0
-  - 0.3
+  validation:
+    n: 256
+    seed: 7919
+    replicates: 8
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
+  check:
+    n: 16
+    seed: 1
+    replicates: 1
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
 weights:
   itae_mean: 1.0
-  itae_worst: 1.0
+  itae_tail: 1.0
   rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
@@ -102,12 +183,12 @@ provenance:
   rate_hz: 500.0
   identified:
     friction:
-      Cv: 0.00431963884158625
-      Cv_stderr: 1.2050952794312696e-05
-      Cc: 0.008535158734807494
-      Cc_stderr: 1.932594556224016e-05
-      I: 0.02478924618600534
-      I_stderr: 2.1279881747899436e-06
+      Cv: 0.00431948
+      Cv_stderr: 1.21e-05
+      Cc: 0.00853544
+      Cc_stderr: 1.951e-05
+      I: 0.024789233
+      I_stderr: 2.117e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
@@ -117,17 +198,21 @@ provenance:
       Cq_stderr: null
       verdict: good
     motor:
-      K: 55.31127778202557
-      tau: 6.046458773289318
-      Kt: 0.0062962395069321225
-      Ra: 1.0589008282416912
-      b: 7.00634093204911e-05
-      Ra_stderr: 0.0003691896438250701
+      K: 55.311279
+      tau: 6.046459
+      Kt: 0.0062962395
+      Ra: 1.0589008
+      b: 7.006341e-05
+      Ra_stderr: 0.0003692
       sources:
       - file: data/processed/step/step.csv
         sha256: d9f3bb9d5c66f3e22fd35f05af27a9d09cc9884992e5b6c01fd1eaee1d5c12c8
   params_file: params.yaml
   parameters:
+    libraries:
+      numpy: 2.4.6
+      scipy: 1.17.1
+      numba: 0.68.1
     precedence: package defaults < params file < identified (--friction, --motor)
       < override files (--overrides, --gains) < command-line options < --set
     applied:
@@ -167,16 +252,16 @@ provenance:
       mp: 0.16
       l: 0.5
       g: 9.81
-      I_arm_fit: 0.02478924618600534
+      I_arm_fit: 0.024789233
     friction:
-      Cv: 0.00431963884158625
-      Cc: 0.008535158734807494
+      Cv: 0.00431948
+      Cc: 0.00853544
       Cq: 0.0
     motor:
-      Ra: 1.0589008282416912
-      Kt: 0.0062962395069321225
-      Kv: 0.0062962395069321225
-      b: 7.00634093204911e-05
+      Ra: 1.0589008
+      Kt: 0.0062962395
+      Kv: 0.0062962395
+      b: 7.006341e-05
       v_max: 12.0
       pwm_max: 255
       pwm_quantise: true

@@ -2,92 +2,155 @@
 controller: smc
 mode: tuned
 values:
-  control.smc.eta: 7.850679681942541
-  control.smc.gamma: 9.179407941028398
-  control.smc.delta: 0.012240036570898503
-  estimate.bias_psd: 0.010364230396911932
-  estimate.edge_var_ratio: 2.160271634632489
+  control.smc.eta: 15.848932
+  control.smc.gamma: 13.803843
+  control.smc.delta: 0.63095734
+  estimate.bias_psd: 0.013803843
+  estimate.edge_var_ratio: 1.5848932
 overrides:
-  control.smc.eta: 7.850679681942541
-  control.smc.gamma: 9.179407941028398
-  control.smc.delta: 0.012240036570898503
-  estimate.bias_psd: 0.010364230396911932
-  estimate.edge_var_ratio: 2.160271634632489
+  control.smc.eta: 15.848932
+  control.smc.gamma: 13.803843
+  control.smc.delta: 0.63095734
+  estimate.bias_psd: 0.013803843
+  estimate.edge_var_ratio: 1.5848932
   control.estimator: kalman_model
   control.rest.enabled: true
 cost:
   tuned:
-    itae_mean: 15.30478583251207
-    itae_worst: 31.405010720971788
-    rms_v_mean: 1.495286471772937
+    itae_mean: 14.295018
+    itae_tail: 30.970301
+    rms_v_mean: 1.4554635
     fell_fraction: 0.0
-    chatter: 0.0
-    iae_mean: 4.089653088835698
-    rms_v_after_recovery: 0.1282331957207335
-    relay_switches_per_s: 0.26875000000000004
-    upright_code_frac: 0.9781500000000001
-    iae_2s_mean: 1.6691191732186865
-    robust_itae: 46.709796553483855
-    cost: 82.0954156222422
-  paper_gains_as_configured:
-    itae_mean: 14.923847535107123
-    itae_worst: 33.36114083200621
-    rms_v_mean: 2.187560102572987
-    fell_fraction: 0.0
-    chatter: 0.008271875000000001
-    iae_mean: 5.461008826830549
-    rms_v_after_recovery: 0.40620491009793486
-    relay_switches_per_s: 1.05625
-    upright_code_frac: 0.96343125
-    iae_2s_mean: 3.207423266330747
-    robust_itae: 48.28498836711333
-    cost: 126.24563380496492
-  paper_gains_raw_fd:
-    itae_mean: 16.833456058496992
-    itae_worst: 39.13992348243288
-    rms_v_mean: 5.14845101751687
-    fell_fraction: 0.0
-    chatter: 0.13796250000000002
-    iae_mean: 6.073552640401173
-    rms_v_after_recovery: 2.1407107638611773
-    relay_switches_per_s: 40.76875
-    upright_code_frac: 0.9750125000000001
-    iae_2s_mean: 3.613669914577689
-    robust_itae: 55.97337954092987
-    cost: 309.0153555728471
-improvement_robust_itae: 0.0326228061121856
-improvement_itae_mean: -0.02552547501633362
+    chatter: 2.34375e-06
+    rms_v_after_recovery: 0.068817231
+    relay_switches_per_s: 0.12890625
+    upright_code_frac: 0.97667656
+    iae_2s_mean: 1.6045392
+    robust_itae: 45.265319
+    cost: 78.723086
+    itae_worst: 40.146173
+    iae_mean: 3.8749854
+    standard_error: 1.2053298
+equally_good:
+  control.smc.eta:
+  - 15.848932
+  - 16.595869
+  control.smc.gamma:
+  - 13.803843
+  - 21.877616
+  control.smc.delta:
+  - 0.39810717
+  - 0.83176377
+  estimate.bias_psd:
+  - 0.01
+  - 0.020892961
+  estimate.edge_var_ratio:
+  - 1.1481536
+  - 1.7378008
+standard_error: 1.8110105
+best_cost: 77.421791
+rule: 'the gentlest equally good answer: from a local minimum of the validation cost
+  on a fixed log10 grid of 0.02 decades, each value moved in turn toward a lower loop
+  bandwidth (smaller gains, process noise and cut-off; larger boundary layer and measurement
+  variance) while the cost stays within one Monte Carlo standard error of that minimum'
+at_search_bound: []
 region_of_attraction:
   roa_deg: 40.25
   grid_step_deg: 0.25
   searched_to_deg: 60.0
-  physical_bound_deg: 43.14435876977039
+  starts: 480
+  physical_bound_deg: 43.144248
 search:
-  generations: 15
-  evaluations: 480
-  seconds: 24.95
-  budget: 15
-  popsize: 6
-  seed: 1
+  global:
+    seed: 7919
+    draws: the validation draws' first 1 replicates
+    generations: 8
+    evaluations: 9
+    best_cost: 70.446625
+    shortlist: 6
+  check:
+    seed: 1
+    draws: 16
+    generations: 4
+    evaluations: 5
+    best_on_its_draws: 78.66618
+    validated: 2
+    best_validated:
+      control.smc.eta: 12.022644
+      control.smc.gamma: 10.0
+      control.smc.delta: 0.63095734
+      estimate.bias_psd: 0.036307805
+      estimate.edge_var_ratio: 0.057543994
+    validation_cost: 86.215184
+    minus_settled_best: 8.7933928
+    standard_error: 2.0377221
+    resolvably_better: false
+  budget: 8
+  popsize: 4
+  settle:
+    validated: 105
+    equally_good_validated: 31
+    grid_decades: 0.02
+    best_values:
+      control.smc.eta: 15.848932
+      control.smc.gamma: 21.877616
+      control.smc.delta: 0.57543994
+      estimate.bias_psd: 0.014454398
+      estimate.edge_var_ratio: 1.2022644
+    lowest_cost_validated: 77.421791
+  seconds: 25.86
+  cpu_s:
+    global: 9.16
+    settle: 38.41
+    check: 3.26
+    baselines: 0.36
+    region_of_attraction: 0.55
+  simulations:
+    global: 5760
+    settle: 27392
+    check: 1600
+    baselines: 256
+    region_of_attraction: 480
 draws:
-  n: 64
-  seed: 1
-  uncertainty:
-    Cv: 1.2050952794312696e-05
-    Cc: 1.932594556224016e-05
-    inertia_rel: 8.584319824905729e-05
-    torque_rel: 0.00034865365478853284
-    source: identification
-    corr_cv_cc: 0.0
-  theta0_range_deg:
-  - 2.0
-  - 10.0
-  noise_counts_range:
-  - 0.0
-  - 0.3
+  validation:
+    n: 256
+    seed: 7919
+    replicates: 8
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
+  check:
+    n: 16
+    seed: 1
+    replicates: 1
+    sampling: scrambled Sobol' (|theta0|, sign, grid offset, noise level, plant)
+    uncertainty:
+      Cv: 1.21e-05
+      Cc: 1.951e-05
+      inertia_rel: 8.539998e-05
+      torque_rel: 0.00034866344
+      source: identification
+      corr_cv_cc: 0.0
+    theta0_range_deg:
+    - 2.0
+    - 10.0
+    noise_counts_range:
+    - 0.0
+    - 0.3
 weights:
   itae_mean: 1.0
-  itae_worst: 1.0
+  itae_tail: 1.0
   rms_v: 0.1
   fall: 1000.0
   fall_itae: 500.0
@@ -106,12 +169,12 @@ provenance:
   rate_hz: 500.0
   identified:
     friction:
-      Cv: 0.00431963884158625
-      Cv_stderr: 1.2050952794312696e-05
-      Cc: 0.008535158734807494
-      Cc_stderr: 1.932594556224016e-05
-      I: 0.02478924618600534
-      I_stderr: 2.1279881747899436e-06
+      Cv: 0.00431948
+      Cv_stderr: 1.21e-05
+      Cc: 0.00853544
+      Cc_stderr: 1.951e-05
+      I: 0.024789233
+      I_stderr: 2.117e-06
       wheels: free
       sources:
       - file: data/processed/drop/drop.csv
@@ -121,17 +184,21 @@ provenance:
       Cq_stderr: null
       verdict: good
     motor:
-      K: 55.31127778202557
-      tau: 6.046458773289318
-      Kt: 0.0062962395069321225
-      Ra: 1.0589008282416912
-      b: 7.00634093204911e-05
-      Ra_stderr: 0.0003691896438250701
+      K: 55.311279
+      tau: 6.046459
+      Kt: 0.0062962395
+      Ra: 1.0589008
+      b: 7.006341e-05
+      Ra_stderr: 0.0003692
       sources:
       - file: data/processed/step/step.csv
         sha256: d9f3bb9d5c66f3e22fd35f05af27a9d09cc9884992e5b6c01fd1eaee1d5c12c8
   params_file: params.yaml
   parameters:
+    libraries:
+      numpy: 2.4.6
+      scipy: 1.17.1
+      numba: 0.68.1
     precedence: package defaults < params file < identified (--friction, --motor)
       < override files (--overrides, --gains) < command-line options < --set
     applied:
@@ -171,16 +238,16 @@ provenance:
       mp: 0.16
       l: 0.5
       g: 9.81
-      I_arm_fit: 0.02478924618600534
+      I_arm_fit: 0.024789233
     friction:
-      Cv: 0.00431963884158625
-      Cc: 0.008535158734807494
+      Cv: 0.00431948
+      Cc: 0.00853544
       Cq: 0.0
     motor:
-      Ra: 1.0589008282416912
-      Kt: 0.0062962395069321225
-      Kv: 0.0062962395069321225
-      b: 7.00634093204911e-05
+      Ra: 1.0589008
+      Kt: 0.0062962395
+      Kv: 0.0062962395
+      b: 7.006341e-05
       v_max: 12.0
       pwm_max: 255
       pwm_quantise: true
