@@ -1,4 +1,5 @@
-"""Where numba keeps compiled code: a folder keyed by the package's compiled sources.
+"""Where numba keeps compiled code (a folder keyed by the package's compiled sources), and how
+the simulator's inner-loop functions are compiled (:func:`kernel`).
 
 numba invalidates a cached function only when *its own* file changes, not when
 a function it calls (in another module) does: after an edit to
@@ -9,6 +10,15 @@ that holds compiled code makes any such edit a fresh cache.
 Hashing the sources costs time, and a command that compiles nothing (``rwp
 --help``, ``rwp report``) should not pay it: :func:`install` only arranges for
 the folder to be set at the moment ``numba`` is first imported.
+
+The closed loop calls small compiled functions (the plant's RK4 step, the sensor, one control
+period) tens of thousands of times per trajectory. Compiled with numba's defaults, each call
+that passes an array increments and decrements the array's reference count (atomic
+instructions: with a batch's threads on rows of one array, on one shared counter) and each
+division tests for zero to raise ``ZeroDivisionError``; that made a trajectory about 2.2 times
+the instructions of the same loop in C (``benchmarks/bench_sim_vs_c.py``). :func:`kernel`
+compiles them without either: the results are the same to the last bit on every input that
+did not raise before.
 """
 
 from __future__ import annotations
@@ -59,6 +69,20 @@ class _BeforeNumba:
                 sys.meta_path.remove(cls)
             os.environ["NUMBA_CACHE_DIR"] = str(cache_dir())
         return None
+
+
+def kernel(fn):
+    """``numba.njit`` for an inner-loop function: cached, no reference counting, IEEE division.
+
+    ``_nrt=False`` compiles ``fn`` without numba's runtime: array arguments are borrowed (no
+    reference counting; the caller holds them), and ``fn`` may not allocate (numba refuses to
+    compile it if it does, so this cannot fail silently). ``error_model="numpy"``: ``x / 0``
+    gives ``inf`` or ``nan`` instead of raising, so a division is one instruction.
+    Numba's own import is deferred to the first use (:func:`install`'s folder is set by then).
+    """
+    from numba import njit
+
+    return njit(cache=True, error_model="numpy", _nrt=False)(fn)
 
 
 def install() -> None:

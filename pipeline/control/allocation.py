@@ -6,15 +6,14 @@ paper's reading. Single-wheel allocations leave the idle motor unpowered.
 
 from __future__ import annotations
 
-from numba import njit
-
+from pipeline._jitcache import kernel
 from pipeline.model.params import ALLOCATIONS
 
 EQUAL_TORQUE, EQUAL_ACCEL, WEIGHTED, WHEEL1, WHEEL2 = range(5)
 CODES = {name: i for i, name in enumerate(ALLOCATIONS)}
 
 
-@njit(cache=True)
+@kernel
 def allocate(u, c1, c2, mode, w):
     """Desired wheel accelerations and which motors are driven.
 

@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from pipeline._jitcache import kernel
 from pipeline.control.allocation import CODES as ALLOC_CODES
 from pipeline.control.allocation import allocate
 from pipeline.control.laws import friction_hat, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
@@ -158,7 +158,7 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     return c
 
 
-@njit(cache=True)
+@kernel
 def kf_predict(c, x0, x1, x2, w):
     """Prediction of the fixed-gain estimator: ``F x + B w``, less friction if the slots hold it.
 
@@ -188,7 +188,7 @@ def kf_predict(c, x0, x1, x2, w):
     return x0 + x1 * ts + 0.5 * acc * ts * ts, x1n, p2
 
 
-@njit(cache=True)
+@kernel
 def rest_update(cs, c, theta_adc, thd_hat, theta_law):
     """Whether the motors rest this period (and the rest state for the next one).
 
@@ -234,7 +234,7 @@ def rest_update(cs, c, theta_adc, thd_hat, theta_law):
     return cs[S_REST] != 0.0
 
 
-@njit(cache=True)
+@kernel
 def controller_reset(cs, theta_meas):
     """Start-of-trial state: rod held still at ``theta_meas``."""
     cs[:] = 0.0
@@ -242,7 +242,7 @@ def controller_reset(cs, theta_meas):
     cs[S_X0] = theta_meas
 
 
-@njit(cache=True)
+@kernel
 def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
     """One control period.
 

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from pipeline._jitcache import kernel
 
 
-@njit(cache=True)
+@kernel
 def friction_hat(thd, cv, cc, cq=0.0):
     """Friction estimate ``sgn(thd) (Cv |thd| + Cc) + Cq thd |thd|`` (docs/model.md section 3), zero at rest.
 
@@ -27,25 +27,25 @@ def friction_hat(thd, cv, cc, cq=0.0):
     return 0.0
 
 
-@njit(cache=True)
+@kernel
 def sat(x):
     """Saturation to [-1, 1] (paper eq. 31 with ``k = 1``)."""
     return 1.0 if x > 1.0 else (-1.0 if x < -1.0 else x)
 
 
-@njit(cache=True)
+@kernel
 def pd_law(theta, thd, kp, kd, g_hat, cv, cc, cq=0.0):
     """Nonlinear PD (paper eq. 15): ``u = G sin - T_fr_hat + kp e + kd ed``."""
     return g_hat * math.sin(theta) - friction_hat(thd, cv, cc, cq) + kp * theta + kd * thd
 
 
-@njit(cache=True)
+@kernel
 def smc_sigma(theta, thd, gamma):
     """Sliding function ``sigma = ed + gamma e`` (paper eq. 21) [rad/s]."""
     return thd + gamma * theta
 
 
-@njit(cache=True)
+@kernel
 def smc_law(theta, thd, eta, gamma, delta, g_hat, i_eq, cv, cc, cq=0.0):
     """Sliding mode with boundary layer (paper eqs. 32-35, signs corrected).
 
@@ -57,14 +57,14 @@ def smc_law(theta, thd, eta, gamma, delta, g_hat, i_eq, cv, cc, cq=0.0):
             + i_eq * (gamma * thd + eta * sat(s / delta)))
 
 
-@njit(cache=True)
+@kernel
 def pid_integrate(integ, theta, ts, integ_max):
     """Forward-Euler integral of ``e`` over one period, clamped to ``+-integ_max`` [rad s]."""
     integ += theta * ts
     return integ_max if integ > integ_max else (-integ_max if integ < -integ_max else integ)
 
 
-@njit(cache=True)
+@kernel
 def pid_law(theta, thd, integ, kp, ki, kd, ff, g_hat, cv, cc, cq=0.0):
     """PID ``u = kp e + ki int(e) + kd ed`` plus ``ff (G sin - T_fr_hat)`` (ref. [13])."""
     u = kp * theta + ki * integ + kd * thd

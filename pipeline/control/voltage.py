@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from pipeline._jitcache import kernel
 
 
-@njit(cache=True)
+@kernel
 def torque_to_volts(torque, ra_over_kt, kv, speed, full):
     """``V = T Ra / Kt`` (paper eqs. 36-37, the firmware's); ``full`` adds ``Kv w`` (eqs. 6-7)."""
     v = torque * ra_over_kt
@@ -16,13 +16,13 @@ def torque_to_volts(torque, ra_over_kt, kv, speed, full):
     return v
 
 
-@njit(cache=True)
+@kernel
 def round_half_away(x):
     """Round to the nearest integer, halves away from zero (as the firmware does)."""
     return math.floor(x + 0.5) if x >= 0.0 else -math.floor(-x + 0.5)
 
 
-@njit(cache=True)
+@kernel
 def volts_to_pwm(v, v_max, pwm_max, quantise):
     """Clamp to ``+-v_max`` and quantise: returns ``(pwm, applied volts)``.
 

@@ -24,8 +24,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from pipeline._jitcache import kernel
 from pipeline.model.params import Params
 
 # Plant parameter vector layout.
@@ -69,7 +69,7 @@ def plant_vector(params: Params, model: str | None = None, wheels: str = "free")
     return p
 
 
-@njit(cache=True)
+@kernel
 def wheel_torques(ad, bd, v1, v2, d1, d2, p):
     """Net torques on the wheels [N m] (paper eqs. 4-5 plus drag ``b``).
 
@@ -81,13 +81,13 @@ def wheel_torques(ad, bd, v1, v2, d1, d2, p):
     return t1, t2
 
 
-@njit(cache=True)
+@kernel
 def other_torque(theta, t1, t2, p):
     """Torque on the rod from gravity and the motors' reactions, friction excluded [N m]."""
     return p[G] * math.sin(theta) - p[K1] * t1 - p[K2] * t2
 
 
-@njit(cache=True)
+@kernel
 def rhs(theta, thd, ad, bd, v1, v2, d1, d2, p, stuck):
     """Time derivative of the state; ``stuck`` holds the rod (Karnopp stick zone)."""
     t1, t2 = wheel_torques(ad, bd, v1, v2, d1, d2, p)
@@ -104,12 +104,12 @@ def rhs(theta, thd, ad, bd, v1, v2, d1, d2, p, stuck):
     return thd, thdd, t1 / p[J1] - thdd, t2 / p[J2] - thdd
 
 
-@njit(cache=True)
+@kernel
 def _sgn(v):
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
-@njit(cache=True)
+@kernel
 def step(x, v1, v2, d1, d2, p, dt):
     """Advance the state ``x`` (modified in place) by one RK4 step of ``dt``.
 
@@ -145,7 +145,7 @@ def step(x, v1, v2, d1, d2, p, dt):
     return 0
 
 
-@njit(cache=True)
+@kernel
 def theta_ddot(x, v1, v2, d1, d2, p):
     """The rod's acceleration at state ``x`` under held voltages [rad/s^2]."""
     t1, t2 = wheel_torques(x[2], x[3], v1, v2, d1, d2, p)

@@ -16,12 +16,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from pipeline._jitcache import kernel
 from pipeline.model.plant import ADC_C0, ADC_NCODES, ADC_NOISE, ADC_Q
 
 
-@njit(cache=True)
+@kernel
 def rng_next(state):
     """splitmix64: advance ``state`` (a 1-element uint64 array) and return 64 random bits."""
     state[0] += np.uint64(0x9E3779B97F4A7C15)
@@ -31,7 +31,7 @@ def rng_next(state):
     return z ^ (z >> np.uint64(31))
 
 
-@njit(cache=True)
+@kernel
 def rng_normal(state):
     """A standard normal deviate (Box-Muller on two 53-bit uniforms in (0, 1))."""
     u1 = (float(rng_next(state) >> np.uint64(11)) + 0.5) * 2.0**-53
@@ -39,7 +39,7 @@ def rng_normal(state):
     return math.sqrt(-2.0 * math.log(u1)) * math.cos(2.0 * math.pi * u2)
 
 
-@njit(cache=True)
+@kernel
 def adc_input(theta, p, state):
     """What the ADC converts, in counts before its floor: ``theta / q + c0 + 0.5 + noise``."""
     x = theta / p[ADC_Q] + p[ADC_C0] + 0.5
@@ -48,7 +48,7 @@ def adc_input(theta, p, state):
     return x
 
 
-@njit(cache=True)
+@kernel
 def adc_code(theta, p, state):
     """The ADC's reading of rod angle ``theta`` [rad] (an integer-valued float)."""
     code = math.floor(adc_input(theta, p, state))

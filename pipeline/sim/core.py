@@ -1,9 +1,11 @@
 """The compiled closed loop: RK4 plant at ``dt``, controller every ``N_SUB`` steps.
 
 One function, :func:`run`, integrates one trajectory and accumulates its
-metrics; :func:`run_batch` calls it for many trajectories in parallel. The
+metrics; :func:`run_batch` calls it for many trajectories in parallel (one thread per
+core, each taking the next row; :func:`run` releases the GIL). The
 single-trajectory API records every step, the batch records nothing, and both
-go through the same code: one path for the physics.
+go through the same code: one path for the physics. Each row's result depends on
+its row only (the sensor noise is seeded per row), never on the thread schedule.
 
 From the recovery time ``T_REC`` on (what the hardware feels once the rod is up):
 direction-relay switches per second (sign changes of the PWM, a 0 leaves a relay
@@ -23,11 +25,15 @@ voltage limit.
 
 from __future__ import annotations
 
+import itertools
 import math
+import os
+import threading
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
+from pipeline._jitcache import kernel
 # run() compiles controller_update and the plant into itself; numba's cache folder is keyed on
 # every compiled source (pipeline/_jitcache.py), so an edit to control or model recompiles it.
 from pipeline.control.controller import (C0_CAL, LAW, N_SUB, NCS, Q_CAL, REST_HALF, SENSING, VMAX,
@@ -48,7 +54,7 @@ METRIC_NAMES = ("iae", "itae", "rms_v_alpha", "rms_v_beta", "settle_time", "over
                 "final_error_deg", "peak_wheel_speed", "fell", "t_fall", "sat_frac", "max_abs_theta_deg",
                 "relay_switches_per_s", "rms_v_after_recovery", "upright_code_frac", "iae_2s")
 
-# Recorded channels per step.
+# Recorded channels (rows of the record; one column per step).
 R_THETA, R_THD, R_AD, R_BD, R_V1, R_V2, R_PWM1, R_PWM2, R_SIGMA, R_THM, R_THDH, R_THDDH, R_U = range(13)
 NR = 13
 RECORD_NAMES = ("theta", "theta_dot", "alpha_dot", "beta_dot", "v_alpha", "v_beta", "pwm_alpha",
@@ -57,21 +63,23 @@ RECORD_NAMES = ("theta", "theta_dot", "alpha_dot", "beta_dot", "v_alpha", "v_bet
 RAD2DEG = 180.0 / math.pi
 
 
-@njit(cache=True)
+@kernel
 def _measure(theta, p, c, state, sensing):
     if sensing == 0.0:
         return theta
     return (adc_code(theta, p, state) - c[C0_CAL]) * c[Q_CAL]
 
 
-@njit(cache=True)
+# Not a kernel: it allocates its state. Without the GIL, so run_batch's threads run side by side.
+@njit(cache=True, error_model="numpy", nogil=True)
 def run(p, c, s, rec, record):
     """Integrate one closed-loop trajectory.
 
     Parameters
     ----------
     p, c, s : plant, controller and run-settings vectors
-    rec : float array (n_steps + 1, NR), filled when ``record`` is true
+    rec : float array (NR, n_steps + 1), one row per channel (``RECORD_NAMES``), filled when
+        ``record`` is true (a row is one contiguous series: no copy to take it out)
     record : bool
 
     Returns
@@ -81,6 +89,8 @@ def run(p, c, s, rec, record):
     """
     dt = s[DT]
     n = int(s[N_STEPS])
+    if record and (rec.shape[0] != NR or rec.shape[1] < n + 1):
+        raise ValueError("rec must be (NR, n_steps + 1)")   # the loop writes it unchecked
     n_sub = int(c[N_SUB])
     sensing = c[SENSING]
     band, fall = s[BAND], s[FALL]
@@ -192,30 +202,66 @@ def run(p, c, s, rec, record):
     return m, n_valid
 
 
-@njit(cache=True)
+@kernel
 def _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u):
-    rec[k, 0] = x[0]
-    rec[k, 1] = x[1]
-    rec[k, 2] = x[2]
-    rec[k, 3] = x[3]
-    rec[k, 4] = v1
-    rec[k, 5] = v2
-    rec[k, 6] = pwm1
-    rec[k, 7] = pwm2
-    rec[k, 8] = sigma
-    rec[k, 9] = thm
-    rec[k, 10] = thd_hat
-    rec[k, 11] = thdd_hat
-    rec[k, 12] = u
+    rec[0, k] = x[0]
+    rec[1, k] = x[1]
+    rec[2, k] = x[2]
+    rec[3, k] = x[3]
+    rec[4, k] = v1
+    rec[5, k] = v2
+    rec[6, k] = pwm1
+    rec[7, k] = pwm2
+    rec[8, k] = sigma
+    rec[9, k] = thm
+    rec[10, k] = thd_hat
+    rec[11, k] = thdd_hat
+    rec[12, k] = u
 
 
-@njit(cache=True, parallel=True)
-def run_batch(P, C, S):
-    """Metrics of many trajectories: row ``i`` of ``P``, ``C``, ``S`` is one run."""
+def batch_threads() -> int:
+    """Threads of :func:`run_batch`: ``NUMBA_NUM_THREADS`` if set, else the cores this process may use."""
+    env = os.environ.get("NUMBA_NUM_THREADS", "").strip()
+    if env:
+        return max(1, int(env))
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+
+
+def run_batch(P, C, S, threads=None):
+    """Metrics of many trajectories: row ``i`` of ``P``, ``C``, ``S`` is one run.
+
+    ``P``, ``C``, ``S`` are C-contiguous float arrays with one row per run. Up to ``threads``
+    (default :func:`batch_threads`) threads each take the next row until none is left, so
+    trajectories of unequal length (a rod that falls ends early) keep every core busy. An
+    exception in the caller (Ctrl-C) or a worker stops the others after their current row.
+    """
     n = P.shape[0]
     out = np.empty((n, NM))
-    dummy = np.empty((1, NR))
-    for i in prange(n):
-        m, _ = run(P[i], C[i], S[i], dummy, False)
-        out[i] = m
+    dummy = np.empty((NR, 1))   # never written: record is false
+    rows = itertools.count()   # next() on a count is atomic under the GIL
+    stop = threading.Event()
+    errors = []
+
+    def work():
+        try:
+            for i in rows:
+                if i >= n or stop.is_set():
+                    return
+                out[i] = run(P[i], C[i], S[i], dummy, False)[0]
+        except BaseException as exc:  # re-raised in the caller
+            errors.append(exc)
+            stop.set()
+
+    workers = [threading.Thread(target=work, daemon=True)
+               for _ in range(min(n, threads or batch_threads()) - 1)]
+    for w in workers:
+        w.start()
+    try:
+        work()   # the calling thread is one of the workers
+    finally:
+        stop.set()   # rows left (Ctrl-C here): the others stop after their current one
+        for w in workers:
+            w.join()
+    if errors:
+        raise errors[0]
     return out

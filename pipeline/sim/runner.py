@@ -143,8 +143,7 @@ def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:
 
 
 def _result(rec: np.ndarray, n_valid: int, dt: float, m: np.ndarray, cfg: dict) -> SimResult:
-    rec = rec[:n_valid]
-    cols = {name: rec[:, i].copy() for i, name in enumerate(core.RECORD_NAMES)}
+    cols = {name: rec[i, :n_valid] for i, name in enumerate(core.RECORD_NAMES)}  # contiguous rows
     return SimResult(t=np.arange(n_valid) * dt, metrics=Metrics.from_vector(m), config=cfg, **cols)
 
 
@@ -171,7 +170,7 @@ def simulate(params: Params, law: str, *, theta0_deg: float | None = None,
     p = plant_vector(params) if plant is None else plant
     c = control_vector(params, law, kalman=_kalman_for(params, kalman))
     s = run_vector(params, math.radians(th0), seed=seed)
-    rec = np.empty((int(s[core.N_STEPS]) + 1, core.NR))
+    rec = np.empty((core.NR, int(s[core.N_STEPS]) + 1))
     m, n_valid = core.run(p, c, s, rec, True)
     return _result(rec, n_valid, params.sim.dt, m, provenance(params, law, theta0_deg=th0))
 
@@ -187,7 +186,7 @@ def drop(params: Params, theta0_deg: float = 90.0, *, duration: float | None = N
     c = control_vector(params, None)
     s = run_vector(params, math.radians(theta0_deg), thd0=thd0, seed=seed, duration=duration)
     s[core.FALL] = math.inf
-    rec = np.empty((int(s[core.N_STEPS]) + 1, core.NR))
+    rec = np.empty((core.NR, int(s[core.N_STEPS]) + 1))
     m, n_valid = core.run(p, c, s, rec, True)
     cfg = provenance(params, None, experiment="drop", wheels=wheels, theta0_deg=theta0_deg,
                      duration=float(s[core.N_STEPS] * params.sim.dt))
