@@ -5,10 +5,13 @@ Targets on a 2-core machine: the host decodes TELEMETRY at least 10x faster than
 sends it at 500 Hz (5 000 frames/s); the virtual rig (firmware logic, plant, sensor) runs at
 least 10x real time without I/O; a capture from the virtual rig at ``--speed max`` over a real
 pseudo-terminal sustains at least 5x real time (2 500 frames/s) with zero loss.
+``--smoke``: 3 000 frames decoded, 2 000 rig periods, a 3-s capture, no target judged (what the
+test tier runs).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 import tempfile
@@ -30,13 +33,17 @@ ROOT = Path(__file__).resolve().parents[1]
 BAUD_BYTES_S = 250000 / 10  # 8N1: 10 bits per byte (PROTOCOL.md's link rate)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="short runs, no target judged")
+    args = ap.parse_args(argv)
+    n_frames, n_periods, capture_s = (3000, 2000, 3.0) if args.smoke else (30000, 20000, 60.0)
     data = yamlio.load((ROOT / "params.yaml").read_text())
     rate = int(data["control"]["rate_hz"])
     frame = P.TELEMETRY_FRAME_BYTES
 
     rng = np.random.default_rng(0)
-    stream = b"".join(P.encode(P.TELEMETRY, i, rng.bytes(P.LENGTHS[P.TELEMETRY])) for i in range(30000))
+    stream = b"".join(P.encode(P.TELEMETRY, i, rng.bytes(P.LENGTHS[P.TELEMETRY])) for i in range(n_frames))
     t0 = time.perf_counter()
     dec = P.Decoder(P.RIG_TO_HOST)
     n = sum(1 for i in range(0, len(stream), 4096) for _ in dec.feed(stream[i:i + 4096]))
@@ -45,16 +52,16 @@ def main() -> None:
     rig = VirtualRig(spec_from_dict(data))
     rig.period(P.encode(P.DROP, 0, P.pack_drop(60000)))
     t0 = time.perf_counter()
-    for k in range(1, 20000):
+    for k in range(1, n_periods):
         rig.period(P.encode(P.HEARTBEAT, k & 0xFF) if k % 25 == 0 else b"")
         rig.outbox.clear()
-    rig_pps = 19999 / (time.perf_counter() - t0)
+    rig_pps = (n_periods - 1) / (time.perf_counter() - t0)
 
     with tempfile.TemporaryDirectory() as tmp, open_rig("sim", data, speed=0) as (ser, source, _):
         link = RigLink(ser)
         hello = link.handshake()
         t0 = time.perf_counter()
-        out = capture(link, hello, Request("drop", 60.0), Path(tmp) / "b.csv", source, progress=False,
+        out = capture(link, hello, Request("drop", capture_s), Path(tmp) / "b.csv", source, progress=False,
                       say=lambda m: None)
         capture_fps = out.received / (time.perf_counter() - t0)
 
@@ -67,16 +74,21 @@ def main() -> None:
         "decode_target_frames_per_s": 10 * rate,
         "virtual_rig_periods_per_s": round(rig_pps),
         "virtual_rig_target_periods_per_s": 10 * rate,
-        "capture_60s_frames_per_s": round(capture_fps),
+        "capture_s": capture_s,
+        "capture_frames_per_s": round(capture_fps),
         "capture_target_frames_per_s": 5 * rate,
-        "capture_60s_lost": out.lost,
-        "capture_60s_rejected": out.rejected,
-        "capture_60s_received": out.received,
+        "capture_lost": out.lost,
+        "capture_rejected": out.rejected,
+        "capture_received": out.received,
+        "smoke": args.smoke,
     }
-    res["pass"] = (decode_fps >= 10 * rate and rig_pps >= 10 * rate and capture_fps >= 5 * rate
-                   and out.lost == 0 and out.rejected == 0 and out.received == 60 * rate)
+    complete = out.lost == 0 and out.rejected == 0 and out.received == round(capture_s * rate)
+    res["capture_complete"] = complete
+    res["pass"] = None if args.smoke else (decode_fps >= 10 * rate and rig_pps >= 10 * rate
+                                           and capture_fps >= 5 * rate and complete)
     print(json.dumps(res, indent=2))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

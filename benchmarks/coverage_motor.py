@@ -11,21 +11,27 @@ electrical time constant, a current limit, Coulomb torque (a dead zone) across
 voltages. Target: the misfit verdict with the right warning in at least 90%
 of runs.
 
-Usage: PYTHONPATH=. python benchmarks/coverage_motor.py [--runs N]
+Usage: python benchmarks/coverage_motor.py [--runs N] [--smoke]
+(``--smoke``: one seed of one right-model and one wrong-model case, no target judged: what the
+test tier runs).
 """
 
 from __future__ import annotations
 
 import argparse
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from pipeline.errors import UserError
-from pipeline.identify.motor_fit import fit_motor
-from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
-from pipeline.identify.recording import from_frame
-from pipeline.model.params import Params
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.errors import UserError  # noqa: E402
+from pipeline.identify.motor_fit import fit_motor  # noqa: E402
+from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
+from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.model.params import Params  # noqa: E402
 
 BASE = MotorTruth(Ra=1.2, b=6.0e-5)
 RIGHT = {
@@ -60,15 +66,19 @@ def _recs(truth: MotorTruth, spec: dict, seed: int):
     return out
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--runs", type=int, default=20, help="seeds per case (default 20)")
-    n = ap.parse_args().runs
+    ap.add_argument("--smoke", action="store_true", help="one seed of one case of each kind")
+    args = ap.parse_args(argv)
+    n = 1 if args.smoke else args.runs
+    right = dict(list(RIGHT.items())[:1]) if args.smoke else RIGHT
+    wrong = dict(list(WRONG.items())[:1]) if args.smoke else WRONG
     params = Params()
     t0 = time.perf_counter()
     hits = total = 0
     print(f"right model: |estimate - truth| < 2 stderr (target >= 90%), {n} seeds per case")
-    for name, spec in RIGHT.items():
+    for name, spec in right.items():
         h = {"K": 0, "tau": 0}
         misfits = refused = 0
         for seed in range(n):
@@ -87,14 +97,15 @@ def main() -> None:
               f"  refused {refused}")
     print(f"  overall coverage {hits}/{total} = {hits / max(total, 1):.1%} (target >= 90%)")
     print("wrong model: misfit verdict with the warning naming the cause (target >= 90%)")
-    for name, (truth, spec, key) in WRONG.items():
+    for name, (truth, spec, key) in wrong.items():
         flagged = 0
         for seed in range(n):
             out = fit_motor(_recs(truth, spec, seed), params, 2)
             flagged += out["verdict"] == "misfit" and any(key in w for w in out["warnings"])
         print(f"  {name:34s} flagged {flagged}/{n} = {flagged / n:.0%}")
     print(f"time {time.perf_counter() - t0:.0f} s")
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

@@ -14,8 +14,9 @@ alone, twice:
 
 and ``auto``'s choice is counted too (the share that picks the truth's model).
 
-Usage: PYTHONPATH=. python benchmarks/friction_coverage.py [--seeds 6]
-Prints one JSON line: the figures and their targets.
+Usage: python benchmarks/friction_coverage.py [--seeds 6] [--smoke]
+Prints one JSON line: the figures and their targets. ``--smoke``: one seed of a drag case (all three
+fits), no target judged (what the test tier runs).
 """
 
 from __future__ import annotations
@@ -24,16 +25,20 @@ import argparse
 import dataclasses
 import json
 import math
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 from tqdm import tqdm
 
-from pipeline.errors import UserError
-from pipeline.identify.friction import fit_friction
-from pipeline.identify.recording import from_frame
-from pipeline.sim.synthetic import synth_drop
-from pipeline.model.params import Friction, Params, Plant, Sensor
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.errors import UserError  # noqa: E402
+from pipeline.identify.friction import fit_friction  # noqa: E402
+from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.sim.synthetic import synth_drop  # noqa: E402
+from pipeline.model.params import Friction, Params, Plant, Sensor  # noqa: E402
 
 PLANT = Plant(m1=0.23, mp=0.18)          # not the paper's masses: G/I = 9.3 s^-2
 CV, CC, CQ = 0.0045, 0.0070, 0.0012
@@ -62,10 +67,16 @@ def recording(name: str, seed: int):
                                                             "I": PLANT.I_arm}
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
+SMOKE_CASE = "encoder-truncated-drag"   # all three fits: right model, wrong model, auto
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=6, help="recordings per suite case")
-    args = ap.parse_args()
+    ap.add_argument("--smoke", action="store_true", help=f"one seed of {SMOKE_CASE}, no target judged")
+    args = ap.parse_args(argv)
+    suite = [SMOKE_CASE] if args.smoke else list(SUITE)
+    seeds = 1 if args.smoke else args.seeds
     told = Params().replace(plant=PLANT)
     hits = total = 0
     wrong_misfit = wrong_total = 0
@@ -73,7 +84,7 @@ def main() -> None:
     refused = []
     per_case: dict[str, dict[str, int]] = {}
     t0 = time.perf_counter()
-    jobs = [(name, 100 * k + i) for k, name in enumerate(SUITE) for i in range(args.seeds)]
+    jobs = [(name, 100 * list(SUITE).index(name) + i) for name in suite for i in range(seeds)]
     for name, seed in tqdm(jobs, desc="coverage suite", unit="fit"):
         rec, truth = recording(name, seed)
         right = "vcq" if truth["Cq"] > 0 else "vc"
@@ -108,10 +119,11 @@ def main() -> None:
         "auto_picks_truth_model": round(auto_right / auto_total, 3) if auto_total else None,
         "per_case_coverage": {k: round(v["hits"] / v["values"], 3) if v["values"] else None
                               for k, v in per_case.items()},
-        "refused": refused, "seconds": round(time.perf_counter() - t0, 1),
-        "pass": bool(coverage >= 0.90 and flagged >= 0.90 and not refused),
+        "refused": refused, "seconds": round(time.perf_counter() - t0, 1), "smoke": args.smoke,
+        "pass": None if args.smoke else bool(coverage >= 0.90 and flagged >= 0.90 and not refused),
     }))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

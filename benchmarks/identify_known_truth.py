@@ -4,21 +4,32 @@ The same recordings as ``tests/test_identify_friction.py`` and
 ``tests/test_identify_motor.py`` (``tests/identify_cases.py``), printed as one
 JSON line per case.
 
-Usage: PYTHONPATH=. python benchmarks/identify_known_truth.py
+Usage: python benchmarks/identify_known_truth.py [--smoke]
+(``--smoke``: the first quantised friction case and wheel 2's motor case: what the test tier runs;
+the noise-free friction cases take 20 s of CPU each).
 """
 
 from __future__ import annotations
 
+import argparse
 import json
+import sys
+from pathlib import Path
 
-from pipeline.identify.friction import fit_friction
-from pipeline.identify.motor_fit import fit_motor
-from tests import identify_cases as cases
-from tests.test_identify_friction import CASES
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.identify.friction import fit_friction  # noqa: E402
+from pipeline.identify.motor_fit import fit_motor  # noqa: E402
+from tests import identify_cases as cases  # noqa: E402
+from tests.test_identify_friction import CASES  # noqa: E402
 
 
-def main() -> None:
-    for wheels, quantised, turns, noise, tol in CASES:
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="one friction and one motor case")
+    args = ap.parse_args(argv)
+    friction_cases = [c for c in CASES if c[1]][:1] if args.smoke else CASES
+    for wheels, quantised, turns, noise, tol in friction_cases:
         recs = cases.drops(wheels, quantised=quantised, pot_turns=turns, noise_counts=noise, seed=1)
         out = fit_friction(recs, cases.fit_params())
         truth = {"Cv": cases.TRUTH_CV, "Cc": cases.TRUTH_CC, "I": cases.truth_inertia(wheels)}
@@ -28,7 +39,7 @@ def main() -> None:
             **{k: {"recovered": out[k], "stderr": out[f"{k}_stderr"], "truth": v,
                    "rel_err": out[k] / v - 1} for k, v in truth.items()},
             "wheels_supported": out["wheels"], "tolerance_rel": tol}))
-    for wheel in (1, 2):
+    for wheel in ((2,) if args.smoke else (1, 2)):
         recs, truth = cases.steps(wheel)
         out = fit_motor(recs, cases.motor_truth_params(), wheel)
         print(json.dumps({
@@ -36,7 +47,8 @@ def main() -> None:
             **{k: {"recovered": out[k], "stderr": out.get(f"{k}_stderr"), "truth": truth[k],
                    "rel_err": out[k] / truth[k] - 1} for k in ("K", "tau", "dead_time", "Ra", "b")},
             "Ra_note": "Ra from Kt = Kv(rated) = 0.006296, truth Kt = 0.0063"}))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())

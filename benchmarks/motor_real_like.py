@@ -3,16 +3,23 @@
 660 rad/s, and logs whose speed collapses mid-run at 11 and 12 V. Prints, per step and for the
 steps together, the verdict, the model chosen, K and tau against the truth, and every warning.
 
-Usage: PYTHONPATH=. python benchmarks/motor_real_like.py
+Usage: python benchmarks/motor_real_like.py [--smoke]
+(``--smoke``: the 7 V and 11 V steps alone and together: what the test tier runs).
 """
 
 from __future__ import annotations
 
-from pipeline.errors import UserError
-from pipeline.identify.motor_fit import fit_motor
-from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
-from pipeline.identify.recording import from_frame
-from pipeline.model.params import Params
+import argparse
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from pipeline.errors import UserError  # noqa: E402
+from pipeline.identify.motor_fit import fit_motor  # noqa: E402
+from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
+from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.model.params import Params  # noqa: E402
 
 TRUTH = MotorTruth.from_K_tau(72.4, 0.5, Kt=0.012, i_max=15.0)
 COLLAPSE = {11.0: 4.0, 12.0: 3.5}          # t [s] where the logged speed starts to collapse
@@ -37,13 +44,19 @@ def show(label: str, recs) -> None:
         print(f"    - {w}")
 
 
-def main() -> None:
-    recs = {v: step(v) for v in (7.0, 8.0, 10.0, 11.0, 12.0)}
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--smoke", action="store_true", help="two steps (one collapsing), alone and together")
+    args = ap.parse_args(argv)
+    volts = (7.0, 11.0) if args.smoke else (7.0, 8.0, 10.0, 11.0, 12.0)
+    recs = {v: step(v) for v in volts}
     for v, r in recs.items():
         show(f"{v:g} V alone", [r])
-    show("7 + 8 V", [recs[7.0], recs[8.0]])
-    show("all five", list(recs.values()))
+    if not args.smoke:
+        show("7 + 8 V", [recs[7.0], recs[8.0]])
+    show(f"all {len(recs)}", list(recs.values()))
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
