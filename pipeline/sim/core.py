@@ -121,6 +121,8 @@ def run(p, c, s, rec, record):
     n_switch = 0
     n_rec = 0
     n_up = 0
+    k_ctrl = 0  # the next control instant (k % n_sub == 0)
+    iae = itae = iae_2s = sum_v1 = sum_v2 = sum_v_rec = 0.0  # sums in registers, not in m
     for k in range(n + 1):
         th = x[0]
         e = abs(th) * RAD2DEG
@@ -136,10 +138,10 @@ def run(p, c, s, rec, record):
             peak_w = w
         if k > 0:
             t = k * dt
-            m[IAE] += 0.5 * (e_prev + e) * dt
-            m[ITAE] += 0.5 * ((t - dt) * e_prev + t * e) * dt
+            iae += 0.5 * (e_prev + e) * dt
+            itae += 0.5 * ((t - dt) * e_prev + t * e) * dt
             if k <= k_2s:
-                m[IAE_2S] += 0.5 * (e_prev + e) * dt
+                iae_2s += 0.5 * (e_prev + e) * dt
         e_prev = e
         if abs(th) > fall:
             m[FELL] = 1.0
@@ -148,7 +150,8 @@ def run(p, c, s, rec, record):
             if record:
                 _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
             break
-        if law_on and k % n_sub == 0 and k < n:
+        if law_on and k == k_ctrl and k < n:
+            k_ctrl += n_sub
             thm = _measure(th, p, c, state, sensing) if k > 0 else thm
             thdd_true = theta_ddot(x, v1, v2, d1, d2, p)
             v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u = controller_update(
@@ -172,11 +175,13 @@ def run(p, c, s, rec, record):
             _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
         if k == n:
             break
-        m[RMS_V1] += v1 * v1 * dt
-        m[RMS_V2] += v2 * v2 * dt
+        sum_v1 += v1 * v1 * dt
+        sum_v2 += v2 * v2 * dt
         if k >= k_rec:
-            m[RMS_V_REC] += 0.5 * (v1 * v1 + v2 * v2) * dt
+            sum_v_rec += 0.5 * (v1 * v1 + v2 * v2) * dt
         step(x, v1, v2, d1, d2, p, dt)
+    m[IAE], m[ITAE], m[IAE_2S] = iae, itae, iae_2s
+    m[RMS_V1], m[RMS_V2], m[RMS_V_REC] = sum_v1, sum_v2, sum_v_rec
     t_end = (n_valid - 1) * dt
     if t_end > 0:
         m[RMS_V1] = math.sqrt(m[RMS_V1] / t_end)
