@@ -35,8 +35,10 @@ Timing (medians over ``--repeats``, C and numba interleaved in every repeat):
   threads, one per core) against ``sim_loop.c``'s time per trajectory over the same rows one
   after another on one core; with the CPU time (user + sys) of the batch beside it.
 
-Each timing runs quiet and again under load (a second process burning a core). Target: the
-batch's time per trajectory at or below one C trajectory's, quiet and under load.
+Beside each wall time, its CPU time (user + sys; a batch's summed over its threads) and the
+CPU ratios, which other jobs on a shared machine move least. Each timing runs quiet and again
+under load (a second process burning a core). Target: the batch's wall time per trajectory at
+or below one C trajectory's, quiet and under load.
 ``--instructions`` also counts the single trajectory's instructions of both loops under
 ``valgrind --tool=callgrind`` (a figure other jobs on the machine cannot change; about 5 min of
 CPU, most of it Python's start-up under valgrind). ``--compile`` also times what a new process
@@ -203,35 +205,46 @@ def timing(dll: ctypes.CDLL, params, name: str, n_batch: int, repeats: int, dura
     sim_params = params.replace(sim=dataclasses.replace(params.sim, duration=duration))
     kalman = fixed_gains(params) if rig else None
     simulate(sim_params, "smc", kalman=kalman)
-    t = {k: [] for k in ("c_single", "numba_single", "simulate", "c_batch", "numba_batch", "numba_batch_cpu")}
+    keys = ("c_single", "numba_single", "simulate", "c_batch", "numba_batch",
+            "c_single_cpu", "numba_single_cpu", "c_batch_cpu", "numba_batch_cpu")
+    t = {k: [] for k in keys}
     n_single = 9
     for _ in range(repeats):
         for _ in range(n_single):
+            c0 = time.thread_time()
             t["c_single"].append(c_time(dll, p1, c1, s1))
-            t0 = time.perf_counter()
+            t["c_single_cpu"].append(time.thread_time() - c0)
+            c0, t0 = time.thread_time(), time.perf_counter()
             core.run(p1[0], c1[0], s1[0], rec, True)
             t["numba_single"].append(time.perf_counter() - t0)
+            t["numba_single_cpu"].append(time.thread_time() - c0)
         t0 = time.perf_counter()
         simulate(sim_params, "smc", kalman=kalman)
         t["simulate"].append(time.perf_counter() - t0)
+        c0 = time.thread_time()
         t["c_batch"].append(c_time(dll, P, C, S) / n_batch)
+        t["c_batch_cpu"].append((time.thread_time() - c0) / n_batch)
         cpu0, t0 = _cpu(), time.perf_counter()
         simulate_batch(P, C, S)
         wall = time.perf_counter() - t0
         t["numba_batch"].append(wall / n_batch)
-        t["numba_batch_cpu"].append((_cpu() - cpu0) / n_batch)
+        t["numba_batch_cpu"].append((_cpu() - cpu0) / n_batch)   # every thread's
     med = {k: statistics.median(v) for k, v in t.items()}
     ms = lambda v: round(1e3 * v, 4)  # noqa: E731
+    ratio = lambda a, b: round(med[a] / med[b], 3)  # noqa: E731
     return {
         "c_single_ms": ms(med["c_single"]),
         "numba_single_ms": ms(med["numba_single"]),
         "simulate_ms": ms(med["simulate"]),
         "c_per_trajectory_ms": ms(med["c_batch"]),
         "batch_per_trajectory_ms": ms(med["numba_batch"]),
-        "batch_cpu_per_trajectory_ms": ms(med["numba_batch_cpu"]),
-        "single_over_c": round(med["numba_single"] / med["c_single"], 3),
-        "batch_over_c": round(med["numba_batch"] / med["c_batch"], 3),
-        "batch_over_c_single": round(med["numba_batch"] / med["c_single"], 3),
+        "single_over_c": ratio("numba_single", "c_single"),
+        "batch_over_c": ratio("numba_batch", "c_batch"),
+        "batch_over_c_single": ratio("numba_batch", "c_single"),
+        # CPU time (user + sys): what other jobs on the machine inflate least
+        "cpu_ms": {k[:-4]: ms(med[k]) for k in keys if k.endswith("_cpu")},
+        "cpu_single_over_c": ratio("numba_single_cpu", "c_single_cpu"),
+        "cpu_batch_over_c": ratio("numba_batch_cpu", "c_batch_cpu"),
     }
 
 

@@ -1,5 +1,5 @@
 """The compiled loop's batch: every row's metrics are its single run's, bit for bit, whatever the
-threads; a failure or Ctrl-C in one thread stops the others."""
+threads or the order; a failure or Ctrl-C in one thread stops the others."""
 
 from __future__ import annotations
 
@@ -19,7 +19,7 @@ from tests.conftest import with_overrides
 RIG = ("sim.sensing=adc", "control.estimator=kalman_model", "control.rest.enabled=true")
 
 
-def rig_rows(n: int, seed: int = 4, duration: float = 6.0):
+def rig_rows(n: int, seed: int = 4, duration: float = 10.0):
     """Each law on ``n`` seeded draws as the tuner makes them (ADC noise, upright anywhere on its
     code, 2-10 deg of either sign), the model-aided estimator and rest; the last draw of each law
     starts at 80 deg and falls."""
@@ -55,7 +55,7 @@ def test_batch_rows_are_their_single_runs_bit_for_bit():
 
 
 def test_batch_results_do_not_depend_on_the_threads_or_the_row_order():
-    P, C, S = rig_rows(3, seed=9, duration=2.0)
+    P, C, S = rig_rows(3, seed=9, duration=12.0)   # 108 000 steps: threaded (MIN_THREADED_STEPS)
     one = core.run_batch(P, C, S, threads=1)
     order = np.random.default_rng(0).permutation(len(P))
     many = core.run_batch(P[order], C[order], S[order], threads=4)
@@ -63,21 +63,20 @@ def test_batch_results_do_not_depend_on_the_threads_or_the_row_order():
 
 
 @pytest.mark.parametrize("exc", [KeyboardInterrupt, RuntimeError])
-def test_an_exception_in_one_row_stops_the_batch_and_reaches_the_caller(monkeypatch, exc):
-    n = 400
+def test_an_exception_in_one_chunk_stops_the_batch_and_reaches_the_caller(monkeypatch, exc):
+    n = 400    # chunks of 50 rows on two threads
     P, C, S = np.zeros((n, plant.NP)), np.zeros((n, NC)), np.zeros((n, core.NS))
-    S[:, core.SEED] = np.arange(n)
+    S[:, core.N_STEPS] = 10_000   # enough to be worth threads
     done = []
 
-    def fake_run(p, c, s, rec, record):
-        if s[core.SEED] == 20:
-            raise exc("row 20")
-        time.sleep(1e-3)    # a row takes a while, and lets the other thread run
-        done.append(int(s[core.SEED]))
-        return np.zeros(core.NM), 1
+    def fake_rows(P, C, S, M, N_VALID, rec, record, lo, hi):
+        if lo <= 120 < hi:
+            raise exc("row 120")
+        time.sleep(5e-3)    # a chunk takes a while, and lets the other thread run
+        done.append(lo)
 
-    monkeypatch.setattr(core, "run", fake_run)
-    with pytest.raises(exc, match="row 20"):
+    monkeypatch.setattr(core, "run_rows", fake_rows)
+    with pytest.raises(exc, match="row 120"):
         core.run_batch(P, C, S, threads=2)
-    # the other thread takes at most the rows it had started (one each) after the failure
-    assert len(done) < 20 + 2 * 2
+    # the two first chunks complete; after the failure the other thread starts at most one more
+    assert {0, 50} <= set(done) <= {0, 50, 150}

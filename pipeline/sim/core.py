@@ -1,8 +1,8 @@
 """The compiled closed loop: RK4 plant at ``dt``, controller every ``N_SUB`` steps.
 
-One function, :func:`run`, integrates one trajectory and accumulates its
-metrics; :func:`run_batch` calls it for many trajectories in parallel (one thread per
-core, each taking the next row; :func:`run` releases the GIL). The
+One compiled function, :func:`run_rows`, integrates trajectories and accumulates their
+metrics; :func:`run` runs one, :func:`run_batch` many in parallel (one thread per core, each
+taking the next chunk of rows; :func:`run_rows` releases the GIL). The
 single-trajectory API records every step, the batch records nothing, and both
 go through the same code: one path for the physics. Each row's result depends on
 its row only (the sensor noise is seeded per row), never on the thread schedule.
@@ -71,140 +71,169 @@ def _measure(theta, p, c, state, sensing):
 
 
 # Not a kernel: it allocates its state. Without the GIL, so run_batch's threads run side by side.
+# One compiled function for a single run and a batch's rows: numba optimises a function again
+# inside every compiled caller, and this loop is what costs seconds to compile.
 @njit(cache=True, error_model="numpy", nogil=True)
+def run_rows(P, C, S, M, N_VALID, rec, record, lo, hi):
+    """Integrate the closed-loop trajectories of rows ``lo`` to ``hi - 1``.
+
+    Parameters
+    ----------
+    P, C, S : plant, controller and run-settings vectors, one row per run
+    M : float array (rows, NM), gets each run's metrics
+    N_VALID : int array (rows,), gets each run's number of recorded steps (fewer than
+        ``n_steps + 1`` if the rod fell)
+    rec : float array (NR, n_steps + 1), one row per channel (``RECORD_NAMES``), filled when
+        ``record`` is true (a row is one contiguous series: no copy to take it out); with
+        several runs, the last one's
+    record : bool
+    """
+    state = np.zeros(1, dtype=np.uint64)
+    x = np.zeros(4)
+    cs = np.zeros(NCS)
+    for i in range(lo, hi):
+        p, c, s = P[i], C[i], S[i]
+        dt = s[DT]
+        n = int(s[N_STEPS])
+        if record and (rec.shape[0] != NR or rec.shape[1] < n + 1):
+            raise ValueError("rec must be (NR, n_steps + 1)")   # the loop writes it unchecked
+        n_sub = int(c[N_SUB])
+        sensing = c[SENSING]
+        band, fall = s[BAND], s[FALL]
+        state[0] = np.uint64(int(s[SEED]))
+        x[:] = 0.0
+        x[0], x[1] = s[THETA0], s[THD0]
+        m = M[i]
+        m[:] = 0.0
+        law_on = c[LAW] >= 0.0
+        v1 = v2 = pwm1 = pwm2 = 0.0
+        d1 = d2 = 0.0
+        sigma = thd_hat = thdd_hat = u = 0.0
+        sign0 = 1.0 if x[0] > 0.0 else (-1.0 if x[0] < 0.0 else 0.0)
+        thm = _measure(x[0], p, c, state, sensing)
+        controller_reset(cs, thm)
+        last_out = -1
+        e_prev = abs(x[0]) * RAD2DEG
+        n_ctrl = 0
+        n_sat = 0
+        overshoot = 0.0
+        peak_w = 0.0
+        max_abs = e_prev
+        n_valid = n + 1
+        k_rec = int(math.ceil(s[T_REC] / dt - 1e-9))
+        k_2s = int(round(RECOVERY_IAE_S / dt))
+        relay1 = relay2 = 0.0  # direction relays, 1: negative (both start positive, as at reset)
+        n_switch = 0
+        n_rec = 0
+        n_up = 0
+        k_ctrl = 0  # the next control instant (k % n_sub == 0)
+        iae = itae = iae_2s = sum_v1 = sum_v2 = sum_v_rec = 0.0  # sums in registers, not in m
+        for k in range(n + 1):
+            th = x[0]
+            e = abs(th) * RAD2DEG
+            if e > band * RAD2DEG:
+                last_out = k
+            ov = -sign0 * th * RAD2DEG if sign0 != 0.0 else e
+            if ov > overshoot:
+                overshoot = ov
+            if e > max_abs:
+                max_abs = e
+            w = max(abs(x[2]), abs(x[3]))
+            if w > peak_w:
+                peak_w = w
+            if k > 0:
+                t = k * dt
+                iae += 0.5 * (e_prev + e) * dt
+                itae += 0.5 * ((t - dt) * e_prev + t * e) * dt
+                if k <= k_2s:
+                    iae_2s += 0.5 * (e_prev + e) * dt
+            e_prev = e
+            if abs(th) > fall:
+                m[FELL] = 1.0
+                m[T_FALL] = k * dt
+                n_valid = k + 1
+                if record:
+                    _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
+                break
+            if law_on and k == k_ctrl and k < n:
+                k_ctrl += n_sub
+                thm = _measure(th, p, c, state, sensing) if k > 0 else thm
+                thdd_true = theta_ddot(x, v1, v2, d1, d2, p)
+                v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u = controller_update(
+                    cs, c, thm, x[1], thdd_true, x[2], x[3])
+                n_ctrl += 1
+                if abs(v1) >= c[VMAX] or abs(v2) >= c[VMAX]:
+                    n_sat += 1
+                r1 = 0.0 if pwm1 > 0.0 else (1.0 if pwm1 < 0.0 else relay1)
+                r2 = 0.0 if pwm2 > 0.0 else (1.0 if pwm2 < 0.0 else relay2)
+                if k >= k_rec:
+                    n_switch += int(r1 != relay1) + int(r2 != relay2)
+                    n_rec += 1
+                    if abs(thm) <= c[REST_HALF]:
+                        n_up += 1
+                relay1, relay2 = r1, r2
+            elif not law_on and sensing != 0.0:
+                thm = _measure(th, p, c, state, sensing)
+            elif not law_on:
+                thm = th
+            if record:
+                _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
+            if k == n:
+                break
+            sum_v1 += v1 * v1 * dt
+            sum_v2 += v2 * v2 * dt
+            if k >= k_rec:
+                sum_v_rec += 0.5 * (v1 * v1 + v2 * v2) * dt
+            step(x, v1, v2, d1, d2, p, dt)
+        m[IAE], m[ITAE], m[IAE_2S] = iae, itae, iae_2s
+        m[RMS_V1], m[RMS_V2], m[RMS_V_REC] = sum_v1, sum_v2, sum_v_rec
+        t_end = (n_valid - 1) * dt
+        if t_end > 0:
+            m[RMS_V1] = math.sqrt(m[RMS_V1] / t_end)
+            m[RMS_V2] = math.sqrt(m[RMS_V2] / t_end)
+        span_rec = (n - k_rec) * dt
+        if m[FELL] != 0.0 or span_rec <= 0.0 or n_rec == 0:
+            m[RELAY_SW] = m[RMS_V_REC] = m[UPRIGHT_FRAC] = math.nan
+        else:
+            m[RELAY_SW] = n_switch / span_rec
+            m[RMS_V_REC] = math.sqrt(m[RMS_V_REC] / span_rec)
+            m[UPRIGHT_FRAC] = n_up / n_rec
+        if m[FELL] != 0.0 or last_out == n:
+            m[SETTLE] = math.nan
+        else:
+            m[SETTLE] = (last_out + 1) * dt
+        m[OVERSHOOT] = overshoot
+        m[FINAL_ERR] = x[0] * RAD2DEG
+        m[PEAK_WHEEL] = peak_w
+        m[SAT_FRAC] = n_sat / n_ctrl if n_ctrl > 0 else 0.0
+        m[MAX_ABS] = max_abs
+        if m[FELL] == 0.0:
+            m[T_FALL] = math.nan
+        N_VALID[i] = n_valid
+
+
 def run(p, c, s, rec, record):
-    """Integrate one closed-loop trajectory.
+    """Integrate one closed-loop trajectory (:func:`run_rows` on one row).
 
     Parameters
     ----------
     p, c, s : plant, controller and run-settings vectors
-    rec : float array (NR, n_steps + 1), one row per channel (``RECORD_NAMES``), filled when
-        ``record`` is true (a row is one contiguous series: no copy to take it out)
+    rec : float array (NR, n_steps + 1), filled when ``record`` is true
     record : bool
 
     Returns
     -------
     metrics : float array (NM,)
-    n_valid : number of recorded rows (fewer than ``n_steps + 1`` if the rod fell)
+    n_valid : number of recorded steps (fewer than ``n_steps + 1`` if the rod fell)
     """
-    dt = s[DT]
-    n = int(s[N_STEPS])
-    if record and (rec.shape[0] != NR or rec.shape[1] < n + 1):
-        raise ValueError("rec must be (NR, n_steps + 1)")   # the loop writes it unchecked
-    n_sub = int(c[N_SUB])
-    sensing = c[SENSING]
-    band, fall = s[BAND], s[FALL]
-    state = np.zeros(1, dtype=np.uint64)
-    state[0] = np.uint64(int(s[SEED]))
-    x = np.zeros(4)
-    x[0], x[1] = s[THETA0], s[THD0]
-    cs = np.zeros(NCS)
-    m = np.zeros(NM)
-    law_on = c[LAW] >= 0.0
-    v1 = v2 = pwm1 = pwm2 = 0.0
-    d1 = d2 = 0.0
-    sigma = thd_hat = thdd_hat = u = 0.0
-    sign0 = 1.0 if x[0] > 0.0 else (-1.0 if x[0] < 0.0 else 0.0)
-    thm = _measure(x[0], p, c, state, sensing)
-    controller_reset(cs, thm)
-    last_out = -1
-    e_prev = abs(x[0]) * RAD2DEG
-    n_ctrl = 0
-    n_sat = 0
-    overshoot = 0.0
-    peak_w = 0.0
-    max_abs = e_prev
-    n_valid = n + 1
-    k_rec = int(math.ceil(s[T_REC] / dt - 1e-9))
-    k_2s = int(round(RECOVERY_IAE_S / dt))
-    relay1 = relay2 = 0.0  # direction relays, 1: negative (both start positive, as at reset)
-    n_switch = 0
-    n_rec = 0
-    n_up = 0
-    k_ctrl = 0  # the next control instant (k % n_sub == 0)
-    iae = itae = iae_2s = sum_v1 = sum_v2 = sum_v_rec = 0.0  # sums in registers, not in m
-    for k in range(n + 1):
-        th = x[0]
-        e = abs(th) * RAD2DEG
-        if e > band * RAD2DEG:
-            last_out = k
-        ov = -sign0 * th * RAD2DEG if sign0 != 0.0 else e
-        if ov > overshoot:
-            overshoot = ov
-        if e > max_abs:
-            max_abs = e
-        w = max(abs(x[2]), abs(x[3]))
-        if w > peak_w:
-            peak_w = w
-        if k > 0:
-            t = k * dt
-            iae += 0.5 * (e_prev + e) * dt
-            itae += 0.5 * ((t - dt) * e_prev + t * e) * dt
-            if k <= k_2s:
-                iae_2s += 0.5 * (e_prev + e) * dt
-        e_prev = e
-        if abs(th) > fall:
-            m[FELL] = 1.0
-            m[T_FALL] = k * dt
-            n_valid = k + 1
-            if record:
-                _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
-            break
-        if law_on and k == k_ctrl and k < n:
-            k_ctrl += n_sub
-            thm = _measure(th, p, c, state, sensing) if k > 0 else thm
-            thdd_true = theta_ddot(x, v1, v2, d1, d2, p)
-            v1, v2, pwm1, pwm2, d1, d2, sigma, thd_hat, thdd_hat, u = controller_update(
-                cs, c, thm, x[1], thdd_true, x[2], x[3])
-            n_ctrl += 1
-            if abs(v1) >= c[VMAX] or abs(v2) >= c[VMAX]:
-                n_sat += 1
-            r1 = 0.0 if pwm1 > 0.0 else (1.0 if pwm1 < 0.0 else relay1)
-            r2 = 0.0 if pwm2 > 0.0 else (1.0 if pwm2 < 0.0 else relay2)
-            if k >= k_rec:
-                n_switch += int(r1 != relay1) + int(r2 != relay2)
-                n_rec += 1
-                if abs(thm) <= c[REST_HALF]:
-                    n_up += 1
-            relay1, relay2 = r1, r2
-        elif not law_on and sensing != 0.0:
-            thm = _measure(th, p, c, state, sensing)
-        elif not law_on:
-            thm = th
-        if record:
-            _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u)
-        if k == n:
-            break
-        sum_v1 += v1 * v1 * dt
-        sum_v2 += v2 * v2 * dt
-        if k >= k_rec:
-            sum_v_rec += 0.5 * (v1 * v1 + v2 * v2) * dt
-        step(x, v1, v2, d1, d2, p, dt)
-    m[IAE], m[ITAE], m[IAE_2S] = iae, itae, iae_2s
-    m[RMS_V1], m[RMS_V2], m[RMS_V_REC] = sum_v1, sum_v2, sum_v_rec
-    t_end = (n_valid - 1) * dt
-    if t_end > 0:
-        m[RMS_V1] = math.sqrt(m[RMS_V1] / t_end)
-        m[RMS_V2] = math.sqrt(m[RMS_V2] / t_end)
-    span_rec = (n - k_rec) * dt
-    if m[FELL] != 0.0 or span_rec <= 0.0 or n_rec == 0:
-        m[RELAY_SW] = m[RMS_V_REC] = m[UPRIGHT_FRAC] = math.nan
-    else:
-        m[RELAY_SW] = n_switch / span_rec
-        m[RMS_V_REC] = math.sqrt(m[RMS_V_REC] / span_rec)
-        m[UPRIGHT_FRAC] = n_up / n_rec
-    if m[FELL] != 0.0 or last_out == n:
-        m[SETTLE] = math.nan
-    else:
-        m[SETTLE] = (last_out + 1) * dt
-    m[OVERSHOOT] = overshoot
-    m[FINAL_ERR] = x[0] * RAD2DEG
-    m[PEAK_WHEEL] = peak_w
-    m[SAT_FRAC] = n_sat / n_ctrl if n_ctrl > 0 else 0.0
-    m[MAX_ABS] = max_abs
-    if m[FELL] == 0.0:
-        m[T_FALL] = math.nan
-    return m, n_valid
+    M = np.empty((1, NM))
+    n_valid = np.empty(1, dtype=np.int64)
+    run_rows(_row(p), _row(c), _row(s), M, n_valid, rec, record, 0, 1)
+    return M[0], int(n_valid[0])
+
+
+def _row(v):
+    return np.ascontiguousarray(v, dtype=np.float64).reshape(1, -1)
 
 
 @kernel
@@ -224,6 +253,11 @@ def _record(rec, k, x, v1, v2, pwm1, pwm2, sigma, thm, thd_hat, thdd_hat, u):
     rec[12, k] = u
 
 
+# Below this many steps in all (about 10 ms on one core) a batch runs in the calling thread:
+# starting threads and handing them the GIL would cost more than they save.
+MIN_THREADED_STEPS = 100_000
+
+
 def batch_threads() -> int:
     """Threads of :func:`run_batch`: ``NUMBA_NUM_THREADS`` if set, else the cores this process may use."""
     env = os.environ.get("NUMBA_NUM_THREADS", "").strip()
@@ -236,35 +270,42 @@ def run_batch(P, C, S, threads=None):
     """Metrics of many trajectories: row ``i`` of ``P``, ``C``, ``S`` is one run.
 
     ``P``, ``C``, ``S`` are C-contiguous float arrays with one row per run. Up to ``threads``
-    (default :func:`batch_threads`) threads each take the next row until none is left, so
-    trajectories of unequal length (a rod that falls ends early) keep every core busy. An
-    exception in the caller (Ctrl-C) or a worker stops the others after their current row.
+    (default :func:`batch_threads`) threads each take the next chunk of rows until none is
+    left (four chunks per thread: trajectories of unequal length, a rod that falls ends early,
+    keep every core busy; the GIL changes hands once per chunk, not per row); a batch of fewer
+    than ``MIN_THREADED_STEPS`` steps runs in the calling thread. An exception in the caller
+    (Ctrl-C) or a worker stops the others after their current chunk.
     """
     n = P.shape[0]
     out = np.empty((n, NM))
+    n_valid = np.empty(n, dtype=np.int64)
     dummy = np.empty((NR, 1))   # never written: record is false
-    rows = itertools.count()   # next() on a count is atomic under the GIL
+    n_threads = max(1, min(n, threads or batch_threads()))
+    if n_threads == 1 or S[:, N_STEPS].sum() < MIN_THREADED_STEPS:
+        run_rows(P, C, S, out, n_valid, dummy, False, 0, n)
+        return out
+    chunk = max(1, -(-n // (4 * n_threads)))
+    starts = itertools.count(0, chunk)   # next() on a count is atomic under the GIL
     stop = threading.Event()
     errors = []
 
     def work():
         try:
-            for i in rows:
-                if i >= n or stop.is_set():
+            for lo in starts:
+                if lo >= n or stop.is_set():
                     return
-                out[i] = run(P[i], C[i], S[i], dummy, False)[0]
+                run_rows(P, C, S, out, n_valid, dummy, False, lo, min(lo + chunk, n))
         except BaseException as exc:  # re-raised in the caller
             errors.append(exc)
             stop.set()
 
-    workers = [threading.Thread(target=work, daemon=True)
-               for _ in range(min(n, threads or batch_threads()) - 1)]
+    workers = [threading.Thread(target=work, daemon=True) for _ in range(n_threads - 1)]
     for w in workers:
         w.start()
     try:
         work()   # the calling thread is one of the workers
     finally:
-        stop.set()   # rows left (Ctrl-C here): the others stop after their current one
+        stop.set()   # rows left (Ctrl-C here): the others stop after their current chunk
         for w in workers:
             w.join()
     if errors:
