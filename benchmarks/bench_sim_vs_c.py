@@ -31,12 +31,14 @@ Timing (medians over ``--repeats``, C and numba interleaved in every repeat):
 - single trajectory: ``sim_loop.c`` on one row (timed in C) against
   :func:`pipeline.sim.core.run` recording every step (what :func:`~pipeline.sim.runner.simulate`
   calls) and the whole :func:`~pipeline.sim.runner.simulate` (vectors, record, provenance);
-- batch: :func:`~pipeline.sim.runner.simulate_batch`'s wall time per trajectory (numba's
+- batch: :func:`~pipeline.sim.runner.simulate_batch`'s wall time per trajectory (its
   threads, one per core) against ``sim_loop.c``'s time per trajectory over the same rows one
   after another on one core; with the CPU time (user + sys) of the batch beside it.
 
 Beside each wall time, its CPU time (user + sys; a batch's summed over its threads) and the
-CPU ratios, which other jobs on a shared machine move least. Each timing runs quiet and again
+CPU ratios, which other jobs on a shared machine move least (with Linux's autogroup scheduling
+a busy session elsewhere holds a core whatever this process's thread count: the batch's two
+threads then share one, and only the CPU figures still describe the code). Each timing runs quiet and again
 under load (a second process burning a core). Target: the batch's wall time per trajectory at
 or below one C trajectory's, quiet and under load.
 ``--instructions`` also counts the single trajectory's instructions of both loops under
@@ -368,7 +370,7 @@ def main(argv: list[str] | None = None) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         dll = build(Path(tmp), cc)
         out: dict = {"compiler": f"{cc} -O2", "duration_s": args.duration, "batch": args.batch,
-                     "repeats": args.repeats, "numba_threads": _numba_threads()}
+                     "repeats": args.repeats, "batch_threads": core.batch_threads()}
         out["agreement"] = agreement(dll, params_of, 8 if args.smoke else 32, args.duration)
         phases = [("quiet", None)] + ([] if args.no_load else [("loaded", burner)])
         for phase, start in phases:
@@ -391,12 +393,6 @@ def main(argv: list[str] | None = None) -> int:
         for phase, _ in phases for r in out[phase].values())
     print(json.dumps(out, indent=2))
     return 0 if out["agreement"]["agree"] else 1   # the two loops disagree: one of them is wrong
-
-
-def _numba_threads() -> int:
-    import numba
-
-    return numba.get_num_threads()
 
 
 if __name__ == "__main__":

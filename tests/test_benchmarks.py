@@ -48,13 +48,13 @@ def _positive(*keys: str) -> Callable[[dict], None]:
     return check
 
 
-def check_sim(out: str) -> None:
+def check_sim(out: str, tmp: Path) -> None:
     res = last_json(out)
     _positive("single_trajectory_ms", "batch_per_trajectory_ms", "single_trajectory_target_ms")(res)
     assert res["batch"] == 16 and res["batch_fell"] == 0    # SMC from 2-10 deg stands
 
 
-def check_sim_vs_c(out: str) -> None:
+def check_sim_vs_c(out: str, tmp: Path) -> None:
     res = last_json(out)
     agree = res["agreement"]
     # every law through both loops; any change to the physics, a law or a metric on one side only
@@ -65,7 +65,7 @@ def check_sim_vs_c(out: str) -> None:
         _positive("c_single_ms", "numba_single_ms", "batch_per_trajectory_ms")(res["quiet"][scenario])
 
 
-def check_identify(out: str) -> None:
+def check_identify(out: str, tmp: Path) -> None:
     res = last_json(out)
     _positive("fit_s", "target_s")(res)
     assert res["drops"] == 1 and res["samples_used"] > 0
@@ -73,38 +73,38 @@ def check_identify(out: str) -> None:
         assert abs(res["recovered"][key] / res["truth"][key] - 1) < 0.2, key
 
 
-def check_estimate(out: str) -> None:
+def check_estimate(out: str, tmp: Path) -> None:
     _positive("kinematic_filter_smoother_s", "model_filter_smoother_s", "filterpy_step_loop_us_per_step")(
         last_json(out))
 
 
-def check_rig(out: str) -> None:
+def check_rig(out: str, tmp: Path) -> None:
     res = last_json(out)
     _positive("decode_frames_per_s", "virtual_rig_periods_per_s", "capture_frames_per_s")(res)
     assert res["capture_complete"], res    # every frame of the capture, none lost or rejected
 
 
-def check_startup(out: str) -> None:
+def check_startup(out: str, tmp: Path) -> None:
     _positive("rwp --help s", "rwp --version s", "target_s")(last_json(out))
 
 
-def check_tune(out: str) -> None:
+def check_tune(out: str, tmp: Path) -> None:
     res = last_json(out)
     assert set(res["laws"]) == {"pd", "smc", "pid"} and res["draws"] == 4
     for law in res["laws"].values():
         assert law["evaluations"] > 0 and 0.0 <= law["fell_fraction"] <= 1.0
 
 
-def check_coverage_motor(out: str) -> None:
+def check_coverage_motor(out: str, tmp: Path) -> None:
     assert "overall coverage" in out and "flagged" in out and "time" in out
 
 
-def check_friction_coverage(out: str) -> None:
+def check_friction_coverage(out: str, tmp: Path) -> None:
     res = last_json(out)
     assert res["refused"] == [] and res["values"] == 4 and res["wrong_fits"] == 1   # Cv, Cc, I, Cq
 
 
-def check_known_truth(out: str) -> None:
+def check_known_truth(out: str, tmp: Path) -> None:
     cases = json_lines(out)
     assert len(cases) == 2
     friction = cases[0]
@@ -112,24 +112,29 @@ def check_known_truth(out: str) -> None:
         assert abs(friction[key]["rel_err"]) <= friction["tolerance_rel"], key
 
 
-def check_motor_real_like(out: str) -> None:
+def check_motor_real_like(out: str, tmp: Path) -> None:
     lines = [line for line in out.splitlines() if not line.startswith("    - ")]
     assert len(lines) == 3 and all(("K = " in line) or ("REFUSED" in line) for line in lines), out
 
 
-def check_calibrate(out: str) -> None:
+def check_calibrate(out: str, tmp: Path) -> None:
     res = last_json(out)
     assert res["met"] and len(res["runs"]) == 1, res   # upright within a quarter count
 
 
-def check_json(out: str) -> None:
+def check_json(out: str, tmp: Path) -> None:
     assert last_json(out)
+
+
+def check_firmware_timing(out: str, tmp: Path) -> None:
+    res = json.loads((tmp / "firmware_timing.json").read_text())
+    assert res["measurement"]["current"] and res["rate_500hz"], res.get("measurement")
 
 
 @dataclass(frozen=True)
 class Smoke:
     args: tuple[str, ...]
-    check: Callable[[str], None]
+    check: Callable[[str, Path], None]     # (what it printed, its scratch folder)
     marks: tuple = field(default=())
     needs: str | None = None     # a program on PATH the run needs (else skipped)
 
@@ -156,7 +161,7 @@ SMOKE: dict[str, list[Smoke]] = {
     # without the toolchain it keeps the committed file (tests/test_firmware_timing_kept.py); with
     # it, it measures: a short measurement into a scratch file
     "firmware_timing.py": [Smoke(("--out", "{tmp}/firmware_timing.json", "--seconds", "0.5", "--no-1khz",
-                                  "--jobs", "1"), lambda out: None, FIRMWARE)],
+                                  "--jobs", "1"), check_firmware_timing, FIRMWARE)],
 }
 
 
@@ -192,5 +197,5 @@ def test_benchmark_smoke_run(name, smoke, tmp_path, monkeypatch, capsys, request
         code = exc.code
     out = capsys.readouterr().out
     assert code in (0, None), f"{name} {' '.join(args)} exited {code}"
-    smoke.check(out)
+    smoke.check(out, tmp_path)
 
