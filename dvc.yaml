@@ -21,6 +21,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -30,6 +31,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -46,6 +48,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -78,6 +81,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -87,6 +91,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -103,6 +108,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -139,6 +145,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -148,6 +155,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/locks.py
@@ -164,6 +172,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     outs:
       - data/processed/drop/drop.csv
@@ -185,6 +194,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -203,6 +213,8 @@ stages:
     params:
       - sensor
       - motor
+      - plant             # the model-aided filter's known input: gravity and the motors' torque
+      - sim.model         # through the reading of eq. 1 (pipeline/estimate/models.py)
       - control.rate_hz
     outs:
       - data/processed/estimator.json:
@@ -223,6 +235,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -262,6 +275,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -285,7 +299,7 @@ stages:
       - control
       - sim
       - estimate
-    metrics:
+    outs:              # every figure of reports/estimate/note.md (hundreds: not DVC's metrics)
       - data/processed/estimate_eval.json:
           cache: false
 
@@ -303,18 +317,11 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -351,18 +358,11 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -388,10 +388,12 @@ stages:
           cache: false
 
   # ---- retuning on the identified model (pipeline/tune) -----------------------------------
+  # The paper's gains kept, the estimator (and SMC boundary layer) tuned; this file also costs the
+  # paper's gains as configured and with raw finite differences on the same validation draws.
   tune:
     matrix:
       law: [pd, smc, pid]
-      mode: [tuned, paper]
+      mode: [paper]
     cmd: >-
       rwp tune --controller ${item.law} --mode ${item.mode}
       --friction data/processed/friction.json --motor data/processed/motor.json
@@ -411,6 +413,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -444,6 +447,66 @@ stages:
       - data/processed/tune/${item.law}_${item.mode}.yaml:
           cache: false
 
+  # Gains, estimator and boundary layer retuned: the answer does not depend on where the search
+  # starts, so the paper's gains (control.<law>) are not read and a change of one does not rerun it.
+  retune:
+    matrix:
+      law: [pd, smc, pid]
+      mode: [tuned]
+    cmd: >-
+      rwp tune --controller ${item.law} --mode ${item.mode}
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --out data/processed/tune/${item.law}_${item.mode}.yaml
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/tune.py
+      - pipeline/tune
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.estimator
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward   # the PID's keys the search does not tune
+      - control.pid.integ_max
+      - control.rest
+      - sim
+      - estimate
+      - tune
+    outs:
+      - data/processed/tune/${item.law}_${item.mode}.yaml:
+          cache: false
+
   # ---- simulation (pipeline/sim) on the identified model ----------------------------------
   simulate:        # the paper's gains, ideal sensing: the numerical curves of Figs. 5-8
     cmd: >-
@@ -463,6 +526,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -480,6 +544,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -488,6 +553,7 @@ stages:
       - sensor
       - control
       - sim
+      - estimate          # each run's record holds the estimate section
     outs:
       - data/processed/sim/ideal
 
@@ -510,6 +576,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -527,6 +594,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -535,24 +603,23 @@ stages:
       - sensor
       - control
       - sim
+      - estimate          # each run's record holds the estimate section
     outs:
       - data/processed/sim/published
 
-  simulate_rig:   # the rig's sensing: paper gains + tuned estimator (paper), tuned gains + estimator (tuned)
-    matrix:
-      set: [paper, tuned]
+  simulate_rig_paper:   # the rig's sensing: the paper's gains with the tuned estimator
     cmd: >-
       rwp simulate --controller smc --controller pd --controller pid --sensing adc
       --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_${item.set}.yaml
-      --out-dir data/processed/sim/${item.set}
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_paper.yaml
+      --out-dir data/processed/sim/paper
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
-      - data/processed/tune/pd_${item.set}.yaml
-      - data/processed/tune/smc_${item.set}.yaml
-      - data/processed/tune/pid_${item.set}.yaml
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
@@ -564,6 +631,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -581,6 +649,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -591,7 +660,72 @@ stages:
       - sim
       - estimate
     outs:
-      - data/processed/sim/${item.set}
+      - data/processed/sim/paper
+
+  simulate_rig_tuned:   # the rig's sensing: the tuned gains and estimator
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --out-dir data/processed/sim/tuned
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - sim
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+    outs:
+      - data/processed/sim/tuned
 
   # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
   # measured angle at the control rate by the trials' own metric code (pipeline/sim/measured_trials.py)
@@ -614,6 +748,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -631,6 +766,7 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -670,6 +806,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -687,15 +824,26 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
       - friction
       - motor
       - sensor
-      - control
       - sim
-      - estimate
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
       - rig.trial
       - virtual_rig.operator
     outs:
@@ -728,6 +876,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -745,15 +894,26 @@ stages:
       - pipeline/tune/identified.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
+      - pipeline/tune/settle.py
       - pipeline/yamlio.py
     params:
       - plant
       - friction
       - motor
       - sensor
-      - control
       - sim
-      - estimate
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
     outs:
       - data/processed/sim_previous_fit
 
@@ -781,6 +941,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -790,6 +951,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -811,6 +973,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -867,6 +1030,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -876,6 +1040,7 @@ stages:
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
       - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -897,6 +1062,288 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/serve.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
+      - pipeline/yamlio.py
+    params:
+      - rig.port
+      - rig.engine
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward   # the tuned file sets the law's gains and estimator
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - sim.dt
+      - sim.settle_band_deg
+      - sim.recovery_s
+    outs:
+      - data/raw/pipeline/trial/tuned_${item.law}
+      - data/processed/trial/tuned_${item.law}
+      - data/processed/trial/tuned_${item.law}.json:
+          cache: false
+
+  # ---- ours, not the paper's: the identified plant exported, and an LQR law designed on it ---
+  # (docs/model.md section 12): the plant as a python-control module, A B C D (JSON, .mat), the design
+  export:
+    cmd: >-
+      rwp export --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/model
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.meta.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/export.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sim.model
+      - control.rate_hz
+      - control.thdd
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.lqr
+    outs:
+      - data/processed/model:
+          cache: false
+
+  simulate_lqr:   # ideal sensing: beside the paper's gains' numerical curves (sim/ideal)
+    cmd: >-
+      rwp simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/lqr/sim/ideal
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+    outs:
+      - data/processed/lqr/sim/ideal
+
+  simulate_lqr_rig:   # the rig's sensing: ADC, the identified estimator (model-aided), beside sim/paper and sim/tuned
+    cmd: >-
+      rwp simulate --controller lqr --sensing adc --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --set control.estimator=kalman_model --out-dir data/processed/lqr/sim/rig
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+    outs:
+      - data/processed/lqr/sim/rig
+
+  simulate_as_trial_lqr:   # scored as the trials are, beside sim_as_trial/{published,tuned}
+    cmd: >-
+      rwp simulate --controller lqr --as-trial 32 --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --set control.estimator=kalman_model --out-dir data/processed/lqr/sim_as_trial
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/lqr/sim_as_trial:
+          cache: false
+
+  trial_lqr:   # through the rig protocol (law code 3), the identified estimator, beside trial/{published,tuned}_*
+    cmd: >-
+      rwp trial --controller lqr --label lqr --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --raw-dir data/raw/pipeline/trial/lqr --processed-dir data/processed/lqr/trial
+      --out data/processed/lqr/trial_lqr.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/stages/trial.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - rig.port
@@ -916,16 +1363,16 @@ stages:
       - control.allocation
       - control.weight
       - control.voltage_law
-      - control.${item.law}
+      - control.lqr
       - control.rest
       - estimate
       - sim.dt
       - sim.settle_band_deg
       - sim.recovery_s
     outs:
-      - data/raw/pipeline/trial/tuned_${item.law}
-      - data/processed/trial/tuned_${item.law}
-      - data/processed/trial/tuned_${item.law}.json:
+      - data/raw/pipeline/trial/lqr
+      - data/processed/lqr/trial
+      - data/processed/lqr/trial_lqr.json:
           cache: false
 
   # ---- the compiled firmware on a simulated ATmega328P (simavr; firmware/install-deps.sh) --
@@ -948,6 +1395,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -965,6 +1413,7 @@ stages:
       - pipeline/vrig/python_firmware.py
       - pipeline/vrig/scripted_host.py
       - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:              # generated_params.h (the firmware's constants) is made from these
       - plant
@@ -996,14 +1445,23 @@ stages:
       - pipeline/stages/model.py
       - pipeline/yamlio.py
     params:            # the errata evidence, the virtual rig's truth and the values the report quotes
-      - plant
+      - plant          # (pipeline/model/evidence.py REPORTED)
       - friction
       - motor
       - sensor
-      - control
-      - sim
       - virtual_rig
       - rig.trial
+      - sim.theta0_deg
+      - sim.duration
+      - control.rate_hz
+      - control.estimator
+      - control.thdd
+      - control.allocation
+      - control.smc.delta
+      - control.pid.kp
+      - control.pid.ki
+      - control.pid.kd
+      - control.pid.integ_max
     outs:
       - data/processed/report_inputs/model
 
@@ -1026,6 +1484,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -1062,6 +1521,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -1107,18 +1567,11 @@ stages:
       - pipeline/estimate/__init__.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/identify/__init__.py
-      - pipeline/identify/config.py
-      - pipeline/identify/drop_model.py
-      - pipeline/identify/drop_prep.py
-      - pipeline/identify/figures.py
-      - pipeline/identify/friction.py
-      - pipeline/identify/motor_fit.py
-      - pipeline/identify/motor_models.py
-      - pipeline/identify/recording.py
+      - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/identified.py
+      - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -1150,6 +1603,7 @@ stages:
       --model-evidence data/processed/report_inputs/model --smoothed data/processed/report_inputs/smoothed
       --estimate-figure data/processed/report_inputs/estimate_figure
       --fit-figures data/processed/report_inputs/fit_figures
+      --lqr-dir data/processed/lqr --model-dir data/processed/model
     deps:
       - data/processed/sim/ideal
       - data/processed/sim/published
@@ -1188,6 +1642,11 @@ stages:
       - data/processed/report_inputs/smoothed
       - data/processed/report_inputs/estimate_figure
       - data/processed/report_inputs/fit_figures
+      - data/processed/model/lqr.json         # the LQR section (ours): its design and its runs
+      - data/processed/lqr/sim/ideal
+      - data/processed/lqr/sim/rig
+      - data/processed/lqr/sim_as_trial
+      - data/processed/lqr/trial_lqr.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/cli.py
@@ -1204,18 +1663,65 @@ stages:
       - pipeline/yamlio.py
     params:
       - report           # report.previous_fit
-    outs:              # git-tracked, so the repository shows the report
+    # git-tracked, so the repository shows the report. persist: DVC would otherwise delete these
+    # before `rwp report` runs, and an interrupted repro would leave no report; rwp report writes
+    # them as one set (all new, or all as they were, pipeline.io.output_set)
+    outs:
       - reports/tables:
           cache: false
+          persist: true
       - reports/report.md:
           cache: false
+          persist: true
       - reports/report.html:
           cache: false
+          persist: true
       - reports/report.pdf:
           cache: false
+          persist: true
+      - reports/metrics.json:      # every number the tables show (some six hundred)
+          cache: false
+          persist: true
+      - reports/figures_pdf:       # the figures as PDF, for LaTeX (not plots: DVC renders images only)
+          cache: false
+          persist: true
     metrics:
-      - reports/metrics.json:
+      - reports/headline.json:     # 38 numbers: dvc metrics show, dvc exp show
           cache: false
+          persist: true
     plots:
-      - reports/figures:
+      - reports/figures:           # PNG only
           cache: false
+          persist: true
+
+# Traces as DVC plots: `dvc plots show` draws them, `dvc plots diff REV` (or an experiment's name)
+# overlays two runs' angle against time.
+plots:
+  - angle_simulation_ideal:
+      title: "Simulation, the paper's gains, ideal sensing: angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/sim/ideal/smc.csv: theta_rad
+        data/processed/sim/ideal/pd.csv: theta_rad
+        data/processed/sim/ideal/pid.csv: theta_rad
+  - angle_simulation_tuned:
+      title: "Simulation, the tuned gains and estimator, the rig's sensing: angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/sim/tuned/smc.csv: theta_rad
+        data/processed/sim/tuned/pd.csv: theta_rad
+        data/processed/sim/tuned/pid.csv: theta_rad
+  - angle_trial_published:
+      title: "Trials (first repeat), the paper's gains: measured angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/trial/published_smc/published/published_smc_r1.csv: theta_rad
+        data/processed/trial/published_pd/published/published_pd_r1.csv: theta_rad
+        data/processed/trial/published_pid/published/published_pid_r1.csv: theta_rad
+  - angle_trial_tuned:
+      title: "Trials (first repeat), the tuned gains and estimator: measured angle [rad] against time [s]"
+      x: t_s
+      y:
+        data/processed/trial/tuned_smc/tuned/tuned_smc_r1.csv: theta_rad
+        data/processed/trial/tuned_pd/tuned/tuned_pd_r1.csv: theta_rad
+        data/processed/trial/tuned_pid/tuned/tuned_pid_r1.csv: theta_rad

@@ -2,23 +2,33 @@
 
 Each stage registers its sub-commands from its own ``commands`` module (listed
 in ``COMMAND_MODULES``); a sub-command parses arguments, calls one package
-function and writes files. User mistakes raise :class:`UserError` and end as
-one line on stderr with exit status 2, never a traceback.
+function and writes files. Every failure ends as one line on stderr, never a
+traceback, with the exit status of its kind (:mod:`pipeline.errors`): 2 for a
+user's mistake, 1 for the rig or the machine (a full disk, no memory), 130 for
+Ctrl-C and 143 for SIGTERM, which runs the same clean-up as Ctrl-C.
 
 Only the module of the sub-command that runs is imported (``COMMANDS`` says
 which registers what), so ``rwp --help`` and each pipeline stage start without
 loading every other stage's libraries. A sub-command missing from
 ``COMMANDS`` still works: then every module is imported.
+
+A word that is not one of a command's choices is answered with the closest ones
+(``rwp simulat`` -> did you mean simulate?). The ``rwp`` process draws its figures
+into files with matplotlib's Agg backend (no window, any OS, with or without a
+display) unless ``MPLBACKEND`` says otherwise; called in-process (a notebook, the
+tests) it leaves the caller's backend alone.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from pipeline import __version__
-from pipeline.errors import UserError
+from pipeline import errors
+from pipeline.errors import UserError, did_you_mean
 
 COMMAND_MODULES = (
     "pipeline.stages.simulate",
@@ -29,6 +39,8 @@ COMMAND_MODULES = (
     "pipeline.stages.estimate",
     "pipeline.stages.rig",
     "pipeline.stages.model",
+    "pipeline.stages.export",
+    "pipeline.stages.init",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
@@ -40,19 +52,30 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "synth": ("pipeline.stages.fit",
               "simulated rig recordings (drop tests, motor steps) from params.yaml virtual_rig.truth"),
     "estimate": ("pipeline.stages.estimate", "estimate angle, rate and acceleration; tune; firmware gains"),
+    "init": ("pipeline.stages.init", "set up a new rig: write its params.yaml, then check and calibrate it"),
     "ports": ("pipeline.stages.rig", "list serial ports"),
-    "rig": ("pipeline.stages.rig", "the virtual rig"),
+    "rig": ("pipeline.stages.rig", "the rig itself: calibrate it, check it, or serve the virtual one"),
     "capture": ("pipeline.stages.rig", "record a drop test, motor step or trial from the rig"),
     "ingest": ("pipeline.stages.rig", "raw recordings to data/processed/"),
     "model": ("pipeline.stages.model", "the model's own evidence for the report (errata, truth, quoted values)"),
+    "export": ("pipeline.stages.export",
+               "the identified plant as a python-control system and its linearisation (JSON, .mat)"),
 }
 
 
 class OneLineParser(argparse.ArgumentParser):
-    """argparse with its errors on one line (``--help`` still prints the usage)."""
+    """argparse with its errors on one line (``--help`` still prints the usage), and the closest
+    choices named when a word is not one of them."""
 
     def error(self, message: str):  # type: ignore[override]
         self.exit(2, f"{self.prog}: error: {message} (see {self.prog} --help)\n")
+
+    def _check_value(self, action: argparse.Action, value) -> None:  # type: ignore[override]
+        if action.choices is not None and value not in action.choices:
+            hint = did_you_mean(str(value), [str(c) for c in action.choices])
+            if isinstance(action, argparse._SubParsersAction):
+                raise argparse.ArgumentError(None, f"unknown command {value!r}{hint}")
+            raise argparse.ArgumentError(action, f"invalid choice {value!r}{hint}")
 
 
 def build_parser(modules: tuple[str, ...] = COMMAND_MODULES) -> argparse.ArgumentParser:
@@ -78,6 +101,9 @@ def modules_for(argv: list[str]) -> tuple[str, ...]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """``rwp ARGV``; None: this process's own command line (then figures go to files: Agg)."""
+    if argv is None and "MPLBACKEND" not in os.environ:
+        os.environ["MPLBACKEND"] = "Agg"    # read by matplotlib when a command first imports it
     argv = sys.argv[1:] if argv is None else list(argv)
     parser = build_parser(modules_for(argv))
     args = parser.parse_args(argv)
@@ -85,6 +111,7 @@ def main(argv: list[str] | None = None) -> int:
         from pipeline.stages.common import default_params_file
 
         args.params = default_params_file()
+    previous = errors.install_sigterm()     # SIGTERM cleans up as Ctrl-C does
     try:
         from pipeline.stages.common import check_outputs
 
@@ -92,10 +119,23 @@ def main(argv: list[str] | None = None) -> int:
         return int(args.func(args) or 0)
     except UserError as exc:
         print(f"rwp: error: {exc}", file=sys.stderr)
-        return 2
-    except KeyboardInterrupt:
-        print("rwp: interrupted", file=sys.stderr)
-        return 130
+        return exc.exit_code
+    except KeyboardInterrupt as exc:
+        print(f"rwp: {errors.interrupt_word(exc)}", file=sys.stderr)
+        return errors.interrupt_code(exc)
+    except MemoryError:
+        print("rwp: error: out of memory; close other programs or give the command smaller inputs "
+              "(nothing saved before was changed)", file=sys.stderr)
+        return errors.EXIT_RIG
+    except OSError as exc:      # the machine's, not the input's: the stages name their own files
+        what = exc.filename or "a file"
+        print(f"rwp: error: {errors.os_error(exc, str(what))}", file=sys.stderr)
+        return errors.EXIT_RIG
+    finally:
+        if previous is not None:
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

@@ -59,6 +59,12 @@ control:
     kd: 2.0
     feedforward: false       # add gravity/friction compensation
     integ_max: 1.0           # anti-windup clamp on int(e) [rad s]
+  lqr:                       # ours, not the paper's: LQR on the identified linearisation (docs/model.md section 12)
+    # K minimises int (q_theta theta^2 + q_theta_dot thd^2 + r u^2) dt on the rod's (theta, thd) with
+    # the wheel demand u [N m] as input; design choices by Bryson's rule, 1 / (largest value)^2:
+    q_theta: 131.3           # [1/rad^2]: 1 / (5 deg)^2, the trials' hold angle
+    q_theta_dot: 0.0         # [s^2/rad^2]: the rate is left to the Riccati solution
+    r: 49.15                 # [1/(N m)^2]: 1 / (0.1426 N m)^2, both motors' stall torque at 12 V (2 Kt v_max / Ra)
   rest:                      # motors off inside the upright code, where Coulomb friction holds the rod
     enabled: false           # the paper's laws as published; `rwp tune --mode tuned` turns it on
     enter_periods: 1         # periods in the upright code (and slower than max_rate) before resting
@@ -81,15 +87,25 @@ sim:
 
 tune:                # robust retuning (rwp tune)
   estimator: kalman_model  # the estimator tuned with the gains (fd | kalman | kalman_model)
-  draws: 64          # Monte Carlo draws per candidate
-  seed: 1
-  budget: 15         # generations of differential evolution
-  popsize: 6         # population = popsize x number of tuned parameters
+  # The answer is settled on validation draws that do not depend on `seed` (docs/model.md
+  # section 5.1): a global search on their first replicates, a descent on a fixed log grid, and
+  # the gentlest value within one standard error of the least cost; a second search, seeded by
+  # `seed` on draws of its own, checks it.
+  draws: 16          # Monte Carlo draws per candidate of the check search (seeded by `seed`)
+  seed: 1            # the check search's seed
+  budget: 8          # generations of the global search (the check search: half as many)
+  popsize: 4         # population = popsize x number of tuned parameters
+  validation:
+    draws: 256       # replicates x a scrambled Sobol' sequence: the cost the answer is settled and reported on
+    replicates: 8    # independent scrambles: the cost's Monte Carlo standard error from their spread
+    seed: 7919       # the validation draws' (and the global search's) seed
+    search_replicates: 1  # the global search runs on the first replicates (32 draws each)
+    shortlist: 6     # the global search's best grid nodes validated (the check's: 2)
   theta0_range_deg: [2.0, 10.0]   # initial angles, both signs
   noise_counts_range: [0.0, 0.3]  # ADC noise drawn per trial [counts, 1 sigma]: not identified
-  weights:           # J = itae_mean mean + itae_worst max + rms_v RMS + fall + chatter terms
+  weights:           # J = itae_mean mean + itae_tail CVaR10% + rms_v RMS + fall + chatter terms
     itae_mean: 1.0
-    itae_worst: 1.0
+    itae_tail: 1.0   # the mean of the worst 10 % of the draws' ITAE (CVaR)
     rms_v: 0.1        # a tie-breaker: "no higher RMS voltage" is checked, ITAE is the aim
     fall: 1000.0
     fall_itae: 500.0 # ITAE charged to a draw that falls over [deg s^2]
@@ -116,6 +132,8 @@ identify:            # how the fits run (pipeline/identify; rwp fit friction|mot
     rel_step: 0.001      # relative finite-difference step of the Jacobian
     hac_lag_s: 0.05      # Bartlett window of the residuals' correlation for stderr [s]
     model: auto          # auto (vc and vcq fitted, chosen by BIC + residual pattern) | vc | vcq
+    pendulum_G_over_I: 0.0 # a plain pendulum (no wheels) given directly: G/I [1/s^2], with pendulum_I;
+    pendulum_I: 0.0        # its I [kg m^2]. Both 0 = the 2-RWP: G and the wheel hypotheses from plant masses
   motor:
     min_settle_taus: 3.0 # a step must run this many time constants [-]
     max_nfev: 200

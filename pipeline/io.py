@@ -1,4 +1,5 @@
-"""File output that never leaves a partial file: write beside, then rename."""
+"""File output that never leaves a partial file: write beside, then rename; sets and pairs of files
+that are all new or all old, whatever kills the writer."""
 
 from __future__ import annotations
 
@@ -6,15 +7,17 @@ import hashlib
 import json
 import math
 import os
+import re
 import shutil
 import signal
+import sys
 import tempfile
 import threading
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import IO, Any, Iterator
 
-from pipeline.errors import UserError
+from pipeline.errors import Terminated, UserError, os_error
 
 
 def sidecar_path(path: str | Path) -> Path:
@@ -58,15 +61,44 @@ def check_output_dir(path: str | Path) -> Path:
     return path
 
 
+def try_lock(fh: IO) -> bool:
+    """Take an exclusive lock on an open file without waiting; False if another process holds it.
+
+    The kernel releases it when the holder closes the file or exits, however it exits, so a
+    lock that can be taken means its holder is gone. ``flock`` on POSIX, ``msvcrt.locking``
+    on Windows (imported here: the module loads on either).
+    """
+    if os.name == "nt":
+        import msvcrt
+
+        try:
+            fh.seek(0)
+            msvcrt.locking(fh.fileno(), msvcrt.LK_NBLCK, 1)
+        except OSError:
+            return False
+        return True
+    import fcntl
+
+    try:
+        fcntl.flock(fh.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except BlockingIOError:
+        return False
+    return True
+
+
 @contextmanager
 def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
-    """Open a temporary file beside ``path``; it replaces ``path`` only if the block succeeds."""
+    """Open a temporary file beside ``path``; it replaces ``path`` only if the block succeeds.
+
+    A write that fails (a full disk) removes the temporary and is one :class:`RigError` line
+    naming ``path``; the file that was there is untouched.
+    """
     path = check_output(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
         fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     except OSError as exc:
-        raise UserError(f"{path}: cannot write there ({exc.strerror})") from None
+        raise os_error(exc, str(path)) from None
     umask = os.umask(0)
     os.umask(umask)
     os.chmod(tmp, 0o666 & ~umask)
@@ -76,12 +108,127 @@ def atomic_path(path: str | Path, mode: str = "w") -> Iterator[Any]:
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         try:
             os.unlink(tmp)
         except FileNotFoundError:
             pass
+        if isinstance(exc, OSError):
+            raise os_error(exc, str(path)) from None
         raise
+
+
+@contextmanager
+def file_pair(data: str | Path, sidecar: str | Path) -> Iterator[tuple[Path, Path]]:
+    """Write a data file and its sidecar so that a reader never sees the new one beside the old other.
+
+    The block writes the two temporary paths it is given (beside the destinations); when it
+    succeeds the old sidecar is removed first, then the data and the new sidecar are renamed
+    into place. A kill at any instant leaves the old pair, the new pair, or a data file
+    without a sidecar (which every reader refuses), never a mix. A failure leaves the old pair.
+    """
+    data, sidecar = check_output(data), check_output(sidecar)
+    tag = f"{os.getpid()}-{threading.get_ident()}"
+    tmp_data = data.with_name(f".{data.name}.{tag}.tmp{data.suffix}")
+    tmp_side = sidecar.with_name(f".{sidecar.name}.{tag}.tmp{sidecar.suffix}")
+    try:
+        try:
+            yield tmp_data, tmp_side
+        except UserError as exc:           # a write that failed names the destination, not the temporary
+            if getattr(exc, "os_error", None) is None:
+                raise
+            raise os_error(exc.os_error, str(data)) from None
+        if not (tmp_data.is_file() and tmp_side.is_file()):
+            raise RuntimeError(f"file_pair({data}): the block must write both {tmp_data.name} and {tmp_side.name}")
+        with hold_signals():
+            sidecar.unlink(missing_ok=True)
+            os.replace(tmp_data, data)
+            os.replace(tmp_side, sidecar)
+    finally:
+        for p in (tmp_data, tmp_side):
+            p.unlink(missing_ok=True)
+
+
+SET_PREFIX, SET_SUFFIX = ".set-", ".tmp"
+SET_LOCK = ".lock"            # held by the writing process for the set's whole life
+SET_COMMITTED = ".committed"  # every file of the set is written and synced: only renames remain
+
+
+def _set_files(tmp: Path, last: str) -> list[Path]:
+    """The set's files in the order they move in (``last`` at the end); the bookkeeping files excluded."""
+    own = {tmp / SET_LOCK, tmp / SET_COMMITTED}
+    files = [p for p in tmp.rglob("*") if p.is_file() and p not in own]
+    return sorted(files, key=lambda p: (p.relative_to(tmp).as_posix() == last, p.relative_to(tmp).as_posix()))
+
+
+def _move_in(tmp: Path, folder: Path, last: str) -> int:
+    files = _set_files(tmp, last)
+    for src in files:
+        dst = folder / src.relative_to(tmp)
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        os.replace(src, dst)
+    return len(files)
+
+
+def settle_sets(folder: str | Path) -> list[str]:
+    """Finish what killed runs left in ``folder``: returns one line per temporary folder settled.
+
+    A set killed while moving in (it had reached :data:`SET_COMMITTED`) is moved in the rest
+    of the way, so the folder holds the whole new set, not a mix; one killed before is
+    removed (the old set was never touched). A temporary folder whose writer is alive (its
+    lock held) is left alone.
+    """
+    folder = Path(folder)
+    said = []
+    for tmp in sorted(folder.glob(f"{SET_PREFIX}*{SET_SUFFIX}")):
+        if not tmp.is_dir():
+            continue
+        lock = tmp / SET_LOCK
+        try:
+            fh = open(lock, "a+b")
+        except OSError:
+            fh = None
+        try:
+            if fh is not None and not try_lock(fh):
+                continue               # a live run's
+            if (tmp / SET_COMMITTED).exists():
+                n = _move_in(tmp, folder, _committed_last(tmp))
+                said.append(f"{folder}: finished moving in the set a killed run left ({n} more files)")
+            else:
+                said.append(f"{folder}: removed {tmp.name}, the unfinished set of a killed run")
+        finally:
+            if fh is not None:
+                fh.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+    return said
+
+
+def _committed_last(tmp: Path) -> str:
+    try:
+        return json.loads((tmp / SET_COMMITTED).read_text()).get("last", "")
+    except (OSError, ValueError):
+        return ""
+
+
+@contextmanager
+def hold_signals() -> Iterator[None]:
+    """Ctrl-C and SIGTERM recorded, not raised, inside the block; the first is raised after it.
+
+    A handler of our own: the default one could fire inside a finaliser, which swallows it.
+    Outside the main thread (no signal handlers there) the block just runs.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    got: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, _: got.append(signum)) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in previous.items():
+            signal.signal(s, signal.default_int_handler if h is None else h)
+    if got:
+        raise Terminated() if got[0] == signal.SIGTERM else KeyboardInterrupt()
 
 
 @contextmanager
@@ -90,71 +237,269 @@ def output_set(folder: str | Path, last: str = "metrics.json") -> Iterator[Path]
 
     The block writes into a hidden temporary folder inside ``folder``; only when it
     succeeds are the files moved into place (renames, ``last`` -- the file that says
-    the set is complete -- at the end), with Ctrl-C held off for those few renames.
-    A failure or Ctrl-C inside the block leaves ``folder`` as it was (a folder it had
-    to create is removed again). Files of the folder that the set does not write, in
-    it or in its subfolders, are left alone; subfolders are merged, never replaced.
+    the set is complete -- at the end), with Ctrl-C and SIGTERM held off for those
+    few renames. A failure, Ctrl-C or SIGTERM inside the block leaves ``folder`` as it
+    was (a folder it had to create is removed again). A kill -9 cannot be held off:
+    the set is marked committed before the first rename, and the next set written
+    into ``folder`` moves the rest in first (:func:`settle_sets`); a set killed before
+    that mark is removed. Files of the folder that the set does not write, in it or
+    in its subfolders, are left alone; subfolders are merged, never replaced.
     """
     folder = check_output_dir(folder)
     created = [p for p in (folder, *folder.parents) if not p.exists()]
+    if not created:
+        for line in settle_sets(folder):
+            print(f"rwp: {line}", file=sys.stderr)
     try:
         folder.mkdir(parents=True, exist_ok=True)
-        tmp = Path(tempfile.mkdtemp(prefix=".set-", suffix=".tmp", dir=folder))
+        tmp = Path(tempfile.mkdtemp(prefix=SET_PREFIX, suffix=SET_SUFFIX, dir=folder))
+        lock = open(tmp / SET_LOCK, "a+b")
+        try_lock(lock)
     except OSError as exc:
-        raise UserError(f"{folder}: cannot write there ({exc.strerror})") from None
+        raise os_error(exc, str(folder)) from None
     try:
         try:
             yield tmp
-        except BaseException:
+            _sync_json(tmp / SET_COMMITTED, {"last": last})
+        except BaseException as exc:
+            lock.close()
             shutil.rmtree(tmp, ignore_errors=True)
             for p in created:           # innermost first; only if still empty
                 try:
                     p.rmdir()
                 except OSError:
                     break
+            if isinstance(exc, OSError):
+                raise os_error(exc, str(folder)) from None
+            if isinstance(exc, UserError) and getattr(exc, "os_error", None) is not None:
+                # name the file where it was to go, not inside the temporary folder
+                raise type(exc)(str(exc).replace(str(tmp), str(folder))) from None
             raise
-        files = sorted((p for p in tmp.rglob("*") if p.is_file()),
-                       key=lambda p: (p.relative_to(tmp).as_posix() == last, p.relative_to(tmp).as_posix()))
-        # Ctrl-C during the renames is recorded, not raised, and raised once every file is in place
-        # (a handler of our own: the default one could fire inside a finaliser, which swallows it)
-        main = threading.current_thread() is threading.main_thread()
-        interrupted: list[int] = []
-        previous = signal.signal(signal.SIGINT, lambda *_: interrupted.append(1)) if main else None
-        try:
-            for src in files:
-                dst = folder / src.relative_to(tmp)
-                dst.parent.mkdir(parents=True, exist_ok=True)
-                os.replace(src, dst)
-        finally:
-            if main:
-                signal.signal(signal.SIGINT, signal.default_int_handler if previous is None else previous)
-        if interrupted:
-            raise KeyboardInterrupt
+        with hold_signals():
+            _move_in(tmp, folder, last)
     finally:
+        lock.close()
         shutil.rmtree(tmp, ignore_errors=True)
 
 
-def _clean(obj: Any) -> Any:
-    """JSON has no NaN or infinity: write them as null."""
+def _sync_json(path: Path, obj: Any) -> None:
+    """Write ``obj`` to ``path`` and sync it and its folder (the commit mark of a set)."""
+    with open(path, "w", encoding="utf-8") as fh:
+        fh.write(json.dumps(obj))
+        fh.flush()
+        os.fsync(fh.fileno())
+    if os.name != "nt":
+        fd = os.open(path.parent, os.O_RDONLY)
+        try:
+            os.fsync(fd)
+        finally:
+            os.close(fd)
+
+
+# ----------------------------------------------------------------------------- written precision
+RESULT_DIGITS = 8
+"""Significant digits of every number the project writes (JSON, YAML, CSV), unless a rule
+below says fewer.
+
+Far below any value's uncertainty (the best-known value, the motor gain ``K``, is known to about
+1e-4; simulated indices move by 1e-3 with the ADC's quantum; tuned gains are equally good over
+percents), far above floating-point noise: a fit or a simulation that differs in its 13th digit
+on another CPU, BLAS or numba build writes the same bytes, so DVC reruns nothing downstream.
+A value within noise of a rounding boundary can still flip its last digit (the table-maker's
+dilemma): with relative noise ``d`` the chance is at most ``2 d 10**(RESULT_DIGITS - 1)`` per
+value, 2e-5 for noise in the 13th digit and 2e-4 for a 1e-12 change of a fit's data (what the
+tests apply), so a result of a hundred numbers rewrites the same bytes but for about one time in
+fifty. Ten digits would leave it at one time in two under the tests' change."""
+
+STDERR_DIGITS = 4
+"""Significant digits of a standard error and of the other statistics and diagnostics of a fit
+(:data:`STATISTICS`).
+
+A standard error (an RMS, a p-value, a correlation, a spread) is itself uncertain by about
+``1/sqrt(2 n)`` (1 % for 5,000 samples; tens of % for three repeats), and it is computed from
+the residuals and the Jacobian, which magnify the data's last-digit changes a hundredfold (a
+1e-12 change of a drop's angles moves its standard errors, z-scores and starting guesses in the
+10th digit). Four digits are far below the first and far above the second. A value with a
+standard error beside it is written to the decimal place of that error's last digit
+(``55.311279 +- 0.006472``), never to more than :data:`RESULT_DIGITS` significant digits:
+digits below it are noise by the fit's own account, which for a value near zero (an offset, a
+dead time) is most of them."""
+
+LIKELIHOOD_DECIMALS = 2
+"""Decimal places of a log-likelihood or an information criterion (:data:`LIKELIHOODS`).
+
+Only their differences on the same data mean anything, and a difference of 0.1 is already
+immaterial (a BIC difference of 10 is decisive); a sum over ``n`` samples moves with the data by
+``n`` times a residual's change (5e-6 over a drop fit's 8,000 samples for 1e-12 of its angles),
+which ten significant digits of -51379 (1e-5) would show."""
+
+STATISTICS = re.compile(r"(^|_)(stderr|std|rmse|p_value|correlation|pattern|z|rel_dev|n_eff|n_effective"
+                        r"|initial|initial_guess)(_|$)")
+"""Keys whose numbers (a mapping's, all of them) are statistics or diagnostics of a fit, at
+:data:`STDERR_DIGITS`: ``K_stderr``, ``stderr``, ``stderr_iid``, ``offset_stderr_deg``, a spread
+(``iae_std``, ``std``), ``rmse_deg``, ``p_value``, ``correlation``, ``pattern_deg`` (the
+residuals' structure), a z-score or relative deviation from a hypothesis (``z_free``,
+``rel_dev_free``), effective sample counts, a search's starting point (``initial``)."""
+
+LIKELIHOODS = re.compile(r"(^|_)(bic|aic|log_likelihood)(_|$)")
+"""Keys whose numbers are log-likelihoods or information criteria, at :data:`LIKELIHOOD_DECIMALS`."""
+
+_UNITS = frozenset({"s", "deg", "rad", "V", "Nm", "counts", "rad_s", "deg_s", "rad_s2", "ohm"})
+"""Unit suffixes of the project's names (:mod:`pipeline.recording`), for :func:`_stderr_keys`."""
+
+
+def _lead(x: float) -> int:
+    """The decimal exponent of ``x``'s leading digit."""
+    return math.floor(math.log10(abs(x)))
+
+
+def round_sig(x: float, digits: int = RESULT_DIGITS) -> float:
+    """``x`` to ``digits`` significant digits, correctly rounded (printf's ``%.{digits}g``);
+    ``-0.0`` becomes ``0.0``, NaN and infinities stay."""
+    if not math.isfinite(x) or x == 0:
+        return 0.0 if x == 0 else x
+    return float(f"{x:.{digits}g}") + 0.0
+
+
+def round_place(x: float, place: int) -> float:
+    """``x`` to the decimal place ``10**place`` and to no more than :data:`RESULT_DIGITS`
+    significant digits."""
+    if not math.isfinite(x) or x == 0:
+        return round_sig(x)
+    place = max(place, _lead(x) - (RESULT_DIGITS - 1))
+    return round(x, -place) + 0.0 if place <= 0 else round_sig(round(x / 10.0 ** place) * 10.0 ** place)
+
+
+def stderr_place(stderr: float | None) -> int | None:
+    """The decimal place of the last of :data:`STDERR_DIGITS` significant digits of ``stderr``
+    (None when it is not a positive finite number)."""
+    if stderr is None or not (math.isfinite(stderr) and stderr > 0):
+        return None
+    return _lead(round_sig(stderr, STDERR_DIGITS)) - (STDERR_DIGITS - 1)
+
+
+def round_with_stderr(x: float, stderr: float | None) -> float:
+    """``x`` to the decimal place of the last of :data:`STDERR_DIGITS` significant digits of
+    ``stderr`` (and to no more than :data:`RESULT_DIGITS` digits); ``x`` at
+    :data:`RESULT_DIGITS` when the error is not a positive finite number."""
+    place = stderr_place(stderr)
+    return round_sig(x) if place is None else round_place(x, place)
+
+
+def _stderr_keys(key: str) -> list[str]:
+    """Where ``key``'s standard error is, by the project's naming: ``K`` -> ``K_stderr``;
+    with a unit suffix, ``offset_deg`` -> ``offset_stderr_deg`` or ``w_ss_rad_s`` -> ``w_ss_stderr``."""
+    keys = [f"{key}_stderr"]
+    for i, ch in enumerate(key):
+        if ch == "_" and key[i + 1:] in _UNITS:
+            keys += [f"{key[:i]}_stderr_{key[i + 1:]}", f"{key[:i]}_stderr"]
+    return keys
+
+
+def _as_float(x: Any) -> float | None:
+    """``x`` as a Python float if it is a finite real number (numpy's included), else None."""
+    if isinstance(x, bool) or not (isinstance(x, (int, float)) or getattr(x, "ndim", None) == 0):
+        return None
+    try:
+        value = float(x)
+    except (TypeError, ValueError):
+        return None
+    return value if math.isfinite(value) else None
+
+
+def rounded(obj: Any) -> Any:
+    """``obj`` as plain data (str keys, lists, Python numbers) with every float at its written
+    precision: :data:`RESULT_DIGITS` significant digits; statistics of residuals (keys matching
+    :data:`STATISTICS`) at :data:`STDERR_DIGITS`; log-likelihoods (:data:`LIKELIHOODS`) at
+    :data:`LIKELIHOOD_DECIMALS`; a value with its standard error beside it (``NAME`` and
+    ``NAME_stderr``, or ``values: {NAME}`` and ``stderr: {NAME}``) to that error's last digit.
+    NaN and infinity become None (JSON has neither). Rounding twice changes nothing."""
+    return _rounded(obj, "value", "", None)
+
+
+def written_places(obj: Any) -> dict[str, int]:
+    """The decimal place (``10**place``) of the last digit :func:`rounded` writes of each float of
+    ``obj``, by path (a mapping's keys joined by ``.``, a list's items as ``[i]``): a change of
+    one unit there is a value on the other side of a rounding boundary, not a change."""
+    places: dict[str, int] = {}
+    _rounded(obj, "value", "", places)
+    return places
+
+
+def _kind(key: str, inherited: str) -> str:
+    if inherited != "value":
+        return inherited
+    if STATISTICS.search(key):
+        return "statistic"
+    return "likelihood" if LIKELIHOODS.search(key) else "value"
+
+
+def _place(x: float, kind: str, stderr: float | None) -> int:
+    """The decimal place of the last digit written of the finite, non-zero ``x``."""
+    digits = RESULT_DIGITS
+    if kind == "statistic":
+        digits = STDERR_DIGITS
+    elif kind == "likelihood":
+        return max(-LIKELIHOOD_DECIMALS, _lead(x) - (RESULT_DIGITS - 1))
+    elif stderr_place(stderr) is not None:
+        return max(stderr_place(stderr), _lead(x) - (RESULT_DIGITS - 1))
+    return _lead(x) - (digits - 1)
+
+
+def _round_float(x: float, kind: str, path: str, places: dict | None, stderr: float | None = None) -> float | None:
+    if not math.isfinite(x):
+        return None
+    if x == 0 or kind == "exact":
+        return x + 0.0
+    place = _place(x, kind, stderr)
+    if places is not None:
+        places[path] = place
+    return round_sig(x, STDERR_DIGITS) if kind == "statistic" else round_place(x, place)
+
+
+def _rounded(obj: Any, kind: str, path: str, places: dict | None) -> Any:
+    if isinstance(obj, bool) or obj is None or isinstance(obj, (int, str)):
+        return obj
     if isinstance(obj, float):
-        return obj if math.isfinite(obj) else None
+        return _round_float(obj, kind, path, places)
     if isinstance(obj, dict):
-        return {str(k): _clean(v) for k, v in obj.items()}
+        errors = obj.get("stderr") if isinstance(obj.get("stderr"), dict) else {}
+        out = {}
+        for k, v in obj.items():
+            key, sub = str(k), _kind(str(k), kind)
+            here = f"{path}.{key}" if path else key
+            if key == "values" and isinstance(v, dict) and errors and sub == "value":
+                out[key] = {str(n): (_round_float(float(x), "value", f"{here}.{n}", places, _as_float(errors.get(n)))
+                                     if _is_float(x) else _rounded(x, "value", f"{here}.{n}", places))
+                            for n, x in v.items()}
+            elif _is_float(v) and sub == "value":
+                se = next((_as_float(obj[s]) for s in _stderr_keys(key) if s in obj), None)
+                out[key] = _round_float(float(v), "value", here, places, se)
+            else:
+                out[key] = _rounded(v, sub, here, places)
+        return out
     if isinstance(obj, (list, tuple)):
-        return [_clean(v) for v in obj]
-    if hasattr(obj, "item") and callable(obj.item):  # numpy scalars
-        return _clean(obj.item())
+        return [_rounded(v, kind, f"{path}[{i}]", places) for i, v in enumerate(obj)]
+    if hasattr(obj, "tolist") and callable(obj.tolist):   # numpy scalars and arrays
+        return _rounded(obj.tolist(), kind, path, places)
     return obj
 
 
-def dumps_json(obj: Any) -> str:
-    return json.dumps(_clean(obj), indent=2, sort_keys=False) + "\n"
+def _is_float(x: Any) -> bool:
+    return isinstance(x, float) or (getattr(x, "ndim", None) == 0 and getattr(x.dtype, "kind", "") == "f")
 
 
-def write_json(path: str | Path, obj: Any) -> None:
-    """Write ``obj`` as JSON atomically (NaN and infinity become null)."""
+def dumps_json(obj: Any, *, exact: bool = False) -> str:
+    """``obj`` as indented JSON, every number at its written precision (:func:`rounded`), or with
+    ``exact`` every bit of it (a capture's sidecar: raw data, a calibration the rig reported)."""
+    return json.dumps(_rounded(obj, "exact", "", None) if exact else rounded(obj), indent=2, sort_keys=False) + "\n"
+
+
+def write_json(path: str | Path, obj: Any, *, exact: bool = False) -> None:
+    """Write ``obj`` as JSON atomically, at the written precision (:func:`rounded`; NaN and
+    infinity become null), or with ``exact`` every bit (:func:`dumps_json`)."""
     with atomic_path(path) as fh:
-        fh.write(dumps_json(obj))
+        fh.write(dumps_json(obj, exact=exact))
 
 
 def write_text(path: str | Path, text: str) -> None:
@@ -162,10 +507,38 @@ def write_text(path: str | Path, text: str) -> None:
         fh.write(text)
 
 
+CSV_FLOAT_FORMAT = f"%.{RESULT_DIGITS}g"
+"""A CSV table's numbers, at :data:`RESULT_DIGITS` significant digits (the same rounding as
+:func:`round_sig`)."""
+
+
 def write_csv(path: str | Path, frame: Any, **kwargs: Any) -> None:
-    """Write a DataFrame as CSV atomically."""
+    """Write a DataFrame as CSV atomically, its floats at :data:`CSV_FLOAT_FORMAT` unless the
+    caller says otherwise (``float_format``; None keeps every bit, as a recording's samples do:
+    :func:`pipeline.recording.write`)."""
+    kwargs.setdefault("float_format", CSV_FLOAT_FORMAT)
     with atomic_path(path) as fh:
         frame.to_csv(fh, index=False, **kwargs)
+
+
+LIBRARIES = ("numpy", "scipy", "numba")
+"""The libraries whose arithmetic a result's last digits depend on (vector maths, BLAS and
+LAPACK, the compiled simulator): their versions go into every output's provenance, and
+``constraints.txt`` fixes them."""
+
+
+def library_versions() -> dict[str, str | None]:
+    """The installed versions of :data:`LIBRARIES` (None for one that is not installed), read from
+    the installed packages' metadata without importing them."""
+    from importlib import metadata
+
+    out: dict[str, str | None] = {}
+    for name in LIBRARIES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
 
 
 def sha256(path: str | Path) -> str:

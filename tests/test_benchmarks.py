@@ -90,9 +90,17 @@ def check_startup(out: str, tmp: Path) -> None:
 
 def check_tune(out: str, tmp: Path) -> None:
     res = last_json(out)
-    assert set(res["laws"]) == {"pd", "smc", "pid"} and res["draws"] == 4
-    for law in res["laws"].values():
-        assert law["evaluations"] > 0 and 0.0 <= law["fell_fraction"] <= 1.0
+    assert set(res["tunes"]) == {"pd_tuned", "smc_tuned", "pid_tuned"} and res["pass"] is None
+    for tune in res["tunes"].values():
+        assert sum(tune["simulations"].values()) > 0 and tune["cost"] > 0 and tune["cpu_s"] > 0, tune
+
+
+def check_identify_faults(out: str, tmp: Path) -> None:
+    lines = [json.loads(ln) for ln in out.splitlines() if ln.startswith("{")]
+    assert [ln["case"] for ln in lines] == ["friction: clean", "motor: 7-12 V together"], lines
+    # the clean decay is judged good; the steps' encoder ceiling (662 rad/s) is named
+    assert lines[0]["verdict"] == "good" and lines[0]["faults"] == [], lines[0]
+    assert lines[1]["sensor"], lines[1]
 
 
 def check_coverage_motor(out: str, tmp: Path) -> None:
@@ -151,6 +159,7 @@ SMOKE: dict[str, list[Smoke]] = {
     "coverage_motor.py": [Smoke(("--smoke",), check_coverage_motor)],
     "friction_coverage.py": [Smoke(("--smoke",), check_friction_coverage)],
     "identify_known_truth.py": [Smoke(("--smoke",), check_known_truth)],
+    "identify_faults.py": [Smoke(("--smoke",), check_identify_faults)],
     "motor_real_like.py": [Smoke(("--smoke",), check_motor_real_like)],
     "bench_calibrate.py": [Smoke(("--engines", "python", "--seeds", "1"), check_calibrate),
                            Smoke(("--engines", "firmware", "--seeds", "1"), check_calibrate, FIRMWARE)],

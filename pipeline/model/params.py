@@ -28,7 +28,8 @@ from pydantic.dataclasses import dataclass as _pydantic_dataclass
 from pipeline import yamlio
 from pipeline.errors import UserError
 
-CONTROLLERS = ("pd", "smc", "pid")
+PAPER_LAWS = ("pd", "smc", "pid")           # the paper's three laws (the ones `rwp tune` retunes)
+CONTROLLERS = PAPER_LAWS + ("lqr",)         # and ours: an LQR on the identified linearisation
 ALLOCATIONS = ("equal_torque", "equal_accel", "weighted", "wheel1", "wheel2")
 MODELS = ("lagrange", "paper")
 SENSINGS = ("ideal", "adc")
@@ -197,6 +198,19 @@ class PIDGains:
 
 
 @section
+class LQRWeights:
+    """Weights of the LQR on the identified linearisation (docs/model.md section 12).
+
+    ``K`` minimises ``int (q_theta theta^2 + q_theta_dot thd^2 + r u^2) dt`` on the reduced
+    model (rod angle and rate; input the wheel demand ``u`` [N m]). Design choices, not fitted.
+    """
+
+    q_theta: Pos = 131.3        # [1/rad^2]
+    q_theta_dot: NonNeg = 0.0   # [s^2/rad^2]
+    r: Pos = 49.15              # [1/(N m)^2]
+
+
+@section
 class Rest:
     """Rest inside the upright code: motors off where Coulomb friction holds the rod.
 
@@ -235,6 +249,7 @@ class Control:
     pd: PDGains = field(default_factory=PDGains)
     smc: SMCGains = field(default_factory=SMCGains)
     pid: PIDGains = field(default_factory=PIDGains)
+    lqr: LQRWeights = field(default_factory=LQRWeights)
     rest: Rest = field(default_factory=Rest)
 
 
@@ -286,7 +301,7 @@ class TuneWeights:
     """Weights of the robust cost (pipeline/tune/robust.py)."""
 
     itae_mean: NonNeg = 1.0
-    itae_worst: NonNeg = 1.0
+    itae_tail: NonNeg = 1.0      # CVaR: the mean of the worst 10 % of the draws' ITAE
     rms_v: NonNeg = 0.1
     fall: NonNeg = 1000.0
     fall_itae: NonNeg = 500.0
@@ -309,14 +324,26 @@ class TunePrior:
 
 
 @section
+class TuneValidation:
+    """The draws a tuning's answer is settled and its cost reported on (``tune.validation``)."""
+
+    draws: PosInt = 256          # in all: replicates x a scrambled Sobol' sequence each
+    replicates: PosInt = 8       # independent scrambles: the cost's standard error from their spread
+    seed: Int = 7919             # the validation draws' and the global search's seed (not tune.seed)
+    search_replicates: PosInt = 1  # the global search runs on the first replicates
+    shortlist: PosInt = 6        # the global search's best grid nodes validated
+
+
+@section
 class Tune:
     """Robust retuning (``rwp tune``)."""
 
     estimator: Literal["fd", "kalman", "kalman_model"] = "kalman_model"
-    draws: PosInt = 64
-    seed: Int = 1
-    budget: PosInt = 15
-    popsize: PosInt = 6
+    draws: PosInt = 16           # the check search's draws (seeded by seed)
+    seed: Int = 1                # the check search's seed: the answer does not depend on it
+    budget: PosInt = 8           # generations of the global search (the check: half as many)
+    popsize: PosInt = 4          # population = popsize x the tuned dimensions
+    validation: TuneValidation = field(default_factory=TuneValidation)
     theta0_range_deg: tuple[Num, Num] = (2.0, 10.0)
     noise_counts_range: tuple[NonNeg, NonNeg] = (0.0, 0.3)
     weights: TuneWeights = field(default_factory=TuneWeights)
@@ -334,6 +361,15 @@ class IdentifyFriction:
     rel_step: Pos = 0.001           # relative finite-difference step for the ratios
     hac_lag_s: Pos = 0.05           # shortest Bartlett window of the residual correlation [s]
     model: Literal["auto", "vc", "vcq"] = "auto"
+    # A plain pendulum (no wheels) given directly: its G/I [1/s^2] and I [kg m^2], both or neither.
+    # 0 = the 2-RWP, G and the two wheel hypotheses from plant's masses.
+    pendulum_G_over_I: NonNeg = 0.0
+    pendulum_I: NonNeg = 0.0
+
+    def __post_init__(self) -> None:
+        if (self.pendulum_G_over_I > 0) != (self.pendulum_I > 0):
+            raise ValueError("identify.friction: a plain pendulum needs both pendulum_G_over_I and pendulum_I "
+                             "(or neither: the 2-RWP from plant's masses)")
 
 
 @section
@@ -408,7 +444,7 @@ class RigStep:
 
 @section
 class RigTrial:
-    controller: Literal["pd", "smc", "pid"] = "smc"
+    controller: Literal["pd", "smc", "pid", "lqr"] = "smc"
     duration_s: Pos = 10.0
     window_deg: Pos = 10.0
     hold_deg: Num = 5.0
@@ -681,7 +717,7 @@ def read_yaml(path: str | Path) -> dict[str, Any]:
     except UnicodeDecodeError:
         raise UserError(f"{path}: not a text file (a parameters file is YAML)") from None
     try:
-        data = yamlio.load(text) or {}
+        data = yamlio.load(text, where=str(path)) or {}
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         line = f" line {mark.line + 1}" if mark else ""
@@ -699,7 +735,7 @@ def parse_sets(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
             raise UserError(f"--set {item!r}: expected section.key=value")
         key, raw = item.split("=", 1)
         try:
-            out[key.strip()] = yamlio.load(raw)
+            out[key.strip()] = yamlio.load(raw, where=f"--set {key.strip()}")
         except yaml.YAMLError:
             raise UserError(f"--set {key.strip()}: value {raw!r} is not valid") from None
     return out

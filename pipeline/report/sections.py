@@ -12,6 +12,7 @@ from typing import Any, Mapping
 
 import pandas as pd
 
+from pipeline.report.escape import md_code, md_text
 from pipeline.report.loaders import LAWS, SET_SHORT, SET_TITLE, SimSet, TrialSet, sim_source, trial_source
 from pipeline.report.tables import ROW_NAME, write_frame
 
@@ -20,13 +21,14 @@ def capture_words(meta_path: Path) -> str:
     from pipeline.report.loaders import read_json
 
     if not meta_path.exists():
-        return f"`{meta_path}`: no sidecar"
+        return f"{md_code(meta_path)}: no sidecar"
     m = read_json(meta_path)
     src = m.get("source", {})
+    src = src if isinstance(src, dict) else {}
     kind = {"virtual_rig": "virtual rig (simulated physics behind the serial protocol)",
-            "hardware": "hardware"}.get(src.get("kind"), str(src.get("kind")))
-    return (f"{kind}, rig `{m.get('rig_id')}`, firmware {m.get('firmware')}, protocol {m.get('protocol')}, "
-            f"{m.get('rate_hz')} Hz, captured {m.get('started_utc')}")
+            "hardware": "hardware"}.get(src.get("kind"), md_text(src.get("kind")))
+    return (f"{kind}, rig {md_code(m.get('rig_id'))}, firmware {md_text(m.get('firmware'))}, protocol "
+            f"{md_text(m.get('protocol'))}, {md_text(m.get('rate_hz'))} Hz, captured {md_text(m.get('started_utc'))}")
 
 
 def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], params_note: str) -> str:
@@ -34,7 +36,7 @@ def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], pa
     lines = ["## The rig and its provenance", "",
              "| recording | source |", "|---|---|"]
     for name, path in raw_metas.items():
-        lines.append(f"| {name} (`{path}`) | {capture_words(path)} |")
+        lines.append(f"| {md_text(name)} ({md_code(path)}) | {capture_words(path)} |")
     for name, ts in trials.items():
         lines.append(f"| trials, {SET_TITLE[name]} | {trial_source(ts)} |")
     lines += ["", f"Parameters: {params_note}.", ""]
@@ -160,22 +162,31 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
         if not t:
             continue
         c, r, s = t["cost"], t.get("region_of_attraction", {}), t.get("search", {})
-        for which, label in (("paper_gains_raw_fd", "paper gains, raw finite differences"),
-                             ("paper_gains_as_configured", "paper gains, tuned estimator"),
-                             ("tuned", "retuned gains and estimator")):
-            k = c[which]
+        # the paper's gains are costed on the same draws by the paper-mode tune (its tuned estimator)
+        pc = (tunes.get("paper") or {}).get(law, {}).get("cost", {})
+        paper_rows = ((pc["paper_gains_raw_fd"], pc["tuned"]) if "tuned" in pc and "paper_gains_raw_fd" in pc
+                      else (c.get("paper_gains_raw_fd"), c.get("paper_gains_as_configured")))
+        for k, label in zip((*paper_rows, c["tuned"]), ("paper gains, raw finite differences",
+                                                        "paper gains, tuned estimator",
+                                                        "retuned gains and estimator")):
+            if k is None:
+                continue
             rows.append({"Controller": ROW_NAME[law], "gains": label, "cost [deg s²]": k["cost"],
-                         "itae_mean [deg s²]": k["itae_mean"], "itae_worst [deg s²]": k["itae_worst"],
+                         "itae_mean [deg s²]": k["itae_mean"], "itae_tail [deg s²]": k.get("itae_tail"),
+                         "itae_worst [deg s²]": k["itae_worst"],
                          "rms_v_mean [V]": k["rms_v_mean"], "fell_fraction": k["fell_fraction"],
                          "chatter": k["chatter"]})
         roa[law] = {"roa_deg": r.get("roa_deg"), "physical_bound_deg": r.get("physical_bound_deg"),
                     "search_s": s.get("seconds"), "evaluations": s.get("evaluations"),
-                    "values": {k: float(v) for k, v in t["values"].items()}}
+                    "values": {k: float(v) for k, v in t["values"].items()},
+                    "equally_good": t.get("equally_good") or {}, "standard_error": t.get("standard_error")}
     prov = next(iter(tuned.values())).get("provenance", {})
     draws = next(iter(tuned.values())).get("draws", {})
-    src = (f"{prov.get('source')}, {prov.get('model')} model, {prov.get('sensing')} + {prov.get('estimator')}, "
-           f"{prov.get('allocation')}, {prov.get('rate_hz'):g} Hz; {draws.get('n')} draws of the identified "
-           f"uncertainty, theta0 in {draws.get('theta0_range_deg')} deg (seed {draws.get('seed')})")
+    draws = draws.get("validation", draws)      # the validation draws the costs are on
+    src = (f"{md_text(prov.get('source'))}, {md_text(prov.get('model'))} model, {md_text(prov.get('sensing'))} + "
+           f"{md_text(prov.get('estimator'))}, {md_text(prov.get('allocation'))}, {prov.get('rate_hz'):g} Hz; "
+           f"{md_text(draws.get('n'))} validation draws of the identified uncertainty, theta0 in "
+           f"{md_text(draws.get('theta0_range_deg'))} deg (seed {md_text(draws.get('seed'))})")
     md_cost = write_frame(pd.DataFrame(rows), "Tuning cost and its terms per law (terms defined below)",
                           tab_dir, "tuning_costs")
     from pipeline.report.glossary import cost_terms
@@ -186,11 +197,16 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
                            f"Terms of the tuning cost. Draws: {src}", tab_dir, "tuning_cost_terms")
     roa_rows = [{"Controller": ROW_NAME[law], "tuned values": ", ".join(f"{k.split('.')[-1]} = {v:.4g}"
                                                                       for k, v in d["values"].items()),
+                 "equally good (cost within one standard error of the minimum)":
+                     ", ".join(f"{k.split('.')[-1]} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in d["equally_good"].items()),
+                 "standard error [deg s²]": d["standard_error"],
                  "region of attraction [deg]": d["roa_deg"], "physical bound [deg]": d["physical_bound_deg"],
-                 "search time [s]": d["search_s"], "evaluations": d["evaluations"]} for law, d in roa.items()]
-    md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values, region of attraction (largest initial angle "
-                         "recovered, simulated) against the physical bound G sin(theta0) + Cc < 2 Kt 12 / Ra, "
-                         "and search time", tab_dir, "tuned_roa")
+                 "search time [s]": d["search_s"]} for law, d in roa.items()]
+    md_roa = write_frame(pd.DataFrame(roa_rows), "Tuned values (the gentlest of the equally good: smaller gains, "
+                         "larger boundary layer, smoother estimator), the range of each value whose validation "
+                         "cost is within its Monte Carlo standard error of the settled minimum, region of attraction "
+                         "(largest initial angle recovered, simulated) against the physical bound "
+                         "G sin(theta0) + Cc < 2 Kt 12 / Ra, and search time", tab_dir, "tuned_roa")
     lines = ["## Control design: retuned gains against the paper's", "",
              "Each law's gains (and the estimator's noise settings) are retuned on the identified model with the "
              "rig's sensing, minimising a robust cost over draws of the identified uncertainty. The same cost, "
@@ -252,8 +268,9 @@ def as_trial_note(as_sets: Mapping[str, Any]) -> str:
     """'N runs, hold 5 +- 0.5 deg, ADC noise 0.191 counts, 10 s, lagrange model, ...'."""
     res = next(iter(next(iter(as_sets.values())).results.values()))
     src = res.get("source") or {}
-    return (f"{res['note']}; {src.get('model', '?')} model, identified parameters, "
-            f"{src.get('allocation', '?')}, {src.get('rate_hz', '?')} Hz, scored on the measured angle like a trial")
+    return (f"{md_text(res['note'])}; {md_text(src.get('model', '?'))} model, identified parameters, "
+            f"{md_text(src.get('allocation', '?'))}, {md_text(src.get('rate_hz', '?'))} Hz, scored on the measured "
+            "angle like a trial")
 
 
 def agreement_section(as_m: Mapping[str, Mapping[str, Mapping[str, float]]],

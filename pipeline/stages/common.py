@@ -21,6 +21,18 @@ def default_params_file() -> Path:
     return here if here.is_file() else PACKAGED_DEFAULTS
 
 
+def add_progress_arg(parser: argparse.ArgumentParser, what: str = "progress bar") -> None:
+    """``--no-progress``: no progress display (it is off anyway when stderr is not a terminal)."""
+    parser.add_argument("--no-progress", action="store_true",
+                        help=f"no {what} (off anyway when stderr is not a terminal, as in a log)")
+
+
+def bar_disable(args: argparse.Namespace) -> bool | None:
+    """tqdm's ``disable`` for a command's bars: True with ``--no-progress``, else None (shown only
+    on a terminal: nothing, ANSI codes included, goes into a redirected log)."""
+    return True if getattr(args, "no_progress", False) else None
+
+
 def positive_float(text: str) -> float:
     """An argparse type: a finite number above 0."""
     import math
@@ -92,8 +104,8 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     mapping, in order) < ``options`` (a command's own flags, dotted key -> value) < ``sets``
     (``--set key=value``, each value parsed once by YAML 1.2). Every value stays typed;
     each layer is checked by the schema and an error names the source and the key.
-    The provenance lists the sources applied and every ``--set`` key with its value,
-    and which earlier sources it won over.
+    The provenance lists the library versions (:func:`pipeline.io.library_versions`), the sources
+    applied and every ``--set`` key with its value, and which earlier sources it won over.
     """
     path = Path(params_file) if params_file is not None else default_params_file()
     params = params_from_dict(read_yaml(path), str(path))
@@ -123,7 +135,10 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     set_values = parse_sets(list(sets))
     if set_values:
         layer(set_values, "--set", {"source": "--set"})
+    from pipeline.io import library_versions
+
     provenance = {
+        "libraries": library_versions(),
         "precedence": " < ".join(PRECEDENCE),
         "applied": applied,
         "set": {k: {"value": v, "won": True, "over": [w for w in keys_from.get(k, []) if w != "--set"]}

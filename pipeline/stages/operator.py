@@ -30,13 +30,13 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
     for name, text in (("calibrate", "store the pot's calibration in the rig (EEPROM), guided"),
                        ("check", "check the rig before use: motors, relays, ADC noise, link, firmware")):
         p = rig.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
-        p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
+        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
         p.add_argument("--speed", type=speed_type, default=0.0, metavar="N|max",
                        help="virtual rig pace (default max)")
         p.add_argument("--seed", type=int, help="virtual rig seed")
         p.add_argument("--engine", choices=("python", "firmware"), help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter")
-        p.add_argument("--no-progress", action="store_true", help="no live readout")
+        common.add_progress_arg(p, "live readout")
         if name == "calibrate":
             p.add_argument("--counts-per-turn", type=float, metavar="N",
                            help="the pot's ADC counts per turn (default: the rig's current scale)")
@@ -63,6 +63,13 @@ def _say(message: str) -> None:
 
 
 def run_calibrate(args: argparse.Namespace) -> int:
+    calibrate_rig(args)
+    return 0
+
+
+def calibrate_rig(args: argparse.Namespace):
+    """``rwp rig calibrate``'s work; the handshake once the calibration is stored (None with
+    ``--clear`` or ``--dry-run``), which holds the stored values."""
     from pipeline.rig import calibrate as C
     from pipeline.rig import protocol as P
     from pipeline.rig.capture import is_virtual
@@ -79,7 +86,7 @@ def run_calibrate(args: argparse.Namespace) -> int:
             hello = C.clear(link)
             print(f"calibration erased: {hello.rad_per_count:.6g} rad/count, upright {hello.upright_counts:g} "
                   f"({P.CAL_SOURCES.get(hello.cal_source)})")
-            return 0
+            return None
         virtual = is_virtual(hello)
         interactive = not virtual and not args.yes and sys.stdin.isatty()
         readout = Readout(enabled=not args.no_progress)
@@ -94,11 +101,11 @@ def run_calibrate(args: argparse.Namespace) -> int:
             print(line)
         if args.dry_run:
             print("dry run: nothing stored")
-            return 0
+            return None
         hello = C.store(link, cal)
         print(f"stored in {hello.rig_id}'s EEPROM: {hello.rad_per_count:.6g} rad/count, upright "
               f"{hello.upright_counts:.3f} counts; every capture from now on reads it from the handshake")
-    return 0
+    return hello
 
 
 def run_check(args: argparse.Namespace) -> int:

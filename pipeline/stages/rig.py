@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import json
 import shutil
 import signal
 import sys
@@ -13,12 +14,13 @@ from typing import Any, Iterator
 
 from pipeline.stages import common
 from pipeline.control.controller import gains_of
-from pipeline.errors import UserError
+from pipeline.errors import EXIT_OK, EXIT_RIG, RigError, UserError, interrupt_code
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 from pipeline.io import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
 ENGINES = ("python", "firmware")    # pipeline.vrig.serve.ENGINES (imported lazily)
+TRANSPORTS = ("socket", "pty")      # pipeline.vrig.transport.TRANSPORTS: socket on any OS, pty on POSIX
 
 
 def _speed(text: str) -> float:
@@ -38,13 +40,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "shows up as /dev/ttyACM* or /dev/ttyUSB*); --port sim is the virtual rig.")
     p.set_defaults(func=run_ports)
 
-    rig = sub.add_parser("rig", help="the virtual rig").add_subparsers(dest="rig_command", required=True)
+    rig = sub.add_parser("rig", help="the rig itself: calibrate it, check it, or serve the virtual one",
+                         description="The rig itself (a serial port, or --port sim): calibrate its pot, "
+                                     "check its wiring and link, or serve the virtual rig for other "
+                                     "programs.").add_subparsers(dest="rig_command", metavar="WHAT", required=True)
     from pipeline.stages.operator import register_rig
 
     register_rig(rig, _speed)         # rig calibrate, rig check
-    p = rig.add_parser("sim", help="serve the virtual rig on a pseudo-terminal",
+    p = rig.add_parser("sim", help="serve the virtual rig on a local socket (or a pty) for other programs",
                        description="Serve a virtual rig (same protocol, modes and safety as the firmware; "
-                                   "simulated physics) and print its port.")
+                                   "simulated physics) and print its port: a socket://127.0.0.1:PORT URL "
+                                   "(any OS; pyserial opens it, as --port does), or with --transport pty a "
+                                   "pseudo-terminal any serial program opens (Linux, macOS).")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="N|max",
                    help="N times real time (default 1); max = as fast as the host reads")
     p.add_argument("--seed", type=int, help="noise and operator seed (default rig.seed)")
@@ -52,16 +59,23 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--for", dest="for_s", type=common.positive_float, metavar="S", help="stop after S seconds of wall time")
     p.add_argument("--engine", choices=ENGINES, help="python, or firmware: the compiled firmware/build/"
                    "rwp.elf in simavr (make -C firmware sim); default rig.engine")
+    p.add_argument("--transport", choices=TRANSPORTS, default="socket",
+                   help="socket (default; any OS) or pty (a /dev/pts device; Linux, macOS)")
+    p.add_argument("--tcp-port", type=int, default=0, metavar="N",
+                   help="socket: the TCP port on 127.0.0.1 (default: any free one, printed)")
     common.add_params_args(p)
     p.set_defaults(func=run_sim)
 
-    cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig")
-    kinds = cap.add_subparsers(dest="kind", required=True)
+    cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig",
+                         description="Record a drop test, a motor step or a trial from the rig (a serial "
+                                     "port, a socket:// URL, or sim for the virtual rig) into data/raw/, "
+                                     "or finalise what a crash left partial (recover).")
+    kinds = cap.add_subparsers(dest="kind", metavar="KIND", required=True)
     for kind, text in (("drop", "drop test: motors off, the rod released from horizontal"),
                        ("step", "motor step: rod clamped, a voltage step on one motor"),
                        ("trial", "closed-loop trial of a controller")):
         p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
-        p.add_argument("--port", help="serial port, or sim for the virtual rig (default rig.port)")
+        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
         p.add_argument("--duration", type=common.positive_float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
         p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
                        "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")
@@ -70,7 +84,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         p.add_argument("--seed", type=int, help="virtual rig seed (default rig.seed)")
         p.add_argument("--engine", choices=ENGINES, help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter before starting")
-        p.add_argument("--no-progress", action="store_true")
+        common.add_progress_arg(p, "progress bar or live readout")
         p.add_argument("--from-params", action="store_true",
                        help="the pipeline's capture (dvc stages): speed from rig.speed; on hardware a new "
                             "archive file under --out-root copied to --out, or rig.<kind>.file reused")
@@ -87,17 +101,45 @@ def register(sub: argparse._SubParsersAction) -> None:
             p.add_argument("--hold-deg", type=float, help="virtual operator's hold angle [deg] (default 5)")
         common.add_params_args(p)
         p.set_defaults(func=run_capture)
-    p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)")
-    p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"))
+    p = kinds.add_parser("recover", help="finalise recordings a crash left partial (marked incomplete)",
+                         description="Finalise the partial files of captures that a crash, a power cut or "
+                                     "a killed process left behind: every whole row written is kept, the "
+                                     "recording is marked incomplete in its .meta.json. A partial file "
+                                     "whose capture is still running (its lock held) is left alone. "
+                                     "Every capture runs this on its --out-root first.")
+    p.add_argument("folder", type=Path, nargs="?", default=Path("data/raw"),
+                   help="where to look, sub-folders included (default data/raw)")
     p.set_defaults(func=run_recover)
 
     p = sub.add_parser("ingest", help="raw recordings to data/processed/",
                        description="Convert raw captures (with their sidecars) into the recording schema "
                                    "(t_s, theta_rad, v_alpha_V, v_beta_V, omega_rad_s, ...: README, "
-                                   "'Recordings: columns and units').")
+                                   "'Recordings: columns and units'). With --columns, another lab's log "
+                                   "(any delimited text) instead: a drop test needs t_s [s] (or --rate) and "
+                                   "theta_rad [rad, 0 = upright, pi = hanging]; a motor step t_s, voltage_V [V] "
+                                   "and omega_rad_s [rad/s].",
+                       epilog="e.g. rwp ingest galileo.csv --columns t_s=Time,theta=Angle --angle-unit deg "
+                              "--zero hanging; rwp ingest swing.txt --skip-rows 2 --no-header --columns theta=1 "
+                              "--angle-unit deg --zero hanging --rate 976.5625")
     p.add_argument("raw", type=Path, nargs="+", metavar="RAW.csv")
     p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (one input only)")
     p.add_argument("--processed-root", type=Path, default=Path("data/processed"), metavar="DIR")
+    g = p.add_argument_group("another logger's file (pipeline/rig/foreign.py)")
+    g.add_argument("--columns", metavar="NAME=COL,...",
+                   help="map the log's columns (header names, or numbers from 1) to the schema: t_s, theta, "
+                        "omega, voltage, e.g. t_s=Time,theta=Angle")
+    g.add_argument("--angle-unit", choices=("deg", "rad", "counts"), help="the log's angle unit (default deg)")
+    g.add_argument("--counts-per-rev", type=common.positive_float, metavar="N", help="with --angle-unit counts")
+    g.add_argument("--zero", choices=("upright", "hanging"),
+                   help="where the log's angle reads 0 (default upright; hanging: theta_rad = pi + angle)")
+    g.add_argument("--angle-scale", type=common.positive_float, metavar="K",
+                   help="multiply the log's angles by K first (a logger's wrong counts per degree); default 1")
+    g.add_argument("--rate", type=common.positive_float, metavar="HZ",
+                   help="sample rate of a log without time stamps: t_s = row / HZ")
+    g.add_argument("--time-unit", choices=("s", "ms", "us"), help="unit of the time column (default s)")
+    g.add_argument("--speed-unit", choices=("rad/s", "rpm", "deg/s"), help="unit of omega (default rad/s)")
+    g.add_argument("--skip-rows", type=int, default=0, metavar="N", help="lines before the header (or the data)")
+    g.add_argument("--no-header", action="store_true", help="the log has no header row: columns by number")
     p.set_defaults(func=run_ingest)
 
 
@@ -122,12 +164,22 @@ def run_ports(args: argparse.Namespace) -> int:
 def run_sim(args: argparse.Namespace) -> int:
     from pipeline.vrig.bench import spec_from_dict
     from pipeline.vrig.serve import engine_of, start_bench
+    from pipeline.vrig.transport import open_transport
 
+    if not 0 <= args.tcp_port <= 65535:
+        raise UserError(f"--tcp-port {args.tcp_port}: must lie in 0..65535 (0: any free port)")
+    if args.tcp_port and args.transport != "socket":
+        raise UserError("--tcp-port is the socket's port: it needs --transport socket")
     data = common.compose(args).params.to_file_dict()
     spec = spec_from_dict(data, seed=args.seed)
     pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
     engine = args.engine or engine_of(data)
-    server = start_bench(data, engine=engine, speed=args.speed, seed=args.seed)
+    transport = open_transport(args.transport, tcp_port=args.tcp_port)
+    try:
+        server = start_bench(data, engine=engine, speed=args.speed, seed=args.seed, transport=transport)
+    except BaseException:
+        transport.close()
+        raise
     what = f"virtual rig {server.rig_id}" + (" (firmware/build/rwp.elf in simavr)" if engine == "firmware" else "")
     if args.print_port:
         print(server.path, flush=True)
@@ -140,7 +192,8 @@ def run_sim(args: argparse.Namespace) -> int:
         while t_end is None or time.monotonic() < t_end:
             time.sleep(0.1)
             if server.error is not None:
-                raise server.error
+                raise RigError(f"the virtual rig's engine stopped ({server.error!r}); the port is closed: "
+                               f"start it again (a simavr engine: check `make -C firmware sim`)")
     except KeyboardInterrupt:
         pass
     finally:
@@ -152,13 +205,14 @@ def run_sim(args: argparse.Namespace) -> int:
 def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
              seed: int | None = None, timeout_s: float = 0.05,
              design_data: dict[str, Any] | None = None,
-             engine: str | None = None) -> Iterator[tuple[Any, dict[str, Any], Any]]:
+             engine: str | None = None, transport: str = "socket") -> Iterator[tuple[Any, dict[str, Any], Any]]:
     """Open ``port``; ``sim`` starts a virtual bench first. Yields ``(serial, source, server)``.
 
-    The host side only opens ports (:func:`pipeline.rig.capture.open_port`); this
-    command layer decides whether there is a bench to start
+    The host side only opens ports (:func:`pipeline.rig.capture.open_port`: a device or a
+    pyserial URL); this command layer decides whether there is a bench to start
     (:func:`pipeline.vrig.serve.start_bench`: ``engine``, default ``rig.engine``;
-    ``design_data``, the design model the bench's firmware runs a trial with). The
+    ``design_data``, the design model the bench's firmware runs a trial with;
+    ``transport``, ``socket`` on any OS or ``pty`` on POSIX, the same bytes either way). The
     bench ends when the block ends. ``server`` is None for a real port.
     """
     from pipeline.rig.capture import open_port
@@ -169,7 +223,8 @@ def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: flo
         return
     from pipeline.vrig.serve import start_bench
 
-    with start_bench(params_data or {}, engine=engine, speed=speed, seed=seed, design_data=design_data) as server:
+    with start_bench(params_data or {}, engine=engine, speed=speed, seed=seed, design_data=design_data,
+                     transport=transport) as server:
         with open_port(server.path, timeout_s=timeout_s, name=port) as ser:
             yield ser, server.source, server
 
@@ -242,12 +297,29 @@ def run_capture(args: argparse.Namespace) -> int:
 
         live, prompt = capture_live(link, hello, req, enabled=not args.no_progress)
         out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
-                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live)
-    if hardware_stage and args.out is not None:
+                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live,
+                      **rig_watch(_server, speed))
+    if hardware_stage and args.out is not None and out.complete:
         _copy_recording(out.path, args.out)
     state = "complete" if out.complete else f"INCOMPLETE ({out.end_reason})"
     print(f"{out.path}: {out.received} frames, {out.lost} lost, {out.rejected} rejected, {state}")
-    return 0 if out.complete else 1
+    if out.problem and not out.complete:
+        print(f"rwp: {out.problem}; the recording is kept, marked incomplete", file=sys.stderr)
+    if out.interrupt is not None:
+        return interrupt_code(out.interrupt)
+    return EXIT_OK if out.complete else EXIT_RIG
+
+
+def rig_watch(server: Any, speed: float) -> dict[str, Any]:
+    """The capture's pace (rig seconds per wall second) and, on the virtual rig, its engine's health.
+
+    A real rig runs in real time; a virtual one at ``speed`` (0: as fast as the host reads). The
+    bench's server records the error that stopped its engine (a simavr that died, a Python
+    exception): the capture ends on it at once instead of waiting for silence.
+    """
+    if server is None:
+        return {"pace": 1.0}
+    return {"pace": speed, "rig_error": lambda: server.error}
 
 
 def _copy_recording(src: Path, dst: Path | None) -> int:
@@ -282,7 +354,35 @@ def run_ingest(args: argparse.Namespace) -> int:
 
     if args.out is not None and len(args.raw) > 1:
         raise UserError("--out takes one input; use --processed-root for several")
+    foreign = ("angle_unit", "counts_per_rev", "zero", "angle_scale", "rate", "time_unit", "speed_unit")
+    if args.columns is not None or args.no_header or args.skip_rows:
+        return _ingest_foreign(args)
+    given = [f"--{k.replace('_', '-')}" for k in foreign if getattr(args, k) is not None]
+    if given:
+        raise UserError(f"{' '.join(given)}: for another logger's file, with --columns (a raw capture's sidecar "
+                        "says all of that)")
     for raw in args.raw:
         out = ingest(raw, args.out, args.processed_root)
         print(f"{out}")
+        fixed = json.loads(meta_path(out).read_text()).get("repaired")
+        if fixed:
+            print(f"rwp: warning: {raw}: {fixed['duplicate_rows_dropped']} repeated rows dropped (lines "
+                  f"{', '.join(map(str, fixed['lines'][:5]))}{', ...' if len(fixed['lines']) > 5 else ''})",
+                  file=sys.stderr)
+    return 0
+
+
+def _ingest_foreign(args: argparse.Namespace) -> int:
+    from pipeline.rig.foreign import ForeignFormat, ingest_foreign, parse_columns
+
+    if args.columns is None:
+        raise UserError("--no-header and --skip-rows read another logger's file: give --columns too")
+    if args.skip_rows < 0:
+        raise UserError(f"--skip-rows {args.skip_rows}: must be 0 or more")
+    fmt = ForeignFormat(columns=parse_columns(args.columns), angle_unit=args.angle_unit or "deg",
+                        zero=args.zero or "upright", rate_hz=args.rate, angle_scale=args.angle_scale or 1.0,
+                        counts_per_rev=args.counts_per_rev, time_unit=args.time_unit or "s",
+                        speed_unit=args.speed_unit or "rad/s", skip_rows=args.skip_rows, header=not args.no_header)
+    for log in args.raw:
+        print(f"{ingest_foreign(log, fmt, args.out, args.processed_root)}")
     return 0

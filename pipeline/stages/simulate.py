@@ -26,8 +26,8 @@ _FLAG_PARAMS = {
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("simulate", help="simulate closed-loop runs",
                        description="Simulate the closed loop of one or more controllers.")
-    p.add_argument("--controller", action="append", choices=CONTROLLERS, metavar="{pd,smc,pid}",
-                   help="law to simulate (repeatable; default smc)")
+    p.add_argument("--controller", action="append", choices=CONTROLLERS, metavar="{" + ",".join(CONTROLLERS) + "}",
+                   help="law to simulate (repeatable; default smc; lqr: ours, designed on the linearisation)")
     p.add_argument("--theta0-deg", type=float, help="initial angle [deg] (sim.theta0_deg)")
     p.add_argument("--duration", type=float, help="length [s] (sim.duration)")
     p.add_argument("--model", choices=MODELS, help="equations of motion (sim.model)")
@@ -38,6 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--allocation", choices=ALLOCATIONS, help="split between wheels")
     common.add_params_args(p)
     p.add_argument("--force", action="store_true", help="run even if the sampled law is unstable")
+    common.add_progress_arg(p, "progress bar (--as-trial)")
     p.add_argument("--out", type=Path, metavar="FILE.csv",
                    help="write the recording (one controller) and FILE.meta.json")
     p.add_argument("--out-dir", type=Path, metavar="DIR",
@@ -142,7 +143,7 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
         noise_from = ("params.yaml sensor.noise_counts (" + (f"{args.friction} has no adc_noise_counts"
                       if args.friction else "no friction fit given") + ")")
     bar = tqdm(total=args.as_trial * len(per_law), desc="simulated trials", unit="run", file=sys.stderr,
-               disable=None)
+               disable=common.bar_disable(args))
     out = {}
     for law, (params, identified, provenance) in per_law.items():
         res = trial_ensemble(params, law, n=args.as_trial, hold_deg=hold, jitter_deg=jitter,
