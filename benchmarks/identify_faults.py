@@ -16,8 +16,9 @@ from the first turning point after 20, 40 and 60 s, with its plant given directl
 Each line: model, verdict, RMS, CPU seconds, and what plain scipy least_squares still
 finds from rwp's own stop on rwp's own residual (the figure the fit is held to: nothing).
 
-Usage: PYTHONPATH=. python benchmarks/identify_faults.py [--external DIR] [--no-synthetic]
-Prints one JSON line per case.
+Usage: python benchmarks/identify_faults.py [--external DIR] [--no-synthetic] [--smoke]
+Prints one JSON line per case. ``--smoke``: the clean decay and the 7-12 V steps only (what the
+test tier runs).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ import argparse
 import dataclasses
 import json
 import math
+import sys
 import time
 from pathlib import Path
 
@@ -33,15 +35,17 @@ import numpy as np
 import pandas as pd
 from scipy.optimize import least_squares
 
-from pipeline.errors import UserError
-from pipeline.identify.drop_fit import MODELS, fit_candidate
-from pipeline.identify.drop_prep import prepare_drop
-from pipeline.identify.friction import _find_release, fit_friction
-from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.recording import from_frame
-from pipeline.model.params import IdentifyFriction, Params
-from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
-from tests import identify_cases as cases
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))   # pipeline and tests from any folder
+
+from pipeline.errors import UserError  # noqa: E402
+from pipeline.identify.drop_fit import MODELS, fit_candidate  # noqa: E402
+from pipeline.identify.drop_prep import prepare_drop  # noqa: E402
+from pipeline.identify.friction import _find_release, fit_friction  # noqa: E402
+from pipeline.identify.motor_fit import fit_motor  # noqa: E402
+from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.model.params import IdentifyFriction, Params  # noqa: E402
+from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
+from tests import identify_cases as cases  # noqa: E402
 
 ROD = dict(pendulum_G_over_I=3 * 9.81 / (2 * 0.687), pendulum_I=0.11544 * 0.687**2 / 3)
 
@@ -76,7 +80,7 @@ def _scipy_further(recs, settings) -> dict:
     return out
 
 
-def synthetic() -> None:
+def synthetic(smoke: bool = False) -> None:
     truth = {"Cv": cases.TRUTH_CV, "Cc": cases.TRUTH_CC, "I": cases.truth_inertia("free")}
     I = cases.truth_inertia("free")
     plain = dataclasses.replace(IdentifyFriction(), pendulum_G_over_I=cases.TRUTH_PLANT.G / I, pendulum_I=I)
@@ -84,14 +88,23 @@ def synthetic() -> None:
                           ("sensor bent 0.15/rad", {"sensor_bend": 0.15}), ("sensor bent 0.5/rad", {"sensor_bend": 0.5}),
                           ("stall 50 ms at 8 s", {"stall_at_s": 8.0, "stall_s": 0.05}),
                           ("push 60 deg/s", {"push_deg_s": 60.0}), ("offset 12 deg", {"offset_rad": math.radians(12)}),
-                          ("hand-held start", {"hand_s": 0.6}), ("tail from 6 s", {"start_s": 6.0})):
+                          ("hand-held start", {"hand_s": 0.6}), ("tail from 6 s", {"start_s": 6.0}))[:1 if smoke else None]:
         rec = cases.encoder_drop(f"{label}.csv", **faults)
         print(json.dumps(_friction_line(f"friction: {label}", [rec], cases.fit_params(), IdentifyFriction(), truth)))
+    if not smoke:
+        _clock(plain)
+    _motor(smoke)
+
+
+def _clock(plain: IdentifyFriction) -> None:
     rec = cases.encoder_drop("clock.csv")
     slow = from_frame(pd.DataFrame({"t_s": rec.t_s / 1.024, "theta_rad": rec.columns["theta_rad"]}), rec.meta,
                       "clock.csv")
     print(json.dumps(_friction_line("friction: clock 1.024 slow (976.6 Hz stamped 1000 Hz), plain pendulum",
                                     [slow], cases.fit_params(), plain)))
+
+
+def _motor(smoke: bool) -> None:
     motor = MotorTruth.from_K_tau(72.5, 0.5, Kt=0.012, i_max=15.0)
     steps = {}
     for v in (7.0, 8.0, 9.0, 10.0, 11.0, 12.0):
@@ -100,7 +113,7 @@ def synthetic() -> None:
                                        noise_rad_s=0.5, seed=int(v))
         steps[v] = from_frame(frame, meta, f"step_{v:g}V.csv")
     for label, vs in (("9 V (plateau just below the ceiling)", (9.0,)), ("10 V (clipped)", (10.0,)),
-                      ("11 V (collapses)", (11.0,)), ("7-12 V together", tuple(steps))):
+                      ("11 V (collapses)", (11.0,)), ("7-12 V together", tuple(steps)))[-1 if smoke else 0:]:
         t0 = time.process_time()
         try:
             out = fit_motor([steps[v] for v in vs], Params(), 2)
@@ -134,16 +147,18 @@ def external(folder: Path) -> None:
                                             check=True)))
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--external", type=Path, metavar="DIR", help="other labs' recordings (see the docstring)")
     ap.add_argument("--no-synthetic", action="store_true")
-    args = ap.parse_args()
+    ap.add_argument("--smoke", action="store_true", help="the clean decay and the 7-12 V steps only")
+    args = ap.parse_args(argv)
     if not args.no_synthetic:
-        synthetic()
+        synthetic(args.smoke)
     if args.external:
         external(args.external)
+    return 0
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
