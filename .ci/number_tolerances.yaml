@@ -24,10 +24,17 @@ files:
   - data/processed/tune/*.yaml
   - data/processed/trial/*.json
   - data/processed/sim_as_trial/*/*.json
+  - data/processed/lqr/*.json
+  - data/processed/lqr/sim_as_trial/*.json
+  - data/processed/model/*.json
 
 rules:
-  # wall-clock time of a search: not a result
+  # wall-clock and CPU time of a search, and the report's column of them: not results
   - match: "data/processed/tune/*.yaml:search.seconds"
+    skip: true
+  - match: "data/processed/tune/*.yaml:search.cpu_s.*"
+    skip: true
+  - match: "reports/tables/tuned_roa.csv:*search time*"
     skip: true
   # the tuned gains and estimator: `rwp tune` states them seed-independent within 5 % and lists
   # under `equally_good` the range of each whose cost lies within the cost's Monte Carlo standard
