@@ -105,13 +105,13 @@ search:
       estimate.bias_psd: 0.045708819
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 205.19057
-  seconds: 14.28
+  seconds: 28.37
   cpu_s:
-    global: 7.84
-    settle: 14.18
-    check: 1.78
-    baselines: 0.8
-    region_of_attraction: 0.99
+    global: 2.33
+    settle: 7.78
+    check: 1.02
+    baselines: 0.45
+    region_of_attraction: 0.52
   simulations:
     global: 2304
     settle: 9472

@@ -91,13 +91,13 @@ search:
       estimate.bias_psd: 0.34673685
       estimate.edge_var_ratio: 3.0199517
     lowest_cost_validated: 75.114338
-  seconds: 19.5
+  seconds: 27.86
   cpu_s:
-    global: 7.66
-    settle: 27.58
-    check: 2.85
-    baselines: 0.37
-    region_of_attraction: 0.57
+    global: 4.01
+    settle: 13.18
+    check: 1.45
+    baselines: 0.17
+    region_of_attraction: 0.25
   simulations:
     global: 4608
     settle: 19456

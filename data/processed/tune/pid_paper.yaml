@@ -106,13 +106,13 @@ search:
       estimate.bias_psd: 0.15135612
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 97.520984
-  seconds: 9.95
+  seconds: 16.23
   cpu_s:
-    global: 3.99
-    settle: 12.81
-    check: 1.89
-    baselines: 0.83
-    region_of_attraction: 0.99
+    global: 2.23
+    settle: 6.73
+    check: 1.03
+    baselines: 0.45
+    region_of_attraction: 0.46
   simulations:
     global: 2304
     settle: 8960

@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.036307805
       estimate.edge_var_ratio: 2.630268
     lowest_cost_validated: 77.568158
-  seconds: 42.72
+  seconds: 43.67
   cpu_s:
-    global: 8.66
-    settle: 40.28
-    check: 2.99
-    baselines: 0.36
-    region_of_attraction: 0.53
+    global: 4.53
+    settle: 19.46
+    check: 1.52
+    baselines: 0.17
+    region_of_attraction: 0.24
   simulations:
     global: 5760
     settle: 29696

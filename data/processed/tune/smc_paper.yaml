@@ -112,13 +112,13 @@ search:
       estimate.bias_psd: 0.019952623
       estimate.edge_var_ratio: 2.7542287
     lowest_cost_validated: 138.30582
-  seconds: 16.53
+  seconds: 27.84
   cpu_s:
-    global: 5.71
-    settle: 23.74
-    check: 2.35
-    baselines: 0.81
-    region_of_attraction: 0.92
+    global: 3.32
+    settle: 13.22
+    check: 1.31
+    baselines: 0.46
+    region_of_attraction: 0.48
   simulations:
     global: 3456
     settle: 16384

@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.014454398
       estimate.edge_var_ratio: 1.2022644
     lowest_cost_validated: 77.421791
-  seconds: 25.86
+  seconds: 39.62
   cpu_s:
-    global: 9.16
-    settle: 38.41
-    check: 3.26
-    baselines: 0.36
-    region_of_attraction: 0.55
+    global: 4.67
+    settle: 18.95
+    check: 1.66
+    baselines: 0.18
+    region_of_attraction: 0.24
   simulations:
     global: 5760
     settle: 27392
