@@ -1,7 +1,8 @@
 """Write the three notebooks (without outputs) with nbformat: ``python notebooks/make_notebooks.py``.
 
-Each notebook reads the pipeline's outputs (after ``dvc repro``) through
-:mod:`pipeline.report.loaders`; none recomputes a stage.
+``00_quickstart`` walks a new user through the Python API (:mod:`pipeline.api`) on the
+virtual rig; the others read the pipeline's outputs (after ``dvc repro``) through
+:mod:`pipeline.report.loaders` and recompute no stage.
 """
 
 from __future__ import annotations
@@ -27,6 +28,47 @@ PROC = ROOT / "data" / "processed"
 """
 
 NOTEBOOKS = {
+    "00_quickstart.ipynb": [
+        new_markdown_cell("# Quick start: from a rig to a fitted model and a trial\n\n"
+                          "The Python API (`pipeline.api`) in a dozen cells: a drop test and a motor step on the "
+                          "**virtual rig**, the friction and motor fits, a simulation on the identified model and a "
+                          "trial on the rig. On hardware, give the serial port instead of `\"sim\"` "
+                          "(`/dev/ttyACM0`, `COM3`); everything else stays the same. The captures are written as "
+                          "`rwp capture` writes them, here under `notebooks/quickstart/` (git ignores it)."),
+        new_code_cell("%matplotlib inline\n"
+                      "from pipeline import api\n"
+                      "params = api.load_params('../params.yaml')    # your rig's params.yaml (rwp init writes one)\n"
+                      "where = dict(out_root='quickstart/raw', processed_root='quickstart/processed')"),
+        new_markdown_cell("## Capture\n\nA drop test (the rod held 90 deg from upright, then released) and a "
+                          "6 V step of wheel 2 with the rod clamped. `speed=0` runs the virtual rig as fast as the "
+                          "host reads; a real rig runs in real time."),
+        new_code_cell("with api.Rig('sim', params, speed=0, **where) as rig:\n"
+                      "    print(rig)\n"
+                      "    drop = rig.drop()\n"
+                      "    step = rig.step(wheel=2, volts=6.0)\n"
+                      "drop"),
+        new_code_cell("drop.plot();"),
+        new_markdown_cell("## Fit\n\nThe same fits as `rwp fit friction` and `rwp fit motor`: each states its "
+                          "values with standard errors and a verdict (`good`, or `misfit` and why)."),
+        new_code_cell("friction = api.fit_friction(drop, params)\n"
+                      "friction"),
+        new_code_cell("friction.plot();"),
+        new_code_cell("motor = api.fit_motor(step, params=params)\n"
+                      "motor"),
+        new_markdown_cell("## Simulate and try it\n\nThe sliding-mode controller on the identified model from "
+                          "10 deg, then on the rig itself (its firmware runs the law; the rod starts where it is "
+                          "held)."),
+        new_code_cell("run = api.simulate('smc', params, friction=friction, motor=motor, theta0_deg=10)\n"
+                      "print(f'simulated: IAE {run.metrics.iae:.3g} deg s, RMS voltage {run.metrics.rms_v_alpha:.3g} V')\n"
+                      "with api.Rig('sim', params, speed=0, **where) as rig:\n"
+                      "    trial = rig.trial('smc', duration_s=10)\n"
+                      "trial.plot();\n"
+                      "trial"),
+        new_markdown_cell("## Next\n\n`friction.write('friction.json')` and `motor.write('motor.json')` give the files "
+                          "`rwp simulate --friction friction.json --motor motor.json` and `rwp tune` read; "
+                          "`dvc repro` runs the whole pipeline (capture, fits, tuning, trials, report) on the "
+                          "rig that `params.yaml` names."),
+    ],
     "01_identification.ipynb": [
         new_markdown_cell("# Identification\n\nFriction from the drop test and the motor from the clamped-rod "
                           "step, as fitted by `rwp fit friction` and `rwp fit motor` (DVC stages `fit_friction`, "

@@ -22,9 +22,14 @@ NEEDED = ["data/processed/friction.json", "data/processed/motor.json", "data/pro
 pytestmark = pytest.mark.notebooks
 
 
-def test_the_three_notebooks_are_there():
-    assert [p.name for p in NOTEBOOKS] == ["01_identification.ipynb", "02_control_design.ipynb",
-                                           "03_results.ipynb"]
+def test_the_notebooks_are_there_and_the_quick_start_is_short():
+    import nbformat
+
+    assert [p.name for p in NOTEBOOKS] == ["00_quickstart.ipynb", "01_identification.ipynb",
+                                           "02_control_design.ipynb", "03_results.ipynb"]
+    # a new user's walk from a virtual rig to a fitted model and a trial: under 20 cells
+    quick = nbformat.read(NOTEBOOKS[0], as_version=4)
+    assert len(quick.cells) < 20 and "api.Rig(" in "".join(c.source for c in quick.cells)
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)

@@ -58,39 +58,43 @@ def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray,
     return theta + math.radians(drop["offset_deg"])
 
 
-def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
-    """Drop tests recorded (solid) against the fitted model (dashed), residuals below.
-
-    One figure per drop: ``STEM_<i>.png/.pdf`` (``i`` from 1, in the fit's
-    order). Time is from the fitted release; angles in degrees, as the
-    paper's Fig. 2. Returns the paths written.
-    """
-    stem = Path(path_stem)
+def drop_figure(fit: dict[str, Any], rec: Recording, drop: dict[str, Any]) -> "plt.Figure":
+    """One drop recorded (solid) against the fitted model (dashed), residuals below: the figure,
+    open (a notebook shows it; :func:`drop_fit_figure` saves and closes it). Time is from the fitted
+    release; angles in degrees, as the paper's Fig. 2."""
     dt = fit.get("assumptions", {}).get("dt", 1e-3)
+    t = rec.t_s
+    y = rec.columns["theta_rad"]
+    model = drop_model_curve(fit, drop, t, dt)
+    t_rel = t - drop["t_release_s"]
+    w0, w1 = drop["window_s"]
+    shown = (t >= w0 - 0.05 * (w1 - w0)) & (t <= w1 + 0.05 * (w1 - w0))
+    used = (t >= w0) & (t <= w1)
+    with paper_style():
+        fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
+                                      gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
+        ax.plot(t_rel[shown], np.degrees(y[shown]), label=f"recorded ({_kind(rec)})", **RECORDED)
+        ax.plot(t_rel[shown], np.degrees(model[shown]), label="identified model", **MODEL)
+        ax.set_ylabel(r"$\theta$ [deg]")
+        ax.legend(loc="upper right")
+        ax.set_title(f"{rec.path.stem}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m "
+                     f"({fit['wheels']} wheels)", fontsize=6.5)
+        axr.plot(t_rel[used], np.degrees(y[used] - model[used]), **RESIDUAL)
+        axr.set_ylabel("residual [deg]")
+        axr.set_xlabel("Time after release [s]")
+        label_source(axr, _source(rec))
+        fig.align_ylabels((ax, axr))
+    return fig
+
+
+def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
+    """:func:`drop_figure` of each drop, saved: ``STEM_<i>.png/.pdf`` (``i`` from 1, in the fit's
+    order). Returns the paths written."""
+    stem = Path(path_stem)
     paths = []
     for i, (rec, drop) in enumerate(zip(recordings, fit["drops"]), start=1):
-        t = rec.t_s
-        y = rec.columns["theta_rad"]
-        model = drop_model_curve(fit, drop, t, dt)
-        t_rel = t - drop["t_release_s"]
-        w0, w1 = drop["window_s"]
-        shown = (t >= w0 - 0.05 * (w1 - w0)) & (t <= w1 + 0.05 * (w1 - w0))
-        used = (t >= w0) & (t <= w1)
         with paper_style():
-            fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
-                                          gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
-            ax.plot(t_rel[shown], np.degrees(y[shown]), label=f"recorded ({_kind(rec)})", **RECORDED)
-            ax.plot(t_rel[shown], np.degrees(model[shown]), label="identified model", **MODEL)
-            ax.set_ylabel(r"$\theta$ [deg]")
-            ax.legend(loc="upper right")
-            ax.set_title(f"{rec.path.stem}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m "
-                         f"({fit['wheels']} wheels)", fontsize=6.5)
-            axr.plot(t_rel[used], np.degrees(y[used] - model[used]), **RESIDUAL)
-            axr.set_ylabel("residual [deg]")
-            axr.set_xlabel("Time after release [s]")
-            label_source(axr, _source(rec))
-            fig.align_ylabels((ax, axr))
-            paths += save(fig, stem.with_name(f"{stem.name}_{i}"))
+            paths += save(drop_figure(fit, rec, drop), stem.with_name(f"{stem.name}_{i}"))
     return paths
 
 
@@ -109,11 +113,9 @@ def _step_model(fit: dict[str, Any], st: dict[str, Any], t: np.ndarray) -> np.nd
                                  fit.get(motor_models.EXTRA[name], 0.0))[0]
 
 
-def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
-    """Motor steps recorded (solid) against the first-order fit (dashed), residuals below.
-
-    One figure with every step of the fit: ``STEM.png/.pdf``. Returns the paths written.
-    """
+def step_figure(fit: dict[str, Any], recordings: list[Recording]) -> "plt.Figure":
+    """Motor steps recorded (solid) against the fit (dashed), residuals below: one figure with
+    every step of the fit, open (:func:`step_fit_figure` saves and closes it)."""
     with paper_style():
         fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
                                       gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
@@ -136,7 +138,13 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         axr.set_xlabel("Time [s]")
         label_source(axr, "; ".join(_source(r) for r in recordings))
         fig.align_ylabels((ax, axr))
-        return save(fig, Path(path_stem))
+    return fig
+
+
+def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
+    """:func:`step_figure`, saved: ``STEM.png/.pdf``. Returns the paths written."""
+    with paper_style():
+        return save(step_figure(fit, recordings), Path(path_stem))
 
 
 def _load(path: Path) -> dict[str, Any]:

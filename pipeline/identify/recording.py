@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.errors import UserError
 from pipeline import recording as schema
 from pipeline.io import sidecar_path
 from pipeline.recording import (HOST_CLOCK_FIELDS, SIDECAR_NUMBERS, Recording, check_sidecar,  # noqa: F401
@@ -41,6 +42,20 @@ def read_drop(path: str | Path, min_samples: int = 200) -> Recording:
 def read_step(path: str | Path, min_samples: int = 50) -> Recording:
     """A motor step response: ``t_s`` [s], ``voltage_V`` [V], ``omega_rad_s`` [rad/s]."""
     return schema.read(path, STEP_COLUMNS, min_samples=min_samples)
+
+
+def step_wheel(recs: list[Recording], wheel: int | None = None) -> int:
+    """The wheel the steps drove: ``wheel`` (checked against the sidecars), else the one their
+    sidecars name; ``UserError`` naming the first file when they name none, or disagree."""
+    sidecar = {r.meta.get("wheel") for r in recs} - {None}
+    if wheel is None:
+        if len(sidecar) != 1:
+            raise UserError(f"{recs[0].path}: give --wheel 1 or 2 (the sidecars do not say which wheel"
+                            + (f"; they disagree: {sorted(sidecar)}" if len(sidecar) > 1 else "") + ")")
+        return int(next(iter(sidecar)))
+    if sidecar and sidecar != {wheel}:
+        raise UserError(f"{recs[0].path}: --wheel {wheel} but the sidecar says wheel {sorted(sidecar)}")
+    return int(wheel)
 
 
 def angle_quantum(theta_rad: np.ndarray, meta: dict[str, Any]) -> float:

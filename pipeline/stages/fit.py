@@ -163,21 +163,13 @@ def run_figures(args: argparse.Namespace) -> int:
 def run_motor(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
     from pipeline.identify.motor_fit import fit_motor
-    from pipeline.identify.recording import read_step
+    from pipeline.identify.recording import read_step, step_wheel
 
     composed = common.compose(args)
     params = composed.params
     ident = load_identify(params)
     recs = [read_step(path) for path in args.steps]
-    wheel = args.wheel
-    sidecar = {r.meta.get("wheel") for r in recs} - {None}
-    if wheel is None:
-        if len(sidecar) != 1:
-            raise UserError(f"{recs[0].path}: give --wheel 1 or 2 (the sidecars do not say which wheel"
-                            + (f"; they disagree: {sorted(sidecar)}" if len(sidecar) > 1 else "") + ")")
-        wheel = int(next(iter(sidecar)))
-    elif sidecar and sidecar != {wheel}:
-        raise UserError(f"{recs[0].path}: --wheel {wheel} but the sidecar says wheel {sorted(sidecar)}")
+    wheel = step_wheel(recs, args.wheel)
     ra = args.ra_measured if args.ra_measured is not None else (ident.ra_measured or None)
     settings = ident.motor
     if getattr(args, "model", None):

@@ -1,0 +1,154 @@
+"""The re-fit path: a rebuilt rig's new drop and step captures through ``dvc repro`` to the report,
+the tuned gains reused (target 60 s of wall on a 2-core machine).
+
+The README's story "After rebuilding a rig", with the gains kept: the current fits saved as the
+previous fit and named in ``report.previous_fit``; the virtual rig's hidden friction changed to a
+rebuilt bearing's (Cv 0.0042 -> 0.0060 N m s/rad, Cc 0.0085 -> 0.0120 N m); the six tune stages
+frozen (``frozen: true`` in ``dvc.yaml``'s ``tune`` and ``retune``: the gains are reused,
+whatever the new fits) and ``firmware_timing`` too (no friction reaches the firmware's cycle counts). Then ``dvc repro``
+runs every other stage that the new captures reach: the captures, the fits, the estimator, every
+simulation and trial set, the report. Each stage's wall time is read from DVC's own
+``Running stage`` lines as they arrive; the CPU time is that of all the child processes.
+
+It runs in a copy of this checkout (every file but ``.git``, ``.venv`` and DVC's temporary
+folders; DVC's cache copied with it) that must be up to date (``dvc status`` clean: run ``dvc repro`` first), with
+its own DVC cache, so this checkout and its cache are left alone.
+
+Run: ``python benchmarks/bench_refit.py [--keep DIR]``. Prints JSON: each stage's wall time
+(slowest first), the total wall and CPU, the target, pass.
+``--smoke``: the copy, the edits and the freeze, then ``dvc repro --dry``: which stages would run
+(the tune stages must not), no timing judged (what the test tier runs).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import resource
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from pipeline.yamlio import set_values  # noqa: E402
+
+TARGET_S = 60.0
+LAWS = ("pd", "smc", "pid")
+# frozen: the tune stages (DVC freezes a matrix stage only through dvc.yaml's `frozen: true`, so the
+# copy's dvc.yaml gets it, as the README says to do) and firmware_timing (`dvc freeze`)
+FROZEN_GROUPS = ("tune", "retune")
+FROZEN = (*(f"tune@{law}-paper" for law in LAWS), *(f"retune@{law}-tuned" for law in LAWS), "firmware_timing")
+# a rebuilt bearing's friction [N m s/rad], [N m] (tests/test_rebuilt_rig.py's)
+REBUILT = {"virtual_rig.truth.friction.Cv": 0.0060, "virtual_rig.truth.friction.Cc": 0.0120}
+PREVIOUS = {"report.previous_fit.friction": "data/previous_fit/friction.json",
+            "report.previous_fit.motor": "data/previous_fit/motor.json"}
+NOT_COPIED = {".git", ".venv", "__pycache__", ".pytest_cache", ".ipynb_checkpoints"}
+NOT_COPIED_IN_DVC = {"tmp", "site"}     # .dvc's state and locks (its cache is copied: DVC checks outputs against it)
+STAGE = re.compile(r"^Running stage '([^']+)'")
+
+
+def _dvc(args: list[str], cwd: Path, env: dict[str, str]) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dvc", *args], cwd=cwd, env=env, capture_output=True,
+                          text=True, check=False)
+
+
+def _checked(res: subprocess.CompletedProcess, what: str) -> str:
+    if res.returncode != 0:
+        sys.exit(f"bench_refit: {what} failed (exit {res.returncode}): {(res.stderr or res.stdout).strip()[-400:]}")
+    return res.stdout
+
+
+def prepare(work: Path, env: dict[str, str]) -> None:
+    """``work``: an up-to-date copy of this checkout, the rig rebuilt, the gains frozen."""
+    def skip(folder: str, names: list[str]) -> set[str]:
+        own = NOT_COPIED_IN_DVC if Path(folder) == ROOT / ".dvc" else set()
+        return {n for n in names if n in NOT_COPIED or n in own}
+
+    shutil.copytree(ROOT, work, ignore=skip, symlinks=True)
+    subprocess.run(["git", "init", "-q"], cwd=work, check=True)
+    for args in (["config", "--local", "cache.dir", str(work / ".dvc" / "cache")],
+                 ["config", "--local", "core.site_cache_dir", str(work / ".dvc" / "site")]):
+        _checked(_dvc(args, work, env), "dvc config")
+    status = _checked(_dvc(["status"], work, env), "dvc status")
+    if "up to date" not in status:
+        sys.exit(f"bench_refit: {ROOT} is not up to date (dvc status lists changes): run `dvc repro` first")
+    prev = work / "data" / "previous_fit"
+    prev.mkdir(parents=True, exist_ok=True)
+    for name in ("friction.json", "motor.json"):
+        shutil.copy2(work / "data" / "processed" / name, prev / name)
+    params = work / "params.yaml"
+    params.write_text(set_values(params.read_text(), {**PREVIOUS, **REBUILT}))
+    stages = work / "dvc.yaml"
+    text = stages.read_text()
+    for group in FROZEN_GROUPS:
+        text, n = re.subn(rf"^(  {group}:\n)", r"\1    frozen: true\n", text, count=1, flags=re.M)
+        if n != 1:
+            sys.exit(f"bench_refit: dvc.yaml has no stage group {group!r}")
+    stages.write_text(text)
+    _checked(_dvc(["freeze", "firmware_timing"], work, env), "dvc freeze")
+
+
+def timed_repro(work: Path, env: dict[str, str]) -> dict:
+    """``dvc repro`` in ``work``, each stage's wall time from the moment DVC names it to the next."""
+    cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.perf_counter()
+    proc = subprocess.Popen([sys.executable, "-m", "dvc", "repro"], cwd=work, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.STDOUT, text=True, bufsize=1)
+    assert proc.stdout is not None
+    stages: dict[str, float] = {}
+    current, since, tail = None, t0, []
+    for line in proc.stdout:
+        tail = (tail + [line.rstrip()])[-30:]
+        m = STAGE.match(line)
+        if m:
+            now = time.perf_counter()
+            if current:
+                stages[current] = now - since
+            current, since = m.group(1), now
+    code = proc.wait()
+    end = time.perf_counter()
+    if current:
+        stages[current] = end - since
+    if code != 0:
+        sys.exit("bench_refit: dvc repro failed:\n" + "\n".join(tail))
+    cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
+    return {"stages_s": {k: round(v, 1) for k, v in sorted(stages.items(), key=lambda kv: -kv[1])},
+            "stages_run": len(stages), "wall_s": round(end - t0, 1), "cpu_s": round(cpu, 1)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--keep", type=Path, metavar="DIR", help="make the copy in DIR (new) and keep it")
+    ap.add_argument("--smoke", action="store_true", help="prepare, then dvc repro --dry: which stages would run")
+    args = ap.parse_args(argv)
+    bin_dir = str(Path(sys.executable).parent)        # rwp, beside this interpreter
+    env = {**os.environ, "PATH": bin_dir + os.pathsep + os.environ.get("PATH", ""), "DVC_NO_ANALYTICS": "1"}
+    tmp = None if args.keep else tempfile.TemporaryDirectory(prefix="bench_refit-")
+    work = args.keep if args.keep else Path(tmp.name) / "rig"
+    try:
+        prepare(work, env)
+        if args.smoke:
+            dry = _checked(_dvc(["repro", "--dry"], work, env), "dvc repro --dry")
+            would = [m.group(1) for m in map(STAGE.match, dry.splitlines()) if m]
+            out = {"would_run": would, "frozen": list(FROZEN), "smoke": True, "pass": None}
+        else:
+            out = {**timed_repro(work, env), "frozen": list(FROZEN), "target_s": TARGET_S}
+            out["pass"] = out["wall_s"] <= TARGET_S
+        out["cores"] = os.cpu_count()
+        print(json.dumps(out, indent=2))
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
