@@ -16,8 +16,9 @@ its own DVC cache, so this checkout and its cache are left alone.
 
 Run: ``python benchmarks/bench_refit.py [--keep DIR]``. Prints JSON: each stage's wall time
 (slowest first), the total wall and CPU, the target, pass.
-``--smoke``: the copy, the edits and the freeze, then ``dvc repro --dry``: which stages would run
-(the tune stages must not), no timing judged (what the test tier runs).
+``--smoke``: the copy (up to date or not, DVC's cache left behind), the edits and the freeze, then
+``dvc repro --dry``: which stages would run (the tune stages must not), no timing judged (what the
+test tier runs).
 """
 
 from __future__ import annotations
@@ -65,19 +66,19 @@ def _checked(res: subprocess.CompletedProcess, what: str) -> str:
     return res.stdout
 
 
-def prepare(work: Path, env: dict[str, str]) -> None:
-    """``work``: an up-to-date copy of this checkout, the rig rebuilt, the gains frozen."""
+def prepare(work: Path, env: dict[str, str], *, up_to_date: bool = True) -> None:
+    """``work``: a copy of this checkout, the rig rebuilt, the gains frozen; with ``up_to_date``
+    it must be up to date (the copy takes DVC's cache along, which DVC checks outputs against)."""
     def skip(folder: str, names: list[str]) -> set[str]:
-        own = NOT_COPIED_IN_DVC if Path(folder) == ROOT / ".dvc" else set()
+        own = (NOT_COPIED_IN_DVC | ({"cache"} if not up_to_date else set())) if Path(folder) == ROOT / ".dvc" else set()
         return {n for n in names if n in NOT_COPIED or n in own}
 
     shutil.copytree(ROOT, work, ignore=skip, symlinks=True)
     subprocess.run(["git", "init", "-q"], cwd=work, check=True)
     for args in (["config", "--local", "cache.dir", str(work / ".dvc" / "cache")],
-                 ["config", "--local", "core.site_cache_dir", str(work / ".dvc" / "site")]):
+                 ["config", "--local", "core.site_cache_dir", str(work / ".dvc" / "site")]) if up_to_date else ():
         _checked(_dvc(args, work, env), "dvc config")
-    status = _checked(_dvc(["status"], work, env), "dvc status")
-    if "up to date" not in status:
+    if up_to_date and "up to date" not in _checked(_dvc(["status"], work, env), "dvc status"):
         sys.exit(f"bench_refit: {ROOT} is not up to date (dvc status lists changes): run `dvc repro` first")
     prev = work / "data" / "previous_fit"
     prev.mkdir(parents=True, exist_ok=True)
@@ -134,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
     tmp = None if args.keep else tempfile.TemporaryDirectory(prefix="bench_refit-")
     work = args.keep if args.keep else Path(tmp.name) / "rig"
     try:
-        prepare(work, env)
+        prepare(work, env, up_to_date=not args.smoke)
         if args.smoke:
             dry = _checked(_dvc(["repro", "--dry"], work, env), "dvc repro --dry")
             would = [m.group(1) for m in map(STAGE.match, dry.splitlines()) if m]

@@ -103,6 +103,13 @@ def check_identify_faults(out: str, tmp: Path) -> None:
     assert lines[1]["sensor"], lines[1]
 
 
+def check_refit(out: str, tmp: Path) -> None:
+    res = last_json(out)
+    # the gains are reused: no tune stage runs, whatever the new fits; the captures and the report do
+    assert not [s for s in res["would_run"] if s.startswith(("tune@", "retune@"))], res["would_run"]
+    assert {"capture_drop", "capture_step"} <= set(res["would_run"]) and res["pass"] is None
+
+
 def check_coverage_motor(out: str, tmp: Path) -> None:
     assert "overall coverage" in out and "flagged" in out and "time" in out
 
@@ -160,6 +167,7 @@ SMOKE: dict[str, list[Smoke]] = {
     "friction_coverage.py": [Smoke(("--smoke",), check_friction_coverage)],
     "identify_known_truth.py": [Smoke(("--smoke",), check_known_truth)],
     "identify_faults.py": [Smoke(("--smoke",), check_identify_faults)],
+    "bench_refit.py": [Smoke(("--smoke",), check_refit, needs="git")],
     "motor_real_like.py": [Smoke(("--smoke",), check_motor_real_like)],
     "bench_calibrate.py": [Smoke(("--engines", "python", "--seeds", "1"), check_calibrate),
                            Smoke(("--engines", "firmware", "--seeds", "1"), check_calibrate, FIRMWARE)],
