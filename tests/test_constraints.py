@@ -35,3 +35,18 @@ def test_every_dependency_is_pinned_once_within_its_range():
         name = canonicalize_name(r.name)
         assert name in pins, f"{name} is not in constraints.txt: run pip-compile (README, Development)"
         assert r.specifier.contains(pins[name], prereleases=True), (name, pins[name], str(r.specifier))
+
+
+def test_test_only_libraries_are_not_imported_by_the_package():
+    """filterpy is the reference the compiled filter is tested against (the dev extra), not a
+    dependency: an import of it in ``pipeline/`` would fail on a plain ``pip install -e .``."""
+    import ast
+
+    dev_only = {"filterpy", "pytest", "hypothesis", "nbclient", "nbformat", "pypdf", "grimp"}
+    found = []
+    for path in sorted((ROOT / "pipeline").rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
+            found += [f"{path.relative_to(ROOT)}:{node.lineno} {n}" for n in names if n.split(".")[0] in dev_only]
+    assert not found, found
