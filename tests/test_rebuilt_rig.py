@@ -34,7 +34,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.io import rounded
+from pipeline.io import RESULT_DIGITS, rounded
 
 ROOT = Path(__file__).resolve().parents[1]
 LAWS = ("pd", "smc", "pid")
@@ -253,8 +253,8 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
         assert ident["friction"]["Cv"] == fit["Cv"] and ident["friction"]["Cc"] == fit["Cc"], ident["friction"]
         assert drop_sha in [s["sha256"] for s in ident["friction"]["sources"]]
         # the Monte Carlo draws spread friction by the new fit's uncertainty
-        assert tuned["draws"]["uncertainty"]["Cv"] == fit["Cv_stderr"]
-        assert tuned["draws"]["uncertainty"]["Cc"] == fit["Cc_stderr"]
+        assert tuned["draws"]["validation"]["uncertainty"]["Cv"] == fit["Cv_stderr"]
+        assert tuned["draws"]["validation"]["uncertainty"]["Cc"] == fit["Cc_stderr"]
         deps = {d["path"]: d["md5"] for d in lock[f"retune@{law}-tuned"]["deps"]}
         assert deps["data/processed/friction.json"] == friction_md5
         assert tuned["values"] != old_tunes[law]["values"], f"{law}: the tuned values are the old run's"
@@ -262,7 +262,11 @@ def test_rebuilt_bearing_friction_is_recovered_reported_and_retuned_on(tmp_path,
         # section 4): the tuning's bound is the rebuilt bearing's (1.8 % of G higher Cc: 1.4 deg)
         stall2 = 2 * ident["motor"]["Kt"] * v_max / ident["motor"]["Ra"]
         bound = tuned["region_of_attraction"]["physical_bound_deg"]
-        assert math.sin(math.radians(bound)) * G == pytest.approx(stall2 - fit["Cc"], rel=1e-9), bound
+        # the bound is written at RESULT_DIGITS significant digits: half a unit of its last digit,
+        # carried through the sine, is how far the file's bound may lie from the exact one
+        half_unit = math.radians(0.5 * 10.0 ** (math.floor(math.log10(bound)) - (RESULT_DIGITS - 1)))
+        rel = half_unit / math.tan(math.radians(bound)) + 1e-12
+        assert math.sin(math.radians(bound)) * G == pytest.approx(stall2 - fit["Cc"], rel=rel), bound
         trial = json.loads((proc / "trial" / f"tuned_{law}.json").read_text())
         used = {f"control.{law}.{k}": v for k, v in trial["gains"].items()}
         common = used.keys() & tuned["values"].keys()
