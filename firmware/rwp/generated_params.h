@@ -69,5 +69,23 @@
 #define GEN_REST_OFFSET_COUNTS 0.4f
 #define GEN_REST_BLOCK 250
 #define GEN_REST_FLICKER 15
+/* the upright code's half-width and two codes away, counts about the calibration */
+#define GEN_REST_HALF_COUNTS 0.501f
+#define GEN_REST_FAR_COUNTS 1.501f
+
+/* TRIAL gain slots g[0..3] by law (pipeline/control/controller.py GAIN_SLOTS,
+ * PROTOCOL.md): the C laws index their gains by these names only. */
+#define GEN_GAIN_SLOTS 4
+#define GEN_GAIN_PD_KP 0
+#define GEN_GAIN_PD_KD 1
+#define GEN_GAIN_SMC_ETA 0
+#define GEN_GAIN_SMC_GAMMA 1
+#define GEN_GAIN_SMC_DELTA 2
+#define GEN_GAIN_PID_KP 0
+#define GEN_GAIN_PID_KI 1
+#define GEN_GAIN_PID_KD 2
+#define GEN_GAIN_PID_FEEDFORWARD 3
+#define GEN_GAIN_LQR_K_THETA 0
+#define GEN_GAIN_LQR_K_THETA_DOT 1
 
 #endif

@@ -105,6 +105,62 @@ TEST(pid_integrator_accumulates_and_clamps)
     CHECK(s.integ == -c.ctrl.integ_max);
 }
 
+/* Each law reads each gain from the slot generated_params.h names for it (GEN_GAIN_<LAW>_<NAME>,
+ * from pipeline/control/controller.py GAIN_SLOTS): distinct values in every slot, the law's
+ * formula by hand with the named gains. A law reading a slot the header gives another gain
+ * (the two sides' orders disagreeing) gets another value. Tolerance: float32 rounding of a
+ * few terms (relative 1e-5). */
+TEST(laws_read_each_gain_from_the_slot_the_header_names)
+{
+    const RigConfig c = cfg();
+    const double th = 0.05, thd = -0.2;
+    const double comp = c.ctrl.G * std::sin(th) + (c.ctrl.Cv * 0.2 + c.ctrl.Cc);  // G sin - fr(thd < 0)
+    CtrlState s = {0.0f, 0, 0, 0, 0};
+    LawConfig l = law(LAW_PD, ALLOC_EQUAL_TORQUE, 0, 0);
+    l.g[GEN_GAIN_PD_KP] = 7.0f;
+    l.g[GEN_GAIN_PD_KD] = 3.0f;
+    double u = comp + 7.0 * th + 3.0 * thd;
+    CHECK_NEAR(law_demand(&c.ctrl, &l, 0.05f, -0.2f, &s), u, 1e-5 * std::fabs(u));
+
+    l = law(LAW_SMC, ALLOC_EQUAL_TORQUE, 0, 0);
+    l.g[GEN_GAIN_SMC_ETA] = 10.0f;
+    l.g[GEN_GAIN_SMC_GAMMA] = 2.0f;
+    l.g[GEN_GAIN_SMC_DELTA] = 0.5f;   // sigma = thd + gamma th = -0.1: inside the layer, sat = -0.2
+    u = comp + c.ctrl.I_eq * (2.0 * thd + 10.0 * (-0.1 / 0.5));
+    CHECK_NEAR(law_demand(&c.ctrl, &l, 0.05f, -0.2f, &s), u, 1e-5 * std::fabs(u));
+
+    l = law(LAW_PID, ALLOC_EQUAL_TORQUE, 0, 0);
+    l.g[GEN_GAIN_PID_KP] = 30.0f;
+    l.g[GEN_GAIN_PID_KI] = 5.0f;
+    l.g[GEN_GAIN_PID_KD] = 2.0f;
+    l.g[GEN_GAIN_PID_FEEDFORWARD] = 1.0f;
+    s.integ = 0.0f;
+    u = 30.0 * th + 5.0 * (th * c.ctrl.Ts) + 2.0 * thd + comp;  // one period integrated
+    CHECK_NEAR(law_demand(&c.ctrl, &l, 0.05f, -0.2f, &s), u, 1e-5 * std::fabs(u));
+
+    l = law(LAW_LQR, ALLOC_EQUAL_TORQUE, 0, 0);
+    l.g[GEN_GAIN_LQR_K_THETA] = 1.84f;
+    l.g[GEN_GAIN_LQR_K_THETA_DOT] = 0.31f;
+    u = 1.84 * th + 0.31 * thd;
+    CHECK_NEAR(law_demand(&c.ctrl, &l, 0.05f, -0.2f, &s), u, 1e-5 * std::fabs(u));
+
+    // every law's slots are distinct and inside the TRIAL's four
+    const int pd[] = {GEN_GAIN_PD_KP, GEN_GAIN_PD_KD};
+    const int smc[] = {GEN_GAIN_SMC_ETA, GEN_GAIN_SMC_GAMMA, GEN_GAIN_SMC_DELTA};
+    const int pid[] = {GEN_GAIN_PID_KP, GEN_GAIN_PID_KI, GEN_GAIN_PID_KD, GEN_GAIN_PID_FEEDFORWARD};
+    const int lqr[] = {GEN_GAIN_LQR_K_THETA, GEN_GAIN_LQR_K_THETA_DOT};
+    const int *slots[] = {pd, smc, pid, lqr};
+    const int n[] = {2, 3, 4, 2};
+    for (int k = 0; k < 4; k++) {
+        unsigned seen = 0;
+        for (int i = 0; i < n[k]; i++) {
+            CHECK(slots[k][i] >= 0 && slots[k][i] < GEN_GAIN_SLOTS);
+            CHECK(!(seen & (1u << slots[k][i])));
+            seen |= 1u << slots[k][i];
+        }
+    }
+}
+
 TEST(allocation_delivers_the_demand)
 {
     const RigConfig c = cfg();

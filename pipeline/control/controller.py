@@ -9,6 +9,7 @@ plant while the controller keeps its model, as on the rig.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -18,7 +19,7 @@ from pipeline.control.allocation import CODES as ALLOC_CODES
 from pipeline.control.allocation import allocate
 from pipeline.control.laws import friction_hat, lqr_law, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
 from pipeline.control.voltage import torque_to_volts, volts_to_pwm
-from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Params
+from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Control, Params
 from pipeline.errors import UserError
 
 # Controller vector layout.
@@ -54,29 +55,49 @@ S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W, S_REST, S_REST
 NCS = 12
 
 
-GAIN_NAMES = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
-              "pid": ("kp", "ki", "kd", "feedforward"), "lqr": ("k_theta", "k_theta_dot")}
+# The gain slots g0..g3 of each law: the one declaration of their order. The controller vector
+# (GAIN0..GAIN3), the TRIAL command (firmware/PROTOCOL.md "Gains by law"), the Python firmware and
+# the C firmware (through generated_params.h's GEN_GAIN_<LAW>_<NAME>, pipeline/rig/firmware_header.py)
+# all read it. The names are the fields of control.<law> (the LQR's: its design, control/lqr.py).
+GAIN_SLOTS: dict[str, tuple[str, ...]] = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
+                                          "pid": ("kp", "ki", "kd", "feedforward"),
+                                          "lqr": ("k_theta", "k_theta_dot")}
+N_GAIN_SLOTS = GAIN3 - GAIN0 + 1   # what a TRIAL carries, unused slots 0
 
 
 def named_gains(params: Params, law: str) -> dict[str, float]:
     """The law's gains by name (the used slots of :func:`gains_of`)."""
-    return dict(zip(GAIN_NAMES[law], gains_of(params, law)))
+    return dict(zip(GAIN_SLOTS[law], gains_of(params, law)))
 
 
 def gains_of(params: Params, law: str) -> tuple[float, float, float, float]:
-    """The four gain slots of ``law`` (same order as the protocol's TRIAL command)."""
-    c = params.control
-    if law == "pd":
-        return c.pd.kp, c.pd.kd, 0.0, 0.0
-    if law == "smc":
-        return c.smc.eta, c.smc.gamma, c.smc.delta, 0.0
-    if law == "pid":
-        return c.pid.kp, c.pid.ki, c.pid.kd, float(c.pid.feedforward)
+    """The four gain slots of ``law`` in :data:`GAIN_SLOTS` order (the protocol's TRIAL command)."""
     if law == "lqr":   # designed from control.lqr's weights on the linearisation of these params
         from pipeline.control.lqr import design
 
-        return (*design(params).gains, 0.0, 0.0)
-    raise UserError(f"unknown controller {law!r}: choose one of {', '.join(CONTROLLERS)}")
+        used = tuple(design(params).gains)
+    elif law in GAIN_SLOTS:
+        section = getattr(params.control, law)
+        used = tuple(float(getattr(section, name)) for name in GAIN_SLOTS[law])
+    else:
+        raise UserError(f"unknown controller {law!r}: choose one of {', '.join(CONTROLLERS)}")
+    g0, g1, g2, g3 = used + (0.0,) * (N_GAIN_SLOTS - len(used))
+    return g0, g1, g2, g3
+
+
+def with_slot_gains(control: Control, law: str, slots: tuple[float, ...]) -> Control:
+    """``control`` with ``law``'s gains read from its slots (the inverse of :func:`gains_of`).
+
+    The schema checks them (a ``kp <= 0`` raises its ``ValueError``); a true/false gain
+    (the PID's feed-forward) is true for any non-zero slot. The LQR's gains are its design's,
+    not a section's: ``control`` comes back as it is and the caller sets the slots.
+    """
+    if law == "lqr":
+        return control
+    section = getattr(control, law)
+    values = {name: (bool(v) if isinstance(getattr(section, name), bool) else v)
+              for name, v in zip(GAIN_SLOTS[law], slots)}
+    return dataclasses.replace(control, **{law: dataclasses.replace(section, **values)})
 
 
 def effective_kd(params: Params, law: str) -> float:
@@ -108,7 +129,7 @@ def rate_limit_message(params: Params, law: str) -> str | None:
     if kd <= 0:
         return None
     ts_max = 2 * params.plant.I_eq / kd
-    ts = 1.0 / params.control.rate_hz
+    ts = params.control.period_s
     if ts >= ts_max:
         return (f"control.rate_hz = {params.control.rate_hz:g}: the sampled {law.upper()} is unstable "
                 f"(period {ts * 1e3:.3g} ms >= 2 I_eq / kd = {ts_max * 1e3:.3g} ms); "
@@ -142,13 +163,13 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[THDD_SRC] = THDD_CODES[co.thdd]
     c[SENSING] = 1.0 if sim.sensing == "adc" else 0.0
     c[RATE_SRC] = RATE_CODES[co.estimator]
-    ts = 1.0 / co.rate_hz
+    ts = co.period_s
     n_sub = ts / sim.dt
     if abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
         raise UserError(f"control.rate_hz = {co.rate_hz:g}: the control period {ts * 1e3:.6g} ms "
                         f"must be a whole number of sim.dt = {sim.dt * 1e3:g} ms steps")
     c[N_SUB], c[TS] = round(n_sub), ts
-    c[LP_A] = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz * ts)
+    c[LP_A] = co.fd_lowpass_a
     c[Q_CAL], c[C0_CAL] = se.rad_per_count, se.upright_counts
     rest = co.rest
     c[REST_ON] = 1.0 if rest.enabled and sim.sensing == "adc" else 0.0

@@ -252,6 +252,22 @@ class Control:
     lqr: LQRWeights = field(default_factory=LQRWeights)
     rest: Rest = field(default_factory=Rest)
 
+    @property
+    def period_s(self) -> float:
+        """The control period ``Ts = 1 / rate_hz`` [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def fd_lowpass_a(self) -> float:
+        """Coefficient ``a`` of the fd estimator's low-pass ``thd += a (fd - thd)`` (1: raw differences).
+
+        The first-order hold of a pole at ``fd_cutoff_hz``: ``a = 1 - exp(-2 pi f_c Ts)``
+        (docs/model.md section 7.2); the firmware's ``lp_a`` (PROTOCOL.md, TRIAL v2).
+        """
+        if self.fd_cutoff_hz <= 0:
+            return 1.0
+        return 1.0 - math.exp(-2 * math.pi * self.fd_cutoff_hz * self.period_s)
+
 
 @section
 class Sim:

@@ -109,7 +109,7 @@ def trial_estimator(params: Any) -> dict[str, Any]:
     """
     co, est = params.control, params.estimate
     kind = co.estimator
-    lp_a = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz / co.rate_hz)
+    lp_a = co.fd_lowpass_a
     if kind == "fd":
         return {"estimator": kind, "est_flags": P.est_flags(False, False, False, co.thdd, co.rest.enabled),
                 "est_gains": (0.0, 0.0, 0.0), "lp_a": lp_a}

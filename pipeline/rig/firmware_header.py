@@ -3,7 +3,12 @@
 The firmware never carries hand-typed physical numbers: ``G``, ``I_eq``,
 ``J1``, ``J2``, ``Cv``, ``Cc``, ``Cq``, ``Ra``, ``Kt``, ``Ts``, the estimator's ``F``, ``B`` and friction
 constants and its default gains all come from here (docs/model.md sections 1, 3, 4;
-the estimator of firmware/rwp/src/estimator.h). The gains are
+the estimator of firmware/rwp/src/estimator.h). Nothing is computed here: each
+quantity is the parameter schema's (:mod:`pipeline.model.params`: ``Plant.I_eq`` with
+an identified ``I_arm_fit``, ``Sensor.rad_per_count``, ``Control.fd_lowpass_a``), the
+estimator's (:func:`pipeline.estimate.models.friction_on_rod`) or the controller's
+(:data:`pipeline.control.controller.GAIN_SLOTS`, the rest zone's widths), the
+same numbers the simulator's controller vector and the virtual rig run. The gains are
 :func:`pipeline.estimate.loop.fixed_gains` of the same params (the host sends
 its own with every TRIAL, protocol v2; these are the build's defaults).
 
@@ -11,57 +16,42 @@ Usage::
 
     python3 pipeline/rig/firmware_header.py params.yaml firmware/rwp/generated_params.h
 
-or ``write_header(params, path)`` with the dict already loaded.
+or ``write_header(data, path)`` with the parameters mapping already loaded.
 """
 
 from __future__ import annotations
 
-import math
+import dataclasses
 import sys
 from pathlib import Path
+from typing import Any, Mapping
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[2]))  # run as a script from firmware/
 
 import numpy as np
 
-def derived(params: dict) -> dict:
-    """Derived constants (SI) from the plain params dict.
+from pipeline.model.params import Params, params_from_dict  # noqa: E402 (after the path above)
+
+def derived(params: Params) -> dict:
+    """The header's physical constants (SI), each read from the schema that computes it once.
 
     Parameters
     ----------
-    params : dict
-        ``plant.{m1,r1,m2,r2,mp,l,g}``, ``friction.{Cv,Cc}`` (and ``Cq``, default 0),
-        ``motor.{Ra,Kt,Kv,v_max}``, ``control.rate_hz``,
-        ``sensor.{adc_bits,pot_turns}``.
+    params : Params
+        The build's parameters: ``plant``, ``friction``, ``motor``, ``control``, ``sensor``.
 
     Returns
     -------
     dict
-        ``J1, J2`` (kg m^2), ``I_eq`` (kg m^2), ``G`` (N m), ``Ts`` (s),
-        ``rad_per_count`` (rad), plus the copied friction/motor values.
+        ``J1, J2, I_eq`` (kg m^2: :class:`~pipeline.model.params.Plant`'s, with an identified
+        ``I_arm_fit`` in ``I_eq``), ``G`` (N m), ``Ts`` (s), ``rad_per_count`` (rad,
+        :class:`~pipeline.model.params.Sensor`'s), and the friction and motor values.
     """
-    p, f, m = params["plant"], params["friction"], params["motor"]
-    m1, r1, m2, r2 = float(p["m1"]), float(p["r1"]), float(p["m2"]), float(p["r2"])
-    mp, l, g = float(p["mp"]), float(p["l"]), float(p["g"])
-    rate_hz = int(params["control"]["rate_hz"])
-    adc_bits = int(params["sensor"]["adc_bits"])
-    pot_turns = float(params["sensor"]["pot_turns"])
-    return {
-        "J1": m1 * r1**2 / 2.0,
-        "J2": m2 * r2**2 / 2.0,
-        "I_eq": mp * l**2 / 12.0 + (m1 * r1**2 + m2 * r2**2) / 2.0 + (m1 + m2) * l**2 / 4.0,
-        "G": (m1 - m2) * g * l / 2.0,
-        "Cv": float(f["Cv"]),
-        "Cc": float(f["Cc"]),
-        "Cq": float(f.get("Cq", 0.0)),
-        "Ra": float(m["Ra"]),
-        "Kt": float(m["Kt"]),
-        "v_max": float(m["v_max"]),
-        "rate_hz": rate_hz,
-        "Ts": 1.0 / rate_hz,
-        "adc_bits": adc_bits,
-        "rad_per_count": 2.0 * math.pi * pot_turns / 2**adc_bits,
-    }
+    pl, fr, mo, co, se = params.plant, params.friction, params.motor, params.control, params.sensor
+    return {"J1": pl.J1, "J2": pl.J2, "I_eq": pl.I_eq, "G": pl.G,
+            "Cv": fr.Cv, "Cc": fr.Cc, "Cq": fr.Cq, "Ra": mo.Ra, "Kt": mo.Kt, "v_max": mo.v_max,
+            "rate_hz": int(co.rate_hz), "Ts": co.period_s,
+            "adc_bits": se.adc_bits, "rad_per_count": se.rad_per_count}
 
 
 def _f32(x: float) -> str:
@@ -70,31 +60,27 @@ def _f32(x: float) -> str:
     return s + "f"
 
 
-def estimator_defaults(params: dict) -> dict:
-    """The estimator's compiled-in numbers from the full params dict (``fixed_gains``)."""
-    import dataclasses
-
+def estimator_defaults(params: Params) -> dict:
+    """The estimator's compiled-in numbers (:func:`~pipeline.estimate.loop.fixed_gains`)."""
     from pipeline.control.controller import RATE_CODES, THDD_CODES
     from pipeline.estimate.loop import fixed_gains
-    from pipeline.model.params import params_from_dict
+    from pipeline.estimate.models import friction_on_rod
 
-    p = params_from_dict(params)
-    p = p.replace(sim=dataclasses.replace(p.sim, model="lagrange"))  # the firmware's c1 = J1, c2 = J2
+    p = params.replace(sim=dataclasses.replace(params.sim, model="lagrange"))  # the firmware's c1 = J1, c2 = J2
     kin, mod = fixed_gains(p, "kinematic"), fixed_gains(p, "model")
     est = p.estimate
     co = p.control
-    lp_a = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz / co.rate_hz)
     flags = ((1 if est.deadzone else 0) | (2 if est.law_uses_estimate else 0)
              | (4 if est.friction_in_prediction else 0) | (THDD_CODES[co.thdd] << 3))
-    i_rod = p.plant.I_eq - p.plant.J1 - p.plant.J2
+    cv_rod, cc_rod, cq_rod = friction_on_rod(p)   # over I_rod = I_eq - J1 - J2 (I_arm)
     return {"F": np.ravel(mod["F"]), "B": np.ravel(mod["B"]), "K_kalman": kin["K"], "K_model": mod["K"],
-            "cv_rod": p.friction.Cv / i_rod, "cc_rod": p.friction.Cc / i_rod,
-            "cq_rod": p.friction.Cq / i_rod, "lp_a": lp_a,
+            "cv_rod": cv_rod, "cc_rod": cc_rod, "cq_rod": cq_rod, "lp_a": co.fd_lowpass_a,
             "kind": RATE_CODES[co.estimator], "flags": flags, "estimate": est}
 
 
-def render_header(params: dict) -> str:
-    """Text of generated_params.h for ``params`` (see :func:`derived`)."""
+def render_header(data: Mapping[str, Any]) -> str:
+    """Text of generated_params.h for a parameters mapping (absent keys: the schema's defaults)."""
+    params = params_from_dict(data)
     d = derived(params)
     e = estimator_defaults(params)
     lines = [
@@ -107,7 +93,8 @@ def render_header(params: dict) -> str:
         "/* J = m r^2 / 2 (wheel spin inertia), kg m^2 */",
         f"#define GEN_J1 {_f32(d['J1'])}",
         f"#define GEN_J2 {_f32(d['J2'])}",
-        "/* I_eq = mp l^2/12 + (m1 r1^2 + m2 r2^2)/2 + (m1+m2) l^2/4, kg m^2 */",
+        ("/* I_eq = I_arm_fit + J1 + J2 (I_arm from the drop-test fit), kg m^2 */" if params.plant.I_arm_fit > 0
+         else "/* I_eq = mp l^2/12 + (m1 r1^2 + m2 r2^2)/2 + (m1+m2) l^2/4, kg m^2 */"),
         f"#define GEN_I_EQ {_f32(d['I_eq'])}",
         "/* G = (m1 - m2) g l / 2, N m */",
         f"#define GEN_G {_f32(d['G'])}",
@@ -148,37 +135,55 @@ def render_header(params: dict) -> str:
         "",
         *_rest_lines(params),
         "",
+        *_gain_slot_lines(),
+        "",
         "#endif",
         "",
     ]
     return "\n".join(lines)
 
 
-def _rest_lines(params: dict) -> list[str]:
-    """Rest inside the upright code (params.Rest; a TRIAL turns it on with est_flags bit 5)."""
-    rest = (params.get("control") or {}).get("rest") or {}
+def _rest_lines(params: Params) -> list[str]:
+    """Rest inside the upright code (``control.rest``; a TRIAL turns it on with est_flags bit 5)."""
+    from pipeline.control.controller import REST_FAR_COUNTS, REST_HALF_COUNTS
+
+    rest = params.control.rest
     return [
         "/* Rest (control.rest): periods in the upright code (and slower than the rate,",
         " * rad/s, the law's angle within the offset of the code's centre, counts) before",
         " * the motors rest, periods outside it before they drive again; resting, readings",
         " * outside the code per block of periods that end the rest (0: never). */",
-        f"#define GEN_REST_ENTER {int(rest.get('enter_periods', 1))}",
-        f"#define GEN_REST_EXIT {int(rest.get('exit_periods', 5))}",
-        f"#define GEN_REST_MAX_RATE {_f32(float(rest.get('max_rate', 0.05)))}",
-        f"#define GEN_REST_OFFSET_COUNTS {_f32(float(rest.get('max_offset_counts', 0.4)))}",
-        f"#define GEN_REST_BLOCK {int(rest.get('flicker_periods', 250))}",
-        f"#define GEN_REST_FLICKER {int(rest.get('flicker_max', 15))}",
+        f"#define GEN_REST_ENTER {rest.enter_periods}",
+        f"#define GEN_REST_EXIT {rest.exit_periods}",
+        f"#define GEN_REST_MAX_RATE {_f32(rest.max_rate)}",
+        f"#define GEN_REST_OFFSET_COUNTS {_f32(rest.max_offset_counts)}",
+        f"#define GEN_REST_BLOCK {rest.flicker_periods}",
+        f"#define GEN_REST_FLICKER {rest.flicker_max}",
+        "/* the upright code's half-width and two codes away, counts about the calibration */",
+        f"#define GEN_REST_HALF_COUNTS {_f32(REST_HALF_COUNTS)}",
+        f"#define GEN_REST_FAR_COUNTS {_f32(REST_FAR_COUNTS)}",
     ]
 
 
-def write_header(params: dict, path) -> Path:
-    """Write generated_params.h for ``params`` to ``path``; return the path.
+def _gain_slot_lines() -> list[str]:
+    """The TRIAL's gain slots by law, from :data:`pipeline.control.controller.GAIN_SLOTS`."""
+    from pipeline.control.controller import GAIN_SLOTS, N_GAIN_SLOTS
+
+    return ["/* TRIAL gain slots g[0..3] by law (pipeline/control/controller.py GAIN_SLOTS,",
+            " * PROTOCOL.md): the C laws index their gains by these names only. */",
+            f"#define GEN_GAIN_SLOTS {N_GAIN_SLOTS}",
+            *[f"#define GEN_GAIN_{law.upper()}_{name.upper()} {i}"
+              for law, names in GAIN_SLOTS.items() for i, name in enumerate(names)]]
+
+
+def write_header(data: Mapping[str, Any], path) -> Path:
+    """Write generated_params.h for the parameters mapping ``data`` to ``path``; return the path.
 
     The file is rewritten only when its text changes, so `make` does not
     rebuild for nothing.
     """
     path = Path(path)
-    text = render_header(params)
+    text = render_header(data)
     if not path.exists() or path.read_text() != text:
         path.parent.mkdir(parents=True, exist_ok=True)
         path.write_text(text)

@@ -18,10 +18,10 @@ from typing import Callable
 
 import numpy as np
 
-from pipeline.control.controller import NCS, control_vector, controller_reset, controller_update
+from pipeline.control.controller import NCS, control_vector, controller_reset, controller_update, with_slot_gains
 from pipeline.control.voltage import volts_to_pwm
 from pipeline.errors import UserError
-from pipeline.model.params import PDGains, Params, SMCGains
+from pipeline.model.params import Params
 from pipeline.rig import calrecord
 from pipeline.rig import protocol as P
 
@@ -285,18 +285,11 @@ class VirtualFirmware:
 
         co = self.design.control
         kind, flags, k, lp_a = est
-        if law == "pd":
-            gains = {"pd": PDGains(kp=g[0], kd=g[1])}
-        elif law == "smc":
-            gains = {"smc": SMCGains(eta=g[0], gamma=g[1], delta=g[2])}
-        elif law == "lqr":
-            gains = {}      # the host's gains (its design on its linearisation), set into the slots below
-        else:
-            gains = {"pid": dataclasses.replace(co.pid, kp=g[0], ki=g[1], kd=g[2], feedforward=bool(g[3]))}
-        control = dataclasses.replace(co, allocation=alloc, weight=min(max(weight, 0.0), 1.0), estimator=kind,
+        # the LQR's slots are the host's design on its linearisation, set into the vector below
+        control = dataclasses.replace(with_slot_gains(co, law, g), allocation=alloc,
+                                      weight=min(max(weight, 0.0), 1.0), estimator=kind,
                                       thdd=P.THDD_SOURCES[(flags & P.EST_THDD_MASK) >> P.EST_THDD_SHIFT],
-                                      rest=dataclasses.replace(co.rest, enabled=bool(flags & P.EST_REST)),
-                                      **gains)
+                                      rest=dataclasses.replace(co.rest, enabled=bool(flags & P.EST_REST)))
         params = self.design.replace(control=control)
         kalman = None
         if kind != "fd":

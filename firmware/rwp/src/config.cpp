@@ -28,8 +28,8 @@ void rig_default_config(RigConfig *c)
 
     ctrl_precompute(p);
     // the upright code and two codes away, in counts about the calibration (controller.py REST_*_COUNTS)
-    p->rest_half_counts = 0.5f + 1e-3f;
-    p->rest_far_counts = 1.5f + 1e-3f;
+    p->rest_half_counts = GEN_REST_HALF_COUNTS;
+    p->rest_far_counts = GEN_REST_FAR_COUNTS;
     p->rest_max_rate = GEN_REST_MAX_RATE;
     p->rest_enter = GEN_REST_ENTER;
     p->rest_exit = GEN_REST_EXIT;

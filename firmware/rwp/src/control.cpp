@@ -116,10 +116,11 @@ static float demand(const CtrlParams *p, const LawConfig *c, float theta,
     const float ed = thd_hat; // thd_d = 0
     switch (c->law) {
     case LAW_PD: {  // eq. 15: u = G sin - fr + kp e + kd ed
-        return comp + c->g[0] * e + c->g[1] * ed;
+        return comp + c->g[GEN_GAIN_PD_KP] * e + c->g[GEN_GAIN_PD_KD] * ed;
     }
     case LAW_SMC: { // eqs. 21-35: sigma = ed + gamma e
-        const float eta = c->g[0], gamma = c->g[1], delta = c->g[2];
+        const float eta = c->g[GEN_GAIN_SMC_ETA], gamma = c->g[GEN_GAIN_SMC_GAMMA],
+                    delta = c->g[GEN_GAIN_SMC_DELTA];
         const float sigma = ed + gamma * e;
         return comp + p->I_eq * (gamma * ed + eta * sat_unit(sigma / delta));
     }
@@ -131,10 +132,11 @@ static float demand(const CtrlParams *p, const LawConfig *c, float theta,
             if (integ < -p->integ_max) integ = -p->integ_max;
             s->integ = integ;
         }
-        return c->g[0] * e + c->g[1] * integ + c->g[2] * ed + c->g[3] * comp;
+        return c->g[GEN_GAIN_PID_KP] * e + c->g[GEN_GAIN_PID_KI] * integ + c->g[GEN_GAIN_PID_KD] * ed +
+               c->g[GEN_GAIN_PID_FEEDFORWARD] * comp;
     }
     case LAW_LQR: { // u = -K (e, ed) = k_theta e + k_theta_dot ed: the host's design, no compensation
-        return c->g[0] * e + c->g[1] * ed;
+        return c->g[GEN_GAIN_LQR_K_THETA] * e + c->g[GEN_GAIN_LQR_K_THETA_DOT] * ed;
     }
     default:
         return 0.0f;  // unreachable: TRIAL validation rejects other laws

@@ -14,6 +14,7 @@
 #include <stdint.h>
 
 #include "estimator.h"
+#include "../generated_params.h"  /* GEN_GAIN_*: the gain slots by law (controller.py GAIN_SLOTS) */
 
 /** Plant and actuator constants the laws use (SI units). */
 struct CtrlParams {
@@ -56,7 +57,7 @@ struct LawConfig {
     uint8_t law;    /**< LawId */
     uint8_t alloc;  /**< AllocId */
     float weight;   /**< wheel-1 share for ALLOC_WEIGHTED */
-    float g[4];     /**< PD: kp, kd; SMC: eta, gamma, delta; PID: kp, ki, kd, ff */
+    float g[GEN_GAIN_SLOTS]; /**< gains by law, indexed GEN_GAIN_<LAW>_<NAME> only */
 };
 
 /** Law state carried between periods. */

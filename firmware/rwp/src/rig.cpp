@@ -150,17 +150,19 @@ static uint8_t cmd_step(Rig *r, const MsgStep *m)
     return ACK_OK;
 }
 
+static_assert(sizeof(MsgTrial::g) == sizeof(LawConfig::g), "a TRIAL carries every gain slot (GEN_GAIN_SLOTS)");
+
 static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
 {
     if (m->law > LAW_LQR || m->allocation > ALLOC_WHEEL2) return ACK_BAD_VALUE;
     if (!finitef_(m->weight) || !finitef_(m->window_deg)) return ACK_BAD_VALUE;
-    for (uint8_t i = 0; i < 4; i++) {
+    for (uint8_t i = 0; i < GEN_GAIN_SLOTS; i++) {
         if (!finitef_(m->g[i])) return ACK_BAD_VALUE;
     }
     if (m->allocation == ALLOC_WEIGHTED && (m->weight < 0.0f || m->weight > 1.0f)) {
         return ACK_BAD_VALUE;
     }
-    if (m->law == LAW_SMC && !(m->g[2] > 0.0f)) return ACK_BAD_VALUE;  // delta
+    if (m->law == LAW_SMC && !(m->g[GEN_GAIN_SMC_DELTA] > 0.0f)) return ACK_BAD_VALUE;
     if (!(m->window_deg > 0.0f)) return ACK_BAD_VALUE;
     if (m->estimator > EST_KALMAN_MODEL) return ACK_BAD_VALUE;
     if ((m->est_flags & ~EST_FLAGS_KNOWN) ||
@@ -180,7 +182,7 @@ static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
     r->law.law = m->law;
     r->law.alloc = m->allocation;
     r->law.weight = m->weight;
-    for (uint8_t i = 0; i < 4; i++) r->law.g[i] = m->g[i];
+    for (uint8_t i = 0; i < GEN_GAIN_SLOTS; i++) r->law.g[i] = m->g[i];
     r->window_rad = m->window_deg * DEG_TO_RAD_F;
     r->estc.kind = m->estimator;
     r->estc.flags = m->est_flags;
