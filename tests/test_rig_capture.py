@@ -504,3 +504,17 @@ def test_rig_sim_says_in_one_line_that_its_engine_stopped(monkeypatch):
     res = inprocess.rwp("rig", "sim", "--speed", "1", "--for", "5", "--params", REPO / "params.yaml")
     assert res.returncode == 1 and "Traceback" not in res.stderr
     assert "the virtual rig's engine stopped (RuntimeError('rwp_sim stopped'))" in res.stderr.splitlines()[-1]
+
+
+def test_a_request_without_its_options_is_the_schemas_capture():
+    # the defaults are read from the schema, never written again (a drifted literal fails here)
+    from pipeline.model.params import Params
+
+    p = Params()
+    step, trial, drop = Request("step", 1.0), Request("trial", 1.0), Request("drop", 1.0)
+    assert (step.motor, step.volts, step.pre_s) == (p.rig.step.motor, p.rig.step.volts, p.rig.step.pre_s)
+    assert (trial.law, trial.window_deg, trial.allocation, trial.weight, trial.estimator, trial.lp_a) == (
+        p.rig.trial.controller, p.rig.trial.window_deg, p.control.allocation, p.control.weight,
+        p.control.estimator, p.control.fd_lowpass_a)
+    op = p.virtual_rig.operator
+    assert (drop.hold_deg, drop.jitter_deg, drop.release_ms) == (p.rig.drop.hold_deg, op.jitter_deg, op.release_ms)

@@ -124,3 +124,37 @@ def test_the_firmware_engine_finds_a_checkouts_build_from_any_install(tmp_path, 
     text = str(err.value)
     assert str(tmp_path / "elsewhere" / "sim" / "rwp_sim") in text and "RWP_FIRMWARE_BUILD" in text
     assert "make -C firmware sim" in text and "rig.engine=python" in text
+
+
+def test_the_engines_are_the_schemas_in_the_bench_and_the_command_line():
+    import argparse
+    import typing
+
+    from pipeline.model.params import ENGINES, Rig
+    from pipeline.stages import rig as stage
+    from pipeline.vrig import serve
+
+    assert typing.get_args(Rig.__pydantic_fields__["engine"].annotation) == ENGINES == serve.ENGINES
+    sub = argparse.ArgumentParser().add_subparsers()
+    stage.register(sub)
+    rig = next(a for a in sub.choices["rig"]._actions if isinstance(a, argparse._SubParsersAction))
+    sim = rig.choices["sim"]
+    assert tuple(next(a.choices for a in sim._actions if a.dest == "engine")) == ENGINES
+
+
+def test_the_virtual_rigs_built_in_calibration_is_the_schemas_in_float32():
+    import numpy as np
+
+    from pipeline.model.params import Params, load_params
+    from pipeline.vrig.python_firmware import RigConfig
+    from tests.conftest import ROOT
+
+    nominal = RigConfig()
+    p = Params()
+    assert nominal == RigConfig.from_params(p, p.virtual_rig.rig_id)
+    assert nominal.rad_per_count == float(np.float32(p.sensor.rad_per_count)) != p.sensor.rad_per_count
+    other = load_params(ROOT / "params.yaml", ["sensor.pot_turns=10.0", "sensor.adc_bits=12", "control.rate_hz=250.0"])
+    cfg = RigConfig.from_params(other, "VRIG-02")
+    assert (cfg.rate_hz, cfg.adc_bits, cfg.rad_per_count) == (250, 12, float(np.float32(2 * np.pi * 10 / 4096)))
+    with pytest.raises(UserError, match="whole number of Hz"):
+        RigConfig.from_params(load_params(ROOT / "params.yaml", ["control.rate_hz=333.5"]), "VRIG-02")

@@ -36,7 +36,8 @@ SENSINGS = ("ideal", "adc")
 THDD_SOURCES = ("model", "estimate", "zero")
 ESTIMATORS = ("fd", "kalman", "kalman_model")
 VOLTAGE_LAWS = ("firmware", "full")
-ENGINES = ("python", "firmware")
+Engine = Literal["python", "firmware"]     # the virtual rig's firmware: the Python model or the compiled one
+ENGINES: tuple[str, ...] = get_args(Engine)
 
 # field types: strict (a string is never a number, a bool never an integer), finite
 Num = Annotated[float, Strict()]
@@ -473,7 +474,7 @@ class Rig:
     port: Str = "sim"
     speed: NonNeg = 0.0
     seed: Int = 1
-    engine: Literal["python", "firmware"] = "python"
+    engine: Engine = "python"
     drop: RigDrop = field(default_factory=RigDrop)
     step: RigStep = field(default_factory=RigStep)
     trial: RigTrial = field(default_factory=RigTrial)

@@ -24,6 +24,7 @@ from tqdm import tqdm
 from pipeline import __version__
 from pipeline.errors import RigError, UserError, interrupt_word, os_error
 from pipeline.io import hold_signals, library_versions
+from pipeline.model.params import Control, Operator, RigDrop, RigStep, RigTrial
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
 from pipeline.rig.locks import PortLock
@@ -40,28 +41,36 @@ COLUMN_UNITS = {"seq": "frame sequence number (mod 256)", "tick": "control perio
                 "t_host_s": "host receive time since the command was acknowledged [s]"}
 
 
+# the schema's defaults (pipeline/model/params.py), the one place they are written
+_STEP, _TRIAL, _DROP, _OPERATOR, _CONTROL = RigStep(), RigTrial(), RigDrop(), Operator(), Control()
+
+
 @dataclass(frozen=True)
 class Request:
-    """What to capture; the fields a kind does not use are ignored."""
+    """What to capture; the fields a kind does not use are ignored.
+
+    An omitted field takes the schema's default (``rig.step``, ``rig.trial``, ``rig.drop``,
+    ``virtual_rig.operator``, ``control``); the stages pass the composed parameters' values.
+    """
 
     kind: str
     duration_s: float
-    motor: int = 2                 # step
-    volts: float = 6.0             # step [V]
-    pre_s: float = 1.0             # step: 0 V lead-in [s]
-    law: str = "smc"               # trial
-    allocation: str = "equal_torque"
-    weight: float = 0.5
-    gains: tuple[float, ...] = ()  # trial: the law's slots of PROTOCOL.md
-    window_deg: float = 10.0       # trial start window [deg]
-    hold_deg: float = 90.0         # virtual operator: where to hold the rod [deg]
-    jitter_deg: float = 0.5        # virtual operator: scatter of the hold angle [deg]
-    release_ms: int = 1000         # virtual operator, drop: hold time before letting go [ms]
+    motor: int = _STEP.motor                 # step
+    volts: float = _STEP.volts               # step [V]
+    pre_s: float = _STEP.pre_s               # step: 0 V lead-in [s]
+    law: str = _TRIAL.controller             # trial
+    allocation: str = _CONTROL.allocation
+    weight: float = _CONTROL.weight
+    gains: tuple[float, ...] = ()            # trial: the law's slots of PROTOCOL.md (controller.GAIN_SLOTS)
+    window_deg: float = _TRIAL.window_deg    # trial start window [deg]
+    hold_deg: float = _DROP.hold_deg         # virtual operator: where to hold the rod [deg]
+    jitter_deg: float = _OPERATOR.jitter_deg  # virtual operator: scatter of the hold angle [deg]
+    release_ms: int = _OPERATOR.release_ms   # virtual operator, drop: hold time before letting go [ms]
     arm_timeout_s: float = 60.0    # trial: give up if the rod is not held still by then (rig time)
-    estimator: str = "fd"          # trial: fd | kalman | kalman_model (protocol v2)
+    estimator: str = _CONTROL.estimator      # trial: fd | kalman | kalman_model (protocol v2)
     est_flags: int = 0             # trial: dead zone, law on the estimate, friction, thdd source
     est_gains: tuple[float, float, float] = (0.0, 0.0, 0.0)  # trial: steady-state gain K
-    lp_a: float = 1.0              # trial: fd low-pass coefficient (1 = raw differences)
+    lp_a: float = _CONTROL.fd_lowpass_a      # trial: fd low-pass coefficient (1 = raw differences)
 
     def __post_init__(self) -> None:
         if self.kind not in KINDS:

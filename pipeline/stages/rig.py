@@ -15,11 +15,10 @@ from typing import Any, Iterator
 from pipeline.stages import common
 from pipeline.control.controller import gains_of
 from pipeline.errors import EXIT_OK, EXIT_RIG, RigError, UserError, interrupt_code
-from pipeline.model.params import ALLOCATIONS, CONTROLLERS
+from pipeline.model.params import ALLOCATIONS, CONTROLLERS, ENGINES
 from pipeline.io import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
-ENGINES = ("python", "firmware")    # pipeline.vrig.serve.ENGINES (imported lazily)
 TRANSPORTS = ("socket", "pty")      # pipeline.vrig.transport.TRANSPORTS: socket on any OS, pty on POSIX
 
 

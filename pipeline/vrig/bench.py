@@ -79,14 +79,7 @@ def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
     design = params_from_dict(design_data) if design_data is not None else nominal
     truth = nominal.truth()
     operator = vr.operator
-    rate = design.control.rate_hz
-    if rate != int(rate):
-        raise UserError(f"control.rate_hz = {rate}: the rig's rate is a whole number of Hz")
-    se = design.sensor
-    cfg = RigConfig(rig_id=vr.rig_id, rate_hz=int(rate), adc_bits=se.adc_bits,
-                    rad_per_count=float(np.float32(se.rad_per_count)),
-                    upright_counts=float(np.float32(se.upright_counts)),
-                    v_max=design.motor.v_max, pwm_max=design.motor.pwm_max)
+    cfg = RigConfig.from_params(design, vr.rig_id)
     faults = vr.faults
     if faults.firmware:
         cfg = dataclasses.replace(cfg, fw=tuple(int(x) for x in faults.firmware.split(".")))

@@ -14,31 +14,53 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 
 from pipeline.control.controller import NCS, control_vector, controller_reset, controller_update, with_slot_gains
 from pipeline.control.voltage import volts_to_pwm
 from pipeline.errors import UserError
-from pipeline.model.params import Params
+from pipeline.model.params import Params, VirtualRigSettings
 from pipeline.rig import calrecord
 from pipeline.rig import protocol as P
 
 
+def built_in(design: Params) -> dict[str, Any]:
+    """What a firmware built from ``design`` has compiled in: rate, ADC, calibration and drive.
+
+    The values of ``generated_params.h`` (:mod:`pipeline.rig.firmware_header`): the schema's
+    ``Sensor.rad_per_count`` and ``upright_counts`` as the float32 the firmware holds.
+    """
+    rate = design.control.rate_hz
+    if rate != int(rate):
+        raise UserError(f"control.rate_hz = {rate}: the rig's rate is a whole number of Hz")
+    se = design.sensor
+    return {"rate_hz": int(rate), "adc_bits": se.adc_bits, "rad_per_count": float(np.float32(se.rad_per_count)),
+            "upright_counts": float(np.float32(se.upright_counts)), "v_max": design.motor.v_max,
+            "pwm_max": design.motor.pwm_max}
+
+
+_NOMINAL = built_in(Params())     # the schema's defaults, for RigConfig()
+
+
 @dataclass(frozen=True)
 class RigConfig:
-    """What a rig has compiled in: identity, calibration, rate and maxima."""
+    """What a rig has compiled in: identity, calibration, rate and maxima.
 
-    rig_id: str = "VRIG-01"
+    Rate, ADC, calibration and drive are the parameters' (:meth:`from_params`; the defaults:
+    the schema's); the maxima and mode thresholds mirror ``firmware/rwp/rig_config.h``.
+    """
+
+    rig_id: str = VirtualRigSettings().rig_id
     fw: tuple[int, int, int] = P.FIRMWARE_VERSION
     protocol: int = P.PROTOCOL_VERSION
-    rate_hz: int = 500
-    adc_bits: int = 10
-    rad_per_count: float = 2 * math.pi * 3 / 1024
-    upright_counts: float = 512.0
-    v_max: float = 12.0
-    pwm_max: int = 255
+    rate_hz: int = _NOMINAL["rate_hz"]
+    adc_bits: int = _NOMINAL["adc_bits"]
+    rad_per_count: float = _NOMINAL["rad_per_count"]
+    upright_counts: float = _NOMINAL["upright_counts"]
+    v_max: float = _NOMINAL["v_max"]
+    pwm_max: int = _NOMINAL["pwm_max"]
     window_max_deg: float = 30.0
     duration_max_ms: int = 60000
     watchdog_ms: int = 500
@@ -46,6 +68,11 @@ class RigConfig:
     still_ms: int = 500
     still_counts: int = 1
     release_counts: int = 2
+
+    @classmethod
+    def from_params(cls, design: Params, rig_id: str) -> "RigConfig":
+        """The rig a firmware built from ``design`` is (:func:`built_in`), named ``rig_id``."""
+        return cls(rig_id=rig_id, **built_in(design))
 
     def hello(self, cal: tuple[int, float, float] | None = None) -> P.HelloReply:
         """The handshake; ``cal`` = ``(cal_source, rad_per_count, upright_counts)`` in force."""

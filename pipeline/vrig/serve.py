@@ -23,9 +23,8 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from pipeline.errors import UserError
+from pipeline.model.params import ENGINES, params_from_dict
 from pipeline.vrig.transport import DEFAULT_TRANSPORT
-
-ENGINES = ("python", "firmware")
 
 # Design-model keys the host sends in every TRIAL (PROTOCOL.md): the firmware follows them
 # whatever it was built with. Prefixes of dotted keys. The LQR's weights travel as the gain the
@@ -37,8 +36,6 @@ SENT_IN_TRIAL = ("control.pd.", "control.smc.", "control.pid.", "control.lqr.", 
 
 def engine_of(data: Mapping[str, Any]) -> str:
     """The virtual rig's engine params.yaml chooses (``rig.engine``, checked by the schema)."""
-    from pipeline.model.params import params_from_dict
-
     return params_from_dict(data).rig.engine
 
 
