@@ -17,6 +17,7 @@ from identical values.
 """
 
 import argparse
+import dataclasses
 import json
 import math
 import random
@@ -255,7 +256,7 @@ def period_cases(params, p: dict, rng: random.Random) -> list:
     seqs, up, rpc = adc_sequences(params, p, rng)
     k_kal = [p[f"K_kalman{i}"] for i in range(3)]
     k_mod = [p[f"K_model{i}"] for i in range(3)]
-    lp = f32(1.0 - math.exp(-2 * math.pi * 40.0 * p["Ts"]))  # a 40 Hz low-pass
+    lp = f32(dataclasses.replace(params.control, fd_cutoff_hz=40.0).fd_lowpass_a)  # a 40 Hz low-pass
     estimators = [("fd", 0, [0.0] * 3, 1.0, "model"), ("fd", 0, [0.0] * 3, lp, "estimate"),
                   ("kalman", 0, k_kal, 1.0, "model"), ("kalman", 3, k_kal, 1.0, "estimate"),
                   ("kalman_model", 7, k_mod, 1.0, "model"), ("kalman_model", 7, k_mod, 1.0, "estimate"),

@@ -19,7 +19,7 @@ from pipeline.control.allocation import CODES as ALLOC_CODES
 from pipeline.control.allocation import allocate
 from pipeline.control.laws import friction_hat, lqr_law, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
 from pipeline.control.voltage import torque_to_volts, volts_to_pwm
-from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Control, Params
+from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Control, Params, Rest
 from pipeline.errors import UserError
 
 # Controller vector layout.
@@ -173,9 +173,8 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[Q_CAL], c[C0_CAL] = se.rad_per_count, se.upright_counts
     rest = co.rest
     c[REST_ON] = 1.0 if rest.enabled and sim.sensing == "adc" else 0.0
-    c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * se.rad_per_count, REST_FAR_COUNTS * se.rad_per_count
+    scale_rest_zone(c, rest, se.rad_per_count)
     c[REST_ENTER], c[REST_EXIT], c[REST_RATE] = rest.enter_periods, rest.exit_periods, rest.max_rate
-    c[REST_OFFSET] = rest.max_offset_counts * se.rad_per_count
     c[REST_BLOCK], c[REST_FLICKER] = rest.flicker_periods, rest.flicker_max
     if kalman is not None:
         c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
@@ -189,6 +188,17 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     elif co.estimator != "fd" and sim.sensing == "adc":
         raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c
+
+
+def scale_rest_zone(c: np.ndarray, rest: Rest, rad_per_count: float) -> None:
+    """Set the rest zone's half-widths in ``c`` [rad] for a calibration of ``rad_per_count`` [rad/count].
+
+    The upright code, two codes away and the law's largest offset from the code's centre, in
+    counts (``REST_HALF_COUNTS``, ``REST_FAR_COUNTS``, ``rest.max_offset_counts``) times the
+    calibration: the design model's, or the rig's in force (the firmware's ``ctrl_rest_scale``).
+    """
+    c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * rad_per_count, REST_FAR_COUNTS * rad_per_count
+    c[REST_OFFSET] = rest.max_offset_counts * rad_per_count
 
 
 @kernel

@@ -307,8 +307,7 @@ class VirtualFirmware:
         model, as the firmware's are compiled in); its kind, flags, gain and low-pass come
         from the TRIAL (protocol v2); the rest's code widths from the calibration in force.
         """
-        from pipeline.control.controller import (GAIN0, GAIN3, LP_A, REST_FAR, REST_FAR_COUNTS, REST_HALF,
-                                                 REST_HALF_COUNTS, REST_OFFSET)
+        from pipeline.control.controller import GAIN0, GAIN3, LP_A, scale_rest_zone
 
         co = self.design.control
         kind, flags, k, lp_a = est
@@ -337,9 +336,7 @@ class VirtualFirmware:
         c[LP_A] = lp_a
         # the rest's codes are the calibration in force (rig.cpp cmd_trial ctrl_rest_scale),
         # not the design model's: a pot of other turns has other codes
-        rpc = self.cal[1]
-        c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * rpc, REST_FAR_COUNTS * rpc
-        c[REST_OFFSET] = co.rest.max_offset_counts * rpc
+        scale_rest_zone(c, co.rest, self.cal[1])
         return c
 
     # ------------------------------------------------------------------ control period
