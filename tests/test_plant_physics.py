@@ -108,3 +108,23 @@ def test_stuck_rod_breaks_away_when_torque_exceeds_coulomb(params):
     """At rest beyond the dead band gravity exceeds Cc and the rod must slide."""
     res = drop(params, 170.0, duration=0.5)   # 10 deg from hanging: G sin(10 deg) = 0.034 > Cc
     assert abs(res.theta[-1] - res.theta[0]) > math.radians(1.0)
+
+
+@pytest.mark.parametrize("model", ["lagrange", "paper"])
+def test_the_plant_the_controller_and_the_estimator_read_eq1_alike(model):
+    # one reading of eq. 1 (Plant.wheel_inertias, Plant.rod_constants) for the simulated plant, the
+    # controller's design model and the estimator's known input
+    from pipeline.control import controller as C
+    from pipeline.estimate.models import rod_inertias
+    from pipeline.model.linear import rod_constants
+
+    params = with_overrides(f"sim.model={model}")
+    pl = params.plant
+    pv, c = plant_vector(params), C.control_vector(params, "pd")
+    f1, f2, i_rod = rod_inertias(params)
+    assert (pv[plant.K1], pv[plant.K2]) == (c[C.C1] / pl.J1, c[C.C2] / pl.J2) == (f1, f2)
+    assert (pv[plant.I_ROD], pv[plant.K1], pv[plant.K2]) == rod_constants(params)
+    # the estimator's I_eq - c1 - c2 is the plant's I_rod (m_p l^2/12 for paper) to float64 rounding
+    assert i_rod == pytest.approx(pv[plant.I_ROD], rel=1e-14)
+    want = (pl.m1 * pl.r1**2 / 2 + pl.m1 * pl.l**2 / 4 if model == "paper" else pl.m1 * pl.r1**2 / 2)
+    assert c[C.C1] == pytest.approx(want, rel=1e-15)   # J1, or Io1 = J1 + m1 l^2/4 (docs/model.md 2.2)

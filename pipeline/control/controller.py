@@ -154,7 +154,7 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[INTEG_MAX] = co.pid.integ_max
     c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT], c[CQ_HAT] = pl.G, pl.I_eq, fr.Cv, fr.Cc, fr.Cq
     c[J1_HAT], c[J2_HAT] = pl.J1, pl.J2
-    c[C1], c[C2] = (pl.J1, pl.J2) if sim.model == "lagrange" else (pl.Io1, pl.Io2)
+    c[C1], c[C2] = pl.wheel_inertias(sim.model)
     c[RAKT1] = c[RAKT2] = mo.Ra / mo.Kt
     c[KV1_HAT] = c[KV2_HAT] = mo.Kv
     c[VLAW] = 1.0 if co.voltage_law == "full" else 0.0

@@ -106,7 +106,7 @@ def torque_chain(params: Params, lin: Linearisation) -> tuple[np.ndarray, np.nda
     from pipeline.control.allocation import CODES, allocate
 
     pl, mo, co = params.plant, params.motor, params.control
-    c1, c2 = (pl.J1, pl.J2) if lin.model == "lagrange" else (pl.Io1, pl.Io2)
+    c1, c2 = pl.wheel_inertias(lin.model)
     add, bdd, d1, d2 = allocate(1.0, c1, c2, CODES[co.allocation], co.weight)   # per unit of u
     thdd_x = np.zeros(4)
     thdd_u = 0.0

@@ -126,7 +126,7 @@ def rod_inertias(params: Params) -> tuple[float, float, float]:
     in the ``paper`` reading; docs/model.md sections 2 and 5).
     """
     pl = params.plant
-    c1, c2 = (pl.J1, pl.J2) if params.sim.model == "lagrange" else (pl.Io1, pl.Io2)
+    c1, c2 = pl.wheel_inertias(params.sim.model)
     return c1 / pl.J1, c2 / pl.J2, pl.I_eq - c1 - c2
 
 

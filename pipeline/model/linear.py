@@ -77,13 +77,7 @@ class Linearisation:
 
 def rod_constants(params: Params, model: str | None = None) -> tuple[float, float, float]:
     """``(I_rod, k1, k2)`` of docs/model.md section 2.3 for ``model`` (default ``sim.model``)."""
-    pl = params.plant
-    model = model or params.sim.model
-    if model == "lagrange":
-        return pl.I_arm, 1.0, 1.0
-    if model == "paper":
-        return pl.mp * pl.l**2 / 12, pl.Io1 / pl.J1, pl.Io2 / pl.J2
-    raise ValueError(f"unknown model {model!r}")
+    return params.plant.rod_constants(model or params.sim.model)
 
 
 def linearise(params: Params, *, model: str | None = None,

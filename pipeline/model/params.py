@@ -114,6 +114,30 @@ class Plant:
         """Gravity torque amplitude ``(m1 - m2) g l / 2`` [N m]."""
         return (self.m1 - self.m2) * self.g * self.l / 2
 
+    def wheel_inertias(self, model: str) -> tuple[float, float]:
+        """``(c1, c2)``: what eq. 1 multiplies the wheels' accelerations by [kg m^2].
+
+        ``(J1, J2)`` in the ``lagrange`` model, ``(Io1, Io2)`` in the ``paper`` reading
+        (eq. 1 as printed; docs/model.md section 2.2).
+        """
+        if model == "lagrange":
+            return self.J1, self.J2
+        if model == "paper":
+            return self.Io1, self.Io2
+        raise ValueError(f"unknown model {model!r}")
+
+    def rod_constants(self, model: str) -> tuple[float, float, float]:
+        """``(I_rod, k1, k2)`` of ``I_rod thdd = G sin - T_fr - k1 T1 - k2 T2`` (docs/model.md section 2.3).
+
+        ``(I_arm, 1, 1)`` in the ``lagrange`` model, ``(m_p l^2/12, Io1/J1, Io2/J2)`` in the
+        ``paper`` reading.
+        """
+        if model == "lagrange":
+            return self.I_arm, 1.0, 1.0
+        if model == "paper":
+            return self.mp * self.l**2 / 12, self.Io1 / self.J1, self.Io2 / self.J2
+        raise ValueError(f"unknown model {model!r}")
+
 
 @section
 class Friction:

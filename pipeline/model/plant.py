@@ -54,12 +54,8 @@ def plant_vector(params: Params, model: str | None = None, wheels: str = "free")
     p = np.zeros(NP)
     if wheels == "locked":
         p[I_ROD], p[K1], p[K2] = pl.I_eq, 0.0, 0.0
-    elif model == "lagrange":
-        p[I_ROD], p[K1], p[K2] = pl.I_arm, 1.0, 1.0
-    elif model == "paper":
-        p[I_ROD], p[K1], p[K2] = pl.mp * pl.l**2 / 12, pl.Io1 / pl.J1, pl.Io2 / pl.J2
     else:
-        raise ValueError(f"unknown model {model!r}")
+        p[I_ROD], p[K1], p[K2] = pl.rod_constants(model)
     p[G], p[CV], p[CC], p[J1], p[J2] = pl.G, fr.Cv, fr.Cc, pl.J1, pl.J2
     p[KT1], p[KV1], p[RA1], p[B1] = mo.Kt, mo.Kv, mo.Ra, mo.b
     p[KT2], p[KV2], p[RA2], p[B2] = mo.Kt, mo.Kv, mo.Ra, mo.b
