@@ -22,6 +22,7 @@ import numpy as np
 from pipeline.errors import UserError
 from pipeline import recording as schema
 from pipeline.io import sidecar_path
+from pipeline.model.params import pot_rad_per_count
 from pipeline.recording import (HOST_CLOCK_FIELDS, SIDECAR_NUMBERS, Recording, check_sidecar,  # noqa: F401
                                 from_frame, without_host_clock)
 
@@ -75,7 +76,7 @@ def angle_quantum(theta_rad: np.ndarray, meta: dict[str, Any]) -> float:
     if "counts_per_rev" in meta and meta["counts_per_rev"]:     # incremental encoder
         return 2 * math.pi / float(meta["counts_per_rev"])
     if "adc_bits" in meta and "pot_turns" in meta:
-        return 2 * math.pi * float(meta["pot_turns"]) / 2.0 ** float(meta["adc_bits"])
+        return pot_rad_per_count(float(meta["pot_turns"]), float(meta["adc_bits"]))
     values = np.unique(theta_rad)
     if values.size < 2 or values.size > theta_rad.size / 4:
         return 0.0

@@ -190,8 +190,16 @@ class Sensor:
 
     @property
     def rad_per_count(self) -> float:
-        """ADC step in rod angle [rad]: the pot's travel over the ADC's codes."""
-        return 2 * math.pi * self.pot_turns / 2**self.adc_bits
+        """ADC step in rod angle [rad]: the pot's travel over the ADC's codes (:func:`pot_rad_per_count`)."""
+        return pot_rad_per_count(self.pot_turns, self.adc_bits)
+
+
+def pot_rad_per_count(pot_turns: float, adc_bits: float) -> float:
+    """Rod angle per ADC code [rad] of a ``pot_turns``-turn pot on an ``adc_bits``-bit ADC: ``2 pi turns / 2^bits``.
+
+    The one formula, for the schema's sensor and for a recording's sidecar alike.
+    """
+    return 2 * math.pi * pot_turns / 2.0**adc_bits
 
 
 @section
