@@ -70,7 +70,7 @@ def _f32(x: float) -> np.float32:
 def test_header_python_model_and_schema_agree_on_the_inertia_and_the_adc_step(i_arm_fit, pot_turns, adc_bits):
     from pipeline.control import controller as C
     from pipeline.model import plant as PL
-    from pipeline.vrig.bench import spec_from_dict
+    from pipeline.vrig.python_firmware import RigConfig
 
     sets = [f"plant.I_arm_fit={i_arm_fit}", f"sensor.pot_turns={pot_turns}", f"sensor.adc_bits={adc_bits}",
             f"sensor.upright_counts={2 ** (adc_bits - 1)}", "control.fd_cutoff_hz=40.0"]
@@ -108,8 +108,8 @@ def test_header_python_model_and_schema_agree_on_the_inertia_and_the_adc_step(i_
     assert p[PL.I_ROD] == pl.I_arm == pl.I_eq - pl.J1 - pl.J2
     assert (p[PL.ADC_Q], p[PL.ADC_NCODES]) == (se.rad_per_count, 2.0**adc_bits)
 
-    # the virtual bench's firmware: the calibration the compiled firmware has, float32
-    cfg = spec_from_dict(data).cfg
+    # the virtual bench's firmware (the bench builds it so): the calibration the compiled firmware has, float32
+    cfg = RigConfig.from_params(params, params.virtual_rig.rig_id)
     assert (cfg.adc_bits, cfg.rad_per_count) == (adc_bits, float(_f32(se.rad_per_count)))
 
 

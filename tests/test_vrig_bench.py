@@ -128,15 +128,16 @@ def test_the_firmware_engine_finds_a_checkouts_build_from_any_install(tmp_path, 
 
 def test_the_engines_are_the_schemas_in_the_bench_and_the_command_line():
     import argparse
+    import importlib
     import typing
 
+    from pipeline import cli
     from pipeline.model.params import ENGINES, Rig
-    from pipeline.stages import rig as stage
     from pipeline.vrig import serve
 
     assert typing.get_args(Rig.__pydantic_fields__["engine"].annotation) == ENGINES == serve.ENGINES
     sub = argparse.ArgumentParser().add_subparsers()
-    stage.register(sub)
+    importlib.import_module(cli.COMMANDS["rig"][0]).register(sub)   # the module of `rwp rig`
     rig = next(a for a in sub.choices["rig"]._actions if isinstance(a, argparse._SubParsersAction))
     sim = rig.choices["sim"]
     assert tuple(next(a.choices for a in sim._actions if a.dest == "engine")) == ENGINES
