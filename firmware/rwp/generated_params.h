@@ -87,5 +87,22 @@
 #define GEN_GAIN_PID_FEEDFORWARD 3
 #define GEN_GAIN_LQR_K_THETA 0
 #define GEN_GAIN_LQR_K_THETA_DOT 1
+/* TRIAL codes (pipeline/rig/protocol.py, PROTOCOL.md): law, allocation, estimator, thdd
+ * source; the firmware's enums are held to them at compile time (rig.cpp). */
+#define GEN_CODE_LAW_PD 0
+#define GEN_CODE_LAW_SMC 1
+#define GEN_CODE_LAW_PID 2
+#define GEN_CODE_LAW_LQR 3
+#define GEN_CODE_ALLOC_EQUAL_TORQUE 0
+#define GEN_CODE_ALLOC_EQUAL_ACCEL 1
+#define GEN_CODE_ALLOC_WEIGHTED 2
+#define GEN_CODE_ALLOC_WHEEL1 3
+#define GEN_CODE_ALLOC_WHEEL2 4
+#define GEN_CODE_EST_FD 0
+#define GEN_CODE_EST_KALMAN 1
+#define GEN_CODE_EST_KALMAN_MODEL 2
+#define GEN_CODE_THDD_MODEL 0
+#define GEN_CODE_THDD_ESTIMATE 1
+#define GEN_CODE_THDD_ZERO 2
 
 #endif

@@ -136,6 +136,7 @@ def render_header(data: Mapping[str, Any]) -> str:
         *_rest_lines(params),
         "",
         *_gain_slot_lines(),
+        *_code_lines(),
         "",
         "#endif",
         "",
@@ -163,6 +164,16 @@ def _rest_lines(params: Params) -> list[str]:
         f"#define GEN_REST_HALF_COUNTS {_f32(REST_HALF_COUNTS)}",
         f"#define GEN_REST_FAR_COUNTS {_f32(REST_FAR_COUNTS)}",
     ]
+
+
+def _code_lines() -> list[str]:
+    """The TRIAL's codes (:mod:`pipeline.rig.protocol`), for the firmware's enums to be checked against."""
+    from pipeline.rig import protocol as P
+
+    tables = (("LAW", P.LAWS), ("ALLOC", P.ALLOCATIONS), ("EST", P.ESTIMATORS), ("THDD", P.THDD_SOURCES))
+    return ["/* TRIAL codes (pipeline/rig/protocol.py, PROTOCOL.md): law, allocation, estimator, thdd",
+            " * source; the firmware's enums are held to them at compile time (rig.cpp). */",
+            *[f"#define GEN_CODE_{kind}_{name.upper()} {i}" for kind, names in tables for i, name in enumerate(names)]]
 
 
 def _gain_slot_lines() -> list[str]:

@@ -151,6 +151,16 @@ static uint8_t cmd_step(Rig *r, const MsgStep *m)
 }
 
 static_assert(sizeof(MsgTrial::g) == sizeof(LawConfig::g), "a TRIAL carries every gain slot (GEN_GAIN_SLOTS)");
+// the TRIAL's codes as the host sends them (generated_params.h from pipeline/rig/protocol.py)
+static_assert(LAW_PD == GEN_CODE_LAW_PD && LAW_SMC == GEN_CODE_LAW_SMC && LAW_PID == GEN_CODE_LAW_PID &&
+                  LAW_LQR == GEN_CODE_LAW_LQR, "law codes differ from the host's");
+static_assert(ALLOC_EQUAL_TORQUE == GEN_CODE_ALLOC_EQUAL_TORQUE && ALLOC_EQUAL_ACCEL == GEN_CODE_ALLOC_EQUAL_ACCEL &&
+                  ALLOC_WEIGHTED == GEN_CODE_ALLOC_WEIGHTED && ALLOC_WHEEL1 == GEN_CODE_ALLOC_WHEEL1 &&
+                  ALLOC_WHEEL2 == GEN_CODE_ALLOC_WHEEL2, "allocation codes differ from the host's");
+static_assert(EST_FD == GEN_CODE_EST_FD && EST_KALMAN == GEN_CODE_EST_KALMAN &&
+                  EST_KALMAN_MODEL == GEN_CODE_EST_KALMAN_MODEL, "estimator codes differ from the host's");
+static_assert(THDD_MODEL == GEN_CODE_THDD_MODEL && THDD_ESTIMATE == GEN_CODE_THDD_ESTIMATE &&
+                  THDD_ZERO == GEN_CODE_THDD_ZERO, "thdd source codes differ from the host's");
 
 static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
 {
