@@ -139,8 +139,9 @@ def test_the_engines_are_the_schemas_in_the_bench_and_the_command_line():
     sub = argparse.ArgumentParser().add_subparsers()
     importlib.import_module(cli.COMMANDS["rig"][0]).register(sub)   # the module of `rwp rig`
     rig = next(a for a in sub.choices["rig"]._actions if isinstance(a, argparse._SubParsersAction))
-    sim = rig.choices["sim"]
-    assert tuple(next(a.choices for a in sim._actions if a.dest == "engine")) == ENGINES
+    for what in ("sim", "calibrate", "check"):
+        parser = rig.choices[what]
+        assert tuple(next(a.choices for a in parser._actions if a.dest == "engine")) == ENGINES, what
 
 
 def test_the_virtual_rigs_built_in_calibration_is_the_schemas_in_float32():

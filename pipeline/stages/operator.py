@@ -27,6 +27,8 @@ def uno_name(vid: int | None, pid: int | None) -> str | None:
 
 def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
     """Add ``calibrate`` and ``check`` to ``rwp rig``."""
+    from pipeline.model.params import ENGINES
+
     for name, text in (("calibrate", "store the pot's calibration in the rig (EEPROM), guided"),
                        ("check", "check the rig before use: motors, relays, ADC noise, link, firmware")):
         p = rig.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
@@ -34,7 +36,7 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
         p.add_argument("--speed", type=speed_type, default=0.0, metavar="N|max",
                        help="virtual rig pace (default max)")
         p.add_argument("--seed", type=int, help="virtual rig seed")
-        p.add_argument("--engine", choices=("python", "firmware"), help="virtual rig engine (default rig.engine)")
+        p.add_argument("--engine", choices=ENGINES, help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter")
         common.add_progress_arg(p, "live readout")
         if name == "calibrate":
