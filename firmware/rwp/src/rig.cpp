@@ -150,17 +150,29 @@ static uint8_t cmd_step(Rig *r, const MsgStep *m)
     return ACK_OK;
 }
 
+static_assert(sizeof(MsgTrial::g) == sizeof(LawConfig::g), "a TRIAL carries every gain slot (GEN_GAIN_SLOTS)");
+// the TRIAL's codes as the host sends them (generated_params.h from pipeline/rig/protocol.py)
+static_assert(LAW_PD == GEN_CODE_LAW_PD && LAW_SMC == GEN_CODE_LAW_SMC && LAW_PID == GEN_CODE_LAW_PID &&
+                  LAW_LQR == GEN_CODE_LAW_LQR, "law codes differ from the host's");
+static_assert(ALLOC_EQUAL_TORQUE == GEN_CODE_ALLOC_EQUAL_TORQUE && ALLOC_EQUAL_ACCEL == GEN_CODE_ALLOC_EQUAL_ACCEL &&
+                  ALLOC_WEIGHTED == GEN_CODE_ALLOC_WEIGHTED && ALLOC_WHEEL1 == GEN_CODE_ALLOC_WHEEL1 &&
+                  ALLOC_WHEEL2 == GEN_CODE_ALLOC_WHEEL2, "allocation codes differ from the host's");
+static_assert(EST_FD == GEN_CODE_EST_FD && EST_KALMAN == GEN_CODE_EST_KALMAN &&
+                  EST_KALMAN_MODEL == GEN_CODE_EST_KALMAN_MODEL, "estimator codes differ from the host's");
+static_assert(THDD_MODEL == GEN_CODE_THDD_MODEL && THDD_ESTIMATE == GEN_CODE_THDD_ESTIMATE &&
+                  THDD_ZERO == GEN_CODE_THDD_ZERO, "thdd source codes differ from the host's");
+
 static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
 {
     if (m->law > LAW_LQR || m->allocation > ALLOC_WHEEL2) return ACK_BAD_VALUE;
     if (!finitef_(m->weight) || !finitef_(m->window_deg)) return ACK_BAD_VALUE;
-    for (uint8_t i = 0; i < 4; i++) {
+    for (uint8_t i = 0; i < GEN_GAIN_SLOTS; i++) {
         if (!finitef_(m->g[i])) return ACK_BAD_VALUE;
     }
     if (m->allocation == ALLOC_WEIGHTED && (m->weight < 0.0f || m->weight > 1.0f)) {
         return ACK_BAD_VALUE;
     }
-    if (m->law == LAW_SMC && !(m->g[2] > 0.0f)) return ACK_BAD_VALUE;  // delta
+    if (m->law == LAW_SMC && !(m->g[GEN_GAIN_SMC_DELTA] > 0.0f)) return ACK_BAD_VALUE;
     if (!(m->window_deg > 0.0f)) return ACK_BAD_VALUE;
     if (m->estimator > EST_KALMAN_MODEL) return ACK_BAD_VALUE;
     if ((m->est_flags & ~EST_FLAGS_KNOWN) ||
@@ -180,7 +192,7 @@ static uint8_t cmd_trial(Rig *r, const MsgTrial *m)
     r->law.law = m->law;
     r->law.alloc = m->allocation;
     r->law.weight = m->weight;
-    for (uint8_t i = 0; i < 4; i++) r->law.g[i] = m->g[i];
+    for (uint8_t i = 0; i < GEN_GAIN_SLOTS; i++) r->law.g[i] = m->g[i];
     r->window_rad = m->window_deg * DEG_TO_RAD_F;
     r->estc.kind = m->estimator;
     r->estc.flags = m->est_flags;
