@@ -727,6 +727,71 @@ stages:
     outs:
       - data/processed/sim/tuned
 
+  simulate_rig_norest:   # the rig's sensing: the tuned gains and estimator with the rest mode off (the tune had it on)
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --set control.rest.enabled=false --out-dir data/processed/sim/norest
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - sim
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+    outs:
+      - data/processed/sim/norest
+
   # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
   # measured angle at the control rate by the trials' own metric code (pipeline/sim/measured_trials.py)
   simulate_as_trial_published:
@@ -848,6 +913,132 @@ stages:
       - virtual_rig.operator
     outs:
       - data/processed/sim_as_trial/tuned:
+          cache: false
+
+  simulate_as_trial_paper:   # the paper's gains with the tuned estimator (sim/paper), scored as the trials
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_paper.yaml
+      --out-dir data/processed/sim_as_trial/paper
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pid_paper.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/sim_as_trial/paper:
+          cache: false
+
+  simulate_as_trial_norest:   # sim_as_trial/tuned with the rest mode off
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --set control.rest.enabled=false --out-dir data/processed/sim_as_trial/norest
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/identified.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - sim
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/sim_as_trial/norest:
           cache: false
 
   # the retuned laws on the previous fit's model (params.yaml report.previous_fit): the report's
@@ -1094,6 +1285,98 @@ stages:
       - data/raw/pipeline/trial/tuned_${item.law}
       - data/processed/trial/tuned_${item.law}
       - data/processed/trial/tuned_${item.law}.json:
+          cache: false
+
+  trial_norest:   # trial_tuned with the rest mode off: what the rest mode alone buys on the rig
+    matrix:
+      law: [smc, pd, pid]
+    cmd: >-
+      rwp trial --controller ${item.law} --label norest --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_tuned.yaml
+      --raw-dir data/raw/pipeline/trial/norest_${item.law}
+      --processed-dir data/processed/trial/norest_${item.law}
+      --set control.rest.enabled=false --out data/processed/trial/norest_${item.law}.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/${item.law}_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/stages/trial.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
+      - pipeline/yamlio.py
+    params:
+      - rig.port
+      - rig.engine
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward   # the tuned file sets the law's gains and estimator
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - sim.dt
+      - sim.settle_band_deg
+      - sim.recovery_s
+    outs:
+      - data/raw/pipeline/trial/norest_${item.law}
+      - data/processed/trial/norest_${item.law}
+      - data/processed/trial/norest_${item.law}.json:
           cache: false
 
   # ---- ours, not the paper's: the identified plant exported, and an LQR law designed on it ---
@@ -1609,7 +1892,10 @@ stages:
       - data/processed/sim/published
       - data/processed/sim/paper
       - data/processed/sim/tuned
+      - data/processed/sim/norest
       - data/processed/sim_as_trial/published
+      - data/processed/sim_as_trial/paper
+      - data/processed/sim_as_trial/norest
       - data/processed/sim_as_trial/tuned
       - data/processed/trial/published_smc.json
       - data/processed/trial/published_pd.json
@@ -1623,6 +1909,12 @@ stages:
       - data/processed/trial/tuned_smc
       - data/processed/trial/tuned_pd
       - data/processed/trial/tuned_pid
+      - data/processed/trial/norest_smc.json
+      - data/processed/trial/norest_pd.json
+      - data/processed/trial/norest_pid.json
+      - data/processed/trial/norest_smc
+      - data/processed/trial/norest_pd
+      - data/processed/trial/norest_pid
       - data/processed/tune/pd_tuned.yaml
       - data/processed/tune/smc_tuned.yaml
       - data/processed/tune/pid_tuned.yaml

@@ -17,6 +17,7 @@ import yaml
 
 from pipeline.io import RESULT_DIGITS, STDERR_DIGITS
 from pipeline.model import evidence as errata
+from pipeline.report.build import FIGURE_SETS
 from pipeline.report.loaders import SET_SHORT
 from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
 from tests import inprocess
@@ -69,8 +70,10 @@ def test_tables_agree_with_metrics_json(report, kind, table, keys):
     prefix = "sim" if kind == "simulation" else "trial"
     checked = 0
     for set_name, by_law in metrics.items():
+        if kind == "trial" and set_name not in FIGURE_SETS:
+            continue                  # the trials' tables show the sets the text draws (the rest: paired tables)
         for law, m in by_law.items():
-            row = (ROW_NAME[law], f"{prefix}, {SET_SHORT[set_name]}")
+            row = (ROW_NAME[law], _source(law, f"{prefix}, {SET_SHORT[set_name]}"))
             for key in keys:
                 col = _label(key)
                 assert csv.loc[row, col] == pytest.approx(m[key], rel=1e-12)
@@ -85,6 +88,11 @@ def test_tables_agree_with_metrics_json(report, kind, table, keys):
     for law in ("smc", "pd", "pid"):
         for key in keys:
             assert csv.loc[(ROW_NAME[law], PUBLISHED_LABEL), _label(key)] == PUBLISHED[law][key]
+
+
+def _source(law: str, label: str) -> str:
+    """A table's source label for ``law``: the PID's "paper gains" are ours (the paper publishes none)."""
+    return label.replace("paper gains", "our gains") if law == "pid" else label
 
 
 def _label(key: str) -> str:
@@ -106,43 +114,69 @@ def test_metrics_json_carries_the_stage_outputs(report):
             assert m["itae"] == src["metrics"]["itae"]
 
 
-def test_sim_vs_trial_difference_uses_the_standard_error_of_the_means(report):
-    """Each z is (trial - sim) / sqrt(s_sim^2/n_sim + s_trial^2/n_trial) of the two stages' summaries."""
-    import math
+def _runs(path: Path, key: str = "repeats") -> list[dict]:
+    return json.loads(path.read_text())[key]
 
-    from pipeline.report.stats import RESOLVE_Z
+
+def test_the_laws_are_compared_paired_not_as_independent_means(report):
+    """The report's SMC-PD comparison is the paired t on the repeats' differences (df = n - 1), not Welch's."""
+    from scipy import stats as st
+
+    laws = json.loads((report / "metrics.json").read_text())["paired"]["laws"]["trial"]["published"]
+    smc = _runs(PROC / "trial" / "published_smc.json")
+    pd_ = _runs(PROC / "trial" / "published_pd.json")
+    assert [r["seed"] for r in smc] == [r["seed"] for r in pd_]          # the design pairs: same seeds, starts
+    assert [r["theta0_deg"] for r in smc] == [r["theta0_deg"] for r in pd_]
+    a, b = [r["iae"] for r in smc], [r["iae"] for r in pd_]
+    c = laws["smc-pd:iae"]
+    # written at STDERR_DIGITS significant digits: half a unit of the last is at most 5e-4 of the value
+    rel = 0.5 * 10.0 ** (1 - STDERR_DIGITS)
+    assert c["df"] == len(a) - 1 and c["mean"] == pytest.approx(np.mean(np.subtract(b, a)), rel=rel)
+    assert c["p_t"] == pytest.approx(st.ttest_rel(b, a).pvalue, rel=rel)
+    welch = st.ttest_ind(b, a, equal_var=False).pvalue
+    assert abs(c["p_t"] - welch) > rel * welch          # an unpaired test would give another p
+
+
+def test_sim_vs_trial_is_compared_at_the_same_start_one_test_per_group(report):
+    """Each difference is the trials' mean against the simulation's line in the start code, at the
+    trials' starts; V_alpha and V_beta (equal under equal-torque allocation) count once."""
+    from pipeline.report import stats
+    from pipeline.report.paired import start_code
 
     agreement = json.loads((report / "metrics.json").read_text())["trial_agreement"]
-    table = pd.read_csv(report / "tables" / "agreement_sim_vs_trial.csv")
-    n = 0
+    q = 1.0546875          # one code of the 3-turn pot on the 10-bit ADC [deg]
+    assert agreement
     for set_name, a in agreement.items():
-        diffs = []
-        for law, by_key in a["by_law"].items():
-            sim = json.loads((PROC / "sim_as_trial" / set_name / f"{law}.json").read_text())["summary"]
-            trial = json.loads((PROC / "trial" / f"{set_name}_{law}.json").read_text())["summary"]
-            for key, v in by_key.items():
-                se = math.sqrt(sim[key]["std"] ** 2 / sim[key]["n"] + trial[key]["std"] ** 2 / trial[key]["n"])
-                z = (trial[key]["mean"] - sim[key]["mean"]) / se
-                # z is a statistic, written at STDERR_DIGITS significant digits: half a unit of the
-                # last of them is at most 5e-4 of it (leading digit 1)
-                assert v["z"] == pytest.approx(z, rel=0.5 * 10.0 ** (1 - STDERR_DIGITS))
-                assert v["differs"] == (abs(z) > RESOLVE_Z)
-                diffs.append(v["diff"])
-                n += 1
-        assert a["sign_test"]["positive"] == sum(d > 0 for d in diffs)
-    assert n == len(table) >= 2 * 3 * 3        # two sets, three laws, at least IAE, ITAE and RMS(V)
-    # and the trials' Tables 1-2 carry the simulated trials beside the trials
-    t1 = pd.read_csv(report / "tables" / "table1_trial.csv")
-    assert any(str(s).startswith("sim as trial") for s in t1["Source"])
+        assert a["family"] == 6 and {r["group"] for r in a["rows"]} == {"angle error", "voltage"}
+        for r in a["rows"]:
+            sim = _runs(PROC / "sim_as_trial" / set_name / f"{r['law']}.json")
+            tri = _runs(PROC / "trial" / f"{set_name}_{r['law']}.json")
+
+            def value(run):
+                return run["iae"] if r["metric"] == "iae" else 0.5 * (run["rms_v_alpha"] + run["rms_v_beta"])
+
+            adj = stats.start_adjusted([start_code(x["theta0_deg"], q) * q for x in sim], [value(x) for x in sim],
+                                       [start_code(x["theta0_deg"], q) * q for x in tri], [value(x) for x in tri])
+            # the stage outputs are written at RESULT_DIGITS: the difference within that of its terms
+            assert r["diff"] == pytest.approx(adj.diff, abs=10.0 ** (2 - RESULT_DIGITS))
+            assert r["df"] == len(sim) - 2
 
 
-def test_summary_opens_the_report_and_says_the_trials_are_virtual(report):
+def test_the_report_reads_as_a_paper_citing_the_reproduced_one(report):
     md = (report / "report.md").read_text()
     heads = re.findall(r"^## (.+)$", md, flags=re.M)
-    assert heads[0] == "Summary" and heads[-1] == "Conclusions"
-    first = md.split("## Summary", 1)[1].split("\n\n", 2)[1]
-    assert "virtual rig" in first
-    assert not re.search(r"\bexperimental\b", md.split("## Sources")[0])
+    assert heads[:3] == ["Abstract", "Methods", "Results"]
+    assert heads.index("Discussion and limitations") < heads.index("Conclusions") < heads.index("References")
+    title_page = md.split("## Abstract", 1)[0]
+    assert "Trentin" in title_page and "Inverted Pendulum Nonlinear Controllers Using Two Reaction Wheels" in title_page
+    assert "virtual rig" in title_page and "../shared" not in md
+    abstract = md.split("## Abstract", 1)[1].split("\n## ", 1)[0].strip()
+    sentences = re.split(r"(?<=\.)\s+(?=[A-Z])", abstract)
+    assert len(sentences) == 5, sentences
+    assert "SMC" in sentences[0] and "paired" in sentences[0]       # the main finding first
+    discussion = md.split("## Discussion and limitations", 1)[1]
+    assert discussion.lstrip().startswith("1. *An in-model test.*")   # the in-model test first
+    assert not re.search(r"\bexperimental\b", title_page)
 
 
 def test_identification_table_has_the_virtual_rigs_truth(report):
@@ -163,13 +197,18 @@ def test_html_is_self_contained_and_shows_every_figure(report):
     srcs = re.findall(r'<img alt="[^"]*" src="([^"]+)"', html)
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
     pngs = sorted((report / "figures").glob("*.png"))
-    assert len(srcs) == len(pngs)
+    md = (report / "report.md").read_text()
+    apart = md.split("### Figures not in the text", 1)[1].split("\n## ", 1)[0] if "not in the text" in md else ""
+    shown = [p for p in pngs if f"]({p.relative_to(report).as_posix()})" in md]
+    # every figure is in the text or named where it is; none twice
+    assert len(srcs) == len(shown) and all(p in shown or p.name in apart for p in pngs)
     for png in pngs:
         # the print copies live apart from the PNGs (DVC's plots folder holds the PNGs only)
         assert (report / "figures_pdf" / f"{png.stem}.pdf").exists(), f"{png.name}: no PDF for the PNG"
     for tex in (report / "tables").glob("*.tex"):
         assert r"\toprule" in tex.read_text() and tex.with_suffix(".csv").exists()
-    for section in ("Sources", "Model readings", "Control design", "Results in trials", "Firmware"):
+    for section in ("Sources", "Model readings", "The tuning cost", "The laws compared in pairs",
+                    "What each change bought", "Simulation against the trials, at the same start", "Firmware"):
         assert section in html
 
 

@@ -10,34 +10,79 @@ import pytest
 from pipeline.report import findings, refit, stats
 
 
-def test_difference_of_means_uses_each_mean_standard_error():
-    # 3 trials against 32 simulations: the trials' own spread dominates, divided by sqrt(3)
-    d = stats.difference(1.37, 0.27, 32, 1.78, 0.23, 3)
-    assert d.se == pytest.approx(math.sqrt(0.27 ** 2 / 32 + 0.23 ** 2 / 3), rel=1e-12)
-    assert d.z == pytest.approx(0.41 / d.se) and d.resolved
+def test_paired_difference_matches_scipys_paired_t_and_states_its_df():
+    from scipy import stats as st
+
+    a, b = [3.532, 2.889, 3.567], [3.766, 3.083, 3.970]       # the SMC and the PID, three repeats each
+    p = stats.paired(a, b)
+    ref = st.ttest_rel(b, a)
+    assert p.df == 2 and p.t == pytest.approx(ref.statistic, rel=1e-12) and p.p_t == pytest.approx(ref.pvalue)
+    q = st.t.ppf(0.975, 2)
+    assert (p.ci_low, p.ci_high) == pytest.approx((p.mean - q * p.se, p.mean + q * p.se), rel=1e-12)
+    # all three pairs one way: 2 of the 8 sign patterns are as extreme, the least 3 pairs allow
+    assert p.p_flip == pytest.approx(0.25) and p.p_floor == pytest.approx(0.25) and not p.resolved
+    assert stats.pairs_for_exact() == 6            # 2 / 2^6 = 0.031 < 0.05 <= 2 / 2^5
 
 
-def test_sign_test_flags_eleven_of_twelve_as_a_bias_and_six_of_twelve_not():
-    assert stats.sign_test([1.0] * 11 + [-1.0])["biased"]          # p = 0.0063
-    assert not stats.sign_test([1.0] * 6 + [-1.0] * 6)["biased"]
-    assert stats.sign_test([])["n"] == 0
+def test_sign_flip_p_counts_the_patterns_as_extreme_as_the_observed_one():
+    # the 8 signed sums of (1, 2, 3) have |sum| 6, 4, 2, 0, 0, 2, 4, 6: as extreme as 6 (all one way) 2 of
+    # 8; as extreme as |1 - 2 + 3| = 2, 6 of 8
+    assert stats.sign_flip_p([1.0, 2.0, 3.0])[0] == pytest.approx(2 / 8)
+    assert stats.sign_flip_p([1.0, -2.0, 3.0])[0] == pytest.approx(6 / 8)
+    big = np.linspace(0.5, 1.5, 40)                        # every pair one way: p at the Monte Carlo floor
+    p, how = stats.sign_flip_p(big)
+    assert p == pytest.approx(1 / (stats.SIGN_FLIP_DRAWS + 1)) and "Monte Carlo" in how
 
 
-def test_repeats_to_resolve_puts_the_difference_beyond_two_standard_errors():
-    diff, sa, sb = 0.23, 0.5, 0.4
-    n = stats.repeats_to_resolve(diff, sa, sb)
-    se = lambda k: math.sqrt((sa ** 2 + sb ** 2) / k)  # noqa: E731
-    assert diff > stats.RESOLVE_Z * se(n) and diff <= stats.RESOLVE_Z * se(n - 1)
-    assert stats.repeats_to_resolve(0.0, 1.0, 1.0) is None
+def test_paired_design_resolves_what_an_unpaired_test_on_the_same_data_cannot():
+    """The runs share a start whose spread dwarfs the laws' difference: only the pairing sees it."""
+    from scipy import stats as st
+
+    rng = np.random.default_rng(3)
+    start = rng.normal(0.0, 1.0, 8)                  # each run's own start effect, shared by both laws
+    a = 3.0 + start + rng.normal(0, 0.02, 8)
+    b = a + 0.1 + rng.normal(0, 0.02, 8)
+    assert st.ttest_ind(b, a, equal_var=False).pvalue > 0.5          # unpaired: nothing
+    p = stats.paired(a, b)
+    assert p.resolved and p.df == 7 and p.p_flip == pytest.approx(2 / 2 ** 8)
 
 
-def test_ranking_is_unresolved_when_means_are_within_their_errors():
-    means = {"smc": {"iae": 3.4, "iae_std": 0.4, "repeats": 3}, "pd": {"iae": 3.6, "iae_std": 0.7, "repeats": 3},
-             "pid": {"iae": 9.0, "iae_std": 0.5, "repeats": 3}}
-    r = stats.ranking(means, "iae")
-    assert r["order"] == ["smc", "pd", "pid"] and not r["resolved"]
-    assert not r["pairs"][0]["resolved"] and r["pairs"][1]["resolved"]
-    assert r["pairs"][0]["repeats_needed"] > 3
+def test_pairs_for_power_reach_the_power_in_a_seeded_monte_carlo():
+    effect, sd = 0.35, 0.46
+    n = stats.paired_n_for_power(effect, sd)
+    rng = np.random.default_rng(11)
+    draws = 20000
+
+    def rejected(k: int) -> float:
+        from scipy import stats as st
+
+        d = rng.normal(effect, sd, (draws, k))
+        t = d.mean(axis=1) / (d.std(axis=1, ddof=1) / math.sqrt(k))
+        return float(np.mean(np.abs(t) > st.t.ppf(1 - stats.ALPHA / 2, k - 1)))
+
+    # 20000 draws: the rate's standard error is sqrt(0.8 * 0.2 / 20000) = 0.0028; 4 of them
+    assert rejected(n) >= stats.POWER - 4 * 0.0028
+    assert rejected(n - 1) < stats.POWER + 4 * 0.0028
+    assert stats.paired_n_for_power(0.0, sd) is None
+
+
+def test_the_comparison_at_the_same_start_removes_a_start_confound():
+    """Trials that start higher, on the simulation's own line, differ unadjusted but not at the same start."""
+    rng = np.random.default_rng(5)
+    xs = rng.normal(5.0, 0.5, 32)
+    ys = 1.0 + 0.6 * xs + rng.normal(0, 0.05, 32)
+    xt = np.array([5.27, 5.27, 6.33])
+    yt = 1.0 + 0.6 * xt
+    adj = stats.start_adjusted(xs, ys, xt, yt)
+    assert adj.df == 30 and adj.unadjusted > 5 * adj.se        # the raw difference is the start's
+    assert abs(adj.t) < 2.0 and adj.slope == pytest.approx(0.6, abs=0.05)
+    off = stats.start_adjusted(xs, ys, xt, yt + 0.5)
+    assert off.diff == pytest.approx(0.5 + adj.diff) and off.p < 0.001
+
+
+def test_holm_adjusts_step_down():
+    assert stats.holm([0.01, 0.04, 0.03]) == pytest.approx([0.03, 0.06, 0.06])
+    assert stats.holm([0.5]) == [0.5]
 
 
 def test_settling_band_is_never_narrower_than_one_code():
@@ -72,25 +117,22 @@ def test_refit_of_a_rebuilt_rig_flags_a_significant_change_and_advises_retuning(
     assert not refit.advice(same, ctrl)[0]
 
 
-def test_summary_degrades_without_the_newer_stages_keys():
-    """No verdicts, no after-recovery metrics: those lines are absent, the rest is written."""
+def test_findings_degrade_without_the_newer_stages_keys():
+    """No verdicts, no after-recovery metrics: those keys are absent, the rest is computed."""
     base = {law: {"iae": v, "iae_std": 0.3, "itae": v, "itae_std": 0.3, "rms_v_alpha": 5.0, "rms_v_beta": 5.0,
                   "overshoot_deg": 3.9, "overshoot_deg_std": 0.6, "repeats": 3}
             for law, v in (("smc", 3.4), ("pd", 3.6), ("pid", 3.5))}
     f = findings.findings(trials={}, trial_m={"published": base}, sim_m={}, as_m={}, agreement={}, ident=None,
                           fits={"friction": {}, "motor": None}, source_kind="virtual rig", rig_id="VRIG-01")
-    text = findings.summary(f, {"published": "paper gains"})
-    assert "virtual rig VRIG-01" in text and "not resolved" in text
-    assert "verdict" not in text.lower() and "after recovery" not in text.lower()
+    assert "verdicts" not in f and "after_recovery" not in f and f["overshoot_deg"]["smc"]["mean"] == 3.9
+    assert "ranking" not in f        # the laws are ranked paired (pipeline.report.paired), not from means
     with_new = {law: {**m, "relay_switches_per_s": 12.5, "rms_v_after_recovery": 1.2, "upright_code_frac": 0.8}
                 for law, m in base.items()}
     f2 = findings.findings(trials={}, trial_m={"published": with_new}, sim_m={}, as_m={}, agreement={},
                            ident=None, fits={"friction": {"verdict": "misfit", "verdict_reason": "drag"}},
                            source_kind="hardware", rig_id="UNO-1")
-    text2 = findings.summary(f2, {"published": "paper gains"})
-    assert "misfit" in text2 and "relay switches 12.5/s" in text2 and "80%" in text2
-    assert "hardware rig UNO-1" in text2
-    assert "After recovery" in findings.conclusions(f2, {"published": "paper gains"})
+    assert f2["verdicts"]["friction"]["verdict"] == "misfit"
+    assert f2["after_recovery"]["published"]["smc"]["relay_switches_per_s"] == 12.5
 
 
 def test_html_keeps_captions_with_their_figure_and_table_but_not_with_the_next_paragraph():

@@ -256,28 +256,36 @@ def _kind(trials, raw_metas: Mapping[str, Path]) -> tuple[str, str]:
     return "virtual rig", ""
 
 
-def _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids, previous) -> tuple[str, list[Path], list]:
-    """Truth (virtual rig) or previous fit (hardware) beside the identified values, and the fit figures."""
+def _ident_rows(fits: Mapping[str, Any], evidence, kind_word: str, previous) -> tuple[list, bool, bool]:
+    """The identification table's rows (against the truth, or the previous fit), and which it is against."""
     from pipeline.report import identification
-    from pipeline.report.fit_table import identification_section
 
-    friction = read_json(args.friction) if args.friction else None
-    motor = read_json(args.motor) if args.motor else None
-    fit_figs = copy_figures(args.fit_figures, None, fig_dir, "rwp fit figures, the fit_figures stage")
-    identification_section(args.friction, args.motor, fit_figs, tab_dir, out)
-    _identified_tex(tab_dir)
+    friction, motor = fits.get("friction"), fits.get("motor")
     truth = None
     if kind_word == "virtual rig" and evidence.truth is not None:
         truth = identification.truth_values(evidence.truth, wheels=(friction or {}).get("wheels", "free"),
                                             wheel=int((motor or {}).get("wheel", 2)))
     prev = identification.fitted(previous.get("friction"), previous.get("motor")) if any(previous.values()) else None
-    rows = identification.table_rows(friction, motor, truth, prev)
-    what = ("the virtual rig's truth, z = (identified − truth) / stderr" if truth is not None else
+    return identification.table_rows(friction, motor, truth, prev), truth is not None, prev is not None
+
+
+def _identification(args, R, fig_dir, tab_dir, out, ids) -> tuple[str, list[Path]]:
+    """Truth (virtual rig) or previous fit (hardware) beside the identified values, and the fit figures."""
+    from pipeline.report import identification
+    from pipeline.report.fit_table import identification_section
+
+    kind_word = R["kind_word"]
+    friction, motor = R["fits"]["friction"], R["fits"]["motor"]
+    fit_figs = copy_figures(args.fit_figures, None, fig_dir, "rwp fit figures, the fit_figures stage")
+    identification_section(args.friction, args.motor, fit_figs, tab_dir, out)
+    _identified_tex(tab_dir)
+    rows, truth, prev = R["ident_rows"], R["ident_truth"], R["ident_prev"]
+    what = ("the virtual rig's truth, z = (identified − truth) / stderr" if truth else
             "the previous fit, z = (new − previous) / sqrt(stderr² + previous stderr²)" if prev else
             "no truth on hardware; z not computed")
     cap = f"Identification against {what}; the paper's values for reference only. Source: " + \
         _cite(ids, "fit:friction", "fit:motor", "prev:friction", "prev:motor")
-    md = ["## Identification", "", identification.write_table(rows, cap, tab_dir)]
+    md = ["### Identification", "", identification.write_table(rows, cap, tab_dir)]
     notes = []
     if friction:
         notes.append(f"Friction: {md_text(friction['n_drops'])} drop test(s), wheels {md_text(friction['wheels'])} "
@@ -313,7 +321,7 @@ def _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids, previ
         band = identification.step_band_figure(motor, frame, fig_dir / "motor_step_band", kind_word)
         figs += band
         md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})")
-    return "\n".join(md), figs, rows
+    return "\n".join(md), figs
 
 
 def _previous_fit(args, raw) -> dict[str, Path | None]:
@@ -355,170 +363,218 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any],
-           prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
-    """Write the whole report under ``out``; returns the figure count and how report.pdf was made
-    (None: not made)."""
-    sims, trials, evidence = inp["sims"], inp["trials"], inp["evidence"]
+def compute(args: argparse.Namespace, inp: dict[str, Any], prev_paths: Mapping[str, Path | None]) -> dict[str, Any]:
+    """Every number the report shows, from the loaded inputs: nothing is drawn or written here.
+
+    Returns the results by name: the sets' metrics (``sim_m``, ``trial_m``, ``as_m``), the paired
+    comparisons (``pairs``, ``steps``, ``power``), simulation against the trials at the same start
+    (``agree``), the paper's claims (``claims``) and the headline findings (``found``).
+    """
+    from pipeline.report import claims as claims_mod
+    from pipeline.report import findings as fnd
+    from pipeline.report import paired, stats
+    from pipeline.report.loaders import add_settling
+    from pipeline.report.tables import PUBLISHED
+
+    sims, trials, as_sets, evidence = inp["sims"], inp["trials"], inp["as_trial"], inp["evidence"]
     values = evidence.values
-    fig_dir, tab_dir = out / "figures", out / "tables"
     raw_metas = {Path(p).name.removesuffix(".meta.json"): Path(p) for p in args.raw_meta}
     kind_word, rig_id = _kind(trials, raw_metas)
-    previous = {k: read_json(v) if v else None for k, v in prev_paths.items()}
-    params_note = f"{md_code(args.params)} (sha256 `{sha256(args.params)[:12]}`)" + "".join(
-        f", overrides {md_code(p)}" for p in args.overrides_files)
-    prov_md, ids = _sources_table(raw_metas, sims, trials, inp["as_trial"], params_note,
-                                  {"friction": args.friction, "motor": args.motor}, prev_paths)
-    body: list[str] = [prov_md]
-    body.append(sections.unpublished_section(evidence, tab_dir))
-    figs: list[Path] = []
-    ident_rows = None
     fits = {"friction": read_json(args.friction) if args.friction else None,
             "motor": read_json(args.motor) if args.motor else None}
+    previous = {k: read_json(v) if v else None for k, v in prev_paths.items()}
+    quantum_deg = float(np.degrees(values["sensor.rad_per_count"]))
+    noise = float((fits["friction"] or {}).get("adc_noise_counts", values["sensor.noise_counts"]))
+    band = stats.settle_band_deg(quantum_deg, noise)
+    sim_m = {name: sim_metrics(ss) for name, ss in sims.items()}
+    for name, ss in sims.items():
+        add_settling(sim_m[name], {law: [df] for law, df in ss.runs.items()}, band)
+    trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
+    for name, ts in trials.items():
+        add_settling(trial_m[name], ts.recordings, band)
+    as_m = {name: trial_metrics(ts) for name, ts in as_sets.items()}
+    ident_rows, ident_truth, ident_prev = (_ident_rows(fits, evidence, kind_word, previous)
+                                           if args.friction or args.motor else (None, False, False))
+    pairs = {"trial": paired.law_pairs(trials), "sim": paired.law_pairs(as_sets)}
+    power = paired.power(as_sets, PUBLISHED)
+    found = fnd.findings(trials=trials, trial_m=trial_m, sim_m=sim_m, as_m=as_m, agreement={},
+                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id,
+                         smoothed=inp["smoothed"])
+    R = {"kind_word": kind_word, "rig_id": rig_id, "fits": fits, "previous": previous, "values": values,
+         "quantum_deg": quantum_deg, "noise_counts": noise, "band": band, "sim_m": sim_m, "trial_m": trial_m,
+         "as_m": as_m, "ident_rows": ident_rows, "ident_truth": ident_truth, "ident_prev": ident_prev,
+         "pairs": pairs, "power": power, "steps": paired.steps(as_sets, trials),
+         "agree": paired.sim_vs_trial(as_sets, trials, quantum_deg), "found": found,
+         "hold_deg": float(evidence.operator.get("trial_hold_deg", values["sim.theta0_deg"])),
+         "jitter_deg": float(evidence.operator.get("jitter_deg", 0.0)), "raw_metas": raw_metas,
+         "n_as_trial": next((len(r.get("repeats") or []) for ts in as_sets.values() for r in ts.results.values()),
+                            None),
+         "power_smc_pd": next((r["pairs_needed"] for r in power if (r["better"], r["worse"], r["index"])
+                               == ("smc", "pd", "iae")), None),
+         "params_note": f"{md_code(args.params)} (sha256 `{sha256(args.params)[:12]}`)" + "".join(
+             f", overrides {md_code(p)}" for p in args.overrides_files)}
+    R["claims"] = claims_mod.claims(trial_m=trial_m, sim_m=sim_m, trial_pairs=pairs["trial"],
+                                    sim_pairs=pairs["sim"], sliding=found.get("sliding") or {}, trials=trials,
+                                    quantum_deg=quantum_deg)
+    return R
+
+
+FIGURE_SETS = ("published", "tuned")   # the trial sets whose Figs. 5-8 the report draws (the others: tables)
+
+
+def _results_tables(R: Mapping[str, Any], ids: Mapping[str, str], tab_dir: Path) -> list[str]:
+    """Tables 1-2 (the trials beside the simulated trials in the text; every simulation set in tables/)."""
+    sim_cite = _cite(ids, *[f"sim:{n}" for n in R["sim_m"]])
+    sim_sources = {f"sim, {SET_SHORT[name]}": m for name, m in R["sim_m"].items()}
+    for t in ("table1", "table2"):      # the simulation's tables: reports/tables only
+        tables.write_table(t, sim_sources, f"simulation (true angle). Source: {sim_cite}", tab_dir, f"{t}_simulation")
+    body: list[str] = []
+    trial_sources = {}
+    for name in FIGURE_SETS:
+        if name in R["trial_m"]:
+            trial_sources[f"trial, {SET_SHORT[name]}"] = R["trial_m"][name]
+        if name in R["as_m"]:
+            trial_sources[f"sim as trial, {SET_SHORT[name]}"] = R["as_m"][name]
+    if trial_sources:
+        cite = _cite(ids, *[f"trial:{n}" for n in FIGURE_SETS], *[f"as:{n}" for n in FIGURE_SETS])
+        body += ["### Tables 1 and 2", "",
+                 f"As the paper's came from its experiment: the measured (ADC) angle and the PWM voltages, mean ± "
+                 f"standard deviation over the runs (3 trials, {R['n_as_trial']} simulated trials). Settling: the "
+                 f"last time |θ| leaves {R['band']:.2f} deg (one code plus 2 noise sigmas). Every set, and the "
+                 "simulations on the true angle: tables/table1_*.csv, table2_*.csv.", ""]
+        frames = [tables.write_table(t, trial_sources, f"{R['kind_word']} trials and simulated trials. Source: "
+                                     f"{cite}", tab_dir, f"{t}_trial")[0] for t in ("table1", "table2")]
+        both = frames[0].merge(frames[1], on=["Controller", "Source"], how="left")
+        body += [tables.write_frame(both, f"Tables 1 and 2 of the paper, ours beside its values: performance "
+                                    f"indices and RMS voltages, {R['kind_word']} trials and simulated trials. "
+                                    f"Source: {cite}", tab_dir, "tables12_trial"), ""]
+    sections.after_recovery_section(R["trial_m"], R["as_m"], tab_dir)     # tables/after_recovery.*
+    return body
+
+
+def _unpublished_words(md: str) -> str:
+    """What the paper leaves open, in one line: the values are in the methods, the table in tables/."""
+    n = sum(ln.startswith("|") for ln in md.splitlines()) - 2
+    return (f"### What the paper leaves open\n\n{n} values the paper does not publish (the SMC's boundary layer, "
+            "the PID's gains and clamp, the controller rate, the rate estimate, the allocation, the pot's turns, "
+            "the upright code, the initial angle, the indices' units, the record length), each with the value "
+            "used here and why: tables/unpublished_parameters.csv.\n")
+
+
+def _firmware_words(md: str) -> str:
+    """The firmware section's text, its tables left to ``tables/firmware_timing.*`` (the page budget)."""
+    lines = [ln for ln in md.replace("## Firmware", "### Firmware", 1).splitlines() if not ln.startswith("|")]
+    return "\n".join(lines + ["", "Cycles per law and estimator: tables/firmware_timing.csv.", ""])
+
+
+def _without_images(md: list[str], stems: tuple[str, ...]) -> list[str]:
+    """``md`` (as :func:`_images` writes it: image, blank, caption, blank) without the images named ``stems*``."""
+    out, skip = [], 0
+    for line in md:
+        if skip:
+            skip -= 1
+            continue
+        if line.startswith("![") and line[2:].startswith(stems):
+            skip = 3
+            continue
+        out.append(line)
+    return out
+
+
+def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any],
+           prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
+    """Write the whole report under ``out`` (:func:`compute`, then each section presented); returns the
+    figure count and how report.pdf was made (None: not made)."""
+    from pipeline.report import errata, inference_md, lqr, paper
+
+    R = compute(args, inp, prev_paths)
+    sims, trials = inp["sims"], inp["trials"]
+    fig_dir, tab_dir = out / "figures", out / "tables"
+    kind_word = R["kind_word"]
+    prov_md, ids = _sources_table(R["raw_metas"], sims, trials, inp["as_trial"], R["params_note"],
+                                  {"friction": args.friction, "motor": args.motor}, prev_paths)
+    formula, cost_md = inference_md.cost_section(inp["tunes"], tab_dir)
+    results: list[str] = ["## Results", ""]
+    figs: list[Path] = []
     if args.friction or args.motor:
-        ident_md, ident_figs, ident_rows = _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids,
-                                                           previous)
-        body.append(ident_md)
+        ident_md, ident_figs = _identification(args, R, fig_dir, tab_dir, out, ids)
+        # the step fit's figure is the band figure's upper panel: reports/figures only
+        results.append("\n".join(_without_images(ident_md.split("\n"), ("motor_step_fit",))))
         figs += ident_figs
-    refit_md, refit = "", {}
-    if any(previous.values()):
+    refit = {}
+    if any(R["previous"].values()):
         from pipeline.report import refit as refit_mod
 
-        refit_md, refit = refit_mod.section(fits, previous, sims, args.previous_sim_dir, tab_dir, ids)
-        body.append(refit_md)
+        refit_md, refit = refit_mod.section(R["fits"], R["previous"], sims, args.previous_sim_dir, tab_dir, ids)
+        results.append(refit_md)
+    results.append(inference_md.claims_section(R["claims"], tab_dir))
+    results += _results_tables(R, ids, tab_dir)
+    results.append(inference_md.laws_section(R["pairs"]["trial"], R["pairs"]["sim"], R["power"], tab_dir))
+    results.append(inference_md.steps_section(R["steps"], tab_dir))
+    results.append(inference_md.sim_vs_trial_section(R["agree"], tab_dir))
+    if "ideal" in sims:
+        sim_figs = figures.fig5_angle(sims["ideal"].runs, "", fig_dir / "fig5_angle_simulation")
+        sim_figs += figures.fig6_voltage(sims["ideal"].runs, "alpha", "", fig_dir / "fig6a_v_alpha_simulation",
+                                         inset_s=0.5)
+        sim_figs += figures.fig6_voltage(sims["ideal"].runs, "beta", "", fig_dir / "fig6b_v_beta_simulation",
+                                         inset_s=0.5)
+        # drawn for reports/figures, not in the text: the paper's Figs. 5-6 are experimental, and the
+        # simulation's curves are in Figs. 7-8 beside the trials
+        figs += sim_figs
+    for name in FIGURE_SETS:
+        if name in trials:
+            tf, tf_md = _trial_figures(trials[name], sims, fig_dir, out, ids, kind_word, inp["smoothed"].get(name))
+            if name != "published":          # the retuned set's voltages: reports/figures (the page budget)
+                tf_md = _without_images(tf_md, ("fig6a_", "fig6b_"))
+            results += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
+            figs += tf
+    if trials:
+        sections.comparison_section(R["sim_m"], R["trial_m"], tab_dir)          # tables/comparison_tuned_vs_paper.*
+    lqr_md, lqr_metrics = lqr.section(args.lqr_dir, args.model_dir, args.sim_root, args.trial_dir,
+                                      args.as_trial_dir, tab_dir)
+    results.append(lqr_md)
 
-    from pipeline.report import errata
-
-    ev = evidence.errata
-    ev_figs = errata.momentum_figure(evidence.momentum, fig_dir / "errata_angular_momentum", "")
-    body.append(sections.errata_section(ev, _images(ev_figs, out, "the model, nominal parameters"), tab_dir,
-                                        values, inp["tunes"]))
+    ev = inp["evidence"].errata
+    ev_figs = errata.momentum_figure(inp["evidence"].momentum, fig_dir / "errata_angular_momentum", "")
     figs += ev_figs
-
     if (Path(args.estimate_figure) / "estimate_theta_dot.png").is_file():
         est_figs = copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
                                 "rwp estimate figure, the estimate_figure stage")
-        est_md = _images(est_figs, out, "simulated recordings, the rig's sensor")
+        est_md = ["The estimators' rates against the truth: reports/figures/estimate_theta_dot.png.", ""]
     else:
         est_figs, est_md = [], [f"No estimator figure (`rwp estimate figure --out-dir {args.estimate_figure}`, "
                                 "the estimate_figure stage).", ""]
         print(f"rwp: warning: {args.estimate_figure}: no estimate_theta_dot.png; the report goes without the "
               "estimator figure", file=sys.stderr)
-    body.append(sections.estimator_section(inp["evaluation"], est_md, tab_dir))
     figs += est_figs
-
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)
-    body.append(design_md)
-
-    # ---- Tables 1-2: simulation (every set), then trials (as the paper's were from experiment)
-    from pipeline.report import stats
-    from pipeline.report.loaders import add_settling
-
-    noise = float((fits["friction"] or {}).get("adc_noise_counts", values["sensor.noise_counts"]))
-    band = stats.settle_band_deg(np.degrees(values["sensor.rad_per_count"]), noise)
-    sim_m = {name: sim_metrics(ss) for name, ss in sims.items()}
-    for name, ss in sims.items():
-        add_settling(sim_m[name], {law: [df] for law, df in ss.runs.items()}, band)
-    settle_words = (f"Settling time: the last time |θ| leaves a band of {band:.2f} deg, one ADC code "
-                    f"({np.degrees(values['sensor.rad_per_count']):.2f} deg) plus {stats.NOISE_SIGMAS:g} noise sigmas "
-                    f"({noise:.2f} codes each, the drop fit's estimate); a 1-deg band is narrower than one code. "
-                    "A run that never enters it shows the record's end.")
-    sim_cite = _cite(ids, *[f"sim:{n}" for n in sims])
-    body += ["## Results in simulation", "",
-             f"Initial angle {values['sim.theta0_deg']:g} deg, {values['sim.duration']:g} s, the true angle. {settle_words}", ""]
-    sim_sources = {f"sim, {SET_SHORT[name]}": m for name, m in sim_m.items()}
-    for t in ("table1", "table2"):
-        body += [tables.write_table(t, sim_sources, f"simulation. Source: {sim_cite}", tab_dir,
-                                    f"{t}_simulation")[1], ""]
-    if "ideal" in sims:
-        ideal = sims["ideal"]
-        sim_figs = figures.fig5_angle(ideal.runs, "", fig_dir / "fig5_angle_simulation")
-        sim_figs += figures.fig6_voltage(ideal.runs, "alpha", "", fig_dir / "fig6a_v_alpha_simulation", inset_s=0.5)
-        sim_figs += figures.fig6_voltage(ideal.runs, "beta", "", fig_dir / "fig6b_v_beta_simulation", inset_s=0.5)
-        body += _images(sim_figs[:2], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing)")
-        body += _images(sim_figs[2:], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing; "
-                        "inset: the first 0.5 s)")
-        figs += sim_figs
-
-    trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
-    for name, ts in trials.items():
-        add_settling(trial_m[name], ts.recordings, band)
-    as_m = {name: trial_metrics(ts) for name, ts in inp["as_trial"].items()}
-    agreement: dict = {}
-    if trials:
-        body += [f"## Results in trials ({kind_word})", "",
-                 f"Tables 1 and 2 from the {kind_word} trials, as the paper's came from its experiment: the measured "
-                 "(ADC) angle and the PWM voltages, mean ± standard deviation over the repeats. A trial's angle reads "
-                 "zero anywhere inside the upright ADC code, so its ITAE misses the small parked residual that "
-                 f"dominates a simulation's. {settle_words}", ""]
-        trial_sources = {}
-        for name, m in trial_m.items():
-            trial_sources[f"trial, {SET_SHORT[name]}"] = m
-            if name in as_m:
-                trial_sources[f"sim as trial, {SET_SHORT[name]}"] = as_m[name]
-        cite = _cite(ids, *[f"trial:{n}" for n in trials], *[f"as:{n}" for n in as_m])
-        for t in ("table1", "table2"):
-            body += [tables.write_table(t, trial_sources, f"{kind_word} trials. Source: {cite}", tab_dir,
-                                        f"{t}_trial")[1], ""]
-        body.append(sections.ranking_section(trial_m, tab_dir))
-        body.append(sections.after_recovery_section(trial_m, as_m, tab_dir))
-        if as_m:
-            agree_md, agreement = sections.agreement_section(as_m, trial_m, inp["as_trial"], tab_dir)
-            body += ["### Simulation against the trials, scored alike", "", agree_md, ""]
-        for name, ts in trials.items():
-            tf, tf_md = _trial_figures(ts, sims, fig_dir, out, ids, kind_word, inp["smoothed"].get(name))
-            body += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
-            figs += tf
-        groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
-        groups.update({f"trial, {SET_SHORT[n]}": trial_m[n] for n in trials})
-        cmp_figs = figures.comparison_bars(groups, "", fig_dir / "comparison_tuned_vs_paper")
-        body += ["### Paper gains against retuned, simulation and trial", "",
-                 sections.comparison_section(sim_m, trial_m, tab_dir)] + _images(
-                     cmp_figs, out, _cite(ids, "sim:published", "sim:tuned", *[f"trial:{n}" for n in trials]))
-        figs += cmp_figs
-
-    from pipeline.report import lqr
-
-    lqr_md, lqr_metrics = lqr.section(args.lqr_dir, args.model_dir, args.sim_root, args.trial_dir,
-                                      args.as_trial_dir, tab_dir)
-    body.append(lqr_md)
-    body += ["", inp["firmware_md"]]
     sections.firmware_table(inp["firmware"], tab_dir)
-
-    from pipeline.report import findings as fnd
-
-    found = fnd.findings(trials=trials, trial_m=trial_m, sim_m=sim_m, as_m=as_m, agreement=agreement,
-                         ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id,
-                         smoothed=inp["smoothed"])
+    appendix = ["## Appendix", "", "Every table of this report, and those too long for it, is in `reports/tables/` "
+                "(CSV, Markdown, LaTeX).", "", prov_md.replace("## Sources", "### Sources", 1),
+                _unpublished_words(sections.unpublished_section(inp["evidence"], tab_dir)),
+                # the momentum figure shows what the evidence table says: reports/figures only
+                sections.errata_section(ev, [], tab_dir,
+                                        R["values"], inp["tunes"]).replace("## Model readings", "### Model readings"),
+                sections.estimator_section(inp["evaluation"], est_md, tab_dir).replace("## The velocity",
+                                                                                        "### The velocity"),
+                "### The tuning cost", "", cost_md, design_md, _firmware_words(inp["firmware_md"])]
+    shown = {ln.split("](", 1)[1].split(")", 1)[0] for part in results for ln in part.split("\n")
+             if ln.startswith("![")}
+    apart = sorted(p.name for p in figs if p.suffix == ".png" and p.relative_to(out).as_posix() not in shown)
+    if apart:
+        appendix += ["### Figures not in the text", "",
+                     "In `reports/figures/` (PNG; PDF in `reports/figures_pdf/`): " + ", ".join(apart) + ".", ""]
+    found = R["found"]
     if refit:
         found["refit"] = refit
-    md = ["# Two-reaction-wheel pendulum: identification, control and trials", "",
-          fnd.summary(found, SET_TITLE), *body, "", fnd.conclusions(found, SET_TITLE)]
-    from pipeline.report.headline import headline
-
-    write_json(out / "headline.json", headline(trial_m, ident_rows))     # DVC's metrics: a few numbers
-    write_json(out / "metrics.json", {"simulation": sim_m, "trial": trial_m, "simulated_trial": as_m,
-                                      "trial_agreement": agreement, "summary": found,
-                                      "settle_band_deg": band, "libraries": library_versions(),
-                                      # the fits beside the truth or the previous fit: `dvc metrics diff`
-                                      # shows what a re-fit changed
-                                      "identification": {r["parameter"]: {k: v for k, v in r.items()
-                                                                          if k != "parameter"}
-                                                         for r in ident_rows or []},
-                                      "errata": ev, "region_of_attraction": {
-                                          law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")}
-                                          for law, d in roa.items()},
-                                      **({"firmware": {law: {k: r[k] for k in (
-                                          "period_work_cycles_worst", "worst_fraction_at_500hz")}
-                                          for law, r in per_law(inp["firmware"]["rate_500hz"]).items()}}
-                                         if inp["firmware"] else {}),
-                                      **({"lqr": lqr_metrics} if lqr_metrics else {})})
+    md = [paper.title_page(R), paper.abstract(R), paper.methods(R, formula), *results,
+          paper.discussion(R), paper.conclusions(R, R["claims"]), paper.references(), *appendix]
+    _write_metrics(out, R, roa, inp["firmware"], lqr_metrics, ev)
     text = "\n".join(md)
     write_text(out / "report.md", text)
     from pipeline.report.html import render
 
-    with_toc = text.replace("\n## Sources", "\n**Contents**\n\n[TOC]\n\n## Sources", 1)
-    html_text = render(with_toc, out, "2-RWP report")
+    html_text = render(text, out, "2-RWP report")
     write_text(out / "report.html", html_text)
     how = None
     if not args.no_pdf:
@@ -527,6 +583,26 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
         how = write_pdf(out / "report.pdf", html_text, text, figs, tab_dir)
     _pdfs_apart(fig_dir, out / "figures_pdf")
     return len(figs) // 2, how
+
+
+def _write_metrics(out: Path, R: Mapping[str, Any], roa: Mapping, firmware, lqr_metrics, ev) -> None:
+    """``headline.json`` (DVC's metrics: a few numbers) and ``metrics.json`` (every number the tables show)."""
+    from pipeline.report.headline import headline
+
+    write_json(out / "headline.json", headline(R["trial_m"], R["ident_rows"]))
+    write_json(out / "metrics.json", {
+        "simulation": R["sim_m"], "trial": R["trial_m"], "simulated_trial": R["as_m"],
+        "paired": {"laws": R["pairs"], "steps": R["steps"], "power": R["power"]},
+        "trial_agreement": R["agree"], "claims": R["claims"], "summary": R["found"],
+        "settle_band_deg": R["band"], "libraries": library_versions(),
+        # the fits beside the truth or the previous fit: `dvc metrics diff` shows what a re-fit changed
+        "identification": {r["parameter"]: {k: v for k, v in r.items() if k != "parameter"}
+                           for r in R["ident_rows"] or []},
+        "errata": ev,
+        "region_of_attraction": {law: {k: d[k] for k in ("roa_deg", "physical_bound_deg")} for law, d in roa.items()},
+        **({"firmware": {law: {k: r[k] for k in ("period_work_cycles_worst", "worst_fraction_at_500hz")}
+                         for law, r in per_law(firmware["rate_500hz"]).items()}} if firmware else {}),
+        **({"lqr": lqr_metrics} if lqr_metrics else {})})
 
 
 def _pdfs_apart(fig_dir: Path, pdf_dir: Path) -> None:

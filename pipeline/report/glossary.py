@@ -2,7 +2,6 @@
 
 * :func:`unpublished_parameters`: every value the results depend on that the
   paper does not publish, with the value used (read from the parameters).
-* :func:`cost_terms`: the tuning cost's terms with definitions and units.
 * :func:`errata_table`: the paper's errata (equation, printed, correct, effect),
   the effect's numbers from the errata evidence.
 """
@@ -47,43 +46,12 @@ def unpublished_parameters(v: Mapping[str, Any], op: Mapping[str, Any],
     ]
 
 
-COST_TERMS = {
-    "itae_mean": ("mean ITAE over the draws", "deg s²"),
-    "itae_tail": ("mean of the worst 10 % of the draws' ITAE (CVaR)", "deg s²"),
-    "itae_worst": ("largest ITAE over the draws (reported, not weighted)", "deg s²"),
-    "rms_v_mean": ("mean over the draws of (RMS(V_alpha) + RMS(V_beta)) / 2", "V"),
-    "fell_fraction": ("share of draws whose rod passes 90 deg (its ITAE counted as fall_itae)", "-"),
-    "chatter": ("mean over the draws of max(0, share of control periods at ±12 V − sat_tol)", "-"),
-    "iae_mean": ("mean IAE over the draws (reported, not weighted)", "deg s"),
-    "robust_itae": ("w_mean itae_mean + w_tail itae_tail", "deg s²"),
-    "cost": ("J = robust_itae + w_v rms_v_mean + w_fall fell_fraction + w_chatter chatter + the after-recovery "
-             "terms", "deg s²"),
-    "standard_error": ("the cost's Monte Carlo standard error (the spread of its replicates)", "deg s²"),
-}
-WEIGHT_UNITS = {"itae_mean": "-", "itae_tail": "-", "rms_v": "deg s²/V", "fall": "deg s²", "fall_itae": "deg s²",
-                "chatter": "deg s²", "sat_tol": "-"}
 ESTIMATOR_TERMS = {
     "bias_psd": ("model-aided estimator: random-walk disturbance acceleration, power spectral density", "rad²/s⁵"),
     "edge_var_ratio": ("variance of the update when the angle leaves its ADC code, over step²/12", "-"),
     "jerk_psd": ("kinematic estimator: white jerk, power spectral density", "rad²/s⁵"),
     "accel_psd": ("model-aided estimator: white acceleration on the rate", "rad²/s³"),
 }
-
-
-def cost_terms(cost_keys: list[str], weights: Mapping[str, float], tuned_keys: list[str]) -> list[dict[str, str]]:
-    """Definitions and units of every term in the tuning table (unknown terms say so)."""
-    rows = []
-    for k in cost_keys:
-        what, unit = COST_TERMS.get(k, ("a term of the tuning stage's cost (not described here)", "?"))
-        rows.append({"term": k, "definition": what, "unit": unit})
-    for k, v in weights.items():
-        rows.append({"term": f"weight {k}", "definition": f"= {v:g}", "unit": WEIGHT_UNITS.get(k, "?")})
-    for k in tuned_keys:
-        name = k.split(".")[-1]
-        if name in ESTIMATOR_TERMS:
-            what, unit = ESTIMATOR_TERMS[name]
-            rows.append({"term": name, "definition": what + " (tuned with the gains)", "unit": unit})
-    return rows
 
 
 def errata_table(ev: Mapping[str, Mapping[str, float]]) -> list[dict[str, str]]:

@@ -22,18 +22,22 @@ from pipeline import recording, yamlio
 from pipeline.errors import UserError
 
 LAWS = ("smc", "pd", "pid")  # the paper's table order
-SIM_SETS = ("ideal", "published", "paper", "tuned")
-TRIAL_SETS = ("published", "tuned")
-# The sets' names in the report's words. The folder names (``published``, ``paper``) are the
-# stages'; the report never prints them, so that no set reads like the paper's own rows.
+SIM_SETS = ("ideal", "published", "paper", "norest", "tuned")
+TRIAL_SETS = ("published", "norest", "tuned")
+AS_TRIAL_SETS = ("published", "paper", "norest", "tuned")
+# The sets' names in the report's words: each label names what the set contains. The folder names
+# (``published``, ``paper``, ``norest``) are the stages'; the report never prints them, so that no set
+# reads like the paper's own rows. "paper gains" is the PID's too, whose gains are ours (the paper
+# publishes none): tables name them "our gains" in its rows (pipeline.report.tables.write_frame).
 SET_TITLE = {
     "ideal": "paper gains, ideal sensing (as the paper's numerical curves)",
     "published": "paper gains, raw finite differences (as the paper's rig)",
-    "paper": "paper gains, tuned estimator",
-    "tuned": "retuned gains and estimator",
+    "paper": "paper gains, tuned estimator (the SMC's boundary layer tuned with it), rest mode off",
+    "norest": "retuned gains and estimator, rest mode off",
+    "tuned": "retuned gains and estimator, rest mode on (as tuned)",
 }
 SET_SHORT = {"ideal": "paper gains, ideal sensing", "published": "paper gains, raw FD",
-             "paper": "paper gains, tuned est.", "tuned": "retuned"}
+             "paper": "paper gains, tuned est.", "norest": "retuned, rest off", "tuned": "retuned, rest on"}
 # After-recovery and relay metrics of newer trial stages: shown when a summary carries them.
 QUIET_KEYS = ("relay_switches_per_s", "rms_v_after_recovery", "upright_code_frac")
 
@@ -128,7 +132,7 @@ def load_trial_sets(trial_dir: Path, root: Path = Path(".")) -> dict[str, TrialS
 def load_as_trial_sets(folder: Path) -> dict[str, TrialSet]:
     """``<folder>/<set>/<law>.json`` of ``rwp simulate --as-trial``: simulated trials, trial layout."""
     out = {}
-    for name in TRIAL_SETS:
+    for name in AS_TRIAL_SETS:
         ts = TrialSet(name)
         for law in LAWS:
             path = Path(folder) / name / f"{law}.json"

@@ -135,7 +135,7 @@ def markdown(result: LqrComparison, tab_dir: Path) -> str:
     made_from = (f"the identification of the {' and '.join(kinds)} recordings" if src.get("fits")
                  else "the params file's nominal values (no identification)")
     lines = [
-        "## An LQR beside the paper's laws (ours, not the paper's)", "",
+        "### An LQR beside the paper's laws (ours, not the paper's)", "",
         "Not in the paper: a linear-quadratic regulator designed on the identified plant's linearisation about "
         "upright (`rwp export`, `data/processed/model/`: the plant as a python-control system, A, B, C, D as JSON "
         "and .mat; docs/model.md section 12). The rig has no wheel encoders, so the law feeds back the "
@@ -170,7 +170,11 @@ def markdown(result: LqrComparison, tab_dir: Path) -> str:
                    f"identified model, trials{kind} on the measured angle; mean ± standard deviation over runs. "
                    "Source: the export, simulate_lqr, simulate_lqr_rig, simulate_as_trial_lqr and trial_lqr "
                    "stages, and the paper's laws' sets")
-        lines.append(write_frame(df, caption, tab_dir, "lqr_comparison"))
+        write_frame(df, caption, tab_dir, "lqr_comparison")
+        ours = df[df["Controller"].astype(str).str.startswith("LQR")] if "Controller" in df.columns else df
+        lines.append(write_frame(ours, "The LQR (ours) in each setting: IAE, ITAE and RMS voltages, mean ± "
+                                 "standard deviation over runs; the paper's laws beside it in Tables 1-2 and "
+                                 "tables/lqr_comparison.csv", tab_dir, "lqr_ours"))
     return "\n".join(lines) + "\n"
 
 

@@ -115,28 +115,6 @@ def after_recovery_section(trial_m: Mapping[str, Mapping[str, Mapping[str, float
     return "\n".join(["### After recovery", "", md, ""])
 
 
-def ranking_section(trial_m: Mapping[str, Mapping[str, Mapping[str, float]]], tab_dir: Path) -> str:
-    """Per trial set and index: the laws' order, each step's difference and standard error, repeats to resolve."""
-    from pipeline.report import stats
-
-    rows = []
-    for name, by_law in trial_m.items():
-        for key, label in (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s²]")):
-            r = stats.ranking(by_law, key)
-            for p in r["pairs"]:
-                rows.append({"Set": SET_SHORT[name], "Index": label,
-                             "lower": ROW_NAME[p["lower"]], "higher": ROW_NAME[p["higher"]],
-                             "difference": p["diff"], "std. error": p["se"], "z": p["z"],
-                             "resolved": "yes" if p["resolved"] else "no",
-                             "repeats per law to resolve": "-" if p["resolved"] else str(p["repeats_needed"])})
-    if not rows:
-        return ""
-    md = write_frame(pd.DataFrame(rows), f"Ranking of the laws in the trials: neighbours in the order of the means; "
-                     f"resolved when the difference exceeds {stats.RESOLVE_Z:g} standard errors; otherwise the "
-                     "repeats per law that would resolve it at the observed spread", tab_dir, "ranking")
-    return "\n".join(["### Is the ranking of the laws resolved?", "", md, ""])
-
-
 def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str], tab_dir: Path) -> str:
     lines = ["## The velocity estimator", ""]
     if evaluation:
@@ -152,49 +130,21 @@ def estimator_section(evaluation: Mapping[str, Any] | None, fig: list[str], tab_
 
 
 def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir: Path) -> tuple[str, dict]:
-    """Tuned gains vs paper gains: values, cost breakdowns, search time, region of attraction."""
+    """The retuned values, their equally good ranges, region of attraction and search time (the cost and
+    its terms: :func:`pipeline.report.inference_md.cost_section`)."""
     tuned = tunes.get("tuned", {})
     if not tuned:
         return "", {}
-    rows, roa = [], {}
+    roa = {}
     for law in LAWS:
         t = tuned.get(law)
         if not t:
             continue
-        c, r, s = t["cost"], t.get("region_of_attraction", {}), t.get("search", {})
-        # the paper's gains are costed on the same draws by the paper-mode tune (its tuned estimator)
-        pc = (tunes.get("paper") or {}).get(law, {}).get("cost", {})
-        paper_rows = ((pc["paper_gains_raw_fd"], pc["tuned"]) if "tuned" in pc and "paper_gains_raw_fd" in pc
-                      else (c.get("paper_gains_raw_fd"), c.get("paper_gains_as_configured")))
-        for k, label in zip((*paper_rows, c["tuned"]), ("paper gains, raw finite differences",
-                                                        "paper gains, tuned estimator",
-                                                        "retuned gains and estimator")):
-            if k is None:
-                continue
-            rows.append({"Controller": ROW_NAME[law], "gains": label, "cost [deg s²]": k["cost"],
-                         "itae_mean [deg s²]": k["itae_mean"], "itae_tail [deg s²]": k.get("itae_tail"),
-                         "itae_worst [deg s²]": k["itae_worst"],
-                         "rms_v_mean [V]": k["rms_v_mean"], "fell_fraction": k["fell_fraction"],
-                         "chatter": k["chatter"]})
+        r, s = t.get("region_of_attraction", {}), t.get("search", {})
         roa[law] = {"roa_deg": r.get("roa_deg"), "physical_bound_deg": r.get("physical_bound_deg"),
                     "search_s": s.get("seconds"), "evaluations": s.get("evaluations"),
                     "values": {k: float(v) for k, v in t["values"].items()},
                     "equally_good": t.get("equally_good") or {}, "standard_error": t.get("standard_error")}
-    prov = next(iter(tuned.values())).get("provenance", {})
-    draws = next(iter(tuned.values())).get("draws", {})
-    draws = draws.get("validation", draws)      # the validation draws the costs are on
-    src = (f"{md_text(prov.get('source'))}, {md_text(prov.get('model'))} model, {md_text(prov.get('sensing'))} + "
-           f"{md_text(prov.get('estimator'))}, {md_text(prov.get('allocation'))}, {prov.get('rate_hz'):g} Hz; "
-           f"{md_text(draws.get('n'))} validation draws of the identified uncertainty, theta0 in "
-           f"{md_text(draws.get('theta0_range_deg'))} deg (seed {md_text(draws.get('seed'))})")
-    md_cost = write_frame(pd.DataFrame(rows), "Tuning cost and its terms per law (terms defined below)",
-                          tab_dir, "tuning_costs")
-    from pipeline.report.glossary import cost_terms
-
-    first = next(iter(tuned.values()))
-    md_terms = write_frame(pd.DataFrame(cost_terms(list(first["cost"]["tuned"].keys()), first.get("weights") or {},
-                                                   list(first.get("values") or {}))),
-                           f"Terms of the tuning cost. Draws: {src}", tab_dir, "tuning_cost_terms")
     roa_rows = [{"Controller": ROW_NAME[law], "tuned values": ", ".join(f"{k.split('.')[-1]} = {v:.4g}"
                                                                       for k, v in d["values"].items()),
                  "equally good (cost within one standard error of the minimum)":
@@ -207,11 +157,7 @@ def design_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir
                          "cost is within its Monte Carlo standard error of the settled minimum, region of attraction "
                          "(largest initial angle recovered, simulated) against the physical bound "
                          "G sin(theta0) + Cc < 2 Kt 12 / Ra, and search time", tab_dir, "tuned_roa")
-    lines = ["## Control design: retuned gains against the paper's", "",
-             "Each law's gains (and the estimator's noise settings) are retuned on the identified model with the "
-             "rig's sensing, minimising a robust cost over draws of the identified uncertainty. The same cost, "
-             "evaluated for the paper's gains, is shown beside it.", "", md_cost, "", md_terms, "", md_roa, ""]
-    return "\n".join(lines), roa
+    return "\n".join([md_roa, ""]), roa
 
 
 def sim_label(ss: SimSet) -> str:
@@ -257,13 +203,6 @@ def comparison_section(sim_m: Mapping[str, Mapping[str, Mapping[str, float]]],
     return "\n".join(["", *words, "", md, ""])
 
 
-# Two single runs (one simulated, one trial) agree within this many spreads sqrt(s_sim^2 + s_trial^2);
-# the report compares means, with their standard error (pipeline.report.stats), not single runs.
-AGREE_SIGMAS = 2.0
-AGREE_METRICS = (("iae", "IAE [deg s]"), ("itae", "ITAE [deg s²]"), ("rms_v_alpha", "RMS(V_alpha) [V]"),
-                 ("rms_v_beta", "RMS(V_beta) [V]"))
-
-
 def as_trial_note(as_sets: Mapping[str, Any]) -> str:
     """'N runs, hold 5 +- 0.5 deg, ADC noise 0.191 counts, 10 s, lagrange model, ...'."""
     res = next(iter(next(iter(as_sets.values())).results.values()))
@@ -271,55 +210,6 @@ def as_trial_note(as_sets: Mapping[str, Any]) -> str:
     return (f"{md_text(res['note'])}; {md_text(src.get('model', '?'))} model, identified parameters, "
             f"{md_text(src.get('allocation', '?'))}, {md_text(src.get('rate_hz', '?'))} Hz, scored on the measured "
             "angle like a trial")
-
-
-def agreement_section(as_m: Mapping[str, Mapping[str, Mapping[str, float]]],
-                      trial_m: Mapping[str, Mapping[str, Mapping[str, float]]],
-                      as_sets: Mapping[str, Any], tab_dir: Path) -> tuple[str, dict]:
-    """Simulated trials against the trials: mean difference, its standard error, and a sign count per set.
-
-    The standard error of a difference of means is ``sqrt(s_sim^2/n_sim + s_trial^2/n_trial)``;
-    a set whose differences share a sign beyond chance (two-sided sign test) is flagged as biased.
-    """
-    from pipeline.report import stats
-
-    rows, out = [], {}
-    for name in ("published", "tuned"):
-        if name not in as_m or name not in trial_m:
-            continue
-        by_law, diffs = {}, []
-        for law in LAWS:
-            a, b = as_m[name].get(law), trial_m[name].get(law)
-            if not a or not b:
-                continue
-            for key, label in AGREE_METRICS:
-                d = stats.difference(a[key], a[f"{key}_std"], int(a.get("repeats", 1)),
-                                     b[key], b[f"{key}_std"], int(b.get("repeats", 1)))
-                by_law.setdefault(law, {})[key] = {"diff": d.diff, "se": d.se, "z": d.z, "differs": d.resolved}
-                diffs.append(d.diff)
-                rows.append({"Controller": ROW_NAME[law], "Set": SET_SHORT[name], "Metric": label,
-                             "simulated": a[key], "n sim": d.n_a, "trial": b[key], "n trial": d.n_b,
-                             "trial - sim": d.diff, "std. error": d.se, "z": d.z,
-                             "differs": "yes" if d.resolved else "no"})
-        if by_law:
-            out[name] = {"by_law": by_law, "sign_test": stats.sign_test(diffs), "n": len(diffs),
-                         "beyond": sum(v["differs"] for m in by_law.values() for v in m.values())}
-    if not rows:
-        return "", {}
-    caption = ("Simulated trials against the trials: the difference of the means and its standard error "
-               f"sqrt(s_sim²/n_sim + s_trial²/n_trial); differs when |z| > {stats.RESOLVE_Z:g}")
-    md = write_frame(pd.DataFrame(rows), caption, tab_dir, "agreement_sim_vs_trial")
-    words = []
-    for name, a in out.items():
-        st = a["sign_test"]
-        words.append(f"* **{SET_TITLE[name]}**: the trial is above the simulation in {st['positive']} of {st['n']} "
-                     f"metrics (two-sided sign test p = {st['p']:.2g}"
-                     + ("; **a systematic bias**, not agreement" if st["biased"] else "; no systematic sign")
-                     + f"); {a['beyond']} of {a['n']} differences exceed {stats.RESOLVE_Z:g} standard errors.")
-    text = ("The simulator run as the rig runs a trial (the operator's hold and its scatter, the ADC noise "
-            "the drop fit found, the measured angle at the control rate) and scored by the trials' own "
-            "metric code, against the trials:")
-    return "\n".join([text, "", *words, "", md]), out
 
 
 def _fw_name(label: str) -> str:

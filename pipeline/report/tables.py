@@ -118,8 +118,22 @@ def _fmt(v: object) -> str:
     return str(v)
 
 
+def pid_gains_ours(df: pd.DataFrame) -> pd.DataFrame:
+    """The PID's rows with "paper gains" read "our gains": the paper publishes no PID gains."""
+    col = next((c for c in ("Controller", "law") if c in df.columns), None)
+    if col is None or df.empty:
+        return df
+    df = df.copy()
+    pid = df[col].astype(str).str.contains("PID")
+    for c in df.columns:
+        if c != col and not pd.api.types.is_numeric_dtype(df[c]):
+            df.loc[pid, c] = df.loc[pid, c].astype(str).str.replace("paper gains", "our gains", regex=False)
+    return df
+
+
 def write_frame(df: pd.DataFrame, caption: str, out_dir: Path, stem: str) -> str:
     """Write ``stem``.csv/.md/.tex (booktabs) under ``out_dir``; returns the Markdown."""
+    df = pid_gains_ours(df)
     write_csv(out_dir / f"{stem}.csv", df)
     md = to_markdown(df, caption)
     write_text(out_dir / f"{stem}.md", md)
