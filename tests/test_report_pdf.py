@@ -70,3 +70,26 @@ def test_without_pango_the_pdf_falls_back_to_tables_and_figures_and_says_so(tmp_
     assert how.startswith("matplotlib fallback") and "libpango" in how
     text = " ".join(p.extract_text() for p in pypdf.PdfReader(tmp_path / "r.pdf").pages)
     assert "3.1181" in text and "WeasyPrint could not load" in " ".join(text.split())
+
+
+PAGES_MAX = 12     # a journal paper's length, appendix included
+
+
+@pytest.mark.slow
+def test_the_whole_report_typesets_to_at_most_twelve_pages(tmp_path):
+    """The report on the pipeline's outputs, as the report stage runs it (dvc.yaml), with its PDF."""
+    import yaml
+
+    from tests import inprocess
+    from tests.conftest import ROOT
+
+    stage = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]["report"]
+    missing = [d for d in stage["deps"] if d.startswith("data/") and not (ROOT / d).exists()]
+    if missing:
+        pytest.skip(f"pipeline outputs missing ({missing[0]}, ...): run `dvc repro` first")
+    args = stage["cmd"].split()[1:]
+    args[args.index("--out") + 1] = str(tmp_path / "rep")
+    r = inprocess.rwp(*args, cwd=ROOT)
+    assert r.returncode == 0, r.stderr
+    pages = len(pypdf.PdfReader(tmp_path / "rep" / "report.pdf").pages)
+    assert pages <= PAGES_MAX, f"report.pdf has {pages} pages"
