@@ -38,18 +38,24 @@ def saturated_share(df, v_max: float = 12.0, window_s: float = PUSH_S) -> float:
     return float(np.mean(v[first] >= SAT_FRAC_V * v_max)) if first.any() else float("nan")
 
 
-def _order_words(pairs: Mapping[str, Any], key: str) -> tuple[str, bool, bool]:
-    """Words for the paper's order SMC < PD < PID on ``key``, whether each step holds and is resolved."""
-    parts, holds, resolved = [], True, True
-    for a, b in (("smc", "pd"), ("pd", "pid")):
-        c = pairs.get(f"{a}-{b}:{key}")
-        if c is None:
-            return "n/a", False, False
-        holds &= c["mean"] > 0
-        resolved &= c["resolved"]
-        parts.append(f"{LAW_WORD[b]} − {LAW_WORD[a]} {c['mean']:+.2f} [{c['ci_low']:.2f}, {c['ci_high']:.2f}] "
-                     f"(t p {c['p_t']:.2g}, sign-flip p {c['p_flip']:.2g}, n {c['n']})")
-    return "; ".join(parts), holds, resolved
+def _step(tp: Mapping[str, Any], sp: Mapping[str, Any], a: str, b: str, key: str) -> tuple[str, str] | None:
+    """One step of the paper's order (``a`` better than ``b`` on ``key``): the numbers and a verdict.
+
+    Agrees or differs when a design resolves it (the trials first, then the simulated trials), else
+    not resolved.
+    """
+    t, s = tp.get(f"{a}-{b}:{key}"), sp.get(f"{a}-{b}:{key}")
+    if t is None and s is None:
+        return None
+    words = []
+    for name, c in (("trials", t), ("simulated trials", s)):
+        if c is not None:
+            words.append(f"{name} {c['mean']:+.2f} [{c['ci_low']:+.2f}, {c['ci_high']:+.2f}] (n {c['n']}, t p "
+                         f"{c['p_t']:.2g}, sign-flip p {c['p_flip']:.2g})")
+    decided = next((c for c in (t, s) if c is not None and c["resolved"]), None)
+    where = "" if decided is None else (" (trials)" if decided is t else " (simulated trials)")
+    verdict = ("not resolved" if decided is None else ("agrees" if decided["mean"] > 0 else "differs") + where)
+    return f"{LAW_WORD[b]} − {LAW_WORD[a]}: " + "; ".join(words), f"{LAW_WORD[a]} < {LAW_WORD[b]}: {verdict}"
 
 
 def claims(*, trial_m: Mapping, sim_m: Mapping, trial_pairs: Mapping, sim_pairs: Mapping, sliding: Mapping,
@@ -70,28 +76,31 @@ def claims(*, trial_m: Mapping, sim_m: Mapping, trial_pairs: Mapping, sim_pairs:
                      "why": f"within {MAGNITUDE:g} x either way counts as agreeing: the paper's initial angle and "
                             "index units are inferred (5 deg; deg, s), and a trial's ITAE misses the residual "
                             "inside the upright code"})
+    ideal = sim_m.get("ideal") or {}
     for key, label in (("iae", "IAE"), ("itae", "ITAE")):
-        tw, t_holds, t_res = _order_words(tp, key)
-        sw, s_holds, s_res = _order_words(sp, key)
-        if tw == "n/a" and sw == "n/a":
+        steps = [x for x in (_step(tp, sp, "smc", "pd", key), _step(tp, sp, "pd", "pid", key)) if x]
+        if not steps:
             continue
-        verdict = ("agrees" if (s_res and s_holds) or (t_res and t_holds) else
-                   "differs" if (s_res and not s_holds) else "not resolved")
+        ideal_words = ""
+        if all(law in ideal for law in ("smc", "pd", "pid")):
+            order = sorted(("smc", "pd", "pid"), key=lambda law: ideal[law][key])
+            ideal_words = (f". Ideal sensing, one run each: " + ", ".join(f"{LAW_WORD[x]} {ideal[x][key]:.2f}"
+                                                                          for x in order) + " (best first)")
         rows.append({"claim": f"Table 1, order in {label}", "paper": "SMC < PD < PID",
-                     "ours": f"trials: {tw}. Simulated trials: {sw}",
-                     "verdict": verdict,
-                     "why": (f"with 3 pairs no exact test reaches p < {stats.ALPHA:g} (its floor is "
-                             f"{stats.paired(np.zeros(3), np.ones(3)).p_floor:.2f}); the 32 simulated pairs "
-                             "are the model's answer, not the rig's") if verdict != "agrees" else
-                            "both steps hold, resolved in at least one design"})
+                     "ours": "; ".join(w for w, _ in steps) + ideal_words,
+                     "verdict": "; ".join(v for _, v in steps),
+                     "why": "with 3 pairs no exact test goes below p = 2/2³ = 0.25, so only the 32 simulated "
+                            "pairs can resolve a step, and they are the model's answer, not the rig's"})
     if base:
         va = {law: base[law]["rms_v_alpha"] for law in base}
         hi_p, lo_p = max(PUBLISHED, key=lambda k: PUBLISHED[k]["rms_v_alpha"]), \
             min(PUBLISHED, key=lambda k: PUBLISHED[k]["rms_v_alpha"])
         hi, lo = max(va, key=va.get), min(va, key=va.get)
         asym = max(abs(base[law]["rms_v_alpha"] - base[law]["rms_v_beta"]) for law in base)
+        gap = [PUBLISHED[law]["rms_v_alpha"] - PUBLISHED[law]["rms_v_beta"] for law in PUBLISHED]
         rows.append({"claim": "Table 2, order of RMS(V_alpha)",
-                     "paper": f"{LAW_WORD[hi_p]} highest, {LAW_WORD[lo_p]} lowest; V_alpha 0-0.8 V above V_beta",
+                     "paper": f"{LAW_WORD[hi_p]} highest, {LAW_WORD[lo_p]} lowest; V_alpha {min(gap):.2f}-"
+                              f"{max(gap):.2f} V above V_beta",
                      "ours": f"{LAW_WORD[hi]} highest ({va[hi]:.2f} V), {LAW_WORD[lo]} lowest ({va[lo]:.2f} V); "
                              f"|V_alpha − V_beta| at most {asym:.2f} V",
                      "verdict": "agrees" if (hi, lo) == (hi_p, lo_p) else "differs",

@@ -51,7 +51,8 @@ def main_finding(R: Mapping[str, Any]) -> str:
         sim_w = ("resolved" if sim["resolved"] else "not resolved")
         parts.append(f"With the paper's gains the SMC's lead over the PD in IAE {holds} in 32 simulated trials "
                      f"({sim['mean']:+.2f} deg s paired, {sim_w}) but is not resolved by the 3 virtual-rig trials "
-                     f"({tri['mean']:+.2f} deg s, sign-flip p = {tri['p_flip']:.2f}, the least 3 pairs allow)")
+                     f"({tri['mean']:+.2f} deg s, sign-flip p = {tri['p_flip']:.2f}; with 3 pairs no exact test "
+                     f"goes below {tri['p_floor']:.2f})")
     if ov is not None:
         parts.append(f"the SMC overshoots by {ov:.1f} deg ({ov / R['quantum_deg']:.0f} ADC codes) where the paper "
                      "reports none")
@@ -172,14 +173,16 @@ def conclusions(R: Mapping[str, Any], claims_rows: list[dict[str, str]]) -> str:
              and k[3] == "itae" and r["resolved"] and r["mean"] > 0]
     better = [k[2] for k, r in st.items() if k[0] == "simulated trials" and k[1] == "+ retuned gains"
               and k[3] == "itae" and r["resolved"] and r["mean"] < 0]
+    n = len(claims_rows)
     if st:
-        lines.append(f"{len(claims_rows) + 1}. *What retuning buys.* In simulated trials the retuned gains lower "
+        n += 1
+        lines.append(f"{n}. *What retuning buys.* In simulated trials the retuned gains lower "
                      f"ITAE for {len(better)} of 3 laws ({', '.join(LAW[x] for x in better) or 'none'}) and raise "
                      f"it for {len(worse)} ({', '.join(LAW[x] for x in worse) or 'none'}), resolved, paired; the "
                      "voltage after recovery falls with the rest mode (table \"What each change bought\").")
     idf = (R["found"] or {}).get("identification")
     if idf:
-        lines.append(f"{len(lines) - 1}. *Identification.* {idf['within_3']} of {idf['n']} parameters are within 3 "
+        lines.append(f"{n + 1}. *Identification.* {idf['within_3']} of {idf['n']} parameters are within 3 "
                      "standard errors of the virtual rig's truth.")
     lines.append("")
     return "\n".join(lines)
