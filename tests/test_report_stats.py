@@ -192,3 +192,31 @@ def test_after_recovery_table_appears_only_when_the_trials_carry_its_metrics(tmp
                                    "upright_code_frac": 0.8}}}
     md = after_recovery_section(quiet, {}, tmp_path)
     assert "12.0000 ± 1.5000" in md and "0.8000" in md and "RMS(V) after recovery" not in md
+
+
+def test_runs_pair_only_with_the_same_seeds_and_starts():
+    from pipeline.report import paired
+
+    a = [{"seed": s, "theta0_deg": 5.2734375, "iae": 3.0 + 0.1 * s} for s in (1, 2, 3)]
+    b = [{**r, "iae": r["iae"] + 0.2} for r in a]
+    c = paired.compare(a, b, "iae")
+    assert c["df"] == 2 and c["mean"] == pytest.approx(0.2)
+    other_seed = [{**r, "seed": r["seed"] + 10} for r in b]
+    other_start = [{**r, "theta0_deg": 6.328125} for r in b]
+    for runs, why in ((other_seed, "seed"), (other_start, "start")):
+        assert why in paired.pairing(a, runs)
+        with pytest.raises(ValueError, match="not paired"):
+            paired.compare(a, runs, "iae")
+
+
+def test_the_sliding_claim_is_judged_on_the_smoothed_rate_not_on_a_quantised_zero():
+    from pipeline.report import claims
+
+    # the firmware's sigma is exactly 0 (the angle on one code) 94 % of the time: inside the layer by
+    # that count; its smoothed RMS is 3 layers wide: not sliding
+    sl = {"delta_rad_s": 0.1, "inside_layer_frac": 0.94, "sigma_zero_frac": 0.94, "rms_sigma_rad_s": 2.2,
+          "inside_layer_frac_smoothed": 0.4, "rms_sigma_smoothed_rad_s": 0.3, "reach_s_smoothed": 9.0,
+          "after_s": 2.0}
+    row = claims._sliding(sl)[0]
+    assert row["verdict"] == "differs" and "exactly 0 in 94%" in row["ours"]
+    assert claims._sliding({**sl, "rms_sigma_smoothed_rad_s": 0.05})[0]["verdict"] == "agrees"

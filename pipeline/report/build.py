@@ -481,19 +481,13 @@ def _without_images(md: list[str], stems: tuple[str, ...]) -> list[str]:
     return out
 
 
-def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any],
-           prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
-    """Write the whole report under ``out`` (:func:`compute`, then each section presented); returns the
-    figure count and how report.pdf was made (None: not made)."""
-    from pipeline.report import errata, inference_md, lqr, paper
+def _results(args, R: Mapping[str, Any], inp: Mapping[str, Any], ids: Mapping[str, str], out: Path
+             ) -> tuple[list[str], list[Path], dict, dict | None]:
+    """The results section's Markdown, its figures, the re-fit's findings and the LQR's metrics."""
+    from pipeline.report import inference_md, lqr
 
-    R = compute(args, inp, prev_paths)
     sims, trials = inp["sims"], inp["trials"]
     fig_dir, tab_dir = out / "figures", out / "tables"
-    kind_word = R["kind_word"]
-    prov_md, ids = _sources_table(R["raw_metas"], sims, trials, inp["as_trial"], R["params_note"],
-                                  {"friction": args.friction, "motor": args.motor}, prev_paths)
-    formula, cost_md = inference_md.cost_section(inp["tunes"], tab_dir)
     results: list[str] = ["## Results", ""]
     figs: list[Path] = []
     if args.friction or args.motor:
@@ -513,17 +507,17 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     results.append(inference_md.steps_section(R["steps"], tab_dir))
     results.append(inference_md.sim_vs_trial_section(R["agree"], tab_dir))
     if "ideal" in sims:
-        sim_figs = figures.fig5_angle(sims["ideal"].runs, "", fig_dir / "fig5_angle_simulation")
-        sim_figs += figures.fig6_voltage(sims["ideal"].runs, "alpha", "", fig_dir / "fig6a_v_alpha_simulation",
-                                         inset_s=0.5)
-        sim_figs += figures.fig6_voltage(sims["ideal"].runs, "beta", "", fig_dir / "fig6b_v_beta_simulation",
-                                         inset_s=0.5)
         # drawn for reports/figures, not in the text: the paper's Figs. 5-6 are experimental, and the
         # simulation's curves are in Figs. 7-8 beside the trials
-        figs += sim_figs
+        figs += figures.fig5_angle(sims["ideal"].runs, "", fig_dir / "fig5_angle_simulation")
+        figs += figures.fig6_voltage(sims["ideal"].runs, "alpha", "", fig_dir / "fig6a_v_alpha_simulation",
+                                     inset_s=0.5)
+        figs += figures.fig6_voltage(sims["ideal"].runs, "beta", "", fig_dir / "fig6b_v_beta_simulation",
+                                     inset_s=0.5)
     for name in FIGURE_SETS:
         if name in trials:
-            tf, tf_md = _trial_figures(trials[name], sims, fig_dir, out, ids, kind_word, inp["smoothed"].get(name))
+            tf, tf_md = _trial_figures(trials[name], sims, fig_dir, out, ids, R["kind_word"],
+                                       inp["smoothed"].get(name))
             if name != "published":          # the retuned set's voltages: reports/figures (the page budget)
                 tf_md = _without_images(tf_md, ("fig6a_", "fig6b_"))
             results += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
@@ -533,43 +527,64 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     lqr_md, lqr_metrics = lqr.section(args.lqr_dir, args.model_dir, args.sim_root, args.trial_dir,
                                       args.as_trial_dir, tab_dir)
     results.append(lqr_md)
+    return results, figs, refit, lqr_metrics
 
+
+def _appendix(args, R: Mapping[str, Any], inp: Mapping[str, Any], prov_md: str, cost_md: str, out: Path
+              ) -> tuple[list[str], list[Path], dict]:
+    """The appendix's Markdown (sources, errata, estimator, tuning, firmware), its figures and the tuned
+    laws' regions of attraction."""
+    from pipeline.report import errata
+
+    fig_dir, tab_dir = out / "figures", out / "tables"
     ev = inp["evidence"].errata
-    ev_figs = errata.momentum_figure(inp["evidence"].momentum, fig_dir / "errata_angular_momentum", "")
-    figs += ev_figs
+    figs = errata.momentum_figure(inp["evidence"].momentum, fig_dir / "errata_angular_momentum", "")
     if (Path(args.estimate_figure) / "estimate_theta_dot.png").is_file():
-        est_figs = copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
-                                "rwp estimate figure, the estimate_figure stage")
+        figs += copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
+                             "rwp estimate figure, the estimate_figure stage")
         est_md = ["The estimators' rates against the truth: reports/figures/estimate_theta_dot.png.", ""]
     else:
-        est_figs, est_md = [], [f"No estimator figure (`rwp estimate figure --out-dir {args.estimate_figure}`, "
-                                "the estimate_figure stage).", ""]
+        est_md = [f"No estimator figure (`rwp estimate figure --out-dir {args.estimate_figure}`, "
+                  "the estimate_figure stage).", ""]
         print(f"rwp: warning: {args.estimate_figure}: no estimate_theta_dot.png; the report goes without the "
               "estimator figure", file=sys.stderr)
-    figs += est_figs
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)
     sections.firmware_table(inp["firmware"], tab_dir)
-    appendix = ["## Appendix", "", "Every table of this report, and those too long for it, is in `reports/tables/` "
-                "(CSV, Markdown, LaTeX).", "", prov_md.replace("## Sources", "### Sources", 1),
-                _unpublished_words(sections.unpublished_section(inp["evidence"], tab_dir)),
-                # the momentum figure shows what the evidence table says: reports/figures only
-                sections.errata_section(ev, [], tab_dir,
-                                        R["values"], inp["tunes"]).replace("## Model readings", "### Model readings"),
-                sections.estimator_section(inp["evaluation"], est_md, tab_dir).replace("## The velocity",
-                                                                                        "### The velocity"),
-                "### The tuning cost", "", cost_md, design_md, _firmware_words(inp["firmware_md"])]
+    # the momentum figure shows what the evidence table says: reports/figures only
+    errata_md = sections.errata_section(ev, [], tab_dir, R["values"], inp["tunes"])
+    md = ["## Appendix", "", "Every table of this report, and those too long for it, is in `reports/tables/` "
+          "(CSV, Markdown, LaTeX).", "", prov_md.replace("## Sources", "### Sources", 1),
+          _unpublished_words(sections.unpublished_section(inp["evidence"], tab_dir)),
+          errata_md.replace("## Model readings", "### Model readings", 1),
+          sections.estimator_section(inp["evaluation"], est_md, tab_dir).replace("## The velocity", "### The velocity", 1),
+          "### The tuning cost", "", cost_md, design_md, _firmware_words(inp["firmware_md"])]
+    return md, figs, roa
+
+
+def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any],
+           prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
+    """Write the whole report under ``out`` (:func:`compute`, then each section presented); returns the
+    figure count and how report.pdf was made (None: not made)."""
+    from pipeline.report import inference_md, paper
+
+    R = compute(args, inp, prev_paths)
+    prov_md, ids = _sources_table(R["raw_metas"], inp["sims"], inp["trials"], inp["as_trial"], R["params_note"],
+                                  {"friction": args.friction, "motor": args.motor}, prev_paths)
+    formula, cost_md = inference_md.cost_section(inp["tunes"], out / "tables")
+    results, figs, refit, lqr_metrics = _results(args, R, inp, ids, out)
+    appendix, app_figs, roa = _appendix(args, R, inp, prov_md, cost_md, out)
+    figs += app_figs
     shown = {ln.split("](", 1)[1].split(")", 1)[0] for part in results for ln in part.split("\n")
              if ln.startswith("![")}
     apart = sorted(p.name for p in figs if p.suffix == ".png" and p.relative_to(out).as_posix() not in shown)
     if apart:
         appendix += ["### Figures not in the text", "",
                      "In `reports/figures/` (PNG; PDF in `reports/figures_pdf/`): " + ", ".join(apart) + ".", ""]
-    found = R["found"]
     if refit:
-        found["refit"] = refit
+        R["found"]["refit"] = refit
     md = [paper.title_page(R), paper.abstract(R), paper.methods(R, formula), *results,
           paper.discussion(R), paper.conclusions(R, R["claims"]), paper.references(), *appendix]
-    _write_metrics(out, R, roa, inp["firmware"], lqr_metrics, ev)
+    _write_metrics(out, R, roa, inp["firmware"], lqr_metrics, inp["evidence"].errata)
     text = "\n".join(md)
     write_text(out / "report.md", text)
     from pipeline.report.html import render
@@ -580,8 +595,8 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     if not args.no_pdf:
         from pipeline.report.pdf import write_pdf
 
-        how = write_pdf(out / "report.pdf", html_text, text, figs, tab_dir)
-    _pdfs_apart(fig_dir, out / "figures_pdf")
+        how = write_pdf(out / "report.pdf", html_text, text, figs, out / "tables")
+    _pdfs_apart(out / "figures", out / "figures_pdf")
     return len(figs) // 2, how
 
 
