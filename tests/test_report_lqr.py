@@ -9,6 +9,7 @@ import pytest
 
 from pipeline.control.lqr import design
 from pipeline.report import lqr as section
+from pipeline.report.loaders import SET_SHORT
 from tests.conftest import with_overrides
 
 
@@ -55,8 +56,9 @@ def test_each_setting_puts_the_lqr_beside_the_paper_laws_from_their_own_files(ou
     assert by[("trial", "lqr", "designed weights")]["itae_std"] == pytest.approx(4.1)
     # the paper's laws: ideal sensing beside the ideal set only; the rig's sensing beside paper and retuned
     assert by[("sim_ideal", "pd", "paper gains, ideal sensing")]["iae"] == 101.0
-    assert {s for (st, law, s) in by if st == "sim_rig" and law == "pid"} == {"paper gains, tuned est.", "retuned"}
-    assert by[("trial", "pid", "retuned")]["iae"] == 602.0
+    tuned = SET_SHORT["tuned"]
+    assert {s for (st, law, s) in by if st == "sim_rig" and law == "pid"} == {SET_SHORT["paper"], tuned}
+    assert by[("trial", "pid", tuned)]["iae"] == 602.0
     assert len(res.rows) == 4 + 3 + 6 + 6 + 6
 
 

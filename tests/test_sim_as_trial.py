@@ -14,10 +14,12 @@ import pytest
 import yaml
 
 from pipeline import yamlio
-from pipeline.report.sections import AGREE_SIGMAS
 from pipeline.sim.measured_trials import trial_ensemble
 from tests import inprocess
 from tests.conftest import ROOT, with_overrides
+
+# a simulated and a trial mean agree within this many spreads sqrt(s_sim^2 + s_trial^2) of single runs
+AGREE_SIGMAS = 2.0
 
 
 def test_the_measured_angle_is_scored_and_differs_from_the_true_one_by_at_most_half_a_step():

@@ -413,6 +413,9 @@ def compute(args: argparse.Namespace, inp: dict[str, Any], prev_paths: Mapping[s
                                == ("smc", "pd", "iae")), None),
          "params_note": f"{md_code(args.params)} (sha256 `{sha256(args.params)[:12]}`)" + "".join(
              f", overrides {md_code(p)}" for p in args.overrides_files)}
+    first_tune = next(iter((inp["tunes"].get("tuned") or {}).values()), {})
+    R["tune_draws"] = (first_tune.get("draws") or {}).get("validation") or {}
+    R["trial_sets"], R["as_trial_sets"] = list(trials), list(as_sets)
     R["claims"] = claims_mod.claims(trial_m=trial_m, sim_m=sim_m, trial_pairs=pairs["trial"],
                                     sim_pairs=pairs["sim"], sliding=found.get("sliding") or {}, trials=trials,
                                     quantum_deg=quantum_deg)
@@ -537,6 +540,7 @@ def _appendix(args, R: Mapping[str, Any], inp: Mapping[str, Any], prov_md: str, 
     from pipeline.report import errata
 
     fig_dir, tab_dir = out / "figures", out / "tables"
+    unpublished = _unpublished_words(sections.unpublished_section(inp["evidence"], tab_dir))
     ev = inp["evidence"].errata
     figs = errata.momentum_figure(inp["evidence"].momentum, fig_dir / "errata_angular_momentum", "")
     if (Path(args.estimate_figure) / "estimate_theta_dot.png").is_file():
@@ -554,7 +558,7 @@ def _appendix(args, R: Mapping[str, Any], inp: Mapping[str, Any], prov_md: str, 
     errata_md = sections.errata_section(ev, [], tab_dir, R["values"], inp["tunes"])
     md = ["## Appendix", "", "Every table of this report, and those too long for it, is in `reports/tables/` "
           "(CSV, Markdown, LaTeX).", "", prov_md.replace("## Sources", "### Sources", 1),
-          _unpublished_words(sections.unpublished_section(inp["evidence"], tab_dir)),
+          unpublished,
           errata_md.replace("## Model readings", "### Model readings", 1),
           sections.estimator_section(inp["evaluation"], est_md, tab_dir).replace("## The velocity", "### The velocity", 1),
           "### The tuning cost", "", cost_md, design_md, _firmware_words(inp["firmware_md"])]
@@ -571,8 +575,8 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     prov_md, ids = _sources_table(R["raw_metas"], inp["sims"], inp["trials"], inp["as_trial"], R["params_note"],
                                   {"friction": args.friction, "motor": args.motor}, prev_paths)
     formula, cost_md = inference_md.cost_section(inp["tunes"], out / "tables")
-    results, figs, refit, lqr_metrics = _results(args, R, inp, ids, out)
     appendix, app_figs, roa = _appendix(args, R, inp, prov_md, cost_md, out)
+    results, figs, refit, lqr_metrics = _results(args, R, inp, ids, out)
     figs += app_figs
     shown = {ln.split("](", 1)[1].split(")", 1)[0] for part in results for ln in part.split("\n")
              if ln.startswith("![")}

@@ -98,6 +98,25 @@ def abstract(R: Mapping[str, Any]) -> str:
     return "\n".join(["## Abstract", "", " ".join(s), ""])
 
 
+def _trial_sets_words(R: Mapping[str, Any]) -> str:
+    from pipeline.report.loaders import SET_SHORT
+
+    named = [SET_SHORT[n] for n in R.get("trial_sets") or []]
+    if not named:
+        return "no set ran as trials"
+    sim_only = [SET_SHORT[n] for n in R.get("as_trial_sets") or [] if n not in (R.get("trial_sets") or [])]
+    return ("as 3 trials per law (seeds 1-3, the same held start codes) run the sets " + "; ".join(named)
+            + (f" (not as trials: {'; '.join(sim_only)})" if sim_only else ""))
+
+
+def _draws_words(d: Mapping[str, Any]) -> str:
+    if not d:
+        return "draws of the identified uncertainty"
+    th, nz = d.get("theta0_range_deg") or ["?", "?"], d.get("noise_counts_range") or ["?", "?"]
+    return (f"{d.get('n')} validation draws of the identified uncertainty (start {th[0]:g}-{th[1]:g} deg, both "
+            f"signs; ADC noise {nz[0]:g}-{nz[1]:g} codes)")
+
+
 def methods(R: Mapping[str, Any], cost_formula: str) -> str:
     v = R["values"]
     q = R["quantum_deg"]
@@ -124,11 +143,11 @@ def methods(R: Mapping[str, Any], cost_formula: str) -> str:
         f"**Sets, one change at a time.** Paper gains with raw finite differences (as the paper's rig); + the "
         "tuned estimator (the SMC's boundary layer tuned with it); + the retuned gains (rest mode off); + the "
         "rest mode (motors off while the angle reads the upright code: the retuned set as tuned). Each set runs "
-        f"as 3 trials per law (seeds 1-3) and as {n_as or 32} simulated trials scored as trials are (the same "
-        "seeds and starts for every law and set).",
+        f"as {n_as or 32} simulated trials scored as trials are (the same seeds and starts for every law and "
+        "set); " + _trial_sets_words(R) + ".",
         "",
         "**Tuning.** Gains and estimator are tuned on the identified model with the rig's sensing, minimising a "
-        "cost over 256 validation draws of the identified uncertainty (start 2-10 deg, ADC noise 0-0.3 codes), "
+        f"cost over {_draws_words(R.get('tune_draws') or {})}, "
         f"then the gentlest setting within one Monte Carlo standard error is kept (docs/model.md section 5.1): "
         f"{cost_formula}. Its terms, units and weights, and every cost with its terms, are in the appendix.",
         "",
