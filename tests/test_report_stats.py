@@ -220,3 +220,15 @@ def test_the_sliding_claim_is_judged_on_the_smoothed_rate_not_on_a_quantised_zer
     row = claims._sliding(sl)[0]
     assert row["verdict"] == "differs" and "exactly 0 in 94%" in row["ours"]
     assert claims._sliding({**sl, "rms_sigma_smoothed_rad_s": 0.05})[0]["verdict"] == "agrees"
+
+
+def test_sets_that_do_not_pair_are_left_out_and_named():
+    from pipeline.report import paired
+    from pipeline.report.loaders import TrialSet
+
+    runs = [{"seed": s, "theta0_deg": 5.2734375, "iae": 3.0, "itae": 3.0} for s in (1, 2, 3)]
+    ts = TrialSet("published", results={"smc": {"repeats": runs},
+                                        "pd": {"repeats": [{**r, "seed": r["seed"] + 1} for r in runs]}})
+    why: list[str] = []
+    assert paired.law_pairs({"published": ts}, why) == {}
+    assert why and "smc against pd" in why[0] and "seed" in why[0]

@@ -177,9 +177,13 @@ def _sources_table(raw_metas: Mapping[str, Path], sims, trials, as_sets, params_
     for i, (name, ss) in enumerate(sims.items()):
         ids[f"sim:{name}"] = f"S{i + 1}"
         rows.append((ids[f"sim:{name}"], f"simulation, {SET_TITLE[name]}", sim_source(next(iter(ss.metas.values())))))
+    first_note = None
     for i, (name, ts) in enumerate(as_sets.items()):
         ids[f"as:{name}"] = f"A{i + 1}"
-        rows.append((ids[f"as:{name}"], f"simulated trials, {SET_TITLE[name]}", sections.as_trial_note({name: ts})))
+        note = sections.as_trial_note({name: ts})
+        said = "as A1" if note == first_note else note        # the same ensemble, one set's laws apart
+        first_note = first_note or note
+        rows.append((ids[f"as:{name}"], f"simulated trials, {SET_TITLE[name]}", said))
     for i, (name, ts) in enumerate(trials.items()):
         ids[f"trial:{name}"] = f"T{i + 1}"
         n = len(next(iter(ts.results.values()))["repeats"])
@@ -395,7 +399,11 @@ def compute(args: argparse.Namespace, inp: dict[str, Any], prev_paths: Mapping[s
     as_m = {name: trial_metrics(ts) for name, ts in as_sets.items()}
     ident_rows, ident_truth, ident_prev = (_ident_rows(fits, evidence, kind_word, previous)
                                            if args.friction or args.motor else (None, False, False))
-    pairs = {"trial": paired.law_pairs(trials), "sim": paired.law_pairs(as_sets)}
+    unpaired: list[str] = []
+    pairs = {"trial": paired.law_pairs(trials, unpaired), "sim": paired.law_pairs(as_sets, unpaired)}
+    step_rows = paired.steps(as_sets, trials, unpaired)
+    for why in unpaired:          # a series run from other seeds or starts: no paired difference for it
+        print(f"rwp: warning: not paired, left out of the paired comparisons: {why}", file=sys.stderr)
     power = paired.power(as_sets, PUBLISHED)
     found = fnd.findings(trials=trials, trial_m=trial_m, sim_m=sim_m, as_m=as_m, agreement={},
                          ident=ident_rows, fits=fits, source_kind=kind_word, rig_id=rig_id,
@@ -403,7 +411,7 @@ def compute(args: argparse.Namespace, inp: dict[str, Any], prev_paths: Mapping[s
     R = {"kind_word": kind_word, "rig_id": rig_id, "fits": fits, "previous": previous, "values": values,
          "quantum_deg": quantum_deg, "noise_counts": noise, "band": band, "sim_m": sim_m, "trial_m": trial_m,
          "as_m": as_m, "ident_rows": ident_rows, "ident_truth": ident_truth, "ident_prev": ident_prev,
-         "pairs": pairs, "power": power, "steps": paired.steps(as_sets, trials),
+         "pairs": pairs, "power": power, "steps": step_rows,
          "agree": paired.sim_vs_trial(as_sets, trials, quantum_deg), "found": found,
          "hold_deg": float(evidence.operator.get("trial_hold_deg", values["sim.theta0_deg"])),
          "jitter_deg": float(evidence.operator.get("jitter_deg", 0.0)), "raw_metas": raw_metas,

@@ -72,10 +72,11 @@ def _runs(ts) -> dict[str, list]:
     return {law: list(res.get("repeats") or []) for law, res in ts.results.items()}
 
 
-def law_pairs(sets: Mapping[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
+def law_pairs(sets: Mapping[str, Any], unpaired: list[str] | None = None) -> dict[str, dict[str, dict[str, Any]]]:
     """Per set and ``"<a>-<b>:<index>"``, the paired difference worse - better in the paper's order.
 
-    A positive mean says the paper's order holds.
+    A positive mean says the paper's order holds. Series that do not pair are left out and named
+    in ``unpaired`` (the caller warns).
     """
     out: dict[str, dict[str, dict[str, Any]]] = {}
     for name, ts in sets.items():
@@ -83,11 +84,13 @@ def law_pairs(sets: Mapping[str, Any]) -> dict[str, dict[str, dict[str, Any]]]:
         for a, b in PAPER_PAIRS:
             if a not in runs or b not in runs:
                 continue
+            why = pairing(runs[a], runs[b])
+            if why is not None:
+                if unpaired is not None:
+                    unpaired.append(f"{name}: {a} against {b} ({why})")
+                continue
             for key, _, _ in INDICES:
-                try:
-                    out.setdefault(name, {})[f"{a}-{b}:{key}"] = compare(runs[a], runs[b], key)
-                except ValueError:
-                    continue
+                out.setdefault(name, {})[f"{a}-{b}:{key}"] = compare(runs[a], runs[b], key)
     return out
 
 
@@ -105,7 +108,7 @@ def power(as_sets: Mapping[str, Any], published: Mapping[str, Mapping[str, float
     runs = _runs(ts)
     rows = []
     for a, b in PAPER_PAIRS:
-        if a not in runs or b not in runs:
+        if a not in runs or b not in runs or pairing(runs[a], runs[b]) is not None:
             continue
         for key, label, unit in INDICES:
             effect = published[b][key] - published[a][key]
@@ -116,9 +119,10 @@ def power(as_sets: Mapping[str, Any], published: Mapping[str, Mapping[str, float
     return rows
 
 
-def steps(as_sets: Mapping[str, Any], trial_sets: Mapping[str, Any]) -> list[dict[str, Any]]:
+def steps(as_sets: Mapping[str, Any], trial_sets: Mapping[str, Any],
+          unpaired: list[str] | None = None) -> list[dict[str, Any]]:
     """Each change (:data:`STEPS`) per law and metric: paired over the simulated trials and,
-    where both sets ran as trials, over the trials."""
+    where both sets ran as trials, over the trials; series that do not pair are named in ``unpaired``."""
     rows = []
     for kind, sets in (("simulated trials", as_sets), ("trials", trial_sets)):
         for before, after, what in STEPS:
@@ -128,13 +132,15 @@ def steps(as_sets: Mapping[str, Any], trial_sets: Mapping[str, Any]) -> list[dic
             for law in ("smc", "pd", "pid"):
                 if law not in ra or law not in rb:
                     continue
+                why = pairing(ra[law], rb[law])
+                if why is not None:
+                    if unpaired is not None:
+                        unpaired.append(f"{kind}, {law}: {before} against {after} ({why})")
+                    continue
                 for key, label, unit in STEP_METRICS:
                     if not all(key == "rms_v" or r.get(key) is not None for r in ra[law] + rb[law]):
                         continue
-                    try:
-                        c = compare(ra[law], rb[law], key)
-                    except ValueError:
-                        continue
+                    c = compare(ra[law], rb[law], key)
                     base = float(np.mean([run_value(r, key) for r in ra[law]]))
                     rows.append({"kind": kind, "before": before, "after": after, "step": what, "law": law,
                                  "metric": key, "label": label, "unit": unit, "before_mean": base, **c})
