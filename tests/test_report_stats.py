@@ -232,3 +232,17 @@ def test_sets_that_do_not_pair_are_left_out_and_named():
     why: list[str] = []
     assert paired.law_pairs({"published": ts}, why) == {}
     assert why and "smc against pd" in why[0] and "seed" in why[0]
+
+
+def test_the_in_model_limitation_names_the_values_the_virtual_rig_perturbs():
+    """The discussion's "five perturbed values" are those params.yaml's virtual_rig.truth sets apart from
+    the nominal model."""
+    import yaml
+
+    from pipeline.report import paper
+    from tests.conftest import ROOT
+
+    raw = yaml.safe_load((ROOT / "params.yaml").read_text())
+    truth = raw["virtual_rig"]["truth"]
+    differ = {f"{sec}.{k}" for sec, d in truth.items() for k, v in d.items() if v != raw[sec].get(k)}
+    assert differ == set(paper.PERTURBED_KEYS) and len(differ) == 5

@@ -17,7 +17,9 @@ PAPER = ("J. F. S. Trentin, S. da Silva, J. M. S. Ribeiro and H. Schaub, \"Inver
          "Controllers Using Two Reaction Wheels: Design and Implementation,\" *IEEE Access*, vol. 8, "
          "pp. 74922-74932, 2020, doi:10.1109/ACCESS.2020.2988800")
 TITLE = "Two-reaction-wheel pendulum: a reproduction of Trentin et al.'s nonlinear controllers on a virtual rig"
-# the virtual rig's truth differs from the simulator's nominal model in these values (params.yaml virtual_rig.truth)
+# the virtual rig's truth differs from the simulator's nominal model in these values (params.yaml
+# virtual_rig.truth; a test holds the two together)
+PERTURBED_KEYS = ("plant.mp", "friction.Cv", "friction.Cc", "motor.b", "sensor.noise_counts")
 PERTURBED = "the rod's mass, the pivot's viscous and Coulomb friction, the wheels' bearing drag and the ADC noise"
 LAW = {"smc": "SMC", "pd": "PD", "pid": "PID"}
 
