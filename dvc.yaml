@@ -1379,6 +1379,97 @@ stages:
       - data/processed/trial/norest_${item.law}.json:
           cache: false
 
+  trial_paper:   # the paper's gains with the tuned estimator (the paper-mode tune): what the estimator alone buys on the rig
+    matrix:
+      law: [smc, pd, pid]
+    cmd: >-
+      rwp trial --controller ${item.law} --label paper --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_paper.yaml
+      --raw-dir data/raw/pipeline/trial/paper_${item.law}
+      --processed-dir data/processed/trial/paper_${item.law}
+      --out data/processed/trial/paper_${item.law}.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/${item.law}_paper.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/io.py
+      - pipeline/model/__init__.py
+      - pipeline/model/identified.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig.py
+      - pipeline/stages/trial.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
+      - pipeline/yamlio.py
+    params:
+      - rig.port
+      - rig.engine
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.${item.law}       # the paper's gains (the paper-mode file sets the estimator, the SMC's delta)
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - sim.dt
+      - sim.settle_band_deg
+      - sim.recovery_s
+    outs:
+      - data/raw/pipeline/trial/paper_${item.law}
+      - data/processed/trial/paper_${item.law}
+      - data/processed/trial/paper_${item.law}.json:
+          cache: false
+
   # ---- ours, not the paper's: the identified plant exported, and an LQR law designed on it ---
   # (docs/model.md section 12): the plant as a python-control module, A B C D (JSON, .mat), the design
   export:
@@ -1915,6 +2006,12 @@ stages:
       - data/processed/trial/norest_smc
       - data/processed/trial/norest_pd
       - data/processed/trial/norest_pid
+      - data/processed/trial/paper_smc.json
+      - data/processed/trial/paper_pd.json
+      - data/processed/trial/paper_pid.json
+      - data/processed/trial/paper_smc
+      - data/processed/trial/paper_pd
+      - data/processed/trial/paper_pid
       - data/processed/tune/pd_tuned.yaml
       - data/processed/tune/smc_tuned.yaml
       - data/processed/tune/pid_tuned.yaml

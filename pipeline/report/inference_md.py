@@ -106,27 +106,34 @@ def sim_vs_trial_section(agree: Mapping[str, Any], tab_dir: Path) -> str:
     """Trial against simulation at the same start: the regression on the start, per law and group."""
     if not agree:
         return ""
-    rows = []
+    rows, wide = [], {}
     for name, a in agree.items():
         for r in a["rows"]:
             rows.append({"set": SET_SHORT[name], "law": LAW[r["law"]], "group": f"{r['group']}: {r['label']} [{r['unit']}]",
                          "trial − sim, same start": r["diff"], "std. error": r["se"], "df": r["df"], "t": r["t"],
                          "p (Holm, 6 per set)": r["p_holm"], "trial − sim, unadjusted": r["unadjusted"]})
-    caption = ("Trials against the simulated trials at the same start: the simulation's straight line in the start "
-               "angle (as the ADC reads it, 32 runs) at the trials' starts; t with n_sim − 2 df, the trials assumed "
-               "to scatter about the line as the simulated runs do; one test per law and group (RMS(V_alpha) and "
-               "RMS(V_beta) are equal under equal-torque allocation: their mean; IAE stands for IAE and ITAE), "
-               "Holm-adjusted within a set")
-    md = write_frame(pd.DataFrame(rows), caption, tab_dir, "sim_vs_trial")
+            row = wide.setdefault((name, r["law"]), {"set": SET_SHORT[name], "law": LAW[r["law"]]})
+            row[f"{r['label']} [{r['unit']}]"] = (f"{r['diff']:+.3f} ± {r['se']:.3f}, p {r['p_holm']:.2g}"
+                                                  + ("*" if r["differs"] else "") + f" ({r['unadjusted']:+.3f})")
+    write_frame(pd.DataFrame(rows), "Trials against the simulated trials at the same start, every statistic", tab_dir,
+                "sim_vs_trial")
+    df = next(iter(agree.values()))["rows"][0]["df"]
+    caption = ("Trials against the simulated trials at the same start: trial − simulation, the simulation's "
+               f"straight line in the start angle (as the ADC reads it) at the trials' starts, ± its standard error "
+               f"(t, {df} df; the trials assumed to scatter about the line as the simulated runs do), Holm-adjusted p "
+               f"within a set (* below {stats.ALPHA:g}), in brackets the unadjusted difference of means. One test per "
+               "law and group: RMS(V_alpha) and RMS(V_beta) are equal under equal-torque allocation (their mean); "
+               "IAE stands for IAE and ITAE. Every statistic: tables/sim_vs_trial.csv")
+    md = write_frame(pd.DataFrame(list(wide.values())), caption, tab_dir, "sim_vs_trial_by_law")
     words = []
     for name, a in agree.items():
-        words.append(f"{SET_SHORT[name]}: the trials start at {a['trial_start_mean_deg']:.2f} deg on average, the "
-                     f"simulated runs at {a['sim_start_mean_deg']:.2f} deg; at the same start {a['differs']} of "
-                     f"{a['family']} differences are resolved (Holm, {stats.ALPHA:g}) and {a['positive']} of "
-                     f"{a['family']} are positive")
+        words.append(f"{SET_SHORT[name]}: {a['differs']} of {a['family']} resolved, {a['positive']} positive")
+    a0 = next(iter(agree.values()))
     return "\n".join(["### Simulation against the trials, at the same start", "",
-                      "; ".join(words) + ". The laws share seeds and starts, so a count of signs over them "
-                      "is no independent evidence of a bias.", "", md, ""])
+                      f"The trials start at {a0['trial_start_mean_deg']:.2f} deg on average, the simulated runs at "
+                      f"{a0['sim_start_mean_deg']:.2f} deg. At the same start (Holm, {stats.ALPHA:g}): "
+                      + "; ".join(words) + ". The laws share seeds and starts, so a count of signs over them is no "
+                      "independent evidence of a bias.", "", md, ""])
 
 
 def cost_section(tunes: Mapping[str, Mapping[str, Mapping[str, Any]]], tab_dir: Path) -> tuple[str, str]:

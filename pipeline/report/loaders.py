@@ -23,7 +23,7 @@ from pipeline.errors import UserError
 
 LAWS = ("smc", "pd", "pid")  # the paper's table order
 SIM_SETS = ("ideal", "published", "paper", "norest", "tuned")
-TRIAL_SETS = ("published", "norest", "tuned")
+TRIAL_SETS = ("published", "paper", "norest", "tuned")
 AS_TRIAL_SETS = ("published", "paper", "norest", "tuned")
 # The sets' names in the report's words: each label names what the set contains. The folder names
 # (``published``, ``paper``, ``norest``) are the stages'; the report never prints them, so that no set
