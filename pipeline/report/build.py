@@ -535,6 +535,10 @@ def _results(args, R: Mapping[str, Any], inp: Mapping[str, Any], ids: Mapping[st
             figs += tf
     if trials:
         sections.comparison_section(R["sim_m"], R["trial_m"], tab_dir)          # tables/comparison_tuned_vs_paper.*
+        # drawn for reports/figures (the steps table says what each change bought, paired, in the text)
+        groups = {f"sim, {SET_SHORT[n]}": R["sim_m"][n] for n in ("published", "tuned") if n in R["sim_m"]}
+        groups.update({f"trial, {SET_SHORT[n]}": R["trial_m"][n] for n in FIGURE_SETS if n in R["trial_m"]})
+        figs += figures.comparison_bars(groups, "", fig_dir / "comparison_tuned_vs_paper")
     lqr_md, lqr_metrics = lqr.section(args.lqr_dir, args.model_dir, args.sim_root, args.trial_dir,
                                       args.as_trial_dir, tab_dir)
     results.append(lqr_md)
