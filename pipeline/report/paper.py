@@ -199,8 +199,19 @@ def conclusions(R: Mapping[str, Any], claims_rows: list[dict[str, str]]) -> str:
         n += 1
         lines.append(f"{n}. *What retuning buys.* In simulated trials the retuned gains lower "
                      f"ITAE for {len(better)} of 3 laws ({', '.join(LAW[x] for x in better) or 'none'}) and raise "
-                     f"it for {len(worse)} ({', '.join(LAW[x] for x in worse) or 'none'}), resolved, paired; the "
-                     "voltage after recovery falls with the rest mode (table \"What each change bought\").")
+                     f"it for {len(worse)} ({', '.join(LAW[x] for x in worse) or 'none'}), resolved, paired (the "
+                     "gains were tuned with the rest mode on: this step runs them without it); the voltage after "
+                     "recovery falls with the rest mode (table \"What each change bought\").")
+    ag = R.get("agree") or {}
+    if ag:
+        from pipeline.report.loaders import SET_SHORT
+
+        n += 1
+        d = {SET_SHORT[name]: a["differs"] for name, a in ag.items()}
+        lines.append(f"{n}. *Does the model predict the rig?* At the same start the trials and the simulation differ "
+                     f"in {sum(d.values())} of {sum(a['family'] for a in ag.values())} law and metric groups ("
+                     + "; ".join(f"{k}: {v}" for k, v in d.items()) + "); on a virtual rig that runs the same "
+                     "model this is a test of the pipeline, not of the model (Discussion, 1).")
     idf = (R["found"] or {}).get("identification")
     if idf:
         lines.append(f"{n + 1}. *Identification.* {idf['within_3']} of {idf['n']} parameters are within 3 "
