@@ -57,6 +57,14 @@ def pairing(runs_a: Sequence[Mapping[str, Any]], runs_b: Sequence[Mapping[str, A
     return None
 
 
+def _pairs(runs_a, runs_b, what: str, unpaired: list[str] | None) -> bool:
+    """Whether two series pair; if not, ``what`` and why are added to ``unpaired``."""
+    why = pairing(runs_a, runs_b)
+    if why is not None and unpaired is not None:
+        unpaired.append(f"{what} ({why})")
+    return why is None
+
+
 def compare(runs_a: Sequence[Mapping[str, Any]], runs_b: Sequence[Mapping[str, Any]], key: str) -> dict[str, Any]:
     """``b - a`` of ``key`` over paired runs: :class:`stats.Paired` as a dict; a ValueError if not paired."""
     why = pairing(runs_a, runs_b)
@@ -82,12 +90,7 @@ def law_pairs(sets: Mapping[str, Any], unpaired: list[str] | None = None) -> dic
     for name, ts in sets.items():
         runs = _runs(ts)
         for a, b in PAPER_PAIRS:
-            if a not in runs or b not in runs:
-                continue
-            why = pairing(runs[a], runs[b])
-            if why is not None:
-                if unpaired is not None:
-                    unpaired.append(f"{name}: {a} against {b} ({why})")
+            if a not in runs or b not in runs or not _pairs(runs[a], runs[b], f"{name}: {a} against {b}", unpaired):
                 continue
             for key, _, _ in INDICES:
                 out.setdefault(name, {})[f"{a}-{b}:{key}"] = compare(runs[a], runs[b], key)
@@ -130,12 +133,8 @@ def steps(as_sets: Mapping[str, Any], trial_sets: Mapping[str, Any],
                 continue
             ra, rb = _runs(sets[before]), _runs(sets[after])
             for law in ("smc", "pd", "pid"):
-                if law not in ra or law not in rb:
-                    continue
-                why = pairing(ra[law], rb[law])
-                if why is not None:
-                    if unpaired is not None:
-                        unpaired.append(f"{kind}, {law}: {before} against {after} ({why})")
+                if law not in ra or law not in rb or not _pairs(ra[law], rb[law], f"{kind}, {law}: {before} "
+                                                                 f"against {after}", unpaired):
                     continue
                 for key, label, unit in STEP_METRICS:
                     if not all(key == "rms_v" or r.get(key) is not None for r in ra[law] + rb[law]):
