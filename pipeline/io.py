@@ -502,6 +502,15 @@ def write_json(path: str | Path, obj: Any, *, exact: bool = False) -> None:
         fh.write(dumps_json(obj, exact=exact))
 
 
+def read_json(path: str | Path, what: str = "JSON") -> Any:
+    """The JSON in ``path``; a file that cannot be read or parsed is one :class:`UserError` line
+    naming the file and ``what`` it should have held (``cannot read the fit (...)``)."""
+    try:
+        return json.loads(Path(path).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise UserError(f"{path}: cannot read {what} ({exc})") from None
+
+
 def write_text(path: str | Path, text: str) -> None:
     with atomic_path(path) as fh:
         fh.write(text)

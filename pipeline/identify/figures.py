@@ -10,7 +10,6 @@ the fit used.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -19,6 +18,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pipeline.errors import UserError
+from pipeline.io import read_json
 from pipeline.identify.drop_model import free_response, scaled_plant
 from pipeline.identify.recording import Recording, read_drop, read_step
 from pipeline.model.motor import step_response
@@ -140,10 +140,7 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
 
 
 def _load(path: Path) -> dict[str, Any]:
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise UserError(f"{path}: cannot read the fit ({exc})") from None
+    return read_json(path, "the fit")
 
 
 def _recordings(fit: dict[str, Any], reader, where: Path) -> list[Recording]:

@@ -9,12 +9,12 @@ The fits' JSON (``rwp fit friction``, ``rwp fit motor``) give friction (``Cv``, 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
 
 from pipeline.errors import UserError
+from pipeline.io import read_json
 from pipeline.model.params import Params
 
 
@@ -22,10 +22,7 @@ def read_fit(path: Path | None) -> dict[str, Any] | None:
     """A fit's JSON, or None without a path; unreadable is a :class:`UserError`."""
     if path is None:
         return None
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise UserError(f"{path}: cannot read the identification ({exc})") from None
+    return read_json(path, "the identification")
 
 
 def num(d: dict[str, Any], key: str, where: str) -> float:
