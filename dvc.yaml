@@ -16,6 +16,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -76,6 +77,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -140,6 +142,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -315,6 +318,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
@@ -356,6 +360,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
@@ -408,6 +413,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -467,6 +473,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -521,6 +528,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -571,6 +579,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -626,6 +635,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -681,6 +691,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -743,6 +754,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -801,6 +813,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -871,6 +884,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -936,6 +950,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1025,6 +1040,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1149,6 +1165,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1199,6 +1216,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1250,6 +1268,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1306,6 +1325,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1391,6 +1411,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/io.py
@@ -1565,6 +1586,7 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify

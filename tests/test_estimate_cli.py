@@ -105,9 +105,9 @@ def test_tune_command_and_gains_header(tmp_path):
                  "--header", str(header)]) == 0
     text = header.read_text()
     g = fixed_gains(PARAMS, "model")
-    for v in g["K"]:
+    for v in g.K:
         assert f"{v:.9g}" in text
-    assert "params.yaml sha256" in text and json.loads(gj.read_text())["K"] == pytest.approx(g["K"])
+    assert "params.yaml sha256" in text and json.loads(gj.read_text())["K"] == pytest.approx(g.K)
     if shutil.which("gcc"):
         src = tmp_path / "t.c"
         src.write_text('#include "estimator_gains.h"\n'

@@ -38,7 +38,7 @@ def test_riccati_gain_is_filterpys_converged_gain(kind):
         kf.predict()
         kf.update(np.array([0.0]))
     np.testing.assert_allclose(steady_state(model)["K"], kf.K.ravel(), rtol=1e-6)
-    assert fixed_gains(PARAMS, kind)["K_linear"] == pytest.approx(list(kf.K.ravel()), rel=1e-6)
+    assert fixed_gains(PARAMS, kind).K_linear == pytest.approx(list(kf.K.ravel()), rel=1e-6)
 
 
 @pytest.mark.parametrize("kind", ["kinematic", "model"])
@@ -84,9 +84,9 @@ def test_loop_runs_the_python_recursion():
 
 def test_gains_are_plain_and_at_the_controller_rate():
     g = fixed_gains(PARAMS.replace(control=dataclasses.replace(PARAMS.control, rate_hz=1000.0)), "model")
-    assert g["ts"] == pytest.approx(1e-3) and g["F"][0][1] == pytest.approx(1e-3)
-    assert all(isinstance(v, float) for v in g["K"]) and len(g["K"]) == 3
-    assert g["deadzone_rad"] == pytest.approx(Q_STEP / 2)
+    assert g.ts == pytest.approx(1e-3) and g.F[0][1] == pytest.approx(1e-3)
+    assert all(isinstance(v, float) for v in g.K) and len(g.K) == 3
+    assert g.deadzone_rad == pytest.approx(Q_STEP / 2)
 
 
 def test_prediction_decelerates_a_coasting_rod_by_its_friction_with_drag():
@@ -94,7 +94,7 @@ def test_prediction_decelerates_a_coasting_rod_by_its_friction_with_drag():
     p = PARAMS.replace(friction=dataclasses.replace(PARAMS.friction, Cq=0.003))
     g = fixed_gains(p, "model")
     i_rod = models.rod_inertias(p)[2]
-    assert g["friction"] == pytest.approx([p.friction.Cv / i_rod, p.friction.Cc / i_rod, 0.003 / i_rod])
+    assert g.friction == pytest.approx((p.friction.Cv / i_rod, p.friction.Cc / i_rod, 0.003 / i_rod))
     c = gain_vector(g)
     for x1 in (3.0, -3.0):
         # no input and no disturbance: friction is the only acceleration over the period

@@ -29,10 +29,10 @@ def test_header_gains_are_fixed_gains_of_params_in_float32():
     params = load_params(ROOT / "params.yaml")
     d = _defines(render_header(yamlio.load((ROOT / "params.yaml").read_text())))
     for kind, name in (("kinematic", "KALMAN"), ("model", "MODEL")):
-        k = fixed_gains(params, kind)["K"]
+        k = fixed_gains(params, kind).K
         got = [np.float32(d[f"GEN_KF_K_{name}{i}"]) for i in range(3)]
         assert got == [np.float32(x) for x in k]  # the literal round-trips to the float32
-    f = np.ravel(fixed_gains(params, "model")["F"])
+    f = np.ravel(fixed_gains(params, "model").F)
     assert [np.float32(d[f"GEN_KF_F{i}"]) for i in range(9)] == [np.float32(x) for x in f]
     i_rod = params.plant.I_eq - params.plant.J1 - params.plant.J2
     assert np.float32(d["GEN_KF_CC_ROD"]) == np.float32(params.friction.Cc / i_rod)

@@ -341,7 +341,7 @@ def test_trial_request_carries_the_estimator_of_the_params():
     tuned = design.replace(control=dataclasses.replace(design.control, estimator="kalman_model"))
     est = trial_estimator(tuned)
     assert est["estimator"] == "kalman_model" and est["lp_a"] == 1.0
-    assert est["est_gains"] == tuple(fixed_gains(tuned)["K"])
+    assert est["est_gains"] == fixed_gains(tuned).K
     e = tuned.estimate
     assert est["est_flags"] == P.est_flags(e.deadzone, e.law_uses_estimate, e.friction_in_prediction, "model")
     paper = design.replace(control=dataclasses.replace(design.control, estimator="fd", fd_cutoff_hz=50.0,

@@ -33,7 +33,7 @@ def _committed(name: str) -> Path:
 @pytest.mark.parametrize("kind", ["kinematic", "model"])
 @pytest.mark.parametrize("loop_only", [False, True])
 def test_estimator_gains_round_trip_through_their_file(tmp_path, kind, loop_only):
-    g = EstimatorGains.from_dict(fixed_gains(PARAMS, kind, loop_only=loop_only))
+    g = fixed_gains(PARAMS, kind, loop_only=loop_only)
     path = tmp_path / "gains.json"
     gains_io.write(path, g, estimator="kalman", params_file="params.yaml")
     doc = json.loads(path.read_text())
@@ -65,7 +65,7 @@ def test_estimator_gains_file_that_is_not_gains_is_one_line_naming_it(tmp_path):
 
 
 def test_estimator_gains_need_their_kinds_noise():
-    g = EstimatorGains.from_dict(fixed_gains(PARAMS, "model"))
+    g = fixed_gains(PARAMS, "model")
     with pytest.raises(ValueError, match="bias_psd"):
         dataclasses.replace(g, bias_psd=None)
     with pytest.raises(dataclasses.FrozenInstanceError):

@@ -10,6 +10,7 @@ plant while the controller keeps its model, as on the rig.
 from __future__ import annotations
 
 import math
+from typing import Protocol, Sequence
 
 import numpy as np
 
@@ -116,13 +117,22 @@ def rate_limit_message(params: Params, law: str) -> str | None:
     return None
 
 
-def control_vector(params: Params, law: str | None, *, kalman: dict | None = None) -> np.ndarray:
+class LoopGains(Protocol):
+    """What the loop reads of a fixed-gain estimator (:class:`pipeline.estimate.gains.EstimatorGains`)."""
+
+    F: Sequence[Sequence[float]]
+    B: Sequence[float]
+    K: Sequence[float]
+    deadzone_rad: float
+    law_uses_estimate: bool
+    friction: Sequence[float]
+
+
+def control_vector(params: Params, law: str | None, *, kalman: LoopGains | None = None) -> np.ndarray:
     """Pack the controller's parameters; ``law=None`` leaves the motors off (drop test).
 
-    ``kalman`` (``F`` 3x3, ``B`` 3, ``K`` 3, optional ``deadzone_rad`` and
-    ``law_uses_estimate``) supplies a fixed-gain estimator for
-    ``control.estimator = kalman`` or ``kalman_model``
-    (:func:`pipeline.estimate.loop.fixed_gains`).
+    ``kalman`` supplies a fixed-gain estimator for ``control.estimator = kalman`` or
+    ``kalman_model`` (:func:`pipeline.estimate.loop.fixed_gains`).
     """
     pl, fr, mo, se, co, sim = (params.plant, params.friction, params.motor, params.sensor,
                                params.control, params.sim)
@@ -157,14 +167,12 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[REST_OFFSET] = rest.max_offset_counts * se.rad_per_count
     c[REST_BLOCK], c[REST_FLICKER] = rest.flicker_periods, rest.flicker_max
     if kalman is not None:
-        c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
-        c[KF_B:KF_B + 3] = np.asarray(kalman.get("B", np.zeros(3)), float).ravel()
-        c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
-        c[KF_THETA] = float(bool(kalman.get("law_uses_estimate", False)))
-        c[KF_DZ] = float(kalman.get("deadzone_rad", 0.0))
-        fric = [float(f) for f in kalman.get("friction", (0.0, 0.0))]
-        c[KF_CV], c[KF_CC] = fric[0], fric[1]
-        c[KF_CQ] = fric[2] if len(fric) > 2 else 0.0  # gains written before the drag term have two
+        c[KF_F:KF_F + 9] = np.asarray(kalman.F, float).ravel()
+        c[KF_B:KF_B + 3] = np.asarray(kalman.B, float).ravel()
+        c[KF_K:KF_K + 3] = np.asarray(kalman.K, float).ravel()
+        c[KF_THETA] = float(bool(kalman.law_uses_estimate))
+        c[KF_DZ] = float(kalman.deadzone_rad)
+        c[KF_CV], c[KF_CC], c[KF_CQ] = (float(f) for f in kalman.friction)
     elif co.estimator != "fd" and sim.sensing == "adc":
         raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c

@@ -29,7 +29,6 @@ model-aided), with the noise intensities of ``params.estimate``.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any
 
 import numpy as np
 import scipy.linalg
@@ -37,6 +36,7 @@ from numba import njit
 
 from pipeline.control.controller import KF_B, KF_CC, KF_CQ, KF_CV, KF_DZ, KF_F, KF_K, NC, TS, kf_predict
 from pipeline.errors import UserError
+from pipeline.estimate.gains import EstimatorGains
 from pipeline.estimate.models import H, StateSpace, friction_on_rod, from_params
 from pipeline.model.params import Params
 
@@ -68,7 +68,7 @@ def kind_of(params: Params, estimator: str | None = None) -> str:
     return ESTIMATOR_KINDS[estimator]
 
 
-def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = False) -> dict[str, Any]:
+def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = False) -> EstimatorGains:
     """Fixed-gain estimator at the controller rate ``control.rate_hz``.
 
     The gain ``K`` is the steady-state Kalman gain of the model with the
@@ -91,12 +91,10 @@ def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = Fa
 
     Returns
     -------
-    dict of plain floats and lists: ``F`` (3x3), ``B``, ``K``, ``K_linear`` (3),
-    ``deadzone_rad`` (half an ADC step, or 0), ``law_uses_estimate``, ``friction``
-    (``(Cv, Cc, Cq) / I_rod`` [1/s, rad/s^2, 1/rad] in the prediction, or zeros), ``ts`` [s],
-    ``rate_hz``, ``kind``, ``R`` and ``R_update`` [rad^2], the noise intensities
-    and the steady-state standard deviations ``std_filt`` of ``(theta, thd, a)``
-    of the linear filter [rad, rad/s, rad/s^2].
+    EstimatorGains
+        ``F``, ``B``, ``K``; the dead zone (half an ADC step, or 0), whether the law reads the
+        estimate, the friction in the prediction, ``ts``, the variances and noise intensities;
+        ``K_linear`` and ``std_filt`` unless ``loop_only``.
     """
     kind = kind_of(params) if kind is None else kind
     model = from_params(params, kind)
@@ -106,25 +104,22 @@ def fixed_gains(params: Params, kind: str | None = None, *, loop_only: bool = Fa
     linear = None if loop_only else (steady_state(model) if est.deadzone else loop)
     noise = ({"jerk_psd": est.jerk_psd} if kind == "kinematic"
              else {"bias_psd": est.bias_psd, "accel_psd": est.accel_psd})
-    out = {
-        "kind": kind,
-        "ts": model.ts,
-        "rate_hz": float(params.control.rate_hz),
-        "F": model.F.tolist(),
-        "B": model.B.tolist(),
-        "K": loop["K"].tolist(),
-        "deadzone_rad": params.sensor.rad_per_count / 2 if est.deadzone else 0.0,
-        "law_uses_estimate": bool(est.law_uses_estimate),
-        "friction": (list(friction_on_rod(params)) if kind == "model" and est.friction_in_prediction
-                     else [0.0, 0.0, 0.0]),
-        "R": model.R,
-        "R_update": r_update,
-        **noise,
-    }
-    if linear is not None:
-        out["K_linear"] = linear["K"].tolist()
-        out["std_filt"] = np.sqrt(np.diag(linear["P_filt"])).tolist()
-    return out
+    linear_out = {} if linear is None else {
+        "K_linear": _vector(linear["K"]), "std_filt": _vector(np.sqrt(np.diag(linear["P_filt"])))}
+    friction = (_vector(friction_on_rod(params)) if kind == "model" and est.friction_in_prediction
+                else (0.0, 0.0, 0.0))
+    return EstimatorGains(
+        kind=kind, ts=float(model.ts), rate_hz=float(params.control.rate_hz),
+        F=tuple(_vector(row) for row in model.F),  # type: ignore[arg-type]
+        B=_vector(model.B), K=_vector(loop["K"]),
+        deadzone_rad=params.sensor.rad_per_count / 2 if est.deadzone else 0.0,
+        law_uses_estimate=bool(est.law_uses_estimate), friction=friction,
+        R=float(model.R), R_update=float(r_update), **noise, **linear_out)
+
+
+def _vector(values) -> tuple[float, float, float]:
+    a, b, c = (float(v) for v in values)
+    return a, b, c
 
 
 @njit(cache=True)
@@ -146,22 +141,22 @@ def _fixed_gain(c, z, w, x0, out):
         out[k] = x
 
 
-def gain_vector(gains: dict[str, Any], *, linear: bool = False) -> np.ndarray:
+def gain_vector(gains: EstimatorGains, *, linear: bool = False) -> np.ndarray:
     """The estimator slots of a controller vector (what the loop reads) filled from ``gains``."""
+    if linear and gains.K_linear is None:
+        raise ValueError("gains computed loop_only have no K_linear")
     c = np.zeros(NC)
-    c[KF_F:KF_F + 9] = np.asarray(gains["F"], float).ravel()
-    c[KF_B:KF_B + 3] = np.asarray(gains["B"], float)
-    c[KF_K:KF_K + 3] = np.asarray(gains["K_linear"] if linear else gains["K"], float)
-    c[TS] = gains["ts"]
+    c[KF_F:KF_F + 9] = np.asarray(gains.F, float).ravel()
+    c[KF_B:KF_B + 3] = np.asarray(gains.B, float)
+    c[KF_K:KF_K + 3] = np.asarray(gains.K_linear if linear else gains.K, float)
+    c[TS] = gains.ts
     if not linear:
-        c[KF_DZ] = gains.get("deadzone_rad", 0.0)
-        fric = list(gains.get("friction", (0.0, 0.0)))
-        c[KF_CV], c[KF_CC] = fric[0], fric[1]
-        c[KF_CQ] = fric[2] if len(fric) > 2 else 0.0  # gains written before the drag term have two
+        c[KF_DZ] = gains.deadzone_rad
+        c[KF_CV], c[KF_CC], c[KF_CQ] = gains.friction
     return c
 
 
-def fixed_gain_filter(gains: dict[str, Any], z: np.ndarray, *, w: np.ndarray | None = None,
+def fixed_gain_filter(gains: EstimatorGains, z: np.ndarray, *, w: np.ndarray | None = None,
                       x0: np.ndarray | None = None, linear: bool = False) -> np.ndarray:
     """Run the loop's recursion over measured angles ``z`` [rad] (no missing samples).
 

@@ -116,9 +116,9 @@ def trial_estimator(params: Any) -> dict[str, Any]:
     from pipeline.estimate.loop import fixed_gains
 
     g = fixed_gains(params)
-    flags = P.est_flags(g["deadzone_rad"] > 0, g["law_uses_estimate"], any(f != 0 for f in g["friction"]),
+    flags = P.est_flags(g.deadzone_rad > 0, g.law_uses_estimate, any(f != 0 for f in g.friction),
                         co.thdd, co.rest.enabled)
-    return {"estimator": kind, "est_flags": flags, "est_gains": tuple(float(k) for k in g["K"]), "lp_a": lp_a}
+    return {"estimator": kind, "est_flags": flags, "est_gains": g.K, "lp_a": lp_a}
 
 
 @dataclass

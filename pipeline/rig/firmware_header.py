@@ -87,7 +87,7 @@ def estimator_defaults(params: dict) -> dict:
     flags = ((1 if est.deadzone else 0) | (2 if est.law_uses_estimate else 0)
              | (4 if est.friction_in_prediction else 0) | (THDD_CODES[co.thdd] << 3))
     i_rod = p.plant.I_eq - p.plant.J1 - p.plant.J2
-    return {"F": np.ravel(mod["F"]), "B": np.ravel(mod["B"]), "K_kalman": kin["K"], "K_model": mod["K"],
+    return {"F": np.ravel(mod.F), "B": np.ravel(mod.B), "K_kalman": kin.K, "K_model": mod.K,
             "cv_rod": p.friction.Cv / i_rod, "cc_rod": p.friction.Cc / i_rod,
             "cq_rod": p.friction.Cq / i_rod, "lp_a": lp_a,
             "kind": RATE_CODES[co.estimator], "flags": flags, "estimate": est}

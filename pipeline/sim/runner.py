@@ -14,7 +14,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from pipeline.control.controller import control_vector, named_gains
+from pipeline.control.controller import LoopGains, control_vector, named_gains
 from pipeline.model.params import CONTROLLERS, Params
 from pipeline.model.plant import plant_vector
 from pipeline.sim import core
@@ -105,7 +105,7 @@ def run_vector(params: Params, theta0_rad: float, *, thd0: float = 0.0, seed: in
     return s
 
 
-def _kalman_for(params: Params, kalman: dict | None) -> dict | None:
+def _kalman_for(params: Params, kalman: LoopGains | None) -> LoopGains | None:
     if kalman is not None or params.control.estimator == "fd" or params.sim.sensing != "adc":
         return kalman
     from pipeline.estimate.loop import fixed_gains  # supplied by the estimation stage
@@ -157,7 +157,7 @@ def _result(rec: np.ndarray, n_valid: int, dt: float, m: np.ndarray, cfg: dict) 
 
 
 def simulate(params: Params, law: str, *, theta0_deg: float | None = None,
-             plant: np.ndarray | None = None, kalman: dict | None = None,
+             plant: np.ndarray | None = None, kalman: LoopGains | None = None,
              seed: int | None = None) -> SimResult:
     """Simulate one closed-loop run of ``law`` (``pd``, ``smc`` or ``pid``).
 

@@ -171,6 +171,7 @@ def _virtual_drop(params, theta0_deg: float, rate_hz: float | None):
 
 
 def _gains(args: argparse.Namespace, params) -> int:
+    from pipeline.estimate import gains as gains_file
     from pipeline.estimate.header import render_header
     from pipeline.estimate.loop import fixed_gains, kind_of
 
@@ -178,15 +179,14 @@ def _gains(args: argparse.Namespace, params) -> int:
                                    else "kalman_model")
     gains = fixed_gains(params, kind_of(params, estimator))
     src = _params_source(args)
-    doc = {"estimator": estimator, **gains, **src}
     if args.out:
-        write_json(args.out, doc)
+        gains_file.write(args.out, gains, estimator=estimator, **src)
     if args.header:
         write_text(args.header, render_header(gains, params_sha=f"{src['params_file']} sha256 "
                                                                 f"{src['params_sha256']}",
                                               noise_counts=params.sensor.noise_counts))
     if not (args.out or args.header):
-        sys.stdout.write(dumps_json(doc))
+        sys.stdout.write(dumps_json({"estimator": estimator, **gains.to_dict(), **src}))
     return 0
 
 

@@ -306,11 +306,13 @@ class VirtualFirmware:
                 raise UserError(f"estimator {kind} needs pipeline.estimate") from None
             fixed = fixed_gains(params)
             model = kind == "kalman_model"
-            kalman = {"F": fixed["F"], "B": fixed["B"], "K": list(k),
-                      "deadzone_rad": self.cal[1] / 2 if flags & P.EST_DEADZONE else 0.0,
-                      "law_uses_estimate": bool(flags & P.EST_LAW_THETA),
-                      "friction": (_friction_on_rod(params) if model and flags & P.EST_FRICTION
-                                   else (0.0, 0.0, 0.0))}
+            # the host's gain and flags over the design's F and B
+            kalman = dataclasses.replace(
+                fixed, K=tuple(float(v) for v in k),
+                deadzone_rad=self.cal[1] / 2 if flags & P.EST_DEADZONE else 0.0,
+                law_uses_estimate=bool(flags & P.EST_LAW_THETA),
+                friction=(tuple(_friction_on_rod(params)) if model and flags & P.EST_FRICTION
+                          else (0.0, 0.0, 0.0)))
         c = control_vector(params, law, kalman=kalman)
         if law == "lqr":
             c[GAIN0:GAIN3 + 1] = g
