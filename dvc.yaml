@@ -21,7 +21,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -42,7 +42,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -82,7 +83,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -103,7 +104,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -147,7 +149,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -168,7 +170,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -196,7 +199,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -237,7 +240,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -277,7 +280,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -324,7 +327,7 @@ stages:
       - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
@@ -366,7 +369,7 @@ stages:
       - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
@@ -418,7 +421,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -478,7 +481,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -533,7 +536,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -546,10 +549,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -584,7 +587,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -597,10 +600,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -640,7 +643,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -653,10 +656,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -696,7 +699,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -709,10 +712,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -759,7 +762,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -772,10 +775,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -818,7 +821,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -831,10 +834,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -889,7 +892,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -902,10 +905,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -955,18 +958,15 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -974,13 +974,12 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
@@ -1045,18 +1044,15 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1064,13 +1060,12 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
@@ -1130,7 +1125,7 @@ stages:
       - pipeline/errors.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/stages/__init__.py
@@ -1170,7 +1165,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -1183,10 +1178,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1221,7 +1216,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -1234,10 +1229,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1273,7 +1268,7 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -1286,10 +1281,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1330,18 +1325,15 @@ stages:
       - pipeline/estimate/models.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1349,13 +1341,12 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
@@ -1458,7 +1449,7 @@ stages:
       - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/evidence.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/stages/__init__.py
@@ -1504,7 +1495,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -1541,7 +1532,7 @@ stages:
       - pipeline/estimate
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
@@ -1592,7 +1583,7 @@ stages:
       - pipeline/identify
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
@@ -1675,7 +1666,7 @@ stages:
       - pipeline/errors.py
       - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/plotstyle.py
       - pipeline/recording.py

@@ -17,9 +17,10 @@ import yaml
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.rig import calibrate as C  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
-from pipeline.stages.rig import open_rig  # noqa: E402
+from pipeline.stages.rig_port import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -38,7 +39,7 @@ def main(argv: list[str] | None = None) -> int:
     runs = []
     for engine in args.engines.split(","):
         for seed in (int(s) for s in args.seeds.split(",")):
-            with open_rig("sim", data, speed=0, seed=seed, engine=engine) as (ser, _src, _srv):
+            with open_rig("sim", params_from_dict(data), speed=0, seed=seed, engine=engine) as (ser, _src, _srv):
                 link = RigLink(ser)
                 hello = link.handshake()
                 link.command(P.SIM_OPERATOR, P.pack_sim_operator(90.0, 0.0, 0))

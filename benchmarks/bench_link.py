@@ -28,7 +28,7 @@ sys.path.insert(0, str(ROOT))
 from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.control.controller import gains_of  # noqa: E402
 from pipeline.rig.capture import BAUD, Request, capture, trial_estimator  # noqa: E402
-from pipeline.stages.rig import open_rig  # noqa: E402
+from pipeline.stages.rig_port import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
 
 
@@ -65,7 +65,7 @@ def main() -> None:
     try:
         with tempfile.TemporaryDirectory() as tmp:
             for req in reqs:
-                with open_rig(port, data) as (ser, source, _):
+                with open_rig(port, params_from_dict(data)) as (ser, source, _):
                     counting = Counting(ser)
                     link = RigLink(counting)
                     hello = link.handshake()

@@ -22,12 +22,13 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline import yamlio  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
 from pipeline.rig.capture import Request, capture  # noqa: E402
-from pipeline.stages.rig import open_rig  # noqa: E402
+from pipeline.stages.rig_port import open_rig  # noqa: E402
 from pipeline.rig.link import RigLink  # noqa: E402
-from pipeline.vrig.bench import VirtualRig, spec_from_dict  # noqa: E402
+from pipeline.vrig.bench import PythonEngine, spec_of  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 BAUD_BYTES_S = 250000 / 10  # 8N1: 10 bits per byte (PROTOCOL.md's link rate)
@@ -49,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
     n = sum(1 for i in range(0, len(stream), 4096) for _ in dec.feed(stream[i:i + 4096]))
     decode_fps = n / (time.perf_counter() - t0)
 
-    rig = VirtualRig(spec_from_dict(data))
+    rig = PythonEngine(spec_of(params_from_dict(data)))
     rig.period(P.encode(P.DROP, 0, P.pack_drop(60000)))
     t0 = time.perf_counter()
     for k in range(1, n_periods):
@@ -57,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
         rig.outbox.clear()
     rig_pps = (n_periods - 1) / (time.perf_counter() - t0)
 
-    with tempfile.TemporaryDirectory() as tmp, open_rig("sim", data, speed=0) as (ser, source, _):
+    with tempfile.TemporaryDirectory() as tmp, open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
         link = RigLink(ser)
         hello = link.handshake()
         t0 = time.perf_counter()

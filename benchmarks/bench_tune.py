@@ -30,7 +30,7 @@ TARGET_CPU_S = 296.0
 def main(argv: list[str] | None = None) -> int:
     import dataclasses
 
-    from pipeline.tune.identified import identified_model
+    from pipeline.tune.identified_model import identified_model
     from pipeline.tune.robust import make_draws
     from pipeline.tune.search import tune
 

@@ -30,7 +30,7 @@ from pipeline.model.params import params_from_dict  # noqa: E402
 from pipeline.rig import protocol as P  # noqa: E402
 from pipeline.vrig.simavr_firmware import DEFAULT_ELF, FirmwareRig  # noqa: E402
 from pipeline.vrig.scripted_host import ScriptedHost, ended, event  # noqa: E402
-from pipeline.vrig.bench import Operator, VirtualRig, spec_from_dict  # noqa: E402
+from pipeline.vrig.bench import Operator, PythonEngine, spec_of  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 LAWS = {"pd": 0, "smc": 1, "pid": 2}
@@ -75,7 +75,7 @@ def firmware_trial(data: dict, law: str, seconds: float, elf: Path, seed: int) -
 
 def python_trial(data: dict, law: str, seconds: float, seed: int) -> dict:
     params = params_from_dict(data)
-    rig = VirtualRig(spec_from_dict(data, seed=seed))
+    rig = PythonEngine(spec_of(params_from_dict(data), seed=seed))
     dec, seq, end = P.Decoder(), 0, None
 
     def frame(msg_type: int, payload: bytes = b"") -> bytes:

@@ -30,7 +30,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pipeline.errors import UserError  # noqa: E402
 from pipeline.identify.motor_fit import fit_motor  # noqa: E402
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
-from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.identify.fit_recordings import from_frame  # noqa: E402
 from pipeline.model.params import Params  # noqa: E402
 
 BASE = MotorTruth(Ra=1.2, b=6.0e-5)

@@ -36,7 +36,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline.errors import UserError  # noqa: E402
 from pipeline.identify.friction import fit_friction  # noqa: E402
-from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.identify.fit_recordings import from_frame  # noqa: E402
 from pipeline.sim.synthetic import synth_drop  # noqa: E402
 from pipeline.model.params import Friction, Params, Plant, Sensor  # noqa: E402
 

@@ -42,7 +42,7 @@ from pipeline.identify.drop_fit import MODELS, fit_candidate  # noqa: E402
 from pipeline.identify.drop_prep import prepare_drop  # noqa: E402
 from pipeline.identify.friction import _find_release, fit_friction  # noqa: E402
 from pipeline.identify.motor_fit import fit_motor  # noqa: E402
-from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.identify.fit_recordings import from_frame  # noqa: E402
 from pipeline.model.params import IdentifyFriction, Params  # noqa: E402
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
 from tests import identify_cases as cases  # noqa: E402

@@ -18,7 +18,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from pipeline.errors import UserError  # noqa: E402
 from pipeline.identify.motor_fit import fit_motor  # noqa: E402
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
-from pipeline.identify.recording import from_frame  # noqa: E402
+from pipeline.identify.fit_recordings import from_frame  # noqa: E402
 from pipeline.model.params import Params  # noqa: E402
 
 TRUTH = MotorTruth.from_K_tau(72.4, 0.5, Kt=0.012, i_max=15.0)

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.sim.synthetic import synth_drop, synth_step
 from pipeline.model.params import Friction, Params, Plant, Sensor
 

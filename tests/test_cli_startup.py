@@ -53,5 +53,5 @@ def test_a_sub_command_loads_only_its_own_module():
     assert out.returncode == 0, out.stderr
     loaded = set(json.loads(out.stdout.strip().splitlines()[-1]))
     # its own module (and the helpers that module imports), no other sub-command's module
-    assert "pipeline.stages.rig" in loaded
-    assert not loaded & (set(cli.COMMAND_MODULES) - {"pipeline.stages.rig"}), loaded
+    assert "pipeline.stages.rig_command" in loaded
+    assert not loaded & (set(cli.COMMAND_MODULES) - {"pipeline.stages.rig_command"}), loaded

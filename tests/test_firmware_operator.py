@@ -11,6 +11,7 @@ import subprocess
 import pytest
 import yaml
 
+from pipeline.model.params import params_from_dict
 from pipeline.model.params import load_params
 from pipeline.rig import calibrate as C
 from pipeline.rig import protocol as P
@@ -74,7 +75,7 @@ def test_calibration_round_trip_on_the_firmware(built):
     data = copy.deepcopy(data)
     truth_up = data["sensor"]["upright_counts"] + 7.3
     data["virtual_rig"]["truth"]["sensor"]["upright_counts"] = truth_up
-    with serve_firmware(data, speed=0) as srv:
+    with serve_firmware(params_from_dict(data), speed=0) as srv:
         from pipeline.rig.link import open_serial
 
         with open_serial(srv.path, 115200, 0.05) as ser:      # the bench's socket (its default transport)
@@ -93,7 +94,7 @@ def test_rig_check_passes_on_the_healthy_firmware(built):
     from pipeline.rig.check import run_check
 
     data = yaml.safe_load((ROOT / "params.yaml").read_text())
-    with serve_firmware(data, speed=0) as srv:
+    with serve_firmware(params_from_dict(data), speed=0) as srv:
         from pipeline.rig.link import open_serial
 
         with open_serial(srv.path, 115200, 0.05) as ser:      # the bench's socket (its default transport)

@@ -18,6 +18,7 @@ import time
 import numpy as np
 import pytest
 
+from pipeline.model.params import params_from_dict
 from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
@@ -418,7 +419,7 @@ def params_data():
 @pytest.mark.firmware
 def test_pty_serves_a_drop_capture(built, params_data):
     """Through the pseudo-terminal with pyserial: handshake, operator, drop, no frame lost."""
-    with serve_firmware(params_data, speed=0) as srv:
+    with serve_firmware(params_from_dict(params_data), speed=0) as srv:
         host = PtyHost(srv.path)
         host.start(45.0)
         host.send(P.DROP, P.pack_drop(1000))
@@ -437,7 +438,7 @@ def test_pty_serves_a_drop_capture(built, params_data):
 @pytest.mark.parametrize("law", ["pd", "smc", "pid", "lqr"])
 def test_pty_serves_a_trial(built, params_data, truth, law):
     """A 3-s trial of each law over the pseudo-terminal, as a capture runs it: started, ended, complete."""
-    with serve_firmware(params_data, speed=0) as srv:
+    with serve_firmware(params_from_dict(params_data), speed=0) as srv:
         host = PtyHost(srv.path)
         host.start(3.0)
         host.send(P.TRIAL, P.pack_trial(law, "equal_torque", 0.5, gains_of(truth, law), 3000, 10.0))

@@ -157,7 +157,7 @@ def test_synth_then_fit_end_to_end(tmp_path, capsys):
 
 def test_angle_step_from_a_capture_sidecar():
     """The capture stage nests the ADC calibration; the quantum is read from there first."""
-    from pipeline.identify.recording import angle_quantum
+    from pipeline.identify.fit_recordings import angle_quantum
 
     theta = np.linspace(0, 1, 1000)   # not on a grid: the data alone would say 0
     assert angle_quantum(theta, {"calibration": {"rad_per_count": 0.0184}}) == 0.0184

@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from pipeline.identify.friction import fit_friction
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.model.params import IdentifyFriction
 from tests import identify_cases as cases
 

@@ -14,7 +14,7 @@ import pytest
 
 from pipeline.identify.drop_stats import _cr2_residual
 from pipeline.identify.friction import fit_friction
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.sim.synthetic import synth_drop
 from pipeline.model.params import Friction, Params, Plant, Sensor
 

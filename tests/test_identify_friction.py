@@ -16,7 +16,7 @@ from tests import identify_cases as cases
 from pipeline.identify.drop_model import free_response, scaled_plant
 from pipeline.identify.drop_prep import prepare_drop
 from pipeline.identify.friction import fit_friction
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.sim.synthetic import synth_drop
 from pipeline.model.params import Friction, Params, Sim
 from pipeline.sim.runner import drop

@@ -17,7 +17,7 @@ import pytest
 from tests import identify_cases as cases
 from pipeline.errors import UserError
 from pipeline.identify.friction import fit_friction
-from pipeline.identify.recording import angle_quantum, from_frame
+from pipeline.identify.fit_recordings import angle_quantum, from_frame
 from pipeline.sim.synthetic import synth_drop
 
 TRUTH_CQ = 0.0012     # N m s^2/rad^2: at the 90-deg drop's top speed (~6 rad/s) as large as Cv's torque

@@ -19,7 +19,7 @@ import pytest
 
 from pipeline.errors import UserError
 from pipeline.identify.friction import fit_friction
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.model.params import IdentifyFriction, Params
 
 RAW = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "external" / "rip_freeswing" / "raw"

@@ -14,7 +14,7 @@ import pytest
 
 from pipeline.errors import UserError
 from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.model.params import Params
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
 

@@ -17,7 +17,7 @@ import numpy as np
 from pipeline.identify.motor_models import predict
 from pipeline.identify.motor_prep import prepare_step
 from pipeline.identify.motor_solve import fit_steps
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
 
 

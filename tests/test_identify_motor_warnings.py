@@ -16,7 +16,7 @@ import pytest
 from pipeline.errors import UserError
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.model.params import Params
 
 BASE = MotorTruth(Ra=1.2, b=6.0e-5)          # K = 56.4 rad/(V s), tau = 6.98 s

@@ -10,7 +10,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.errors import UserError
 from pipeline.stages.common import compose_params
-from pipeline.stages.identified import identified_info
+from pipeline.stages.fit_provenance import identified_info
 from pipeline.identify.figures import fit_figures
 from pipeline.report.fit_table import identification_section, markdown_table, rows
 from pipeline.model.params import load_params

@@ -18,7 +18,7 @@ from scipy.stats import binom
 from tests import identify_cases as cases
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.sim.synthetic import synth_drop, synth_step
 
 

@@ -19,7 +19,7 @@ import pytest
 from pipeline.cli import main
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.recording import from_frame
+from pipeline.identify.fit_recordings import from_frame
 from pipeline.identify.validate import nrmse_fit_percent, validate_friction, validate_motor
 from pipeline.model.params import Friction
 from pipeline.sim.synthetic import synth_drop

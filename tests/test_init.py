@@ -114,9 +114,10 @@ def test_a_new_rig_end_to_end_through_a_served_port(tmp_path):
     """A rig served on a socket URL (as `rwp rig sim` serves one) is a real port to init: the
     check passes, the calibrated upright code lands in sensor.upright_counts, and a drop test
     captured with the new file is fitted with the new rod's gravity over inertia."""
-    from pipeline.identify import config, friction, recording
+    from pipeline.identify import config, friction
+    from pipeline.identify import fit_recordings as recording
     from pipeline.rig.ingest import ingest
-    from pipeline.vrig.bench import spec_from_dict
+    from pipeline.vrig.bench import spec_of
     from pipeline.vrig.serve import start_bench
 
     # the rig: the new geometry, and a pot whose upright reads 497.3 where its firmware was built for 512
@@ -124,7 +125,7 @@ def test_a_new_rig_end_to_end_through_a_served_port(tmp_path):
                                              {**{KEYS[k]: float(v) for k, v in NEW_RIG.items()},
                                               "virtual_rig.truth.sensor.upright_counts": 497.3}))
     out = tmp_path / "params.yaml"
-    with start_bench(rig_data, speed=0, seed=4, transport="socket") as server:
+    with start_bench(params_from_dict(rig_data), speed=0, seed=4, transport="socket") as server:
         run = inprocess.rwp("init", "--yes", "--port", server.path, *_options(NEW_RIG), "--out", out,
                             "--check", "--calibrate", "--no-progress", cwd=tmp_path)
         assert run.returncode == 0, run.stderr + run.stdout
@@ -138,8 +139,8 @@ def test_a_new_rig_end_to_end_through_a_served_port(tmp_path):
     data = yamlio.load(out.read_text())
     fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
                                 config.load_identify(data).friction)
-    truth = spec_from_dict(rig_data).truth.plant
-    paper_rig = spec_from_dict(read_yaml(PACKAGED_DEFAULTS)).truth.plant
+    truth = spec_of(params_from_dict(rig_data)).truth.plant
+    paper_rig = spec_of(params_from_dict(read_yaml(PACKAGED_DEFAULTS))).truth.plant
     # the period pins G/I to a fraction of a percent (tests/test_rig_identify.py): the new rod's,
     # 2.3 times the packaged rig's
     assert fit["G_over_I"] == pytest.approx(truth.G / truth.I_arm, rel=0.005)

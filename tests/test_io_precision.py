@@ -110,7 +110,7 @@ def test_motor_fit_writes_the_same_bytes_when_a_tachometers_speeds_move_by_1e_12
     # by percents and K moved in the 7th digit)
     from pipeline.identify.config import load_identify
     from pipeline.identify.motor_fit import fit_motor
-    from pipeline.identify.recording import from_frame
+    from pipeline.identify.fit_recordings import from_frame
     from pipeline.model.params import Params
     from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
 

@@ -43,9 +43,9 @@ def test_the_disagreeing_defaults_are_params_yamls():
     assert p.tune.weights.rms_v == 0.1
     assert p.rig.step.duration_s == 40.0
     assert p.virtual_rig.pulses_per_rev == 16
-    from pipeline.vrig.bench import spec_from_dict
+    from pipeline.vrig.bench import spec_of
 
-    assert spec_from_dict({}).pulses_per_rev == 16
+    assert spec_of(params_from_dict({})).pulses_per_rev == 16
 
 
 def test_one_hidden_truth_serves_the_virtual_rig_and_synth():

@@ -19,15 +19,16 @@ import pytest
 
 from tests.conftest import sigint_as_default
 
+from pipeline.model.params import params_from_dict
 from pipeline import recording, yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
-from pipeline.vrig.bench import spec_from_dict
+from pipeline.vrig.bench import spec_of
 from tests import inprocess
 
 REPO = Path(__file__).resolve().parents[1]
@@ -35,7 +36,7 @@ PARAMS = yamlio.load((REPO / "params.yaml").read_text())
 
 
 def _capture(tmp_path: Path, req: Request, name: str = "rec.csv", data: dict | None = None):
-    with open_rig("sim", data or PARAMS, speed=0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(data or PARAMS), speed=0) as (ser, source, server):
         link = RigLink(ser)
         hello = link.handshake()
         out = capture(link, hello, req, tmp_path / name, source, progress=False, say=lambda m: None)
@@ -66,7 +67,7 @@ def test_ingest_drop_rests_in_the_friction_dead_band(tmp_path):
     processed = ingest(out.path, tmp_path / "proc" / "drop.csv")
     series = recording.read(processed).frame()
     meta = json.loads(meta_path(processed).read_text())
-    truth = spec_from_dict(PARAMS).truth
+    truth = spec_of(params_from_dict(PARAMS)).truth
     q = meta["calibration"]["rad_per_count"]
     assert list(series.columns[:5]) == ["t_s", "theta_rad", "v_alpha_V", "v_beta_V", "omega_rad_s"]
     assert np.allclose(np.diff(series["t_s"]), 1 / 500)
@@ -110,7 +111,7 @@ def test_raw_files_are_never_overwritten(tmp_path):
 
 
 def test_disconnect_keeps_every_good_frame_and_marks_incomplete(tmp_path):
-    with open_rig("sim", PARAMS, speed=4) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=4) as (ser, source, server):
         link = RigLink(ser)
         hello = link.handshake()
         threading.Timer(1.0, server.close).start()      # the rig goes away mid-capture
@@ -124,7 +125,7 @@ def test_disconnect_keeps_every_good_frame_and_marks_incomplete(tmp_path):
 
 
 def test_watchdog_when_the_host_falls_silent(tmp_path):
-    with open_rig("sim", PARAMS, speed=1) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=1) as (ser, source, server):
         link = RigLink(ser)
         link.handshake()
         link.reset_counts()
@@ -311,7 +312,7 @@ class _Waiting:
 def test_never_armed_gives_up_in_rig_time_with_a_live_readout(tmp_path):
     req = Request("trial", 5.0, law="smc", gains=(10.0, 2.0, 0.1), window_deg=29.2, hold_deg=29.0,
                   jitter_deg=0.0, arm_timeout_s=2.0)
-    with open_rig("sim", PARAMS, speed=0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0) as (ser, source, server):
         link = RigLink(ser)
         out = capture(link, link.handshake(), req, tmp_path / "never.csv", source, progress=False,
                       say=lambda m: None, live=_Waiting())
@@ -321,7 +322,7 @@ def test_never_armed_gives_up_in_rig_time_with_a_live_readout(tmp_path):
 
 def test_the_wall_clock_limit_follows_the_rigs_pace(tmp_path):
     """At a quarter of real time a 1 s drop takes 4 s of wall time: not a timeout of 1 + 0.5 s."""
-    with open_rig("sim", PARAMS, speed=0.25) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0.25) as (ser, source, server):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("drop", 1.0), tmp_path / "slow.csv", source,
                       progress=False, say=lambda m: None, timeout_margin_s=0.5, pace=0.25)
@@ -342,7 +343,7 @@ def test_sigterm_stops_the_rig_at_once_and_keeps_the_rows(tmp_path, monkeypatch)
             yield r
 
     monkeypatch.setattr(RigLink, "poll", poll)
-    with open_rig("sim", PARAMS, speed=1.0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=1.0) as (ser, source, server):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("drop", 10.0), tmp_path / "term.csv", source,
                       progress=False, say=lambda m: None, pace=1.0, rig_error=lambda: server.error)
@@ -359,7 +360,7 @@ def test_sigterm_stops_the_rig_at_once_and_keeps_the_rows(tmp_path, monkeypatch)
 def _dying_engine(monkeypatch, after_ticks: int) -> None:
     from pipeline.vrig import bench
 
-    real = bench.VirtualRig.exchange
+    real = bench.PythonEngine.exchange
     ticks = [0]
 
     def exchange(self, *a, **kw):
@@ -368,13 +369,13 @@ def _dying_engine(monkeypatch, after_ticks: int) -> None:
             raise RuntimeError("rwp_sim stopped")
         return real(self, *a, **kw)
 
-    monkeypatch.setattr(bench.VirtualRig, "exchange", exchange)
+    monkeypatch.setattr(bench.PythonEngine, "exchange", exchange)
 
 
 def test_a_dying_engine_ends_the_capture_at_once_as_rig_died(tmp_path, monkeypatch):
     _dying_engine(monkeypatch, 1500)
     t0 = time.monotonic()
-    with open_rig("sim", PARAMS, speed=0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0) as (ser, source, server):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("drop", 20.0), tmp_path / "dead.csv", source,
                       progress=False, say=lambda m: None, pace=0, rig_error=lambda: server.error)
@@ -398,7 +399,7 @@ def test_an_unknown_firmware_version_is_warned_and_marked(tmp_path):
     import dataclasses
 
     said = []
-    with open_rig("sim", PARAMS, speed=0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0) as (ser, source, server):
         link = RigLink(ser)
         hello = dataclasses.replace(link.handshake(), fw_major=P.FIRMWARE_VERSION[0] + 9)
         out = capture(link, hello, Request("drop", 0.5), tmp_path / "fw.csv", source, progress=False,
@@ -421,7 +422,7 @@ def test_a_full_disk_mid_capture_stops_the_rig_and_keeps_the_rows(tmp_path, monk
         return real(self, rows, counts)
 
     monkeypatch.setattr(RawWriter, "write_rows", write_rows)
-    with open_rig("sim", PARAMS, speed=1.0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=1.0) as (ser, source, server):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("drop", 10.0), tmp_path / "full.csv", source,
                       progress=False, say=lambda m: None)
@@ -485,10 +486,10 @@ def test_a_lost_sidecar_is_recovered_as_flagged_and_ingest_says_what_to_do(tmp_p
 def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypatch, transport):
     """A host that cannot see the bench's error (another process) sees a disconnect at once."""
     from pipeline.rig.link import open_serial
-    from pipeline.vrig.bench import BenchServer, VirtualRig
+    from pipeline.vrig.bench import BenchServer, PythonEngine
 
     _dying_engine(monkeypatch, 200)
-    with BenchServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0, transport=transport) as server:
+    with BenchServer(PythonEngine(spec_of(params_from_dict(PARAMS))), speed=1.0, transport=transport) as server:
         with open_serial(server.path, 250000, 0.05) as ser:
             link = RigLink(ser)
             t0 = time.monotonic()

@@ -17,6 +17,7 @@ import pandas as pd
 import pytest
 import serial
 
+from pipeline.model.params import params_from_dict
 from pipeline import yamlio
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
@@ -24,7 +25,7 @@ from pipeline.vrig.link_faults import FaultProxy, Schedule
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
-from pipeline.vrig.bench import PtyServer, VirtualRig, spec_from_dict
+from pipeline.vrig.bench import PtyServer, PythonEngine, spec_of
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yamlio.load((REPO / "params.yaml").read_text())
@@ -33,7 +34,7 @@ SOURCE = {"kind": "virtual_rig", "note": "fault-injection test"}
 
 def _run(tmp_path: Path, schedule: Schedule | None, duration_s: float, speed: float = 0.0):
     """Capture a drop through the proxy (or directly); returns (outcome, rows, rig, proxy)."""
-    rig = VirtualRig(spec_from_dict(copy.deepcopy(PARAMS)), keep_sent=True)
+    rig = PythonEngine(spec_of(params_from_dict(copy.deepcopy(PARAMS))), keep_sent=True)
     server = PtyServer(rig, speed=speed).start()
     proxy = FaultProxy(server.path, schedule).start() if schedule is not None else None
     try:
@@ -51,7 +52,7 @@ def _run(tmp_path: Path, schedule: Schedule | None, duration_s: float, speed: fl
     return out, rows, rig, proxy
 
 
-def _sent_mode_frames(rig: VirtualRig) -> pd.DataFrame:
+def _sent_mode_frames(rig: PythonEngine) -> pd.DataFrame:
     frames = [f for b in rig.sent for f in P.Decoder().feed(b)]
     tel = [(f.seq, *dataclass_tuple(P.Telemetry.unpack(f.payload))) for f in frames]
     df = pd.DataFrame(tel, columns=["seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags"])

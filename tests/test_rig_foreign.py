@@ -20,7 +20,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.identify.recording import read_drop, read_step
+from pipeline.identify.fit_recordings import read_drop, read_step
 from tests.inprocess import rwp
 
 EXTERNAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "external"

@@ -7,9 +7,10 @@ import os
 
 import pytest
 
+from pipeline.model.params import params_from_dict
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 
@@ -21,7 +22,7 @@ PORT = os.environ.get("RWP_PORT")
 def link():
     if not PORT:
         pytest.skip("no rig: set RWP_PORT to its serial port")
-    with open_rig(PORT, {}) as (ser, source, _):
+    with open_rig(PORT, params_from_dict({})) as (ser, source, _):
         yield RigLink(ser), source
 
 

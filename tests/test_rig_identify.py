@@ -12,14 +12,14 @@ import pytest
 
 from pipeline import yamlio
 from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
-from pipeline.vrig.bench import spec_from_dict
+from pipeline.vrig.bench import spec_of
 
 friction = pytest.importorskip("pipeline.identify.friction")
 config = pytest.importorskip("pipeline.identify.config")
-recording = pytest.importorskip("pipeline.identify.recording")
+recording = pytest.importorskip("pipeline.identify.fit_recordings")
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yamlio.load((REPO / "params.yaml").read_text())
@@ -29,14 +29,14 @@ def test_fit_friction_recovers_the_virtual_rigs_truth(tmp_path):
     from pipeline.model.params import params_from_dict
 
     data = copy.deepcopy(PARAMS)
-    with open_rig("sim", data, speed=0) as (ser, source, _):
+    with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("drop", 20.0), tmp_path / "drop.csv", source,
                       progress=False, say=lambda m: None)
     processed = ingest(out.path, tmp_path / "processed" / "drop.csv")
     fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
                                 config.load_identify(data).friction)
-    truth = spec_from_dict(data).truth
+    truth = spec_of(params_from_dict(data)).truth
     # One drop, a 1.05 deg ADC step and 0.2 counts of noise: the swing's decay pins Cc to a
     # fraction of a percent and Cv (a smaller share of the loss) to a few percent; the
     # period pins the rod's inertia (free wheels: I_arm of the true masses) far better.

@@ -13,13 +13,14 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from pipeline.model.params import params_from_dict
 from pipeline.errors import UserError
 from pipeline.rig import ingest as ingest_mod
 from pipeline.rig.capture import Request, capture
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline import yamlio
 from tests.conftest import KILL_AT_NTH_REPLACE
 from tests.inprocess import rwp
@@ -33,7 +34,7 @@ RATE_HZ = 500
 def drop_raw(tmp_path_factory) -> tuple[list[str], str]:
     """A 3 s drop from the virtual rig: its raw lines and its sidecar's text."""
     folder = tmp_path_factory.mktemp("raw")
-    with open_rig("sim", PARAMS, speed=0) as (ser, source, _):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0) as (ser, source, _):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("drop", 3.0), folder / "d.csv", source, progress=False,
                       say=lambda m: None)

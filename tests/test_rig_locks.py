@@ -14,18 +14,19 @@ import pandas as pd
 import pytest
 import yaml
 
+from pipeline.model.params import params_from_dict
 from pipeline.errors import UserError
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, partial_paths, recover
-from pipeline.vrig.bench import PtyServer, VirtualRig, spec_from_dict
+from pipeline.vrig.bench import PtyServer, PythonEngine, spec_of
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
 
 
 def test_second_opener_of_a_port_is_told_the_holders_pid(tmp_path):
-    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=0) as server:
+    with PtyServer(PythonEngine(spec_of(params_from_dict(PARAMS))), speed=0) as server:
         with open_rig(server.path):
             with pytest.raises(UserError, match=rf"in use by PID {os.getpid()}\b") as err:
                 with open_rig(server.path):
@@ -101,7 +102,7 @@ def test_a_second_capture_from_another_environment_is_refused_and_the_first_lose
 
     from tests.inprocess import rwp
 
-    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=1.0) as server:
+    with PtyServer(PythonEngine(spec_of(params_from_dict(PARAMS))), speed=1.0) as server:
         env = {**os.environ, "TMPDIR": str(tmp_path), "RWP_LOCK_DIR": str(tmp_path), "PYTHONPATH": str(REPO)}
         first = subprocess.Popen([sys.executable, "-m", "pipeline", "capture", "drop", "--port", server.path,
                                   "--duration", "4", "--yes", "--no-progress", "--out", str(tmp_path / "a.csv"),
@@ -126,7 +127,7 @@ def test_a_second_capture_from_another_environment_is_refused_and_the_first_lose
 def test_the_port_is_opened_exclusively(tmp_path):
     import serial
 
-    with PtyServer(VirtualRig(spec_from_dict(PARAMS)), speed=0) as server:
+    with PtyServer(PythonEngine(spec_of(params_from_dict(PARAMS))), speed=0) as server:
         with open_rig(server.path):
             with pytest.raises(serial.SerialException, match="exclusively lock"):
                 serial.Serial(server.path, 250000, exclusive=True)    # another program: not rwp

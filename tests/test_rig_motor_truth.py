@@ -16,14 +16,14 @@ import yaml
 
 from pipeline.identify.config import load_identify
 from pipeline.identify.motor_fit import fit_motor
-from pipeline.identify.recording import read_step
+from pipeline.identify.fit_recordings import read_step
 from pipeline.model.motor import first_order_constants
 from pipeline.model.params import params_from_dict
 from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
-from pipeline.vrig.bench import spec_from_dict
+from pipeline.vrig.bench import spec_of
 
 REPO = Path(__file__).resolve().parents[1]
 PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
@@ -32,13 +32,13 @@ PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
 @pytest.mark.slow
 def test_fit_motor_recovers_the_virtual_rigs_tachometer_step(tmp_path):
     data = copy.deepcopy(PARAMS)
-    with open_rig("sim", data, speed=0) as (ser, source, _):
+    with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
         link = RigLink(ser)
         out = capture(link, link.handshake(), Request("step", 30.0, motor=2, volts=6.0, pre_s=1.0),
                       tmp_path / "step.csv", source, progress=False, say=lambda m: None)
     processed = ingest(out.path, tmp_path / "processed" / "step.csv")
     fit = fit_motor([read_step(processed)], params_from_dict(data), 2, settings=load_identify(data).motor)
-    truth = spec_from_dict(data).truth
+    truth = spec_of(params_from_dict(data)).truth
     K, tau = first_order_constants(truth.plant.J2, truth.motor.Kt, truth.motor.Kv, truth.motor.Ra, truth.motor.b)
     assert "pulse tachometer" in fit["steps"][0]["sensor"]
     assert fit["verdict"] == "good", fit["warnings"]

@@ -13,11 +13,12 @@ import pytest
 import yaml
 
 from pipeline.errors import UserError
+from pipeline.model.params import params_from_dict
 from pipeline.rig import calibrate as C
 from pipeline.rig import check as K
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.rig.readout import Readout, Stillness, readout_text
@@ -69,7 +70,7 @@ def test_calibration_stored_in_the_rig_reaches_the_handshake_and_every_sidecar(t
     """A pot 7.3 counts off the build's default: calibrated within a quarter count, kept by the rig."""
     data = _offset_rig()
     truth_up = data["virtual_rig"]["truth"]["sensor"]["upright_counts"]
-    with open_rig("sim", data, speed=0) as (ser, source, server):
+    with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, server):
         link = RigLink(ser)
         hello = link.handshake()
         assert hello.cal_source == P.CAL_BUILD and hello.upright_counts == PARAMS["sensor"]["upright_counts"]
@@ -124,13 +125,13 @@ def test_the_drop_fit_after_calibration_recovers_the_truth(tmp_path):
     """The next drop after calibrating an offset pot is ingested with the rig's calibration and fits."""
     friction = pytest.importorskip("pipeline.identify.friction")
     config = pytest.importorskip("pipeline.identify.config")
-    recording = pytest.importorskip("pipeline.identify.recording")
+    recording = pytest.importorskip("pipeline.identify.fit_recordings")
     from pipeline.model.params import params_from_dict
     from pipeline.rig.ingest import ingest
-    from pipeline.vrig.bench import spec_from_dict
+    from pipeline.vrig.bench import spec_of
 
     data = _offset_rig()
-    with open_rig("sim", data, speed=0) as (ser, source, _):
+    with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
         link = RigLink(ser)
         hello = C.store(link, C.calibrate(link, link.handshake(), virtual=True, say=_quiet))
         out = capture(link, hello, Request("drop", 20.0), tmp_path / "drop.csv", source, progress=False,
@@ -138,7 +139,7 @@ def test_the_drop_fit_after_calibration_recovers_the_truth(tmp_path):
     processed = ingest(out.path, tmp_path / "processed" / "drop.csv")
     fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
                                 config.load_identify(data).friction)
-    truth = spec_from_dict(data).truth
+    truth = spec_of(params_from_dict(data)).truth
     # The tolerances of test_rig_identify's uncalibrated-but-matching rig: calibration restores them.
     assert fit["Cv"] == pytest.approx(truth.friction.Cv, rel=0.05)
     assert fit["Cc"] == pytest.approx(truth.friction.Cc, rel=0.02)
@@ -150,7 +151,7 @@ def _check(faults: dict, link_s: float = 2.0) -> dict[str, K.Item]:
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["faults"] = {**(data["virtual_rig"].get("faults") or {}), **faults}
     noise = data["sensor"]["noise_counts"]
-    with open_rig("sim", data, speed=0) as (ser, _source, _server):
+    with open_rig("sim", params_from_dict(data), speed=0) as (ser, _source, _server):
         items = K.run_check(RigLink(ser), noise_counts=noise, virtual=True, say=_quiet, link_s=link_s)
     return {i.name: i for i in items}
 
@@ -201,12 +202,12 @@ def test_wiring_faults_are_caught_together():
 
 
 def test_unknown_fault_is_a_one_line_error():
-    from pipeline.vrig.bench import spec_from_dict
+    from pipeline.vrig.bench import spec_of
 
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["faults"] = {"motor3_reversed": True}
     with pytest.raises(UserError, match="virtual_rig.faults.motor3_reversed"):
-        spec_from_dict(data)
+        spec_of(params_from_dict(data))
 
 
 # --------------------------------------------------------------------------- readout
@@ -371,7 +372,7 @@ def test_faults_need_the_python_engine():
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["faults"]["relay1_stuck"] = True
     with pytest.raises(UserError, match="Python virtual rig only"):
-        serve_firmware(data)
+        serve_firmware(params_from_dict(data))
 
 
 def test_enter_is_read_from_the_windows_console_without_select(monkeypatch):

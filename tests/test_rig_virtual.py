@@ -15,7 +15,7 @@ from pipeline.model.params import Params, params_from_dict
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
 from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
-from pipeline.vrig.bench import VirtualRig, spec_from_dict
+from pipeline.vrig.bench import PythonEngine, spec_of
 from pipeline.sim.runner import drop, simulate
 
 PARAMS = yamlio.load(open(__file__.rsplit("/tests/", 1)[0] + "/params.yaml"))
@@ -190,17 +190,17 @@ def test_rest_inside_the_upright_code_of_the_calibration_in_force(finer):
         assert h.fw.cs[S_REST] == 0.0
 
 
-def _exact_rig(estimator: str = "fd", rest: bool = False, **operator) -> tuple[VirtualRig, dict]:
+def _exact_rig(estimator: str = "fd", rest: bool = False, **operator) -> tuple[PythonEngine, dict]:
     """A virtual rig whose truth is the design model, without noise or jitter."""
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["truth"] = {}
     data["control"]["estimator"] = estimator
     data["control"]["rest"]["enabled"] = rest
     data["virtual_rig"]["operator"].update(jitter_deg=0.0, **operator)
-    return VirtualRig(spec_from_dict(data)), data
+    return PythonEngine(spec_of(params_from_dict(data))), data
 
 
-def _run(rig: VirtualRig, msg_type: int, payload: bytes, n: int, seq: int = 0) -> list[P.Telemetry]:
+def _run(rig: PythonEngine, msg_type: int, payload: bytes, n: int, seq: int = 0) -> list[P.Telemetry]:
     tel = []
     for k in range(n):
         host = P.encode(msg_type, seq, payload) if k == 0 else (
@@ -244,7 +244,7 @@ def test_virtual_drop_follows_the_true_plant():
     rig, data = _exact_rig(drop_hold_deg=90.0, release_ms=1000)
     tel = _run(rig, P.DROP, P.pack_drop(6000), 3100)
     rows = [t for t in tel if t.mode == P.MODE_DROP]
-    truth = spec_from_dict(data).truth
+    truth = spec_of(params_from_dict(data)).truth
     r = drop(truth.replace(sim=truth.sim), 90.0, duration=5.0)
     release = 499                                  # the operator lets go in the 500th period
     adc_rig = np.array([t.adc for t in rows[release:release + 2500]])
@@ -256,8 +256,8 @@ def test_virtual_drop_follows_the_true_plant():
 
 def test_virtual_step_follows_the_motor_model():
     data = copy.deepcopy(PARAMS)
-    spec = spec_from_dict(data)
-    rig = VirtualRig(spec)
+    spec = spec_of(params_from_dict(data))
+    rig = PythonEngine(spec)
     tel = _run(rig, P.STEP, P.pack_step(2, 6.0, 1000, 20000), 10050)
     rows = [t for t in tel if t.mode == P.MODE_STEP]
     tr = spec.truth
@@ -286,11 +286,11 @@ def test_spec_rejects_unknown_keys():
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["truth"]["control"] = {}
     with pytest.raises(UserError, match="virtual_rig.truth.control"):
-        spec_from_dict(data)
+        spec_of(params_from_dict(data))
     data = copy.deepcopy(PARAMS)
     data["virtual_rig"]["operator"]["hold"] = 1
     with pytest.raises(UserError, match="virtual_rig.operator.hold"):
-        spec_from_dict(data)
+        spec_of(params_from_dict(data))
 
 
 def test_corrupted_command_is_ignored_and_the_next_one_works():

@@ -93,7 +93,7 @@ def test_the_derivation_sees_imports_inside_functions_and_package_inits():
     found = {module_file(m) for m in closure({"pipeline.cli"})}
     assert {"pipeline/cli.py", "pipeline/errors.py", "pipeline/__init__.py", "pipeline/_jitcache.py"} <= found
     sim = {module_file(m) for m in closure({"pipeline.stages.simulate"})}
-    assert "pipeline/stages/identified.py" in sim      # imported inside a function of stages/simulate.py
+    assert "pipeline/stages/fit_provenance.py" in sim      # imported inside a function of stages/simulate.py
 
 
 @pytest.mark.parametrize("name", sorted(STAGES))

@@ -40,7 +40,7 @@ def test_a_trial_scored_on_a_simulated_series_gets_the_loops_own_metrics(params,
     import dataclasses
 
     from pipeline import recording
-    from pipeline.rig.trial import trial_metrics
+    from pipeline.rig.trial_metrics import trial_metrics
 
     p = params.replace(sim=dataclasses.replace(params.sim, sensing="adc", recovery_s=0.5),
                        sensor=dataclasses.replace(params.sensor, noise_counts=0.8))

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import UserError
+from pipeline.model.params import params_from_dict
 from pipeline.vrig.serve import firmware_ignores
 
 REPO = Path(__file__).resolve().parents[1]
@@ -43,10 +44,10 @@ def test_firmware_ignores_the_identified_model_but_not_what_a_trial_frame_carrie
                   "control": {"smc": {"eta": 2.5}, "lqr": {"q_theta": 500.0}, "weight": 0.3},
                   "estimate": {"accel_psd": 0.02}, "rig": {"engine": "firmware"}}
     identified = {**gains_only, "friction": {"Cv": 0.0060, "Cc": 0.0085}, "motor": {"Ra": 2.5}}
-    assert firmware_ignores(data, None) == []
-    assert firmware_ignores(data, gains_only) == []          # gains (the LQR's from its weights), weight,
+    assert firmware_ignores(params_from_dict(data), None) == []
+    assert firmware_ignores(params_from_dict(data), params_from_dict(gains_only)) == []          # gains (the LQR's from its weights), weight,
     #                                                          estimator: in every TRIAL
-    assert firmware_ignores(data, identified) == ["friction.Cv", "motor.Ra"]
+    assert firmware_ignores(params_from_dict(data), params_from_dict(identified)) == ["friction.Cv", "motor.Ra"]
 
 
 def test_trial_on_the_firmware_engine_refuses_an_identified_model_in_one_line(tmp_path, monkeypatch, capsys):
@@ -73,7 +74,7 @@ def test_bench_source_says_which_virtual_rig_served_the_port():
     from pipeline.vrig.serve import start_bench
 
     data = read_yaml(REPO / "params.yaml")
-    with start_bench(data, engine="python", speed=0, seed=3) as server:
+    with start_bench(params_from_dict(data), engine="python", speed=0, seed=3) as server:
         assert server.source["kind"] == "virtual_rig" and server.source["seed"] == 3
         assert server.rig_id.startswith("VRIG")
 

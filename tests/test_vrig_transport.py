@@ -19,13 +19,14 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.model.params import params_from_dict
 from pipeline import yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture, open_port
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
-from pipeline.stages.rig import open_rig
+from pipeline.stages.rig_port import open_rig
 from pipeline.vrig.serve import start_bench
 from pipeline.vrig.transport import SocketTransport, open_transport
 from tests import inprocess
@@ -37,7 +38,7 @@ PARAMS = yamlio.load((REPO / "params.yaml").read_text())
 def _processed(tmp_path: Path, transport: str, req: Request, live=None) -> tuple[bytes, dict]:
     """One seeded capture on ``transport``, ingested: the processed CSV's bytes and the raw sidecar."""
     name = f"{req.kind}_{transport}_{len(list(tmp_path.iterdir()))}"
-    with open_rig("sim", PARAMS, speed=0, seed=1, transport=transport) as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0, seed=1, transport=transport) as (ser, source, server):
         link = RigLink(ser)
         out = capture(link, link.handshake(), req, tmp_path / f"{name}.csv", source, progress=False,
                       say=lambda m: None, live=live)
@@ -92,7 +93,7 @@ def test_a_slow_host_on_the_socket_gets_the_same_recording_and_the_rig_waits_for
 
     req = Request("drop", 8.0)
     fast, _ = _processed(tmp_path, "socket", req)
-    with open_rig("sim", PARAMS, speed=0, seed=1, transport="socket") as (ser, source, server):
+    with open_rig("sim", params_from_dict(PARAMS), speed=0, seed=1, transport="socket") as (ser, source, server):
         link = RigLink(ser)
         hello = link.handshake()
         slow = SlowHost(server)
@@ -112,7 +113,7 @@ def test_the_socket_serves_one_host_at_a_time_and_the_next_after_it(tmp_path):
     the line and the rig stops), a second host is turned away within ACCEPT_S."""
     from pipeline.vrig.transport import ACCEPT_S
 
-    with start_bench(PARAMS, speed=0, seed=1, transport="socket") as server:
+    with start_bench(params_from_dict(PARAMS), speed=0, seed=1, transport="socket") as server:
         assert server.path.startswith("socket://127.0.0.1:")
         with open_port(server.path, name="sim") as first:
             link = RigLink(first)
@@ -137,7 +138,7 @@ def test_the_socket_serves_one_host_at_a_time_and_the_next_after_it(tmp_path):
 def test_a_capture_from_a_served_virtual_rig_says_it_is_virtual(tmp_path):
     """Through the URL of `rwp rig sim` the host cannot tell the port from a rig's: the handshake's
     VRIG id can, and the sidecar says virtual rig."""
-    with start_bench(PARAMS, speed=0, seed=1, transport="socket") as server:
+    with start_bench(params_from_dict(PARAMS), speed=0, seed=1, transport="socket") as server:
         run = inprocess.rwp("capture", "drop", "--port", server.path, "--duration", "2", "--yes", "--no-progress",
                             "--out", tmp_path / "d.csv", "--out-root", tmp_path / "raw", "--params",
                             REPO / "params.yaml", cwd=tmp_path)

@@ -24,7 +24,7 @@ import numpy as np
 from scipy.special import ellipk
 
 from pipeline.errors import UserError
-from pipeline.identify.recording import Recording, angle_quantum
+from pipeline.identify.fit_recordings import Recording, angle_quantum
 
 MIN_SWINGS = 2.0      # full swings (periods) a fit needs: fewer cannot separate G/I from the decay
 

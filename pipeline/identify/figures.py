@@ -20,7 +20,7 @@ import numpy as np
 from pipeline.errors import UserError
 from pipeline.io import read_json
 from pipeline.identify.drop_model import free_response, scaled_plant
-from pipeline.identify.recording import Recording, read_drop, read_step
+from pipeline.identify.fit_recordings import Recording, read_drop, read_step
 from pipeline.model.motor import step_response
 from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
 

@@ -42,7 +42,7 @@ from pipeline.identify.drop_fit import MODELS, N_PER_DROP, SHARED, Candidate, fi
 from pipeline.identify.drop_prep import DropWindow, prepare_drop
 from pipeline.identify.drop_faults import find_faults
 from pipeline.identify.drop_verdict import diagnose
-from pipeline.identify.recording import Recording
+from pipeline.identify.fit_recordings import Recording
 from pipeline.model.params import IdentifyFriction, Params
 
 FrictionSettings = IdentifyFriction   # how the drop fit runs: the schema's identify.friction

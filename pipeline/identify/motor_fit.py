@@ -48,7 +48,7 @@ from pipeline.identify import motor_models as mm
 from pipeline.identify.motor_ceiling import below_ceiling, ceiling, saturation
 from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
 from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, collapse_extra, fit_steps, undetermined
-from pipeline.identify.recording import Recording
+from pipeline.identify.fit_recordings import Recording
 from pipeline.model.motor import kv_from_no_load
 from pipeline.model.params import IdentifyMotor as MotorSettings  # how the step fit runs: identify.motor
 from pipeline.model.params import Params

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pipeline.errors import UserError
-from pipeline.identify.recording import Recording
+from pipeline.identify.fit_recordings import Recording
 from pipeline.model.params import IdentifyMotor as MotorSettings
 
 @dataclass

@@ -26,7 +26,7 @@ from pipeline.identify.drop_stats import swing_structure
 from pipeline.identify.motor_models import EXTRA
 from pipeline.identify.motor_prep import prepare_step
 from pipeline.identify.motor_solve import StepProblem, acf_lag
-from pipeline.identify.recording import Recording
+from pipeline.identify.fit_recordings import Recording
 from pipeline.model.params import IdentifyFriction, IdentifyMotor
 
 WORSE = 1.5     # a held-out RMS this many times the fit's own (and above twice the floor) does not carry over

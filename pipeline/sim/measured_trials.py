@@ -3,7 +3,7 @@
 A trial on the rig starts with the operator's hold (an angle with a scatter),
 runs the law on the ADC's angle through the chosen estimator, and is scored on
 what the rig *measured*: the ADC's angle and the applied PWM volts, sampled
-once per control period (``pipeline.rig.trial``). This module repeats that on
+once per control period (``pipeline.rig.trial_metrics``). This module repeats that on
 the model: ``n`` runs from the hold angle plus its scatter, each with its own
 seeded ADC noise, scored by the trials' own :func:`~pipeline.sim.metrics.series_metrics`
 on the control-period samples of the measured angle (and, beside it, of the

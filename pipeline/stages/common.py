@@ -121,7 +121,7 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
 
     identified = None
     if friction is not None or motor is not None:
-        from pipeline.model.identified import identified_overrides, read_fit
+        from pipeline.model.fit_overrides import identified_overrides, read_fit
 
         fr, mo = read_fit(friction), read_fit(motor)
         values = identified_overrides(params, fr, mo)

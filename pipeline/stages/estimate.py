@@ -172,7 +172,7 @@ def _virtual_drop(params, theta0_deg: float, rate_hz: float | None):
 
 def _gains(args: argparse.Namespace, params) -> int:
     from pipeline.estimate import gains as gains_file
-    from pipeline.estimate.header import render_header
+    from pipeline.estimate.gains_header import render_header
     from pipeline.estimate.loop import fixed_gains, kind_of
 
     estimator = args.estimator or (params.control.estimator if params.control.estimator != "fd"

@@ -99,7 +99,7 @@ def _summary(out: dict, keys: tuple[str, ...]) -> str:
 def run_friction(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
     from pipeline.identify.friction import fit_friction
-    from pipeline.identify.recording import read_drop
+    from pipeline.identify.fit_recordings import read_drop
 
     composed = common.compose(args)
     params = composed.params
@@ -163,7 +163,7 @@ def run_figures(args: argparse.Namespace) -> int:
 def run_motor(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
     from pipeline.identify.motor_fit import fit_motor
-    from pipeline.identify.recording import read_step
+    from pipeline.identify.fit_recordings import read_step
 
     composed = common.compose(args)
     params = composed.params

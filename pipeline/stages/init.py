@@ -267,7 +267,7 @@ def _check_and_calibrate(args: argparse.Namespace, port: str, params, interactiv
 def _rig_args(words: list[str]) -> argparse.Namespace:
     """``rwp rig WORDS`` parsed as the command line would be (every default in place)."""
     from pipeline.stages.operator import register_rig
-    from pipeline.stages.rig import _speed
+    from pipeline.stages.rig_command import _speed
 
     parser = argparse.ArgumentParser(prog="rwp rig")
     register_rig(parser.add_subparsers(dest="rig_command", required=True), _speed)

@@ -50,11 +50,11 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
 
 
 def _open(args: argparse.Namespace):
-    from pipeline.stages.rig import open_rig
+    from pipeline.stages.rig_port import open_rig
 
     params = common.compose(args).params
     port = str(args.port or params.rig.port)
-    return params, port, open_rig(port, params.to_file_dict(), speed=args.speed, seed=args.seed,
+    return params, port, open_rig(port, params, speed=args.speed, seed=args.seed,
                                   engine=args.engine)
 
 

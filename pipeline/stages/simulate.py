@@ -65,7 +65,7 @@ def _params_for(args: argparse.Namespace, law: str):
     composed = common.compose(args, _options(args), override_files=files)
     identified = None
     if composed.identified is not None:
-        from pipeline.stages.identified import identified_info
+        from pipeline.stages.fit_provenance import identified_info
 
         identified = identified_info(composed.params, composed.identified)
     return composed.params, identified, composed.provenance
@@ -125,7 +125,7 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
     """``--as-trial N``: simulated trials scored as ``rwp trial`` scores the rig's."""
     from tqdm import tqdm
 
-    from pipeline.model.identified import read_fit
+    from pipeline.model.fit_overrides import read_fit
     from pipeline.sim.measured_trials import trial_ensemble
 
     if args.as_trial < 2:

@@ -91,7 +91,7 @@ def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: 
     """Ingest one repeat's recording and score it; an unusable incomplete one is kept by name only."""
     from pipeline.rig.ingest import ingest
     from pipeline.rig.rawfile import meta_path
-    from pipeline.rig.trial import trial_metrics
+    from pipeline.rig.trial_metrics import trial_metrics
 
     try:
         processed = ingest(out.path, processed_dir / out.path.name)
@@ -126,7 +126,7 @@ def gains_file(path: Path | None) -> dict[str, Any] | None:
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.rig.capture import Request, capture, default_path, trial_estimator
-    from pipeline.stages.rig import open_rig, rig_watch
+    from pipeline.stages.rig_port import open_rig, rig_watch
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
     from pipeline.sim.metrics import summarise
@@ -141,7 +141,6 @@ def run(args: argparse.Namespace) -> int:
     composed = common.compose(args, extra_files=[args.gains] if args.gains else [])
     params = composed.params
     ident = composed.identified["values"] if composed.identified else {}
-    data, design = rig_params.to_file_dict(), params.to_file_dict()
     rig = rig_params.rig
     tcfg = rig.trial
     port = str(args.port or rig.port)
@@ -170,7 +169,7 @@ def run(args: argparse.Namespace) -> int:
     plot_window = None
     for i in range(start, args.repeats):
         try:
-            with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
+            with open_rig(port, rig_params, speed=speed, seed=seed0 + i, design=params) as (ser, source, _server):
                 link = RigLink(ser)
                 hello = link.handshake()
                 if port == "sim":

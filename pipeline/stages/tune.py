@@ -43,7 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from pipeline.tune.identified import identified_model
+    from pipeline.tune.identified_model import identified_model
     from pipeline.tune.robust import cost_breakdown, evaluate, make_draws
     from pipeline.tune.roa import region_of_attraction
     from pipeline.tune.search import candidate_row, tune, with_values

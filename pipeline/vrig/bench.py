@@ -8,12 +8,12 @@ solved exactly), the simulated operator (:class:`Hands`: raises and holds the
 rod for a drop test or a trial and lets go, PROTOCOL.md appendix A, clamps it
 for a motor step test), the pulse input on the wheel (:class:`Tachometer`) and
 the serving loop (:class:`BenchServer`, on a transport of :mod:`pipeline.vrig.transport`). A firmware side plugs in as a
-:class:`BenchEngine`: :class:`VirtualRig` runs the Python firmware model
+:class:`BenchEngine`: :class:`PythonEngine` runs the Python firmware model
 (:mod:`pipeline.vrig.python_firmware`) once per control period on the rig's own
 clock, with the ADC of :func:`pipeline.model.sensor.adc_code` (seeded noise)
 and whole PWM counts; :class:`pipeline.vrig.simavr_firmware.FirmwareRig` runs
 the compiled sketch in simavr, one millisecond at a time.
-:func:`pipeline.vrig.serve.start_bench` builds either from a params mapping.
+:func:`pipeline.vrig.serve.start_bench` builds either from the typed parameters.
 
 ``speed`` paces the rig by the wall clock at ``speed`` times real time; 0 runs
 as fast as the host drains the link (the rig never gets more than
@@ -28,13 +28,13 @@ import math
 import threading
 import time
 from dataclasses import dataclass
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
 from pipeline.control.controller import NCS, control_vector, controller_update
 from pipeline.errors import UserError
-from pipeline.model.params import Faults, Operator, Params, params_from_dict  # Operator, Faults: the schema's
+from pipeline.model.params import Faults, Operator, Params  # Operator, Faults: the schema's
 from pipeline.model.plant import ADC_NCODES, ADC_NOISE, J1, J2, plant_vector, step
 from pipeline.model.sensor import adc_code
 from pipeline.rig import protocol as P
@@ -62,21 +62,19 @@ class VirtualRigSpec:
     faults: Faults = Faults()
 
 
-def spec_from_dict(data: Mapping[str, Any], seed: int | None = None,
-                   design_data: Mapping[str, Any] | None = None) -> VirtualRigSpec:
-    """Build the virtual rig from a params mapping (its ``virtual_rig:`` and ``rig:`` sections).
+def spec_of(nominal: Params, seed: int | None = None, design: Params | None = None) -> VirtualRigSpec:
+    """Build the virtual rig from the parameters (their ``virtual_rig:`` and ``rig:`` sections).
 
     The seed is ``seed``, else ``virtual_rig.seed``, else ``rig.seed``.
-    ``design_data`` (default ``data``) is what its firmware is built with: after an
+    ``design`` (default ``nominal``) is what its firmware is built with: after an
     identification and retuning, the identified model and tuned estimator, as a
-    re-flashed rig would have; the hidden truth always comes from ``data``.
+    re-flashed rig would have; the hidden truth always comes from ``nominal``.
 
     ``virtual_rig.truth`` holds sections (``plant``, ``friction``, ``motor``,
     ``sensor``) that override the nominal values to give the hidden true rig.
     """
-    nominal = params_from_dict(data)
     vr = nominal.virtual_rig
-    design = params_from_dict(design_data) if design_data is not None else nominal
+    design = nominal if design is None else design
     truth = nominal.truth()
     operator = vr.operator
     rate = design.control.rate_hz
@@ -263,7 +261,7 @@ class BenchEngine:
         pass
 
 
-class VirtualRig(BenchEngine):
+class PythonEngine(BenchEngine):
     """The Python engine: the bench's devices and the Python firmware model, one control period
     at a time.
 
@@ -529,15 +527,15 @@ class PtyServer(BenchServer):
         super().__init__(rig, speed, transport="pty")
 
 
-def serve_python(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
-                 design_data: Mapping[str, Any] | None = None, transport: Any = DEFAULT_TRANSPORT) -> BenchServer:
-    """Start the Python engine for a params mapping; returns the started server (``.path``, ``.source``).
+def serve_python(params: Params, *, speed: float = 1.0, seed: int | None = None,
+                 design: Params | None = None, transport: Any = DEFAULT_TRANSPORT) -> BenchServer:
+    """Start the Python engine for ``params``; returns the started server (``.path``, ``.source``).
 
-    ``design_data``: the design model its firmware runs with (:func:`spec_from_dict`);
+    ``design``: the design model its firmware runs with (:func:`spec_of`);
     ``transport``: ``socket`` (default) or ``pty`` (:mod:`pipeline.vrig.transport`).
     """
-    spec = spec_from_dict(data, seed=seed, design_data=design_data)
-    server = BenchServer(VirtualRig(spec), speed=speed, transport=transport).start()
+    spec = spec_of(params, seed=seed, design=design)
+    server = BenchServer(PythonEngine(spec), speed=speed, transport=transport).start()
     server.seed = spec.seed
     server.source = {"kind": "virtual_rig", "seed": spec.seed, "speed": speed,
                      "note": "simulated physics behind the rig protocol (rwp rig sim); truth hidden in "

@@ -1,7 +1,7 @@
 """Start a virtual bench: the Python firmware model or the compiled firmware, on a socket or a pty.
 
 :func:`start_bench` is what a command calls for ``--port sim``: it builds the
-bench from a params mapping (truth, operator, seed, tachometer from
+bench from the typed parameters (truth, operator, seed, tachometer from
 ``virtual_rig``), starts its server on a transport (:mod:`pipeline.vrig.transport`:
 a loopback TCP socket by default, on any OS; a pseudo-terminal on POSIX) and
 returns it; the host then opens ``server.path`` (``socket://127.0.0.1:PORT``, or
@@ -23,6 +23,7 @@ from __future__ import annotations
 from typing import Any, Mapping
 
 from pipeline.errors import UserError
+from pipeline.model.params import Params
 from pipeline.vrig.transport import DEFAULT_TRANSPORT
 
 ENGINES = ("python", "firmware")
@@ -33,13 +34,6 @@ ENGINES = ("python", "firmware")
 SENT_IN_TRIAL = ("control.pd.", "control.smc.", "control.pid.", "control.lqr.", "control.allocation",
                  "control.weight", "control.estimator", "control.thdd", "control.rest.enabled",
                  "control.fd_cutoff_hz", "estimate.")
-
-
-def engine_of(data: Mapping[str, Any]) -> str:
-    """The virtual rig's engine params.yaml chooses (``rig.engine``, checked by the schema)."""
-    from pipeline.model.params import params_from_dict
-
-    return params_from_dict(data).rig.engine
 
 
 def _leaves(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
@@ -53,39 +47,39 @@ def _leaves(data: Mapping[str, Any], prefix: str = "") -> dict[str, Any]:
     return out
 
 
-def firmware_ignores(data: Mapping[str, Any], design_data: Mapping[str, Any] | None) -> list[str]:
-    """The design-model keys in which ``design_data`` differs from ``data`` and that no TRIAL carries.
+def firmware_ignores(params: Params, design: Params | None) -> list[str]:
+    """The design-model keys in which ``design`` differs from ``params`` and that no TRIAL carries.
 
-    ``data`` is what the firmware was built from (params.yaml and ``--set``);
-    ``design_data`` what the trial is meant to run with. Empty: the compiled
+    ``params`` is what the firmware was built from (params.yaml and ``--set``);
+    ``design`` what the trial is meant to run with. Empty: the compiled
     firmware runs the same design model as the Python one would.
     """
-    if design_data is None:
+    if design is None:
         return []
-    built, wanted = _leaves(data), _leaves(design_data)
+    built, wanted = _leaves(params.to_file_dict()), _leaves(design.to_file_dict())
     return sorted(k for k in set(built) | set(wanted)
                   if built.get(k) != wanted.get(k) and not k.startswith(SENT_IN_TRIAL)
                   and not k.startswith(("rig.", "virtual_rig.")))
 
 
-def start_bench(data: Mapping[str, Any], *, engine: str | None = None, speed: float = 1.0,
-                seed: int | None = None, design_data: Mapping[str, Any] | None = None,
+def start_bench(params: Params, *, engine: str | None = None, speed: float = 1.0,
+                seed: int | None = None, design: Params | None = None,
                 elf: Any = None, transport: Any = DEFAULT_TRANSPORT) -> Any:
-    """Build and start the virtual bench for a params mapping; returns the started server.
+    """Build and start the virtual bench for ``params``; returns the started server.
 
     ``engine``: ``python`` (the firmware model of :mod:`pipeline.vrig.python_firmware`)
     or ``firmware`` (``firmware/build/rwp.elf`` in simavr); default ``rig.engine``.
-    ``design_data``: the design model the bench's firmware runs a trial with (default
-    ``data``); the firmware engine refuses one it would ignore (:func:`firmware_ignores`).
+    ``design``: the design model the bench's firmware runs a trial with (default
+    ``params``); the firmware engine refuses one it would ignore (:func:`firmware_ignores`).
     ``transport``: ``socket`` (default) or ``pty``, or a transport object (a fixed TCP port).
     The server has ``path`` (open it as a serial port), ``source`` (provenance) and
     ``rig_id``; the caller closes it (or uses it as a context manager).
     """
-    engine = engine or engine_of(data)
+    engine = engine or params.rig.engine
     if engine not in ENGINES:
         raise UserError(f"--engine {engine!r}: must be one of {', '.join(ENGINES)}")
     if engine == "firmware":
-        ignored = firmware_ignores(data, design_data)
+        ignored = firmware_ignores(params, design)
         if ignored:
             shown = ", ".join(ignored[:6]) + (f" and {len(ignored) - 6} more" if len(ignored) > 6 else "")
             raise UserError(f"rig.engine=firmware runs the design model compiled into firmware/build/rwp.elf "
@@ -94,7 +88,7 @@ def start_bench(data: Mapping[str, Any], *, engine: str | None = None, speed: fl
                             f"or use rig.engine=python")
         from pipeline.vrig.simavr_firmware import serve_firmware
 
-        return serve_firmware(data, speed=speed, seed=seed, elf=elf, transport=transport)
+        return serve_firmware(params, speed=speed, seed=seed, elf=elf, transport=transport)
     from pipeline.vrig.bench import serve_python
 
-    return serve_python(data, speed=speed, seed=seed, design_data=design_data, transport=transport)
+    return serve_python(params, speed=speed, seed=seed, design=design, transport=transport)

@@ -46,7 +46,7 @@ import subprocess
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -55,7 +55,7 @@ from pipeline.model.params import Params
 from pipeline.model.plant import ADC_Q
 from pipeline.model.sensor import adc_input
 from pipeline.rig import protocol as P
-from pipeline.vrig.bench import BenchEngine, BenchServer, Hands, Operator, RodAndWheels, Tachometer, spec_from_dict
+from pipeline.vrig.bench import BenchEngine, BenchServer, Hands, Operator, RodAndWheels, Tachometer, spec_of
 from pipeline.vrig.transport import DEFAULT_TRANSPORT
 
 ROOT = Path(__file__).resolve().parents[2]     # the checkout, when the package runs from one
@@ -388,17 +388,17 @@ class FirmwareServer(BenchServer):
         self.transport.set_line_speed(115200)
 
 
-def serve_firmware(data: Mapping[str, Any], *, speed: float = 1.0, seed: int | None = None,
+def serve_firmware(params: Params, *, speed: float = 1.0, seed: int | None = None,
                    elf: Path | None = None, harness: Path | None = None,
                    record: bool = False, transport: Any = DEFAULT_TRANSPORT) -> FirmwareServer:
-    """Start the firmware engine for a params mapping; returns the started server (``.path``).
+    """Start the firmware engine for ``params``; returns the started server (``.path``).
 
     Truth, operator, seed and tachometer come from ``virtual_rig`` exactly as
-    for the Python virtual rig (:func:`pipeline.vrig.bench.spec_from_dict`).
+    for the Python virtual rig (:func:`pipeline.vrig.bench.spec_of`).
     ``elf``, ``harness``: default :func:`firmware_build_dir`'s. The caller closes the
     server (or uses it as a context manager).
     """
-    spec = spec_from_dict(data, seed=seed)
+    spec = spec_of(params, seed=seed)
     if spec.faults.active():
         raise UserError(f"virtual_rig.faults ({', '.join(spec.faults.active())}): injected rig faults are "
                         f"modelled by the Python virtual rig only; use --engine python")

@@ -8,11 +8,11 @@ import shutil
 import signal
 import sys
 import time
-from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
 from pipeline.stages import common
+from pipeline.stages.rig_port import open_rig, rig_watch
 from pipeline.control.controller import gains_of
 from pipeline.errors import EXIT_OK, EXIT_RIG, RigError, UserError, interrupt_code
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
@@ -162,21 +162,21 @@ def run_ports(args: argparse.Namespace) -> int:
 
 
 def run_sim(args: argparse.Namespace) -> int:
-    from pipeline.vrig.bench import spec_from_dict
-    from pipeline.vrig.serve import engine_of, start_bench
+    from pipeline.vrig.bench import spec_of
+    from pipeline.vrig.serve import start_bench
     from pipeline.vrig.transport import open_transport
 
     if not 0 <= args.tcp_port <= 65535:
         raise UserError(f"--tcp-port {args.tcp_port}: must lie in 0..65535 (0: any free port)")
     if args.tcp_port and args.transport != "socket":
         raise UserError("--tcp-port is the socket's port: it needs --transport socket")
-    data = common.compose(args).params.to_file_dict()
-    spec = spec_from_dict(data, seed=args.seed)
+    params = common.compose(args).params
+    spec = spec_of(params, seed=args.seed)
     pace = "as fast as the host reads" if args.speed == 0 else f"{args.speed:g} x real time"
-    engine = args.engine or engine_of(data)
+    engine = args.engine or params.rig.engine
     transport = open_transport(args.transport, tcp_port=args.tcp_port)
     try:
-        server = start_bench(data, engine=engine, speed=args.speed, seed=args.seed, transport=transport)
+        server = start_bench(params, engine=engine, speed=args.speed, seed=args.seed, transport=transport)
     except BaseException:
         transport.close()
         raise
@@ -199,34 +199,6 @@ def run_sim(args: argparse.Namespace) -> int:
     finally:
         server.close()
     return 0
-
-
-@contextmanager
-def open_rig(port: str, params_data: dict[str, Any] | None = None, *, speed: float = 1.0,
-             seed: int | None = None, timeout_s: float = 0.05,
-             design_data: dict[str, Any] | None = None,
-             engine: str | None = None, transport: str = "socket") -> Iterator[tuple[Any, dict[str, Any], Any]]:
-    """Open ``port``; ``sim`` starts a virtual bench first. Yields ``(serial, source, server)``.
-
-    The host side only opens ports (:func:`pipeline.rig.capture.open_port`: a device or a
-    pyserial URL); this command layer decides whether there is a bench to start
-    (:func:`pipeline.vrig.serve.start_bench`: ``engine``, default ``rig.engine``;
-    ``design_data``, the design model the bench's firmware runs a trial with;
-    ``transport``, ``socket`` on any OS or ``pty`` on POSIX, the same bytes either way). The
-    bench ends when the block ends. ``server`` is None for a real port.
-    """
-    from pipeline.rig.capture import open_port
-
-    if port != "sim":
-        with open_port(port, timeout_s=timeout_s) as ser:
-            yield ser, {"kind": "hardware", "port": port}, None
-        return
-    from pipeline.vrig.serve import start_bench
-
-    with start_bench(params_data or {}, engine=engine, speed=speed, seed=seed, design_data=design_data,
-                     transport=transport) as server:
-        with open_port(server.path, timeout_s=timeout_s, name=port) as ser:
-            yield ser, server.source, server
 
 
 def _request(args: argparse.Namespace, params):
@@ -260,7 +232,6 @@ def run_capture(args: argparse.Namespace) -> int:
     from pipeline.rig.link import RigLink
 
     params = common.compose(args).params
-    data = params.to_file_dict()
     rig = params.rig
     port = str(args.port or rig.port)
     speed = args.speed if args.speed is not None else (rig.speed if args.from_params else 1.0)
@@ -284,7 +255,7 @@ def run_capture(args: argparse.Namespace) -> int:
     for partial, holder in busy:
         print(f"rwp: left alone {partial}: a capture still writing it ({holder})", file=sys.stderr)
     interactive = port != "sim" and not args.yes and sys.stdin.isatty()
-    with open_rig(port, data, speed=speed, seed=seed, engine=args.engine) as (ser, source, _server):
+    with open_rig(port, params, speed=speed, seed=seed, engine=args.engine) as (ser, source, _server):
         link = RigLink(ser)
         hello = link.handshake()
         if args.out is not None and not hardware_stage:
@@ -308,18 +279,6 @@ def run_capture(args: argparse.Namespace) -> int:
     if out.interrupt is not None:
         return interrupt_code(out.interrupt)
     return EXIT_OK if out.complete else EXIT_RIG
-
-
-def rig_watch(server: Any, speed: float) -> dict[str, Any]:
-    """The capture's pace (rig seconds per wall second) and, on the virtual rig, its engine's health.
-
-    A real rig runs in real time; a virtual one at ``speed`` (0: as fast as the host reads). The
-    bench's server records the error that stopped its engine (a simavr that died, a Python
-    exception): the capture ends on it at once instead of waiting for silence.
-    """
-    if server is None:
-        return {"pace": 1.0}
-    return {"pace": speed, "rig_error": lambda: server.error}
 
 
 def _copy_recording(src: Path, dst: Path | None) -> int:

@@ -4,7 +4,7 @@ The fits' JSON (``rwp fit friction``, ``rwp fit motor``) give friction (``Cv``, 
 ``Cq`` where fitted), the rod inertia and the motor constants; here they become dotted
 ``params.yaml`` keys, one layer of the composition every command runs
 (``pipeline.stages.common.compose_params``). Their uncertainty is the tuning's business
-(:mod:`pipeline.tune.identified`).
+(:mod:`pipeline.tune.identified_model`).
 """
 
 from __future__ import annotations

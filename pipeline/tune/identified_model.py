@@ -11,8 +11,8 @@ from __future__ import annotations
 import dataclasses
 from typing import Any
 
-from pipeline.model.identified import identified_overrides  # noqa: F401 (re-exported)
-from pipeline.model.identified import num as _num
+from pipeline.model.fit_overrides import identified_overrides  # noqa: F401 (re-exported)
+from pipeline.model.fit_overrides import num as _num
 from pipeline.model.params import Params
 from pipeline.tune.robust import Uncertainty
 
