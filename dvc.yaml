@@ -206,6 +206,8 @@ stages:
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
       - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -247,6 +249,8 @@ stages:
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
       - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -287,6 +291,8 @@ stages:
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
       - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -975,12 +981,15 @@ stages:
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
       - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1061,12 +1070,15 @@ stages:
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
       - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1342,12 +1354,15 @@ stages:
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
       - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1502,6 +1517,8 @@ stages:
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
       - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -1539,6 +1556,8 @@ stages:
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
       - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py

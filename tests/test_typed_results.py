@@ -70,3 +70,74 @@ def test_estimator_gains_need_their_kinds_noise():
         dataclasses.replace(g, bias_psd=None)
     with pytest.raises(dataclasses.FrozenInstanceError):
         g.K = (0.0, 0.0, 0.0)  # type: ignore[misc]
+
+
+# ---- the tuning run's file
+
+@pytest.mark.parametrize("name", ["smc_tuned.yaml", "pd_paper.yaml"])
+def test_committed_tune_files_read_and_write_back_byte_for_byte(tmp_path, name):
+    from pipeline.tune import tuned_file
+
+    path = _committed(f"tune/{name}")
+    tuned = tuned_file.read(path)
+    assert tuned.controller == name.split("_")[0] and tuned.mode == name.split("_")[1][:-5]
+    assert set(tuned.values) <= set(tuned.overrides)
+    again = tmp_path / name
+    tuned_file.write(again, tuned)
+    # written values are already at the written precision: rounding them again changes nothing
+    assert again.read_text() == path.read_text()
+    assert tuned_file.read(again) == tuned
+
+
+def test_a_file_that_is_no_tune_output_is_one_line_naming_the_missing_field(tmp_path):
+    from pipeline.tune import tuned_file
+
+    path = tmp_path / "g.yaml"
+    path.write_text("values: {control.pd.kp: 1.0}\noverrides: {control.pd.kp: 1.0}\n")
+    with pytest.raises(UserError, match=r"g\.yaml: not the output of `rwp tune` \(field 'controller' missing\)"):
+        tuned_file.read(path)
+    path.write_text("values: {control.pd.kp: 1.0}\n")
+    with pytest.raises(UserError, match=r"g\.yaml: no `overrides` mapping"):
+        tuned_file.read(path)
+
+
+# ---- a set of trials' summary
+
+def test_committed_trial_summaries_read_and_write_back_byte_for_byte(tmp_path):
+    from pipeline.rig import trial_summary
+
+    paths = sorted((PROCESSED / "trial").glob("*_*.json")) if (PROCESSED / "trial").exists() else []
+    paths = [p for p in paths if not p.name.endswith(".progress.json")]
+    if not paths:
+        pytest.skip("no trial summaries generated (dvc repro)")
+    for path in paths:
+        s = trial_summary.read(path)
+        assert s.virtual and s.controller in path.stem and len(s.repeats) == s.summary["iae"]["n"]
+        again = tmp_path / path.name
+        trial_summary.write(again, s)
+        assert again.read_text() == path.read_text(), path
+        assert trial_summary.read(again) == s
+
+
+def test_trial_summary_with_an_lqr_design_keeps_it_last_and_its_line_says_the_means(tmp_path):
+    from pipeline.rig import trial_summary
+    from pipeline.rig.trial_summary import TrialSummary
+
+    metric = {"mean": 1.25, "std": 0.5, "min": 1.0, "max": 1.5, "n": 2}
+    s = TrialSummary(controller="lqr", label="t", gains={"k": 1.0}, gains_file=None,
+                     source={"port": "sim", "kind": "virtual_rig"}, estimator="fd", allocation="equal_torque",
+                     theta0_deg=5.0, firmware_model={}, duration_s=1.0, repeats=[{"iae": 1.0}, {"iae": 1.5}],
+                     summary={"iae": metric, "itae": metric, "rms_v_alpha": metric, "rms_v_beta": metric},
+                     incomplete_repeats=[], lqr={"K": [1.0, 2.0]})
+    path = tmp_path / "t_lqr.json"
+    trial_summary.write(path, s)
+    assert list(json.loads(path.read_text()))[-1] == "lqr"
+    assert trial_summary.read(path) == s
+    assert trial_summary.summary_line(s, path) == (
+        f"lqr (t): IAE 1.250 +- 0.500 deg s, ITAE 1.250 +- 0.500 deg s^2, RMS V 1.25/1.25 V over 2 repeats -> {path}")
+    without = dataclasses.replace(s, lqr=None)
+    trial_summary.write(path, without)
+    assert "lqr" not in json.loads(path.read_text()) and trial_summary.read(path) == without
+    path.write_text('{"controller": "pd"}')
+    with pytest.raises(UserError, match=r"t_lqr\.json: not a trial result \(field 'label' missing\)"):
+        trial_summary.read(path)

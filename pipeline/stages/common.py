@@ -57,6 +57,21 @@ def positive_int(text: str) -> int:
     return value
 
 
+def add_port_arg(parser: argparse.ArgumentParser) -> None:
+    """``--port``: where the rig is (every command that talks to one)."""
+    parser.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+
+
+def add_identified_args(parser: argparse.ArgumentParser, use: str = "") -> None:
+    """``--friction`` and ``--motor``: the fits' JSON composed into the parameters (third in the
+    precedence, :func:`compose_params`); ``use`` says what this command does with them."""
+    tail = f": {use}" if use else ""
+    parser.add_argument("--friction", type=Path, metavar="FILE.json",
+                        help=f"identified friction (rwp fit friction's JSON){tail}")
+    parser.add_argument("--motor", type=Path, metavar="FILE.json",
+                        help=f"identified motor (rwp fit motor's JSON){tail}")
+
+
 def add_params_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", default=None, type=Path, metavar="FILE",
                         help="parameters file (default: ./params.yaml, else the defaults shipped "

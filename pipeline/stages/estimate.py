@@ -204,6 +204,7 @@ def _evaluate(args: argparse.Namespace, params) -> int:
 def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
     """The offline smoothed angle and rate of every repeat of the trial results ``paths``."""
     from pipeline.estimate.smoothed import smooth_recording, trial_recordings
+    from pipeline.rig import trial_summary
 
     if not paths or args.out_dir is None:
         raise UserError("rwp estimate smooth: give trial results (<set>_<law>.json) and --out-dir DIR")
@@ -211,11 +212,7 @@ def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
     with output_set(args.out_dir, last="index.json") as tmp:
         for name in paths:
             path = Path(name)
-            try:
-                result = json.loads(path.read_text())
-            except (OSError, ValueError) as exc:
-                raise UserError(f"{path}: cannot read the trial result ({exc})") from None
-            for rec in trial_recordings(result, path):
+            for rec in trial_recordings(trial_summary.read(path).to_dict(), path):
                 frame = smooth_recording(rec, params)
                 if frame is None:
                     continue

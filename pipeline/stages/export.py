@@ -37,8 +37,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "(a module to import), its linearisation about upright (JSON and .mat) "
                                    "and the LQR designed on it.",
                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    p.add_argument("--friction", type=Path, metavar="FILE.json", help="identified friction (rwp fit friction)")
-    p.add_argument("--motor", type=Path, metavar="FILE.json", help="identified motor (rwp fit motor)")
+    common.add_identified_args(p)
     p.add_argument("--out-dir", type=Path, metavar="DIR", required=True,
                    help=f"where {MODULE}, linear.json, linear.mat and lqr.json go")
     common.add_params_args(p)

@@ -48,8 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = fsub.add_parser("figures", help="the fits' figures: drop tests and motor steps against the fitted models",
                         description="Draw fig2_drop_fit_<i> and motor_step_fit (PNG and PDF) from the fits' "
                                     "JSON and the recordings they name (refused if one changed since its fit).")
-    p.add_argument("--friction", type=Path, metavar="FILE.json", help="rwp fit friction's result")
-    p.add_argument("--motor", type=Path, metavar="FILE.json", help="rwp fit motor's result")
+    common.add_identified_args(p)
     p.add_argument("--out-dir", type=Path, required=True, metavar="DIR", help="where to write the figures")
     p.set_defaults(func=run_figures)
 

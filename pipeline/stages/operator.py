@@ -30,7 +30,7 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
     for name, text in (("calibrate", "store the pot's calibration in the rig (EEPROM), guided"),
                        ("check", "check the rig before use: motors, relays, ADC noise, link, firmware")):
         p = rig.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
-        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+        common.add_port_arg(p)
         p.add_argument("--speed", type=speed_type, default=0.0, metavar="N|max",
                        help="virtual rig pace (default max)")
         p.add_argument("--seed", type=int, help="virtual rig seed")

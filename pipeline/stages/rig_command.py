@@ -75,7 +75,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        ("step", "motor step: rod clamped, a voltage step on one motor"),
                        ("trial", "closed-loop trial of a controller")):
         p = kinds.add_parser(kind, help=text, description=f"Capture a {text}.")
-        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+        common.add_port_arg(p)
         p.add_argument("--duration", type=common.positive_float, metavar="S", help=f"length of the mode [s] (default rig.{kind}.duration_s)")
         p.add_argument("--out", type=Path, metavar="FILE.csv", help="destination (default "
                        "data/raw/<kind>/<UTC time>_<rig>.csv); never overwritten")

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -48,8 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="N runs as the rig's trials run and are scored (hold rig.trial.hold_deg with "
                         "virtual_rig.operator.jitter_deg, rig.trial.duration_s, the ADC noise the friction "
                         "fit found, measured angle at the control rate); --out-dir gets <controller>.json")
-    p.add_argument("--friction", type=Path, metavar="FILE.json", help="identified friction (rwp fit friction)")
-    p.add_argument("--motor", type=Path, metavar="FILE.json", help="identified motor (rwp fit motor)")
+    common.add_identified_args(p)
     p.set_defaults(func=run)
 
 

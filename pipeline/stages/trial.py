@@ -8,9 +8,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
 
-from pipeline import yamlio
 from pipeline.stages import common
 from pipeline.errors import EXIT_INTERRUPTED, EXIT_RIG, EXIT_TERMINATED, UserError, interrupt_code, interrupt_word
 from pipeline.io import check_output, write_json
@@ -22,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run repeated trials of a controller through the rig protocol, "
                                    "write each raw recording and its ingested form, and the metrics "
                                    "of each repeat with mean and spread.")
-    p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+    common.add_port_arg(p)
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--gains", type=Path, help="gains file from `rwp tune` (default: params.yaml's)")
     p.add_argument("--repeats", type=int, default=3)
@@ -37,8 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="summary JSON (default PROCESSED_DIR/<label>_<law>.json)")
     p.add_argument("--speed", type=float, help="virtual rig pace (default rig.speed; 0 = max)")
     p.add_argument("--seed", type=int, help="virtual rig seed of the first repeat (default rig.seed)")
-    p.add_argument("--friction", type=Path, help="identified friction JSON: the rig's firmware model")
-    p.add_argument("--motor", type=Path, help="identified motor JSON: the rig's firmware model")
+    common.add_identified_args(p, "the rig's firmware model")
     common.add_progress_arg(p, "progress bar or live readout")
     p.add_argument("--resume", action="store_true",
                    help="finish a set of trials that Ctrl-C or a lost rig cut short (its OUT.progress.json): "
@@ -105,35 +102,22 @@ def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: 
     return m
 
 
-def gains_file(path: Path | None) -> dict[str, Any] | None:
-    """A tune output's content (its ``overrides`` are applied as an override file), or None."""
-    if path is None:
-        return None
-    try:
-        doc = yamlio.load(path.read_text(), where=str(path))
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise UserError(f"{path}: not valid YAML") from None
-    if not isinstance(doc, dict):
-        raise UserError(f"{path}: not a gains file (expected a mapping with `values`, the output of `rwp tune`)")
-    values = doc.get("overrides") or doc.get("values")
-    if not isinstance(values, dict) or not values:
-        raise UserError(f"{path}: no `values` mapping (expected the output of `rwp tune`)")
-    return doc
-
-
 def run(args: argparse.Namespace) -> int:
     from pipeline.control.controller import gains_of, named_gains
     from pipeline.rig.capture import Request, capture, default_path, trial_estimator
     from pipeline.stages.rig_port import open_rig, rig_watch
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
+    from pipeline.rig import trial_summary
+    from pipeline.rig.trial_summary import TrialSummary
     from pipeline.sim.metrics import summarise
 
     if args.repeats < 1:
         raise UserError(f"--repeats {args.repeats}: must be at least 1")
-    gains_file(args.gains)          # a file that is no tune output: a clear error before anything runs
+    if args.gains is not None:      # a file that is no tune output: a clear error before anything runs
+        from pipeline.tune import tuned_file
+
+        tuned_file.read(args.gains)
     # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set; its
     # firmware model composes the identification, the tuned estimator and gains (--overrides,
     # then --gains) under --set, in the one precedence
@@ -221,30 +205,26 @@ def run(args: argparse.Namespace) -> int:
         print(f"rwp: {stop[1]}; no summary written ({len(repeats)} of {args.repeats} repeats done); "
               f"run the same command with --resume to finish", file=sys.stderr)
         return stop[0]
-    raws = [m["raw"] for m in repeats]
     virtual = port == "sim" or str(source_info.get("rig_id", "")).startswith("VRIG")   # VRIG*: a virtual rig's id
-    summary = {
-        "controller": law, "label": label, "gains": named_gains(params, law),
-        "gains_file": str(args.gains) if args.gains else None,
-        "source": {"port": port, "kind": "virtual_rig" if virtual else "hardware", **source_info,
-                   "params_file": str(args.params)},
-        "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
-        "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files],
-                           "parameters": composed.provenance,
-                           "model": params.to_dict(("plant", "friction", "motor"))},
-        "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),
-        "incomplete_repeats": incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
-        "metrics_from": "measured angle (ADC) and PWM voltages, as the paper's experiment",
-    }
+    lqr = None
     if law == "lqr":   # ours: the design the host sent the gains of (weights, K, closed-loop poles)
         from pipeline.control.lqr import design
 
-        summary["lqr"] = design(params).to_dict()
-    write_json(out_json, summary)
+        lqr = design(params).to_dict()
+    summary = TrialSummary(
+        controller=law, label=label, gains=named_gains(params, law),
+        gains_file=str(args.gains) if args.gains else None,
+        source={"port": port, "kind": "virtual_rig" if virtual else "hardware", **source_info,
+                "params_file": str(args.params)},
+        estimator=params.control.estimator, allocation=req.allocation, theta0_deg=theta0,
+        firmware_model={"identified": ident, "override_files": [str(f) for f in args.overrides_files],
+                        "parameters": composed.provenance,
+                        "model": params.to_dict(("plant", "friction", "motor"))},
+        duration_s=duration, repeats=repeats, summary=summarise(repeats),
+        incomplete_repeats=incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
+        lqr=lqr)
+    trial_summary.write(out_json, summary)
     progress_path.unlink(missing_ok=True)
-    s = summary["summary"]
-    print(f"{law} ({label}): IAE {s['iae']['mean']:.3f} +- {s['iae']['std']:.3f} deg s, ITAE "
-          f"{s['itae']['mean']:.3f} +- {s['itae']['std']:.3f} deg s^2, RMS V {s['rms_v_alpha']['mean']:.2f}/"
-          f"{s['rms_v_beta']['mean']:.2f} V over {args.repeats} repeats -> {out_json}")
+    print(trial_summary.summary_line(summary, out_json))
     return 0
 

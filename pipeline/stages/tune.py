@@ -8,14 +8,14 @@ import math
 import sys
 import time
 from pathlib import Path
-from typing import Any
-
-import yaml
+from typing import TYPE_CHECKING, Any
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import rounded, write_text
 from pipeline.model.params import PAPER_LAWS
+
+if TYPE_CHECKING:
+    from pipeline.tune.tuned_file import TunedGains
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -32,8 +32,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--draws", type=common.positive_int,
                    help="Monte Carlo draws of the check search (default tune.draws; the validation's: "
                         "tune.validation.draws)")
-    p.add_argument("--friction", type=Path, help="identified friction (fit friction's JSON)")
-    p.add_argument("--motor", type=Path, help="identified motor (fit motor's JSON)")
+    common.add_identified_args(p)
     p.add_argument("--out", type=Path, help="write the gains and the cost breakdown (YAML)")
     common.add_progress_arg(p)
     common.add_params_args(p)
@@ -46,7 +45,9 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.tune.identified_model import identified_model
     from pipeline.tune.robust import cost_breakdown, evaluate, make_draws
     from pipeline.tune.roa import region_of_attraction
+    from pipeline.tune import tuned_file
     from pipeline.tune.search import candidate_row, tune, with_values
+    from pipeline.tune.tuned_file import TunedGains
 
     # what this command sets, under --set as every command's options: the rig's sensing, the
     # estimator tuned with the gains (tune.estimator), and the tuned configuration resting inside
@@ -98,56 +99,61 @@ def run(args: argparse.Namespace) -> int:
         cost["paper_gains_raw_fd"] = {k: float(v[0]) for k, v in raw.items()}
         sims["region_of_attraction"] += validation.n
     cpu_s = {**res.cpu_s, "region_of_attraction": round(time.process_time() - cpu0, 2)}
-    at_bound = _at_bound(res.values, res.equally_good, args.controller, params, args.mode)
-    out = {
-        "controller": args.controller,
-        "mode": args.mode,
-        "values": res.values,
+    tuned_gains = TunedGains(
+        controller=args.controller, mode=args.mode, values=res.values,
         # what `--overrides FILE` applies: the tuned values and the estimator they were tuned with
-        "overrides": {**res.values, "control.estimator": params.control.estimator,
-                      "control.rest.enabled": params.control.rest.enabled},
+        overrides={**res.values, "control.estimator": params.control.estimator,
+                   "control.rest.enabled": params.control.rest.enabled},
         # the cost on the validation draws (tune.validation), and its Monte Carlo standard error
-        "cost": cost,
+        cost=cost,
         # every tuned value's range over the validated candidates within one standard error of the
         # descent's minimum (best_cost; the walk to the pick may pass lower: search.settle)
-        "equally_good": res.equally_good,
-        "standard_error": res.standard_error,
-        "best_cost": res.best_cost,
-        "rule": res.rule,
-        "at_search_bound": at_bound,
-        "region_of_attraction": roa,
-        "search": {**res.search, "settle": res.settle, "seconds": round(res.seconds, 2),
-                   "cpu_s": cpu_s, "simulations": sims},
-        "draws": {"validation": validation.info, "check": draws.info},
-        "weights": dataclasses.asdict(weights),
-        "provenance": {"source": "simulation (virtual rig model)", "model": params.sim.model,
-                       "sensing": params.sim.sensing, "estimator": params.control.estimator,
-                       "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
-                       "identified": model_info, "params_file": str(args.params),
-                       "parameters": composed.provenance,
-                       "design_model": params.to_dict(("plant", "friction", "motor"))},
-    }
-    text = "# rwp tune: robust gains (values are the tuned parameters as params.yaml paths)\n" + \
-        yaml.safe_dump(rounded(out), sort_keys=False)
+        equally_good=res.equally_good, standard_error=res.standard_error, best_cost=res.best_cost,
+        rule=res.rule, at_search_bound=_at_bound(res.values, res.equally_good, args.controller, params, args.mode),
+        region_of_attraction=roa,
+        search={**res.search, "settle": res.settle, "seconds": round(res.seconds, 2),
+                "cpu_s": cpu_s, "simulations": sims},
+        draws={"validation": validation.info, "check": draws.info},
+        weights=dataclasses.asdict(weights),
+        provenance={"source": "simulation (virtual rig model)", "model": params.sim.model,
+                    "sensing": params.sim.sensing, "estimator": params.control.estimator,
+                    "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
+                    "identified": model_info, "params_file": str(args.params),
+                    "parameters": composed.provenance,
+                    "design_model": params.to_dict(("plant", "friction", "motor"))})
     if args.out:
-        write_text(args.out, text)
-    b = res.breakdown
-    was = "" if not res.baseline else f"the paper's estimator {res.baseline['cost']:.3g} -> "
-    print(f"{args.controller} ({args.mode}): cost {was}{b['cost']:.3g} +- {res.pick_standard_error:.2g} "
-          f"(the descent's minimum {res.best_cost:.3g} +- {res.standard_error:.2g}), ITAE mean {b['itae_mean']:.3g}, tail "
-          f"{b['itae_tail']:.3g}, RMS V {b['rms_v_mean']:.3g}, fell {b['fell_fraction']:.0%}, ROA "
-          f"{roa['roa_deg']:g} deg, {res.seconds:.1f} s, {sum(cpu_s.values()):.0f} s CPU; from "
-          f"{params.sim.recovery_s:g} s: RMS V {b['rms_v_after_recovery']:.3g}, relay "
-          f"{b['relay_switches_per_s']:.3g}/s, upright code {b['upright_code_frac']:.1%}")
-    flat = ", ".join(f"{k} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in res.equally_good.items() if hi > lo * 1.1)
-    if flat:
-        print(f"  equally good within {res.standard_error:.2g} of that minimum: {flat}")
-    check = res.search["check"]
-    if check["resolvably_better"]:
-        print(f"rwp: warning: tune {args.controller} ({args.mode}): the check search (tune.seed = "
-              f"{tcfg.seed}) found a cost lower by {-check['minus_settled_best']:.2g} +- "
-              f"{check['standard_error']:.2g} than the global search: settled again from it", file=sys.stderr)
+        tuned_file.write(args.out, tuned_gains)
+    summary, warning = describe(tuned_gains, recovery_s=params.sim.recovery_s, seed=tcfg.seed)
+    print("\n".join(summary))
+    if warning:
+        print(warning, file=sys.stderr)
     return 0
+
+
+def describe(tuned: TunedGains, *, recovery_s: float, seed: int) -> tuple[list[str], str | None]:
+    """The words of a tuning run (its summary lines, and the one warning line or None), from its file."""
+    cost = tuned.cost["tuned"]
+    baseline = tuned.cost.get("paper_gains_as_configured")
+    search, roa = tuned.search, tuned.region_of_attraction
+    law = f"{tuned.controller} ({tuned.mode})"
+    was = "" if not baseline else f"the paper's estimator {baseline['cost']:.3g} -> "
+    lines = [f"{law}: cost {was}{cost['cost']:.3g} +- {cost['standard_error']:.2g} "
+             f"(the descent's minimum {tuned.best_cost:.3g} +- {tuned.standard_error:.2g}), ITAE mean "
+             f"{cost['itae_mean']:.3g}, tail {cost['itae_tail']:.3g}, RMS V {cost['rms_v_mean']:.3g}, fell "
+             f"{cost['fell_fraction']:.0%}, ROA {roa['roa_deg']:g} deg, {search['seconds']:.1f} s, "
+             f"{sum(search['cpu_s'].values()):.0f} s CPU; from {recovery_s:g} s: RMS V "
+             f"{cost['rms_v_after_recovery']:.3g}, relay {cost['relay_switches_per_s']:.3g}/s, upright code "
+             f"{cost['upright_code_frac']:.1%}"]
+    flat = ", ".join(f"{k} {lo:.3g}-{hi:.3g}" for k, (lo, hi) in tuned.equally_good.items() if hi > lo * 1.1)
+    if flat:
+        lines.append(f"  equally good within {tuned.standard_error:.2g} of that minimum: {flat}")
+    check = search["check"]
+    warning = None
+    if check["resolvably_better"]:
+        warning = (f"rwp: warning: tune {law}: the check search (tune.seed = {seed}) found a cost lower by "
+                   f"{-check['minus_settled_best']:.2g} +- {check['standard_error']:.2g} than the global "
+                   f"search: settled again from it")
+    return lines, warning
 
 
 def _at_bound(values: dict[str, float], equally_good: dict[str, list[float]], law: str, params: Any,
