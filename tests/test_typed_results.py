@@ -141,3 +141,64 @@ def test_trial_summary_with_an_lqr_design_keeps_it_last_and_its_line_says_the_me
     path.write_text('{"controller": "pd"}')
     with pytest.raises(UserError, match=r"t_lqr\.json: not a trial result \(field 'label' missing\)"):
         trial_summary.read(path)
+
+
+# ---- the friction and motor fits
+
+@pytest.mark.parametrize("name", ["friction", "motor"])
+def test_committed_fits_read_and_write_back_byte_for_byte(tmp_path, name):
+    from pipeline.identify import fit_results
+
+    path = _committed(f"{name}.json")
+    fit = (fit_results.read_friction if name == "friction" else fit_results.read_motor)(path)
+    doc = json.loads(path.read_text())
+    assert fit.to_dict() == doc and list(fit) == list(doc)     # the file's keys, in its order
+    assert fit["verdict"] == fit.verdict and fit.get("no such key", 1.5) == 1.5
+    again = tmp_path / f"{name}.json"
+    fit_results.write(again, fit)
+    assert again.read_text() == path.read_text()
+
+
+def test_keys_a_friction_fit_holds_only_sometimes_come_back_where_they_were(tmp_path):
+    from pipeline.identify import fit_results
+
+    fit = fit_results.read_friction(_committed("friction.json"))
+    bounded = dataclasses.replace(fit, at_bounds=["Cc"], upper={"Cc": 0.002}, adc_noise_from=None,
+                                  validation=[{"file": "x.csv"}], params_file="p.yaml")
+    keys = list(bounded.to_dict())
+    assert keys[keys.index("at_bounds") + 1] == "Cc_upper" and "adc_noise_from" not in keys
+    assert keys[-2:] == ["validation", "params_file"] or keys[-3:-1] == ["validation", "params_file"]
+    path = tmp_path / "f.json"
+    fit_results.write(path, bounded)
+    assert fit_results.read_friction(path) == bounded
+
+
+def test_keys_a_motor_fit_holds_only_sometimes_come_back_where_they_were(tmp_path):
+    from pipeline.identify import fit_results
+
+    fit = fit_results.read_motor(_committed("motor.json"))
+    measured = dataclasses.replace(
+        fit, model="electrical", extra=("tau_e_ratio", 0.05, None), V0=0.3, V0_stderr=0.01,
+        from_measured_Ra={"Ra": 2.0}, Kt_stderr=0.001, Ra_assumption="measured", Ra_stderr=None,
+        Kt_assumption=None, Kv_assumption="Kv = Kt in SI units")
+    doc = measured.to_dict()
+    assert doc["tau_e_ratio"] == 0.05 and doc["tau_e_ratio_stderr"] is None     # None at its bound, never 0
+    assert "Ra_stderr" not in doc and doc["Ra_assumption"] == "measured"
+    path = tmp_path / "m.json"
+    fit_results.write(path, measured)
+    back = fit_results.read_motor(path)
+    # Kt now has a stderr beside it: written to that stderr's last digit (pipeline.io.rounded)
+    assert back.Kt == pytest.approx(measured.Kt, abs=measured.Kt_stderr) and back.Kt != measured.Kt
+    assert dataclasses.replace(back, Kt=measured.Kt) == measured
+
+
+def test_a_file_that_is_not_a_fit_is_one_line_naming_the_missing_field(tmp_path):
+    from pipeline.identify import fit_results
+
+    path = tmp_path / "f.json"
+    path.write_text('{"model": "vc"}')
+    with pytest.raises(UserError, match=r"f\.json: not a friction fit \(field 'verdict' missing\)"):
+        fit_results.read_friction(path)
+    path.write_text("[1, 2]")
+    with pytest.raises(UserError, match=r"f\.json: not a motor fit"):
+        fit_results.read_motor(path)

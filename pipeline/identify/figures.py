@@ -18,8 +18,8 @@ import matplotlib.pyplot as plt
 import numpy as np
 
 from pipeline.errors import UserError
-from pipeline.io import read_json
 from pipeline.identify.drop_model import free_response, scaled_plant
+from pipeline.identify.fit_results import read_friction, read_motor
 from pipeline.identify.fit_recordings import Recording, read_drop, read_step
 from pipeline.model.motor import step_response
 from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
@@ -139,10 +139,6 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         return save(fig, Path(path_stem))
 
 
-def _load(path: Path) -> dict[str, Any]:
-    return read_json(path, "the fit")
-
-
 def _recordings(fit: dict[str, Any], reader, where: Path) -> list[Recording]:
     recs = []
     for src in fit["sources"]:
@@ -161,10 +157,10 @@ def fit_figures(friction_path: Path | None, motor_path: Path | None, out_dir: Pa
     """
     paths: list[Path] = []
     if friction_path:
-        friction = _load(friction_path)
+        friction = read_friction(friction_path)
         paths += drop_fit_figure(friction, _recordings(friction, read_drop, friction_path),
                                  Path(out_dir) / "fig2_drop_fit")
     if motor_path:
-        motor = _load(motor_path)
+        motor = read_motor(motor_path)
         paths += step_fit_figure(motor, _recordings(motor, read_step, motor_path), Path(out_dir) / "motor_step_fit")
     return paths

@@ -43,6 +43,7 @@ from pipeline.identify.drop_prep import DropWindow, prepare_drop
 from pipeline.identify.drop_faults import find_faults
 from pipeline.identify.drop_verdict import diagnose
 from pipeline.identify.fit_recordings import Recording
+from pipeline.identify.fit_results import FrictionFit
 from pipeline.model.params import IdentifyFriction, Params
 
 FrictionSettings = IdentifyFriction   # how the drop fit runs: the schema's identify.friction
@@ -189,7 +190,7 @@ def _expected_g_over_i(plant: dict[str, Any], hyp: dict[str, Any], G: float) -> 
 
 
 def fit_friction(recordings: list[Recording], params: Params,
-                 settings: FrictionSettings = FrictionSettings(), model: str | None = None) -> dict[str, Any]:
+                 settings: FrictionSettings = FrictionSettings(), model: str | None = None) -> FrictionFit:
     """See :func:`_fit_friction`; BLAS runs on one thread (the fit's linear algebra is on tall, narrow
     matrices: on a shared 2-core machine a threaded BLAS makes each product ten times slower)."""
     with threadpool_limits(limits=1, user_api="blas"):
@@ -197,7 +198,7 @@ def fit_friction(recordings: list[Recording], params: Params,
 
 
 def _fit_friction(recordings: list[Recording], params: Params,
-                  settings: FrictionSettings = FrictionSettings(), model: str | None = None) -> dict[str, Any]:
+                  settings: FrictionSettings = FrictionSettings(), model: str | None = None) -> FrictionFit:
     """Fit the friction and the rod's inertia to free-swing recordings, jointly.
 
     Parameters
@@ -210,8 +211,8 @@ def _fit_friction(recordings: list[Recording], params: Params,
 
     Returns
     -------
-    dict
-        JSON-ready: ``model``, ``Cv``, ``Cc``, ``Cq`` [N m s^2/rad^2], ``I``
+    FrictionFit
+        (:mod:`pipeline.identify.fit_results`, written as the file's mapping): ``model``, ``Cv``, ``Cc``, ``Cq`` [N m s^2/rad^2], ``I``
         with their ``*_stderr``; ``verdict``, ``verdict_reason``, ``faults`` (each cause
         found, with its evidence and remedy); ``candidates`` (every model fitted: values,
         stderr, rmse_deg, bic); ``comparison`` (both on the same samples and noise model)
@@ -321,7 +322,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
         })
     sol = fit.sol
     x0 = fit.x0
-    return {
+    return FrictionFit.from_dict({
         "model": chosen_name, "verdict": verdict, "verdict_reason": reason, "faults": judged["faults"],
         "choice": why, "candidates": candidates, "comparison": comparison,
         "Cv": float(vals["Cv"]), "Cv_stderr": se["Cv"], "Cc": float(vals["Cc"]), "Cc_stderr": se["Cc"],
@@ -367,7 +368,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
         "paper": {"Cv": params.friction.Cv, "Cc": params.friction.Cc},
         "drops": per_drop,
         "sources": [{"file": str(r.path), "sha256": r.sha256} for r in recordings],
-    }
+    })
 
 
 def _at_natural_bound(keys: tuple[str, ...], active: np.ndarray, vals: dict[str, float],

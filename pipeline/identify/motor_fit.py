@@ -45,6 +45,7 @@ from scipy.stats import chi2 as chi2_dist
 
 from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
+from pipeline.identify.fit_results import MotorFit
 from pipeline.identify.motor_ceiling import below_ceiling, ceiling, saturation
 from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
 from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, collapse_extra, fit_steps, undetermined
@@ -148,7 +149,7 @@ def _voltage_check(per_step: list[dict[str, Any]]) -> dict[str, Any] | None:
 
 # ----------------------------------------------------------------------------- the command's core
 def fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_measured: float | None = None,
-              settings: MotorSettings = MotorSettings()) -> dict[str, Any]:
+              settings: MotorSettings = MotorSettings()) -> MotorFit:
     """See :func:`_fit_motor`; BLAS runs on one thread (on a shared 2-core machine a threaded SVD of
     the tall Jacobian costs five times more than one thread: benchmarks/coverage_motor.py)."""
     from threadpoolctl import threadpool_limits
@@ -158,7 +159,7 @@ def fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_mea
 
 
 def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_measured: float | None = None,
-               settings: MotorSettings = MotorSettings()) -> dict[str, Any]:
+               settings: MotorSettings = MotorSettings()) -> MotorFit:
     """Fit ``K``, ``tau``, dead time to step responses of one wheel, then derive ``Kt``, ``Ra``, ``b``.
 
     Parameters
@@ -417,4 +418,4 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     else:
         out["Ra_stderr"] = no_load["Ra_stderr"]
         out["Kt_assumption"] = out["Kv_assumption"] = no_load["assumption"]
-    return out
+    return MotorFit.from_dict(out)

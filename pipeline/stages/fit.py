@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set, write_json
+from pipeline.io import output_set
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -97,6 +98,7 @@ def _summary(out: dict, keys: tuple[str, ...]) -> str:
 
 def run_friction(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
+    from pipeline.identify import fit_results
     from pipeline.identify.friction import fit_friction
     from pipeline.identify.fit_recordings import read_drop
 
@@ -104,8 +106,6 @@ def run_friction(args: argparse.Namespace) -> int:
     params = composed.params
     settings = load_identify(params).friction
     if args.pendulum:
-        import dataclasses
-
         settings = dataclasses.replace(settings, pendulum_G_over_I=args.pendulum[0], pendulum_I=args.pendulum[1])
     recs = [read_drop(path) for path in args.drops]
     held_out = [read_drop(path) for path in args.validate]
@@ -113,19 +113,17 @@ def run_friction(args: argparse.Namespace) -> int:
     if held_out:
         from pipeline.identify.validate import validate_friction
 
-        out["validation"] = validate_friction(out, held_out, settings)
-    out["params_file"] = str(args.params)
-    out["parameters"] = composed.provenance
+        out = dataclasses.replace(out, validation=validate_friction(out, held_out, settings))
+    provenance = composed.provenance
     if args.pendulum:
-        out["parameters"]["pendulum"] = {"G_over_I": args.pendulum[0], "I": args.pendulum[1],
-                                         "from": "--pendulum"}
-    figures = []
+        provenance["pendulum"] = {"G_over_I": args.pendulum[0], "I": args.pendulum[1], "from": "--pendulum"}
+    out = dataclasses.replace(out, params_file=str(args.params), parameters=provenance)
     if args.figures:
         from pipeline.identify.figures import drop_fit_figure
 
         figures = drop_fit_figure(out, recs, args.figures / "drop_fit")
-        out["figures"] = [str(f) for f in figures]
-    write_json(args.out, out)
+        out = dataclasses.replace(out, figures=[str(f) for f in figures])
+    fit_results.write(args.out, out)
     for note in out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
     _report_validation(out.get("validation", []), "deg", "rmse_deg")
@@ -161,6 +159,7 @@ def run_figures(args: argparse.Namespace) -> int:
 
 def run_motor(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
+    from pipeline.identify import fit_results
     from pipeline.identify.motor_fit import fit_motor
     from pipeline.identify.fit_recordings import read_step
 
@@ -180,22 +179,19 @@ def run_motor(args: argparse.Namespace) -> int:
     ra = args.ra_measured if args.ra_measured is not None else (ident.ra_measured or None)
     settings = ident.motor
     if getattr(args, "model", None):
-        import dataclasses
-
         settings = dataclasses.replace(settings, model=args.model)
     held_out = [read_step(path) for path in args.validate]
     out = fit_motor(recs, params, wheel, ra_measured=ra, settings=settings)
     if held_out:
         from pipeline.identify.validate import validate_motor
 
-        out["validation"] = validate_motor(out, held_out, settings)
-    out["params_file"] = str(args.params)
-    out["parameters"] = composed.provenance
+        out = dataclasses.replace(out, validation=validate_motor(out, held_out, settings))
+    out = dataclasses.replace(out, params_file=str(args.params), parameters=composed.provenance)
     if args.figures:
         from pipeline.identify.figures import step_fit_figure
 
-        out["figures"] = [str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")]
-    write_json(args.out, out)
+        out = dataclasses.replace(out, figures=[str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")])
+    fit_results.write(args.out, out)
     for note in out.get("warnings", []) + out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
     _report_validation(out.get("validation", []), "rad/s", "rmse_rad_s")
