@@ -248,51 +248,95 @@ def _fit_friction(recordings: list[Recording], params: Params,
         core = _solve_candidates(drops, model, settings, G, names, plant)
         core["findings"] = [dataclasses.replace(f, biases_fit=False) for f in first if f.kind == "hand_push"] + \
             [f for f in core["findings"] if f.kind != "hand_push"]
+    return _friction_result(core, drops, recordings, params, settings, plant, names)
+
+
+def _friction_result(core: dict[str, Any], drops: list[DropWindow], recordings: list[Recording], params: Params,
+                     settings: FrictionSettings, plant: dict[str, Any], names: str) -> FrictionFit:
+    """The chosen candidate's numbers (values, stderrs widened by the recordings' spread, correlations,
+    bounds, per recording), then its words (:func:`_friction_words`), as one :class:`FrictionFit`."""
     assessed, comparison = core["assessed"], core["comparison"]
-    chosen_name, why = core["chosen"], core["why"]
+    chosen_name = core["chosen"]
     ch = assessed[chosen_name]
     fit = ch["fit"]
     floor = floor_rad(drops)
-    x, res, cov = fit.x, fit.res, ch["cov"]
+    x, cov = fit.x, ch["cov"]
     vals, se, grads = ch["vals"], dict(ch["se"]), ch["grads"]
     se_hac = dict(ch["se_stat"])
+    G = plant["G"]
     between = _between(drops, chosen_name, settings, G, names, x)
     if between:
-        n_rec = len(drops)
         for k, b in between.items():
-            se[k] = max(se[k], b["std"] / math.sqrt(n_rec))
+            se[k] = max(se[k], b["std"] / math.sqrt(len(drops)))
     a, c, d = x[:3]
     e = x[3] if chosen_name == "vcq" else 0.0
-    I = vals["I"]
-    hyp = wheel_hypothesis(I, se["I"], plant["hypotheses"])
+    hyp = wheel_hypothesis(vals["I"], se["I"], plant["hypotheses"])
     judged = diagnose(fit, assessed, comparison, floor, core["findings"])
-    verdict, reason = judged["verdict"], judged["reason"]
     cov_hac = cov["hac"]
     keys = ("Cv", "Cc", "I") + (("Cq",) if chosen_name == "vcq" else ())
-    corr = {}
-    for i1, p1 in enumerate(keys):
-        for p2 in keys[i1 + 1:]:
-            s12 = se_hac[p1] * se_hac[p2]
-            corr[f"{p1}_{p2}"] = float(grads[p1] @ cov_hac @ grads[p2] / s12) if s12 > 0 else 0.0
+    corr = _correlations(keys, se_hac, grads, cov_hac)
     bounded, upper = _at_natural_bound(keys, fit.sol.active, vals, se, names, chosen_name)
     for k in keys:
         if not se[k] > 0.0:
             raise UserError(f"{names}: the friction fit ({chosen_name}) gives {k} a standard error of 0: "
                             "the recordings do not constrain it (a Jacobian blind to it); no value can be trusted")
-    notes = _notes(vals, se, corr, hyp, chosen_name, bounded, judged["faults"])
-    if verdict == "misfit":
-        notes.insert(0, f"misfit: {reason}")
     opt = ch["opt"]
-    optimiser = {k: float(math.sqrt(max(grads[k] @ np.diag(opt**2) @ grads[k], 0.0))) for k in keys}
+    n_shared = len(SHARED[chosen_name])
+    words = _friction_words(judged, vals, se, corr, hyp, chosen_name, bounded, settings, between is not None)
+    return FrictionFit(
+        model=chosen_name, verdict=judged["verdict"], verdict_reason=judged["reason"], faults=judged["faults"],
+        choice=core["why"], candidates=_candidate_rows(assessed, comparison), comparison=comparison,
+        Cv=float(vals["Cv"]), Cv_stderr=se["Cv"], Cc=float(vals["Cc"]), Cc_stderr=se["Cc"],
+        Cq=float(vals["Cq"]), Cq_stderr=se["Cq"] if chosen_name == "vcq" else None,
+        I=float(vals["I"]), I_stderr=se["I"],
+        G_over_I=float(a), G_over_I_stderr=float(math.sqrt(cov_hac[0, 0] + opt[0] ** 2)),
+        Cv_over_I=float(c), Cc_over_I=float(d), Cq_over_I=float(e),
+        swings_used=float(sum(w.swings for w in drops)),
+        wheels=hyp["supported"], wheels_verdict=hyp["verdict"], wheel_hypotheses=hyp,
+        rmse_deg=math.degrees(fit.rmse), sensor_floor_deg=math.degrees(floor),
+        n_samples=int(fit.res.size), n_drops=len(drops), n_eff=cov["n_eff"],
+        **_adc_noise(fit.rmse, drops),
+        stderr_method=words["stderr_method"],
+        stderr_hac={k: se_hac[k] for k in keys},
+        stderr_iid={k: float(math.sqrt(max(grads[k] @ cov["iid"] @ grads[k], 0.0))) for k in keys},
+        stderr_optimiser={k: float(math.sqrt(max(grads[k] @ np.diag(opt**2) @ grads[k], 0.0))) for k in keys},
+        between_recordings=between,
+        assumptions={"G": G, "G_from": plant["G_from"], "model": words["model"], "dt": settings.dt},
+        correlation=corr, at_bounds=bounded, upper=upper, notes=words["notes"],
+        solver={"method": words["solver"],
+                # no evaluation counts, cost-test figures or solver messages: they are the search's
+                # path, not its answer, and move with the data's last bits where the answer does not
+                "converged": bool(fit.sol.converged),
+                "start": fit.start,
+                "starts_tried": [{"start": t["start"], "rmse_deg": t["rmse_deg"], "converged": t["converged"]}
+                                 for t in fit.tried],
+                "initial": dict(zip(SHARED[chosen_name], map(float, fit.x0[:n_shared])))},
+        paper={"Cv": params.friction.Cv, "Cc": params.friction.Cc},
+        drops=_per_drop(drops, fit, cov, n_shared),
+        sources=[{"file": str(r.path), "sha256": r.sha256} for r in recordings])
+
+
+def _correlations(keys: tuple[str, ...], se: dict[str, float], grads: dict[str, np.ndarray],
+                  cov: np.ndarray) -> dict[str, float]:
+    """The correlation of each pair of fitted values (delta method on the HAC covariance)."""
+    corr = {}
+    for i1, p1 in enumerate(keys):
+        for p2 in keys[i1 + 1:]:
+            s12 = se[p1] * se[p2]
+            corr[f"{p1}_{p2}"] = float(grads[p1] @ cov @ grads[p2] / s12) if s12 > 0 else 0.0
+    return corr
+
+
+def _per_drop(drops: list[DropWindow], fit: Candidate, cov: dict[str, Any], n_shared: int) -> list[dict[str, Any]]:
+    """Each recording's window, start, release, offset and residual in the joint fit."""
     per_drop = []
     row = 0
-    prob = fit.prob
-    n_shared = len(SHARED[chosen_name])
+    cov_hac = cov["hac"]
     for i, w in enumerate(drops):
         m = w.t_s.size
-        r_i = res[row:row + m]
+        r_i = fit.res[row:row + m]
         row += m
-        t0, th0, om0, off = prob.unpack(x, i)
+        t0, th0, om0, off = fit.prob.unpack(fit.x, i)
         k = n_shared + N_PER_DROP * i
         per_drop.append({
             **w.rec.source(),
@@ -309,10 +353,15 @@ def _fit_friction(recordings: list[Recording], params: Params,
             "initial_guess": {"G_over_I": w.g_over_i, "Cv_over_I": w.cv_over_i, "Cc_over_I": w.cc_over_i,
                               "Cq_over_I": w.cq_over_i},
         })
-    candidates = []
+    return per_drop
+
+
+def _candidate_rows(assessed: dict[str, dict[str, Any]], comparison: dict[str, Any]) -> list[dict[str, Any]]:
+    """Every model fitted: values, stderrs, RMS, BIC, residual pattern, convergence."""
+    rows = []
     for m_name, am in assessed.items():
         v, s = am["vals"], am["se"]
-        candidates.append({
+        rows.append({
             "model": m_name,
             "values": {k: v[k] for k in ("Cv", "Cc", "I")} | ({"Cq": v["Cq"]} if m_name == "vcq" else {}),
             "stderr": {k: s[k] for k in ("Cv", "Cc", "I")} | ({"Cq": s["Cq"]} if m_name == "vcq" else {}),
@@ -320,55 +369,31 @@ def _fit_friction(recordings: list[Recording], params: Params,
             "n_eff": comparison["n_eff"], "structure": am["structure"],
             "converged": bool(am["fit"].sol.converged),
         })
-    sol = fit.sol
-    x0 = fit.x0
-    return FrictionFit.from_dict({
-        "model": chosen_name, "verdict": verdict, "verdict_reason": reason, "faults": judged["faults"],
-        "choice": why, "candidates": candidates, "comparison": comparison,
-        "Cv": float(vals["Cv"]), "Cv_stderr": se["Cv"], "Cc": float(vals["Cc"]), "Cc_stderr": se["Cc"],
-        "Cq": float(vals["Cq"]), "Cq_stderr": se["Cq"] if chosen_name == "vcq" else None,
-        "I": float(I), "I_stderr": se["I"],
-        "G_over_I": float(a), "G_over_I_stderr": float(math.sqrt(cov_hac[0, 0] + opt[0] ** 2)),
-        "Cv_over_I": float(c), "Cc_over_I": float(d), "Cq_over_I": float(e),
-        "swings_used": float(sum(w.swings for w in drops)),
-        "wheels": hyp["supported"], "wheels_verdict": hyp["verdict"], "wheel_hypotheses": hyp,
-        "rmse_deg": math.degrees(fit.rmse), "sensor_floor_deg": math.degrees(floor),
-        "n_samples": int(res.size), "n_drops": len(drops), "n_eff": cov["n_eff"],
-        **_adc_noise(fit.rmse, drops),
+    return rows
+
+
+def _friction_words(judged: dict[str, Any], vals: dict[str, float], se: dict[str, float], corr: dict[str, float],
+                    hyp: dict[str, Any], model: str, bounded: list[str], settings: FrictionSettings,
+                    between: bool) -> dict[str, Any]:
+    """The fit's prose from its numbers: the notes (the misfit's reason first), how the stderrs were
+    made, the model and the solver as used."""
+    notes = _notes(vals, se, corr, hyp, model, bounded, judged["faults"])
+    if judged["verdict"] == "misfit":
+        notes.insert(0, f"misfit: {judged['reason']}")
+    return {
+        "notes": notes,
         "stderr_method": ("the larger of two sandwich covariances: Newey-West (Bartlett) estimate of the residual "
                           f"correlation (statsmodels S_hac_simple, by FFT; window >= {settings.hac_lag_s:g} s and "
                           f">= {ds.HAC_CORR_LENGTHS} residual correlation lengths) and clustered by half swing, CR2 "
                           "leverage correction; the optimiser's own uncertainty added in quadrature where above "
                           f"{ds.OPTIMISER_NEGLIGIBLE:g} stderr (stderr_optimiser)"
                           + ("; floored by the spread between recordings / sqrt(N)" if between else "")),
-        "stderr_hac": {k: se_hac[k] for k in keys},
-        "stderr_iid": {k: float(math.sqrt(max(grads[k] @ cov["iid"] @ grads[k], 0.0))) for k in keys},
-        "stderr_optimiser": optimiser,
-        "between_recordings": between,
-        "assumptions": {
-            "G": G, "G_from": plant["G_from"],
-            "model": "free response I thdd = G sin(theta) - sgn(thd)(Cv |thd| + Cq thd^2 + Cc), Karnopp stick "
-                     "zone, RK4 at dt (pipeline.model.plant.step)" + ("; Cq = 0" if chosen_name == "vc" else ""),
-            "dt": settings.dt,
-        },
-        "correlation": corr,
-        "at_bounds": bounded,
-        **{f"{k}_upper": u for k, u in upper.items()},
-        "notes": notes,
-        "solver": {"method": "scipy.optimize.least_squares (trf, x_scale='jac', bounds) with a complex-step "
-                             "Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton step would "
-                             "lower the cost by under 1e-6 residual variances",
-                   # no evaluation counts, cost-test figures or solver messages: they are the search's
-                   # path, not its answer, and move with the data's last bits where the answer does not
-                   "converged": bool(sol.converged),
-                   "start": fit.start,
-                   "starts_tried": [{"start": t["start"], "rmse_deg": t["rmse_deg"], "converged": t["converged"]}
-                                    for t in fit.tried],
-                   "initial": dict(zip(SHARED[chosen_name], map(float, x0[:n_shared])))},
-        "paper": {"Cv": params.friction.Cv, "Cc": params.friction.Cc},
-        "drops": per_drop,
-        "sources": [{"file": str(r.path), "sha256": r.sha256} for r in recordings],
-    })
+        "model": ("free response I thdd = G sin(theta) - sgn(thd)(Cv |thd| + Cq thd^2 + Cc), Karnopp stick "
+                  "zone, RK4 at dt (pipeline.model.plant.step)" + ("; Cq = 0" if model == "vc" else "")),
+        "solver": ("scipy.optimize.least_squares (trf, x_scale='jac', bounds) with a complex-step "
+                   "Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton step would "
+                   "lower the cost by under 1e-6 residual variances"),
+    }
 
 
 def _at_natural_bound(keys: tuple[str, ...], active: np.ndarray, vals: dict[str, float],

@@ -184,6 +184,22 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         raise UserError(f"--ra-measured {ra_measured!r}: must be a positive resistance [ohm]")
     if settings.model not in ("auto",) + mm.MODELS:
         raise UserError(f"identify.motor.model = {settings.model!r}: must be auto, {', '.join(mm.MODELS)}")
+    steps, ceil, warnings = _usable_steps(recordings, settings)
+    names = ", ".join(s.name for s in steps)
+    near = below_ceiling(steps, ceil) if ceil else []
+    for s in steps:
+        warnings.extend(s.warnings)
+    fit, fits, bics, chosen, start, n_eff = _chosen_model(steps, settings, names, warnings)
+    fit, per_step, spread, vcheck, dead_zone = _steps_and_scatter(steps, fit, chosen, settings, start, names,
+                                                                  warnings)
+    return _motor_result(steps, fit, fits, bics, chosen, n_eff, spread, vcheck, dead_zone, per_step, ceil, near,
+                         params, wheel, ra_measured, names, warnings)
+
+
+def _usable_steps(recordings: list[Recording], settings: MotorSettings) -> tuple[list[Step], dict[str, Any] | None,
+                                                                                  list[str]]:
+    """The steps that can be fitted (saturation judged, a collapse at the sensor's ceiling kept below it),
+    the sensor's ceiling, and a warning for each step left out; no usable step is a :class:`UserError`."""
     warnings: list[str] = []
     steps: list[Step] = []
     refused: list[str] = []
@@ -218,10 +234,13 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     ceil = ceiling(steps)
     for msg in refused:
         warnings.append(f"{msg}: the step is left out")
-    names = ", ".join(s.name for s in steps)
-    near = below_ceiling(steps, ceil) if ceil else []
-    for s in steps:
-        warnings.extend(s.warnings)
+    return steps, ceil, warnings
+
+
+def _chosen_model(steps: list[Step], settings: MotorSettings, names: str,
+                  warnings: list[str]) -> tuple[Fit, dict[str, Fit], dict[str, float], str, dict[str, float], float]:
+    """Every candidate model fitted, the one the BIC supports kept, and the checks that refuse a fit
+    with nothing to trust (``K`` or ``tau`` pinned) or warn of one that stopped short or sits at a bound."""
     pre = fit_steps(steps, "first", settings)
 
     models = mm.MODELS if settings.model == "auto" else (settings.model,)
@@ -262,7 +281,14 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
     elif at_bound(fit, "dead_time") and fit.value("dead_time") < 0:
         warnings.append(f"{names}: the dead time is pinned at its lower bound (-1 sample): the speed moves "
                         f"before the log shows the voltage (misaligned columns?)")
+    return fit, fits, bics, chosen, start, n_eff
 
+
+def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: MotorSettings, start: dict[str, float],
+                       names: str, warnings: list[str]) -> tuple[Fit, list[dict[str, Any]], dict | None,
+                                                                 dict | None, bool]:
+    """Each step's own fit, the voltage check (a dead zone refits with ``V0``), and the steps' scatter:
+    where they disagree beyond chance the joint fit's covariance is widened by the Birge ratio."""
     # Per-step fits and the scatter between them.
     per_step_fits = [fit] if len(steps) == 1 else [fit_steps([s], chosen, settings, start) for s in steps]
     per_step = []
@@ -316,46 +342,33 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
                 warnings.append(f"{names}: the steps disagree on {key} ({', '.join(f'{v:.4g}' for v in vals)}; "
                                 f"{birge:.1f} times their standard errors, p = {p_value:.2g}): its stderr is "
                                 f"widened by that ratio")
-
-    # The result: K, tau with HAC stderr (widened by the steps' scatter), the derived values.
     cov = fit.cov.copy()
     for j, key in enumerate(("K", "tau")):
         cov[j, :] *= inflate[key]
         cov[:, j] *= inflate[key]
     fit.cov = cov
+    return fit, per_step, spread, vcheck, dead_zone
+
+
+def _motor_result(steps: list[Step], fit: Fit, fits: dict[str, Fit], bics: dict[str, float], chosen: str,
+                  n_eff: float, spread: dict | None, vcheck: dict | None, dead_zone: bool, per_step: list[dict[str, Any]],
+                  ceil: dict[str, Any] | None, near: list[int], params: Params, wheel: int,
+                  ra_measured: float | None, names: str, warnings: list[str]) -> MotorFit:
+    """``K``, ``tau``, the dead time and the values derived from them on the stated basis, the warnings
+    the derived values raise (a negative drag or resistance), and the verdict: as one :class:`MotorFit`.
+
+    One body because the result's fields are the file's, in its order (written where the numbers are
+    made); the words are the warnings the checks above gathered, first among them the verdict's reason.
+    """
+    # The result: K, tau with HAC stderr (widened by the steps' scatter), the derived values.
     K, tau, dead = fit.value("K"), fit.value("tau"), fit.value("dead_time")
     se_K, se_tau, se_dead = fit.se("K"), fit.se("tau"), fit.se("dead_time")
     pl, mo = params.plant, params.motor
     Jw = pl.J1 if wheel == 1 else pl.J2
-    Kv = kv_from_no_load(mo.no_load_rpm, mo.v_rated)
-    K_u, tau_u = _ufloats(fit)
-    d = _derived(K_u, tau_u, Jw, Kv, ra_measured, wheel, mo)
-    no_load, measured = d["no_load"], d["measured"]
-    k_kv, k_kv_se = d["K_Kv"].n, d["K_Kv"].s
-    notes = []
-    sensor = _sensor_limits(steps, ceil, near, K, se_K, names)
-    warnings = sensor["warnings"] + warnings
-    notes += sensor["notes"]
-    if k_kv > 1 + 2 * k_kv_se:
-        warnings.append(f"{names}: K Kv = {k_kv:.4f} > 1 makes the drag b = {no_load['b']:.3g} N m s/rad negative "
-                        f"under the assumption Kt = Kv from the rated no-load speed ({mo.no_load_rpm:g} rpm at "
-                        f"{mo.v_rated:g} V): the wheel outruns it; check motor.no_load_rpm or the speed's scale")
-    elif k_kv > 1:
-        notes.append(f"K Kv = {k_kv:.4f} exceeds 1 by less than 2 stderr: drag consistent with zero")
-    if measured and measured["b"] < -2 * measured["b_stderr"]:
-        warnings.append(f"{names}: b = {measured['b']:.3g} N m s/rad < 0 under the measured Ra = {ra_measured:g} "
-                        f"ohm (--ra-measured): with it Kt^2/Ra exceeds J/tau; the ohmmeter reading is too high "
-                        f"(the leads' or a driver's resistance included?) or J is off")
-    derived = measured or no_load
-    if derived["Ra"] <= 0:
-        warnings.append(f"{names}: Ra = {derived['Ra']:.3g} ohm <= 0 under the assumption {derived['assumption']}")
-    extra = mm.EXTRA[chosen]
-    extra_se = fit.se(extra) if extra else None
-    if extra and undetermined(fit, extra):
-        warnings.append(f"{names}: {extra} = {fit.value(extra):.3g} has no standard error (at its bound): "
-                        f"the {chosen} model's extra term is not determined by these steps; compare the "
-                        f"first-order candidate")
-        extra_se = None
+    dv = _derived_checked(fit, chosen, steps, ceil, near, params, wheel, ra_measured, names, warnings)
+    no_load, measured, derived = dv["no_load"], dv["measured"], dv["derived"]
+    k_kv, k_kv_se, notes, warnings = dv["K_Kv"], dv["K_Kv_stderr"], dv["notes"], dv["warnings"]
+    extra, extra_se = dv["extra"], dv["extra_se"]
     candidates = [{"model": m, "values": {k: f.value(k) for k in f.names if not k.startswith("w0_")},
                    "stderr": {k: (f.se(k) or None) for k in f.names if not k.startswith("w0_")},
                    "rmse_rad_s": math.sqrt(f.rss / f.n), "bic": bics[m]} for m, f in fits.items()]
@@ -419,3 +432,44 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         out["Ra_stderr"] = no_load["Ra_stderr"]
         out["Kt_assumption"] = out["Kv_assumption"] = no_load["assumption"]
     return MotorFit.from_dict(out)
+
+
+def _derived_checked(fit: Fit, chosen: str, steps: list[Step], ceil: dict[str, Any] | None, near: list[int],
+                     params: Params, wheel: int, ra_measured: float | None, names: str,
+                     warnings: list[str]) -> dict[str, Any]:
+    """``Kt``, ``Ra``, ``b`` on both bases, and what they and the sensor's limits warn of (the sensor's
+    warnings first, then the earlier ones, then a negative drag or resistance, an undetermined extra term)."""
+    K, se_K = fit.value("K"), fit.se("K")
+    pl, mo = params.plant, params.motor
+    Jw = pl.J1 if wheel == 1 else pl.J2
+    Kv = kv_from_no_load(mo.no_load_rpm, mo.v_rated)
+    K_u, tau_u = _ufloats(fit)
+    d = _derived(K_u, tau_u, Jw, Kv, ra_measured, wheel, mo)
+    no_load, measured = d["no_load"], d["measured"]
+    k_kv, k_kv_se = d["K_Kv"].n, d["K_Kv"].s
+    notes = []
+    sensor = _sensor_limits(steps, ceil, near, K, se_K, names)
+    warnings = sensor["warnings"] + warnings
+    notes += sensor["notes"]
+    if k_kv > 1 + 2 * k_kv_se:
+        warnings.append(f"{names}: K Kv = {k_kv:.4f} > 1 makes the drag b = {no_load['b']:.3g} N m s/rad negative "
+                        f"under the assumption Kt = Kv from the rated no-load speed ({mo.no_load_rpm:g} rpm at "
+                        f"{mo.v_rated:g} V): the wheel outruns it; check motor.no_load_rpm or the speed's scale")
+    elif k_kv > 1:
+        notes.append(f"K Kv = {k_kv:.4f} exceeds 1 by less than 2 stderr: drag consistent with zero")
+    if measured and measured["b"] < -2 * measured["b_stderr"]:
+        warnings.append(f"{names}: b = {measured['b']:.3g} N m s/rad < 0 under the measured Ra = {ra_measured:g} "
+                        f"ohm (--ra-measured): with it Kt^2/Ra exceeds J/tau; the ohmmeter reading is too high "
+                        f"(the leads' or a driver's resistance included?) or J is off")
+    derived = measured or no_load
+    if derived["Ra"] <= 0:
+        warnings.append(f"{names}: Ra = {derived['Ra']:.3g} ohm <= 0 under the assumption {derived['assumption']}")
+    extra = mm.EXTRA[chosen]
+    extra_se = fit.se(extra) if extra else None
+    if extra and undetermined(fit, extra):
+        warnings.append(f"{names}: {extra} = {fit.value(extra):.3g} has no standard error (at its bound): "
+                        f"the {chosen} model's extra term is not determined by these steps; compare the "
+                        f"first-order candidate")
+        extra_se = None
+    return {"no_load": no_load, "measured": measured, "derived": derived, "K_Kv": k_kv, "K_Kv_stderr": k_kv_se,
+            "notes": notes, "warnings": warnings, "extra": extra, "extra_se": extra_se}
