@@ -12,6 +12,7 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -19,13 +20,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -74,6 +75,7 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -81,13 +83,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -140,6 +142,7 @@ stages:
       - data/raw/pipeline/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -147,13 +150,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -193,11 +196,11 @@ stages:
       - data/processed/drop/drop.csv
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -205,6 +208,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/trial_summary.py
@@ -236,11 +240,11 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -248,6 +252,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/trial_summary.py
@@ -278,11 +283,11 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -290,6 +295,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/trial_summary.py
@@ -323,6 +329,7 @@ stages:
       - data/processed/drop/drop.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -331,7 +338,6 @@ stages:
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -340,6 +346,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -365,6 +372,7 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -373,7 +381,6 @@ stages:
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -382,6 +389,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -418,6 +426,7 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -425,13 +434,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/metrics.py
@@ -478,6 +487,7 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -485,13 +495,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/metrics.py
@@ -533,6 +543,7 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -540,13 +551,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -584,6 +595,7 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -591,13 +603,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -640,6 +652,7 @@ stages:
       - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -647,13 +660,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -696,6 +709,7 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -703,13 +717,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -759,6 +773,7 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -766,13 +781,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -818,6 +833,7 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -825,13 +841,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -889,6 +905,7 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -896,13 +913,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -955,6 +972,7 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -962,13 +980,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calrecord.py
@@ -1044,6 +1062,7 @@ stages:
       - data/processed/tune/${item.law}_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1051,13 +1070,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calrecord.py
@@ -1132,14 +1151,15 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
+      - pipeline/precision.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/export.py
@@ -1168,6 +1188,7 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1175,13 +1196,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1219,6 +1240,7 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1226,13 +1248,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1271,6 +1293,7 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1278,13 +1301,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1328,6 +1351,7 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1335,13 +1359,13 @@ stages:
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calrecord.py
@@ -1414,18 +1438,19 @@ stages:
       - benchmarks/firmware_timing.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
       - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
@@ -1459,14 +1484,15 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/evidence.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
+      - pipeline/precision.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/model.py
@@ -1504,11 +1530,11 @@ stages:
       - data/processed/trial/tuned_smc
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -1516,6 +1542,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/trial_summary.py
@@ -1543,11 +1570,11 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -1555,6 +1582,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/trial_summary.py
@@ -1592,6 +1620,7 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1600,7 +1629,6 @@ stages:
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
@@ -1609,6 +1637,7 @@ stages:
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1681,13 +1710,14 @@ stages:
       - data/processed/lqr/trial_lqr.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/report
       - pipeline/stages/__init__.py
@@ -1697,7 +1727,7 @@ stages:
       - report           # report.previous_fit
     # git-tracked, so the repository shows the report. persist: DVC would otherwise delete these
     # before `rwp report` runs, and an interrupted repro would leave no report; rwp report writes
-    # them as one set (all new, or all as they were, pipeline.io.output_set)
+    # them as one set (all new, or all as they were, pipeline.atomic_files.output_set)
     outs:
       - reports/tables:
           cache: false

@@ -9,14 +9,14 @@ Each file (default: the table's ``files`` globs) is read from the working tree a
 items as ``[i]``), CSV tables cell by cell (``[row].column``). A number passes when
 ``|new - old| <= abs + rel |old|`` for the first rule whose ``match`` (a shell-style pattern
 over ``FILE:path``) fits it, or when the two differ by one unit of the last digit the project
-writes of it (``pipeline.io.written_places``: a value within noise of a rounding boundary lands
+writes of it (``pipeline.precision.written_places``: a value within noise of a rounding boundary lands
 on either side of it, the table-maker's dilemma; for a statistic written at four digits that is
 its precision, for an eight-digit value it lies inside ``rel`` anyway); a rule with ``equally_good: true`` also passes a new value inside
 the committed file's ``equally_good`` range of that key (``rwp tune``'s set of values whose cost
 is within its Monte Carlo standard error of the best); ``skip: true`` leaves a number out (a wall
 time). A number that one side has and the other lacks fails. Prints one line per failure and
 a summary; exit 0 when everything passes, 1 when something does not, 2 on a bad table or file.
-Run from the repository's root, with the package installed (it imports ``pipeline.io``).
+Run from the repository's root, with the package installed (it imports ``pipeline.precision``).
 """
 
 from __future__ import annotations
@@ -61,7 +61,7 @@ def csv_numbers(text: str):
 
 def parse(name: str, text: str):
     """The numbers of a file's text, its data (None for a CSV) and each float's written place."""
-    from pipeline.io import RESULT_DIGITS, written_places
+    from pipeline.precision import RESULT_DIGITS, written_places
     from pipeline.yamlio import load
 
     if name.endswith(".csv"):

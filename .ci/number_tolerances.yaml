@@ -2,7 +2,7 @@
 #
 # A number passes when |new - old| <= abs + rel * |old| for the first rule whose `match` (a
 # shell-style pattern over FILE:path, lists as [i]) fits it, or when the two differ by one unit
-# of the last digit the project writes of it (pipeline/io.py: 8 significant digits; standard
+# of the last digit the project writes of it (pipeline/precision.py: 8 significant digits; standard
 # errors and a fit's other statistics 4; log-likelihoods 2 decimals; a value beside its standard
 # error to that error's last digit). A number one side lacks fails.
 #

@@ -81,7 +81,7 @@ def legend_above(ax: "plt.Axes", ncol: int = 3) -> None:
 
 def save(fig: "plt.Figure", stem: Path) -> list[Path]:
     """Save ``stem.png`` and ``stem.pdf`` (atomically, via temp names) and close the figure."""
-    from pipeline.io import atomic_path
+    from pipeline.atomic_files import atomic_path
 
     stem = Path(stem)
     out = []

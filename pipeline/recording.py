@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.io import sha256, sidecar_path, write_csv
+from pipeline.atomic_files import sha256, sidecar_path, write_csv
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ def sigint_raises():
 
 KILL_AT_NTH_REPLACE = """
 import os, sys
-import pipeline.io as io
+import pipeline.atomic_files as io
 _real, _n, _k = os.replace, [0], int(sys.argv[-1])
 def _replace(a, b):
     _n[0] += 1

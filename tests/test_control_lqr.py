@@ -13,7 +13,7 @@ from scipy.linalg import expm
 from pipeline.control.controller import GAIN0, GAIN1, control_vector, gains_of, rate_limit_message
 from pipeline.control.lqr import design, torque_chain
 from pipeline.model.linear import linearise, zoh
-from pipeline.io import rounded
+from pipeline.precision import rounded
 from pipeline.sim.runner import simulate
 from tests.conftest import with_overrides
 from tests.test_model_linear import NO_COULOMB, nonlinearity_bound
@@ -171,7 +171,7 @@ def test_rwp_trial_runs_the_lqr_through_the_protocol_and_names_its_design(tmp_pa
     assert res.returncode == 0, res.stderr
     s = json.loads(out.read_text())
     d = design(with_overrides("control.estimator=kalman_model"))
-    # the summary is written at the project's precision (pipeline.io.rounded), so is the design here
+    # the summary is written at the project's precision (pipeline.precision.rounded), so is the design here
     assert (s["gains"]["k_theta"], s["gains"]["k_theta_dot"]) == tuple(rounded(list(d.gains)))
     assert s["lqr"]["K"] == rounded(d.K.tolist())
     rep = s["repeats"][0]

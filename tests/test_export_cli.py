@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from pipeline.control.lqr import design
-from pipeline.io import rounded, sha256
+from pipeline.atomic_files import sha256
+from pipeline.precision import rounded
 from pipeline.model.linear import linearise
 from pipeline.stages.common import compose_params
 from tests import inprocess
@@ -43,7 +44,7 @@ def test_the_module_json_and_mat_hold_the_identified_linearisation(exported):
     lin = json.loads((out / "linear.json").read_text())
     composed = compose_params(ROOT / "params.yaml", FRICTION, MOTOR)
     want = linearise(composed.params)
-    # the files hold every number at the project's written precision (pipeline.io.rounded)
+    # the files hold every number at the project's written precision (pipeline.precision.rounded)
     np.testing.assert_array_equal(lin["A"], rounded(want.A.tolist()))
     mat = loadmat(out / "linear.mat")
     mod = _module(out / "rwp_plant.py")

@@ -464,7 +464,7 @@ def test_cli_capture_with_the_firmware_engine(built, tmp_path, monkeypatch, kind
     engine and the pseudo-terminal lose none.
     """
     from pipeline.cli import main
-    from pipeline.io import sha256
+    from pipeline.atomic_files import sha256
 
     rigs = []
     init = FirmwareRig.__init__

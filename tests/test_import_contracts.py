@@ -20,7 +20,7 @@ import grimp
 from tests.conftest import ROOT
 
 # what the report may import from the pipeline besides itself: the bottom layer
-REPORT_MAY_IMPORT = {"pipeline.errors", "pipeline.io", "pipeline.yamlio", "pipeline.plotstyle", "pipeline.recording"}
+REPORT_MAY_IMPORT = {"pipeline.errors", "pipeline.atomic_files", "pipeline.precision", "pipeline.yamlio", "pipeline.plotstyle", "pipeline.recording"}
 ABOVE_REPORT = {"pipeline.cli", "pipeline.__main__"}
 
 

@@ -1,7 +1,7 @@
 """Numbers are written at a stated precision that floating-point noise cannot reach.
 
-Every number the project writes goes through :func:`pipeline.io.rounded` (JSON, the tuned
-YAML) or :data:`pipeline.io.CSV_FLOAT_FORMAT` (CSV): eight significant digits, a standard error
+Every number the project writes goes through :func:`pipeline.precision.rounded` (JSON, the tuned
+YAML) or :data:`pipeline.precision.CSV_FLOAT_FORMAT` (CSV): eight significant digits, a standard error
 and the other statistics of a fit four, a log-likelihood two decimals, and a value with its
 standard error beside it to that error's last digit. So a fit whose data move by 1e-12
 (far more than another CPU's rounding moves them) writes the same bytes, and DVC reruns
@@ -18,8 +18,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline import io
-from pipeline.io import dumps_json, round_sig, round_with_stderr, rounded
+from pipeline import atomic_files as io
+from pipeline.atomic_files import dumps_json
+from pipeline.precision import round_sig, round_with_stderr, rounded
 
 PERTURBATION = 1e-12
 """Relative change of the data: 1e4 times a double's rounding (2.2e-16), as another CPU's

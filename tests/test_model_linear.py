@@ -14,7 +14,7 @@ from pipeline.model import iosys, plant
 from pipeline.model.linear import iosys_params, iosys_source, linearise, zoh
 from pipeline.model.plant import plant_vector
 from pipeline.sim.runner import drop
-from pipeline.io import rounded
+from pipeline.precision import rounded
 from tests.conftest import with_overrides
 
 # Coulomb friction has no slope at rest and the linearisation leaves it out (docs/model.md
@@ -180,6 +180,6 @@ def test_the_exported_module_is_valid_python_with_its_values_as_literals(tmp_pat
     mod = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(mod)
     assert mod.PROVENANCE["fits"]["friction"]["file"] == hostile and mod.PROVENANCE["nan"] is None
-    # the module holds every number at the project's written precision (pipeline.io.rounded)
+    # the module holds every number at the project's written precision (pipeline.precision.rounded)
     assert mod.PARAMS == rounded(iosys_params(params))
     np.testing.assert_array_equal(mod.LINEAR["A"], rounded(lin["A"]))

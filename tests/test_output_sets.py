@@ -10,10 +10,10 @@ from pathlib import Path
 
 import pytest
 
-import pipeline.io as io
+import pipeline.atomic_files as io
 import pipeline.stages.simulate as sim_commands
 from pipeline.cli import main
-from pipeline.io import output_set, write_text
+from pipeline.atomic_files import output_set, write_text
 from tests.conftest import KILL_AT_NTH_REPLACE, ROOT
 
 
@@ -220,7 +220,7 @@ def _old_set(out: Path, n: int = 12) -> None:
 
 _KILL_AT_RENAME = """
 import os, sys
-import pipeline.io as io
+import pipeline.atomic_files as io
 real, n, k = os.replace, [0], int(sys.argv[2])
 def replace(a, b):
     if ".set-" in str(a) and ".set-" not in str(b):      # a move into place, not a file's own rename
@@ -317,7 +317,7 @@ def test_a_real_write_error_inside_atomic_path_names_the_file_and_keeps_the_old_
             "signal.signal(signal.SIGXFSZ, signal.SIG_IGN)\n"
             "resource.setrlimit(resource.RLIMIT_FSIZE, (4096, 4096))\n"
             "from pipeline.errors import UserError\n"
-            "from pipeline.io import write_text\n"
+            "from pipeline.atomic_files import write_text\n"
             "try:\n"
             "    write_text(sys.argv[1], 'x' * 100000)\n"
             "except UserError as exc:\n"
@@ -401,7 +401,7 @@ def test_the_report_stage_persists_what_it_writes_as_one_set():
 
 _WRITER = """
 import os, sys, time
-from pipeline.io import output_set, write_text
+from pipeline.atomic_files import output_set, write_text
 v = open("dep.txt").read().strip()
 with output_set("out") as tmp:
     for i in range(3):

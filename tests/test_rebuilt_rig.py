@@ -34,7 +34,7 @@ from pathlib import Path
 import pytest
 import yaml
 
-from pipeline.io import rounded
+from pipeline.precision import rounded
 
 ROOT = Path(__file__).resolve().parents[1]
 LAWS = ("pd", "smc", "pid")

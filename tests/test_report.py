@@ -15,7 +15,7 @@ import pandas as pd
 import pytest
 import yaml
 
-from pipeline.io import RESULT_DIGITS, STDERR_DIGITS
+from pipeline.precision import RESULT_DIGITS, STDERR_DIGITS
 from pipeline.model import evidence as errata
 from pipeline.report.loaders import SET_SHORT
 from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES

@@ -39,7 +39,7 @@ def test_estimator_gains_round_trip_through_their_file(tmp_path, kind, loop_only
     doc = json.loads(path.read_text())
     assert list(doc)[0] == "estimator" and doc["params_file"] == "params.yaml"
     back = gains_io.read(path)
-    # written at 8 significant digits (pipeline.io.rounded): equal to the gains rounded the same way
+    # written at 8 significant digits (pipeline.precision.rounded): equal to the gains rounded the same way
     assert back == EstimatorGains.from_dict(json.loads(json.dumps(doc)))
     assert back.to_dict() == {k: v for k, v in doc.items() if k not in ("estimator", "params_file")}
     assert back.K == pytest.approx(g.K, rel=1e-7)
@@ -187,7 +187,7 @@ def test_keys_a_motor_fit_holds_only_sometimes_come_back_where_they_were(tmp_pat
     path = tmp_path / "m.json"
     fit_results.write(path, measured)
     back = fit_results.read_motor(path)
-    # Kt now has a stderr beside it: written to that stderr's last digit (pipeline.io.rounded)
+    # Kt now has a stderr beside it: written to that stderr's last digit (pipeline.precision.rounded)
     assert back.Kt == pytest.approx(measured.Kt, abs=measured.Kt_stderr) and back.Kt != measured.Kt
     assert dataclasses.replace(back, Kt=measured.Kt) == measured
 

@@ -173,7 +173,7 @@ import pipeline.rig.locks, filelock  # the lock files (filelock picks its own pl
 import serial, serial.urlhandler.protocol_socket   # pyserial's own platform module (serialwin32 on Windows)
 for name in ("termios", "tty", "pty"):
     sys.modules[name] = None         # importing them now fails, as on Windows
-# fcntl keeps only the partial files' lock (pipeline.io.try_lock: msvcrt.locking on Windows)
+# fcntl keeps only the partial files' lock (pipeline.atomic_files.try_lock: msvcrt.locking on Windows)
 sys.modules["fcntl"] = types.SimpleNamespace(flock=fcntl.flock, LOCK_EX=fcntl.LOCK_EX, LOCK_NB=fcntl.LOCK_NB,
                                              LOCK_UN=fcntl.LOCK_UN)
 del os.openpty, os.ttyname

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import UserError
-from pipeline.io import read_json, write_json
+from pipeline.atomic_files import read_json, write_json
 
 Vector3 = tuple[float, float, float]
 

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from pipeline import recording as schema
-from pipeline.io import sidecar_path
+from pipeline.atomic_files import sidecar_path
 from pipeline.recording import (HOST_CLOCK_FIELDS, SIDECAR_NUMBERS, Recording, check_sidecar,  # noqa: F401
                                 from_frame, without_host_clock)
 
@@ -29,7 +29,7 @@ STEP_COLUMNS = schema.STEP
 
 
 def meta_path(path: str | Path) -> Path:
-    """The sidecar of ``NAME.csv``: ``NAME.meta.json`` beside it (:func:`pipeline.io.sidecar_path`)."""
+    """The sidecar of ``NAME.csv``: ``NAME.meta.json`` beside it (:func:`pipeline.atomic_files.sidecar_path`)."""
     return sidecar_path(path)
 
 

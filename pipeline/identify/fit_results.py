@@ -26,7 +26,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import UserError
-from pipeline.io import read_json, write_json
+from pipeline.atomic_files import read_json, write_json
 
 # keys a stage adds after the fit, in the order it adds them
 STAGE_FIELDS = ("validation", "params_file", "parameters", "figures")
@@ -251,7 +251,7 @@ _MOTOR_TAIL = ("V0", "V0_stderr", "extra", "Kt_stderr", "Ra_assumption", "Ra_std
 
 
 def write(path: str | Path, fit: FrictionFit | MotorFit) -> None:
-    """Write a fit as JSON at the written precision (:func:`pipeline.io.write_json`)."""
+    """Write a fit as JSON at the written precision (:func:`pipeline.atomic_files.write_json`)."""
     write_json(path, fit.to_dict())
 
 

@@ -5,7 +5,7 @@ Jacobian (forward sensitivities, or a complex step). :func:`solve` runs scipy's
 trust-region reflective solver (:func:`scipy.optimize.least_squares`, ``x_scale='jac'``)
 and then Gauss-Newton steps until no step moves a parameter by more than ``1e-13`` of its
 size or ``1e-11`` of its standard error (:func:`_polish`): the answer is written at eight
-significant digits (``pipeline.io.RESULT_DIGITS``), so the stop must sit far below that,
+significant digits (``pipeline.precision.RESULT_DIGITS``), so the stop must sit far below that,
 whatever a solver's relative tolerances would accept, and be pinned by the gradient, not
 by cost differences.
 

@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import UserError
-from pipeline.io import read_json
+from pipeline.atomic_files import read_json
 from pipeline.model.params import Params
 
 

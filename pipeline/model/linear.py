@@ -164,7 +164,7 @@ def iosys_source(values: dict[str, float], linear: dict[str, Any], provenance: d
     import json
     from pathlib import Path
 
-    from pipeline.io import dumps_json
+    from pipeline.atomic_files import dumps_json
 
     src = (Path(__file__).with_name("iosys.py")).read_text()
     for line, obj in zip(IOSYS_VALUES, (values, linear, provenance)):

@@ -8,7 +8,7 @@ estimator and fit figures). Writes under the output folder: ``tables/`` (CSV,
 Markdown, LaTeX booktabs), ``figures/`` (PNG, PDF), ``metrics.json`` (DVC
 metrics: every number Tables 1-2 show), ``report.md``, a self-contained
 ``report.html`` and ``report.pdf`` (the same, typeset by WeasyPrint). The files
-are written as one set (``pipeline.io.output_set``): all new or, after a failure
+are written as one set (``pipeline.atomic_files.output_set``): all new or, after a failure
 or Ctrl-C, all as they were.
 """
 
@@ -24,7 +24,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from pipeline.errors import UserError
-from pipeline.io import library_versions, sha256, write_json, write_text
+from pipeline.atomic_files import library_versions, sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
 from pipeline.report.escape import md_code, md_text
 from pipeline.report.inputs import DEFAULT_ROOT, copy_figures, load_model_evidence, load_smoothed
@@ -333,7 +333,7 @@ def _previous_fit(args, raw) -> dict[str, Path | None]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from pipeline.io import output_set
+    from pipeline.atomic_files import output_set
     from pipeline.report.loaders import read_yaml
 
     inp = _inputs(args)

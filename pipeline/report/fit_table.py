@@ -17,7 +17,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.io import write_csv, write_text
+from pipeline.atomic_files import write_csv, write_text
 
 
 def _load(path: Path) -> dict[str, Any]:

@@ -136,7 +136,7 @@ def write_table(rows: list[dict[str, Any]], caption: str, tab_dir: Path) -> str:
     """``tables/identified_vs_truth.{csv,md,tex}``; returns the Markdown."""
     md = markdown(rows, caption)
     write_frame(pd.DataFrame(rows), caption, tab_dir, "identified_vs_truth")
-    from pipeline.io import write_text
+    from pipeline.atomic_files import write_text
 
     write_text(tab_dir / "identified_vs_truth.md", md)   # the report's layout, not the CSV's
     return md

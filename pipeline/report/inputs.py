@@ -23,7 +23,7 @@ from typing import Any
 import pandas as pd
 
 from pipeline.errors import UserError
-from pipeline.io import atomic_path, sha256
+from pipeline.atomic_files import atomic_path, sha256
 from pipeline.report.loaders import read_json
 
 DEFAULT_ROOT = Path("data/processed/report_inputs")

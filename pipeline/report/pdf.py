@@ -17,7 +17,7 @@ from pathlib import Path
 
 import pandas as pd
 
-from pipeline.io import atomic_path
+from pipeline.atomic_files import atomic_path
 from pipeline.plotstyle import RC
 
 A4_IN = (8.27, 11.69)

@@ -12,7 +12,7 @@ from typing import Mapping
 
 import pandas as pd
 
-from pipeline.io import write_csv, write_text
+from pipeline.atomic_files import write_csv, write_text
 
 # The PID is the paper's baseline (its ref. [13]); the paper publishes no gains for it, so ours are used.
 ROW_NAME = {"smc": "Sliding modes", "pd": "Nonlinear proportional-derivative", "pid": "Baseline PID (our gains)"}

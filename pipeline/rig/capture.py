@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from pipeline import __version__
 from pipeline.errors import RigError, UserError, interrupt_word, os_error
-from pipeline.io import hold_signals, library_versions
+from pipeline.atomic_files import hold_signals, library_versions
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
 from pipeline.rig.locks import PortLock
@@ -184,6 +184,12 @@ def firmware_mismatch(h: P.HelloReply) -> str | None:
         return None
     return (f"the rig runs firmware {h.firmware}, this host expects {host[0]}.{host[1]}.x: the recording is "
             f"kept and marked so; flash firmware/build/rwp.hex (`rwp rig check` tells more)")
+
+
+def to_operator(message: str) -> None:
+    """Say ``message`` to the operator on stderr: the voice a command gives :func:`capture` (defined
+    here, so the capture's loop calls no code of the layer above it)."""
+    print(message, file=sys.stderr)
 
 
 def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source: dict[str, Any],

@@ -40,7 +40,7 @@ import pandas as pd
 
 from pipeline import recording
 from pipeline.errors import UserError
-from pipeline.io import check_output, output_set, sha256, write_json
+from pipeline.atomic_files import check_output, output_set, sha256, write_json
 
 ANGLE_UNITS = ("deg", "rad", "counts")
 ZEROS = ("upright", "hanging")

@@ -32,7 +32,7 @@ import pandas as pd
 
 from pipeline.errors import UserError
 from pipeline import recording
-from pipeline.io import check_output, file_pair, sha256, write_json
+from pipeline.atomic_files import check_output, file_pair, sha256, write_json
 from pipeline.rig import protocol as P
 from pipeline.rig.rawfile import RAW_COLUMNS, meta_path
 

@@ -10,7 +10,7 @@ lock file keyed to the device (its real path, symlinks resolved) is taken with
 second opener is told who has the port. Both are released by the operating
 system when the holder exits, however it exits: a lock that can be taken means
 its holder is gone. A partial recording's writer holds its file with
-:func:`pipeline.io.try_lock`.
+:func:`pipeline.atomic_files.try_lock`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ import sys
 from pathlib import Path
 
 from pipeline.errors import RigError, UserError
-from pipeline.io import try_lock
+from pipeline.atomic_files import try_lock
 
 __all__ = ["PortLock", "lock_dir", "port_lock_path", "try_lock"]
 

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any, Iterable
 
 from pipeline.errors import UserError
-from pipeline.io import check_output, sidecar_path, try_lock, write_json
+from pipeline.atomic_files import check_output, sidecar_path, try_lock, write_json
 
 RAW_COLUMNS = ("seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags", "t_host_s")
 HEADER = (",".join(RAW_COLUMNS) + "\n").encode()

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from pipeline.errors import UserError
-from pipeline.io import read_json, write_json
+from pipeline.atomic_files import read_json, write_json
 
 METRICS_FROM = "measured angle (ADC) and PWM voltages, as the paper's experiment"
 
@@ -92,7 +92,7 @@ class TrialSummary:
 
 
 def write(path: str | Path, summary: TrialSummary) -> None:
-    """Write ``summary`` as JSON at the written precision (:func:`pipeline.io.write_json`)."""
+    """Write ``summary`` as JSON at the written precision (:func:`pipeline.atomic_files.write_json`)."""
     write_json(path, summary.to_dict())
 
 

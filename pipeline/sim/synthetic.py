@@ -22,7 +22,7 @@ import pandas as pd
 from scipy.signal import lfilter
 
 from pipeline import recording
-from pipeline.io import write_json
+from pipeline.atomic_files import write_json
 from pipeline.model.motor import wheel_accel
 from pipeline.model.params import Params
 from pipeline.model.sensor import quantise

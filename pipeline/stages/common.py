@@ -119,7 +119,7 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     mapping, in order) < ``options`` (a command's own flags, dotted key -> value) < ``sets``
     (``--set key=value``, each value parsed once by YAML 1.2). Every value stays typed;
     each layer is checked by the schema and an error names the source and the key.
-    The provenance lists the library versions (:func:`pipeline.io.library_versions`), the sources
+    The provenance lists the library versions (:func:`pipeline.atomic_files.library_versions`), the sources
     applied and every ``--set`` key with its value, and which earlier sources it won over.
     """
     path = Path(params_file) if params_file is not None else default_params_file()
@@ -150,7 +150,7 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     set_values = parse_sets(list(sets))
     if set_values:
         layer(set_values, "--set", {"source": "--set"})
-    from pipeline.io import library_versions
+    from pipeline.atomic_files import library_versions
 
     provenance = {
         "libraries": library_versions(),
@@ -192,7 +192,7 @@ DIR_OUT_COMMANDS = ("report",)    # whose --out is a folder
 def check_outputs(args: argparse.Namespace) -> None:
     """One-line :class:`UserError` for a destination that cannot be written (a folder given for
     a file, a file for a folder, a parent that is a file, no permission), before anything runs."""
-    from pipeline.io import check_output, check_output_dir
+    from pipeline.atomic_files import check_output, check_output_dir
 
     dirs = OUTPUT_DIR_ARGS + (("out",) if getattr(args, "command", None) in DIR_OUT_COMMANDS else ())
     for name in OUTPUT_FILE_ARGS + OUTPUT_DIR_ARGS + ("out",):

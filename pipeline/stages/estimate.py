@@ -18,7 +18,7 @@ from typing import Any
 
 from pipeline.stages import common
 from pipeline.errors import UserError, did_you_mean
-from pipeline.io import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
+from pipeline.atomic_files import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
 
 ACTIONS = ("tune", "gains", "evaluate", "figure", "smooth")
 

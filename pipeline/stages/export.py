@@ -25,7 +25,8 @@ from typing import Any
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set, rounded, sha256, sidecar_path, write_json, write_text
+from pipeline.atomic_files import output_set, sha256, sidecar_path, write_json, write_text
+from pipeline.precision import rounded
 
 MODULE = "rwp_plant.py"
 
@@ -94,7 +95,7 @@ def write_mat(path: Path, variables: dict[str, Any]) -> None:
 
     from scipy.io import savemat
 
-    from pipeline.io import atomic_path
+    from pipeline.atomic_files import atomic_path
 
     buf = io.BytesIO()
     savemat(buf, variables, do_compression=True)

@@ -9,7 +9,7 @@ from pathlib import Path
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set
+from pipeline.atomic_files import output_set
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -170,7 +170,7 @@ def _yes_no(question: str, default: bool, read: Callable[[], str], say: Callable
 
 def run(args: argparse.Namespace) -> int:
     from pipeline import yamlio
-    from pipeline.io import check_output, write_text
+    from pipeline.atomic_files import check_output, write_text
     from pipeline.model.params import params_from_dict, read_yaml
 
     say = _say
@@ -233,7 +233,7 @@ def _check_and_calibrate(args: argparse.Namespace, port: str, params, interactiv
                          read: Callable[[], str], say: Callable[[str], None]) -> int:
     """``rwp rig check``, then ``rwp rig calibrate``, on the new file, as asked or offered."""
     from pipeline import yamlio
-    from pipeline.io import write_text
+    from pipeline.atomic_files import write_text
     from pipeline.stages.operator import calibrate_rig, run_check
 
     common_words = ["--port", port, "--params", str(args.out)] + (["--no-progress"] if args.no_progress else [])

@@ -14,7 +14,7 @@ from pathlib import Path
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set, sha256, write_csv, write_json
+from pipeline.atomic_files import output_set, sha256, write_csv, write_json
 
 ACTIONS = ("evidence",)
 

@@ -16,7 +16,7 @@ from pipeline.stages.rig_port import open_rig, rig_watch
 from pipeline.control.controller import gains_of
 from pipeline.errors import EXIT_OK, EXIT_RIG, RigError, UserError, interrupt_code
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
-from pipeline.io import check_output
+from pipeline.atomic_files import check_output
 from pipeline.rig.rawfile import RawWriter, meta_path, recover
 
 ENGINES = ("python", "firmware")    # pipeline.vrig.serve.ENGINES (imported lazily)
@@ -228,7 +228,7 @@ def _request(args: argparse.Namespace, params):
 
 
 def run_capture(args: argparse.Namespace) -> int:
-    from pipeline.rig.capture import capture, default_path
+    from pipeline.rig.capture import capture, default_path, to_operator
     from pipeline.rig.link import RigLink
 
     params = common.compose(args).params
@@ -268,7 +268,7 @@ def run_capture(args: argparse.Namespace) -> int:
 
         live, prompt = capture_live(link, hello, req, enabled=not args.no_progress)
         out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
-                      say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live,
+                      say=to_operator, progress=not args.no_progress, live=live,
                       **rig_watch(_server, speed))
     if hardware_stage and args.out is not None and out.complete:
         _copy_recording(out.path, args.out)

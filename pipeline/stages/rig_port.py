@@ -6,6 +6,7 @@ opens it here, with the typed parameters the bench is built from.
 
 from __future__ import annotations
 
+import functools
 from contextlib import contextmanager
 from typing import Any, Iterator
 
@@ -50,4 +51,5 @@ def rig_watch(server: Any, speed: float) -> dict[str, Any]:
     """
     if server is None:
         return {"pace": 1.0}
-    return {"pace": speed, "rig_error": lambda: server.error}
+    # getattr itself, not a lambda of this layer: nothing of it runs inside the capture's loop
+    return {"pace": speed, "rig_error": functools.partial(getattr, server, "error")}

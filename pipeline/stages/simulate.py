@@ -10,7 +10,7 @@ from pipeline import recording
 from pipeline.stages import common
 from pipeline.control.controller import rate_limit_message
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, output_set, sidecar_path, write_json
+from pipeline.atomic_files import dumps_json, output_set, sidecar_path, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, ESTIMATORS, MODELS, SENSINGS, THDD_SOURCES
 from pipeline.sim.runner import simulate
 

@@ -11,7 +11,7 @@ from typing import Any
 
 from pipeline.stages import common
 from pipeline.errors import EXIT_INTERRUPTED, EXIT_RIG, EXIT_TERMINATED, UserError, interrupt_code, interrupt_word
-from pipeline.io import check_output, write_json
+from pipeline.atomic_files import check_output, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 
 
@@ -102,12 +102,75 @@ def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: 
     return m
 
 
-def run(args: argparse.Namespace) -> int:
-    from pipeline.control.controller import gains_of, named_gains
-    from pipeline.rig.capture import Request, capture, default_path, trial_estimator
-    from pipeline.stages.rig_port import open_rig, rig_watch
+def _run_repeats(args: argparse.Namespace, port: str, rig_params: Any, params: Any, req: Any, label: str,
+                 start: int, repeats: list, incomplete: list, source_info: dict, *, speed: float,
+                 seed0: int) -> tuple[int, str] | None:
+    """Repeats ``start`` to ``args.repeats`` on the rig, each scored as it ends: the complete ones
+    appended to ``repeats``, a cut one to ``incomplete``, the rig's identity into ``source_info``.
+    Returns why the set stopped early (exit code, one line), or None."""
+    from pipeline.rig.capture import capture, default_path, to_operator
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
+    from pipeline.stages.rig_port import open_rig, rig_watch
+
+    law = req.law
+    interactive = port != "sim" and sys.stdin.isatty()
+    stop: tuple[int, str] | None = None
+    plot_window = None
+    for i in range(start, args.repeats):
+        try:
+            with open_rig(port, rig_params, speed=speed, seed=seed0 + i, design=params) as (ser, source, _server):
+                link = RigLink(ser)
+                hello = link.handshake()
+                if port == "sim":
+                    stem = f"{label}_{law}_r{i + 1}"
+                    path = unique_path(args.raw_dir, stem) if args.resume else RawWriter.check(
+                        args.raw_dir / f"{stem}.csv")
+                else:
+                    path = default_path(args.raw_dir, "", hello.rig_id)
+                source_info.clear()          # the caller's: the rig this set last ran on
+                source_info.update({"rig_id": hello.rig_id, "firmware": hello.firmware})
+                print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
+                from pipeline.rig.liveplot import live_for_trial
+                from pipeline.rig.readout import capture_live
+
+                live = live_for_trial(link, hello, req, progress=not args.no_progress, plot=args.plot,
+                                      say=to_operator, reuse=plot_window)
+                plot_window = live if hasattr(live, "fig") else None     # one window for every repeat
+                _, prompt = capture_live(link, hello, req, enabled=not args.no_progress)   # angle live at Enter
+                out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
+                              say=to_operator, progress=not args.no_progress, live=live,
+                              **rig_watch(_server, speed))
+        except KeyboardInterrupt as exc:
+            stop = (interrupt_code(exc), f"{interrupt_word(exc)} before repeat {i + 1} recorded anything")
+            break
+        except UserError as exc:
+            if i == start:
+                raise                 # the rig was never reached: a wrong port, a refused command
+            stop = (EXIT_RIG, f"the rig was lost before repeat {i + 1} ({exc})")
+            break
+        try:
+            m = _repeat_metrics(out, args.processed_dir / label, params.sim.settle_band_deg, params.sim.recovery_s)
+        except KeyboardInterrupt as exc:
+            out.end_reason = interrupt_word(exc)
+            m = {"raw": str(out.path), "complete": False, "end_reason": out.end_reason}
+        m.update({"repeat": i + 1, "seed": seed0 + i})
+        if out.end_reason in STOPPING_ENDS:
+            incomplete.append(m)
+            code = STOPPING_ENDS[out.end_reason]
+            what = out.end_reason if code != EXIT_RIG else (out.problem or f"the rig was lost ({out.end_reason})")
+            stop = (code, f"{what} in repeat {i + 1}: kept as incomplete ({out.path}, {out.received} frames)")
+            break
+        repeats.append(m)
+        if not out.complete:
+            print(f"rwp: warning: repeat {i + 1} incomplete ({out.end_reason})", file=sys.stderr)
+    return stop
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.control.controller import gains_of, named_gains
+    from pipeline.rig.capture import Request, trial_estimator
+    from pipeline.rig.rawfile import RawWriter
     from pipeline.rig import trial_summary
     from pipeline.rig.trial_summary import TrialSummary
     from pipeline.sim.metrics import summarise
@@ -148,55 +211,8 @@ def run(args: argparse.Namespace) -> int:
         check_output(args.processed_dir / label / f"{label}_{law}_r{i + 1}.csv")
         if port == "sim" and not args.resume:
             RawWriter.check(args.raw_dir / f"{label}_{law}_r{i + 1}.csv")
-    interactive = port != "sim" and sys.stdin.isatty()
-    stop: tuple[int, str] | None = None
-    plot_window = None
-    for i in range(start, args.repeats):
-        try:
-            with open_rig(port, rig_params, speed=speed, seed=seed0 + i, design=params) as (ser, source, _server):
-                link = RigLink(ser)
-                hello = link.handshake()
-                if port == "sim":
-                    stem = f"{label}_{law}_r{i + 1}"
-                    path = unique_path(args.raw_dir, stem) if args.resume else RawWriter.check(
-                        args.raw_dir / f"{stem}.csv")
-                else:
-                    path = default_path(args.raw_dir, "", hello.rig_id)
-                source_info = {"rig_id": hello.rig_id, "firmware": hello.firmware}
-                print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
-                from pipeline.rig.liveplot import live_for_trial
-                from pipeline.rig.readout import capture_live
-
-                live = live_for_trial(link, hello, req, progress=not args.no_progress, plot=args.plot,
-                                      say=lambda m: print(m, file=sys.stderr), reuse=plot_window)
-                plot_window = live if hasattr(live, "fig") else None     # one window for every repeat
-                _, prompt = capture_live(link, hello, req, enabled=not args.no_progress)   # angle live at Enter
-                out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
-                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live,
-                              **rig_watch(_server, speed))
-        except KeyboardInterrupt as exc:
-            stop = (interrupt_code(exc), f"{interrupt_word(exc)} before repeat {i + 1} recorded anything")
-            break
-        except UserError as exc:
-            if i == start:
-                raise                 # the rig was never reached: a wrong port, a refused command
-            stop = (EXIT_RIG, f"the rig was lost before repeat {i + 1} ({exc})")
-            break
-        try:
-            m = _repeat_metrics(out, args.processed_dir / label, params.sim.settle_band_deg, params.sim.recovery_s)
-        except KeyboardInterrupt as exc:
-            out.end_reason = interrupt_word(exc)
-            m = {"raw": str(out.path), "complete": False, "end_reason": out.end_reason}
-        m.update({"repeat": i + 1, "seed": seed0 + i})
-        if out.end_reason in STOPPING_ENDS:
-            incomplete.append(m)
-            code = STOPPING_ENDS[out.end_reason]
-            what = out.end_reason if code != EXIT_RIG else (out.problem or f"the rig was lost ({out.end_reason})")
-            stop = (code, f"{what} in repeat {i + 1}: kept as incomplete ({out.path}, {out.received} frames)")
-            break
-        repeats.append(m)
-        if not out.complete:
-            print(f"rwp: warning: repeat {i + 1} incomplete ({out.end_reason})", file=sys.stderr)
+    stop = _run_repeats(args, port, rig_params, params, req, label, start, repeats, incomplete, source_info,
+                        speed=speed, seed0=seed0)
     if stop is not None:
         write_json(progress_path, {"controller": law, "label": label, "repeats_planned": args.repeats,
                                    "repeats": repeats, "incomplete": incomplete, "source": source_info,

@@ -18,7 +18,8 @@ import yaml
 
 from pipeline import yamlio
 from pipeline.errors import UserError
-from pipeline.io import rounded, write_text
+from pipeline.atomic_files import write_text
+from pipeline.precision import rounded
 
 HEADER = "# rwp tune: robust gains (values are the tuned parameters as params.yaml paths)\n"
 

@@ -412,7 +412,7 @@ def serve_firmware(params: Params, *, speed: float = 1.0, seed: int | None = Non
 
 def source_of(server: FirmwareServer) -> dict[str, Any]:
     """Provenance of a port served by the firmware engine (for a capture's ``source``)."""
-    from pipeline.io import sha256
+    from pipeline.atomic_files import sha256
 
     elf = server.rig.sim.elf
     return {"kind": "virtual_rig", "engine": "firmware", "seed": server.seed, "speed": server.speed,
