@@ -152,7 +152,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=2, help="simavr runs at a time (default 2, the cores)")
     args = ap.parse_args()
     subprocess.run(["make", "-C", str(ROOT / "firmware"), "sim"], check=True, capture_output=True)
-    from pipeline.io import sha256
+    from pipeline.atomic_files import sha256
 
     result: dict = {"mcu": "ATmega328P @ 16 MHz (simavr 1.6)", "elf": str(DEFAULT_ELF.relative_to(ROOT)),
                     "elf_sha256": sha256(DEFAULT_ELF), "source": "compiled firmware in simavr, Python plant",
@@ -185,7 +185,7 @@ def main() -> None:
                                                        for r in runs))
     print(json.dumps(result, indent=2))
     if args.out is not None:
-        from pipeline.io import write_json
+        from pipeline.atomic_files import write_json
 
         write_json(args.out, result)
 

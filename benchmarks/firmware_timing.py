@@ -35,7 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from pipeline import yamlio  # noqa: E402
-from pipeline.io import dumps_json, write_text  # noqa: E402
+from pipeline.atomic_files import dumps_json, write_text  # noqa: E402
 from pipeline.rig.firmware_header import render_header  # noqa: E402
 
 TOOLS = ("avr-gcc", "avr-objcopy", "simavr")
