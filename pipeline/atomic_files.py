@@ -6,9 +6,7 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
-import re
 import shutil
 import signal
 import sys
@@ -16,7 +14,7 @@ import tempfile
 import threading
 from contextlib import contextmanager
 from pathlib import Path
-from typing import IO, Any, Iterator
+from typing import IO, Any, Callable, Iterator
 
 from pipeline.errors import Terminated, UserError, os_error
 from pipeline.precision import CSV_FLOAT_FORMAT, _rounded, rounded
@@ -318,6 +316,21 @@ def read_json(path: str | Path, what: str = "JSON") -> Any:
         return json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
         raise UserError(f"{path}: cannot read {what} ({exc})") from None
+
+
+def read_record(path: str | Path, what: str, from_dict: Callable[[dict[str, Any]], Any]) -> Any:
+    """The typed result ``from_dict`` makes of the JSON object in ``path``: a file that cannot be
+    read, holds no object or lacks a field is one :class:`UserError` line naming the file, ``what``
+    it should have been (``a friction fit``) and the field (``from_dict`` raises ``KeyError`` for a missing one)."""
+    doc = read_json(path, what)
+    if not isinstance(doc, dict):
+        raise UserError(f"{path}: not {what} (not a JSON object)")
+    try:
+        return from_dict(doc)
+    except KeyError as exc:
+        raise UserError(f"{path}: not {what} (field {exc} missing)") from None
+    except (TypeError, ValueError, AttributeError) as exc:
+        raise UserError(f"{path}: not {what} ({exc})") from None
 
 
 def write_text(path: str | Path, text: str) -> None:

@@ -60,7 +60,7 @@ def test_estimator_gains_file_that_is_not_gains_is_one_line_naming_it(tmp_path):
     with pytest.raises(UserError, match=r"g\.json: not estimator gains \(field 'friction' missing\)"):
         gains_io.read(path)
     path.write_text("{")
-    with pytest.raises(UserError, match=r"g\.json: cannot read the estimator gains"):
+    with pytest.raises(UserError, match=r"g\.json: cannot read estimator gains"):
         gains_io.read(path)
 
 

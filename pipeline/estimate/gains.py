@@ -14,8 +14,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import UserError
-from pipeline.atomic_files import read_json, write_json
+from pipeline.atomic_files import read_record, write_json
 
 Vector3 = tuple[float, float, float]
 
@@ -147,10 +146,4 @@ def write(path: str | Path, gains: EstimatorGains, **beside: Any) -> None:
 
 def read(path: str | Path) -> EstimatorGains:
     """The gains in ``path`` (the output of ``rwp estimate gains --out``); a clear ``UserError`` if not."""
-    doc = read_json(path, "the estimator gains")
-    try:
-        return EstimatorGains.from_dict(doc)
-    except KeyError as exc:
-        raise UserError(f"{path}: not estimator gains (field {exc} missing)") from None
-    except (TypeError, ValueError, AttributeError) as exc:
-        raise UserError(f"{path}: not estimator gains ({exc})") from None
+    return read_record(path, "estimator gains", EstimatorGains.from_dict)

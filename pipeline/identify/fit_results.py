@@ -25,8 +25,7 @@ from collections.abc import Iterator, Mapping
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import UserError
-from pipeline.atomic_files import read_json, write_json
+from pipeline.atomic_files import read_record, write_json
 
 # keys a stage adds after the fit, in the order it adds them
 STAGE_FIELDS = ("validation", "params_file", "parameters", "figures")
@@ -255,23 +254,11 @@ def write(path: str | Path, fit: FrictionFit | MotorFit) -> None:
     write_json(path, fit.to_dict())
 
 
-def _read(path: str | Path, cls: type, what: str) -> Any:
-    doc = read_json(path, f"the {what}")
-    if not isinstance(doc, dict):
-        raise UserError(f"{path}: not a {what} (a JSON object from `rwp fit`)")
-    try:
-        return cls.from_dict(doc)
-    except KeyError as exc:
-        raise UserError(f"{path}: not a {what} (field {exc} missing)") from None
-    except TypeError as exc:
-        raise UserError(f"{path}: not a {what} ({exc})") from None
-
-
 def read_friction(path: str | Path) -> FrictionFit:
     """The friction fit in ``path`` (``rwp fit friction``); anything else is one :class:`UserError` line."""
-    return _read(path, FrictionFit, "friction fit")
+    return read_record(path, "a friction fit", FrictionFit.from_dict)
 
 
 def read_motor(path: str | Path) -> MotorFit:
     """The motor fit in ``path`` (``rwp fit motor``); anything else is one :class:`UserError` line."""
-    return _read(path, MotorFit, "motor fit")
+    return read_record(path, "a motor fit", MotorFit.from_dict)

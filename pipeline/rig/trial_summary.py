@@ -14,8 +14,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any
 
-from pipeline.errors import UserError
-from pipeline.atomic_files import read_json, write_json
+from pipeline.atomic_files import read_record, write_json
 
 METRICS_FROM = "measured angle (ADC) and PWM voltages, as the paper's experiment"
 
@@ -98,13 +97,7 @@ def write(path: str | Path, summary: TrialSummary) -> None:
 
 def read(path: str | Path) -> TrialSummary:
     """The set of trials in ``path`` (``rwp trial``'s summary); anything else is one :class:`UserError` line."""
-    doc = read_json(path, "the trial result")
-    if not isinstance(doc, dict):
-        raise UserError(f"{path}: not a trial result (a JSON object from `rwp trial`)")
-    try:
-        return TrialSummary.from_dict(doc)
-    except KeyError as exc:
-        raise UserError(f"{path}: not a trial result (field {exc} missing)") from None
+    return read_record(path, "a trial result", TrialSummary.from_dict)
 
 
 def summary_line(summary: TrialSummary, where: str | Path) -> str:

@@ -40,6 +40,13 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "shows up as /dev/ttyACM* or /dev/ttyUSB*); --port sim is the virtual rig.")
     p.set_defaults(func=run_ports)
 
+    _register_rig(sub)
+    _register_capture(sub)
+    _register_ingest(sub)
+
+
+def _register_rig(sub: argparse._SubParsersAction) -> None:
+    """``rwp rig calibrate|check|sim``."""
     rig = sub.add_parser("rig", help="the rig itself: calibrate it, check it, or serve the virtual one",
                          description="The rig itself (a serial port, or --port sim): calibrate its pot, "
                                      "check its wiring and link, or serve the virtual rig for other "
@@ -66,6 +73,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     common.add_params_args(p)
     p.set_defaults(func=run_sim)
 
+
+def _register_capture(sub: argparse._SubParsersAction) -> None:
+    """``rwp capture drop|step|trial|recover``."""
     cap = sub.add_parser("capture", help="record a drop test, motor step or trial from the rig",
                          description="Record a drop test, a motor step or a trial from the rig (a serial "
                                      "port, a socket:// URL, or sim for the virtual rig) into data/raw/, "
@@ -111,6 +121,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="where to look, sub-folders included (default data/raw)")
     p.set_defaults(func=run_recover)
 
+
+def _register_ingest(sub: argparse._SubParsersAction) -> None:
+    """``rwp ingest``: the rig's raw captures, or another lab's log."""
     p = sub.add_parser("ingest", help="raw recordings to data/processed/",
                        description="Convert raw captures (with their sidecars) into the recording schema "
                                    "(t_s, theta_rad, v_alpha_V, v_beta_V, omega_rad_s, ...: README, "

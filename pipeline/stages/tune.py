@@ -47,7 +47,6 @@ def run(args: argparse.Namespace) -> int:
     from pipeline.tune.roa import region_of_attraction
     from pipeline.tune import tuned_file
     from pipeline.tune.search import candidate_row, tune, with_values
-    from pipeline.tune.tuned_file import TunedGains
 
     # what this command sets, under --set as every command's options: the rig's sensing, the
     # estimator tuned with the gains (tune.estimator), and the tuned configuration resting inside
@@ -99,7 +98,26 @@ def run(args: argparse.Namespace) -> int:
         cost["paper_gains_raw_fd"] = {k: float(v[0]) for k, v in raw.items()}
         sims["region_of_attraction"] += validation.n
     cpu_s = {**res.cpu_s, "region_of_attraction": round(time.process_time() - cpu0, 2)}
-    tuned_gains = TunedGains(
+    tuned_gains = _tuned_gains(args, composed, res, cost=cost, roa=roa, cpu_s=cpu_s, sims=sims,
+                               draws={"validation": validation.info, "check": draws.info}, model_info=model_info)
+    if args.out:
+        tuned_file.write(args.out, tuned_gains)
+    summary, warning = describe(tuned_gains, recovery_s=params.sim.recovery_s, seed=tcfg.seed)
+    print("\n".join(summary))
+    if warning:
+        print(warning, file=sys.stderr)
+    return 0
+
+
+def _tuned_gains(args: argparse.Namespace, composed: Any, res: Any, *, cost: dict[str, Any], roa: dict[str, Any],
+                 cpu_s: dict[str, float], sims: dict[str, int], draws: dict[str, Any],
+                 model_info: dict[str, Any]) -> TunedGains:
+    """The tuning run's file: the search's answer (``res``), its costs, region of attraction, record
+    of work, draws, weights and the provenance of the model it was tuned on."""
+    from pipeline.tune.tuned_file import TunedGains
+
+    params = composed.params
+    return TunedGains(
         controller=args.controller, mode=args.mode, values=res.values,
         # what `--overrides FILE` applies: the tuned values and the estimator they were tuned with
         overrides={**res.values, "control.estimator": params.control.estimator,
@@ -113,21 +131,14 @@ def run(args: argparse.Namespace) -> int:
         region_of_attraction=roa,
         search={**res.search, "settle": res.settle, "seconds": round(res.seconds, 2),
                 "cpu_s": cpu_s, "simulations": sims},
-        draws={"validation": validation.info, "check": draws.info},
-        weights=dataclasses.asdict(weights),
+        draws=draws,
+        weights=dataclasses.asdict(params.tune.weights),
         provenance={"source": "simulation (virtual rig model)", "model": params.sim.model,
                     "sensing": params.sim.sensing, "estimator": params.control.estimator,
                     "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
                     "identified": model_info, "params_file": str(args.params),
                     "parameters": composed.provenance,
                     "design_model": params.to_dict(("plant", "friction", "motor"))})
-    if args.out:
-        tuned_file.write(args.out, tuned_gains)
-    summary, warning = describe(tuned_gains, recovery_s=params.sim.recovery_s, seed=tcfg.seed)
-    print("\n".join(summary))
-    if warning:
-        print(warning, file=sys.stderr)
-    return 0
 
 
 def describe(tuned: TunedGains, *, recovery_s: float, seed: int) -> tuple[list[str], str | None]:
