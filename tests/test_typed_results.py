@@ -54,16 +54,6 @@ def test_committed_estimator_gains_read_as_the_file_holds_them():
         k: v for k, v in doc.items() if k in g.to_dict()}
 
 
-def test_estimator_gains_file_that_is_not_gains_is_one_line_naming_it(tmp_path):
-    path = tmp_path / "g.json"
-    path.write_text('{"kind": "model", "ts": 0.002}')
-    with pytest.raises(UserError, match=r"g\.json: not estimator gains \(field 'friction' missing\)"):
-        gains_io.read(path)
-    path.write_text("{")
-    with pytest.raises(UserError, match=r"g\.json: cannot read estimator gains"):
-        gains_io.read(path)
-
-
 def test_estimator_gains_need_their_kinds_noise():
     g = fixed_gains(PARAMS, "model")
     with pytest.raises(ValueError, match="bias_psd"):
@@ -87,18 +77,6 @@ def test_committed_tune_files_read_and_write_back_byte_for_byte(tmp_path, name):
     # written values are already at the written precision: rounding them again changes nothing
     assert again.read_text() == path.read_text()
     assert tuned_file.read(again) == tuned
-
-
-def test_a_file_that_is_no_tune_output_is_one_line_naming_the_missing_field(tmp_path):
-    from pipeline.tune import tuned_file
-
-    path = tmp_path / "g.yaml"
-    path.write_text("values: {control.pd.kp: 1.0}\noverrides: {control.pd.kp: 1.0}\n")
-    with pytest.raises(UserError, match=r"g\.yaml: not the output of `rwp tune` \(field 'controller' missing\)"):
-        tuned_file.read(path)
-    path.write_text("values: {control.pd.kp: 1.0}\n")
-    with pytest.raises(UserError, match=r"g\.yaml: no `overrides` mapping"):
-        tuned_file.read(path)
 
 
 # ---- a set of trials' summary
@@ -192,13 +170,30 @@ def test_keys_a_motor_fit_holds_only_sometimes_come_back_where_they_were(tmp_pat
     assert dataclasses.replace(back, Kt=measured.Kt) == measured
 
 
-def test_a_file_that_is_not_a_fit_is_one_line_naming_the_missing_field(tmp_path):
-    from pipeline.identify import fit_results
+# ---- files that are not the result asked for: one line naming the file and what is missing
 
-    path = tmp_path / "f.json"
-    path.write_text('{"model": "vc"}')
-    with pytest.raises(UserError, match=r"f\.json: not a friction fit \(field 'verdict' missing\)"):
-        fit_results.read_friction(path)
-    path.write_text("[1, 2]")
-    with pytest.raises(UserError, match=r"f\.json: not a motor fit"):
-        fit_results.read_motor(path)
+def _reader(name):
+    from pipeline.identify import fit_results
+    from pipeline.rig import trial_summary
+    from pipeline.tune import tuned_file
+
+    return {"gains": gains_io.read, "tune": tuned_file.read, "trial": trial_summary.read,
+            "friction": fit_results.read_friction, "motor": fit_results.read_motor}[name]
+
+
+@pytest.mark.parametrize("reader, text, message", [
+    ("gains", '{"kind": "model", "ts": 0.002}', r"not estimator gains \(field 'friction' missing\)"),
+    ("gains", "{", r"cannot read estimator gains"),
+    ("tune", "values: {control.pd.kp: 1.0}\noverrides: {control.pd.kp: 1.0}\n",
+     r"not the output of `rwp tune` \(field 'controller' missing\)"),
+    ("tune", "values: {control.pd.kp: 1.0}\n", r"no `overrides` mapping"),
+    ("trial", '{"controller": "pd"}', r"not a trial result \(field 'label' missing\)"),
+    ("friction", '{"model": "vc"}', r"not a friction fit \(field 'verdict' missing\)"),
+    ("motor", "[1, 2]", r"not a motor fit \(not a JSON object\)"),
+])
+def test_a_file_that_is_not_the_result_is_one_line_naming_it(tmp_path, reader, text, message):
+    path = tmp_path / "x.file"
+    path.write_text(text)
+    with pytest.raises(UserError, match=r"^" + str(path).replace(".", r"\.") + ": " + message):
+        _reader(reader)(path)
+
