@@ -210,8 +210,6 @@ stages:
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -254,8 +252,6 @@ stages:
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -297,8 +293,6 @@ stages:
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -1544,8 +1538,6 @@ stages:
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -1584,8 +1576,6 @@ stages:
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py

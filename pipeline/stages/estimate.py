@@ -203,8 +203,8 @@ def _evaluate(args: argparse.Namespace, params) -> int:
 
 def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
     """The offline smoothed angle and rate of every repeat of the trial results ``paths``."""
+    from pipeline.atomic_files import read_json
     from pipeline.estimate.smoothed import smooth_recording, trial_recordings
-    from pipeline.rig import trial_summary
 
     if not paths or args.out_dir is None:
         raise UserError("rwp estimate smooth: give trial results (<set>_<law>.json) and --out-dir DIR")
@@ -212,7 +212,8 @@ def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
     with output_set(args.out_dir, last="index.json") as tmp:
         for name in paths:
             path = Path(name)
-            for rec in trial_recordings(trial_summary.read(path).to_dict(), path):
+            # only the repeats' recordings are needed: any result naming them (trial_recordings checks)
+            for rec in trial_recordings(read_json(path, "the trial result"), path):
                 frame = smooth_recording(rec, params)
                 if frame is None:
                     continue
