@@ -12,19 +12,21 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -41,7 +43,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -72,19 +75,21 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -101,7 +106,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -136,19 +142,21 @@ stages:
       - data/raw/pipeline/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -165,7 +173,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -187,18 +196,19 @@ stages:
       - data/processed/drop/drop.csv
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -228,18 +238,19 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -268,18 +279,19 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -311,22 +323,24 @@ stages:
       - data/processed/drop/drop.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -352,22 +366,24 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -404,19 +420,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/metrics.py
@@ -463,19 +481,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/metrics.py
@@ -517,19 +537,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -538,10 +560,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -567,19 +589,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -588,10 +612,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -622,19 +646,21 @@ stages:
       - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -643,10 +669,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -677,19 +703,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -698,10 +726,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -742,19 +770,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -763,10 +793,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -804,19 +834,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -825,10 +857,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -862,19 +894,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -883,10 +917,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -930,19 +964,21 @@ stages:
       - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -951,10 +987,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -988,19 +1024,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1009,10 +1047,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1058,19 +1096,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1079,10 +1119,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1123,26 +1163,25 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1150,14 +1189,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1212,26 +1253,25 @@ stages:
       - data/processed/tune/${item.law}_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1239,14 +1279,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1304,26 +1346,25 @@ stages:
       - data/processed/tune/${item.law}_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1331,14 +1372,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1396,26 +1439,25 @@ stages:
       - data/processed/tune/${item.law}_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1423,14 +1465,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1483,14 +1527,15 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
+      - pipeline/precision.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/export.py
@@ -1519,19 +1564,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1540,10 +1587,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1569,19 +1616,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1590,10 +1639,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1620,19 +1669,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1641,10 +1692,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1676,26 +1727,25 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1703,14 +1753,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1762,17 +1814,19 @@ stages:
       - benchmarks/firmware_timing.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
@@ -1806,14 +1860,15 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/evidence.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
+      - pipeline/precision.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/model.py
@@ -1851,18 +1906,19 @@ stages:
       - data/processed/trial/tuned_smc
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1888,18 +1944,19 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1935,22 +1992,24 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -2038,13 +2097,14 @@ stages:
       - data/processed/lqr/trial_lqr.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/report
       - pipeline/stages/__init__.py
@@ -2054,7 +2114,7 @@ stages:
       - report           # report.previous_fit
     # git-tracked, so the repository shows the report. persist: DVC would otherwise delete these
     # before `rwp report` runs, and an interrupted repro would leave no report; rwp report writes
-    # them as one set (all new, or all as they were, pipeline.io.output_set)
+    # them as one set (all new, or all as they were, pipeline.atomic_files.output_set)
     outs:
       - reports/tables:
           cache: false

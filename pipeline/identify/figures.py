@@ -10,7 +10,6 @@ the fit used.
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,8 @@ import numpy as np
 
 from pipeline.errors import UserError
 from pipeline.identify.drop_model import free_response, scaled_plant
-from pipeline.identify.recording import Recording, read_drop, read_step
+from pipeline.identify.fit_results import read_friction, read_motor
+from pipeline.identify.fit_recordings import Recording, read_drop, read_step
 from pipeline.model.motor import step_response
 from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
 
@@ -147,13 +147,6 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         return save(step_figure(fit, recordings), Path(path_stem))
 
 
-def _load(path: Path) -> dict[str, Any]:
-    try:
-        return json.loads(Path(path).read_text())
-    except (OSError, json.JSONDecodeError) as exc:
-        raise UserError(f"{path}: cannot read the fit ({exc})") from None
-
-
 def _recordings(fit: dict[str, Any], reader, where: Path) -> list[Recording]:
     recs = []
     for src in fit["sources"]:
@@ -172,10 +165,10 @@ def fit_figures(friction_path: Path | None, motor_path: Path | None, out_dir: Pa
     """
     paths: list[Path] = []
     if friction_path:
-        friction = _load(friction_path)
+        friction = read_friction(friction_path)
         paths += drop_fit_figure(friction, _recordings(friction, read_drop, friction_path),
                                  Path(out_dir) / "fig2_drop_fit")
     if motor_path:
-        motor = _load(motor_path)
+        motor = read_motor(motor_path)
         paths += step_fit_figure(motor, _recordings(motor, read_step, motor_path), Path(out_dir) / "motor_step_fit")
     return paths

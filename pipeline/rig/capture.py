@@ -23,7 +23,7 @@ from tqdm import tqdm
 
 from pipeline import __version__
 from pipeline.errors import RigError, UserError, interrupt_word, os_error
-from pipeline.io import hold_signals, library_versions
+from pipeline.atomic_files import hold_signals, library_versions
 from pipeline.model.params import Control, Operator, RigDrop, RigStep, RigTrial
 from pipeline.rig import protocol as P
 from pipeline.rig.link import LinkClosed, RigLink
@@ -125,9 +125,9 @@ def trial_estimator(params: Any) -> dict[str, Any]:
     from pipeline.estimate.loop import fixed_gains
 
     g = fixed_gains(params)
-    flags = P.est_flags(g["deadzone_rad"] > 0, g["law_uses_estimate"], any(f != 0 for f in g["friction"]),
+    flags = P.est_flags(g.deadzone_rad > 0, g.law_uses_estimate, any(f != 0 for f in g.friction),
                         co.thdd, co.rest.enabled)
-    return {"estimator": kind, "est_flags": flags, "est_gains": tuple(float(k) for k in g["K"]), "lp_a": lp_a}
+    return {"estimator": kind, "est_flags": flags, "est_gains": g.K, "lp_a": lp_a}
 
 
 @dataclass
@@ -193,6 +193,12 @@ def firmware_mismatch(h: P.HelloReply) -> str | None:
         return None
     return (f"the rig runs firmware {h.firmware}, this host expects {host[0]}.{host[1]}.x: the recording is "
             f"kept and marked so; flash firmware/build/rwp.hex (`rwp rig check` tells more)")
+
+
+def to_operator(message: str) -> None:
+    """Say ``message`` to the operator on stderr: the voice a command gives :func:`capture` (defined
+    here, so the capture's loop calls no code of the layer above it)."""
+    print(message, file=sys.stderr)
 
 
 def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source: dict[str, Any],

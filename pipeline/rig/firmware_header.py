@@ -73,7 +73,7 @@ def estimator_defaults(params: Params) -> dict:
     flags = ((1 if est.deadzone else 0) | (2 if est.law_uses_estimate else 0)
              | (4 if est.friction_in_prediction else 0) | (THDD_CODES[co.thdd] << 3))
     cv_rod, cc_rod, cq_rod = friction_on_rod(p)   # over I_rod = I_eq - J1 - J2 (I_arm)
-    return {"F": np.ravel(mod["F"]), "B": np.ravel(mod["B"]), "K_kalman": kin["K"], "K_model": mod["K"],
+    return {"F": np.ravel(mod.F), "B": np.ravel(mod.B), "K_kalman": kin.K, "K_model": mod.K,
             "cv_rod": cv_rod, "cc_rod": cc_rod, "cq_rod": cq_rod, "lp_a": co.fd_lowpass_a,
             "kind": RATE_CODES[co.estimator], "flags": flags, "estimate": est}
 

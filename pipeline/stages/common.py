@@ -57,6 +57,21 @@ def positive_int(text: str) -> int:
     return value
 
 
+def add_port_arg(parser: argparse.ArgumentParser) -> None:
+    """``--port``: where the rig is (every command that talks to one)."""
+    parser.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+
+
+def add_identified_args(parser: argparse.ArgumentParser, use: str = "") -> None:
+    """``--friction`` and ``--motor``: the fits' JSON composed into the parameters (third in the
+    precedence, :func:`compose_params`); ``use`` says what this command does with them."""
+    tail = f": {use}" if use else ""
+    parser.add_argument("--friction", type=Path, metavar="FILE.json",
+                        help=f"identified friction (rwp fit friction's JSON){tail}")
+    parser.add_argument("--motor", type=Path, metavar="FILE.json",
+                        help=f"identified motor (rwp fit motor's JSON){tail}")
+
+
 def add_params_args(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--params", default=None, type=Path, metavar="FILE",
                         help="parameters file (default: ./params.yaml, else the defaults shipped "
@@ -104,7 +119,7 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     mapping, in order) < ``options`` (a command's own flags, dotted key -> value) < ``sets``
     (``--set key=value``, each value parsed once by YAML 1.2). Every value stays typed;
     each layer is checked by the schema and an error names the source and the key.
-    The provenance lists the library versions (:func:`pipeline.io.library_versions`), the sources
+    The provenance lists the library versions (:func:`pipeline.atomic_files.library_versions`), the sources
     applied and every ``--set`` key with its value, and which earlier sources it won over.
     """
     path = Path(params_file) if params_file is not None else default_params_file()
@@ -121,7 +136,7 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
 
     identified = None
     if friction is not None or motor is not None:
-        from pipeline.model.identified import identified_overrides, read_fit
+        from pipeline.model.fit_overrides import identified_overrides, read_fit
 
         fr, mo = read_fit(friction), read_fit(motor)
         values = identified_overrides(params, fr, mo)
@@ -135,7 +150,7 @@ def compose_params(params_file: Path | str | None = None, friction: Path | None 
     set_values = parse_sets(list(sets))
     if set_values:
         layer(set_values, "--set", {"source": "--set"})
-    from pipeline.io import library_versions
+    from pipeline.atomic_files import library_versions
 
     provenance = {
         "libraries": library_versions(),
@@ -177,7 +192,7 @@ DIR_OUT_COMMANDS = ("report",)    # whose --out is a folder
 def check_outputs(args: argparse.Namespace) -> None:
     """One-line :class:`UserError` for a destination that cannot be written (a folder given for
     a file, a file for a folder, a parent that is a file, no permission), before anything runs."""
-    from pipeline.io import check_output, check_output_dir
+    from pipeline.atomic_files import check_output, check_output_dir
 
     dirs = OUTPUT_DIR_ARGS + (("out",) if getattr(args, "command", None) in DIR_OUT_COMMANDS else ())
     for name in OUTPUT_FILE_ARGS + OUTPUT_DIR_ARGS + ("out",):

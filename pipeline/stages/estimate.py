@@ -18,7 +18,7 @@ from typing import Any
 
 from pipeline.stages import common
 from pipeline.errors import UserError, did_you_mean
-from pipeline.io import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
+from pipeline.atomic_files import dumps_json, output_set, sha256, sidecar_path, write_csv, write_json, write_text
 
 ACTIONS = ("tune", "gains", "evaluate", "figure", "smooth")
 
@@ -171,22 +171,22 @@ def _virtual_drop(params, theta0_deg: float, rate_hz: float | None):
 
 
 def _gains(args: argparse.Namespace, params) -> int:
-    from pipeline.estimate.header import render_header
+    from pipeline.estimate import gains as gains_file
+    from pipeline.estimate.gains_header import render_header
     from pipeline.estimate.loop import fixed_gains, kind_of
 
     estimator = args.estimator or (params.control.estimator if params.control.estimator != "fd"
                                    else "kalman_model")
     gains = fixed_gains(params, kind_of(params, estimator))
     src = _params_source(args)
-    doc = {"estimator": estimator, **gains, **src}
     if args.out:
-        write_json(args.out, doc)
+        gains_file.write(args.out, gains, estimator=estimator, **src)
     if args.header:
         write_text(args.header, render_header(gains, params_sha=f"{src['params_file']} sha256 "
                                                                 f"{src['params_sha256']}",
                                               noise_counts=params.sensor.noise_counts))
     if not (args.out or args.header):
-        sys.stdout.write(dumps_json(doc))
+        sys.stdout.write(dumps_json({"estimator": estimator, **gains.to_dict(), **src}))
     return 0
 
 
@@ -203,6 +203,7 @@ def _evaluate(args: argparse.Namespace, params) -> int:
 
 def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
     """The offline smoothed angle and rate of every repeat of the trial results ``paths``."""
+    from pipeline.atomic_files import read_json
     from pipeline.estimate.smoothed import smooth_recording, trial_recordings
 
     if not paths or args.out_dir is None:
@@ -211,11 +212,8 @@ def _smooth(args: argparse.Namespace, params, paths: list[str]) -> int:
     with output_set(args.out_dir, last="index.json") as tmp:
         for name in paths:
             path = Path(name)
-            try:
-                result = json.loads(path.read_text())
-            except (OSError, ValueError) as exc:
-                raise UserError(f"{path}: cannot read the trial result ({exc})") from None
-            for rec in trial_recordings(result, path):
+            # only the repeats' recordings are needed: any result naming them (trial_recordings checks)
+            for rec in trial_recordings(read_json(path, "the trial result"), path):
                 frame = smooth_recording(rec, params)
                 if frame is None:
                     continue

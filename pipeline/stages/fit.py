@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 from pathlib import Path
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set, write_json
+from pipeline.atomic_files import output_set
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -48,8 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = fsub.add_parser("figures", help="the fits' figures: drop tests and motor steps against the fitted models",
                         description="Draw fig2_drop_fit_<i> and motor_step_fit (PNG and PDF) from the fits' "
                                     "JSON and the recordings they name (refused if one changed since its fit).")
-    p.add_argument("--friction", type=Path, metavar="FILE.json", help="rwp fit friction's result")
-    p.add_argument("--motor", type=Path, metavar="FILE.json", help="rwp fit motor's result")
+    common.add_identified_args(p)
     p.add_argument("--out-dir", type=Path, required=True, metavar="DIR", help="where to write the figures")
     p.set_defaults(func=run_figures)
 
@@ -98,15 +98,14 @@ def _summary(out: dict, keys: tuple[str, ...]) -> str:
 
 def run_friction(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
+    from pipeline.identify import fit_results
     from pipeline.identify.friction import fit_friction
-    from pipeline.identify.recording import read_drop
+    from pipeline.identify.fit_recordings import read_drop
 
     composed = common.compose(args)
     params = composed.params
     settings = load_identify(params).friction
     if args.pendulum:
-        import dataclasses
-
         settings = dataclasses.replace(settings, pendulum_G_over_I=args.pendulum[0], pendulum_I=args.pendulum[1])
     recs = [read_drop(path) for path in args.drops]
     held_out = [read_drop(path) for path in args.validate]
@@ -114,19 +113,17 @@ def run_friction(args: argparse.Namespace) -> int:
     if held_out:
         from pipeline.identify.validate import validate_friction
 
-        out["validation"] = validate_friction(out, held_out, settings)
-    out["params_file"] = str(args.params)
-    out["parameters"] = composed.provenance
+        out = dataclasses.replace(out, validation=validate_friction(out, held_out, settings))
+    provenance = composed.provenance
     if args.pendulum:
-        out["parameters"]["pendulum"] = {"G_over_I": args.pendulum[0], "I": args.pendulum[1],
-                                         "from": "--pendulum"}
-    figures = []
+        provenance["pendulum"] = {"G_over_I": args.pendulum[0], "I": args.pendulum[1], "from": "--pendulum"}
+    out = dataclasses.replace(out, params_file=str(args.params), parameters=provenance)
     if args.figures:
         from pipeline.identify.figures import drop_fit_figure
 
         figures = drop_fit_figure(out, recs, args.figures / "drop_fit")
-        out["figures"] = [str(f) for f in figures]
-    write_json(args.out, out)
+        out = dataclasses.replace(out, figures=[str(f) for f in figures])
+    fit_results.write(args.out, out)
     for note in out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
     _report_validation(out.get("validation", []), "deg", "rmse_deg")
@@ -162,8 +159,9 @@ def run_figures(args: argparse.Namespace) -> int:
 
 def run_motor(args: argparse.Namespace) -> int:
     from pipeline.identify.config import load_identify
+    from pipeline.identify import fit_results
     from pipeline.identify.motor_fit import fit_motor
-    from pipeline.identify.recording import read_step, step_wheel
+    from pipeline.identify.fit_recordings import read_step, step_wheel
 
     composed = common.compose(args)
     params = composed.params
@@ -173,22 +171,19 @@ def run_motor(args: argparse.Namespace) -> int:
     ra = args.ra_measured if args.ra_measured is not None else (ident.ra_measured or None)
     settings = ident.motor
     if getattr(args, "model", None):
-        import dataclasses
-
         settings = dataclasses.replace(settings, model=args.model)
     held_out = [read_step(path) for path in args.validate]
     out = fit_motor(recs, params, wheel, ra_measured=ra, settings=settings)
     if held_out:
         from pipeline.identify.validate import validate_motor
 
-        out["validation"] = validate_motor(out, held_out, settings)
-    out["params_file"] = str(args.params)
-    out["parameters"] = composed.provenance
+        out = dataclasses.replace(out, validation=validate_motor(out, held_out, settings))
+    out = dataclasses.replace(out, params_file=str(args.params), parameters=composed.provenance)
     if args.figures:
         from pipeline.identify.figures import step_fit_figure
 
-        out["figures"] = [str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")]
-    write_json(args.out, out)
+        out = dataclasses.replace(out, figures=[str(f) for f in step_fit_figure(out, recs, args.figures / "step_fit")])
+    fit_results.write(args.out, out)
     for note in out.get("warnings", []) + out["notes"]:
         print(f"rwp: warning: {note}", file=sys.stderr)
     _report_validation(out.get("validation", []), "rad/s", "rmse_rad_s")

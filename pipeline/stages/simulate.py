@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from pathlib import Path
 
@@ -11,7 +10,7 @@ from pipeline import recording
 from pipeline.stages import common
 from pipeline.control.controller import rate_limit_message
 from pipeline.errors import UserError
-from pipeline.io import dumps_json, output_set, sidecar_path, write_json
+from pipeline.atomic_files import dumps_json, output_set, sidecar_path, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS, ESTIMATORS, MODELS, SENSINGS, THDD_SOURCES
 from pipeline.sim.runner import simulate
 
@@ -48,8 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="N runs as the rig's trials run and are scored (hold rig.trial.hold_deg with "
                         "virtual_rig.operator.jitter_deg, rig.trial.duration_s, the ADC noise the friction "
                         "fit found, measured angle at the control rate); --out-dir gets <controller>.json")
-    p.add_argument("--friction", type=Path, metavar="FILE.json", help="identified friction (rwp fit friction)")
-    p.add_argument("--motor", type=Path, metavar="FILE.json", help="identified motor (rwp fit motor)")
+    common.add_identified_args(p)
     p.set_defaults(func=run)
 
 
@@ -65,7 +63,7 @@ def _params_for(args: argparse.Namespace, law: str):
     composed = common.compose(args, _options(args), override_files=files)
     identified = None
     if composed.identified is not None:
-        from pipeline.stages.identified import identified_info
+        from pipeline.stages.fit_provenance import identified_info
 
         identified = identified_info(composed.params, composed.identified)
     return composed.params, identified, composed.provenance
@@ -125,7 +123,7 @@ def _run_as_trial(args: argparse.Namespace, per_law: dict) -> int:
     """``--as-trial N``: simulated trials scored as ``rwp trial`` scores the rig's."""
     from tqdm import tqdm
 
-    from pipeline.model.identified import read_fit
+    from pipeline.model.fit_overrides import read_fit
     from pipeline.sim.measured_trials import trial_ensemble
 
     if args.as_trial < 2:

@@ -8,12 +8,10 @@ import sys
 from pathlib import Path
 from typing import Any
 
-import yaml
 
-from pipeline import yamlio
 from pipeline.stages import common
 from pipeline.errors import EXIT_INTERRUPTED, EXIT_RIG, EXIT_TERMINATED, UserError, interrupt_code, interrupt_word
-from pipeline.io import check_output, write_json
+from pipeline.atomic_files import check_output, write_json
 from pipeline.model.params import ALLOCATIONS, CONTROLLERS
 
 
@@ -22,7 +20,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Run repeated trials of a controller through the rig protocol, "
                                    "write each raw recording and its ingested form, and the metrics "
                                    "of each repeat with mean and spread.")
-    p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+    common.add_port_arg(p)
     p.add_argument("--controller", required=True, choices=CONTROLLERS)
     p.add_argument("--gains", type=Path, help="gains file from `rwp tune` (default: params.yaml's)")
     p.add_argument("--repeats", type=int, default=3)
@@ -37,8 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", type=Path, help="summary JSON (default PROCESSED_DIR/<label>_<law>.json)")
     p.add_argument("--speed", type=float, help="virtual rig pace (default rig.speed; 0 = max)")
     p.add_argument("--seed", type=int, help="virtual rig seed of the first repeat (default rig.seed)")
-    p.add_argument("--friction", type=Path, help="identified friction JSON: the rig's firmware model")
-    p.add_argument("--motor", type=Path, help="identified motor JSON: the rig's firmware model")
+    common.add_identified_args(p, "the rig's firmware model")
     common.add_progress_arg(p, "progress bar or live readout")
     p.add_argument("--resume", action="store_true",
                    help="finish a set of trials that Ctrl-C or a lost rig cut short (its OUT.progress.json): "
@@ -91,7 +88,7 @@ def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: 
     """Ingest one repeat's recording and score it; an unusable incomplete one is kept by name only."""
     from pipeline.rig.ingest import ingest
     from pipeline.rig.rawfile import meta_path
-    from pipeline.rig.trial import trial_metrics
+    from pipeline.rig.trial_metrics import trial_metrics
 
     try:
         processed = ingest(out.path, processed_dir / out.path.name)
@@ -105,72 +102,24 @@ def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: 
     return m
 
 
-def gains_file(path: Path | None) -> dict[str, Any] | None:
-    """A tune output's content (its ``overrides`` are applied as an override file), or None."""
-    if path is None:
-        return None
-    try:
-        doc = yamlio.load(path.read_text(), where=str(path))
-    except OSError as exc:
-        raise UserError(f"{path}: cannot read ({exc.strerror})") from None
-    except (yaml.YAMLError, UnicodeDecodeError):
-        raise UserError(f"{path}: not valid YAML") from None
-    if not isinstance(doc, dict):
-        raise UserError(f"{path}: not a gains file (expected a mapping with `values`, the output of `rwp tune`)")
-    values = doc.get("overrides") or doc.get("values")
-    if not isinstance(values, dict) or not values:
-        raise UserError(f"{path}: no `values` mapping (expected the output of `rwp tune`)")
-    return doc
-
-
-def run(args: argparse.Namespace) -> int:
-    from pipeline.control.controller import gains_of, named_gains
-    from pipeline.rig.capture import Request, capture, default_path, trial_estimator
-    from pipeline.stages.rig import open_rig, rig_watch
+def _run_repeats(args: argparse.Namespace, port: str, rig_params: Any, params: Any, req: Any, label: str,
+                 start: int, repeats: list, incomplete: list, source_info: dict, *, speed: float,
+                 seed0: int) -> tuple[int, str] | None:
+    """Repeats ``start`` to ``args.repeats`` on the rig, each scored as it ends: the complete ones
+    appended to ``repeats``, a cut one to ``incomplete``, the rig's identity into ``source_info``.
+    Returns why the set stopped early (exit code, one line), or None."""
+    from pipeline.rig.capture import capture, default_path, to_operator
     from pipeline.rig.link import RigLink
     from pipeline.rig.rawfile import RawWriter, unique_path
-    from pipeline.sim.metrics import summarise
+    from pipeline.stages.rig_port import open_rig, rig_watch
 
-    if args.repeats < 1:
-        raise UserError(f"--repeats {args.repeats}: must be at least 1")
-    gains_file(args.gains)          # a file that is no tune output: a clear error before anything runs
-    # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set; its
-    # firmware model composes the identification, the tuned estimator and gains (--overrides,
-    # then --gains) under --set, in the one precedence
-    rig_params = common.compose(args, identified=False, override_files=[]).params
-    composed = common.compose(args, extra_files=[args.gains] if args.gains else [])
-    params = composed.params
-    ident = composed.identified["values"] if composed.identified else {}
-    data, design = rig_params.to_file_dict(), params.to_file_dict()
-    rig = rig_params.rig
-    tcfg = rig.trial
-    port = str(args.port or rig.port)
-    speed = args.speed if args.speed is not None else rig.speed
-    seed0 = args.seed if args.seed is not None else rig.seed
-    law = args.controller
-    duration = args.duration or tcfg.duration_s
-    theta0 = args.theta0_deg if args.theta0_deg is not None else tcfg.hold_deg
-    window = tcfg.window_deg
-    if abs(theta0) >= window:
-        raise UserError(f"--theta0-deg {theta0:g}: must lie inside the start window {window:g} deg")
-    req = Request("trial", duration, law=law, allocation=args.allocation or params.control.allocation,
-                  weight=params.control.weight, gains=gains_of(params, law), window_deg=window,
-                  hold_deg=theta0, **trial_estimator(params))
-    label = args.label or ("tuned" if args.gains else "params")
-    out_json = Path(args.out or args.processed_dir / f"{label}_{law}.json")
-    check_output(out_json)
-    progress_path = progress_path_of(out_json)
-    repeats, incomplete, start, source_info = _resume_state(args, progress_path, law, label)
-    for i in range(start, args.repeats):   # every destination checked before the rig is opened
-        check_output(args.processed_dir / label / f"{label}_{law}_r{i + 1}.csv")
-        if port == "sim" and not args.resume:
-            RawWriter.check(args.raw_dir / f"{label}_{law}_r{i + 1}.csv")
+    law = req.law
     interactive = port != "sim" and sys.stdin.isatty()
     stop: tuple[int, str] | None = None
     plot_window = None
     for i in range(start, args.repeats):
         try:
-            with open_rig(port, data, speed=speed, seed=seed0 + i, design_data=design) as (ser, source, _server):
+            with open_rig(port, rig_params, speed=speed, seed=seed0 + i, design=params) as (ser, source, _server):
                 link = RigLink(ser)
                 hello = link.handshake()
                 if port == "sim":
@@ -179,17 +128,18 @@ def run(args: argparse.Namespace) -> int:
                         args.raw_dir / f"{stem}.csv")
                 else:
                     path = default_path(args.raw_dir, "", hello.rig_id)
-                source_info = {"rig_id": hello.rig_id, "firmware": hello.firmware}
+                source_info.clear()          # the caller's: the rig this set last ran on
+                source_info.update({"rig_id": hello.rig_id, "firmware": hello.firmware})
                 print(f"repeat {i + 1}/{args.repeats}: {hello.rig_id} firmware {hello.firmware}", file=sys.stderr)
                 from pipeline.rig.liveplot import live_for_trial
                 from pipeline.rig.readout import capture_live
 
                 live = live_for_trial(link, hello, req, progress=not args.no_progress, plot=args.plot,
-                                      say=lambda m: print(m, file=sys.stderr), reuse=plot_window)
+                                      say=to_operator, reuse=plot_window)
                 plot_window = live if hasattr(live, "fig") else None     # one window for every repeat
                 _, prompt = capture_live(link, hello, req, enabled=not args.no_progress)   # angle live at Enter
                 out = capture(link, hello, req, path, source, prompt=prompt if interactive else None,
-                              say=lambda m: print(m, file=sys.stderr), progress=not args.no_progress, live=live,
+                              say=to_operator, progress=not args.no_progress, live=live,
                               **rig_watch(_server, speed))
         except KeyboardInterrupt as exc:
             stop = (interrupt_code(exc), f"{interrupt_word(exc)} before repeat {i + 1} recorded anything")
@@ -214,6 +164,55 @@ def run(args: argparse.Namespace) -> int:
         repeats.append(m)
         if not out.complete:
             print(f"rwp: warning: repeat {i + 1} incomplete ({out.end_reason})", file=sys.stderr)
+    return stop
+
+
+def run(args: argparse.Namespace) -> int:
+    from pipeline.control.controller import gains_of, named_gains
+    from pipeline.rig.capture import Request, trial_estimator
+    from pipeline.rig.rawfile import RawWriter
+    from pipeline.rig import trial_summary
+    from pipeline.rig.trial_summary import TrialSummary
+    from pipeline.sim.metrics import summarise
+
+    if args.repeats < 1:
+        raise UserError(f"--repeats {args.repeats}: must be at least 1")
+    if args.gains is not None:      # a file that is no tune output: a clear error before anything runs
+        from pipeline.tune import tuned_file
+
+        tuned_file.read(args.gains)
+    # the rig itself (its hidden truth, on the virtual rig) comes from params.yaml and --set; its
+    # firmware model composes the identification, the tuned estimator and gains (--overrides,
+    # then --gains) under --set, in the one precedence
+    rig_params = common.compose(args, identified=False, override_files=[]).params
+    composed = common.compose(args, extra_files=[args.gains] if args.gains else [])
+    params = composed.params
+    ident = composed.identified["values"] if composed.identified else {}
+    rig = rig_params.rig
+    tcfg = rig.trial
+    port = str(args.port or rig.port)
+    speed = args.speed if args.speed is not None else rig.speed
+    seed0 = args.seed if args.seed is not None else rig.seed
+    law = args.controller
+    duration = args.duration or tcfg.duration_s
+    theta0 = args.theta0_deg if args.theta0_deg is not None else tcfg.hold_deg
+    window = tcfg.window_deg
+    if abs(theta0) >= window:
+        raise UserError(f"--theta0-deg {theta0:g}: must lie inside the start window {window:g} deg")
+    req = Request("trial", duration, law=law, allocation=args.allocation or params.control.allocation,
+                  weight=params.control.weight, gains=gains_of(params, law), window_deg=window,
+                  hold_deg=theta0, **trial_estimator(params))
+    label = args.label or ("tuned" if args.gains else "params")
+    out_json = Path(args.out or args.processed_dir / f"{label}_{law}.json")
+    check_output(out_json)
+    progress_path = progress_path_of(out_json)
+    repeats, incomplete, start, source_info = _resume_state(args, progress_path, law, label)
+    for i in range(start, args.repeats):   # every destination checked before the rig is opened
+        check_output(args.processed_dir / label / f"{label}_{law}_r{i + 1}.csv")
+        if port == "sim" and not args.resume:
+            RawWriter.check(args.raw_dir / f"{label}_{law}_r{i + 1}.csv")
+    stop = _run_repeats(args, port, rig_params, params, req, label, start, repeats, incomplete, source_info,
+                        speed=speed, seed0=seed0)
     if stop is not None:
         write_json(progress_path, {"controller": law, "label": label, "repeats_planned": args.repeats,
                                    "repeats": repeats, "incomplete": incomplete, "source": source_info,
@@ -222,30 +221,26 @@ def run(args: argparse.Namespace) -> int:
         print(f"rwp: {stop[1]}; no summary written ({len(repeats)} of {args.repeats} repeats done); "
               f"run the same command with --resume to finish", file=sys.stderr)
         return stop[0]
-    raws = [m["raw"] for m in repeats]
     virtual = port == "sim" or str(source_info.get("rig_id", "")).startswith("VRIG")   # VRIG*: a virtual rig's id
-    summary = {
-        "controller": law, "label": label, "gains": named_gains(params, law),
-        "gains_file": str(args.gains) if args.gains else None,
-        "source": {"port": port, "kind": "virtual_rig" if virtual else "hardware", **source_info,
-                   "params_file": str(args.params)},
-        "estimator": params.control.estimator, "allocation": req.allocation, "theta0_deg": theta0,
-        "firmware_model": {"identified": ident, "override_files": [str(f) for f in args.overrides_files],
-                           "parameters": composed.provenance,
-                           "model": params.to_dict(("plant", "friction", "motor"))},
-        "duration_s": duration, "repeats": repeats, "summary": summarise(repeats),
-        "incomplete_repeats": incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
-        "metrics_from": "measured angle (ADC) and PWM voltages, as the paper's experiment",
-    }
+    lqr = None
     if law == "lqr":   # ours: the design the host sent the gains of (weights, K, closed-loop poles)
         from pipeline.control.lqr import design
 
-        summary["lqr"] = design(params).to_dict()
-    write_json(out_json, summary)
+        lqr = design(params).to_dict()
+    summary = TrialSummary(
+        controller=law, label=label, gains=named_gains(params, law),
+        gains_file=str(args.gains) if args.gains else None,
+        source={"port": port, "kind": "virtual_rig" if virtual else "hardware", **source_info,
+                "params_file": str(args.params)},
+        estimator=params.control.estimator, allocation=req.allocation, theta0_deg=theta0,
+        firmware_model={"identified": ident, "override_files": [str(f) for f in args.overrides_files],
+                        "parameters": composed.provenance,
+                        "model": params.to_dict(("plant", "friction", "motor"))},
+        duration_s=duration, repeats=repeats, summary=summarise(repeats),
+        incomplete_repeats=incomplete,   # interrupted or lost-rig repeats a --resume redid: not averaged
+        lqr=lqr)
+    trial_summary.write(out_json, summary)
     progress_path.unlink(missing_ok=True)
-    s = summary["summary"]
-    print(f"{law} ({label}): IAE {s['iae']['mean']:.3f} +- {s['iae']['std']:.3f} deg s, ITAE "
-          f"{s['itae']['mean']:.3f} +- {s['itae']['std']:.3f} deg s^2, RMS V {s['rms_v_alpha']['mean']:.2f}/"
-          f"{s['rms_v_beta']['mean']:.2f} V over {args.repeats} repeats -> {out_json}")
+    print(trial_summary.summary_line(summary, out_json))
     return 0
 
