@@ -17,8 +17,8 @@ its own DVC cache, so this checkout and its cache are left alone.
 Run: ``python benchmarks/bench_refit.py [--keep DIR]``. Prints JSON: each stage's wall time
 (slowest first), the total wall and CPU, the target, pass.
 ``--smoke``: the copy (up to date or not, DVC's cache left behind), the edits and the freeze, then
-``dvc repro --dry``: which stages would run (the tune stages must not), no timing judged (what the
-test tier runs).
+the stages the new captures reach in ``dvc dag`` without passing a frozen one (the tune stages
+must be frozen and not among them), no timing judged (what the test tier runs).
 """
 
 from __future__ import annotations
@@ -96,6 +96,30 @@ def prepare(work: Path, env: dict[str, str], *, up_to_date: bool = True) -> None
     _checked(_dvc(["freeze", "firmware_timing"], work, env), "dvc freeze")
 
 
+def frozen_stages(work: Path) -> list[str]:
+    """The stages DVC itself reads as frozen in ``work``."""
+    from dvc.repo import Repo
+
+    with Repo(str(work)) as repo:
+        return sorted(st.name for st in repo.index.stages if st.frozen)
+
+
+def would_run(work: Path, env: dict[str, str]) -> list[str]:
+    """The stages new captures reach in ``work``'s graph (``dvc dag``) without passing a frozen one:
+    what ``dvc repro`` reruns after a re-capture, read from the graph alone (outputs need not exist)."""
+    dot = _checked(_dvc(["dag", "--dot"], work, env), "dvc dag")
+    edges = re.findall(r'^"([^"]+)" -> "([^"]+)";', dot, flags=re.M)
+    frozen = set(frozen_stages(work))
+    reached, todo = set(), ["capture_drop", "capture_step"]
+    while todo:
+        stage = todo.pop()
+        if stage in reached or stage in frozen:
+            continue
+        reached.add(stage)
+        todo += [b for a, b in edges if a == stage]
+    return sorted(reached)
+
+
 def timed_repro(work: Path, env: dict[str, str]) -> dict:
     """``dvc repro`` in ``work``, each stage's wall time from the moment DVC names it to the next."""
     cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -137,9 +161,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         prepare(work, env, up_to_date=not args.smoke)
         if args.smoke:
-            dry = _checked(_dvc(["repro", "--dry"], work, env), "dvc repro --dry")
-            would = [m.group(1) for m in map(STAGE.match, dry.splitlines()) if m]
-            out = {"would_run": would, "frozen": list(FROZEN), "smoke": True, "pass": None}
+            out = {"would_run": would_run(work, env), "frozen": frozen_stages(work), "smoke": True, "pass": None}
         else:
             out = {**timed_repro(work, env), "frozen": list(FROZEN), "target_s": TARGET_S}
             out["pass"] = out["wall_s"] <= TARGET_S

@@ -22,7 +22,6 @@ fits), no target judged (what the test tier runs).
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys

@@ -106,8 +106,11 @@ def check_identify_faults(out: str, tmp: Path) -> None:
 def check_refit(out: str, tmp: Path) -> None:
     res = last_json(out)
     # the gains are reused: no tune stage runs, whatever the new fits; the captures and the report do
+    tunes = {s for s in res["frozen"] if s.startswith(("tune@", "retune@"))}
+    assert len(tunes) == 6, res["frozen"]      # three laws, modes paper and tuned: DVC reads them frozen
     assert not [s for s in res["would_run"] if s.startswith(("tune@", "retune@"))], res["would_run"]
-    assert {"capture_drop", "capture_step"} <= set(res["would_run"]) and res["pass"] is None
+    assert {"capture_drop", "capture_step", "fit_friction", "report"} <= set(res["would_run"]), res["would_run"]
+    assert res["pass"] is None
 
 
 def check_coverage_motor(out: str, tmp: Path) -> None:

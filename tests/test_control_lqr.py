@@ -8,7 +8,6 @@ import math
 
 import numpy as np
 import pytest
-from scipy.linalg import expm
 
 from pipeline.control.controller import GAIN0, GAIN1, control_vector, gains_of, rate_limit_message
 from pipeline.control.lqr import design, torque_chain

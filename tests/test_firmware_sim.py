@@ -169,7 +169,6 @@ def test_drop_follows_the_physics(rig, truth):
     host = booted(rig)
     rig.operator = Operator(drop_hold_deg=60.0, jitter_deg=0.0, release_ms=400)
     assert host.command(P.DROP, P.pack_drop(3000)) == P.ACK_OK
-    start_ms = rig.ms
     assert host.run(4000, event(P.EV_END)) is not None
     ev = {code: (ms, tick) for ms, code, tick in host.events()}
     assert P.EV_RELEASED in ev and ev[P.EV_END][1] == 3000 // PERIOD_MS

@@ -14,7 +14,6 @@ start beyond the 11th significant digit (the outputs are written at 8).
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest

@@ -12,7 +12,6 @@ import dataclasses
 import pytest
 
 from tests import identify_cases as cases
-from pipeline.errors import UserError
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.model.motor import kv_from_no_load
 

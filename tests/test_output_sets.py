@@ -373,7 +373,7 @@ def test_a_file_pair_killed_at_any_rename_is_never_mixed(tmp_path):
     for k in range(1, 6):
         data.write_text("old\n")
         io.sidecar_path(data).write_text(json.dumps({"of": "old"}))
-        proc = subprocess.run([sys.executable, "-c", _KILL_IN_PAIR, str(data), "new", str(k)], timeout=60)
+        subprocess.run([sys.executable, "-c", _KILL_IN_PAIR, str(data), "new", str(k)], timeout=60)
         side = io.sidecar_path(data)
         state = (data.read_text().strip(), json.loads(side.read_text())["of"] if side.exists() else None)
         assert state in {("old", "old"), ("new", "new"), ("old", None), ("new", None)}, (k, state)

@@ -10,7 +10,6 @@ input is one line naming the file, the line and the column, exit 2, nothing writ
 
 from __future__ import annotations
 
-import json
 import math
 import subprocess
 import sys

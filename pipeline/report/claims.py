@@ -14,7 +14,6 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from pipeline.report import stats
 from pipeline.report.tables import PUBLISHED
 
 LAW_WORD = {"smc": "SMC", "pd": "PD", "pid": "PID (our gains)"}

@@ -151,7 +151,7 @@ def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, 
     """
     import matplotlib.pyplot as plt
 
-    from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
+    from pipeline.plotstyle import COLUMN_WIDTH_IN, paper_style, save
 
     st = (motor.get("steps") or [{}])[0]
     v = float(st.get("v_after_V", 6.0))

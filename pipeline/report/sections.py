@@ -46,7 +46,6 @@ def provenance(raw_metas: Mapping[str, Path], trials: Mapping[str, TrialSet], pa
 def errata_section(ev: Mapping[str, Mapping[str, float]], fig: list[str], tab_dir: Path, values: Mapping[str, Any],
                    tunes: Mapping[str, Any] | None = None) -> str:
     """The paper's errata as a table, and the evidence that tells the two readings of eq. 1 apart."""
-    import math
 
     from pipeline.report.glossary import errata_table
 

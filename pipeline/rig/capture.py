@@ -116,7 +116,7 @@ def trial_estimator(params: Any) -> dict[str, Any]:
     rules; for ``fd`` the low-pass coefficient of ``control.fd_cutoff_hz``. Returns
     keyword arguments of :class:`Request`.
     """
-    co, est = params.control, params.estimate
+    co = params.control
     kind = co.estimator
     lp_a = co.fd_lowpass_a
     if kind == "fd":

@@ -21,7 +21,6 @@ carries the raw sidecar's provenance.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 from pathlib import Path

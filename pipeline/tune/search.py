@@ -20,7 +20,6 @@ Two modes per law:
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from dataclasses import dataclass
