@@ -11,6 +11,7 @@ captures and hands back recordings and results as objects. ::
     friction = api.fit_friction([drop])          # .summary(), .plot(), a table in Jupyter
     motor = api.fit_motor(steps, wheel=1)
     run = api.simulate("smc", friction=friction, motor=motor, theta0_deg=10)
+    gains = api.tune("smc", friction=friction, motor=motor)   # .values, .cost, .equally_good
 
 Every capture is written as the CLI writes it (``data/raw/<kind>/``, then ingested into
 ``data/processed/<kind>/``): nothing taken in a notebook is lost when the kernel stops.
@@ -383,6 +384,44 @@ def simulate(law: str, params: PathLike | Params | None = "params.yaml", *, fric
     return run(identified(params, friction, motor, **overrides), law, theta0_deg=theta0_deg)
 
 
+def tune(law: str, mode: str = "tuned", params: PathLike | Params | None = "params.yaml", *,
+         friction: Fit | PathLike | None = None, motor: Fit | PathLike | None = None,
+         estimator: PathLike | None = None, **overrides: Any):
+    """The robust tuning ``rwp tune`` runs (``tune:`` of ``params``, on the fits' model): mode
+    ``tuned`` (gains, estimator and rest together) or ``paper`` (the paper's gains; the estimator
+    alone). Returns the :class:`~pipeline.tune.tuned_file.TunedGains` the command writes
+    (``.values``, ``.cost``, ``.equally_good``; ``pipeline.tune.tuned_file.write(path, it)``).
+    A full search takes tens of seconds of CPU; ``tune__draws=8, tune__validation__draws=16``
+    (and the like) make a quick one."""
+    import tempfile
+
+    from pipeline.stages.common import compose_params
+    from pipeline.stages.tune import tune_gains, tune_options
+    from pipeline.tune import tuned_file
+
+    base = load_params(params, **overrides)
+    options = {**tune_options(base, mode), **{k.replace("__", "."): v for k, v in overrides.items()}}
+    with tempfile.TemporaryDirectory(prefix="rwp-api-") as tmp:
+        files = {}
+        for name, fit in (("friction", friction), ("motor", motor)):
+            if isinstance(fit, Fit):
+                files[name] = fit.write(Path(tmp) / f"{name}.json")
+            elif fit is not None:
+                files[name] = Path(fit)
+        path = params if isinstance(params, (str, Path)) and Path(params).exists() else None
+        if isinstance(params, Params):
+            import yaml
+
+            path = Path(tmp) / "params.yaml"
+            path.write_text(yaml.safe_dump(params.to_file_dict(), sort_keys=False))
+        composed = compose_params(path, files.get("friction"), files.get("motor"),
+                                  [estimator] if estimator else [], options=options)
+        gains = tune_gains(composed, law, mode, params_file=str(path or "the packaged defaults"))
+        # at the written precision, as the file gives it: the gains in hand are the file's
+        tuned_file.write(Path(tmp) / "tune.yaml", gains)
+        return tuned_file.read(Path(tmp) / "tune.yaml")
+
+
 def _pick(value: Any, default: Any) -> Any:
     return default if value is None else value
 
@@ -392,4 +431,5 @@ def read(path: PathLike) -> Recording:
     return rec_io.read(path)
 
 
-__all__ = ["Capture", "Fit", "Rig", "fit_friction", "fit_motor", "identified", "load_params", "read", "simulate"]
+__all__ = ["Capture", "Fit", "Rig", "fit_friction", "fit_motor", "identified", "load_params", "read", "simulate",
+           "tune"]

@@ -94,3 +94,28 @@ def test_html_escapes_what_came_from_files(captured):
                                "verdict_reason": "<script>alert(1)</script>.csv: too short"}, [drop.recording])
     page = fit._repr_html_()
     assert "<script>" not in page and "&lt;script&gt;" in page
+
+
+@pytest.mark.slow
+def test_tune_is_the_commands_tuning(captured, tmp_path):
+    """api.tune gives what `rwp tune` writes for the same parameters and fits (a small search; two
+    tunes, in this process and in the command's: slow)."""
+    import subprocess
+    import sys
+
+    from pipeline.tune import tuned_file
+
+    _, drop, step, _ = captured
+    friction, motor = api.fit_friction(drop, PARAMS), api.fit_motor(step, params=PARAMS)
+    small = dict(tune__draws=4, tune__budget=1, tune__popsize=2, tune__validation__draws=16,
+                 tune__validation__replicates=2, tune__validation__shortlist=1)
+    ours = api.tune("pd", "paper", PARAMS, friction=friction, motor=motor, **small)
+    f, m = friction.write(tmp_path / "f.json"), motor.write(tmp_path / "m.json")
+    sets = [a for k, v in small.items() for a in ("--set", f"{k.replace('__', '.')}={v}")]
+    out = tmp_path / "pd.yaml"
+    r = subprocess.run([sys.executable, "-m", "pipeline", "tune", "--controller", "pd", "--mode", "paper",
+                        "--no-progress", "--params", str(PARAMS), "--friction", str(f), "--motor", str(m),
+                        *sets, "--out", str(out)], capture_output=True, text=True)
+    assert r.returncode == 0, r.stderr
+    theirs = tuned_file.read(out)
+    assert ours.values == theirs.values and ours.cost["tuned"]["cost"] == theirs.cost["tuned"]["cost"]

@@ -42,20 +42,50 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from tqdm import tqdm
 
-    from pipeline.tune.identified_model import identified_model
-    from pipeline.tune.robust import cost_breakdown, evaluate, make_draws
-    from pipeline.tune.roa import region_of_attraction
     from pipeline.tune import tuned_file
-    from pipeline.tune.search import candidate_row, tune, with_values
 
     # what this command sets, under --set as every command's options: the rig's sensing, the
     # estimator tuned with the gains (tune.estimator), and the tuned configuration resting inside
     # the upright code (the paper's laws run as published)
-    options = {"sim.sensing": "adc",
-               "control.estimator": common.compose(args, identified=False).params.tune.estimator,
-               "control.rest.enabled": args.mode == "tuned",
+    options = {**tune_options(common.compose(args, identified=False).params, args.mode),
                **{k: v for k, v in (("tune.draws", args.draws), ("tune.budget", args.budget)) if v is not None}}
     composed = common.compose(args, options)
+    bar = tqdm(desc=f"tune {args.controller} ({args.mode})", unit="batch", file=sys.stderr,
+               disable=common.bar_disable(args))
+
+    def progress(phase: str, step: int, best: float) -> None:
+        bar.update(1)
+        bar.set_postfix(phase=phase, best=f"{best:.3g}")
+
+    tuned_gains = tune_gains(composed, args.controller, args.mode, params_file=str(args.params), progress=progress)
+    bar.close()
+    if args.out:
+        tuned_file.write(args.out, tuned_gains)
+    params = composed.params
+    summary, warning = describe(tuned_gains, recovery_s=params.sim.recovery_s, seed=params.tune.seed)
+    print("\n".join(summary))
+    if warning:
+        print(warning, file=sys.stderr)
+    return 0
+
+
+def tune_options(params: Any, mode: str) -> dict[str, Any]:
+    """What a tuning run sets over the parameters: the rig's sensing, the estimator tuned with the
+    gains (``tune.estimator``), and rest inside the upright code in mode ``tuned`` only."""
+    return {"sim.sensing": "adc", "control.estimator": params.tune.estimator,
+            "control.rest.enabled": mode == "tuned"}
+
+
+def tune_gains(composed: Any, controller: str, mode: str, *, params_file: str,
+               progress: Any = None) -> TunedGains:
+    """The tuning run ``rwp tune`` makes (and :func:`pipeline.api.tune`) on ``composed``'s parameters
+    (:func:`tune_options` applied), as the file it writes: the search, the region of attraction,
+    the paper's gains as configured and with raw differences (mode ``paper``)."""
+    from pipeline.tune.identified_model import identified_model
+    from pipeline.tune.robust import cost_breakdown, evaluate, make_draws
+    from pipeline.tune.roa import region_of_attraction
+    from pipeline.tune.search import candidate_row, tune, with_values
+
     params = composed.params
     tcfg = params.tune
     val = tcfg.validation
@@ -71,45 +101,31 @@ def run(args: argparse.Namespace) -> int:
     ranges = (tuple(tcfg.theta0_range_deg), tuple(tcfg.noise_counts_range))
     draws = make_draws(params, unc, tcfg.draws, tcfg.seed, *ranges)
     validation = make_draws(params, unc, val.draws, val.seed, *ranges, replicates=val.replicates)
-    bar = tqdm(desc=f"tune {args.controller} ({args.mode})", unit="batch", file=sys.stderr,
-               disable=common.bar_disable(args))
-
-    def progress(phase: str, step: int, best: float) -> None:
-        bar.update(1)
-        bar.set_postfix(phase=phase, best=f"{best:.3g}")
-
-    res = tune(params, args.controller, draws, validation, mode=args.mode, weights=weights,
+    res = tune(params, controller, draws, validation, mode=mode, weights=weights,
                budget=tcfg.budget, popsize=tcfg.popsize, seed=tcfg.seed, validation_seed=val.seed,
                shortlist=val.shortlist, search_replicates=min(val.search_replicates, val.replicates),
                progress=progress)
-    bar.close()
 
     cpu0 = time.process_time()
     tuned = with_values(params, res.values)
-    roa = region_of_attraction(tuned, candidate_row(params, args.controller, res.values))
+    roa = region_of_attraction(tuned, candidate_row(params, controller, res.values))
     cost: dict[str, Any] = {"tuned": {**res.breakdown, "standard_error": res.pick_standard_error}}
     sims = {**res.simulations, "region_of_attraction": int(roa["starts"])}
-    if args.mode == "paper":
+    if mode == "paper":
         # the paper's rig as published: its gains with raw finite differences, on the same draws (mode
         # tuned never reads the paper's gains: its file does not change when they do)
         raw_fd = {"control.estimator": "fd", "control.fd_cutoff_hz": 0.0, "control.rest.enabled": False}
-        raw = cost_breakdown(evaluate(candidate_row(params, args.controller, raw_fd)[None, :], validation), weights)
+        raw = cost_breakdown(evaluate(candidate_row(params, controller, raw_fd)[None, :], validation), weights)
         cost["paper_gains_as_configured"] = res.baseline
         cost["paper_gains_raw_fd"] = {k: float(v[0]) for k, v in raw.items()}
         sims["region_of_attraction"] += validation.n
     cpu_s = {**res.cpu_s, "region_of_attraction": round(time.process_time() - cpu0, 2)}
-    tuned_gains = _tuned_gains(args, composed, res, cost=cost, roa=roa, cpu_s=cpu_s, sims=sims,
-                               draws={"validation": validation.info, "check": draws.info}, model_info=model_info)
-    if args.out:
-        tuned_file.write(args.out, tuned_gains)
-    summary, warning = describe(tuned_gains, recovery_s=params.sim.recovery_s, seed=tcfg.seed)
-    print("\n".join(summary))
-    if warning:
-        print(warning, file=sys.stderr)
-    return 0
+    return _tuned_gains(controller, mode, params_file, composed, res, cost=cost, roa=roa, cpu_s=cpu_s, sims=sims,
+                        draws={"validation": validation.info, "check": draws.info}, model_info=model_info)
 
 
-def _tuned_gains(args: argparse.Namespace, composed: Any, res: Any, *, cost: dict[str, Any], roa: dict[str, Any],
+def _tuned_gains(controller: str, mode: str, params_file: str, composed: Any, res: Any, *, cost: dict[str, Any],
+                 roa: dict[str, Any],
                  cpu_s: dict[str, float], sims: dict[str, int], draws: dict[str, Any],
                  model_info: dict[str, Any]) -> TunedGains:
     """The tuning run's file: the search's answer (``res``), its costs, region of attraction, record
@@ -118,7 +134,7 @@ def _tuned_gains(args: argparse.Namespace, composed: Any, res: Any, *, cost: dic
 
     params = composed.params
     return TunedGains(
-        controller=args.controller, mode=args.mode, values=res.values,
+        controller=controller, mode=mode, values=res.values,
         # what `--overrides FILE` applies: the tuned values and the estimator they were tuned with
         overrides={**res.values, "control.estimator": params.control.estimator,
                    "control.rest.enabled": params.control.rest.enabled},
@@ -127,7 +143,7 @@ def _tuned_gains(args: argparse.Namespace, composed: Any, res: Any, *, cost: dic
         # every tuned value's range over the validated candidates within one standard error of the
         # descent's minimum (best_cost; the walk to the pick may pass lower: search.settle)
         equally_good=res.equally_good, standard_error=res.standard_error, best_cost=res.best_cost,
-        rule=res.rule, at_search_bound=_at_bound(res.values, res.equally_good, args.controller, params, args.mode),
+        rule=res.rule, at_search_bound=_at_bound(res.values, res.equally_good, controller, params, mode),
         region_of_attraction=roa,
         search={**res.search, "settle": res.settle, "seconds": round(res.seconds, 2),
                 "cpu_s": cpu_s, "simulations": sims},
@@ -136,7 +152,7 @@ def _tuned_gains(args: argparse.Namespace, composed: Any, res: Any, *, cost: dic
         provenance={"source": "simulation (virtual rig model)", "model": params.sim.model,
                     "sensing": params.sim.sensing, "estimator": params.control.estimator,
                     "allocation": params.control.allocation, "rate_hz": params.control.rate_hz,
-                    "identified": model_info, "params_file": str(args.params),
+                    "identified": model_info, "params_file": params_file,
                     "parameters": composed.provenance,
                     "design_model": params.to_dict(("plant", "friction", "motor"))})
 

@@ -105,13 +105,13 @@ search:
       estimate.bias_psd: 0.045708819
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 205.19057
-  seconds: 28.37
+  seconds: 54.91
   cpu_s:
-    global: 2.33
-    settle: 7.78
-    check: 1.02
-    baselines: 0.45
-    region_of_attraction: 0.52
+    global: 3.6
+    settle: 11.46
+    check: 1.64
+    baselines: 0.81
+    region_of_attraction: 0.68
   simulations:
     global: 2304
     settle: 9472
