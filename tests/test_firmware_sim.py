@@ -23,6 +23,8 @@ from pipeline.control.controller import gains_of
 from pipeline.model.params import load_params
 from pipeline.model.sensor import quantise
 from pipeline.rig import protocol as P
+from pipeline.rig.ingest import read_raw
+from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
 from pipeline.vrig.simavr_firmware import FirmwareRig, Simulator, serve_firmware
 from pipeline.vrig.bench import Operator
 from pipeline.vrig.scripted_host import ScriptedHost, ended, event
@@ -544,13 +546,93 @@ def _rwp_trial(tmp_path, law: str, estimator: str, engine: str, noise_counts: fl
     # the tuned gains and estimator travel in the TRIAL frame; an identified friction or motor would
     # not reach the compiled firmware (its engine refuses it), so both engines run params.yaml's model
     rest_args = ["--gains", str(processed / "tune/pd_tuned.yaml"), "--overrides", str(processed / "estimator.json"),
-                 "--set", "control.rest.enabled=true", "--set", "sim.recovery_s=3"] if rest else []
+                 "--set", "control.rest.enabled=true", "--set", f"sim.recovery_s={REST_RECOVERY_S}"] if rest else []
     argv = ["trial", "--controller", law, "--repeats", "3", "--duration", "5", "--no-progress",
             "--set", f"control.estimator={kind}", "--set", f"rig.engine={engine}", *noise, *rest_args,
             "--raw-dir", str(tmp_path / "raw" / engine), "--processed-dir", str(tmp_path / "proc" / engine),
             "--label", f"{engine}_{estimator}", "--out", str(out), "--params", str(ROOT / "params.yaml")]
     assert main(argv) == 0
     return json.loads(out.read_text())
+
+
+REST_RECOVERY_S = 3                # the rest case's after-recovery metrics count from here [s]
+
+
+def _python_firmware_replay(raw) -> tuple[np.ndarray, np.ndarray]:
+    """The recorded TELEMETRY of a compiled-firmware trial and the Python firmware's for the same input.
+
+    The Python model (:class:`~pipeline.vrig.python_firmware.VirtualFirmware`, built from params.yaml
+    as the compiled firmware is) gets the recording's TRIAL and then, one per control period, the ADC
+    codes the compiled firmware read. Returns two arrays of ``(pwm1, pwm2, aux, mode)`` rows, ARMED
+    and TRIAL periods: the firmware's, and the model's.
+    """
+    frame, meta = read_raw(raw)
+    assert meta["frames_lost"] == 0, f"{raw}: frames lost, so the ADC of some periods is unknown"
+    rq = meta["request"]
+    design = load_params(ROOT / "params.yaml")
+    frames = []
+    fw = VirtualFirmware(RigConfig.from_params(design, meta["rig_id"]), design, lambda b, _: frames.append(b))
+    fw.on_bytes(P.encode(P.TRIAL, 0, P.pack_trial(
+        rq["law"], rq["allocation"], rq["weight"], tuple(rq["gains"]), int(round(rq["duration_s"] * 1000)),
+        rq["window_deg"], rq["estimator"], rq["est_flags"], tuple(rq["est_gains"]), rq["lp_a"])), 0)
+    rec = frame[frame["mode"].isin((P.MODE_ARMED, P.MODE_TRIAL))]
+    ticks = rec["tick"].to_numpy()[rec["mode"] == P.MODE_TRIAL]
+    assert rec["mode"].iloc[0] == P.MODE_ARMED and (np.diff(ticks) == 1).all(), f"{raw}: not one whole trial"
+    del frames[:]
+    for adc in rec["adc"].to_numpy():
+        fw.on_tick(int(adc), 0, 0)     # the watchdog cannot fire: the model's clock stands still
+    tel = [P.Telemetry.unpack(f.payload) for f in P.Decoder().feed(b"".join(frames)) if f.msg_type == P.TELEMETRY]
+    model = np.array([(t.pwm1, t.pwm2, t.aux, t.mode) for t in tel])
+    return rec[["pwm1", "pwm2", "aux", "mode"]].to_numpy().astype(int), model
+
+
+def _assert_rest_agrees(fw: dict, py: dict) -> None:
+    """The rest case: both engines decide the rest as one firmware, and both rest once recovered.
+
+    Whether a repeat then stays at rest to its end is chance, not a property of an engine: a rest
+    ends by the flicker rule when the rod has parked within about 0.3 counts of a code edge (0.2
+    counts of ADC noise then reads the next code in 15 of 250 periods, 1.55 sigma), or when it
+    started on a rate the estimate did not see and coasts out of the code; where the rod parks
+    depends on the noise (over seeds 1-60, 60% of the Python engine's repeats and 72% of the
+    firmware's stay at rest from 3 s to the end, 95% and 93% rest through a whole flicker block).
+    So the engines are compared where they must be equal: the rest decision on the same ADC codes
+    (to float32 rounding), and a rest that outlasts a flicker block.
+    """
+    co = load_params(ROOT / "params.yaml").control
+    block, rate_hz, max_rate_mrad_s = co.rest.flicker_periods, co.rate_hz, 1000.0 * co.rest.max_rate
+    # 1. The Python firmware model, given the ADC codes the compiled firmware read, writes the same
+    # PWM in every period and the same rate estimate, within float32 against float64 (at most a count
+    # at a half count, a mrad/s at a half mrad/s), and rests in the same periods, but where the
+    # rate estimate is the rest's max_rate to the telemetry's 1 mrad/s (float32 against float64 of
+    # that comparison). A rest decision the two disagree on is the law's whole demand, tens of counts.
+    entered = left = 0
+    for r in fw["repeats"]:
+        rec, model = _python_firmware_replay(r["raw"])
+        assert model.shape == rec.shape, (r["raw"], model.shape, rec.shape)
+        assert (model[:, 3] == rec[:, 3]).all(), f"{r['raw']}: the trial starts in another period"
+        trial = rec[:, 3] == P.MODE_TRIAL
+        off_rec = trial & (rec[:, 0] == 0) & (rec[:, 1] == 0)
+        off_model = trial & (model[:, 0] == 0) & (model[:, 1] == 0)
+        differ = np.flatnonzero(off_rec != off_model)
+        at_rate = np.abs(np.abs(rec[differ, 2]) - max_rate_mrad_s) <= 1.0
+        assert at_rate.all(), (r["raw"], "rests in other periods", differ[~at_rate][:5])
+        same = off_rec == off_model
+        assert np.abs(model[same, :3] - rec[same, :3]).max() <= 1, (r["raw"], np.abs(model - rec).max(axis=0))
+        steps = np.diff(off_rec[trial].astype(int))
+        entered, left = entered + int((steps == 1).sum()), left + int((steps == -1).sum())
+    assert entered and left, f"rests entered {entered}, left {left}: the replay checked no rest rule"
+    # 2. Both engines rest once recovered: in some repeat the motors stay at 0 V through a whole
+    # flicker block after the recovery time (the rod parked in the upright code and friction holds
+    # it), which no law does without the rest (0.2 counts of ADC noise keeps the estimator moving)
+    for s in (fw, py):
+        longest = []
+        for r in s["repeats"]:
+            frame, _ = read_raw(r["raw"])
+            t = frame[frame["mode"] == P.MODE_TRIAL][int(REST_RECOVERY_S * rate_hz):]
+            off = ((t["pwm1"] == 0) & (t["pwm2"] == 0)).to_numpy().astype(int)
+            edges = np.flatnonzero(np.diff(np.concatenate(([0], off, [0]))))
+            longest.append(int(np.diff(edges.reshape(-1, 2), axis=1).max(initial=0)))
+        assert max(longest) >= block, (s["source"]["rig_id"], longest)
 
 
 AGREE = [(law, est, noise) for noise in ("off", "params") for est in ("fd", "kalman_model")
@@ -583,9 +665,4 @@ def test_firmware_trials_agree_with_the_python_virtual_rig(built, tmp_path, para
     spread = math.hypot(a["std"], b["std"])
     assert abs(a["mean"] - b["mean"]) <= 3 * spread, (a, b)
     if estimator.endswith("+rest"):
-        # both engines rest once recovered: in some repeat the motors stay off from 3 s on (below
-        # one PWM count, 0.047 V, RMS), which no law does without the rest (the estimator's
-        # noise keeps it driving)
-        for s in (fw, py):
-            quiet = min(r["rms_v_after_recovery"] for r in s["repeats"])
-            assert quiet < 12.0 / 255, (s["source"]["rig_id"], [r["rms_v_after_recovery"] for r in s["repeats"]])
+        _assert_rest_agrees(fw, py)
