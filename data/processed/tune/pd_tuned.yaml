@@ -91,13 +91,13 @@ search:
       estimate.bias_psd: 0.34673685
       estimate.edge_var_ratio: 3.0199517
     lowest_cost_validated: 75.114338
-  seconds: 27.86
+  seconds: 67.42
   cpu_s:
-    global: 4.01
-    settle: 13.18
-    check: 1.45
-    baselines: 0.17
-    region_of_attraction: 0.25
+    global: 8.61
+    settle: 26.72
+    check: 3.06
+    baselines: 0.4
+    region_of_attraction: 0.52
   simulations:
     global: 4608
     settle: 19456

@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.036307805
       estimate.edge_var_ratio: 2.630268
     lowest_cost_validated: 77.568158
-  seconds: 43.67
+  seconds: 80.79
   cpu_s:
-    global: 4.53
-    settle: 19.46
-    check: 1.52
-    baselines: 0.17
-    region_of_attraction: 0.24
+    global: 8.4
+    settle: 36.01
+    check: 3.09
+    baselines: 0.37
+    region_of_attraction: 0.48
   simulations:
     global: 5760
     settle: 29696
