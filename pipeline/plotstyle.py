@@ -4,9 +4,10 @@ from __future__ import annotations
 
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator, Sequence
 
 import matplotlib.pyplot as plt
+import numpy as np
 
 COLUMN_WIDTH_IN = 3.5  # one IEEE column
 HEIGHT_IN = 2.4
@@ -79,11 +80,156 @@ def legend_above(ax: "plt.Axes", ncol: int = 3) -> None:
               columnspacing=1.2, borderaxespad=0.2)
 
 
+REFERENCE = "reference"   # gid of a drawn reference (zero line, band, sliding line): an inset may cover it
+TOL_PX = 1.0              # a series drawn on its axes' edge (axhline, a limit set to the data's extreme)
+
+
+class FigureDataWarning(UserWarning):
+    """A figure whose data leave its axes or whose inset covers its parent's data (:func:`audit`)."""
+
+
+def _label(artist) -> str:
+    label = str(artist.get_label() or "")
+    return label if label and not label.startswith("_") else type(artist).__name__
+
+
+def _axes_name(ax) -> str:
+    return (ax.get_title() or ax.get_ylabel() or "axes").replace("\n", " ")
+
+
+def series(ax) -> list[tuple[object, "np.ndarray", "object"]]:
+    """Every visible data artist of ``ax`` as ``(artist, display points, display path or None)``.
+
+    Lines, filled bands and error bars (collections) and bars (patches); texts, the
+    grid and the legend are not data.
+    """
+    from matplotlib.collections import Collection
+    from matplotlib.lines import Line2D
+    from matplotlib.patches import Patch
+
+    out = []
+    for art in ax.get_children():
+        if not art.get_visible() or art is ax.patch or art in ax.spines.values():
+            continue
+        if isinstance(art, Line2D):
+            xy = np.asarray(art.get_xydata(), dtype=float)
+            xy = xy[np.isfinite(xy).all(axis=1)] if xy.size else xy.reshape(0, 2)
+            if not xy.size:
+                continue
+            pts = art.get_transform().transform(xy)
+            path = None if art.get_linestyle() in ("None", "none", " ", "") else \
+                art.get_transform().transform_path(art.get_path())
+            out.append((art, pts, path))
+        elif isinstance(art, Collection):
+            if type(art).__name__ == "PathCollection" and len(art.get_offsets()):  # a scatter: its offsets
+                pts = art.get_offset_transform().transform(np.asarray(art.get_offsets(), dtype=float))
+                out.append((art, pts[np.isfinite(pts).all(axis=1)], None))
+                continue
+            for path in art.get_paths():
+                dp = art.get_transform().transform_path(path)
+                pts = dp.vertices[np.isfinite(dp.vertices).all(axis=1)]
+                if pts.size:
+                    out.append((art, pts, dp))
+        elif isinstance(art, Patch) and not getattr(art, "_is_legend_patch", False):
+            if type(art).__name__ in ("Rectangle", "Polygon", "PathPatch") and art.axes is ax:
+                dp = art.get_transform().transform_path(art.get_path())
+                pts = dp.vertices[np.isfinite(dp.vertices).all(axis=1)]
+                if pts.size:
+                    out.append((art, pts, dp))
+    return out
+
+
+def _all_axes(fig) -> list:
+    out, todo = [], list(fig.axes)
+    while todo:
+        ax = todo.pop(0)
+        if ax not in out:
+            out.append(ax)
+            todo += list(ax.child_axes)
+    return out
+
+
+def audit(fig: "plt.Figure") -> list[str]:
+    """What is wrong with ``fig``'s data on its axes: one line per problem, empty when none.
+
+    Every series of every axes, insets included, must lie inside its axes' limits
+    (within ``TOL_PX`` pixels: a series on the edge is inside), and an inset (a child
+    axes), with its tick labels and title, must not cover its parent's data: a
+    series of the parent, except a reference (``gid="reference"``), must not pass
+    under it.
+    """
+    return _problems(fig)
+
+
+def _problems(fig: "plt.Figure") -> list[str]:
+    problems = []
+    renderer = fig.canvas.get_renderer()
+    for ax in _all_axes(fig):
+        ax.get_xlim(), ax.get_ylim()      # autoscaling is lazy: settle the limits before reading transforms
+    for ax in _all_axes(fig):
+        box = ax.bbox
+        for art, pts, _ in series(ax):
+            out = ((pts[:, 0] < box.x0 - TOL_PX) | (pts[:, 0] > box.x1 + TOL_PX) |
+                   (pts[:, 1] < box.y0 - TOL_PX) | (pts[:, 1] > box.y1 + TOL_PX))
+            if out.any():
+                data = ax.transData.inverted().transform(pts[out])
+                problems.append(f"{_axes_name(ax)}: {_label(art)}: {int(out.sum())} of {len(pts)} points outside "
+                                f"the axes (x {ax.get_xlim()[0]:.3g} to {ax.get_xlim()[1]:.3g}, "
+                                f"y {ax.get_ylim()[0]:.3g} to {ax.get_ylim()[1]:.3g}; e.g. "
+                                f"({data[0, 0]:.3g}, {data[0, 1]:.3g}))")
+        for inset in ax.child_axes:
+            cover = inset.get_tightbbox(renderer)
+            for art, pts, path in series(ax):
+                if art.get_gid() == REFERENCE:
+                    continue
+                inside = ((pts[:, 0] > cover.x0) & (pts[:, 0] < cover.x1) &
+                          (pts[:, 1] > cover.y0) & (pts[:, 1] < cover.y1))
+                filled = path is not None and not hasattr(art, "get_xydata")
+                if inside.any() or (path is not None and path.intersects_bbox(cover, filled=filled)):
+                    problems.append(f"{_axes_name(ax)}: the inset '{_axes_name(inset)}' covers "
+                                    f"{_label(art)}")
+    return problems
+
+
+def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[float, float] = (0.42, 0.42),
+                pad: float = 0.03, corners: Sequence[str] = ("upper right", "upper left", "lower right",
+                                                              "lower left")) -> "plt.Axes":
+    """An inset of ``size`` (axes fractions) in the first corner where it covers none of ``ax``'s data.
+
+    ``draw(inset)`` fills it (its limits and tick labels decide its footprint).
+    When every corner is taken, the parent's y-axis gains headroom (its top
+    raised by the inset's height) and the inset goes in the upper right; the
+    parent's data are never covered.
+    """
+    w, h = size
+    anchors = {"upper right": (1 - pad - w, 1 - pad - h), "upper left": (pad + 0.1, 1 - pad - h),
+               "lower right": (1 - pad - w, pad + 0.12), "lower left": (pad + 0.1, pad + 0.12)}
+    for attempt in range(4):
+        for corner in corners:
+            inset = ax.inset_axes((*anchors[corner], w, h))
+            draw(inset)
+            if not [p for p in _problems(ax.figure) if "the inset" in p]:
+                return inset
+            inset.remove()
+        lo, hi = ax.get_ylim()
+        ax.set_ylim(lo, hi + (hi - lo) * (h + 2 * pad) / (1 - h - 2 * pad))   # the top h + 2 pad left free
+        corners = ("upper right", "upper left")
+    raise AssertionError("no clear place for an inset")  # unreachable: headroom frees the top
+
+
 def save(fig: "plt.Figure", stem: Path) -> list[Path]:
-    """Save ``stem.png`` and ``stem.pdf`` (atomically, via temp names) and close the figure."""
+    """Save ``stem.png`` and ``stem.pdf`` (atomically, via temp names) and close the figure.
+
+    The figure is audited first (:func:`audit`): data off its axes or under an
+    inset are warned about (``FigureDataWarning``, an error in the tests).
+    """
+    import warnings
+
     from pipeline.io import atomic_path
 
     stem = Path(stem)
+    for problem in audit(fig):
+        warnings.warn(f"{stem.name}: {problem}", FigureDataWarning, stacklevel=2)
     out = []
     for ext in ("png", "pdf"):
         path = stem.with_suffix(f".{ext}")

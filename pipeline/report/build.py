@@ -137,24 +137,32 @@ CAPTIONS = {
     "errata_angular_momentum": "Angular momentum about the pivot, no gravity or friction, both motors at 6 V: "
                                "conserved with the spin inertias, not with the paper's eq. 1",
     "estimate_theta_dot": "Rate estimators against the truth, on a closed-loop trial and a drop test",
-    "comparison_tuned_vs_paper": "Paper gains against retuned, simulation against trial: ITAE and mean RMS "
-                                 "voltage (bars: 1 std over repeats)",
+    "comparison_tuned_vs_paper": "Paper gains against retuned, simulated trials against trials: ITAE and mean "
+                                 "RMS voltage",
     "fig2_drop_fit": "Fig. 2: drop test, recorded and the identified model, residual below",
     "motor_step_fit": "Motor step, recorded and the first-order fit, residual below",
-    "motor_step_band": "The identified motor's step response; below, the residual and the model's "
-                       "2-standard-error band",
+    "motor_step_band": "The identified motor's step response over the recording; below, the residual with "
+                       "the fit's 95 % confidence band (the parameters' standard errors) and its 95 % prediction "
+                       "band (the parameters and the residuals' noise)",
 }
 
 
-def _images(paths: list[Path], out: Path, source: str, extra: str = "") -> list[str]:
-    """Markdown for each PNG in ``paths``: the image and a short caption ending with its source."""
+def _images(paths: list[Path], out: Path, source: str, extra: str = "", notes: Mapping[str, str] | None = None
+            ) -> list[str]:
+    """Markdown for each PNG in ``paths``: the image and a short caption ending with its source.
+
+    ``notes`` maps a figure's stem to the text its caption function computed
+    (:mod:`pipeline.report.figures`: the paper's words against ours), placed
+    before the source.
+    """
     lines = []
     for p in paths:
         if p.suffix != ".png":
             continue
         cap = next((c for k, c in CAPTIONS.items() if p.stem.startswith(k)), p.stem)
+        note = (notes or {}).get(p.stem, "")
         lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})", "",
-                  f"*{cap}{extra}. Source: {source}.*", ""]
+                  f"*{cap}{extra}.{' ' + md_text(note) if note else ''} Source: {source}.*", ""]
     return lines
 
 
@@ -196,7 +204,7 @@ def _cite(ids: Mapping[str, str], *keys: str) -> str:
 
 
 def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
-                   smoothed: list | None) -> tuple[list[Path], list[str]]:
+                   smoothed: list | None, band_deg: float) -> tuple[list[Path], list[str]]:
     """Figs. 5, 6a, 6b (every repeat) and 7, 8 (the simulation beside the trial) for one trial set."""
     runs_all = {law: recs for law, recs in ts.recordings.items() if recs}
     name = ts.name
@@ -207,9 +215,12 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
                                   mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
     paths += figures.fig6_voltage(first, "beta", "", fig_dir / f"fig6b_v_beta_trial_{name}",
                                   mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
-    md = _images(paths[:2], out, cite, f" ({kind_word} trials, every repeat: mean line, band min to max)")
+    notes = {f"fig5_angle_trial_{name}": figures.fig5_caption(runs_all, band_deg),
+             f"fig6a_v_alpha_trial_{name}": figures.fig6_caption(first, "alpha", band_deg),
+             f"fig6b_v_beta_trial_{name}": figures.fig6_caption(first, "beta", band_deg)}
+    md = _images(paths[:2], out, cite, f" ({kind_word} trials, every repeat: mean line, band min to max)", notes)
     md += _images(paths[2:], out, cite, f" ({kind_word}, repeat 1: raw PWM voltage faint, its 100 ms mean "
-                                        "in the laws' styles; inset: the first 0.5 s, 10 ms mean)")
+                                        "in the laws' styles; below: the first 0.5 s, 10 ms mean)", notes)
     numerical = sims.get("ideal" if name == "published" else name)
     if "smc" in first and numerical is not None and "smc" in numerical.runs:
         g = ts.results["smc"]["gains"]
@@ -225,9 +236,11 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
                                  smc_experimental=exp, kind_word=kind_word)
         smc += figures.fig8_sigma(numerical.runs["smc"], "", fig_dir / f"fig8_sigma_{name}",
                                   smc_experimental=exp, kind_word=kind_word, delta=delta)
+        notes = {f"fig7_phase_{name}": figures.fig7_caption(numerical.runs["smc"], gamma, exp, kind_word),
+                 f"fig8_sigma_{name}": figures.fig8_caption(numerical.runs["smc"], delta, exp, kind_word)}
         md += _images(smc, out, _cite(ids, f"sim:{numerical.name}", f"trial:{name}"),
-                      f" (simulation dashed; {kind_word} repeat 1 with the rig's rate estimate grey, the same "
-                      "angle with an offline smoothed rate solid; inset: the reaching phase)")
+                      f" (simulation dashed; {kind_word} repeat 1: the rig's rate estimate as grey dots, an "
+                      "offline smoothed rate solid)", notes)
         paths += smc
     return paths, md
 
@@ -312,7 +325,8 @@ def _identification(args, evidence, fig_dir, tab_dir, out, kind_word, ids, previ
             frame = recording.read(step_csv).frame()
         band = identification.step_band_figure(motor, frame, fig_dir / "motor_step_band", kind_word)
         figs += band
-        md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})")
+        md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})",
+                      {"motor_step_band": identification.step_band_caption(motor, frame)})
     return "\n".join(md), figs, rows
 
 
@@ -435,9 +449,13 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
         sim_figs = figures.fig5_angle(ideal.runs, "", fig_dir / "fig5_angle_simulation")
         sim_figs += figures.fig6_voltage(ideal.runs, "alpha", "", fig_dir / "fig6a_v_alpha_simulation", inset_s=0.5)
         sim_figs += figures.fig6_voltage(ideal.runs, "beta", "", fig_dir / "fig6b_v_beta_simulation", inset_s=0.5)
-        body += _images(sim_figs[:2], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing)")
+        notes = {"fig5_angle_simulation": figures.fig5_caption({k: [v] for k, v in ideal.runs.items()}, band),
+                 "fig6a_v_alpha_simulation": figures.fig6_caption(ideal.runs, "alpha", band),
+                 "fig6b_v_beta_simulation": figures.fig6_caption(ideal.runs, "beta", band)}
+        body += _images(sim_figs[:2], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing)",
+                        notes)
         body += _images(sim_figs[2:], out, _cite(ids, "sim:ideal"), " (simulation, paper gains, ideal sensing; "
-                        "inset: the first 0.5 s)")
+                        "below: the first 0.5 s)", notes)
         figs += sim_figs
 
     trial_m = {name: trial_metrics(ts) for name, ts in trials.items()}
@@ -466,15 +484,17 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
             agree_md, agreement = sections.agreement_section(as_m, trial_m, inp["as_trial"], tab_dir)
             body += ["### Simulation against the trials, scored alike", "", agree_md, ""]
         for name, ts in trials.items():
-            tf, tf_md = _trial_figures(ts, sims, fig_dir, out, ids, kind_word, inp["smoothed"].get(name))
+            tf, tf_md = _trial_figures(ts, sims, fig_dir, out, ids, kind_word, inp["smoothed"].get(name), band)
             body += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
             figs += tf
-        groups = {f"sim, {SET_SHORT[n]}": sim_m[n] for n in ("published", "tuned") if n in sim_m}
+        # like with like: the simulated trials scored on the measured angle, as the trials are
+        groups = {f"sim as trial, {SET_SHORT[n]}": as_m[n] for n in ("published", "tuned") if n in as_m}
         groups.update({f"trial, {SET_SHORT[n]}": trial_m[n] for n in trials})
         cmp_figs = figures.comparison_bars(groups, "", fig_dir / "comparison_tuned_vs_paper")
         body += ["### Paper gains against retuned, simulation and trial", "",
                  sections.comparison_section(sim_m, trial_m, tab_dir)] + _images(
-                     cmp_figs, out, _cite(ids, "sim:published", "sim:tuned", *[f"trial:{n}" for n in trials]))
+                     cmp_figs, out, _cite(ids, "as:published", "as:tuned", *[f"trial:{n}" for n in trials]), "",
+                     {"comparison_tuned_vs_paper": figures.comparison_caption(groups)})
         figs += cmp_figs
 
     from pipeline.report import lqr

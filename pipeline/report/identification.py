@@ -142,50 +142,92 @@ def write_table(rows: list[dict[str, Any]], caption: str, tab_dir: Path) -> str:
     return md
 
 
+Z95 = 1.959964  # two-sided 95 % normal quantile: the bands' half-width in standard deviations
+
+
+def step_band(motor: Mapping[str, Any], t_s: np.ndarray) -> dict[str, np.ndarray]:
+    """The identified first-order step response on ``t_s`` [s] and its two 95 % bands [rad/s].
+
+    ``w(t) = w0 + (K V - w0)(1 - exp(-(t - t0)/tau))`` for the fit's first step
+    (``t0`` the step plus the dead time). ``confidence``: the half-width from K
+    and tau's standard errors (independent, first order): where the mean
+    response lies. ``prediction``: with the residuals' RMS added in quadrature:
+    where a recorded sample lies.
+    """
+    st = (motor.get("steps") or [{}])[0]
+    v = float(st.get("v_after_V", 6.0))
+    w0 = float(st.get("w0_rad_s", 0.0) or 0.0)
+    t0 = float(st.get("t_step_s", 1.0)) + float(motor.get("dead_time", 0.0))
+    K, tau = float(motor["K"]), float(motor["tau"])
+    sK, s_tau = float(motor.get("K_stderr") or 0.0), float(motor.get("tau_stderr") or 0.0)
+    x = np.clip(np.asarray(t_s, dtype=float) - t0, 0.0, None)
+    e = np.exp(-x / tau)
+    w = w0 + (K * v - w0) * (1 - e)
+    sd_curve = np.sqrt((v * (1 - e) * sK) ** 2 + ((K * v - w0) * e * x / tau ** 2 * s_tau) ** 2)
+    noise = float(motor.get("rmse_rad_s") or 0.0)
+    return {"omega_rad_s": w, "confidence": Z95 * sd_curve,
+            "prediction": Z95 * np.sqrt(sd_curve ** 2 + noise ** 2)}
+
+
+def step_band_caption(motor: Mapping[str, Any], step_frame: pd.DataFrame | None) -> str:
+    """The bands' widths beside the residuals' spread, and the share of samples inside the prediction band."""
+    noise = float(motor.get("rmse_rad_s") or 0.0)
+    if step_frame is None or "omega_rad_s" not in step_frame:
+        return "No recording to set the residual against."
+    t = step_frame["t_s"].to_numpy()
+    b = step_band(motor, t)
+    r = step_frame["omega_rad_s"].to_numpy() - b["omega_rad_s"]
+    inside = float(np.mean(np.abs(r) <= b["prediction"]))
+    worst = int(np.nanargmax(np.abs(r)))
+    model = motor.get("model", "first")
+    return (f"Confidence band at most ±{b['confidence'].max():.2g} rad/s: it bounds the mean response, not the "
+            f"samples; prediction band ±{b['prediction'].max():.2g} rad/s (residual RMS {noise:.3g} rad/s added). "
+            f"{100 * inside:.1f} % of the {r.size} samples lie inside the prediction band (95 % expected); the "
+            f"largest residual, {r[worst]:+.2g} rad/s at {t[worst]:.3f} s"
+            + (" (at the step)" if abs(t[worst] - float((motor.get('steps') or [{}])[0].get('t_step_s', 1.0))) < 0.05
+               else "") + "." + ("" if model == "first" else
+                                 f" The curve is first order with the {model} fit's K and tau."))
+
+
 def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, stem: Path,
                      source_label: str) -> list[Path]:
-    """The identified motor's response to its step with a 2-standard-error band, the recording behind.
+    """The identified motor's step response over its recording; below, the residual in its two bands.
 
-    The band propagates the fit's K and tau standard errors (independent,
-    first order) to the curve ``w(t) = K V (1 - exp(-(t - t0)/tau))``.
+    The 95 % confidence band (the parameters' standard errors) is where the
+    mean response lies; the 95 % prediction band adds the residuals' noise and is
+    where a sample lies (:func:`step_band`). Every residual is drawn, the
+    step's transient included.
     """
     import matplotlib.pyplot as plt
 
     from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
 
     st = (motor.get("steps") or [{}])[0]
-    v = float(st.get("v_after_V", 6.0))
-    t0 = float(st.get("t_step_s", 1.0)) + float(motor.get("dead_time", 0.0))
-    K, tau = motor["K"], motor["tau"]
-    sK, st_ = motor.get("K_stderr") or 0.0, motor.get("tau_stderr") or 0.0
-    t_end = float(step_frame["t_s"].iloc[-1]) if step_frame is not None else t0 + 6 * tau
+    t_end = float(step_frame["t_s"].iloc[-1]) if step_frame is not None else \
+        float(st.get("t_step_s", 1.0)) + 6 * float(motor["tau"])
     t = np.linspace(0.0, t_end, 1200)
-    x = np.clip(t - t0, 0.0, None)
-    e = np.exp(-x / tau)
-    w = K * v * (1 - e)
-    dw_dK = v * (1 - e)
-    dw_dtau = -K * v * e * x / tau ** 2
-    band = 2 * np.sqrt((dw_dK * sK) ** 2 + (dw_dtau * st_) ** 2)
+    b = step_band(motor, t)
+    recorded = step_frame is not None and "omega_rad_s" in step_frame
     with paper_style():
-        fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
-                                      gridspec_kw={"height_ratios": [2.2, 1.3], "hspace": 0.28})
-        if step_frame is not None and "omega" in step_frame:
+        fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.2), sharex=True,
+                                      gridspec_kw={"height_ratios": [2.0, 1.5], "hspace": 0.32})
+        if recorded:
             ax.plot(step_frame["t_s"], step_frame["omega_rad_s"], color="0.65", lw=0.8, label=f"recorded, {source_label}")
-        ax.plot(t, w, color="black", lw=0.9, ls="--", label=f"identified: K = {K:.4g} rad/(V s), τ = {tau:.3g} s")
+        ax.plot(t, b["omega_rad_s"], color="black", lw=0.9, ls="--",
+                label=f"identified: K = {motor['K']:.4g} rad/(V s), τ = {motor['tau']:.3g} s")
         ax.set_ylabel("wheel speed [rad/s]")
         ax.set_xlim(0, t_end)
         ax.legend(loc="lower right", fontsize=6)
-        axr.fill_between(t, -band, band, color="0.45", alpha=0.8, lw=0.6, edgecolor="0.2", zorder=3,
-                         label=f"model ±2 std. errors (at most ±{band.max():.2g} rad/s)")
-        if step_frame is not None and "omega" in step_frame:
+        axr.fill_between(t, -b["prediction"], b["prediction"], color="0.85", lw=0, zorder=1,
+                         label=f"95 % prediction (±{b['prediction'].max():.2g} rad/s)")
+        axr.fill_between(t, -b["confidence"], b["confidence"], color="0.45", lw=0, zorder=3,
+                         label=f"95 % confidence (±{b['confidence'].max():.2g})")
+        if recorded:
             tr = step_frame["t_s"].to_numpy()
-            model_at = np.interp(tr, t, w)
-            axr.plot(tr, step_frame["omega_rad_s"].to_numpy() - model_at, color="0.7", lw=0.3, label="residual", zorder=2)
-            lim = 1.2 * max(float(np.nanpercentile(np.abs(step_frame["omega_rad_s"].to_numpy() - model_at), 99)),
-                            float(band.max()))
-            axr.set_ylim(-lim, lim)
+            resid = step_frame["omega_rad_s"].to_numpy() - step_band(motor, tr)["omega_rad_s"]
+            axr.plot(tr, resid, color="black", lw=0.3, label="residual", zorder=2)
         axr.set_ylabel("recorded − model\n[rad/s]")
         axr.set_xlabel("Time [s]")
-        axr.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=5.5, ncol=2, borderaxespad=0.1)
+        axr.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=5.5, ncol=3, borderaxespad=0.1)
         fig.align_ylabels((ax, axr))
         return save(fig, stem)
