@@ -202,7 +202,8 @@ def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[
     parent's data are never covered.
     """
     w, h = size
-    anchors = {"upper right": (1 - pad - w, 1 - pad - h), "upper left": (pad + 0.1, 1 - pad - h),
+    top = 1 - 2.5 * pad - h          # room above for the inset's title
+    anchors = {"upper right": (1 - pad - w, top), "upper left": (pad + 0.1, top),
                "lower right": (1 - pad - w, pad + 0.12), "lower left": (pad + 0.1, pad + 0.12)}
     for attempt in range(4):
         for corner in corners:
@@ -212,7 +213,8 @@ def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[
                 return inset
             inset.remove()
         lo, hi = ax.get_ylim()
-        ax.set_ylim(lo, hi + (hi - lo) * (h + 2 * pad) / (1 - h - 2 * pad))   # the top h + 2 pad left free
+        free = h + 3.5 * pad            # the inset, its title and a margin below
+        ax.set_ylim(lo, hi + (hi - lo) * free / (1 - free))   # the top `free` of the axes left empty
         corners = ("upper right", "upper left")
     raise AssertionError("no clear place for an inset")  # unreachable: headroom frees the top
 

@@ -170,7 +170,7 @@ def test_fig7_shows_the_whole_swing_and_an_inset_clear_of_it(tmp_path, audited):
     # the raw finite difference jumps a code per period (526 deg/s): its spikes are counted, not drawn
     spike = math.degrees(CODE_RAD / DT)
     assert ax.get_ylim()[1] < spike
-    assert any("beyond the axes" in t.get_text() for t in ax.get_legend().get_texts())
+    assert any("off the axes" in t.get_text() for t in ax.get_legend().get_texts())
     cap = figures.fig7_caption(_sim(), 2.0, exp, "virtual rig")
     assert f"{math.degrees(exp['theta_smooth_rad'].min()):.2f}" in cap and "left off" in cap
 

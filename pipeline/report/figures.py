@@ -255,9 +255,9 @@ def _limits(*arrays: np.ndarray, pad: float = 0.06) -> tuple[float, float]:
     return lo - d, hi + d
 
 
-def _rig_label(kind_word: str, kept: np.ndarray) -> str:
+def _rig_label(kept: np.ndarray) -> str:
     off = int((~kept).sum())
-    return f"{kind_word}, rig's estimate" + (f" ({off} of {kept.size} samples beyond the axes)" if off else "")
+    return "rig's estimate" + (f" ({off} samples off the axes)" if off else "")
 
 
 RIG_DOTS = dict(linestyle="none", marker=".", markersize=1.2, color="0.6", zorder=1)
@@ -297,7 +297,7 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
     rig_ed = [s["rig_ed"][kept]] if kept is not None else []
     xlim, ylim = _limits(*smooth_e, *rig_e), _limits(*smooth_ed, *rig_ed)
     with paper_style():
-        fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN + 0.3))
+        fig, ax = plt.subplots(figsize=(COLUMN_WIDTH_IN, HEIGHT_IN + 0.5))
 
         def draw(a, xw=None, yw=None):
             def win(e, ed):
@@ -306,10 +306,10 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
                 ok = (e >= xw[0]) & (e <= xw[1]) & (ed >= yw[0]) & (ed <= yw[1])
                 return np.where(ok, e, np.nan), np.where(ok, ed, np.nan)
             if kept is not None:
-                a.plot(*win(rig_e[0], rig_ed[0]), label=_rig_label(kind_word, kept), **RIG_DOTS)
+                a.plot(*win(rig_e[0], rig_ed[0]), label=_rig_label(kept), **RIG_DOTS)
             a.plot(*win(s["sim_e"], s["sim_ed"]), label="simulation", **NUMERICAL)
             if "smooth_e" in s:
-                a.plot(*win(s["smooth_e"], s["smooth_ed"]), label=f"{kind_word}, offline smoothed",
+                a.plot(*win(s["smooth_e"], s["smooth_ed"]), label=f"{kind_word}, smoothed offline",
                        **{**EXPERIMENTAL, "linewidth": 0.7})
             xl, yl = xw or xlim, yw or ylim
             # the line e' = -gamma e inside the axes: e from both x limits and both y limits
@@ -393,11 +393,11 @@ def fig8_sigma(smc_numerical: pd.DataFrame, source: str, stem: Path,
             drawn = list(smooth_parts)
             if rig is not None:
                 kept = _kept(rig, lo, hi) & cut(te)
-                a.plot(te[kept], rig[kept], label=_rig_label(kind_word, _kept(rig, lo, hi)), **RIG_DOTS)
+                a.plot(te[kept], rig[kept], label=_rig_label(_kept(rig, lo, hi)), **RIG_DOTS)
                 drawn.append(rig[kept])
             a.plot(t[cut(t)], sig[cut(t)], label="simulation", **NUMERICAL)
             if smooth is not None:
-                a.plot(te[cut(te)], smooth[cut(te)], label=f"{kind_word}, offline smoothed",
+                a.plot(te[cut(te)], smooth[cut(te)], label=f"{kind_word}, smoothed offline",
                        **{**EXPERIMENTAL, "linewidth": 0.7})
             a.set_ylim(*_limits(*drawn, *([np.array([-delta, delta])] if delta else [])))
             a.set_ylabel(r"$\sigma$ [rad/s]")

@@ -179,13 +179,14 @@ def step_band_caption(motor: Mapping[str, Any], step_frame: pd.DataFrame | None)
     r = step_frame["omega_rad_s"].to_numpy() - b["omega_rad_s"]
     inside = float(np.mean(np.abs(r) <= b["prediction"]))
     worst = int(np.nanargmax(np.abs(r)))
+    t_step = float((motor.get("steps") or [{}])[0].get("t_step_s", 1.0))
     model = motor.get("model", "first")
     return (f"Confidence band at most ±{b['confidence'].max():.2g} rad/s: it bounds the mean response, not the "
             f"samples; prediction band ±{b['prediction'].max():.2g} rad/s (residual RMS {noise:.3g} rad/s added). "
             f"{100 * inside:.1f} % of the {r.size} samples lie inside the prediction band (95 % expected); the "
-            f"largest residual, {r[worst]:+.2g} rad/s at {t[worst]:.3f} s"
-            + (" (at the step)" if abs(t[worst] - float((motor.get('steps') or [{}])[0].get('t_step_s', 1.0))) < 0.05
-               else "") + "." + ("" if model == "first" else
+            f"largest residual, {r[worst]:+.2g} rad/s, {t[worst] - t_step:+.3f} s from the step"
+            + (" (the recorded speed behind the model)" if r[worst] < 0 else " (the recorded speed ahead of the model)")
+            + "." + ("" if model == "first" else
                                  f" The curve is first order with the {model} fit's K and tau."))
 
 
@@ -220,12 +221,12 @@ def step_band_figure(motor: Mapping[str, Any], step_frame: pd.DataFrame | None, 
         ax.legend(loc="lower right", fontsize=6)
         axr.fill_between(t, -b["prediction"], b["prediction"], color="0.85", lw=0, zorder=1,
                          label=f"95 % prediction (±{b['prediction'].max():.2g} rad/s)")
-        axr.fill_between(t, -b["confidence"], b["confidence"], color="0.45", lw=0, zorder=3,
+        axr.fill_between(t, -b["confidence"], b["confidence"], color="black", lw=0, zorder=3,
                          label=f"95 % confidence (±{b['confidence'].max():.2g})")
         if recorded:
             tr = step_frame["t_s"].to_numpy()
             resid = step_frame["omega_rad_s"].to_numpy() - step_band(motor, tr)["omega_rad_s"]
-            axr.plot(tr, resid, color="black", lw=0.3, label="residual", zorder=2)
+            axr.plot(tr, resid, color="0.45", lw=0.3, label="residual", zorder=2)
         axr.set_ylabel("recorded − model\n[rad/s]")
         axr.set_xlabel("Time [s]")
         axr.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), fontsize=5.5, ncol=3, borderaxespad=0.1)
