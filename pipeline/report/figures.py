@@ -328,8 +328,8 @@ def fig7_phase(smc_numerical: pd.DataFrame, gamma: float, source: str, stem: Pat
 
         def zoom(a):
             draw(a, (-xw, xw), (-yw, yw))
-            a.tick_params(labelsize=5, pad=1)
-            a.set_title(f"near the origin, |e| < {xw:.2g} deg", fontsize=5, pad=1)
+            a.tick_params(labelsize=6, pad=1)
+            a.set_title(f"near the origin, |e| < {xw:.2g} deg", fontsize=6, pad=1)
             a.grid(False)
 
         clear_inset(ax, zoom, size=(0.36, 0.36))
