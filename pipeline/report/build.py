@@ -136,7 +136,9 @@ CAPTIONS = {
     "fig8_sigma": "Fig. 8: the SMC's sliding function",
     "errata_angular_momentum": "Angular momentum about the pivot, no gravity or friction, both motors at 6 V: "
                                "conserved with the spin inertias, not with the paper's eq. 1",
-    "estimate_theta_dot": "Rate estimators against the truth, on a closed-loop trial and a drop test",
+    "estimate_theta_dot": "Rate estimators against the truth, on a closed-loop trial and a drop test: the kinematic "
+                          "and the model-aided Kalman filters (causal, as the firmware runs them) and their RTS "
+                          "smoothers (offline); the first difference drawn clipped to the axes",
     "comparison_tuned_vs_paper": "Paper gains against retuned, simulated trials against trials: ITAE and mean "
                                  "RMS voltage",
     "fig2_drop_fit": "Fig. 2: drop test, recorded and the identified model, residual below",
@@ -238,9 +240,7 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
                                   smc_experimental=exp, kind_word=kind_word, delta=delta)
         notes = {f"fig7_phase_{name}": figures.fig7_caption(numerical.runs["smc"], gamma, exp, kind_word),
                  f"fig8_sigma_{name}": figures.fig8_caption(numerical.runs["smc"], delta, exp, kind_word)}
-        md += _images(smc, out, _cite(ids, f"sim:{numerical.name}", f"trial:{name}"),
-                      f" (simulation dashed; {kind_word} repeat 1: the rig's rate estimate as grey dots, an "
-                      "offline smoothed rate solid)", notes)
+        md += _images(smc, out, _cite(ids, f"sim:{numerical.name}", f"trial:{name}"), "", notes)
         paths += smc
     return paths, md
 

@@ -341,7 +341,7 @@ def fig7_caption(smc_numerical: pd.DataFrame, gamma: float, smc_experimental: pd
                  kind_word: str = "trial") -> str:
     """What Fig. 7 draws, with the error's extent per curve and the rig's samples left off."""
     s = phase_series(smc_numerical, smc_experimental)
-    parts = [f"Sliding line σ = 0 (γ = {gamma:.3g} 1/s) dash-dotted; simulation dashed, e from "
+    parts = [f"Sliding line σ = 0 (γ = {gamma:.3g} 1/s) dash-dotted; the simulation dashed, e from "
              f"{s['sim_e'].min():.2f} to {s['sim_e'].max():.2f} deg"]
     if "smooth_e" in s:
         parts.append(f"{kind_word} repeat 1 with the offline smoothed rate solid, e from {s['smooth_e'].min():.2f} to "
@@ -437,7 +437,10 @@ def fig8_caption(smc_numerical: pd.DataFrame, delta: float, smc_experimental: pd
             _, good, w = words(exp["t_s"], exp["sigma_smooth_rad_s"])
             parts.append(f"{kind_word}, offline smoothed: {w}")
             judged = ("offline smoothed", good, float(exp["t_s"].iloc[-1]))
-    text = f"Boundary layer ±Δ = ±{delta:.3g} rad/s shaded. " + "; ".join(parts) + "."
+    drawn = "Simulation dashed" + ("" if exp is None else f"; {kind_word} repeat 1: the rig's own estimate as grey "
+                                   "dots" + (", the offline smoothed sigma solid" if "sigma_smooth_rad_s" in exp else ""))
+    text = (f"{drawn}; boundary layer ±Δ = ±{delta:.3g} rad/s shaded; below: the reaching phase. "
+            + "; ".join(parts) + ".")
     if judged:
         lo, hi = PAPER_REACH_S
         name, good, end = judged
