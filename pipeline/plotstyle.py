@@ -177,8 +177,10 @@ def _problems(fig: "plt.Figure") -> list[str]:
                                 f"the axes (x {ax.get_xlim()[0]:.3g} to {ax.get_xlim()[1]:.3g}, "
                                 f"y {ax.get_ylim()[0]:.3g} to {ax.get_ylim()[1]:.3g}; e.g. "
                                 f"({data[0, 0]:.3g}, {data[0, 1]:.3g}))")
-        for inset in ax.child_axes:
-            cover = inset.get_tightbbox(renderer)
+        covers = [(f"the inset '{_axes_name(inset)}'", inset.get_tightbbox(renderer)) for inset in ax.child_axes]
+        if ax.get_legend() is not None:
+            covers.append(("the legend", ax.get_legend().get_window_extent(renderer)))
+        for what, cover in covers:
             for art, pts, path in series(ax):
                 if art.get_gid() == REFERENCE:
                     continue
@@ -186,8 +188,7 @@ def _problems(fig: "plt.Figure") -> list[str]:
                           (pts[:, 1] > cover.y0) & (pts[:, 1] < cover.y1))
                 filled = path is not None and not hasattr(art, "get_xydata")
                 if inside.any() or (path is not None and path.intersects_bbox(cover, filled=filled)):
-                    problems.append(f"{_axes_name(ax)}: the inset '{_axes_name(inset)}' covers "
-                                    f"{_label(art)}")
+                    problems.append(f"{_axes_name(ax)}: {what} covers {_label(art)}")
     return problems
 
 

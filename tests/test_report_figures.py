@@ -110,6 +110,17 @@ def test_audit_finds_data_off_the_axes_and_an_inset_over_data():
     assert not any("Line2D" in p and "covers" in p for p in problems)   # the reference line
 
 
+def test_audit_finds_a_legend_over_data():
+    t = np.linspace(0, 10, 200)
+    fig, ax = plt.subplots()
+    ax.plot(t, np.full(t.size, 0.9), label="high and flat")
+    ax.set_ylim(0, 1)
+    ax.legend(loc="upper right")
+    problems = plotstyle.audit(fig)
+    plt.close(fig)
+    assert problems == ["axes: the legend covers high and flat"]
+
+
 def test_audit_passes_a_clean_figure_and_clear_inset_finds_room():
     t = np.linspace(0, 10, 500)
     fig, ax = plt.subplots()
