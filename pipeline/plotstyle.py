@@ -153,11 +153,11 @@ def audit(fig: "plt.Figure") -> list[str]:
     """What is wrong with ``fig``'s data on its axes: one line per problem, empty when none.
 
     Every series of every axes, insets included, must lie inside its axes' limits
-    (within ``TOL_PX`` pixels: a series on the edge is inside), and an inset (a child
-    axes), with its tick labels and title, must not cover its parent's data: a
-    series of the parent, except a reference (``gid="reference"``), must not pass
-    under it.
+    (within ``TOL_PX`` pixels: a series on the edge is inside), and neither an inset
+    (a child axes, with its tick labels and title) nor a legend may cover its axes'
+    data: a series, except a reference (``gid="reference"``), must not pass under it.
     """
+    fig.canvas.draw()        # a legend finds its place ("best", "upper right") only when drawn
     return _problems(fig)
 
 

@@ -113,7 +113,7 @@ def test_audit_finds_data_off_the_axes_and_an_inset_over_data():
 def test_audit_finds_a_legend_over_data():
     t = np.linspace(0, 10, 200)
     fig, ax = plt.subplots()
-    ax.plot(t, np.full(t.size, 0.9), label="high and flat")
+    ax.plot(t, np.full(t.size, 0.95), label="high and flat")   # where an upper-right legend sits
     ax.set_ylim(0, 1)
     ax.legend(loc="upper right")
     problems = plotstyle.audit(fig)
