@@ -116,9 +116,13 @@ def fig5_caption(runs: Mapping[str, Sequence[pd.DataFrame]], band_deg: float) ->
 
     mean = {law: float(np.mean(ts)) for law, ts in times.items()}
     ours = ", ".join(f"{LABEL[law]} {words(ts)}" for law, ts in times.items())
+    unsettled = [LABEL[law] for law in times
+                 if any(upright_s(df, band_deg) >= float(df["t_s"].iloc[-1]) for df in runs[law])]
     n = max(len(ts) for ts in times.values())
     parts = [f"Time to upright (|θ| within ±{band_deg:.2f} deg for good"
-             + (f"; mean, min-max over {n} repeats" if n > 1 else "") + f"): {ours}."]
+             + (f"; mean, min-max over {n} repeats" if n > 1 else "") + f"): {ours}"
+             + (f" (not upright by the record's end, its end counted: {', '.join(unsettled)})" if unsettled else "")
+             + "."]
     if "smc" in mean:
         parts.append(f"Paper: the SMC upright in less than {PAPER_SMC_UPRIGHT_S:g} s; ours {mean['smc']:.2f} s: "
                      f"{_agree(mean['smc'] < PAPER_SMC_UPRIGHT_S)}.")
@@ -215,7 +219,8 @@ def fig6_caption(runs: Mapping[str, pd.DataFrame], wheel: str, band_deg: float) 
     """
     f = voltage_features(runs, wheel, band_deg)
     rms = ", ".join(f"{LABEL[law]} {m['rms_V']:.2f}" for law, m in f.items())
-    sd = ", ".join(f"{LABEL[law]} {m['steady_sd_V']:.2f}" for law, m in f.items())
+    sd = ", ".join(f"{LABEL[law]} " + (f"{m['steady_sd_V']:.2f}" if np.isfinite(m["steady_sd_V"]) else
+                                        "- (never upright)") for law, m in f.items())
     parts = [f"RMS voltage over the run [V]: {rms}; its SD once upright [V]: {sd}."]
     close = lambda a, b: abs(a - b) <= CLOSE_REL * max(abs(a), abs(b))  # noqa: E731
     if wheel == "alpha" and "smc" in f and len(f) > 1:
