@@ -4,7 +4,8 @@ Three panels, one column wide: a closed-loop SMC trial from 5 deg and a drop
 test from 90 deg (virtual rig, 3-turn pot on the 10-bit ADC at the controller
 rate), then the drop test's estimation errors. The estimators: the kinematic
 Kalman filter and the model-aided one (causal, as the firmware runs them) and
-both their RTS smoothers (offline). The first difference jumps by one ADC step
+both their RTS smoothers (offline); panel (c) starts after the filters' start-up
+transient. The first difference jumps by one ADC step
 per sample period (9.2 rad/s at 500 Hz): it is drawn clipped to the axes, and
 the legend says so.
 """
@@ -23,6 +24,7 @@ from pipeline.sim.estimator_merit import standard_recordings
 
 WINDOWS_S = {"trial": (0.0, 3.0), "drop": (0.0, 4.0)}
 TITLES = {"trial": "(a) closed-loop SMC trial from 5 deg", "drop": "(b) drop test from 90 deg"}
+START_S = 0.25    # panel (c) from here: the causal filters' start-up transient (about 0.1 s) would set its scale
 HEADROOM = 1.35   # panels (a), (b): the truth's peak times this, so the estimates' overshoot shows
 # grey-scale safe: the truth wide and black, each estimator its own dash pattern
 LINES = (("fd", "first difference (clipped to the axes)", dict(color="0.72", lw=0.5)),
@@ -73,7 +75,7 @@ def estimate_figure(params: Params, out_dir: str | Path, *, stem: str = "estimat
             ax.set_title(TITLES[name], fontsize=8)
         # (c) the drop test's estimation errors, where the curves of (b) overlap
         d = data["drop"]
-        lo, hi = WINDOWS_S["drop"]
+        lo, hi = START_S, WINDOWS_S["drop"][1]
         sel = (d["t"] >= lo) & (d["t"] <= hi)
         errors = {key: d[key][sel] - d["truth"][sel] for key in ESTIMATES}
         for key, label, style in LINES:
@@ -83,7 +85,8 @@ def estimate_figure(params: Params, out_dir: str | Path, *, stem: str = "estimat
         axes[2].set_xlim(lo, hi)
         axes[2].set_ylim(-lim, lim)
         axes[2].set_ylabel(r"error [rad/s]")
-        axes[2].set_title("(c) drop test: estimate minus truth (lines as in the legend)", fontsize=8)
+        axes[2].set_title(f"(c) drop test after the filters' start (t > {START_S:g} s): estimate minus truth",
+                          fontsize=7.5)
         for ax in axes:
             ax.set_xlabel("Time [s]")
         handles, labels = axes[0].get_legend_handles_labels()
