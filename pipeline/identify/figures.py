@@ -22,7 +22,7 @@ from pipeline.errors import UserError
 from pipeline.identify.drop_model import free_response, scaled_plant
 from pipeline.identify.recording import Recording, read_drop, read_step
 from pipeline.model.motor import step_response
-from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
+from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, legend_above, paper_style, save
 
 # Paper Fig. 2 caption: "--- numerical result, — experimental result". The recording is drawn
 # wide and light so that the dashed model stays visible on top of it.
@@ -79,12 +79,11 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
         with paper_style():
             fig, (ax, axr) = plt.subplots(2, 1, figsize=(COLUMN_WIDTH_IN, 3.0), sharex=True,
                                           gridspec_kw={"height_ratios": [3, 1.2], "hspace": 0.08})
-            ax.plot(t_rel[shown], np.degrees(y[shown]), label=f"recorded ({_kind(rec)})", **RECORDED)
-            ax.plot(t_rel[shown], np.degrees(model[shown]), label="identified model", **MODEL)
+            ax.plot(t_rel[shown], np.degrees(y[shown]), label=f"{rec.path.stem}, recorded ({_kind(rec)})", **RECORDED)
+            ax.plot(t_rel[shown], np.degrees(model[shown]), label=f"identified model: $C_v$ = {fit['Cv']:.3g} N m s/rad, "
+                    f"$C_c$ = {fit['Cc']:.3g} N m ({fit['wheels']} wheels)", **MODEL)
             ax.set_ylabel(r"$\theta$ [deg]")
-            ax.legend(loc="upper right")
-            ax.set_title(f"{rec.path.stem}: $C_v$ = {fit['Cv']:.3g} N m s/rad, $C_c$ = {fit['Cc']:.3g} N m "
-                         f"({fit['wheels']} wheels)", fontsize=6.5)
+            legend_above(ax, ncol=1)     # above the axes: a decaying swing fills every corner of them
             axr.plot(t_rel[used], np.degrees(y[used] - model[used]), **RESIDUAL)
             axr.set_ylabel("residual [deg]")
             axr.set_xlabel("Time after release [s]")
@@ -123,15 +122,14 @@ def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
             model = _step_model(fit, st, t)
             ax.plot(t, w, label=f"recorded ({_kind(rec)})" if k == 0 else None, **RECORDED)
             name = fit.get("model", "first")
-            ax.plot(t, model, label=("first-order fit" if name == "first" else f"{name} fit") if k == 0 else None,
-                    **MODEL)
+            what = "first-order fit" if name == "first" else f"{name} fit"
+            ax.plot(t, model, label=f"{what}, wheel {fit['wheel']}: K = {fit['K']:.4g} rad/(V s), "
+                    f"$\\tau$ = {fit['tau']:.3g} s" if k == 0 else None, **MODEL)
             ax.annotate(f"{st['v_after_V']:.2f} V", (t[-1], model[-1]), xytext=(-2, -4), textcoords="offset points",
                         fontsize=6, ha="right", va="top")
             axr.plot(t, w - model, **RESIDUAL)
         ax.set_ylabel(r"$\dot\beta$ [rad/s]" if fit["wheel"] == 2 else r"$\dot\alpha$ [rad/s]")
-        ax.legend(loc="lower right")
-        ax.set_title(f"wheel {fit['wheel']}: K = {fit['K']:.4g} rad/(V s), "
-                     f"$\\tau$ = {fit['tau']:.3g} s", fontsize=7)
+        legend_above(ax, ncol=1)
         axr.set_ylabel("residual [rad/s]")
         axr.set_xlabel("Time [s]")
         label_source(axr, "; ".join(_source(r) for r in recordings))
