@@ -12,19 +12,21 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -41,7 +43,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -72,19 +75,21 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -101,7 +106,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -136,19 +142,21 @@ stages:
       - data/raw/pipeline/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calibrate.py
@@ -165,7 +173,8 @@ stages:
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -187,18 +196,19 @@ stages:
       - data/processed/drop/drop.csv
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -228,18 +238,19 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -268,18 +279,19 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -311,22 +323,24 @@ stages:
       - data/processed/drop/drop.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -352,22 +366,24 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -404,19 +420,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/metrics.py
@@ -463,19 +481,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/metrics.py
@@ -517,19 +537,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -538,10 +560,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -567,19 +589,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -588,10 +612,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -622,19 +646,21 @@ stages:
       - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -643,10 +669,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -677,19 +703,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -698,10 +726,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -727,6 +755,73 @@ stages:
     outs:
       - data/processed/sim/tuned
 
+  simulate_rig_norest:   # the rig's sensing: the tuned gains and estimator with the rest mode off (the tune had it on)
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --sensing adc
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --set control.rest.enabled=false --out-dir data/processed/sim/norest
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/model/__init__.py
+      - pipeline/model/fit_overrides.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/precision.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/fit_provenance.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified_model.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - sim
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+    outs:
+      - data/processed/sim/norest
+
   # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
   # measured angle at the control rate by the trials' own metric code (pipeline/sim/measured_trials.py)
   simulate_as_trial_published:
@@ -739,19 +834,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -760,10 +857,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -797,19 +894,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -818,10 +917,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -850,6 +949,136 @@ stages:
       - data/processed/sim_as_trial/tuned:
           cache: false
 
+  simulate_as_trial_paper:   # the paper's gains with the tuned estimator (sim/paper), scored as the trials
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_paper.yaml
+      --out-dir data/processed/sim_as_trial/paper
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pid_paper.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/model/__init__.py
+      - pipeline/model/fit_overrides.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/precision.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/fit_provenance.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified_model.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control
+      - sim
+      - estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/sim_as_trial/paper:
+          cache: false
+
+  simulate_as_trial_norest:   # sim_as_trial/tuned with the rest mode off
+    cmd: >-
+      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
+      --set control.rest.enabled=false --out-dir data/processed/sim_as_trial/norest
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/model/__init__.py
+      - pipeline/model/fit_overrides.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/precision.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/fit_provenance.py
+      - pipeline/stages/simulate.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/identified_model.py
+      - pipeline/tune/robust.py
+      - pipeline/tune/search.py
+      - pipeline/tune/settle.py
+      - pipeline/yamlio.py
+    params:
+      - plant
+      - friction
+      - motor
+      - sensor
+      - sim
+      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
+      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
+      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
+      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - rig.trial
+      - virtual_rig.operator
+    outs:
+      - data/processed/sim_as_trial/norest:
+          cache: false
+
   # the retuned laws on the previous fit's model (params.yaml report.previous_fit): the report's
   # re-fit section sets their indices beside the new model's (sim/tuned)
   simulate_previous_fit:
@@ -867,19 +1096,21 @@ stages:
       - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -888,10 +1119,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -932,26 +1163,25 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -959,14 +1189,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1021,26 +1253,25 @@ stages:
       - data/processed/tune/${item.law}_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1048,14 +1279,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1096,6 +1329,191 @@ stages:
       - data/processed/trial/tuned_${item.law}.json:
           cache: false
 
+  trial_norest:   # trial_tuned with the rest mode off: what the rest mode alone buys on the rig
+    matrix:
+      law: [smc, pd, pid]
+    cmd: >-
+      rwp trial --controller ${item.law} --label norest --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_tuned.yaml
+      --raw-dir data/raw/pipeline/trial/norest_${item.law}
+      --processed-dir data/processed/trial/norest_${item.law}
+      --set control.rest.enabled=false --out data/processed/trial/norest_${item.law}.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/${item.law}_tuned.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/model/__init__.py
+      - pipeline/model/fit_overrides.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/precision.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/rig_port.py
+      - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
+      - pipeline/yamlio.py
+    params:
+      - rig.port
+      - rig.engine
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.pid.feedforward   # the tuned file sets the law's gains and estimator
+      - control.pid.integ_max
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - sim.dt
+      - sim.settle_band_deg
+      - sim.recovery_s
+    outs:
+      - data/raw/pipeline/trial/norest_${item.law}
+      - data/processed/trial/norest_${item.law}
+      - data/processed/trial/norest_${item.law}.json:
+          cache: false
+
+  trial_paper:   # the paper's gains with the tuned estimator (the paper-mode tune): what the estimator alone buys on the rig
+    matrix:
+      law: [smc, pd, pid]
+    cmd: >-
+      rwp trial --controller ${item.law} --label paper --repeats 3 --no-progress
+      --friction data/processed/friction.json --motor data/processed/motor.json
+      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_paper.yaml
+      --raw-dir data/raw/pipeline/trial/paper_${item.law}
+      --processed-dir data/processed/trial/paper_${item.law}
+      --out data/processed/trial/paper_${item.law}.json
+    deps:
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/${item.law}_paper.yaml
+      - pipeline/__init__.py
+      - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
+      - pipeline/cli.py
+      - pipeline/control
+      - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
+      - pipeline/model/__init__.py
+      - pipeline/model/fit_overrides.py
+      - pipeline/model/linear.py
+      - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
+      - pipeline/precision.py
+      - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/liveplot.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/metrics.py
+      - pipeline/stages/__init__.py
+      - pipeline/stages/common.py
+      - pipeline/stages/rig_port.py
+      - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
+      - pipeline/yamlio.py
+    params:
+      - rig.port
+      - rig.engine
+      - rig.speed
+      - rig.seed
+      - rig.trial
+      - virtual_rig
+      - plant
+      - friction
+      - motor
+      - sensor
+      - control.rate_hz
+      - control.thdd
+      - control.fd_cutoff_hz
+      - control.allocation
+      - control.weight
+      - control.voltage_law
+      - control.${item.law}       # the paper's gains (the paper-mode file sets the estimator, the SMC's delta)
+      - control.rest
+      - estimate.deadzone
+      - estimate.friction_in_prediction
+      - estimate.law_uses_estimate
+      - sim.dt
+      - sim.settle_band_deg
+      - sim.recovery_s
+    outs:
+      - data/raw/pipeline/trial/paper_${item.law}
+      - data/processed/trial/paper_${item.law}
+      - data/processed/trial/paper_${item.law}.json:
+          cache: false
+
   # ---- ours, not the paper's: the identified plant exported, and an LQR law designed on it ---
   # (docs/model.md section 12): the plant as a python-control module, A B C D (JSON, .mat), the design
   export:
@@ -1109,14 +1527,15 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
+      - pipeline/precision.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/export.py
@@ -1145,19 +1564,21 @@ stages:
       - data/processed/motor.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1166,10 +1587,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1195,19 +1616,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1216,10 +1639,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1246,19 +1669,21 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1267,10 +1692,10 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/identified.py
+      - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
-      - pipeline/tune/identified.py
+      - pipeline/tune/identified_model.py
       - pipeline/tune/robust.py
       - pipeline/tune/search.py
       - pipeline/tune/settle.py
@@ -1302,26 +1727,25 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
       - pipeline/rig/ingest.py
       - pipeline/rig/link.py
       - pipeline/rig/liveplot.py
@@ -1329,14 +1753,16 @@ stages:
       - pipeline/rig/protocol.py
       - pipeline/rig/rawfile.py
       - pipeline/rig/readout.py
-      - pipeline/rig/trial.py
+      - pipeline/rig/trial_metrics.py
+      - pipeline/rig/trial_summary.py
       - pipeline/sim/__init__.py
       - pipeline/sim/metrics.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig.py
+      - pipeline/stages/rig_port.py
       - pipeline/stages/trial.py
+      - pipeline/tune/__init__.py
+      - pipeline/tune/tuned_file.py
       - pipeline/vrig/__init__.py
       - pipeline/vrig/bench.py
       - pipeline/vrig/pty.py
@@ -1388,17 +1814,19 @@ stages:
       - benchmarks/firmware_timing.py
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/precision.py
       - pipeline/rig/__init__.py
       - pipeline/rig/calrecord.py
       - pipeline/rig/capture.py
@@ -1432,14 +1860,15 @@ stages:
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
       - pipeline/model/evidence.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
+      - pipeline/precision.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/model.py
@@ -1477,18 +1906,19 @@ stages:
       - data/processed/trial/tuned_smc
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1514,18 +1944,19 @@ stages:
       - data/processed/estimator.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1561,22 +1992,24 @@ stages:
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
       - pipeline/estimate/loop.py
       - pipeline/estimate/models.py
       - pipeline/identify
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
@@ -1609,7 +2042,10 @@ stages:
       - data/processed/sim/published
       - data/processed/sim/paper
       - data/processed/sim/tuned
+      - data/processed/sim/norest
       - data/processed/sim_as_trial/published
+      - data/processed/sim_as_trial/paper
+      - data/processed/sim_as_trial/norest
       - data/processed/sim_as_trial/tuned
       - data/processed/trial/published_smc.json
       - data/processed/trial/published_pd.json
@@ -1623,6 +2059,18 @@ stages:
       - data/processed/trial/tuned_smc
       - data/processed/trial/tuned_pd
       - data/processed/trial/tuned_pid
+      - data/processed/trial/norest_smc.json
+      - data/processed/trial/norest_pd.json
+      - data/processed/trial/norest_pid.json
+      - data/processed/trial/norest_smc
+      - data/processed/trial/norest_pd
+      - data/processed/trial/norest_pid
+      - data/processed/trial/paper_smc.json
+      - data/processed/trial/paper_pd.json
+      - data/processed/trial/paper_pid.json
+      - data/processed/trial/paper_smc
+      - data/processed/trial/paper_pd
+      - data/processed/trial/paper_pid
       - data/processed/tune/pd_tuned.yaml
       - data/processed/tune/smc_tuned.yaml
       - data/processed/tune/pid_tuned.yaml
@@ -1649,13 +2097,14 @@ stages:
       - data/processed/lqr/trial_lqr.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
+      - pipeline/atomic_files.py
       - pipeline/cli.py
       - pipeline/errors.py
-      - pipeline/io.py
       - pipeline/model/__init__.py
-      - pipeline/model/identified.py
+      - pipeline/model/fit_overrides.py
       - pipeline/model/params.py
       - pipeline/plotstyle.py
+      - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/report
       - pipeline/stages/__init__.py
@@ -1665,7 +2114,7 @@ stages:
       - report           # report.previous_fit
     # git-tracked, so the repository shows the report. persist: DVC would otherwise delete these
     # before `rwp report` runs, and an interrupted repro would leave no report; rwp report writes
-    # them as one set (all new, or all as they were, pipeline.io.output_set)
+    # them as one set (all new, or all as they were, pipeline.atomic_files.output_set)
     outs:
       - reports/tables:
           cache: false

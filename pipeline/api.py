@@ -19,6 +19,7 @@ Every capture is written as the CLI writes it (``data/raw/<kind>/``, then ingest
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import html
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
@@ -144,12 +145,12 @@ class Rig:
 
     def __enter__(self) -> Rig:
         from pipeline.rig.link import RigLink
-        from pipeline.stages.rig import open_rig, rig_watch
+        from pipeline.stages.rig_port import open_rig, rig_watch
 
         stack = contextlib.ExitStack()
         try:
             ser, source, server = stack.enter_context(
-                open_rig(self.port, self.params.to_file_dict(), speed=self.speed, seed=self.seed, engine=self.engine))
+                open_rig(self.port, self.params, speed=self.speed, seed=self.seed, engine=self.engine))
             self._link, self._source, self._watch = RigLink(ser), source, rig_watch(server, self.speed)
             self.hello = self._link.handshake()
         except BaseException:
@@ -228,16 +229,22 @@ MOTOR_KEYS = (("K", "rad/(V s)"), ("tau", "s"), ("dead_time", "s"), ("Kt", "N m/
 
 
 class Fit(Mapping):
-    """A fit's result: the mapping ``rwp fit`` writes as JSON (``fit["Cv"]``, ``fit["verdict"]``,
-    every key of the file), the recordings it was fitted to, ``.summary()``, ``.plot()`` and a table
-    in Jupyter. ``.write(path)`` writes the same file the command line writes, for
-    ``rwp simulate --friction/--motor`` and the pipeline's stages."""
+    """A fit's result: ``.result``, the typed fit the command line writes
+    (:class:`~pipeline.identify.fit_results.FrictionFit` or ``MotorFit``), also read as the file's
+    mapping (``fit["Cv"]``, ``fit["verdict"]``, every key of the file); the recordings it was
+    fitted to; ``.summary()``, ``.plot()`` and a table in Jupyter. ``.write(path)`` writes the
+    file ``rwp fit`` writes, for ``rwp simulate --friction/--motor`` and the pipeline's stages."""
 
-    def __init__(self, kind: str, result: Mapping[str, Any], recordings: list[Recording]) -> None:
-        from pipeline.io import rounded
+    def __init__(self, kind: str, result: Any, recordings: list[Recording]) -> None:
+        from pipeline.identify.fit_results import FrictionFit, MotorFit
+        from pipeline.precision import rounded
 
+        cls = FrictionFit if kind == "friction" else MotorFit
+        doc = result.to_dict() if hasattr(result, "to_dict") else dict(result)
         # at the written precision: the fit in hand and its file give the same model, to the bit
-        self.kind, self._result, self.recordings = kind, rounded(dict(result)), recordings
+        self.kind, self.recordings = kind, recordings
+        self.result = cls.from_dict(rounded(doc)) if hasattr(result, "to_dict") else None
+        self._result = self.result.to_dict() if self.result is not None else rounded(doc)
 
     def __getitem__(self, key: str) -> Any:
         return self._result[key]
@@ -291,7 +298,7 @@ class Fit(Mapping):
 
     def write(self, path: PathLike) -> Path:
         """The fit's JSON at ``path`` (atomically, at the project's written precision)."""
-        from pipeline.io import write_json
+        from pipeline.atomic_files import write_json
 
         write_json(path, self._result)
         return Path(path)
@@ -316,13 +323,12 @@ def fit_friction(drops: Sequence[RecordingLike] | RecordingLike, params: PathLik
     function ``rwp fit friction`` calls, with ``identify.friction`` of ``params``."""
     from pipeline.identify.config import load_identify
     from pipeline.identify.friction import fit_friction as fit
-    from pipeline.identify.recording import read_drop
+    from pipeline.identify.fit_recordings import read_drop
 
     p = load_params(params)
     recs = _recordings(drops, read_drop)
     out = fit(recs, p, load_identify(p).friction, model=model)
-    out["parameters"] = {"from": "pipeline.api", "params": str(params) if not isinstance(params, Params) else "Params"}
-    return Fit("friction", out, recs)
+    return Fit("friction", dataclasses.replace(out, parameters=_provenance(params)), recs)
 
 
 def fit_motor(steps: Sequence[RecordingLike] | RecordingLike, wheel: int | None = None,
@@ -331,21 +337,27 @@ def fit_motor(steps: Sequence[RecordingLike] | RecordingLike, wheel: int | None 
     ``rwp fit motor`` calls. ``wheel`` defaults to the recordings' sidecars."""
     from pipeline.identify.config import load_identify
     from pipeline.identify.motor_fit import fit_motor as fit
-    from pipeline.identify.recording import read_step, step_wheel
+    from pipeline.identify.fit_recordings import read_step, step_wheel
 
     p = load_params(params)
     recs = _recordings(steps, read_step)
     settings = load_identify(p)
     ra = ra_measured if ra_measured is not None else (settings.ra_measured or None)
     out = fit(recs, p, step_wheel(recs, wheel), ra_measured=ra, settings=settings.motor)
-    out["parameters"] = {"from": "pipeline.api", "params": str(params) if not isinstance(params, Params) else "Params"}
-    return Fit("motor", out, recs)
+    return Fit("motor", dataclasses.replace(out, parameters=_provenance(params)), recs)
+
+
+def _provenance(params: PathLike | Params | None) -> dict[str, Any]:
+    from pipeline.atomic_files import library_versions
+
+    where = "a Params object" if isinstance(params, Params) else str(params or "the packaged defaults")
+    return {"from": "pipeline.api", "params": where, "libraries": library_versions()}
 
 
 def identified(params: PathLike | Params | None = "params.yaml", friction: Fit | PathLike | None = None,
                motor: Fit | PathLike | None = None, **overrides: Any) -> Params:
     """``params`` with the fits' values applied (as ``--friction`` and ``--motor`` apply them)."""
-    from pipeline.model.identified import identified_overrides, read_fit
+    from pipeline.model.fit_overrides import identified_overrides, read_fit
     from pipeline.model.params import with_values
 
     p = load_params(params, **overrides)

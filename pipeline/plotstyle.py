@@ -223,12 +223,12 @@ def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[
 def save(fig: "plt.Figure", stem: Path) -> list[Path]:
     """Save ``stem.png`` and ``stem.pdf`` (atomically, via temp names) and close the figure.
 
-    The figure is audited first (:func:`audit`): data off its axes or under an
-    inset are warned about (``FigureDataWarning``, an error in the tests).
+    The figure is audited first (:func:`audit`): data off its axes, or under an
+    inset or a legend, are warned about (``FigureDataWarning``, an error in the tests).
     """
     import warnings
 
-    from pipeline.io import atomic_path
+    from pipeline.atomic_files import atomic_path
 
     stem = Path(stem)
     for problem in audit(fig):

@@ -14,6 +14,7 @@ from pathlib import Path
 import pytest
 
 from pipeline.errors import UserError
+from pipeline.model.params import params_from_dict
 from pipeline.vrig.serve import firmware_ignores
 
 REPO = Path(__file__).resolve().parents[1]
@@ -43,10 +44,10 @@ def test_firmware_ignores_the_identified_model_but_not_what_a_trial_frame_carrie
                   "control": {"smc": {"eta": 2.5}, "lqr": {"q_theta": 500.0}, "weight": 0.3},
                   "estimate": {"accel_psd": 0.02}, "rig": {"engine": "firmware"}}
     identified = {**gains_only, "friction": {"Cv": 0.0060, "Cc": 0.0085}, "motor": {"Ra": 2.5}}
-    assert firmware_ignores(data, None) == []
-    assert firmware_ignores(data, gains_only) == []          # gains (the LQR's from its weights), weight,
+    assert firmware_ignores(params_from_dict(data), None) == []
+    assert firmware_ignores(params_from_dict(data), params_from_dict(gains_only)) == []          # gains (the LQR's from its weights), weight,
     #                                                          estimator: in every TRIAL
-    assert firmware_ignores(data, identified) == ["friction.Cv", "motor.Ra"]
+    assert firmware_ignores(params_from_dict(data), params_from_dict(identified)) == ["friction.Cv", "motor.Ra"]
 
 
 def test_trial_on_the_firmware_engine_refuses_an_identified_model_in_one_line(tmp_path, monkeypatch, capsys):
@@ -73,7 +74,7 @@ def test_bench_source_says_which_virtual_rig_served_the_port():
     from pipeline.vrig.serve import start_bench
 
     data = read_yaml(REPO / "params.yaml")
-    with start_bench(data, engine="python", speed=0, seed=3) as server:
+    with start_bench(params_from_dict(data), engine="python", speed=0, seed=3) as server:
         assert server.source["kind"] == "virtual_rig" and server.source["seed"] == 3
         assert server.rig_id.startswith("VRIG")
 
@@ -124,3 +125,39 @@ def test_the_firmware_engine_finds_a_checkouts_build_from_any_install(tmp_path, 
     text = str(err.value)
     assert str(tmp_path / "elsewhere" / "sim" / "rwp_sim") in text and "RWP_FIRMWARE_BUILD" in text
     assert "make -C firmware sim" in text and "rig.engine=python" in text
+
+
+def test_the_engines_are_the_schemas_in_the_bench_and_the_command_line():
+    import argparse
+    import importlib
+    import typing
+
+    from pipeline import cli
+    from pipeline.model.params import ENGINES, Rig
+    from pipeline.vrig import serve
+
+    assert typing.get_args(Rig.__pydantic_fields__["engine"].annotation) == ENGINES == serve.ENGINES
+    sub = argparse.ArgumentParser().add_subparsers()
+    importlib.import_module(cli.COMMANDS["rig"][0]).register(sub)   # the module of `rwp rig`
+    rig = next(a for a in sub.choices["rig"]._actions if isinstance(a, argparse._SubParsersAction))
+    for what in ("sim", "calibrate", "check"):
+        parser = rig.choices[what]
+        assert tuple(next(a.choices for a in parser._actions if a.dest == "engine")) == ENGINES, what
+
+
+def test_the_virtual_rigs_built_in_calibration_is_the_schemas_in_float32():
+    import numpy as np
+
+    from pipeline.model.params import Params, load_params
+    from pipeline.vrig.python_firmware import RigConfig
+    from tests.conftest import ROOT
+
+    nominal = RigConfig()
+    p = Params()
+    assert nominal == RigConfig.from_params(p, p.virtual_rig.rig_id)
+    assert nominal.rad_per_count == float(np.float32(p.sensor.rad_per_count)) != p.sensor.rad_per_count
+    other = load_params(ROOT / "params.yaml", ["sensor.pot_turns=10.0", "sensor.adc_bits=12", "control.rate_hz=250.0"])
+    cfg = RigConfig.from_params(other, "VRIG-02")
+    assert (cfg.rate_hz, cfg.adc_bits, cfg.rad_per_count) == (250, 12, float(np.float32(2 * np.pi * 10 / 4096)))
+    with pytest.raises(UserError, match="whole number of Hz"):
+        RigConfig.from_params(load_params(ROOT / "params.yaml", ["control.rate_hz=333.5"]), "VRIG-02")

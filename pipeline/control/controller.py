@@ -9,7 +9,9 @@ plant while the controller keeps its model, as on the rig.
 
 from __future__ import annotations
 
+import dataclasses
 import math
+from typing import Protocol, Sequence
 
 import numpy as np
 
@@ -18,7 +20,7 @@ from pipeline.control.allocation import CODES as ALLOC_CODES
 from pipeline.control.allocation import allocate
 from pipeline.control.laws import friction_hat, lqr_law, pid_integrate, pid_law, pd_law, smc_law, smc_sigma
 from pipeline.control.voltage import torque_to_volts, volts_to_pwm
-from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Params
+from pipeline.model.params import CONTROLLERS, THDD_SOURCES, Control, Params, Rest
 from pipeline.errors import UserError
 
 # Controller vector layout.
@@ -54,29 +56,49 @@ S_INTEG, S_THM_PREV, S_THD_LP, S_THD_PREV, S_X0, S_X1, S_X2, S_W, S_REST, S_REST
 NCS = 12
 
 
-GAIN_NAMES = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
-              "pid": ("kp", "ki", "kd", "feedforward"), "lqr": ("k_theta", "k_theta_dot")}
+# The gain slots g0..g3 of each law: the one declaration of their order. The controller vector
+# (GAIN0..GAIN3), the TRIAL command (firmware/PROTOCOL.md "Gains by law"), the Python firmware and
+# the C firmware (through generated_params.h's GEN_GAIN_<LAW>_<NAME>, pipeline/rig/firmware_header.py)
+# all read it. The names are the fields of control.<law> (the LQR's: its design, control/lqr.py).
+GAIN_SLOTS: dict[str, tuple[str, ...]] = {"pd": ("kp", "kd"), "smc": ("eta", "gamma", "delta"),
+                                          "pid": ("kp", "ki", "kd", "feedforward"),
+                                          "lqr": ("k_theta", "k_theta_dot")}
+N_GAIN_SLOTS = GAIN3 - GAIN0 + 1   # what a TRIAL carries, unused slots 0
 
 
 def named_gains(params: Params, law: str) -> dict[str, float]:
     """The law's gains by name (the used slots of :func:`gains_of`)."""
-    return dict(zip(GAIN_NAMES[law], gains_of(params, law)))
+    return dict(zip(GAIN_SLOTS[law], gains_of(params, law)))
 
 
 def gains_of(params: Params, law: str) -> tuple[float, float, float, float]:
-    """The four gain slots of ``law`` (same order as the protocol's TRIAL command)."""
-    c = params.control
-    if law == "pd":
-        return c.pd.kp, c.pd.kd, 0.0, 0.0
-    if law == "smc":
-        return c.smc.eta, c.smc.gamma, c.smc.delta, 0.0
-    if law == "pid":
-        return c.pid.kp, c.pid.ki, c.pid.kd, float(c.pid.feedforward)
+    """The four gain slots of ``law`` in :data:`GAIN_SLOTS` order (the protocol's TRIAL command)."""
     if law == "lqr":   # designed from control.lqr's weights on the linearisation of these params
         from pipeline.control.lqr import design
 
-        return (*design(params).gains, 0.0, 0.0)
-    raise UserError(f"unknown controller {law!r}: choose one of {', '.join(CONTROLLERS)}")
+        used = tuple(design(params).gains)
+    elif law in GAIN_SLOTS:
+        section = getattr(params.control, law)
+        used = tuple(float(getattr(section, name)) for name in GAIN_SLOTS[law])
+    else:
+        raise UserError(f"unknown controller {law!r}: choose one of {', '.join(CONTROLLERS)}")
+    g0, g1, g2, g3 = used + (0.0,) * (N_GAIN_SLOTS - len(used))
+    return g0, g1, g2, g3
+
+
+def with_slot_gains(control: Control, law: str, slots: tuple[float, ...]) -> Control:
+    """``control`` with ``law``'s gains read from its slots (the inverse of :func:`gains_of`).
+
+    The schema checks them (a ``kp <= 0`` raises its ``ValueError``); a true/false gain
+    (the PID's feed-forward) is true for any non-zero slot. The LQR's gains are its design's,
+    not a section's: ``control`` comes back as it is and the caller sets the slots.
+    """
+    if law == "lqr":
+        return control
+    section = getattr(control, law)
+    values = {name: (bool(v) if isinstance(getattr(section, name), bool) else v)
+              for name, v in zip(GAIN_SLOTS[law], slots)}
+    return dataclasses.replace(control, **{law: dataclasses.replace(section, **values)})
 
 
 def effective_kd(params: Params, law: str) -> float:
@@ -108,7 +130,7 @@ def rate_limit_message(params: Params, law: str) -> str | None:
     if kd <= 0:
         return None
     ts_max = 2 * params.plant.I_eq / kd
-    ts = 1.0 / params.control.rate_hz
+    ts = params.control.period_s
     if ts >= ts_max:
         return (f"control.rate_hz = {params.control.rate_hz:g}: the sampled {law.upper()} is unstable "
                 f"(period {ts * 1e3:.3g} ms >= 2 I_eq / kd = {ts_max * 1e3:.3g} ms); "
@@ -116,13 +138,22 @@ def rate_limit_message(params: Params, law: str) -> str | None:
     return None
 
 
-def control_vector(params: Params, law: str | None, *, kalman: dict | None = None) -> np.ndarray:
+class LoopGains(Protocol):
+    """What the loop reads of a fixed-gain estimator (:class:`pipeline.estimate.gains.EstimatorGains`)."""
+
+    F: Sequence[Sequence[float]]
+    B: Sequence[float]
+    K: Sequence[float]
+    deadzone_rad: float
+    law_uses_estimate: bool
+    friction: Sequence[float]
+
+
+def control_vector(params: Params, law: str | None, *, kalman: LoopGains | None = None) -> np.ndarray:
     """Pack the controller's parameters; ``law=None`` leaves the motors off (drop test).
 
-    ``kalman`` (``F`` 3x3, ``B`` 3, ``K`` 3, optional ``deadzone_rad`` and
-    ``law_uses_estimate``) supplies a fixed-gain estimator for
-    ``control.estimator = kalman`` or ``kalman_model``
-    (:func:`pipeline.estimate.loop.fixed_gains`).
+    ``kalman`` supplies a fixed-gain estimator for ``control.estimator = kalman`` or
+    ``kalman_model`` (:func:`pipeline.estimate.loop.fixed_gains`).
     """
     pl, fr, mo, se, co, sim = (params.plant, params.friction, params.motor, params.sensor,
                                params.control, params.sim)
@@ -133,7 +164,7 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[INTEG_MAX] = co.pid.integ_max
     c[G_HAT], c[IEQ_HAT], c[CV_HAT], c[CC_HAT], c[CQ_HAT] = pl.G, pl.I_eq, fr.Cv, fr.Cc, fr.Cq
     c[J1_HAT], c[J2_HAT] = pl.J1, pl.J2
-    c[C1], c[C2] = (pl.J1, pl.J2) if sim.model == "lagrange" else (pl.Io1, pl.Io2)
+    c[C1], c[C2] = pl.wheel_inertias(sim.model)
     c[RAKT1] = c[RAKT2] = mo.Ra / mo.Kt
     c[KV1_HAT] = c[KV2_HAT] = mo.Kv
     c[VLAW] = 1.0 if co.voltage_law == "full" else 0.0
@@ -142,32 +173,40 @@ def control_vector(params: Params, law: str | None, *, kalman: dict | None = Non
     c[THDD_SRC] = THDD_CODES[co.thdd]
     c[SENSING] = 1.0 if sim.sensing == "adc" else 0.0
     c[RATE_SRC] = RATE_CODES[co.estimator]
-    ts = 1.0 / co.rate_hz
+    ts = co.period_s
     n_sub = ts / sim.dt
     if abs(n_sub - round(n_sub)) > 1e-9 * n_sub or round(n_sub) < 1:
         raise UserError(f"control.rate_hz = {co.rate_hz:g}: the control period {ts * 1e3:.6g} ms "
                         f"must be a whole number of sim.dt = {sim.dt * 1e3:g} ms steps")
     c[N_SUB], c[TS] = round(n_sub), ts
-    c[LP_A] = 1.0 if co.fd_cutoff_hz <= 0 else 1.0 - math.exp(-2 * math.pi * co.fd_cutoff_hz * ts)
+    c[LP_A] = co.fd_lowpass_a
     c[Q_CAL], c[C0_CAL] = se.rad_per_count, se.upright_counts
     rest = co.rest
     c[REST_ON] = 1.0 if rest.enabled and sim.sensing == "adc" else 0.0
-    c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * se.rad_per_count, REST_FAR_COUNTS * se.rad_per_count
+    scale_rest_zone(c, rest, se.rad_per_count)
     c[REST_ENTER], c[REST_EXIT], c[REST_RATE] = rest.enter_periods, rest.exit_periods, rest.max_rate
-    c[REST_OFFSET] = rest.max_offset_counts * se.rad_per_count
     c[REST_BLOCK], c[REST_FLICKER] = rest.flicker_periods, rest.flicker_max
     if kalman is not None:
-        c[KF_F:KF_F + 9] = np.asarray(kalman["F"], float).ravel()
-        c[KF_B:KF_B + 3] = np.asarray(kalman.get("B", np.zeros(3)), float).ravel()
-        c[KF_K:KF_K + 3] = np.asarray(kalman["K"], float).ravel()
-        c[KF_THETA] = float(bool(kalman.get("law_uses_estimate", False)))
-        c[KF_DZ] = float(kalman.get("deadzone_rad", 0.0))
-        fric = [float(f) for f in kalman.get("friction", (0.0, 0.0))]
-        c[KF_CV], c[KF_CC] = fric[0], fric[1]
-        c[KF_CQ] = fric[2] if len(fric) > 2 else 0.0  # gains written before the drag term have two
+        c[KF_F:KF_F + 9] = np.asarray(kalman.F, float).ravel()
+        c[KF_B:KF_B + 3] = np.asarray(kalman.B, float).ravel()
+        c[KF_K:KF_K + 3] = np.asarray(kalman.K, float).ravel()
+        c[KF_THETA] = float(bool(kalman.law_uses_estimate))
+        c[KF_DZ] = float(kalman.deadzone_rad)
+        c[KF_CV], c[KF_CC], c[KF_CQ] = (float(f) for f in kalman.friction)
     elif co.estimator != "fd" and sim.sensing == "adc":
         raise UserError(f"control.estimator = {co.estimator} needs the estimator's gains")
     return c
+
+
+def scale_rest_zone(c: np.ndarray, rest: Rest, rad_per_count: float) -> None:
+    """Set the rest zone's half-widths in ``c`` [rad] for a calibration of ``rad_per_count`` [rad/count].
+
+    The upright code, two codes away and the law's largest offset from the code's centre, in
+    counts (``REST_HALF_COUNTS``, ``REST_FAR_COUNTS``, ``rest.max_offset_counts``) times the
+    calibration: the design model's, or the rig's in force (the firmware's ``ctrl_rest_scale``).
+    """
+    c[REST_HALF], c[REST_FAR] = REST_HALF_COUNTS * rad_per_count, REST_FAR_COUNTS * rad_per_count
+    c[REST_OFFSET] = rest.max_offset_counts * rad_per_count
 
 
 @kernel

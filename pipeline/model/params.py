@@ -36,7 +36,8 @@ SENSINGS = ("ideal", "adc")
 THDD_SOURCES = ("model", "estimate", "zero")
 ESTIMATORS = ("fd", "kalman", "kalman_model")
 VOLTAGE_LAWS = ("firmware", "full")
-ENGINES = ("python", "firmware")
+Engine = Literal["python", "firmware"]     # the virtual rig's firmware: the Python model or the compiled one
+ENGINES: tuple[str, ...] = get_args(Engine)
 
 # field types: strict (a string is never a number, a bool never an integer), finite
 Num = Annotated[float, Strict()]
@@ -113,6 +114,30 @@ class Plant:
         """Gravity torque amplitude ``(m1 - m2) g l / 2`` [N m]."""
         return (self.m1 - self.m2) * self.g * self.l / 2
 
+    def wheel_inertias(self, model: str) -> tuple[float, float]:
+        """``(c1, c2)``: what eq. 1 multiplies the wheels' accelerations by [kg m^2].
+
+        ``(J1, J2)`` in the ``lagrange`` model, ``(Io1, Io2)`` in the ``paper`` reading
+        (eq. 1 as printed; docs/model.md section 2.2).
+        """
+        if model == "lagrange":
+            return self.J1, self.J2
+        if model == "paper":
+            return self.Io1, self.Io2
+        raise ValueError(f"unknown model {model!r}")
+
+    def rod_constants(self, model: str) -> tuple[float, float, float]:
+        """``(I_rod, k1, k2)`` of ``I_rod thdd = G sin - T_fr - k1 T1 - k2 T2`` (docs/model.md section 2.3).
+
+        ``(I_arm, 1, 1)`` in the ``lagrange`` model, ``(m_p l^2/12, Io1/J1, Io2/J2)`` in the
+        ``paper`` reading.
+        """
+        if model == "lagrange":
+            return self.I_arm, 1.0, 1.0
+        if model == "paper":
+            return self.mp * self.l**2 / 12, self.Io1 / self.J1, self.Io2 / self.J2
+        raise ValueError(f"unknown model {model!r}")
+
 
 @section
 class Friction:
@@ -165,8 +190,16 @@ class Sensor:
 
     @property
     def rad_per_count(self) -> float:
-        """ADC step in rod angle [rad]: the pot's travel over the ADC's codes."""
-        return 2 * math.pi * self.pot_turns / 2**self.adc_bits
+        """ADC step in rod angle [rad]: the pot's travel over the ADC's codes (:func:`pot_rad_per_count`)."""
+        return pot_rad_per_count(self.pot_turns, self.adc_bits)
+
+
+def pot_rad_per_count(pot_turns: float, adc_bits: float) -> float:
+    """Rod angle per ADC code [rad] of a ``pot_turns``-turn pot on an ``adc_bits``-bit ADC: ``2 pi turns / 2^bits``.
+
+    The one formula, for the schema's sensor and for a recording's sidecar alike.
+    """
+    return 2 * math.pi * pot_turns / 2.0**adc_bits
 
 
 @section
@@ -251,6 +284,22 @@ class Control:
     pid: PIDGains = field(default_factory=PIDGains)
     lqr: LQRWeights = field(default_factory=LQRWeights)
     rest: Rest = field(default_factory=Rest)
+
+    @property
+    def period_s(self) -> float:
+        """The control period ``Ts = 1 / rate_hz`` [s]."""
+        return 1.0 / self.rate_hz
+
+    @property
+    def fd_lowpass_a(self) -> float:
+        """Coefficient ``a`` of the fd estimator's low-pass ``thd += a (fd - thd)`` (1: raw differences).
+
+        The first-order hold of a pole at ``fd_cutoff_hz``: ``a = 1 - exp(-2 pi f_c Ts)``
+        (docs/model.md section 7.2); the firmware's ``lp_a`` (PROTOCOL.md, TRIAL v2).
+        """
+        if self.fd_cutoff_hz <= 0:
+            return 1.0
+        return 1.0 - math.exp(-2 * math.pi * self.fd_cutoff_hz * self.period_s)
 
 
 @section
@@ -457,7 +506,7 @@ class Rig:
     port: Str = "sim"
     speed: NonNeg = 0.0
     seed: Int = 1
-    engine: Literal["python", "firmware"] = "python"
+    engine: Engine = "python"
     drop: RigDrop = field(default_factory=RigDrop)
     step: RigStep = field(default_factory=RigStep)
     trial: RigTrial = field(default_factory=RigTrial)

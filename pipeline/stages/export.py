@@ -25,7 +25,8 @@ from typing import Any
 
 from pipeline.stages import common
 from pipeline.errors import UserError
-from pipeline.io import output_set, rounded, sha256, sidecar_path, write_json, write_text
+from pipeline.atomic_files import output_set, sha256, sidecar_path, write_json, write_text
+from pipeline.precision import rounded
 
 MODULE = "rwp_plant.py"
 
@@ -37,8 +38,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                    "(a module to import), its linearisation about upright (JSON and .mat) "
                                    "and the LQR designed on it.",
                        formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    p.add_argument("--friction", type=Path, metavar="FILE.json", help="identified friction (rwp fit friction)")
-    p.add_argument("--motor", type=Path, metavar="FILE.json", help="identified motor (rwp fit motor)")
+    common.add_identified_args(p)
     p.add_argument("--out-dir", type=Path, metavar="DIR", required=True,
                    help=f"where {MODULE}, linear.json, linear.mat and lqr.json go")
     common.add_params_args(p)
@@ -95,7 +95,7 @@ def write_mat(path: Path, variables: dict[str, Any]) -> None:
 
     from scipy.io import savemat
 
-    from pipeline.io import atomic_path
+    from pipeline.atomic_files import atomic_path
 
     buf = io.BytesIO()
     savemat(buf, variables, do_compression=True)

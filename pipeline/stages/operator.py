@@ -27,14 +27,16 @@ def uno_name(vid: int | None, pid: int | None) -> str | None:
 
 def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
     """Add ``calibrate`` and ``check`` to ``rwp rig``."""
+    from pipeline.model.params import ENGINES
+
     for name, text in (("calibrate", "store the pot's calibration in the rig (EEPROM), guided"),
                        ("check", "check the rig before use: motors, relays, ADC noise, link, firmware")):
         p = rig.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
-        p.add_argument("--port", help="serial port, socket:// URL, or sim for the virtual rig (default rig.port)")
+        common.add_port_arg(p)
         p.add_argument("--speed", type=speed_type, default=0.0, metavar="N|max",
                        help="virtual rig pace (default max)")
         p.add_argument("--seed", type=int, help="virtual rig seed")
-        p.add_argument("--engine", choices=("python", "firmware"), help="virtual rig engine (default rig.engine)")
+        p.add_argument("--engine", choices=ENGINES, help="virtual rig engine (default rig.engine)")
         p.add_argument("--yes", action="store_true", help="do not wait for Enter")
         common.add_progress_arg(p, "live readout")
         if name == "calibrate":
@@ -50,11 +52,11 @@ def register_rig(rig: argparse._SubParsersAction, speed_type) -> None:
 
 
 def _open(args: argparse.Namespace):
-    from pipeline.stages.rig import open_rig
+    from pipeline.stages.rig_port import open_rig
 
     params = common.compose(args).params
     port = str(args.port or params.rig.port)
-    return params, port, open_rig(port, params.to_file_dict(), speed=args.speed, seed=args.seed,
+    return params, port, open_rig(port, params, speed=args.speed, seed=args.seed,
                                   engine=args.engine)
 
 
