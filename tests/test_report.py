@@ -198,7 +198,7 @@ def test_html_is_self_contained_and_shows_every_figure(report):
     assert srcs and all(s.startswith("data:image/png;base64,") for s in srcs)
     pngs = sorted((report / "figures").glob("*.png"))
     md = (report / "report.md").read_text()
-    apart = md.split("### Figures not in the text", 1)[1].split("\n## ", 1)[0] if "not in the text" in md else ""
+    apart = md.split("Figures drawn but not in the text", 1)[1].split("\n", 1)[0] if "not in the text" in md else ""
     shown = [p for p in pngs if f"]({p.relative_to(report).as_posix()})" in md]
     # every figure is in the text or named where it is; none twice
     assert len(srcs) == len(shown) and all(p in shown or p.name in apart for p in pngs)

@@ -489,7 +489,10 @@ def _unpublished_words(md: str) -> str:
 def _firmware_words(md: str) -> str:
     """The firmware section's text, its tables left to ``tables/firmware_timing.*`` (the page budget)."""
     lines = [ln for ln in md.replace("## Firmware", "### Firmware", 1).splitlines() if not ln.startswith("|")]
-    return "\n".join(lines + ["", "Cycles per law and estimator: tables/firmware_timing.csv.", ""])
+    head = [ln for ln in lines if ln.startswith(("###", "Source:"))]
+    # the measurement, the link, the 1 kHz build and the verdict as one paragraph (the page budget)
+    rest = [ln.strip() for ln in lines if ln.strip() and ln not in head]
+    return "\n\n".join(head + [" ".join(rest + ["Cycles per law and estimator: tables/firmware_timing.csv."])]) + "\n"
 
 
 def _without_images(md: list[str], stems: tuple[str, ...]) -> list[str]:
@@ -608,9 +611,9 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     shown = {ln.split("](", 1)[1].split(")", 1)[0] for part in results for ln in part.split("\n")
              if ln.startswith("![")}
     apart = sorted(p.name for p in figs if p.suffix == ".png" and p.relative_to(out).as_posix() not in shown)
-    if apart:
-        appendix += ["### Figures not in the text", "",
-                     "In `reports/figures/` (PNG; PDF in `reports/figures_pdf/`): " + ", ".join(apart) + ".", ""]
+    if apart:   # named in the appendix's opening paragraph (a heading of its own costs the PDF a page)
+        appendix[2] += (" Figures drawn but not in the text, in `reports/figures/` (PDF in `reports/figures_pdf/`): "
+                        + ", ".join(apart) + ".")
     if refit:
         R["found"]["refit"] = refit
     md = [paper.title_page(R), paper.abstract(R), paper.methods(R, formula), *results,
