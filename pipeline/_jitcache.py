@@ -28,6 +28,9 @@ import hashlib
 import os
 import sys
 from pathlib import Path
+from typing import Any, Callable, TypeVar, cast
+
+_Kernel = TypeVar("_Kernel", bound=Callable[..., Any])
 
 _PACKAGE = Path(__file__).resolve().parent
 _COMPILED = ("model", "control", "sim", "estimate", "identify", "rig", "vrig", "tune")
@@ -71,7 +74,7 @@ class _BeforeNumba:
         return None
 
 
-def kernel(fn):
+def kernel(fn: _Kernel) -> _Kernel:
     """``numba.njit`` for an inner-loop function: cached, no reference counting, IEEE division.
 
     ``_nrt=False`` compiles ``fn`` without numba's runtime: array arguments are borrowed (no
@@ -82,7 +85,8 @@ def kernel(fn):
     """
     from numba import njit
 
-    return njit(cache=True, error_model="numpy", _nrt=False)(fn)
+    # the dispatcher calls as ``fn`` does; ``_nrt`` is a private option numba's own types do not list
+    return cast(_Kernel, njit(cache=True, error_model="numpy", _nrt=False)(fn))  # type: ignore[call-overload]
 
 
 def install() -> None:

@@ -22,7 +22,8 @@ def read_fit(path: Path | None) -> dict[str, Any] | None:
     """A fit's JSON, or None without a path; unreadable is a :class:`UserError`."""
     if path is None:
         return None
-    return read_json(path, "the identification")
+    fit: dict[str, Any] = read_json(path, "the identification")   # a fit's JSON is an object
+    return fit
 
 
 def num(d: dict[str, Any], key: str, where: str) -> float:
@@ -33,7 +34,8 @@ def num(d: dict[str, Any], key: str, where: str) -> float:
     return float(v)
 
 
-def identified_overrides(params: Params, friction: dict | None, motor: dict | None) -> dict[str, float]:
+def identified_overrides(params: Params, friction: dict[str, Any] | None,
+                         motor: dict[str, Any] | None) -> dict[str, float]:
     """The identified values as dotted ``params.yaml`` keys (what a re-flashed rig is built with)."""
     out: dict[str, float] = {}
     if friction is not None:

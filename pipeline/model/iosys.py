@@ -32,21 +32,24 @@ steps where the rod stops, and the project's fixed-step stick zone is not reprod
 from __future__ import annotations
 
 import math
+from typing import Any, Mapping
 
 import numpy as np
+from numpy.typing import NDArray
 
 STATES = ("theta", "theta_dot", "alpha_dot", "beta_dot")
 INPUTS = ("v_alpha", "v_beta")
 OUTPUTS = ("theta",)
 
 # ---- filled in by `rwp export` (one line each: values only, never code) ----
-PARAMS = {}
-LINEAR = {}
-PROVENANCE = {}
+PARAMS: dict[str, float] = {}
+LINEAR: dict[str, Any] = {}
+PROVENANCE: dict[str, Any] = {}
 # ---- end of the exported values ----
 
 
-def update(t, x, u, params):
+def update(t: float, x: NDArray[np.float64], u: NDArray[np.float64],
+           params: Mapping[str, float]) -> NDArray[np.float64]:
     """``dx/dt`` at state ``x`` = (theta, thd, ad, bd) under motor voltages ``u`` [V]."""
     p = params
     theta, thd, ad, bd = x[0], x[1], x[2], x[3]
@@ -61,12 +64,13 @@ def update(t, x, u, params):
     return np.array([thd, thdd, t1 / p["J1"] - thdd, t2 / p["J2"] - thdd])
 
 
-def output(t, x, u, params):
+def output(t: float, x: NDArray[np.float64], u: NDArray[np.float64],
+           params: Mapping[str, float]) -> NDArray[np.float64]:
     """The rod angle [rad]: what the rig's pot measures."""
     return np.array([x[0]])
 
 
-def plant(params=None, name="rwp"):
+def plant(params: Mapping[str, float] | None = None, name: str = "rwp") -> Any:
     """The nonlinear plant as a ``control.nlsys``; ``params`` overrides entries of :data:`PARAMS`."""
     import control as ct
 
@@ -76,7 +80,7 @@ def plant(params=None, name="rwp"):
                     params=values, name=name)
 
 
-def linear(name="rwp_linear"):
+def linear(name: str = "rwp_linear") -> Any:
     """The linearisation about upright at rest (:data:`LINEAR`) as a ``control.ss``."""
     import control as ct
 

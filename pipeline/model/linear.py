@@ -135,7 +135,8 @@ def zoh(A: np.ndarray, B: np.ndarray, ts: float) -> tuple[np.ndarray, np.ndarray
 
 # --------------------------------------------------------------------------- the exported module
 
-IOSYS_VALUES = ("PARAMS = {}", "LINEAR = {}", "PROVENANCE = {}")   # the lines `rwp export` fills in
+# the lines `rwp export` fills in
+IOSYS_VALUES = ("PARAMS: dict[str, float] = {}", "LINEAR: dict[str, Any] = {}", "PROVENANCE: dict[str, Any] = {}")
 
 
 def iosys_params(params: Params, model: str | None = None) -> dict[str, float]:

@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 
 def first_order_constants(J: float, Kt: float, Kv: float, Ra: float, b: float = 0.0) -> tuple[float, float]:
@@ -27,15 +28,16 @@ def kv_from_no_load(no_load_rpm: float, v_rated: float) -> float:
     return v_rated / (no_load_rpm * 2 * math.pi / 60)
 
 
-def step_response(t: np.ndarray, volts: float, K: float, tau: float, dead_time: float = 0.0,
-                  t_step: float = 0.0, w0: float = 0.0) -> np.ndarray:
+def step_response(t: ArrayLike, volts: float, K: float, tau: float, dead_time: float = 0.0,
+                  t_step: float = 0.0, w0: float = 0.0) -> NDArray[np.float64]:
     """Wheel speed [rad/s] after a voltage step of ``volts`` at ``t_step`` plus ``dead_time``.
 
     ``w0`` is the speed before the step (the response relaxes from it toward ``K volts``).
     """
     t = np.asarray(t, dtype=float)
     s = np.clip(t - t_step - dead_time, 0.0, None)
-    return w0 + (K * volts - w0) * (1.0 - np.exp(-s / tau)) * (t >= t_step + dead_time)
+    w: NDArray[np.float64] = w0 + (K * volts - w0) * (1.0 - np.exp(-s / tau)) * (t >= t_step + dead_time)
+    return w
 
 
 def wheel_accel(w: float, volts: float, J: float, Kt: float, Kv: float, Ra: float, b: float = 0.0) -> float:

@@ -19,7 +19,8 @@ import dataclasses
 import math
 from dataclasses import field
 from pathlib import Path
-from typing import Annotated, Any, Literal, Mapping, Optional, Union, get_args, get_origin
+from typing import (Annotated, Any, Literal, Mapping, Optional, TypeVar, Union, cast, dataclass_transform, get_args,
+                    get_origin)
 
 import yaml
 from pydantic import ConfigDict, Field, Strict, TypeAdapter, ValidationError
@@ -53,9 +54,13 @@ Str = Annotated[str, Strict()]
 _CONFIG = ConfigDict(extra="forbid", allow_inf_nan=False)
 
 
-def section(cls: type) -> type:
+_Section = TypeVar("_Section")
+
+
+@dataclass_transform(frozen_default=True, field_specifiers=(field, Field))
+def section(cls: type[_Section]) -> type[_Section]:
     """A frozen, validated dataclass: one section (or sub-section) of ``params.yaml``."""
-    return _pydantic_dataclass(frozen=True, config=_CONFIG)(cls)
+    return cast("type[_Section]", _pydantic_dataclass(frozen=True, config=_CONFIG)(cls))
 
 
 # --------------------------------------------------------------------------- the model
@@ -199,7 +204,8 @@ def pot_rad_per_count(pot_turns: float, adc_bits: float) -> float:
 
     The one formula, for the schema's sensor and for a recording's sidecar alike.
     """
-    return 2 * math.pi * pot_turns / 2.0**adc_bits
+    codes: float = 2.0**adc_bits      # float ** float is typed Any (a negative base would be complex)
+    return 2 * math.pi * pot_turns / codes
 
 
 @section
@@ -690,10 +696,11 @@ def _explain(err: Mapping[str, Any]) -> str:
         return "must be a version MAJOR.MINOR.PATCH (or empty)"
     if kind in ("dataclass_type", "dataclass_exact_type"):
         return "must be a mapping of keys (a section)"
-    return err["msg"]
+    msg: str = err["msg"]
+    return msg
 
 
-def _section_class(root: type, path: tuple) -> type | None:
+def _section_class(root: type, path: tuple[str, ...]) -> type | None:
     """The section class at ``path`` below ``root`` (None if it is not a section)."""
     cls: Any = root
     for part in path:
@@ -702,10 +709,10 @@ def _section_class(root: type, path: tuple) -> type | None:
         if part not in {f.name for f in dataclasses.fields(cls)}:
             return None
         cls = _unwrap(_resolve(cls, part))
-    return cls if dataclasses.is_dataclass(cls) else None
+    return cast(type, cls) if dataclasses.is_dataclass(cls) else None   # a class: read from annotations
 
 
-def _resolve(cls: type, name: str) -> Any:
+def _resolve(cls: object, name: str) -> Any:
     hints = getattr(cls, "__pydantic_fields__", {})
     return hints[name].annotation if name in hints else None
 
@@ -721,7 +728,7 @@ def _known(cls: type | None) -> str:
     return ", ".join(sorted(f.name for f in dataclasses.fields(cls))) if cls else ""
 
 
-def user_error(exc: ValidationError, where: str, prefix: tuple = (), root: type | None = None,
+def user_error(exc: ValidationError, where: str, prefix: tuple[str, ...] = (), root: type | None = None,
                data: Any = None) -> UserError:
     """One line naming ``where`` (a file, ``--set``) and the dotted key of the first error."""
     err = exc.errors(include_url=False)[0]
@@ -790,7 +797,7 @@ def parse_sets(items: list[str] | tuple[str, ...]) -> dict[str, Any]:
     return out
 
 
-def with_values(params: Any, values: Mapping[str, Any], where: str = "--set") -> Any:
+def with_values(params: _Section, values: Mapping[str, Any], where: str = "--set") -> _Section:
     """A copy of ``params`` (or any section) with dotted-key values replaced: the one override function.
 
     A key must name an existing parameter (a typo is an error, never a new one);
@@ -816,7 +823,8 @@ def with_values(params: Any, values: Mapping[str, Any], where: str = "--set") ->
         if dataclasses.is_dataclass(obj) and not (value is None or dataclasses.is_dataclass(value)):
             raise UserError(f"{where}: {key}: is a section, give one of its keys")
         node[parts[-1]] = _Leaf(value)
-    return _apply(params, tree, where, ())
+    replaced: _Section = _apply(params, tree, where, ())
+    return replaced
 
 
 class _Leaf:
@@ -826,7 +834,7 @@ class _Leaf:
         self.value = value
 
 
-def _apply(obj: Any, tree: Mapping[str, Any], where: str, prefix: tuple) -> Any:
+def _apply(obj: Any, tree: Mapping[str, Any], where: str, prefix: tuple[str, ...]) -> Any:
     changes = {}
     for name, sub in tree.items():
         if isinstance(sub, _Leaf):

@@ -24,6 +24,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from pipeline._jitcache import kernel
 from pipeline.model.params import Params
@@ -36,7 +37,7 @@ CQ = 20               # quadratic (aerodynamic) drag [N m s^2/rad^2], torque Cq 
 NP = 21
 
 
-def plant_vector(params: Params, model: str | None = None, wheels: str = "free") -> np.ndarray:
+def plant_vector(params: Params, model: str | None = None, wheels: str = "free") -> NDArray[np.float64]:
     """Pack the plant (truth) parameters into the simulator's float array.
 
     Parameters
@@ -66,7 +67,8 @@ def plant_vector(params: Params, model: str | None = None, wheels: str = "free")
 
 
 @kernel
-def wheel_torques(ad, bd, v1, v2, d1, d2, p):
+def wheel_torques(ad: float, bd: float, v1: float, v2: float, d1: float, d2: float,
+                  p: NDArray[np.float64]) -> tuple[float, float]:
     """Net torques on the wheels [N m] (paper eqs. 4-5 plus drag ``b``).
 
     ``d1``, ``d2`` are 1 for a driven motor, 0 for an open circuit (no
@@ -78,13 +80,15 @@ def wheel_torques(ad, bd, v1, v2, d1, d2, p):
 
 
 @kernel
-def other_torque(theta, t1, t2, p):
+def other_torque(theta: float, t1: float, t2: float, p: NDArray[np.float64]) -> float:
     """Torque on the rod from gravity and the motors' reactions, friction excluded [N m]."""
-    return p[G] * math.sin(theta) - p[K1] * t1 - p[K2] * t2
+    torque: float = p[G] * math.sin(theta) - p[K1] * t1 - p[K2] * t2
+    return torque
 
 
 @kernel
-def rhs(theta, thd, ad, bd, v1, v2, d1, d2, p, stuck):
+def rhs(theta: float, thd: float, ad: float, bd: float, v1: float, v2: float, d1: float, d2: float,
+        p: NDArray[np.float64], stuck: bool) -> tuple[float, float, float, float]:
     """Time derivative of the state; ``stuck`` holds the rod (Karnopp stick zone)."""
     t1, t2 = wheel_torques(ad, bd, v1, v2, d1, d2, p)
     if stuck:
@@ -101,12 +105,12 @@ def rhs(theta, thd, ad, bd, v1, v2, d1, d2, p, stuck):
 
 
 @kernel
-def _sgn(v):
+def _sgn(v: float) -> float:
     return 1.0 if v > 0.0 else (-1.0 if v < 0.0 else 0.0)
 
 
 @kernel
-def step(x, v1, v2, d1, d2, p, dt):
+def step(x: NDArray[np.float64], v1: float, v2: float, d1: float, d2: float, p: NDArray[np.float64], dt: float) -> int:
     """Advance the state ``x`` (modified in place) by one RK4 step of ``dt``.
 
     Karnopp friction (docs/model.md section 3): the rod sticks when its speed is
@@ -142,7 +146,7 @@ def step(x, v1, v2, d1, d2, p, dt):
 
 
 @kernel
-def theta_ddot(x, v1, v2, d1, d2, p):
+def theta_ddot(x: NDArray[np.float64], v1: float, v2: float, d1: float, d2: float, p: NDArray[np.float64]) -> float:
     """The rod's acceleration at state ``x`` under held voltages [rad/s^2]."""
     t1, t2 = wheel_torques(x[2], x[3], v1, v2, d1, d2, p)
     other = other_torque(x[0], t1, t2, p)
@@ -151,17 +155,19 @@ def theta_ddot(x, v1, v2, d1, d2, p):
     return rhs(x[0], x[1], x[2], x[3], v1, v2, d1, d2, p, False)[1]
 
 
-def angular_momentum(x: np.ndarray, params: Params) -> np.ndarray:
+def angular_momentum(x: ArrayLike, params: Params) -> NDArray[np.float64]:
     """Angular momentum about the pivot ``I_eq thd + J1 ad + J2 bd`` [N m s] (lagrange)."""
     pl = params.plant
     x = np.asarray(x)
-    return pl.I_eq * x[..., 1] + pl.J1 * x[..., 2] + pl.J2 * x[..., 3]
+    momentum: NDArray[np.float64] = pl.I_eq * x[..., 1] + pl.J1 * x[..., 2] + pl.J2 * x[..., 3]
+    return momentum
 
 
-def mechanical_energy(x: np.ndarray, params: Params) -> np.ndarray:
+def mechanical_energy(x: ArrayLike, params: Params) -> NDArray[np.float64]:
     """Kinetic plus potential energy of the lagrange model [J] (docs/model.md section 2)."""
     pl = params.plant
     x = np.asarray(x)
     th, thd, ad, bd = x[..., 0], x[..., 1], x[..., 2], x[..., 3]
-    return (0.5 * pl.I_arm * thd**2 + 0.5 * pl.J1 * (thd + ad) ** 2
+    energy: NDArray[np.float64] = (0.5 * pl.I_arm * thd**2 + 0.5 * pl.J1 * (thd + ad) ** 2
             + 0.5 * pl.J2 * (thd + bd) ** 2 + pl.G * np.cos(th))
+    return energy

@@ -16,23 +16,25 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike, NDArray
 
 from pipeline._jitcache import kernel
 from pipeline.model.plant import ADC_C0, ADC_NCODES, ADC_NOISE, ADC_Q
 
 
 @kernel
-def rng_next(state):
+def rng_next(state: NDArray[np.uint64]) -> np.uint64:
     """splitmix64: advance ``state`` (a 1-element uint64 array) and return 64 random bits."""
     state[0] += np.uint64(0x9E3779B97F4A7C15)
     z = state[0]
     z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
     z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
+    bits: np.uint64 = z ^ (z >> np.uint64(31))
+    return bits
 
 
 @kernel
-def rng_normal(state):
+def rng_normal(state: NDArray[np.uint64]) -> float:
     """A standard normal deviate (Box-Muller on two 53-bit uniforms in (0, 1))."""
     u1 = (float(rng_next(state) >> np.uint64(11)) + 0.5) * 2.0**-53
     u2 = (float(rng_next(state) >> np.uint64(11)) + 0.5) * 2.0**-53
@@ -40,22 +42,23 @@ def rng_normal(state):
 
 
 @kernel
-def adc_input(theta, p, state):
+def adc_input(theta: float, p: NDArray[np.float64], state: NDArray[np.uint64]) -> float:
     """What the ADC converts, in counts before its floor: ``theta / q + c0 + 0.5 + noise``."""
-    x = theta / p[ADC_Q] + p[ADC_C0] + 0.5
+    x: float = theta / p[ADC_Q] + p[ADC_C0] + 0.5
     if p[ADC_NOISE] > 0.0:
         x += p[ADC_NOISE] * rng_normal(state)
     return x
 
 
 @kernel
-def adc_code(theta, p, state):
+def adc_code(theta: float, p: NDArray[np.float64], state: NDArray[np.uint64]) -> float:
     """The ADC's reading of rod angle ``theta`` [rad] (an integer-valued float)."""
     code = math.floor(adc_input(theta, p, state))
-    top = p[ADC_NCODES] - 1.0
+    top: float = p[ADC_NCODES] - 1.0
     return 0.0 if code < 0.0 else (top if code > top else code)
 
 
-def quantise(theta: np.ndarray, rad_per_count: float, upright_counts: float) -> np.ndarray:
+def quantise(theta: ArrayLike, rad_per_count: float, upright_counts: float) -> NDArray[np.float64]:
     """Noise-free ADC codes of an array of angles (for recordings and tests)."""
-    return np.floor(np.asarray(theta) / rad_per_count + upright_counts + 0.5)
+    codes: NDArray[np.float64] = np.floor(np.asarray(theta) / rad_per_count + upright_counts + 0.5)
+    return codes
