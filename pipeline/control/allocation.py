@@ -14,7 +14,7 @@ CODES = {name: i for i, name in enumerate(ALLOCATIONS)}
 
 
 @kernel
-def allocate(u, c1, c2, mode, w):
+def allocate(u: float, c1: float, c2: float, mode: int, w: float) -> tuple[float, float, float, float]:
     """Desired wheel accelerations and which motors are driven.
 
     Returns ``(add_d, bdd_d, driven1, driven2)``; ``c1 add_d + c2 bdd_d == u``.

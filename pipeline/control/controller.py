@@ -14,6 +14,7 @@ import math
 from typing import Protocol, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 
 from pipeline._jitcache import kernel
 from pipeline.control.allocation import CODES as ALLOC_CODES
@@ -210,7 +211,7 @@ def scale_rest_zone(c: np.ndarray, rest: Rest, rad_per_count: float) -> None:
 
 
 @kernel
-def kf_predict(c, x0, x1, x2, w):
+def kf_predict(c: NDArray[np.float64], x0: float, x1: float, x2: float, w: float) -> tuple[float, float, float]:
     """Prediction of the fixed-gain estimator: ``F x + B w``, less friction if the slots hold it.
 
     With friction, the rod's acceleration is ``w + x2 - sgn(x1) ((Cv + Cq |x1|) |x1| + Cc) / I_rod``
@@ -240,7 +241,8 @@ def kf_predict(c, x0, x1, x2, w):
 
 
 @kernel
-def rest_update(cs, c, theta_adc, thd_hat, theta_law):
+def rest_update(cs: NDArray[np.float64], c: NDArray[np.float64], theta_adc: float, thd_hat: float,
+                theta_law: float) -> bool:
     """Whether the motors rest this period (and the rest state for the next one).
 
     Rest starts after ``REST_ENTER`` periods with the ADC in the upright code
@@ -282,11 +284,12 @@ def rest_update(cs, c, theta_adc, thd_hat, theta_law):
             cs[S_BLOCK] = 0.0
     else:
         cs[S_REST_N] = 0.0
-    return cs[S_REST] != 0.0
+    rests: bool = cs[S_REST] != 0.0
+    return rests
 
 
 @kernel
-def controller_reset(cs, theta_meas):
+def controller_reset(cs: NDArray[np.float64], theta_meas: float) -> None:
     """Start-of-trial state: rod held still at ``theta_meas``."""
     cs[:] = 0.0
     cs[S_THM_PREV] = theta_meas
@@ -294,7 +297,8 @@ def controller_reset(cs, theta_meas):
 
 
 @kernel
-def controller_update(cs, c, theta_meas, thd_true, thdd_true, ad, bd):
+def controller_update(cs: NDArray[np.float64], c: NDArray[np.float64], theta_meas: float, thd_true: float,
+                      thdd_true: float, ad: float, bd: float) -> tuple[float, ...]:
     """One control period.
 
     Parameters

@@ -20,7 +20,7 @@ coupling included) and of the sampled law at ``control.rate_hz``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Iterable
 
 import numpy as np
 
@@ -67,7 +67,7 @@ class LqrDesign:
         return float(-self.K[0, 0]), float(-self.K[0, 1])
 
     def to_dict(self) -> dict[str, Any]:
-        def cplx(z):
+        def cplx(z: Iterable[complex]) -> list[dict[str, float]]:
             return [{"re": float(v.real), "im": float(v.imag)} for v in sorted(z, key=lambda v: (v.real, v.imag))]
 
         return {

@@ -8,7 +8,7 @@ from pipeline._jitcache import kernel
 
 
 @kernel
-def torque_to_volts(torque, ra_over_kt, kv, speed, full):
+def torque_to_volts(torque: float, ra_over_kt: float, kv: float, speed: float, full: bool) -> float:
     """``V = T Ra / Kt`` (paper eqs. 36-37, the firmware's); ``full`` adds ``Kv w`` (eqs. 6-7)."""
     v = torque * ra_over_kt
     if full:
@@ -17,13 +17,13 @@ def torque_to_volts(torque, ra_over_kt, kv, speed, full):
 
 
 @kernel
-def round_half_away(x):
+def round_half_away(x: float) -> float:
     """Round to the nearest integer, halves away from zero (as the firmware does)."""
     return math.floor(x + 0.5) if x >= 0.0 else -math.floor(-x + 0.5)
 
 
 @kernel
-def volts_to_pwm(v, v_max, pwm_max, quantise):
+def volts_to_pwm(v: float, v_max: float, pwm_max: float, quantise: bool) -> tuple[float, float]:
     """Clamp to ``+-v_max`` and quantise: returns ``(pwm, applied volts)``.
 
     ``pwm`` is a signed count in ``[-pwm_max, pwm_max]`` (the sign drives the
