@@ -23,7 +23,7 @@ from pipeline.errors import UserError
 from pipeline import recording as schema
 from pipeline.atomic_files import sidecar_path
 from pipeline.model.params import pot_rad_per_count
-from pipeline.recording import (HOST_CLOCK_FIELDS, SIDECAR_NUMBERS, Recording, check_sidecar,  # noqa: F401
+from pipeline.recording import (HOST_CLOCK_FIELDS, SIDECAR_NUMBERS, Recording as Recording, check_sidecar,  # noqa: F401
                                 from_frame, without_host_clock)
 
 DROP_COLUMNS = schema.DROP
@@ -48,7 +48,7 @@ def read_step(path: str | Path, min_samples: int = 50) -> Recording:
 def step_wheel(recs: list[Recording], wheel: int | None = None) -> int:
     """The wheel the steps drove: ``wheel`` (checked against the sidecars), else the one their
     sidecars name; ``UserError`` naming the first file when they name none, or disagree."""
-    sidecar = {r.meta.get("wheel") for r in recs} - {None}
+    sidecar: set[Any] = {r.meta.get("wheel") for r in recs} - {None}
     if wheel is None:
         if len(sidecar) != 1:
             raise UserError(f"{recs[0].path}: give --wheel 1 or 2 (the sidecars do not say which wheel"

@@ -31,7 +31,7 @@ from pipeline.atomic_files import read_record, write_json
 STAGE_FIELDS = ("validation", "params_file", "parameters", "figures")
 
 
-class _FileMapping(Mapping):
+class _FileMapping(Mapping[str, Any]):
     """Read access by the file's keys (what code written against the JSON expects)."""
 
     def to_dict(self) -> dict[str, Any]:   # pragma: no cover - each class defines it
@@ -240,7 +240,8 @@ class MotorFit(_FileMapping):
         """The fit in ``doc`` (the file's mapping); ``KeyError`` names a missing field."""
         from pipeline.identify.motor_models import EXTRA
 
-        name = EXTRA.get(doc.get("model"))
+        model: Any = doc.get("model")      # any JSON value: EXTRA names the models with an extra parameter
+        name = EXTRA.get(model)
         extra = (name, doc[name], doc.get(f"{name}_stderr")) if name else None
         return cls(**_take(cls, doc, skip=("extra",)), extra=extra)
 
@@ -256,9 +257,11 @@ def write(path: str | Path, fit: FrictionFit | MotorFit) -> None:
 
 def read_friction(path: str | Path) -> FrictionFit:
     """The friction fit in ``path`` (``rwp fit friction``); anything else is one :class:`UserError` line."""
-    return read_record(path, "a friction fit", FrictionFit.from_dict)
+    fit: FrictionFit = read_record(path, "a friction fit", FrictionFit.from_dict)
+    return fit
 
 
 def read_motor(path: str | Path) -> MotorFit:
     """The motor fit in ``path`` (``rwp fit motor``); anything else is one :class:`UserError` line."""
-    return read_record(path, "a motor fit", MotorFit.from_dict)
+    fit: MotorFit = read_record(path, "a motor fit", MotorFit.from_dict)
+    return fit

@@ -24,7 +24,8 @@ def hac_meat(x: np.ndarray, nlags: int) -> np.ndarray:
         for lag in range(1, L + 1):
             s = x[lag:].T @ x[:-lag]
             S += (1.0 - lag / (L + 1.0)) * (s + s.T)
-        return S
+        direct: np.ndarray = S
+        return direct
     # With X_f the columns' DFT (length N >= n + L, no wrap-around), G_l = (1/N) sum_f X_f X_f^H e^{2 pi i f l/N},
     # so A = sum_{l=0..L} w_l G_l = sum_f k_f X_f X_f^H with k = ifft(w): one product of (p, N) by (N, p).
     nfft = 1 << int(np.ceil(np.log2(n + L + 1)))
@@ -33,4 +34,5 @@ def hac_meat(x: np.ndarray, nlags: int) -> np.ndarray:
     w[:L + 1] = 1.0 - np.arange(L + 1) / (L + 1.0)
     k = np.fft.ifft(w)
     A = ((X * k[:, None]).T @ np.conj(X)).real
-    return A + A.T - x.T @ x
+    meat: np.ndarray = A + A.T - x.T @ x
+    return meat

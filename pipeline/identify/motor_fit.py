@@ -51,9 +51,9 @@ from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
 from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, collapse_extra, fit_steps, undetermined
 from pipeline.identify.fit_recordings import Recording
 from pipeline.model.motor import kv_from_no_load
-from pipeline.model.params import IdentifyMotor as MotorSettings  # how the step fit runs: identify.motor
-from pipeline.model.params import Params
+from pipeline.model.params import IdentifyMotor, Params
 
+MotorSettings = IdentifyMotor   # how the step fit runs: identify.motor (a name others import from here)
 BIC_DECISIVE = 10.0      # a BIC difference above this is "very strong" evidence (Kass & Raftery 1995)
 Z_WARN = 3.0             # a discrepancy beyond this many standard errors is reported
 
