@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from pipeline.errors import UserError
@@ -211,7 +211,7 @@ def fit_candidate(drops: list[DropWindow], model: str, settings: IdentifyFrictio
             best = (sol, label, x0, lo, hi)
         if math.isfinite(sol.rmse) and (sol.rmse <= 3 * floor or label.startswith("from vc") or x_start is not None):
             break           # at the sensor floor, or vcq refining vc: no other start does better
-    sol, start, x0, lo, hi = best
+    sol, start, x0, lo, hi = cast(tuple[Solution, str, np.ndarray, np.ndarray, np.ndarray], best)  # starts is not empty
     if not math.isfinite(sol.rmse):
         raise UserError(f"{names}: the friction fit ({model}) did not converge ({sol.message}): "
                         "check the angle column's units (rad) and the sample times")

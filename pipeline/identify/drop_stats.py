@@ -124,14 +124,16 @@ def _cr2_residual(Jc: np.ndarray, JtJ_inv: np.ndarray, r: np.ndarray) -> np.ndar
     W = U @ Q
     lam = np.clip(lam, 0.0, 1.0 - 1e-6)
     proj = W.T @ r
-    return r + W @ (proj * (1.0 / np.sqrt(1.0 - lam) - 1.0))
+    adjusted: np.ndarray = r + W @ (proj * (1.0 / np.sqrt(1.0 - lam) - 1.0))
+    return adjusted
 
 
 def centred(prob: DropProblem, x: np.ndarray, i: int) -> np.ndarray:
     """Drop ``i``'s modelled angle about hanging, offset removed [rad]."""
     th, _ = prob.model_one(x, i)
     dev = th - prob.unpack(x, i)[3]
-    return dev - math.pi * (2 * round((float(np.median(dev)) - math.pi) / (2 * math.pi)) + 1)
+    about_hanging: np.ndarray = dev - math.pi * (2 * round((float(np.median(dev)) - math.pi) / (2 * math.pi)) + 1)
+    return about_hanging
 
 
 def half_swings(prob: DropProblem, x: np.ndarray, i: int) -> list[tuple[int, int]]:
@@ -255,10 +257,11 @@ def compare(fits: dict[str, Candidate], min_lag_s: float) -> dict[str, Any]:
     n = int(ref.res.size)
     assert all(f.res.size == n for f in fits.values()), "candidates fitted on different samples"
     n_eff = effective_samples(ref.prob, ref.res, min_lag_s)
-    out = {"samples": n, "n_eff": n_eff,
+    candidates: dict[str, dict[str, Any]] = {}
+    out: dict[str, Any] = {"samples": n, "n_eff": n_eff,
            "noise_model": f"the {ref.model} residual's correlation (Newey-West long-run variance): "
                           f"{n_eff:.0f} effective samples of {n}, the same for every candidate",
-           "candidates": {}}
+           "candidates": candidates}
     for name, f in fits.items():
         rss = float(f.res @ f.res)
         out["candidates"][name] = {"rmse_deg": math.degrees(math.sqrt(rss / n)),

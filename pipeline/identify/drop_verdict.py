@@ -12,9 +12,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict
-from typing import Any
+from typing import TYPE_CHECKING, Any, cast
 
 from pipeline.identify.drop_faults import Finding
+
+if TYPE_CHECKING:
+    from pipeline.identify.drop_fit import Candidate
 
 MISFIT_FLOOR_RATIO = 5.0    # a residual this many sensor floors above is a misfit whatever its shape
 
@@ -36,7 +39,7 @@ def describe(f: Finding, rms_rad: float) -> str:
     z = f", z = {f.z:.0f}" if f.z is not None else ""
     if f.kind == "angle_scale":
         return (f"the angle scale is off: the swings' period-amplitude relation says the reading is "
-                f"{1 + f.estimate:.4f} x the angle ({100 * f.estimate:+.2f} +- {100 * f.estimate_stderr:.2g}%{z}{after}): "
+                f"{1 + f.estimate:.4f} x the angle ({100 * f.estimate:+.2f} +- {100 * cast(float, f.estimate_stderr):.2g}%{z}{after}): "
                 "check the sensor's counts per degree (a logger's integer counts-per-degree, a converter's unit); "
                 "rwp ingest --angle-scale corrects a log")
     if f.kind == "sensor_nonlinear":
@@ -72,7 +75,7 @@ def describe(f: Finding, rms_rad: float) -> str:
     raise ValueError(f.kind)
 
 
-def diagnose(fit, assessed: dict[str, dict[str, Any]], comparison: dict[str, Any], floor: float,
+def diagnose(fit: Candidate, assessed: dict[str, dict[str, Any]], comparison: dict[str, Any], floor: float,
              findings: list[Finding]) -> dict[str, Any]:
     """``verdict`` (good or misfit), ``reason`` (one line) and ``faults`` (each cause, JSON-ready)."""
     chosen = assessed[fit.model]

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from scipy.optimize import least_squares
@@ -110,7 +110,7 @@ def gauss_newton_gap(J: np.ndarray, r: np.ndarray, x: np.ndarray, lo: np.ndarray
 
 
 def solve(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarray], np.ndarray], x0: np.ndarray,
-          lo: np.ndarray, hi: np.ndarray, max_nfev: int, **robust) -> Solution:
+          lo: np.ndarray, hi: np.ndarray, max_nfev: int, **robust: Any) -> Solution:
     """One local least-squares fit from ``x0``, polished to machine precision and tested on its cost.
 
     ``robust`` (``loss``, ``f_scale``) makes it a robust first pass: scipy's solver only,
@@ -142,7 +142,9 @@ def solve(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarray], n
     return Solution(x=x, fun=r, jac=J, active=active_bounds(x, lo, hi), nfev=nfev, njev=njev, message=message, gap=gap, ok=ok)
 
 
-def _polish(fun, jac, x: np.ndarray, r: np.ndarray, J: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+def _polish(fun: Callable[[np.ndarray], np.ndarray], jac: Callable[[np.ndarray], np.ndarray], x: np.ndarray,
+            r: np.ndarray, J: np.ndarray, lo: np.ndarray,
+            hi: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, int, int, int]:
     """Gauss-Newton steps from the trust-region solver's stop until the step is at rounding level.
 
     Near the optimum a Gauss-Newton step is exact to rounding while the cost it changes

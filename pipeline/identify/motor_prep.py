@@ -36,7 +36,7 @@ class Step:
     K: float                 # guesses
     tau: float
     dead: float
-    used: np.ndarray = None              # samples in the fit
+    used: np.ndarray = None  # type: ignore[assignment]  # samples in the fit: prepare_step sets it
     interval: np.ndarray | None = None   # pulse tachometer: each sample's pulse interval [s]
     edge_lag: float = 0.0                # pulse tachometer: mean lag of a sample behind its pulse [s]
     step_rad: float | None = None        # pulse tachometer: angle between pulses [rad]
@@ -59,7 +59,8 @@ class Step:
 def smooth(x: np.ndarray, width: int) -> np.ndarray:
     from scipy.ndimage import median_filter
 
-    return median_filter(x, size=max(1, width), mode="nearest")
+    smoothed: np.ndarray = median_filter(x, size=max(1, width), mode="nearest")
+    return smoothed
 
 
 def hf_noise(w: np.ndarray) -> float:
