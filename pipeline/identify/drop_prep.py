@@ -227,7 +227,7 @@ def prepare_drop(rec: Recording, *, settle_margin_s: float = 0.1, hold_s: float 
         accel = max(g_over_i * abs(math.sin(theta0)) - cc, 0.0)
         t0 = float(t[first] - (math.sqrt(2 * threshold / accel) if accel > 0 else 0.0))
         # Keep a few held samples before the release so that the fit can move it.
-        first = int(max(np.searchsorted(t, t0 - 5 * dt_med), hold_from))
+        first = int(max(int(np.searchsorted(t, t0 - 5 * dt_med)), hold_from))
         ts, ys = t[first:last], y[first:last]
         theta0 = float(np.median(y[hold_from:k_peak + 1])) - offset
     else:

@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -49,7 +49,7 @@ from pipeline.model.params import IdentifyFriction, Params
 FrictionSettings = IdentifyFriction   # how the drop fit runs: the schema's identify.friction
 
 
-def _sd(var: float, unit=float) -> float | None:
+def _sd(var: float, unit: Callable[[float], float] = float) -> float | None:
     """A nuisance parameter's standard error (in ``unit``), or None where rounding left its variance below 0."""
     return unit(math.sqrt(var)) if var >= 0 else None
 
@@ -183,9 +183,11 @@ def _expected_g_over_i(plant: dict[str, Any], hyp: dict[str, Any], G: float) -> 
     hypothesis's when the inertia matches neither (otherwise the hypotheses themselves are the test)."""
     hyps = plant["hypotheses"]
     if "plain" in hyps:
-        return G / hyps["plain"]
+        plain: float = G / hyps["plain"]
+        return plain
     if hyp["verdict"] == "neither":
-        return G / hyps[hyp["supported"]]
+        nearer: float = G / hyps[hyp["supported"]]
+        return nearer
     return None
 
 
@@ -449,7 +451,7 @@ def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float],
     return notes
 
 
-def _adc_noise(rmse_rad: float, drops: list) -> dict[str, Any]:
+def _adc_noise(rmse_rad: float, drops: list[DropWindow]) -> dict[str, Any]:
     """The ADC's noise before quantisation [counts, 1 sigma] from the fit's residual.
 
     A swinging rod's quantisation error is uniform over one step, variance
@@ -525,7 +527,7 @@ def wheel_hypothesis(I: float, I_stderr: float, hypotheses: dict[str, float] | P
                 "z_plain": (I - I0) / I_stderr if I_stderr > 0 else math.inf}
     cand = {"free": hypotheses["free"], "locked": hypotheses["locked"]}
     dist = {k: abs(I - v) for k, v in cand.items()}
-    best = min(dist, key=dist.get)
+    best = min(dist, key=dist.get)  # type: ignore[arg-type]  # dist.get of its own keys: never None
     other = "locked" if best == "free" else "free"
     gap = abs(cand["locked"] - cand["free"])
     if dist[best] > gap:

@@ -38,7 +38,7 @@ result carries ``verdict`` ``good`` or ``misfit`` and its ``warnings``.
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, Sequence, cast
 
 import numpy as np
 from scipy.stats import chi2 as chi2_dist
@@ -51,14 +51,15 @@ from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
 from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, collapse_extra, fit_steps, undetermined
 from pipeline.identify.fit_recordings import Recording
 from pipeline.model.motor import kv_from_no_load
-from pipeline.model.params import IdentifyMotor, Params
+from pipeline.model.params import IdentifyMotor, Motor, Params
 
 MotorSettings = IdentifyMotor   # how the step fit runs: identify.motor (a name others import from here)
 BIC_DECISIVE = 10.0      # a BIC difference above this is "very strong" evidence (Kass & Raftery 1995)
 Z_WARN = 3.0             # a discrepancy beyond this many standard errors is reported
 
 
-def _derived(K_u, tau_u, Jw: float, Kv: float, ra_measured: float | None, wheel: int, mo) -> dict[str, Any]:
+def _derived(K_u: Any, tau_u: Any, Jw: float, Kv: float, ra_measured: float | None, wheel: int,
+             mo: Motor) -> dict[str, Any]:
     """Ra, Kt, b, K Kv with propagated uncertainty, and the assumption each rests on."""
     k_kv = K_u * Kv
     Ra = Kv * tau_u / (K_u * Jw)
@@ -108,18 +109,19 @@ def _sensor_limits(steps: list[Step], ceil: dict[str, Any] | None, near: list[in
     for i in near:
         s = steps[i]
         notes.append(f"{s.name}: its plateau of {s.near_ceiling:.4g} rad/s lies just below the sensor's ceiling "
-                     f"({ceil['level_rad_s']:.4g} rad/s) but is settled onto as a lag settles: a steady speed, not "
+                     f"({cast(dict[str, Any], ceil)['level_rad_s']:.4g} rad/s) but is settled onto as a lag settles: a steady speed, not "
                      f"a saturation, and kept (K V = {K * s.v_after:.4g} +- {abs(s.v_after) * se_K:.2g} rad/s)")
     return {"warnings": warnings, "notes": notes}
 
 
-def _ufloats(fit: Fit):
+def _ufloats(fit: Fit) -> Sequence[Any]:   # (K, tau) as uncertainties' (untyped) correlated values
     from uncertainties import correlated_values, ufloat
 
     x = [fit.value("K"), fit.value("tau")]
     c = fit.cov[:2, :2]
     try:
-        return correlated_values(x, c)
+        values: Sequence[Any] = correlated_values(x, c)
+        return values
     except Exception:   # a singular covariance: no correlation to carry
         return ufloat(x[0], math.sqrt(max(c[0, 0], 0))), ufloat(x[1], math.sqrt(max(c[1, 1], 0)))
 
@@ -285,8 +287,8 @@ def _chosen_model(steps: list[Step], settings: MotorSettings, names: str,
 
 
 def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: MotorSettings, start: dict[str, float],
-                       names: str, warnings: list[str]) -> tuple[Fit, list[dict[str, Any]], dict | None,
-                                                                 dict | None, bool]:
+                       names: str, warnings: list[str]) -> tuple[Fit, list[dict[str, Any]], dict[str, Any] | None,
+                                                                 dict[str, Any] | None, bool]:
     """Each step's own fit, the voltage check (a dead zone refits with ``V0``), and the steps' scatter:
     where they disagree beyond chance the joint fit's covariance is widened by the Birge ratio."""
     # Per-step fits and the scatter between them.
@@ -351,7 +353,7 @@ def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: Motor
 
 
 def _motor_result(steps: list[Step], fit: Fit, fits: dict[str, Fit], bics: dict[str, float], chosen: str,
-                  n_eff: float, spread: dict | None, vcheck: dict | None, dead_zone: bool, per_step: list[dict[str, Any]],
+                  n_eff: float, spread: dict[str, Any] | None, vcheck: dict[str, Any] | None, dead_zone: bool, per_step: list[dict[str, Any]],
                   ceil: dict[str, Any] | None, near: list[int], params: Params, wheel: int,
                   ra_measured: float | None, names: str, warnings: list[str]) -> MotorFit:
     """``K``, ``tau``, the dead time and the values derived from them on the stated basis, the warnings
