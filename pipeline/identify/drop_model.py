@@ -47,19 +47,20 @@ def scaled_plant(g_over_i: float, cv_over_i: float, cc_over_i: float, cq_over_i:
 
 
 @njit(cache=True)
-def _absr(v):
+def _absr(v: complex) -> complex:
     """``|v|`` by the sign of the real part (analytic in ``v``, unlike the complex modulus)."""
     return v if v.real >= 0.0 else -v
 
 
 @njit(cache=True)
-def _sgnr(v):
+def _sgnr(v: complex) -> float:
     r = v.real
     return 1.0 if r > 0.0 else (-1.0 if r < 0.0 else 0.0)
 
 
 @njit(cache=True)
-def _rate(th, w, a, c, d, e, stuck):
+def _rate(th: complex, w: complex, a: complex, c: complex, d: complex, e: complex,
+          stuck: bool) -> tuple[complex, complex]:
     """``(thd, thdd)`` of the unit-inertia rod (:func:`pipeline.model.plant.rhs` with ``K1 = K2 = 0``)."""
     if stuck:
         return 0.0 * w, 0.0 * w
@@ -74,7 +75,7 @@ def _rate(th, w, a, c, d, e, stuck):
 
 
 @njit(cache=True)
-def rod_step(x, a, c, d, e, dt):
+def rod_step(x: np.ndarray, a: complex, c: complex, d: complex, e: complex, dt: complex) -> int:
     """Advance ``x = (theta, thd)`` (in place) by one RK4 step of ``dt``; 1 if the rod is stuck after it.
 
     :func:`pipeline.model.plant.step` for the rod alone: it sticks when its speed is below
@@ -105,7 +106,8 @@ def rod_step(x, a, c, d, e, dt):
 
 
 @njit(cache=True)
-def _step_to_rate(x, a, c, d, e, w_target, h_guess, xs):
+def _step_to_rate(x: np.ndarray, a: complex, c: complex, d: complex, e: complex, w_target: complex,
+                  h_guess: complex, xs: np.ndarray) -> tuple[complex, int]:
     """Step ``x`` by the ``h`` at which the rate reaches ``w_target`` (two secant iterations).
 
     Returns ``(h, stuck)``; ``xs`` is scratch space holding the start state.
@@ -132,7 +134,8 @@ def _step_to_rate(x, a, c, d, e, w_target, h_guess, xs):
 
 
 @njit(cache=True)
-def free_response_ratios(a, c, d, e, theta0, omega0, tau, dt, theta_out, omega_out):
+def free_response_ratios(a: complex, c: complex, d: complex, e: complex, theta0: complex, omega0: complex,
+                         tau: np.ndarray, dt: float, theta_out: np.ndarray, omega_out: np.ndarray) -> None:
     """Free response of ``G/I = a``, ``Cv/I = c``, ``Cc/I = d``, ``Cq/I = e`` (real or complex).
 
     From ``theta0`` [rad], ``omega0`` [rad/s], sampled at times ``tau`` [s] after the
@@ -230,4 +233,5 @@ def response_derivative(ratios: np.ndarray, theta0: float, omega0: float, tau: n
     omega = np.empty(tau.size, dtype=complex)
     free_response_ratios(z[0], z[1], z[2], z[3], complex(theta0, h * direction[4]),
                          complex(omega0, h * direction[5]), tz, float(dt), theta, omega)
-    return theta.imag / h
+    derivative: np.ndarray = theta.imag / h
+    return derivative

@@ -16,11 +16,15 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import NDArray
 from numba import njit
+
+Vec = NDArray[np.float64]   # the states, gradients and scratch rows: float64 arrays
 
 
 @njit(cache=True)
-def _acc(th, w, gth, gw, a, c, d, e, P, stuck, gacc):
+def _acc(th: float, w: float, gth: Vec, gw: Vec, a: float, c: float, d: float, e: float, P: Vec,
+         stuck: bool, gacc: Vec) -> float:
     """Acceleration of the unit-inertia rod at ``(th, w)``; its gradient into ``gacc``."""
     k = gacc.size
     if stuck:
@@ -46,8 +50,9 @@ def _acc(th, w, gth, gw, a, c, d, e, P, stuck, gacc):
 
 
 @njit(cache=True)
-def _stage(th, w, gth, gw, cf, dt, gdt, r_prev, q_prev, gr_prev, gq_prev, g_th_s, g_w_s, a, c, d, e, P, stuck,
-           gr, gq):
+def _stage(th: float, w: float, gth: Vec, gw: Vec, cf: float, dt: float, gdt: Vec, r_prev: float,
+           q_prev: float, gr_prev: Vec, gq_prev: Vec, g_th_s: Vec, g_w_s: Vec, a: float, c: float,
+           d: float, e: float, P: Vec, stuck: bool, gr: Vec, gq: Vec) -> tuple[float, float]:
     """One RK4 stage from the step's start, moved ``cf dt`` along the previous stage's (rate, acceleration):
     its (rate, acceleration), their gradients into ``gr``, ``gq`` (``g_th_s``, ``g_w_s``: scratch)."""
     h = cf * dt
@@ -60,7 +65,8 @@ def _stage(th, w, gth, gw, cf, dt, gdt, r_prev, q_prev, gr_prev, gq_prev, g_th_s
 
 
 @njit(cache=True)
-def rod_step_grad(x, gx, a, c, d, e, P, dt, gdt, W):
+def rod_step_grad(x: Vec, gx: Vec, a: float, c: float, d: float, e: float, P: Vec, dt: float, gdt: Vec,
+                  W: Vec) -> int:
     """:func:`pipeline.identify.drop_model.rod_step` with gradients.
 
     ``gx`` (2, k): the state's gradient, updated in place; ``P`` (4, k): the ratios'
@@ -107,7 +113,9 @@ def rod_step_grad(x, gx, a, c, d, e, P, dt, gdt, W):
 
 
 @njit(cache=True)
-def _step_to_rate_grad(x, gx, a, c, d, e, P, w_target, gw_target, h_guess, gh, xs, gxs, W, tmp):
+def _step_to_rate_grad(x: Vec, gx: Vec, a: float, c: float, d: float, e: float, P: Vec, w_target: float,
+                       gw_target: Vec, h_guess: float, gh: Vec, xs: Vec, gxs: Vec, W: Vec,
+                       tmp: Vec) -> tuple[float, int]:
     """``_step_to_rate`` with gradients: ``gh`` holds the step's gradient (in: the guess's; out: the step's)."""
     k = gh.size
     xs[:] = x
@@ -148,7 +156,8 @@ def _step_to_rate_grad(x, gx, a, c, d, e, P, w_target, gw_target, h_guess, gh, x
 
 
 @njit(cache=True)
-def free_response_grad(a, c, d, e, theta0, omega0, tau, dt, D, theta_out, omega_out, dtheta_out):
+def free_response_grad(a: float, c: float, d: float, e: float, theta0: float, omega0: float, tau: Vec,
+                       dt: float, D: Vec, theta_out: Vec, omega_out: Vec, dtheta_out: Vec) -> None:
     """Free response (as :func:`~pipeline.identify.drop_model.free_response_ratios`) and ``d theta``.
 
     ``D`` (7, k): ``k`` directions in ``(G/I, Cv/I, Cc/I, Cq/I, theta0, omega0, t0)``,

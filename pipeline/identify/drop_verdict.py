@@ -37,9 +37,10 @@ def describe(f: Finding, rms_rad: float) -> str:
     after = (f"; the residual falls from {math.degrees(rms_rad):.3g} to {math.degrees(f.rmse_after_rad):.3g} deg "
              "allowing for it") if f.rmse_after_rad is not None else ""
     z = f", z = {f.z:.0f}" if f.z is not None else ""
+    stderr = cast(float, f.estimate_stderr)     # set for an angle scale, the one kind that prints it
     if f.kind == "angle_scale":
         return (f"the angle scale is off: the swings' period-amplitude relation says the reading is "
-                f"{1 + f.estimate:.4f} x the angle ({100 * f.estimate:+.2f} +- {100 * cast(float, f.estimate_stderr):.2g}%{z}{after}): "
+                f"{1 + f.estimate:.4f} x the angle ({100 * f.estimate:+.2f} +- {100 * stderr:.2g}%{z}{after}): "
                 "check the sensor's counts per degree (a logger's integer counts-per-degree, a converter's unit); "
                 "rwp ingest --angle-scale corrects a log")
     if f.kind == "sensor_nonlinear":

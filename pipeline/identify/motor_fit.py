@@ -106,10 +106,11 @@ def _sensor_limits(steps: list[Step], ceil: dict[str, Any] | None, near: list[in
             warnings.append(f"{s.name}: K V = {K * s.v_after:.4g} rad/s lies {beyond:.0%} beyond the last speed "
                             f"seen ({last:.4g} rad/s) and no step settles below the sensor's limit, so K rests on "
                             f"the shape of the rise alone (step below the limit to measure it)")
-    for i in near:
+    for i in near:    # near the ceiling: there is one
+        ceiling_level = cast(dict[str, Any], ceil)["level_rad_s"]
         s = steps[i]
         notes.append(f"{s.name}: its plateau of {s.near_ceiling:.4g} rad/s lies just below the sensor's ceiling "
-                     f"({cast(dict[str, Any], ceil)['level_rad_s']:.4g} rad/s) but is settled onto as a lag settles: a steady speed, not "
+                     f"({ceiling_level:.4g} rad/s) but is settled onto as a lag settles: a steady speed, not "
                      f"a saturation, and kept (K V = {K * s.v_after:.4g} +- {abs(s.v_after) * se_K:.2g} rad/s)")
     return {"warnings": warnings, "notes": notes}
 
@@ -353,7 +354,8 @@ def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: Motor
 
 
 def _motor_result(steps: list[Step], fit: Fit, fits: dict[str, Fit], bics: dict[str, float], chosen: str,
-                  n_eff: float, spread: dict[str, Any] | None, vcheck: dict[str, Any] | None, dead_zone: bool, per_step: list[dict[str, Any]],
+                  n_eff: float, spread: dict[str, Any] | None, vcheck: dict[str, Any] | None,
+                  dead_zone: bool, per_step: list[dict[str, Any]],
                   ceil: dict[str, Any] | None, near: list[int], params: Params, wheel: int,
                   ra_measured: float | None, names: str, warnings: list[str]) -> MotorFit:
     """``K``, ``tau``, the dead time and the values derived from them on the stated basis, the warnings
