@@ -52,20 +52,20 @@ def _pos(u: np.ndarray) -> np.ndarray:
     return np.where(np.real(u) > 0.0, u, 0.0 * u)
 
 
-def _before(u: np.ndarray, A, c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _before(u: np.ndarray, A: float, c: np.ndarray, d: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """``D = -A u`` before the step (``u <= 0``), as the constant part."""
     early = np.real(u) <= 0.0
     return np.where(early, -A * u, c), np.where(early, 0.0 * d, d)
 
 
-def _first(u: np.ndarray, w0: float, A: float, tau: float):
+def _first(u: np.ndarray, w0: float, A: float, tau: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     e = np.exp(-_pos(u) / tau)
     w = w0 + A * (1.0 - e)
     c, d = _before(u, A, -A * tau + 0.0 * u, A * tau * e)
     return w, c, d
 
 
-def _electrical(u: np.ndarray, w0: float, A: float, tau: float, r: float):
+def _electrical(u: np.ndarray, w0: float, A: float, tau: float, r: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if np.real(r) <= 1e-9:
         return _first(u, w0, A, tau)
     t1, t2 = tau, r * tau
@@ -76,7 +76,7 @@ def _electrical(u: np.ndarray, w0: float, A: float, tau: float, r: float):
     return w, c, d
 
 
-def _current_limit(u: np.ndarray, w0: float, A: float, tau: float, g: float):
+def _current_limit(u: np.ndarray, w0: float, A: float, tau: float, g: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s = 1.0 if np.real(A) > 0 else -1.0
     if np.real(g) <= 0.0 or np.real(g * s * A) <= np.real(tau):   # the limit never binds: first order throughout
         return _first(u, w0, A, tau)
@@ -96,7 +96,7 @@ def _current_limit(u: np.ndarray, w0: float, A: float, tau: float, g: float):
     return w, c, d
 
 
-def _parts(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: float):
+def _parts(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if model == "first":
         return _first(u, w0, A, tau)
     if model == "electrical":
@@ -132,7 +132,8 @@ def predict(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: f
     return out
 
 
-def _mean_within_regime(model: str, u: np.ndarray, T: np.ndarray, w0, A, tau, extra):
+def _mean_within_regime(model: str, u: np.ndarray, T: np.ndarray, w0: float, A: float, tau: float,
+                        extra: float) -> tuple[np.ndarray, np.ndarray]:
     """The mean of ``w`` over ``(u - T, u)`` where the whole interval lies in one regime, in closed
     form (``expm1``: no difference of large numbers); ``(mask, mean)``.
 
