@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any, Callable, Mapping
 
 import matplotlib.pyplot as plt
 import numpy as np
@@ -23,6 +23,9 @@ from pipeline.identify.fit_results import read_friction, read_motor
 from pipeline.identify.fit_recordings import Recording, read_drop, read_step
 from pipeline.model.motor import step_response
 from pipeline.plotstyle import COLUMN_WIDTH_IN, label_source, paper_style, save
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 # Paper Fig. 2 caption: "--- numerical result, — experimental result". The recording is drawn
 # wide and light so that the dashed model stays visible on top of it.
@@ -48,7 +51,7 @@ def _kind(rec: Recording) -> str:
     return {"virtual_rig": "virtual rig", "hardware": "hardware"}.get(kind, kind)
 
 
-def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
+def drop_model_curve(fit: Mapping[str, Any], drop: dict[str, Any], t_s: np.ndarray, dt: float) -> np.ndarray:
     """The fitted model's recorded angle [rad] for one drop on times ``t_s`` [s]."""
     p = scaled_plant(fit["G_over_I"], fit["Cv_over_I"], fit["Cc_over_I"], fit.get("Cq_over_I", 0.0))
     theta = np.empty(t_s.size)
@@ -58,7 +61,7 @@ def drop_model_curve(fit: dict[str, Any], drop: dict[str, Any], t_s: np.ndarray,
     return theta + math.radians(drop["offset_deg"])
 
 
-def drop_figure(fit: dict[str, Any], rec: Recording, drop: dict[str, Any]) -> "plt.Figure":
+def drop_figure(fit: Mapping[str, Any], rec: Recording, drop: dict[str, Any]) -> Figure:
     """One drop recorded (solid) against the fitted model (dashed), residuals below: the figure,
     open (a notebook shows it; :func:`drop_fit_figure` saves and closes it). Time is from the fitted
     release; angles in degrees, as the paper's Fig. 2."""
@@ -87,7 +90,7 @@ def drop_figure(fit: dict[str, Any], rec: Recording, drop: dict[str, Any]) -> "p
     return fig
 
 
-def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
+def drop_fit_figure(fit: Mapping[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
     """:func:`drop_figure` of each drop, saved: ``STEM_<i>.png/.pdf`` (``i`` from 1, in the fit's
     order). Returns the paths written."""
     stem = Path(path_stem)
@@ -98,7 +101,7 @@ def drop_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem:
     return paths
 
 
-def _step_model(fit: dict[str, Any], st: dict[str, Any], t: np.ndarray) -> np.ndarray:
+def _step_model(fit: Mapping[str, Any], st: dict[str, Any], t: np.ndarray) -> np.ndarray:
     """The fitted response of one step, in the fit's own model (first order or a second-order one)."""
     from pipeline.identify import motor_models
 
@@ -110,10 +113,10 @@ def _step_model(fit: dict[str, Any], st: dict[str, Any], t: np.ndarray) -> np.nd
     w_inf = fit["K"] * (V - np.copysign(fit.get("V0", 0.0), V))
     u = t - st["t_step_s"] - fit["dead_time"]
     return motor_models.response(name, u, st["w0_rad_s"], w_inf - st["w0_rad_s"], fit["tau"],
-                                 fit.get(motor_models.EXTRA[name], 0.0))[0]
+                                 fit.get(motor_models.EXTRA[name], 0.0))[0]  # type: ignore[arg-type]  # None: no extra
 
 
-def step_figure(fit: dict[str, Any], recordings: list[Recording]) -> "plt.Figure":
+def step_figure(fit: Mapping[str, Any], recordings: list[Recording]) -> Figure:
     """Motor steps recorded (solid) against the fit (dashed), residuals below: one figure with
     every step of the fit, open (:func:`step_fit_figure` saves and closes it)."""
     with paper_style():
@@ -141,13 +144,13 @@ def step_figure(fit: dict[str, Any], recordings: list[Recording]) -> "plt.Figure
     return fig
 
 
-def step_fit_figure(fit: dict[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
+def step_fit_figure(fit: Mapping[str, Any], recordings: list[Recording], path_stem: str | Path) -> list[Path]:
     """:func:`step_figure`, saved: ``STEM.png/.pdf``. Returns the paths written."""
     with paper_style():
         return save(step_figure(fit, recordings), Path(path_stem))
 
 
-def _recordings(fit: dict[str, Any], reader, where: Path) -> list[Recording]:
+def _recordings(fit: Mapping[str, Any], reader: Callable[[str], Recording], where: Path) -> list[Recording]:
     recs = []
     for src in fit["sources"]:
         rec = reader(src["file"])

@@ -76,7 +76,8 @@ def _electrical(u: np.ndarray, w0: float, A: float, tau: float, r: float) -> tup
     return w, c, d
 
 
-def _current_limit(u: np.ndarray, w0: float, A: float, tau: float, g: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _current_limit(u: np.ndarray, w0: float, A: float, tau: float, g: float
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     s = 1.0 if np.real(A) > 0 else -1.0
     if np.real(g) <= 0.0 or np.real(g * s * A) <= np.real(tau):   # the limit never binds: first order throughout
         return _first(u, w0, A, tau)
@@ -96,7 +97,8 @@ def _current_limit(u: np.ndarray, w0: float, A: float, tau: float, g: float) -> 
     return w, c, d
 
 
-def _parts(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _parts(model: str, u: np.ndarray, w0: float, A: float, tau: float, extra: float
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     if model == "first":
         return _first(u, w0, A, tau)
     if model == "electrical":

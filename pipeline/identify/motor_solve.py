@@ -14,8 +14,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import cast
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from pipeline.identify import lsq
 from pipeline.identify import motor_models as mm
@@ -76,7 +78,9 @@ class StepProblem:
         extra = x[3] if mm.EXTRA[self.model] else 0.0
         V0 = x[self.n_shared - 1] if self.with_v0 else 0.0
         w0 = x[self.n_shared + i]
-        return w - mm.predict(self.model, u0 - dead, w0, K * (V - np.sign(V) * V0) - w0, tau, extra, interval)
+        residual: np.ndarray = w - mm.predict(self.model, u0 - dead, w0, K * (V - np.sign(V) * V0) - w0, tau, extra,
+                                              interval)
+        return residual
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         return np.concatenate([self._one(x, i) for i in range(len(self.prepared))])
@@ -226,6 +230,7 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
             sol = trial
         elif sol is None:
             sol = trial
+    sol = cast(lsq.Solution, sol)   # starts holds x0 at least: the loop set it
     if sol.ok and not sol.converged:
         for _, s in lsq.restarts(prob.residuals, prob.jacobian, sol, lo, hi, settings.max_nfev):
             nfev += s.nfev
@@ -268,7 +273,7 @@ def collapse_extra(first: Fit, fit: Fit) -> Fit:
         return fit
     i = fit.names.index(extra)
 
-    def insert(a, value, axis=0):
+    def insert(a: ArrayLike, value: float, axis: int = 0) -> np.ndarray:
         return np.insert(np.asarray(a, dtype=float), i, value, axis=axis)
 
     cov, cov_iid = (np.insert(insert(c, 0.0, 0), i, 0.0, axis=1) for c in (first.cov, first.cov_iid))
@@ -307,5 +312,6 @@ def undetermined(fit: Fit, name: str) -> bool:
         return True
     lo, hi = fit.lower[i], fit.upper[i]
     if math.isfinite(lo) and math.isfinite(hi):
-        return min(fit.x[i] - lo, hi - fit.x[i]) < 1e-6 * (hi - lo)
+        near_bound: bool = min(fit.x[i] - lo, hi - fit.x[i]) < 1e-6 * (hi - lo)
+        return near_bound
     return False
