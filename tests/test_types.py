@@ -4,8 +4,8 @@ read for their types but not held to strict): an untyped function, an ``Any`` re
 float or a wrong argument type there fails the default tier.
 
 mypy keeps its cache in a folder of the system's temporary directory keyed by this checkout's
-path: the first run analyses everything (about 25 s wall, 13 s CPU on the 2-core machine), a
-later one only what changed (about 2 s).
+path: the first run (a fresh clone, CI) analyses everything, about 13 s wall and 14 s CPU on the
+2-core machine; a later one only what changed, under a second when nothing did.
 """
 
 from __future__ import annotations
