@@ -136,25 +136,35 @@ CAPTIONS = {
     "fig8_sigma": "Fig. 8: the SMC's sliding function",
     "errata_angular_momentum": "Angular momentum about the pivot, no gravity or friction, both motors at 6 V: "
                                "conserved with the spin inertias, not with the paper's eq. 1",
-    "estimate_theta_dot": "Rate estimators against the truth, on a closed-loop trial and a drop test",
-    "comparison_tuned_vs_paper": "Paper gains against retuned, simulation against trial: ITAE and mean RMS "
-                                 "voltage (bars: 1 std over repeats)",
+    "estimate_theta_dot": "Rate estimators against the truth, on a closed-loop trial and a drop test: the kinematic "
+                          "and the model-aided Kalman filters (causal, as the firmware runs them) and their RTS "
+                          "smoothers (offline); the first difference drawn clipped to the axes",
+    "comparison_tuned_vs_paper": "Paper gains against retuned, simulated trials against trials: ITAE and mean "
+                                 "RMS voltage",
     "fig2_drop_fit": "Fig. 2: drop test, recorded and the identified model, residual below",
     "motor_step_fit": "Motor step, recorded and the first-order fit, residual below",
-    "motor_step_band": "The identified motor's step response; below, the residual and the model's "
-                       "2-standard-error band",
+    "motor_step_band": "The identified motor's step response over the recording; below, the residual with "
+                       "the fit's 95 % confidence band (the parameters' standard errors) and its 95 % prediction "
+                       "band (the parameters and the residuals' noise)",
 }
 
 
-def _images(paths: list[Path], out: Path, source: str, extra: str = "") -> list[str]:
-    """Markdown for each PNG in ``paths``: the image and a short caption ending with its source."""
+def _images(paths: list[Path], out: Path, source: str, extra: str = "", notes: Mapping[str, str] | None = None
+            ) -> list[str]:
+    """Markdown for each PNG in ``paths``: the image and a short caption ending with its source.
+
+    ``notes`` maps a figure's stem to the text its caption function computed
+    (:mod:`pipeline.report.figures`: the paper's words against ours), placed
+    before the source.
+    """
     lines = []
     for p in paths:
         if p.suffix != ".png":
             continue
         cap = next((c for k, c in CAPTIONS.items() if p.stem.startswith(k)), p.stem)
+        note = (notes or {}).get(p.stem, "")
         lines += [f"![{p.stem}]({p.relative_to(out).as_posix()})", "",
-                  f"*{cap}{extra}. Source: {source}.*", ""]
+                  f"*{cap}{extra}.{' ' + md_text(note) if note else ''} Source: {source}.*", ""]
     return lines
 
 
@@ -200,7 +210,7 @@ def _cite(ids: Mapping[str, str], *keys: str) -> str:
 
 
 def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
-                   smoothed: list | None) -> tuple[list[Path], list[str]]:
+                   smoothed: list | None, band_deg: float) -> tuple[list[Path], list[str]]:
     """Figs. 5, 6a, 6b (every repeat) and 7, 8 (the simulation beside the trial) for one trial set."""
     runs_all = {law: recs for law, recs in ts.recordings.items() if recs}
     name = ts.name
@@ -211,9 +221,12 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
                                   mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
     paths += figures.fig6_voltage(first, "beta", "", fig_dir / f"fig6b_v_beta_trial_{name}",
                                   mean_window_s=TRIAL_MEAN_S, inset_s=0.5)
-    md = _images(paths[:2], out, cite, f" ({kind_word} trials, every repeat: mean line, band min to max)")
+    notes = {f"fig5_angle_trial_{name}": figures.fig5_caption(runs_all, band_deg),
+             f"fig6a_v_alpha_trial_{name}": figures.fig6_caption(first, "alpha", band_deg),
+             f"fig6b_v_beta_trial_{name}": figures.fig6_caption(first, "beta", band_deg)}
+    md = _images(paths[:2], out, cite, f" ({kind_word} trials, every repeat: mean line, band min to max)", notes)
     md += _images(paths[2:], out, cite, f" ({kind_word}, repeat 1: raw PWM voltage faint, its 100 ms mean "
-                                        "in the laws' styles; inset: the first 0.5 s, 10 ms mean)")
+                                        "in the laws' styles; below: the first 0.5 s, 10 ms mean)", notes)
     numerical = sims.get("ideal" if name == "published" else name)
     if "smc" in first and numerical is not None and "smc" in numerical.runs:
         g = ts.results["smc"]["gains"]
@@ -229,9 +242,9 @@ def _trial_figures(ts, sims, fig_dir: Path, out: Path, ids, kind_word: str,
                                  smc_experimental=exp, kind_word=kind_word)
         smc += figures.fig8_sigma(numerical.runs["smc"], "", fig_dir / f"fig8_sigma_{name}",
                                   smc_experimental=exp, kind_word=kind_word, delta=delta)
-        md += _images(smc, out, _cite(ids, f"sim:{numerical.name}", f"trial:{name}"),
-                      f" (simulation dashed; {kind_word} repeat 1 with the rig's rate estimate grey, the same "
-                      "angle with an offline smoothed rate solid; inset: the reaching phase)")
+        notes = {f"fig7_phase_{name}": figures.fig7_caption(numerical.runs["smc"], gamma, exp, kind_word),
+                 f"fig8_sigma_{name}": figures.fig8_caption(numerical.runs["smc"], delta, exp, kind_word)}
+        md += _images(smc, out, _cite(ids, f"sim:{numerical.name}", f"trial:{name}"), "", notes)
         paths += smc
     return paths, md
 
@@ -324,7 +337,8 @@ def _identification(args, R, fig_dir, tab_dir, out, ids) -> tuple[str, list[Path
             frame = recording.read(step_csv).frame()
         band = identification.step_band_figure(motor, frame, fig_dir / "motor_step_band", kind_word)
         figs += band
-        md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})")
+        md += _images(band, out, _cite(ids, "fit:motor", "rec:step"), f" ({kind_word})",
+                      {"motor_step_band": identification.step_band_caption(motor, frame)})
     return "\n".join(md), figs
 
 
@@ -528,7 +542,7 @@ def _results(args, R: Mapping[str, Any], inp: Mapping[str, Any], ids: Mapping[st
     for name in FIGURE_SETS:
         if name in trials:
             tf, tf_md = _trial_figures(trials[name], sims, fig_dir, out, ids, R["kind_word"],
-                                       inp["smoothed"].get(name))
+                                       inp["smoothed"].get(name), R["band"])
             if name != "published":          # the retuned set's voltages: reports/figures (the page budget)
                 tf_md = _without_images(tf_md, ("fig6a_", "fig6b_"))
             results += [f"### Figures: {SET_TITLE[name]}", ""] + tf_md
@@ -536,7 +550,8 @@ def _results(args, R: Mapping[str, Any], inp: Mapping[str, Any], ids: Mapping[st
     if trials:
         sections.comparison_section(R["sim_m"], R["trial_m"], tab_dir)          # tables/comparison_tuned_vs_paper.*
         # drawn for reports/figures (the steps table says what each change bought, paired, in the text)
-        groups = {f"sim, {SET_SHORT[n]}": R["sim_m"][n] for n in ("published", "tuned") if n in R["sim_m"]}
+        # like with like: the simulated trials scored on the measured angle, as the trials are
+        groups = {f"sim as trial, {SET_SHORT[n]}": R["as_m"][n] for n in ("published", "tuned") if n in R["as_m"]}
         groups.update({f"trial, {SET_SHORT[n]}": R["trial_m"][n] for n in FIGURE_SETS if n in R["trial_m"]})
         figs += figures.comparison_bars(groups, "", fig_dir / "comparison_tuned_vs_paper")
     lqr_md, lqr_metrics = lqr.section(args.lqr_dir, args.model_dir, args.sim_root, args.trial_dir,
