@@ -105,13 +105,13 @@ search:
       estimate.bias_psd: 0.045708819
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 205.19057
-  seconds: 54.91
+  seconds: 10.41
   cpu_s:
-    global: 3.6
-    settle: 11.46
-    check: 1.64
-    baselines: 0.81
-    region_of_attraction: 0.68
+    global: 4.19
+    settle: 12.66
+    check: 1.57
+    baselines: 0.69
+    region_of_attraction: 0.79
   simulations:
     global: 2304
     settle: 9472

@@ -91,13 +91,13 @@ search:
       estimate.bias_psd: 0.34673685
       estimate.edge_var_ratio: 3.0199517
     lowest_cost_validated: 75.114338
-  seconds: 67.42
+  seconds: 20.27
   cpu_s:
-    global: 8.61
-    settle: 26.72
-    check: 3.06
-    baselines: 0.4
-    region_of_attraction: 0.52
+    global: 8.05
+    settle: 28.18
+    check: 2.88
+    baselines: 0.38
+    region_of_attraction: 0.55
   simulations:
     global: 4608
     settle: 19456

@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.036307805
       estimate.edge_var_ratio: 2.630268
     lowest_cost_validated: 77.568158
-  seconds: 80.79
+  seconds: 24.59
   cpu_s:
-    global: 8.4
-    settle: 36.01
-    check: 3.09
-    baselines: 0.37
-    region_of_attraction: 0.48
+    global: 8.01
+    settle: 34.65
+    check: 2.51
+    baselines: 0.28
+    region_of_attraction: 0.44
   simulations:
     global: 5760
     settle: 29696

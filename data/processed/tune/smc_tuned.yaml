@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.014454398
       estimate.edge_var_ratio: 1.2022644
     lowest_cost_validated: 77.421791
-  seconds: 81.78
+  seconds: 24.45
   cpu_s:
-    global: 8.91
-    settle: 32.35
-    check: 3.58
-    baselines: 0.37
-    region_of_attraction: 0.49
+    global: 8.96
+    settle: 33.67
+    check: 3.39
+    baselines: 0.31
+    region_of_attraction: 0.41
   simulations:
     global: 5760
     settle: 27392
