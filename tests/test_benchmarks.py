@@ -158,6 +158,7 @@ class Smoke:
 
 
 FIRMWARE = (pytest.mark.firmware,)
+SLOW = (pytest.mark.slow,)
 SMOKE: dict[str, list[Smoke]] = {
     "bench_sim.py": [Smoke(("--smoke",), check_sim)],
     "bench_sim_vs_c.py": [Smoke(("--smoke",), check_sim_vs_c, needs="gcc")],
@@ -165,12 +166,14 @@ SMOKE: dict[str, list[Smoke]] = {
     "bench_estimate.py": [Smoke(("--smoke",), check_estimate)],
     "bench_rig.py": [Smoke(("--smoke",), check_rig)],
     "bench_startup.py": [Smoke(("--smoke",), check_startup)],
-    "bench_tune.py": [Smoke(("--smoke",), check_tune)],
+    # the two heaviest smoke runs (a tune of each law; a copy of the checkout and three dvc commands,
+    # 7-8 s of CPU each) run in the slow tier, which CI runs too
+    "bench_tune.py": [Smoke(("--smoke",), check_tune, SLOW)],
     "coverage_motor.py": [Smoke(("--smoke",), check_coverage_motor)],
     "friction_coverage.py": [Smoke(("--smoke",), check_friction_coverage)],
     "identify_known_truth.py": [Smoke(("--smoke",), check_known_truth)],
     "identify_faults.py": [Smoke(("--smoke",), check_identify_faults)],
-    "bench_refit.py": [Smoke(("--smoke",), check_refit, needs="git")],
+    "bench_refit.py": [Smoke(("--smoke",), check_refit, SLOW, needs="git")],
     "motor_real_like.py": [Smoke(("--smoke",), check_motor_real_like)],
     "bench_calibrate.py": [Smoke(("--engines", "python", "--seeds", "1"), check_calibrate),
                            Smoke(("--engines", "firmware", "--seeds", "1"), check_calibrate, FIRMWARE)],

@@ -188,7 +188,9 @@ def test_hypotheses_come_from_the_masses_not_an_identified_inertia():
     assert a["wheel_hypotheses"] == b["wheel_hypotheses"] and a["I"] == b["I"]
 
 
-@pytest.mark.parametrize("noise_counts", [0.0, 0.2, 0.5])
+# 0.5 counts takes 18 s of CPU (the most noise, the longest search for it): the slow tier; 0 and 0.2
+# hold the method in the default tier
+@pytest.mark.parametrize("noise_counts", [0.0, 0.2, pytest.param(0.5, marks=pytest.mark.slow)])
 def test_adc_noise_is_recovered_from_the_residual_beyond_quantisation(noise_counts):
     """Three drops (3-turn pot) with known noise before the ADC: the fit's estimate.
 

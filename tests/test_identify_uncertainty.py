@@ -73,6 +73,7 @@ def test_min_hits_is_a_binomial_bound():
     assert min_hits(12) == 9 and min_hits(100) == 89
 
 
+@pytest.mark.slow   # a Monte Carlo of motor fits (8.5 s of CPU); the default tier keeps the single-fit checks
 def test_motor_stderr_covers_the_truth():
     n = 20      # each fit compares three candidate models; the coverage benchmark runs the long suite
     z = _step_runs(n, seed=1)
@@ -82,6 +83,7 @@ def test_motor_stderr_covers_the_truth():
     assert np.all(np.abs(z.std(axis=0) - 1) < 3 / math.sqrt(2 * n)), z.std(axis=0)
 
 
+@pytest.mark.slow   # a Monte Carlo of drop fits (7.3 s of CPU); the full-size coverage runs in the slow tier too
 def test_friction_stderr_covers_the_truth_small():
     """12 drops through a 3-turn pot with 0.3 counts of noise (the default run's version)."""
     _, hit = _drop_runs(12, 3.0, 0.3, True, seed=2)
