@@ -8,7 +8,9 @@ frozen (``frozen: true`` in ``dvc.yaml``'s ``tune`` and ``retune``: the gains ar
 whatever the new fits) and ``firmware_timing`` too (no friction reaches the firmware's cycle counts). Then ``dvc repro``
 runs every other stage that the new captures reach: the captures, the fits, the estimator, every
 simulation and trial set, the report. Each stage's wall time is read from DVC's own
-``Running stage`` lines as they arrive; the CPU time is that of all the child processes.
+``Running stage`` lines as they arrive; the CPU time is that of all the child processes. numba's
+cache is keyed by the source files' paths, so the copy's first re-fit compiles every kernel; the
+figure is a second re-fit (another rebuild) on the warm cache, the first reported beside it.
 
 It runs in a copy of this checkout (every file but ``.git``, ``.venv`` and DVC's temporary
 folders; DVC's cache copied with it) that must be up to date (``dvc status`` clean: run ``dvc repro`` first), with
@@ -48,6 +50,7 @@ FROZEN_GROUPS = ("tune", "retune")
 FROZEN = (*(f"tune@{law}-paper" for law in LAWS), *(f"retune@{law}-tuned" for law in LAWS), "firmware_timing")
 # a rebuilt bearing's friction [N m s/rad], [N m] (tests/test_rebuilt_rig.py's)
 REBUILT = {"virtual_rig.truth.friction.Cv": 0.0060, "virtual_rig.truth.friction.Cc": 0.0120}
+AGAIN = {"virtual_rig.truth.friction.Cv": 0.0052, "virtual_rig.truth.friction.Cc": 0.0100}   # a second rebuild
 PREVIOUS = {"report.previous_fit.friction": "data/previous_fit/friction.json",
             "report.previous_fit.motor": "data/previous_fit/motor.json"}
 NOT_COPIED = {".git", ".venv", "__pycache__", ".pytest_cache", ".ipynb_checkpoints"}
@@ -163,7 +166,14 @@ def main(argv: list[str] | None = None) -> int:
         if args.smoke:
             out = {"would_run": would_run(work, env), "frozen": frozen_stages(work), "smoke": True, "pass": None}
         else:
-            out = {**timed_repro(work, env), "frozen": list(FROZEN), "target_s": TARGET_S}
+            # numba's cache is keyed by the source files' paths, so the copy starts cold: a first
+            # re-fit compiles (as a fresh checkout's first run would), the second is the figure (a
+            # user re-fitting in their own checkout has the cache warm)
+            cold = timed_repro(work, env)
+            params = work / "params.yaml"
+            params.write_text(set_values(params.read_text(), AGAIN))
+            out = {**timed_repro(work, env), "first_refit_cold_cache": {k: cold[k] for k in ("wall_s", "cpu_s")},
+                   "frozen": list(FROZEN), "target_s": TARGET_S}
             out["pass"] = out["wall_s"] <= TARGET_S
         out["cores"] = os.cpu_count()
         print(json.dumps(out, indent=2))
