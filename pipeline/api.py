@@ -46,16 +46,9 @@ def load_params(params: PathLike | Params | None = "params.yaml", **overrides: A
     path = None if params is None or isinstance(params, Params) else Path(params)
     options = {k.replace("__", "."): v for k, v in overrides.items()}
     if isinstance(params, Params):
-        from pipeline.model.params import params_from_dict
+        from pipeline.model.params import with_values
 
-        data = params.to_file_dict()
-        for dotted, value in options.items():
-            node = data
-            *parents, leaf = dotted.split(".")
-            for key in parents:
-                node = node.setdefault(key, {})
-            node[leaf] = value
-        return params_from_dict(data)
+        return with_values(params, options, "pipeline.api")
     if path is not None and not path.exists():
         path = None
     return compose_params(path, options=options).params
