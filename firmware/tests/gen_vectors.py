@@ -151,6 +151,7 @@ def period_vector(params, p: dict, case: dict, rpc: float):
     a case's ``Cq`` and ``cq_rod`` (quadratic drag) replace the compiled-in ones.
     """
     import dataclasses
+    from types import SimpleNamespace
 
     import numpy as np
 
@@ -162,7 +163,10 @@ def period_vector(params, p: dict, case: dict, rpc: float):
     kalman = None
     flags = case["flags"]
     if case["kind"] != "fd":
-        kalman = {"F": np.zeros((3, 3)), "K": np.zeros(3)}
+        # placeholders in the shape of estimate.gains.EstimatorGains: every slot they fill
+        # is overwritten below with the firmware's compiled-in constants
+        kalman = SimpleNamespace(F=np.zeros((3, 3)), B=np.zeros(3), K=np.zeros(3),
+                                 law_uses_estimate=False, deadzone_rad=0.0, friction=(0.0, 0.0, 0.0))
     c = C.control_vector(prm, case["law"], kalman=kalman)
     c[C.GAIN0:C.GAIN3 + 1] = case["gains"]
     c[C.G_HAT], c[C.IEQ_HAT], c[C.CV_HAT], c[C.CC_HAT] = p["G"], p["I_eq"], p["Cv"], p["Cc"]
