@@ -231,7 +231,75 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     if req.kind == "trial" and req.law not in P.laws_of((hello.fw_major, hello.fw_minor, hello.fw_patch)):
         raise UserError(f"the rig's firmware {hello.firmware} has no {req.law} law (firmware "
                         f"{'.'.join(map(str, P.LQR_FIRMWARE))} on): flash firmware/build/rwp.hex")
-    msg_type, payload = req.command()
+    writer = RawWriter(path, _capture_meta(hello, req, source, say))   # the destination is taken before
+                                                                        # the rig or the operator is asked anything
+    tqdm.get_lock()                  # tqdm's first bar makes a multiprocessing lock (tenths of a second on a busy
+                                     # machine): made now, not while the started mode waits for heartbeats
+    running = _start(link, hello, req, writer, prompt=prompt, say=say, rig_error=rig_error)
+    t0 = time.monotonic()
+    say(running)
+    writer.meta["started_utc"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
+    rd = _Reader(req, hello.rate_hz, t0, live, say)
+    problem: str | None = None
+    interrupt: BaseException | None = None
+    rig_s = req.duration_s + (req.arm_timeout_s if req.kind == "trial" else 0.0)
+    wall_limit = rig_s / pace + timeout_margin_s if pace > 0 else math.inf
+    rd.bar = tqdm(total=rd.n_expected, unit="frame", disable=None if progress else True, desc=req.kind,
+                  leave=False, mininterval=0.5)   # disable=None: on a terminal only, never ANSI codes into a log
+    try:
+        while rd.end_reason is None:
+            for r in link.poll():
+                if rd.take(r):
+                    break
+            batch, rd.rows = rd.rows, []     # handed over first: an interrupt never writes a row twice
+            writer.write_rows(batch, _counts(link, writer.rows + len(batch)))
+            if rd.end_reason is None:
+                died = rig_error() if rig_error is not None else None
+                now = time.monotonic()
+                if died is not None:
+                    rd.end_reason, problem = "rig_died", f"the rig stopped working mid-capture ({died})"
+                elif now - t0 > wall_limit or now - rd.t_heard > SILENCE_S:
+                    rd.end_reason = "timeout"
+    except LinkClosed:
+        died = rig_error() if rig_error is not None else None
+        rd.end_reason = "rig_died" if died is not None else "disconnected"
+        if died is not None:
+            problem = f"the rig stopped working mid-capture ({died})"
+    except KeyboardInterrupt as exc:
+        rd.end_reason, interrupt = interrupt_word(exc), exc
+    except (OSError, RigError) as exc:      # the raw file's disk (the port's errors are LinkClosed)
+        oserr = exc if isinstance(exc, OSError) else getattr(exc, "os_error", None)
+        if oserr is None:
+            raise
+        rd.end_reason = "disk_full"
+        problem = str(os_error(oserr, str(path), kept=f"{writer.rows} rows kept"))
+    finally:
+        if live is not None:
+            live.stop()
+        rd.bar.close()
+        end_reason = rd.end_reason or "error"
+        if end_reason not in ("disconnected", "rig_died"):
+            try:
+                link.send(P.STOP)
+            except LinkClosed:
+                pass
+        ran_out = end_reason == "idle" and rd.last_tick is not None and rd.last_tick + 1 >= rd.n_expected
+        complete = end_reason == "END" or ran_out
+        with hold_signals():          # a second Ctrl-C or SIGTERM waits for the recording to be finalised
+            problem = _finish(writer, link, rd.rows, path, problem, complete, {
+                "end_reason": end_reason, "events": rd.events,
+                "ended_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
+                "last_mode": P.MODE_NAMES[rd.last_mode] if rd.last_mode is not None else None})
+    if req.kind == "drop" and not any(e["event"] == "RELEASED" for e in rd.events):
+        say("warning: no release detected (the rod never moved more than 2 ADC counts from where it was held)")
+    if problem is None and not complete and end_reason in END_WORDS:
+        problem = END_WORDS[end_reason]
+    return Outcome(path, complete, end_reason, writer.rows, link.lost, link.rejected, rd.events, problem, interrupt)
+
+
+def _capture_meta(hello: P.HelloReply, req: Request, source: dict[str, Any],
+                  say: Callable[[str], None]) -> dict[str, Any]:
+    """The sidecar's provenance: the port, the rig's handshake, the request, this host's versions."""
     if source.get("kind") == "hardware" and is_virtual(hello):     # a virtual rig served on a port or URL
         source = {**source, "kind": "virtual_rig", "note": f"{hello.rig_id} says it is virtual (served by rwp rig sim)"}
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
@@ -240,9 +308,18 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     if mismatch:
         meta["firmware_warning"] = mismatch
         say(f"warning: {mismatch}")
-    writer = RawWriter(path, meta)   # the destination is taken before the rig or the operator is asked anything
-    tqdm.get_lock()                  # tqdm's first bar makes a multiprocessing lock (tenths of a second on a busy
-                                     # machine): made now, not while the started mode waits for heartbeats
+    return meta
+
+
+def _start(link: RigLink, hello: P.HelloReply, req: Request, writer: RawWriter, *,
+           prompt: Callable[[str], None] | None, say: Callable[[str], None],
+           rig_error: Callable[[], BaseException | None] | None) -> str:
+    """Guide the operator and start the mode; returns what to say while it runs.
+
+    Any failure abandons ``writer`` (nothing is left on disk) and sends STOP where the command may
+    have reached the rig before its acknowledgement was lost.
+    """
+    msg_type, payload = req.command()
     before, running = req.guidance()
     try:
         say(before)
@@ -270,109 +347,71 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
         if died is not None and isinstance(exc, UserError):
             raise RigError(f"the rig stopped working before the {req.kind} started ({died})") from None
         raise
-    t0 = time.monotonic()
-    say(running)
-    writer.meta["started_utc"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    n_expected = math.ceil(req.duration_ms * hello.rate_hz / 1000)
-    rate = hello.rate_hz
-    events: list[dict[str, Any]] = []
-    end_reason, last_tick, last_mode = None, None, None
-    problem: str | None = None
-    interrupt: BaseException | None = None
-    armed = held_back = 0
-    rig_s = req.duration_s + (req.arm_timeout_s if req.kind == "trial" else 0.0)
-    wall_limit = rig_s / pace + timeout_margin_s if pace > 0 else math.inf
-    t_heard = t0
-    bar = tqdm(total=n_expected, unit="frame", disable=None if progress else True, desc=req.kind, leave=False,
-               mininterval=0.5)   # disable=None: on a terminal only, never ANSI codes into a log
-    rows: list[tuple] = []
-    try:
-        while end_reason is None:
-            for r in link.poll():
-                f = r.frame
-                t_heard = r.t_host
-                if f.msg_type == P.TELEMETRY:
-                    t = P.Telemetry.unpack(f.payload)
-                    if t.mode == P.MODE_IDLE:
-                        end_reason = end_reason or "idle"
-                        break
-                    rows.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags,
-                                 round(r.t_host - t0, 6)))
-                    if live is not None:
-                        live.on_telemetry(t)
-                    if t.mode == P.MODE_ARMED:
-                        armed += 1
-                        if armed >= req.arm_timeout_s * rate:  # in the rig's time, at any --speed
-                            end_reason = "not_started"
-                            break
-                    elif live is not None and live.waiting:
-                        held_back += 1             # the readout has the line; the bar catches up after
-                    else:
-                        bar.update(1 + held_back)
-                        held_back = 0
-                        if t.tick >= n_expected + rate:   # a second of the rig's time past its END
-                            end_reason = "timeout"
-                            break
-                    last_tick, last_mode = t.tick, t.mode
-                elif f.msg_type == P.EVENT:
-                    ev = P.Event.unpack(f.payload)
-                    name = P.EVENT_NAMES.get(ev.code, str(ev.code))
-                    events.append({"event": name, "tick": ev.tick, "t_host_s": round(r.t_host - t0, 6)})
-                    if live is not None:
-                        live.on_event(ev.code)
-                    if ev.code == P.EV_RELEASED:
-                        say("Released: recording the swing.")
-                    elif ev.code == P.EV_TRIAL_STARTED:
-                        say("Trial started: let go.")
-                    elif ev.code == P.EV_END:
-                        end_reason = "END"
-                    elif ev.code in ABORTS:
-                        end_reason = ABORTS[ev.code]
-            batch, rows = rows, []     # handed over first: an interrupt never writes a row twice
-            writer.write_rows(batch, _counts(link, writer.rows + len(batch)))
-            if end_reason is None:
-                died = rig_error() if rig_error is not None else None
-                now = time.monotonic()
-                if died is not None:
-                    end_reason, problem = "rig_died", f"the rig stopped working mid-capture ({died})"
-                elif now - t0 > wall_limit or now - t_heard > SILENCE_S:
-                    end_reason = "timeout"
-    except LinkClosed:
-        died = rig_error() if rig_error is not None else None
-        end_reason = "rig_died" if died is not None else "disconnected"
-        if died is not None:
-            problem = f"the rig stopped working mid-capture ({died})"
-    except KeyboardInterrupt as exc:
-        end_reason, interrupt = interrupt_word(exc), exc
-    except (OSError, RigError) as exc:      # the raw file's disk (the port's errors are LinkClosed)
-        oserr = exc if isinstance(exc, OSError) else getattr(exc, "os_error", None)
-        if oserr is None:
-            raise
-        end_reason = "disk_full"
-        problem = str(os_error(oserr, str(path), kept=f"{writer.rows} rows kept"))
-    finally:
-        if live is not None:
-            live.stop()
-        bar.close()
-        if end_reason is None:
-            end_reason = "error"
-        if end_reason not in ("disconnected", "rig_died"):
-            try:
-                link.send(P.STOP)
-            except LinkClosed:
-                pass
-        ran_out = end_reason == "idle" and last_tick is not None and last_tick + 1 >= n_expected
-        complete = end_reason == "END" or ran_out
-        with hold_signals():          # a second Ctrl-C or SIGTERM waits for the recording to be finalised
-            problem = _finish(writer, link, rows, path, problem, complete, {
-                "end_reason": end_reason, "events": events,
-                "ended_utc": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-                "last_mode": P.MODE_NAMES[last_mode] if last_mode is not None else None})
-    if req.kind == "drop" and not any(e["event"] == "RELEASED" for e in events):
-        say("warning: no release detected (the rod never moved more than 2 ADC counts from where it was held)")
-    if problem is None and not complete and end_reason in END_WORDS:
-        problem = END_WORDS[end_reason]
-    return Outcome(path, complete, end_reason, writer.rows, link.lost, link.rejected, events, problem, interrupt)
+    return running
+
+
+class _Reader:
+    """The running mode as the host reads it: rows, events, and why it ended (``end_reason``)."""
+
+    def __init__(self, req: Request, rate_hz: float, t0: float, live: Any, say: Callable[[str], None]) -> None:
+        self.req, self.rate, self.t0, self.live, self.say = req, rate_hz, t0, live, say
+        self.n_expected = math.ceil(req.duration_ms * rate_hz / 1000)
+        self.rows: list[tuple[Any, ...]] = []
+        self.events: list[dict[str, Any]] = []
+        self.end_reason: str | None = None
+        self.last_tick: int | None = None
+        self.last_mode: int | None = None
+        self.armed = self.held_back = 0
+        self.t_heard = t0
+        self.bar: Any = None
+
+    def take(self, r: Any) -> bool:
+        """Handle one received frame; True when the rest of this read's frames are not the mode's."""
+        f = r.frame
+        self.t_heard = r.t_host
+        if f.msg_type == P.TELEMETRY:
+            return self._telemetry(r, P.Telemetry.unpack(f.payload))
+        if f.msg_type == P.EVENT:
+            self._event(r, P.Event.unpack(f.payload))
+        return False
+
+    def _telemetry(self, r: Any, t: P.Telemetry) -> bool:
+        if t.mode == P.MODE_IDLE:
+            self.end_reason = self.end_reason or "idle"
+            return True
+        self.rows.append((r.frame.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags,
+                          round(r.t_host - self.t0, 6)))
+        if self.live is not None:
+            self.live.on_telemetry(t)
+        if t.mode == P.MODE_ARMED:
+            self.armed += 1
+            if self.armed >= self.req.arm_timeout_s * self.rate:  # in the rig's time, at any --speed
+                self.end_reason = "not_started"
+                return True
+        elif self.live is not None and self.live.waiting:
+            self.held_back += 1             # the readout has the line; the bar catches up after
+        else:
+            self.bar.update(1 + self.held_back)
+            self.held_back = 0
+            if t.tick >= self.n_expected + self.rate:   # a second of the rig's time past its END
+                self.end_reason = "timeout"
+                return True
+        self.last_tick, self.last_mode = t.tick, t.mode
+        return False
+
+    def _event(self, r: Any, ev: P.Event) -> None:
+        name = P.EVENT_NAMES.get(ev.code, str(ev.code))
+        self.events.append({"event": name, "tick": ev.tick, "t_host_s": round(r.t_host - self.t0, 6)})
+        if self.live is not None:
+            self.live.on_event(ev.code)
+        if ev.code == P.EV_RELEASED:
+            self.say("Released: recording the swing.")
+        elif ev.code == P.EV_TRIAL_STARTED:
+            self.say("Trial started: let go.")
+        elif ev.code == P.EV_END:
+            self.end_reason = "END"
+        elif ev.code in ABORTS:
+            self.end_reason = ABORTS[ev.code]
 
 
 def _finish(writer: RawWriter, link: RigLink, rows: list[tuple], path: Path, problem: str | None,
