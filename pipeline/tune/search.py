@@ -174,96 +174,32 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
     progress : callable, optional
         Called with (phase, step, best cost) after each generation or validation batch.
     """
-    dims = space(law, params.control.estimator, mode, params.sim.sensing)
-    bounds = [(a, b) for _, a, b in dims]
-    cpu: dict[str, float] = {}
-    sims: dict[str, int] = {"global": 0, "settle": 0, "check": 0, "baselines": 0}
     t_wall = time.perf_counter()
-
-    def rows_of(X: np.ndarray) -> np.ndarray:
-        return np.stack([candidate_row(params, law, _decode(x, dims)) for x in X])
-
-    def search(on: Draws, phase: str, de_seed: int, generations: int) -> Any:
-        generation = 0
-
-        def objective(X: np.ndarray) -> np.ndarray:
-            X = np.atleast_2d(X.T) if X.ndim == 2 else X[None, :]
-            sims[phase] += X.shape[0] * on.n
-            return cost_breakdown(evaluate(rows_of(X), on), weights)["cost"]
-
-        def callback(intermediate_result: Any) -> None:
-            nonlocal generation
-            generation += 1
-            if progress is not None:
-                progress(phase, generation, float(intermediate_result.fun))
-
-        t0 = time.process_time()
-        res = differential_evolution(objective, bounds, maxiter=generations, popsize=popsize, seed=de_seed,
-                                     vectorized=True, updating="deferred", polish=False, tol=0.0,
-                                     init=_initial_population(dims, popsize, de_seed), callback=callback,
-                                     mutation=(0.5, 1.0), recombination=0.7)
-        cpu[phase] = time.process_time() - t0
-        res.generations = generation
-        return res
-
-    phis: dict[st.Index, np.ndarray] = {}
-    batches = 0
-
-    def score(nodes):
-        nonlocal batches
-        X = np.array(nodes, dtype=float) * st.GRID_DECADES
-        phi = influence(evaluate(rows_of(X), validation), weights)["cost"]
-        sims["settle"] += len(nodes) * validation.n
-        phis.update(zip(nodes, phi))
-        batches += 1
-        J, se = phi.mean(axis=1), standard_error(phi, validation.replicate)
-        if progress is not None:
-            progress("settle", batches, float(J.min()))
-        return list(zip(J, se))
-
-    lo, hi = st.node_bounds(bounds)
-    order = sorted(range(len(dims)), key=lambda j: (WALK_PRIORITY(dims[j][0]), j))
-    gentle = [GENTLE[p] for p, _, _ in dims]
-
-    def settle_from(starts: list[st.Index]) -> st.Settled:
-        t0 = time.process_time()
-        out = st.settle(score, starts, lo, hi, gentle, order=order, cache=scores)
-        cpu["settle"] = cpu.get("settle", 0.0) + time.process_time() - t0
-        return out
-
-    scores: dict[st.Index, tuple[float, float]] = {}
-    glob = search(validation.first_replicates(search_replicates), "global", validation_seed, budget)
+    run = _Tuning(params, law, validation, weights, mode, popsize, progress)
+    glob = run.search(validation.first_replicates(search_replicates), "global", validation_seed, budget)
     ranked = np.argsort(glob.population_energies, kind="stable")
     starts = list(dict.fromkeys(st.to_node(glob.population[i]) for i in ranked))[:shortlist]
-    s = settle_from(starts)
+    s = run.settle_from(starts)
 
-    chk = search(draws, "check", seed, max(1, budget // 2))
+    chk = run.search(draws, "check", seed, max(1, budget // 2))
     t0 = time.process_time()
     ranked = np.argsort(chk.population_energies, kind="stable")
-    checks = list(dict.fromkeys(tuple(int(v) for v in np.clip(st.to_node(chk.population[i]), lo, hi))
+    checks = list(dict.fromkeys(tuple(int(v) for v in np.clip(st.to_node(chk.population[i]), run.lo, run.hi))
                                 for i in ranked))[:CHECK_SHORTLIST]
-    new = [n for n in checks if n not in phis]
+    new = [n for n in checks if n not in run.phis]
     if new:
-        scores.update(zip(new, score(new)))
-    node = min(checks, key=lambda n: (scores[n][0], checks.index(n)))
-    diff = phis[node] - phis[s.best]
+        run.scores.update(zip(new, run.score(new)))
+    node = min(checks, key=lambda n: (run.scores[n][0], checks.index(n)))
+    diff = run.phis[node] - run.phis[s.best]
     d_mean = float(diff.mean())
     d_se = float(standard_error(diff, validation.replicate)[0])
     resolved = d_mean < -RESOLVE_Z * d_se
-    cpu["check"] += time.process_time() - t0
+    run.cpu["check"] += time.process_time() - t0
     if resolved:              # the check found a resolvably better basin: settle again from it
-        s = settle_from([node])
+        s = run.settle_from([node])
 
-    t0 = time.process_time()
-    values = _node_values(s.pick, dims)
-    rows = [candidate_row(params, law, values)]
-    if mode == "paper":       # the paper's gains as configured, beside their tuned estimator
-        rows.append(candidate_row(params, law, {}))
-    M = evaluate(np.stack(rows), validation)
-    sims["baselines"] += len(rows) * validation.n
-    parts = cost_breakdown(M, weights)
-    pick_se = float(standard_error(influence(M[:1], weights)["cost"], validation.replicate)[0])
-    cpu["baselines"] = time.process_time() - t0
+    parts, pick_se, values = run.baselines(s)
+    dims = run.dims
     equally = {p: [float(10.0 ** (a * st.GRID_DECADES)), float(10.0 ** (b * st.GRID_DECADES))]
                for (p, _, _), (a, b) in zip(dims, s.ranges)}
     inside = sum(1 for c, _ in s.scores.values() if c <= s.threshold)
@@ -280,15 +216,93 @@ def _tune(params: Params, law: str, draws: Draws, validation: Draws, *, mode: st
                 "check": {"seed": seed, "draws": draws.n, "generations": chk.generations,
                           "evaluations": int(chk.nfev), "best_on_its_draws": float(chk.fun),
                           "validated": len(checks), "best_validated": _node_values(node, dims),
-                          "validation_cost": float(phis[node].mean()),
+                          "validation_cost": float(run.phis[node].mean()),
                           "minus_settled_best": d_mean, "standard_error": d_se,
                           "resolvably_better": bool(resolved)},
                 "budget": budget, "popsize": popsize},
         settle={"validated": len(s.scores), "equally_good_validated": inside,
                 "grid_decades": st.GRID_DECADES, "best_values": _node_values(s.best, dims),
                 "lowest_cost_validated": s.cost(s.lowest)},
-        cpu_s={k: round(v, 2) for k, v in cpu.items()}, simulations=sims,
+        cpu_s={k: round(v, 2) for k, v in run.cpu.items()}, simulations=run.sims,
         seconds=time.perf_counter() - t_wall)
+
+
+class _Tuning:
+    """One tune's search space, its validated nodes and its bookkeeping (CPU and simulations by phase)."""
+
+    def __init__(self, params: Params, law: str, validation: Draws, weights: Weights, mode: str,
+                 popsize: int, progress: Callable[[str, int, float], None] | None) -> None:
+        self.params, self.law, self.validation, self.weights = params, law, validation, weights
+        self.mode, self.popsize, self.progress = mode, popsize, progress
+        self.dims = space(law, params.control.estimator, mode, params.sim.sensing)
+        self.bounds = [(a, b) for _, a, b in self.dims]
+        self.cpu: dict[str, float] = {}
+        self.sims: dict[str, int] = {"global": 0, "settle": 0, "check": 0, "baselines": 0}
+        self.phis: dict[st.Index, np.ndarray] = {}          # each validated node's influence values
+        self.scores: dict[st.Index, tuple[float, float]] = {}   # each validated node's cost and its error
+        self.batches = 0
+        self.lo, self.hi = st.node_bounds(self.bounds)
+        self.order = sorted(range(len(self.dims)), key=lambda j: (WALK_PRIORITY(self.dims[j][0]), j))
+        self.gentle = [GENTLE[p] for p, _, _ in self.dims]
+
+    def rows_of(self, X: np.ndarray) -> np.ndarray:
+        return np.stack([candidate_row(self.params, self.law, _decode(x, self.dims)) for x in X])
+
+    def search(self, on: Draws, phase: str, de_seed: int, generations: int) -> Any:
+        """A seeded differential evolution of ``generations`` on the draws ``on``."""
+        generation = 0
+
+        def objective(X: np.ndarray) -> np.ndarray:
+            X = np.atleast_2d(X.T) if X.ndim == 2 else X[None, :]
+            self.sims[phase] += X.shape[0] * on.n
+            return cost_breakdown(evaluate(self.rows_of(X), on), self.weights)["cost"]
+
+        def callback(intermediate_result: Any) -> None:
+            nonlocal generation
+            generation += 1
+            if self.progress is not None:
+                self.progress(phase, generation, float(intermediate_result.fun))
+
+        t0 = time.process_time()
+        res = differential_evolution(objective, self.bounds, maxiter=generations, popsize=self.popsize,
+                                     seed=de_seed, vectorized=True, updating="deferred", polish=False,
+                                     tol=0.0, init=_initial_population(self.dims, self.popsize, de_seed),
+                                     callback=callback, mutation=(0.5, 1.0), recombination=0.7)
+        self.cpu[phase] = time.process_time() - t0
+        res.generations = generation
+        return res
+
+    def score(self, nodes: list[st.Index]) -> list[tuple[float, float]]:
+        """The validation cost and its standard error of each grid node."""
+        X = np.array(nodes, dtype=float) * st.GRID_DECADES
+        phi = influence(evaluate(self.rows_of(X), self.validation), self.weights)["cost"]
+        self.sims["settle"] += len(nodes) * self.validation.n
+        self.phis.update(zip(nodes, phi))
+        self.batches += 1
+        J, se = phi.mean(axis=1), standard_error(phi, self.validation.replicate)
+        if self.progress is not None:
+            self.progress("settle", self.batches, float(J.min()))
+        return list(zip(J, se))
+
+    def settle_from(self, starts: list[st.Index]) -> st.Settled:
+        t0 = time.process_time()
+        out = st.settle(self.score, starts, self.lo, self.hi, self.gentle, order=self.order, cache=self.scores)
+        self.cpu["settle"] = self.cpu.get("settle", 0.0) + time.process_time() - t0
+        return out
+
+    def baselines(self, s: st.Settled) -> tuple[dict[str, np.ndarray], float, dict[str, float]]:
+        """The answer's cost breakdown (and the paper's gains' beside it), its standard error, its values."""
+        t0 = time.process_time()
+        values = _node_values(s.pick, self.dims)
+        rows = [candidate_row(self.params, self.law, values)]
+        if self.mode == "paper":       # the paper's gains as configured, beside their tuned estimator
+            rows.append(candidate_row(self.params, self.law, {}))
+        M = evaluate(np.stack(rows), self.validation)
+        self.sims["baselines"] += len(rows) * self.validation.n
+        parts = cost_breakdown(M, self.weights)
+        pick_se = float(standard_error(influence(M[:1], self.weights)["cost"], self.validation.replicate)[0])
+        self.cpu["baselines"] = time.process_time() - t0
+        return parts, pick_se, values
 
 
 def _initial_population(dims: list[tuple[str, float, float]], popsize: int, seed: int) -> np.ndarray:
