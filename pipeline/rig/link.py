@@ -116,6 +116,11 @@ class Received:
     t_host: float
 
 
+ACK_TIMEOUT_S = 1.0            # a rig answers a command within a control period; 1 s covers the Uno's worst
+VIRTUAL_ACK_TIMEOUT_S = 10.0   # a virtual rig shares the host's CPU: on a loaded machine its engine can wait
+                               # seconds for a core (a drop then a step at --speed 0 timed out at 1 s)
+
+
 class RigLink:
     """Framing, sequence numbers and counts over a serial port."""
 
@@ -131,6 +136,7 @@ class RigLink:
         self._rejected0 = self._lost0 = self._dup0 = 0
         self.received = 0
         self.acks: list[tuple[P.Ack, float]] = []
+        self.ack_timeout_s = ACK_TIMEOUT_S
 
     # ------------------------------------------------------------------ counts
     def reset_counts(self) -> None:
@@ -222,16 +228,23 @@ class RigLink:
                                             f"this host protocol {P.PROTOCOL_VERSION}")
                         self.seq.reset()
                         self.seq.accept(f.seq)
+                        if reply.rig_id.startswith("VRIG"):
+                            self.ack_timeout_s = VIRTUAL_ACK_TIMEOUT_S
                         return reply
         raise UserError("no HELLO_REPLY from the rig: is it the rig's port, and is the firmware loaded?")
 
-    def command(self, msg_type: int, payload: bytes = b"", timeout_s: float = 1.0,
+    def command(self, msg_type: int, payload: bytes = b"", timeout_s: float | None = None,
                 sink: list[Received] | None = None) -> int:
         """Send a command and return its ACK status; frames read meanwhile go to ``sink``.
+
+        ``timeout_s`` defaults to :attr:`ack_timeout_s` (:data:`ACK_TIMEOUT_S`, or
+        :data:`VIRTUAL_ACK_TIMEOUT_S` once the handshake says the rig is virtual).
 
         A command is sent once: a repeated mode command would be answered BUSY,
         and the firmware stops on any rejected command.
         """
+        if timeout_s is None:
+            timeout_s = self.ack_timeout_s
         seq = self.send(msg_type, payload)
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
