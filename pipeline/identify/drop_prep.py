@@ -138,38 +138,8 @@ def prepare_drop(rec: Recording, *, settle_margin_s: float = 0.1, hold_s: float 
     hyst = max(1.5 * q, 4.0 * sigma if sigma > q else 0.0, 1e-6)
     cross_all = _crossings(dev_all, hyst)
     if not cross_all:
-        # Swinging about another angle: a zero off (a log zeroed hanging read as zeroed upright, a
-        # sensor's offset larger than the swing) rather than no swing.
-        centre = 0.5 * (float(np.max(y[y.size // 2:])) + float(np.min(y[y.size // 2:])))
-        if len(_crossings(y - centre, hyst)) >= 2 * min_swings:
-            off = math.degrees(centre - hang)
-            raise UserError(f"{path}: the rod swings about {math.degrees(centre):.4g} deg, {off:+.4g} deg from "
-                            "hanging (theta_rad is 0 upright, pi hanging): the angle's zero is off; a log zeroed "
-                            "hanging needs rwp ingest --zero hanging, a rig rwp rig calibrate")
-        raise UserError(f"{path}: the rod never swings through hanging: not a free swing (0 of the "
-                        f"{min_swings:g} full swings a fit needs)")
-
-    # The free swing starts at the first segment's extremum (a hold's end, the hand's
-    # turning point) or at the first sample if the log starts after it (under way).
-    seg0 = np.abs(dev_all[:cross_all[0]])
-    peak = float(seg0.max())
-    near = np.flatnonzero(seg0 >= peak - hyst)
-    k_peak = int(near[-1])
-    held = np.flatnonzero(np.abs(y[:k_peak + 1] - y[k_peak]) > hyst)
-    hold_from = int(held[-1]) + 1 if held.size else 0
-    dt_med = float(np.median(np.diff(t)))
-    # A hold opens the log, or lasts half a second: a turning point mid-swing dwells near its peak
-    # for a moment too (tenths of a second for a slow rod read in coarse steps).
-    dwell = t[k_peak] - t[hold_from]
-    if k_peak - hold_from >= 3 and (dwell >= 0.5 or (hold_from == 0 and dwell >= hold_s)):
-        start = "release from rest"
-        first = k_peak
-    elif from_first_sample or k_peak == 0:
-        start = "under way"
-        first = 0
-    else:
-        start = "first turning point"
-        first = k_peak
+        raise _no_swing(path, y, hang, hyst, min_swings)
+    start, first, k_peak, hold_from = _swing_start(t, y, dev_all, cross_all[0], hyst, hold_s, from_first_sample)
 
     # The end: just after the rod settles, or the last sample.
     if rests:
@@ -204,33 +174,15 @@ def prepare_drop(rec: Recording, *, settle_margin_s: float = 0.1, hold_s: float 
     offset = centre - hang
     amps = np.abs(ext_val - centre)
 
-    # G/I from the half periods between crossings, each at its swing's amplitude.
-    dev = ys - centre
-    tc = []
-    for k in cross:
-        d0, d1 = dev[k - 1], dev[k]
-        tc.append(ts[k - 1] + (ts[k] - ts[k - 1]) * d0 / (d0 - d1) if d0 != d1 else ts[k])
-    a_est, halves = [], []
-    for n in range(len(tc) - 1):
-        half = tc[n + 1] - tc[n]
-        amp = min(float(amps[min(n + 1, amps.size - 1)]), math.radians(170.0))
-        a_est.append((2.0 * ellipk(math.sin(amp / 2) ** 2) / half) ** 2)
-        halves.append(half)
-    g_over_i = float(np.median(a_est))
-    half_period = float(np.median(halves))
+    g_over_i, half_period = _g_over_i(ts, ys - centre, cross, amps)
 
     cv, cc, cq, cv_only, cc_only = _decay_guesses(amps, g_over_i, half_period, threshold)
 
-    theta0 = float(ys[0]) - offset
     if start == "release from rest":
-        omega0 = 0.0
-        accel = max(g_over_i * abs(math.sin(theta0)) - cc, 0.0)
-        t0 = float(t[first] - (math.sqrt(2 * threshold / accel) if accel > 0 else 0.0))
-        # Keep a few held samples before the release so that the fit can move it.
-        first = int(max(int(np.searchsorted(t, t0 - 5 * dt_med)), hold_from))
-        ts, ys = t[first:last], y[first:last]
-        theta0 = float(np.median(y[hold_from:k_peak + 1])) - offset
+        first, t0, theta0 = _release(t, y, first, hold_from, k_peak, offset, g_over_i, cc, threshold)
+        ts, ys, omega0 = t[first:last], y[first:last], 0.0
     else:
+        theta0 = float(ys[0]) - offset
         m = int(min(max(3, np.searchsorted(ts, ts[0] + 0.01)), ts.size - 1))
         omega0 = float((ys[m] - ys[0]) / (ts[m] - ts[0]))
         if start == "first turning point":
@@ -242,6 +194,75 @@ def prepare_drop(rec: Recording, *, settle_margin_s: float = 0.1, hold_s: float 
                       cv_only_over_i=cv_only, cc_only_over_i=cc_only, half_period_s=half_period,
                       t0_s=t0, theta0_rad=theta0, omega0_rad_s=omega0, offset_rad=offset,
                       amplitudes_rad=amps)
+
+
+def _release(t: np.ndarray, y: np.ndarray, first: int, hold_from: int, k_peak: int, offset: float,
+             g_over_i: float, cc: float, threshold: float) -> tuple[int, float, float]:
+    """A release from rest: the window's first sample, the release time [s] and the held angle [rad].
+
+    The release is dated back from the first sample past the motion threshold by the time the
+    initial acceleration takes to cover it; a few held samples are kept before it so that the fit
+    can move it.
+    """
+    theta0 = float(y[first]) - offset
+    accel = max(g_over_i * abs(math.sin(theta0)) - cc, 0.0)
+    t0 = float(t[first] - (math.sqrt(2 * threshold / accel) if accel > 0 else 0.0))
+    dt_med = float(np.median(np.diff(t)))
+    first = int(max(int(np.searchsorted(t, t0 - 5 * dt_med)), hold_from))
+    return first, t0, float(np.median(y[hold_from:k_peak + 1])) - offset
+
+
+def _no_swing(path: object, y: np.ndarray, hang: float, hyst: float, min_swings: float) -> UserError:
+    """Why a record that moves never crosses hanging: its zero is off, or it is no free swing."""
+    # Swinging about another angle: a zero off (a log zeroed hanging read as zeroed upright, a
+    # sensor's offset larger than the swing) rather than no swing.
+    centre = 0.5 * (float(np.max(y[y.size // 2:])) + float(np.min(y[y.size // 2:])))
+    if len(_crossings(y - centre, hyst)) >= 2 * min_swings:
+        off = math.degrees(centre - hang)
+        return UserError(f"{path}: the rod swings about {math.degrees(centre):.4g} deg, {off:+.4g} deg from "
+                         "hanging (theta_rad is 0 upright, pi hanging): the angle's zero is off; a log zeroed "
+                         "hanging needs rwp ingest --zero hanging, a rig rwp rig calibrate")
+    return UserError(f"{path}: the rod never swings through hanging: not a free swing (0 of the "
+                     f"{min_swings:g} full swings a fit needs)")
+
+
+def _swing_start(t: np.ndarray, y: np.ndarray, dev_all: np.ndarray, first_cross: int, hyst: float,
+                 hold_s: float, from_first_sample: bool) -> tuple[str, int, int, int]:
+    """How the free swing starts, its first sample, the first segment's peak and the hold's first sample.
+
+    The free swing starts at the first segment's extremum (a hold's end, the hand's turning point)
+    or at the first sample if the log starts after it (under way).
+    """
+    seg0 = np.abs(dev_all[:first_cross])
+    peak = float(seg0.max())
+    near = np.flatnonzero(seg0 >= peak - hyst)
+    k_peak = int(near[-1])
+    held = np.flatnonzero(np.abs(y[:k_peak + 1] - y[k_peak]) > hyst)
+    hold_from = int(held[-1]) + 1 if held.size else 0
+    # A hold opens the log, or lasts half a second: a turning point mid-swing dwells near its peak
+    # for a moment too (tenths of a second for a slow rod read in coarse steps).
+    dwell = t[k_peak] - t[hold_from]
+    if k_peak - hold_from >= 3 and (dwell >= 0.5 or (hold_from == 0 and dwell >= hold_s)):
+        return "release from rest", k_peak, k_peak, hold_from
+    if from_first_sample or k_peak == 0:
+        return "under way", 0, k_peak, hold_from
+    return "first turning point", k_peak, k_peak, hold_from
+
+
+def _g_over_i(ts: np.ndarray, dev: np.ndarray, cross: list[int], amps: np.ndarray) -> tuple[float, float]:
+    """``G/I`` [1/s^2] and the median half period [s] from the half periods between the crossings of
+    the centre, each at its swing's amplitude (the pendulum's exact period, not the small-angle one)."""
+    tc = []
+    for k in cross:
+        d0, d1 = dev[k - 1], dev[k]
+        tc.append(ts[k - 1] + (ts[k] - ts[k - 1]) * d0 / (d0 - d1) if d0 != d1 else ts[k])
+    a_est, halves = [], []
+    for n in range(len(tc) - 1):
+        half = tc[n + 1] - tc[n]
+        amp = min(float(amps[min(n + 1, amps.size - 1)]), math.radians(170.0))
+        a_est.append((2.0 * ellipk(math.sin(amp / 2) ** 2) / half) ** 2)
+        halves.append(half)
+    return float(np.median(a_est)), float(np.median(halves))
 
 
 def _decay_guesses(amps: np.ndarray, a: float, half: float, threshold: float) -> tuple[float, ...]:
