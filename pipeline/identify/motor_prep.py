@@ -135,17 +135,8 @@ def arrival_slope(t: np.ndarray, sm: np.ndarray, top: float, band: float, width:
     return near / far
 
 
-def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> Step:
-    """Locate the step, read the sensor, cut a fall, guess ``K``, ``tau``, dead time.
-
-    Raises
-    ------
-    UserError
-        No voltage step, no response to it, or a recording that ends (or whose
-        speed falls) before the wheel settles.
-    """
-    t, v, w = rec.t_s, rec.columns["voltage_V"], rec.columns["omega_rad_s"]
-    path = rec.path
+def _voltage_step(t: np.ndarray, v: np.ndarray, path: object) -> tuple[int, float, float]:
+    """The step's first sample and the voltages before and after it [V]; refuses anything but one step."""
     if not (np.all(np.isfinite(t)) and np.all(np.isfinite(v))):
         raise UserError(f"{path}: t or voltage holds a blank or non-number")
     dv = np.abs(v - v[0])
@@ -160,6 +151,50 @@ def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> S
         raise UserError(f"{path}: the voltage is not one step (it changes again after t = {t[k_s]:.6g} s)")
     if v_after == 0.0:
         raise UserError(f"{path}: the step ends at 0 V: K cannot be found from a step to zero")
+    return k_s, v_before, v_after
+
+
+def _cut_fall(s: Step, post: np.ndarray, sm: np.ndarray, sign: float, k_below: int, rise: float,
+              width: int) -> tuple[int, bool]:
+    """Where a fall against the step is cut (``s.t_cut``, a warning in ``s.warnings``): the last kept
+    index into ``post``, and whether the reading collapsed while still rising (a sensor's ceiling)."""
+    t, path = s.t_s, s.rec.path
+    k_peak = int(np.argmax(sm[:k_below + 1]))
+    s.t_cut = float(t[post[k_peak]])
+    low = float(sign * np.min(sm[k_below:]))
+    band = max(5 * s.noise, 0.005 * rise)
+    rising = arrival_slope(t[post[:k_peak + 1]], sm[:k_peak + 1], float(sm[k_peak]), band, width)
+    collapse = rising > RISING
+    if collapse:
+        # Still speeding up when the reading turned: the wheel did not slow (a lag would roll over).
+        s.peak = float(sign * sm[k_peak])
+        cut = int(np.argmax(sm[:k_peak + 1] >= sm[k_peak] - 2 * band))
+        k_peak = max(cut - 2 * width, 1)
+        s.t_cut = float(t[post[k_peak]])
+        s.warnings.append(f"{path}: the reading rises to {s.peak:.4g} rad/s and collapses to {low:.4g} rad/s "
+                          f"while still rising (its slope near the top {rising:.2f} of what it was, a lag's "
+                          "would be about 1/4), during "
+                          "the step: a speed sensor that loses counts above its ceiling, or a corrupt log; "
+                          f"the samples from t = {s.t_cut:.4g} s on are left out")
+    else:
+        s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
+                          f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
+                          f"the samples after it are left out")
+    return k_peak, collapse
+
+
+def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> Step:
+    """Locate the step, read the sensor, cut a fall, guess ``K``, ``tau``, dead time.
+
+    Raises
+    ------
+    UserError
+        No voltage step, no response to it, or a recording that ends (or whose
+        speed falls) before the wheel settles.
+    """
+    t, v, w = rec.t_s, rec.columns["voltage_V"], rec.columns["omega_rad_s"]
+    path = rec.path
+    k_s, v_before, v_after = _voltage_step(t, v, path)
     finite = np.isfinite(w)
     if np.count_nonzero(finite[k_s:]) < 10:
         raise UserError(f"{path}: omega has fewer than 10 readings after the step")
@@ -191,27 +226,7 @@ def prepare_step(rec: Recording, settings: MotorSettings = MotorSettings()) -> S
     below = np.flatnonzero(run - sm > threshold)
     collapse = False
     if below.size:
-        k_peak = int(np.argmax(sm[:below[0] + 1]))
-        s.t_cut = float(t[post[k_peak]])
-        low = float(sign * np.min(sm[below[0]:]))
-        band = max(5 * s.noise, 0.005 * rise)
-        rising = arrival_slope(t[post[:k_peak + 1]], sm[:k_peak + 1], float(sm[k_peak]), band, width)
-        collapse = rising > RISING
-        if collapse:
-            # Still speeding up when the reading turned: the wheel did not slow (a lag would roll over).
-            s.peak = float(sign * sm[k_peak])
-            cut = int(np.argmax(sm[:k_peak + 1] >= sm[k_peak] - 2 * band))
-            k_peak = max(cut - 2 * width, 1)
-            s.t_cut = float(t[post[k_peak]])
-            s.warnings.append(f"{path}: the reading rises to {s.peak:.4g} rad/s and collapses to {low:.4g} rad/s "
-                              f"while still rising (its slope near the top {rising:.2f} of what it was, a lag's "
-                              "would be about 1/4), during "
-                              "the step: a speed sensor that loses counts above its ceiling, or a corrupt log; "
-                              f"the samples from t = {s.t_cut:.4g} s on are left out")
-        else:
-            s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
-                              f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
-                              f"the samples after it are left out")
+        k_peak, collapse = _cut_fall(s, post, sm, sign, below[0], rise, width)
         used &= t <= s.t_cut
         post = post[:k_peak + 1]
         w_post = w[post]
