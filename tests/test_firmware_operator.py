@@ -82,7 +82,11 @@ def test_calibration_round_trip_on_the_firmware(built):
             link = RigLink(ser)
             hello = link.handshake()
             cal = C.calibrate(link, hello, virtual=True, say=lambda m: None)
-            assert abs(cal.upright_counts - truth_up) < 0.25      # see test_rig_operator
+            # test_rig_operator's quarter count is 2.5 of the swing centre's standard errors (about 0.1
+            # count); the firmware engine's noise and sampling follow the host's wall clock, so on a
+            # loaded machine each run draws anew: 4 of the calibration's own standard errors, at least
+            # the quarter count (the build's default is 7.3 counts off)
+            assert abs(cal.upright_counts - truth_up) < max(0.25, 4 * cal.upright_stderr)
             stored = C.store(link, cal)
             srv.reset()
             again = link.handshake()
