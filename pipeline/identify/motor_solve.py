@@ -168,6 +168,40 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
     model's extra parameter, and with ``with_v0`` a dead zone ``V0``: ``w_ss = K (V - V0)``)
     shared, ``w0`` per step. The current-limit model also starts from the data's steepest slope
     and keeps the better of the two fits."""
+    names, n_shared, x0, lo, hi = _start_vector(steps, model, with_v0, x_start)
+    prob = StepProblem(steps, model, n_shared, with_v0)
+    # First pass with a robust loss (outlier samples weigh little), then the plain least-squares fit the
+    # covariance belongs to, started there.
+    K0 = float(np.median([s.K for s in steps]))
+    A0 = max(abs(K0 * s.v_after - s.w0) for s in steps)
+    scale = max(3 * float(np.median([s.noise for s in steps])), 1e-6 * max(1.0, A0))
+    starts = [x0]
+    if model == "current_limit":
+        starts.append(_ramp_start(steps, x0, lo, hi))
+    sol, nfev, runs = _solve(prob, starts, lo, hi, settings.max_nfev, scale)
+    r = sol.fun
+    resid, row = [], 0
+    for m in prob.sizes:
+        resid.append(r[row:row + m])
+        row += m
+    cov, cov_iid, lags = hac_cov(sol.jac, resid)
+    # A stop that failed the cost test even after the restarts: the Gauss-Newton step still left is the
+    # optimiser's own uncertainty, added to the covariance where it is not negligible.
+    left = np.zeros(sol.x.size)
+    if sol.ok and not sol.converged:
+        _, step = lsq.gauss_newton_gap(sol.jac, sol.fun, sol.x, lo, hi)
+        left = np.where(np.abs(step) > OPTIMISER_NEGLIGIBLE * np.sqrt(np.maximum(np.diag(cov), 0.0)),
+                        np.abs(step), 0.0)
+        cov = cov + np.diag(left**2)
+    return Fit(model=model, x=sol.x, names=names, lower=lo, upper=hi, resid=resid, jac=sol.jac, cov=cov,
+               cov_iid=cov_iid, rss=sol.cost, n=int(r.size), nfev=int(nfev), message=sol.message,
+               success=sol.ok, lags=lags, active=sol.active, gap=sol.gap, converged=sol.converged, starts=runs,
+               optimiser=left)
+
+
+def _start_vector(steps: list[Step], model: str, with_v0: bool, x_start: dict[str, float] | None
+                  ) -> tuple[list[str], int, np.ndarray, np.ndarray, np.ndarray]:
+    """The parameters' names, how many are shared, and their start and bounds from the steps' guesses."""
     extra = mm.EXTRA[model]
     names = (["K", "tau", "dead_time"] + ([extra] if extra else []) + (["V0"] if with_v0 else [])
              + [f"w0_{i}" for i in range(len(steps))])
@@ -197,33 +231,35 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
         x0.append(s.w0)
         lo.append(-np.inf)
         hi.append(np.inf)
-    x0, lo, hi = np.array(x0), np.array(lo), np.array(hi)
+    x, lower, upper = np.array(x0), np.array(lo), np.array(hi)
     if x_start:
         for k, v in x_start.items():
             if k in names:
-                x0[names.index(k)] = v
-    x0 = np.clip(x0, lo, hi)
-    prob = StepProblem(steps, model, n_shared, with_v0)
-    # First pass with a robust loss (outlier samples weigh little), then the plain least-squares fit the
-    # covariance belongs to, started there.
-    scale = max(3 * float(np.median([s.noise for s in steps])), 1e-6 * max(1.0, A0))
-    starts = [x0]
-    if model == "current_limit":
-        # A ramp: the steepest smoothed slope is the limit; the end speed is a floor for K V.
-        slopes = []
-        for s in steps:
-            k = np.flatnonzero(s.used & (s.t_s >= s.t_step))
-            sm = smooth(s.omega[k], max(5, k.size // 100))
-            slopes.append(np.max(np.abs(np.gradient(sm, s.t_s[k]))))
-        x1 = x0.copy()
-        x1[3] = 1.0 / max(float(np.max(slopes)), 1e-12)
-        x1[1] = tau0 / 2
-        starts.append(np.clip(x1, lo, hi))
+                x[names.index(k)] = v
+    return names, n_shared, np.clip(x, lower, upper), lower, upper
+
+
+def _ramp_start(steps: list[Step], x0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The current-limit model's second start: a ramp, its steepest smoothed slope the limit."""
+    slopes = []
+    for s in steps:
+        k = np.flatnonzero(s.used & (s.t_s >= s.t_step))
+        sm = smooth(s.omega[k], max(5, k.size // 100))
+        slopes.append(np.max(np.abs(np.gradient(sm, s.t_s[k]))))
+    x1 = x0.copy()
+    x1[3] = 1.0 / max(float(np.max(slopes)), 1e-12)
+    x1[1] = float(np.median([s.tau for s in steps])) / 2
+    return np.clip(x1, lo, hi)
+
+
+def _solve(prob: StepProblem, starts: list[np.ndarray], lo: np.ndarray, hi: np.ndarray, max_nfev: int,
+           scale: float) -> tuple[lsq.Solution, int, int]:
+    """The best plain least-squares solution from ``starts`` (each first polished with a robust loss),
+    restarted where it failed the cost test; with the evaluations and runs it took."""
     sol, nfev, runs = None, 0, 0
     for xs in starts:
-        first = lsq.solve(prob.residuals, prob.jacobian, xs, lo, hi, settings.max_nfev,
-                          loss="soft_l1", f_scale=scale)
-        trial = lsq.solve(prob.residuals, prob.jacobian, first.x if first.ok else xs, lo, hi, settings.max_nfev)
+        first = lsq.solve(prob.residuals, prob.jacobian, xs, lo, hi, max_nfev, loss="soft_l1", f_scale=scale)
+        trial = lsq.solve(prob.residuals, prob.jacobian, first.x if first.ok else xs, lo, hi, max_nfev)
         nfev += first.nfev + trial.nfev
         runs += 1
         if trial.ok and (sol is None or trial.cost < sol.cost):
@@ -232,29 +268,12 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
             sol = trial
     sol = cast(lsq.Solution, sol)   # starts holds x0 at least: the loop set it
     if sol.ok and not sol.converged:
-        for _, s in lsq.restarts(prob.residuals, prob.jacobian, sol, lo, hi, settings.max_nfev):
+        for _, s in lsq.restarts(prob.residuals, prob.jacobian, sol, lo, hi, max_nfev):
             nfev += s.nfev
             runs += 1
             if s.ok and s.cost < sol.cost:
                 sol = s
-    r = sol.fun
-    resid, row = [], 0
-    for m in prob.sizes:
-        resid.append(r[row:row + m])
-        row += m
-    cov, cov_iid, lags = hac_cov(sol.jac, resid)
-    # A stop that failed the cost test even after the restarts: the Gauss-Newton step still left is the
-    # optimiser's own uncertainty, added to the covariance where it is not negligible.
-    left = np.zeros(sol.x.size)
-    if sol.ok and not sol.converged:
-        _, step = lsq.gauss_newton_gap(sol.jac, sol.fun, sol.x, lo, hi)
-        left = np.where(np.abs(step) > OPTIMISER_NEGLIGIBLE * np.sqrt(np.maximum(np.diag(cov), 0.0)),
-                        np.abs(step), 0.0)
-        cov = cov + np.diag(left**2)
-    return Fit(model=model, x=sol.x, names=names, lower=lo, upper=hi, resid=resid, jac=sol.jac, cov=cov,
-               cov_iid=cov_iid, rss=sol.cost, n=int(r.size), nfev=int(nfev), message=sol.message,
-               success=sol.ok, lags=lags, active=sol.active, gap=sol.gap, converged=sol.converged, starts=runs,
-               optimiser=left)
+    return sol, nfev, runs
 
 
 def collapse_extra(first: Fit, fit: Fit) -> Fit:
