@@ -163,6 +163,12 @@ def free_response_grad(a: float, c: float, d: float, e: float, theta0: float, om
     ``D`` (7, k): ``k`` directions in ``(G/I, Cv/I, Cc/I, Cq/I, theta0, omega0, t0)``,
     the response sampled at ``tau = t - t0``; ``dtheta_out`` (n, k) receives the
     angle's derivative along each.
+
+    Notes
+    -----
+    Kept as one function: the compiled RK4 loop of the state and its sensitivities, step by step
+    with the Karnopp stick-slip switch between them; the drop fit calls it at every Jacobian, and
+    splitting the loop would hand numba arrays across calls at every step.
     """
     n = tau.size
     k = D.shape[1]

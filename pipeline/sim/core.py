@@ -87,6 +87,12 @@ def run_rows(P, C, S, M, N_VALID, rec, record, lo, hi):
         ``record`` is true (a row is one contiguous series: no copy to take it out); with
         several runs, the last one's
     record : bool
+
+    Notes
+    -----
+    Kept as one function: it is the simulator's compiled inner loop (sub-steps, the sensor, the
+    control period, the metrics), and every call out of it is a call numba must inline or pay for
+    at 5 kHz; `benchmarks/bench_sim_vs_c.py` holds it to a plain C loop's speed.
     """
     state = np.zeros(1, dtype=np.uint64)
     x = np.zeros(4)
