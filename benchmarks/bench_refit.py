@@ -48,7 +48,7 @@ LAWS = ("pd", "smc", "pid")
 # copy's dvc.yaml gets it, as the README says to do) and firmware_timing (`dvc freeze`)
 FROZEN_GROUPS = ("tune", "retune")
 FROZEN = (*(f"tune@{law}-paper" for law in LAWS), *(f"retune@{law}-tuned" for law in LAWS), "firmware_timing")
-# a rebuilt bearing's friction [N m s/rad], [N m] (tests/test_rebuilt_rig.py's)
+# a rebuilt bearing's friction [N m s/rad], [N m] (tests/system/test_rebuilt_rig.py's)
 REBUILT = {"virtual_rig.truth.friction.Cv": 0.0060, "virtual_rig.truth.friction.Cc": 0.0120}
 AGAIN = {"virtual_rig.truth.friction.Cv": 0.0052, "virtual_rig.truth.friction.Cc": 0.0100}   # a second rebuild
 PREVIOUS = {"report.previous_fit.friction": "data/previous_fit/friction.json",

@@ -6,7 +6,7 @@ the Python virtual rig and for the compiled firmware in simavr, each repeat's IA
 [deg s], max |theta| [deg], RMS of theta over the second half [deg] of the *true* angle
 during the trial and the event that ended it, their mean and spread, and ``agree``: no
 repeat fell on either engine and the mean IAEs differ by at most 3 x sqrt(s_fw^2 + s_py^2)
-(the criterion of tests/test_firmware_sim.py). The virtual rig is run with its truth
+(the criterion of tests/vrig/test_simavr_firmware.py). The virtual rig is run with its truth
 equal to the nominal plant (no ``virtual_rig.truth``), so both see the same physics;
 repeat k uses seed k on both engines, so both are held at the same angle (3 deg plus the
 operator's 0.5-deg jitter) and, with ``--noise``, see the same ADC noise statistics.

@@ -1,7 +1,7 @@
 """The fits' verdicts on every fault a real rig's log has, and on other labs' real recordings; fit times.
 
 Synthetic (always): the friction fit on a 25-s encoder decay from 110 deg (the identify
-tests' truth, tests/identify_cases.py) clean and with each fault injected (an angle scale
+tests' truth, tests/identify/cases.py) clean and with each fault injected (an angle scale
 3% off, a sensor bent on one side of rest, a 50 ms stall of the logger, a push at
 release, a 12 deg zero offset, a clock 1.024 times slow against a plain pendulum's G/I),
 and the motor fit on a small DC motor's 7-12 V steps read by an encoder that saturates
@@ -45,7 +45,7 @@ from pipeline.identify.motor_fit import fit_motor  # noqa: E402
 from pipeline.identify.fit_recordings import from_frame  # noqa: E402
 from pipeline.model.params import IdentifyFriction, Params  # noqa: E402
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step  # noqa: E402
-from tests import identify_cases as cases  # noqa: E402
+from tests.identify import cases  # noqa: E402
 
 ROD = dict(pendulum_G_over_I=3 * 9.81 / (2 * 0.687), pendulum_I=0.11544 * 0.687**2 / 3)
 

@@ -1,7 +1,7 @@
 """Recovered against true values for every known-truth case of the identification tests.
 
-The same recordings as ``tests/test_identify_friction.py`` and
-``tests/test_identify_motor.py`` (``tests/identify_cases.py``), printed as one
+The same recordings as ``tests/identify/test_friction.py`` and
+``tests/identify/test_motor_fit.py`` (``tests/identify/cases.py``), printed as one
 JSON line per case.
 
 Usage: python benchmarks/identify_known_truth.py [--smoke]
@@ -20,8 +20,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from pipeline.identify.friction import fit_friction  # noqa: E402
 from pipeline.identify.motor_fit import fit_motor  # noqa: E402
-from tests import identify_cases as cases  # noqa: E402
-from tests.test_identify_friction import CASES  # noqa: E402
+from tests.identify import cases  # noqa: E402
+from tests.identify.test_friction import CASES  # noqa: E402
 
 
 def main(argv: list[str] | None = None) -> int:

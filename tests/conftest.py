@@ -8,7 +8,7 @@ import pytest
 
 from pipeline.model.params import Params, load_params
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 
 
 @pytest.fixture(scope="session")

@@ -10,7 +10,7 @@ import pytest
 
 from pipeline import api
 from pipeline.errors import UserError
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 PARAMS = ROOT / "params.yaml"
 # the fit's stderr is one standard error: a seeded run lands within 3 of them with probability 99.7 %

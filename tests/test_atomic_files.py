@@ -14,7 +14,8 @@ import pipeline.atomic_files as io
 import pipeline.stages.simulate as sim_commands
 from pipeline.cli import main
 from pipeline.atomic_files import output_set, write_text
-from tests.conftest import KILL_AT_NTH_REPLACE, ROOT
+from tests.conftest import KILL_AT_NTH_REPLACE
+from tests.paths import ROOT
 
 
 def _snapshot(folder):

@@ -94,7 +94,7 @@ def test_json_and_csv_carry_the_same_digits(tmp_path):
 def test_friction_fit_writes_the_same_bytes_when_its_data_move_by_1e_12():
     from pipeline.identify.config import load_identify
     from pipeline.identify.friction import fit_friction
-    from tests.identify_cases import drops, fit_params
+    from tests.identify.cases import drops, fit_params
 
     params = fit_params()
     recs = drops("free", quantised=True, angles=(90.0, 70.0), duration_s=12.0)
@@ -160,7 +160,7 @@ def test_the_simulator_without_numba_gives_the_committed_metrics():
     import subprocess
     import sys
 
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
 
     committed = json.loads((ROOT / "reports" / "metrics.json").read_text())["simulation"]["published"]
     env = {**os.environ, "NUMBA_DISABLE_JIT": "1"}

@@ -13,8 +13,8 @@ from pipeline import recording
 from pipeline.errors import UserError
 from pipeline.sim.synthetic import synth_drop, synth_step
 from pipeline.sim.runner import drop
-from tests import identify_cases as cases
-from tests.conftest import ROOT
+from tests.identify import cases
+from tests.paths import ROOT
 
 
 def test_every_writer_writes_declared_columns_only(params):

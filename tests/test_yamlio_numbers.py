@@ -15,7 +15,7 @@ import pytest
 from pipeline import yamlio
 from pipeline.cli import main
 from pipeline.model.params import load_params
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 
 @pytest.mark.parametrize("text, value", [

@@ -2,7 +2,7 @@
 
 The recursions are filterpy's (``KalmanFilter.predict``/``update`` and
 ``rts_smoother``), compiled with numba because filterpy's Python loop costs
-tens of microseconds a step (benchmarks/bench_estimate.py); ``tests/test_estimate_kalman.py`` checks them against
+tens of microseconds a step (benchmarks/bench_estimate.py); ``tests/estimate/test_kalman.py`` checks them against
 filterpy on the same data. Missing samples (frames lost on the link) are
 predicted through, never filled in: their innovation is not formed and they
 add nothing to the likelihood.

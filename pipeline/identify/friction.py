@@ -482,7 +482,7 @@ def _choose(assessed: dict[str, dict[str, Any]], comparison: dict[str, Any]) -> 
     Gaussian noise, and a deterministic quantisation residual makes its gap large where
     the robust z is 2-3. Kept at ``z > 2``, a noiseless pot log of a rod without drag
     chose vcq one time in nine, and Cv, Cc came out selection-biased by 2.4 stderr
-    (tests/test_identify_uncertainty.py, 3turn-clean).
+    (tests/identify/test_friction_uncertainty.py, 3turn-clean).
     """
     vc, vcq = assessed["vc"], assessed["vcq"]
     z = vcq["vals"]["Cq"] / vcq["se"]["Cq"] if vcq["se"]["Cq"] > 0 else 0.0

@@ -15,7 +15,7 @@ from pipeline.model.linear import linearise, zoh
 from pipeline.precision import rounded
 from pipeline.sim.runner import simulate
 from tests.conftest import with_overrides
-from tests.test_model_linear import NO_COULOMB, nonlinearity_bound
+from tests.model.test_linear import NO_COULOMB, nonlinearity_bound
 
 
 @pytest.mark.parametrize("model", ["lagrange", "paper"])
@@ -76,7 +76,7 @@ def test_the_simulated_lqr_follows_its_linear_closed_loop():
 
     Coulomb friction off, PWM unquantised and no clamp reached; what is left is ``sin(theta) -
     theta`` in the plant and in the law's ``thdd_hat`` (the chain's ``G sin``), bounded through the
-    closed loop's own response (``tests.test_model_linear.nonlinearity_bound``, the plant's term,
+    closed loop's own response (``tests.model.test_linear.nonlinearity_bound``, the plant's term,
     the larger), and RK4 at 1 ms, far below it.
     """
     prm = with_overrides(*NO_COULOMB, "motor.pwm_quantise=false", "sim.theta0_deg=3", "sim.duration=2")
@@ -161,7 +161,7 @@ def test_rwp_trial_runs_the_lqr_through_the_protocol_and_names_its_design(tmp_pa
     import json
 
     from tests import inprocess
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
 
     out = tmp_path / "lqr.json"
     res = inprocess.rwp("trial", "--controller", "lqr", "--repeats", "1", "--duration", "3", "--no-progress",

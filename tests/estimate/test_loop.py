@@ -8,7 +8,6 @@ estimator (``control.estimator = kalman_model``) against raw finite differences.
 from __future__ import annotations
 
 import dataclasses
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,7 +21,7 @@ from pipeline.model.params import load_params
 from pipeline.sim.runner import simulate
 from tests import inprocess
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 PARAMS = load_params(ROOT / "params.yaml", ["control.thdd=estimate"])
 Q_STEP = PARAMS.sensor.rad_per_count
 TS = 1.0 / PARAMS.control.rate_hz

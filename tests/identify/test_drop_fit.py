@@ -23,7 +23,7 @@ from pipeline.identify.drop_fit import fit_candidate, initial_vector
 from pipeline.identify.drop_prep import prepare_drop
 from pipeline.identify.friction import _find_release
 from pipeline.model.params import IdentifyFriction
-from tests import identify_cases as cases
+from tests.identify import cases
 
 SETTINGS = IdentifyFriction()
 

@@ -77,7 +77,7 @@ def test_candidates_are_compared_on_the_same_samples_and_noise_model():
     ``n_eff ln(RSS_vcq / RSS_vc) + ln(n_eff)`` (one parameter more), recomputed here from
     the output's own RMS; vcq, which nests vc, cannot fit worse.
     """
-    from tests import identify_cases as cases
+    from tests.identify import cases
 
     truth = cases.truth_params(noise_counts=0.3).replace(friction=Friction(Cv=0.002, Cc=0.004, Cq=0.004))
     frame, meta = synth_drop(truth, theta0_deg=110.0, duration_s=25.0, t_release_s=0.5, seed=4,
@@ -104,7 +104,7 @@ def test_the_optimisers_own_uncertainty_counts_only_where_the_stop_is_short():
     from pipeline.identify.drop_fit import fit_candidate
     from pipeline.identify.drop_prep import prepare_drop
     from pipeline.model.params import IdentifyFriction
-    from tests import identify_cases as cases
+    from tests.identify import cases
 
     w = prepare_drop(cases.encoder_drop("tail.csv", start_s=6.0))
     fit = fit_candidate([w], "vc", IdentifyFriction(), {}, "tail")

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import identify_cases as cases
+from tests.identify import cases
 from pipeline.identify.drop_model import free_response, scaled_plant
 from pipeline.identify.drop_prep import prepare_drop
 from pipeline.identify.friction import fit_friction

@@ -1,6 +1,6 @@
 """The friction fit names each fault a real rig's log has, on a known truth that injects it.
 
-Each case is the same 25-s encoder decay from 110 deg (tests/identify_cases.py) with
+Each case is the same 25-s encoder decay from 110 deg (tests/identify/cases.py) with
 one fault: an angle scale 3% off, a sensor bent on one side of rest, a logger that
 stalls 50 ms without stamping it, a hand that pushes at release, an offset zero, a
 clock 1.024 times slow. The verdict must name the fault and its remedy, and the clean
@@ -18,7 +18,7 @@ import pytest
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.fit_recordings import from_frame
 from pipeline.model.params import IdentifyFriction
-from tests import identify_cases as cases
+from tests.identify import cases
 
 
 def _fit(rec, settings=IdentifyFriction()):

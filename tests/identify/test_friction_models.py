@@ -14,7 +14,7 @@ import math
 import numpy as np
 import pytest
 
-from tests import identify_cases as cases
+from tests.identify import cases
 from pipeline.errors import UserError
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.fit_recordings import angle_quantum, from_frame

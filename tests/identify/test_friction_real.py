@@ -21,8 +21,9 @@ from pipeline.errors import UserError
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.fit_recordings import from_frame
 from pipeline.model.params import IdentifyFriction, Params
+from tests.paths import EXTERNAL
 
-RAW = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "external" / "rip_freeswing" / "raw"
+RAW = EXTERNAL / "rip_freeswing" / "raw"
 RUNS = sorted(RAW.glob("pendulum_free_swing_data_0*.txt")) if RAW.is_dir() else []
 pytestmark = pytest.mark.skipif(not RUNS, reason="shared real recordings (../shared/data/external) absent")
 
@@ -93,7 +94,7 @@ def test_a_window_under_two_swings_is_refused():
         fit_friction([_read(path, *CORRECTED, window=(1.0, 1.8))], Params())
 
 
-GALILEO = RAW.parents[1] / "galileo_pendulum" / "raw" / "galileo_2024-07-19_15-25-54.csv"
+GALILEO = EXTERNAL / "galileo_pendulum" / "raw" / "galileo_2024-07-19_15-25-54.csv"
 # The rod (M = 0.11544 kg, L = 0.687 m, pivot at one end), given directly: G/I = 3 g / (2 L), I = M L^2 / 3.
 ROD = dataclasses.replace(IdentifyFriction(), pendulum_G_over_I=3 * 9.81 / (2 * 0.687),
                           pendulum_I=0.11544 * 0.687**2 / 3)

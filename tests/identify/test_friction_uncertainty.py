@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from scipy.stats import binom
 
-from tests import identify_cases as cases
+from tests.identify import cases
 from pipeline.identify.friction import fit_friction
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.identify.fit_recordings import from_frame

@@ -11,7 +11,7 @@ import dataclasses
 
 import pytest
 
-from tests import identify_cases as cases
+from tests.identify import cases
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.model.motor import kv_from_no_load
 

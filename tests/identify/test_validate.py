@@ -11,7 +11,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,9 +22,10 @@ from pipeline.identify.fit_recordings import from_frame
 from pipeline.identify.validate import nrmse_fit_percent, validate_friction, validate_motor
 from pipeline.model.params import Friction
 from pipeline.sim.synthetic import synth_drop
-from tests import identify_cases as cases
+from tests.identify import cases
+from tests.paths import ROOT
 
-PARAMS = str(Path(__file__).resolve().parents[1] / "params.yaml")
+PARAMS = str(ROOT / "params.yaml")
 
 
 def test_the_score_is_matlab_compare_nrmse():

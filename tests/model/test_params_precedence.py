@@ -16,7 +16,7 @@ from pipeline.cli import main
 from pipeline.errors import UserError
 from pipeline.model.params import Params, load_params, params_from_dict, read_yaml
 from tests import inprocess
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 PARAMS = ROOT / "params.yaml"
 CV_FIT, CV_FILE, CV_SET = 0.0050, 0.0077, 0.0091     # identified < override file < --set

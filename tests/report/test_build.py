@@ -22,7 +22,7 @@ from pipeline.report.loaders import SET_SHORT
 from pipeline.report.tables import PUBLISHED, PUBLISHED_LABEL, ROW_NAME, TABLES
 from tests import inprocess
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 PROC = ROOT / "data" / "processed"
 NEEDED = [PROC / "sim" / "ideal" / "smc.meta.json", PROC / "trial" / "tuned_smc.json",
           PROC / "tune" / "smc_tuned.yaml", PROC / "friction.json", PROC / "motor.json",

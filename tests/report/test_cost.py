@@ -11,7 +11,7 @@ import pytest
 from pipeline.errors import UserError
 from pipeline.report import cost, inference_md
 from pipeline.report.loaders import load_tunes
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 TUNE = ROOT / "data" / "processed" / "tune"
 

@@ -13,7 +13,6 @@ from __future__ import annotations
 import json
 import math
 import warnings
-from pathlib import Path
 
 import matplotlib
 
@@ -27,6 +26,7 @@ import pytest  # noqa: E402
 from pipeline import plotstyle  # noqa: E402
 from pipeline.report import figures, identification  # noqa: E402
 from tests import inprocess  # noqa: E402
+from tests.paths import ROOT  # noqa: E402
 
 DT = 2e-3                      # the controller's 500 Hz period [s]
 CODE_RAD = math.radians(1.05)  # one ADC code of the 3-turn pot on 10 bits [rad]
@@ -262,12 +262,11 @@ def test_fig8_caption_reads_the_reaching_time_from_the_smoothed_sigma():
 
 # ---- the report itself: every figure it makes, audited
 
-ROOT = Path(__file__).resolve().parents[1]
 PROC = ROOT / "data" / "processed"
 
 
 def test_every_figure_the_report_makes_keeps_its_data_in_its_axes(tmp_path, audited):
-    from tests.test_report import NEEDED, _report_args
+    from tests.report.test_build import NEEDED, _report_args
 
     missing = [p for p in NEEDED if not p.exists()]
     if missing:

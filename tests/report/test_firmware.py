@@ -9,7 +9,7 @@ import shutil
 import pytest
 
 from pipeline.report.firmware import measured_when
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 spec = importlib.util.spec_from_file_location("firmware_timing", ROOT / "benchmarks" / "firmware_timing.py")
 ft = importlib.util.module_from_spec(spec)

@@ -8,7 +8,7 @@ import math
 import pytest
 
 from pipeline.report.headline import IDENTIFIED, LAWS, SETS, headline, rms_both
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 
 def _trial(iae: float) -> dict:

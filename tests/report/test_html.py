@@ -12,7 +12,7 @@ import pytest
 
 from pipeline.report.escape import md_code, md_text
 from pipeline.report.html import render, to_html
-from tests.conftest import ROOT
+from tests.paths import ROOT
 from tests.inprocess import rwp
 
 HOSTILE = ["<script>alert(1)</script>", "![a](/etc/passwd)", "[click](javascript:alert(1))", "a | b",

@@ -20,7 +20,7 @@ from pipeline.model.evidence import evidence
 from pipeline.model.params import params_from_dict
 from pipeline.report.inputs import load_model_evidence, load_smoothed
 from tests import inprocess
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 
 @pytest.fixture()

@@ -81,7 +81,7 @@ def test_the_whole_report_typesets_to_at_most_twelve_pages(tmp_path):
     import yaml
 
     from tests import inprocess
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
 
     stage = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]["report"]
     missing = [d for d in stage["deps"] if d.startswith("data/") and not (ROOT / d).exists()]

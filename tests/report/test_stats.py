@@ -240,7 +240,7 @@ def test_the_in_model_limitation_names_the_values_the_virtual_rig_perturbs():
     import yaml
 
     from pipeline.report import paper
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
 
     raw = yaml.safe_load((ROOT / "params.yaml").read_text())
     truth = raw["virtual_rig"]["truth"]

@@ -1,5 +1,5 @@
 """Captures from the virtual rig over its default transport (a loopback socket): files, sidecars,
-crashes, ingest. The pty carries the same bytes (tests/test_vrig_transport.py)."""
+crashes, ingest. The pty carries the same bytes (tests/vrig/test_transport.py)."""
 
 from __future__ import annotations
 
@@ -31,8 +31,8 @@ from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
 from pipeline.vrig.bench import spec_of
 from tests import inprocess
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yamlio.load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
 
 
 def _capture(tmp_path: Path, req: Request, name: str = "rec.csv", data: dict | None = None):
@@ -143,9 +143,9 @@ def test_watchdog_when_the_host_falls_silent(tmp_path):
 def test_crash_leaves_a_recoverable_partial_file(tmp_path):
     """kill -9 of a real capture process, then `rwp capture recover`."""
     out = tmp_path / "raw" / "crash.csv"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "max",
-           "--duration", "60", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
+           "--duration", "60", "--out", str(out), "--no-progress", "--params", str(ROOT / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     partial = out.with_name(f".{out.name}.partial")
     t_end = time.monotonic() + 60
@@ -193,7 +193,7 @@ def test_cli_capture_and_ingest_from_params(tmp_path):
     for i in range(2):
         raw = tmp_path / f"r{i}" / "drop.csv"
         r = inprocess.rwp("capture", "drop", "--from-params", "--duration", "3", "--out", raw, "--no-progress",
-                          "--out-root", tmp_path / f"r{i}", "--params", REPO / "params.yaml", cwd=tmp_path)
+                          "--out-root", tmp_path / f"r{i}", "--params", ROOT / "params.yaml", cwd=tmp_path)
         assert r.returncode == 0, r.stderr
         proc = tmp_path / f"p{i}" / "drop.csv"
         r = inprocess.rwp("ingest", raw, "--out", proc, cwd=tmp_path)
@@ -215,9 +215,9 @@ def _partial_grows(partial: Path, min_bytes: int, timeout_s: float = 60) -> None
                                                (signal.SIGTERM, 143, "terminated")])
 def test_ctrl_c_and_sigterm_finalise_as_incomplete(tmp_path, sig, code, reason):
     out = tmp_path / "int.csv"
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "pipeline", "capture", "drop", "--port", "sim", "--speed", "max",
-           "--duration", "60", "--out", str(out), "--no-progress", "--params", str(REPO / "params.yaml")]
+           "--duration", "60", "--out", str(out), "--no-progress", "--params", str(ROOT / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True,
                             preexec_fn=sigint_as_default)
     _partial_grows(out.with_name(f".{out.name}.partial"), 20000)
@@ -235,9 +235,9 @@ def test_ctrl_c_and_sigterm_finalise_as_incomplete(tmp_path, sig, code, reason):
 def test_rig_sim_command_serves_a_port(tmp_path, transport, prefix):
     from pipeline.rig.link import open_serial
 
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
     cmd = [sys.executable, "-m", "pipeline", "rig", "sim", "--print-port", "--speed", "max", "--seed", "3",
-           "--for", "60", "--transport", transport, "--params", str(REPO / "params.yaml")]
+           "--for", "60", "--transport", transport, "--params", str(ROOT / "params.yaml")]
     proc = subprocess.Popen(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         port = proc.stdout.readline().strip()
@@ -288,7 +288,7 @@ def test_pipeline_stage_on_hardware_reuses_a_recording(tmp_path):
     src.write_text(",".join(RAW_COLUMNS) + "\n0,0,600,0,0,0,1,4,0.0\n")
     meta_path(src).write_text(json.dumps({"kind": "drop"}))
     out = tmp_path / "stage" / "drop.csv"
-    rc = main(["capture", "drop", "--from-params", "--params", str(REPO / "params.yaml"),
+    rc = main(["capture", "drop", "--from-params", "--params", str(ROOT / "params.yaml"),
                "--set", "rig.port=/dev/ttyRWP-nonexistent", "--set", f"rig.drop.file={src}",
                "--out", str(out)])
     assert rc == 0 and out.read_bytes() == src.read_bytes()
@@ -388,7 +388,7 @@ def test_a_dying_engine_ends_the_capture_at_once_as_rig_died(tmp_path, monkeypat
 def test_cli_capture_on_a_dying_engine_exits_1_with_one_line(tmp_path, monkeypatch):
     _dying_engine(monkeypatch, 1500)
     res = inprocess.rwp("capture", "drop", "--port", "sim", "--speed", "max", "--duration", "20", "--yes",
-                        "--no-progress", "--out", tmp_path / "d.csv", "--params", REPO / "params.yaml")
+                        "--no-progress", "--out", tmp_path / "d.csv", "--params", ROOT / "params.yaml")
     assert res.returncode == 1 and "Traceback" not in res.stderr
     assert res.stderr.splitlines()[-1] == ("rwp: the rig stopped working mid-capture (rwp_sim stopped); "
                                            "the recording is kept, marked incomplete")
@@ -502,7 +502,7 @@ def test_a_dying_engine_hangs_up_its_port_for_a_host_in_another_process(monkeypa
 
 def test_rig_sim_says_in_one_line_that_its_engine_stopped(monkeypatch):
     _dying_engine(monkeypatch, 200)
-    res = inprocess.rwp("rig", "sim", "--speed", "1", "--for", "5", "--params", REPO / "params.yaml")
+    res = inprocess.rwp("rig", "sim", "--speed", "1", "--for", "5", "--params", ROOT / "params.yaml")
     assert res.returncode == 1 and "Traceback" not in res.stderr
     assert "the virtual rig's engine stopped (RuntimeError('rwp_sim stopped'))" in res.stderr.splitlines()[-1]
 

@@ -12,7 +12,7 @@ from pipeline.estimate.loop import fixed_gains
 from pipeline.model.params import load_params
 from pipeline.rig.firmware_header import render_header
 
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 
 def _defines(text: str) -> dict[str, float]:

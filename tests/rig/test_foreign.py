@@ -13,7 +13,6 @@ from __future__ import annotations
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -21,11 +20,11 @@ import pytest
 
 from pipeline.identify.fit_recordings import read_drop, read_step
 from tests.inprocess import rwp
+from tests.paths import EXTERNAL, needs_external
 
-EXTERNAL = Path(__file__).resolve().parents[1] / ".." / "shared" / "data" / "external"
 GALILEO = EXTERNAL / "galileo_pendulum"
 RIP = EXTERNAL / "rip_freeswing"
-shared = pytest.mark.skipif(not EXTERNAL.is_dir(), reason="shared real recordings (../shared/data/external) absent")
+shared = needs_external
 
 
 @shared

@@ -24,8 +24,8 @@ from pipeline import yamlio
 from tests.conftest import KILL_AT_NTH_REPLACE
 from tests.inprocess import rwp
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yamlio.load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
 RATE_HZ = 500
 
 

@@ -21,8 +21,8 @@ from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, partial_paths, recover
 from pipeline.vrig.bench import PtyServer, PythonEngine, spec_of
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 
 def test_second_opener_of_a_port_is_told_the_holders_pid(tmp_path):
@@ -103,17 +103,17 @@ def test_a_second_capture_from_another_environment_is_refused_and_the_first_lose
     from tests.inprocess import rwp
 
     with PtyServer(PythonEngine(spec_of(params_from_dict(PARAMS))), speed=1.0) as server:
-        env = {**os.environ, "TMPDIR": str(tmp_path), "RWP_LOCK_DIR": str(tmp_path), "PYTHONPATH": str(REPO)}
+        env = {**os.environ, "TMPDIR": str(tmp_path), "RWP_LOCK_DIR": str(tmp_path), "PYTHONPATH": str(ROOT)}
         first = subprocess.Popen([sys.executable, "-m", "pipeline", "capture", "drop", "--port", server.path,
                                   "--duration", "4", "--yes", "--no-progress", "--out", str(tmp_path / "a.csv"),
-                                  "--params", str(REPO / "params.yaml")], env=env, stdout=subprocess.PIPE,
+                                  "--params", str(ROOT / "params.yaml")], env=env, stdout=subprocess.PIPE,
                                  stderr=subprocess.PIPE, text=True)
         partial = tmp_path / ".a.csv.partial"
         t_end = time.monotonic() + 60
         while not partial.exists() and time.monotonic() < t_end:
             time.sleep(0.05)
         second = rwp("capture", "drop", "--port", server.path, "--duration", "1", "--yes", "--no-progress",
-                     "--out", tmp_path / "b.csv", "--params", REPO / "params.yaml",
+                     "--out", tmp_path / "b.csv", "--params", ROOT / "params.yaml",
                      env={**os.environ, "TMPDIR": "/nonexistent", "RWP_LOCK_DIR": str(tmp_path / "other")})
         _, err = first.communicate(timeout=60)
     assert second.returncode == 1, second.stderr
@@ -147,11 +147,11 @@ def test_the_host_side_imports_no_posix_only_module_at_load():
 
     posix_only = {"fcntl", "termios", "tty", "msvcrt", "pty"}
     found = []
-    for path in sorted((REPO / "pipeline").rglob("*.py")):
+    for path in sorted((ROOT / "pipeline").rglob("*.py")):
         if "vrig" in path.parts:          # the virtual devices serve pseudo-terminals: POSIX by nature
             continue
         for node in ast.parse(path.read_text()).body:
             names = ([a.name for a in node.names] if isinstance(node, ast.Import) else
                      [node.module] if isinstance(node, ast.ImportFrom) and node.module else [])
-            found += [f"{path.relative_to(REPO)}: {n}" for n in names if n.split(".")[0] in posix_only]
+            found += [f"{path.relative_to(ROOT)}: {n}" for n in names if n.split(".")[0] in posix_only]
     assert found == []

@@ -7,14 +7,13 @@ without it (not generated yet) the test is skipped.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
 from pipeline.rig import protocol as P
 
-REPO = Path(__file__).resolve().parents[1]
-CANDIDATES = (REPO / "firmware/tests/golden_frames.json",)
+from tests.paths import ROOT
+CANDIDATES = (ROOT / "firmware/tests/golden_frames.json",)
 
 
 def golden() -> dict:

@@ -16,7 +16,8 @@ import pytest
 from pipeline.sim.metrics import series_metrics, summarise
 from pipeline.sim.runner import simulate
 from tests import inprocess
-from tests.conftest import ROOT, sigint_as_default
+from tests.paths import ROOT
+from tests.conftest import sigint_as_default
 
 
 def test_recording_metrics_match_the_simulators(params):

@@ -15,7 +15,8 @@ import yaml
 from pipeline import yamlio
 from pipeline.sim.measured_trials import trial_ensemble
 from tests import inprocess
-from tests.conftest import ROOT, with_overrides
+from tests.paths import ROOT
+from tests.conftest import with_overrides
 
 # a simulated and a trial mean agree within this many spreads sqrt(s_sim^2 + s_trial^2) of single runs
 AGREE_SIGMAS = 2.0

@@ -15,7 +15,7 @@ from pipeline.precision import rounded
 from pipeline.model.linear import linearise
 from pipeline.stages.common import compose_params
 from tests import inprocess
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 FRICTION = ROOT / "data/processed/friction.json"
 MOTOR = ROOT / "data/processed/motor.json"

@@ -14,11 +14,12 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests import identify_cases as cases
+from tests.identify import cases
 from pipeline.cli import main
 from pipeline.sim.synthetic import synth_drop, synth_step
+from tests.paths import ROOT
 
-PARAMS = str(Path(__file__).resolve().parents[1] / "params.yaml")
+PARAMS = str(ROOT / "params.yaml")
 
 
 def _drop_csv(path: Path, **kw) -> Path:

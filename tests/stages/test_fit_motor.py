@@ -10,8 +10,9 @@ import pytest
 
 from pipeline.cli import main
 from pipeline.sim.synthetic_steps import MotorTruth, synth_motor_step
+from tests.paths import ROOT
 
-PARAMS = str(Path(__file__).resolve().parents[1] / "params.yaml")
+PARAMS = str(ROOT / "params.yaml")
 BASE = MotorTruth(Ra=1.2, b=6.0e-5)
 
 

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -15,7 +14,7 @@ from pipeline.identify.figures import fit_figures
 from pipeline.report.fit_table import identification_section, markdown_table, rows
 from pipeline.model.params import load_params
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 PARAMS = str(ROOT / "params.yaml")
 
 

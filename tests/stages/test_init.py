@@ -11,7 +11,6 @@ from __future__ import annotations
 import io
 import math
 import re
-from pathlib import Path
 
 import pytest
 
@@ -20,7 +19,6 @@ from pipeline.model.params import params_from_dict, read_yaml
 from pipeline.stages.common import PACKAGED_DEFAULTS
 from tests import inprocess
 
-REPO = Path(__file__).resolve().parents[1]
 NEW_RIG = {"--pot-turns": "5", "--m1": "0.3", "--r1": "0.12", "--m2": "0.12", "--r2": "0.09", "--mp": "0.2",
            "--l": "0.4"}
 KEYS = {"--pot-turns": "sensor.pot_turns", "--m1": "plant.m1", "--r1": "plant.r1", "--m2": "plant.m2",
@@ -104,7 +102,7 @@ def test_init_then_calibrate_on_the_virtual_rig_with_a_five_turn_pot(tmp_path):
     assert "counts/turn measured" in run.stdout and "stored in VRIG-01's EEPROM" in run.stdout
     assert "half a turn below at 204.8 counts/turn" in run.stdout
     upright = float(re.search(r"EEPROM: \S+ rad/count, upright (\S+) counts", run.stdout).group(1))
-    # the calibration's bound (tests/test_rig_operator.py): a quarter count of the true upright code
+    # the calibration's bound (tests/stages/test_operator.py): a quarter count of the true upright code
     assert abs(upright - params_from_dict(read_yaml(out)).sensor.upright_counts) < 0.25
     assert "left as it is" in run.stdout                          # the virtual rig's pot is the file's own
 
@@ -141,7 +139,7 @@ def test_a_new_rig_end_to_end_through_a_served_port(tmp_path):
                                 config.load_identify(data).friction)
     truth = spec_of(params_from_dict(rig_data)).truth.plant
     paper_rig = spec_of(params_from_dict(read_yaml(PACKAGED_DEFAULTS))).truth.plant
-    # the period pins G/I to a fraction of a percent (tests/test_rig_identify.py): the new rod's,
+    # the period pins G/I to a fraction of a percent (tests/system/test_rig_identify.py): the new rod's,
     # 2.3 times the packaged rig's
     assert fit["G_over_I"] == pytest.approx(truth.G / truth.I_arm, rel=0.005)
     assert truth.G / truth.I_arm > 2 * paper_rig.G / paper_rig.I_arm

@@ -6,7 +6,6 @@ import copy
 import io
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,8 +22,8 @@ from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.rig.readout import Readout, Stillness, readout_text
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 OFFSET = 7.3   # counts between the pot's true upright and the build's default (params sensor.upright_counts)
 
 
@@ -358,7 +357,7 @@ def test_rig_check_command_exits_non_zero_on_an_injected_fault(capsys):
     """`rwp rig check --set virtual_rig.faults...`: one line per item, exit 1 on the fault."""
     from pipeline.cli import main
 
-    rc = main(["rig", "check", "--port", "sim", "--no-progress", "--params", str(REPO / "params.yaml"),
+    rc = main(["rig", "check", "--port", "sim", "--no-progress", "--params", str(ROOT / "params.yaml"),
                "--set", "virtual_rig.faults.motor2_reversed=true"])
     out = capsys.readouterr().out.splitlines()
     assert rc == 1

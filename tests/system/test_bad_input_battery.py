@@ -22,8 +22,8 @@ import pytest
 from pipeline.cli import main
 from pipeline.rig.rawfile import RAW_COLUMNS
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = str(REPO / "params.yaml")
+from tests.paths import ROOT
+PARAMS = str(ROOT / "params.yaml")
 RAW_HEADER = ",".join(RAW_COLUMNS)
 GOOD_ROWS = [f"{i},{i},{600 - i // 10},0,0,0,1,{2 if i > 5 else 0},{i * 0.002:.6f}" for i in range(50)]
 RAW_META = {"kind": "drop", "rate_hz": 500, "rig_id": "VRIG-01",
@@ -307,7 +307,7 @@ def folder(tmp_path, monkeypatch):
     (root / "out" / "friction.json").write_text('{"Cv": 1e-4, "note": "an earlier result"}\n')
     (root / "out" / "drop.csv").write_text("t,theta\n0,1\n")
     (root / "out" / "drop.meta.json").write_text("{}\n")
-    (root / "params.yaml").symlink_to(REPO / "params.yaml")   # the default --params
+    (root / "params.yaml").symlink_to(ROOT / "params.yaml")   # the default --params
     monkeypatch.setenv("RWP_LOCK_DIR", str(tmp_path / "locks"))
     monkeypatch.chdir(root)          # default destinations (data/raw, data/processed) land here
     return root

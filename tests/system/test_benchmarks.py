@@ -23,7 +23,7 @@ from typing import Callable
 
 import pytest
 
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 BENCH = ROOT / "benchmarks"
 
@@ -181,7 +181,7 @@ SMOKE: dict[str, list[Smoke]] = {
     "bench_firmware.py": [Smoke(("--seconds", "0.5", "--no-1khz", "--jobs", "1"), check_json, FIRMWARE)],
     "bench_link.py": [Smoke(("--seconds", "1"), check_json, FIRMWARE)],
     "compare_engines.py": [Smoke(("--seconds", "1", "--repeats", "1"), check_json, FIRMWARE)],
-    # without the toolchain it keeps the committed file (tests/test_firmware_timing_kept.py); with
+    # without the toolchain it keeps the committed file (tests/report/test_firmware.py); with
     # it, it measures: a short measurement into a scratch file
     "firmware_timing.py": [Smoke(("--out", "{tmp}/firmware_timing.json", "--seconds", "0.5", "--no-1khz",
                                   "--jobs", "1"), check_firmware_timing, FIRMWARE)],

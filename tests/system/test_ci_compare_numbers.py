@@ -11,7 +11,7 @@ import sys
 import pytest
 import yaml
 
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 SCRIPT = ROOT / ".ci" / "compare_numbers.py"
 TABLE = ROOT / ".ci" / "number_tolerances.yaml"

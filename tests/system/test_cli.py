@@ -7,7 +7,7 @@ import json
 import pytest
 
 from tests import inprocess
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 
 def rwp(*args: str, cwd=ROOT):

@@ -9,7 +9,7 @@ import subprocess
 import sys
 
 from pipeline import cli
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 
 def _registered(module: str) -> dict[str, str]:

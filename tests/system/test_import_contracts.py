@@ -17,7 +17,7 @@ from pathlib import Path
 
 import grimp
 
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 # what the report may import from the pipeline besides itself: the bottom layer
 REPORT_MAY_IMPORT = {"pipeline.errors", "pipeline.atomic_files", "pipeline.precision", "pipeline.yamlio", "pipeline.plotstyle", "pipeline.recording"}

@@ -9,11 +9,10 @@ notebook as an image output, inline.
 from __future__ import annotations
 
 import os
-from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 NOTEBOOKS = sorted((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
 NEEDED = ["data/processed/friction.json", "data/processed/motor.json", "data/processed/drop/drop.csv",
           "data/processed/tune/smc_tuned.yaml", "data/processed/sim/ideal/smc.meta.json",

@@ -8,8 +8,8 @@ from pipeline import yamlio
 from pipeline.cli import main
 from pipeline.stages.common import PACKAGED_DEFAULTS
 from pipeline.sim.synthetic import synth_drop
-from tests import identify_cases as cases
-from tests.conftest import ROOT
+from tests.identify import cases
+from tests.paths import ROOT
 
 
 def test_the_packaged_defaults_are_the_projects_params():

@@ -36,7 +36,7 @@ import yaml
 
 from pipeline.precision import RESULT_DIGITS, rounded
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 LAWS = ("pd", "smc", "pid")
 # the rebuilt bearing's friction, as measured on a rebuilt rig [N m s/rad], [N m]
 REBUILT = {"Cv": 0.0060, "Cc": 0.0120}

@@ -6,7 +6,6 @@ Runs once the identification stage (``pipeline.identify``) is merged; skipped be
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import pytest
 
@@ -16,13 +15,13 @@ from pipeline.stages.rig_port import open_rig
 from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import spec_of
+from tests.paths import ROOT
 
 friction = pytest.importorskip("pipeline.identify.friction")
 config = pytest.importorskip("pipeline.identify.config")
 recording = pytest.importorskip("pipeline.identify.fit_recordings")
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yamlio.load((REPO / "params.yaml").read_text())
+PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
 
 
 def test_fit_friction_recovers_the_virtual_rigs_truth(tmp_path):

@@ -9,7 +9,6 @@ standard errors; the fit now reads it as the sensor it is.
 from __future__ import annotations
 
 import copy
-from pathlib import Path
 
 import pytest
 import yaml
@@ -25,8 +24,8 @@ from pipeline.rig.ingest import ingest
 from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import spec_of
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yaml.safe_load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 
 @pytest.mark.slow

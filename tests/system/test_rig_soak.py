@@ -26,7 +26,7 @@ import pytest
 from pipeline.rig import protocol as P
 from pipeline.vrig.link_faults import EFFECT, FaultProxy, Schedule
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 REPEATS, DURATION_S, RATE_HZ = 10, 30, 500
 MARGIN = 20                          # no fault within 20 frames of a trial's ends: counts are per repeat
 PER_REPEAT = DURATION_S * RATE_HZ - 2 * MARGIN
@@ -50,8 +50,8 @@ def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
     n = REPEATS * PER_REPEAT
     counts = {"drop": round(0.03 * n), **{k: round(0.02 * n / len(CORRUPT)) for k in CORRUPT}}
     schedule = Schedule.random(5, n, counts, gap=4, margin=0)
-    env = {**os.environ, "PYTHONPATH": str(REPO)}
-    params = str(REPO / "params.yaml")
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    params = str(ROOT / "params.yaml")
     rig = subprocess.Popen([sys.executable, "-m", "pipeline", "rig", "sim", "--speed", "1", "--print-port",
                             "--transport", "pty",    # the fault proxy sits between two terminals
                             "--seed", "3", "--params", params], env=env, stdout=subprocess.PIPE,

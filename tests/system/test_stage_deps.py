@@ -18,7 +18,7 @@ import grimp
 import pytest
 
 from pipeline import cli, yamlio
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 STAGES = yamlio.load((ROOT / "dvc.yaml").read_text())["stages"]
 
@@ -100,7 +100,7 @@ def test_the_derivation_sees_imports_inside_functions_and_package_inits():
 def test_stage_deps_cover_every_pipeline_module_its_command_runs(name):
     missing = uncovered(STAGES[name])
     assert not missing, (f"dvc.yaml stage {name}: add to deps: {', '.join(missing)}"
-                         " (python -m tests.test_stage_deps rewrites them)")
+                         " (python -m tests.system.test_stage_deps rewrites them)")
 
 
 def derived_deps(stage: dict) -> list[str]:
@@ -121,13 +121,13 @@ def derived_deps(stage: dict) -> list[str]:
 def test_stage_deps_list_no_code_the_stage_does_not_run():
     """An edit to code a stage does not import must not rerun it.
 
-    ``python -m tests.test_stage_deps`` rewrites every stage's ``pipeline/`` deps from the graph.
+    ``python -m tests.system.test_stage_deps`` rewrites every stage's ``pipeline/`` deps from the graph.
     """
     for stage_name, stage in STAGES.items():
         listed = {str(d).rstrip("/") for d in stage.get("deps", []) if str(d).startswith("pipeline/")}
         extra = listed - set(derived_deps(stage))
         assert not extra, (f"dvc.yaml stage {stage_name}: deps it does not run: {', '.join(sorted(extra))}"
-                           " (python -m tests.test_stage_deps rewrites them)")
+                           " (python -m tests.system.test_stage_deps rewrites them)")
 
 
 def write_derived_deps(path: Path = ROOT / "dvc.yaml") -> None:

@@ -16,7 +16,7 @@ import yaml
 from pipeline.model.params import CONTROLLERS, PAPER_LAWS, Params
 from pipeline.sim.runner import provenance
 from pipeline.yamlio import load
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
 PARTNERS = {"simulate_rig_tuned": "simulate_rig_paper", "simulate_as_trial_tuned": "simulate_as_trial_published",

@@ -18,7 +18,7 @@ from pipeline.estimate.gains import EstimatorGains
 from pipeline.estimate.loop import fixed_gains
 from pipeline.model.params import load_params
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 PROCESSED = ROOT / "data" / "processed"
 PARAMS = load_params(ROOT / "params.yaml")
 

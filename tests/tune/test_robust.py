@@ -170,7 +170,7 @@ REDUCED = ("--set", "sim.duration=2", "--set", "tune.draws=4", "--set", "tune.bu
 def test_retuned_file_does_not_read_the_paper_gains(tmp_path):
     """Mode tuned never reads the law's configured gains (dvc.yaml's retune stages do not list them):
     two very different configured PD gains, the same values and costs, to the bit."""
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
     from tests.inprocess import rwp
 
     got = []
@@ -187,7 +187,7 @@ def test_retuned_file_does_not_read_the_paper_gains(tmp_path):
 
 
 def test_validation_draws_that_do_not_split_into_replicates_are_one_line_and_exit_2(tmp_path):
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
     from tests.inprocess import rwp
 
     out = tmp_path / "t.yaml"
@@ -203,7 +203,7 @@ def test_validation_draws_that_do_not_split_into_replicates_are_one_line_and_exi
 def test_full_size_tune_does_not_depend_on_its_seed(tmp_path, law, mode):
     """The stage as dvc.yaml runs it, on the committed identification, seeds 1 and 2: every tuned value
     within 5 % and the validation cost within 1 % (about 60 s of CPU per run)."""
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
     from tests.inprocess import rwp
 
     proc = ROOT / "data/processed"

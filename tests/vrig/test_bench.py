@@ -17,7 +17,7 @@ from pipeline.errors import UserError
 from pipeline.model.params import params_from_dict
 from pipeline.vrig.serve import firmware_ignores
 
-REPO = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 COMMAND_MODULES: set[str] = set()   # the commands that start a bench live in pipeline/stages
 
 
@@ -33,7 +33,7 @@ def _imports(path: Path) -> set[str]:
 
 def test_host_side_of_the_rig_never_imports_the_virtual_bench():
     offenders = {p.name: sorted(m for m in _imports(p) if m.startswith("pipeline.vrig"))
-                 for p in (REPO / "pipeline/rig").glob("*.py") if p.name not in COMMAND_MODULES}
+                 for p in (ROOT / "pipeline/rig").glob("*.py") if p.name not in COMMAND_MODULES}
     assert {k: v for k, v in offenders.items() if v} == {}
 
 
@@ -62,7 +62,7 @@ def test_trial_on_the_firmware_engine_refuses_an_identified_model_in_one_line(tm
     fit.write_text(json.dumps({"Cv": 0.0060, "Cc": 0.0120}))          # a rebuilt bearing's friction
     rc = main(["trial", "--controller", "smc", "--repeats", "1", "--no-progress", "--friction", str(fit),
                "--set", "rig.engine=firmware", "--raw-dir", str(tmp_path / "raw"),
-               "--processed-dir", str(tmp_path / "proc"), "--params", str(REPO / "params.yaml")])
+               "--processed-dir", str(tmp_path / "proc"), "--params", str(ROOT / "params.yaml")])
     err = capsys.readouterr().err.strip().splitlines()
     assert rc == 2
     assert len(err) == 1 and "friction.Cc, friction.Cv" in err[0] and "rig.engine=python" in err[0], err
@@ -73,7 +73,7 @@ def test_bench_source_says_which_virtual_rig_served_the_port():
     from pipeline.model.params import read_yaml
     from pipeline.vrig.serve import start_bench
 
-    data = read_yaml(REPO / "params.yaml")
+    data = read_yaml(ROOT / "params.yaml")
     with start_bench(params_from_dict(data), engine="python", speed=0, seed=3) as server:
         assert server.source["kind"] == "virtual_rig" and server.source["seed"] == 3
         assert server.rig_id.startswith("VRIG")
@@ -90,7 +90,7 @@ def test_held_wheel_follows_the_first_order_motor_and_a_half_conducting_board_av
     from pipeline.model.plant import J2
     from pipeline.vrig.bench import RodAndWheels
 
-    truth = params_from_dict(read_yaml(REPO / "params.yaml"))
+    truth = params_from_dict(read_yaml(ROOT / "params.yaml"))
     mo, dt = truth.motor, truth.sim.dt
     rod = RodAndWheels(truth, dt)
     rod.x[:] = 0.3, 0.0, 0.0, 0.0
@@ -112,7 +112,7 @@ def test_the_firmware_engine_finds_a_checkouts_build_from_any_install(tmp_path, 
     from pipeline.vrig import simavr_firmware as S
 
     monkeypatch.delenv(S.BUILD_ENV, raising=False)
-    assert S.firmware_build_dir() == REPO / "firmware" / "build"          # this checkout (editable)
+    assert S.firmware_build_dir() == ROOT / "firmware" / "build"          # this checkout (editable)
     site = tmp_path / "site-packages"
     (site / "pipeline").mkdir(parents=True)
     monkeypatch.setattr(S, "ROOT", site)                                   # installed without its checkout
@@ -150,7 +150,7 @@ def test_the_virtual_rigs_built_in_calibration_is_the_schemas_in_float32():
 
     from pipeline.model.params import Params, load_params
     from pipeline.vrig.python_firmware import RigConfig
-    from tests.conftest import ROOT
+    from tests.paths import ROOT
 
     nominal = RigConfig()
     p = Params()

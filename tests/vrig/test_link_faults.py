@@ -27,8 +27,8 @@ from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.vrig.bench import PtyServer, PythonEngine, spec_of
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yamlio.load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
 SOURCE = {"kind": "virtual_rig", "note": "fault-injection test"}
 
 

@@ -17,8 +17,9 @@ from pipeline.rig import protocol as P
 from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
 from pipeline.vrig.bench import PythonEngine, spec_of
 from pipeline.sim.runner import drop, simulate
+from tests.paths import ROOT
 
-PARAMS = yamlio.load(open(__file__.rsplit("/tests/", 1)[0] + "/params.yaml"))
+PARAMS = yamlio.load(open(ROOT / "params.yaml"))
 
 
 class Host:

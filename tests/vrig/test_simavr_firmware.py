@@ -30,7 +30,7 @@ from pipeline.vrig.bench import Operator
 from pipeline.vrig.scripted_host import ScriptedHost, ended, event
 from pipeline.sim.runner import drop as sim_drop
 
-from tests.conftest import ROOT
+from tests.paths import ROOT
 from tests import inprocess
 
 PERIOD_MS = 2                     # 500 Hz (params.yaml control.rate_hz, compiled in)

@@ -20,7 +20,7 @@ from pipeline.vrig.scripted_host import ScriptedHost, event
 from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import Operator
 
-from tests.conftest import ROOT
+from tests.paths import ROOT
 
 pytestmark = pytest.mark.firmware
 

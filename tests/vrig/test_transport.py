@@ -31,8 +31,8 @@ from pipeline.vrig.serve import start_bench
 from pipeline.vrig.transport import SocketTransport, open_transport
 from tests import inprocess
 
-REPO = Path(__file__).resolve().parents[1]
-PARAMS = yamlio.load((REPO / "params.yaml").read_text())
+from tests.paths import ROOT
+PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
 
 
 def _processed(tmp_path: Path, transport: str, req: Request, live=None) -> tuple[bytes, dict]:
@@ -141,7 +141,7 @@ def test_a_capture_from_a_served_virtual_rig_says_it_is_virtual(tmp_path):
     with start_bench(params_from_dict(PARAMS), speed=0, seed=1, transport="socket") as server:
         run = inprocess.rwp("capture", "drop", "--port", server.path, "--duration", "2", "--yes", "--no-progress",
                             "--out", tmp_path / "d.csv", "--out-root", tmp_path / "raw", "--params",
-                            REPO / "params.yaml", cwd=tmp_path)
+                            ROOT / "params.yaml", cwd=tmp_path)
     assert run.returncode == 0, run.stderr
     source = json.loads((tmp_path / "d.meta.json").read_text())["source"]
     assert source["kind"] == "virtual_rig" and source["port"] == server.path
@@ -191,7 +191,7 @@ def test_the_host_side_and_the_socket_need_no_pty_fcntl_or_termios(tmp_path):
     the POSIX-only modules removed (``fcntl`` down to the file lock that stands for Windows'
     ``msvcrt.locking``) records a complete drop test."""
     out = tmp_path / "drop.csv"
-    run = subprocess.run([sys.executable, "-c", NO_PTY_PROBE, str(out), str(REPO / "params.yaml")], cwd=tmp_path,
+    run = subprocess.run([sys.executable, "-c", NO_PTY_PROBE, str(out), str(ROOT / "params.yaml")], cwd=tmp_path,
                          capture_output=True, text=True, timeout=120, env=_env())
     assert run.returncode == 0, run.stderr
     assert run.stdout.split("\n")[-2] == "0 []", run.stdout + run.stderr
