@@ -65,3 +65,23 @@ def test_a_clipped_step_alone_says_k_rests_on_the_rise():
     out = fit_motor([_step(10.0)], Params(), 2)
     assert any("saturates" in w for w in out["warnings"])
     assert any("rests on the shape of the rise" in w for w in out["warnings"])
+
+
+def _plateaued(level, v_after, noise=0.5, peak=None):
+    from types import SimpleNamespace
+
+    return SimpleNamespace(plateau=level, peak=peak, noise=noise, v_after=v_after)
+
+
+def test_a_level_shared_by_steps_of_different_voltages_is_the_sensors_ceiling():
+    from pipeline.identify.motor_ceiling import SAME_LEVEL, ceiling
+
+    steps = [_plateaued(400.0, 6.0), _plateaued(-402.0, -9.0), _plateaued(None, 3.0), _plateaued(None, 12.0, peak=399.0)]
+    c = ceiling(steps)
+    assert c["steps"] == [0, 1, 3] and c["level_rad_s"] == 400.0
+    assert c["band_rad_s"] == SAME_LEVEL * 400.0        # 2% of the level beats 5 noise sigmas (2.5 rad/s)
+    # one voltage stopping at one level twice is the motor's steady speed, not a sensor's limit
+    assert ceiling([_plateaued(400.0, 6.0), _plateaued(401.0, 6.0)]) is None
+    assert ceiling([_plateaued(400.0, 6.0)]) is None
+    # levels further apart than the band are no common ceiling
+    assert ceiling([_plateaued(300.0, 6.0), _plateaued(400.0, 9.0)]) is None

@@ -113,3 +113,33 @@ def test_bad_input_is_one_line_naming_the_place_and_nothing_is_written(tmp_path,
 def test_a_foreign_option_without_columns_is_refused(tmp_path):
     r = rwp("ingest", tmp_path / "raw.csv", "--zero", "hanging")
     assert r.returncode == 2 and "--columns" in r.stderr
+
+
+def test_columns_map_the_logs_names_onto_the_schema_and_a_bad_pair_is_named():
+    from pipeline.errors import UserError
+    from pipeline.rig.foreign import parse_columns
+
+    assert parse_columns(" t=Time , theta=3 ") == {"t_s": "Time", "theta_rad": "3"}
+    for text, says in (("t_s=Time,theta", "'theta' is not NAME=COLUMN"), ("speed=w", "'speed' is not a quantity"),
+                       ("t=a,t_s=b", "t_s is mapped twice"), ("theta=", "theta= names no column"), (",", "empty")):
+        with pytest.raises(UserError, match=says):
+            parse_columns(text)
+
+
+def test_a_log_in_counts_from_hanging_without_time_stamps_converts_to_the_schema(tmp_path):
+    import math
+
+    import numpy as np
+
+    from pipeline.rig.foreign import ForeignFormat, convert
+
+    (tmp_path / "log.txt").write_text("angle\n" + "\n".join(str(c) for c in (0, 100, -250, 1000)) + "\n")
+    fmt = ForeignFormat(columns={"theta_rad": "angle"}, angle_unit="counts", counts_per_rev=4000,
+                        zero="hanging", rate_hz=200.0)
+    frame, meta = convert(tmp_path / "log.txt", fmt)
+    np.testing.assert_array_equal(frame["t_s"], np.arange(4) / 200.0)
+    # a count is 2 pi / 4000 rad; hanging in the log is pi here (0 = upright)
+    np.testing.assert_allclose(frame["theta_rad"], math.pi + np.array([0, 100, -250, 1000]) * 2 * math.pi / 4000,
+                               rtol=1e-15)
+    assert meta["kind"] == "drop" and meta["sample_rate_hz"] == 200.0
+    assert meta["rad_per_count"] == 2 * math.pi / 4000

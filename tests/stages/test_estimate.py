@@ -116,3 +116,12 @@ def test_tune_command_and_gains_header(tmp_path):
         subprocess.run(["gcc", "-std=c99", "-Wall", "-Wextra", "-Werror", "-I", str(tmp_path),
                         "-o", str(exe), str(src)], check=True)
         assert subprocess.run([str(exe)]).returncode == 0
+
+
+def test_every_action_parses_to_the_stages_run():
+    from pipeline.stages import estimate as stage
+    from tests.stages.conftest import parse_with
+
+    for action in stage.ACTIONS:
+        args = parse_with(stage, "estimate", action, "--smooth")
+        assert args.func is stage.run and args.smooth

@@ -109,3 +109,19 @@ def test_a_repeated_export_writes_the_same_bytes(exported, tmp_path):
     for name in ("rwp_plant.py", "linear.json", "linear.mat", "lqr.json"):
         assert (again / name).read_bytes() == (first / name).read_bytes(), name
     assert (again / "linear.mat").read_bytes().startswith(b"MATLAB 5.0 MAT-file, written by rwp export")
+
+
+def test_a_mat_file_reads_back_its_variables_and_is_the_same_bytes_twice(tmp_path):
+    import numpy as np
+    from scipy.io import loadmat
+
+    from pipeline.stages.export import MAT_DESCRIPTION, write_mat
+
+    A = np.array([[0.0, 1.0], [25.0, -0.1]])
+    write_mat(tmp_path / "a.mat", {"A": A, "Ts": 0.002})
+    write_mat(tmp_path / "b.mat", {"A": A, "Ts": 0.002})
+    data = (tmp_path / "a.mat").read_bytes()
+    assert data == (tmp_path / "b.mat").read_bytes() and data.startswith(MAT_DESCRIPTION)
+    back = loadmat(tmp_path / "a.mat")
+    np.testing.assert_array_equal(back["A"], A)     # doubles stored as doubles: exact
+    assert back["Ts"][0, 0] == 0.002

@@ -215,3 +215,14 @@ def test_a_plain_pendulum_given_directly_is_one_hypothesis(tmp_path, capsys):
     assert fit["I"] == pytest.approx(I, rel=0.02)
     assert fit["parameters"]["pendulum"]["I"] == pytest.approx(I, rel=1e-7)      # written at 8 digits
     assert "plain pendulum" in fit["assumptions"]["G_from"]
+
+
+def test_each_fit_parses_to_its_own_run_and_the_summary_gives_each_value_with_its_stderr():
+    from pipeline.stages import fit
+    from tests.stages.conftest import parse_with
+
+    assert parse_with(fit, "fit", "friction", "d.csv", "--out", "f.json").func is fit.run_friction
+    assert parse_with(fit, "fit", "motor", "s.csv", "--out", "m.json").func is fit.run_motor
+    assert parse_with(fit, "synth", "--out-dir", "o").func is fit.run_synth
+    assert fit._summary({"Cv": 0.0031234, "Cv_stderr": 0.00012, "Cc": 0.011}, ("Cv", "Cc")) == (
+        "Cv = 0.0031234 +- 0.00012, Cc = 0.011")

@@ -143,3 +143,26 @@ def test_a_new_rig_end_to_end_through_a_served_port(tmp_path):
     # 2.3 times the packaged rig's
     assert fit["G_over_I"] == pytest.approx(truth.G / truth.I_arm, rel=0.005)
     assert truth.G / truth.I_arm > 2 * paper_rig.G / paper_rig.I_arm
+
+
+def test_geometry_problems_name_each_option_that_cannot_be_the_models_rig():
+    from pipeline.stages.init import geometry_problems
+
+    good = {"plant.m1": 0.3, "plant.m2": 0.2, "plant.r1": 0.05, "plant.r2": 0.05, "plant.l": 0.3,
+            "sensor.pot_turns": 3}
+    assert geometry_problems(good) == []
+    bad = geometry_problems({**good, "plant.m1": 0.2, "plant.r2": 0.15, "sensor.pot_turns": 0.5})
+    assert len(bad) == 3
+    assert bad[0].startswith("--m1 0.2 kg must exceed --m2 0.2 kg")
+    assert bad[1].startswith("--r2 0.15 m must be under half the rod")      # r = l/2 reaches the pivot
+    assert bad[2].startswith("--pot-turns 0.5")
+
+
+def test_describe_gives_the_swing_period_of_the_plants_inertia_and_gravity(params):
+    import math
+
+    from pipeline.stages.init import describe
+
+    pl = params.plant
+    free_s = 2 * math.pi * math.sqrt(pl.I_arm / pl.G)     # a compound pendulum's small-swing period
+    assert f"lasts {free_s:.2f} s with the wheels free" in describe(params)[1]
