@@ -22,6 +22,14 @@ def params() -> Params:
     return load_params(ROOT / "params.yaml")
 
 
+def params_data() -> dict:
+    """The committed params.yaml as its raw mapping (a fresh copy each call: a test may edit it)."""
+    from pipeline import yamlio
+
+    data: dict = yamlio.load((ROOT / "params.yaml").read_text())
+    return data
+
+
 def with_overrides(*overrides: str) -> Params:
     return load_params(ROOT / "params.yaml", list(overrides))
 

@@ -20,7 +20,7 @@ import pytest
 from tests.conftest import sigint_as_default
 
 from pipeline.model.params import params_from_dict
-from pipeline import recording, yamlio
+from pipeline import recording
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
@@ -31,16 +31,14 @@ from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, recover
 from pipeline.vrig.bench import spec_of
 from tests import inprocess
 
+from tests.conftest import params_data
+from tests.virtual_rig import capture_virtual
 from tests.paths import ROOT
-PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
+PARAMS = params_data()
 
 
 def _capture(tmp_path: Path, req: Request, name: str = "rec.csv", data: dict | None = None):
-    with open_rig("sim", params_from_dict(data or PARAMS), speed=0) as (ser, source, server):
-        link = RigLink(ser)
-        hello = link.handshake()
-        out = capture(link, hello, req, tmp_path / name, source, progress=False, say=lambda m: None)
-    return out, server
+    return capture_virtual(tmp_path / name, req, data or PARAMS)
 
 
 def test_drop_capture_files_and_counts(tmp_path):

@@ -7,11 +7,11 @@ import re
 import numpy as np
 import pytest
 
-from pipeline import yamlio
 from pipeline.estimate.loop import fixed_gains
 from pipeline.model.params import load_params
 from pipeline.rig.firmware_header import render_header
 
+from tests.conftest import params_data
 from tests.paths import ROOT
 
 
@@ -22,13 +22,13 @@ def _defines(text: str) -> dict[str, float]:
 
 def test_committed_header_is_what_params_yaml_generates():
     # a hand edit or a stale copy fails here (make -C firmware regenerates it)
-    text = render_header(yamlio.load((ROOT / "params.yaml").read_text()))
+    text = render_header(params_data())
     assert (ROOT / "firmware/rwp/generated_params.h").read_text() == text
 
 
 def test_header_gains_are_fixed_gains_of_params_in_float32():
     params = load_params(ROOT / "params.yaml")
-    d = _defines(render_header(yamlio.load((ROOT / "params.yaml").read_text())))
+    d = _defines(render_header(params_data()))
     for kind, name in (("kinematic", "KALMAN"), ("model", "MODEL")):
         k = fixed_gains(params, kind).K
         got = [np.float32(d[f"GEN_KF_K_{name}{i}"]) for i in range(3)]
@@ -39,11 +39,11 @@ def test_header_gains_are_fixed_gains_of_params_in_float32():
     assert np.float32(d["GEN_KF_CC_ROD"]) == np.float32(params.friction.Cc / i_rod)
     assert np.float32(d["GEN_CQ"]) == np.float32(params.friction.Cq)
     assert np.float32(d["GEN_KF_CQ_ROD"]) == np.float32(params.friction.Cq / i_rod)
-    assert "PLACEHOLDER" not in render_header(yamlio.load((ROOT / "params.yaml").read_text()))
+    assert "PLACEHOLDER" not in render_header(params_data())
 
 
 def test_header_carries_an_identified_quadratic_drag_to_the_laws_and_the_prediction():
-    data = yamlio.load((ROOT / "params.yaml").read_text())
+    data = params_data()
     data["friction"]["Cq"] = 0.003   # N m s^2/rad^2
     d = _defines(render_header(data))
     params = load_params(ROOT / "params.yaml", ["friction.Cq=0.003"])
@@ -115,7 +115,7 @@ def test_header_python_model_and_schema_agree_on_the_inertia_and_the_adc_step(i_
 
 def test_an_identified_inertia_reaches_the_header_the_firmware_reads():
     # I_arm_fit = 0.05 kg m^2: I_eq = 0.05 + J1 + J2 = 0.0519205 (the masses' 0.0265 would be wrong)
-    data = yamlio.load((ROOT / "params.yaml").read_text())
+    data = params_data()
     data["plant"]["I_arm_fit"] = 0.05
     d = _defines(render_header(data))
     assert d["GEN_I_EQ"] == pytest.approx(0.05 + 0.0012705 + 0.00065, rel=1e-7)   # float32's 6e-8
@@ -127,7 +127,7 @@ def test_an_identified_inertia_reaches_the_header_the_firmware_reads():
 def test_header_names_the_gain_slots_of_the_controllers_declaration():
     from pipeline.control.controller import GAIN_SLOTS, N_GAIN_SLOTS
 
-    d = _defines(render_header(yamlio.load((ROOT / "params.yaml").read_text())))
+    d = _defines(render_header(params_data()))
     assert d["GEN_GAIN_SLOTS"] == N_GAIN_SLOTS == 4       # the TRIAL's g0..g3 (PROTOCOL.md)
     named = {k: int(v) for k, v in d.items() if k.startswith("GEN_GAIN_") and k != "GEN_GAIN_SLOTS"}
     assert named == {f"GEN_GAIN_{law.upper()}_{n.upper()}": i

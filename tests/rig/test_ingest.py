@@ -12,20 +12,17 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from pipeline.model.params import params_from_dict
 from pipeline.errors import UserError
 from pipeline.rig import ingest as ingest_mod
-from pipeline.rig.capture import Request, capture
+from pipeline.rig.capture import Request
 from pipeline.rig.ingest import ingest
-from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
-from pipeline.stages.rig_port import open_rig
-from pipeline import yamlio
 from tests.conftest import KILL_AT_NTH_REPLACE
 from tests.inprocess import rwp
 
-from tests.paths import ROOT
-PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
+from tests.conftest import params_data
+from tests.virtual_rig import capture_virtual
+PARAMS = params_data()
 RATE_HZ = 500
 
 
@@ -33,10 +30,7 @@ RATE_HZ = 500
 def drop_raw(tmp_path_factory) -> tuple[list[str], str]:
     """A 3 s drop from the virtual rig: its raw lines and its sidecar's text."""
     folder = tmp_path_factory.mktemp("raw")
-    with open_rig("sim", params_from_dict(PARAMS), speed=0) as (ser, source, _):
-        link = RigLink(ser)
-        out = capture(link, link.handshake(), Request("drop", 3.0), folder / "d.csv", source, progress=False,
-                      say=lambda m: None)
+    out, _ = capture_virtual(folder / "d.csv", Request("drop", 3.0), PARAMS)
     return out.path.read_text().splitlines(keepends=True), meta_path(out.path).read_text()
 
 

@@ -12,7 +12,6 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-import yaml
 
 from pipeline.model.params import params_from_dict
 from pipeline.errors import UserError
@@ -21,8 +20,9 @@ from pipeline.rig.locks import PortLock
 from pipeline.rig.rawfile import RAW_COLUMNS, RawWriter, meta_path, partial_paths, recover
 from pipeline.vrig.bench import PtyServer, PythonEngine, spec_of
 
+from tests.conftest import params_data
 from tests.paths import ROOT
-PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+PARAMS = params_data()
 
 
 def test_second_opener_of_a_port_is_told_the_holders_pid(tmp_path):

@@ -9,7 +9,6 @@ import math
 
 import numpy as np
 import pytest
-import yaml
 
 from pipeline.errors import UserError
 from pipeline.model.params import params_from_dict
@@ -22,8 +21,9 @@ from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.rig.readout import Readout, Stillness, readout_text
 
+from tests.conftest import params_data
 from tests.paths import ROOT
-PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+PARAMS = params_data()
 OFFSET = 7.3   # counts between the pot's true upright and the build's default (params sensor.upright_counts)
 
 

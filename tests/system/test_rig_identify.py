@@ -9,29 +9,24 @@ import copy
 
 import pytest
 
-from pipeline import yamlio
-from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig_port import open_rig
+from pipeline.rig.capture import Request
 from pipeline.rig.ingest import ingest
-from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import spec_of
-from tests.paths import ROOT
+from tests.conftest import params_data
+from tests.virtual_rig import capture_virtual
 
 friction = pytest.importorskip("pipeline.identify.friction")
 config = pytest.importorskip("pipeline.identify.config")
 recording = pytest.importorskip("pipeline.identify.fit_recordings")
 
-PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
+PARAMS = params_data()
 
 
 def test_fit_friction_recovers_the_virtual_rigs_truth(tmp_path):
     from pipeline.model.params import params_from_dict
 
     data = copy.deepcopy(PARAMS)
-    with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
-        link = RigLink(ser)
-        out = capture(link, link.handshake(), Request("drop", 20.0), tmp_path / "drop.csv", source,
-                      progress=False, say=lambda m: None)
+    out, _ = capture_virtual(tmp_path / "drop.csv", Request("drop", 20.0), data)
     processed = ingest(out.path, tmp_path / "processed" / "drop.csv")
     fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
                                 config.load_identify(data).friction)

@@ -11,30 +11,25 @@ from __future__ import annotations
 import copy
 
 import pytest
-import yaml
 
 from pipeline.identify.config import load_identify
 from pipeline.identify.motor_fit import fit_motor
 from pipeline.identify.fit_recordings import read_step
 from pipeline.model.motor import first_order_constants
 from pipeline.model.params import params_from_dict
-from pipeline.rig.capture import Request, capture
-from pipeline.stages.rig_port import open_rig
+from pipeline.rig.capture import Request
 from pipeline.rig.ingest import ingest
-from pipeline.rig.link import RigLink
 from pipeline.vrig.bench import spec_of
 
-from tests.paths import ROOT
-PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
+from tests.conftest import params_data
+from tests.virtual_rig import capture_virtual
+PARAMS = params_data()
 
 
 @pytest.mark.slow
 def test_fit_motor_recovers_the_virtual_rigs_tachometer_step(tmp_path):
     data = copy.deepcopy(PARAMS)
-    with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
-        link = RigLink(ser)
-        out = capture(link, link.handshake(), Request("step", 30.0, motor=2, volts=6.0, pre_s=1.0),
-                      tmp_path / "step.csv", source, progress=False, say=lambda m: None)
+    out, _ = capture_virtual(tmp_path / "step.csv", Request("step", 30.0, motor=2, volts=6.0, pre_s=1.0), data)
     processed = ingest(out.path, tmp_path / "processed" / "step.csv")
     fit = fit_motor([read_step(processed)], params_from_dict(data), 2, settings=load_identify(data).motor)
     truth = spec_of(params_from_dict(data)).truth

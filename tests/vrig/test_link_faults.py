@@ -18,7 +18,6 @@ import pytest
 import serial
 
 from pipeline.model.params import params_from_dict
-from pipeline import yamlio
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture
 from pipeline.vrig.link_faults import FaultProxy, Schedule
@@ -27,8 +26,8 @@ from pipeline.rig.link import RigLink
 from pipeline.rig.rawfile import meta_path
 from pipeline.vrig.bench import PtyServer, PythonEngine, spec_of
 
-from tests.paths import ROOT
-PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
+from tests.conftest import params_data
+PARAMS = params_data()
 SOURCE = {"kind": "virtual_rig", "note": "fault-injection test"}
 
 

@@ -8,7 +8,6 @@ import math
 import numpy as np
 import pytest
 
-from pipeline import yamlio
 from pipeline.errors import UserError
 from pipeline.model.motor import first_order_constants, step_response
 from pipeline.model.params import Params, params_from_dict
@@ -17,9 +16,9 @@ from pipeline.rig import protocol as P
 from pipeline.vrig.python_firmware import RigConfig, VirtualFirmware
 from pipeline.vrig.bench import PythonEngine, spec_of
 from pipeline.sim.runner import drop, simulate
-from tests.paths import ROOT
+from tests.conftest import params_data
 
-PARAMS = yamlio.load(open(ROOT / "params.yaml"))
+PARAMS = params_data()
 
 
 class Host:

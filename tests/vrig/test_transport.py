@@ -20,7 +20,6 @@ from pathlib import Path
 import pytest
 
 from pipeline.model.params import params_from_dict
-from pipeline import yamlio
 from pipeline.errors import UserError
 from pipeline.rig import protocol as P
 from pipeline.rig.capture import Request, capture, open_port
@@ -31,8 +30,9 @@ from pipeline.vrig.serve import start_bench
 from pipeline.vrig.transport import SocketTransport, open_transport
 from tests import inprocess
 
+from tests.conftest import params_data
 from tests.paths import ROOT
-PARAMS = yamlio.load((ROOT / "params.yaml").read_text())
+PARAMS = params_data()
 
 
 def _processed(tmp_path: Path, transport: str, req: Request, live=None) -> tuple[bytes, dict]:
