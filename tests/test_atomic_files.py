@@ -1,4 +1,7 @@
-"""A stage that writes several files writes them as one set: all new, or all as they were."""
+"""A stage that writes several files writes them as one set: all new, or all as they were.
+
+Named for pipeline/atomic_files.py (the writes); the stages that write sets are pipeline/stages/.
+"""
 
 from __future__ import annotations
 

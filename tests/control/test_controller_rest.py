@@ -3,6 +3,9 @@
 Inside the upright code gravity's torque (at most ``G sin(q/2)``) is below Coulomb
 friction, so a rod stopped there stays with the motors off. The rest is an option:
 off, the laws run exactly as the paper published them.
+
+Named for its main module, pipeline/control/controller.py (the rest logic); it also covers
+the relay counts of pipeline/sim/metrics.py and the tuning cost of pipeline/tune/robust.py.
 """
 
 from __future__ import annotations

@@ -1,5 +1,8 @@
 """Closed-loop behaviour the theory predicts: PD's linear error dynamics, SMC sliding,
-allocations, the sampled PD's rate limit, and one code path for single and batch runs."""
+the sampled PD's rate limit, and one code path for single and batch runs.
+
+The laws (pipeline/control/laws.py) in the loop of pipeline/control/controller.py; the
+allocations between the wheels are in test_allocation.py."""
 
 from __future__ import annotations
 
@@ -9,7 +12,6 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from pipeline.control.allocation import CODES, allocate
 from pipeline.control.controller import control_vector, rate_limit_message
 from pipeline.control.laws import friction_hat
 from pipeline.model import plant
@@ -70,28 +72,6 @@ def test_smc_settles_faster_than_pd_without_overshoot_and_iae_a_few_deg_s():
     assert smc.settle_time < pd.settle_time
     assert smc.overshoot_deg == 0.0 and pd.overshoot_deg == 0.0
     assert 1.0 < smc.iae < 6.0 and 1.0 < pd.iae < 10.0
-
-
-@pytest.mark.parametrize("name", list(CODES))
-def test_each_allocation_sums_to_the_demand(name):
-    c1, c2 = 1.2705e-3, 6.5e-4
-    for u in (-0.3, -1e-4, 0.0, 0.02, 0.7):
-        a, b, d1, d2 = allocate(u, c1, c2, CODES[name], 0.3)
-        assert c1 * a + c2 * b == pytest.approx(u, rel=1e-12, abs=1e-15)
-        if name == "wheel1":
-            assert (d1, d2, b) == (1.0, 0.0, 0.0)
-        if name == "wheel2":
-            assert (d1, d2, a) == (0.0, 1.0, 0.0)
-        if name == "equal_torque":
-            assert c1 * a == pytest.approx(c2 * b)
-        if name == "equal_accel":
-            assert a == pytest.approx(b)
-
-
-def test_single_wheel_allocation_leaves_the_idle_motor_unpowered():
-    res = simulate(with_overrides("control.allocation=wheel1"), "smc")
-    assert np.all(res.v_beta == 0.0) and np.abs(res.v_alpha).max() > 0
-    assert not res.metrics.fell
 
 
 def test_pd_rate_limit():

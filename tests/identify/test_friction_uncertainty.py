@@ -5,6 +5,9 @@ For each configuration, many recordings differing only in their seeded noise
 fitted; the truth should fall within 2 stderr about 95% of the time. The
 bound asserted is binomial: the smallest count of hits that a correct 95%
 coverage would undershoot with probability below 0.5%.
+
+Named for its main module, pipeline/identify/friction.py; the motor fit's standard errors
+(pipeline/identify/motor_fit.py) are checked the same way here.
 """
 
 from __future__ import annotations

@@ -1,7 +1,11 @@
 """One parameter schema, one override function, one precedence for every command:
 package defaults < params.yaml < identified values (--friction, --motor) < override
 files (--overrides) < --set. Each test uses three different values of one parameter
-(friction.Cv), so it fails if any two sources were applied in the wrong order."""
+(friction.Cv), so it fails if any two sources were applied in the wrong order.
+
+Named for pipeline/model/params.py (the overrides); the layers are composed by
+pipeline/stages/common.py.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,9 @@
 """Trials: metrics of a recording match the simulator's definitions; repeats through the
-virtual rig give mean and spread; raw recordings are never overwritten."""
+virtual rig give mean and spread; raw recordings are never overwritten.
+
+Named for its main module, pipeline/rig/trial_metrics.py; the repeats through the virtual rig
+are pipeline/stages/trial.py's.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,8 @@
-"""The operator's tools on the virtual rig: calibration into the rig's EEPROM, the rig check, the readout."""
+"""The operator's tools on the virtual rig: calibration into the rig's EEPROM, the rig check, the readout.
+
+Named for pipeline/stages/operator.py (the commands); it also covers the rig modules they run:
+pipeline/rig/calibrate.py, check.py, readout.py and liveplot.py.
+"""
 
 from __future__ import annotations
 

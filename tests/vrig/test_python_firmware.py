@@ -1,4 +1,7 @@
-"""The virtual rig: firmware logic (modes, safety) and physics against the simulator."""
+"""The virtual rig: firmware logic (modes, safety) and physics against the simulator.
+
+Named for pipeline/vrig/python_firmware.py; the physics runs in pipeline/vrig/bench.py's engine.
+"""
 
 from __future__ import annotations
 
