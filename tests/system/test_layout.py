@@ -18,7 +18,6 @@ from tests.paths import ROOT
 PACKAGE = ROOT / "pipeline"
 TESTS = ROOT / "tests"
 CROSS_CUTTING = "system"
-HELPERS = {"__init__.py", "conftest.py", "paths.py", "inprocess.py", "cases.py"}
 
 
 def package_modules(package: Path = PACKAGE) -> set[str]:
