@@ -68,3 +68,27 @@ io.os.replace = _replace
 """
 """The prelude of a child script (``python -c PRELUDE + BODY ... N``) that kill -9s itself at its N-th
 rename (``os.replace``, what every atomic write ends with): a kill between any two files."""
+
+
+@pytest.fixture
+def drawn_figures(monkeypatch):
+    """``plotstyle.save`` audits each figure as it does (a problem is a ``FigureDataWarning``, an error in
+    the tests) and keeps it instead of rendering PNG and PDF: ``[(stem, figure)]``, for the tests of what a
+    figure shows (rendering is ``plotstyle.save``'s own, tested with the report's figures)."""
+    import warnings
+
+    import matplotlib.pyplot as plt
+
+    from pipeline import plotstyle
+
+    drawn: list = []
+
+    def save(fig, stem):
+        for problem in plotstyle.audit(fig):
+            warnings.warn(f"{Path(stem).name}: {problem}", plotstyle.FigureDataWarning, stacklevel=2)
+        drawn.append((Path(stem), fig))
+        plt.close(fig)
+        return [Path(stem).with_suffix(".png"), Path(stem).with_suffix(".pdf")]
+
+    monkeypatch.setattr(plotstyle, "save", save)
+    return drawn

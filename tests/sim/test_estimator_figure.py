@@ -21,16 +21,27 @@ def test_the_limit_is_the_largest_finite_magnitude_padded_by_five_percent():
 
 
 def _swing(duration_s: float, amplitude_rad: float) -> object:
-    t = np.arange(int(duration_s / 0.002)) * 0.002            # 500 Hz, the estimator's rate
+    ts = 0.002                # 500 Hz, the estimator's rate
+    t = np.arange(int(duration_s / ts)) * ts
     w = 2 * math.pi * 1.2
     theta = amplitude_rad * np.exp(-0.5 * t) * np.cos(w * t)
     rate = amplitude_rad * np.exp(-0.5 * t) * (-0.5 * np.cos(w * t) - w * np.sin(w * t))
-    return from_arrays(t, theta, ts=0.002, truth_theta=theta, truth_theta_dot=rate)
+    return from_arrays(t, theta, ts=ts, truth_theta=theta, truth_theta_dot=rate)
 
 
-def test_the_figure_is_written_with_every_estimate_inside_its_axes(params, tmp_path, monkeypatch):
+def test_the_figure_draws_every_estimate_inside_its_axes(params, tmp_path, monkeypatch, drawn_figures):
+    from pipeline import plotstyle
+
     recordings = {"trial": _swing(3.2, 0.09), "drop": _swing(4.2, 1.5)}
     monkeypatch.setattr(estimator_figure, "standard_recordings", lambda p: recordings)
+    monkeypatch.setattr(estimator_figure, "save", plotstyle.save)     # the audit, without rendering
     paths = estimator_figure.estimate_figure(params, tmp_path)
     assert sorted(p.name for p in paths) == ["estimate_theta_dot.pdf", "estimate_theta_dot.png"]
-    assert all(p.stat().st_size > 0 for p in paths)
+    [(stem, fig)] = drawn_figures
+    trial, drop = fig.axes[:2]
+    for ax, name in ((trial, "trial"), (drop, "drop")):
+        assert ax.get_xlim() == estimator_figure.WINDOWS_S[name]
+        # the axes leave the truth's peak HEADROOM to show the estimates' overshoot
+        rec, (lo, hi) = recordings[name], estimator_figure.WINDOWS_S[name]
+        truth = rec.truth_theta_dot[(rec.t >= lo) & (rec.t <= hi)]
+        assert ax.get_ylim()[1] >= estimator_figure.HEADROOM * np.nanmax(np.abs(truth)) * (1 - 1e-12)
