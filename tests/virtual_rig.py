@@ -34,3 +34,21 @@ def capture_virtual(path: Path, req: Request, data: dict[str, Any] | None = None
         link = RigLink(ser)
         out = capture(link, link.handshake(), req, path, source, progress=False, say=quiet)
     return out, server
+
+
+def fit_captured_drop(raw: Path, data: dict[str, Any], folder: Path):
+    """A captured drop ingested into ``folder`` and fitted as ``rwp fit friction`` does; with the rig's truth.
+
+    Returns ``(fit, truth)``: the friction fit's result and the virtual rig's hidden truth
+    (:class:`~pipeline.model.params.Params`) that the fit should recover.
+    """
+    from pipeline.identify.config import load_identify
+    from pipeline.identify.fit_recordings import read_drop
+    from pipeline.identify.friction import fit_friction
+    from pipeline.rig.ingest import ingest
+    from pipeline.vrig.bench import spec_of
+
+    processed = ingest(raw, folder / "processed" / raw.name)
+    params = params_from_dict(data)
+    fit = fit_friction([read_drop(processed)], params, load_identify(data).friction)
+    return fit, spec_of(params).truth

@@ -126,12 +126,8 @@ def test_calibration_refused_while_a_mode_runs_and_for_impossible_values():
 @pytest.mark.slow
 def test_the_drop_fit_after_calibration_recovers_the_truth(tmp_path):
     """The next drop after calibrating an offset pot is ingested with the rig's calibration and fits."""
-    friction = pytest.importorskip("pipeline.identify.friction")
-    config = pytest.importorskip("pipeline.identify.config")
-    recording = pytest.importorskip("pipeline.identify.fit_recordings")
     from pipeline.model.params import params_from_dict
-    from pipeline.rig.ingest import ingest
-    from pipeline.vrig.bench import spec_of
+    from tests.virtual_rig import fit_captured_drop
 
     data = _offset_rig()
     with open_rig("sim", params_from_dict(data), speed=0) as (ser, source, _):
@@ -139,10 +135,7 @@ def test_the_drop_fit_after_calibration_recovers_the_truth(tmp_path):
         hello = C.store(link, C.calibrate(link, link.handshake(), virtual=True, say=_quiet))
         out = capture(link, hello, Request("drop", 20.0), tmp_path / "drop.csv", source, progress=False,
                       say=_quiet)
-    processed = ingest(out.path, tmp_path / "processed" / "drop.csv")
-    fit = friction.fit_friction([recording.read_drop(processed)], params_from_dict(data),
-                                config.load_identify(data).friction)
-    truth = spec_of(params_from_dict(data)).truth
+    fit, truth = fit_captured_drop(out.path, data, tmp_path)
     # The tolerances of test_rig_identify's uncalibrated-but-matching rig: calibration restores them.
     assert fit["Cv"] == pytest.approx(truth.friction.Cv, rel=0.05)
     assert fit["Cc"] == pytest.approx(truth.friction.Cc, rel=0.02)
