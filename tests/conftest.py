@@ -8,7 +8,7 @@ import pytest
 
 from pipeline.model.params import Params, load_params
 
-ROOT = Path(__file__).resolve().parents[1]
+from tests.paths import ROOT
 
 
 @pytest.fixture(scope="session")
@@ -20,6 +20,14 @@ def root() -> Path:
 def params() -> Params:
     """The committed params.yaml (the paper's rig)."""
     return load_params(ROOT / "params.yaml")
+
+
+def params_data() -> dict:
+    """The committed params.yaml as its raw mapping (a fresh copy each call: a test may edit it)."""
+    from pipeline import yamlio
+
+    data: dict = yamlio.load((ROOT / "params.yaml").read_text())
+    return data
 
 
 def with_overrides(*overrides: str) -> Params:
@@ -60,3 +68,27 @@ io.os.replace = _replace
 """
 """The prelude of a child script (``python -c PRELUDE + BODY ... N``) that kill -9s itself at its N-th
 rename (``os.replace``, what every atomic write ends with): a kill between any two files."""
+
+
+@pytest.fixture
+def drawn_figures(monkeypatch):
+    """``plotstyle.save`` audits each figure as it does (a problem is a ``FigureDataWarning``, an error in
+    the tests) and keeps it instead of rendering PNG and PDF: ``[(stem, figure)]``, for the tests of what a
+    figure shows (rendering is ``plotstyle.save``'s own, tested with the report's figures)."""
+    import warnings
+
+    import matplotlib.pyplot as plt
+
+    from pipeline import plotstyle
+
+    drawn: list = []
+
+    def save(fig, stem):
+        for problem in plotstyle.audit(fig):
+            warnings.warn(f"{Path(stem).name}: {problem}", plotstyle.FigureDataWarning, stacklevel=2)
+        drawn.append((Path(stem), fig))
+        plt.close(fig)
+        return [Path(stem).with_suffix(".png"), Path(stem).with_suffix(".pdf")]
+
+    monkeypatch.setattr(plotstyle, "save", save)
+    return drawn
