@@ -10,7 +10,9 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-PACKAGE = Path(__file__).resolve().parents[1] / "pipeline"
+from tests.paths import ROOT
+
+PACKAGE = ROOT / "pipeline"
 LIMIT = 80
 REASON = "Kept as one function"
 
