@@ -189,11 +189,19 @@ stages:
       - data/processed/step/step.csv
       - data/processed/step/step.meta.json
 
-  # ---- estimation (pipeline/estimate): process noise by maximum likelihood on the drop ---
-  estimate_tune:
-    cmd: rwp estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json
+  # the drop's process noise (the estimator) and the friction and motor fits: three independent fits
+  # of the new captures
+  identify:
+    cmd: >-
+      rwp batch
+      "estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json"
+      "fit friction data/processed/drop/drop.csv --out data/processed/friction.json"
+      "fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json"
     deps:
       - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -201,9 +209,11 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
+      - pipeline/identify
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
+      - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -216,67 +226,52 @@ stages:
       - pipeline/sim/estimator_merit.py
       - pipeline/sim/metrics.py
       - pipeline/sim/runner.py
+      - pipeline/sim/synthetic.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/estimate.py
+      - pipeline/stages/fit.py
       - pipeline/yamlio.py
     params:
       - sensor
       - motor
-      - plant             # the model-aided filter's known input: gravity and the motors' torque
-      - sim.model         # through the reading of eq. 1 (pipeline/estimate/models.py)
+      - plant
+      - sim.model
       - control.rate_hz
+      - friction
+      - identify.friction
+      - identify.motor
+      - identify.ra_measured
     outs:
       - data/processed/estimator.json:
           cache: false
-
-  estimate_gains:
-    cmd: >-
-      rwp estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model
-      --out data/processed/estimator_gains.json
-    deps:
-      - data/processed/estimator.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/estimator_figure.py
-      - pipeline/sim/estimator_merit.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/estimate.py
-      - pipeline/yamlio.py
-    params:
-      - estimate
-      - sensor
-      - control.rate_hz
-      - plant
-      - friction
-      - sim.model
-    outs:
-      - data/processed/estimator_gains.json:
+      - data/processed/friction.json:
+          cache: false
+      - data/processed/motor.json:
           cache: false
 
-  estimate_eval:
-    cmd: rwp estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json
+  # what follows from the estimator and the fits without a closed loop on the rig: the firmware's
+  # fixed gains, the estimator's figures of merit and figure, the fits' figures, the model's
+  # evidence
+  evaluate:
+    cmd: >-
+      rwp batch
+      "estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json"
+      "estimate figure --overrides data/processed/estimator.json --out-dir
+      data/processed/report_inputs/estimate_figure"
+      "model evidence --out-dir data/processed/report_inputs/model"
+      "fit figures --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/report_inputs/fit_figures"
+      "estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model --out
+      data/processed/estimator_gains.json"
     deps:
       - data/processed/estimator.json
+      - data/processed/friction.json
+      - data/processed/motor.json
+      - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -284,9 +279,12 @@ stages:
       - pipeline/control
       - pipeline/errors.py
       - pipeline/estimate
+      - pipeline/identify
       - pipeline/model/__init__.py
+      - pipeline/model/evidence.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
+      - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
@@ -299,9 +297,12 @@ stages:
       - pipeline/sim/estimator_merit.py
       - pipeline/sim/metrics.py
       - pipeline/sim/runner.py
+      - pipeline/sim/synthetic.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/estimate.py
+      - pipeline/stages/fit.py
+      - pipeline/stages/model.py
       - pipeline/yamlio.py
     params:
       - plant
@@ -311,96 +312,15 @@ stages:
       - control
       - sim
       - estimate
-    outs:              # every figure of reports/estimate/note.md (hundreds: not DVC's metrics)
+      - virtual_rig
+      - rig.trial
+    outs:
       - data/processed/estimate_eval.json:
           cache: false
-
-  # ---- identification (pipeline/identify) --------------------------------------------------
-  fit_friction:
-    cmd: rwp fit friction data/processed/drop/drop.csv --out data/processed/friction.json
-    deps:
-      - data/processed/drop/drop.csv
-      - data/processed/drop/drop.meta.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/identify
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/motor.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/sim/synthetic.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - identify.friction
-    outs:
-      - data/processed/friction.json:
-          cache: false
-
-  fit_motor:
-    cmd: rwp fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json
-    deps:
-      - data/processed/step/step.csv
-      - data/processed/step/step.meta.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/identify
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/motor.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/sim/synthetic.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - motor
-      - identify.motor
-      - identify.ra_measured
-    outs:
-      - data/processed/motor.json:
+      - data/processed/report_inputs/estimate_figure
+      - data/processed/report_inputs/model
+      - data/processed/report_inputs/fit_figures
+      - data/processed/estimator_gains.json:
           cache: false
 
   # ---- retuning on the identified model (pipeline/tune) -----------------------------------
@@ -527,308 +447,22 @@ stages:
       - data/processed/tune/${item.law}_${item.mode}.yaml:
           cache: false
 
-  # ---- simulation (pipeline/sim) on the identified model ----------------------------------
-  simulate:        # the paper's gains, ideal sensing: the numerical curves of Figs. 5-8
+  # ---- simulation (pipeline/sim) on the identified model, `rwp batch`: each stage's runs side by
+  # side, one child process each ------------------------------------------------------------
+  # the paper's gains as published, simulated: ideal sensing (sim/ideal: the numerical curves of
+  # Figs. 5-8), the rig's sensing with raw finite differences (sim/published), and scored as the
+  # trials are (sim_as_trial/published: hold + scatter, the ADC noise the drop fit found, the
+  # trials' own metric code)
+  sims_published:
     cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
-      --friction data/processed/friction.json --motor data/processed/motor.json
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate          # each run's record holds the estimate section
-    outs:
-      - data/processed/sim/ideal
-
-  simulate_published:   # the rig's sensing (ADC, 500 Hz) with the paper's gains and raw finite differences
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --sensing adc
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --out-dir data/processed/sim/published
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate          # each run's record holds the estimate section
-    outs:
-      - data/processed/sim/published
-
-  simulate_rig_paper:   # the rig's sensing: the paper's gains with the tuned estimator
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --sensing adc
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_paper.yaml
-      --out-dir data/processed/sim/paper
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/pd_paper.yaml
-      - data/processed/tune/smc_paper.yaml
-      - data/processed/tune/pid_paper.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-    outs:
-      - data/processed/sim/paper
-
-  simulate_rig_tuned:   # the rig's sensing: the tuned gains and estimator
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --sensing adc
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
-      --out-dir data/processed/sim/tuned
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/pd_tuned.yaml
-      - data/processed/tune/smc_tuned.yaml
-      - data/processed/tune/pid_tuned.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - sim
-      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
-      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
-      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
-      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
-      - control.weight
-      - control.voltage_law
-      - control.pid.feedforward
-      - control.pid.integ_max
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-    outs:
-      - data/processed/sim/tuned
-
-  simulate_rig_norest:   # the rig's sensing: the tuned gains and estimator with the rest mode off (the tune had it on)
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --sensing adc
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
-      --set control.rest.enabled=false --out-dir data/processed/sim/norest
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/pd_tuned.yaml
-      - data/processed/tune/smc_tuned.yaml
-      - data/processed/tune/pid_tuned.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - sim
-      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
-      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
-      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
-      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
-      - control.weight
-      - control.voltage_law
-      - control.pid.feedforward
-      - control.pid.integ_max
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-    outs:
-      - data/processed/sim/norest
-
-  # the trials' like-for-like partners: hold + scatter, the ADC noise the drop fit found, scored on the
-  # measured angle at the control rate by the trials' own metric code (pipeline/sim/measured_trials.py)
-  simulate_as_trial_published:
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --out-dir data/processed/sim_as_trial/published
+      rwp batch
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/sim_as_trial/published"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --out-dir data/processed/sim/published"
+      "simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
+      --friction data/processed/friction.json --motor data/processed/motor.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
@@ -878,83 +512,20 @@ stages:
     outs:
       - data/processed/sim_as_trial/published:
           cache: false
+      - data/processed/sim/published
+      - data/processed/sim/ideal
 
-  simulate_as_trial_tuned:
+  # the paper's gains with the tuned estimator (the paper-mode tune), simulated with the rig's
+  # sensing (sim/paper) and scored as the trials (sim_as_trial/paper)
+  sims_paper:
     cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
-      --out-dir data/processed/sim_as_trial/tuned
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/pd_tuned.yaml
-      - data/processed/tune/smc_tuned.yaml
-      - data/processed/tune/pid_tuned.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - sim
-      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
-      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
-      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
-      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
-      - control.weight
-      - control.voltage_law
-      - control.pid.feedforward
-      - control.pid.integ_max
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-      - rig.trial
-      - virtual_rig.operator
-    outs:
-      - data/processed/sim_as_trial/tuned:
-          cache: false
-
-  simulate_as_trial_paper:   # the paper's gains with the tuned estimator (sim/paper), scored as the trials
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_paper.yaml
-      --out-dir data/processed/sim_as_trial/paper
+      rwp batch
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim_as_trial/paper"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim/paper"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
@@ -1008,13 +579,36 @@ stages:
     outs:
       - data/processed/sim_as_trial/paper:
           cache: false
+      - data/processed/sim/paper
 
-  simulate_as_trial_norest:   # sim_as_trial/tuned with the rest mode off
+  # the tuned gains and estimator, simulated with the rest mode on (as tuned) and off (--set
+  # control.rest.enabled=false), with the rig's sensing (sim/tuned, sim/norest) and scored as the
+  # trials (sim_as_trial/{tuned,norest}), and on the previous fit's model (params.yaml
+  # report.previous_fit: the report's re-fit section sets their indices beside sim/tuned's). The
+  # tuned files set each law's gains, control.estimator, control.rest.enabled and estimate.bias_psd
+  # / edge_var_ratio, and estimator.json the other noise intensities: none of those is read from
+  # params.yaml (a change of control.smc.eta reaches no run here)
+  sims_tuned:
     cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --as-trial 32
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
-      --set control.rest.enabled=false --out-dir data/processed/sim_as_trial/norest
+      rwp batch
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --out-dir data/processed/sim_as_trial/tuned"
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --set control.rest.enabled=false --out-dir
+      data/processed/sim_as_trial/norest"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --out-dir data/processed/sim/tuned"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --set control.rest.enabled=false --out-dir
+      data/processed/sim/norest"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      ${report.previous_fit.friction} --motor ${report.previous_fit.motor} --overrides
+      data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml --out-dir
+      data/processed/sim_previous_fit"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
@@ -1022,6 +616,8 @@ stages:
       - data/processed/tune/pd_tuned.yaml
       - data/processed/tune/smc_tuned.yaml
       - data/processed/tune/pid_tuned.yaml
+      - ${report.previous_fit.friction}
+      - ${report.previous_fit.motor}
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -1061,10 +657,10 @@ stages:
       - motor
       - sensor
       - sim
-      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
-      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
-      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
-      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
+      - control.rate_hz
+      - control.thdd
+      - control.fd_cutoff_hz
+      - control.allocation
       - control.weight
       - control.voltage_law
       - control.pid.feedforward
@@ -1076,88 +672,32 @@ stages:
       - rig.trial
       - virtual_rig.operator
     outs:
+      - data/processed/sim_as_trial/tuned:
+          cache: false
       - data/processed/sim_as_trial/norest:
           cache: false
-
-  # the retuned laws on the previous fit's model (params.yaml report.previous_fit): the report's
-  # re-fit section sets their indices beside the new model's (sim/tuned)
-  simulate_previous_fit:
-    cmd: >-
-      rwp simulate --controller smc --controller pd --controller pid --sensing adc
-      --friction ${report.previous_fit.friction} --motor ${report.previous_fit.motor}
-      --overrides data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml
-      --out-dir data/processed/sim_previous_fit
-    deps:
-      - ${report.previous_fit.friction}
-      - ${report.previous_fit.motor}
-      - data/processed/estimator.json
-      - data/processed/tune/pd_tuned.yaml
-      - data/processed/tune/smc_tuned.yaml
-      - data/processed/tune/pid_tuned.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - sim
-      - control.rate_hz       # the tuned files set each law's gains, control.estimator,
-      - control.thdd          # control.rest.enabled and estimate.bias_psd / edge_var_ratio, and
-      - control.fd_cutoff_hz  # estimator.json the other noise intensities: none of those is read
-      - control.allocation    # from params.yaml (a change of control.smc.eta reaches no tuned run)
-      - control.weight
-      - control.voltage_law
-      - control.pid.feedforward
-      - control.pid.integ_max
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-    outs:
+      - data/processed/sim/tuned
+      - data/processed/sim/norest
       - data/processed/sim_previous_fit
 
   # ---- trials through the rig protocol (virtual rig by default) ---------------------------
-  trial_published:   # the paper's gains and its raw finite differences
-    matrix:
-      law: [smc, pd, pid]
+  # `rwp batch` runs a stage's trials side by side on the virtual rig and one after another on a real
+  # one (one port, one operator). The paper's gains and its raw finite differences:
+  trials_published:
     cmd: >-
-      rwp trial --controller ${item.law} --label published --repeats 3 --no-progress
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --raw-dir data/raw/pipeline/trial/published_${item.law}
-      --processed-dir data/processed/trial/published_${item.law}
-      --out data/processed/trial/published_${item.law}.json
+      rwp batch
+      "trial --controller smc --label published --repeats 3 --no-progress --friction
+      data/processed/friction.json --motor data/processed/motor.json --raw-dir
+      data/raw/pipeline/trial/published_smc --processed-dir data/processed/trial/published_smc --out
+      data/processed/trial/published_smc.json"
+      "trial --controller pd --label published --repeats 3 --no-progress --friction
+      data/processed/friction.json --motor data/processed/motor.json --raw-dir
+      data/raw/pipeline/trial/published_pd --processed-dir data/processed/trial/published_pd --out
+      data/processed/trial/published_pd.json"
+      "trial --controller pid --label published --repeats 3 --no-progress --friction
+      data/processed/friction.json --motor data/processed/motor.json --raw-dir
+      data/raw/pipeline/trial/published_pid --processed-dir data/processed/trial/published_pid --out
+      data/processed/trial/published_pid.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
@@ -1225,32 +765,66 @@ stages:
       - control.allocation
       - control.weight
       - control.voltage_law
-      - control.${item.law}
+      - control.smc
       - control.rest
       - sim.dt
       - sim.settle_band_deg
       - sim.recovery_s
+      - control.pd
+      - control.pid
     outs:
-      - data/raw/pipeline/trial/published_${item.law}
-      - data/processed/trial/published_${item.law}
-      - data/processed/trial/published_${item.law}.json:
+      - data/raw/pipeline/trial/published_smc
+      - data/processed/trial/published_smc
+      - data/processed/trial/published_smc.json:
+          cache: false
+      - data/raw/pipeline/trial/published_pd
+      - data/processed/trial/published_pd
+      - data/processed/trial/published_pd.json:
+          cache: false
+      - data/raw/pipeline/trial/published_pid
+      - data/processed/trial/published_pid
+      - data/processed/trial/published_pid.json:
           cache: false
 
-  trial_tuned:   # the tuned gains and estimator, as a re-flashed rig would run them
-    matrix:
-      law: [smc, pd, pid]
+  # the tuned gains and estimator, as a re-flashed rig would run them, with the rest mode on and off
+  # (what the rest mode alone buys on the rig)
+  trials_tuned:
     cmd: >-
-      rwp trial --controller ${item.law} --label tuned --repeats 3 --no-progress
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_tuned.yaml
-      --raw-dir data/raw/pipeline/trial/tuned_${item.law}
-      --processed-dir data/processed/trial/tuned_${item.law}
-      --out data/processed/trial/tuned_${item.law}.json
+      rwp batch
+      "trial --controller smc --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_smc --processed-dir
+      data/processed/trial/tuned_smc --out data/processed/trial/tuned_smc.json"
+      "trial --controller pd --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_pd --processed-dir
+      data/processed/trial/tuned_pd --out data/processed/trial/tuned_pd.json"
+      "trial --controller pid --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_pid --processed-dir
+      data/processed/trial/tuned_pid --out data/processed/trial/tuned_pid.json"
+      "trial --controller smc --label norest --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_smc --processed-dir
+      data/processed/trial/norest_smc --set control.rest.enabled=false --out
+      data/processed/trial/norest_smc.json"
+      "trial --controller pd --label norest --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_pd --processed-dir
+      data/processed/trial/norest_pd --set control.rest.enabled=false --out
+      data/processed/trial/norest_pd.json"
+      "trial --controller pid --label norest --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_pid --processed-dir
+      data/processed/trial/norest_pid --set control.rest.enabled=false --out
+      data/processed/trial/norest_pid.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
-      - data/processed/tune/${item.law}_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -1314,7 +888,7 @@ stages:
       - control.allocation
       - control.weight
       - control.voltage_law
-      - control.pid.feedforward   # the tuned file sets the law's gains and estimator
+      - control.pid.feedforward
       - control.pid.integ_max
       - control.rest
       - estimate.deadzone
@@ -1324,26 +898,55 @@ stages:
       - sim.settle_band_deg
       - sim.recovery_s
     outs:
-      - data/raw/pipeline/trial/tuned_${item.law}
-      - data/processed/trial/tuned_${item.law}
-      - data/processed/trial/tuned_${item.law}.json:
+      - data/raw/pipeline/trial/tuned_smc
+      - data/processed/trial/tuned_smc
+      - data/processed/trial/tuned_smc.json:
+          cache: false
+      - data/raw/pipeline/trial/tuned_pd
+      - data/processed/trial/tuned_pd
+      - data/processed/trial/tuned_pd.json:
+          cache: false
+      - data/raw/pipeline/trial/tuned_pid
+      - data/processed/trial/tuned_pid
+      - data/processed/trial/tuned_pid.json:
+          cache: false
+      - data/raw/pipeline/trial/norest_smc
+      - data/processed/trial/norest_smc
+      - data/processed/trial/norest_smc.json:
+          cache: false
+      - data/raw/pipeline/trial/norest_pd
+      - data/processed/trial/norest_pd
+      - data/processed/trial/norest_pd.json:
+          cache: false
+      - data/raw/pipeline/trial/norest_pid
+      - data/processed/trial/norest_pid
+      - data/processed/trial/norest_pid.json:
           cache: false
 
-  trial_norest:   # trial_tuned with the rest mode off: what the rest mode alone buys on the rig
-    matrix:
-      law: [smc, pd, pid]
+  # the paper's gains with the tuned estimator (the paper-mode tune): what the estimator alone buys
+  # on the rig
+  trials_paper:
     cmd: >-
-      rwp trial --controller ${item.law} --label norest --repeats 3 --no-progress
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_tuned.yaml
-      --raw-dir data/raw/pipeline/trial/norest_${item.law}
-      --processed-dir data/processed/trial/norest_${item.law}
-      --set control.rest.enabled=false --out data/processed/trial/norest_${item.law}.json
+      rwp batch
+      "trial --controller smc --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_paper.yaml --raw-dir data/raw/pipeline/trial/paper_smc --processed-dir
+      data/processed/trial/paper_smc --out data/processed/trial/paper_smc.json"
+      "trial --controller pd --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pd --processed-dir
+      data/processed/trial/paper_pd --out data/processed/trial/paper_pd.json"
+      "trial --controller pid --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pid --processed-dir
+      data/processed/trial/paper_pid --out data/processed/trial/paper_pid.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
-      - data/processed/tune/${item.law}_tuned.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -1407,8 +1010,7 @@ stages:
       - control.allocation
       - control.weight
       - control.voltage_law
-      - control.pid.feedforward   # the tuned file sets the law's gains and estimator
-      - control.pid.integ_max
+      - control.smc
       - control.rest
       - estimate.deadzone
       - estimate.friction_in_prediction
@@ -1416,113 +1018,43 @@ stages:
       - sim.dt
       - sim.settle_band_deg
       - sim.recovery_s
+      - control.pd
+      - control.pid
     outs:
-      - data/raw/pipeline/trial/norest_${item.law}
-      - data/processed/trial/norest_${item.law}
-      - data/processed/trial/norest_${item.law}.json:
+      - data/raw/pipeline/trial/paper_smc
+      - data/processed/trial/paper_smc
+      - data/processed/trial/paper_smc.json:
+          cache: false
+      - data/raw/pipeline/trial/paper_pd
+      - data/processed/trial/paper_pd
+      - data/processed/trial/paper_pd.json:
+          cache: false
+      - data/raw/pipeline/trial/paper_pid
+      - data/processed/trial/paper_pid
+      - data/processed/trial/paper_pid.json:
           cache: false
 
-  trial_paper:   # the paper's gains with the tuned estimator (the paper-mode tune): what the estimator alone buys on the rig
-    matrix:
-      law: [smc, pd, pid]
+  # ours, not the paper's: the identified plant exported (a python-control module, A B C D as JSON
+  # and .mat, the LQR design; docs/model.md section 12) and the LQR law designed on it, simulated
+  # with ideal sensing (lqr/sim/ideal), the rig's (lqr/sim/rig: ADC, the identified model-aided
+  # estimator) and scored as the trials (lqr/sim_as_trial)
+  sims_lqr:
     cmd: >-
-      rwp trial --controller ${item.law} --label paper --repeats 3 --no-progress
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --gains data/processed/tune/${item.law}_paper.yaml
-      --raw-dir data/raw/pipeline/trial/paper_${item.law}
-      --processed-dir data/processed/trial/paper_${item.law}
-      --out data/processed/trial/paper_${item.law}.json
+      rwp batch
+      "simulate --controller lqr --as-trial 32 --friction data/processed/friction.json --motor
+      data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --out-dir data/processed/lqr/sim_as_trial"
+      "export --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/model"
+      "simulate --controller lqr --sensing adc --friction data/processed/friction.json --motor
+      data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --out-dir data/processed/lqr/sim/rig"
+      "simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/lqr/sim/ideal"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
       - data/processed/estimator.json
-      - data/processed/tune/${item.law}_paper.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/capture.py
-      - pipeline/rig/ingest.py
-      - pipeline/rig/link.py
-      - pipeline/rig/liveplot.py
-      - pipeline/rig/locks.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/rawfile.py
-      - pipeline/rig/readout.py
-      - pipeline/rig/trial_metrics.py
-      - pipeline/rig/trial_summary.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/metrics.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/rig_port.py
-      - pipeline/stages/trial.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/tuned_file.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/vrig/transport.py
-      - pipeline/yamlio.py
-    params:
-      - rig.port
-      - rig.engine
-      - rig.speed
-      - rig.seed
-      - rig.trial
-      - virtual_rig
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control.rate_hz
-      - control.thdd
-      - control.fd_cutoff_hz
-      - control.allocation
-      - control.weight
-      - control.voltage_law
-      - control.${item.law}       # the paper's gains (the paper-mode file sets the estimator, the SMC's delta)
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-      - sim.dt
-      - sim.settle_band_deg
-      - sim.recovery_s
-    outs:
-      - data/raw/pipeline/trial/paper_${item.law}
-      - data/processed/trial/paper_${item.law}
-      - data/processed/trial/paper_${item.law}.json:
-          cache: false
-
-  # ---- ours, not the paper's: the identified plant exported, and an LQR law designed on it ---
-  # (docs/model.md section 12): the plant as a python-control module, A B C D (JSON, .mat), the design
-  export:
-    cmd: >-
-      rwp export --friction data/processed/friction.json --motor data/processed/motor.json
-      --out-dir data/processed/model
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
       - data/processed/drop/drop.meta.json
       - data/processed/step/step.meta.json
       - pipeline/__init__.py
@@ -1531,167 +1063,26 @@ stages:
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
+      - pipeline/estimate/__init__.py
+      - pipeline/estimate/gains.py
+      - pipeline/estimate/loop.py
+      - pipeline/estimate/models.py
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
       - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/precision.py
+      - pipeline/recording.py
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/measured_trials.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
       - pipeline/stages/export.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sim.model
-      - control.rate_hz
-      - control.thdd
-      - control.allocation
-      - control.weight
-      - control.voltage_law
-      - control.lqr
-    outs:
-      - data/processed/model:
-          cache: false
-
-  simulate_lqr:   # ideal sensing: beside the paper's gains' numerical curves (sim/ideal)
-    cmd: >-
-      rwp simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
-      --out-dir data/processed/lqr/sim/ideal
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-    outs:
-      - data/processed/lqr/sim/ideal
-
-  simulate_lqr_rig:   # the rig's sensing: ADC, the identified estimator (model-aided), beside sim/paper and sim/tuned
-    cmd: >-
-      rwp simulate --controller lqr --sensing adc --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --set control.estimator=kalman_model --out-dir data/processed/lqr/sim/rig
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-    outs:
-      - data/processed/lqr/sim/rig
-
-  simulate_as_trial_lqr:   # scored as the trials are, beside sim_as_trial/{published,tuned}
-    cmd: >-
-      rwp simulate --controller lqr --as-trial 32 --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --set control.estimator=kalman_model --out-dir data/processed/lqr/sim_as_trial
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
       - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
@@ -1713,6 +1104,10 @@ stages:
     outs:
       - data/processed/lqr/sim_as_trial:
           cache: false
+      - data/processed/model:
+          cache: false
+      - data/processed/lqr/sim/rig
+      - data/processed/lqr/sim/ideal
 
   trial_lqr:   # through the rig protocol (law code 3), the identified estimator, beside trial/{published,tuned}_*
     cmd: >-
@@ -1854,46 +1249,6 @@ stages:
           cache: false
           persist: true
 
-  # ---- what the report shows that is computed, each by the package that owns it -----------
-  model_evidence:
-    cmd: rwp model evidence --out-dir data/processed/report_inputs/model
-    deps:
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/errors.py
-      - pipeline/model/__init__.py
-      - pipeline/model/evidence.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/precision.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/model.py
-      - pipeline/yamlio.py
-    params:            # the errata evidence, the virtual rig's truth and the values the report quotes
-      - plant          # (pipeline/model/evidence.py REPORTED)
-      - friction
-      - motor
-      - sensor
-      - virtual_rig
-      - rig.trial
-      - sim.theta0_deg
-      - sim.duration
-      - control.rate_hz
-      - control.estimator
-      - control.thdd
-      - control.allocation
-      - control.smc.delta
-      - control.pid.kp
-      - control.pid.ki
-      - control.pid.kd
-      - control.pid.integ_max
-    outs:
-      - data/processed/report_inputs/model
-
   estimate_smooth:
     cmd: >-
       rwp estimate smooth data/processed/trial/published_smc.json data/processed/trial/tuned_smc.json
@@ -1935,93 +1290,6 @@ stages:
       - estimate
     outs:
       - data/processed/report_inputs/smoothed
-
-  estimate_figure:
-    cmd: >-
-      rwp estimate figure --overrides data/processed/estimator.json
-      --out-dir data/processed/report_inputs/estimate_figure
-    deps:
-      - data/processed/estimator.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/estimator_figure.py
-      - pipeline/sim/estimator_merit.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/estimate.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-    outs:
-      - data/processed/report_inputs/estimate_figure
-
-  fit_figures:
-    cmd: >-
-      rwp fit figures --friction data/processed/friction.json --motor data/processed/motor.json
-      --out-dir data/processed/report_inputs/fit_figures
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/drop/drop.csv
-      - data/processed/drop/drop.meta.json
-      - data/processed/step/step.csv
-      - data/processed/step/step.meta.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/identify
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/motor.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/sim/synthetic.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit.py
-      - pipeline/yamlio.py
-    outs:
-      - data/processed/report_inputs/fit_figures
 
   # ---- the report (pipeline/report): reads files only -------------------------------------
   report:

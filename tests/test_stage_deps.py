@@ -54,7 +54,10 @@ def entry_points(cmd: str) -> tuple[set[str], set[str]]:
         argv = shlex.split(part)
         if not argv:
             continue
-        if argv[0] == "rwp":
+        if argv[0] == "rwp" and argv[1] == "batch":     # each quoted command line runs as `rwp LINE`
+            modules |= {"pipeline.cli"} | {cli.COMMANDS[shlex.split(line)[0]][0]
+                                           for line in argv[2:] if not line.startswith("-")}
+        elif argv[0] == "rwp":
             modules |= {"pipeline.cli", cli.COMMANDS[argv[1]][0]}
         elif argv[0] in ("python", "python3") and argv[1].endswith(".py"):
             modules |= _script_imports(ROOT / argv[1], files)

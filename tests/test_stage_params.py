@@ -19,11 +19,7 @@ from pipeline.yamlio import load
 from tests.conftest import ROOT
 
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-PARTNERS = {"simulate_rig_tuned": "simulate_rig_paper", "simulate_as_trial_tuned": "simulate_as_trial_published",
-            "simulate_previous_fit": "simulate_rig_paper", "trial_tuned": "trial_published",
-            # the tuned gains with the rest mode off (--set): the same reads as their tuned partners
-            "simulate_rig_norest": "simulate_rig_paper", "simulate_as_trial_norest": "simulate_as_trial_published",
-            "trial_norest": "trial_published"}
+PARTNERS = {"sims_tuned": "sims_published", "trials_tuned": "trials_published"}   # rest mode on and off
 
 
 def _leaves(obj, prefix=""):

@@ -575,11 +575,11 @@ def _appendix(args, R: Mapping[str, Any], inp: Mapping[str, Any], prov_md: str, 
     figs = errata.momentum_figure(inp["evidence"].momentum, fig_dir / "errata_angular_momentum", "")
     if (Path(args.estimate_figure) / "estimate_theta_dot.png").is_file():
         figs += copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
-                             "rwp estimate figure, the estimate_figure stage")
+                             "rwp estimate figure, the evaluate stage")
         est_md = ["The estimators' rates against the truth: reports/figures/estimate_theta_dot.png.", ""]
     else:
         est_md = [f"No estimator figure (`rwp estimate figure --out-dir {args.estimate_figure}`, "
-                  "the estimate_figure stage).", ""]
+                  "the evaluate stage).", ""]
         print(f"rwp: warning: {args.estimate_figure}: no estimate_theta_dot.png; the report goes without the "
               "estimator figure", file=sys.stderr)
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)

@@ -5,9 +5,9 @@ computed. :func:`compute` returns the typed result (the design as the export sta
 and one row per law and setting); :func:`markdown` turns it into words and a table written
 by :func:`pipeline.report.tables.write_frame` (CSV, Markdown, LaTeX).
 
-Inputs (the stages that write them): ``model/lqr.json`` (``export``), ``lqr/sim/ideal`` and
-``lqr/sim/rig`` (``simulate_lqr``, ``simulate_lqr_rig``), ``lqr/sim_as_trial/lqr.json``
-(``simulate_as_trial_lqr``), ``lqr/trial_lqr.json`` (``trial_lqr``); the paper's laws from
+Inputs (the stages that write them): ``model/lqr.json``, ``lqr/sim/ideal``, ``lqr/sim/rig`` and
+``lqr/sim_as_trial/lqr.json`` (``sims_lqr``: ``rwp export`` and three ``rwp simulate``),
+``lqr/trial_lqr.json`` (``trial_lqr``); the paper's laws from
 ``sim/<set>/metrics.json``, ``sim_as_trial/<set>/<law>.json`` and ``trial/<set>_<law>.json``.
 """
 
@@ -168,8 +168,8 @@ def markdown(result: LqrComparison, tab_dir: Path) -> str:
         kind = f" ({result.trial_kind})" if result.trial_kind else ""
         caption = ("The LQR (ours) beside the paper's laws: IAE, ITAE and RMS voltages; simulations on the "
                    f"identified model, trials{kind} on the measured angle; mean ± standard deviation over runs. "
-                   "Source: the export, simulate_lqr, simulate_lqr_rig, simulate_as_trial_lqr and trial_lqr "
-                   "stages, and the paper's laws' sets")
+                   "Source: the sims_lqr stage (rwp export and the LQR's simulations) and the trial_lqr stage, "
+                   "and the paper's laws' sets")
         write_frame(df, caption, tab_dir, "lqr_comparison")
         ours = df[df["Controller"].astype(str).str.startswith("LQR")] if "Controller" in df.columns else df
         lines.append(write_frame(ours, "The LQR (ours) in each setting: IAE, ITAE and RMS voltages, mean ± "

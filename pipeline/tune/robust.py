@@ -51,7 +51,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.special import ndtri
-from scipy.stats import qmc
 
 from pipeline.model import plant as pl
 from pipeline.model.params import Params
@@ -160,6 +159,8 @@ def make_draws(params: Params, unc: Uncertainty, n: int, seed: int,
 def _sobol(m: int, rng: np.random.Generator) -> np.ndarray:
     """``m`` points of one scrambled Sobol' sequence (the first ``m``: balanced when a power of 2)."""
     import warnings
+
+    from scipy.stats import qmc      # here: importing scipy.stats costs every process that imports this module ~1 s
 
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", UserWarning)   # "balance properties ... power of 2": documented

@@ -1,0 +1,40 @@
+"""``rwp batch``: several independent commands as one stage, each in a child process of its own."""
+
+from __future__ import annotations
+
+from pipeline import cli
+from tests import inprocess
+
+GAINS = "estimate gains --out {}"     # a quick command that writes one file
+
+
+def test_a_batch_writes_what_each_command_writes_alone(tmp_path):
+    out = inprocess.rwp("batch", "--jobs", "2", GAINS.format("a.json"), GAINS.format("b.json"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    alone = inprocess.rwp(*GAINS.format("alone.json").split(), cwd=tmp_path)
+    assert alone.returncode == 0, alone.stderr
+    want = (tmp_path / "alone.json").read_bytes()
+    assert (tmp_path / "a.json").read_bytes() == want
+    assert (tmp_path / "b.json").read_bytes() == want
+
+
+def test_a_bad_command_line_runs_none_of_them(tmp_path):
+    out = inprocess.rwp("batch", GAINS.format("a.json"), "simulat --controller pd", cwd=tmp_path)
+    assert out.returncode == 2
+    assert "batch command 2" in out.stderr and "simulat" in out.stderr and len(out.stderr.splitlines()) == 1
+    assert not (tmp_path / "a.json").exists()
+
+
+def test_a_failed_command_fails_the_batch_with_its_status_and_the_others_finish(tmp_path):
+    out = inprocess.rwp("batch", "simulate --controller pd --params missing.yaml --out run.csv",
+                        GAINS.format("a.json"), cwd=tmp_path)
+    assert out.returncode == 2, out.stderr           # the missing params file: a user's mistake
+    assert "1 of 2 commands failed" in out.stderr and "rwp simulate" in out.stderr
+    assert (tmp_path / "a.json").is_file() and not (tmp_path / "run.csv").exists()
+
+
+def test_commands_on_a_real_rig_run_in_turn(tmp_path):
+    trial = "trial --controller pd --out t.json"
+    assert cli._batch_argvs([trial])[1] is False                         # rig.port: sim
+    assert cli._batch_argvs([trial + " --port /dev/ttyACM7", GAINS.format("a.json")])[1] is True
+    assert cli._batch_argvs([trial + " --set rig.port=/dev/ttyACM7"])[1] is True
