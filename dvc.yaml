@@ -205,6 +205,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -275,6 +276,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -469,6 +471,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -536,6 +539,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -621,6 +625,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -704,6 +709,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -828,6 +834,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -950,6 +957,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -1060,6 +1068,7 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py

@@ -41,7 +41,7 @@ COMMAND_MODULES = (
     "pipeline.stages.model",
     "pipeline.stages.export",
     "pipeline.stages.init",
-    "pipeline.cli",
+    "pipeline.batch",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
@@ -61,7 +61,7 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "model": ("pipeline.stages.model", "the model's own evidence for the report (errata, truth, quoted values)"),
     "export": ("pipeline.stages.export",
                "the identified plant as a python-control system and its linearisation (JSON, .mat)"),
-    "batch": ("pipeline.cli", "run several independent rwp commands at once, over the cores (one stage, one start-up)"),
+    "batch": ("pipeline.batch", "run several independent rwp commands at once, over the cores (one stage, one start-up)"),
 }
 
 
@@ -78,120 +78,6 @@ class OneLineParser(argparse.ArgumentParser):
             if isinstance(action, argparse._SubParsersAction):
                 raise argparse.ArgumentError(None, f"unknown command {value!r}{hint}")
             raise argparse.ArgumentError(action, f"invalid choice {value!r}{hint}")
-
-
-def register(sub: argparse._SubParsersAction) -> None:
-    """``rwp batch``: the commands of a stage that groups several, each in its own process."""
-    p = sub.add_parser(
-        "batch", help=COMMANDS["batch"][1],
-        description="Run each COMMAND (one quoted rwp command line, without the leading `rwp`) as "
-                    "`rwp COMMAND` would, up to --jobs at a time. Every command line is checked before "
-                    "any runs; the libraries are imported once and each command runs in a child "
-                    "process forked from this one (where the OS cannot fork, a fresh one). The "
-                    "commands must not read each other's outputs. When one of them opens a real "
-                    "rig (a port other than sim), all run one after another, in the order given. "
-                    "Exit status: the first failed command's (in the order given), 0 when all succeed.")
-    p.add_argument("--jobs", type=int, default=None,
-                   help="commands at once (default: the cores this process may use)")
-    p.add_argument("commands", nargs="+", metavar="COMMAND", help="one rwp command line, quoted")
-    p.set_defaults(func=run_batch)
-
-
-def _batch_argvs(commands: list[str]) -> tuple[list[list[str]], bool]:
-    """Each command line split and parsed as ``rwp`` would (its modules imported here, once, for the
-    children to share), and whether one of them opens a real rig (not ``sim``); a one-line
-    :class:`UserError` naming the first that is not a command."""
-    import shlex
-
-    argvs, real_port = [], False
-    for i, line in enumerate(commands, 1):
-        try:
-            argv = shlex.split(line)
-        except ValueError as exc:
-            raise UserError(f"batch command {i} ({line!r}): {exc}") from None
-        if not argv or argv[0] not in COMMANDS or argv[0] == "batch":
-            word = argv[0] if argv else ""
-            raise UserError(f"batch command {i}: {word!r} is not an rwp command (one of: "
-                            f"{', '.join(c for c in COMMANDS if c != 'batch')})")
-        args = build_parser(modules_for(argv)).parse_args(argv)    # a bad option exits 2 here
-        from pipeline.stages.common import check_outputs, compose, default_params_file
-
-        if getattr(args, "params", False) is None:
-            args.params = default_params_file()
-        check_outputs(args)
-        if hasattr(args, "port"):     # the port as the command resolves it: --port, else rig.port
-            port = args.port or compose(args, identified=False, override_files=[]).params.rig.port
-            real_port = real_port or str(port) != "sim"
-        argvs.append(argv)
-    return argvs, real_port
-
-
-def _run_one(argv: list[str]) -> None:
-    sys.exit(main(argv))
-
-
-def _run_all(argvs: list[list[str]], jobs: int) -> list[int]:
-    """Each of ``argvs`` in a child process of its own, ``jobs`` at a time; their exit statuses.
-    Ctrl-C (which the children receive too) starts no more and waits for the running ones."""
-    import multiprocessing
-    from multiprocessing.connection import wait
-
-    # forked, a child shares the libraries this process imported in parsing the command lines; a
-    # fresh one (where the OS cannot fork) imports its own
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
-    ctx = multiprocessing.get_context(method)
-    todo = list(enumerate(argvs))
-    running: dict[int, multiprocessing.process.BaseProcess] = {}
-    codes = [errors.EXIT_RIG] * len(argvs)
-    sys.stdout.flush()
-    sys.stderr.flush()
-    try:
-        while todo or running:
-            while todo and len(running) < jobs:
-                i, argv = todo.pop(0)
-                running[i] = ctx.Process(target=_run_one, args=(argv,), name=f"rwp {argv[0]}")
-                running[i].start()
-            wait([proc.sentinel for proc in running.values()])
-            for i, proc in list(running.items()):
-                if proc.exitcode is not None:
-                    proc.join()
-                    codes[i] = proc.exitcode if proc.exitcode >= 0 else 128 - proc.exitcode
-                    if proc.exitcode < 0:
-                        print(f"rwp batch: error: `rwp {' '.join(argvs[i][:2])} ...` was killed "
-                              f"(signal {-proc.exitcode})", file=sys.stderr)
-                    del running[i]
-    finally:
-        for proc in running.values():     # interrupted: the children end as Ctrl-C ends them
-            proc.join()
-    return codes
-
-
-def _run_in_turn(argvs: list[list[str]]) -> list[int]:
-    """Each of ``argvs`` in this process, in order; an interrupted one (Ctrl-C, SIGTERM) starts no more."""
-    codes = []
-    for argv in argvs:
-        codes.append(main(argv))
-        if codes[-1] in (errors.EXIT_INTERRUPTED, errors.EXIT_TERMINATED):
-            break
-    return codes
-
-
-def run_batch(args: argparse.Namespace) -> int:
-    """Run ``args.commands`` over ``args.jobs`` processes; the first failure's exit status."""
-    if args.jobs is not None and args.jobs < 1:
-        raise UserError(f"--jobs must be at least 1, not {args.jobs}")
-    argvs, real_port = _batch_argvs(args.commands)
-    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
-    # a real rig is one port and one operator: its commands run one after another, as they are given
-    jobs = 1 if real_port else min(len(argvs), args.jobs or cores)
-    codes = _run_in_turn(argvs) if jobs == 1 else _run_all(argvs, jobs)
-    failed = [(argv, code) for argv, code in zip(argvs, codes) if code]
-    if failed:
-        argv, code = failed[0]
-        print(f"rwp batch: {len(failed)} of {len(argvs)} commands failed, the first `rwp {' '.join(argv[:2])} ...` "
-              f"(exit {code})", file=sys.stderr)
-        return code
-    return 0
 
 
 def build_parser(modules: tuple[str, ...] = COMMAND_MODULES) -> argparse.ArgumentParser:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from pipeline import cli
+from pipeline import batch
 from tests import inprocess
 
 GAINS = "estimate gains --out {}"     # a quick command that writes one file
@@ -35,6 +35,6 @@ def test_a_failed_command_fails_the_batch_with_its_status_and_the_others_finish(
 
 def test_commands_on_a_real_rig_run_in_turn(tmp_path):
     trial = "trial --controller pd --out t.json"
-    assert cli._batch_argvs([trial])[1] is False                         # rig.port: sim
-    assert cli._batch_argvs([trial + " --port /dev/ttyACM7", GAINS.format("a.json")])[1] is True
-    assert cli._batch_argvs([trial + " --set rig.port=/dev/ttyACM7"])[1] is True
+    assert batch._batch_argvs([trial])[1] is False                         # rig.port: sim
+    assert batch._batch_argvs([trial + " --port /dev/ttyACM7", GAINS.format("a.json")])[1] is True
+    assert batch._batch_argvs([trial + " --set rig.port=/dev/ttyACM7"])[1] is True

@@ -55,7 +55,7 @@ def entry_points(cmd: str) -> tuple[set[str], set[str]]:
         if not argv:
             continue
         if argv[0] == "rwp" and argv[1] == "batch":     # each quoted command line runs as `rwp LINE`
-            modules |= {"pipeline.cli"} | {cli.COMMANDS[shlex.split(line)[0]][0]
+            modules |= {"pipeline.cli", cli.COMMANDS["batch"][0]} | {cli.COMMANDS[shlex.split(line)[0]][0]
                                            for line in argv[2:] if not line.startswith("-")}
         elif argv[0] == "rwp":
             modules |= {"pipeline.cli", cli.COMMANDS[argv[1]][0]}
