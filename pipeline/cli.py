@@ -41,6 +41,7 @@ COMMAND_MODULES = (
     "pipeline.stages.model",
     "pipeline.stages.export",
     "pipeline.stages.init",
+    "pipeline.batch",
 )
 
 COMMANDS = {  # top-level sub-command: (the module that registers it, its one-line help)
@@ -60,6 +61,7 @@ COMMANDS = {  # top-level sub-command: (the module that registers it, its one-li
     "model": ("pipeline.stages.model", "the model's own evidence for the report (errata, truth, quoted values)"),
     "export": ("pipeline.stages.export",
                "the identified plant as a python-control system and its linearisation (JSON, .mat)"),
+    "batch": ("pipeline.batch", "run several independent rwp commands at once, over the cores (one stage, one start-up)"),
 }
 
 
