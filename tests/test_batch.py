@@ -1,4 +1,4 @@
-"""``rwp batch``: several independent commands as one stage, each in a child process of its own."""
+"""``rwp batch`` (:mod:`pipeline.batch`): several independent commands as one stage, each in a child process of its own."""
 
 from __future__ import annotations
 
