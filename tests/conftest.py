@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import pytest
@@ -9,6 +10,54 @@ import pytest
 from pipeline.model.params import Params, load_params
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _one_compile_per_function() -> None:
+    """In an xdist worker: a numba function the other worker is compiling is waited for, then loaded.
+
+    The workers share numba's cache folder, but from an empty cache both start by compiling the
+    same simulator kernels at once, each paying the whole compilation (about half of the default
+    tier's CPU from an empty cache). A file lock per cached function, taken inside numba's own
+    compiler lock (so a process never waits on a file lock while holding what the other needs),
+    makes the second worker wait and then find the first one's result in the cache
+    (``Dispatcher.compile`` looks in the cache first). Locks follow the call graph downwards, so
+    two workers cannot each hold what the other waits for. Only the order of work changes: the
+    compiled code is the same.
+    """
+    if not os.environ.get("PYTEST_XDIST_WORKER"):
+        return
+    import hashlib
+    import tempfile
+
+    import numba.core.config
+    from filelock import FileLock, Timeout
+    from numba.core.caching import NullCache
+    from numba.core.compiler_lock import global_compiler_lock
+    from numba.core.dispatcher import Dispatcher
+
+    key = hashlib.sha256(str(numba.core.config.CACHE_DIR).encode()).hexdigest()[:16]
+    locks = Path(tempfile.gettempdir()) / f"rwp-numba-compile-locks-{key}"
+    locks.mkdir(exist_ok=True)
+    compile_unlocked = Dispatcher.compile
+
+    def compile_locked(self, sig):
+        if isinstance(self._cache, NullCache):     # not cached: nothing the other worker could share
+            return compile_unlocked(self, sig)
+        with global_compiler_lock:
+            lock = FileLock(locks / f"{self.py_func.__module__}.{self.py_func.__qualname__}.lock", timeout=900)
+            try:
+                lock.acquire()
+            except Timeout:      # a stuck worker: compile here rather than wait on it
+                return compile_unlocked(self, sig)
+            try:
+                return compile_unlocked(self, sig)
+            finally:
+                lock.release()
+
+    Dispatcher.compile = compile_locked
+
+
+_one_compile_per_function()
 
 
 @pytest.fixture(scope="session")
