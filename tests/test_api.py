@@ -27,6 +27,13 @@ def captured(tmp_path_factory):
     return where, drop, step, trial
 
 
+@pytest.fixture(scope="module")
+def fits(captured):
+    """The friction and motor fits of the captures, once for the tests that read them (none changes them)."""
+    _, drop, step, _ = captured
+    return api.fit_friction(drop, PARAMS), api.fit_motor(step, params=PARAMS)   # the wheel from the sidecar
+
+
 def test_captures_are_written_as_the_cli_writes_them(captured):
     where, drop, step, trial = captured
     for cap, kind in ((drop, "drop"), (step, "step"), (trial, "trial")):
@@ -49,12 +56,10 @@ def test_a_closed_rig_says_how_to_open_it():
         rig.drop()
 
 
-def test_the_fits_recover_the_virtual_rigs_truth_and_their_file_gives_the_same_model(captured, tmp_path):
+def test_the_fits_recover_the_virtual_rigs_truth_and_their_file_gives_the_same_model(fits, tmp_path):
     import yaml
 
-    _, drop, step, _ = captured
-    friction = api.fit_friction(drop, PARAMS)
-    motor = api.fit_motor(step, params=PARAMS)          # the wheel from the step's sidecar
+    friction, motor = fits
     assert friction["verdict"] == "good" and motor["verdict"] == "good", (friction.summary(), motor.summary())
     assert motor["wheel"] == 2
     truth = yaml.safe_load(PARAMS.read_text())["virtual_rig"]["truth"]
@@ -73,16 +78,16 @@ def test_the_fits_recover_the_virtual_rigs_truth_and_their_file_gives_the_same_m
     assert prior.metrics.iae != a.metrics.iae
 
 
-def test_summaries_and_figures(captured):
+def test_summaries_and_figures(captured, fits):
     import matplotlib.figure
 
-    _, drop, step, _ = captured
-    friction = api.fit_friction(drop, PARAMS)
+    _, drop, _, _ = captured
+    friction, motor = fits
     line = friction.summary()
     assert line.startswith("friction fit, model") and "Cv = " in line and "+-" in line
     figs = friction.plot()
     assert len(figs) == 1 and isinstance(figs[0], matplotlib.figure.Figure)
-    assert isinstance(api.fit_motor(step, params=PARAMS).plot(), matplotlib.figure.Figure)
+    assert isinstance(motor.plot(), matplotlib.figure.Figure)
     assert drop.plot().get_ylabel().endswith("[deg]")
     assert math.isfinite(friction.values()["Cv"][0])
 
@@ -97,7 +102,7 @@ def test_html_escapes_what_came_from_files(captured):
 
 
 @pytest.mark.slow
-def test_tune_is_the_commands_tuning(captured, tmp_path):
+def test_tune_is_the_commands_tuning(fits, tmp_path):
     """api.tune gives what `rwp tune` writes for the same parameters and fits (a small search; two
     tunes, in this process and in the command's: slow)."""
     import subprocess
@@ -105,8 +110,7 @@ def test_tune_is_the_commands_tuning(captured, tmp_path):
 
     from pipeline.tune import tuned_file
 
-    _, drop, step, _ = captured
-    friction, motor = api.fit_friction(drop, PARAMS), api.fit_motor(step, params=PARAMS)
+    friction, motor = fits
     small = dict(tune__draws=4, tune__budget=1, tune__popsize=2, tune__validation__draws=16,
                  tune__validation__replicates=2, tune__validation__shortlist=1)
     ours = api.tune("pd", "paper", PARAMS, friction=friction, motor=motor, **small)

@@ -318,13 +318,20 @@ def test_plot_without_a_display_says_so_and_goes_on(monkeypatch):
     assert said == ["rwp: --plot: no display (DISPLAY is not set); continuing without the live plot"]
 
 
-def test_live_plot_draws_angle_and_volts_from_telemetry():
+def test_live_plot_draws_angle_and_volts_from_telemetry(monkeypatch):
+    import types
+
     import matplotlib
 
     matplotlib.use("Agg")
+    from pipeline.rig import liveplot
     from pipeline.rig.liveplot import LivePlot
     from pipeline.rig.readout import CaptureReadout
 
+    # the redraw throttle reads a clock that advances one 500 Hz period per frame, as on a rig: on a
+    # loaded machine a wall clock let every frame's draw outlast the 0.1 s throttle (600 full draws)
+    ticks = iter(range(10**6))
+    monkeypatch.setattr(liveplot, "time", types.SimpleNamespace(monotonic=lambda: next(ticks) / 500))
     inner = CaptureReadout(Readout(enabled=False), 2 * math.pi * 3 / 1024, 512.0, 500, "trial")
     plot = LivePlot(inner, 500, 12.0)
     for k in range(600):
