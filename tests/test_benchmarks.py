@@ -170,9 +170,11 @@ SMOKE: dict[str, list[Smoke]] = {
     # 7-8 s of CPU each) run in the slow tier, which CI runs too
     "bench_tune.py": [Smoke(("--smoke",), check_tune, SLOW)],
     "coverage_motor.py": [Smoke(("--smoke",), check_coverage_motor)],
-    "friction_coverage.py": [Smoke(("--smoke",), check_friction_coverage)],
-    "identify_known_truth.py": [Smoke(("--smoke",), check_known_truth)],
-    "identify_faults.py": [Smoke(("--smoke",), check_identify_faults)],
+    # three known-truth studies whose smoke runs still fit several synthetic recordings (5, 3 and 2.5 s
+    # of CPU, numba compiled): the slow tier, which CI runs too
+    "friction_coverage.py": [Smoke(("--smoke",), check_friction_coverage, SLOW)],
+    "identify_known_truth.py": [Smoke(("--smoke",), check_known_truth, SLOW)],
+    "identify_faults.py": [Smoke(("--smoke",), check_identify_faults, SLOW)],
     "bench_refit.py": [Smoke(("--smoke",), check_refit, SLOW, needs="git")],
     "motor_real_like.py": [Smoke(("--smoke",), check_motor_real_like)],
     "bench_calibrate.py": [Smoke(("--engines", "python", "--seeds", "1"), check_calibrate),

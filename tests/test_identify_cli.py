@@ -129,6 +129,9 @@ def test_motor_needs_a_wheel(tmp_path, capsys):
     _assert_one_line_error(rc, err, "s.csv", "--wheel")
 
 
+# 7.5 s of CPU (three 25-s drops and two steps synthesized, then both fits with their figures): the
+# slow tier (CI runs it); tests/test_identify_pipeline.py fits the same synth recordings in the default tier
+@pytest.mark.slow
 def test_synth_then_fit_end_to_end(tmp_path, capsys):
     """The stage as dvc runs it: recordings from params.yaml synth:, both fits, figures, provenance."""
     raw = tmp_path / "raw"
