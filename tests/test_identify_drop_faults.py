@@ -46,7 +46,9 @@ def test_an_angle_scale_error_is_named_with_its_size_and_remedy():
     assert "counts per degree" in out["verdict_reason"]
 
 
-@pytest.mark.parametrize("bend", [0.15, 0.5], ids=["bent", "grossly bent"])
+# the gross bend throws the fit off, and the misfit's search costs 4 s of CPU: the slow tier (CI runs it)
+@pytest.mark.parametrize("bend", [pytest.param(0.15, id="bent"),
+                                  pytest.param(0.5, id="grossly bent", marks=pytest.mark.slow)])
 def test_a_non_linear_angle_sensor_is_named_and_more_swings_are_not_advised(bend):
     """0.5/rad throws the fit itself off (Cv 60% low): the swing's asymmetry about its centre still shows it."""
     out = _fit(cases.encoder_drop("bent.csv", sensor_bend=bend))

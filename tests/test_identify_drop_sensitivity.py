@@ -43,6 +43,9 @@ CASES = {
 }
 
 
+# 6 s of CPU from an empty numba cache, nearly all compiling the drop model for complex numbers (no
+# other default test runs it): the slow tier, which CI runs
+@pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=list(CASES))
 def test_forward_sensitivities_equal_the_complex_step(case):
     ratios, th0, om0, tau = CASES[case]

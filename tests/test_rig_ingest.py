@@ -155,6 +155,9 @@ main(["ingest", sys.argv[1], "--out", sys.argv[2]])
 """
 
 
+# 5 s of CPU (five interpreters, each importing the package and pandas to be killed at one rename): the
+# slow tier, which CI runs; the atomic pair itself is kill-tested in tests/test_output_sets.py
+@pytest.mark.slow
 def test_kill_9_inside_ingest_never_leaves_the_new_csv_beside_the_old_sidecar(drop_raw, tmp_path):
     lines, meta = drop_raw
     short, long = _raw(tmp_path, lines[:501], meta, "short"), _raw(tmp_path, lines, meta, "long")
