@@ -43,8 +43,9 @@ CASES = {
 }
 
 
-# 6 s of CPU from an empty numba cache, nearly all compiling the drop model for complex numbers (no
-# other default test runs it): the slow tier, which CI runs
+# 6 s of CPU from an empty numba cache (the 30-s decay at 500 Hz in complex numbers; the complex
+# compilation itself stays in the default tier, in test_the_complex_step_is_the_derivative): the slow
+# tier, which CI runs
 @pytest.mark.slow
 @pytest.mark.parametrize("case", CASES, ids=list(CASES))
 def test_forward_sensitivities_equal_the_complex_step(case):
