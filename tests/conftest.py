@@ -16,8 +16,8 @@ def _one_compile_per_function() -> None:
     """In an xdist worker: a numba function the other worker is compiling is waited for, then loaded.
 
     The workers share numba's cache folder, but from an empty cache both start by compiling the
-    same simulator kernels at once, each paying the whole compilation (about half of the default
-    tier's CPU from an empty cache). A file lock per cached function, taken inside numba's own
+    same simulator kernels at once, each paying the whole compilation (compiling was about a third of the
+    default tier's CPU from an empty cache). A file lock per cached function, taken inside numba's own
     compiler lock (so a process never waits on a file lock while holding what the other needs),
     makes the second worker wait and then find the first one's result in the cache
     (``Dispatcher.compile`` looks in the cache first). Locks follow the call graph downwards, so
