@@ -32,9 +32,8 @@ def _cache_dir(root: Path) -> Path:
     return Path(tempfile.gettempdir()) / f"rwp-mypy-{hashlib.sha256(str(root).encode()).hexdigest()[:12]}"
 
 
-# 11 s of CPU (34 s of wall under load) in a fresh clone, whose mypy cache is empty: the slow tier, which
-# CI runs; test_mypy_would_find_an_untyped_function keeps the configuration's check in the default tier
-@pytest.mark.slow
+# the type checker belongs to the default tier (a change that breaks the types fails the README's test
+# command); it costs about 11 s of CPU in a fresh clone, whose mypy cache is empty
 def test_mypy_finds_nothing():
     r = subprocess.run([*_mypy(), "--cache-dir", str(_cache_dir(ROOT))], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-1000:]
