@@ -106,13 +106,13 @@ search:
       estimate.bias_psd: 0.15135612
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 97.520984
-  seconds: 9.49
+  seconds: 11.8
   cpu_s:
-    global: 3.6
-    settle: 11.24
-    check: 2.0
-    baselines: 0.87
-    region_of_attraction: 0.93
+    global: 2.51
+    settle: 7.55
+    check: 1.11
+    baselines: 0.48
+    region_of_attraction: 0.52
   simulations:
     global: 2304
     settle: 8960

@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.014454398
       estimate.edge_var_ratio: 1.2022644
     lowest_cost_validated: 77.421791
-  seconds: 24.45
+  seconds: 19.67
   cpu_s:
-    global: 8.96
-    settle: 33.67
-    check: 3.39
-    baselines: 0.31
-    region_of_attraction: 0.41
+    global: 4.97
+    settle: 21.67
+    check: 2.02
+    baselines: 0.25
+    region_of_attraction: 0.38
   simulations:
     global: 5760
     settle: 27392
