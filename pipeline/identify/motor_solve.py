@@ -249,7 +249,7 @@ def _ramp_start(steps: list[Step], x0: np.ndarray, lo: np.ndarray, hi: np.ndarra
     x1 = x0.copy()
     x1[3] = 1.0 / max(float(np.max(slopes)), 1e-12)
     x1[1] = float(np.median([s.tau for s in steps])) / 2
-    return np.clip(x1, lo, hi)
+    return np.asarray(np.clip(x1, lo, hi), dtype=float)
 
 
 def _solve(prob: StepProblem, starts: list[np.ndarray], lo: np.ndarray, hi: np.ndarray, max_nfev: int,
