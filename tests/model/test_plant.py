@@ -57,12 +57,18 @@ def test_energy_changes_only_by_the_motors_work(frictionless):
     assert residual < bound
 
 
-def test_angular_momentum_conserved_in_lagrange(frictionless):
-    """Gravity and friction off: I_eq thd + J1 ad + J2 bd is constant whatever the motors do."""
-    p = plant_vector(frictionless, model="lagrange")
+def _momentum_without_gravity(params, model):
+    """Three seconds of the motors driving the frictionless plant with gravity off: the states and
+    the total angular momentum ``I_eq thd + J1 ad + J2 bd`` along them."""
+    p = plant_vector(params, model=model)
     p[plant.G] = 0.0
     xs, _ = _integrate(p, _volts, 1e-3, 3000, (0.3, 0.2, 5.0, -3.0))
-    L = plant.angular_momentum(xs, frictionless)
+    return xs, plant.angular_momentum(xs, params)
+
+
+def test_angular_momentum_conserved_in_lagrange(frictionless):
+    """Gravity and friction off: I_eq thd + J1 ad + J2 bd is constant whatever the motors do."""
+    xs, L = _momentum_without_gravity(frictionless, "lagrange")
     scale = np.abs(frictionless.plant.J1 * xs[:, 2]).max()
     # RK4 preserves linear invariants exactly; only floating-point rounding remains.
     assert np.abs(L - L[0]).max() <= 1e-12 * max(scale, 1.0) * len(L)
@@ -70,10 +76,7 @@ def test_angular_momentum_conserved_in_lagrange(frictionless):
 
 def test_paper_reading_violates_angular_momentum(frictionless):
     """The erratum: eq. 1 as printed creates angular momentum from internal torques."""
-    p = plant_vector(frictionless, model="paper")
-    p[plant.G] = 0.0
-    xs, _ = _integrate(p, _volts, 1e-3, 3000, (0.3, 0.2, 5.0, -3.0))
-    L = plant.angular_momentum(xs, frictionless)
+    xs, L = _momentum_without_gravity(frictionless, "paper")
     wheel_momentum = np.abs(frictionless.plant.J1 * xs[:, 2]).max()
     assert np.abs(L - L[0]).max() > 1.0 * wheel_momentum
 
