@@ -168,12 +168,10 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
     model's extra parameter, and with ``with_v0`` a dead zone ``V0``: ``w_ss = K (V - V0)``)
     shared, ``w0`` per step. The current-limit model also starts from the data's steepest slope
     and keeps the better of the two fits."""
-    names, n_shared, x0, lo, hi = _start_vector(steps, model, with_v0, x_start)
+    names, n_shared, x0, lo, hi, A0 = _start_vector(steps, model, with_v0, x_start)
     prob = StepProblem(steps, model, n_shared, with_v0)
     # First pass with a robust loss (outlier samples weigh little), then the plain least-squares fit the
     # covariance belongs to, started there.
-    K0 = float(np.median([s.K for s in steps]))
-    A0 = max(abs(K0 * s.v_after - s.w0) for s in steps)
     scale = max(3 * float(np.median([s.noise for s in steps])), 1e-6 * max(1.0, A0))
     starts = [x0]
     if model == "current_limit":
@@ -200,8 +198,9 @@ def fit_steps(steps: list[Step], model: str, settings: MotorSettings = MotorSett
 
 
 def _start_vector(steps: list[Step], model: str, with_v0: bool, x_start: dict[str, float] | None
-                  ) -> tuple[list[str], int, np.ndarray, np.ndarray, np.ndarray]:
-    """The parameters' names, how many are shared, and their start and bounds from the steps' guesses."""
+                  ) -> tuple[list[str], int, np.ndarray, np.ndarray, np.ndarray, float]:
+    """The parameters' names, how many are shared, their start and bounds from the steps' guesses,
+    and the guessed largest speed change ``A0`` [rad/s] (the scale of the robust first pass)."""
     extra = mm.EXTRA[model]
     names = (["K", "tau", "dead_time"] + ([extra] if extra else []) + (["V0"] if with_v0 else [])
              + [f"w0_{i}" for i in range(len(steps))])
@@ -236,7 +235,7 @@ def _start_vector(steps: list[Step], model: str, with_v0: bool, x_start: dict[st
         for k, v in x_start.items():
             if k in names:
                 x[names.index(k)] = v
-    return names, n_shared, np.clip(x, lower, upper), lower, upper
+    return names, n_shared, np.clip(x, lower, upper), lower, upper, A0
 
 
 def _ramp_start(steps: list[Step], x0: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:

@@ -182,10 +182,6 @@ def hello_meta(h: P.HelloReply) -> dict[str, Any]:
             "limits": {"v_max": h.v_max, "window_max_deg": h.window_max_deg, "watchdog_ms": h.watchdog_ms}}
 
 
-def is_virtual(h: P.HelloReply) -> bool:
-    return h.rig_id.startswith("VRIG")
-
-
 def firmware_mismatch(h: P.HelloReply) -> str | None:
     """Why the rig's firmware is not the one this host was written for (major.minor), or None."""
     host = P.FIRMWARE_VERSION
@@ -239,13 +235,11 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
     t0 = time.monotonic()
     say(running)
     writer.meta["started_utc"] = dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds")
-    rd = _Reader(req, hello.rate_hz, t0, live, say)
+    rd = _Reader(req, hello.rate_hz, t0, live, say, progress)
     problem: str | None = None
     interrupt: BaseException | None = None
     rig_s = req.duration_s + (req.arm_timeout_s if req.kind == "trial" else 0.0)
     wall_limit = rig_s / pace + timeout_margin_s if pace > 0 else math.inf
-    rd.bar = tqdm(total=rd.n_expected, unit="frame", disable=None if progress else True, desc=req.kind,
-                  leave=False, mininterval=0.5)   # disable=None: on a terminal only, never ANSI codes into a log
     try:
         while rd.end_reason is None:
             for r in link.poll():
@@ -300,7 +294,7 @@ def capture(link: RigLink, hello: P.HelloReply, req: Request, path: Path, source
 def _capture_meta(hello: P.HelloReply, req: Request, source: dict[str, Any],
                   say: Callable[[str], None]) -> dict[str, Any]:
     """The sidecar's provenance: the port, the rig's handshake, the request, this host's versions."""
-    if source.get("kind") == "hardware" and is_virtual(hello):     # a virtual rig served on a port or URL
+    if source.get("kind") == "hardware" and hello.is_virtual:     # a virtual rig served on a port or URL
         source = {**source, "kind": "virtual_rig", "note": f"{hello.rig_id} says it is virtual (served by rwp rig sim)"}
     meta = {"kind": req.kind, "source": source, **hello_meta(hello), "request": asdict(req),
             "columns": COLUMN_UNITS, "pipeline_version": __version__, "libraries": library_versions()}
@@ -325,7 +319,7 @@ def _start(link: RigLink, hello: P.HelloReply, req: Request, writer: RawWriter, 
         say(before)
         if prompt is not None:
             prompt("Press Enter when ready (Ctrl-C to cancel) ")
-        if is_virtual(hello) and req.kind != "step":  # a step clamps the rod where it rests
+        if hello.is_virtual and req.kind != "step":  # a step clamps the rod where it rests
             st = link.command(P.SIM_OPERATOR, P.pack_sim_operator(req.hold_deg, req.jitter_deg, req.release_ms))
             if st != P.ACK_OK:
                 raise UserError(f"virtual rig refused the operator command: {P.ACK_NAMES.get(st, st)}")
@@ -353,9 +347,12 @@ def _start(link: RigLink, hello: P.HelloReply, req: Request, writer: RawWriter, 
 class _Reader:
     """The running mode as the host reads it: rows, events, and why it ended (``end_reason``)."""
 
-    def __init__(self, req: Request, rate_hz: float, t0: float, live: Any, say: Callable[[str], None]) -> None:
+    def __init__(self, req: Request, rate_hz: float, t0: float, live: Any, say: Callable[[str], None],
+                 progress: bool) -> None:
         self.req, self.rate, self.t0, self.live, self.say = req, rate_hz, t0, live, say
         self.n_expected = math.ceil(req.duration_ms * rate_hz / 1000)
+        self.bar = tqdm(total=self.n_expected, unit="frame", disable=None if progress else True, desc=req.kind,
+                        leave=False, mininterval=0.5)   # disable=None: on a terminal only, never ANSI into a log
         self.rows: list[tuple[Any, ...]] = []
         self.events: list[dict[str, Any]] = []
         self.end_reason: str | None = None
@@ -363,7 +360,6 @@ class _Reader:
         self.last_mode: int | None = None
         self.armed = self.held_back = 0
         self.t_heard = t0
-        self.bar: Any = None
 
     def take(self, r: Any) -> bool:
         """Handle one received frame; True when the rest of this read's frames are not the mode's."""

@@ -228,7 +228,7 @@ class RigLink:
                                             f"this host protocol {P.PROTOCOL_VERSION}")
                         self.seq.reset()
                         self.seq.accept(f.seq)
-                        if reply.rig_id.startswith("VRIG"):
+                        if reply.is_virtual:
                             self.ack_timeout_s = VIRTUAL_ACK_TIMEOUT_S
                         return reply
         raise UserError("no HELLO_REPLY from the rig: is it the rig's port, and is the firmware loaded?")

@@ -121,6 +121,11 @@ class HelloReply:
     def firmware(self) -> str:
         return f"{self.fw_major}.{self.fw_minor}.{self.fw_patch}"
 
+    @property
+    def is_virtual(self) -> bool:
+        """A virtual rig (the Python engine or the firmware in simavr) announces an id starting VRIG."""
+        return self.rig_id.startswith("VRIG")
+
     def pack(self) -> bytes:
         rid = self.rig_id.encode("ascii")[:8].ljust(8, b"\0")
         return struct.pack(_FMT[HELLO_REPLY], self.fw_major, self.fw_minor, self.fw_patch, self.protocol,

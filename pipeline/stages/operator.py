@@ -74,7 +74,6 @@ def calibrate_rig(args: argparse.Namespace):
     ``--clear`` or ``--dry-run``), which holds the stored values."""
     from pipeline.rig import calibrate as C
     from pipeline.rig import protocol as P
-    from pipeline.rig.capture import is_virtual
     from pipeline.rig.link import RigLink
     from pipeline.rig.readout import Readout, live_wait
 
@@ -89,7 +88,7 @@ def calibrate_rig(args: argparse.Namespace):
             print(f"calibration erased: {hello.rad_per_count:.6g} rad/count, upright {hello.upright_counts:g} "
                   f"({P.CAL_SOURCES.get(hello.cal_source)})")
             return None
-        virtual = is_virtual(hello)
+        virtual = hello.is_virtual
         interactive = not virtual and not args.yes and sys.stdin.isatty()
         readout = Readout(enabled=not args.no_progress)
 
