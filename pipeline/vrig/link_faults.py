@@ -23,6 +23,13 @@ fault                   what                                              host c
 The counts hold exactly when the bytes the receiver re-hunts through after
 a failure hold no other ``SYNC0`` (0xA5): garbage never contains one, and a
 corrupted frame that would contain one defers the fault to the next frame.
+A corrupted frame is held back until the frame after it has come, and sent
+only if a receiver given both (after the frame before) rejects it once and
+accepts the next: otherwise the frame goes intact and the fault is deferred.
+Without that check about one corruption in 4 000 is no loss at all (a cut or
+lost last byte that was 0xA5 is made whole again by the next frame's
+``SYNC0``; a doubled CRC byte equal to its neighbour) and one in 65 536 passes
+its CRC with the next frame's bytes, and the counts would not hold.
 Every applied fault is logged in ``applied`` (kind, frame seq and tick), so
 a test derives the expected counts from what was done. Host-to-rig bytes,
 ACK and EVENT frames pass untouched.
@@ -45,6 +52,7 @@ import numpy as np
 from pipeline.rig import protocol as P
 from pipeline.vrig.bench import MAX_AHEAD_BYTES
 
+CORRUPTIONS = ("flip", "truncate", "drop_byte", "dup_byte")
 FAULTS = ("drop", "dup", "flip", "truncate", "drop_byte", "dup_byte", "garbage", "fake_header", "disconnect")
 EFFECT = {"drop": (1, 0), "dup": (0, 1), "flip": (1, 1), "truncate": (1, 1), "drop_byte": (1, 1),
           "dup_byte": (1, 1),
@@ -81,6 +89,16 @@ class Applied:
 
 
 @dataclass
+class _Held:
+    """A corrupted frame waiting for the frame after it (see the module's notes)."""
+
+    frame: bytes            # as the rig sent it
+    out: bytes              # as it would be forwarded
+    applied: Applied
+    log_at: int             # its position in ``log`` (-1 without ``keep_log``)
+
+
+@dataclass
 class FaultProxy:
     """Forward ``upstream`` (the rig's terminal) to a new terminal ``path``, with faults."""
 
@@ -106,6 +124,8 @@ class FaultProxy:
         self._seq: int | None = None
         self._pending_skip = 0
         self.deferred: str | None = None
+        self._held: _Held | None = None
+        self._before = b""          # the last frame processed before a held one
         self.closed = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="fault-proxy", daemon=True)
@@ -136,7 +156,7 @@ class FaultProxy:
         return frame[:i] + frame[i + 1:]
 
     def _process(self, frame: bytes, f: P.Frame) -> bytes:
-        """The bytes to forward for one frame of the rig's stream."""
+        """The bytes to forward for one frame of the rig's stream (a held corrupted one first)."""
         if self._seq is not None:          # a rig that falls behind skips frames (its own loss, counted apart)
             skip = (f.seq - self._seq - 1) & 0xFF
             self.upstream_lost += skip
@@ -144,6 +164,29 @@ class FaultProxy:
         self._seq = f.seq
         if self.closed:
             return b""
+        held = self._release(frame)
+        out = self._fault(frame, f)
+        if self._held is None:
+            self._before = frame
+        return held + out
+
+    def _release(self, after: bytes) -> bytes:
+        """The held frame's bytes now that ``after`` is known: corrupted if that is unambiguous."""
+        h, self._held = self._held, None
+        if h is None:
+            return b""
+        d = P.Decoder()
+        tail = bytes(P.MAX_PAYLOAD + P.OVERHEAD)      # no SYNC0: completes any frame still waiting for bytes
+        got = [P.encode(g.msg_type, g.seq, g.payload) for g in d.feed(self._before + h.out + after + tail)]
+        if got != [self._before, after] or d.rejected != 1:
+            self.deferred = h.applied.kind             # the frame goes intact; the next one takes the fault
+            return h.frame
+        self.applied.append(h.applied)
+        if h.log_at >= 0:
+            self.gone.append(h.log_at)
+        return h.out
+
+    def _fault(self, frame: bytes, f: P.Frame) -> bytes:
         if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
             return frame
         t = P.Telemetry.unpack(f.payload)
@@ -156,31 +199,33 @@ class FaultProxy:
             return frame
         kind = self.deferred or self.schedule.at.get(self.index)
         self.deferred = None
-        tick = P.Telemetry.unpack(f.payload).tick
-        out = frame
-        if kind is not None:
-            if kind in ("flip", "truncate", "drop_byte", "dup_byte"):
-                out = self._corrupt(kind, frame)
-                if P.SYNC0 in out[1:]:          # ambiguous re-hunt: defer to the next frame
-                    self.deferred, out, kind = kind, frame, None
-            elif kind == "drop":
-                out = b""
-            elif kind == "dup":
-                out = frame + frame
-            elif kind == "garbage":
-                out = self._garbage(int(self.rng.integers(1, 41))) + frame
-            elif kind == "fake_header":
-                fake = bytes((P.SYNC0, P.SYNC1, int(self.rng.integers(0, P.MAX_PAYLOAD + 1))))
-                out = self._garbage(3) + fake + self._garbage(int(self.rng.integers(0, 8))) + frame
-            elif kind == "disconnect":
-                self.applied.append(Applied(kind, self.index, f.seq, tick))
-                self._disconnect()
-                return b""
-            if kind is not None:
-                self.applied.append(Applied(kind, self.index, f.seq, tick))
-                if self.keep_log and EFFECT[kind][0]:
-                    self.gone.append(len(self.log) - 1)
         self.index += 1
+        if kind is None:
+            return frame
+        applied = Applied(kind, self.index - 1, f.seq, t.tick)
+        if kind in CORRUPTIONS:
+            out = self._corrupt(kind, frame)
+            if P.SYNC0 in out[1:]:          # ambiguous re-hunt: defer to the next frame
+                self.deferred = kind
+                return frame
+            self._held = _Held(frame, out, applied, len(self.log) - 1 if self.keep_log else -1)
+            return b""
+        if kind == "disconnect":
+            self.applied.append(applied)
+            self._disconnect()
+            return b""
+        if kind == "drop":
+            out = b""
+        elif kind == "dup":
+            out = frame + frame
+        elif kind == "garbage":
+            out = self._garbage(int(self.rng.integers(1, 41))) + frame
+        else:                               # fake_header
+            fake = bytes((P.SYNC0, P.SYNC1, int(self.rng.integers(0, P.MAX_PAYLOAD + 1))))
+            out = self._garbage(3) + fake + self._garbage(int(self.rng.integers(0, 8))) + frame
+        self.applied.append(applied)
+        if self.keep_log and EFFECT[kind][0]:
+            self.gone.append(len(self.log) - 1)
         return out
 
     def expected(self) -> tuple[int, int]:

@@ -44,6 +44,22 @@ def _rss_mb(pid: int) -> float:
     raise AssertionError(f"no VmRSS for {pid}")
 
 
+def _first_difference(rows: pd.DataFrame, expect: pd.DataFrame, proxy: FaultProxy) -> str:
+    """Where the host's rows first part from the frames the proxy let through, and what the proxy did there."""
+    a, b = rows.to_numpy(), expect.to_numpy()
+    n = min(len(a), len(b))
+    differ = np.flatnonzero((a[:n] != b[:n]).any(axis=1))
+    i = int(differ[0]) if len(differ) else n
+    kept = np.flatnonzero(~pd.Index(range(len(proxy.log))).isin(proxy.gone))
+    pos = int(kept[min(i, len(kept) - 1)])
+    near = range(pos - 8, pos + 9)
+    return (f"{len(a)} rows recorded, {len(b)} expected; first difference at row {i} (log position {pos})\n"
+            f"recorded:\n{rows.iloc[max(0, i - 3):i + 4]}\nexpected:\n{expect.iloc[max(0, i - 3):i + 4]}\n"
+            f"harmed there: {[g for g in proxy.gone if g in near]}; "
+            f"rig skips there: {({k: v for k, v in proxy.skipped.items() if k in near})}; "
+            f"largest rig skips: {sorted(proxy.skipped.values())[-5:]}")
+
+
 @pytest.mark.slow
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads memory from /proc")
 def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
@@ -89,7 +105,7 @@ def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
     raws = [Path(r["raw"]) for r in summary["repeats"]]
     assert len(raws) == REPEATS and all(r["complete"] for r in summary["repeats"])
     rows = pd.concat([pd.read_csv(p) for p in raws], ignore_index=True)
-    assert rows[COLS].equals(expect[COLS])
+    assert rows[COLS].equals(expect[COLS]), _first_difference(rows[COLS], expect[COLS], proxy)
     assert sum(proxy.skipped.values()) < 0.01 * len(sent), "the rig itself skipped over 1 % of its frames"
 
     # each repeat's counts are the faults applied within it (none lies within MARGIN of a repeat's ends)

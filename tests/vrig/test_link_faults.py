@@ -9,6 +9,7 @@ frame the rig sent, unaltered.
 from __future__ import annotations
 
 import copy
+import os
 import json
 from pathlib import Path
 
@@ -116,3 +117,25 @@ def test_sixty_seconds_in_real_time_without_loss(tmp_path):
     out, rows, rig, _ = _run(tmp_path, None, 60.0, speed=1.0)
     assert out.complete and out.lost == 0 and out.rejected == 0
     assert len(rows) == 30000 and (rows["tick"].to_numpy() == np.arange(30000)).all()
+
+
+def test_a_corruption_the_next_frame_would_undo_is_deferred(tmp_path):
+    """A frame cut by its last byte, 0xA5, is whole again with the next frame's SYNC0: the receiver
+    loses nothing, so the proxy must not count it harmed; it sends it intact and harms the next."""
+    master, slave = os.openpty()
+    proxy = FaultProxy(os.ttyname(slave), Schedule({1: "truncate"}))
+    proxy._corrupt = lambda kind, frame: frame[:-1]          # every cut is the last byte
+    try:
+        def frame(seq: int, tick: int) -> bytes:
+            return P.encode(P.TELEMETRY, seq, P.Telemetry(tick, 512, 0, 0, 0, P.MODE_TRIAL, 5).pack())
+        start = next(k for k in range(1 << 16) if frame(1, k)[-1] == P.SYNC0 and frame(2, k + 1)[-1] != P.SYNC0)
+        frames = [frame(s, start - 1 + s) for s in range(6)]
+        sent = b"".join(proxy._process(b, next(P.Decoder().feed(b))) for b in frames)
+    finally:
+        proxy.close()
+        os.close(master)
+        os.close(slave)
+    host, seqs = P.Decoder({P.TELEMETRY: P.LENGTHS[P.TELEMETRY]}), P.SeqTracker()
+    got = [f.seq for f in host.feed(sent) if seqs.accept(f.seq)]
+    assert [(a.kind, a.seq) for a in proxy.applied] == [("truncate", 2)]     # moved to the frame after
+    assert got == [0, 1, 3, 4, 5] and (seqs.lost, host.rejected) == proxy.expected() == (1, 1)
