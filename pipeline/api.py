@@ -238,6 +238,9 @@ class Fit(Mapping):
         # at the written precision: the fit in hand and its file give the same model, to the bit
         self.kind, self.recordings = kind, recordings
         self.result = cls.from_dict(rounded(doc)) if hasattr(result, "to_dict") else None
+        if self.result is not None:    # the checks' typed findings, which the file holds only as words
+            extra = ("judgement",) if kind == "friction" else ("findings",)
+            self.result = dataclasses.replace(self.result, **{k: getattr(result, k) for k in extra})
         self._result = self.result.to_dict() if self.result is not None else rounded(doc)
 
     def __getitem__(self, key: str) -> Any:

@@ -23,7 +23,7 @@ plant whose ``G/I`` is known can show it).
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -45,9 +45,9 @@ CLOCK_RATIOS = {1.024: "a clock ticking every 1.024 ms read as 1 ms (976.6 Hz lo
                        "an Arduino's millis() advances by 1.024 ms per timer-0 overflow)"}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Finding:
-    """One fault found, with its evidence (compute here; words in :mod:`pipeline.identify.drop_verdict`)."""
+    """One fault found, with its evidence (compute here; words in :mod:`pipeline.identify.drop_words`)."""
 
     kind: str                      # angle_scale, sensor_nonlinear, time_stall, hand_push, angle_offset, time_rate
     estimate: float                # k - 1, c2 [1/rad], dt [s], omega0 [rad/s], offset [rad], clock factor - 1
@@ -214,14 +214,14 @@ def find_faults(fit: Candidate, drops: list[DropWindow], min_lag_s: float, floor
         se_off = math.sqrt(max(cov[k + 2, k + 2], 0.0))
         if abs(math.degrees(off)) > OFFSET_NOTE_DEG and abs(off) > 5 * se_off:
             found.append(Finding(kind="angle_offset", estimate=off, estimate_stderr=se_off, drop=i, biases_fit=False))
-    for f in found:
+    for j, f in enumerate(found):
         if f.kind == "sensor_nonlinear" and not f.evidence:
             w = drops[f.drop or 0]
             off = float(prob.unpack(x, f.drop or 0)[3])
             hang = math.pi * (2 * round((float(np.median(w.theta_rad)) - off - math.pi) / (2 * math.pi)) + 1)
             asym = asymmetry(w, hang + off)
             if asym:
-                f.evidence = {**asym, "about": "the fitted centre"}
+                found[j] = replace(f, evidence={**asym, "about": "the fitted centre"})
     if expected_g_over_i:
         ratio = float(x[0]) / expected_g_over_i
         rel_se = g_over_i_stderr / float(x[0])

@@ -23,9 +23,13 @@ from __future__ import annotations
 import dataclasses
 from collections.abc import Iterator, Mapping
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from pipeline.atomic_files import read_record, write_json
+
+if TYPE_CHECKING:
+    from pipeline.identify.drop_verdict import FrictionVerdict
+    from pipeline.identify.motor_findings import MotorFinding
 
 # keys a stage adds after the fit, in the order it adds them
 STAGE_FIELDS = ("validation", "params_file", "parameters", "figures")
@@ -123,6 +127,8 @@ class FrictionFit(_FileMapping):
     sources: list[dict[str, str]]
     adc_noise_from: str | None = None
     upper: dict[str, float] = dataclasses.field(default_factory=dict)
+    # the verdict and its cause as values, the words were built from: the fit's, not the file's (read back: None)
+    judgement: FrictionVerdict | None = dataclasses.field(default=None, compare=False)
     validation: list[dict[str, Any]] | None = None
     params_file: str | None = None
     parameters: dict[str, Any] | None = None
@@ -133,7 +139,7 @@ class FrictionFit(_FileMapping):
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             name = f.name
-            if name in ("adc_noise_from", "upper") or name in STAGE_FIELDS:
+            if name in ("adc_noise_from", "upper", "judgement") or name in STAGE_FIELDS:
                 continue
             out[name] = getattr(self, name)
             if name == "adc_noise_counts" and self.adc_noise_from is not None:
@@ -213,6 +219,8 @@ class MotorFit(_FileMapping):
     Ra_stderr: float | None = None
     Kt_assumption: str | None = None
     Kv_assumption: str | None = None
+    # the checks' findings the words were built from: the fit's, not the file's (read back: none)
+    findings: tuple[MotorFinding, ...] = dataclasses.field(default=(), compare=False)
     validation: list[dict[str, Any]] | None = None
     params_file: str | None = None
     parameters: dict[str, Any] | None = None
@@ -246,7 +254,7 @@ class MotorFit(_FileMapping):
         return cls(**_take(cls, doc, skip=("extra",)), extra=extra)
 
 
-_MOTOR_TAIL = ("V0", "V0_stderr", "extra", "Kt_stderr", "Ra_assumption", "Ra_stderr", "Kt_assumption",
+_MOTOR_TAIL = ("V0", "V0_stderr", "extra", "findings", "Kt_stderr", "Ra_assumption", "Ra_stderr", "Kt_assumption",
                "Kv_assumption")
 
 

@@ -18,8 +18,8 @@ keeps ``vcq`` only if its BIC is lower and ``Cq`` is above ``sqrt(ln n_eff)`` (a
 2) standard errors (see :func:`_choose`), or if ``vc`` leaves a structured residual
 that ``vcq`` removes; the evidence is in the output (``comparison``).
 
-Verdicts (:mod:`pipeline.identify.drop_verdict`): ``good``; ``misfit`` (exit 0, with
-the cause it can name and the remedy in one line); ``unusable``
+Verdicts (:mod:`pipeline.identify.drop_verdict`, worded by :mod:`pipeline.identify.drop_words`):
+``good``; ``misfit`` (exit 0, with the cause it can name and the remedy in one line); ``unusable``
 (:class:`~pipeline.errors.UserError`, exit 2, no output): fewer than two full swings,
 no motion, not converged, ``G/I`` at its bound (an artificial box edge), a stderr of 0.
 A friction term on its natural bound 0 ("no such friction") is not a failure: it is
@@ -41,7 +41,8 @@ from pipeline.identify import drop_stats as ds
 from pipeline.identify.drop_fit import MODELS, N_PER_DROP, SHARED, Candidate, fit_candidate, floor_rad
 from pipeline.identify.drop_prep import DropWindow, prepare_drop
 from pipeline.identify.drop_faults import find_faults
-from pipeline.identify.drop_verdict import diagnose
+from pipeline.identify.drop_verdict import judge
+from pipeline.identify.drop_words import verdict_words
 from pipeline.identify.fit_recordings import Recording
 from pipeline.identify.fit_results import FrictionFit
 from pipeline.model.params import IdentifyFriction, Params
@@ -273,7 +274,8 @@ def _friction_result(core: dict[str, Any], drops: list[DropWindow], recordings: 
     a, c, d = x[:3]
     e = x[3] if chosen_name == "vcq" else 0.0
     hyp = wheel_hypothesis(vals["I"], se["I"], plant["hypotheses"])
-    judged = diagnose(fit, assessed, comparison, floor, core["findings"])
+    verdict = judge(fit, assessed, comparison, floor, core["findings"])
+    judged = verdict_words(verdict)
     cov_hac = cov["hac"]
     keys = ("Cv", "Cc", "I") + (("Cq",) if chosen_name == "vcq" else ())
     corr = _correlations(keys, se_hac, grads, cov_hac)
@@ -315,7 +317,7 @@ def _friction_result(core: dict[str, Any], drops: list[DropWindow], recordings: 
                 "initial": dict(zip(SHARED[chosen_name], map(float, fit.x0[:n_shared])))},
         paper={"Cv": params.friction.Cv, "Cc": params.friction.Cc},
         drops=_per_drop(drops, fit, cov, n_shared),
-        sources=[{"file": str(r.path), "sha256": r.sha256} for r in recordings])
+        sources=[{"file": str(r.path), "sha256": r.sha256} for r in recordings], judgement=verdict)
 
 
 def _correlations(keys: tuple[str, ...], se: dict[str, float], grads: dict[str, np.ndarray],

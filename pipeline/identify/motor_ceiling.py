@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from pipeline.identify.motor_findings import MotorFinding
 from pipeline.identify.motor_prep import Step, arrival_slope, smooth
 from pipeline.identify.motor_solve import Fit
 
@@ -22,7 +23,8 @@ SAME_LEVEL = 0.02   # readings within 2% (and 5 noise sigmas) of each other stop
 
 
 def saturation(s: Step, fit: Fit, index: int) -> None:
-    """A plateau the speed arrives at with its slope undiminished: a saturating sensor. Leaves it out.
+    """A plateau the speed arrives at with its slope undiminished: a saturating sensor. Leaves it out
+    (a ``sensor_saturates`` finding in ``s.findings``).
 
     ``fit`` (a first-order fit of the steps) gives only the direction of the step and the
     speed before it: the shape of the arrival decides (:func:`arrival_slope`: does the rise
@@ -51,10 +53,8 @@ def saturation(s: Step, fit: Fit, index: int) -> None:
     plateau_idx = post[max(int(np.argmax(sm >= top - 2 * band)) - 2 * width, 0):]
     s.plateau = sign * top
     s.used[plateau_idx] = False
-    s.warnings.append(f"{s.name}: the speed stops at a plateau of {sign * top:.4g} rad/s without slowing first "
-                      f"(its slope 2 noise bands below it {slope:.2f} of its slope 8 bands below; a lag settling "
-                      f"would give about 1/4): the speed sensor saturates; its {plateau_idx.size} samples there are "
-                      "left out")
+    s.findings.append(MotorFinding("sensor_saturates", s.name, {
+        "plateau_rad_s": s.plateau, "arrival_slope": slope, "samples_left_out": int(plateau_idx.size)}))
 
 
 def ceiling(steps: list[Step]) -> dict[str, Any] | None:

@@ -27,7 +27,9 @@ that the speed reaches too abruptly (a saturating sensor), and warns, each
 warning naming its cause: a parameter at a bound, those three, structured
 residuals (a second-order model fits better), a gain ``K`` that depends on the
 voltage (a dead zone: ``w_ss = K (V - V0)``), steps that disagree, a negative
-derived ``b`` or ``Ra`` and the assumption that makes it so. Standard errors
+derived ``b`` or ``Ra`` and the assumption that makes it so. Each check returns a
+:class:`~pipeline.identify.motor_findings.MotorFinding` (its kind and numbers), kept on the
+result as ``findings`` and worded in :mod:`pipeline.identify.motor_words`. Standard errors
 are HAC (Newey-West, :mod:`statsmodels`) over each step's residuals, widened
 by the scatter between steps when they disagree. A result with no value to
 trust (no usable step, ``K`` or ``tau`` at a bound, no convergence) is a
@@ -37,6 +39,7 @@ result carries ``verdict`` ``good`` or ``misfit`` and its ``warnings``.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import Any, Sequence, cast
 
@@ -47,8 +50,10 @@ from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
 from pipeline.identify.fit_results import MotorFit
 from pipeline.identify.motor_ceiling import below_ceiling, ceiling, saturation
+from pipeline.identify.motor_findings import MotorFinding
 from pipeline.identify.motor_prep import CollapsedStep, Step, prepare_step
 from pipeline.identify.motor_solve import Fit, acf_lag, at_bound, bic, collapse_extra, fit_steps, undetermined
+from pipeline.identify.motor_words import describe, verdict_reason
 from pipeline.identify.fit_recordings import Recording
 from pipeline.model.motor import kv_from_no_load
 from pipeline.model.params import IdentifyMotor, Motor, Params
@@ -81,38 +86,34 @@ def _derived(K_u: Any, tau_u: Any, Jw: float, Kv: float, ra_measured: float | No
 
 
 def _sensor_limits(steps: list[Step], ceil: dict[str, Any] | None, near: list[int], K: float, se_K: float,
-                   names: str) -> dict[str, list[str]]:
-    """What the speed sensor's limits did, in words: the ceiling the steps share and what to do about it,
-    how far K is extrapolated beyond the speeds seen, and the plateaus kept just below the ceiling."""
-    warnings, notes = [], []
+                   names: str) -> list[MotorFinding]:
+    """What the speed sensor's limits did: the ceiling the steps share (and the voltage to step at to
+    stay below it), K extrapolated beyond the speeds seen, and the plateaus kept just below the ceiling."""
+    found = []
     if ceil:
         level = ceil["level_rad_s"]
-        at = ", ".join(f"{steps[i].v_after:g}" for i in ceil["steps"])
         v_safe = level / abs(K) if K else math.inf
         counts = [s.rec.meta.get("counts_per_rev") for s in steps if s.rec.meta.get("counts_per_rev")]
-        rate = f" ({level * counts[0] / (2 * math.pi):.0f} counts/s at {counts[0]:g} counts per revolution)" \
-            if counts else ""
-        warnings.append(f"{names}: the readings stop at {level:.4g} rad/s{rate} in the steps at {at} V, whatever "
-                        f"the voltage: a speed-sensor ceiling, not the motor (it saturates or loses counts above "
-                        f"it); the samples at and above it are left out; step at {0.97 * v_safe:.3g} V or less "
-                        f"(K V below the ceiling), or use a sensor that counts faster (fewer counts per "
-                        f"revolution, a hardware counter)")
+        found.append(MotorFinding("sensor_ceiling", names, {
+            "level_rad_s": level,
+            "count_rate_per_s": level * counts[0] / (2 * math.pi) if counts else None,
+            "counts_per_rev": counts[0] if counts else None,
+            "voltages_V": [steps[i].v_after for i in ceil["steps"]], "v_max_V": 0.97 * v_safe}))
     for s in steps:
         last = s.plateau if s.plateau is not None else s.peak
         if last is None:
             continue
         beyond = (abs(K * s.v_after) - abs(last)) / max(abs(last - s.w0), 1e-12)
         if beyond > 0.2 and all(x.plateau is not None or x.peak is not None for x in steps):
-            warnings.append(f"{s.name}: K V = {K * s.v_after:.4g} rad/s lies {beyond:.0%} beyond the last speed "
-                            f"seen ({last:.4g} rad/s) and no step settles below the sensor's limit, so K rests on "
-                            f"the shape of the rise alone (step below the limit to measure it)")
+            found.append(MotorFinding("k_extrapolated", s.name, {
+                "kv_rad_s": K * s.v_after, "beyond": beyond, "last_rad_s": last}))
     for i in near:    # near the ceiling: there is one
         ceiling_level = cast(dict[str, Any], ceil)["level_rad_s"]
         s = steps[i]
-        notes.append(f"{s.name}: its plateau of {s.near_ceiling:.4g} rad/s lies just below the sensor's ceiling "
-                     f"({ceiling_level:.4g} rad/s) but is settled onto as a lag settles: a steady speed, not "
-                     f"a saturation, and kept (K V = {K * s.v_after:.4g} +- {abs(s.v_after) * se_K:.2g} rad/s)")
-    return {"warnings": warnings, "notes": notes}
+        found.append(MotorFinding("plateau_below_ceiling", s.name, {
+            "plateau_rad_s": s.near_ceiling, "ceiling_rad_s": ceiling_level, "kv_rad_s": K * s.v_after,
+            "kv_stderr_rad_s": abs(s.v_after) * se_K}))
+    return found
 
 
 def _ufloats(fit: Fit) -> Sequence[Any]:   # (K, tau) as uncertainties' (untyped) correlated values
@@ -187,25 +188,24 @@ def _fit_motor(recordings: list[Recording], params: Params, wheel: int, *, ra_me
         raise UserError(f"--ra-measured {ra_measured!r}: must be a positive resistance [ohm]")
     if settings.model not in ("auto",) + mm.MODELS:
         raise UserError(f"identify.motor.model = {settings.model!r}: must be auto, {', '.join(mm.MODELS)}")
-    steps, ceil, warnings = _usable_steps(recordings, settings)
+    steps, ceil, found = _usable_steps(recordings, settings)
     names = ", ".join(s.name for s in steps)
     near = below_ceiling(steps, ceil) if ceil else []
     for s in steps:
-        warnings.extend(s.warnings)
-    fit, fits, bics, chosen, start, n_eff = _chosen_model(steps, settings, names, warnings)
+        found.extend(s.findings)
+    fit, fits, bics, chosen, start, n_eff = _chosen_model(steps, settings, names, found)
     fit, per_step, spread, vcheck, dead_zone = _steps_and_scatter(steps, fit, chosen, settings, start, names,
-                                                                  warnings)
+                                                                  found)
     return _motor_result(steps, fit, fits, bics, chosen, n_eff, spread, vcheck, dead_zone, per_step, ceil, near,
-                         params, wheel, ra_measured, names, warnings)
+                         params, wheel, ra_measured, names, found)
 
 
 def _usable_steps(recordings: list[Recording], settings: MotorSettings) -> tuple[list[Step], dict[str, Any] | None,
-                                                                                  list[str]]:
+                                                                                  list[MotorFinding]]:
     """The steps that can be fitted (saturation judged, a collapse at the sensor's ceiling kept below it),
-    the sensor's ceiling, and a warning for each step left out; no usable step is a :class:`UserError`."""
-    warnings: list[str] = []
+    the sensor's ceiling, and a finding for each step left out; no usable step is a :class:`UserError`."""
     steps: list[Step] = []
-    refused: list[str] = []
+    refused: list[tuple[str, str]] = []    # (the recording, why it is refused)
     collapsed: list[CollapsedStep] = []
     for r in recordings:
         try:
@@ -215,7 +215,7 @@ def _usable_steps(recordings: list[Recording], settings: MotorSettings) -> tuple
         except UserError as exc:
             if len(recordings) == 1:
                 raise
-            refused.append(str(exc))
+            refused.append((str(r.path), str(exc)))
     if steps:
         # Saturation: judged on the shape of each step's arrival, which then leaves the plateau out.
         pre = fit_steps(steps, "first", settings)
@@ -231,17 +231,15 @@ def _usable_steps(recordings: list[Recording], settings: MotorSettings) -> tuple
         elif len(recordings) == 1:
             raise c
         else:
-            refused.append(str(c))
+            refused.append((c.step.name, str(c)))
     if not steps:
-        raise UserError("fit motor: no step is usable: " + "; ".join(refused))
+        raise UserError("fit motor: no step is usable: " + "; ".join(why for _, why in refused))
     ceil = ceiling(steps)
-    for msg in refused:
-        warnings.append(f"{msg}: the step is left out")
-    return steps, ceil, warnings
+    return steps, ceil, [MotorFinding("step_left_out", name, {"refusal": why}) for name, why in refused]
 
 
 def _chosen_model(steps: list[Step], settings: MotorSettings, names: str,
-                  warnings: list[str]) -> tuple[Fit, dict[str, Fit], dict[str, float], str, dict[str, float], float]:
+                  found: list[MotorFinding]) -> tuple[Fit, dict[str, Fit], dict[str, float], str, dict[str, float], float]:
     """Every candidate model fitted, the one the BIC supports kept, and the checks that refuse a fit
     with nothing to trust (``K`` or ``tau`` pinned) or warn of one that stopped short or sits at a bound."""
     pre = fit_steps(steps, "first", settings)
@@ -258,17 +256,14 @@ def _chosen_model(steps: list[Step], settings: MotorSettings, names: str,
     chosen = "first" if "first" in fits else models[0]
     alt = min((m for m in fits if m != chosen), key=lambda m: bics[m], default=None)
     if alt is not None and bics[chosen] - bics[alt] > BIC_DECISIVE:
-        warnings.append(f"{names}: the residuals of the first-order fit are structured (not first order): "
-                        f"the {mm.DESCRIBE[alt]} fits better (BIC lower by {bics[chosen] - bics[alt]:.0f} on "
-                        f"{n_eff:.0f} effective samples); K and tau are that model's")
+        found.append(MotorFinding("structured_residual", names, {
+            "model": alt, "bic_gap": bics[chosen] - bics[alt], "n_effective": n_eff}))
         chosen = alt
     fit = fits[chosen]
     if not fit.success or not np.all(np.isfinite(fit.x)):
         raise UserError(f"{names}: the step fit did not converge ({fit.message})")
     if not fit.converged:
-        warnings.append(f"{names}: the step fit stopped short of its optimum even after restarts (a Gauss-Newton "
-                        f"step would still gain {fit.gap:.2g} residual variances): the step left is added to the "
-                        "stderrs (stderr_optimiser)")
+        found.append(MotorFinding("not_converged", names, {"gain_variances": fit.gap}))
     for key, why in (("K", "the speed does not follow the voltage"),
                      ("tau", "the response is a jump, faster than the samples can show (a corrupt log, "
                              "or the speed sensor's own filter)")):
@@ -279,16 +274,14 @@ def _chosen_model(steps: list[Step], settings: MotorSettings, names: str,
                             f"sample): {why}; "
                             f"no value of the fit can be trusted")
     if at_bound(fit, "dead_time") and fit.value("dead_time") > 0:
-        warnings.append(f"{names}: the dead time is pinned at its upper bound {fit.value('dead_time'):.4g} s: "
-                        f"the speed barely moves in the record")
+        found.append(MotorFinding("dead_time_at_upper", names, {"dead_time_s": fit.value("dead_time")}))
     elif at_bound(fit, "dead_time") and fit.value("dead_time") < 0:
-        warnings.append(f"{names}: the dead time is pinned at its lower bound (-1 sample): the speed moves "
-                        f"before the log shows the voltage (misaligned columns?)")
+        found.append(MotorFinding("dead_time_at_lower", names))
     return fit, fits, bics, chosen, start, n_eff
 
 
 def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: MotorSettings, start: dict[str, float],
-                       names: str, warnings: list[str]) -> tuple[Fit, list[dict[str, Any]], dict[str, Any] | None,
+                       names: str, found: list[MotorFinding]) -> tuple[Fit, list[dict[str, Any]], dict[str, Any] | None,
                                                                  dict[str, Any] | None, bool]:
     """Each step's own fit, the voltage check (a dead zone refits with ``V0``), and the steps' scatter:
     where they disagree beyond chance the joint fit's covariance is widened by the Birge ratio."""
@@ -310,7 +303,8 @@ def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: Motor
             "sensor": (f"pulse tachometer, {s.step_rad:.4g} rad per pulse (from the hold times)"
                        if s.step_rad else "speed read as sampled"),
             "t_cut_s": s.t_cut, "plateau_rad_s": s.plateau, "collapse_rad_s": s.peak,
-            "cut_by_sensor": s.plateau is not None or s.peak is not None, "warnings": s.warnings,
+            "cut_by_sensor": s.plateau is not None or s.peak is not None,
+            "warnings": describe(s.findings)["warnings"],
         })
     inflate = {"K": 1.0, "tau": 1.0}
     spread = None
@@ -322,9 +316,7 @@ def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: Motor
         dead_zone = abs(fit_v0.value("V0")) > Z_WARN * fit_v0.se("V0")
     if dead_zone:
         fit = fit_v0
-        warnings.append(f"{names}: K depends on the voltage: the steady speeds follow w_ss = K (V - V0) with "
-                        f"V0 = {fit.value('V0'):.3g} +- {fit.se('V0'):.2g} V (a dead zone, or Coulomb friction "
-                        f"in the motor), not K V; K and tau are from the fit with V0")
+        found.append(MotorFinding("dead_zone", names, {"V0_V": fit.value("V0"), "V0_stderr_V": fit.se("V0")}))
     # The steps' scatter, over the steps whose own fit measures K: a step cut short by the sensor (a
     # plateau left out, a collapse) gives K only by extrapolating its rise, and joins the joint fit alone.
     whole = [i for i, st in enumerate(steps) if st.plateau is None and st.peak is None]
@@ -342,9 +334,8 @@ def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: Motor
                            "steps": [steps[i].name for i in whole]}
             if p_value < 0.01 and not (key == "K" and dead_zone):
                 inflate[key] = birge
-                warnings.append(f"{names}: the steps disagree on {key} ({', '.join(f'{v:.4g}' for v in vals)}; "
-                                f"{birge:.1f} times their standard errors, p = {p_value:.2g}): its stderr is "
-                                f"widened by that ratio")
+                found.append(MotorFinding("steps_disagree", names, {
+                    "parameter": key, "values": [float(v) for v in vals], "birge_ratio": birge, "p_value": p_value}))
     cov = fit.cov.copy()
     for j, key in enumerate(("K", "tau")):
         cov[j, :] *= inflate[key]
@@ -357,32 +348,32 @@ def _motor_result(steps: list[Step], fit: Fit, fits: dict[str, Fit], bics: dict[
                   n_eff: float, spread: dict[str, Any] | None, vcheck: dict[str, Any] | None,
                   dead_zone: bool, per_step: list[dict[str, Any]],
                   ceil: dict[str, Any] | None, near: list[int], params: Params, wheel: int,
-                  ra_measured: float | None, names: str, warnings: list[str]) -> MotorFit:
-    """``K``, ``tau``, the dead time and the values derived from them on the stated basis, the warnings
-    the derived values raise (a negative drag or resistance), and the verdict: as one :class:`MotorFit`.
+                  ra_measured: float | None, names: str, found: list[MotorFinding]) -> MotorFit:
+    """``K``, ``tau``, the dead time and the values derived from them on the stated basis, what the
+    derived values show (a negative drag or resistance), and the verdict: as one :class:`MotorFit`.
 
     One body because the result's fields are the file's, in its order (written where the numbers are
-    made); the words are the warnings the checks above gathered, first among them the verdict's reason.
+    made); the words are the checks' findings put by :mod:`pipeline.identify.motor_words`, the first
+    warning the verdict's reason.
     """
     # The result: K, tau with HAC stderr (widened by the steps' scatter), the derived values.
     K, tau, dead = fit.value("K"), fit.value("tau"), fit.value("dead_time")
     se_K, se_tau, se_dead = fit.se("K"), fit.se("tau"), fit.se("dead_time")
     pl, mo = params.plant, params.motor
     Jw = pl.J1 if wheel == 1 else pl.J2
-    dv = _derived_checked(fit, chosen, steps, ceil, near, params, wheel, ra_measured, names, warnings)
+    dv = _derived_checked(fit, chosen, steps, ceil, near, params, wheel, ra_measured, names, found)
     no_load, measured, derived = dv["no_load"], dv["measured"], dv["derived"]
-    k_kv, k_kv_se, notes, warnings = dv["K_Kv"], dv["K_Kv_stderr"], dv["notes"], dv["warnings"]
+    k_kv, k_kv_se, findings = dv["K_Kv"], dv["K_Kv_stderr"], dv["findings"]
+    words = describe(findings)
     extra, extra_se = dv["extra"], dv["extra_se"]
     candidates = [{"model": m, "values": {k: f.value(k) for k in f.names if not k.startswith("w0_")},
                    "stderr": {k: (f.se(k) or None) for k in f.names if not k.startswith("w0_")},
                    "rmse_rad_s": math.sqrt(f.rss / f.n), "bic": bics[m]} for m, f in fits.items()]
-    verdict = "misfit" if warnings else "good"
     out = {
         "wheel": wheel,
-        "verdict": verdict,
-        "verdict_reason": warnings[0] if warnings else (f"first-order fit within its residuals; "
-                                                        f"RMS {math.sqrt(fit.rss / fit.n):.3g} rad/s"),
-        "warnings": warnings,
+        "verdict": "misfit" if any(not f.is_note for f in findings) else "good",
+        "verdict_reason": verdict_reason(findings, math.sqrt(fit.rss / fit.n)),
+        "warnings": words["warnings"],
         "model": chosen, "model_description": mm.DESCRIBE[chosen],
         "K": K, "K_stderr": se_K, "tau": tau, "tau_stderr": se_tau,
         "dead_time": dead, "dead_time_stderr": se_dead,
@@ -406,7 +397,7 @@ def _motor_result(steps: list[Step], fit: Fit, fits: dict[str, Fit], bics: dict[
         "stderr_optimiser": {k: float(fit.optimiser[i]) if fit.optimiser is not None else 0.0
                              for i, k in enumerate(fit.names[:3])},
         "hac_lag_samples": fit.lags,
-        "notes": notes,
+        "notes": words["notes"],
         "candidates": candidates,
         "between_steps": spread,
         "voltage_check": vcheck,
@@ -435,14 +426,14 @@ def _motor_result(steps: list[Step], fit: Fit, fits: dict[str, Fit], bics: dict[
     else:
         out["Ra_stderr"] = no_load["Ra_stderr"]
         out["Kt_assumption"] = out["Kv_assumption"] = no_load["assumption"]
-    return MotorFit.from_dict(out)
+    return dataclasses.replace(MotorFit.from_dict(out), findings=tuple(findings))
 
 
 def _derived_checked(fit: Fit, chosen: str, steps: list[Step], ceil: dict[str, Any] | None, near: list[int],
                      params: Params, wheel: int, ra_measured: float | None, names: str,
-                     warnings: list[str]) -> dict[str, Any]:
-    """``Kt``, ``Ra``, ``b`` on both bases, and what they and the sensor's limits warn of (the sensor's
-    warnings first, then the earlier ones, then a negative drag or resistance, an undetermined extra term)."""
+                     found: list[MotorFinding]) -> dict[str, Any]:
+    """``Kt``, ``Ra``, ``b`` on both bases, and the ``findings``: the sensor's limits first, then ``found``
+    (the earlier checks'), then a negative drag or resistance, an undetermined extra term."""
     K, se_K = fit.value("K"), fit.se("K")
     pl, mo = params.plant, params.motor
     Jw = pl.J1 if wheel == 1 else pl.J2
@@ -451,29 +442,22 @@ def _derived_checked(fit: Fit, chosen: str, steps: list[Step], ceil: dict[str, A
     d = _derived(K_u, tau_u, Jw, Kv, ra_measured, wheel, mo)
     no_load, measured = d["no_load"], d["measured"]
     k_kv, k_kv_se = d["K_Kv"].n, d["K_Kv"].s
-    notes = []
-    sensor = _sensor_limits(steps, ceil, near, K, se_K, names)
-    warnings = sensor["warnings"] + warnings
-    notes += sensor["notes"]
+    findings = _sensor_limits(steps, ceil, near, K, se_K, names) + found
     if k_kv > 1 + 2 * k_kv_se:
-        warnings.append(f"{names}: K Kv = {k_kv:.4f} > 1 makes the drag b = {no_load['b']:.3g} N m s/rad negative "
-                        f"under the assumption Kt = Kv from the rated no-load speed ({mo.no_load_rpm:g} rpm at "
-                        f"{mo.v_rated:g} V): the wheel outruns it; check motor.no_load_rpm or the speed's scale")
+        findings.append(MotorFinding("drag_negative_rated", names, {
+            "K_Kv": k_kv, "b": no_load["b"], "no_load_rpm": mo.no_load_rpm, "v_rated_V": mo.v_rated}))
     elif k_kv > 1:
-        notes.append(f"K Kv = {k_kv:.4f} exceeds 1 by less than 2 stderr: drag consistent with zero")
+        findings.append(MotorFinding("drag_near_zero", names, {"K_Kv": k_kv}))
     if measured and measured["b"] < -2 * measured["b_stderr"]:
-        warnings.append(f"{names}: b = {measured['b']:.3g} N m s/rad < 0 under the measured Ra = {ra_measured:g} "
-                        f"ohm (--ra-measured): with it Kt^2/Ra exceeds J/tau; the ohmmeter reading is too high "
-                        f"(the leads' or a driver's resistance included?) or J is off")
+        findings.append(MotorFinding("drag_negative_measured", names, {"b": measured["b"], "Ra_measured": ra_measured}))
     derived = measured or no_load
     if derived["Ra"] <= 0:
-        warnings.append(f"{names}: Ra = {derived['Ra']:.3g} ohm <= 0 under the assumption {derived['assumption']}")
+        findings.append(MotorFinding("ra_not_positive", names, {"Ra": derived["Ra"], "assumption": derived["assumption"]}))
     extra = mm.EXTRA[chosen]
     extra_se = fit.se(extra) if extra else None
     if extra and undetermined(fit, extra):
-        warnings.append(f"{names}: {extra} = {fit.value(extra):.3g} has no standard error (at its bound): "
-                        f"the {chosen} model's extra term is not determined by these steps; compare the "
-                        f"first-order candidate")
+        findings.append(MotorFinding("extra_undetermined", names, {
+            "term": extra, "value": fit.value(extra), "model": chosen}))
         extra_se = None
     return {"no_load": no_load, "measured": measured, "derived": derived, "K_Kv": k_kv, "K_Kv_stderr": k_kv_se,
-            "notes": notes, "warnings": warnings, "extra": extra, "extra_se": extra_se}
+            "findings": findings, "extra": extra, "extra_se": extra_se}

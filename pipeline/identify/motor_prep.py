@@ -19,6 +19,7 @@ import numpy as np
 
 from pipeline.errors import UserError
 from pipeline.identify.fit_recordings import Recording
+from pipeline.identify.motor_findings import MotorFinding
 from pipeline.model.params import IdentifyMotor as MotorSettings
 
 @dataclass
@@ -44,7 +45,7 @@ class Step:
     plateau: float | None = None         # saturating sensor's plateau [rad/s]
     peak: float | None = None            # the reading where it collapsed while still rising [rad/s]
     near_ceiling: float | None = None    # a genuine plateau this close below a sensor ceiling [rad/s]
-    warnings: list[str] = field(default_factory=list)
+    findings: list[MotorFinding] = field(default_factory=list)   # what its preparation found (a cut, a plateau)
 
     @property
     def name(self) -> str:
@@ -156,9 +157,9 @@ def _voltage_step(t: np.ndarray, v: np.ndarray, path: object) -> tuple[int, floa
 
 def _cut_fall(s: Step, post: np.ndarray, sm: np.ndarray, sign: float, k_below: int, rise: float,
               width: int) -> tuple[int, bool]:
-    """Where a fall against the step is cut (``s.t_cut``, a warning in ``s.warnings``): the last kept
+    """Where a fall against the step is cut (``s.t_cut``, a finding in ``s.findings``): the last kept
     index into ``post``, and whether the reading collapsed while still rising (a sensor's ceiling)."""
-    t, path = s.t_s, s.rec.path
+    t = s.t_s
     k_peak = int(np.argmax(sm[:k_below + 1]))
     s.t_cut = float(t[post[k_peak]])
     low = float(sign * np.min(sm[k_below:]))
@@ -171,15 +172,11 @@ def _cut_fall(s: Step, post: np.ndarray, sm: np.ndarray, sign: float, k_below: i
         cut = int(np.argmax(sm[:k_peak + 1] >= sm[k_peak] - 2 * band))
         k_peak = max(cut - 2 * width, 1)
         s.t_cut = float(t[post[k_peak]])
-        s.warnings.append(f"{path}: the reading rises to {s.peak:.4g} rad/s and collapses to {low:.4g} rad/s "
-                          f"while still rising (its slope near the top {rising:.2f} of what it was, a lag's "
-                          "would be about 1/4), during "
-                          "the step: a speed sensor that loses counts above its ceiling, or a corrupt log; "
-                          f"the samples from t = {s.t_cut:.4g} s on are left out")
+        s.findings.append(MotorFinding("reading_collapses", s.name, {
+            "peak_rad_s": s.peak, "to_rad_s": low, "arrival_slope": rising, "t_cut_s": s.t_cut}))
     else:
-        s.warnings.append(f"{path}: the speed falls from {sign * sm[k_peak]:.4g} to {low:.4g} rad/s after "
-                          f"t = {s.t_cut:.4g} s, during the step (a slip, a brown-out or a corrupt log): "
-                          f"the samples after it are left out")
+        s.findings.append(MotorFinding("speed_falls", s.name, {
+            "from_rad_s": float(sign * sm[k_peak]), "to_rad_s": low, "t_cut_s": s.t_cut}))
     return k_peak, collapse
 
 

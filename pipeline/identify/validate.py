@@ -26,6 +26,7 @@ from pipeline.identify.drop_stats import swing_structure
 from pipeline.identify.motor_models import EXTRA
 from pipeline.identify.motor_prep import prepare_step
 from pipeline.identify.motor_solve import StepProblem, acf_lag
+from pipeline.identify.motor_words import describe
 from pipeline.identify.fit_recordings import Recording
 from pipeline.model.params import IdentifyFriction, IdentifyMotor
 
@@ -124,6 +125,6 @@ def validate_motor(fit: dict[str, Any], recordings: list[Recording],
                                f"noise {s.noise:.3g} rad/s), residual correlation time {tau_int:.3g} samples"
                                + ("" if carries else ": the fitted motor does not describe this step (another "
                                   "voltage range, a sensor limit, or a fault of this log)")),
-            "warnings": s.warnings,
+            "warnings": describe(s.findings)["warnings"],
         })
     return out
