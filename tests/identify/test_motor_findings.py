@@ -10,6 +10,7 @@ from pathlib import Path
 
 import pytest
 
+from pipeline.api import Fit
 from pipeline.identify import motor_ceiling, motor_fit, motor_prep
 from pipeline.identify.fit_results import MotorFit, read_motor, write
 from pipeline.identify.motor_findings import FIELDS, NOTE_KINDS, MotorFinding
@@ -72,3 +73,5 @@ def test_a_fits_words_are_its_findings_and_the_file_keeps_the_words(tmp_path):
     assert "findings" not in json.loads(path.read_text())
     back = read_motor(path)
     assert back.findings == () and back.warnings == json.loads(json.dumps(out.warnings))
+    # the API's fit (its values at the written precision) keeps the findings the file cannot hold
+    assert Fit("motor", out, []).result.findings == out.findings
