@@ -1,9 +1,9 @@
-"""The friction fit's verdict in words: each fault of the log, and the verdict's one-line reason.
+"""The friction fit in words: each fault of the log, the verdict's one-line reason, the notes and the method.
 
 :mod:`pipeline.identify.drop_faults` finds the faults and :mod:`pipeline.identify.drop_verdict`
-decides the verdict, both as values; this is the one place they become the sentences
-``friction.json`` holds (``verdict_reason``, each fault's ``reason``): what was found, its
-evidence, and the remedy.
+decides the verdict, both as values; this is the one place the fit's numbers become the sentences
+``friction.json`` holds (``verdict_reason``, each fault's ``reason``, the ``notes``, and how the
+stderrs, the model and the solver were made): what was found, its evidence, and the remedy.
 """
 
 from __future__ import annotations
@@ -12,6 +12,7 @@ import math
 from dataclasses import asdict
 from typing import Any, cast
 
+from pipeline.identify import drop_stats as ds
 from pipeline.identify.drop_faults import Finding
 from pipeline.identify.drop_verdict import DragEvidence, FrictionVerdict
 
@@ -97,3 +98,53 @@ def verdict_words(v: FrictionVerdict) -> dict[str, Any]:
     if v.cause == "friction_model":
         faults.insert(0, {"kind": "friction_model", "biases_fit": True, "reason": said})
     return {"verdict": v.verdict, "reason": said, "faults": faults}
+
+
+def fit_words(judged: dict[str, Any], vals: dict[str, float], se: dict[str, float], corr: dict[str, float],
+              hyp: dict[str, Any], model: str, bounded: list[str], hac_lag_s: float,
+              between: bool) -> dict[str, Any]:
+    """The fit's prose from its numbers: the notes (the misfit's reason first), how the stderrs were
+    made, the model and the solver as used."""
+    notes = _notes(vals, se, corr, hyp, model, bounded, judged["faults"])
+    if judged["verdict"] == "misfit":
+        notes.insert(0, f"misfit: {judged['reason']}")
+    return {
+        "notes": notes,
+        "stderr_method": ("the larger of two sandwich covariances: Newey-West (Bartlett) estimate of the residual "
+                          f"correlation (statsmodels S_hac_simple, by FFT; window >= {hac_lag_s:g} s and "
+                          f">= {ds.HAC_CORR_LENGTHS} residual correlation lengths) and clustered by half swing, CR2 "
+                          "leverage correction; the optimiser's own uncertainty added in quadrature where above "
+                          f"{ds.OPTIMISER_NEGLIGIBLE:g} stderr (stderr_optimiser)"
+                          + ("; floored by the spread between recordings / sqrt(N)" if between else "")),
+        "model": ("free response I thdd = G sin(theta) - sgn(thd)(Cv |thd| + Cq thd^2 + Cc), Karnopp stick "
+                  "zone, RK4 at dt (pipeline.model.plant.step)" + ("; Cq = 0" if model == "vc" else "")),
+        "solver": ("scipy.optimize.least_squares (trf, x_scale='jac', bounds) with a complex-step "
+                   "Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton step would "
+                   "lower the cost by under 1e-6 residual variances"),
+    }
+
+
+def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
+           model: str, bounded: list[str], faults: list[dict[str, Any]]) -> list[str]:
+    """What a user should know before trusting the numbers (empty when nothing stands out)."""
+    notes = [f["reason"] for f in faults if not f["biases_fit"]]
+    data_fault = any(f["biases_fit"] and f["kind"] != "friction_model" for f in faults)
+    for name in ("Cv", "Cc") + (("Cq",) if model == "vcq" else ()):
+        value = vals[name]
+        if name in bounded:
+            notes.append(f"{name} is at its bound 0: the recordings show no {name} (or cannot tell it apart); "
+                         f"{name} < {2 * se[name]:.3g} (one-sided, 2 stderr: {name}_upper)")
+        elif se[name] > 0.25 * value:
+            size = f"{100 * se[name] / value:.0f}% of it" if se[name] < value else "larger than the value"
+            remedy = ("mend the fault named in the verdict first (more of the same swings cannot help)"
+                      if data_fault else "record more swings, from larger angles, or until the rod rests")
+            notes.append(f"{name} is poorly determined (stderr {size}): {remedy}")
+    if abs(corr.get("Cv_Cc", 0.0)) > 0.98:
+        notes.append(f"Cv and Cc are nearly inseparable in these recordings (correlation {corr['Cv_Cc']:+.3f}); "
+                     "their stderrs say how much each could trade for the other")
+    if hyp["verdict"] == "undetermined":
+        notes.append("the recordings cannot tell free from locked wheels (both inertias within 2 stderr)")
+    if hyp["verdict"] == "neither" and not any(f["kind"] == "time_rate" for f in faults):
+        notes.append("the inertia matches neither wheel hypothesis within their difference: "
+                     "check the masses in params.plant (G = (m1 - m2) g l / 2 is taken as exact)")
+    return notes

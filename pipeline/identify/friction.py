@@ -42,7 +42,7 @@ from pipeline.identify.drop_fit import MODELS, N_PER_DROP, SHARED, Candidate, fi
 from pipeline.identify.drop_prep import DropWindow, prepare_drop
 from pipeline.identify.drop_faults import find_faults
 from pipeline.identify.drop_verdict import judge
-from pipeline.identify.drop_words import verdict_words
+from pipeline.identify.drop_words import fit_words, verdict_words
 from pipeline.identify.fit_recordings import Recording
 from pipeline.identify.fit_results import FrictionFit
 from pipeline.model.params import IdentifyFriction, Params
@@ -257,7 +257,7 @@ def _fit_friction(recordings: list[Recording], params: Params,
 def _friction_result(core: dict[str, Any], drops: list[DropWindow], recordings: list[Recording], params: Params,
                      settings: FrictionSettings, plant: dict[str, Any], names: str) -> FrictionFit:
     """The chosen candidate's numbers (values, stderrs widened by the recordings' spread, correlations,
-    bounds, per recording), then its words (:func:`_friction_words`), as one :class:`FrictionFit`."""
+    bounds, per recording), then its words (:func:`pipeline.identify.drop_words.fit_words`), as one :class:`FrictionFit`."""
     assessed, comparison = core["assessed"], core["comparison"]
     chosen_name = core["chosen"]
     ch = assessed[chosen_name]
@@ -286,7 +286,7 @@ def _friction_result(core: dict[str, Any], drops: list[DropWindow], recordings: 
                             "the recordings do not constrain it (a Jacobian blind to it); no value can be trusted")
     opt = ch["opt"]
     n_shared = len(SHARED[chosen_name])
-    words = _friction_words(judged, vals, se, corr, hyp, chosen_name, bounded, settings, between is not None)
+    words = fit_words(judged, vals, se, corr, hyp, chosen_name, bounded, settings.hac_lag_s, between is not None)
     return FrictionFit(
         model=chosen_name, verdict=judged["verdict"], verdict_reason=judged["reason"], faults=judged["faults"],
         choice=core["why"], candidates=_candidate_rows(assessed, comparison), comparison=comparison,
@@ -376,30 +376,6 @@ def _candidate_rows(assessed: dict[str, dict[str, Any]], comparison: dict[str, A
     return rows
 
 
-def _friction_words(judged: dict[str, Any], vals: dict[str, float], se: dict[str, float], corr: dict[str, float],
-                    hyp: dict[str, Any], model: str, bounded: list[str], settings: FrictionSettings,
-                    between: bool) -> dict[str, Any]:
-    """The fit's prose from its numbers: the notes (the misfit's reason first), how the stderrs were
-    made, the model and the solver as used."""
-    notes = _notes(vals, se, corr, hyp, model, bounded, judged["faults"])
-    if judged["verdict"] == "misfit":
-        notes.insert(0, f"misfit: {judged['reason']}")
-    return {
-        "notes": notes,
-        "stderr_method": ("the larger of two sandwich covariances: Newey-West (Bartlett) estimate of the residual "
-                          f"correlation (statsmodels S_hac_simple, by FFT; window >= {settings.hac_lag_s:g} s and "
-                          f">= {ds.HAC_CORR_LENGTHS} residual correlation lengths) and clustered by half swing, CR2 "
-                          "leverage correction; the optimiser's own uncertainty added in quadrature where above "
-                          f"{ds.OPTIMISER_NEGLIGIBLE:g} stderr (stderr_optimiser)"
-                          + ("; floored by the spread between recordings / sqrt(N)" if between else "")),
-        "model": ("free response I thdd = G sin(theta) - sgn(thd)(Cv |thd| + Cq thd^2 + Cc), Karnopp stick "
-                  "zone, RK4 at dt (pipeline.model.plant.step)" + ("; Cq = 0" if model == "vc" else "")),
-        "solver": ("scipy.optimize.least_squares (trf, x_scale='jac', bounds) with a complex-step "
-                   "Jacobian, then Gauss-Newton polishing; converged when a Gauss-Newton step would "
-                   "lower the cost by under 1e-6 residual variances"),
-    }
-
-
 def _at_natural_bound(keys: tuple[str, ...], active: np.ndarray, vals: dict[str, float],
                       se: dict[str, float], names: str, model: str) -> tuple[list[str], dict[str, float]]:
     """Friction terms on their bound 0, and a one-sided upper limit for each.
@@ -425,32 +401,6 @@ def _at_natural_bound(keys: tuple[str, ...], active: np.ndarray, vals: dict[str,
         bounded.append(name)
         upper[name] = float(vals[name] + 2.0 * se[name])
     return bounded, upper
-
-
-def _notes(vals: dict[str, float], se: dict[str, float], corr: dict[str, float], hyp: dict[str, Any],
-           model: str, bounded: list[str], faults: list[dict[str, Any]]) -> list[str]:
-    """What a user should know before trusting the numbers (empty when nothing stands out)."""
-    notes = [f["reason"] for f in faults if not f["biases_fit"]]
-    data_fault = any(f["biases_fit"] and f["kind"] != "friction_model" for f in faults)
-    for name in ("Cv", "Cc") + (("Cq",) if model == "vcq" else ()):
-        value = vals[name]
-        if name in bounded:
-            notes.append(f"{name} is at its bound 0: the recordings show no {name} (or cannot tell it apart); "
-                         f"{name} < {2 * se[name]:.3g} (one-sided, 2 stderr: {name}_upper)")
-        elif se[name] > 0.25 * value:
-            size = f"{100 * se[name] / value:.0f}% of it" if se[name] < value else "larger than the value"
-            remedy = ("mend the fault named in the verdict first (more of the same swings cannot help)"
-                      if data_fault else "record more swings, from larger angles, or until the rod rests")
-            notes.append(f"{name} is poorly determined (stderr {size}): {remedy}")
-    if abs(corr.get("Cv_Cc", 0.0)) > 0.98:
-        notes.append(f"Cv and Cc are nearly inseparable in these recordings (correlation {corr['Cv_Cc']:+.3f}); "
-                     "their stderrs say how much each could trade for the other")
-    if hyp["verdict"] == "undetermined":
-        notes.append("the recordings cannot tell free from locked wheels (both inertias within 2 stderr)")
-    if hyp["verdict"] == "neither" and not any(f["kind"] == "time_rate" for f in faults):
-        notes.append("the inertia matches neither wheel hypothesis within their difference: "
-                     "check the masses in params.plant (G = (m1 - m2) g l / 2 is taken as exact)")
-    return notes
 
 
 def _adc_noise(rmse_rad: float, drops: list[DropWindow]) -> dict[str, Any]:
