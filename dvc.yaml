@@ -3,16 +3,23 @@
 # params it reads, so changing one parameter reruns only what depends on it.
 #
 # rig.port: sim (the default) captures from the seeded virtual rig: repeatable. With a real
-# serial port in rig.port, capture once and then `dvc freeze capture_drop capture_step` (and
-# the trial stages) so that later `dvc repro` runs reuse the recordings (README, "A real rig").
+# serial port in rig.port, capture once and then `dvc freeze capture` (and the trial stages,
+# `trials` and `trials_tuned`) so that later `dvc repro` runs reuse the recordings (README, "A
+# real rig").
 stages:
   # ---- capture (pipeline/rig) ------------------------------------------------------------
-  capture_drop:
-    cmd: rwp capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv
+  # the drop test and the motor step: on the virtual rig side by side, on a real one in turn (one port,
+  # one operator); a change of rig.drop recaptures the step too (one stage: one start-up)
+  capture:
+    cmd: >-
+      rwp batch
+      "capture drop --from-params --no-progress --out data/raw/pipeline/drop.csv"
+      "capture step --from-params --no-progress --out data/raw/pipeline/step.csv"
     deps:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
@@ -66,70 +73,10 @@ stages:
       - sensor
       - control.rate_hz
       - sim.dt
+      - rig.step
     outs:
       - data/raw/pipeline/drop.csv
       - data/raw/pipeline/drop.meta.json
-
-  capture_step:
-    cmd: rwp capture step --from-params --no-progress --out data/raw/pipeline/step.csv
-    deps:
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
-      - pipeline/rig/ingest.py
-      - pipeline/rig/link.py
-      - pipeline/rig/locks.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/rawfile.py
-      - pipeline/rig/readout.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig_command.py
-      - pipeline/stages/rig_port.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/vrig/transport.py
-      - pipeline/yamlio.py
-    params:
-      - rig.port
-      - rig.engine
-      - rig.speed
-      - rig.seed
-      - rig.step
-      - virtual_rig
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control.rate_hz
-      - sim.dt
-    outs:
       - data/raw/pipeline/step.csv
       - data/raw/pipeline/step.meta.json
 
@@ -451,11 +398,18 @@ stages:
 
   # ---- simulation (pipeline/sim) on the identified model, `rwp batch`: each stage's runs side by
   # side, one child process each ------------------------------------------------------------
-  # the paper's gains as published, simulated: ideal sensing (sim/ideal: the numerical curves of
-  # Figs. 5-8), the rig's sensing with raw finite differences (sim/published), and scored as the
-  # trials are (sim_as_trial/published: hold + scatter, the ADC noise the drop fit found, the
-  # trials' own metric code)
-  sims_published:
+  # The paper's gains and the LQR (ours), simulated; one stage, one start-up (a change that reaches one
+  # run reruns them all: each set below read the whole of control, sim and estimate anyway).
+  # published: the gains as published, ideal sensing (sim/ideal: the numerical curves of Figs. 5-8),
+  # the rig's sensing with raw finite differences (sim/published), and scored as the trials are
+  # (sim_as_trial/published: hold + scatter, the ADC noise the drop fit found, the trials' own metric code).
+  # paper: the paper's gains with the tuned estimator (the paper-mode tune), with the rig's sensing
+  # (sim/paper) and scored as the trials (sim_as_trial/paper).
+  # lqr: the identified plant exported (a python-control module, A B C D as JSON and .mat, the LQR
+  # design; docs/model.md section 12) and the LQR law designed on it, simulated with ideal sensing
+  # (lqr/sim/ideal), the rig's (lqr/sim/rig: ADC, the identified model-aided estimator) and scored as
+  # the trials (lqr/sim_as_trial)
+  sims:
     cmd: >-
       rwp batch
       "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
@@ -465,9 +419,31 @@ stages:
       data/processed/friction.json --motor data/processed/motor.json --out-dir data/processed/sim/published"
       "simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
       --friction data/processed/friction.json --motor data/processed/motor.json"
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim_as_trial/paper"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim/paper"
+      "simulate --controller lqr --as-trial 32 --friction data/processed/friction.json --motor
+      data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --out-dir data/processed/lqr/sim_as_trial"
+      "export --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/model"
+      "simulate --controller lqr --sensing adc --friction data/processed/friction.json --motor
+      data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
+      --out-dir data/processed/lqr/sim/rig"
+      "simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
+      --out-dir data/processed/lqr/sim/ideal"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pid_paper.yaml
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -494,6 +470,7 @@ stages:
       - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
+      - pipeline/stages/export.py
       - pipeline/stages/fit_provenance.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
@@ -517,73 +494,15 @@ stages:
           cache: false
       - data/processed/sim/published
       - data/processed/sim/ideal
-
-  # the paper's gains with the tuned estimator (the paper-mode tune), simulated with the rig's
-  # sensing (sim/paper) and scored as the trials (sim_as_trial/paper)
-  sims_paper:
-    cmd: >-
-      rwp batch
-      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim_as_trial/paper"
-      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim/paper"
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/pd_paper.yaml
-      - data/processed/tune/smc_paper.yaml
-      - data/processed/tune/pid_paper.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/batch.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-      - rig.trial
-      - virtual_rig.operator
-    outs:
       - data/processed/sim_as_trial/paper:
           cache: false
       - data/processed/sim/paper
+      - data/processed/lqr/sim_as_trial:
+          cache: false
+      - data/processed/model:
+          cache: false
+      - data/processed/lqr/sim/rig
+      - data/processed/lqr/sim/ideal
 
   # the tuned gains and estimator, simulated with the rest mode on (as tuned) and off (--set
   # control.rest.enabled=false), with the rig's sensing (sim/tuned, sim/norest) and scored as the
@@ -686,9 +605,12 @@ stages:
       - data/processed/sim_previous_fit
 
   # ---- trials through the rig protocol (virtual rig by default) ---------------------------
-  # `rwp batch` runs a stage's trials side by side on the virtual rig and one after another on a real
-  # one (one port, one operator). The paper's gains and its raw finite differences:
-  trials_published:
+  # The paper's gains as published (raw finite differences) and with the tuned estimator (the
+  # paper-mode tune: what the estimator alone buys on the rig), and the LQR (law code 3, the
+  # identified estimator), through the rig protocol: one stage, one start-up (a change that reaches
+  # one law's trials reruns all seven sets). `rwp batch` runs a stage's trials side by side on the
+  # virtual rig and one after another on a real one (one port, one operator)
+  trials:
     cmd: >-
       rwp batch
       "trial --controller smc --label published --repeats 3 --no-progress --friction
@@ -703,9 +625,29 @@ stages:
       data/processed/friction.json --motor data/processed/motor.json --raw-dir
       data/raw/pipeline/trial/published_pid --processed-dir data/processed/trial/published_pid --out
       data/processed/trial/published_pid.json"
+      "trial --controller smc --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_paper.yaml --raw-dir data/raw/pipeline/trial/paper_smc --processed-dir
+      data/processed/trial/paper_smc --out data/processed/trial/paper_smc.json"
+      "trial --controller pd --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pd --processed-dir
+      data/processed/trial/paper_pd --out data/processed/trial/paper_pd.json"
+      "trial --controller pid --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pid --processed-dir
+      data/processed/trial/paper_pid --out data/processed/trial/paper_pid.json"
+      "trial --controller lqr --label lqr --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --set
+      control.estimator=kalman_model --raw-dir data/raw/pipeline/trial/lqr --processed-dir
+      data/processed/lqr/trial --out data/processed/lqr/trial_lqr.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
+      - data/processed/estimator.json
+      - data/processed/tune/smc_paper.yaml
+      - data/processed/tune/pd_paper.yaml
+      - data/processed/tune/pid_paper.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -778,6 +720,8 @@ stages:
       - sim.recovery_s
       - control.pd
       - control.pid
+      - control.lqr
+      - estimate
     outs:
       - data/raw/pipeline/trial/published_smc
       - data/processed/trial/published_smc
@@ -790,6 +734,22 @@ stages:
       - data/raw/pipeline/trial/published_pid
       - data/processed/trial/published_pid
       - data/processed/trial/published_pid.json:
+          cache: false
+      - data/raw/pipeline/trial/paper_smc
+      - data/processed/trial/paper_smc
+      - data/processed/trial/paper_smc.json:
+          cache: false
+      - data/raw/pipeline/trial/paper_pd
+      - data/processed/trial/paper_pd
+      - data/processed/trial/paper_pd.json:
+          cache: false
+      - data/raw/pipeline/trial/paper_pid
+      - data/processed/trial/paper_pid
+      - data/processed/trial/paper_pid.json:
+          cache: false
+      - data/raw/pipeline/trial/lqr
+      - data/processed/lqr/trial
+      - data/processed/lqr/trial_lqr.json:
           cache: false
 
   # the tuned gains and estimator, as a re-flashed rig would run them, with the rest mode on and off
@@ -928,281 +888,6 @@ stages:
       - data/raw/pipeline/trial/norest_pid
       - data/processed/trial/norest_pid
       - data/processed/trial/norest_pid.json:
-          cache: false
-
-  # the paper's gains with the tuned estimator (the paper-mode tune): what the estimator alone buys
-  # on the rig
-  trials_paper:
-    cmd: >-
-      rwp batch
-      "trial --controller smc --label paper --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/smc_paper.yaml --raw-dir data/raw/pipeline/trial/paper_smc --processed-dir
-      data/processed/trial/paper_smc --out data/processed/trial/paper_smc.json"
-      "trial --controller pd --label paper --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pd_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pd --processed-dir
-      data/processed/trial/paper_pd --out data/processed/trial/paper_pd.json"
-      "trial --controller pid --label paper --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pid_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pid --processed-dir
-      data/processed/trial/paper_pid --out data/processed/trial/paper_pid.json"
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/smc_paper.yaml
-      - data/processed/tune/pd_paper.yaml
-      - data/processed/tune/pid_paper.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/batch.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/capture.py
-      - pipeline/rig/ingest.py
-      - pipeline/rig/link.py
-      - pipeline/rig/liveplot.py
-      - pipeline/rig/locks.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/rawfile.py
-      - pipeline/rig/readout.py
-      - pipeline/rig/trial_metrics.py
-      - pipeline/rig/trial_summary.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/metrics.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/rig_port.py
-      - pipeline/stages/trial.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/tuned_file.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/vrig/transport.py
-      - pipeline/yamlio.py
-    params:
-      - rig.port
-      - rig.engine
-      - rig.speed
-      - rig.seed
-      - rig.trial
-      - virtual_rig
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control.rate_hz
-      - control.thdd
-      - control.fd_cutoff_hz
-      - control.allocation
-      - control.weight
-      - control.voltage_law
-      - control.smc
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-      - sim.dt
-      - sim.settle_band_deg
-      - sim.recovery_s
-      - control.pd
-      - control.pid
-    outs:
-      - data/raw/pipeline/trial/paper_smc
-      - data/processed/trial/paper_smc
-      - data/processed/trial/paper_smc.json:
-          cache: false
-      - data/raw/pipeline/trial/paper_pd
-      - data/processed/trial/paper_pd
-      - data/processed/trial/paper_pd.json:
-          cache: false
-      - data/raw/pipeline/trial/paper_pid
-      - data/processed/trial/paper_pid
-      - data/processed/trial/paper_pid.json:
-          cache: false
-
-  # ours, not the paper's: the identified plant exported (a python-control module, A B C D as JSON
-  # and .mat, the LQR design; docs/model.md section 12) and the LQR law designed on it, simulated
-  # with ideal sensing (lqr/sim/ideal), the rig's (lqr/sim/rig: ADC, the identified model-aided
-  # estimator) and scored as the trials (lqr/sim_as_trial)
-  sims_lqr:
-    cmd: >-
-      rwp batch
-      "simulate --controller lqr --as-trial 32 --friction data/processed/friction.json --motor
-      data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
-      --out-dir data/processed/lqr/sim_as_trial"
-      "export --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
-      data/processed/model"
-      "simulate --controller lqr --sensing adc --friction data/processed/friction.json --motor
-      data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
-      --out-dir data/processed/lqr/sim/rig"
-      "simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
-      --out-dir data/processed/lqr/sim/ideal"
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/drop/drop.meta.json
-      - data/processed/step/step.meta.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/batch.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/export.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-      - rig.trial
-      - virtual_rig.operator
-    outs:
-      - data/processed/lqr/sim_as_trial:
-          cache: false
-      - data/processed/model:
-          cache: false
-      - data/processed/lqr/sim/rig
-      - data/processed/lqr/sim/ideal
-
-  trial_lqr:   # through the rig protocol (law code 3), the identified estimator, beside trial/{published,tuned}_*
-    cmd: >-
-      rwp trial --controller lqr --label lqr --repeats 3 --no-progress
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --overrides data/processed/estimator.json --set control.estimator=kalman_model
-      --raw-dir data/raw/pipeline/trial/lqr --processed-dir data/processed/lqr/trial
-      --out data/processed/lqr/trial_lqr.json
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/capture.py
-      - pipeline/rig/ingest.py
-      - pipeline/rig/link.py
-      - pipeline/rig/liveplot.py
-      - pipeline/rig/locks.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/rawfile.py
-      - pipeline/rig/readout.py
-      - pipeline/rig/trial_metrics.py
-      - pipeline/rig/trial_summary.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/metrics.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/rig_port.py
-      - pipeline/stages/trial.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/tuned_file.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/vrig/transport.py
-      - pipeline/yamlio.py
-    params:
-      - rig.port
-      - rig.engine
-      - rig.speed
-      - rig.seed
-      - rig.trial
-      - virtual_rig
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control.rate_hz
-      - control.thdd
-      - control.estimator
-      - control.fd_cutoff_hz
-      - control.allocation
-      - control.weight
-      - control.voltage_law
-      - control.lqr
-      - control.rest
-      - estimate
-      - sim.dt
-      - sim.settle_band_deg
-      - sim.recovery_s
-    outs:
-      - data/raw/pipeline/trial/lqr
-      - data/processed/lqr/trial
-      - data/processed/lqr/trial_lqr.json:
           cache: false
 
   # ---- the compiled firmware on a simulated ATmega328P (simavr; firmware/install-deps.sh) --

@@ -113,7 +113,7 @@ def would_run(work: Path, env: dict[str, str]) -> list[str]:
     dot = _checked(_dvc(["dag", "--dot"], work, env), "dvc dag")
     edges = re.findall(r'^"([^"]+)" -> "([^"]+)";', dot, flags=re.M)
     frozen = set(frozen_stages(work))
-    reached, todo = set(), ["capture_drop", "capture_step"]
+    reached, todo = set(), ["capture"]
     while todo:
         stage = todo.pop()
         if stage in reached or stage in frozen:

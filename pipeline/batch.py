@@ -66,6 +66,28 @@ def _batch_argvs(commands: list[str]) -> tuple[list[list[str]], bool]:
     return argvs, real_port
 
 
+def _forks() -> bool:
+    import multiprocessing
+
+    return "fork" in multiprocessing.get_all_start_methods()
+
+
+def _warm(argvs: list[list[str]]) -> None:
+    """What the commands import when they run, imported here once for the forked children to share:
+    each command module's ``warm()`` where it has one, and numba's compiler context (which loading
+    the first compiled function from the cache would otherwise build in every child)."""
+    import importlib
+
+    for name in dict.fromkeys(cli.modules_for(argv)[0] for argv in argvs):
+        warm = getattr(importlib.import_module(name), "warm", None)
+        if warm is not None:
+            warm()
+    if "numba" in sys.modules:
+        from numba.core.registry import cpu_target
+
+        cpu_target.target_context.refresh()
+
+
 def _run_one(argv: list[str]) -> None:
     sys.exit(cli.main(argv))
 
@@ -78,7 +100,7 @@ def _run_all(argvs: list[list[str]], jobs: int) -> list[int]:
 
     # forked, a child shares the libraries this process imported in parsing the command lines; a
     # fresh one (where the OS cannot fork) imports its own
-    method = "fork" if "fork" in multiprocessing.get_all_start_methods() else "spawn"
+    method = "fork" if _forks() else "spawn"
     ctx = multiprocessing.get_context(method)
     todo = list(enumerate(argvs))
     running: dict[int, multiprocessing.process.BaseProcess] = {}
@@ -124,6 +146,8 @@ def run_batch(args: argparse.Namespace) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     # a real rig is one port and one operator: its commands run one after another, as they are given
     jobs = 1 if real_port else min(len(argvs), args.jobs or cores)
+    if jobs > 1 and _forks():     # a fresh (spawned) child would import everything again anyway
+        _warm(argvs)
     codes = _run_in_turn(argvs) if jobs == 1 else _run_all(argvs, jobs)
     failed = [(argv, code) for argv, code in zip(argvs, codes) if code]
     if failed:

@@ -220,24 +220,144 @@ def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[
     raise AssertionError("no clear place for an inset")  # unreachable: headroom frees the top
 
 
-def save(fig: "plt.Figure", stem: Path) -> list[Path]:
-    """Save ``stem.png`` and ``stem.pdf`` (atomically, via temp names) and close the figure.
-
-    The figure is audited first (:func:`audit`): data off its axes, or under an
-    inset or a legend, are warned about (``FigureDataWarning``, an error in the tests).
-    """
-    import warnings
-
+def _audit_and_write(fig: "plt.Figure", stem: Path) -> tuple[list[Path], list[str]]:
+    """:func:`audit` ``fig``, then write ``stem.png`` and ``stem.pdf`` (atomically, via temp names):
+    the paths and the audit's problems."""
     from pipeline.atomic_files import atomic_path
 
-    stem = Path(stem)
-    for problem in audit(fig):
-        warnings.warn(f"{stem.name}: {problem}", FigureDataWarning, stacklevel=2)
+    problems = audit(fig)
     out = []
     for ext in ("png", "pdf"):
         path = stem.with_suffix(f".{ext}")
         with atomic_path(path, "wb") as fh:
             fig.savefig(fh, format=ext, metadata={"CreationDate": None} if ext == "pdf" else None)
         out.append(path)
+    return out, problems
+
+
+class _Aside:
+    """The figures :func:`save` hands to child processes inside :func:`drawn_aside`."""
+
+    def __init__(self, jobs: int) -> None:
+        import multiprocessing
+
+        self.ctx = multiprocessing.get_context("fork")
+        self.jobs = jobs
+        self.running: list[tuple[str, object, object]] = []     # (figure's name, process, pipe end)
+        self.done: list[tuple[str, list[str]]] = []               # (figure's name, its audit's problems)
+
+    def submit(self, fig: "plt.Figure", stem: Path) -> list[Path]:
+        while len(self.running) >= self.jobs:
+            self._reap(block=True)
+        here, there = self.ctx.Pipe(duplex=False)
+        proc = self.ctx.Process(target=_draw_in_child, args=(fig, stem, there), name=f"figure {stem.name}")
+        proc.start()
+        there.close()
+        self.running.append((stem.name, proc, here))
+        return [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
+
+    def _reap(self, block: bool) -> None:
+        from multiprocessing.connection import wait
+
+        if block:
+            wait([conn for _, _, conn in self.running])
+        for item in list(self.running):
+            name, proc, conn = item
+            if not conn.poll():
+                continue
+            try:
+                ok, what = conn.recv()
+            except EOFError:            # the child died without a word (killed)
+                ok, what = False, "its drawing process ended without a result"
+            proc.join()
+            conn.close()
+            self.running.remove(item)
+            if not ok:
+                self.finish(wait_only=True)
+                raise what if isinstance(what, BaseException) else RuntimeError(f"figure {name}: {what}")
+            self.done.append((name, what))
+
+    def finish(self, wait_only: bool = False) -> None:
+        """Wait for every child; (unless ``wait_only``) warn each figure's problems, in the order drawn."""
+        import warnings
+
+        if wait_only:
+            for _, proc, conn in self.running:
+                proc.join()
+                conn.close()
+            self.running.clear()
+            return
+        while self.running:
+            self._reap(block=True)
+        for name, problems in self.done:
+            for problem in problems:
+                warnings.warn(f"{name}: {problem}", FigureDataWarning, stacklevel=3)
+
+
+def _draw_in_child(fig: "plt.Figure", stem: Path, conn) -> None:
+    """In a forked child: audit and write ``fig``; send ``(True, problems)`` or ``(False, error line)``."""
+    import matplotlib.mathtext
+
+    # the parent's parsed mathtext holds font objects whose files this process shares with it: parse
+    # afresh (matplotlib empties its own font cache at a fork for the same reason)
+    matplotlib.mathtext.MathTextParser._parse_cached.cache_clear()
+    try:
+        _, problems = _audit_and_write(fig, stem)
+        conn.send((True, problems))
+    except Exception as exc:      # noqa: BLE001 (back to the parent, which raises it)
+        try:
+            conn.send((False, exc))
+        except Exception:         # noqa: BLE001 (an error that does not pickle: its line)
+            conn.send((False, RuntimeError(f"{type(exc).__name__}: {exc}")))
+    finally:
+        conn.close()
+
+
+_ASIDE: _Aside | None = None
+
+
+@contextmanager
+def drawn_aside(jobs: int | None = None) -> Iterator[None]:
+    """Inside the block, :func:`save` draws and writes each figure in a child process forked with the
+    figure built (``jobs`` at a time, default the cores this process may use) while this process goes
+    on; the block ends when every figure is written, each one's audit warned about as :func:`save`
+    does. Where the OS cannot fork, or with one core, figures are saved in place as outside it."""
+    import multiprocessing
+    import os
+
+    global _ASIDE
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    jobs = jobs or cores
+    if _ASIDE is not None or jobs < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        yield
+        return
+    _ASIDE = aside = _Aside(jobs)
+    try:
+        yield
+    except BaseException:
+        aside.finish(wait_only=True)
+        raise
+    finally:
+        _ASIDE = None
+    aside.finish()
+
+
+def save(fig: "plt.Figure", stem: Path) -> list[Path]:
+    """Save ``stem.png`` and ``stem.pdf`` (atomically, via temp names) and close the figure.
+
+    The figure is audited first (:func:`audit`): data off its axes, or under an
+    inset or a legend, are warned about (``FigureDataWarning``, an error in the tests).
+    Inside :func:`drawn_aside` a child process does it and the warnings come when the block ends.
+    """
+    import warnings
+
+    stem = Path(stem)
+    if _ASIDE is not None:
+        out = _ASIDE.submit(fig, stem)
+        plt.close(fig)
+        return out
+    out, problems = _audit_and_write(fig, stem)
+    for problem in problems:
+        warnings.warn(f"{stem.name}: {problem}", FigureDataWarning, stacklevel=2)
     plt.close(fig)
     return out

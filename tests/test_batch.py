@@ -38,3 +38,25 @@ def test_commands_on_a_real_rig_run_in_turn(tmp_path):
     assert batch._batch_argvs([trial])[1] is False                         # rig.port: sim
     assert batch._batch_argvs([trial + " --port /dev/ttyACM7", GAINS.format("a.json")])[1] is True
     assert batch._batch_argvs([trial + " --set rig.port=/dev/ttyACM7"])[1] is True
+
+
+def test_each_command_module_is_warmed_once_before_the_children_fork(monkeypatch):
+    from pipeline.stages import simulate, trial
+
+    calls = []
+    monkeypatch.setattr(simulate, "warm", lambda: calls.append("simulate"))
+    monkeypatch.setattr(trial, "warm", lambda: calls.append("trial"))
+    batch._warm([["simulate", "--controller", "pd"], ["trial", "--controller", "pd"], ["simulate"],
+                 ["estimate", "gains"]])      # rwp estimate has no warm(): nothing to call
+    assert calls == ["simulate", "trial"]
+
+
+def test_only_a_batch_that_forks_warms(monkeypatch, tmp_path):
+    warmed = []
+    monkeypatch.setattr(batch, "_warm", lambda argvs: warmed.append(len(argvs)))
+    for jobs in ("1", "2"):
+        out = inprocess.rwp("batch", "--jobs", jobs, GAINS.format(f"a{jobs}.json"), GAINS.format(f"b{jobs}.json"),
+                            cwd=tmp_path)
+        assert out.returncode == 0, out.stderr
+    assert warmed == ([2] if batch._forks() else [])     # in turn, each command imports as it runs
+

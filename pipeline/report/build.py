@@ -26,6 +26,7 @@ import numpy as np
 from pipeline.errors import UserError
 from pipeline.atomic_files import library_versions, sha256, write_json, write_text
 from pipeline.report import figures, sections, tables
+from pipeline import plotstyle
 from pipeline.report.escape import md_code, md_text
 from pipeline.report.inputs import DEFAULT_ROOT, copy_figures, load_model_evidence, load_smoothed
 from pipeline.report.loaders import (SET_SHORT, SET_TITLE, load_as_trial_sets, load_sim_set, load_sim_sets,
@@ -605,8 +606,11 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     prov_md, ids = _sources_table(R["raw_metas"], inp["sims"], inp["trials"], inp["as_trial"], R["params_note"],
                                   {"friction": args.friction, "motor": args.motor}, prev_paths)
     formula, cost_md = inference_md.cost_section(inp["tunes"], out / "tables")
-    appendix, app_figs, roa = _appendix(args, R, inp, prov_md, cost_md, out)
-    results, figs, refit, lqr_metrics = _results(args, R, inp, ids, out)
+    # the figures are drawn and written by child processes while the text goes on (the report's
+    # costliest part: the PDFs' font subsets, the audit's draw); all are on disk when the block ends
+    with plotstyle.drawn_aside():
+        appendix, app_figs, roa = _appendix(args, R, inp, prov_md, cost_md, out)
+        results, figs, refit, lqr_metrics = _results(args, R, inp, ids, out)
     figs += app_figs
     shown = {ln.split("](", 1)[1].split(")", 1)[0] for part in results for ln in part.split("\n")
              if ln.startswith("![")}

@@ -6,8 +6,8 @@ and one row per law and setting); :func:`markdown` turns it into words and a tab
 by :func:`pipeline.report.tables.write_frame` (CSV, Markdown, LaTeX).
 
 Inputs (the stages that write them): ``model/lqr.json``, ``lqr/sim/ideal``, ``lqr/sim/rig`` and
-``lqr/sim_as_trial/lqr.json`` (``sims_lqr``: ``rwp export`` and three ``rwp simulate``),
-``lqr/trial_lqr.json`` (``trial_lqr``); the paper's laws from
+``lqr/sim_as_trial/lqr.json`` (stage ``sims``: ``rwp export`` and three ``rwp simulate``),
+``lqr/trial_lqr.json`` (stage ``trials``); the paper's laws from
 ``sim/<set>/metrics.json``, ``sim_as_trial/<set>/<law>.json`` and ``trial/<set>_<law>.json``.
 """
 
@@ -168,7 +168,7 @@ def markdown(result: LqrComparison, tab_dir: Path) -> str:
         kind = f" ({result.trial_kind})" if result.trial_kind else ""
         caption = ("The LQR (ours) beside the paper's laws: IAE, ITAE and RMS voltages; simulations on the "
                    f"identified model, trials{kind} on the measured angle; mean ± standard deviation over runs. "
-                   "Source: the sims_lqr stage (rwp export and the LQR's simulations) and the trial_lqr stage, "
+                   "Source: the sims stage (rwp export and the LQR's simulations) and the trials stage, "
                    "and the paper's laws' sets")
         write_frame(df, caption, tab_dir, "lqr_comparison")
         ours = df[df["Controller"].astype(str).str.startswith("LQR")] if "Controller" in df.columns else df

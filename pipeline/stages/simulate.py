@@ -51,6 +51,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+
+def warm() -> None:
+    """Import what a run imports on its way (the fits' provenance, which reads the identified model
+    through the tuner's module and so scipy.optimize): ``rwp batch`` calls this once before it forks
+    a child per command, so that each does not."""
+    from pipeline.stages import fit_provenance  # noqa: F401
+    from pipeline.tune import search  # noqa: F401
+
 def _options(args: argparse.Namespace) -> dict:
     """The command's own flags as dotted parameter keys (typed values, as argparse parsed them)."""
     return {key: getattr(args, attr) for attr, key in _FLAG_PARAMS.items() if getattr(args, attr) is not None}

@@ -84,6 +84,20 @@ def _resume_state(args: argparse.Namespace, progress_path: Path, law: str,
     return done, list(prog.get("incomplete") or []), len(done), dict(prog.get("source") or {})
 
 
+
+def warm() -> None:
+    """Import what a trial imports on its way (the rig's host side, the virtual bench, the scoring):
+    ``rwp batch`` calls this once before it forks a child per set, so that each does not."""
+    import pandas  # noqa: F401
+
+    from pipeline.control import lqr  # noqa: F401
+    from pipeline.estimate import gains, loop  # noqa: F401
+    from pipeline.rig import capture, ingest, link, rawfile, readout, trial_metrics, trial_summary  # noqa: F401
+    from pipeline.sim import metrics  # noqa: F401
+    from pipeline.stages import rig_port  # noqa: F401
+    from pipeline.tune import tuned_file  # noqa: F401
+    from pipeline.vrig import bench, serve  # noqa: F401
+
 def _repeat_metrics(out: Any, processed_dir: Path, band_deg: float, recovery_s: float) -> dict[str, Any]:
     """Ingest one repeat's recording and score it; an unusable incomplete one is kept by name only."""
     from pipeline.rig.ingest import ingest

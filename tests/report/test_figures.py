@@ -10,6 +10,7 @@ report itself on the pipeline's outputs and audits every figure it makes.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
 import warnings
@@ -34,7 +35,8 @@ CODE_RAD = math.radians(1.05)  # one ADC code of the 3-turn pot on 10 bits [rad]
 
 @pytest.fixture
 def audited(monkeypatch):
-    """Every figure ``plotstyle.save`` audits: ``[(figure, problems)]``."""
+    """Every figure ``plotstyle.save`` audits: ``[(figure, problems)]`` (each saved in this process:
+    inside ``plotstyle.drawn_aside`` a child would audit it, out of this list's reach)."""
     seen = []
     real = plotstyle.audit
 
@@ -44,6 +46,7 @@ def audited(monkeypatch):
         return problems
 
     monkeypatch.setattr(plotstyle, "audit", record)
+    monkeypatch.setattr(plotstyle, "drawn_aside", contextlib.nullcontext)
     return seen
 
 

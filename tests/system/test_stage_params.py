@@ -2,7 +2,7 @@
 params.yaml, nothing the tuned files override (so `dvc exp run -S control.smc.eta=8` reruns only
 what eta reaches).
 
-A tuned stage reads what its published (or paper-gains) partner reads, less what its override
+A tuned stage reads what its partner (the paper's gains' runs: `sims`, `trials`) reads, less what its override
 files set: each law's tuned YAML (`overrides`: the tuned gains, the estimator, rest mode) and
 `estimator.json` (the tuned noise intensities). A run reads its own law's gains and no other's
 (:func:`pipeline.sim.runner.provenance` records those only).
@@ -19,7 +19,7 @@ from pipeline.yamlio import load
 from tests.paths import ROOT
 
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-PARTNERS = {"sims_tuned": "sims_published", "trials_tuned": "trials_published"}   # rest mode on and off
+PARTNERS = {"sims_tuned": "sims", "trials_tuned": "trials"}   # beside the paper's gains' runs
 
 
 def _leaves(obj, prefix=""):
