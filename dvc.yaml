@@ -1,6 +1,6 @@
 # The pipeline: capture -> ingest -> estimate -> fit friction / fit motor -> tune ->
-# simulate -> trial -> report. Each stage is one `rwp` sub-command and lists exactly the
-# params it reads, so changing one parameter reruns only what depends on it.
+# simulate -> trial -> report. Each stage is one `rwp` sub-command (or several: `rwp batch`) and
+# lists exactly the params it reads, so changing one parameter reruns only what depends on it.
 #
 # rig.port: sim (the default) captures from the seeded virtual rig: repeatable. With a real
 # serial port in rig.port, capture once and then `dvc freeze capture` (and the trial stages,
@@ -80,75 +80,22 @@ stages:
       - data/raw/pipeline/step.csv
       - data/raw/pipeline/step.meta.json
 
-  ingest:
-    cmd: rwp ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed
+  # the raw captures ingested (data/processed/{drop,step}), then the drop's process noise (the
+  # estimator) and the friction and motor fits: three independent fits of the new captures (one
+  # stage, one start-up: the ingest is cheap and every change it sees reaches the fits anyway)
+  identify:
+    cmd: >-
+      rwp batch
+      "ingest data/raw/pipeline/drop.csv data/raw/pipeline/step.csv --processed-root data/processed"
+      --then
+      "estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json"
+      "fit friction data/processed/drop/drop.csv --out data/processed/friction.json"
+      "fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json"
     deps:
       - data/raw/pipeline/drop.csv
       - data/raw/pipeline/drop.meta.json
       - data/raw/pipeline/step.csv
       - data/raw/pipeline/step.meta.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/calibrate.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/capture.py
-      - pipeline/rig/check.py
-      - pipeline/rig/foreign.py
-      - pipeline/rig/ingest.py
-      - pipeline/rig/link.py
-      - pipeline/rig/locks.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/rawfile.py
-      - pipeline/rig/readout.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/operator.py
-      - pipeline/stages/rig_command.py
-      - pipeline/stages/rig_port.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/vrig/transport.py
-      - pipeline/yamlio.py
-    outs:
-      - data/processed/drop/drop.csv
-      - data/processed/drop/drop.meta.json
-      - data/processed/step/step.csv
-      - data/processed/step/step.meta.json
-
-  # the drop's process noise (the estimator) and the friction and motor fits: three independent fits
-  # of the new captures
-  identify:
-    cmd: >-
-      rwp batch
-      "estimate tune data/processed/drop/drop.csv --out data/processed/estimator.json"
-      "fit friction data/processed/drop/drop.csv --out data/processed/friction.json"
-      "fit motor data/processed/step/step.csv --wheel 2 --out data/processed/motor.json"
-    deps:
-      - data/processed/drop/drop.csv
-      - data/processed/drop/drop.meta.json
-      - data/processed/step/step.csv
-      - data/processed/step/step.meta.json
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -168,6 +115,18 @@ stages:
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
+      - pipeline/rig/__init__.py
+      - pipeline/rig/calibrate.py
+      - pipeline/rig/calrecord.py
+      - pipeline/rig/capture.py
+      - pipeline/rig/check.py
+      - pipeline/rig/foreign.py
+      - pipeline/rig/ingest.py
+      - pipeline/rig/link.py
+      - pipeline/rig/locks.py
+      - pipeline/rig/protocol.py
+      - pipeline/rig/rawfile.py
+      - pipeline/rig/readout.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
       - pipeline/sim/estimator_figure.py
@@ -179,6 +138,16 @@ stages:
       - pipeline/stages/common.py
       - pipeline/stages/estimate.py
       - pipeline/stages/fit.py
+      - pipeline/stages/operator.py
+      - pipeline/stages/rig_command.py
+      - pipeline/stages/rig_port.py
+      - pipeline/vrig/__init__.py
+      - pipeline/vrig/bench.py
+      - pipeline/vrig/pty.py
+      - pipeline/vrig/python_firmware.py
+      - pipeline/vrig/serve.py
+      - pipeline/vrig/simavr_firmware.py
+      - pipeline/vrig/transport.py
       - pipeline/yamlio.py
     params:
       - sensor
@@ -191,6 +160,10 @@ stages:
       - identify.motor
       - identify.ra_measured
     outs:
+      - data/processed/drop/drop.csv
+      - data/processed/drop/drop.meta.json
+      - data/processed/step/step.csv
+      - data/processed/step/step.meta.json
       - data/processed/estimator.json:
           cache: false
       - data/processed/friction.json:

@@ -6,8 +6,9 @@ DVC runs a pipeline's stages one after another, and each ``rwp`` process pays it
 any runs), importing their modules once, then runs each in a child process forked from this one,
 as many at a time as there are cores: the children share those imports. On a real rig (a command
 whose port is not ``sim``) they run one after another in this process, in the order given: one
-port, one operator. It sits above :mod:`pipeline.cli` (it runs ``rwp`` commands through
-:func:`pipeline.cli.main`).
+port, one operator. Commands after ``--then`` start once every one before has succeeded, so a
+stage can ingest its recordings and then fit them without a second start-up. It sits above
+:mod:`pipeline.cli` (it runs ``rwp`` commands through :func:`pipeline.cli.main`).
 """
 
 from __future__ import annotations
@@ -28,12 +29,17 @@ def register(sub: argparse._SubParsersAction) -> None:
                     "`rwp COMMAND` would, up to --jobs at a time. Every command line is checked before "
                     "any runs; the libraries are imported once and each command runs in a child "
                     "process forked from this one (where the OS cannot fork, a fresh one). The "
-                    "commands must not read each other's outputs. When one of them opens a real "
+                    "commands of one group must not read each other's outputs. When one of them opens a real "
                     "rig (a port other than sim), all run one after another, in the order given. "
+                    "Commands after --then run once every command before it has succeeded (they may "
+                    "read those outputs). "
                     "Exit status: the first failed command's (in the order given), 0 when all succeed.")
     p.add_argument("--jobs", type=int, default=None,
                    help="commands at once (default: the cores this process may use)")
     p.add_argument("commands", nargs="+", metavar="COMMAND", help="one rwp command line, quoted")
+    p.add_argument("--then", action="append", nargs="+", default=[], metavar="COMMAND",
+                   help="commands to run after all the ones before have succeeded (repeatable: one "
+                        "more step each)")
     p.set_defaults(func=run_batch)
 
 
@@ -139,20 +145,31 @@ def _run_in_turn(argvs: list[list[str]]) -> list[int]:
 
 
 def run_batch(args: argparse.Namespace) -> int:
-    """Run ``args.commands`` over ``args.jobs`` processes; the first failure's exit status."""
+    """Run ``args.commands``, then each ``--then`` group, over ``args.jobs`` processes; the first
+    failure's exit status (a failed group runs no later one)."""
     if args.jobs is not None and args.jobs < 1:
         raise UserError(f"--jobs must be at least 1, not {args.jobs}")
-    argvs, real_port = _batch_argvs(args.commands)
+    groups = [args.commands, *args.then]
+    argvs, real_port = _batch_argvs([line for group in groups for line in group])
+    steps, start = [], 0
+    for group in groups:
+        steps.append(argvs[start:start + len(group)])
+        start += len(group)
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     # a real rig is one port and one operator: its commands run one after another, as they are given
-    jobs = 1 if real_port else min(len(argvs), args.jobs or cores)
+    jobs = 1 if real_port else min(max(map(len, steps)), args.jobs or cores)
     if jobs > 1 and _forks():     # a fresh (spawned) child would import everything again anyway
         _warm(argvs)
-    codes = _run_in_turn(argvs) if jobs == 1 else _run_all(argvs, jobs)
+    codes: list[int] = []
+    for step in steps:
+        codes += _run_in_turn(step) if jobs == 1 else _run_all(step, min(jobs, len(step)))
+        if any(codes):
+            break
     failed = [(argv, code) for argv, code in zip(argvs, codes) if code]
     if failed:
         argv, code = failed[0]
+        left = len(argvs) - len(codes)
         print(f"rwp batch: {len(failed)} of {len(argvs)} commands failed, the first `rwp {' '.join(argv[:2])} ...` "
-              f"(exit {code})", file=sys.stderr)
+              f"(exit {code})" + (f"; {left} after --then not run" if left else ""), file=sys.stderr)
         return code
     return 0

@@ -60,3 +60,25 @@ def test_only_a_batch_that_forks_warms(monkeypatch, tmp_path):
         assert out.returncode == 0, out.stderr
     assert warmed == ([2] if batch._forks() else [])     # in turn, each command imports as it runs
 
+
+
+def test_then_groups_run_in_order_each_after_the_one_before_succeeded(monkeypatch, tmp_path):
+    steps = []
+
+    def run_all(argvs, jobs):
+        steps.append([argv[-1] for argv in argvs])
+        return [2 if argv[-1] == "bad.json" else 0 for argv in argvs]
+
+    monkeypatch.setattr(batch, "_run_all", run_all)
+    monkeypatch.setattr(batch, "_warm", lambda argvs: None)
+    out = inprocess.rwp("batch", "--jobs", "2", GAINS.format("a.json"), GAINS.format("b.json"),
+                        "--then", GAINS.format("c.json"), "--then", GAINS.format("d.json"), cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert steps == [["a.json", "b.json"], ["c.json"], ["d.json"]]
+    steps.clear()
+    out = inprocess.rwp("batch", "--jobs", "2", GAINS.format("a.json"), GAINS.format("bad.json"),
+                        "--then", GAINS.format("c.json"), GAINS.format("d.json"), cwd=tmp_path)
+    assert out.returncode == 2
+    assert steps == [["a.json", "bad.json"]]          # the failed group runs no later one
+    assert "1 of 4 commands failed" in out.stderr and "2 after --then not run" in out.stderr
+
