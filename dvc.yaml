@@ -916,62 +916,24 @@ stages:
           cache: false
           persist: true
 
-  estimate_smooth:
-    cmd: >-
-      rwp estimate smooth data/processed/trial/published_smc.json data/processed/trial/tuned_smc.json
-      --overrides data/processed/estimator.json --out-dir data/processed/report_inputs/smoothed
-    deps:
-      - data/processed/estimator.json
-      - data/processed/trial/published_smc.json
-      - data/processed/trial/tuned_smc.json
-      - data/processed/trial/published_smc
-      - data/processed/trial/tuned_smc
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/estimator_figure.py
-      - pipeline/sim/estimator_merit.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/estimate.py
-      - pipeline/yamlio.py
-    params:
-      - sensor
-      - estimate
-    outs:
-      - data/processed/report_inputs/smoothed
-
   # ---- the report (pipeline/report): reads files only -------------------------------------
+  # first the smoothed rates of the trials it draws (Figs. 7-8; one start-up for both: the smoothing
+  # is small, and what reruns it reaches the report anyway but report.previous_fit)
   report:
     cmd: >-
-      rwp report --sim-root data/processed/sim --trial-dir data/processed/trial --tune-dir data/processed/tune
-      --as-trial-dir data/processed/sim_as_trial
-      --friction data/processed/friction.json --motor data/processed/motor.json
-      --estimate-eval data/processed/estimate_eval.json --overrides data/processed/estimator.json
-      --raw-meta data/raw/pipeline/drop.meta.json --raw-meta data/raw/pipeline/step.meta.json
-      --firmware-timing data/processed/firmware_timing.json --out reports
-      --previous-sim-dir data/processed/sim_previous_fit
-      --model-evidence data/processed/report_inputs/model --smoothed data/processed/report_inputs/smoothed
-      --estimate-figure data/processed/report_inputs/estimate_figure
-      --fit-figures data/processed/report_inputs/fit_figures
-      --lqr-dir data/processed/lqr --model-dir data/processed/model
+      rwp batch
+      "estimate smooth data/processed/trial/published_smc.json data/processed/trial/tuned_smc.json
+      --overrides data/processed/estimator.json --out-dir data/processed/report_inputs/smoothed"
+      --then
+      "report --sim-root data/processed/sim --trial-dir data/processed/trial --tune-dir data/processed/tune
+      --as-trial-dir data/processed/sim_as_trial --friction data/processed/friction.json --motor
+      data/processed/motor.json --estimate-eval data/processed/estimate_eval.json --overrides
+      data/processed/estimator.json --raw-meta data/raw/pipeline/drop.meta.json --raw-meta
+      data/raw/pipeline/step.meta.json --firmware-timing data/processed/firmware_timing.json --out reports
+      --previous-sim-dir data/processed/sim_previous_fit --model-evidence
+      data/processed/report_inputs/model --smoothed data/processed/report_inputs/smoothed --estimate-figure
+      data/processed/report_inputs/estimate_figure --fit-figures data/processed/report_inputs/fit_figures
+      --lqr-dir data/processed/lqr --model-dir data/processed/model"
     deps:
       - data/processed/sim/ideal
       - data/processed/sim/published
@@ -1022,7 +984,6 @@ stages:
       - data/processed/firmware_timing.json
       - data/processed/sim_previous_fit
       - data/processed/report_inputs/model
-      - data/processed/report_inputs/smoothed
       - data/processed/report_inputs/estimate_figure
       - data/processed/report_inputs/fit_figures
       - data/processed/model/lqr.json         # the LQR section (ours): its design and its runs
@@ -1033,24 +994,40 @@ stages:
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
+      - pipeline/batch.py
       - pipeline/cli.py
+      - pipeline/control
       - pipeline/errors.py
+      - pipeline/estimate
       - pipeline/model/__init__.py
       - pipeline/model/fit_overrides.py
+      - pipeline/model/linear.py
       - pipeline/model/params.py
+      - pipeline/model/plant.py
+      - pipeline/model/sensor.py
       - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/report
+      - pipeline/sim/__init__.py
+      - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
+      - pipeline/sim/metrics.py
+      - pipeline/sim/runner.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
       - pipeline/yamlio.py
     params:
       - report           # report.previous_fit
+      - sensor           # the smoothed rates
+      - estimate
     # git-tracked, so the repository shows the report. persist: DVC would otherwise delete these
     # before `rwp report` runs, and an interrupted repro would leave no report; rwp report writes
     # them as one set (all new, or all as they were, pipeline.atomic_files.output_set)
     outs:
+      - data/processed/report_inputs/smoothed     # rwp estimate smooth's, before the report
       - reports/tables:
           cache: false
           persist: true

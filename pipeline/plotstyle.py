@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
@@ -251,6 +252,9 @@ class _Aside:
             self._reap(block=True)
         here, there = self.ctx.Pipe(duplex=False)
         proc = self.ctx.Process(target=_draw_in_child, args=(fig, stem, there), name=f"figure {stem.name}")
+        # what exists now out of this process's collections until the block ends: a collection would
+        # write to every object's header and copy the pages the children share with this process
+        gc.freeze()
         proc.start()
         there.close()
         self.running.append((stem.name, proc, here))
@@ -298,6 +302,10 @@ def _draw_in_child(fig: "plt.Figure", stem: Path, conn) -> None:
     """In a forked child: audit and write ``fig``; send ``(True, problems)`` or ``(False, error line)``."""
     import matplotlib.mathtext
 
+    # a collection here would walk every object inherited from the parent (and copy the pages it
+    # touches): the child is short-lived, what it allocates goes when it exits
+    gc.disable()
+
     # the parent's parsed mathtext holds font objects whose files this process shares with it: parse
     # afresh (matplotlib empties its own font cache at a fork for the same reason)
     matplotlib.mathtext.MathTextParser._parse_cached.cache_clear()
@@ -339,6 +347,7 @@ def drawn_aside(jobs: int | None = None) -> Iterator[None]:
         raise
     finally:
         _ASIDE = None
+        gc.unfreeze()
     aside.finish()
 
 

@@ -68,7 +68,7 @@ def load_smoothed(folder: Path | None) -> dict[str, pd.DataFrame]:
         return {}
     index_path = Path(folder) / "index.json"
     if not index_path.is_file():
-        raise UserError(f"{index_path}: no smoothed series; run `rwp estimate smooth` (the estimate_smooth stage)")
+        raise UserError(f"{index_path}: no smoothed series; run `rwp estimate smooth` (the report stage runs it first)")
     out = {}
     for rec, entry in (read_json(index_path).get("series") or {}).items():
         if Path(rec).exists() and sha256(rec) != entry.get("recording_sha256"):
