@@ -395,11 +395,12 @@ def _stage_outs(stage: dict) -> list[tuple[str, dict]]:
 
 
 def test_the_report_stage_persists_what_it_writes_as_one_set():
-    """rwp report writes its outputs as one set; DVC deleting them first would defeat it."""
+    """rwp report writes its outputs (reports/) as one set; DVC deleting them first would defeat it.
+    (The stage smooths the trials' rates first, into a folder of its own that DVC may delete.)"""
     import yaml
 
     stage = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]["report"]
-    outs = _stage_outs(stage)
+    outs = [(path, opts) for path, opts in _stage_outs(stage) if path.startswith("reports/")]
     assert outs and all(opts.get("persist") is True for _, opts in outs), outs
 
 
