@@ -318,6 +318,7 @@ def test_never_armed_gives_up_in_rig_time_with_a_live_readout(tmp_path):
     assert out.received == pytest.approx(2.0 * 500, abs=2)     # the arm timeout, in frames at 500 Hz
 
 
+@pytest.mark.slow   # real time: a capture at a quarter of the rig's pace (4 s of waiting)
 def test_the_wall_clock_limit_follows_the_rigs_pace(tmp_path):
     """At a quarter of real time a 1 s drop takes 4 s of wall time: not a timeout of 1 + 0.5 s."""
     with open_rig("sim", params_from_dict(PARAMS), speed=0.25) as (ser, source, server):

@@ -95,6 +95,7 @@ def test_a_url_ports_lock_is_keyed_by_the_url_not_the_working_folder(monkeypatch
     assert port_lock_path("socket://127.0.0.1:5001") != first
 
 
+@pytest.mark.slow   # real time: two captures at the rig's own pace (5 s of waiting)
 def test_a_second_capture_from_another_environment_is_refused_and_the_first_loses_nothing(tmp_path):
     import subprocess
     import sys
