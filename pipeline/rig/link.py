@@ -39,6 +39,7 @@ def open_serial(port: str, baud: int, timeout_s: float) -> Any:
     return serial.Serial(port, baud, timeout=timeout_s, exclusive=True)
 
 
+READ_BYTES = 4096     # the most one read of the port takes: bytes the host holds before it handles them
 RCVBUF_BYTES = 8192   # a socket:// port's receive buffer (the system may double it): a serial line's
                       # few kB of buffering, not TCP's megabytes, between the rig and a host that lags
 
@@ -85,7 +86,7 @@ def socket_port() -> type:
             if not self.is_open:
                 raise serial.PortNotOpenError()
             try:
-                return len(self._socket.recv(4096, socket.MSG_PEEK))   # b"": the far end closed
+                return len(self._socket.recv(READ_BYTES, socket.MSG_PEEK))   # b"": the far end closed
             except (BlockingIOError, InterruptedError):
                 return 0
             except OSError as exc:
@@ -175,10 +176,10 @@ class RigLink:
         try:
             n = getattr(self.port, "in_waiting", 0)
             if n:
-                return self.port.read(min(n, 4096))
+                return self.port.read(min(n, READ_BYTES))
             data = self.port.read(1)
             more = getattr(self.port, "in_waiting", 0) if data else 0
-            return data + self.port.read(min(more, 4096)) if more else data
+            return data + self.port.read(min(more, READ_BYTES)) if more else data
         except Exception as exc:
             raise LinkClosed(str(exc)) from exc
 

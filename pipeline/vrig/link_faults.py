@@ -30,6 +30,8 @@ Without that check about one corruption in 4 000 is no loss at all (a cut or
 lost last byte that was 0xA5 is made whole again by the next frame's
 ``SYNC0``; a doubled CRC byte equal to its neighbour) and one in 65 536 passes
 its CRC with the next frame's bytes, and the counts would not hold.
+A deferred fault goes first to the next eligible frame and a fault scheduled
+there waits behind it: every scheduled fault is applied, some a frame or two late.
 Every applied fault is logged in ``applied`` (kind, frame seq and tick), so
 a test derives the expected counts from what was done. Host-to-rig bytes,
 ACK and EVENT frames pass untouched.
@@ -123,9 +125,10 @@ class FaultProxy:
         self.upstream_lost = 0      # frames the rig did not send (its sequence numbers jump): not ours
         self._seq: int | None = None
         self._pending_skip = 0
-        self.deferred: str | None = None
+        self.pending: list[str] = []     # faults due, first first: a deferred one waits here and
+                                         # a scheduled one behind it, so none is ever lost
         self._held: _Held | None = None
-        self._before = b""          # the last frame processed before a held one
+        self._before = b""          # the last frame forwarded intact
         self.closed = False
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="fault-proxy", daemon=True)
@@ -166,8 +169,8 @@ class FaultProxy:
             return b""
         held = self._release(frame)
         out = self._fault(frame, f)
-        if self._held is None:
-            self._before = frame
+        if out == frame:
+            self._before = frame       # what the receiver saw last before a frame held now
         return held + out
 
     def _release(self, after: bytes) -> bytes:
@@ -178,8 +181,8 @@ class FaultProxy:
         d = P.Decoder()
         tail = bytes(P.MAX_PAYLOAD + P.OVERHEAD)      # no SYNC0: completes any frame still waiting for bytes
         got = [P.encode(g.msg_type, g.seq, g.payload) for g in d.feed(self._before + h.out + after + tail)]
-        if got != [self._before, after] or d.rejected != 1:
-            self.deferred = h.applied.kind             # the frame goes intact; the next one takes the fault
+        if got != [b for b in (self._before, after) if b] or d.rejected != 1:
+            self.pending.insert(0, h.applied.kind)     # the frame goes intact; the next one takes the fault
             return h.frame
         self.applied.append(h.applied)
         if h.log_at >= 0:
@@ -197,8 +200,10 @@ class FaultProxy:
             self.log.append((f.seq, t.tick, t.adc, t.pwm1, t.pwm2, t.aux, t.mode, t.flags))
         if self.eligible is not None and not self.eligible(t):
             return frame
-        kind = self.deferred or self.schedule.at.get(self.index)
-        self.deferred = None
+        scheduled = self.schedule.at.get(self.index)
+        if scheduled is not None:
+            self.pending.append(scheduled)
+        kind = self.pending.pop(0) if self.pending else None
         self.index += 1
         if kind is None:
             return frame
@@ -206,7 +211,7 @@ class FaultProxy:
         if kind in CORRUPTIONS:
             out = self._corrupt(kind, frame)
             if P.SYNC0 in out[1:]:          # ambiguous re-hunt: defer to the next frame
-                self.deferred = kind
+                self.pending.insert(0, kind)
                 return frame
             self._held = _Held(frame, out, applied, len(self.log) - 1 if self.keep_log else -1)
             return b""

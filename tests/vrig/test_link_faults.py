@@ -139,3 +139,25 @@ def test_a_corruption_the_next_frame_would_undo_is_deferred(tmp_path):
     got = [f.seq for f in host.feed(sent) if seqs.accept(f.seq)]
     assert [(a.kind, a.seq) for a in proxy.applied] == [("truncate", 2)]     # moved to the frame after
     assert got == [0, 1, 3, 4, 5] and (seqs.lost, host.rejected) == proxy.expected() == (1, 1)
+
+
+def test_a_deferred_fault_never_displaces_a_scheduled_one(tmp_path):
+    """A fault deferred into a frame that has its own scheduled fault: both are applied, in turn."""
+    master, slave = os.openpty()
+    proxy = FaultProxy(os.ttyname(slave), Schedule({1: "truncate", 2: "drop"}))
+    proxy._corrupt = lambda kind, frame: frame[:-1]          # every cut is the last byte
+    try:
+        def frame(seq: int, tick: int) -> bytes:
+            return P.encode(P.TELEMETRY, seq, P.Telemetry(tick, 512, 0, 0, 0, P.MODE_TRIAL, 5).pack())
+        start = next(k for k in range(1 << 16) if frame(1, k)[-1] == P.SYNC0 and frame(3, k + 2)[-1] != P.SYNC0)
+        frames = [frame(s, start - 1 + s) for s in range(7)]
+        sent = b"".join(proxy._process(b, next(P.Decoder().feed(b))) for b in frames)
+    finally:
+        proxy.close()
+        os.close(master)
+        os.close(slave)
+    host, seqs = P.Decoder({P.TELEMETRY: P.LENGTHS[P.TELEMETRY]}), P.SeqTracker()
+    got = [f.seq for f in host.feed(sent) if seqs.accept(f.seq)]
+    # the cut of frame 1 would be undone: it moves to frame 2, whose drop waits for frame 3
+    assert [(a.kind, a.seq) for a in proxy.applied] == [("truncate", 2), ("drop", 3)]
+    assert got == [0, 1, 4, 5, 6] and (seqs.lost, host.rejected) == proxy.expected() == (2, 1)

@@ -87,7 +87,7 @@ def test_a_slow_host_on_the_socket_gets_the_same_recording_and_the_rig_waits_for
     """At speed max the rig runs at most the socket's buffers ahead of a host that lags, not the
     whole mode: the host's heartbeats keep its watchdog fed (no WATCHDOG, every frame kept) and
     the recording is the one a fast host gets."""
-    from pipeline.rig.link import RCVBUF_BYTES
+    from pipeline.rig.link import RCVBUF_BYTES, READ_BYTES
     from pipeline.vrig.bench import MAX_AHEAD_BYTES
     from pipeline.vrig.transport import SNDBUF_BYTES
 
@@ -101,9 +101,10 @@ def test_a_slow_host_on_the_socket_gets_the_same_recording_and_the_rig_waits_for
     assert out.complete and out.end_reason == "END" and out.lost == 0 and out.received == 4000
     lead = max(slow.ahead) - min(slow.ahead)          # how far ahead of the host the rig ran [frames]
     # bytes in flight: the rig's send buffer and the host's receive buffer (the system may double
-    # each) and what waits on the rig's side (MAX_AHEAD_BYTES, then one frame); 19-byte frames
+    # each), what waits on the rig's side (MAX_AHEAD_BYTES, then one frame), and the one read the
+    # host has taken off the socket and is still handling (READ_BYTES); 19-byte frames
     frame = P.TELEMETRY_FRAME_BYTES
-    bound = (2 * (SNDBUF_BYTES + RCVBUF_BYTES) + MAX_AHEAD_BYTES + frame) / frame
+    bound = (2 * (SNDBUF_BYTES + RCVBUF_BYTES) + MAX_AHEAD_BYTES + READ_BYTES + frame) / frame
     assert bound < 4000 - 1 and lead < bound, (lead, bound)   # a runaway rig would be ~3600 ahead
     assert ingest(out.path, tmp_path / "p" / "slow.csv").read_bytes() == fast
 
