@@ -356,14 +356,18 @@ def test_sigterm_stops_the_rig_at_once_and_keeps_the_rows(tmp_path, monkeypatch)
     assert meta["rows"] == len(pd.read_csv(out.path)) > 100
 
 
-def _dying_engine(monkeypatch, after_ticks: int) -> None:
+def _dying_engine(monkeypatch, after_ticks: int, in_mode: bool = False) -> None:
+    """The Python engine raises after ``after_ticks`` ticks, or ``in_mode``: ticks into a mode (counted
+    from the command on, so a host slowed by a loaded machine before it starts the mode does not see
+    the engine die first)."""
+    from pipeline.rig import protocol as P
     from pipeline.vrig import bench
 
     real = bench.PythonEngine.exchange
     ticks = [0]
 
     def exchange(self, *a, **kw):
-        ticks[0] += 1
+        ticks[0] += not in_mode or self.fw.mode != P.MODE_IDLE
         if ticks[0] > after_ticks:
             raise RuntimeError("rwp_sim stopped")
         return real(self, *a, **kw)
@@ -372,7 +376,7 @@ def _dying_engine(monkeypatch, after_ticks: int) -> None:
 
 
 def test_a_dying_engine_ends_the_capture_at_once_as_rig_died(tmp_path, monkeypatch):
-    _dying_engine(monkeypatch, 1500)
+    _dying_engine(monkeypatch, 1500, in_mode=True)
     t0 = time.monotonic()
     with open_rig("sim", params_from_dict(PARAMS), speed=0) as (ser, source, server):
         link = RigLink(ser)
@@ -385,7 +389,7 @@ def test_a_dying_engine_ends_the_capture_at_once_as_rig_died(tmp_path, monkeypat
 
 
 def test_cli_capture_on_a_dying_engine_exits_1_with_one_line(tmp_path, monkeypatch):
-    _dying_engine(monkeypatch, 1500)
+    _dying_engine(monkeypatch, 1500, in_mode=True)
     res = inprocess.rwp("capture", "drop", "--port", "sim", "--speed", "max", "--duration", "20", "--yes",
                         "--no-progress", "--out", tmp_path / "d.csv", "--params", ROOT / "params.yaml")
     assert res.returncode == 1 and "Traceback" not in res.stderr
