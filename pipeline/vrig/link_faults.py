@@ -190,9 +190,11 @@ class FaultProxy:
         return h.out
 
     def _fault(self, frame: bytes, f: P.Frame) -> bytes:
-        if f.msg_type != P.TELEMETRY or P.Telemetry.unpack(f.payload).mode == P.MODE_IDLE:
+        if f.msg_type != P.TELEMETRY:
             return frame
         t = P.Telemetry.unpack(f.payload)
+        if t.mode == P.MODE_IDLE:
+            return frame
         if self.keep_log:
             if self._pending_skip:
                 self.skipped[len(self.log)] = self._pending_skip

@@ -24,13 +24,12 @@ import pandas as pd
 import pytest
 
 from pipeline.rig import protocol as P
-from pipeline.vrig.link_faults import EFFECT, FaultProxy, Schedule
+from pipeline.vrig.link_faults import CORRUPTIONS, EFFECT, FaultProxy, Schedule
 
 from tests.paths import ROOT
 REPEATS, DURATION_S, RATE_HZ = 10, 30, 500
 MARGIN = 20                          # no fault within 20 frames of a trial's ends: counts are per repeat
 PER_REPEAT = DURATION_S * RATE_HZ - 2 * MARGIN
-CORRUPT = ("flip", "truncate", "drop_byte", "dup_byte")
 COLS = ["seq", "tick", "adc", "pwm1", "pwm2", "aux", "mode", "flags"]
 # A leak of one recorded row per frame (a tuple of nine ints, about 200 bytes) over the last four
 # minutes (120 000 frames) would be 24 MB; 5 MB of growth catches one of 40 bytes per frame.
@@ -64,7 +63,7 @@ def _first_difference(rows: pd.DataFrame, expect: pd.DataFrame, proxy: FaultProx
 @pytest.mark.skipif(not Path("/proc/self/status").exists(), reason="reads memory from /proc")
 def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
     n = REPEATS * PER_REPEAT
-    counts = {"drop": round(0.03 * n), **{k: round(0.02 * n / len(CORRUPT)) for k in CORRUPT}}
+    counts = {"drop": round(0.03 * n), **{k: round(0.02 * n / len(CORRUPTIONS)) for k in CORRUPTIONS}}
     schedule = Schedule.random(5, n, counts, gap=4, margin=0)
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     params = str(ROOT / "params.yaml")

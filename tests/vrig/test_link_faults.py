@@ -119,45 +119,42 @@ def test_sixty_seconds_in_real_time_without_loss(tmp_path):
     assert len(rows) == 30000 and (rows["tick"].to_numpy() == np.arange(30000)).all()
 
 
-def test_a_corruption_the_next_frame_would_undo_is_deferred(tmp_path):
-    """A frame cut by its last byte, 0xA5, is whole again with the next frame's SYNC0: the receiver
-    loses nothing, so the proxy must not count it harmed; it sends it intact and harms the next."""
+def _telemetry(seq: int, tick: int) -> bytes:
+    return P.encode(P.TELEMETRY, seq, P.Telemetry(tick, 512, 0, 0, 0, P.MODE_TRIAL, 5).pack())
+
+
+def _cut_last_bytes(schedule: Schedule, n_frames: int, clean_at: int) -> tuple[FaultProxy, list[int], P.SeqTracker,
+                                                                                  P.Decoder]:
+    """``n_frames`` trial frames through a proxy whose every cut is the last byte; frame 1 ends in 0xA5
+    (a cut there is undone by the next SYNC0) and frame ``clean_at`` does not. Returns the proxy, the
+    sequence numbers a host keeps, its sequence tracker and its decoder."""
     master, slave = os.openpty()
-    proxy = FaultProxy(os.ttyname(slave), Schedule({1: "truncate"}))
-    proxy._corrupt = lambda kind, frame: frame[:-1]          # every cut is the last byte
+    proxy = FaultProxy(os.ttyname(slave), schedule)
+    proxy._corrupt = lambda kind, frame: frame[:-1]
     try:
-        def frame(seq: int, tick: int) -> bytes:
-            return P.encode(P.TELEMETRY, seq, P.Telemetry(tick, 512, 0, 0, 0, P.MODE_TRIAL, 5).pack())
-        start = next(k for k in range(1 << 16) if frame(1, k)[-1] == P.SYNC0 and frame(2, k + 1)[-1] != P.SYNC0)
-        frames = [frame(s, start - 1 + s) for s in range(6)]
+        start = next(k for k in range(1 << 16) if _telemetry(1, k)[-1] == P.SYNC0
+                     and _telemetry(clean_at, k + clean_at - 1)[-1] != P.SYNC0)
+        frames = [_telemetry(s, start - 1 + s) for s in range(n_frames)]
         sent = b"".join(proxy._process(b, next(P.Decoder().feed(b))) for b in frames)
     finally:
         proxy.close()
         os.close(master)
         os.close(slave)
     host, seqs = P.Decoder({P.TELEMETRY: P.LENGTHS[P.TELEMETRY]}), P.SeqTracker()
-    got = [f.seq for f in host.feed(sent) if seqs.accept(f.seq)]
+    return proxy, [f.seq for f in host.feed(sent) if seqs.accept(f.seq)], seqs, host
+
+
+def test_a_corruption_the_next_frame_would_undo_is_deferred():
+    """A frame cut by its last byte, 0xA5, is whole again with the next frame's SYNC0: the receiver
+    loses nothing, so the proxy must not count it harmed; it sends it intact and harms the next."""
+    proxy, got, seqs, host = _cut_last_bytes(Schedule({1: "truncate"}), 6, clean_at=2)
     assert [(a.kind, a.seq) for a in proxy.applied] == [("truncate", 2)]     # moved to the frame after
     assert got == [0, 1, 3, 4, 5] and (seqs.lost, host.rejected) == proxy.expected() == (1, 1)
 
 
-def test_a_deferred_fault_never_displaces_a_scheduled_one(tmp_path):
+def test_a_deferred_fault_never_displaces_a_scheduled_one():
     """A fault deferred into a frame that has its own scheduled fault: both are applied, in turn."""
-    master, slave = os.openpty()
-    proxy = FaultProxy(os.ttyname(slave), Schedule({1: "truncate", 2: "drop"}))
-    proxy._corrupt = lambda kind, frame: frame[:-1]          # every cut is the last byte
-    try:
-        def frame(seq: int, tick: int) -> bytes:
-            return P.encode(P.TELEMETRY, seq, P.Telemetry(tick, 512, 0, 0, 0, P.MODE_TRIAL, 5).pack())
-        start = next(k for k in range(1 << 16) if frame(1, k)[-1] == P.SYNC0 and frame(3, k + 2)[-1] != P.SYNC0)
-        frames = [frame(s, start - 1 + s) for s in range(7)]
-        sent = b"".join(proxy._process(b, next(P.Decoder().feed(b))) for b in frames)
-    finally:
-        proxy.close()
-        os.close(master)
-        os.close(slave)
-    host, seqs = P.Decoder({P.TELEMETRY: P.LENGTHS[P.TELEMETRY]}), P.SeqTracker()
-    got = [f.seq for f in host.feed(sent) if seqs.accept(f.seq)]
+    proxy, got, seqs, host = _cut_last_bytes(Schedule({1: "truncate", 2: "drop"}), 7, clean_at=3)
     # the cut of frame 1 would be undone: it moves to frame 2, whose drop waits for frame 3
     assert [(a.kind, a.seq) for a in proxy.applied] == [("truncate", 2), ("drop", 3)]
     assert got == [0, 1, 4, 5, 6] and (seqs.lost, host.rejected) == proxy.expected() == (2, 1)
