@@ -158,7 +158,9 @@ def audit(fig: "plt.Figure") -> list[str]:
     (a child axes, with its tick labels and title) nor a legend may cover its axes'
     data: a series, except a reference (``gid="reference"``), must not pass under it.
     """
-    fig.canvas.draw()        # a legend finds its place ("best", "upper right") only when drawn
+    # a legend finds its place ("best", "upper right") only when drawn: laid out, not rasterised
+    # (the pixels are the PNG's, drawn when it is written)
+    fig.draw_without_rendering()
     return _problems(fig)
 
 
@@ -236,12 +238,34 @@ def _audit_and_write(fig: "plt.Figure", stem: Path) -> tuple[list[Path], list[st
     return out, problems
 
 
+def _import_writers() -> None:
+    """Import what writing a figure imports on first use, in this process, once.
+
+    Matplotlib's PDF backend, fontTools' subsetter and the font tables it reads, Pillow's image
+    plugins: about 0.35 s of CPU that each forked child would otherwise spend again. A small
+    figure in the paper's style (text, mathtext) written to memory as PNG and PDF imports exactly
+    what a real one does; the fonts it opens are dropped at the fork (matplotlib clears its font
+    cache in a child), the modules stay shared.
+    """
+    import io
+
+    with paper_style():
+        fig, ax = plt.subplots(figsize=(1.0, 1.0))
+        ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
+        ax.set_xlabel(r"$\theta$ [deg], $\dot\theta$")
+        ax.legend()
+        for ext in ("png", "pdf"):
+            fig.savefig(io.BytesIO(), format=ext, metadata={"CreationDate": None} if ext == "pdf" else None)
+        plt.close(fig)
+
+
 class _Aside:
     """The figures :func:`save` hands to child processes inside :func:`drawn_aside`."""
 
     def __init__(self, jobs: int) -> None:
         import multiprocessing
 
+        _import_writers()
         self.ctx = multiprocessing.get_context("fork")
         self.jobs = jobs
         self.running: list[tuple[str, object, object]] = []     # (figure's name, process, pipe end)

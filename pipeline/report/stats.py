@@ -18,6 +18,7 @@ nothing is simulated.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Sequence
@@ -130,12 +131,25 @@ def sign_flip_p(d: Sequence[float], seed: int = 0) -> tuple[float, str]:
         return 1.0, "none"
     obs = abs(x.mean()) * (1 - 1e-12)        # the observed pattern counts itself despite rounding
     if n <= EXACT_MAX_N:
-        signs = 1 - 2 * ((np.arange(2 ** n)[:, None] >> np.arange(n)) & 1)
-        return float(np.mean(np.abs(signs @ x) / n >= obs)), f"exact, all {2 ** n} sign patterns"
-    rng = np.random.default_rng(seed)
-    signs = rng.choice((-1.0, 1.0), size=(SIGN_FLIP_DRAWS, n))
-    hits = int(np.sum(np.abs(signs @ x) / n >= obs))
+        return float(np.mean(np.abs(_sign_patterns(n, None) @ x) / n >= obs)), f"exact, all {2 ** n} sign patterns"
+    hits = int(np.sum(np.abs(_sign_patterns(n, seed) @ x) / n >= obs))
     return (hits + 1) / (SIGN_FLIP_DRAWS + 1), f"Monte Carlo, {SIGN_FLIP_DRAWS} random sign patterns (seed {seed})"
+
+
+@functools.lru_cache(maxsize=8)
+def _sign_patterns(n: int, seed: int | None) -> np.ndarray:
+    """The sign patterns :func:`sign_flip_p` sums over for ``n`` pairs (read-only, as float).
+
+    ``seed`` None: all ``2^n``, row ``k`` the bits of ``k`` (1 -> -1); else
+    :data:`SIGN_FLIP_DRAWS` rows drawn from that seed. The report tests every index of every pair
+    of laws on the same ``n`` runs (the same seed), so each matrix is built once, not per test.
+    """
+    if seed is None:
+        signs = (1 - 2 * ((np.arange(2 ** n)[:, None] >> np.arange(n)) & 1)).astype(float)
+    else:
+        signs = np.random.default_rng(seed).choice((-1.0, 1.0), size=(SIGN_FLIP_DRAWS, n))
+    signs.flags.writeable = False
+    return signs
 
 
 def paired(a: Sequence[float], b: Sequence[float]) -> Paired:
