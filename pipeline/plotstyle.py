@@ -223,9 +223,11 @@ def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[
     raise AssertionError("no clear place for an inset")  # unreachable: headroom frees the top
 
 
-def _audit_and_write(fig: "plt.Figure", stem: Path) -> tuple[list[Path], list[str]]:
+def _audit_and_write(fig: "plt.Figure", stem: Path, png_written: Callable[[list[str]], None] | None = None
+                     ) -> tuple[list[Path], list[str]]:
     """:func:`audit` ``fig``, then write ``stem.png`` and ``stem.pdf`` (atomically, via temp names):
-    the paths and the audit's problems."""
+    the paths and the audit's problems. ``png_written(problems)`` is called between the two (the
+    PNG is what a page embeds; the PDF is for LaTeX)."""
     from pipeline.atomic_files import atomic_path
 
     problems = audit(fig)
@@ -235,6 +237,8 @@ def _audit_and_write(fig: "plt.Figure", stem: Path) -> tuple[list[Path], list[st
         with atomic_path(path, "wb") as fh:
             fig.savefig(fh, format=ext, metadata={"CreationDate": None} if ext == "pdf" else None)
         out.append(path)
+        if ext == "png" and png_written is not None:
+            png_written(problems)
     return out, problems
 
 
@@ -260,7 +264,14 @@ def _import_writers() -> None:
 
 
 class _Aside:
-    """The figures :func:`save` hands to child processes inside :func:`drawn_aside`."""
+    """The figures :func:`save` hands to child processes inside :func:`drawn_aside`.
+
+    A child sends two messages: its audit's problems once the PNG is on disk, then ``None`` once
+    the PDF is (or, either time, an error): :meth:`wait` can return at the first, the block's
+    end waits for the second.
+    """
+
+    PNG, ALL = "png", "all"
 
     def __init__(self, jobs: int) -> None:
         import multiprocessing
@@ -268,8 +279,8 @@ class _Aside:
         _import_writers()
         self.ctx = multiprocessing.get_context("fork")
         self.jobs = jobs
-        self.running: list[tuple[str, object, object]] = []     # (figure's name, process, pipe end)
-        self.done: list[tuple[str, list[str]]] = []               # (figure's name, its audit's problems)
+        self.running: list[dict] = []     # name, proc, conn, png (its PNG written)
+        self.problems: dict[str, list[str]] = {}    # figure's name -> its audit's problems, in the order drawn
 
     def submit(self, fig: "plt.Figure", stem: Path) -> list[Path]:
         while len(self.running) >= self.jobs:
@@ -281,49 +292,60 @@ class _Aside:
         gc.freeze()
         proc.start()
         there.close()
-        self.running.append((stem.name, proc, here))
+        self.running.append({"name": stem.name, "proc": proc, "conn": here, "png": False})
+        self.problems[stem.name] = []
         return [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
 
     def _reap(self, block: bool) -> None:
+        """Read what the children have sent (waiting for one message if ``block``); raise a child's error."""
         from multiprocessing.connection import wait
 
         if block:
-            wait([conn for _, _, conn in self.running])
+            wait([item["conn"] for item in self.running])
         for item in list(self.running):
-            name, proc, conn = item
-            if not conn.poll():
-                continue
-            try:
-                ok, what = conn.recv()
-            except EOFError:            # the child died without a word (killed)
-                ok, what = False, "its drawing process ended without a result"
-            proc.join()
-            conn.close()
-            self.running.remove(item)
-            if not ok:
-                self.finish(wait_only=True)
-                raise what if isinstance(what, BaseException) else RuntimeError(f"figure {name}: {what}")
-            self.done.append((name, what))
+            conn = item["conn"]
+            while item in self.running and conn.poll():
+                try:
+                    ok, what = conn.recv()
+                except EOFError:            # the child died without a word (killed)
+                    ok, what = False, "its drawing process ended without a result"
+                if not ok:
+                    self._end(item)
+                    self.finish(wait_only=True)
+                    raise what if isinstance(what, BaseException) else RuntimeError(f"figure {item['name']}: {what}")
+                if not item["png"]:
+                    item["png"] = True
+                    self.problems[item["name"]] = what
+                else:
+                    self._end(item)
+
+    def _end(self, item: dict) -> None:
+        item["proc"].join()
+        item["conn"].close()
+        self.running.remove(item)
+
+    def wait(self, what: str) -> None:
+        """Wait until every figure submitted has its PNG (``PNG``) or both files (``ALL``) on disk."""
+        while any(what == self.ALL or not item["png"] for item in self.running):
+            self._reap(block=True)
 
     def finish(self, wait_only: bool = False) -> None:
         """Wait for every child; (unless ``wait_only``) warn each figure's problems, in the order drawn."""
         import warnings
 
         if wait_only:
-            for _, proc, conn in self.running:
-                proc.join()
-                conn.close()
-            self.running.clear()
+            for item in list(self.running):
+                self._end(item)
             return
-        while self.running:
-            self._reap(block=True)
-        for name, problems in self.done:
+        self.wait(self.ALL)
+        for name, problems in self.problems.items():
             for problem in problems:
                 warnings.warn(f"{name}: {problem}", FigureDataWarning, stacklevel=3)
 
 
 def _draw_in_child(fig: "plt.Figure", stem: Path, conn) -> None:
-    """In a forked child: audit and write ``fig``; send ``(True, problems)`` or ``(False, error line)``."""
+    """In a forked child: audit and write ``fig``; send ``(True, problems)`` when the PNG is written
+    and ``(True, None)`` when the PDF is, or ``(False, error)``."""
     import matplotlib.mathtext
 
     # a collection here would walk every object inherited from the parent (and copy the pages it
@@ -334,8 +356,8 @@ def _draw_in_child(fig: "plt.Figure", stem: Path, conn) -> None:
     # afresh (matplotlib empties its own font cache at a fork for the same reason)
     matplotlib.mathtext.MathTextParser._parse_cached.cache_clear()
     try:
-        _, problems = _audit_and_write(fig, stem)
-        conn.send((True, problems))
+        _audit_and_write(fig, stem, png_written=lambda problems: conn.send((True, problems)))
+        conn.send((True, None))
     except Exception as exc:      # noqa: BLE001 (back to the parent, which raises it)
         try:
             conn.send((False, exc))
@@ -353,7 +375,8 @@ def drawn_aside(jobs: int | None = None) -> Iterator[None]:
     """Inside the block, :func:`save` draws and writes each figure in a child process forked with the
     figure built (``jobs`` at a time, default the cores this process may use) while this process goes
     on; the block ends when every figure is written, each one's audit warned about as :func:`save`
-    does. Where the OS cannot fork, or with one core, figures are saved in place as outside it."""
+    does. Where the OS cannot fork, or with one core, figures are saved in place as outside it.
+    :func:`images_written` inside the block waits for the PNGs only (the PDFs go on being written)."""
     import multiprocessing
     import os
 
@@ -373,6 +396,14 @@ def drawn_aside(jobs: int | None = None) -> Iterator[None]:
         _ASIDE = None
         gc.unfreeze()
     aside.finish()
+
+
+def images_written() -> None:
+    """Inside :func:`drawn_aside`: return once every figure saved so far has its PNG on disk (what
+    a page embeds), while the children go on writing the PDFs; a child's error is raised here.
+    Outside it, or saved in place, the files are already written."""
+    if _ASIDE is not None:
+        _ASIDE.wait(_Aside.PNG)
 
 
 def save(fig: "plt.Figure", stem: Path) -> list[Path]:

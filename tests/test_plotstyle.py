@@ -88,3 +88,17 @@ def test_with_one_job_figures_are_saved_in_place(tmp_path):
     with plotstyle.drawn_aside(jobs=1):
         paths = plotstyle.save(_figure(0), tmp_path / "fig0")
         assert all(p.is_file() for p in paths)     # written before save returned
+
+
+def test_images_written_returns_with_every_png_on_disk_and_the_block_with_every_pdf(tmp_path):
+    (tmp_path / "here").mkdir()
+    (tmp_path / "aside").mkdir()
+    here = _save_all(tmp_path / "here", 4)
+    with plotstyle.drawn_aside(jobs=2):
+        aside = _save_all(tmp_path / "aside", 4)
+        plotstyle.images_written()
+        pngs = [p for p in aside if p.suffix == ".png"]
+        # what a page embeds is whole when it returns (the PDFs may still be being written)
+        assert [p.read_bytes() for p in pngs] == [p.read_bytes() for p in here if p.suffix == ".png"]
+    for a, b in zip(here, aside):
+        assert a.read_bytes() == b.read_bytes(), a.name

@@ -600,18 +600,30 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
            prev_paths: Mapping[str, Path | None], out: Path) -> tuple[int, str | None]:
     """Write the whole report under ``out`` (:func:`compute`, then each section presented); returns the
     figure count and how report.pdf was made (None: not made)."""
-    from pipeline.report import inference_md, paper
+    from pipeline.report import inference_md
 
     R = compute(args, inp, prev_paths)
     prov_md, ids = _sources_table(R["raw_metas"], inp["sims"], inp["trials"], inp["as_trial"], R["params_note"],
                                   {"friction": args.friction, "motor": args.motor}, prev_paths)
     formula, cost_md = inference_md.cost_section(inp["tunes"], out / "tables")
     # the figures are drawn and written by child processes while the text goes on (the report's
-    # costliest part: the PDFs' font subsets, the audit's draw); all are on disk when the block ends
+    # costliest part: the PDFs' font subsets, the rasterising); the pages wait for the PNGs only, and
+    # are typeset while the children write the figures' PDFs; all are on disk when the block ends
     with plotstyle.drawn_aside():
         appendix, app_figs, roa = _appendix(args, R, inp, prov_md, cost_md, out)
         results, figs, refit, lqr_metrics = _results(args, R, inp, ids, out)
-    figs += app_figs
+        figs += app_figs
+        how = _pages(args, R, inp, results, appendix, figs, refit, roa, lqr_metrics, formula, out)
+    _pdfs_apart(out / "figures", out / "figures_pdf")
+    return len(figs) // 2, how
+
+
+def _pages(args, R: dict[str, Any], inp: Mapping[str, Any], results: list[str], appendix: list[str],
+           figs: list[Path], refit: dict, roa: Mapping, lqr_metrics, formula: str, out: Path) -> str | None:
+    """The metrics, ``report.md``, ``report.html`` (once the figures' PNGs are written) and ``report.pdf``;
+    how report.pdf was made (None: not made)."""
+    from pipeline.report import paper
+
     shown = {ln.split("](", 1)[1].split(")", 1)[0] for part in results for ln in part.split("\n")
              if ln.startswith("![")}
     apart = sorted(p.name for p in figs if p.suffix == ".png" and p.relative_to(out).as_posix() not in shown)
@@ -627,15 +639,14 @@ def _write(args: argparse.Namespace, inp: dict[str, Any], raw: Mapping[str, Any]
     write_text(out / "report.md", text)
     from pipeline.report.html import render
 
+    plotstyle.images_written()     # the page embeds the PNGs
     html_text = render(text, out, "2-RWP report")
     write_text(out / "report.html", html_text)
-    how = None
-    if not args.no_pdf:
-        from pipeline.report.pdf import write_pdf
+    if args.no_pdf:
+        return None
+    from pipeline.report.pdf import write_pdf
 
-        how = write_pdf(out / "report.pdf", html_text, text, figs, out / "tables")
-    _pdfs_apart(out / "figures", out / "figures_pdf")
-    return len(figs) // 2, how
+    return write_pdf(out / "report.pdf", html_text, text, figs, out / "tables")
 
 
 def _write_metrics(out: Path, R: Mapping[str, Any], roa: Mapping, firmware, lqr_metrics, ev) -> None:
