@@ -45,8 +45,45 @@ RC = {
     "savefig.dpi": 300,
     "savefig.bbox": "tight",
     "savefig.pad_inches": 0.02,
+    # TrueType (Type 42) fonts in the PDFs, not Type 3: the text stays text (selectable, searchable,
+    # the glyphs' own outlines and hinting at any zoom), as print workflows (IEEE's PDF checks) ask
     "pdf.fonttype": 42,
 }
+
+# what matplotlib's PDF writer keeps of each font subset it embeds beyond the glyphs: the layout
+# tables place glyphs for a text shaper, and a PDF places every glyph itself (ISO 32000's TrueType
+# font program needs head, hhea, loca, maxp, cvt, prep, glyf, hmtx, fpgm); subsetting them is over
+# half of a subset's time (0.06 s -> 0.026 s for DejaVu Serif), some 50 subsets per report
+PDF_FONT_DROPPED_TABLES = ("GSUB", "GPOS", "GDEF")
+
+
+class _LeanSubset:
+    """``fontTools.subset`` as matplotlib's PDF writer calls it, its options dropping
+    :data:`PDF_FONT_DROPPED_TABLES`."""
+
+    def __init__(self, subset) -> None:
+        self._subset = subset
+
+    def __getattr__(self, name: str):
+        return getattr(self._subset, name)
+
+    def Options(self, **kwargs):   # noqa: N802 (the name matplotlib calls)
+        options = self._subset.Options(**kwargs)
+        options.drop_tables += [t for t in PDF_FONT_DROPPED_TABLES if t not in options.drop_tables]
+        return options
+
+
+def _lean_pdf_fonts() -> None:
+    """Make matplotlib's PDF font subsets drop :data:`PDF_FONT_DROPPED_TABLES` (where its subsetting
+    goes through ``fontTools.subset`` as in matplotlib 3.5 on; otherwise left as it is). Called where
+    a figure is written (the import costs 0.3 s, which a process that draws none need not pay)."""
+    try:
+        from matplotlib.backends import _backend_pdf_ps as pdf_ps
+    except ImportError:
+        return
+    module = getattr(pdf_ps, "subset", None)
+    if getattr(module, "__name__", None) == "fontTools.subset" and hasattr(module, "Options"):
+        pdf_ps.subset = _LeanSubset(module)
 
 
 @contextmanager
@@ -230,6 +267,7 @@ def _audit_and_write(fig: "plt.Figure", stem: Path, png_written: Callable[[list[
     PNG is what a page embeds; the PDF is for LaTeX)."""
     from pipeline.atomic_files import atomic_path
 
+    _lean_pdf_fonts()
     problems = audit(fig)
     out = []
     for ext in ("png", "pdf"):
@@ -253,6 +291,7 @@ def _import_writers() -> None:
     """
     import io
 
+    _lean_pdf_fonts()
     with paper_style():
         fig, ax = plt.subplots(figsize=(1.0, 1.0))
         ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
