@@ -638,14 +638,15 @@ def _pages(args, R: dict[str, Any], inp: Mapping[str, Any], results: list[str], 
     text = "\n".join(md)
     write_text(out / "report.md", text)
     from pipeline.report.html import render
+    from pipeline.report.pdf import load_typesetter, write_pdf
 
+    if not args.no_pdf:
+        load_typesetter()          # while the last figures are drawn
     plotstyle.images_written()     # the page embeds the PNGs
     html_text = render(text, out, "2-RWP report")
     write_text(out / "report.html", html_text)
     if args.no_pdf:
         return None
-    from pipeline.report.pdf import write_pdf
-
     return write_pdf(out / "report.pdf", html_text, text, figs, out / "tables")
 
 

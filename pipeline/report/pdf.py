@@ -91,11 +91,21 @@ html body ul, html body ol { margin: 0.2em 0; padding-left: 1.4em; }
 """
 
 
-def write_pdf(path: Path, html_text: str, md_text: str, figures: list[Path], tab_dir: Path) -> str:
-    """Write ``path`` from the report's HTML; returns how (``"weasyprint"`` or the fallback's reason)."""
+def load_typesetter():
+    """WeasyPrint, imported (a second of CPU: the report imports it while its figures are still
+    being drawn), or the reason it cannot load (Pango's shared libraries missing: an OSError)."""
     try:
         import weasyprint
     except (ImportError, OSError) as exc:      # OSError: Pango's shared libraries are missing
+        return exc
+    return weasyprint
+
+
+def write_pdf(path: Path, html_text: str, md_text: str, figures: list[Path], tab_dir: Path) -> str:
+    """Write ``path`` from the report's HTML; returns how (``"weasyprint"`` or the fallback's reason)."""
+    weasyprint = load_typesetter()
+    if isinstance(weasyprint, BaseException):
+        exc = weasyprint
         reason = f"matplotlib fallback, no running text (WeasyPrint unavailable: {str(exc).splitlines()[0]})"
         _write_pdf_matplotlib(path, md_text, figures, tab_dir)
         return reason
