@@ -45,7 +45,11 @@ def test_figures_drawn_aside_are_the_same_files_as_drawn_in_place(tmp_path):
     here = _save_all(tmp_path / "here", 5)
     with plotstyle.drawn_aside(jobs=2):
         aside = _save_all(tmp_path / "aside", 5)
-        # the paths come back at once, the files when the block ends
+        # the paths come back at once, the PNGs (what a page embeds) whole once images_written returns,
+        # every file when the block ends
+        plotstyle.images_written()
+        assert [p.read_bytes() for p in aside if p.suffix == ".png"] == \
+            [p.read_bytes() for p in here if p.suffix == ".png"]
     assert [p.name for p in aside] == [p.name for p in here]
     for a, b in zip(here, aside):
         assert a.read_bytes() == b.read_bytes(), a.name
@@ -90,15 +94,20 @@ def test_with_one_job_figures_are_saved_in_place(tmp_path):
         assert all(p.is_file() for p in paths)     # written before save returned
 
 
-def test_images_written_returns_with_every_png_on_disk_and_the_block_with_every_pdf(tmp_path):
-    (tmp_path / "here").mkdir()
-    (tmp_path / "aside").mkdir()
-    here = _save_all(tmp_path / "here", 4)
-    with plotstyle.drawn_aside(jobs=2):
-        aside = _save_all(tmp_path / "aside", 4)
-        plotstyle.images_written()
-        pngs = [p for p in aside if p.suffix == ".png"]
-        # what a page embeds is whole when it returns (the PDFs may still be being written)
-        assert [p.read_bytes() for p in pngs] == [p.read_bytes() for p in here if p.suffix == ".png"]
-    for a, b in zip(here, aside):
-        assert a.read_bytes() == b.read_bytes(), a.name
+
+def test_a_figure_pdf_embeds_truetype_subsets_without_layout_tables_and_keeps_its_text(tmp_path):
+    import io
+
+    import pypdf
+    from fontTools.ttLib import TTFont
+
+    with plotstyle.paper_style():        # as the report's figures are saved (pdf.fonttype 42)
+        pdf = [p for p in plotstyle.save(_figure(3), tmp_path / "fig") if p.suffix == ".pdf"][0]
+    page = pypdf.PdfReader(pdf).pages[0]
+    fonts = [f.get_object()["/DescendantFonts"][0].get_object()["/FontDescriptor"]["/FontFile2"].get_data()
+             for f in page["/Resources"]["/Font"].values()]
+    assert fonts, "no TrueType (Type 42) font embedded"
+    for data in fonts:
+        tables = set(TTFont(io.BytesIO(data)).keys())
+        assert {"glyf", "loca", "hmtx", "head"} <= tables and not tables & set(plotstyle.PDF_FONT_DROPPED_TABLES)
+    assert "[s]" in page.extract_text()      # the axis label is text, not outlines
