@@ -45,8 +45,45 @@ RC = {
     "savefig.dpi": 300,
     "savefig.bbox": "tight",
     "savefig.pad_inches": 0.02,
+    # TrueType (Type 42) fonts in the PDFs, not Type 3: the text stays text (selectable, searchable,
+    # the glyphs' own outlines and hinting at any zoom), as print workflows (IEEE's PDF checks) ask
     "pdf.fonttype": 42,
 }
+
+# what matplotlib's PDF writer keeps of each font subset it embeds beyond the glyphs: the layout
+# tables place glyphs for a text shaper, and a PDF places every glyph itself (ISO 32000's TrueType
+# font program needs head, hhea, loca, maxp, cvt, prep, glyf, hmtx, fpgm); subsetting them is over
+# half of a subset's time (0.06 s -> 0.026 s for DejaVu Serif), some 50 subsets per report
+PDF_FONT_DROPPED_TABLES = ("GSUB", "GPOS", "GDEF")
+
+
+class _LeanSubset:
+    """``fontTools.subset`` as matplotlib's PDF writer calls it, its options dropping
+    :data:`PDF_FONT_DROPPED_TABLES`."""
+
+    def __init__(self, subset) -> None:
+        self._subset = subset
+
+    def __getattr__(self, name: str):
+        return getattr(self._subset, name)
+
+    def Options(self, **kwargs):   # noqa: N802 (the name matplotlib calls)
+        options = self._subset.Options(**kwargs)
+        options.drop_tables += [t for t in PDF_FONT_DROPPED_TABLES if t not in options.drop_tables]
+        return options
+
+
+def _lean_pdf_fonts() -> None:
+    """Make matplotlib's PDF font subsets drop :data:`PDF_FONT_DROPPED_TABLES` (where its subsetting
+    goes through ``fontTools.subset`` as in matplotlib 3.5 on; otherwise left as it is). Called where
+    a figure is written (the import costs 0.3 s, which a process that draws none need not pay)."""
+    try:
+        from matplotlib.backends import _backend_pdf_ps as pdf_ps
+    except ImportError:
+        return
+    module = getattr(pdf_ps, "subset", None)
+    if getattr(module, "__name__", None) == "fontTools.subset" and hasattr(module, "Options"):
+        pdf_ps.subset = _LeanSubset(module)
 
 
 @contextmanager
@@ -158,7 +195,9 @@ def audit(fig: "plt.Figure") -> list[str]:
     (a child axes, with its tick labels and title) nor a legend may cover its axes'
     data: a series, except a reference (``gid="reference"``), must not pass under it.
     """
-    fig.canvas.draw()        # a legend finds its place ("best", "upper right") only when drawn
+    # a legend finds its place ("best", "upper right") only when drawn: laid out, not rasterised
+    # (the pixels are the PNG's, drawn when it is written)
+    fig.draw_without_rendering()
     return _problems(fig)
 
 
@@ -221,11 +260,14 @@ def clear_inset(ax: "plt.Axes", draw: Callable[["plt.Axes"], None], size: tuple[
     raise AssertionError("no clear place for an inset")  # unreachable: headroom frees the top
 
 
-def _audit_and_write(fig: "plt.Figure", stem: Path) -> tuple[list[Path], list[str]]:
+def _audit_and_write(fig: "plt.Figure", stem: Path, png_written: Callable[[list[str]], None] | None = None
+                     ) -> tuple[list[Path], list[str]]:
     """:func:`audit` ``fig``, then write ``stem.png`` and ``stem.pdf`` (atomically, via temp names):
-    the paths and the audit's problems."""
+    the paths and the audit's problems. ``png_written(problems)`` is called between the two (the
+    PNG is what a page embeds; the PDF is for LaTeX)."""
     from pipeline.atomic_files import atomic_path
 
+    _lean_pdf_fonts()
     problems = audit(fig)
     out = []
     for ext in ("png", "pdf"):
@@ -233,19 +275,51 @@ def _audit_and_write(fig: "plt.Figure", stem: Path) -> tuple[list[Path], list[st
         with atomic_path(path, "wb") as fh:
             fig.savefig(fh, format=ext, metadata={"CreationDate": None} if ext == "pdf" else None)
         out.append(path)
+        if ext == "png" and png_written is not None:
+            png_written(problems)
     return out, problems
 
 
+def _import_writers() -> None:
+    """Import what writing a figure imports on first use, in this process, once.
+
+    Matplotlib's PDF backend, fontTools' subsetter and the font tables it reads, Pillow's image
+    plugins: about 0.35 s of CPU that each forked child would otherwise spend again. A small
+    figure in the paper's style (text, mathtext) written to memory as PNG and PDF imports exactly
+    what a real one does; the fonts it opens are dropped at the fork (matplotlib clears its font
+    cache in a child), the modules stay shared.
+    """
+    import io
+
+    _lean_pdf_fonts()
+    with paper_style():
+        fig, ax = plt.subplots(figsize=(1.0, 1.0))
+        ax.plot([0.0, 1.0], [0.0, 1.0], label="x")
+        ax.set_xlabel(r"$\theta$ [deg], $\dot\theta$")
+        ax.legend()
+        for ext in ("png", "pdf"):
+            fig.savefig(io.BytesIO(), format=ext, metadata={"CreationDate": None} if ext == "pdf" else None)
+        plt.close(fig)
+
+
 class _Aside:
-    """The figures :func:`save` hands to child processes inside :func:`drawn_aside`."""
+    """The figures :func:`save` hands to child processes inside :func:`drawn_aside`.
+
+    A child sends two messages: its audit's problems once the PNG is on disk, then ``None`` once
+    the PDF is (or, either time, an error): :meth:`wait` can return at the first, the block's
+    end waits for the second.
+    """
+
+    PNG, ALL = "png", "all"
 
     def __init__(self, jobs: int) -> None:
         import multiprocessing
 
+        _import_writers()
         self.ctx = multiprocessing.get_context("fork")
         self.jobs = jobs
-        self.running: list[tuple[str, object, object]] = []     # (figure's name, process, pipe end)
-        self.done: list[tuple[str, list[str]]] = []               # (figure's name, its audit's problems)
+        self.running: list[dict] = []     # name, proc, conn, png (its PNG written)
+        self.problems: dict[str, list[str]] = {}    # figure's name -> its audit's problems, in the order drawn
 
     def submit(self, fig: "plt.Figure", stem: Path) -> list[Path]:
         while len(self.running) >= self.jobs:
@@ -257,49 +331,60 @@ class _Aside:
         gc.freeze()
         proc.start()
         there.close()
-        self.running.append((stem.name, proc, here))
+        self.running.append({"name": stem.name, "proc": proc, "conn": here, "png": False})
+        self.problems[stem.name] = []
         return [stem.with_suffix(".png"), stem.with_suffix(".pdf")]
 
     def _reap(self, block: bool) -> None:
+        """Read what the children have sent (waiting for one message if ``block``); raise a child's error."""
         from multiprocessing.connection import wait
 
         if block:
-            wait([conn for _, _, conn in self.running])
+            wait([item["conn"] for item in self.running])
         for item in list(self.running):
-            name, proc, conn = item
-            if not conn.poll():
-                continue
-            try:
-                ok, what = conn.recv()
-            except EOFError:            # the child died without a word (killed)
-                ok, what = False, "its drawing process ended without a result"
-            proc.join()
-            conn.close()
-            self.running.remove(item)
-            if not ok:
-                self.finish(wait_only=True)
-                raise what if isinstance(what, BaseException) else RuntimeError(f"figure {name}: {what}")
-            self.done.append((name, what))
+            conn = item["conn"]
+            while item in self.running and conn.poll():
+                try:
+                    ok, what = conn.recv()
+                except EOFError:            # the child died without a word (killed)
+                    ok, what = False, "its drawing process ended without a result"
+                if not ok:
+                    self._end(item)
+                    self.finish(wait_only=True)
+                    raise what if isinstance(what, BaseException) else RuntimeError(f"figure {item['name']}: {what}")
+                if not item["png"]:
+                    item["png"] = True
+                    self.problems[item["name"]] = what
+                else:
+                    self._end(item)
+
+    def _end(self, item: dict) -> None:
+        item["proc"].join()
+        item["conn"].close()
+        self.running.remove(item)
+
+    def wait(self, what: str) -> None:
+        """Wait until every figure submitted has its PNG (``PNG``) or both files (``ALL``) on disk."""
+        while any(what == self.ALL or not item["png"] for item in self.running):
+            self._reap(block=True)
 
     def finish(self, wait_only: bool = False) -> None:
         """Wait for every child; (unless ``wait_only``) warn each figure's problems, in the order drawn."""
         import warnings
 
         if wait_only:
-            for _, proc, conn in self.running:
-                proc.join()
-                conn.close()
-            self.running.clear()
+            for item in list(self.running):
+                self._end(item)
             return
-        while self.running:
-            self._reap(block=True)
-        for name, problems in self.done:
+        self.wait(self.ALL)
+        for name, problems in self.problems.items():
             for problem in problems:
                 warnings.warn(f"{name}: {problem}", FigureDataWarning, stacklevel=3)
 
 
 def _draw_in_child(fig: "plt.Figure", stem: Path, conn) -> None:
-    """In a forked child: audit and write ``fig``; send ``(True, problems)`` or ``(False, error line)``."""
+    """In a forked child: audit and write ``fig``; send ``(True, problems)`` when the PNG is written
+    and ``(True, None)`` when the PDF is, or ``(False, error)``."""
     import matplotlib.mathtext
 
     # a collection here would walk every object inherited from the parent (and copy the pages it
@@ -310,8 +395,8 @@ def _draw_in_child(fig: "plt.Figure", stem: Path, conn) -> None:
     # afresh (matplotlib empties its own font cache at a fork for the same reason)
     matplotlib.mathtext.MathTextParser._parse_cached.cache_clear()
     try:
-        _, problems = _audit_and_write(fig, stem)
-        conn.send((True, problems))
+        _audit_and_write(fig, stem, png_written=lambda problems: conn.send((True, problems)))
+        conn.send((True, None))
     except Exception as exc:      # noqa: BLE001 (back to the parent, which raises it)
         try:
             conn.send((False, exc))
@@ -329,7 +414,8 @@ def drawn_aside(jobs: int | None = None) -> Iterator[None]:
     """Inside the block, :func:`save` draws and writes each figure in a child process forked with the
     figure built (``jobs`` at a time, default the cores this process may use) while this process goes
     on; the block ends when every figure is written, each one's audit warned about as :func:`save`
-    does. Where the OS cannot fork, or with one core, figures are saved in place as outside it."""
+    does. Where the OS cannot fork, or with one core, figures are saved in place as outside it.
+    :func:`images_written` inside the block waits for the PNGs only (the PDFs go on being written)."""
     import multiprocessing
     import os
 
@@ -349,6 +435,14 @@ def drawn_aside(jobs: int | None = None) -> Iterator[None]:
         _ASIDE = None
         gc.unfreeze()
     aside.finish()
+
+
+def images_written() -> None:
+    """Inside :func:`drawn_aside`: return once every figure saved so far has its PNG on disk (what
+    a page embeds), while the children go on writing the PDFs; a child's error is raised here.
+    Outside it, or saved in place, the files are already written."""
+    if _ASIDE is not None:
+        _ASIDE.wait(_Aside.PNG)
 
 
 def save(fig: "plt.Figure", stem: Path) -> list[Path]:
