@@ -29,10 +29,12 @@ model-aided), with the noise intensities of ``params.estimate``.
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import numpy as np
 import scipy.linalg
 from numba import njit
+from threadpoolctl import ThreadpoolController
 
 from pipeline.control.controller import KF_B, KF_CC, KF_CQ, KF_CV, KF_DZ, KF_F, KF_K, NC, TS, kf_predict
 from pipeline.errors import UserError
@@ -43,6 +45,12 @@ from pipeline.model.params import Params
 ESTIMATOR_KINDS = {"kalman": "kinematic", "kalman_model": "model"}
 
 
+@functools.cache
+def _blas() -> ThreadpoolController:
+    """This process's BLAS libraries, found once (finding them costs milliseconds, a limit on them nothing)."""
+    return ThreadpoolController()
+
+
 def steady_state(model: StateSpace) -> dict[str, np.ndarray]:
     """Steady-state Kalman gain and covariances (discrete Riccati equation).
 
@@ -50,7 +58,10 @@ def steady_state(model: StateSpace) -> dict[str, np.ndarray]:
     and after a measurement update.
     """
     Hm = H.reshape(1, 3)
-    P = scipy.linalg.solve_discrete_are(model.F.T, Hm.T, model.Q, np.array([[model.R]]))
+    # A 3-state Riccati solve is microseconds of arithmetic on one BLAS thread; handed to a pool of
+    # them on a shared machine it costs tens of milliseconds of CPU waiting for the others.
+    with _blas().limit(limits=1, user_api="blas"):
+        P = scipy.linalg.solve_discrete_are(model.F.T, Hm.T, model.Q, np.array([[model.R]]))
     P = (P + P.T) / 2
     S = P[0, 0] + model.R
     K = P[:, 0] / S

@@ -7,11 +7,16 @@ loop: IAE and RMS voltage of the paper's PD and SMC with raw finite
 differences, the kinematic and the model-aided fixed-gain filters, at the
 default calibration and over an ensemble of upright calibrations and initial
 angles; and the low-pass finite-difference baseline with its cutoff scanned.
+
+Each distinct run is simulated once per process (:func:`run_metrics`: a variant that changes
+nothing is the configured run again), and a loop's fixed-gain estimator is solved once per
+configuration (:func:`loop_gains`: an ensemble's calibrations share it), not once per run.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 from typing import Any
 
@@ -21,7 +26,7 @@ from tqdm import tqdm
 from pipeline.estimate.samples import Samples, from_simulation
 from pipeline.estimate.series import estimate, first_difference, rms
 from pipeline.model.params import Params
-from pipeline.sim.runner import drop, simulate
+from pipeline.sim.runner import drop, estimator_gains, simulate
 
 LAWS = ("pd", "smc")
 ENSEMBLE_UPRIGHT_COUNTS = (512.0, 512.25, 512.5)   # code centre, quarter, edge
@@ -38,14 +43,23 @@ def with_estimator(params: Params, estimator: str, **control: Any) -> Params:
     return params.replace(control=dataclasses.replace(params.control, estimator=estimator, **control))
 
 
+def standard_runs(params: Params):
+    """The two simulations behind the test recordings: ``trial`` (SMC from 5 deg, raw-FD controller)
+    and ``drop`` (90 deg), on the rig's ADC."""
+    p = adc_params(params)
+    return {"trial": simulate(with_estimator(p, "fd"), "smc", theta0_deg=5.0), "drop": drop(p, 90.0)}
+
+
 def standard_recordings(params: Params, *, lost_fraction: float = 0.0,
-                        seed: int = 4) -> dict[str, Samples]:
+                        seed: int = 4, runs: dict | None = None) -> dict[str, Samples]:
     """The two test recordings: ``trial`` (SMC from 5 deg, raw-FD controller) and ``drop`` (90 deg).
 
-    ``lost_fraction`` drops that share of samples at random (frames lost on the link).
+    ``lost_fraction`` drops that share of samples at random (frames lost on the link). ``runs``:
+    :func:`standard_runs` of ``params`` already simulated (the lossless and lossy recordings are
+    the same two runs).
     """
     p = adc_params(params)
-    runs = {"trial": simulate(with_estimator(p, "fd"), "smc", theta0_deg=5.0), "drop": drop(p, 90.0)}
+    runs = standard_runs(params) if runs is None else runs
     rng = np.random.default_rng(seed)
     out = {}
     for name, res in runs.items():
@@ -70,18 +84,48 @@ def offline_errors(rec: Samples, params: Params) -> dict[str, float]:
     return out
 
 
+def loop_params(params: Params, estimator: str, *, estimate: dict | None = None, **control: Any) -> Params:
+    """``params`` on the rig's ADC with ``estimator`` in the loop, ``estimate`` over fields of
+    ``params.estimate`` and ``control`` over fields of ``params.control``."""
+    p = with_estimator(adc_params(params), estimator, **control)
+    if estimate:
+        p = p.replace(estimate=dataclasses.replace(p.estimate, **estimate))
+    return p
+
+
+# the upright code every gains key carries: the estimator's gains read the ADC's step, never where
+# upright falls in its code (tests/sim/test_estimator_merit.py holds them equal)
+_KEY_UPRIGHT_COUNTS = 512.0
+
+
+@functools.lru_cache(maxsize=256)
+def _gains_of(key: Params):
+    return estimator_gains(key)
+
+
+def loop_gains(p: Params):
+    """:func:`pipeline.sim.runner.estimator_gains` of ``p``, solved once per configuration: runs that
+    differ only in the upright calibration (an ensemble's) share one Riccati solve."""
+    return _gains_of(p.replace(sensor=dataclasses.replace(p.sensor, upright_counts=_KEY_UPRIGHT_COUNTS)))
+
+
+@functools.lru_cache(maxsize=4096)
+def run_metrics(p: Params, law: str, theta0_deg: float) -> dict[str, float]:
+    """IAE [deg s], ITAE, RMS voltage [V], saturation share, final error [deg] and whether it fell, of
+    one in-loop run of ``law`` from ``theta0_deg`` on ``p`` (:func:`loop_params`); each distinct run
+    simulated once (the runs are deterministic: the sensor noise is seeded)."""
+    m = simulate(p, law, theta0_deg=theta0_deg, kalman=loop_gains(p)).metrics
+    return {"iae": m.iae, "itae": m.itae, "rms_v": 0.5 * (m.rms_v_alpha + m.rms_v_beta),
+            "sat_frac": m.sat_frac, "final_error_deg": m.final_error_deg, "fell": m.fell}
+
+
 def loop_metrics(params: Params, law: str, estimator: str, *, theta0_deg: float = 5.0,
                  estimate: dict | None = None, **control: Any) -> dict[str, float]:
     """IAE [deg s], ITAE, RMS voltage [V] and saturation share of one in-loop run.
 
     ``estimate`` overrides fields of ``params.estimate``; ``control`` of ``params.control``.
     """
-    p = with_estimator(adc_params(params), estimator, **control)
-    if estimate:
-        p = p.replace(estimate=dataclasses.replace(p.estimate, **estimate))
-    m = simulate(p, law, theta0_deg=theta0_deg).metrics
-    return {"iae": m.iae, "itae": m.itae, "rms_v": 0.5 * (m.rms_v_alpha + m.rms_v_beta),
-            "sat_frac": m.sat_frac, "final_error_deg": m.final_error_deg, "fell": m.fell}
+    return dict(run_metrics(loop_params(params, estimator, estimate=estimate, **control), law, theta0_deg))
 
 
 def ensemble(params: Params, law: str, estimator: str, *, estimate: dict | None = None,
@@ -119,8 +163,9 @@ def evaluate(params: Params, *, thdd: str = "estimate", progress: bool = True) -
     out: dict[str, Any] = {"source": "virtual rig (simulation)", "model": p.sim.model,
                            "rate_hz": p.control.rate_hz, "pot_turns": p.sensor.pot_turns,
                            "thdd": thdd, "estimate": p.to_dict()["estimate"]}
-    recs = standard_recordings(p)
-    lost = standard_recordings(p, lost_fraction=0.05)
+    runs = standard_runs(p)
+    recs = standard_recordings(p, runs=runs)
+    lost = standard_recordings(p, lost_fraction=0.05, runs=runs)
     out["offline"] = {name: offline_errors(rec, p) for name, rec in recs.items()}
     out["offline_5pct_lost"] = {name: offline_errors(rec, p) for name, rec in lost.items()}
     steps = [(law, est) for law in LAWS for est in ("fd", "kalman", "kalman_model")]

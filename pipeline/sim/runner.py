@@ -105,12 +105,18 @@ def run_vector(params: Params, theta0_rad: float, *, thd0: float = 0.0, seed: in
     return s
 
 
-def _kalman_for(params: Params, kalman: LoopGains | None) -> LoopGains | None:
-    if kalman is not None or params.control.estimator == "fd" or params.sim.sensing != "adc":
-        return kalman
+def estimator_gains(params: Params) -> LoopGains | None:
+    """The fixed-gain estimator a run of ``params`` needs (:func:`pipeline.estimate.loop.fixed_gains`),
+    or None: raw finite differences (``control.estimator = fd``) or ideal sensing."""
+    if params.control.estimator == "fd" or params.sim.sensing != "adc":
+        return None
     from pipeline.estimate.loop import fixed_gains  # supplied by the estimation stage
 
     return fixed_gains(params)
+
+
+def _kalman_for(params: Params, kalman: LoopGains | None) -> LoopGains | None:
+    return kalman if kalman is not None else estimator_gains(params)
 
 
 def provenance(params: Params, law: str | None, **extra: Any) -> dict[str, Any]:

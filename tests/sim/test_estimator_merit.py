@@ -8,6 +8,8 @@ of ``theta_dot``, the smoother 1/10; also with 5% of the samples lost.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -59,3 +61,30 @@ def test_model_aided_filter_beats_kinematic_on_the_trial(recordings):
     """The commanded torque is known: the causal model-aided filter has the smaller error."""
     e = offline_errors(recordings["trial"], PARAMS)
     assert e["model_filter"] < e["kinematic_filter"]
+
+
+def test_the_gains_an_ensemble_shares_do_not_read_the_upright_code():
+    """loop_gains solves once for every calibration of an ensemble: the fixed-gain estimator must
+    come out the same, bit for bit, wherever upright falls in its code (and differ when the ADC's
+    step does, so the key is not blind)."""
+    from pipeline.estimate.loop import fixed_gains
+    from pipeline.sim.estimator_merit import ENSEMBLE_UPRIGHT_COUNTS, loop_gains, loop_params
+
+    p = loop_params(PARAMS, "kalman_model")
+    calibrated = [p.replace(sensor=dataclasses.replace(p.sensor, upright_counts=c))
+                  for c in ENSEMBLE_UPRIGHT_COUNTS]
+    assert all(fixed_gains(q) == fixed_gains(p) for q in calibrated)
+    assert all(loop_gains(q) == fixed_gains(q) for q in calibrated)
+    finer = p.replace(sensor=dataclasses.replace(p.sensor, pot_turns=p.sensor.pot_turns / 2))
+    assert loop_gains(finer) == fixed_gains(finer) != fixed_gains(p)
+
+
+def test_a_run_asked_for_twice_is_the_same_run():
+    """run_metrics hands out each run's figures as a copy: a caller that edits them cannot change
+    what the next caller of the same run reads."""
+    from pipeline.sim.estimator_merit import loop_metrics
+
+    first = loop_metrics(PARAMS, "pd", "kalman_model")
+    first["iae"] = -1.0
+    again = loop_metrics(PARAMS, "pd", "kalman_model", estimate={})
+    assert again["iae"] > 0 and again == loop_metrics(PARAMS, "pd", "kalman_model")
