@@ -18,8 +18,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+import llvmlite.ir as ir
 import numpy as np
-from numba import njit
+from numba import njit, types
+from numba.extending import intrinsic
 
 from pipeline.estimate.models import StateSpace
 
@@ -40,31 +42,89 @@ class Estimates:
         return np.sqrt(np.maximum(np.diagonal(self.P, axis1=1, axis2=2), 0.0))
 
 
+@intrinsic
+def _fma(typingctx, a, b, c):
+    """``a * b + c`` rounded once (LLVM's ``llvm.fma``: one instruction where the CPU has it)."""
+    sig = types.float64(types.float64, types.float64, types.float64)
+
+    def codegen(context, builder, signature, args):
+        d = ir.DoubleType()
+        fn = builder.module.declare_intrinsic("llvm.fma", [d], ir.FunctionType(d, [d, d, d]))
+        return builder.call(fn, args)
+
+    return sig, codegen
+
+
+# The filter's 3 x 3 products, written out. numba hands ``A @ B`` on arrays to BLAS, whose call
+# costs more than the nine fused multiply-adds it does: the filter spent a microsecond and a half a
+# sample in the calls. These give what the BLAS gave, bit for bit (tests/estimate/test_kalman.py
+# checks them against numba's ``@`` on this machine): a matrix product's element is the fused
+# multiply-adds over k in order from +0 (``dgemm``), a matrix-vector product's
+# ``fma(a2, x2, fma(a0, x0, a1 x1))`` (``dgemv``), and either result is added to the +0 the
+# BLAS clears its output to (a zero comes out +0).
+@njit(inline="always")
+def _gemm_element(a0, a1, a2, b0, b1, b2):
+    return _fma(a2, b2, _fma(a1, b1, _fma(a0, b0, 0.0))) + 0.0
+
+
+@njit(inline="always")
+def _gemv_element(a0, a1, a2, x0, x1, x2):
+    return _fma(a2, x2, _fma(a0, x0, a1 * x1)) + 0.0
+
+
+@njit(inline="always")
+def _matmul(A, B, out):
+    """``out = A @ B`` (3 x 3)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = _gemm_element(A[i, 0], A[i, 1], A[i, 2], B[0, j], B[1, j], B[2, j])
+
+
+@njit(inline="always")
+def _matmul_t_plus(A, B, C, out):
+    """``out = A @ B.T + C`` (3 x 3)."""
+    for i in range(3):
+        for j in range(3):
+            out[i, j] = _gemm_element(A[i, 0], A[i, 1], A[i, 2], B[j, 0], B[j, 1], B[j, 2]) + C[i, j]
+
+
 @njit(cache=True)
 def _filter(F, B, Q, R, z, measured, scored, w, fr, x0, P0, xf, Pf, xp, Pp, w_used):
     n = z.shape[0]
     x = x0.copy()
     P = P0.copy()
     ll = 0.0
-    FP = np.empty((3, 3))
+    xn = np.empty(3)
+    K = np.empty(3)
+    T = np.empty((3, 3))
+    IKH = np.eye(3)
+    KRK = np.empty((3, 3))
     for k in range(n):
         if k > 0:
             # predict: x = F x + B w[k-1]; P = F P F' + Q
-            xn = F @ x + B * w_used[k - 1]
-            FP[:, :] = F @ P
-            P = FP @ F.T + Q
-            x = xn
+            u = w_used[k - 1]
+            for i in range(3):
+                xn[i] = _gemv_element(F[i, 0], F[i, 1], F[i, 2], x[0], x[1], x[2]) + B[i] * u
+            x[:] = xn
+            _matmul(F, P, T)
+            _matmul_t_plus(T, F, Q, P)
         xp[k] = x
         Pp[k] = P
         if measured[k]:
             S = P[0, 0] + R
             y = z[k] - x[0]
-            K = P[:, 0] / S
-            x = x + K * y
+            for i in range(3):
+                K[i] = P[i, 0] / S
+                x[i] = x[i] + K[i] * y
             # Joseph form, as filterpy's update: (I - K H) P (I - K H)' + K R K'
-            IKH = np.eye(3)
-            IKH[:, 0] -= K
-            P = IKH @ P @ IKH.T + R * np.outer(K, K)
+            IKH[0, 0] = 1.0 - K[0]
+            IKH[1, 0] = 0.0 - K[1]
+            IKH[2, 0] = 0.0 - K[2]
+            for i in range(3):
+                for j in range(3):
+                    KRK[i, j] = R * (K[i] * K[j])
+            _matmul(IKH, P, T)
+            _matmul_t_plus(T, IKH, KRK, P)
             if scored[k]:
                 ll += -0.5 * (math.log(2.0 * math.pi * S) + y * y / S)
         xf[k] = x

@@ -52,8 +52,10 @@ def estimate(rec: Samples, params: Params, *, kind: str = "kinematic",
     """
     model = models.from_params(params, kind, ts=rec.ts)
     w = known_input(rec, params, kind)
-    filt, smoothed = kalman.rts_smoother(model, rec.theta_meas, measured=rec.measured, w=w)
-    est = smoothed if smooth else filt
+    if smooth:
+        filt, est = kalman.rts_smoother(model, rec.theta_meas, measured=rec.measured, w=w)
+    else:       # the causal pass alone: the smoother's backward pass would be thrown away
+        est = filt = kalman.kalman_filter(model, rec.theta_meas, measured=rec.measured, w=w)
     std = est.std
     thdd = est.x[:, 2] + (filt.w if kind == "model" else 0.0)
     return EstimatedSeries(t=rec.t, theta=est.x[:, 0], theta_dot=est.x[:, 1], theta_ddot=thdd,

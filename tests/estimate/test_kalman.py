@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from filterpy.kalman import KalmanFilter, rts_smoother
+from numba import njit
 
 from pipeline.estimate import kalman, models
 from pipeline.model.params import Params
@@ -128,3 +129,67 @@ def test_friction_option_takes_the_estimate_off_the_input():
     np.testing.assert_allclose(est.w, expected, atol=1e-12)
     plain = kalman.kalman_filter(models.model_aided(TS, 1.0, 0.03, m.R), np.where(lost, np.nan, z), w=w)
     np.testing.assert_array_equal(plain.w, w)
+
+
+def _fma_exact(a: float, b: float, c: float) -> float:
+    """``a * b + c`` rounded once: exact rational arithmetic, then one rounding to float64."""
+    from fractions import Fraction
+
+    return float(Fraction(a) * Fraction(b) + Fraction(c))
+
+
+def _awkward_floats(rng, n: int) -> np.ndarray:
+    """Signed floats over twenty decades, a fifth of them zeros of either sign (the transition's)."""
+    v = rng.standard_normal(n) * 10.0 ** rng.uniform(-10, 10, n)
+    zeros = rng.random(n) < 0.2
+    v[zeros] = np.where(rng.random(zeros.sum()) < 0.5, 0.0, -0.0)
+    return v
+
+
+def test_written_out_products_round_as_fused_multiply_adds_in_order():
+    """The filter's 3 x 3 products: a matrix element is fma(a2, b2, fma(a1, b1, a0 b0)), a
+    matrix-vector element fma(a2, x2, fma(a0, x0, a1 x1)), each step rounded once, and a zero
+    comes out +0 (what the BLAS they replace writes)."""
+    rng = np.random.default_rng(7)
+    for _ in range(300):
+        a0, a1, a2, b0, b1, b2 = _awkward_floats(rng, 6)
+        gemm = _fma_exact(a2, b2, _fma_exact(a1, b1, a0 * b0))
+        gemv = _fma_exact(a2, b2, _fma_exact(a0, b0, a1 * b1))
+        got_mm = kalman._gemm_element(a0, a1, a2, b0, b1, b2)
+        got_mv = kalman._gemv_element(a0, a1, a2, b0, b1, b2)
+        assert got_mm == gemm and got_mv == gemv, (a0, a1, a2, b0, b1, b2)
+        assert not (got_mm == 0.0 and np.signbit(got_mm)) and not (got_mv == 0.0 and np.signbit(got_mv))
+
+
+@njit(cache=True)
+def _blas_products(A, B, x):
+    return A @ B, A @ B.T, A @ x
+
+
+@njit(cache=True)
+def _written_products(A, B, x):
+    AB, ABt, Ax = np.empty((3, 3)), np.empty((3, 3)), np.empty(3)
+    kalman._matmul(A, B, AB)
+    kalman._matmul_t_plus(A, B, np.zeros((3, 3)), ABt)
+    for i in range(3):
+        Ax[i] = kalman._gemv_element(A[i, 0], A[i, 1], A[i, 2], x[0], x[1], x[2])
+    return AB, ABt, Ax
+
+
+def _blas_core() -> str:
+    from threadpoolctl import threadpool_info
+
+    return ",".join(sorted({str(i.get("architecture")) for i in threadpool_info() if i["user_api"] == "blas"}))
+
+
+@pytest.mark.skipif(_blas_core() != "Haswell", reason="the products were read off OpenBLAS's Haswell kernels")
+def test_written_out_products_equal_the_blas_they_replace():
+    """Bit for bit numba's ``@`` (OpenBLAS dgemm and dgemv), on the transition's structure and on
+    awkward values: the filter's numbers did not move when its products were written out."""
+    rng = np.random.default_rng(11)
+    F = models.transition(TS)
+    for i in range(500):
+        A = F if i % 3 == 0 else _awkward_floats(rng, 9).reshape(3, 3)
+        B, x = _awkward_floats(rng, 9).reshape(3, 3), _awkward_floats(rng, 3)
+        for want, got in zip(_blas_products(A, B, x), _written_products(A, B, x)):
+            assert np.array_equal(want, got) and np.array_equal(np.signbit(want), np.signbit(got)), (A, B, x)
