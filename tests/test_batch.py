@@ -47,7 +47,7 @@ def test_each_command_module_is_warmed_once_before_the_children_fork(monkeypatch
     monkeypatch.setattr(simulate, "warm", lambda: calls.append("simulate"))
     monkeypatch.setattr(trial, "warm", lambda: calls.append("trial"))
     batch._warm([["simulate", "--controller", "pd"], ["trial", "--controller", "pd"], ["simulate"],
-                 ["estimate", "gains"]])      # rwp estimate has no warm(): nothing to call
+                 ["ports"]])      # rwp ports' module has no warm(): nothing to call
     assert calls == ["simulate", "trial"]
 
 

@@ -48,6 +48,14 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
+def warm() -> None:
+    """Import what the tune, evaluate, figure and gains actions import on their way (the estimators,
+    the loop's gains, the simulator): ``rwp batch`` calls this once before it forks a child per
+    command, so that each does not."""
+    from pipeline.estimate import gains, gains_header, kalman, loop, process_noise, samples, series  # noqa: F401
+    from pipeline.sim import estimator_merit  # noqa: F401
+
+
 def _source(path: Path) -> dict[str, Any]:
     """Provenance of an input recording: path, sha256 and its sidecar's description."""
     out: dict[str, Any] = {"file": str(path), "sha256": sha256(path)}

@@ -12,6 +12,13 @@ from pipeline.errors import UserError
 from pipeline.atomic_files import output_set
 
 
+def warm() -> None:
+    """Import what the friction and motor fits import on their way (the identification package, its
+    statistics and scipy's solvers): ``rwp batch`` calls this once before it forks a child per
+    command, so that each does not."""
+    from pipeline.identify import config, fit_recordings, fit_results, friction, motor_fit  # noqa: F401
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     fit = sub.add_parser("fit", help="identify friction or motor constants from recordings",
                          description="Fit model parameters to processed recordings (docs/model.md sections 3-4).")

@@ -19,6 +19,12 @@ from pipeline.atomic_files import output_set, sha256, write_csv, write_json
 ACTIONS = ("evidence",)
 
 
+def warm() -> None:
+    """Import what ``rwp model evidence`` imports on its way: ``rwp batch`` calls this once before it
+    forks a child per command, so that each does not."""
+    from pipeline.model import evidence  # noqa: F401
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("model", help="the model's own evidence for the report (errata, truth, quoted values)",
                        description="rwp model evidence --out-dir DIR: the errata evidence, the virtual rig's "
