@@ -22,7 +22,7 @@ import math
 from typing import Any
 
 import numpy as np
-from scipy import stats
+from scipy.special import fdtrc
 
 from pipeline.identify.hac import hac_meat
 from pipeline.identify.drop_fit import SHARED, Candidate, DropProblem
@@ -184,7 +184,8 @@ def swing_structure(prob: DropProblem, x: np.ndarray, res: np.ndarray) -> dict[s
     rss0 = float(np.sum(d**2))
     dfn, dfd = 3, k - 3
     F = ((rss0 - rss1) / dfn) / max(rss1 / dfd, 1e-300)
-    p = float(stats.f.sf(F, dfn, dfd))
+    # scipy.stats.f.sf's own function, and its 1 at and below the support's edge
+    p = 1.0 if F <= 0.0 else float(fdtrc(dfn, dfd, F))
     pattern = float(np.sqrt(np.mean(fit**2)))
     floor = float(np.mean([math.sqrt(w.quantum_rad**2 / 12 + w.noise_rad**2) for w in prob.drops]))
     # The data's damping grows faster with amplitude than the model's: the big swings come out

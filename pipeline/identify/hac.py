@@ -1,4 +1,4 @@
-"""The Newey-West (Bartlett) long-run covariance of a series of scores, by FFT.
+"""The Newey-West (Bartlett) long-run covariance of a series of scores, and a series' autocorrelation, by FFT.
 
 ``S = G_0 + sum_{l=1..L} (1 - l/(L+1)) (G_l + G_l^T)`` with ``G_l = sum_t x_{t+l} x_t^T``:
 the same sum as :func:`statsmodels.stats.sandwich_covariance.S_hac_simple` (a test holds
@@ -36,3 +36,36 @@ def hac_meat(x: np.ndarray, nlags: int) -> np.ndarray:
     A = ((X * k[:, None]).T @ np.conj(X)).real
     meat: np.ndarray = A + A.T - x.T @ x
     return meat
+
+
+def _next_regular(target: int) -> int:
+    """The smallest 5-smooth number (``2^a 3^b 5^c``) at least ``target`` (``target`` itself up to 6)."""
+    if target <= 6:
+        return target
+    best = 1 << (target - 1).bit_length()        # the next power of two: 5-smooth
+    p5 = 1
+    while p5 < best:
+        p35 = p5
+        while p35 < best:
+            p2 = 1 << (-(-target // p35) - 1).bit_length()     # the next power of two >= target / p35
+            best = min(best, p2 * p35)
+            p35 *= 3
+        p5 *= 5
+    return best
+
+
+def acf(x: np.ndarray, nlags: int) -> np.ndarray:
+    """Autocorrelation of ``x`` at lags ``0..nlags`` (the biased estimate, demeaned, by FFT).
+
+    The same numbers, bit for bit, as :func:`statsmodels.tsa.stattools.acf` with ``fft=True`` (its
+    operations in its order; a test holds the two together), without importing statsmodels and
+    scipy.stats into a fit (a third of a second a process).
+    """
+    x = np.asarray(x, dtype=float)
+    nobs = x.shape[0]
+    xo = x - x.mean()
+    d = nobs * np.ones(2 * nobs - 1)
+    spectrum = np.fft.fft(xo, n=_next_regular(2 * nobs + 1))
+    acov = (np.fft.ifft(spectrum * np.conjugate(spectrum))[:nobs] / d[nobs - 1:]).real
+    out: np.ndarray = acov[:nlags + 1] / acov[0]
+    return out

@@ -44,7 +44,7 @@ import math
 from typing import Any, Sequence, cast
 
 import numpy as np
-from scipy.stats import chi2 as chi2_dist
+from scipy.special import chdtrc
 
 from pipeline.errors import UserError
 from pipeline.identify import motor_models as mm
@@ -328,7 +328,7 @@ def _steps_and_scatter(steps: list[Step], fit: Fit, chosen: str, settings: Motor
             ses = np.array([max(per_step[i][f"{key}_stderr"], 1e-300) for i in whole])
             chi2 = float(np.sum(((vals - fit.value(key)) / ses) ** 2))
             birge = math.sqrt(chi2 / dof)
-            p_value = float(chi2_dist.sf(chi2, dof))
+            p_value = float(chdtrc(dof, chi2))     # scipy.stats.chi2.sf's own function (chi2 >= 0)
             spread[key] = {"std": float(np.std(vals, ddof=1)), "chi2": chi2, "dof": dof,
                            "birge_ratio": birge, "p_value": p_value,
                            "steps": [steps[i].name for i in whole]}

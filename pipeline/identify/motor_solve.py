@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 
 from pipeline.identify import lsq
 from pipeline.identify import motor_models as mm
-from pipeline.identify.hac import hac_meat
+from pipeline.identify.hac import acf, hac_meat
 from pipeline.identify.motor_prep import Step, smooth
 from pipeline.model.params import IdentifyMotor as MotorSettings
 
@@ -110,11 +110,9 @@ def acf_lag(r: np.ndarray) -> tuple[int, float]:
     slowly decaying correlation); the Bartlett window is twice that (its weights fall
     linearly), at least the Newey-West rule ``4 (n/100)^(2/9)``, at most n/4.
     """
-    from statsmodels.tsa.stattools import acf
-
     n = r.size
     nlags = max(1, min(n // 4, 5000))
-    rho = acf(r - r.mean(), nlags=nlags, fft=True)
+    rho = acf(r - r.mean(), nlags=nlags)
     envelope = np.maximum.accumulate(np.abs(rho[::-1]))[::-1]
     below = np.flatnonzero(envelope[1:] < max(0.05, 4.0 / math.sqrt(n)))
     last = int(below[0]) + 1 if below.size else nlags
