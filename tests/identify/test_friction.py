@@ -7,6 +7,7 @@ calibration offset; the fit is told the masses only.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -34,11 +35,18 @@ CASES = [
 ]
 
 
+@functools.cache
+def _fitted(wheels: str, quantised: bool, turns: float, noise: float, seed: int = 1, angles=cases.DROP_ANGLES_DEG):
+    """The drops of a case and their fit, computed once per test process: several tests read the
+    same fit (a fit of three drops is a CPU second or two); none of them changes it."""
+    recs = cases.drops(wheels, quantised=quantised, pot_turns=turns, noise_counts=noise, seed=seed, angles=angles)
+    return recs, fit_friction(recs, cases.fit_params())
+
+
 @pytest.fixture(scope="module", params=CASES, ids=lambda c: f"{c[0]}-{'adc%gturn' % c[2] if c[1] else 'clean'}")
 def case(request):
     wheels, quantised, turns, noise, tol = request.param
-    recs = cases.drops(wheels, quantised=quantised, pot_turns=turns, noise_counts=noise, seed=1)
-    return request.param, fit_friction(recs, cases.fit_params())
+    return request.param, _fitted(wheels, quantised, turns, noise)[1]
 
 
 def test_recovers_viscous_and_coulomb_friction_from_free_swings(case):
@@ -75,8 +83,7 @@ def test_output_has_the_required_fields(case):
 
 def test_release_and_offset_are_aligned():
     """Release instants within a sample (2 ms at 500 Hz) and offsets within a tenth of the ADC step."""
-    recs = cases.drops("free", quantised=True, noise_counts=0.3, seed=2)
-    out = fit_friction(recs, cases.fit_params())
+    recs, out = _fitted("free", True, 3.0, 0.3)       # the free-adc3turn case's drops and fit
     q_deg = math.degrees(cases.truth_params().sensor.rad_per_count)
     for rec, d in zip(recs, out["drops"]):
         assert d["t_release_s"] == pytest.approx(rec.meta["t_release_s"], abs=2e-3)
@@ -86,8 +93,7 @@ def test_release_and_offset_are_aligned():
 
 def test_fit_ignores_the_friction_prior():
     """The answer comes from the data: changing params.friction changes nothing."""
-    recs = cases.drops("free", quantised=True, noise_counts=0.3, seed=3, angles=(90.0,))
-    a = fit_friction(recs, cases.fit_params())
+    recs, a = _fitted("free", True, 3.0, 0.3, seed=3, angles=(90.0,))
     b = fit_friction(recs, cases.fit_params().replace(friction=Friction(Cv=0.05, Cc=0.0)))
     assert a["Cv"] == b["Cv"] and a["Cc"] == b["Cc"]
 
@@ -105,8 +111,7 @@ def test_initial_guesses_are_data_driven_and_close():
 
 def test_free_model_fitted_to_locked_data_is_told_apart():
     """Locked-wheel data give the locked inertia (7-8% above free), not a negative Cv (docs/model.md section 3)."""
-    recs = cases.drops("locked", quantised=True, noise_counts=0.3, seed=5)
-    out = fit_friction(recs, cases.fit_params())
+    _, out = _fitted("locked", True, 3.0, 0.3)         # the locked-adc3turn case's fit
     hyp = out["wheel_hypotheses"]
     assert out["Cv"] > 0
     assert abs(hyp["rel_dev_locked"]) < abs(hyp["rel_dev_free"])
@@ -181,10 +186,9 @@ def test_fewer_than_two_swings_is_refused_and_says_how_many():
 def test_hypotheses_come_from_the_masses_not_an_identified_inertia():
     import dataclasses
 
-    recs = cases.drops("free", quantised=True, noise_counts=0.3, seed=6, angles=(90.0,))
+    recs, a = _fitted("free", True, 3.0, 0.3, seed=3, angles=(90.0,))   # told the masses only
     told = cases.fit_params()
-    with_fit = told.replace(plant=dataclasses.replace(told.plant, I_arm_fit=0.03))
-    a, b = fit_friction(recs, told), fit_friction(recs, with_fit)
+    b = fit_friction(recs, told.replace(plant=dataclasses.replace(told.plant, I_arm_fit=0.03)))
     assert a["wheel_hypotheses"] == b["wheel_hypotheses"] and a["I"] == b["I"]
 
 

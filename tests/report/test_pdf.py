@@ -10,11 +10,18 @@ import pytest
 from pipeline.report.html import render
 from pipeline.report.pdf import write_pdf
 
-try:
-    import weasyprint  # noqa: F401
-except (ImportError, OSError) as exc:   # OSError: Pango's libraries missing (.ci/run installs them)
-    pytest.skip(f"WeasyPrint cannot load: {exc}", allow_module_level=True)
 pypdf = pytest.importorskip("pypdf")
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _weasyprint_loads():
+    """Skip where WeasyPrint cannot load. Tried when a test of this module first runs, not at
+    collection: its import costs each test process most of a CPU second, and only the process that
+    runs these tests needs it."""
+    try:
+        import weasyprint  # noqa: F401
+    except (ImportError, OSError) as exc:   # OSError: Pango's libraries missing (.ci/run installs them)
+        pytest.skip(f"WeasyPrint cannot load: {exc}")
 
 # a 2x2 grey PNG, so the page carries an embedded figure as the report's do
 PNG = base64.b64decode("iVBORw0KGgoAAAANSUhEUgAAAAIAAAACCAAAAABX3VL4AAAADklEQVR4nGNoaGhgYAAABIQBAd7nSUYAAAAASUVORK5CYII=")
