@@ -60,6 +60,44 @@ def _one_compile_per_function() -> None:
 _one_compile_per_function()
 
 
+def pytest_collection(session) -> None:
+    """In an xdist worker: rewrite its share of the test modules' asserts before collecting, for all.
+
+    Collecting imports every test module in every worker, and pytest rewrites each module's asserts
+    (their failure messages) as it imports it: about 4 s of CPU per worker for the whole suite, the
+    largest part of collection, done again by each worker in a fresh clone (and always where
+    ``PYTHONDONTWRITEBYTECODE`` is set, as pytest then keeps no rewritten module). Here each worker
+    starts at its own point of the list of test files under the command's paths and rewrites each
+    one no worker has yet, into pytest's own cache (``__pycache__/*.pyc`` tagged with pytest's
+    version, written atomically); its collection then reads what any worker wrote. Only where the
+    work is done changes: the code run is pytest's rewritten module. Anything unexpected in pytest's
+    internals leaves the collection as it was.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER", "")
+    count = int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1"))
+    if not worker.startswith("gw") or count < 2 or session.config.getoption("assertmode") != "rewrite":
+        return
+    try:
+        from _pytest.assertion import rewrite
+        from _pytest.assertion.rewrite import assertstate_key
+
+        state = session.config.stash[assertstate_key]
+        files = sorted({f for arg in session.config.args
+                        for base in [Path(arg.split("::")[0]).resolve()]
+                        for f in ([base] if base.is_file() else base.rglob("test_*.py"))
+                        if f.name.startswith("test_") and f.suffix == ".py"})
+        start = int(worker[2:]) * len(files) // count
+        for fn in files[start:] + files[:start]:
+            pyc = rewrite.get_cache_dir(fn) / (fn.name[:-3] + rewrite.PYC_TAIL)
+            if rewrite._read_pyc(fn, pyc, state.trace) is not None:
+                continue                          # another worker's already
+            source_hash, co = rewrite._rewrite_test(fn, session.config)
+            if rewrite.try_makedirs(pyc.parent):
+                rewrite._write_pyc(state, co, source_hash, pyc)
+    except Exception:      # a pytest whose internals differ: each worker rewrites as it collects
+        return
+
+
 @pytest.fixture(scope="session")
 def root() -> Path:
     return ROOT
