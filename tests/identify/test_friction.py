@@ -192,9 +192,21 @@ def test_hypotheses_come_from_the_masses_not_an_identified_inertia():
     assert a["wheel_hypotheses"] == b["wheel_hypotheses"] and a["I"] == b["I"]
 
 
-# 0.5 counts takes 18 s of CPU (the most noise, the longest search for it): the slow tier; 0 and 0.2
-# hold the method in the default tier
-@pytest.mark.parametrize("noise_counts", [0.0, 0.2, pytest.param(0.5, marks=pytest.mark.slow)])
+def test_noisy_cases_recover_their_adc_noise(case):
+    """The quantised cases' 0.3 counts of noise, estimated from the residual beyond quantisation, within
+    0.03 counts (the tolerance of the test below, whose reasoning holds for any of these pots: it
+    counts samples, not the sensor's step)."""
+    (_, quantised, _, noise, _), out = case
+    if not quantised:
+        pytest.skip("unquantised and noise-free: no ADC noise to estimate")
+    assert out["adc_noise_counts"] == pytest.approx(noise, abs=0.03)
+
+
+# 0.5 counts takes 18 s of CPU (the most noise, the longest search for it): the slow tier. 0.2 is slow
+# too (a CPU second of its own): the quantised cases above hold a non-zero noise (0.3 counts) in the
+# default tier, 0 holds the noise-free end
+@pytest.mark.parametrize("noise_counts", [0.0, pytest.param(0.2, marks=pytest.mark.slow),
+                                          pytest.param(0.5, marks=pytest.mark.slow)])
 def test_adc_noise_is_recovered_from_the_residual_beyond_quantisation(noise_counts):
     """Three drops (3-turn pot) with known noise before the ADC: the fit's estimate.
 
