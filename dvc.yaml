@@ -3,9 +3,14 @@
 # lists exactly the params it reads, so changing one parameter reruns only what depends on it.
 #
 # rig.port: sim (the default) captures from the seeded virtual rig: repeatable. With a real
-# serial port in rig.port, capture once and then `dvc freeze capture` (and the trial stages,
-# `trials` and `trials_tuned`) so that later `dvc repro` runs reuse the recordings (README, "A
-# real rig").
+# serial port in rig.port, capture once and then `dvc freeze capture trials` so that later `dvc
+# repro` runs reuse the recordings (README, "A real rig").
+#
+# Stages are few and full: DVC runs one at a time and each pays a Python start-up and DVC's own
+# step (about 2 s and 1.5-2.5 s), so commands that change together share one `rwp batch` stage,
+# spread over the cores (its lines are given longest first, measured: a long one started last
+# would run alone at the end). What a group costs is written above it: a change that reaches one
+# of its commands reruns all of them.
 stages:
   # ---- capture (pipeline/rig) ------------------------------------------------------------
   # the drop test and the motor step: on the virtual rig side by side, on a real one in turn (one port,
@@ -171,80 +176,6 @@ stages:
       - data/processed/motor.json:
           cache: false
 
-  # what follows from the estimator and the fits without a closed loop on the rig: the firmware's
-  # fixed gains, the estimator's figures of merit and figure, the fits' figures, the model's
-  # evidence
-  evaluate:
-    cmd: >-
-      rwp batch
-      "estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json"
-      "estimate figure --overrides data/processed/estimator.json --out-dir
-      data/processed/report_inputs/estimate_figure"
-      "model evidence --out-dir data/processed/report_inputs/model"
-      "fit figures --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
-      data/processed/report_inputs/fit_figures"
-      "estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model --out
-      data/processed/estimator_gains.json"
-    deps:
-      - data/processed/estimator.json
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/drop/drop.csv
-      - data/processed/drop/drop.meta.json
-      - data/processed/step/step.csv
-      - data/processed/step/step.meta.json
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/batch.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate
-      - pipeline/identify
-      - pipeline/model/__init__.py
-      - pipeline/model/evidence.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/motor.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/plotstyle.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/estimator_figure.py
-      - pipeline/sim/estimator_merit.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/sim/synthetic.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/estimate.py
-      - pipeline/stages/fit.py
-      - pipeline/stages/model.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control
-      - sim
-      - estimate
-      - virtual_rig
-      - rig.trial
-    outs:
-      - data/processed/estimate_eval.json:
-          cache: false
-      - data/processed/report_inputs/estimate_figure
-      - data/processed/report_inputs/model
-      - data/processed/report_inputs/fit_figures
-      - data/processed/estimator_gains.json:
-          cache: false
-
   # ---- retuning on the identified model (pipeline/tune) -----------------------------------
   # The paper's gains kept, the estimator (and SMC boundary layer) tuned; this file also costs the
   # paper's gains as configured and with raw finite differences on the same validation draws.
@@ -369,10 +300,17 @@ stages:
       - data/processed/tune/${item.law}_${item.mode}.yaml:
           cache: false
 
-  # ---- simulation (pipeline/sim) on the identified model, `rwp batch`: each stage's runs side by
-  # side, one child process each ------------------------------------------------------------
-  # The paper's gains and the LQR (ours), simulated; one stage, one start-up (a change that reaches one
-  # run reruns them all: each set below read the whole of control, sim and estimate anyway).
+  # ---- simulation (pipeline/sim) on the identified model, `rwp batch`: the runs side by side, one
+  # child process each ------------------------------------------------------------------------
+  # Everything that follows from the fits and the tuned files without the rig, in one stage (one
+  # start-up, nineteen commands over the cores, the longest first). Apart from the trials: a real
+  # rig's trials are frozen, and its simulations must still follow a re-fit.
+  # What the one stage costs: a change that reaches one run reruns them all. Most changes reach
+  # all of them anyway (a re-fit, the estimator, control, sim, estimate: the paper's gains' runs
+  # and the estimator's evaluation read the whole of control, sim and estimate); but a paper gain
+  # (control.smc.eta) also reruns the tuned gains' runs, whose numbers it cannot change (their
+  # gains come from the tuned files: the same bytes again), and a retune (new tuned files) also
+  # reruns the paper's gains' runs and the estimator's evaluation, about 20 s of CPU more.
   # published: the gains as published, ideal sensing (sim/ideal: the numerical curves of Figs. 5-8),
   # the rig's sensing with raw finite differences (sim/published), and scored as the trials are
   # (sim_as_trial/published: hold + scatter, the ADC noise the drop fit found, the trials' own metric code).
@@ -381,33 +319,67 @@ stages:
   # lqr: the identified plant exported (a python-control module, A B C D as JSON and .mat, the LQR
   # design; docs/model.md section 12) and the LQR law designed on it, simulated with ideal sensing
   # (lqr/sim/ideal), the rig's (lqr/sim/rig: ADC, the identified model-aided estimator) and scored as
-  # the trials (lqr/sim_as_trial)
+  # the trials (lqr/sim_as_trial).
+  # tuned: the tuned gains and estimator (the tuned files set each law's gains, control.estimator,
+  # control.rest.enabled and estimate.bias_psd / edge_var_ratio, estimator.json the other noise
+  # intensities), with the rest mode on (as tuned) and off (--set control.rest.enabled=false), with
+  # the rig's sensing (sim/tuned, sim/norest) and scored as the trials (sim_as_trial/{tuned,norest}),
+  # and on the previous fit's model (params.yaml report.previous_fit: the report's re-fit section
+  # sets their indices beside sim/tuned's).
+  # evaluate: the estimator's figures of merit and figure, the firmware's fixed gains, the fits'
+  # figures, the model's evidence (for the report).
   sims:
     cmd: >-
       rwp batch
       "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
-      data/processed/friction.json --motor data/processed/motor.json --out-dir
-      data/processed/sim_as_trial/published"
-      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
-      data/processed/friction.json --motor data/processed/motor.json --out-dir data/processed/sim/published"
-      "simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
-      --friction data/processed/friction.json --motor data/processed/motor.json"
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --set control.rest.enabled=false --out-dir
+      data/processed/sim_as_trial/norest"
+      "estimate evaluate --overrides data/processed/estimator.json --out data/processed/estimate_eval.json"
       "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
       data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim_as_trial/paper"
-      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim/paper"
+      --overrides data/processed/tune/{law}_tuned.yaml --out-dir data/processed/sim_as_trial/tuned"
       "simulate --controller lqr --as-trial 32 --friction data/processed/friction.json --motor
       data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
       --out-dir data/processed/lqr/sim_as_trial"
-      "export --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
-      data/processed/model"
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim_as_trial/paper"
+      "estimate figure --overrides data/processed/estimator.json --out-dir
+      data/processed/report_inputs/estimate_figure"
+      "fit figures --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/report_inputs/fit_figures"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --out-dir data/processed/sim/tuned"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_tuned.yaml --set control.rest.enabled=false --out-dir
+      data/processed/sim/norest"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      ${report.previous_fit.friction} --motor ${report.previous_fit.motor} --overrides
+      data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml --out-dir
+      data/processed/sim_previous_fit"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
+      --overrides data/processed/tune/{law}_paper.yaml --out-dir data/processed/sim/paper"
+      "simulate --controller smc --controller pd --controller pid --out-dir data/processed/sim/ideal
+      --friction data/processed/friction.json --motor data/processed/motor.json"
+      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
+      data/processed/friction.json --motor data/processed/motor.json --out-dir data/processed/sim/published"
       "simulate --controller lqr --sensing adc --friction data/processed/friction.json --motor
       data/processed/motor.json --overrides data/processed/estimator.json --set control.estimator=kalman_model
       --out-dir data/processed/lqr/sim/rig"
+      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
+      data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/sim_as_trial/published"
       "simulate --controller lqr --friction data/processed/friction.json --motor data/processed/motor.json
       --out-dir data/processed/lqr/sim/ideal"
+      "model evidence --out-dir data/processed/report_inputs/model"
+      "export --friction data/processed/friction.json --motor data/processed/motor.json --out-dir
+      data/processed/model"
+      "estimate gains --overrides data/processed/estimator.json --set control.estimator=kalman_model --out
+      data/processed/estimator_gains.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
@@ -417,6 +389,13 @@ stages:
       - data/processed/tune/pid_paper.yaml
       - data/processed/drop/drop.meta.json
       - data/processed/step/step.meta.json
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
+      - ${report.previous_fit.friction}
+      - ${report.previous_fit.motor}
+      - data/processed/drop/drop.csv
+      - data/processed/step/step.csv
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -424,27 +403,34 @@ stages:
       - pipeline/cli.py
       - pipeline/control
       - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
+      - pipeline/estimate
+      - pipeline/identify
       - pipeline/model/__init__.py
+      - pipeline/model/evidence.py
       - pipeline/model/fit_overrides.py
       - pipeline/model/linear.py
+      - pipeline/model/motor.py
       - pipeline/model/params.py
       - pipeline/model/plant.py
       - pipeline/model/sensor.py
+      - pipeline/plotstyle.py
       - pipeline/precision.py
       - pipeline/recording.py
       - pipeline/sim/__init__.py
       - pipeline/sim/core.py
+      - pipeline/sim/estimator_figure.py
+      - pipeline/sim/estimator_merit.py
       - pipeline/sim/measured_trials.py
       - pipeline/sim/metrics.py
       - pipeline/sim/runner.py
+      - pipeline/sim/synthetic.py
       - pipeline/stages/__init__.py
       - pipeline/stages/common.py
+      - pipeline/stages/estimate.py
       - pipeline/stages/export.py
+      - pipeline/stages/fit.py
       - pipeline/stages/fit_provenance.py
+      - pipeline/stages/model.py
       - pipeline/stages/simulate.py
       - pipeline/tune/__init__.py
       - pipeline/tune/identified_model.py
@@ -462,6 +448,7 @@ stages:
       - estimate
       - rig.trial
       - virtual_rig.operator
+      - virtual_rig
     outs:
       - data/processed/sim_as_trial/published:
           cache: false
@@ -476,99 +463,6 @@ stages:
           cache: false
       - data/processed/lqr/sim/rig
       - data/processed/lqr/sim/ideal
-
-  # the tuned gains and estimator, simulated with the rest mode on (as tuned) and off (--set
-  # control.rest.enabled=false), with the rig's sensing (sim/tuned, sim/norest) and scored as the
-  # trials (sim_as_trial/{tuned,norest}), and on the previous fit's model (params.yaml
-  # report.previous_fit: the report's re-fit section sets their indices beside sim/tuned's). The
-  # tuned files set each law's gains, control.estimator, control.rest.enabled and estimate.bias_psd
-  # / edge_var_ratio, and estimator.json the other noise intensities: none of those is read from
-  # params.yaml (a change of control.smc.eta reaches no run here)
-  sims_tuned:
-    cmd: >-
-      rwp batch
-      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_tuned.yaml --out-dir data/processed/sim_as_trial/tuned"
-      "simulate --controller smc --controller pd --controller pid --as-trial 32 --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_tuned.yaml --set control.rest.enabled=false --out-dir
-      data/processed/sim_as_trial/norest"
-      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_tuned.yaml --out-dir data/processed/sim/tuned"
-      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
-      data/processed/friction.json --motor data/processed/motor.json --overrides data/processed/estimator.json
-      --overrides data/processed/tune/{law}_tuned.yaml --set control.rest.enabled=false --out-dir
-      data/processed/sim/norest"
-      "simulate --controller smc --controller pd --controller pid --sensing adc --friction
-      ${report.previous_fit.friction} --motor ${report.previous_fit.motor} --overrides
-      data/processed/estimator.json --overrides data/processed/tune/{law}_tuned.yaml --out-dir
-      data/processed/sim_previous_fit"
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/pd_tuned.yaml
-      - data/processed/tune/smc_tuned.yaml
-      - data/processed/tune/pid_tuned.yaml
-      - ${report.previous_fit.friction}
-      - ${report.previous_fit.motor}
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/batch.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/core.py
-      - pipeline/sim/measured_trials.py
-      - pipeline/sim/metrics.py
-      - pipeline/sim/runner.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/fit_provenance.py
-      - pipeline/stages/simulate.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/identified_model.py
-      - pipeline/tune/robust.py
-      - pipeline/tune/search.py
-      - pipeline/tune/settle.py
-      - pipeline/yamlio.py
-    params:
-      - plant
-      - friction
-      - motor
-      - sensor
-      - sim
-      - control.rate_hz
-      - control.thdd
-      - control.fd_cutoff_hz
-      - control.allocation
-      - control.weight
-      - control.voltage_law
-      - control.pid.feedforward
-      - control.pid.integ_max
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-      - rig.trial
-      - virtual_rig.operator
-    outs:
       - data/processed/sim_as_trial/tuned:
           cache: false
       - data/processed/sim_as_trial/norest:
@@ -576,44 +470,82 @@ stages:
       - data/processed/sim/tuned
       - data/processed/sim/norest
       - data/processed/sim_previous_fit
+      - data/processed/estimate_eval.json:
+          cache: false
+      - data/processed/report_inputs/estimate_figure
+      - data/processed/report_inputs/model
+      - data/processed/report_inputs/fit_figures
+      - data/processed/estimator_gains.json:
+          cache: false
 
   # ---- trials through the rig protocol (virtual rig by default) ---------------------------
   # The paper's gains as published (raw finite differences) and with the tuned estimator (the
   # paper-mode tune: what the estimator alone buys on the rig), and the LQR (law code 3, the
-  # identified estimator), through the rig protocol: one stage, one start-up (a change that reaches
-  # one law's trials reruns all seven sets). `rwp batch` runs a stage's trials side by side on the
-  # virtual rig and one after another on a real one (one port, one operator)
+  # identified estimator), and the tuned gains and estimator as a re-flashed rig would run them,
+  # with the rest mode on and off (what the rest mode alone buys on the rig), through the rig
+  # protocol: one stage, one start-up, thirteen sets over the cores. What that costs: a change that
+  # reaches one law's trials reruns all thirteen sets (a paper gain reruns the tuned sets too, whose
+  # gains come from the tuned files; a retune reruns the paper's gains' sets), about 2 s of CPU a set. `rwp
+  # batch` runs the trials side by side on the virtual rig and one after another on a real one (one
+  # port, one operator), so a real rig's trials are captured once and frozen (`dvc freeze trials`)
   trials:
     cmd: >-
       rwp batch
-      "trial --controller smc --label published --repeats 3 --no-progress --friction
-      data/processed/friction.json --motor data/processed/motor.json --raw-dir
-      data/raw/pipeline/trial/published_smc --processed-dir data/processed/trial/published_smc --out
-      data/processed/trial/published_smc.json"
-      "trial --controller pd --label published --repeats 3 --no-progress --friction
-      data/processed/friction.json --motor data/processed/motor.json --raw-dir
-      data/raw/pipeline/trial/published_pd --processed-dir data/processed/trial/published_pd --out
-      data/processed/trial/published_pd.json"
-      "trial --controller pid --label published --repeats 3 --no-progress --friction
-      data/processed/friction.json --motor data/processed/motor.json --raw-dir
-      data/raw/pipeline/trial/published_pid --processed-dir data/processed/trial/published_pid --out
-      data/processed/trial/published_pid.json"
-      "trial --controller smc --label paper --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/smc_paper.yaml --raw-dir data/raw/pipeline/trial/paper_smc --processed-dir
-      data/processed/trial/paper_smc --out data/processed/trial/paper_smc.json"
-      "trial --controller pd --label paper --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pd_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pd --processed-dir
-      data/processed/trial/paper_pd --out data/processed/trial/paper_pd.json"
-      "trial --controller pid --label paper --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pid_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pid --processed-dir
-      data/processed/trial/paper_pid --out data/processed/trial/paper_pid.json"
       "trial --controller lqr --label lqr --repeats 3 --no-progress --friction data/processed/friction.json
       --motor data/processed/motor.json --overrides data/processed/estimator.json --set
       control.estimator=kalman_model --raw-dir data/raw/pipeline/trial/lqr --processed-dir
       data/processed/lqr/trial --out data/processed/lqr/trial_lqr.json"
+      "trial --controller pid --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pid --processed-dir
+      data/processed/trial/paper_pid --out data/processed/trial/paper_pid.json"
+      "trial --controller pid --label published --repeats 3 --no-progress --friction
+      data/processed/friction.json --motor data/processed/motor.json --raw-dir
+      data/raw/pipeline/trial/published_pid --processed-dir data/processed/trial/published_pid --out
+      data/processed/trial/published_pid.json"
+      "trial --controller pid --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_pid --processed-dir
+      data/processed/trial/tuned_pid --out data/processed/trial/tuned_pid.json"
+      "trial --controller pid --label norest --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pid_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_pid --processed-dir
+      data/processed/trial/norest_pid --set control.rest.enabled=false --out
+      data/processed/trial/norest_pid.json"
+      "trial --controller pd --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_pd --processed-dir
+      data/processed/trial/tuned_pd --out data/processed/trial/tuned_pd.json"
+      "trial --controller pd --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_paper.yaml --raw-dir data/raw/pipeline/trial/paper_pd --processed-dir
+      data/processed/trial/paper_pd --out data/processed/trial/paper_pd.json"
+      "trial --controller pd --label published --repeats 3 --no-progress --friction
+      data/processed/friction.json --motor data/processed/motor.json --raw-dir
+      data/raw/pipeline/trial/published_pd --processed-dir data/processed/trial/published_pd --out
+      data/processed/trial/published_pd.json"
+      "trial --controller pd --label norest --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/pd_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_pd --processed-dir
+      data/processed/trial/norest_pd --set control.rest.enabled=false --out
+      data/processed/trial/norest_pd.json"
+      "trial --controller smc --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_smc --processed-dir
+      data/processed/trial/tuned_smc --out data/processed/trial/tuned_smc.json"
+      "trial --controller smc --label norest --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_smc --processed-dir
+      data/processed/trial/norest_smc --set control.rest.enabled=false --out
+      data/processed/trial/norest_smc.json"
+      "trial --controller smc --label paper --repeats 3 --no-progress --friction data/processed/friction.json
+      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
+      data/processed/tune/smc_paper.yaml --raw-dir data/raw/pipeline/trial/paper_smc --processed-dir
+      data/processed/trial/paper_smc --out data/processed/trial/paper_smc.json"
+      "trial --controller smc --label published --repeats 3 --no-progress --friction
+      data/processed/friction.json --motor data/processed/motor.json --raw-dir
+      data/raw/pipeline/trial/published_smc --processed-dir data/processed/trial/published_smc --out
+      data/processed/trial/published_smc.json"
     deps:
       - data/processed/friction.json
       - data/processed/motor.json
@@ -621,6 +553,9 @@ stages:
       - data/processed/tune/smc_paper.yaml
       - data/processed/tune/pd_paper.yaml
       - data/processed/tune/pid_paper.yaml
+      - data/processed/tune/smc_tuned.yaml
+      - data/processed/tune/pd_tuned.yaml
+      - data/processed/tune/pid_tuned.yaml
       - pipeline/__init__.py
       - pipeline/_jitcache.py
       - pipeline/atomic_files.py
@@ -724,120 +659,6 @@ stages:
       - data/processed/lqr/trial
       - data/processed/lqr/trial_lqr.json:
           cache: false
-
-  # the tuned gains and estimator, as a re-flashed rig would run them, with the rest mode on and off
-  # (what the rest mode alone buys on the rig)
-  trials_tuned:
-    cmd: >-
-      rwp batch
-      "trial --controller smc --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/smc_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_smc --processed-dir
-      data/processed/trial/tuned_smc --out data/processed/trial/tuned_smc.json"
-      "trial --controller pd --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pd_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_pd --processed-dir
-      data/processed/trial/tuned_pd --out data/processed/trial/tuned_pd.json"
-      "trial --controller pid --label tuned --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pid_tuned.yaml --raw-dir data/raw/pipeline/trial/tuned_pid --processed-dir
-      data/processed/trial/tuned_pid --out data/processed/trial/tuned_pid.json"
-      "trial --controller smc --label norest --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/smc_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_smc --processed-dir
-      data/processed/trial/norest_smc --set control.rest.enabled=false --out
-      data/processed/trial/norest_smc.json"
-      "trial --controller pd --label norest --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pd_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_pd --processed-dir
-      data/processed/trial/norest_pd --set control.rest.enabled=false --out
-      data/processed/trial/norest_pd.json"
-      "trial --controller pid --label norest --repeats 3 --no-progress --friction data/processed/friction.json
-      --motor data/processed/motor.json --overrides data/processed/estimator.json --gains
-      data/processed/tune/pid_tuned.yaml --raw-dir data/raw/pipeline/trial/norest_pid --processed-dir
-      data/processed/trial/norest_pid --set control.rest.enabled=false --out
-      data/processed/trial/norest_pid.json"
-    deps:
-      - data/processed/friction.json
-      - data/processed/motor.json
-      - data/processed/estimator.json
-      - data/processed/tune/smc_tuned.yaml
-      - data/processed/tune/pd_tuned.yaml
-      - data/processed/tune/pid_tuned.yaml
-      - pipeline/__init__.py
-      - pipeline/_jitcache.py
-      - pipeline/atomic_files.py
-      - pipeline/batch.py
-      - pipeline/cli.py
-      - pipeline/control
-      - pipeline/errors.py
-      - pipeline/estimate/__init__.py
-      - pipeline/estimate/gains.py
-      - pipeline/estimate/loop.py
-      - pipeline/estimate/models.py
-      - pipeline/model/__init__.py
-      - pipeline/model/fit_overrides.py
-      - pipeline/model/linear.py
-      - pipeline/model/params.py
-      - pipeline/model/plant.py
-      - pipeline/model/sensor.py
-      - pipeline/precision.py
-      - pipeline/recording.py
-      - pipeline/rig/__init__.py
-      - pipeline/rig/calrecord.py
-      - pipeline/rig/capture.py
-      - pipeline/rig/ingest.py
-      - pipeline/rig/link.py
-      - pipeline/rig/liveplot.py
-      - pipeline/rig/locks.py
-      - pipeline/rig/protocol.py
-      - pipeline/rig/rawfile.py
-      - pipeline/rig/readout.py
-      - pipeline/rig/trial_metrics.py
-      - pipeline/rig/trial_summary.py
-      - pipeline/sim/__init__.py
-      - pipeline/sim/metrics.py
-      - pipeline/stages/__init__.py
-      - pipeline/stages/common.py
-      - pipeline/stages/rig_port.py
-      - pipeline/stages/trial.py
-      - pipeline/tune/__init__.py
-      - pipeline/tune/tuned_file.py
-      - pipeline/vrig/__init__.py
-      - pipeline/vrig/bench.py
-      - pipeline/vrig/pty.py
-      - pipeline/vrig/python_firmware.py
-      - pipeline/vrig/serve.py
-      - pipeline/vrig/simavr_firmware.py
-      - pipeline/vrig/transport.py
-      - pipeline/yamlio.py
-    params:
-      - rig.port
-      - rig.engine
-      - rig.speed
-      - rig.seed
-      - rig.trial
-      - virtual_rig
-      - plant
-      - friction
-      - motor
-      - sensor
-      - control.rate_hz
-      - control.thdd
-      - control.fd_cutoff_hz
-      - control.allocation
-      - control.weight
-      - control.voltage_law
-      - control.pid.feedforward
-      - control.pid.integ_max
-      - control.rest
-      - estimate.deadzone
-      - estimate.friction_in_prediction
-      - estimate.law_uses_estimate
-      - sim.dt
-      - sim.settle_band_deg
-      - sim.recovery_s
-    outs:
       - data/raw/pipeline/trial/tuned_smc
       - data/processed/trial/tuned_smc
       - data/processed/trial/tuned_smc.json:

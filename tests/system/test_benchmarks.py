@@ -109,7 +109,8 @@ def check_refit(out: str, tmp: Path) -> None:
     tunes = {s for s in res["frozen"] if s.startswith(("tune@", "retune@"))}
     assert len(tunes) == 6, res["frozen"]      # three laws, modes paper and tuned: DVC reads them frozen
     assert not [s for s in res["would_run"] if s.startswith(("tune@", "retune@"))], res["would_run"]
-    assert {"capture", "identify", "report"} <= set(res["would_run"]), res["would_run"]
+    # the re-fit path: the five stages below the tuning, each of which a new capture reaches
+    assert set(res["would_run"]) == {"capture", "identify", "sims", "trials", "report"}, res["would_run"]
     assert res["pass"] is None
 
 

@@ -1,11 +1,13 @@
-"""dvc.yaml's `params:` of the stages that run the tuned gains: everything their runs read from
-params.yaml, nothing the tuned files override (so `dvc exp run -S control.smc.eta=8` reruns only
-what eta reaches).
+"""dvc.yaml's `params:` of the `retune` stage: everything its search reads from params.yaml,
+nothing it sets (so `dvc exp run -S control.smc.eta=8` reruns the paper-mode tune of the SMC, not
+its retune).
 
-A tuned stage reads what its partner (the paper's gains' runs: `sims`, `trials`) reads, less what its override
-files set: each law's tuned YAML (`overrides`: the tuned gains, the estimator, rest mode) and
-`estimator.json` (the tuned noise intensities). A run reads its own law's gains and no other's
-(:func:`pipeline.sim.runner.provenance` records those only).
+The retune reads what its partner (the paper-mode tune, `tune`) reads, less what the search sets:
+each law's tuned YAML (`overrides`: the tuned gains, the estimator, rest mode) and `estimator.json`
+(the noise intensities). A run reads its own law's gains and no other's
+(:func:`pipeline.sim.runner.provenance` records those only). The simulations and trials of the
+tuned gains share their stages (`sims`, `trials`) with the paper's gains' runs, which read the
+whole of `control`: a paper gain reruns them too (dvc.yaml says what that costs).
 """
 
 from __future__ import annotations
@@ -19,7 +21,7 @@ from pipeline.yamlio import load
 from tests.paths import ROOT
 
 STAGES = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]
-PARTNERS = {"sims_tuned": "sims", "trials_tuned": "trials"}   # beside the paper's gains' runs
+PARTNERS = {"retune": "tune"}   # the search beside the paper-mode tune of the same law
 
 
 def _leaves(obj, prefix=""):
@@ -52,14 +54,14 @@ def _reads(law: str, key: str) -> bool:
 
 
 @pytest.mark.parametrize("stage", sorted(PARTNERS))
-def test_a_tuned_stage_lists_what_its_runs_read_and_not_what_its_tuned_files_set(stage):
+def test_a_retune_stage_lists_what_its_search_reads_and_not_what_it_sets(stage):
     partner = PARTNERS[stage]
     missing, needless = [], []
     for law in PAPER_LAWS:          # the laws `rwp tune` retunes (the LQR is designed, not tuned)
         reads = {k for k in LEAVES if _covered(k, _listed(partner, law)) and _reads(law, k)} - _overrides(law)
         listed = _listed(stage, law)
         missing += [(law, k) for k in sorted(reads) if not _covered(k, listed)]
-        # a gain the law's tuned file sets is never read from params.yaml
+        # a gain the law's tuned file sets is the search's answer, never read from params.yaml
         needless += [(law, k) for k in sorted(_overrides(law)) if k.startswith(f"control.{law}.") and _covered(k, listed)]
     assert not missing, f"{stage} reads but does not list: {missing}"
     assert not needless, f"{stage} lists what its tuned files set: {needless}"
