@@ -8,7 +8,11 @@ frozen (``frozen: true`` in ``dvc.yaml``'s ``tune`` and ``retune``: the gains ar
 whatever the new fits) and ``firmware_timing`` too (no friction reaches the firmware's cycle counts). Then ``dvc repro``
 runs every other stage that the new captures reach: the captures, the fits, the estimator, every
 simulation and trial set, the report. Each stage's wall time is read from DVC's own
-``Running stage`` lines as they arrive; the CPU time is that of all the child processes. numba's
+``Running stage`` lines as they arrive, and its CPU time (user + sys of DVC and the stage's
+processes, which DVC has waited for by then: ``/proc/PID/stat``, where there is one) at the same
+moments, so a stage's figures include DVC's own step after it (hashing its outputs, rewriting
+``dvc.lock``); CPU is the figure to compare on a loaded machine, where wall time follows the load.
+The total CPU time is that of all the child processes. numba's
 cache is keyed by the source files' paths, so the copy's first re-fit compiles every kernel; the
 figure is a second re-fit (another rebuild) on the warm cache, the first reported beside it.
 
@@ -17,7 +21,8 @@ folders; DVC's cache copied with it) that must be up to date (``dvc status`` cle
 its own DVC cache, so this checkout and its cache are left alone.
 
 Run: ``python benchmarks/bench_refit.py [--keep DIR]``. Prints JSON: each stage's wall time
-(slowest first), the total wall and CPU, the target, pass.
+(slowest first) and CPU time, the total wall and CPU, DVC's own CPU (its process alone: reading
+the pipeline, hashing, rewriting ``dvc.lock`` after each stage), the target, pass.
 ``--smoke``: the copy (up to date or not, DVC's cache left behind), the edits and the freeze, then
 the stages the new captures reach in ``dvc dag`` without passing a frozen one (the tune stages
 must be frozen and not among them), no timing judged (what the test tier runs).
@@ -123,33 +128,52 @@ def would_run(work: Path, env: dict[str, str]) -> list[str]:
     return sorted(reached)
 
 
+def _cpu_so_far(pid: int, *, own: bool = False) -> float | None:
+    """CPU seconds (user + sys) of process ``pid`` and of its children it has waited for (``own``:
+    of ``pid`` alone); None without ``/proc``."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except OSError:
+        return None
+    # fields[0] is the state (field 3 of proc(5)): utime, stime, cutime, cstime are fields 14-17
+    return sum(int(f) for f in fields[11:13 if own else 15]) / os.sysconf("SC_CLK_TCK")
+
+
 def timed_repro(work: Path, env: dict[str, str]) -> dict:
-    """``dvc repro`` in ``work``, each stage's wall time from the moment DVC names it to the next."""
+    """``dvc repro`` in ``work``, each stage's wall and CPU time from the moment DVC names it to the next."""
     cpu0 = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     proc = subprocess.Popen([sys.executable, "-m", "dvc", "repro"], cwd=work, env=env, stdout=subprocess.PIPE,
                             stderr=subprocess.STDOUT, text=True, bufsize=1)
     assert proc.stdout is not None
     stages: dict[str, float] = {}
-    current, since, tail = None, t0, []
+    cpus: dict[str, float | None] = {}
+    current, since, cpu_since, tail = None, t0, _cpu_so_far(proc.pid), []
     for line in proc.stdout:
         tail = (tail + [line.rstrip()])[-30:]
         m = STAGE.match(line)
         if m:
-            now = time.perf_counter()
+            now, cpu_now = time.perf_counter(), _cpu_so_far(proc.pid)
             if current:
                 stages[current] = now - since
-            current, since = m.group(1), now
+                cpus[current] = None if cpu_now is None or cpu_since is None else cpu_now - cpu_since
+            current, since, cpu_since = m.group(1), now, cpu_now
+    cpu_end = _cpu_so_far(proc.pid)     # before the wait reaps DVC (then its /proc entry is gone)
+    dvc_own = _cpu_so_far(proc.pid, own=True)
     code = proc.wait()
     end = time.perf_counter()
     if current:
         stages[current] = end - since
+        cpus[current] = None if cpu_end is None or cpu_since is None else cpu_end - cpu_since
     if code != 0:
         sys.exit("bench_refit: dvc repro failed:\n" + "\n".join(tail))
     cpu1 = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (cpu1.ru_utime - cpu0.ru_utime) + (cpu1.ru_stime - cpu0.ru_stime)
     return {"stages_s": {k: round(v, 1) for k, v in sorted(stages.items(), key=lambda kv: -kv[1])},
-            "stages_run": len(stages), "wall_s": round(end - t0, 1), "cpu_s": round(cpu, 1)}
+            "stages_cpu_s": {k: None if cpus[k] is None else round(cpus[k], 1)
+                             for k in sorted(stages, key=lambda k: -stages[k])},
+            "stages_run": len(stages), "wall_s": round(end - t0, 1), "cpu_s": round(cpu, 1),
+            "dvc_own_cpu_s": None if dvc_own is None else round(dvc_own, 1)}
 
 
 def main(argv: list[str] | None = None) -> int:
