@@ -4,10 +4,7 @@ DVC runs a pipeline's stages one after another, and each ``rwp`` process pays it
 (pandas, numba, pydantic's schema, numba's cache) before its work. A stage whose command is
 ``rwp batch "CMD1" "CMD2" ...`` parses every command line first (a bad one stops the stage before
 any runs), importing their modules once, then runs each in a child process forked from this one,
-as many at a time as there are cores: the children share those imports. The first child starts
-before the rest are imported (each command module's ``warm()``), so that one core runs it while
-the other imports for the children after it; the lines are run in the order given, so a stage
-gives its longest first (a long one started last would run alone at the end). On a real rig (a command
+as many at a time as there are cores: the children share those imports. On a real rig (a command
 whose port is not ``sim``) they run one after another in this process, in the order given: one
 port, one operator. Commands after ``--then`` start once every one before has succeeded, so a
 stage can ingest its recordings and then fit them without a second start-up. It sits above
@@ -19,7 +16,6 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from typing import Callable
 
 from pipeline import cli, errors
 from pipeline.errors import UserError
@@ -102,11 +98,9 @@ def _run_one(argv: list[str]) -> None:
     sys.exit(cli.main(argv))
 
 
-def _run_all(argvs: list[list[str]], jobs: int, after_first: Callable[[], None] | None = None) -> list[int]:
-    """Each of ``argvs`` in a child process of its own, ``jobs`` at a time, in the order given; their
-    exit statuses. ``after_first`` runs here once the first child has started (the imports the
-    later children share, while the first one runs). Ctrl-C (which the children receive too) starts
-    no more and waits for the running ones."""
+def _run_all(argvs: list[list[str]], jobs: int) -> list[int]:
+    """Each of ``argvs`` in a child process of its own, ``jobs`` at a time; their exit statuses.
+    Ctrl-C (which the children receive too) starts no more and waits for the running ones."""
     import multiprocessing
     from multiprocessing.connection import wait
 
@@ -125,9 +119,6 @@ def _run_all(argvs: list[list[str]], jobs: int, after_first: Callable[[], None] 
                 i, argv = todo.pop(0)
                 running[i] = ctx.Process(target=_run_one, args=(argv,), name=f"rwp {argv[0]}")
                 running[i].start()
-                if after_first is not None:
-                    after_first()
-                    after_first = None
             wait([proc.sentinel for proc in running.values()])
             for i, proc in list(running.items()):
                 if proc.exitcode is not None:
@@ -167,13 +158,11 @@ def run_batch(args: argparse.Namespace) -> int:
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     # a real rig is one port and one operator: its commands run one after another, as they are given
     jobs = 1 if real_port else min(max(map(len, steps)), args.jobs or cores)
-    # a fresh (spawned) child would import everything again anyway; a forked one shares what this
-    # process imports once the first command has started (that one imports its own)
-    warm = (lambda: _warm(argvs)) if jobs > 1 and _forks() else None
+    if jobs > 1 and _forks():     # a fresh (spawned) child would import everything again anyway
+        _warm(argvs)
     codes: list[int] = []
     for step in steps:
-        codes += _run_in_turn(step) if jobs == 1 else _run_all(step, min(jobs, len(step)), warm)
-        warm = None
+        codes += _run_in_turn(step) if jobs == 1 else _run_all(step, min(jobs, len(step)))
         if any(codes):
             break
     failed = [(argv, code) for argv, code in zip(argvs, codes) if code]

@@ -2,10 +2,6 @@
 
 from __future__ import annotations
 
-import sys
-
-import pytest
-
 from pipeline import batch
 from tests import inprocess
 
@@ -66,25 +62,10 @@ def test_only_a_batch_that_forks_warms(monkeypatch, tmp_path):
 
 
 
-def test_the_first_child_runs_while_the_rest_are_imported_and_the_others_start_after(monkeypatch):
-    import multiprocessing
-    import time
-
-    if not batch._forks():
-        pytest.skip("the children are forked only where the OS can fork")
-    # each child sleeps 0.5 s: far longer than the parent takes from the first start to after_first
-    monkeypatch.setattr(batch, "_run_one", lambda argv: (time.sleep(0.5), sys.exit(0)))
-    alive = []
-    codes = batch._run_all([["a"], ["b"], ["c"]], 2,
-                           after_first=lambda: alive.append(len(multiprocessing.active_children())))
-    assert codes == [0, 0, 0]
-    assert alive == [1]          # called once, with the first child running and the second not started
-
-
 def test_then_groups_run_in_order_each_after_the_one_before_succeeded(monkeypatch, tmp_path):
     steps = []
 
-    def run_all(argvs, jobs, after_first=None):
+    def run_all(argvs, jobs):
         steps.append([argv[-1] for argv in argvs])
         return [2 if argv[-1] == "bad.json" else 0 for argv in argvs]
 
