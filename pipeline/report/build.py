@@ -294,7 +294,7 @@ def _identification(args, R, fig_dir, tab_dir, out, ids) -> tuple[str, list[Path
 
     kind_word = R["kind_word"]
     friction, motor = R["fits"]["friction"], R["fits"]["motor"]
-    fit_figs = copy_figures(args.fit_figures, None, fig_dir, "rwp fit figures, the fit_figures stage")
+    fit_figs = copy_figures(args.fit_figures, None, fig_dir, "rwp fit figures, the sims stage")
     identification_section(args.friction, args.motor, fit_figs, tab_dir, out)
     _identified_tex(tab_dir)
     rows, truth, prev = R["ident_rows"], R["ident_truth"], R["ident_prev"]
@@ -576,11 +576,11 @@ def _appendix(args, R: Mapping[str, Any], inp: Mapping[str, Any], prov_md: str, 
     figs = errata.momentum_figure(inp["evidence"].momentum, fig_dir / "errata_angular_momentum", "")
     if (Path(args.estimate_figure) / "estimate_theta_dot.png").is_file():
         figs += copy_figures(args.estimate_figure, ("estimate_theta_dot",), fig_dir,
-                             "rwp estimate figure, the evaluate stage")
+                             "rwp estimate figure, the sims stage")
         est_md = ["The estimators' rates against the truth: reports/figures/estimate_theta_dot.png.", ""]
     else:
         est_md = [f"No estimator figure (`rwp estimate figure --out-dir {args.estimate_figure}`, "
-                  "the evaluate stage).", ""]
+                  "the sims stage).", ""]
         print(f"rwp: warning: {args.estimate_figure}: no estimate_theta_dot.png; the report goes without the "
               "estimator figure", file=sys.stderr)
     design_md, roa = sections.design_section(inp["tunes"], tab_dir)

@@ -46,7 +46,7 @@ def load_model_evidence(folder: Path) -> ModelEvidence:
     path = Path(folder) / "evidence.json"
     if not path.is_file():
         raise UserError(f"{path}: no model evidence; run `rwp model evidence --out-dir {folder}` "
-                        "(the evaluate stage)")
+                        "(the sims stage)")
     ev = read_json(path)
     try:
         momentum = pd.read_csv(Path(folder) / "momentum.csv")
