@@ -232,7 +232,7 @@ virtual_rig:         # the virtual rig (rwp rig sim); its design model is the no
 report:              # rwp report
   # The previous fit, for the report's re-fit section (a rebuilt rig): before re-fitting, save
   # copies of data/processed/friction.json and motor.json (e.g. under data/previous_fit/) and name
-  # them here; the sims_tuned stage then runs the retuned laws on that model, and the
+  # them here; the sims stage then runs the retuned laws on that model, and the
   # report shows old against new values, their significance, both models' indices and whether to
   # retune. Naming the current fits (the default) means "no re-fit": the section is left out.
   previous_fit:
