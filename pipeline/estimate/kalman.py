@@ -155,10 +155,12 @@ def _smooth(F, xf, Pf, xp, Pp, xs, Ps):
 
 def _inputs(model: StateSpace, z: np.ndarray, measured: np.ndarray | None, w: np.ndarray | None,
             x0: np.ndarray | None, P0: np.ndarray | None):
-    z = np.ascontiguousarray(z, dtype=float)
+    # writable as well as contiguous: numba compiles a read-only array (a pandas column's, say) as
+    # another type, a second specialisation of the filter (seconds of compilation per process)
+    z = np.require(z, dtype=float, requirements=["C", "W"])
     n = z.shape[0]
     measured = np.isfinite(z) if measured is None else np.asarray(measured, bool) & np.isfinite(z)
-    w = np.zeros(n) if w is None else np.ascontiguousarray(w, dtype=float)
+    w = np.zeros(n) if w is None else np.require(w, dtype=float, requirements=["C", "W"])
     if w.shape != (n,) or measured.shape != (n,):
         raise ValueError("z, measured and w must have the same length")
     if x0 is None:
@@ -167,7 +169,7 @@ def _inputs(model: StateSpace, z: np.ndarray, measured: np.ndarray | None, w: np
     if P0 is None:
         P0 = default_prior(model)
     return (z, np.ascontiguousarray(measured), w, np.asarray(x0, float).copy(),
-            np.ascontiguousarray(P0, dtype=float))
+            np.require(P0, dtype=float, requirements=["C", "W"]))
 
 
 def default_prior(model: StateSpace) -> np.ndarray:

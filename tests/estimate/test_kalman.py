@@ -79,6 +79,20 @@ def test_lost_sample_is_a_prediction_not_an_interpolation():
     assert np.all(est.std[k, 0] > est.std[k - 1, 0])
 
 
+def test_a_read_only_recording_runs_the_filter_already_compiled():
+    # a pandas column or a memory-mapped file hands over a read-only array, which numba types apart
+    # from a writable one: without the writable copy every process compiled the filter twice
+    z, w, _ = swing(200, seed=7)
+    model = models.from_params(PARAMS, "model")
+    kalman.kalman_filter(model, z, w=w)
+    compiled = set(kalman._filter.signatures)
+    z_ro, w_ro = z.copy(), w.copy()
+    z_ro.flags.writeable = w_ro.flags.writeable = False
+    est = kalman.kalman_filter(model, z_ro, w=w_ro)
+    assert set(kalman._filter.signatures) == compiled
+    np.testing.assert_array_equal(est.x, kalman.kalman_filter(model, z, w=w).x)
+
+
 def test_kinematic_smoother_matches_filterpy():
     z, w, lost = swing(1500, seed=3)
     model = models.from_params(PARAMS, "kinematic")
