@@ -44,7 +44,7 @@ OUTPUTS = ("theta",)
 # ---- filled in by `rwp export` (one line each: values only, never code) ----
 PARAMS: dict[str, float] = {'I_rod': 0.024789233, 'k1': 1.0, 'k2': 1.0, 'G': 0.1962, 'J1': 0.0012705, 'J2': 0.00065, 'Cv': 0.00431948, 'Cc': 0.00853544, 'Cq': 0.0, 'Kt': 0.0062962395, 'Kv': 0.0062962395, 'Ra': 1.0589008, 'b': 7.006341e-05, 'v_max': 12.0}
 LINEAR: dict[str, Any] = {'A': [[0.0, 1.0, 0.0, 0.0], [7.9147265, -0.17424823, 0.0043365981, 0.0043365981], [-7.9147265, 0.17424823, -0.088949696, -0.0043365981], [-7.9147265, 0.17424823, -0.0043365981, -0.16972266]], 'B': [[0.0, 0.0], [-0.23986279, -0.23986279], [4.9199214, 0.23986279], [0.23986279, 9.3875774]], 'C': [[1.0, 0.0, 0.0, 0.0]], 'D': [[0.0, 0.0]]}
-PROVENANCE: dict[str, Any] = {'made_by': 'rwp export', 'data_source': 'virtual_rig', 'model': 'lagrange', 'params_file': 'params.yaml', 'params_sha256': '77598acce09d46587730ba3c0f4abee30cdd87bc3a9fbe6344efbce91b8d9b8f', 'fits': {'friction': {'file': 'data/processed/friction.json', 'sha256': 'fa9c6b328f54ac4f1d82c0f8608a71ad09bd53d76320923e770d6b1349d4ac00'}, 'motor': {'file': 'data/processed/motor.json', 'sha256': '6693934398e6477ca03c8399c3b073c1246811424f4c5bdd102d06c95d841a2c'}}}
+PROVENANCE: dict[str, Any] = {'made_by': 'rwp export', 'data_source': 'virtual_rig', 'model': 'lagrange', 'params_file': 'params.yaml', 'params_sha256': '1fb0b7951db8d0fc087e386b8e32d1986204d1b0b298434d8c79651ca5b52e34', 'fits': {'friction': {'file': 'data/processed/friction.json', 'sha256': 'fa9c6b328f54ac4f1d82c0f8608a71ad09bd53d76320923e770d6b1349d4ac00'}, 'motor': {'file': 'data/processed/motor.json', 'sha256': '6693934398e6477ca03c8399c3b073c1246811424f4c5bdd102d06c95d841a2c'}}}
 # ---- end of the exported values ----
 
 

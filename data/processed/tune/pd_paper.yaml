@@ -105,13 +105,13 @@ search:
       estimate.bias_psd: 0.045708819
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 205.19057
-  seconds: 6.69
+  seconds: 13.75
   cpu_s:
-    global: 2.55
-    settle: 8.59
-    check: 1.14
-    baselines: 0.51
-    region_of_attraction: 0.62
+    global: 6.6
+    settle: 11.54
+    check: 1.52
+    baselines: 0.69
+    region_of_attraction: 0.75
   simulations:
     global: 2304
     settle: 9472

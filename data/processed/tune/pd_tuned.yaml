@@ -91,13 +91,13 @@ search:
       estimate.bias_psd: 0.34673685
       estimate.edge_var_ratio: 3.0199517
     lowest_cost_validated: 75.114338
-  seconds: 20.07
+  seconds: 17.51
   cpu_s:
-    global: 4.35
-    settle: 14.56
-    check: 1.59
-    baselines: 0.2
-    region_of_attraction: 0.31
+    global: 6.74
+    settle: 22.8
+    check: 2.62
+    baselines: 0.27
+    region_of_attraction: 0.35
   simulations:
     global: 4608
     settle: 19456

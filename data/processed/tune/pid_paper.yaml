@@ -106,13 +106,13 @@ search:
       estimate.bias_psd: 0.15135612
       estimate.edge_var_ratio: 2.8840315
     lowest_cost_validated: 97.520984
-  seconds: 11.8
+  seconds: 8.71
   cpu_s:
-    global: 2.51
-    settle: 7.55
-    check: 1.11
-    baselines: 0.48
-    region_of_attraction: 0.52
+    global: 3.77
+    settle: 10.03
+    check: 1.47
+    baselines: 0.69
+    region_of_attraction: 0.67
   simulations:
     global: 2304
     settle: 8960

@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.036307805
       estimate.edge_var_ratio: 2.630268
     lowest_cost_validated: 77.568158
-  seconds: 22.76
+  seconds: 22.61
   cpu_s:
-    global: 5.37
-    settle: 21.88
-    check: 1.78
-    baselines: 0.19
-    region_of_attraction: 0.35
+    global: 6.95
+    settle: 31.89
+    check: 2.47
+    baselines: 0.24
+    region_of_attraction: 0.34
   simulations:
     global: 5760
     settle: 29696

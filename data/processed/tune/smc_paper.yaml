@@ -112,13 +112,13 @@ search:
       estimate.bias_psd: 0.019952623
       estimate.edge_var_ratio: 2.7542287
     lowest_cost_validated: 138.30582
-  seconds: 12.18
+  seconds: 14.93
   cpu_s:
-    global: 3.7
-    settle: 14.44
-    check: 1.48
-    baselines: 0.49
-    region_of_attraction: 0.58
+    global: 5.08
+    settle: 20.14
+    check: 2.1
+    baselines: 0.71
+    region_of_attraction: 0.7
   simulations:
     global: 3456
     settle: 16384

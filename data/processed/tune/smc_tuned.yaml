@@ -98,13 +98,13 @@ search:
       estimate.bias_psd: 0.014454398
       estimate.edge_var_ratio: 1.2022644
     lowest_cost_validated: 77.421791
-  seconds: 19.67
+  seconds: 23.02
   cpu_s:
-    global: 4.97
-    settle: 21.67
-    check: 2.02
-    baselines: 0.25
-    region_of_attraction: 0.38
+    global: 9.79
+    settle: 29.81
+    check: 2.52
+    baselines: 0.27
+    region_of_attraction: 0.34
   simulations:
     global: 5760
     settle: 27392
