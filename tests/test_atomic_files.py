@@ -17,7 +17,7 @@ import pipeline.atomic_files as io
 import pipeline.stages.simulate as sim_commands
 from pipeline.cli import main
 from pipeline.atomic_files import output_set, write_text
-from tests.conftest import KILL_AT_NTH_REPLACE
+from tests.conftest import KILL_AT_NTH_REPLACE, sigint_as_default
 from tests.paths import ROOT
 
 
@@ -440,7 +440,7 @@ def test_an_interrupted_dvc_repro_keeps_a_persisted_set(tmp_path, persist):
     (tmp_path / "dep.txt").write_text("v2\n")
     (tmp_path / "started").unlink()
     proc = subprocess.Popen(dvc + ["repro"], cwd=tmp_path, env={**env, "SLOW": "30"}, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, preexec_fn=os.setsid)
+                            stderr=subprocess.PIPE, start_new_session=True, preexec_fn=sigint_as_default)
     t_end = time.monotonic() + 120
     while not (tmp_path / "started").exists() and time.monotonic() < t_end:
         time.sleep(0.1)

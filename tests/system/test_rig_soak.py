@@ -25,8 +25,9 @@ import pytest
 
 from pipeline.rig import protocol as P
 from pipeline.vrig.link_faults import CORRUPTIONS, EFFECT, FaultProxy, Schedule
-
+from tests.conftest import sigint_as_default
 from tests.paths import ROOT
+
 REPEATS, DURATION_S, RATE_HZ = 10, 30, 500
 MARGIN = 20                          # no fault within 20 frames of a trial's ends: counts are per repeat
 PER_REPEAT = DURATION_S * RATE_HZ - 2 * MARGIN
@@ -70,7 +71,7 @@ def test_five_minutes_of_trials_through_a_lossy_link(tmp_path):
     rig = subprocess.Popen([sys.executable, "-m", "pipeline", "rig", "sim", "--speed", "1", "--print-port",
                             "--transport", "pty",    # the fault proxy sits between two terminals
                             "--seed", "3", "--params", params], env=env, stdout=subprocess.PIPE,
-                           stderr=subprocess.PIPE, text=True)
+                           stderr=subprocess.PIPE, text=True, preexec_fn=sigint_as_default)   # stopped by SIGINT below
     proxy = None
     try:
         port = rig.stdout.readline().strip()
