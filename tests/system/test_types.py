@@ -4,8 +4,9 @@ read for their types but not held to strict): an untyped function, an ``Any`` re
 float or a wrong argument type there fails the default tier.
 
 mypy keeps its cache in a folder of the system's temporary directory keyed by this checkout's
-path: the first run (a fresh clone, CI) analyses everything, about 13 s wall and 14 s CPU on the
-2-core machine; a later one only what changed, under a second when nothing did.
+path: the first run (a fresh clone, CI) analyses everything it follows (about 690 modules: IPython
+and rich, which matplotlib and pydantic import, are skipped), about 7 s of CPU on the 2-core
+machine; a later one only what changed, under a second when nothing did.
 """
 
 from __future__ import annotations
@@ -33,7 +34,7 @@ def _cache_dir(root: Path) -> Path:
 
 
 # the type checker belongs to the default tier (a change that breaks the types fails the README's test
-# command); it costs about 11 s of CPU in a fresh clone, whose mypy cache is empty
+# command); it costs about 7 s of CPU in a fresh clone, whose mypy cache is empty
 def test_mypy_finds_nothing():
     r = subprocess.run([*_mypy(), "--cache-dir", str(_cache_dir(ROOT))], cwd=ROOT, capture_output=True, text=True)
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-1000:]
